@@ -70,6 +70,7 @@ struct Scene {
     std::vector<Light> lights;
     std::vector<Camera> cameras;  // in glTF scene traversal order
     Imath::Box3f bounds;          // world bounds of all meshes
+    std::vector<std::string> warnings;  // what the load skipped (orthographic cameras, points, lines), one line each
     bool has_emitters() const;    // any material with emissive > 0 used by a mesh
 };
 

@@ -1,0 +1,750 @@
+// load_gltf: tinygltf parses the file and decodes images (stb_image, OpenImageIO where
+// stb fails); the document is checked by validate_model, then the node hierarchy of
+// the scene is flattened into world-space meshes, lights and cameras.
+#include "tracer/gltf_loader.h"
+
+#include <Imath/ImathQuat.h>
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <memory>
+
+namespace pixent {
+
+namespace {
+
+using gltf::label;
+using gltf::MemoryBudget;
+
+std::string first_line(const std::string& text)
+{
+    size_t begin = 0;
+    while (begin < text.size()) {
+        size_t end = text.find('\n', begin);
+        if (end == std::string::npos)
+            end = text.size();
+        std::string line = text.substr(begin, end - begin);
+        while (!line.empty() && (line.back() == '\r' || line.back() == ' '))
+            line.pop_back();
+        if (!line.empty())
+            return line;
+        begin = end + 1;
+    }
+    return {};
+}
+
+// Image decoding
+
+struct ImageContext {
+    MemoryBudget* budget = nullptr;
+    std::map<int, int> source_channels;  // by image index, as stored in the file
+    std::string error;
+};
+
+// Bytes per texel the load implies: the decoded 8- or 16-bit RGBA copy, and the float texture
+constexpr uint64_t texel_bytes = 4 * 2 + 4 * sizeof(float);
+
+std::string image_extension(const unsigned char* bytes, size_t size, const std::string& mime,
+                            const std::string& uri)
+{
+    if (size >= 8 && std::memcmp(bytes, "\x89PNG", 4) == 0)
+        return "png";
+    if (size >= 3 && bytes[0] == 0xff && bytes[1] == 0xd8 && bytes[2] == 0xff)
+        return "jpg";
+    if (mime == "image/png")
+        return "png";
+    if (mime == "image/jpeg")
+        return "jpg";
+    const size_t dot = uri.rfind('.');
+    if (dot != std::string::npos && uri.compare(0, 5, "data:") != 0)
+        return uri.substr(dot + 1);
+    return {};
+}
+
+// Decodes an opened image to 8- or 16-bit RGBA in `image`, the layout stb_image gives
+bool decode_with_oiio(OIIO::ImageInput& in, tinygltf::Image& image, const std::string& who,
+                      std::string& error)
+{
+    const OIIO::ImageSpec& spec = in.spec();
+    const int n = spec.nchannels;
+    const bool wide = spec.format.basesize() > 1;
+    const OIIO::TypeDesc type = wide ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
+    const size_t texels = size_t(spec.width) * size_t(spec.height);
+    std::vector<unsigned char> raw(texels * size_t(n) * type.size());
+    if (n < 1 || !in.read_image(0, 0, 0, n, type, raw.data())) {
+        error = who + ": " + first_line(in.geterror());
+        return false;
+    }
+    image.width = spec.width;
+    image.height = spec.height;
+    image.component = 4;
+    image.bits = wide ? 16 : 8;
+    image.pixel_type = wide ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
+                            : TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+    image.image.assign(texels * 4 * type.size(), 0);
+    auto expand = [&](auto zero) {
+        using T = decltype(zero);
+        const T* src = reinterpret_cast<const T*>(raw.data());
+        T* dst = reinterpret_cast<T*>(image.image.data());
+        const T opaque = std::numeric_limits<T>::max();
+        for (size_t i = 0; i < texels; ++i, src += n, dst += 4) {
+            if (n <= 2) {
+                dst[0] = dst[1] = dst[2] = src[0];
+                dst[3] = n == 2 ? src[1] : opaque;
+            } else {
+                dst[0] = src[0];
+                dst[1] = src[1];
+                dst[2] = src[2];
+                dst[3] = n >= 4 ? src[3] : opaque;
+            }
+        }
+    };
+    if (wide)
+        expand(uint16_t(0));
+    else
+        expand(uint8_t(0));
+    return true;
+}
+
+// tinygltf's image callback: checks the size against the budget from the header before
+// anything is decoded, decodes with tinygltf's stb_image, and falls back on OpenImageIO
+bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
+                     std::string* warn, int req_width, int req_height,
+                     const unsigned char* bytes, int size, void* user)
+{
+    ImageContext& ctx = *static_cast<ImageContext*>(user);
+    const std::string who = label("image", index, image->name);
+    OIIO::Filesystem::IOMemReader reader(bytes, size_t(std::max(size, 0)));
+    const std::string ext = image_extension(bytes, size_t(std::max(size, 0)), image->mimeType,
+                                            image->uri);
+    std::unique_ptr<OIIO::ImageInput> in;
+    if (!ext.empty())
+        in = OIIO::ImageInput::open("image." + ext, nullptr, &reader);
+    if (in) {
+        const OIIO::ImageSpec& spec = in->spec();
+        if (!ctx.budget->reserve(uint64_t(spec.width) * uint64_t(spec.height), texel_bytes, who,
+                                 ctx.error)) {
+            *err += ctx.error + "\n";
+            return false;
+        }
+        ctx.source_channels[index] = spec.nchannels;
+    } else {
+        (void)OIIO::geterror();
+    }
+    std::string stb_error, stb_warning;
+    if (tinygltf::LoadImageData(image, index, &stb_error, &stb_warning, req_width, req_height,
+                                bytes, size, nullptr)
+        && !image->image.empty()) {
+        if (!in
+            && !ctx.budget->reserve(uint64_t(image->width) * uint64_t(image->height),
+                                    texel_bytes, who, ctx.error)) {
+            *err += ctx.error + "\n";
+            return false;
+        }
+        return true;
+    }
+    if (!in || !decode_with_oiio(*in, *image, who, ctx.error)) {
+        if (ctx.error.empty())
+            ctx.error = who + ": neither stb_image nor OpenImageIO can decode it ("
+                        + first_line(stb_error) + ")";
+        *err += ctx.error + "\n";
+        return false;
+    }
+    (void)warn;
+    return true;
+}
+
+std::string percent_decode(const std::string& uri)
+{
+    std::string out;
+    for (size_t i = 0; i < uri.size(); ++i) {
+        if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit((unsigned char)uri[i + 1])
+            && std::isxdigit((unsigned char)uri[i + 2])) {
+            out += char(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
+            i += 2;
+        } else {
+            out += uri[i];
+        }
+    }
+    return out;
+}
+
+// An external image tinygltf could not read: one more try through OpenImageIO's own file I/O
+bool load_external_image(tinygltf::Image& image, int index, const std::string& dir,
+                         ImageContext& ctx, std::string& error)
+{
+    const std::string who = label("image", index, image.name);
+    if (image.uri.empty() || image.uri.compare(0, 5, "data:") == 0) {
+        error = who + ": no image data";
+        return false;
+    }
+    const std::string file = (dir.empty() ? std::string() : dir + "/") + percent_decode(image.uri);
+    auto in = OIIO::ImageInput::open(file);
+    if (!in) {
+        error = who + ": cannot read '" + image.uri + "': " + first_line(OIIO::geterror());
+        return false;
+    }
+    const OIIO::ImageSpec& spec = in->spec();
+    if (!ctx.budget->reserve(uint64_t(spec.width) * uint64_t(spec.height), texel_bytes, who,
+                             error))
+        return false;
+    ctx.source_channels[index] = spec.nchannels;
+    return decode_with_oiio(*in, image, who, error);
+}
+
+// sRGB transfer function inverse (IEC 61966-2-1)
+float srgb_to_linear(float c)
+{
+    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+Texture make_texture(const tinygltf::Image& image, int source_channels, bool srgb)
+{
+    Texture t;
+    t.width = image.width;
+    t.height = image.height;
+    t.srgb = srgb;
+    const int stored = image.component;
+    // stb expands grey to RGB and adds opaque alpha; keep alpha only where the file had it
+    int channels = stored;
+    if (source_channels == 1 || source_channels == 3)
+        channels = std::min(stored, 3);
+    else if (source_channels == 2 || source_channels >= 4)
+        channels = std::min(stored, 4);
+    t.channels = channels;
+    const size_t texels = size_t(t.width) * size_t(t.height);
+    t.texels.resize(texels * size_t(channels));
+    const bool wide = image.bits == 16;
+    std::array<float, 256> lut8{};
+    for (int i = 0; i < 256; ++i)
+        lut8[size_t(i)] = srgb ? srgb_to_linear(float(i) / 255.0f) : float(i) / 255.0f;
+    for (size_t i = 0; i < texels; ++i)
+        for (int c = 0; c < channels; ++c) {
+            const size_t at = i * size_t(stored) + size_t(c);
+            const bool colour = srgb && c < 3;  // alpha is linear in every glTF texture
+            float v;
+            if (wide) {
+                uint16_t w;
+                std::memcpy(&w, image.image.data() + at * 2, 2);
+                v = colour ? srgb_to_linear(float(w) / 65535.0f) : float(w) / 65535.0f;
+            } else {
+                const uint8_t b = image.image[at];
+                v = colour ? lut8[b] : float(b) / 255.0f;
+            }
+            t.texels[i * size_t(channels) + size_t(c)] = v;
+        }
+    return t;
+}
+
+// Geometry of one glTF primitive in its mesh's space, decoded once per mesh
+
+struct LocalPrimitive {
+    std::vector<float> positions, normals, uvs;  // 3, 3, 2 floats per vertex
+    std::vector<uint32_t> triangles;             // 3 per triangle
+    int material = -1;
+};
+
+bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimitive& out,
+                      MemoryBudget& budget, std::string& error)
+{
+    const tinygltf::Primitive& p = model.meshes[size_t(mesh)].primitives[size_t(k)];
+    const std::string who =
+        label("mesh", mesh, model.meshes[size_t(mesh)].name) + " primitive " + std::to_string(k);
+    out.material = p.material;
+    const int position = p.attributes.at("POSITION");
+    if (!gltf::read_float_accessor(model, position, 3, out.positions, budget, error))
+        return false;
+    const size_t n = out.positions.size() / 3;
+    for (size_t i = 0; i < out.positions.size(); ++i)
+        if (!std::isfinite(out.positions[i])) {
+            error = label("accessor", position, model.accessors[size_t(position)].name)
+                    + ": POSITION " + std::to_string(i / 3) + " is not finite";
+            return false;
+        }
+    auto attribute = [&](const char* name, int components, std::vector<float>& values) {
+        auto it = p.attributes.find(name);
+        if (it == p.attributes.end())
+            return true;
+        if (!gltf::read_float_accessor(model, it->second, components, values, budget, error))
+            return false;
+        if (values.size() / size_t(components) != n) {
+            error = who + ": " + name + " has " + std::to_string(values.size() / size_t(components))
+                    + " elements, POSITION has " + std::to_string(n);
+            return false;
+        }
+        return true;
+    };
+    if (!attribute("NORMAL", 3, out.normals) || !attribute("TEXCOORD_0", 2, out.uvs))
+        return false;
+    for (size_t i = 0; i < out.uvs.size(); ++i)
+        if (!std::isfinite(out.uvs[i])) {
+            error = who + ": TEXCOORD_0 " + std::to_string(i / 2) + " is not finite";
+            return false;
+        }
+
+    std::vector<uint32_t> indices;
+    if (p.indices >= 0) {
+        if (!gltf::read_index_accessor(model, p.indices, indices, budget, error))
+            return false;
+        for (uint32_t v : indices)
+            if (v >= n) {
+                error = label("accessor", p.indices, model.accessors[size_t(p.indices)].name)
+                        + ": index " + std::to_string(v) + " out of range (" + std::to_string(n)
+                        + " vertices)";
+                return false;
+            }
+    } else {
+        if (!budget.reserve(n, sizeof(uint32_t), who + " indices", error))
+            return false;
+        indices.resize(n);
+        for (size_t i = 0; i < n; ++i)
+            indices[i] = uint32_t(i);
+    }
+
+    // Strips and fans as in glTF 2.0 section 3.7.2.1
+    const int mode = p.mode == -1 ? TINYGLTF_MODE_TRIANGLES : p.mode;
+    const size_t m = indices.size();
+    if (mode == TINYGLTF_MODE_TRIANGLES) {
+        if (m % 3 != 0) {
+            error = who + ": " + std::to_string(m) + " triangle vertices, not a multiple of 3";
+            return false;
+        }
+        out.triangles = std::move(indices);
+    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP || mode == TINYGLTF_MODE_TRIANGLE_FAN) {
+        const size_t count = m >= 3 ? m - 2 : 0;
+        if (!budget.reserve(count, 3 * sizeof(uint32_t), who + " triangles", error))
+            return false;
+        out.triangles.resize(count * 3);
+        for (size_t i = 0; i < count; ++i) {
+            uint32_t* t = &out.triangles[3 * i];
+            if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+                t[0] = indices[i];
+                t[1] = indices[i + 1 + i % 2];
+                t[2] = indices[i + 2 - i % 2];
+            } else {
+                t[0] = indices[i + 1];
+                t[1] = indices[i + 2];
+                t[2] = indices[0];
+            }
+        }
+    }
+    return true;
+}
+
+// Node transforms: glTF's column-major array is Imath's row-vector matrix, element for element
+
+Imath::M44d local_matrix(const tinygltf::Node& node)
+{
+    if (node.matrix.size() == 16) {
+        Imath::M44d m;
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j)
+                m[i][j] = node.matrix[size_t(i * 4 + j)];
+        return m;
+    }
+    // p' = T R S p in glTF's column vectors is p * S * R * T in Imath's row vectors
+    Imath::M44d s, r, t;
+    if (node.scale.size() == 3)
+        s.setScale(Imath::V3d(node.scale[0], node.scale[1], node.scale[2]));
+    if (node.rotation.size() == 4) {
+        Imath::Quatd q(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]);
+        r = q.normalize().toMatrix44();
+    }
+    if (node.translation.size() == 3)
+        t.setTranslation(
+            Imath::V3d(node.translation[0], node.translation[1], node.translation[2]));
+    return s * r * t;
+}
+
+bool to_float_matrix(const Imath::M44d& m, Imath::M44f& out)
+{
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) {
+            if (!std::isfinite(m[i][j]) || std::abs(m[i][j]) > double(std::numeric_limits<float>::max()))
+                return false;
+            out[i][j] = float(m[i][j]);
+        }
+    return true;
+}
+
+Imath::V3f transform_point(const Imath::M44f& m, const float* p)
+{
+    return Imath::V3f(p[0] * m[0][0] + p[1] * m[1][0] + p[2] * m[2][0] + m[3][0],
+                      p[0] * m[0][1] + p[1] * m[1][1] + p[2] * m[2][1] + m[3][1],
+                      p[0] * m[0][2] + p[1] * m[1][2] + p[2] * m[2][2] + m[3][2]);
+}
+
+Imath::V3f transform_vector(const Imath::M33f& m, const float* v)
+{
+    return Imath::V3f(v[0] * m[0][0] + v[1] * m[1][0] + v[2] * m[2][0],
+                      v[0] * m[0][1] + v[1] * m[1][1] + v[2] * m[2][1],
+                      v[0] * m[0][2] + v[1] * m[1][2] + v[2] * m[2][2]);
+}
+
+bool unit(Imath::V3f& v)
+{
+    const float l = v.length();
+    if (!(l > 0) || !std::isfinite(l))
+        return false;
+    v /= l;
+    return true;
+}
+
+// Flattens the scene's node hierarchy into world space
+class Builder {
+public:
+    Builder(const tinygltf::Model& model, Scene& scene, MemoryBudget& budget)
+        : m(model), m_scene(scene), m_budget(budget)
+    {
+    }
+
+    bool build(std::string& error)
+    {
+        m_primitives.resize(m.meshes.size());
+        for (size_t i = 0; i < m.meshes.size(); ++i) {
+            m_primitives[i].resize(m.meshes[i].primitives.size());
+            for (size_t k = 0; k < m.meshes[i].primitives.size(); ++k)
+                if (!decode_primitive(m, int(i), int(k), m_primitives[i][k], m_budget, error))
+                    return false;
+        }
+        for (const auto& [i, node] : traversal())
+            if (!visit(i, node, error))
+                return false;
+        return true;
+    }
+
+private:
+    const tinygltf::Model& m;
+    Scene& m_scene;
+    MemoryBudget& m_budget;
+    std::vector<std::vector<LocalPrimitive>> m_primitives;
+
+    // Nodes of the default scene (or scene 0, or every root node) in depth-first
+    // pre-order, with their world matrices
+    std::vector<std::pair<int, Imath::M44d>> traversal() const
+    {
+        std::vector<int> roots;
+        if (!m.scenes.empty()) {
+            roots = m.scenes[size_t(m.defaultScene >= 0 ? m.defaultScene : 0)].nodes;
+        } else {
+            std::vector<char> child(m.nodes.size(), 0);
+            for (const tinygltf::Node& n : m.nodes)
+                for (int c : n.children)
+                    child[size_t(c)] = 1;
+            for (size_t i = 0; i < m.nodes.size(); ++i)
+                if (!child[i])
+                    roots.push_back(int(i));
+        }
+        std::vector<std::pair<int, Imath::M44d>> order, stack;
+        for (auto it = roots.rbegin(); it != roots.rend(); ++it)
+            stack.emplace_back(*it, Imath::M44d());
+        while (!stack.empty()) {
+            auto [i, parent] = stack.back();
+            stack.pop_back();
+            const Imath::M44d world = local_matrix(m.nodes[size_t(i)]) * parent;
+            order.emplace_back(i, world);
+            const std::vector<int>& children = m.nodes[size_t(i)].children;
+            for (auto it = children.rbegin(); it != children.rend(); ++it)
+                stack.emplace_back(*it, world);
+        }
+        return order;
+    }
+
+    bool visit(int index, const Imath::M44d& world_d, std::string& error)
+    {
+        const tinygltf::Node& node = m.nodes[size_t(index)];
+        const std::string who = label("node", index, node.name);
+        Imath::M44f world;
+        if (!to_float_matrix(world_d, world)) {
+            error = who + ": world transform is not finite";
+            return false;
+        }
+        if (node.mesh >= 0)
+            for (size_t k = 0; k < m_primitives[size_t(node.mesh)].size(); ++k)
+                if (!instance(m_primitives[size_t(node.mesh)][k], world,
+                              label("mesh", node.mesh, m.meshes[size_t(node.mesh)].name)
+                                  + " primitive " + std::to_string(k) + " (" + who + ")",
+                              error))
+                    return false;
+        if (node.camera >= 0)
+            camera(m.cameras[size_t(node.camera)], node.camera, world, node, who);
+        auto ext = node.extensions.find("KHR_lights_punctual");
+        if (ext != node.extensions.end())
+            light(m.lights[size_t(ext->second.Get("light").GetNumberAsInt())], world);
+        return true;
+    }
+
+    bool instance(const LocalPrimitive& local, const Imath::M44f& world, const std::string& name,
+                  std::string& error)
+    {
+        if (local.triangles.empty()) {
+            if (!local.positions.empty())
+                m_scene.warnings.push_back(name + ": no triangles (points or lines), skipped");
+            return true;
+        }
+        const Imath::M33f linear(world[0][0], world[0][1], world[0][2], world[1][0],
+                                 world[1][1], world[1][2], world[2][0], world[2][1],
+                                 world[2][2]);
+        // Normals go by the inverse transpose; a mirroring transform reverses the winding
+        const Imath::M33f normal_matrix = linear.inverse().transpose();
+        const bool flip = linear.determinant() < 0;
+        const size_t triangles = local.triangles.size() / 3;
+        const bool indexed = !local.normals.empty();
+        const size_t vertices = indexed ? local.positions.size() / 3 : triangles * 3;
+        const bool has_uv = !local.uvs.empty();
+        if (!m_budget.reserve(vertices, 2 * sizeof(Imath::V3f) + (has_uv ? sizeof(Imath::V2f) : 0),
+                              name, error)
+            || !m_budget.reserve(triangles, 3 * sizeof(uint32_t), name, error))
+            return false;
+
+        Mesh mesh;
+        mesh.material = local.material;
+        mesh.name = name;
+        mesh.positions.resize(vertices);
+        mesh.normals.resize(vertices);
+        mesh.indices.resize(triangles * 3);
+        if (has_uv)
+            mesh.uvs.resize(vertices);
+        if (indexed) {
+            bool degenerate = false;
+            for (size_t i = 0; i < vertices; ++i) {
+                mesh.positions[i] = transform_point(world, &local.positions[3 * i]);
+                mesh.normals[i] = transform_vector(normal_matrix, &local.normals[3 * i]);
+                if (!unit(mesh.normals[i])) {
+                    mesh.normals[i] = Imath::V3f(0);
+                    degenerate = true;
+                }
+                if (has_uv)
+                    mesh.uvs[i] = Imath::V2f(local.uvs[2 * i], local.uvs[2 * i + 1]);
+            }
+            for (size_t t = 0; t < triangles; ++t) {
+                const uint32_t* s = &local.triangles[3 * t];
+                uint32_t* d = &mesh.indices[3 * t];
+                d[0] = s[0];
+                d[1] = flip ? s[2] : s[1];
+                d[2] = flip ? s[1] : s[2];
+            }
+            if (degenerate)
+                repair_normals(mesh);
+        } else {
+            // Flat normals: every triangle gets its own three vertices
+            for (size_t t = 0; t < triangles; ++t) {
+                const uint32_t* s = &local.triangles[3 * t];
+                const uint32_t corner[3] = {s[0], flip ? s[2] : s[1], flip ? s[1] : s[2]};
+                for (int c = 0; c < 3; ++c) {
+                    mesh.positions[3 * t + size_t(c)] =
+                        transform_point(world, &local.positions[3 * size_t(corner[c])]);
+                    if (has_uv)
+                        mesh.uvs[3 * t + size_t(c)] = Imath::V2f(local.uvs[2 * size_t(corner[c])],
+                                                                 local.uvs[2 * size_t(corner[c]) + 1]);
+                    mesh.indices[3 * t + size_t(c)] = uint32_t(3 * t + size_t(c));
+                }
+                const Imath::V3f* p = &mesh.positions[3 * t];
+                Imath::V3f n = (p[1] - p[0]).cross(p[2] - p[0]);
+                if (!unit(n))
+                    n = Imath::V3f(0, 0, 1);  // a zero-area triangle is never hit
+                mesh.normals[3 * t] = mesh.normals[3 * t + 1] = mesh.normals[3 * t + 2] = n;
+            }
+        }
+        Imath::Box3f box;
+        for (const Imath::V3f& p : mesh.positions)
+            box.extendBy(p);
+        if (!std::isfinite(box.min.x) || !std::isfinite(box.min.y) || !std::isfinite(box.min.z)
+            || !std::isfinite(box.max.x) || !std::isfinite(box.max.y)
+            || !std::isfinite(box.max.z)) {
+            error = name + ": world positions are not finite";
+            return false;
+        }
+        m_scene.bounds.extendBy(box);
+        m_scene.meshes.push_back(std::move(mesh));
+        return true;
+    }
+
+    // Zero-length vertex normals take the area-weighted mean of their faces' normals
+    static void repair_normals(Mesh& mesh)
+    {
+        std::vector<Imath::V3f> sum(mesh.positions.size(), Imath::V3f(0));
+        for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+            const uint32_t* i = &mesh.indices[t];
+            const Imath::V3f n = (mesh.positions[i[1]] - mesh.positions[i[0]])
+                                     .cross(mesh.positions[i[2]] - mesh.positions[i[0]]);
+            for (int c = 0; c < 3; ++c)
+                sum[i[c]] += n;
+        }
+        for (size_t v = 0; v < mesh.normals.size(); ++v)
+            if (mesh.normals[v] == Imath::V3f(0)) {
+                mesh.normals[v] = sum[v];
+                if (!unit(mesh.normals[v]))
+                    mesh.normals[v] = Imath::V3f(0, 0, 1);
+            }
+    }
+
+    void camera(const tinygltf::Camera& c, int index, const Imath::M44f& world,
+                const tinygltf::Node& node, const std::string& node_label)
+    {
+        const std::string who = label("camera", index, c.name) + " (" + node_label + ")";
+        if (c.type != "perspective") {
+            m_scene.warnings.push_back(who + ": orthographic cameras are not supported, skipped");
+            return;
+        }
+        Camera cam;
+        cam.name = !c.name.empty()      ? c.name
+                   : !node.name.empty() ? node.name
+                                        : "camera " + std::to_string(index);
+        // Axes without the node's scale: a scaled camera frame would scale the rays
+        cam.camera_to_world = world;
+        for (int r = 0; r < 3; ++r) {
+            Imath::V3f axis(world[r][0], world[r][1], world[r][2]);
+            unit(axis);
+            cam.camera_to_world[r][0] = axis.x;
+            cam.camera_to_world[r][1] = axis.y;
+            cam.camera_to_world[r][2] = axis.z;
+        }
+        cam.yfov = float(c.perspective.yfov);
+        cam.aspect = float(c.perspective.aspectRatio);
+        cam.znear = float(c.perspective.znear);
+        m_scene.cameras.push_back(std::move(cam));
+    }
+
+    void light(const tinygltf::Light& l, const Imath::M44f& world)
+    {
+        Light out;
+        out.type = l.type == "spot"    ? Light::Type::Spot
+                   : l.type == "point" ? Light::Type::Point
+                                       : Light::Type::Directional;
+        out.position = Imath::V3f(world[3][0], world[3][1], world[3][2]);
+        // KHR_lights_punctual: the light shines down the node's -Z
+        Imath::V3f d(-world[2][0], -world[2][1], -world[2][2]);
+        if (!unit(d))
+            d = Imath::V3f(0, 0, -1);
+        out.direction = d;
+        const Imath::V3f colour = l.color.size() == 3 ? Imath::V3f(float(l.color[0]), float(l.color[1]),
+                                                                   float(l.color[2]))
+                                                      : Imath::V3f(1);
+        out.intensity = colour * float(l.intensity);
+        out.range = float(l.range);
+        out.inner_cone = float(l.spot.innerConeAngle);
+        out.outer_cone = float(l.spot.outerConeAngle);
+        m_scene.lights.push_back(out);
+    }
+};
+
+// Materials, with one scene texture per (image, colour space) pair
+class MaterialBuilder {
+public:
+    MaterialBuilder(const tinygltf::Model& model, Scene& scene, const ImageContext& images)
+        : m(model), m_scene(scene), m_images(images)
+    {
+    }
+
+    void build()
+    {
+        for (size_t i = 0; i < m.materials.size(); ++i) {
+            const tinygltf::Material& g = m.materials[i];
+            const tinygltf::PbrMetallicRoughness& pbr = g.pbrMetallicRoughness;
+            Material mat;
+            mat.name = g.name;
+            mat.base_colour = Imath::V3f(float(pbr.baseColorFactor[0]), float(pbr.baseColorFactor[1]),
+                                         float(pbr.baseColorFactor[2]));
+            mat.base_alpha = float(pbr.baseColorFactor[3]);
+            mat.base_colour_texture = texture(pbr.baseColorTexture, true, int(i));
+            mat.metallic = float(pbr.metallicFactor);
+            mat.roughness = float(pbr.roughnessFactor);
+            mat.metallic_roughness_texture = texture(pbr.metallicRoughnessTexture, false, int(i));
+            float strength = 1;
+            auto ext = g.extensions.find("KHR_materials_emissive_strength");
+            if (ext != g.extensions.end() && ext->second.Has("emissiveStrength"))
+                strength = float(ext->second.Get("emissiveStrength").GetNumberAsDouble());
+            if (g.emissiveFactor.size() == 3)
+                mat.emissive = Imath::V3f(float(g.emissiveFactor[0]), float(g.emissiveFactor[1]),
+                                          float(g.emissiveFactor[2]))
+                               * strength;
+            mat.emissive_texture = texture(g.emissiveTexture, true, int(i));
+            mat.double_sided = g.doubleSided;
+            m_scene.materials.push_back(std::move(mat));
+        }
+    }
+
+private:
+    const tinygltf::Model& m;
+    Scene& m_scene;
+    const ImageContext& m_images;
+    std::map<std::pair<int, bool>, int> m_made;
+
+    int texture(const tinygltf::TextureInfo& info, bool srgb, int material)
+    {
+        if (info.index < 0)
+            return -1;
+        const int source = m.textures[size_t(info.index)].source;
+        if (source < 0) {
+            m_scene.warnings.push_back(label("texture", info.index, m.textures[size_t(info.index)].name)
+                                       + ": no image source this loader reads, ignored");
+            return -1;
+        }
+        if (info.texCoord != 0)
+            m_scene.warnings.push_back(label("material", material, m.materials[size_t(material)].name)
+                                       + ": TEXCOORD_" + std::to_string(info.texCoord)
+                                       + " is not loaded, TEXCOORD_0 used instead");
+        auto [it, inserted] = m_made.try_emplace({source, srgb}, int(m_scene.textures.size()));
+        if (inserted) {
+            auto ch = m_images.source_channels.find(source);
+            m_scene.textures.push_back(make_texture(m.images[size_t(source)],
+                                                    ch == m_images.source_channels.end() ? -1 : ch->second,
+                                                    srgb));
+        }
+        return it->second;
+    }
+};
+
+bool is_binary_gltf(const std::string& path)
+{
+    std::ifstream file(path, std::ios::binary);
+    char magic[4] = {};
+    return file.read(magic, 4) && std::memcmp(magic, "glTF", 4) == 0;
+}
+
+}  // namespace
+
+bool load_gltf(const std::string& path, Scene& scene, std::string& error,
+               const LoadOptions& options)
+{
+    MemoryBudget budget(options.max_memory);
+    ImageContext images;
+    images.budget = &budget;
+    tinygltf::TinyGLTF loader;
+    loader.SetImageLoader(&load_image_data, &images);
+    tinygltf::Model model;
+    std::string err, warn;
+    const bool ok = is_binary_gltf(path) ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+    if (!ok) {
+        error = !images.error.empty() ? images.error : first_line(err);
+        if (error.empty())
+            error = "not a glTF file tinygltf can read";
+        return false;
+    }
+    if (!gltf::validate_model(model, error))
+        return false;
+
+    const std::string dir = OIIO::Filesystem::parent_path(path);
+    for (size_t i = 0; i < model.images.size(); ++i)
+        if (model.images[i].image.empty()
+            && !load_external_image(model.images[i], int(i), dir, images, error))
+            return false;
+
+    Scene out;
+    out.path = path;
+    MaterialBuilder(model, out, images).build();
+    if (!Builder(model, out, budget).build(error))
+        return false;
+    scene = std::move(out);
+    return true;
+}
+
+}  // namespace pixent
