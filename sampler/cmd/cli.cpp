@@ -1,0 +1,61 @@
+#include "sampler/cmd/cli.h"
+
+#include <OpenEXR/ImfThreading.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include <algorithm>
+#include <unistd.h>
+
+namespace pixent::cli {
+
+ProgressBar::ProgressBar(std::string label, bool enabled)
+    : m_label(std::move(label)), m_enabled(enabled && ::isatty(STDERR_FILENO)),
+      m_start(std::chrono::steady_clock::now()), m_last(m_start) {}
+
+ProgressBar::~ProgressBar() { done(); }
+
+void ProgressBar::update(double fraction) {
+    if (!m_enabled)
+        return;
+    std::lock_guard<std::mutex> lock(m_mutex);
+    const auto now = std::chrono::steady_clock::now();
+    if (m_drawn && fraction < 1 && now - m_last < std::chrono::milliseconds(100))
+        return;
+    m_last = now;
+    m_drawn = true;
+    fraction = std::clamp(fraction, 0.0, 1.0);
+    const double elapsed = std::chrono::duration<double>(now - m_start).count();
+    const double eta = fraction > 0 ? elapsed * (1 - fraction) / fraction : 0;
+    const int width = 30, filled = int(fraction * width + 0.5);
+    std::fprintf(stderr, "\r%s [%.*s%*s] %3d%%  ETA %4.0fs ", m_label.c_str(), filled,
+                 "##############################", width - filled, "", int(fraction * 100),
+                 eta);
+    std::fflush(stderr);
+}
+
+void ProgressBar::done() {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    if (m_enabled && m_drawn) {
+        std::fprintf(stderr, "\r%*s\r", int(m_label.size()) + 52, "");
+        std::fflush(stderr);
+    }
+    m_drawn = false;
+}
+
+Threads::Threads(int threads) {
+    const int cores = int(tbb::info::default_concurrency());
+    m_count = threads > 0 ? threads : cores;
+    m_control = std::make_unique<tbb::global_control>(
+        tbb::global_control::max_allowed_parallelism, size_t(m_count));
+    Imf::setGlobalThreadCount(m_count);
+}
+
+Threads::~Threads() = default;
+
+int fail(const char* program, const std::string& message) {
+    std::fprintf(stderr, "%s: %s\n", program, message.c_str());
+    return 1;
+}
+
+}  // namespace pixent::cli

@@ -1,0 +1,47 @@
+// pixent: what every pixent program's main shares: the progress bar, thread setup and
+// the one-line error convention of CONTRACT section 1.
+#pragma once
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <tbb/global_control.h>
+
+
+namespace pixent::cli {
+
+// A progress bar with an ETA on stderr, drawn only when stderr is a terminal.
+class ProgressBar {
+public:
+    ProgressBar(std::string label, bool enabled);
+    ~ProgressBar();
+    void update(double fraction);  // thread-safe; redraws at most 10 times a second
+    void done();
+
+private:
+    std::string m_label;
+    bool m_enabled;
+    bool m_drawn = false;
+    std::mutex m_mutex;
+    std::chrono::steady_clock::time_point m_start, m_last;
+};
+
+// Limits TBB (and OpenEXR's pool) to `threads` (0: all cores) for the program's life.
+class Threads {
+public:
+    explicit Threads(int threads);
+    ~Threads();
+    int count() const { return m_count; }
+
+private:
+    std::unique_ptr<tbb::global_control> m_control;
+    int m_count = 1;
+};
+
+// Prints "program: message" on stderr and returns 1.
+int fail(const char* program, const std::string& message);
+
+}  // namespace pixent::cli

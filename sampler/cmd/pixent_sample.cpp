@@ -1,0 +1,259 @@
+// pixent-sample: deep ray samples in, the paper's metric maps and a sample-count map out.
+
+#include "sampler/allocation.h"
+#include "sampler/cmd/cli.h"
+#include "sampler/heat_maps.h"
+#include "sampler/maps.h"
+#include "sampler/maps_spool.h"
+#include "sampler/output_file.h"
+
+#include <OpenImageIO/argparse.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <OpenImageIO/strutil.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <unistd.h>
+
+namespace {
+
+constexpr const char* kProgram = "pixent-sample";
+
+constexpr const char* kExample = R"(
+Example: the paper's workflow, 8 uniform rays then 24 more on average:
+  pixent-trace scene.gltf --spp 8 -o pass1.exr --deep pass1.deep.exr
+  pixent-sample pass1.deep.exr --maps maps.exr -o spp.exr --png png/
+  pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr -o final.exr
+
+Criteria (--criterion): any channel of the maps file, e.g. blend (default), C, CB,
+Cg, CgB, CgL, Q, p, pd, mitchell, var, C.R, CB.G. Exit status: 0 on success, 1 when
+a file cannot be read or written, 2 for bad command-line usage.)";
+
+// Bytes, with an optional K, M or G suffix.
+std::optional<uint64_t> parse_bytes(std::string text) {
+    uint64_t scale = 1;
+    if (!text.empty()) {
+        const char s = char(std::toupper(text.back()));
+        if (s == 'K' || s == 'M' || s == 'G') {
+            scale = s == 'K' ? 1ull << 10 : s == 'M' ? 1ull << 20 : 1ull << 30;
+            text.pop_back();
+        }
+    }
+    if (!OIIO::Strutil::string_is_float(text) && !OIIO::Strutil::string_is_int(text))
+        return std::nullopt;
+    const double v = OIIO::Strutil::stod(text);
+    if (!(v >= 0))
+        return std::nullopt;
+    return uint64_t(v * double(scale));
+}
+
+uint64_t default_max_memory() {
+    // Half of physical memory: room for the OS and for OpenEXR's own buffers.
+    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
+    return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) / 2 : 0;
+}
+
+int usage_error(const std::string& message) {
+    std::fprintf(stderr, "%s: %s\n", kProgram, message.c_str());
+    return 2;
+}
+
+}  // namespace
+
+int main(int argc, const char** argv) {
+    std::string deep_path, maps_path, spp_path, png_dir, criterion_name = "blend";
+    std::string delta_text, blend_text, weights_text, budget_text = "24",
+                                                      max_spp_text = "1024", max_memory_text;
+    int threads = 0;
+    bool quiet = false, version = false, help = false;
+    std::vector<std::string> positional;
+
+    OIIO::ArgParse ap;
+    ap.usage("pixent-sample DEEP.exr [--maps MAPS.exr] [-o SPP.exr] [--criterion MAP] "
+             "[--delta D]\n              [--blend CB+CgB] [--weights 0.4,0.3,0.6] "
+             "[--budget 24] [--max-spp 1024]\n              [--png DIR] [--threads N] "
+             "[--quiet]")
+        .description("Computes every measure of Rigau, Feixas and Sbert, \"New contrast "
+                     "measures for pixel supersampling\", from the rays of a deep OpenEXR "
+                     "file, and shares out the next pass's rays by one of them.")
+        .epilog(kExample)
+        .add_help(false)
+        .exit_on_error(false);
+    ap.arg("DEEP.exr").hidden().action([&](OIIO::cspan<const char*> a) {
+        positional.emplace_back(a[0]);
+    });
+    ap.arg("--maps %s:MAPS.exr", &maps_path).help("Write the metric maps (CONTRACT section 4)");
+    ap.arg("-o %s:SPP.exr", &spp_path).help("Write the sample-count map");
+    ap.arg("--criterion %s:MAP", &criterion_name).help("Map that shares the rays out (blend)");
+    ap.arg("--delta %s:D", &delta_text).help("δ of eq. 20's blend, in [0, 1] (0.5)");
+    ap.arg("--blend %s:PAIR", &blend_text).help("Blend terms: C or CB, + Cg, CgB or CgL (CB+CgB)");
+    ap.arg("--weights %s:R,G,B", &weights_text).help("Colour weights α (0.4,0.3,0.6)");
+    ap.arg("--budget %s:B", &budget_text).help("Average extra rays per pixel (24)");
+    ap.arg("--max-spp %s:N", &max_spp_text).help("No pixel's target above N (1024)");
+    ap.arg("--max-memory %s:BYTES", &max_memory_text)
+        .help("Refuse inputs needing more (K/M/G suffix; default half of physical memory)");
+    ap.arg("--png %s:DIR", &png_dir).help("Write the paper's pictures as PNG into DIR");
+    ap.arg("--threads %d:N", &threads).help("Threads (0: all cores)");
+    ap.arg("--quiet", &quiet).help("No progress bar, no summary");
+    ap.arg("--help", &help).help("Print this help and exit");
+    ap.arg("--version", &version).help("Print the version and exit");
+    if (ap.parse_args(argc, argv) < 0)
+        return usage_error(ap.geterror());
+    if (help) {
+        ap.print_help();
+        return 0;
+    }
+    if (version) {
+        std::printf("%s %s\n", kProgram, PIXENT_VERSION);
+        return 0;
+    }
+    if (positional.size() != 1)
+        return usage_error(positional.empty() ? "no deep file given (see --help)"
+                                              : "one deep file at a time (see --help)");
+    deep_path = positional[0];
+
+    // Check every option before reading anything.
+    pixent::MapsOptions options;
+    if (!delta_text.empty())
+        if (auto s = pixent::parse_delta(delta_text, options.delta); !s)
+            return usage_error("--delta: " + s.error());
+    if (!blend_text.empty())
+        if (auto s = pixent::parse_blend(blend_text, options); !s)
+            return usage_error("--blend: " + s.error());
+    if (!weights_text.empty())
+        if (auto s = pixent::parse_weights(weights_text, options.weights); !s)
+            return usage_error("--weights: " + s.error());
+    if (auto s = options.validate(); !s)
+        return usage_error(s.error());
+    const int criterion = pixent::map_channel_index(criterion_name);
+    if (criterion < 0)
+        return usage_error("--criterion: unknown map '" + criterion_name +
+                           "' (one of: " +
+                           OIIO::Strutil::join(pixent::map_channel_names(), ", ") + ")");
+    pixent::AllocationOptions allocation;
+    if (!OIIO::Strutil::string_is_float(budget_text) &&
+        !OIIO::Strutil::string_is_int(budget_text))
+        return usage_error("--budget: '" + budget_text + "' is not a non-negative number");
+    allocation.budget = OIIO::Strutil::stod(budget_text);
+    if (!(allocation.budget >= 0) || !std::isfinite(allocation.budget))
+        return usage_error("--budget: '" + budget_text + "' is not a non-negative number");
+    int max_spp = 0;
+    if (!OIIO::Strutil::string_is_int(max_spp_text) ||
+        (max_spp = OIIO::Strutil::stoi(max_spp_text)) < 1)
+        return usage_error("--max-spp: '" + max_spp_text + "' is not a positive integer");
+    allocation.max_spp = uint32_t(max_spp);
+    if (auto s = allocation.validate(); !s)
+        return usage_error(s.error());
+    options.max_memory = default_max_memory();
+    if (!max_memory_text.empty()) {
+        auto bytes = parse_bytes(max_memory_text);
+        if (!bytes)
+            return usage_error("--max-memory: '" + max_memory_text + "' is not a size");
+        options.max_memory = *bytes;
+    }
+    if (threads < 0)
+        return usage_error("--threads: must be 0 or more");
+
+    std::vector<std::string> outputs;
+    for (const std::string* out : {&maps_path, &spp_path})
+        if (!out->empty())
+            outputs.push_back(*out);
+    for (const std::string& out : outputs)
+        if (auto s = pixent::check_not_input(out, {deep_path}); !s)
+            return pixent::cli::fail(kProgram, s.error());
+    if (!maps_path.empty() && !spp_path.empty())
+        if (auto s = pixent::check_not_input(spp_path, {maps_path}); !s)
+            return usage_error("-o and --maps name the same file");
+
+    pixent::cli::Threads thread_control(threads);
+
+    pixent::DeepReaderOptions reader_options;
+    reader_options.max_memory = options.max_memory;
+    for (pixent::DeepChannel c :
+         {pixent::DeepChannel::NX, pixent::DeepChannel::NY, pixent::DeepChannel::NZ})
+        reader_options.wanted[int(c)] = false;
+    auto reader = pixent::DeepReader::open(deep_path, reader_options);
+    if (!reader)
+        return pixent::cli::fail(kProgram, reader.error());
+
+    // The maps rows wait in a spool file when they are to be written: the header
+    // needs the image-plane entropies, known only at the end.
+    const size_t row_floats = size_t((*reader)->width()) * pixent::kMapChannelCount;
+    std::optional<pixent::MapsSpool> spool;
+    if (!maps_path.empty() || !png_dir.empty())
+        spool.emplace(row_floats);
+    pixent::cli::ProgressBar bar("pixent-sample", !quiet);
+    auto summary = pixent::compute_maps(
+        **reader, options, criterion,
+        spool ? pixent::MapsRowSink([&](int, int, std::span<const float> rows) {
+            return spool->append(rows);
+        })
+              : pixent::MapsRowSink(),
+        [&](double f) { bar.update(f); });
+    bar.done();
+    if (!summary)
+        return pixent::cli::fail(kProgram, summary.error());
+    for (const std::string& w : summary->warnings)
+        std::fprintf(stderr, "%s: %s: warning: %s\n", kProgram, deep_path.c_str(), w.c_str());
+
+    const int y_min = summary->data_window.min.y;
+    auto spooled_rows = [&](int y0, int, std::span<float> out) -> pixent::Status {
+        if (auto s = spool->read(size_t(y0 - y_min), out); !s)
+            return pixent::Error{deep_path + ": " + s.error()};
+        return {};
+    };
+
+    // Write every output; after a failure, remove the ones already written.
+    std::vector<std::string> written;
+    auto fail_cleanly = [&](const std::string& message) {
+        std::error_code ec;
+        for (const std::string& f : written)
+            std::filesystem::remove(f, ec);
+        return pixent::cli::fail(kProgram, message);
+    };
+    if (!maps_path.empty()) {
+        if (auto s = pixent::write_maps(maps_path, *summary, spooled_rows); !s)
+            return fail_cleanly(s.error());
+        written.push_back(maps_path);
+    }
+    const pixent::Allocation shares =
+        pixent::allocate(summary->criterion_map, summary->spp, allocation);
+    if (!spp_path.empty()) {
+        pixent::SppMapInfo info{criterion_name, deep_path, allocation.budget,
+                                allocation.max_spp, shares.given};
+        if (auto s = pixent::write_spp_map(spp_path, summary->data_window, shares.target, info);
+            !s)
+            return fail_cleanly(s.error());
+        written.push_back(spp_path);
+    }
+    if (!png_dir.empty()) {
+        if (auto s = pixent::write_png_maps(png_dir, "", *summary, spooled_rows, shares.target,
+                                            &written);
+            !s)
+            return fail_cleanly(s.error());
+    }
+
+    if (!quiet) {
+        const Imath::Box2i& w = summary->data_window;
+        const int width = w.max.x - w.min.x + 1, height = w.max.y - w.min.y + 1;
+        OIIO::ImageSpec spec(width, height, 1, OIIO::TypeDesc::FLOAT);
+        OIIO::ImageBuf map(spec, summary->criterion_map.data());
+        const auto stats = OIIO::ImageBufAlgo::computePixelStats(map);
+        std::printf("%s: %s\n", kProgram, deep_path.c_str());
+        std::printf("  pixels      %zu (%dx%d), rays %llu (%.2f per pixel)\n",
+                    summary->spp.size(), width, height, (unsigned long long)summary->rays,
+                    double(summary->rays) / double(std::max<size_t>(summary->spp.size(), 1)));
+        std::printf("  criterion   %s: min %.6g, mean %.6g, max %.6g\n", criterion_name.c_str(),
+                    stats.min[0], stats.avg[0], stats.max[0]);
+        std::printf("  extra rays  %llu given of %llu (budget %g per pixel, max-spp %u)\n",
+                    (unsigned long long)shares.given, (unsigned long long)shares.requested,
+                    allocation.budget, allocation.max_spp);
+        std::printf("  HT (eq. 5)  R %.4f  G %.4f  B %.4f  geometry %.4f bits\n",
+                    summary->HT[0], summary->HT[1], summary->HT[2], summary->HTg);
+        std::printf("  HI (eq. 7)  R %.4f  G %.4f  B %.4f  geometry %.4f bits\n",
+                    summary->HI[0], summary->HI[1], summary->HI[2], summary->HIg);
+    }
+    return 0;
+}

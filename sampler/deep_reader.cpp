@@ -1,0 +1,209 @@
+#include "sampler/deep_reader.h"
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfDeepFrameBuffer.h>
+#include <OpenEXR/ImfDeepScanLineInputPart.h>
+#include <OpenEXR/ImfDeepTiledInputPart.h>
+#include <OpenEXR/ImfMultiPartInputFile.h>
+#include <OpenEXR/ImfPartType.h>
+#include <OpenEXR/ImfThreading.h>
+#include <OpenEXR/ImfTileDescription.h>
+
+#include <algorithm>
+#include <exception>
+#include <filesystem>
+
+namespace pixent {
+
+namespace {
+
+constexpr const char* kChannelNames[kDeepChannelCount] = {"R", "G", "B", "A", "Z",
+                                                         "distance", "N.X", "N.Y", "N.Z", "cos"};
+
+// OpenEXR's messages sometimes span lines; ours are one line.
+std::string one_line(std::string text) {
+    std::replace(text.begin(), text.end(), '\n', ' ');
+    while (!text.empty() && text.back() == ' ')
+        text.pop_back();
+    return text;
+}
+
+Error file_error(const std::string& path, const std::string& what) {
+    return Error{path + ": " + one_line(what)};
+}
+
+// Pixels per chunk to aim for: big enough to keep OpenEXR's threads busy, small
+// enough that memory follows the width.
+constexpr int64_t kChunkPixels = 1 << 16;
+
+}  // namespace
+
+const char* deep_channel_name(DeepChannel c) { return kChannelNames[int(c)]; }
+
+struct DeepReader::Impl {
+    std::unique_ptr<Imf::MultiPartInputFile> file;
+    std::unique_ptr<Imf::DeepScanLineInputPart> scanline;
+    std::unique_ptr<Imf::DeepTiledInputPart> tiled;
+    std::vector<unsigned int> counts;
+    std::array<std::vector<float*>, kDeepChannelCount> pointers;
+};
+
+DeepReader::~DeepReader() = default;
+
+const Imf::Header& DeepReader::header() const { return m_impl->file->header(0); }
+
+Expected<std::unique_ptr<DeepReader>> DeepReader::open(const std::string& path,
+                                                       const DeepReaderOptions& options) {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec))
+        return file_error(path, "no such file");
+    if (std::filesystem::is_directory(path, ec))
+        return file_error(path, "is a directory");
+
+    std::unique_ptr<DeepReader> reader(new DeepReader);
+    reader->m_path = path;
+    reader->m_impl = std::make_unique<Impl>();
+    reader->m_max_memory = options.max_memory;
+    Impl& impl = *reader->m_impl;
+    try {
+        impl.file = std::make_unique<Imf::MultiPartInputFile>(path.c_str(),
+                                                              Imf::globalThreadCount());
+        const Imf::Header& header = impl.file->header(0);
+        const std::string type = header.hasType() ? header.type() : std::string();
+        if (type != Imf::DEEPSCANLINE && type != Imf::DEEPTILE)
+            return file_error(path, "not a deep OpenEXR file (a flat image)");
+        reader->m_window = header.dataWindow();
+        const Imath::Box2i& w = reader->m_window;
+        if (w.max.x < w.min.x || w.max.y < w.min.y)
+            return file_error(path, "empty data window");
+
+        const int64_t width = int64_t(w.max.x) - w.min.x + 1;
+        const int64_t height = int64_t(w.max.y) - w.min.y + 1;
+        // The per-pixel tables that follow the image: spp, the criterion, a sample
+        // count and an offset per pixel of a chunk.
+        const uint64_t per_pixel_bytes = 8;
+        if (options.max_memory &&
+            uint64_t(width) * uint64_t(height) > options.max_memory / per_pixel_bytes)
+            return file_error(path, "data window of " + std::to_string(width) + "x" +
+                                        std::to_string(height) +
+                                        " pixels needs more memory than the limit allows");
+
+        const Imf::ChannelList& channels = header.channels();
+        for (int c = 0; c < kDeepChannelCount; ++c) {
+            reader->m_present[c] = channels.findChannel(kChannelNames[c]) != nullptr;
+            reader->m_read[c] = reader->m_present[c] && options.wanted[c];
+        }
+
+        int block = 1;
+        if (type == Imf::DEEPTILE) {
+            reader->m_tiled = true;
+            impl.tiled = std::make_unique<Imf::DeepTiledInputPart>(*impl.file, 0);
+            block = int(impl.tiled->tileYSize());
+        } else {
+            impl.scanline = std::make_unique<Imf::DeepScanLineInputPart>(*impl.file, 0);
+            // Scanlines per compressed block of the deep compressions (ZIP: 16).
+            block = impl.scanline->header().compression() == Imf::ZIP_COMPRESSION ? 16 : 1;
+        }
+        block = std::max(block, 1);
+        int rows = options.rows_per_chunk;
+        if (rows <= 0) {
+            const int64_t want = std::max<int64_t>(1, kChunkPixels / width);
+            rows = int(std::min<int64_t>((want + block - 1) / block * block, height));
+            rows = std::max(rows, 1);
+        }
+        if (reader->m_tiled)
+            rows = std::max(block, rows / block * block);
+        reader->m_rows = rows;
+    } catch (const std::exception& e) {
+        return file_error(path, e.what());
+    }
+    return reader;
+}
+
+Status DeepReader::read_chunk(int index, DeepChunk& chunk) {
+    Impl& impl = *m_impl;
+    const int width = this->width();
+    const int y0 = m_window.min.y + index * m_rows;
+    const int y1 = std::min(y0 + m_rows, m_window.max.y + 1);
+    if (index < 0 || y0 > m_window.max.y)
+        return file_error(m_path, "chunk " + std::to_string(index) + " out of range");
+    const size_t rows = size_t(y1 - y0);
+    const size_t pixels = rows * size_t(width);
+
+    chunk.y_begin = y0;
+    chunk.y_end = y1;
+    chunk.x_min = m_window.min.x;
+    chunk.width = width;
+    try {
+        // The slices address pixel (x, y) at base + x * xstride + y * ystride, so the
+        // base pointers are offset by the chunk's origin.
+        const ptrdiff_t origin = ptrdiff_t(m_window.min.x) + ptrdiff_t(y0) * width;
+        impl.counts.assign(pixels, 0);
+        Imf::DeepFrameBuffer fb;
+        fb.insertSampleCountSlice(Imf::Slice(
+            Imf::UINT, reinterpret_cast<char*>(impl.counts.data() - origin),
+            sizeof(unsigned int), sizeof(unsigned int) * size_t(width)));
+        for (int c = 0; c < kDeepChannelCount; ++c) {
+            if (!m_read[c])
+                continue;
+            impl.pointers[c].assign(pixels, nullptr);
+            fb.insert(kChannelNames[c],
+                      Imf::DeepSlice(Imf::FLOAT,
+                                     reinterpret_cast<char*>(impl.pointers[c].data() - origin),
+                                     sizeof(float*), sizeof(float*) * size_t(width),
+                                     sizeof(float)));
+        }
+
+        int tx1 = 0, ty = 0;
+        if (m_tiled) {
+            impl.tiled->setFrameBuffer(fb);
+            tx1 = impl.tiled->numXTiles(0) - 1;
+            ty = (y0 - m_window.min.y) / int(impl.tiled->tileYSize());
+            const int ty1 = (y1 - 1 - m_window.min.y) / int(impl.tiled->tileYSize());
+            impl.tiled->readPixelSampleCounts(0, tx1, ty, ty1);
+        } else {
+            impl.scanline->setFrameBuffer(fb);
+            impl.scanline->readPixelSampleCounts(y0, y1 - 1);
+        }
+
+        // Refuse a sample table that would not fit before allocating it.
+        chunk.offsets.resize(pixels + 1);
+        uint64_t total = 0;
+        for (size_t p = 0; p < pixels; ++p) {
+            chunk.offsets[p] = total;
+            total += impl.counts[p];
+        }
+        chunk.offsets[pixels] = total;
+        int read_channels = 0;
+        for (int c = 0; c < kDeepChannelCount; ++c)
+            read_channels += m_read[c];
+        const uint64_t bytes_per_sample = uint64_t(std::max(read_channels, 1)) * sizeof(float);
+        if (m_max_memory && total > m_max_memory / bytes_per_sample)
+            return file_error(m_path, "scanlines " + std::to_string(y0) + "-" +
+                                          std::to_string(y1 - 1) + " claim " +
+                                          std::to_string(total) +
+                                          " samples, more than the memory limit allows");
+
+        for (int c = 0; c < kDeepChannelCount; ++c) {
+            if (!m_read[c]) {
+                chunk.channels[c].clear();
+                continue;
+            }
+            chunk.channels[c].resize(total);
+            float* data = chunk.channels[c].data();
+            for (size_t p = 0; p < pixels; ++p)
+                impl.pointers[c][p] = data + chunk.offsets[p];
+        }
+        if (m_tiled) {
+            const int ty1 = (y1 - 1 - m_window.min.y) / int(impl.tiled->tileYSize());
+            impl.tiled->readTiles(0, tx1, ty, ty1);
+        } else {
+            impl.scanline->readPixels(y0, y1 - 1);
+        }
+    } catch (const std::exception& e) {
+        return file_error(m_path, e.what());
+    }
+    return {};
+}
+
+}  // namespace pixent

@@ -1,0 +1,85 @@
+// pixent: a streaming reader of deep OpenEXR files, a chunk of scanlines at a time.
+#pragma once
+
+#include "sampler/expected.h"
+
+#include <OpenEXR/ImfHeader.h>
+#include <Imath/ImathBox.h>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace Imf = OPENEXR_IMF_NAMESPACE;
+
+namespace pixent {
+
+// The deep channels pixent knows, by their CONTRACT section 2 names.
+enum class DeepChannel { R, G, B, A, Z, Distance, NX, NY, NZ, Cos };
+inline constexpr int kDeepChannelCount = 10;
+const char* deep_channel_name(DeepChannel c);
+
+// One chunk of scanlines [y_begin, y_end) of the data window, all channels read as
+// FLOAT. A channel absent from the file (or not requested) has an empty vector.
+struct DeepChunk {
+    int y_begin = 0, y_end = 0;
+    int x_min = 0, width = 0;
+    // offsets[p] .. offsets[p + 1] are pixel p's samples, p = (y - y_begin) * width + x - x_min
+    std::vector<uint64_t> offsets;
+    std::array<std::vector<float>, kDeepChannelCount> channels;
+
+    size_t pixel_count() const { return offsets.empty() ? 0 : offsets.size() - 1; }
+    uint64_t sample_count() const { return offsets.empty() ? 0 : offsets.back(); }
+    const std::vector<float>& channel(DeepChannel c) const { return channels[int(c)]; }
+};
+
+struct DeepReaderOptions {
+    // Channels to read; the others are skipped even when present.
+    std::array<bool, kDeepChannelCount> wanted{true, true, true, true, true,
+                                               true, true, true, true, true};
+    // Refuse a file whose data window, or a chunk whose sample table, needs more bytes
+    // than this (0: no limit).
+    uint64_t max_memory = 0;
+    // Scanlines per chunk (0: chosen from the width and the file's block size).
+    int rows_per_chunk = 0;
+};
+
+// Reads part 0 of a deep scanline or deep tiled OpenEXR file. Each call of read_chunk
+// holds one chunk in memory, so memory grows with the width, not the height.
+class DeepReader {
+public:
+    static Expected<std::unique_ptr<DeepReader>> open(const std::string& path,
+                                                      const DeepReaderOptions& options = {});
+    ~DeepReader();
+
+    const std::string& path() const { return m_path; }
+    const Imf::Header& header() const;
+    Imath::Box2i data_window() const { return m_window; }
+    int width() const { return m_window.max.x - m_window.min.x + 1; }
+    int height() const { return m_window.max.y - m_window.min.y + 1; }
+    bool tiled() const { return m_tiled; }
+    // Present in the file (whether or not it was requested).
+    bool has(DeepChannel c) const { return m_present[int(c)]; }
+    int rows_per_chunk() const { return m_rows; }
+    int chunk_count() const { return (height() + m_rows - 1) / m_rows; }
+
+    // Reads chunk `index` (scanlines data_window.min.y + index * rows_per_chunk ...).
+    // Not thread-safe: call from one thread at a time.
+    Status read_chunk(int index, DeepChunk& chunk);
+
+private:
+    struct Impl;
+    DeepReader() = default;
+    std::unique_ptr<Impl> m_impl;
+    std::string m_path;
+    Imath::Box2i m_window;
+    bool m_tiled = false;
+    std::array<bool, kDeepChannelCount> m_present{};
+    std::array<bool, kDeepChannelCount> m_read{};
+    int m_rows = 1;
+    uint64_t m_max_memory = 0;
+};
+
+}  // namespace pixent

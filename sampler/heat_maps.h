@@ -1,0 +1,34 @@
+// pixent: the paper's pictures as PNG: temperature maps (blue to red) of the colour
+// measures, grey maps of the geometric ones, and the sample-count map.
+#pragma once
+
+#include "sampler/maps.h"
+
+#include <OpenImageIO/imagebuf.h>
+
+#include <span>
+#include <string>
+#include <vector>
+
+namespace pixent {
+
+// Blue (low) to red (high), the paper's temperature map, of channel 0 of `src`
+// scaled by 1 / `range` (values clamp to [0, 1]).
+OIIO::ImageBuf temperature_map(const OIIO::ImageBuf& src, float range = 1);
+// Black (low) to white (high), or white to black when `inverted` (the paper draws
+// geometric quality with the highest entropy darkest).
+OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range = 1, bool inverted = false);
+
+// Writes an RGB float image (linear) as an sRGB PNG, atomically.
+Status write_png(const std::string& path, const OIIO::ImageBuf& image, bool linear_to_srgb);
+
+// Writes into `dir`: image.png (the flattened image), the temperature maps of Q, C,
+// CB, p, blend and var, the grey maps of Qg, Cg, CgB, CgL and pd, the criterion's map
+// and, when `target` is not empty, spp.png (the sample-count map, blue to red from
+// its minimum to its maximum). `rows` fills rows of the maps as in write_maps.
+Status write_png_maps(const std::string& dir, const std::string& prefix,
+                      const MapsSummary& summary,
+                      const std::function<Status(int, int, std::span<float>)>& rows,
+                      std::span<const uint32_t> target, std::vector<std::string>* written);
+
+}  // namespace pixent

@@ -1,0 +1,459 @@
+#include "sampler/maps.h"
+
+#include "sampler/output_file.h"
+
+#include <OpenImageIO/strutil.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <memory>
+
+namespace pixent {
+
+namespace {
+
+const std::vector<std::string> kChannelNames = {
+    "R",    "G",    "B",    "spp",  "H.R",        "H.G",        "H.B",        "Q.R",
+    "Q.G",  "Q.B",  "Q",    "C.R",  "C.G",        "C.B",        "C",          "CB.R",
+    "CB.G", "CB.B", "CB",   "Hg",   "Qg",         "Cg",         "CgB",        "CgL",
+    "mitchell.R", "mitchell.G", "mitchell.B", "mitchell", "p", "pd", "blend", "var"};
+
+constexpr int ch(MapChannel c) { return int(c); }
+
+bool parse_double(std::string_view text, double& value) {
+    text = OIIO::Strutil::strip(text);
+    if (text.empty())
+        return false;
+    const char* end = text.data() + text.size();
+    auto [ptr, ec] = std::from_chars(text.data(), end, value);
+    return ec == std::errc() && ptr == end && std::isfinite(value);
+}
+
+// Per-thread scratch for one pixel's values.
+struct PixelScratch {
+    std::array<std::vector<double>, 3> colour;
+    std::vector<double> geometry, distance;
+};
+
+}  // namespace
+
+const std::vector<std::string>& map_channel_names() { return kChannelNames; }
+
+int map_channel_index(std::string_view name) {
+    for (size_t i = 0; i < kChannelNames.size(); ++i)
+        if (kChannelNames[i] == name)
+            return int(i);
+    return -1;
+}
+
+Status MapsOptions::validate() const {
+    if (!(delta >= 0 && delta <= 1))
+        return Error{"delta must lie in [0, 1], not " + std::to_string(delta)};
+    for (double w : weights)
+        if (!(w >= 0) || !std::isfinite(w))
+            return Error{"weights must be finite and non-negative"};
+    if (!(weights[0] + weights[1] + weights[2] > 0))
+        return Error{"weights must not all be 0"};
+    return {};
+}
+
+Status parse_blend(std::string_view text, MapsOptions& options) {
+    const std::string t(OIIO::Strutil::strip(text));
+    const auto plus = t.find('+');
+    if (plus == std::string::npos)
+        return Error{"blend '" + t + "' is not COLOUR+GEOMETRY, e.g. CB+CgB"};
+    const std::string colour = t.substr(0, plus), geometry = t.substr(plus + 1);
+    if (colour == "C")
+        options.colour = ColourTerm::C;
+    else if (colour == "CB")
+        options.colour = ColourTerm::CB;
+    else
+        return Error{"blend colour term '" + colour + "' must be C or CB"};
+    if (geometry == "Cg")
+        options.geometry = GeometryTerm::Cg;
+    else if (geometry == "CgB")
+        options.geometry = GeometryTerm::CgB;
+    else if (geometry == "CgL")
+        options.geometry = GeometryTerm::CgL;
+    else
+        return Error{"blend geometry term '" + geometry + "' must be Cg, CgB or CgL"};
+    return {};
+}
+
+std::string blend_name(const MapsOptions& options) {
+    const char* colour = options.colour == ColourTerm::C ? "C" : "CB";
+    const char* geometry = options.geometry == GeometryTerm::Cg    ? "Cg"
+                           : options.geometry == GeometryTerm::CgB ? "CgB"
+                                                                   : "CgL";
+    return std::string(colour) + "+" + geometry;
+}
+
+Status parse_weights(std::string_view text, Rgb& weights) {
+    std::vector<std::string> parts;
+    OIIO::Strutil::split(text, parts, ",");
+    Rgb w{};
+    if (parts.size() != 3)
+        return Error{"weights '" + std::string(text) + "' must be three numbers r,g,b"};
+    for (int k = 0; k < 3; ++k)
+        if (!parse_double(parts[k], w[k]) || w[k] < 0)
+            return Error{"weights '" + std::string(text) +
+                         "' must be three non-negative numbers r,g,b"};
+    weights = w;
+    return {};
+}
+
+Status parse_delta(std::string_view text, double& delta) {
+    double d = 0;
+    if (!parse_double(text, d) || d < 0 || d > 1)
+        return Error{"delta '" + std::string(text) + "' must be a number in [0, 1]"};
+    delta = d;
+    return {};
+}
+
+// Every channel of CONTRACT section 4 for one pixel.
+void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
+                float out[kMapChannelCount]) {
+    thread_local PixelScratch scratch;
+    const size_t n = rays.size();
+    for (int k = 0; k < 3; ++k)
+        scratch.colour[k].resize(n);
+    scratch.geometry.resize(n);
+    scratch.distance.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        for (int k = 0; k < 3; ++k)
+            scratch.colour[k][i] = rays[i].colour[k];
+        scratch.geometry[i] = geometric_factor(rays[i].cos, rays[i].distance);
+        scratch.distance[i] = rays[i].distance;
+    }
+
+    const Rgb mean = mean_colour(rays);
+    Rgb q, c, cb, mitchell;
+    for (int k = 0; k < 3; ++k) {
+        const std::span<const double> v = scratch.colour[k];
+        out[ch(MapChannel::R) + k] = float(mean[k]);
+        out[ch(MapChannel::H_R) + k] = float(entropy(v));              // eq. 6
+        q[k] = quality(v);                                             // eq. 8
+        c[k] = contrast(v);                                            // eq. 13
+        cb[k] = binary_contrast(v);                                    // eq. 14
+        mitchell[k] = mitchell_contrast(v);                            // eq. 1
+        out[ch(MapChannel::Q_R) + k] = float(q[k]);
+        out[ch(MapChannel::C_R) + k] = float(c[k]);
+        out[ch(MapChannel::CB_R) + k] = float(cb[k]);
+        out[ch(MapChannel::mitchell_R) + k] = float(mitchell[k]);
+    }
+    out[ch(MapChannel::spp)] = float(n);
+    out[ch(MapChannel::Q)] = float(colour_quality(q));                              // eq. 9
+    const double colour_c = weighted_colour_contrast(c, mean, options.weights);     // eq. 15
+    const double colour_cb = weighted_colour_contrast(cb, mean, options.weights);   // eq. 16
+    out[ch(MapChannel::C)] = float(colour_c);
+    out[ch(MapChannel::CB)] = float(colour_cb);
+
+    double cg = 0, cgb = 0, cgl = 0;
+    if (geometric) {
+        const std::span<const double> g = scratch.geometry;
+        cg = contrast(g);           // eq. 17
+        cgb = binary_contrast(g);   // eq. 18
+        cgl = log_contrast(g);      // eq. 19
+        out[ch(MapChannel::Hg)] = float(entropy(g));   // eq. 11
+        out[ch(MapChannel::Qg)] = float(quality(g));   // eq. 12
+    } else {
+        out[ch(MapChannel::Hg)] = 0;
+        out[ch(MapChannel::Qg)] = 0;
+    }
+    out[ch(MapChannel::Cg)] = float(cg);
+    out[ch(MapChannel::CgB)] = float(cgb);
+    out[ch(MapChannel::CgL)] = float(cgl);
+
+    out[ch(MapChannel::mitchell)] = mitchell_refine(mitchell) ? 1.f : 0.f;
+    out[ch(MapChannel::p)] = float(simmons_priority(mitchell, mean, options.weights));  // eq. 2
+    out[ch(MapChannel::pd)] = float(depth_difference(scratch.distance));                // eq. 3
+
+    const double colour_term = options.colour == ColourTerm::C ? colour_c : colour_cb;
+    const double geometry_term = options.geometry == GeometryTerm::Cg    ? cg
+                                 : options.geometry == GeometryTerm::CgB ? cgb
+                                                                         : cgl / kLogContrastCap;
+    out[ch(MapChannel::blend)] =
+        float(colour_geometry_contrast(options.delta, colour_term, geometry_term));  // eq. 20
+    out[ch(MapChannel::var)] = float(variance_estimate(rays));
+}
+
+namespace {
+
+// What the pipeline carries for one chunk.
+struct ChunkWork {
+    int index = 0;
+    DeepChunk chunk;
+    std::vector<float> maps;
+    // One accumulator per row and per value (R, G, B, g), merged in row order so the
+    // sums do not depend on the thread count.
+    std::vector<std::array<ImagePlaneEntropy, 4>> rows;
+    std::vector<uint64_t> bad_colour;
+};
+
+struct ChannelPlan {
+    bool alpha = false, distance = false, z = false, cos = false;
+    std::array<bool, 3> colour{};
+};
+
+void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& options,
+                   bool geometric) {
+    const DeepChunk& chunk = work.chunk;
+    const int rows = chunk.y_end - chunk.y_begin;
+    work.maps.resize(chunk.pixel_count() * kMapChannelCount);
+    work.rows.assign(size_t(rows), {});
+    work.bad_colour.assign(size_t(rows), 0);
+    const auto& R = chunk.channel(DeepChannel::R);
+    const auto& G = chunk.channel(DeepChannel::G);
+    const auto& B = chunk.channel(DeepChannel::B);
+    const auto& A = chunk.channel(DeepChannel::A);
+    const auto& D = plan.distance ? chunk.channel(DeepChannel::Distance)
+                                  : chunk.channel(DeepChannel::Z);
+    const auto& Cs = chunk.channel(DeepChannel::Cos);
+
+    tbb::parallel_for(tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& r) {
+        std::vector<Ray> rays;
+        std::array<std::vector<double>, 4> values;
+        for (int row = r.begin(); row != r.end(); ++row) {
+            CleaningCounts counts;
+            for (int x = 0; x < chunk.width; ++x) {
+                const size_t p = size_t(row) * chunk.width + x;
+                const uint64_t s0 = chunk.offsets[p], s1 = chunk.offsets[p + 1];
+                rays.resize(s1 - s0);
+                for (uint64_t s = s0; s < s1; ++s) {
+                    const float a = plan.alpha ? A[s] : 1.f;
+                    const float d = (plan.distance || plan.z) ? D[s] : INFINITY;
+                    const float c = plan.cos ? Cs[s] : 0.f;
+                    rays[s - s0] = clean_ray(plan.colour[0] ? R[s] : 0.f,
+                                             plan.colour[1] ? G[s] : 0.f,
+                                             plan.colour[2] ? B[s] : 0.f, a, plan.alpha, d, c,
+                                             counts);
+                }
+                pixel_maps(rays, options, geometric, &work.maps[p * kMapChannelCount]);
+                for (auto& v : values)
+                    v.resize(rays.size());
+                for (size_t i = 0; i < rays.size(); ++i) {
+                    for (int k = 0; k < 3; ++k)
+                        values[k][i] = rays[i].colour[k];
+                    values[3][i] = geometric_factor(rays[i].cos, rays[i].distance);
+                }
+                for (int k = 0; k < 4; ++k)
+                    work.rows[row][k].add_pixel(values[k]);
+            }
+            work.bad_colour[row] = counts.bad_colour;
+        }
+    });
+}
+
+}  // namespace
+
+Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
+                                   int criterion, const MapsRowSink& sink,
+                                   const ProgressFn& progress) {
+    if (Status s = options.validate(); !s)
+        return Error{reader.path() + ": " + s.error()};
+    if (criterion >= kMapChannelCount)
+        return Error{reader.path() + ": criterion channel out of range"};
+
+    MapsSummary summary;
+    summary.path = reader.path();
+    summary.data_window = reader.data_window();
+    summary.display_window = reader.header().displayWindow();
+    summary.options = options;
+    summary.criterion = criterion;
+
+    ChannelPlan plan;
+    for (int k = 0; k < 3; ++k)
+        plan.colour[k] = reader.has(DeepChannel(k));
+    if (!plan.colour[0] && !plan.colour[1] && !plan.colour[2])
+        return Error{reader.path() + ": no colour channel (R, G or B)"};
+    for (int k = 0; k < 3; ++k)
+        if (!plan.colour[k])
+            summary.warnings.push_back(std::string("no ") + deep_channel_name(DeepChannel(k)) +
+                                       " channel: taken as 0");
+    plan.alpha = reader.has(DeepChannel::A);
+    plan.distance = reader.has(DeepChannel::Distance);
+    plan.z = reader.has(DeepChannel::Z);
+    plan.cos = reader.has(DeepChannel::Cos);
+    summary.depth = plan.distance || plan.z;
+    summary.geometric = plan.cos && summary.depth;
+    if (!plan.distance && plan.z)
+        summary.warnings.push_back("no distance channel: distances taken from Z");
+    if (!summary.depth)
+        summary.warnings.push_back("no distance or Z channel: pd and geometric maps skipped");
+    else if (!plan.cos)
+        summary.warnings.push_back("no cos channel: geometric maps skipped");
+
+    const size_t pixels = size_t(reader.width()) * size_t(reader.height());
+    if (criterion >= 0)
+        summary.criterion_map.resize(pixels);
+    summary.spp.resize(pixels);
+
+    std::array<ImagePlaneEntropy, 4> image;
+    uint64_t bad_colour = 0;
+    Status failure;
+    const int chunks = reader.chunk_count();
+    int next = 0;
+    const size_t tokens = size_t(2 * tbb::this_task_arena::max_concurrency() + 1);
+
+    tbb::parallel_pipeline(
+        tokens,
+        tbb::make_filter<void, std::shared_ptr<ChunkWork>>(
+            tbb::filter_mode::serial_in_order,
+            [&](tbb::flow_control& fc) -> std::shared_ptr<ChunkWork> {
+                if (next >= chunks || !failure) {
+                    fc.stop();
+                    return nullptr;
+                }
+                auto work = std::make_shared<ChunkWork>();
+                work->index = next++;
+                if (Status s = reader.read_chunk(work->index, work->chunk); !s) {
+                    failure = s;
+                    fc.stop();
+                    return nullptr;
+                }
+                return work;
+            }) &
+            tbb::make_filter<std::shared_ptr<ChunkWork>, std::shared_ptr<ChunkWork>>(
+                tbb::filter_mode::parallel,
+                [&](std::shared_ptr<ChunkWork> work) {
+                    compute_chunk(*work, plan, options, summary.geometric);
+                    work->chunk = DeepChunk();
+                    return work;
+                }) &
+            tbb::make_filter<std::shared_ptr<ChunkWork>, void>(
+                tbb::filter_mode::serial_in_order, [&](std::shared_ptr<ChunkWork> work) {
+                    if (!failure)
+                        return;
+                    const int y0 = reader.data_window().min.y + work->index * reader.rows_per_chunk();
+                    const int rows = int(work->rows.size());
+                    const size_t first = size_t(y0 - reader.data_window().min.y) * reader.width();
+                    const size_t count = size_t(rows) * reader.width();
+                    for (size_t p = 0; p < count; ++p) {
+                        const float* px = &work->maps[p * kMapChannelCount];
+                        summary.spp[first + p] = uint32_t(px[ch(MapChannel::spp)]);
+                        summary.rays += uint32_t(px[ch(MapChannel::spp)]);
+                        if (criterion >= 0)
+                            summary.criterion_map[first + p] = px[criterion];
+                    }
+                    for (int row = 0; row < rows; ++row) {
+                        for (int k = 0; k < 4; ++k)
+                            image[k].merge(work->rows[row][k]);
+                        bad_colour += work->bad_colour[row];
+                    }
+                    if (sink) {
+                        if (Status s = sink(y0, y0 + rows, work->maps); !s) {
+                            failure = s;
+                            return;
+                        }
+                    }
+                    if (progress)
+                        progress(double(work->index + 1) / chunks);
+                }));
+    if (!failure)
+        return Error{failure.error()};
+
+    for (int k = 0; k < 3; ++k) {
+        summary.HT[k] = image[k].HT();
+        summary.HI[k] = image[k].HI();
+    }
+    summary.HTg = summary.geometric ? image[3].HT() : 0;
+    summary.HIg = summary.geometric ? image[3].HI() : 0;
+    if (bad_colour)
+        summary.warnings.push_back(std::to_string(bad_colour) +
+                                   " NaN, infinite or negative colour values counted as 0");
+    return summary;
+}
+
+Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
+                            const ProgressFn& progress) {
+    DeepReaderOptions reader_options;
+    reader_options.max_memory = options.max_memory;
+    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+        reader_options.wanted[int(c)] = false;
+    auto reader = DeepReader::open(deep_path, reader_options);
+    if (!reader)
+        return Error{reader.error()};
+    const size_t pixels = size_t((*reader)->width()) * size_t((*reader)->height());
+    if (options.max_memory && pixels > options.max_memory / (kMapChannelCount * sizeof(float)))
+        return Error{deep_path + ": its maps need more memory than the limit allows"};
+    Maps maps;
+    maps.pixels.resize(pixels * kMapChannelCount);
+    const Imath::Box2i window = (*reader)->data_window();
+    const int width = (*reader)->width();
+    auto summary = compute_maps(
+        **reader, options, -1,
+        [&](int y0, int, std::span<const float> rows) {
+            std::copy(rows.begin(), rows.end(),
+                      maps.pixels.begin() +
+                          ptrdiff_t(size_t(y0 - window.min.y) * width * kMapChannelCount));
+            return Status();
+        },
+        progress);
+    if (!summary)
+        return Error{summary.error()};
+    maps.summary = std::move(*summary);
+    return maps;
+}
+
+OIIO::ImageSpec maps_spec(const MapsSummary& summary) {
+    const Imath::Box2i& w = summary.data_window;
+    OIIO::ImageSpec spec(w.max.x - w.min.x + 1, w.max.y - w.min.y + 1, kMapChannelCount,
+                         OIIO::TypeDesc::FLOAT);
+    spec.x = w.min.x;
+    spec.y = w.min.y;
+    const Imath::Box2i& d = summary.display_window;
+    spec.full_x = d.min.x;
+    spec.full_y = d.min.y;
+    spec.full_width = d.max.x - d.min.x + 1;
+    spec.full_height = d.max.y - d.min.y + 1;
+    spec.channelnames = map_channel_names();
+    spec.alpha_channel = -1;
+    spec.z_channel = -1;
+    spec.attribute("compression", "zip");
+    const MapsOptions& o = summary.options;
+    const float weights[3] = {float(o.weights[0]), float(o.weights[1]), float(o.weights[2])};
+    spec.attribute("pixent:delta", float(o.delta));
+    spec.attribute("pixent:weights", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), weights);
+    spec.attribute("pixent:blend", blend_name(o));
+    const float ht[3] = {float(summary.HT[0]), float(summary.HT[1]), float(summary.HT[2])};
+    const float hi[3] = {float(summary.HI[0]), float(summary.HI[1]), float(summary.HI[2])};
+    spec.attribute("pixent:HT", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), ht);
+    spec.attribute("pixent:HI", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), hi);
+    spec.attribute("pixent:HTg", float(summary.HTg));
+    spec.attribute("pixent:HIg", float(summary.HIg));
+    spec.attribute("pixent:geometric", int(summary.geometric));
+    spec.attribute("pixent:channels", OIIO::Strutil::join(map_channel_names(), ","));
+    return spec;
+}
+
+Status write_maps(const std::string& path, const MapsSummary& summary,
+                  const std::function<Status(int, int, std::span<float>)>& rows) {
+    const OIIO::ImageSpec spec = maps_spec(summary);
+    return write_atomically(path, [&](const std::string& tmp) -> Status {
+        auto out = OIIO::ImageOutput::create(path);
+        if (!out)
+            return Error{path + ": cannot write: " + OIIO::geterror()};
+        if (!out->open(tmp, spec))
+            return Error{path + ": cannot write: " + out->geterror()};
+        const int block = 64;
+        std::vector<float> buffer;
+        for (int y = spec.y; y < spec.y + spec.height; y += block) {
+            const int y1 = std::min(y + block, spec.y + spec.height);
+            buffer.resize(size_t(y1 - y) * spec.width * kMapChannelCount);
+            if (Status s = rows(y, y1, buffer); !s)
+                return s;
+            if (!out->write_scanlines(y, y1, 0, OIIO::TypeDesc::FLOAT, buffer.data()))
+                return Error{path + ": cannot write: " + out->geterror()};
+        }
+        if (!out->close())
+            return Error{path + ": cannot write: " + out->geterror()};
+        return {};
+    });
+}
+
+}  // namespace pixent

@@ -1,0 +1,109 @@
+// pixent: the metric maps of a deep file (CONTRACT section 4), shared by pixent-sample,
+// pixent-render and the OIIO plugin.
+#pragma once
+
+#include "sampler/deep_reader.h"
+#include "sampler/expected.h"
+#include "sampler/measures.h"
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imageio.h>
+
+#include <functional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace pixent {
+
+// The maps' channels, in CONTRACT section 4's order.
+enum class MapChannel {
+    R, G, B, spp,
+    H_R, H_G, H_B,
+    Q_R, Q_G, Q_B, Q,
+    C_R, C_G, C_B, C,
+    CB_R, CB_G, CB_B, CB,
+    Hg, Qg, Cg, CgB, CgL,
+    mitchell_R, mitchell_G, mitchell_B, mitchell,
+    p, pd, blend, var,
+};
+inline constexpr int kMapChannelCount = 32;
+
+const std::vector<std::string>& map_channel_names();
+// The index of a channel by its name, or -1.
+int map_channel_index(std::string_view name);
+
+// The colour and geometry terms of eq. 20's blend.
+enum class ColourTerm { C, CB };
+enum class GeometryTerm { Cg, CgB, CgL };  // CgL enters as CgL / 10
+
+struct MapsOptions {
+    Rgb weights = kDefaultWeights;  // α of eq. 2, 15, 16
+    double delta = 0.5;             // δ of eq. 20
+    ColourTerm colour = ColourTerm::CB;
+    GeometryTerm geometry = GeometryTerm::CgB;
+    uint64_t max_memory = 0;        // 0: no limit
+
+    // Checks every value and names the bad one.
+    Status validate() const;
+};
+
+// "CB+CgB", "C+Cg", "CB+CgL", ...
+Status parse_blend(std::string_view text, MapsOptions& options);
+std::string blend_name(const MapsOptions& options);
+// "0.4,0.3,0.6"
+Status parse_weights(std::string_view text, Rgb& weights);
+Status parse_delta(std::string_view text, double& delta);
+
+// Every channel of one pixel's maps from its cleaned rays (eq. 1-20, CONTRACT §4).
+// Without geometry (no cos channel), Hg, Qg, Cg, CgB and CgL are 0.
+void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
+                float out[kMapChannelCount]);
+
+// What a pass over a deep file learns besides the per-pixel maps.
+struct MapsSummary {
+    std::string path;
+    Imath::Box2i data_window;
+    Imath::Box2i display_window;
+    uint64_t rays = 0;
+    bool geometric = false;           // cos present: geometric maps made
+    bool depth = false;               // distance or Z present: pd made
+    Rgb HT{0, 0, 0}, HI{0, 0, 0};     // eq. 5 and 7 per colour channel
+    double HTg = 0, HIg = 0;          // eq. 10 and 7 for the geometric factor
+    std::vector<std::string> warnings;
+    MapsOptions options;
+    int criterion = -1;               // the channel kept in `criterion`, or -1
+    std::vector<float> criterion_map; // one value per pixel, scanline order
+    std::vector<uint32_t> spp;        // rays per pixel, scanline order
+};
+
+// Receives the maps rows in order, [y_begin, y_end) of the data window, pixel-interleaved
+// with kMapChannelCount floats a pixel.
+using MapsRowSink = std::function<Status(int y_begin, int y_end, std::span<const float> rows)>;
+using ProgressFn = std::function<void(double fraction)>;
+
+// Reads the deep file once and computes every map, in parallel over chunks and pixels.
+// The result does not depend on the thread count.
+Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
+                                   int criterion, const MapsRowSink& sink,
+                                   const ProgressFn& progress = {});
+
+// The maps of a deep file held in memory (the plugin, tests).
+struct Maps {
+    MapsSummary summary;
+    std::vector<float> pixels;  // pixel-interleaved, kMapChannelCount floats a pixel
+};
+Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
+                            const ProgressFn& progress = {});
+
+// The ImageSpec of a maps image: float channels of CONTRACT §4 and the header
+// attributes (options in force, HT/HI). The maps file and the plugin both use it.
+OIIO::ImageSpec maps_spec(const MapsSummary& summary);
+
+// Writes the maps to `path` through a temporary file in the same folder, renamed when
+// complete. `rows(y0, y1, out)` fills rows [y0, y1) of the data window.
+Status write_maps(const std::string& path, const MapsSummary& summary,
+                  const std::function<Status(int, int, std::span<float>)>& rows);
+
+}  // namespace pixent

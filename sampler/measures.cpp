@@ -1,0 +1,235 @@
+#include "sampler/measures.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace pixent {
+
+namespace {
+
+double clean_colour(float raw, float a, bool has_alpha, CleaningCounts& counts) {
+    double v = raw;
+    if (has_alpha && a > 0)
+        v = double(raw) / double(a);
+    if (!std::isfinite(v) || v < 0) {
+        ++counts.bad_colour;
+        return 0;
+    }
+    return v;
+}
+
+double sum(std::span<const double> v) {
+    double s = 0;
+    for (double x : v)
+        s += x;
+    return s;
+}
+
+// pmin and pmax of eq. 14, 18, 19, as values (their ratio to S is taken by the caller).
+std::pair<double, double> min_max(std::span<const double> v) {
+    auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    return {*lo, *hi};
+}
+
+}  // namespace
+
+Ray clean_ray(float r, float g, float b, float a, bool has_alpha, float distance, float cos,
+              CleaningCounts& counts) {
+    Ray ray;
+    ray.colour = {float(clean_colour(r, a, has_alpha, counts)),
+                  float(clean_colour(g, a, has_alpha, counts)),
+                  float(clean_colour(b, a, has_alpha, counts))};
+    ray.distance = is_miss(distance) ? INFINITY : distance;
+    ray.cos = std::isnan(cos) ? 0.f : std::clamp(cos, 0.f, 1.f);
+    if (ray.distance == INFINITY)
+        ray.cos = 0;
+    return ray;
+}
+
+double geometric_factor(double cos, double distance) {
+    if (is_miss(distance))
+        return 0;
+    return cos / (distance * distance);
+}
+
+double entropy(std::span<const double> v) {
+    const size_t n = v.size();
+    if (n < 2)
+        return 0;
+    const double s = sum(v);
+    if (!(s > 0))
+        return std::log2(double(n));
+    double h = 0;
+    for (double x : v) {
+        if (x > 0) {
+            const double p = x / s;
+            h -= p * std::log2(p);
+        }
+    }
+    return h;
+}
+
+double quality(std::span<const double> v) {
+    const size_t n = v.size();
+    if (n < 2 || !(sum(v) > 0))
+        return 1;
+    return entropy(v) / std::log2(double(n));
+}
+
+double contrast(std::span<const double> v) { return 1 - quality(v); }
+
+double binary_entropy(double x) {
+    double h = 0;
+    if (x > 0)
+        h -= x * std::log2(x);
+    if (x < 1)
+        h -= (1 - x) * std::log2(1 - x);
+    return h;
+}
+
+double binary_contrast(std::span<const double> v) {
+    if (v.size() < 2 || !(sum(v) > 0))
+        return 0;
+    // pmin / (pmin + pmax) is the same for the values as for their fractions of S.
+    auto [lo, hi] = min_max(v);
+    return 1 - binary_entropy(lo / (lo + hi));
+}
+
+double log_contrast(std::span<const double> v) {
+    if (v.size() < 2 || !(sum(v) > 0))
+        return 0;
+    auto [lo, hi] = min_max(v);
+    if (!(lo > 0))
+        return kLogContrastCap;
+    return std::min(std::log2(hi / lo), kLogContrastCap);
+}
+
+double mitchell_contrast(std::span<const double> v) {
+    if (v.empty())
+        return 0;
+    auto [lo, hi] = min_max(v);
+    if (!(lo + hi > 0))
+        return 0;
+    return (hi - lo) / (hi + lo);
+}
+
+bool mitchell_refine(const Rgb& contrast) {
+    for (int k = 0; k < 3; ++k)
+        if (contrast[k] > kMitchellThresholds[k])
+            return true;
+    return false;
+}
+
+double simmons_priority(const Rgb& mitchell, const Rgb& mean, const Rgb& alpha) {
+    double p = 0;
+    for (int k = 0; k < 3; ++k)
+        p += alpha[k] * mitchell[k] * std::min(mean[k], 1.0);
+    return p;
+}
+
+double depth_difference(std::span<const double> distances) {
+    if (distances.size() < 2)
+        return 0;
+    double dmin = INFINITY, dmax = 0;
+    size_t hits = 0;
+    for (double d : distances) {
+        if (is_miss(d))
+            continue;
+        ++hits;
+        dmin = std::min(dmin, d);
+        dmax = std::max(dmax, d);
+    }
+    if (hits == 0)
+        return 0;
+    if (hits < distances.size())
+        return 1;
+    return 1 - dmin / dmax;
+}
+
+double colour_quality(const Rgb& q) { return (q[0] + q[1] + q[2]) / 3; }
+
+double weighted_colour_contrast(const Rgb& contrast, const Rgb& mean, const Rgb& alpha) {
+    double num = 0, den = 0;
+    for (int k = 0; k < 3; ++k) {
+        num += alpha[k] * contrast[k] * std::min(mean[k], 1.0);
+        den += alpha[k];
+    }
+    return den > 0 ? num / den : 0;
+}
+
+double colour_geometry_contrast(double delta, double colour, double geometry) {
+    return delta * colour + (1 - delta) * geometry;
+}
+
+Rgb mean_colour(std::span<const Ray> rays) {
+    Rgb m{0, 0, 0};
+    if (rays.empty())
+        return m;
+    for (const Ray& r : rays)
+        for (int k = 0; k < 3; ++k)
+            m[k] += r.colour[k];
+    for (int k = 0; k < 3; ++k)
+        m[k] /= double(rays.size());
+    return m;
+}
+
+double variance_estimate(std::span<const Ray> rays) {
+    const size_t n = rays.size();
+    if (n < 2)
+        return 0;
+    const Rgb m = mean_colour(rays);
+    double se_sum = 0;
+    for (int k = 0; k < 3; ++k) {
+        double ss = 0;
+        for (const Ray& r : rays) {
+            const double d = r.colour[k] - m[k];
+            ss += d * d;
+        }
+        se_sum += std::sqrt(ss / (double(n) * double(n - 1)));
+    }
+    const double s = m[0] + m[1] + m[2];
+    return se_sum / (1e-4 + (s < 1 ? std::sqrt(s) : s));
+}
+
+void ImagePlaneEntropy::add_pixel(std::span<const double> v) {
+    double s = 0;
+    for (double x : v) {
+        if (x > 0) {
+            s += x;
+            m_sum_vlogv += x * std::log2(x);
+        }
+    }
+    if (s > 0)
+        m_sum_slogs += s * std::log2(s);
+    m_sum += s;
+    m_rays += v.size();
+    ++m_pixels;
+}
+
+void ImagePlaneEntropy::merge(const ImagePlaneEntropy& o) {
+    m_sum += o.m_sum;
+    m_sum_vlogv += o.m_sum_vlogv;
+    m_sum_slogs += o.m_sum_slogs;
+    m_rays += o.m_rays;
+    m_pixels += o.m_pixels;
+}
+
+// With S = 0 the fractions are undefined; as for a pixel (CONTRACT §3), the entropy is
+// then that of the uniform distribution.
+double ImagePlaneEntropy::HT() const {
+    if (m_rays < 2)
+        return 0;
+    if (!(m_sum > 0))
+        return std::log2(double(m_rays));
+    return std::log2(m_sum) - m_sum_vlogv / m_sum;
+}
+
+double ImagePlaneEntropy::HI() const {
+    if (m_pixels < 2)
+        return 0;
+    if (!(m_sum > 0))
+        return std::log2(double(m_pixels));
+    return std::log2(m_sum) - m_sum_slogs / m_sum;
+}
+
+}  // namespace pixent

@@ -1,0 +1,103 @@
+// pixent: the measures of Rigau, Feixas and Sbert, "New contrast measures for pixel
+// supersampling" (CGI 2002), as CONTRACT sections 3 and 4 define them. Equation numbers
+// are the paper's. Entropies are in bits (log base 2), with 0 log 0 = 0.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <span>
+
+namespace pixent {
+
+using Rgb = std::array<double, 3>;
+
+// Mitchell's per-channel thresholds (eq. 1) and the default weights α of eq. 2, 15, 16.
+inline constexpr Rgb kMitchellThresholds{0.4, 0.3, 0.6};
+inline constexpr Rgb kDefaultWeights{0.4, 0.3, 0.6};
+// CgL (eq. 19) is capped here, and takes this value where pmin = 0.
+inline constexpr double kLogContrastCap = 10.0;
+
+// A ray as the measures see it, after the cleaning of CONTRACT section 2.
+struct Ray {
+    std::array<float, 3> colour{0, 0, 0};  // finite and >= 0
+    float distance = 0;                    // +inf for a miss
+    float cos = 0;                         // in [0, 1]; 0 for a miss
+};
+
+// Counts what the cleaning of CONTRACT section 2 had to repair.
+struct CleaningCounts {
+    uint64_t bad_colour = 0;  // NaN, infinite or negative colour values set to 0
+};
+
+// The ray colour is R/A where A is present and > 0, else R; NaN, infinite and
+// negative values count as 0. A NaN or non-positive distance is a miss; a NaN cos
+// counts as 0 and cos is clamped to [0, 1].
+Ray clean_ray(float r, float g, float b, float a, bool has_alpha, float distance,
+              float cos, CleaningCounts& counts);
+
+inline bool is_miss(double distance) { return !(distance > 0) || distance == INFINITY; }
+
+// g = cos θ / d², the geometric factor of a ray (section 3.2); 0 for a miss.
+double geometric_factor(double cos, double distance);
+
+// Pixel entropy H = -Σ p_i log p_i, p_i = v_i / Σ v (eq. 4, 6, 11). Also the
+// image-plane entropy (eq. 5, 10) when given all the rays of the image, and the
+// importance entropy HI of eq. 7 when given the pixel sums. n < 2: 0; S = 0: log n.
+double entropy(std::span<const double> v);
+// Q = H / log n (eq. 8, 12); 1 where n < 2 or S = 0.
+double quality(std::span<const double> v);
+// 1 - Q (eq. 13, 17).
+double contrast(std::span<const double> v);
+// h(x) = -x log x - (1 - x) log(1 - x).
+double binary_entropy(double x);
+// 1 - h(pmin / (pmin + pmax)), over all n rays (eq. 14, 18).
+double binary_contrast(std::span<const double> v);
+// log(pmax / pmin) capped at kLogContrastCap, which it also is where pmin = 0 (eq. 19).
+double log_contrast(std::span<const double> v);
+
+// Mitchell's contrast (max - min) / (max + min), 0 where max + min = 0 (eq. 1).
+double mitchell_contrast(std::span<const double> v);
+// 1 where any channel's contrast exceeds its threshold (eq. 1's refinement test).
+bool mitchell_refine(const Rgb& contrast);
+// Simmons' priority p = Σ α_k mitchell_k c̄_k (eq. 2).
+double simmons_priority(const Rgb& mitchell, const Rgb& mean, const Rgb& alpha);
+// Depth difference 1 - dmin / dmax (eq. 3); 1 where some rays hit and some missed,
+// 0 where none hit or n < 2.
+double depth_difference(std::span<const double> distances);
+
+// Q = Σ Q_k / 3 (eq. 9).
+double colour_quality(const Rgb& q);
+// Σ α_k C_k c̄_k / Σ α_k (eq. 15, and eq. 16 given binary contrasts); c̄_k clamped to 1.
+double weighted_colour_contrast(const Rgb& contrast, const Rgb& mean, const Rgb& alpha);
+// δ·colour + (1 - δ)·geometry (eq. 20).
+double colour_geometry_contrast(double delta, double colour, double geometry);
+
+// Not in the paper: the noise estimate of variance-driven renderers (CONTRACT §4 `var`).
+// se_k = sqrt(Σ_i (v_ik - m_k)² / (n (n - 1))), S = Σ_k m_k,
+// var = Σ_k se_k / (1e-4 + (S < 1 ? √S : S)); 0 where n < 2.
+double variance_estimate(std::span<const Ray> rays);
+
+// Mean ray colour per channel, not clamped (the flattened image).
+Rgb mean_colour(std::span<const Ray> rays);
+
+// Accumulates the image-plane entropy HT (eq. 5, 10) and the importance entropy HI
+// (eq. 7) of one value per ray, a pixel at a time, without keeping the rays:
+// HT = log S - Σ v log v / S and HI = log S - Σ S_p log S_p / S.
+class ImagePlaneEntropy {
+public:
+    void add_pixel(std::span<const double> v);
+    void merge(const ImagePlaneEntropy& other);
+    double HT() const;
+    double HI() const;
+    uint64_t rays() const { return m_rays; }
+
+private:
+    double m_sum = 0;          // S, over all rays
+    double m_sum_vlogv = 0;    // Σ v log v, over all rays
+    double m_sum_slogs = 0;    // Σ S_p log S_p, over pixels
+    uint64_t m_rays = 0;
+    uint64_t m_pixels = 0;     // pixels with at least one ray
+};
+
+}  // namespace pixent

@@ -1,0 +1,24 @@
+// pixent: outputs that appear whole or not at all (CONTRACT section 1).
+#pragma once
+
+#include "sampler/expected.h"
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace pixent {
+
+// A temporary name in the same folder as `path`, keeping its extension so that
+// OIIO picks the right format: "dir/.name.tmp-PID-N.ext".
+std::string temporary_path(const std::string& path);
+
+// Writes `path` by calling `write(tmp)` on a temporary name, then renaming it over
+// `path` once `write` succeeded. On failure the temporary file is removed.
+Status write_atomically(const std::string& path,
+                        const std::function<Status(const std::string& tmp)>& write);
+
+// Fails when `output` is one of `inputs`: the same path, a symlink to it or a hard link.
+Status check_not_input(const std::string& output, const std::vector<std::string>& inputs);
+
+}  // namespace pixent
