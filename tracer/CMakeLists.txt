@@ -1,0 +1,25 @@
+# libpixent_tracer: glTF scene, camera, materials, sequence, integrator, deep writer
+file(GLOB PIXENT_LOADER_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/scene.cpp ${CMAKE_CURRENT_SOURCE_DIR}/gltf_*.cpp)
+
+add_library(pixent_tracer STATIC
+    bsdf.cpp
+    deep_writer.cpp
+    embree_scene.cpp
+    integrator.cpp
+    output_file.cpp
+    render.cpp
+    sequence.cpp
+    view.cpp
+    ${PIXENT_LOADER_SOURCES})
+target_include_directories(pixent_tracer PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(pixent_tracer PUBLIC
+    TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath embree TBB::tbb)
+
+add_executable(pixent-trace cmd/pixent_trace.cpp)
+target_link_libraries(pixent-trace PRIVATE pixent_tracer)
+target_compile_definitions(pixent-trace PRIVATE
+    PIXENT_VERSION="${PROJECT_VERSION}"
+    PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
+    PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+install(TARGETS pixent-trace RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,59 @@
+// The surface model: Lambert diffuse plus GGX microfacet specular, as glTF's
+// metallic-roughness material describes (glTF 2.0 spec, appendix B).
+//
+// Directions are in the local shading frame, z = shading normal, both pointing
+// away from the surface.
+#pragma once
+
+#include <Imath/ImathVec.h>
+
+namespace pixent {
+
+struct BsdfSample {
+    Imath::V3f wi{0, 0, 0};
+    Imath::V3f f{0, 0, 0};  // BSDF value (not divided by the pdf, no cosine)
+    float pdf = 0;          // solid-angle density of wi under this sampling
+};
+
+class Bsdf {
+public:
+    // base colour and metallic as glTF gives them; roughness is the
+    // perceptual one, alpha = roughness^2. With `specular` false the GGX lobe
+    // is left out (a Lambert-only model, for validation against closed forms).
+    Bsdf(const Imath::V3f& base_colour, float metallic, float roughness, bool specular = true);
+
+    Imath::V3f eval(const Imath::V3f& wo, const Imath::V3f& wi) const;
+    float pdf(const Imath::V3f& wo, const Imath::V3f& wi) const;
+    // u_lobe picks diffuse or specular, u the direction within the lobe.
+    BsdfSample sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u) const;
+
+    const Imath::V3f& diffuse() const { return m_diffuse; }
+    float alpha() const { return m_alpha; }
+
+private:
+    float specular_probability(const Imath::V3f& wo) const;
+    float ggx_d(float cos_h) const;
+    float smith_g1(float cos_v) const;
+
+    Imath::V3f m_diffuse;  // base colour * (1 - metallic)
+    Imath::V3f m_f0;       // mix(0.04, base colour, metallic)
+    float m_alpha;
+    bool m_specular;
+};
+
+// Unit vectors s, t completing n to a right-handed orthonormal frame.
+void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t);
+
+// Power heuristic with beta = 2 (Veach 1997, eq. 9.13).
+inline float power_heuristic(float pdf_a, float pdf_b)
+{
+    const float a = pdf_a * pdf_a, b = pdf_b * pdf_b;
+    return a + b > 0 ? a / (a + b) : 0.0f;
+}
+
+inline float luminance(const Imath::V3f& c)
+{
+    return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z;  // Rec. 709
+}
+
+}  // namespace pixent

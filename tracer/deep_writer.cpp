@@ -1,0 +1,187 @@
+#include "tracer/deep_writer.h"
+
+#include "tracer/output_file.h"
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfDeepFrameBuffer.h>
+#include <OpenEXR/ImfDeepScanLineOutputFile.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfPartType.h>
+#include <OpenEXR/ImfStandardAttributes.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfVecAttribute.h>
+
+#include <Imath/half.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <numeric>
+
+namespace pixent {
+
+std::optional<DeepCompression> parse_deep_compression(const std::string& name)
+{
+    if (name == "none")
+        return DeepCompression::None;
+    if (name == "rle")
+        return DeepCompression::Rle;
+    if (name == "zips")
+        return DeepCompression::Zips;
+    return std::nullopt;
+}
+
+std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int width, int height,
+                                               const DeepFileInfo& info,
+                                               DeepCompression compression, std::string& error)
+{
+    std::unique_ptr<DeepWriter> w(new DeepWriter);
+    w->m_path = path;
+    w->m_temporary = temporary_name(path);
+    w->m_width = width;
+    w->m_height = height;
+
+    Imf::Header header(width, height);
+    header.setType(Imf::DEEPSCANLINE);
+    header.compression() = compression == DeepCompression::None  ? Imf::NO_COMPRESSION
+                           : compression == DeepCompression::Rle ? Imf::RLE_COMPRESSION
+                                                                 : Imf::ZIPS_COMPRESSION;
+    Imf::ChannelList& ch = header.channels();
+    for (const char* name : {"R", "G", "B", "A", "Z", "distance"})
+        ch.insert(name, Imf::Channel(Imf::FLOAT));
+    // Normals and cosines are unit-range: half keeps 3 decimal digits and
+    // halves their share of the file.
+    for (const char* name : {"N.X", "N.Y", "N.Z", "cos"})
+        ch.insert(name, Imf::Channel(Imf::HALF));
+    header.insert("pixent:spp", Imf::IntAttribute(info.spp));
+    header.insert("pixent:seed", Imf::IntAttribute(int(info.seed)));
+    header.insert("pixent:scene", Imf::StringAttribute(info.scene));
+    header.insert("pixent:camera", Imf::StringAttribute(info.camera));
+    header.insert("pixent:max_depth", Imf::IntAttribute(info.max_depth));
+    header.insert("pixent:background", Imf::V3fAttribute(info.background));
+    Imf::addWorldToCamera(header, info.world_to_camera);
+    Imf::addWorldToNDC(header, info.world_to_ndc);
+    Imf::addDeepImageState(header, Imf::DIS_SORTED);
+    try {
+        w->m_file = std::make_unique<Imf::DeepScanLineOutputFile>(w->m_temporary.c_str(), header);
+    } catch (const std::exception& e) {
+        error = e.what();
+        std::error_code ec;
+        std::filesystem::remove(w->m_temporary, ec);
+        return nullptr;
+    }
+    return w;
+}
+
+DeepWriter::~DeepWriter()
+{
+    if (m_file) {
+        m_file.reset();
+        std::error_code ec;
+        std::filesystem::remove(m_temporary, ec);
+    }
+}
+
+bool DeepWriter::write(const RowBlock& block, std::string& error)
+{
+    if (!m_file || block.y_begin != m_next_row || block.width != m_width
+        || block.y_end > m_height) {
+        error = "deep rows out of order";
+        return false;
+    }
+    const size_t npix = size_t(block.y_end - block.y_begin) * size_t(m_width);
+    const size_t nsamples = block.offsets[npix];
+    std::vector<unsigned> counts(npix);
+    std::vector<float> r(nsamples), g(nsamples), b(nsamples), a(nsamples), z(nsamples),
+        d(nsamples);
+    std::vector<half> nx(nsamples), ny(nsamples), nz(nsamples), cs(nsamples);
+    std::vector<uint32_t> order;
+    for (size_t k = 0; k < npix; ++k) {
+        const size_t first = block.offsets[k], n = block.offsets[k + 1] - first;
+        counts[k] = unsigned(n);
+        const RaySample* s = block.samples.data() + first;
+        order.resize(n);
+        std::iota(order.begin(), order.end(), 0u);
+        std::sort(order.begin(), order.end(), [s](uint32_t i, uint32_t j) {
+            return s[i].z < s[j].z || (s[i].z == s[j].z && s[i].index < s[j].index);
+        });
+        for (size_t i = 0; i < n; ++i) {
+            const RaySample& v = s[order[i]];
+            const size_t o = first + i;
+            const float alpha = 1.0f / float(n - i);
+            r[o] = v.radiance.x * alpha;
+            g[o] = v.radiance.y * alpha;
+            b[o] = v.radiance.z * alpha;
+            a[o] = alpha;
+            z[o] = v.z;
+            d[o] = v.distance;
+            nx[o] = half(v.normal.x);
+            ny[o] = half(v.normal.y);
+            nz[o] = half(v.normal.z);
+            cs[o] = half(v.cos);
+        }
+    }
+    // Per-pixel pointers into the channel arrays; the frame buffer is indexed
+    // by absolute (x, y), so its origin is shifted up by y_begin rows.
+    const size_t row_shift = size_t(block.y_begin) * size_t(m_width);
+    std::vector<std::vector<char*>> ptrs(10, std::vector<char*>(npix));
+    auto fill = [&](int c, void* base, size_t elem) {
+        for (size_t k = 0; k < npix; ++k)
+            ptrs[size_t(c)][k] = static_cast<char*>(base) + block.offsets[k] * elem;
+    };
+    fill(0, r.data(), sizeof(float));
+    fill(1, g.data(), sizeof(float));
+    fill(2, b.data(), sizeof(float));
+    fill(3, a.data(), sizeof(float));
+    fill(4, z.data(), sizeof(float));
+    fill(5, d.data(), sizeof(float));
+    fill(6, nx.data(), sizeof(half));
+    fill(7, ny.data(), sizeof(half));
+    fill(8, nz.data(), sizeof(half));
+    fill(9, cs.data(), sizeof(half));
+
+    Imf::DeepFrameBuffer fb;
+    const size_t xs_ptr = sizeof(char*), ys_ptr = sizeof(char*) * size_t(m_width);
+    fb.insertSampleCountSlice(Imf::Slice(
+        Imf::UINT, reinterpret_cast<char*>(counts.data()) - row_shift * sizeof(unsigned),
+        sizeof(unsigned), sizeof(unsigned) * size_t(m_width)));
+    const char* names[10] = {"R", "G", "B", "A", "Z", "distance", "N.X", "N.Y", "N.Z", "cos"};
+    for (int c = 0; c < 10; ++c) {
+        const bool is_half = c >= 6;
+        fb.insert(names[c],
+                  Imf::DeepSlice(is_half ? Imf::HALF : Imf::FLOAT,
+                                 reinterpret_cast<char*>(ptrs[size_t(c)].data()) - row_shift * xs_ptr,
+                                 xs_ptr, ys_ptr, is_half ? sizeof(half) : sizeof(float)));
+    }
+    try {
+        m_file->setFrameBuffer(fb);
+        m_file->writePixels(block.y_end - block.y_begin);
+    } catch (const std::exception& e) {
+        error = e.what();
+        return false;
+    }
+    m_next_row = block.y_end;
+    return true;
+}
+
+bool DeepWriter::finish(std::string& error)
+{
+    if (!m_file)
+        return false;
+    if (m_next_row != m_height) {
+        error = "deep file incomplete: " + std::to_string(m_next_row) + " of "
+                + std::to_string(m_height) + " rows";
+        return false;
+    }
+    try {
+        m_file.reset();  // closes the file, writing the offset table
+    } catch (const std::exception& e) {
+        error = e.what();
+        std::error_code ec;
+        std::filesystem::remove(m_temporary, ec);
+        return false;
+    }
+    return commit_file(m_temporary, m_path, error);
+}
+
+}  // namespace pixent

@@ -1,0 +1,55 @@
+// The deep ray-sample file (CONTRACT section 2): a deep scanline OpenEXR
+// file with one sample per ray, sorted front to back by Z, A = 1/(n-i) and
+// R,G,B premultiplied by A, so that deep compositing gives the mean ray.
+#pragma once
+
+#include "tracer/render.h"
+
+#include <OpenEXR/ImfDeepScanLineOutputFile.h>
+
+#include <memory>
+#include <optional>
+#include <string>
+
+
+namespace pixent {
+
+enum class DeepCompression { None, Rle, Zips };
+// "none", "rle" or "zips"
+std::optional<DeepCompression> parse_deep_compression(const std::string& name);
+
+struct DeepFileInfo {
+    int spp = 0;        // pixent:spp, rays per pixel of a uniform pass, or 0
+    uint32_t seed = 0;  // pixent:seed
+    std::string scene;  // pixent:scene
+    std::string camera; // pixent:camera
+    int max_depth = 5;  // pixent:max_depth
+    Imath::V3f background{0, 0, 0};  // pixent:background
+    Imath::M44f world_to_camera, world_to_ndc;
+};
+
+class DeepWriter {
+public:
+    // Opens a temporary file beside `path`; `finish` renames it to `path`,
+    // and the destructor removes it if `finish` was not reached.
+    static std::unique_ptr<DeepWriter> create(const std::string& path, int width, int height,
+                                              const DeepFileInfo& info,
+                                              DeepCompression compression, std::string& error);
+    ~DeepWriter();
+    DeepWriter(const DeepWriter&) = delete;
+    DeepWriter& operator=(const DeepWriter&) = delete;
+
+    // Writes the next rows; blocks must come top to bottom and cover the
+    // image. Samples need not be sorted.
+    bool write(const RowBlock& block, std::string& error);
+    bool finish(std::string& error);
+
+private:
+    DeepWriter() = default;
+
+    std::string m_path, m_temporary;
+    int m_width = 0, m_height = 0, m_next_row = 0;
+    std::unique_ptr<Imf::DeepScanLineOutputFile> m_file;
+};
+
+}  // namespace pixent

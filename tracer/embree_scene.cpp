@@ -1,0 +1,99 @@
+#include "tracer/embree_scene.h"
+
+#include <cstring>
+
+namespace pixent {
+
+namespace {
+
+const char* error_name(RTCError code)
+{
+    switch (code) {
+    case RTC_ERROR_NONE: return "no error";
+    case RTC_ERROR_UNKNOWN: return "unknown error";
+    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
+    case RTC_ERROR_CANCELLED: return "cancelled";
+    }
+    return "error";
+}
+
+}  // namespace
+
+void EmbreeDevice::on_error(void* user, RTCError code, const char* message)
+{
+    auto* self = static_cast<EmbreeDevice*>(user);
+    std::lock_guard<std::mutex> lock(self->m_mutex);
+    if (self->m_error.empty())
+        self->m_error = std::string("Embree: ") + error_name(code)
+                        + (message && *message ? std::string(": ") + message : "");
+}
+
+std::unique_ptr<EmbreeDevice> EmbreeDevice::create(const std::string& config,
+                                                   std::string& error)
+{
+    std::unique_ptr<EmbreeDevice> device(new EmbreeDevice);
+    device->m_device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
+    if (!device->m_device) {
+        error = std::string("Embree: cannot create a device: ")
+                + error_name(rtcGetDeviceError(nullptr));
+        return nullptr;
+    }
+    rtcSetDeviceErrorFunction(device->m_device, &EmbreeDevice::on_error, device.get());
+    return device;
+}
+
+EmbreeDevice::~EmbreeDevice()
+{
+    if (m_device)
+        rtcReleaseDevice(m_device);
+}
+
+std::string EmbreeDevice::error() const
+{
+    std::lock_guard<std::mutex> lock(m_mutex);
+    return m_error;
+}
+
+std::unique_ptr<EmbreeScene> EmbreeScene::create(std::shared_ptr<EmbreeDevice> device,
+                                                 const Scene& scene, std::string& error)
+{
+    std::unique_ptr<EmbreeScene> owner(new EmbreeScene);
+    owner->m_device = device;
+    RTCDevice dev = device->handle();
+    owner->m_scene = rtcNewScene(dev);
+    rtcSetSceneBuildQuality(owner->m_scene, RTC_BUILD_QUALITY_HIGH);
+    for (size_t k = 0; k < scene.meshes.size(); ++k) {
+        const Mesh& mesh = scene.meshes[k];
+        RTCGeometry geom = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+        const size_t nv = mesh.positions.size();
+        const size_t nt = mesh.indices.size() / 3;
+        auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+            geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
+        auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+            geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), nt));
+        if (vertices && nv)
+            std::memcpy(vertices, mesh.positions.data(), nv * 3 * sizeof(float));
+        if (indices && nt)
+            std::memcpy(indices, mesh.indices.data(), nt * 3 * sizeof(unsigned));
+        rtcCommitGeometry(geom);
+        // Geometry IDs follow the attach order, so mesh k gets ID k.
+        rtcAttachGeometryByID(owner->m_scene, geom, unsigned(k));
+        rtcReleaseGeometry(geom);
+    }
+    rtcCommitScene(owner->m_scene);
+    error = device->error();
+    if (!error.empty())
+        return nullptr;
+    return owner;
+}
+
+EmbreeScene::~EmbreeScene()
+{
+    if (m_scene)
+        rtcReleaseScene(m_scene);
+}
+
+}  // namespace pixent

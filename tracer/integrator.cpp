@@ -1,0 +1,399 @@
+#include "tracer/integrator.h"
+
+#include "tracer/bsdf.h"
+#include "tracer/sequence.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace pixent {
+
+namespace {
+
+constexpr float k_inf = std::numeric_limits<float>::infinity();
+// Russian roulette starts after this many bounces.
+constexpr int k_roulette_depth = 3;
+// Sequence pairs: pair 0 is the pixel plane; each bounce then uses
+// k_pairs_per_bounce pairs at fixed positions, whichever branch is taken, so
+// a dimension always means the same thing for every ray of a pixel.
+constexpr uint32_t k_pairs_per_bounce = 4;
+
+bool is_emissive(const Material& m)
+{
+    return m.emissive.x > 0 || m.emissive.y > 0 || m.emissive.z > 0;
+}
+
+Imath::V3f texture_rgb(const Scene& scene, int index, const Imath::V2f& uv)
+{
+    if (index < 0 || size_t(index) >= scene.textures.size())
+        return Imath::V3f(1.0f);
+    const Imath::V4f t = sample_texture(scene.textures[size_t(index)], uv);
+    return {t.x, t.y, t.z};
+}
+
+Imath::V4f texture_rgba(const Scene& scene, int index, const Imath::V2f& uv)
+{
+    if (index < 0 || size_t(index) >= scene.textures.size())
+        return Imath::V4f(1.0f, 1.0f, 1.0f, 1.0f);
+    return sample_texture(scene.textures[size_t(index)], uv);
+}
+
+struct SurfaceHit {
+    Imath::V3f p, ng, ns;  // ng: unit, from the glTF winding (front = counter-clockwise)
+    Imath::V2f uv{0, 0};
+    uint32_t mesh = 0, tri = 0;
+};
+
+SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float bu, float bv)
+{
+    const Mesh& mesh = scene.meshes[mesh_id];
+    const uint32_t i0 = mesh.indices[3 * tri], i1 = mesh.indices[3 * tri + 1],
+                   i2 = mesh.indices[3 * tri + 2];
+    const float bw = 1.0f - bu - bv;
+    SurfaceHit h;
+    h.mesh = mesh_id;
+    h.tri = tri;
+    const Imath::V3f &p0 = mesh.positions[i0], &p1 = mesh.positions[i1], &p2 = mesh.positions[i2];
+    h.p = p0 * bw + p1 * bu + p2 * bv;
+    h.ng = (p1 - p0).cross(p2 - p0);
+    const float len = h.ng.length();
+    h.ng = len > 0 ? h.ng / len : Imath::V3f(0, 0, 1);
+    if (mesh.normals.size() == mesh.positions.size()) {
+        h.ns = mesh.normals[i0] * bw + mesh.normals[i1] * bu + mesh.normals[i2] * bv;
+        const float ls = h.ns.length();
+        h.ns = ls > 0 ? h.ns / ls : h.ng;
+    } else {
+        h.ns = h.ng;
+    }
+    if (mesh.uvs.size() == mesh.positions.size())
+        h.uv = mesh.uvs[i0] * bw + mesh.uvs[i1] * bu + mesh.uvs[i2] * bv;
+    return h;
+}
+
+float offset_scale(const Imath::V3f& p)
+{
+    const float m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z), 1.0f});
+    return 1e-4f * m;
+}
+
+bool occluded(RTCScene rtc, const Imath::V3f& org, const Imath::V3f& dir, float tfar)
+{
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRay ray;
+    ray.org_x = org.x;
+    ray.org_y = org.y;
+    ray.org_z = org.z;
+    ray.dir_x = dir.x;
+    ray.dir_y = dir.y;
+    ray.dir_z = dir.z;
+    ray.tnear = 0.0f;
+    ray.tfar = tfar;
+    ray.time = 0.0f;
+    ray.mask = 0xffffffffu;
+    ray.id = 0;
+    ray.flags = 0;
+    rtcOccluded1(rtc, &ctx, &ray);
+    return ray.tfar == -k_inf;
+}
+
+bool intersect(RTCScene rtc, const Imath::V3f& org, const Imath::V3f& dir, RTCRayHit& rh)
+{
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    rh.ray.org_x = org.x;
+    rh.ray.org_y = org.y;
+    rh.ray.org_z = org.z;
+    rh.ray.dir_x = dir.x;
+    rh.ray.dir_y = dir.y;
+    rh.ray.dir_z = dir.z;
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = k_inf;
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(rtc, &ctx, &rh);
+    return rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+}
+
+// Radiance arriving from a punctual light, and the unit direction to it
+// (KHR_lights_punctual: candela / d^2 for point and spot, lux for directional).
+bool punctual_light(const Light& light, const Imath::V3f& p, Imath::V3f& wi, float& dist,
+                    Imath::V3f& li)
+{
+    if (light.type == Light::Type::Directional) {
+        wi = -light.direction;
+        const float l = wi.length();
+        if (l <= 0)
+            return false;
+        wi /= l;
+        dist = k_inf;
+        li = light.intensity;
+        return true;
+    }
+    wi = light.position - p;
+    const float d2 = wi.length2();
+    if (d2 <= 0)
+        return false;
+    dist = std::sqrt(d2);
+    wi /= dist;
+    float att = 1.0f / d2;
+    if (light.range > 0) {
+        // glTF's recommended smooth window: clamp(1 - (d/range)^4, 0, 1) / d^2
+        const float r = dist / light.range;
+        att *= std::clamp(1.0f - r * r * r * r, 0.0f, 1.0f);
+    }
+    if (light.type == Light::Type::Spot) {
+        // KHR_lights_punctual's smooth cone falloff, squared
+        const float cos_outer = std::cos(light.outer_cone);
+        const float cos_inner = std::cos(light.inner_cone);
+        const float scale = 1.0f / std::max(1e-3f, cos_inner - cos_outer);
+        const float cd = (-wi).dot(light.direction.normalized());
+        const float s = std::clamp(cd * scale - cos_outer * scale, 0.0f, 1.0f);
+        att *= s * s;
+    }
+    li = light.intensity * att;
+    return att > 0;
+}
+
+}  // namespace
+
+std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string& error)
+{
+    std::unique_ptr<RenderScene> rs(new RenderScene);
+    rs->m_scene = &scene;
+    rs->m_device = EmbreeDevice::create("", error);
+    if (!rs->m_device)
+        return nullptr;
+    rs->m_rtc = EmbreeScene::create(rs->m_device, scene, error);
+    if (!rs->m_rtc)
+        return nullptr;
+
+    // Emissive triangles, chosen by power: area x luminance of the emissive factor
+    rs->m_pmf.resize(scene.meshes.size());
+    std::vector<double> power;
+    for (size_t k = 0; k < scene.meshes.size(); ++k) {
+        const Mesh& mesh = scene.meshes[k];
+        const Material& mat = rs->material(mesh.material);
+        if (!is_emissive(mat))
+            continue;
+        const float lum = std::max(luminance(mat.emissive), 1e-6f);
+        const size_t nt = mesh.indices.size() / 3;
+        rs->m_pmf[k].assign(nt, 0.0f);
+        for (size_t t = 0; t < nt; ++t) {
+            const Imath::V3f& p0 = mesh.positions[mesh.indices[3 * t]];
+            const Imath::V3f& p1 = mesh.positions[mesh.indices[3 * t + 1]];
+            const Imath::V3f& p2 = mesh.positions[mesh.indices[3 * t + 2]];
+            const float area = 0.5f * (p1 - p0).cross(p2 - p0).length();
+            if (!(area > 0))
+                continue;
+            rs->m_emitters.push_back({uint32_t(k), uint32_t(t), area});
+            power.push_back(double(area) * lum);
+        }
+    }
+    double total = 0;
+    for (double w : power)
+        total += w;
+    rs->m_cdf.assign(power.size() + 1, 0.0f);
+    double run = 0;
+    for (size_t j = 0; j < power.size(); ++j) {
+        run += power[j];
+        rs->m_cdf[j + 1] = float(run / total);
+    }
+    if (!power.empty())
+        rs->m_cdf.back() = 1.0f;
+    // The probability a light sample actually has, for MIS
+    for (size_t j = 0; j < power.size(); ++j) {
+        const Emitter& e = rs->m_emitters[j];
+        rs->m_pmf[e.mesh][e.triangle] = rs->m_cdf[j + 1] - rs->m_cdf[j];
+    }
+    return rs;
+}
+
+float RenderScene::emitter_pmf(uint32_t mesh, uint32_t tri) const
+{
+    if (mesh >= m_pmf.size() || tri >= m_pmf[mesh].size())
+        return 0.0f;
+    return m_pmf[mesh][tri];
+}
+
+RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
+                    const IntegratorOptions& options, int x, int y, uint32_t index,
+                    RayCounts& counts)
+{
+    const Scene& scene = rscene.scene();
+    const RTCScene rtc = rscene.rtc();
+    PixelSequence seq(options.seed, x, y, index);
+
+    RaySample out;
+    out.index = index;
+    Imath::V3f org, dir;
+    camera.generate(x, y, seq.pair_2d(0), org, dir);
+
+    Imath::V3f radiance(0.0f), beta(1.0f);
+    float prev_bsdf_pdf = 0.0f;
+    const auto& emitters = rscene.emitters();
+    const auto& cdf = rscene.emitter_cdf();
+
+    for (int depth = 0;; ++depth) {
+        RTCRayHit rh;
+        if (depth == 0)
+            ++counts.camera;
+        else
+            ++counts.bounce;
+        if (!intersect(rtc, org, dir, rh)) {
+            radiance += beta * options.background;
+            if (depth == 0) {
+                out.z = k_inf;
+                out.distance = k_inf;
+            }
+            break;
+        }
+        const float t = rh.ray.tfar;
+        const SurfaceHit hit = surface_hit(scene, rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v);
+        const Material& mat = rscene.material(scene.meshes[hit.mesh].material);
+        if (depth == 0) {
+            out.distance = t;
+            out.z = t * dir.dot(camera.forward());
+            out.normal = hit.ns;
+            out.cos = std::min(1.0f, std::abs(hit.ns.dot(dir)));
+        }
+
+        // Emission seen by this ray; a single-sided emitter emits on its front only
+        const bool front = dir.dot(hit.ng) < 0;
+        if (is_emissive(mat) && (front || mat.double_sided)) {
+            const Imath::V3f le = mat.emissive * texture_rgb(scene, mat.emissive_texture, hit.uv);
+            float w = 1.0f;
+            if (depth > 0) {
+                const float pmf = rscene.emitter_pmf(hit.mesh, hit.tri);
+                const float cos_l = std::abs(dir.dot(hit.ng));
+                const Mesh& m = scene.meshes[hit.mesh];
+                const Imath::V3f& p0 = m.positions[m.indices[3 * hit.tri]];
+                const Imath::V3f& p1 = m.positions[m.indices[3 * hit.tri + 1]];
+                const Imath::V3f& p2 = m.positions[m.indices[3 * hit.tri + 2]];
+                const float area = 0.5f * (p1 - p0).cross(p2 - p0).length();
+                const float light_pdf = cos_l > 0 && area > 0 ? pmf * t * t / (area * cos_l) : 0;
+                w = power_heuristic(prev_bsdf_pdf, light_pdf);
+            }
+            radiance += beta * le * w;
+        }
+        if (depth >= options.max_depth)
+            break;
+
+        // Shading frame on the side the ray arrived from
+        const Imath::V3f wo_world = -dir;
+        const Imath::V3f ng = front ? hit.ng : -hit.ng;
+        const Imath::V3f ns = hit.ns.dot(ng) < 0 ? -hit.ns : hit.ns;
+        Imath::V3f s, tv;
+        orthonormal_basis(ns, s, tv);
+        auto to_local = [&](const Imath::V3f& v) {
+            return Imath::V3f(v.dot(s), v.dot(tv), v.dot(ns));
+        };
+        const Imath::V3f wo = to_local(wo_world);
+
+        const Imath::V4f base = texture_rgba(scene, mat.base_colour_texture, hit.uv);
+        float metallic = mat.metallic, roughness = mat.roughness;
+        if (mat.metallic_roughness_texture >= 0) {
+            const Imath::V4f mr = texture_rgba(scene, mat.metallic_roughness_texture, hit.uv);
+            roughness *= mr.y;
+            metallic *= mr.z;
+        }
+        const Bsdf bsdf(Imath::V3f(mat.base_colour.x * base.x, mat.base_colour.y * base.y,
+                                   mat.base_colour.z * base.z),
+                        metallic, roughness, options.specular);
+        const Imath::V3f origin = hit.p + ng * offset_scale(hit.p);
+        const uint32_t pair = 1 + uint32_t(depth) * k_pairs_per_bounce;
+
+        // Next-event estimation: every punctual light
+        for (const Light& light : scene.lights) {
+            Imath::V3f wi, li;
+            float dist;
+            if (!punctual_light(light, hit.p, wi, dist, li) || wi.dot(ng) <= 0)
+                continue;
+            const Imath::V3f wl = to_local(wi);
+            const Imath::V3f f = bsdf.eval(wo, wl);
+            if (f.x <= 0 && f.y <= 0 && f.z <= 0)
+                continue;
+            ++counts.shadow;
+            const float tfar = std::isinf(dist) ? k_inf : dist * (1.0f - 1e-4f);
+            if (!occluded(rtc, origin, wi, tfar))
+                radiance += beta * f * li * std::abs(wl.z);
+        }
+
+        // Next-event estimation: one emissive triangle, chosen by power
+        const Imath::V2f u_light = seq.pair_2d(pair);
+        const Imath::V2f u_tri = seq.pair_2d(pair + 1);
+        const Imath::V2f u_bsdf = seq.pair_2d(pair + 2);
+        if (!emitters.empty()) {
+            const size_t j = std::min<size_t>(
+                size_t(std::upper_bound(cdf.begin(), cdf.end(), u_light.x) - cdf.begin()) - 1,
+                emitters.size() - 1);
+            const auto& e = emitters[j];
+            const float pmf = rscene.emitter_pmf(e.mesh, e.triangle);
+            const Mesh& m = scene.meshes[e.mesh];
+            const Material& lm = rscene.material(m.material);
+            const uint32_t i0 = m.indices[3 * e.triangle], i1 = m.indices[3 * e.triangle + 1],
+                           i2 = m.indices[3 * e.triangle + 2];
+            // Uniform point on the triangle (square-root parametrisation)
+            const float su = std::sqrt(u_tri.x);
+            const float b0 = 1.0f - su, b1 = u_tri.y * su, b2 = 1.0f - b0 - b1;
+            const Imath::V3f q = m.positions[i0] * b0 + m.positions[i1] * b1 + m.positions[i2] * b2;
+            Imath::V3f nl = (m.positions[i1] - m.positions[i0]).cross(m.positions[i2] - m.positions[i0]);
+            nl.normalize();
+            Imath::V3f wi = q - hit.p;
+            const float d2 = wi.length2();
+            const float dist = std::sqrt(d2);
+            if (dist > 0) {
+                wi /= dist;
+                const float cos_l = -wi.dot(nl);
+                const bool lit = lm.double_sided ? cos_l != 0 : cos_l > 0;
+                if (lit && wi.dot(ng) > 0 && pmf > 0) {
+                    const Imath::V3f wl = to_local(wi);
+                    const Imath::V3f f = bsdf.eval(wo, wl);
+                    if (f.x > 0 || f.y > 0 || f.z > 0) {
+                        Imath::V2f luv(0, 0);
+                        if (m.uvs.size() == m.positions.size())
+                            luv = m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2;
+                        const Imath::V3f le
+                            = lm.emissive * texture_rgb(scene, lm.emissive_texture, luv);
+                        const float light_pdf = pmf * d2 / (e.area * std::abs(cos_l));
+                        const float w = power_heuristic(light_pdf, bsdf.pdf(wo, wl));
+                        ++counts.shadow;
+                        const float tfar = dist * (1.0f - 1e-4f) - offset_scale(q);
+                        if (!occluded(rtc, origin, wi, tfar))
+                            radiance += beta * f * le * (std::abs(wl.z) * w / light_pdf);
+                    }
+                }
+            }
+        }
+
+        // Continue the path by sampling the BSDF
+        const BsdfSample bs = bsdf.sample(wo, u_light.y, u_bsdf);
+        if (bs.pdf <= 0)
+            break;
+        const Imath::V3f wi = s * bs.wi.x + tv * bs.wi.y + ns * bs.wi.z;
+        if (wi.dot(ng) <= 0)
+            break;
+        beta *= bs.f * (std::abs(bs.wi.z) / bs.pdf);
+        prev_bsdf_pdf = bs.pdf;
+        if (depth >= k_roulette_depth) {
+            const float q = std::max({beta.x, beta.y, beta.z});
+            if (q < 1.0f) {
+                if (seq.pair_2d(pair + 3).x >= q)
+                    break;
+                beta /= q;
+            }
+        }
+        org = origin;
+        dir = wi.normalized();
+    }
+    out.radiance = radiance;
+    return out;
+}
+
+}  // namespace pixent

@@ -1,0 +1,86 @@
+#include "tracer/output_file.h"
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <OpenImageIO/imageio.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <system_error>
+#include <unistd.h>
+
+namespace pixent {
+
+namespace fs = std::filesystem;
+
+std::string temporary_name(const std::string& path)
+{
+    static std::atomic<unsigned> counter{0};
+    const fs::path p(path);
+    const auto now = uint64_t(std::chrono::steady_clock::now().time_since_epoch().count());
+    char tag[32];
+    std::snprintf(tag, sizeof tag, "%08x",
+                  unsigned((uint64_t(::getpid()) * 2654435761u) ^ now ^ (counter++ * 40503u)));
+    fs::path name = p.parent_path() / (p.stem().string() + ".tmp-" + tag + p.extension().string());
+    return name.string();
+}
+
+bool commit_file(const std::string& temporary, const std::string& path, std::string& error)
+{
+    std::error_code ec;
+    fs::rename(temporary, path, ec);
+    if (ec) {
+        error = "cannot rename " + temporary + ": " + ec.message();
+        fs::remove(temporary, ec);
+        return false;
+    }
+    return true;
+}
+
+bool same_file(const std::string& a, const std::string& b)
+{
+    std::error_code ec;
+    return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
+}
+
+bool write_flat_image(const std::string& path, const FlatImage& image, std::string& error)
+{
+    using namespace OIIO;
+    auto out = ImageOutput::create(path);
+    if (!out) {
+        error = "cannot write this image format (" + OIIO::geterror() + ")";
+        return false;
+    }
+    const std::string format = out->format_name();
+    out.reset();
+
+    ImageSpec spec(image.width(), image.height(), 3, TypeDesc::FLOAT);
+    const std::vector<float> pixels = image.pixels();
+    ImageBuf linear(spec, const_cast<float*>(pixels.data()));
+    ImageBuf result;
+    TypeDesc dtype = TypeDesc::FLOAT;
+    // Formats that hold linear float data keep it; the others get sRGB bytes
+    const bool hdr = format == "openexr" || format == "hdr";
+    if (hdr) {
+        result.copy(linear);
+        result.specmod().attribute("oiio:ColorSpace", "linear");
+    } else {
+        if (!ImageBufAlgo::colorconvert(result, linear, "linear", "sRGB")) {
+            error = "colour conversion to sRGB failed: " + result.geterror();
+            return false;
+        }
+        dtype = TypeDesc::UINT8;
+    }
+    const std::string tmp = temporary_name(path);
+    if (!result.write(tmp, dtype)) {
+        error = result.geterror();
+        std::error_code ec;
+        fs::remove(tmp, ec);
+        return false;
+    }
+    return commit_file(tmp, path, error);
+}
+
+}  // namespace pixent

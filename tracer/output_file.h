@@ -1,0 +1,26 @@
+// Output files are written under a temporary name in their own folder and
+// renamed when complete, so a failed or killed run leaves no partial file.
+#pragma once
+
+#include "tracer/render.h"
+
+#include <string>
+
+namespace pixent {
+
+// NAME.tmp-XXXXXXXX.EXT beside `path`, keeping the extension so that image
+// libraries choose the format from it.
+std::string temporary_name(const std::string& path);
+
+// Renames `temporary` to `path`; on failure removes `temporary`.
+bool commit_file(const std::string& temporary, const std::string& path, std::string& error);
+
+// True when `a` and `b` name the same existing file.
+bool same_file(const std::string& a, const std::string& b);
+
+// Writes the flat image through OpenImageIO, the format chosen by the
+// extension: OpenEXR as float RGB (linear), 8-bit formats such as PNG and
+// JPEG converted from linear to sRGB.
+bool write_flat_image(const std::string& path, const FlatImage& image, std::string& error);
+
+}  // namespace pixent

@@ -1,0 +1,112 @@
+#include "tracer/sequence.h"
+
+#include <array>
+
+namespace pixent {
+
+namespace {
+
+uint32_t reverse_bits(uint32_t v)
+{
+    v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
+    v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
+    v = ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
+    v = ((v >> 8) & 0x00ff00ffu) | ((v & 0x00ff00ffu) << 8);
+    return (v >> 16) | (v << 16);
+}
+
+// Generator matrix columns of Sobol dimension 1, most significant bit first:
+// the upper-triangular Pascal matrix mod 2 (primitive polynomial x + 1).
+constexpr std::array<uint32_t, 32> sobol1_columns()
+{
+    std::array<uint32_t, 32> c{};
+    uint32_t v = 0x80000000u;
+    for (int j = 0; j < 32; ++j) {
+        c[j] = v;
+        v ^= v >> 1;
+    }
+    return c;
+}
+
+constexpr std::array<uint32_t, 32> k_sobol1 = sobol1_columns();
+
+// 2^-32, and the largest float below 1
+constexpr float k_inv_2_32 = 0x1p-32f;
+constexpr float k_one_minus_epsilon = 0x1.fffffep-1f;
+
+float to_unit(uint32_t bits)
+{
+    float u = float(bits) * k_inv_2_32;
+    return u < k_one_minus_epsilon ? u : k_one_minus_epsilon;
+}
+
+}  // namespace
+
+uint64_t mix_hash(uint64_t a, uint64_t b, uint64_t c, uint64_t d)
+{
+    auto fin = [](uint64_t z) {
+        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+        return z ^ (z >> 31);
+    };
+    uint64_t h = fin(a + 0x9e3779b97f4a7c15ull);
+    h = fin(h ^ (b + 0x632be59bd9b4e019ull));
+    h = fin(h ^ (c + 0x85157af5ull));
+    h = fin(h ^ (d + 0x2545f4914f6cdd1dull));
+    return h;
+}
+
+uint32_t nested_scramble(uint32_t v, uint32_t seed)
+{
+    // In bit-reversed order each step below changes bit k only by a function
+    // of bits 0..k-1: adding a constant (carries move up), multiplying by an
+    // odd number, and xoring with a multiple of an even number. Their
+    // composition is a bijection with that triangular dependence, which is
+    // what Owen scrambling needs; the seed picks the constants.
+    const uint32_t h1 = uint32_t(mix_hash(seed, 1));
+    const uint32_t h2 = uint32_t(mix_hash(seed, 2));
+    const uint32_t h3 = uint32_t(mix_hash(seed, 3));
+    v = reverse_bits(v);
+    v += seed;
+    v ^= v * (h1 << 1);
+    v *= h2 | 1u;
+    v ^= v * 0x6c50b47cu;
+    v += h3;
+    v ^= v * 0xb82f1e52u;
+    v *= 0x9e3779b9u | 1u;
+    v ^= v * (h3 << 1);
+    return reverse_bits(v);
+}
+
+uint32_t sobol_bits(uint32_t index, int dimension)
+{
+    if (dimension == 0)
+        return reverse_bits(index);
+    uint32_t v = 0;
+    for (int j = 0; index; ++j, index >>= 1)
+        if (index & 1u)
+            v ^= k_sobol1[j];
+    return v;
+}
+
+PixelSequence::PixelSequence(uint32_t seed, int x, int y, uint32_t index)
+    : m_pixel_key(mix_hash(seed, uint32_t(x), uint32_t(y), 0x5049584eull))
+    , m_index(index)
+{
+}
+
+Imath::V2f PixelSequence::pair_2d(uint32_t pair) const
+{
+    const uint64_t h = mix_hash(m_pixel_key, pair);
+    const uint64_t h2 = mix_hash(h, 0x0c0ffeeull);
+    const uint32_t shuffled = nested_scramble(m_index, uint32_t(h));
+    const uint32_t x = nested_scramble(sobol_bits(shuffled, 0), uint32_t(h >> 32));
+    const uint32_t y = nested_scramble(sobol_bits(shuffled, 1), uint32_t(h2));
+    return {to_unit(x), to_unit(y)};
+}
+
+Imath::V2f PixelSequence::next_2d() { return pair_2d(m_pair++); }
+
+float PixelSequence::next_1d() { return pair_2d(m_pair++).x; }
+
+}  // namespace pixent

@@ -1,0 +1,52 @@
+// The per-pixel sample sequence: Owen-scrambled 2D Sobol points, padded
+// dimension pair by dimension pair.
+//
+// Dimensions come in pairs (0,1), (2,3), ... Each pair is the (0,2)-sequence
+// made of Sobol's first two dimensions (van der Corput and the Pascal-matrix
+// dimension), drawn at a hashed shuffle of the ray index and Owen-scrambled
+// per coordinate, both keyed by (seed, pixel, pair). The shuffle maps every
+// aligned block of 2^m indices onto an aligned block of 2^m indices, so rays
+// 0..2^m-1 of a pixel form a (0,m,2)-net in every pair, whatever they were
+// split into when traced. Ray i of pixel (x, y) is a pure function of
+// (seed, x, y, i).
+#pragma once
+
+#include <Imath/ImathVec.h>
+
+#include <cstdint>
+
+namespace pixent {
+
+// Nested-uniform-style scramble of the bits of v: output bit k (0 = least
+// significant) depends only on input bits k..31, so aligned blocks of 2^m
+// values map onto aligned blocks of 2^m values.
+uint32_t nested_scramble(uint32_t v, uint32_t seed);
+
+// Point `index` of Sobol dimension 0 or 1, unscrambled, as 32 fixed-point bits.
+uint32_t sobol_bits(uint32_t index, int dimension);
+
+// 64-bit hash of a few words (splitmix-style finaliser).
+uint64_t mix_hash(uint64_t a, uint64_t b = 0, uint64_t c = 0, uint64_t d = 0);
+
+class PixelSequence {
+public:
+    PixelSequence(uint32_t seed, int x, int y, uint32_t index);
+
+    // The next dimension pair as a point in [0,1)^2.
+    Imath::V2f next_2d();
+    // The first coordinate of the next dimension pair.
+    float next_1d();
+    // Jump to pair `pair` (pixel plane = pair 0).
+    void set_pair(uint32_t pair) { m_pair = pair; }
+    uint32_t pair() const { return m_pair; }
+
+    // Pair `pair` of this ray, without moving the cursor.
+    Imath::V2f pair_2d(uint32_t pair) const;
+
+private:
+    uint64_t m_pixel_key;
+    uint32_t m_index;
+    uint32_t m_pair = 0;
+};
+
+}  // namespace pixent
