@@ -417,13 +417,15 @@ def build_cornell_box():
 # - a glossy metal sphere that mirrors the light and the edges.
 
 CRITICAL_LIGHT_SIDE = 0.05
-CRITICAL_LIGHT_HEIGHT = 1.0
-CRITICAL_LIGHT_CENTRE = (0.0, CRITICAL_LIGHT_HEIGHT, -0.1)
+CRITICAL_LIGHT_HEIGHT = 1.3
+CRITICAL_LIGHT_CENTRE = (0.0, CRITICAL_LIGHT_HEIGHT, 0.1)
 CRITICAL_FLOOR_ALBEDO = 0.5
 # Irradiance straight below a small light: E = L A cos(theta) cos(theta') / d^2
-# = L 0.05^2 / 1^2, so L = 800 gives E = 2 and the floor's radiance
-# 0.5 E / pi = 0.32 there.
-CRITICAL_LIGHT_STRENGTH = 800.0
+# = L 0.05^2 / 1.3^2, so L = 1700 gives E = 2.5 and the floor's radiance
+# 0.5 E / pi = 0.4 there; 1 m to the side E is still 1.0. The light hangs
+# above the camera side of the objects, so their lit faces and their shadows
+# are both in view, and out of the view itself.
+CRITICAL_LIGHT_STRENGTH = 1700.0
 CRITICAL_CAMERA = (0.0, 0.45, 1.6)
 CRITICAL_TARGET = (0.0, 0.1, -0.2)
 CRITICAL_YFOV = 0.7
