@@ -1,0 +1,5 @@
+foreach(_test measures allocation)
+    add_executable(${_test}_test ${_test}_test.cpp)
+    target_link_libraries(${_test}_test PRIVATE pixent_sampler GTest::gtest_main)
+    gtest_discover_tests(${_test}_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+endforeach()

@@ -1,0 +1,139 @@
+// The allocation rules of CONTRACT section 5, checked against shares computed here.
+
+#include "sampler/allocation.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <numeric>
+#include <random>
+
+using namespace pixent;
+
+namespace {
+
+uint64_t extra_total(const Allocation& a, const std::vector<uint32_t>& k) {
+    uint64_t e = 0;
+    for (size_t i = 0; i < k.size(); ++i)
+        e += a.target[i] - k[i];
+    return e;
+}
+
+}  // namespace
+
+TEST(Allocation, ExactTotalAndSharesWithinOneRay) {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> value(0, 1);
+    const size_t P = 1000;
+    std::vector<float> map(P);
+    for (float& m : map)
+        m = value(rng) < 0.3f ? 0 : value(rng);
+    const std::vector<uint32_t> k(P, 8);
+    AllocationOptions o;  // budget 24, max-spp 1024: no cap can bind here
+    const Allocation a = allocate(map, k, o);
+    const uint64_t E = 24 * P;
+    EXPECT_EQ(a.requested, E);
+    EXPECT_EQ(a.given, E);
+    EXPECT_EQ(extra_total(a, k), E);
+    const double sum = std::accumulate(map.begin(), map.end(), 0.0);
+    for (size_t i = 0; i < P; ++i) {
+        const double share = double(E) * map[i] / sum;
+        EXPECT_LT(std::abs(double(a.target[i] - k[i]) - share), 1.0) << i;
+        EXPECT_GE(a.target[i], k[i]);
+    }
+}
+
+TEST(Allocation, BudgetRoundsToNearest) {
+    // E = round(B·P): 2.5 · 5 = 12.5 rounds to 13 (half away from zero).
+    const std::vector<float> map(5, 1.f);
+    const std::vector<uint32_t> k(5, 1);
+    AllocationOptions o;
+    o.budget = 2.5;
+    const Allocation a = allocate(map, k, o);
+    EXPECT_EQ(a.requested, 13u);
+    EXPECT_EQ(extra_total(a, k), 13u);
+    // Uniform shares of 2.6: each pixel gets 2 or 3.
+    for (size_t i = 0; i < 5; ++i)
+        EXPECT_TRUE(a.target[i] - k[i] == 2 || a.target[i] - k[i] == 3);
+}
+
+TEST(Allocation, AllZeroMapIsUniform) {
+    const std::vector<float> map(100, 0.f);
+    std::vector<uint32_t> k(100, 8);
+    const Allocation a = allocate(map, k, AllocationOptions{});
+    for (uint32_t t : a.target)
+        EXPECT_EQ(t, 32u);
+    // Negative and NaN values count as 0 too.
+    const std::vector<float> junk(100, -1.f);
+    for (uint32_t t : allocate(junk, k, AllocationOptions{}).target)
+        EXPECT_EQ(t, 32u);
+}
+
+TEST(Allocation, CappedPixelGivesItsRaysToTheOthers) {
+    // Pixel 0 would take almost everything; its cap of 100 leaves the other 9 pixels
+    // E - 92 rays, shared in proportion to their map values 1..9 (sum 45).
+    AllocationOptions o;
+    o.budget = 24;
+    o.max_spp = 100;
+    std::vector<float> map{1000, 1, 2, 3, 4, 5, 6, 7, 8, 9};
+    const std::vector<uint32_t> k(10, 8);
+    const Allocation a = allocate(map, k, o);
+    const uint64_t E = 240;
+    EXPECT_EQ(a.target[0], 100u);
+    EXPECT_EQ(extra_total(a, k), E);
+    const double rest = double(E - 92);
+    for (size_t i = 1; i < 10; ++i) {
+        const double share = rest * double(i) / 45.0;
+        EXPECT_LT(std::abs(double(a.target[i] - k[i]) - share), 1.0) << i;
+        EXPECT_LE(a.target[i], 100u);
+    }
+}
+
+TEST(Allocation, CapsCascade) {
+    // Capping pixel 0 raises the others' shares past the cap as well: with max-spp 20,
+    // k = 8 and E = 4·12 = 48, every pixel ends at exactly 20.
+    AllocationOptions o;
+    o.budget = 12;
+    o.max_spp = 20;
+    std::vector<float> map{100, 1, 1, 1};
+    const std::vector<uint32_t> k(4, 8);
+    const Allocation a = allocate(map, k, o);
+    for (uint32_t t : a.target)
+        EXPECT_EQ(t, 20u);
+    EXPECT_EQ(a.given, 48u);
+}
+
+TEST(Allocation, EveryPixelCapped) {
+    // Room for 2 extra rays a pixel only: the total falls short of E, targets at the cap.
+    AllocationOptions o;
+    o.max_spp = 10;
+    std::vector<float> map{1, 2, 3};
+    const std::vector<uint32_t> k(3, 8);
+    const Allocation a = allocate(map, k, o);
+    EXPECT_EQ(a.requested, 72u);
+    EXPECT_EQ(a.given, 6u);
+    for (uint32_t t : a.target)
+        EXPECT_EQ(t, 10u);
+}
+
+TEST(Allocation, PixelAboveTheCapKeepsItsRays) {
+    // A pixel that already has more than max-spp keeps them and gets no more.
+    AllocationOptions o;
+    o.max_spp = 16;
+    o.budget = 4;
+    std::vector<float> map{1, 1};
+    const std::vector<uint32_t> k{40, 8};
+    const Allocation a = allocate(map, k, o);
+    EXPECT_EQ(a.target[0], 40u);
+    EXPECT_EQ(a.target[1], 16u);
+}
+
+TEST(Allocation, ZeroBudget) {
+    std::vector<float> map{1, 2};
+    const std::vector<uint32_t> k{3, 5};
+    AllocationOptions o;
+    o.budget = 0;
+    const Allocation a = allocate(map, k, o);
+    EXPECT_EQ(a.target, k);
+    EXPECT_FALSE((AllocationOptions{-1, 1024}.validate()));
+}

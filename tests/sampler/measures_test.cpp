@@ -1,0 +1,336 @@
+// Analytic tests of the measures: every expected value is worked out by hand from the
+// paper's equations (or CONTRACT section 3's edge rules), not taken from the code.
+
+#include "sampler/maps.h"
+#include "sampler/measures.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+using namespace pixent;
+
+namespace {
+
+// Values built from a few exact operations: 1e-12 covers log2's last-bit rounding.
+constexpr double kTight = 1e-12;
+
+Ray ray(float r, float g, float b, float distance = 1, float cos = 1) {
+    Ray x;
+    x.colour = {r, g, b};
+    x.distance = distance;
+    x.cos = cos;
+    return x;
+}
+
+std::vector<float> maps_of(const std::vector<Ray>& rays, const MapsOptions& options = {},
+                           bool geometric = true) {
+    std::vector<float> out(kMapChannelCount, -1.f);
+    pixel_maps(rays, options, geometric, out.data());
+    return out;
+}
+
+float at(const std::vector<float>& m, const char* name) {
+    const int i = map_channel_index(name);
+    EXPECT_GE(i, 0) << name;
+    return m[size_t(i)];
+}
+
+}  // namespace
+
+TEST(Entropy, EqualValuesGiveLogN) {
+    // n equal values: p_i = 1/n, H = log2 n (eq. 6), Q = 1 (eq. 8), C = CB = CgL = 0.
+    for (int n : {2, 3, 8, 33}) {
+        const std::vector<double> v(size_t(n), 0.37);
+        EXPECT_NEAR(entropy(v), std::log2(double(n)), kTight) << n;
+        EXPECT_NEAR(quality(v), 1.0, kTight);
+        EXPECT_NEAR(contrast(v), 0.0, kTight);
+        EXPECT_NEAR(binary_contrast(v), 0.0, kTight);
+        EXPECT_NEAR(log_contrast(v), 0.0, kTight);
+    }
+}
+
+TEST(Entropy, WorkedDistribution) {
+    // {1, 1, 2}: p = {1/4, 1/4, 1/2}, H = 2·(1/4)·2 + (1/2)·1 = 1.5 bits.
+    const std::vector<double> v{1, 1, 2};
+    EXPECT_NEAR(entropy(v), 1.5, kTight);
+    EXPECT_NEAR(quality(v), 1.5 / std::log2(3.0), kTight);
+    EXPECT_NEAR(contrast(v), 1 - 1.5 / std::log2(3.0), kTight);
+}
+
+TEST(Entropy, OneBlackRayOfTwo) {
+    // {0, 0.7}: p = {0, 1}: H = 0, Q = 0, C = 1; pmin = 0: h(0) = 0, CB = 1; CgL capped.
+    const std::vector<double> v{0, 0.7};
+    EXPECT_EQ(entropy(v), 0.0);
+    EXPECT_EQ(quality(v), 0.0);
+    EXPECT_EQ(contrast(v), 1.0);
+    EXPECT_EQ(binary_contrast(v), 1.0);
+    EXPECT_EQ(log_contrast(v), kLogContrastCap);
+}
+
+TEST(Entropy, EdgeRulesOfTheContract) {
+    // n < 2: H = 0, Q = 1, contrasts 0. n >= 2 and S = 0: H = log n, Q = 1, contrasts 0.
+    const std::vector<double> none, one{0.5}, zeros{0, 0, 0, 0};
+    for (const auto* v : {&none, &one}) {
+        EXPECT_EQ(entropy(*v), 0.0);
+        EXPECT_EQ(quality(*v), 1.0);
+        EXPECT_EQ(contrast(*v), 0.0);
+        EXPECT_EQ(binary_contrast(*v), 0.0);
+        EXPECT_EQ(log_contrast(*v), 0.0);
+    }
+    EXPECT_NEAR(entropy(zeros), 2.0, kTight);
+    EXPECT_EQ(quality(zeros), 1.0);
+    EXPECT_EQ(contrast(zeros), 0.0);
+    EXPECT_EQ(binary_contrast(zeros), 0.0);
+    EXPECT_EQ(log_contrast(zeros), 0.0);
+}
+
+TEST(BinaryContrast, WorkedPair) {
+    // {1, 3}: pmin/(pmin+pmax) = 1/4; h(1/4) = (1/4)·2 + (3/4)·log2(4/3); CB = 1 - h.
+    const double h = 0.25 * 2 + 0.75 * std::log2(4.0 / 3.0);
+    EXPECT_NEAR(binary_entropy(0.25), h, kTight);
+    EXPECT_NEAR(binary_contrast(std::vector<double>{1, 3}), 1 - h, kTight);
+    // Only the extremes count: adding a middle value changes nothing (eq. 14).
+    EXPECT_NEAR(binary_contrast(std::vector<double>{1, 2, 2.5, 3}), 1 - h, kTight);
+    EXPECT_EQ(binary_entropy(0.5), 1.0);
+    EXPECT_EQ(binary_entropy(0.0), 0.0);
+}
+
+TEST(LogContrast, RatioOfExtremes) {
+    // CgL = log2(pmax/pmin) (eq. 19): ratio 4 gives 2, ratio 8 gives 3.
+    EXPECT_NEAR(log_contrast(std::vector<double>{1, 4}), 2.0, kTight);
+    EXPECT_NEAR(log_contrast(std::vector<double>{0.5, 1, 4}), 3.0, kTight);
+    // Ratio 2^12 is past the cap of 10.
+    EXPECT_EQ(log_contrast(std::vector<double>{1, 4096}), kLogContrastCap);
+    // Ratio 2^9.5 is not.
+    EXPECT_NEAR(log_contrast(std::vector<double>{1, std::pow(2.0, 9.5)}), 9.5, 1e-9);
+}
+
+TEST(Mitchell, ThresholdsJustAboveAndBelow) {
+    // (max - min)/(max + min) = 0.4 exactly for {0.3, 0.7}; 0.7001 is above, 0.6999 below.
+    EXPECT_NEAR(mitchell_contrast(std::vector<double>{0.3, 0.7}), 0.4, kTight);
+    const double above = mitchell_contrast(std::vector<double>{0.3, 0.7001});
+    const double below = mitchell_contrast(std::vector<double>{0.3, 0.6999});
+    EXPECT_NEAR(above, 0.4001 / 1.0001, kTight);
+    EXPECT_TRUE(mitchell_refine({above, 0, 0}));
+    EXPECT_FALSE(mitchell_refine({below, 0, 0}));
+    // Green's threshold is 0.3: {0.35, 0.65} gives 0.3; {0.35, 0.651} passes it.
+    EXPECT_FALSE(mitchell_refine({0, mitchell_contrast(std::vector<double>{0.35, 0.6499}), 0}));
+    EXPECT_TRUE(mitchell_refine({0, mitchell_contrast(std::vector<double>{0.35, 0.651}), 0}));
+    // Blue's is 0.6: {0.2, 0.8} gives 0.6, {0.2, 0.81} passes it.
+    EXPECT_FALSE(mitchell_refine({0, 0, mitchell_contrast(std::vector<double>{0.2, 0.7999})}));
+    EXPECT_TRUE(mitchell_refine({0, 0, mitchell_contrast(std::vector<double>{0.2, 0.81})}));
+    EXPECT_EQ(mitchell_contrast(std::vector<double>{0, 0}), 0.0);
+
+    // Through the maps: the flag is 1 only for the pixel above a threshold.
+    auto a = maps_of({ray(0.3f, 0.5f, 0.5f), ray(0.7001f, 0.5f, 0.5f)});
+    auto b = maps_of({ray(0.3f, 0.5f, 0.5f), ray(0.6999f, 0.5f, 0.5f)});
+    EXPECT_EQ(at(a, "mitchell"), 1.f);
+    EXPECT_EQ(at(b, "mitchell"), 0.f);
+}
+
+TEST(Simmons, WorkedPixel) {
+    // Rays (0.2, 0.5, 0.1) and (0.6, 0.5, 0.3):
+    // R: mitchell = 0.4/0.8 = 0.5, mean 0.4; G: 0, mean 0.5; B: 0.2/0.4 = 0.5, mean 0.2.
+    // p = 0.4·0.5·0.4 + 0.3·0·0.5 + 0.6·0.5·0.2 = 0.08 + 0.06 = 0.14 (eq. 2).
+    auto m = maps_of({ray(0.2f, 0.5f, 0.1f), ray(0.6f, 0.5f, 0.3f)});
+    EXPECT_NEAR(at(m, "p"), 0.14, 1e-7);  // float inputs and output
+    EXPECT_NEAR(at(m, "mitchell.R"), 0.5, 1e-7);
+    EXPECT_NEAR(at(m, "mitchell.G"), 0.0, 1e-7);
+    EXPECT_NEAR(at(m, "mitchell.B"), 0.5, 1e-7);
+    // The averages are clamped to 1: a mean of 2 weighs as 1.
+    EXPECT_NEAR(simmons_priority({0.5, 0, 0}, {2, 0, 0}, kDefaultWeights), 0.4 * 0.5, kTight);
+}
+
+TEST(DepthDifference, HitsAndMisses) {
+    // 1 - dmin/dmax (eq. 3): {2, 4} gives 0.5.
+    EXPECT_NEAR(depth_difference(std::vector<double>{2, 4, 3}), 0.5, kTight);
+    // Some hit, some missed: 1. None hit, or n < 2: 0.
+    EXPECT_EQ(depth_difference(std::vector<double>{2, INFINITY}), 1.0);
+    EXPECT_EQ(depth_difference(std::vector<double>{INFINITY, INFINITY}), 0.0);
+    EXPECT_EQ(depth_difference(std::vector<double>{3}), 0.0);
+    EXPECT_EQ(depth_difference(std::vector<double>{}), 0.0);
+}
+
+TEST(Geometry, FactorAndContrasts) {
+    // g = cos/d²: cos 1 at d 1 gives 1; cos 1 at d 2 gives 1/4: pmax/pmin = 4, CgL = 2.
+    EXPECT_EQ(geometric_factor(1, 2), 0.25);
+    EXPECT_EQ(geometric_factor(0.5, INFINITY), 0.0);
+    auto m = maps_of({ray(0.5f, 0.5f, 0.5f, 1, 1), ray(0.5f, 0.5f, 0.5f, 2, 1)});
+    EXPECT_NEAR(at(m, "CgL"), 2.0, 1e-6);
+    // p = {4/5, 1/5}: Hg = h(1/5), Qg = Hg (log2 2 = 1), Cg = 1 - Hg = CgB.
+    const double h = 0.2 * std::log2(5.0) + 0.8 * std::log2(1.25);
+    EXPECT_NEAR(at(m, "Hg"), h, 1e-6);
+    EXPECT_NEAR(at(m, "Qg"), h, 1e-6);
+    EXPECT_NEAR(at(m, "Cg"), 1 - h, 1e-6);
+    EXPECT_NEAR(at(m, "CgB"), 1 - h, 1e-6);
+    EXPECT_NEAR(at(m, "pd"), 0.5, 1e-6);
+    // A miss and a hit: g = {0, 1}: CgB = 1, CgL at its cap, pd = 1.
+    auto miss = maps_of({ray(0, 0, 0, INFINITY, 0), ray(0.5f, 0.5f, 0.5f, 1, 1)});
+    EXPECT_EQ(at(miss, "CgB"), 1.f);
+    EXPECT_EQ(at(miss, "CgL"), float(kLogContrastCap));
+    EXPECT_EQ(at(miss, "pd"), 1.f);
+    // cos = 0 on every ray: S = 0, so Hg = log2 n, Qg = 1 and the contrasts are 0.
+    auto grazing = maps_of({ray(0.5f, 0.5f, 0.5f, 1, 0), ray(0.5f, 0.5f, 0.5f, 2, 0)});
+    EXPECT_NEAR(at(grazing, "Hg"), 1.0, 1e-7);
+    EXPECT_EQ(at(grazing, "Qg"), 1.f);
+    EXPECT_EQ(at(grazing, "Cg"), 0.f);
+    EXPECT_EQ(at(grazing, "CgB"), 0.f);
+    EXPECT_EQ(at(grazing, "CgL"), 0.f);
+}
+
+TEST(ColourContrast, WeightedByClampedMeans) {
+    // Rays (1, 0, 0) and (0, 0, 0): R has p = {1, 0}: C.R = CB.R = 1, mean 0.5;
+    // G and B are all black (S = 0): contrasts 0. C = 0.4·1·0.5 / 1.3 (eq. 15, 16).
+    auto m = maps_of({ray(1, 0, 0), ray(0, 0, 0)});
+    EXPECT_EQ(at(m, "C.R"), 1.f);
+    EXPECT_EQ(at(m, "CB.R"), 1.f);
+    EXPECT_EQ(at(m, "C.G"), 0.f);
+    EXPECT_NEAR(at(m, "C"), 0.4 * 0.5 / 1.3, 1e-7);
+    EXPECT_NEAR(at(m, "CB"), 0.4 * 0.5 / 1.3, 1e-7);
+    // Q.G: S = 0 gives 1; Q.R = 0; Q = (0 + 1 + 1)/3 (eq. 9).
+    EXPECT_NEAR(at(m, "Q"), 2.0 / 3.0, 1e-7);
+    EXPECT_NEAR(at(m, "R"), 0.5, 1e-7);
+    // Bright rays: (4, 0, 0) and (0, 0, 0) have mean 2, clamped to 1: C = 0.4/1.3.
+    auto bright = maps_of({ray(4, 0, 0), ray(0, 0, 0)});
+    EXPECT_NEAR(at(bright, "C"), 0.4 / 1.3, 1e-7);
+    // With weights 1,1,1 the same pixel gives 1·1·0.5 / 3.
+    MapsOptions equal;
+    equal.weights = {1, 1, 1};
+    EXPECT_NEAR(at(maps_of({ray(1, 0, 0), ray(0, 0, 0)}, equal), "C"), 0.5 / 3, 1e-7);
+}
+
+TEST(Blend, DeltaAndPairs) {
+    // eq. 20: δ·colour + (1 - δ)·geometry.
+    EXPECT_NEAR(colour_geometry_contrast(0.2, 1.0, 0.5), 0.2 + 0.8 * 0.5, kTight);
+    // Rays (1,0,0) at d 1 and (0,0,0) at d 2, both cos 1: CB = 0.2/1.3 (as above),
+    // g = {1, 1/4}: CgB = 1 - h(1/5), CgL = 2, Cg = 1 - h(1/5) too (n = 2).
+    const std::vector<Ray> rays{ray(1, 0, 0, 1, 1), ray(0, 0, 0, 2, 1)};
+    const double cb = 0.2 / 1.3;
+    const double cgb = 1 - (0.2 * std::log2(5.0) + 0.8 * std::log2(1.25));
+    MapsOptions o;
+    EXPECT_NEAR(at(maps_of(rays, o), "blend"), 0.5 * cb + 0.5 * cgb, 1e-6);
+    o.delta = 0.2;
+    EXPECT_NEAR(at(maps_of(rays, o), "blend"), 0.2 * cb + 0.8 * cgb, 1e-6);
+    ASSERT_TRUE(parse_blend("CB+CgL", o));
+    EXPECT_NEAR(at(maps_of(rays, o), "blend"), 0.2 * cb + 0.8 * 2.0 / 10, 1e-6);
+    ASSERT_TRUE(parse_blend("C+Cg", o));
+    EXPECT_NEAR(at(maps_of(rays, o), "blend"), 0.2 * cb + 0.8 * cgb, 1e-6);
+    // Without geometry the geometric term is 0.
+    o.delta = 0.5;
+    ASSERT_TRUE(parse_blend("CB+CgB", o));
+    EXPECT_NEAR(at(maps_of(rays, o, false), "blend"), 0.5 * cb, 1e-6);
+    EXPECT_EQ(at(maps_of(rays, o, false), "CgB"), 0.f);
+}
+
+TEST(Variance, TwoRays) {
+    // (0,0,0) and (1,1,1): m_k = 0.5, se_k = sqrt((0.25 + 0.25) / (2·1)) = 0.5,
+    // S = 1.5 >= 1: var = 1.5 / (1e-4 + 1.5).
+    EXPECT_NEAR(variance_estimate(std::vector<Ray>{ray(0, 0, 0), ray(1, 1, 1)}),
+                1.5 / (1e-4 + 1.5), kTight);
+    // Dim: (0,0,0) and (0.2,0,0): m = (0.1, 0, 0), se_R = sqrt(0.02/2) = 0.1,
+    // S = 0.1 < 1: var = 0.1 / (1e-4 + sqrt(0.1)).
+    EXPECT_NEAR(variance_estimate(std::vector<Ray>{ray(0, 0, 0), ray(0.2f, 0, 0)}),
+                0.1 / (1e-4 + std::sqrt(0.1)), 1e-8);
+    EXPECT_EQ(variance_estimate(std::vector<Ray>{ray(1, 1, 1)}), 0.0);
+}
+
+TEST(Cleaning, ContractSection2) {
+    CleaningCounts counts;
+    // Premultiplied by A: the colour is R/A.
+    Ray r = clean_ray(0.1f, 0.2f, 0.3f, 0.25f, true, 2, 0.5f, counts);
+    EXPECT_FLOAT_EQ(r.colour[0], 0.4f);
+    EXPECT_FLOAT_EQ(r.colour[2], 1.2f);
+    // A = 0, or no A: the colour is R.
+    r = clean_ray(0.1f, 0.2f, 0.3f, 0.f, true, 2, 0.5f, counts);
+    EXPECT_FLOAT_EQ(r.colour[0], 0.1f);
+    r = clean_ray(0.1f, 0.2f, 0.3f, 0.5f, false, 2, 0.5f, counts);
+    EXPECT_FLOAT_EQ(r.colour[0], 0.1f);
+    EXPECT_EQ(counts.bad_colour, 0u);
+    // NaN, infinite and negative values count as 0, and are counted.
+    r = clean_ray(NAN, INFINITY, -1.f, 1.f, true, 2, 0.5f, counts);
+    EXPECT_EQ(r.colour[0], 0.f);
+    EXPECT_EQ(r.colour[1], 0.f);
+    EXPECT_EQ(r.colour[2], 0.f);
+    EXPECT_EQ(counts.bad_colour, 3u);
+    // NaN or non-positive distance: a miss. NaN cos: 0. cos clamps to [0, 1].
+    EXPECT_EQ(clean_ray(0, 0, 0, 1, true, NAN, 0.5f, counts).distance, INFINITY);
+    EXPECT_EQ(clean_ray(0, 0, 0, 1, true, -3, 0.5f, counts).distance, INFINITY);
+    EXPECT_EQ(clean_ray(0, 0, 0, 1, true, 0, 0.5f, counts).distance, INFINITY);
+    EXPECT_EQ(clean_ray(0, 0, 0, 1, true, 2, NAN, counts).cos, 0.f);
+    EXPECT_EQ(clean_ray(0, 0, 0, 1, true, 2, 1.5f, counts).cos, 1.f);
+    EXPECT_EQ(clean_ray(0, 0, 0, 1, true, 2, -0.5f, counts).cos, 0.f);
+}
+
+TEST(PixelMaps, NoRaysAndOneRay) {
+    // n = 0: colour 0, spp 0, qualities 1, everything else 0.
+    auto none = maps_of({});
+    for (const std::string& name : map_channel_names()) {
+        const bool quality = name == "Q" || name.rfind("Q.", 0) == 0 || name == "Qg";
+        EXPECT_EQ(at(none, name.c_str()), quality ? 1.f : 0.f) << name;
+    }
+    // n = 1: H = 0, Q = 1, contrasts 0, the colour is the ray's.
+    auto one = maps_of({ray(0.25f, 0.5f, 2.f, 3, 0.5f)});
+    EXPECT_EQ(at(one, "spp"), 1.f);
+    EXPECT_EQ(at(one, "B"), 2.f);
+    for (const char* name : {"H.R", "C", "CB", "Hg", "Cg", "CgB", "CgL", "pd", "p", "var"})
+        EXPECT_EQ(at(one, name), 0.f) << name;
+    EXPECT_EQ(at(one, "Q"), 1.f);
+    EXPECT_EQ(at(one, "Qg"), 1.f);
+}
+
+TEST(ImagePlane, Equation7Identity) {
+    // HT = Σ q_i H_i + HI (eq. 7), on random images, with HT and HI both from the
+    // streaming accumulator and directly from eq. 5 over all rays.
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> value(0, 1);
+    std::uniform_int_distribution<int> count(0, 12);
+    for (int image = 0; image < 20; ++image) {
+        std::vector<std::vector<double>> pixels(200);
+        std::vector<double> all, sums;
+        ImagePlaneEntropy acc;
+        for (auto& p : pixels) {
+            p.resize(size_t(count(rng)));
+            for (double& v : p)
+                v = value(rng) < 0.1 ? 0 : value(rng);
+            all.insert(all.end(), p.begin(), p.end());
+            double s = 0;
+            for (double v : p)
+                s += v;
+            sums.push_back(s);
+            acc.add_pixel(p);
+        }
+        double total = 0;
+        for (double s : sums)
+            total += s;
+        double weighted = 0;
+        for (size_t i = 0; i < pixels.size(); ++i)
+            if (sums[i] > 0)
+                weighted += sums[i] / total * entropy(pixels[i]);
+        const double ht = entropy(all);   // eq. 5
+        const double hi = entropy(sums);  // eq. 7's importance entropy
+        EXPECT_NEAR(weighted + hi, ht, 1e-9 * ht);
+        EXPECT_NEAR(acc.HT(), ht, 1e-9 * ht);
+        EXPECT_NEAR(acc.HI(), hi, 1e-9 * hi);
+    }
+}
+
+TEST(Options, ParsingNamesTheBadValue) {
+    MapsOptions o;
+    EXPECT_TRUE(parse_delta("0.2", o.delta));
+    EXPECT_EQ(o.delta, 0.2);
+    EXPECT_FALSE(parse_delta("1.5", o.delta));
+    EXPECT_FALSE(parse_delta("abc", o.delta));
+    Rgb w;
+    EXPECT_TRUE(parse_weights("1, 2 ,3", w));
+    EXPECT_EQ(w[2], 3.0);
+    EXPECT_FALSE(parse_weights("1,2", w));
+    EXPECT_FALSE(parse_weights("1,-2,3", w));
+    EXPECT_TRUE(parse_blend("C+CgL", o));
+    EXPECT_EQ(blend_name(o), "C+CgL");
+    auto bad = parse_blend("CB+Z", o);
+    ASSERT_FALSE(bad);
+    EXPECT_NE(bad.error().find("Z"), std::string::npos);
+}
