@@ -30,6 +30,36 @@ constexpr std::array<uint32_t, 32> sobol1_columns()
 
 constexpr std::array<uint32_t, 32> k_sobol1 = sobol1_columns();
 
+// The matrix-vector product one index byte at a time: entry [b][v] is the
+// xor of the columns selected by the bits of v, for index bits 8b..8b+7.
+struct Sobol1Tables {
+    std::array<std::array<uint32_t, 256>, 4> t{};
+    constexpr Sobol1Tables()
+    {
+        for (int b = 0; b < 4; ++b)
+            for (int v = 0; v < 256; ++v) {
+                uint32_t x = 0;
+                for (int j = 0; j < 8; ++j)
+                    if (v & (1 << j))
+                        x ^= k_sobol1[size_t(8 * b + j)];
+                t[size_t(b)][size_t(v)] = x;
+            }
+    }
+};
+
+constexpr Sobol1Tables k_sobol1_tables;
+
+uint32_t hash32(uint32_t x)
+{
+    // 32-bit integer finaliser (two multiply-xorshift rounds)
+    x ^= x >> 16;
+    x *= 0x7feb352du;
+    x ^= x >> 15;
+    x *= 0x846ca68bu;
+    x ^= x >> 16;
+    return x;
+}
+
 // 2^-32, and the largest float below 1
 constexpr float k_inv_2_32 = 0x1p-32f;
 constexpr float k_one_minus_epsilon = 0x1.fffffep-1f;
@@ -63,9 +93,9 @@ uint32_t nested_scramble(uint32_t v, uint32_t seed)
     // odd number, and xoring with a multiple of an even number. Their
     // composition is a bijection with that triangular dependence, which is
     // what Owen scrambling needs; the seed picks the constants.
-    const uint32_t h1 = uint32_t(mix_hash(seed, 1));
-    const uint32_t h2 = uint32_t(mix_hash(seed, 2));
-    const uint32_t h3 = uint32_t(mix_hash(seed, 3));
+    const uint32_t h1 = hash32(seed);
+    const uint32_t h2 = hash32(h1 ^ 0x68e31da4u);
+    const uint32_t h3 = hash32(h2 ^ 0xb5297a4du);
     v = reverse_bits(v);
     v += seed;
     v ^= v * (h1 << 1);
@@ -82,11 +112,9 @@ uint32_t sobol_bits(uint32_t index, int dimension)
 {
     if (dimension == 0)
         return reverse_bits(index);
-    uint32_t v = 0;
-    for (int j = 0; index; ++j, index >>= 1)
-        if (index & 1u)
-            v ^= k_sobol1[j];
-    return v;
+    const auto& t = k_sobol1_tables.t;
+    return t[0][index & 0xffu] ^ t[1][(index >> 8) & 0xffu] ^ t[2][(index >> 16) & 0xffu]
+           ^ t[3][index >> 24];
 }
 
 PixelSequence::PixelSequence(uint32_t seed, int x, int y, uint32_t index)
@@ -97,11 +125,13 @@ PixelSequence::PixelSequence(uint32_t seed, int x, int y, uint32_t index)
 
 Imath::V2f PixelSequence::pair_2d(uint32_t pair) const
 {
-    const uint64_t h = mix_hash(m_pixel_key, pair);
-    const uint64_t h2 = mix_hash(h, 0x0c0ffeeull);
+    // Three scramble seeds per (seed, pixel, pair): index shuffle, x, y
+    uint64_t h = m_pixel_key ^ (uint64_t(pair) * 0x9e3779b97f4a7c15ull);
+    h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;
+    h ^= h >> 29;
     const uint32_t shuffled = nested_scramble(m_index, uint32_t(h));
     const uint32_t x = nested_scramble(sobol_bits(shuffled, 0), uint32_t(h >> 32));
-    const uint32_t y = nested_scramble(sobol_bits(shuffled, 1), uint32_t(h2));
+    const uint32_t y = nested_scramble(sobol_bits(shuffled, 1), hash32(uint32_t(h) ^ uint32_t(h >> 32) ^ 0x3c6ef372u));
     return {to_unit(x), to_unit(y)};
 }
 

@@ -1,0 +1,321 @@
+// The integrator against closed forms (furnace, background-lit plane, point
+// light), and rays that depend only on (seed, pixel, index).
+#include "tracer/render.h"
+#include "tracer/scene.h"
+
+#include "tests/tracer/gltf_fixture.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace {
+
+using namespace pixent;
+using test::Fixture;
+
+constexpr double k_pi = 3.14159265358979323846;
+
+struct Rendered {
+    int width = 0, height = 0;
+    std::vector<std::vector<RaySample>> pixels;
+    RenderStats stats;
+};
+
+class RenderTest : public ::testing::Test {
+protected:
+    void load(const Fixture& fx)
+    {
+        m_dir = test::temp_folder(::testing::UnitTest::GetInstance()->current_test_info()->name());
+        const std::string path = test::write_gltf(m_dir, "scene", fx);
+        std::string error;
+        ASSERT_TRUE(load_gltf(path, m_scene, error)) << error;
+        m_rscene = RenderScene::create(m_scene, error);
+        ASSERT_TRUE(m_rscene) << error;
+        ASSERT_FALSE(m_scene.cameras.empty());
+    }
+    void TearDown() override { std::filesystem::remove_all(m_dir); }
+
+    Rendered run(const RenderOptions& options, const RayRequest& request)
+    {
+        Rendered r;
+        r.width = options.width;
+        r.height = options.height;
+        r.pixels.resize(size_t(options.width * options.height));
+        std::string error;
+        const auto stats = render(
+            *m_rscene, m_scene.cameras[0], options, request,
+            [&](const RowBlock& b, std::string&) {
+                for (int y = b.y_begin; y < b.y_end; ++y)
+                    for (int x = 0; x < b.width; ++x)
+                        r.pixels[size_t(y * b.width + x)].assign(b.begin(x, y), b.end(x, y));
+                return true;
+            },
+            nullptr, error);
+        EXPECT_TRUE(stats) << error;
+        if (stats)
+            r.stats = *stats;
+        return r;
+    }
+
+    std::filesystem::path m_dir;
+    Scene m_scene;
+    std::unique_ptr<RenderScene> m_rscene;
+};
+
+struct Stat {
+    double mean = 0, sigma = 0;
+    size_t n = 0;
+};
+
+Stat channel_stat(const std::vector<RaySample>& rays, int c)
+{
+    Stat s;
+    s.n = rays.size();
+    for (const auto& r : rays)
+        s.mean += r.radiance[c];
+    s.mean /= double(s.n);
+    for (const auto& r : rays)
+        s.sigma += (r.radiance[c] - s.mean) * (r.radiance[c] - s.mean);
+    s.sigma = std::sqrt(s.sigma / double(s.n - 1));
+    return s;
+}
+
+// |mean - expected| < 4 sigma / sqrt(N), plus 1e-5 relative for float
+// rounding of sums that have no variance at all.
+void expect_unbiased(const std::vector<RaySample>& rays, double expected, const char* what)
+{
+    for (int c = 0; c < 3; ++c) {
+        const Stat s = channel_stat(rays, c);
+        const double bound = 4 * s.sigma / std::sqrt(double(s.n)) + 1e-5 * expected;
+        EXPECT_NEAR(s.mean, expected, bound)
+            << what << ", channel " << c << ": sigma " << s.sigma << ", " << s.n << " rays";
+    }
+}
+
+std::vector<RaySample> all_rays(const Rendered& r)
+{
+    std::vector<RaySample> out;
+    for (const auto& p : r.pixels)
+        out.insert(out.end(), p.begin(), p.end());
+    return out;
+}
+
+TEST_F(RenderTest, NoGeometryInViewSeesTheBackground)
+{
+    Fixture fx;
+    fx.materials.push_back({});
+    fx.meshes.push_back(test::quad_z(10, 1, true, 0));  // behind the camera
+    fx.camera.position = {0, 0, 0};
+    load(fx);
+    RenderOptions o;
+    o.width = o.height = 8;
+    o.integrator.background = {0.25f, 0.5f, 2.0f};
+    const Rendered r = run(o, uniform_rays(4));
+    for (const auto& p : r.pixels) {
+        ASSERT_EQ(p.size(), 4u);
+        for (const auto& s : p) {
+            EXPECT_EQ(s.radiance, Imath::V3f(0.25f, 0.5f, 2.0f));
+            EXPECT_TRUE(std::isinf(s.z) && s.z > 0);
+            EXPECT_TRUE(std::isinf(s.distance));
+            EXPECT_EQ(s.cos, 0.0f);
+            EXPECT_EQ(s.normal, Imath::V3f(0.0f));
+        }
+    }
+    EXPECT_EQ(r.stats.rays.camera, 8u * 8u * 4u);
+    EXPECT_EQ(r.stats.rays.shadow, 0u);
+}
+
+// White furnace: inside a closed emissive box of radiance Le and albedo rho,
+// a path of up to D bounces sees Le * sum_{k=0..D} rho^k, whatever the shape.
+TEST_F(RenderTest, FurnaceClosedEmissiveBox)
+{
+    const float rho = 0.5f;
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {rho, rho, rho};
+    m.emissive = {1, 1, 1};
+    m.double_sided = true;
+    fx.materials.push_back(m);
+    fx.meshes.push_back(test::cube_inward(1, 0));
+    fx.camera.position = {0.1f, 0.2f, 0.3f};
+    fx.camera.yfov = 1.2f;
+    load(fx);
+    for (int depth : {0, 1, 2, 5}) {
+        RenderOptions o;
+        o.width = o.height = 16;
+        o.integrator.max_depth = depth;
+        o.integrator.specular = false;
+        o.integrator.seed = uint32_t(depth);
+        const Rendered r = run(o, uniform_rays(64));
+        double expected = 0;
+        for (int k = 0; k <= depth; ++k)
+            expected += std::pow(rho, k);
+        expect_unbiased(all_rays(r), expected, ("max depth " + std::to_string(depth)).c_str());
+    }
+}
+
+// The furnace with single-sided walls facing inward works the same.
+TEST_F(RenderTest, FurnaceSingleSidedEmittersFacingInward)
+{
+    const float rho = 0.8f;
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {rho, rho, rho};
+    m.emissive = {0.5f, 0.5f, 0.5f};
+    fx.materials.push_back(m);
+    fx.meshes.push_back(test::cube_inward(2, 0));
+    fx.camera.yfov = 1.0f;
+    load(fx);
+    RenderOptions o;
+    o.width = o.height = 16;
+    o.integrator.max_depth = 3;
+    o.integrator.specular = false;
+    const Rendered r = run(o, uniform_rays(64));
+    expect_unbiased(all_rays(r), 0.5 * (1 + 0.8 + 0.64 + 0.512), "single-sided furnace");
+}
+
+// A diffuse plane under a constant background Lb: every hit sees Lb over
+// its whole upper hemisphere, so L = rho * Lb.
+TEST_F(RenderTest, DiffusePlaneUnderBackground)
+{
+    const float rho = 0.6f;
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {rho, rho, rho};
+    fx.materials.push_back(m);
+    fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
+    fx.camera.position = {0, 0, 2};
+    fx.camera.yfov = 0.6f;
+    load(fx);
+    RenderOptions o;
+    o.width = o.height = 8;
+    o.integrator.max_depth = 4;
+    o.integrator.specular = false;
+    o.integrator.background = {1, 2, 0.5f};
+    const Rendered r = run(o, uniform_rays(64));
+    const auto rays = all_rays(r);
+    const Stat g = channel_stat(rays, 1);
+    EXPECT_NEAR(g.mean, rho * 2.0, 4 * g.sigma / std::sqrt(double(g.n)) + 1e-5);
+    const Stat b = channel_stat(rays, 2);
+    EXPECT_NEAR(b.mean, rho * 0.5, 4 * b.sigma / std::sqrt(double(b.n)) + 1e-5);
+}
+
+// A diffuse plane z = 0 under a point light of I candela at l: L(p) =
+// rho / pi * I cos(theta) / d^2, cos(theta) = l.z / d. Each pixel's expected
+// mean is the box-filtered integral of L over the pixel, by a 64 x 64
+// midpoint rule on the camera model ViewCamera documents. A narrow field of
+// view keeps L nearly constant within a pixel, so that the statistical bound
+// (4 sigma / sqrt(N), with 1024 rays) is about 0.05% and would catch a wrong
+// distance or cosine law.
+TEST_F(RenderTest, DiffusePlaneUnderPointLight)
+{
+    const double rho = 0.5, intensity = 10, h = 2, yfov = 0.02;
+    for (const Imath::V3f light : {Imath::V3f(0.3f, 0.2f, 1.0f), Imath::V3f(1.5f, -1.0f, 0.7f)}) {
+        Fixture fx;
+        test::FixtureMaterial m;
+        m.base = {float(rho), float(rho), float(rho)};
+        fx.materials.push_back(m);
+        fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
+        fx.camera.position = {0, 0, float(h)};
+        fx.camera.yfov = float(yfov);
+        fx.lights.push_back({light, {1, 1, 1}, float(intensity)});
+        load(fx);
+        const int w = 4;
+        RenderOptions o;
+        o.width = o.height = w;
+        o.integrator.max_depth = 3;
+        o.integrator.specular = false;
+        const Rendered r = run(o, uniform_rays(1024));
+
+        const double t = std::tan(yfov / 2);
+        for (int py = 0; py < w; ++py)
+            for (int px = 0; px < w; ++px) {
+                const int q = 64;
+                double sum = 0;
+                for (int j = 0; j < q; ++j)
+                    for (int i = 0; i < q; ++i) {
+                        const double sx = (2 * (px + (i + 0.5) / q) / w - 1) * t;
+                        const double sy = (1 - 2 * (py + (j + 0.5) / q) / w) * t;
+                        // Ray (0,0,h) + s (sx, sy, -1) meets z = 0 at s = h
+                        const double x = sx * h, y = sy * h;
+                        const double dx = light.x - x, dy = light.y - y, dz = light.z;
+                        const double d2 = dx * dx + dy * dy + dz * dz;
+                        sum += rho / k_pi * intensity * (dz / std::sqrt(d2)) / d2;
+                    }
+                const double expected = sum / (q * q);
+                expect_unbiased(r.pixels[size_t(py * w + px)], expected,
+                                ("pixel " + std::to_string(px) + "," + std::to_string(py)).c_str());
+                // Hits on the plane: depth h along the view axis
+                for (const auto& s : r.pixels[size_t(py * w + px)]) {
+                    EXPECT_NEAR(s.z, h, 1e-4);
+                    EXPECT_NEAR(s.cos * s.distance, h, 1e-4);
+                }
+            }
+        std::filesystem::remove_all(m_dir);
+        m_scene = Scene{};
+    }
+}
+
+// Rays 0..7 then 8..31 are the rays 0..31 of a single pass, bit for bit.
+TEST_F(RenderTest, SplitPassEqualsSinglePass)
+{
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {0.7f, 0.5f, 0.3f};
+    m.metallic = 0.3f;
+    m.roughness = 0.4f;
+    fx.materials.push_back(m);
+    test::FixtureMaterial e;
+    e.emissive = {1, 1, 1};
+    fx.materials.push_back(e);
+    fx.meshes.push_back(test::cube_inward(2, 0));
+    fx.meshes.push_back(test::quad_z(1.9f, 0.5f, false, 1));
+    fx.lights.push_back({{0.5f, 0.5f, 0.5f}, {1, 1, 1}, 3});
+    fx.camera.yfov = 1.2f;
+    load(fx);
+    RenderOptions o;
+    o.width = 7;
+    o.height = 5;
+    o.integrator.seed = 42;
+    const Rendered all = run(o, uniform_rays(32));
+    const Rendered first = run(o, uniform_rays(8));
+    const Rendered rest = run(o, [](int x, int y) {
+        // Per-pixel requests: the rest of the rays, and none for one pixel
+        return x == 3 && y == 2 ? PixelRays{8, 0} : PixelRays{8, 24};
+    });
+    for (size_t p = 0; p < all.pixels.size(); ++p) {
+        ASSERT_EQ(all.pixels[p].size(), 32u);
+        ASSERT_EQ(first.pixels[p].size(), 8u);
+        const bool skipped = p == size_t(2 * 7 + 3);
+        ASSERT_EQ(rest.pixels[p].size(), skipped ? 0u : 24u);
+        for (size_t i = 0; i < 32; ++i) {
+            if (skipped && i >= 8)
+                break;
+            const RaySample& a = all.pixels[p][i];
+            const RaySample& b = i < 8 ? first.pixels[p][i] : rest.pixels[p][i - 8];
+            EXPECT_EQ(a.index, i);
+            EXPECT_EQ(b.index, i);
+            EXPECT_EQ(a.radiance, b.radiance);
+            EXPECT_EQ(a.z, b.z);
+            EXPECT_EQ(a.distance, b.distance);
+            EXPECT_EQ(a.normal, b.normal);
+            EXPECT_EQ(a.cos, b.cos);
+        }
+    }
+}
+
+TEST_F(RenderTest, InvalidOptionsAreRefused)
+{
+    Fixture fx;
+    fx.materials.push_back({});
+    fx.meshes.push_back(test::quad_z(0, 1, true, 0));
+    load(fx);
+    RenderOptions o;
+    o.width = 0;
+    std::string error;
+    EXPECT_FALSE(render(*m_rscene, m_scene.cameras[0], o, uniform_rays(1), nullptr, nullptr, error));
+    EXPECT_NE(error.find("width"), std::string::npos);
+}
+
+}  // namespace
