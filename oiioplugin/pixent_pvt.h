@@ -1,0 +1,47 @@
+// pixent.imageio: the private parts of the plugin, the options of an open and the
+// cache of computed maps that several opens of one file share.
+#pragma once
+
+#include "sampler/maps.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+namespace pixent::plugin {
+
+// `NAME.pixent` stands for the deep file `NAME`; any other name is the deep file itself.
+std::string deep_path_of(std::string_view name);
+
+// Reads the `pixent:*` names of an open configuration into `options`; other names
+// belong to OIIO and are left alone. An unknown `pixent:*` name or a bad value fails
+// with a message naming it.
+Status read_config(const OIIO::ImageSpec& config, MapsOptions& options);
+
+// The maps of one deep file under one set of options, shared by every open of it.
+struct CachedMaps {
+    Maps maps;
+    OIIO::ImageSpec spec;  // maps_spec(maps.summary)
+};
+
+// Computes the maps of `deep_path` once per (canonical path, size, mtime, options) and
+// hands the same result to every caller while those are unchanged. Thread-safe: two
+// threads asking for the same uncached key wait for one computation. At most
+// kCacheEntries results (and kCacheBytes of pixels, the newest always kept) stay cached;
+// an evicted result lives on while an open ImageInput holds it.
+inline constexpr size_t kCacheEntries = 4;
+inline constexpr uint64_t kCacheBytes = uint64_t(2) << 30;
+Expected<std::shared_ptr<const CachedMaps>> cached_maps(const std::string& deep_path,
+                                                        const MapsOptions& options);
+
+// The sampler's memory limit for one file: half of physical memory, as pixent-sample's
+// default, so that a header claiming a huge image fails instead of exhausting memory.
+uint64_t default_max_memory();
+
+// How many times the maps were computed since the plugin was loaded (tests).
+int computations();
+
+}  // namespace pixent::plugin

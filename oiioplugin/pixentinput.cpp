@@ -1,0 +1,463 @@
+// pixent.imageio: an OpenImageIO reader that shows a deep ray-sample file as the flat
+// float image of its metric maps (CONTRACT section 4). `NAME.pixent` stands for the deep
+// file `NAME`. The maps come from the sampler library; this file only caches and serves
+// them.
+#include "oiioplugin/pixent_pvt.h"
+
+#include <OpenEXR/ImfTestFile.h>
+#include <OpenImageIO/imageio.h>
+#include <OpenImageIO/strutil.h>
+
+#include <atomic>
+#include <charconv>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <future>
+#include <list>
+#include <mutex>
+
+#include <unistd.h>
+
+namespace pixent::plugin {
+
+namespace {
+
+std::atomic<int> g_computations{0};
+
+// PIXENT_DEBUG set (and not "0"): one line on stderr per computation, for tests that
+// count them across a tool's several opens.
+bool debug_enabled() {
+    const char* value = std::getenv("PIXENT_DEBUG");
+    return value && *value && std::strcmp(value, "0") != 0;
+}
+
+// A message from the sampler names the deep file; make sure of it.
+std::string naming(const std::string& message, const std::string& path) {
+    if (message.find(path) != std::string::npos)
+        return message;
+    return path + ": " + message;
+}
+
+// What makes two computations give the same maps.
+struct CacheKey {
+    std::string path;  // canonical
+    uintmax_t size = 0;
+    int64_t mtime = 0;  // file clock ticks
+    Rgb weights{};
+    double delta = 0;
+    ColourTerm colour{};
+    GeometryTerm geometry{};
+    uint64_t max_memory = 0;
+    bool operator==(const CacheKey&) const = default;
+};
+
+using MapsResult = Expected<std::shared_ptr<const CachedMaps>>;
+
+struct CacheEntry {
+    CacheKey key;
+    std::shared_future<MapsResult> result;
+    uint64_t bytes = 0;  // 0 until computed
+};
+
+class MapsCache {
+public:
+    MapsResult get(const std::string& deep_path, const MapsOptions& options);
+
+private:
+    void evict_locked();
+    MapsResult compute(const std::string& deep_path, const MapsOptions& options);
+
+    std::mutex m_mutex;
+    std::list<std::shared_ptr<CacheEntry>> m_entries;  // most recently used first
+};
+
+MapsCache& maps_cache() {
+    static MapsCache cache;
+    return cache;
+}
+
+Expected<CacheKey> make_key(const std::string& deep_path, const MapsOptions& options) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    fs::path canonical = fs::canonical(deep_path, ec);
+    if (ec)
+        return Error{deep_path + ": " + ec.message()};
+    if (!fs::is_regular_file(canonical, ec))
+        return Error{deep_path + ": not a regular file"};
+    CacheKey key;
+    key.path = canonical.string();
+    key.size = fs::file_size(canonical, ec);
+    if (ec)
+        return Error{deep_path + ": " + ec.message()};
+    auto mtime = fs::last_write_time(canonical, ec);
+    if (ec)
+        return Error{deep_path + ": " + ec.message()};
+    key.mtime = mtime.time_since_epoch().count();
+    key.weights = options.weights;
+    key.delta = options.delta;
+    key.colour = options.colour;
+    key.geometry = options.geometry;
+    key.max_memory = options.max_memory;
+    return key;
+}
+
+MapsResult MapsCache::compute(const std::string& deep_path, const MapsOptions& options) {
+    try {
+        ++g_computations;
+        if (debug_enabled())
+            std::fprintf(stderr, "pixent: computing maps of %s\n", deep_path.c_str());
+        auto maps = compute_maps(deep_path, options);
+        if (!maps)
+            return Error{naming(maps.error(), deep_path)};
+        auto cached = std::make_shared<CachedMaps>();
+        cached->maps = std::move(*maps);
+        cached->spec = maps_spec(cached->maps.summary);
+        const OIIO::ImageSpec& spec = cached->spec;
+        const size_t expected = size_t(spec.width) * size_t(spec.height) *
+                                size_t(kMapChannelCount);
+        if (spec.nchannels != kMapChannelCount || spec.format != OIIO::TypeFloat ||
+            spec.depth != 1 || spec.deep || cached->maps.pixels.size() != expected)
+            return Error{deep_path + ": the maps do not match their spec (" +
+                         std::to_string(spec.nchannels) + " channels, " +
+                         std::to_string(cached->maps.pixels.size()) + " values)"};
+        return std::shared_ptr<const CachedMaps>(std::move(cached));
+    } catch (const std::exception& e) {
+        return Error{naming(e.what(), deep_path)};
+    } catch (...) {
+        return Error{deep_path + ": unknown error while computing the maps"};
+    }
+}
+
+void MapsCache::evict_locked() {
+    uint64_t bytes = 0;
+    for (const auto& entry : m_entries)
+        bytes += entry->bytes;
+    while (m_entries.size() > kCacheEntries ||
+           (m_entries.size() > 1 && bytes > kCacheBytes)) {
+        bytes -= m_entries.back()->bytes;
+        m_entries.pop_back();
+    }
+}
+
+MapsResult MapsCache::get(const std::string& deep_path, const MapsOptions& options) {
+    auto key = make_key(deep_path, options);
+    if (!key)
+        return Error{key.error()};
+
+    std::promise<MapsResult> promise;
+    auto entry = std::make_shared<CacheEntry>();
+    {
+        std::unique_lock<std::mutex> lock(m_mutex);
+        for (auto it = m_entries.begin(); it != m_entries.end(); ++it) {
+            if ((*it)->key == *key) {
+                std::shared_future<MapsResult> result = (*it)->result;
+                m_entries.splice(m_entries.begin(), m_entries, it);
+                // Wait outside the lock: another thread may still be computing it.
+                lock.unlock();
+                return result.get();
+            }
+        }
+        entry->key = *key;
+        entry->result = promise.get_future().share();
+        m_entries.push_front(entry);
+        evict_locked();
+    }
+
+    MapsResult result = compute(deep_path, options);
+    promise.set_value(result);
+
+    std::lock_guard<std::mutex> lock(m_mutex);
+    if (result) {
+        entry->bytes = (*result)->maps.pixels.size() * sizeof(float);
+        evict_locked();
+    } else {
+        // A failure is not kept: the file may be repaired before the next open.
+        m_entries.remove(entry);
+    }
+    return result;
+}
+
+}  // namespace
+
+std::string deep_path_of(std::string_view name) {
+    constexpr std::string_view suffix = ".pixent";
+    if (name.size() > suffix.size() && OIIO::Strutil::iends_with(name, suffix))
+        name.remove_suffix(suffix.size());
+    return std::string(name);
+}
+
+namespace {
+
+// One number of a config value as text that the sampler's parsers read: the shortest
+// decimal that gives the value back, so float 0.2 reads as 0.2, as `--delta 0.2` does.
+std::string number_text(const OIIO::ParamValue& p, int index) {
+    char buffer[64];
+    std::to_chars_result r{};
+    switch (p.type().basetype) {
+    case OIIO::TypeDesc::FLOAT:
+        r = std::to_chars(buffer, buffer + sizeof buffer,
+                          static_cast<const float*>(p.data())[index]);
+        break;
+    case OIIO::TypeDesc::DOUBLE:
+        r = std::to_chars(buffer, buffer + sizeof buffer,
+                          static_cast<const double*>(p.data())[index]);
+        break;
+    case OIIO::TypeDesc::INT:
+        r = std::to_chars(buffer, buffer + sizeof buffer,
+                          static_cast<const int*>(p.data())[index]);
+        break;
+    case OIIO::TypeDesc::UINT:
+        r = std::to_chars(buffer, buffer + sizeof buffer,
+                          static_cast<const unsigned*>(p.data())[index]);
+        break;
+    default: return {};
+    }
+    return std::string(buffer, r.ptr);
+}
+
+// The config value as the text form of the option, or "" if its type cannot be one:
+// a string as it is, numbers joined by commas.
+std::string config_text(const OIIO::ParamValue& p) {
+    if (p.type() == OIIO::TypeString)
+        return p.get_string();
+    const int count = int(p.type().basevalues()) * p.nvalues();
+    std::string text;
+    for (int i = 0; i < count; ++i) {
+        const std::string number = number_text(p, i);
+        if (number.empty())
+            return {};
+        text += (i ? "," : "") + number;
+    }
+    return text;
+}
+
+}  // namespace
+
+Status read_config(const OIIO::ImageSpec& config, MapsOptions& options) {
+    for (const OIIO::ParamValue& p : config.extra_attribs) {
+        const std::string name = p.name().string();
+        if (!OIIO::Strutil::istarts_with(name, "pixent:"))
+            continue;
+        const std::string text = config_text(p);
+        const bool is_string = p.type() == OIIO::TypeString;
+        Status status;
+        if (OIIO::Strutil::iequals(name, "pixent:delta")) {
+            status = text.empty() ? Status(Error{"expected a float"})
+                                  : parse_delta(text, options.delta);
+        } else if (OIIO::Strutil::iequals(name, "pixent:weights")) {
+            status = text.empty() ? Status(Error{"expected float[3] or \"r,g,b\""})
+                                  : parse_weights(text, options.weights);
+        } else if (OIIO::Strutil::iequals(name, "pixent:blend")) {
+            status = is_string ? parse_blend(text, options)
+                               : Status(Error{"expected a string such as \"CB+CgB\""});
+        } else {
+            return Error{"unknown option " + name +
+                         " (known: pixent:delta, pixent:weights, pixent:blend)"};
+        }
+        if (!status)
+            return Error{name + ": " + status.error()};
+    }
+    if (Status status = options.validate(); !status)
+        return Error{"bad options: " + status.error()};
+    return {};
+}
+
+Expected<std::shared_ptr<const CachedMaps>> cached_maps(const std::string& deep_path,
+                                                        const MapsOptions& options) {
+    return maps_cache().get(deep_path, options);
+}
+
+int computations() { return g_computations.load(); }
+
+uint64_t default_max_memory() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
+    return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) / 2 : 0;
+}
+
+}  // namespace pixent::plugin
+
+OIIO_PLUGIN_NAMESPACE_BEGIN
+
+// The maps of a deep file as one subimage of float channels, served from the cache.
+class PixentInput final : public ImageInput {
+public:
+    PixentInput() = default;
+    ~PixentInput() override { close(); }
+    const char* format_name() const override { return "pixent"; }
+    int supports(string_view feature) const override {
+        return feature == "arbitrary_metadata";
+    }
+    bool valid_file(const std::string& filename) const override;
+    bool open(const std::string& name, ImageSpec& newspec) override;
+    bool open(const std::string& name, ImageSpec& newspec,
+              const ImageSpec& config) override;
+    bool close() override;
+    bool seek_subimage(int subimage, int miplevel) override {
+        return subimage == 0 && miplevel == 0 && m_maps;
+    }
+    bool read_native_scanline(int subimage, int miplevel, int y, int z,
+                              void* data) override;
+    bool read_native_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
+                               void* data) override;
+    bool read_native_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
+                               int chbegin, int chend, void* data) override;
+    bool read_native_tile(int subimage, int miplevel, int x, int y, int z,
+                          void* data) override;
+
+private:
+    bool check_rows(int subimage, int miplevel, int ybegin, int yend, int z);
+    const float* row(int y) const;
+
+    std::string m_name;
+    std::shared_ptr<const pixent::plugin::CachedMaps> m_maps;
+};
+
+bool PixentInput::valid_file(const std::string& filename) const {
+    try {
+        const std::string deep = pixent::plugin::deep_path_of(filename);
+        bool tiled = false, deep_file = false, multipart = false;
+        return Imf::isOpenExrFile(deep.c_str(), tiled, deep_file, multipart) &&
+               deep_file;
+    } catch (...) {
+        return false;
+    }
+}
+
+bool PixentInput::open(const std::string& name, ImageSpec& newspec) {
+    return open(name, newspec, ImageSpec());
+}
+
+bool PixentInput::open(const std::string& name, ImageSpec& newspec,
+                       const ImageSpec& config) {
+    try {
+        close();
+        pixent::MapsOptions options;
+        options.max_memory = pixent::plugin::default_max_memory();
+        if (pixent::Status status = pixent::plugin::read_config(config, options);
+            !status) {
+            errorfmt("{}: {}", name, status.error());
+            return false;
+        }
+        auto maps = pixent::plugin::cached_maps(pixent::plugin::deep_path_of(name),
+                                                options);
+        if (!maps) {
+            errorfmt("{}", maps.error());
+            return false;
+        }
+        m_name = name;
+        m_maps = std::move(*maps);
+        m_spec = m_maps->spec;
+        newspec = m_spec;
+        return true;
+    } catch (const std::exception& e) {
+        errorfmt("{}: {}", name, e.what());
+    } catch (...) {
+        errorfmt("{}: unknown error", name);
+    }
+    m_maps.reset();
+    return false;
+}
+
+bool PixentInput::close() {
+    m_maps.reset();
+    m_name.clear();
+    return true;
+}
+
+bool PixentInput::check_rows(int subimage, int miplevel, int ybegin, int yend, int z) {
+    if (!m_maps) {
+        errorfmt("pixent: no file is open");
+        return false;
+    }
+    if (subimage != 0 || miplevel != 0 || z != 0 || ybegin < m_spec.y ||
+        yend > m_spec.y + m_spec.height || ybegin > yend) {
+        errorfmt("{}: no scanlines [{}, {}) in subimage {} miplevel {}", m_name, ybegin,
+                 yend, subimage, miplevel);
+        return false;
+    }
+    return true;
+}
+
+const float* PixentInput::row(int y) const {
+    return m_maps->maps.pixels.data() +
+           size_t(y - m_spec.y) * size_t(m_spec.width) * size_t(m_spec.nchannels);
+}
+
+bool PixentInput::read_native_scanline(int subimage, int miplevel, int y, int z,
+                                       void* data) {
+    return read_native_scanlines(subimage, miplevel, y, y + 1, z, data);
+}
+
+bool PixentInput::read_native_scanlines(int subimage, int miplevel, int ybegin, int yend,
+                                        int z, void* data) {
+    if (!check_rows(subimage, miplevel, ybegin, yend, z))
+        return false;
+    const size_t values = size_t(yend - ybegin) * size_t(m_spec.width) *
+                          size_t(m_spec.nchannels);
+    std::memcpy(data, row(ybegin), values * sizeof(float));
+    return true;
+}
+
+bool PixentInput::read_native_scanlines(int subimage, int miplevel, int ybegin, int yend,
+                                        int z, int chbegin, int chend, void* data) {
+    if (!check_rows(subimage, miplevel, ybegin, yend, z))
+        return false;
+    if (chbegin < 0 || chend > m_spec.nchannels || chbegin >= chend) {
+        errorfmt("{}: no channels [{}, {})", m_name, chbegin, chend);
+        return false;
+    }
+    const size_t pixels = size_t(yend - ybegin) * size_t(m_spec.width);
+    const size_t nchannels = size_t(m_spec.nchannels);
+    const size_t count = size_t(chend - chbegin);
+    const float* in = row(ybegin) + chbegin;
+    float* out = static_cast<float*>(data);
+    for (size_t p = 0; p < pixels; ++p, in += nchannels, out += count)
+        std::memcpy(out, in, count * sizeof(float));
+    return true;
+}
+
+// Only used when maps_spec asks for tiles; tiles beyond the data window are 0.
+bool PixentInput::read_native_tile(int subimage, int miplevel, int x, int y, int z,
+                                   void* data) {
+    if (!m_maps || m_spec.tile_width <= 0 || m_spec.tile_height <= 0) {
+        errorfmt("{}: not a tiled image", m_name);
+        return false;
+    }
+    if (subimage != 0 || miplevel != 0 || z != 0 || x < m_spec.x || y < m_spec.y ||
+        x >= m_spec.x + m_spec.width || y >= m_spec.y + m_spec.height) {
+        errorfmt("{}: no tile at ({}, {})", m_name, x, y);
+        return false;
+    }
+    const size_t nchannels = size_t(m_spec.nchannels);
+    const int tw = m_spec.tile_width, th = m_spec.tile_height;
+    float* out = static_cast<float*>(data);
+    std::memset(out, 0, size_t(tw) * size_t(th) * nchannels * sizeof(float));
+    const int columns = std::min(tw, m_spec.x + m_spec.width - x);
+    for (int j = 0; j < th && y + j < m_spec.y + m_spec.height; ++j)
+        std::memcpy(out + size_t(j) * size_t(tw) * nchannels,
+                    row(y + j) + size_t(x - m_spec.x) * nchannels,
+                    size_t(columns) * nchannels * sizeof(float));
+    return true;
+}
+
+OIIO_PLUGIN_EXPORTS_BEGIN
+
+OIIO_EXPORT int pixent_imageio_version = OIIO_PLUGIN_VERSION;
+
+OIIO_EXPORT const char* pixent_imageio_library_version() {
+    return "pixent " PIXENT_VERSION;
+}
+
+OIIO_EXPORT ImageInput* pixent_input_imageio_create() { return new PixentInput; }
+
+OIIO_EXPORT const char* pixent_input_extensions[] = {"pixent", nullptr};
+
+// Computations of maps since the plugin was loaded; tests read it through dlsym.
+OIIO_EXPORT int pixent_debug_computations() { return pixent::plugin::computations(); }
+
+OIIO_PLUGIN_EXPORTS_END
+
+OIIO_PLUGIN_NAMESPACE_END

@@ -1,0 +1,310 @@
+// The plugin through OIIO's own tools (oiiotool, iinfo, idiff) and the Python bindings,
+// the way a user meets it: OIIO_LIBRARY_PATH names the build tree's plugin folder.
+#include "tests/plugin/deep_fixture.h"
+#include "tests/plugin/plugin_env.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+
+namespace pixent::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kOiiotool = PIXENT_TEST_OIIOTOOL;
+const std::string kIinfo = PIXENT_TEST_IINFO;
+const std::string kIdiff = PIXENT_TEST_IDIFF;
+const std::string kPython = PIXENT_TEST_PYTHON;
+const std::string kPixentSample = PIXENT_TEST_PIXENT_SAMPLE;
+
+// The tools find the plugin through the environment, as a user's would.
+std::string with_plugin(const std::string& command) {
+    return "OIIO_LIBRARY_PATH=" + quote(plugin_dir()) + " " + command;
+}
+
+// An image read back as float. An EXR file lists its channels in OpenEXR's sorted
+// order, not the contract's, so values are looked up by channel name.
+struct Image {
+    OIIO::ImageSpec spec;
+    std::vector<float> pixels;
+
+    float at(int pixel, const std::string& name) const {
+        const int c = spec.channelindex(name);
+        EXPECT_GE(c, 0) << "no channel " << name;
+        return c < 0 ? NAN : pixels[size_t(pixel) * spec.nchannels + c];
+    }
+};
+
+// Reads an image with OIIO (any format, the plugin's included) as float.
+Image read_image(const std::string& path) {
+    Image image;
+    auto in = OIIO::ImageInput::open(path);
+    EXPECT_TRUE(in) << OIIO::geterror();
+    if (!in)
+        return image;
+    image.spec = in->spec();
+    image.pixels.resize(image.spec.image_pixels() * image.spec.nchannels);
+    EXPECT_TRUE(in->read_image(0, 0, 0, image.spec.nchannels, OIIO::TypeFloat,
+                               image.pixels.data()))
+        << in->geterror();
+    return image;
+}
+
+class OiioToolsTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        OIIO::attribute("plugin_searchpath", plugin_dir());
+        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+        m_dir = scratch_dir(std::string("tools_") + info->name());
+        m_deep = m_dir + "/ref.deep.exr";
+        write_deep_fixture(m_deep, reference_fixture());
+        m_name = m_deep + ".pixent";
+    }
+    std::string out(const std::string& file) const { return m_dir + "/" + file; }
+
+    std::string m_dir, m_deep, m_name;
+};
+
+TEST_F(OiioToolsTest, InfoListsTheContractChannels) {
+    const CommandResult r = run(with_plugin(kOiiotool + " --info -v " + quote(m_name)));
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::string list;
+    for (const std::string& c : contract_channels())
+        list += (list.empty() ? "" : ", ") + c;
+    EXPECT_NE(r.out.find("channel list: " + list + "\n"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("4 x    2, 32 channel, float pixent"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("pixent:blend: \"CB+CgB\""), std::string::npos) << r.out;
+
+    const CommandResult i = run(with_plugin(kIinfo + " -v " + quote(m_name)));
+    ASSERT_EQ(i.status, 0) << i.err;
+    EXPECT_NE(i.out.find("channel list: " + list + "\n"), std::string::npos) << i.out;
+}
+
+TEST_F(OiioToolsTest, OutputEqualsTheMapsOfPixentSample) {
+    ASSERT_TRUE(fs::exists(kPixentSample)) << kPixentSample << " is not built";
+    const std::string maps = out("maps.exr"), viewed = out("viewed.exr");
+    // pixent-sample runs without the plugin on OIIO's search path: while OIIO knows a
+    // format named `pixent`, its EXR writer drops every `pixent:*` attribute as metadata
+    // meant for that other format (exroutput.cpp), and the maps file would lose them.
+    const CommandResult s = run("env -u OIIO_LIBRARY_PATH " + kPixentSample + " --quiet " +
+                                quote(m_deep) + " --maps " + quote(maps));
+    ASSERT_EQ(s.status, 0) << s.err;
+    const CommandResult o =
+        run(with_plugin(kOiiotool + " " + quote(m_name) + " -o " + quote(viewed)));
+    ASSERT_EQ(o.status, 0) << o.err;
+
+    // idiff with every threshold at 0: any difference at all fails.
+    const std::string zero = " -fail 0 -failpercent 0 -warn 0 -warnpercent 0 ";
+    const CommandResult d = run(kIdiff + zero + quote(maps) + " " + quote(viewed));
+    EXPECT_EQ(d.status, 0) << d.out << d.err;
+    // idiff reading the plugin itself, against the maps file put in the contract's
+    // channel order (idiff pairs channels by index; TIFF keeps the order it is given).
+    std::string list;
+    for (const std::string& c : contract_channels())
+        list += (list.empty() ? "" : ",") + c;
+    const std::string ordered = out("maps_ordered.tif");
+    const CommandResult t = run(kOiiotool + " " + quote(maps) + " --ch " + list + " -o " +
+                                quote(ordered));
+    ASSERT_EQ(t.status, 0) << t.err;
+    const CommandResult p =
+        run(with_plugin(kIdiff + zero + quote(ordered) + " " + quote(m_name)));
+    EXPECT_EQ(p.status, 0) << p.out << p.err;
+
+    // The same through OIIO, channel by channel: every bit.
+    const Image a = read_image(maps), b = read_image(viewed), c = read_image(m_name);
+    EXPECT_EQ(c.spec.channelnames, contract_channels());
+    for (const Image* other : {&b, &c}) {
+        EXPECT_EQ(other->spec.x, a.spec.x);
+        EXPECT_EQ(other->spec.y, a.spec.y);
+        EXPECT_EQ(other->spec.width, a.spec.width);
+        EXPECT_EQ(other->spec.height, a.spec.height);
+        ASSERT_EQ(other->spec.nchannels, a.spec.nchannels);
+        for (const std::string& name : contract_channels())
+            for (int pixel = 0; pixel < 8; ++pixel) {
+                const float x = a.at(pixel, name), y = other->at(pixel, name);
+                EXPECT_EQ(std::memcmp(&x, &y, sizeof x), 0)
+                    << name << " at pixel " << pixel << ": " << x << " vs " << y;
+            }
+    }
+    // The plugin shows the maps file's pixent: attributes, with the same types and
+    // values, and no attribute the maps file lacks. (An EXR written by oiiotool while
+    // the plugin is loaded has none: OIIO's writers drop metadata named after another
+    // format, and `pixent` is then a format name.)
+    int attributes = 0;
+    for (const OIIO::ParamValue& attr : a.spec.extra_attribs) {
+        const std::string name = attr.name().string();
+        if (name.rfind("pixent:", 0) != 0)
+            continue;
+        ++attributes;
+        const OIIO::ParamValue* mine = c.spec.find_attribute(name);
+        ASSERT_NE(mine, nullptr) << name;
+        // OpenEXR keeps a float[3] as a V3f, which OIIO reads back as a vector: compare
+        // the base type and the number of values, not the aggregate.
+        EXPECT_EQ(mine->type().basetype, attr.type().basetype) << name;
+        EXPECT_EQ(mine->type().basevalues() * mine->nvalues(),
+                  attr.type().basevalues() * attr.nvalues())
+            << name;
+        EXPECT_EQ(c.spec.metadata_val(*mine), a.spec.metadata_val(attr)) << name;
+    }
+    // delta, weights, blend, HT, HI, HTg, HIg at least (CONTRACT section 4).
+    EXPECT_GE(attributes, 7);
+    for (const OIIO::ParamValue& attr : c.spec.extra_attribs)
+        EXPECT_NE(a.spec.find_attribute(attr.name().string()), nullptr)
+            << "the plugin shows " << attr.name() << ", the maps file has no such attribute";
+}
+
+TEST_F(OiioToolsTest, DeltaConfigBlendsColourAndGeometry) {
+    const std::string file = out("delta.exr");
+    const CommandResult r = run(with_plugin(kOiiotool + " -iconfig pixent:delta 0.2 " +
+                                            quote(m_name) + " -o " + quote(file)));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Image image = read_image(file);
+    ASSERT_EQ(image.pixels.size(), size_t(8 * 32));
+    double largest = 0;
+    for (int p = 0; p < 8; ++p) {
+        // Eq. 20 in float; 1e-6 is a few ulps of values <= 1.
+        EXPECT_NEAR(image.at(p, "blend"), 0.2 * image.at(p, "CB") + 0.8 * image.at(p, "CgB"),
+                    1e-6)
+            << "pixel " << p;
+        largest = std::max(largest, double(image.at(p, "blend")));
+    }
+    EXPECT_GT(largest, 0.5) << "the fixture should blend something non-zero";
+    // Pixel (1,0): CB = 0, CgB = 1 - h(0.2).
+    EXPECT_NEAR(image.at(1, "blend"), 0.8 * (1 - h2(0.2)), 1e-6);
+    // The options in force, as the plugin records them.
+    const CommandResult info = run(with_plugin(kOiiotool + " --info -v -iconfig pixent:delta 0.2 " +
+                                               quote(m_name)));
+    ASSERT_EQ(info.status, 0) << info.err;
+    EXPECT_NE(info.out.find("pixent:delta: 0.2\n"), std::string::npos) << info.out;
+}
+
+TEST_F(OiioToolsTest, WeightsAndBlendConfigs) {
+    const std::string file = out("weights.exr");
+    const CommandResult r = run(with_plugin(
+        kOiiotool + " -iconfig pixent:weights 1,0,0 -iconfig pixent:blend C+Cg " +
+        quote(m_name) + " -o " + quote(file)));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Image image = read_image(file);
+    ASSERT_EQ(image.pixels.size(), size_t(8 * 32));
+    for (int p = 0; p < 8; ++p) {
+        // Eq. 16 with α = (1, 0, 0): CB = CB.R · min(R, 1); eq. 20 with C and Cg.
+        EXPECT_NEAR(image.at(p, "CB"), image.at(p, "CB.R") * std::min(image.at(p, "R"), 1.0f),
+                    1e-6);
+        EXPECT_NEAR(image.at(p, "blend"), 0.5 * image.at(p, "C") + 0.5 * image.at(p, "Cg"),
+                    1e-6);
+    }
+}
+
+TEST_F(OiioToolsTest, StatsAndColormapRun) {
+    // --stats, like --info, reports the inputs that follow it.
+    const CommandResult s = run(with_plugin(kOiiotool + " --stats " + quote(m_name)));
+    ASSERT_EQ(s.status, 0) << s.err;
+    EXPECT_NE(s.out.find("Stats Min:"), std::string::npos) << s.out;
+    const CommandResult one = run(with_plugin(kOiiotool + " " + quote(m_name) +
+                                              " --ch CB --printstats"));
+    ASSERT_EQ(one.status, 0) << one.err;
+    // The CB channel's largest value is pixel (0,0)'s 0.5 (deep_fixture.h).
+    EXPECT_NE(one.out.find("Stats Max: 0.500000"), std::string::npos) << one.out;
+
+    const std::string png = out("cb.png");
+    const CommandResult c = run(with_plugin(kOiiotool + " " + quote(m_name) +
+                                            " --ch CB --colormap blue-red -o " + quote(png)));
+    ASSERT_EQ(c.status, 0) << c.err;
+    const Image image = read_image(png);
+    EXPECT_EQ(image.spec.width, 4);
+    EXPECT_EQ(image.spec.height, 2);
+    EXPECT_EQ(image.spec.nchannels, 3);
+    // Pixel (1,1) has CB = 0, pixel (0,0) 0.5: blue-red puts them apart.
+    EXPECT_NE(image.at(0, "R"), image.at(5, "R"));
+}
+
+TEST_F(OiioToolsTest, MapsAreComputedOncePerCommand) {
+    const std::string file = out("cb.exr");
+    const CommandResult r = run(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " --info -v " +
+                                            quote(m_name) + " --stats --ch CB -o " +
+                                            quote(file)));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto lines = lines_starting_with(r.err, "pixent: computing maps of ");
+    ASSERT_EQ(lines.size(), 1u) << r.err;
+    EXPECT_EQ(lines[0], "pixent: computing maps of " + m_deep);
+    // Two option sets in one command: two computations.
+    const CommandResult two = run(with_plugin(
+        "PIXENT_DEBUG=1 " + kOiiotool + " " + quote(m_name) + " -iconfig pixent:delta 0.2 " +
+        quote(m_name) + " --sub -o " + quote(out("diff.exr"))));
+    ASSERT_EQ(two.status, 0) << two.err;
+    EXPECT_EQ(lines_starting_with(two.err, "pixent: computing maps of ").size(), 2u)
+        << two.err;
+}
+
+TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
+    const std::string flat = out("flat.exr");
+    write_flat_exr(flat, 4, 2);
+    const std::string truncated = out("truncated.deep.exr");
+    write_deep_fixture(truncated, reference_fixture());
+    truncate_file(truncated, 0.6);
+    const std::string no_colour = out("nocolour.deep.exr");
+    DeepFixture fixture = reference_fixture();
+    fixture.colour = false;
+    write_deep_fixture(no_colour, fixture);
+
+    struct Case {
+        std::string what, config, file;
+    };
+    const std::vector<Case> cases = {
+        {"missing file", "", out("missing.deep.exr")},
+        {"flat file", "", flat},
+        {"truncated file", "", truncated},
+        {"no colour channel", "", no_colour},
+        {"delta out of range", "-iconfig pixent:delta 2 ", m_deep},
+        {"delta not a number", "-iconfig pixent:delta much ", m_deep},
+        {"bad blend", "-iconfig pixent:blend CB+Z ", m_deep},
+        {"unknown option", "-iconfig pixent:gamma 2 ", m_deep},
+    };
+    for (const Case& c : cases) {
+        const std::string result = out("result.exr");
+        const CommandResult r = run(with_plugin(kOiiotool + " " + c.config + quote(c.file) +
+                                                ".pixent -o " + quote(result)));
+        EXPECT_NE(r.status, 0) << c.what;
+        EXPECT_NE((r.out + r.err).find(c.file), std::string::npos)
+            << c.what << ": " << r.out << r.err;
+        EXPECT_FALSE(fs::exists(result)) << c.what;
+        fs::remove(result);
+    }
+}
+
+TEST_F(OiioToolsTest, PythonBindingsReadAChannel) {
+    // CB of pixel (0,0) is 0.5 (deep_fixture.h); the script prints it.
+    const std::string script =
+        "import OpenImageIO as oiio\n"
+        "buf = oiio.ImageBuf('" + m_name + "')\n"
+        "spec = buf.spec()\n"
+        "assert buf.has_error is False, buf.geterror()\n"
+        "print(spec.channelnames.index('CB'), buf.getpixel(0, 0)[spec.channelnames.index('CB')])\n";
+    const CommandResult r = run(with_plugin(kPython + " -c " + quote(script)));
+    ASSERT_EQ(r.status, 0) << r.out << r.err;
+    EXPECT_EQ(r.out, "18 0.5\n");
+
+    // Without the environment, through the plugin_searchpath attribute.
+    const std::string attribute =
+        "import OpenImageIO as oiio\n"
+        "oiio.attribute('plugin_searchpath', '" + plugin_dir() + "')\n"
+        "inp = oiio.ImageInput.open('" + m_name + "')\n"
+        "assert inp is not None, oiio.geterror()\n"
+        "name = inp.format_name()\n"
+        "inp.close()\n"
+        "buf = oiio.ImageBuf('" + m_name + "')\n"
+        "print(name, buf.spec().nchannels, round(buf.getpixel(1, 0)[22], 6))\n";
+    const CommandResult a = run("env -u OIIO_LIBRARY_PATH " + kPython + " -c " +
+                                quote(attribute));
+    ASSERT_EQ(a.status, 0) << a.out << a.err;
+    // CgB of pixel (1,0) is 1 - h(0.2) = 0.278072.
+    EXPECT_EQ(a.out, "pixent 32 0.278072\n");
+}
+
+}  // namespace
+}  // namespace pixent::test

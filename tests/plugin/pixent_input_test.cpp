@@ -1,0 +1,340 @@
+// The plugin through OIIO's C++ API: ImageInput, ImageBuf and ImageCache.
+#include "tests/plugin/deep_fixture.h"
+#include "tests/plugin/plugin_env.h"
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagecache.h>
+#include <OpenImageIO/imageio.h>
+
+#include <gtest/gtest.h>
+
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+namespace pixent::test {
+namespace {
+
+// Floats go through the EXR file and the plugin untouched, but the fixture divides
+// R by A = 1/(n-i), which rounds: 1e-6 covers a few float ulps of values <= 1.
+constexpr float kTolerance = 1e-6f;
+
+class PixentInputTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        OIIO::attribute("plugin_searchpath", plugin_dir());
+        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+        m_dir = scratch_dir(std::string("input_") + info->name());
+        m_deep = m_dir + "/ref.deep.exr";
+        write_deep_fixture(m_deep, reference_fixture());
+    }
+
+    // The plugin's own count of map computations, read from the module OIIO loaded.
+    static int computations() {
+        // Loads the plugin, if OIIO has not yet.
+        auto probe = OIIO::ImageInput::create("pixent");
+        EXPECT_TRUE(probe) << OIIO::geterror();
+        void* module = dlopen(plugin_file().c_str(), RTLD_NOW | RTLD_NOLOAD);
+        EXPECT_NE(module, nullptr) << "the plugin is not the module OIIO loaded";
+        if (!module)
+            return -1;
+        using CountFn = int (*)();
+        auto count = reinterpret_cast<CountFn>(dlsym(module, "pixent_debug_computations"));
+        EXPECT_NE(count, nullptr);
+        const int n = count ? count() : -1;
+        dlclose(module);
+        return n;
+    }
+
+    static std::vector<float> read_all(const std::string& name,
+                                       const OIIO::ImageSpec* config = nullptr) {
+        auto in = OIIO::ImageInput::open(name, config);
+        EXPECT_TRUE(in) << OIIO::geterror();
+        if (!in)
+            return {};
+        const OIIO::ImageSpec& spec = in->spec();
+        std::vector<float> pixels(spec.image_pixels() * spec.nchannels);
+        EXPECT_TRUE(in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat,
+                                   pixels.data()))
+            << in->geterror();
+        return pixels;
+    }
+
+    std::string m_dir, m_deep;
+};
+
+int channel(const std::string& name) {
+    const auto& names = contract_channels();
+    return int(std::find(names.begin(), names.end(), name) - names.begin());
+}
+
+TEST_F(PixentInputTest, ChannelsAndSpecFollowTheContract) {
+    auto in = OIIO::ImageInput::open(m_deep + ".pixent");
+    ASSERT_TRUE(in) << OIIO::geterror();
+    EXPECT_STREQ(in->format_name(), "pixent");
+    const OIIO::ImageSpec& spec = in->spec();
+    EXPECT_EQ(spec.channelnames, contract_channels());
+    EXPECT_EQ(spec.nchannels, 32);
+    EXPECT_EQ(spec.format, OIIO::TypeFloat);
+    EXPECT_FALSE(spec.deep);
+    EXPECT_EQ(spec.width, 4);
+    EXPECT_EQ(spec.height, 2);
+    EXPECT_EQ(spec.x, 0);
+    EXPECT_EQ(spec.y, 0);
+    // The options in force: the defaults.
+    EXPECT_FLOAT_EQ(spec.get_float_attribute("pixent:delta", -1), 0.5f);
+    EXPECT_EQ(spec.get_string_attribute("pixent:blend"), "CB+CgB");
+    EXPECT_FALSE(in->seek_subimage(1, 0));
+    EXPECT_TRUE(in->seek_subimage(0, 0));
+}
+
+TEST_F(PixentInputTest, ValuesAreTheHandDerivedMeasures) {
+    OIIO::ImageBuf buf(m_deep + ".pixent");
+    ASSERT_TRUE(buf.read(0, 0, true, OIIO::TypeFloat)) << buf.geterror();
+    auto at = [&](int x, int y, const char* name) {
+        return buf.getchannel(x, y, 0, channel(name));
+    };
+    // (0,0) one white and one black ray: eq. 14 gives CB_k = 1, eq. 16 CB = 0.5,
+    // eq. 18 CgB = 0 for equal g, eq. 20 blend = 0.25.
+    EXPECT_EQ(at(0, 0, "spp"), 2.0f);
+    EXPECT_NEAR(at(0, 0, "R"), 0.5f, kTolerance);
+    EXPECT_NEAR(at(0, 0, "CB.R"), 1.0f, kTolerance);
+    EXPECT_NEAR(at(0, 0, "CB"), 0.5f, kTolerance);
+    EXPECT_NEAR(at(0, 0, "C"), 0.5f, kTolerance);
+    EXPECT_NEAR(at(0, 0, "CgB"), 0.0f, kTolerance);
+    EXPECT_NEAR(at(0, 0, "blend"), 0.25f, kTolerance);
+    EXPECT_EQ(at(0, 0, "mitchell"), 1.0f);
+    // (1,0) g = 1 and 1/4: p = (0.8, 0.2).
+    EXPECT_NEAR(at(1, 0, "CB"), 0.0f, kTolerance);
+    EXPECT_NEAR(at(1, 0, "Hg"), h2(0.2), kTolerance);
+    EXPECT_NEAR(at(1, 0, "CgB"), 1 - h2(0.2), kTolerance);
+    EXPECT_NEAR(at(1, 0, "pd"), 0.5f, kTolerance);
+    EXPECT_NEAR(at(1, 0, "blend"), 0.5 * (1 - h2(0.2)), kTolerance);
+    // (2,0) four equal rays: H = log2 4.
+    EXPECT_EQ(at(2, 0, "spp"), 4.0f);
+    EXPECT_NEAR(at(2, 0, "H.R"), 2.0f, kTolerance);
+    EXPECT_NEAR(at(2, 0, "Q"), 1.0f, kTolerance);
+    EXPECT_NEAR(at(2, 0, "CB"), 0.0f, kTolerance);
+    EXPECT_NEAR(at(2, 0, "B"), 0.75f, kTolerance);
+    // (3,0) a hit (1, 0.5, 0) and a miss (0.2, 0.2, 0.2): pmin = 0 for g and for B.
+    EXPECT_NEAR(at(3, 0, "CgB"), 1.0f, kTolerance);
+    EXPECT_NEAR(at(3, 0, "pd"), 1.0f, kTolerance);
+    EXPECT_NEAR(at(3, 0, "CB.B"), 1.0f, kTolerance);
+    EXPECT_NEAR(at(3, 0, "CB.R"), 1 - h2(0.2 / 1.2), kTolerance);
+    EXPECT_NEAR(at(3, 0, "CB.G"), 1 - h2(0.2 / 0.7), kTolerance);
+    const double cb = (0.4 * (1 - h2(0.2 / 1.2)) * 0.6 + 0.3 * (1 - h2(0.2 / 0.7)) * 0.35 +
+                       0.6 * 1.0 * 0.1) /
+                      1.3;
+    EXPECT_NEAR(at(3, 0, "CB"), cb, kTolerance);
+    EXPECT_NEAR(at(3, 0, "blend"), 0.5 * cb + 0.5, kTolerance);
+    // (0,1) no ray; (1,1) one ray.
+    EXPECT_EQ(at(0, 1, "spp"), 0.0f);
+    EXPECT_EQ(at(0, 1, "R"), 0.0f);
+    EXPECT_EQ(at(1, 1, "spp"), 1.0f);
+    EXPECT_NEAR(at(1, 1, "G"), 0.6f, kTolerance);
+    EXPECT_EQ(at(1, 1, "CB"), 0.0f);
+    EXPECT_EQ(at(1, 1, "CgB"), 0.0f);
+}
+
+TEST_F(PixentInputTest, ScanlinesAndChannelSubsetsAgree) {
+    const std::vector<float> all = read_all(m_deep + ".pixent");
+    ASSERT_EQ(all.size(), size_t(4 * 2 * 32));
+    auto in = OIIO::ImageInput::open(m_deep + ".pixent");
+    ASSERT_TRUE(in);
+    // One scanline, native.
+    std::vector<float> row(4 * 32);
+    ASSERT_TRUE(in->read_native_scanline(0, 0, 1, 0, row.data())) << in->geterror();
+    EXPECT_EQ(std::memcmp(row.data(), all.data() + 4 * 32, row.size() * sizeof(float)), 0);
+    // Channels [18, 23): CB .. CgB, both rows.
+    std::vector<float> part(2 * 4 * 5);
+    ASSERT_TRUE(in->read_scanlines(0, 0, 0, 2, 0, 18, 23, OIIO::TypeFloat, part.data()));
+    for (int p = 0; p < 8; ++p)
+        for (int c = 0; c < 5; ++c)
+            EXPECT_EQ(part[p * 5 + c], all[p * 32 + 18 + c]);
+    // Rows outside the data window are an error, not a crash.
+    EXPECT_FALSE(in->read_native_scanline(0, 0, 2, 0, row.data()));
+    EXPECT_FALSE(in->geterror().empty());
+}
+
+TEST_F(PixentInputTest, ImageCacheServesTheSameValues) {
+    const std::vector<float> all = read_all(m_deep + ".pixent");
+    OIIO::ImageCache* cache = OIIO::ImageCache::create(false);
+    std::vector<float> cb(8);
+    const int c = channel("CB");
+    const bool ok = cache->get_pixels(OIIO::ustring(m_deep + ".pixent"), 0, 0, 0, 4, 0, 2,
+                                      0, 1, c, c + 1, OIIO::TypeFloat, cb.data());
+    const std::string error = cache->geterror();
+    OIIO::ImageCache::destroy(cache);
+    ASSERT_TRUE(ok) << error;
+    for (int p = 0; p < 8; ++p)
+        EXPECT_EQ(cb[p], all[p * 32 + c]) << "pixel " << p;
+}
+
+TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
+    const int before = computations();
+    std::vector<float> first, second;
+    std::thread a([&] { first = read_all(m_deep + ".pixent"); });
+    std::thread b([&] {
+        OIIO::ImageBuf buf(m_deep + ".pixent");
+        if (buf.read(0, 0, true, OIIO::TypeFloat)) {
+            second.resize(8 * 32);
+            buf.get_pixels(OIIO::ROI::All(), OIIO::TypeFloat, second.data());
+        }
+    });
+    a.join();
+    b.join();
+    EXPECT_EQ(computations(), before + 1);
+    ASSERT_EQ(first.size(), size_t(8 * 32));
+    ASSERT_EQ(second.size(), first.size());
+    EXPECT_EQ(std::memcmp(first.data(), second.data(), first.size() * sizeof(float)), 0);
+}
+
+TEST_F(PixentInputTest, CacheFollowsTheFileAndTheOptions) {
+    const std::string name = m_deep + ".pixent";
+    const int start = computations();
+    read_all(name);
+    read_all(name);
+    EXPECT_EQ(computations(), start + 1) << "a second open must reuse the maps";
+
+    OIIO::ImageSpec config;
+    config.attribute("pixent:delta", 0.2f);
+    const std::vector<float> delta = read_all(name, &config);
+    EXPECT_EQ(computations(), start + 2) << "other options, other maps";
+    read_all(name, &config);
+    EXPECT_EQ(computations(), start + 2);
+
+    // A different file under the same name (another size, a later mtime).
+    DeepFixture changed = reference_fixture();
+    changed.pixels[4] = {{1, 1, 1, 1, 1}, {0, 0, 0, 2, 1}, {1, 0, 0, kMiss, 0}};
+    std::filesystem::remove(m_deep);
+    write_deep_fixture(m_deep, changed);
+    const std::vector<float> after = read_all(name);
+    EXPECT_EQ(computations(), start + 3) << "a changed file must be read again";
+    ASSERT_EQ(after.size(), size_t(8 * 32));
+    EXPECT_EQ(after[4 * 32 + channel("spp")], 3.0f);
+}
+
+TEST_F(PixentInputTest, ConfigOptionsAreReadAndRecorded) {
+    const std::string name = m_deep + ".pixent";
+    OIIO::ImageSpec config;
+    config.attribute("pixent:delta", 0.2f);
+    const float red[3] = {1, 0, 0};
+    config.attribute("pixent:weights", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), red);
+    config.attribute("pixent:blend", "C+Cg");
+    auto in = OIIO::ImageInput::open(name, &config);
+    ASSERT_TRUE(in) << OIIO::geterror();
+    const OIIO::ImageSpec& spec = in->spec();
+    EXPECT_FLOAT_EQ(spec.get_float_attribute("pixent:delta"), 0.2f);
+    EXPECT_EQ(spec.get_string_attribute("pixent:blend"), "C+Cg");
+    const OIIO::ParamValue* weights = spec.find_attribute("pixent:weights");
+    ASSERT_NE(weights, nullptr);
+    EXPECT_EQ(weights->get_float_indexed(0), 1.0f);
+    EXPECT_EQ(weights->get_float_indexed(1), 0.0f);
+    EXPECT_EQ(weights->get_float_indexed(2), 0.0f);
+    std::vector<float> pixels(8 * 32);
+    ASSERT_TRUE(in->read_image(0, 0, 0, 32, OIIO::TypeFloat, pixels.data()));
+    for (int p = 0; p < 8; ++p) {
+        const float* px = &pixels[p * 32];
+        // Eq. 15 with α = (1, 0, 0): C = C.R · min(R, 1).
+        EXPECT_NEAR(px[channel("C")], px[channel("C.R")] * std::min(px[0], 1.0f),
+                    kTolerance);
+        // Eq. 20 with δ = 0.2 and the pair C + Cg.
+        EXPECT_NEAR(px[channel("blend")],
+                    0.2 * px[channel("C")] + 0.8 * px[channel("Cg")], kTolerance);
+    }
+
+    // The same weights as a string.
+    OIIO::ImageSpec text;
+    text.attribute("pixent:weights", "1,0,0");
+    auto in_text = OIIO::ImageInput::open(name, &text);
+    ASSERT_TRUE(in_text) << OIIO::geterror();
+    const OIIO::ParamValue* w = in_text->spec().find_attribute("pixent:weights");
+    ASSERT_NE(w, nullptr);
+    EXPECT_EQ(w->get_float_indexed(0), 1.0f);
+    EXPECT_EQ(w->get_float_indexed(2), 0.0f);
+}
+
+TEST_F(PixentInputTest, BadOptionsFailNamingTheFile) {
+    const std::string name = m_deep + ".pixent";
+    auto fails = [&](const OIIO::ImageSpec& config, const std::string& what) {
+        auto in = OIIO::ImageInput::create("pixent");
+        ASSERT_TRUE(in);
+        OIIO::ImageSpec spec;
+        EXPECT_FALSE(in->open(name, spec, config)) << what;
+        const std::string error = in->geterror();
+        EXPECT_NE(error.find(m_deep), std::string::npos) << what << ": " << error;
+    };
+    OIIO::ImageSpec unknown;
+    unknown.attribute("pixent:dleta", 0.2f);
+    fails(unknown, "unknown name");
+    OIIO::ImageSpec range;
+    range.attribute("pixent:delta", 1.5f);
+    fails(range, "delta out of [0, 1]");
+    OIIO::ImageSpec text;
+    text.attribute("pixent:delta", "lots");
+    fails(text, "delta not a number");
+    OIIO::ImageSpec weights;
+    weights.attribute("pixent:weights", "1,2");
+    fails(weights, "two weights");
+    OIIO::ImageSpec blend;
+    blend.attribute("pixent:blend", "CB+Z");
+    fails(blend, "unknown geometry term");
+    // Names outside pixent: belong to OIIO and are ignored.
+    OIIO::ImageSpec other;
+    other.attribute("oiio:UnassociatedAlpha", 1);
+    auto in = OIIO::ImageInput::open(name, &other);
+    EXPECT_TRUE(in) << OIIO::geterror();
+}
+
+TEST_F(PixentInputTest, BadFilesFailNamingTheFile) {
+    const std::string missing = m_dir + "/missing.deep.exr";
+    const std::string flat = m_dir + "/flat.exr";
+    write_flat_exr(flat, 4, 2);
+    const std::string truncated = m_dir + "/truncated.deep.exr";
+    write_deep_fixture(truncated, reference_fixture());
+    truncate_file(truncated, 0.6);
+    const std::string no_colour = m_dir + "/nocolour.deep.exr";
+    DeepFixture fixture = reference_fixture();
+    fixture.colour = false;
+    write_deep_fixture(no_colour, fixture);
+
+    for (const std::string& path : {missing, flat, truncated, no_colour}) {
+        auto in = OIIO::ImageInput::create("pixent");
+        ASSERT_TRUE(in);
+        OIIO::ImageSpec spec;
+        EXPECT_FALSE(in->open(path + ".pixent", spec)) << path;
+        const std::string error = in->geterror();
+        EXPECT_NE(error.find(path), std::string::npos) << error;
+    }
+    auto in = OIIO::ImageInput::create("pixent");
+    EXPECT_TRUE(in->valid_file(m_deep + ".pixent"));
+    EXPECT_FALSE(in->valid_file(missing + ".pixent"));
+    EXPECT_FALSE(in->valid_file(flat + ".pixent"));
+}
+
+TEST_F(PixentInputTest, ModuleExportsThePluginEntryPoints) {
+    computations();  // loads the module
+    void* module = dlopen(plugin_file().c_str(), RTLD_NOW | RTLD_NOLOAD);
+    ASSERT_NE(module, nullptr);
+    auto* version = static_cast<int*>(dlsym(module, "pixent_imageio_version"));
+    ASSERT_NE(version, nullptr);
+    EXPECT_EQ(*version, OIIO_PLUGIN_VERSION);
+    using NameFn = const char* (*)();
+    auto library = reinterpret_cast<NameFn>(dlsym(module, "pixent_imageio_library_version"));
+    ASSERT_NE(library, nullptr);
+    EXPECT_EQ(std::string(library()), "pixent " PIXENT_VERSION);
+    auto** extensions = static_cast<const char**>(dlsym(module, "pixent_input_extensions"));
+    ASSERT_NE(extensions, nullptr);
+    EXPECT_STREQ(extensions[0], "pixent");
+    EXPECT_EQ(extensions[1], nullptr);
+    EXPECT_NE(dlsym(module, "pixent_input_imageio_create"), nullptr);
+    // The sampler library linked into the module stays hidden.
+    EXPECT_EQ(dlsym(module, "_ZN6pixent17map_channel_namesEv"), nullptr);
+    dlclose(module);
+}
+
+}  // namespace
+}  // namespace pixent::test
