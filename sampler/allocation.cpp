@@ -27,7 +27,8 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
     const size_t P = counts.size();
     Allocation result;
     result.target.assign(counts.begin(), counts.end());
-    result.requested = uint64_t(std::llround(options.budget * double(P)));
+    result.requested = options.extra ? *options.extra
+                                     : uint64_t(std::llround(options.budget * double(P)));
     if (P == 0 || result.requested == 0)
         return result;
 

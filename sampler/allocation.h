@@ -6,6 +6,7 @@
 #include <Imath/ImathBox.h>
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -15,6 +16,8 @@ namespace pixent {
 struct AllocationOptions {
     double budget = 24;       // B, average extra rays per pixel
     uint32_t max_spp = 1024;  // no target exceeds this (unless a pixel already has more)
+    // E itself, instead of round(B·P): a share of the budget in a multi-pass refinement.
+    std::optional<uint64_t> extra;
     Status validate() const;
 };
 

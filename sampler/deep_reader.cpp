@@ -120,7 +120,13 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(const std::string& path,
     return reader;
 }
 
-Status DeepReader::read_chunk(int index, DeepChunk& chunk) {
+Status DeepReader::read_chunk(int index, DeepChunk& chunk) { return read(index, chunk, true); }
+
+Status DeepReader::read_chunk_counts(int index, DeepChunk& chunk) {
+    return read(index, chunk, false);
+}
+
+Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
     Impl& impl = *m_impl;
     const int width = this->width();
     const int y0 = m_window.min.y + index * m_rows;
@@ -144,7 +150,7 @@ Status DeepReader::read_chunk(int index, DeepChunk& chunk) {
             Imf::UINT, reinterpret_cast<char*>(impl.counts.data() - origin),
             sizeof(unsigned int), sizeof(unsigned int) * size_t(width)));
         for (int c = 0; c < kDeepChannelCount; ++c) {
-            if (!m_read[c])
+            if (!m_read[c] || !samples)
                 continue;
             impl.pointers[c].assign(pixels, nullptr);
             fb.insert(kChannelNames[c],
@@ -177,6 +183,11 @@ Status DeepReader::read_chunk(int index, DeepChunk& chunk) {
         int read_channels = 0;
         for (int c = 0; c < kDeepChannelCount; ++c)
             read_channels += m_read[c];
+        if (!samples) {
+            for (auto& channel : chunk.channels)
+                channel.clear();
+            return {};
+        }
         const uint64_t bytes_per_sample = uint64_t(std::max(read_channels, 1)) * sizeof(float);
         if (m_max_memory && total > m_max_memory / bytes_per_sample)
             return file_error(m_path, "scanlines " + std::to_string(y0) + "-" +

@@ -68,9 +68,12 @@ public:
     // Reads chunk `index` (scanlines data_window.min.y + index * rows_per_chunk ...).
     // Not thread-safe: call from one thread at a time.
     Status read_chunk(int index, DeepChunk& chunk);
+    // Reads only the sample counts of chunk `index` (chunk.offsets); no channel data.
+    Status read_chunk_counts(int index, DeepChunk& chunk);
 
 private:
     struct Impl;
+    Status read(int index, DeepChunk& chunk, bool samples);
     DeepReader() = default;
     std::unique_ptr<Impl> m_impl;
     std::string m_path;

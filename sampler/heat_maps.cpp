@@ -53,7 +53,7 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image, bool line
     });
 }
 
-Status write_png_maps(const std::string& dir, const std::string& prefix,
+Status write_png_maps(const std::string& dir, const std::string& image_name,
                       const MapsSummary& summary,
                       const std::function<Status(int, int, std::span<float>)>& rows,
                       std::span<const uint32_t> target, std::vector<std::string>* written) {
@@ -115,15 +115,16 @@ Status write_png_maps(const std::string& dir, const std::string& prefix,
     }
 
     auto emit = [&](const std::string& name, const OIIO::ImageBuf& buf, bool srgb) -> Status {
-        const std::string path = (std::filesystem::path(dir) / (prefix + name + ".png")).string();
+        const std::string path = (std::filesystem::path(dir) / (name + ".png")).string();
         if (Status s = write_png(path, buf, srgb); !s)
             return s;
         if (written)
             written->push_back(path);
         return {};
     };
-    if (Status s = emit("image", image, true); !s)
-        return s;
+    if (!image_name.empty())
+        if (Status s = emit(image_name, image, true); !s)
+            return s;
     for (size_t i = 0; i < pictures.size(); ++i) {
         const Picture& p = pictures[i];
         const OIIO::ImageBuf pic = p.style == Style::Temperature

@@ -22,11 +22,12 @@ OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range = 1, bool inverte
 // Writes an RGB float image (linear) as an sRGB PNG, atomically.
 Status write_png(const std::string& path, const OIIO::ImageBuf& image, bool linear_to_srgb);
 
-// Writes into `dir`: image.png (the flattened image), the temperature maps of Q, C,
+// Writes into `dir`: IMAGE.png (the flattened image; skipped when `image` is ""), the
+// temperature maps of Q, C,
 // CB, p, blend and var, the grey maps of Qg, Cg, CgB, CgL and pd, the criterion's map
 // and, when `target` is not empty, spp.png (the sample-count map, blue to red from
 // its minimum to its maximum). `rows` fills rows of the maps as in write_maps.
-Status write_png_maps(const std::string& dir, const std::string& prefix,
+Status write_png_maps(const std::string& dir, const std::string& image,
                       const MapsSummary& summary,
                       const std::function<Status(int, int, std::span<float>)>& rows,
                       std::span<const uint32_t> target, std::vector<std::string>* written);

@@ -23,3 +23,14 @@ target_compile_definitions(pixent-trace PRIVATE
     PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 install(TARGETS pixent-trace RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The two-pass workflow and the passes it shares with pixent-trace.
+target_sources(pixent_tracer PRIVATE pass.cpp)
+target_link_libraries(pixent_tracer PUBLIC pixent_sampler)
+add_executable(pixent-render cmd/pixent_render.cpp)
+target_link_libraries(pixent-render PRIVATE pixent_tracer pixent_cli)
+target_compile_definitions(pixent-render PRIVATE
+    PIXENT_VERSION="${PROJECT_VERSION}"
+    PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
+    PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+install(TARGETS pixent-render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

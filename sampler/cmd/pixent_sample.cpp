@@ -229,7 +229,7 @@ int main(int argc, const char** argv) {
         written.push_back(spp_path);
     }
     if (!png_dir.empty()) {
-        if (auto s = pixent::write_png_maps(png_dir, "", *summary, spooled_rows, shares.target,
+        if (auto s = pixent::write_png_maps(png_dir, "image", *summary, spooled_rows, shares.target,
                                             &written);
             !s)
             return fail_cleanly(s.error());
