@@ -1,0 +1,291 @@
+// The second pass (CONTRACT section 6) and the pixent-render workflow.
+
+#include "sampler/deep_reader.h"
+#include "tracer/pass.h"
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+namespace fs = std::filesystem;
+using namespace pixent;
+
+namespace {
+
+const std::string kScene = std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
+
+fs::path temp_dir(const std::string& name) {
+    const fs::path dir = fs::temp_directory_path() / ("pixent-workflow-" + name);
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    return dir;
+}
+
+// Every sample of a deep file, all channels, pixel after pixel.
+struct DeepData {
+    std::vector<uint32_t> counts;
+    std::array<std::vector<float>, kDeepChannelCount> channels;
+};
+
+DeepData read_deep(const std::string& path) {
+    DeepData d;
+    auto reader = DeepReader::open(path);
+    EXPECT_TRUE(reader) << (reader ? "" : reader.error());
+    if (!reader)
+        return d;
+    DeepChunk chunk;
+    for (int i = 0; i < (*reader)->chunk_count(); ++i) {
+        EXPECT_TRUE((*reader)->read_chunk(i, chunk));
+        for (size_t p = 0; p < chunk.pixel_count(); ++p)
+            d.counts.push_back(uint32_t(chunk.offsets[p + 1] - chunk.offsets[p]));
+        for (int c = 0; c < kDeepChannelCount; ++c)
+            d.channels[c].insert(d.channels[c].end(), chunk.channels[c].begin(),
+                                 chunk.channels[c].end());
+    }
+    return d;
+}
+
+std::unique_ptr<Tracer> make_tracer(int size, uint32_t seed = 3) {
+    TraceSettings s;
+    s.scene = kScene;
+    s.width = size;
+    s.height = size;
+    s.seed = seed;
+    auto t = Tracer::create(s);
+    EXPECT_TRUE(t) << (t ? "" : t.error());
+    return t ? std::move(*t) : nullptr;
+}
+
+Tracer::PassStats trace(const Tracer& t, Tracer::Pass pass) {
+    auto stats = t.trace(pass, {});
+    EXPECT_TRUE(stats) << (stats ? "" : stats.error());
+    return stats ? *stats : Tracer::PassStats{};
+}
+
+// The colour is stored premultiplied by A = 1/(n-i) in float: the round trip
+// R·A / A of the resumed rays differs from the original by a few float ulps.
+constexpr float kColourTolerance = 1e-6f;
+
+}  // namespace
+
+TEST(SecondPass, EightThenThirtyTwoEqualsThirtyTwo) {
+    const fs::path dir = temp_dir("invariant");
+    auto tracer = make_tracer(16);
+    ASSERT_TRUE(tracer);
+    Tracer::Pass first;
+    first.spp = 8;
+    first.deep = (dir / "pass1.deep.exr").string();
+    trace(*tracer, first);
+
+    const std::vector<uint32_t> targets(16 * 16, 32);
+    Tracer::Pass second;
+    second.targets = &targets;
+    second.resume = first.deep;
+    second.deep = (dir / "final.deep.exr").string();
+    second.image = (dir / "final.exr").string();
+    const auto stats = trace(*tracer, second);
+    EXPECT_EQ(stats.kept, 8u * 256);
+    EXPECT_EQ(stats.traced, 24u * 256);
+
+    Tracer::Pass once;
+    once.spp = 32;
+    once.deep = (dir / "once.deep.exr").string();
+    once.image = (dir / "once.exr").string();
+    trace(*tracer, once);
+
+    const DeepData a = read_deep(second.deep), b = read_deep(once.deep);
+    ASSERT_EQ(a.counts, b.counts);
+    for (int c = 0; c < kDeepChannelCount; ++c) {
+        ASSERT_EQ(a.channels[c].size(), b.channels[c].size()) << c;
+        for (size_t s = 0; s < a.channels[c].size(); ++s) {
+            const float x = a.channels[c][s], y = b.channels[c][s];
+            if (c <= int(DeepChannel::B))
+                ASSERT_NEAR(x, y, kColourTolerance * std::max(1.f, std::abs(y)))
+                    << deep_channel_name(DeepChannel(c)) << " sample " << s;
+            else
+                ASSERT_EQ(x, y) << deep_channel_name(DeepChannel(c)) << " sample " << s;
+        }
+    }
+    OIIO::ImageBuf fa(second.image), fb(once.image);
+    const auto cmp = OIIO::ImageBufAlgo::compare(fa, fb, 1e-5f, 1e-5f);
+    EXPECT_EQ(cmp.nfail, 0u) << "max error " << cmp.maxerror;
+}
+
+TEST(SecondPass, MapEqualToCountsTracesNothing) {
+    const fs::path dir = temp_dir("nothing");
+    auto tracer = make_tracer(12);
+    ASSERT_TRUE(tracer);
+    Tracer::Pass first;
+    first.spp = 8;
+    first.deep = (dir / "pass1.deep.exr").string();
+    first.image = (dir / "pass1.exr").string();
+    trace(*tracer, first);
+    const std::vector<uint32_t> targets(12 * 12, 8);
+    Tracer::Pass second;
+    second.targets = &targets;
+    second.resume = first.deep;
+    second.image = (dir / "final.exr").string();
+    const auto stats = trace(*tracer, second);
+    EXPECT_EQ(stats.traced, 0u);
+    EXPECT_EQ(stats.render.rays.total(), 0u);
+    OIIO::ImageBuf a(first.image), b(second.image);
+    const auto cmp = OIIO::ImageBufAlgo::compare(a, b, 1e-5f, 1e-5f);
+    EXPECT_EQ(cmp.nfail, 0u) << "max error " << cmp.maxerror;
+}
+
+TEST(SecondPass, NonUniformMap) {
+    const fs::path dir = temp_dir("nonuniform");
+    const int size = 14;
+    auto tracer = make_tracer(size);
+    ASSERT_TRUE(tracer);
+    Tracer::Pass first;
+    first.spp = 4;
+    first.deep = (dir / "pass1.deep.exr").string();
+    trace(*tracer, first);
+    std::mt19937 rng(11);
+    std::uniform_int_distribution<uint32_t> extra(0, 40);
+    std::vector<uint32_t> targets(size * size);
+    for (uint32_t& t : targets)
+        t = 4 + extra(rng);
+    Tracer::Pass second;
+    second.targets = &targets;
+    second.resume = first.deep;
+    second.deep = (dir / "final.deep.exr").string();
+    second.image = (dir / "final.exr").string();
+    trace(*tracer, second);
+
+    const DeepData d = read_deep(second.deep);
+    ASSERT_EQ(d.counts, targets);
+    OIIO::ImageBuf flat(second.image);
+    size_t s = 0;
+    for (size_t p = 0; p < targets.size(); ++p) {
+        double sum[3] = {0, 0, 0};
+        for (uint32_t i = 0; i < d.counts[p]; ++i, ++s) {
+            if (i > 0) {  // sorted front to back
+                ASSERT_LE(d.channels[int(DeepChannel::Z)][s - 1],
+                          d.channels[int(DeepChannel::Z)][s]);
+            }
+            // A = 1/(n - i) (CONTRACT section 2)
+            ASSERT_FLOAT_EQ(d.channels[int(DeepChannel::A)][s], 1.f / float(d.counts[p] - i));
+            for (int k = 0; k < 3; ++k)
+                sum[k] += d.channels[k][s] / d.channels[int(DeepChannel::A)][s];
+        }
+        for (int k = 0; k < 3; ++k) {
+            const float mean = float(sum[k] / d.counts[p]);
+            const float v = flat.getchannel(int(p % size), int(p / size), 0, k);
+            ASSERT_NEAR(mean, v, 1e-5f * std::max(1.f, v)) << p;
+        }
+    }
+}
+
+TEST(SecondPass, RefusesMismatchedInputs) {
+    const fs::path dir = temp_dir("refuse");
+    auto tracer = make_tracer(8);
+    ASSERT_TRUE(tracer);
+    Tracer::Pass first;
+    first.spp = 8;
+    first.deep = (dir / "pass1.deep.exr").string();
+    trace(*tracer, first);
+
+    // A map that asks for fewer rays than a pixel has.
+    std::vector<uint32_t> targets(64, 16);
+    targets[5] = 3;
+    Tracer::Pass second;
+    second.targets = &targets;
+    second.resume = first.deep;
+    second.image = (dir / "final.exr").string();
+    auto bad = tracer->trace(second, {});
+    ASSERT_FALSE(bad);
+    EXPECT_NE(bad.error().find("already has 8"), std::string::npos) << bad.error();
+    EXPECT_FALSE(fs::exists(second.image));
+
+    // A map of another size.
+    std::vector<uint32_t> small(10, 16);
+    second.targets = &small;
+    EXPECT_FALSE(tracer->trace(second, {}));
+
+    // A seed, resolution or scene that differs from what the file records.
+    TraceSettings s;
+    s.scene = kScene;
+    s.seed = 4;
+    auto r = inherit_from_deep(first.deep, s);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().find("seed"), std::string::npos) << r.error();
+    s = TraceSettings{};
+    s.scene = kScene;
+    s.width = 9;
+    r = inherit_from_deep(first.deep, s);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().find("resolution"), std::string::npos) << r.error();
+    s = TraceSettings{};
+    s.scene = std::string(PIXENT_SOURCE_DATA_DIR) + "/critical/critical.gltf";
+    r = inherit_from_deep(first.deep, s);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().find("scene"), std::string::npos) << r.error();
+    // Unset values are taken from the file.
+    s = TraceSettings{};
+    ASSERT_TRUE(inherit_from_deep(first.deep, s));
+    EXPECT_EQ(s.width, 8);
+    EXPECT_EQ(*s.seed, 3u);
+    EXPECT_EQ(fs::path(s.scene), fs::absolute(kScene).lexically_normal());
+}
+
+namespace {
+
+int run(const std::string& command) {
+    const int status = std::system(command.c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+uint64_t total(const std::vector<uint32_t>& v) {
+    uint64_t t = 0;
+    for (uint32_t x : v)
+        t += x;
+    return t;
+}
+
+}  // namespace
+
+TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
+    const fs::path dir = temp_dir("render");
+    const fs::path out = dir / "out";
+    ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " + out.string() +
+                  " --width 24 --quiet --threads 2"),
+              0);
+    for (const char* f : {"pass1.exr", "pass1.deep.exr", "maps.exr", "spp.exr", "final.exr",
+                          "final.deep.exr", "summary.txt", "png/final.png", "png/pass1.png",
+                          "png/blend.png", "png/CB.png", "png/CgB.png", "png/spp.png"})
+        EXPECT_TRUE(fs::exists(out / f)) << f;
+    const DeepData d = read_deep((out / "final.deep.exr").string());
+    EXPECT_EQ(total(d.counts), 32u * 24 * 24);
+    // It refuses to write over an earlier run without --force.
+    EXPECT_EQ(run(std::string(PIXENT_RENDER) + " -o " + out.string() +
+                  " --width 24 --quiet 2>/dev/null"),
+              1);
+    EXPECT_EQ(run(std::string(PIXENT_RENDER) + " -o " + out.string() +
+                  " --width 24 --quiet --force"),
+              0);
+}
+
+TEST(Render, ThreePassesAreExactAndThreadIndependent) {
+    const fs::path dir = temp_dir("passes");
+    for (int threads : {1, 2})
+        ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " + (dir / std::to_string(threads)).string() +
+                      " --width 20 --passes 3 --budget 13 --quiet --threads " +
+                      std::to_string(threads)),
+                  0);
+    const DeepData a = read_deep((dir / "1/final.deep.exr").string());
+    const DeepData b = read_deep((dir / "2/final.deep.exr").string());
+    // round(13 · 400) = 5200 extra rays over 8 · 400.
+    EXPECT_EQ(total(a.counts), 8u * 400 + 5200);
+    EXPECT_TRUE(fs::exists(dir / "1/pass2.deep.exr"));
+    EXPECT_EQ(a.counts, b.counts);
+    for (int c = 0; c < kDeepChannelCount; ++c)
+        EXPECT_EQ(a.channels[c], b.channels[c]) << deep_channel_name(DeepChannel(c));
+}
