@@ -32,6 +32,9 @@ std::string first_line(const std::string& text)
         std::string line = text.substr(begin, end - begin);
         while (!line.empty() && (line.back() == '\r' || line.back() == ' '))
             line.pop_back();
+        // tinygltf quotes whole data URIs in some messages
+        if (line.size() > 300)
+            line = line.substr(0, 297) + "...";
         if (!line.empty())
             return line;
         begin = end + 1;

@@ -837,6 +837,50 @@ TEST_F(TinyGltf, GlbFileWithOtherExtension)
     EXPECT_EQ(scene.meshes.size(), 1u);
 }
 
+TEST_F(TinyGltf, ImageStbCannotReadIsDecodedByOpenImageIO)
+{
+    // stb_image has no TIFF reader: a 2x1 16-bit RGB TIFF goes through the OpenImageIO path
+    const uint16_t pixels[6] = {65535, 0, 32768, 0, 13107, 65535};
+    {
+        auto out = OIIO::ImageOutput::create("tex.tif");
+        ASSERT_TRUE(out);
+        OIIO::ImageSpec spec(2, 1, 3, OIIO::TypeDesc::UINT16);
+        ASSERT_TRUE(out->open((m_dir / "tex.tif").string(), spec));
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT16, pixels));
+        ASSERT_TRUE(out->close());
+    }
+    const std::string materials = R"(, "materials": [{"pbrMetallicRoughness": {
+            "baseColorTexture": {"index": 0}, "metallicRoughnessTexture": {"index": 0}}}],
+        "textures": [{"source": 0}], "images": [{"uri": "tex.tif"}])";
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials), scene,
+                          error))
+        << error;
+    ASSERT_EQ(scene.textures.size(), 2u);  // one sRGB-decoded, one linear
+    const pixent::Material& m = scene.materials[0];
+    const pixent::Texture& colour = scene.textures[size_t(m.base_colour_texture)];
+    const pixent::Texture& linear = scene.textures[size_t(m.metallic_roughness_texture)];
+    EXPECT_TRUE(colour.srgb);
+    EXPECT_FALSE(linear.srgb);
+    ASSERT_EQ(colour.channels, 3);
+    ASSERT_EQ(colour.width, 2);
+    ASSERT_EQ(colour.height, 1);
+    for (int i = 0; i < 6; ++i) {
+        EXPECT_NEAR(linear.texels[size_t(i)], pixels[i] / 65535.0f, 1e-6) << i;
+        EXPECT_NEAR(colour.texels[size_t(i)], srgb_to_linear(pixels[i] / 65535.0f), 1e-6) << i;
+    }
+}
+
+TEST_F(TinyGltf, MissingImageFile)
+{
+    const std::string materials = R"(, "materials": [{"pbrMetallicRoughness": {
+            "baseColorTexture": {"index": 0}}}],
+        "textures": [{"source": 0}], "images": [{"uri": "missing.png"}])";
+    expect_failure(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
+                   "image 0: cannot read 'missing.png'");
+}
+
 // Scene helpers
 
 TEST(SceneTexture, BilinearWrapRepeat)
