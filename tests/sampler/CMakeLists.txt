@@ -3,3 +3,20 @@ foreach(_test measures allocation)
     target_link_libraries(${_test}_test PRIVATE pixent_sampler GTest::gtest_main)
     gtest_discover_tests(${_test}_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endforeach()
+
+# Deep ray-sample files written by the tests (CONTRACT section 2); other test folders
+# link it too.
+add_library(pixent_test_fixture STATIC deep_fixture.cpp)
+target_include_directories(pixent_test_fixture PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(pixent_test_fixture PUBLIC pixent_sampler OpenEXR::OpenEXR Imath::Imath)
+
+# Fixture tests: files the tests write, and the real ones of data/deep.
+foreach(_test maps reader)
+    add_executable(${_test}_test ${_test}_test.cpp)
+    target_link_libraries(${_test}_test PRIVATE pixent_test_fixture pixent_sampler
+                                                GTest::gtest_main)
+    target_compile_definitions(${_test}_test PRIVATE
+        PIXENT_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+        PIXENT_TEST_SCRATCH="${CMAKE_CURRENT_BINARY_DIR}/scratch")
+    gtest_discover_tests(${_test}_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+endforeach()

@@ -1,0 +1,426 @@
+// The maps file (CONTRACT section 4) of deep files the test writes from its own random
+// rays: every channel of every pixel, read back through OIIO, against pixel_maps on the
+// same rays cleaned as CONTRACT section 2 says; the header's entropies against eq. 5
+// and 7 computed directly; and the same results whatever the chunk size or thread count.
+#include "sampler/maps.h"
+#include "tests/sampler/deep_fixture.h"
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace pixent {
+namespace {
+
+namespace fs = std::filesystem;
+using test::FixtureImage;
+using test::FixtureOptions;
+
+std::string scratch(const std::string& name) {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string test = std::string(info->test_suite_name()) + "." + info->name();
+    std::replace(test.begin(), test.end(), '/', '_');
+    const fs::path dir = fs::path(PIXENT_TEST_SCRATCH) / "maps_test" / test;
+    fs::create_directories(dir);
+    return (dir / name).string();
+}
+
+const Imath::Box2i kOffsetWindow{{-3, 5}, {9, 15}};  // 13 x 11 pixels
+
+// The library's maps of a deep file, read `rows_per_chunk` scanlines at a time.
+struct LibraryMaps {
+    MapsSummary summary;
+    std::vector<float> pixels;  // kMapChannelCount floats a pixel
+};
+
+LibraryMaps library_maps(const std::string& path, const MapsOptions& options,
+                         int rows_per_chunk) {
+    DeepReaderOptions reader_options;
+    reader_options.rows_per_chunk = rows_per_chunk;
+    auto reader = DeepReader::open(path, reader_options);
+    EXPECT_TRUE(reader) << reader.error();
+    if (!reader)
+        return {};
+    LibraryMaps maps;
+    const Imath::Box2i w = (*reader)->data_window();
+    const size_t width = size_t((*reader)->width());
+    maps.pixels.assign(width * (*reader)->height() * kMapChannelCount, NAN);
+    int expected_y = w.min.y;
+    auto summary = compute_maps(
+        **reader, options, map_channel_index("blend"),
+        [&](int y0, int y1, std::span<const float> rows) {
+            EXPECT_EQ(y0, expected_y) << "rows out of order";
+            EXPECT_EQ(rows.size(), size_t(y1 - y0) * width * kMapChannelCount);
+            expected_y = y1;
+            std::copy(rows.begin(), rows.end(),
+                      maps.pixels.begin() + ptrdiff_t(size_t(y0 - w.min.y) * width *
+                                                      kMapChannelCount));
+            return Status();
+        });
+    EXPECT_TRUE(summary) << summary.error();
+    EXPECT_EQ(expected_y, w.max.y + 1);
+    if (summary)
+        maps.summary = std::move(*summary);
+    return maps;
+}
+
+// Writes the maps file from the library's maps and reads it back through OIIO.
+struct MapsFile {
+    OIIO::ImageSpec spec;
+    std::vector<float> pixels;
+    // OIIO presents R, G, B first, then the rest: look channels up by name.
+    float at(int x, int y, const std::string& channel) const {
+        const int c = spec.channelindex(channel);
+        EXPECT_GE(c, 0) << "no channel " << channel;
+        const size_t p = size_t(y - spec.y) * spec.width + size_t(x - spec.x);
+        return c < 0 ? NAN : pixels[p * spec.nchannels + c];
+    }
+};
+
+MapsFile write_and_read(const std::string& path, const LibraryMaps& maps) {
+    const Imath::Box2i& w = maps.summary.data_window;
+    const size_t width = size_t(w.max.x - w.min.x + 1);
+    Status s = write_maps(path, maps.summary, [&](int y0, int y1, std::span<float> out) {
+        const auto first = maps.pixels.begin() +
+                           ptrdiff_t(size_t(y0 - w.min.y) * width * kMapChannelCount);
+        std::copy(first, first + ptrdiff_t(size_t(y1 - y0) * width * kMapChannelCount),
+                  out.begin());
+        return Status();
+    });
+    EXPECT_TRUE(s) << s.error();
+    MapsFile file;
+    auto in = OIIO::ImageInput::open(path);
+    EXPECT_TRUE(in) << OIIO::geterror();
+    if (!in)
+        return file;
+    file.spec = in->spec();
+    file.pixels.resize(file.spec.image_pixels() * file.spec.nchannels);
+    EXPECT_TRUE(in->read_image(0, 0, 0, file.spec.nchannels, OIIO::TypeDesc::FLOAT,
+                               file.pixels.data()))
+        << in->geterror();
+    return file;
+}
+
+bool is_float3(OIIO::TypeDesc t) {
+    return t.basetype == OIIO::TypeDesc::FLOAT && t.basevalues() == 3;
+}
+
+float float3_value(const OIIO::ParamValue* p, int i) {
+    return static_cast<const float*>(p->data())[i];
+}
+
+bool same_float(float a, float b) {
+    return std::memcmp(&a, &b, sizeof(float)) == 0 || (std::isnan(a) && std::isnan(b));
+}
+
+// Every channel of every pixel of the file against pixel_maps on the cleaned rays, and
+// the flattened colour and spp against the test's own sums. Returns the mismatches.
+int compare_maps(const MapsFile& file, const FixtureImage& image, const FixtureOptions& fo,
+                 const MapsOptions& mo) {
+    const bool geometric = fo.cos && (fo.distance || fo.z);
+    const std::vector<std::string>& names = map_channel_names();
+    int mismatches = 0;
+    for (int y = image.data_window.min.y; y <= image.data_window.max.y; ++y) {
+        for (int x = image.data_window.min.x; x <= image.data_window.max.x; ++x) {
+            const std::vector<Ray> rays = test::cleaned_rays(image.at(x, y), fo);
+            float expected[kMapChannelCount];
+            pixel_maps(rays, mo, geometric, expected);
+            for (int c = 0; c < kMapChannelCount; ++c) {
+                const float got = file.at(x, y, names[c]);
+                if (!same_float(got, expected[c]) && ++mismatches <= 10)
+                    ADD_FAILURE() << "pixel (" << x << ", " << y << ") with " << rays.size()
+                                  << " rays: " << names[c] << " is " << got << ", pixel_maps "
+                                  << expected[c];
+            }
+            // The flattened image is the plain mean of the cleaned rays.
+            EXPECT_EQ(file.at(x, y, "spp"), float(rays.size()));
+            for (int k = 0; k < 3; ++k) {
+                double sum = 0;
+                for (const Ray& r : rays)
+                    sum += r.colour[k];
+                const double mean = rays.empty() ? 0 : sum / double(rays.size());
+                // Float storage of a mean of up to 64 floats: a few ulps.
+                EXPECT_NEAR(file.at(x, y, names[k]), mean, 1e-6 * std::max(1.0, mean));
+            }
+        }
+    }
+    return mismatches;
+}
+
+// One layout of the fixture file.
+struct Layout {
+    const char* name;
+    Imf::PixelType values, normals;
+    bool tiled;
+    Imf::Compression compression;
+};
+
+// OpenEXR 3.1 refuses ZIP (16-line blocks) for deep data: only NONE, RLE and ZIPS.
+class MapsLayoutTest : public ::testing::TestWithParam<Layout> {};
+
+TEST_P(MapsLayoutTest, EveryChannelOfEveryPixelMatchesPixelMapsForEveryChunkSize) {
+    const Layout& layout = GetParam();
+    FixtureOptions fo;
+    fo.data_window = kOffsetWindow;
+    fo.value_type = layout.values;
+    fo.normal_type = layout.normals;
+    fo.tiled = layout.tiled;
+    fo.tile_width = 5;
+    fo.tile_height = 3;
+    fo.compression = layout.compression;
+    const FixtureImage image = test::random_image(kOffsetWindow, 20021);
+    const std::string deep = scratch("deep.exr");
+    test::write_deep_fixture(deep, fo, image.source());
+
+    const MapsOptions mo;
+    std::vector<float> first;
+    for (int rows : {1, 3, 0}) {
+        SCOPED_TRACE("rows_per_chunk " + std::to_string(rows));
+        const LibraryMaps maps = library_maps(deep, mo, rows);
+        ASSERT_EQ(maps.pixels.size(), size_t(13 * 11 * kMapChannelCount));
+        const MapsFile file = write_and_read(scratch("maps-" + std::to_string(rows) + ".exr"),
+                                             maps);
+        ASSERT_EQ(file.spec.nchannels, kMapChannelCount);
+        EXPECT_EQ(file.spec.x, -3);
+        EXPECT_EQ(file.spec.y, 5);
+        EXPECT_EQ(file.spec.width, 13);
+        EXPECT_EQ(file.spec.height, 11);
+        for (const std::string& name : map_channel_names())
+            EXPECT_GE(file.spec.channelindex(name), 0) << name;
+        EXPECT_EQ(compare_maps(file, image, fo, mo), 0);
+        EXPECT_TRUE(maps.summary.geometric);
+        EXPECT_TRUE(maps.summary.warnings.empty());
+
+        // Every chunk size gives the same bits.
+        if (first.empty())
+            first = maps.pixels;
+        else
+            EXPECT_EQ(std::memcmp(first.data(), maps.pixels.data(),
+                                  first.size() * sizeof(float)),
+                      0);
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Layouts, MapsLayoutTest,
+    ::testing::Values(
+        Layout{"contract_scanline_zips", Imf::FLOAT, Imf::HALF, false, Imf::ZIPS_COMPRESSION},
+        Layout{"float_scanline_zips", Imf::FLOAT, Imf::FLOAT, false, Imf::ZIPS_COMPRESSION},
+        Layout{"half_scanline_rle", Imf::HALF, Imf::HALF, false, Imf::RLE_COMPRESSION},
+        Layout{"half_scanline_none", Imf::HALF, Imf::HALF, false, Imf::NO_COMPRESSION},
+        Layout{"float_tiled_zips", Imf::FLOAT, Imf::HALF, true, Imf::ZIPS_COMPRESSION},
+        Layout{"half_tiled_rle", Imf::HALF, Imf::HALF, true, Imf::RLE_COMPRESSION},
+        Layout{"float_tiled_none", Imf::FLOAT, Imf::FLOAT, true, Imf::NO_COMPRESSION}),
+    [](const ::testing::TestParamInfo<Layout>& info) { return std::string(info.param.name); });
+
+// A channel missing from the file.
+struct Absence {
+    const char* name;
+    bool alpha, z, distance, cos;
+    std::vector<std::string> warnings;  // substrings, each to appear exactly once
+};
+
+class MapsAbsenceTest : public ::testing::TestWithParam<Absence> {};
+
+TEST_P(MapsAbsenceTest, MapsFollowTheContractsFallbacks) {
+    const Absence& a = GetParam();
+    FixtureOptions fo;
+    fo.data_window = kOffsetWindow;
+    fo.alpha = a.alpha;
+    fo.z = a.z;
+    fo.distance = a.distance;
+    fo.cos = a.cos;
+    const FixtureImage image = test::random_image(kOffsetWindow, 7);
+    const std::string deep = scratch("deep.exr");
+    test::write_deep_fixture(deep, fo, image.source());
+
+    const MapsOptions mo;
+    const LibraryMaps maps = library_maps(deep, mo, 0);
+    const MapsFile file = write_and_read(scratch("maps.exr"), maps);
+    ASSERT_EQ(file.spec.nchannels, kMapChannelCount);
+    EXPECT_EQ(compare_maps(file, image, fo, mo), 0);
+
+    const bool geometric = a.cos && (a.distance || a.z);
+    EXPECT_EQ(maps.summary.geometric, geometric);
+    EXPECT_EQ(maps.summary.warnings.size(), a.warnings.size());
+    for (const std::string& w : a.warnings)
+        EXPECT_EQ(std::count_if(maps.summary.warnings.begin(), maps.summary.warnings.end(),
+                                [&](const std::string& s) {
+                                    return s.find(w) != std::string::npos;
+                                }),
+                  1)
+            << w;
+    // Without geometry every geometric map is 0, and so are HTg and HIg.
+    if (!geometric) {
+        for (int y = kOffsetWindow.min.y; y <= kOffsetWindow.max.y; ++y)
+            for (int x = kOffsetWindow.min.x; x <= kOffsetWindow.max.x; ++x)
+                for (const char* c : {"Hg", "Qg", "Cg", "CgB", "CgL"})
+                    ASSERT_EQ(file.at(x, y, c), 0.f) << c << " at " << x << "," << y;
+        EXPECT_EQ(file.spec.get_float_attribute("pixent:HTg", -1), 0.f);
+        EXPECT_EQ(file.spec.get_float_attribute("pixent:HIg", -1), 0.f);
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Channels, MapsAbsenceTest,
+    ::testing::Values(Absence{"no_alpha", false, true, true, true, {}},
+                      Absence{"no_distance", true, true, false, true, {"no distance channel"}},
+                      Absence{"no_cos", true, true, true, false, {"no cos channel"}},
+                      Absence{"no_distance_no_cos", true, true, false, false,
+                              {"no distance channel", "no cos channel"}},
+                      Absence{"no_depth_at_all", true, false, false, true,
+                              {"no distance or Z channel"}}),
+    [](const ::testing::TestParamInfo<Absence>& info) { return std::string(info.param.name); });
+
+TEST(Maps, FileWithoutColourChannelsIsRefusedNamingIt) {
+    FixtureOptions fo;
+    fo.colour = false;
+    const FixtureImage image = test::random_image(fo.data_window, 3, 4);
+    const std::string deep = scratch("zonly.exr");
+    test::write_deep_fixture(deep, fo, image.source());
+    auto maps = compute_maps(deep, MapsOptions());
+    ASSERT_FALSE(maps);
+    EXPECT_EQ(maps.error().find(deep + ": "), 0u) << maps.error();
+    EXPECT_NE(maps.error().find("colour"), std::string::npos) << maps.error();
+    EXPECT_EQ(maps.error().find('\n'), std::string::npos);
+}
+
+// eq. 5 (HT over every ray of the image) and eq. 7 (HI over the pixel sums), computed
+// directly with pixent::entropy, for each colour channel and the geometric factor.
+TEST(Maps, HeaderHoldsOptionsAndImagePlaneEntropies) {
+    FixtureOptions fo;
+    fo.data_window = kOffsetWindow;
+    const FixtureImage image = test::random_image(kOffsetWindow, 5);
+    const std::string deep = scratch("deep.exr");
+    test::write_deep_fixture(deep, fo, image.source());
+
+    MapsOptions mo;
+    ASSERT_TRUE(parse_blend("C+CgL", mo));
+    mo.delta = 0.25;
+    mo.weights = {0.2, 0.5, 0.3};
+    const LibraryMaps maps = library_maps(deep, mo, 3);
+    const MapsFile file = write_and_read(scratch("maps.exr"), maps);
+    ASSERT_EQ(file.spec.nchannels, kMapChannelCount);
+    EXPECT_EQ(compare_maps(file, image, fo, mo), 0);
+
+    EXPECT_EQ(file.spec.get_float_attribute("pixent:delta", -1), 0.25f);
+    EXPECT_EQ(file.spec.get_string_attribute("pixent:blend"), "C+CgL");
+    const OIIO::ParamValue* weights = file.spec.find_attribute("pixent:weights");
+    ASSERT_NE(weights, nullptr);
+    // OpenEXR has no float[3] attribute: OIIO stores it as a V3f and reads a vector back.
+    ASSERT_TRUE(is_float3(weights->type())) << weights->type();
+    EXPECT_EQ(float3_value(weights, 0), 0.2f);
+    EXPECT_EQ(float3_value(weights, 1), 0.5f);
+    EXPECT_EQ(float3_value(weights, 2), 0.3f);
+
+    // The blend of eq. 20 from the file's own C and CgL channels.
+    for (int y = kOffsetWindow.min.y; y <= kOffsetWindow.max.y; ++y)
+        for (int x = kOffsetWindow.min.x; x <= kOffsetWindow.max.x; ++x)
+            EXPECT_NEAR(file.at(x, y, "blend"),
+                        0.25 * file.at(x, y, "C") + 0.75 * file.at(x, y, "CgL") / 10.0,
+                        1e-6);  // three float roundings of values at most 1
+
+    std::array<std::vector<double>, 4> all_rays, pixel_sums;
+    for (const auto& pixel : image.pixels) {
+        const std::vector<Ray> rays = test::cleaned_rays(pixel, fo);
+        std::array<double, 4> sums{0, 0, 0, 0};
+        for (const Ray& r : rays) {
+            for (int k = 0; k < 3; ++k) {
+                all_rays[k].push_back(r.colour[k]);
+                sums[k] += r.colour[k];
+            }
+            const double g = is_miss(r.distance)
+                                 ? 0.0
+                                 : double(r.cos) / (double(r.distance) * double(r.distance));
+            all_rays[3].push_back(g);
+            sums[3] += g;
+        }
+        for (int k = 0; k < 4; ++k)
+            pixel_sums[k].push_back(sums[k]);
+    }
+    const OIIO::ParamValue* ht = file.spec.find_attribute("pixent:HT");
+    const OIIO::ParamValue* hi = file.spec.find_attribute("pixent:HI");
+    ASSERT_NE(ht, nullptr);
+    ASSERT_NE(hi, nullptr);
+    ASSERT_TRUE(is_float3(ht->type())) << ht->type();
+    ASSERT_TRUE(is_float3(hi->type())) << hi->type();
+    // Entropies of about 12 bits stored as float (2^-20 relative) after sums of a few
+    // thousand terms in double: 1e-5 bits is ample and far below any real error.
+    const double tolerance = 1e-5;
+    for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(float3_value(ht, k), entropy(all_rays[k]), tolerance) << k;
+        EXPECT_NEAR(float3_value(hi, k), entropy(pixel_sums[k]), tolerance) << k;
+        // The image-plane entropy can only lose by grouping rays into pixels.
+        EXPECT_LT(float3_value(hi, k), float3_value(ht, k));
+    }
+    EXPECT_NEAR(file.spec.get_float_attribute("pixent:HTg", -1), entropy(all_rays[3]),
+                tolerance);
+    EXPECT_NEAR(file.spec.get_float_attribute("pixent:HIg", -1), entropy(pixel_sums[3]),
+                tolerance);
+    EXPECT_GT(file.spec.get_float_attribute("pixent:HTg", -1), 1.0);
+}
+
+// NaN, infinite and negative colour values count as 0, and their number is reported.
+TEST(Maps, BadColourValuesCountAsZeroAndAreCounted) {
+    FixtureOptions fo;
+    fo.data_window = kOffsetWindow;
+    FixtureImage image = test::random_image(kOffsetWindow, 11);
+    int planted = 0;
+    for (size_t p = 0; p < image.pixels.size(); p += 3) {
+        for (test::FixtureRay& r : image.pixels[p]) {
+            r.r = NAN;
+            r.g = -0.5f;
+            r.b = INFINITY;
+            planted += 3;
+            break;
+        }
+    }
+    ASSERT_GT(planted, 30);
+    const std::string deep = scratch("deep.exr");
+    test::write_deep_fixture(deep, fo, image.source());
+
+    const MapsOptions mo;
+    const LibraryMaps maps = library_maps(deep, mo, 0);
+    const MapsFile file = write_and_read(scratch("maps.exr"), maps);
+    ASSERT_EQ(file.spec.nchannels, kMapChannelCount);
+    EXPECT_EQ(compare_maps(file, image, fo, mo), 0);
+    ASSERT_EQ(maps.summary.warnings.size(), 1u);
+    EXPECT_EQ(maps.summary.warnings[0],
+              std::to_string(planted) + " NaN, infinite or negative colour values counted as 0");
+    for (float v : file.pixels)
+        ASSERT_TRUE(std::isfinite(v));
+}
+
+// The same file under one thread and under two gives the same bits.
+TEST(Maps, ResultDoesNotDependOnTheThreadCount) {
+    FixtureOptions fo;
+    fo.data_window = {{-3, 5}, {60, 80}};
+    const FixtureImage image = test::random_image(fo.data_window, 99);
+    const std::string deep = scratch("deep.exr");
+    test::write_deep_fixture(deep, fo, image.source());
+    std::vector<LibraryMaps> runs;
+    for (size_t threads : {1, 2}) {
+        tbb::global_control control(tbb::global_control::max_allowed_parallelism, threads);
+        runs.push_back(library_maps(deep, MapsOptions(), 1));
+    }
+    ASSERT_EQ(runs[0].pixels.size(), runs[1].pixels.size());
+    EXPECT_EQ(std::memcmp(runs[0].pixels.data(), runs[1].pixels.data(),
+                          runs[0].pixels.size() * sizeof(float)),
+              0);
+    for (int k = 0; k < 3; ++k) {
+        EXPECT_EQ(runs[0].summary.HT[k], runs[1].summary.HT[k]);
+        EXPECT_EQ(runs[0].summary.HI[k], runs[1].summary.HI[k]);
+    }
+    EXPECT_EQ(runs[0].summary.HTg, runs[1].summary.HTg);
+    EXPECT_EQ(runs[0].summary.criterion_map, runs[1].summary.criterion_map);
+}
+
+}  // namespace
+}  // namespace pixent

@@ -1,0 +1,302 @@
+// The deep reader on files the test writes (every sample back as the file stores it,
+// whatever the layout and chunk size) and on the real deep files of data/deep.
+#include "sampler/deep_reader.h"
+#include "sampler/maps.h"
+#include "tests/sampler/deep_fixture.h"
+
+#include <OpenImageIO/deepdata.h>
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <string>
+
+namespace pixent {
+namespace {
+
+namespace fs = std::filesystem;
+using test::FixtureImage;
+using test::FixtureOptions;
+
+std::string scratch(const std::string& name) {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string test = std::string(info->test_suite_name()) + "." + info->name();
+    std::replace(test.begin(), test.end(), '/', '_');
+    const fs::path dir = fs::path(PIXENT_TEST_SCRATCH) / "reader_test" / test;
+    fs::create_directories(dir);
+    return (dir / name).string();
+}
+
+const std::string kDeepData = std::string(PIXENT_TEST_DATA_DIR) + "/deep";
+
+float stored_value(const test::StoredRay& s, DeepChannel c) {
+    switch (c) {
+    case DeepChannel::R: return s.R;
+    case DeepChannel::G: return s.G;
+    case DeepChannel::B: return s.B;
+    case DeepChannel::A: return s.A;
+    case DeepChannel::Z: return s.Z;
+    case DeepChannel::Distance: return s.distance;
+    case DeepChannel::NX: return s.nx;
+    case DeepChannel::NY: return s.ny;
+    case DeepChannel::NZ: return s.nz;
+    case DeepChannel::Cos: return s.cos;
+    }
+    return NAN;
+}
+
+bool same_value(float a, float b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+
+// Reads every chunk and checks each pixel's samples against what the fixture stored.
+void expect_reads_back(const std::string& path, const FixtureImage& image,
+                       const FixtureOptions& fo, const DeepReaderOptions& ro) {
+    auto reader = DeepReader::open(path, ro);
+    ASSERT_TRUE(reader) << reader.error();
+    DeepReader& r = **reader;
+    EXPECT_EQ(r.data_window(), fo.data_window);
+    EXPECT_EQ(r.tiled(), fo.tiled);
+    EXPECT_GE(r.rows_per_chunk(), 1);
+    if (ro.rows_per_chunk > 0 && !fo.tiled) {
+        EXPECT_EQ(r.rows_per_chunk(), ro.rows_per_chunk);
+    }
+    if (fo.tiled) {
+        EXPECT_EQ(r.rows_per_chunk() % fo.tile_height, 0) << "chunks of whole tile rows";
+    }
+    const bool present[kDeepChannelCount] = {fo.colour, fo.colour, fo.colour, fo.alpha,
+                                             fo.z,      fo.distance, fo.normals, fo.normals,
+                                             fo.normals, fo.cos};
+    for (int c = 0; c < kDeepChannelCount; ++c)
+        EXPECT_EQ(r.has(DeepChannel(c)), present[c]) << deep_channel_name(DeepChannel(c));
+
+    DeepChunk chunk;
+    int next_y = fo.data_window.min.y;
+    int mismatches = 0;
+    for (int i = 0; i < r.chunk_count(); ++i) {
+        ASSERT_TRUE(r.read_chunk(i, chunk));
+        ASSERT_EQ(chunk.y_begin, next_y);
+        ASSERT_GT(chunk.y_end, chunk.y_begin);
+        next_y = chunk.y_end;
+        ASSERT_EQ(chunk.x_min, fo.data_window.min.x);
+        ASSERT_EQ(chunk.width, image.width());
+        ASSERT_EQ(chunk.pixel_count(), size_t(chunk.y_end - chunk.y_begin) * image.width());
+        for (int c = 0; c < kDeepChannelCount; ++c) {
+            const bool read = present[c] && ro.wanted[c];
+            EXPECT_EQ(chunk.channels[c].size(), read ? chunk.sample_count() : 0u)
+                << deep_channel_name(DeepChannel(c));
+        }
+        for (int y = chunk.y_begin; y < chunk.y_end; ++y) {
+            for (int x = fo.data_window.min.x; x <= fo.data_window.max.x; ++x) {
+                const auto& rays = image.at(x, y);
+                const size_t p = size_t(y - chunk.y_begin) * chunk.width + (x - chunk.x_min);
+                ASSERT_EQ(chunk.offsets[p + 1] - chunk.offsets[p], rays.size())
+                    << "pixel " << x << "," << y;
+                const int n = int(rays.size());
+                for (int s = 0; s < n; ++s) {
+                    const test::StoredRay stored = test::stored_ray(rays[s], s, n, fo);
+                    for (int c = 0; c < kDeepChannelCount; ++c) {
+                        if (chunk.channels[c].empty())
+                            continue;
+                        const float got = chunk.channels[c][chunk.offsets[p] + s];
+                        const float want = stored_value(stored, DeepChannel(c));
+                        if (!same_value(got, want) && ++mismatches <= 10)
+                            ADD_FAILURE() << "pixel " << x << "," << y << " sample " << s << " "
+                                          << deep_channel_name(DeepChannel(c)) << ": " << got
+                                          << " instead of " << want;
+                    }
+                }
+            }
+        }
+    }
+    EXPECT_EQ(next_y, fo.data_window.max.y + 1);
+    EXPECT_EQ(mismatches, 0);
+    EXPECT_FALSE(r.read_chunk(r.chunk_count(), chunk)) << "a chunk past the end";
+}
+
+struct ReaderCase {
+    const char* name;
+    Imf::PixelType values, normals;
+    bool tiled;
+    Imf::Compression compression;
+};
+
+class ReaderLayoutTest : public ::testing::TestWithParam<ReaderCase> {};
+
+TEST_P(ReaderLayoutTest, EverySampleReadsBackForEveryChunkSize) {
+    const ReaderCase& rc = GetParam();
+    FixtureOptions fo;
+    fo.data_window = {{-3, 5}, {14, 25}};
+    fo.value_type = rc.values;
+    fo.normal_type = rc.normals;
+    fo.tiled = rc.tiled;
+    fo.tile_width = 8;
+    fo.tile_height = 4;
+    fo.compression = rc.compression;
+    const FixtureImage image = test::random_image(fo.data_window, 1234);
+    const std::string path = scratch("deep.exr");
+    test::write_deep_fixture(path, fo, image.source());
+    for (int rows : {1, 3, 0, 7, 1000}) {
+        SCOPED_TRACE("rows_per_chunk " + std::to_string(rows));
+        DeepReaderOptions ro;
+        ro.rows_per_chunk = rows;
+        expect_reads_back(path, image, fo, ro);
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Layouts, ReaderLayoutTest,
+    ::testing::Values(
+        ReaderCase{"contract_scanline_zips", Imf::FLOAT, Imf::HALF, false, Imf::ZIPS_COMPRESSION},
+        ReaderCase{"half_scanline_none", Imf::HALF, Imf::HALF, false, Imf::NO_COMPRESSION},
+        ReaderCase{"float_scanline_rle", Imf::FLOAT, Imf::FLOAT, false, Imf::RLE_COMPRESSION},
+        ReaderCase{"half_tiled_zips", Imf::HALF, Imf::HALF, true, Imf::ZIPS_COMPRESSION},
+        ReaderCase{"float_tiled_none", Imf::FLOAT, Imf::FLOAT, true, Imf::NO_COMPRESSION}),
+    [](const ::testing::TestParamInfo<ReaderCase>& info) { return std::string(info.param.name); });
+
+TEST(DeepReader, UnwantedAndAbsentChannelsAreEmpty) {
+    FixtureOptions fo;
+    fo.alpha = false;
+    fo.cos = false;
+    const FixtureImage image = test::random_image(fo.data_window, 77);
+    const std::string path = scratch("deep.exr");
+    test::write_deep_fixture(path, fo, image.source());
+    DeepReaderOptions ro;
+    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ, DeepChannel::G})
+        ro.wanted[int(c)] = false;
+    expect_reads_back(path, image, fo, ro);
+}
+
+TEST(DeepReader, EveryPixelEmpty) {
+    FixtureOptions fo;
+    FixtureImage image = test::random_image(fo.data_window, 1, [](size_t) { return 0; });
+    const std::string path = scratch("empty.exr");
+    test::write_deep_fixture(path, fo, image.source());
+    expect_reads_back(path, image, fo, DeepReaderOptions());
+    auto maps = compute_maps(path, MapsOptions());
+    ASSERT_TRUE(maps) << maps.error();
+    EXPECT_EQ(maps->summary.rays, 0u);
+    for (size_t p = 0; p < maps->pixels.size() / kMapChannelCount; ++p)
+        for (int c = 0; c < kMapChannelCount; ++c) {
+            // n = 0: the contract's n < 2 case, Q = 1 and all else 0.
+            const bool one = c == int(MapChannel::Q_R) || c == int(MapChannel::Q_G) ||
+                             c == int(MapChannel::Q_B) || c == int(MapChannel::Q) ||
+                             c == int(MapChannel::Qg);
+            ASSERT_EQ(maps->pixels[p * kMapChannelCount + c], one ? 1.f : 0.f)
+                << map_channel_names()[c];
+        }
+}
+
+TEST(DeepReader, RefusesWhatIsNotThere) {
+    auto missing = DeepReader::open(scratch("missing.exr"));
+    ASSERT_FALSE(missing);
+    EXPECT_EQ(missing.error().find(scratch("missing.exr") + ": "), 0u) << missing.error();
+    auto dir = DeepReader::open(fs::path(scratch("x")).parent_path().string());
+    ASSERT_FALSE(dir);
+    const std::string flat = scratch("flat.exr");
+    test::write_flat_exr(flat, 4, 3);
+    auto flat_reader = DeepReader::open(flat);
+    ASSERT_FALSE(flat_reader);
+    EXPECT_EQ(flat_reader.error().find(flat + ": "), 0u) << flat_reader.error();
+    EXPECT_NE(flat_reader.error().find("deep"), std::string::npos) << flat_reader.error();
+}
+
+TEST(DeepReader, MemoryLimitRefusesLargeWindowsAndSampleTables) {
+    FixtureOptions fo;
+    fo.data_window = {{0, 0}, {99, 9}};
+    const FixtureImage image = test::random_image(fo.data_window, 5, 64);
+    const std::string path = scratch("deep.exr");
+    test::write_deep_fixture(path, fo, image.source());
+    DeepReaderOptions ro;
+    ro.max_memory = 1000 * 8 - 1;  // one byte short of the per-pixel tables
+    auto small = DeepReader::open(path, ro);
+    ASSERT_FALSE(small);
+    EXPECT_NE(small.error().find("memory"), std::string::npos) << small.error();
+    // Room for the tables but not for the first row, 2675 samples of 10 floats.
+    ro.max_memory = 20000;
+    ro.rows_per_chunk = 1;
+    auto reader = DeepReader::open(path, ro);
+    ASSERT_TRUE(reader) << reader.error();
+    DeepChunk chunk;
+    const Status s = (*reader)->read_chunk(0, chunk);
+    ASSERT_FALSE(s);
+    EXPECT_NE(s.error().find("memory"), std::string::npos) << s.error();
+}
+
+// The real deep files: surface fragments with R, G, B, A and Z but neither distance nor
+// cos. The colour maps are made from R/A, checked against OIIO's own deep reader.
+class RealDeepFileTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RealDeepFileTest, ColourMapsAreMadeAndTheFallbacksWarnOnce) {
+    const std::string path = kDeepData + "/" + GetParam();
+    auto maps = compute_maps(path, MapsOptions());
+    ASSERT_TRUE(maps) << maps.error();
+    const MapsSummary& s = maps->summary;
+    EXPECT_FALSE(s.geometric);
+    EXPECT_TRUE(s.depth);
+    ASSERT_EQ(s.warnings.size(), 2u);
+    EXPECT_NE(s.warnings[0].find("no distance channel"), std::string::npos) << s.warnings[0];
+    EXPECT_NE(s.warnings[1].find("no cos channel"), std::string::npos) << s.warnings[1];
+
+    auto in = OIIO::ImageInput::open(path);
+    ASSERT_TRUE(in) << OIIO::geterror();
+    const OIIO::ImageSpec spec = in->spec();
+    ASSERT_TRUE(spec.deep);
+    EXPECT_EQ(s.data_window.min.x, spec.x);
+    EXPECT_EQ(s.data_window.min.y, spec.y);
+    OIIO::DeepData deep;
+    ASSERT_TRUE(in->read_native_deep_image(0, 0, deep)) << in->geterror();
+    const int R = spec.channelindex("R"), A = spec.channelindex("A");
+    ASSERT_GE(R, 0);
+    ASSERT_GE(A, 0);
+    uint64_t rays = 0;
+    double lit = 0;
+    for (int64_t p = 0; p < deep.pixels(); ++p) {
+        const int n = deep.samples(p);
+        rays += uint64_t(n);
+        const float* px = &maps->pixels[size_t(p) * kMapChannelCount];
+        ASSERT_EQ(px[int(MapChannel::spp)], float(n));
+        for (int k = 0; k < 3; ++k) {
+            double sum = 0;
+            for (int i = 0; i < n; ++i) {
+                const double a = deep.deep_value(p, A, i);
+                double v = deep.deep_value(p, R + k, i);
+                if (a > 0)
+                    v /= a;
+                sum += std::isfinite(v) && v > 0 ? v : 0;
+            }
+            const double mean = n ? sum / n : 0;
+            lit += mean;
+            // The mean of at most a few halves, as float: well within 1e-6 relative.
+            ASSERT_NEAR(px[int(MapChannel::R) + k], mean, 1e-6 * std::max(1.0, mean))
+                << "pixel " << p << " channel " << k;
+        }
+    }
+    EXPECT_EQ(s.rays, rays);
+    EXPECT_GT(rays, 0u);
+    EXPECT_GT(lit, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(DataDeep, RealDeepFileTest,
+                         ::testing::Values("LowResLeftView_Balls.exr", "openexr/11.deep.exr",
+                                           "openexr/42.deep.exr"),
+                         [](const ::testing::TestParamInfo<const char*>& info) {
+                             std::string name = info.param;
+                             std::replace_if(
+                                 name.begin(), name.end(),
+                                 [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); },
+                                 '_');
+                             return name;
+                         });
+
+TEST(RealDeepFile, ZOnlyFilesHaveNoColourAndAreRefusedInOneLine) {
+    for (const char* name :
+         {"oiio/oiiotool-deep_deep-nosamples.exr", "oiio/oiiotool-deep_deep-onesample.exr"}) {
+        const std::string path = kDeepData + "/" + name;
+        auto maps = compute_maps(path, MapsOptions());
+        ASSERT_FALSE(maps) << name;
+        EXPECT_EQ(maps.error(), path + ": no colour channel (R, G or B)");
+    }
+}
+
+}  // namespace
+}  // namespace pixent
