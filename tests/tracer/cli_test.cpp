@@ -1,0 +1,154 @@
+// pixent-trace as a user runs it: help, version, errors, outputs that do not
+// depend on the thread count, temporary files that never stay behind.
+#include "tests/tracer/gltf_fixture.h"
+#include "tests/tracer/tool_run.h"
+
+#include <OpenImageIO/imagebuf.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+namespace {
+
+namespace fs = std::filesystem;
+using pixent::test::quote;
+using pixent::test::run;
+using pixent::test::trace_exe;
+
+const std::string k_box = std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
+
+class CliTest : public ::testing::Test {
+protected:
+    void SetUp() override
+    {
+        m_dir = pixent::test::temp_folder(
+            std::string("cli-") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    }
+    void TearDown() override { fs::remove_all(m_dir); }
+    std::vector<std::string> files() const
+    {
+        std::vector<std::string> names;
+        for (const auto& e : fs::directory_iterator(m_dir))
+            names.push_back(e.path().filename().string());
+        std::sort(names.begin(), names.end());
+        return names;
+    }
+    fs::path m_dir;
+};
+
+size_t line_count(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
+
+TEST_F(CliTest, HelpStartsWithUsageAndShowsAnExample)
+{
+    const auto r = run(m_dir, trace_exe() + " --help");
+    EXPECT_EQ(r.status, 0);
+    EXPECT_EQ(r.out.rfind("Usage:", 0), 0u) << r.out;
+    EXPECT_NE(r.out.find("pixent-trace scene.gltf -o"), std::string::npos);
+    EXPECT_NE(r.out.find("--deep-compression"), std::string::npos);
+}
+
+TEST_F(CliTest, Version)
+{
+    const auto r = run(m_dir, trace_exe() + " --version");
+    EXPECT_EQ(r.status, 0);
+    EXPECT_EQ(r.out.rfind("pixent-trace ", 0), 0u) << r.out;
+}
+
+TEST_F(CliTest, MissingSceneIsOneLineAndNoOutput)
+{
+    const auto r = run(m_dir, trace_exe() + " no-such-scene.gltf -o out.exr --deep out.deep.exr");
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(line_count(r.err), 1u) << r.err;
+    EXPECT_EQ(r.err.rfind("pixent-trace: no-such-scene.gltf: ", 0), 0u) << r.err;
+    EXPECT_TRUE(files().empty());
+}
+
+TEST_F(CliTest, BrokenSceneIsOneLineAndNoOutput)
+{
+    std::ofstream(m_dir / "broken.gltf") << "{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [";
+    const auto r = run(m_dir, trace_exe() + " broken.gltf -o out.png");
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(line_count(r.err), 1u) << r.err;
+    EXPECT_EQ(r.err.rfind("pixent-trace: broken.gltf: ", 0), 0u) << r.err;
+    EXPECT_EQ(files(), std::vector<std::string>{"broken.gltf"});
+}
+
+TEST_F(CliTest, BadUsageExitsTwo)
+{
+    EXPECT_EQ(run(m_dir, trace_exe() + " --spp").status, 2);
+    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box)).status, 2);  // nothing to write
+    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box) + " -o a.exr --background 1,2").status, 2);
+    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box) + " -o a.exr --deep-compression piz").status,
+              2);
+    EXPECT_TRUE(files().empty());
+}
+
+TEST_F(CliTest, RefusesToWriteOverTheScene)
+{
+    fs::copy_file(k_box, m_dir / "box.gltf");
+    fs::copy_file(fs::path(k_box).parent_path() / "cornell-box.bin", m_dir / "cornell-box.bin");
+    const std::string before = pixent::test::slurp(m_dir / "box.gltf");
+    const auto r = run(m_dir, trace_exe() + " box.gltf --deep box.gltf --spp 1 --width 8");
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(line_count(r.err), 1u) << r.err;
+    EXPECT_EQ(pixent::test::slurp(m_dir / "box.gltf"), before);
+}
+
+TEST_F(CliTest, DefaultSceneRendersWithSummaryLine)
+{
+    const auto r = run(m_dir, trace_exe() + " -o box.png --width 16 --spp 2");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("Mrays/s"), std::string::npos) << r.err;
+    EXPECT_EQ(files(), std::vector<std::string>{"box.png"});
+    OIIO::ImageBuf png((m_dir / "box.png").string());
+    ASSERT_TRUE(png.read()) << png.geterror();
+    EXPECT_EQ(png.spec().width, 16);
+    EXPECT_EQ(png.spec().height, 16);  // the box's camera has aspect ratio 1
+    EXPECT_EQ(png.spec().format, OIIO::TypeDesc::UINT8);
+    const auto q = run(m_dir, trace_exe() + " -o box2.exr --width 16 --spp 2 --quiet");
+    EXPECT_EQ(q.status, 0);
+    EXPECT_TRUE(q.err.empty()) << q.err;
+}
+
+TEST_F(CliTest, ThreadCountDoesNotChangeTheFiles)
+{
+    const std::string common = " " + quote(k_box) + " --width 40 --height 30 --spp 4 --seed 5 --quiet";
+    ASSERT_EQ(run(m_dir, trace_exe() + common + " --threads 1 -o t1.exr --deep t1.deep.exr").status, 0);
+    ASSERT_EQ(run(m_dir, trace_exe() + common + " --threads 2 -o t2.exr --deep t2.deep.exr").status, 0);
+    const std::string d1 = pixent::test::slurp(m_dir / "t1.deep.exr");
+    const std::string f1 = pixent::test::slurp(m_dir / "t1.exr");
+    EXPECT_GT(d1.size(), 1000u);
+    EXPECT_TRUE(d1 == pixent::test::slurp(m_dir / "t2.deep.exr")) << "deep files differ";
+    EXPECT_TRUE(f1 == pixent::test::slurp(m_dir / "t2.exr")) << "flat files differ";
+    // A different seed gives different rays
+    ASSERT_EQ(run(m_dir, trace_exe() + " " + quote(k_box)
+                             + " --width 40 --height 30 --spp 4 --seed 6 --quiet -o s6.exr")
+                  .status,
+              0);
+    EXPECT_FALSE(f1 == pixent::test::slurp(m_dir / "s6.exr"));
+    EXPECT_EQ(files(), (std::vector<std::string>{"s6.exr", "t1.deep.exr", "t1.exr", "t2.deep.exr",
+                                                 "t2.exr"}));
+}
+
+TEST_F(CliTest, SceneWithoutLightsWarnsAndUsesAWhiteBackground)
+{
+    pixent::test::Fixture fx;
+    pixent::test::FixtureMaterial m;
+    m.base = {0.5f, 0.5f, 0.5f};
+    fx.materials.push_back(m);
+    fx.meshes.push_back(pixent::test::quad_z(10, 1, true, 0));  // behind the camera
+    pixent::test::write_gltf(m_dir, "bare", fx);
+    const auto r = run(m_dir, trace_exe() + " bare.gltf -o bare.exr --width 4 --spp 1");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("warning"), std::string::npos) << r.err;
+    OIIO::ImageBuf img((m_dir / "bare.exr").string());
+    ASSERT_TRUE(img.read());
+    float px[3];
+    img.getpixel(1, 2, px, 3);
+    EXPECT_EQ(px[0], 1.0f);
+    EXPECT_EQ(px[1], 1.0f);
+    EXPECT_EQ(px[2], 1.0f);
+}
+
+}  // namespace
