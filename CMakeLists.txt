@@ -49,7 +49,8 @@ foreach(_dir tracer oiioplugin)
 endforeach()
 
 install(DIRECTORY data/ DESTINATION ${PIXENT_DATA_DIR}
-        PATTERN "README.md" EXCLUDE)
+        PATTERN "README.md" EXCLUDE
+        PATTERN "tools" EXCLUDE)
 install(FILES LICENSE README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 if(PIXENT_BUILD_TESTS)
