@@ -24,7 +24,7 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options);
 // The maps of one deep file under one set of options, shared by every open of it.
 struct CachedMaps {
     Maps maps;
-    OIIO::ImageSpec spec;  // maps_spec(maps.summary)
+    OIIO::ImageSpec spec; // maps_spec(maps.summary)
 };
 
 // Computes the maps of `deep_path` once per (canonical path, size, mtime, options) and
@@ -44,4 +44,4 @@ uint64_t default_max_memory();
 // How many times the maps were computed since the plugin was loaded (tests).
 int computations();
 
-}  // namespace pixent::plugin
+} // namespace pixent::plugin

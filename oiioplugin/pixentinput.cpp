@@ -43,9 +43,9 @@ std::string naming(const std::string& message, const std::string& path) {
 
 // What makes two computations give the same maps.
 struct CacheKey {
-    std::string path;  // canonical
+    std::string path; // canonical
     uintmax_t size = 0;
-    int64_t mtime = 0;  // file clock ticks
+    int64_t mtime = 0; // file clock ticks
     Rgb weights{};
     double delta = 0;
     ColourTerm colour{};
@@ -59,7 +59,7 @@ using MapsResult = Expected<std::shared_ptr<const CachedMaps>>;
 struct CacheEntry {
     CacheKey key;
     std::shared_future<MapsResult> result;
-    uint64_t bytes = 0;  // 0 until computed
+    uint64_t bytes = 0; // 0 until computed
 };
 
 class MapsCache {
@@ -71,7 +71,7 @@ private:
     MapsResult compute(const std::string& deep_path, const MapsOptions& options);
 
     std::mutex m_mutex;
-    std::list<std::shared_ptr<CacheEntry>> m_entries;  // most recently used first
+    std::list<std::shared_ptr<CacheEntry>> m_entries; // most recently used first
 };
 
 MapsCache& maps_cache() {
@@ -116,8 +116,8 @@ MapsResult MapsCache::compute(const std::string& deep_path, const MapsOptions& o
         cached->maps = std::move(*maps);
         cached->spec = maps_spec(cached->maps.summary);
         const OIIO::ImageSpec& spec = cached->spec;
-        const size_t expected = size_t(spec.width) * size_t(spec.height) *
-                                size_t(kMapChannelCount);
+        const size_t expected =
+            size_t(spec.width) * size_t(spec.height) * size_t(kMapChannelCount);
         if (spec.nchannels != kMapChannelCount || spec.format != OIIO::TypeFloat ||
             spec.depth != 1 || spec.deep || cached->maps.pixels.size() != expected)
             return Error{deep_path + ": the maps do not match their spec (" +
@@ -180,7 +180,7 @@ MapsResult MapsCache::get(const std::string& deep_path, const MapsOptions& optio
     return result;
 }
 
-}  // namespace
+} // namespace
 
 std::string deep_path_of(std::string_view name) {
     constexpr std::string_view suffix = ".pixent";
@@ -213,7 +213,8 @@ std::string number_text(const OIIO::ParamValue& p, int index) {
         r = std::to_chars(buffer, buffer + sizeof buffer,
                           static_cast<const unsigned*>(p.data())[index]);
         break;
-    default: return {};
+    default:
+        return {};
     }
     return std::string(buffer, r.ptr);
 }
@@ -234,7 +235,7 @@ std::string config_text(const OIIO::ParamValue& p) {
     return text;
 }
 
-}  // namespace
+} // namespace
 
 Status read_config(const OIIO::ImageSpec& config, MapsOptions& options) {
     for (const OIIO::ParamValue& p : config.extra_attribs) {
@@ -270,14 +271,16 @@ Expected<std::shared_ptr<const CachedMaps>> cached_maps(const std::string& deep_
     return maps_cache().get(deep_path, options);
 }
 
-int computations() { return g_computations.load(); }
+int computations() {
+    return g_computations.load();
+}
 
 uint64_t default_max_memory() {
     const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
     return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) / 2 : 0;
 }
 
-}  // namespace pixent::plugin
+} // namespace pixent::plugin
 
 OIIO_PLUGIN_NAMESPACE_BEGIN
 
@@ -319,8 +322,7 @@ bool PixentInput::valid_file(const std::string& filename) const {
     try {
         const std::string deep = pixent::plugin::deep_path_of(filename);
         bool tiled = false, deep_file = false, multipart = false;
-        return Imf::isOpenExrFile(deep.c_str(), tiled, deep_file, multipart) &&
-               deep_file;
+        return Imf::isOpenExrFile(deep.c_str(), tiled, deep_file, multipart) && deep_file;
     } catch (...) {
         return false;
     }
@@ -341,8 +343,8 @@ bool PixentInput::open(const std::string& name, ImageSpec& newspec,
             errorfmt("{}: {}", name, status.error());
             return false;
         }
-        auto maps = pixent::plugin::cached_maps(pixent::plugin::deep_path_of(name),
-                                                options);
+        auto maps =
+            pixent::plugin::cached_maps(pixent::plugin::deep_path_of(name), options);
         if (!maps) {
             errorfmt("{}", maps.error());
             return false;
@@ -395,8 +397,8 @@ bool PixentInput::read_native_scanlines(int subimage, int miplevel, int ybegin, 
                                         int z, void* data) {
     if (!check_rows(subimage, miplevel, ybegin, yend, z))
         return false;
-    const size_t values = size_t(yend - ybegin) * size_t(m_spec.width) *
-                          size_t(m_spec.nchannels);
+    const size_t values =
+        size_t(yend - ybegin) * size_t(m_spec.width) * size_t(m_spec.nchannels);
     std::memcpy(data, row(ybegin), values * sizeof(float));
     return true;
 }
@@ -451,12 +453,16 @@ OIIO_EXPORT const char* pixent_imageio_library_version() {
     return "pixent " PIXENT_VERSION;
 }
 
-OIIO_EXPORT ImageInput* pixent_input_imageio_create() { return new PixentInput; }
+OIIO_EXPORT ImageInput* pixent_input_imageio_create() {
+    return new PixentInput;
+}
 
 OIIO_EXPORT const char* pixent_input_extensions[] = {"pixent", nullptr};
 
 // Computations of maps since the plugin was loaded; tests read it through dlsym.
-OIIO_EXPORT int pixent_debug_computations() { return pixent::plugin::computations(); }
+OIIO_EXPORT int pixent_debug_computations() {
+    return pixent::plugin::computations();
+}
 
 OIIO_PLUGIN_EXPORTS_END
 

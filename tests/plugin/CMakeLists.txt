@@ -27,6 +27,7 @@ foreach(_test pixent_input oiio_tools)
                                                 ${CMAKE_DL_LIBS})
     target_compile_definitions(${_test}_test PRIVATE
         PIXENT_VERSION="${PROJECT_VERSION}"
+        PIXENT_TEST_REPO_DIR="${PROJECT_SOURCE_DIR}"
         PIXENT_TEST_OIIOTOOL="${PIXENT_OIIOTOOL}"
         PIXENT_TEST_IINFO="${PIXENT_IINFO}"
         PIXENT_TEST_IDIFF="${PIXENT_IDIFF}"

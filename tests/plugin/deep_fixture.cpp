@@ -95,9 +95,9 @@ void write_deep_fixture(const std::string& path, const DeepFixture& fixture) {
     Imf::DeepFrameBuffer frame;
     // The slices are addressed from the data window's origin.
     const ptrdiff_t origin = ptrdiff_t(fixture.x_min) + ptrdiff_t(fixture.y_min) * w;
-    frame.insertSampleCountSlice(Imf::Slice(
-        Imf::UINT, reinterpret_cast<char*>(counts.data() - origin), sizeof(unsigned int),
-        sizeof(unsigned int) * w));
+    frame.insertSampleCountSlice(
+        Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data() - origin),
+                   sizeof(unsigned int), sizeof(unsigned int) * w));
     for (size_t c = 0; c < names.size(); ++c) {
         for (size_t p = 0; p < npixels; ++p)
             pointers[c][p] = counts[p] ? values[c].data() + first[p] : nullptr;
@@ -125,4 +125,4 @@ void truncate_file(const std::string& path, double fraction) {
     std::filesystem::resize_file(path, uintmax_t(double(size) * fraction));
 }
 
-}  // namespace pixent::test
+} // namespace pixent::test

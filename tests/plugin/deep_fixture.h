@@ -13,16 +13,16 @@ inline constexpr float kMiss = INFINITY;
 // One ray as the tracer writes it, before premultiplication by A.
 struct FixtureRay {
     float r = 0, g = 0, b = 0;
-    float distance = kMiss;  // also written as Z
+    float distance = kMiss; // also written as Z
     float cos = 0;
 };
 
 struct DeepFixture {
     int width = 0, height = 0;
     int x_min = 0, y_min = 0;
-    std::vector<std::vector<FixtureRay>> pixels;  // scanline order
-    bool colour = true;     // R, G, B, A
-    bool geometry = true;   // distance, N.X, N.Y, N.Z, cos
+    std::vector<std::vector<FixtureRay>> pixels; // scanline order
+    bool colour = true;                          // R, G, B, A
+    bool geometry = true;                        // distance, N.X, N.Y, N.Z, cos
 };
 
 // The 4×2 reference image, one case a pixel (deep_fixture.cpp lists them with their
@@ -46,4 +46,4 @@ void write_flat_exr(const std::string& path, int width, int height);
 // Cuts a file down to `fraction` of its size.
 void truncate_file(const std::string& path, double fraction);
 
-}  // namespace pixent::test
+} // namespace pixent::test

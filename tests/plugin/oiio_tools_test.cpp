@@ -77,7 +77,8 @@ TEST_F(OiioToolsTest, InfoListsTheContractChannels) {
     for (const std::string& c : contract_channels())
         list += (list.empty() ? "" : ", ") + c;
     EXPECT_NE(r.out.find("channel list: " + list + "\n"), std::string::npos) << r.out;
-    EXPECT_NE(r.out.find("4 x    2, 32 channel, float pixent"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("4 x    2, 32 channel, float pixent"), std::string::npos)
+        << r.out;
     EXPECT_NE(r.out.find("pixent:blend: \"CB+CgB\""), std::string::npos) << r.out;
 
     const CommandResult i = run(with_plugin(kIinfo + " -v " + quote(m_name)));
@@ -91,8 +92,8 @@ TEST_F(OiioToolsTest, OutputEqualsTheMapsOfPixentSample) {
     // pixent-sample runs without the plugin on OIIO's search path: while OIIO knows a
     // format named `pixent`, its EXR writer drops every `pixent:*` attribute as metadata
     // meant for that other format (exroutput.cpp), and the maps file would lose them.
-    const CommandResult s = run("env -u OIIO_LIBRARY_PATH " + kPixentSample + " --quiet " +
-                                quote(m_deep) + " --maps " + quote(maps));
+    const CommandResult s = run("env -u OIIO_LIBRARY_PATH " + kPixentSample +
+                                " --quiet " + quote(m_deep) + " --maps " + quote(maps));
     ASSERT_EQ(s.status, 0) << s.err;
     const CommandResult o =
         run(with_plugin(kOiiotool + " " + quote(m_name) + " -o " + quote(viewed)));
@@ -108,8 +109,8 @@ TEST_F(OiioToolsTest, OutputEqualsTheMapsOfPixentSample) {
     for (const std::string& c : contract_channels())
         list += (list.empty() ? "" : ",") + c;
     const std::string ordered = out("maps_ordered.tif");
-    const CommandResult t = run(kOiiotool + " " + quote(maps) + " --ch " + list + " -o " +
-                                quote(ordered));
+    const CommandResult t =
+        run(kOiiotool + " " + quote(maps) + " --ch " + list + " -o " + quote(ordered));
     ASSERT_EQ(t.status, 0) << t.err;
     const CommandResult p =
         run(with_plugin(kIdiff + zero + quote(ordered) + " " + quote(m_name)));
@@ -155,7 +156,8 @@ TEST_F(OiioToolsTest, OutputEqualsTheMapsOfPixentSample) {
     EXPECT_GE(attributes, 7);
     for (const OIIO::ParamValue& attr : c.spec.extra_attribs)
         EXPECT_NE(a.spec.find_attribute(attr.name().string()), nullptr)
-            << "the plugin shows " << attr.name() << ", the maps file has no such attribute";
+            << "the plugin shows " << attr.name()
+            << ", the maps file has no such attribute";
 }
 
 TEST_F(OiioToolsTest, DeltaConfigBlendsColourAndGeometry) {
@@ -168,8 +170,8 @@ TEST_F(OiioToolsTest, DeltaConfigBlendsColourAndGeometry) {
     double largest = 0;
     for (int p = 0; p < 8; ++p) {
         // Eq. 20 in float; 1e-6 is a few ulps of values <= 1.
-        EXPECT_NEAR(image.at(p, "blend"), 0.2 * image.at(p, "CB") + 0.8 * image.at(p, "CgB"),
-                    1e-6)
+        EXPECT_NEAR(image.at(p, "blend"),
+                    0.2 * image.at(p, "CB") + 0.8 * image.at(p, "CgB"), 1e-6)
             << "pixel " << p;
         largest = std::max(largest, double(image.at(p, "blend")));
     }
@@ -177,8 +179,8 @@ TEST_F(OiioToolsTest, DeltaConfigBlendsColourAndGeometry) {
     // Pixel (1,0): CB = 0, CgB = 1 - h(0.2).
     EXPECT_NEAR(image.at(1, "blend"), 0.8 * (1 - h2(0.2)), 1e-6);
     // The options in force, as the plugin records them.
-    const CommandResult info = run(with_plugin(kOiiotool + " --info -v -iconfig pixent:delta 0.2 " +
-                                               quote(m_name)));
+    const CommandResult info = run(
+        with_plugin(kOiiotool + " --info -v -iconfig pixent:delta 0.2 " + quote(m_name)));
     ASSERT_EQ(info.status, 0) << info.err;
     EXPECT_NE(info.out.find("pixent:delta: 0.2\n"), std::string::npos) << info.out;
 }
@@ -193,10 +195,10 @@ TEST_F(OiioToolsTest, WeightsAndBlendConfigs) {
     ASSERT_EQ(image.pixels.size(), size_t(8 * 32));
     for (int p = 0; p < 8; ++p) {
         // Eq. 16 with α = (1, 0, 0): CB = CB.R · min(R, 1); eq. 20 with C and Cg.
-        EXPECT_NEAR(image.at(p, "CB"), image.at(p, "CB.R") * std::min(image.at(p, "R"), 1.0f),
-                    1e-6);
-        EXPECT_NEAR(image.at(p, "blend"), 0.5 * image.at(p, "C") + 0.5 * image.at(p, "Cg"),
-                    1e-6);
+        EXPECT_NEAR(image.at(p, "CB"),
+                    image.at(p, "CB.R") * std::min(image.at(p, "R"), 1.0f), 1e-6);
+        EXPECT_NEAR(image.at(p, "blend"),
+                    0.5 * image.at(p, "C") + 0.5 * image.at(p, "Cg"), 1e-6);
     }
 }
 
@@ -205,15 +207,16 @@ TEST_F(OiioToolsTest, StatsAndColormapRun) {
     const CommandResult s = run(with_plugin(kOiiotool + " --stats " + quote(m_name)));
     ASSERT_EQ(s.status, 0) << s.err;
     EXPECT_NE(s.out.find("Stats Min:"), std::string::npos) << s.out;
-    const CommandResult one = run(with_plugin(kOiiotool + " " + quote(m_name) +
-                                              " --ch CB --printstats"));
+    const CommandResult one =
+        run(with_plugin(kOiiotool + " " + quote(m_name) + " --ch CB --printstats"));
     ASSERT_EQ(one.status, 0) << one.err;
     // The CB channel's largest value is pixel (0,0)'s 0.5 (deep_fixture.h).
     EXPECT_NE(one.out.find("Stats Max: 0.500000"), std::string::npos) << one.out;
 
     const std::string png = out("cb.png");
-    const CommandResult c = run(with_plugin(kOiiotool + " " + quote(m_name) +
-                                            " --ch CB --colormap blue-red -o " + quote(png)));
+    const CommandResult c =
+        run(with_plugin(kOiiotool + " " + quote(m_name) +
+                        " --ch CB --colormap blue-red -o " + quote(png)));
     ASSERT_EQ(c.status, 0) << c.err;
     const Image image = read_image(png);
     EXPECT_EQ(image.spec.width, 4);
@@ -225,17 +228,18 @@ TEST_F(OiioToolsTest, StatsAndColormapRun) {
 
 TEST_F(OiioToolsTest, MapsAreComputedOncePerCommand) {
     const std::string file = out("cb.exr");
-    const CommandResult r = run(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " --info -v " +
-                                            quote(m_name) + " --stats --ch CB -o " +
-                                            quote(file)));
+    const CommandResult r =
+        run(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " --info -v " + quote(m_name) +
+                        " --stats --ch CB -o " + quote(file)));
     ASSERT_EQ(r.status, 0) << r.err;
     const auto lines = lines_starting_with(r.err, "pixent: computing maps of ");
     ASSERT_EQ(lines.size(), 1u) << r.err;
     EXPECT_EQ(lines[0], "pixent: computing maps of " + m_deep);
     // Two option sets in one command: two computations.
-    const CommandResult two = run(with_plugin(
-        "PIXENT_DEBUG=1 " + kOiiotool + " " + quote(m_name) + " -iconfig pixent:delta 0.2 " +
-        quote(m_name) + " --sub -o " + quote(out("diff.exr"))));
+    const CommandResult two =
+        run(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " " + quote(m_name) +
+                        " -iconfig pixent:delta 0.2 " + quote(m_name) + " --sub -o " +
+                        quote(out("diff.exr"))));
     ASSERT_EQ(two.status, 0) << two.err;
     EXPECT_EQ(lines_starting_with(two.err, "pixent: computing maps of ").size(), 2u)
         << two.err;
@@ -267,8 +271,8 @@ TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
     };
     for (const Case& c : cases) {
         const std::string result = out("result.exr");
-        const CommandResult r = run(with_plugin(kOiiotool + " " + c.config + quote(c.file) +
-                                                ".pixent -o " + quote(result)));
+        const CommandResult r = run(with_plugin(
+            kOiiotool + " " + c.config + quote(c.file) + ".pixent -o " + quote(result)));
         EXPECT_NE(r.status, 0) << c.what;
         EXPECT_NE((r.out + r.err).find(c.file), std::string::npos)
             << c.what << ": " << r.out << r.err;
@@ -279,12 +283,14 @@ TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
 
 TEST_F(OiioToolsTest, PythonBindingsReadAChannel) {
     // CB of pixel (0,0) is 0.5 (deep_fixture.h); the script prints it.
-    const std::string script =
-        "import OpenImageIO as oiio\n"
-        "buf = oiio.ImageBuf('" + m_name + "')\n"
-        "spec = buf.spec()\n"
-        "assert buf.has_error is False, buf.geterror()\n"
-        "print(spec.channelnames.index('CB'), buf.getpixel(0, 0)[spec.channelnames.index('CB')])\n";
+    const std::string script = "import OpenImageIO as oiio\n"
+                               "buf = oiio.ImageBuf('" +
+                               m_name +
+                               "')\n"
+                               "spec = buf.spec()\n"
+                               "assert buf.has_error is False, buf.geterror()\n"
+                               "print(spec.channelnames.index('CB'), buf.getpixel(0, "
+                               "0)[spec.channelnames.index('CB')])\n";
     const CommandResult r = run(with_plugin(kPython + " -c " + quote(script)));
     ASSERT_EQ(r.status, 0) << r.out << r.err;
     EXPECT_EQ(r.out, "18 0.5\n");
@@ -292,19 +298,25 @@ TEST_F(OiioToolsTest, PythonBindingsReadAChannel) {
     // Without the environment, through the plugin_searchpath attribute.
     const std::string attribute =
         "import OpenImageIO as oiio\n"
-        "oiio.attribute('plugin_searchpath', '" + plugin_dir() + "')\n"
-        "inp = oiio.ImageInput.open('" + m_name + "')\n"
+        "oiio.attribute('plugin_searchpath', '" +
+        plugin_dir() +
+        "')\n"
+        "inp = oiio.ImageInput.open('" +
+        m_name +
+        "')\n"
         "assert inp is not None, oiio.geterror()\n"
         "name = inp.format_name()\n"
         "inp.close()\n"
-        "buf = oiio.ImageBuf('" + m_name + "')\n"
+        "buf = oiio.ImageBuf('" +
+        m_name +
+        "')\n"
         "print(name, buf.spec().nchannels, round(buf.getpixel(1, 0)[22], 6))\n";
-    const CommandResult a = run("env -u OIIO_LIBRARY_PATH " + kPython + " -c " +
-                                quote(attribute));
+    const CommandResult a =
+        run("env -u OIIO_LIBRARY_PATH " + kPython + " -c " + quote(attribute));
     ASSERT_EQ(a.status, 0) << a.out << a.err;
     // CgB of pixel (1,0) is 1 - h(0.2) = 0.278072.
     EXPECT_EQ(a.out, "pixent 32 0.278072\n");
 }
 
-}  // namespace
-}  // namespace pixent::test
+} // namespace
+} // namespace pixent::test

@@ -3,6 +3,7 @@
 #include "tests/plugin/plugin_env.h"
 
 #include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imagecache.h>
 #include <OpenImageIO/imageio.h>
 
@@ -42,7 +43,8 @@ protected:
         if (!module)
             return -1;
         using CountFn = int (*)();
-        auto count = reinterpret_cast<CountFn>(dlsym(module, "pixent_debug_computations"));
+        auto count =
+            reinterpret_cast<CountFn>(dlsym(module, "pixent_debug_computations"));
         EXPECT_NE(count, nullptr);
         const int n = count ? count() : -1;
         dlclose(module);
@@ -57,8 +59,8 @@ protected:
             return {};
         const OIIO::ImageSpec& spec = in->spec();
         std::vector<float> pixels(spec.image_pixels() * spec.nchannels);
-        EXPECT_TRUE(in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat,
-                                   pixels.data()))
+        EXPECT_TRUE(
+            in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat, pixels.data()))
             << in->geterror();
         return pixels;
     }
@@ -125,8 +127,8 @@ TEST_F(PixentInputTest, ValuesAreTheHandDerivedMeasures) {
     EXPECT_NEAR(at(3, 0, "CB.B"), 1.0f, kTolerance);
     EXPECT_NEAR(at(3, 0, "CB.R"), 1 - h2(0.2 / 1.2), kTolerance);
     EXPECT_NEAR(at(3, 0, "CB.G"), 1 - h2(0.2 / 0.7), kTolerance);
-    const double cb = (0.4 * (1 - h2(0.2 / 1.2)) * 0.6 + 0.3 * (1 - h2(0.2 / 0.7)) * 0.35 +
-                       0.6 * 1.0 * 0.1) /
+    const double cb = (0.4 * (1 - h2(0.2 / 1.2)) * 0.6 +
+                       0.3 * (1 - h2(0.2 / 0.7)) * 0.35 + 0.6 * 1.0 * 0.1) /
                       1.3;
     EXPECT_NEAR(at(3, 0, "CB"), cb, kTolerance);
     EXPECT_NEAR(at(3, 0, "blend"), 0.5 * cb + 0.5, kTolerance);
@@ -147,7 +149,8 @@ TEST_F(PixentInputTest, ScanlinesAndChannelSubsetsAgree) {
     // One scanline, native.
     std::vector<float> row(4 * 32);
     ASSERT_TRUE(in->read_native_scanline(0, 0, 1, 0, row.data())) << in->geterror();
-    EXPECT_EQ(std::memcmp(row.data(), all.data() + 4 * 32, row.size() * sizeof(float)), 0);
+    EXPECT_EQ(std::memcmp(row.data(), all.data() + 4 * 32, row.size() * sizeof(float)),
+              0);
     // Channels [18, 23): CB .. CgB, both rows.
     std::vector<float> part(2 * 4 * 5);
     ASSERT_TRUE(in->read_scanlines(0, 0, 0, 2, 0, 18, 23, OIIO::TypeFloat, part.data()));
@@ -315,18 +318,67 @@ TEST_F(PixentInputTest, BadFilesFailNamingTheFile) {
     EXPECT_FALSE(in->valid_file(flat + ".pixent"));
 }
 
+// A production deep file from outside the project (data/deep, R G B A half and Z, no
+// distance or cos): the colour maps are made, the geometric ones are 0, and the data
+// window carries over.
+TEST_F(PixentInputTest, ReadsAThirdPartyDeepFile) {
+    const std::string path =
+        std::string(PIXENT_TEST_REPO_DIR) + "/data/deep/LowResLeftView_Balls.exr";
+    auto deep = OIIO::ImageInput::open(path);
+    ASSERT_TRUE(deep) << OIIO::geterror();
+    const OIIO::ImageSpec deep_spec = deep->spec();
+    deep.reset();
+    OIIO::ImageBuf buf(path + ".pixent");
+    ASSERT_TRUE(buf.read(0, 0, true, OIIO::TypeFloat)) << buf.geterror();
+    const OIIO::ImageSpec& spec = buf.spec();
+    EXPECT_EQ(spec.x, deep_spec.x);
+    EXPECT_EQ(spec.y, deep_spec.y);
+    EXPECT_EQ(spec.width, deep_spec.width);
+    EXPECT_EQ(spec.height, deep_spec.height);
+    EXPECT_EQ(spec.channelnames, contract_channels());
+    const auto stats = OIIO::ImageBufAlgo::computePixelStats(buf);
+    // No cos channel: no geometric maps.
+    for (const char* name : {"Hg", "Qg", "Cg", "CgB", "CgL"})
+        EXPECT_EQ(stats.max[channel(name)], 0.0f) << name;
+    // Up to 2 samples a pixel (data/README.md), and some pixels with 2.
+    EXPECT_EQ(stats.max[channel("spp")], 2.0f);
+    EXPECT_GT(stats.max[channel("CB")], 0.0f);
+}
+
+// The corrupt-file corpus (tests/data/bad-exr, with its origins in data/README.md): each
+// file fails with a message naming it, and nothing crashes.
+TEST_F(PixentInputTest, RefusesTheCorruptFileCorpus) {
+    const std::filesystem::path dir =
+        std::filesystem::path(PIXENT_TEST_REPO_DIR) / "tests/data/bad-exr";
+    int files = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+        if (entry.path().extension() != ".exr")
+            continue;
+        ++files;
+        const std::string path = entry.path().string();
+        auto in = OIIO::ImageInput::create("pixent");
+        ASSERT_TRUE(in);
+        OIIO::ImageSpec spec;
+        EXPECT_FALSE(in->open(path + ".pixent", spec)) << path;
+        EXPECT_NE(in->geterror().find(path), std::string::npos) << path;
+    }
+    EXPECT_GE(files, 5);
+}
+
 TEST_F(PixentInputTest, ModuleExportsThePluginEntryPoints) {
-    computations();  // loads the module
+    computations(); // loads the module
     void* module = dlopen(plugin_file().c_str(), RTLD_NOW | RTLD_NOLOAD);
     ASSERT_NE(module, nullptr);
     auto* version = static_cast<int*>(dlsym(module, "pixent_imageio_version"));
     ASSERT_NE(version, nullptr);
     EXPECT_EQ(*version, OIIO_PLUGIN_VERSION);
     using NameFn = const char* (*)();
-    auto library = reinterpret_cast<NameFn>(dlsym(module, "pixent_imageio_library_version"));
+    auto library =
+        reinterpret_cast<NameFn>(dlsym(module, "pixent_imageio_library_version"));
     ASSERT_NE(library, nullptr);
     EXPECT_EQ(std::string(library()), "pixent " PIXENT_VERSION);
-    auto** extensions = static_cast<const char**>(dlsym(module, "pixent_input_extensions"));
+    auto** extensions =
+        static_cast<const char**>(dlsym(module, "pixent_input_extensions"));
     ASSERT_NE(extensions, nullptr);
     EXPECT_STREQ(extensions[0], "pixent");
     EXPECT_EQ(extensions[1], nullptr);
@@ -336,5 +388,5 @@ TEST_F(PixentInputTest, ModuleExportsThePluginEntryPoints) {
     dlclose(module);
 }
 
-}  // namespace
-}  // namespace pixent::test
+} // namespace
+} // namespace pixent::test

@@ -9,8 +9,12 @@
 
 namespace pixent::test {
 
-std::string plugin_dir() { return PIXENT_TEST_PLUGIN_DIR; }
-std::string plugin_file() { return PIXENT_TEST_PLUGIN_FILE; }
+std::string plugin_dir() {
+    return PIXENT_TEST_PLUGIN_DIR;
+}
+std::string plugin_file() {
+    return PIXENT_TEST_PLUGIN_FILE;
+}
 
 std::string scratch_dir(const std::string& test_name) {
     const std::filesystem::path dir =
@@ -27,17 +31,17 @@ std::string slurp(const std::string& path) {
     text << in.rdbuf();
     return text.str();
 }
-}  // namespace
+} // namespace
 
 CommandResult run(const std::string& command) {
     static int serial = 0;
     const std::filesystem::path dir = std::filesystem::path(PIXENT_TEST_SCRATCH) / "run";
     std::filesystem::create_directories(dir);
-    const std::string stem = (dir / std::to_string(::getpid())).string() + "." +
-                             std::to_string(serial++);
+    const std::string stem =
+        (dir / std::to_string(::getpid())).string() + "." + std::to_string(serial++);
     const std::string out = stem + ".out", err = stem + ".err";
-    const int raw = std::system(
-        ("(" + command + ") >" + quote(out) + " 2>" + quote(err)).c_str());
+    const int raw =
+        std::system(("(" + command + ") >" + quote(out) + " 2>" + quote(err)).c_str());
     CommandResult result;
     result.status = (raw != -1 && WIFEXITED(raw)) ? WEXITSTATUS(raw) : -1;
     result.out = slurp(out);
@@ -70,10 +74,11 @@ std::vector<std::string> lines_starting_with(const std::string& text,
 
 const std::vector<std::string>& contract_channels() {
     static const std::vector<std::string> channels = {
-        "R",   "G",   "B",   "spp", "H.R", "H.G", "H.B", "Q.R", "Q.G", "Q.B", "Q",
-        "C.R", "C.G", "C.B", "C",   "CB.R", "CB.G", "CB.B", "CB", "Hg", "Qg", "Cg",
-        "CgB", "CgL", "mitchell.R", "mitchell.G", "mitchell.B", "mitchell", "p", "pd",
-        "blend", "var"};
+        "R",   "G",    "B",     "spp",        "H.R",        "H.G",        "H.B",
+        "Q.R", "Q.G",  "Q.B",   "Q",          "C.R",        "C.G",        "C.B",
+        "C",   "CB.R", "CB.G",  "CB.B",       "CB",         "Hg",         "Qg",
+        "Cg",  "CgB",  "CgL",   "mitchell.R", "mitchell.G", "mitchell.B", "mitchell",
+        "p",   "pd",   "blend", "var"};
     return channels;
 }
 
@@ -83,4 +88,4 @@ double h2(double x) {
     return -x * std::log2(x) - (1 - x) * std::log2(1 - x);
 }
 
-}  // namespace pixent::test
+} // namespace pixent::test

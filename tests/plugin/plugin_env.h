@@ -15,7 +15,7 @@ std::string plugin_file();
 std::string scratch_dir(const std::string& test_name);
 
 struct CommandResult {
-    int status = -1;  // exit status, or -1 if the command did not exit normally
+    int status = -1; // exit status, or -1 if the command did not exit normally
     std::string out, err;
 };
 // Runs a shell command line with stdout and stderr captured apart.
@@ -35,4 +35,4 @@ const std::vector<std::string>& contract_channels();
 // Binary entropy in bits, h(x) = -x log2 x - (1 - x) log2 (1 - x), for expected values.
 double h2(double x);
 
-}  // namespace pixent::test
+} // namespace pixent::test
