@@ -17,7 +17,7 @@ target_link_libraries(pixent_tracer PUBLIC
     TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath embree TBB::tbb)
 
 add_executable(pixent-trace cmd/pixent_trace.cpp)
-target_link_libraries(pixent-trace PRIVATE pixent_tracer)
+target_link_libraries(pixent-trace PRIVATE pixent_tracer pixent_cli)
 target_compile_definitions(pixent-trace PRIVATE
     PIXENT_VERSION="${PROJECT_VERSION}"
     PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
