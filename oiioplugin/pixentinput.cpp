@@ -157,7 +157,11 @@ MapsResult MapsCache::get(const std::string& deep_path, const MapsOptions& optio
                 m_entries.splice(m_entries.begin(), m_entries, it);
                 // Wait outside the lock: another thread may still be computing it.
                 lock.unlock();
-                return result.get();
+                try {
+                    return result.get();
+                } catch (const std::exception& e) {
+                    return Error{naming(e.what(), deep_path)};
+                }
             }
         }
         entry->key = *key;
@@ -318,9 +322,13 @@ private:
     std::shared_ptr<const pixent::plugin::CachedMaps> m_maps;
 };
 
+// Only `NAME.pixent` is of this format (OIIO tries every reader on a file that its own
+// reader refused; a deep EXR must not turn into its maps then). open() takes any name.
 bool PixentInput::valid_file(const std::string& filename) const {
     try {
         const std::string deep = pixent::plugin::deep_path_of(filename);
+        if (deep.size() == filename.size())
+            return false;
         bool tiled = false, deep_file = false, multipart = false;
         return Imf::isOpenExrFile(deep.c_str(), tiled, deep_file, multipart) && deep_file;
     } catch (...) {

@@ -316,6 +316,12 @@ TEST_F(PixentInputTest, BadFilesFailNamingTheFile) {
     EXPECT_TRUE(in->valid_file(m_deep + ".pixent"));
     EXPECT_FALSE(in->valid_file(missing + ".pixent"));
     EXPECT_FALSE(in->valid_file(flat + ".pixent"));
+    // The deep file under its own name is OpenEXR's, not this format's; open() still
+    // takes it when asked by format.
+    EXPECT_FALSE(in->valid_file(m_deep));
+    OIIO::ImageSpec spec;
+    EXPECT_TRUE(in->open(m_deep, spec)) << in->geterror();
+    EXPECT_EQ(spec.nchannels, 32);
 }
 
 // A production deep file from outside the project (data/deep, R G B A half and Z, no
