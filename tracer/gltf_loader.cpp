@@ -10,10 +10,12 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
 #include <memory>
+#include <tuple>
 
 namespace pixent {
 
@@ -44,11 +46,40 @@ std::string first_line(const std::string& text)
 
 // Image decoding
 
-struct ImageContext {
+// What tinygltf's file and image callbacks share with the load
+struct LoadContext {
     MemoryBudget* budget = nullptr;
     std::map<int, int> source_channels;  // by image index, as stored in the file
     std::string error;
 };
+
+// tinygltf's file reader with the size checked against the budget before anything is read
+bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path,
+                     void* user)
+{
+    LoadContext& ctx = *static_cast<LoadContext*>(user);
+    std::error_code ec;
+    const uintmax_t size = std::filesystem::file_size(path, ec);
+    if (ec) {
+        *err += ec.message() + "\n";  // tinygltf names the file
+        return false;
+    }
+    if (size == 0) {
+        *err += "the file is empty\n";
+        return false;
+    }
+    if (!ctx.budget->reserve(size, 1, "file '" + std::filesystem::path(path).filename().string() + "'", ctx.error)) {
+        *err += ctx.error + "\n";
+        return false;
+    }
+    std::ifstream file(path, std::ios::binary);
+    out->resize(size_t(size));
+    if (!file.read(reinterpret_cast<char*>(out->data()), std::streamsize(size))) {
+        *err += "read error\n";
+        return false;
+    }
+    return true;
+}
 
 // Bytes per texel the load implies: the decoded 8- or 16-bit RGBA copy, and the float texture
 constexpr uint64_t texel_bytes = 4 * 2 + 4 * sizeof(float);
@@ -121,7 +152,7 @@ bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
                      std::string* warn, int req_width, int req_height,
                      const unsigned char* bytes, int size, void* user)
 {
-    ImageContext& ctx = *static_cast<ImageContext*>(user);
+    LoadContext& ctx = *static_cast<LoadContext*>(user);
     const std::string who = label("image", index, image->name);
     OIIO::Filesystem::IOMemReader reader(bytes, size_t(std::max(size, 0)));
     const std::string ext = image_extension(bytes, size_t(std::max(size, 0)), image->mimeType,
@@ -180,7 +211,7 @@ std::string percent_decode(const std::string& uri)
 
 // An external image tinygltf could not read: one more try through OpenImageIO's own file I/O
 bool load_external_image(tinygltf::Image& image, int index, const std::string& dir,
-                         ImageContext& ctx, std::string& error)
+                         LoadContext& ctx, std::string& error)
 {
     const std::string who = label("image", index, image.name);
     if (image.uri.empty() || image.uri.compare(0, 5, "data:") == 0) {
@@ -641,7 +672,7 @@ private:
 // Materials, with one scene texture per (image, colour space) pair
 class MaterialBuilder {
 public:
-    MaterialBuilder(const tinygltf::Model& model, Scene& scene, const ImageContext& images)
+    MaterialBuilder(const tinygltf::Model& model, Scene& scene, const LoadContext& images)
         : m(model), m_scene(scene), m_images(images)
     {
     }
@@ -677,8 +708,17 @@ public:
 private:
     const tinygltf::Model& m;
     Scene& m_scene;
-    const ImageContext& m_images;
-    std::map<std::pair<int, bool>, int> m_made;
+    const LoadContext& m_images;
+    std::map<std::tuple<int, bool, int, int>, int> m_made;  // image, sRGB, wrapS, wrapT
+
+    static Texture::Wrap wrap_mode(int gl)
+    {
+        switch (gl) {
+        case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE: return Texture::Wrap::ClampToEdge;
+        case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT: return Texture::Wrap::MirroredRepeat;
+        default: return Texture::Wrap::Repeat;
+        }
+    }
 
     int texture(const tinygltf::TextureInfo& info, bool srgb, int material)
     {
@@ -694,12 +734,18 @@ private:
             m_scene.warnings.push_back(label("material", material, m.materials[size_t(material)].name)
                                        + ": TEXCOORD_" + std::to_string(info.texCoord)
                                        + " is not loaded, TEXCOORD_0 used instead");
-        auto [it, inserted] = m_made.try_emplace({source, srgb}, int(m_scene.textures.size()));
+        const int sampler = m.textures[size_t(info.index)].sampler;
+        const int wrap_s = sampler >= 0 ? m.samplers[size_t(sampler)].wrapS : TINYGLTF_TEXTURE_WRAP_REPEAT;
+        const int wrap_t = sampler >= 0 ? m.samplers[size_t(sampler)].wrapT : TINYGLTF_TEXTURE_WRAP_REPEAT;
+        auto [it, inserted] =
+            m_made.try_emplace({source, srgb, wrap_s, wrap_t}, int(m_scene.textures.size()));
         if (inserted) {
             auto ch = m_images.source_channels.find(source);
-            m_scene.textures.push_back(make_texture(m.images[size_t(source)],
-                                                    ch == m_images.source_channels.end() ? -1 : ch->second,
-                                                    srgb));
+            Texture t = make_texture(m.images[size_t(source)],
+                                     ch == m_images.source_channels.end() ? -1 : ch->second, srgb);
+            t.wrap_s = wrap_mode(wrap_s);
+            t.wrap_t = wrap_mode(wrap_t);
+            m_scene.textures.push_back(std::move(t));
         }
         return it->second;
     }
@@ -718,10 +764,12 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
                const LoadOptions& options)
 {
     MemoryBudget budget(options.max_memory);
-    ImageContext images;
+    LoadContext images;
     images.budget = &budget;
     tinygltf::TinyGLTF loader;
     loader.SetImageLoader(&load_image_data, &images);
+    loader.SetFsCallbacks({&tinygltf::FileExists, &tinygltf::ExpandFilePath, &read_whole_file,
+                           &tinygltf::WriteWholeFile, &images});
     tinygltf::Model model;
     std::string err, warn;
     const bool ok = is_binary_gltf(path) ? loader.LoadBinaryFromFile(&model, &err, &warn, path)

@@ -3,6 +3,7 @@
 // light parameters outside the ranges glTF 2.0 and KHR_lights_punctual allow.
 #include "tracer/gltf_loader.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -31,7 +32,7 @@ public:
 
     bool run(std::string& error)
     {
-        if (!buffers_and_views() || !accessors() || !images_and_textures() || !materials()
+        if (!extensions() || !buffers_and_views() || !accessors() || !images_and_textures() || !materials()
             || !meshes() || !cameras() || !lights() || !nodes() || !hierarchy() || !scenes()) {
             error = m_error;
             return false;
@@ -56,6 +57,17 @@ private:
         if ((optional && index == -1) || (index >= 0 && size_t(index) < v.size()))
             return true;
         return fail(who + ": " + kind + " " + std::to_string(index) + " does not exist");
+    }
+
+    // A required extension the loader cannot honour makes the file unreadable (glTF 2.0 3.12)
+    bool extensions()
+    {
+        static const char* supported[] = {"KHR_lights_punctual", "KHR_materials_emissive_strength",
+                                          "KHR_mesh_quantization"};
+        for (const std::string& e : m.extensionsRequired)
+            if (std::find(std::begin(supported), std::end(supported), e) == std::end(supported))
+                return fail("document: required extension '" + e + "' is not supported");
+        return true;
     }
 
     bool buffers_and_views()
@@ -143,6 +155,14 @@ private:
             if (!resolve(label("image", int(i), m.images[i].name), "bufferView",
                          m.images[i].bufferView, m.bufferViews))
                 return false;
+        for (size_t i = 0; i < m.samplers.size(); ++i) {
+            const tinygltf::Sampler& s = m.samplers[i];
+            for (int wrap : {s.wrapS, s.wrapT})
+                if (wrap != TINYGLTF_TEXTURE_WRAP_REPEAT && wrap != TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE
+                    && wrap != TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT)
+                    return fail(label("sampler", int(i), s.name) + ": wrap mode "
+                                + std::to_string(wrap) + " is not one glTF defines");
+        }
         for (size_t i = 0; i < m.textures.size(); ++i) {
             const tinygltf::Texture& t = m.textures[i];
             const std::string who = label("texture", int(i), t.name);

@@ -18,10 +18,43 @@ Imath::V4f texel(const Texture& t, int x, int y)
     return v;
 }
 
-int wrap(long long i, int n)
+int wrap(long long i, long long n)
 {
     const long long r = i % n;
     return int(r < 0 ? r + n : r);
+}
+
+// The two texels a bilinear lookup blends along one axis, and the weight of the second
+struct Taps {
+    int first, second;
+    float weight;
+};
+
+Taps taps(float coordinate, int n, Texture::Wrap mode)
+{
+    // Reduce to one period (two for mirroring) so that large coordinates keep their
+    // fraction and the integer conversion below cannot overflow
+    double c = std::isfinite(coordinate) ? coordinate : 0.0;
+    switch (mode) {
+    case Texture::Wrap::Repeat: c -= std::floor(c); break;
+    case Texture::Wrap::MirroredRepeat: c -= 2 * std::floor(c / 2); break;
+    case Texture::Wrap::ClampToEdge: c = std::clamp(c, -1.0, 2.0); break;
+    }
+    // Texel centres sit at half-integer positions
+    const double x = c * n - 0.5;
+    const double x0 = std::floor(x);
+    auto index = [&](long long i) {
+        switch (mode) {
+        case Texture::Wrap::Repeat: return wrap(i, n);
+        case Texture::Wrap::ClampToEdge: return int(std::clamp<long long>(i, 0, n - 1));
+        case Texture::Wrap::MirroredRepeat: {
+            const int m = wrap(i, 2LL * n);
+            return m >= n ? 2 * n - 1 - m : m;
+        }
+        }
+        return 0;
+    };
+    return {index((long long)x0), index((long long)x0 + 1), float(x - x0)};
 }
 
 }  // namespace
@@ -31,18 +64,12 @@ Imath::V4f sample_texture(const Texture& t, Imath::V2f uv)
     if (t.width <= 0 || t.height <= 0 || t.channels <= 0
         || t.texels.size() < size_t(t.width) * size_t(t.height) * size_t(t.channels))
         return Imath::V4f(0, 0, 0, 1);
-    // Texel centres sit at half-integer positions; reduce to one period first so that
-    // large uv values keep their fraction
-    double u = std::isfinite(uv.x) ? uv.x - std::floor(uv.x) : 0.0;
-    double v = std::isfinite(uv.y) ? uv.y - std::floor(uv.y) : 0.0;
-    const double x = u * t.width - 0.5, y = v * t.height - 0.5;
-    const double x0 = std::floor(x), y0 = std::floor(y);
-    const float fx = float(x - x0), fy = float(y - y0);
-    const int ix0 = wrap((long long)x0, t.width), ix1 = wrap((long long)x0 + 1, t.width);
-    const int iy0 = wrap((long long)y0, t.height), iy1 = wrap((long long)y0 + 1, t.height);
-    const Imath::V4f top = texel(t, ix0, iy0) * (1 - fx) + texel(t, ix1, iy0) * fx;
-    const Imath::V4f bottom = texel(t, ix0, iy1) * (1 - fx) + texel(t, ix1, iy1) * fx;
-    return top * (1 - fy) + bottom * fy;
+    const Taps u = taps(uv.x, t.width, t.wrap_s), v = taps(uv.y, t.height, t.wrap_t);
+    const Imath::V4f top = texel(t, u.first, v.first) * (1 - u.weight)
+                           + texel(t, u.second, v.first) * u.weight;
+    const Imath::V4f bottom = texel(t, u.first, v.second) * (1 - u.weight)
+                              + texel(t, u.second, v.second) * u.weight;
+    return top * (1 - v.weight) + bottom * v.weight;
 }
 
 bool Scene::has_emitters() const

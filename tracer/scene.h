@@ -17,9 +17,12 @@ struct Texture {
     int width = 0, height = 0, channels = 0;  // channels 1..4
     std::vector<float> texels;  // width*height*channels; colour textures already sRGB-decoded to linear
     bool srgb = false;
+    enum class Wrap { Repeat, ClampToEdge, MirroredRepeat };
+    Wrap wrap_s = Wrap::Repeat, wrap_t = Wrap::Repeat;  // the glTF sampler's wrapS (u), wrapT (v)
 };
 
-// Bilinear, wrap-repeat lookup; returns 4 channels (missing ones: 0,0,0,1 pattern -> fill 1 for alpha)
+// Bilinear lookup with the texture's wrap modes (repeat unless its glTF sampler says
+// otherwise); returns 4 channels (missing ones: 0,0,0,1 pattern -> fill 1 for alpha)
 Imath::V4f sample_texture(const Texture& t, Imath::V2f uv);
 
 struct Material {

@@ -482,15 +482,38 @@ TEST_F(TinyGltf, AccessorCountOverflow)
 
 TEST_F(TinyGltf, MaxMemory)
 {
+    // An accessor without a bufferView is all zeros: 10^6 VEC3 floats (12 MB) from a file
+    // of a few hundred bytes
+    const std::string doc = R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "accessors": [{"componentType": 5126, "count": 1000000, "type": "VEC3"}])";
     pixent::Scene scene;
     std::string error;
     pixent::LoadOptions options;
-    // The triangle's positions alone are 36 bytes
-    options.max_memory = 30;
-    EXPECT_FALSE(load(write(one_triangle(R"({"mesh": 0})")), scene, error, options));
-    EXPECT_NE(error.find("max_memory"), std::string::npos) << error;
     options.max_memory = 1 << 20;
-    EXPECT_TRUE(load(write(one_triangle(R"({"mesh": 0})")), scene, error, options)) << error;
+    EXPECT_FALSE(load(write(doc), scene, error, options));
+    EXPECT_NE(error.find("accessor 0"), std::string::npos) << error;
+    EXPECT_NE(error.find("max_memory"), std::string::npos) << error;
+    // Without a limit a zero accessor loads: 999999 vertices are 333333 zero-area triangles
+    options.max_memory = 0;
+    const std::string whole = R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "accessors": [{"componentType": 5126, "count": 999999, "type": "VEC3"}])";
+    EXPECT_TRUE(load(write(whole), scene, error, options)) << error;
+    ASSERT_EQ(scene.meshes.size(), 1u);
+    EXPECT_EQ(scene.meshes[0].indices.size(), 999999u);
+}
+
+TEST_F(TinyGltf, FileLargerThanMaxMemory)
+{
+    // The file itself is checked before it is read
+    pixent::Scene scene;
+    std::string error;
+    pixent::LoadOptions options;
+    options.max_memory = 100;
+    EXPECT_FALSE(load(write(one_triangle(R"({"mesh": 0})")), scene, error, options));
+    EXPECT_NE(error.find("file 'scene.gltf'"), std::string::npos) << error;
+    EXPECT_NE(error.find("max_memory"), std::string::npos) << error;
 }
 
 TEST(LoaderMemory, TextureLargerThanMaxMemory)
@@ -881,6 +904,48 @@ TEST_F(TinyGltf, MissingImageFile)
                    "image 0: cannot read 'missing.png'");
 }
 
+TEST_F(TinyGltf, RequiredExtensionNotSupported)
+{
+    expect_failure(one_triangle(R"({"mesh": 0})", "",
+                                R"(, "extensionsUsed": ["KHR_draco_mesh_compression"],
+                                   "extensionsRequired": ["KHR_draco_mesh_compression"])"),
+                   "required extension 'KHR_draco_mesh_compression' is not supported");
+}
+
+TEST_F(TinyGltf, SamplerWrapModes)
+{
+    // A 1x1 PNG is enough: only the wrap modes are looked at
+    {
+        auto out = OIIO::ImageOutput::create("tex.png");
+        ASSERT_TRUE(out);
+        const unsigned char pixel[3] = {255, 255, 255};
+        ASSERT_TRUE(out->open((m_dir / "tex.png").string(), OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixel));
+        ASSERT_TRUE(out->close());
+    }
+    const std::string materials = R"(, "materials": [{"pbrMetallicRoughness": {
+            "baseColorTexture": {"index": 0}}, "emissiveTexture": {"index": 1}}],
+        "samplers": [{"wrapS": 33071, "wrapT": 33648}],
+        "textures": [{"source": 0, "sampler": 0}, {"source": 0}], "images": [{"uri": "tex.png"}])";
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials), scene,
+                          error))
+        << error;
+    ASSERT_EQ(scene.textures.size(), 2u);
+    const pixent::Material& m = scene.materials[0];
+    const pixent::Texture& a = scene.textures[size_t(m.base_colour_texture)];
+    const pixent::Texture& b = scene.textures[size_t(m.emissive_texture)];
+    EXPECT_EQ(a.wrap_s, pixent::Texture::Wrap::ClampToEdge);
+    EXPECT_EQ(a.wrap_t, pixent::Texture::Wrap::MirroredRepeat);
+    EXPECT_EQ(b.wrap_s, pixent::Texture::Wrap::Repeat);
+    EXPECT_EQ(b.wrap_t, pixent::Texture::Wrap::Repeat);
+    expect_near(V3f(a.texels[0], a.texels[1], a.texels[2]), V3f(1, 1, 1));
+
+    expect_failure(one_triangle(R"({"mesh": 0})", "", R"(, "samplers": [{"wrapS": 1234}])"),
+                   "sampler 0: wrap mode 1234");
+}
+
 // Scene helpers
 
 TEST(SceneTexture, BilinearWrapRepeat)
@@ -900,6 +965,19 @@ TEST(SceneTexture, BilinearWrapRepeat)
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(0, 0))[0], 1.5f);
     // Repeat: one period further gives the same value
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(2.75f, -0.75f))[0], 1);
+    // Clamp to edge: beyond the edge, the edge texels; mirrored repeat: u in [1, 2] is 2 - u
+    t.wrap_s = pixent::Texture::Wrap::ClampToEdge;
+    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(-3.0f, 0.25f))[0], 0);
+    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(5.0f, 0.25f))[0], 1);
+    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(0.5f, 0.25f))[0], 0.5f);
+    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(1e30f, 0.25f))[0], 1);
+    t.wrap_s = pixent::Texture::Wrap::MirroredRepeat;
+    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(1.25f, 0.25f))[0], 1);  // = u 0.75
+    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(1.75f, 0.25f))[0], 0);  // = u 0.25
+    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(-0.25f, 0.25f))[0], 0);  // = u 0.25
+    // At u = 1 both taps are the last texel, mirrored
+    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(1.0f, 0.25f))[0], 1);
+    t.wrap_s = pixent::Texture::Wrap::Repeat;
     // Missing channels: 0 for green and blue, 1 for alpha
     const Imath::V4f v = pixent::sample_texture(t, V2f(0.75f, 0.75f));
     EXPECT_EQ(v, Imath::V4f(3, 0, 0, 1));
