@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
+#include <latch>
 #include <thread>
 
 namespace pixent::test {
@@ -177,22 +178,60 @@ TEST_F(PixentInputTest, ImageCacheServesTheSameValues) {
 }
 
 TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
+    // A bigger file than the reference, so that the two opens overlap in time.
+    DeepFixture big;
+    big.width = 256;
+    big.height = 128;
+    for (int p = 0; p < big.width * big.height; ++p)
+        big.pixels.push_back({{float(p % 7) / 7, 0.5f, 0.25f, 1 + float(p % 3), 1},
+                              {0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f},
+                              {0.3f, 0.2f, float(p % 11) / 11, kMiss, 0}});
+    const std::string name = m_dir + "/big.deep.exr";
+    write_deep_fixture(name, big);
+    const size_t values = size_t(big.width) * big.height * 32;
+
     const int before = computations();
     std::vector<float> first, second;
-    std::thread a([&] { first = read_all(m_deep + ".pixent"); });
+    std::latch start(2);
+    std::thread a([&] {
+        start.arrive_and_wait();
+        first = read_all(name + ".pixent");
+    });
     std::thread b([&] {
-        OIIO::ImageBuf buf(m_deep + ".pixent");
+        start.arrive_and_wait();
+        OIIO::ImageBuf buf(name + ".pixent");
         if (buf.read(0, 0, true, OIIO::TypeFloat)) {
-            second.resize(8 * 32);
+            second.resize(values);
             buf.get_pixels(OIIO::ROI::All(), OIIO::TypeFloat, second.data());
         }
     });
     a.join();
     b.join();
     EXPECT_EQ(computations(), before + 1);
-    ASSERT_EQ(first.size(), size_t(8 * 32));
-    ASSERT_EQ(second.size(), first.size());
-    EXPECT_EQ(std::memcmp(first.data(), second.data(), first.size() * sizeof(float)), 0);
+    ASSERT_EQ(first.size(), values);
+    ASSERT_EQ(second.size(), values);
+    EXPECT_EQ(std::memcmp(first.data(), second.data(), values * sizeof(float)), 0);
+
+    // One ImageCache, two threads reading different channels of the cached file.
+    OIIO::ImageCache* cache = OIIO::ImageCache::create(false);
+    std::vector<float> cb(size_t(big.width) * big.height), cgb(cb.size());
+    bool ok_cb = false, ok_cgb = false;
+    const OIIO::ustring file(name + ".pixent");
+    auto read_channel = [&](int c, std::vector<float>& out, bool& ok) {
+        ok = cache->get_pixels(file, 0, 0, 0, big.width, 0, big.height, 0, 1, c, c + 1,
+                               OIIO::TypeFloat, out.data());
+    };
+    std::thread c([&] { read_channel(channel("CB"), cb, ok_cb); });
+    std::thread d([&] { read_channel(channel("CgB"), cgb, ok_cgb); });
+    c.join();
+    d.join();
+    OIIO::ImageCache::destroy(cache);
+    ASSERT_TRUE(ok_cb && ok_cgb);
+    EXPECT_EQ(computations(), before + 1) << "the cache already held these maps";
+    for (size_t p = 0; p < cb.size(); ++p) {
+        ASSERT_EQ(cb[p], first[p * 32 + channel("CB")]) << "pixel " << p;
+        ASSERT_EQ(cgb[p], first[p * 32 + channel("CgB")]) << "pixel " << p;
+    }
 }
 
 TEST_F(PixentInputTest, CacheFollowsTheFileAndTheOptions) {
@@ -218,6 +257,26 @@ TEST_F(PixentInputTest, CacheFollowsTheFileAndTheOptions) {
     EXPECT_EQ(computations(), start + 3) << "a changed file must be read again";
     ASSERT_EQ(after.size(), size_t(8 * 32));
     EXPECT_EQ(after[4 * 32 + channel("spp")], 3.0f);
+}
+
+// The cache keeps the last 4 results (pixent_pvt.h kCacheEntries): of five files
+// opened in turn, the first is computed again, the other four are not.
+TEST_F(PixentInputTest, CacheKeepsTheLastFourFiles) {
+    std::vector<std::string> names;
+    for (int i = 0; i < 5; ++i) {
+        names.push_back(m_dir + "/file" + std::to_string(i) + ".deep.exr");
+        write_deep_fixture(names.back(), reference_fixture());
+        names.back() += ".pixent";
+    }
+    const int start = computations();
+    for (const std::string& name : names)
+        read_all(name);
+    EXPECT_EQ(computations(), start + 5);
+    for (int i = 4; i >= 1; --i)
+        read_all(names[i]);
+    EXPECT_EQ(computations(), start + 5) << "the last four are cached";
+    read_all(names[0]);
+    EXPECT_EQ(computations(), start + 6) << "the oldest was evicted";
 }
 
 TEST_F(PixentInputTest, ConfigOptionsAreReadAndRecorded) {
