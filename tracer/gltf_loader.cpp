@@ -6,8 +6,11 @@
 #include <Imath/ImathQuat.h>
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -24,8 +27,7 @@ namespace {
 using gltf::label;
 using gltf::MemoryBudget;
 
-std::string first_line(const std::string& text)
-{
+std::string first_line(const std::string& text) {
     size_t begin = 0;
     while (begin < text.size()) {
         size_t end = text.find('\n', begin);
@@ -49,26 +51,27 @@ std::string first_line(const std::string& text)
 // What tinygltf's file and image callbacks share with the load
 struct LoadContext {
     MemoryBudget* budget = nullptr;
-    std::map<int, int> source_channels;  // by image index, as stored in the file
+    std::map<int, int> source_channels; // by image index, as stored in the file
     std::string error;
 };
 
 // tinygltf's file reader with the size checked against the budget before anything is read
-bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const std::string& path,
-                     void* user)
-{
+bool read_whole_file(std::vector<unsigned char>* out, std::string* err,
+                     const std::string& path, void* user) {
     LoadContext& ctx = *static_cast<LoadContext*>(user);
     std::error_code ec;
     const uintmax_t size = std::filesystem::file_size(path, ec);
     if (ec) {
-        *err += ec.message() + "\n";  // tinygltf names the file
+        *err += ec.message() + "\n"; // tinygltf names the file
         return false;
     }
     if (size == 0) {
         *err += "the file is empty\n";
         return false;
     }
-    if (!ctx.budget->reserve(size, 1, "file '" + std::filesystem::path(path).filename().string() + "'", ctx.error)) {
+    if (!ctx.budget->reserve(
+            size, 1, "file '" + std::filesystem::path(path).filename().string() + "'",
+            ctx.error)) {
         *err += ctx.error + "\n";
         return false;
     }
@@ -81,12 +84,12 @@ bool read_whole_file(std::vector<unsigned char>* out, std::string* err, const st
     return true;
 }
 
-// Bytes per texel the load implies: the decoded 8- or 16-bit RGBA copy, and the float texture
+// Bytes per texel the load implies: the decoded 8- or 16-bit RGBA copy, and the float
+// texture
 constexpr uint64_t texel_bytes = 4 * 2 + 4 * sizeof(float);
 
-std::string image_extension(const unsigned char* bytes, size_t size, const std::string& mime,
-                            const std::string& uri)
-{
+std::string image_extension(const unsigned char* bytes, size_t size,
+                            const std::string& mime, const std::string& uri) {
     if (size >= 8 && std::memcmp(bytes, "\x89PNG", 4) == 0)
         return "png";
     if (size >= 3 && bytes[0] == 0xff && bytes[1] == 0xd8 && bytes[2] == 0xff)
@@ -102,9 +105,8 @@ std::string image_extension(const unsigned char* bytes, size_t size, const std::
 }
 
 // Decodes an opened image to 8- or 16-bit RGBA in `image`, the layout stb_image gives
-bool decode_with_oiio(OIIO::ImageInput& in, tinygltf::Image& image, const std::string& who,
-                      std::string& error)
-{
+bool decode_with_oiio(OIIO::ImageInput& in, tinygltf::Image& image,
+                      const std::string& who, std::string& error) {
     const OIIO::ImageSpec& spec = in.spec();
     const int n = spec.nchannels;
     const bool wide = spec.format.basesize() > 1;
@@ -150,20 +152,19 @@ bool decode_with_oiio(OIIO::ImageInput& in, tinygltf::Image& image, const std::s
 // anything is decoded, decodes with tinygltf's stb_image, and falls back on OpenImageIO
 bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
                      std::string* warn, int req_width, int req_height,
-                     const unsigned char* bytes, int size, void* user)
-{
+                     const unsigned char* bytes, int size, void* user) {
     LoadContext& ctx = *static_cast<LoadContext*>(user);
     const std::string who = label("image", index, image->name);
     OIIO::Filesystem::IOMemReader reader(bytes, size_t(std::max(size, 0)));
-    const std::string ext = image_extension(bytes, size_t(std::max(size, 0)), image->mimeType,
-                                            image->uri);
+    const std::string ext =
+        image_extension(bytes, size_t(std::max(size, 0)), image->mimeType, image->uri);
     std::unique_ptr<OIIO::ImageInput> in;
     if (!ext.empty())
         in = OIIO::ImageInput::open("image." + ext, nullptr, &reader);
     if (in) {
         const OIIO::ImageSpec& spec = in->spec();
-        if (!ctx.budget->reserve(uint64_t(spec.width) * uint64_t(spec.height), texel_bytes, who,
-                                 ctx.error)) {
+        if (!ctx.budget->reserve(uint64_t(spec.width) * uint64_t(spec.height),
+                                 texel_bytes, who, ctx.error)) {
             *err += ctx.error + "\n";
             return false;
         }
@@ -172,12 +173,11 @@ bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
         (void)OIIO::geterror();
     }
     std::string stb_error, stb_warning;
-    if (tinygltf::LoadImageData(image, index, &stb_error, &stb_warning, req_width, req_height,
-                                bytes, size, nullptr)
-        && !image->image.empty()) {
-        if (!in
-            && !ctx.budget->reserve(uint64_t(image->width) * uint64_t(image->height),
-                                    texel_bytes, who, ctx.error)) {
+    if (tinygltf::LoadImageData(image, index, &stb_error, &stb_warning, req_width,
+                                req_height, bytes, size, nullptr) &&
+        !image->image.empty()) {
+        if (!in && !ctx.budget->reserve(uint64_t(image->width) * uint64_t(image->height),
+                                        texel_bytes, who, ctx.error)) {
             *err += ctx.error + "\n";
             return false;
         }
@@ -185,8 +185,8 @@ bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
     }
     if (!in || !decode_with_oiio(*in, *image, who, ctx.error)) {
         if (ctx.error.empty())
-            ctx.error = who + ": neither stb_image nor OpenImageIO can decode it ("
-                        + first_line(stb_error) + ")";
+            ctx.error = who + ": neither stb_image nor OpenImageIO can decode it (" +
+                        first_line(stb_error) + ")";
         *err += ctx.error + "\n";
         return false;
     }
@@ -194,12 +194,12 @@ bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
     return true;
 }
 
-std::string percent_decode(const std::string& uri)
-{
+std::string percent_decode(const std::string& uri) {
     std::string out;
     for (size_t i = 0; i < uri.size(); ++i) {
-        if (uri[i] == '%' && i + 2 < uri.size() && std::isxdigit((unsigned char)uri[i + 1])
-            && std::isxdigit((unsigned char)uri[i + 2])) {
+        if (uri[i] == '%' && i + 2 < uri.size() &&
+            std::isxdigit((unsigned char)uri[i + 1]) &&
+            std::isxdigit((unsigned char)uri[i + 2])) {
             out += char(std::stoi(uri.substr(i + 1, 2), nullptr, 16));
             i += 2;
         } else {
@@ -209,43 +209,44 @@ std::string percent_decode(const std::string& uri)
     return out;
 }
 
-// An external image tinygltf could not read: one more try through OpenImageIO's own file I/O
+// An external image tinygltf could not read: one more try through OpenImageIO's own file
+// I/O
 bool load_external_image(tinygltf::Image& image, int index, const std::string& dir,
-                         LoadContext& ctx, std::string& error)
-{
+                         LoadContext& ctx, std::string& error) {
     const std::string who = label("image", index, image.name);
     if (image.uri.empty() || image.uri.compare(0, 5, "data:") == 0) {
         error = who + ": no image data";
         return false;
     }
-    const std::string file = (dir.empty() ? std::string() : dir + "/") + percent_decode(image.uri);
+    const std::string file =
+        (dir.empty() ? std::string() : dir + "/") + percent_decode(image.uri);
     auto in = OIIO::ImageInput::open(file);
     if (!in) {
-        error = who + ": cannot read '" + image.uri + "': " + first_line(OIIO::geterror());
+        error =
+            who + ": cannot read '" + image.uri + "': " + first_line(OIIO::geterror());
         return false;
     }
     const OIIO::ImageSpec& spec = in->spec();
-    if (!ctx.budget->reserve(uint64_t(spec.width) * uint64_t(spec.height), texel_bytes, who,
-                             error))
+    if (!ctx.budget->reserve(uint64_t(spec.width) * uint64_t(spec.height), texel_bytes,
+                             who, error))
         return false;
     ctx.source_channels[index] = spec.nchannels;
     return decode_with_oiio(*in, image, who, error);
 }
 
 // sRGB transfer function inverse (IEC 61966-2-1)
-float srgb_to_linear(float c)
-{
+float srgb_to_linear(float c) {
     return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
 }
 
-Texture make_texture(const tinygltf::Image& image, int source_channels, bool srgb)
-{
+Texture make_texture(const tinygltf::Image& image, int source_channels, bool srgb) {
     Texture t;
     t.width = image.width;
     t.height = image.height;
     t.srgb = srgb;
     const int stored = image.component;
-    // stb expands grey to RGB and adds opaque alpha; keep alpha only where the file had it
+    // stb expands grey to RGB and adds opaque alpha; keep alpha only where the file had
+    // it
     int channels = stored;
     if (source_channels == 1 || source_channels == 3)
         channels = std::min(stored, 3);
@@ -261,7 +262,7 @@ Texture make_texture(const tinygltf::Image& image, int source_channels, bool srg
     for (size_t i = 0; i < texels; ++i)
         for (int c = 0; c < channels; ++c) {
             const size_t at = i * size_t(stored) + size_t(c);
-            const bool colour = srgb && c < 3;  // alpha is linear in every glTF texture
+            const bool colour = srgb && c < 3; // alpha is linear in every glTF texture
             float v;
             if (wide) {
                 uint16_t w;
@@ -279,17 +280,16 @@ Texture make_texture(const tinygltf::Image& image, int source_channels, bool srg
 // Geometry of one glTF primitive in its mesh's space, decoded once per mesh
 
 struct LocalPrimitive {
-    std::vector<float> positions, normals, uvs;  // 3, 3, 2 floats per vertex
-    std::vector<uint32_t> triangles;             // 3 per triangle
+    std::vector<float> positions, normals, uvs; // 3, 3, 2 floats per vertex
+    std::vector<uint32_t> triangles;            // 3 per triangle
     int material = -1;
 };
 
 bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimitive& out,
-                      MemoryBudget& budget, std::string& error)
-{
+                      MemoryBudget& budget, std::string& error) {
     const tinygltf::Primitive& p = model.meshes[size_t(mesh)].primitives[size_t(k)];
-    const std::string who =
-        label("mesh", mesh, model.meshes[size_t(mesh)].name) + " primitive " + std::to_string(k);
+    const std::string who = label("mesh", mesh, model.meshes[size_t(mesh)].name) +
+                            " primitive " + std::to_string(k);
     out.material = p.material;
     const int position = p.attributes.at("POSITION");
     if (!gltf::read_float_accessor(model, position, 3, out.positions, budget, error))
@@ -297,19 +297,21 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
     const size_t n = out.positions.size() / 3;
     for (size_t i = 0; i < out.positions.size(); ++i)
         if (!std::isfinite(out.positions[i])) {
-            error = label("accessor", position, model.accessors[size_t(position)].name)
-                    + ": POSITION " + std::to_string(i / 3) + " is not finite";
+            error = label("accessor", position, model.accessors[size_t(position)].name) +
+                    ": POSITION " + std::to_string(i / 3) + " is not finite";
             return false;
         }
     auto attribute = [&](const char* name, int components, std::vector<float>& values) {
         auto it = p.attributes.find(name);
         if (it == p.attributes.end())
             return true;
-        if (!gltf::read_float_accessor(model, it->second, components, values, budget, error))
+        if (!gltf::read_float_accessor(model, it->second, components, values, budget,
+                                       error))
             return false;
         if (values.size() / size_t(components) != n) {
-            error = who + ": " + name + " has " + std::to_string(values.size() / size_t(components))
-                    + " elements, POSITION has " + std::to_string(n);
+            error = who + ": " + name + " has " +
+                    std::to_string(values.size() / size_t(components)) +
+                    " elements, POSITION has " + std::to_string(n);
             return false;
         }
         return true;
@@ -328,9 +330,10 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
             return false;
         for (uint32_t v : indices)
             if (v >= n) {
-                error = label("accessor", p.indices, model.accessors[size_t(p.indices)].name)
-                        + ": index " + std::to_string(v) + " out of range (" + std::to_string(n)
-                        + " vertices)";
+                error = label("accessor", p.indices,
+                              model.accessors[size_t(p.indices)].name) +
+                        ": index " + std::to_string(v) + " out of range (" +
+                        std::to_string(n) + " vertices)";
                 return false;
             }
     } else {
@@ -346,11 +349,13 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
     const size_t m = indices.size();
     if (mode == TINYGLTF_MODE_TRIANGLES) {
         if (m % 3 != 0) {
-            error = who + ": " + std::to_string(m) + " triangle vertices, not a multiple of 3";
+            error = who + ": " + std::to_string(m) +
+                    " triangle vertices, not a multiple of 3";
             return false;
         }
         out.triangles = std::move(indices);
-    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP || mode == TINYGLTF_MODE_TRIANGLE_FAN) {
+    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP ||
+               mode == TINYGLTF_MODE_TRIANGLE_FAN) {
         const size_t count = m >= 3 ? m - 2 : 0;
         if (!budget.reserve(count, 3 * sizeof(uint32_t), who + " triangles", error))
             return false;
@@ -371,10 +376,10 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
     return true;
 }
 
-// Node transforms: glTF's column-major array is Imath's row-vector matrix, element for element
+// Node transforms: glTF's column-major array is Imath's row-vector matrix, element for
+// element
 
-Imath::M44d local_matrix(const tinygltf::Node& node)
-{
+Imath::M44d local_matrix(const tinygltf::Node& node) {
     if (node.matrix.size() == 16) {
         Imath::M44d m;
         for (int i = 0; i < 4; ++i)
@@ -387,7 +392,8 @@ Imath::M44d local_matrix(const tinygltf::Node& node)
     if (node.scale.size() == 3)
         s.setScale(Imath::V3d(node.scale[0], node.scale[1], node.scale[2]));
     if (node.rotation.size() == 4) {
-        Imath::Quatd q(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]);
+        Imath::Quatd q(node.rotation[3], node.rotation[0], node.rotation[1],
+                       node.rotation[2]);
         r = q.normalize().toMatrix44();
     }
     if (node.translation.size() == 3)
@@ -396,33 +402,30 @@ Imath::M44d local_matrix(const tinygltf::Node& node)
     return s * r * t;
 }
 
-bool to_float_matrix(const Imath::M44d& m, Imath::M44f& out)
-{
+bool to_float_matrix(const Imath::M44d& m, Imath::M44f& out) {
     for (int i = 0; i < 4; ++i)
         for (int j = 0; j < 4; ++j) {
-            if (!std::isfinite(m[i][j]) || std::abs(m[i][j]) > double(std::numeric_limits<float>::max()))
+            if (!std::isfinite(m[i][j]) ||
+                std::abs(m[i][j]) > double(std::numeric_limits<float>::max()))
                 return false;
             out[i][j] = float(m[i][j]);
         }
     return true;
 }
 
-Imath::V3f transform_point(const Imath::M44f& m, const float* p)
-{
+Imath::V3f transform_point(const Imath::M44f& m, const float* p) {
     return Imath::V3f(p[0] * m[0][0] + p[1] * m[1][0] + p[2] * m[2][0] + m[3][0],
                       p[0] * m[0][1] + p[1] * m[1][1] + p[2] * m[2][1] + m[3][1],
                       p[0] * m[0][2] + p[1] * m[1][2] + p[2] * m[2][2] + m[3][2]);
 }
 
-Imath::V3f transform_vector(const Imath::M33f& m, const float* v)
-{
+Imath::V3f transform_vector(const Imath::M33f& m, const float* v) {
     return Imath::V3f(v[0] * m[0][0] + v[1] * m[1][0] + v[2] * m[2][0],
                       v[0] * m[0][1] + v[1] * m[1][1] + v[2] * m[2][1],
                       v[0] * m[0][2] + v[1] * m[1][2] + v[2] * m[2][2]);
 }
 
-bool unit(Imath::V3f& v)
-{
+bool unit(Imath::V3f& v) {
     const float l = v.length();
     if (!(l > 0) || !std::isfinite(l))
         return false;
@@ -434,19 +437,23 @@ bool unit(Imath::V3f& v)
 class Builder {
 public:
     Builder(const tinygltf::Model& model, Scene& scene, MemoryBudget& budget)
-        : m(model), m_scene(scene), m_budget(budget)
-    {
-    }
+        : m(model), m_scene(scene), m_budget(budget) {}
 
-    bool build(std::string& error)
-    {
+    // Every primitive of every mesh, used or not, so that every one is checked
+    bool decode(std::string& error) {
         m_primitives.resize(m.meshes.size());
         for (size_t i = 0; i < m.meshes.size(); ++i) {
             m_primitives[i].resize(m.meshes[i].primitives.size());
             for (size_t k = 0; k < m.meshes[i].primitives.size(); ++k)
-                if (!decode_primitive(m, int(i), int(k), m_primitives[i][k], m_budget, error))
+                if (!decode_primitive(m, int(i), int(k), m_primitives[i][k], m_budget,
+                                      error))
                     return false;
         }
+        return true;
+    }
+
+    // The scene's nodes, without touching the buffers and images any more
+    bool instantiate(std::string& error) {
         for (const auto& [i, node] : traversal())
             if (!visit(i, node, error))
                 return false;
@@ -461,8 +468,7 @@ private:
 
     // Nodes of the default scene (or scene 0, or every root node) in depth-first
     // pre-order, with their world matrices
-    std::vector<std::pair<int, Imath::M44d>> traversal() const
-    {
+    std::vector<std::pair<int, Imath::M44d>> traversal() const {
         std::vector<int> roots;
         if (!m.scenes.empty()) {
             roots = m.scenes[size_t(m.defaultScene >= 0 ? m.defaultScene : 0)].nodes;
@@ -490,8 +496,7 @@ private:
         return order;
     }
 
-    bool visit(int index, const Imath::M44d& world_d, std::string& error)
-    {
+    bool visit(int index, const Imath::M44d& world_d, std::string& error) {
         const tinygltf::Node& node = m.nodes[size_t(index)];
         const std::string who = label("node", index, node.name);
         Imath::M44f world;
@@ -502,8 +507,8 @@ private:
         if (node.mesh >= 0)
             for (size_t k = 0; k < m_primitives[size_t(node.mesh)].size(); ++k)
                 if (!instance(m_primitives[size_t(node.mesh)][k], world,
-                              label("mesh", node.mesh, m.meshes[size_t(node.mesh)].name)
-                                  + " primitive " + std::to_string(k) + " (" + who + ")",
+                              label("mesh", node.mesh, m.meshes[size_t(node.mesh)].name) +
+                                  " primitive " + std::to_string(k) + " (" + who + ")",
                               error))
                     return false;
         if (node.camera >= 0)
@@ -514,12 +519,12 @@ private:
         return true;
     }
 
-    bool instance(const LocalPrimitive& local, const Imath::M44f& world, const std::string& name,
-                  std::string& error)
-    {
+    bool instance(const LocalPrimitive& local, const Imath::M44f& world,
+                  const std::string& name, std::string& error) {
         if (local.triangles.empty()) {
             if (!local.positions.empty())
-                m_scene.warnings.push_back(name + ": no triangles (points or lines), skipped");
+                m_scene.warnings.push_back(name +
+                                           ": no triangles (points or lines), skipped");
             return true;
         }
         const Imath::M33f linear(world[0][0], world[0][1], world[0][2], world[1][0],
@@ -532,9 +537,10 @@ private:
         const bool indexed = !local.normals.empty();
         const size_t vertices = indexed ? local.positions.size() / 3 : triangles * 3;
         const bool has_uv = !local.uvs.empty();
-        if (!m_budget.reserve(vertices, 2 * sizeof(Imath::V3f) + (has_uv ? sizeof(Imath::V2f) : 0),
-                              name, error)
-            || !m_budget.reserve(triangles, 3 * sizeof(uint32_t), name, error))
+        if (!m_budget.reserve(vertices,
+                              2 * sizeof(Imath::V3f) + (has_uv ? sizeof(Imath::V2f) : 0),
+                              name, error) ||
+            !m_budget.reserve(triangles, 3 * sizeof(uint32_t), name, error))
             return false;
 
         Mesh mesh;
@@ -545,18 +551,27 @@ private:
         mesh.indices.resize(triangles * 3);
         if (has_uv)
             mesh.uvs.resize(vertices);
+        // Every element is computed on its own, so the result does not depend on the
+        // threads
+        constexpr size_t grain = 16384;
         if (indexed) {
-            bool degenerate = false;
-            for (size_t i = 0; i < vertices; ++i) {
-                mesh.positions[i] = transform_point(world, &local.positions[3 * i]);
-                mesh.normals[i] = transform_vector(normal_matrix, &local.normals[3 * i]);
-                if (!unit(mesh.normals[i])) {
-                    mesh.normals[i] = Imath::V3f(0);
-                    degenerate = true;
-                }
-                if (has_uv)
-                    mesh.uvs[i] = Imath::V2f(local.uvs[2 * i], local.uvs[2 * i + 1]);
-            }
+            std::atomic<bool> degenerate = false;
+            tbb::parallel_for(
+                tbb::blocked_range<size_t>(0, vertices, grain), [&](const auto& r) {
+                    for (size_t i = r.begin(); i != r.end(); ++i) {
+                        mesh.positions[i] =
+                            transform_point(world, &local.positions[3 * i]);
+                        mesh.normals[i] =
+                            transform_vector(normal_matrix, &local.normals[3 * i]);
+                        if (!unit(mesh.normals[i])) {
+                            mesh.normals[i] = Imath::V3f(0);
+                            degenerate = true;
+                        }
+                        if (has_uv)
+                            mesh.uvs[i] =
+                                Imath::V2f(local.uvs[2 * i], local.uvs[2 * i + 1]);
+                    }
+                });
             for (size_t t = 0; t < triangles; ++t) {
                 const uint32_t* s = &local.triangles[3 * t];
                 uint32_t* d = &mesh.indices[3 * t];
@@ -568,30 +583,36 @@ private:
                 repair_normals(mesh);
         } else {
             // Flat normals: every triangle gets its own three vertices
-            for (size_t t = 0; t < triangles; ++t) {
-                const uint32_t* s = &local.triangles[3 * t];
-                const uint32_t corner[3] = {s[0], flip ? s[2] : s[1], flip ? s[1] : s[2]};
-                for (int c = 0; c < 3; ++c) {
-                    mesh.positions[3 * t + size_t(c)] =
-                        transform_point(world, &local.positions[3 * size_t(corner[c])]);
-                    if (has_uv)
-                        mesh.uvs[3 * t + size_t(c)] = Imath::V2f(local.uvs[2 * size_t(corner[c])],
-                                                                 local.uvs[2 * size_t(corner[c]) + 1]);
-                    mesh.indices[3 * t + size_t(c)] = uint32_t(3 * t + size_t(c));
-                }
-                const Imath::V3f* p = &mesh.positions[3 * t];
-                Imath::V3f n = (p[1] - p[0]).cross(p[2] - p[0]);
-                if (!unit(n))
-                    n = Imath::V3f(0, 0, 1);  // a zero-area triangle is never hit
-                mesh.normals[3 * t] = mesh.normals[3 * t + 1] = mesh.normals[3 * t + 2] = n;
-            }
+            tbb::parallel_for(
+                tbb::blocked_range<size_t>(0, triangles, grain), [&](const auto& r) {
+                    for (size_t t = r.begin(); t != r.end(); ++t) {
+                        const uint32_t* s = &local.triangles[3 * t];
+                        const uint32_t corner[3] = {s[0], flip ? s[2] : s[1],
+                                                    flip ? s[1] : s[2]};
+                        for (int c = 0; c < 3; ++c) {
+                            mesh.positions[3 * t + size_t(c)] = transform_point(
+                                world, &local.positions[3 * size_t(corner[c])]);
+                            if (has_uv)
+                                mesh.uvs[3 * t + size_t(c)] =
+                                    Imath::V2f(local.uvs[2 * size_t(corner[c])],
+                                               local.uvs[2 * size_t(corner[c]) + 1]);
+                            mesh.indices[3 * t + size_t(c)] = uint32_t(3 * t + size_t(c));
+                        }
+                        const Imath::V3f* p = &mesh.positions[3 * t];
+                        Imath::V3f n = (p[1] - p[0]).cross(p[2] - p[0]);
+                        if (!unit(n))
+                            n = Imath::V3f(0, 0, 1); // a zero-area triangle is never hit
+                        mesh.normals[3 * t] = mesh.normals[3 * t + 1] =
+                            mesh.normals[3 * t + 2] = n;
+                    }
+                });
         }
         Imath::Box3f box;
         for (const Imath::V3f& p : mesh.positions)
             box.extendBy(p);
-        if (!std::isfinite(box.min.x) || !std::isfinite(box.min.y) || !std::isfinite(box.min.z)
-            || !std::isfinite(box.max.x) || !std::isfinite(box.max.y)
-            || !std::isfinite(box.max.z)) {
+        if (!std::isfinite(box.min.x) || !std::isfinite(box.min.y) ||
+            !std::isfinite(box.min.z) || !std::isfinite(box.max.x) ||
+            !std::isfinite(box.max.y) || !std::isfinite(box.max.z)) {
             error = name + ": world positions are not finite";
             return false;
         }
@@ -601,8 +622,7 @@ private:
     }
 
     // Zero-length vertex normals take the area-weighted mean of their faces' normals
-    static void repair_normals(Mesh& mesh)
-    {
+    static void repair_normals(Mesh& mesh) {
         std::vector<Imath::V3f> sum(mesh.positions.size(), Imath::V3f(0));
         for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
             const uint32_t* i = &mesh.indices[t];
@@ -620,11 +640,11 @@ private:
     }
 
     void camera(const tinygltf::Camera& c, int index, const Imath::M44f& world,
-                const tinygltf::Node& node, const std::string& node_label)
-    {
+                const tinygltf::Node& node, const std::string& node_label) {
         const std::string who = label("camera", index, c.name) + " (" + node_label + ")";
         if (c.type != "perspective") {
-            m_scene.warnings.push_back(who + ": orthographic cameras are not supported, skipped");
+            m_scene.warnings.push_back(
+                who + ": orthographic cameras are not supported, skipped");
             return;
         }
         Camera cam;
@@ -646,8 +666,7 @@ private:
         m_scene.cameras.push_back(std::move(cam));
     }
 
-    void light(const tinygltf::Light& l, const Imath::M44f& world)
-    {
+    void light(const tinygltf::Light& l, const Imath::M44f& world) {
         Light out;
         out.type = l.type == "spot"    ? Light::Type::Spot
                    : l.type == "point" ? Light::Type::Point
@@ -658,9 +677,10 @@ private:
         if (!unit(d))
             d = Imath::V3f(0, 0, -1);
         out.direction = d;
-        const Imath::V3f colour = l.color.size() == 3 ? Imath::V3f(float(l.color[0]), float(l.color[1]),
-                                                                   float(l.color[2]))
-                                                      : Imath::V3f(1);
+        const Imath::V3f colour =
+            l.color.size() == 3
+                ? Imath::V3f(float(l.color[0]), float(l.color[1]), float(l.color[2]))
+                : Imath::V3f(1);
         out.intensity = colour * float(l.intensity);
         out.range = float(l.range);
         out.inner_cone = float(l.spot.innerConeAngle);
@@ -673,32 +693,32 @@ private:
 class MaterialBuilder {
 public:
     MaterialBuilder(const tinygltf::Model& model, Scene& scene, const LoadContext& images)
-        : m(model), m_scene(scene), m_images(images)
-    {
-    }
+        : m(model), m_scene(scene), m_images(images) {}
 
-    void build()
-    {
+    void build() {
         for (size_t i = 0; i < m.materials.size(); ++i) {
             const tinygltf::Material& g = m.materials[i];
             const tinygltf::PbrMetallicRoughness& pbr = g.pbrMetallicRoughness;
             Material mat;
             mat.name = g.name;
-            mat.base_colour = Imath::V3f(float(pbr.baseColorFactor[0]), float(pbr.baseColorFactor[1]),
-                                         float(pbr.baseColorFactor[2]));
+            mat.base_colour =
+                Imath::V3f(float(pbr.baseColorFactor[0]), float(pbr.baseColorFactor[1]),
+                           float(pbr.baseColorFactor[2]));
             mat.base_alpha = float(pbr.baseColorFactor[3]);
             mat.base_colour_texture = texture(pbr.baseColorTexture, true, int(i));
             mat.metallic = float(pbr.metallicFactor);
             mat.roughness = float(pbr.roughnessFactor);
-            mat.metallic_roughness_texture = texture(pbr.metallicRoughnessTexture, false, int(i));
+            mat.metallic_roughness_texture =
+                texture(pbr.metallicRoughnessTexture, false, int(i));
             float strength = 1;
             auto ext = g.extensions.find("KHR_materials_emissive_strength");
             if (ext != g.extensions.end() && ext->second.Has("emissiveStrength"))
                 strength = float(ext->second.Get("emissiveStrength").GetNumberAsDouble());
             if (g.emissiveFactor.size() == 3)
-                mat.emissive = Imath::V3f(float(g.emissiveFactor[0]), float(g.emissiveFactor[1]),
-                                          float(g.emissiveFactor[2]))
-                               * strength;
+                mat.emissive =
+                    Imath::V3f(float(g.emissiveFactor[0]), float(g.emissiveFactor[1]),
+                               float(g.emissiveFactor[2])) *
+                    strength;
             mat.emissive_texture = texture(g.emissiveTexture, true, int(i));
             mat.double_sided = g.doubleSided;
             m_scene.materials.push_back(std::move(mat));
@@ -709,40 +729,46 @@ private:
     const tinygltf::Model& m;
     Scene& m_scene;
     const LoadContext& m_images;
-    std::map<std::tuple<int, bool, int, int>, int> m_made;  // image, sRGB, wrapS, wrapT
+    std::map<std::tuple<int, bool, int, int>, int> m_made; // image, sRGB, wrapS, wrapT
 
-    static Texture::Wrap wrap_mode(int gl)
-    {
+    static Texture::Wrap wrap_mode(int gl) {
         switch (gl) {
-        case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE: return Texture::Wrap::ClampToEdge;
-        case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT: return Texture::Wrap::MirroredRepeat;
-        default: return Texture::Wrap::Repeat;
+        case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE:
+            return Texture::Wrap::ClampToEdge;
+        case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT:
+            return Texture::Wrap::MirroredRepeat;
+        default:
+            return Texture::Wrap::Repeat;
         }
     }
 
-    int texture(const tinygltf::TextureInfo& info, bool srgb, int material)
-    {
+    int texture(const tinygltf::TextureInfo& info, bool srgb, int material) {
         if (info.index < 0)
             return -1;
         const int source = m.textures[size_t(info.index)].source;
         if (source < 0) {
-            m_scene.warnings.push_back(label("texture", info.index, m.textures[size_t(info.index)].name)
-                                       + ": no image source this loader reads, ignored");
+            m_scene.warnings.push_back(
+                label("texture", info.index, m.textures[size_t(info.index)].name) +
+                ": no image source this loader reads, ignored");
             return -1;
         }
         if (info.texCoord != 0)
-            m_scene.warnings.push_back(label("material", material, m.materials[size_t(material)].name)
-                                       + ": TEXCOORD_" + std::to_string(info.texCoord)
-                                       + " is not loaded, TEXCOORD_0 used instead");
+            m_scene.warnings.push_back(
+                label("material", material, m.materials[size_t(material)].name) +
+                ": TEXCOORD_" + std::to_string(info.texCoord) +
+                " is not loaded, TEXCOORD_0 used instead");
         const int sampler = m.textures[size_t(info.index)].sampler;
-        const int wrap_s = sampler >= 0 ? m.samplers[size_t(sampler)].wrapS : TINYGLTF_TEXTURE_WRAP_REPEAT;
-        const int wrap_t = sampler >= 0 ? m.samplers[size_t(sampler)].wrapT : TINYGLTF_TEXTURE_WRAP_REPEAT;
-        auto [it, inserted] =
-            m_made.try_emplace({source, srgb, wrap_s, wrap_t}, int(m_scene.textures.size()));
+        const int wrap_s = sampler >= 0 ? m.samplers[size_t(sampler)].wrapS
+                                        : TINYGLTF_TEXTURE_WRAP_REPEAT;
+        const int wrap_t = sampler >= 0 ? m.samplers[size_t(sampler)].wrapT
+                                        : TINYGLTF_TEXTURE_WRAP_REPEAT;
+        auto [it, inserted] = m_made.try_emplace({source, srgb, wrap_s, wrap_t},
+                                                 int(m_scene.textures.size()));
         if (inserted) {
             auto ch = m_images.source_channels.find(source);
-            Texture t = make_texture(m.images[size_t(source)],
-                                     ch == m_images.source_channels.end() ? -1 : ch->second, srgb);
+            Texture t = make_texture(
+                m.images[size_t(source)],
+                ch == m_images.source_channels.end() ? -1 : ch->second, srgb);
             t.wrap_s = wrap_mode(wrap_s);
             t.wrap_t = wrap_mode(wrap_t);
             m_scene.textures.push_back(std::move(t));
@@ -751,29 +777,28 @@ private:
     }
 };
 
-bool is_binary_gltf(const std::string& path)
-{
+bool is_binary_gltf(const std::string& path) {
     std::ifstream file(path, std::ios::binary);
     char magic[4] = {};
     return file.read(magic, 4) && std::memcmp(magic, "glTF", 4) == 0;
 }
 
-}  // namespace
+} // namespace
 
 bool load_gltf(const std::string& path, Scene& scene, std::string& error,
-               const LoadOptions& options)
-{
+               const LoadOptions& options) {
     MemoryBudget budget(options.max_memory);
     LoadContext images;
     images.budget = &budget;
     tinygltf::TinyGLTF loader;
     loader.SetImageLoader(&load_image_data, &images);
-    loader.SetFsCallbacks({&tinygltf::FileExists, &tinygltf::ExpandFilePath, &read_whole_file,
-                           &tinygltf::WriteWholeFile, &images});
+    loader.SetFsCallbacks({&tinygltf::FileExists, &tinygltf::ExpandFilePath,
+                           &read_whole_file, &tinygltf::WriteWholeFile, &images});
     tinygltf::Model model;
     std::string err, warn;
-    const bool ok = is_binary_gltf(path) ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+    const bool ok = is_binary_gltf(path)
+                        ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                        : loader.LoadASCIIFromFile(&model, &err, &warn, path);
     if (!ok) {
         error = !images.error.empty() ? images.error : first_line(err);
         if (error.empty())
@@ -785,17 +810,24 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
 
     const std::string dir = OIIO::Filesystem::parent_path(path);
     for (size_t i = 0; i < model.images.size(); ++i)
-        if (model.images[i].image.empty()
-            && !load_external_image(model.images[i], int(i), dir, images, error))
+        if (model.images[i].image.empty() &&
+            !load_external_image(model.images[i], int(i), dir, images, error))
             return false;
 
     Scene out;
     out.path = path;
     MaterialBuilder(model, out, images).build();
-    if (!Builder(model, out, budget).build(error))
+    Builder builder(model, out, budget);
+    if (!builder.decode(error))
+        return false;
+    // Decoded: the file's bytes are no longer needed while the world-space copies are
+    // made
+    std::vector<tinygltf::Buffer>().swap(model.buffers);
+    std::vector<tinygltf::Image>().swap(model.images);
+    if (!builder.instantiate(error))
         return false;
     scene = std::move(out);
     return true;
 }
 
-}  // namespace pixent
+} // namespace pixent

@@ -12,16 +12,18 @@
 
 namespace pixent::gltf {
 
-// Running total of the bytes a load implies; refuses what would exceed LoadOptions::max_memory
+// Running total of the bytes a load implies; refuses what would exceed
+// LoadOptions::max_memory
 class MemoryBudget {
 public:
     explicit MemoryBudget(uint64_t limit) : m_limit(limit) {}
     // Reserves count * size bytes for `what`; the product is checked for 64-bit overflow
-    bool reserve(uint64_t count, uint64_t size, const std::string& what, std::string& error);
+    bool reserve(uint64_t count, uint64_t size, const std::string& what,
+                 std::string& error);
     uint64_t used() const { return m_used; }
 
 private:
-    uint64_t m_limit = 0;  // 0 = no limit
+    uint64_t m_limit = 0; // 0 = no limit
     uint64_t m_used = 0;
 };
 
@@ -33,13 +35,15 @@ std::string label(const char* kind, int index, const std::string& name);
 // bufferViews and accessors inside their buffers, camera and light parameters.
 bool validate_model(const tinygltf::Model& model, std::string& error);
 
-// Decodes accessor `index` to floats, `components` per element (accessor type must match),
-// applying normalisation of integer components and sparse substitution.
+// Decodes accessor `index` to floats, `components` per element (accessor type must
+// match), applying normalisation of integer components and sparse substitution.
 bool read_float_accessor(const tinygltf::Model& model, int index, int components,
-                         std::vector<float>& out, MemoryBudget& budget, std::string& error);
+                         std::vector<float>& out, MemoryBudget& budget,
+                         std::string& error);
 
 // Decodes an index accessor (unsigned byte, short or int scalars)
-bool read_index_accessor(const tinygltf::Model& model, int index, std::vector<uint32_t>& out,
-                         MemoryBudget& budget, std::string& error);
+bool read_index_accessor(const tinygltf::Model& model, int index,
+                         std::vector<uint32_t>& out, MemoryBudget& budget,
+                         std::string& error);
 
-}  // namespace pixent::gltf
+} // namespace pixent::gltf

@@ -13,13 +13,11 @@ namespace {
 
 // A value that is finite as a double but not as the float the renderer stores counts as
 // non-finite too (1e39 in a matrix would become inf).
-bool finite_float(double v)
-{
+bool finite_float(double v) {
     return std::isfinite(v) && std::abs(v) <= double(std::numeric_limits<float>::max());
 }
 
-bool finite_all(const std::vector<double>& v)
-{
+bool finite_all(const std::vector<double>& v) {
     for (double x : v)
         if (!finite_float(x))
             return false;
@@ -30,10 +28,10 @@ class Checker {
 public:
     explicit Checker(const tinygltf::Model& model) : m(model) {}
 
-    bool run(std::string& error)
-    {
-        if (!extensions() || !buffers_and_views() || !accessors() || !images_and_textures() || !materials()
-            || !meshes() || !cameras() || !lights() || !nodes() || !hierarchy() || !scenes()) {
+    bool run(std::string& error) {
+        if (!extensions() || !buffers_and_views() || !accessors() ||
+            !images_and_textures() || !materials() || !meshes() || !cameras() ||
+            !lights() || !nodes() || !hierarchy() || !scenes()) {
             error = m_error;
             return false;
         }
@@ -44,34 +42,33 @@ private:
     const tinygltf::Model& m;
     std::string m_error;
 
-    bool fail(const std::string& message)
-    {
+    bool fail(const std::string& message) {
         m_error = message;
         return false;
     }
 
-    template<typename V>
+    template <typename V>
     bool resolve(const std::string& who, const char* kind, int index, const V& v,
-                 bool optional = true)
-    {
+                 bool optional = true) {
         if ((optional && index == -1) || (index >= 0 && size_t(index) < v.size()))
             return true;
         return fail(who + ": " + kind + " " + std::to_string(index) + " does not exist");
     }
 
-    // A required extension the loader cannot honour makes the file unreadable (glTF 2.0 3.12)
-    bool extensions()
-    {
-        static const char* supported[] = {"KHR_lights_punctual", "KHR_materials_emissive_strength",
+    // A required extension the loader cannot honour makes the file unreadable
+    // (glTF 2.0 3.12)
+    bool extensions() {
+        static const char* supported[] = {"KHR_lights_punctual",
+                                          "KHR_materials_emissive_strength",
                                           "KHR_mesh_quantization"};
         for (const std::string& e : m.extensionsRequired)
-            if (std::find(std::begin(supported), std::end(supported), e) == std::end(supported))
+            if (std::find(std::begin(supported), std::end(supported), e) ==
+                std::end(supported))
                 return fail("document: required extension '" + e + "' is not supported");
         return true;
     }
 
-    bool buffers_and_views()
-    {
+    bool buffers_and_views() {
         for (size_t i = 0; i < m.bufferViews.size(); ++i) {
             const tinygltf::BufferView& bv = m.bufferViews[i];
             const std::string who = label("bufferView", int(i), bv.name);
@@ -79,39 +76,39 @@ private:
                 return false;
             const size_t size = m.buffers[size_t(bv.buffer)].data.size();
             if (bv.byteLength > size || bv.byteOffset > size - bv.byteLength)
-                return fail(who + ": bytes " + std::to_string(bv.byteOffset) + " to "
-                            + std::to_string(bv.byteOffset + bv.byteLength) + " exceed buffer "
-                            + std::to_string(bv.buffer) + " of " + std::to_string(size)
-                            + " bytes");
+                return fail(who + ": bytes " + std::to_string(bv.byteOffset) + " to " +
+                            std::to_string(bv.byteOffset + bv.byteLength) +
+                            " exceed buffer " + std::to_string(bv.buffer) + " of " +
+                            std::to_string(size) + " bytes");
             if (bv.byteStride != 0 && (bv.byteStride < 4 || bv.byteStride > 252))
-                return fail(who + ": byteStride " + std::to_string(bv.byteStride)
-                            + " outside 4..252");
+                return fail(who + ": byteStride " + std::to_string(bv.byteStride) +
+                            " outside 4..252");
         }
         return true;
     }
 
     bool accessor_range(const std::string& who, int view, size_t offset, size_t count,
-                        size_t element_size, bool strided)
-    {
+                        size_t element_size, bool strided) {
         if (!resolve(who, "bufferView", view, m.bufferViews, false))
             return false;
         const tinygltf::BufferView& bv = m.bufferViews[size_t(view)];
-        const size_t stride = strided && bv.byteStride != 0 ? bv.byteStride : element_size;
+        const size_t stride =
+            strided && bv.byteStride != 0 ? bv.byteStride : element_size;
         if (stride < element_size)
-            return fail(who + ": byteStride " + std::to_string(stride)
-                        + " is less than the element size " + std::to_string(element_size));
+            return fail(who + ": byteStride " + std::to_string(stride) +
+                        " is less than the element size " + std::to_string(element_size));
         const size_t length = bv.byteLength;
-        if (offset > length || element_size > length - offset
-            || (count - 1) > (length - offset - element_size) / stride)
-            return fail(who + ": " + std::to_string(count) + " elements of "
-                        + std::to_string(element_size) + " bytes (stride " + std::to_string(stride)
-                        + ", offset " + std::to_string(offset) + ") exceed bufferView "
-                        + std::to_string(view) + " of " + std::to_string(length) + " bytes");
+        if (offset > length || element_size > length - offset ||
+            (count - 1) > (length - offset - element_size) / stride)
+            return fail(who + ": " + std::to_string(count) + " elements of " +
+                        std::to_string(element_size) + " bytes (stride " +
+                        std::to_string(stride) + ", offset " + std::to_string(offset) +
+                        ") exceed bufferView " + std::to_string(view) + " of " +
+                        std::to_string(length) + " bytes");
         return true;
     }
 
-    bool accessors()
-    {
+    bool accessors() {
         for (size_t i = 0; i < m.accessors.size(); ++i) {
             const tinygltf::Accessor& a = m.accessors[i];
             const std::string who = label("accessor", int(i), a.name);
@@ -121,26 +118,26 @@ private:
                 return fail(who + ": invalid type or componentType");
             if (a.count < 1)
                 return fail(who + ": count must be at least 1");
-            if (a.bufferView != -1
-                && !accessor_range(who, a.bufferView, a.byteOffset, a.count,
-                                   size_t(n) * size_t(size), true))
+            if (a.bufferView != -1 &&
+                !accessor_range(who, a.bufferView, a.byteOffset, a.count,
+                                size_t(n) * size_t(size), true))
                 return false;
             if (a.sparse.isSparse) {
                 const int type = a.sparse.indices.componentType;
                 const int index_size = tinygltf::GetComponentSizeInBytes(uint32_t(type));
-                if (a.sparse.count < 1 || size_t(a.sparse.count) > a.count
-                    || (type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE
-                        && type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
-                        && type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
-                    || a.sparse.indices.byteOffset < 0
-                    || a.sparse.values.byteOffset < 0)
+                if (a.sparse.count < 1 || size_t(a.sparse.count) > a.count ||
+                    (type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+                     type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+                     type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT) ||
+                    a.sparse.indices.byteOffset < 0 || a.sparse.values.byteOffset < 0)
                     return fail(who + ": invalid sparse count, offsets or index type");
                 if (!accessor_range(who + " sparse indices", a.sparse.indices.bufferView,
-                                    size_t(a.sparse.indices.byteOffset), size_t(a.sparse.count),
-                                    size_t(index_size), false)
-                    || !accessor_range(who + " sparse values", a.sparse.values.bufferView,
-                                       size_t(a.sparse.values.byteOffset),
-                                       size_t(a.sparse.count), size_t(n) * size_t(size), false))
+                                    size_t(a.sparse.indices.byteOffset),
+                                    size_t(a.sparse.count), size_t(index_size), false) ||
+                    !accessor_range(who + " sparse values", a.sparse.values.bufferView,
+                                    size_t(a.sparse.values.byteOffset),
+                                    size_t(a.sparse.count), size_t(n) * size_t(size),
+                                    false))
                     return false;
             }
             if (!finite_all(a.minValues) || !finite_all(a.maxValues))
@@ -149,8 +146,7 @@ private:
         return true;
     }
 
-    bool images_and_textures()
-    {
+    bool images_and_textures() {
         for (size_t i = 0; i < m.images.size(); ++i)
             if (!resolve(label("image", int(i), m.images[i].name), "bufferView",
                          m.images[i].bufferView, m.bufferViews))
@@ -158,65 +154,65 @@ private:
         for (size_t i = 0; i < m.samplers.size(); ++i) {
             const tinygltf::Sampler& s = m.samplers[i];
             for (int wrap : {s.wrapS, s.wrapT})
-                if (wrap != TINYGLTF_TEXTURE_WRAP_REPEAT && wrap != TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE
-                    && wrap != TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT)
-                    return fail(label("sampler", int(i), s.name) + ": wrap mode "
-                                + std::to_string(wrap) + " is not one glTF defines");
+                if (wrap != TINYGLTF_TEXTURE_WRAP_REPEAT &&
+                    wrap != TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE &&
+                    wrap != TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT)
+                    return fail(label("sampler", int(i), s.name) + ": wrap mode " +
+                                std::to_string(wrap) + " is not one glTF defines");
         }
         for (size_t i = 0; i < m.textures.size(); ++i) {
             const tinygltf::Texture& t = m.textures[i];
             const std::string who = label("texture", int(i), t.name);
-            if (!resolve(who, "image", t.source, m.images)
-                || !resolve(who, "sampler", t.sampler, m.samplers))
+            if (!resolve(who, "image", t.source, m.images) ||
+                !resolve(who, "sampler", t.sampler, m.samplers))
                 return false;
         }
         return true;
     }
 
-    bool materials()
-    {
+    bool materials() {
         for (size_t i = 0; i < m.materials.size(); ++i) {
             const tinygltf::Material& mat = m.materials[i];
             const tinygltf::PbrMetallicRoughness& pbr = mat.pbrMetallicRoughness;
             const std::string who = label("material", int(i), mat.name);
-            if (!resolve(who, "texture", pbr.baseColorTexture.index, m.textures)
-                || !resolve(who, "texture", pbr.metallicRoughnessTexture.index, m.textures)
-                || !resolve(who, "texture", mat.emissiveTexture.index, m.textures)
-                || !resolve(who, "texture", mat.normalTexture.index, m.textures)
-                || !resolve(who, "texture", mat.occlusionTexture.index, m.textures))
+            if (!resolve(who, "texture", pbr.baseColorTexture.index, m.textures) ||
+                !resolve(who, "texture", pbr.metallicRoughnessTexture.index,
+                         m.textures) ||
+                !resolve(who, "texture", mat.emissiveTexture.index, m.textures) ||
+                !resolve(who, "texture", mat.normalTexture.index, m.textures) ||
+                !resolve(who, "texture", mat.occlusionTexture.index, m.textures))
                 return false;
             if (pbr.baseColorFactor.size() != 4 || !finite_all(pbr.baseColorFactor))
                 return fail(who + ": baseColorFactor must be 4 finite numbers");
-            if (!(mat.emissiveFactor.empty() || mat.emissiveFactor.size() == 3)
-                || !finite_all(mat.emissiveFactor))
+            if (!(mat.emissiveFactor.empty() || mat.emissiveFactor.size() == 3) ||
+                !finite_all(mat.emissiveFactor))
                 return fail(who + ": emissiveFactor must be 3 finite numbers");
             if (!finite_float(pbr.metallicFactor) || !finite_float(pbr.roughnessFactor))
                 return fail(who + ": metallicFactor or roughnessFactor is not finite");
             auto ext = mat.extensions.find("KHR_materials_emissive_strength");
             if (ext != mat.extensions.end() && ext->second.Has("emissiveStrength")) {
                 const tinygltf::Value& s = ext->second.Get("emissiveStrength");
-                if (!s.IsNumber() || !finite_float(s.GetNumberAsDouble())
-                    || s.GetNumberAsDouble() < 0)
+                if (!s.IsNumber() || !finite_float(s.GetNumberAsDouble()) ||
+                    s.GetNumberAsDouble() < 0)
                     return fail(who + ": emissiveStrength must be a finite number >= 0");
             }
         }
         return true;
     }
 
-    bool meshes()
-    {
+    bool meshes() {
         for (size_t i = 0; i < m.meshes.size(); ++i) {
             const tinygltf::Mesh& mesh = m.meshes[i];
             for (size_t k = 0; k < mesh.primitives.size(); ++k) {
                 const tinygltf::Primitive& p = mesh.primitives[k];
                 const std::string who =
                     label("mesh", int(i), mesh.name) + " primitive " + std::to_string(k);
-                if (!resolve(who, "material", p.material, m.materials)
-                    || !resolve(who, "indices accessor", p.indices, m.accessors))
+                if (!resolve(who, "material", p.material, m.materials) ||
+                    !resolve(who, "indices accessor", p.indices, m.accessors))
                     return false;
                 for (const auto& [name, accessor] : p.attributes)
-                    if (!resolve(who + " attribute " + name, "accessor", accessor, m.accessors,
-                                 false))
+                    if (!resolve(who + " attribute " + name, "accessor", accessor,
+                                 m.accessors, false))
                         return false;
                 if (p.attributes.find("POSITION") == p.attributes.end())
                     return fail(who + ": no POSITION attribute");
@@ -227,16 +223,15 @@ private:
         return true;
     }
 
-    bool cameras()
-    {
+    bool cameras() {
         for (size_t i = 0; i < m.cameras.size(); ++i) {
             const tinygltf::Camera& c = m.cameras[i];
             const std::string who = label("camera", int(i), c.name);
             if (c.type == "perspective") {
                 const tinygltf::PerspectiveCamera& p = c.perspective;
                 if (!finite_float(p.yfov) || p.yfov <= 0 || p.yfov >= M_PI)
-                    return fail(who + ": yfov " + std::to_string(p.yfov)
-                                + " is not between 0 and pi");
+                    return fail(who + ": yfov " + std::to_string(p.yfov) +
+                                " is not between 0 and pi");
                 if (!finite_float(p.znear) || p.znear <= 0)
                     return fail(who + ": znear must be finite and > 0");
                 if (!finite_float(p.zfar) || (p.zfar != 0 && p.zfar <= p.znear))
@@ -245,8 +240,9 @@ private:
                     return fail(who + ": aspectRatio must be finite and > 0");
             } else if (c.type == "orthographic") {
                 const tinygltf::OrthographicCamera& o = c.orthographic;
-                if (!finite_float(o.xmag) || !finite_float(o.ymag) || !finite_float(o.znear)
-                    || !finite_float(o.zfar) || o.znear < 0 || o.zfar <= o.znear)
+                if (!finite_float(o.xmag) || !finite_float(o.ymag) ||
+                    !finite_float(o.znear) || !finite_float(o.zfar) || o.znear < 0 ||
+                    o.zfar <= o.znear)
                     return fail(who + ": orthographic parameters must be finite, "
                                       "0 <= znear < zfar");
             } else {
@@ -256,8 +252,7 @@ private:
         return true;
     }
 
-    bool lights()
-    {
+    bool lights() {
         for (size_t i = 0; i < m.lights.size(); ++i) {
             const tinygltf::Light& l = m.lights[i];
             const std::string who = label("light", int(i), l.name);
@@ -271,24 +266,23 @@ private:
                 return fail(who + ": range must be finite and >= 0");
             if (l.type == "spot") {
                 const double inner = l.spot.innerConeAngle, outer = l.spot.outerConeAngle;
-                if (!finite_float(inner) || !finite_float(outer) || inner < 0
-                    || outer <= inner || outer > M_PI / 2)
-                    return fail(who + ": spot cone angles must satisfy 0 <= inner ("
-                                + std::to_string(inner) + ") < outer ("
-                                + std::to_string(outer) + ") <= pi/2");
+                if (!finite_float(inner) || !finite_float(outer) || inner < 0 ||
+                    outer <= inner || outer > M_PI / 2)
+                    return fail(who + ": spot cone angles must satisfy 0 <= inner (" +
+                                std::to_string(inner) + ") < outer (" +
+                                std::to_string(outer) + ") <= pi/2");
             }
         }
         return true;
     }
 
-    bool nodes()
-    {
+    bool nodes() {
         for (size_t i = 0; i < m.nodes.size(); ++i) {
             const tinygltf::Node& n = m.nodes[i];
             const std::string who = label("node", int(i), n.name);
-            if (!resolve(who, "mesh", n.mesh, m.meshes)
-                || !resolve(who, "camera", n.camera, m.cameras)
-                || !resolve(who, "skin", n.skin, m.skins))
+            if (!resolve(who, "mesh", n.mesh, m.meshes) ||
+                !resolve(who, "camera", n.camera, m.cameras) ||
+                !resolve(who, "skin", n.skin, m.skins))
                 return false;
             for (int child : n.children)
                 if (!resolve(who, "child node", child, m.nodes, false))
@@ -303,16 +297,18 @@ private:
             }
             if (!n.matrix.empty() && n.matrix.size() != 16)
                 return fail(who + ": matrix must have 16 numbers");
-            if ((!n.translation.empty() && n.translation.size() != 3)
-                || (!n.scale.empty() && n.scale.size() != 3)
-                || (!n.rotation.empty() && n.rotation.size() != 4))
-                return fail(who + ": translation, rotation or scale has the wrong length");
-            if (!finite_all(n.matrix) || !finite_all(n.translation) || !finite_all(n.rotation)
-                || !finite_all(n.scale))
+            if ((!n.translation.empty() && n.translation.size() != 3) ||
+                (!n.scale.empty() && n.scale.size() != 3) ||
+                (!n.rotation.empty() && n.rotation.size() != 4))
+                return fail(who +
+                            ": translation, rotation or scale has the wrong length");
+            if (!finite_all(n.matrix) || !finite_all(n.translation) ||
+                !finite_all(n.rotation) || !finite_all(n.scale))
                 return fail(who + ": transform has a non-finite value");
             if (n.rotation.size() == 4) {
-                const double l = n.rotation[0] * n.rotation[0] + n.rotation[1] * n.rotation[1]
-                                 + n.rotation[2] * n.rotation[2] + n.rotation[3] * n.rotation[3];
+                const double l =
+                    n.rotation[0] * n.rotation[0] + n.rotation[1] * n.rotation[1] +
+                    n.rotation[2] * n.rotation[2] + n.rotation[3] * n.rotation[3];
                 if (!(l > 1e-12))
                     return fail(who + ": rotation quaternion has zero length");
             }
@@ -321,19 +317,19 @@ private:
     }
 
     // Every node has at most one parent and no node is its own ancestor (glTF 2.0 3.5.3)
-    bool hierarchy()
-    {
+    bool hierarchy() {
         std::vector<int> parent(m.nodes.size(), -1);
         for (size_t i = 0; i < m.nodes.size(); ++i)
             for (int child : m.nodes[i].children) {
                 if (parent[size_t(child)] != -1)
-                    return fail(label("node", child, m.nodes[size_t(child)].name)
-                                + ": child of both node " + std::to_string(parent[size_t(child)])
-                                + " and node " + std::to_string(i));
+                    return fail(label("node", child, m.nodes[size_t(child)].name) +
+                                ": child of both node " +
+                                std::to_string(parent[size_t(child)]) + " and node " +
+                                std::to_string(i));
                 parent[size_t(child)] = int(i);
             }
         // With one parent each, a loop is found by walking up from every node
-        std::vector<char> state(m.nodes.size(), 0);  // 0 unvisited, 1 on the walk, 2 done
+        std::vector<char> state(m.nodes.size(), 0); // 0 unvisited, 1 on the walk, 2 done
         for (size_t start = 0; start < m.nodes.size(); ++start) {
             int n = int(start);
             while (n != -1 && state[size_t(n)] == 0) {
@@ -341,7 +337,8 @@ private:
                 n = parent[size_t(n)];
             }
             if (n != -1 && state[size_t(n)] == 1)
-                return fail(label("node", n, m.nodes[size_t(n)].name) + ": part of a node loop");
+                return fail(label("node", n, m.nodes[size_t(n)].name) +
+                            ": part of a node loop");
             for (n = int(start); n != -1 && state[size_t(n)] == 1; n = parent[size_t(n)])
                 state[size_t(n)] = 2;
         }
@@ -349,9 +346,9 @@ private:
         return true;
     }
 
-    bool scenes()
-    {
-        if (m.defaultScene != -1 && !resolve("document", "scene", m.defaultScene, m.scenes))
+    bool scenes() {
+        if (m.defaultScene != -1 &&
+            !resolve("document", "scene", m.defaultScene, m.scenes))
             return false;
         for (size_t i = 0; i < m.scenes.size(); ++i) {
             const tinygltf::Scene& s = m.scenes[i];
@@ -361,8 +358,9 @@ private:
                 if (!resolve(who, "node", n, m.nodes, false))
                     return false;
                 if (m_parent[size_t(n)] != -1)
-                    return fail(who + ": node " + std::to_string(n) + " is not a root (child of node "
-                                + std::to_string(m_parent[size_t(n)]) + ")");
+                    return fail(who + ": node " + std::to_string(n) +
+                                " is not a root (child of node " +
+                                std::to_string(m_parent[size_t(n)]) + ")");
                 if (seen[size_t(n)]++)
                     return fail(who + ": node " + std::to_string(n) + " listed twice");
             }
@@ -373,11 +371,10 @@ private:
     std::vector<int> m_parent;
 };
 
-}  // namespace
+} // namespace
 
-bool validate_model(const tinygltf::Model& model, std::string& error)
-{
+bool validate_model(const tinygltf::Model& model, std::string& error) {
     return Checker(model).run(error);
 }
 
-}  // namespace pixent::gltf
+} // namespace pixent::gltf

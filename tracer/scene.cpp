@@ -9,17 +9,16 @@ namespace pixent {
 namespace {
 
 // Channels the texture lacks read as 0, alpha as 1
-Imath::V4f texel(const Texture& t, int x, int y)
-{
-    const float* p = &t.texels[(size_t(y) * size_t(t.width) + size_t(x)) * size_t(t.channels)];
+Imath::V4f texel(const Texture& t, int x, int y) {
+    const float* p =
+        &t.texels[(size_t(y) * size_t(t.width) + size_t(x)) * size_t(t.channels)];
     Imath::V4f v(0, 0, 0, 1);
     for (int c = 0; c < std::min(t.channels, 4); ++c)
         v[c] = p[c];
     return v;
 }
 
-int wrap(long long i, long long n)
-{
+int wrap(long long i, long long n) {
     const long long r = i % n;
     return int(r < 0 ? r + n : r);
 }
@@ -30,23 +29,30 @@ struct Taps {
     float weight;
 };
 
-Taps taps(float coordinate, int n, Texture::Wrap mode)
-{
+Taps taps(float coordinate, int n, Texture::Wrap mode) {
     // Reduce to one period (two for mirroring) so that large coordinates keep their
     // fraction and the integer conversion below cannot overflow
     double c = std::isfinite(coordinate) ? coordinate : 0.0;
     switch (mode) {
-    case Texture::Wrap::Repeat: c -= std::floor(c); break;
-    case Texture::Wrap::MirroredRepeat: c -= 2 * std::floor(c / 2); break;
-    case Texture::Wrap::ClampToEdge: c = std::clamp(c, -1.0, 2.0); break;
+    case Texture::Wrap::Repeat:
+        c -= std::floor(c);
+        break;
+    case Texture::Wrap::MirroredRepeat:
+        c -= 2 * std::floor(c / 2);
+        break;
+    case Texture::Wrap::ClampToEdge:
+        c = std::clamp(c, -1.0, 2.0);
+        break;
     }
     // Texel centres sit at half-integer positions
     const double x = c * n - 0.5;
     const double x0 = std::floor(x);
     auto index = [&](long long i) {
         switch (mode) {
-        case Texture::Wrap::Repeat: return wrap(i, n);
-        case Texture::Wrap::ClampToEdge: return int(std::clamp<long long>(i, 0, n - 1));
+        case Texture::Wrap::Repeat:
+            return wrap(i, n);
+        case Texture::Wrap::ClampToEdge:
+            return int(std::clamp<long long>(i, 0, n - 1));
         case Texture::Wrap::MirroredRepeat: {
             const int m = wrap(i, 2LL * n);
             return m >= n ? 2 * n - 1 - m : m;
@@ -57,23 +63,21 @@ Taps taps(float coordinate, int n, Texture::Wrap mode)
     return {index((long long)x0), index((long long)x0 + 1), float(x - x0)};
 }
 
-}  // namespace
+} // namespace
 
-Imath::V4f sample_texture(const Texture& t, Imath::V2f uv)
-{
-    if (t.width <= 0 || t.height <= 0 || t.channels <= 0
-        || t.texels.size() < size_t(t.width) * size_t(t.height) * size_t(t.channels))
+Imath::V4f sample_texture(const Texture& t, Imath::V2f uv) {
+    if (t.width <= 0 || t.height <= 0 || t.channels <= 0 ||
+        t.texels.size() < size_t(t.width) * size_t(t.height) * size_t(t.channels))
         return Imath::V4f(0, 0, 0, 1);
     const Taps u = taps(uv.x, t.width, t.wrap_s), v = taps(uv.y, t.height, t.wrap_t);
-    const Imath::V4f top = texel(t, u.first, v.first) * (1 - u.weight)
-                           + texel(t, u.second, v.first) * u.weight;
-    const Imath::V4f bottom = texel(t, u.first, v.second) * (1 - u.weight)
-                              + texel(t, u.second, v.second) * u.weight;
+    const Imath::V4f top = texel(t, u.first, v.first) * (1 - u.weight) +
+                           texel(t, u.second, v.first) * u.weight;
+    const Imath::V4f bottom = texel(t, u.first, v.second) * (1 - u.weight) +
+                              texel(t, u.second, v.second) * u.weight;
     return top * (1 - v.weight) + bottom * v.weight;
 }
 
-bool Scene::has_emitters() const
-{
+bool Scene::has_emitters() const {
     for (const Mesh& mesh : meshes) {
         if (mesh.material < 0 || size_t(mesh.material) >= materials.size())
             continue;
@@ -84,8 +88,7 @@ bool Scene::has_emitters() const
     return false;
 }
 
-Camera default_camera(const Imath::Box3f& bounds, float aspect)
-{
+Camera default_camera(const Imath::Box3f& bounds, float aspect) {
     Camera camera;
     camera.name = "default";
     camera.aspect = aspect;
@@ -99,7 +102,8 @@ Camera default_camera(const Imath::Box3f& bounds, float aspect)
     }
     // The bounding sphere fits inside the narrower of the vertical and horizontal fields
     const float a = aspect > 0 ? aspect : 1;
-    const float half = std::min(camera.yfov / 2, std::atan(a * std::tan(camera.yfov / 2)));
+    const float half =
+        std::min(camera.yfov / 2, std::atan(a * std::tan(camera.yfov / 2)));
     const float distance = radius / std::sin(half);
     camera.camera_to_world.makeIdentity();
     camera.camera_to_world.setTranslation(centre + Imath::V3f(0, 0, distance));
@@ -107,4 +111,4 @@ Camera default_camera(const Imath::Box3f& bounds, float aspect)
     return camera;
 }
 
-}  // namespace pixent
+} // namespace pixent

@@ -14,11 +14,13 @@ namespace pixent {
 
 // Decoded texels, row 0 = top of the image (glTF uv (0,0) is top-left)
 struct Texture {
-    int width = 0, height = 0, channels = 0;  // channels 1..4
-    std::vector<float> texels;  // width*height*channels; colour textures already sRGB-decoded to linear
+    int width = 0, height = 0, channels = 0; // channels 1..4
+    std::vector<float>
+        texels; // width*height*channels; colour textures already sRGB-decoded to linear
     bool srgb = false;
     enum class Wrap { Repeat, ClampToEdge, MirroredRepeat };
-    Wrap wrap_s = Wrap::Repeat, wrap_t = Wrap::Repeat;  // the glTF sampler's wrapS (u), wrapT (v)
+    Wrap wrap_s = Wrap::Repeat,
+         wrap_t = Wrap::Repeat; // the glTF sampler's wrapS (u), wrapT (v)
 };
 
 // Bilinear lookup with the texture's wrap modes (repeat unless its glTF sampler says
@@ -27,41 +29,45 @@ Imath::V4f sample_texture(const Texture& t, Imath::V2f uv);
 
 struct Material {
     Imath::V3f base_colour{1, 1, 1};
-    float base_alpha = 1;                 // linear
-    int base_colour_texture = -1;         // index into Scene::textures (sRGB decoded)
-    float metallic = 1, roughness = 1;    // glTF defaults
-    int metallic_roughness_texture = -1;  // B = metallic, G = roughness (linear)
-    Imath::V3f emissive{0, 0, 0};         // emissiveFactor * KHR_materials_emissive_strength
-    int emissive_texture = -1;            // sRGB decoded
+    float base_alpha = 1;                // linear
+    int base_colour_texture = -1;        // index into Scene::textures (sRGB decoded)
+    float metallic = 1, roughness = 1;   // glTF defaults
+    int metallic_roughness_texture = -1; // B = metallic, G = roughness (linear)
+    Imath::V3f emissive{0, 0, 0}; // emissiveFactor * KHR_materials_emissive_strength
+    int emissive_texture = -1;    // sRGB decoded
     bool double_sided = false;
     std::string name;
 };
 
 // One glTF primitive instance, flattened to world space
 struct Mesh {
-    std::vector<Imath::V3f> positions;  // world space
-    std::vector<Imath::V3f> normals;    // world space, unit; same size as positions (flat normals generated where absent, by un-indexing)
-    std::vector<Imath::V2f> uvs;        // TEXCOORD_0, empty if absent
-    std::vector<uint32_t> indices;      // 3 per triangle, always filled (0..n-1 for non-indexed)
-    int material = -1;                  // -1 = glTF default material
-    std::string name;                   // "mesh 'NAME' primitive K (node 'N')" for messages
+    std::vector<Imath::V3f> positions; // world space
+    std::vector<Imath::V3f> normals;   // world space, unit; same size as positions (flat
+                                       // normals generated where absent, by un-indexing)
+    std::vector<Imath::V2f> uvs;       // TEXCOORD_0, empty if absent
+    std::vector<uint32_t>
+        indices;       // 3 per triangle, always filled (0..n-1 for non-indexed)
+    int material = -1; // -1 = glTF default material
+    std::string name;  // "mesh 'NAME' primitive K (node 'N')" for messages
 };
 
 // KHR_lights_punctual, world space
 struct Light {
     enum class Type { Point, Spot, Directional } type = Type::Point;
     Imath::V3f position{0, 0, 0};
-    Imath::V3f direction{0, 0, -1};  // direction the light travels (unit)
-    Imath::V3f intensity{1, 1, 1};   // colour * intensity (candela for point/spot, lux for directional)
-    float range = 0;                 // 0 = infinite
+    Imath::V3f direction{0, 0, -1}; // direction the light travels (unit)
+    Imath::V3f intensity{
+        1, 1, 1};    // colour * intensity (candela for point/spot, lux for directional)
+    float range = 0; // 0 = infinite
     float inner_cone = 0, outer_cone = 0.785398f;
 };
 
 struct Camera {
     std::string name;
-    Imath::M44f camera_to_world;  // Imath row-vector convention (p * M); camera looks down -Z, +Y up
-    float yfov = 0.8f;            // radians
-    float aspect = 0;             // 0 = not given
+    Imath::M44f camera_to_world; // Imath row-vector convention (p * M); camera looks down
+                                 // -Z, +Y up
+    float yfov = 0.8f;           // radians
+    float aspect = 0;            // 0 = not given
     float znear = 0.01f;
 };
 
@@ -71,22 +77,24 @@ struct Scene {
     std::vector<Material> materials;
     std::vector<Texture> textures;
     std::vector<Light> lights;
-    std::vector<Camera> cameras;  // in glTF scene traversal order
-    Imath::Box3f bounds;          // world bounds of all meshes
-    std::vector<std::string> warnings;  // what the load skipped (orthographic cameras, points, lines), one line each
-    bool has_emitters() const;    // any material with emissive > 0 used by a mesh
+    std::vector<Camera> cameras;       // in glTF scene traversal order
+    Imath::Box3f bounds;               // world bounds of all meshes
+    std::vector<std::string> warnings; // what the load skipped (orthographic cameras,
+                                       // points, lines), one line each
+    bool has_emitters() const;         // any material with emissive > 0 used by a mesh
 };
 
 struct LoadOptions {
-    uint64_t max_memory = 0;  // 0 = no limit; refuse accessors/textures implying more
+    uint64_t max_memory = 0; // 0 = no limit; refuse accessors/textures implying more
 };
 
-// Loads .gltf (external .bin/images or data URIs) or .glb. On failure returns false and sets
-// `error` to one line that names the element, e.g. "accessor 3: index 4000 out of range (2400 vertices)".
+// Loads .gltf (external .bin/images or data URIs) or .glb. On failure returns false and
+// sets `error` to one line that names the element, e.g. "accessor 3: index 4000 out of
+// range (2400 vertices)".
 bool load_gltf(const std::string& path, Scene& scene, std::string& error,
                const LoadOptions& options = {});
 
 // A camera for a scene with none: looks at the bounds' centre from +Z, framing them.
 Camera default_camera(const Imath::Box3f& bounds, float aspect);
 
-}  // namespace pixent
+} // namespace pixent

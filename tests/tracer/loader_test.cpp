@@ -26,8 +26,7 @@ const fs::path repository_root = fs::path(PIXENT_SOURCE_DATA_DIR).parent_path();
 const fs::path repository_root = fs::current_path();
 #endif
 
-std::string repo(const std::string& relative)
-{
+std::string repo(const std::string& relative) {
     return (repository_root / relative).string();
 }
 
@@ -36,14 +35,12 @@ std::string repo(const std::string& relative)
 constexpr float eps = 1e-5f;
 
 bool load(const std::string& path, pixent::Scene& scene, std::string& error,
-          const pixent::LoadOptions& options = {})
-{
+          const pixent::LoadOptions& options = {}) {
     error.clear();
     return pixent::load_gltf(path, scene, error, options);
 }
 
-pixent::Scene load_ok(const std::string& path)
-{
+pixent::Scene load_ok(const std::string& path) {
     pixent::Scene scene;
     std::string error;
     EXPECT_TRUE(load(path, scene, error)) << path << ": " << error;
@@ -51,16 +48,15 @@ pixent::Scene load_ok(const std::string& path)
     return scene;
 }
 
-void expect_near(const V3f& a, const V3f& b, float tolerance = eps)
-{
+void expect_near(const V3f& a, const V3f& b, float tolerance = eps) {
     EXPECT_NEAR(a.x, b.x, tolerance);
     EXPECT_NEAR(a.y, b.y, tolerance);
     EXPECT_NEAR(a.z, b.z, tolerance);
 }
 
-std::string base64(const std::vector<unsigned char>& bytes)
-{
-    static const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+std::string base64(const std::vector<unsigned char>& bytes) {
+    static const char* table =
+        "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     std::string out;
     for (size_t i = 0; i < bytes.size(); i += 3) {
         uint32_t v = uint32_t(bytes[i]) << 16;
@@ -79,8 +75,8 @@ std::string base64(const std::vector<unsigned char>& bytes)
 // Binary buffer content, built from typed values
 struct Bytes {
     std::vector<unsigned char> data;
-    template<typename T> Bytes& add(std::initializer_list<T> values)
-    {
+    template <typename T>
+    Bytes& add(std::initializer_list<T> values) {
         for (T v : values) {
             unsigned char b[sizeof(T)];
             std::memcpy(b, &v, sizeof(T));
@@ -88,16 +84,15 @@ struct Bytes {
         }
         return *this;
     }
-    Bytes& pad()
-    {
+    Bytes& pad() {
         while (data.size() % 4)
             data.push_back(0);
         return *this;
     }
-    std::string buffer_json() const
-    {
-        return R"("buffers": [{"byteLength": )" + std::to_string(data.size())
-               + R"(, "uri": "data:application/octet-stream;base64,)" + base64(data) + R"("}])";
+    std::string buffer_json() const {
+        return R"("buffers": [{"byteLength": )" + std::to_string(data.size()) +
+               R"(, "uri": "data:application/octet-stream;base64,)" + base64(data) +
+               R"("}])";
     }
 };
 
@@ -105,30 +100,27 @@ struct Bytes {
 class TinyGltf : public ::testing::Test {
 protected:
     fs::path m_dir;
-    void SetUp() override
-    {
-        m_dir = fs::temp_directory_path()
-                / ("pixent_loader_test_"
-                   + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    void SetUp() override {
+        m_dir = fs::temp_directory_path() /
+                ("pixent_loader_test_" +
+                 std::string(
+                     ::testing::UnitTest::GetInstance()->current_test_info()->name()));
         fs::remove_all(m_dir);
         fs::create_directories(m_dir);
     }
     void TearDown() override { fs::remove_all(m_dir); }
 
-    std::string write(const std::string& body, const std::string& name = "scene.gltf")
-    {
+    std::string write(const std::string& body, const std::string& name = "scene.gltf") {
         const fs::path path = m_dir / name;
         std::ofstream(path) << "{\"asset\": {\"version\": \"2.0\"}, " << body << "}";
         return path.string();
     }
 
-    bool load_text(const std::string& body, pixent::Scene& scene, std::string& error)
-    {
+    bool load_text(const std::string& body, pixent::Scene& scene, std::string& error) {
         return load(write(body), scene, error);
     }
 
-    void expect_failure(const std::string& body, const std::string& message_part)
-    {
+    void expect_failure(const std::string& body, const std::string& message_part) {
         pixent::Scene scene;
         std::string error;
         EXPECT_FALSE(load_text(body, scene, error)) << body;
@@ -137,43 +129,41 @@ protected:
     }
 };
 
-// Three vertices of the unit right triangle in the z = 0 plane, counter-clockwise seen from +z
-Bytes triangle_positions()
-{
+// Three vertices of the unit right triangle in the z = 0 plane, counter-clockwise seen
+// from +z
+Bytes triangle_positions() {
     return std::move(Bytes().add<float>({0, 0, 0, 1, 0, 0, 0, 1, 0}));
 }
 
-// One triangle mesh on node 0: positions in bufferView 0, `extra` appended to the document
-std::string one_triangle(const std::string& node_json, const std::string& primitive_extra = "",
-                         const std::string& extra = "")
-{
-    return R"("scenes": [{"nodes": [0]}], "scene": 0, "nodes": [)" + node_json
-           + R"(], "meshes": [{"name": "tri", "primitives": [{"attributes": {"POSITION": 0})"
-           + primitive_extra + R"(}]}],
+// One triangle mesh on node 0: positions in bufferView 0, `extra` appended to the
+// document
+std::string one_triangle(const std::string& node_json,
+                         const std::string& primitive_extra = "",
+                         const std::string& extra = "") {
+    return R"("scenes": [{"nodes": [0]}], "scene": 0, "nodes": [)" + node_json +
+           R"(], "meshes": [{"name": "tri", "primitives": [{"attributes": {"POSITION": 0})" +
+           primitive_extra + R"(}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}], )"
-           + triangle_positions().buffer_json() + extra;
+        "bufferViews": [{"buffer": 0, "byteLength": 36}], )" +
+           triangle_positions().buffer_json() + extra;
 }
 
-V3f face_normal(const pixent::Mesh& mesh, size_t t)
-{
+V3f face_normal(const pixent::Mesh& mesh, size_t t) {
     const V3f& a = mesh.positions[mesh.indices[3 * t]];
     const V3f& b = mesh.positions[mesh.indices[3 * t + 1]];
     const V3f& c = mesh.positions[mesh.indices[3 * t + 2]];
     return (b - a).cross(c - a).normalized();
 }
 
-float srgb_to_linear(float c)
-{
+float srgb_to_linear(float c) {
     return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
 }
 
-}  // namespace
+} // namespace
 
 // Sample models
 
-TEST(LoaderModels, EveryModelInDataLoads)
-{
+TEST(LoaderModels, EveryModelInDataLoads) {
     int models = 0;
     for (const auto& entry : fs::recursive_directory_iterator(repo("data/gltf"))) {
         const std::string ext = entry.path().extension().string();
@@ -184,17 +174,16 @@ TEST(LoaderModels, EveryModelInDataLoads)
         EXPECT_FALSE(scene.bounds.isEmpty()) << entry.path();
         ++models;
     }
-    EXPECT_EQ(models, 8);  // Box x3, BoxTextured x2, Cameras x2, SimpleMeshes
+    EXPECT_EQ(models, 8); // Box x3, BoxTextured x2, Cameras x2, SimpleMeshes
 }
 
-TEST(LoaderModels, BoxFormsGiveTheSameTriangles)
-{
+TEST(LoaderModels, BoxFormsGiveTheSameTriangles) {
     const pixent::Scene text = load_ok(repo("data/gltf/Box/glTF/Box.gltf"));
     const pixent::Scene binary = load_ok(repo("data/gltf/Box/glTF-Binary/Box.glb"));
     const pixent::Scene embedded = load_ok(repo("data/gltf/Box/glTF-Embedded/Box.gltf"));
     ASSERT_EQ(text.meshes.size(), 1u);
     const pixent::Mesh& box = text.meshes[0];
-    EXPECT_EQ(box.indices.size(), 36u);  // 6 faces of 2 triangles
+    EXPECT_EQ(box.indices.size(), 36u); // 6 faces of 2 triangles
     for (const pixent::Scene* other : {&binary, &embedded}) {
         ASSERT_EQ(other->meshes.size(), 1u);
         EXPECT_EQ(other->meshes[0].positions, box.positions);
@@ -206,9 +195,10 @@ TEST(LoaderModels, BoxFormsGiveTheSameTriangles)
     expect_near(text.bounds.max, V3f(0.5f));
     for (size_t t = 0; t < box.indices.size() / 3; ++t) {
         const V3f n = face_normal(box, t);
-        const V3f centre = (box.positions[box.indices[3 * t]] + box.positions[box.indices[3 * t + 1]]
-                            + box.positions[box.indices[3 * t + 2]])
-                           / 3.0f;
+        const V3f centre =
+            (box.positions[box.indices[3 * t]] + box.positions[box.indices[3 * t + 1]] +
+             box.positions[box.indices[3 * t + 2]]) /
+            3.0f;
         EXPECT_GT(n.dot(centre), 0.1f) << "triangle " << t;
         for (int c = 0; c < 3; ++c)
             expect_near(box.normals[box.indices[3 * t + size_t(c)]], n);
@@ -218,10 +208,10 @@ TEST(LoaderModels, BoxFormsGiveTheSameTriangles)
     EXPECT_FALSE(text.has_emitters());
 }
 
-TEST(LoaderModels, BoxTexturedTexelIsDecodedFromSrgb)
-{
-    for (const std::string& path : {repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf"),
-                             repo("data/gltf/BoxTextured/glTF-Binary/BoxTextured.glb")}) {
+TEST(LoaderModels, BoxTexturedTexelIsDecodedFromSrgb) {
+    for (const std::string& path :
+         {repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf"),
+          repo("data/gltf/BoxTextured/glTF-Binary/BoxTextured.glb")}) {
         const pixent::Scene scene = load_ok(path);
         ASSERT_EQ(scene.textures.size(), 1u);
         ASSERT_EQ(scene.materials.size(), 1u);
@@ -232,8 +222,9 @@ TEST(LoaderModels, BoxTexturedTexelIsDecodedFromSrgb)
         EXPECT_EQ(t.channels, 4);
         EXPECT_TRUE(t.srgb);
         EXPECT_FALSE(scene.meshes[0].uvs.empty());
-        // Pixel (200, 40) of CesiumLogoFlat.png is sRGB (91, 156, 215, 255) (oiiotool --cut),
-        // (40, 200) is (75, 119, 30); at a texel centre bilinear weights are exactly 1
+        // Pixel (200, 40) of CesiumLogoFlat.png is sRGB (91, 156, 215, 255) (oiiotool
+        // --cut), (40, 200) is (75, 119, 30); at a texel centre bilinear weights are
+        // exactly 1
         const Imath::V4f a = pixent::sample_texture(t, V2f(200.5f / 256, 40.5f / 256));
         const Imath::V4f b = pixent::sample_texture(t, V2f(40.5f / 256, 200.5f / 256));
         EXPECT_NEAR(a[0], srgb_to_linear(91 / 255.0f), 1e-5);
@@ -243,15 +234,17 @@ TEST(LoaderModels, BoxTexturedTexelIsDecodedFromSrgb)
         EXPECT_NEAR(b[0], srgb_to_linear(75 / 255.0f), 1e-5);
         EXPECT_NEAR(b[1], srgb_to_linear(119 / 255.0f), 1e-5);
         EXPECT_NEAR(b[2], srgb_to_linear(30 / 255.0f), 1e-5);
-        // By hand: ((91/255 + 0.055) / 1.055)^2.4 = 0.390391^2.4 = exp(2.4 ln 0.390391) = 0.10465
+        // By hand: ((91/255 + 0.055) / 1.055)^2.4 = 0.390391^2.4 = exp(2.4 ln 0.390391) =
+        // 0.10465
         EXPECT_NEAR(a[0], 0.10465f, 1e-4);
     }
 }
 
-TEST(LoaderModels, TextureMatchesAnIndependentDecode)
-{
-    const pixent::Scene scene = load_ok(repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf"));
-    auto in = OIIO::ImageInput::open(repo("data/gltf/BoxTextured/glTF/CesiumLogoFlat.png"));
+TEST(LoaderModels, TextureMatchesAnIndependentDecode) {
+    const pixent::Scene scene =
+        load_ok(repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf"));
+    auto in =
+        OIIO::ImageInput::open(repo("data/gltf/BoxTextured/glTF/CesiumLogoFlat.png"));
     ASSERT_TRUE(in);
     const int w = in->spec().width, h = in->spec().height, n = in->spec().nchannels;
     std::vector<unsigned char> pixels(size_t(w * h * n));
@@ -262,17 +255,18 @@ TEST(LoaderModels, TextureMatchesAnIndependentDecode)
         for (int x = 0; x < w; x += 13)
             for (int c = 0; c < 3; ++c)
                 ASSERT_NEAR(t.texels[size_t((y * w + x) * n + c)],
-                            srgb_to_linear(pixels[size_t((y * w + x) * n + c)] / 255.0f), 1e-5)
+                            srgb_to_linear(pixels[size_t((y * w + x) * n + c)] / 255.0f),
+                            1e-5)
                     << x << "," << y;
 }
 
-TEST(LoaderModels, CamerasCountsThePerspectiveCamera)
-{
+TEST(LoaderModels, CamerasCountsThePerspectiveCamera) {
     for (const std::string& path :
-         {repo("data/gltf/Cameras/glTF/Cameras.gltf"), repo("data/gltf/Cameras/glTF-Embedded/Cameras.gltf")}) {
+         {repo("data/gltf/Cameras/glTF/Cameras.gltf"),
+          repo("data/gltf/Cameras/glTF-Embedded/Cameras.gltf")}) {
         const pixent::Scene scene = load_ok(path);
-        // Two camera nodes: one perspective (yfov 0.7, aspect 1, znear 0.01 at (0.5, 0.5, 3)),
-        // one orthographic, skipped with a warning
+        // Two camera nodes: one perspective (yfov 0.7, aspect 1, znear 0.01 at (0.5, 0.5,
+        // 3)), one orthographic, skipped with a warning
         ASSERT_EQ(scene.cameras.size(), 1u);
         const pixent::Camera& c = scene.cameras[0];
         EXPECT_FLOAT_EQ(c.yfov, 0.7f);
@@ -284,11 +278,12 @@ TEST(LoaderModels, CamerasCountsThePerspectiveCamera)
     }
 }
 
-TEST(LoaderModels, SimpleMeshesInstancesAreTransformed)
-{
-    const pixent::Scene scene = load_ok(repo("data/gltf/SimpleMeshes/glTF/SimpleMeshes.gltf"));
+TEST(LoaderModels, SimpleMeshesInstancesAreTransformed) {
+    const pixent::Scene scene =
+        load_ok(repo("data/gltf/SimpleMeshes/glTF/SimpleMeshes.gltf"));
     ASSERT_EQ(scene.meshes.size(), 2u);
-    // triangle.bin: (0,0,0), (1,0,0), (0,1,0), normals +z; node 1 is translated by (1, 0, 0)
+    // triangle.bin: (0,0,0), (1,0,0), (0,1,0), normals +z; node 1 is translated by (1, 0,
+    // 0)
     const std::vector<V3f> first = {V3f(0, 0, 0), V3f(1, 0, 0), V3f(0, 1, 0)};
     const std::vector<V3f> second = {V3f(1, 0, 0), V3f(2, 0, 0), V3f(1, 1, 0)};
     EXPECT_EQ(scene.meshes[0].positions, first);
@@ -302,9 +297,9 @@ TEST(LoaderModels, SimpleMeshesInstancesAreTransformed)
     expect_near(scene.bounds.max, V3f(2, 1, 0));
 }
 
-TEST(LoaderModels, CornellBoxHasAnEmitter)
-{
-    const pixent::Scene scene = load_ok(repo("data/CornellBox-Vinc3r/cornellBox-2.80-Eevee-gltf.gltf"));
+TEST(LoaderModels, CornellBoxHasAnEmitter) {
+    const pixent::Scene scene =
+        load_ok(repo("data/CornellBox-Vinc3r/cornellBox-2.80-Eevee-gltf.gltf"));
     EXPECT_TRUE(scene.has_emitters());
     EXPECT_TRUE(scene.cameras.empty());
     int emissive = 0;
@@ -325,10 +320,10 @@ TEST(LoaderModels, CornellBoxHasAnEmitter)
 
 // Invalid files
 
-TEST(LoaderBadFiles, EveryInvalidFileFailsWithOneLine)
-{
+TEST(LoaderBadFiles, EveryInvalidFileFailsWithOneLine) {
     int files = 0;
-    for (const auto& entry : fs::recursive_directory_iterator(repo("tests/data/bad-gltf"))) {
+    for (const auto& entry :
+         fs::recursive_directory_iterator(repo("tests/data/bad-gltf"))) {
         const std::string ext = entry.path().extension().string();
         if (ext != ".gltf" && ext != ".glb")
             continue;
@@ -342,35 +337,37 @@ TEST(LoaderBadFiles, EveryInvalidFileFailsWithOneLine)
     EXPECT_EQ(files, 34);
 }
 
-TEST(LoaderBadFiles, ErrorsNameTheElement)
-{
+TEST(LoaderBadFiles, ErrorsNameTheElement) {
     const std::pair<const char*, const char*> cases[] = {
         {"node/node_loop.gltf", "node loop"},
         {"node/node_loop_scene.gltf", "node 4"},
         {"node/unresolved_mesh.gltf", "node 0: mesh 0 does not exist"},
         {"node/unresolved_camera.gltf", "node 0: camera 0 does not exist"},
         {"scene/unresolved_node.gltf", "scene 0: node 0 does not exist"},
-        {"mesh/unresolved_material.gltf", "mesh 0 primitive 0: material 0 does not exist"},
+        {"mesh/unresolved_material.gltf",
+         "mesh 0 primitive 0: material 0 does not exist"},
         {"mesh/primitive_no_position.gltf", "no POSITION"},
         {"mesh/unresolved_positions.gltf", "accessor 0 does not exist"},
-        {"mesh_data/index_buffer_oob.gltf", "accessor 0: index 5 out of range (4 vertices)"},
+        {"mesh_data/index_buffer_oob.gltf",
+         "accessor 0: index 5 out of range (4 vertices)"},
         {"buffer_view/invalid_length.gltf", "bufferView 0"},
         {"buffer_view/unresolved_buffer.gltf", "bufferView 0: buffer 1 does not exist"},
         {"camera/perspective_yfov.gltf", "camera 0: yfov"},
-        {"KHR_lights_punctual/light_unknown_type.gltf", "light 0: unknown type 'spherical'"},
+        {"KHR_lights_punctual/light_unknown_type.gltf",
+         "light 0: unknown type 'spherical'"},
         {"KHR_lights_punctual/light_spot_invalid_angles.gltf", "light 0: spot cone"},
         {"KHR_lights_punctual/node_unresolved_light_no_root_ext.gltf", "node 0: light 0"},
     };
     for (const auto& [file, part] : cases) {
         pixent::Scene scene;
         std::string error;
-        EXPECT_FALSE(load(repo(std::string("tests/data/bad-gltf/") + file), scene, error)) << file;
+        EXPECT_FALSE(load(repo(std::string("tests/data/bad-gltf/") + file), scene, error))
+            << file;
         EXPECT_NE(error.find(part), std::string::npos) << file << ": " << error;
     }
 }
 
-TEST(LoaderBadFiles, MissingFileFails)
-{
+TEST(LoaderBadFiles, MissingFileFails) {
     pixent::Scene scene;
     std::string error;
     EXPECT_FALSE(load(repo("tests/data/bad-gltf/no-such-file.gltf"), scene, error));
@@ -379,109 +376,101 @@ TEST(LoaderBadFiles, MissingFileFails)
 
 // Hand-written documents: one per check
 
-TEST_F(TinyGltf, NodeCycle)
-{
-    expect_failure(R"("nodes": [{"children": [1]}, {"children": [2]}, {"children": [0]}])",
-                   "node loop");
+TEST_F(TinyGltf, NodeCycle) {
+    expect_failure(
+        R"("nodes": [{"children": [1]}, {"children": [2]}, {"children": [0]}])",
+        "node loop");
 }
 
-TEST_F(TinyGltf, NodeWithTwoParents)
-{
+TEST_F(TinyGltf, NodeWithTwoParents) {
     expect_failure(R"("nodes": [{"children": [2]}, {"children": [2]}, {}])",
                    "node 2: child of both node 0 and node 1");
 }
 
-TEST_F(TinyGltf, SceneRootListedTwice)
-{
+TEST_F(TinyGltf, SceneRootListedTwice) {
     expect_failure(R"("scenes": [{"nodes": [0, 0]}], "nodes": [{}])", "listed twice");
 }
 
-TEST_F(TinyGltf, IndexOutOfRange)
-{
+TEST_F(TinyGltf, IndexOutOfRange) {
     Bytes b = triangle_positions();
     b.add<uint16_t>({0, 1, 3}).pad();
     expect_failure(R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
                       {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6}], )"
-                       + b.buffer_json(),
+        "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6}], )" +
+                       b.buffer_json(),
                    "accessor 1: index 3 out of range (3 vertices)");
 }
 
-TEST_F(TinyGltf, NonFiniteMatrix)
-{
+TEST_F(TinyGltf, NonFiniteMatrix) {
     // JSON has no NaN: 1e39 is a finite double but overflows the float the renderer uses
-    expect_failure(one_triangle(R"({"mesh": 0, "matrix": [1e39,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]})"),
-                   "node 0: transform has a non-finite value");
+    expect_failure(
+        one_triangle(R"({"mesh": 0, "matrix": [1e39,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]})"),
+        "node 0: transform has a non-finite value");
     // A NaN literal is not JSON at all
-    expect_failure(one_triangle(R"({"mesh": 0, "matrix": [NaN,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]})"),
-                   "");
+    expect_failure(
+        one_triangle(R"({"mesh": 0, "matrix": [NaN,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]})"),
+        "");
 }
 
-TEST_F(TinyGltf, WorldTransformOverflow)
-{
+TEST_F(TinyGltf, WorldTransformOverflow) {
     // Each scale is a valid float, their product (1e40) is not
-    expect_failure(R"("scenes": [{"nodes": [0]}], "nodes": [{"scale": [1e20, 1, 1], "children": [1]},
+    expect_failure(
+        R"("scenes": [{"nodes": [0]}], "nodes": [{"scale": [1e20, 1, 1], "children": [1]},
                       {"scale": [1e20, 1, 1]}])",
-                   "node 1: world transform is not finite");
+        "node 1: world transform is not finite");
 }
 
-TEST_F(TinyGltf, NanPosition)
-{
+TEST_F(TinyGltf, NanPosition) {
     const float nan = std::nanf("");
     Bytes b;
     b.add<float>({0, 0, 0, 1, 0, 0, 0, nan, 0});
     expect_failure(R"("meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}], )"
-                       + b.buffer_json(),
+        "bufferViews": [{"buffer": 0, "byteLength": 36}], )" +
+                       b.buffer_json(),
                    "accessor 0: POSITION 2 is not finite");
 }
 
-TEST_F(TinyGltf, MissingPosition)
-{
+TEST_F(TinyGltf, MissingPosition) {
     expect_failure(R"("meshes": [{"primitives": [{"attributes": {"NORMAL": 0}}]}],
         "accessors": [{"componentType": 5126, "count": 3, "type": "VEC3"}])",
                    "mesh 0 primitive 0: no POSITION attribute");
 }
 
-TEST_F(TinyGltf, UnresolvedMaterial)
-{
+TEST_F(TinyGltf, UnresolvedMaterial) {
     expect_failure(one_triangle(R"({"mesh": 0})", R"(, "material": 5)"),
                    "mesh 0 ('tri') primitive 0: material 5 does not exist");
 }
 
-TEST_F(TinyGltf, UnresolvedTexture)
-{
+TEST_F(TinyGltf, UnresolvedTexture) {
     expect_failure(
-        one_triangle(R"({"mesh": 0})", "",
-                     R"(, "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}])"),
+        one_triangle(
+            R"({"mesh": 0})", "",
+            R"(, "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}])"),
         "material 0: texture 0 does not exist");
 }
 
-TEST_F(TinyGltf, AccessorExceedsBufferView)
-{
+TEST_F(TinyGltf, AccessorExceedsBufferView) {
     // 4 VEC3 floats need 48 bytes; the bufferView has 36
     expect_failure(R"("meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}], )"
-                       + triangle_positions().buffer_json(),
+        "bufferViews": [{"buffer": 0, "byteLength": 36}], )" +
+                       triangle_positions().buffer_json(),
                    "accessor 0: 4 elements of 12 bytes");
 }
 
-TEST_F(TinyGltf, AccessorCountOverflow)
-{
+TEST_F(TinyGltf, AccessorCountOverflow) {
     // count * stride overflows 64 bits; must be refused, not wrapped
     expect_failure(R"("meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 1537228672809129301, "type": "VEC3"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}], )"
-                       + triangle_positions().buffer_json(),
+        "bufferViews": [{"buffer": 0, "byteLength": 36}], )" +
+                       triangle_positions().buffer_json(),
                    "exceed bufferView 0");
 }
 
-TEST_F(TinyGltf, MaxMemory)
-{
+TEST_F(TinyGltf, MaxMemory) {
     // An accessor without a bufferView is all zeros: 10^6 VEC3 floats (12 MB) from a file
     // of a few hundred bytes
     const std::string doc = R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
@@ -494,7 +483,8 @@ TEST_F(TinyGltf, MaxMemory)
     EXPECT_FALSE(load(write(doc), scene, error, options));
     EXPECT_NE(error.find("accessor 0"), std::string::npos) << error;
     EXPECT_NE(error.find("max_memory"), std::string::npos) << error;
-    // Without a limit a zero accessor loads: 999999 vertices are 333333 zero-area triangles
+    // Without a limit a zero accessor loads: 999999 vertices are 333333 zero-area
+    // triangles
     options.max_memory = 0;
     const std::string whole = R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
@@ -504,8 +494,7 @@ TEST_F(TinyGltf, MaxMemory)
     EXPECT_EQ(scene.meshes[0].indices.size(), 999999u);
 }
 
-TEST_F(TinyGltf, FileLargerThanMaxMemory)
-{
+TEST_F(TinyGltf, FileLargerThanMaxMemory) {
     // The file itself is checked before it is read
     pixent::Scene scene;
     std::string error;
@@ -516,22 +505,24 @@ TEST_F(TinyGltf, FileLargerThanMaxMemory)
     EXPECT_NE(error.find("max_memory"), std::string::npos) << error;
 }
 
-TEST(LoaderMemory, TextureLargerThanMaxMemory)
-{
+TEST(LoaderMemory, TextureLargerThanMaxMemory) {
     pixent::Scene scene;
     std::string error;
     pixent::LoadOptions options;
-    // The geometry needs a few kB; the 256x256 texture needs at least 256*256*4 floats = 1 MB
+    // The geometry needs a few kB; the 256x256 texture needs at least 256*256*4 floats =
+    // 1 MB
     options.max_memory = 200000;
-    EXPECT_FALSE(load(repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf"), scene, error, options));
+    EXPECT_FALSE(
+        load(repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf"), scene, error, options));
     EXPECT_NE(error.find("image 0"), std::string::npos) << error;
     EXPECT_NE(error.find("max_memory"), std::string::npos) << error;
     options.max_memory = 16 << 20;
-    EXPECT_TRUE(load(repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf"), scene, error, options)) << error;
+    EXPECT_TRUE(
+        load(repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf"), scene, error, options))
+        << error;
 }
 
-TEST_F(TinyGltf, UnsignedByteIndices)
-{
+TEST_F(TinyGltf, UnsignedByteIndices) {
     Bytes b;
     b.add<float>({0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0});
     b.add<uint8_t>({0, 1, 2, 2, 1, 3}).pad();
@@ -541,8 +532,8 @@ TEST_F(TinyGltf, UnsignedByteIndices)
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"},
                       {"bufferView": 1, "componentType": 5121, "count": 6, "type": "SCALAR"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 6}], )"
-                              + b.buffer_json(),
+        "bufferViews": [{"buffer": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 6}], )" +
+                              b.buffer_json(),
                           scene, error))
         << error;
     ASSERT_EQ(scene.meshes.size(), 1u);
@@ -559,8 +550,7 @@ TEST_F(TinyGltf, UnsignedByteIndices)
         expect_near(n, V3f(0, 0, 1));
 }
 
-TEST_F(TinyGltf, StridedBuffer)
-{
+TEST_F(TinyGltf, StridedBuffer) {
     // Interleaved position, normal, uv: 32 bytes per vertex
     Bytes b;
     b.add<float>({0, 0, 0, 0, 0, 2, 0.25f, 0.5f});
@@ -573,8 +563,8 @@ TEST_F(TinyGltf, StridedBuffer)
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
                       {"bufferView": 0, "byteOffset": 12, "componentType": 5126, "count": 3, "type": "VEC3"},
                       {"bufferView": 0, "byteOffset": 24, "componentType": 5126, "count": 3, "type": "VEC2"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 96, "byteStride": 32}], )"
-                              + b.buffer_json(),
+        "bufferViews": [{"buffer": 0, "byteLength": 96, "byteStride": 32}], )" +
+                              b.buffer_json(),
                           scene, error))
         << error;
     ASSERT_EQ(scene.meshes.size(), 1u);
@@ -582,12 +572,12 @@ TEST_F(TinyGltf, StridedBuffer)
     EXPECT_EQ(m.positions, (std::vector<V3f>{V3f(0, 0, 0), V3f(1, 0, 0), V3f(0, 1, 0)}));
     EXPECT_EQ(m.indices, (std::vector<uint32_t>{0, 1, 2}));
     for (const V3f& n : m.normals)
-        expect_near(n, V3f(0, 0, 1));  // normalised from lengths 2, 3, 4
-    EXPECT_EQ(m.uvs, (std::vector<V2f>{V2f(0.25f, 0.5f), V2f(0.75f, 0.5f), V2f(0.25f, 1.0f)}));
+        expect_near(n, V3f(0, 0, 1)); // normalised from lengths 2, 3, 4
+    EXPECT_EQ(m.uvs,
+              (std::vector<V2f>{V2f(0.25f, 0.5f), V2f(0.75f, 0.5f), V2f(0.25f, 1.0f)}));
 }
 
-TEST_F(TinyGltf, NonIndexedPrimitive)
-{
+TEST_F(TinyGltf, NonIndexedPrimitive) {
     pixent::Scene scene;
     std::string error;
     ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})"), scene, error)) << error;
@@ -602,8 +592,7 @@ TEST_F(TinyGltf, NonIndexedPrimitive)
     EXPECT_EQ(m.name, "mesh 0 ('tri') primitive 0 (node 0)");
 }
 
-TEST_F(TinyGltf, TrsHierarchyWorldPosition)
-{
+TEST_F(TinyGltf, TrsHierarchyWorldPosition) {
     // Parent: T (1,2,3), R 90 degrees about +z (quaternion (0,0,sin 45,cos 45)), S 2.
     // Child: T (1,0,0). A child-space point p goes to T_p R_p S_p (p + (1,0,0)):
     //   (0,0,0) -> S (2,0,0) -> R (0,2,0) -> T (1,4,3)
@@ -623,32 +612,33 @@ TEST_F(TinyGltf, TrsHierarchyWorldPosition)
     expect_near(m.normals[0], V3f(0, 0, 1));
 }
 
-TEST_F(TinyGltf, MatrixIsColumnMajor)
-{
+TEST_F(TinyGltf, MatrixIsColumnMajor) {
     // glTF stores the translation in elements 12..14
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0, "matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 5,6,7,1]})"),
-                          scene, error))
+    ASSERT_TRUE(load_text(
+        one_triangle(R"({"mesh": 0, "matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 5,6,7,1]})"),
+        scene, error))
         << error;
     expect_near(scene.meshes[0].positions[1], V3f(6, 6, 7));
 }
 
-TEST_F(TinyGltf, MirrorFlipsWinding)
-{
-    // Scale x by -1: the triangle becomes (0,0,0) (-1,0,0) (0,1,0), clockwise seen from +z
-    // in file order; the loader reverses it so that the winding still agrees with the normal
+TEST_F(TinyGltf, MirrorFlipsWinding) {
+    // Scale x by -1: the triangle becomes (0,0,0) (-1,0,0) (0,1,0), clockwise seen from
+    // +z in file order; the loader reverses it so that the winding still agrees with the
+    // normal
     Bytes b = triangle_positions();
     b.add<float>({0, 0, 1, 0, 0, 1, 0, 0, 1});
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0, "scale": [-1, 1, 1]}],
+    ASSERT_TRUE(load_text(
+        R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0, "scale": [-1, 1, 1]}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
                       {"bufferView": 0, "byteOffset": 36, "componentType": 5126, "count": 3, "type": "VEC3"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 72}], )"
-                              + b.buffer_json(),
-                          scene, error))
+        "bufferViews": [{"buffer": 0, "byteLength": 72}], )" +
+            b.buffer_json(),
+        scene, error))
         << error;
     const pixent::Mesh& m = scene.meshes[0];
     EXPECT_EQ(m.indices, (std::vector<uint32_t>{0, 2, 1}));
@@ -657,75 +647,79 @@ TEST_F(TinyGltf, MirrorFlipsWinding)
     expect_near(face_normal(m, 0), V3f(0, 0, 1));
 }
 
-TEST_F(TinyGltf, NonUniformScaleNormals)
-{
-    // A normal goes by the inverse transpose: the plane x + y = 0 with normal (1,1,0)/sqrt 2,
-    // scaled by (2,1,1), becomes the plane x/2 + y = 0 with normal (1,2,0)/sqrt 5
+TEST_F(TinyGltf, NonUniformScaleNormals) {
+    // A normal goes by the inverse transpose: the plane x + y = 0 with normal
+    // (1,1,0)/sqrt 2, scaled by (2,1,1), becomes the plane x/2 + y = 0 with normal
+    // (1,2,0)/sqrt 5
     Bytes b;
     b.add<float>({0, 0, 0, 0, 0, 1, 1, -1, 0});
     b.add<float>({1, 1, 0, 1, 1, 0, 1, 1, 0});
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0, "scale": [2, 1, 1]}],
+    ASSERT_TRUE(load_text(
+        R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0, "scale": [2, 1, 1]}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
                       {"bufferView": 0, "byteOffset": 36, "componentType": 5126, "count": 3, "type": "VEC3"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 72}], )"
-                              + b.buffer_json(),
-                          scene, error))
+        "bufferViews": [{"buffer": 0, "byteLength": 72}], )" +
+            b.buffer_json(),
+        scene, error))
         << error;
     for (const V3f& n : scene.meshes[0].normals)
         expect_near(n, V3f(1, 2, 0) / std::sqrt(5.0f));
 }
 
-TEST_F(TinyGltf, TriangleStripAndFan)
-{
+TEST_F(TinyGltf, TriangleStripAndFan) {
     Bytes b;
     b.add<float>({0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0});
-    const std::string doc = R"("scenes": [{"nodes": [0, 1]}], "nodes": [{"mesh": 0}, {"mesh": 1}],
+    const std::string doc =
+        R"("scenes": [{"nodes": [0, 1]}], "nodes": [{"mesh": 0}, {"mesh": 1}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "mode": 5}]},
                    {"primitives": [{"attributes": {"POSITION": 0}, "mode": 6}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 48}], )"
-                            + b.buffer_json();
+        "bufferViews": [{"buffer": 0, "byteLength": 48}], )" +
+        b.buffer_json();
     pixent::Scene scene;
     std::string error;
     ASSERT_TRUE(load_text(doc, scene, error)) << error;
     ASSERT_EQ(scene.meshes.size(), 2u);
-    // glTF 2.0 3.7.2.1: strip triangle i is (v_i, v_{i+1+i%2}, v_{i+2-i%2}): (0,1,2), (1,3,2);
-    // fan triangle i is (v_{i+1}, v_{i+2}, v_0): (1,2,0), (2,3,0); both un-indexed
+    // glTF 2.0 3.7.2.1: strip triangle i is (v_i, v_{i+1+i%2}, v_{i+2-i%2}): (0,1,2),
+    // (1,3,2); fan triangle i is (v_{i+1}, v_{i+2}, v_0): (1,2,0), (2,3,0); both
+    // un-indexed
     const V3f p[4] = {V3f(0, 0, 0), V3f(1, 0, 0), V3f(0, 1, 0), V3f(1, 1, 0)};
-    EXPECT_EQ(scene.meshes[0].positions, (std::vector<V3f>{p[0], p[1], p[2], p[1], p[3], p[2]}));
-    EXPECT_EQ(scene.meshes[1].positions, (std::vector<V3f>{p[1], p[2], p[0], p[2], p[3], p[0]}));
+    EXPECT_EQ(scene.meshes[0].positions,
+              (std::vector<V3f>{p[0], p[1], p[2], p[1], p[3], p[2]}));
+    EXPECT_EQ(scene.meshes[1].positions,
+              (std::vector<V3f>{p[1], p[2], p[0], p[2], p[3], p[0]}));
 }
 
-TEST_F(TinyGltf, PointsAreSkipped)
-{
+TEST_F(TinyGltf, PointsAreSkipped) {
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "mode": 0)"), scene, error)) << error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "mode": 0)"), scene, error))
+        << error;
     EXPECT_TRUE(scene.meshes.empty());
     EXPECT_EQ(scene.warnings.size(), 1u);
 }
 
-TEST_F(TinyGltf, NormalizedTexcoords)
-{
+TEST_F(TinyGltf, NormalizedTexcoords) {
     // Unsigned byte and short TEXCOORD_0 are normalised by 255 and 65535
     Bytes b = triangle_positions();
     b.add<uint8_t>({255, 0, 0, 255, 51, 102, 0, 0});
     b.add<uint16_t>({65535, 0, 0, 65535, 13107, 26214});
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(R"("scenes": [{"nodes": [0, 1]}], "nodes": [{"mesh": 0}, {"mesh": 1}],
+    ASSERT_TRUE(
+        load_text(R"("scenes": [{"nodes": [0, 1]}], "nodes": [{"mesh": 0}, {"mesh": 1}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}}]},
                    {"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 2}}]}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
                       {"bufferView": 1, "componentType": 5121, "normalized": true, "count": 3, "type": "VEC2"},
                       {"bufferView": 2, "componentType": 5123, "normalized": true, "count": 3, "type": "VEC2"}],
         "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6},
-                        {"buffer": 0, "byteOffset": 44, "byteLength": 12}], )"
-                              + b.buffer_json(),
-                          scene, error))
+                        {"buffer": 0, "byteOffset": 44, "byteLength": 12}], )" +
+                      b.buffer_json(),
+                  scene, error))
         << error;
     for (const pixent::Mesh& m : scene.meshes) {
         ASSERT_EQ(m.uvs.size(), 3u);
@@ -736,8 +730,7 @@ TEST_F(TinyGltf, NormalizedTexcoords)
     }
 }
 
-TEST_F(TinyGltf, SparseAccessor)
-{
+TEST_F(TinyGltf, SparseAccessor) {
     // Base positions from the buffer; sparse replaces vertex 2 with (0, 5, 0)
     Bytes b = triangle_positions();
     b.add<uint16_t>({2}).pad();
@@ -750,15 +743,15 @@ TEST_F(TinyGltf, SparseAccessor)
             "sparse": {"count": 1, "indices": {"bufferView": 1, "componentType": 5123},
                        "values": {"bufferView": 2}}}],
         "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 2},
-                        {"buffer": 0, "byteOffset": 40, "byteLength": 12}], )"
-                              + b.buffer_json(),
+                        {"buffer": 0, "byteOffset": 40, "byteLength": 12}], )" +
+                              b.buffer_json(),
                           scene, error))
         << error;
-    EXPECT_EQ(scene.meshes[0].positions, (std::vector<V3f>{V3f(0, 0, 0), V3f(1, 0, 0), V3f(0, 5, 0)}));
+    EXPECT_EQ(scene.meshes[0].positions,
+              (std::vector<V3f>{V3f(0, 0, 0), V3f(1, 0, 0), V3f(0, 5, 0)}));
 }
 
-TEST_F(TinyGltf, MaterialsAndEmissiveStrength)
-{
+TEST_F(TinyGltf, MaterialsAndEmissiveStrength) {
     const std::string materials = R"(, "materials": [{"name": "lamp", "doubleSided": true,
         "emissiveFactor": [1, 0.5, 0],
         "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4}},
@@ -766,8 +759,8 @@ TEST_F(TinyGltf, MaterialsAndEmissiveStrength)
                                  "roughnessFactor": 0.75}}])";
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials), scene,
-                          error))
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
+                          scene, error))
         << error;
     ASSERT_EQ(scene.materials.size(), 1u);
     const pixent::Material& m = scene.materials[0];
@@ -782,19 +775,17 @@ TEST_F(TinyGltf, MaterialsAndEmissiveStrength)
     EXPECT_TRUE(scene.has_emitters());
 }
 
-TEST_F(TinyGltf, EmissiveMaterialUnusedIsNoEmitter)
-{
+TEST_F(TinyGltf, EmissiveMaterialUnusedIsNoEmitter) {
     const std::string materials = R"(, "materials": [{"emissiveFactor": [1, 1, 1]}, {}])";
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 1)", materials), scene,
-                          error))
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 1)", materials),
+                          scene, error))
         << error;
     EXPECT_FALSE(scene.has_emitters());
 }
 
-TEST_F(TinyGltf, PunctualLightsAndCameras)
-{
+TEST_F(TinyGltf, PunctualLightsAndCameras) {
     // Spot light on a node rotated 90 degrees about +x: the node's -z becomes +y.
     // Camera on a node translated to (0, 0, 5).
     const std::string doc = R"("extensionsUsed": ["KHR_lights_punctual"],
@@ -830,11 +821,11 @@ TEST_F(TinyGltf, PunctualLightsAndCameras)
     EXPECT_FLOAT_EQ(scene.cameras[0].aspect, 1.5f);
     expect_near(scene.cameras[0].camera_to_world.translation(), V3f(0, 0, 5));
     // Looks down -z
-    expect_near(V3f(0, 0, -1) * scene.cameras[0].camera_to_world - V3f(0, 0, 5), V3f(0, 0, -1));
+    expect_near(V3f(0, 0, -1) * scene.cameras[0].camera_to_world - V3f(0, 0, 5),
+                V3f(0, 0, -1));
 }
 
-TEST_F(TinyGltf, RootNodesWithoutScenes)
-{
+TEST_F(TinyGltf, RootNodesWithoutScenes) {
     // No scenes: every root node (here 0 and 2, node 1 is node 0's child)
     const std::string nodes = R"({"children": [1]}, {"mesh": 0, "translation": [0, 0, 1]},
                                  {"mesh": 0, "translation": [0, 0, 2]})";
@@ -850,8 +841,7 @@ TEST_F(TinyGltf, RootNodesWithoutScenes)
     EXPECT_EQ(scene.meshes[1].positions[0], V3f(0, 0, 2));
 }
 
-TEST_F(TinyGltf, GlbFileWithOtherExtension)
-{
+TEST_F(TinyGltf, GlbFileWithOtherExtension) {
     // The loader goes by the GLB magic, not the file name
     fs::copy_file(repo("data/gltf/Box/glTF-Binary/Box.glb"), m_dir / "box.gltf");
     pixent::Scene scene;
@@ -860,9 +850,9 @@ TEST_F(TinyGltf, GlbFileWithOtherExtension)
     EXPECT_EQ(scene.meshes.size(), 1u);
 }
 
-TEST_F(TinyGltf, ImageStbCannotReadIsDecodedByOpenImageIO)
-{
-    // stb_image has no TIFF reader: a 2x1 16-bit RGB TIFF goes through the OpenImageIO path
+TEST_F(TinyGltf, ImageStbCannotReadIsDecodedByOpenImageIO) {
+    // stb_image has no TIFF reader: a 2x1 16-bit RGB TIFF goes through the OpenImageIO
+    // path
     const uint16_t pixels[6] = {65535, 0, 32768, 0, 13107, 65535};
     {
         auto out = OIIO::ImageOutput::create("tex.tif");
@@ -877,10 +867,10 @@ TEST_F(TinyGltf, ImageStbCannotReadIsDecodedByOpenImageIO)
         "textures": [{"source": 0}], "images": [{"uri": "tex.tif"}])";
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials), scene,
-                          error))
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
+                          scene, error))
         << error;
-    ASSERT_EQ(scene.textures.size(), 2u);  // one sRGB-decoded, one linear
+    ASSERT_EQ(scene.textures.size(), 2u); // one sRGB-decoded, one linear
     const pixent::Material& m = scene.materials[0];
     const pixent::Texture& colour = scene.textures[size_t(m.base_colour_texture)];
     const pixent::Texture& linear = scene.textures[size_t(m.metallic_roughness_texture)];
@@ -891,12 +881,12 @@ TEST_F(TinyGltf, ImageStbCannotReadIsDecodedByOpenImageIO)
     ASSERT_EQ(colour.height, 1);
     for (int i = 0; i < 6; ++i) {
         EXPECT_NEAR(linear.texels[size_t(i)], pixels[i] / 65535.0f, 1e-6) << i;
-        EXPECT_NEAR(colour.texels[size_t(i)], srgb_to_linear(pixels[i] / 65535.0f), 1e-6) << i;
+        EXPECT_NEAR(colour.texels[size_t(i)], srgb_to_linear(pixels[i] / 65535.0f), 1e-6)
+            << i;
     }
 }
 
-TEST_F(TinyGltf, MissingImageFile)
-{
+TEST_F(TinyGltf, MissingImageFile) {
     const std::string materials = R"(, "materials": [{"pbrMetallicRoughness": {
             "baseColorTexture": {"index": 0}}}],
         "textures": [{"source": 0}], "images": [{"uri": "missing.png"}])";
@@ -904,22 +894,21 @@ TEST_F(TinyGltf, MissingImageFile)
                    "image 0: cannot read 'missing.png'");
 }
 
-TEST_F(TinyGltf, RequiredExtensionNotSupported)
-{
+TEST_F(TinyGltf, RequiredExtensionNotSupported) {
     expect_failure(one_triangle(R"({"mesh": 0})", "",
                                 R"(, "extensionsUsed": ["KHR_draco_mesh_compression"],
                                    "extensionsRequired": ["KHR_draco_mesh_compression"])"),
                    "required extension 'KHR_draco_mesh_compression' is not supported");
 }
 
-TEST_F(TinyGltf, SamplerWrapModes)
-{
+TEST_F(TinyGltf, SamplerWrapModes) {
     // A 1x1 PNG is enough: only the wrap modes are looked at
     {
         auto out = OIIO::ImageOutput::create("tex.png");
         ASSERT_TRUE(out);
         const unsigned char pixel[3] = {255, 255, 255};
-        ASSERT_TRUE(out->open((m_dir / "tex.png").string(), OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
+        ASSERT_TRUE(out->open((m_dir / "tex.png").string(),
+                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
         ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixel));
         ASSERT_TRUE(out->close());
     }
@@ -929,8 +918,8 @@ TEST_F(TinyGltf, SamplerWrapModes)
         "textures": [{"source": 0, "sampler": 0}, {"source": 0}], "images": [{"uri": "tex.png"}])";
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials), scene,
-                          error))
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
+                          scene, error))
         << error;
     ASSERT_EQ(scene.textures.size(), 2u);
     const pixent::Material& m = scene.materials[0];
@@ -942,19 +931,19 @@ TEST_F(TinyGltf, SamplerWrapModes)
     EXPECT_EQ(b.wrap_t, pixent::Texture::Wrap::Repeat);
     expect_near(V3f(a.texels[0], a.texels[1], a.texels[2]), V3f(1, 1, 1));
 
-    expect_failure(one_triangle(R"({"mesh": 0})", "", R"(, "samplers": [{"wrapS": 1234}])"),
-                   "sampler 0: wrap mode 1234");
+    expect_failure(
+        one_triangle(R"({"mesh": 0})", "", R"(, "samplers": [{"wrapS": 1234}])"),
+        "sampler 0: wrap mode 1234");
 }
 
 // Scene helpers
 
-TEST(SceneTexture, BilinearWrapRepeat)
-{
+TEST(SceneTexture, BilinearWrapRepeat) {
     pixent::Texture t;
     t.width = 2;
     t.height = 2;
     t.channels = 1;
-    t.texels = {0, 1, 2, 3};  // row 0 = top: (0, 1), row 1: (2, 3)
+    t.texels = {0, 1, 2, 3}; // row 0 = top: (0, 1), row 1: (2, 3)
     // Texel centres are exact
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(0.25f, 0.25f))[0], 0);
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(0.75f, 0.25f))[0], 1);
@@ -965,7 +954,8 @@ TEST(SceneTexture, BilinearWrapRepeat)
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(0, 0))[0], 1.5f);
     // Repeat: one period further gives the same value
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(2.75f, -0.75f))[0], 1);
-    // Clamp to edge: beyond the edge, the edge texels; mirrored repeat: u in [1, 2] is 2 - u
+    // Clamp to edge: beyond the edge, the edge texels; mirrored repeat: u in [1, 2] is 2
+    // - u
     t.wrap_s = pixent::Texture::Wrap::ClampToEdge;
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(-3.0f, 0.25f))[0], 0);
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(5.0f, 0.25f))[0], 1);
@@ -974,7 +964,7 @@ TEST(SceneTexture, BilinearWrapRepeat)
     t.wrap_s = pixent::Texture::Wrap::MirroredRepeat;
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(1.25f, 0.25f))[0], 1);  // = u 0.75
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(1.75f, 0.25f))[0], 0);  // = u 0.25
-    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(-0.25f, 0.25f))[0], 0);  // = u 0.25
+    EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(-0.25f, 0.25f))[0], 0); // = u 0.25
     // At u = 1 both taps are the last texel, mirrored
     EXPECT_FLOAT_EQ(pixent::sample_texture(t, V2f(1.0f, 0.25f))[0], 1);
     t.wrap_s = pixent::Texture::Wrap::Repeat;
@@ -983,8 +973,7 @@ TEST(SceneTexture, BilinearWrapRepeat)
     EXPECT_EQ(v, Imath::V4f(3, 0, 0, 1));
 }
 
-TEST(SceneCamera, DefaultCameraFramesTheBounds)
-{
+TEST(SceneCamera, DefaultCameraFramesTheBounds) {
     const Imath::Box3f bounds(V3f(-1, -1, -1), V3f(1, 3, 1));
     for (float aspect : {0.5f, 1.0f, 2.0f}) {
         const pixent::Camera c = pixent::default_camera(bounds, aspect);
@@ -992,11 +981,12 @@ TEST(SceneCamera, DefaultCameraFramesTheBounds)
         EXPECT_FLOAT_EQ(eye.x, 0);
         EXPECT_FLOAT_EQ(eye.y, 1);
         EXPECT_GT(eye.z, 1);
-        // Every corner projects inside the image: |x/z| <= aspect tan(yfov/2), |y/z| <= tan(yfov/2)
+        // Every corner projects inside the image: |x/z| <= aspect tan(yfov/2), |y/z| <=
+        // tan(yfov/2)
         const float t = std::tan(c.yfov / 2);
         for (int i = 0; i < 8; ++i) {
             const V3f corner((i & 1) ? 1 : -1, (i & 2) ? 3 : -1, (i & 4) ? 1 : -1);
-            const V3f p = corner - eye;  // camera axes are the world axes
+            const V3f p = corner - eye; // camera axes are the world axes
             ASSERT_LT(p.z, -c.znear);
             EXPECT_LE(std::abs(p.x / p.z), aspect * t);
             EXPECT_LE(std::abs(p.y / p.z), t);
