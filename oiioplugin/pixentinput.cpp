@@ -115,6 +115,10 @@ MapsResult MapsCache::compute(const std::string& deep_path, const MapsOptions& o
         auto cached = std::make_shared<CachedMaps>();
         cached->maps = std::move(*maps);
         cached->spec = maps_spec(cached->maps.summary);
+        // The plugin serves scanlines; a tile size meant for writing the maps file
+        // would not describe how it lays them out.
+        cached->spec.tile_width = cached->spec.tile_height = 0;
+        cached->spec.tile_depth = 1;
         const OIIO::ImageSpec& spec = cached->spec;
         const size_t expected =
             size_t(spec.width) * size_t(spec.height) * size_t(kMapChannelCount);
@@ -311,8 +315,6 @@ public:
                                void* data) override;
     bool read_native_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
                                int chbegin, int chend, void* data) override;
-    bool read_native_tile(int subimage, int miplevel, int x, int y, int z,
-                          void* data) override;
 
 private:
     bool check_rows(int subimage, int miplevel, int ybegin, int yend, int z);
@@ -321,6 +323,27 @@ private:
     std::string m_name;
     std::shared_ptr<const pixent::plugin::CachedMaps> m_maps;
 };
+
+OIIO_PLUGIN_EXPORTS_BEGIN
+
+OIIO_EXPORT int pixent_imageio_version = OIIO_PLUGIN_VERSION;
+
+OIIO_EXPORT const char* pixent_imageio_library_version() {
+    return "pixent " PIXENT_VERSION;
+}
+
+OIIO_EXPORT ImageInput* pixent_input_imageio_create() {
+    return new PixentInput;
+}
+
+OIIO_EXPORT const char* pixent_input_extensions[] = {"pixent", nullptr};
+
+// Computations of maps since the plugin was loaded; tests read it through dlsym.
+OIIO_EXPORT int pixent_debug_computations() {
+    return pixent::plugin::computations();
+}
+
+OIIO_PLUGIN_EXPORTS_END
 
 // Only `NAME.pixent` is of this format (OIIO tries every reader on a file that its own
 // reader refused; a deep EXR must not turn into its maps then). open() takes any name.
@@ -428,50 +451,5 @@ bool PixentInput::read_native_scanlines(int subimage, int miplevel, int ybegin, 
         std::memcpy(out, in, count * sizeof(float));
     return true;
 }
-
-// Only used when maps_spec asks for tiles; tiles beyond the data window are 0.
-bool PixentInput::read_native_tile(int subimage, int miplevel, int x, int y, int z,
-                                   void* data) {
-    if (!m_maps || m_spec.tile_width <= 0 || m_spec.tile_height <= 0) {
-        errorfmt("{}: not a tiled image", m_name);
-        return false;
-    }
-    if (subimage != 0 || miplevel != 0 || z != 0 || x < m_spec.x || y < m_spec.y ||
-        x >= m_spec.x + m_spec.width || y >= m_spec.y + m_spec.height) {
-        errorfmt("{}: no tile at ({}, {})", m_name, x, y);
-        return false;
-    }
-    const size_t nchannels = size_t(m_spec.nchannels);
-    const int tw = m_spec.tile_width, th = m_spec.tile_height;
-    float* out = static_cast<float*>(data);
-    std::memset(out, 0, size_t(tw) * size_t(th) * nchannels * sizeof(float));
-    const int columns = std::min(tw, m_spec.x + m_spec.width - x);
-    for (int j = 0; j < th && y + j < m_spec.y + m_spec.height; ++j)
-        std::memcpy(out + size_t(j) * size_t(tw) * nchannels,
-                    row(y + j) + size_t(x - m_spec.x) * nchannels,
-                    size_t(columns) * nchannels * sizeof(float));
-    return true;
-}
-
-OIIO_PLUGIN_EXPORTS_BEGIN
-
-OIIO_EXPORT int pixent_imageio_version = OIIO_PLUGIN_VERSION;
-
-OIIO_EXPORT const char* pixent_imageio_library_version() {
-    return "pixent " PIXENT_VERSION;
-}
-
-OIIO_EXPORT ImageInput* pixent_input_imageio_create() {
-    return new PixentInput;
-}
-
-OIIO_EXPORT const char* pixent_input_extensions[] = {"pixent", nullptr};
-
-// Computations of maps since the plugin was loaded; tests read it through dlsym.
-OIIO_EXPORT int pixent_debug_computations() {
-    return pixent::plugin::computations();
-}
-
-OIIO_PLUGIN_EXPORTS_END
 
 OIIO_PLUGIN_NAMESPACE_END
