@@ -135,5 +135,7 @@ TEST(Allocation, ZeroBudget) {
     o.budget = 0;
     const Allocation a = allocate(map, k, o);
     EXPECT_EQ(a.target, k);
-    EXPECT_FALSE((AllocationOptions{-1, 1024}.validate()));
+    AllocationOptions negative;
+    negative.budget = -1;
+    EXPECT_FALSE(negative.validate());
 }
