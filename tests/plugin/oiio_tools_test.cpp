@@ -264,6 +264,11 @@ TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
         {"flat file", "", flat},
         {"truncated file", "", truncated},
         {"no colour channel", "", no_colour},
+        {"flat data under a deep header (tests/data/bad-exr)", "",
+         std::string(PIXENT_TEST_REPO_DIR) +
+             "/tests/data/bad-exr/scanline_with_deepscanline_type.exr"},
+        {"header claiming 12 GB (tests/data/bad-exr)", "",
+         std::string(PIXENT_TEST_REPO_DIR) + "/tests/data/bad-exr/bomb.exr"},
         {"delta out of range", "-iconfig pixent:delta 2 ", m_deep},
         {"delta not a number", "-iconfig pixent:delta much ", m_deep},
         {"bad blend", "-iconfig pixent:blend CB+Z ", m_deep},
