@@ -74,41 +74,42 @@ float Bsdf::specular_probability(const Imath::V3f& wo) const
     return std::clamp(ws / (ws + wd), 0.1f, 0.9f);
 }
 
-Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi) const
+Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi, float& pdf) const
 {
+    pdf = 0.0f;
     if (wo.z <= 0.0f || wi.z <= 0.0f)
         return Imath::V3f(0.0f);
+    const float ps = specular_probability(wo);
     Imath::V3f f = m_diffuse * (1.0f / k_pi);
+    pdf = (1.0f - ps) * wi.z / k_pi;
     if (m_specular) {
         Imath::V3f h = wo + wi;
         const float len = h.length();
         if (len > 0.0f) {
             h /= len;
+            const float d = ggx_d(h.z);
+            const float cos_oh = wo.dot(h);
             const Imath::V3f fr = schlick_fresnel(m_f0, std::max(0.0f, wi.dot(h)));
             const float g = smith_g1(wo.z) * smith_g1(wi.z);
-            f += fr * (ggx_d(h.z) * g / (4.0f * wo.z * wi.z));
+            f += fr * (d * g / (4.0f * wo.z * wi.z));
+            if (ps > 0.0f && cos_oh > 0.0f)
+                pdf += ps * d * h.z / (4.0f * cos_oh);
         }
     }
     return f;
 }
 
+Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi) const
+{
+    float pdf;
+    return eval(wo, wi, pdf);
+}
+
 float Bsdf::pdf(const Imath::V3f& wo, const Imath::V3f& wi) const
 {
-    if (wo.z <= 0.0f || wi.z <= 0.0f)
-        return 0.0f;
-    const float ps = specular_probability(wo);
-    float p = (1.0f - ps) * wi.z / k_pi;
-    if (ps > 0.0f) {
-        Imath::V3f h = wo + wi;
-        const float len = h.length();
-        if (len > 0.0f) {
-            h /= len;
-            const float cos_oh = wo.dot(h);
-            if (cos_oh > 0.0f)
-                p += ps * ggx_d(h.z) * h.z / (4.0f * cos_oh);
-        }
-    }
-    return p;
+    float pdf;
+    eval(wo, wi, pdf);
+    return pdf;
 }
 
 BsdfSample Bsdf::sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u) const
@@ -131,8 +132,7 @@ BsdfSample Bsdf::sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u)
     }
     if (s.wi.z <= 0.0f)
         return BsdfSample{};
-    s.f = eval(wo, s.wi);
-    s.pdf = pdf(wo, s.wi);
+    s.f = eval(wo, s.wi, s.pdf);
     return s;
 }
 

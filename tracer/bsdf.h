@@ -24,6 +24,8 @@ public:
 
     Imath::V3f eval(const Imath::V3f& wo, const Imath::V3f& wi) const;
     float pdf(const Imath::V3f& wo, const Imath::V3f& wi) const;
+    // eval and pdf at once, sharing the half vector and D(h)
+    Imath::V3f eval(const Imath::V3f& wo, const Imath::V3f& wi, float& pdf) const;
     // u_lobe picks diffuse or specular, u the direction within the lobe.
     BsdfSample sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u) const;
 

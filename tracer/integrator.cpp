@@ -327,9 +327,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
 
         // Next-event estimation: one emissive triangle, chosen by power
         const Imath::V2f u_light = seq.pair_2d(pair);
-        const Imath::V2f u_tri = seq.pair_2d(pair + 1);
-        const Imath::V2f u_bsdf = seq.pair_2d(pair + 2);
         if (!emitters.empty()) {
+            const Imath::V2f u_tri = seq.pair_2d(pair + 1);
             const size_t j = std::min<size_t>(
                 size_t(std::upper_bound(cdf.begin(), cdf.end(), u_light.x) - cdf.begin()) - 1,
                 emitters.size() - 1);
@@ -354,7 +353,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                 const bool lit = lm.double_sided ? cos_l != 0 : cos_l > 0;
                 if (lit && wi.dot(ng) > 0 && pmf > 0) {
                     const Imath::V3f wl = to_local(wi);
-                    const Imath::V3f f = bsdf.eval(wo, wl);
+                    float bsdf_pdf;
+                    const Imath::V3f f = bsdf.eval(wo, wl, bsdf_pdf);
                     if (f.x > 0 || f.y > 0 || f.z > 0) {
                         Imath::V2f luv(0, 0);
                         if (m.uvs.size() == m.positions.size())
@@ -362,7 +362,7 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                         const Imath::V3f le
                             = lm.emissive * texture_rgb(scene, lm.emissive_texture, luv);
                         const float light_pdf = pmf * d2 / (e.area * std::abs(cos_l));
-                        const float w = power_heuristic(light_pdf, bsdf.pdf(wo, wl));
+                        const float w = power_heuristic(light_pdf, bsdf_pdf);
                         ++counts.shadow;
                         const float tfar = dist * (1.0f - 1e-4f) - offset_scale(q);
                         if (!occluded(rtc, origin, wi, tfar))
@@ -373,7 +373,7 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         }
 
         // Continue the path by sampling the BSDF
-        const BsdfSample bs = bsdf.sample(wo, u_light.y, u_bsdf);
+        const BsdfSample bs = bsdf.sample(wo, u_light.y, seq.pair_2d(pair + 2));
         if (bs.pdf <= 0)
             break;
         const Imath::V3f wi = s * bs.wi.x + tv * bs.wi.y + ns * bs.wi.z;

@@ -93,18 +93,16 @@ uint32_t nested_scramble(uint32_t v, uint32_t seed)
     // odd number, and xoring with a multiple of an even number. Their
     // composition is a bijection with that triangular dependence, which is
     // what Owen scrambling needs; the seed picks the constants.
-    const uint32_t h1 = hash32(seed);
-    const uint32_t h2 = hash32(h1 ^ 0x68e31da4u);
-    const uint32_t h3 = hash32(h2 ^ 0xb5297a4du);
+    const uint32_t odd = (seed * 0x9e3779b9u) | 1u;
     v = reverse_bits(v);
     v += seed;
-    v ^= v * (h1 << 1);
-    v *= h2 | 1u;
     v ^= v * 0x6c50b47cu;
-    v += h3;
+    v *= odd;
     v ^= v * 0xb82f1e52u;
-    v *= 0x9e3779b9u | 1u;
-    v ^= v * (h3 << 1);
+    v += seed ^ 0x5bd1e995u;
+    v ^= v * 0xc7afe638u;
+    v *= 0x2c1b3c6du;
+    v ^= v * 0x8d22f6e6u;
     return reverse_bits(v);
 }
 

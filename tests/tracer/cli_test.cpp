@@ -37,6 +37,17 @@ protected:
     fs::path m_dir;
 };
 
+std::vector<float> pixels(const std::string& path)
+{
+    OIIO::ImageBuf img(path);
+    std::vector<float> v;
+    if (!img.read())
+        return v;
+    v.resize(size_t(img.spec().image_pixels()) * size_t(img.nchannels()));
+    img.get_pixels(img.roi(), OIIO::TypeDesc::FLOAT, v.data());
+    return v;
+}
+
 size_t line_count(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
 
 TEST_F(CliTest, HelpStartsWithUsageAndShowsAnExample)
@@ -113,20 +124,23 @@ TEST_F(CliTest, DefaultSceneRendersWithSummaryLine)
 
 TEST_F(CliTest, ThreadCountDoesNotChangeTheFiles)
 {
-    const std::string common = " " + quote(k_box) + " --width 40 --height 30 --spp 4 --seed 5 --quiet";
+    std::string common = " ";
+    common += quote(k_box);
+    common += " --width 40 --height 30 --spp 4 --seed 5 --quiet";
     ASSERT_EQ(run(m_dir, trace_exe() + common + " --threads 1 -o t1.exr --deep t1.deep.exr").status, 0);
     ASSERT_EQ(run(m_dir, trace_exe() + common + " --threads 2 -o t2.exr --deep t2.deep.exr").status, 0);
     const std::string d1 = pixent::test::slurp(m_dir / "t1.deep.exr");
-    const std::string f1 = pixent::test::slurp(m_dir / "t1.exr");
     EXPECT_GT(d1.size(), 1000u);
     EXPECT_TRUE(d1 == pixent::test::slurp(m_dir / "t2.deep.exr")) << "deep files differ";
-    EXPECT_TRUE(f1 == pixent::test::slurp(m_dir / "t2.exr")) << "flat files differ";
+    // The flat files carry OIIO's DateTime; their pixels must be bit-identical
+    EXPECT_TRUE(pixels((m_dir / "t1.exr").string()) == pixels((m_dir / "t2.exr").string()))
+        << "flat pixels differ";
     // A different seed gives different rays
     ASSERT_EQ(run(m_dir, trace_exe() + " " + quote(k_box)
                              + " --width 40 --height 30 --spp 4 --seed 6 --quiet -o s6.exr")
                   .status,
               0);
-    EXPECT_FALSE(f1 == pixent::test::slurp(m_dir / "s6.exr"));
+    EXPECT_FALSE(pixels((m_dir / "t1.exr").string()) == pixels((m_dir / "s6.exr").string()));
     EXPECT_EQ(files(), (std::vector<std::string>{"s6.exr", "t1.deep.exr", "t1.exr", "t2.deep.exr",
                                                  "t2.exr"}));
 }

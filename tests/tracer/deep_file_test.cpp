@@ -131,8 +131,9 @@ TEST_F(DeepFileTest, SortedAlphaAndMeanEqualsFlat)
             for (unsigned i = 0; i < n; ++i) {
                 const float a = d.values[3][p][i];
                 EXPECT_EQ(a, 1.0f / float(n - i));
-                if (i > 0)
+                if (i > 0) {
                     EXPECT_LE(d.values[4][p][i - 1], d.values[4][p][i]) << "Z not sorted";
+                }
                 for (int c = 0; c < 3; ++c)
                     sum[c] += d.values[size_t(c)][p][i] / a;
             }

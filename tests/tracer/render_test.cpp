@@ -211,7 +211,7 @@ TEST_F(RenderTest, DiffusePlaneUnderBackground)
 TEST_F(RenderTest, DiffusePlaneUnderPointLight)
 {
     const double rho = 0.5, intensity = 10, h = 2, yfov = 0.02;
-    for (const Imath::V3f light : {Imath::V3f(0.3f, 0.2f, 1.0f), Imath::V3f(1.5f, -1.0f, 0.7f)}) {
+    for (const Imath::V3f& light : {Imath::V3f(0.3f, 0.2f, 1.0f), Imath::V3f(1.5f, -1.0f, 0.7f)}) {
         Fixture fx;
         test::FixtureMaterial m;
         m.base = {float(rho), float(rho), float(rho)};

@@ -1,0 +1,242 @@
+// Tracer throughput: Mrays/s of every ray (camera, shadow, bounce) against a
+// bare Embree rtcIntersect1 loop of primary rays over the same scene, on the
+// default scene and on a generated scene of about a million triangles; and
+// the cost of writing the deep file during an 8-ray pass.
+//
+//     bench-tracer [--threads N] [--width W]
+#include "tracer/deep_writer.h"
+#include "tracer/render.h"
+#include "tracer/scene.h"
+#include "tracer/sequence.h"
+
+#include <OpenEXR/ImfThreading.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <thread>
+
+namespace {
+
+using namespace pixent;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t)
+{
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// Primary rays only, one rtcIntersect1 each, at a fixed 8-rooks pattern
+// (no sample sequence): the speed the renderer is measured against.
+double bare_primary_mrays(const RenderScene& rs, const Camera& camera, int width, int height,
+                          int spp)
+{
+    const ViewCamera view(camera, width, height);
+    tbb::enumerable_thread_specific<uint64_t> hits;
+    const auto t0 = Clock::now();
+    tbb::parallel_for(0, height, [&](int y) {
+        uint64_t& h = hits.local();
+        for (int x = 0; x < width; ++x)
+            for (int i = 0; i < spp; ++i) {
+                Imath::V3f org, dir;
+                const Imath::V2f u((i + 0.5f) / float(spp), float((i * 5 + 3) % spp + 0.5f) / float(spp));
+                view.generate(x, y, u, org, dir);
+                RTCIntersectContext ctx;
+                rtcInitIntersectContext(&ctx);
+                RTCRayHit rh;
+                rh.ray.org_x = org.x;
+                rh.ray.org_y = org.y;
+                rh.ray.org_z = org.z;
+                rh.ray.dir_x = dir.x;
+                rh.ray.dir_y = dir.y;
+                rh.ray.dir_z = dir.z;
+                rh.ray.tnear = 0;
+                rh.ray.tfar = INFINITY;
+                rh.ray.time = 0;
+                rh.ray.mask = ~0u;
+                rh.ray.id = 0;
+                rh.ray.flags = 0;
+                rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+                rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+                rtcIntersect1(rs.rtc(), &ctx, &rh);
+                h += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+            }
+    });
+    const double s = seconds_since(t0);
+    uint64_t total = 0;
+    for (uint64_t v : hits)
+        total += v;
+    (void)total;
+    return double(width) * height * spp / s * 1e-6;
+}
+
+struct Pass {
+    RenderStats stats;
+    double seconds = 0;
+};
+
+Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int height, int spp,
+                 const std::string& deep_path)
+{
+    RenderOptions o;
+    o.width = width;
+    o.height = height;
+    o.integrator.seed = 1;
+    FlatImage flat(width, height);
+    std::unique_ptr<DeepWriter> deep;
+    std::string error;
+    const auto t0 = Clock::now();
+    if (!deep_path.empty()) {
+        deep = DeepWriter::create(deep_path, width, height, DeepFileInfo{}, DeepCompression::Zips,
+                                  error);
+        if (!deep) {
+            std::fprintf(stderr, "bench-tracer: %s: %s\n", deep_path.c_str(), error.c_str());
+            std::exit(1);
+        }
+    }
+    const auto stats = render(
+        rs, camera, o, uniform_rays(uint32_t(spp)),
+        [&](const RowBlock& b, std::string& err) {
+            flat.add(b);
+            return !deep || deep->write(b, err);
+        },
+        nullptr, error);
+    if (!stats || (deep && !deep->finish(error))) {
+        std::fprintf(stderr, "bench-tracer: %s\n", error.c_str());
+        std::exit(1);
+    }
+    return {*stats, seconds_since(t0)};
+}
+
+void throughput(const char* name, const Scene& scene, int width, int spp)
+{
+    std::string error;
+    const auto t0 = Clock::now();
+    const auto rs = RenderScene::create(scene, error);
+    if (!rs) {
+        std::fprintf(stderr, "bench-tracer: %s: %s\n", name, error.c_str());
+        std::exit(1);
+    }
+    const double build = seconds_since(t0);
+    const Camera camera = scene.cameras.empty() ? default_camera(scene.bounds, 1.0f) : scene.cameras[0];
+    const int height = width;
+    size_t triangles = 0;
+    for (const Mesh& m : scene.meshes)
+        triangles += m.indices.size() / 3;
+    const double bare = bare_primary_mrays(*rs, camera, width, height, spp);
+    const Pass pass = render_pass(*rs, camera, width, height, spp, "");
+    const double mrays = double(pass.stats.rays.total()) / pass.stats.seconds * 1e-6;
+    std::printf("%-22s %9zu tris, BVH %.2f s | bare rtcIntersect1 %6.2f Mrays/s | path tracer "
+                "%6.2f Mrays/s (%llu camera, %llu shadow, %llu bounce) | ratio %.2f (target >= 0.5)\n",
+                name, triangles, build, bare, mrays, (unsigned long long)pass.stats.rays.camera,
+                (unsigned long long)pass.stats.rays.shadow,
+                (unsigned long long)pass.stats.rays.bounce, mrays / bare);
+}
+
+// About a million triangles: a rippled height field in a box lit by an
+// emissive quad, all in world space.
+Scene generated_scene(int n)
+{
+    Scene s;
+    Material white;
+    white.base_colour = {0.7f, 0.7f, 0.7f};
+    white.metallic = 0;
+    white.roughness = 0.6f;
+    Material light;
+    light.emissive = {5, 5, 5};
+    light.metallic = 0;
+    s.materials = {white, light};
+    Mesh field;
+    field.material = 0;
+    for (int j = 0; j <= n; ++j)
+        for (int i = 0; i <= n; ++i) {
+            const float x = 2.0f * i / n - 1, z = 2.0f * j / n - 1;
+            const float y = 0.05f * std::sin(37 * x) * std::cos(29 * z) - 0.5f;
+            field.positions.push_back({x, y, z});
+            const float dx = 0.05f * 37 * std::cos(37 * x) * std::cos(29 * z);
+            const float dz = -0.05f * 29 * std::sin(37 * x) * std::sin(29 * z);
+            field.normals.push_back(Imath::V3f(-dx, 1, -dz).normalized());
+        }
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+            const uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n + 1),
+                           d = c + 1;
+            field.indices.insert(field.indices.end(), {a, c, b, b, c, d});
+        }
+    Mesh quad;
+    quad.material = 1;
+    quad.positions = {{-0.3f, 0.9f, -0.3f}, {0.3f, 0.9f, -0.3f}, {0.3f, 0.9f, 0.3f}, {-0.3f, 0.9f, 0.3f}};
+    quad.normals.assign(4, {0, -1, 0});
+    quad.indices = {0, 1, 2, 0, 2, 3};
+    s.meshes = {std::move(field), std::move(quad)};
+    for (const Mesh& m : s.meshes)
+        for (const auto& p : m.positions)
+            s.bounds.extendBy(p);
+    Camera cam;
+    cam.name = "bench";
+    cam.yfov = 0.9f;
+    // From (0, 0.6, 2.2) looking at the field's centre, tilted down 0.4 rad
+    const float a = -0.4f;
+    Imath::M44f rot(1, 0, 0, 0, 0, std::cos(a), std::sin(a), 0, 0, -std::sin(a), std::cos(a), 0, 0,
+                    0, 0, 1);
+    Imath::M44f tr;
+    tr.setTranslation(Imath::V3f(0, 0.6f, 2.2f));
+    cam.camera_to_world = rot * tr;
+    s.cameras = {cam};
+    return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+    int threads = 0, width = 256;
+    for (int i = 1; i + 1 < argc; i += 2) {
+        if (!std::strcmp(argv[i], "--threads"))
+            threads = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--width"))
+            width = std::atoi(argv[i + 1]);
+    }
+    std::unique_ptr<tbb::global_control> limit;
+    if (threads > 0)
+        limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                      size_t(threads));
+    const int nthreads = threads > 0 ? threads : int(std::thread::hardware_concurrency());
+    Imf::setGlobalThreadCount(nthreads);
+    std::printf("bench-tracer: %d threads, %dx%d, 8 rays per pixel\n", nthreads, width, width);
+
+    const std::string box = std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
+    Scene cornell;
+    std::string error;
+    if (!load_gltf(box, cornell, error)) {
+        std::fprintf(stderr, "bench-tracer: %s: %s\n", box.c_str(), error.c_str());
+        return 1;
+    }
+    throughput("cornell-box", cornell, width, 8);
+    const Scene big = generated_scene(707);
+    throughput("height field (~1M)", big, width, 8);
+
+    // The deep file's cost on an 8-ray pass of the default scene
+    std::string error2;
+    const auto rs = RenderScene::create(cornell, error2);
+    const Camera& cam = cornell.cameras.empty() ? default_camera(cornell.bounds, 1.0f) : cornell.cameras[0];
+    const int dw = 2 * width, dh = 2 * width * 9 / 16;
+    const auto tmp = std::filesystem::temp_directory_path() / "pixent-bench-tracer.deep.exr";
+    const Pass plain = render_pass(*rs, cam, dw, dh, 8, "");
+    const Pass with_deep = render_pass(*rs, cam, dw, dh, 8, tmp.string());
+    std::error_code ec;
+    const auto bytes = std::filesystem::file_size(tmp, ec);
+    std::filesystem::remove(tmp, ec);
+    std::printf("deep: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (ZIPS, %.1f MB): "
+                "+%.0f%% (target <= 30%%)\n",
+                dw, dh, plain.seconds, with_deep.seconds, double(bytes) / 1e6,
+                100 * (with_deep.seconds / plain.seconds - 1));
+    return 0;
+}
