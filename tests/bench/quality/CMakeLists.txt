@@ -1,0 +1,72 @@
+# bench-quality: the equal-ray quality study (tests/bench/RESULTS.md and its figures).
+# Not part of ctest and not run in CI: cmake --build build --target bench-quality
+
+# The reference cache is keyed by the tracer's version: PROJECT_VERSION and a hash of
+# its sources, recomputed whenever one of them changes.
+file(GLOB _tracer_sources CONFIGURE_DEPENDS
+     ${PROJECT_SOURCE_DIR}/tracer/*.cpp ${PROJECT_SOURCE_DIR}/tracer/*.h)
+list(SORT _tracer_sources)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_tracer_sources})
+set(_tracer_text "")
+foreach(_f ${_tracer_sources})
+    file(READ ${_f} _content)
+    string(APPEND _tracer_text "${_content}")
+endforeach()
+string(SHA1 _tracer_hash "${_tracer_text}")
+string(SUBSTRING ${_tracer_hash} 0 12 PIXENT_TRACER_HASH)
+
+add_library(pixent_quality STATIC
+    figures.cpp
+    metrics.cpp
+    report.cpp
+    study.cpp
+    study_scene.cpp)
+target_include_directories(pixent_quality PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(pixent_quality PUBLIC pixent_tracer pixent_sampler)
+
+add_executable(pixent-quality-study cmd/pixent_quality_study.cpp)
+target_link_libraries(pixent-quality-study PRIVATE pixent_quality pixent_cli)
+target_compile_definitions(pixent-quality-study PRIVATE
+    PIXENT_VERSION="${PROJECT_VERSION}"
+    PIXENT_TRACER_HASH="${PIXENT_TRACER_HASH}")
+
+# The study's size; the defaults are the full study of the issue.
+set(PIXENT_QUALITY_WIDTH 256 CACHE STRING "bench-quality: image width and height")
+set(PIXENT_QUALITY_REFERENCE_SPP 4096 CACHE STRING "bench-quality: rays per pixel of the reference")
+set(PIXENT_QUALITY_SEEDS 3 CACHE STRING "bench-quality: seeds of the runs")
+
+file(GLOB _scenes ${PROJECT_SOURCE_DIR}/data/*/*.gltf ${PROJECT_SOURCE_DIR}/data/*/*.glb)
+list(SORT _scenes)
+# The default scene first.
+list(FILTER _scenes EXCLUDE REGEX "/gltf/")
+set(_default ${PROJECT_SOURCE_DIR}/data/cornell-box/cornell-box.gltf)
+if(_default IN_LIST _scenes)
+    list(REMOVE_ITEM _scenes ${_default})
+    list(PREPEND _scenes ${_default})
+endif()
+
+set(_out ${CMAKE_BINARY_DIR}/bench-quality)
+find_program(PIXENT_GNUPLOT gnuplot)
+if(PIXENT_GNUPLOT)
+    list(LENGTH _scenes _count)
+    set(_plot COMMAND ${PIXENT_GNUPLOT}
+        -e "dir='${_out}'; n=${_count}; out='${PROJECT_SOURCE_DIR}/tests/bench/figures/error-curves.png'"
+        ${CMAKE_CURRENT_SOURCE_DIR}/plot.gp)
+else()
+    set(_plot COMMAND ${CMAKE_COMMAND} -E echo
+        "bench-quality: gnuplot not found (apt-get install -y gnuplot-nox): no error-curves.png")
+endif()
+add_custom_target(bench-quality
+    COMMAND pixent-quality-study ${_scenes}
+        --width ${PIXENT_QUALITY_WIDTH}
+        --reference-spp ${PIXENT_QUALITY_REFERENCE_SPP}
+        --seeds ${PIXENT_QUALITY_SEEDS}
+        --cache ${CMAKE_BINARY_DIR}/bench-cache
+        --out ${_out}
+        --report ${PROJECT_SOURCE_DIR}/tests/bench/RESULTS.md
+        --figures ${PROJECT_SOURCE_DIR}/tests/bench/figures
+    ${_plot}
+    DEPENDS pixent-quality-study
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    USES_TERMINAL
+    COMMENT "bench-quality: every criterion against uniform sampling (minutes)")

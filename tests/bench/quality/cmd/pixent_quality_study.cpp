@@ -1,0 +1,160 @@
+// pixent-quality-study: the equal-ray quality study of every criterion against uniform
+// sampling, on every scene given, written to RESULTS.md with its figures.
+
+#include "sampler/cmd/cli.h"
+#include "tests/bench/quality/figures.h"
+#include "tests/bench/quality/report.h"
+#include "tests/bench/quality/study.h"
+
+#include <OpenImageIO/argparse.h>
+#include <OpenImageIO/strutil.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kProgram = "pixent-quality-study";
+
+constexpr const char* kExample = R"(
+Example: a small study of the default scene while developing, then the full one as
+`cmake --build build --target bench-quality` runs it:
+  pixent-quality-study data/cornell-box/cornell-box.gltf --width 64 --reference-spp 512 \
+      --seeds 1 --cache /tmp/cache --out /tmp/study
+  pixent-quality-study data/*/*.gltf --cache build/bench-cache --out build/bench-quality \
+      --report tests/bench/RESULTS.md --figures tests/bench/figures)";
+
+int usage_error(const std::string& message) {
+    std::fprintf(stderr, "%s: %s (see --help)\n", kProgram, message.c_str());
+    return 2;
+}
+
+}  // namespace
+
+int main(int argc, const char** argv) {
+    std::vector<std::string> scenes;
+    std::string cache, out, report, figures, readme;
+    int width = 256, height = 0, reference_spp = 4096, seeds = 3, threads = 0;
+    bool quiet = false, help = false, version = false, references_only = false;
+
+    OIIO::ArgParse ap;
+    ap.usage("pixent-quality-study SCENE... --cache DIR --out DIR [--report FILE] "
+             "[--figures DIR]\n              [--readme FILE] [--width 256] [--height H] "
+             "[--reference-spp 4096] [--seeds 3]\n              [--threads N] [--quiet]")
+        .description("Measures every criterion of the adaptive workflow against uniform "
+                     "sampling at equal rays and equal time, and against the oracle.")
+        .epilog(kExample)
+        .add_help(false)
+        .exit_on_error(false);
+    ap.arg("SCENE").hidden().action([&](OIIO::cspan<const char*> a) { scenes.emplace_back(a[0]); });
+    ap.arg("--cache %s:DIR", &cache).help("Folder of the cached references (required)");
+    ap.arg("--out %s:DIR", &out).help("Folder of the data, full-size figures and report (required)");
+    ap.arg("--report %s:FILE", &report).help("RESULTS.md to write (default OUT/RESULTS.md)");
+    ap.arg("--figures %s:DIR", &figures).help("Folder of the report's PNGs (default OUT/figures)");
+    ap.arg("--readme %s:FILE", &readme).help("README's Results section (default OUT/results_readme.md)");
+    ap.arg("--width %d:W", &width).help("Image width (256)");
+    ap.arg("--height %d:H", &height).help("Image height (the width)");
+    ap.arg("--reference-spp %d:N", &reference_spp).help("Rays per pixel of the reference (4096)");
+    ap.arg("--seeds %d:N", &seeds).help("Seeds 1..N of the runs (3)");
+    ap.arg("--threads %d:N", &threads).help("Threads (0: all cores)");
+    ap.arg("--references-only", &references_only)
+        .help("Trace and cache the references, and stop");
+    ap.arg("--quiet", &quiet).help("No progress on stderr");
+    ap.arg("--help", &help).help("Print this help and exit");
+    ap.arg("--version", &version).help("Print the version and exit");
+    if (ap.parse_args(argc, argv) < 0)
+        return usage_error(ap.geterror());
+    if (help) {
+        ap.print_help();
+        return 0;
+    }
+    if (version) {
+        std::printf("%s %s\n", kProgram, PIXENT_VERSION);
+        return 0;
+    }
+    if (scenes.empty())
+        return usage_error("no scene");
+    if (cache.empty() || out.empty())
+        return usage_error("--cache and --out are required");
+    if (width < 8 || height < 0 || reference_spp < 2 || seeds < 1 || threads < 0)
+        return usage_error("--width >= 8, --height >= 0, --reference-spp >= 2, --seeds >= 1");
+    if (report.empty())
+        report = out + "/RESULTS.md";
+    if (figures.empty())
+        figures = out + "/figures";
+    if (readme.empty())
+        readme = out + "/results_readme.md";
+
+    pixent::cli::Threads thread_control(threads);
+    pixent::study::StudyOptions options;
+    options.width = width;
+    options.height = height ? height : width;
+    options.reference_spp = uint32_t(reference_spp);
+    options.seeds.clear();
+    for (int s = 1; s <= seeds; ++s)
+        options.seeds.push_back(uint32_t(s));
+    options.cache_dir = cache;
+    options.references_only = references_only;
+    options.version = std::string(PIXENT_VERSION) + "-" + PIXENT_TRACER_HASH;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto elapsed = [&] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    if (!quiet)
+        options.log = [&](const std::string& s) {
+            std::fprintf(stderr, "%s: [%6.0f s] %s\n", kProgram, elapsed(), s.c_str());
+        };
+
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    fs::create_directories(figures, ec);
+    fs::create_directories(fs::path(out) / "figures-full", ec);
+    std::vector<pixent::study::SceneStudy> studies;
+    std::vector<std::vector<pixent::study::Summary>> summaries;
+    for (const std::string& scene : scenes) {
+        auto study = pixent::study::run_scene_study(scene, options);
+        if (!study)
+            return pixent::cli::fail(kProgram, study.error());
+        if (references_only) {
+            if (!quiet)
+                std::fprintf(stderr, "%s: %s\n", kProgram, study->reference_file.c_str());
+            continue;
+        }
+        summaries.push_back(pixent::study::summarise(*study, options));
+        // Small figures for the report, full-size ones beside the data.
+        const std::string full = (fs::path(out) / "figures-full" / study->name).string();
+        const std::string small = (fs::path(figures) / study->name).string();
+        for (auto s : {pixent::study::write_crops(small + "-crops.png", *study, 2),
+                       pixent::study::write_crops(full + "-crops.png", *study, 4),
+                       pixent::study::write_spp_maps(small + "-spp.png", *study, 160),
+                       pixent::study::write_spp_maps(full + "-spp.png", *study, study->height)})
+            if (!s)
+                return pixent::cli::fail(kProgram, s.error());
+        studies.push_back(std::move(*study));
+    }
+
+    if (references_only)
+        return 0;
+    pixent::study::ReportContext context;
+    context.command = "cmake --build build --target bench-quality";
+    context.machine = pixent::study::machine_description();
+    context.threads = thread_control.count();
+    context.seconds = elapsed();
+    std::error_code rel_ec;
+    const fs::path report_dir = fs::absolute(report).parent_path();
+    context.figures_link = fs::relative(fs::absolute(figures), report_dir, rel_ec).string();
+    context.readme_figures_link = "tests/bench/figures";
+    if (auto s = pixent::study::write_data(out, studies, summaries, options); !s)
+        return pixent::cli::fail(kProgram, s.error());
+    if (auto s = pixent::study::write_results(report, studies, summaries, options, context); !s)
+        return pixent::cli::fail(kProgram, s.error());
+    if (auto s = pixent::study::write_readme_section(readme, studies, summaries, options, context);
+        !s)
+        return pixent::cli::fail(kProgram, s.error());
+    if (!quiet)
+        std::fprintf(stderr, "%s: %s written in %.0f s\n", kProgram, report.c_str(), elapsed());
+    return 0;
+}

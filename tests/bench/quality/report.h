@@ -1,0 +1,35 @@
+// The study's report: tests/bench/RESULTS.md, the README's "Results" section, the data
+// behind the plot, and a TSV of every run.
+#pragma once
+
+#include "sampler/expected.h"
+#include "tests/bench/quality/study.h"
+
+#include <string>
+#include <vector>
+
+namespace pixent::study {
+
+struct ReportContext {
+    std::string command;       // what reproduces it
+    std::string machine;       // nproc and CPU model
+    std::string figures_link;  // figures/ as RESULTS.md sees it
+    std::string readme_figures_link;  // figures/ as the README sees it
+    double seconds = 0;        // the whole study
+    int threads = 0;
+};
+
+std::string machine_description();
+
+Status write_results(const std::string& path, const std::vector<SceneStudy>& studies,
+                     const std::vector<std::vector<Summary>>& summaries,
+                     const StudyOptions& options, const ReportContext& context);
+Status write_readme_section(const std::string& path, const std::vector<SceneStudy>& studies,
+                            const std::vector<std::vector<Summary>>& summaries,
+                            const StudyOptions& options, const ReportContext& context);
+// runs.tsv (every run), plot-I-uniform.tsv, plot-I-points.tsv and plot-I.title per scene.
+Status write_data(const std::string& dir, const std::vector<SceneStudy>& studies,
+                  const std::vector<std::vector<Summary>>& summaries,
+                  const StudyOptions& options);
+
+}  // namespace pixent::study

@@ -1,0 +1,92 @@
+// The equal-ray quality study of one scene: the uniform error curve, the adaptive
+// 8 + 24 workflow with every criterion, the refinement over 3 and 5 passes, and the
+// oracle's Neyman allocation, each against a cached reference.
+#pragma once
+
+#include "sampler/expected.h"
+#include "sampler/maps.h"
+#include "tests/bench/quality/metrics.h"
+#include "tests/bench/quality/study_scene.h"
+
+#include <cmath>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace pixent::study {
+
+struct StudyOptions {
+    int width = 256, height = 256;
+    uint32_t reference_spp = 4096;
+    uint32_t reference_seed = 7919;  // differs from every run's seed
+    std::vector<uint32_t> seeds{1, 2, 3};
+    std::vector<uint32_t> uniform_spp{8, 16, 24, 32, 48, 64, 96, 128};
+    uint32_t first_spp = 8;
+    double budget = 24;
+    uint32_t max_spp = 1024;
+    double critical_fraction = 0.10;
+    std::string cache_dir;
+    std::string version;  // keys the reference cache with the scene's content
+    bool references_only = false;  // trace and cache the references, run nothing
+    std::function<void(const std::string&)> log;
+};
+
+// A map that shares the extra rays out: a channel of the maps made with `maps`
+// options (index into maps_option_sets()), or the oracle.
+struct Criterion {
+    std::string label;
+    int option_set = 0;
+    int channel = -1;
+    bool oracle = false;
+};
+const std::vector<MapsOptions>& maps_option_sets();
+// Every criterion the study runs, default first.
+const std::vector<Criterion>& study_criteria();
+int default_criterion();  // blend CB+CgB, δ 0.5 (CONTRACT §4's default)
+
+// One run on one seed.
+struct RunResult {
+    int criterion = -1;   // index into study_criteria(), -1 for a uniform run
+    int passes = 2;
+    uint32_t seed = 0;
+    uint32_t spp = 0;     // uniform runs
+    uint64_t rays = 0;
+    double trace_seconds = NAN, process_seconds = NAN;  // NaN: not timed (shared rays)
+    double seconds() const { return trace_seconds + (std::isnan(process_seconds) ? 0 : process_seconds); }
+    ErrorMetrics error;
+    double top_share = 0;  // share of the extra rays in the 10% of pixels given most
+};
+
+struct SceneStudy {
+    std::string name, path;
+    int width = 0, height = 0;
+    std::string reference_file;
+    bool reference_cached = false;
+    double reference_seconds = 0;
+    std::vector<RunResult> uniform;   // every seed, every count
+    std::vector<RunResult> adaptive;  // every seed, every criterion and pass count
+    int best = -1;                    // the criterion of highest mean efficiency (2 passes)
+    // Images of the first seed for the figures: RGB, scanline order.
+    std::vector<float> reference, uniform32, oracle, default_image, best_image;
+    std::vector<uint32_t> oracle_spp, default_spp, best_spp;
+    std::vector<uint8_t> critical;
+};
+
+Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyOptions& options);
+
+// The study's derived figures for one criterion and pass count over the seeds.
+struct Summary {
+    int criterion = -1, passes = 2;
+    int seeds = 0;
+    double efficiency = 0, efficiency_sd = 0;  // effective rays / 32, mean and sd over seeds
+    bool extrapolated = false;                 // outside the uniform curve on some seed
+    ErrorMetrics error;                        // means over seeds
+    double rmse_sd = 0;
+    double oracle_fraction = NAN;              // mean over seeds
+    double seconds = NAN;                      // first seed
+    double time_gain = NAN;  // uniform time to reach the same RMSE / this run's time (first seed)
+    double top_share = 0;
+};
+std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& options);
+
+}  // namespace pixent::study

@@ -1,0 +1,167 @@
+#include "tests/bench/quality/study_scene.h"
+
+#include "tracer/view.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+namespace fs = std::filesystem;
+
+namespace pixent::study {
+
+namespace {
+
+constexpr int kMaxDepth = 5;  // pixent-trace's default
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+Ray cleaned(const RaySample& s, CleaningCounts& counts) {
+    return clean_ray(s.radiance.x, s.radiance.y, s.radiance.z, 1.0f, false, s.distance, s.cos,
+                     counts);
+}
+
+}  // namespace
+
+Expected<std::unique_ptr<StudyScene>> load_study_scene(const std::string& path, int width,
+                                                       int height) {
+    auto s = std::make_unique<StudyScene>();
+    s->path = path;
+    s->name = fs::path(path).stem().string();
+    s->scene = std::make_unique<Scene>();
+    std::string error;
+    if (!load_gltf(path, *s->scene, error))
+        return Error{path + ": " + error};
+    auto camera = select_camera(*s->scene, "", float(width) / float(height), error);
+    if (!camera)
+        return Error{path + ": " + error};
+    s->camera = *camera;
+    s->render_scene = RenderScene::create(*s->scene, error);
+    if (!s->render_scene)
+        return Error{path + ": " + error};
+    s->options.width = width;
+    s->options.height = height;
+    s->options.integrator.max_depth = kMaxDepth;
+    s->options.integrator.background =
+        s->render_scene->has_lights() ? Imath::V3f(0.0f) : Imath::V3f(1.0f);
+    return s;
+}
+
+Expected<PixelStatistics> trace_statistics(const StudyScene& scene, uint32_t seed,
+                                           uint32_t spp, uint32_t chunk,
+                                           const Progress& progress) {
+    const size_t P = scene.pixels();
+    const int W = scene.width();
+    // Sums in double: 4096 rays of radiance up to the light's.
+    std::vector<double> sum(3 * P, 0.0), sum2(3 * P, 0.0);
+    RenderOptions options = scene.options;
+    options.integrator.seed = seed;
+    CleaningCounts counts;
+    for (uint32_t first = 0; first < spp; first += chunk) {
+        const uint32_t n = std::min(chunk, spp - first);
+        const RayRequest request = [&](int, int) { return PixelRays{first, n}; };
+        const RowSink sink = [&](const RowBlock& block, std::string&) {
+            for (int y = block.y_begin; y < block.y_end; ++y)
+                for (int x = 0; x < W; ++x) {
+                    const size_t p = size_t(y) * size_t(W) + size_t(x);
+                    for (const RaySample* r = block.begin(x, y); r != block.end(x, y); ++r) {
+                        const Ray ray = cleaned(*r, counts);
+                        for (int k = 0; k < 3; ++k) {
+                            sum[3 * p + k] += ray.colour[k];
+                            sum2[3 * p + k] += double(ray.colour[k]) * ray.colour[k];
+                        }
+                    }
+                }
+            return true;
+        };
+        const Progress part = [&](double f) {
+            if (progress)
+                progress((double(first) + f * double(n)) / double(spp));
+        };
+        std::string error;
+        if (!render(*scene.render_scene, scene.camera, options, request, sink, part, error))
+            return Error{scene.path + ": " + error};
+    }
+    PixelStatistics stats;
+    stats.width = W;
+    stats.height = scene.height();
+    stats.spp = spp;
+    stats.mean.resize(3 * P);
+    stats.variance.resize(3 * P);
+    for (size_t i = 0; i < 3 * P; ++i) {
+        const double m = sum[i] / spp;
+        stats.mean[i] = float(m);
+        // Unbiased sample variance of one ray.
+        stats.variance[i] =
+            spp > 1 ? float(std::max(0.0, (sum2[i] - spp * m * m) / (spp - 1))) : 0.0f;
+    }
+    return stats;
+}
+
+RayBank::RayBank(const StudyScene& scene, uint32_t seed)
+    : m_scene(&scene), m_seed(seed), m_rays(scene.pixels()) {}
+
+std::vector<uint32_t> RayBank::counts() const {
+    std::vector<uint32_t> c(m_rays.size());
+    for (size_t p = 0; p < c.size(); ++p)
+        c[p] = count(p);
+    return c;
+}
+
+Expected<double> RayBank::extend(uint32_t spp) {
+    const std::vector<uint32_t> targets(m_rays.size(), spp);
+    return extend(targets);
+}
+
+Expected<double> RayBank::extend(std::span<const uint32_t> targets) {
+    const int W = m_scene->width();
+    if (targets.size() != m_rays.size())
+        return Error{m_scene->path + ": " + std::to_string(targets.size()) +
+                     " targets for " + std::to_string(m_rays.size()) + " pixels"};
+    RenderOptions options = m_scene->options;
+    options.integrator.seed = m_seed;
+    // The counts before the pass: the sink grows the banks while other rows are traced.
+    const std::vector<uint32_t> have = counts();
+    const RayRequest request = [&](int x, int y) {
+        const size_t p = size_t(y) * size_t(W) + size_t(x);
+        return PixelRays{have[p], targets[p] > have[p] ? targets[p] - have[p] : 0};
+    };
+    CleaningCounts cleaning;
+    const RowSink sink = [&](const RowBlock& block, std::string&) {
+        for (int y = block.y_begin; y < block.y_end; ++y)
+            for (int x = 0; x < W; ++x) {
+                auto& rays = m_rays[size_t(y) * size_t(W) + size_t(x)];
+                for (const RaySample* r = block.begin(x, y); r != block.end(x, y); ++r)
+                    rays.push_back(cleaned(*r, cleaning));
+                m_traced += uint64_t(block.end(x, y) - block.begin(x, y));
+            }
+        return true;
+    };
+    const auto t0 = std::chrono::steady_clock::now();
+    std::string error;
+    if (!render(*m_scene->render_scene, m_scene->camera, options, request, sink, {}, error))
+        return Error{m_scene->path + ": " + error};
+    return seconds_since(t0);
+}
+
+std::vector<float> RayBank::image(std::span<const uint32_t> counts) const {
+    std::vector<float> out(3 * m_rays.size(), 0.0f);
+    tbb::parallel_for(size_t(0), m_rays.size(), [&](size_t p) {
+        const uint32_t n = std::min<uint32_t>(counts[p], count(p));
+        double s[3] = {0, 0, 0};
+        for (uint32_t i = 0; i < n; ++i)
+            for (int k = 0; k < 3; ++k)
+                s[k] += m_rays[p][i].colour[k];
+        if (n)
+            for (int k = 0; k < 3; ++k)
+                out[3 * p + k] = float(s[k] / n);
+    });
+    return out;
+}
+
+}  // namespace pixent::study
