@@ -134,6 +134,7 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& w,
     spec.attribute("pixent:budget", float(info.budget));
     spec.attribute("pixent:max_spp", int(info.max_spp));
     spec.attribute("pixent:extra", std::to_string(info.given));
+    spec.attribute("DateTime", "");  // none: the same inputs give the same bytes
     std::vector<float> pixels(target.begin(), target.end());
     return write_atomically(path, [&](const std::string& tmp) -> Status {
         auto out = OIIO::ImageOutput::create(path);

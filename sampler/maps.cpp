@@ -433,7 +433,8 @@ OIIO::ImageSpec maps_spec(const MapsSummary& summary) {
 
 Status write_maps(const std::string& path, const MapsSummary& summary,
                   const std::function<Status(int, int, std::span<float>)>& rows) {
-    const OIIO::ImageSpec spec = maps_spec(summary);
+    OIIO::ImageSpec spec = maps_spec(summary);
+    spec.attribute("DateTime", "");  // none: the same inputs give the same bytes
     return write_atomically(path, [&](const std::string& tmp) -> Status {
         auto out = OIIO::ImageOutput::create(path);
         if (!out)

@@ -57,6 +57,7 @@ bool write_flat_image(const std::string& path, const FlatImage& image, std::stri
     out.reset();
 
     ImageSpec spec(image.width(), image.height(), 3, TypeDesc::FLOAT);
+    spec.attribute("DateTime", "");  // none: the same inputs give the same bytes
     const std::vector<float> pixels = image.pixels();
     ImageBuf linear(spec, const_cast<float*>(pixels.data()));
     ImageBuf result;
