@@ -6,13 +6,31 @@ namespace pixent {
 
 namespace {
 
-uint32_t reverse_bits(uint32_t v)
+constexpr uint32_t reverse_bits(uint32_t v)
 {
     v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
     v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
     v = ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
-    v = ((v >> 8) & 0x00ff00ffu) | ((v & 0x00ff00ffu) << 8);
-    return (v >> 16) | (v << 16);
+    return __builtin_bswap32(v);
+}
+
+// The scramble in bit-reversed order. Each step changes bit k only by a
+// function of bits 0..k-1: adding a constant (carries move up), multiplying
+// by an odd number, and xoring with a multiple of an even number. Their
+// composition is a bijection with that triangular dependence, which is what
+// Owen scrambling needs; the seed picks the constants.
+uint32_t scramble_reversed(uint32_t v, uint32_t seed)
+{
+    const uint32_t odd = (seed * 0x9e3779b9u) | 1u;
+    v += seed;
+    v ^= v * 0x6c50b47cu;
+    v *= odd;
+    v ^= v * 0xb82f1e52u;
+    v += seed ^ 0x5bd1e995u;
+    v ^= v * 0xc7afe638u;
+    v *= 0x2c1b3c6du;
+    v ^= v * 0x8d22f6e6u;
+    return v;
 }
 
 // Generator matrix columns of Sobol dimension 1, most significant bit first:
@@ -31,7 +49,8 @@ constexpr std::array<uint32_t, 32> sobol1_columns()
 constexpr std::array<uint32_t, 32> k_sobol1 = sobol1_columns();
 
 // The matrix-vector product one index byte at a time: entry [b][v] is the
-// xor of the columns selected by the bits of v, for index bits 8b..8b+7.
+// xor of the columns selected by the bits of v, for index bits 8b..8b+7,
+// stored bit-reversed (as the scramble wants it).
 struct Sobol1Tables {
     std::array<std::array<uint32_t, 256>, 4> t{};
     constexpr Sobol1Tables()
@@ -42,7 +61,7 @@ struct Sobol1Tables {
                 for (int j = 0; j < 8; ++j)
                     if (v & (1 << j))
                         x ^= k_sobol1[size_t(8 * b + j)];
-                t[size_t(b)][size_t(v)] = x;
+                t[size_t(b)][size_t(v)] = reverse_bits(x);
             }
     }
 };
@@ -88,31 +107,24 @@ uint64_t mix_hash(uint64_t a, uint64_t b, uint64_t c, uint64_t d)
 
 uint32_t nested_scramble(uint32_t v, uint32_t seed)
 {
-    // In bit-reversed order each step below changes bit k only by a function
-    // of bits 0..k-1: adding a constant (carries move up), multiplying by an
-    // odd number, and xoring with a multiple of an even number. Their
-    // composition is a bijection with that triangular dependence, which is
-    // what Owen scrambling needs; the seed picks the constants.
-    const uint32_t odd = (seed * 0x9e3779b9u) | 1u;
-    v = reverse_bits(v);
-    v += seed;
-    v ^= v * 0x6c50b47cu;
-    v *= odd;
-    v ^= v * 0xb82f1e52u;
-    v += seed ^ 0x5bd1e995u;
-    v ^= v * 0xc7afe638u;
-    v *= 0x2c1b3c6du;
-    v ^= v * 0x8d22f6e6u;
-    return reverse_bits(v);
+    return reverse_bits(scramble_reversed(reverse_bits(v), seed));
 }
 
-uint32_t sobol_bits(uint32_t index, int dimension)
+namespace {
+
+// Sobol dimension 1 of `index`, bit-reversed
+uint32_t sobol1_reversed(uint32_t index)
 {
-    if (dimension == 0)
-        return reverse_bits(index);
     const auto& t = k_sobol1_tables.t;
     return t[0][index & 0xffu] ^ t[1][(index >> 8) & 0xffu] ^ t[2][(index >> 16) & 0xffu]
            ^ t[3][index >> 24];
+}
+
+}  // namespace
+
+uint32_t sobol_bits(uint32_t index, int dimension)
+{
+    return dimension == 0 ? reverse_bits(index) : reverse_bits(sobol1_reversed(index));
 }
 
 PixelSequence::PixelSequence(uint32_t seed, int x, int y, uint32_t index)
@@ -127,9 +139,12 @@ Imath::V2f PixelSequence::pair_2d(uint32_t pair) const
     uint64_t h = m_pixel_key ^ (uint64_t(pair) * 0x9e3779b97f4a7c15ull);
     h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;
     h ^= h >> 29;
-    const uint32_t shuffled = nested_scramble(m_index, uint32_t(h));
-    const uint32_t x = nested_scramble(sobol_bits(shuffled, 0), uint32_t(h >> 32));
-    const uint32_t y = nested_scramble(sobol_bits(shuffled, 1), hash32(uint32_t(h) ^ uint32_t(h >> 32) ^ 0x3c6ef372u));
+    // nested_scramble(sobol_bits(shuffled, d), seed) for d = 0, 1, with the
+    // bit reversals that cancel left out: sobol_bits(i, 0) is reverse(i).
+    const uint32_t shuffled = reverse_bits(scramble_reversed(reverse_bits(m_index), uint32_t(h)));
+    const uint32_t x = reverse_bits(scramble_reversed(shuffled, uint32_t(h >> 32)));
+    const uint32_t y = reverse_bits(scramble_reversed(
+        sobol1_reversed(shuffled), hash32(uint32_t(h) ^ uint32_t(h >> 32) ^ 0x3c6ef372u)));
     return {to_unit(x), to_unit(y)};
 }
 

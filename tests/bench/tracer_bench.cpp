@@ -14,6 +14,7 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -130,9 +131,14 @@ void throughput(const char* name, const Scene& scene, int width, int spp)
     size_t triangles = 0;
     for (const Mesh& m : scene.meshes)
         triangles += m.indices.size() / 3;
-    const double bare = bare_primary_mrays(*rs, camera, width, height, spp);
-    const Pass pass = render_pass(*rs, camera, width, height, spp, "");
-    const double mrays = double(pass.stats.rays.total()) / pass.stats.seconds * 1e-6;
+    // Best of three alternating runs of each: the machine may be shared
+    double bare = 0, mrays = 0;
+    Pass pass;
+    for (int k = 0; k < 3; ++k) {
+        bare = std::max(bare, bare_primary_mrays(*rs, camera, width, height, spp));
+        pass = render_pass(*rs, camera, width, height, spp, "");
+        mrays = std::max(mrays, double(pass.stats.rays.total()) / pass.stats.seconds * 1e-6);
+    }
     std::printf("%-22s %9zu tris, BVH %.2f s | bare rtcIntersect1 %6.2f Mrays/s | path tracer "
                 "%6.2f Mrays/s (%llu camera, %llu shadow, %llu bounce) | ratio %.2f (target >= 0.5)\n",
                 name, triangles, build, bare, mrays, (unsigned long long)pass.stats.rays.camera,
@@ -229,8 +235,15 @@ int main(int argc, char** argv)
     const Camera& cam = cornell.cameras.empty() ? default_camera(cornell.bounds, 1.0f) : cornell.cameras[0];
     const int dw = 2 * width, dh = 2 * width * 9 / 16;
     const auto tmp = std::filesystem::temp_directory_path() / "pixent-bench-tracer.deep.exr";
-    const Pass plain = render_pass(*rs, cam, dw, dh, 8, "");
-    const Pass with_deep = render_pass(*rs, cam, dw, dh, 8, tmp.string());
+    Pass plain, with_deep;
+    for (int k = 0; k < 2; ++k) {
+        const Pass a = render_pass(*rs, cam, dw, dh, 8, "");
+        const Pass b = render_pass(*rs, cam, dw, dh, 8, tmp.string());
+        if (k == 0 || a.seconds < plain.seconds)
+            plain = a;
+        if (k == 0 || b.seconds < with_deep.seconds)
+            with_deep = b;
+    }
     std::error_code ec;
     const auto bytes = std::filesystem::file_size(tmp, ec);
     std::filesystem::remove(tmp, ec);
