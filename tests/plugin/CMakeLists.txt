@@ -22,10 +22,11 @@ target_compile_definitions(pixent_plugin_fixture PRIVATE
 
 set(_plugin_env "OIIO_LIBRARY_PATH=${PIXENT_BUILD_PLUGIN_DIR}")
 foreach(_test pixent_input oiio_tools)
-    add_executable(${_test}_test ${_test}_test.cpp)
-    target_link_libraries(${_test}_test PRIVATE pixent_plugin_fixture GTest::gtest_main
-                                                ${CMAKE_DL_LIBS})
-    target_compile_definitions(${_test}_test PRIVATE
+    set(_target plugin_${_test}_test)
+    add_executable(${_target} ${_test}_test.cpp)
+    target_link_libraries(${_target} PRIVATE pixent_plugin_fixture GTest::gtest_main
+                                             ${CMAKE_DL_LIBS})
+    target_compile_definitions(${_target} PRIVATE
         PIXENT_VERSION="${PROJECT_VERSION}"
         PIXENT_TEST_REPO_DIR="${PROJECT_SOURCE_DIR}"
         PIXENT_TEST_OIIOTOOL="${PIXENT_OIIOTOOL}"
@@ -34,9 +35,10 @@ foreach(_test pixent_input oiio_tools)
         PIXENT_TEST_PYTHON="${PIXENT_TEST_PYTHON}"
         PIXENT_TEST_PIXENT_SAMPLE="${_pixent_sample}")
     # The tests run the plugin module (and pixent-sample), so building them builds those.
-    add_dependencies(${_test}_test pixent_imageio)
+    add_dependencies(${_target} pixent_imageio)
     if(TARGET pixent-sample)
-        add_dependencies(${_test}_test pixent-sample)
+        add_dependencies(${_target} pixent-sample)
     endif()
-    gtest_discover_tests(${_test}_test PROPERTIES ENVIRONMENT "${_plugin_env}")
+    gtest_discover_tests(${_target} TEST_PREFIX "plugin."
+                         PROPERTIES ENVIRONMENT "${_plugin_env}")
 endforeach()
