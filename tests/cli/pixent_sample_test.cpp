@@ -1,0 +1,481 @@
+// pixent-sample as a user runs it: the real binary through the shell, its exit status,
+// its stderr, and the files it leaves behind (CONTRACT sections 1, 4 and 5).
+#include "sampler/maps.h"
+#include "tests/sampler/deep_fixture.h"
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <filesystem>
+#include <iterator>
+#include <set>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <vector>
+
+namespace pixent {
+namespace {
+
+namespace fs = std::filesystem;
+using test::FixtureImage;
+using test::FixtureOptions;
+
+const std::string kProgram = PIXENT_TEST_PIXENT_SAMPLE;
+const std::string kDeepData = std::string(PIXENT_TEST_DATA_DIR) + "/deep";
+const std::string kBadExr = PIXENT_TEST_BAD_EXR_DIR;
+
+std::string quote(const std::string& s) {
+    std::string q = "'";
+    for (char c : s)
+        q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+}
+
+std::string read_text(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::vector<std::string> lines(const std::string& text) {
+    std::vector<std::string> out;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);)
+        out.push_back(line);
+    return out;
+}
+
+// A folder of its own for each test, emptied first.
+fs::path test_dir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string name = std::string(info->test_suite_name()) + "." + info->name();
+    std::replace(name.begin(), name.end(), '/', '_');
+    const fs::path dir = fs::path(PIXENT_TEST_SCRATCH) / name;
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    return dir;
+}
+
+struct RunResult {
+    int status = -1;  // exit status, or -1 when killed by a signal
+    std::string out, err;
+};
+
+// Runs `pixent-sample ARGS` in `dir` through the shell, after `prefix` (e.g. a ulimit).
+RunResult run(const fs::path& dir, const std::string& args, const std::string& prefix = "") {
+    const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
+    const std::string command = "cd " + quote(dir.string()) + " && " + prefix +
+                                (prefix.empty() ? "" : "; ") + "exec " + quote(kProgram) + " " +
+                                args + " >" + quote(out.string()) + " 2>" + quote(err.string());
+    const int raw = std::system(("sh -c " + quote(command)).c_str());
+    RunResult r;
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    r.out = read_text(out);
+    r.err = read_text(err);
+    fs::remove(out);
+    fs::remove(err);
+    return r;
+}
+
+// The names in a folder, hidden ones (the temporary outputs) included.
+std::set<std::string> listing(const fs::path& dir) {
+    std::set<std::string> names;
+    if (fs::exists(dir))
+        for (const auto& e : fs::directory_iterator(dir))
+            names.insert(e.path().filename().string());
+    return names;
+}
+
+std::string describe(const std::set<std::string>& names) {
+    std::string s;
+    for (const auto& n : names)
+        s += n + " ";
+    return s;
+}
+
+// A deep file in the contract's layout with random rays, 0..64 a pixel.
+std::string write_fixture(const fs::path& dir, const std::string& name,
+                          const Imath::Box2i& window = {{-3, 5}, {20, 21}}, int max_count = 64,
+                          FixtureOptions fo = {}) {
+    fo.data_window = window;
+    const FixtureImage image = test::random_image(window, 4242, max_count);
+    const std::string path = (dir / name).string();
+    test::write_deep_fixture(path, fo, image.source());
+    return path;
+}
+
+struct Image {
+    OIIO::ImageSpec spec;
+    std::vector<float> pixels;
+    float at(size_t p, const std::string& channel) const {
+        const int c = spec.channelindex(channel);
+        EXPECT_GE(c, 0) << channel;
+        return c < 0 ? NAN : pixels[p * spec.nchannels + c];
+    }
+};
+
+Image read_image(const fs::path& path) {
+    Image image;
+    auto in = OIIO::ImageInput::open(path.string());
+    EXPECT_TRUE(in) << OIIO::geterror();
+    if (!in)
+        return image;
+    image.spec = in->spec();
+    image.pixels.resize(image.spec.image_pixels() * image.spec.nchannels);
+    EXPECT_TRUE(in->read_image(0, 0, 0, image.spec.nchannels, OIIO::TypeDesc::FLOAT,
+                               image.pixels.data()))
+        << in->geterror();
+    return image;
+}
+
+// A failed run: the status, exactly one line on stderr that starts with the program's
+// name and names `subject`, and nothing left in the output folder.
+void expect_clean_failure(const RunResult& r, int status, const std::string& subject,
+                          const fs::path& out_dir, const std::set<std::string>& allowed = {}) {
+    EXPECT_EQ(r.status, status) << r.err;
+    const std::vector<std::string> err = lines(r.err);
+    ASSERT_EQ(err.size(), 1u) << "stderr:\n" << r.err;
+    EXPECT_EQ(err[0].rfind("pixent-sample: ", 0), 0u) << err[0];
+    EXPECT_NE(err[0].find(subject), std::string::npos) << err[0];
+    EXPECT_EQ(err[0].find("bad_alloc"), std::string::npos) << err[0];
+    EXPECT_EQ(listing(out_dir), allowed) << describe(listing(out_dir));
+}
+
+// The outputs every failing run below asks for.
+const std::string kOutputs = "--maps out/maps.exr -o out/spp.exr --png out/png --quiet";
+
+TEST(PixentSample, HelpAndVersion) {
+    const fs::path dir = test_dir();
+    const RunResult help = run(dir, "--help");
+    EXPECT_EQ(help.status, 0);
+    EXPECT_EQ(help.out.rfind("Usage:", 0), 0u) << help.out;
+    EXPECT_NE(help.out.find("Example"), std::string::npos);
+    EXPECT_NE(help.out.find("pixent-sample pass1.deep.exr"), std::string::npos);
+    EXPECT_TRUE(help.err.empty()) << help.err;
+    const RunResult version = run(dir, "--version");
+    EXPECT_EQ(version.status, 0);
+    EXPECT_EQ(version.out, "pixent-sample " PIXENT_VERSION "\n");
+}
+
+TEST(PixentSample, UsageErrorsExitWithTwoAndOneLine) {
+    const fs::path dir = test_dir();
+    const std::string deep = write_fixture(dir, "in.exr");
+    fs::create_directories(dir / "out");
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"", "no deep file"},
+        {"in.exr in.exr", "one deep file"},
+        {"in.exr --criterion sharpness", "sharpness"},
+        {"in.exr --budget -1", "--budget"},
+        {"in.exr --budget lots", "--budget"},
+        {"in.exr --max-spp 0", "--max-spp"},
+        {"in.exr --delta 1.5", "--delta"},
+        {"in.exr --blend CB+Cx", "--blend"},
+        {"in.exr --weights 1,2", "--weights"},
+        {"in.exr --threads -2", "--threads"},
+        {"in.exr --frobnicate", "--frobnicate"},
+        {"in.exr --maps out/same.exr -o out/same.exr", "same file"},
+    };
+    for (const auto& [args, subject] : cases) {
+        SCOPED_TRACE(args);
+        const RunResult r = run(dir, args + " " + (args.find("--maps") == std::string::npos
+                                                  ? kOutputs
+                                                  : std::string("--quiet")));
+        expect_clean_failure(r, 2, subject, dir / "out");
+    }
+}
+
+TEST(PixentSample, FileErrorsExitWithOneLineNamingTheFile) {
+    const fs::path dir = test_dir();
+    fs::create_directories(dir / "out");
+    test::write_flat_exr((dir / "flat.exr").string(), 8, 4);
+    std::ofstream(dir / "text.exr") << "This is not an OpenEXR file.\n";
+    fs::create_directories(dir / "folder.exr");
+    // A valid deep file cut short in its pixel data, and one cut inside its header.
+    const std::string deep = write_fixture(dir, "whole.exr");
+    const std::string bytes = read_text(deep);
+    std::ofstream(dir / "truncated.exr", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+    std::ofstream(dir / "header-only.exr", std::ios::binary) << bytes.substr(0, 40);
+    fs::copy_file(kDeepData + "/oiio/oiiotool-deep_deep-nosamples.exr", dir / "nosamples.exr");
+    fs::copy_file(kDeepData + "/oiio/oiiotool-deep_deep-onesample.exr", dir / "onesample.exr");
+    for (const char* name : {"missing.exr", "flat.exr", "text.exr", "folder.exr",
+                             "truncated.exr", "header-only.exr", "nosamples.exr",
+                             "onesample.exr"}) {
+        SCOPED_TRACE(name);
+        const RunResult r = run(dir, std::string(name) + " " + kOutputs);
+        expect_clean_failure(r, 1, std::string("pixent-sample: ") + name + ": ", dir / "out");
+    }
+}
+
+// Every corrupt or truncated file of tests/data/bad-exr (openexr's test images and
+// OpenImageIO's testsuite). bomb.exr claims 12 GB: under a 1 GiB address-space limit it
+// must still fail with its one line, not with an allocation failure or a signal.
+TEST(PixentSample, CorruptFilesFailCleanly) {
+    const fs::path dir = test_dir();
+    fs::create_directories(dir / "out");
+    int files = 0;
+    for (const auto& e : fs::directory_iterator(kBadExr)) {
+        if (e.path().extension() != ".exr")
+            continue;
+        ++files;
+        const std::string path = e.path().string();
+        SCOPED_TRACE(path);
+        const RunResult r = run(dir, quote(path) + " " + kOutputs, "ulimit -v 1048576");
+        expect_clean_failure(r, 1, "pixent-sample: " + path + ": ", dir / "out");
+    }
+    EXPECT_EQ(files, 10);
+}
+
+TEST(PixentSample, NeverWritesOverItsInput) {
+    const fs::path dir = test_dir();
+    const std::string deep = write_fixture(dir, "in.exr");
+    fs::create_symlink("in.exr", dir / "link.exr");
+    fs::create_directories(dir / "sub");
+    const std::string before = read_text(deep);
+    for (const char* args : {"in.exr --maps in.exr", "in.exr -o in.exr",
+                             "in.exr --maps link.exr", "in.exr -o link.exr",
+                             "in.exr --maps sub/../in.exr", "link.exr -o in.exr"}) {
+        SCOPED_TRACE(args);
+        const RunResult r = run(dir, std::string(args) + " --quiet");
+        expect_clean_failure(r, 1, "in.exr", dir, {"in.exr", "link.exr", "sub"});
+        EXPECT_TRUE(fs::is_symlink(dir / "link.exr"));
+        EXPECT_EQ(read_text(deep), before);
+    }
+}
+
+// The real deep files: colour maps made, and each fallback warned about once.
+TEST(PixentSample, RealDeepFilesWarnOnceAndMakeTheColourMaps) {
+    const fs::path dir = test_dir();
+    for (const char* name :
+         {"LowResLeftView_Balls.exr", "openexr/11.deep.exr", "openexr/42.deep.exr"}) {
+        SCOPED_TRACE(name);
+        const std::string path = kDeepData + "/" + name;
+        fs::remove_all(dir / "out");
+        fs::create_directories(dir / "out");
+        const RunResult r = run(dir, quote(path) + " --maps out/maps.exr -o out/spp.exr --quiet");
+        EXPECT_EQ(r.status, 0) << r.err;
+        const std::vector<std::string> err = lines(r.err);
+        ASSERT_EQ(err.size(), 2u) << r.err;
+        EXPECT_EQ(err[0], "pixent-sample: " + path +
+                              ": warning: no distance channel: distances taken from Z");
+        EXPECT_EQ(err[1], "pixent-sample: " + path +
+                              ": warning: no cos channel: geometric maps skipped");
+        EXPECT_EQ(listing(dir / "out"), (std::set<std::string>{"maps.exr", "spp.exr"}));
+
+        const Image maps = read_image(dir / "out" / "maps.exr");
+        ASSERT_EQ(maps.spec.nchannels, kMapChannelCount);
+        EXPECT_EQ(maps.spec.get_int_attribute("pixent:geometric", -1), 0);
+        double colour = 0, contrast = 0, spp = 0;
+        for (size_t p = 0; p < size_t(maps.spec.image_pixels()); ++p) {
+            colour += maps.at(p, "R") + maps.at(p, "G") + maps.at(p, "B");
+            contrast += maps.at(p, "CB");
+            spp += maps.at(p, "spp");
+            ASSERT_EQ(maps.at(p, "CgB"), 0.f);
+        }
+        EXPECT_GT(colour, 0);
+        EXPECT_GT(spp, 0);
+        EXPECT_GT(contrast, 0);
+    }
+}
+
+// The sample-count map of CONTRACT section 5, checked against the maps file's own
+// criterion channel: E = round(B·P) extra rays in all, each pixel's extra count within
+// one ray of its share E·m_i/Σm (where no cap binds), and k_i <= target <= max-spp.
+void expect_allocation(const Image& maps, const Image& spp, const std::string& criterion,
+                       double budget, uint32_t max_spp) {
+    ASSERT_EQ(spp.spec.nchannels, 1);
+    ASSERT_EQ(spp.spec.channelnames[0], "spp");
+    ASSERT_EQ(spp.spec.x, maps.spec.x);
+    ASSERT_EQ(spp.spec.y, maps.spec.y);
+    ASSERT_EQ(spp.spec.image_pixels(), maps.spec.image_pixels());
+    const size_t P = size_t(maps.spec.image_pixels());
+    const uint64_t E = uint64_t(std::llround(budget * double(P)));
+    double total = 0;
+    for (size_t p = 0; p < P; ++p)
+        total += std::max(0.f, maps.at(p, criterion));
+    uint64_t given = 0;
+    bool capped = false;
+    for (size_t p = 0; p < P; ++p) {
+        const float target = spp.pixels[p];
+        const float k = maps.at(p, "spp");
+        ASSERT_EQ(target, std::floor(target));
+        ASSERT_GE(target, k);
+        ASSERT_LE(target, float(max_spp));
+        capped = capped || target == float(max_spp);
+        given += uint64_t(target - k);
+    }
+    EXPECT_EQ(given, E);
+    if (capped)
+        return;
+    for (size_t p = 0; p < P; ++p) {
+        const double m = std::max(0.f, maps.at(p, criterion));
+        const double share = total > 0 ? double(E) * m / total : double(E) / double(P);
+        const double extra = spp.pixels[p] - maps.at(p, "spp");
+        ASSERT_LT(std::abs(extra - share), 1.0) << "pixel " << p << " " << criterion;
+    }
+}
+
+class CriterionTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(CriterionTest, SampleCountMapSharesTheBudgetByTheCriterion) {
+    const fs::path dir = test_dir();
+    const std::string deep = write_fixture(dir, "in.exr");
+    const std::string criterion = GetParam();
+    const RunResult r = run(dir, "in.exr --maps maps.exr -o spp.exr --quiet --criterion " + criterion);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_TRUE(r.err.empty()) << r.err;
+    const Image maps = read_image(dir / "maps.exr");
+    const Image spp = read_image(dir / "spp.exr");
+    EXPECT_EQ(spp.spec.get_string_attribute("pixent:criterion"), criterion);
+    expect_allocation(maps, spp, criterion, 24, 1024);
+}
+
+INSTANTIATE_TEST_SUITE_P(Criteria, CriterionTest,
+                         ::testing::Values("blend", "C.R", "CB.G", "C", "CB", "CgB", "CgL", "Q",
+                                           "p", "pd", "mitchell", "var"),
+                         [](const ::testing::TestParamInfo<const char*>& info) {
+                             std::string name = info.param;
+                             std::replace(name.begin(), name.end(), '.', '_');
+                             return name;
+                         });
+
+TEST(PixentSample, BudgetAndCapAreHonoured) {
+    const fs::path dir = test_dir();
+    write_fixture(dir, "in.exr");
+    // Most pixels of the fixture hold 64 rays or fewer; a cap of 70 binds for many.
+    const RunResult r = run(dir, "in.exr --maps maps.exr -o spp.exr --quiet --budget 2.5 "
+                           "--max-spp 70 --criterion CB");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Image maps = read_image(dir / "maps.exr");
+    const Image spp = read_image(dir / "spp.exr");
+    expect_allocation(maps, spp, "CB", 2.5, 70);
+}
+
+// Without --maps the maps are still those of the file, and the default run's summary
+// goes to stdout, with nothing on stderr when it is not a terminal.
+TEST(PixentSample, DefaultRunPrintsASummaryAndNoProgressBarOffATerminal) {
+    const fs::path dir = test_dir();
+    write_fixture(dir, "in.exr");
+    const RunResult r = run(dir, "in.exr -o spp.exr");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_TRUE(r.err.empty()) << r.err;
+    EXPECT_EQ(r.out.rfind("pixent-sample: in.exr\n", 0), 0u) << r.out;
+    EXPECT_NE(r.out.find("HT (eq. 5)"), std::string::npos) << r.out;
+    EXPECT_EQ(listing(dir), (std::set<std::string>{"in.exr", "spp.exr"}));
+}
+
+// The maps file pixent-sample writes through its spool holds, pixel for pixel, what the
+// library computes in memory (CONTRACT section 4; the plugin presents the latter).
+TEST(PixentSample, MapsFileEqualsTheLibrarysMaps) {
+    const fs::path dir = test_dir();
+    // Taller than one 64-row block of the writer and wider than one chunk's pixels.
+    const std::string deep = write_fixture(dir, "in.exr", {{-3, 5}, {699, 204}}, 6);
+    const RunResult r = run(dir, "in.exr --maps maps.exr --quiet");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Image file = read_image(dir / "maps.exr");
+    auto maps = compute_maps(deep, MapsOptions());
+    ASSERT_TRUE(maps) << maps.error();
+    const size_t P = size_t(file.spec.image_pixels());
+    ASSERT_EQ(maps->pixels.size(), P * kMapChannelCount);
+    int mismatches = 0;
+    for (size_t p = 0; p < P; ++p)
+        for (int c = 0; c < kMapChannelCount; ++c) {
+            const float want = maps->pixels[p * kMapChannelCount + c];
+            const float got = file.at(p, map_channel_names()[c]);
+            if (!(got == want) && ++mismatches <= 10)
+                ADD_FAILURE() << "pixel " << p << " " << map_channel_names()[c] << ": " << got
+                              << " instead of " << want;
+        }
+    EXPECT_EQ(mismatches, 0);
+}
+
+// The bytes of an OpenEXR file with the value of its capDate attribute blanked: OIIO
+// stamps the time of writing into every file it writes (as DateTime).
+std::string without_datetime(std::string bytes) {
+    const std::string key("capDate\0string\0", 15);
+    const size_t at = bytes.find(key);
+    if (at != std::string::npos && at + key.size() + 4 <= bytes.size()) {
+        uint32_t size = 0;
+        for (int i = 3; i >= 0; --i)  // little-endian, as OpenEXR stores it
+            size = size << 8 | uint8_t(bytes[at + key.size() + size_t(i)]);
+        const size_t value = at + key.size() + 4;
+        for (size_t i = value; i < std::min(bytes.size(), value + size); ++i)
+            bytes[i] = '0';
+    }
+    return bytes;
+}
+
+// Same input, one thread or two: the same bytes (but for the time of writing).
+TEST(PixentSample, OutputDoesNotDependOnTheThreadCount) {
+    const fs::path dir = test_dir();
+    // Several chunks of 65536 pixels, so the pipeline runs chunks side by side.
+    write_fixture(dir, "in.exr", {{0, 0}, {255, 599}}, 12);
+    for (const char* threads : {"1", "2"}) {
+        const std::string t(threads);
+        const RunResult r = run(dir, "in.exr --maps maps" + t + ".exr -o spp" + t +
+                                         ".exr --png png" + t + " --quiet --threads " + t);
+        ASSERT_EQ(r.status, 0) << r.err;
+    }
+    // EXPECT_TRUE, not EXPECT_EQ: gtest would diff megabytes of binary text.
+    for (const char* name : {"maps", "spp"}) {
+        const std::string one = read_text(dir / (name + std::string("1.exr")));
+        const std::string two = read_text(dir / (name + std::string("2.exr")));
+        EXPECT_GT(one.size(), 1000u);
+        EXPECT_TRUE(without_datetime(one) == without_datetime(two)) << name;
+    }
+    int pngs = 0;
+    for (const auto& e : fs::directory_iterator(dir / "png1")) {
+        ++pngs;
+        EXPECT_TRUE(read_text(e.path()) == read_text(dir / "png2" / e.path().filename()))
+            << e.path().filename();
+    }
+    EXPECT_EQ(pngs, 13);
+}
+
+TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
+    const fs::path dir = test_dir();
+    write_fixture(dir, "in.exr");
+    const RunResult r = run(dir, "in.exr --png png --quiet --criterion CB.R");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::set<std::string> expected = {
+        "image.png", "spp.png", "Q.png",   "C.png",   "CB.png",  "p.png",   "blend.png",
+        "var.png",   "Qg.png",  "Cg.png",  "CgB.png", "CgL.png", "pd.png",  "CB.R.png"};
+    EXPECT_EQ(listing(dir / "png"), expected) << describe(listing(dir / "png"));
+    for (const std::string& name : expected) {
+        SCOPED_TRACE(name);
+        const Image png = read_image(dir / "png" / name);
+        EXPECT_EQ(png.spec.nchannels, 3);
+        EXPECT_EQ(png.spec.width, 24);
+        EXPECT_EQ(png.spec.height, 17);
+        EXPECT_EQ(png.spec.format, OIIO::TypeDesc::UINT8);
+    }
+    // The sample-count picture runs blue to red from the fewest rays to the most.
+    const Image spp = read_image(dir / "png" / "spp.png");
+    float reddest = 0, bluest = 0;
+    for (size_t p = 0; p < size_t(spp.spec.image_pixels()); ++p) {
+        reddest = std::max(reddest, spp.pixels[p * 3] - spp.pixels[p * 3 + 2]);
+        bluest = std::max(bluest, spp.pixels[p * 3 + 2] - spp.pixels[p * 3]);
+    }
+    EXPECT_GT(reddest, 0.5f);
+    EXPECT_GT(bluest, 0.5f);
+}
+
+TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
+    const fs::path dir = test_dir();
+    const RunResult r = run(dir, quote(kDeepData + "/LowResLeftView_Balls.exr") + " --png png --quiet");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::set<std::string> expected = {"image.png", "spp.png", "Q.png",     "C.png",
+                                            "CB.png",    "p.png",   "blend.png", "var.png",
+                                            "pd.png"};
+    EXPECT_EQ(listing(dir / "png"), expected) << describe(listing(dir / "png"));
+    const Image image = read_image(dir / "png" / "image.png");
+    EXPECT_EQ(image.spec.nchannels, 3);
+    EXPECT_EQ(image.spec.width, 764);
+    EXPECT_EQ(image.spec.height, 406);
+}
+
+}  // namespace
+}  // namespace pixent
