@@ -178,6 +178,16 @@ TEST_F(OiioToolsTest, DeltaConfigBlendsColourAndGeometry) {
     EXPECT_GT(largest, 0.5) << "the fixture should blend something non-zero";
     // Pixel (1,0): CB = 0, CgB = 1 - h(0.2).
     EXPECT_NEAR(image.at(1, "blend"), 0.8 * (1 - h2(0.2)), 1e-6);
+    // The same maps as pixent-sample's with --delta 0.2, bit for bit: the float 0.2 of
+    // the config stands for the decimal 0.2, as the command line's text does.
+    const std::string maps = out("maps.exr");
+    const CommandResult s =
+        run("env -u OIIO_LIBRARY_PATH " + kPixentSample + " --quiet --delta 0.2 " +
+            quote(m_deep) + " --maps " + quote(maps));
+    ASSERT_EQ(s.status, 0) << s.err;
+    const CommandResult d = run(kIdiff + " -fail 0 -failpercent 0 -warn 0 " +
+                                quote(maps) + " " + quote(file));
+    EXPECT_EQ(d.status, 0) << d.out << d.err;
     // The options in force, as the plugin records them.
     const CommandResult info = run(
         with_plugin(kOiiotool + " --info -v -iconfig pixent:delta 0.2 " + quote(m_name)));
