@@ -29,7 +29,7 @@ public:
     explicit Checker(const tinygltf::Model& model) : m(model) {}
 
     bool run(std::string& error) {
-        if (!extensions() || !buffers_and_views() || !accessors() ||
+        if (!asset_and_extensions() || !buffers_and_views() || !accessors() ||
             !images_and_textures() || !materials() || !meshes() || !cameras() ||
             !lights() || !nodes() || !hierarchy() || !scenes()) {
             error = m_error;
@@ -57,7 +57,14 @@ private:
 
     // A required extension the loader cannot honour makes the file unreadable
     // (glTF 2.0 3.12)
-    bool extensions() {
+    bool asset_and_extensions() {
+        // Only glTF 2.x: version "1.0" documents are laid out differently
+        if (m.asset.version.compare(0, 2, "2.") != 0)
+            return fail("document: asset.version '" + m.asset.version +
+                        "' is not glTF 2.x");
+        if (!m.asset.minVersion.empty() && m.asset.minVersion != "2.0")
+            return fail("document: asset.minVersion '" + m.asset.minVersion +
+                        "' is newer than glTF 2.0");
         static const char* supported[] = {"KHR_lights_punctual",
                                           "KHR_materials_emissive_strength",
                                           "KHR_mesh_quantization"};

@@ -894,6 +894,15 @@ TEST_F(TinyGltf, MissingImageFile) {
                    "image 0: cannot read 'missing.png'");
 }
 
+TEST_F(TinyGltf, OnlyGltf2) {
+    pixent::Scene scene;
+    std::string error;
+    const fs::path path = m_dir / "old.gltf";
+    std::ofstream(path) << R"({"asset": {"version": "1.0"}, "nodes": [{}]})";
+    EXPECT_FALSE(load(path.string(), scene, error));
+    EXPECT_NE(error.find("asset.version '1.0'"), std::string::npos) << error;
+}
+
 TEST_F(TinyGltf, RequiredExtensionNotSupported) {
     expect_failure(one_triangle(R"({"mesh": 0})", "",
                                 R"(, "extensionsUsed": ["KHR_draco_mesh_compression"],
