@@ -8,3 +8,10 @@ target_link_libraries(bench-tracer PRIVATE pixent_tracer)
 target_compile_definitions(bench-tracer PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 add_subdirectory(quality)
+
+# pixent-sample against a bare OpenEXR read of the same deep file, and its peak memory.
+add_executable(bench-sampler sampler_bench.cpp)
+target_link_libraries(bench-sampler PRIVATE pixent_test_fixture OpenImageIO::OpenImageIO)
+target_compile_definitions(bench-sampler PRIVATE
+    PIXENT_BENCH_PIXENT_SAMPLE="$<TARGET_FILE:pixent-sample>")
+add_dependencies(bench-sampler pixent-sample)
