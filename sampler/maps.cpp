@@ -117,7 +117,7 @@ Status parse_delta(std::string_view text, double& delta) {
 
 // Every channel of CONTRACT section 4 for one pixel.
 void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
-                float out[kMapChannelCount]) {
+                float out[kMapChannelCount], PixelEntropies* entropies) {
     thread_local PixelScratch scratch;
     const size_t n = rays.size();
     for (int k = 0; k < 3; ++k)
@@ -135,16 +135,24 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
     Rgb q, c, cb, mitchell;
     for (int k = 0; k < 3; ++k) {
         const std::span<const double> v = scratch.colour[k];
+        const double h = entropy(v);        // eq. 6
+        q[k] = quality(h, n);               // eq. 8
+        c[k] = 1 - q[k];                    // eq. 13
+        cb[k] = binary_contrast(v);         // eq. 14
+        mitchell[k] = mitchell_contrast(v); // eq. 1
         out[ch(MapChannel::R) + k] = float(mean[k]);
-        out[ch(MapChannel::H_R) + k] = float(entropy(v));              // eq. 6
-        q[k] = quality(v);                                             // eq. 8
-        c[k] = contrast(v);                                            // eq. 13
-        cb[k] = binary_contrast(v);                                    // eq. 14
-        mitchell[k] = mitchell_contrast(v);                            // eq. 1
+        out[ch(MapChannel::H_R) + k] = float(h);
         out[ch(MapChannel::Q_R) + k] = float(q[k]);
         out[ch(MapChannel::C_R) + k] = float(c[k]);
         out[ch(MapChannel::CB_R) + k] = float(cb[k]);
         out[ch(MapChannel::mitchell_R) + k] = float(mitchell[k]);
+        if (entropies) {
+            double sum = 0;
+            for (double x : v)
+                sum += x;
+            entropies->S[k] = sum;
+            entropies->H[k] = h;
+        }
     }
     out[ch(MapChannel::spp)] = float(n);
     out[ch(MapChannel::Q)] = float(colour_quality(q));                              // eq. 9
@@ -153,18 +161,24 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
     out[ch(MapChannel::C)] = float(colour_c);
     out[ch(MapChannel::CB)] = float(colour_cb);
 
-    double cg = 0, cgb = 0, cgl = 0;
+    double hg = 0, qg = 0, cg = 0, cgb = 0, cgl = 0;
     if (geometric) {
         const std::span<const double> g = scratch.geometry;
-        cg = contrast(g);           // eq. 17
+        hg = entropy(g);            // eq. 11
+        qg = quality(hg, n);        // eq. 12
+        cg = 1 - qg;                // eq. 17
         cgb = binary_contrast(g);   // eq. 18
         cgl = log_contrast(g);      // eq. 19
-        out[ch(MapChannel::Hg)] = float(entropy(g));   // eq. 11
-        out[ch(MapChannel::Qg)] = float(quality(g));   // eq. 12
-    } else {
-        out[ch(MapChannel::Hg)] = 0;
-        out[ch(MapChannel::Qg)] = 0;
     }
+    if (entropies) {
+        double s = 0;
+        for (double x : scratch.geometry)
+            s += x;
+        entropies->S[3] = geometric ? s : 0;
+        entropies->H[3] = hg;
+    }
+    out[ch(MapChannel::Hg)] = float(hg);
+    out[ch(MapChannel::Qg)] = float(qg);
     out[ch(MapChannel::Cg)] = float(cg);
     out[ch(MapChannel::CgB)] = float(cgb);
     out[ch(MapChannel::CgL)] = float(cgl);
@@ -217,7 +231,6 @@ void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& 
 
     tbb::parallel_for(tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& r) {
         std::vector<Ray> rays;
-        std::array<std::vector<double>, 4> values;
         for (int row = r.begin(); row != r.end(); ++row) {
             CleaningCounts counts;
             for (int x = 0; x < chunk.width; ++x) {
@@ -233,16 +246,10 @@ void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& 
                                              plan.colour[2] ? B[s] : 0.f, a, plan.alpha, d, c,
                                              counts);
                 }
-                pixel_maps(rays, options, geometric, &work.maps[p * kMapChannelCount]);
-                for (auto& v : values)
-                    v.resize(rays.size());
-                for (size_t i = 0; i < rays.size(); ++i) {
-                    for (int k = 0; k < 3; ++k)
-                        values[k][i] = rays[i].colour[k];
-                    values[3][i] = geometric_factor(rays[i].cos, rays[i].distance);
-                }
+                PixelEntropies e;
+                pixel_maps(rays, options, geometric, &work.maps[p * kMapChannelCount], &e);
                 for (int k = 0; k < 4; ++k)
-                    work.rows[row][k].add_pixel(values[k]);
+                    work.rows[row][k].add_pixel(e.S[k], e.H[k], rays.size());
             }
             work.bad_colour[row] = counts.bad_colour;
         }

@@ -56,10 +56,16 @@ std::string blend_name(const MapsOptions& options);
 Status parse_weights(std::string_view text, Rgb& weights);
 Status parse_delta(std::string_view text, double& delta);
 
+// A pixel's sum S and entropy H (eq. 6, 11) of R, G, B and the geometric factor g,
+// what the image-plane entropies of eq. 5 and 7 need.
+struct PixelEntropies {
+    std::array<double, 4> S{}, H{};
+};
+
 // Every channel of one pixel's maps from its cleaned rays (eq. 1-20, CONTRACT §4).
 // Without geometry (no cos channel), Hg, Qg, Cg, CgB and CgL are 0.
 void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
-                float out[kMapChannelCount]);
+                float out[kMapChannelCount], PixelEntropies* entropies = nullptr);
 
 // What a pass over a deep file learns besides the per-pixel maps.
 struct MapsSummary {

@@ -69,12 +69,9 @@ double entropy(std::span<const double> v) {
     return h;
 }
 
-double quality(std::span<const double> v) {
-    const size_t n = v.size();
-    if (n < 2 || !(sum(v) > 0))
-        return 1;
-    return entropy(v) / std::log2(double(n));
-}
+double quality(double H, size_t n) { return n < 2 ? 1 : H / std::log2(double(n)); }
+
+double quality(std::span<const double> v) { return quality(entropy(v), v.size()); }
 
 double contrast(std::span<const double> v) { return 1 - quality(v); }
 
@@ -192,17 +189,17 @@ double variance_estimate(std::span<const Ray> rays) {
 }
 
 void ImagePlaneEntropy::add_pixel(std::span<const double> v) {
-    double s = 0;
-    for (double x : v) {
-        if (x > 0) {
-            s += x;
-            m_sum_vlogv += x * std::log2(x);
-        }
+    add_pixel(sum(v), entropy(v), v.size());
+}
+
+void ImagePlaneEntropy::add_pixel(double S, double H, size_t n) {
+    if (S > 0) {
+        const double log_s = std::log2(S);
+        m_sum_vlogv += S * (log_s - H);
+        m_sum_slogs += S * log_s;
+        m_sum += S;
     }
-    if (s > 0)
-        m_sum_slogs += s * std::log2(s);
-    m_sum += s;
-    m_rays += v.size();
+    m_rays += n;
     ++m_pixels;
 }
 

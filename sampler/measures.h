@@ -45,7 +45,9 @@ double geometric_factor(double cos, double distance);
 // image-plane entropy (eq. 5, 10) when given all the rays of the image, and the
 // importance entropy HI of eq. 7 when given the pixel sums. n < 2: 0; S = 0: log n.
 double entropy(std::span<const double> v);
-// Q = H / log n (eq. 8, 12); 1 where n < 2 or S = 0.
+// Q = H / log n (eq. 8, 12) of n values of entropy H; 1 where n < 2 (and so where
+// S = 0, whose H is log n).
+double quality(double H, size_t n);
 double quality(std::span<const double> v);
 // 1 - Q (eq. 13, 17).
 double contrast(std::span<const double> v);
@@ -87,6 +89,9 @@ Rgb mean_colour(std::span<const Ray> rays);
 class ImagePlaneEntropy {
 public:
     void add_pixel(std::span<const double> v);
+    // The same from the pixel's sum S, its entropy H (eq. 6) and its ray count n,
+    // since Σ v log v = S (log S - H).
+    void add_pixel(double S, double H, size_t n);
     void merge(const ImagePlaneEntropy& other);
     double HT() const;
     double HI() const;
