@@ -189,10 +189,11 @@ std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string
             const Imath::V3f& p0 = mesh.positions[mesh.indices[3 * t]];
             const Imath::V3f& p1 = mesh.positions[mesh.indices[3 * t + 1]];
             const Imath::V3f& p2 = mesh.positions[mesh.indices[3 * t + 2]];
-            const float area = 0.5f * (p1 - p0).cross(p2 - p0).length();
+            const Imath::V3f n = (p1 - p0).cross(p2 - p0);
+            const float area = 0.5f * n.length();
             if (!(area > 0))
                 continue;
-            rs->m_emitters.push_back({uint32_t(k), uint32_t(t), area});
+            rs->m_emitters.push_back({uint32_t(k), uint32_t(t), area, n / (2.0f * area)});
             power.push_back(double(area) * lum);
         }
     }
@@ -342,8 +343,7 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
             const float su = std::sqrt(u_tri.x);
             const float b0 = 1.0f - su, b1 = u_tri.y * su, b2 = 1.0f - b0 - b1;
             const Imath::V3f q = m.positions[i0] * b0 + m.positions[i1] * b1 + m.positions[i2] * b2;
-            Imath::V3f nl = (m.positions[i1] - m.positions[i0]).cross(m.positions[i2] - m.positions[i0]);
-            nl.normalize();
+            const Imath::V3f& nl = e.normal;
             Imath::V3f wi = q - hit.p;
             const float d2 = wi.length2();
             const float dist = std::sqrt(d2);

@@ -58,6 +58,7 @@ public:
     struct Emitter {
         uint32_t mesh, triangle;
         float area;
+        Imath::V3f normal;  // unit, front side (counter-clockwise winding)
     };
     // Emitter j is chosen with probability pmf(j); cdf has size n + 1.
     const std::vector<Emitter>& emitters() const { return m_emitters; }
