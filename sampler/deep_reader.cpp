@@ -4,6 +4,7 @@
 #include <OpenEXR/ImfDeepFrameBuffer.h>
 #include <OpenEXR/ImfDeepScanLineInputPart.h>
 #include <OpenEXR/ImfDeepTiledInputPart.h>
+#include <OpenEXR/ImfStdIO.h>
 #include <OpenEXR/ImfMultiPartInputFile.h>
 #include <OpenEXR/ImfPartType.h>
 #include <OpenEXR/ImfThreading.h>
@@ -41,6 +42,7 @@ constexpr int64_t kChunkPixels = 1 << 16;
 const char* deep_channel_name(DeepChannel c) { return kChannelNames[int(c)]; }
 
 struct DeepReader::Impl {
+    std::unique_ptr<Imf::IStream> stream;  // outlives the file reading it
     std::unique_ptr<Imf::MultiPartInputFile> file;
     std::unique_ptr<Imf::DeepScanLineInputPart> scanline;
     std::unique_ptr<Imf::DeepTiledInputPart> tiled;
@@ -59,14 +61,26 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(const std::string& path,
         return file_error(path, "no such file");
     if (std::filesystem::is_directory(path, ec))
         return file_error(path, "is a directory");
+    std::unique_ptr<Imf::IStream> stream;
+    try {
+        stream = std::make_unique<Imf::StdIFStream>(path.c_str());
+    } catch (const std::exception& e) {
+        return file_error(path, e.what());
+    }
+    return open(std::move(stream), path, options);
+}
 
+Expected<std::unique_ptr<DeepReader>> DeepReader::open(std::unique_ptr<Imf::IStream> stream,
+                                                       const std::string& path,
+                                                       const DeepReaderOptions& options) {
     std::unique_ptr<DeepReader> reader(new DeepReader);
     reader->m_path = path;
     reader->m_impl = std::make_unique<Impl>();
     reader->m_max_memory = options.max_memory;
     Impl& impl = *reader->m_impl;
+    impl.stream = std::move(stream);
     try {
-        impl.file = std::make_unique<Imf::MultiPartInputFile>(path.c_str(),
+        impl.file = std::make_unique<Imf::MultiPartInputFile>(*impl.stream,
                                                               Imf::globalThreadCount());
         const Imf::Header& header = impl.file->header(0);
         const std::string type = header.hasType() ? header.type() : std::string();

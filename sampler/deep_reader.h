@@ -4,6 +4,7 @@
 #include "sampler/expected.h"
 
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIO.h>
 #include <Imath/ImathBox.h>
 
 #include <array>
@@ -51,6 +52,10 @@ struct DeepReaderOptions {
 class DeepReader {
 public:
     static Expected<std::unique_ptr<DeepReader>> open(const std::string& path,
+                                                      const DeepReaderOptions& options = {});
+    // Reads the file from `stream` (e.g. bytes in memory); `name` names it in messages.
+    static Expected<std::unique_ptr<DeepReader>> open(std::unique_ptr<Imf::IStream> stream,
+                                                      const std::string& name,
                                                       const DeepReaderOptions& options = {});
     ~DeepReader();
 
