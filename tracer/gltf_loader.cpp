@@ -783,10 +783,11 @@ bool is_binary_gltf(const std::string& path) {
     return file.read(magic, 4) && std::memcmp(magic, "glTF", 4) == 0;
 }
 
-} // namespace
-
-bool load_gltf(const std::string& path, Scene& scene, std::string& error,
-               const LoadOptions& options) {
+// The load once tinygltf has parsed: checks, external images, materials, meshes.
+// `load(loader, model, err, warn)` runs tinygltf's parse.
+template <typename Parse>
+bool load_model(const Parse& parse, const std::string& path, const std::string& dir,
+                Scene& scene, std::string& error, const LoadOptions& options) {
     MemoryBudget budget(options.max_memory);
     LoadContext images;
     images.budget = &budget;
@@ -796,9 +797,7 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
                            &read_whole_file, &tinygltf::WriteWholeFile, &images});
     tinygltf::Model model;
     std::string err, warn;
-    const bool ok = is_binary_gltf(path)
-                        ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                        : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+    const bool ok = parse(loader, model, err, warn);
     if (!ok) {
         error = !images.error.empty() ? images.error : first_line(err);
         if (error.empty())
@@ -808,7 +807,6 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
     if (!gltf::validate_model(model, error))
         return false;
 
-    const std::string dir = OIIO::Filesystem::parent_path(path);
     for (size_t i = 0; i < model.images.size(); ++i)
         if (model.images[i].image.empty() &&
             !load_external_image(model.images[i], int(i), dir, images, error))
@@ -828,6 +826,40 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
         return false;
     scene = std::move(out);
     return true;
+}
+
+} // namespace
+
+bool load_gltf(const std::string& path, Scene& scene, std::string& error,
+               const LoadOptions& options) {
+    const bool binary = is_binary_gltf(path);
+    return load_model(
+        [&](tinygltf::TinyGLTF& loader, tinygltf::Model& model, std::string& err,
+            std::string& warn) {
+            return binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                          : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+        },
+        path, OIIO::Filesystem::parent_path(path), scene, error, options);
+}
+
+bool load_gltf_from_memory(const std::vector<unsigned char>& bytes, const std::string& base_dir,
+                           Scene& scene, std::string& error, const LoadOptions& options) {
+    const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
+    MemoryBudget file_budget(options.max_memory);
+    if (!file_budget.reserve(bytes.size(), 1, "the document", error))
+        return false;
+    return load_model(
+        [&](tinygltf::TinyGLTF& loader, tinygltf::Model& model, std::string& err,
+            std::string& warn) {
+            const unsigned size = unsigned(std::min<size_t>(bytes.size(), UINT32_MAX));
+            if (binary)
+                return loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(), size,
+                                                   base_dir);
+            return loader.LoadASCIIFromString(&model, &err, &warn,
+                                              reinterpret_cast<const char*>(bytes.data()),
+                                              size, base_dir);
+        },
+        base_dir + "/(memory)", base_dir, scene, error, options);
 }
 
 } // namespace pixent
