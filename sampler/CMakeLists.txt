@@ -5,6 +5,7 @@ add_library(pixent_sampler STATIC
     maps.cpp
     maps_spool.cpp
     measures.cpp
+    memory_limit.cpp
     output_file.cpp
 )
 target_include_directories(pixent_sampler PUBLIC ${PROJECT_SOURCE_DIR})

@@ -5,6 +5,7 @@
 #include "sampler/heat_maps.h"
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
+#include "sampler/memory_limit.h"
 #include "sampler/output_file.h"
 
 #include <OpenImageIO/argparse.h>
@@ -30,30 +31,6 @@ Example: the paper's workflow, 8 uniform rays then 24 more on average:
 Criteria (--criterion): any channel of the maps file, e.g. blend (default), C, CB,
 Cg, CgB, CgL, Q, p, pd, mitchell, var, C.R, CB.G. Exit status: 0 on success, 1 when
 a file cannot be read or written, 2 for bad command-line usage.)";
-
-// Bytes, with an optional K, M or G suffix.
-std::optional<uint64_t> parse_bytes(std::string text) {
-    uint64_t scale = 1;
-    if (!text.empty()) {
-        const char s = char(std::toupper(text.back()));
-        if (s == 'K' || s == 'M' || s == 'G') {
-            scale = s == 'K' ? 1ull << 10 : s == 'M' ? 1ull << 20 : 1ull << 30;
-            text.pop_back();
-        }
-    }
-    if (!OIIO::Strutil::string_is_float(text) && !OIIO::Strutil::string_is_int(text))
-        return std::nullopt;
-    const double v = OIIO::Strutil::stod(text);
-    if (!(v >= 0))
-        return std::nullopt;
-    return uint64_t(v * double(scale));
-}
-
-uint64_t default_max_memory() {
-    // Half of physical memory: room for the OS and for OpenEXR's own buffers.
-    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
-    return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) / 2 : 0;
-}
 
 int usage_error(const std::string& message) {
     std::fprintf(stderr, "%s: %s\n", kProgram, message.c_str());
@@ -146,9 +123,9 @@ int main(int argc, const char** argv) {
     allocation.max_spp = uint32_t(max_spp);
     if (auto s = allocation.validate(); !s)
         return usage_error(s.error());
-    options.max_memory = default_max_memory();
+    options.max_memory = pixent::default_max_memory();
     if (!max_memory_text.empty()) {
-        auto bytes = parse_bytes(max_memory_text);
+        auto bytes = pixent::parse_memory_size(max_memory_text);
         if (!bytes)
             return usage_error("--max-memory: '" + max_memory_text + "' is not a size");
         options.max_memory = *bytes;
