@@ -4,6 +4,8 @@
 // them.
 #include "oiioplugin/pixent_pvt.h"
 
+#include "sampler/memory_limit.h"
+
 #include <OpenEXR/ImfTestFile.h>
 #include <OpenImageIO/imageio.h>
 #include <OpenImageIO/strutil.h>
@@ -262,9 +264,16 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options) {
         } else if (OIIO::Strutil::iequals(name, "pixent:blend")) {
             status = is_string ? parse_blend(text, options)
                                : Status(Error{"expected a string such as \"CB+CgB\""});
+        } else if (OIIO::Strutil::iequals(name, "pixent:max_memory")) {
+            // Bytes, as an integer or a string with a K, M or G suffix.
+            const auto bytes = parse_memory_size(text);
+            if (bytes)
+                options.max_memory = *bytes;
+            else
+                status = Error{"expected a size in bytes such as 1073741824 or \"1G\""};
         } else {
-            return Error{"unknown option " + name +
-                         " (known: pixent:delta, pixent:weights, pixent:blend)"};
+            return Error{"unknown option " + name + " (known: pixent:delta, pixent:weights, "
+                                                    "pixent:blend, pixent:max_memory)"};
         }
         if (!status)
             return Error{name + ": " + status.error()};
@@ -284,8 +293,7 @@ int computations() {
 }
 
 uint64_t default_max_memory() {
-    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
-    return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) / 2 : 0;
+    return pixent::default_max_memory();
 }
 
 } // namespace pixent::plugin
