@@ -147,20 +147,31 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& w,
     });
 }
 
-Expected<SppMap> read_spp_map(const std::string& path) {
+Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
     auto in = OIIO::ImageInput::open(path);
-    if (!in)
-        return Error{path + ": " + OIIO::geterror()};
+    if (!in) {
+        std::string message = OIIO::geterror();
+        std::replace(message.begin(), message.end(), '\n', ' ');
+        return Error{path + ": " + message};
+    }
     const OIIO::ImageSpec& spec = in->spec();
     if (spec.deep)
         return Error{path + ": a deep image, not a sample-count map"};
     const int c = spec.channelindex("spp");
     if (c < 0)
         return Error{path + ": no spp channel"};
+    if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1)
+        return Error{path + ": empty or 3-D data window"};
+    // The float read and the counts: 8 bytes a pixel.
+    const uint64_t pixels = uint64_t(spec.width) * uint64_t(spec.height);
+    if (max_memory && pixels > max_memory / 8)
+        return Error{path + ": map of " + std::to_string(spec.width) + "x" +
+                     std::to_string(spec.height) +
+                     " pixels needs more memory than the limit allows"};
     SppMap map;
     map.data_window = Imath::Box2i({spec.x, spec.y},
                                    {spec.x + spec.width - 1, spec.y + spec.height - 1});
-    std::vector<float> values(size_t(spec.width) * spec.height);
+    std::vector<float> values(static_cast<size_t>(pixels));
     if (!in->read_image(0, 0, c, c + 1, OIIO::TypeDesc::FLOAT, values.data()))
         return Error{path + ": " + in->geterror()};
     map.spp.resize(values.size());

@@ -46,10 +46,12 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& data_window,
                      std::span<const uint32_t> target, const SppMapInfo& info);
 
 // Reads an spp map back: its data window and its `spp` channel, rounded to integers.
+// Refuses, before reading pixels, a map whose size needs more than `max_memory` bytes
+// (0: no limit).
 struct SppMap {
     Imath::Box2i data_window;
     std::vector<uint32_t> spp;
 };
-Expected<SppMap> read_spp_map(const std::string& path);
+Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory = 0);
 
 }  // namespace pixent
