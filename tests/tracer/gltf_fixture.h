@@ -30,7 +30,10 @@ struct FixtureMesh {
 struct FixtureLight {
     Imath::V3f position{0, 0, 0};
     Imath::V3f colour{1, 1, 1};
-    float intensity = 1;  // candela
+    float intensity = 1;  // candela (point, spot) or lux (directional)
+    std::string type = "point";
+    float rotation[4] = {0, 0, 0, 1};  // quaternion; spot and directional lights shine down -Z
+    float inner_cone = 0, outer_cone = 0.785398f;
 };
 
 struct FixtureCamera {
@@ -141,11 +144,16 @@ inline std::string write_gltf(const std::filesystem::path& dir, const std::strin
           << c.rotation[1] << "," << c.rotation[2] << "," << c.rotation[3] << "]}";
     for (size_t k = 0; k < fx.lights.size(); ++k) {
         const auto& l = fx.lights[k];
-        lights << (k ? "," : "") << "{\"type\":\"point\",\"color\":[" << l.colour.x << ","
-               << l.colour.y << "," << l.colour.z << "],\"intensity\":" << l.intensity << "}";
+        lights << (k ? "," : "") << "{\"type\":\"" << l.type << "\",\"color\":[" << l.colour.x
+               << "," << l.colour.y << "," << l.colour.z << "],\"intensity\":" << l.intensity;
+        if (l.type == "spot")
+            lights << ",\"spot\":{\"innerConeAngle\":" << l.inner_cone
+                   << ",\"outerConeAngle\":" << l.outer_cone << "}";
+        lights << "}";
         nodes << ",{\"translation\":[" << l.position.x << "," << l.position.y << ","
-              << l.position.z << "],\"extensions\":{\"KHR_lights_punctual\":{\"light\":" << k
-              << "}}}";
+              << l.position.z << "],\"rotation\":[" << l.rotation[0] << "," << l.rotation[1]
+              << "," << l.rotation[2] << "," << l.rotation[3]
+              << "],\"extensions\":{\"KHR_lights_punctual\":{\"light\":" << k << "}}}";
         ++nnode;
     }
     for (int k = 0; k < nnode; ++k)

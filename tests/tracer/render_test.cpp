@@ -7,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 
 namespace {
 
@@ -91,6 +93,13 @@ void expect_unbiased(const std::vector<RaySample>& rays, double expected, const 
         EXPECT_NEAR(s.mean, expected, bound)
             << what << ", channel " << c << ": sigma " << s.sigma << ", " << s.n << " rays";
     }
+}
+
+std::string pixel_name(int x, int y)
+{
+    std::ostringstream s;
+    s << "pixel " << x << "," << y;
+    return s.str();
 }
 
 std::vector<RaySample> all_rays(const Rendered& r)
@@ -245,7 +254,7 @@ TEST_F(RenderTest, DiffusePlaneUnderPointLight)
                     }
                 const double expected = sum / (q * q);
                 expect_unbiased(r.pixels[size_t(py * w + px)], expected,
-                                ("pixel " + std::to_string(px) + "," + std::to_string(py)).c_str());
+                                pixel_name(px, py).c_str());
                 // Hits on the plane: depth h along the view axis
                 for (const auto& s : r.pixels[size_t(py * w + px)]) {
                     EXPECT_NEAR(s.z, h, 1e-4);
@@ -255,6 +264,82 @@ TEST_F(RenderTest, DiffusePlaneUnderPointLight)
         std::filesystem::remove_all(m_dir);
         m_scene = Scene{};
     }
+}
+
+// A directional light of E lux, tilted by a from the vertical, over a
+// diffuse plane: L = rho / pi * E cos(a) everywhere.
+TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight)
+{
+    const double rho = 0.4, lux = 3, a = 0.6;
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {float(rho), float(rho), float(rho)};
+    fx.materials.push_back(m);
+    fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
+    fx.camera.position = {0, 0, 2};
+    test::FixtureLight light;
+    light.type = "directional";
+    light.intensity = float(lux);
+    light.rotation[0] = float(std::sin(a / 2));  // about +X
+    light.rotation[3] = float(std::cos(a / 2));
+    fx.lights.push_back(light);
+    load(fx);
+    RenderOptions o;
+    o.width = o.height = 8;
+    o.integrator.specular = false;
+    const Rendered r = run(o, uniform_rays(16));
+    expect_unbiased(all_rays(r), rho / k_pi * lux * std::cos(a), "directional light");
+}
+
+// A spot light pointing straight down from height 1: inside the cone the
+// point-light law times KHR_lights_punctual's smooth falloff,
+// clamp((cos - cos_outer) / (cos_inner - cos_outer), 0, 1)^2, and nothing
+// outside. Per-pixel means against a 32 x 32 midpoint rule.
+TEST_F(RenderTest, DiffusePlaneUnderSpotLight)
+{
+    const double rho = 0.5, intensity = 4, h = 2, yfov = 0.5, inner = 0.1, outer = 0.2;
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {float(rho), float(rho), float(rho)};
+    fx.materials.push_back(m);
+    fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
+    fx.camera.position = {0, 0, float(h)};
+    fx.camera.yfov = float(yfov);
+    test::FixtureLight light;
+    light.type = "spot";
+    light.position = {0, 0, 1};
+    light.intensity = float(intensity);
+    light.inner_cone = float(inner);
+    light.outer_cone = float(outer);
+    fx.lights.push_back(light);
+    load(fx);
+    const int w = 8;
+    RenderOptions o;
+    o.width = o.height = w;
+    o.integrator.specular = false;
+    const Rendered r = run(o, uniform_rays(256));
+    const double t = std::tan(yfov / 2);
+    int lit = 0, dark = 0;
+    for (int py = 0; py < w; ++py)
+        for (int px = 0; px < w; ++px) {
+            const int q = 32;
+            double sum = 0;
+            for (int j = 0; j < q; ++j)
+                for (int i = 0; i < q; ++i) {
+                    const double x = (2 * (px + (i + 0.5) / q) / w - 1) * t * h;
+                    const double y = (1 - 2 * (py + (j + 0.5) / q) / w) * t * h;
+                    const double d2 = x * x + y * y + 1, d = std::sqrt(d2);
+                    const double cd = 1 / d;  // cosine to the spot axis and to the normal
+                    const double s = std::clamp((cd - std::cos(outer)) / (std::cos(inner) - std::cos(outer)), 0.0, 1.0);
+                    sum += rho / k_pi * intensity * s * s * cd / d2;
+                }
+            const double expected = sum / (q * q);
+            (expected > 0 ? lit : dark) += 1;
+            expect_unbiased(r.pixels[size_t(py * w + px)], expected,
+                            pixel_name(px, py).c_str());
+        }
+    EXPECT_GT(lit, 0);
+    EXPECT_GT(dark, 0);
 }
 
 // Rays 0..7 then 8..31 are the rays 0..31 of a single pass, bit for bit.
