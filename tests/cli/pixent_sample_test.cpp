@@ -392,23 +392,7 @@ TEST(PixentSample, MapsFileEqualsTheLibrarysMaps) {
     EXPECT_EQ(mismatches, 0);
 }
 
-// The bytes of an OpenEXR file with the value of its capDate attribute blanked: OIIO
-// stamps the time of writing into every file it writes (as DateTime).
-std::string without_datetime(std::string bytes) {
-    const std::string key("capDate\0string\0", 15);
-    const size_t at = bytes.find(key);
-    if (at != std::string::npos && at + key.size() + 4 <= bytes.size()) {
-        uint32_t size = 0;
-        for (int i = 3; i >= 0; --i)  // little-endian, as OpenEXR stores it
-            size = size << 8 | uint8_t(bytes[at + key.size() + size_t(i)]);
-        const size_t value = at + key.size() + 4;
-        for (size_t i = value; i < std::min(bytes.size(), value + size); ++i)
-            bytes[i] = '0';
-    }
-    return bytes;
-}
-
-// Same input, one thread or two: the same bytes (but for the time of writing).
+// Same input, one thread or two: the same bytes (the outputs carry no DateTime).
 TEST(PixentSample, OutputDoesNotDependOnTheThreadCount) {
     const fs::path dir = test_dir();
     // Several chunks of 65536 pixels, so the pipeline runs chunks side by side.
@@ -424,7 +408,7 @@ TEST(PixentSample, OutputDoesNotDependOnTheThreadCount) {
         const std::string one = read_text(dir / (name + std::string("1.exr")));
         const std::string two = read_text(dir / (name + std::string("2.exr")));
         EXPECT_GT(one.size(), 1000u);
-        EXPECT_TRUE(without_datetime(one) == without_datetime(two)) << name;
+        EXPECT_TRUE(one == two) << name;
     }
     int pngs = 0;
     for (const auto& e : fs::directory_iterator(dir / "png1")) {

@@ -14,8 +14,6 @@
 #include <string>
 #include <vector>
 
-namespace Imf = OPENEXR_IMF_NAMESPACE;
-
 namespace pixent::test {
 
 inline constexpr float kMiss = INFINITY;
