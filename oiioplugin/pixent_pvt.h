@@ -16,9 +16,9 @@ namespace pixent::plugin {
 // `NAME.pixent` stands for the deep file `NAME`; any other name is the deep file itself.
 std::string deep_path_of(std::string_view name);
 
-// Reads the `pixent:*` names of an open configuration into `options`; other names
-// belong to OIIO and are left alone. An unknown `pixent:*` name or a bad value fails
-// with a message naming it.
+// Reads the `pixent:*` names of an open configuration into `options` (delta, weights,
+// blend, max_memory); other names belong to OIIO and are left alone. An unknown
+// `pixent:*` name or a bad value fails with a message naming it.
 Status read_config(const OIIO::ImageSpec& config, MapsOptions& options);
 
 // The maps of one deep file under one set of options, shared by every open of it.
@@ -36,10 +36,6 @@ inline constexpr size_t kCacheEntries = 4;
 inline constexpr uint64_t kCacheBytes = uint64_t(2) << 30;
 Expected<std::shared_ptr<const CachedMaps>> cached_maps(const std::string& deep_path,
                                                         const MapsOptions& options);
-
-// The sampler's memory limit for one file: half of physical memory, as pixent-sample's
-// default, so that a header claiming a huge image fails instead of exhausting memory.
-uint64_t default_max_memory();
 
 // How many times the maps were computed since the plugin was loaded (tests).
 int computations();

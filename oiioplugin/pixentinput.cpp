@@ -21,8 +21,6 @@
 #include <list>
 #include <mutex>
 
-#include <unistd.h>
-
 namespace pixent::plugin {
 
 namespace {
@@ -272,8 +270,9 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options) {
             else
                 status = Error{"expected a size in bytes such as 1073741824 or \"1G\""};
         } else {
-            return Error{"unknown option " + name + " (known: pixent:delta, pixent:weights, "
-                                                    "pixent:blend, pixent:max_memory)"};
+            return Error{"unknown option " + name +
+                         " (known: pixent:delta, pixent:weights, "
+                         "pixent:blend, pixent:max_memory)"};
         }
         if (!status)
             return Error{name + ": " + status.error()};
@@ -290,10 +289,6 @@ Expected<std::shared_ptr<const CachedMaps>> cached_maps(const std::string& deep_
 
 int computations() {
     return g_computations.load();
-}
-
-uint64_t default_max_memory() {
-    return pixent::default_max_memory();
 }
 
 } // namespace pixent::plugin
@@ -376,7 +371,7 @@ bool PixentInput::open(const std::string& name, ImageSpec& newspec,
     try {
         close();
         pixent::MapsOptions options;
-        options.max_memory = pixent::plugin::default_max_memory();
+        options.max_memory = pixent::default_max_memory();
         if (pixent::Status status = pixent::plugin::read_config(config, options);
             !status) {
             errorfmt("{}: {}", name, status.error());

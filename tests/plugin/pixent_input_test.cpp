@@ -344,6 +344,13 @@ TEST_F(PixentInputTest, BadOptionsFailNamingTheFile) {
     OIIO::ImageSpec blend;
     blend.attribute("pixent:blend", "CB+Z");
     fails(blend, "unknown geometry term");
+    OIIO::ImageSpec memory;
+    memory.attribute("pixent:max_memory", "lots");
+    fails(memory, "max_memory not a size");
+    // A limit below the maps' own 1 KiB (8 pixels, 32 floats): refused, not read.
+    OIIO::ImageSpec small;
+    small.attribute("pixent:max_memory", "100");
+    fails(small, "maps over the memory limit");
     // Names outside pixent: belong to OIIO and are ignored.
     OIIO::ImageSpec other;
     other.attribute("oiio:UnassociatedAlpha", 1);
