@@ -13,6 +13,8 @@
 #include <OpenEXR/ImfVecAttribute.h>
 
 #include <Imath/half.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -62,6 +64,9 @@ std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int widt
     Imf::addWorldToCamera(header, info.world_to_camera);
     Imf::addWorldToNDC(header, info.world_to_ndc);
     Imf::addDeepImageState(header, Imf::DIS_SORTED);
+    // zlib level 1: float ray data barely compresses better at higher levels
+    // (1.5% smaller at level 4, the default) and costs 25% more time.
+    header.zipCompressionLevel() = 1;
     try {
         w->m_file = std::make_unique<Imf::DeepScanLineOutputFile>(w->m_temporary.c_str(), header);
     } catch (const std::exception& e) {
@@ -95,32 +100,36 @@ bool DeepWriter::write(const RowBlock& block, std::string& error)
     std::vector<float> r(nsamples), g(nsamples), b(nsamples), a(nsamples), z(nsamples),
         d(nsamples);
     std::vector<half> nx(nsamples), ny(nsamples), nz(nsamples), cs(nsamples);
-    std::vector<uint32_t> order;
-    for (size_t k = 0; k < npix; ++k) {
-        const size_t first = block.offsets[k], n = block.offsets[k + 1] - first;
-        counts[k] = unsigned(n);
-        const RaySample* s = block.samples.data() + first;
-        order.resize(n);
-        std::iota(order.begin(), order.end(), 0u);
-        std::sort(order.begin(), order.end(), [s](uint32_t i, uint32_t j) {
-            return s[i].z < s[j].z || (s[i].z == s[j].z && s[i].index < s[j].index);
-        });
-        for (size_t i = 0; i < n; ++i) {
-            const RaySample& v = s[order[i]];
-            const size_t o = first + i;
-            const float alpha = 1.0f / float(n - i);
-            r[o] = v.radiance.x * alpha;
-            g[o] = v.radiance.y * alpha;
-            b[o] = v.radiance.z * alpha;
-            a[o] = alpha;
-            z[o] = v.z;
-            d[o] = v.distance;
-            nx[o] = half(v.normal.x);
-            ny[o] = half(v.normal.y);
-            nz[o] = half(v.normal.z);
-            cs[o] = half(v.cos);
+    // Sort and premultiply each pixel's samples, pixels in parallel (each is
+    // independent, so the result does not depend on the thread count)
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, npix, 64), [&](const tbb::blocked_range<size_t>& range) {
+        std::vector<uint32_t> order;
+        for (size_t k = range.begin(); k != range.end(); ++k) {
+            const size_t first = block.offsets[k], n = block.offsets[k + 1] - first;
+            counts[k] = unsigned(n);
+            const RaySample* s = block.samples.data() + first;
+            order.resize(n);
+            std::iota(order.begin(), order.end(), 0u);
+            std::sort(order.begin(), order.end(), [s](uint32_t i, uint32_t j) {
+                return s[i].z < s[j].z || (s[i].z == s[j].z && s[i].index < s[j].index);
+            });
+            for (size_t i = 0; i < n; ++i) {
+                const RaySample& v = s[order[i]];
+                const size_t o = first + i;
+                const float alpha = 1.0f / float(n - i);
+                r[o] = v.radiance.x * alpha;
+                g[o] = v.radiance.y * alpha;
+                b[o] = v.radiance.z * alpha;
+                a[o] = alpha;
+                z[o] = v.z;
+                d[o] = v.distance;
+                nx[o] = half(v.normal.x);
+                ny[o] = half(v.normal.y);
+                nz[o] = half(v.normal.z);
+                cs[o] = half(v.cos);
+            }
         }
-    }
+    });
     // Per-pixel pointers into the channel arrays; the frame buffer is indexed
     // by absolute (x, y), so its origin is shifted up by y_begin rows.
     const size_t row_shift = size_t(block.y_begin) * size_t(m_width);

@@ -3,7 +3,7 @@
 // default scene and on a generated scene of about a million triangles; and
 // the cost of writing the deep file during an 8-ray pass.
 //
-//     bench-tracer [--threads N] [--width W]
+//     bench-tracer [--threads N] [--width W] [--only throughput|deep]
 #include "tracer/deep_writer.h"
 #include "tracer/render.h"
 #include "tracer/scene.h"
@@ -81,10 +81,12 @@ double bare_primary_mrays(const RenderScene& rs, const Camera& camera, int width
 struct Pass {
     RenderStats stats;
     double seconds = 0;
+    double sink_seconds = 0;  // inside the in-order sink (flat sums, deep rows)
 };
 
 Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int height, int spp,
-                 const std::string& deep_path)
+                 const std::string& deep_path,
+                 DeepCompression compression = DeepCompression::Zips)
 {
     RenderOptions o;
     o.width = width;
@@ -94,8 +96,9 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
     std::unique_ptr<DeepWriter> deep;
     std::string error;
     const auto t0 = Clock::now();
+    double sink_seconds = 0;
     if (!deep_path.empty()) {
-        deep = DeepWriter::create(deep_path, width, height, DeepFileInfo{}, DeepCompression::Zips,
+        deep = DeepWriter::create(deep_path, width, height, DeepFileInfo{}, compression,
                                   error);
         if (!deep) {
             std::fprintf(stderr, "bench-tracer: %s: %s\n", deep_path.c_str(), error.c_str());
@@ -105,15 +108,18 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
     const auto stats = render(
         rs, camera, o, uniform_rays(uint32_t(spp)),
         [&](const RowBlock& b, std::string& err) {
+            const auto ts = Clock::now();
             flat.add(b);
-            return !deep || deep->write(b, err);
+            const bool ok = !deep || deep->write(b, err);
+            sink_seconds += seconds_since(ts);
+            return ok;
         },
         nullptr, error);
     if (!stats || (deep && !deep->finish(error))) {
         std::fprintf(stderr, "bench-tracer: %s\n", error.c_str());
         std::exit(1);
     }
-    return {*stats, seconds_since(t0)};
+    return {*stats, seconds_since(t0), sink_seconds};
 }
 
 void throughput(const char* name, const Scene& scene, int width, int spp)
@@ -204,11 +210,14 @@ Scene generated_scene(int n)
 int main(int argc, char** argv)
 {
     int threads = 0, width = 256;
+    std::string only;  // "throughput" or "deep": one part only
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!std::strcmp(argv[i], "--threads"))
             threads = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--width"))
             width = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--only"))
+            only = argv[i + 1];
     }
     std::unique_ptr<tbb::global_control> limit;
     if (threads > 0)
@@ -225,9 +234,13 @@ int main(int argc, char** argv)
         std::fprintf(stderr, "bench-tracer: %s: %s\n", box.c_str(), error.c_str());
         return 1;
     }
-    throughput("cornell-box", cornell, width, 8);
-    const Scene big = generated_scene(707);
-    throughput("height field (~1M)", big, width, 8);
+    if (only != "deep") {
+        throughput("cornell-box", cornell, width, 8);
+        const Scene big = generated_scene(707);
+        throughput("height field (~1M)", big, width, 8);
+    }
+    if (only == "throughput")
+        return 0;
 
     // The deep file's cost on an 8-ray pass of the default scene
     std::string error2;
@@ -235,21 +248,24 @@ int main(int argc, char** argv)
     const Camera& cam = cornell.cameras.empty() ? default_camera(cornell.bounds, 1.0f) : cornell.cameras[0];
     const int dw = 2 * width, dh = 2 * width * 9 / 16;
     const auto tmp = std::filesystem::temp_directory_path() / "pixent-bench-tracer.deep.exr";
-    Pass plain, with_deep;
-    for (int k = 0; k < 2; ++k) {
-        const Pass a = render_pass(*rs, cam, dw, dh, 8, "");
-        const Pass b = render_pass(*rs, cam, dw, dh, 8, tmp.string());
-        if (k == 0 || a.seconds < plain.seconds)
-            plain = a;
-        if (k == 0 || b.seconds < with_deep.seconds)
-            with_deep = b;
+    for (const auto& [name, compression] :
+         {std::pair{"ZIPS", DeepCompression::Zips}, std::pair{"RLE", DeepCompression::Rle}}) {
+        Pass plain, with_deep;
+        for (int k = 0; k < 2; ++k) {
+            const Pass a = render_pass(*rs, cam, dw, dh, 8, "");
+            const Pass b = render_pass(*rs, cam, dw, dh, 8, tmp.string(), compression);
+            if (k == 0 || a.seconds < plain.seconds)
+                plain = a;
+            if (k == 0 || b.seconds < with_deep.seconds)
+                with_deep = b;
+        }
+        std::error_code ec;
+        const auto bytes = std::filesystem::file_size(tmp, ec);
+        std::filesystem::remove(tmp, ec);
+        std::printf("deep: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (%s, %.1f MB): "
+                    "+%.0f%% (target <= 30%%); %.2f s in the row sink\n",
+                    dw, dh, plain.seconds, with_deep.seconds, name, double(bytes) / 1e6,
+                    100 * (with_deep.seconds / plain.seconds - 1), with_deep.sink_seconds);
     }
-    std::error_code ec;
-    const auto bytes = std::filesystem::file_size(tmp, ec);
-    std::filesystem::remove(tmp, ec);
-    std::printf("deep: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (ZIPS, %.1f MB): "
-                "+%.0f%% (target <= 30%%)\n",
-                dw, dh, plain.seconds, with_deep.seconds, double(bytes) / 1e6,
-                100 * (with_deep.seconds / plain.seconds - 1));
     return 0;
 }
