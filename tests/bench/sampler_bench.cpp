@@ -107,9 +107,21 @@ double write_file(const std::string& path, int width, int height) {
     return seconds_since(start);
 }
 
+double cpu_seconds(const struct rusage& u) {
+    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+// CPU time (user and system, all threads) this process has used so far.
+double own_cpu_seconds() {
+    struct rusage u {};
+    getrusage(RUSAGE_SELF, &u);
+    return cpu_seconds(u);
+}
+
 struct ChildRun {
     int status = -1;
-    double seconds = 0;
+    double seconds = 0, cpu = 0;
     long max_rss_kib = 0;
 };
 
@@ -133,18 +145,30 @@ ChildRun run_child(const std::vector<std::string>& args) {
     run.seconds = seconds_since(start);
     run.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     run.max_rss_kib = usage.ru_maxrss;
+    run.cpu = cpu_seconds(usage);
     return run;
 }
 
-ChildRun run_sampler(const std::string& exe, const fs::path& dir, const std::string& deep) {
-    return run_child({exe, deep, "--maps", (dir / "M.exr").string(), "-o",
-                      (dir / "S.exr").string(), "--threads", "2", "--quiet"});
+ChildRun run_sampler(const std::string& exe, const fs::path& dir, const std::string& deep,
+                     bool maps = true, bool spp = true) {
+    std::vector<std::string> args = {exe, deep};
+    if (maps)
+        args.insert(args.end(), {"--maps", (dir / "M.exr").string()});
+    if (spp)
+        args.insert(args.end(), {"-o", (dir / "S.exr").string()});
+    args.insert(args.end(), {"--threads", "2", "--quiet"});
+    return run_child(args);
 }
+
+struct Timing {
+    double seconds = INFINITY, cpu = INFINITY;
+};
 
 // Every channel of every sample as FLOAT, through OpenEXR alone, in strips of about
 // the sampler's chunk size, with OpenEXR's pool at two threads.
-double bare_read(const std::string& path, double& checksum) {
+Timing bare_read(const std::string& path, double& checksum) {
     const auto start = Clock::now();
+    const double cpu_start = own_cpu_seconds();
     Imf::setGlobalThreadCount(2);
     Imf::DeepScanLineInputFile file(path.c_str(), 2);
     const Imath::Box2i w = file.header().dataWindow();
@@ -188,10 +212,10 @@ double bare_read(const std::string& path, double& checksum) {
         }
         file.readPixels(y0, y1 - 1);
         for (size_t c = 0; c < names.size(); ++c)
-            if (total)
+            if (total && std::isfinite(data[c][total / 2]))
                 checksum += data[c][total / 2];
     }
-    return seconds_since(start);
+    return {seconds_since(start), own_cpu_seconds() - cpu_start};
 }
 
 double mib(long kib) { return double(kib) / 1024.0; }
@@ -201,8 +225,8 @@ double mib(long kib) { return double(kib) / 1024.0; }
 int main(int argc, const char** argv) {
     std::string dir_text = (fs::temp_directory_path() / "pixent-bench-sampler").string();
     std::string exe = PIXENT_BENCH_PIXENT_SAMPLE;
-    bool skip_4k = false, keep = false;
-    int repeats = 2;
+    bool skip_4k = false, keep = false, stages = false;
+    int repeats = 2, width = 1920, height = 1080;
     OIIO::ArgParse ap;
     ap.usage("bench-sampler [--dir DIR] [--repeats N] [--skip-4k] [--keep]")
         .description("Times pixent-sample against a bare OpenEXR read of the same deep "
@@ -212,8 +236,12 @@ int main(int argc, const char** argv) {
         .exit_on_error(false);
     ap.arg("--dir %s:DIR", &dir_text).help("Scratch folder for the files (about 2 GB)");
     ap.arg("--pixent-sample %s:EXE", &exe).help("The pixent-sample to time");
+    ap.arg("--size %d:W %d:H", &width, &height)
+        .help("Size of the timed file (1920 1080); a small one suits a profiler");
     ap.arg("--repeats %d:N", &repeats).help("Timed runs of each, the fastest kept (2)");
     ap.arg("--skip-4k", &skip_4k).help("Leave out the 3840x2160 memory run");
+    ap.arg("--stages", &stages)
+        .help("Also time pixent-sample with only -o and with only --maps");
     ap.arg("--keep", &keep).help("Keep the files");
     if (ap.parse_args(argc, argv) < 0) {
         std::fprintf(stderr, "bench-sampler: %s\n", ap.geterror().c_str());
@@ -224,42 +252,57 @@ int main(int argc, const char** argv) {
     Imf::setGlobalThreadCount(2);
 
     try {
-        const std::string hd = (dir / "bench-1080p.deep.exr").string();
-        std::printf("bench-sampler: 1920x1080, %d rays a pixel, ZIPS, FLOAT colour/Z/distance, "
+        const std::string hd = (dir / "bench-timed.deep.exr").string();
+        std::printf("bench-sampler: %dx%d, %d rays a pixel, ZIPS, FLOAT colour/Z/distance, "
                     "HALF normals and cos\n",
-                    kRays);
-        const double written = write_file(hd, 1920, 1080);
+                    width, height, kRays);
+        const double written = write_file(hd, width, height);
         std::printf("  wrote %s: %.0f MiB in %.1f s\n", hd.c_str(),
                     double(fs::file_size(hd)) / (1 << 20), written);
         std::fflush(stdout);
 
         double checksum = 0;
         bare_read(hd, checksum);  // warms the page cache for both
-        double best_read = INFINITY, best_sample = INFINITY;
+        // Wall time on a shared machine counts other people's work too; the CPU time
+        // (user + system over all threads) does not, so both are given.
+        Timing best_read, best_sample;
         long rss_hd = 0;
         for (int r = 0; r < std::max(repeats, 1); ++r) {
-            best_read = std::min(best_read, bare_read(hd, checksum));
+            const Timing read = bare_read(hd, checksum);
+            best_read.seconds = std::min(best_read.seconds, read.seconds);
+            best_read.cpu = std::min(best_read.cpu, read.cpu);
             const ChildRun run = run_sampler(exe, dir, hd);
             if (run.status != 0) {
                 std::fprintf(stderr, "bench-sampler: %s failed with status %d\n", exe.c_str(),
                              run.status);
                 return 1;
             }
-            best_sample = std::min(best_sample, run.seconds);
+            best_sample.seconds = std::min(best_sample.seconds, run.seconds);
+            best_sample.cpu = std::min(best_sample.cpu, run.cpu);
             rss_hd = std::max(rss_hd, run.max_rss_kib);
         }
-        std::printf("  bare OpenEXR read, all channels as FLOAT, 2 threads: %7.2f s "
-                    "(checksum %.3g)\n",
-                    best_read, checksum);
-        std::printf("  pixent-sample --maps M.exr -o S.exr --threads 2:     %7.2f s\n",
-                    best_sample);
-        std::printf("  ratio pixent-sample / bare read:                     %7.2f  "
+        std::printf("                                                         wall       CPU\n");
+        std::printf("  bare OpenEXR read, all channels as FLOAT, 2 threads: %7.2f s %7.2f s "
+                    "(checksum %.6g)\n",
+                    best_read.seconds, best_read.cpu, checksum);
+        std::printf("  pixent-sample --maps M.exr -o S.exr --threads 2:     %7.2f s %7.2f s\n",
+                    best_sample.seconds, best_sample.cpu);
+        std::printf("  ratio pixent-sample / bare read:                     %7.2f   %7.2f   "
                     "(target <= 1.25)\n",
-                    best_sample / best_read);
-        std::printf("  peak RSS of pixent-sample at 1920x1080:              %7.0f MiB "
+                    best_sample.seconds / best_read.seconds, best_sample.cpu / best_read.cpu);
+        std::printf("  peak RSS of pixent-sample at %dx%d:              %7.0f MiB "
                     "(target < 1024)\n",
-                    mib(rss_hd));
+                    width, height, mib(rss_hd));
         std::fflush(stdout);
+        if (stages) {
+            const ChildRun spp_only = run_sampler(exe, dir, hd, false, true);
+            const ChildRun maps_only = run_sampler(exe, dir, hd, true, false);
+            std::printf("  pixent-sample -o S.exr only (no maps file):          %7.2f s %7.2f s\n",
+                        spp_only.seconds, spp_only.cpu);
+            std::printf("  pixent-sample --maps M.exr only:                     %7.2f s %7.2f s\n",
+                        maps_only.seconds, maps_only.cpu);
+            std::fflush(stdout);
+        }
         if (!keep) {
             fs::remove(hd);
             fs::remove(dir / "M.exr");
@@ -277,8 +320,8 @@ int main(int argc, const char** argv) {
                              run.status);
                 return 1;
             }
-            std::printf("  pixent-sample at 3840x2160:                          %7.2f s\n",
-                        run.seconds);
+            std::printf("  pixent-sample at 3840x2160:                          %7.2f s %7.2f s\n",
+                        run.seconds, run.cpu);
             std::printf("  peak RSS of pixent-sample at 3840x2160:              %7.0f MiB "
                         "(target < 1024)\n",
                         mib(run.max_rss_kib));
