@@ -293,6 +293,14 @@ TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
             << c.what << ": " << r.out << r.err;
         EXPECT_FALSE(fs::exists(result)) << c.what;
         fs::remove(result);
+        // iinfo shows the plugin's own message: the deep file's name, then the reason.
+        if (c.config.empty()) {
+            const CommandResult i =
+                run(with_plugin(kIinfo + " " + quote(c.file + ".pixent")));
+            EXPECT_NE(i.status, 0) << c.what;
+            EXPECT_NE((i.out + i.err).find(": " + c.file + ": "), std::string::npos)
+                << c.what << ": " << i.out << i.err;
+        }
     }
 }
 
