@@ -74,12 +74,22 @@ float Bsdf::specular_probability(const Imath::V3f& wo) const
     return std::clamp(ws / (ws + wd), 0.1f, 0.9f);
 }
 
+void Bsdf::prepare(const Imath::V3f& wo) const
+{
+    if (wo == m_wo)
+        return;
+    m_wo = wo;
+    m_ps = specular_probability(wo);
+    m_g1_o = smith_g1(wo.z);
+}
+
 Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi, float& pdf) const
 {
     pdf = 0.0f;
     if (wo.z <= 0.0f || wi.z <= 0.0f)
         return Imath::V3f(0.0f);
-    const float ps = specular_probability(wo);
+    prepare(wo);
+    const float ps = m_ps;
     Imath::V3f f = m_diffuse * (1.0f / k_pi);
     pdf = (1.0f - ps) * wi.z / k_pi;
     if (m_specular) {
@@ -90,7 +100,7 @@ Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi, float& pdf) co
             const float d = ggx_d(h.z);
             const float cos_oh = wo.dot(h);
             const Imath::V3f fr = schlick_fresnel(m_f0, std::max(0.0f, wi.dot(h)));
-            const float g = smith_g1(wo.z) * smith_g1(wi.z);
+            const float g = m_g1_o * smith_g1(wi.z);
             f += fr * (d * g / (4.0f * wo.z * wi.z));
             if (ps > 0.0f && cos_oh > 0.0f)
                 pdf += ps * d * h.z / (4.0f * cos_oh);
@@ -117,7 +127,8 @@ BsdfSample Bsdf::sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u)
     BsdfSample s;
     if (wo.z <= 0.0f)
         return s;
-    const float ps = specular_probability(wo);
+    prepare(wo);
+    const float ps = m_ps;
     if (u_lobe < ps) {
         // Half vector from D(h) cos(theta_h): tan^2 theta_h = alpha^2 u / (1 - u)
         const float a2 = m_alpha * m_alpha;

@@ -15,6 +15,8 @@ struct BsdfSample {
     float pdf = 0;          // solid-angle density of wi under this sampling
 };
 
+// One surface point's model; not to be shared between threads (it keeps the
+// terms of the last outgoing direction).
 class Bsdf {
 public:
     // base colour and metallic as glTF gives them; roughness is the
@@ -34,6 +36,9 @@ public:
 
 private:
     float specular_probability(const Imath::V3f& wo) const;
+    // The terms that depend on wo only, kept for the last wo seen: a vertex
+    // evaluates the same wo against several wi.
+    void prepare(const Imath::V3f& wo) const;
     float ggx_d(float cos_h) const;
     float smith_g1(float cos_v) const;
 
@@ -41,6 +46,8 @@ private:
     Imath::V3f m_f0;       // mix(0.04, base colour, metallic)
     float m_alpha;
     bool m_specular;
+    mutable Imath::V3f m_wo{0, 0, 0};  // z = 0: nothing prepared yet
+    mutable float m_ps = 0, m_g1_o = 0;
 };
 
 // Unit vectors s, t completing n to a right-handed orthonormal frame.
