@@ -392,6 +392,10 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         org = origin;
         dir = wi.normalized();
     }
+    // A degenerate path (zero-area geometry, a pdf underflow) must not poison
+    // a pixel's mean: it counts as black.
+    if (!std::isfinite(radiance.x) || !std::isfinite(radiance.y) || !std::isfinite(radiance.z))
+        radiance = Imath::V3f(0.0f);
     out.radiance = radiance;
     return out;
 }
