@@ -39,11 +39,11 @@ std::optional<RenderStats> render(const RenderScene& scene, const Camera& camera
     const auto start = std::chrono::steady_clock::now();
     const ViewCamera view(camera, options.width, options.height);
     const int width = options.width, height = options.height;
-    // Blocks of about 16k pixels: large enough to keep every thread busy,
+    // Blocks of about 4k pixels: large enough to keep every thread busy,
     // small enough that the sink of one block overlaps tracing the next.
     const int rows = options.rows_per_block > 0
                          ? options.rows_per_block
-                         : std::clamp(16384 / width, 1, 64);
+                         : std::clamp(4096 / width, 1, 64);
     const int nblocks = (height + rows - 1) / rows;
 
     tbb::enumerable_thread_specific<RayCounts> counts;
