@@ -1,20 +1,6 @@
 # bench-quality: the equal-ray quality study (tests/bench/RESULTS.md and its figures).
 # Not part of ctest and not run in CI: cmake --build build --target bench-quality
 
-# The reference cache is keyed by the tracer's version: PROJECT_VERSION and a hash of
-# its sources, recomputed whenever one of them changes.
-file(GLOB _tracer_sources CONFIGURE_DEPENDS
-     ${PROJECT_SOURCE_DIR}/tracer/*.cpp ${PROJECT_SOURCE_DIR}/tracer/*.h)
-list(SORT _tracer_sources)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_tracer_sources})
-set(_tracer_text "")
-foreach(_f ${_tracer_sources})
-    file(READ ${_f} _content)
-    string(APPEND _tracer_text "${_content}")
-endforeach()
-string(SHA1 _tracer_hash "${_tracer_text}")
-string(SUBSTRING ${_tracer_hash} 0 12 PIXENT_TRACER_HASH)
-
 add_library(pixent_quality STATIC
     figures.cpp
     metrics.cpp
@@ -27,8 +13,7 @@ target_link_libraries(pixent_quality PUBLIC pixent_tracer pixent_sampler)
 add_executable(pixent-quality-study cmd/pixent_quality_study.cpp)
 target_link_libraries(pixent-quality-study PRIVATE pixent_quality pixent_cli)
 target_compile_definitions(pixent-quality-study PRIVATE
-    PIXENT_VERSION="${PROJECT_VERSION}"
-    PIXENT_TRACER_HASH="${PIXENT_TRACER_HASH}")
+    PIXENT_VERSION="${PROJECT_VERSION}")
 
 # The study's size; the defaults are the full study of the issue.
 set(PIXENT_QUALITY_WIDTH 256 CACHE STRING "bench-quality: image width and height")
@@ -70,3 +55,35 @@ add_custom_target(bench-quality
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
     USES_TERMINAL
     COMMENT "bench-quality: every criterion against uniform sampling (minutes)")
+
+# bench-perf: the benchmarks of the tracer, the processor and the plugin in one table.
+# Defined once the whole project is read, so that it sees the benchmarks of tests/bench
+# whichever order they are added in.
+function(pixent_add_bench_perf)
+    set(_needed bench-tracer bench-sampler pixent-trace pixent-sample pixent_imageio)
+    foreach(_t ${_needed})
+        if(NOT TARGET ${_t})
+            message(STATUS "bench-perf: no target ${_t}; bench-perf left out")
+            return()
+        endif()
+    endforeach()
+    find_package(Python3 COMPONENTS Interpreter)
+    if(NOT Python3_Interpreter_FOUND)
+        message(STATUS "bench-perf: no Python 3; bench-perf left out")
+        return()
+    endif()
+    add_custom_target(bench-perf
+        COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/bench/quality/perf_table.py
+            --bench-tracer $<TARGET_FILE:bench-tracer>
+            --bench-sampler $<TARGET_FILE:bench-sampler>
+            --pixent-trace $<TARGET_FILE:pixent-trace>
+            --pixent-sample $<TARGET_FILE:pixent-sample>
+            --plugin-dir ${PIXENT_BUILD_PLUGIN_DIR}
+            --scene ${PROJECT_SOURCE_DIR}/data/cornell-box/cornell-box.gltf
+            --work ${CMAKE_BINARY_DIR}/bench-perf
+        WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
+        USES_TERMINAL
+        COMMENT "bench-perf: tracer, processor and plugin benchmarks")
+    add_dependencies(bench-perf ${_needed})
+endfunction()
+cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL pixent_add_bench_perf)

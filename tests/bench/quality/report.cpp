@@ -130,8 +130,10 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
        << " (the runs use seeds";
     for (uint32_t s : o.seeds)
         md << " " << s;
-    md << "), cached in the build tree by scene content, resolution, tracer version and "
-          "seed.\n"
+    md << "), cached in the build tree, keyed by scene, resolution, seed and the tracer's "
+          "version: PROJECT_VERSION, a hash of the rays the tracer traces for a probe "
+          "(16 rays in every 8th pixel of every 8th row; edits that leave every ray "
+          "unchanged keep the cache), and a hash of the scene folder's files.\n"
        << "- Uniform sampling at";
     for (uint32_t s : o.uniform_spp)
         md << " " << s;
@@ -186,22 +188,29 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
     }
 
     md << "## Summary\n\n| scene | default (blend CB+CgB, δ 0.5) | best criterion | its "
-          "efficiency | its equal-time gain | var | oracle |\n|---|---|---|---|---|---|---|\n";
+          "efficiency | its equal-time gain | var | oracle | new: σ̂ pooled 3×3 + blend |\n"
+          "|---|---|---|---|---|---|---|---|\n";
     for (size_t i = 0; i < studies.size(); ++i) {
         const auto& sum = summaries[i];
         const Summary* d = find(sum, default_criterion(), 2);
         const Summary* b = find(sum, studies[i].best, 2);
         const Summary* v = find(sum, var, 2);
-        const Summary* orc = find(sum, int(study_criteria().size()) - 1, 2);
+        const Summary* orc = find(sum, oracle_criterion(), 2);
         md << "| " << studies[i].name << " | " << efficiency_text(*d) << " | "
            << study_criteria()[size_t(studies[i].best)].label << " | " << efficiency_text(*b)
            << " | " << num(b->time_gain, 3) << " | " << efficiency_text(*v) << " | "
-           << efficiency_text(*orc) << " |\n";
+           << efficiency_text(*orc) << " | ";
+        for (size_t c = 0; c < study_criteria().size(); ++c)
+            if (study_criteria()[c].proposal == 3)
+                if (const Summary* x = find(sum, int(c), 2))
+                    md << efficiency_text(*x);
+        md << " |\n";
     }
     // Criteria that beat the default on every scene.
     std::vector<std::string> winners;
-    for (size_t c = 0; c + 1 < study_criteria().size(); ++c) {
-        if (int(c) == default_criterion())
+    for (size_t c = 0; c < study_criteria().size(); ++c) {
+        if (int(c) == default_criterion() || study_criteria()[c].oracle ||
+            study_criteria()[c].proposal)
             continue;
         bool all = true;
         for (const auto& sum : summaries) {
@@ -243,6 +252,15 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
            << s.width << "×" << s.height << "; reference `" << fs::path(s.reference_file).filename().string()
            << "` (" << (s.reference_cached ? "from the cache" : "traced in " + num(s.reference_seconds, 3) + " s")
            << ").\n\n";
+        const Summary* d = find(summaries[i], default_criterion(), 2);
+        md << "Workflow check: the default criterion run as `pixent-render` runs it (deep "
+              "pass 1 on disk, the processor reading it back, pass 2 resuming it), first "
+              "seed: RMSE "
+           << num(s.workflow.rmse) << " against " << num(s.workflow.rmse_in_memory)
+           << " in memory; " << num(s.workflow.seconds(), 3) << " s (pass 1 "
+           << num(s.workflow.pass1, 3) << " s, processor " << num(s.workflow.maps, 3)
+           << " s, pass 2 " << num(s.workflow.pass2, 3) << " s) against "
+           << num(d->seconds, 3) << " s in memory.\n\n";
         md << "Uniform curve (mean over seeds):\n\n| rays/pixel | RMSE | ± sd | RMSE crit. | "
               "RMSE rest | relMSE | relMSE crit. | relMSE rest | time s |\n"
               "|---|---|---|---|---|---|---|---|---|\n";
@@ -304,7 +322,7 @@ Status write_readme_section(const std::string& path, const std::vector<SceneStud
     for (size_t i = 0; i < studies.size(); ++i) {
         const Summary* d = find(summaries[i], default_criterion(), 2);
         const Summary* b = find(summaries[i], studies[i].best, 2);
-        const Summary* orc = find(summaries[i], int(study_criteria().size()) - 1, 2);
+        const Summary* orc = find(summaries[i], oracle_criterion(), 2);
         md << "| " << studies[i].name << " | " << efficiency_text(*d) << " | "
            << study_criteria()[size_t(studies[i].best)].label << " | " << efficiency_text(*b)
            << " | " << efficiency_text(*orc) << " |\n";
@@ -345,7 +363,7 @@ Status write_data(const std::string& dir, const std::vector<SceneStudy>& studies
             curve << u.spp << "\t" << u.rmse << "\n";
         // The best, the default, var, the oracle and the multi-pass runs at equal rays.
         const int rays = int(o.first_spp + o.budget);
-        const int oracle = int(study_criteria().size()) - 1;
+        const int oracle = oracle_criterion();
         for (const Summary& x : summaries[i]) {
             const bool shown = x.criterion == s.best || x.criterion == default_criterion() ||
                                x.criterion == var_criterion() || x.criterion == oracle;

@@ -1,6 +1,7 @@
 #include "tests/bench/quality/study.h"
 
 #include "sampler/allocation.h"
+#include "tracer/pass.h"
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imageio.h>
@@ -170,7 +171,8 @@ struct RunImage {
 // gives out its share of the budget (pixent-render's split) and traces the new rays.
 Expected<RunImage> run_adaptive(RayBank& bank, std::span<const uint32_t> first_counts,
                                 const Criterion& criterion, int passes,
-                                const FirstMaps& first, std::span<const float> oracle_map,
+                                const FirstMaps& first,
+                                const std::vector<std::vector<float>>& oracle_maps,
                                 double first_seconds, const StudyOptions& options) {
     const size_t P = bank.pixels();
     const uint64_t total_extra = uint64_t(std::llround(options.budget * double(P)));
@@ -182,7 +184,17 @@ Expected<RunImage> run_adaptive(RayBank& bank, std::span<const uint32_t> first_c
     for (int j = 1; j < passes; ++j) {
         std::vector<float> map;
         if (criterion.oracle) {
-            map.assign(oracle_map.begin(), oracle_map.end());
+            map = oracle_maps[size_t(criterion.oracle_radius)];
+        } else if (criterion.proposal) {
+            const auto t0 = Clock::now();
+            std::vector<float> blend;
+            if (criterion.proposal == 3)
+                blend = j == 1 ? channel_of(first.maps[0], criterion.channel)
+                               : channel_of(all_maps(bank, counts, maps_option_sets()[0]),
+                                            criterion.channel);
+            map = proposal_map(bank, counts, bank.width(), bank.height(), criterion.proposal,
+                               blend);
+            run.result.process_seconds += seconds_since(t0);
         } else if (j == 1) {
             map = channel_of(first.maps[size_t(criterion.option_set)], criterion.channel);
             run.result.process_seconds += first.seconds[size_t(criterion.option_set)];
@@ -214,6 +226,59 @@ Expected<RunImage> run_adaptive(RayBank& bank, std::span<const uint32_t> first_c
     return run;
 }
 
+// The default criterion as pixent-render runs it: Tracer passes with a deep pass 1, the
+// processor reading it back (compute_maps), allocate, and a pass 2 resuming the file.
+Expected<SceneStudy::Workflow> run_workflow(const std::string& scene_path,
+                                            const StudyOptions& options, uint32_t seed,
+                                            const std::function<double(const std::vector<float>&)>& rmse) {
+    SceneStudy::Workflow w;
+    std::error_code ec;
+    const fs::path dir = fs::path(options.cache_dir) / "workflow";
+    fs::create_directories(dir, ec);
+    TraceSettings settings;
+    settings.scene = scene_path;
+    settings.width = options.width;
+    settings.height = options.height;
+    settings.seed = seed;
+    auto tracer = Tracer::create(settings);
+    if (!tracer)
+        return Error{tracer.error()};
+    auto t0 = Clock::now();
+    Tracer::Pass pass;
+    pass.spp = options.first_spp;
+    pass.deep = (dir / "pass1.deep.exr").string();
+    if (auto s = (*tracer)->trace(pass, {}); !s)
+        return Error{s.error()};
+    w.pass1 = seconds_since(t0);
+    t0 = Clock::now();
+    const Criterion& c = study_criteria()[size_t(default_criterion())];
+    auto maps = compute_maps(pass.deep, maps_option_sets()[size_t(c.option_set)]);
+    if (!maps)
+        return Error{maps.error()};
+    AllocationOptions allocation;
+    allocation.budget = options.budget;
+    allocation.max_spp = options.max_spp;
+    const Allocation shares =
+        allocate(channel_of(maps->pixels, c.channel), maps->summary.spp, allocation);
+    w.maps = seconds_since(t0);
+    t0 = Clock::now();
+    Tracer::Pass refine;
+    refine.targets = &shares.target;
+    refine.resume = pass.deep;
+    refine.image = (dir / "final.exr").string();
+    if (auto s = (*tracer)->trace(refine, {}); !s)
+        return Error{s.error()};
+    w.pass2 = seconds_since(t0);
+    OIIO::ImageBuf final_image(refine.image);
+    std::vector<float> rgb(size_t(options.width) * size_t(options.height) * 3);
+    if (!final_image.get_pixels(OIIO::ROI(0, options.width, 0, options.height, 0, 1, 0, 3),
+                                OIIO::TypeDesc::FLOAT, rgb.data()))
+        return Error{refine.image + ": cannot read back"};
+    w.rmse = rmse(rgb);
+    fs::remove_all(dir, ec);
+    return w;
+}
+
 }  // namespace
 
 const std::vector<MapsOptions>& maps_option_sets() {
@@ -243,13 +308,78 @@ const std::vector<Criterion>& study_criteria() {
                          s, blend, false});
         for (const char* name : {"C", "CB", "Cg", "CgB", "CgL", "mitchell", "p", "pd", "var"})
             c.push_back({name, 0, channel(name), false});
-        c.push_back({"oracle (Neyman)", 0, -1, true});
+        c.push_back({"new: σ̂ of the own rays", 0, -1, false, 0, 1});
+        c.push_back({"new: σ̂ pooled 3×3", 0, -1, false, 0, 2});
+        c.push_back({"new: σ̂ pooled 3×3 + blend", 0, blend, false, 0, 3});
+        c.push_back({"oracle (Neyman)", 0, -1, true, 0, 0});
+        c.push_back({"oracle, σ² box-filtered 3×3", 0, -1, true, 1, 0});
         return c;
     }();
     return list;
 }
 
 int default_criterion() { return 0; }
+
+std::vector<float> proposal_map(const RayBank& bank, std::span<const uint32_t> counts,
+                                int width, int height, int kind,
+                                std::span<const float> blend) {
+    const size_t P = bank.pixels();
+    std::vector<double> s2(P, 0.0);
+    tbb::parallel_for(size_t(0), P, [&](size_t p) {
+        const auto rays = bank.rays(p, counts[p]);
+        const double n = double(rays.size());
+        if (rays.size() < 2)
+            return;
+        double v = 0;
+        for (int k = 0; k < 3; ++k) {
+            double m = 0, q = 0;
+            for (const Ray& r : rays)
+                m += r.colour[size_t(k)];
+            m /= n;
+            for (const Ray& r : rays)
+                q += (r.colour[size_t(k)] - m) * (r.colour[size_t(k)] - m);
+            v += q / (n - 1);
+        }
+        s2[p] = v;
+    });
+    std::vector<float> map(P);
+    const int radius = kind == 1 ? 0 : 1;
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) {
+            double v = 0;
+            int n = 0;
+            for (int dy = -radius; dy <= radius; ++dy)
+                for (int dx = -radius; dx <= radius; ++dx) {
+                    const int u = x + dx, w = y + dy;
+                    if (u < 0 || w < 0 || u >= width || w >= height)
+                        continue;
+                    v += s2[size_t(w) * size_t(width) + size_t(u)];
+                    ++n;
+                }
+            map[size_t(y) * size_t(width) + size_t(x)] = float(std::sqrt(v / n));
+        }
+    if (kind == 3) {
+        double ms = 0, mb = 0;
+        for (size_t p = 0; p < P; ++p) {
+            ms += map[p];
+            mb += std::max(0.0f, blend[p]);
+        }
+        ms /= double(P);
+        mb /= double(P);
+        for (size_t p = 0; p < P; ++p)
+            map[p] = float((ms > 0 ? map[p] / ms : 0.0) +
+                           (mb > 0 ? std::max(0.0f, blend[p]) / mb : 0.0));
+    }
+    return map;
+}
+
+int oracle_criterion() {
+    const auto& c = study_criteria();
+    for (size_t i = 0; i < c.size(); ++i)
+        if (c[i].oracle && c[i].oracle_radius == 0)
+            return int(i);
+    return -1;
+}
 
 Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyOptions& options) {
     auto log = [&](const std::string& s) {
@@ -268,9 +398,14 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
     study.height = scene.height();
 
     // The reference, cached by scene content, resolution, tracer version and seed.
+    auto fingerprint = tracer_fingerprint(scene, options.reference_seed);
+    if (!fingerprint)
+        return Error{fingerprint.error()};
     char key[64];
-    std::snprintf(key, sizeof key, "%016llx",
-                  static_cast<unsigned long long>(folder_hash(fs::path(scene_path).parent_path())));
+    std::snprintf(key, sizeof key, "%012llx-%012llx",
+                  static_cast<unsigned long long>(*fingerprint & 0xffffffffffffull),
+                  static_cast<unsigned long long>(
+                      folder_hash(fs::path(scene_path).parent_path()) & 0xffffffffffffull));
     study.reference_file =
         (fs::path(options.cache_dir) /
          (scene.name + "-" + std::to_string(scene.width()) + "x" + std::to_string(scene.height()) +
@@ -303,10 +438,30 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
     // Neyman allocation: rays in proportion to the standard deviation of one ray, the
     // square root of the sum of the three channels' variances, which the RMSE over RGB
     // weighs alike.
-    std::vector<float> oracle_map(P);
-    for (size_t p = 0; p < P; ++p)
-        oracle_map[p] = std::sqrt(reference->variance[3 * p] + reference->variance[3 * p + 1] +
-                                  reference->variance[3 * p + 2]);
+    // The variance estimate of 4096 rays is itself noisy where rare bright paths occur,
+    // so a second oracle averages it over each pixel's neighbourhood.
+    std::vector<std::vector<float>> oracle_maps;
+    for (int radius : {0, 1}) {
+        const int W = scene.width(), H = scene.height();
+        std::vector<float> map(P);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                double v = 0;
+                int n = 0;
+                for (int dy = -radius; dy <= radius; ++dy)
+                    for (int dx = -radius; dx <= radius; ++dx) {
+                        const int u = x + dx, w = y + dy;
+                        if (u < 0 || w < 0 || u >= W || w >= H)
+                            continue;
+                        const size_t q = size_t(w) * size_t(W) + size_t(u);
+                        v += double(reference->variance[3 * q]) + reference->variance[3 * q + 1] +
+                             reference->variance[3 * q + 2];
+                        ++n;
+                    }
+                map[size_t(y) * size_t(W) + size_t(x)] = float(std::sqrt(v / n));
+            }
+        oracle_maps.push_back(std::move(map));
+    }
 
     const auto& criteria = study_criteria();
     struct SeedState {
@@ -371,7 +526,7 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
             if (timed)
                 own = std::make_unique<RayBank>(*st.first);
             RayBank& bank = timed ? *own : *st.shared;
-            auto run = run_adaptive(bank, first_counts, criteria[c], 2, st.first_maps, oracle_map,
+            auto run = run_adaptive(bank, first_counts, criteria[c], 2, st.first_maps, oracle_maps,
                                     st.first_seconds, options);
             if (!run)
                 return Error{run.error()};
@@ -392,7 +547,7 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
     // The best criterion: highest mean effective rays over the seeds.
     double best = -1;
     for (const auto& [c, e] : efficiency) {
-        if (criteria[size_t(c)].oracle)
+        if (criteria[size_t(c)].oracle || criteria[size_t(c)].proposal)
             continue;
         const double m = std::accumulate(e.begin(), e.end(), 0.0) / double(e.size());
         if (m > best) {
@@ -416,7 +571,7 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
                     own = std::make_unique<RayBank>(*st.first);
                 RayBank& bank = si == 0 ? *own : *st.shared;
                 auto run = run_adaptive(bank, first_counts, criteria[size_t(c)], passes,
-                                        st.first_maps, oracle_map, st.first_seconds, options);
+                                        st.first_maps, oracle_maps, st.first_seconds, options);
                 if (!run)
                     return Error{run.error()};
                 run->result.criterion = c;
@@ -430,7 +585,17 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
         st.first.reset();
     }
 
-    const int oracle = int(criteria.size()) - 1;
+    auto workflow = run_workflow(scene_path, options, options.seeds.front(),
+                                 [&](const std::vector<float>& image) {
+                                     return metrics(image).rmse[kAll];
+                                 });
+    if (!workflow)
+        return Error{workflow.error()};
+    study.workflow = *workflow;
+    study.workflow.rmse_in_memory =
+        first_seed_runs[default_criterion()].result.error.rmse[kAll];
+
+    const int oracle = oracle_criterion();
     study.oracle = first_seed_runs[oracle].image;
     study.oracle_spp = first_seed_runs[oracle].counts;
     study.default_image = first_seed_runs[default_criterion()].image;
@@ -441,8 +606,7 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
 }
 
 std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& options) {
-    const auto& criteria = study_criteria();
-    const int oracle = int(criteria.size()) - 1;
+    const int oracle = oracle_criterion();
     const double equal_rays = options.first_spp + options.budget;
     // Per seed: the uniform curve in rays and in time, and the two anchors of the
     // oracle's fraction.

@@ -26,7 +26,7 @@ struct StudyOptions {
     uint32_t max_spp = 1024;
     double critical_fraction = 0.10;
     std::string cache_dir;
-    std::string version;  // keys the reference cache with the scene's content
+    std::string version;  // PROJECT_VERSION; with the tracer fingerprint and the scene it keys the cache
     bool references_only = false;  // trace and cache the references, run nothing
     std::function<void(const std::string&)> log;
 };
@@ -38,11 +38,24 @@ struct Criterion {
     int option_set = 0;
     int channel = -1;
     bool oracle = false;
+    int oracle_radius = 0;  // the oracle's variance box-filtered over (2r+1)² pixels
+    // Not in the paper: shares rays like the oracle with the standard deviation the
+    // pixel's own rays estimate (1), pooled over the 3×3 neighbourhood (2), and half by
+    // that, half by the default blend (3). See proposal_map.
+    int proposal = 0;
 };
+// The proposal's map from the first counts[p] rays of every pixel: σ̂_p = √(Σ_k s²_pk),
+// s²_pk the unbiased variance of channel k over the pixel's rays (0 where n < 2);
+// pooled: √(mean of Σ_k s²_qk over the 3×3 neighbourhood q, clipped at the border);
+// with blend: σ̂/mean(σ̂) + blend/mean(blend), each term averaging 1 over the image.
+std::vector<float> proposal_map(const RayBank& bank, std::span<const uint32_t> counts,
+                                int width, int height, int kind,
+                                std::span<const float> blend);
 const std::vector<MapsOptions>& maps_option_sets();
 // Every criterion the study runs, default first.
 const std::vector<Criterion>& study_criteria();
 int default_criterion();  // blend CB+CgB, δ 0.5 (CONTRACT §4's default)
+int oracle_criterion();   // the plain Neyman oracle, the anchor of the oracle gain
 
 // One run on one seed.
 struct RunResult {
@@ -66,6 +79,13 @@ struct SceneStudy {
     std::vector<RunResult> uniform;   // every seed, every count
     std::vector<RunResult> adaptive;  // every seed, every criterion and pass count
     int best = -1;                    // the criterion of highest mean efficiency (2 passes)
+    // The default criterion run the way pixent-render runs it (deep files, the processor
+    // reading pass 1 back), first seed: its times and its RMSE against the in-memory run's.
+    struct Workflow {
+        double pass1 = 0, maps = 0, pass2 = 0;
+        double rmse = NAN, rmse_in_memory = NAN;
+        double seconds() const { return pass1 + maps + pass2; }
+    } workflow;
     // Images of the first seed for the figures: RGB, scanline order.
     std::vector<float> reference, uniform32, oracle, default_image, best_image;
     std::vector<uint32_t> oracle_spp, default_spp, best_spp;

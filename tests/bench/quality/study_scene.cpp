@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 namespace fs = std::filesystem;
@@ -50,6 +51,35 @@ Expected<std::unique_ptr<StudyScene>> load_study_scene(const std::string& path, 
     s->options.integrator.background =
         s->render_scene->has_lights() ? Imath::V3f(0.0f) : Imath::V3f(1.0f);
     return s;
+}
+
+Expected<uint64_t> tracer_fingerprint(const StudyScene& scene, uint32_t seed) {
+    RenderOptions options = scene.options;
+    options.integrator.seed = seed;
+    const RayRequest request = [](int x, int y) {
+        return x % 8 == 0 && y % 8 == 0 ? PixelRays{0, 16} : PixelRays{0, 0};
+    };
+    // FNV-1a over the rays' values, in the sink's order (rows, pixels, ray index).
+    uint64_t h = 1469598103934665603ull;
+    auto mix = [&](float v) {
+        unsigned char bytes[sizeof v];
+        std::memcpy(bytes, &v, sizeof v);
+        for (unsigned char b : bytes) {
+            h ^= b;
+            h *= 1099511628211ull;
+        }
+    };
+    const RowSink sink = [&](const RowBlock& block, std::string&) {
+        for (const RaySample& r : block.samples)
+            for (float v : {r.radiance.x, r.radiance.y, r.radiance.z, r.z, r.distance,
+                            r.normal.x, r.normal.y, r.normal.z, r.cos})
+                mix(v);
+        return true;
+    };
+    std::string error;
+    if (!render(*scene.render_scene, scene.camera, options, request, sink, {}, error))
+        return Error{scene.path + ": " + error};
+    return h;
 }
 
 Expected<PixelStatistics> trace_statistics(const StudyScene& scene, uint32_t seed,

@@ -34,6 +34,11 @@ struct StudyScene {
 Expected<std::unique_ptr<StudyScene>> load_study_scene(const std::string& path, int width,
                                                        int height);
 
+// A fingerprint of the tracer as it is built: a hash of every ray it traces for a probe
+// (16 rays in every 8th pixel of every 8th row, `seed`). Edits of the tracer that leave
+// its rays unchanged keep it; any change of a ray changes it.
+Expected<uint64_t> tracer_fingerprint(const StudyScene& scene, uint32_t seed);
+
 // Per-pixel mean and per-ray variance of each channel over many rays (the reference).
 struct PixelStatistics {
     int width = 0, height = 0;
@@ -58,6 +63,8 @@ public:
     Expected<double> extend(uint32_t spp);
 
     size_t pixels() const { return m_rays.size(); }
+    int width() const { return m_scene->width(); }
+    int height() const { return m_scene->height(); }
     uint32_t count(size_t p) const { return uint32_t(m_rays[p].size()); }
     std::vector<uint32_t> counts() const;
     // The first n rays of pixel p.

@@ -98,7 +98,7 @@ int main(int argc, const char** argv) {
         options.seeds.push_back(uint32_t(s));
     options.cache_dir = cache;
     options.references_only = references_only;
-    options.version = std::string(PIXENT_VERSION) + "-" + PIXENT_TRACER_HASH;
+    options.version = PIXENT_VERSION;
     const auto t0 = std::chrono::steady_clock::now();
     auto elapsed = [&] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -1,0 +1,103 @@
+#!/usr/bin/env python3
+"""bench-perf: runs the benchmarks of the tracer, the processor and the plugin, and
+prints their figures as one table.
+
+    perf_table.py --bench-tracer B --bench-sampler S --pixent-trace T --pixent-sample P
+                  --plugin-dir D --scene SCENE --work DIR [--threads N]
+
+bench-tracer and bench-sampler print their own figures; this script reads them off their
+output. The plugin has no benchmark executable of its own: here oiiotool reads the maps of
+a deep file through pixent.imageio, against pixent-sample computing the same maps.
+"""
+import argparse
+import os
+import re
+import subprocess
+import sys
+import time
+
+
+def run(cmd, env=None):
+    t0 = time.monotonic()
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    seconds = time.monotonic() - t0
+    if p.returncode != 0:
+        sys.stderr.write(p.stdout)
+        raise SystemExit(f"bench-perf: {cmd[0]}: exit status {p.returncode}")
+    return p.stdout, seconds
+
+
+def figures_of(text, bench):
+    """(bench, what, figure) for each line of a benchmark's output that carries a number."""
+    rows = []
+    for line in text.splitlines():
+        line = line.strip()
+        m = re.match(r"^(.*?)\s*\|\s*bare rtcIntersect1\s+([\d.]+) Mrays/s \|\s*path tracer\s+"
+                     r"([\d.]+) Mrays/s.*\|\s*ratio\s+([\d.]+)(.*)$", line)
+        if m:
+            name = m.group(1)
+            rows.append((bench, f"{name}: bare rtcIntersect1", f"{m.group(2)} Mrays/s"))
+            rows.append((bench, f"{name}: path tracer", f"{m.group(3)} Mrays/s"))
+            rows.append((bench, f"{name}: ratio", f"{m.group(4)}{m.group(5)}"))
+            continue
+        m = re.match(r"^(.*?):\s+([-+\d.]+\s*(?:s|MiB|%)?(?:\s+\(.*\))?)\s*$", line)
+        if m and re.search(r"\d", m.group(2)):
+            rows.append((bench, m.group(1).strip(), m.group(2).strip()))
+            continue
+        if re.search(r"\d", line) and not line.startswith(bench + ":"):
+            rows.append((bench, line, ""))
+        elif line.startswith(bench + ":"):
+            rows.append((bench, "setting", line[len(bench) + 1:].strip()))
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bench-tracer", required=True)
+    ap.add_argument("--bench-sampler", required=True)
+    ap.add_argument("--pixent-trace", required=True)
+    ap.add_argument("--pixent-sample", required=True)
+    ap.add_argument("--plugin-dir", required=True)
+    ap.add_argument("--scene", required=True)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--width", type=int, default=512)
+    ap.add_argument("--tracer-args", default="", help="more arguments of bench-tracer")
+    ap.add_argument("--sampler-args", default="", help="more arguments of bench-sampler")
+    a = ap.parse_args()
+    os.makedirs(a.work, exist_ok=True)
+
+    rows = []
+    out, _ = run([a.bench_tracer, "--threads", str(a.threads)] + a.tracer_args.split())
+    rows += figures_of(out, "bench-tracer")
+    out, _ = run([a.bench_sampler] + a.sampler_args.split())
+    rows += figures_of(out, "bench-sampler")
+
+    # The plugin: the maps of an 8-ray deep file through oiiotool, best of three.
+    deep = os.path.join(a.work, "pass1.deep.exr")
+    run([a.pixent_trace, a.scene, "-o", os.path.join(a.work, "pass1.exr"), "--deep", deep,
+         "--spp", "8", "--width", str(a.width), "--seed", "1", "--quiet",
+         "--threads", str(a.threads)])
+    env = dict(os.environ, OIIO_LIBRARY_PATH=a.plugin_dir)
+    plugin = min(run(["oiiotool", "--threads", str(a.threads), deep + ".pixent", "--ch", "CB",
+                      "-o", os.path.join(a.work, "cb.exr")], env)[1] for _ in range(3))
+    sample = min(run([a.pixent_sample, deep, "--maps", os.path.join(a.work, "maps.exr"),
+                      "-o", os.path.join(a.work, "spp.exr"), "--quiet",
+                      "--threads", str(a.threads)])[1] for _ in range(3))
+    size = os.path.getsize(deep) / 2**20
+    rows.append(("plugin", f"deep file: {a.width} wide, 8 rays a pixel", f"{size:.1f} MiB"))
+    rows.append(("plugin", "oiiotool FILE.pixent --ch CB -o cb.exr (all maps computed)",
+                 f"{plugin:.2f} s"))
+    rows.append(("plugin", "pixent-sample FILE --maps M.exr -o S.exr", f"{sample:.2f} s"))
+    rows.append(("plugin", "ratio plugin / pixent-sample", f"{plugin / sample:.2f}"))
+
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    print(f"| {'benchmark':<{w0}} | {'what':<{w1}} | figure |")
+    print(f"|{'-' * (w0 + 2)}|{'-' * (w1 + 2)}|---|")
+    for b, what, fig in rows:
+        print(f"| {b:<{w0}} | {what:<{w1}} | {fig} |")
+
+
+if __name__ == "__main__":
+    main()
