@@ -28,26 +28,30 @@ def run(cmd, env=None):
 
 
 def figures_of(text, bench):
-    """(bench, what, figure) for each line of a benchmark's output that carries a number."""
+    """(bench, what, figure) for each line of a benchmark's output that carries a number:
+    the line is split at its first ": " followed by a number that has more than one word
+    before it."""
     rows = []
     for line in text.splitlines():
-        line = line.strip()
-        m = re.match(r"^(.*?)\s*\|\s*bare rtcIntersect1\s+([\d.]+) Mrays/s \|\s*path tracer\s+"
-                     r"([\d.]+) Mrays/s.*\|\s*ratio\s+([\d.]+)(.*)$", line)
+        line = " ".join(line.split())
+        if not re.search(r"\d", line):
+            continue
+        m = re.match(r"^(.*?) \| bare rtcIntersect1 ([\d.]+) Mrays/s \| path tracer "
+                     r"([\d.]+) Mrays/s(.*?)\| ratio ([\d.]+)(.*)$", line)
         if m:
             name = m.group(1)
             rows.append((bench, f"{name}: bare rtcIntersect1", f"{m.group(2)} Mrays/s"))
-            rows.append((bench, f"{name}: path tracer", f"{m.group(3)} Mrays/s"))
-            rows.append((bench, f"{name}: ratio", f"{m.group(4)}{m.group(5)}"))
+            rows.append((bench, f"{name}: path tracer", f"{m.group(3)} Mrays/s{m.group(4)}".strip()))
+            rows.append((bench, f"{name}: ratio", f"{m.group(5)}{m.group(6)}"))
             continue
-        m = re.match(r"^(.*?):\s+([-+\d.]+\s*(?:s|MiB|%)?(?:\s+\(.*\))?)\s*$", line)
-        if m and re.search(r"\d", m.group(2)):
-            rows.append((bench, m.group(1).strip(), m.group(2).strip()))
+        if line.startswith(bench + ": "):
+            rows.append((bench, "setting", line[len(bench) + 2:]))
             continue
-        if re.search(r"\d", line) and not line.startswith(bench + ":"):
+        cuts = [m.start() for m in re.finditer(r": (?=[-+.\d])", line) if " " in line[:m.start()]]
+        if cuts:
+            rows.append((bench, line[:cuts[0]], line[cuts[0] + 2:]))
+        else:
             rows.append((bench, line, ""))
-        elif line.startswith(bench + ":"):
-            rows.append((bench, "setting", line[len(bench) + 1:].strip()))
     return rows
 
 
