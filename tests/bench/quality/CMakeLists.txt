@@ -35,7 +35,8 @@ find_program(PIXENT_GNUPLOT gnuplot)
 if(PIXENT_GNUPLOT)
     list(LENGTH _scenes _count)
     set(_plot COMMAND ${PIXENT_GNUPLOT}
-        -e "dir='${_out}'; n=${_count}; out='${PROJECT_SOURCE_DIR}/tests/bench/figures/error-curves.png'"
+        -e "dir='${_out}'" -e "n=${_count}"
+        -e "out='${PROJECT_SOURCE_DIR}/tests/bench/figures/error-curves.png'"
         ${CMAKE_CURRENT_SOURCE_DIR}/plot.gp)
 else()
     set(_plot COMMAND ${CMAKE_COMMAND} -E echo
@@ -54,6 +55,7 @@ add_custom_target(bench-quality
     DEPENDS pixent-quality-study
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
     USES_TERMINAL
+    VERBATIM
     COMMENT "bench-quality: every criterion against uniform sampling (minutes)")
 
 # bench-perf: the benchmarks of the tracer, the processor and the plugin in one table.
@@ -83,6 +85,7 @@ function(pixent_add_bench_perf)
             --work ${CMAKE_BINARY_DIR}/bench-perf
         WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
         USES_TERMINAL
+        VERBATIM
         COMMENT "bench-perf: tracer, processor and plugin benchmarks")
     add_dependencies(bench-perf ${_needed})
 endfunction()

@@ -1,6 +1,6 @@
 # bench-quality's plot: RMSE against rays per pixel, log-log, one panel per scene: the
 # uniform curve (mean over seeds) and the best criteria at equal rays.
-#   gnuplot -e "dir='build/bench-quality'; n=3; out='tests/bench/figures/error-curves.png'" plot.gp
+#   gnuplot -e "dir='build/bench-quality'" -e "n=3" -e "out='tests/bench/figures/error-curves.png'" plot.gp
 set terminal pngcairo size 360*n,340 font ",9"
 set output out
 set multiplot layout 1,n

@@ -100,6 +100,26 @@ int var_criterion() {
     return -1;
 }
 
+// The criteria of the paper and the others (not the oracles, not the new ones) that
+// beat the default's efficiency on every scene.
+std::vector<std::string> beat_default_everywhere(const std::vector<std::vector<Summary>>& summaries) {
+    std::vector<std::string> winners;
+    for (size_t c = 0; c < study_criteria().size(); ++c) {
+        if (int(c) == default_criterion() || study_criteria()[c].oracle ||
+            study_criteria()[c].proposal)
+            continue;
+        bool all = true;
+        for (const auto& sum : summaries) {
+            const Summary* d = find(sum, default_criterion(), 2);
+            const Summary* x = find(sum, int(c), 2);
+            all = all && x && d && x->efficiency > d->efficiency;
+        }
+        if (all)
+            winners.push_back(study_criteria()[c].label);
+    }
+    return winners;
+}
+
 bool is_edge_scene(const SceneStudy& s) { return s.name.find("critical") != std::string::npos; }
 
 }  // namespace
@@ -206,21 +226,7 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
                     md << efficiency_text(*x);
         md << " |\n";
     }
-    // Criteria that beat the default on every scene.
-    std::vector<std::string> winners;
-    for (size_t c = 0; c < study_criteria().size(); ++c) {
-        if (int(c) == default_criterion() || study_criteria()[c].oracle ||
-            study_criteria()[c].proposal)
-            continue;
-        bool all = true;
-        for (const auto& sum : summaries) {
-            const Summary* d = find(sum, default_criterion(), 2);
-            const Summary* x = find(sum, int(c), 2);
-            all = all && x && d && x->efficiency > d->efficiency;
-        }
-        if (all)
-            winners.push_back(study_criteria()[c].label);
-    }
+    const std::vector<std::string> winners = beat_default_everywhere(summaries);
     md << "\n";
     if (!winners.empty()) {
         md << "**Criteria that beat the default on every scene:** ";
@@ -328,6 +334,14 @@ Status write_readme_section(const std::string& path, const std::vector<SceneStud
            << " | " << efficiency_text(*orc) << " |\n";
     }
     md << "\n";
+    const std::vector<std::string> winners = beat_default_everywhere(summaries);
+    if (!winners.empty()) {
+        md << "**The default is not the best criterion here:** ";
+        for (size_t i = 0; i < winners.size(); ++i)
+            md << (i ? ", " : "") << "`" << winners[i] << "`";
+        md << (winners.size() > 1 ? " beat" : " beats")
+           << " it on every scene (the contract's default is unchanged).\n\n";
+    }
     for (const SceneStudy& s : studies)
         md << "![" << s.name << "](" << ctx.readme_figures_link << "/" << s.name
            << "-crops.png)\n\n";

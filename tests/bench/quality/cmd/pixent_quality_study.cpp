@@ -127,7 +127,7 @@ int main(int argc, const char** argv) {
         // Small figures for the report, full-size ones beside the data.
         const std::string full = (fs::path(out) / "figures-full" / study->name).string();
         const std::string small = (fs::path(figures) / study->name).string();
-        for (auto s : {pixent::study::write_crops(small + "-crops.png", *study, 2),
+        for (auto s : {pixent::study::write_crops(small + "-crops.png", *study, 3),
                        pixent::study::write_crops(full + "-crops.png", *study, 4),
                        pixent::study::write_spp_maps(small + "-spp.png", *study, 160),
                        pixent::study::write_spp_maps(full + "-spp.png", *study, study->height)})
