@@ -18,10 +18,10 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <spawn.h>
 #include <string>
 #include <sys/resource.h>
 #include <sys/wait.h>
-#include <spawn.h>
 #include <vector>
 
 extern char** environ;
@@ -73,7 +73,8 @@ pixent::test::PixelRays scene(int width, int height) {
                 r.cos = nz;
                 r.distance = 3.f - 0.3f * nz;
                 r.z = r.distance * (1.f - 0.05f * (du * du + dv * dv));
-                const float light = 0.1f + 0.9f * std::max(0.f, r.nx * 0.5f + r.ny * 0.5f + nz * 0.7f);
+                const float light =
+                    0.1f + 0.9f * std::max(0.f, r.nx * 0.5f + r.ny * 0.5f + nz * 0.7f);
                 r.r = light * 0.9f * grain;
                 r.g = light * 0.5f * grain;
                 r.b = light * 0.2f * grain;
@@ -98,8 +99,8 @@ pixent::test::PixelRays scene(int width, int height) {
 double write_file(const std::string& path, int width, int height) {
     pixent::test::FixtureOptions o;
     o.data_window = {{0, 0}, {width - 1, height - 1}};
-    o.value_type = Imf::FLOAT;   // R, G, B, A, Z, distance
-    o.normal_type = Imf::HALF;   // N.X, N.Y, N.Z, cos
+    o.value_type = Imf::FLOAT; // R, G, B, A, Z, distance
+    o.normal_type = Imf::HALF; // N.X, N.Y, N.Z, cos
     o.compression = Imf::ZIPS_COMPRESSION;
     o.spp_attribute = kRays;
     const auto start = Clock::now();
@@ -174,7 +175,8 @@ Timing bare_read(const std::string& path, double& checksum) {
     const Imath::Box2i w = file.header().dataWindow();
     const int width = w.max.x - w.min.x + 1;
     std::vector<std::string> names;
-    for (auto c = file.header().channels().begin(); c != file.header().channels().end(); ++c)
+    for (auto c = file.header().channels().begin(); c != file.header().channels().end();
+         ++c)
         names.push_back(c.name());
     const int rows = std::max(1, 65536 / width);
     std::vector<unsigned int> counts;
@@ -187,15 +189,16 @@ Timing bare_read(const std::string& path, double& checksum) {
         const ptrdiff_t origin = ptrdiff_t(w.min.x) + ptrdiff_t(y0) * width;
         counts.assign(pixels, 0);
         Imf::DeepFrameBuffer fb;
-        fb.insertSampleCountSlice(Imf::Slice(Imf::UINT,
-                                             reinterpret_cast<char*>(counts.data() - origin),
-                                             sizeof(unsigned), sizeof(unsigned) * width));
+        fb.insertSampleCountSlice(
+            Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data() - origin),
+                       sizeof(unsigned), sizeof(unsigned) * width));
         for (size_t c = 0; c < names.size(); ++c) {
             pointers[c].assign(pixels, nullptr);
-            fb.insert(names[c], Imf::DeepSlice(Imf::FLOAT,
-                                               reinterpret_cast<char*>(pointers[c].data() - origin),
-                                               sizeof(float*), sizeof(float*) * width,
-                                               sizeof(float)));
+            fb.insert(names[c],
+                      Imf::DeepSlice(Imf::FLOAT,
+                                     reinterpret_cast<char*>(pointers[c].data() - origin),
+                                     sizeof(float*), sizeof(float*) * width,
+                                     sizeof(float)));
         }
         file.setFrameBuffer(fb);
         file.readPixelSampleCounts(y0, y1 - 1);
@@ -218,9 +221,11 @@ Timing bare_read(const std::string& path, double& checksum) {
     return {seconds_since(start), own_cpu_seconds() - cpu_start};
 }
 
-double mib(long kib) { return double(kib) / 1024.0; }
+double mib(long kib) {
+    return double(kib) / 1024.0;
+}
 
-}  // namespace
+} // namespace
 
 int main(int argc, const char** argv) {
     std::string dir_text = (fs::temp_directory_path() / "pixent-bench-sampler").string();
@@ -253,16 +258,17 @@ int main(int argc, const char** argv) {
 
     try {
         const std::string hd = (dir / "bench-timed.deep.exr").string();
-        std::printf("bench-sampler: %dx%d, %d rays a pixel, ZIPS, FLOAT colour/Z/distance, "
-                    "HALF normals and cos\n",
-                    width, height, kRays);
+        std::printf(
+            "bench-sampler: %dx%d, %d rays a pixel, ZIPS, FLOAT colour/Z/distance, "
+            "HALF normals and cos\n",
+            width, height, kRays);
         const double written = write_file(hd, width, height);
         std::printf("  wrote %s: %.0f MiB in %.1f s\n", hd.c_str(),
                     double(fs::file_size(hd)) / (1 << 20), written);
         std::fflush(stdout);
 
         double checksum = 0;
-        bare_read(hd, checksum);  // warms the page cache for both
+        bare_read(hd, checksum); // warms the page cache for both
         // Wall time on a shared machine counts other people's work too; the CPU time
         // (user + system over all threads) does not, so both are given.
         Timing best_read, best_sample;
@@ -273,23 +279,27 @@ int main(int argc, const char** argv) {
             best_read.cpu = std::min(best_read.cpu, read.cpu);
             const ChildRun run = run_sampler(exe, dir, hd);
             if (run.status != 0) {
-                std::fprintf(stderr, "bench-sampler: %s failed with status %d\n", exe.c_str(),
-                             run.status);
+                std::fprintf(stderr, "bench-sampler: %s failed with status %d\n",
+                             exe.c_str(), run.status);
                 return 1;
             }
             best_sample.seconds = std::min(best_sample.seconds, run.seconds);
             best_sample.cpu = std::min(best_sample.cpu, run.cpu);
             rss_hd = std::max(rss_hd, run.max_rss_kib);
         }
-        std::printf("                                                         wall       CPU\n");
-        std::printf("  bare OpenEXR read, all channels as FLOAT, 2 threads: %7.2f s %7.2f s "
-                    "(checksum %.6g)\n",
-                    best_read.seconds, best_read.cpu, checksum);
-        std::printf("  pixent-sample --maps M.exr -o S.exr --threads 2:     %7.2f s %7.2f s\n",
-                    best_sample.seconds, best_sample.cpu);
-        std::printf("  ratio pixent-sample / bare read:                     %7.2f   %7.2f   "
-                    "(target <= 1.25)\n",
-                    best_sample.seconds / best_read.seconds, best_sample.cpu / best_read.cpu);
+        std::printf(
+            "                                                         wall       CPU\n");
+        std::printf(
+            "  bare OpenEXR read, all channels as FLOAT, 2 threads: %7.2f s %7.2f s "
+            "(checksum %.6g)\n",
+            best_read.seconds, best_read.cpu, checksum);
+        std::printf(
+            "  pixent-sample --maps M.exr -o S.exr --threads 2:     %7.2f s %7.2f s\n",
+            best_sample.seconds, best_sample.cpu);
+        std::printf(
+            "  ratio pixent-sample / bare read:                     %7.2f   %7.2f   "
+            "(target <= 1.25)\n",
+            best_sample.seconds / best_read.seconds, best_sample.cpu / best_read.cpu);
         std::printf("  peak RSS of pixent-sample at %dx%d:              %7.0f MiB "
                     "(target < 1024)\n",
                     width, height, mib(rss_hd));
@@ -297,9 +307,11 @@ int main(int argc, const char** argv) {
         if (stages) {
             const ChildRun spp_only = run_sampler(exe, dir, hd, false, true);
             const ChildRun maps_only = run_sampler(exe, dir, hd, true, false);
-            std::printf("  pixent-sample -o S.exr only (no maps file):          %7.2f s %7.2f s\n",
+            std::printf("  pixent-sample -o S.exr only (no maps file):          %7.2f s "
+                        "%7.2f s\n",
                         spp_only.seconds, spp_only.cpu);
-            std::printf("  pixent-sample --maps M.exr only:                     %7.2f s %7.2f s\n",
+            std::printf("  pixent-sample --maps M.exr only:                     %7.2f s "
+                        "%7.2f s\n",
                         maps_only.seconds, maps_only.cpu);
             std::fflush(stdout);
         }
@@ -316,15 +328,17 @@ int main(int argc, const char** argv) {
                         double(fs::file_size(uhd)) / (1 << 20), written4);
             const ChildRun run = run_sampler(exe, dir, uhd);
             if (run.status != 0) {
-                std::fprintf(stderr, "bench-sampler: %s failed with status %d\n", exe.c_str(),
-                             run.status);
+                std::fprintf(stderr, "bench-sampler: %s failed with status %d\n",
+                             exe.c_str(), run.status);
                 return 1;
             }
-            std::printf("  pixent-sample at 3840x2160:                          %7.2f s %7.2f s\n",
+            std::printf("  pixent-sample at 3840x2160:                          %7.2f s "
+                        "%7.2f s\n",
                         run.seconds, run.cpu);
-            std::printf("  peak RSS of pixent-sample at 3840x2160:              %7.0f MiB "
-                        "(target < 1024)\n",
-                        mib(run.max_rss_kib));
+            std::printf(
+                "  peak RSS of pixent-sample at 3840x2160:              %7.0f MiB "
+                "(target < 1024)\n",
+                mib(run.max_rss_kib));
             if (!keep) {
                 fs::remove(uhd);
                 fs::remove(dir / "M.exr");

@@ -9,8 +9,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <fstream>
 #include <filesystem>
+#include <fstream>
 #include <iterator>
 #include <set>
 #include <sstream>
@@ -61,16 +61,18 @@ fs::path test_dir() {
 }
 
 struct RunResult {
-    int status = -1;  // exit status, or -1 when killed by a signal
+    int status = -1; // exit status, or -1 when killed by a signal
     std::string out, err;
 };
 
 // Runs `pixent-sample ARGS` in `dir` through the shell, after `prefix` (e.g. a ulimit).
-RunResult run(const fs::path& dir, const std::string& args, const std::string& prefix = "") {
+RunResult run(const fs::path& dir, const std::string& args,
+              const std::string& prefix = "") {
     const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
     const std::string command = "cd " + quote(dir.string()) + " && " + prefix +
-                                (prefix.empty() ? "" : "; ") + "exec " + quote(kProgram) + " " +
-                                args + " >" + quote(out.string()) + " 2>" + quote(err.string());
+                                (prefix.empty() ? "" : "; ") + "exec " + quote(kProgram) +
+                                " " + args + " >" + quote(out.string()) + " 2>" +
+                                quote(err.string());
     const int raw = std::system(("sh -c " + quote(command)).c_str());
     RunResult r;
     r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
@@ -99,8 +101,8 @@ std::string describe(const std::set<std::string>& names) {
 
 // A deep file in the contract's layout with random rays, 0..64 a pixel.
 std::string write_fixture(const fs::path& dir, const std::string& name,
-                          const Imath::Box2i& window = {{-3, 5}, {20, 21}}, int max_count = 64,
-                          FixtureOptions fo = {}) {
+                          const Imath::Box2i& window = {{-3, 5}, {20, 21}},
+                          int max_count = 64, FixtureOptions fo = {}) {
     fo.data_window = window;
     const FixtureImage image = test::random_image(window, 4242, max_count);
     const std::string path = (dir / name).string();
@@ -135,7 +137,8 @@ Image read_image(const fs::path& path) {
 // A failed run: the status, exactly one line on stderr that starts with the program's
 // name and names `subject`, and nothing left in the output folder.
 void expect_clean_failure(const RunResult& r, int status, const std::string& subject,
-                          const fs::path& out_dir, const std::set<std::string>& allowed = {}) {
+                          const fs::path& out_dir,
+                          const std::set<std::string>& allowed = {}) {
     EXPECT_EQ(r.status, status) << r.err;
     const std::vector<std::string> err = lines(r.err);
     ASSERT_EQ(err.size(), 1u) << "stderr:\n" << r.err;
@@ -181,9 +184,10 @@ TEST(PixentSample, UsageErrorsExitWithTwoAndOneLine) {
     };
     for (const auto& [args, subject] : cases) {
         SCOPED_TRACE(args);
-        const RunResult r = run(dir, args + " " + (args.find("--maps") == std::string::npos
-                                                  ? kOutputs
-                                                  : std::string("--quiet")));
+        const RunResult r = run(dir, args + " " +
+                                         (args.find("--maps") == std::string::npos
+                                              ? kOutputs
+                                              : std::string("--quiet")));
         expect_clean_failure(r, 2, subject, dir / "out");
     }
 }
@@ -197,16 +201,20 @@ TEST(PixentSample, FileErrorsExitWithOneLineNamingTheFile) {
     // A valid deep file cut short in its pixel data, and one cut inside its header.
     const std::string deep = write_fixture(dir, "whole.exr");
     const std::string bytes = read_text(deep);
-    std::ofstream(dir / "truncated.exr", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+    std::ofstream(dir / "truncated.exr", std::ios::binary)
+        << bytes.substr(0, bytes.size() / 2);
     std::ofstream(dir / "header-only.exr", std::ios::binary) << bytes.substr(0, 40);
-    fs::copy_file(kDeepData + "/oiio/oiiotool-deep_deep-nosamples.exr", dir / "nosamples.exr");
-    fs::copy_file(kDeepData + "/oiio/oiiotool-deep_deep-onesample.exr", dir / "onesample.exr");
-    for (const char* name : {"missing.exr", "flat.exr", "text.exr", "folder.exr",
-                             "truncated.exr", "header-only.exr", "nosamples.exr",
-                             "onesample.exr"}) {
+    fs::copy_file(kDeepData + "/oiio/oiiotool-deep_deep-nosamples.exr",
+                  dir / "nosamples.exr");
+    fs::copy_file(kDeepData + "/oiio/oiiotool-deep_deep-onesample.exr",
+                  dir / "onesample.exr");
+    for (const char* name :
+         {"missing.exr", "flat.exr", "text.exr", "folder.exr", "truncated.exr",
+          "header-only.exr", "nosamples.exr", "onesample.exr"}) {
         SCOPED_TRACE(name);
         const RunResult r = run(dir, std::string(name) + " " + kOutputs);
-        expect_clean_failure(r, 1, std::string("pixent-sample: ") + name + ": ", dir / "out");
+        expect_clean_failure(r, 1, std::string("pixent-sample: ") + name + ": ",
+                             dir / "out");
     }
 }
 
@@ -229,15 +237,29 @@ TEST(PixentSample, CorruptFilesFailCleanly) {
     EXPECT_EQ(files, 10);
 }
 
+// A failure after some outputs are complete takes those back too.
+TEST(PixentSample, FailureWhileWritingRemovesTheOutputsAlreadyWritten) {
+    const fs::path dir = test_dir();
+    write_fixture(dir, "in.exr");
+    fs::create_directories(dir / "out");
+    std::ofstream(dir / "out" / "file") << "a file where the PNG folder should go\n";
+    const RunResult png =
+        run(dir, "in.exr --maps out/maps.exr -o out/spp.exr --png out/file --quiet");
+    expect_clean_failure(png, 1, "out/file", dir / "out", {"file"});
+    const RunResult spp =
+        run(dir, "in.exr --maps out/maps.exr -o out/missing/spp.exr --quiet");
+    expect_clean_failure(spp, 1, "out/missing/spp.exr", dir / "out", {"file"});
+}
+
 TEST(PixentSample, NeverWritesOverItsInput) {
     const fs::path dir = test_dir();
     const std::string deep = write_fixture(dir, "in.exr");
     fs::create_symlink("in.exr", dir / "link.exr");
     fs::create_directories(dir / "sub");
     const std::string before = read_text(deep);
-    for (const char* args : {"in.exr --maps in.exr", "in.exr -o in.exr",
-                             "in.exr --maps link.exr", "in.exr -o link.exr",
-                             "in.exr --maps sub/../in.exr", "link.exr -o in.exr"}) {
+    for (const char* args :
+         {"in.exr --maps in.exr", "in.exr -o in.exr", "in.exr --maps link.exr",
+          "in.exr -o link.exr", "in.exr --maps sub/../in.exr", "link.exr -o in.exr"}) {
         SCOPED_TRACE(args);
         const RunResult r = run(dir, std::string(args) + " --quiet");
         expect_clean_failure(r, 1, "in.exr", dir, {"in.exr", "link.exr", "sub"});
@@ -255,7 +277,8 @@ TEST(PixentSample, RealDeepFilesWarnOnceAndMakeTheColourMaps) {
         const std::string path = kDeepData + "/" + name;
         fs::remove_all(dir / "out");
         fs::create_directories(dir / "out");
-        const RunResult r = run(dir, quote(path) + " --maps out/maps.exr -o out/spp.exr --quiet");
+        const RunResult r =
+            run(dir, quote(path) + " --maps out/maps.exr -o out/spp.exr --quiet");
         EXPECT_EQ(r.status, 0) << r.err;
         const std::vector<std::string> err = lines(r.err);
         ASSERT_EQ(err.size(), 2u) << r.err;
@@ -324,7 +347,8 @@ TEST_P(CriterionTest, SampleCountMapSharesTheBudgetByTheCriterion) {
     const fs::path dir = test_dir();
     const std::string deep = write_fixture(dir, "in.exr");
     const std::string criterion = GetParam();
-    const RunResult r = run(dir, "in.exr --maps maps.exr -o spp.exr --quiet --criterion " + criterion);
+    const RunResult r =
+        run(dir, "in.exr --maps maps.exr -o spp.exr --quiet --criterion " + criterion);
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_TRUE(r.err.empty()) << r.err;
     const Image maps = read_image(dir / "maps.exr");
@@ -334,8 +358,8 @@ TEST_P(CriterionTest, SampleCountMapSharesTheBudgetByTheCriterion) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Criteria, CriterionTest,
-                         ::testing::Values("blend", "C.R", "CB.G", "C", "CB", "CgB", "CgL", "Q",
-                                           "p", "pd", "mitchell", "var"),
+                         ::testing::Values("blend", "C.R", "CB.G", "C", "CB", "CgB",
+                                           "CgL", "Q", "p", "pd", "mitchell", "var"),
                          [](const ::testing::TestParamInfo<const char*>& info) {
                              std::string name = info.param;
                              std::replace(name.begin(), name.end(), '.', '_');
@@ -347,7 +371,7 @@ TEST(PixentSample, BudgetAndCapAreHonoured) {
     write_fixture(dir, "in.exr");
     // Most pixels of the fixture hold 64 rays or fewer; a cap of 70 binds for many.
     const RunResult r = run(dir, "in.exr --maps maps.exr -o spp.exr --quiet --budget 2.5 "
-                           "--max-spp 70 --criterion CB");
+                                 "--max-spp 70 --criterion CB");
     ASSERT_EQ(r.status, 0) << r.err;
     const Image maps = read_image(dir / "maps.exr");
     const Image spp = read_image(dir / "spp.exr");
@@ -386,8 +410,8 @@ TEST(PixentSample, MapsFileEqualsTheLibrarysMaps) {
             const float want = maps->pixels[p * kMapChannelCount + c];
             const float got = file.at(p, map_channel_names()[c]);
             if (!(got == want) && ++mismatches <= 10)
-                ADD_FAILURE() << "pixel " << p << " " << map_channel_names()[c] << ": " << got
-                              << " instead of " << want;
+                ADD_FAILURE() << "pixel " << p << " " << map_channel_names()[c] << ": "
+                              << got << " instead of " << want;
         }
     EXPECT_EQ(mismatches, 0);
 }
@@ -399,8 +423,9 @@ TEST(PixentSample, OutputDoesNotDependOnTheThreadCount) {
     write_fixture(dir, "in.exr", {{0, 0}, {255, 599}}, 12);
     for (const char* threads : {"1", "2"}) {
         const std::string t(threads);
-        const RunResult r = run(dir, "in.exr --maps maps" + t + ".exr -o spp" + t +
-                                         ".exr --png png" + t + " --quiet --threads " + t);
+        const RunResult r =
+            run(dir, "in.exr --maps maps" + t + ".exr -o spp" + t + ".exr --png png" + t +
+                         " --quiet --threads " + t);
         ASSERT_EQ(r.status, 0) << r.err;
     }
     // EXPECT_TRUE, not EXPECT_EQ: gtest would diff megabytes of binary text.
@@ -425,8 +450,8 @@ TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
     const RunResult r = run(dir, "in.exr --png png --quiet --criterion CB.R");
     ASSERT_EQ(r.status, 0) << r.err;
     const std::set<std::string> expected = {
-        "image.png", "spp.png", "Q.png",   "C.png",   "CB.png",  "p.png",   "blend.png",
-        "var.png",   "Qg.png",  "Cg.png",  "CgB.png", "CgL.png", "pd.png",  "CB.R.png"};
+        "image.png", "spp.png", "Q.png",  "C.png",   "CB.png",  "p.png",  "blend.png",
+        "var.png",   "Qg.png",  "Cg.png", "CgB.png", "CgL.png", "pd.png", "CB.R.png"};
     EXPECT_EQ(listing(dir / "png"), expected) << describe(listing(dir / "png"));
     for (const std::string& name : expected) {
         SCOPED_TRACE(name);
@@ -449,11 +474,12 @@ TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
 
 TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
     const fs::path dir = test_dir();
-    const RunResult r = run(dir, quote(kDeepData + "/LowResLeftView_Balls.exr") + " --png png --quiet");
+    const RunResult r =
+        run(dir, quote(kDeepData + "/LowResLeftView_Balls.exr") + " --png png --quiet");
     ASSERT_EQ(r.status, 0) << r.err;
-    const std::set<std::string> expected = {"image.png", "spp.png", "Q.png",     "C.png",
-                                            "CB.png",    "p.png",   "blend.png", "var.png",
-                                            "pd.png"};
+    const std::set<std::string> expected = {"image.png", "spp.png", "Q.png",
+                                            "C.png",     "CB.png",  "p.png",
+                                            "blend.png", "var.png", "pd.png"};
     EXPECT_EQ(listing(dir / "png"), expected) << describe(listing(dir / "png"));
     const Image image = read_image(dir / "png" / "image.png");
     EXPECT_EQ(image.spec.nchannels, 3);
@@ -461,5 +487,5 @@ TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
     EXPECT_EQ(image.spec.height, 406);
 }
 
-}  // namespace
-}  // namespace pixent
+} // namespace
+} // namespace pixent

@@ -116,20 +116,21 @@ Imf::DeepFrameBuffer fill_strip(Strip& strip, int y0, int y1, const FixtureOptio
     // Slices address pixel (x, y) at base + x * xstride + y * ystride.
     const ptrdiff_t origin = ptrdiff_t(w.min.x) + ptrdiff_t(y0) * width;
     Imf::DeepFrameBuffer fb;
-    fb.insertSampleCountSlice(Imf::Slice(Imf::UINT,
-                                         reinterpret_cast<char*>(strip.counts.data() - origin),
-                                         sizeof(unsigned int), sizeof(unsigned int) * width));
+    fb.insertSampleCountSlice(
+        Imf::Slice(Imf::UINT, reinterpret_cast<char*>(strip.counts.data() - origin),
+                   sizeof(unsigned int), sizeof(unsigned int) * width));
     for (size_t c = 0; c < channels.size(); ++c) {
         const size_t size = channels[c].type == Imf::HALF ? sizeof(half) : sizeof(float);
-        fb.insert(channels[c].name,
-                  Imf::DeepSlice(channels[c].type,
-                                 reinterpret_cast<char*>(strip.pointers[c].data() - origin),
-                                 sizeof(char*), sizeof(char*) * width, size));
+        fb.insert(
+            channels[c].name,
+            Imf::DeepSlice(channels[c].type,
+                           reinterpret_cast<char*>(strip.pointers[c].data() - origin),
+                           sizeof(char*), sizeof(char*) * width, size));
     }
     return fb;
 }
 
-}  // namespace
+} // namespace
 
 StoredRay stored_ray(const FixtureRay& ray, int i, int n, const FixtureOptions& o) {
     StoredRay s;
@@ -157,8 +158,8 @@ StoredRay stored_ray(const FixtureRay& ray, int i, int n, const FixtureOptions& 
     return s;
 }
 
-std::vector<Ray> cleaned_rays(const std::vector<FixtureRay>& rays, const FixtureOptions& o,
-                              CleaningCounts* counts) {
+std::vector<Ray> cleaned_rays(const std::vector<FixtureRay>& rays,
+                              const FixtureOptions& o, CleaningCounts* counts) {
     CleaningCounts local;
     CleaningCounts& c = counts ? *counts : local;
     std::vector<Ray> out;
@@ -183,8 +184,8 @@ void write_deep_fixture(const std::string& path, const FixtureOptions& o,
     Strip strip;
     if (o.tiled) {
         header.setType(Imf::DEEPTILE);
-        header.setTileDescription(
-            Imf::TileDescription(unsigned(o.tile_width), unsigned(o.tile_height), Imf::ONE_LEVEL));
+        header.setTileDescription(Imf::TileDescription(
+            unsigned(o.tile_width), unsigned(o.tile_height), Imf::ONE_LEVEL));
         Imf::DeepTiledOutputFile file(path.c_str(), header, Imf::globalThreadCount());
         for (int ty = 0; ty < file.numYTiles(0); ++ty) {
             const int y0 = w.min.y + ty * o.tile_height;
@@ -246,21 +247,24 @@ FixtureImage random_image(const Imath::Box2i& window, uint32_t seed,
             }
             rays.push_back(ray);
         }
-        std::stable_sort(rays.begin(), rays.end(),
-                         [](const FixtureRay& a, const FixtureRay& b) { return a.z < b.z; });
+        std::stable_sort(
+            rays.begin(), rays.end(),
+            [](const FixtureRay& a, const FixtureRay& b) { return a.z < b.z; });
     }
     return image;
 }
 
 FixtureImage random_image(const Imath::Box2i& window, uint32_t seed, int max_count) {
-    return random_image(window, seed, [max_count](size_t p) { return int(p % (max_count + 1)); });
+    return random_image(window, seed,
+                        [max_count](size_t p) { return int(p % (max_count + 1)); });
 }
 
 void write_flat_exr(const std::string& path, int width, int height) {
-    std::vector<Imf::Rgba> pixels(size_t(width) * height, Imf::Rgba(0.5f, 0.25f, 0.125f, 1.f));
+    std::vector<Imf::Rgba> pixels(size_t(width) * height,
+                                  Imf::Rgba(0.5f, 0.25f, 0.125f, 1.f));
     Imf::RgbaOutputFile file(path.c_str(), width, height, Imf::WRITE_RGBA);
     file.setFrameBuffer(pixels.data(), 1, size_t(width));
     file.writePixels(height);
 }
 
-}  // namespace pixent::test
+} // namespace pixent::test

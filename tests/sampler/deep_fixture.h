@@ -21,8 +21,8 @@ inline constexpr float kMiss = INFINITY;
 // One ray as a tracer sees it: colour not yet premultiplied by A.
 struct FixtureRay {
     float r = 0, g = 0, b = 0;
-    float z = kMiss;         // camera-space depth
-    float distance = kMiss;  // from the eye along the ray
+    float z = kMiss;        // camera-space depth
+    float distance = kMiss; // from the eye along the ray
     float nx = 0, ny = 0, nz = 0;
     float cos = 0;
 };
@@ -30,8 +30,8 @@ struct FixtureRay {
 // What goes into the file and how.
 struct FixtureOptions {
     Imath::Box2i data_window{{0, 0}, {7, 5}};
-    Imf::PixelType value_type = Imf::FLOAT;   // R, G, B, A, Z, distance
-    Imf::PixelType normal_type = Imf::HALF;   // N.X, N.Y, N.Z, cos
+    Imf::PixelType value_type = Imf::FLOAT; // R, G, B, A, Z, distance
+    Imf::PixelType normal_type = Imf::HALF; // N.X, N.Y, N.Z, cos
     bool tiled = false;
     int tile_width = 4, tile_height = 4;
     Imf::Compression compression = Imf::ZIPS_COMPRESSION;
@@ -65,7 +65,8 @@ StoredRay stored_ray(const FixtureRay& ray, int i, int n, const FixtureOptions& 
 // The cleaned rays pixent's measures must see for a pixel's rays (CONTRACT section 2):
 // colour R/A where A is present and > 0 else R, distance from `distance` or else Z,
 // cos 0 without a cos channel; all through pixent::clean_ray.
-std::vector<Ray> cleaned_rays(const std::vector<FixtureRay>& rays, const FixtureOptions& options,
+std::vector<Ray> cleaned_rays(const std::vector<FixtureRay>& rays,
+                              const FixtureOptions& options,
                               CleaningCounts* counts = nullptr);
 
 // A whole image of rays, scanline order over the data window.
@@ -92,4 +93,4 @@ FixtureImage random_image(const Imath::Box2i& window, uint32_t seed, int max_cou
 // A flat (not deep) float RGBA OpenEXR file.
 void write_flat_exr(const std::string& path, int width, int height);
 
-}  // namespace pixent::test
+} // namespace pixent::test

@@ -32,12 +32,12 @@ std::string scratch(const std::string& name) {
     return (dir / name).string();
 }
 
-const Imath::Box2i kOffsetWindow{{-3, 5}, {9, 15}};  // 13 x 11 pixels
+const Imath::Box2i kOffsetWindow{{-3, 5}, {9, 15}}; // 13 x 11 pixels
 
 // The library's maps of a deep file, read `rows_per_chunk` scanlines at a time.
 struct LibraryMaps {
     MapsSummary summary;
-    std::vector<float> pixels;  // kMapChannelCount floats a pixel
+    std::vector<float> pixels; // kMapChannelCount floats a pixel
 };
 
 LibraryMaps library_maps(const std::string& path, const MapsOptions& options,
@@ -60,8 +60,8 @@ LibraryMaps library_maps(const std::string& path, const MapsOptions& options,
             EXPECT_EQ(rows.size(), size_t(y1 - y0) * width * kMapChannelCount);
             expected_y = y1;
             std::copy(rows.begin(), rows.end(),
-                      maps.pixels.begin() + ptrdiff_t(size_t(y0 - w.min.y) * width *
-                                                      kMapChannelCount));
+                      maps.pixels.begin() +
+                          ptrdiff_t(size_t(y0 - w.min.y) * width * kMapChannelCount));
             return Status();
         });
     EXPECT_TRUE(summary) << summary.error();
@@ -122,8 +122,8 @@ bool same_float(float a, float b) {
 
 // Every channel of every pixel of the file against pixel_maps on the cleaned rays, and
 // the flattened colour and spp against the test's own sums. Returns the mismatches.
-int compare_maps(const MapsFile& file, const FixtureImage& image, const FixtureOptions& fo,
-                 const MapsOptions& mo) {
+int compare_maps(const MapsFile& file, const FixtureImage& image,
+                 const FixtureOptions& fo, const MapsOptions& mo) {
     const bool geometric = fo.cos && (fo.distance || fo.z);
     const std::vector<std::string>& names = map_channel_names();
     int mismatches = 0;
@@ -135,9 +135,9 @@ int compare_maps(const MapsFile& file, const FixtureImage& image, const FixtureO
             for (int c = 0; c < kMapChannelCount; ++c) {
                 const float got = file.at(x, y, names[c]);
                 if (!same_float(got, expected[c]) && ++mismatches <= 10)
-                    ADD_FAILURE() << "pixel (" << x << ", " << y << ") with " << rays.size()
-                                  << " rays: " << names[c] << " is " << got << ", pixel_maps "
-                                  << expected[c];
+                    ADD_FAILURE() << "pixel (" << x << ", " << y << ") with "
+                                  << rays.size() << " rays: " << names[c] << " is " << got
+                                  << ", pixel_maps " << expected[c];
             }
             // The flattened image is the plain mean of the cleaned rays.
             EXPECT_EQ(file.at(x, y, "spp"), float(rays.size()));
@@ -185,8 +185,8 @@ TEST_P(MapsLayoutTest, EveryChannelOfEveryPixelMatchesPixelMapsForEveryChunkSize
         SCOPED_TRACE("rows_per_chunk " + std::to_string(rows));
         const LibraryMaps maps = library_maps(deep, mo, rows);
         ASSERT_EQ(maps.pixels.size(), size_t(13 * 11 * kMapChannelCount));
-        const MapsFile file = write_and_read(scratch("maps-" + std::to_string(rows) + ".exr"),
-                                             maps);
+        const MapsFile file =
+            write_and_read(scratch("maps-" + std::to_string(rows) + ".exr"), maps);
         ASSERT_EQ(file.spec.nchannels, kMapChannelCount);
         EXPECT_EQ(file.spec.x, -3);
         EXPECT_EQ(file.spec.y, 5);
@@ -211,20 +211,24 @@ TEST_P(MapsLayoutTest, EveryChannelOfEveryPixelMatchesPixelMapsForEveryChunkSize
 INSTANTIATE_TEST_SUITE_P(
     Layouts, MapsLayoutTest,
     ::testing::Values(
-        Layout{"contract_scanline_zips", Imf::FLOAT, Imf::HALF, false, Imf::ZIPS_COMPRESSION},
-        Layout{"float_scanline_zips", Imf::FLOAT, Imf::FLOAT, false, Imf::ZIPS_COMPRESSION},
+        Layout{"contract_scanline_zips", Imf::FLOAT, Imf::HALF, false,
+               Imf::ZIPS_COMPRESSION},
+        Layout{"float_scanline_zips", Imf::FLOAT, Imf::FLOAT, false,
+               Imf::ZIPS_COMPRESSION},
         Layout{"half_scanline_rle", Imf::HALF, Imf::HALF, false, Imf::RLE_COMPRESSION},
         Layout{"half_scanline_none", Imf::HALF, Imf::HALF, false, Imf::NO_COMPRESSION},
         Layout{"float_tiled_zips", Imf::FLOAT, Imf::HALF, true, Imf::ZIPS_COMPRESSION},
         Layout{"half_tiled_rle", Imf::HALF, Imf::HALF, true, Imf::RLE_COMPRESSION},
         Layout{"float_tiled_none", Imf::FLOAT, Imf::FLOAT, true, Imf::NO_COMPRESSION}),
-    [](const ::testing::TestParamInfo<Layout>& info) { return std::string(info.param.name); });
+    [](const ::testing::TestParamInfo<Layout>& info) {
+        return std::string(info.param.name);
+    });
 
 // A channel missing from the file.
 struct Absence {
     const char* name;
     bool alpha, z, distance, cos;
-    std::vector<std::string> warnings;  // substrings, each to appear exactly once
+    std::vector<std::string> warnings; // substrings, each to appear exactly once
 };
 
 class MapsAbsenceTest : public ::testing::TestWithParam<Absence> {};
@@ -251,7 +255,8 @@ TEST_P(MapsAbsenceTest, MapsFollowTheContractsFallbacks) {
     EXPECT_EQ(maps.summary.geometric, geometric);
     EXPECT_EQ(maps.summary.warnings.size(), a.warnings.size());
     for (const std::string& w : a.warnings)
-        EXPECT_EQ(std::count_if(maps.summary.warnings.begin(), maps.summary.warnings.end(),
+        EXPECT_EQ(std::count_if(maps.summary.warnings.begin(),
+                                maps.summary.warnings.end(),
                                 [&](const std::string& s) {
                                     return s.find(w) != std::string::npos;
                                 }),
@@ -270,14 +275,21 @@ TEST_P(MapsAbsenceTest, MapsFollowTheContractsFallbacks) {
 
 INSTANTIATE_TEST_SUITE_P(
     Channels, MapsAbsenceTest,
-    ::testing::Values(Absence{"no_alpha", false, true, true, true, {}},
-                      Absence{"no_distance", true, true, false, true, {"no distance channel"}},
-                      Absence{"no_cos", true, true, true, false, {"no cos channel"}},
-                      Absence{"no_distance_no_cos", true, true, false, false,
-                              {"no distance channel", "no cos channel"}},
-                      Absence{"no_depth_at_all", true, false, false, true,
-                              {"no distance or Z channel"}}),
-    [](const ::testing::TestParamInfo<Absence>& info) { return std::string(info.param.name); });
+    ::testing::Values(
+        Absence{"no_alpha", false, true, true, true, {}},
+        Absence{"no_distance", true, true, false, true, {"no distance channel"}},
+        Absence{"no_cos", true, true, true, false, {"no cos channel"}},
+        Absence{"no_distance_no_cos",
+                true,
+                true,
+                false,
+                false,
+                {"no distance channel", "no cos channel"}},
+        Absence{
+            "no_depth_at_all", true, false, false, true, {"no distance or Z channel"}}),
+    [](const ::testing::TestParamInfo<Absence>& info) {
+        return std::string(info.param.name);
+    });
 
 TEST(Maps, FileWithoutColourChannelsIsRefusedNamingIt) {
     FixtureOptions fo;
@@ -325,7 +337,7 @@ TEST(Maps, HeaderHoldsOptionsAndImagePlaneEntropies) {
         for (int x = kOffsetWindow.min.x; x <= kOffsetWindow.max.x; ++x)
             EXPECT_NEAR(file.at(x, y, "blend"),
                         0.25 * file.at(x, y, "C") + 0.75 * file.at(x, y, "CgL") / 10.0,
-                        1e-6);  // three float roundings of values at most 1
+                        1e-6); // three float roundings of values at most 1
 
     std::array<std::vector<double>, 4> all_rays, pixel_sums;
     for (const auto& pixel : image.pixels) {
@@ -336,9 +348,10 @@ TEST(Maps, HeaderHoldsOptionsAndImagePlaneEntropies) {
                 all_rays[k].push_back(r.colour[k]);
                 sums[k] += r.colour[k];
             }
-            const double g = is_miss(r.distance)
-                                 ? 0.0
-                                 : double(r.cos) / (double(r.distance) * double(r.distance));
+            const double g =
+                is_miss(r.distance)
+                    ? 0.0
+                    : double(r.cos) / (double(r.distance) * double(r.distance));
             all_rays[3].push_back(g);
             sums[3] += g;
         }
@@ -393,7 +406,8 @@ TEST(Maps, BadColourValuesCountAsZeroAndAreCounted) {
     EXPECT_EQ(compare_maps(file, image, fo, mo), 0);
     ASSERT_EQ(maps.summary.warnings.size(), 1u);
     EXPECT_EQ(maps.summary.warnings[0],
-              std::to_string(planted) + " NaN, infinite or negative colour values counted as 0");
+              std::to_string(planted) +
+                  " NaN, infinite or negative colour values counted as 0");
     for (float v : file.pixels)
         ASSERT_TRUE(std::isfinite(v));
 }
@@ -407,7 +421,8 @@ TEST(Maps, ResultDoesNotDependOnTheThreadCount) {
     test::write_deep_fixture(deep, fo, image.source());
     std::vector<LibraryMaps> runs;
     for (size_t threads : {1, 2}) {
-        tbb::global_control control(tbb::global_control::max_allowed_parallelism, threads);
+        tbb::global_control control(tbb::global_control::max_allowed_parallelism,
+                                    threads);
         runs.push_back(library_maps(deep, MapsOptions(), 1));
     }
     ASSERT_EQ(runs[0].pixels.size(), runs[1].pixels.size());
@@ -422,5 +437,5 @@ TEST(Maps, ResultDoesNotDependOnTheThreadCount) {
     EXPECT_EQ(runs[0].summary.criterion_map, runs[1].summary.criterion_map);
 }
 
-}  // namespace
-}  // namespace pixent
+} // namespace
+} // namespace pixent

@@ -32,21 +32,33 @@ const std::string kDeepData = std::string(PIXENT_TEST_DATA_DIR) + "/deep";
 
 float stored_value(const test::StoredRay& s, DeepChannel c) {
     switch (c) {
-    case DeepChannel::R: return s.R;
-    case DeepChannel::G: return s.G;
-    case DeepChannel::B: return s.B;
-    case DeepChannel::A: return s.A;
-    case DeepChannel::Z: return s.Z;
-    case DeepChannel::Distance: return s.distance;
-    case DeepChannel::NX: return s.nx;
-    case DeepChannel::NY: return s.ny;
-    case DeepChannel::NZ: return s.nz;
-    case DeepChannel::Cos: return s.cos;
+    case DeepChannel::R:
+        return s.R;
+    case DeepChannel::G:
+        return s.G;
+    case DeepChannel::B:
+        return s.B;
+    case DeepChannel::A:
+        return s.A;
+    case DeepChannel::Z:
+        return s.Z;
+    case DeepChannel::Distance:
+        return s.distance;
+    case DeepChannel::NX:
+        return s.nx;
+    case DeepChannel::NY:
+        return s.ny;
+    case DeepChannel::NZ:
+        return s.nz;
+    case DeepChannel::Cos:
+        return s.cos;
     }
     return NAN;
 }
 
-bool same_value(float a, float b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+bool same_value(float a, float b) {
+    return a == b || (std::isnan(a) && std::isnan(b));
+}
 
 // Reads every chunk and checks each pixel's samples against what the fixture stored.
 void expect_reads_back(const std::string& path, const FixtureImage& image,
@@ -63,9 +75,9 @@ void expect_reads_back(const std::string& path, const FixtureImage& image,
     if (fo.tiled) {
         EXPECT_EQ(r.rows_per_chunk() % fo.tile_height, 0) << "chunks of whole tile rows";
     }
-    const bool present[kDeepChannelCount] = {fo.colour, fo.colour, fo.colour, fo.alpha,
-                                             fo.z,      fo.distance, fo.normals, fo.normals,
-                                             fo.normals, fo.cos};
+    const bool present[kDeepChannelCount] = {
+        fo.colour,   fo.colour,  fo.colour,  fo.alpha,   fo.z,
+        fo.distance, fo.normals, fo.normals, fo.normals, fo.cos};
     for (int c = 0; c < kDeepChannelCount; ++c)
         EXPECT_EQ(r.has(DeepChannel(c)), present[c]) << deep_channel_name(DeepChannel(c));
 
@@ -79,7 +91,8 @@ void expect_reads_back(const std::string& path, const FixtureImage& image,
         next_y = chunk.y_end;
         ASSERT_EQ(chunk.x_min, fo.data_window.min.x);
         ASSERT_EQ(chunk.width, image.width());
-        ASSERT_EQ(chunk.pixel_count(), size_t(chunk.y_end - chunk.y_begin) * image.width());
+        ASSERT_EQ(chunk.pixel_count(),
+                  size_t(chunk.y_end - chunk.y_begin) * image.width());
         for (int c = 0; c < kDeepChannelCount; ++c) {
             const bool read = present[c] && ro.wanted[c];
             EXPECT_EQ(chunk.channels[c].size(), read ? chunk.sample_count() : 0u)
@@ -88,7 +101,8 @@ void expect_reads_back(const std::string& path, const FixtureImage& image,
         for (int y = chunk.y_begin; y < chunk.y_end; ++y) {
             for (int x = fo.data_window.min.x; x <= fo.data_window.max.x; ++x) {
                 const auto& rays = image.at(x, y);
-                const size_t p = size_t(y - chunk.y_begin) * chunk.width + (x - chunk.x_min);
+                const size_t p =
+                    size_t(y - chunk.y_begin) * chunk.width + (x - chunk.x_min);
                 ASSERT_EQ(chunk.offsets[p + 1] - chunk.offsets[p], rays.size())
                     << "pixel " << x << "," << y;
                 const int n = int(rays.size());
@@ -100,9 +114,9 @@ void expect_reads_back(const std::string& path, const FixtureImage& image,
                         const float got = chunk.channels[c][chunk.offsets[p] + s];
                         const float want = stored_value(stored, DeepChannel(c));
                         if (!same_value(got, want) && ++mismatches <= 10)
-                            ADD_FAILURE() << "pixel " << x << "," << y << " sample " << s << " "
-                                          << deep_channel_name(DeepChannel(c)) << ": " << got
-                                          << " instead of " << want;
+                            ADD_FAILURE() << "pixel " << x << "," << y << " sample " << s
+                                          << " " << deep_channel_name(DeepChannel(c))
+                                          << ": " << got << " instead of " << want;
                     }
                 }
             }
@@ -145,13 +159,19 @@ TEST_P(ReaderLayoutTest, EverySampleReadsBackForEveryChunkSize) {
 
 INSTANTIATE_TEST_SUITE_P(
     Layouts, ReaderLayoutTest,
-    ::testing::Values(
-        ReaderCase{"contract_scanline_zips", Imf::FLOAT, Imf::HALF, false, Imf::ZIPS_COMPRESSION},
-        ReaderCase{"half_scanline_none", Imf::HALF, Imf::HALF, false, Imf::NO_COMPRESSION},
-        ReaderCase{"float_scanline_rle", Imf::FLOAT, Imf::FLOAT, false, Imf::RLE_COMPRESSION},
-        ReaderCase{"half_tiled_zips", Imf::HALF, Imf::HALF, true, Imf::ZIPS_COMPRESSION},
-        ReaderCase{"float_tiled_none", Imf::FLOAT, Imf::FLOAT, true, Imf::NO_COMPRESSION}),
-    [](const ::testing::TestParamInfo<ReaderCase>& info) { return std::string(info.param.name); });
+    ::testing::Values(ReaderCase{"contract_scanline_zips", Imf::FLOAT, Imf::HALF, false,
+                                 Imf::ZIPS_COMPRESSION},
+                      ReaderCase{"half_scanline_none", Imf::HALF, Imf::HALF, false,
+                                 Imf::NO_COMPRESSION},
+                      ReaderCase{"float_scanline_rle", Imf::FLOAT, Imf::FLOAT, false,
+                                 Imf::RLE_COMPRESSION},
+                      ReaderCase{"half_tiled_zips", Imf::HALF, Imf::HALF, true,
+                                 Imf::ZIPS_COMPRESSION},
+                      ReaderCase{"float_tiled_none", Imf::FLOAT, Imf::FLOAT, true,
+                                 Imf::NO_COMPRESSION}),
+    [](const ::testing::TestParamInfo<ReaderCase>& info) {
+        return std::string(info.param.name);
+    });
 
 TEST(DeepReader, UnwantedAndAbsentChannelsAreEmpty) {
     FixtureOptions fo;
@@ -161,7 +181,8 @@ TEST(DeepReader, UnwantedAndAbsentChannelsAreEmpty) {
     const std::string path = scratch("deep.exr");
     test::write_deep_fixture(path, fo, image.source());
     DeepReaderOptions ro;
-    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ, DeepChannel::G})
+    for (DeepChannel c :
+         {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ, DeepChannel::G})
         ro.wanted[int(c)] = false;
     expect_reads_back(path, image, fo, ro);
 }
@@ -207,7 +228,7 @@ TEST(DeepReader, MemoryLimitRefusesLargeWindowsAndSampleTables) {
     const std::string path = scratch("deep.exr");
     test::write_deep_fixture(path, fo, image.source());
     DeepReaderOptions ro;
-    ro.max_memory = 1000 * 8 - 1;  // one byte short of the per-pixel tables
+    ro.max_memory = 1000 * 8 - 1; // one byte short of the per-pixel tables
     auto small = DeepReader::open(path, ro);
     ASSERT_FALSE(small);
     EXPECT_NE(small.error().find("memory"), std::string::npos) << small.error();
@@ -234,7 +255,8 @@ TEST_P(RealDeepFileTest, ColourMapsAreMadeAndTheFallbacksWarnOnce) {
     EXPECT_FALSE(s.geometric);
     EXPECT_TRUE(s.depth);
     ASSERT_EQ(s.warnings.size(), 2u);
-    EXPECT_NE(s.warnings[0].find("no distance channel"), std::string::npos) << s.warnings[0];
+    EXPECT_NE(s.warnings[0].find("no distance channel"), std::string::npos)
+        << s.warnings[0];
     EXPECT_NE(s.warnings[1].find("no cos channel"), std::string::npos) << s.warnings[1];
 
     auto in = OIIO::ImageInput::open(path);
@@ -277,20 +299,22 @@ TEST_P(RealDeepFileTest, ColourMapsAreMadeAndTheFallbacksWarnOnce) {
 }
 
 INSTANTIATE_TEST_SUITE_P(DataDeep, RealDeepFileTest,
-                         ::testing::Values("LowResLeftView_Balls.exr", "openexr/11.deep.exr",
-                                           "openexr/42.deep.exr"),
+                         ::testing::Values("LowResLeftView_Balls.exr",
+                                           "openexr/11.deep.exr", "openexr/42.deep.exr"),
                          [](const ::testing::TestParamInfo<const char*>& info) {
                              std::string name = info.param;
                              std::replace_if(
                                  name.begin(), name.end(),
-                                 [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); },
+                                 [](char c) {
+                                     return !std::isalnum(static_cast<unsigned char>(c));
+                                 },
                                  '_');
                              return name;
                          });
 
 TEST(RealDeepFile, ZOnlyFilesHaveNoColourAndAreRefusedInOneLine) {
-    for (const char* name :
-         {"oiio/oiiotool-deep_deep-nosamples.exr", "oiio/oiiotool-deep_deep-onesample.exr"}) {
+    for (const char* name : {"oiio/oiiotool-deep_deep-nosamples.exr",
+                             "oiio/oiiotool-deep_deep-onesample.exr"}) {
         const std::string path = kDeepData + "/" + name;
         auto maps = compute_maps(path, MapsOptions());
         ASSERT_FALSE(maps) << name;
@@ -298,5 +322,5 @@ TEST(RealDeepFile, ZOnlyFilesHaveNoColourAndAreRefusedInOneLine) {
     }
 }
 
-}  // namespace
-}  // namespace pixent
+} // namespace
+} // namespace pixent
