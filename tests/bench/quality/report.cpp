@@ -188,7 +188,20 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
           "shared with other work, the first seed only (the other seeds reuse rays and are "
           "not timed). The deep-file round trip of `pixent-render` (writing pass 1, reading "
           "it back) is not counted.\n"
-       << "- *Top 10%*: share of the extra rays that went to the 10% of pixels given most.\n\n";
+       << "- *Top 10%*: share of the extra rays that went to the 10% of pixels given most. "
+          "*Oracle overlap*: Σ min(e, o) / Σ o over the pixels, e and o the extra rays the "
+          "run and the oracle give a pixel: how much of the oracle's allocation the run "
+          "shares (100% = the same rays in the same places).\n"
+       << "- **New criteria, not in the paper** (rows marked *new*, computed here from the "
+          "rays, not by the processor): they share the rays out as the oracle does, by a "
+          "standard deviation, but estimated from the rays so far, over the passes. "
+          "σ̂_p = √(Σ_k s²_pk), s²_pk the unbiased variance of channel k over pixel p's "
+          "rays (*σ̂ of the own rays*); pooled: √(mean over the 3×3 neighbourhood of "
+          "Σ_k s²_qk), which tames the noise of an 8-ray estimate (*σ̂ pooled 3×3*); and "
+          "σ̂_pooled / mean(σ̂_pooled) + blend / mean(blend), which keeps the entropy "
+          "measures' eye for edges and shadow contours for half the rays (*σ̂ pooled 3×3 + "
+          "blend*, blend = CB+CgB, δ 0.5). The second oracle row box-filters the "
+          "reference's variance over 3×3 pixels the same way.\n\n";
 
     const int var = var_criterion();
     const SceneStudy* edge = nullptr;
@@ -278,8 +291,8 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
         md << "\nEvery criterion at " << rays << " rays per pixel (means over seeds; time "
               "and equal-time gain of the first seed):\n\n"
               "| criterion | efficiency | RMSE | RMSE crit. | RMSE rest | relMSE | relMSE crit. | "
-              "relMSE rest | oracle gain | time s | equal-time gain | top 10% |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+              "relMSE rest | oracle gain | time s | equal-time gain | top 10% | oracle overlap |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
         std::vector<const Summary*> rows;
         for (const Summary& x : summaries[i])
             rows.push_back(&x);
@@ -294,7 +307,8 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
                << num(x->error.relmse[kAll]) << " | " << num(x->error.relmse[kCritical])
                << " | " << num(x->error.relmse[kRest]) << " | " << num(x->oracle_fraction, 3)
                << " | " << num(x->seconds, 3) << " | " << num(x->time_gain, 3) << " | "
-               << num(100 * x->top_share, 3) << "% |\n";
+               << num(100 * x->top_share, 3) << "% | " << num(100 * x->oracle_overlap, 3)
+               << "% |\n";
         }
         md << "\n![" << s.name << ": crops](" << ctx.figures_link << "/" << s.name
            << "-crops.png)\n\n*Crops in the manner of the paper's figure 7 (c–f): the two "

@@ -463,6 +463,27 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
         oracle_maps.push_back(std::move(map));
     }
 
+    // Where the oracle puts the extra rays (the same for every seed: its map and pass 1's
+    // counts are), and how much of that a run's allocation shares.
+    const std::vector<uint32_t> uniform_first(P, options.first_spp);
+    std::vector<uint32_t> oracle_targets;
+    {
+        AllocationOptions allocation;
+        allocation.budget = options.budget;
+        allocation.max_spp = options.max_spp;
+        oracle_targets = allocate(oracle_maps[0], uniform_first, allocation).target;
+    }
+    auto oracle_overlap = [&](const std::vector<uint32_t>& counts) {
+        uint64_t shared = 0, given = 0;
+        for (size_t p = 0; p < P; ++p) {
+            const uint32_t e = counts[p] - options.first_spp;
+            const uint32_t o = oracle_targets[p] - options.first_spp;
+            shared += std::min(e, o);
+            given += o;
+        }
+        return given ? double(shared) / double(given) : 0.0;
+    };
+
     const auto& criteria = study_criteria();
     struct SeedState {
         uint32_t seed;
@@ -533,6 +554,7 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
             run->result.criterion = int(c);
             run->result.seed = st.seed;
             run->result.error = metrics(run->image);
+            run->result.oracle_overlap = oracle_overlap(run->counts);
             if (!timed)
                 run->result.trace_seconds = run->result.process_seconds = NAN;
             efficiency[int(c)].push_back(
@@ -577,6 +599,7 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
                 run->result.criterion = c;
                 run->result.seed = st.seed;
                 run->result.error = metrics(run->image);
+                run->result.oracle_overlap = oracle_overlap(run->counts);
                 if (si != 0)
                     run->result.trace_seconds = run->result.process_seconds = NAN;
                 study.adaptive.push_back(run->result);
@@ -657,6 +680,7 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
                 s.error.relmse[size_t(g)] += r->error.relmse[size_t(g)] / double(runs.size());
             }
             s.top_share += r->top_share / double(runs.size());
+            s.oracle_overlap += r->oracle_overlap / double(runs.size());
             if (r->seed == first_seed && !std::isnan(r->trace_seconds)) {
                 s.seconds = r->seconds();
                 s.time_gain = inverse_log_log(c.seconds, c.rmse, r->error.rmse[kAll]) / s.seconds;

@@ -68,6 +68,9 @@ struct RunResult {
     double seconds() const { return trace_seconds + (std::isnan(process_seconds) ? 0 : process_seconds); }
     ErrorMetrics error;
     double top_share = 0;  // share of the extra rays in the 10% of pixels given most
+    // Σ_p min(e_p, o_p) / Σ_p o_p, e and o the extra rays of this run and of the oracle:
+    // 1 where the run gives every pixel at least the oracle's extra rays.
+    double oracle_overlap = 0;
 };
 
 struct SceneStudy {
@@ -106,6 +109,7 @@ struct Summary {
     double seconds = NAN;                      // first seed
     double time_gain = NAN;  // uniform time to reach the same RMSE / this run's time (first seed)
     double top_share = 0;
+    double oracle_overlap = 0;
 };
 std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& options);
 
