@@ -237,6 +237,31 @@ TEST(PixentSample, CorruptFilesFailCleanly) {
     EXPECT_EQ(files, 10);
 }
 
+// A deep file of our own whose header is patched to claim a data window of 200000 x
+// 200000 pixels (the per-pixel tables alone would need 320 GB): refused in one line,
+// under a 1 GiB address-space limit, without trying to allocate.
+TEST(PixentSample, HeaderClaimingAHugeWindowIsRefusedWithoutAllocating) {
+    const fs::path dir = test_dir();
+    fs::create_directories(dir / "out");
+    std::string bytes = read_text(write_fixture(dir, "small.exr"));
+    const std::string key("dataWindow\0box2i\0", 17);
+    const size_t at = bytes.find(key);
+    ASSERT_NE(at, std::string::npos);
+    // Then the size (16) and xMin, yMin, xMax, yMax as little-endian int32.
+    for (size_t field : {2, 3}) {
+        const uint32_t v = 199999;
+        for (size_t i = 0; i < 4; ++i)
+            bytes[at + key.size() + 4 + field * 4 + i] = char((v >> (8 * i)) & 0xff);
+    }
+    std::ofstream(dir / "huge.exr", std::ios::binary) << bytes;
+    const RunResult r = run(dir, "huge.exr " + kOutputs, "ulimit -v 1048576");
+    expect_clean_failure(r, 1, "pixent-sample: huge.exr: ", dir / "out");
+    // The limit itself: 24 x 17 pixels need 3264 bytes of tables, more than 2K.
+    const RunResult limited = run(dir, "small.exr --max-memory 2K " + kOutputs);
+    expect_clean_failure(limited, 1, "pixent-sample: small.exr: ", dir / "out");
+    EXPECT_NE(limited.err.find("memory"), std::string::npos) << limited.err;
+}
+
 // A failure after some outputs are complete takes those back too.
 TEST(PixentSample, FailureWhileWritingRemovesTheOutputsAlreadyWritten) {
     const fs::path dir = test_dir();
