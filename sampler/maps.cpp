@@ -4,6 +4,7 @@
 
 #include <OpenImageIO/strutil.h>
 #include <tbb/blocked_range.h>
+#include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
@@ -306,6 +307,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     const int chunks = reader.chunk_count();
     int next = 0;
     const size_t tokens = size_t(2 * tbb::this_task_arena::max_concurrency() + 1);
+    tbb::concurrent_queue<std::shared_ptr<ChunkWork>> spare;
 
     tbb::parallel_pipeline(
         tokens,
@@ -316,7 +318,10 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                     fc.stop();
                     return nullptr;
                 }
-                auto work = std::make_shared<ChunkWork>();
+                // Chunks in flight are recycled: their buffers keep their pages.
+                std::shared_ptr<ChunkWork> work;
+                if (!spare.try_pop(work))
+                    work = std::make_shared<ChunkWork>();
                 work->index = next++;
                 if (Status s = reader.read_chunk(work->index, work->chunk); !s) {
                     failure = s;
@@ -329,7 +334,6 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                 tbb::filter_mode::parallel,
                 [&](std::shared_ptr<ChunkWork> work) {
                     compute_chunk(*work, plan, options, summary.geometric);
-                    work->chunk = DeepChunk();
                     return work;
                 }) &
             tbb::make_filter<std::shared_ptr<ChunkWork>, void>(
@@ -360,6 +364,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                     }
                     if (progress)
                         progress(double(work->index + 1) / chunks);
+                    spare.push(std::move(work));
                 }));
     if (!failure)
         return Error{failure.error()};
@@ -421,7 +426,9 @@ OIIO::ImageSpec maps_spec(const MapsSummary& summary) {
     spec.channelnames = map_channel_names();
     spec.alpha_channel = -1;
     spec.z_channel = -1;
-    spec.attribute("compression", "zip");
+    // Noisy float maps shrink by a quarter at best under zip, which would double the
+    // processor's time: they are stored as they are.
+    spec.attribute("compression", "none");
     const MapsOptions& o = summary.options;
     const float weights[3] = {float(o.weights[0]), float(o.weights[1]), float(o.weights[2])};
     spec.attribute("pixent:delta", float(o.delta));

@@ -1,21 +1,27 @@
-// pixent: maps rows kept in an unlinked temporary file instead of memory, so that
-// memory follows the image width while the maps file's header waits for the totals.
+// pixent: the maps rows of a pass, kept until the maps file's header can be written
+// (it needs the image-plane entropies, known only at the end). Rows stay in memory up
+// to a budget and go to an unlinked temporary file past it, so that memory follows
+// the image width, not its height, for large images.
 #pragma once
 
 #include "sampler/expected.h"
 
 #include <cstdio>
 #include <span>
+#include <vector>
 
 namespace pixent {
 
 class MapsSpool {
 public:
     // `row_floats`: floats in one row of the maps (width * channels).
-    explicit MapsSpool(size_t row_floats);
+    explicit MapsSpool(size_t row_floats, size_t memory_budget = kDefaultBudget);
     ~MapsSpool();
     MapsSpool(const MapsSpool&) = delete;
     MapsSpool& operator=(const MapsSpool&) = delete;
+
+    // 512 MiB: a 1080p image's maps (265 MB) stay in memory, a 2160p image's go to disk.
+    static constexpr size_t kDefaultBudget = size_t(512) << 20;
 
     // Appends rows; they must come in order.
     Status append(std::span<const float> rows);
@@ -23,8 +29,11 @@ public:
     Status read(size_t row0, std::span<float> out);
 
 private:
+    Status spill();
+
+    std::vector<float> m_memory;
     std::FILE* m_file = nullptr;
-    size_t m_row_floats;
+    size_t m_row_floats, m_budget_floats;
 };
 
 }  // namespace pixent
