@@ -98,18 +98,21 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
     if (double(goal) > capacity)
         goal = uint64_t(capacity);
     if (given < goal) {
-        std::vector<size_t> order(P);
-        std::iota(order.begin(), order.end(), size_t(0));
-        std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-            return share[a] - std::floor(share[a]) > share[b] - std::floor(share[b]);
-        });
-        for (size_t j = 0; j < P && given < goal; ++j) {
-            const size_t i = order[j];
-            if (double(extra[i]) + 1 <= room(i)) {
-                ++extra[i];
-                ++given;
-            }
-        }
+        // A selection, not a sort: the pixels with room and the largest fractional
+        // parts (ties to the lower index) take one more ray each.
+        std::vector<std::pair<double, size_t>> order;
+        order.reserve(P);
+        for (size_t i = 0; i < P; ++i)
+            if (double(extra[i]) + 1 <= room(i))
+                order.emplace_back(share[i] - double(extra[i]), i);
+        const size_t take = size_t(std::min<uint64_t>(goal - given, order.size()));
+        std::nth_element(order.begin(), order.begin() + ptrdiff_t(take), order.end(),
+                         [](const auto& a, const auto& b) {
+                             return a.first > b.first || (a.first == b.first && a.second < b.second);
+                         });
+        for (size_t j = 0; j < take; ++j)
+            ++extra[order[j].second];
+        given += take;
     }
     for (size_t i = 0; i < P; ++i)
         result.target[i] = counts[i] + uint32_t(extra[i]);
