@@ -18,7 +18,7 @@ target_compile_definitions(pixent-quality-study PRIVATE
 # The study's size; the defaults are the full study of the issue.
 set(PIXENT_QUALITY_WIDTH 256 CACHE STRING "bench-quality: image width and height")
 set(PIXENT_QUALITY_REFERENCE_SPP 4096 CACHE STRING "bench-quality: rays per pixel of the reference")
-set(PIXENT_QUALITY_SEEDS 3 CACHE STRING "bench-quality: seeds of the runs")
+set(PIXENT_QUALITY_SEEDS 6 CACHE STRING "bench-quality: seeds of the runs")
 
 file(GLOB _scenes ${PROJECT_SOURCE_DIR}/data/*/*.gltf ${PROJECT_SOURCE_DIR}/data/*/*.glb)
 list(SORT _scenes)

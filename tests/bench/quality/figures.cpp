@@ -26,21 +26,23 @@ OIIO::ImageBuf count_image(const std::vector<uint32_t>& counts, int width, int h
     return buf;
 }
 
-// The window of side `size` holding the most critical pixels, on a grid of `step`,
-// whose centre lies outside `avoid` (grown by `size`).
-OIIO::ROI densest_window(const SceneStudy& s, int size, const OIIO::ROI* avoid) {
-    int best = -1;
+// The window of side `size`, on a grid of `step`, of the highest sum of `weight`, that
+// lies at least half a window away from `avoid`.
+template <typename T>
+OIIO::ROI densest_window(const SceneStudy& s, const std::vector<T>& weight, int size,
+                         const OIIO::ROI* avoid) {
+    double best = -1;
     OIIO::ROI roi;
-    const int step = std::max(1, size / 8);
+    const int step = std::max(1, size / 8), margin = size / 2;
     for (int y = 0; y + size <= s.height; y += step)
         for (int x = 0; x + size <= s.width; x += step) {
-            if (avoid && x + size > avoid->xbegin && x < avoid->xend &&
-                y + size > avoid->ybegin && y < avoid->yend)
+            if (avoid && x + size + margin > avoid->xbegin && x - margin < avoid->xend &&
+                y + size + margin > avoid->ybegin && y - margin < avoid->yend)
                 continue;
-            int n = 0;
+            double n = 0;
             for (int v = y; v < y + size; ++v)
                 for (int u = x; u < x + size; ++u)
-                    n += s.critical[size_t(v) * size_t(s.width) + size_t(u)];
+                    n += double(weight[size_t(v) * size_t(s.width) + size_t(u)]);
             if (n > best) {
                 best = n;
                 roi = OIIO::ROI(x, x + size, y, y + size, 0, 1, 0, 3);
@@ -53,8 +55,10 @@ OIIO::ROI densest_window(const SceneStudy& s, int size, const OIIO::ROI* avoid) 
 
 Status write_crops(const std::string& path, const SceneStudy& s, int zoom) {
     const int size = std::max(16, s.width / 5);
-    const OIIO::ROI first = densest_window(s, size, nullptr);
-    const OIIO::ROI second = densest_window(s, size, &first);
+    // The edges (the most critical pixels), and the noise (where the oracle sends most
+    // rays) elsewhere.
+    const OIIO::ROI first = densest_window(s, s.critical, size, nullptr);
+    const OIIO::ROI second = densest_window(s, s.oracle_spp, size, &first);
     const std::vector<const std::vector<float>*> columns = {
         &s.uniform32, &s.default_image, &s.best_image, &s.oracle, &s.reference};
     const int gap = 2, tile = size * zoom;

@@ -9,7 +9,8 @@
 
 namespace pixent::study {
 
-// `dir`/<scene>-crops.png: two regions of the most critical pixels (rows), each as
+// `dir`/<scene>-crops.png: the region of the most critical pixels and, away from it, the
+// region where the oracle sends most rays (rows), each as
 // uniform 32 | default | best | oracle | reference (columns), enlarged `zoom` times.
 Status write_crops(const std::string& path, const SceneStudy& study, int zoom);
 // `dir`/<scene>-spp.png: the reference | where the default criterion, the best one and
