@@ -1,8 +1,11 @@
 #include "sampler/output_file.h"
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
+#include <fcntl.h>
 #include <unistd.h>
 
 namespace fs = std::filesystem;
@@ -26,10 +29,37 @@ Status write_atomically(const std::string& path,
         fs::remove(tmp, ec);
         return status;
     }
-    fs::rename(tmp, path, ec);
-    if (ec) {
+    return commit_temporary(tmp, path);
+}
+
+Status commit_temporary(const std::string& tmp, const std::string& path) {
+    auto fail = [&](const std::string& what) -> Status {
+        const std::string message = path + ": cannot write: " + what;
+        std::error_code ec;
         fs::remove(tmp, ec);
-        return Error{path + ": cannot write: " + ec.message()};
+        return Error{message};
+    };
+    // The data reach the disk before the name does.
+    const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return fail(std::strerror(errno));
+    const bool synced = ::fsync(fd) == 0;
+    const int sync_errno = errno;
+    ::close(fd);
+    if (!synced)
+        return fail(std::strerror(sync_errno));
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec)
+        return fail(ec.message());
+    // And the rename reaches it too.
+    fs::path dir = fs::path(path).parent_path();
+    if (dir.empty())
+        dir = ".";
+    const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dfd >= 0) {
+        ::fsync(dfd);
+        ::close(dfd);
     }
     return {};
 }

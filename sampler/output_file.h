@@ -13,8 +13,13 @@ namespace pixent {
 // OIIO picks the right format: "dir/.name.tmp-PID-N.ext".
 std::string temporary_path(const std::string& path);
 
-// Writes `path` by calling `write(tmp)` on a temporary name, then renaming it over
-// `path` once `write` succeeded. On failure the temporary file is removed.
+// Makes a complete temporary file the output: fsync of `tmp`, rename to `path`, fsync
+// of the folder, so that after a crash or a power cut `path` is either absent, the old
+// file, or the whole new one. On failure `tmp` is removed.
+Status commit_temporary(const std::string& tmp, const std::string& path);
+
+// Writes `path` by calling `write(tmp)` on a temporary name, then commit_temporary once
+// `write` succeeded. On failure the temporary file is removed.
 Status write_atomically(const std::string& path,
                         const std::function<Status(const std::string& tmp)>& write);
 

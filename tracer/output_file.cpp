@@ -1,12 +1,11 @@
 #include "tracer/output_file.h"
 
+#include "sampler/output_file.h"
+
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 
-#include <atomic>
-#include <chrono>
-#include <cstdio>
 #include <filesystem>
 #include <system_error>
 #include <unistd.h>
@@ -17,23 +16,14 @@ namespace fs = std::filesystem;
 
 std::string temporary_name(const std::string& path)
 {
-    static std::atomic<unsigned> counter{0};
-    const fs::path p(path);
-    const auto now = uint64_t(std::chrono::steady_clock::now().time_since_epoch().count());
-    char tag[32];
-    std::snprintf(tag, sizeof tag, "%08x",
-                  unsigned((uint64_t(::getpid()) * 2654435761u) ^ now ^ (counter++ * 40503u)));
-    fs::path name = p.parent_path() / (p.stem().string() + ".tmp-" + tag + p.extension().string());
-    return name.string();
+    return temporary_path(path);
 }
 
 bool commit_file(const std::string& temporary, const std::string& path, std::string& error)
 {
-    std::error_code ec;
-    fs::rename(temporary, path, ec);
-    if (ec) {
-        error = "cannot rename " + temporary + ": " + ec.message();
-        fs::remove(temporary, ec);
+    if (Status s = commit_temporary(temporary, path); !s) {
+        // The callers name the file themselves.
+        error = s.error().substr(s.error().rfind(path + ": ", 0) == 0 ? path.size() + 2 : 0);
         return false;
     }
     return true;

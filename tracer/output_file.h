@@ -8,11 +8,12 @@
 
 namespace pixent {
 
-// NAME.tmp-XXXXXXXX.EXT beside `path`, keeping the extension so that image
-// libraries choose the format from it.
+// The sampler's temporary_path (sampler/output_file.h): .NAME.tmp-PID-N.EXT beside
+// `path`, keeping the extension so that image libraries choose the format from it.
 std::string temporary_name(const std::string& path);
 
-// Renames `temporary` to `path`; on failure removes `temporary`.
+// The sampler's commit_temporary: fsync, rename to `path`, fsync of the folder; on
+// failure removes `temporary` and sets `error`.
 bool commit_file(const std::string& temporary, const std::string& path, std::string& error);
 
 // True when `a` and `b` name the same existing file.
