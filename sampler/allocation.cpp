@@ -1,5 +1,6 @@
 #include "sampler/allocation.h"
 
+#include "sampler/deep_reader.h"
 #include "sampler/output_file.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -151,6 +152,8 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& w,
 }
 
 Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
+    if (Status s = check_exr_headers(path); !s)
+        return Error{s.error()};
     auto in = OIIO::ImageInput::open(path);
     if (!in) {
         std::string message = OIIO::geterror();

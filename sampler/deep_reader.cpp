@@ -11,8 +11,10 @@
 #include <OpenEXR/ImfTileDescription.h>
 
 #include <algorithm>
+#include <cstring>
 #include <exception>
 #include <filesystem>
+#include <stdexcept>
 
 namespace pixent {
 
@@ -33,6 +35,106 @@ Error file_error(const std::string& path, const std::string& what) {
     return Error{path + ": " + one_line(what)};
 }
 
+// OpenEXR 3.1 allocates the size an attribute claims before reading its value, so a
+// few hundred bytes can claim 2 GB. Each header is read through once here, the values
+// in small pieces, before OpenEXR reads it: a claim past the end of the file throws
+// (end of file) without allocating. OpenEXR reads fixed-size types and channel lists
+// by their layout, not by the size field, so a size that disagrees with the layout is
+// refused too (else the two readings would part ways). Leaves the stream at its start.
+int fixed_attribute_size(const std::string& type) {
+    static const std::pair<const char*, int> sizes[] = {
+        {"box2i", 16},   {"box2f", 16},       {"compression", 1}, {"lineOrder", 1},
+        {"envmap", 1},   {"deepImageState", 1}, {"int", 4},       {"float", 4},
+        {"double", 8},   {"v2i", 8},          {"v2f", 8},         {"v2d", 16},
+        {"v3i", 12},     {"v3f", 12},         {"v3d", 24},        {"m33f", 36},
+        {"m33d", 72},    {"m44f", 64},        {"m44d", 128},      {"chromaticities", 32},
+        {"keycode", 28}, {"timecode", 8},     {"rational", 8},    {"tiledesc", 9}};
+    for (const auto& [name, size] : sizes)
+        if (type == name)
+            return size;
+    return -1;
+}
+
+void check_header_sizes(Imf::IStream& in) {
+    char start[8];
+    in.read(start, 8);
+    int32_t magic, version;
+    std::memcpy(&magic, start, 4);
+    std::memcpy(&version, start + 4, 4);
+    if (magic != 20000630) {  // not OpenEXR: OpenEXR's own message says so
+        in.seekg(0);
+        return;
+    }
+    const bool multipart = version & 0x1000;
+    auto read_name = [&](size_t& used) {
+        std::string name;
+        for (char c = 0;;) {
+            in.read(&c, 1);
+            ++used;
+            if (c == '\0')
+                return name;
+            if (name.size() >= 255)
+                throw std::runtime_error("header: name too long");
+            name += c;
+        }
+    };
+    auto read_int = [&] {
+        char bytes[4];
+        in.read(bytes, 4);
+        int32_t v;
+        std::memcpy(&v, bytes, 4);
+        return v;
+    };
+    std::vector<char> skip(1 << 16);
+    auto skip_bytes = [&](int64_t left) {
+        while (left > 0) {
+            const int n = int(std::min<int64_t>(left, int64_t(skip.size())));
+            in.read(skip.data(), n);
+            left -= n;
+        }
+    };
+    for (;;) {
+        bool empty = true;
+        size_t unused = 0;
+        for (std::string name = read_name(unused); !name.empty(); name = read_name(unused)) {
+            empty = false;
+            const std::string type = read_name(unused);
+            const int32_t size = read_int();
+            auto bad = [&](const std::string& what) {
+                return std::runtime_error("header: attribute " + name + " (" + type + ") " +
+                                          what);
+            };
+            if (size < 0)
+                throw bad("has a negative size");
+            const int fixed = fixed_attribute_size(type);
+            if (fixed >= 0 && size != fixed)
+                throw bad("has " + std::to_string(size) + " bytes, not " + std::to_string(fixed));
+            if (type == "chlist") {
+                // name, pixel type, pLinear and 3 reserved bytes, x and y sampling
+                size_t used = 0;
+                while (!read_name(used).empty()) {
+                    skip_bytes(16);
+                    used += 16;
+                }
+                if (used != size_t(size))
+                    throw bad("has " + std::to_string(size) + " bytes, its channels " +
+                              std::to_string(used));
+            } else if (type == "preview") {
+                const int64_t w = uint32_t(read_int()), h = uint32_t(read_int());
+                if (8 + 4 * w * h != int64_t(size))
+                    throw bad("has " + std::to_string(size) + " bytes for a " +
+                              std::to_string(w) + "x" + std::to_string(h) + " preview");
+                skip_bytes(4 * w * h);
+            } else {
+                skip_bytes(size);
+            }
+        }
+        if (!multipart || empty)
+            break;
+    }
+    in.seekg(0);
+}
+
 // Pixels per chunk to aim for: big enough to keep OpenEXR's threads busy, small
 // enough that memory follows the width.
 constexpr int64_t kChunkPixels = 1 << 16;
@@ -40,6 +142,21 @@ constexpr int64_t kChunkPixels = 1 << 16;
 }  // namespace
 
 const char* deep_channel_name(DeepChannel c) { return kChannelNames[int(c)]; }
+
+Status check_exr_headers(const std::string& path) {
+    std::unique_ptr<Imf::StdIFStream> in;
+    try {
+        in = std::make_unique<Imf::StdIFStream>(path.c_str());
+    } catch (const std::exception&) {
+        return {};  // cannot be opened: the reader says why
+    }
+    try {
+        check_header_sizes(*in);
+    } catch (const std::exception& e) {
+        return file_error(path, e.what());
+    }
+    return {};
+}
 
 struct DeepReader::Impl {
     std::unique_ptr<Imf::IStream> stream;  // outlives the file reading it
@@ -80,6 +197,7 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(std::unique_ptr<Imf::IStr
     Impl& impl = *reader->m_impl;
     impl.stream = std::move(stream);
     try {
+        check_header_sizes(*impl.stream);
         impl.file = std::make_unique<Imf::MultiPartInputFile>(*impl.stream,
                                                               Imf::globalThreadCount());
         const Imf::Header& header = impl.file->header(0);

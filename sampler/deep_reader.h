@@ -13,7 +13,8 @@
 #include <string>
 #include <vector>
 
-namespace Imf = OPENEXR_IMF_NAMESPACE;
+// OpenEXR 3 names its public namespace Imf (OPENEXR_IMF_NAMESPACE); no alias, which
+// clang refuses as a redefinition.
 
 namespace pixent {
 
@@ -46,6 +47,12 @@ struct DeepReaderOptions {
     // Scanlines per chunk (0: chosen from the width and the file's block size).
     int rows_per_chunk = 0;
 };
+
+// Reads every header of the OpenEXR file at `path` through once, without allocating
+// what its attributes claim, and fails on one that claims more bytes than the file
+// holds: OpenEXR 3.1 allocates an attribute's claimed size before reading it. A file
+// that is not OpenEXR passes (its reader says what it is).
+Status check_exr_headers(const std::string& path);
 
 // Reads part 0 of a deep scanline or deep tiled OpenEXR file. Each call of read_chunk
 // holds one chunk in memory, so memory grows with the width, not the height.
