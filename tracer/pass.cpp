@@ -110,7 +110,9 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     if (!fs::exists(settings.scene, ec))
         return Error{settings.scene + ": no such file"};
     std::string error;
-    if (!load_gltf(settings.scene, t->m_scene, error))
+    LoadOptions load;
+    load.max_memory = settings.max_memory;
+    if (!load_gltf(settings.scene, t->m_scene, error, load))
         return Error{settings.scene + ": " + error};
 
     int width = settings.width, height = settings.height;
@@ -129,6 +131,12 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
         height = std::max(1, int(std::lround(float(width) / aspect)));
     t->m_settings.width = width;
     t->m_settings.height = height;
+    // Per pixel: the flat image's sums and count, the counts kept and asked for.
+    constexpr uint64_t pixel_bytes = 3 * sizeof(double) + 3 * sizeof(uint32_t);
+    if (settings.max_memory &&
+        uint64_t(width) * uint64_t(height) > settings.max_memory / pixel_bytes)
+        return Error{settings.scene + ": an image of " + std::to_string(width) + "x" +
+                     std::to_string(height) + " pixels needs more memory than the limit allows"};
 
     t->m_render_scene = RenderScene::create(t->m_scene, error);
     if (!t->m_render_scene)
@@ -162,7 +170,9 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& prog
     std::unique_ptr<DeepReader> kept;
     std::vector<uint32_t> have(pixels, 0);
     if (!pass.resume.empty()) {
-        auto reader = DeepReader::open(pass.resume);
+        DeepReaderOptions reader_options;
+        reader_options.max_memory = m_settings.max_memory;
+        auto reader = DeepReader::open(pass.resume, reader_options);
         if (!reader)
             return Error{reader.error()};
         kept = std::move(*reader);
@@ -227,6 +237,10 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& prog
     DeepChunk chunk;
     RowBlock merged;
     const RowSink sink = [&](const RowBlock& block, std::string& err) {
+        if (pass.stop && pass.stop->load()) {
+            err = "interrupted";
+            return false;
+        }
         const RowBlock* out = &block;
         if (kept) {
             // Every kept ray first (front to back, as the file holds them), then the new
@@ -280,6 +294,8 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& prog
         return Error{(failed_file.empty() ? m_settings.scene : failed_file) + ": " + error};
     stats.render = *render_stats;
     stats.traced = render_stats->rays.camera;
+    if (pass.stop && pass.stop->load())
+        return Error{m_settings.scene + ": interrupted"};
     if (deep && !deep->finish(error))
         return Error{pass.deep + ": " + error};
     if (!pass.image.empty() && !write_flat_image(pass.image, flat, error)) {

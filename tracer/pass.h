@@ -9,6 +9,7 @@
 #include "tracer/render.h"
 #include "tracer/scene.h"
 
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <string>
@@ -26,6 +27,7 @@ struct TraceSettings {
     std::optional<int> max_depth;      // default 5
     std::optional<Imath::V3f> background;
     bool specular = true;
+    uint64_t max_memory = 0;           // refuse a scene or image needing more (0: no limit)
 };
 
 // The scene's absolute path, as pixent:scene records it.
@@ -54,6 +56,9 @@ public:
         std::string image;                 // flat image ("" = none)
         std::string deep;                  // deep file ("" = none)
         DeepCompression compression = DeepCompression::Zips;
+        // Polled between row blocks: once true the pass stops, writes nothing and
+        // fails with "interrupted" (a signal handler's flag).
+        const std::atomic<bool>* stop = nullptr;
     };
     struct PassStats {
         RenderStats render;

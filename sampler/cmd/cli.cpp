@@ -5,6 +5,7 @@
 #include <tbb/info.h>
 
 #include <algorithm>
+#include <csignal>
 #include <unistd.h>
 
 namespace pixent::cli {
@@ -56,6 +57,37 @@ Threads::~Threads() = default;
 int fail(const char* program, const std::string& message) {
     std::fprintf(stderr, "%s: %s\n", program, message.c_str());
     return 1;
+}
+
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+volatile std::sig_atomic_t g_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free, "the signal handler needs it");
+
+extern "C" void on_interrupt(int signal) {
+    g_signal = signal;
+    g_interrupted.store(true);
+}
+
+}  // namespace
+
+void install_interrupt_handler() {
+    struct sigaction action {};
+    action.sa_handler = &on_interrupt;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND;  // a second Ctrl-C ends the program at once
+    ::sigaction(SIGINT, &action, nullptr);
+    ::sigaction(SIGTERM, &action, nullptr);
+}
+
+const std::atomic<bool>& interrupt_flag() { return g_interrupted; }
+
+bool interrupted() { return g_interrupted.load(); }
+
+int interrupted_exit(const char* program) {
+    std::fprintf(stderr, "%s: interrupted\n", program);
+    return 128 + (g_signal ? int(g_signal) : SIGINT);
 }
 
 }  // namespace pixent::cli

@@ -2,6 +2,7 @@
 // the one-line error convention of CONTRACT section 1.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -43,5 +44,15 @@ private:
 
 // Prints "program: message" on stderr and returns 1.
 int fail(const char* program, const std::string& message);
+
+// SIGINT and SIGTERM only set a flag (the handler does nothing else); the render loop
+// and the processing pipeline poll it, stop, and remove their temporary files. A
+// second signal of the same kind takes its default action.
+void install_interrupt_handler();
+// The flag the handler sets, for the libraries' stop options.
+const std::atomic<bool>& interrupt_flag();
+bool interrupted();
+// Prints "program: interrupted" on stderr and returns 128 + the signal (130 for SIGINT).
+int interrupted_exit(const char* program);
 
 }  // namespace pixent::cli

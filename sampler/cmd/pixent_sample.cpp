@@ -145,6 +145,7 @@ int main(int argc, const char** argv) {
             return usage_error("-o and --maps name the same file");
 
     pixent::cli::Threads thread_control(threads);
+    pixent::cli::install_interrupt_handler();
 
     pixent::DeepReaderOptions reader_options;
     reader_options.max_memory = options.max_memory;
@@ -164,12 +165,16 @@ int main(int argc, const char** argv) {
     pixent::cli::ProgressBar bar("pixent-sample", !quiet);
     auto summary = pixent::compute_maps(
         **reader, options, criterion,
-        spool ? pixent::MapsRowSink([&](int, int, std::span<const float> rows) {
-            return spool->append(rows);
-        })
-              : pixent::MapsRowSink(),
+        [&](int, int, std::span<const float> rows) -> pixent::Status {
+            // The pipeline's stop: a failing sink ends it after the current chunks.
+            if (pixent::cli::interrupted())
+                return pixent::Error{"interrupted"};
+            return spool ? spool->append(rows) : pixent::Status{};
+        },
         [&](double f) { bar.update(f); });
     bar.done();
+    if (pixent::cli::interrupted())
+        return pixent::cli::interrupted_exit(kProgram);
     if (!summary)
         return pixent::cli::fail(kProgram, summary.error());
     for (const std::string& w : summary->warnings)
@@ -188,6 +193,8 @@ int main(int argc, const char** argv) {
         std::error_code ec;
         for (const std::string& f : written)
             std::filesystem::remove(f, ec);
+        if (pixent::cli::interrupted())
+            return pixent::cli::interrupted_exit(kProgram);
         return pixent::cli::fail(kProgram, message);
     };
     if (!maps_path.empty()) {
@@ -195,6 +202,8 @@ int main(int argc, const char** argv) {
             return fail_cleanly(s.error());
         written.push_back(maps_path);
     }
+    if (pixent::cli::interrupted())
+        return fail_cleanly("interrupted");
     const pixent::Allocation shares =
         pixent::allocate(summary->criterion_map, summary->spp, allocation);
     if (!spp_path.empty()) {
@@ -205,6 +214,8 @@ int main(int argc, const char** argv) {
             return fail_cleanly(s.error());
         written.push_back(spp_path);
     }
+    if (pixent::cli::interrupted())
+        return fail_cleanly("interrupted");
     if (!png_dir.empty()) {
         if (auto s = pixent::write_png_maps(png_dir, "image", *summary, spooled_rows, shares.target,
                                             &written);

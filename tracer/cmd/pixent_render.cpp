@@ -7,6 +7,7 @@
 #include "sampler/heat_maps.h"
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
+#include "sampler/memory_limit.h"
 #include "tracer/pass.h"
 
 #include <OpenImageIO/argparse.h>
@@ -68,7 +69,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 int main(int argc, const char** argv) {
     std::string out_dir, criterion_name = "blend", delta_text, blend_text;
-    std::string spp_text = "8", budget_text = "24";
+    std::string spp_text = "8", budget_text = "24", max_memory_text;
     int passes = 2, width = 0, height = 0, seed = 0, threads = 0, max_spp = 1024;
     bool quiet = false, force = false, help = false, version = false, seed_given = false;
     std::vector<std::string> positional;
@@ -100,6 +101,9 @@ int main(int argc, const char** argv) {
             seed_given = true;
             seed = OIIO::Strutil::stoi(a[1]);
         });
+    ap.arg("--max-memory %s:BYTES", &max_memory_text)
+        .help("Refuse a scene or file needing more (K/M/G suffix; default half of physical "
+              "memory)");
     ap.arg("--threads %d:N", &threads).help("Threads (0: all cores)");
     ap.arg("--quiet", &quiet).help("No progress bars, no summary on stdout");
     ap.arg("--force", &force).help("Write over the results of an earlier run in DIR");
@@ -143,6 +147,14 @@ int main(int argc, const char** argv) {
     if (criterion < 0)
         return usage_error("--criterion: unknown map '" + criterion_name + "'");
 
+    options.max_memory = pixent::default_max_memory();
+    if (!max_memory_text.empty()) {
+        const auto bytes = pixent::parse_memory_size(max_memory_text);
+        if (!bytes)
+            return usage_error("--max-memory: '" + max_memory_text + "' is not a size");
+        options.max_memory = *bytes;
+    }
+
     const std::string scene = positional.empty() ? default_scene() : positional[0];
     std::error_code ec;
     if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
@@ -160,6 +172,8 @@ int main(int argc, const char** argv) {
         return pixent::cli::fail(kProgram, out_dir + ": cannot create: " + ec.message());
 
     pixent::cli::Threads thread_control(threads);
+    pixent::cli::install_interrupt_handler();
+    const auto stop = [&] { return pixent::cli::interrupted_exit(kProgram); };
     auto path = [&](const std::string& name) { return (fs::path(out_dir) / name).string(); };
     std::ostringstream report;
     auto t_total = std::chrono::steady_clock::now();
@@ -170,6 +184,7 @@ int main(int argc, const char** argv) {
     settings.scene = scene;
     settings.width = width;
     settings.height = height;
+    settings.max_memory = options.max_memory;
     if (seed_given)
         settings.seed = uint32_t(seed);
     auto tracer = pixent::Tracer::create(settings);
@@ -188,9 +203,12 @@ int main(int argc, const char** argv) {
     pass.spp = spp;
     pass.image = path("pass1.exr");
     pass.deep = path("pass1.deep.exr");
+    pass.stop = &pixent::cli::interrupt_flag();
     {
         pixent::cli::ProgressBar bar("pass 1", !quiet);
         auto stats = (*tracer)->trace(pass, [&](double f) { bar.update(f); });
+        if (pixent::cli::interrupted())
+            return stop();
         if (!stats)
             return pixent::cli::fail(kProgram, stats.error());
         report << "pass 1       " << stats->traced << " rays (" << spp << " per pixel) in "
@@ -211,13 +229,20 @@ int main(int argc, const char** argv) {
         for (pixent::DeepChannel c :
              {pixent::DeepChannel::NX, pixent::DeepChannel::NY, pixent::DeepChannel::NZ})
             reader_options.wanted[int(c)] = false;
+        reader_options.max_memory = options.max_memory;
         auto reader = pixent::DeepReader::open(previous, reader_options);
         if (!reader)
             return pixent::cli::fail(kProgram, reader.error());
         pixent::MapsSpool spool(size_t(W) * pixent::kMapChannelCount);
         auto summary = pixent::compute_maps(
             **reader, options, criterion,
-            [&](int, int, std::span<const float> rows) { return spool.append(rows); });
+            [&](int, int, std::span<const float> rows) -> pixent::Status {
+                if (pixent::cli::interrupted())
+                    return pixent::Error{"interrupted"};
+                return spool.append(rows);
+            });
+        if (pixent::cli::interrupted())
+            return stop();
         if (!summary)
             return pixent::cli::fail(kProgram, summary.error());
         if (first_counts.empty())
@@ -252,11 +277,14 @@ int main(int argc, const char** argv) {
         pixent::Tracer::Pass refine;
         refine.targets = &targets;
         refine.resume = previous;
+        refine.stop = &pixent::cli::interrupt_flag();
         const std::string name = last ? "final" : "pass" + std::to_string(j + 1);
         refine.image = path(name + ".exr");
         refine.deep = path(name + ".deep.exr");
         pixent::cli::ProgressBar bar("pass " + std::to_string(j + 1), !quiet);
         auto stats = (*tracer)->trace(refine, [&](double f) { bar.update(f); });
+        if (pixent::cli::interrupted())
+            return stop();
         if (!stats)
             return pixent::cli::fail(kProgram, stats.error());
         report << "pass " << j + 1 << "       " << stats->traced << " rays in "

@@ -3,6 +3,7 @@
 // the second pass: each pixel gets the map's count, continuing a deep file's rays.
 #include "sampler/allocation.h"
 #include "sampler/cmd/cli.h"
+#include "sampler/memory_limit.h"
 #include "tracer/output_file.h"
 #include "tracer/pass.h"
 
@@ -55,7 +56,7 @@ bool parse_rgb(const std::string& text, Imath::V3f& rgb)
 int main(int argc, const char** argv)
 {
     std::string output, deep_path, camera_spec, background_text, spp_map_path, resume_path,
-        compression_text = "zips";
+        compression_text = "zips", max_memory_text;
     int spp = 8, seed = 0, width = 0, height = 0, max_depth = 5, threads = 0;
     bool quiet = false, version = false, help = false, no_specular = false;
     bool seed_given = false, depth_given = false;
@@ -111,6 +112,9 @@ int main(int argc, const char** argv)
     ap.arg("--no-specular", &no_specular).help("Leave out the GGX lobe (Lambert only)");
     ap.arg("--deep-compression %s:C", &compression_text)
         .help("none, rle or zips (default zips)");
+    ap.arg("--max-memory %s:BYTES", &max_memory_text)
+        .help("Refuse a scene, image or deep file needing more (K/M/G suffix; default half "
+              "of physical memory)");
     ap.arg("--threads %d:N", &threads).help("Threads (default 0 = all cores)");
     ap.arg("--quiet", &quiet).help("No progress bar and no summary line");
     ap.arg("--version", &version).help("Print the version and exit");
@@ -141,6 +145,13 @@ int main(int argc, const char** argv)
         return usage_error("--deep-compression must be none, rle or zips, not '"
                            + compression_text + "'");
     pixent::TraceSettings settings;
+    settings.max_memory = pixent::default_max_memory();
+    if (!max_memory_text.empty()) {
+        const auto bytes = pixent::parse_memory_size(max_memory_text);
+        if (!bytes)
+            return usage_error("--max-memory: '" + max_memory_text + "' is not a size");
+        settings.max_memory = *bytes;
+    }
     settings.camera = camera_spec;
     settings.width = width;
     settings.height = height;
@@ -170,6 +181,7 @@ int main(int argc, const char** argv)
         return pixent::cli::fail(k_prog, output + ": given as both -o and --deep");
 
     pixent::cli::Threads thread_control(threads);
+    pixent::cli::install_interrupt_handler();
 
     if (!resume_path.empty())
         if (auto s = pixent::inherit_from_deep(resume_path, settings); !s)
@@ -186,9 +198,10 @@ int main(int argc, const char** argv)
     pass.image = output;
     pass.deep = deep_path;
     pass.compression = *compression;
+    pass.stop = &pixent::cli::interrupt_flag();
     pixent::SppMap map;
     if (!spp_map_path.empty()) {
-        auto read = pixent::read_spp_map(spp_map_path);
+        auto read = pixent::read_spp_map(spp_map_path, settings.max_memory);
         if (!read)
             return pixent::cli::fail(k_prog, read.error());
         map = std::move(*read);
@@ -207,6 +220,8 @@ int main(int argc, const char** argv)
     pixent::cli::ProgressBar bar(k_prog, !quiet);
     const auto stats = (*tracer)->trace(pass, [&](double f) { bar.update(f); });
     bar.done();
+    if (pixent::cli::interrupted())
+        return pixent::cli::interrupted_exit(k_prog);
     if (!stats) {
         // The map's own complaints name the map.
         const std::string& e = stats.error();
