@@ -11,7 +11,7 @@ namespace pixent::fuzz {
 
 // The memory limit every entry point gives the readers: small enough that a refused
 // claim is found long before libFuzzer's RSS limit.
-inline constexpr uint64_t kMaxMemory = uint64_t(64) << 20;
+inline constexpr uint64_t kMaxMemory = uint64_t(4) << 20;
 
 // DeepReader::open on the bytes through an in-memory Imf::IStream, then compute_maps.
 void deep_reader(const uint8_t* data, size_t size);

@@ -1,0 +1,181 @@
+// Hostile inputs: small files whose headers claim huge sizes. Each program refuses them
+// before allocating, with one line "program: file: problem" and exit status 1.
+#include "tests/hardening/hardening_env.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <gtest/gtest.h>
+
+namespace pixent::test {
+namespace {
+
+// One line on stderr, naming the program and the file, and exit status 1.
+void expect_refused(const RunResult& r, const std::string& program, const fs::path& file,
+                    const std::string& words = {}) {
+    EXPECT_EQ(r.signal, 0) << r.err;
+    EXPECT_EQ(r.status, 1) << r.err;
+    const auto err = lines(r.err);
+    ASSERT_EQ(err.size(), 1u) << r.err;
+    EXPECT_EQ(err[0].rfind(program + ": " + file.string() + ": ", 0), 0u) << err[0];
+    if (!words.empty())
+        EXPECT_NE(err[0].find(words), std::string::npos) << err[0];
+}
+
+TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedBySample) {
+    const fs::path dir = scratch_dir("deep_window_sample");
+    const fs::path deep = dir / "huge.exr";
+    write_tiny_deep(deep, 1, 1);
+    claim_data_window(deep, 99999, 99999);
+    // 10^10 pixels of 8 bytes: more than the 1 GB limit, and than half of any CI machine.
+    expect_refused(run({program("pixent-sample"), deep.string(), "-o", (dir / "spp.exr").string(),
+                        "--max-memory", "1G", "--quiet"}),
+                   "pixent-sample", deep, "100000x100000");
+    expect_refused(run({program("pixent-sample"), deep.string(), "-o",
+                        (dir / "spp.exr").string(), "--quiet"}),
+                   "pixent-sample", deep);
+    EXPECT_FALSE(fs::exists(dir / "spp.exr"));
+}
+
+TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedByResume) {
+    const fs::path dir = scratch_dir("deep_window_trace");
+    const fs::path deep = dir / "huge.exr";
+    write_tiny_deep(deep, 1, 1);
+    claim_data_window(deep, 99999, 99999);
+    const fs::path map = dir / "spp.exr";
+    write_tiny_spp_map(map, 1, 1, 2);
+    const auto r = run({program("pixent-trace"), cornell_box().string(), "--spp-map",
+                        map.string(), "--resume", deep.string(), "-o",
+                        (dir / "out.exr").string(), "--max-memory", "1G", "--quiet"});
+    expect_refused(r, "pixent-trace", deep);
+    EXPECT_FALSE(fs::exists(dir / "out.exr"));
+}
+
+TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedByThePlugin) {
+    const fs::path dir = scratch_dir("deep_window_plugin");
+    const fs::path deep = dir / "huge.exr";
+    write_tiny_deep(deep, 1, 1);
+    claim_data_window(deep, 99999, 99999);
+    OIIO::attribute("plugin_searchpath", PIXENT_HARDENING_PLUGIN_DIR);
+    OIIO::ImageSpec config;
+    config.attribute("pixent:max_memory", "1G");
+    auto in = OIIO::ImageInput::open(deep.string() + ".pixent", &config);
+    EXPECT_FALSE(in);
+    const std::string error = OIIO::geterror();
+    EXPECT_NE(error.find("memory"), std::string::npos) << error;
+    // The default limit (half of physical memory) refuses it too.
+    auto in_default = OIIO::ImageInput::open(deep.string() + ".pixent");
+    EXPECT_FALSE(in_default);
+    EXPECT_NE(OIIO::geterror().find("memory"), std::string::npos);
+}
+
+TEST(HostileInput, PluginRefusesABadMemoryOption) {
+    const fs::path dir = scratch_dir("plugin_option");
+    const fs::path deep = dir / "tiny.exr";
+    write_tiny_deep(deep, 2, 2);
+    OIIO::attribute("plugin_searchpath", PIXENT_HARDENING_PLUGIN_DIR);
+    OIIO::ImageSpec config;
+    config.attribute("pixent:max_memory", "lots");
+    EXPECT_FALSE(OIIO::ImageInput::open(deep.string() + ".pixent", &config));
+    EXPECT_NE(OIIO::geterror().find("pixent:max_memory"), std::string::npos);
+    OIIO::ImageSpec fine;
+    fine.attribute("pixent:max_memory", "16M");
+    auto in = OIIO::ImageInput::open(deep.string() + ".pixent", &fine);
+    ASSERT_TRUE(in) << OIIO::geterror();
+    EXPECT_EQ(in->spec().width, 2);
+}
+
+// Four lines of one pixel, each claiming 2^30 samples: 2^32 in all, which a 32-bit sum
+// would see as 0.
+TEST(HostileInput, SampleCountsSummingPast32BitsAreRefused) {
+    const fs::path dir = scratch_dir("sample_counts");
+    const fs::path deep = dir / "counts.exr";
+    write_tiny_deep(deep, 1, 4);
+    claim_sample_counts(deep, 1, 4, 1u << 30);
+    const auto r = run({program("pixent-sample"), deep.string(), "-o", (dir / "spp.exr").string(),
+                        "--max-memory", "1G", "--quiet"});
+    expect_refused(r, "pixent-sample", deep);
+    EXPECT_FALSE(fs::exists(dir / "spp.exr"));
+}
+
+TEST(HostileInput, SppMapOf100000SquaredIsRefusedByTrace) {
+    const fs::path dir = scratch_dir("spp_window");
+    const fs::path map = dir / "spp.exr";
+    write_tiny_spp_map(map, 1, 1, 4);
+    claim_data_window(map, 99999, 99999);
+    const auto r = run({program("pixent-trace"), cornell_box().string(), "--spp-map",
+                        map.string(), "-o", (dir / "out.exr").string(), "--width", "8",
+                        "--height", "8", "--max-memory", "1G", "--quiet"});
+    expect_refused(r, "pixent-trace", map);
+    EXPECT_FALSE(fs::exists(dir / "out.exr"));
+}
+
+TEST(HostileInput, ImageOf100000SquaredIsRefusedBeforeRendering) {
+    const fs::path dir = scratch_dir("image_size");
+    const auto r = run({program("pixent-trace"), cornell_box().string(), "--width", "100000",
+                        "--height", "100000", "-o", (dir / "out.exr").string(), "--max-memory",
+                        "1G", "--quiet"});
+    expect_refused(r, "pixent-trace", cornell_box(), "memory");
+    EXPECT_TRUE(listing(dir).empty());
+}
+
+// A glTF document with a 36-byte buffer and an accessor claiming 2^31 VEC3 floats.
+TEST(HostileInput, GltfAccessorCountOf2To31IsRefused) {
+    const fs::path dir = scratch_dir("gltf_accessor");
+    const fs::path scene = dir / "accessor.gltf";
+    write_text(scene, R"({
+  "asset": {"version": "2.0"},
+  "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+  "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+  "buffers": [{"byteLength": 36,
+    "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}],
+  "bufferViews": [{"buffer": 0, "byteLength": 36}],
+  "accessors": [{"bufferView": 0, "componentType": 5126, "count": 2147483648, "type": "VEC3",
+                 "min": [0, 0, 0], "max": [1, 1, 0]}]
+})");
+    for (const std::string& tool : {"pixent-trace", "pixent-render"}) {
+        const fs::path out = dir / (tool + "-out");
+        const auto r = tool == "pixent-trace"
+                           ? run({program(tool), scene.string(), "-o", (out.string() + ".exr"),
+                                  "--max-memory", "1G", "--quiet"})
+                           : run({program(tool), scene.string(), "-o", out.string(),
+                                  "--max-memory", "1G", "--quiet"});
+        expect_refused(r, tool, scene, "accessor 0");
+        EXPECT_FALSE(fs::exists(out.string() + ".exr"));
+    }
+}
+
+// A texture whose PNG header claims 100000 x 100000 RGBA texels (2.6 TB as floats).
+TEST(HostileInput, TextureOf100000SquaredIsRefused) {
+    const fs::path dir = scratch_dir("texture");
+    write_png_header(dir / "huge.png", 100000, 100000);
+    const fs::path scene = dir / "textured.gltf";
+    write_text(scene, R"({
+  "asset": {"version": "2.0"},
+  "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+  "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "material": 0}]}],
+  "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+  "textures": [{"source": 0}],
+  "images": [{"uri": "huge.png"}],
+  "buffers": [{"byteLength": 60,
+    "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAIA/"}],
+  "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 24}],
+  "accessors": [
+    {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]},
+    {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}]
+})");
+    const auto r = run({program("pixent-trace"), scene.string(), "-o",
+                        (dir / "out.exr").string(), "--max-memory", "1G", "--quiet"});
+    expect_refused(r, "pixent-trace", scene, "image 0");
+    EXPECT_FALSE(fs::exists(dir / "out.exr"));
+}
+
+TEST(HostileInput, MaxMemoryMustBeASize) {
+    for (const std::string& tool : {"pixent-trace", "pixent-sample", "pixent-render"}) {
+        const auto r = run({program(tool), "x", "-o", "y", "--max-memory", "-3"});
+        EXPECT_EQ(r.status, 2) << tool << ": " << r.err;
+        EXPECT_NE(r.err.find("--max-memory"), std::string::npos) << r.err;
+    }
+}
+
+}  // namespace
+}  // namespace pixent::test

@@ -1,0 +1,229 @@
+// Crash-safe outputs: no program writes over one of its inputs (same path, symlink,
+// hard link); a run killed with SIGKILL leaves nothing at the target name; SIGINT stops
+// cleanly (one line, exit 130, no output, no temporary file); a full disk gives one
+// line and no partial output.
+#include "tests/hardening/hardening_env.h"
+
+#include <gtest/gtest.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstring>
+#include <cstdlib>
+#include <sys/mount.h>
+
+namespace pixent::test {
+namespace {
+
+// The temporary names of sampler/output_file.h: .NAME.tmp-PID-N.EXT
+bool is_temporary(const std::string& name) {
+    return !name.empty() && name[0] == '.' && name.find(".tmp-") != std::string::npos;
+}
+
+size_t temporaries(const fs::path& dir) {
+    size_t n = 0;
+    for (const std::string& name : listing(dir))
+        n += is_temporary(name);
+    return n;
+}
+
+// Three ways an output can name an input: its own path, a symlink, a hard link.
+std::vector<fs::path> aliases_of(const fs::path& input, const fs::path& dir) {
+    fs::create_symlink(input, dir / "symlink.exr");
+    fs::create_hard_link(input, dir / "hardlink.exr");
+    return {input, dir / "symlink.exr", dir / "hardlink.exr"};
+}
+
+void expect_one_line_error(const RunResult& r, const std::string& program, int status = 1) {
+    EXPECT_EQ(r.signal, 0) << r.err;
+    EXPECT_EQ(r.status, status) << r.err;
+    const auto err = lines(r.err);
+    ASSERT_EQ(err.size(), 1u) << r.err;
+    EXPECT_EQ(err[0].rfind(program + ": ", 0), 0u) << err[0];
+}
+
+// A small real deep file of pixent-trace's.
+fs::path traced_deep(const fs::path& dir) {
+    const fs::path deep = dir / "pass1.deep.exr";
+    const auto r = run({program("pixent-trace"), cornell_box().string(), "--width", "16",
+                        "--height", "16", "--spp", "2", "--deep", deep.string(), "--quiet"});
+    EXPECT_EQ(r.status, 0) << r.err;
+    return deep;
+}
+
+TEST(OutputSafety, SampleRefusesToWriteOverItsInput) {
+    const fs::path dir = scratch_dir("same_sample");
+    const fs::path deep = traced_deep(dir);
+    const std::string before = read_text(deep);
+    for (const fs::path& out : aliases_of(deep, dir)) {
+        for (const char* option : {"-o", "--maps"}) {
+            SCOPED_TRACE(out.string() + " " + option);
+            expect_one_line_error(
+                run({program("pixent-sample"), deep.string(), option, out.string(), "--quiet"}),
+                "pixent-sample");
+            EXPECT_EQ(read_text(deep), before);
+        }
+    }
+}
+
+TEST(OutputSafety, TraceRefusesToWriteOverItsInputs) {
+    const fs::path dir = scratch_dir("same_trace");
+    const fs::path deep = traced_deep(dir);
+    const fs::path map = dir / "spp.exr";
+    ASSERT_EQ(run({program("pixent-sample"), deep.string(), "-o", map.string(), "--quiet"}).status, 0);
+    const std::string deep_bytes = read_text(deep), map_bytes = read_text(map);
+    // The resumed deep file, as -o and as --deep.
+    for (const fs::path& out : aliases_of(deep, dir))
+        for (const char* option : {"-o", "--deep"}) {
+            SCOPED_TRACE(out.string() + " " + option);
+            expect_one_line_error(run({program("pixent-trace"), cornell_box().string(),
+                                       "--spp-map", map.string(), "--resume", deep.string(),
+                                       option, out.string(), "--quiet"}),
+                                  "pixent-trace");
+        }
+    // The sample-count map and the scene.
+    const fs::path map_link = dir / "map-symlink.exr", map_hard = dir / "map-hardlink.exr";
+    fs::create_symlink(map, map_link);
+    fs::create_hard_link(map, map_hard);
+    for (const fs::path& out : {map, map_link, map_hard}) {
+        SCOPED_TRACE(out.string());
+        expect_one_line_error(run({program("pixent-trace"), cornell_box().string(), "--spp-map",
+                                   map.string(), "--width", "16", "--height", "16", "-o",
+                                   out.string(), "--quiet"}),
+                              "pixent-trace");
+    }
+    const fs::path scene_copy = dir / "scene.gltf";
+    fs::copy_file(cornell_box(), scene_copy);
+    fs::copy_file(cornell_box().parent_path() / "cornell-box.bin", dir / "cornell-box.bin");
+    fs::create_symlink(scene_copy, dir / "scene-symlink.png");
+    fs::create_hard_link(scene_copy, dir / "scene-hardlink.png");
+    const std::string scene_bytes = read_text(scene_copy);
+    for (const fs::path& out : {scene_copy, dir / "scene-symlink.png", dir / "scene-hardlink.png"}) {
+        SCOPED_TRACE(out.string());
+        expect_one_line_error(run({program("pixent-trace"), scene_copy.string(), "--width", "8",
+                                   "--height", "8", "-o", out.string(), "--quiet"}),
+                              "pixent-trace");
+    }
+    EXPECT_EQ(read_text(deep), deep_bytes);
+    EXPECT_EQ(read_text(map), map_bytes);
+    EXPECT_EQ(read_text(scene_copy), scene_bytes);
+}
+
+// pixent-render writes into a folder: it refuses the scene's own folder, by its path
+// or through a symlink (a folder cannot be hard-linked).
+TEST(OutputSafety, RenderRefusesTheScenesFolder) {
+    const fs::path dir = scratch_dir("same_render");
+    const fs::path scene_dir = dir / "scene";
+    fs::create_directories(scene_dir);
+    fs::copy_file(cornell_box(), scene_dir / "cornell-box.gltf");
+    fs::copy_file(cornell_box().parent_path() / "cornell-box.bin", scene_dir / "cornell-box.bin");
+    fs::create_directory_symlink(scene_dir, dir / "link");
+    for (const fs::path& out : {scene_dir, dir / "link"}) {
+        SCOPED_TRACE(out.string());
+        expect_one_line_error(run({program("pixent-render"), (scene_dir / "cornell-box.gltf").string(),
+                                   "-o", out.string(), "--width", "8", "--height", "8", "--quiet"}),
+                              "pixent-render");
+        EXPECT_EQ(listing(scene_dir), (std::vector<std::string>{"cornell-box.bin", "cornell-box.gltf"}));
+    }
+}
+
+// A render writing a large uncompressed deep file, long enough to be stopped partway.
+std::vector<std::string> long_render(const fs::path& dir) {
+    return {program("pixent-trace"), cornell_box().string(), "--width", "640", "--height",
+            "480", "--spp", "64", "--deep-compression", "none", "--deep",
+            (dir / "big.deep.exr").string(), "-o", (dir / "big.exr").string(), "--quiet"};
+}
+
+// True once a temporary file exists in `dir`: the program is writing its output (and
+// has long installed its signal handler).
+std::function<bool()> writing(const fs::path& dir) {
+    return [dir] { return temporaries(dir) > 0; };
+}
+
+TEST(OutputSafety, SigkillLeavesNothingAtTheTargetNames) {
+    const fs::path dir = scratch_dir("sigkill");
+    const auto r = run_until(long_render(dir), writing(dir), 0.5, SIGKILL);
+    ASSERT_EQ(r.signal, SIGKILL) << "the render ended before it was killed: " << r.err;
+    EXPECT_FALSE(fs::exists(dir / "big.deep.exr"));
+    EXPECT_FALSE(fs::exists(dir / "big.exr"));
+    // Only temporary files may remain, under their hidden names.
+    for (const std::string& name : listing(dir))
+        EXPECT_TRUE(is_temporary(name)) << name;
+}
+
+TEST(OutputSafety, SigintStopsARenderCleanly) {
+    const fs::path dir = scratch_dir("sigint_trace");
+    const auto r = run_until(long_render(dir), writing(dir), 0.5, SIGINT);
+    ASSERT_EQ(r.signal, 0) << r.err;
+    EXPECT_EQ(r.status, 130);
+    EXPECT_EQ(r.err, "pixent-trace: interrupted\n");
+    EXPECT_TRUE(listing(dir).empty()) << "left behind: " << listing(dir).size() << " files";
+}
+
+TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
+    const fs::path dir = scratch_dir("sigint_render");
+    const fs::path out = dir / "out";
+    const auto r = run_until({program("pixent-render"), cornell_box().string(), "-o",
+                              out.string(), "--width", "640", "--height", "480", "--spp", "64",
+                              "--quiet"},
+                             writing(out), 0.5, SIGINT);
+    ASSERT_EQ(r.signal, 0) << r.err;
+    EXPECT_EQ(r.status, 130);
+    EXPECT_EQ(r.err, "pixent-render: interrupted\n");
+    EXPECT_EQ(temporaries(out), 0u);
+    EXPECT_FALSE(fs::exists(out / "pass1.deep.exr"));
+}
+
+// A 1 MB tmpfs, mounted for the test (skipped where mounting is not permitted).
+class FullDisk : public ::testing::Test {
+protected:
+    void SetUp() override {
+        m_dir = scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+        m_disk = m_dir / "disk";
+        fs::create_directories(m_disk);
+        if (::mount("tmpfs", m_disk.c_str(), "tmpfs", 0, "size=1m") != 0)
+            GTEST_SKIP() << "cannot mount a tmpfs here: " << std::strerror(errno);
+        m_mounted = true;
+    }
+    void TearDown() override {
+        if (m_mounted)
+            ::umount(m_disk.c_str());
+    }
+    fs::path m_dir, m_disk;
+    bool m_mounted = false;
+};
+
+TEST_F(FullDisk, TraceFailsWithOneLineAndNoOutput) {
+    const auto r = run({program("pixent-trace"), cornell_box().string(), "--width", "128",
+                        "--height", "128", "--spp", "8", "--deep-compression", "none", "--deep",
+                        (m_disk / "deep.exr").string(), "-o", (m_disk / "image.exr").string(),
+                        "--quiet"});
+    expect_one_line_error(r, "pixent-trace");
+    EXPECT_NE(r.err.find("deep.exr"), std::string::npos) << r.err;
+    EXPECT_TRUE(listing(m_disk).empty()) << listing(m_disk).size() << " files left";
+}
+
+TEST_F(FullDisk, SampleFailsWithOneLineAndNoOutput) {
+    const auto t = run({program("pixent-trace"), cornell_box().string(), "--width", "128",
+                        "--height", "128", "--spp", "2", "--deep", (m_dir / "in.exr").string(),
+                        "--quiet"});
+    ASSERT_EQ(t.status, 0) << t.err;
+    // 128 x 128 pixels of 32 float channels: 2 MB of maps for a 1 MB disk.
+    const auto r = run({program("pixent-sample"), (m_dir / "in.exr").string(), "--maps",
+                        (m_disk / "maps.exr").string(), "-o", (m_disk / "spp.exr").string(),
+                        "--quiet"});
+    expect_one_line_error(r, "pixent-sample");
+    EXPECT_TRUE(listing(m_disk).empty()) << listing(m_disk).size() << " files left";
+}
+
+TEST_F(FullDisk, RenderFailsWithOneLineAndNoPartialOutput) {
+    const auto r = run({program("pixent-render"), cornell_box().string(), "-o",
+                        (m_disk / "out").string(), "--width", "128", "--height", "128",
+                        "--spp", "8", "--quiet"});
+    expect_one_line_error(r, "pixent-render");
+    EXPECT_EQ(temporaries(m_disk / "out"), 0u);
+    EXPECT_FALSE(fs::exists(m_disk / "out/final.exr"));
+}
+
+}  // namespace
+}  // namespace pixent::test
