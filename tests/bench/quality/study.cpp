@@ -492,7 +492,7 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
         double first_seconds = 0;
     };
     std::vector<SeedState> seeds;
-    std::map<int, std::vector<double>> efficiency;  // criterion -> per seed (2 passes)
+    std::map<int, std::vector<double>> efficiency;  // criterion -> RMSE per seed (2 passes)
     std::map<int, RunImage> first_seed_runs;
 
     for (size_t si = 0; si < options.seeds.size(); ++si) {
@@ -557,8 +557,7 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
             run->result.oracle_overlap = oracle_overlap(run->counts);
             if (!timed)
                 run->result.trace_seconds = run->result.process_seconds = NAN;
-            efficiency[int(c)].push_back(
-                inverse_log_log(curve_spp, curve_rmse, run->result.error.rmse[kAll]));
+            efficiency[int(c)].push_back(run->result.error.rmse[kAll]);
             study.adaptive.push_back(run->result);
             if (timed)
                 first_seed_runs[int(c)] = std::move(*run);
@@ -566,13 +565,13 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
         seeds.push_back(std::move(st));
     }
 
-    // The best criterion: highest mean effective rays over the seeds.
-    double best = -1;
+    // The best criterion: the lowest mean RMSE over the seeds, so the highest efficiency.
+    double best = INFINITY;
     for (const auto& [c, e] : efficiency) {
         if (criteria[size_t(c)].oracle || criteria[size_t(c)].proposal)
             continue;
         const double m = std::accumulate(e.begin(), e.end(), 0.0) / double(e.size());
-        if (m > best) {
+        if (m < best) {
             best = m;
             study.best = c;
         }
@@ -650,6 +649,26 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         if (r.criterion == oracle && r.passes == 2)
             curves[r.seed].oracle = r.error.rmse[kAll];
     const uint32_t first_seed = options.seeds.front();
+    // The mean uniform curve over the seeds: rays, seconds and RMSE.
+    Curve mean_curve;
+    {
+        const double n = double(curves.size());
+        for (const auto& [seed, c] : curves)
+            for (size_t i = 0; i < c.spp.size(); ++i) {
+                if (mean_curve.spp.size() <= i) {
+                    mean_curve.spp.push_back(c.spp[i]);
+                    mean_curve.seconds.push_back(0);
+                    mean_curve.rmse.push_back(0);
+                    mean_curve.rmse32 = mean_curve.oracle = 0;
+                }
+                mean_curve.seconds[i] += c.seconds[i] / n;
+                mean_curve.rmse[i] += c.rmse[i] / n;
+            }
+        for (const auto& [seed, c] : curves) {
+            mean_curve.rmse32 += c.rmse32 / n;
+            mean_curve.oracle += c.oracle / n;
+        }
+    }
 
     std::map<std::pair<int, int>, std::vector<const RunResult*>> groups;
     std::vector<std::pair<int, int>> order;
@@ -666,14 +685,10 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         s.criterion = key.first;
         s.passes = key.second;
         s.seeds = int(runs.size());
-        std::vector<double> eff, frac, rmse;
+        std::vector<double> eff, rmse;
         for (const RunResult* r : runs) {
             const Curve& c = curves[r->seed];
-            bool outside = false;
-            eff.push_back(inverse_log_log(c.spp, c.rmse, r->error.rmse[kAll], &outside) /
-                          equal_rays);
-            s.extrapolated = s.extrapolated || outside;
-            frac.push_back((c.rmse32 - r->error.rmse[kAll]) / (c.rmse32 - c.oracle));
+            eff.push_back(inverse_log_log(c.spp, c.rmse, r->error.rmse[kAll]) / equal_rays);
             rmse.push_back(r->error.rmse[kAll]);
             for (int g = 0; g < 3; ++g) {
                 s.error.rmse[size_t(g)] += r->error.rmse[size_t(g)] / double(runs.size());
@@ -681,10 +696,8 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
             }
             s.top_share += r->top_share / double(runs.size());
             s.oracle_overlap += r->oracle_overlap / double(runs.size());
-            if (r->seed == first_seed && !std::isnan(r->trace_seconds)) {
+            if (r->seed == first_seed && !std::isnan(r->trace_seconds))
                 s.seconds = r->seconds();
-                s.time_gain = inverse_log_log(c.seconds, c.rmse, r->error.rmse[kAll]) / s.seconds;
-            }
         }
         auto mean = [](const std::vector<double>& v) {
             return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
@@ -698,10 +711,17 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
                 q += (x - m) * (x - m);
             return std::sqrt(q / double(v.size() - 1));
         };
-        s.efficiency = mean(eff);
+        // Read off the mean curve at the mean RMSE: a ratio of means, which one seed's
+        // rare bright paths cannot blow up as they can a mean of per-seed ratios. The
+        // spread is that of the per-seed efficiencies.
+        const double r = s.error.rmse[kAll];
+        s.efficiency = inverse_log_log(mean_curve.spp, mean_curve.rmse, r, &s.extrapolated) /
+                       equal_rays;
         s.efficiency_sd = sd(eff);
-        s.oracle_fraction = mean(frac);
+        s.oracle_fraction = (mean_curve.rmse32 - r) / (mean_curve.rmse32 - mean_curve.oracle);
         s.rmse_sd = sd(rmse);
+        if (!std::isnan(s.seconds))
+            s.time_gain = inverse_log_log(mean_curve.seconds, mean_curve.rmse, r) / s.seconds;
         out.push_back(s);
     }
     return out;

@@ -101,13 +101,16 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
 struct Summary {
     int criterion = -1, passes = 2;
     int seeds = 0;
-    double efficiency = 0, efficiency_sd = 0;  // effective rays / 32, mean and sd over seeds
-    bool extrapolated = false;                 // outside the uniform curve on some seed
+    // Effective rays / 32: the mean uniform curve read at the mean RMSE; the spread is
+    // the sd of the per-seed efficiencies (each seed against its own uniform curve).
+    double efficiency = 0, efficiency_sd = 0;
+    bool extrapolated = false;                 // beyond the uniform curve
     ErrorMetrics error;                        // means over seeds
     double rmse_sd = 0;
-    double oracle_fraction = NAN;              // mean over seeds
+    double oracle_fraction = NAN;              // of the mean RMSEs
     double seconds = NAN;                      // first seed
-    double time_gain = NAN;  // uniform time to reach the same RMSE / this run's time (first seed)
+    // Uniform time to reach the mean RMSE (mean uniform curve) / this run's time (first seed).
+    double time_gain = NAN;
     double top_share = 0;
     double oracle_overlap = 0;
 };
