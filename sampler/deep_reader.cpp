@@ -110,10 +110,17 @@ void check_header_sizes(Imf::IStream& in) {
             if (fixed >= 0 && size != fixed)
                 throw bad("has " + std::to_string(size) + " bytes, not " + std::to_string(fixed));
             if (type == "chlist") {
-                // name, pixel type, pLinear and 3 reserved bytes, x and y sampling
+                // name, pixel type, pLinear and 3 reserved bytes, x and y sampling. A
+                // pixel type other than UINT, HALF, FLOAT stops OpenImageIO 2.4 with an
+                // assertion, so it is refused here.
                 size_t used = 0;
-                while (!read_name(used).empty()) {
-                    skip_bytes(16);
+                for (std::string channel = read_name(used); !channel.empty();
+                     channel = read_name(used)) {
+                    const int32_t pixel_type = read_int();
+                    if (pixel_type < 0 || pixel_type > 2)
+                        throw bad("channel " + channel + " has the unknown pixel type " +
+                                  std::to_string(pixel_type));
+                    skip_bytes(12);
                     used += 16;
                 }
                 if (used != size_t(size))
