@@ -17,8 +17,9 @@ void expect_refused(const RunResult& r, const std::string& program, const fs::pa
     const auto err = lines(r.err);
     ASSERT_EQ(err.size(), 1u) << r.err;
     EXPECT_EQ(err[0].rfind(program + ": " + file.string() + ": ", 0), 0u) << err[0];
-    if (!words.empty())
+    if (!words.empty()) {
         EXPECT_NE(err[0].find(words), std::string::npos) << err[0];
+    }
 }
 
 TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedBySample) {
@@ -132,7 +133,7 @@ TEST(HostileInput, GltfAccessorCountOf2To31IsRefused) {
   "accessors": [{"bufferView": 0, "componentType": 5126, "count": 2147483648, "type": "VEC3",
                  "min": [0, 0, 0], "max": [1, 1, 0]}]
 })");
-    for (const std::string& tool : {"pixent-trace", "pixent-render"}) {
+    for (const std::string tool : {"pixent-trace", "pixent-render"}) {
         const fs::path out = dir / (tool + "-out");
         const auto r = tool == "pixent-trace"
                            ? run({program(tool), scene.string(), "-o", (out.string() + ".exr"),
@@ -170,7 +171,7 @@ TEST(HostileInput, TextureOf100000SquaredIsRefused) {
 }
 
 TEST(HostileInput, MaxMemoryMustBeASize) {
-    for (const std::string& tool : {"pixent-trace", "pixent-sample", "pixent-render"}) {
+    for (const std::string tool : {"pixent-trace", "pixent-sample", "pixent-render"}) {
         const auto r = run({program(tool), "x", "-o", "y", "--max-memory", "-3"});
         EXPECT_EQ(r.status, 2) << tool << ": " << r.err;
         EXPECT_NE(r.err.find("--max-memory"), std::string::npos) << r.err;
