@@ -1,6 +1,7 @@
 add_library(pixent_sampler STATIC
     allocation.cpp
     deep_reader.cpp
+    exr_output.cpp
     heat_maps.cpp
     maps.cpp
     maps_spool.cpp

@@ -1,6 +1,7 @@
 #include "sampler/allocation.h"
 
 #include "sampler/deep_reader.h"
+#include "sampler/exr_output.h"
 #include "sampler/output_file.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -138,16 +139,11 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& w,
     spec.attribute("pixent:budget", float(info.budget));
     spec.attribute("pixent:max_spp", int(info.max_spp));
     spec.attribute("pixent:extra", std::to_string(info.given));
-    spec.attribute("DateTime", "");  // none: the same inputs give the same bytes
-    std::vector<float> pixels(target.begin(), target.end());
-    return write_atomically(path, [&](const std::string& tmp) -> Status {
-        auto out = OIIO::ImageOutput::create(path);
-        if (!out)
-            return Error{path + ": cannot write: " + OIIO::geterror()};
-        if (!out->open(tmp, spec) ||
-            !out->write_image(OIIO::TypeDesc::FLOAT, pixels.data()) || !out->close())
-            return Error{path + ": cannot write: " + out->geterror()};
-        return {};
+    return write_float_exr(path, spec, [&](int y0, int y1, std::span<float> out) {
+        const size_t first = size_t(y0 - spec.y) * spec.width;
+        std::copy_n(target.begin() + ptrdiff_t(first), size_t(y1 - y0) * spec.width,
+                    out.begin());
+        return Status();
     });
 }
 

@@ -1,5 +1,6 @@
 #include "sampler/maps.h"
 
+#include "sampler/exr_output.h"
 #include "sampler/output_file.h"
 
 #include <OpenImageIO/strutil.h>
@@ -432,12 +433,13 @@ OIIO::ImageSpec maps_spec(const MapsSummary& summary) {
     const MapsOptions& o = summary.options;
     const float weights[3] = {float(o.weights[0]), float(o.weights[1]), float(o.weights[2])};
     spec.attribute("pixent:delta", float(o.delta));
-    spec.attribute("pixent:weights", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), weights);
+    // Three floats are a vector: what OpenEXR's V3f attribute reads back as.
+    spec.attribute("pixent:weights", OIIO::TypeVector, weights);
     spec.attribute("pixent:blend", blend_name(o));
     const float ht[3] = {float(summary.HT[0]), float(summary.HT[1]), float(summary.HT[2])};
     const float hi[3] = {float(summary.HI[0]), float(summary.HI[1]), float(summary.HI[2])};
-    spec.attribute("pixent:HT", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), ht);
-    spec.attribute("pixent:HI", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), hi);
+    spec.attribute("pixent:HT", OIIO::TypeVector, ht);
+    spec.attribute("pixent:HI", OIIO::TypeVector, hi);
     spec.attribute("pixent:HTg", float(summary.HTg));
     spec.attribute("pixent:HIg", float(summary.HIg));
     spec.attribute("pixent:geometric", int(summary.geometric));
@@ -447,28 +449,7 @@ OIIO::ImageSpec maps_spec(const MapsSummary& summary) {
 
 Status write_maps(const std::string& path, const MapsSummary& summary,
                   const std::function<Status(int, int, std::span<float>)>& rows) {
-    OIIO::ImageSpec spec = maps_spec(summary);
-    spec.attribute("DateTime", "");  // none: the same inputs give the same bytes
-    return write_atomically(path, [&](const std::string& tmp) -> Status {
-        auto out = OIIO::ImageOutput::create(path);
-        if (!out)
-            return Error{path + ": cannot write: " + OIIO::geterror()};
-        if (!out->open(tmp, spec))
-            return Error{path + ": cannot write: " + out->geterror()};
-        const int block = 64;
-        std::vector<float> buffer;
-        for (int y = spec.y; y < spec.y + spec.height; y += block) {
-            const int y1 = std::min(y + block, spec.y + spec.height);
-            buffer.resize(size_t(y1 - y) * spec.width * kMapChannelCount);
-            if (Status s = rows(y, y1, buffer); !s)
-                return s;
-            if (!out->write_scanlines(y, y1, 0, OIIO::TypeDesc::FLOAT, buffer.data()))
-                return Error{path + ": cannot write: " + out->geterror()};
-        }
-        if (!out->close())
-            return Error{path + ": cannot write: " + out->geterror()};
-        return {};
-    });
+    return write_float_exr(path, maps_spec(summary), rows);
 }
 
 }  // namespace pixent

@@ -27,15 +27,19 @@ Status MapsSpool::spill() {
     m_file = std::tmpfile();
     if (!m_file)
         return io_error("cannot create");
-    if (std::fwrite(m_memory.data(), sizeof(float), m_memory.size(), m_file) != m_memory.size())
-        return io_error("cannot write");
-    m_memory = std::vector<float>();
+    for (const std::vector<float>& block : m_blocks)
+        if (std::fwrite(block.data(), sizeof(float), block.size(), m_file) != block.size())
+            return io_error("cannot write");
+    m_blocks = {};
+    m_block_rows = {};
     return {};
 }
 
 Status MapsSpool::append(std::span<const float> rows) {
-    if (!m_file && m_memory.size() + rows.size() <= m_budget_floats) {
-        m_memory.insert(m_memory.end(), rows.begin(), rows.end());
+    if (!m_file && m_memory_floats + rows.size() <= m_budget_floats) {
+        m_block_rows.push_back(m_memory_floats / m_row_floats);
+        m_blocks.emplace_back(rows.begin(), rows.end());
+        m_memory_floats += rows.size();
         return {};
     }
     if (!m_file)
@@ -50,9 +54,20 @@ Status MapsSpool::append(std::span<const float> rows) {
 Status MapsSpool::read(size_t row0, std::span<float> out) {
     const size_t first = row0 * m_row_floats;
     if (!m_file) {
-        if (first + out.size() > m_memory.size())
+        if (first + out.size() > m_memory_floats)
             return Error{"maps rows out of range"};
-        std::copy_n(m_memory.begin() + ptrdiff_t(first), out.size(), out.begin());
+        // The block holding row0, then the ones after it.
+        size_t b = size_t(std::upper_bound(m_block_rows.begin(), m_block_rows.end(), row0) -
+                          m_block_rows.begin()) - 1;
+        size_t offset = first - m_block_rows[b] * m_row_floats, done = 0;
+        while (done < out.size()) {
+            const std::vector<float>& block = m_blocks[b];
+            const size_t n = std::min(block.size() - offset, out.size() - done);
+            std::copy_n(block.begin() + ptrdiff_t(offset), n, out.begin() + ptrdiff_t(done));
+            done += n;
+            offset = 0;
+            ++b;
+        }
         return {};
     }
     if (std::fseek(m_file, long(first * sizeof(float)), SEEK_SET) != 0 ||

@@ -31,7 +31,11 @@ public:
 private:
     Status spill();
 
-    std::vector<float> m_memory;
+    // Rows in memory, one block per append (so growing never copies what is held),
+    // and the first row of each block.
+    std::vector<std::vector<float>> m_blocks;
+    std::vector<size_t> m_block_rows;
+    size_t m_memory_floats = 0;
     std::FILE* m_file = nullptr;
     size_t m_row_floats, m_budget_floats;
 };

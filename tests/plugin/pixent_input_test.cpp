@@ -291,11 +291,13 @@ TEST_F(PixentInputTest, ConfigOptionsAreReadAndRecorded) {
     const OIIO::ImageSpec& spec = in->spec();
     EXPECT_FLOAT_EQ(spec.get_float_attribute("pixent:delta"), 0.2f);
     EXPECT_EQ(spec.get_string_attribute("pixent:blend"), "C+Cg");
-    const OIIO::ParamValue* weights = spec.find_attribute("pixent:weights");
-    ASSERT_NE(weights, nullptr);
-    EXPECT_EQ(weights->get_float_indexed(0), 1.0f);
-    EXPECT_EQ(weights->get_float_indexed(1), 0.0f);
-    EXPECT_EQ(weights->get_float_indexed(2), 0.0f);
+    // Three floats, as the maps file's V3f reads back.
+    float weights[3] = {-1, -1, -1};
+    ASSERT_TRUE(spec.getattribute("pixent:weights", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3),
+                                  weights));
+    EXPECT_EQ(weights[0], 1.0f);
+    EXPECT_EQ(weights[1], 0.0f);
+    EXPECT_EQ(weights[2], 0.0f);
     std::vector<float> pixels(8 * 32);
     ASSERT_TRUE(in->read_image(0, 0, 0, 32, OIIO::TypeFloat, pixels.data()));
     for (int p = 0; p < 8; ++p) {
@@ -313,10 +315,11 @@ TEST_F(PixentInputTest, ConfigOptionsAreReadAndRecorded) {
     text.attribute("pixent:weights", "1,0,0");
     auto in_text = OIIO::ImageInput::open(name, &text);
     ASSERT_TRUE(in_text) << OIIO::geterror();
-    const OIIO::ParamValue* w = in_text->spec().find_attribute("pixent:weights");
-    ASSERT_NE(w, nullptr);
-    EXPECT_EQ(w->get_float_indexed(0), 1.0f);
-    EXPECT_EQ(w->get_float_indexed(2), 0.0f);
+    float w[3] = {-1, -1, -1};
+    ASSERT_TRUE(in_text->spec().getattribute("pixent:weights",
+                                             OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), w));
+    EXPECT_EQ(w[0], 1.0f);
+    EXPECT_EQ(w[2], 0.0f);
 }
 
 TEST_F(PixentInputTest, BadOptionsFailNamingTheFile) {
