@@ -501,7 +501,6 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
         log(scene.name + ": seed " + std::to_string(st.seed) + ", uniform curve");
         st.shared = std::make_unique<RayBank>(scene, st.seed);
         double cumulative = 0;
-        std::vector<double> curve_spp, curve_rmse;
         for (uint32_t spp : options.uniform_spp) {
             auto dt = st.shared->extend(spp);
             if (!dt)
@@ -516,8 +515,6 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
             const std::vector<float> image = st.shared->image(counts);
             r.error = metrics(image);
             study.uniform.push_back(r);
-            curve_spp.push_back(spp);
-            curve_rmse.push_back(r.error.rmse[kAll]);
             if (spp == options.first_spp) {
                 st.first = std::make_unique<RayBank>(*st.shared);
                 st.first_seconds = cumulative;
