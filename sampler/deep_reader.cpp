@@ -127,8 +127,9 @@ void check_header_sizes(Imf::IStream& in) {
                     throw bad("has " + std::to_string(size) + " bytes, its channels " +
                               std::to_string(used));
             } else if (type == "preview") {
-                const int64_t w = uint32_t(read_int()), h = uint32_t(read_int());
-                if (8 + 4 * w * h != int64_t(size))
+                // width and height, then 4 bytes a pixel; compared without overflow
+                const uint64_t w = uint32_t(read_int()), h = uint32_t(read_int());
+                if (size < 8 || w * h != (uint64_t(size) - 8) / 4 || (uint64_t(size) - 8) % 4)
                     throw bad("has " + std::to_string(size) + " bytes for a " +
                               std::to_string(w) + "x" + std::to_string(h) + " preview");
                 skip_bytes(4 * w * h);
