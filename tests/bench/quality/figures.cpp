@@ -51,7 +51,7 @@ OIIO::ROI densest_window(const SceneStudy& s, const std::vector<T>& weight, int 
     return roi;
 }
 
-}  // namespace
+} // namespace
 
 Status write_crops(const std::string& path, const SceneStudy& s, int zoom) {
     const int size = std::max(16, s.width / 5);
@@ -73,7 +73,8 @@ Status write_crops(const std::string& path, const SceneStudy& s, int zoom) {
         for (size_t c = 0; c < columns.size(); ++c) {
             const OIIO::ImageBuf full = rgb_image(*columns[c], s.width, s.height);
             OIIO::ImageBuf crop = IBA::cut(full, roi);
-            OIIO::ImageBuf big = IBA::resample(crop, false, OIIO::ROI(0, tile, 0, tile, 0, 1, 0, 3));
+            OIIO::ImageBuf big =
+                IBA::resample(crop, false, OIIO::ROI(0, tile, 0, tile, 0, 1, 0, 3));
             IBA::paste(mosaic, int(c) * (tile + gap), row * (tile + gap), 0, 0, big);
         }
         ++row;
@@ -93,18 +94,22 @@ Status write_spp_maps(const std::string& path, const SceneStudy& s, int height) 
     const float range = float(std::max<uint32_t>(all[all.size() * 99 / 100], 1));
     const int width = std::max(1, int(std::lround(double(height) * s.width / s.height)));
     const int gap = 2;
-    OIIO::ImageBuf mosaic(OIIO::ImageSpec(4 * (width + gap) - gap, height, 3, OIIO::TypeDesc::FLOAT));
+    OIIO::ImageBuf mosaic(
+        OIIO::ImageSpec(4 * (width + gap) - gap, height, 3, OIIO::TypeDesc::FLOAT));
     const float white[3] = {1, 1, 1};
     IBA::fill(mosaic, white);
     const OIIO::ROI small(0, width, 0, height, 0, 1, 0, 3);
     // The reference, converted to sRGB here so that the maps are pasted as they are.
-    OIIO::ImageBuf ref = IBA::colorconvert(rgb_image(s.reference, s.width, s.height), "linear", "sRGB");
+    OIIO::ImageBuf ref =
+        IBA::colorconvert(rgb_image(s.reference, s.width, s.height), "linear", "sRGB");
     IBA::paste(mosaic, 0, 0, 0, 0, IBA::resize(ref, "", 0, small));
     for (size_t i = 0; i < maps.size(); ++i) {
-        OIIO::ImageBuf heat = temperature_map(count_image(*maps[i], s.width, s.height), range);
-        IBA::paste(mosaic, int(i + 1) * (width + gap), 0, 0, 0, IBA::resample(heat, false, small));
+        OIIO::ImageBuf heat =
+            temperature_map(count_image(*maps[i], s.width, s.height), range);
+        IBA::paste(mosaic, int(i + 1) * (width + gap), 0, 0, 0,
+                   IBA::resample(heat, false, small));
     }
     return write_png(path, mosaic, false);
 }
 
-}  // namespace pixent::study
+} // namespace pixent::study

@@ -17,4 +17,4 @@ Status write_crops(const std::string& path, const SceneStudy& study, int zoom);
 // the oracle put the rays (blue to red, one scale for the three), scaled to `height`.
 Status write_spp_maps(const std::string& path, const SceneStudy& study, int height);
 
-}  // namespace pixent::study
+} // namespace pixent::study

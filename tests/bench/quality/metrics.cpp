@@ -13,8 +13,8 @@ double luminance(std::span<const float> rgb, size_t p) {
     return 0.2126 * rgb[3 * p] + 0.7152 * rgb[3 * p + 1] + 0.0722 * rgb[3 * p + 2];
 }
 
-std::vector<uint8_t> critical_mask(std::span<const float> reference, int width, int height,
-                                   double fraction) {
+std::vector<uint8_t> critical_mask(std::span<const float> reference, int width,
+                                   int height, double fraction) {
     const size_t P = size_t(width) * size_t(height);
     std::vector<double> contrast(P, 0.0);
     for (int y = 0; y < height; ++y)
@@ -25,7 +25,8 @@ std::vector<uint8_t> critical_mask(std::span<const float> reference, int width, 
                     const int u = x + dx, v = y + dy;
                     if (u < 0 || v < 0 || u >= width || v >= height)
                         continue;
-                    const double l = luminance(reference, size_t(v) * size_t(width) + size_t(u));
+                    const double l =
+                        luminance(reference, size_t(v) * size_t(width) + size_t(u));
                     lo = std::min(lo, l);
                     hi = std::max(hi, l);
                 }
@@ -72,7 +73,8 @@ ErrorMetrics measure(std::span<const float> image, std::span<const float> refere
     const OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::FLOAT);
     OIIO::ImageBuf a(spec, const_cast<float*>(image.data()));
     OIIO::ImageBuf b(spec, const_cast<float*>(reference.data()));
-    const OIIO::ImageBufAlgo::CompareResults c = OIIO::ImageBufAlgo::compare(a, b, 0.0f, 0.0f);
+    const OIIO::ImageBufAlgo::CompareResults c =
+        OIIO::ImageBufAlgo::compare(a, b, 0.0f, 0.0f);
     if (!c.error)
         m.rmse[kAll] = c.rms_error;
     return m;
@@ -97,7 +99,7 @@ double lerp_log(double x0, double x1, double y0, double y1, double y) {
     return std::exp(std::log(x0) + t * (std::log(x1) - std::log(x0)));
 }
 
-}  // namespace
+} // namespace
 
 double inverse_log_log(std::span<const double> x, std::span<const double> rmse,
                        double target, bool* outside) {
@@ -117,4 +119,4 @@ double log_log_at(std::span<const double> x, std::span<const double> rmse, doubl
     return lerp_log(rmse[i], rmse[i + 1], x[i], x[i + 1], at);
 }
 
-}  // namespace pixent::study
+} // namespace pixent::study

@@ -14,8 +14,9 @@ namespace pixent::study {
 enum Region { kAll = 0, kCritical = 1, kRest = 2 };
 
 struct ErrorMetrics {
-    std::array<double, 3> rmse{};    // sqrt of the mean over pixels and RGB of (v - ref)²
-    std::array<double, 3> relmse{};  // mean over pixels and RGB of (v - ref)² / (ref + 0.01)²
+    std::array<double, 3> rmse{}; // sqrt of the mean over pixels and RGB of (v - ref)²
+    std::array<double, 3>
+        relmse{}; // mean over pixels and RGB of (v - ref)² / (ref + 0.01)²
 };
 
 // Rec. 709 luminance of pixel p of an RGB image.
@@ -24,8 +25,8 @@ double luminance(std::span<const float> rgb, size_t p);
 // The `fraction` of pixels of highest local contrast of the reference: over each pixel's
 // 3×3 neighbourhood (clipped at the border), (max - min) / (max + min) of the luminance
 // (0 where max + min = 0). Ties are broken by scanline order. 1 = critical.
-std::vector<uint8_t> critical_mask(std::span<const float> reference, int width, int height,
-                                   double fraction);
+std::vector<uint8_t> critical_mask(std::span<const float> reference, int width,
+                                   int height, double fraction);
 
 // RMSE on all pixels is OIIO's ImageBufAlgo::compare; the regions are summed here.
 ErrorMetrics measure(std::span<const float> image, std::span<const float> reference,
@@ -40,4 +41,4 @@ double inverse_log_log(std::span<const double> x, std::span<const double> rmse,
 // RMSE of the curve at x (log-log interpolation, end segments extrapolated).
 double log_log_at(std::span<const double> x, std::span<const double> rmse, double at);
 
-}  // namespace pixent::study
+} // namespace pixent::study

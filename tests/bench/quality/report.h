@@ -11,11 +11,11 @@
 namespace pixent::study {
 
 struct ReportContext {
-    std::string command;       // what reproduces it
-    std::string machine;       // nproc and CPU model
-    std::string figures_link;  // figures/ as RESULTS.md sees it
-    std::string readme_figures_link;  // figures/ as the README sees it
-    double seconds = 0;        // the whole study
+    std::string command;             // what reproduces it
+    std::string machine;             // nproc and CPU model
+    std::string figures_link;        // figures/ as RESULTS.md sees it
+    std::string readme_figures_link; // figures/ as the README sees it
+    double seconds = 0;              // the whole study
     int threads = 0;
 };
 
@@ -24,7 +24,8 @@ std::string machine_description();
 Status write_results(const std::string& path, const std::vector<SceneStudy>& studies,
                      const std::vector<std::vector<Summary>>& summaries,
                      const StudyOptions& options, const ReportContext& context);
-Status write_readme_section(const std::string& path, const std::vector<SceneStudy>& studies,
+Status write_readme_section(const std::string& path,
+                            const std::vector<SceneStudy>& studies,
                             const std::vector<std::vector<Summary>>& summaries,
                             const StudyOptions& options, const ReportContext& context);
 // runs.tsv (every run), plot-I-uniform.tsv, plot-I-points.tsv and plot-I.title per scene.
@@ -32,4 +33,4 @@ Status write_data(const std::string& dir, const std::vector<SceneStudy>& studies
                   const std::vector<std::vector<Summary>>& summaries,
                   const StudyOptions& options);
 
-}  // namespace pixent::study
+} // namespace pixent::study

@@ -65,8 +65,8 @@ uint64_t folder_hash(const fs::path& folder) {
 
 const char* kStatChannels[] = {"R", "G", "B", "var.R", "var.G", "var.B"};
 
-std::optional<PixelStatistics> read_reference(const std::string& path, int width, int height,
-                                              uint32_t spp) {
+std::optional<PixelStatistics> read_reference(const std::string& path, int width,
+                                              int height, uint32_t spp) {
     std::error_code ec;
     if (!fs::exists(path, ec))
         return std::nullopt;
@@ -141,7 +141,8 @@ std::vector<float> channel_of(const std::vector<float>& maps, int channel) {
     return out;
 }
 
-double top_decile_share(std::span<const uint32_t> before, std::span<const uint32_t> after) {
+double top_decile_share(std::span<const uint32_t> before,
+                        std::span<const uint32_t> after) {
     std::vector<uint64_t> extra(before.size());
     uint64_t given = 0;
     for (size_t p = 0; p < before.size(); ++p) {
@@ -192,8 +193,8 @@ Expected<RunImage> run_adaptive(RayBank& bank, std::span<const uint32_t> first_c
                 blend = j == 1 ? channel_of(first.maps[0], criterion.channel)
                                : channel_of(all_maps(bank, counts, maps_option_sets()[0]),
                                             criterion.channel);
-            map = proposal_map(bank, counts, bank.width(), bank.height(), criterion.proposal,
-                               blend);
+            map = proposal_map(bank, counts, bank.width(), bank.height(),
+                               criterion.proposal, blend);
             run.result.process_seconds += seconds_since(t0);
         } else if (j == 1) {
             map = channel_of(first.maps[size_t(criterion.option_set)], criterion.channel);
@@ -228,9 +229,9 @@ Expected<RunImage> run_adaptive(RayBank& bank, std::span<const uint32_t> first_c
 
 // The default criterion as pixent-render runs it: Tracer passes with a deep pass 1, the
 // processor reading it back (compute_maps), allocate, and a pass 2 resuming the file.
-Expected<SceneStudy::Workflow> run_workflow(const std::string& scene_path,
-                                            const StudyOptions& options, uint32_t seed,
-                                            const std::function<double(const std::vector<float>&)>& rmse) {
+Expected<SceneStudy::Workflow>
+run_workflow(const std::string& scene_path, const StudyOptions& options, uint32_t seed,
+             const std::function<double(const std::vector<float>&)>& rmse) {
     SceneStudy::Workflow w;
     std::error_code ec;
     const fs::path dir = fs::path(options.cache_dir) / "workflow";
@@ -271,15 +272,16 @@ Expected<SceneStudy::Workflow> run_workflow(const std::string& scene_path,
     w.pass2 = seconds_since(t0);
     OIIO::ImageBuf final_image(refine.image);
     std::vector<float> rgb(size_t(options.width) * size_t(options.height) * 3);
-    if (!final_image.get_pixels(OIIO::ROI(0, options.width, 0, options.height, 0, 1, 0, 3),
-                                OIIO::TypeDesc::FLOAT, rgb.data()))
+    if (!final_image.get_pixels(
+            OIIO::ROI(0, options.width, 0, options.height, 0, 1, 0, 3),
+            OIIO::TypeDesc::FLOAT, rgb.data()))
         return Error{refine.image + ": cannot read back"};
     w.rmse = rmse(rgb);
     fs::remove_all(dir, ec);
     return w;
 }
 
-}  // namespace
+} // namespace
 
 const std::vector<MapsOptions>& maps_option_sets() {
     static const std::vector<MapsOptions> sets = {
@@ -301,12 +303,14 @@ const std::vector<Criterion>& study_criteria() {
         auto channel = [](const char* name) { return map_channel_index(name); };
         const int blend = channel("blend");
         c.push_back({"blend CB+CgB δ=0.5 (default)", 0, blend, false});
-        const char* delta_text[] = {"0.5", "0.1", "0.2", "0.8", "0.1", "0.2", "0.5", "0.8"};
+        const char* delta_text[] = {"0.5", "0.1", "0.2", "0.8",
+                                    "0.1", "0.2", "0.5", "0.8"};
         for (int s = 1; s < 8; ++s)
-            c.push_back({std::string(s < 4 ? "blend CB+CgB δ=" : "blend C+Cg δ=") +
-                             delta_text[s],
-                         s, blend, false});
-        for (const char* name : {"C", "CB", "Cg", "CgB", "CgL", "mitchell", "p", "pd", "var"})
+            c.push_back(
+                {std::string(s < 4 ? "blend CB+CgB δ=" : "blend C+Cg δ=") + delta_text[s],
+                 s, blend, false});
+        for (const char* name :
+             {"C", "CB", "Cg", "CgB", "CgL", "mitchell", "p", "pd", "var"})
             c.push_back({name, 0, channel(name), false});
         c.push_back({"new: σ̂ of the own rays", 0, -1, false, 0, 1});
         c.push_back({"new: σ̂ pooled 3×3", 0, -1, false, 0, 2});
@@ -318,7 +322,9 @@ const std::vector<Criterion>& study_criteria() {
     return list;
 }
 
-int default_criterion() { return 0; }
+int default_criterion() {
+    return 0;
+}
 
 std::vector<float> proposal_map(const RayBank& bank, std::span<const uint32_t> counts,
                                 int width, int height, int kind,
@@ -381,7 +387,8 @@ int oracle_criterion() {
     return -1;
 }
 
-Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyOptions& options) {
+Expected<SceneStudy> run_scene_study(const std::string& scene_path,
+                                     const StudyOptions& options) {
     auto log = [&](const std::string& s) {
         if (options.log)
             options.log(s);
@@ -402,24 +409,26 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
     if (!fingerprint)
         return Error{fingerprint.error()};
     char key[64];
-    std::snprintf(key, sizeof key, "%012llx-%012llx",
-                  static_cast<unsigned long long>(*fingerprint & 0xffffffffffffull),
-                  static_cast<unsigned long long>(
-                      folder_hash(fs::path(scene_path).parent_path()) & 0xffffffffffffull));
-    study.reference_file =
-        (fs::path(options.cache_dir) /
-         (scene.name + "-" + std::to_string(scene.width()) + "x" + std::to_string(scene.height()) +
-          "-" + options.version + "-" + key + "-s" + std::to_string(options.reference_seed) +
-          "-n" + std::to_string(options.reference_spp) + ".exr"))
-            .string();
-    std::optional<PixelStatistics> reference =
-        read_reference(study.reference_file, scene.width(), scene.height(), options.reference_spp);
+    std::snprintf(
+        key, sizeof key, "%012llx-%012llx",
+        static_cast<unsigned long long>(*fingerprint & 0xffffffffffffull),
+        static_cast<unsigned long long>(folder_hash(fs::path(scene_path).parent_path()) &
+                                        0xffffffffffffull));
+    study.reference_file = (fs::path(options.cache_dir) /
+                            (scene.name + "-" + std::to_string(scene.width()) + "x" +
+                             std::to_string(scene.height()) + "-" + options.version +
+                             "-" + key + "-s" + std::to_string(options.reference_seed) +
+                             "-n" + std::to_string(options.reference_spp) + ".exr"))
+                               .string();
+    std::optional<PixelStatistics> reference = read_reference(
+        study.reference_file, scene.width(), scene.height(), options.reference_spp);
     study.reference_cached = reference.has_value();
     if (!reference) {
-        log(scene.name + ": tracing the reference, " + std::to_string(options.reference_spp) +
-            " rays per pixel");
+        log(scene.name + ": tracing the reference, " +
+            std::to_string(options.reference_spp) + " rays per pixel");
         const auto t0 = Clock::now();
-        auto traced = trace_statistics(scene, options.reference_seed, options.reference_spp, 64, {});
+        auto traced = trace_statistics(scene, options.reference_seed,
+                                       options.reference_spp, 64, {});
         if (!traced)
             return Error{traced.error()};
         study.reference_seconds = seconds_since(t0);
@@ -431,7 +440,8 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
         return study;
     const std::vector<float>& ref = reference->mean;
     study.reference = ref;
-    study.critical = critical_mask(ref, scene.width(), scene.height(), options.critical_fraction);
+    study.critical =
+        critical_mask(ref, scene.width(), scene.height(), options.critical_fraction);
     auto metrics = [&](const std::vector<float>& image) {
         return measure(image, ref, scene.width(), scene.height(), study.critical);
     };
@@ -454,7 +464,8 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
                         if (u < 0 || w < 0 || u >= W || w >= H)
                             continue;
                         const size_t q = size_t(w) * size_t(W) + size_t(u);
-                        v += double(reference->variance[3 * q]) + reference->variance[3 * q + 1] +
+                        v += double(reference->variance[3 * q]) +
+                             reference->variance[3 * q + 1] +
                              reference->variance[3 * q + 2];
                         ++n;
                     }
@@ -492,7 +503,8 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
         double first_seconds = 0;
     };
     std::vector<SeedState> seeds;
-    std::map<int, std::vector<double>> efficiency;  // criterion -> RMSE per seed (2 passes)
+    std::map<int, std::vector<double>>
+        efficiency; // criterion -> RMSE per seed (2 passes)
     std::map<int, RunImage> first_seed_runs;
 
     for (size_t si = 0; si < options.seeds.size(); ++si) {
@@ -544,8 +556,8 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
             if (timed)
                 own = std::make_unique<RayBank>(*st.first);
             RayBank& bank = timed ? *own : *st.shared;
-            auto run = run_adaptive(bank, first_counts, criteria[c], 2, st.first_maps, oracle_maps,
-                                    st.first_seconds, options);
+            auto run = run_adaptive(bank, first_counts, criteria[c], 2, st.first_maps,
+                                    oracle_maps, st.first_seconds, options);
             if (!run)
                 return Error{run.error()};
             run->result.criterion = int(c);
@@ -588,8 +600,9 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
                 if (si == 0)
                     own = std::make_unique<RayBank>(*st.first);
                 RayBank& bank = si == 0 ? *own : *st.shared;
-                auto run = run_adaptive(bank, first_counts, criteria[size_t(c)], passes,
-                                        st.first_maps, oracle_maps, st.first_seconds, options);
+                auto run =
+                    run_adaptive(bank, first_counts, criteria[size_t(c)], passes,
+                                 st.first_maps, oracle_maps, st.first_seconds, options);
                 if (!run)
                     return Error{run.error()};
                 run->result.criterion = c;
@@ -604,10 +617,9 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyO
         st.first.reset();
     }
 
-    auto workflow = run_workflow(scene_path, options, options.seeds.front(),
-                                 [&](const std::vector<float>& image) {
-                                     return metrics(image).rmse[kAll];
-                                 });
+    auto workflow = run_workflow(
+        scene_path, options, options.seeds.front(),
+        [&](const std::vector<float>& image) { return metrics(image).rmse[kAll]; });
     if (!workflow)
         return Error{workflow.error()};
     study.workflow = *workflow;
@@ -685,11 +697,13 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         std::vector<double> eff, rmse;
         for (const RunResult* r : runs) {
             const Curve& c = curves[r->seed];
-            eff.push_back(inverse_log_log(c.spp, c.rmse, r->error.rmse[kAll]) / equal_rays);
+            eff.push_back(inverse_log_log(c.spp, c.rmse, r->error.rmse[kAll]) /
+                          equal_rays);
             rmse.push_back(r->error.rmse[kAll]);
             for (int g = 0; g < 3; ++g) {
                 s.error.rmse[size_t(g)] += r->error.rmse[size_t(g)] / double(runs.size());
-                s.error.relmse[size_t(g)] += r->error.relmse[size_t(g)] / double(runs.size());
+                s.error.relmse[size_t(g)] +=
+                    r->error.relmse[size_t(g)] / double(runs.size());
             }
             s.top_share += r->top_share / double(runs.size());
             s.oracle_overlap += r->oracle_overlap / double(runs.size());
@@ -712,16 +726,19 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         // rare bright paths cannot blow up as they can a mean of per-seed ratios. The
         // spread is that of the per-seed efficiencies.
         const double r = s.error.rmse[kAll];
-        s.efficiency = inverse_log_log(mean_curve.spp, mean_curve.rmse, r, &s.extrapolated) /
-                       equal_rays;
+        s.efficiency =
+            inverse_log_log(mean_curve.spp, mean_curve.rmse, r, &s.extrapolated) /
+            equal_rays;
         s.efficiency_sd = sd(eff);
-        s.oracle_fraction = (mean_curve.rmse32 - r) / (mean_curve.rmse32 - mean_curve.oracle);
+        s.oracle_fraction =
+            (mean_curve.rmse32 - r) / (mean_curve.rmse32 - mean_curve.oracle);
         s.rmse_sd = sd(rmse);
         if (!std::isnan(s.seconds))
-            s.time_gain = inverse_log_log(mean_curve.seconds, mean_curve.rmse, r) / s.seconds;
+            s.time_gain =
+                inverse_log_log(mean_curve.seconds, mean_curve.rmse, r) / s.seconds;
         out.push_back(s);
     }
     return out;
 }
 
-}  // namespace pixent::study
+} // namespace pixent::study

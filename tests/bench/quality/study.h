@@ -18,7 +18,7 @@ namespace pixent::study {
 struct StudyOptions {
     int width = 256, height = 256;
     uint32_t reference_spp = 4096;
-    uint32_t reference_seed = 7919;  // differs from every run's seed
+    uint32_t reference_seed = 7919; // differs from every run's seed
     std::vector<uint32_t> seeds{1, 2, 3};
     std::vector<uint32_t> uniform_spp{8, 16, 24, 32, 48, 64, 96, 128};
     uint32_t first_spp = 8;
@@ -26,8 +26,9 @@ struct StudyOptions {
     uint32_t max_spp = 1024;
     double critical_fraction = 0.10;
     std::string cache_dir;
-    std::string version;  // PROJECT_VERSION; with the tracer fingerprint and the scene it keys the cache
-    bool references_only = false;  // trace and cache the references, run nothing
+    std::string version; // PROJECT_VERSION; with the tracer fingerprint and the scene it
+                         // keys the cache
+    bool references_only = false; // trace and cache the references, run nothing
     std::function<void(const std::string&)> log;
 };
 
@@ -38,7 +39,7 @@ struct Criterion {
     int option_set = 0;
     int channel = -1;
     bool oracle = false;
-    int oracle_radius = 0;  // the oracle's variance box-filtered over (2r+1)² pixels
+    int oracle_radius = 0; // the oracle's variance box-filtered over (2r+1)² pixels
     // Not in the paper: shares rays like the oracle with the standard deviation the
     // pixel's own rays estimate (1), pooled over the 3×3 neighbourhood (2), and half by
     // that, half by the default blend (3). See proposal_map.
@@ -54,20 +55,22 @@ std::vector<float> proposal_map(const RayBank& bank, std::span<const uint32_t> c
 const std::vector<MapsOptions>& maps_option_sets();
 // Every criterion the study runs, default first.
 const std::vector<Criterion>& study_criteria();
-int default_criterion();  // blend CB+CgB, δ 0.5 (CONTRACT §4's default)
-int oracle_criterion();   // the plain Neyman oracle, the anchor of the oracle gain
+int default_criterion(); // blend CB+CgB, δ 0.5 (CONTRACT §4's default)
+int oracle_criterion();  // the plain Neyman oracle, the anchor of the oracle gain
 
 // One run on one seed.
 struct RunResult {
-    int criterion = -1;   // index into study_criteria(), -1 for a uniform run
+    int criterion = -1; // index into study_criteria(), -1 for a uniform run
     int passes = 2;
     uint32_t seed = 0;
-    uint32_t spp = 0;     // uniform runs
+    uint32_t spp = 0; // uniform runs
     uint64_t rays = 0;
-    double trace_seconds = NAN, process_seconds = NAN;  // NaN: not timed (shared rays)
-    double seconds() const { return trace_seconds + (std::isnan(process_seconds) ? 0 : process_seconds); }
+    double trace_seconds = NAN, process_seconds = NAN; // NaN: not timed (shared rays)
+    double seconds() const {
+        return trace_seconds + (std::isnan(process_seconds) ? 0 : process_seconds);
+    }
     ErrorMetrics error;
-    double top_share = 0;  // share of the extra rays in the 10% of pixels given most
+    double top_share = 0; // share of the extra rays in the 10% of pixels given most
     // Σ_p min(e_p, o_p) / Σ_p o_p, e and o the extra rays of this run and of the oracle:
     // 1 where the run gives every pixel at least the oracle's extra rays.
     double oracle_overlap = 0;
@@ -79,11 +82,12 @@ struct SceneStudy {
     std::string reference_file;
     bool reference_cached = false;
     double reference_seconds = 0;
-    std::vector<RunResult> uniform;   // every seed, every count
-    std::vector<RunResult> adaptive;  // every seed, every criterion and pass count
-    int best = -1;                    // the criterion of highest mean efficiency (2 passes)
+    std::vector<RunResult> uniform;  // every seed, every count
+    std::vector<RunResult> adaptive; // every seed, every criterion and pass count
+    int best = -1; // the criterion of highest mean efficiency (2 passes)
     // The default criterion run the way pixent-render runs it (deep files, the processor
-    // reading pass 1 back), first seed: its times and its RMSE against the in-memory run's.
+    // reading pass 1 back), first seed: its times and its RMSE against the in-memory
+    // run's.
     struct Workflow {
         double pass1 = 0, maps = 0, pass2 = 0;
         double rmse = NAN, rmse_in_memory = NAN;
@@ -95,7 +99,8 @@ struct SceneStudy {
     std::vector<uint8_t> critical;
 };
 
-Expected<SceneStudy> run_scene_study(const std::string& scene_path, const StudyOptions& options);
+Expected<SceneStudy> run_scene_study(const std::string& scene_path,
+                                     const StudyOptions& options);
 
 // The study's derived figures for one criterion and pass count over the seeds.
 struct Summary {
@@ -104,16 +109,17 @@ struct Summary {
     // Effective rays / 32: the mean uniform curve read at the mean RMSE; the spread is
     // the sd of the per-seed efficiencies (each seed against its own uniform curve).
     double efficiency = 0, efficiency_sd = 0;
-    bool extrapolated = false;                 // beyond the uniform curve
-    ErrorMetrics error;                        // means over seeds
+    bool extrapolated = false; // beyond the uniform curve
+    ErrorMetrics error;        // means over seeds
     double rmse_sd = 0;
-    double oracle_fraction = NAN;              // of the mean RMSEs
-    double seconds = NAN;                      // first seed
-    // Uniform time to reach the mean RMSE (mean uniform curve) / this run's time (first seed).
+    double oracle_fraction = NAN; // of the mean RMSEs
+    double seconds = NAN;         // first seed
+    // Uniform time to reach the mean RMSE (mean uniform curve) / this run's time (first
+    // seed).
     double time_gain = NAN;
     double top_share = 0;
     double oracle_overlap = 0;
 };
 std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& options);
 
-}  // namespace pixent::study
+} // namespace pixent::study

@@ -16,18 +16,18 @@ namespace pixent::study {
 
 namespace {
 
-constexpr int kMaxDepth = 5;  // pixent-trace's default
+constexpr int kMaxDepth = 5; // pixent-trace's default
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 Ray cleaned(const RaySample& s, CleaningCounts& counts) {
-    return clean_ray(s.radiance.x, s.radiance.y, s.radiance.z, 1.0f, false, s.distance, s.cos,
-                     counts);
+    return clean_ray(s.radiance.x, s.radiance.y, s.radiance.z, 1.0f, false, s.distance,
+                     s.cos, counts);
 }
 
-}  // namespace
+} // namespace
 
 Expected<std::unique_ptr<StudyScene>> load_study_scene(const std::string& path, int width,
                                                        int height) {
@@ -99,7 +99,8 @@ Expected<PixelStatistics> trace_statistics(const StudyScene& scene, uint32_t see
             for (int y = block.y_begin; y < block.y_end; ++y)
                 for (int x = 0; x < W; ++x) {
                     const size_t p = size_t(y) * size_t(W) + size_t(x);
-                    for (const RaySample* r = block.begin(x, y); r != block.end(x, y); ++r) {
+                    for (const RaySample* r = block.begin(x, y); r != block.end(x, y);
+                         ++r) {
                         const Ray ray = cleaned(*r, counts);
                         for (int k = 0; k < 3; ++k) {
                             sum[3 * p + k] += ray.colour[k];
@@ -114,7 +115,8 @@ Expected<PixelStatistics> trace_statistics(const StudyScene& scene, uint32_t see
                 progress((double(first) + f * double(n)) / double(spp));
         };
         std::string error;
-        if (!render(*scene.render_scene, scene.camera, options, request, sink, part, error))
+        if (!render(*scene.render_scene, scene.camera, options, request, sink, part,
+                    error))
             return Error{scene.path + ": " + error};
     }
     PixelStatistics stats;
@@ -174,7 +176,8 @@ Expected<double> RayBank::extend(std::span<const uint32_t> targets) {
     };
     const auto t0 = std::chrono::steady_clock::now();
     std::string error;
-    if (!render(*m_scene->render_scene, m_scene->camera, options, request, sink, {}, error))
+    if (!render(*m_scene->render_scene, m_scene->camera, options, request, sink, {},
+                error))
         return Error{m_scene->path + ": " + error};
     return seconds_since(t0);
 }
@@ -194,4 +197,4 @@ std::vector<float> RayBank::image(std::span<const uint32_t> counts) const {
     return out;
 }
 
-}  // namespace pixent::study
+} // namespace pixent::study

@@ -22,7 +22,7 @@ namespace pixent::study {
 // (max depth 5, a white background for a scene without lights).
 struct StudyScene {
     std::string path;
-    std::string name;  // the file's stem
+    std::string name; // the file's stem
     std::unique_ptr<Scene> scene;
     Camera camera;
     std::unique_ptr<RenderScene> render_scene;
@@ -43,8 +43,8 @@ Expected<uint64_t> tracer_fingerprint(const StudyScene& scene, uint32_t seed);
 struct PixelStatistics {
     int width = 0, height = 0;
     uint32_t spp = 0;
-    std::vector<float> mean;      // RGB per pixel
-    std::vector<float> variance;  // RGB per pixel: the variance of one ray's radiance
+    std::vector<float> mean;     // RGB per pixel
+    std::vector<float> variance; // RGB per pixel: the variance of one ray's radiance
 };
 // Traces `spp` rays per pixel with `seed`, `chunk` rays of each pixel at a time.
 Expected<PixelStatistics> trace_statistics(const StudyScene& scene, uint32_t seed,
@@ -68,7 +68,9 @@ public:
     uint32_t count(size_t p) const { return uint32_t(m_rays[p].size()); }
     std::vector<uint32_t> counts() const;
     // The first n rays of pixel p.
-    std::span<const Ray> rays(size_t p, uint32_t n) const { return {m_rays[p].data(), n}; }
+    std::span<const Ray> rays(size_t p, uint32_t n) const {
+        return {m_rays[p].data(), n};
+    }
     // RGB mean of the first counts[p] rays of every pixel (0 where counts[p] = 0).
     std::vector<float> image(std::span<const uint32_t> counts) const;
     uint64_t traced() const { return m_traced; }
@@ -80,4 +82,4 @@ private:
     uint64_t m_traced = 0;
 };
 
-}  // namespace pixent::study
+} // namespace pixent::study

@@ -32,7 +32,7 @@ int usage_error(const std::string& message) {
     return 2;
 }
 
-}  // namespace
+} // namespace
 
 int main(int argc, const char** argv) {
     std::vector<std::string> scenes;
@@ -49,15 +49,21 @@ int main(int argc, const char** argv) {
         .epilog(kExample)
         .add_help(false)
         .exit_on_error(false);
-    ap.arg("SCENE").hidden().action([&](OIIO::cspan<const char*> a) { scenes.emplace_back(a[0]); });
+    ap.arg("SCENE").hidden().action(
+        [&](OIIO::cspan<const char*> a) { scenes.emplace_back(a[0]); });
     ap.arg("--cache %s:DIR", &cache).help("Folder of the cached references (required)");
-    ap.arg("--out %s:DIR", &out).help("Folder of the data, full-size figures and report (required)");
-    ap.arg("--report %s:FILE", &report).help("RESULTS.md to write (default OUT/RESULTS.md)");
-    ap.arg("--figures %s:DIR", &figures).help("Folder of the report's PNGs (default OUT/figures)");
-    ap.arg("--readme %s:FILE", &readme).help("README's Results section (default OUT/results_readme.md)");
+    ap.arg("--out %s:DIR", &out)
+        .help("Folder of the data, full-size figures and report (required)");
+    ap.arg("--report %s:FILE", &report)
+        .help("RESULTS.md to write (default OUT/RESULTS.md)");
+    ap.arg("--figures %s:DIR", &figures)
+        .help("Folder of the report's PNGs (default OUT/figures)");
+    ap.arg("--readme %s:FILE", &readme)
+        .help("README's Results section (default OUT/results_readme.md)");
     ap.arg("--width %d:W", &width).help("Image width (256)");
     ap.arg("--height %d:H", &height).help("Image height (the width)");
-    ap.arg("--reference-spp %d:N", &reference_spp).help("Rays per pixel of the reference (4096)");
+    ap.arg("--reference-spp %d:N", &reference_spp)
+        .help("Rays per pixel of the reference (4096)");
     ap.arg("--seeds %d:N", &seeds).help("Seeds 1..N of the runs (3)");
     ap.arg("--threads %d:N", &threads).help("Threads (0: all cores)");
     ap.arg("--references-only", &references_only)
@@ -80,7 +86,8 @@ int main(int argc, const char** argv) {
     if (cache.empty() || out.empty())
         return usage_error("--cache and --out are required");
     if (width < 8 || height < 0 || reference_spp < 2 || seeds < 1 || threads < 0)
-        return usage_error("--width >= 8, --height >= 0, --reference-spp >= 2, --seeds >= 1");
+        return usage_error(
+            "--width >= 8, --height >= 0, --reference-spp >= 2, --seeds >= 1");
     if (report.empty())
         report = out + "/RESULTS.md";
     if (figures.empty())
@@ -101,7 +108,8 @@ int main(int argc, const char** argv) {
     options.version = PIXENT_VERSION;
     const auto t0 = std::chrono::steady_clock::now();
     auto elapsed = [&] {
-        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+            .count();
     };
     if (!quiet)
         options.log = [&](const std::string& s) {
@@ -127,10 +135,11 @@ int main(int argc, const char** argv) {
         // Small figures for the report, full-size ones beside the data.
         const std::string full = (fs::path(out) / "figures-full" / study->name).string();
         const std::string small = (fs::path(figures) / study->name).string();
-        for (auto s : {pixent::study::write_crops(small + "-crops.png", *study, 3),
-                       pixent::study::write_crops(full + "-crops.png", *study, 4),
-                       pixent::study::write_spp_maps(small + "-spp.png", *study, 160),
-                       pixent::study::write_spp_maps(full + "-spp.png", *study, study->height)})
+        for (auto s :
+             {pixent::study::write_crops(small + "-crops.png", *study, 3),
+              pixent::study::write_crops(full + "-crops.png", *study, 4),
+              pixent::study::write_spp_maps(small + "-spp.png", *study, 160),
+              pixent::study::write_spp_maps(full + "-spp.png", *study, study->height)})
             if (!s)
                 return pixent::cli::fail(kProgram, s.error());
         studies.push_back(std::move(*study));
@@ -145,16 +154,21 @@ int main(int argc, const char** argv) {
     context.seconds = elapsed();
     std::error_code rel_ec;
     const fs::path report_dir = fs::absolute(report).parent_path();
-    context.figures_link = fs::relative(fs::absolute(figures), report_dir, rel_ec).string();
+    context.figures_link =
+        fs::relative(fs::absolute(figures), report_dir, rel_ec).string();
     context.readme_figures_link = "tests/bench/figures";
     if (auto s = pixent::study::write_data(out, studies, summaries, options); !s)
         return pixent::cli::fail(kProgram, s.error());
-    if (auto s = pixent::study::write_results(report, studies, summaries, options, context); !s)
+    if (auto s =
+            pixent::study::write_results(report, studies, summaries, options, context);
+        !s)
         return pixent::cli::fail(kProgram, s.error());
-    if (auto s = pixent::study::write_readme_section(readme, studies, summaries, options, context);
+    if (auto s = pixent::study::write_readme_section(readme, studies, summaries, options,
+                                                     context);
         !s)
         return pixent::cli::fail(kProgram, s.error());
     if (!quiet)
-        std::fprintf(stderr, "%s: %s written in %.0f s\n", kProgram, report.c_str(), elapsed());
+        std::fprintf(stderr, "%s: %s written in %.0f s\n", kProgram, report.c_str(),
+                     elapsed());
     return 0;
 }
