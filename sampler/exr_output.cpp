@@ -15,7 +15,7 @@
 #include <algorithm>
 #include <vector>
 
-namespace Imf = OPENEXR_IMF_NAMESPACE;
+// OpenEXR 3 names its public namespace Imf; no alias (clang refuses it as a redefinition).
 
 namespace pixent {
 
