@@ -117,6 +117,20 @@ Status parse_delta(std::string_view text, double& delta) {
     return {};
 }
 
+Status parse_maps_options(std::string_view delta, std::string_view blend,
+                          std::string_view weights, MapsOptions& options) {
+    if (!delta.empty())
+        if (Status s = parse_delta(delta, options.delta); !s)
+            return Error{"--delta: " + s.error()};
+    if (!blend.empty())
+        if (Status s = parse_blend(blend, options); !s)
+            return Error{"--blend: " + s.error()};
+    if (!weights.empty())
+        if (Status s = parse_weights(weights, options.weights); !s)
+            return Error{"--weights: " + s.error()};
+    return options.validate();
+}
+
 // Every channel of CONTRACT section 4 for one pixel.
 void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
                 float out[kMapChannelCount], PixelEntropies* entropies) {

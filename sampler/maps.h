@@ -55,6 +55,10 @@ std::string blend_name(const MapsOptions& options);
 // "0.4,0.3,0.6"
 Status parse_weights(std::string_view text, Rgb& weights);
 Status parse_delta(std::string_view text, double& delta);
+// The command line's --delta, --blend and --weights (each may be empty: unchanged),
+// checked together; the error names the option.
+Status parse_maps_options(std::string_view delta, std::string_view blend,
+                          std::string_view weights, MapsOptions& options);
 
 // A pixel's sum S and entropy H (eq. 6, 11) of R, G, B and the geometric factor g,
 // what the image-plane entropies of eq. 5 and 7 need.

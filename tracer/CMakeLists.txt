@@ -18,19 +18,16 @@ target_link_libraries(pixent_tracer PUBLIC
 
 add_executable(pixent-trace cmd/pixent_trace.cpp)
 target_link_libraries(pixent-trace PRIVATE pixent_tracer pixent_cli)
-target_compile_definitions(pixent-trace PRIVATE
-    PIXENT_VERSION="${PROJECT_VERSION}"
-    PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
-    PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+target_compile_definitions(pixent-trace PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 install(TARGETS pixent-trace RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # The two-pass workflow and the passes it shares with pixent-trace.
 target_sources(pixent_tracer PRIVATE pass.cpp)
+target_compile_definitions(pixent_tracer PRIVATE
+    PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
+    PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 target_link_libraries(pixent_tracer PUBLIC pixent_sampler)
 add_executable(pixent-render cmd/pixent_render.cpp)
 target_link_libraries(pixent-render PRIVATE pixent_tracer pixent_cli)
-target_compile_definitions(pixent-render PRIVATE
-    PIXENT_VERSION="${PROJECT_VERSION}"
-    PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
-    PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+target_compile_definitions(pixent-render PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 install(TARGETS pixent-render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

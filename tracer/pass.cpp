@@ -39,6 +39,18 @@ std::string camera_identity(const Scene& scene, const Camera& camera, const std:
 
 }  // namespace
 
+std::string default_scene() {
+    const std::string rel = "cornell-box/cornell-box.gltf";
+    std::error_code ec;
+    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+    if (!ec) {
+        const fs::path installed = exe.parent_path() / ".." / PIXENT_DATA_DIR / rel;
+        if (fs::exists(installed, ec))
+            return installed.lexically_normal().string();
+    }
+    return (fs::path(PIXENT_SOURCE_DATA_DIR) / rel).string();
+}
+
 std::string scene_identity(const std::string& path) {
     std::error_code ec;
     return fs::absolute(path, ec).lexically_normal().string();

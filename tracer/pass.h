@@ -30,6 +30,10 @@ struct TraceSettings {
     uint64_t max_memory = 0;           // refuse a scene or image needing more (0: no limit)
 };
 
+// The default scene: the Cornell box installed in share/pixent beside the program,
+// else the source tree's (for the build tree).
+std::string default_scene();
+
 // The scene's absolute path, as pixent:scene records it.
 std::string scene_identity(const std::string& path);
 

@@ -54,6 +54,36 @@ Threads::Threads(int threads) {
 
 Threads::~Threads() = default;
 
+int usage_error(const char* program, const std::string& message) {
+    std::fprintf(stderr, "%s: %s (see --help)\n", program, message.c_str());
+    return 2;
+}
+
+void add_common_options(OIIO::ArgParse& ap, CommonOptions& o) {
+    ap.arg("--threads %d:N", &o.threads).help("Threads (0: all cores)");
+    ap.arg("--quiet", &o.quiet).help("No progress bar, no summary");
+    ap.arg("--help", &o.help).help("Print this help and exit");
+    ap.arg("--version", &o.version).help("Print the version and exit");
+}
+
+std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char** argv,
+                                      const char* program, const char* version,
+                                      const CommonOptions& o) {
+    if (ap.parse_args(argc, argv) < 0)
+        return usage_error(program, ap.geterror());
+    if (o.help) {
+        ap.print_help();
+        return 0;
+    }
+    if (o.version) {
+        std::printf("%s %s\n", program, version);
+        return 0;
+    }
+    if (o.threads < 0)
+        return usage_error(program, "--threads: must be 0 or more");
+    return std::nullopt;
+}
+
 int fail(const char* program, const std::string& message) {
     std::fprintf(stderr, "%s: %s\n", program, message.c_str());
     return 1;

@@ -7,7 +7,10 @@
 #include <cstdio>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
+
+#include <OpenImageIO/argparse.h>
 
 #include <tbb/global_control.h>
 
@@ -44,6 +47,23 @@ private:
 
 // Prints "program: message" on stderr and returns 1.
 int fail(const char* program, const std::string& message);
+// Prints "program: message (see --help)" on stderr and returns 2.
+int usage_error(const char* program, const std::string& message);
+
+// The options every program takes.
+struct CommonOptions {
+    int threads = 0;
+    bool quiet = false;
+    bool help = false;
+    bool version = false;
+};
+// Declares --threads, --quiet, --help and --version.
+void add_common_options(OIIO::ArgParse& ap, CommonOptions& options);
+// Parses the command line. Returns the exit status when the program is done: 0 after
+// printing --help or --version, 2 after a usage error; nullopt to go on.
+std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char** argv,
+                                      const char* program, const char* version,
+                                      const CommonOptions& options);
 
 // SIGINT and SIGTERM only set a flag (the handler does nothing else); the render loop
 // and the processing pipeline poll it, stop, and remove their temporary files. A

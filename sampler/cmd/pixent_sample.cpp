@@ -32,10 +32,7 @@ Criteria (--criterion): any channel of the maps file, e.g. blend (default), C, C
 Cg, CgB, CgL, Q, p, pd, mitchell, var, C.R, CB.G. Exit status: 0 on success, 1 when
 a file cannot be read or written, 2 for bad command-line usage.)";
 
-int usage_error(const std::string& message) {
-    std::fprintf(stderr, "%s: %s\n", kProgram, message.c_str());
-    return 2;
-}
+int usage_error(const std::string& message) { return pixent::cli::usage_error(kProgram, message); }
 
 }  // namespace
 
@@ -43,8 +40,7 @@ int main(int argc, const char** argv) {
     std::string deep_path, maps_path, spp_path, png_dir, criterion_name = "blend";
     std::string delta_text, blend_text, weights_text, budget_text = "24",
                                                       max_spp_text = "1024", max_memory_text;
-    int threads = 0;
-    bool quiet = false, version = false, help = false;
+    pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
 
     OIIO::ArgParse ap;
@@ -72,37 +68,17 @@ int main(int argc, const char** argv) {
     ap.arg("--max-memory %s:BYTES", &max_memory_text)
         .help("Refuse inputs needing more (K/M/G suffix; default half of physical memory)");
     ap.arg("--png %s:DIR", &png_dir).help("Write the paper's pictures as PNG into DIR");
-    ap.arg("--threads %d:N", &threads).help("Threads (0: all cores)");
-    ap.arg("--quiet", &quiet).help("No progress bar, no summary");
-    ap.arg("--help", &help).help("Print this help and exit");
-    ap.arg("--version", &version).help("Print the version and exit");
-    if (ap.parse_args(argc, argv) < 0)
-        return usage_error(ap.geterror());
-    if (help) {
-        ap.print_help();
-        return 0;
-    }
-    if (version) {
-        std::printf("%s %s\n", kProgram, PIXENT_VERSION);
-        return 0;
-    }
+    pixent::cli::add_common_options(ap, common);
+    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram, PIXENT_VERSION, common))
+        return *done;
     if (positional.size() != 1)
-        return usage_error(positional.empty() ? "no deep file given (see --help)"
-                                              : "one deep file at a time (see --help)");
+        return usage_error(positional.empty() ? "no deep file given"
+                                              : "one deep file at a time");
     deep_path = positional[0];
 
     // Check every option before reading anything.
     pixent::MapsOptions options;
-    if (!delta_text.empty())
-        if (auto s = pixent::parse_delta(delta_text, options.delta); !s)
-            return usage_error("--delta: " + s.error());
-    if (!blend_text.empty())
-        if (auto s = pixent::parse_blend(blend_text, options); !s)
-            return usage_error("--blend: " + s.error());
-    if (!weights_text.empty())
-        if (auto s = pixent::parse_weights(weights_text, options.weights); !s)
-            return usage_error("--weights: " + s.error());
-    if (auto s = options.validate(); !s)
+    if (auto s = pixent::parse_maps_options(delta_text, blend_text, weights_text, options); !s)
         return usage_error(s.error());
     const int criterion = pixent::map_channel_index(criterion_name);
     if (criterion < 0)
@@ -130,8 +106,6 @@ int main(int argc, const char** argv) {
             return usage_error("--max-memory: '" + max_memory_text + "' is not a size");
         options.max_memory = *bytes;
     }
-    if (threads < 0)
-        return usage_error("--threads: must be 0 or more");
 
     std::vector<std::string> outputs;
     for (const std::string* out : {&maps_path, &spp_path})
@@ -144,7 +118,7 @@ int main(int argc, const char** argv) {
         if (auto s = pixent::check_not_input(spp_path, {maps_path}); !s)
             return usage_error("-o and --maps name the same file");
 
-    pixent::cli::Threads thread_control(threads);
+    pixent::cli::Threads thread_control(common.threads);
     pixent::cli::install_interrupt_handler();
 
     pixent::DeepReaderOptions reader_options;
@@ -162,7 +136,7 @@ int main(int argc, const char** argv) {
     std::optional<pixent::MapsSpool> spool;
     if (!maps_path.empty() || !png_dir.empty())
         spool.emplace(row_floats);
-    pixent::cli::ProgressBar bar("pixent-sample", !quiet);
+    pixent::cli::ProgressBar bar("pixent-sample", !common.quiet);
     auto summary = pixent::compute_maps(
         **reader, options, criterion,
         [&](int, int, std::span<const float> rows) -> pixent::Status {
@@ -223,7 +197,7 @@ int main(int argc, const char** argv) {
             return fail_cleanly(s.error());
     }
 
-    if (!quiet) {
+    if (!common.quiet) {
         const Imath::Box2i& w = summary->data_window;
         const int width = w.max.x - w.min.x + 1, height = w.max.y - w.min.y + 1;
         OIIO::ImageSpec spec(width, height, 1, OIIO::TypeDesc::FLOAT);

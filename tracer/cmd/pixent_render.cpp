@@ -44,22 +44,8 @@ const std::vector<std::string> kResults = {"pass1.exr", "pass1.deep.exr", "maps.
                                            "spp.exr",   "final.exr",      "final.deep.exr",
                                            "png",       "summary.txt"};
 
-int usage_error(const std::string& message) {
-    std::fprintf(stderr, "%s: %s (see --help)\n", kProgram, message.c_str());
-    return 2;
-}
+int usage_error(const std::string& message) { return pixent::cli::usage_error(kProgram, message); }
 
-std::string default_scene() {
-    const std::string rel = "cornell-box/cornell-box.gltf";
-    std::error_code ec;
-    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-    if (!ec) {
-        const fs::path installed = exe.parent_path() / ".." / PIXENT_DATA_DIR / rel;
-        if (fs::exists(installed, ec))
-            return installed.lexically_normal().string();
-    }
-    return (fs::path(PIXENT_SOURCE_DATA_DIR) / rel).string();
-}
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -70,8 +56,9 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 int main(int argc, const char** argv) {
     std::string out_dir, criterion_name = "blend", delta_text, blend_text;
     std::string spp_text = "8", budget_text = "24", max_memory_text;
-    int passes = 2, width = 0, height = 0, seed = 0, threads = 0, max_spp = 1024;
-    bool quiet = false, force = false, help = false, version = false, seed_given = false;
+    int passes = 2, width = 0, height = 0, seed = 0, max_spp = 1024;
+    bool force = false, seed_given = false;
+    pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
 
     OIIO::ArgParse ap;
@@ -104,29 +91,18 @@ int main(int argc, const char** argv) {
     ap.arg("--max-memory %s:BYTES", &max_memory_text)
         .help("Refuse a scene or file needing more (K/M/G suffix; default half of physical "
               "memory)");
-    ap.arg("--threads %d:N", &threads).help("Threads (0: all cores)");
-    ap.arg("--quiet", &quiet).help("No progress bars, no summary on stdout");
     ap.arg("--force", &force).help("Write over the results of an earlier run in DIR");
-    ap.arg("--help", &help).help("Print this help and exit");
-    ap.arg("--version", &version).help("Print the version and exit");
-    if (ap.parse_args(argc, argv) < 0)
-        return usage_error(ap.geterror());
-    if (help) {
-        ap.print_help();
-        return 0;
-    }
-    if (version) {
-        std::printf("%s %s\n", kProgram, PIXENT_VERSION);
-        return 0;
-    }
+    pixent::cli::add_common_options(ap, common);
+    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram, PIXENT_VERSION, common))
+        return *done;
     if (out_dir.empty())
         return usage_error("no output folder: give -o DIR");
     if (positional.size() > 1)
         return usage_error("one scene at a time");
     if (passes < 2)
         return usage_error("--passes must be 2 or more");
-    if (width < 0 || height < 0 || threads < 0 || max_spp < 1 || seed < 0)
-        return usage_error("--width, --height, --threads, --seed and --max-spp take "
+    if (width < 0 || height < 0 || max_spp < 1 || seed < 0)
+        return usage_error("--width, --height, --seed and --max-spp take "
                            "non-negative numbers");
     if (!OIIO::Strutil::string_is_int(spp_text) || OIIO::Strutil::stoi(spp_text) < 1)
         return usage_error("--spp: '" + spp_text + "' is not a positive integer");
@@ -137,12 +113,8 @@ int main(int argc, const char** argv) {
     if (!(budget >= 0) || !std::isfinite(budget))
         return usage_error("--budget: must be a non-negative number");
     pixent::MapsOptions options;
-    if (!delta_text.empty())
-        if (auto s = pixent::parse_delta(delta_text, options.delta); !s)
-            return usage_error("--delta: " + s.error());
-    if (!blend_text.empty())
-        if (auto s = pixent::parse_blend(blend_text, options); !s)
-            return usage_error("--blend: " + s.error());
+    if (auto s = pixent::parse_maps_options(delta_text, blend_text, "", options); !s)
+        return usage_error(s.error());
     const int criterion = pixent::map_channel_index(criterion_name);
     if (criterion < 0)
         return usage_error("--criterion: unknown map '" + criterion_name + "'");
@@ -155,7 +127,7 @@ int main(int argc, const char** argv) {
         options.max_memory = *bytes;
     }
 
-    const std::string scene = positional.empty() ? default_scene() : positional[0];
+    const std::string scene = positional.empty() ? pixent::default_scene() : positional[0];
     std::error_code ec;
     if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
         return pixent::cli::fail(kProgram, out_dir + ": not a folder");
@@ -171,7 +143,7 @@ int main(int argc, const char** argv) {
     if (ec)
         return pixent::cli::fail(kProgram, out_dir + ": cannot create: " + ec.message());
 
-    pixent::cli::Threads thread_control(threads);
+    pixent::cli::Threads thread_control(common.threads);
     pixent::cli::install_interrupt_handler();
     const auto stop = [&] { return pixent::cli::interrupted_exit(kProgram); };
     auto path = [&](const std::string& name) { return (fs::path(out_dir) / name).string(); };
@@ -205,7 +177,7 @@ int main(int argc, const char** argv) {
     pass.deep = path("pass1.deep.exr");
     pass.stop = &pixent::cli::interrupt_flag();
     {
-        pixent::cli::ProgressBar bar("pass 1", !quiet);
+        pixent::cli::ProgressBar bar("pass 1", !common.quiet);
         auto stats = (*tracer)->trace(pass, [&](double f) { bar.update(f); });
         if (pixent::cli::interrupted())
             return stop();
@@ -281,7 +253,7 @@ int main(int argc, const char** argv) {
         const std::string name = last ? "final" : "pass" + std::to_string(j + 1);
         refine.image = path(name + ".exr");
         refine.deep = path(name + ".deep.exr");
-        pixent::cli::ProgressBar bar("pass " + std::to_string(j + 1), !quiet);
+        pixent::cli::ProgressBar bar("pass " + std::to_string(j + 1), !common.quiet);
         auto stats = (*tracer)->trace(refine, [&](double f) { bar.update(f); });
         if (pixent::cli::interrupted())
             return stop();
@@ -326,7 +298,7 @@ int main(int argc, const char** argv) {
         std::ofstream f(path("summary.txt"));
         f << report.str();
     }
-    if (!quiet)
+    if (!common.quiet)
         std::printf("%s: %s\n%s", kProgram, out_dir.c_str(), report.str().c_str());
     return 0;
 }

@@ -20,25 +20,8 @@ namespace {
 
 const char* const k_prog = "pixent-trace";
 
-int usage_error(const std::string& what)
-{
-    std::fprintf(stderr, "%s: %s (see --help)\n", k_prog, what.c_str());
-    return 2;
-}
+int usage_error(const std::string& what) { return pixent::cli::usage_error(k_prog, what); }
 
-// The default scene: installed beside the program, else the source tree's.
-std::string default_scene()
-{
-    const std::string rel = "cornell-box/cornell-box.gltf";
-    std::error_code ec;
-    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-    if (!ec) {
-        const fs::path installed = exe.parent_path() / ".." / PIXENT_DATA_DIR / rel;
-        if (fs::exists(installed, ec))
-            return installed.lexically_normal().string();
-    }
-    return (fs::path(PIXENT_SOURCE_DATA_DIR) / rel).string();
-}
 
 bool parse_rgb(const std::string& text, Imath::V3f& rgb)
 {
@@ -57,8 +40,9 @@ int main(int argc, const char** argv)
 {
     std::string output, deep_path, camera_spec, background_text, spp_map_path, resume_path,
         compression_text = "zips", max_memory_text;
-    int spp = 8, seed = 0, width = 0, height = 0, max_depth = 5, threads = 0;
-    bool quiet = false, version = false, help = false, no_specular = false;
+    int spp = 8, seed = 0, width = 0, height = 0, max_depth = 5;
+    bool no_specular = false;
+    pixent::cli::CommonOptions common;
     bool seed_given = false, depth_given = false;
     std::vector<std::string> positional;
 
@@ -115,27 +99,16 @@ int main(int argc, const char** argv)
     ap.arg("--max-memory %s:BYTES", &max_memory_text)
         .help("Refuse a scene, image or deep file needing more (K/M/G suffix; default half "
               "of physical memory)");
-    ap.arg("--threads %d:N", &threads).help("Threads (default 0 = all cores)");
-    ap.arg("--quiet", &quiet).help("No progress bar and no summary line");
-    ap.arg("--version", &version).help("Print the version and exit");
-    ap.arg("--help", &help).help("Print this help and exit");
 
-    if (ap.parse_args(argc, argv) < 0)
-        return usage_error(ap.geterror());
-    if (help) {
-        ap.print_help();
-        return 0;
-    }
-    if (version) {
-        std::printf("%s %s\n", k_prog, PIXENT_VERSION);
-        return 0;
-    }
+    pixent::cli::add_common_options(ap, common);
+    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, k_prog, PIXENT_VERSION, common))
+        return *done;
     if (positional.size() > 1)
         return usage_error("more than one scene given");
     if (output.empty() && deep_path.empty())
         return usage_error("nothing to write: give -o IMAGE and/or --deep DEEP.exr");
-    if (spp < 0 || width < 0 || height < 0 || max_depth < 0 || threads < 0 || seed < 0)
-        return usage_error("--spp, --seed, --width, --height, --max-depth and --threads take "
+    if (spp < 0 || width < 0 || height < 0 || max_depth < 0 || seed < 0)
+        return usage_error("--spp, --seed, --width, --height and --max-depth take "
                            "non-negative numbers");
     if (!resume_path.empty() && spp_map_path.empty())
         return usage_error("--resume needs --spp-map: the map says how many rays each pixel "
@@ -167,7 +140,7 @@ int main(int argc, const char** argv)
                                + background_text + "'");
         settings.background = background;
     }
-    settings.scene = positional.empty() && resume_path.empty() ? default_scene()
+    settings.scene = positional.empty() && resume_path.empty() ? pixent::default_scene()
                      : positional.empty()                      ? std::string()
                                                                : positional.front();
 
@@ -180,7 +153,7 @@ int main(int argc, const char** argv)
     if (!output.empty() && output == deep_path)
         return pixent::cli::fail(k_prog, output + ": given as both -o and --deep");
 
-    pixent::cli::Threads thread_control(threads);
+    pixent::cli::Threads thread_control(common.threads);
     pixent::cli::install_interrupt_handler();
 
     if (!resume_path.empty())
@@ -217,7 +190,7 @@ int main(int argc, const char** argv)
         pass.targets = &map.spp;
     }
 
-    pixent::cli::ProgressBar bar(k_prog, !quiet);
+    pixent::cli::ProgressBar bar(k_prog, !common.quiet);
     const auto stats = (*tracer)->trace(pass, [&](double f) { bar.update(f); });
     bar.done();
     if (pixent::cli::interrupted())
@@ -230,7 +203,7 @@ int main(int argc, const char** argv)
                                              : e);
     }
 
-    if (!quiet) {
+    if (!common.quiet) {
         const auto& r = stats->render.rays;
         const double s = stats->render.seconds;
         std::fprintf(stderr,
