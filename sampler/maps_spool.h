@@ -20,8 +20,8 @@ public:
     MapsSpool(const MapsSpool&) = delete;
     MapsSpool& operator=(const MapsSpool&) = delete;
 
-    // 512 MiB: a 1080p image's maps (265 MB) stay in memory, a 2160p image's go to disk.
-    static constexpr size_t kDefaultBudget = size_t(512) << 20;
+    // 256 MiB: a 1080p image's maps (253 MiB) stay in memory, a 2160p image's go to disk.
+    static constexpr size_t kDefaultBudget = size_t(256) << 20;
 
     // Appends rows; they must come in order.
     Status append(std::span<const float> rows);
