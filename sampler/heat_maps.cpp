@@ -25,6 +25,27 @@ OIIO::ImageSpec plane_spec(const MapsSummary& summary, int channels) {
     return spec;
 }
 
+// The q-quantile of a plane's non-zero values, through OIIO's histogram: contrast maps
+// are mostly 0 with thin critical areas, and their largest values are outliers.
+float quantile_of_nonzero(const OIIO::ImageBuf& plane, double q) {
+    const auto stats = OIIO::ImageBufAlgo::computePixelStats(plane);
+    const float hi = stats.max.empty() ? 0.f : stats.max[0];
+    if (!(hi > 0))
+        return 1;
+    const int bins = 1024;
+    const auto counts = OIIO::ImageBufAlgo::histogram(plane, 0, bins, 0.f, hi, true);
+    uint64_t total = 0;
+    for (auto c : counts)
+        total += c;
+    uint64_t seen = 0;
+    for (int b = 0; b < int(counts.size()); ++b) {
+        seen += counts[b];
+        if (double(seen) >= q * double(total))
+            return hi * float(b + 1) / bins;
+    }
+    return hi;
+}
+
 }  // namespace
 
 OIIO::ImageBuf temperature_map(const OIIO::ImageBuf& src, float range) {
@@ -66,12 +87,12 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
     struct Picture {
         const char* channel;
         Style style;
-        float range;
+        float range;  // the value drawn red or white; 0: the 99th percentile of the non-zero values
     };
     std::vector<Picture> pictures = {
-        {"Q", Style::Temperature, 1},   {"C", Style::Temperature, 1},
-        {"CB", Style::Temperature, 1},  {"p", Style::Temperature, 1},
-        {"blend", Style::Temperature, 1}, {"var", Style::Temperature, 1},
+        {"Q", Style::Temperature, 1},   {"C", Style::Temperature, 0},
+        {"CB", Style::Temperature, 0},  {"p", Style::Temperature, 0},
+        {"blend", Style::Temperature, 0}, {"var", Style::Temperature, 0},
         {"Qg", Style::GreyInverted, 1}, {"Cg", Style::Grey, 1},
         {"CgB", Style::Grey, 1},        {"CgL", Style::Grey, float(kLogContrastCap)},
         {"pd", Style::Grey, 1}};
@@ -85,7 +106,7 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
         const bool listed = std::any_of(pictures.begin(), pictures.end(),
                                         [&](const Picture& p) { return name == p.channel; });
         if (!listed && name != "R" && name != "G" && name != "B" && name != "spp")
-            pictures.push_back({name.c_str(), Style::Temperature, name == "CgL" ? 10.f : 1.f});
+            pictures.push_back({name.c_str(), Style::Temperature, 0});
     }
 
     // Gather the planes in one pass over the maps.
@@ -127,9 +148,10 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
             return s;
     for (size_t i = 0; i < pictures.size(); ++i) {
         const Picture& p = pictures[i];
+        const float range = p.range > 0 ? p.range : quantile_of_nonzero(planes[i], 0.99);
         const OIIO::ImageBuf pic = p.style == Style::Temperature
-                                       ? temperature_map(planes[i], p.range)
-                                       : grey_map(planes[i], p.range,
+                                       ? temperature_map(planes[i], range)
+                                       : grey_map(planes[i], range,
                                                   p.style == Style::GreyInverted);
         if (Status s = emit(p.channel, pic, false); !s)
             return s;

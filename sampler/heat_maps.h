@@ -23,7 +23,8 @@ OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range = 1, bool inverte
 Status write_png(const std::string& path, const OIIO::ImageBuf& image, bool linear_to_srgb);
 
 // Writes into `dir`: IMAGE.png (the flattened image; skipped when `image` is ""), the
-// temperature maps of Q, C,
+// temperature maps (Q on [0, 1]; the contrasts up to the 99th percentile of their
+// non-zero values, so that thin critical areas show) of Q, C,
 // CB, p, blend and var, the grey maps of Qg, Cg, CgB, CgL and pd, the criterion's map
 // and, when `target` is not empty, spp.png (the sample-count map, blue to red from
 // its minimum to its maximum). `rows` fills rows of the maps as in write_maps.
