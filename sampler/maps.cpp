@@ -5,7 +5,6 @@
 
 #include <OpenImageIO/strutil.h>
 #include <tbb/blocked_range.h>
-#include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
@@ -14,6 +13,7 @@
 #include <charconv>
 #include <cmath>
 #include <memory>
+#include <mutex>
 
 namespace pixent {
 
@@ -225,6 +225,32 @@ struct ChunkWork {
     std::vector<uint64_t> bad_colour;
 };
 
+// Chunk buffers handed back by the pipeline's last stage to its first, so that they
+// keep their pages. A plain mutex, so that race detectors see the hand-over.
+class SparePool {
+public:
+    std::shared_ptr<ChunkWork> take() {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        if (m_items.empty())
+            return std::make_shared<ChunkWork>();
+        auto work = std::move(m_items.back());
+        m_items.pop_back();
+        return work;
+    }
+    void give(std::shared_ptr<ChunkWork> work) {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        m_items.push_back(std::move(work));
+    }
+    ~SparePool() {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        m_items.clear();
+    }
+
+private:
+    std::mutex m_mutex;
+    std::vector<std::shared_ptr<ChunkWork>> m_items;
+};
+
 struct ChannelPlan {
     bool alpha = false, distance = false, z = false, cos = false;
     std::array<bool, 3> colour{};
@@ -322,7 +348,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     const int chunks = reader.chunk_count();
     int next = 0;
     const size_t tokens = size_t(2 * tbb::this_task_arena::max_concurrency() + 1);
-    tbb::concurrent_queue<std::shared_ptr<ChunkWork>> spare;
+    SparePool spare;
 
     tbb::parallel_pipeline(
         tokens,
@@ -333,10 +359,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                     fc.stop();
                     return nullptr;
                 }
-                // Chunks in flight are recycled: their buffers keep their pages.
-                std::shared_ptr<ChunkWork> work;
-                if (!spare.try_pop(work))
-                    work = std::make_shared<ChunkWork>();
+                std::shared_ptr<ChunkWork> work = spare.take();
                 work->index = next++;
                 if (Status s = reader.read_chunk(work->index, work->chunk); !s) {
                     failure = s;
@@ -379,7 +402,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                     }
                     if (progress)
                         progress(double(work->index + 1) / chunks);
-                    spare.push(std::move(work));
+                    spare.give(std::move(work));
                 }));
     if (!failure)
         return Error{failure.error()};
