@@ -1,5 +1,10 @@
 #include "tests/sampler/deep_fixture.h"
 
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+
 #include <Imath/half.h>
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfDeepFrameBuffer.h>
@@ -18,6 +23,15 @@
 #include <random>
 
 namespace pixent::test {
+
+std::string scratch_path(const std::string& root, const std::string& name) {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string test = std::string(info->test_suite_name()) + "." + info->name();
+    std::replace(test.begin(), test.end(), '/', '_');
+    const std::filesystem::path dir = std::filesystem::path(root) / test;
+    std::filesystem::create_directories(dir);
+    return (dir / name).string();
+}
 
 namespace {
 

@@ -16,6 +16,9 @@
 
 namespace pixent::test {
 
+// A file `name` in a folder of its own for the running gtest, under `root`.
+std::string scratch_path(const std::string& root, const std::string& name);
+
 inline constexpr float kMiss = INFINITY;
 
 // One ray as a tracer sees it: colour not yet premultiplied by A.

@@ -24,12 +24,7 @@ using test::FixtureImage;
 using test::FixtureOptions;
 
 std::string scratch(const std::string& name) {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string test = std::string(info->test_suite_name()) + "." + info->name();
-    std::replace(test.begin(), test.end(), '/', '_');
-    const fs::path dir = fs::path(PIXENT_TEST_SCRATCH) / "maps_test" / test;
-    fs::create_directories(dir);
-    return (dir / name).string();
+    return test::scratch_path(std::string(PIXENT_TEST_SCRATCH) + "/maps_test", name);
 }
 
 const Imath::Box2i kOffsetWindow{{-3, 5}, {9, 15}}; // 13 x 11 pixels
