@@ -148,7 +148,7 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& w,
 }
 
 Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
-    if (Status s = check_exr_headers(path); !s)
+    if (Status s = check_exr_headers(path, max_memory); !s)
         return Error{s.error()};
     auto in = OIIO::ImageInput::open(path);
     if (!in) {

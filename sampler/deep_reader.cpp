@@ -55,7 +55,61 @@ int fixed_attribute_size(const std::string& type) {
     return -1;
 }
 
-void check_header_sizes(Imf::IStream& in) {
+// What the header pass keeps of one part to bound the buffers OpenEXR will allocate.
+struct PartLayout {
+    bool has_window = false;
+    int32_t window[4] = {0, 0, -1, -1};  // min.x, min.y, max.x, max.y
+    uint64_t pixel_bytes = 0;            // one pixel of every channel
+    uint32_t tile_x = 0, tile_y = 0;     // 0: scanlines
+    int compression = 0;
+    std::string type;
+};
+
+// Scanlines OpenEXR 3.1 decompresses as one block, by compression (ImfCompression.h).
+int lines_per_block(int compression) {
+    switch (compression) {
+    case 3: case 5: return 16;             // ZIP, PXR24
+    case 4: case 6: case 7: case 8: return 32;  // PIZ, B44, B44A, DWAA
+    case 9: return 256;                    // DWAB
+    default: return 1;                     // NONE, RLE, ZIPS
+    }
+}
+
+// OpenEXR 3.1 sizes its line, tile and frame buffers in int in places, and allocates
+// them when the file is opened, before any pixel is asked for: a 400-byte header can
+// make it allocate gigabytes, or an int overflow a negative size. The buffers a part
+// implies are bounded here from its header.
+void check_part_layout(const PartLayout& part, uint64_t max_memory) {
+    if (!part.has_window)
+        return;  // OpenEXR refuses a header without one
+    const int64_t width = int64_t(part.window[2]) - part.window[0] + 1;
+    const int64_t height = int64_t(part.window[3]) - part.window[1] + 1;
+    if (width <= 0 || height <= 0 || part.pixel_bytes == 0)
+        return;  // OpenEXR's own checks say what is wrong
+    const std::string size = std::to_string(width) + "x" + std::to_string(height);
+    constexpr uint64_t kIntMax = 0x7fffffff;
+    const uint64_t row_bytes = uint64_t(width) * part.pixel_bytes;
+    const bool deep = part.type.rfind("deep", 0) == 0;
+    const uint64_t block_rows =
+        part.tile_y ? part.tile_y : uint64_t(std::min<int64_t>(lines_per_block(part.compression), height));
+    if (row_bytes > kIntMax / 4 || block_rows * row_bytes > kIntMax)
+        throw std::runtime_error("data window of " + size +
+                                 " pixels: its rows are beyond what OpenEXR can read");
+    if (part.tile_x && uint64_t(part.tile_x) * part.tile_y * part.pixel_bytes > kIntMax)
+        throw std::runtime_error("tiles of " + std::to_string(part.tile_x) + "x" +
+                                 std::to_string(part.tile_y) +
+                                 " pixels are beyond what OpenEXR can read");
+    if (!max_memory)
+        return;
+    // A flat part is read whole; a deep one block by block, with a count per pixel.
+    const uint64_t needed =
+        deep ? block_rows * uint64_t(width) * 8 : row_bytes * uint64_t(height) + block_rows * row_bytes;
+    if (needed > max_memory)
+        throw std::runtime_error("data window of " + size +
+                                 " pixels needs more memory than the limit allows");
+}
+
+void check_header_sizes(Imf::IStream& in, uint64_t max_memory) {
     char start[8];
     in.read(start, 8);
     int32_t magic, version;
@@ -66,6 +120,9 @@ void check_header_sizes(Imf::IStream& in) {
         return;
     }
     const bool multipart = version & 0x1000;
+    // A single-part file says in its version field whether it is tiled or deep.
+    const bool single_tiled = !multipart && (version & 0x200);
+    const bool single_deep = !multipart && (version & 0x800);
     auto read_name = [&](size_t& used) {
         std::string name;
         for (char c = 0;;) {
@@ -95,6 +152,9 @@ void check_header_sizes(Imf::IStream& in) {
     };
     for (;;) {
         bool empty = true;
+        PartLayout part;
+        if (single_deep)
+            part.type = single_tiled ? "deeptile" : "deepscanline";
         size_t unused = 0;
         for (std::string name = read_name(unused); !name.empty(); name = read_name(unused)) {
             empty = false;
@@ -120,6 +180,8 @@ void check_header_sizes(Imf::IStream& in) {
                     if (pixel_type < 0 || pixel_type > 2)
                         throw bad("channel " + channel + " has the unknown pixel type " +
                                   std::to_string(pixel_type));
+                    if (name == "channels")
+                        part.pixel_bytes += pixel_type == 1 ? 2 : 4;
                     skip_bytes(12);
                     used += 16;
                 }
@@ -133,10 +195,30 @@ void check_header_sizes(Imf::IStream& in) {
                     throw bad("has " + std::to_string(size) + " bytes for a " +
                               std::to_string(w) + "x" + std::to_string(h) + " preview");
                 skip_bytes(4 * w * h);
+            } else if (name == "dataWindow" && type == "box2i") {
+                for (int32_t& v : part.window)
+                    v = read_int();
+                part.has_window = true;
+            } else if (name == "tiles" && type == "tiledesc") {
+                part.tile_x = uint32_t(read_int());
+                part.tile_y = uint32_t(read_int());
+                skip_bytes(1);
+            } else if (name == "compression" && type == "compression") {
+                char c = 0;
+                in.read(&c, 1);
+                part.compression = static_cast<unsigned char>(c);
+            } else if (name == "type" && type == "string" && size <= 255) {
+                std::string value(size_t(size), '\0');
+                if (size > 0)
+                    in.read(value.data(), size);
+                part.type = value;
             } else {
                 skip_bytes(size);
             }
         }
+        if (!single_tiled && part.type != "tiledimage" && part.type != "deeptile")
+            part.tile_x = part.tile_y = 0;
+        check_part_layout(part, max_memory);
         if (!multipart || empty)
             break;
     }
@@ -151,7 +233,7 @@ constexpr int64_t kChunkPixels = 1 << 16;
 
 const char* deep_channel_name(DeepChannel c) { return kChannelNames[int(c)]; }
 
-Status check_exr_headers(const std::string& path) {
+Status check_exr_headers(const std::string& path, uint64_t max_memory) {
     std::unique_ptr<Imf::StdIFStream> in;
     try {
         in = std::make_unique<Imf::StdIFStream>(path.c_str());
@@ -159,7 +241,7 @@ Status check_exr_headers(const std::string& path) {
         return {};  // cannot be opened: the reader says why
     }
     try {
-        check_header_sizes(*in);
+        check_header_sizes(*in, max_memory);
     } catch (const std::exception& e) {
         return file_error(path, e.what());
     }
@@ -205,7 +287,7 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(std::unique_ptr<Imf::IStr
     Impl& impl = *reader->m_impl;
     impl.stream = std::move(stream);
     try {
-        check_header_sizes(*impl.stream);
+        check_header_sizes(*impl.stream, options.max_memory);
         impl.file = std::make_unique<Imf::MultiPartInputFile>(*impl.stream,
                                                               Imf::globalThreadCount());
         const Imf::Header& header = impl.file->header(0);

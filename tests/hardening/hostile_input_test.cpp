@@ -110,6 +110,45 @@ TEST(HostileInput, SppMapOf100000SquaredIsRefusedByTrace) {
     EXPECT_FALSE(fs::exists(dir / "out.exr"));
 }
 
+// OpenEXR 3.1 allocates a flat file's line buffers on open, sized in int: a row of
+// 2^29 pixels is refused from the header, whatever the memory limit.
+TEST(HostileInput, SppMapRowBeyondOpenExrIsRefusedByTrace) {
+    const fs::path dir = scratch_dir("spp_row");
+    const fs::path map = dir / "spp.exr";
+    write_tiny_spp_map(map, 1, 1, 4);
+    claim_data_window(map, (1 << 29) - 1, 0);
+    const auto r = run({program("pixent-trace"), cornell_box().string(), "--spp-map",
+                        map.string(), "-o", (dir / "out.exr").string(), "--width", "8",
+                        "--height", "8", "--quiet"});
+    expect_refused(r, "pixent-trace", map, "beyond what OpenEXR can read");
+    EXPECT_FALSE(fs::exists(dir / "out.exr"));
+}
+
+// A 16777216 x 4 window in a 600-byte map: refused from the header, before OpenEXR's
+// line buffers are allocated, by the memory limit.
+TEST(HostileInput, SppMapWindowOverTheLimitIsRefusedFromTheHeader) {
+    const fs::path dir = scratch_dir("spp_wide");
+    const fs::path map = dir / "spp.exr";
+    write_tiny_spp_map(map, 1, 1, 4);
+    claim_data_window(map, (1 << 24) - 1, 3);
+    const auto r = run({program("pixent-trace"), cornell_box().string(), "--spp-map",
+                        map.string(), "-o", (dir / "out.exr").string(), "--width", "8",
+                        "--height", "8", "--max-memory", "64M", "--quiet"});
+    expect_refused(r, "pixent-trace", map, "16777216x4 pixels needs more memory");
+    EXPECT_FALSE(fs::exists(dir / "out.exr"));
+}
+
+TEST(HostileInput, DeepRowBeyondOpenExrIsRefusedBySample) {
+    const fs::path dir = scratch_dir("deep_row");
+    const fs::path deep = dir / "wide.exr";
+    write_tiny_deep(deep, 1, 1);
+    claim_data_window(deep, (1 << 29) - 1, 0);
+    expect_refused(run({program("pixent-sample"), deep.string(), "-o", (dir / "spp.exr").string(),
+                        "--quiet"}),
+                   "pixent-sample", deep, "beyond what OpenEXR can read");
+    EXPECT_FALSE(fs::exists(dir / "spp.exr"));
+}
+
 TEST(HostileInput, ImageOf100000SquaredIsRefusedBeforeRendering) {
     const fs::path dir = scratch_dir("image_size");
     const auto r = run({program("pixent-trace"), cornell_box().string(), "--width", "100000",
