@@ -27,7 +27,7 @@ Status MapsSpool::spill() {
     m_file = std::tmpfile();
     if (!m_file)
         return io_error("cannot create");
-    for (const std::vector<float>& block : m_blocks)
+    for (const HugePageVector<float>& block : m_blocks)
         if (std::fwrite(block.data(), sizeof(float), block.size(), m_file) != block.size())
             return io_error("cannot write");
     m_blocks = {};
@@ -61,7 +61,7 @@ Status MapsSpool::read(size_t row0, std::span<float> out) {
                           m_block_rows.begin()) - 1;
         size_t offset = first - m_block_rows[b] * m_row_floats, done = 0;
         while (done < out.size()) {
-            const std::vector<float>& block = m_blocks[b];
+            const HugePageVector<float>& block = m_blocks[b];
             const size_t n = std::min(block.size() - offset, out.size() - done);
             std::copy_n(block.begin() + ptrdiff_t(offset), n, out.begin() + ptrdiff_t(done));
             done += n;

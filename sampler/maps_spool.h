@@ -5,6 +5,7 @@
 #pragma once
 
 #include "sampler/expected.h"
+#include "sampler/huge_pages.h"
 
 #include <cstdio>
 #include <span>
@@ -32,8 +33,8 @@ private:
     Status spill();
 
     // Rows in memory, one block per append (so growing never copies what is held),
-    // and the first row of each block.
-    std::vector<std::vector<float>> m_blocks;
+    // and the first row of each block. The blocks are filled once: huge pages.
+    std::vector<HugePageVector<float>> m_blocks;
     std::vector<size_t> m_block_rows;
     size_t m_memory_floats = 0;
     std::FILE* m_file = nullptr;

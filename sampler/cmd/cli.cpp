@@ -5,7 +5,9 @@
 #include <tbb/info.h>
 
 #include <algorithm>
+#include <climits>
 #include <csignal>
+#include <malloc.h>
 #include <unistd.h>
 
 namespace pixent::cli {
@@ -42,6 +44,13 @@ void ProgressBar::done() {
         std::fflush(stderr);
     }
     m_drawn = false;
+}
+
+void keep_freed_memory() {
+    // Blocks up to 32 MiB (glibc's largest threshold) come from the heap, and the heap
+    // is not trimmed while the program runs.
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, INT_MAX);
 }
 
 Threads::Threads(int threads) {

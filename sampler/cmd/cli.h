@@ -45,6 +45,15 @@ private:
     int m_count = 1;
 };
 
+// Tells glibc's allocator to keep freed memory for reuse instead of returning it to the
+// system. OpenEXR allocates and frees its line and chunk buffers, pixent its row blocks,
+// on every block: with glibc's defaults each such buffer of more than 128 KiB to 32 MiB
+// is a fresh mmap, or trimmed back, and every one of its pages faults again when
+// touched (about 8 us a fault on the virtual machines measured; a quarter of
+// pixent-sample's CPU time). Call it first thing in main. Freed blocks stay mapped
+// until exit, for the next chunk to reuse.
+void keep_freed_memory();
+
 // Prints "program: message" on stderr and returns 1.
 int fail(const char* program, const std::string& message);
 // Prints "program: message (see --help)" on stderr and returns 2.

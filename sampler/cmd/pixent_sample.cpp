@@ -118,6 +118,7 @@ int main(int argc, const char** argv) {
         if (auto s = pixent::check_not_input(spp_path, {maps_path}); !s)
             return usage_error("-o and --maps name the same file");
 
+    pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(common.threads);
     pixent::cli::install_interrupt_handler();
 

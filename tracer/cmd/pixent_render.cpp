@@ -143,6 +143,7 @@ int main(int argc, const char** argv) {
     if (ec)
         return pixent::cli::fail(kProgram, out_dir + ": cannot create: " + ec.message());
 
+    pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(common.threads);
     pixent::cli::install_interrupt_handler();
     const auto stop = [&] { return pixent::cli::interrupted_exit(kProgram); };

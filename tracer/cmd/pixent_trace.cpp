@@ -153,6 +153,7 @@ int main(int argc, const char** argv)
     if (!output.empty() && output == deep_path)
         return pixent::cli::fail(k_prog, output + ": given as both -o and --deep");
 
+    pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(common.threads);
     pixent::cli::install_interrupt_handler();
 
