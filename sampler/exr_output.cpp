@@ -13,7 +13,12 @@
 #include <OpenEXR/ImfVecAttribute.h>
 
 #include <algorithm>
+#include <cstring>
+#include <filesystem>
 #include <vector>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 // OpenEXR 3 names its public namespace Imf; no alias (clang refuses it as a redefinition).
 
@@ -52,10 +57,7 @@ void insert_attributes(const OIIO::ImageSpec& spec, Imf::Header& header) {
     }
 }
 
-}  // namespace
-
-Status write_float_exr(const std::string& path, const OIIO::ImageSpec& spec,
-                       const std::function<Status(int, int, std::span<float>)>& rows) {
+Imf::Header header_of(const OIIO::ImageSpec& spec) {
     const Imath::Box2i data({spec.x, spec.y},
                             {spec.x + spec.width - 1, spec.y + spec.height - 1});
     const Imath::Box2i display({spec.full_x, spec.full_y},
@@ -66,7 +68,177 @@ Status write_float_exr(const std::string& path, const OIIO::ImageSpec& spec,
     for (const std::string& name : spec.channelnames)
         header.channels().insert(name, Imf::Channel(Imf::FLOAT));
     insert_attributes(spec, header);
+    return header;
+}
 
+// Rows of `nc` floats a pixel, as OpenEXR slices: pixel (x, y) lives at
+// base + x * xstride + y * ystride, so the base is offset by the rows' origin.
+void write_pixels(Imf::OutputFile& file, const OIIO::ImageSpec& spec, int y0, int y1,
+                  const float* rows) {
+    const int nc = spec.nchannels;
+    const size_t xs = sizeof(float) * nc, ys = xs * spec.width;
+    char* base = reinterpret_cast<char*>(const_cast<float*>(rows)) -
+                 ptrdiff_t(spec.x) * ptrdiff_t(xs) - ptrdiff_t(y0) * ptrdiff_t(ys);
+    Imf::FrameBuffer fb;
+    for (int c = 0; c < nc; ++c)
+        fb.insert(spec.channelnames[c], Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
+    file.setFrameBuffer(fb);
+    file.writePixels(y1 - y0);
+}
+
+// The value bytes of a fixed-size attribute (float, int, V3f) as OpenEXR stores them:
+// little-endian, as on every machine pixent builds for.
+bool attribute_bytes(const OIIO::ParamValue& p, std::string& type, std::string& bytes) {
+    const OIIO::TypeDesc t = p.type();
+    if (t == OIIO::TypeFloat) {
+        const float v = p.get_float();
+        type = "float";
+        bytes.assign(reinterpret_cast<const char*>(&v), 4);
+    } else if (t == OIIO::TypeInt) {
+        const int32_t v = p.get_int();
+        type = "int";
+        bytes.assign(reinterpret_cast<const char*>(&v), 4);
+    } else if (t.basetype == OIIO::TypeDesc::FLOAT && t.basevalues() == 3) {
+        type = "v3f";
+        bytes.assign(static_cast<const char*>(p.data()), 12);
+    } else {
+        return false;
+    }
+    return true;
+}
+
+// Overwrites the values of the fixed-size attributes of `spec` in the single-part
+// header of the OpenEXR file `path` (which OpenEXR has just written): the header is
+// walked attribute by attribute from the start of the file.
+Status patch_header(const std::string& path, const OIIO::ImageSpec& spec) {
+    const int fd = ::open(path.c_str(), O_RDWR);
+    if (fd < 0)
+        return Error{path + ": cannot reopen to finish its header: " + std::strerror(errno)};
+    struct Closer {
+        int fd;
+        ~Closer() { ::close(fd); }
+    } closer{fd};
+    // A maps header is a few kilobytes; 1 MiB bounds the walk.
+    std::string head(size_t(1) << 20, '\0');
+    const ssize_t got = ::pread(fd, head.data(), head.size(), 0);
+    if (got < 8)
+        return Error{path + ": cannot read back its header"};
+    head.resize(size_t(got));
+    std::vector<std::pair<std::string, size_t>> values;  // name, offset of its value
+    size_t at = 8;
+    auto read_name = [&](std::string& name) {
+        const size_t end = head.find('\0', at);
+        if (end == std::string::npos)
+            return false;
+        name = head.substr(at, end - at);
+        at = end + 1;
+        return true;
+    };
+    for (;;) {
+        std::string name, type;
+        if (!read_name(name))
+            return Error{path + ": its header does not end"};
+        if (name.empty())
+            break;
+        int32_t size = 0;
+        if (!read_name(type) || at + 4 > head.size())
+            return Error{path + ": its header does not end"};
+        std::memcpy(&size, head.data() + at, 4);
+        at += 4;
+        if (size < 0 || at + size_t(size) > head.size())
+            return Error{path + ": its header does not end"};
+        values.emplace_back(name + '\0' + type + '\0' + std::to_string(size), at);
+        at += size_t(size);
+    }
+    for (const OIIO::ParamValue& p : spec.extra_attribs) {
+        std::string type, bytes;
+        if (!attribute_bytes(p, type, bytes))
+            continue;
+        const std::string key = p.name().string() + '\0' + type + '\0' + std::to_string(bytes.size());
+        auto it = std::find_if(values.begin(), values.end(),
+                               [&](const auto& v) { return v.first == key; });
+        if (it == values.end())
+            return Error{path + ": its header has no " + type + " attribute " + p.name().string()};
+        if (::pwrite(fd, bytes.data(), bytes.size(), off_t(it->second)) != ssize_t(bytes.size()))
+            return Error{path + ": cannot write its header: " + std::strerror(errno)};
+    }
+    return {};
+}
+
+}  // namespace
+
+struct FloatExrStream::Impl {
+    std::string path, tmp;
+    OIIO::ImageSpec spec;
+    std::unique_ptr<Imf::OutputFile> file;
+    int next_row = 0;
+    bool done = false;
+};
+
+FloatExrStream::FloatExrStream() : m_impl(std::make_unique<Impl>()) {}
+
+FloatExrStream::~FloatExrStream() {
+    if (m_impl->done)
+        return;
+    try {
+        m_impl->file.reset();
+    } catch (const std::exception&) {
+    }
+    std::error_code ec;
+    std::filesystem::remove(m_impl->tmp, ec);
+}
+
+Expected<std::unique_ptr<FloatExrStream>> FloatExrStream::create(const std::string& path,
+                                                                 const OIIO::ImageSpec& spec) {
+    std::unique_ptr<FloatExrStream> s(new FloatExrStream);
+    Impl& impl = *s->m_impl;
+    impl.path = path;
+    impl.tmp = temporary_path(path);
+    impl.spec = spec;
+    impl.next_row = spec.y;
+    try {
+        impl.file = std::make_unique<Imf::OutputFile>(impl.tmp.c_str(), header_of(spec),
+                                                      Imf::globalThreadCount());
+    } catch (const std::exception& e) {
+        std::error_code ec;
+        std::filesystem::remove(impl.tmp, ec);
+        return Error{path + ": cannot write: " + e.what()};
+    }
+    return s;
+}
+
+Status FloatExrStream::write_rows(int y0, int y1, std::span<const float> rows) {
+    Impl& impl = *m_impl;
+    if (!impl.file || y0 != impl.next_row || y1 > impl.spec.y + impl.spec.height ||
+        rows.size() != size_t(y1 - y0) * size_t(impl.spec.width) * size_t(impl.spec.nchannels))
+        return Error{impl.path + ": rows out of order"};
+    try {
+        write_pixels(*impl.file, impl.spec, y0, y1, rows.data());
+    } catch (const std::exception& e) {
+        return Error{impl.path + ": cannot write: " + e.what()};
+    }
+    impl.next_row = y1;
+    return {};
+}
+
+Status FloatExrStream::finish(const OIIO::ImageSpec& final_spec) {
+    Impl& impl = *m_impl;
+    if (!impl.file || impl.next_row != impl.spec.y + impl.spec.height)
+        return Error{impl.path + ": incomplete"};
+    try {
+        impl.file.reset();  // writes the offset table and closes
+    } catch (const std::exception& e) {
+        return Error{impl.path + ": cannot write: " + e.what()};
+    }
+    if (Status s = patch_header(impl.tmp, final_spec); !s)
+        return s;
+    impl.done = true;
+    return commit_temporary(impl.tmp, impl.path);
+}
+
+Status write_float_exr(const std::string& path, const OIIO::ImageSpec& spec,
+                       const std::function<Status(int, int, std::span<float>)>& rows) {
+    const Imf::Header header = header_of(spec);
     const int nc = spec.nchannels;
     return write_atomically(path, [&](const std::string& tmp) -> Status {
         try {
@@ -78,16 +250,7 @@ Status write_float_exr(const std::string& path, const OIIO::ImageSpec& spec,
                 buffer.resize(size_t(y1 - y) * spec.width * nc);
                 if (Status s = rows(y, y1, buffer); !s)
                     return s;
-                // The slices address pixel (x, y) at base + x * xstride + y * ystride.
-                const size_t xs = sizeof(float) * nc, ys = xs * spec.width;
-                char* base = reinterpret_cast<char*>(buffer.data()) -
-                             ptrdiff_t(spec.x) * ptrdiff_t(xs) - ptrdiff_t(y) * ptrdiff_t(ys);
-                Imf::FrameBuffer fb;
-                for (int c = 0; c < nc; ++c)
-                    fb.insert(spec.channelnames[c],
-                              Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
-                file.setFrameBuffer(fb);
-                file.writePixels(y1 - y);
+                write_pixels(file, spec, y, y1, buffer.data());
             }
         } catch (const std::exception& e) {
             return Error{path + ": cannot write: " + e.what()};

@@ -2,6 +2,7 @@
 
 #include "sampler/allocation.h"
 #include "sampler/cmd/cli.h"
+#include "sampler/exr_output.h"
 #include "sampler/heat_maps.h"
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
@@ -131,19 +132,34 @@ int main(int argc, const char** argv) {
     if (!reader)
         return pixent::cli::fail(kProgram, reader.error());
 
-    // The maps rows wait in a spool file when they are to be written: the header
-    // needs the image-plane entropies, known only at the end.
+    // The maps file is written as its rows come, and its header's image-plane
+    // entropies, known only at the end, are set when it is finished. The PNG maps need
+    // the rows again: they wait in a spool.
+    std::unique_ptr<pixent::FloatExrStream> maps_file;
+    if (!maps_path.empty()) {
+        pixent::MapsSummary placeholder;
+        placeholder.data_window = (*reader)->data_window();
+        placeholder.display_window = (*reader)->header().displayWindow();
+        placeholder.options = options;
+        auto created = pixent::FloatExrStream::create(maps_path, pixent::maps_spec(placeholder));
+        if (!created)
+            return pixent::cli::fail(kProgram, created.error());
+        maps_file = std::move(*created);
+    }
     const size_t row_floats = size_t((*reader)->width()) * pixent::kMapChannelCount;
     std::optional<pixent::MapsSpool> spool;
-    if (!maps_path.empty() || !png_dir.empty())
+    if (!png_dir.empty())
         spool.emplace(row_floats);
     pixent::cli::ProgressBar bar("pixent-sample", !common.quiet);
     auto summary = pixent::compute_maps(
         **reader, options, criterion,
-        [&](int, int, std::span<const float> rows) -> pixent::Status {
+        [&](int y0, int y1, std::span<const float> rows) -> pixent::Status {
             // The pipeline's stop: a failing sink ends it after the current chunks.
             if (pixent::cli::interrupted())
                 return pixent::Error{"interrupted"};
+            if (maps_file)
+                if (auto s = maps_file->write_rows(y0, y1, rows); !s)
+                    return s;
             return spool ? spool->append(rows) : pixent::Status{};
         },
         [&](double f) { bar.update(f); });
@@ -172,8 +188,8 @@ int main(int argc, const char** argv) {
             return pixent::cli::interrupted_exit(kProgram);
         return pixent::cli::fail(kProgram, message);
     };
-    if (!maps_path.empty()) {
-        if (auto s = pixent::write_maps(maps_path, *summary, spooled_rows); !s)
+    if (maps_file) {
+        if (auto s = maps_file->finish(pixent::maps_spec(*summary)); !s)
             return fail_cleanly(s.error());
         written.push_back(maps_path);
     }

@@ -2,6 +2,7 @@
 // rays: every channel of every pixel, read back through OIIO, against pixel_maps on the
 // same rays cleaned as CONTRACT section 2 says; the header's entropies against eq. 5
 // and 7 computed directly; and the same results whatever the chunk size or thread count.
+#include "sampler/exr_output.h"
 #include "sampler/maps.h"
 #include "tests/sampler/deep_fixture.h"
 
@@ -13,6 +14,8 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -373,6 +376,67 @@ TEST(Maps, HeaderHoldsOptionsAndImagePlaneEntropies) {
     EXPECT_NEAR(file.spec.get_float_attribute("pixent:HIg", -1), entropy(pixel_sums[3]),
                 tolerance);
     EXPECT_GT(file.spec.get_float_attribute("pixent:HTg", -1), 1.0);
+}
+
+std::string file_bytes(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// pixent-sample writes the maps file while the rows come, with placeholder entropies
+// that FloatExrStream::finish sets in place: the result is the file write_maps makes
+// from every row at the end, byte for byte.
+TEST(MapsFile, StreamedWithItsHeaderFinishedLaterEqualsTheFileWrittenAtTheEnd) {
+    FixtureOptions fo;
+    fo.data_window = kOffsetWindow;
+    const FixtureImage image = test::random_image(kOffsetWindow, 7);
+    const std::string deep = scratch("stream-deep.exr");
+    test::write_deep_fixture(deep, fo, image.source());
+    MapsOptions mo;
+    mo.delta = 0.3;
+    const LibraryMaps maps = library_maps(deep, mo, 4);
+    const std::string whole = scratch("stream-whole.exr");
+    (void)write_and_read(whole, maps);
+
+    MapsSummary placeholder;
+    placeholder.data_window = maps.summary.data_window;
+    placeholder.display_window = maps.summary.display_window;
+    placeholder.options = mo;
+    const std::string streamed = scratch("stream-streamed.exr");
+    fs::remove(streamed);  // from an earlier run
+    auto stream = FloatExrStream::create(streamed, maps_spec(placeholder));
+    ASSERT_TRUE(stream) << stream.error();
+    const Imath::Box2i& w = maps.summary.data_window;
+    const size_t row = size_t(w.max.x - w.min.x + 1) * kMapChannelCount;
+    const std::span<const float> all(maps.pixels);
+    // Out of order: refused.
+    EXPECT_FALSE((*stream)->write_rows(w.min.y + 1, w.min.y + 2, all.subspan(row, row)));
+    for (int y = w.min.y; y <= w.max.y; y += 3) {
+        const int y1 = std::min(y + 3, w.max.y + 1);
+        ASSERT_TRUE((*stream)->write_rows(
+            y, y1, all.subspan(size_t(y - w.min.y) * row, size_t(y1 - y) * row)));
+    }
+    EXPECT_FALSE(fs::exists(streamed));  // nothing at the name before finish
+    ASSERT_TRUE((*stream)->finish(maps_spec(maps.summary)));
+    EXPECT_NE(maps.summary.HT[0], 0.0);  // the placeholders were 0: a real change
+    EXPECT_EQ(file_bytes(streamed), file_bytes(whole));
+}
+
+TEST(MapsFile, UnfinishedStreamLeavesNoFile) {
+    const std::string path = scratch("stream-unfinished.exr");
+    fs::remove(path);
+    MapsSummary placeholder;
+    placeholder.data_window = kOffsetWindow;
+    placeholder.display_window = kOffsetWindow;
+    {
+        auto stream = FloatExrStream::create(path, maps_spec(placeholder));
+        ASSERT_TRUE(stream) << stream.error();
+        EXPECT_FALSE((*stream)->finish(maps_spec(placeholder)));  // no rows yet
+    }
+    EXPECT_FALSE(fs::exists(path));
+    for (const auto& entry : fs::directory_iterator(fs::path(path).parent_path()))
+        EXPECT_EQ(entry.path().filename().string().find(".stream-unfinished"), std::string::npos)
+            << entry.path();
 }
 
 // NaN, infinite and negative colour values count as 0, and their number is reported.
