@@ -4,6 +4,7 @@
 
 #include "sampler/deep_reader.h"
 #include "sampler/expected.h"
+#include "sampler/huge_pages.h"
 #include "sampler/measures.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -99,10 +100,11 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                                    int criterion, const MapsRowSink& sink,
                                    const ProgressFn& progress = {});
 
-// The maps of a deep file held in memory (the plugin, tests).
+// The maps of a deep file held in memory (the plugin, tests). A 1080p image's maps are
+// 265 MiB, filled once: huge pages.
 struct Maps {
     MapsSummary summary;
-    std::vector<float> pixels;  // pixel-interleaved, kMapChannelCount floats a pixel
+    HugePageVector<float> pixels;  // pixel-interleaved, kMapChannelCount floats a pixel
 };
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
                             const ProgressFn& progress = {});

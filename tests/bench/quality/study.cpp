@@ -133,7 +133,7 @@ std::vector<float> all_maps(const RayBank& bank, std::span<const uint32_t> count
     return out;
 }
 
-std::vector<float> channel_of(const std::vector<float>& maps, int channel) {
+std::vector<float> channel_of(std::span<const float> maps, int channel) {
     const size_t P = maps.size() / kMapChannelCount;
     std::vector<float> out(P);
     for (size_t p = 0; p < P; ++p)
