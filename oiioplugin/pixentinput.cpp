@@ -10,6 +10,7 @@
 #include <OpenImageIO/imageio.h>
 #include <OpenImageIO/strutil.h>
 
+#include <algorithm>
 #include <atomic>
 #include <charconv>
 #include <cstdio>
@@ -318,6 +319,12 @@ public:
                                void* data) override;
     bool read_native_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
                                int chbegin, int chend, void* data) override;
+    // Float reads go straight from the maps to the caller's buffer, with its strides:
+    // OIIO's generic path reads into a buffer of its own and converts from it, which
+    // for ImageCache's whole-image reads is one more 265 MiB copy at 1080p.
+    bool read_scanlines(int subimage, int miplevel, int ybegin, int yend, int z, int chbegin,
+                        int chend, TypeDesc format, void* data, stride_t xstride = AutoStride,
+                        stride_t ystride = AutoStride) override;
 
 private:
     bool check_rows(int subimage, int miplevel, int ybegin, int yend, int z);
@@ -452,6 +459,34 @@ bool PixentInput::read_native_scanlines(int subimage, int miplevel, int ybegin, 
     float* out = static_cast<float*>(data);
     for (size_t p = 0; p < pixels; ++p, in += nchannels, out += count)
         std::memcpy(out, in, count * sizeof(float));
+    return true;
+}
+
+bool PixentInput::read_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
+                                 int chbegin, int chend, TypeDesc format, void* data,
+                                 stride_t xstride, stride_t ystride) {
+    if (format != TypeDesc::FLOAT && format != TypeDesc::UNKNOWN)
+        return ImageInput::read_scanlines(subimage, miplevel, ybegin, yend, z, chbegin, chend,
+                                          format, data, xstride, ystride);
+    lock_guard lock(*this);
+    if (!check_rows(subimage, miplevel, ybegin, yend, z))
+        return false;
+    if (chbegin < 0 || chbegin >= m_spec.nchannels || chend <= chbegin) {
+        errorfmt("{}: no channels [{}, {})", m_name, chbegin, chend);
+        return false;
+    }
+    chend = std::min(chend, m_spec.nchannels);
+    const size_t count = size_t(chend - chbegin);
+    stride_t zstride = AutoStride;
+    ImageSpec::auto_stride(xstride, ystride, zstride, sizeof(float), int(count), m_spec.width,
+                           yend - ybegin);
+    const size_t nchannels = size_t(m_spec.nchannels);
+    for (int y = ybegin; y < yend; ++y) {
+        const float* in = row(y) + chbegin;
+        char* out = static_cast<char*>(data) + ptrdiff_t(y - ybegin) * ystride;
+        for (int x = 0; x < m_spec.width; ++x, in += nchannels, out += xstride)
+            std::memcpy(out, in, count * sizeof(float));
+    }
     return true;
 }
 

@@ -158,6 +158,29 @@ TEST_F(PixentInputTest, ScanlinesAndChannelSubsetsAgree) {
     for (int p = 0; p < 8; ++p)
         for (int c = 0; c < 5; ++c)
             EXPECT_EQ(part[p * 5 + c], all[p * 32 + 18 + c]);
+    // Channels [4, 7) of both rows into a padded buffer: 4 floats a pixel, 20 a row.
+    // Compared with the native read, which does not go through read_scanlines; the
+    // padding is left as it was.
+    std::vector<float> native(2 * 4 * 32);
+    ASSERT_TRUE(in->read_native_scanlines(0, 0, 0, 2, 0, native.data())) << in->geterror();
+    std::vector<float> padded(2 * 20, -7.f);
+    ASSERT_TRUE(in->read_scanlines(0, 0, 0, 2, 0, 4, 7, OIIO::TypeFloat, padded.data(),
+                                   4 * sizeof(float), 20 * sizeof(float)))
+        << in->geterror();
+    for (int y = 0; y < 2; ++y) {
+        for (int x = 0; x < 4; ++x) {
+            for (int c = 0; c < 3; ++c)
+                EXPECT_EQ(padded[y * 20 + x * 4 + c], native[(y * 4 + x) * 32 + 4 + c]);
+            EXPECT_EQ(padded[y * 20 + x * 4 + 3], -7.f);
+        }
+        for (int i = 16; i < 20; ++i)
+            EXPECT_EQ(padded[y * 20 + i], -7.f);
+    }
+    // Another type goes through OIIO's conversion.
+    std::vector<double> doubles(2 * 4 * 32);
+    ASSERT_TRUE(in->read_scanlines(0, 0, 0, 2, 0, 0, 32, OIIO::TypeDesc::DOUBLE, doubles.data()));
+    for (size_t i = 0; i < doubles.size(); ++i)
+        EXPECT_EQ(doubles[i], double(native[i])) << i;
     // Rows outside the data window are an error, not a crash.
     EXPECT_FALSE(in->read_native_scanline(0, 0, 2, 0, row.data()));
     EXPECT_FALSE(in->geterror().empty());
