@@ -777,6 +777,72 @@ private:
     }
 };
 
+// tinygltf 2.7 trusts the lengths in a GLB's header and chunk headers: a chunk that
+// claims more bytes than the file holds makes it copy past the end of its buffer (found
+// by fuzz-gltf). The container is walked here first, through `read(offset, n, out)`,
+// which reads n bytes at offset of a file of `size` bytes.
+template <typename Read>
+bool check_glb_container(uint64_t size, const Read& read, std::string& error) {
+    unsigned char header[12];
+    if (size < 12 || !read(0, 12, header)) {
+        error = "GLB file of " + std::to_string(size) + " bytes: shorter than its header";
+        return false;
+    }
+    auto u32 = [](const unsigned char* p) {
+        return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
+               uint32_t(p[3]) << 24;
+    };
+    const uint64_t length = u32(header + 8);
+    if (length > size) {
+        error = "GLB header claims " + std::to_string(length) + " bytes, the file holds " +
+                std::to_string(size);
+        return false;
+    }
+    for (uint64_t at = 12; at < length;) {
+        unsigned char chunk[8];
+        if (at + 8 > length || !read(at, 8, chunk)) {
+            error = "GLB chunk header at byte " + std::to_string(at) + " runs past the end";
+            return false;
+        }
+        const uint64_t chunk_length = u32(chunk);
+        if (at + 8 + chunk_length > length) {
+            error = "GLB chunk at byte " + std::to_string(at) + " claims " +
+                    std::to_string(chunk_length) + " bytes, past the end of the file (" +
+                    std::to_string(length) + " bytes)";
+            return false;
+        }
+        at += 8 + chunk_length;
+    }
+    return true;
+}
+
+bool check_glb_bytes(const std::vector<unsigned char>& bytes, std::string& error) {
+    return check_glb_container(
+        bytes.size(),
+        [&](uint64_t at, size_t n, unsigned char* out) {
+            std::memcpy(out, bytes.data() + at, n);  // at + n <= size, checked by the caller
+            return true;
+        },
+        error);
+}
+
+bool check_glb_file(const std::string& path, std::string& error) {
+    std::error_code ec;
+    const uintmax_t size = std::filesystem::file_size(path, ec);
+    std::ifstream file(path, std::ios::binary);
+    if (ec || !file) {
+        error = "cannot read the file";
+        return false;
+    }
+    return check_glb_container(
+        uint64_t(size),
+        [&](uint64_t at, size_t n, unsigned char* out) {
+            file.seekg(std::streamoff(at));
+            return bool(file.read(reinterpret_cast<char*>(out), std::streamsize(n)));
+        },
+        error);
+}
+
 bool is_binary_gltf(const std::string& path) {
     std::ifstream file(path, std::ios::binary);
     char magic[4] = {};
@@ -833,6 +899,8 @@ bool load_model(const Parse& parse, const std::string& path, const std::string& 
 bool load_gltf(const std::string& path, Scene& scene, std::string& error,
                const LoadOptions& options) {
     const bool binary = is_binary_gltf(path);
+    if (binary && !check_glb_file(path, error))
+        return false;
     return load_model(
         [&](tinygltf::TinyGLTF& loader, tinygltf::Model& model, std::string& err,
             std::string& warn) {
@@ -847,6 +915,8 @@ bool load_gltf_from_memory(const std::vector<unsigned char>& bytes, const std::s
     const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
     MemoryBudget file_budget(options.max_memory);
     if (!file_budget.reserve(bytes.size(), 1, "the document", error))
+        return false;
+    if (binary && !check_glb_bytes(bytes, error))
         return false;
     return load_model(
         [&](tinygltf::TinyGLTF& loader, tinygltf::Model& model, std::string& err,

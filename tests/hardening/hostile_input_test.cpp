@@ -158,6 +158,25 @@ TEST(HostileInput, ImageOf100000SquaredIsRefusedBeforeRendering) {
     EXPECT_TRUE(listing(dir).empty());
 }
 
+// A GLB whose BIN chunk claims 20 bytes where the file holds 16: tinygltf 2.7 copied
+// past the end of its buffer (fuzz-gltf, under ASan). Refused from the container.
+TEST(HostileInput, GlbChunkPastTheEndIsRefused) {
+    const fs::path dir = scratch_dir("glb_chunk");
+    const fs::path scene = dir / "chunk.glb";
+    std::string json = R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":16}]})";
+    json.resize((json.size() + 3) / 4 * 4, ' ');
+    auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+    const std::string bin(16, '\x01');
+    const uint32_t length = uint32_t(12 + 8 + json.size() + 8 + bin.size());
+    write_text(scene, "glTF" + u32(2) + u32(length) + u32(uint32_t(json.size())) + "JSON" +
+                          json + u32(20) + std::string("BIN\0", 4) + bin);
+    const auto r = run({program("pixent-trace"), scene.string(), "-o",
+                        (dir / "out.exr").string(), "--width", "8", "--quiet"});
+    expect_refused(r, "pixent-trace", scene, "claims 20 bytes, past the end of the file");
+    EXPECT_TRUE(fs::exists(scene));
+    EXPECT_FALSE(fs::exists(dir / "out.exr"));
+}
+
 // A glTF document with a 36-byte buffer and an accessor claiming 2^31 VEC3 floats.
 TEST(HostileInput, GltfAccessorCountOf2To31IsRefused) {
     const fs::path dir = scratch_dir("gltf_accessor");
