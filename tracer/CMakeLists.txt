@@ -17,7 +17,7 @@ target_link_libraries(pixent_tracer PUBLIC
     TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath embree TBB::tbb)
 
 add_executable(pixent-trace cmd/pixent_trace.cpp)
-target_link_libraries(pixent-trace PRIVATE pixent_tracer pixent_cli)
+target_link_libraries(pixent-trace PRIVATE pixent_tracer pixent_cli pixent_zlib)
 target_compile_definitions(pixent-trace PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 install(TARGETS pixent-trace RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
@@ -28,6 +28,6 @@ target_compile_definitions(pixent_tracer PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 target_link_libraries(pixent_tracer PUBLIC pixent_sampler)
 add_executable(pixent-render cmd/pixent_render.cpp)
-target_link_libraries(pixent-render PRIVATE pixent_tracer pixent_cli)
+target_link_libraries(pixent-render PRIVATE pixent_tracer pixent_cli pixent_zlib)
 target_compile_definitions(pixent-render PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 install(TARGETS pixent-render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

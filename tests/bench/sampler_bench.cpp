@@ -127,15 +127,23 @@ struct ChildRun {
 };
 
 // Runs a program and waits for it with wait4, which gives its peak resident set.
-ChildRun run_child(const std::vector<std::string>& args) {
+// `extra_env` entries ("NAME=value") are added to this process's environment.
+ChildRun run_child(const std::vector<std::string>& args,
+                   const std::vector<std::string>& extra_env = {}) {
     std::vector<char*> argv;
     for (const std::string& a : args)
         argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
+    std::vector<char*> envp;
+    for (char** e = environ; *e; ++e)
+        envp.push_back(*e);
+    for (const std::string& e : extra_env)
+        envp.push_back(const_cast<char*>(e.c_str()));
+    envp.push_back(nullptr);
     ChildRun run;
     const auto start = Clock::now();
     pid_t pid = 0;
-    if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) {
+    if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), envp.data()) != 0) {
         std::perror(argv[0]);
         return run;
     }
@@ -151,14 +159,15 @@ ChildRun run_child(const std::vector<std::string>& args) {
 }
 
 ChildRun run_sampler(const std::string& exe, const fs::path& dir, const std::string& deep,
-                     bool maps = true, bool spp = true) {
+                     bool maps = true, bool spp = true,
+                     const std::vector<std::string>& extra_env = {}) {
     std::vector<std::string> args = {exe, deep};
     if (maps)
         args.insert(args.end(), {"--maps", (dir / "M.exr").string()});
     if (spp)
         args.insert(args.end(), {"-o", (dir / "S.exr").string()});
     args.insert(args.end(), {"--threads", "2", "--quiet"});
-    return run_child(args);
+    return run_child(args, extra_env);
 }
 
 struct Timing {
@@ -271,7 +280,7 @@ int main(int argc, const char** argv) {
         bare_read(hd, checksum); // warms the page cache for both
         // Wall time on a shared machine counts other people's work too; the CPU time
         // (user + system over all threads) does not, so both are given.
-        Timing best_read, best_sample;
+        Timing best_read, best_sample, best_system_zlib;
         long rss_hd = 0;
         for (int r = 0; r < std::max(repeats, 1); ++r) {
             const Timing read = bare_read(hd, checksum);
@@ -286,6 +295,11 @@ int main(int argc, const char** argv) {
             best_sample.seconds = std::min(best_sample.seconds, run.seconds);
             best_sample.cpu = std::min(best_sample.cpu, run.cpu);
             rss_hd = std::max(rss_hd, run.max_rss_kib);
+            // The same program with OpenEXR's ZIP codec on the system zlib, as
+            // the bare read has it (sampler/zlib_libdeflate.cpp)
+            const ChildRun z = run_sampler(exe, dir, hd, true, true, {"PIXENT_ZLIB=system"});
+            best_system_zlib.seconds = std::min(best_system_zlib.seconds, z.seconds);
+            best_system_zlib.cpu = std::min(best_system_zlib.cpu, z.cpu);
         }
         std::printf(
             "                                                         wall       CPU\n");
@@ -300,6 +314,11 @@ int main(int argc, const char** argv) {
             "  ratio pixent-sample / bare read:                     %7.2f   %7.2f   "
             "(target <= 1.25)\n",
             best_sample.seconds / best_read.seconds, best_sample.cpu / best_read.cpu);
+        std::printf(
+            "  the same, inflating with the system zlib:            %7.2f s %7.2f s "
+            "(ratio %.2f)\n",
+            best_system_zlib.seconds, best_system_zlib.cpu,
+            best_system_zlib.seconds / best_read.seconds);
         std::printf("  peak RSS of pixent-sample at %dx%d:              %7.0f MiB "
                     "(target < 1024)\n",
                     width, height, mib(rss_hd));

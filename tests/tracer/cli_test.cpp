@@ -1,5 +1,6 @@
 // pixent-trace as a user runs it: help, version, errors, outputs that do not
 // depend on the thread count, temporary files that never stay behind.
+#include "sampler/deep_reader.h"
 #include "tests/tracer/gltf_fixture.h"
 #include "tests/tracer/tool_run.h"
 
@@ -143,6 +144,43 @@ TEST_F(CliTest, ThreadCountDoesNotChangeTheFiles)
     EXPECT_FALSE(pixels((m_dir / "t1.exr").string()) == pixels((m_dir / "s6.exr").string()));
     EXPECT_EQ(files(), (std::vector<std::string>{"s6.exr", "t1.deep.exr", "t1.exr", "t2.deep.exr",
                                                  "t2.exr"}));
+}
+
+// Every sample of a deep file, chunk by chunk, channel by channel.
+std::vector<std::vector<float>> deep_samples(const std::string& path)
+{
+    std::vector<std::vector<float>> all;
+    auto reader = pixent::DeepReader::open(path, pixent::DeepReaderOptions{});
+    EXPECT_TRUE(reader) << (reader ? std::string() : reader.error());
+    if (!reader)
+        return all;
+    pixent::DeepChunk chunk;
+    for (int i = 0; i < (*reader)->chunk_count(); ++i) {
+        EXPECT_TRUE((*reader)->read_chunk(i, chunk));
+        all.emplace_back(chunk.offsets.begin(), chunk.offsets.end());
+        for (const auto& c : chunk.channels)
+            all.push_back(c);
+    }
+    return all;
+}
+
+TEST_F(CliTest, DeepFilesDeflateThroughLibdeflateAndReadWithZlib)
+{
+    // pixent-trace's OpenEXR compresses through libdeflate (sampler/zlib_libdeflate.cpp);
+    // PIXENT_ZLIB=system sends it to libz. The bytes differ, the rays do not, and
+    // this process reads both with the system's zlib.
+    std::string common = " ";
+    common += quote(k_box);
+    common += " --width 40 --height 30 --spp 4 --quiet";
+    ASSERT_EQ(run(m_dir, trace_exe() + common + " --deep fast.deep.exr").status, 0);
+    ASSERT_EQ(run(m_dir, "PIXENT_ZLIB=system " + trace_exe() + common + " --deep zlib.deep.exr")
+                  .status,
+              0);
+    EXPECT_FALSE(pixent::test::slurp(m_dir / "fast.deep.exr")
+                 == pixent::test::slurp(m_dir / "zlib.deep.exr"));
+    const auto fast = deep_samples((m_dir / "fast.deep.exr").string());
+    EXPECT_FALSE(fast.empty());
+    EXPECT_TRUE(fast == deep_samples((m_dir / "zlib.deep.exr").string())) << "rays differ";
 }
 
 TEST_F(CliTest, SceneWithoutLightsWarnsAndUsesAWhiteBackground)
