@@ -7,7 +7,10 @@
 #include <algorithm>
 #include <climits>
 #include <csignal>
+#include <cstdint>
+#include <cstdlib>
 #include <malloc.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 namespace pixent::cli {
@@ -51,6 +54,28 @@ void keep_freed_memory() {
     // is not trimmed while the program runs.
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, INT_MAX);
+    // One arena: each thread's own would be a fresh 64 MiB mapping without the advice.
+    // The threads allocate per block, not per pixel, so they hardly contend for it.
+    mallopt(M_ARENA_MAX, 1);
+
+    // Grow the heap in blocks below the mmap threshold, so they are contiguous heap,
+    // advise huge pages on the whole span, and free them back into the heap's top.
+    constexpr size_t block = 16 << 20, blocks = 16, huge = 2 << 20;
+    void* grown[blocks] = {};
+    uintptr_t lo = UINTPTR_MAX, hi = 0;
+    for (size_t i = 0; i < blocks; ++i) {
+        grown[i] = std::malloc(block);
+        if (!grown[i])
+            break;
+        lo = std::min(lo, uintptr_t(grown[i]));
+        hi = std::max(hi, uintptr_t(grown[i]) + block);
+    }
+    lo = (lo + huge - 1) & ~uintptr_t(huge - 1);
+    hi &= ~uintptr_t(huge - 1);
+    if (hi > lo)
+        madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+    for (void* p : grown)
+        std::free(p);
 }
 
 Threads::Threads(int threads) {

@@ -52,6 +52,13 @@ private:
 // touched (about 8 us a fault on the virtual machines measured; a quarter of
 // pixent-sample's CPU time). Call it first thing in main. Freed blocks stay mapped
 // until exit, for the next chunk to reuse.
+//
+// The heap is also one arena for every thread, grown up front by 256 MiB of address
+// space on which the kernel is asked for huge pages (madvise), so that a new page of
+// it faults once per 2 MiB rather than per 4 KiB (pixent-sample's faults 48 000 to
+// 16 500 at 1080p, 10% of its time). Nothing is touched: the resident size grows
+// only as the heap is used. Where the address space is limited (ulimit -v) the
+// growth is skipped.
 void keep_freed_memory();
 
 // Prints "program: message" on stderr and returns 1.
