@@ -96,21 +96,30 @@ bool DeepWriter::write(const RowBlock& block, std::string& error)
     }
     const size_t npix = size_t(block.y_end - block.y_begin) * size_t(m_width);
     const size_t nsamples = block.offsets[npix];
-    std::vector<unsigned> counts(npix);
-    std::vector<float> r(nsamples), g(nsamples), b(nsamples), a(nsamples), z(nsamples),
-        d(nsamples);
-    std::vector<half> nx(nsamples), ny(nsamples), nz(nsamples), cs(nsamples);
+    m_counts.resize(npix);
+    for (auto& v : m_float)
+        v.resize(nsamples);
+    for (auto& v : m_half)
+        v.resize(nsamples);
+    float *r = m_float[0].data(), *g = m_float[1].data(), *b = m_float[2].data(),
+          *a = m_float[3].data(), *z = m_float[4].data(), *d = m_float[5].data();
+    half *nx = m_half[0].data(), *ny = m_half[1].data(), *nz = m_half[2].data(),
+         *cs = m_half[3].data();
+    unsigned* counts = m_counts.data();
     // Sort and premultiply each pixel's samples, pixels in parallel (each is
     // independent, so the result does not depend on the thread count)
     tbb::parallel_for(tbb::blocked_range<size_t>(0, npix, 64), [&](const tbb::blocked_range<size_t>& range) {
-        std::vector<uint32_t> order;
+        std::array<uint32_t, 64> small;
+        std::vector<uint32_t> large;
         for (size_t k = range.begin(); k != range.end(); ++k) {
             const size_t first = block.offsets[k], n = block.offsets[k + 1] - first;
             counts[k] = unsigned(n);
             const RaySample* s = block.samples.data() + first;
-            order.resize(n);
-            std::iota(order.begin(), order.end(), 0u);
-            std::sort(order.begin(), order.end(), [s](uint32_t i, uint32_t j) {
+            if (n > small.size())
+                large.resize(n);
+            uint32_t* order = n > small.size() ? large.data() : small.data();
+            std::iota(order, order + n, 0u);
+            std::sort(order, order + n, [s](uint32_t i, uint32_t j) {
                 return s[i].z < s[j].z || (s[i].z == s[j].z && s[i].index < s[j].index);
             });
             for (size_t i = 0; i < n; ++i) {
@@ -133,33 +142,28 @@ bool DeepWriter::write(const RowBlock& block, std::string& error)
     // Per-pixel pointers into the channel arrays; the frame buffer is indexed
     // by absolute (x, y), so its origin is shifted up by y_begin rows.
     const size_t row_shift = size_t(block.y_begin) * size_t(m_width);
-    std::vector<std::vector<char*>> ptrs(10, std::vector<char*>(npix));
     auto fill = [&](int c, void* base, size_t elem) {
+        auto& ptrs = m_pointers[size_t(c)];
+        ptrs.resize(npix);
         for (size_t k = 0; k < npix; ++k)
-            ptrs[size_t(c)][k] = static_cast<char*>(base) + block.offsets[k] * elem;
+            ptrs[k] = static_cast<char*>(base) + block.offsets[k] * elem;
     };
-    fill(0, r.data(), sizeof(float));
-    fill(1, g.data(), sizeof(float));
-    fill(2, b.data(), sizeof(float));
-    fill(3, a.data(), sizeof(float));
-    fill(4, z.data(), sizeof(float));
-    fill(5, d.data(), sizeof(float));
-    fill(6, nx.data(), sizeof(half));
-    fill(7, ny.data(), sizeof(half));
-    fill(8, nz.data(), sizeof(half));
-    fill(9, cs.data(), sizeof(half));
+    for (int c = 0; c < 6; ++c)
+        fill(c, m_float[size_t(c)].data(), sizeof(float));
+    for (int c = 0; c < 4; ++c)
+        fill(6 + c, m_half[size_t(c)].data(), sizeof(half));
 
     Imf::DeepFrameBuffer fb;
     const size_t xs_ptr = sizeof(char*), ys_ptr = sizeof(char*) * size_t(m_width);
     fb.insertSampleCountSlice(Imf::Slice(
-        Imf::UINT, reinterpret_cast<char*>(counts.data()) - row_shift * sizeof(unsigned),
+        Imf::UINT, reinterpret_cast<char*>(counts) - row_shift * sizeof(unsigned),
         sizeof(unsigned), sizeof(unsigned) * size_t(m_width)));
     const char* names[10] = {"R", "G", "B", "A", "Z", "distance", "N.X", "N.Y", "N.Z", "cos"};
     for (int c = 0; c < 10; ++c) {
         const bool is_half = c >= 6;
         fb.insert(names[c],
                   Imf::DeepSlice(is_half ? Imf::HALF : Imf::FLOAT,
-                                 reinterpret_cast<char*>(ptrs[size_t(c)].data()) - row_shift * xs_ptr,
+                                 reinterpret_cast<char*>(m_pointers[size_t(c)].data()) - row_shift * xs_ptr,
                                  xs_ptr, ys_ptr, is_half ? sizeof(half) : sizeof(float)));
     }
     try {

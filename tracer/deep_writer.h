@@ -7,9 +7,13 @@
 
 #include <OpenEXR/ImfDeepScanLineOutputFile.h>
 
+#include <Imath/half.h>
+
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 
 namespace pixent {
@@ -50,6 +54,12 @@ private:
     std::string m_path, m_temporary;
     int m_width = 0, m_height = 0, m_next_row = 0;
     std::unique_ptr<Imf::DeepScanLineOutputFile> m_file;
+    // A block's channels and OpenEXR's per-pixel pointers into them, kept from
+    // block to block so that their pages stay mapped.
+    std::vector<unsigned> m_counts;
+    std::array<std::vector<float>, 6> m_float;  // R, G, B, A, Z, distance
+    std::array<std::vector<half>, 4> m_half;    // N.X, N.Y, N.Z, cos
+    std::array<std::vector<char*>, 10> m_pointers;
 };
 
 }  // namespace pixent

@@ -4,7 +4,7 @@ if(NOT PIXENT_BUILD_BENCH)
 endif()
 
 add_executable(bench-tracer tracer_bench.cpp)
-target_link_libraries(bench-tracer PRIVATE pixent_tracer pixent_zlib)
+target_link_libraries(bench-tracer PRIVATE pixent_tracer pixent_cli pixent_zlib)
 target_compile_definitions(bench-tracer PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 add_subdirectory(quality)

@@ -4,6 +4,7 @@
 // the cost of writing the deep file during an 8-ray pass.
 //
 //     bench-tracer [--threads N] [--width W] [--only throughput|deep]
+#include "sampler/cmd/cli.h"
 #include "tracer/deep_writer.h"
 #include "tracer/render.h"
 #include "tracer/scene.h"
@@ -209,6 +210,8 @@ Scene generated_scene(int n)
 
 int main(int argc, char** argv)
 {
+    // The heap as pixent-trace has it
+    pixent::cli::keep_freed_memory();
     int threads = 0, width = 256;
     std::string only;  // "throughput" or "deep": one part only
     for (int i = 1; i + 1 < argc; i += 2) {
