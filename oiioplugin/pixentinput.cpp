@@ -4,6 +4,7 @@
 // them.
 #include "oiioplugin/pixent_pvt.h"
 
+#include "sampler/huge_pages.h"
 #include "sampler/memory_limit.h"
 
 #include <OpenEXR/ImfTestFile.h>
@@ -481,6 +482,10 @@ bool PixentInput::read_scanlines(int subimage, int miplevel, int ybegin, int yen
     ImageSpec::auto_stride(xstride, ystride, zstride, sizeof(float), int(count), m_spec.width,
                            yend - ybegin);
     const size_t nchannels = size_t(m_spec.nchannels);
+    // A whole image read goes into a buffer just allocated, whose every page would
+    // fault on first touch (oiiotool's 265 MiB at 1080p: 65 000 faults).
+    if (ystride > 0 && yend > ybegin)
+        pixent::advise_huge_pages(data, size_t(yend - ybegin) * size_t(ystride));
     for (int y = ybegin; y < yend; ++y) {
         const float* in = row(y) + chbegin;
         char* out = static_cast<char*>(data) + ptrdiff_t(y - ybegin) * ystride;

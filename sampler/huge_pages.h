@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <cstdlib>
 #include <new>
 #include <vector>
@@ -14,6 +15,17 @@
 #include <sys/mman.h>
 
 namespace pixent {
+
+// Asks for huge pages on the whole 2 MiB pages inside [begin, begin + bytes), memory
+// about to be filled that someone else allocated. Only advice: where the range is
+// smaller than a huge page, or the kernel declines, nothing changes.
+inline void advise_huge_pages(void* begin, size_t bytes) {
+    constexpr uintptr_t huge = uintptr_t(2) << 20;
+    const uintptr_t lo = (reinterpret_cast<uintptr_t>(begin) + huge - 1) & ~(huge - 1);
+    const uintptr_t hi = (reinterpret_cast<uintptr_t>(begin) + bytes) & ~(huge - 1);
+    if (hi > lo)
+        ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+}
 
 template <typename T>
 struct HugePageAllocator {
