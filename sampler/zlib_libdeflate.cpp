@@ -2,8 +2,8 @@
 // libdeflate, for pixent's programs.
 //
 // OpenEXR 3.1's ZIP and ZIPS codecs call these three functions, once per chunk.
-// libdeflate does the same work in a little over half the time
-// (tests/bench/RESULTS.md), and OpenEXR 3.2 moved to it for that reason. An
+// libdeflate does the same work in about half the time (README, Performance), and
+// OpenEXR 3.2 moved to it for that reason. An
 // executable that links this file defines the three symbols itself. The
 // dynamic linker then binds libOpenEXR's calls to them instead of to libz's,
 // the way zlib-ng's compatibility build replaces zlib. The streaming API
