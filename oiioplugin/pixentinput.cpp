@@ -484,7 +484,7 @@ bool PixentInput::read_scanlines(int subimage, int miplevel, int ybegin, int yen
     const size_t nchannels = size_t(m_spec.nchannels);
     // A whole image read goes into a buffer just allocated, whose every page would
     // fault on first touch (oiiotool's 265 MiB at 1080p: 65 000 faults).
-    if (ystride > 0 && yend > ybegin)
+    if (xstride > 0 && ystride > 0 && yend > ybegin)
         pixent::advise_huge_pages(data, size_t(yend - ybegin) * size_t(ystride));
     for (int y = ybegin; y < yend; ++y) {
         const float* in = row(y) + chbegin;

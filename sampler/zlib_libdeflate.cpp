@@ -3,11 +3,10 @@
 //
 // OpenEXR 3.1's ZIP and ZIPS codecs call these three functions, once per chunk.
 // libdeflate does the same work in about half the time (README, Performance), and
-// OpenEXR 3.2 moved to it for that reason. An
-// executable that links this file defines the three symbols itself. The
-// dynamic linker then binds libOpenEXR's calls to them instead of to libz's,
-// the way zlib-ng's compatibility build replaces zlib. The streaming API
-// (deflate, inflate) stays libz's, and so does any library's use of it.
+// OpenEXR 3.2 moved to it for that reason. An executable that links this file
+// defines the three symbols itself, and the dynamic linker then binds libOpenEXR's
+// calls to them instead of to libz's, the way zlib-ng's compatibility build replaces
+// zlib. The streaming API (deflate, inflate) stays libz's, for every library.
 //
 // The output is an ordinary zlib stream, which any zlib reads. A call that
 // libdeflate cannot complete (the output does not fit, the input is not a

@@ -1,5 +1,7 @@
 #include "sampler/cmd/cli.h"
 
+#include "sampler/huge_pages.h"
+
 #include <OpenEXR/ImfThreading.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
@@ -10,7 +12,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <malloc.h>
-#include <sys/mman.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 namespace pixent::cli {
@@ -60,7 +62,11 @@ void keep_freed_memory() {
 
     // Grow the heap in blocks below the mmap threshold, so they are contiguous heap,
     // advise huge pages on the whole span, and free them back into the heap's top.
-    constexpr size_t block = 16 << 20, blocks = 16, huge = 2 << 20;
+    // Not under an address-space limit, which the kept span would count against.
+    struct rlimit as {};
+    if (getrlimit(RLIMIT_AS, &as) != 0 || as.rlim_cur != RLIM_INFINITY)
+        return;
+    constexpr size_t block = 16 << 20, blocks = 16;
     void* grown[blocks] = {};
     uintptr_t lo = UINTPTR_MAX, hi = 0;
     for (size_t i = 0; i < blocks; ++i) {
@@ -70,10 +76,8 @@ void keep_freed_memory() {
         lo = std::min(lo, uintptr_t(grown[i]));
         hi = std::max(hi, uintptr_t(grown[i]) + block);
     }
-    lo = (lo + huge - 1) & ~uintptr_t(huge - 1);
-    hi &= ~uintptr_t(huge - 1);
     if (hi > lo)
-        madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+        advise_huge_pages(reinterpret_cast<void*>(lo), hi - lo);
     for (void* p : grown)
         std::free(p);
 }
