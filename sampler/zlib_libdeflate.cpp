@@ -30,13 +30,11 @@ using CompressFn = int (*)(Bytef*, uLongf*, const Bytef*, uLong, int);
 using UncompressFn = int (*)(Bytef*, uLongf*, const Bytef*, uLong);
 
 template <typename Fn>
-Fn next_definition(const char* name)
-{
+Fn next_definition(const char* name) {
     return reinterpret_cast<Fn>(dlsym(RTLD_NEXT, name));
 }
 
-bool use_libdeflate()
-{
+bool use_libdeflate() {
     static const bool yes = [] {
         const char* v = std::getenv("PIXENT_ZLIB");
         return !(v && std::strcmp(v, "system") == 0);
@@ -53,8 +51,7 @@ struct FreeDecompressor {
 
 // One compressor per zlib level (1..9) and one decompressor per thread:
 // OpenEXR compresses a file's chunks on its own worker threads.
-libdeflate_compressor* compressor(int level)
-{
+libdeflate_compressor* compressor(int level) {
     thread_local std::array<std::unique_ptr<libdeflate_compressor, FreeCompressor>, 10> c;
     auto& slot = c[size_t(level)];
     if (!slot)
@@ -62,32 +59,31 @@ libdeflate_compressor* compressor(int level)
     return slot.get();
 }
 
-libdeflate_decompressor* decompressor()
-{
+libdeflate_decompressor* decompressor() {
     thread_local std::unique_ptr<libdeflate_decompressor, FreeDecompressor> d(
         libdeflate_alloc_decompressor());
     return d.get();
 }
 
 int zlib_compress2(Bytef* dest, uLongf* dest_len, const Bytef* source, uLong source_len,
-                   int level)
-{
+                   int level) {
     static const CompressFn fn = next_definition<CompressFn>("compress2");
     return fn ? fn(dest, dest_len, source, source_len, level) : Z_STREAM_ERROR;
 }
 
-}  // namespace
+} // namespace
 
 extern "C" {
 
-int compress2(Bytef* dest, uLongf* dest_len, const Bytef* source, uLong source_len, int level)
-{
+int compress2(Bytef* dest, uLongf* dest_len, const Bytef* source, uLong source_len,
+              int level) {
     // zlib's default level is 6; levels outside 0..9 are zlib's to refuse.
     // Level 0 (stored blocks) is left to zlib as well.
     const int lv = level == Z_DEFAULT_COMPRESSION ? 6 : level;
     if (lv >= 1 && lv <= 9 && use_libdeflate()) {
         if (libdeflate_compressor* c = compressor(lv)) {
-            const size_t n = libdeflate_zlib_compress(c, source, source_len, dest, *dest_len);
+            const size_t n =
+                libdeflate_zlib_compress(c, source, source_len, dest, *dest_len);
             if (n > 0) {
                 *dest_len = uLongf(n);
                 return Z_OK;
@@ -97,17 +93,15 @@ int compress2(Bytef* dest, uLongf* dest_len, const Bytef* source, uLong source_l
     return zlib_compress2(dest, dest_len, source, source_len, level);
 }
 
-int compress(Bytef* dest, uLongf* dest_len, const Bytef* source, uLong source_len)
-{
+int compress(Bytef* dest, uLongf* dest_len, const Bytef* source, uLong source_len) {
     return compress2(dest, dest_len, source, source_len, Z_DEFAULT_COMPRESSION);
 }
 
-int uncompress(Bytef* dest, uLongf* dest_len, const Bytef* source, uLong source_len)
-{
+int uncompress(Bytef* dest, uLongf* dest_len, const Bytef* source, uLong source_len) {
     if (libdeflate_decompressor* d = use_libdeflate() ? decompressor() : nullptr) {
         size_t n = 0;
-        if (libdeflate_zlib_decompress(d, source, source_len, dest, *dest_len, &n)
-            == LIBDEFLATE_SUCCESS) {
+        if (libdeflate_zlib_decompress(d, source, source_len, dest, *dest_len, &n) ==
+            LIBDEFLATE_SUCCESS) {
             *dest_len = uLongf(n);
             return Z_OK;
         }
@@ -116,4 +110,4 @@ int uncompress(Bytef* dest, uLongf* dest_len, const Bytef* source, uLong source_
     return fn ? fn(dest, dest_len, source, source_len) : Z_DATA_ERROR;
 }
 
-}  // extern "C"
+} // extern "C"

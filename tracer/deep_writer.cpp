@@ -161,10 +161,9 @@ bool DeepWriter::write(const RowBlock& block, std::string& error)
     const char* names[10] = {"R", "G", "B", "A", "Z", "distance", "N.X", "N.Y", "N.Z", "cos"};
     for (int c = 0; c < 10; ++c) {
         const bool is_half = c >= 6;
-        fb.insert(names[c],
-                  Imf::DeepSlice(is_half ? Imf::HALF : Imf::FLOAT,
-                                 reinterpret_cast<char*>(m_pointers[size_t(c)].data()) - row_shift * xs_ptr,
-                                 xs_ptr, ys_ptr, is_half ? sizeof(half) : sizeof(float)));
+        char* base = reinterpret_cast<char*>(m_pointers[size_t(c)].data()) - row_shift * xs_ptr;
+        fb.insert(names[c], Imf::DeepSlice(is_half ? Imf::HALF : Imf::FLOAT, base, xs_ptr, ys_ptr,
+                                           is_half ? sizeof(half) : sizeof(float)));
     }
     try {
         m_file->setFrameBuffer(fb);

@@ -20,8 +20,7 @@
 namespace {
 
 // The VmFlags of the mapping that holds `p` ("rd wr mr mw me ac hg ..."), or "" if none.
-std::string vm_flags(const void* p)
-{
+std::string vm_flags(const void* p) {
     std::ifstream smaps("/proc/self/smaps");
     const uintptr_t a = reinterpret_cast<uintptr_t>(p);
     std::string line;
@@ -39,10 +38,11 @@ std::string vm_flags(const void* p)
     return "";
 }
 
-bool advised(const void* p) { return vm_flags(p).find(" hg ") != std::string::npos; }
+bool advised(const void* p) {
+    return vm_flags(p).find(" hg ") != std::string::npos;
+}
 
-bool transparent_huge_pages_off()
-{
+bool transparent_huge_pages_off() {
     std::ifstream f("/sys/kernel/mm/transparent_hugepage/enabled");
     std::string s;
     std::getline(f, s);
@@ -52,8 +52,7 @@ bool transparent_huge_pages_off()
 // Runs `body` in a child process (the heap settings are the whole process's) and
 // returns its exit status.
 template <typename Body>
-int in_child(Body body)
-{
+int in_child(Body body) {
     std::fflush(nullptr);
     const pid_t pid = fork();
     if (pid == 0)
@@ -70,10 +69,9 @@ constexpr bool k_sanitizer_malloc = true;
 constexpr bool k_sanitizer_malloc = false;
 #endif
 
-}  // namespace
+} // namespace
 
-TEST(HugePages, AdviceCoversTheWholeHugePagesInsideTheRange)
-{
+TEST(HugePages, AdviceCoversTheWholeHugePagesInsideTheRange) {
     if (transparent_huge_pages_off())
         GTEST_SKIP() << "transparent huge pages are off";
     constexpr size_t huge = size_t(2) << 20, bytes = 8 * huge;
@@ -81,7 +79,8 @@ TEST(HugePages, AdviceCoversTheWholeHugePagesInsideTheRange)
         mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0));
     ASSERT_NE(m, MAP_FAILED);
     // A range that starts 1 byte into a huge page and ends 1 byte into another
-    const uintptr_t first = (reinterpret_cast<uintptr_t>(m) + huge - 1) & ~uintptr_t(huge - 1);
+    const uintptr_t first =
+        (reinterpret_cast<uintptr_t>(m) + huge - 1) & ~uintptr_t(huge - 1);
     char* begin = reinterpret_cast<char*>(first) + 1;
     pixent::advise_huge_pages(begin, 4 * huge);
     EXPECT_FALSE(advised(begin)) << "the partial first page is left alone";
@@ -95,9 +94,8 @@ TEST(HugePages, AdviceCoversTheWholeHugePagesInsideTheRange)
     munmap(m, bytes);
 }
 
-TEST(HugePages, AllocatorAlignsLargeBlocks)
-{
-    pixent::HugePageVector<float> v(size_t(3) << 20);  // 12 MiB
+TEST(HugePages, AllocatorAlignsLargeBlocks) {
+    pixent::HugePageVector<float> v(size_t(3) << 20); // 12 MiB
     EXPECT_EQ(reinterpret_cast<uintptr_t>(v.data()) % (size_t(2) << 20), 0u);
     if (!transparent_huge_pages_off() && !k_sanitizer_malloc) {
         EXPECT_TRUE(advised(v.data()));
@@ -107,8 +105,7 @@ TEST(HugePages, AllocatorAlignsLargeBlocks)
     EXPECT_EQ(small[15], 1.0f);
 }
 
-TEST(KeepFreedMemory, TheHeapIsAdvisedAndKeptAfterFree)
-{
+TEST(KeepFreedMemory, TheHeapIsAdvisedAndKeptAfterFree) {
     if (transparent_huge_pages_off())
         GTEST_SKIP() << "transparent huge pages are off";
     if (k_sanitizer_malloc)
@@ -131,8 +128,7 @@ TEST(KeepFreedMemory, TheHeapIsAdvisedAndKeptAfterFree)
     EXPECT_EQ(status, 0) << "1: not advised; 2: not reused";
 }
 
-TEST(KeepFreedMemory, NoGrowthUnderAnAddressSpaceLimit)
-{
+TEST(KeepFreedMemory, NoGrowthUnderAnAddressSpaceLimit) {
     const int status = in_child([] {
         struct rlimit as {};
         getrlimit(RLIMIT_AS, &as);

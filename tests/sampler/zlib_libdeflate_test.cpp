@@ -20,8 +20,7 @@ namespace {
 using Bytes = std::vector<unsigned char>;
 
 // Half noise, half runs: something deflate has to work at.
-Bytes sample_data(size_t n, uint32_t seed)
-{
+Bytes sample_data(size_t n, uint32_t seed) {
     std::mt19937 rng(seed);
     Bytes b(n);
     for (size_t i = 0; i < n; ++i)
@@ -31,16 +30,14 @@ Bytes sample_data(size_t n, uint32_t seed)
 
 // libz's own functions, behind the ones this executable defines.
 template <typename Fn>
-Fn libz(const char* name)
-{
+Fn libz(const char* name) {
     return reinterpret_cast<Fn>(dlsym(RTLD_NEXT, name));
 }
 using CompressFn = int (*)(Bytef*, uLongf*, const Bytef*, uLong, int);
 using UncompressFn = int (*)(Bytef*, uLongf*, const Bytef*, uLong);
 
 // Inflate with zlib's streaming API, which nothing replaces.
-Bytes stream_inflate(const Bytes& in, size_t expected)
-{
+Bytes stream_inflate(const Bytes& in, size_t expected) {
     Bytes out(expected + 16);
     z_stream z{};
     EXPECT_EQ(inflateInit(&z), Z_OK);
@@ -54,8 +51,7 @@ Bytes stream_inflate(const Bytes& in, size_t expected)
     return out;
 }
 
-Bytes stream_deflate(const Bytes& in, int level)
-{
+Bytes stream_deflate(const Bytes& in, int level) {
     Bytes out(compressBound(uLong(in.size())));
     z_stream z{};
     EXPECT_EQ(deflateInit(&z, level), Z_OK);
@@ -69,10 +65,9 @@ Bytes stream_deflate(const Bytes& in, int level)
     return out;
 }
 
-}  // namespace
+} // namespace
 
-TEST(ZlibLibdeflate, TheExecutablesDefinitionsAreTheOnesBound)
-{
+TEST(ZlibLibdeflate, TheExecutablesDefinitionsAreTheOnesBound) {
     // What the dynamic linker hands libOpenEXR is what the global scope finds.
     EXPECT_EQ(dlsym(RTLD_DEFAULT, "compress2"), reinterpret_cast<void*>(&compress2));
     EXPECT_EQ(dlsym(RTLD_DEFAULT, "uncompress"), reinterpret_cast<void*>(&uncompress));
@@ -81,13 +76,13 @@ TEST(ZlibLibdeflate, TheExecutablesDefinitionsAreTheOnesBound)
     EXPECT_NE(reinterpret_cast<void*>(z_compress2), reinterpret_cast<void*>(&compress2));
 }
 
-TEST(ZlibLibdeflate, ItsStreamsInflateWithZlibAtEveryLevel)
-{
+TEST(ZlibLibdeflate, ItsStreamsInflateWithZlibAtEveryLevel) {
     const Bytes in = sample_data(300000, 1);
     for (int level : {Z_DEFAULT_COMPRESSION, 0, 1, 4, 6, 9}) {
         uLongf n = compressBound(uLong(in.size()));
         Bytes out(n);
-        ASSERT_EQ(compress2(out.data(), &n, in.data(), uLong(in.size()), level), Z_OK) << level;
+        ASSERT_EQ(compress2(out.data(), &n, in.data(), uLong(in.size()), level), Z_OK)
+            << level;
         out.resize(n);
         if (level != 0) {
             EXPECT_LT(out.size(), in.size() * 3 / 4) << level;
@@ -101,8 +96,7 @@ TEST(ZlibLibdeflate, ItsStreamsInflateWithZlibAtEveryLevel)
     EXPECT_EQ(stream_inflate(out, in.size()), in);
 }
 
-TEST(ZlibLibdeflate, ItInflatesZlibsStreams)
-{
+TEST(ZlibLibdeflate, ItInflatesZlibsStreams) {
     const Bytes in = sample_data(200000, 2);
     for (int level : {1, 6, 9}) {
         const Bytes packed = stream_deflate(in, level);
@@ -114,8 +108,7 @@ TEST(ZlibLibdeflate, ItInflatesZlibsStreams)
     }
 }
 
-TEST(ZlibLibdeflate, IncompressibleDataStillFitsZlibsBound)
-{
+TEST(ZlibLibdeflate, IncompressibleDataStillFitsZlibsBound) {
     // libdeflate's worst case is a little above compressBound; the call then
     // falls back to libz, which always fits.
     std::mt19937 rng(3);
@@ -132,8 +125,7 @@ TEST(ZlibLibdeflate, IncompressibleDataStillFitsZlibsBound)
     }
 }
 
-TEST(ZlibLibdeflate, ErrorsAreLibzsOwn)
-{
+TEST(ZlibLibdeflate, ErrorsAreLibzsOwn) {
     const auto z_compress2 = libz<CompressFn>("compress2");
     const auto z_uncompress = libz<UncompressFn>("uncompress");
     ASSERT_NE(z_compress2, nullptr);
@@ -152,10 +144,10 @@ TEST(ZlibLibdeflate, ErrorsAreLibzsOwn)
         EXPECT_EQ(ra, rb);
         return ra;
     };
-    EXPECT_EQ(both(packed, in.size() - 1), Z_BUF_ERROR);  // no room for the last byte
+    EXPECT_EQ(both(packed, in.size() - 1), Z_BUF_ERROR); // no room for the last byte
     Bytes corrupt = packed;
     corrupt[corrupt.size() / 2] ^= 0x5a;
-    corrupt[corrupt.size() - 1] ^= 0x01;  // and the Adler-32
+    corrupt[corrupt.size() - 1] ^= 0x01; // and the Adler-32
     EXPECT_EQ(both(corrupt, in.size()), Z_DATA_ERROR);
     Bytes truncated(packed.begin(), packed.begin() + ptrdiff_t(packed.size() / 2));
     const int r = both(truncated, in.size());
@@ -169,8 +161,7 @@ TEST(ZlibLibdeflate, ErrorsAreLibzsOwn)
     EXPECT_EQ(na, nb);
 }
 
-TEST(ZlibLibdeflate, OpenExrZipFilesRoundTrip)
-{
+TEST(ZlibLibdeflate, OpenExrZipFilesRoundTrip) {
     // OpenEXR's ZIP and ZIPS codecs, writing and reading through the
     // replacements, give back every bit.
     const auto dir = std::filesystem::temp_directory_path() / "pixent-zlib-test";
