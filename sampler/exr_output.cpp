@@ -238,25 +238,20 @@ Status FloatExrStream::finish(const OIIO::ImageSpec& final_spec) {
 
 Status write_float_exr(const std::string& path, const OIIO::ImageSpec& spec,
                        const std::function<Status(int, int, std::span<float>)>& rows) {
-    const Imf::Header header = header_of(spec);
-    const int nc = spec.nchannels;
-    return write_atomically(path, [&](const std::string& tmp) -> Status {
-        try {
-            Imf::OutputFile file(tmp.c_str(), header, Imf::globalThreadCount());
-            const int block = 64;
-            std::vector<float> buffer;
-            for (int y = spec.y; y < spec.y + spec.height; y += block) {
-                const int y1 = std::min(y + block, spec.y + spec.height);
-                buffer.resize(size_t(y1 - y) * spec.width * nc);
-                if (Status s = rows(y, y1, buffer); !s)
-                    return s;
-                write_pixels(file, spec, y, y1, buffer.data());
-            }
-        } catch (const std::exception& e) {
-            return Error{path + ": cannot write: " + e.what()};
-        }
-        return {};
-    });
+    auto stream = FloatExrStream::create(path, spec);
+    if (!stream)
+        return Error{stream.error()};
+    const int block = 64;
+    std::vector<float> buffer;
+    for (int y = spec.y; y < spec.y + spec.height; y += block) {
+        const int y1 = std::min(y + block, spec.y + spec.height);
+        buffer.resize(size_t(y1 - y) * size_t(spec.width) * size_t(spec.nchannels));
+        if (Status s = rows(y, y1, buffer); !s)
+            return s;
+        if (Status s = (*stream)->write_rows(y, y1, buffer); !s)
+            return s;
+    }
+    return (*stream)->finish(spec);
 }
 
 }  // namespace pixent
