@@ -109,17 +109,14 @@ bool DeepWriter::write(const RowBlock& block, std::string& error)
     // Sort and premultiply each pixel's samples, pixels in parallel (each is
     // independent, so the result does not depend on the thread count)
     tbb::parallel_for(tbb::blocked_range<size_t>(0, npix, 64), [&](const tbb::blocked_range<size_t>& range) {
-        std::array<uint32_t, 64> small;
-        std::vector<uint32_t> large;
+        std::vector<uint32_t> order;
         for (size_t k = range.begin(); k != range.end(); ++k) {
             const size_t first = block.offsets[k], n = block.offsets[k + 1] - first;
             counts[k] = unsigned(n);
             const RaySample* s = block.samples.data() + first;
-            if (n > small.size())
-                large.resize(n);
-            uint32_t* order = n > small.size() ? large.data() : small.data();
-            std::iota(order, order + n, 0u);
-            std::sort(order, order + n, [s](uint32_t i, uint32_t j) {
+            order.resize(n);
+            std::iota(order.begin(), order.end(), 0u);
+            std::sort(order.begin(), order.end(), [s](uint32_t i, uint32_t j) {
                 return s[i].z < s[j].z || (s[i].z == s[j].z && s[i].index < s[j].index);
             });
             for (size_t i = 0; i < n; ++i) {
