@@ -274,7 +274,23 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(const std::string& path,
     } catch (const std::exception& e) {
         return file_error(path, e.what());
     }
-    return open(std::move(stream), path, options);
+    auto reader = open(std::move(stream), path, options);
+    if (reader)
+        (*reader)->m_can_reopen = true;
+    return reader;
+}
+
+Expected<std::unique_ptr<DeepReader>> DeepReader::reopen() const {
+    if (!m_can_reopen)
+        return file_error(m_path, "read from a stream: cannot be opened again");
+    auto again = open(m_path, m_options);
+    if (!again)
+        return again;
+    const DeepReader& other = **again;
+    if (other.m_window != m_window || other.m_present != m_present ||
+        other.m_tiled != m_tiled || other.m_rows != m_rows)
+        return file_error(m_path, "changed while it was being read");
+    return again;
 }
 
 Expected<std::unique_ptr<DeepReader>> DeepReader::open(std::unique_ptr<Imf::IStream> stream,
@@ -284,6 +300,7 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(std::unique_ptr<Imf::IStr
     reader->m_path = path;
     reader->m_impl = std::make_unique<Impl>();
     reader->m_max_memory = options.max_memory;
+    reader->m_options = options;
     Impl& impl = *reader->m_impl;
     impl.stream = std::move(stream);
     try {

@@ -86,6 +86,13 @@ public:
     // Reads only the sample counts of chunk `index` (chunk.offsets); no channel data.
     Status read_chunk_counts(int index, DeepChunk& chunk);
 
+    // Whether reopen() can open the file again: the reader was opened by path.
+    bool can_reopen() const { return m_can_reopen; }
+    // A second reader of the same file with the same options, so that another thread
+    // reads other chunks at the same time. Fails if the file no longer has the same
+    // data window and channels.
+    Expected<std::unique_ptr<DeepReader>> reopen() const;
+
 private:
     struct Impl;
     Status read(int index, DeepChunk& chunk, bool samples);
@@ -98,6 +105,8 @@ private:
     std::array<bool, kDeepChannelCount> m_read{};
     int m_rows = 1;
     uint64_t m_max_memory = 0;
+    DeepReaderOptions m_options;
+    bool m_can_reopen = false;
 };
 
 }  // namespace pixent

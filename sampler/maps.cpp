@@ -5,13 +5,16 @@
 
 #include <OpenImageIO/strutil.h>
 #include <tbb/blocked_range.h>
+#include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <mutex>
 
@@ -251,6 +254,31 @@ private:
     std::vector<std::shared_ptr<ChunkWork>> m_items;
 };
 
+// The failure of the lowest chunk, whichever thread meets it first, so that the
+// message does not depend on the thread count.
+class FirstFailure {
+public:
+    void set(int chunk, const Status& status) {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        if (chunk < m_chunk) {
+            m_chunk = chunk;
+            m_error = status.error();
+        }
+        m_any.store(true);
+    }
+    bool any() const { return m_any.load(); }
+    std::string error() const {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        return m_error;
+    }
+
+private:
+    mutable std::mutex m_mutex;
+    std::atomic<bool> m_any{false};
+    int m_chunk = std::numeric_limits<int>::max();
+    std::string m_error;
+};
+
 struct ChannelPlan {
     bool alpha = false, distance = false, z = false, cos = false;
     std::array<bool, 3> colour{};
@@ -344,39 +372,55 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
 
     std::array<ImagePlaneEntropy, 4> image;
     uint64_t bad_colour = 0;
-    Status failure;
     const int chunks = reader.chunk_count();
+    const int threads = tbb::this_task_arena::max_concurrency();
     int next = 0;
-    const size_t tokens = size_t(2 * tbb::this_task_arena::max_concurrency() + 1);
+    const size_t tokens = size_t(2 * threads + 1);
     SparePool spare;
+    FirstFailure failure;
+
+    // One reader per thread for a file opened by path, so that chunks are read and
+    // inflated side by side; a reader of a stream is shared, one chunk at a time.
+    std::vector<std::unique_ptr<DeepReader>> more_readers;
+    tbb::concurrent_bounded_queue<DeepReader*> readers;
+    readers.push(&reader);
+    for (int t = 1; t < threads && reader.can_reopen(); ++t) {
+        auto again = reader.reopen();
+        if (!again)
+            return Error{again.error()};
+        more_readers.push_back(std::move(*again));
+        readers.push(more_readers.back().get());
+    }
 
     tbb::parallel_pipeline(
         tokens,
         tbb::make_filter<void, std::shared_ptr<ChunkWork>>(
             tbb::filter_mode::serial_in_order,
             [&](tbb::flow_control& fc) -> std::shared_ptr<ChunkWork> {
-                if (next >= chunks || !failure) {
+                if (next >= chunks || failure.any()) {
                     fc.stop();
                     return nullptr;
                 }
                 std::shared_ptr<ChunkWork> work = spare.take();
                 work->index = next++;
-                if (Status s = reader.read_chunk(work->index, work->chunk); !s) {
-                    failure = s;
-                    fc.stop();
-                    return nullptr;
-                }
                 return work;
             }) &
             tbb::make_filter<std::shared_ptr<ChunkWork>, std::shared_ptr<ChunkWork>>(
                 tbb::filter_mode::parallel,
                 [&](std::shared_ptr<ChunkWork> work) {
-                    compute_chunk(*work, plan, options, summary.geometric);
+                    DeepReader* r = nullptr;
+                    readers.pop(r);
+                    const Status s = r->read_chunk(work->index, work->chunk);
+                    readers.push(r);
+                    if (!s)
+                        failure.set(work->index, s);
+                    else
+                        compute_chunk(*work, plan, options, summary.geometric);
                     return work;
                 }) &
             tbb::make_filter<std::shared_ptr<ChunkWork>, void>(
                 tbb::filter_mode::serial_in_order, [&](std::shared_ptr<ChunkWork> work) {
-                    if (!failure)
+                    if (failure.any())
                         return;
                     const int y0 = reader.data_window().min.y + work->index * reader.rows_per_chunk();
                     const int rows = int(work->rows.size());
@@ -396,7 +440,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                     }
                     if (sink) {
                         if (Status s = sink(y0, y0 + rows, work->maps); !s) {
-                            failure = s;
+                            failure.set(work->index, s);
                             return;
                         }
                     }
@@ -404,7 +448,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                         progress(double(work->index + 1) / chunks);
                     spare.give(std::move(work));
                 }));
-    if (!failure)
+    if (failure.any())
         return Error{failure.error()};
 
     for (int k = 0; k < 3; ++k) {

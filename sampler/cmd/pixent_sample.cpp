@@ -12,6 +12,7 @@
 #include <OpenImageIO/argparse.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/strutil.h>
+#include <OpenEXR/ImfThreading.h>
 
 #include <cmath>
 #include <cstdio>
@@ -121,6 +122,9 @@ int main(int argc, const char** argv) {
 
     pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(common.threads);
+    // compute_maps reads chunks side by side, one reader per thread, each inflating in
+    // the thread that reads it: OpenEXR's own pool would only add hand-offs.
+    Imf::setGlobalThreadCount(0);
     pixent::cli::install_interrupt_handler();
 
     pixent::DeepReaderOptions reader_options;

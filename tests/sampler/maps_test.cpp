@@ -3,9 +3,11 @@
 // same rays cleaned as CONTRACT section 2 says; the header's entropies against eq. 5
 // and 7 computed directly; and the same results whatever the chunk size or thread count.
 #include "sampler/exr_output.h"
+#include "sampler/deep_reader.h"
 #include "sampler/maps.h"
 #include "tests/sampler/deep_fixture.h"
 
+#include <OpenEXR/ImfStdIO.h>
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -38,21 +40,14 @@ struct LibraryMaps {
     std::vector<float> pixels; // kMapChannelCount floats a pixel
 };
 
-LibraryMaps library_maps(const std::string& path, const MapsOptions& options,
-                         int rows_per_chunk) {
-    DeepReaderOptions reader_options;
-    reader_options.rows_per_chunk = rows_per_chunk;
-    auto reader = DeepReader::open(path, reader_options);
-    EXPECT_TRUE(reader) << reader.error();
-    if (!reader)
-        return {};
+LibraryMaps library_maps(DeepReader& reader, const MapsOptions& options) {
     LibraryMaps maps;
-    const Imath::Box2i w = (*reader)->data_window();
-    const size_t width = size_t((*reader)->width());
-    maps.pixels.assign(width * (*reader)->height() * kMapChannelCount, NAN);
+    const Imath::Box2i w = reader.data_window();
+    const size_t width = size_t(reader.width());
+    maps.pixels.assign(width * reader.height() * kMapChannelCount, NAN);
     int expected_y = w.min.y;
     auto summary = compute_maps(
-        **reader, options, map_channel_index("blend"),
+        reader, options, map_channel_index("blend"),
         [&](int y0, int y1, std::span<const float> rows) {
             EXPECT_EQ(y0, expected_y) << "rows out of order";
             EXPECT_EQ(rows.size(), size_t(y1 - y0) * width * kMapChannelCount);
@@ -67,6 +62,17 @@ LibraryMaps library_maps(const std::string& path, const MapsOptions& options,
     if (summary)
         maps.summary = std::move(*summary);
     return maps;
+}
+
+LibraryMaps library_maps(const std::string& path, const MapsOptions& options,
+                         int rows_per_chunk) {
+    DeepReaderOptions reader_options;
+    reader_options.rows_per_chunk = rows_per_chunk;
+    auto reader = DeepReader::open(path, reader_options);
+    EXPECT_TRUE(reader) << reader.error();
+    if (!reader)
+        return {};
+    return library_maps(**reader, options);
 }
 
 // Writes the maps file from the library's maps and reads it back through OIIO.
@@ -471,29 +477,105 @@ TEST(Maps, BadColourValuesCountAsZeroAndAreCounted) {
         ASSERT_TRUE(std::isfinite(v));
 }
 
-// The same file under one thread and under two gives the same bits.
+void expect_same_maps(const LibraryMaps& a, const LibraryMaps& b, const std::string& what) {
+    SCOPED_TRACE(what);
+    ASSERT_EQ(a.pixels.size(), b.pixels.size());
+    EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)),
+              0);
+    for (int k = 0; k < 3; ++k) {
+        EXPECT_EQ(a.summary.HT[k], b.summary.HT[k]);
+        EXPECT_EQ(a.summary.HI[k], b.summary.HI[k]);
+    }
+    EXPECT_EQ(a.summary.HTg, b.summary.HTg);
+    EXPECT_EQ(a.summary.rays, b.summary.rays);
+    EXPECT_EQ(a.summary.criterion_map, b.summary.criterion_map);
+}
+
+// The same file under one thread and under several gives the same bits, whether each
+// thread reads its chunks through a reader of its own (a file opened by path) or all
+// share one (a stream).
 TEST(Maps, ResultDoesNotDependOnTheThreadCount) {
     FixtureOptions fo;
     fo.data_window = {{-3, 5}, {60, 80}};
     const FixtureImage image = test::random_image(fo.data_window, 99);
     const std::string deep = scratch("deep.exr");
     test::write_deep_fixture(deep, fo, image.source());
-    std::vector<LibraryMaps> runs;
-    for (size_t threads : {1, 2}) {
+    DeepReaderOptions ro;
+    ro.rows_per_chunk = 2; // 39 chunks, so that threads read side by side
+    std::vector<std::pair<std::string, LibraryMaps>> runs;
+    for (size_t threads : {1, 2, 4}) {
         tbb::global_control control(tbb::global_control::max_allowed_parallelism,
                                     threads);
-        runs.push_back(library_maps(deep, MapsOptions(), 1));
+        auto by_path = DeepReader::open(deep, ro);
+        ASSERT_TRUE(by_path) << by_path.error();
+        EXPECT_TRUE((*by_path)->can_reopen());
+        runs.emplace_back(std::to_string(threads) + " threads, by path",
+                          library_maps(**by_path, MapsOptions()));
+        auto by_stream = DeepReader::open(std::make_unique<Imf::StdIFStream>(deep.c_str()),
+                                          deep, ro);
+        ASSERT_TRUE(by_stream) << by_stream.error();
+        EXPECT_FALSE((*by_stream)->can_reopen());
+        runs.emplace_back(std::to_string(threads) + " threads, by stream",
+                          library_maps(**by_stream, MapsOptions()));
     }
-    ASSERT_EQ(runs[0].pixels.size(), runs[1].pixels.size());
-    EXPECT_EQ(std::memcmp(runs[0].pixels.data(), runs[1].pixels.data(),
-                          runs[0].pixels.size() * sizeof(float)),
-              0);
-    for (int k = 0; k < 3; ++k) {
-        EXPECT_EQ(runs[0].summary.HT[k], runs[1].summary.HT[k]);
-        EXPECT_EQ(runs[0].summary.HI[k], runs[1].summary.HI[k]);
+    uint64_t rays = 0;
+    for (const auto& pixel : image.pixels)
+        rays += pixel.size();
+    EXPECT_EQ(runs[0].second.summary.rays, rays);
+    for (size_t i = 1; i < runs.size(); ++i)
+        expect_same_maps(runs[0].second, runs[i].second, runs[i].first);
+    // And the whole-image default chunking agrees with it too.
+    expect_same_maps(runs[0].second, library_maps(deep, MapsOptions(), 0), "default chunks");
+}
+
+// A file cut short fails with the message of its first bad chunk, whatever the number
+// of threads reading it.
+TEST(Maps, FailureDoesNotDependOnTheThreadCount) {
+    FixtureOptions fo;
+    fo.data_window = {{0, 0}, {40, 63}};
+    const FixtureImage image = test::random_image(fo.data_window, 5);
+    const std::string deep = scratch("whole.exr");
+    test::write_deep_fixture(deep, fo, image.source());
+    const std::string cut = scratch("cut.exr");
+    {
+        std::ifstream in(deep, std::ios::binary);
+        std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        std::ofstream(cut, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size() * 2 / 3));
     }
-    EXPECT_EQ(runs[0].summary.HTg, runs[1].summary.HTg);
-    EXPECT_EQ(runs[0].summary.criterion_map, runs[1].summary.criterion_map);
+    DeepReaderOptions ro;
+    ro.rows_per_chunk = 1;
+    std::vector<std::string> errors;
+    for (size_t threads : {1, 2, 4}) {
+        tbb::global_control control(tbb::global_control::max_allowed_parallelism,
+                                    threads);
+        auto reader = DeepReader::open(cut, ro);
+        ASSERT_TRUE(reader) << reader.error();
+        auto summary = compute_maps(**reader, MapsOptions(), -1, {}, {});
+        ASSERT_FALSE(summary);
+        errors.push_back(summary.error());
+    }
+    EXPECT_NE(errors[0].find(cut), std::string::npos) << errors[0];
+    EXPECT_EQ(errors[1], errors[0]);
+    EXPECT_EQ(errors[2], errors[0]);
+}
+
+// A reader opened again refuses a file that is no longer the one it read.
+TEST(DeepReaderReopen, RefusesAFileThatChanged) {
+    FixtureOptions fo;
+    fo.data_window = {{0, 0}, {7, 7}};
+    const std::string deep = scratch("changing.exr");
+    test::write_deep_fixture(deep, fo, test::random_image(fo.data_window, 1).source());
+    auto reader = DeepReader::open(deep);
+    ASSERT_TRUE(reader) << reader.error();
+    auto again = (*reader)->reopen();
+    ASSERT_TRUE(again) << again.error();
+    EXPECT_EQ((*again)->data_window(), (*reader)->data_window());
+
+    fo.data_window = {{0, 0}, {8, 7}};
+    test::write_deep_fixture(deep, fo, test::random_image(fo.data_window, 1).source());
+    auto changed = (*reader)->reopen();
+    ASSERT_FALSE(changed);
+    EXPECT_EQ(changed.error(), deep + ": changed while it was being read");
 }
 
 } // namespace
