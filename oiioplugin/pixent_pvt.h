@@ -24,7 +24,7 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options);
 // The maps of one deep file under one set of options, shared by every open of it.
 struct CachedMaps {
     Maps maps;
-    OIIO::ImageSpec spec; // maps_spec(maps.summary)
+    OIIO::ImageSpec spec; // of maps_spec(maps.summary)
 };
 
 // Computes the maps of `deep_path` once per (canonical path, size, mtime, options) and

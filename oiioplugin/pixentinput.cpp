@@ -7,7 +7,11 @@
 #include "sampler/huge_pages.h"
 #include "sampler/memory_limit.h"
 
+#include <OpenEXR/ImfFloatAttribute.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfTestFile.h>
+#include <OpenEXR/ImfVecAttribute.h>
 #include <OpenImageIO/imageio.h>
 #include <OpenImageIO/strutil.h>
 
@@ -34,6 +38,44 @@ std::atomic<int> g_computations{0};
 bool debug_enabled() {
     const char* value = std::getenv("PIXENT_DEBUG");
     return value && *value && std::strcmp(value, "0") != 0;
+}
+
+// The OIIO spec of the maps image: the windows, the channels in their order, and the
+// header's attributes as OIIO's OpenEXR reader would show them.
+OIIO::ImageSpec image_spec(const FloatExrSpec& exr) {
+    const Imath::Box2i& w = exr.data_window();
+    const Imath::Box2i& d = exr.header.displayWindow();
+    OIIO::ImageSpec spec(exr.width(), exr.height(), int(exr.channels.size()),
+                         OIIO::TypeDesc::FLOAT);
+    spec.x = w.min.x;
+    spec.y = w.min.y;
+    spec.full_x = d.min.x;
+    spec.full_y = d.min.y;
+    spec.full_width = d.max.x - d.min.x + 1;
+    spec.full_height = d.max.y - d.min.y + 1;
+    spec.channelnames = exr.channels;
+    spec.alpha_channel = -1;
+    spec.z_channel = -1;
+    static const char* const kCompressions[] = {"none", "rle",  "zips", "zip",  "piz",
+                                                "pxr24", "b44", "b44a", "dwaa", "dwab"};
+    const int c = int(exr.header.compression());
+    if (c >= 0 && c < int(std::size(kCompressions)))
+        spec.attribute("compression", kCompressions[c]);
+    for (auto a = exr.header.begin(); a != exr.header.end(); ++a) {
+        const std::string_view name = a.name();
+        if (!OIIO::Strutil::starts_with(name, "pixent:"))
+            continue;
+        const Imf::Attribute& value = a.attribute();
+        if (auto* f = dynamic_cast<const Imf::FloatAttribute*>(&value))
+            spec.attribute(name, f->value());
+        else if (auto* i = dynamic_cast<const Imf::IntAttribute*>(&value))
+            spec.attribute(name, i->value());
+        else if (auto* t = dynamic_cast<const Imf::StringAttribute*>(&value))
+            spec.attribute(name, t->value());
+        else if (auto* v = dynamic_cast<const Imf::V3fAttribute*>(&value))
+            spec.attribute(name, OIIO::TypeVector, &v->value().x);
+    }
+    return spec;
 }
 
 // A message from the sampler names the deep file; make sure of it.
@@ -116,7 +158,7 @@ MapsResult MapsCache::compute(const std::string& deep_path, const MapsOptions& o
             return Error{naming(maps.error(), deep_path)};
         auto cached = std::make_shared<CachedMaps>();
         cached->maps = std::move(*maps);
-        cached->spec = maps_spec(cached->maps.summary);
+        cached->spec = image_spec(maps_spec(cached->maps.summary));
         // The plugin serves scanlines; a tile size meant for writing the maps file
         // would not describe how it lays them out.
         cached->spec.tile_width = cached->spec.tile_height = 0;

@@ -4,8 +4,14 @@
 #include "sampler/exr_output.h"
 #include "sampler/output_file.h"
 
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imageio.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFloatAttribute.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfInputFile.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfPartType.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfThreading.h>
 
 #include <algorithm>
 #include <cmath>
@@ -124,24 +130,16 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
 
 Status write_spp_map(const std::string& path, const Imath::Box2i& w,
                      std::span<const uint32_t> target, const SppMapInfo& info) {
-    OIIO::ImageSpec spec(w.max.x - w.min.x + 1, w.max.y - w.min.y + 1, 1,
-                         OIIO::TypeDesc::FLOAT);
-    spec.x = w.min.x;
-    spec.y = w.min.y;
-    spec.full_x = spec.x;
-    spec.full_y = spec.y;
-    spec.full_width = spec.width;
-    spec.full_height = spec.height;
-    spec.channelnames = {"spp"};
-    spec.attribute("compression", "zip");
-    spec.attribute("pixent:criterion", info.criterion);
-    spec.attribute("pixent:source", info.source);
-    spec.attribute("pixent:budget", float(info.budget));
-    spec.attribute("pixent:max_spp", int(info.max_spp));
-    spec.attribute("pixent:extra", std::to_string(info.given));
+    FloatExrSpec spec(w, w, {"spp"}, Imf::ZIP_COMPRESSION);
+    Imf::Header& h = spec.header;
+    h.insert("pixent:criterion", Imf::StringAttribute(info.criterion));
+    h.insert("pixent:source", Imf::StringAttribute(info.source));
+    h.insert("pixent:budget", Imf::FloatAttribute(float(info.budget)));
+    h.insert("pixent:max_spp", Imf::IntAttribute(int(info.max_spp)));
+    h.insert("pixent:extra", Imf::StringAttribute(std::to_string(info.given)));
     return write_float_exr(path, spec, [&](int y0, int y1, std::span<float> out) {
-        const size_t first = size_t(y0 - spec.y) * spec.width;
-        std::copy_n(target.begin() + ptrdiff_t(first), size_t(y1 - y0) * spec.width,
+        const size_t first = size_t(y0 - w.min.y) * size_t(spec.width());
+        std::copy_n(target.begin() + ptrdiff_t(first), size_t(y1 - y0) * size_t(spec.width()),
                     out.begin());
         return Status();
     });
@@ -150,38 +148,44 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& w,
 Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
     if (Status s = check_exr_headers(path, max_memory); !s)
         return Error{s.error()};
-    auto in = OIIO::ImageInput::open(path);
-    if (!in) {
-        std::string message = OIIO::geterror();
-        std::replace(message.begin(), message.end(), '\n', ' ');
-        return Error{path + ": " + message};
-    }
-    const OIIO::ImageSpec& spec = in->spec();
-    if (spec.deep)
-        return Error{path + ": a deep image, not a sample-count map"};
-    const int c = spec.channelindex("spp");
-    if (c < 0)
-        return Error{path + ": no spp channel"};
-    if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1)
-        return Error{path + ": empty or 3-D data window"};
-    // The float read and the counts: 8 bytes a pixel.
-    const uint64_t pixels = uint64_t(spec.width) * uint64_t(spec.height);
-    if (max_memory && pixels > max_memory / 8)
-        return Error{path + ": map of " + std::to_string(spec.width) + "x" +
-                     std::to_string(spec.height) +
-                     " pixels needs more memory than the limit allows"};
+    auto fail = [&](std::string what) -> Error {
+        std::replace(what.begin(), what.end(), '\n', ' ');
+        return Error{path + ": " + what};
+    };
     SppMap map;
-    map.data_window = Imath::Box2i({spec.x, spec.y},
-                                   {spec.x + spec.width - 1, spec.y + spec.height - 1});
-    std::vector<float> values(static_cast<size_t>(pixels));
-    if (!in->read_image(0, 0, c, c + 1, OIIO::TypeDesc::FLOAT, values.data()))
-        return Error{path + ": " + in->geterror()};
+    std::vector<float> values;
+    try {
+        Imf::InputFile in(path.c_str(), Imf::globalThreadCount());
+        const Imf::Header& header = in.header();
+        if (header.hasType() && Imf::isDeepData(header.type()))
+            return fail("a deep image, not a sample-count map");
+        if (!header.channels().findChannel("spp"))
+            return fail("no spp channel");
+        const Imath::Box2i& w = header.dataWindow();
+        const uint64_t width = uint64_t(int64_t(w.max.x) - w.min.x + 1);
+        const uint64_t height = uint64_t(int64_t(w.max.y) - w.min.y + 1);
+        // The float read and the counts: 8 bytes a pixel.
+        if (max_memory && width * height > max_memory / 8)
+            return fail("map of " + std::to_string(width) + "x" + std::to_string(height) +
+                        " pixels needs more memory than the limit allows");
+        map.data_window = w;
+        values.resize(size_t(width * height));
+        // Pixel (x, y) at base + x * 4 + y * 4 * width: the base is offset by the origin.
+        const ptrdiff_t origin = ptrdiff_t(w.min.x) + ptrdiff_t(w.min.y) * ptrdiff_t(width);
+        Imf::FrameBuffer fb;
+        fb.insert("spp", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(values.data() - origin),
+                                    sizeof(float), sizeof(float) * size_t(width)));
+        in.setFrameBuffer(fb);
+        in.readPixels(w.min.y, w.max.y);
+    } catch (const std::exception& e) {
+        return fail(e.what());
+    }
     map.spp.resize(values.size());
     for (size_t i = 0; i < values.size(); ++i) {
         const float v = values[i];
         if (!std::isfinite(v) || v < 0 || v > 4294967295.f || v != std::floor(v))
-            return Error{path + ": spp value " + std::to_string(v) + " at pixel " +
-                         std::to_string(i) + " is not a ray count"};
+            return fail("spp value " + std::to_string(v) + " at pixel " + std::to_string(i) +
+                        " is not a ray count");
         map.spp[i] = uint32_t(v);
     }
     return map;

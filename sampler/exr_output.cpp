@@ -26,91 +26,40 @@ namespace pixent {
 
 namespace {
 
-Imf::Compression compression_of(const std::string& name) {
-    if (name == "rle")
-        return Imf::RLE_COMPRESSION;
-    if (name == "zips")
-        return Imf::ZIPS_COMPRESSION;
-    if (name == "zip")
-        return Imf::ZIP_COMPRESSION;
-    if (name == "piz")
-        return Imf::PIZ_COMPRESSION;
-    return Imf::NO_COMPRESSION;
-}
-
-void insert_attributes(const OIIO::ImageSpec& spec, Imf::Header& header) {
-    for (const OIIO::ParamValue& p : spec.extra_attribs) {
-        const std::string name = p.name().string();
-        const OIIO::TypeDesc t = p.type();
-        if (name == "compression" || name == "DateTime")
-            continue;
-        if (t == OIIO::TypeFloat)
-            header.insert(name, Imf::FloatAttribute(p.get_float()));
-        else if (t == OIIO::TypeInt)
-            header.insert(name, Imf::IntAttribute(p.get_int()));
-        else if (t == OIIO::TypeString)
-            header.insert(name, Imf::StringAttribute(p.get_string()));
-        else if (t.basetype == OIIO::TypeDesc::FLOAT && t.basevalues() == 3) {
-            const float* v = static_cast<const float*>(p.data());
-            header.insert(name, Imf::V3fAttribute(Imath::V3f(v[0], v[1], v[2])));
-        }
-    }
-}
-
-Imf::Header header_of(const OIIO::ImageSpec& spec) {
-    const Imath::Box2i data({spec.x, spec.y},
-                            {spec.x + spec.width - 1, spec.y + spec.height - 1});
-    const Imath::Box2i display({spec.full_x, spec.full_y},
-                               {spec.full_x + spec.full_width - 1,
-                                spec.full_y + spec.full_height - 1});
-    Imf::Header header(display, data);
-    header.compression() = compression_of(spec.get_string_attribute("compression"));
-    for (const std::string& name : spec.channelnames)
-        header.channels().insert(name, Imf::Channel(Imf::FLOAT));
-    insert_attributes(spec, header);
-    return header;
-}
-
 // Rows of `nc` floats a pixel, as OpenEXR slices: pixel (x, y) lives at
 // base + x * xstride + y * ystride, so the base is offset by the rows' origin.
-void write_pixels(Imf::OutputFile& file, const OIIO::ImageSpec& spec, int y0, int y1,
+void write_pixels(Imf::OutputFile& file, const FloatExrSpec& spec, int y0, int y1,
                   const float* rows) {
-    const int nc = spec.nchannels;
-    const size_t xs = sizeof(float) * nc, ys = xs * spec.width;
+    const size_t nc = spec.channels.size();
+    const size_t xs = sizeof(float) * nc, ys = xs * size_t(spec.width());
     char* base = reinterpret_cast<char*>(const_cast<float*>(rows)) -
-                 ptrdiff_t(spec.x) * ptrdiff_t(xs) - ptrdiff_t(y0) * ptrdiff_t(ys);
+                 ptrdiff_t(spec.data_window().min.x) * ptrdiff_t(xs) -
+                 ptrdiff_t(y0) * ptrdiff_t(ys);
     Imf::FrameBuffer fb;
-    for (int c = 0; c < nc; ++c)
-        fb.insert(spec.channelnames[c], Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
+    for (size_t c = 0; c < nc; ++c)
+        fb.insert(spec.channels[c], Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
     file.setFrameBuffer(fb);
     file.writePixels(y1 - y0);
 }
 
 // The value bytes of a fixed-size attribute (float, int, V3f) as OpenEXR stores them:
 // little-endian, as on every machine pixent builds for.
-bool attribute_bytes(const OIIO::ParamValue& p, std::string& type, std::string& bytes) {
-    const OIIO::TypeDesc t = p.type();
-    if (t == OIIO::TypeFloat) {
-        const float v = p.get_float();
-        type = "float";
-        bytes.assign(reinterpret_cast<const char*>(&v), 4);
-    } else if (t == OIIO::TypeInt) {
-        const int32_t v = p.get_int();
-        type = "int";
-        bytes.assign(reinterpret_cast<const char*>(&v), 4);
-    } else if (t.basetype == OIIO::TypeDesc::FLOAT && t.basevalues() == 3) {
-        type = "v3f";
-        bytes.assign(static_cast<const char*>(p.data()), 12);
-    } else {
+bool attribute_bytes(const Imf::Attribute& a, std::string& bytes) {
+    if (auto* f = dynamic_cast<const Imf::FloatAttribute*>(&a))
+        bytes.assign(reinterpret_cast<const char*>(&f->value()), 4);
+    else if (auto* i = dynamic_cast<const Imf::IntAttribute*>(&a))
+        bytes.assign(reinterpret_cast<const char*>(&i->value()), 4);
+    else if (auto* v = dynamic_cast<const Imf::V3fAttribute*>(&a))
+        bytes.assign(reinterpret_cast<const char*>(&v->value().x), 12);
+    else
         return false;
-    }
     return true;
 }
 
-// Overwrites the values of the fixed-size attributes of `spec` in the single-part
+// Overwrites the values of the fixed-size attributes of `header` in the single-part
 // header of the OpenEXR file `path` (which OpenEXR has just written): the header is
 // walked attribute by attribute from the start of the file.
-Status patch_header(const std::string& path, const OIIO::ImageSpec& spec) {
+Status patch_header(const std::string& path, const Imf::Header& header) {
     const int fd = ::open(path.c_str(), O_RDWR);
     if (fd < 0)
         return Error{path + ": cannot reopen to finish its header: " + std::strerror(errno)};
@@ -150,15 +99,17 @@ Status patch_header(const std::string& path, const OIIO::ImageSpec& spec) {
         values.emplace_back(name + '\0' + type + '\0' + std::to_string(size), at);
         at += size_t(size);
     }
-    for (const OIIO::ParamValue& p : spec.extra_attribs) {
-        std::string type, bytes;
-        if (!attribute_bytes(p, type, bytes))
+    for (auto a = header.begin(); a != header.end(); ++a) {
+        std::string bytes;
+        if (!attribute_bytes(a.attribute(), bytes))
             continue;
-        const std::string key = p.name().string() + '\0' + type + '\0' + std::to_string(bytes.size());
+        const std::string type = a.attribute().typeName();
+        const std::string key =
+            std::string(a.name()) + '\0' + type + '\0' + std::to_string(bytes.size());
         auto it = std::find_if(values.begin(), values.end(),
                                [&](const auto& v) { return v.first == key; });
         if (it == values.end())
-            return Error{path + ": its header has no " + type + " attribute " + p.name().string()};
+            return Error{path + ": its header has no " + type + " attribute " + a.name()};
         if (::pwrite(fd, bytes.data(), bytes.size(), off_t(it->second)) != ssize_t(bytes.size()))
             return Error{path + ": cannot write its header: " + std::strerror(errno)};
     }
@@ -167,15 +118,25 @@ Status patch_header(const std::string& path, const OIIO::ImageSpec& spec) {
 
 }  // namespace
 
+FloatExrSpec::FloatExrSpec(const Imath::Box2i& data_window, const Imath::Box2i& display_window,
+                           std::vector<std::string> channel_names, Imf::Compression compression)
+    : header(display_window, data_window), channels(std::move(channel_names)) {
+    header.compression() = compression;
+    for (const std::string& name : channels)
+        header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+}
+
 struct FloatExrStream::Impl {
+    explicit Impl(const FloatExrSpec& s) : spec(s) {}
     std::string path, tmp;
-    OIIO::ImageSpec spec;
+    FloatExrSpec spec;
     std::unique_ptr<Imf::OutputFile> file;
     int next_row = 0;
     bool done = false;
 };
 
-FloatExrStream::FloatExrStream() : m_impl(std::make_unique<Impl>()) {}
+FloatExrStream::FloatExrStream(const FloatExrSpec& spec)
+    : m_impl(std::make_unique<Impl>(spec)) {}
 
 FloatExrStream::~FloatExrStream() {
     if (m_impl->done)
@@ -189,15 +150,14 @@ FloatExrStream::~FloatExrStream() {
 }
 
 Expected<std::unique_ptr<FloatExrStream>> FloatExrStream::create(const std::string& path,
-                                                                 const OIIO::ImageSpec& spec) {
-    std::unique_ptr<FloatExrStream> s(new FloatExrStream);
+                                                                 const FloatExrSpec& spec) {
+    std::unique_ptr<FloatExrStream> s(new FloatExrStream(spec));
     Impl& impl = *s->m_impl;
     impl.path = path;
     impl.tmp = temporary_path(path);
-    impl.spec = spec;
-    impl.next_row = spec.y;
+    impl.next_row = spec.data_window().min.y;
     try {
-        impl.file = std::make_unique<Imf::OutputFile>(impl.tmp.c_str(), header_of(spec),
+        impl.file = std::make_unique<Imf::OutputFile>(impl.tmp.c_str(), spec.header,
                                                       Imf::globalThreadCount());
     } catch (const std::exception& e) {
         std::error_code ec;
@@ -209,8 +169,8 @@ Expected<std::unique_ptr<FloatExrStream>> FloatExrStream::create(const std::stri
 
 Status FloatExrStream::write_rows(int y0, int y1, std::span<const float> rows) {
     Impl& impl = *m_impl;
-    if (!impl.file || y0 != impl.next_row || y1 > impl.spec.y + impl.spec.height ||
-        rows.size() != size_t(y1 - y0) * size_t(impl.spec.width) * size_t(impl.spec.nchannels))
+    if (!impl.file || y0 != impl.next_row || y1 > impl.spec.data_window().max.y + 1 ||
+        rows.size() != size_t(y1 - y0) * size_t(impl.spec.width()) * impl.spec.channels.size())
         return Error{impl.path + ": rows out of order"};
     try {
         write_pixels(*impl.file, impl.spec, y0, y1, rows.data());
@@ -221,31 +181,32 @@ Status FloatExrStream::write_rows(int y0, int y1, std::span<const float> rows) {
     return {};
 }
 
-Status FloatExrStream::finish(const OIIO::ImageSpec& final_spec) {
+Status FloatExrStream::finish(const FloatExrSpec& final_spec) {
     Impl& impl = *m_impl;
-    if (!impl.file || impl.next_row != impl.spec.y + impl.spec.height)
+    if (!impl.file || impl.next_row != impl.spec.data_window().max.y + 1)
         return Error{impl.path + ": incomplete"};
     try {
         impl.file.reset();  // writes the offset table and closes
     } catch (const std::exception& e) {
         return Error{impl.path + ": cannot write: " + e.what()};
     }
-    if (Status s = patch_header(impl.tmp, final_spec); !s)
+    if (Status s = patch_header(impl.tmp, final_spec.header); !s)
         return s;
     impl.done = true;
     return commit_temporary(impl.tmp, impl.path);
 }
 
-Status write_float_exr(const std::string& path, const OIIO::ImageSpec& spec,
+Status write_float_exr(const std::string& path, const FloatExrSpec& spec,
                        const std::function<Status(int, int, std::span<float>)>& rows) {
     auto stream = FloatExrStream::create(path, spec);
     if (!stream)
         return Error{stream.error()};
     const int block = 64;
+    const int y_end = spec.data_window().max.y + 1;
     std::vector<float> buffer;
-    for (int y = spec.y; y < spec.y + spec.height; y += block) {
-        const int y1 = std::min(y + block, spec.y + spec.height);
-        buffer.resize(size_t(y1 - y) * size_t(spec.width) * size_t(spec.nchannels));
+    for (int y = spec.data_window().min.y; y < y_end; y += block) {
+        const int y1 = std::min(y + block, y_end);
+        buffer.resize(size_t(y1 - y) * size_t(spec.width()) * spec.channels.size());
         if (Status s = rows(y, y1, buffer); !s)
             return s;
         if (Status s = (*stream)->write_rows(y, y1, buffer); !s)

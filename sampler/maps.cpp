@@ -3,6 +3,10 @@
 #include "sampler/exr_output.h"
 #include "sampler/output_file.h"
 
+#include <OpenEXR/ImfFloatAttribute.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfVecAttribute.h>
 #include <OpenImageIO/strutil.h>
 #include <tbb/blocked_range.h>
 #include <tbb/concurrent_queue.h>
@@ -494,37 +498,26 @@ Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& opt
     return maps;
 }
 
-OIIO::ImageSpec maps_spec(const MapsSummary& summary) {
-    const Imath::Box2i& w = summary.data_window;
-    OIIO::ImageSpec spec(w.max.x - w.min.x + 1, w.max.y - w.min.y + 1, kMapChannelCount,
-                         OIIO::TypeDesc::FLOAT);
-    spec.x = w.min.x;
-    spec.y = w.min.y;
-    const Imath::Box2i& d = summary.display_window;
-    spec.full_x = d.min.x;
-    spec.full_y = d.min.y;
-    spec.full_width = d.max.x - d.min.x + 1;
-    spec.full_height = d.max.y - d.min.y + 1;
-    spec.channelnames = map_channel_names();
-    spec.alpha_channel = -1;
-    spec.z_channel = -1;
+FloatExrSpec maps_spec(const MapsSummary& summary) {
     // Noisy float maps shrink by a quarter at best under zip, which would double the
     // processor's time: they are stored as they are.
-    spec.attribute("compression", "none");
+    FloatExrSpec spec(summary.data_window, summary.display_window, map_channel_names(),
+                      Imf::NO_COMPRESSION);
+    Imf::Header& h = spec.header;
     const MapsOptions& o = summary.options;
-    const float weights[3] = {float(o.weights[0]), float(o.weights[1]), float(o.weights[2])};
-    spec.attribute("pixent:delta", float(o.delta));
-    // Three floats are a vector: what OpenEXR's V3f attribute reads back as.
-    spec.attribute("pixent:weights", OIIO::TypeVector, weights);
-    spec.attribute("pixent:blend", blend_name(o));
-    const float ht[3] = {float(summary.HT[0]), float(summary.HT[1]), float(summary.HT[2])};
-    const float hi[3] = {float(summary.HI[0]), float(summary.HI[1]), float(summary.HI[2])};
-    spec.attribute("pixent:HT", OIIO::TypeVector, ht);
-    spec.attribute("pixent:HI", OIIO::TypeVector, hi);
-    spec.attribute("pixent:HTg", float(summary.HTg));
-    spec.attribute("pixent:HIg", float(summary.HIg));
-    spec.attribute("pixent:geometric", int(summary.geometric));
-    spec.attribute("pixent:channels", OIIO::Strutil::join(map_channel_names(), ","));
+    auto v3f = [](const std::array<double, 3>& v) {
+        return Imf::V3fAttribute(Imath::V3f(float(v[0]), float(v[1]), float(v[2])));
+    };
+    h.insert("pixent:delta", Imf::FloatAttribute(float(o.delta)));
+    h.insert("pixent:weights", v3f(o.weights));
+    h.insert("pixent:blend", Imf::StringAttribute(blend_name(o)));
+    h.insert("pixent:HT", v3f(summary.HT));
+    h.insert("pixent:HI", v3f(summary.HI));
+    h.insert("pixent:HTg", Imf::FloatAttribute(float(summary.HTg)));
+    h.insert("pixent:HIg", Imf::FloatAttribute(float(summary.HIg)));
+    h.insert("pixent:geometric", Imf::IntAttribute(int(summary.geometric)));
+    h.insert("pixent:channels",
+             Imf::StringAttribute(OIIO::Strutil::join(map_channel_names(), ",")));
     return spec;
 }
 

@@ -4,11 +4,10 @@
 
 #include "sampler/deep_reader.h"
 #include "sampler/expected.h"
+#include "sampler/exr_output.h"
 #include "sampler/huge_pages.h"
 #include "sampler/measures.h"
 
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imageio.h>
 
 #include <functional>
 #include <span>
@@ -109,9 +108,9 @@ struct Maps {
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
                             const ProgressFn& progress = {});
 
-// The ImageSpec of a maps image: float channels of CONTRACT §4 and the header
-// attributes (options in force, HT/HI). The maps file and the plugin both use it.
-OIIO::ImageSpec maps_spec(const MapsSummary& summary);
+// The maps image: float channels of CONTRACT §4 and the header attributes (options in
+// force, HT/HI). The maps file and the plugin both use it.
+FloatExrSpec maps_spec(const MapsSummary& summary);
 
 // Writes the maps to `path` through a temporary file in the same folder, renamed when
 // complete. `rows(y0, y1, out)` fills rows [y0, y1) of the data window.
