@@ -36,6 +36,7 @@ foreach(_prop INTERFACE_INCLUDE_DIRECTORIES INTERFACE_SYSTEM_INCLUDE_DIRECTORIES
 endforeach()
 
 set(PIXENT_PLUGIN_DIR ${CMAKE_INSTALL_LIBDIR}/pixent/plugins)
+set(PIXENT_MODULE_DIR ${CMAKE_INSTALL_LIBDIR}/pixent)
 set(PIXENT_DATA_DIR ${CMAKE_INSTALL_DATADIR}/pixent)
 # Build-tree layout mirrors the install layout, so tests run the real programs.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

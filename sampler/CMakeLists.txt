@@ -1,8 +1,9 @@
+# The measures, maps, allocation and their files: OpenEXR, TBB and OIIO's utility
+# library only, so that pixent-sample starts without OIIO's image library.
 add_library(pixent_sampler STATIC
     allocation.cpp
     deep_reader.cpp
     exr_output.cpp
-    heat_maps.cpp
     maps.cpp
     maps_spool.cpp
     measures.cpp
@@ -11,7 +12,22 @@ add_library(pixent_sampler STATIC
 )
 target_include_directories(pixent_sampler PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(pixent_sampler PUBLIC
-    OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath TBB::tbb)
+    OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR Imath::Imath TBB::tbb)
+
+# The heat maps and map statistics, through OIIO's image library.
+add_library(pixent_images STATIC heat_maps.cpp)
+target_link_libraries(pixent_images PUBLIC pixent_sampler OpenImageIO::OpenImageIO)
+
+# The same as a module that pixent-sample loads when it needs it (images_module.h).
+add_library(pixent_images_module MODULE images_module.cpp)
+target_link_libraries(pixent_images_module PRIVATE pixent_images)
+set_target_properties(pixent_images_module PROPERTIES
+    OUTPUT_NAME pixent_images PREFIX ""
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib/pixent
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+# Its copies of pixent's and the static libraries' code stay its own.
+target_link_options(pixent_images_module PRIVATE -Wl,--exclude-libs,ALL)
+install(TARGETS pixent_images_module LIBRARY DESTINATION ${PIXENT_MODULE_DIR})
 
 # zlib's one-shot calls through libdeflate, for executables to link: OpenEXR's
 # ZIP codecs then inflate and deflate in about half the time (see the file).

@@ -1,5 +1,6 @@
 #include "sampler/heat_maps.h"
 
+#include "sampler/images_module.h"
 #include "sampler/output_file.h"
 
 #include <OpenImageIO/imagebufalgo.h>
@@ -47,6 +48,15 @@ float quantile_of_nonzero(const OIIO::ImageBuf& plane, double q) {
 }
 
 }  // namespace
+
+MapStats map_stats(std::span<const float> map, int width, int height) {
+    const OIIO::ImageSpec spec(width, height, 1, OIIO::TypeDesc::FLOAT);
+    const OIIO::ImageBuf image(spec, const_cast<float*>(map.data()));
+    const auto stats = OIIO::ImageBufAlgo::computePixelStats(image);
+    if (stats.min.empty())
+        return {};
+    return {stats.min[0], stats.avg[0], stats.max[0]};
+}
 
 OIIO::ImageBuf temperature_map(const OIIO::ImageBuf& src, float range) {
     return OIIO::ImageBufAlgo::color_map(

@@ -26,7 +26,7 @@ target_sources(pixent_tracer PRIVATE pass.cpp)
 target_compile_definitions(pixent_tracer PRIVATE
     PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-target_link_libraries(pixent_tracer PUBLIC pixent_sampler)
+target_link_libraries(pixent_tracer PUBLIC pixent_images)
 add_executable(pixent-render cmd/pixent_render.cpp)
 target_link_libraries(pixent-render PRIVATE pixent_tracer pixent_cli pixent_zlib)
 target_compile_definitions(pixent-render PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")

@@ -2,15 +2,14 @@
 
 #include "sampler/allocation.h"
 #include "sampler/cmd/cli.h"
+#include "sampler/cmd/images_loader.h"
 #include "sampler/exr_output.h"
-#include "sampler/heat_maps.h"
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
 #include "sampler/memory_limit.h"
 #include "sampler/output_file.h"
 
 #include <OpenImageIO/argparse.h>
-#include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/strutil.h>
 #include <OpenEXR/ImfThreading.h>
 
@@ -174,6 +173,11 @@ int main(int argc, const char** argv) {
         return pixent::cli::fail(kProgram, summary.error());
     for (const std::string& w : summary->warnings)
         std::fprintf(stderr, "%s: %s: warning: %s\n", kProgram, deep_path.c_str(), w.c_str());
+    // The heat maps and the summary's statistics need OIIO's image library: it loads
+    // while the files are finished.
+    pixent::cli::ImagesLoader images;
+    if (!png_dir.empty() || !common.quiet)
+        images.start();
 
     const int y_min = summary->data_window.min.y;
     auto spooled_rows = [&](int y0, int, std::span<float> out) -> pixent::Status {
@@ -212,8 +216,11 @@ int main(int argc, const char** argv) {
     if (pixent::cli::interrupted())
         return fail_cleanly("interrupted");
     if (!png_dir.empty()) {
-        if (auto s = pixent::write_png_maps(png_dir, "image", *summary, spooled_rows, shares.target,
-                                            &written);
+        auto module = images.get();
+        if (!module)
+            return fail_cleanly(module.error());
+        if (auto s = (*module)->write_png_maps(png_dir, "image", *summary, spooled_rows,
+                                               shares.target, &written);
             !s)
             return fail_cleanly(s.error());
     }
@@ -221,15 +228,21 @@ int main(int argc, const char** argv) {
     if (!common.quiet) {
         const Imath::Box2i& w = summary->data_window;
         const int width = w.max.x - w.min.x + 1, height = w.max.y - w.min.y + 1;
-        OIIO::ImageSpec spec(width, height, 1, OIIO::TypeDesc::FLOAT);
-        OIIO::ImageBuf map(spec, summary->criterion_map.data());
-        const auto stats = OIIO::ImageBufAlgo::computePixelStats(map);
+        // The files are written: a module that will not load costs only the statistics.
+        auto module = images.get();
+        if (!module)
+            std::fprintf(stderr, "%s: warning: %s: no criterion statistics\n", kProgram,
+                         module.error().c_str());
         std::printf("%s: %s\n", kProgram, deep_path.c_str());
         std::printf("  pixels      %zu (%dx%d), rays %llu (%.2f per pixel)\n",
                     summary->spp.size(), width, height, (unsigned long long)summary->rays,
                     double(summary->rays) / double(std::max<size_t>(summary->spp.size(), 1)));
-        std::printf("  criterion   %s: min %.6g, mean %.6g, max %.6g\n", criterion_name.c_str(),
-                    stats.min[0], stats.avg[0], stats.max[0]);
+        if (module) {
+            const pixent::MapStats stats =
+                (*module)->map_stats(summary->criterion_map, width, height);
+            std::printf("  criterion   %s: min %.6g, mean %.6g, max %.6g\n",
+                        criterion_name.c_str(), stats.min, stats.mean, stats.max);
+        }
         std::printf("  extra rays  %llu given of %llu (budget %g per pixel, max-spp %u)\n",
                     (unsigned long long)shares.given, (unsigned long long)shares.requested,
                     allocation.budget, allocation.max_spp);

@@ -66,11 +66,11 @@ struct RunResult {
 };
 
 // Runs `pixent-sample ARGS` in `dir` through the shell, after `prefix` (e.g. a ulimit).
-RunResult run(const fs::path& dir, const std::string& args,
-              const std::string& prefix = "") {
+RunResult run(const fs::path& dir, const std::string& args, const std::string& prefix = "",
+              const std::string& program = kProgram) {
     const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
     const std::string command = "cd " + quote(dir.string()) + " && " + prefix +
-                                (prefix.empty() ? "" : "; ") + "exec " + quote(kProgram) +
+                                (prefix.empty() ? "" : "; ") + "exec " + quote(program) +
                                 " " + args + " >" + quote(out.string()) + " 2>" +
                                 quote(err.string());
     const int raw = std::system(("sh -c " + quote(command)).c_str());
@@ -510,6 +510,62 @@ TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
     EXPECT_EQ(image.spec.nchannels, 3);
     EXPECT_EQ(image.spec.width, 764);
     EXPECT_EQ(image.spec.height, 406);
+}
+
+// The summary's criterion line gives the minimum, mean and maximum of the criterion's
+// map, here worked out from the maps file.
+TEST(PixentSample, SummaryGivesTheCriterionsMinimumMeanAndMaximum) {
+    const fs::path dir = test_dir();
+    write_fixture(dir, "in.exr");
+    const RunResult r = run(dir, "in.exr --criterion CB --maps maps.exr");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Image maps = read_image(dir / "maps.exr");
+    const size_t pixels = size_t(maps.spec.image_pixels());
+    ASSERT_GT(pixels, 0u);
+    double lo = INFINITY, hi = -INFINITY, sum = 0;
+    for (size_t p = 0; p < pixels; ++p) {
+        const double v = maps.at(p, "CB");
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+        sum += v;
+    }
+    ASSERT_LT(lo, hi); // a map that varies, so that the three numbers differ
+    double min = NAN, mean = NAN, max = NAN;
+    const size_t at = r.out.find("  criterion   CB: ");
+    ASSERT_NE(at, std::string::npos) << r.out;
+    ASSERT_EQ(std::sscanf(r.out.c_str() + at, "  criterion   CB: min %lf, mean %lf, max %lf",
+                          &min, &mean, &max),
+              3)
+        << r.out;
+    // Printed with 6 significant digits.
+    EXPECT_NEAR(min, lo, 1e-5 * std::abs(lo) + 1e-12);
+    EXPECT_NEAR(mean, sum / double(pixels), 1e-5 * std::abs(sum / double(pixels)));
+    EXPECT_NEAR(max, hi, 1e-5 * std::abs(hi));
+}
+
+// The image module (heat maps, statistics) missing from beside the program: --png
+// fails in one line naming it and leaves nothing; a run without --png writes its
+// files and leaves out only the criterion's statistics, with a warning.
+TEST(PixentSample, MissingImageModuleCostsOnlyWhatNeedsIt) {
+    const fs::path dir = test_dir();
+    fs::create_directories(dir / "bin");
+    fs::copy_file(kProgram, dir / "bin" / "pixent-sample");
+    const std::string program = (dir / "bin" / "pixent-sample").string();
+    write_fixture(dir, "in.exr");
+    fs::create_directories(dir / "out");
+
+    const RunResult png = run(dir, "in.exr -o out/spp.exr --png out/png", "", program);
+    expect_clean_failure(png, 1, "pixent_images.so", dir / "out");
+
+    const RunResult plain = run(dir, "in.exr -o out/spp.exr", "", program);
+    EXPECT_EQ(plain.status, 0) << plain.err;
+    const std::vector<std::string> err = lines(plain.err);
+    ASSERT_EQ(err.size(), 1u) << plain.err;
+    EXPECT_EQ(err[0].rfind("pixent-sample: warning: ", 0), 0u) << err[0];
+    EXPECT_NE(err[0].find("pixent_images.so"), std::string::npos) << err[0];
+    EXPECT_NE(plain.out.find("HT (eq. 5)"), std::string::npos) << plain.out;
+    EXPECT_EQ(plain.out.find("criterion"), std::string::npos) << plain.out;
+    EXPECT_EQ(listing(dir / "out"), (std::set<std::string>{"spp.exr"}));
 }
 
 } // namespace

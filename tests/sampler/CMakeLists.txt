@@ -8,7 +8,7 @@ endforeach()
 # link it too.
 add_library(pixent_test_fixture STATIC deep_fixture.cpp)
 target_include_directories(pixent_test_fixture PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_test_fixture PUBLIC pixent_sampler OpenEXR::OpenEXR Imath::Imath GTest::gtest)
+target_link_libraries(pixent_test_fixture PUBLIC pixent_images OpenEXR::OpenEXR Imath::Imath GTest::gtest)
 
 # Fixture tests: files the tests write, and the real ones of data/deep.
 foreach(_test maps reader)
