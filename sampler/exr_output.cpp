@@ -132,8 +132,12 @@ struct FloatExrStream::Impl {
     FloatExrSpec spec;
     std::unique_ptr<Imf::OutputFile> file;
     int next_row = 0;
+    size_t unflushed = 0;  // bytes given since the last start_writeback
     bool done = false;
 };
+
+// The disk writes a large file while its rows are still being made.
+constexpr size_t kWritebackBytes = size_t(32) << 20;
 
 FloatExrStream::FloatExrStream(const FloatExrSpec& spec)
     : m_impl(std::make_unique<Impl>(spec)) {}
@@ -178,6 +182,11 @@ Status FloatExrStream::write_rows(int y0, int y1, std::span<const float> rows) {
         return Error{impl.path + ": cannot write: " + e.what()};
     }
     impl.next_row = y1;
+    impl.unflushed += rows.size_bytes();
+    if (impl.unflushed >= kWritebackBytes) {
+        start_writeback(impl.tmp);
+        impl.unflushed = 0;
+    }
     return {};
 }
 

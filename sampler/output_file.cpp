@@ -32,6 +32,14 @@ Status write_atomically(const std::string& path,
     return commit_temporary(tmp, path);
 }
 
+void start_writeback(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return;
+    ::sync_file_range(fd, 0, 0, SYNC_FILE_RANGE_WRITE);
+    ::close(fd);
+}
+
 Status commit_temporary(const std::string& tmp, const std::string& path) {
     auto fail = [&](const std::string& what) -> Status {
         const std::string message = path + ": cannot write: " + what;

@@ -18,6 +18,10 @@ std::string temporary_path(const std::string& path);
 // file, or the whole new one. On failure `tmp` is removed.
 Status commit_temporary(const std::string& tmp, const std::string& path);
 
+// Starts writing the pages of `path` written so far to the disk, without waiting for
+// them, so that the fsync of commit_temporary has little left to wait for. Best effort.
+void start_writeback(const std::string& path);
+
 // Writes `path` by calling `write(tmp)` on a temporary name, then commit_temporary once
 // `write` succeeded. On failure the temporary file is removed.
 Status write_atomically(const std::string& path,
