@@ -2,6 +2,8 @@
 
 #include "tracer/output_file.h"
 
+#include "sampler/output_file.h"
+
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfDeepFrameBuffer.h>
 #include <OpenEXR/ImfDeepScanLineOutputFile.h>
@@ -170,6 +172,12 @@ bool DeepWriter::write(const RowBlock& block, std::string& error)
         return false;
     }
     m_next_row = block.y_end;
+    // The disk takes the file while the rest is traced (see FloatExrStream).
+    m_unflushed += nsamples * (6 * sizeof(float) + 4 * sizeof(half));
+    if (m_unflushed >= kWritebackBytes) {
+        start_writeback(m_temporary);
+        m_unflushed = 0;
+    }
     return true;
 }
 

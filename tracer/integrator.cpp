@@ -384,7 +384,7 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         if (depth >= k_roulette_depth) {
             const float q = std::max({beta.x, beta.y, beta.z});
             if (q < 1.0f) {
-                if (seq.pair_2d(pair + 3).x >= q)
+                if (seq.pair_1d(pair + 3) >= q)
                     break;
                 beta /= q;
             }

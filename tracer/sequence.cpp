@@ -129,27 +129,43 @@ uint32_t sobol_bits(uint32_t index, int dimension)
 
 PixelSequence::PixelSequence(uint32_t seed, int x, int y, uint32_t index)
     : m_pixel_key(mix_hash(seed, uint32_t(x), uint32_t(y), 0x5049584eull))
-    , m_index(index)
+    , m_index_reversed(reverse_bits(index))
 {
 }
 
+namespace {
+
+// The scramble seeds of (seed, pixel, pair): index shuffle (low word), x (high word)
+uint64_t pair_key(uint64_t pixel_key, uint32_t pair)
+{
+    uint64_t h = pixel_key ^ (uint64_t(pair) * 0x9e3779b97f4a7c15ull);
+    h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;
+    return h ^ (h >> 29);
+}
+
+}  // namespace
+
+// nested_scramble(sobol_bits(shuffled, d), seed) for d = 0, 1, with the bit reversals
+// that cancel left out: sobol_bits(i, 0) is reverse(i).
 Imath::V2f PixelSequence::pair_2d(uint32_t pair) const
 {
-    // Three scramble seeds per (seed, pixel, pair): index shuffle, x, y
-    uint64_t h = m_pixel_key ^ (uint64_t(pair) * 0x9e3779b97f4a7c15ull);
-    h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;
-    h ^= h >> 29;
-    // nested_scramble(sobol_bits(shuffled, d), seed) for d = 0, 1, with the
-    // bit reversals that cancel left out: sobol_bits(i, 0) is reverse(i).
-    const uint32_t shuffled = reverse_bits(scramble_reversed(reverse_bits(m_index), uint32_t(h)));
+    const uint64_t h = pair_key(m_pixel_key, pair);
+    const uint32_t shuffled = reverse_bits(scramble_reversed(m_index_reversed, uint32_t(h)));
     const uint32_t x = reverse_bits(scramble_reversed(shuffled, uint32_t(h >> 32)));
     const uint32_t y = reverse_bits(scramble_reversed(
         sobol1_reversed(shuffled), hash32(uint32_t(h) ^ uint32_t(h >> 32) ^ 0x3c6ef372u)));
     return {to_unit(x), to_unit(y)};
 }
 
+float PixelSequence::pair_1d(uint32_t pair) const
+{
+    const uint64_t h = pair_key(m_pixel_key, pair);
+    const uint32_t shuffled = reverse_bits(scramble_reversed(m_index_reversed, uint32_t(h)));
+    return to_unit(reverse_bits(scramble_reversed(shuffled, uint32_t(h >> 32))));
+}
+
 Imath::V2f PixelSequence::next_2d() { return pair_2d(m_pair++); }
 
-float PixelSequence::next_1d() { return pair_2d(m_pair++).x; }
+float PixelSequence::next_1d() { return pair_1d(m_pair++); }
 
 }  // namespace pixent

@@ -42,10 +42,12 @@ public:
 
     // Pair `pair` of this ray, without moving the cursor.
     Imath::V2f pair_2d(uint32_t pair) const;
+    // Its first coordinate, pair_2d(pair).x, at about half the cost.
+    float pair_1d(uint32_t pair) const;
 
 private:
     uint64_t m_pixel_key;
-    uint32_t m_index;
+    uint32_t m_index_reversed;  // the ray index, bit-reversed (Sobol dimension 0's order)
     uint32_t m_pair = 0;
 };
 

@@ -138,4 +138,18 @@ TEST(Sequence, MeanOfManyPointsIsOneHalf)
     EXPECT_NEAR(sy / 4096, 0.5, 1.0 / 4096);
 }
 
+// The one-coordinate shortcut is the pair's first coordinate, bit for bit.
+TEST(Sequence, PairOneDIsThePairsFirstCoordinate)
+{
+    for (uint32_t seed : {0u, 7u, 0xdeadbeefu})
+        for (int y : {0, 3, 1079})
+            for (int x : {0, 5, 1919})
+                for (uint32_t i = 0; i < 40; ++i)
+                    for (uint32_t pair = 0; pair < 24; ++pair) {
+                        const PixelSequence seq(seed, x, y, i);
+                        ASSERT_EQ(seq.pair_1d(pair), seq.pair_2d(pair).x)
+                            << seed << " " << x << " " << y << " " << i << " " << pair;
+                    }
+}
+
 }  // namespace
