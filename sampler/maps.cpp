@@ -9,7 +9,6 @@
 #include <OpenEXR/ImfVecAttribute.h>
 #include <OpenImageIO/strutil.h>
 #include <tbb/blocked_range.h>
-#include <tbb/concurrent_queue.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
@@ -18,6 +17,7 @@
 #include <atomic>
 #include <charconv>
 #include <cmath>
+#include <condition_variable>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -222,6 +222,23 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
 namespace {
 
 // What the pipeline carries for one chunk.
+// ThreadSanitizer does not see TBB's own hand-overs (libtbb is not instrumented): each
+// task body (a pipeline stage, a parallel_for range) ends with a release that the
+// caller acquires once the parallel work is over, so that the tasks' use of the
+// caller's stack frame happens before its reuse, in TSan's eyes as in fact.
+class StageFence {
+public:
+    struct Scope {
+        StageFence& fence;
+        ~Scope() { fence.m_done.fetch_add(1, std::memory_order_release); }
+    };
+    Scope enter() { return Scope{*this}; }
+    void acquire() const { (void)m_done.load(std::memory_order_acquire); }
+
+private:
+    std::atomic<uint64_t> m_done{0};
+};
+
 struct ChunkWork {
     int index = 0;
     DeepChunk chunk;
@@ -256,6 +273,32 @@ public:
 private:
     std::mutex m_mutex;
     std::vector<std::shared_ptr<ChunkWork>> m_items;
+};
+
+// The readers free for the pipeline's parallel stage; take() waits for one. A mutex,
+// not TBB's concurrent queue, so that ThreadSanitizer sees the hand-over (libtbb is
+// not instrumented).
+class ReaderPool {
+public:
+    DeepReader* take() {
+        std::unique_lock<std::mutex> lock(m_mutex);
+        m_freed.wait(lock, [&] { return !m_free.empty(); });
+        DeepReader* r = m_free.back();
+        m_free.pop_back();
+        return r;
+    }
+    void give(DeepReader* r) {
+        {
+            std::lock_guard<std::mutex> lock(m_mutex);
+            m_free.push_back(r);
+        }
+        m_freed.notify_one();
+    }
+
+private:
+    std::mutex m_mutex;
+    std::condition_variable m_freed;
+    std::vector<DeepReader*> m_free;
 };
 
 // The failure of the lowest chunk, whichever thread meets it first, so that the
@@ -303,7 +346,9 @@ void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& 
                                   : chunk.channel(DeepChannel::Z);
     const auto& Cs = chunk.channel(DeepChannel::Cos);
 
+    StageFence fence;
     tbb::parallel_for(tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& r) {
+        const auto scope = fence.enter();
         std::vector<Ray> rays;
         for (int row = r.begin(); row != r.end(); ++row) {
             CleaningCounts counts;
@@ -328,6 +373,7 @@ void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& 
             work.bad_colour[row] = counts.bad_colour;
         }
     });
+    fence.acquire();
 }
 
 }  // namespace
@@ -382,18 +428,19 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     const size_t tokens = size_t(2 * threads + 1);
     SparePool spare;
     FirstFailure failure;
+    StageFence fence;
 
     // One reader per thread for a file opened by path, so that chunks are read and
     // inflated side by side; a reader of a stream is shared, one chunk at a time.
     std::vector<std::unique_ptr<DeepReader>> more_readers;
-    tbb::concurrent_bounded_queue<DeepReader*> readers;
-    readers.push(&reader);
+    ReaderPool readers;
+    readers.give(&reader);
     for (int t = 1; t < threads && reader.can_reopen(); ++t) {
         auto again = reader.reopen();
         if (!again)
             return Error{again.error()};
         more_readers.push_back(std::move(*again));
-        readers.push(more_readers.back().get());
+        readers.give(more_readers.back().get());
     }
 
     tbb::parallel_pipeline(
@@ -401,6 +448,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
         tbb::make_filter<void, std::shared_ptr<ChunkWork>>(
             tbb::filter_mode::serial_in_order,
             [&](tbb::flow_control& fc) -> std::shared_ptr<ChunkWork> {
+                const auto scope = fence.enter();
                 if (next >= chunks || failure.any()) {
                     fc.stop();
                     return nullptr;
@@ -412,10 +460,10 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
             tbb::make_filter<std::shared_ptr<ChunkWork>, std::shared_ptr<ChunkWork>>(
                 tbb::filter_mode::parallel,
                 [&](std::shared_ptr<ChunkWork> work) {
-                    DeepReader* r = nullptr;
-                    readers.pop(r);
+                    const auto scope = fence.enter();
+                    DeepReader* r = readers.take();
                     const Status s = r->read_chunk(work->index, work->chunk);
-                    readers.push(r);
+                    readers.give(r);
                     if (!s)
                         failure.set(work->index, s);
                     else
@@ -424,6 +472,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                 }) &
             tbb::make_filter<std::shared_ptr<ChunkWork>, void>(
                 tbb::filter_mode::serial_in_order, [&](std::shared_ptr<ChunkWork> work) {
+                    const auto scope = fence.enter();
                     if (failure.any())
                         return;
                     const int y0 = reader.data_window().min.y + work->index * reader.rows_per_chunk();
@@ -452,6 +501,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                         progress(double(work->index + 1) / chunks);
                     spare.give(std::move(work));
                 }));
+    fence.acquire();
     if (failure.any())
         return Error{failure.error()};
 
