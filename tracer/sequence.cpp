@@ -14,6 +14,16 @@ constexpr uint32_t reverse_bits(uint32_t v)
     return __builtin_bswap32(v);
 }
 
+// reverse_bits of both halves of a 64-bit word at once, which swaps them:
+// (a << 32 | b) becomes (reverse_bits(b) << 32 | reverse_bits(a)).
+constexpr uint64_t reverse_bits_64(uint64_t v)
+{
+    v = ((v >> 1) & 0x5555555555555555ull) | ((v & 0x5555555555555555ull) << 1);
+    v = ((v >> 2) & 0x3333333333333333ull) | ((v & 0x3333333333333333ull) << 2);
+    v = ((v >> 4) & 0x0f0f0f0f0f0f0f0full) | ((v & 0x0f0f0f0f0f0f0f0full) << 4);
+    return __builtin_bswap64(v);
+}
+
 // The scramble in bit-reversed order. Each step changes bit k only by a
 // function of bits 0..k-1: adding a constant (carries move up), multiplying
 // by an odd number, and xoring with a multiple of an even number. Their
@@ -151,10 +161,11 @@ Imath::V2f PixelSequence::pair_2d(uint32_t pair) const
 {
     const uint64_t h = pair_key(m_pixel_key, pair);
     const uint32_t shuffled = reverse_bits(scramble_reversed(m_index_reversed, uint32_t(h)));
-    const uint32_t x = reverse_bits(scramble_reversed(shuffled, uint32_t(h >> 32)));
-    const uint32_t y = reverse_bits(scramble_reversed(
-        sobol1_reversed(shuffled), hash32(uint32_t(h) ^ uint32_t(h >> 32) ^ 0x3c6ef372u)));
-    return {to_unit(x), to_unit(y)};
+    const uint32_t x_reversed = scramble_reversed(shuffled, uint32_t(h >> 32));
+    const uint32_t y_reversed = scramble_reversed(
+        sobol1_reversed(shuffled), hash32(uint32_t(h) ^ uint32_t(h >> 32) ^ 0x3c6ef372u));
+    const uint64_t xy = reverse_bits_64(uint64_t(y_reversed) << 32 | x_reversed);
+    return {to_unit(uint32_t(xy >> 32)), to_unit(uint32_t(xy))};
 }
 
 float PixelSequence::pair_1d(uint32_t pair) const
