@@ -56,7 +56,7 @@ OIIO::ImageSpec image_spec(const FloatExrSpec& exr) {
     spec.channelnames = exr.channels;
     spec.alpha_channel = -1;
     spec.z_channel = -1;
-    static const char* const kCompressions[] = {"none", "rle",  "zips", "zip",  "piz",
+    static const char* const kCompressions[] = {"none",  "rle", "zips", "zip",  "piz",
                                                 "pxr24", "b44", "b44a", "dwaa", "dwab"};
     const int c = int(exr.header.compression());
     if (c >= 0 && c < int(std::size(kCompressions)))
@@ -365,8 +365,9 @@ public:
     // Float reads go straight from the maps to the caller's buffer, with its strides:
     // OIIO's generic path reads into a buffer of its own and converts from it, which
     // for ImageCache's whole-image reads is one more 265 MiB copy at 1080p.
-    bool read_scanlines(int subimage, int miplevel, int ybegin, int yend, int z, int chbegin,
-                        int chend, TypeDesc format, void* data, stride_t xstride = AutoStride,
+    bool read_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
+                        int chbegin, int chend, TypeDesc format, void* data,
+                        stride_t xstride = AutoStride,
                         stride_t ystride = AutoStride) override;
 
 private:
@@ -509,8 +510,8 @@ bool PixentInput::read_scanlines(int subimage, int miplevel, int ybegin, int yen
                                  int chbegin, int chend, TypeDesc format, void* data,
                                  stride_t xstride, stride_t ystride) {
     if (format != TypeDesc::FLOAT && format != TypeDesc::UNKNOWN)
-        return ImageInput::read_scanlines(subimage, miplevel, ybegin, yend, z, chbegin, chend,
-                                          format, data, xstride, ystride);
+        return ImageInput::read_scanlines(subimage, miplevel, ybegin, yend, z, chbegin,
+                                          chend, format, data, xstride, ystride);
     lock_guard lock(*this);
     if (!check_rows(subimage, miplevel, ybegin, yend, z))
         return false;
@@ -521,8 +522,8 @@ bool PixentInput::read_scanlines(int subimage, int miplevel, int ybegin, int yen
     chend = std::min(chend, m_spec.nchannels);
     const size_t count = size_t(chend - chbegin);
     stride_t zstride = AutoStride;
-    ImageSpec::auto_stride(xstride, ystride, zstride, sizeof(float), int(count), m_spec.width,
-                           yend - ybegin);
+    ImageSpec::auto_stride(xstride, ystride, zstride, sizeof(float), int(count),
+                           m_spec.width, yend - ybegin);
     const size_t nchannels = size_t(m_spec.nchannels);
     // A whole image read goes into a buffer just allocated, whose every page would
     // fault on first touch (oiiotool's 265 MiB at 1080p: 65 000 faults).

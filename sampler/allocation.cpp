@@ -71,7 +71,8 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
         for (size_t i = 0; i < P; ++i) {
             if (capped[i])
                 continue;
-            const double s = remaining * (uniform ? 1.0 / double(open) : weight(i) / total);
+            const double s =
+                remaining * (uniform ? 1.0 / double(open) : weight(i) / total);
             if (s >= room(i)) {
                 capped[i] = 1;
                 share[i] = room(i);
@@ -82,7 +83,8 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
         if (!changed) {
             for (size_t i = 0; i < P; ++i)
                 if (!capped[i])
-                    share[i] = remaining * (uniform ? 1.0 / double(open) : weight(i) / total);
+                    share[i] =
+                        remaining * (uniform ? 1.0 / double(open) : weight(i) / total);
             remaining = 0;
             break;
         }
@@ -116,7 +118,8 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
         const size_t take = size_t(std::min<uint64_t>(goal - given, order.size()));
         std::nth_element(order.begin(), order.begin() + ptrdiff_t(take), order.end(),
                          [](const auto& a, const auto& b) {
-                             return a.first > b.first || (a.first == b.first && a.second < b.second);
+                             return a.first > b.first ||
+                                    (a.first == b.first && a.second < b.second);
                          });
         for (size_t j = 0; j < take; ++j)
             ++extra[order[j].second];
@@ -139,8 +142,8 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& w,
     h.insert("pixent:extra", Imf::StringAttribute(std::to_string(info.given)));
     return write_float_exr(path, spec, [&](int y0, int y1, std::span<float> out) {
         const size_t first = size_t(y0 - w.min.y) * size_t(spec.width());
-        std::copy_n(target.begin() + ptrdiff_t(first), size_t(y1 - y0) * size_t(spec.width()),
-                    out.begin());
+        std::copy_n(target.begin() + ptrdiff_t(first),
+                    size_t(y1 - y0) * size_t(spec.width()), out.begin());
         return Status();
     });
 }
@@ -171,10 +174,12 @@ Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
         map.data_window = w;
         values.resize(size_t(width * height));
         // Pixel (x, y) at base + x * 4 + y * 4 * width: the base is offset by the origin.
-        const ptrdiff_t origin = ptrdiff_t(w.min.x) + ptrdiff_t(w.min.y) * ptrdiff_t(width);
+        const ptrdiff_t origin =
+            ptrdiff_t(w.min.x) + ptrdiff_t(w.min.y) * ptrdiff_t(width);
         Imf::FrameBuffer fb;
-        fb.insert("spp", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(values.data() - origin),
-                                    sizeof(float), sizeof(float) * size_t(width)));
+        fb.insert("spp",
+                  Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(values.data() - origin),
+                             sizeof(float), sizeof(float) * size_t(width)));
         in.setFrameBuffer(fb);
         in.readPixels(w.min.y, w.max.y);
     } catch (const std::exception& e) {
@@ -184,11 +189,11 @@ Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
     for (size_t i = 0; i < values.size(); ++i) {
         const float v = values[i];
         if (!std::isfinite(v) || v < 0 || v > 4294967295.f || v != std::floor(v))
-            return fail("spp value " + std::to_string(v) + " at pixel " + std::to_string(i) +
-                        " is not a ray count");
+            return fail("spp value " + std::to_string(v) + " at pixel " +
+                        std::to_string(i) + " is not a ray count");
         map.spp[i] = uint32_t(v);
     }
     return map;
 }
 
-}  // namespace pixent
+} // namespace pixent

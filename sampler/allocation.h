@@ -14,17 +14,17 @@
 namespace pixent {
 
 struct AllocationOptions {
-    double budget = 24;       // B, average extra rays per pixel
-    uint32_t max_spp = 1024;  // no target exceeds this (unless a pixel already has more)
+    double budget = 24;      // B, average extra rays per pixel
+    uint32_t max_spp = 1024; // no target exceeds this (unless a pixel already has more)
     // E itself, instead of round(B·P): a share of the budget in a multi-pass refinement.
     std::optional<uint64_t> extra;
     Status validate() const;
 };
 
 struct Allocation {
-    std::vector<uint32_t> target;  // total rays each pixel should have after the next pass
-    uint64_t requested = 0;        // E = round(B·P)
-    uint64_t given = 0;            // Σ (target - k); E unless every pixel is capped
+    std::vector<uint32_t> target; // total rays each pixel should have after the next pass
+    uint64_t requested = 0;       // E = round(B·P)
+    uint64_t given = 0;           // Σ (target - k); E unless every pixel is capped
 };
 
 // Shares E = round(B·P) extra rays out in proportion to `map` (uniformly where it is
@@ -54,4 +54,4 @@ struct SppMap {
 };
 Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory = 0);
 
-}  // namespace pixent
+} // namespace pixent

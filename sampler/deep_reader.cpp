@@ -4,9 +4,9 @@
 #include <OpenEXR/ImfDeepFrameBuffer.h>
 #include <OpenEXR/ImfDeepScanLineInputPart.h>
 #include <OpenEXR/ImfDeepTiledInputPart.h>
-#include <OpenEXR/ImfStdIO.h>
 #include <OpenEXR/ImfMultiPartInputFile.h>
 #include <OpenEXR/ImfPartType.h>
+#include <OpenEXR/ImfStdIO.h>
 #include <OpenEXR/ImfThreading.h>
 #include <OpenEXR/ImfTileDescription.h>
 
@@ -20,8 +20,8 @@ namespace pixent {
 
 namespace {
 
-constexpr const char* kChannelNames[kDeepChannelCount] = {"R", "G", "B", "A", "Z",
-                                                         "distance", "N.X", "N.Y", "N.Z", "cos"};
+constexpr const char* kChannelNames[kDeepChannelCount] = {
+    "R", "G", "B", "A", "Z", "distance", "N.X", "N.Y", "N.Z", "cos"};
 
 // OpenEXR's messages sometimes span lines; ours are one line.
 std::string one_line(std::string text) {
@@ -43,12 +43,18 @@ Error file_error(const std::string& path, const std::string& what) {
 // refused too (else the two readings would part ways). Leaves the stream at its start.
 int fixed_attribute_size(const std::string& type) {
     static const std::pair<const char*, int> sizes[] = {
-        {"box2i", 16},   {"box2f", 16},       {"compression", 1}, {"lineOrder", 1},
-        {"envmap", 1},   {"deepImageState", 1}, {"int", 4},       {"float", 4},
-        {"double", 8},   {"v2i", 8},          {"v2f", 8},         {"v2d", 16},
-        {"v3i", 12},     {"v3f", 12},         {"v3d", 24},        {"m33f", 36},
-        {"m33d", 72},    {"m44f", 64},        {"m44d", 128},      {"chromaticities", 32},
-        {"keycode", 28}, {"timecode", 8},     {"rational", 8},    {"tiledesc", 9}};
+        {"box2i", 16},      {"box2f", 16},
+        {"compression", 1}, {"lineOrder", 1},
+        {"envmap", 1},      {"deepImageState", 1},
+        {"int", 4},         {"float", 4},
+        {"double", 8},      {"v2i", 8},
+        {"v2f", 8},         {"v2d", 16},
+        {"v3i", 12},        {"v3f", 12},
+        {"v3d", 24},        {"m33f", 36},
+        {"m33d", 72},       {"m44f", 64},
+        {"m44d", 128},      {"chromaticities", 32},
+        {"keycode", 28},    {"timecode", 8},
+        {"rational", 8},    {"tiledesc", 9}};
     for (const auto& [name, size] : sizes)
         if (type == name)
             return size;
@@ -58,9 +64,9 @@ int fixed_attribute_size(const std::string& type) {
 // What the header pass keeps of one part to bound the buffers OpenEXR will allocate.
 struct PartLayout {
     bool has_window = false;
-    int32_t window[4] = {0, 0, -1, -1};  // min.x, min.y, max.x, max.y
-    uint64_t pixel_bytes = 0;            // one pixel of every channel
-    uint32_t tile_x = 0, tile_y = 0;     // 0: scanlines
+    int32_t window[4] = {0, 0, -1, -1}; // min.x, min.y, max.x, max.y
+    uint64_t pixel_bytes = 0;           // one pixel of every channel
+    uint32_t tile_x = 0, tile_y = 0;    // 0: scanlines
     int compression = 0;
     std::string type;
 };
@@ -68,10 +74,18 @@ struct PartLayout {
 // Scanlines OpenEXR 3.1 decompresses as one block, by compression (ImfCompression.h).
 int lines_per_block(int compression) {
     switch (compression) {
-    case 3: case 5: return 16;             // ZIP, PXR24
-    case 4: case 6: case 7: case 8: return 32;  // PIZ, B44, B44A, DWAA
-    case 9: return 256;                    // DWAB
-    default: return 1;                     // NONE, RLE, ZIPS
+    case 3:
+    case 5:
+        return 16; // ZIP, PXR24
+    case 4:
+    case 6:
+    case 7:
+    case 8:
+        return 32; // PIZ, B44, B44A, DWAA
+    case 9:
+        return 256; // DWAB
+    default:
+        return 1; // NONE, RLE, ZIPS
     }
 }
 
@@ -81,17 +95,19 @@ int lines_per_block(int compression) {
 // implies are bounded here from its header.
 void check_part_layout(const PartLayout& part, uint64_t max_memory) {
     if (!part.has_window)
-        return;  // OpenEXR refuses a header without one
+        return; // OpenEXR refuses a header without one
     const int64_t width = int64_t(part.window[2]) - part.window[0] + 1;
     const int64_t height = int64_t(part.window[3]) - part.window[1] + 1;
     if (width <= 0 || height <= 0 || part.pixel_bytes == 0)
-        return;  // OpenEXR's own checks say what is wrong
+        return; // OpenEXR's own checks say what is wrong
     const std::string size = std::to_string(width) + "x" + std::to_string(height);
     constexpr uint64_t kIntMax = 0x7fffffff;
     const uint64_t row_bytes = uint64_t(width) * part.pixel_bytes;
     const bool deep = part.type.rfind("deep", 0) == 0;
     const uint64_t block_rows =
-        part.tile_y ? part.tile_y : uint64_t(std::min<int64_t>(lines_per_block(part.compression), height));
+        part.tile_y
+            ? part.tile_y
+            : uint64_t(std::min<int64_t>(lines_per_block(part.compression), height));
     if (row_bytes > kIntMax / 4 || block_rows * row_bytes > kIntMax)
         throw std::runtime_error("data window of " + size +
                                  " pixels: its rows are beyond what OpenEXR can read");
@@ -102,8 +118,8 @@ void check_part_layout(const PartLayout& part, uint64_t max_memory) {
     if (!max_memory)
         return;
     // A flat part is read whole; a deep one block by block, with a count per pixel.
-    const uint64_t needed =
-        deep ? block_rows * uint64_t(width) * 8 : row_bytes * uint64_t(height) + block_rows * row_bytes;
+    const uint64_t needed = deep ? block_rows * uint64_t(width) * 8
+                                 : row_bytes * uint64_t(height) + block_rows * row_bytes;
     if (needed > max_memory)
         throw std::runtime_error("data window of " + size +
                                  " pixels needs more memory than the limit allows");
@@ -115,7 +131,7 @@ void check_header_sizes(Imf::IStream& in, uint64_t max_memory) {
     int32_t magic, version;
     std::memcpy(&magic, start, 4);
     std::memcpy(&version, start + 4, 4);
-    if (magic != 20000630) {  // not OpenEXR: OpenEXR's own message says so
+    if (magic != 20000630) { // not OpenEXR: OpenEXR's own message says so
         in.seekg(0);
         return;
     }
@@ -156,19 +172,21 @@ void check_header_sizes(Imf::IStream& in, uint64_t max_memory) {
         if (single_deep)
             part.type = single_tiled ? "deeptile" : "deepscanline";
         size_t unused = 0;
-        for (std::string name = read_name(unused); !name.empty(); name = read_name(unused)) {
+        for (std::string name = read_name(unused); !name.empty();
+             name = read_name(unused)) {
             empty = false;
             const std::string type = read_name(unused);
             const int32_t size = read_int();
             auto bad = [&](const std::string& what) {
-                return std::runtime_error("header: attribute " + name + " (" + type + ") " +
-                                          what);
+                return std::runtime_error("header: attribute " + name + " (" + type +
+                                          ") " + what);
             };
             if (size < 0)
                 throw bad("has a negative size");
             const int fixed = fixed_attribute_size(type);
             if (fixed >= 0 && size != fixed)
-                throw bad("has " + std::to_string(size) + " bytes, not " + std::to_string(fixed));
+                throw bad("has " + std::to_string(size) + " bytes, not " +
+                          std::to_string(fixed));
             if (type == "chlist") {
                 // name, pixel type, pLinear and 3 reserved bytes, x and y sampling. A
                 // pixel type other than UINT, HALF, FLOAT stops OpenImageIO 2.4 with an
@@ -191,7 +209,8 @@ void check_header_sizes(Imf::IStream& in, uint64_t max_memory) {
             } else if (type == "preview") {
                 // width and height, then 4 bytes a pixel; compared without overflow
                 const uint64_t w = uint32_t(read_int()), h = uint32_t(read_int());
-                if (size < 8 || w * h != (uint64_t(size) - 8) / 4 || (uint64_t(size) - 8) % 4)
+                if (size < 8 || w * h != (uint64_t(size) - 8) / 4 ||
+                    (uint64_t(size) - 8) % 4)
                     throw bad("has " + std::to_string(size) + " bytes for a " +
                               std::to_string(w) + "x" + std::to_string(h) + " preview");
                 skip_bytes(4 * w * h);
@@ -229,16 +248,18 @@ void check_header_sizes(Imf::IStream& in, uint64_t max_memory) {
 // enough that memory follows the width.
 constexpr int64_t kChunkPixels = 1 << 16;
 
-}  // namespace
+} // namespace
 
-const char* deep_channel_name(DeepChannel c) { return kChannelNames[int(c)]; }
+const char* deep_channel_name(DeepChannel c) {
+    return kChannelNames[int(c)];
+}
 
 Status check_exr_headers(const std::string& path, uint64_t max_memory) {
     std::unique_ptr<Imf::StdIFStream> in;
     try {
         in = std::make_unique<Imf::StdIFStream>(path.c_str());
     } catch (const std::exception&) {
-        return {};  // cannot be opened: the reader says why
+        return {}; // cannot be opened: the reader says why
     }
     try {
         check_header_sizes(*in, max_memory);
@@ -249,7 +270,7 @@ Status check_exr_headers(const std::string& path, uint64_t max_memory) {
 }
 
 struct DeepReader::Impl {
-    std::unique_ptr<Imf::IStream> stream;  // outlives the file reading it
+    std::unique_ptr<Imf::IStream> stream; // outlives the file reading it
     std::unique_ptr<Imf::MultiPartInputFile> file;
     std::unique_ptr<Imf::DeepScanLineInputPart> scanline;
     std::unique_ptr<Imf::DeepTiledInputPart> tiled;
@@ -259,7 +280,9 @@ struct DeepReader::Impl {
 
 DeepReader::~DeepReader() = default;
 
-const Imf::Header& DeepReader::header() const { return m_impl->file->header(0); }
+const Imf::Header& DeepReader::header() const {
+    return m_impl->file->header(0);
+}
 
 Expected<std::unique_ptr<DeepReader>> DeepReader::open(const std::string& path,
                                                        const DeepReaderOptions& options) {
@@ -293,9 +316,9 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::reopen() const {
     return again;
 }
 
-Expected<std::unique_ptr<DeepReader>> DeepReader::open(std::unique_ptr<Imf::IStream> stream,
-                                                       const std::string& path,
-                                                       const DeepReaderOptions& options) {
+Expected<std::unique_ptr<DeepReader>>
+DeepReader::open(std::unique_ptr<Imf::IStream> stream, const std::string& path,
+                 const DeepReaderOptions& options) {
     std::unique_ptr<DeepReader> reader(new DeepReader);
     reader->m_path = path;
     reader->m_impl = std::make_unique<Impl>();
@@ -323,9 +346,10 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(std::unique_ptr<Imf::IStr
         const uint64_t per_pixel_bytes = 8;
         if (options.max_memory &&
             uint64_t(width) * uint64_t(height) > options.max_memory / per_pixel_bytes)
-            return file_error(path, "data window of " + std::to_string(width) + "x" +
-                                        std::to_string(height) +
-                                        " pixels needs more memory than the limit allows");
+            return file_error(path,
+                              "data window of " + std::to_string(width) + "x" +
+                                  std::to_string(height) +
+                                  " pixels needs more memory than the limit allows");
 
         const Imf::ChannelList& channels = header.channels();
         for (int c = 0; c < kDeepChannelCount; ++c) {
@@ -341,7 +365,8 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(std::unique_ptr<Imf::IStr
         } else {
             impl.scanline = std::make_unique<Imf::DeepScanLineInputPart>(*impl.file, 0);
             // Scanlines per compressed block of the deep compressions (ZIP: 16).
-            block = impl.scanline->header().compression() == Imf::ZIP_COMPRESSION ? 16 : 1;
+            block =
+                impl.scanline->header().compression() == Imf::ZIP_COMPRESSION ? 16 : 1;
         }
         block = std::max(block, 1);
         int rows = options.rows_per_chunk;
@@ -359,7 +384,9 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(std::unique_ptr<Imf::IStr
     return reader;
 }
 
-Status DeepReader::read_chunk(int index, DeepChunk& chunk) { return read(index, chunk, true); }
+Status DeepReader::read_chunk(int index, DeepChunk& chunk) {
+    return read(index, chunk, true);
+}
 
 Status DeepReader::read_chunk_counts(int index, DeepChunk& chunk) {
     return read(index, chunk, false);
@@ -385,18 +412,18 @@ Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
         const ptrdiff_t origin = ptrdiff_t(m_window.min.x) + ptrdiff_t(y0) * width;
         impl.counts.assign(pixels, 0);
         Imf::DeepFrameBuffer fb;
-        fb.insertSampleCountSlice(Imf::Slice(
-            Imf::UINT, reinterpret_cast<char*>(impl.counts.data() - origin),
-            sizeof(unsigned int), sizeof(unsigned int) * size_t(width)));
+        fb.insertSampleCountSlice(
+            Imf::Slice(Imf::UINT, reinterpret_cast<char*>(impl.counts.data() - origin),
+                       sizeof(unsigned int), sizeof(unsigned int) * size_t(width)));
         for (int c = 0; c < kDeepChannelCount; ++c) {
             if (!m_read[c] || !samples)
                 continue;
             impl.pointers[c].assign(pixels, nullptr);
             fb.insert(kChannelNames[c],
-                      Imf::DeepSlice(Imf::FLOAT,
-                                     reinterpret_cast<char*>(impl.pointers[c].data() - origin),
-                                     sizeof(float*), sizeof(float*) * size_t(width),
-                                     sizeof(float)));
+                      Imf::DeepSlice(
+                          Imf::FLOAT,
+                          reinterpret_cast<char*>(impl.pointers[c].data() - origin),
+                          sizeof(float*), sizeof(float*) * size_t(width), sizeof(float)));
         }
 
         int tx1 = 0, ty = 0;
@@ -427,7 +454,8 @@ Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
                 channel.clear();
             return {};
         }
-        const uint64_t bytes_per_sample = uint64_t(std::max(read_channels, 1)) * sizeof(float);
+        const uint64_t bytes_per_sample =
+            uint64_t(std::max(read_channels, 1)) * sizeof(float);
         if (m_max_memory && total > m_max_memory / bytes_per_sample)
             return file_error(m_path, "scanlines " + std::to_string(y0) + "-" +
                                           std::to_string(y1 - 1) + " claim " +
@@ -456,4 +484,4 @@ Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
     return {};
 }
 
-}  // namespace pixent
+} // namespace pixent

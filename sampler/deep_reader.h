@@ -3,9 +3,9 @@
 
 #include "sampler/expected.h"
 
+#include <Imath/ImathBox.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfIO.h>
-#include <Imath/ImathBox.h>
 
 #include <array>
 #include <cstdint>
@@ -28,7 +28,8 @@ const char* deep_channel_name(DeepChannel c);
 struct DeepChunk {
     int y_begin = 0, y_end = 0;
     int x_min = 0, width = 0;
-    // offsets[p] .. offsets[p + 1] are pixel p's samples, p = (y - y_begin) * width + x - x_min
+    // offsets[p] .. offsets[p + 1] are pixel p's samples, p = (y - y_begin) * width + x -
+    // x_min
     std::vector<uint64_t> offsets;
     std::array<std::vector<float>, kDeepChannelCount> channels;
 
@@ -61,12 +62,12 @@ Status check_exr_headers(const std::string& path, uint64_t max_memory = 0);
 // holds one chunk in memory, so memory grows with the width, not the height.
 class DeepReader {
 public:
-    static Expected<std::unique_ptr<DeepReader>> open(const std::string& path,
-                                                      const DeepReaderOptions& options = {});
+    static Expected<std::unique_ptr<DeepReader>>
+    open(const std::string& path, const DeepReaderOptions& options = {});
     // Reads the file from `stream` (e.g. bytes in memory); `name` names it in messages.
-    static Expected<std::unique_ptr<DeepReader>> open(std::unique_ptr<Imf::IStream> stream,
-                                                      const std::string& name,
-                                                      const DeepReaderOptions& options = {});
+    static Expected<std::unique_ptr<DeepReader>>
+    open(std::unique_ptr<Imf::IStream> stream, const std::string& name,
+         const DeepReaderOptions& options = {});
     ~DeepReader();
 
     const std::string& path() const { return m_path; }
@@ -109,4 +110,4 @@ private:
     bool m_can_reopen = false;
 };
 
-}  // namespace pixent
+} // namespace pixent

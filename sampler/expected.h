@@ -45,4 +45,4 @@ private:
     std::optional<std::string> m_error;
 };
 
-}  // namespace pixent
+} // namespace pixent

@@ -3,12 +3,12 @@
 #include "sampler/output_file.h"
 
 #include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
-#include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfThreading.h>
 #include <OpenEXR/ImfVecAttribute.h>
 
@@ -20,7 +20,8 @@
 #include <fcntl.h>
 #include <unistd.h>
 
-// OpenEXR 3 names its public namespace Imf; no alias (clang refuses it as a redefinition).
+// OpenEXR 3 names its public namespace Imf; no alias (clang refuses it as a
+// redefinition).
 
 namespace pixent {
 
@@ -37,7 +38,8 @@ void write_pixels(Imf::OutputFile& file, const FloatExrSpec& spec, int y0, int y
                  ptrdiff_t(y0) * ptrdiff_t(ys);
     Imf::FrameBuffer fb;
     for (size_t c = 0; c < nc; ++c)
-        fb.insert(spec.channels[c], Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
+        fb.insert(spec.channels[c],
+                  Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
     file.setFrameBuffer(fb);
     file.writePixels(y1 - y0);
 }
@@ -62,7 +64,8 @@ bool attribute_bytes(const Imf::Attribute& a, std::string& bytes) {
 Status patch_header(const std::string& path, const Imf::Header& header) {
     const int fd = ::open(path.c_str(), O_RDWR);
     if (fd < 0)
-        return Error{path + ": cannot reopen to finish its header: " + std::strerror(errno)};
+        return Error{path +
+                     ": cannot reopen to finish its header: " + std::strerror(errno)};
     struct Closer {
         int fd;
         ~Closer() { ::close(fd); }
@@ -73,7 +76,7 @@ Status patch_header(const std::string& path, const Imf::Header& header) {
     if (got < 8)
         return Error{path + ": cannot read back its header"};
     head.resize(size_t(got));
-    std::vector<std::pair<std::string, size_t>> values;  // name, offset of its value
+    std::vector<std::pair<std::string, size_t>> values; // name, offset of its value
     size_t at = 8;
     auto read_name = [&](std::string& name) {
         const size_t end = head.find('\0', at);
@@ -110,16 +113,19 @@ Status patch_header(const std::string& path, const Imf::Header& header) {
                                [&](const auto& v) { return v.first == key; });
         if (it == values.end())
             return Error{path + ": its header has no " + type + " attribute " + a.name()};
-        if (::pwrite(fd, bytes.data(), bytes.size(), off_t(it->second)) != ssize_t(bytes.size()))
+        if (::pwrite(fd, bytes.data(), bytes.size(), off_t(it->second)) !=
+            ssize_t(bytes.size()))
             return Error{path + ": cannot write its header: " + std::strerror(errno)};
     }
     return {};
 }
 
-}  // namespace
+} // namespace
 
-FloatExrSpec::FloatExrSpec(const Imath::Box2i& data_window, const Imath::Box2i& display_window,
-                           std::vector<std::string> channel_names, Imf::Compression compression)
+FloatExrSpec::FloatExrSpec(const Imath::Box2i& data_window,
+                           const Imath::Box2i& display_window,
+                           std::vector<std::string> channel_names,
+                           Imf::Compression compression)
     : header(display_window, data_window), channels(std::move(channel_names)) {
     header.compression() = compression;
     for (const std::string& name : channels)
@@ -132,7 +138,7 @@ struct FloatExrStream::Impl {
     FloatExrSpec spec;
     std::unique_ptr<Imf::OutputFile> file;
     int next_row = 0;
-    size_t unflushed = 0;  // bytes given since the last start_writeback
+    size_t unflushed = 0; // bytes given since the last start_writeback
     bool done = false;
 };
 
@@ -153,8 +159,8 @@ FloatExrStream::~FloatExrStream() {
     std::filesystem::remove(m_impl->tmp, ec);
 }
 
-Expected<std::unique_ptr<FloatExrStream>> FloatExrStream::create(const std::string& path,
-                                                                 const FloatExrSpec& spec) {
+Expected<std::unique_ptr<FloatExrStream>>
+FloatExrStream::create(const std::string& path, const FloatExrSpec& spec) {
     std::unique_ptr<FloatExrStream> s(new FloatExrStream(spec));
     Impl& impl = *s->m_impl;
     impl.path = path;
@@ -174,7 +180,8 @@ Expected<std::unique_ptr<FloatExrStream>> FloatExrStream::create(const std::stri
 Status FloatExrStream::write_rows(int y0, int y1, std::span<const float> rows) {
     Impl& impl = *m_impl;
     if (!impl.file || y0 != impl.next_row || y1 > impl.spec.data_window().max.y + 1 ||
-        rows.size() != size_t(y1 - y0) * size_t(impl.spec.width()) * impl.spec.channels.size())
+        rows.size() !=
+            size_t(y1 - y0) * size_t(impl.spec.width()) * impl.spec.channels.size())
         return Error{impl.path + ": rows out of order"};
     try {
         write_pixels(*impl.file, impl.spec, y0, y1, rows.data());
@@ -195,7 +202,7 @@ Status FloatExrStream::finish(const FloatExrSpec& final_spec) {
     if (!impl.file || impl.next_row != impl.spec.data_window().max.y + 1)
         return Error{impl.path + ": incomplete"};
     try {
-        impl.file.reset();  // writes the offset table and closes
+        impl.file.reset(); // writes the offset table and closes
     } catch (const std::exception& e) {
         return Error{impl.path + ": cannot write: " + e.what()};
     }
@@ -224,4 +231,4 @@ Status write_float_exr(const std::string& path, const FloatExrSpec& spec,
     return (*stream)->finish(spec);
 }
 
-}  // namespace pixent
+} // namespace pixent

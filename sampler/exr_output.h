@@ -5,9 +5,9 @@
 
 #include "sampler/expected.h"
 
+#include <Imath/ImathBox.h>
 #include <OpenEXR/ImfCompression.h>
 #include <OpenEXR/ImfHeader.h>
-#include <Imath/ImathBox.h>
 
 #include <functional>
 #include <memory>
@@ -64,4 +64,4 @@ private:
     std::unique_ptr<Impl> m_impl;
 };
 
-}  // namespace pixent
+} // namespace pixent

@@ -47,7 +47,7 @@ float quantile_of_nonzero(const OIIO::ImageBuf& plane, double q) {
     return hi;
 }
 
-}  // namespace
+} // namespace
 
 MapStats map_stats(std::span<const float> map, int width, int height) {
     const OIIO::ImageSpec spec(width, height, 1, OIIO::TypeDesc::FLOAT);
@@ -71,7 +71,8 @@ OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range, bool inverted) {
         inverted ? white_to_black : black_to_white);
 }
 
-Status write_png(const std::string& path, const OIIO::ImageBuf& image, bool linear_to_srgb) {
+Status write_png(const std::string& path, const OIIO::ImageBuf& image,
+                 bool linear_to_srgb) {
     OIIO::ImageBuf out = linear_to_srgb
                              ? OIIO::ImageBufAlgo::colorconvert(image, "linear", "sRGB")
                              : image;
@@ -87,7 +88,8 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image, bool line
 Status write_png_maps(const std::string& dir, const std::string& image_name,
                       const MapsSummary& summary,
                       const std::function<Status(int, int, std::span<float>)>& rows,
-                      std::span<const uint32_t> target, std::vector<std::string>* written) {
+                      std::span<const uint32_t> target,
+                      std::vector<std::string>* written) {
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
     if (ec)
@@ -97,15 +99,20 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
     struct Picture {
         const char* channel;
         Style style;
-        float range;  // the value drawn red or white; 0: the 99th percentile of the non-zero values
+        float range; // the value drawn red or white; 0: the 99th percentile of the
+                     // non-zero values
     };
-    std::vector<Picture> pictures = {
-        {"Q", Style::Temperature, 1},   {"C", Style::Temperature, 0},
-        {"CB", Style::Temperature, 0},  {"p", Style::Temperature, 0},
-        {"blend", Style::Temperature, 0}, {"var", Style::Temperature, 0},
-        {"Qg", Style::GreyInverted, 1}, {"Cg", Style::Grey, 1},
-        {"CgB", Style::Grey, 1},        {"CgL", Style::Grey, float(kLogContrastCap)},
-        {"pd", Style::Grey, 1}};
+    std::vector<Picture> pictures = {{"Q", Style::Temperature, 1},
+                                     {"C", Style::Temperature, 0},
+                                     {"CB", Style::Temperature, 0},
+                                     {"p", Style::Temperature, 0},
+                                     {"blend", Style::Temperature, 0},
+                                     {"var", Style::Temperature, 0},
+                                     {"Qg", Style::GreyInverted, 1},
+                                     {"Cg", Style::Grey, 1},
+                                     {"CgB", Style::Grey, 1},
+                                     {"CgL", Style::Grey, float(kLogContrastCap)},
+                                     {"pd", Style::Grey, 1}};
     if (!summary.geometric)
         std::erase_if(pictures, [](const Picture& p) {
             const std::string_view name(p.channel);
@@ -113,8 +120,9 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
         });
     if (summary.criterion >= 0) {
         const std::string& name = map_channel_names()[summary.criterion];
-        const bool listed = std::any_of(pictures.begin(), pictures.end(),
-                                        [&](const Picture& p) { return name == p.channel; });
+        const bool listed =
+            std::any_of(pictures.begin(), pictures.end(),
+                        [&](const Picture& p) { return name == p.channel; });
         if (!listed && name != "R" && name != "G" && name != "B" && name != "spp")
             pictures.push_back({name.c_str(), Style::Temperature, 0});
     }
@@ -137,7 +145,8 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
             return s;
         for (int yy = y; yy < y1; ++yy) {
             for (int x = 0; x < width; ++x) {
-                const float* px = &buffer[(size_t(yy - y) * width + x) * kMapChannelCount];
+                const float* px =
+                    &buffer[(size_t(yy - y) * width + x) * kMapChannelCount];
                 image.setpixel(rgb_spec.x + x, yy, px, 3);
                 for (size_t i = 0; i < planes.size(); ++i)
                     planes[i].setpixel(rgb_spec.x + x, yy, &px[indices[i]], 1);
@@ -145,7 +154,8 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
         }
     }
 
-    auto emit = [&](const std::string& name, const OIIO::ImageBuf& buf, bool srgb) -> Status {
+    auto emit = [&](const std::string& name, const OIIO::ImageBuf& buf,
+                    bool srgb) -> Status {
         const std::string path = (std::filesystem::path(dir) / (name + ".png")).string();
         if (Status s = write_png(path, buf, srgb); !s)
             return s;
@@ -159,10 +169,10 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
     for (size_t i = 0; i < pictures.size(); ++i) {
         const Picture& p = pictures[i];
         const float range = p.range > 0 ? p.range : quantile_of_nonzero(planes[i], 0.99);
-        const OIIO::ImageBuf pic = p.style == Style::Temperature
-                                       ? temperature_map(planes[i], range)
-                                       : grey_map(planes[i], range,
-                                                  p.style == Style::GreyInverted);
+        const OIIO::ImageBuf pic =
+            p.style == Style::Temperature
+                ? temperature_map(planes[i], range)
+                : grey_map(planes[i], range, p.style == Style::GreyInverted);
         if (Status s = emit(p.channel, pic, false); !s)
             return s;
     }
@@ -176,11 +186,12 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
         const auto stats = OIIO::ImageBufAlgo::computePixelStats(spp);
         const float lo = stats.min[0], hi = stats.max[0];
         OIIO::ImageBuf normalised = OIIO::ImageBufAlgo::sub(spp, lo);
-        if (Status s = emit("spp", temperature_map(normalised, hi > lo ? hi - lo : 1.f), false);
+        if (Status s =
+                emit("spp", temperature_map(normalised, hi > lo ? hi - lo : 1.f), false);
             !s)
             return s;
     }
     return {};
 }
 
-}  // namespace pixent
+} // namespace pixent

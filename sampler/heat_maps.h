@@ -17,10 +17,12 @@ namespace pixent {
 OIIO::ImageBuf temperature_map(const OIIO::ImageBuf& src, float range = 1);
 // Black (low) to white (high), or white to black when `inverted` (the paper draws
 // geometric quality with the highest entropy darkest).
-OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range = 1, bool inverted = false);
+OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range = 1,
+                        bool inverted = false);
 
 // Writes an RGB float image (linear) as an sRGB PNG, atomically.
-Status write_png(const std::string& path, const OIIO::ImageBuf& image, bool linear_to_srgb);
+Status write_png(const std::string& path, const OIIO::ImageBuf& image,
+                 bool linear_to_srgb);
 
 // Writes into `dir`: IMAGE.png (the flattened image; skipped when `image` is ""), the
 // temperature maps (Q on [0, 1]; the contrasts up to the 99th percentile of their
@@ -31,6 +33,7 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image, bool line
 Status write_png_maps(const std::string& dir, const std::string& image,
                       const MapsSummary& summary,
                       const std::function<Status(int, int, std::span<float>)>& rows,
-                      std::span<const uint32_t> target, std::vector<std::string>* written);
+                      std::span<const uint32_t> target,
+                      std::vector<std::string>* written);
 
-}  // namespace pixent
+} // namespace pixent

@@ -56,10 +56,12 @@ struct HugePageAllocator {
             std::free(p);
     }
     template <typename U>
-    bool operator==(const HugePageAllocator<U>&) const { return true; }
+    bool operator==(const HugePageAllocator<U>&) const {
+        return true;
+    }
 };
 
 template <typename T>
 using HugePageVector = std::vector<T, HugePageAllocator<T>>;
 
-}  // namespace pixent
+} // namespace pixent

@@ -27,12 +27,14 @@ namespace pixent {
 namespace {
 
 const std::vector<std::string> kChannelNames = {
-    "R",    "G",    "B",    "spp",  "H.R",        "H.G",        "H.B",        "Q.R",
-    "Q.G",  "Q.B",  "Q",    "C.R",  "C.G",        "C.B",        "C",          "CB.R",
-    "CB.G", "CB.B", "CB",   "Hg",   "Qg",         "Cg",         "CgB",        "CgL",
-    "mitchell.R", "mitchell.G", "mitchell.B", "mitchell", "p", "pd", "blend", "var"};
+    "R",          "G",          "B",          "spp",      "H.R", "H.G", "H.B",   "Q.R",
+    "Q.G",        "Q.B",        "Q",          "C.R",      "C.G", "C.B", "C",     "CB.R",
+    "CB.G",       "CB.B",       "CB",         "Hg",       "Qg",  "Cg",  "CgB",   "CgL",
+    "mitchell.R", "mitchell.G", "mitchell.B", "mitchell", "p",   "pd",  "blend", "var"};
 
-constexpr int ch(MapChannel c) { return int(c); }
+constexpr int ch(MapChannel c) {
+    return int(c);
+}
 
 bool parse_double(std::string_view text, double& value) {
     text = OIIO::Strutil::strip(text);
@@ -49,9 +51,11 @@ struct PixelScratch {
     std::vector<double> geometry, distance;
 };
 
-}  // namespace
+} // namespace
 
-const std::vector<std::string>& map_channel_names() { return kChannelNames; }
+const std::vector<std::string>& map_channel_names() {
+    return kChannelNames;
+}
 
 int map_channel_index(std::string_view name) {
     for (size_t i = 0; i < kChannelNames.size(); ++i)
@@ -178,20 +182,21 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
         }
     }
     out[ch(MapChannel::spp)] = float(n);
-    out[ch(MapChannel::Q)] = float(colour_quality(q));                              // eq. 9
-    const double colour_c = weighted_colour_contrast(c, mean, options.weights);     // eq. 15
-    const double colour_cb = weighted_colour_contrast(cb, mean, options.weights);   // eq. 16
+    out[ch(MapChannel::Q)] = float(colour_quality(q));                          // eq. 9
+    const double colour_c = weighted_colour_contrast(c, mean, options.weights); // eq. 15
+    const double colour_cb =
+        weighted_colour_contrast(cb, mean, options.weights); // eq. 16
     out[ch(MapChannel::C)] = float(colour_c);
     out[ch(MapChannel::CB)] = float(colour_cb);
 
     double hg = 0, qg = 0, cg = 0, cgb = 0, cgl = 0;
     if (geometric) {
         const std::span<const double> g = scratch.geometry;
-        hg = entropy(g);            // eq. 11
-        qg = quality(hg, n);        // eq. 12
-        cg = 1 - qg;                // eq. 17
-        cgb = binary_contrast(g);   // eq. 18
-        cgl = log_contrast(g);      // eq. 19
+        hg = entropy(g);          // eq. 11
+        qg = quality(hg, n);      // eq. 12
+        cg = 1 - qg;              // eq. 17
+        cgb = binary_contrast(g); // eq. 18
+        cgl = log_contrast(g);    // eq. 19
     }
     if (entropies) {
         double s = 0;
@@ -207,15 +212,17 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
     out[ch(MapChannel::CgL)] = float(cgl);
 
     out[ch(MapChannel::mitchell)] = mitchell_refine(mitchell) ? 1.f : 0.f;
-    out[ch(MapChannel::p)] = float(simmons_priority(mitchell, mean, options.weights));  // eq. 2
-    out[ch(MapChannel::pd)] = float(depth_difference(scratch.distance));                // eq. 3
+    out[ch(MapChannel::p)] =
+        float(simmons_priority(mitchell, mean, options.weights));        // eq. 2
+    out[ch(MapChannel::pd)] = float(depth_difference(scratch.distance)); // eq. 3
 
     const double colour_term = options.colour == ColourTerm::C ? colour_c : colour_cb;
-    const double geometry_term = options.geometry == GeometryTerm::Cg    ? cg
-                                 : options.geometry == GeometryTerm::CgB ? cgb
-                                                                         : cgl / kLogContrastCap;
-    out[ch(MapChannel::blend)] =
-        float(colour_geometry_contrast(options.delta, colour_term, geometry_term));  // eq. 20
+    const double geometry_term = options.geometry == GeometryTerm::Cg ? cg
+                                 : options.geometry == GeometryTerm::CgB
+                                     ? cgb
+                                     : cgl / kLogContrastCap;
+    out[ch(MapChannel::blend)] = float(
+        colour_geometry_contrast(options.delta, colour_term, geometry_term)); // eq. 20
     out[ch(MapChannel::var)] = float(variance_estimate(rays));
 }
 
@@ -347,36 +354,37 @@ void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& 
     const auto& Cs = chunk.channel(DeepChannel::Cos);
 
     StageFence fence;
-    tbb::parallel_for(tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& r) {
-        const auto scope = fence.enter();
-        std::vector<Ray> rays;
-        for (int row = r.begin(); row != r.end(); ++row) {
-            CleaningCounts counts;
-            for (int x = 0; x < chunk.width; ++x) {
-                const size_t p = size_t(row) * chunk.width + x;
-                const uint64_t s0 = chunk.offsets[p], s1 = chunk.offsets[p + 1];
-                rays.resize(s1 - s0);
-                for (uint64_t s = s0; s < s1; ++s) {
-                    const float a = plan.alpha ? A[s] : 1.f;
-                    const float d = (plan.distance || plan.z) ? D[s] : INFINITY;
-                    const float c = plan.cos ? Cs[s] : 0.f;
-                    rays[s - s0] = clean_ray(plan.colour[0] ? R[s] : 0.f,
-                                             plan.colour[1] ? G[s] : 0.f,
-                                             plan.colour[2] ? B[s] : 0.f, a, plan.alpha, d, c,
-                                             counts);
+    tbb::parallel_for(
+        tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& r) {
+            const auto scope = fence.enter();
+            std::vector<Ray> rays;
+            for (int row = r.begin(); row != r.end(); ++row) {
+                CleaningCounts counts;
+                for (int x = 0; x < chunk.width; ++x) {
+                    const size_t p = size_t(row) * chunk.width + x;
+                    const uint64_t s0 = chunk.offsets[p], s1 = chunk.offsets[p + 1];
+                    rays.resize(s1 - s0);
+                    for (uint64_t s = s0; s < s1; ++s) {
+                        const float a = plan.alpha ? A[s] : 1.f;
+                        const float d = (plan.distance || plan.z) ? D[s] : INFINITY;
+                        const float c = plan.cos ? Cs[s] : 0.f;
+                        rays[s - s0] = clean_ray(
+                            plan.colour[0] ? R[s] : 0.f, plan.colour[1] ? G[s] : 0.f,
+                            plan.colour[2] ? B[s] : 0.f, a, plan.alpha, d, c, counts);
+                    }
+                    PixelEntropies e;
+                    pixel_maps(rays, options, geometric, &work.maps[p * kMapChannelCount],
+                               &e);
+                    for (int k = 0; k < 4; ++k)
+                        work.rows[row][k].add_pixel(e.S[k], e.H[k], rays.size());
                 }
-                PixelEntropies e;
-                pixel_maps(rays, options, geometric, &work.maps[p * kMapChannelCount], &e);
-                for (int k = 0; k < 4; ++k)
-                    work.rows[row][k].add_pixel(e.S[k], e.H[k], rays.size());
+                work.bad_colour[row] = counts.bad_colour;
             }
-            work.bad_colour[row] = counts.bad_colour;
-        }
-    });
+        });
     fence.acquire();
 }
 
-}  // namespace
+} // namespace
 
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
                                    int criterion, const MapsRowSink& sink,
@@ -400,7 +408,8 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
         return Error{reader.path() + ": no colour channel (R, G or B)"};
     for (int k = 0; k < 3; ++k)
         if (!plan.colour[k])
-            summary.warnings.push_back(std::string("no ") + deep_channel_name(DeepChannel(k)) +
+            summary.warnings.push_back(std::string("no ") +
+                                       deep_channel_name(DeepChannel(k)) +
                                        " channel: taken as 0");
     plan.alpha = reader.has(DeepChannel::A);
     plan.distance = reader.has(DeepChannel::Distance);
@@ -411,7 +420,8 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     if (!plan.distance && plan.z)
         summary.warnings.push_back("no distance channel: distances taken from Z");
     if (!summary.depth)
-        summary.warnings.push_back("no distance or Z channel: pd and geometric maps skipped");
+        summary.warnings.push_back(
+            "no distance or Z channel: pd and geometric maps skipped");
     else if (!plan.cos)
         summary.warnings.push_back("no cos channel: geometric maps skipped");
 
@@ -475,9 +485,11 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                     const auto scope = fence.enter();
                     if (failure.any())
                         return;
-                    const int y0 = reader.data_window().min.y + work->index * reader.rows_per_chunk();
+                    const int y0 = reader.data_window().min.y +
+                                   work->index * reader.rows_per_chunk();
                     const int rows = int(work->rows.size());
-                    const size_t first = size_t(y0 - reader.data_window().min.y) * reader.width();
+                    const size_t first =
+                        size_t(y0 - reader.data_window().min.y) * reader.width();
                     const size_t count = size_t(rows) * reader.width();
                     for (size_t p = 0; p < count; ++p) {
                         const float* px = &work->maps[p * kMapChannelCount];
@@ -512,8 +524,9 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     summary.HTg = summary.geometric ? image[3].HT() : 0;
     summary.HIg = summary.geometric ? image[3].HI() : 0;
     if (bad_colour)
-        summary.warnings.push_back(std::to_string(bad_colour) +
-                                   " NaN, infinite or negative colour values counted as 0");
+        summary.warnings.push_back(
+            std::to_string(bad_colour) +
+            " NaN, infinite or negative colour values counted as 0");
     return summary;
 }
 
@@ -527,7 +540,8 @@ Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& opt
     if (!reader)
         return Error{reader.error()};
     const size_t pixels = size_t((*reader)->width()) * size_t((*reader)->height());
-    if (options.max_memory && pixels > options.max_memory / (kMapChannelCount * sizeof(float)))
+    if (options.max_memory &&
+        pixels > options.max_memory / (kMapChannelCount * sizeof(float)))
         return Error{deep_path + ": its maps need more memory than the limit allows"};
     Maps maps;
     maps.pixels.resize(pixels * kMapChannelCount);
@@ -537,8 +551,8 @@ Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& opt
         **reader, options, -1,
         [&](int y0, int, std::span<const float> rows) {
             std::copy(rows.begin(), rows.end(),
-                      maps.pixels.begin() +
-                          ptrdiff_t(size_t(y0 - window.min.y) * width * kMapChannelCount));
+                      maps.pixels.begin() + ptrdiff_t(size_t(y0 - window.min.y) * width *
+                                                      kMapChannelCount));
             return Status();
         },
         progress);
@@ -576,4 +590,4 @@ Status write_maps(const std::string& path, const MapsSummary& summary,
     return write_float_exr(path, maps_spec(summary), rows);
 }
 
-}  // namespace pixent
+} // namespace pixent

@@ -8,7 +8,6 @@
 #include "sampler/huge_pages.h"
 #include "sampler/measures.h"
 
-
 #include <functional>
 #include <span>
 #include <string>
@@ -19,14 +18,38 @@ namespace pixent {
 
 // The maps' channels, in CONTRACT section 4's order.
 enum class MapChannel {
-    R, G, B, spp,
-    H_R, H_G, H_B,
-    Q_R, Q_G, Q_B, Q,
-    C_R, C_G, C_B, C,
-    CB_R, CB_G, CB_B, CB,
-    Hg, Qg, Cg, CgB, CgL,
-    mitchell_R, mitchell_G, mitchell_B, mitchell,
-    p, pd, blend, var,
+    R,
+    G,
+    B,
+    spp,
+    H_R,
+    H_G,
+    H_B,
+    Q_R,
+    Q_G,
+    Q_B,
+    Q,
+    C_R,
+    C_G,
+    C_B,
+    C,
+    CB_R,
+    CB_G,
+    CB_B,
+    CB,
+    Hg,
+    Qg,
+    Cg,
+    CgB,
+    CgL,
+    mitchell_R,
+    mitchell_G,
+    mitchell_B,
+    mitchell,
+    p,
+    pd,
+    blend,
+    var,
 };
 inline constexpr int kMapChannelCount = 32;
 
@@ -36,14 +59,14 @@ int map_channel_index(std::string_view name);
 
 // The colour and geometry terms of eq. 20's blend.
 enum class ColourTerm { C, CB };
-enum class GeometryTerm { Cg, CgB, CgL };  // CgL enters as CgL / 10
+enum class GeometryTerm { Cg, CgB, CgL }; // CgL enters as CgL / 10
 
 struct MapsOptions {
-    Rgb weights = kDefaultWeights;  // α of eq. 2, 15, 16
-    double delta = 0.5;             // δ of eq. 20
+    Rgb weights = kDefaultWeights; // α of eq. 2, 15, 16
+    double delta = 0.5;            // δ of eq. 20
     ColourTerm colour = ColourTerm::CB;
     GeometryTerm geometry = GeometryTerm::CgB;
-    uint64_t max_memory = 0;        // 0: no limit
+    uint64_t max_memory = 0; // 0: no limit
 
     // Checks every value and names the bad one.
     Status validate() const;
@@ -77,10 +100,10 @@ struct MapsSummary {
     Imath::Box2i data_window;
     Imath::Box2i display_window;
     uint64_t rays = 0;
-    bool geometric = false;           // cos present: geometric maps made
-    bool depth = false;               // distance or Z present: pd made
-    Rgb HT{0, 0, 0}, HI{0, 0, 0};     // eq. 5 and 7 per colour channel
-    double HTg = 0, HIg = 0;          // eq. 10 and 7 for the geometric factor
+    bool geometric = false;       // cos present: geometric maps made
+    bool depth = false;           // distance or Z present: pd made
+    Rgb HT{0, 0, 0}, HI{0, 0, 0}; // eq. 5 and 7 per colour channel
+    double HTg = 0, HIg = 0;      // eq. 10 and 7 for the geometric factor
     std::vector<std::string> warnings;
     MapsOptions options;
     int criterion = -1;               // the channel kept in `criterion`, or -1
@@ -90,7 +113,8 @@ struct MapsSummary {
 
 // Receives the maps rows in order, [y_begin, y_end) of the data window, pixel-interleaved
 // with kMapChannelCount floats a pixel.
-using MapsRowSink = std::function<Status(int y_begin, int y_end, std::span<const float> rows)>;
+using MapsRowSink =
+    std::function<Status(int y_begin, int y_end, std::span<const float> rows)>;
 using ProgressFn = std::function<void(double fraction)>;
 
 // Reads the deep file once and computes every map, in parallel over chunks and pixels.
@@ -103,7 +127,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
 // 265 MiB, filled once: huge pages.
 struct Maps {
     MapsSummary summary;
-    HugePageVector<float> pixels;  // pixel-interleaved, kMapChannelCount floats a pixel
+    HugePageVector<float> pixels; // pixel-interleaved, kMapChannelCount floats a pixel
 };
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
                             const ProgressFn& progress = {});
@@ -117,4 +141,4 @@ FloatExrSpec maps_spec(const MapsSummary& summary);
 Status write_maps(const std::string& path, const MapsSummary& summary,
                   const std::function<Status(int, int, std::span<float>)>& rows);
 
-}  // namespace pixent
+} // namespace pixent

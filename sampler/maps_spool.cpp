@@ -13,7 +13,7 @@ Error io_error(const char* what) {
     return Error{std::string(what) + " a temporary file: " + std::strerror(errno)};
 }
 
-}  // namespace
+} // namespace
 
 MapsSpool::MapsSpool(size_t row_floats, size_t memory_budget)
     : m_row_floats(row_floats), m_budget_floats(memory_budget / sizeof(float)) {}
@@ -28,7 +28,8 @@ Status MapsSpool::spill() {
     if (!m_file)
         return io_error("cannot create");
     for (const HugePageVector<float>& block : m_blocks)
-        if (std::fwrite(block.data(), sizeof(float), block.size(), m_file) != block.size())
+        if (std::fwrite(block.data(), sizeof(float), block.size(), m_file) !=
+            block.size())
             return io_error("cannot write");
     m_blocks = {};
     m_block_rows = {};
@@ -57,13 +58,16 @@ Status MapsSpool::read(size_t row0, std::span<float> out) {
         if (first + out.size() > m_memory_floats)
             return Error{"maps rows out of range"};
         // The block holding row0, then the ones after it.
-        size_t b = size_t(std::upper_bound(m_block_rows.begin(), m_block_rows.end(), row0) -
-                          m_block_rows.begin()) - 1;
+        size_t b =
+            size_t(std::upper_bound(m_block_rows.begin(), m_block_rows.end(), row0) -
+                   m_block_rows.begin()) -
+            1;
         size_t offset = first - m_block_rows[b] * m_row_floats, done = 0;
         while (done < out.size()) {
             const HugePageVector<float>& block = m_blocks[b];
             const size_t n = std::min(block.size() - offset, out.size() - done);
-            std::copy_n(block.begin() + ptrdiff_t(offset), n, out.begin() + ptrdiff_t(done));
+            std::copy_n(block.begin() + ptrdiff_t(offset), n,
+                        out.begin() + ptrdiff_t(done));
             done += n;
             offset = 0;
             ++b;
@@ -76,4 +80,4 @@ Status MapsSpool::read(size_t row0, std::span<float> out) {
     return {};
 }
 
-}  // namespace pixent
+} // namespace pixent

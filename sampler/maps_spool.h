@@ -41,4 +41,4 @@ private:
     size_t m_row_floats, m_budget_floats;
 };
 
-}  // namespace pixent
+} // namespace pixent

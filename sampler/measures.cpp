@@ -31,10 +31,10 @@ std::pair<double, double> min_max(std::span<const double> v) {
     return {*lo, *hi};
 }
 
-}  // namespace
+} // namespace
 
-Ray clean_ray(float r, float g, float b, float a, bool has_alpha, float distance, float cos,
-              CleaningCounts& counts) {
+Ray clean_ray(float r, float g, float b, float a, bool has_alpha, float distance,
+              float cos, CleaningCounts& counts) {
     Ray ray;
     ray.colour = {float(clean_colour(r, a, has_alpha, counts)),
                   float(clean_colour(g, a, has_alpha, counts)),
@@ -69,11 +69,17 @@ double entropy(std::span<const double> v) {
     return h;
 }
 
-double quality(double H, size_t n) { return n < 2 ? 1 : H / std::log2(double(n)); }
+double quality(double H, size_t n) {
+    return n < 2 ? 1 : H / std::log2(double(n));
+}
 
-double quality(std::span<const double> v) { return quality(entropy(v), v.size()); }
+double quality(std::span<const double> v) {
+    return quality(entropy(v), v.size());
+}
 
-double contrast(std::span<const double> v) { return 1 - quality(v); }
+double contrast(std::span<const double> v) {
+    return 1 - quality(v);
+}
 
 double binary_entropy(double x) {
     double h = 0;
@@ -143,7 +149,9 @@ double depth_difference(std::span<const double> distances) {
     return 1 - dmin / dmax;
 }
 
-double colour_quality(const Rgb& q) { return (q[0] + q[1] + q[2]) / 3; }
+double colour_quality(const Rgb& q) {
+    return (q[0] + q[1] + q[2]) / 3;
+}
 
 double weighted_colour_contrast(const Rgb& contrast, const Rgb& mean, const Rgb& alpha) {
     double num = 0, den = 0;
@@ -229,4 +237,4 @@ double ImagePlaneEntropy::HI() const {
     return std::log2(m_sum) - m_sum_slogs / m_sum;
 }
 
-}  // namespace pixent
+} // namespace pixent

@@ -20,14 +20,14 @@ inline constexpr double kLogContrastCap = 10.0;
 
 // A ray as the measures see it, after the cleaning of CONTRACT section 2.
 struct Ray {
-    std::array<float, 3> colour{0, 0, 0};  // finite and >= 0
-    float distance = 0;                    // +inf for a miss
-    float cos = 0;                         // in [0, 1]; 0 for a miss
+    std::array<float, 3> colour{0, 0, 0}; // finite and >= 0
+    float distance = 0;                   // +inf for a miss
+    float cos = 0;                        // in [0, 1]; 0 for a miss
 };
 
 // Counts what the cleaning of CONTRACT section 2 had to repair.
 struct CleaningCounts {
-    uint64_t bad_colour = 0;  // NaN, infinite or negative colour values set to 0
+    uint64_t bad_colour = 0; // NaN, infinite or negative colour values set to 0
 };
 
 // The ray colour is R/A where A is present and > 0, else R; NaN, infinite and
@@ -36,7 +36,9 @@ struct CleaningCounts {
 Ray clean_ray(float r, float g, float b, float a, bool has_alpha, float distance,
               float cos, CleaningCounts& counts);
 
-inline bool is_miss(double distance) { return !(distance > 0) || distance == INFINITY; }
+inline bool is_miss(double distance) {
+    return !(distance > 0) || distance == INFINITY;
+}
 
 // g = cos θ / d², the geometric factor of a ray (section 3.2); 0 for a miss.
 double geometric_factor(double cos, double distance);
@@ -98,11 +100,11 @@ public:
     uint64_t rays() const { return m_rays; }
 
 private:
-    double m_sum = 0;          // S, over all rays
-    double m_sum_vlogv = 0;    // Σ v log v, over all rays
-    double m_sum_slogs = 0;    // Σ S_p log S_p, over pixels
+    double m_sum = 0;       // S, over all rays
+    double m_sum_vlogv = 0; // Σ v log v, over all rays
+    double m_sum_slogs = 0; // Σ S_p log S_p, over pixels
     uint64_t m_rays = 0;
-    uint64_t m_pixels = 0;     // pixels with at least one ray
+    uint64_t m_pixels = 0; // pixels with at least one ray
 };
 
-}  // namespace pixent
+} // namespace pixent

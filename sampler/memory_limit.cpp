@@ -33,4 +33,4 @@ std::optional<uint64_t> parse_memory_size(std::string_view view) {
     return uint64_t(v);
 }
 
-}  // namespace pixent
+} // namespace pixent

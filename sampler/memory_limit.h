@@ -16,4 +16,4 @@ uint64_t default_max_memory();
 // 1024). nullopt for anything else, negative values included.
 std::optional<uint64_t> parse_memory_size(std::string_view text);
 
-}  // namespace pixent
+} // namespace pixent

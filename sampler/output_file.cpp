@@ -3,9 +3,9 @@
 #include <atomic>
 #include <cerrno>
 #include <cstring>
+#include <fcntl.h>
 #include <filesystem>
 #include <system_error>
-#include <fcntl.h>
 #include <unistd.h>
 
 namespace fs = std::filesystem;
@@ -15,8 +15,9 @@ namespace pixent {
 std::string temporary_path(const std::string& path) {
     static std::atomic<unsigned> counter{0};
     const fs::path p(path);
-    const std::string name = "." + p.stem().string() + ".tmp-" + std::to_string(::getpid()) +
-                             "-" + std::to_string(counter++) + p.extension().string();
+    const std::string name = "." + p.stem().string() + ".tmp-" +
+                             std::to_string(::getpid()) + "-" +
+                             std::to_string(counter++) + p.extension().string();
     return (p.parent_path() / name).string();
 }
 
@@ -72,7 +73,8 @@ Status commit_temporary(const std::string& tmp, const std::string& path) {
     return {};
 }
 
-Status check_not_input(const std::string& output, const std::vector<std::string>& inputs) {
+Status check_not_input(const std::string& output,
+                       const std::vector<std::string>& inputs) {
     for (const std::string& input : inputs) {
         std::error_code ec;
         const bool same = fs::absolute(output, ec).lexically_normal() ==
@@ -84,4 +86,4 @@ Status check_not_input(const std::string& output, const std::vector<std::string>
     return {};
 }
 
-}  // namespace pixent
+} // namespace pixent

@@ -30,4 +30,4 @@ Status write_atomically(const std::string& path,
 // Fails when `output` is one of `inputs`: the same path, a symlink to it or a hard link.
 Status check_not_input(const std::string& output, const std::vector<std::string>& inputs);
 
-}  // namespace pixent
+} // namespace pixent

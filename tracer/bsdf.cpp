@@ -12,24 +12,21 @@ constexpr float k_pi = 3.14159265358979323846f;
 // very sharp glossy ones.
 constexpr float k_min_alpha = 1e-3f;
 
-Imath::V3f schlick_fresnel(const Imath::V3f& f0, float cos_theta)
-{
+Imath::V3f schlick_fresnel(const Imath::V3f& f0, float cos_theta) {
     const float m = std::clamp(1.0f - cos_theta, 0.0f, 1.0f);
     const float m5 = m * m * m * m * m;
     return f0 + (Imath::V3f(1.0f) - f0) * m5;
 }
 
-Imath::V3f cosine_hemisphere(const Imath::V2f& u)
-{
+Imath::V3f cosine_hemisphere(const Imath::V2f& u) {
     const float r = std::sqrt(u.x);
     const float phi = 2.0f * k_pi * u.y;
     return {r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.0f, 1.0f - u.x))};
 }
 
-}  // namespace
+} // namespace
 
-void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t)
-{
+void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t) {
     // Duff et al. 2017, "Building an orthonormal basis, revisited"
     const float sign = std::copysign(1.0f, n.z);
     const float a = -1.0f / (sign + n.z);
@@ -38,8 +35,8 @@ void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t)
     t = Imath::V3f(b, sign + n.y * n.y * a, -n.y);
 }
 
-Bsdf::Bsdf(const Imath::V3f& base_colour, float metallic, float roughness, bool specular)
-{
+Bsdf::Bsdf(const Imath::V3f& base_colour, float metallic, float roughness,
+           bool specular) {
     metallic = std::clamp(metallic, 0.0f, 1.0f);
     roughness = std::clamp(roughness, 0.0f, 1.0f);
     m_diffuse = base_colour * (1.0f - metallic);
@@ -48,23 +45,20 @@ Bsdf::Bsdf(const Imath::V3f& base_colour, float metallic, float roughness, bool 
     m_specular = specular;
 }
 
-float Bsdf::ggx_d(float cos_h) const
-{
+float Bsdf::ggx_d(float cos_h) const {
     const float a2 = m_alpha * m_alpha;
     const float c2 = cos_h * cos_h;
     const float d = c2 * (a2 - 1.0f) + 1.0f;
     return a2 / (k_pi * d * d);
 }
 
-float Bsdf::smith_g1(float cos_v) const
-{
+float Bsdf::smith_g1(float cos_v) const {
     const float a2 = m_alpha * m_alpha;
     const float c = std::abs(cos_v);
     return 2.0f * c / (c + std::sqrt(a2 + (1.0f - a2) * c * c));
 }
 
-float Bsdf::specular_probability(const Imath::V3f& wo) const
-{
+float Bsdf::specular_probability(const Imath::V3f& wo) const {
     if (!m_specular)
         return 0.0f;
     const float ws = luminance(schlick_fresnel(m_f0, std::max(0.0f, wo.z)));
@@ -74,8 +68,7 @@ float Bsdf::specular_probability(const Imath::V3f& wo) const
     return std::clamp(ws / (ws + wd), 0.1f, 0.9f);
 }
 
-void Bsdf::prepare(const Imath::V3f& wo) const
-{
+void Bsdf::prepare(const Imath::V3f& wo) const {
     if (wo == m_wo)
         return;
     m_wo = wo;
@@ -83,8 +76,7 @@ void Bsdf::prepare(const Imath::V3f& wo) const
     m_g1_o = smith_g1(wo.z);
 }
 
-Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi, float& pdf) const
-{
+Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi, float& pdf) const {
     pdf = 0.0f;
     if (wo.z <= 0.0f || wi.z <= 0.0f)
         return Imath::V3f(0.0f);
@@ -109,21 +101,18 @@ Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi, float& pdf) co
     return f;
 }
 
-Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi) const
-{
+Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi) const {
     float pdf;
     return eval(wo, wi, pdf);
 }
 
-float Bsdf::pdf(const Imath::V3f& wo, const Imath::V3f& wi) const
-{
+float Bsdf::pdf(const Imath::V3f& wo, const Imath::V3f& wi) const {
     float pdf;
     eval(wo, wi, pdf);
     return pdf;
 }
 
-BsdfSample Bsdf::sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u) const
-{
+BsdfSample Bsdf::sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u) const {
     BsdfSample s;
     if (wo.z <= 0.0f)
         return s;
@@ -147,4 +136,4 @@ BsdfSample Bsdf::sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u)
     return s;
 }
 
-}  // namespace pixent
+} // namespace pixent

@@ -11,8 +11,8 @@ namespace pixent {
 
 struct BsdfSample {
     Imath::V3f wi{0, 0, 0};
-    Imath::V3f f{0, 0, 0};  // BSDF value (not divided by the pdf, no cosine)
-    float pdf = 0;          // solid-angle density of wi under this sampling
+    Imath::V3f f{0, 0, 0}; // BSDF value (not divided by the pdf, no cosine)
+    float pdf = 0;         // solid-angle density of wi under this sampling
 };
 
 // One surface point's model; not to be shared between threads (it keeps the
@@ -22,7 +22,8 @@ public:
     // base colour and metallic as glTF gives them; roughness is the
     // perceptual one, alpha = roughness^2. With `specular` false the GGX lobe
     // is left out (a Lambert-only model, for validation against closed forms).
-    Bsdf(const Imath::V3f& base_colour, float metallic, float roughness, bool specular = true);
+    Bsdf(const Imath::V3f& base_colour, float metallic, float roughness,
+         bool specular = true);
 
     Imath::V3f eval(const Imath::V3f& wo, const Imath::V3f& wi) const;
     float pdf(const Imath::V3f& wo, const Imath::V3f& wi) const;
@@ -42,11 +43,11 @@ private:
     float ggx_d(float cos_h) const;
     float smith_g1(float cos_v) const;
 
-    Imath::V3f m_diffuse;  // base colour * (1 - metallic)
-    Imath::V3f m_f0;       // mix(0.04, base colour, metallic)
+    Imath::V3f m_diffuse; // base colour * (1 - metallic)
+    Imath::V3f m_f0;      // mix(0.04, base colour, metallic)
     float m_alpha;
     bool m_specular;
-    mutable Imath::V3f m_wo{0, 0, 0};  // z = 0: nothing prepared yet
+    mutable Imath::V3f m_wo{0, 0, 0}; // z = 0: nothing prepared yet
     mutable float m_ps = 0, m_g1_o = 0;
 };
 
@@ -54,15 +55,13 @@ private:
 void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t);
 
 // Power heuristic with beta = 2 (Veach 1997, eq. 9.13).
-inline float power_heuristic(float pdf_a, float pdf_b)
-{
+inline float power_heuristic(float pdf_a, float pdf_b) {
     const float a = pdf_a * pdf_a, b = pdf_b * pdf_b;
     return a + b > 0 ? a / (a + b) : 0.0f;
 }
 
-inline float luminance(const Imath::V3f& c)
-{
-    return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z;  // Rec. 709
+inline float luminance(const Imath::V3f& c) {
+    return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; // Rec. 709
 }
 
-}  // namespace pixent
+} // namespace pixent

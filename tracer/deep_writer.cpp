@@ -24,8 +24,7 @@
 
 namespace pixent {
 
-std::optional<DeepCompression> parse_deep_compression(const std::string& name)
-{
+std::optional<DeepCompression> parse_deep_compression(const std::string& name) {
     if (name == "none")
         return DeepCompression::None;
     if (name == "rle")
@@ -35,10 +34,10 @@ std::optional<DeepCompression> parse_deep_compression(const std::string& name)
     return std::nullopt;
 }
 
-std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int width, int height,
-                                               const DeepFileInfo& info,
-                                               DeepCompression compression, std::string& error)
-{
+std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int width,
+                                               int height, const DeepFileInfo& info,
+                                               DeepCompression compression,
+                                               std::string& error) {
     std::unique_ptr<DeepWriter> w(new DeepWriter);
     w->m_path = path;
     w->m_temporary = temporary_name(path);
@@ -70,7 +69,8 @@ std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int widt
     // (1.5% smaller at level 4, the default) and costs 25% more time.
     header.zipCompressionLevel() = 1;
     try {
-        w->m_file = std::make_unique<Imf::DeepScanLineOutputFile>(w->m_temporary.c_str(), header);
+        w->m_file =
+            std::make_unique<Imf::DeepScanLineOutputFile>(w->m_temporary.c_str(), header);
     } catch (const std::exception& e) {
         error = e.what();
         std::error_code ec;
@@ -80,8 +80,7 @@ std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int widt
     return w;
 }
 
-DeepWriter::~DeepWriter()
-{
+DeepWriter::~DeepWriter() {
     if (m_file) {
         m_file.reset();
         std::error_code ec;
@@ -89,10 +88,9 @@ DeepWriter::~DeepWriter()
     }
 }
 
-bool DeepWriter::write(const RowBlock& block, std::string& error)
-{
-    if (!m_file || block.y_begin != m_next_row || block.width != m_width
-        || block.y_end > m_height) {
+bool DeepWriter::write(const RowBlock& block, std::string& error) {
+    if (!m_file || block.y_begin != m_next_row || block.width != m_width ||
+        block.y_end > m_height) {
         error = "deep rows out of order";
         return false;
     }
@@ -110,34 +108,37 @@ bool DeepWriter::write(const RowBlock& block, std::string& error)
     unsigned* counts = m_counts.data();
     // Sort and premultiply each pixel's samples, pixels in parallel (each is
     // independent, so the result does not depend on the thread count)
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, npix, 64), [&](const tbb::blocked_range<size_t>& range) {
-        std::vector<uint32_t> order;
-        for (size_t k = range.begin(); k != range.end(); ++k) {
-            const size_t first = block.offsets[k], n = block.offsets[k + 1] - first;
-            counts[k] = unsigned(n);
-            const RaySample* s = block.samples.data() + first;
-            order.resize(n);
-            std::iota(order.begin(), order.end(), 0u);
-            std::sort(order.begin(), order.end(), [s](uint32_t i, uint32_t j) {
-                return s[i].z < s[j].z || (s[i].z == s[j].z && s[i].index < s[j].index);
-            });
-            for (size_t i = 0; i < n; ++i) {
-                const RaySample& v = s[order[i]];
-                const size_t o = first + i;
-                const float alpha = 1.0f / float(n - i);
-                r[o] = v.radiance.x * alpha;
-                g[o] = v.radiance.y * alpha;
-                b[o] = v.radiance.z * alpha;
-                a[o] = alpha;
-                z[o] = v.z;
-                d[o] = v.distance;
-                nx[o] = half(v.normal.x);
-                ny[o] = half(v.normal.y);
-                nz[o] = half(v.normal.z);
-                cs[o] = half(v.cos);
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, npix, 64),
+        [&](const tbb::blocked_range<size_t>& range) {
+            std::vector<uint32_t> order;
+            for (size_t k = range.begin(); k != range.end(); ++k) {
+                const size_t first = block.offsets[k], n = block.offsets[k + 1] - first;
+                counts[k] = unsigned(n);
+                const RaySample* s = block.samples.data() + first;
+                order.resize(n);
+                std::iota(order.begin(), order.end(), 0u);
+                std::sort(order.begin(), order.end(), [s](uint32_t i, uint32_t j) {
+                    return s[i].z < s[j].z ||
+                           (s[i].z == s[j].z && s[i].index < s[j].index);
+                });
+                for (size_t i = 0; i < n; ++i) {
+                    const RaySample& v = s[order[i]];
+                    const size_t o = first + i;
+                    const float alpha = 1.0f / float(n - i);
+                    r[o] = v.radiance.x * alpha;
+                    g[o] = v.radiance.y * alpha;
+                    b[o] = v.radiance.z * alpha;
+                    a[o] = alpha;
+                    z[o] = v.z;
+                    d[o] = v.distance;
+                    nx[o] = half(v.normal.x);
+                    ny[o] = half(v.normal.y);
+                    nz[o] = half(v.normal.z);
+                    cs[o] = half(v.cos);
+                }
             }
-        }
-    });
+        });
     // Per-pixel pointers into the channel arrays; the frame buffer is indexed
     // by absolute (x, y), so its origin is shifted up by y_begin rows.
     const size_t row_shift = size_t(block.y_begin) * size_t(m_width);
@@ -157,12 +158,15 @@ bool DeepWriter::write(const RowBlock& block, std::string& error)
     fb.insertSampleCountSlice(Imf::Slice(
         Imf::UINT, reinterpret_cast<char*>(counts) - row_shift * sizeof(unsigned),
         sizeof(unsigned), sizeof(unsigned) * size_t(m_width)));
-    const char* names[10] = {"R", "G", "B", "A", "Z", "distance", "N.X", "N.Y", "N.Z", "cos"};
+    const char* names[10] = {"R",        "G",   "B",   "A",   "Z",
+                             "distance", "N.X", "N.Y", "N.Z", "cos"};
     for (int c = 0; c < 10; ++c) {
         const bool is_half = c >= 6;
-        char* base = reinterpret_cast<char*>(m_pointers[size_t(c)].data()) - row_shift * xs_ptr;
-        fb.insert(names[c], Imf::DeepSlice(is_half ? Imf::HALF : Imf::FLOAT, base, xs_ptr, ys_ptr,
-                                           is_half ? sizeof(half) : sizeof(float)));
+        char* base =
+            reinterpret_cast<char*>(m_pointers[size_t(c)].data()) - row_shift * xs_ptr;
+        fb.insert(names[c],
+                  Imf::DeepSlice(is_half ? Imf::HALF : Imf::FLOAT, base, xs_ptr, ys_ptr,
+                                 is_half ? sizeof(half) : sizeof(float)));
     }
     try {
         m_file->setFrameBuffer(fb);
@@ -181,17 +185,16 @@ bool DeepWriter::write(const RowBlock& block, std::string& error)
     return true;
 }
 
-bool DeepWriter::finish(std::string& error)
-{
+bool DeepWriter::finish(std::string& error) {
     if (!m_file)
         return false;
     if (m_next_row != m_height) {
-        error = "deep file incomplete: " + std::to_string(m_next_row) + " of "
-                + std::to_string(m_height) + " rows";
+        error = "deep file incomplete: " + std::to_string(m_next_row) + " of " +
+                std::to_string(m_height) + " rows";
         return false;
     }
     try {
-        m_file.reset();  // closes the file, writing the offset table
+        m_file.reset(); // closes the file, writing the offset table
     } catch (const std::exception& e) {
         error = e.what();
         std::error_code ec;
@@ -201,4 +204,4 @@ bool DeepWriter::finish(std::string& error)
     return commit_file(m_temporary, m_path, error);
 }
 
-}  // namespace pixent
+} // namespace pixent

@@ -15,7 +15,6 @@
 #include <string>
 #include <vector>
 
-
 namespace pixent {
 
 enum class DeepCompression { None, Rle, Zips };
@@ -23,12 +22,12 @@ enum class DeepCompression { None, Rle, Zips };
 std::optional<DeepCompression> parse_deep_compression(const std::string& name);
 
 struct DeepFileInfo {
-    int spp = 0;        // pixent:spp, rays per pixel of a uniform pass, or 0
-    uint32_t seed = 0;  // pixent:seed
-    std::string scene;  // pixent:scene
-    std::string camera; // pixent:camera
-    int max_depth = 5;  // pixent:max_depth
-    Imath::V3f background{0, 0, 0};  // pixent:background
+    int spp = 0;                    // pixent:spp, rays per pixel of a uniform pass, or 0
+    uint32_t seed = 0;              // pixent:seed
+    std::string scene;              // pixent:scene
+    std::string camera;             // pixent:camera
+    int max_depth = 5;              // pixent:max_depth
+    Imath::V3f background{0, 0, 0}; // pixent:background
     Imath::M44f world_to_camera, world_to_ndc;
 };
 
@@ -36,9 +35,10 @@ class DeepWriter {
 public:
     // Opens a temporary file beside `path`; `finish` renames it to `path`,
     // and the destructor removes it if `finish` was not reached.
-    static std::unique_ptr<DeepWriter> create(const std::string& path, int width, int height,
-                                              const DeepFileInfo& info,
-                                              DeepCompression compression, std::string& error);
+    static std::unique_ptr<DeepWriter> create(const std::string& path, int width,
+                                              int height, const DeepFileInfo& info,
+                                              DeepCompression compression,
+                                              std::string& error);
     ~DeepWriter();
     DeepWriter(const DeepWriter&) = delete;
     DeepWriter& operator=(const DeepWriter&) = delete;
@@ -61,9 +61,9 @@ private:
     // A block's channels and OpenEXR's per-pixel pointers into them, kept from
     // block to block so that their pages stay mapped.
     std::vector<unsigned> m_counts;
-    std::array<std::vector<float>, 6> m_float;  // R, G, B, A, Z, distance
-    std::array<std::vector<half>, 4> m_half;    // N.X, N.Y, N.Z, cos
+    std::array<std::vector<float>, 6> m_float; // R, G, B, A, Z, distance
+    std::array<std::vector<half>, 4> m_half;   // N.X, N.Y, N.Z, cos
     std::array<std::vector<char*>, 10> m_pointers;
 };
 
-}  // namespace pixent
+} // namespace pixent

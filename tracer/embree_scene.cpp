@@ -6,60 +6,61 @@ namespace pixent {
 
 namespace {
 
-const char* error_name(RTCError code)
-{
+const char* error_name(RTCError code) {
     switch (code) {
-    case RTC_ERROR_NONE: return "no error";
-    case RTC_ERROR_UNKNOWN: return "unknown error";
-    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
-    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
-    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
-    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
-    case RTC_ERROR_CANCELLED: return "cancelled";
+    case RTC_ERROR_NONE:
+        return "no error";
+    case RTC_ERROR_UNKNOWN:
+        return "unknown error";
+    case RTC_ERROR_INVALID_ARGUMENT:
+        return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION:
+        return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY:
+        return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU:
+        return "unsupported CPU";
+    case RTC_ERROR_CANCELLED:
+        return "cancelled";
     }
     return "error";
 }
 
-}  // namespace
+} // namespace
 
-void EmbreeDevice::on_error(void* user, RTCError code, const char* message)
-{
+void EmbreeDevice::on_error(void* user, RTCError code, const char* message) {
     auto* self = static_cast<EmbreeDevice*>(user);
     std::lock_guard<std::mutex> lock(self->m_mutex);
     if (self->m_error.empty())
-        self->m_error = std::string("Embree: ") + error_name(code)
-                        + (message && *message ? std::string(": ") + message : "");
+        self->m_error = std::string("Embree: ") + error_name(code) +
+                        (message && *message ? std::string(": ") + message : "");
 }
 
 std::unique_ptr<EmbreeDevice> EmbreeDevice::create(const std::string& config,
-                                                   std::string& error)
-{
+                                                   std::string& error) {
     std::unique_ptr<EmbreeDevice> device(new EmbreeDevice);
     device->m_device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
     if (!device->m_device) {
-        error = std::string("Embree: cannot create a device: ")
-                + error_name(rtcGetDeviceError(nullptr));
+        error = std::string("Embree: cannot create a device: ") +
+                error_name(rtcGetDeviceError(nullptr));
         return nullptr;
     }
     rtcSetDeviceErrorFunction(device->m_device, &EmbreeDevice::on_error, device.get());
     return device;
 }
 
-EmbreeDevice::~EmbreeDevice()
-{
+EmbreeDevice::~EmbreeDevice() {
     if (m_device)
         rtcReleaseDevice(m_device);
 }
 
-std::string EmbreeDevice::error() const
-{
+std::string EmbreeDevice::error() const {
     std::lock_guard<std::mutex> lock(m_mutex);
     return m_error;
 }
 
 std::unique_ptr<EmbreeScene> EmbreeScene::create(std::shared_ptr<EmbreeDevice> device,
-                                                 const Scene& scene, std::string& error)
-{
+                                                 const Scene& scene, std::string& error) {
     std::unique_ptr<EmbreeScene> owner(new EmbreeScene);
     owner->m_device = device;
     RTCDevice dev = device->handle();
@@ -90,10 +91,9 @@ std::unique_ptr<EmbreeScene> EmbreeScene::create(std::shared_ptr<EmbreeDevice> d
     return owner;
 }
 
-EmbreeScene::~EmbreeScene()
-{
+EmbreeScene::~EmbreeScene() {
     if (m_scene)
         rtcReleaseScene(m_scene);
 }
 
-}  // namespace pixent
+} // namespace pixent

@@ -18,7 +18,8 @@ namespace pixent {
 class EmbreeDevice {
 public:
     // `config` is Embree's device configuration string ("" = defaults).
-    static std::unique_ptr<EmbreeDevice> create(const std::string& config, std::string& error);
+    static std::unique_ptr<EmbreeDevice> create(const std::string& config,
+                                                std::string& error);
     ~EmbreeDevice();
     EmbreeDevice(const EmbreeDevice&) = delete;
     EmbreeDevice& operator=(const EmbreeDevice&) = delete;
@@ -31,7 +32,7 @@ private:
     EmbreeDevice() = default;
     static void on_error(void* user, RTCError code, const char* message);
 
-    RTCDevice m_device = nullptr;  // owned: released in the destructor
+    RTCDevice m_device = nullptr; // owned: released in the destructor
     mutable std::mutex m_mutex;
     std::string m_error;
 };
@@ -51,8 +52,8 @@ public:
 private:
     EmbreeScene() = default;
 
-    std::shared_ptr<EmbreeDevice> m_device;  // kept alive while the scene lives
-    RTCScene m_scene = nullptr;              // owned: released in the destructor
+    std::shared_ptr<EmbreeDevice> m_device; // kept alive while the scene lives
+    RTCScene m_scene = nullptr;             // owned: released in the destructor
 };
 
-}  // namespace pixent
+} // namespace pixent

@@ -794,14 +794,15 @@ bool check_glb_container(uint64_t size, const Read& read, std::string& error) {
     };
     const uint64_t length = u32(header + 8);
     if (length > size) {
-        error = "GLB header claims " + std::to_string(length) + " bytes, the file holds " +
-                std::to_string(size);
+        error = "GLB header claims " + std::to_string(length) +
+                " bytes, the file holds " + std::to_string(size);
         return false;
     }
     for (uint64_t at = 12; at < length;) {
         unsigned char chunk[8];
         if (at + 8 > length || !read(at, 8, chunk)) {
-            error = "GLB chunk header at byte " + std::to_string(at) + " runs past the end";
+            error =
+                "GLB chunk header at byte " + std::to_string(at) + " runs past the end";
             return false;
         }
         const uint64_t chunk_length = u32(chunk);
@@ -820,7 +821,8 @@ bool check_glb_bytes(const std::vector<unsigned char>& bytes, std::string& error
     return check_glb_container(
         bytes.size(),
         [&](uint64_t at, size_t n, unsigned char* out) {
-            std::memcpy(out, bytes.data() + at, n);  // at + n <= size, checked by the caller
+            std::memcpy(out, bytes.data() + at,
+                        n); // at + n <= size, checked by the caller
             return true;
         },
         error);
@@ -910,8 +912,9 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
         path, OIIO::Filesystem::parent_path(path), scene, error, options);
 }
 
-bool load_gltf_from_memory(const std::vector<unsigned char>& bytes, const std::string& base_dir,
-                           Scene& scene, std::string& error, const LoadOptions& options) {
+bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
+                           const std::string& base_dir, Scene& scene, std::string& error,
+                           const LoadOptions& options) {
     const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
     MemoryBudget file_budget(options.max_memory);
     if (!file_budget.reserve(bytes.size(), 1, "the document", error))
@@ -923,8 +926,8 @@ bool load_gltf_from_memory(const std::vector<unsigned char>& bytes, const std::s
             std::string& warn) {
             const unsigned size = unsigned(std::min<size_t>(bytes.size(), UINT32_MAX));
             if (binary)
-                return loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(), size,
-                                                   base_dir);
+                return loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
+                                                   size, base_dir);
             return loader.LoadASCIIFromString(&model, &err, &warn,
                                               reinterpret_cast<const char*>(bytes.data()),
                                               size, base_dir);

@@ -19,34 +19,31 @@ constexpr int k_roulette_depth = 3;
 // a dimension always means the same thing for every ray of a pixel.
 constexpr uint32_t k_pairs_per_bounce = 4;
 
-bool is_emissive(const Material& m)
-{
+bool is_emissive(const Material& m) {
     return m.emissive.x > 0 || m.emissive.y > 0 || m.emissive.z > 0;
 }
 
-Imath::V3f texture_rgb(const Scene& scene, int index, const Imath::V2f& uv)
-{
+Imath::V3f texture_rgb(const Scene& scene, int index, const Imath::V2f& uv) {
     if (index < 0 || size_t(index) >= scene.textures.size())
         return Imath::V3f(1.0f);
     const Imath::V4f t = sample_texture(scene.textures[size_t(index)], uv);
     return {t.x, t.y, t.z};
 }
 
-Imath::V4f texture_rgba(const Scene& scene, int index, const Imath::V2f& uv)
-{
+Imath::V4f texture_rgba(const Scene& scene, int index, const Imath::V2f& uv) {
     if (index < 0 || size_t(index) >= scene.textures.size())
         return Imath::V4f(1.0f, 1.0f, 1.0f, 1.0f);
     return sample_texture(scene.textures[size_t(index)], uv);
 }
 
 struct SurfaceHit {
-    Imath::V3f p, ng, ns;  // ng: unit, from the glTF winding (front = counter-clockwise)
+    Imath::V3f p, ng, ns; // ng: unit, from the glTF winding (front = counter-clockwise)
     Imath::V2f uv{0, 0};
     uint32_t mesh = 0, tri = 0;
 };
 
-SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float bu, float bv)
-{
+SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float bu,
+                       float bv) {
     const Mesh& mesh = scene.meshes[mesh_id];
     const uint32_t i0 = mesh.indices[3 * tri], i1 = mesh.indices[3 * tri + 1],
                    i2 = mesh.indices[3 * tri + 2];
@@ -54,7 +51,8 @@ SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float
     SurfaceHit h;
     h.mesh = mesh_id;
     h.tri = tri;
-    const Imath::V3f &p0 = mesh.positions[i0], &p1 = mesh.positions[i1], &p2 = mesh.positions[i2];
+    const Imath::V3f &p0 = mesh.positions[i0], &p1 = mesh.positions[i1],
+                     &p2 = mesh.positions[i2];
     h.p = p0 * bw + p1 * bu + p2 * bv;
     h.ng = (p1 - p0).cross(p2 - p0);
     const float len = h.ng.length();
@@ -71,14 +69,12 @@ SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float
     return h;
 }
 
-float offset_scale(const Imath::V3f& p)
-{
+float offset_scale(const Imath::V3f& p) {
     const float m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z), 1.0f});
     return 1e-4f * m;
 }
 
-bool occluded(RTCScene rtc, const Imath::V3f& org, const Imath::V3f& dir, float tfar)
-{
+bool occluded(RTCScene rtc, const Imath::V3f& org, const Imath::V3f& dir, float tfar) {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     RTCRay ray;
@@ -98,8 +94,8 @@ bool occluded(RTCScene rtc, const Imath::V3f& org, const Imath::V3f& dir, float 
     return ray.tfar == -k_inf;
 }
 
-bool intersect(RTCScene rtc, const Imath::V3f& org, const Imath::V3f& dir, RTCRayHit& rh)
-{
+bool intersect(RTCScene rtc, const Imath::V3f& org, const Imath::V3f& dir,
+               RTCRayHit& rh) {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     rh.ray.org_x = org.x;
@@ -124,8 +120,7 @@ bool intersect(RTCScene rtc, const Imath::V3f& org, const Imath::V3f& dir, RTCRa
 // Radiance arriving from a punctual light, and the unit direction to it
 // (KHR_lights_punctual: candela / d^2 for point and spot, lux for directional).
 bool punctual_light(const Light& light, const Imath::V3f& p, Imath::V3f& wi, float& dist,
-                    Imath::V3f& li)
-{
+                    Imath::V3f& li) {
     if (light.type == Light::Type::Directional) {
         wi = -light.direction;
         const float l = wi.length();
@@ -161,10 +156,9 @@ bool punctual_light(const Light& light, const Imath::V3f& p, Imath::V3f& wi, flo
     return att > 0;
 }
 
-}  // namespace
+} // namespace
 
-std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string& error)
-{
+std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string& error) {
     std::unique_ptr<RenderScene> rs(new RenderScene);
     rs->m_scene = &scene;
     rs->m_device = EmbreeDevice::create("", error);
@@ -216,8 +210,7 @@ std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string
     return rs;
 }
 
-float RenderScene::emitter_pmf(uint32_t mesh, uint32_t tri) const
-{
+float RenderScene::emitter_pmf(uint32_t mesh, uint32_t tri) const {
     if (mesh >= m_pmf.size() || tri >= m_pmf[mesh].size())
         return 0.0f;
     return m_pmf[mesh][tri];
@@ -225,8 +218,7 @@ float RenderScene::emitter_pmf(uint32_t mesh, uint32_t tri) const
 
 RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                     const IntegratorOptions& options, int x, int y, uint32_t index,
-                    RayCounts& counts)
-{
+                    RayCounts& counts) {
     const Scene& scene = rscene.scene();
     const RTCScene rtc = rscene.rtc();
     PixelSequence seq(options.seed, x, y, index);
@@ -256,7 +248,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
             break;
         }
         const float t = rh.ray.tfar;
-        const SurfaceHit hit = surface_hit(scene, rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v);
+        const SurfaceHit hit =
+            surface_hit(scene, rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v);
         const Material& mat = rscene.material(scene.meshes[hit.mesh].material);
         if (depth == 0) {
             out.distance = t;
@@ -268,7 +261,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         // Emission seen by this ray; a single-sided emitter emits on its front only
         const bool front = dir.dot(hit.ng) < 0;
         if (is_emissive(mat) && (front || mat.double_sided)) {
-            const Imath::V3f le = mat.emissive * texture_rgb(scene, mat.emissive_texture, hit.uv);
+            const Imath::V3f le =
+                mat.emissive * texture_rgb(scene, mat.emissive_texture, hit.uv);
             float w = 1.0f;
             if (depth > 0) {
                 const float pmf = rscene.emitter_pmf(hit.mesh, hit.tri);
@@ -278,7 +272,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                 const Imath::V3f& p1 = m.positions[m.indices[3 * hit.tri + 1]];
                 const Imath::V3f& p2 = m.positions[m.indices[3 * hit.tri + 2]];
                 const float area = 0.5f * (p1 - p0).cross(p2 - p0).length();
-                const float light_pdf = cos_l > 0 && area > 0 ? pmf * t * t / (area * cos_l) : 0;
+                const float light_pdf =
+                    cos_l > 0 && area > 0 ? pmf * t * t / (area * cos_l) : 0;
                 w = power_heuristic(prev_bsdf_pdf, light_pdf);
             }
             radiance += beta * le * w;
@@ -300,7 +295,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         const Imath::V4f base = texture_rgba(scene, mat.base_colour_texture, hit.uv);
         float metallic = mat.metallic, roughness = mat.roughness;
         if (mat.metallic_roughness_texture >= 0) {
-            const Imath::V4f mr = texture_rgba(scene, mat.metallic_roughness_texture, hit.uv);
+            const Imath::V4f mr =
+                texture_rgba(scene, mat.metallic_roughness_texture, hit.uv);
             roughness *= mr.y;
             metallic *= mr.z;
         }
@@ -331,18 +327,22 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         if (!emitters.empty()) {
             const Imath::V2f u_tri = seq.pair_2d(pair + 1);
             const size_t j = std::min<size_t>(
-                size_t(std::upper_bound(cdf.begin(), cdf.end(), u_light.x) - cdf.begin()) - 1,
+                size_t(std::upper_bound(cdf.begin(), cdf.end(), u_light.x) -
+                       cdf.begin()) -
+                    1,
                 emitters.size() - 1);
             const auto& e = emitters[j];
             const float pmf = rscene.emitter_pmf(e.mesh, e.triangle);
             const Mesh& m = scene.meshes[e.mesh];
             const Material& lm = rscene.material(m.material);
-            const uint32_t i0 = m.indices[3 * e.triangle], i1 = m.indices[3 * e.triangle + 1],
+            const uint32_t i0 = m.indices[3 * e.triangle],
+                           i1 = m.indices[3 * e.triangle + 1],
                            i2 = m.indices[3 * e.triangle + 2];
             // Uniform point on the triangle (square-root parametrisation)
             const float su = std::sqrt(u_tri.x);
             const float b0 = 1.0f - su, b1 = u_tri.y * su, b2 = 1.0f - b0 - b1;
-            const Imath::V3f q = m.positions[i0] * b0 + m.positions[i1] * b1 + m.positions[i2] * b2;
+            const Imath::V3f q =
+                m.positions[i0] * b0 + m.positions[i1] * b1 + m.positions[i2] * b2;
             const Imath::V3f& nl = e.normal;
             Imath::V3f wi = q - hit.p;
             const float d2 = wi.length2();
@@ -359,8 +359,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                         Imath::V2f luv(0, 0);
                         if (m.uvs.size() == m.positions.size())
                             luv = m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2;
-                        const Imath::V3f le
-                            = lm.emissive * texture_rgb(scene, lm.emissive_texture, luv);
+                        const Imath::V3f le =
+                            lm.emissive * texture_rgb(scene, lm.emissive_texture, luv);
                         const float light_pdf = pmf * d2 / (e.area * std::abs(cos_l));
                         const float w = power_heuristic(light_pdf, bsdf_pdf);
                         ++counts.shadow;
@@ -394,10 +394,11 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
     }
     // A degenerate path (zero-area geometry, a pdf underflow) must not poison
     // a pixel's mean: it counts as black.
-    if (!std::isfinite(radiance.x) || !std::isfinite(radiance.y) || !std::isfinite(radiance.z))
+    if (!std::isfinite(radiance.x) || !std::isfinite(radiance.y) ||
+        !std::isfinite(radiance.z))
         radiance = Imath::V3f(0.0f);
     out.radiance = radiance;
     return out;
 }
 
-}  // namespace pixent
+} // namespace pixent

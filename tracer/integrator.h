@@ -18,18 +18,17 @@ namespace pixent {
 // One traced ray, as the deep file records it.
 struct RaySample {
     Imath::V3f radiance{0, 0, 0};
-    float z = 0;         // camera-space depth (distance along the view axis), +inf for a miss
-    float distance = 0;  // along the ray, +inf for a miss
-    Imath::V3f normal{0, 0, 0};  // unit world-space shading normal, 0 for a miss
-    float cos = 0;               // |cos| between that normal and the ray, 0 for a miss
-    uint32_t index = 0;          // the ray's number in its pixel's sequence
+    float z = 0; // camera-space depth (distance along the view axis), +inf for a miss
+    float distance = 0;         // along the ray, +inf for a miss
+    Imath::V3f normal{0, 0, 0}; // unit world-space shading normal, 0 for a miss
+    float cos = 0;              // |cos| between that normal and the ray, 0 for a miss
+    uint32_t index = 0;         // the ray's number in its pixel's sequence
 };
 
 struct RayCounts {
     uint64_t camera = 0, shadow = 0, bounce = 0;
     uint64_t total() const { return camera + shadow + bounce; }
-    RayCounts& operator+=(const RayCounts& o)
-    {
+    RayCounts& operator+=(const RayCounts& o) {
         camera += o.camera;
         shadow += o.shadow;
         bounce += o.bounce;
@@ -38,9 +37,9 @@ struct RayCounts {
 };
 
 struct IntegratorOptions {
-    int max_depth = 5;  // scattering events; 0 = emitted light only, 1 = direct lighting
-    Imath::V3f background{0, 0, 0};  // radiance seen by escaping rays
-    bool specular = true;            // false = Lambert only (validation)
+    int max_depth = 5; // scattering events; 0 = emitted light only, 1 = direct lighting
+    Imath::V3f background{0, 0, 0}; // radiance seen by escaping rays
+    bool specular = true;           // false = Lambert only (validation)
     uint32_t seed = 0;
 };
 
@@ -58,15 +57,14 @@ public:
     struct Emitter {
         uint32_t mesh, triangle;
         float area;
-        Imath::V3f normal;  // unit, front side (counter-clockwise winding)
+        Imath::V3f normal; // unit, front side (counter-clockwise winding)
     };
     // Emitter j is chosen with probability pmf(j); cdf has size n + 1.
     const std::vector<Emitter>& emitters() const { return m_emitters; }
     const std::vector<float>& emitter_cdf() const { return m_cdf; }
     // Probability of choosing triangle `tri` of mesh `mesh`, 0 if not emissive.
     float emitter_pmf(uint32_t mesh, uint32_t tri) const;
-    const Material& material(int index) const
-    {
+    const Material& material(int index) const {
         return index >= 0 && size_t(index) < m_scene->materials.size()
                    ? m_scene->materials[size_t(index)]
                    : m_default_material;
@@ -80,7 +78,8 @@ private:
     std::unique_ptr<EmbreeScene> m_rtc;
     std::vector<Emitter> m_emitters;
     std::vector<float> m_cdf;
-    std::vector<std::vector<float>> m_pmf;  // per mesh, per triangle (empty: mesh not emissive)
+    std::vector<std::vector<float>>
+        m_pmf; // per mesh, per triangle (empty: mesh not emissive)
     Material m_default_material;
 };
 
@@ -90,4 +89,4 @@ RaySample trace_ray(const RenderScene& scene, const ViewCamera& camera,
                     const IntegratorOptions& options, int x, int y, uint32_t index,
                     RayCounts& counts);
 
-}  // namespace pixent
+} // namespace pixent

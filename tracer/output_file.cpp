@@ -14,29 +14,28 @@ namespace pixent {
 
 namespace fs = std::filesystem;
 
-std::string temporary_name(const std::string& path)
-{
+std::string temporary_name(const std::string& path) {
     return temporary_path(path);
 }
 
-bool commit_file(const std::string& temporary, const std::string& path, std::string& error)
-{
+bool commit_file(const std::string& temporary, const std::string& path,
+                 std::string& error) {
     if (Status s = commit_temporary(temporary, path); !s) {
         // The callers name the file themselves.
-        error = s.error().substr(s.error().rfind(path + ": ", 0) == 0 ? path.size() + 2 : 0);
+        error =
+            s.error().substr(s.error().rfind(path + ": ", 0) == 0 ? path.size() + 2 : 0);
         return false;
     }
     return true;
 }
 
-bool same_file(const std::string& a, const std::string& b)
-{
+bool same_file(const std::string& a, const std::string& b) {
     std::error_code ec;
     return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
 }
 
-bool write_flat_image(const std::string& path, const FlatImage& image, std::string& error)
-{
+bool write_flat_image(const std::string& path, const FlatImage& image,
+                      std::string& error) {
     using namespace OIIO;
     auto out = ImageOutput::create(path);
     if (!out) {
@@ -47,7 +46,7 @@ bool write_flat_image(const std::string& path, const FlatImage& image, std::stri
     out.reset();
 
     ImageSpec spec(image.width(), image.height(), 3, TypeDesc::FLOAT);
-    spec.attribute("DateTime", "");  // none: the same inputs give the same bytes
+    spec.attribute("DateTime", ""); // none: the same inputs give the same bytes
     const std::vector<float> pixels = image.pixels();
     ImageBuf linear(spec, const_cast<float*>(pixels.data()));
     ImageBuf result;
@@ -74,4 +73,4 @@ bool write_flat_image(const std::string& path, const FlatImage& image, std::stri
     return commit_file(tmp, path, error);
 }
 
-}  // namespace pixent
+} // namespace pixent

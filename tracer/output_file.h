@@ -14,7 +14,8 @@ std::string temporary_name(const std::string& path);
 
 // The sampler's commit_temporary: fsync, rename to `path`, fsync of the folder; on
 // failure removes `temporary` and sets `error`.
-bool commit_file(const std::string& temporary, const std::string& path, std::string& error);
+bool commit_file(const std::string& temporary, const std::string& path,
+                 std::string& error);
 
 // True when `a` and `b` name the same existing file.
 bool same_file(const std::string& a, const std::string& b);
@@ -22,6 +23,7 @@ bool same_file(const std::string& a, const std::string& b);
 // Writes the flat image through OpenImageIO, the format chosen by the
 // extension: OpenEXR as float RGB (linear), 8-bit formats such as PNG and
 // JPEG converted from linear to sRGB.
-bool write_flat_image(const std::string& path, const FlatImage& image, std::string& error);
+bool write_flat_image(const std::string& path, const FlatImage& image,
+                      std::string& error);
 
-}  // namespace pixent
+} // namespace pixent

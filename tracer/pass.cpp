@@ -29,7 +29,8 @@ std::string rgb_text(const Imath::V3f& c) {
 }
 
 // The camera's name as pixent:camera records it.
-std::string camera_identity(const Scene& scene, const Camera& camera, const std::string& spec) {
+std::string camera_identity(const Scene& scene, const Camera& camera,
+                            const std::string& spec) {
     if (!camera.name.empty())
         return camera.name;
     if (!spec.empty())
@@ -37,7 +38,7 @@ std::string camera_identity(const Scene& scene, const Camera& camera, const std:
     return scene.cameras.empty() ? "default" : "0";
 }
 
-}  // namespace
+} // namespace
 
 std::string default_scene() {
     const std::string rel = "cornell-box/cornell-box.gltf";
@@ -69,16 +70,18 @@ Status inherit_from_deep(const std::string& deep_path, TraceSettings& s) {
                          deep_channel_name(DeepChannel(c)) + " channel"};
     const Imath::Box2i w = r.data_window();
     if (w.min.x != 0 || w.min.y != 0)
-        return Error{deep_path + ": data window starts at (" + std::to_string(w.min.x) + ", " +
-                     std::to_string(w.min.y) + "), not at (0, 0) as pixent-trace writes it"};
+        return Error{deep_path + ": data window starts at (" + std::to_string(w.min.x) +
+                     ", " + std::to_string(w.min.y) +
+                     "), not at (0, 0) as pixent-trace writes it"};
     auto differs = [&](const std::string& what, const std::string& given,
                        const std::string& recorded) {
-        return Error{deep_path + ": " + what + " " + given + " differs from the " + recorded +
-                     " this file was traced with"};
+        return Error{deep_path + ": " + what + " " + given + " differs from the " +
+                     recorded + " this file was traced with"};
     };
     if ((s.width && s.width != r.width()) || (s.height && s.height != r.height()))
-        return differs("resolution", std::to_string(s.width ? s.width : r.width()) + "x" +
-                                         std::to_string(s.height ? s.height : r.height()),
+        return differs("resolution",
+                       std::to_string(s.width ? s.width : r.width()) + "x" +
+                           std::to_string(s.height ? s.height : r.height()),
                        std::to_string(r.width()) + "x" + std::to_string(r.height()));
     s.width = r.width();
     s.height = r.height();
@@ -88,14 +91,16 @@ Status inherit_from_deep(const std::string& deep_path, TraceSettings& s) {
     const auto* seed = find<Imf::IntAttribute>(h, "pixent:seed");
     const auto* camera = find<Imf::StringAttribute>(h, "pixent:camera");
     if (!scene || !seed || !camera)
-        return Error{deep_path + ": not a pixent ray file: no pixent:scene, pixent:seed or "
-                                 "pixent:camera attribute"};
+        return Error{deep_path +
+                     ": not a pixent ray file: no pixent:scene, pixent:seed or "
+                     "pixent:camera attribute"};
     if (s.scene.empty())
         s.scene = scene->value();
     else if (scene_identity(s.scene) != scene->value())
         return differs("scene", scene_identity(s.scene), scene->value());
     if (s.seed && *s.seed != uint32_t(seed->value()))
-        return differs("seed", std::to_string(*s.seed), std::to_string(uint32_t(seed->value())));
+        return differs("seed", std::to_string(*s.seed),
+                       std::to_string(uint32_t(seed->value())));
     s.seed = uint32_t(seed->value());
     if (s.camera.empty() && camera->value() != "default")
         s.camera = camera->value();
@@ -148,7 +153,8 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     if (settings.max_memory &&
         uint64_t(width) * uint64_t(height) > settings.max_memory / pixel_bytes)
         return Error{settings.scene + ": an image of " + std::to_string(width) + "x" +
-                     std::to_string(height) + " pixels needs more memory than the limit allows"};
+                     std::to_string(height) +
+                     " pixels needs more memory than the limit allows"};
 
     t->m_render_scene = RenderScene::create(t->m_scene, error);
     if (!t->m_render_scene)
@@ -172,7 +178,8 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     return t;
 }
 
-Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& progress) const {
+Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
+                                          const Progress& progress) const {
     const int width = m_options.width, height = m_options.height;
     const size_t pixels = size_t(width) * size_t(height);
     RenderOptions options = m_options;
@@ -190,12 +197,13 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& prog
         kept = std::move(*reader);
         const auto* camera = find<Imf::StringAttribute>(kept->header(), "pixent:camera");
         if (!camera || camera->value() != m_camera_name)
-            return Error{pass.resume + ": camera '" + m_camera_name + "' differs from the '" +
+            return Error{pass.resume + ": camera '" + m_camera_name +
+                         "' differs from the '" +
                          (camera ? camera->value() : std::string()) +
                          "' this file was traced with"};
         if (kept->width() != width || kept->height() != height)
-            return Error{pass.resume + ": resolution " + std::to_string(kept->width()) + "x" +
-                         std::to_string(kept->height()) + " differs from " +
+            return Error{pass.resume + ": resolution " + std::to_string(kept->width()) +
+                         "x" + std::to_string(kept->height()) + " differs from " +
                          std::to_string(width) + "x" + std::to_string(height)};
         DeepChunk chunk;
         for (int i = 0; i < kept->chunk_count(); ++i) {
@@ -215,8 +223,9 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& prog
                          " pixels, the image " + std::to_string(pixels)};
         for (size_t p = 0; p < pixels; ++p)
             if ((*pass.targets)[p] < have[p])
-                return Error{"sample-count map asks for " + std::to_string((*pass.targets)[p]) +
-                             " rays at pixel (" + std::to_string(p % width) + ", " +
+                return Error{"sample-count map asks for " +
+                             std::to_string((*pass.targets)[p]) + " rays at pixel (" +
+                             std::to_string(p % width) + ", " +
                              std::to_string(p / width) + "), which already has " +
                              std::to_string(have[p])};
     }
@@ -239,7 +248,8 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& prog
         info.background = m_options.integrator.background;
         info.world_to_camera = view.world_to_camera();
         info.world_to_ndc = view.world_to_ndc();
-        deep = DeepWriter::create(pass.deep, width, height, info, pass.compression, error);
+        deep =
+            DeepWriter::create(pass.deep, width, height, info, pass.compression, error);
         if (!deep)
             return Error{pass.deep + ": " + error};
     }
@@ -280,15 +290,17 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& prog
                                             c[int(DeepChannel::B)][s] / scale);
                     r.z = c[int(DeepChannel::Z)][s];
                     r.distance = c[int(DeepChannel::Distance)][s];
-                    r.normal = Imath::V3f(c[int(DeepChannel::NX)][s], c[int(DeepChannel::NY)][s],
-                                          c[int(DeepChannel::NZ)][s]);
+                    r.normal =
+                        Imath::V3f(c[int(DeepChannel::NX)][s], c[int(DeepChannel::NY)][s],
+                                   c[int(DeepChannel::NZ)][s]);
                     r.cos = c[int(DeepChannel::Cos)][s];
                     r.index = uint32_t(s - chunk.offsets[p]);
                     merged.samples.push_back(r);
                 }
                 merged.samples.insert(merged.samples.end(),
                                       block.samples.begin() + ptrdiff_t(block.offsets[p]),
-                                      block.samples.begin() + ptrdiff_t(block.offsets[p + 1]));
+                                      block.samples.begin() +
+                                          ptrdiff_t(block.offsets[p + 1]));
                 merged.offsets.push_back(merged.samples.size());
             }
             out = &merged;
@@ -300,10 +312,11 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& prog
         }
         return true;
     };
-    const auto render_stats = render(*m_render_scene, m_camera, options, request, sink,
-                                     progress, error);
+    const auto render_stats =
+        render(*m_render_scene, m_camera, options, request, sink, progress, error);
     if (!render_stats)
-        return Error{(failed_file.empty() ? m_settings.scene : failed_file) + ": " + error};
+        return Error{(failed_file.empty() ? m_settings.scene : failed_file) + ": " +
+                     error};
     stats.render = *render_stats;
     stats.traced = render_stats->rays.camera;
     if (pass.stop && pass.stop->load())
@@ -319,4 +332,4 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass, const Progress& prog
     return stats;
 }
 
-}  // namespace pixent
+} // namespace pixent

@@ -20,14 +20,14 @@ namespace pixent {
 // What fixes the rays of a pixel: the scene, the camera, the resolution, the seed and
 // the integrator. Unset values take their defaults, or, when resuming, the deep file's.
 struct TraceSettings {
-    std::string scene;                 // path of the .gltf / .glb
-    std::string camera;                // "" = the first camera, a number, or a name
-    int width = 0, height = 0;         // 0 = from the other and the camera's aspect
-    std::optional<uint32_t> seed;      // default 0
-    std::optional<int> max_depth;      // default 5
+    std::string scene;            // path of the .gltf / .glb
+    std::string camera;           // "" = the first camera, a number, or a name
+    int width = 0, height = 0;    // 0 = from the other and the camera's aspect
+    std::optional<uint32_t> seed; // default 0
+    std::optional<int> max_depth; // default 5
     std::optional<Imath::V3f> background;
     bool specular = true;
-    uint64_t max_memory = 0;           // refuse a scene or image needing more (0: no limit)
+    uint64_t max_memory = 0; // refuse a scene or image needing more (0: no limit)
 };
 
 // The default scene: the Cornell box installed in share/pixent beside the program,
@@ -54,11 +54,12 @@ public:
     const std::vector<std::string>& warnings() const { return m_warnings; }
 
     struct Pass {
-        uint32_t spp = 8;                  // uniform count, when there is no map
-        const std::vector<uint32_t>* targets = nullptr;  // per-pixel totals, scanline order
-        std::string resume;                // deep file whose rays are kept ("" = none)
-        std::string image;                 // flat image ("" = none)
-        std::string deep;                  // deep file ("" = none)
+        uint32_t spp = 8; // uniform count, when there is no map
+        const std::vector<uint32_t>* targets =
+            nullptr;        // per-pixel totals, scanline order
+        std::string resume; // deep file whose rays are kept ("" = none)
+        std::string image;  // flat image ("" = none)
+        std::string deep;   // deep file ("" = none)
         DeepCompression compression = DeepCompression::Zips;
         // Polled between row blocks: once true the pass stops, writes nothing and
         // fails with "interrupted" (a signal handler's flag).
@@ -66,8 +67,8 @@ public:
     };
     struct PassStats {
         RenderStats render;
-        uint64_t kept = 0;    // rays read back from `resume`
-        uint64_t traced = 0;  // camera rays traced in this pass
+        uint64_t kept = 0;   // rays read back from `resume`
+        uint64_t traced = 0; // camera rays traced in this pass
     };
     // Runs one pass. Outputs appear whole or not at all.
     Expected<PassStats> trace(const Pass& pass, const Progress& progress) const;
@@ -83,4 +84,4 @@ private:
     std::vector<std::string> m_warnings;
 };
 
-}  // namespace pixent
+} // namespace pixent

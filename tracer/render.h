@@ -26,11 +26,18 @@ RayRequest uniform_rays(uint32_t spp);
 // The samples of rows [y_begin, y_end), each pixel's in ray-index order.
 struct RowBlock {
     int y_begin = 0, y_end = 0, width = 0;
-    std::vector<size_t> offsets;     // (y_end - y_begin) * width + 1, into samples
-    std::vector<RaySample> samples;  // pixel (x, y): [offsets[k], offsets[k + 1]), k = (y - y_begin) * width + x
-    size_t pixel_index(int x, int y) const { return size_t(y - y_begin) * size_t(width) + size_t(x); }
-    const RaySample* begin(int x, int y) const { return samples.data() + offsets[pixel_index(x, y)]; }
-    const RaySample* end(int x, int y) const { return samples.data() + offsets[pixel_index(x, y) + 1]; }
+    std::vector<size_t> offsets;    // (y_end - y_begin) * width + 1, into samples
+    std::vector<RaySample> samples; // pixel (x, y): [offsets[k], offsets[k + 1]), k = (y
+                                    // - y_begin) * width + x
+    size_t pixel_index(int x, int y) const {
+        return size_t(y - y_begin) * size_t(width) + size_t(x);
+    }
+    const RaySample* begin(int x, int y) const {
+        return samples.data() + offsets[pixel_index(x, y)];
+    }
+    const RaySample* end(int x, int y) const {
+        return samples.data() + offsets[pixel_index(x, y) + 1];
+    }
 };
 // Receives blocks top to bottom, one at a time; returns false with `error`
 // set to stop the render.
@@ -41,7 +48,7 @@ using Progress = std::function<void(double fraction)>;
 struct RenderOptions {
     int width = 512, height = 512;
     IntegratorOptions integrator;
-    int rows_per_block = 0;  // 0 = chosen from the width
+    int rows_per_block = 0; // 0 = chosen from the width
 };
 
 struct RenderStats {
@@ -72,8 +79,8 @@ public:
 
 private:
     int m_width, m_height;
-    std::vector<double> m_sum;  // 3 per pixel
+    std::vector<double> m_sum; // 3 per pixel
     std::vector<uint32_t> m_count;
 };
 
-}  // namespace pixent
+} // namespace pixent

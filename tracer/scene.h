@@ -95,8 +95,9 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
                const LoadOptions& options = {});
 // The same from a document in memory: binary when it starts with "glTF", JSON otherwise;
 // relative URIs resolve against `base_dir`.
-bool load_gltf_from_memory(const std::vector<unsigned char>& bytes, const std::string& base_dir,
-                           Scene& scene, std::string& error, const LoadOptions& options = {});
+bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
+                           const std::string& base_dir, Scene& scene, std::string& error,
+                           const LoadOptions& options = {});
 
 // A camera for a scene with none: looks at the bounds' centre from +Z, framing them.
 Camera default_camera(const Imath::Box3f& bounds, float aspect);

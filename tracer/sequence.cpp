@@ -6,8 +6,7 @@ namespace pixent {
 
 namespace {
 
-constexpr uint32_t reverse_bits(uint32_t v)
-{
+constexpr uint32_t reverse_bits(uint32_t v) {
     v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
     v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
     v = ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
@@ -16,8 +15,7 @@ constexpr uint32_t reverse_bits(uint32_t v)
 
 // reverse_bits of both halves of a 64-bit word at once, which swaps them:
 // (a << 32 | b) becomes (reverse_bits(b) << 32 | reverse_bits(a)).
-constexpr uint64_t reverse_bits_64(uint64_t v)
-{
+constexpr uint64_t reverse_bits_64(uint64_t v) {
     v = ((v >> 1) & 0x5555555555555555ull) | ((v & 0x5555555555555555ull) << 1);
     v = ((v >> 2) & 0x3333333333333333ull) | ((v & 0x3333333333333333ull) << 2);
     v = ((v >> 4) & 0x0f0f0f0f0f0f0f0full) | ((v & 0x0f0f0f0f0f0f0f0full) << 4);
@@ -29,8 +27,7 @@ constexpr uint64_t reverse_bits_64(uint64_t v)
 // by an odd number, and xoring with a multiple of an even number. Their
 // composition is a bijection with that triangular dependence, which is what
 // Owen scrambling needs; the seed picks the constants.
-uint32_t scramble_reversed(uint32_t v, uint32_t seed)
-{
+uint32_t scramble_reversed(uint32_t v, uint32_t seed) {
     const uint32_t odd = (seed * 0x9e3779b9u) | 1u;
     v += seed;
     v ^= v * 0x6c50b47cu;
@@ -45,8 +42,7 @@ uint32_t scramble_reversed(uint32_t v, uint32_t seed)
 
 // Generator matrix columns of Sobol dimension 1, most significant bit first:
 // the upper-triangular Pascal matrix mod 2 (primitive polynomial x + 1).
-constexpr std::array<uint32_t, 32> sobol1_columns()
-{
+constexpr std::array<uint32_t, 32> sobol1_columns() {
     std::array<uint32_t, 32> c{};
     uint32_t v = 0x80000000u;
     for (int j = 0; j < 32; ++j) {
@@ -63,8 +59,7 @@ constexpr std::array<uint32_t, 32> k_sobol1 = sobol1_columns();
 // stored bit-reversed (as the scramble wants it).
 struct Sobol1Tables {
     std::array<std::array<uint32_t, 256>, 4> t{};
-    constexpr Sobol1Tables()
-    {
+    constexpr Sobol1Tables() {
         for (int b = 0; b < 4; ++b)
             for (int v = 0; v < 256; ++v) {
                 uint32_t x = 0;
@@ -78,8 +73,7 @@ struct Sobol1Tables {
 
 constexpr Sobol1Tables k_sobol1_tables;
 
-uint32_t hash32(uint32_t x)
-{
+uint32_t hash32(uint32_t x) {
     // 32-bit integer finaliser (two multiply-xorshift rounds)
     x ^= x >> 16;
     x *= 0x7feb352du;
@@ -93,16 +87,14 @@ uint32_t hash32(uint32_t x)
 constexpr float k_inv_2_32 = 0x1p-32f;
 constexpr float k_one_minus_epsilon = 0x1.fffffep-1f;
 
-float to_unit(uint32_t bits)
-{
+float to_unit(uint32_t bits) {
     float u = float(bits) * k_inv_2_32;
     return u < k_one_minus_epsilon ? u : k_one_minus_epsilon;
 }
 
-}  // namespace
+} // namespace
 
-uint64_t mix_hash(uint64_t a, uint64_t b, uint64_t c, uint64_t d)
-{
+uint64_t mix_hash(uint64_t a, uint64_t b, uint64_t c, uint64_t d) {
     auto fin = [](uint64_t z) {
         z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
         z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
@@ -115,52 +107,46 @@ uint64_t mix_hash(uint64_t a, uint64_t b, uint64_t c, uint64_t d)
     return h;
 }
 
-uint32_t nested_scramble(uint32_t v, uint32_t seed)
-{
+uint32_t nested_scramble(uint32_t v, uint32_t seed) {
     return reverse_bits(scramble_reversed(reverse_bits(v), seed));
 }
 
 namespace {
 
 // Sobol dimension 1 of `index`, bit-reversed
-uint32_t sobol1_reversed(uint32_t index)
-{
+uint32_t sobol1_reversed(uint32_t index) {
     const auto& t = k_sobol1_tables.t;
-    return t[0][index & 0xffu] ^ t[1][(index >> 8) & 0xffu] ^ t[2][(index >> 16) & 0xffu]
-           ^ t[3][index >> 24];
+    return t[0][index & 0xffu] ^ t[1][(index >> 8) & 0xffu] ^
+           t[2][(index >> 16) & 0xffu] ^ t[3][index >> 24];
 }
 
-}  // namespace
+} // namespace
 
-uint32_t sobol_bits(uint32_t index, int dimension)
-{
+uint32_t sobol_bits(uint32_t index, int dimension) {
     return dimension == 0 ? reverse_bits(index) : reverse_bits(sobol1_reversed(index));
 }
 
 PixelSequence::PixelSequence(uint32_t seed, int x, int y, uint32_t index)
-    : m_pixel_key(mix_hash(seed, uint32_t(x), uint32_t(y), 0x5049584eull))
-    , m_index_reversed(reverse_bits(index))
-{
-}
+    : m_pixel_key(mix_hash(seed, uint32_t(x), uint32_t(y), 0x5049584eull)),
+      m_index_reversed(reverse_bits(index)) {}
 
 namespace {
 
 // The scramble seeds of (seed, pixel, pair): index shuffle (low word), x (high word)
-uint64_t pair_key(uint64_t pixel_key, uint32_t pair)
-{
+uint64_t pair_key(uint64_t pixel_key, uint32_t pair) {
     uint64_t h = pixel_key ^ (uint64_t(pair) * 0x9e3779b97f4a7c15ull);
     h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;
     return h ^ (h >> 29);
 }
 
-}  // namespace
+} // namespace
 
 // nested_scramble(sobol_bits(shuffled, d), seed) for d = 0, 1, with the bit reversals
 // that cancel left out: sobol_bits(i, 0) is reverse(i).
-Imath::V2f PixelSequence::pair_2d(uint32_t pair) const
-{
+Imath::V2f PixelSequence::pair_2d(uint32_t pair) const {
     const uint64_t h = pair_key(m_pixel_key, pair);
-    const uint32_t shuffled = reverse_bits(scramble_reversed(m_index_reversed, uint32_t(h)));
+    const uint32_t shuffled =
+        reverse_bits(scramble_reversed(m_index_reversed, uint32_t(h)));
     const uint32_t x_reversed = scramble_reversed(shuffled, uint32_t(h >> 32));
     const uint32_t y_reversed = scramble_reversed(
         sobol1_reversed(shuffled), hash32(uint32_t(h) ^ uint32_t(h >> 32) ^ 0x3c6ef372u));
@@ -168,15 +154,19 @@ Imath::V2f PixelSequence::pair_2d(uint32_t pair) const
     return {to_unit(uint32_t(xy >> 32)), to_unit(uint32_t(xy))};
 }
 
-float PixelSequence::pair_1d(uint32_t pair) const
-{
+float PixelSequence::pair_1d(uint32_t pair) const {
     const uint64_t h = pair_key(m_pixel_key, pair);
-    const uint32_t shuffled = reverse_bits(scramble_reversed(m_index_reversed, uint32_t(h)));
+    const uint32_t shuffled =
+        reverse_bits(scramble_reversed(m_index_reversed, uint32_t(h)));
     return to_unit(reverse_bits(scramble_reversed(shuffled, uint32_t(h >> 32))));
 }
 
-Imath::V2f PixelSequence::next_2d() { return pair_2d(m_pair++); }
+Imath::V2f PixelSequence::next_2d() {
+    return pair_2d(m_pair++);
+}
 
-float PixelSequence::next_1d() { return pair_1d(m_pair++); }
+float PixelSequence::next_1d() {
+    return pair_1d(m_pair++);
+}
 
-}  // namespace pixent
+} // namespace pixent

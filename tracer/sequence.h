@@ -47,8 +47,8 @@ public:
 
 private:
     uint64_t m_pixel_key;
-    uint32_t m_index_reversed;  // the ray index, bit-reversed (Sobol dimension 0's order)
+    uint32_t m_index_reversed; // the ray index, bit-reversed (Sobol dimension 0's order)
     uint32_t m_pair = 0;
 };
 
-}  // namespace pixent
+} // namespace pixent

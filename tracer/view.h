@@ -16,9 +16,10 @@ class ViewCamera {
 public:
     ViewCamera(const Camera& camera, int width, int height);
 
-    void generate(int x, int y, const Imath::V2f& u, Imath::V3f& origin, Imath::V3f& dir) const;
+    void generate(int x, int y, const Imath::V2f& u, Imath::V3f& origin,
+                  Imath::V3f& dir) const;
     const Imath::V3f& origin() const { return m_origin; }
-    const Imath::V3f& forward() const { return m_forward; }  // unit view axis, world space
+    const Imath::V3f& forward() const { return m_forward; } // unit view axis, world space
     // Row-vector matrices (p * M), as OpenEXR's worldToCamera / worldToNDC.
     Imath::M44f world_to_camera() const;
     Imath::M44f world_to_ndc() const;
@@ -33,7 +34,7 @@ private:
 
 // The camera named by `spec`: "" = the scene's first camera (or
 // default_camera when it has none), a number = that index, else a name.
-std::optional<Camera> select_camera(const Scene& scene, const std::string& spec, float aspect,
-                                    std::string& error);
+std::optional<Camera> select_camera(const Scene& scene, const std::string& spec,
+                                    float aspect, std::string& error);
 
-}  // namespace pixent
+} // namespace pixent

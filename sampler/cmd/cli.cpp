@@ -21,7 +21,9 @@ ProgressBar::ProgressBar(std::string label, bool enabled)
     : m_label(std::move(label)), m_enabled(enabled && ::isatty(STDERR_FILENO)),
       m_start(std::chrono::steady_clock::now()), m_last(m_start) {}
 
-ProgressBar::~ProgressBar() { done(); }
+ProgressBar::~ProgressBar() {
+    done();
+}
 
 void ProgressBar::update(double fraction) {
     if (!m_enabled)
@@ -37,8 +39,8 @@ void ProgressBar::update(double fraction) {
     const double eta = fraction > 0 ? elapsed * (1 - fraction) / fraction : 0;
     const int width = 30, filled = int(fraction * width + 0.5);
     std::fprintf(stderr, "\r%s [%.*s%*s] %3d%%  ETA %4.0fs ", m_label.c_str(), filled,
-                 "##############################", width - filled, "", int(fraction * 100),
-                 eta);
+                 "##############################", width - filled, "",
+                 int(fraction * 100), eta);
     std::fflush(stderr);
 }
 
@@ -138,24 +140,28 @@ extern "C" void on_interrupt(int signal) {
     g_interrupted.store(true);
 }
 
-}  // namespace
+} // namespace
 
 void install_interrupt_handler() {
     struct sigaction action {};
     action.sa_handler = &on_interrupt;
     sigemptyset(&action.sa_mask);
-    action.sa_flags = SA_RESETHAND;  // a second Ctrl-C ends the program at once
+    action.sa_flags = SA_RESETHAND; // a second Ctrl-C ends the program at once
     ::sigaction(SIGINT, &action, nullptr);
     ::sigaction(SIGTERM, &action, nullptr);
 }
 
-const std::atomic<bool>& interrupt_flag() { return g_interrupted; }
+const std::atomic<bool>& interrupt_flag() {
+    return g_interrupted;
+}
 
-bool interrupted() { return g_interrupted.load(); }
+bool interrupted() {
+    return g_interrupted.load();
+}
 
 int interrupted_exit(const char* program) {
     std::fprintf(stderr, "%s: interrupted\n", program);
     return 128 + (g_signal ? int(g_signal) : SIGINT);
 }
 
-}  // namespace pixent::cli
+} // namespace pixent::cli

@@ -14,7 +14,6 @@
 
 #include <tbb/global_control.h>
 
-
 namespace pixent::cli {
 
 // A progress bar with an ETA on stderr, drawn only when stderr is a terminal.
@@ -22,7 +21,7 @@ class ProgressBar {
 public:
     ProgressBar(std::string label, bool enabled);
     ~ProgressBar();
-    void update(double fraction);  // thread-safe; redraws at most 10 times a second
+    void update(double fraction); // thread-safe; redraws at most 10 times a second
     void done();
 
 private:
@@ -91,4 +90,4 @@ bool interrupted();
 // Prints "program: interrupted" on stderr and returns 128 + the signal (130 for SIGINT).
 int interrupted_exit(const char* program);
 
-}  // namespace pixent::cli
+} // namespace pixent::cli

@@ -9,9 +9,9 @@
 #include "sampler/memory_limit.h"
 #include "sampler/output_file.h"
 
+#include <OpenEXR/ImfThreading.h>
 #include <OpenImageIO/argparse.h>
 #include <OpenImageIO/strutil.h>
-#include <OpenEXR/ImfThreading.h>
 
 #include <cmath>
 #include <cstdio>
@@ -33,14 +33,16 @@ Criteria (--criterion): any channel of the maps file, e.g. blend (default), C, C
 Cg, CgB, CgL, Q, p, pd, mitchell, var, C.R, CB.G. Exit status: 0 on success, 1 when
 a file cannot be read or written, 2 for bad command-line usage.)";
 
-int usage_error(const std::string& message) { return pixent::cli::usage_error(kProgram, message); }
+int usage_error(const std::string& message) {
+    return pixent::cli::usage_error(kProgram, message);
+}
 
-}  // namespace
+} // namespace
 
 int main(int argc, const char** argv) {
     std::string deep_path, maps_path, spp_path, png_dir, criterion_name = "blend";
-    std::string delta_text, blend_text, weights_text, budget_text = "24",
-                                                      max_spp_text = "1024", max_memory_text;
+    std::string delta_text, blend_text, weights_text,
+        budget_text = "24", max_spp_text = "1024", max_memory_text;
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
 
@@ -49,28 +51,34 @@ int main(int argc, const char** argv) {
              "[--delta D]\n              [--blend CB+CgB] [--weights 0.4,0.3,0.6] "
              "[--budget 24] [--max-spp 1024]\n              [--png DIR] [--threads N] "
              "[--quiet]")
-        .description("Computes every measure of Rigau, Feixas and Sbert, \"New contrast "
-                     "measures for pixel supersampling\", from the rays of a deep OpenEXR "
-                     "file, and shares out the next pass's rays by one of them.")
+        .description(
+            "Computes every measure of Rigau, Feixas and Sbert, \"New contrast "
+            "measures for pixel supersampling\", from the rays of a deep OpenEXR "
+            "file, and shares out the next pass's rays by one of them.")
         .epilog(kExample)
         .add_help(false)
         .exit_on_error(false);
     ap.arg("DEEP.exr").hidden().action([&](OIIO::cspan<const char*> a) {
         positional.emplace_back(a[0]);
     });
-    ap.arg("--maps %s:MAPS.exr", &maps_path).help("Write the metric maps (CONTRACT section 4)");
+    ap.arg("--maps %s:MAPS.exr", &maps_path)
+        .help("Write the metric maps (CONTRACT section 4)");
     ap.arg("-o %s:SPP.exr", &spp_path).help("Write the sample-count map");
-    ap.arg("--criterion %s:MAP", &criterion_name).help("Map that shares the rays out (blend)");
+    ap.arg("--criterion %s:MAP", &criterion_name)
+        .help("Map that shares the rays out (blend)");
     ap.arg("--delta %s:D", &delta_text).help("δ of eq. 20's blend, in [0, 1] (0.5)");
-    ap.arg("--blend %s:PAIR", &blend_text).help("Blend terms: C or CB, + Cg, CgB or CgL (CB+CgB)");
+    ap.arg("--blend %s:PAIR", &blend_text)
+        .help("Blend terms: C or CB, + Cg, CgB or CgL (CB+CgB)");
     ap.arg("--weights %s:R,G,B", &weights_text).help("Colour weights α (0.4,0.3,0.6)");
     ap.arg("--budget %s:B", &budget_text).help("Average extra rays per pixel (24)");
     ap.arg("--max-spp %s:N", &max_spp_text).help("No pixel's target above N (1024)");
     ap.arg("--max-memory %s:BYTES", &max_memory_text)
-        .help("Refuse inputs needing more (K/M/G suffix; default half of physical memory)");
+        .help(
+            "Refuse inputs needing more (K/M/G suffix; default half of physical memory)");
     ap.arg("--png %s:DIR", &png_dir).help("Write the paper's pictures as PNG into DIR");
     pixent::cli::add_common_options(ap, common);
-    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram, PIXENT_VERSION, common))
+    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram,
+                                                    PIXENT_VERSION, common))
         return *done;
     if (positional.size() != 1)
         return usage_error(positional.empty() ? "no deep file given"
@@ -79,20 +87,23 @@ int main(int argc, const char** argv) {
 
     // Check every option before reading anything.
     pixent::MapsOptions options;
-    if (auto s = pixent::parse_maps_options(delta_text, blend_text, weights_text, options); !s)
+    if (auto s =
+            pixent::parse_maps_options(delta_text, blend_text, weights_text, options);
+        !s)
         return usage_error(s.error());
     const int criterion = pixent::map_channel_index(criterion_name);
     if (criterion < 0)
-        return usage_error("--criterion: unknown map '" + criterion_name +
-                           "' (one of: " +
+        return usage_error("--criterion: unknown map '" + criterion_name + "' (one of: " +
                            OIIO::Strutil::join(pixent::map_channel_names(), ", ") + ")");
     pixent::AllocationOptions allocation;
     if (!OIIO::Strutil::string_is_float(budget_text) &&
         !OIIO::Strutil::string_is_int(budget_text))
-        return usage_error("--budget: '" + budget_text + "' is not a non-negative number");
+        return usage_error("--budget: '" + budget_text +
+                           "' is not a non-negative number");
     allocation.budget = OIIO::Strutil::stod(budget_text);
     if (!(allocation.budget >= 0) || !std::isfinite(allocation.budget))
-        return usage_error("--budget: '" + budget_text + "' is not a non-negative number");
+        return usage_error("--budget: '" + budget_text +
+                           "' is not a non-negative number");
     int max_spp = 0;
     if (!OIIO::Strutil::string_is_int(max_spp_text) ||
         (max_spp = OIIO::Strutil::stoi(max_spp_text)) < 1)
@@ -144,7 +155,8 @@ int main(int argc, const char** argv) {
         placeholder.data_window = (*reader)->data_window();
         placeholder.display_window = (*reader)->header().displayWindow();
         placeholder.options = options;
-        auto created = pixent::FloatExrStream::create(maps_path, pixent::maps_spec(placeholder));
+        auto created =
+            pixent::FloatExrStream::create(maps_path, pixent::maps_spec(placeholder));
         if (!created)
             return pixent::cli::fail(kProgram, created.error());
         maps_file = std::move(*created);
@@ -172,7 +184,8 @@ int main(int argc, const char** argv) {
     if (!summary)
         return pixent::cli::fail(kProgram, summary.error());
     for (const std::string& w : summary->warnings)
-        std::fprintf(stderr, "%s: %s: warning: %s\n", kProgram, deep_path.c_str(), w.c_str());
+        std::fprintf(stderr, "%s: %s: warning: %s\n", kProgram, deep_path.c_str(),
+                     w.c_str());
     // The heat maps and the summary's statistics need OIIO's image library: it loads
     // while the files are finished.
     pixent::cli::ImagesLoader images;
@@ -208,7 +221,8 @@ int main(int argc, const char** argv) {
     if (!spp_path.empty()) {
         pixent::SppMapInfo info{criterion_name, deep_path, allocation.budget,
                                 allocation.max_spp, shares.given};
-        if (auto s = pixent::write_spp_map(spp_path, summary->data_window, shares.target, info);
+        if (auto s = pixent::write_spp_map(spp_path, summary->data_window, shares.target,
+                                           info);
             !s)
             return fail_cleanly(s.error());
         written.push_back(spp_path);
@@ -236,16 +250,18 @@ int main(int argc, const char** argv) {
         std::printf("%s: %s\n", kProgram, deep_path.c_str());
         std::printf("  pixels      %zu (%dx%d), rays %llu (%.2f per pixel)\n",
                     summary->spp.size(), width, height, (unsigned long long)summary->rays,
-                    double(summary->rays) / double(std::max<size_t>(summary->spp.size(), 1)));
+                    double(summary->rays) /
+                        double(std::max<size_t>(summary->spp.size(), 1)));
         if (module) {
             const pixent::MapStats stats =
                 (*module)->map_stats(summary->criterion_map, width, height);
             std::printf("  criterion   %s: min %.6g, mean %.6g, max %.6g\n",
                         criterion_name.c_str(), stats.min, stats.mean, stats.max);
         }
-        std::printf("  extra rays  %llu given of %llu (budget %g per pixel, max-spp %u)\n",
-                    (unsigned long long)shares.given, (unsigned long long)shares.requested,
-                    allocation.budget, allocation.max_spp);
+        std::printf(
+            "  extra rays  %llu given of %llu (budget %g per pixel, max-spp %u)\n",
+            (unsigned long long)shares.given, (unsigned long long)shares.requested,
+            allocation.budget, allocation.max_spp);
         std::printf("  HT (eq. 5)  R %.4f  G %.4f  B %.4f  geometry %.4f bits\n",
                     summary->HT[0], summary->HT[1], summary->HT[2], summary->HTg);
         std::printf("  HI (eq. 7)  R %.4f  G %.4f  B %.4f  geometry %.4f bits\n",

@@ -297,7 +297,8 @@ int main(int argc, const char** argv) {
             rss_hd = std::max(rss_hd, run.max_rss_kib);
             // The same program with OpenEXR's ZIP codec on the system zlib, as
             // the bare read has it (sampler/zlib_libdeflate.cpp)
-            const ChildRun z = run_sampler(exe, dir, hd, true, true, {"PIXENT_ZLIB=system"});
+            const ChildRun z =
+                run_sampler(exe, dir, hd, true, true, {"PIXENT_ZLIB=system"});
             best_system_zlib.seconds = std::min(best_system_zlib.seconds, z.seconds);
             best_system_zlib.cpu = std::min(best_system_zlib.cpu, z.cpu);
         }

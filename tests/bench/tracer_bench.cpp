@@ -30,16 +30,14 @@ namespace {
 using namespace pixent;
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t)
-{
+double seconds_since(Clock::time_point t) {
     return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
 // Primary rays only, one rtcIntersect1 each, at a fixed 8-rooks pattern
 // (no sample sequence): the speed the renderer is measured against.
-double bare_primary_mrays(const RenderScene& rs, const Camera& camera, int width, int height,
-                          int spp)
-{
+double bare_primary_mrays(const RenderScene& rs, const Camera& camera, int width,
+                          int height, int spp) {
     const ViewCamera view(camera, width, height);
     tbb::enumerable_thread_specific<uint64_t> hits;
     const auto t0 = Clock::now();
@@ -48,7 +46,8 @@ double bare_primary_mrays(const RenderScene& rs, const Camera& camera, int width
         for (int x = 0; x < width; ++x)
             for (int i = 0; i < spp; ++i) {
                 Imath::V3f org, dir;
-                const Imath::V2f u((i + 0.5f) / float(spp), float((i * 5 + 3) % spp + 0.5f) / float(spp));
+                const Imath::V2f u((i + 0.5f) / float(spp),
+                                   float((i * 5 + 3) % spp + 0.5f) / float(spp));
                 view.generate(x, y, u, org, dir);
                 RTCIntersectContext ctx;
                 rtcInitIntersectContext(&ctx);
@@ -82,13 +81,12 @@ double bare_primary_mrays(const RenderScene& rs, const Camera& camera, int width
 struct Pass {
     RenderStats stats;
     double seconds = 0;
-    double sink_seconds = 0;  // inside the in-order sink (flat sums, deep rows)
+    double sink_seconds = 0; // inside the in-order sink (flat sums, deep rows)
 };
 
-Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int height, int spp,
-                 const std::string& deep_path,
-                 DeepCompression compression = DeepCompression::Zips)
-{
+Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int height,
+                 int spp, const std::string& deep_path,
+                 DeepCompression compression = DeepCompression::Zips) {
     RenderOptions o;
     o.width = width;
     o.height = height;
@@ -102,7 +100,8 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
         deep = DeepWriter::create(deep_path, width, height, DeepFileInfo{}, compression,
                                   error);
         if (!deep) {
-            std::fprintf(stderr, "bench-tracer: %s: %s\n", deep_path.c_str(), error.c_str());
+            std::fprintf(stderr, "bench-tracer: %s: %s\n", deep_path.c_str(),
+                         error.c_str());
             std::exit(1);
         }
     }
@@ -123,8 +122,7 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
     return {*stats, seconds_since(t0), sink_seconds};
 }
 
-void throughput(const char* name, const Scene& scene, int width, int spp)
-{
+void throughput(const char* name, const Scene& scene, int width, int spp) {
     std::string error;
     const auto t0 = Clock::now();
     const auto rs = RenderScene::create(scene, error);
@@ -133,7 +131,8 @@ void throughput(const char* name, const Scene& scene, int width, int spp)
         std::exit(1);
     }
     const double build = seconds_since(t0);
-    const Camera camera = scene.cameras.empty() ? default_camera(scene.bounds, 1.0f) : scene.cameras[0];
+    const Camera camera =
+        scene.cameras.empty() ? default_camera(scene.bounds, 1.0f) : scene.cameras[0];
     const int height = width;
     size_t triangles = 0;
     for (const Mesh& m : scene.meshes)
@@ -144,19 +143,21 @@ void throughput(const char* name, const Scene& scene, int width, int spp)
     for (int k = 0; k < 3; ++k) {
         bare = std::max(bare, bare_primary_mrays(*rs, camera, width, height, spp));
         pass = render_pass(*rs, camera, width, height, spp, "");
-        mrays = std::max(mrays, double(pass.stats.rays.total()) / pass.stats.seconds * 1e-6);
+        mrays =
+            std::max(mrays, double(pass.stats.rays.total()) / pass.stats.seconds * 1e-6);
     }
-    std::printf("%-22s %9zu tris, BVH %.2f s | bare rtcIntersect1 %6.2f Mrays/s | path tracer "
-                "%6.2f Mrays/s (%llu camera, %llu shadow, %llu bounce) | ratio %.2f (target >= 0.5)\n",
-                name, triangles, build, bare, mrays, (unsigned long long)pass.stats.rays.camera,
-                (unsigned long long)pass.stats.rays.shadow,
-                (unsigned long long)pass.stats.rays.bounce, mrays / bare);
+    std::printf(
+        "%-22s %9zu tris, BVH %.2f s | bare rtcIntersect1 %6.2f Mrays/s | path tracer "
+        "%6.2f Mrays/s (%llu camera, %llu shadow, %llu bounce) | ratio %.2f (target >= "
+        "0.5)\n",
+        name, triangles, build, bare, mrays, (unsigned long long)pass.stats.rays.camera,
+        (unsigned long long)pass.stats.rays.shadow,
+        (unsigned long long)pass.stats.rays.bounce, mrays / bare);
 }
 
 // About a million triangles: a rippled height field in a box lit by an
 // emissive quad, all in world space.
-Scene generated_scene(int n)
-{
+Scene generated_scene(int n) {
     Scene s;
     Material white;
     white.base_colour = {0.7f, 0.7f, 0.7f};
@@ -179,13 +180,16 @@ Scene generated_scene(int n)
         }
     for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i) {
-            const uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n + 1),
-                           d = c + 1;
+            const uint32_t a = uint32_t(j * (n + 1) + i), b = a + 1,
+                           c = a + uint32_t(n + 1), d = c + 1;
             field.indices.insert(field.indices.end(), {a, c, b, b, c, d});
         }
     Mesh quad;
     quad.material = 1;
-    quad.positions = {{-0.3f, 0.9f, -0.3f}, {0.3f, 0.9f, -0.3f}, {0.3f, 0.9f, 0.3f}, {-0.3f, 0.9f, 0.3f}};
+    quad.positions = {{-0.3f, 0.9f, -0.3f},
+                      {0.3f, 0.9f, -0.3f},
+                      {0.3f, 0.9f, 0.3f},
+                      {-0.3f, 0.9f, 0.3f}};
     quad.normals.assign(4, {0, -1, 0});
     quad.indices = {0, 1, 2, 0, 2, 3};
     s.meshes = {std::move(field), std::move(quad)};
@@ -197,8 +201,8 @@ Scene generated_scene(int n)
     cam.yfov = 0.9f;
     // From (0, 0.6, 2.2) looking at the field's centre, tilted down 0.4 rad
     const float a = -0.4f;
-    Imath::M44f rot(1, 0, 0, 0, 0, std::cos(a), std::sin(a), 0, 0, -std::sin(a), std::cos(a), 0, 0,
-                    0, 0, 1);
+    Imath::M44f rot(1, 0, 0, 0, 0, std::cos(a), std::sin(a), 0, 0, -std::sin(a),
+                    std::cos(a), 0, 0, 0, 0, 1);
     Imath::M44f tr;
     tr.setTranslation(Imath::V3f(0, 0.6f, 2.2f));
     cam.camera_to_world = rot * tr;
@@ -206,14 +210,13 @@ Scene generated_scene(int n)
     return s;
 }
 
-}  // namespace
+} // namespace
 
-int main(int argc, char** argv)
-{
+int main(int argc, char** argv) {
     // The heap as pixent-trace has it
     pixent::cli::keep_freed_memory();
     int threads = 0, width = 256;
-    std::string only;  // "throughput" or "deep": one part only
+    std::string only; // "throughput" or "deep": one part only
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!std::strcmp(argv[i], "--threads"))
             threads = std::atoi(argv[i + 1]);
@@ -224,13 +227,15 @@ int main(int argc, char** argv)
     }
     std::unique_ptr<tbb::global_control> limit;
     if (threads > 0)
-        limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                      size_t(threads));
+        limit = std::make_unique<tbb::global_control>(
+            tbb::global_control::max_allowed_parallelism, size_t(threads));
     const int nthreads = threads > 0 ? threads : int(std::thread::hardware_concurrency());
     Imf::setGlobalThreadCount(nthreads);
-    std::printf("bench-tracer: %d threads, %dx%d, 8 rays per pixel\n", nthreads, width, width);
+    std::printf("bench-tracer: %d threads, %dx%d, 8 rays per pixel\n", nthreads, width,
+                width);
 
-    const std::string box = std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
+    const std::string box =
+        std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
     Scene cornell;
     std::string error;
     if (!load_gltf(box, cornell, error)) {
@@ -248,11 +253,13 @@ int main(int argc, char** argv)
     // The deep file's cost on an 8-ray pass of the default scene
     std::string error2;
     const auto rs = RenderScene::create(cornell, error2);
-    const Camera& cam = cornell.cameras.empty() ? default_camera(cornell.bounds, 1.0f) : cornell.cameras[0];
+    const Camera& cam = cornell.cameras.empty() ? default_camera(cornell.bounds, 1.0f)
+                                                : cornell.cameras[0];
     const int dw = 2 * width, dh = 2 * width * 9 / 16;
-    const auto tmp = std::filesystem::temp_directory_path() / "pixent-bench-tracer.deep.exr";
-    for (const auto& [name, compression] :
-         {std::pair{"ZIPS", DeepCompression::Zips}, std::pair{"RLE", DeepCompression::Rle}}) {
+    const auto tmp =
+        std::filesystem::temp_directory_path() / "pixent-bench-tracer.deep.exr";
+    for (const auto& [name, compression] : {std::pair{"ZIPS", DeepCompression::Zips},
+                                            std::pair{"RLE", DeepCompression::Rle}}) {
         Pass plain, with_deep;
         for (int k = 0; k < 2; ++k) {
             const Pass a = render_pass(*rs, cam, dw, dh, 8, "");
@@ -265,10 +272,11 @@ int main(int argc, char** argv)
         std::error_code ec;
         const auto bytes = std::filesystem::file_size(tmp, ec);
         std::filesystem::remove(tmp, ec);
-        std::printf("deep: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (%s, %.1f MB): "
-                    "+%.0f%% (target <= 30%%); %.2f s in the row sink\n",
-                    dw, dh, plain.seconds, with_deep.seconds, name, double(bytes) / 1e6,
-                    100 * (with_deep.seconds / plain.seconds - 1), with_deep.sink_seconds);
+        std::printf(
+            "deep: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (%s, %.1f MB): "
+            "+%.0f%% (target <= 30%%); %.2f s in the row sink\n",
+            dw, dh, plain.seconds, with_deep.seconds, name, double(bytes) / 1e6,
+            100 * (with_deep.seconds / plain.seconds - 1), with_deep.sink_seconds);
     }
     return 0;
 }

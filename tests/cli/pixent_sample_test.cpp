@@ -66,8 +66,8 @@ struct RunResult {
 };
 
 // Runs `pixent-sample ARGS` in `dir` through the shell, after `prefix` (e.g. a ulimit).
-RunResult run(const fs::path& dir, const std::string& args, const std::string& prefix = "",
-              const std::string& program = kProgram) {
+RunResult run(const fs::path& dir, const std::string& args,
+              const std::string& prefix = "", const std::string& program = kProgram) {
     const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
     const std::string command = "cd " + quote(dir.string()) + " && " + prefix +
                                 (prefix.empty() ? "" : "; ") + "exec " + quote(program) +
@@ -533,8 +533,9 @@ TEST(PixentSample, SummaryGivesTheCriterionsMinimumMeanAndMaximum) {
     double min = NAN, mean = NAN, max = NAN;
     const size_t at = r.out.find("  criterion   CB: ");
     ASSERT_NE(at, std::string::npos) << r.out;
-    ASSERT_EQ(std::sscanf(r.out.c_str() + at, "  criterion   CB: min %lf, mean %lf, max %lf",
-                          &min, &mean, &max),
+    ASSERT_EQ(std::sscanf(r.out.c_str() + at,
+                          "  criterion   CB: min %lf, mean %lf, max %lf", &min, &mean,
+                          &max),
               3)
         << r.out;
     // Printed with 6 significant digits.

@@ -48,7 +48,8 @@ private:
 // One scratch folder per process, so that parallel fuzzing jobs do not share files.
 const fs::path& scratch() {
     static const fs::path dir = [] {
-        fs::path d = fs::temp_directory_path() / ("pixent-fuzz-" + std::to_string(::getpid()));
+        fs::path d =
+            fs::temp_directory_path() / ("pixent-fuzz-" + std::to_string(::getpid()));
         fs::create_directories(d);
         return d;
     }();
@@ -69,14 +70,14 @@ void setup() {
     (void)done;
 }
 
-}  // namespace
+} // namespace
 
 void deep_reader(const uint8_t* data, size_t size) {
     setup();
     DeepReaderOptions options;
     options.max_memory = kMaxMemory;
-    auto reader = DeepReader::open(std::make_unique<MemoryStream>(data, size), "(memory)",
-                                   options);
+    auto reader =
+        DeepReader::open(std::make_unique<MemoryStream>(data, size), "(memory)", options);
     if (!reader)
         return;
     MapsOptions maps;
@@ -124,7 +125,8 @@ void plugin(const uint8_t* data, size_t size) {
     if (in) {
         const OIIO::ImageSpec& spec = in->spec();
         if (uint64_t(spec.image_bytes()) <= kMaxMemory) {
-            std::vector<float> pixels(size_t(spec.image_pixels()) * size_t(spec.nchannels));
+            std::vector<float> pixels(size_t(spec.image_pixels()) *
+                                      size_t(spec.nchannels));
             (void)in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT,
                                  pixels.data());
         }
@@ -135,4 +137,4 @@ void plugin(const uint8_t* data, size_t size) {
     fs::remove(path, ec);
 }
 
-}  // namespace pixent::fuzz
+} // namespace pixent::fuzz

@@ -24,4 +24,4 @@ void gltf(const uint8_t* data, size_t size);
 // OIIO::ImageInput::open with the build tree's plugin folder as plugin_searchpath.
 void plugin(const uint8_t* data, size_t size);
 
-}  // namespace pixent::fuzz
+} // namespace pixent::fuzz

@@ -49,8 +49,8 @@ void feed(Entry entry, const std::vector<fs::path>& files) {
 }
 
 TEST(FuzzRegression, DeepReaderSurvivesEveryRegressionAndSeed) {
-    const auto files = inputs({kFuzz / "regressions/deep_reader", kFuzz / "seeds/deep",
-                               kData / "bad-exr"});
+    const auto files = inputs(
+        {kFuzz / "regressions/deep_reader", kFuzz / "seeds/deep", kData / "bad-exr"});
     ASSERT_GE(files.size(), 10u);
     feed(&pixent::fuzz::deep_reader, files);
 }
@@ -63,17 +63,17 @@ TEST(FuzzRegression, SppMapReaderSurvivesEveryRegressionAndSeed) {
 }
 
 TEST(FuzzRegression, GltfLoaderSurvivesEveryRegressionAndSeed) {
-    const auto files = inputs({kFuzz / "regressions/gltf", kFuzz / "seeds/gltf",
-                               kData / "bad-gltf"});
+    const auto files =
+        inputs({kFuzz / "regressions/gltf", kFuzz / "seeds/gltf", kData / "bad-gltf"});
     ASSERT_GE(files.size(), 10u);
     feed(&pixent::fuzz::gltf, files);
 }
 
 TEST(FuzzRegression, PluginSurvivesEveryRegressionAndSeed) {
-    const auto files = inputs({kFuzz / "regressions/plugin", kFuzz / "seeds/deep",
-                               kData / "bad-exr"});
+    const auto files =
+        inputs({kFuzz / "regressions/plugin", kFuzz / "seeds/deep", kData / "bad-exr"});
     ASSERT_GE(files.size(), 10u);
     feed(&pixent::fuzz::plugin, files);
 }
 
-}  // namespace
+} // namespace

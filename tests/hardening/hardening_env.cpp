@@ -27,9 +27,13 @@ std::string program(const std::string& name) {
     return (fs::path(PIXENT_HARDENING_BIN_DIR) / name).string();
 }
 
-fs::path repo_dir() { return PIXENT_HARDENING_REPO_DIR; }
+fs::path repo_dir() {
+    return PIXENT_HARDENING_REPO_DIR;
+}
 
-fs::path cornell_box() { return repo_dir() / "data/cornell-box/cornell-box.gltf"; }
+fs::path cornell_box() {
+    return repo_dir() / "data/cornell-box/cornell-box.gltf";
+}
 
 fs::path scratch_dir(const std::string& test_name) {
     const fs::path dir = fs::path(PIXENT_HARDENING_SCRATCH) / test_name;
@@ -59,11 +63,12 @@ RunResult run(const std::vector<std::string>& argv, std::optional<double> signal
               int sig) {
     if (!signal_after)
         return run_until(argv, {}, 0, 0);
-    return run_until(argv, [] { return true; }, *signal_after, sig);
+    return run_until(
+        argv, [] { return true; }, *signal_after, sig);
 }
 
-RunResult run_until(const std::vector<std::string>& argv, const std::function<bool()>& ready,
-                    double delay, int sig) {
+RunResult run_until(const std::vector<std::string>& argv,
+                    const std::function<bool()>& ready, double delay, int sig) {
     char out_name[] = "/tmp/pixent-hardening-out-XXXXXX";
     char err_name[] = "/tmp/pixent-hardening-err-XXXXXX";
     const int out_fd = ::mkstemp(out_name), err_fd = ::mkstemp(err_name);
@@ -144,8 +149,9 @@ void write_tiny_deep(const fs::path& path, int width, int height) {
     for (size_t p = 0; p < pixels; ++p)
         pointers[p] = &values[p];
     Imf::DeepFrameBuffer fb;
-    fb.insertSampleCountSlice(Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data()),
-                                         sizeof(unsigned), sizeof(unsigned) * size_t(width)));
+    fb.insertSampleCountSlice(
+        Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data()), sizeof(unsigned),
+                   sizeof(unsigned) * size_t(width)));
     for (const char* n : names)
         fb.insert(n, Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(pointers.data()),
                                     sizeof(float*), sizeof(float*) * size_t(width),
@@ -169,7 +175,9 @@ void write_tiny_spp_map(const fs::path& path, int width, int height, float value
 
 namespace {
 
-std::string read_bytes(const fs::path& path) { return read_text(path); }
+std::string read_bytes(const fs::path& path) {
+    return read_text(path);
+}
 
 template <typename T>
 T get(const std::string& bytes, size_t at) {
@@ -185,17 +193,17 @@ void put(std::string& bytes, size_t at, T v) {
 
 // The offset just past the header's terminating null byte (single-part file).
 size_t header_end(const std::string& bytes) {
-    size_t at = 8;  // magic, version
+    size_t at = 8; // magic, version
     while (bytes.at(at) != '\0') {
-        at = bytes.find('\0', at) + 1;  // name
-        at = bytes.find('\0', at) + 1;  // type
+        at = bytes.find('\0', at) + 1; // name
+        at = bytes.find('\0', at) + 1; // type
         const int32_t size = get<int32_t>(bytes, at);
         at += 4 + size_t(size);
     }
     return at + 1;
 }
 
-}  // namespace
+} // namespace
 
 void claim_data_window(const fs::path& path, int xmax, int ymax) {
     std::string bytes = read_bytes(path);
@@ -245,15 +253,15 @@ std::string png_chunk(const std::string& type, const std::string& data) {
     return be32(uint32_t(data.size())) + type + data + be32(crc32(type + data));
 }
 
-}  // namespace
+} // namespace
 
 void write_png_header(const fs::path& path, uint32_t width, uint32_t height) {
     std::string ihdr = be32(width) + be32(height);
-    ihdr += std::string("\x08\x06\x00\x00\x00", 5);  // 8-bit RGBA, deflate, no interlace
+    ihdr += std::string("\x08\x06\x00\x00\x00", 5); // 8-bit RGBA, deflate, no interlace
     // An empty zlib stream: the image data end at once.
     const std::string idat("\x78\x9c\x03\x00\x00\x00\x00\x01", 8);
     write_text(path, std::string("\x89PNG\r\n\x1a\n", 8) + png_chunk("IHDR", ihdr) +
                          png_chunk("IDAT", idat) + png_chunk("IEND", ""));
 }
 
-}  // namespace pixent::test
+} // namespace pixent::test

@@ -13,26 +13,26 @@ namespace pixent::test {
 namespace fs = std::filesystem;
 
 // The build tree's programs and the source tree's scenes.
-std::string program(const std::string& name);  // "pixent-trace", ...
+std::string program(const std::string& name); // "pixent-trace", ...
 fs::path repo_dir();
-fs::path cornell_box();  // data/cornell-box/cornell-box.gltf
+fs::path cornell_box(); // data/cornell-box/cornell-box.gltf
 
 // A fresh, empty folder for one test.
 fs::path scratch_dir(const std::string& test_name);
 
 struct RunResult {
-    int status = -1;  // exit status, or -1 when killed by a signal
-    int signal = 0;   // the signal that ended it, or 0
+    int status = -1; // exit status, or -1 when killed by a signal
+    int signal = 0;  // the signal that ended it, or 0
     std::string out, err;
 };
 // Runs `argv` with stdout and stderr captured; with `signal_after`, sends `sig` that
 // many seconds after the start (if the program still runs).
-RunResult run(const std::vector<std::string>& argv, std::optional<double> signal_after = {},
-              int sig = 0);
+RunResult run(const std::vector<std::string>& argv,
+              std::optional<double> signal_after = {}, int sig = 0);
 // Runs `argv` and sends `sig` once `ready()` (polled every 10 ms) returns true, then
 // `delay` seconds later, if the program still runs.
-RunResult run_until(const std::vector<std::string>& argv, const std::function<bool()>& ready,
-                    double delay, int sig);
+RunResult run_until(const std::vector<std::string>& argv,
+                    const std::function<bool()>& ready, double delay, int sig);
 
 // The lines of a text.
 std::vector<std::string> lines(const std::string& text);
@@ -55,4 +55,4 @@ void write_png_header(const fs::path& path, uint32_t width, uint32_t height);
 std::string read_text(const fs::path& path);
 void write_text(const fs::path& path, const std::string& text);
 
-}  // namespace pixent::test
+} // namespace pixent::test

@@ -28,8 +28,8 @@ TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedBySample) {
     write_tiny_deep(deep, 1, 1);
     claim_data_window(deep, 99999, 99999);
     // 10^10 pixels of 8 bytes: more than the 1 GB limit, and than half of any CI machine.
-    expect_refused(run({program("pixent-sample"), deep.string(), "-o", (dir / "spp.exr").string(),
-                        "--max-memory", "1G", "--quiet"}),
+    expect_refused(run({program("pixent-sample"), deep.string(), "-o",
+                        (dir / "spp.exr").string(), "--max-memory", "1G", "--quiet"}),
                    "pixent-sample", deep, "100000x100000");
     expect_refused(run({program("pixent-sample"), deep.string(), "-o",
                         (dir / "spp.exr").string(), "--quiet"}),
@@ -92,8 +92,8 @@ TEST(HostileInput, SampleCountsSummingPast32BitsAreRefused) {
     const fs::path deep = dir / "counts.exr";
     write_tiny_deep(deep, 1, 4);
     claim_sample_counts(deep, 1, 4, 1u << 30);
-    const auto r = run({program("pixent-sample"), deep.string(), "-o", (dir / "spp.exr").string(),
-                        "--max-memory", "1G", "--quiet"});
+    const auto r = run({program("pixent-sample"), deep.string(), "-o",
+                        (dir / "spp.exr").string(), "--max-memory", "1G", "--quiet"});
     expect_refused(r, "pixent-sample", deep);
     EXPECT_FALSE(fs::exists(dir / "spp.exr"));
 }
@@ -143,17 +143,17 @@ TEST(HostileInput, DeepRowBeyondOpenExrIsRefusedBySample) {
     const fs::path deep = dir / "wide.exr";
     write_tiny_deep(deep, 1, 1);
     claim_data_window(deep, (1 << 29) - 1, 0);
-    expect_refused(run({program("pixent-sample"), deep.string(), "-o", (dir / "spp.exr").string(),
-                        "--quiet"}),
+    expect_refused(run({program("pixent-sample"), deep.string(), "-o",
+                        (dir / "spp.exr").string(), "--quiet"}),
                    "pixent-sample", deep, "beyond what OpenEXR can read");
     EXPECT_FALSE(fs::exists(dir / "spp.exr"));
 }
 
 TEST(HostileInput, ImageOf100000SquaredIsRefusedBeforeRendering) {
     const fs::path dir = scratch_dir("image_size");
-    const auto r = run({program("pixent-trace"), cornell_box().string(), "--width", "100000",
-                        "--height", "100000", "-o", (dir / "out.exr").string(), "--max-memory",
-                        "1G", "--quiet"});
+    const auto r = run({program("pixent-trace"), cornell_box().string(), "--width",
+                        "100000", "--height", "100000", "-o", (dir / "out.exr").string(),
+                        "--max-memory", "1G", "--quiet"});
     expect_refused(r, "pixent-trace", cornell_box(), "memory");
     EXPECT_TRUE(listing(dir).empty());
 }
@@ -165,11 +165,13 @@ TEST(HostileInput, GlbChunkPastTheEndIsRefused) {
     const fs::path scene = dir / "chunk.glb";
     std::string json = R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":16}]})";
     json.resize((json.size() + 3) / 4 * 4, ' ');
-    auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+    auto u32 = [](uint32_t v) {
+        return std::string(reinterpret_cast<const char*>(&v), 4);
+    };
     const std::string bin(16, '\x01');
     const uint32_t length = uint32_t(12 + 8 + json.size() + 8 + bin.size());
-    write_text(scene, "glTF" + u32(2) + u32(length) + u32(uint32_t(json.size())) + "JSON" +
-                          json + u32(20) + std::string("BIN\0", 4) + bin);
+    write_text(scene, "glTF" + u32(2) + u32(length) + u32(uint32_t(json.size())) +
+                          "JSON" + json + u32(20) + std::string("BIN\0", 4) + bin);
     const auto r = run({program("pixent-trace"), scene.string(), "-o",
                         (dir / "out.exr").string(), "--width", "8", "--quiet"});
     expect_refused(r, "pixent-trace", scene, "claims 20 bytes, past the end of the file");
@@ -193,11 +195,12 @@ TEST(HostileInput, GltfAccessorCountOf2To31IsRefused) {
 })");
     for (const std::string tool : {"pixent-trace", "pixent-render"}) {
         const fs::path out = dir / (tool + "-out");
-        const auto r = tool == "pixent-trace"
-                           ? run({program(tool), scene.string(), "-o", (out.string() + ".exr"),
-                                  "--max-memory", "1G", "--quiet"})
-                           : run({program(tool), scene.string(), "-o", out.string(),
-                                  "--max-memory", "1G", "--quiet"});
+        const auto r =
+            tool == "pixent-trace"
+                ? run({program(tool), scene.string(), "-o", (out.string() + ".exr"),
+                       "--max-memory", "1G", "--quiet"})
+                : run({program(tool), scene.string(), "-o", out.string(), "--max-memory",
+                       "1G", "--quiet"});
         expect_refused(r, tool, scene, "accessor 0");
         EXPECT_FALSE(fs::exists(out.string() + ".exr"));
     }
@@ -236,5 +239,5 @@ TEST(HostileInput, MaxMemoryMustBeASize) {
     }
 }
 
-}  // namespace
-}  // namespace pixent::test
+} // namespace
+} // namespace pixent::test

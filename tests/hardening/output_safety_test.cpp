@@ -8,8 +8,8 @@
 
 #include <cerrno>
 #include <csignal>
-#include <cstring>
 #include <cstdlib>
+#include <cstring>
 #include <sys/mount.h>
 
 namespace pixent::test {
@@ -34,7 +34,8 @@ std::vector<fs::path> aliases_of(const fs::path& input, const fs::path& dir) {
     return {input, dir / "symlink.exr", dir / "hardlink.exr"};
 }
 
-void expect_one_line_error(const RunResult& r, const std::string& program, int status = 1) {
+void expect_one_line_error(const RunResult& r, const std::string& program,
+                           int status = 1) {
     EXPECT_EQ(r.signal, 0) << r.err;
     EXPECT_EQ(r.status, status) << r.err;
     const auto err = lines(r.err);
@@ -45,8 +46,9 @@ void expect_one_line_error(const RunResult& r, const std::string& program, int s
 // A small real deep file of pixent-trace's.
 fs::path traced_deep(const fs::path& dir) {
     const fs::path deep = dir / "pass1.deep.exr";
-    const auto r = run({program("pixent-trace"), cornell_box().string(), "--width", "16",
-                        "--height", "16", "--spp", "2", "--deep", deep.string(), "--quiet"});
+    const auto r =
+        run({program("pixent-trace"), cornell_box().string(), "--width", "16", "--height",
+             "16", "--spp", "2", "--deep", deep.string(), "--quiet"});
     EXPECT_EQ(r.status, 0) << r.err;
     return deep;
 }
@@ -58,9 +60,9 @@ TEST(OutputSafety, SampleRefusesToWriteOverItsInput) {
     for (const fs::path& out : aliases_of(deep, dir)) {
         for (const char* option : {"-o", "--maps"}) {
             SCOPED_TRACE(out.string() + " " + option);
-            expect_one_line_error(
-                run({program("pixent-sample"), deep.string(), option, out.string(), "--quiet"}),
-                "pixent-sample");
+            expect_one_line_error(run({program("pixent-sample"), deep.string(), option,
+                                       out.string(), "--quiet"}),
+                                  "pixent-sample");
             EXPECT_EQ(read_text(deep), before);
         }
     }
@@ -70,39 +72,46 @@ TEST(OutputSafety, TraceRefusesToWriteOverItsInputs) {
     const fs::path dir = scratch_dir("same_trace");
     const fs::path deep = traced_deep(dir);
     const fs::path map = dir / "spp.exr";
-    ASSERT_EQ(run({program("pixent-sample"), deep.string(), "-o", map.string(), "--quiet"}).status, 0);
+    ASSERT_EQ(
+        run({program("pixent-sample"), deep.string(), "-o", map.string(), "--quiet"})
+            .status,
+        0);
     const std::string deep_bytes = read_text(deep), map_bytes = read_text(map);
     // The resumed deep file, as -o and as --deep.
     for (const fs::path& out : aliases_of(deep, dir))
         for (const char* option : {"-o", "--deep"}) {
             SCOPED_TRACE(out.string() + " " + option);
             expect_one_line_error(run({program("pixent-trace"), cornell_box().string(),
-                                       "--spp-map", map.string(), "--resume", deep.string(),
-                                       option, out.string(), "--quiet"}),
+                                       "--spp-map", map.string(), "--resume",
+                                       deep.string(), option, out.string(), "--quiet"}),
                                   "pixent-trace");
         }
     // The sample-count map and the scene.
-    const fs::path map_link = dir / "map-symlink.exr", map_hard = dir / "map-hardlink.exr";
+    const fs::path map_link = dir / "map-symlink.exr",
+                   map_hard = dir / "map-hardlink.exr";
     fs::create_symlink(map, map_link);
     fs::create_hard_link(map, map_hard);
     for (const fs::path& out : {map, map_link, map_hard}) {
         SCOPED_TRACE(out.string());
-        expect_one_line_error(run({program("pixent-trace"), cornell_box().string(), "--spp-map",
-                                   map.string(), "--width", "16", "--height", "16", "-o",
-                                   out.string(), "--quiet"}),
+        expect_one_line_error(run({program("pixent-trace"), cornell_box().string(),
+                                   "--spp-map", map.string(), "--width", "16", "--height",
+                                   "16", "-o", out.string(), "--quiet"}),
                               "pixent-trace");
     }
     const fs::path scene_copy = dir / "scene.gltf";
     fs::copy_file(cornell_box(), scene_copy);
-    fs::copy_file(cornell_box().parent_path() / "cornell-box.bin", dir / "cornell-box.bin");
+    fs::copy_file(cornell_box().parent_path() / "cornell-box.bin",
+                  dir / "cornell-box.bin");
     fs::create_symlink(scene_copy, dir / "scene-symlink.png");
     fs::create_hard_link(scene_copy, dir / "scene-hardlink.png");
     const std::string scene_bytes = read_text(scene_copy);
-    for (const fs::path& out : {scene_copy, dir / "scene-symlink.png", dir / "scene-hardlink.png"}) {
+    for (const fs::path& out :
+         {scene_copy, dir / "scene-symlink.png", dir / "scene-hardlink.png"}) {
         SCOPED_TRACE(out.string());
-        expect_one_line_error(run({program("pixent-trace"), scene_copy.string(), "--width", "8",
-                                   "--height", "8", "-o", out.string(), "--quiet"}),
-                              "pixent-trace");
+        expect_one_line_error(
+            run({program("pixent-trace"), scene_copy.string(), "--width", "8", "--height",
+                 "8", "-o", out.string(), "--quiet"}),
+            "pixent-trace");
     }
     EXPECT_EQ(read_text(deep), deep_bytes);
     EXPECT_EQ(read_text(map), map_bytes);
@@ -116,22 +125,37 @@ TEST(OutputSafety, RenderRefusesTheScenesFolder) {
     const fs::path scene_dir = dir / "scene";
     fs::create_directories(scene_dir);
     fs::copy_file(cornell_box(), scene_dir / "cornell-box.gltf");
-    fs::copy_file(cornell_box().parent_path() / "cornell-box.bin", scene_dir / "cornell-box.bin");
+    fs::copy_file(cornell_box().parent_path() / "cornell-box.bin",
+                  scene_dir / "cornell-box.bin");
     fs::create_directory_symlink(scene_dir, dir / "link");
     for (const fs::path& out : {scene_dir, dir / "link"}) {
         SCOPED_TRACE(out.string());
-        expect_one_line_error(run({program("pixent-render"), (scene_dir / "cornell-box.gltf").string(),
-                                   "-o", out.string(), "--width", "8", "--height", "8", "--quiet"}),
-                              "pixent-render");
-        EXPECT_EQ(listing(scene_dir), (std::vector<std::string>{"cornell-box.bin", "cornell-box.gltf"}));
+        expect_one_line_error(
+            run({program("pixent-render"), (scene_dir / "cornell-box.gltf").string(),
+                 "-o", out.string(), "--width", "8", "--height", "8", "--quiet"}),
+            "pixent-render");
+        EXPECT_EQ(listing(scene_dir),
+                  (std::vector<std::string>{"cornell-box.bin", "cornell-box.gltf"}));
     }
 }
 
 // A render writing a large uncompressed deep file, long enough to be stopped partway.
 std::vector<std::string> long_render(const fs::path& dir) {
-    return {program("pixent-trace"), cornell_box().string(), "--width", "640", "--height",
-            "480", "--spp", "64", "--deep-compression", "none", "--deep",
-            (dir / "big.deep.exr").string(), "-o", (dir / "big.exr").string(), "--quiet"};
+    return {program("pixent-trace"),
+            cornell_box().string(),
+            "--width",
+            "640",
+            "--height",
+            "480",
+            "--spp",
+            "64",
+            "--deep-compression",
+            "none",
+            "--deep",
+            (dir / "big.deep.exr").string(),
+            "-o",
+            (dir / "big.exr").string(),
+            "--quiet"};
 }
 
 // True once a temporary file exists in `dir`: the program is writing its output (and
@@ -157,16 +181,17 @@ TEST(OutputSafety, SigintStopsARenderCleanly) {
     ASSERT_EQ(r.signal, 0) << r.err;
     EXPECT_EQ(r.status, 130);
     EXPECT_EQ(r.err, "pixent-trace: interrupted\n");
-    EXPECT_TRUE(listing(dir).empty()) << "left behind: " << listing(dir).size() << " files";
+    EXPECT_TRUE(listing(dir).empty())
+        << "left behind: " << listing(dir).size() << " files";
 }
 
 TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
     const fs::path dir = scratch_dir("sigint_render");
     const fs::path out = dir / "out";
-    const auto r = run_until({program("pixent-render"), cornell_box().string(), "-o",
-                              out.string(), "--width", "640", "--height", "480", "--spp", "64",
-                              "--quiet"},
-                             writing(out), 0.5, SIGINT);
+    const auto r =
+        run_until({program("pixent-render"), cornell_box().string(), "-o", out.string(),
+                   "--width", "640", "--height", "480", "--spp", "64", "--quiet"},
+                  writing(out), 0.5, SIGINT);
     ASSERT_EQ(r.signal, 0) << r.err;
     EXPECT_EQ(r.status, 130);
     EXPECT_EQ(r.err, "pixent-render: interrupted\n");
@@ -178,7 +203,8 @@ TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
 class FullDisk : public ::testing::Test {
 protected:
     void SetUp() override {
-        m_dir = scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+        m_dir =
+            scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
         m_disk = m_dir / "disk";
         fs::create_directories(m_disk);
         if (::mount("tmpfs", m_disk.c_str(), "tmpfs", 0, "size=1m") != 0)
@@ -195,9 +221,9 @@ protected:
 
 TEST_F(FullDisk, TraceFailsWithOneLineAndNoOutput) {
     const auto r = run({program("pixent-trace"), cornell_box().string(), "--width", "128",
-                        "--height", "128", "--spp", "8", "--deep-compression", "none", "--deep",
-                        (m_disk / "deep.exr").string(), "-o", (m_disk / "image.exr").string(),
-                        "--quiet"});
+                        "--height", "128", "--spp", "8", "--deep-compression", "none",
+                        "--deep", (m_disk / "deep.exr").string(), "-o",
+                        (m_disk / "image.exr").string(), "--quiet"});
     expect_one_line_error(r, "pixent-trace");
     EXPECT_NE(r.err.find("deep.exr"), std::string::npos) << r.err;
     EXPECT_TRUE(listing(m_disk).empty()) << listing(m_disk).size() << " files left";
@@ -205,13 +231,13 @@ TEST_F(FullDisk, TraceFailsWithOneLineAndNoOutput) {
 
 TEST_F(FullDisk, SampleFailsWithOneLineAndNoOutput) {
     const auto t = run({program("pixent-trace"), cornell_box().string(), "--width", "128",
-                        "--height", "128", "--spp", "2", "--deep", (m_dir / "in.exr").string(),
-                        "--quiet"});
+                        "--height", "128", "--spp", "2", "--deep",
+                        (m_dir / "in.exr").string(), "--quiet"});
     ASSERT_EQ(t.status, 0) << t.err;
     // 128 x 128 pixels of 32 float channels: 2 MB of maps for a 1 MB disk.
     const auto r = run({program("pixent-sample"), (m_dir / "in.exr").string(), "--maps",
-                        (m_disk / "maps.exr").string(), "-o", (m_disk / "spp.exr").string(),
-                        "--quiet"});
+                        (m_disk / "maps.exr").string(), "-o",
+                        (m_disk / "spp.exr").string(), "--quiet"});
     expect_one_line_error(r, "pixent-sample");
     EXPECT_TRUE(listing(m_disk).empty()) << listing(m_disk).size() << " files left";
 }
@@ -225,5 +251,5 @@ TEST_F(FullDisk, RenderFailsWithOneLineAndNoPartialOutput) {
     EXPECT_FALSE(fs::exists(m_disk / "out/final.exr"));
 }
 
-}  // namespace
-}  // namespace pixent::test
+} // namespace
+} // namespace pixent::test

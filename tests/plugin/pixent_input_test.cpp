@@ -162,7 +162,8 @@ TEST_F(PixentInputTest, ScanlinesAndChannelSubsetsAgree) {
     // Compared with the native read, which does not go through read_scanlines; the
     // padding is left as it was.
     std::vector<float> native(2 * 4 * 32);
-    ASSERT_TRUE(in->read_native_scanlines(0, 0, 0, 2, 0, native.data())) << in->geterror();
+    ASSERT_TRUE(in->read_native_scanlines(0, 0, 0, 2, 0, native.data()))
+        << in->geterror();
     std::vector<float> padded(2 * 20, -7.f);
     ASSERT_TRUE(in->read_scanlines(0, 0, 0, 2, 0, 4, 7, OIIO::TypeFloat, padded.data(),
                                    4 * sizeof(float), 20 * sizeof(float)))
@@ -178,7 +179,8 @@ TEST_F(PixentInputTest, ScanlinesAndChannelSubsetsAgree) {
     }
     // Another type goes through OIIO's conversion.
     std::vector<double> doubles(2 * 4 * 32);
-    ASSERT_TRUE(in->read_scanlines(0, 0, 0, 2, 0, 0, 32, OIIO::TypeDesc::DOUBLE, doubles.data()));
+    ASSERT_TRUE(
+        in->read_scanlines(0, 0, 0, 2, 0, 0, 32, OIIO::TypeDesc::DOUBLE, doubles.data()));
     for (size_t i = 0; i < doubles.size(); ++i)
         EXPECT_EQ(doubles[i], double(native[i])) << i;
     // Rows outside the data window are an error, not a crash.
@@ -316,8 +318,8 @@ TEST_F(PixentInputTest, ConfigOptionsAreReadAndRecorded) {
     EXPECT_EQ(spec.get_string_attribute("pixent:blend"), "C+Cg");
     // Three floats, as the maps file's V3f reads back.
     float weights[3] = {-1, -1, -1};
-    ASSERT_TRUE(spec.getattribute("pixent:weights", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3),
-                                  weights));
+    ASSERT_TRUE(spec.getattribute("pixent:weights",
+                                  OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), weights));
     EXPECT_EQ(weights[0], 1.0f);
     EXPECT_EQ(weights[1], 0.0f);
     EXPECT_EQ(weights[2], 0.0f);
@@ -339,8 +341,8 @@ TEST_F(PixentInputTest, ConfigOptionsAreReadAndRecorded) {
     auto in_text = OIIO::ImageInput::open(name, &text);
     ASSERT_TRUE(in_text) << OIIO::geterror();
     float w[3] = {-1, -1, -1};
-    ASSERT_TRUE(in_text->spec().getattribute("pixent:weights",
-                                             OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), w));
+    ASSERT_TRUE(in_text->spec().getattribute(
+        "pixent:weights", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 3), w));
     EXPECT_EQ(w[0], 1.0f);
     EXPECT_EQ(w[2], 0.0f);
 }

@@ -19,7 +19,7 @@ uint64_t extra_total(const Allocation& a, const std::vector<uint32_t>& k) {
     return e;
 }
 
-}  // namespace
+} // namespace
 
 TEST(Allocation, ExactTotalAndSharesWithinOneRay) {
     std::mt19937 rng(3);
@@ -29,7 +29,7 @@ TEST(Allocation, ExactTotalAndSharesWithinOneRay) {
     for (float& m : map)
         m = value(rng) < 0.3f ? 0 : value(rng);
     const std::vector<uint32_t> k(P, 8);
-    AllocationOptions o;  // budget 24, max-spp 1024: no cap can bind here
+    AllocationOptions o; // budget 24, max-spp 1024: no cap can bind here
     const Allocation a = allocate(map, k, o);
     const uint64_t E = 24 * P;
     EXPECT_EQ(a.requested, E);

@@ -2,8 +2,8 @@
 // rays: every channel of every pixel, read back through OIIO, against pixel_maps on the
 // same rays cleaned as CONTRACT section 2 says; the header's entropies against eq. 5
 // and 7 computed directly; and the same results whatever the chunk size or thread count.
-#include "sampler/exr_output.h"
 #include "sampler/deep_reader.h"
+#include "sampler/exr_output.h"
 #include "sampler/maps.h"
 #include "tests/sampler/deep_fixture.h"
 
@@ -386,7 +386,8 @@ TEST(Maps, HeaderHoldsOptionsAndImagePlaneEntropies) {
 
 std::string file_bytes(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    return std::string(std::istreambuf_iterator<char>(in),
+                       std::istreambuf_iterator<char>());
 }
 
 // pixent-sample writes the maps file while the rows come, with placeholder entropies
@@ -409,7 +410,7 @@ TEST(MapsFile, StreamedWithItsHeaderFinishedLaterEqualsTheFileWrittenAtTheEnd) {
     placeholder.display_window = maps.summary.display_window;
     placeholder.options = mo;
     const std::string streamed = scratch("stream-streamed.exr");
-    fs::remove(streamed);  // from an earlier run
+    fs::remove(streamed); // from an earlier run
     auto stream = FloatExrStream::create(streamed, maps_spec(placeholder));
     ASSERT_TRUE(stream) << stream.error();
     const Imath::Box2i& w = maps.summary.data_window;
@@ -422,9 +423,9 @@ TEST(MapsFile, StreamedWithItsHeaderFinishedLaterEqualsTheFileWrittenAtTheEnd) {
         ASSERT_TRUE((*stream)->write_rows(
             y, y1, all.subspan(size_t(y - w.min.y) * row, size_t(y1 - y) * row)));
     }
-    EXPECT_FALSE(fs::exists(streamed));  // nothing at the name before finish
+    EXPECT_FALSE(fs::exists(streamed)); // nothing at the name before finish
     ASSERT_TRUE((*stream)->finish(maps_spec(maps.summary)));
-    EXPECT_NE(maps.summary.HT[0], 0.0);  // the placeholders were 0: a real change
+    EXPECT_NE(maps.summary.HT[0], 0.0); // the placeholders were 0: a real change
     EXPECT_EQ(file_bytes(streamed), file_bytes(whole));
 }
 
@@ -437,11 +438,12 @@ TEST(MapsFile, UnfinishedStreamLeavesNoFile) {
     {
         auto stream = FloatExrStream::create(path, maps_spec(placeholder));
         ASSERT_TRUE(stream) << stream.error();
-        EXPECT_FALSE((*stream)->finish(maps_spec(placeholder)));  // no rows yet
+        EXPECT_FALSE((*stream)->finish(maps_spec(placeholder))); // no rows yet
     }
     EXPECT_FALSE(fs::exists(path));
     for (const auto& entry : fs::directory_iterator(fs::path(path).parent_path()))
-        EXPECT_EQ(entry.path().filename().string().find(".stream-unfinished"), std::string::npos)
+        EXPECT_EQ(entry.path().filename().string().find(".stream-unfinished"),
+                  std::string::npos)
             << entry.path();
 }
 
@@ -477,11 +479,13 @@ TEST(Maps, BadColourValuesCountAsZeroAndAreCounted) {
         ASSERT_TRUE(std::isfinite(v));
 }
 
-void expect_same_maps(const LibraryMaps& a, const LibraryMaps& b, const std::string& what) {
+void expect_same_maps(const LibraryMaps& a, const LibraryMaps& b,
+                      const std::string& what) {
     SCOPED_TRACE(what);
     ASSERT_EQ(a.pixels.size(), b.pixels.size());
-    EXPECT_EQ(std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)),
-              0);
+    EXPECT_EQ(
+        std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(float)),
+        0);
     for (int k = 0; k < 3; ++k) {
         EXPECT_EQ(a.summary.HT[k], b.summary.HT[k]);
         EXPECT_EQ(a.summary.HI[k], b.summary.HI[k]);
@@ -511,8 +515,8 @@ TEST(Maps, ResultDoesNotDependOnTheThreadCount) {
         EXPECT_TRUE((*by_path)->can_reopen());
         runs.emplace_back(std::to_string(threads) + " threads, by path",
                           library_maps(**by_path, MapsOptions()));
-        auto by_stream = DeepReader::open(std::make_unique<Imf::StdIFStream>(deep.c_str()),
-                                          deep, ro);
+        auto by_stream =
+            DeepReader::open(std::make_unique<Imf::StdIFStream>(deep.c_str()), deep, ro);
         ASSERT_TRUE(by_stream) << by_stream.error();
         EXPECT_FALSE((*by_stream)->can_reopen());
         runs.emplace_back(std::to_string(threads) + " threads, by stream",
@@ -525,7 +529,8 @@ TEST(Maps, ResultDoesNotDependOnTheThreadCount) {
     for (size_t i = 1; i < runs.size(); ++i)
         expect_same_maps(runs[0].second, runs[i].second, runs[i].first);
     // And the whole-image default chunking agrees with it too.
-    expect_same_maps(runs[0].second, library_maps(deep, MapsOptions(), 0), "default chunks");
+    expect_same_maps(runs[0].second, library_maps(deep, MapsOptions(), 0),
+                     "default chunks");
 }
 
 // A file cut short fails with the message of its first bad chunk, whatever the number
@@ -539,8 +544,10 @@ TEST(Maps, FailureDoesNotDependOnTheThreadCount) {
     const std::string cut = scratch("cut.exr");
     {
         std::ifstream in(deep, std::ios::binary);
-        std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-        std::ofstream(cut, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size() * 2 / 3));
+        std::string bytes((std::istreambuf_iterator<char>(in)),
+                          std::istreambuf_iterator<char>());
+        std::ofstream(cut, std::ios::binary)
+            .write(bytes.data(), std::streamsize(bytes.size() * 2 / 3));
     }
     DeepReaderOptions ro;
     ro.rows_per_chunk = 1;

@@ -38,7 +38,7 @@ float at(const std::vector<float>& m, const char* name) {
     return m[size_t(i)];
 }
 
-}  // namespace
+} // namespace
 
 TEST(Entropy, EqualValuesGiveLogN) {
     // n equal values: p_i = 1/n, H = log2 n (eq. 6), Q = 1 (eq. 8), C = CB = CgL = 0.
@@ -109,7 +109,8 @@ TEST(LogContrast, RatioOfExtremes) {
 }
 
 TEST(Mitchell, ThresholdsJustAboveAndBelow) {
-    // (max - min)/(max + min) = 0.4 exactly for {0.3, 0.7}; 0.7001 is above, 0.6999 below.
+    // (max - min)/(max + min) = 0.4 exactly for {0.3, 0.7}; 0.7001 is above, 0.6999
+    // below.
     EXPECT_NEAR(mitchell_contrast(std::vector<double>{0.3, 0.7}), 0.4, kTight);
     const double above = mitchell_contrast(std::vector<double>{0.3, 0.7001});
     const double below = mitchell_contrast(std::vector<double>{0.3, 0.6999});
@@ -117,11 +118,15 @@ TEST(Mitchell, ThresholdsJustAboveAndBelow) {
     EXPECT_TRUE(mitchell_refine({above, 0, 0}));
     EXPECT_FALSE(mitchell_refine({below, 0, 0}));
     // Green's threshold is 0.3: {0.35, 0.65} gives 0.3; {0.35, 0.651} passes it.
-    EXPECT_FALSE(mitchell_refine({0, mitchell_contrast(std::vector<double>{0.35, 0.6499}), 0}));
-    EXPECT_TRUE(mitchell_refine({0, mitchell_contrast(std::vector<double>{0.35, 0.651}), 0}));
+    EXPECT_FALSE(
+        mitchell_refine({0, mitchell_contrast(std::vector<double>{0.35, 0.6499}), 0}));
+    EXPECT_TRUE(
+        mitchell_refine({0, mitchell_contrast(std::vector<double>{0.35, 0.651}), 0}));
     // Blue's is 0.6: {0.2, 0.8} gives 0.6, {0.2, 0.81} passes it.
-    EXPECT_FALSE(mitchell_refine({0, 0, mitchell_contrast(std::vector<double>{0.2, 0.7999})}));
-    EXPECT_TRUE(mitchell_refine({0, 0, mitchell_contrast(std::vector<double>{0.2, 0.81})}));
+    EXPECT_FALSE(
+        mitchell_refine({0, 0, mitchell_contrast(std::vector<double>{0.2, 0.7999})}));
+    EXPECT_TRUE(
+        mitchell_refine({0, 0, mitchell_contrast(std::vector<double>{0.2, 0.81})}));
     EXPECT_EQ(mitchell_contrast(std::vector<double>{0, 0}), 0.0);
 
     // Through the maps: the flag is 1 only for the pixel above a threshold.
@@ -136,12 +141,13 @@ TEST(Simmons, WorkedPixel) {
     // R: mitchell = 0.4/0.8 = 0.5, mean 0.4; G: 0, mean 0.5; B: 0.2/0.4 = 0.5, mean 0.2.
     // p = 0.4·0.5·0.4 + 0.3·0·0.5 + 0.6·0.5·0.2 = 0.08 + 0.06 = 0.14 (eq. 2).
     auto m = maps_of({ray(0.2f, 0.5f, 0.1f), ray(0.6f, 0.5f, 0.3f)});
-    EXPECT_NEAR(at(m, "p"), 0.14, 1e-7);  // float inputs and output
+    EXPECT_NEAR(at(m, "p"), 0.14, 1e-7); // float inputs and output
     EXPECT_NEAR(at(m, "mitchell.R"), 0.5, 1e-7);
     EXPECT_NEAR(at(m, "mitchell.G"), 0.0, 1e-7);
     EXPECT_NEAR(at(m, "mitchell.B"), 0.5, 1e-7);
     // The averages are clamped to 1: a mean of 2 weighs as 1.
-    EXPECT_NEAR(simmons_priority({0.5, 0, 0}, {2, 0, 0}, kDefaultWeights), 0.4 * 0.5, kTight);
+    EXPECT_NEAR(simmons_priority({0.5, 0, 0}, {2, 0, 0}, kDefaultWeights), 0.4 * 0.5,
+                kTight);
 }
 
 TEST(DepthDifference, HitsAndMisses) {
@@ -275,7 +281,8 @@ TEST(PixelMaps, NoRaysAndOneRay) {
     auto one = maps_of({ray(0.25f, 0.5f, 2.f, 3, 0.5f)});
     EXPECT_EQ(at(one, "spp"), 1.f);
     EXPECT_EQ(at(one, "B"), 2.f);
-    for (const char* name : {"H.R", "C", "CB", "Hg", "Cg", "CgB", "CgL", "pd", "p", "var"})
+    for (const char* name :
+         {"H.R", "C", "CB", "Hg", "Cg", "CgB", "CgL", "pd", "p", "var"})
         EXPECT_EQ(at(one, name), 0.f) << name;
     EXPECT_EQ(at(one, "Q"), 1.f);
     EXPECT_EQ(at(one, "Qg"), 1.f);
@@ -309,8 +316,8 @@ TEST(ImagePlane, Equation7Identity) {
         for (size_t i = 0; i < pixels.size(); ++i)
             if (sums[i] > 0)
                 weighted += sums[i] / total * entropy(pixels[i]);
-        const double ht = entropy(all);   // eq. 5
-        const double hi = entropy(sums);  // eq. 7's importance entropy
+        const double ht = entropy(all);  // eq. 5
+        const double hi = entropy(sums); // eq. 7's importance entropy
         EXPECT_NEAR(weighted + hi, ht, 1e-9 * ht);
         EXPECT_NEAR(acc.HT(), ht, 1e-9 * ht);
         EXPECT_NEAR(acc.HI(), hi, 1e-9 * hi);

@@ -13,15 +13,14 @@ using pixent::Bsdf;
 
 constexpr double k_pi = 3.14159265358979323846;
 
-Imath::V3f direction(double theta, double phi)
-{
-    return Imath::V3f(float(std::sin(theta) * std::cos(phi)), float(std::sin(theta) * std::sin(phi)),
-                      float(std::cos(theta)));
+Imath::V3f direction(double theta, double phi) {
+    return Imath::V3f(float(std::sin(theta) * std::cos(phi)),
+                      float(std::sin(theta) * std::sin(phi)), float(std::cos(theta)));
 }
 
 // Midpoint rule over the hemisphere in (cos theta, phi): d omega = dmu dphi.
-template <class F> double hemisphere_integral(F f, int n = 400)
-{
+template <class F>
+double hemisphere_integral(F f, int n = 400) {
     double sum = 0;
     for (int i = 0; i < n; ++i)
         for (int j = 0; j < 2 * n; ++j) {
@@ -31,8 +30,7 @@ template <class F> double hemisphere_integral(F f, int n = 400)
     return sum * (1.0 / n) * (k_pi / n);
 }
 
-TEST(Bsdf, LambertOnlyIsAlbedoOverPi)
-{
+TEST(Bsdf, LambertOnlyIsAlbedoOverPi) {
     const Bsdf b({0.8f, 0.5f, 0.2f}, 0, 1, false);
     const Imath::V3f wo = direction(0.7, 0.3), wi = direction(0.2, 2.0);
     const Imath::V3f f = b.eval(wo, wi);
@@ -44,15 +42,13 @@ TEST(Bsdf, LambertOnlyIsAlbedoOverPi)
     EXPECT_EQ(b.eval(wo, Imath::V3f(0, 0.6f, -0.8f)), Imath::V3f(0.0f));
 }
 
-TEST(Bsdf, MetalHasNoDiffuseAndF0IsBaseColour)
-{
+TEST(Bsdf, MetalHasNoDiffuseAndF0IsBaseColour) {
     const Bsdf b({0.9f, 0.6f, 0.3f}, 1, 0.5f);
     EXPECT_EQ(b.diffuse(), Imath::V3f(0.0f));
-    EXPECT_FLOAT_EQ(b.alpha(), 0.25f);  // alpha = roughness^2
+    EXPECT_FLOAT_EQ(b.alpha(), 0.25f); // alpha = roughness^2
 }
 
-TEST(Bsdf, PdfIntegratesToTheAcceptedFraction)
-{
+TEST(Bsdf, PdfIntegratesToTheAcceptedFraction) {
     // A specular sample that reflects below the horizon is rejected, so the
     // pdf integrates to the fraction of samples accepted, not to one. That
     // fraction is counted by sampling (binomial error: 4 sigma), the
@@ -61,7 +57,8 @@ TEST(Bsdf, PdfIntegratesToTheAcceptedFraction)
         for (double theta_o : {0.1, 0.8, 1.3}) {
             const Bsdf b({0.5f, 0.5f, 0.5f}, 0.3f, roughness);
             const Imath::V3f wo = direction(theta_o, 0.4);
-            const double total = hemisphere_integral([&](const Imath::V3f& wi) { return b.pdf(wo, wi); });
+            const double total =
+                hemisphere_integral([&](const Imath::V3f& wi) { return b.pdf(wo, wi); });
             const uint32_t n = 1 << 16;
             uint32_t accepted = 0;
             for (uint32_t i = 0; i < n; ++i) {
@@ -76,8 +73,7 @@ TEST(Bsdf, PdfIntegratesToTheAcceptedFraction)
         }
 }
 
-TEST(Bsdf, SamplingEstimatesTheReflectedIntegral)
-{
+TEST(Bsdf, SamplingEstimatesTheReflectedIntegral) {
     // E[f cos / pdf] over the sampled directions equals the quadrature of
     // f cos over the hemisphere: the pdf matches the sampling.
     for (float roughness : {1.0f, 0.5f})
@@ -102,9 +98,10 @@ TEST(Bsdf, SamplingEstimatesTheReflectedIntegral)
             }
             const double mean = sum / n, sigma = std::sqrt(sum2 / n - mean * mean);
             // 4 sigma / sqrt(N) statistical bound plus 0.5% for the quadrature
-            EXPECT_NEAR(mean, expected, 4 * sigma / std::sqrt(double(n)) + 5e-3 * expected)
+            EXPECT_NEAR(mean, expected,
+                        4 * sigma / std::sqrt(double(n)) + 5e-3 * expected)
                 << "roughness " << roughness << " metallic " << metallic;
         }
 }
 
-}  // namespace
+} // namespace

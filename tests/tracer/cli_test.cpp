@@ -17,18 +17,18 @@ using pixent::test::quote;
 using pixent::test::run;
 using pixent::test::trace_exe;
 
-const std::string k_box = std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
+const std::string k_box =
+    std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
 
 class CliTest : public ::testing::Test {
 protected:
-    void SetUp() override
-    {
+    void SetUp() override {
         m_dir = pixent::test::temp_folder(
-            std::string("cli-") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+            std::string("cli-") +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     }
     void TearDown() override { fs::remove_all(m_dir); }
-    std::vector<std::string> files() const
-    {
+    std::vector<std::string> files() const {
         std::vector<std::string> names;
         for (const auto& e : fs::directory_iterator(m_dir))
             names.push_back(e.path().filename().string());
@@ -38,8 +38,7 @@ protected:
     fs::path m_dir;
 };
 
-std::vector<float> pixels(const std::string& path)
-{
+std::vector<float> pixels(const std::string& path) {
     OIIO::ImageBuf img(path);
     std::vector<float> v;
     if (!img.read())
@@ -49,10 +48,11 @@ std::vector<float> pixels(const std::string& path)
     return v;
 }
 
-size_t line_count(const std::string& s) { return size_t(std::count(s.begin(), s.end(), '\n')); }
+size_t line_count(const std::string& s) {
+    return size_t(std::count(s.begin(), s.end(), '\n'));
+}
 
-TEST_F(CliTest, HelpStartsWithUsageAndShowsAnExample)
-{
+TEST_F(CliTest, HelpStartsWithUsageAndShowsAnExample) {
     const auto r = run(m_dir, trace_exe() + " --help");
     EXPECT_EQ(r.status, 0);
     EXPECT_EQ(r.out.rfind("Usage:", 0), 0u) << r.out;
@@ -60,25 +60,24 @@ TEST_F(CliTest, HelpStartsWithUsageAndShowsAnExample)
     EXPECT_NE(r.out.find("--deep-compression"), std::string::npos);
 }
 
-TEST_F(CliTest, Version)
-{
+TEST_F(CliTest, Version) {
     const auto r = run(m_dir, trace_exe() + " --version");
     EXPECT_EQ(r.status, 0);
     EXPECT_EQ(r.out.rfind("pixent-trace ", 0), 0u) << r.out;
 }
 
-TEST_F(CliTest, MissingSceneIsOneLineAndNoOutput)
-{
-    const auto r = run(m_dir, trace_exe() + " no-such-scene.gltf -o out.exr --deep out.deep.exr");
+TEST_F(CliTest, MissingSceneIsOneLineAndNoOutput) {
+    const auto r =
+        run(m_dir, trace_exe() + " no-such-scene.gltf -o out.exr --deep out.deep.exr");
     EXPECT_EQ(r.status, 1);
     EXPECT_EQ(line_count(r.err), 1u) << r.err;
     EXPECT_EQ(r.err.rfind("pixent-trace: no-such-scene.gltf: ", 0), 0u) << r.err;
     EXPECT_TRUE(files().empty());
 }
 
-TEST_F(CliTest, BrokenSceneIsOneLineAndNoOutput)
-{
-    std::ofstream(m_dir / "broken.gltf") << "{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [";
+TEST_F(CliTest, BrokenSceneIsOneLineAndNoOutput) {
+    std::ofstream(m_dir / "broken.gltf")
+        << "{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [";
     const auto r = run(m_dir, trace_exe() + " broken.gltf -o out.png");
     EXPECT_EQ(r.status, 1);
     EXPECT_EQ(line_count(r.err), 1u) << r.err;
@@ -86,29 +85,32 @@ TEST_F(CliTest, BrokenSceneIsOneLineAndNoOutput)
     EXPECT_EQ(files(), std::vector<std::string>{"broken.gltf"});
 }
 
-TEST_F(CliTest, BadUsageExitsTwo)
-{
+TEST_F(CliTest, BadUsageExitsTwo) {
     EXPECT_EQ(run(m_dir, trace_exe() + " --spp").status, 2);
-    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box)).status, 2);  // nothing to write
-    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box) + " -o a.exr --background 1,2").status, 2);
-    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box) + " -o a.exr --deep-compression piz").status,
+    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box)).status, 2); // nothing to write
+    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box) + " -o a.exr --background 1,2")
+                  .status,
               2);
+    EXPECT_EQ(
+        run(m_dir, trace_exe() + " " + quote(k_box) + " -o a.exr --deep-compression piz")
+            .status,
+        2);
     EXPECT_TRUE(files().empty());
 }
 
-TEST_F(CliTest, RefusesToWriteOverTheScene)
-{
+TEST_F(CliTest, RefusesToWriteOverTheScene) {
     fs::copy_file(k_box, m_dir / "box.gltf");
-    fs::copy_file(fs::path(k_box).parent_path() / "cornell-box.bin", m_dir / "cornell-box.bin");
+    fs::copy_file(fs::path(k_box).parent_path() / "cornell-box.bin",
+                  m_dir / "cornell-box.bin");
     const std::string before = pixent::test::slurp(m_dir / "box.gltf");
-    const auto r = run(m_dir, trace_exe() + " box.gltf --deep box.gltf --spp 1 --width 8");
+    const auto r =
+        run(m_dir, trace_exe() + " box.gltf --deep box.gltf --spp 1 --width 8");
     EXPECT_EQ(r.status, 1);
     EXPECT_EQ(line_count(r.err), 1u) << r.err;
     EXPECT_EQ(pixent::test::slurp(m_dir / "box.gltf"), before);
 }
 
-TEST_F(CliTest, DefaultSceneRendersWithSummaryLine)
-{
+TEST_F(CliTest, DefaultSceneRendersWithSummaryLine) {
     const auto r = run(m_dir, trace_exe() + " -o box.png --width 16 --spp 2");
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.err.find("Mrays/s"), std::string::npos) << r.err;
@@ -116,39 +118,45 @@ TEST_F(CliTest, DefaultSceneRendersWithSummaryLine)
     OIIO::ImageBuf png((m_dir / "box.png").string());
     ASSERT_TRUE(png.read()) << png.geterror();
     EXPECT_EQ(png.spec().width, 16);
-    EXPECT_EQ(png.spec().height, 16);  // the box's camera has aspect ratio 1
+    EXPECT_EQ(png.spec().height, 16); // the box's camera has aspect ratio 1
     EXPECT_EQ(png.spec().format, OIIO::TypeDesc::UINT8);
     const auto q = run(m_dir, trace_exe() + " -o box2.exr --width 16 --spp 2 --quiet");
     EXPECT_EQ(q.status, 0);
     EXPECT_TRUE(q.err.empty()) << q.err;
 }
 
-TEST_F(CliTest, ThreadCountDoesNotChangeTheFiles)
-{
+TEST_F(CliTest, ThreadCountDoesNotChangeTheFiles) {
     std::string common = " ";
     common += quote(k_box);
     common += " --width 40 --height 30 --spp 4 --seed 5 --quiet";
-    ASSERT_EQ(run(m_dir, trace_exe() + common + " --threads 1 -o t1.exr --deep t1.deep.exr").status, 0);
-    ASSERT_EQ(run(m_dir, trace_exe() + common + " --threads 2 -o t2.exr --deep t2.deep.exr").status, 0);
+    ASSERT_EQ(
+        run(m_dir, trace_exe() + common + " --threads 1 -o t1.exr --deep t1.deep.exr")
+            .status,
+        0);
+    ASSERT_EQ(
+        run(m_dir, trace_exe() + common + " --threads 2 -o t2.exr --deep t2.deep.exr")
+            .status,
+        0);
     const std::string d1 = pixent::test::slurp(m_dir / "t1.deep.exr");
     EXPECT_GT(d1.size(), 1000u);
     EXPECT_TRUE(d1 == pixent::test::slurp(m_dir / "t2.deep.exr")) << "deep files differ";
     // The flat files carry OIIO's DateTime; their pixels must be bit-identical
-    EXPECT_TRUE(pixels((m_dir / "t1.exr").string()) == pixels((m_dir / "t2.exr").string()))
+    EXPECT_TRUE(pixels((m_dir / "t1.exr").string()) ==
+                pixels((m_dir / "t2.exr").string()))
         << "flat pixels differ";
     // A different seed gives different rays
-    ASSERT_EQ(run(m_dir, trace_exe() + " " + quote(k_box)
-                             + " --width 40 --height 30 --spp 4 --seed 6 --quiet -o s6.exr")
+    ASSERT_EQ(run(m_dir, trace_exe() + " " + quote(k_box) +
+                             " --width 40 --height 30 --spp 4 --seed 6 --quiet -o s6.exr")
                   .status,
               0);
-    EXPECT_FALSE(pixels((m_dir / "t1.exr").string()) == pixels((m_dir / "s6.exr").string()));
-    EXPECT_EQ(files(), (std::vector<std::string>{"s6.exr", "t1.deep.exr", "t1.exr", "t2.deep.exr",
-                                                 "t2.exr"}));
+    EXPECT_FALSE(pixels((m_dir / "t1.exr").string()) ==
+                 pixels((m_dir / "s6.exr").string()));
+    EXPECT_EQ(files(), (std::vector<std::string>{"s6.exr", "t1.deep.exr", "t1.exr",
+                                                 "t2.deep.exr", "t2.exr"}));
 }
 
 // Every sample of a deep file, chunk by chunk, channel by channel.
-std::vector<std::vector<float>> deep_samples(const std::string& path)
-{
+std::vector<std::vector<float>> deep_samples(const std::string& path) {
     std::vector<std::vector<float>> all;
     auto reader = pixent::DeepReader::open(path, pixent::DeepReaderOptions{});
     EXPECT_TRUE(reader) << (reader ? std::string() : reader.error());
@@ -164,8 +172,7 @@ std::vector<std::vector<float>> deep_samples(const std::string& path)
     return all;
 }
 
-TEST_F(CliTest, DeepFilesDeflateThroughLibdeflateAndReadWithZlib)
-{
+TEST_F(CliTest, DeepFilesDeflateThroughLibdeflateAndReadWithZlib) {
     // pixent-trace's OpenEXR compresses through libdeflate (sampler/zlib_libdeflate.cpp);
     // PIXENT_ZLIB=system sends it to libz. The bytes differ, the rays do not, and
     // this process reads both with the system's zlib.
@@ -173,23 +180,24 @@ TEST_F(CliTest, DeepFilesDeflateThroughLibdeflateAndReadWithZlib)
     common += quote(k_box);
     common += " --width 40 --height 30 --spp 4 --quiet";
     ASSERT_EQ(run(m_dir, trace_exe() + common + " --deep fast.deep.exr").status, 0);
-    ASSERT_EQ(run(m_dir, "PIXENT_ZLIB=system " + trace_exe() + common + " --deep zlib.deep.exr")
-                  .status,
-              0);
-    EXPECT_FALSE(pixent::test::slurp(m_dir / "fast.deep.exr")
-                 == pixent::test::slurp(m_dir / "zlib.deep.exr"));
+    ASSERT_EQ(
+        run(m_dir, "PIXENT_ZLIB=system " + trace_exe() + common + " --deep zlib.deep.exr")
+            .status,
+        0);
+    EXPECT_FALSE(pixent::test::slurp(m_dir / "fast.deep.exr") ==
+                 pixent::test::slurp(m_dir / "zlib.deep.exr"));
     const auto fast = deep_samples((m_dir / "fast.deep.exr").string());
     EXPECT_FALSE(fast.empty());
-    EXPECT_TRUE(fast == deep_samples((m_dir / "zlib.deep.exr").string())) << "rays differ";
+    EXPECT_TRUE(fast == deep_samples((m_dir / "zlib.deep.exr").string()))
+        << "rays differ";
 }
 
-TEST_F(CliTest, SceneWithoutLightsWarnsAndUsesAWhiteBackground)
-{
+TEST_F(CliTest, SceneWithoutLightsWarnsAndUsesAWhiteBackground) {
     pixent::test::Fixture fx;
     pixent::test::FixtureMaterial m;
     m.base = {0.5f, 0.5f, 0.5f};
     fx.materials.push_back(m);
-    fx.meshes.push_back(pixent::test::quad_z(10, 1, true, 0));  // behind the camera
+    fx.meshes.push_back(pixent::test::quad_z(10, 1, true, 0)); // behind the camera
     pixent::test::write_gltf(m_dir, "bare", fx);
     const auto r = run(m_dir, trace_exe() + " bare.gltf -o bare.exr --width 4 --spp 1");
     ASSERT_EQ(r.status, 0) << r.err;
@@ -203,4 +211,4 @@ TEST_F(CliTest, SceneWithoutLightsWarnsAndUsesAWhiteBackground)
     EXPECT_EQ(px[2], 1.0f);
 }
 
-}  // namespace
+} // namespace

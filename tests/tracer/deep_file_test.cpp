@@ -28,18 +28,19 @@ using pixent::test::quote;
 using pixent::test::run;
 using pixent::test::trace_exe;
 
-const std::string k_box = std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
-const char* const k_channels[] = {"R", "G", "B", "A", "Z", "distance", "N.X", "N.Y", "N.Z", "cos"};
+const std::string k_box =
+    std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
+const char* const k_channels[] = {"R",        "G",   "B",   "A",   "Z",
+                                  "distance", "N.X", "N.Y", "N.Z", "cos"};
 constexpr int k_nchannels = 10;
 
 struct DeepData {
     int width = 0, height = 0;
     std::vector<unsigned> counts;
-    std::vector<std::vector<std::vector<float>>> values;  // [channel][pixel][sample]
+    std::vector<std::vector<std::vector<float>>> values; // [channel][pixel][sample]
 };
 
-DeepData read_deep(const std::string& path)
-{
+DeepData read_deep(const std::string& path) {
     Imf::DeepScanLineInputFile file(path.c_str());
     const Imath::Box2i dw = file.header().dataWindow();
     DeepData d;
@@ -49,17 +50,19 @@ DeepData read_deep(const std::string& path)
     d.counts.resize(npix);
     const size_t origin = size_t(dw.min.y) * size_t(d.width) + size_t(dw.min.x);
     Imf::DeepFrameBuffer fb;
-    fb.insertSampleCountSlice(Imf::Slice(Imf::UINT,
-                                         reinterpret_cast<char*>(d.counts.data() - origin),
-                                         sizeof(unsigned), sizeof(unsigned) * size_t(d.width)));
+    fb.insertSampleCountSlice(
+        Imf::Slice(Imf::UINT, reinterpret_cast<char*>(d.counts.data() - origin),
+                   sizeof(unsigned), sizeof(unsigned) * size_t(d.width)));
     // One frame buffer for counts and samples; the sample pointers are
     // filled in once the counts are known.
     d.values.assign(k_nchannels, std::vector<std::vector<float>>(npix));
     std::vector<std::vector<float*>> ptrs(k_nchannels, std::vector<float*>(npix));
     for (int c = 0; c < k_nchannels; ++c)
         fb.insert(k_channels[c],
-                  Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(ptrs[size_t(c)].data() - origin),
-                                 sizeof(float*), sizeof(float*) * size_t(d.width), sizeof(float)));
+                  Imf::DeepSlice(Imf::FLOAT,
+                                 reinterpret_cast<char*>(ptrs[size_t(c)].data() - origin),
+                                 sizeof(float*), sizeof(float*) * size_t(d.width),
+                                 sizeof(float)));
     file.setFrameBuffer(fb);
     file.readPixelSampleCounts(dw.min.y, dw.max.y);
     for (int c = 0; c < k_nchannels; ++c)
@@ -73,12 +76,11 @@ DeepData read_deep(const std::string& path)
 
 class DeepFileTest : public ::testing::Test {
 protected:
-    static void SetUpTestSuite()
-    {
+    static void SetUpTestSuite() {
         s_dir = pixent::test::temp_folder("deep-file");
-        const auto r = run(s_dir, trace_exe() + " " + quote(k_box)
-                                      + " --width 24 --height 20 --spp 8 --seed 3 --quiet"
-                                        " -o flat.exr --deep pass.deep.exr");
+        const auto r = run(s_dir, trace_exe() + " " + quote(k_box) +
+                                      " --width 24 --height 20 --spp 8 --seed 3 --quiet"
+                                      " -o flat.exr --deep pass.deep.exr");
         ASSERT_EQ(r.status, 0) << r.err;
     }
     static void TearDownTestSuite() { fs::remove_all(s_dir); }
@@ -87,8 +89,7 @@ protected:
 };
 fs::path DeepFileTest::s_dir;
 
-TEST_F(DeepFileTest, ChannelsTypesAndHeader)
-{
+TEST_F(DeepFileTest, ChannelsTypesAndHeader) {
     Imf::DeepScanLineInputFile file(path("pass.deep.exr").c_str());
     const Imf::Header& h = file.header();
     EXPECT_EQ(h.compression(), Imf::ZIPS_COMPRESSION);
@@ -117,8 +118,7 @@ TEST_F(DeepFileTest, ChannelsTypesAndHeader)
     EXPECT_EQ(dw.max.y - dw.min.y + 1, 20);
 }
 
-TEST_F(DeepFileTest, SortedAlphaAndMeanEqualsFlat)
-{
+TEST_F(DeepFileTest, SortedAlphaAndMeanEqualsFlat) {
     const DeepData d = read_deep(path("pass.deep.exr"));
     OIIO::ImageBuf flat(path("flat.exr"));
     ASSERT_TRUE(flat.read()) << flat.geterror();
@@ -145,13 +145,13 @@ TEST_F(DeepFileTest, SortedAlphaAndMeanEqualsFlat)
         }
 }
 
-TEST_F(DeepFileTest, OiiotoolFlattenEqualsFlat)
-{
+TEST_F(DeepFileTest, OiiotoolFlattenEqualsFlat) {
     const auto r = run(s_dir, "oiiotool pass.deep.exr --flatten -o flattened.exr");
     ASSERT_EQ(r.status, 0) << r.err;
     OIIO::ImageBuf flattened(path("flattened.exr")), flat(path("flat.exr"));
     ASSERT_TRUE(flattened.read() && flat.read());
-    const int order[3] = {flattened.spec().channelindex("R"), flattened.spec().channelindex("G"),
+    const int order[3] = {flattened.spec().channelindex("R"),
+                          flattened.spec().channelindex("G"),
                           flattened.spec().channelindex("B")};
     ASSERT_GE(std::min({order[0], order[1], order[2]}), 0);
     const OIIO::ImageBuf rgb = OIIO::ImageBufAlgo::channels(flattened, 3, order);
@@ -163,8 +163,7 @@ TEST_F(DeepFileTest, OiiotoolFlattenEqualsFlat)
     EXPECT_LT(cmp.maxerror, 1e-4);
 }
 
-TEST_F(DeepFileTest, NormalsCosinesAndDepths)
-{
+TEST_F(DeepFileTest, NormalsCosinesAndDepths) {
     const DeepData d = read_deep(path("pass.deep.exr"));
     pixent::Scene scene;
     std::string error;
@@ -172,7 +171,8 @@ TEST_F(DeepFileTest, NormalsCosinesAndDepths)
     ASSERT_FALSE(scene.cameras.empty());
     // Z / distance = cos of the ray to the view axis = 1 / sqrt(1 + sx^2 +
     // sy^2), bounded over the pixel by the nearest and farthest screen points.
-    const double t = std::tan(scene.cameras[0].yfov / 2), aspect = double(d.width) / d.height;
+    const double t = std::tan(scene.cameras[0].yfov / 2),
+                 aspect = double(d.width) / d.height;
     auto range = [](double a, double b, double& lo, double& hi) {
         lo = a <= 0 && b >= 0 ? 0 : std::min(std::abs(a), std::abs(b));
         hi = std::max(std::abs(a), std::abs(b));
@@ -182,14 +182,16 @@ TEST_F(DeepFileTest, NormalsCosinesAndDepths)
         for (int x = 0; x < d.width; ++x) {
             const size_t p = size_t(y) * size_t(d.width) + size_t(x);
             double sx0, sx1, sy0, sy1;
-            range((2.0 * x / d.width - 1) * t * aspect, (2.0 * (x + 1) / d.width - 1) * t * aspect,
-                  sx0, sx1);
-            range((1 - 2.0 * (y + 1) / d.height) * t, (1 - 2.0 * y / d.height) * t, sy0, sy1);
+            range((2.0 * x / d.width - 1) * t * aspect,
+                  (2.0 * (x + 1) / d.width - 1) * t * aspect, sx0, sx1);
+            range((1 - 2.0 * (y + 1) / d.height) * t, (1 - 2.0 * y / d.height) * t, sy0,
+                  sy1);
             const double cmax = 1 / std::sqrt(1 + sx0 * sx0 + sy0 * sy0);
             const double cmin = 1 / std::sqrt(1 + sx1 * sx1 + sy1 * sy1);
             for (unsigned i = 0; i < d.counts[p]; ++i) {
                 const float z = d.values[4][p][i], dist = d.values[5][p][i];
-                const float nx = d.values[6][p][i], ny = d.values[7][p][i], nz = d.values[8][p][i];
+                const float nx = d.values[6][p][i], ny = d.values[7][p][i],
+                            nz = d.values[8][p][i];
                 const float c = d.values[9][p][i];
                 EXPECT_GE(c, 0.0f);
                 EXPECT_LE(c, 1.0f);
@@ -210,17 +212,16 @@ TEST_F(DeepFileTest, NormalsCosinesAndDepths)
                 EXPECT_LE(ratio, cmax + 1e-5);
             }
         }
-    EXPECT_GT(hits, size_t(d.width * d.height * 4));  // the box fills most of the view
+    EXPECT_GT(hits, size_t(d.width * d.height * 4)); // the box fills most of the view
 }
 
-TEST_F(DeepFileTest, OtherCompressions)
-{
+TEST_F(DeepFileTest, OtherCompressions) {
     for (const char* c : {"none", "rle"}) {
         const std::string name = std::string(c) + ".deep.exr";
-        const auto r = run(s_dir, trace_exe() + " " + quote(k_box)
-                                      + " --width 24 --height 20 --spp 8 --seed 3 --quiet"
-                                        " --deep-compression "
-                                      + c + " --deep " + name);
+        const auto r = run(s_dir, trace_exe() + " " + quote(k_box) +
+                                      " --width 24 --height 20 --spp 8 --seed 3 --quiet"
+                                      " --deep-compression " +
+                                      c + " --deep " + name);
         ASSERT_EQ(r.status, 0) << r.err;
         Imf::DeepScanLineInputFile file(path(name).c_str());
         EXPECT_EQ(file.header().compression(),
@@ -231,4 +232,4 @@ TEST_F(DeepFileTest, OtherCompressions)
     }
 }
 
-}  // namespace
+} // namespace

@@ -26,9 +26,9 @@ struct Rendered {
 
 class RenderTest : public ::testing::Test {
 protected:
-    void load(const Fixture& fx)
-    {
-        m_dir = test::temp_folder(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    void load(const Fixture& fx) {
+        m_dir = test::temp_folder(
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
         const std::string path = test::write_gltf(m_dir, "scene", fx);
         std::string error;
         ASSERT_TRUE(load_gltf(path, m_scene, error)) << error;
@@ -38,8 +38,7 @@ protected:
     }
     void TearDown() override { std::filesystem::remove_all(m_dir); }
 
-    Rendered run(const RenderOptions& options, const RayRequest& request)
-    {
+    Rendered run(const RenderOptions& options, const RayRequest& request) {
         Rendered r;
         r.width = options.width;
         r.height = options.height;
@@ -50,7 +49,8 @@ protected:
             [&](const RowBlock& b, std::string&) {
                 for (int y = b.y_begin; y < b.y_end; ++y)
                     for (int x = 0; x < b.width; ++x)
-                        r.pixels[size_t(y * b.width + x)].assign(b.begin(x, y), b.end(x, y));
+                        r.pixels[size_t(y * b.width + x)].assign(b.begin(x, y),
+                                                                 b.end(x, y));
                 return true;
             },
             nullptr, error);
@@ -70,8 +70,7 @@ struct Stat {
     size_t n = 0;
 };
 
-Stat channel_stat(const std::vector<RaySample>& rays, int c)
-{
+Stat channel_stat(const std::vector<RaySample>& rays, int c) {
     Stat s;
     s.n = rays.size();
     for (const auto& r : rays)
@@ -85,36 +84,33 @@ Stat channel_stat(const std::vector<RaySample>& rays, int c)
 
 // |mean - expected| < 4 sigma / sqrt(N), plus 1e-5 relative for float
 // rounding of sums that have no variance at all.
-void expect_unbiased(const std::vector<RaySample>& rays, double expected, const char* what)
-{
+void expect_unbiased(const std::vector<RaySample>& rays, double expected,
+                     const char* what) {
     for (int c = 0; c < 3; ++c) {
         const Stat s = channel_stat(rays, c);
         const double bound = 4 * s.sigma / std::sqrt(double(s.n)) + 1e-5 * expected;
-        EXPECT_NEAR(s.mean, expected, bound)
-            << what << ", channel " << c << ": sigma " << s.sigma << ", " << s.n << " rays";
+        EXPECT_NEAR(s.mean, expected, bound) << what << ", channel " << c << ": sigma "
+                                             << s.sigma << ", " << s.n << " rays";
     }
 }
 
-std::string pixel_name(int x, int y)
-{
+std::string pixel_name(int x, int y) {
     std::ostringstream s;
     s << "pixel " << x << "," << y;
     return s.str();
 }
 
-std::vector<RaySample> all_rays(const Rendered& r)
-{
+std::vector<RaySample> all_rays(const Rendered& r) {
     std::vector<RaySample> out;
     for (const auto& p : r.pixels)
         out.insert(out.end(), p.begin(), p.end());
     return out;
 }
 
-TEST_F(RenderTest, NoGeometryInViewSeesTheBackground)
-{
+TEST_F(RenderTest, NoGeometryInViewSeesTheBackground) {
     Fixture fx;
     fx.materials.push_back({});
-    fx.meshes.push_back(test::quad_z(10, 1, true, 0));  // behind the camera
+    fx.meshes.push_back(test::quad_z(10, 1, true, 0)); // behind the camera
     fx.camera.position = {0, 0, 0};
     load(fx);
     RenderOptions o;
@@ -137,8 +133,7 @@ TEST_F(RenderTest, NoGeometryInViewSeesTheBackground)
 
 // White furnace: inside a closed emissive box of radiance Le and albedo rho,
 // a path of up to D bounces sees Le * sum_{k=0..D} rho^k, whatever the shape.
-TEST_F(RenderTest, FurnaceClosedEmissiveBox)
-{
+TEST_F(RenderTest, FurnaceClosedEmissiveBox) {
     const float rho = 0.5f;
     Fixture fx;
     test::FixtureMaterial m;
@@ -160,13 +155,13 @@ TEST_F(RenderTest, FurnaceClosedEmissiveBox)
         double expected = 0;
         for (int k = 0; k <= depth; ++k)
             expected += std::pow(rho, k);
-        expect_unbiased(all_rays(r), expected, ("max depth " + std::to_string(depth)).c_str());
+        expect_unbiased(all_rays(r), expected,
+                        ("max depth " + std::to_string(depth)).c_str());
     }
 }
 
 // The furnace with single-sided walls facing inward works the same.
-TEST_F(RenderTest, FurnaceSingleSidedEmittersFacingInward)
-{
+TEST_F(RenderTest, FurnaceSingleSidedEmittersFacingInward) {
     const float rho = 0.8f;
     Fixture fx;
     test::FixtureMaterial m;
@@ -186,8 +181,7 @@ TEST_F(RenderTest, FurnaceSingleSidedEmittersFacingInward)
 
 // A diffuse plane under a constant background Lb: every hit sees Lb over
 // its whole upper hemisphere, so L = rho * Lb.
-TEST_F(RenderTest, DiffusePlaneUnderBackground)
-{
+TEST_F(RenderTest, DiffusePlaneUnderBackground) {
     const float rho = 0.6f;
     Fixture fx;
     test::FixtureMaterial m;
@@ -217,10 +211,10 @@ TEST_F(RenderTest, DiffusePlaneUnderBackground)
 // view keeps L nearly constant within a pixel, so that the statistical bound
 // (4 sigma / sqrt(N), with 1024 rays) is about 0.05% and would catch a wrong
 // distance or cosine law.
-TEST_F(RenderTest, DiffusePlaneUnderPointLight)
-{
+TEST_F(RenderTest, DiffusePlaneUnderPointLight) {
     const double rho = 0.5, intensity = 10, h = 2, yfov = 0.02;
-    for (const Imath::V3f& light : {Imath::V3f(0.3f, 0.2f, 1.0f), Imath::V3f(1.5f, -1.0f, 0.7f)}) {
+    for (const Imath::V3f& light :
+         {Imath::V3f(0.3f, 0.2f, 1.0f), Imath::V3f(1.5f, -1.0f, 0.7f)}) {
         Fixture fx;
         test::FixtureMaterial m;
         m.base = {float(rho), float(rho), float(rho)};
@@ -268,8 +262,7 @@ TEST_F(RenderTest, DiffusePlaneUnderPointLight)
 
 // A directional light of E lux, tilted by a from the vertical, over a
 // diffuse plane: L = rho / pi * E cos(a) everywhere.
-TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight)
-{
+TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight) {
     const double rho = 0.4, lux = 3, a = 0.6;
     Fixture fx;
     test::FixtureMaterial m;
@@ -280,7 +273,7 @@ TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight)
     test::FixtureLight light;
     light.type = "directional";
     light.intensity = float(lux);
-    light.rotation[0] = float(std::sin(a / 2));  // about +X
+    light.rotation[0] = float(std::sin(a / 2)); // about +X
     light.rotation[3] = float(std::cos(a / 2));
     fx.lights.push_back(light);
     load(fx);
@@ -295,8 +288,7 @@ TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight)
 // point-light law times KHR_lights_punctual's smooth falloff,
 // clamp((cos - cos_outer) / (cos_inner - cos_outer), 0, 1)^2, and nothing
 // outside. Per-pixel means against a 32 x 32 midpoint rule.
-TEST_F(RenderTest, DiffusePlaneUnderSpotLight)
-{
+TEST_F(RenderTest, DiffusePlaneUnderSpotLight) {
     const double rho = 0.5, intensity = 4, h = 2, yfov = 0.5, inner = 0.1, outer = 0.2;
     Fixture fx;
     test::FixtureMaterial m;
@@ -329,8 +321,10 @@ TEST_F(RenderTest, DiffusePlaneUnderSpotLight)
                     const double x = (2 * (px + (i + 0.5) / q) / w - 1) * t * h;
                     const double y = (1 - 2 * (py + (j + 0.5) / q) / w) * t * h;
                     const double d2 = x * x + y * y + 1, d = std::sqrt(d2);
-                    const double cd = 1 / d;  // cosine to the spot axis and to the normal
-                    const double s = std::clamp((cd - std::cos(outer)) / (std::cos(inner) - std::cos(outer)), 0.0, 1.0);
+                    const double cd = 1 / d; // cosine to the spot axis and to the normal
+                    const double s = std::clamp((cd - std::cos(outer)) /
+                                                    (std::cos(inner) - std::cos(outer)),
+                                                0.0, 1.0);
                     sum += rho / k_pi * intensity * s * s * cd / d2;
                 }
             const double expected = sum / (q * q);
@@ -343,8 +337,7 @@ TEST_F(RenderTest, DiffusePlaneUnderSpotLight)
 }
 
 // Rays 0..7 then 8..31 are the rays 0..31 of a single pass, bit for bit.
-TEST_F(RenderTest, SplitPassEqualsSinglePass)
-{
+TEST_F(RenderTest, SplitPassEqualsSinglePass) {
     Fixture fx;
     test::FixtureMaterial m;
     m.base = {0.7f, 0.5f, 0.3f};
@@ -390,8 +383,7 @@ TEST_F(RenderTest, SplitPassEqualsSinglePass)
     }
 }
 
-TEST_F(RenderTest, InvalidOptionsAreRefused)
-{
+TEST_F(RenderTest, InvalidOptionsAreRefused) {
     Fixture fx;
     fx.materials.push_back({});
     fx.meshes.push_back(test::quad_z(0, 1, true, 0));
@@ -399,8 +391,9 @@ TEST_F(RenderTest, InvalidOptionsAreRefused)
     RenderOptions o;
     o.width = 0;
     std::string error;
-    EXPECT_FALSE(render(*m_rscene, m_scene.cameras[0], o, uniform_rays(1), nullptr, nullptr, error));
+    EXPECT_FALSE(render(*m_rscene, m_scene.cameras[0], o, uniform_rays(1), nullptr,
+                        nullptr, error));
     EXPECT_NE(error.find("width"), std::string::npos);
 }
 
-}  // namespace
+} // namespace

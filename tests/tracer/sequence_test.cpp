@@ -12,8 +12,7 @@ namespace {
 using pixent::PixelSequence;
 
 std::vector<Imath::V2f> points(uint32_t seed, int x, int y, uint32_t pair, uint32_t first,
-                               uint32_t count)
-{
+                               uint32_t count) {
     std::vector<Imath::V2f> p;
     for (uint32_t i = first; i < first + count; ++i)
         p.push_back(PixelSequence(seed, x, y, i).pair_2d(pair));
@@ -22,8 +21,7 @@ std::vector<Imath::V2f> points(uint32_t seed, int x, int y, uint32_t pair, uint3
 
 // Every elementary interval of area 1/n (2^a columns by 2^b rows, a + b = m)
 // holds exactly one of n = 2^m points: the (0,m,2)-net property.
-void expect_net(const std::vector<Imath::V2f>& p, int m)
-{
+void expect_net(const std::vector<Imath::V2f>& p, int m) {
     const uint32_t n = 1u << m;
     ASSERT_EQ(p.size(), n);
     for (int a = 0; a <= m; ++a) {
@@ -39,12 +37,12 @@ void expect_net(const std::vector<Imath::V2f>& p, int m)
             ++hits[(cy << a) | cx];
         }
         for (uint32_t k = 0; k < n; ++k)
-            EXPECT_EQ(hits[k], 1) << "interval " << k << " of " << (1 << a) << "x" << (1 << b);
+            EXPECT_EQ(hits[k], 1)
+                << "interval " << k << " of " << (1 << a) << "x" << (1 << b);
     }
 }
 
-TEST(Sequence, SobolDimensionOneIsThePascalMatrix)
-{
+TEST(Sequence, SobolDimensionOneIsThePascalMatrix) {
     // Sobol's second dimension at indices 1, 2, 3: 1/2, 3/4, 1/4 (by hand
     // from the Pascal matrix mod 2), and van der Corput 1/2, 1/4, 3/4.
     EXPECT_EQ(pixent::sobol_bits(1, 1), 0x80000000u);
@@ -55,8 +53,7 @@ TEST(Sequence, SobolDimensionOneIsThePascalMatrix)
     EXPECT_EQ(pixent::sobol_bits(3, 0), 0xc0000000u);
 }
 
-TEST(Sequence, NestedScrambleKeepsAlignedBlocks)
-{
+TEST(Sequence, NestedScrambleKeepsAlignedBlocks) {
     // Every aligned block of 2^m values maps onto one aligned block, as a bijection
     for (uint32_t seed : {0u, 1u, 0xdeadbeefu})
         for (int m : {3, 5}) {
@@ -74,16 +71,14 @@ TEST(Sequence, NestedScrambleKeepsAlignedBlocks)
         }
 }
 
-TEST(Sequence, PixelPlaneOf32RaysIsA052Net)
-{
+TEST(Sequence, PixelPlaneOf32RaysIsA052Net) {
     for (uint32_t seed : {0u, 7u})
         for (int x : {0, 3, 511})
             for (int y : {0, 9})
                 expect_net(points(seed, x, y, 0, 0, 32), 5);
 }
 
-TEST(Sequence, PaddedPairsAreNetsToo)
-{
+TEST(Sequence, PaddedPairsAreNetsToo) {
     for (uint32_t pair : {1u, 2u, 7u, 20u})
         expect_net(points(3, 10, 20, pair, 0, 32), 5);
     // Powers of two continue the sequence: rays 32..63 and 0..63
@@ -91,8 +86,7 @@ TEST(Sequence, PaddedPairsAreNetsToo)
     expect_net(points(3, 10, 20, 5, 0, 64), 6);
 }
 
-TEST(Sequence, SplitEightPlusTwentyFourEqualsThirtyTwo)
-{
+TEST(Sequence, SplitEightPlusTwentyFourEqualsThirtyTwo) {
     for (uint32_t pair : {0u, 1u, 4u}) {
         const auto all = points(11, 5, 6, pair, 0, 32);
         auto split = points(11, 5, 6, pair, 0, 8);
@@ -107,8 +101,7 @@ TEST(Sequence, SplitEightPlusTwentyFourEqualsThirtyTwo)
     }
 }
 
-TEST(Sequence, PixelsSeedsAndPairsDiffer)
-{
+TEST(Sequence, PixelsSeedsAndPairsDiffer) {
     const auto a = points(1, 0, 0, 0, 0, 4);
     const auto b = points(1, 1, 0, 0, 0, 4);
     const auto c = points(2, 0, 0, 0, 0, 4);
@@ -124,8 +117,7 @@ TEST(Sequence, PixelsSeedsAndPairsDiffer)
     EXPECT_EQ(same_d, 0);
 }
 
-TEST(Sequence, MeanOfManyPointsIsOneHalf)
-{
+TEST(Sequence, MeanOfManyPointsIsOneHalf) {
     // 4096 points of a (0,12,2)-net: each coordinate's mean is within
     // 1/4096 of 1/2 (one point per 1/4096-wide column).
     double sx = 0, sy = 0;
@@ -139,8 +131,7 @@ TEST(Sequence, MeanOfManyPointsIsOneHalf)
 }
 
 // The one-coordinate shortcut is the pair's first coordinate, bit for bit.
-TEST(Sequence, PairOneDIsThePairsFirstCoordinate)
-{
+TEST(Sequence, PairOneDIsThePairsFirstCoordinate) {
     for (uint32_t seed : {0u, 7u, 0xdeadbeefu})
         for (int y : {0, 3, 1079})
             for (int x : {0, 5, 1919})
@@ -152,4 +143,4 @@ TEST(Sequence, PairOneDIsThePairsFirstCoordinate)
                     }
 }
 
-}  // namespace
+} // namespace

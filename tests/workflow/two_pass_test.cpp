@@ -18,7 +18,8 @@ using namespace pixent;
 
 namespace {
 
-const std::string kScene = std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
+const std::string kScene =
+    std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
 
 fs::path temp_dir(const std::string& name) {
     const fs::path dir = fs::temp_directory_path() / ("pixent-workflow-" + name);
@@ -72,7 +73,7 @@ Tracer::PassStats trace(const Tracer& t, Tracer::Pass pass) {
 // R·A / A of the resumed rays differs from the original by a few float ulps.
 constexpr float kColourTolerance = 1e-6f;
 
-}  // namespace
+} // namespace
 
 TEST(SecondPass, EightThenThirtyTwoEqualsThirtyTwo) {
     const fs::path dir = temp_dir("invariant");
@@ -167,12 +168,13 @@ TEST(SecondPass, NonUniformMap) {
     for (size_t p = 0; p < targets.size(); ++p) {
         double sum[3] = {0, 0, 0};
         for (uint32_t i = 0; i < d.counts[p]; ++i, ++s) {
-            if (i > 0) {  // sorted front to back
+            if (i > 0) { // sorted front to back
                 ASSERT_LE(d.channels[int(DeepChannel::Z)][s - 1],
                           d.channels[int(DeepChannel::Z)][s]);
             }
             // A = 1/(n - i) (CONTRACT section 2)
-            ASSERT_FLOAT_EQ(d.channels[int(DeepChannel::A)][s], 1.f / float(d.counts[p] - i));
+            ASSERT_FLOAT_EQ(d.channels[int(DeepChannel::A)][s],
+                            1.f / float(d.counts[p] - i));
             for (int k = 0; k < 3; ++k)
                 sum[k] += d.channels[k][s] / d.channels[int(DeepChannel::A)][s];
         }
@@ -250,7 +252,7 @@ uint64_t total(const std::vector<uint32_t>& v) {
     return t;
 }
 
-}  // namespace
+} // namespace
 
 TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
     const fs::path dir = temp_dir("render");
@@ -258,9 +260,10 @@ TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
     ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " + out.string() +
                   " --width 24 --quiet --threads 2"),
               0);
-    for (const char* f : {"pass1.exr", "pass1.deep.exr", "maps.exr", "spp.exr", "final.exr",
-                          "final.deep.exr", "summary.txt", "png/final.png", "png/pass1.png",
-                          "png/blend.png", "png/CB.png", "png/CgB.png", "png/spp.png"})
+    for (const char* f :
+         {"pass1.exr", "pass1.deep.exr", "maps.exr", "spp.exr", "final.exr",
+          "final.deep.exr", "summary.txt", "png/final.png", "png/pass1.png",
+          "png/blend.png", "png/CB.png", "png/CgB.png", "png/spp.png"})
         EXPECT_TRUE(fs::exists(out / f)) << f;
     const DeepData d = read_deep((out / "final.deep.exr").string());
     EXPECT_EQ(total(d.counts), 32u * 24 * 24);
@@ -276,7 +279,8 @@ TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
 TEST(Render, ThreePassesAreExactAndThreadIndependent) {
     const fs::path dir = temp_dir("passes");
     for (int threads : {1, 2})
-        ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " + (dir / std::to_string(threads)).string() +
+        ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " +
+                      (dir / std::to_string(threads)).string() +
                       " --width 20 --passes 3 --budget 13 --quiet --threads " +
                       std::to_string(threads)),
                   0);

@@ -40,18 +40,19 @@ With --passes K the budget is spread over K-1 refinement passes; each measures a
 rays so far. Intermediate passes are kept as passJ.exr and passJ.deep.exr.)";
 
 // Files a previous run leaves; DIR holding any of them is refused without --force.
-const std::vector<std::string> kResults = {"pass1.exr", "pass1.deep.exr", "maps.exr",
-                                           "spp.exr",   "final.exr",      "final.deep.exr",
-                                           "png",       "summary.txt"};
+const std::vector<std::string> kResults = {
+    "pass1.exr", "pass1.deep.exr", "maps.exr", "spp.exr",
+    "final.exr", "final.deep.exr", "png",      "summary.txt"};
 
-int usage_error(const std::string& message) { return pixent::cli::usage_error(kProgram, message); }
-
+int usage_error(const std::string& message) {
+    return pixent::cli::usage_error(kProgram, message);
+}
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-}  // namespace
+} // namespace
 
 int main(int argc, const char** argv) {
     std::string out_dir, criterion_name = "blend", delta_text, blend_text;
@@ -65,35 +66,39 @@ int main(int argc, const char** argv) {
     ap.usage("pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--criterion blend] "
              "[--delta D]\n              [--blend CB+CgB] [--passes K] [--width W] "
              "[--height H] [--seed S]\n              [--threads N] [--quiet] [--force]")
-        .description("Renders a glTF scene adaptively: a uniform pass, the contrast maps of "
-                     "Rigau, Feixas and Sbert, then the extra rays where the maps say.")
+        .description(
+            "Renders a glTF scene adaptively: a uniform pass, the contrast maps of "
+            "Rigau, Feixas and Sbert, then the extra rays where the maps say.")
         .epilog(kExample)
         .add_help(false)
         .exit_on_error(false);
-    ap.arg("SCENE").hidden().action([&](OIIO::cspan<const char*> a) {
-        positional.emplace_back(a[0]);
-    });
+    ap.arg("SCENE").hidden().action(
+        [&](OIIO::cspan<const char*> a) { positional.emplace_back(a[0]); });
     ap.arg("-o %s:DIR", &out_dir).help("Folder for every result (required)");
     ap.arg("--spp %s:N", &spp_text).help("Uniform rays per pixel of pass 1 (8)");
     ap.arg("--budget %s:B", &budget_text).help("Average extra rays per pixel (24)");
-    ap.arg("--criterion %s:MAP", &criterion_name).help("Map that shares the rays out (blend)");
+    ap.arg("--criterion %s:MAP", &criterion_name)
+        .help("Map that shares the rays out (blend)");
     ap.arg("--delta %s:D", &delta_text).help("δ of eq. 20's blend (0.5)");
     ap.arg("--blend %s:PAIR", &blend_text).help("Blend terms (CB+CgB)");
     ap.arg("--passes %d:K", &passes).help("Passes in all, K >= 2 (2)");
     ap.arg("--max-spp %d:N", &max_spp).help("No pixel above N rays (1024)");
     ap.arg("--width %d:W", &width).help("Image width (512)");
     ap.arg("--height %d:H", &height).help("Image height (from the camera's aspect)");
-    ap.arg("--seed %d:S", &seed).help("Seed of the sample sequence (0)").action(
-        [&](OIIO::cspan<const char*> a) {
+    ap.arg("--seed %d:S", &seed)
+        .help("Seed of the sample sequence (0)")
+        .action([&](OIIO::cspan<const char*> a) {
             seed_given = true;
             seed = OIIO::Strutil::stoi(a[1]);
         });
     ap.arg("--max-memory %s:BYTES", &max_memory_text)
-        .help("Refuse a scene or file needing more (K/M/G suffix; default half of physical "
-              "memory)");
+        .help(
+            "Refuse a scene or file needing more (K/M/G suffix; default half of physical "
+            "memory)");
     ap.arg("--force", &force).help("Write over the results of an earlier run in DIR");
     pixent::cli::add_common_options(ap, common);
-    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram, PIXENT_VERSION, common))
+    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram,
+                                                    PIXENT_VERSION, common))
         return *done;
     if (out_dir.empty())
         return usage_error("no output folder: give -o DIR");
@@ -107,7 +112,8 @@ int main(int argc, const char** argv) {
     if (!OIIO::Strutil::string_is_int(spp_text) || OIIO::Strutil::stoi(spp_text) < 1)
         return usage_error("--spp: '" + spp_text + "' is not a positive integer");
     const uint32_t spp = uint32_t(OIIO::Strutil::stoi(spp_text));
-    if (!OIIO::Strutil::string_is_float(budget_text) && !OIIO::Strutil::string_is_int(budget_text))
+    if (!OIIO::Strutil::string_is_float(budget_text) &&
+        !OIIO::Strutil::string_is_int(budget_text))
         return usage_error("--budget: '" + budget_text + "' is not a number");
     const double budget = OIIO::Strutil::stod(budget_text);
     if (!(budget >= 0) || !std::isfinite(budget))
@@ -127,17 +133,21 @@ int main(int argc, const char** argv) {
         options.max_memory = *bytes;
     }
 
-    const std::string scene = positional.empty() ? pixent::default_scene() : positional[0];
+    const std::string scene =
+        positional.empty() ? pixent::default_scene() : positional[0];
     std::error_code ec;
     if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
         return pixent::cli::fail(kProgram, out_dir + ": not a folder");
     if (!force)
         for (const std::string& r : kResults)
             if (fs::exists(fs::path(out_dir) / r, ec))
-                return pixent::cli::fail(kProgram, out_dir + ": holds the results of an earlier "
-                                                   "run (" + r + "); give --force to replace them");
-    if (fs::exists(out_dir, ec) && fs::equivalent(out_dir, fs::path(scene).parent_path(), ec) &&
-        !ec)
+                return pixent::cli::fail(kProgram,
+                                         out_dir +
+                                             ": holds the results of an earlier "
+                                             "run (" +
+                                             r + "); give --force to replace them");
+    if (fs::exists(out_dir, ec) &&
+        fs::equivalent(out_dir, fs::path(scene).parent_path(), ec) && !ec)
         return pixent::cli::fail(kProgram, out_dir + ": is the scene's own folder");
     fs::create_directories(fs::path(out_dir) / "png", ec);
     if (ec)
@@ -147,7 +157,9 @@ int main(int argc, const char** argv) {
     pixent::cli::Threads thread_control(common.threads);
     pixent::cli::install_interrupt_handler();
     const auto stop = [&] { return pixent::cli::interrupted_exit(kProgram); };
-    auto path = [&](const std::string& name) { return (fs::path(out_dir) / name).string(); };
+    auto path = [&](const std::string& name) {
+        return (fs::path(out_dir) / name).string();
+    };
     std::ostringstream report;
     auto t_total = std::chrono::steady_clock::now();
 
@@ -184,8 +196,8 @@ int main(int argc, const char** argv) {
             return stop();
         if (!stats)
             return pixent::cli::fail(kProgram, stats.error());
-        report << "pass 1       " << stats->traced << " rays (" << spp << " per pixel) in "
-               << seconds_since(t0) << " s\n";
+        report << "pass 1       " << stats->traced << " rays (" << spp
+               << " per pixel) in " << seconds_since(t0) << " s\n";
     }
 
     // Refinement passes: each measures every ray so far and gives out its share of
@@ -220,7 +232,9 @@ int main(int argc, const char** argv) {
             return pixent::cli::fail(kProgram, summary.error());
         if (first_counts.empty())
             first_counts = summary->spp;
-        auto rows = [&](int y0, int, std::span<float> out) { return spool.read(size_t(y0), out); };
+        auto rows = [&](int y0, int, std::span<float> out) {
+            return spool.read(size_t(y0), out);
+        };
         if (auto s = pixent::write_maps(path("maps.exr"), *summary, rows); !s)
             return pixent::cli::fail(kProgram, s.error());
 
@@ -234,17 +248,18 @@ int main(int argc, const char** argv) {
         targets = shares.target;
         pixent::SppMapInfo info{criterion_name, previous, budget, allocation.max_spp,
                                 shares.given};
-        if (auto s = pixent::write_spp_map(path("spp.exr"), summary->data_window, targets, info);
+        if (auto s = pixent::write_spp_map(path("spp.exr"), summary->data_window, targets,
+                                           info);
             !s)
             return pixent::cli::fail(kProgram, s.error());
         if (j == 1) {
-            if (auto s = pixent::write_png_maps(path("png"), "pass1", *summary, rows, targets,
-                                                nullptr);
+            if (auto s = pixent::write_png_maps(path("png"), "pass1", *summary, rows,
+                                                targets, nullptr);
                 !s)
                 return pixent::cli::fail(kProgram, s.error());
         }
-        report << "maps " << j << "       " << seconds_since(t0) << " s (" << criterion_name
-               << ", " << shares.given << " extra rays)\n";
+        report << "maps " << j << "       " << seconds_since(t0) << " s ("
+               << criterion_name << ", " << shares.given << " extra rays)\n";
 
         t0 = std::chrono::steady_clock::now();
         pixent::Tracer::Pass refine;
@@ -281,7 +296,8 @@ int main(int argc, const char** argv) {
     OIIO::ImageBuf final_image(path("final.exr"));
     if (auto s = pixent::write_png(path("png/final.png"), final_image, true); !s)
         return pixent::cli::fail(kProgram, s.error());
-    if (auto s = pixent::write_png(path("png/pass1.png"), OIIO::ImageBuf(path("pass1.exr")), true);
+    if (auto s = pixent::write_png(path("png/pass1.png"),
+                                   OIIO::ImageBuf(path("pass1.exr")), true);
         !s)
         return pixent::cli::fail(kProgram, s.error());
 

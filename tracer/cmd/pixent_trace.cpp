@@ -20,26 +20,25 @@ namespace {
 
 const char* const k_prog = "pixent-trace";
 
-int usage_error(const std::string& what) { return pixent::cli::usage_error(k_prog, what); }
+int usage_error(const std::string& what) {
+    return pixent::cli::usage_error(k_prog, what);
+}
 
-
-bool parse_rgb(const std::string& text, Imath::V3f& rgb)
-{
+bool parse_rgb(const std::string& text, Imath::V3f& rgb) {
     std::istringstream in(text);
     char c1 = 0, c2 = 0;
     if (!(in >> rgb.x >> c1 >> rgb.y >> c2 >> rgb.z) || c1 != ',' || c2 != ',')
         return false;
     in >> std::ws;
-    return in.eof() && std::isfinite(rgb.x) && std::isfinite(rgb.y) && std::isfinite(rgb.z)
-           && rgb.x >= 0 && rgb.y >= 0 && rgb.z >= 0;
+    return in.eof() && std::isfinite(rgb.x) && std::isfinite(rgb.y) &&
+           std::isfinite(rgb.z) && rgb.x >= 0 && rgb.y >= 0 && rgb.z >= 0;
 }
 
-}  // namespace
+} // namespace
 
-int main(int argc, const char** argv)
-{
-    std::string output, deep_path, camera_spec, background_text, spp_map_path, resume_path,
-        compression_text = "zips", max_memory_text;
+int main(int argc, const char** argv) {
+    std::string output, deep_path, camera_spec, background_text, spp_map_path,
+        resume_path, compression_text = "zips", max_memory_text;
     int spp = 8, seed = 0, width = 0, height = 0, max_depth = 5;
     bool no_specular = false;
     pixent::cli::CommonOptions common;
@@ -47,20 +46,25 @@ int main(int argc, const char** argv)
     std::vector<std::string> positional;
 
     OIIO::ArgParse ap;
-    ap.intro("Usage: pixent-trace [SCENE] -o IMAGE [--deep DEEP.exr] [options]\n"
-             "       pixent-trace [SCENE] --spp-map SPP.exr [--resume PASS1.deep.exr] -o IMAGE "
-             "[--deep DEEP.exr]\n\n"
-             "Renders a glTF 2.0 scene (.gltf or .glb) with a unidirectional path tracer.\n"
-             "Without SCENE it renders the Cornell box installed in share/pixent.\n\n"
-             "Example: the two-pass workflow, 8 uniform rays then 24 more on average:\n"
-             "    pixent-trace scene.gltf -o pass1.exr --deep pass1.deep.exr --spp 8 --seed 1\n"
-             "    oiiotool pass1.deep.exr --flatten -o flat.exr   # equals pass1.exr\n"
-             "    pixent-sample pass1.deep.exr -o spp.exr\n"
-             "    pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr -o final.exr\n")
+    ap.intro(
+          "Usage: pixent-trace [SCENE] -o IMAGE [--deep DEEP.exr] [options]\n"
+          "       pixent-trace [SCENE] --spp-map SPP.exr [--resume PASS1.deep.exr] -o "
+          "IMAGE "
+          "[--deep DEEP.exr]\n\n"
+          "Renders a glTF 2.0 scene (.gltf or .glb) with a unidirectional path tracer.\n"
+          "Without SCENE it renders the Cornell box installed in share/pixent.\n\n"
+          "Example: the two-pass workflow, 8 uniform rays then 24 more on average:\n"
+          "    pixent-trace scene.gltf -o pass1.exr --deep pass1.deep.exr --spp 8 --seed "
+          "1\n"
+          "    oiiotool pass1.deep.exr --flatten -o flat.exr   # equals pass1.exr\n"
+          "    pixent-sample pass1.deep.exr -o spp.exr\n"
+          "    pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr -o "
+          "final.exr\n")
         .exit_on_error(false)
         .add_help(false);
-    ap.arg("filename").hidden().action(
-        [&](OIIO::cspan<const char*> args) { positional.emplace_back(args[0]); });
+    ap.arg("filename").hidden().action([&](OIIO::cspan<const char*> args) {
+        positional.emplace_back(args[0]);
+    });
     ap.arg("-o %s:IMAGE", &output)
         .help("Flat image: the mean of each pixel's rays. .exr = linear float RGB, "
               ".png/.jpg = sRGB 8 bit");
@@ -70,9 +74,11 @@ int main(int argc, const char** argv)
     ap.arg("--spp-map %s:SPP.exr", &spp_map_path)
         .help("Sample-count map: each pixel gets its 'spp' count of rays in all");
     ap.arg("--resume %s:PASS1.deep.exr", &resume_path)
-        .help("Keep this deep file's rays and trace only the missing ones (needs --spp-map); "
+        .help("Keep this deep file's rays and trace only the missing ones (needs "
+              "--spp-map); "
               "resolution, seed and camera default to the file's");
-    ap.arg("--seed %d:S", &seed).help("Seed of the sample sequence (default 0)")
+    ap.arg("--seed %d:S", &seed)
+        .help("Seed of the sample sequence (default 0)")
         .action([&](OIIO::cspan<const char*> a) {
             seed_given = true;
             seed = std::atoi(a[1]);
@@ -80,10 +86,12 @@ int main(int argc, const char** argv)
     ap.arg("--width %d:W", &width)
         .help("Image width (default 512, or from --height and the aspect ratio)");
     ap.arg("--height %d:H", &height)
-        .help("Image height (default from the width and the camera's aspect ratio, 1 when "
-              "the camera gives none)");
+        .help(
+            "Image height (default from the width and the camera's aspect ratio, 1 when "
+            "the camera gives none)");
     ap.arg("--camera %s:N|NAME", &camera_spec)
-        .help("glTF camera by index or name (default the first; a framing camera if none)");
+        .help(
+            "glTF camera by index or name (default the first; a framing camera if none)");
     ap.arg("--max-depth %d:D", &max_depth)
         .help("Bounces: 0 = emitted light only, 1 = direct lighting (default 5)")
         .action([&](OIIO::cspan<const char*> a) {
@@ -97,11 +105,13 @@ int main(int argc, const char** argv)
     ap.arg("--deep-compression %s:C", &compression_text)
         .help("none, rle or zips (default zips)");
     ap.arg("--max-memory %s:BYTES", &max_memory_text)
-        .help("Refuse a scene, image or deep file needing more (K/M/G suffix; default half "
-              "of physical memory)");
+        .help(
+            "Refuse a scene, image or deep file needing more (K/M/G suffix; default half "
+            "of physical memory)");
 
     pixent::cli::add_common_options(ap, common);
-    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, k_prog, PIXENT_VERSION, common))
+    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, k_prog,
+                                                    PIXENT_VERSION, common))
         return *done;
     if (positional.size() > 1)
         return usage_error("more than one scene given");
@@ -111,12 +121,13 @@ int main(int argc, const char** argv)
         return usage_error("--spp, --seed, --width, --height and --max-depth take "
                            "non-negative numbers");
     if (!resume_path.empty() && spp_map_path.empty())
-        return usage_error("--resume needs --spp-map: the map says how many rays each pixel "
-                           "should have");
+        return usage_error(
+            "--resume needs --spp-map: the map says how many rays each pixel "
+            "should have");
     const auto compression = pixent::parse_deep_compression(compression_text);
     if (!compression)
-        return usage_error("--deep-compression must be none, rle or zips, not '"
-                           + compression_text + "'");
+        return usage_error("--deep-compression must be none, rle or zips, not '" +
+                           compression_text + "'");
     pixent::TraceSettings settings;
     settings.max_memory = pixent::default_max_memory();
     if (!max_memory_text.empty()) {
@@ -136,8 +147,9 @@ int main(int argc, const char** argv)
     if (!background_text.empty()) {
         Imath::V3f background(0.0f);
         if (!parse_rgb(background_text, background))
-            return usage_error("--background takes three non-negative numbers r,g,b, not '"
-                               + background_text + "'");
+            return usage_error(
+                "--background takes three non-negative numbers r,g,b, not '" +
+                background_text + "'");
         settings.background = background;
     }
     settings.scene = positional.empty() && resume_path.empty() ? pixent::default_scene()
@@ -149,7 +161,8 @@ int main(int argc, const char** argv)
     for (const std::string& out : {output, deep_path})
         for (const std::string& in : inputs)
             if (!out.empty() && !in.empty() && pixent::same_file(out, in))
-                return pixent::cli::fail(k_prog, out + ": is an input; refusing to write over it");
+                return pixent::cli::fail(
+                    k_prog, out + ": is an input; refusing to write over it");
     if (!output.empty() && output == deep_path)
         return pixent::cli::fail(k_prog, output + ": given as both -o and --deep");
 
@@ -180,14 +193,15 @@ int main(int argc, const char** argv)
             return pixent::cli::fail(k_prog, read.error());
         map = std::move(*read);
         const Imath::Box2i& w = map.data_window;
-        if (w.min.x != 0 || w.min.y != 0 || w.max.x + 1 != (*tracer)->width()
-            || w.max.y + 1 != (*tracer)->height())
+        if (w.min.x != 0 || w.min.y != 0 || w.max.x + 1 != (*tracer)->width() ||
+            w.max.y + 1 != (*tracer)->height())
             return pixent::cli::fail(
-                k_prog, spp_map_path + ": map of " + std::to_string(w.max.x - w.min.x + 1) + "x"
-                            + std::to_string(w.max.y - w.min.y + 1) + " pixels at ("
-                            + std::to_string(w.min.x) + ", " + std::to_string(w.min.y)
-                            + ") does not cover the " + std::to_string((*tracer)->width()) + "x"
-                            + std::to_string((*tracer)->height()) + " image");
+                k_prog, spp_map_path + ": map of " +
+                            std::to_string(w.max.x - w.min.x + 1) + "x" +
+                            std::to_string(w.max.y - w.min.y + 1) + " pixels at (" +
+                            std::to_string(w.min.x) + ", " + std::to_string(w.min.y) +
+                            ") does not cover the " + std::to_string((*tracer)->width()) +
+                            "x" + std::to_string((*tracer)->height()) + " image");
         pass.targets = &map.spp;
     }
 
@@ -199,9 +213,8 @@ int main(int argc, const char** argv)
     if (!stats) {
         // The map's own complaints name the map.
         const std::string& e = stats.error();
-        return pixent::cli::fail(k_prog, e.rfind("sample-count map", 0) == 0
-                                             ? spp_map_path + ": " + e
-                                             : e);
+        return pixent::cli::fail(
+            k_prog, e.rfind("sample-count map", 0) == 0 ? spp_map_path + ": " + e : e);
     }
 
     if (!common.quiet) {
@@ -214,8 +227,8 @@ int main(int argc, const char** argv)
                      (unsigned long long)r.shadow, (unsigned long long)r.bounce, s,
                      s > 0 ? double(r.total()) / s * 1e-6 : 0.0);
         if (!resume_path.empty())
-            std::fprintf(stderr, "; %llu rays kept from %s", (unsigned long long)stats->kept,
-                         resume_path.c_str());
+            std::fprintf(stderr, "; %llu rays kept from %s",
+                         (unsigned long long)stats->kept, resume_path.c_str());
         std::fprintf(stderr, "\n");
     }
     return 0;
