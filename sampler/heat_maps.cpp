@@ -5,6 +5,7 @@
 
 #include <OpenImageIO/imagebufalgo.h>
 
+#include <cmath>
 #include <filesystem>
 
 namespace pixent {
@@ -50,6 +51,8 @@ float quantile_of_nonzero(const OIIO::ImageBuf& plane, double q) {
 } // namespace
 
 MapStats map_stats(std::span<const float> map, int width, int height) {
+    if (width <= 0 || height <= 0 || map.size() != size_t(width) * size_t(height))
+        return {NAN, NAN, NAN};
     const OIIO::ImageSpec spec(width, height, 1, OIIO::TypeDesc::FLOAT);
     const OIIO::ImageBuf image(spec, const_cast<float*>(map.data()));
     const auto stats = OIIO::ImageBufAlgo::computePixelStats(image);

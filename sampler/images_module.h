@@ -21,7 +21,7 @@ struct MapStats {
 };
 
 // The minimum, mean and maximum of a width x height map, through OIIO's
-// computePixelStats.
+// computePixelStats; NaN when `map` does not hold width x height values.
 MapStats map_stats(std::span<const float> map, int width, int height);
 
 // What the module hands out: the functions above and write_png_maps (heat_maps.h).

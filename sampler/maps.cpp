@@ -228,7 +228,6 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
 
 namespace {
 
-// What the pipeline carries for one chunk.
 // ThreadSanitizer does not see TBB's own hand-overs (libtbb is not instrumented): each
 // task body (a pipeline stage, a parallel_for range) ends with a release that the
 // caller acquires once the parallel work is over, so that the tasks' use of the
@@ -246,6 +245,7 @@ private:
     std::atomic<uint64_t> m_done{0};
 };
 
+// What the pipeline carries for one chunk.
 struct ChunkWork {
     int index = 0;
     DeepChunk chunk;

@@ -4,6 +4,7 @@
 // and 7 computed directly; and the same results whatever the chunk size or thread count.
 #include "sampler/deep_reader.h"
 #include "sampler/exr_output.h"
+#include "sampler/images_module.h"
 #include "sampler/maps.h"
 #include "tests/sampler/deep_fixture.h"
 
@@ -583,6 +584,18 @@ TEST(DeepReaderReopen, RefusesAFileThatChanged) {
     auto changed = (*reader)->reopen();
     ASSERT_FALSE(changed);
     EXPECT_EQ(changed.error(), deep + ": changed while it was being read");
+}
+
+// The summary's statistics of a map: worked out by hand on four values, and NaN for a
+// map whose size disagrees with its width and height.
+TEST(MapStats, MinimumMeanAndMaximumOfAMap) {
+    const std::vector<float> map = {0.5f, -1.f, 2.f, 0.5f};
+    const MapStats s = map_stats(map, 2, 2);
+    EXPECT_EQ(s.min, -1.0);
+    EXPECT_DOUBLE_EQ(s.mean, (0.5 - 1 + 2 + 0.5) / 4);
+    EXPECT_EQ(s.max, 2.0);
+    EXPECT_TRUE(std::isnan(map_stats(map, 3, 2).mean));
+    EXPECT_TRUE(std::isnan(map_stats({}, 0, 0).min));
 }
 
 } // namespace
