@@ -16,7 +16,7 @@ Expected<const ImagesModule*> load() {
     std::error_code ec;
     const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
     if (ec)
-        return Error{"cannot find the program's folder: " + ec.message()};
+        return Error{"/proc/self/exe: " + ec.message() + " (the program's folder)"};
     // Installed: bin/../LIBDIR/pixent; built: bin/../lib/pixent.
     std::vector<fs::path> candidates{
         exe.parent_path() / ".." / PIXENT_MODULE_DIR / kImagesModuleFile,
@@ -28,11 +28,12 @@ Expected<const ImagesModule*> load() {
             break;
         }
     if (!found)
-        return Error{"cannot find " + candidates.front().lexically_normal().string()};
+        return Error{candidates.front().lexically_normal().string() +
+                     ": no such file (pixent's image module)"};
     const std::string path = found->lexically_normal().string();
     void* handle = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
     if (!handle)
-        return Error{"cannot load " + path + ": " + ::dlerror()};
+        return Error{path + ": cannot be loaded: " + ::dlerror()};
     using Entry = const ImagesModule* (*)();
     auto entry = reinterpret_cast<Entry>(::dlsym(handle, kImagesModuleEntry));
     if (!entry)
