@@ -322,7 +322,6 @@ DeepReader::open(std::unique_ptr<Imf::IStream> stream, const std::string& path,
     std::unique_ptr<DeepReader> reader(new DeepReader);
     reader->m_path = path;
     reader->m_impl = std::make_unique<Impl>();
-    reader->m_max_memory = options.max_memory;
     reader->m_options = options;
     Impl& impl = *reader->m_impl;
     impl.stream = std::move(stream);
@@ -456,7 +455,7 @@ Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
         }
         const uint64_t bytes_per_sample =
             uint64_t(std::max(read_channels, 1)) * sizeof(float);
-        if (m_max_memory && total > m_max_memory / bytes_per_sample)
+        if (m_options.max_memory && total > m_options.max_memory / bytes_per_sample)
             return file_error(m_path, "scanlines " + std::to_string(y0) + "-" +
                                           std::to_string(y1 - 1) + " claim " +
                                           std::to_string(total) +

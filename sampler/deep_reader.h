@@ -105,7 +105,6 @@ private:
     std::array<bool, kDeepChannelCount> m_present{};
     std::array<bool, kDeepChannelCount> m_read{};
     int m_rows = 1;
-    uint64_t m_max_memory = 0;
     DeepReaderOptions m_options;
     bool m_can_reopen = false;
 };

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 #include <fcntl.h>
@@ -138,12 +139,9 @@ struct FloatExrStream::Impl {
     FloatExrSpec spec;
     std::unique_ptr<Imf::OutputFile> file;
     int next_row = 0;
-    size_t unflushed = 0; // bytes given since the last start_writeback
+    std::optional<WritebackPacer> writeback;
     bool done = false;
 };
-
-// The disk writes a large file while its rows are still being made.
-constexpr size_t kWritebackBytes = size_t(32) << 20;
 
 FloatExrStream::FloatExrStream(const FloatExrSpec& spec)
     : m_impl(std::make_unique<Impl>(spec)) {}
@@ -165,6 +163,7 @@ FloatExrStream::create(const std::string& path, const FloatExrSpec& spec) {
     Impl& impl = *s->m_impl;
     impl.path = path;
     impl.tmp = temporary_path(path);
+    impl.writeback.emplace(impl.tmp);
     impl.next_row = spec.data_window().min.y;
     try {
         impl.file = std::make_unique<Imf::OutputFile>(impl.tmp.c_str(), spec.header,
@@ -189,11 +188,7 @@ Status FloatExrStream::write_rows(int y0, int y1, std::span<const float> rows) {
         return Error{impl.path + ": cannot write: " + e.what()};
     }
     impl.next_row = y1;
-    impl.unflushed += rows.size_bytes();
-    if (impl.unflushed >= kWritebackBytes) {
-        start_writeback(impl.tmp);
-        impl.unflushed = 0;
-    }
+    impl.writeback->wrote(rows.size_bytes());
     return {};
 }
 

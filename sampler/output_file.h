@@ -3,6 +3,7 @@
 
 #include "sampler/expected.h"
 
+#include <cstddef>
 #include <functional>
 #include <string>
 #include <vector>
@@ -21,6 +22,26 @@ Status commit_temporary(const std::string& tmp, const std::string& path);
 // Starts writing the pages of `path` written so far to the disk, without waiting for
 // them, so that the fsync of commit_temporary has little left to wait for. Best effort.
 void start_writeback(const std::string& path);
+
+// Calls start_writeback on a file being written every kBytes of what is handed to its
+// writer (the maps file, the deep file), so that the disk takes it while the rest is
+// made.
+class WritebackPacer {
+public:
+    static constexpr size_t kBytes = size_t(32) << 20;
+    explicit WritebackPacer(std::string path) : m_path(std::move(path)) {}
+    void wrote(size_t bytes) {
+        m_unflushed += bytes;
+        if (m_unflushed >= kBytes) {
+            start_writeback(m_path);
+            m_unflushed = 0;
+        }
+    }
+
+private:
+    std::string m_path;
+    size_t m_unflushed = 0;
+};
 
 // Writes `path` by calling `write(tmp)` on a temporary name, then commit_temporary once
 // `write` succeeded. On failure the temporary file is removed.

@@ -2,8 +2,6 @@
 
 #include "tracer/output_file.h"
 
-#include "sampler/output_file.h"
-
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfDeepFrameBuffer.h>
 #include <OpenEXR/ImfDeepScanLineOutputFile.h>
@@ -41,6 +39,7 @@ std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int widt
     std::unique_ptr<DeepWriter> w(new DeepWriter);
     w->m_path = path;
     w->m_temporary = temporary_name(path);
+    w->m_writeback.emplace(w->m_temporary);
     w->m_width = width;
     w->m_height = height;
 
@@ -177,11 +176,7 @@ bool DeepWriter::write(const RowBlock& block, std::string& error) {
     }
     m_next_row = block.y_end;
     // The disk takes the file while the rest is traced (see FloatExrStream).
-    m_unflushed += nsamples * (6 * sizeof(float) + 4 * sizeof(half));
-    if (m_unflushed >= kWritebackBytes) {
-        start_writeback(m_temporary);
-        m_unflushed = 0;
-    }
+    m_writeback->wrote(nsamples * (6 * sizeof(float) + 4 * sizeof(half)));
     return true;
 }
 

@@ -3,6 +3,7 @@
 // R,G,B premultiplied by A, so that deep compositing gives the mean ray.
 #pragma once
 
+#include "sampler/output_file.h"
 #include "tracer/render.h"
 
 #include <OpenEXR/ImfDeepScanLineOutputFile.h>
@@ -53,10 +54,9 @@ private:
 
     std::string m_path, m_temporary;
     int m_width = 0, m_height = 0, m_next_row = 0;
-    // Sample bytes handed to OpenEXR since the last start_writeback; a 32 MiB step is
-    // about 10 MiB of ZIPS file.
-    static constexpr size_t kWritebackBytes = size_t(32) << 20;
-    size_t m_unflushed = 0;
+    // Paced by the sample bytes handed to OpenEXR: a 32 MiB step is about 10 MiB of
+    // ZIPS file.
+    std::optional<WritebackPacer> m_writeback;
     std::unique_ptr<Imf::DeepScanLineOutputFile> m_file;
     // A block's channels and OpenEXR's per-pixel pointers into them, kept from
     // block to block so that their pages stay mapped.
