@@ -133,6 +133,15 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
 
 Status write_spp_map(const std::string& path, const Imath::Box2i& w,
                      std::span<const uint32_t> target, const SppMapInfo& info) {
+    auto file = write_spp_map_uncommitted(path, w, target, info);
+    if (!file)
+        return Error{file.error()};
+    return (*file)->commit();
+}
+
+Expected<std::unique_ptr<FloatExrStream>>
+write_spp_map_uncommitted(const std::string& path, const Imath::Box2i& w,
+                          std::span<const uint32_t> target, const SppMapInfo& info) {
     FloatExrSpec spec(w, w, {"spp"}, Imf::ZIP_COMPRESSION);
     Imf::Header& h = spec.header;
     h.insert("pixent:criterion", Imf::StringAttribute(info.criterion));
@@ -140,12 +149,13 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& w,
     h.insert("pixent:budget", Imf::FloatAttribute(float(info.budget)));
     h.insert("pixent:max_spp", Imf::IntAttribute(int(info.max_spp)));
     h.insert("pixent:extra", Imf::StringAttribute(std::to_string(info.given)));
-    return write_float_exr(path, spec, [&](int y0, int y1, std::span<float> out) {
-        const size_t first = size_t(y0 - w.min.y) * size_t(spec.width());
-        std::copy_n(target.begin() + ptrdiff_t(first),
-                    size_t(y1 - y0) * size_t(spec.width()), out.begin());
-        return Status();
-    });
+    return write_float_exr_uncommitted(
+        path, spec, [&](int y0, int y1, std::span<float> out) {
+            const size_t first = size_t(y0 - w.min.y) * size_t(spec.width());
+            std::copy_n(target.begin() + ptrdiff_t(first),
+                        size_t(y1 - y0) * size_t(spec.width()), out.begin());
+            return Status();
+        });
 }
 
 Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {

@@ -2,10 +2,12 @@
 #pragma once
 
 #include "sampler/expected.h"
+#include "sampler/exr_output.h"
 
 #include <Imath/ImathBox.h>
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -44,6 +46,10 @@ struct SppMapInfo {
 };
 Status write_spp_map(const std::string& path, const Imath::Box2i& data_window,
                      std::span<const uint32_t> target, const SppMapInfo& info);
+// The same file, left whole at its temporary name until the caller commits it.
+Expected<std::unique_ptr<FloatExrStream>>
+write_spp_map_uncommitted(const std::string& path, const Imath::Box2i& data_window,
+                          std::span<const uint32_t> target, const SppMapInfo& info);
 
 // Reads an spp map back: its data window and its `spp` channel, rounded to integers.
 // Refuses, before reading pixels, a map whose size needs more than `max_memory` bytes

@@ -140,7 +140,8 @@ struct FloatExrStream::Impl {
     std::unique_ptr<Imf::OutputFile> file;
     int next_row = 0;
     std::optional<WritebackPacer> writeback;
-    bool done = false;
+    bool closed = false;
+    bool done = false; // committed: the temporary file is the output now
 };
 
 FloatExrStream::FloatExrStream(const FloatExrSpec& spec)
@@ -192,7 +193,7 @@ Status FloatExrStream::write_rows(int y0, int y1, std::span<const float> rows) {
     return {};
 }
 
-Status FloatExrStream::finish(const FloatExrSpec& final_spec) {
+Status FloatExrStream::close(const FloatExrSpec& final_spec) {
     Impl& impl = *m_impl;
     if (!impl.file || impl.next_row != impl.spec.data_window().max.y + 1)
         return Error{impl.path + ": incomplete"};
@@ -203,12 +204,35 @@ Status FloatExrStream::finish(const FloatExrSpec& final_spec) {
     }
     if (Status s = patch_header(impl.tmp, final_spec.header); !s)
         return s;
-    impl.done = true;
+    impl.closed = true;
+    return {};
+}
+
+Status FloatExrStream::commit() {
+    Impl& impl = *m_impl;
+    if (!impl.closed || impl.done)
+        return Error{impl.path + ": " + (impl.done ? "committed twice" : "not closed")};
+    impl.done = true; // commit_temporary removes the temporary file if it fails
     return commit_temporary(impl.tmp, impl.path);
+}
+
+Status FloatExrStream::finish(const FloatExrSpec& final_spec) {
+    if (Status s = close(final_spec); !s)
+        return s;
+    return commit();
 }
 
 Status write_float_exr(const std::string& path, const FloatExrSpec& spec,
                        const std::function<Status(int, int, std::span<float>)>& rows) {
+    auto stream = write_float_exr_uncommitted(path, spec, rows);
+    if (!stream)
+        return Error{stream.error()};
+    return (*stream)->commit();
+}
+
+Expected<std::unique_ptr<FloatExrStream>> write_float_exr_uncommitted(
+    const std::string& path, const FloatExrSpec& spec,
+    const std::function<Status(int, int, std::span<float>)>& rows) {
     auto stream = FloatExrStream::create(path, spec);
     if (!stream)
         return Error{stream.error()};
@@ -219,11 +243,13 @@ Status write_float_exr(const std::string& path, const FloatExrSpec& spec,
         const int y1 = std::min(y + block, y_end);
         buffer.resize(size_t(y1 - y) * size_t(spec.width()) * spec.channels.size());
         if (Status s = rows(y, y1, buffer); !s)
-            return s;
+            return Error{s.error()};
         if (Status s = (*stream)->write_rows(y, y1, buffer); !s)
-            return s;
+            return Error{s.error()};
     }
-    return (*stream)->finish(spec);
+    if (Status s = (*stream)->close(spec); !s)
+        return Error{s.error()};
+    return stream;
 }
 
 } // namespace pixent

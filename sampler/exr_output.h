@@ -32,11 +32,18 @@ struct FloatExrSpec {
     int height() const { return data_window().max.y - data_window().min.y + 1; }
 };
 
+class FloatExrStream;
+
 // Writes the float image `spec` describes to `path` through a temporary file in the
 // same folder. `rows(y0, y1, out)` fills rows [y0, y1) of the data window, pixel
 // after pixel, spec.channels.size() floats a pixel.
 Status write_float_exr(const std::string& path, const FloatExrSpec& spec,
                        const std::function<Status(int, int, std::span<float>)>& rows);
+// The same, but the whole file is left at its temporary name, closed, for the caller
+// to commit() when it chooses (after another file's commit, say).
+Expected<std::unique_ptr<FloatExrStream>> write_float_exr_uncommitted(
+    const std::string& path, const FloatExrSpec& spec,
+    const std::function<Status(int, int, std::span<float>)>& rows);
 
 // The same file written while its rows are computed, for headers whose values are known
 // only after the last row (the maps' image-plane entropies). OpenEXR writes the header
@@ -55,8 +62,14 @@ public:
     // Rows [y0, y1) of the data window, in order, spec.channels.size() floats a pixel.
     Status write_rows(int y0, int y1, std::span<const float> rows);
     // Closes the file, sets the float, int and V3f attributes of `final_spec` (the
-    // create() spec's attributes with their final values), and makes it the output.
+    // create() spec's attributes with their final values), and makes it the output:
+    // close() then commit().
     Status finish(const FloatExrSpec& final_spec);
+    // The two halves of finish(). close() leaves the whole file at its temporary name;
+    // commit() (fsync, rename, fsync of the folder) is the half that waits on the disk,
+    // and may run on another thread while the caller works on.
+    Status close(const FloatExrSpec& final_spec);
+    Status commit();
 
 private:
     struct Impl;

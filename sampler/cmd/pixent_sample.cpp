@@ -16,6 +16,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <future>
+#include <memory>
 #include <optional>
 #include <unistd.h>
 
@@ -209,21 +211,36 @@ int main(int argc, const char** argv) {
             return pixent::cli::interrupted_exit(kProgram);
         return pixent::cli::fail(kProgram, message);
     };
+    // The maps file's commit (fsync, rename, fsync of the folder) waits on the disk, for
+    // about 0.2 s at 1080p: the allocation and the sample-count file's encoding run
+    // meanwhile, and that file is committed after it, so the two fsyncs never contend.
+    std::future<pixent::Status> maps_committed;
     if (maps_file) {
-        if (auto s = maps_file->finish(pixent::maps_spec(*summary)); !s)
+        if (auto s = maps_file->close(pixent::maps_spec(*summary)); !s)
+            return fail_cleanly(s.error());
+        maps_committed =
+            std::async(std::launch::async, [&maps_file] { return maps_file->commit(); });
+    }
+    const pixent::Allocation shares =
+        pixent::allocate(summary->criterion_map, summary->spp, allocation);
+    pixent::Expected<std::unique_ptr<pixent::FloatExrStream>> spp_file{nullptr};
+    if (!spp_path.empty() && !pixent::cli::interrupted()) {
+        pixent::SppMapInfo info{criterion_name, deep_path, allocation.budget,
+                                allocation.max_spp, shares.given};
+        spp_file = pixent::write_spp_map_uncommitted(spp_path, summary->data_window,
+                                                     shares.target, info);
+    }
+    if (maps_committed.valid()) {
+        if (auto s = maps_committed.get(); !s)
             return fail_cleanly(s.error());
         written.push_back(maps_path);
     }
+    if (!spp_file)
+        return fail_cleanly(spp_file.error());
     if (pixent::cli::interrupted())
         return fail_cleanly("interrupted");
-    const pixent::Allocation shares =
-        pixent::allocate(summary->criterion_map, summary->spp, allocation);
-    if (!spp_path.empty()) {
-        pixent::SppMapInfo info{criterion_name, deep_path, allocation.budget,
-                                allocation.max_spp, shares.given};
-        if (auto s = pixent::write_spp_map(spp_path, summary->data_window, shares.target,
-                                           info);
-            !s)
+    if (*spp_file) {
+        if (auto s = (*spp_file)->commit(); !s)
             return fail_cleanly(s.error());
         written.push_back(spp_path);
     }

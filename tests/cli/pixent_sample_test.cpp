@@ -274,6 +274,12 @@ TEST(PixentSample, FailureWhileWritingRemovesTheOutputsAlreadyWritten) {
     const RunResult spp =
         run(dir, "in.exr --maps out/maps.exr -o out/missing/spp.exr --quiet");
     expect_clean_failure(spp, 1, "out/missing/spp.exr", dir / "out", {"file"});
+    // The maps file's commit fails (a folder holds its name) while the sample-count
+    // file waits, whole, at its temporary name: that goes too.
+    fs::create_directories(dir / "out" / "folder.exr");
+    const RunResult maps =
+        run(dir, "in.exr --maps out/folder.exr -o out/spp.exr --quiet");
+    expect_clean_failure(maps, 1, "out/folder.exr", dir / "out", {"file", "folder.exr"});
 }
 
 TEST(PixentSample, NeverWritesOverItsInput) {
