@@ -9,10 +9,12 @@ add_library(pixent_sampler STATIC
     measures.cpp
     memory_limit.cpp
     output_file.cpp
+    vector_log2.cpp
 )
 target_include_directories(pixent_sampler PUBLIC ${PROJECT_SOURCE_DIR})
+# libmvec: glibc's vector math library (vector_log2.h)
 target_link_libraries(pixent_sampler PUBLIC
-    OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR Imath::Imath TBB::tbb)
+    OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR Imath::Imath TBB::tbb mvec)
 
 # The heat maps and map statistics, through OIIO's image library.
 add_library(pixent_images STATIC heat_maps.cpp)

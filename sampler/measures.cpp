@@ -1,6 +1,9 @@
 #include "sampler/measures.h"
 
+#include "sampler/vector_log2.h"
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace pixent {
@@ -31,6 +34,18 @@ std::pair<double, double> min_max(std::span<const double> v) {
     return {*lo, *hi};
 }
 
+// log2 n for the ray counts of a pixel, from a table up to 256 (the same values as
+// std::log2 gives).
+double log2_count(size_t n) {
+    static const std::array<double, 257> table = [] {
+        std::array<double, 257> t{};
+        for (size_t k = 0; k < t.size(); ++k)
+            t[k] = std::log2(double(k));
+        return t;
+    }();
+    return n < table.size() ? table[n] : std::log2(double(n));
+}
+
 } // namespace
 
 Ray clean_ray(float r, float g, float b, float a, bool has_alpha, float distance,
@@ -58,19 +73,12 @@ double entropy(std::span<const double> v) {
         return 0;
     const double s = sum(v);
     if (!(s > 0))
-        return std::log2(double(n));
-    double h = 0;
-    for (double x : v) {
-        if (x > 0) {
-            const double p = x / s;
-            h -= p * std::log2(p);
-        }
-    }
-    return h;
+        return log2_count(n);
+    return 0.0 - plogp_sum(v.data(), n, s); // not -x, which would give -0 for H = 0
 }
 
 double quality(double H, size_t n) {
-    return n < 2 ? 1 : H / std::log2(double(n));
+    return n < 2 ? 1 : H / log2_count(n);
 }
 
 double quality(std::span<const double> v) {

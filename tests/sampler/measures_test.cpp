@@ -3,6 +3,7 @@
 
 #include "sampler/maps.h"
 #include "sampler/measures.h"
+#include "sampler/vector_log2.h"
 
 #include <gtest/gtest.h>
 
@@ -85,6 +86,35 @@ TEST(Entropy, EdgeRulesOfTheContract) {
     EXPECT_EQ(contrast(zeros), 0.0);
     EXPECT_EQ(binary_contrast(zeros), 0.0);
     EXPECT_EQ(log_contrast(zeros), 0.0);
+}
+
+// The vector kernels under eq. 4, 6 and 11 against the sum written out with std::log2,
+// for every length up to 37 (whole vectors and every tail), with zeros among the values.
+TEST(Entropy, VectorKernelsAgreeWithTheScalarSum) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0.0, 3.0);
+    for (size_t n = 1; n <= 37; ++n) {
+        std::vector<double> v(n);
+        for (size_t i = 0; i < n; ++i)
+            v[i] = i % 3 == 1 ? 0.0 : u(rng);
+        double s = 0;
+        for (double x : v)
+            s += x;
+        if (!(s > 0))
+            s = 1;
+        double expected = 0;
+        for (double x : v)
+            if (x > 0)
+                expected += x / s * std::log2(x / s);
+        EXPECT_NEAR(detail::plogp_sum_sse(v.data(), n, s), expected, 1e-14) << n;
+        if (detail::has_avx2()) {
+            EXPECT_NEAR(detail::plogp_sum_avx2(v.data(), n, s), expected, 1e-14) << n;
+        }
+        EXPECT_NEAR(entropy(v), -expected, 1e-14) << n;
+    }
+    // Every term 0 (one value holds all of S): H is +0, not -0.
+    const std::vector<double> one_hot{0, 0, 2.5, 0, 0};
+    EXPECT_FALSE(std::signbit(entropy(one_hot)));
 }
 
 TEST(BinaryContrast, WorkedPair) {
