@@ -80,11 +80,11 @@ std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int widt
 }
 
 DeepWriter::~DeepWriter() {
-    if (m_file) {
-        m_file.reset();
-        std::error_code ec;
-        std::filesystem::remove(m_temporary, ec);
-    }
+    if (m_committed)
+        return;
+    m_file.reset();
+    std::error_code ec;
+    std::filesystem::remove(m_temporary, ec);
 }
 
 bool DeepWriter::write(const RowBlock& block, std::string& error) {
@@ -181,6 +181,10 @@ bool DeepWriter::write(const RowBlock& block, std::string& error) {
 }
 
 bool DeepWriter::finish(std::string& error) {
+    return close(error) && commit(error);
+}
+
+bool DeepWriter::close(std::string& error) {
     if (!m_file)
         return false;
     if (m_next_row != m_height) {
@@ -192,10 +196,18 @@ bool DeepWriter::finish(std::string& error) {
         m_file.reset(); // closes the file, writing the offset table
     } catch (const std::exception& e) {
         error = e.what();
-        std::error_code ec;
-        std::filesystem::remove(m_temporary, ec);
         return false;
     }
+    m_closed = true;
+    return true;
+}
+
+bool DeepWriter::commit(std::string& error) {
+    if (!m_closed || m_committed) {
+        error = m_committed ? "deep file committed twice" : "deep file not closed";
+        return false;
+    }
+    m_committed = true; // commit_file removes the temporary file if it fails
     return commit_file(m_temporary, m_path, error);
 }
 

@@ -47,12 +47,19 @@ public:
     // Writes the next rows; blocks must come top to bottom and cover the
     // image. Samples need not be sorted.
     bool write(const RowBlock& block, std::string& error);
+    // close() then commit().
     bool finish(std::string& error);
+    // The two halves of finish(). close() writes the offset table and closes the
+    // file, still at its temporary name; commit() (fsync, rename, fsync of the folder)
+    // is the half that waits on the disk, and may run on another thread.
+    bool close(std::string& error);
+    bool commit(std::string& error);
 
 private:
     DeepWriter() = default;
 
     std::string m_path, m_temporary;
+    bool m_closed = false, m_committed = false;
     int m_width = 0, m_height = 0, m_next_row = 0;
     // Paced by the sample bytes handed to OpenEXR: a 32 MiB step is about 10 MiB of
     // ZIPS file.

@@ -36,11 +36,17 @@ bool same_file(const std::string& a, const std::string& b) {
 
 bool write_flat_image(const std::string& path, const FlatImage& image,
                       std::string& error) {
+    const std::string tmp = write_flat_image_uncommitted(path, image, error);
+    return !tmp.empty() && commit_file(tmp, path, error);
+}
+
+std::string write_flat_image_uncommitted(const std::string& path, const FlatImage& image,
+                                         std::string& error) {
     using namespace OIIO;
     auto out = ImageOutput::create(path);
     if (!out) {
         error = "cannot write this image format (" + OIIO::geterror() + ")";
-        return false;
+        return {};
     }
     const std::string format = out->format_name();
     out.reset();
@@ -59,7 +65,7 @@ bool write_flat_image(const std::string& path, const FlatImage& image,
     } else {
         if (!ImageBufAlgo::colorconvert(result, linear, "linear", "sRGB")) {
             error = "colour conversion to sRGB failed: " + result.geterror();
-            return false;
+            return {};
         }
         dtype = TypeDesc::UINT8;
     }
@@ -68,9 +74,9 @@ bool write_flat_image(const std::string& path, const FlatImage& image,
         error = result.geterror();
         std::error_code ec;
         fs::remove(tmp, ec);
-        return false;
+        return {};
     }
-    return commit_file(tmp, path, error);
+    return tmp;
 }
 
 } // namespace pixent

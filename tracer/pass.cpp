@@ -9,6 +9,7 @@
 #include <OpenEXR/ImfVecAttribute.h>
 
 #include <filesystem>
+#include <future>
 
 namespace fs = std::filesystem;
 
@@ -321,9 +322,29 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
     stats.traced = render_stats->rays.camera;
     if (pass.stop && pass.stop->load())
         return Error{m_settings.scene + ": interrupted"};
-    if (deep && !deep->finish(error))
+    // The deep file's commit (fsync, rename, fsync of the folder) waits on the disk,
+    // and a rename over an old file of 130 MB frees its blocks for 0.1 s: the flat image
+    // is encoded meanwhile, and committed after it. A flat image that fails takes the
+    // new deep file with it.
+    if (deep && !deep->close(error))
         return Error{pass.deep + ": " + error};
-    if (!pass.image.empty() && !write_flat_image(pass.image, flat, error)) {
+    std::string deep_error;
+    std::future<bool> deep_committed;
+    if (deep)
+        deep_committed = std::async(std::launch::async, [&deep, &deep_error] {
+            return deep->commit(deep_error);
+        });
+    std::string flat_tmp;
+    if (!pass.image.empty())
+        flat_tmp = write_flat_image_uncommitted(pass.image, flat, error);
+    if (deep_committed.valid() && !deep_committed.get()) {
+        std::error_code ec;
+        if (!flat_tmp.empty())
+            fs::remove(flat_tmp, ec);
+        return Error{pass.deep + ": " + deep_error};
+    }
+    if (!pass.image.empty() &&
+        (flat_tmp.empty() || !commit_file(flat_tmp, pass.image, error))) {
         std::error_code ec;
         if (deep)
             fs::remove(pass.deep, ec);

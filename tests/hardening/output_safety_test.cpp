@@ -199,7 +199,8 @@ TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
     EXPECT_FALSE(fs::exists(out / "pass1.deep.exr"));
 }
 
-// A 1 MB tmpfs, mounted for the test (skipped where mounting is not permitted).
+// A 1 MB tmpfs, mounted for the test (skipped where mounting is not permitted); a test
+// may mount a smaller one with remount().
 class FullDisk : public ::testing::Test {
 protected:
     void SetUp() override {
@@ -207,13 +208,19 @@ protected:
             scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
         m_disk = m_dir / "disk";
         fs::create_directories(m_disk);
-        if (::mount("tmpfs", m_disk.c_str(), "tmpfs", 0, "size=1m") != 0)
+        if (!mount_disk(1 << 20))
             GTEST_SKIP() << "cannot mount a tmpfs here: " << std::strerror(errno);
-        m_mounted = true;
     }
     void TearDown() override {
         if (m_mounted)
             ::umount(m_disk.c_str());
+    }
+    bool mount_disk(uintmax_t bytes) {
+        if (m_mounted && ::umount(m_disk.c_str()) == 0)
+            m_mounted = false;
+        const std::string size = "size=" + std::to_string(bytes);
+        m_mounted = ::mount("tmpfs", m_disk.c_str(), "tmpfs", 0, size.c_str()) == 0;
+        return m_mounted;
     }
     fs::path m_dir, m_disk;
     bool m_mounted = false;
@@ -226,6 +233,37 @@ TEST_F(FullDisk, TraceFailsWithOneLineAndNoOutput) {
                         (m_disk / "image.exr").string(), "--quiet"});
     expect_one_line_error(r, "pixent-trace");
     EXPECT_NE(r.err.find("deep.exr"), std::string::npos) << r.err;
+    EXPECT_TRUE(listing(m_disk).empty()) << listing(m_disk).size() << " files left";
+}
+
+// The deep file is written and committed while the image is encoded: a disk with room
+// for the deep file but not for the image after it leaves neither.
+TEST_F(FullDisk, TraceWhoseImageDoesNotFitAfterTheDeepFileLeavesNeither) {
+    const std::vector<std::string> trace = {program("pixent-trace"),
+                                            cornell_box().string(),
+                                            "--width",
+                                            "128",
+                                            "--height",
+                                            "128",
+                                            "--spp",
+                                            "2",
+                                            "--quiet"};
+    auto args = trace;
+    args.insert(args.end(), {"--deep", (m_dir / "deep.exr").string(), "-o",
+                             (m_dir / "image.exr").string()});
+    ASSERT_EQ(run(args).status, 0);
+    const uintmax_t deep_bytes = fs::file_size(m_dir / "deep.exr");
+    const uintmax_t image_bytes = fs::file_size(m_dir / "image.exr");
+    // Room for the deep file and two pages, not for the image (which is 170 kB).
+    const uintmax_t page = 4096;
+    ASSERT_GT(image_bytes, 4 * page);
+    ASSERT_TRUE(mount_disk((deep_bytes + page - 1) / page * page + 2 * page));
+    args = trace;
+    args.insert(args.end(), {"--deep", (m_disk / "deep.exr").string(), "-o",
+                             (m_disk / "image.exr").string()});
+    const auto r = run(args);
+    expect_one_line_error(r, "pixent-trace");
+    EXPECT_NE(r.err.find("image.exr"), std::string::npos) << r.err;
     EXPECT_TRUE(listing(m_disk).empty()) << listing(m_disk).size() << " files left";
 }
 
