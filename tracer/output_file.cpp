@@ -2,6 +2,7 @@
 
 #include "sampler/output_file.h"
 
+#include <OpenEXR/ImfThreading.h>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
@@ -16,6 +17,11 @@ namespace fs = std::filesystem;
 
 std::string temporary_name(const std::string& path) {
     return temporary_path(path);
+}
+
+void openexr_on_calling_threads() {
+    OIIO::attribute("exr_threads", -1); // -1: none in OpenEXR (0 would be one per core)
+    Imf::setGlobalThreadCount(0);
 }
 
 bool commit_file(const std::string& temporary, const std::string& path,

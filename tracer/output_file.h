@@ -17,6 +17,14 @@ std::string temporary_name(const std::string& path);
 bool commit_file(const std::string& temporary, const std::string& path,
                  std::string& error);
 
+// Sets OpenEXR's thread pool to no threads, for OpenEXR and for OpenImageIO (which
+// resets the pool whenever it opens an EXR file, from its "exr_threads" attribute).
+// Every file is then compressed and decompressed on the thread that reads or writes it:
+// the deep file's rows on the render's in-order sink, a TBB worker, while the other
+// workers trace. With OpenEXR's own pool beside TBB's there are more threads than
+// cores, and an 8-ray pass with --deep took 10% longer (README, Performance).
+void openexr_on_calling_threads();
+
 // True when `a` and `b` name the same existing file.
 bool same_file(const std::string& a, const std::string& b);
 

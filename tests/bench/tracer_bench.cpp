@@ -3,14 +3,14 @@
 // default scene and on a generated scene of about a million triangles; and
 // the cost of writing the deep file during an 8-ray pass.
 //
-//     bench-tracer [--threads N] [--width W] [--only throughput|deep]
+//     bench-tracer [--threads N] [--width W] [--deep-width W] [--only throughput|deep]
 #include "sampler/cmd/cli.h"
 #include "tracer/deep_writer.h"
+#include "tracer/output_file.h"
 #include "tracer/render.h"
 #include "tracer/scene.h"
 #include "tracer/sequence.h"
 
-#include <OpenEXR/ImfThreading.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
@@ -23,6 +23,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <sys/resource.h>
 #include <thread>
 
 namespace {
@@ -78,9 +79,18 @@ double bare_primary_mrays(const RenderScene& rs, const Camera& camera, int width
     return double(width) * height * spp / s * 1e-6;
 }
 
+// User plus system time of the whole process, every thread.
+double cpu_seconds() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    auto s = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
+    return s(u.ru_utime) + s(u.ru_stime);
+}
+
 struct Pass {
     RenderStats stats;
     double seconds = 0;
+    double cpu = 0;          // core-seconds, all threads
     double sink_seconds = 0; // inside the in-order sink (flat sums, deep rows)
 };
 
@@ -95,6 +105,7 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
     std::unique_ptr<DeepWriter> deep;
     std::string error;
     const auto t0 = Clock::now();
+    const double cpu0 = cpu_seconds();
     double sink_seconds = 0;
     if (!deep_path.empty()) {
         deep = DeepWriter::create(deep_path, width, height, DeepFileInfo{}, compression,
@@ -119,7 +130,7 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
         std::fprintf(stderr, "bench-tracer: %s\n", error.c_str());
         std::exit(1);
     }
-    return {*stats, seconds_since(t0), sink_seconds};
+    return {*stats, seconds_since(t0), cpu_seconds() - cpu0, sink_seconds};
 }
 
 void throughput(const char* name, const Scene& scene, int width, int spp) {
@@ -215,13 +226,15 @@ Scene generated_scene(int n) {
 int main(int argc, char** argv) {
     // The heap as pixent-trace has it
     pixent::cli::keep_freed_memory();
-    int threads = 0, width = 256;
+    int threads = 0, width = 256, deep_width = 960;
     std::string only; // "throughput" or "deep": one part only
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!std::strcmp(argv[i], "--threads"))
             threads = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--width"))
             width = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--deep-width"))
+            deep_width = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--only"))
             only = argv[i + 1];
     }
@@ -230,7 +243,7 @@ int main(int argc, char** argv) {
         limit = std::make_unique<tbb::global_control>(
             tbb::global_control::max_allowed_parallelism, size_t(threads));
     const int nthreads = threads > 0 ? threads : int(std::thread::hardware_concurrency());
-    Imf::setGlobalThreadCount(nthreads);
+    openexr_on_calling_threads(); // as pixent-trace has it
     std::printf("bench-tracer: %d threads, %dx%d, 8 rays per pixel\n", nthreads, width,
                 width);
 
@@ -250,18 +263,19 @@ int main(int argc, char** argv) {
     if (only == "throughput")
         return 0;
 
-    // The deep file's cost on an 8-ray pass of the default scene
+    // The deep file's cost on an 8-ray pass of the default scene, at 960x540 unless
+    // --deep-width says otherwise: the best of 3 alternating runs of each.
     std::string error2;
     const auto rs = RenderScene::create(cornell, error2);
     const Camera& cam = cornell.cameras.empty() ? default_camera(cornell.bounds, 1.0f)
                                                 : cornell.cameras[0];
-    const int dw = 2 * width, dh = 2 * width * 9 / 16;
+    const int dw = deep_width, dh = deep_width * 9 / 16;
     const auto tmp =
         std::filesystem::temp_directory_path() / "pixent-bench-tracer.deep.exr";
     for (const auto& [name, compression] : {std::pair{"ZIPS", DeepCompression::Zips},
                                             std::pair{"RLE", DeepCompression::Rle}}) {
         Pass plain, with_deep;
-        for (int k = 0; k < 2; ++k) {
+        for (int k = 0; k < 3; ++k) {
             const Pass a = render_pass(*rs, cam, dw, dh, 8, "");
             const Pass b = render_pass(*rs, cam, dw, dh, 8, tmp.string(), compression);
             if (k == 0 || a.seconds < plain.seconds)
@@ -274,9 +288,11 @@ int main(int argc, char** argv) {
         std::filesystem::remove(tmp, ec);
         std::printf(
             "deep: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (%s, %.1f MB): "
-            "+%.0f%% (target <= 30%%); %.2f s in the row sink\n",
+            "+%.0f%% (target <= 30%%); CPU %.2f and %.2f core-s (+%.2f); %.2f s in the "
+            "row sink\n",
             dw, dh, plain.seconds, with_deep.seconds, name, double(bytes) / 1e6,
-            100 * (with_deep.seconds / plain.seconds - 1), with_deep.sink_seconds);
+            100 * (with_deep.seconds / plain.seconds - 1), plain.cpu, with_deep.cpu,
+            with_deep.cpu - plain.cpu, with_deep.sink_seconds);
     }
     return 0;
 }

@@ -8,6 +8,7 @@
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
 #include "sampler/memory_limit.h"
+#include "tracer/output_file.h"
 #include "tracer/pass.h"
 
 #include <OpenImageIO/argparse.h>
@@ -155,6 +156,7 @@ int main(int argc, const char** argv) {
 
     pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(common.threads);
+    pixent::openexr_on_calling_threads();
     pixent::cli::install_interrupt_handler();
     const auto stop = [&] { return pixent::cli::interrupted_exit(kProgram); };
     auto path = [&](const std::string& name) {

@@ -168,6 +168,7 @@ int main(int argc, const char** argv) {
 
     pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(common.threads);
+    pixent::openexr_on_calling_threads();
     pixent::cli::install_interrupt_handler();
 
     if (!resume_path.empty())
