@@ -200,7 +200,7 @@ TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
 }
 
 // A 1 MB tmpfs, mounted for the test (skipped where mounting is not permitted); a test
-// may mount a smaller one with remount().
+// may mount another size with mount_disk().
 class FullDisk : public ::testing::Test {
 protected:
     void SetUp() override {
