@@ -3,6 +3,7 @@
 // `pixent-sample --maps M.exr -o S.exr --threads 2` on it against a bare OpenEXR read of
 // the same file with the same two threads, and reports pixent-sample's peak memory at
 // 1080p and at 2160p. Prints figures; asserts nothing.
+#include "tests/bench/child_run.h"
 #include "tests/sampler/deep_fixture.h"
 
 #include <OpenEXR/ImfChannelList.h>
@@ -18,13 +19,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <spawn.h>
 #include <string>
-#include <sys/resource.h>
-#include <sys/wait.h>
 #include <vector>
-
-extern char** environ;
 
 namespace {
 
@@ -108,55 +104,9 @@ double write_file(const std::string& path, int width, int height) {
     return seconds_since(start);
 }
 
-double cpu_seconds(const struct rusage& u) {
-    return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-           1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
-
-// CPU time (user and system, all threads) this process has used so far.
-double own_cpu_seconds() {
-    struct rusage u {};
-    getrusage(RUSAGE_SELF, &u);
-    return cpu_seconds(u);
-}
-
-struct ChildRun {
-    int status = -1;
-    double seconds = 0, cpu = 0;
-    long max_rss_kib = 0;
-};
-
-// Runs a program and waits for it with wait4, which gives its peak resident set.
-// `extra_env` entries ("NAME=value") are added to this process's environment.
-ChildRun run_child(const std::vector<std::string>& args,
-                   const std::vector<std::string>& extra_env = {}) {
-    std::vector<char*> argv;
-    for (const std::string& a : args)
-        argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    std::vector<char*> envp;
-    for (char** e = environ; *e; ++e)
-        envp.push_back(*e);
-    for (const std::string& e : extra_env)
-        envp.push_back(const_cast<char*>(e.c_str()));
-    envp.push_back(nullptr);
-    ChildRun run;
-    const auto start = Clock::now();
-    pid_t pid = 0;
-    if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), envp.data()) != 0) {
-        std::perror(argv[0]);
-        return run;
-    }
-    int status = 0;
-    struct rusage usage {};
-    if (wait4(pid, &status, 0, &usage) < 0)
-        return run;
-    run.seconds = seconds_since(start);
-    run.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    run.max_rss_kib = usage.ru_maxrss;
-    run.cpu = cpu_seconds(usage);
-    return run;
-}
+using pixent::bench::ChildRun;
+using pixent::bench::own_cpu_seconds;
+using pixent::bench::run_child;
 
 ChildRun run_sampler(const std::string& exe, const fs::path& dir, const std::string& deep,
                      bool maps = true, bool spp = true,

@@ -1,10 +1,12 @@
 // Tracer throughput: Mrays/s of every ray (camera, shadow, bounce) against a
 // bare Embree rtcIntersect1 loop of primary rays over the same scene, on the
 // default scene and on a generated scene of about a million triangles; and
-// the cost of writing the deep file during an 8-ray pass.
+// the cost of writing the deep file during an 8-ray pass, in-process and as pixent-trace
+// runs it (start-up, flat image and all).
 //
 //     bench-tracer [--threads N] [--width W] [--deep-width W] [--only throughput|deep]
 #include "sampler/cmd/cli.h"
+#include "tests/bench/child_run.h"
 #include "tracer/deep_writer.h"
 #include "tracer/output_file.h"
 #include "tracer/render.h"
@@ -23,7 +25,6 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
-#include <sys/resource.h>
 #include <thread>
 
 namespace {
@@ -79,14 +80,6 @@ double bare_primary_mrays(const RenderScene& rs, const Camera& camera, int width
     return double(width) * height * spp / s * 1e-6;
 }
 
-// User plus system time of the whole process, every thread.
-double cpu_seconds() {
-    rusage u{};
-    getrusage(RUSAGE_SELF, &u);
-    auto s = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
-    return s(u.ru_utime) + s(u.ru_stime);
-}
-
 struct Pass {
     RenderStats stats;
     double seconds = 0;
@@ -105,7 +98,7 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
     std::unique_ptr<DeepWriter> deep;
     std::string error;
     const auto t0 = Clock::now();
-    const double cpu0 = cpu_seconds();
+    const double cpu0 = pixent::bench::own_cpu_seconds();
     double sink_seconds = 0;
     if (!deep_path.empty()) {
         deep = DeepWriter::create(deep_path, width, height, DeepFileInfo{}, compression,
@@ -130,7 +123,8 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
         std::fprintf(stderr, "bench-tracer: %s\n", error.c_str());
         std::exit(1);
     }
-    return {*stats, seconds_since(t0), cpu_seconds() - cpu0, sink_seconds};
+    return {*stats, seconds_since(t0), pixent::bench::own_cpu_seconds() - cpu0,
+            sink_seconds};
 }
 
 void throughput(const char* name, const Scene& scene, int width, int spp) {
@@ -294,5 +288,50 @@ int main(int argc, char** argv) {
             100 * (with_deep.seconds / plain.seconds - 1), plain.cpu, with_deep.cpu,
             with_deep.cpu - plain.cpu, with_deep.sink_seconds);
     }
+
+    // The same passes as a user runs them: pixent-trace from start to exit, writing its
+    // flat image, with and without --deep.
+    const auto dir = std::filesystem::temp_directory_path() / "pixent-bench-tracer";
+    std::filesystem::create_directories(dir);
+    auto trace = [&](bool with_deep) {
+        std::vector<std::string> args = {PIXENT_BENCH_PIXENT_TRACE,
+                                         box,
+                                         "--width",
+                                         std::to_string(dw),
+                                         "--height",
+                                         std::to_string(dh),
+                                         "--spp",
+                                         "8",
+                                         "--threads",
+                                         std::to_string(nthreads),
+                                         "--quiet",
+                                         "-o",
+                                         (dir / "image.exr").string()};
+        if (with_deep)
+            args.insert(args.end(), {"--deep", (dir / "pass.deep.exr").string()});
+        const pixent::bench::ChildRun r = pixent::bench::run_child(args);
+        if (r.status != 0) {
+            std::fprintf(stderr, "bench-tracer: pixent-trace failed (status %d)\n",
+                         r.status);
+            std::exit(1);
+        }
+        return r;
+    };
+    pixent::bench::ChildRun plain, with_deep;
+    for (int k = 0; k < 3; ++k) {
+        const auto a = trace(false), b = trace(true);
+        if (k == 0 || a.seconds < plain.seconds)
+            plain = a;
+        if (k == 0 || b.seconds < with_deep.seconds)
+            with_deep = b;
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+    std::printf(
+        "pixent-trace: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (ZIPS): "
+        "+%.0f%% (target <= 30%%); CPU %.2f and %.2f core-s (+%.2f)\n",
+        dw, dh, plain.seconds, with_deep.seconds,
+        100 * (with_deep.seconds / plain.seconds - 1), plain.cpu, with_deep.cpu,
+        with_deep.cpu - plain.cpu);
     return 0;
 }
