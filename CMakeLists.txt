@@ -16,6 +16,12 @@ option(PIXENT_BUILD_TESTS "Build the tests" ON)
 option(PIXENT_BUILD_BENCH "Build the benchmarks" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# Every library is position-independent (the plugin and the image module link them),
+# and under -fPIC GCC assumes any global function may be replaced at load time, so it
+# does not inline one into another even within a file. pixent replaces none of its
+# own functions that way (zlib_libdeflate.cpp replaces libz's, which this does not
+# touch).
+add_compile_options(-fno-semantic-interposition)
 
 # Every dependency in config mode, from Debian 12's packages.
 find_package(Imath CONFIG REQUIRED)
