@@ -304,7 +304,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                                    mat.base_colour.z * base.z),
                         metallic, roughness, options.specular);
         const Imath::V3f origin = hit.p + ng * offset_scale(hit.p);
-        const uint32_t pair = 1 + uint32_t(depth) * k_pairs_per_bounce;
+        const PixelSequence::VertexDraws u =
+            seq.vertex_draws(1 + uint32_t(depth) * k_pairs_per_bounce);
 
         // Next-event estimation: every punctual light
         for (const Light& light : scene.lights) {
@@ -323,9 +324,9 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         }
 
         // Next-event estimation: one emissive triangle, chosen by power
-        const Imath::V2f u_light = seq.pair_2d(pair);
+        const Imath::V2f& u_light = u.light;
         if (!emitters.empty()) {
-            const Imath::V2f u_tri = seq.pair_2d(pair + 1);
+            const Imath::V2f& u_tri = u.triangle;
             const size_t j = std::min<size_t>(
                 size_t(std::upper_bound(cdf.begin(), cdf.end(), u_light.x) -
                        cdf.begin()) -
@@ -373,7 +374,7 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         }
 
         // Continue the path by sampling the BSDF
-        const BsdfSample bs = bsdf.sample(wo, u_light.y, seq.pair_2d(pair + 2));
+        const BsdfSample bs = bsdf.sample(wo, u_light.y, u.direction);
         if (bs.pdf <= 0)
             break;
         const Imath::V3f wi = s * bs.wi.x + tv * bs.wi.y + ns * bs.wi.z;
@@ -384,7 +385,7 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         if (depth >= k_roulette_depth) {
             const float q = std::max({beta.x, beta.y, beta.z});
             if (q < 1.0f) {
-                if (seq.pair_1d(pair + 3) >= q)
+                if (u.roulette >= q)
                     break;
                 beta /= q;
             }

@@ -139,14 +139,12 @@ uint64_t pair_key(uint64_t pixel_key, uint32_t pair) {
     return h ^ (h >> 29);
 }
 
-} // namespace
-
 // nested_scramble(sobol_bits(shuffled, d), seed) for d = 0, 1, with the bit reversals
 // that cancel left out: sobol_bits(i, 0) is reverse(i).
-Imath::V2f PixelSequence::pair_2d(uint32_t pair) const {
-    const uint64_t h = pair_key(m_pixel_key, pair);
+inline Imath::V2f draw_2d(uint64_t pixel_key, uint32_t index_reversed, uint32_t pair) {
+    const uint64_t h = pair_key(pixel_key, pair);
     const uint32_t shuffled =
-        reverse_bits(scramble_reversed(m_index_reversed, uint32_t(h)));
+        reverse_bits(scramble_reversed(index_reversed, uint32_t(h)));
     const uint32_t x_reversed = scramble_reversed(shuffled, uint32_t(h >> 32));
     const uint32_t y_reversed = scramble_reversed(
         sobol1_reversed(shuffled), hash32(uint32_t(h) ^ uint32_t(h >> 32) ^ 0x3c6ef372u));
@@ -154,11 +152,34 @@ Imath::V2f PixelSequence::pair_2d(uint32_t pair) const {
     return {to_unit(uint32_t(xy >> 32)), to_unit(uint32_t(xy))};
 }
 
-float PixelSequence::pair_1d(uint32_t pair) const {
-    const uint64_t h = pair_key(m_pixel_key, pair);
+// draw_2d(...).x, at about half the cost
+inline float draw_1d(uint64_t pixel_key, uint32_t index_reversed, uint32_t pair) {
+    const uint64_t h = pair_key(pixel_key, pair);
     const uint32_t shuffled =
-        reverse_bits(scramble_reversed(m_index_reversed, uint32_t(h)));
+        reverse_bits(scramble_reversed(index_reversed, uint32_t(h)));
     return to_unit(reverse_bits(scramble_reversed(shuffled, uint32_t(h >> 32))));
+}
+
+} // namespace
+
+Imath::V2f PixelSequence::pair_2d(uint32_t pair) const {
+    return draw_2d(m_pixel_key, m_index_reversed, pair);
+}
+
+float PixelSequence::pair_1d(uint32_t pair) const {
+    return draw_1d(m_pixel_key, m_index_reversed, pair);
+}
+
+PixelSequence::VertexDraws PixelSequence::vertex_draws(uint32_t first) const {
+    // Four independent chains of multiplies in one straight line of code, which the
+    // CPU runs side by side; drawn one at a time where they are used, each waited for
+    // the last.
+    VertexDraws d;
+    d.light = draw_2d(m_pixel_key, m_index_reversed, first);
+    d.triangle = draw_2d(m_pixel_key, m_index_reversed, first + 1);
+    d.direction = draw_2d(m_pixel_key, m_index_reversed, first + 2);
+    d.roulette = draw_1d(m_pixel_key, m_index_reversed, first + 3);
+    return d;
 }
 
 Imath::V2f PixelSequence::next_2d() {

@@ -45,6 +45,14 @@ public:
     // Its first coordinate, pair_2d(pair).x, at about half the cost.
     float pair_1d(uint32_t pair) const;
 
+    // The draws of one path vertex, pairs first .. first + 3, computed together:
+    // pair_2d of the first three and pair_1d of the fourth, value for value.
+    struct VertexDraws {
+        Imath::V2f light, triangle, direction;
+        float roulette = 0;
+    };
+    VertexDraws vertex_draws(uint32_t first) const;
+
 private:
     uint64_t m_pixel_key;
     uint32_t m_index_reversed; // the ray index, bit-reversed (Sobol dimension 0's order)
