@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <set>
+#include <string>
 #include <vector>
 
 namespace {
@@ -141,6 +142,23 @@ TEST(Sequence, PairOneDIsThePairsFirstCoordinate) {
                         ASSERT_EQ(seq.pair_1d(pair), seq.pair_2d(pair).x)
                             << seed << " " << x << " " << y << " " << i << " " << pair;
                     }
+}
+
+// The integrator draws a vertex's pairs together: each must be the pair it stands for.
+TEST(Sequence, VertexDrawsArePairsFirstToFirstPlusThree) {
+    for (uint32_t seed : {0u, 7u, 0xdeadbeefu})
+        for (int x : {0, 5, 1919})
+            for (uint32_t i = 0; i < 40; ++i)
+                for (uint32_t first : {1u, 5u, 9u, 21u}) {
+                    const PixelSequence seq(seed, x, 3, i);
+                    const PixelSequence::VertexDraws d = seq.vertex_draws(first);
+                    SCOPED_TRACE(std::to_string(seed) + " " + std::to_string(x) + " " +
+                                 std::to_string(i) + " " + std::to_string(first));
+                    ASSERT_EQ(d.light, seq.pair_2d(first));
+                    ASSERT_EQ(d.triangle, seq.pair_2d(first + 1));
+                    ASSERT_EQ(d.direction, seq.pair_2d(first + 2));
+                    ASSERT_EQ(d.roulette, seq.pair_1d(first + 3));
+                }
 }
 
 } // namespace
