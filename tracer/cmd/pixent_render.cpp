@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iomanip>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -163,6 +164,7 @@ int main(int argc, const char** argv) {
         return (fs::path(out_dir) / name).string();
     };
     std::ostringstream report;
+    report << std::fixed << std::setprecision(2); // seconds, and the mean rays a pixel
     auto t_total = std::chrono::steady_clock::now();
 
     // Load the scene once for every pass.
