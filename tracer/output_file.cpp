@@ -40,12 +40,6 @@ bool same_file(const std::string& a, const std::string& b) {
     return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
 }
 
-bool write_flat_image(const std::string& path, const FlatImage& image,
-                      std::string& error) {
-    const std::string tmp = write_flat_image_uncommitted(path, image, error);
-    return !tmp.empty() && commit_file(tmp, path, error);
-}
-
 std::string write_flat_image_uncommitted(const std::string& path, const FlatImage& image,
                                          std::string& error) {
     using namespace OIIO;

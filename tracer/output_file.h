@@ -30,11 +30,9 @@ bool same_file(const std::string& a, const std::string& b);
 
 // Writes the flat image through OpenImageIO, the format chosen by the
 // extension: OpenEXR as float RGB (linear), 8-bit formats such as PNG and
-// JPEG converted from linear to sRGB.
-bool write_flat_image(const std::string& path, const FlatImage& image,
-                      std::string& error);
-// The same image left whole at a temporary name beside `path`, which it returns, for
-// the caller to commit_file() when it chooses; empty on failure.
+// JPEG converted from linear to sRGB. The image is left whole at a temporary name
+// beside `path`, which it returns, for the caller to commit_file() when it chooses;
+// empty on failure.
 std::string write_flat_image_uncommitted(const std::string& path, const FlatImage& image,
                                          std::string& error);
 
