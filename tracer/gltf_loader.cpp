@@ -705,11 +705,12 @@ public:
                 Imath::V3f(float(pbr.baseColorFactor[0]), float(pbr.baseColorFactor[1]),
                            float(pbr.baseColorFactor[2]));
             mat.base_alpha = float(pbr.baseColorFactor[3]);
-            mat.base_colour_texture = texture(pbr.baseColorTexture, true, int(i));
+            mat.base_colour_texture =
+                texture(pbr.baseColorTexture, true, int(i), mat.base_colour_uv);
             mat.metallic = float(pbr.metallicFactor);
             mat.roughness = float(pbr.roughnessFactor);
-            mat.metallic_roughness_texture =
-                texture(pbr.metallicRoughnessTexture, false, int(i));
+            mat.metallic_roughness_texture = texture(pbr.metallicRoughnessTexture, false,
+                                                     int(i), mat.metallic_roughness_uv);
             float strength = 1;
             auto ext = g.extensions.find("KHR_materials_emissive_strength");
             if (ext != g.extensions.end() && ext->second.Has("emissiveStrength"))
@@ -719,7 +720,8 @@ public:
                     Imath::V3f(float(g.emissiveFactor[0]), float(g.emissiveFactor[1]),
                                float(g.emissiveFactor[2])) *
                     strength;
-            mat.emissive_texture = texture(g.emissiveTexture, true, int(i));
+            mat.emissive_texture =
+                texture(g.emissiveTexture, true, int(i), mat.emissive_uv);
             mat.double_sided = g.doubleSided;
             m_scene.materials.push_back(std::move(mat));
         }
@@ -742,9 +744,34 @@ private:
         }
     }
 
-    int texture(const tinygltf::TextureInfo& info, bool srgb, int material) {
+    // KHR_texture_transform of a texture reference (checked by validate_model)
+    static UvTransform uv_transform(const tinygltf::TextureInfo& info, int& tex_coord) {
+        tex_coord = info.texCoord;
+        auto ext = info.extensions.find("KHR_texture_transform");
+        if (ext == info.extensions.end())
+            return {};
+        const tinygltf::Value& v = ext->second;
+        auto pair = [&](const char* key, float fallback) {
+            if (!v.Has(key))
+                return Imath::V2f(fallback);
+            const tinygltf::Value& a = v.Get(key);
+            return Imath::V2f(float(a.Get(0).GetNumberAsDouble()),
+                              float(a.Get(1).GetNumberAsDouble()));
+        };
+        if (v.Has("texCoord"))
+            tex_coord = v.Get("texCoord").GetNumberAsInt();
+        const float rotation =
+            v.Has("rotation") ? float(v.Get("rotation").GetNumberAsDouble()) : 0.0f;
+        return UvTransform::from_offset_rotation_scale(pair("offset", 0.0f), rotation,
+                                                       pair("scale", 1.0f));
+    }
+
+    int texture(const tinygltf::TextureInfo& info, bool srgb, int material,
+                UvTransform& transform) {
         if (info.index < 0)
             return -1;
+        int tex_coord = 0;
+        transform = uv_transform(info, tex_coord);
         const int source = m.textures[size_t(info.index)].source;
         if (source < 0) {
             m_scene.warnings.push_back(
@@ -752,10 +779,10 @@ private:
                 ": no image source this loader reads, ignored");
             return -1;
         }
-        if (info.texCoord != 0)
+        if (tex_coord != 0)
             m_scene.warnings.push_back(
                 label("material", material, m.materials[size_t(material)].name) +
-                ": TEXCOORD_" + std::to_string(info.texCoord) +
+                ": TEXCOORD_" + std::to_string(tex_coord) +
                 " is not loaded, TEXCOORD_0 used instead");
         const int sampler = m.textures[size_t(info.index)].sampler;
         const int wrap_s = sampler >= 0 ? m.samplers[size_t(sampler)].wrapS
@@ -851,6 +878,36 @@ bool is_binary_gltf(const std::string& path) {
     return file.read(magic, 4) && std::memcmp(magic, "glTF", 4) == 0;
 }
 
+// What the renderer leaves out of a document, said once for each kind, so that a model
+// with 200 materials gets one line and not 200.
+void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings) {
+    std::string ignored;
+    for (const std::string& e : m.extensionsUsed)
+        if (!gltf::extension_supported(e))
+            ignored += (ignored.empty() ? "" : ", ") + e;
+    if (!ignored.empty())
+        warnings.push_back("extensions ignored: " + ignored);
+    size_t alpha = 0, normal = 0;
+    for (const tinygltf::Material& mat : m.materials) {
+        alpha += mat.alphaMode == "MASK" || mat.alphaMode == "BLEND";
+        normal += mat.normalTexture.index >= 0;
+    }
+    size_t morphed = 0;
+    for (const tinygltf::Mesh& mesh : m.meshes)
+        morphed +=
+            std::any_of(mesh.primitives.begin(), mesh.primitives.end(),
+                        [](const tinygltf::Primitive& p) { return !p.targets.empty(); });
+    auto say = [&](size_t n, const char* one, const char* many, const char* what) {
+        if (n)
+            warnings.push_back(std::to_string(n) + " " + (n == 1 ? one : many) + what);
+    };
+    say(alpha, "material", "materials",
+        ": alphaMode MASK or BLEND ignored, rendered opaque");
+    say(normal, "material", "materials", ": normal map ignored");
+    say(morphed, "mesh", "meshes", ": morph targets ignored, the base shape rendered");
+    say(m.skins.size(), "skin", "skins", ": ignored, skinned meshes rendered unposed");
+}
+
 // The load once tinygltf has parsed: checks, external images, materials, meshes.
 // `load(loader, model, err, warn)` runs tinygltf's parse.
 template <typename Parse>
@@ -882,6 +939,7 @@ bool load_model(const Parse& parse, const std::string& path, const std::string& 
 
     Scene out;
     out.path = path;
+    warn_left_out(model, out.warnings);
     MaterialBuilder(model, out, images).build();
     Builder builder(model, out, budget);
     if (!builder.decode(error))

@@ -35,6 +35,9 @@ std::string label(const char* kind, int index, const std::string& name);
 // bufferViews and accessors inside their buffers, camera and light parameters.
 bool validate_model(const tinygltf::Model& model, std::string& error);
 
+// The glTF extensions the loader honours; a document that requires any other is refused.
+bool extension_supported(const std::string& name);
+
 // Decodes accessor `index` to floats, `components` per element (accessor type must
 // match), applying normalisation of integer components and sparse substitution.
 bool read_float_accessor(const tinygltf::Model& model, int index, int components,

@@ -65,12 +65,8 @@ private:
         if (!m.asset.minVersion.empty() && m.asset.minVersion != "2.0")
             return fail("document: asset.minVersion '" + m.asset.minVersion +
                         "' is newer than glTF 2.0");
-        static const char* supported[] = {"KHR_lights_punctual",
-                                          "KHR_materials_emissive_strength",
-                                          "KHR_mesh_quantization"};
         for (const std::string& e : m.extensionsRequired)
-            if (std::find(std::begin(supported), std::end(supported), e) ==
-                std::end(supported))
+            if (!extension_supported(e))
                 return fail("document: required extension '" + e + "' is not supported");
         return true;
     }
@@ -196,6 +192,11 @@ private:
                 return fail(who + ": emissiveFactor must be 3 finite numbers");
             if (!finite_float(pbr.metallicFactor) || !finite_float(pbr.roughnessFactor))
                 return fail(who + ": metallicFactor or roughnessFactor is not finite");
+            if (!texture_transform(who, "baseColorTexture", pbr.baseColorTexture) ||
+                !texture_transform(who, "metallicRoughnessTexture",
+                                   pbr.metallicRoughnessTexture) ||
+                !texture_transform(who, "emissiveTexture", mat.emissiveTexture))
+                return false;
             auto ext = mat.extensions.find("KHR_materials_emissive_strength");
             if (ext != mat.extensions.end() && ext->second.Has("emissiveStrength")) {
                 const tinygltf::Value& s = ext->second.Get("emissiveStrength");
@@ -204,6 +205,35 @@ private:
                     return fail(who + ": emissiveStrength must be a finite number >= 0");
             }
         }
+        return true;
+    }
+
+    // KHR_texture_transform: offset and scale 2 finite numbers, rotation a finite
+    // number, texCoord an index
+    bool texture_transform(const std::string& who, const char* slot,
+                           const tinygltf::TextureInfo& info) {
+        auto ext = info.extensions.find("KHR_texture_transform");
+        if (ext == info.extensions.end())
+            return true;
+        const tinygltf::Value& v = ext->second;
+        const std::string what = who + ": " + slot + " KHR_texture_transform";
+        if (!v.IsObject())
+            return fail(what + " is not an object");
+        auto finite_number = [](const tinygltf::Value& x) {
+            return x.IsNumber() && finite_float(x.GetNumberAsDouble());
+        };
+        for (const char* key : {"offset", "scale"})
+            if (v.Has(key)) {
+                const tinygltf::Value& a = v.Get(key);
+                if (!a.IsArray() || a.ArrayLen() != 2 || !finite_number(a.Get(0)) ||
+                    !finite_number(a.Get(1)))
+                    return fail(what + ": " + key + " must be 2 finite numbers");
+            }
+        if (v.Has("rotation") && !finite_number(v.Get("rotation")))
+            return fail(what + ": rotation must be a finite number");
+        if (v.Has("texCoord") &&
+            (!v.Get("texCoord").IsInt() || v.Get("texCoord").GetNumberAsInt() < 0))
+            return fail(what + ": texCoord must be an integer >= 0");
         return true;
     }
 
@@ -379,6 +409,14 @@ private:
 };
 
 } // namespace
+
+bool extension_supported(const std::string& name) {
+    static const char* supported[] = {"KHR_lights_punctual",
+                                      "KHR_materials_emissive_strength",
+                                      "KHR_mesh_quantization", "KHR_texture_transform"};
+    return std::find(std::begin(supported), std::end(supported), name) !=
+           std::end(supported);
+}
 
 bool validate_model(const tinygltf::Model& model, std::string& error) {
     return Checker(model).run(error);

@@ -262,7 +262,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         const bool front = dir.dot(hit.ng) < 0;
         if (is_emissive(mat) && (front || mat.double_sided)) {
             const Imath::V3f le =
-                mat.emissive * texture_rgb(scene, mat.emissive_texture, hit.uv);
+                mat.emissive *
+                texture_rgb(scene, mat.emissive_texture, mat.emissive_uv.apply(hit.uv));
             float w = 1.0f;
             if (depth > 0) {
                 const float pmf = rscene.emitter_pmf(hit.mesh, hit.tri);
@@ -292,11 +293,12 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         };
         const Imath::V3f wo = to_local(wo_world);
 
-        const Imath::V4f base = texture_rgba(scene, mat.base_colour_texture, hit.uv);
+        const Imath::V4f base = texture_rgba(scene, mat.base_colour_texture,
+                                             mat.base_colour_uv.apply(hit.uv));
         float metallic = mat.metallic, roughness = mat.roughness;
         if (mat.metallic_roughness_texture >= 0) {
-            const Imath::V4f mr =
-                texture_rgba(scene, mat.metallic_roughness_texture, hit.uv);
+            const Imath::V4f mr = texture_rgba(scene, mat.metallic_roughness_texture,
+                                               mat.metallic_roughness_uv.apply(hit.uv));
             roughness *= mr.y;
             metallic *= mr.z;
         }
@@ -361,7 +363,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                         if (m.uvs.size() == m.positions.size())
                             luv = m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2;
                         const Imath::V3f le =
-                            lm.emissive * texture_rgb(scene, lm.emissive_texture, luv);
+                            lm.emissive * texture_rgb(scene, lm.emissive_texture,
+                                                      lm.emissive_uv.apply(luv));
                         const float light_pdf = pmf * d2 / (e.area * std::abs(cos_l));
                         const float w = power_heuristic(light_pdf, bsdf_pdf);
                         ++counts.shadow;

@@ -65,6 +65,23 @@ Taps taps(float coordinate, int n, Texture::Wrap mode) {
 
 } // namespace
 
+UvTransform UvTransform::from_offset_rotation_scale(const Imath::V2f& offset,
+                                                    float rotation,
+                                                    const Imath::V2f& scale) {
+    // KHR_texture_transform: matrix = translation * rotation * scale, the rotation's
+    // columns being (cos, sin) and (-sin, cos)
+    UvTransform t;
+    const float c = std::cos(rotation), s = std::sin(rotation);
+    t.a = c * scale.x;
+    t.b = -s * scale.y;
+    t.c = offset.x;
+    t.d = s * scale.x;
+    t.e = c * scale.y;
+    t.f = offset.y;
+    t.identity = t.a == 1 && t.b == 0 && t.c == 0 && t.d == 0 && t.e == 1 && t.f == 0;
+    return t;
+}
+
 Imath::V4f sample_texture(const Texture& t, Imath::V2f uv) {
     if (t.width <= 0 || t.height <= 0 || t.channels <= 0 ||
         t.texels.size() < size_t(t.width) * size_t(t.height) * size_t(t.channels))

@@ -27,6 +27,24 @@ struct Texture {
 // otherwise); returns 4 channels (missing ones: 0,0,0,1 pattern -> fill 1 for alpha)
 Imath::V4f sample_texture(const Texture& t, Imath::V2f uv);
 
+// A texture reference's KHR_texture_transform: uv' = T R S uv, with S the scale,
+// R the rotation (counter-clockwise in uv by `rotation` radians) and T the offset, as
+// the extension's GLSL gives it. The identity where a textureInfo has none.
+struct UvTransform {
+    // uv' = (a u + b v + c, d u + e v + f)
+    float a = 1, b = 0, c = 0, d = 0, e = 1, f = 0;
+    bool identity = true;
+
+    static UvTransform from_offset_rotation_scale(const Imath::V2f& offset,
+                                                  float rotation,
+                                                  const Imath::V2f& scale);
+    Imath::V2f apply(const Imath::V2f& uv) const {
+        if (identity)
+            return uv;
+        return {a * uv.x + b * uv.y + c, d * uv.x + e * uv.y + f};
+    }
+};
+
 struct Material {
     Imath::V3f base_colour{1, 1, 1};
     float base_alpha = 1;                // linear
@@ -36,6 +54,8 @@ struct Material {
     Imath::V3f emissive{0, 0, 0}; // emissiveFactor * KHR_materials_emissive_strength
     int emissive_texture = -1;    // sRGB decoded
     bool double_sided = false;
+    // Each texture reference's KHR_texture_transform
+    UvTransform base_colour_uv, metallic_roughness_uv, emissive_uv;
     std::string name;
 };
 

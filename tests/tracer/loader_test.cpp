@@ -945,6 +945,106 @@ TEST_F(TinyGltf, SamplerWrapModes) {
         "sampler 0: wrap mode 1234");
 }
 
+// KHR_texture_transform, composed as the extension's GLSL composes it: translation *
+// rotation * scale, the rotation matrix having columns (cos r, sin r), (-sin r, cos r).
+// With scale (2, 3), r = pi/2 and offset (0.5, 0.25): (1, 0) scales to (2, 0), turns to
+// (0, 2) and moves to (0.5, 2.25); (0, 1) scales to (0, 3), turns to (-3, 0) and moves to
+// (-2.5, 0.25).
+TEST_F(TinyGltf, TextureTransform) {
+    const std::string materials = R"(, "extensionsUsed": ["KHR_texture_transform"],
+        "extensionsRequired": ["KHR_texture_transform"],
+        "materials": [{"name": "atlas", "pbrMetallicRoughness": {
+            "baseColorTexture": {"index": 0, "extensions": {"KHR_texture_transform": {
+                "offset": [0.5, 0.25], "rotation": 1.5707963267948966, "scale": [2, 3]}}},
+            "metallicRoughnessTexture": {"index": 0, "extensions": {"KHR_texture_transform": {
+                "scale": [4, 4], "texCoord": 1}}}},
+            "emissiveTexture": {"index": 0}}],
+        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
+    {
+        auto out = OIIO::ImageOutput::create("tex.png");
+        ASSERT_TRUE(out);
+        const unsigned char pixel[3] = {255, 255, 255};
+        ASSERT_TRUE(out->open((m_dir / "tex.png").string(),
+                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixel));
+        ASSERT_TRUE(out->close());
+    }
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
+                          scene, error))
+        << error;
+    const pixent::Material& m = scene.materials[0];
+    EXPECT_FALSE(m.base_colour_uv.identity);
+    const V2f a = m.base_colour_uv.apply(V2f(1, 0)),
+              b = m.base_colour_uv.apply(V2f(0, 1));
+    EXPECT_NEAR(a.x, 0.5, 1e-6);
+    EXPECT_NEAR(a.y, 2.25, 1e-6);
+    EXPECT_NEAR(b.x, -2.5, 1e-6);
+    EXPECT_NEAR(b.y, 0.25, 1e-6);
+    EXPECT_EQ(m.metallic_roughness_uv.apply(V2f(0.25f, 0.5f)), V2f(1, 2));
+    // No extension: the identity, bit for bit
+    EXPECT_TRUE(m.emissive_uv.identity);
+    EXPECT_EQ(m.emissive_uv.apply(V2f(0.1f, 0.7f)), V2f(0.1f, 0.7f));
+    // The extension's texCoord overrides the textureInfo's, and only TEXCOORD_0 is read
+    bool warned = false;
+    for (const std::string& w : scene.warnings)
+        warned |= w.find("material 0 ('atlas'): TEXCOORD_1") != std::string::npos;
+    EXPECT_TRUE(warned);
+
+    expect_failure(
+        one_triangle(R"({"mesh": 0})", "",
+                     R"(, "materials": [{"emissiveTexture": {"index": 0, "extensions": {
+                            "KHR_texture_transform": {"offset": [1e39, 0]}}}}],
+                        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])"),
+        "material 0: emissiveTexture KHR_texture_transform: offset must be 2 finite "
+        "numbers");
+    expect_failure(
+        one_triangle(R"({"mesh": 0})", "",
+                     R"(, "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {
+                            "index": 0, "extensions": {"KHR_texture_transform": {
+                            "scale": [1]}}}}}],
+                        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])"),
+        "material 0: baseColorTexture KHR_texture_transform: scale must be 2 finite "
+        "numbers");
+}
+
+// What the renderer leaves out is said, once for each kind
+TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
+    const std::string extra = R"(,
+        "extensionsUsed": ["KHR_materials_transmission", "KHR_lights_punctual"],
+        "materials": [{"alphaMode": "BLEND", "normalTexture": {"index": 0}},
+                      {"alphaMode": "MASK"}, {"alphaMode": "OPAQUE"}],
+        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
+    {
+        auto out = OIIO::ImageOutput::create("tex.png");
+        ASSERT_TRUE(out);
+        const unsigned char pixel[3] = {128, 128, 255};
+        ASSERT_TRUE(out->open((m_dir / "tex.png").string(),
+                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixel));
+        ASSERT_TRUE(out->close());
+    }
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", "", extra), scene, error))
+        << error;
+    const std::vector<std::string> expected = {
+        "extensions ignored: KHR_materials_transmission",
+        "2 materials: alphaMode MASK or BLEND ignored, rendered opaque",
+        "1 material: normal map ignored"};
+    for (const std::string& e : expected)
+        EXPECT_NE(std::find(scene.warnings.begin(), scene.warnings.end(), e),
+                  scene.warnings.end())
+            << e;
+    EXPECT_EQ(scene.warnings.size(), expected.size());
+
+    // A plain document: no warnings
+    pixent::Scene plain;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})"), plain, error)) << error;
+    EXPECT_TRUE(plain.warnings.empty());
+}
+
 // Scene helpers
 
 TEST(SceneTexture, BilinearWrapRepeat) {

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <sstream>
 
 namespace {
@@ -26,12 +27,16 @@ struct Rendered {
 
 class RenderTest : public ::testing::Test {
 protected:
-    void load(const Fixture& fx) {
+    // `edit` changes the loaded scene before it is prepared for tracing.
+    void load(const Fixture& fx, const std::function<void(Scene&)>& edit = nullptr) {
         m_dir = test::temp_folder(
             ::testing::UnitTest::GetInstance()->current_test_info()->name());
         const std::string path = test::write_gltf(m_dir, "scene", fx);
         std::string error;
+        m_scene = Scene();
         ASSERT_TRUE(load_gltf(path, m_scene, error)) << error;
+        if (edit)
+            edit(m_scene);
         m_rscene = RenderScene::create(m_scene, error);
         ASSERT_TRUE(m_rscene) << error;
         ASSERT_FALSE(m_scene.cameras.empty());
@@ -129,6 +134,42 @@ TEST_F(RenderTest, NoGeometryInViewSeesTheBackground) {
     }
     EXPECT_EQ(r.stats.rays.camera, 8u * 8u * 4u);
     EXPECT_EQ(r.stats.rays.shadow, 0u);
+}
+
+// KHR_texture_transform moves where a hit looks its texture up. The quad has no
+// TEXCOORD_0, so every hit is at uv (0, 0); its emissive texture is red left of u = 0.5
+// and green right of it, clamped at the edges. Untransformed, uv (0, 0) is in the red
+// texel; offset by (0.75, 0.5) it is (0.75, 0.5), the green texel's centre.
+TEST_F(RenderTest, TextureTransformMovesTheLookup) {
+    Fixture fx;
+    fx.materials.push_back({});
+    fx.materials[0].emissive = {2, 2, 2};
+    fx.meshes.push_back(test::quad_z(-2, 10, true, 0)); // facing the camera
+    for (bool offset : {false, true}) {
+        SCOPED_TRACE(offset ? "offset" : "identity");
+        load(fx, [&](Scene& scene) {
+            Texture t;
+            t.width = 2;
+            t.height = 1;
+            t.channels = 3;
+            t.texels = {1, 0, 0, 0, 1, 0};
+            t.wrap_s = t.wrap_t = Texture::Wrap::ClampToEdge;
+            scene.textures = {t};
+            Material& m = scene.materials[0];
+            m.emissive_texture = 0;
+            if (offset)
+                m.emissive_uv =
+                    UvTransform::from_offset_rotation_scale({0.75f, 0.5f}, 0, {1, 1});
+        });
+        RenderOptions o;
+        o.width = o.height = 4;
+        o.integrator.max_depth = 0; // emitted light only
+        const Rendered r = run(o, uniform_rays(2));
+        const Imath::V3f expected = offset ? Imath::V3f(0, 2, 0) : Imath::V3f(2, 0, 0);
+        for (const auto& p : r.pixels)
+            for (const auto& ray : p)
+                EXPECT_EQ(ray.radiance, expected);
+    }
 }
 
 // White furnace: inside a closed emissive box of radiance Le and albedo rho,
