@@ -9,8 +9,10 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -878,6 +880,77 @@ bool is_binary_gltf(const std::string& path) {
     return file.read(magic, 4) && std::memcmp(magic, "glTF", 4) == 0;
 }
 
+// The first extension that `json`, a glTF document's text, lists in extensionsRequired
+// and the loader does not support, or "". Used only to explain why tinygltf refused a
+// document: EXT_meshopt_compression's fallback buffers, for one, have no data, which
+// tinygltf reports as a bad byteLength.
+std::string unsupported_required_extension(const std::string& json) {
+    const std::string key = "\"extensionsRequired\"";
+    size_t at = json.find(key);
+    if (at == std::string::npos)
+        return "";
+    at += key.size();
+    auto skip_space = [&] {
+        while (at < json.size() && std::isspace(static_cast<unsigned char>(json[at])))
+            ++at;
+    };
+    auto expect = [&](char c) {
+        skip_space();
+        return at < json.size() && json[at++] == c;
+    };
+    if (!expect(':') || !expect('['))
+        return "";
+    for (;;) {
+        if (!expect('"'))
+            return "";
+        const size_t end = json.find_first_of("\"\\", at);
+        if (end == std::string::npos || json[end] != '"')
+            return "";
+        const std::string name = json.substr(at, end - at);
+        if (!gltf::extension_supported(name))
+            return name;
+        at = end + 1;
+        skip_space();
+        if (at >= json.size() || json[at] != ',')
+            return "";
+        ++at;
+    }
+}
+
+uint32_t little_endian_32(const unsigned char* p) {
+    return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
+           uint32_t(p[3]) << 24;
+}
+
+// The JSON text of a .gltf document or of a GLB's first chunk
+std::string document_json(const unsigned char* bytes, size_t size) {
+    if (size >= 4 && std::memcmp(bytes, "glTF", 4) == 0) {
+        if (size < 20)
+            return "";
+        return std::string(reinterpret_cast<const char*>(bytes) + 20,
+                           std::min<size_t>(little_endian_32(bytes + 12), size - 20));
+    }
+    return std::string(reinterpret_cast<const char*>(bytes), size);
+}
+
+// The same for the file at `path`, reading no more of a GLB than its JSON chunk
+std::string document_json(const std::string& path) {
+    std::ifstream file(path, std::ios::binary);
+    std::vector<unsigned char> bytes(20);
+    file.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(bytes.size()));
+    bytes.resize(size_t(file.gcount()));
+    const bool glb = bytes.size() == 20 && std::memcmp(bytes.data(), "glTF", 4) == 0;
+    std::error_code ec;
+    const size_t rest = glb ? little_endian_32(bytes.data() + 12)
+                            : size_t(std::filesystem::file_size(path, ec));
+    if (ec)
+        return "";
+    bytes.resize(bytes.size() + rest);
+    file.read(reinterpret_cast<char*>(bytes.data()) + (bytes.size() - rest),
+              std::streamsize(rest));
+    return document_json(bytes.data(), bytes.size());
+}
+
 // What the renderer leaves out of a document, said once for each kind, so that a model
 // with 200 materials gets one line and not 200.
 void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings) {
@@ -909,10 +982,12 @@ void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings)
 }
 
 // The load once tinygltf has parsed: checks, external images, materials, meshes.
-// `load(loader, model, err, warn)` runs tinygltf's parse.
-template <typename Parse>
-bool load_model(const Parse& parse, const std::string& path, const std::string& dir,
-                Scene& scene, std::string& error, const LoadOptions& options) {
+// `load(loader, model, err, warn)` runs tinygltf's parse; `json()` gives the document's
+// text, to explain a parse that failed.
+template <typename Parse, typename Json>
+bool load_model(const Parse& parse, const Json& json, const std::string& path,
+                const std::string& dir, Scene& scene, std::string& error,
+                const LoadOptions& options) {
     MemoryBudget budget(options.max_memory);
     LoadContext images;
     images.budget = &budget;
@@ -927,6 +1002,10 @@ bool load_model(const Parse& parse, const std::string& path, const std::string& 
         error = !images.error.empty() ? images.error : first_line(err);
         if (error.empty())
             error = "not a glTF file tinygltf can read";
+        const std::string extension = unsupported_required_extension(json());
+        if (!extension.empty())
+            error = "document: required extension '" + extension +
+                    "' is not supported (tinygltf: " + error + ")";
         return false;
     }
     if (!gltf::validate_model(model, error))
@@ -967,7 +1046,8 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
             return binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
                           : loader.LoadASCIIFromFile(&model, &err, &warn, path);
         },
-        path, OIIO::Filesystem::parent_path(path), scene, error, options);
+        [&] { return document_json(path); }, path, OIIO::Filesystem::parent_path(path),
+        scene, error, options);
 }
 
 bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
@@ -990,7 +1070,8 @@ bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
                                               reinterpret_cast<const char*>(bytes.data()),
                                               size, base_dir);
         },
-        base_dir + "/(memory)", base_dir, scene, error, options);
+        [&] { return document_json(bytes.data(), bytes.size()); }, base_dir + "/(memory)",
+        base_dir, scene, error, options);
 }
 
 } // namespace pixent

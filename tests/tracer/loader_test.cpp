@@ -910,6 +910,51 @@ TEST_F(TinyGltf, RequiredExtensionNotSupported) {
                    "required extension 'KHR_draco_mesh_compression' is not supported");
 }
 
+// A document tinygltf itself refuses because of an extension it requires is refused
+// for that extension: EXT_meshopt_compression's fallback buffer has a byteLength and no
+// data, which tinygltf reports as a bad buffer, in a .gltf and in a GLB alike.
+TEST_F(TinyGltf, RequiredExtensionExplainsTinygltfsRefusal) {
+    const std::string json =
+        R"({"asset": {"version": "2.0"}, "extensionsUsed": ["EXT_meshopt_compression"],
+            "extensionsRequired": [ "KHR_mesh_quantization" , "EXT_meshopt_compression"],
+            "buffers": [{"byteLength": 4},
+                        {"byteLength": 4000, "extensions": {"EXT_meshopt_compression": {
+                            "fallback": true}}}]})";
+    std::vector<unsigned char> glb;
+    auto u32 = [&](uint32_t v) {
+        for (int k = 0; k < 4; ++k)
+            glb.push_back(static_cast<unsigned char>(v >> (8 * k)));
+    };
+    std::string padded = json;
+    while (padded.size() % 4)
+        padded += ' ';
+    glb.insert(glb.end(), {'g', 'l', 'T', 'F'});
+    u32(2);
+    u32(uint32_t(12 + 8 + padded.size() + 8 + 4));
+    u32(uint32_t(padded.size()));
+    u32(0x4e4f534a); // JSON
+    glb.insert(glb.end(), padded.begin(), padded.end());
+    u32(4);
+    u32(0x004e4942); // BIN
+    u32(0);
+    const fs::path binary = m_dir / "meshopt.glb";
+    std::ofstream(binary, std::ios::binary)
+        .write(reinterpret_cast<const char*>(glb.data()), std::streamsize(glb.size()));
+    const fs::path text = m_dir / "meshopt.gltf";
+    std::ofstream(text) << json;
+    for (const fs::path& path : {binary, text}) {
+        pixent::Scene scene;
+        std::string error;
+        EXPECT_FALSE(load(path.string(), scene, error));
+        EXPECT_EQ(error.rfind("document: required extension 'EXT_meshopt_compression' is "
+                              "not supported (tinygltf: ",
+                              0),
+                  0u)
+            << error;
+        EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+    }
+}
+
 TEST_F(TinyGltf, SamplerWrapModes) {
     // A 1x1 PNG is enough: only the wrap modes are looked at
     {
