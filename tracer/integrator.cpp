@@ -219,9 +219,16 @@ float RenderScene::emitter_pmf(uint32_t mesh, uint32_t tri) const {
 RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                     const IntegratorOptions& options, int x, int y, uint32_t index,
                     RayCounts& counts) {
+    PixelKeys keys(options.seed, x, y);
+    return trace_ray(rscene, camera, options, keys, x, y, index, counts);
+}
+
+RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
+                    const IntegratorOptions& options, PixelKeys& keys, int x, int y,
+                    uint32_t index, RayCounts& counts) {
     const Scene& scene = rscene.scene();
     const RTCScene rtc = rscene.rtc();
-    PixelSequence seq(options.seed, x, y, index);
+    const PixelSequence seq(keys, index);
 
     RaySample out;
     out.index = index;

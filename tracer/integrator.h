@@ -6,6 +6,7 @@
 
 #include "tracer/embree_scene.h"
 #include "tracer/scene.h"
+#include "tracer/sequence.h"
 #include "tracer/view.h"
 
 #include <cstdint>
@@ -88,5 +89,10 @@ private:
 RaySample trace_ray(const RenderScene& scene, const ViewCamera& camera,
                     const IntegratorOptions& options, int x, int y, uint32_t index,
                     RayCounts& counts);
+// The same ray, with the sequence keys that the pixel's rays share made once for them
+// all: `keys` must be PixelKeys(options.seed, x, y), used by one thread at a time.
+RaySample trace_ray(const RenderScene& scene, const ViewCamera& camera,
+                    const IntegratorOptions& options, PixelKeys& keys, int x, int y,
+                    uint32_t index, RayCounts& counts);
 
 } // namespace pixent

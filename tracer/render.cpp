@@ -91,9 +91,10 @@ std::optional<RenderStats> render(const RenderScene& scene, const Camera& camera
                                 const int y = block->y_begin + int(k / size_t(width));
                                 RaySample* out =
                                     block->samples.data() + block->offsets[k];
+                                PixelKeys keys(options.integrator.seed, x, y);
                                 for (uint32_t i = 0; i < req[k].count; ++i)
-                                    out[i] = trace_ray(scene, view, options.integrator, x,
-                                                       y, req[k].first + i, c);
+                                    out[i] = trace_ray(scene, view, options.integrator,
+                                                       keys, x, y, req[k].first + i, c);
                             }
                         });
                     return block;

@@ -126,59 +126,81 @@ uint32_t sobol_bits(uint32_t index, int dimension) {
     return dimension == 0 ? reverse_bits(index) : reverse_bits(sobol1_reversed(index));
 }
 
-PixelSequence::PixelSequence(uint32_t seed, int x, int y, uint32_t index)
-    : m_pixel_key(mix_hash(seed, uint32_t(x), uint32_t(y), 0x5049584eull)),
-      m_index_reversed(reverse_bits(index)) {}
-
 namespace {
 
-// The scramble seeds of (seed, pixel, pair): index shuffle (low word), x (high word)
-uint64_t pair_key(uint64_t pixel_key, uint32_t pair) {
+uint64_t make_pixel_key(uint32_t seed, int x, int y) {
+    return mix_hash(seed, uint32_t(x), uint32_t(y), 0x5049584eull);
+}
+
+// The scramble seeds of (seed, pixel, pair): index shuffle and x from the two words of
+// one hash, y from a hash of both
+PairSeeds pair_seeds(uint64_t pixel_key, uint32_t pair) {
     uint64_t h = pixel_key ^ (uint64_t(pair) * 0x9e3779b97f4a7c15ull);
     h = (h ^ (h >> 31)) * 0xbf58476d1ce4e5b9ull;
-    return h ^ (h >> 29);
+    h ^= h >> 29;
+    const uint32_t lo = uint32_t(h), hi = uint32_t(h >> 32);
+    return {lo, hi, hash32(lo ^ hi ^ 0x3c6ef372u)};
 }
 
 // nested_scramble(sobol_bits(shuffled, d), seed) for d = 0, 1, with the bit reversals
 // that cancel left out: sobol_bits(i, 0) is reverse(i).
-inline Imath::V2f draw_2d(uint64_t pixel_key, uint32_t index_reversed, uint32_t pair) {
-    const uint64_t h = pair_key(pixel_key, pair);
-    const uint32_t shuffled =
-        reverse_bits(scramble_reversed(index_reversed, uint32_t(h)));
-    const uint32_t x_reversed = scramble_reversed(shuffled, uint32_t(h >> 32));
-    const uint32_t y_reversed = scramble_reversed(
-        sobol1_reversed(shuffled), hash32(uint32_t(h) ^ uint32_t(h >> 32) ^ 0x3c6ef372u));
+inline Imath::V2f draw_2d(const PairSeeds& s, uint32_t index_reversed) {
+    const uint32_t shuffled = reverse_bits(scramble_reversed(index_reversed, s.shuffle));
+    const uint32_t x_reversed = scramble_reversed(shuffled, s.x);
+    const uint32_t y_reversed = scramble_reversed(sobol1_reversed(shuffled), s.y);
     const uint64_t xy = reverse_bits_64(uint64_t(y_reversed) << 32 | x_reversed);
     return {to_unit(uint32_t(xy >> 32)), to_unit(uint32_t(xy))};
 }
 
 // draw_2d(...).x, at about half the cost
-inline float draw_1d(uint64_t pixel_key, uint32_t index_reversed, uint32_t pair) {
-    const uint64_t h = pair_key(pixel_key, pair);
-    const uint32_t shuffled =
-        reverse_bits(scramble_reversed(index_reversed, uint32_t(h)));
-    return to_unit(reverse_bits(scramble_reversed(shuffled, uint32_t(h >> 32))));
+inline float draw_1d(const PairSeeds& s, uint32_t index_reversed) {
+    const uint32_t shuffled = reverse_bits(scramble_reversed(index_reversed, s.shuffle));
+    return to_unit(reverse_bits(scramble_reversed(shuffled, s.x)));
 }
 
 } // namespace
 
+PixelKeys::PixelKeys(uint32_t seed, int x, int y)
+    : m_pixel_key(make_pixel_key(seed, x, y)) {}
+
+PairSeeds PixelKeys::make(uint32_t pair) {
+    if (pair >= k_kept)
+        return pair_seeds(m_pixel_key, pair);
+    for (; m_made <= pair; ++m_made)
+        m_pairs[m_made] = pair_seeds(m_pixel_key, m_made);
+    return m_pairs[pair];
+}
+
+PixelSequence::PixelSequence(uint32_t seed, int x, int y, uint32_t index)
+    : m_pixel_key(make_pixel_key(seed, x, y)), m_index_reversed(reverse_bits(index)) {}
+
+PixelSequence::PixelSequence(PixelKeys& keys, uint32_t index)
+    : m_pixel_key(keys.pixel_key()), m_keys(&keys),
+      m_index_reversed(reverse_bits(index)) {}
+
+PairSeeds PixelSequence::seeds(uint32_t pair) const {
+    return m_keys ? m_keys->pair(pair) : pair_seeds(m_pixel_key, pair);
+}
+
 Imath::V2f PixelSequence::pair_2d(uint32_t pair) const {
-    return draw_2d(m_pixel_key, m_index_reversed, pair);
+    return draw_2d(seeds(pair), m_index_reversed);
 }
 
 float PixelSequence::pair_1d(uint32_t pair) const {
-    return draw_1d(m_pixel_key, m_index_reversed, pair);
+    return draw_1d(seeds(pair), m_index_reversed);
 }
 
 PixelSequence::VertexDraws PixelSequence::vertex_draws(uint32_t first) const {
     // Four independent chains of multiplies in one straight line of code, which the
     // CPU runs side by side; drawn one at a time where they are used, each waited for
     // the last.
+    const PairSeeds s0 = seeds(first), s1 = seeds(first + 1), s2 = seeds(first + 2),
+                    s3 = seeds(first + 3);
     VertexDraws d;
-    d.light = draw_2d(m_pixel_key, m_index_reversed, first);
-    d.triangle = draw_2d(m_pixel_key, m_index_reversed, first + 1);
-    d.direction = draw_2d(m_pixel_key, m_index_reversed, first + 2);
-    d.roulette = draw_1d(m_pixel_key, m_index_reversed, first + 3);
+    d.light = draw_2d(s0, m_index_reversed);
+    d.triangle = draw_2d(s1, m_index_reversed);
+    d.direction = draw_2d(s2, m_index_reversed);
+    d.roulette = draw_1d(s3, m_index_reversed);
     return d;
 }
 

@@ -28,9 +28,41 @@ uint32_t sobol_bits(uint32_t index, int dimension);
 // 64-bit hash of a few words (splitmix-style finaliser).
 uint64_t mix_hash(uint64_t a, uint64_t b = 0, uint64_t c = 0, uint64_t d = 0);
 
+// The scramble seeds of one dimension pair of one pixel: the index shuffle's, and the
+// x and y coordinates'.
+struct PairSeeds {
+    uint32_t shuffle, x, y; // no initialisers: PixelKeys keeps an array of them unfilled
+};
+
+// The part of a pixel's sequence that all of its rays share: the pixel's key and its
+// pairs' seeds, made once for the pixel rather than once for each ray, pair by pair as
+// its rays first reach them. One object serves one pixel on one thread.
+class PixelKeys {
+public:
+    PixelKeys(uint32_t seed, int x, int y);
+    uint64_t pixel_key() const { return m_pixel_key; }
+    PairSeeds pair(uint32_t pair) {
+        if (pair < m_made)
+            return m_pairs[pair];
+        return make(pair);
+    }
+
+private:
+    PairSeeds make(uint32_t pair);
+
+    uint64_t m_pixel_key;
+    uint32_t m_made = 0; // pairs 0 .. m_made - 1 are in m_pairs
+    // Pairs kept: the pixel plane and 15 bounces of 4 pairs; deeper pairs are made each
+    // time they are asked for.
+    static constexpr uint32_t k_kept = 61;
+    PairSeeds m_pairs[k_kept];
+};
+
 class PixelSequence {
 public:
     PixelSequence(uint32_t seed, int x, int y, uint32_t index);
+    // The same sequence, with the pixel's shared part from `keys`, which must outlive it.
+    PixelSequence(PixelKeys& keys, uint32_t index);
 
     // The next dimension pair as a point in [0,1)^2.
     Imath::V2f next_2d();
@@ -54,7 +86,10 @@ public:
     VertexDraws vertex_draws(uint32_t first) const;
 
 private:
+    PairSeeds seeds(uint32_t pair) const;
+
     uint64_t m_pixel_key;
+    PixelKeys* m_keys = nullptr; // the pixel's seeds, or null to make each when needed
     uint32_t m_index_reversed; // the ray index, bit-reversed (Sobol dimension 0's order)
     uint32_t m_pair = 0;
 };

@@ -10,6 +10,7 @@
 
 namespace {
 
+using pixent::PixelKeys;
 using pixent::PixelSequence;
 
 std::vector<Imath::V2f> points(uint32_t seed, int x, int y, uint32_t pair, uint32_t first,
@@ -159,6 +160,30 @@ TEST(Sequence, VertexDrawsArePairsFirstToFirstPlusThree) {
                     ASSERT_EQ(d.direction, seq.pair_2d(first + 2));
                     ASSERT_EQ(d.roulette, seq.pair_1d(first + 3));
                 }
+}
+
+// A pixel's shared keys give each ray the draws it has without them, whatever order
+// the pairs are first asked for in, and past the pairs PixelKeys keeps (61).
+TEST(Sequence, SharedPixelKeysGiveTheSameDraws) {
+    for (uint32_t seed : {0u, 0xdeadbeefu})
+        for (int x : {0, 77}) {
+            PixelKeys keys(seed, x, 5);
+            for (uint32_t i = 0; i < 12; ++i) {
+                const PixelSequence shared(keys, i), own(seed, x, 5, i);
+                for (uint32_t pair : {40u, 3u, 0u, 60u, 61u, 200u, 1u, 41u}) {
+                    SCOPED_TRACE(std::to_string(seed) + " " + std::to_string(x) + " " +
+                                 std::to_string(i) + " " + std::to_string(pair));
+                    ASSERT_EQ(shared.pair_2d(pair), own.pair_2d(pair));
+                    ASSERT_EQ(shared.pair_1d(pair), own.pair_1d(pair));
+                }
+                const PixelSequence::VertexDraws a = shared.vertex_draws(57),
+                                                 b = own.vertex_draws(57);
+                ASSERT_EQ(a.light, b.light);
+                ASSERT_EQ(a.triangle, b.triangle);
+                ASSERT_EQ(a.direction, b.direction);
+                ASSERT_EQ(a.roulette, b.roulette);
+            }
+        }
 }
 
 } // namespace
