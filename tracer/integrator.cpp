@@ -36,6 +36,20 @@ Imath::V4f texture_rgba(const Scene& scene, int index, const Imath::V2f& uv) {
     return sample_texture(scene.textures[size_t(index)], uv);
 }
 
+// The last index k with cdf[k] <= u, for a sorted cdf whose first value is at most u:
+// std::upper_bound's answer less one, found without branches, for u is random and a
+// branch on it mispredicted half the time.
+size_t last_not_above(const std::vector<float>& cdf, float u) {
+    const float* base = cdf.data();
+    size_t n = cdf.size();
+    while (n > 1) {
+        const size_t half = n / 2;
+        base = base[half] <= u ? base + half : base;
+        n -= half;
+    }
+    return size_t(base - cdf.data());
+}
+
 struct SurfaceHit {
     Imath::V3f p, ng, ns; // ng: unit, from the glTF winding (front = counter-clockwise)
     Imath::V2f uv{0, 0};
@@ -336,11 +350,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         const Imath::V2f& u_light = u.light;
         if (!emitters.empty()) {
             const Imath::V2f& u_tri = u.triangle;
-            const size_t j = std::min<size_t>(
-                size_t(std::upper_bound(cdf.begin(), cdf.end(), u_light.x) -
-                       cdf.begin()) -
-                    1,
-                emitters.size() - 1);
+            const size_t j =
+                std::min<size_t>(last_not_above(cdf, u_light.x), emitters.size() - 1);
             const auto& e = emitters[j];
             const float pmf = rscene.emitter_pmf(e.mesh, e.triangle);
             const Mesh& m = scene.meshes[e.mesh];
