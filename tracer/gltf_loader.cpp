@@ -282,8 +282,8 @@ Texture make_texture(const tinygltf::Image& image, int source_channels, bool srg
 // Geometry of one glTF primitive in its mesh's space, decoded once per mesh
 
 struct LocalPrimitive {
-    std::vector<float> positions, normals, uvs; // 3, 3, 2 floats per vertex
-    std::vector<uint32_t> triangles;            // 3 per triangle
+    std::vector<float> positions, normals, uvs, colours; // 3, 3, 2, 3 floats per vertex
+    std::vector<uint32_t> triangles;                     // 3 per triangle
     int material = -1;
 };
 
@@ -325,6 +325,26 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
             error = who + ": TEXCOORD_0 " + std::to_string(i / 2) + " is not finite";
             return false;
         }
+    // COLOR_0 (glTF 2.0 3.7.2.1): RGB or RGBA, a linear multiplier of the base colour.
+    // Its alpha goes unused, as the material's does; values outside [0, 1], which the
+    // specification does not allow, are clamped.
+    if (auto it = p.attributes.find("COLOR_0"); it != p.attributes.end()) {
+        const int components =
+            model.accessors[size_t(it->second)].type == TINYGLTF_TYPE_VEC4 ? 4 : 3;
+        std::vector<float> values;
+        if (!attribute("COLOR_0", components, values))
+            return false;
+        out.colours.resize(3 * n);
+        for (size_t i = 0; i < n; ++i)
+            for (size_t c = 0; c < 3; ++c) {
+                const float v = values[size_t(components) * i + c];
+                if (!std::isfinite(v)) {
+                    error = who + ": COLOR_0 " + std::to_string(i) + " is not finite";
+                    return false;
+                }
+                out.colours[3 * i + c] = std::clamp(v, 0.0f, 1.0f);
+            }
+    }
 
     std::vector<uint32_t> indices;
     if (p.indices >= 0) {
@@ -538,9 +558,10 @@ private:
         const size_t triangles = local.triangles.size() / 3;
         const bool indexed = !local.normals.empty();
         const size_t vertices = indexed ? local.positions.size() / 3 : triangles * 3;
-        const bool has_uv = !local.uvs.empty();
+        const bool has_uv = !local.uvs.empty(), has_colour = !local.colours.empty();
         if (!m_budget.reserve(vertices,
-                              2 * sizeof(Imath::V3f) + (has_uv ? sizeof(Imath::V2f) : 0),
+                              2 * sizeof(Imath::V3f) + (has_uv ? sizeof(Imath::V2f) : 0) +
+                                  (has_colour ? sizeof(Imath::V3f) : 0),
                               name, error) ||
             !m_budget.reserve(triangles, 3 * sizeof(uint32_t), name, error))
             return false;
@@ -553,6 +574,12 @@ private:
         mesh.indices.resize(triangles * 3);
         if (has_uv)
             mesh.uvs.resize(vertices);
+        if (has_colour)
+            mesh.colours.resize(vertices);
+        auto colour = [&](size_t i) {
+            return Imath::V3f(local.colours[3 * i], local.colours[3 * i + 1],
+                              local.colours[3 * i + 2]);
+        };
         // Every element is computed on its own, so the result does not depend on the
         // threads
         constexpr size_t grain = 16384;
@@ -572,6 +599,8 @@ private:
                         if (has_uv)
                             mesh.uvs[i] =
                                 Imath::V2f(local.uvs[2 * i], local.uvs[2 * i + 1]);
+                        if (has_colour)
+                            mesh.colours[i] = colour(i);
                     }
                 });
             for (size_t t = 0; t < triangles; ++t) {
@@ -598,6 +627,8 @@ private:
                                 mesh.uvs[3 * t + size_t(c)] =
                                     Imath::V2f(local.uvs[2 * size_t(corner[c])],
                                                local.uvs[2 * size_t(corner[c]) + 1]);
+                            if (has_colour)
+                                mesh.colours[3 * t + size_t(c)] = colour(corner[c]);
                             mesh.indices[3 * t + size_t(c)] = uint32_t(3 * t + size_t(c));
                         }
                         const Imath::V3f* p = &mesh.positions[3 * t];

@@ -53,6 +53,7 @@ size_t last_not_above(const std::vector<float>& cdf, float u) {
 struct SurfaceHit {
     Imath::V3f p, ng, ns; // ng: unit, from the glTF winding (front = counter-clockwise)
     Imath::V2f uv{0, 0};
+    Imath::V3f colour{1, 1, 1}; // COLOR_0, white where the mesh has none
     uint32_t mesh = 0, tri = 0;
 };
 
@@ -80,6 +81,8 @@ SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float
     }
     if (mesh.uvs.size() == mesh.positions.size())
         h.uv = mesh.uvs[i0] * bw + mesh.uvs[i1] * bu + mesh.uvs[i2] * bv;
+    if (mesh.colours.size() == mesh.positions.size())
+        h.colour = mesh.colours[i0] * bw + mesh.colours[i1] * bu + mesh.colours[i2] * bv;
     return h;
 }
 
@@ -323,8 +326,9 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
             roughness *= mr.y;
             metallic *= mr.z;
         }
-        const Bsdf bsdf(Imath::V3f(mat.base_colour.x * base.x, mat.base_colour.y * base.y,
-                                   mat.base_colour.z * base.z),
+        const Bsdf bsdf(Imath::V3f(mat.base_colour.x * base.x * hit.colour.x,
+                                   mat.base_colour.y * base.y * hit.colour.y,
+                                   mat.base_colour.z * base.z * hit.colour.z),
                         metallic, roughness, options.specular);
         const Imath::V3f origin = hit.p + ng * offset_scale(hit.p);
         const PixelSequence::VertexDraws u =

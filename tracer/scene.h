@@ -65,6 +65,7 @@ struct Mesh {
     std::vector<Imath::V3f> normals;   // world space, unit; same size as positions (flat
                                        // normals generated where absent, by un-indexing)
     std::vector<Imath::V2f> uvs;       // TEXCOORD_0, empty if absent
+    std::vector<Imath::V3f> colours;   // COLOR_0's RGB in [0, 1], empty if absent
     std::vector<uint32_t>
         indices;       // 3 per triangle, always filled (0..n-1 for non-indexed)
     int material = -1; // -1 = glTF default material

@@ -730,6 +730,41 @@ TEST_F(TinyGltf, NormalizedTexcoords) {
     }
 }
 
+TEST_F(TinyGltf, VertexColours) {
+    // COLOR_0 as normalised RGBA bytes (alpha dropped) and as float RGB (clamped to
+    // [0, 1]); the meshes have no normals, so their vertices are un-indexed, corner by
+    // corner, colours with them
+    Bytes b = triangle_positions();
+    b.add<uint8_t>({255, 51, 0, 255, 0, 0, 0, 0, 51, 102, 255, 10});
+    b.add<float>({1.5f, -0.5f, 0.25f, 0, 0, 0, 1, 1, 1});
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(
+        load_text(R"("scenes": [{"nodes": [0, 1]}], "nodes": [{"mesh": 0}, {"mesh": 1}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "COLOR_0": 1}}]},
+                   {"primitives": [{"attributes": {"POSITION": 0, "COLOR_0": 2}}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
+                      {"bufferView": 1, "componentType": 5121, "normalized": true, "count": 3, "type": "VEC4"},
+                      {"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3"}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 12},
+                        {"buffer": 0, "byteOffset": 48, "byteLength": 36}], )" +
+                      b.buffer_json(),
+                  scene, error))
+        << error;
+    ASSERT_EQ(scene.meshes.size(), 2u);
+    const std::vector<V3f>& bytes = scene.meshes[0].colours;
+    ASSERT_EQ(bytes.size(), 3u);
+    expect_near(bytes[0], V3f(1, 0.2f, 0));
+    expect_near(bytes[1], V3f(0, 0, 0));
+    expect_near(bytes[2], V3f(0.2f, 0.4f, 1));
+    EXPECT_EQ(scene.meshes[1].colours,
+              (std::vector<V3f>{V3f(1, 0, 0.25f), V3f(0, 0, 0), V3f(1, 1, 1)}));
+    // No COLOR_0: no colours
+    pixent::Scene plain;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})"), plain, error)) << error;
+    EXPECT_TRUE(plain.meshes[0].colours.empty());
+}
+
 TEST_F(TinyGltf, SparseAccessor) {
     // Base positions from the buffer; sparse replaces vertex 2 with (0, 5, 0)
     Bytes b = triangle_positions();

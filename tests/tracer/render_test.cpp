@@ -245,6 +245,36 @@ TEST_F(RenderTest, DiffusePlaneUnderBackground) {
     EXPECT_NEAR(b.mean, rho * 0.5, 4 * b.sigma / std::sqrt(double(b.n)) + 1e-5);
 }
 
+// COLOR_0 multiplies the base colour: the same plane, its vertices coloured (0.5, 0.25,
+// 1), reflects rho * colour * background.
+TEST_F(RenderTest, VertexColoursMultiplyTheBaseColour) {
+    const float rho = 0.6f;
+    const Imath::V3f colour(0.5f, 0.25f, 1.0f), background(1, 2, 0.5f);
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {rho, rho, rho};
+    fx.materials.push_back(m);
+    fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
+    fx.camera.position = {0, 0, 2};
+    fx.camera.yfov = 0.6f;
+    load(fx, [&](Scene& scene) {
+        scene.meshes[0].colours.assign(scene.meshes[0].positions.size(), colour);
+    });
+    RenderOptions o;
+    o.width = o.height = 8;
+    o.integrator.max_depth = 4;
+    o.integrator.specular = false;
+    o.integrator.background = background;
+    const Rendered r = run(o, uniform_rays(64));
+    const auto rays = all_rays(r);
+    for (int c = 0; c < 3; ++c) {
+        const Stat s = channel_stat(rays, c);
+        EXPECT_NEAR(s.mean, rho * colour[c] * background[c],
+                    4 * s.sigma / std::sqrt(double(s.n)) + 1e-5)
+            << "channel " << c;
+    }
+}
+
 // A diffuse plane z = 0 under a point light of I candela at l: L(p) =
 // rho / pi * I cos(theta) / d^2, cos(theta) = l.z / d. Each pixel's expected
 // mean is the box-filtered integral of L over the pixel, by a 64 x 64
