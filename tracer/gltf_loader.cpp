@@ -20,6 +20,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <set>
 #include <tuple>
 
 namespace pixent {
@@ -54,6 +55,9 @@ std::string first_line(const std::string& text) {
 struct LoadContext {
     MemoryBudget* budget = nullptr;
     std::map<int, int> source_channels; // by image index, as stored in the file
+    // Images neither decoder reads, by index, with why: an error only if a texture the
+    // renderer uses shows one (a KTX2 image beside its PNG fallback is not)
+    std::map<int, std::string> undecodable;
     std::string error;
 };
 
@@ -96,10 +100,15 @@ std::string image_extension(const unsigned char* bytes, size_t size,
         return "png";
     if (size >= 3 && bytes[0] == 0xff && bytes[1] == 0xd8 && bytes[2] == 0xff)
         return "jpg";
+    if (size >= 12 && std::memcmp(bytes, "RIFF", 4) == 0 &&
+        std::memcmp(bytes + 8, "WEBP", 4) == 0)
+        return "webp";
     if (mime == "image/png")
         return "png";
     if (mime == "image/jpeg")
         return "jpg";
+    if (mime == "image/webp")
+        return "webp";
     const size_t dot = uri.rfind('.');
     if (dot != std::string::npos && uri.compare(0, 5, "data:") != 0)
         return uri.substr(dot + 1);
@@ -189,8 +198,10 @@ bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
         if (ctx.error.empty())
             ctx.error = who + ": neither stb_image nor OpenImageIO can decode it (" +
                         first_line(stb_error) + ")";
-        *err += ctx.error + "\n";
-        return false;
+        ctx.undecodable[index] = ctx.error;
+        ctx.error.clear();
+        image->image.clear();
+        return true;
     }
     (void)warn;
     return true;
@@ -728,7 +739,8 @@ public:
     MaterialBuilder(const tinygltf::Model& model, Scene& scene, const LoadContext& images)
         : m(model), m_scene(scene), m_images(images) {}
 
-    void build() {
+    // False with `error` set if a texture shows an image that cannot be decoded
+    bool build(std::string& error) {
         for (size_t i = 0; i < m.materials.size(); ++i) {
             const tinygltf::Material& g = m.materials[i];
             const tinygltf::PbrMetallicRoughness& pbr = g.pbrMetallicRoughness;
@@ -758,6 +770,14 @@ public:
             mat.double_sided = g.doubleSided;
             m_scene.materials.push_back(std::move(mat));
         }
+        if (!m_error.empty()) {
+            error = m_error;
+            return false;
+        }
+        for (const auto& [index, why] : m_images.undecodable)
+            if (!m_shown.count(index))
+                m_scene.warnings.push_back(why + "; no texture used shows it");
+        return true;
     }
 
 private:
@@ -765,6 +785,8 @@ private:
     Scene& m_scene;
     const LoadContext& m_images;
     std::map<std::tuple<int, bool, int, int>, int> m_made; // image, sRGB, wrapS, wrapT
+    std::set<int> m_shown; // images that textures in use show
+    std::string m_error;
 
     static Texture::Wrap wrap_mode(int gl) {
         switch (gl) {
@@ -805,11 +827,18 @@ private:
             return -1;
         int tex_coord = 0;
         transform = uv_transform(info, tex_coord);
-        const int source = m.textures[size_t(info.index)].source;
+        const int source = gltf::texture_image(m.textures[size_t(info.index)]);
         if (source < 0) {
             m_scene.warnings.push_back(
                 label("texture", info.index, m.textures[size_t(info.index)].name) +
                 ": no image source this loader reads, ignored");
+            return -1;
+        }
+        m_shown.insert(source);
+        if (auto bad = m_images.undecodable.find(source);
+            bad != m_images.undecodable.end()) {
+            if (m_error.empty())
+                m_error = bad->second;
             return -1;
         }
         if (tex_coord != 0)
@@ -1043,14 +1072,15 @@ bool load_model(const Parse& parse, const Json& json, const std::string& path,
         return false;
 
     for (size_t i = 0; i < model.images.size(); ++i)
-        if (model.images[i].image.empty() &&
+        if (model.images[i].image.empty() && !images.undecodable.count(int(i)) &&
             !load_external_image(model.images[i], int(i), dir, images, error))
             return false;
 
     Scene out;
     out.path = path;
     warn_left_out(model, out.warnings);
-    MaterialBuilder(model, out, images).build();
+    if (!MaterialBuilder(model, out, images).build(error))
+        return false;
     Builder builder(model, out, budget);
     if (!builder.decode(error))
         return false;

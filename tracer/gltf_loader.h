@@ -38,6 +38,10 @@ bool validate_model(const tinygltf::Model& model, std::string& error);
 // The glTF extensions the loader honours; a document that requires any other is refused.
 bool extension_supported(const std::string& name);
 
+// The image a texture shows: its EXT_texture_webp source where it has one (WebP is
+// decoded through OpenImageIO), else its source; -1 for none.
+int texture_image(const tinygltf::Texture& texture);
+
 // Decodes accessor `index` to floats, `components` per element (accessor type must
 // match), applying normalisation of integer components and sparse substitution.
 bool read_float_accessor(const tinygltf::Model& model, int index, int components,

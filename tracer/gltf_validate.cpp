@@ -169,6 +169,15 @@ private:
             if (!resolve(who, "image", t.source, m.images) ||
                 !resolve(who, "sampler", t.sampler, m.samplers))
                 return false;
+            auto webp = t.extensions.find("EXT_texture_webp");
+            if (webp != t.extensions.end()) {
+                const tinygltf::Value& v = webp->second;
+                if (!v.IsObject() || !v.Has("source") || !v.Get("source").IsInt())
+                    return fail(who + ": EXT_texture_webp has no integer source");
+                if (!resolve(who + " EXT_texture_webp", "image",
+                             v.Get("source").GetNumberAsInt(), m.images, false))
+                    return false;
+            }
         }
         return true;
     }
@@ -411,11 +420,19 @@ private:
 } // namespace
 
 bool extension_supported(const std::string& name) {
-    static const char* supported[] = {"KHR_lights_punctual",
+    static const char* supported[] = {"EXT_texture_webp", "KHR_lights_punctual",
                                       "KHR_materials_emissive_strength",
                                       "KHR_mesh_quantization", "KHR_texture_transform"};
     return std::find(std::begin(supported), std::end(supported), name) !=
            std::end(supported);
+}
+
+int texture_image(const tinygltf::Texture& texture) {
+    auto ext = texture.extensions.find("EXT_texture_webp");
+    if (ext != texture.extensions.end() && ext->second.Has("source") &&
+        ext->second.Get("source").IsInt())
+        return ext->second.Get("source").GetNumberAsInt();
+    return texture.source;
 }
 
 bool validate_model(const tinygltf::Model& model, std::string& error) {

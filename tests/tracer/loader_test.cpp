@@ -921,6 +921,110 @@ TEST_F(TinyGltf, ImageStbCannotReadIsDecodedByOpenImageIO) {
     }
 }
 
+// EXT_texture_webp: a texture's WebP source is decoded through OpenImageIO, and wins over
+// its fallback source. The WebP is in a bufferView, so it is known by its bytes.
+TEST_F(TinyGltf, WebpTexture) {
+    const fs::path webp = m_dir / "tex.webp";
+    {
+        auto out = OIIO::ImageOutput::create("tex.webp");
+        ASSERT_TRUE(out);
+        std::vector<unsigned char> pixels(4 * 4 * 3);
+        for (size_t i = 0; i < pixels.size(); i += 3) {
+            pixels[i] = 255;
+            pixels[i + 1] = 128;
+            pixels[i + 2] = 0;
+        }
+        OIIO::ImageSpec spec(4, 4, 3, OIIO::TypeDesc::UINT8);
+        spec.attribute("compression", "lossless");
+        ASSERT_TRUE(out->open(webp.string(), spec));
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixels.data()));
+        ASSERT_TRUE(out->close());
+    }
+    std::ifstream in(webp, std::ios::binary);
+    const std::vector<unsigned char> bytes{std::istreambuf_iterator<char>(in),
+                                           std::istreambuf_iterator<char>()};
+    Bytes b = triangle_positions();
+    b.data.insert(b.data.end(), bytes.begin(), bytes.end());
+    const std::string materials =
+        R"(, "extensionsUsed": ["EXT_texture_webp"], "extensionsRequired": ["EXT_texture_webp"],
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+        "textures": [{"source": 1, "extensions": {"EXT_texture_webp": {"source": 0}}}],
+        "images": [{"bufferView": 1, "mimeType": "image/webp"}, {"uri": "missing-fallback.png"}])";
+    const std::string document =
+        R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36},
+                        {"buffer": 0, "byteOffset": 36, "byteLength": )" +
+        std::to_string(bytes.size()) + "}], " + b.buffer_json() + materials;
+    pixent::Scene scene;
+    std::string error;
+    // The fallback PNG does not exist: only the WebP may be read
+    EXPECT_FALSE(load_text(document, scene, error));
+    EXPECT_NE(error.find("missing-fallback.png"), std::string::npos) << error;
+    {
+        auto out = OIIO::ImageOutput::create("fallback.png");
+        ASSERT_TRUE(out);
+        const unsigned char blue[3] = {0, 0, 255};
+        ASSERT_TRUE(out->open((m_dir / "missing-fallback.png").string(),
+                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, blue));
+        ASSERT_TRUE(out->close());
+    }
+    ASSERT_TRUE(load_text(document, scene, error)) << error;
+    ASSERT_EQ(scene.textures.size(), 1u);
+    const pixent::Texture& t = scene.textures[0];
+    ASSERT_EQ(t.width, 4);
+    ASSERT_GE(t.channels, 3);
+    EXPECT_NEAR(t.texels[0], 1.0f, 1e-6);
+    EXPECT_NEAR(t.texels[1], srgb_to_linear(128 / 255.0f), 1e-6);
+    EXPECT_NEAR(t.texels[2], 0.0f, 1e-6);
+
+    expect_failure(one_triangle(R"({"mesh": 0})", "",
+                                R"(, "textures": [{"extensions": {"EXT_texture_webp": {
+                                       "source": 3}}}])"),
+                   "texture 0 EXT_texture_webp: image 3 does not exist");
+}
+
+// An image neither stb_image nor OpenImageIO decodes is an error where a texture in use
+// shows it, and only a warning where none does: a KTX2 image beside the PNG fallback
+// that its texture also names (KHR_texture_basisu, not supported, is not required).
+TEST_F(TinyGltf, UndecodableImageMattersOnlyWhereShown) {
+    std::ofstream(m_dir / "tex.ktx2", std::ios::binary)
+        << "\xabKTX 20\xbb\r\n\x1a\n and no more";
+    {
+        auto out = OIIO::ImageOutput::create("tex.png");
+        ASSERT_TRUE(out);
+        const unsigned char grey[3] = {128, 128, 128};
+        ASSERT_TRUE(out->open((m_dir / "tex.png").string(),
+                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, grey));
+        ASSERT_TRUE(out->close());
+    }
+    const std::string fallback = R"(, "extensionsUsed": ["KHR_texture_basisu"],
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+        "textures": [{"source": 1, "extensions": {"KHR_texture_basisu": {"source": 0}}}],
+        "images": [{"uri": "tex.ktx2", "mimeType": "image/ktx2"}, {"uri": "tex.png"}])";
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", fallback),
+                          scene, error))
+        << error;
+    ASSERT_EQ(scene.textures.size(), 1u);
+    EXPECT_NEAR(scene.textures[0].texels[0], srgb_to_linear(128 / 255.0f), 1e-6);
+    bool warned = false;
+    for (const std::string& w : scene.warnings)
+        warned |= w.rfind("image 0: ", 0) == 0 &&
+                  w.find("no texture used shows it") != std::string::npos;
+    EXPECT_TRUE(warned);
+
+    const std::string shown = R"(,
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+        "textures": [{"source": 0}], "images": [{"uri": "tex.ktx2", "mimeType": "image/ktx2"}])";
+    expect_failure(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", shown),
+                   "image 0: neither stb_image nor OpenImageIO can decode it");
+}
+
 TEST_F(TinyGltf, MissingImageFile) {
     const std::string materials = R"(, "materials": [{"pbrMetallicRoughness": {
             "baseColorTexture": {"index": 0}}}],
