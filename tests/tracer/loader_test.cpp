@@ -6,6 +6,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -95,6 +96,14 @@ struct Bytes {
                R"("}])";
     }
 };
+
+// A 1x1 8-bit RGB PNG of one texel
+bool write_png_texel(const fs::path& path, std::array<unsigned char, 3> rgb) {
+    auto out = OIIO::ImageOutput::create("texel.png");
+    return out &&
+           out->open(path.string(), OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)) &&
+           out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) && out->close();
+}
 
 // A hand-written document in a fresh temporary folder
 class TinyGltf : public ::testing::Test {
@@ -962,15 +971,7 @@ TEST_F(TinyGltf, WebpTexture) {
     // The fallback PNG does not exist: only the WebP may be read
     EXPECT_FALSE(load_text(document, scene, error));
     EXPECT_NE(error.find("missing-fallback.png"), std::string::npos) << error;
-    {
-        auto out = OIIO::ImageOutput::create("fallback.png");
-        ASSERT_TRUE(out);
-        const unsigned char blue[3] = {0, 0, 255};
-        ASSERT_TRUE(out->open((m_dir / "missing-fallback.png").string(),
-                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
-        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, blue));
-        ASSERT_TRUE(out->close());
-    }
+    ASSERT_TRUE(write_png_texel(m_dir / "missing-fallback.png", {0, 0, 255}));
     ASSERT_TRUE(load_text(document, scene, error)) << error;
     ASSERT_EQ(scene.textures.size(), 1u);
     const pixent::Texture& t = scene.textures[0];
@@ -992,15 +993,7 @@ TEST_F(TinyGltf, WebpTexture) {
 TEST_F(TinyGltf, UndecodableImageMattersOnlyWhereShown) {
     std::ofstream(m_dir / "tex.ktx2", std::ios::binary)
         << "\xabKTX 20\xbb\r\n\x1a\n and no more";
-    {
-        auto out = OIIO::ImageOutput::create("tex.png");
-        ASSERT_TRUE(out);
-        const unsigned char grey[3] = {128, 128, 128};
-        ASSERT_TRUE(out->open((m_dir / "tex.png").string(),
-                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
-        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, grey));
-        ASSERT_TRUE(out->close());
-    }
+    ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {128, 128, 128}));
     const std::string fallback = R"(, "extensionsUsed": ["KHR_texture_basisu"],
         "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
         "textures": [{"source": 1, "extensions": {"KHR_texture_basisu": {"source": 0}}}],
@@ -1096,15 +1089,7 @@ TEST_F(TinyGltf, RequiredExtensionExplainsTinygltfsRefusal) {
 
 TEST_F(TinyGltf, SamplerWrapModes) {
     // A 1x1 PNG is enough: only the wrap modes are looked at
-    {
-        auto out = OIIO::ImageOutput::create("tex.png");
-        ASSERT_TRUE(out);
-        const unsigned char pixel[3] = {255, 255, 255};
-        ASSERT_TRUE(out->open((m_dir / "tex.png").string(),
-                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
-        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixel));
-        ASSERT_TRUE(out->close());
-    }
+    ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
     const std::string materials = R"(, "materials": [{"pbrMetallicRoughness": {
             "baseColorTexture": {"index": 0}}, "emissiveTexture": {"index": 1}}],
         "samplers": [{"wrapS": 33071, "wrapT": 33648}],
@@ -1144,15 +1129,7 @@ TEST_F(TinyGltf, TextureTransform) {
                 "scale": [4, 4], "texCoord": 1}}}},
             "emissiveTexture": {"index": 0}}],
         "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
-    {
-        auto out = OIIO::ImageOutput::create("tex.png");
-        ASSERT_TRUE(out);
-        const unsigned char pixel[3] = {255, 255, 255};
-        ASSERT_TRUE(out->open((m_dir / "tex.png").string(),
-                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
-        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixel));
-        ASSERT_TRUE(out->close());
-    }
+    ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
     pixent::Scene scene;
     std::string error;
     ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
@@ -1200,15 +1177,7 @@ TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
         "materials": [{"alphaMode": "BLEND", "normalTexture": {"index": 0}},
                       {"alphaMode": "MASK"}, {"alphaMode": "OPAQUE"}],
         "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
-    {
-        auto out = OIIO::ImageOutput::create("tex.png");
-        ASSERT_TRUE(out);
-        const unsigned char pixel[3] = {128, 128, 255};
-        ASSERT_TRUE(out->open((m_dir / "tex.png").string(),
-                              OIIO::ImageSpec(1, 1, 3, OIIO::TypeDesc::UINT8)));
-        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixel));
-        ASSERT_TRUE(out->close());
-    }
+    ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {128, 128, 255}));
     pixent::Scene scene;
     std::string error;
     ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", "", extra), scene, error))

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <optional>
 #include <sstream>
 
 namespace {
@@ -26,7 +27,7 @@ struct Rendered {
 };
 
 class RenderTest : public ::testing::Test {
-protected:
+public:
     // `edit` changes the loaded scene before it is prepared for tracing.
     void load(const Fixture& fx, const std::function<void(Scene&)>& edit = nullptr) {
         m_dir = test::temp_folder(
@@ -220,10 +221,13 @@ TEST_F(RenderTest, FurnaceSingleSidedEmittersFacingInward) {
     expect_unbiased(all_rays(r), 0.5 * (1 + 0.8 + 0.64 + 0.512), "single-sided furnace");
 }
 
-// A diffuse plane under a constant background Lb: every hit sees Lb over
-// its whole upper hemisphere, so L = rho * Lb.
-TEST_F(RenderTest, DiffusePlaneUnderBackground) {
+// A diffuse plane of albedo rho under a constant background Lb, its vertices coloured
+// (COLOR_0) or not: every hit sees Lb over its whole upper hemisphere, so L = rho * Lb,
+// times the vertex colour where there is one.
+void expect_plane_under_background(RenderTest& fixture,
+                                   const std::optional<Imath::V3f>& colour) {
     const float rho = 0.6f;
+    const Imath::V3f background(1, 2, 0.5f);
     Fixture fx;
     test::FixtureMaterial m;
     m.base = {rho, rho, rho};
@@ -231,48 +235,32 @@ TEST_F(RenderTest, DiffusePlaneUnderBackground) {
     fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
     fx.camera.position = {0, 0, 2};
     fx.camera.yfov = 0.6f;
-    load(fx);
-    RenderOptions o;
-    o.width = o.height = 8;
-    o.integrator.max_depth = 4;
-    o.integrator.specular = false;
-    o.integrator.background = {1, 2, 0.5f};
-    const Rendered r = run(o, uniform_rays(64));
-    const auto rays = all_rays(r);
-    const Stat g = channel_stat(rays, 1);
-    EXPECT_NEAR(g.mean, rho * 2.0, 4 * g.sigma / std::sqrt(double(g.n)) + 1e-5);
-    const Stat b = channel_stat(rays, 2);
-    EXPECT_NEAR(b.mean, rho * 0.5, 4 * b.sigma / std::sqrt(double(b.n)) + 1e-5);
-}
-
-// COLOR_0 multiplies the base colour: the same plane, its vertices coloured (0.5, 0.25,
-// 1), reflects rho * colour * background.
-TEST_F(RenderTest, VertexColoursMultiplyTheBaseColour) {
-    const float rho = 0.6f;
-    const Imath::V3f colour(0.5f, 0.25f, 1.0f), background(1, 2, 0.5f);
-    Fixture fx;
-    test::FixtureMaterial m;
-    m.base = {rho, rho, rho};
-    fx.materials.push_back(m);
-    fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
-    fx.camera.position = {0, 0, 2};
-    fx.camera.yfov = 0.6f;
-    load(fx, [&](Scene& scene) {
-        scene.meshes[0].colours.assign(scene.meshes[0].positions.size(), colour);
+    fixture.load(fx, [&](Scene& scene) {
+        if (colour)
+            scene.meshes[0].colours.assign(scene.meshes[0].positions.size(), *colour);
     });
     RenderOptions o;
     o.width = o.height = 8;
     o.integrator.max_depth = 4;
     o.integrator.specular = false;
     o.integrator.background = background;
-    const Rendered r = run(o, uniform_rays(64));
-    const auto rays = all_rays(r);
+    const auto rays = all_rays(fixture.run(o, uniform_rays(64)));
+    const Imath::V3f tint = colour.value_or(Imath::V3f(1.0f));
     for (int c = 0; c < 3; ++c) {
         const Stat s = channel_stat(rays, c);
-        EXPECT_NEAR(s.mean, rho * colour[c] * background[c],
+        EXPECT_NEAR(s.mean, rho * tint[c] * background[c],
                     4 * s.sigma / std::sqrt(double(s.n)) + 1e-5)
             << "channel " << c;
     }
+}
+
+TEST_F(RenderTest, DiffusePlaneUnderBackground) {
+    expect_plane_under_background(*this, std::nullopt);
+}
+
+// COLOR_0 multiplies the base colour
+TEST_F(RenderTest, VertexColoursMultiplyTheBaseColour) {
+    expect_plane_under_background(*this, Imath::V3f(0.5f, 0.25f, 1.0f));
 }
 
 // A diffuse plane z = 0 under a point light of I candela at l: L(p) =
