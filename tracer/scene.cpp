@@ -68,14 +68,17 @@ Taps taps(float coordinate, int n, Texture::Wrap mode) {
 UvTransform UvTransform::from_offset_rotation_scale(const Imath::V2f& offset,
                                                     float rotation,
                                                     const Imath::V2f& scale) {
-    // KHR_texture_transform: matrix = translation * rotation * scale, the rotation's
-    // columns being (cos, sin) and (-sin, cos)
+    // KHR_texture_transform: matrix = translation * rotation * scale. The rotation
+    // turns the UVs counter-clockwise as the extension's prose says, in glTF's UV space,
+    // where v points down: u' = cos u + sin v, v' = -sin u + cos v. That is what
+    // Babylon.js, three.js, Blender and the TextureTransformTest sample model agree on;
+    // the GLSL listing in the extension has the opposite sign (glTF issue 1563).
     UvTransform t;
     const float c = std::cos(rotation), s = std::sin(rotation);
     t.a = c * scale.x;
-    t.b = -s * scale.y;
+    t.b = s * scale.y;
     t.c = offset.x;
-    t.d = s * scale.x;
+    t.d = -s * scale.x;
     t.e = c * scale.y;
     t.f = offset.y;
     t.identity = t.a == 1 && t.b == 0 && t.c == 0 && t.d == 0 && t.e == 1 && t.f == 0;

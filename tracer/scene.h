@@ -28,8 +28,8 @@ struct Texture {
 Imath::V4f sample_texture(const Texture& t, Imath::V2f uv);
 
 // A texture reference's KHR_texture_transform: uv' = T R S uv, with S the scale,
-// R the rotation (counter-clockwise in uv by `rotation` radians) and T the offset, as
-// the extension's GLSL gives it. The identity where a textureInfo has none.
+// R the rotation (counter-clockwise by `rotation` radians in glTF's UV space, whose v
+// points down) and T the offset. The identity where a textureInfo has none.
 struct UvTransform {
     // uv' = (a u + b v + c, d u + e v + f)
     float a = 1, b = 0, c = 0, d = 0, e = 1, f = 0;

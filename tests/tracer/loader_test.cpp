@@ -1114,11 +1114,11 @@ TEST_F(TinyGltf, SamplerWrapModes) {
         "sampler 0: wrap mode 1234");
 }
 
-// KHR_texture_transform, composed as the extension's GLSL composes it: translation *
-// rotation * scale, the rotation matrix having columns (cos r, sin r), (-sin r, cos r).
-// With scale (2, 3), r = pi/2 and offset (0.5, 0.25): (1, 0) scales to (2, 0), turns to
-// (0, 2) and moves to (0.5, 2.25); (0, 1) scales to (0, 3), turns to (-3, 0) and moves to
-// (-2.5, 0.25).
+// KHR_texture_transform: translation * rotation * scale, the rotation turning the UVs
+// counter-clockwise in glTF's v-down UV space (u' = cos u + sin v, v' = -sin u + cos v;
+// glTF issue 1563). With scale (2, 3), r = pi/2 and offset (0.5, 0.25): (1, 0) scales
+// to (2, 0), turns to (0, -2) and moves to (0.5, -1.75); (0, 1) scales to (0, 3), turns
+// to (3, 0) and moves to (3.5, 0.25).
 TEST_F(TinyGltf, TextureTransform) {
     const std::string materials = R"(, "extensionsUsed": ["KHR_texture_transform"],
         "extensionsRequired": ["KHR_texture_transform"],
@@ -1140,8 +1140,8 @@ TEST_F(TinyGltf, TextureTransform) {
     const V2f a = m.base_colour_uv.apply(V2f(1, 0)),
               b = m.base_colour_uv.apply(V2f(0, 1));
     EXPECT_NEAR(a.x, 0.5, 1e-6);
-    EXPECT_NEAR(a.y, 2.25, 1e-6);
-    EXPECT_NEAR(b.x, -2.5, 1e-6);
+    EXPECT_NEAR(a.y, -1.75, 1e-6);
+    EXPECT_NEAR(b.x, 3.5, 1e-6);
     EXPECT_NEAR(b.y, 0.25, 1e-6);
     EXPECT_EQ(m.metallic_roughness_uv.apply(V2f(0.25f, 0.5f)), V2f(1, 2));
     // No extension: the identity, bit for bit
