@@ -756,6 +756,9 @@ public:
             mat.roughness = float(pbr.roughnessFactor);
             mat.metallic_roughness_texture = texture(pbr.metallicRoughnessTexture, false,
                                                      int(i), mat.metallic_roughness_uv);
+            if (auto sg = g.extensions.find("KHR_materials_pbrSpecularGlossiness");
+                sg != g.extensions.end())
+                specular_glossiness(sg->second, int(i), mat);
             float strength = 1;
             auto ext = g.extensions.find("KHR_materials_emissive_strength");
             if (ext != g.extensions.end() && ext->second.Has("emissiveStrength"))
@@ -777,13 +780,56 @@ public:
         for (const auto& [index, why] : m_images.undecodable)
             if (!m_shown.count(index))
                 m_scene.warnings.push_back(why + "; no texture used shows it");
+        if (m_specular_glossiness)
+            m_scene.warnings.push_back(
+                std::to_string(m_specular_glossiness) +
+                (m_specular_glossiness == 1 ? " material" : " materials") +
+                ": KHR_materials_pbrSpecularGlossiness approximated (diffuse as the base "
+                "colour, not metallic, roughness 1 - glossiness; the specular colour and "
+                "the specular-glossiness texture are not used)");
         return true;
     }
 
 private:
+    // KHR_materials_pbrSpecularGlossiness (archived; checked by validate_model), which
+    // takes the place of pbrMetallicRoughness where a renderer reads it: approximated
+    // as a dielectric of the diffuse colour and roughness 1 - glossiness.
+    void specular_glossiness(const tinygltf::Value& v, int material, Material& mat) {
+        ++m_specular_glossiness;
+        mat.base_colour = Imath::V3f(1.0f);
+        mat.base_alpha = 1;
+        if (v.Has("diffuseFactor")) {
+            const tinygltf::Value& d = v.Get("diffuseFactor");
+            mat.base_colour = Imath::V3f(float(d.Get(0).GetNumberAsDouble()),
+                                         float(d.Get(1).GetNumberAsDouble()),
+                                         float(d.Get(2).GetNumberAsDouble()));
+            mat.base_alpha = float(d.Get(3).GetNumberAsDouble());
+        }
+        mat.base_colour_texture = -1;
+        mat.base_colour_uv = {};
+        if (v.Has("diffuseTexture")) {
+            const tinygltf::Value& t = v.Get("diffuseTexture");
+            tinygltf::TextureInfo info;
+            info.index = t.Get("index").GetNumberAsInt();
+            if (t.Has("texCoord"))
+                info.texCoord = t.Get("texCoord").GetNumberAsInt();
+            if (t.Has("extensions") && t.Get("extensions").Has("KHR_texture_transform"))
+                info.extensions["KHR_texture_transform"] =
+                    t.Get("extensions").Get("KHR_texture_transform");
+            mat.base_colour_texture = texture(info, true, material, mat.base_colour_uv);
+        }
+        mat.metallic = 0;
+        mat.roughness = 1.0f - (v.Has("glossinessFactor")
+                                    ? float(v.Get("glossinessFactor").GetNumberAsDouble())
+                                    : 1.0f);
+        mat.metallic_roughness_texture = -1;
+        mat.metallic_roughness_uv = {};
+    }
+
     const tinygltf::Model& m;
     Scene& m_scene;
     const LoadContext& m_images;
+    size_t m_specular_glossiness = 0;                      // materials approximated
     std::map<std::tuple<int, bool, int, int>, int> m_made; // image, sRGB, wrapS, wrapT
     std::set<int> m_shown; // images that textures in use show
     std::string m_error;
@@ -1016,7 +1062,7 @@ std::string document_json(const std::string& path) {
 void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings) {
     std::string ignored;
     for (const std::string& e : m.extensionsUsed)
-        if (!gltf::extension_supported(e))
+        if (!gltf::extension_supported(e) && e != "KHR_materials_pbrSpecularGlossiness")
             ignored += (ignored.empty() ? "" : ", ") + e;
     if (!ignored.empty())
         warnings.push_back("extensions ignored: " + ignored);

@@ -206,12 +206,60 @@ private:
                                    pbr.metallicRoughnessTexture) ||
                 !texture_transform(who, "emissiveTexture", mat.emissiveTexture))
                 return false;
+            if (!specular_glossiness(who, mat))
+                return false;
             auto ext = mat.extensions.find("KHR_materials_emissive_strength");
             if (ext != mat.extensions.end() && ext->second.Has("emissiveStrength")) {
                 const tinygltf::Value& s = ext->second.Get("emissiveStrength");
                 if (!s.IsNumber() || !finite_float(s.GetNumberAsDouble()) ||
                     s.GetNumberAsDouble() < 0)
                     return fail(who + ": emissiveStrength must be a finite number >= 0");
+            }
+        }
+        return true;
+    }
+
+    // KHR_materials_pbrSpecularGlossiness, as far as the loader reads it: diffuseFactor
+    // 4 finite numbers, glossinessFactor one in [0, 1], diffuseTexture a texture that
+    // exists (its KHR_texture_transform checked as any other's)
+    bool specular_glossiness(const std::string& who, const tinygltf::Material& mat) {
+        auto ext = mat.extensions.find("KHR_materials_pbrSpecularGlossiness");
+        if (ext == mat.extensions.end())
+            return true;
+        const tinygltf::Value& v = ext->second;
+        const std::string what = who + ": KHR_materials_pbrSpecularGlossiness";
+        if (!v.IsObject())
+            return fail(what + " is not an object");
+        if (v.Has("diffuseFactor")) {
+            const tinygltf::Value& d = v.Get("diffuseFactor");
+            bool ok = d.IsArray() && d.ArrayLen() == 4;
+            for (int k = 0; ok && k < 4; ++k)
+                ok = d.Get(k).IsNumber() && finite_float(d.Get(k).GetNumberAsDouble());
+            if (!ok)
+                return fail(what + ": diffuseFactor must be 4 finite numbers");
+        }
+        if (v.Has("glossinessFactor")) {
+            const tinygltf::Value& g = v.Get("glossinessFactor");
+            if (!g.IsNumber() || !(g.GetNumberAsDouble() >= 0) ||
+                !(g.GetNumberAsDouble() <= 1))
+                return fail(what + ": glossinessFactor must be a number in [0, 1]");
+        }
+        if (v.Has("diffuseTexture")) {
+            const tinygltf::Value& t = v.Get("diffuseTexture");
+            if (!t.IsObject() || !t.Has("index") || !t.Get("index").IsInt())
+                return fail(what + ": diffuseTexture has no integer index");
+            if (!resolve(what + " diffuseTexture", "texture",
+                         t.Get("index").GetNumberAsInt(), m.textures, false))
+                return false;
+            if (t.Has("texCoord") &&
+                (!t.Get("texCoord").IsInt() || t.Get("texCoord").GetNumberAsInt() < 0))
+                return fail(what + ": diffuseTexture texCoord must be an integer >= 0");
+            if (t.Has("extensions") && t.Get("extensions").Has("KHR_texture_transform")) {
+                tinygltf::TextureInfo info;
+                info.extensions["KHR_texture_transform"] =
+                    t.Get("extensions").Get("KHR_texture_transform");
+                if (!texture_transform(who, "diffuseTexture", info))
+                    return false;
             }
         }
         return true;

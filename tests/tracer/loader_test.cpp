@@ -1170,6 +1170,47 @@ TEST_F(TinyGltf, TextureTransform) {
         "numbers");
 }
 
+// KHR_materials_pbrSpecularGlossiness is approximated: the diffuse colour and texture
+// as the base colour, not metallic, roughness 1 - glossiness, with one warning
+TEST_F(TinyGltf, SpecularGlossinessApproximated) {
+    ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
+    const std::string materials = R"(,
+        "extensionsUsed": ["KHR_materials_pbrSpecularGlossiness"],
+        "materials": [{"name": "old", "extensions": {"KHR_materials_pbrSpecularGlossiness": {
+            "diffuseFactor": [0.5, 0.25, 0.125, 1], "glossinessFactor": 0.75,
+            "specularFactor": [0.1, 0.1, 0.1],
+            "diffuseTexture": {"index": 0, "extensions": {"KHR_texture_transform": {
+                "offset": [0.5, 0]}}}}}}],
+        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
+                          scene, error))
+        << error;
+    const pixent::Material& m = scene.materials[0];
+    EXPECT_EQ(m.base_colour, V3f(0.5f, 0.25f, 0.125f));
+    EXPECT_EQ(m.metallic, 0.0f);
+    EXPECT_EQ(m.roughness, 0.25f);
+    EXPECT_EQ(m.metallic_roughness_texture, -1);
+    ASSERT_GE(m.base_colour_texture, 0);
+    EXPECT_TRUE(scene.textures[size_t(m.base_colour_texture)].srgb);
+    EXPECT_EQ(m.base_colour_uv.apply(V2f(0.25f, 0.5f)), V2f(0.75f, 0.5f));
+    ASSERT_EQ(scene.warnings.size(), 1u);
+    EXPECT_EQ(scene.warnings[0].rfind("1 material: KHR_materials_pbrSpecularGlossiness "
+                                      "approximated",
+                                      0),
+              0u)
+        << scene.warnings[0];
+
+    expect_failure(
+        one_triangle(R"({"mesh": 0})", "",
+                     R"(, "materials": [{"extensions": {
+                                       "KHR_materials_pbrSpecularGlossiness": {
+                                       "glossinessFactor": 2}}}])"),
+        "material 0: KHR_materials_pbrSpecularGlossiness: glossinessFactor must "
+        "be a number in [0, 1]");
+}
+
 // What the renderer leaves out is said, once for each kind
 TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
     const std::string extra = R"(,
