@@ -746,19 +746,22 @@ public:
             const tinygltf::PbrMetallicRoughness& pbr = g.pbrMetallicRoughness;
             Material mat;
             mat.name = g.name;
-            mat.base_colour =
-                Imath::V3f(float(pbr.baseColorFactor[0]), float(pbr.baseColorFactor[1]),
-                           float(pbr.baseColorFactor[2]));
-            mat.base_alpha = float(pbr.baseColorFactor[3]);
-            mat.base_colour_texture =
-                texture(pbr.baseColorTexture, true, int(i), mat.base_colour_uv);
-            mat.metallic = float(pbr.metallicFactor);
-            mat.roughness = float(pbr.roughnessFactor);
-            mat.metallic_roughness_texture = texture(pbr.metallicRoughnessTexture, false,
-                                                     int(i), mat.metallic_roughness_uv);
             if (auto sg = g.extensions.find("KHR_materials_pbrSpecularGlossiness");
-                sg != g.extensions.end())
+                sg != g.extensions.end()) {
                 specular_glossiness(sg->second, int(i), mat);
+            } else {
+                mat.base_colour = Imath::V3f(float(pbr.baseColorFactor[0]),
+                                             float(pbr.baseColorFactor[1]),
+                                             float(pbr.baseColorFactor[2]));
+                mat.base_alpha = float(pbr.baseColorFactor[3]);
+                mat.base_colour_texture =
+                    texture(pbr.baseColorTexture, true, int(i), mat.base_colour_uv);
+                mat.metallic = float(pbr.metallicFactor);
+                mat.roughness = float(pbr.roughnessFactor);
+                mat.metallic_roughness_texture =
+                    texture(pbr.metallicRoughnessTexture, false, int(i),
+                            mat.metallic_roughness_uv);
+            }
             float strength = 1;
             auto ext = g.extensions.find("KHR_materials_emissive_strength");
             if (ext != g.extensions.end() && ext->second.Has("emissiveStrength"))
@@ -796,8 +799,6 @@ private:
     // as a dielectric of the diffuse colour and roughness 1 - glossiness.
     void specular_glossiness(const tinygltf::Value& v, int material, Material& mat) {
         ++m_specular_glossiness;
-        mat.base_colour = Imath::V3f(1.0f);
-        mat.base_alpha = 1;
         if (v.Has("diffuseFactor")) {
             const tinygltf::Value& d = v.Get("diffuseFactor");
             mat.base_colour = Imath::V3f(float(d.Get(0).GetNumberAsDouble()),
@@ -805,8 +806,6 @@ private:
                                          float(d.Get(2).GetNumberAsDouble()));
             mat.base_alpha = float(d.Get(3).GetNumberAsDouble());
         }
-        mat.base_colour_texture = -1;
-        mat.base_colour_uv = {};
         if (v.Has("diffuseTexture")) {
             const tinygltf::Value& t = v.Get("diffuseTexture");
             tinygltf::TextureInfo info;
@@ -822,8 +821,6 @@ private:
         mat.roughness = 1.0f - (v.Has("glossinessFactor")
                                     ? float(v.Get("glossinessFactor").GetNumberAsDouble())
                                     : 1.0f);
-        mat.metallic_roughness_texture = -1;
-        mat.metallic_roughness_uv = {};
     }
 
     const tinygltf::Model& m;
