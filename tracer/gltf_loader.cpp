@@ -293,8 +293,9 @@ Texture make_texture(const tinygltf::Image& image, int source_channels, bool srg
 // Geometry of one glTF primitive in its mesh's space, decoded once per mesh
 
 struct LocalPrimitive {
-    std::vector<float> positions, normals, uvs, colours; // 3, 3, 2, 3 floats per vertex
-    std::vector<uint32_t> triangles;                     // 3 per triangle
+    // 3, 3, 2, 2, 3 floats per vertex
+    std::vector<float> positions, normals, uvs, uvs1, colours;
+    std::vector<uint32_t> triangles; // 3 per triangle
     int material = -1;
 };
 
@@ -329,13 +330,17 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
         }
         return true;
     };
-    if (!attribute("NORMAL", 3, out.normals) || !attribute("TEXCOORD_0", 2, out.uvs))
+    if (!attribute("NORMAL", 3, out.normals) || !attribute("TEXCOORD_0", 2, out.uvs) ||
+        !attribute("TEXCOORD_1", 2, out.uvs1))
         return false;
-    for (size_t i = 0; i < out.uvs.size(); ++i)
-        if (!std::isfinite(out.uvs[i])) {
-            error = who + ": TEXCOORD_0 " + std::to_string(i / 2) + " is not finite";
-            return false;
-        }
+    for (const auto& [name, uvs] :
+         {std::pair("TEXCOORD_0", &out.uvs), std::pair("TEXCOORD_1", &out.uvs1)})
+        for (size_t i = 0; i < uvs->size(); ++i)
+            if (!std::isfinite((*uvs)[i])) {
+                error =
+                    who + ": " + name + " " + std::to_string(i / 2) + " is not finite";
+                return false;
+            }
     // COLOR_0 (glTF 2.0 3.7.2.1): RGB or RGBA, a linear multiplier of the base colour.
     // Its alpha goes unused, as the material's does; values outside [0, 1], which the
     // specification does not allow, are clamped.
@@ -569,9 +574,11 @@ private:
         const size_t triangles = local.triangles.size() / 3;
         const bool indexed = !local.normals.empty();
         const size_t vertices = indexed ? local.positions.size() / 3 : triangles * 3;
-        const bool has_uv = !local.uvs.empty(), has_colour = !local.colours.empty();
+        const bool has_uv = !local.uvs.empty(), has_uv1 = !local.uvs1.empty(),
+                   has_colour = !local.colours.empty();
         if (!m_budget.reserve(vertices,
                               2 * sizeof(Imath::V3f) + (has_uv ? sizeof(Imath::V2f) : 0) +
+                                  (has_uv1 ? sizeof(Imath::V2f) : 0) +
                                   (has_colour ? sizeof(Imath::V3f) : 0),
                               name, error) ||
             !m_budget.reserve(triangles, 3 * sizeof(uint32_t), name, error))
@@ -585,6 +592,8 @@ private:
         mesh.indices.resize(triangles * 3);
         if (has_uv)
             mesh.uvs.resize(vertices);
+        if (has_uv1)
+            mesh.uvs1.resize(vertices);
         if (has_colour)
             mesh.colours.resize(vertices);
         auto colour = [&](size_t i) {
@@ -610,6 +619,9 @@ private:
                         if (has_uv)
                             mesh.uvs[i] =
                                 Imath::V2f(local.uvs[2 * i], local.uvs[2 * i + 1]);
+                        if (has_uv1)
+                            mesh.uvs1[i] =
+                                Imath::V2f(local.uvs1[2 * i], local.uvs1[2 * i + 1]);
                         if (has_colour)
                             mesh.colours[i] = colour(i);
                     }
@@ -638,6 +650,10 @@ private:
                                 mesh.uvs[3 * t + size_t(c)] =
                                     Imath::V2f(local.uvs[2 * size_t(corner[c])],
                                                local.uvs[2 * size_t(corner[c]) + 1]);
+                            if (has_uv1)
+                                mesh.uvs1[3 * t + size_t(c)] =
+                                    Imath::V2f(local.uvs1[2 * size_t(corner[c])],
+                                               local.uvs1[2 * size_t(corner[c]) + 1]);
                             if (has_colour)
                                 mesh.colours[3 * t + size_t(c)] = colour(corner[c]);
                             mesh.indices[3 * t + size_t(c)] = uint32_t(3 * t + size_t(c));
@@ -870,6 +886,7 @@ private:
             return -1;
         int tex_coord = 0;
         transform = uv_transform(info, tex_coord);
+        transform.set = tex_coord == 1 ? 1 : 0;
         const int source = gltf::texture_image(m.textures[size_t(info.index)]);
         if (source < 0) {
             m_scene.warnings.push_back(
@@ -884,7 +901,7 @@ private:
                 m_error = bad->second;
             return -1;
         }
-        if (tex_coord != 0)
+        if (tex_coord > 1)
             m_scene.warnings.push_back(
                 label("material", material, m.materials[size_t(material)].name) +
                 ": TEXCOORD_" + std::to_string(tex_coord) +

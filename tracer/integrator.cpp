@@ -52,8 +52,12 @@ size_t last_not_above(const std::vector<float>& cdf, float u) {
 
 struct SurfaceHit {
     Imath::V3f p, ng, ns; // ng: unit, from the glTF winding (front = counter-clockwise)
-    Imath::V2f uv{0, 0};
-    Imath::V3f colour{1, 1, 1}; // COLOR_0, white where the mesh has none
+    Imath::V2f uv{0, 0}, uv1{0, 0}; // TEXCOORD_0 and TEXCOORD_1, 0 where absent
+    Imath::V3f colour{1, 1, 1};     // COLOR_0, white where the mesh has none
+    // Where `transform` looks its texture up
+    Imath::V2f lookup(const UvTransform& transform) const {
+        return transform.apply(transform.set == 1 ? uv1 : uv);
+    }
     uint32_t mesh = 0, tri = 0;
 };
 
@@ -81,6 +85,8 @@ SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float
     }
     if (mesh.uvs.size() == mesh.positions.size())
         h.uv = mesh.uvs[i0] * bw + mesh.uvs[i1] * bu + mesh.uvs[i2] * bv;
+    if (mesh.uvs1.size() == mesh.positions.size())
+        h.uv1 = mesh.uvs1[i0] * bw + mesh.uvs1[i1] * bu + mesh.uvs1[i2] * bv;
     if (mesh.colours.size() == mesh.positions.size())
         h.colour = mesh.colours[i0] * bw + mesh.colours[i1] * bu + mesh.colours[i2] * bv;
     return h;
@@ -285,9 +291,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         // Emission seen by this ray; a single-sided emitter emits on its front only
         const bool front = dir.dot(hit.ng) < 0;
         if (is_emissive(mat) && (front || mat.double_sided)) {
-            const Imath::V3f le =
-                mat.emissive *
-                texture_rgb(scene, mat.emissive_texture, mat.emissive_uv.apply(hit.uv));
+            const Imath::V3f le = mat.emissive * texture_rgb(scene, mat.emissive_texture,
+                                                             hit.lookup(mat.emissive_uv));
             float w = 1.0f;
             if (depth > 0) {
                 const float pmf = rscene.emitter_pmf(hit.mesh, hit.tri);
@@ -317,12 +322,12 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         };
         const Imath::V3f wo = to_local(wo_world);
 
-        const Imath::V4f base = texture_rgba(scene, mat.base_colour_texture,
-                                             mat.base_colour_uv.apply(hit.uv));
+        const Imath::V4f base =
+            texture_rgba(scene, mat.base_colour_texture, hit.lookup(mat.base_colour_uv));
         float metallic = mat.metallic, roughness = mat.roughness;
         if (mat.metallic_roughness_texture >= 0) {
             const Imath::V4f mr = texture_rgba(scene, mat.metallic_roughness_texture,
-                                               mat.metallic_roughness_uv.apply(hit.uv));
+                                               hit.lookup(mat.metallic_roughness_uv));
             roughness *= mr.y;
             metallic *= mr.z;
         }
@@ -381,9 +386,12 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                     float bsdf_pdf;
                     const Imath::V3f f = bsdf.eval(wo, wl, bsdf_pdf);
                     if (f.x > 0 || f.y > 0 || f.z > 0) {
+                        // The emitter's texture coordinates at the light sample
+                        const std::vector<Imath::V2f>& uvs =
+                            lm.emissive_uv.set == 1 ? m.uvs1 : m.uvs;
                         Imath::V2f luv(0, 0);
-                        if (m.uvs.size() == m.positions.size())
-                            luv = m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2;
+                        if (uvs.size() == m.positions.size())
+                            luv = uvs[i0] * b0 + uvs[i1] * b1 + uvs[i2] * b2;
                         const Imath::V3f le =
                             lm.emissive * texture_rgb(scene, lm.emissive_texture,
                                                       lm.emissive_uv.apply(luv));

@@ -34,6 +34,7 @@ struct UvTransform {
     // uv' = (a u + b v + c, d u + e v + f)
     float a = 1, b = 0, c = 0, d = 0, e = 1, f = 0;
     bool identity = true;
+    int set = 0; // the texture coordinates transformed: TEXCOORD_0 or TEXCOORD_1
 
     static UvTransform from_offset_rotation_scale(const Imath::V2f& offset,
                                                   float rotation,
@@ -65,6 +66,7 @@ struct Mesh {
     std::vector<Imath::V3f> normals;   // world space, unit; same size as positions (flat
                                        // normals generated where absent, by un-indexing)
     std::vector<Imath::V2f> uvs;       // TEXCOORD_0, empty if absent
+    std::vector<Imath::V2f> uvs1;      // TEXCOORD_1, empty if absent
     std::vector<Imath::V3f> colours;   // COLOR_0's RGB in [0, 1], empty if absent
     std::vector<uint32_t>
         indices;       // 3 per triangle, always filled (0..n-1 for non-indexed)

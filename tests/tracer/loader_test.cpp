@@ -739,6 +739,29 @@ TEST_F(TinyGltf, NormalizedTexcoords) {
     }
 }
 
+TEST_F(TinyGltf, SecondTexcoordSet) {
+    // TEXCOORD_1 beside TEXCOORD_0, each carried to the world-space mesh
+    Bytes b = triangle_positions();
+    b.add<float>({0, 0, 1, 0, 0, 1});
+    b.add<float>({0.5f, 0.5f, 0.25f, 0.75f, 1, 1});
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1,
+                                                   "TEXCOORD_1": 2}}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
+                      {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"},
+                      {"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC2"}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 24},
+                        {"buffer": 0, "byteOffset": 60, "byteLength": 24}], )" +
+                              b.buffer_json(),
+                          scene, error))
+        << error;
+    EXPECT_EQ(scene.meshes[0].uvs, (std::vector<V2f>{V2f(0, 0), V2f(1, 0), V2f(0, 1)}));
+    EXPECT_EQ(scene.meshes[0].uvs1,
+              (std::vector<V2f>{V2f(0.5f, 0.5f), V2f(0.25f, 0.75f), V2f(1, 1)}));
+}
+
 TEST_F(TinyGltf, VertexColours) {
     // COLOR_0 as normalised RGBA bytes (alpha dropped) and as float RGB (clamped to
     // [0, 1]); the meshes have no normals, so their vertices are un-indexed, corner by
@@ -1127,7 +1150,7 @@ TEST_F(TinyGltf, TextureTransform) {
                 "offset": [0.5, 0.25], "rotation": 1.5707963267948966, "scale": [2, 3]}}},
             "metallicRoughnessTexture": {"index": 0, "extensions": {"KHR_texture_transform": {
                 "scale": [4, 4], "texCoord": 1}}}},
-            "emissiveTexture": {"index": 0}}],
+            "emissiveTexture": {"index": 0, "texCoord": 2}}],
         "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
     ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
     pixent::Scene scene;
@@ -1147,11 +1170,15 @@ TEST_F(TinyGltf, TextureTransform) {
     // No extension: the identity, bit for bit
     EXPECT_TRUE(m.emissive_uv.identity);
     EXPECT_EQ(m.emissive_uv.apply(V2f(0.1f, 0.7f)), V2f(0.1f, 0.7f));
-    // The extension's texCoord overrides the textureInfo's, and only TEXCOORD_0 is read
-    bool warned = false;
-    for (const std::string& w : scene.warnings)
-        warned |= w.find("material 0 ('atlas'): TEXCOORD_1") != std::string::npos;
-    EXPECT_TRUE(warned);
+    // The extension's texCoord overrides the textureInfo's; TEXCOORD_0 and _1 are read,
+    // and a texture on TEXCOORD_2 is looked up on TEXCOORD_0, with a warning
+    EXPECT_EQ(m.base_colour_uv.set, 0);
+    EXPECT_EQ(m.metallic_roughness_uv.set, 1);
+    EXPECT_EQ(m.emissive_uv.set, 0);
+    EXPECT_EQ(
+        scene.warnings,
+        std::vector<std::string>{
+            "material 0 ('atlas'): TEXCOORD_2 is not loaded, TEXCOORD_0 used instead"});
 
     expect_failure(
         one_triangle(R"({"mesh": 0})", "",

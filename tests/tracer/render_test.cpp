@@ -137,40 +137,65 @@ TEST_F(RenderTest, NoGeometryInViewSeesTheBackground) {
     EXPECT_EQ(r.stats.rays.shadow, 0u);
 }
 
-// KHR_texture_transform moves where a hit looks its texture up. The quad has no
-// TEXCOORD_0, so every hit is at uv (0, 0); its emissive texture is red left of u = 0.5
-// and green right of it, clamped at the edges. Untransformed, uv (0, 0) is in the red
-// texel; offset by (0.75, 0.5) it is (0.75, 0.5), the green texel's centre.
-TEST_F(RenderTest, TextureTransformMovesTheLookup) {
+// Where a hit looks its texture up, seen through an emissive quad facing the camera
+// (emitted light only). The quad has no TEXCOORD_0, so its hits are at uv (0, 0); its
+// emissive texture is red left of u = 0.5 and green right of it, clamped at the edges.
+// `edit` changes the loaded scene; every camera ray must see `expected`.
+void expect_emitter_lookup(RenderTest& fixture, const std::function<void(Scene&)>& edit,
+                           const Imath::V3f& expected) {
     Fixture fx;
     fx.materials.push_back({});
     fx.materials[0].emissive = {2, 2, 2};
-    fx.meshes.push_back(test::quad_z(-2, 10, true, 0)); // facing the camera
-    for (bool offset : {false, true}) {
-        SCOPED_TRACE(offset ? "offset" : "identity");
-        load(fx, [&](Scene& scene) {
-            Texture t;
-            t.width = 2;
-            t.height = 1;
-            t.channels = 3;
-            t.texels = {1, 0, 0, 0, 1, 0};
-            t.wrap_s = t.wrap_t = Texture::Wrap::ClampToEdge;
-            scene.textures = {t};
-            Material& m = scene.materials[0];
-            m.emissive_texture = 0;
-            if (offset)
-                m.emissive_uv =
-                    UvTransform::from_offset_rotation_scale({0.75f, 0.5f}, 0, {1, 1});
-        });
-        RenderOptions o;
-        o.width = o.height = 4;
-        o.integrator.max_depth = 0; // emitted light only
-        const Rendered r = run(o, uniform_rays(2));
-        const Imath::V3f expected = offset ? Imath::V3f(0, 2, 0) : Imath::V3f(2, 0, 0);
-        for (const auto& p : r.pixels)
-            for (const auto& ray : p)
-                EXPECT_EQ(ray.radiance, expected);
-    }
+    fx.meshes.push_back(test::quad_z(-2, 10, true, 0));
+    fixture.load(fx, [&](Scene& scene) {
+        Texture t;
+        t.width = 2;
+        t.height = 1;
+        t.channels = 3;
+        t.texels = {1, 0, 0, 0, 1, 0};
+        t.wrap_s = t.wrap_t = Texture::Wrap::ClampToEdge;
+        scene.textures = {t};
+        scene.materials[0].emissive_texture = 0;
+        edit(scene);
+    });
+    RenderOptions o;
+    o.width = o.height = 4;
+    o.integrator.max_depth = 0;
+    const Rendered r = fixture.run(o, uniform_rays(2));
+    for (const auto& p : r.pixels)
+        for (const auto& ray : p)
+            for (int c = 0; c < 3; ++c) // barycentric weights sum to 1 within rounding
+                EXPECT_NEAR(ray.radiance[c], expected[c], 1e-5) << "channel " << c;
+}
+
+const Imath::V3f k_red(2, 0, 0), k_green(0, 2, 0);
+
+// KHR_texture_transform moves the lookup: untransformed, uv (0, 0) is in the red texel;
+// offset by (0.75, 0.5) it is (0.75, 0.5), the green texel's centre.
+TEST_F(RenderTest, TextureTransformMovesTheLookup) {
+    expect_emitter_lookup(
+        *this, [](Scene&) {}, k_red);
+    expect_emitter_lookup(
+        *this,
+        [](Scene& scene) {
+            scene.materials[0].emissive_uv =
+                UvTransform::from_offset_rotation_scale({0.75f, 0.5f}, 0, {1, 1});
+        },
+        k_green);
+}
+
+// A texture on TEXCOORD_1 is looked up there: the quad's TEXCOORD_1 is (0.75, 0.5)
+// everywhere, green, while TEXCOORD_0, absent, stays red.
+TEST_F(RenderTest, TextureOnTheSecondTexcoordSet) {
+    for (int set : {0, 1})
+        expect_emitter_lookup(
+            *this,
+            [&](Scene& scene) {
+                scene.meshes[0].uvs1.assign(scene.meshes[0].positions.size(),
+                                            Imath::V2f(0.75f, 0.5f));
+                scene.materials[0].emissive_uv.set = set;
+            },
+            set == 1 ? k_green : k_red);
 }
 
 // White furnace: inside a closed emissive box of radiance Le and albedo rho,
