@@ -59,6 +59,20 @@ std::string EmbreeDevice::error() const {
     return m_error;
 }
 
+// Rejects the hits that fall where a MASK material is cut out, for rtcIntersect1 and
+// rtcOccluded1 alike, so that camera, bounce and shadow rays all pass through the holes
+void EmbreeScene::alpha_mask_filter(const RTCFilterFunctionNArguments* args) {
+    const auto* masked = static_cast<const Masked*>(args->geometryUserPtr);
+    for (unsigned i = 0; i < args->N; ++i) {
+        if (args->valid[i] != -1)
+            continue;
+        const unsigned prim = RTCHitN_primID(args->hit, args->N, i);
+        if (cut_out(*masked->scene, *masked->mesh, prim, RTCHitN_u(args->hit, args->N, i),
+                    RTCHitN_v(args->hit, args->N, i)))
+            args->valid[i] = 0;
+    }
+}
+
 std::unique_ptr<EmbreeScene> EmbreeScene::create(std::shared_ptr<EmbreeDevice> device,
                                                  const Scene& scene, std::string& error) {
     std::unique_ptr<EmbreeScene> owner(new EmbreeScene);
@@ -66,6 +80,7 @@ std::unique_ptr<EmbreeScene> EmbreeScene::create(std::shared_ptr<EmbreeDevice> d
     RTCDevice dev = device->handle();
     owner->m_scene = rtcNewScene(dev);
     rtcSetSceneBuildQuality(owner->m_scene, RTC_BUILD_QUALITY_HIGH);
+    owner->m_masked.resize(scene.meshes.size());
     for (size_t k = 0; k < scene.meshes.size(); ++k) {
         const Mesh& mesh = scene.meshes[k];
         RTCGeometry geom = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -79,6 +94,14 @@ std::unique_ptr<EmbreeScene> EmbreeScene::create(std::shared_ptr<EmbreeDevice> d
             std::memcpy(vertices, mesh.positions.data(), nv * 3 * sizeof(float));
         if (indices && nt)
             std::memcpy(indices, mesh.indices.data(), nt * 3 * sizeof(unsigned));
+        const int material = mesh.material;
+        if (material >= 0 && size_t(material) < scene.materials.size() &&
+            scene.materials[size_t(material)].alpha_mode == Material::AlphaMode::Mask) {
+            owner->m_masked[k] = {&scene, &mesh};
+            rtcSetGeometryUserData(geom, &owner->m_masked[k]);
+            rtcSetGeometryIntersectFilterFunction(geom, &EmbreeScene::alpha_mask_filter);
+            rtcSetGeometryOccludedFilterFunction(geom, &EmbreeScene::alpha_mask_filter);
+        }
         rtcCommitGeometry(geom);
         // Geometry IDs follow the attach order, so mesh k gets ID k.
         rtcAttachGeometryByID(owner->m_scene, geom, unsigned(k));

@@ -12,6 +12,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 namespace pixent {
 
@@ -52,8 +53,16 @@ public:
 private:
     EmbreeScene() = default;
 
+    // What the alpha-mask filter of a MASK mesh's geometry looks at
+    struct Masked {
+        const Scene* scene;
+        const Mesh* mesh;
+    };
+    static void alpha_mask_filter(const RTCFilterFunctionNArguments* args);
+
     std::shared_ptr<EmbreeDevice> m_device; // kept alive while the scene lives
     RTCScene m_scene = nullptr;             // owned: released in the destructor
+    std::vector<Masked> m_masked;           // one per mesh, sized once (pointers to it)
 };
 
 } // namespace pixent

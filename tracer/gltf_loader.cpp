@@ -790,6 +790,10 @@ public:
             mat.emissive_texture =
                 texture(g.emissiveTexture, true, int(i), mat.emissive_uv);
             mat.double_sided = g.doubleSided;
+            mat.alpha_mode = g.alphaMode == "MASK"    ? Material::AlphaMode::Mask
+                             : g.alphaMode == "BLEND" ? Material::AlphaMode::Blend
+                                                      : Material::AlphaMode::Opaque;
+            mat.alpha_cutoff = float(g.alphaCutoff);
             m_scene.materials.push_back(std::move(mat));
         }
         if (!m_error.empty()) {
@@ -1080,9 +1084,9 @@ void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings)
             ignored += (ignored.empty() ? "" : ", ") + e;
     if (!ignored.empty())
         warnings.push_back("extensions ignored: " + ignored);
-    size_t alpha = 0, normal = 0;
+    size_t blend = 0, normal = 0;
     for (const tinygltf::Material& mat : m.materials) {
-        alpha += mat.alphaMode == "MASK" || mat.alphaMode == "BLEND";
+        blend += mat.alphaMode == "BLEND";
         normal += mat.normalTexture.index >= 0;
     }
     size_t morphed = 0;
@@ -1094,8 +1098,7 @@ void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings)
         if (n)
             warnings.push_back(std::to_string(n) + " " + (n == 1 ? one : many) + what);
     };
-    say(alpha, "material", "materials",
-        ": alphaMode MASK or BLEND ignored, rendered opaque");
+    say(blend, "material", "materials", ": alphaMode BLEND ignored, rendered opaque");
     say(normal, "material", "materials", ": normal map ignored");
     say(morphed, "mesh", "meshes", ": morph targets ignored, the base shape rendered");
     say(m.skins.size(), "skin", "skins", ": ignored, skinned meshes rendered unposed");

@@ -208,6 +208,12 @@ private:
                 return false;
             if (!specular_glossiness(who, mat))
                 return false;
+            if (mat.alphaMode != "OPAQUE" && mat.alphaMode != "MASK" &&
+                mat.alphaMode != "BLEND")
+                return fail(who + ": alphaMode '" + mat.alphaMode +
+                            "' is not OPAQUE, MASK or BLEND");
+            if (!finite_float(mat.alphaCutoff) || mat.alphaCutoff < 0)
+                return fail(who + ": alphaCutoff must be finite and >= 0");
             auto ext = mat.extensions.find("KHR_materials_emissive_strength");
             if (ext != mat.extensions.end() && ext->second.Has("emissiveStrength")) {
                 const tinygltf::Value& s = ext->second.Get("emissiveStrength");

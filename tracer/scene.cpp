@@ -85,6 +85,31 @@ UvTransform UvTransform::from_offset_rotation_scale(const Imath::V2f& offset,
     return t;
 }
 
+bool cut_out(const Scene& scene, const Mesh& mesh, uint32_t tri, float u, float v) {
+    if (mesh.material < 0 || size_t(mesh.material) >= scene.materials.size())
+        return false;
+    const Material& m = scene.materials[size_t(mesh.material)];
+    if (m.alpha_mode != Material::AlphaMode::Mask)
+        return false;
+    float alpha = m.base_alpha;
+    if (m.base_colour_texture >= 0 &&
+        size_t(m.base_colour_texture) < scene.textures.size()) {
+        const std::vector<Imath::V2f>& uvs =
+            m.base_colour_uv.set == 1 ? mesh.uvs1 : mesh.uvs;
+        Imath::V2f uv(0, 0);
+        if (uvs.size() == mesh.positions.size() &&
+            3 * size_t(tri) + 2 < mesh.indices.size()) {
+            const float w = 1.0f - u - v;
+            uv = uvs[mesh.indices[3 * tri]] * w + uvs[mesh.indices[3 * tri + 1]] * u +
+                 uvs[mesh.indices[3 * tri + 2]] * v;
+        }
+        alpha *= sample_texture(scene.textures[size_t(m.base_colour_texture)],
+                                m.base_colour_uv.apply(uv))
+                     .w;
+    }
+    return alpha < m.alpha_cutoff;
+}
+
 Imath::V4f sample_texture(const Texture& t, Imath::V2f uv) {
     if (t.width <= 0 || t.height <= 0 || t.channels <= 0 ||
         t.texels.size() < size_t(t.width) * size_t(t.height) * size_t(t.channels))

@@ -55,6 +55,11 @@ struct Material {
     Imath::V3f emissive{0, 0, 0}; // emissiveFactor * KHR_materials_emissive_strength
     int emissive_texture = -1;    // sRGB decoded
     bool double_sided = false;
+    // alphaMode: Mask cuts the surface out where its alpha (base_alpha times the base
+    // colour texture's alpha) is below alpha_cutoff; Blend is rendered opaque
+    enum class AlphaMode { Opaque, Mask, Blend };
+    AlphaMode alpha_mode = AlphaMode::Opaque;
+    float alpha_cutoff = 0.5f;
     // Each texture reference's KHR_texture_transform
     UvTransform base_colour_uv, metallic_roughness_uv, emissive_uv;
     std::string name;
@@ -121,6 +126,11 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
 bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
                            const std::string& base_dir, Scene& scene, std::string& error,
                            const LoadOptions& options = {});
+
+// Whether triangle `tri` of `mesh` is cut out at barycentrics (u, v) (the weights of
+// its second and third vertices, as Embree reports them): its material's alphaMode is
+// MASK and the alpha there is below the cutoff.
+bool cut_out(const Scene& scene, const Mesh& mesh, uint32_t tri, float u, float v);
 
 // A camera for a scene with none: looks at the bounds' centre from +Z, framing them.
 Camera default_camera(const Imath::Box3f& bounds, float aspect);

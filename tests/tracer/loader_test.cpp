@@ -842,6 +842,29 @@ TEST_F(TinyGltf, MaterialsAndEmissiveStrength) {
     EXPECT_TRUE(scene.has_emitters());
 }
 
+TEST_F(TinyGltf, AlphaModes) {
+    const std::string materials =
+        R"(, "materials": [{"alphaMode": "MASK", "alphaCutoff": 0.3},
+        {"alphaMode": "BLEND"}, {}])";
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
+                          scene, error))
+        << error;
+    using Mode = pixent::Material::AlphaMode;
+    EXPECT_EQ(scene.materials[0].alpha_mode, Mode::Mask);
+    EXPECT_FLOAT_EQ(scene.materials[0].alpha_cutoff, 0.3f);
+    EXPECT_EQ(scene.materials[1].alpha_mode, Mode::Blend);
+    EXPECT_EQ(scene.materials[2].alpha_mode, Mode::Opaque);
+    EXPECT_FLOAT_EQ(scene.materials[2].alpha_cutoff, 0.5f);
+    expect_failure(
+        one_triangle(R"({"mesh": 0})", "", R"(, "materials": [{"alphaMode": "CUT"}])"),
+        "material 0: alphaMode 'CUT' is not OPAQUE, MASK or BLEND");
+    expect_failure(
+        one_triangle(R"({"mesh": 0})", "", R"(, "materials": [{"alphaCutoff": -1}])"),
+        "material 0: alphaCutoff must be finite and >= 0");
+}
+
 TEST_F(TinyGltf, EmissiveMaterialUnusedIsNoEmitter) {
     const std::string materials = R"(, "materials": [{"emissiveFactor": [1, 1, 1]}, {}])";
     pixent::Scene scene;
@@ -1252,7 +1275,7 @@ TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
         << error;
     const std::vector<std::string> expected = {
         "extensions ignored: KHR_materials_transmission",
-        "2 materials: alphaMode MASK or BLEND ignored, rendered opaque",
+        "1 material: alphaMode BLEND ignored, rendered opaque",
         "1 material: normal map ignored"};
     for (const std::string& e : expected)
         EXPECT_NE(std::find(scene.warnings.begin(), scene.warnings.end(), e),

@@ -198,6 +198,82 @@ TEST_F(RenderTest, TextureOnTheSecondTexcoordSet) {
             set == 1 ? k_green : k_red);
 }
 
+// alphaMode MASK: where the alpha (factor times texture) is below the cutoff, camera
+// rays pass through. The quad's base colour texture has alpha 0 left of u = 0.5 and 1
+// right of it, and u runs from 0 to 1 left to right: the left half of the image sees the
+// background, the right half the quad's emission.
+TEST_F(RenderTest, AlphaMaskLetsCameraRaysThrough) {
+    Fixture fx;
+    fx.materials.push_back({});
+    fx.materials[0].emissive = {2, 2, 2};
+    fx.meshes.push_back(test::quad_z(-2, 10, true, 0));
+    load(fx, [](Scene& scene) {
+        Texture t;
+        t.width = 2;
+        t.height = 1;
+        t.channels = 4;
+        t.texels = {1, 1, 1, 0, 1, 1, 1, 1};
+        t.wrap_s = t.wrap_t = Texture::Wrap::ClampToEdge;
+        scene.textures = {t};
+        Mesh& mesh = scene.meshes[0];
+        mesh.uvs.clear();
+        for (const Imath::V3f& p : mesh.positions)
+            mesh.uvs.emplace_back((p.x + 10) / 20, 0.5f);
+        Material& m = scene.materials[0];
+        m.base_colour_texture = 0;
+        m.alpha_mode = Material::AlphaMode::Mask;
+    });
+    RenderOptions o;
+    o.width = o.height = 4;
+    o.integrator.max_depth = 0;
+    o.integrator.background = {0, 0, 1};
+    const Rendered r = run(o, uniform_rays(2));
+    for (int y = 0; y < 4; ++y)
+        for (int x = 0; x < 4; ++x)
+            for (const auto& ray : r.pixels[size_t(y * 4 + x)])
+                EXPECT_EQ(ray.radiance, x < 2 ? Imath::V3f(0, 0, 1) : Imath::V3f(2, 2, 2))
+                    << pixel_name(x, y);
+}
+
+// Shadow and bounce rays pass through a cut-out surface too: a diffuse plane under a
+// quad light renders ray for ray the same with a fully cut-out quad (alpha 0) between
+// them as without it.
+TEST_F(RenderTest, AlphaMaskLetsShadowAndBounceRaysThrough) {
+    std::vector<std::vector<RaySample>> without;
+    for (bool occluder : {false, true}) {
+        Fixture fx;
+        test::FixtureMaterial plane, light;
+        plane.base = {0.5f, 0.5f, 0.5f};
+        light.emissive = {5, 5, 5};
+        fx.materials = {plane, light, {}};
+        fx.meshes.push_back(test::quad_z(0, 5, true, 0));
+        fx.meshes.push_back(test::quad_z(2, 1, false, 1)); // facing down
+        if (occluder)
+            fx.meshes.push_back(test::quad_z(1.8f, 3, true, 2));
+        fx.camera.position = {0, 0, 1.5f};
+        load(fx, [](Scene& scene) {
+            scene.materials[2].alpha_mode = Material::AlphaMode::Mask;
+            scene.materials[2].base_alpha = 0;
+        });
+        RenderOptions o;
+        o.width = o.height = 8;
+        o.integrator.max_depth = 3;
+        const Rendered r = run(o, uniform_rays(4));
+        if (!occluder) {
+            without = r.pixels;
+            const Stat lit = channel_stat(all_rays(r), 0);
+            ASSERT_GT(lit.mean, 0.1)
+                << "the plane must be lit for the comparison to mean";
+            continue;
+        }
+        ASSERT_EQ(r.pixels.size(), without.size());
+        for (size_t k = 0; k < without.size(); ++k)
+            for (size_t i = 0; i < without[k].size(); ++i)
+                ASSERT_EQ(r.pixels[k][i].radiance, without[k][i].radiance)
+                    << k << " " << i;
+    }
+}
+
 // White furnace: inside a closed emissive box of radiance Le and albedo rho,
 // a path of up to D bounces sees Le * sum_{k=0..D} rho^k, whatever the shape.
 TEST_F(RenderTest, FurnaceClosedEmissiveBox) {
