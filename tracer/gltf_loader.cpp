@@ -794,6 +794,7 @@ public:
                              : g.alphaMode == "BLEND" ? Material::AlphaMode::Blend
                                                       : Material::AlphaMode::Opaque;
             mat.alpha_cutoff = float(g.alphaCutoff);
+            mat.unlit = g.extensions.count("KHR_materials_unlit") > 0;
             m_scene.materials.push_back(std::move(mat));
         }
         if (!m_error.empty()) {

@@ -474,9 +474,9 @@ private:
 } // namespace
 
 bool extension_supported(const std::string& name) {
-    static const char* supported[] = {"EXT_texture_webp", "KHR_lights_punctual",
-                                      "KHR_materials_emissive_strength",
-                                      "KHR_mesh_quantization", "KHR_texture_transform"};
+    static const char* supported[] = {
+        "EXT_texture_webp",    "KHR_lights_punctual",   "KHR_materials_emissive_strength",
+        "KHR_materials_unlit", "KHR_mesh_quantization", "KHR_texture_transform"};
     return std::find(std::begin(supported), std::end(supported), name) !=
            std::end(supported);
 }

@@ -308,6 +308,16 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
             }
             radiance += beta * le * w;
         }
+        if (mat.unlit) {
+            // KHR_materials_unlit: the surface shows its base colour, lit by nothing and
+            // scattering nothing (baked lighting, as scans carry it)
+            const Imath::V4f base = texture_rgba(scene, mat.base_colour_texture,
+                                                 hit.lookup(mat.base_colour_uv));
+            radiance += beta * Imath::V3f(mat.base_colour.x * base.x * hit.colour.x,
+                                          mat.base_colour.y * base.y * hit.colour.y,
+                                          mat.base_colour.z * base.z * hit.colour.z);
+            break;
+        }
         if (depth >= options.max_depth)
             break;
 

@@ -60,6 +60,7 @@ struct Material {
     enum class AlphaMode { Opaque, Mask, Blend };
     AlphaMode alpha_mode = AlphaMode::Opaque;
     float alpha_cutoff = 0.5f;
+    bool unlit = false; // KHR_materials_unlit: shows its base colour, unlit
     // Each texture reference's KHR_texture_transform
     UvTransform base_colour_uv, metallic_roughness_uv, emissive_uv;
     std::string name;

@@ -842,6 +842,20 @@ TEST_F(TinyGltf, MaterialsAndEmissiveStrength) {
     EXPECT_TRUE(scene.has_emitters());
 }
 
+TEST_F(TinyGltf, UnlitMaterial) {
+    const std::string materials = R"(, "extensionsUsed": ["KHR_materials_unlit"],
+        "extensionsRequired": ["KHR_materials_unlit"],
+        "materials": [{"extensions": {"KHR_materials_unlit": {}}}, {}])";
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
+                          scene, error))
+        << error;
+    EXPECT_TRUE(scene.materials[0].unlit);
+    EXPECT_FALSE(scene.materials[1].unlit);
+    EXPECT_TRUE(scene.warnings.empty());
+}
+
 TEST_F(TinyGltf, AlphaModes) {
     const std::string materials =
         R"(, "materials": [{"alphaMode": "MASK", "alphaCutoff": 0.3},

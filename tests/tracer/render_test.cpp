@@ -274,6 +274,29 @@ TEST_F(RenderTest, AlphaMaskLetsShadowAndBounceRaysThrough) {
     }
 }
 
+// KHR_materials_unlit: a surface that shows its base colour, whatever lights it. A
+// point light above an unlit quad changes nothing: every camera ray sees the base
+// colour, and traces no further ray.
+TEST_F(RenderTest, UnlitSurfaceShowsItsBaseColour) {
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {0.25f, 0.5f, 1.0f};
+    fx.materials.push_back(m);
+    fx.meshes.push_back(test::quad_z(-2, 10, true, 0));
+    test::FixtureLight light;
+    light.position = {0, 0, -1};
+    light.intensity = 100;
+    fx.lights.push_back(light);
+    load(fx, [](Scene& scene) { scene.materials[0].unlit = true; });
+    RenderOptions o;
+    o.width = o.height = 4;
+    const Rendered r = run(o, uniform_rays(2));
+    for (const auto& p : r.pixels)
+        for (const auto& ray : p)
+            EXPECT_EQ(ray.radiance, Imath::V3f(0.25f, 0.5f, 1.0f));
+    EXPECT_EQ(r.stats.rays.shadow + r.stats.rays.bounce, 0u);
+}
+
 // White furnace: inside a closed emissive box of radiance Le and albedo rho,
 // a path of up to D bounces sees Le * sum_{k=0..D} rho^k, whatever the shape.
 TEST_F(RenderTest, FurnaceClosedEmissiveBox) {
