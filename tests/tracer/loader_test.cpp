@@ -157,6 +157,22 @@ std::string one_triangle(const std::string& node_json,
            triangle_positions().buffer_json() + extra;
 }
 
+// Two meshes of one triangle, the positions of bufferView 0 (b's first 36 bytes), each
+// with `attribute` from accessor 1 and 2 respectively: `accessors` and `views` are the
+// JSON of accessors 1 and 2 and of bufferViews 1 and 2
+std::string two_meshes_with(const std::string& attribute, const std::string& accessors,
+                            const std::string& views, const Bytes& b) {
+    return R"("scenes": [{"nodes": [0, 1]}], "nodes": [{"mesh": 0}, {"mesh": 1}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, ")" +
+           attribute + R"(": 1}}]},
+                   {"primitives": [{"attributes": {"POSITION": 0, ")" +
+           attribute + R"(": 2}}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}, )" +
+           accessors + R"(],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}, )" +
+           views + "], " + b.buffer_json();
+}
+
 V3f face_normal(const pixent::Mesh& mesh, size_t t) {
     const V3f& a = mesh.positions[mesh.indices[3 * t]];
     const V3f& b = mesh.positions[mesh.indices[3 * t + 1]];
@@ -718,17 +734,15 @@ TEST_F(TinyGltf, NormalizedTexcoords) {
     b.add<uint16_t>({65535, 0, 0, 65535, 13107, 26214});
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(
-        load_text(R"("scenes": [{"nodes": [0, 1]}], "nodes": [{"mesh": 0}, {"mesh": 1}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}}]},
-                   {"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 2}}]}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
-                      {"bufferView": 1, "componentType": 5121, "normalized": true, "count": 3, "type": "VEC2"},
-                      {"bufferView": 2, "componentType": 5123, "normalized": true, "count": 3, "type": "VEC2"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6},
-                        {"buffer": 0, "byteOffset": 44, "byteLength": 12}], )" +
-                      b.buffer_json(),
-                  scene, error))
+    ASSERT_TRUE(load_text(
+        two_meshes_with(
+            "TEXCOORD_0",
+            R"({"bufferView": 1, "componentType": 5121, "normalized": true, "count": 3, "type": "VEC2"},
+               {"bufferView": 2, "componentType": 5123, "normalized": true, "count": 3, "type": "VEC2"})",
+            R"({"buffer": 0, "byteOffset": 36, "byteLength": 6},
+               {"buffer": 0, "byteOffset": 44, "byteLength": 12})",
+            b),
+        scene, error))
         << error;
     for (const pixent::Mesh& m : scene.meshes) {
         ASSERT_EQ(m.uvs.size(), 3u);
@@ -771,17 +785,15 @@ TEST_F(TinyGltf, VertexColours) {
     b.add<float>({1.5f, -0.5f, 0.25f, 0, 0, 0, 1, 1, 1});
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(
-        load_text(R"("scenes": [{"nodes": [0, 1]}], "nodes": [{"mesh": 0}, {"mesh": 1}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "COLOR_0": 1}}]},
-                   {"primitives": [{"attributes": {"POSITION": 0, "COLOR_0": 2}}]}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
-                      {"bufferView": 1, "componentType": 5121, "normalized": true, "count": 3, "type": "VEC4"},
-                      {"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 12},
-                        {"buffer": 0, "byteOffset": 48, "byteLength": 36}], )" +
-                      b.buffer_json(),
-                  scene, error))
+    ASSERT_TRUE(load_text(
+        two_meshes_with(
+            "COLOR_0",
+            R"({"bufferView": 1, "componentType": 5121, "normalized": true, "count": 3, "type": "VEC4"},
+               {"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3"})",
+            R"({"buffer": 0, "byteOffset": 36, "byteLength": 12},
+               {"buffer": 0, "byteOffset": 48, "byteLength": 36})",
+            b),
+        scene, error))
         << error;
     ASSERT_EQ(scene.meshes.size(), 2u);
     const std::vector<V3f>& bytes = scene.meshes[0].colours;
