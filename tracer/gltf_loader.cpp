@@ -931,6 +931,11 @@ private:
     }
 };
 
+uint32_t little_endian_32(const unsigned char* p) {
+    return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
+           uint32_t(p[3]) << 24;
+}
+
 // tinygltf 2.7 trusts the lengths in a GLB's header and chunk headers: a chunk that
 // claims more bytes than the file holds makes it copy past the end of its buffer (found
 // by fuzz-gltf). The container is walked here first, through `read(offset, n, out)`,
@@ -942,11 +947,7 @@ bool check_glb_container(uint64_t size, const Read& read, std::string& error) {
         error = "GLB file of " + std::to_string(size) + " bytes: shorter than its header";
         return false;
     }
-    auto u32 = [](const unsigned char* p) {
-        return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
-               uint32_t(p[3]) << 24;
-    };
-    const uint64_t length = u32(header + 8);
+    const uint64_t length = little_endian_32(header + 8);
     if (length > size) {
         error = "GLB header claims " + std::to_string(length) +
                 " bytes, the file holds " + std::to_string(size);
@@ -959,7 +960,7 @@ bool check_glb_container(uint64_t size, const Read& read, std::string& error) {
                 "GLB chunk header at byte " + std::to_string(at) + " runs past the end";
             return false;
         }
-        const uint64_t chunk_length = u32(chunk);
+        const uint64_t chunk_length = little_endian_32(chunk);
         if (at + 8 + chunk_length > length) {
             error = "GLB chunk at byte " + std::to_string(at) + " claims " +
                     std::to_string(chunk_length) + " bytes, past the end of the file (" +
@@ -1042,11 +1043,6 @@ std::string unsupported_required_extension(const std::string& json) {
     }
 }
 
-uint32_t little_endian_32(const unsigned char* p) {
-    return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
-           uint32_t(p[3]) << 24;
-}
-
 // The JSON text of a .gltf document or of a GLB's first chunk
 std::string document_json(const unsigned char* bytes, size_t size) {
     if (size >= 4 && std::memcmp(bytes, "glTF", 4) == 0) {
@@ -1081,7 +1077,7 @@ std::string document_json(const std::string& path) {
 void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings) {
     std::string ignored;
     for (const std::string& e : m.extensionsUsed)
-        if (!gltf::extension_supported(e) && e != "KHR_materials_pbrSpecularGlossiness")
+        if (!gltf::extension_read(e))
             ignored += (ignored.empty() ? "" : ", ") + e;
     if (!ignored.empty())
         warnings.push_back("extensions ignored: " + ignored);

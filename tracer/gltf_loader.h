@@ -37,6 +37,9 @@ bool validate_model(const tinygltf::Model& model, std::string& error);
 
 // The glTF extensions the loader honours; a document that requires any other is refused.
 bool extension_supported(const std::string& name);
+// Those and the ones it only approximates (KHR_materials_pbrSpecularGlossiness, with a
+// warning of its own): the extensions not said to be ignored.
+bool extension_read(const std::string& name);
 
 // The image a texture shows: its EXT_texture_webp source where it has one (WebP is
 // decoded through OpenImageIO), else its source; -1 for none.

@@ -481,6 +481,10 @@ bool extension_supported(const std::string& name) {
            std::end(supported);
 }
 
+bool extension_read(const std::string& name) {
+    return extension_supported(name) || name == "KHR_materials_pbrSpecularGlossiness";
+}
+
 int texture_image(const tinygltf::Texture& texture) {
     auto ext = texture.extensions.find("EXT_texture_webp");
     if (ext != texture.extensions.end() && ext->second.Has("source") &&

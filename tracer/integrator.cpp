@@ -83,10 +83,8 @@ SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float
     } else {
         h.ns = h.ng;
     }
-    if (mesh.uvs.size() == mesh.positions.size())
-        h.uv = mesh.uvs[i0] * bw + mesh.uvs[i1] * bu + mesh.uvs[i2] * bv;
-    if (mesh.uvs1.size() == mesh.positions.size())
-        h.uv1 = mesh.uvs1[i0] * bw + mesh.uvs1[i1] * bu + mesh.uvs1[i2] * bv;
+    h.uv = texture_coordinates(mesh, tri, 0, bw, bu, bv);
+    h.uv1 = texture_coordinates(mesh, tri, 1, bw, bu, bv);
     if (mesh.colours.size() == mesh.positions.size())
         h.colour = mesh.colours[i0] * bw + mesh.colours[i1] * bu + mesh.colours[i2] * bv;
     return h;
@@ -308,14 +306,18 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
             }
             radiance += beta * le * w;
         }
+        // Base colour factor times texture times COLOR_0, looked up only where used
+        auto base_colour = [&] {
+            const Imath::V4f base = texture_rgba(scene, mat.base_colour_texture,
+                                                 hit.lookup(mat.base_colour_uv));
+            return Imath::V3f(mat.base_colour.x * base.x * hit.colour.x,
+                              mat.base_colour.y * base.y * hit.colour.y,
+                              mat.base_colour.z * base.z * hit.colour.z);
+        };
         if (mat.unlit) {
             // KHR_materials_unlit: the surface shows its base colour, lit by nothing and
             // scattering nothing (baked lighting, as scans carry it)
-            const Imath::V4f base = texture_rgba(scene, mat.base_colour_texture,
-                                                 hit.lookup(mat.base_colour_uv));
-            radiance += beta * Imath::V3f(mat.base_colour.x * base.x * hit.colour.x,
-                                          mat.base_colour.y * base.y * hit.colour.y,
-                                          mat.base_colour.z * base.z * hit.colour.z);
+            radiance += beta * base_colour();
             break;
         }
         if (depth >= options.max_depth)
@@ -332,8 +334,6 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
         };
         const Imath::V3f wo = to_local(wo_world);
 
-        const Imath::V4f base =
-            texture_rgba(scene, mat.base_colour_texture, hit.lookup(mat.base_colour_uv));
         float metallic = mat.metallic, roughness = mat.roughness;
         if (mat.metallic_roughness_texture >= 0) {
             const Imath::V4f mr = texture_rgba(scene, mat.metallic_roughness_texture,
@@ -341,10 +341,7 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
             roughness *= mr.y;
             metallic *= mr.z;
         }
-        const Bsdf bsdf(Imath::V3f(mat.base_colour.x * base.x * hit.colour.x,
-                                   mat.base_colour.y * base.y * hit.colour.y,
-                                   mat.base_colour.z * base.z * hit.colour.z),
-                        metallic, roughness, options.specular);
+        const Bsdf bsdf(base_colour(), metallic, roughness, options.specular);
         const Imath::V3f origin = hit.p + ng * offset_scale(hit.p);
         const PixelSequence::VertexDraws u =
             seq.vertex_draws(1 + uint32_t(depth) * k_pairs_per_bounce);
@@ -396,12 +393,8 @@ RaySample trace_ray(const RenderScene& rscene, const ViewCamera& camera,
                     float bsdf_pdf;
                     const Imath::V3f f = bsdf.eval(wo, wl, bsdf_pdf);
                     if (f.x > 0 || f.y > 0 || f.z > 0) {
-                        // The emitter's texture coordinates at the light sample
-                        const std::vector<Imath::V2f>& uvs =
-                            lm.emissive_uv.set == 1 ? m.uvs1 : m.uvs;
-                        Imath::V2f luv(0, 0);
-                        if (uvs.size() == m.positions.size())
-                            luv = uvs[i0] * b0 + uvs[i1] * b1 + uvs[i2] * b2;
+                        const Imath::V2f luv = texture_coordinates(
+                            m, e.triangle, lm.emissive_uv.set, b0, b1, b2);
                         const Imath::V3f le =
                             lm.emissive * texture_rgb(scene, lm.emissive_texture,
                                                       lm.emissive_uv.apply(luv));

@@ -94,15 +94,8 @@ bool cut_out(const Scene& scene, const Mesh& mesh, uint32_t tri, float u, float 
     float alpha = m.base_alpha;
     if (m.base_colour_texture >= 0 &&
         size_t(m.base_colour_texture) < scene.textures.size()) {
-        const std::vector<Imath::V2f>& uvs =
-            m.base_colour_uv.set == 1 ? mesh.uvs1 : mesh.uvs;
-        Imath::V2f uv(0, 0);
-        if (uvs.size() == mesh.positions.size() &&
-            3 * size_t(tri) + 2 < mesh.indices.size()) {
-            const float w = 1.0f - u - v;
-            uv = uvs[mesh.indices[3 * tri]] * w + uvs[mesh.indices[3 * tri + 1]] * u +
-                 uvs[mesh.indices[3 * tri + 2]] * v;
-        }
+        const Imath::V2f uv =
+            texture_coordinates(mesh, tri, m.base_colour_uv.set, 1.0f - u - v, u, v);
         alpha *= sample_texture(scene.textures[size_t(m.base_colour_texture)],
                                 m.base_colour_uv.apply(uv))
                      .w;

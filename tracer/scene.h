@@ -128,6 +128,17 @@ bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
                            const std::string& base_dir, Scene& scene, std::string& error,
                            const LoadOptions& options = {});
 
+// Texture coordinate set `set` (0 or 1) of triangle `tri` of `mesh` at the point of
+// vertex weights (w0, w1, w2); (0, 0) where the mesh has no such set.
+inline Imath::V2f texture_coordinates(const Mesh& mesh, uint32_t tri, int set, float w0,
+                                      float w1, float w2) {
+    const std::vector<Imath::V2f>& uvs = set == 1 ? mesh.uvs1 : mesh.uvs;
+    if (uvs.size() != mesh.positions.size())
+        return {0, 0};
+    const uint32_t* i = &mesh.indices[3 * size_t(tri)];
+    return uvs[i[0]] * w0 + uvs[i[1]] * w1 + uvs[i[2]] * w2;
+}
+
 // Whether triangle `tri` of `mesh` is cut out at barycentrics (u, v) (the weights of
 // its second and third vertices, as Embree reports them): its material's alphaMode is
 // MASK and the alpha there is below the cutoff.
