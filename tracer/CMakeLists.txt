@@ -13,6 +13,14 @@ add_library(pixent_tracer STATIC
     view.cpp
     ${PIXENT_LOADER_SOURCES})
 target_include_directories(pixent_tracer PUBLIC ${PROJECT_SOURCE_DIR})
+# A path vertex's draws for eight rays at once in AVX2 (sequence_lanes.cpp alone is built
+# for it; sequence.cpp calls it only where the CPU has AVX2).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+    target_sources(pixent_tracer PRIVATE sequence_lanes.cpp)
+    set_source_files_properties(sequence_lanes.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
+    set_source_files_properties(sequence.cpp PROPERTIES COMPILE_DEFINITIONS
+        PIXENT_AVX2_LANES=1)
+endif()
 target_link_libraries(pixent_tracer PUBLIC
     TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath embree TBB::tbb)
 

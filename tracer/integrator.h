@@ -89,10 +89,17 @@ private:
 RaySample trace_ray(const RenderScene& scene, const ViewCamera& camera,
                     const IntegratorOptions& options, int x, int y, uint32_t index,
                     RayCounts& counts);
-// The same ray, with the sequence keys that the pixel's rays share made once for them
-// all: `keys` must be PixelKeys(options.seed, x, y), used by one thread at a time.
-RaySample trace_ray(const RenderScene& scene, const ViewCamera& camera,
-                    const IntegratorOptions& options, PixelKeys& keys, int x, int y,
-                    uint32_t index, RayCounts& counts);
+// Rays first .. first + count - 1 of pixel (x, y) into out[0 .. count - 1], in packets
+// of up to eight traced in lockstep, so that Embree traces each bounce's rays, and each
+// vertex's shadow rays towards one light, as one packet. A packet is an aligned block of
+// the pixel's sequence (rays 8k .. 8k + 7, or the part of one asked for), so a ray has
+// the same companions however the pixel's rays are split into calls at multiples of
+// eight. Every ray makes the draws trace_ray makes and takes the same branches; Embree's
+// packet kernels can differ from its single-ray one at an edge a shadow ray grazes, so
+// a few rays in 10^5 may not be trace_ray's. `keys` must be PixelKeys(options.seed,
+// x, y), used by one thread at a time.
+void trace_rays(const RenderScene& scene, const ViewCamera& camera,
+                const IntegratorOptions& options, PixelKeys& keys, int x, int y,
+                uint32_t first, uint32_t count, RaySample* out, RayCounts& counts);
 
 } // namespace pixent

@@ -92,9 +92,8 @@ std::optional<RenderStats> render(const RenderScene& scene, const Camera& camera
                                 RaySample* out =
                                     block->samples.data() + block->offsets[k];
                                 PixelKeys keys(options.integrator.seed, x, y);
-                                for (uint32_t i = 0; i < req[k].count; ++i)
-                                    out[i] = trace_ray(scene, view, options.integrator,
-                                                       keys, x, y, req[k].first + i, c);
+                                trace_rays(scene, view, options.integrator, keys, x, y,
+                                           req[k].first, req[k].count, out, c);
                             }
                         });
                     return block;

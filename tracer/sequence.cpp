@@ -1,5 +1,9 @@
 #include "tracer/sequence.h"
 
+#if PIXENT_AVX2_LANES
+#include "tracer/sequence_lanes.h"
+#endif
+
 #include <array>
 
 namespace pixent {
@@ -202,6 +206,36 @@ PixelSequence::VertexDraws PixelSequence::vertex_draws(uint32_t first) const {
     d.direction = draw_2d(s2, m_index_reversed);
     d.roulette = draw_1d(s3, m_index_reversed);
     return d;
+}
+
+void vertex_draws(PixelKeys& keys, const uint32_t* index, int n, uint32_t first,
+                  PixelSequence::VertexDraws* out) {
+#if PIXENT_AVX2_LANES
+    static const bool avx2 = __builtin_cpu_supports("avx2");
+    if (avx2 && n > 1) {
+        uint32_t seeds[4][3];
+        for (uint32_t k = 0; k < 4; ++k) {
+            const PairSeeds s = keys.pair(first + k);
+            seeds[k][0] = s.shuffle;
+            seeds[k][1] = s.x;
+            seeds[k][2] = s.y;
+        }
+        uint32_t index_reversed[8] = {};
+        for (int j = 0; j < n; ++j)
+            index_reversed[j] = reverse_bits(index[j]);
+        lanes::VertexBits b;
+        lanes::vertex_bits_avx2(seeds, index_reversed, b);
+        for (int j = 0; j < n; ++j) {
+            out[j].light = {to_unit(b.light_x[j]), to_unit(b.light_y[j])};
+            out[j].triangle = {to_unit(b.triangle_x[j]), to_unit(b.triangle_y[j])};
+            out[j].direction = {to_unit(b.direction_x[j]), to_unit(b.direction_y[j])};
+            out[j].roulette = to_unit(b.roulette[j]);
+        }
+        return;
+    }
+#endif
+    for (int j = 0; j < n; ++j)
+        out[j] = PixelSequence(keys, index[j]).vertex_draws(first);
 }
 
 Imath::V2f PixelSequence::next_2d() {

@@ -94,4 +94,10 @@ private:
     uint32_t m_pair = 0;
 };
 
+// The draws of one path vertex for n <= 8 rays of one pixel: out[j] is
+// PixelSequence(keys, index[j]).vertex_draws(first), value for value. Where the CPU has
+// AVX2 the rays' scrambles run side by side, as the lanes of vectors.
+void vertex_draws(PixelKeys& keys, const uint32_t* index, int n, uint32_t first,
+                  PixelSequence::VertexDraws* out);
+
 } // namespace pixent

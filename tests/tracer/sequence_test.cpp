@@ -186,4 +186,32 @@ TEST(Sequence, SharedPixelKeysGiveTheSameDraws) {
         }
 }
 
+// The draws of up to eight rays of a pixel at once (AVX2 lanes where the CPU has them)
+// are each ray's own, for any number of rays, any indices, and pairs past those
+// PixelKeys keeps.
+TEST(Sequence, VertexDrawsOfManyRaysAreEachRaysOwn) {
+    for (uint32_t seed : {0u, 0xdeadbeefu})
+        for (int n = 1; n <= 8; ++n)
+            for (uint32_t first : {1u, 5u, 57u, 61u, 401u}) {
+                PixelKeys keys(seed, 31, 7);
+                uint32_t index[8];
+                for (int j = 0; j < n; ++j)
+                    index[j] =
+                        uint32_t(j) * 37u + uint32_t(n) + (j % 2 ? 0x80000000u : 0u);
+                PixelSequence::VertexDraws d[8];
+                pixent::vertex_draws(keys, index, n, first, d);
+                for (int j = 0; j < n; ++j) {
+                    SCOPED_TRACE(std::to_string(seed) + " n " + std::to_string(n) +
+                                 " first " + std::to_string(first) + " lane " +
+                                 std::to_string(j));
+                    const PixelSequence::VertexDraws own =
+                        PixelSequence(seed, 31, 7, index[j]).vertex_draws(first);
+                    ASSERT_EQ(d[j].light, own.light);
+                    ASSERT_EQ(d[j].triangle, own.triangle);
+                    ASSERT_EQ(d[j].direction, own.direction);
+                    ASSERT_EQ(d[j].roulette, own.roulette);
+                }
+            }
+}
+
 } // namespace
