@@ -167,7 +167,8 @@ std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string
             const float area = 0.5f * n.length();
             if (!(area > 0))
                 continue;
-            rs->m_emitters.push_back({uint32_t(k), uint32_t(t), area, n / (2.0f * area)});
+            rs->m_emitters.push_back({uint32_t(k), uint32_t(t), area, n / (2.0f * area),
+                                      0.0f, p0, p1, p2, &mat});
             power.push_back(double(area) * lum);
         }
     }
@@ -184,8 +185,9 @@ std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string
         rs->m_cdf.back() = 1.0f;
     // The probability a light sample actually has, for MIS
     for (size_t j = 0; j < power.size(); ++j) {
-        const Emitter& e = rs->m_emitters[j];
-        rs->m_pmf[e.mesh][e.triangle] = rs->m_cdf[j + 1] - rs->m_cdf[j];
+        Emitter& e = rs->m_emitters[j];
+        e.pmf = rs->m_cdf[j + 1] - rs->m_cdf[j];
+        rs->m_pmf[e.mesh][e.triangle] = e.pmf;
     }
     return rs;
 }
@@ -383,16 +385,12 @@ void sample_emitter(const RenderScene& rscene, const Lane& lane, int j,
     const size_t k = std::min<size_t>(last_not_above(rscene.emitter_cdf(), u_light.x),
                                       emitters.size() - 1);
     const auto& e = emitters[k];
-    const float pmf = rscene.emitter_pmf(e.mesh, e.triangle);
-    const Mesh& m = scene.meshes[e.mesh];
-    const Material& lm = rscene.material(m.material);
-    const uint32_t i0 = m.indices[3 * e.triangle], i1 = m.indices[3 * e.triangle + 1],
-                   i2 = m.indices[3 * e.triangle + 2];
+    const float pmf = e.pmf;
+    const Material& lm = *e.material;
     // Uniform point on the triangle (square-root parametrisation)
     const float su = std::sqrt(u_tri.x);
     const float b0 = 1.0f - su, b1 = u_tri.y * su, b2 = 1.0f - b0 - b1;
-    const Imath::V3f q =
-        m.positions[i0] * b0 + m.positions[i1] * b1 + m.positions[i2] * b2;
+    const Imath::V3f q = e.p0 * b0 + e.p1 * b1 + e.p2 * b2;
     const Imath::V3f& nl = e.normal;
     Imath::V3f wi = q - lane.p;
     const float d2 = wi.length2();
@@ -409,10 +407,12 @@ void sample_emitter(const RenderScene& rscene, const Lane& lane, int j,
     const Imath::V3f f = lane.bsdf->eval(lane.wo, wl, bsdf_pdf);
     if (!(f.x > 0 || f.y > 0 || f.z > 0))
         return;
-    const Imath::V2f luv =
-        texture_coordinates(m, e.triangle, lm.emissive_uv.set, b0, b1, b2);
-    const Imath::V3f le =
-        lm.emissive * texture_rgb(scene, lm.emissive_texture, lm.emissive_uv.apply(luv));
+    Imath::V3f le = lm.emissive;
+    if (lm.emissive_texture >= 0) {
+        const Imath::V2f luv = texture_coordinates(scene.meshes[e.mesh], e.triangle,
+                                                   lm.emissive_uv.set, b0, b1, b2);
+        le = le * texture_rgb(scene, lm.emissive_texture, lm.emissive_uv.apply(luv));
+    }
     const float light_pdf = pmf * d2 / (e.area * std::abs(cos_l));
     const float w = power_heuristic(light_pdf, bsdf_pdf);
     ++counts.shadow;

@@ -55,10 +55,14 @@ public:
     bool has_lights() const { return !m_scene->lights.empty() || !m_emitters.empty(); }
     size_t emissive_triangles() const { return m_emitters.size(); }
 
+    // An emissive triangle, with what a light sample of it reads
     struct Emitter {
         uint32_t mesh, triangle;
         float area;
         Imath::V3f normal; // unit, front side (counter-clockwise winding)
+        float pmf;         // the probability of choosing it
+        Imath::V3f p0, p1, p2;
+        const Material* material;
     };
     // Emitter j is chosen with probability pmf(j); cdf has size n + 1.
     const std::vector<Emitter>& emitters() const { return m_emitters; }
