@@ -1,5 +1,7 @@
 #include "tracer/embree_scene.h"
 
+#include "tracer/sequence.h"
+
 #include <cstring>
 
 namespace pixent {
@@ -61,14 +63,41 @@ std::string EmbreeDevice::error() const {
 
 // Rejects the hits that fall where a MASK material is cut out, for rtcIntersect1 and
 // rtcOccluded1 alike, so that camera, bounce and shadow rays all pass through the holes
-void EmbreeScene::alpha_mask_filter(const RTCFilterFunctionNArguments* args) {
+namespace {
+
+// The uniform number that decides whether ray i of a filter call passes through a BLEND
+// surface's triangle: a hash of the ray (origin and direction, themselves a function of
+// its draws) and of the triangle, so that the same ray meets the same triangle the same
+// way however often Embree tests it, and its decisions at two triangles are independent.
+float blend_draw(const RTCFilterFunctionNArguments* args, unsigned i) {
+    auto bits = [](float a, float b) {
+        uint32_t x, y;
+        std::memcpy(&x, &a, 4);
+        std::memcpy(&y, &b, 4);
+        return uint64_t(x) << 32 | y;
+    };
+    const unsigned n = args->N;
+    const uint64_t h =
+        mix_hash(bits(RTCRayN_org_x(args->ray, n, i), RTCRayN_org_y(args->ray, n, i)),
+                 bits(RTCRayN_org_z(args->ray, n, i), RTCRayN_dir_x(args->ray, n, i)),
+                 bits(RTCRayN_dir_y(args->ray, n, i), RTCRayN_dir_z(args->ray, n, i)),
+                 uint64_t(RTCHitN_geomID(args->hit, n, i)) << 32 |
+                     RTCHitN_primID(args->hit, n, i));
+    return float(h >> 40) * 0x1p-24f;
+}
+
+} // namespace
+
+void EmbreeScene::alpha_filter(const RTCFilterFunctionNArguments* args) {
     const auto* masked = static_cast<const Masked*>(args->geometryUserPtr);
     for (unsigned i = 0; i < args->N; ++i) {
         if (args->valid[i] != -1)
             continue;
         const unsigned prim = RTCHitN_primID(args->hit, args->N, i);
-        if (cut_out(*masked->scene, *masked->mesh, prim, RTCHitN_u(args->hit, args->N, i),
-                    RTCHitN_v(args->hit, args->N, i)))
+        if (passes_through(*masked->scene, *masked->mesh, prim,
+                           RTCHitN_u(args->hit, args->N, i),
+                           RTCHitN_v(args->hit, args->N, i),
+                           masked->blend ? blend_draw(args, i) : 0.0f))
             args->valid[i] = 0;
     }
 }
@@ -96,11 +125,13 @@ std::unique_ptr<EmbreeScene> EmbreeScene::create(std::shared_ptr<EmbreeDevice> d
             std::memcpy(indices, mesh.indices.data(), nt * 3 * sizeof(unsigned));
         const int material = mesh.material;
         if (material >= 0 && size_t(material) < scene.materials.size() &&
-            scene.materials[size_t(material)].alpha_mode == Material::AlphaMode::Mask) {
-            owner->m_masked[k] = {&scene, &mesh};
+            scene.materials[size_t(material)].alpha_mode != Material::AlphaMode::Opaque) {
+            owner->m_masked[k] = {&scene, &mesh,
+                                  scene.materials[size_t(material)].alpha_mode ==
+                                      Material::AlphaMode::Blend};
             rtcSetGeometryUserData(geom, &owner->m_masked[k]);
-            rtcSetGeometryIntersectFilterFunction(geom, &EmbreeScene::alpha_mask_filter);
-            rtcSetGeometryOccludedFilterFunction(geom, &EmbreeScene::alpha_mask_filter);
+            rtcSetGeometryIntersectFilterFunction(geom, &EmbreeScene::alpha_filter);
+            rtcSetGeometryOccludedFilterFunction(geom, &EmbreeScene::alpha_filter);
         }
         rtcCommitGeometry(geom);
         // Geometry IDs follow the attach order, so mesh k gets ID k.

@@ -53,12 +53,13 @@ public:
 private:
     EmbreeScene() = default;
 
-    // What the alpha-mask filter of a MASK mesh's geometry looks at
+    // What the alpha filter of a MASK or BLEND mesh's geometry looks at
     struct Masked {
         const Scene* scene;
         const Mesh* mesh;
+        bool blend; // BLEND: the filter draws a number for each ray and triangle
     };
-    static void alpha_mask_filter(const RTCFilterFunctionNArguments* args);
+    static void alpha_filter(const RTCFilterFunctionNArguments* args);
 
     std::shared_ptr<EmbreeDevice> m_device; // kept alive while the scene lives
     RTCScene m_scene = nullptr;             // owned: released in the destructor

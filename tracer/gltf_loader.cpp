@@ -1081,11 +1081,9 @@ void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings)
             ignored += (ignored.empty() ? "" : ", ") + e;
     if (!ignored.empty())
         warnings.push_back("extensions ignored: " + ignored);
-    size_t blend = 0, normal = 0;
-    for (const tinygltf::Material& mat : m.materials) {
-        blend += mat.alphaMode == "BLEND";
+    size_t normal = 0;
+    for (const tinygltf::Material& mat : m.materials)
         normal += mat.normalTexture.index >= 0;
-    }
     size_t morphed = 0;
     for (const tinygltf::Mesh& mesh : m.meshes)
         morphed +=
@@ -1095,7 +1093,6 @@ void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings)
         if (n)
             warnings.push_back(std::to_string(n) + " " + (n == 1 ? one : many) + what);
     };
-    say(blend, "material", "materials", ": alphaMode BLEND ignored, rendered opaque");
     say(normal, "material", "materials", ": normal map ignored");
     say(morphed, "mesh", "meshes", ": morph targets ignored, the base shape rendered");
     say(m.skins.size(), "skin", "skins", ": ignored, skinned meshes rendered unposed");

@@ -85,11 +85,12 @@ UvTransform UvTransform::from_offset_rotation_scale(const Imath::V2f& offset,
     return t;
 }
 
-bool cut_out(const Scene& scene, const Mesh& mesh, uint32_t tri, float u, float v) {
+bool passes_through(const Scene& scene, const Mesh& mesh, uint32_t tri, float u, float v,
+                    float xi) {
     if (mesh.material < 0 || size_t(mesh.material) >= scene.materials.size())
         return false;
     const Material& m = scene.materials[size_t(mesh.material)];
-    if (m.alpha_mode != Material::AlphaMode::Mask)
+    if (m.alpha_mode == Material::AlphaMode::Opaque)
         return false;
     float alpha = m.base_alpha;
     if (m.base_colour_texture >= 0 &&
@@ -100,7 +101,8 @@ bool cut_out(const Scene& scene, const Mesh& mesh, uint32_t tri, float u, float 
                                 m.base_colour_uv.apply(uv))
                      .w;
     }
-    return alpha < m.alpha_cutoff;
+    return m.alpha_mode == Material::AlphaMode::Mask ? alpha < m.alpha_cutoff
+                                                     : xi >= alpha;
 }
 
 Imath::V4f sample_texture(const Texture& t, Imath::V2f uv) {

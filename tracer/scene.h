@@ -55,8 +55,9 @@ struct Material {
     Imath::V3f emissive{0, 0, 0}; // emissiveFactor * KHR_materials_emissive_strength
     int emissive_texture = -1;    // sRGB decoded
     bool double_sided = false;
-    // alphaMode: Mask cuts the surface out where its alpha (base_alpha times the base
-    // colour texture's alpha) is below alpha_cutoff; Blend is rendered opaque
+    // alphaMode, on the alpha (base_alpha times the base colour texture's alpha): Mask
+    // cuts the surface out where it is below alpha_cutoff; Blend makes it a surface that
+    // each ray meets with probability alpha (stochastic transparency)
     enum class AlphaMode { Opaque, Mask, Blend };
     AlphaMode alpha_mode = AlphaMode::Opaque;
     float alpha_cutoff = 0.5f;
@@ -139,10 +140,12 @@ inline Imath::V2f texture_coordinates(const Mesh& mesh, uint32_t tri, int set, f
     return uvs[i[0]] * w0 + uvs[i[1]] * w1 + uvs[i[2]] * w2;
 }
 
-// Whether triangle `tri` of `mesh` is cut out at barycentrics (u, v) (the weights of
-// its second and third vertices, as Embree reports them): its material's alphaMode is
-// MASK and the alpha there is below the cutoff.
-bool cut_out(const Scene& scene, const Mesh& mesh, uint32_t tri, float u, float v);
+// Whether a ray passes through triangle `tri` of `mesh` at barycentrics (u, v) (the
+// weights of its second and third vertices, as Embree reports them), given a uniform
+// number xi in [0, 1) that belongs to the ray and the triangle: with alphaMode MASK,
+// where the alpha there is below the cutoff; with BLEND, where xi is not below it.
+bool passes_through(const Scene& scene, const Mesh& mesh, uint32_t tri, float u, float v,
+                    float xi);
 
 // A camera for a scene with none: looks at the bounds' centre from +Z, framing them.
 Camera default_camera(const Imath::Box3f& bounds, float aspect);

@@ -1301,7 +1301,6 @@ TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
         << error;
     const std::vector<std::string> expected = {
         "extensions ignored: KHR_materials_transmission",
-        "1 material: alphaMode BLEND ignored, rendered opaque",
         "1 material: normal map ignored"};
     for (const std::string& e : expected)
         EXPECT_NE(std::find(scene.warnings.begin(), scene.warnings.end(), e),

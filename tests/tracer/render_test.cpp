@@ -274,6 +274,74 @@ TEST_F(RenderTest, AlphaMaskLetsShadowAndBounceRaysThrough) {
     }
 }
 
+// alphaMode BLEND: each camera ray meets a quad of alpha a with probability a. With the
+// quad emitting 2 in front of a blue background, every ray sees one or the other, and
+// the share that sees the quad is a within four binomial sigmas, sqrt(a (1 - a) / n).
+TEST_F(RenderTest, AlphaBlendIsMetWithProbabilityAlpha) {
+    const double a = 0.25;
+    Fixture fx;
+    fx.materials.push_back({});
+    fx.materials[0].emissive = {2, 2, 2};
+    fx.meshes.push_back(test::quad_z(-2, 10, true, 0));
+    load(fx, [&](Scene& scene) {
+        scene.materials[0].alpha_mode = Material::AlphaMode::Blend;
+        scene.materials[0].base_alpha = float(a);
+    });
+    RenderOptions o;
+    o.width = o.height = 16;
+    o.integrator.max_depth = 0;
+    o.integrator.background = {0, 0, 1};
+    const std::vector<RaySample> rays = all_rays(run(o, uniform_rays(16)));
+    size_t met = 0;
+    for (const RaySample& ray : rays) {
+        ASSERT_TRUE(ray.radiance == Imath::V3f(2, 2, 2) ||
+                    ray.radiance == Imath::V3f(0, 0, 1))
+            << ray.radiance;
+        met += ray.radiance == Imath::V3f(2, 2, 2);
+    }
+    const double n = double(rays.size()), share = double(met) / n;
+    EXPECT_NEAR(share, a, 4 * std::sqrt(a * (1 - a) / n)) << met << " of " << n;
+}
+
+// Shadow and bounce rays meet a BLEND surface with probability alpha too: a black quad
+// of alpha a between a diffuse plane and its light, covering all of it, leaves the
+// plane (1 - a) of its light on average. max_depth 1: the light reaches the plane only
+// by its shadow rays and by its bounce rays that hit the light, and each crosses the
+// quad once. The bound is four sigmas of the difference of the two means.
+TEST_F(RenderTest, AlphaBlendLetsShadowAndBounceRaysThroughWithProbabilityOneMinusAlpha) {
+    const double a = 0.5;
+    Stat without, with;
+    for (bool occluder : {false, true}) {
+        Fixture fx;
+        test::FixtureMaterial plane, light, black;
+        plane.base = {0.5f, 0.5f, 0.5f};
+        light.emissive = {5, 5, 5};
+        black.base = {0, 0, 0};
+        fx.materials = {plane, light, black};
+        fx.meshes.push_back(test::quad_z(0, 5, true, 0));
+        fx.meshes.push_back(test::quad_z(2, 1, false, 1)); // facing down
+        if (occluder)
+            fx.meshes.push_back(test::quad_z(1.8f, 40, false, 2));
+        fx.camera.position = {0, 0, 1.5f};
+        load(fx, [&](Scene& scene) {
+            scene.materials[2].alpha_mode = Material::AlphaMode::Blend;
+            scene.materials[2].base_alpha = float(a);
+            scene.materials[2].double_sided = true;
+        });
+        RenderOptions o;
+        o.width = o.height = 16;
+        o.integrator.max_depth = 1;
+        o.integrator.seed = occluder ? 2 : 1;
+        (occluder ? with : without) = channel_stat(all_rays(run(o, uniform_rays(16))), 0);
+    }
+    ASSERT_GT(without.mean, 0.1) << "the plane must be lit for the comparison to mean";
+    const double bound = 4 * std::sqrt(with.sigma * with.sigma / double(with.n) +
+                                       (1 - a) * (1 - a) * without.sigma * without.sigma /
+                                           double(without.n));
+    EXPECT_NEAR(with.mean, (1 - a) * without.mean, bound)
+        << "without " << without.mean << ", with " << with.mean;
+}
+
 // KHR_materials_unlit: a surface that shows its base colour, whatever lights it. A
 // point light above an unlit quad changes nothing: every camera ray sees the base
 // colour, and traces no further ray.
