@@ -30,6 +30,8 @@ find_package(OpenImageIO CONFIG REQUIRED)
 find_package(TBB CONFIG REQUIRED)
 find_package(embree 3 CONFIG REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
+find_package(draco CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
 
 # Debian's OpenImageIO config names /usr/include/opencv4, which does not exist
 # without OpenCV installed, and the generate step fails on it.

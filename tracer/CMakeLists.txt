@@ -23,6 +23,26 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 endif()
 target_link_libraries(pixent_tracer PUBLIC
     TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath embree TBB::tbb)
+# KHR_draco_mesh_compression, decoded by Draco. Debian's libdraco bundles a tinygltf and
+# stb of its own (for its glTF tools), built differently from libtinygltf: linked
+# whole, or with its archive member that holds them pulled in to satisfy libtinygltf's
+# stb symbols, that copy takes the place of Debian's and the loader crashes. So the
+# decoder is linked from a copy of the static archive without its glTF members.
+set(PIXENT_DRACO_ARCHIVE ${CMAKE_CURRENT_BINARY_DIR}/libpixent_draco.a)
+add_custom_command(OUTPUT ${PIXENT_DRACO_ARCHIVE}
+    COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:draco::draco_static>
+        ${PIXENT_DRACO_ARCHIVE}
+    COMMAND ${CMAKE_AR} d ${PIXENT_DRACO_ARCHIVE} tiny_gltf_utils.cc.o gltf_decoder.cc.o
+        gltf_encoder.cc.o gltf_utils.cc.o mesh_io.cc.o scene_io.cc.o
+    DEPENDS $<TARGET_FILE:draco::draco_static>
+    COMMENT "Draco's archive without its glTF members")
+add_custom_target(pixent_draco_archive DEPENDS ${PIXENT_DRACO_ARCHIVE})
+add_library(pixent_draco INTERFACE)
+add_dependencies(pixent_draco pixent_draco_archive)
+target_link_libraries(pixent_draco INTERFACE ${PIXENT_DRACO_ARCHIVE})
+target_include_directories(pixent_draco INTERFACE
+    $<TARGET_PROPERTY:draco::draco_static,INTERFACE_INCLUDE_DIRECTORIES>)
+target_link_libraries(pixent_tracer PRIVATE pixent_draco nlohmann_json::nlohmann_json)
 
 add_executable(pixent-trace cmd/pixent_trace.cpp)
 target_link_libraries(pixent-trace PRIVATE pixent_tracer pixent_cli pixent_zlib)

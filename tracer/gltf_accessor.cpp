@@ -159,6 +159,15 @@ const unsigned char* locate(const tinygltf::Model& model, int view, size_t offse
 
 } // namespace
 
+const unsigned char* buffer_view_bytes(const tinygltf::Model& model, int view,
+                                       size_t& length, const std::string& what,
+                                       std::string& error) {
+    size_t stride = 0;
+    const unsigned char* data = locate(model, view, 0, 0, 1, stride, what, error);
+    length = data ? model.bufferViews[size_t(view)].byteLength : 0;
+    return data;
+}
+
 bool read_float_accessor(const tinygltf::Model& model, int index, int components,
                          std::vector<float>& out, MemoryBudget& budget,
                          std::string& error) {

@@ -305,8 +305,23 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
     const std::string who = label("mesh", mesh, model.meshes[size_t(mesh)].name) +
                             " primitive " + std::to_string(k);
     out.material = p.material;
+    // KHR_draco_mesh_compression: the attributes it names and the triangles come from
+    // its Draco data, any other attribute from its accessor
+    gltf::DracoPrimitive draco;
+    const bool compressed = gltf::has_draco(p);
+    if (compressed && !gltf::decode_draco(model, p, who, draco, budget, error))
+        return false;
+    auto read = [&](int accessor, const char* name, int components,
+                    std::vector<float>& values) {
+        if (const std::vector<float>* d = compressed ? draco.find(name) : nullptr) {
+            values = *d;
+            return true;
+        }
+        return gltf::read_float_accessor(model, accessor, components, values, budget,
+                                         error);
+    };
     const int position = p.attributes.at("POSITION");
-    if (!gltf::read_float_accessor(model, position, 3, out.positions, budget, error))
+    if (!read(position, "POSITION", 3, out.positions))
         return false;
     const size_t n = out.positions.size() / 3;
     for (size_t i = 0; i < out.positions.size(); ++i)
@@ -319,8 +334,7 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
         auto it = p.attributes.find(name);
         if (it == p.attributes.end())
             return true;
-        if (!gltf::read_float_accessor(model, it->second, components, values, budget,
-                                       error))
+        if (!read(it->second, name, components, values))
             return false;
         if (values.size() / size_t(components) != n) {
             error = who + ": " + name + " has " +
@@ -363,6 +377,11 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
     }
 
     std::vector<uint32_t> indices;
+    if (compressed) {
+        // Draco decodes to a triangle list whatever the primitive's mode
+        out.triangles = std::move(draco.triangles);
+        return true;
+    }
     if (p.indices >= 0) {
         if (!gltf::read_index_accessor(model, p.indices, indices, budget, error))
             return false;
@@ -1153,24 +1172,12 @@ bool load_model(const Parse& parse, const Json& json, const std::string& path,
 
 } // namespace
 
-bool load_gltf(const std::string& path, Scene& scene, std::string& error,
-               const LoadOptions& options) {
-    const bool binary = is_binary_gltf(path);
-    if (binary && !check_glb_file(path, error))
-        return false;
-    return load_model(
-        [&](tinygltf::TinyGLTF& loader, tinygltf::Model& model, std::string& err,
-            std::string& warn) {
-            return binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                          : loader.LoadASCIIFromFile(&model, &err, &warn, path);
-        },
-        [&] { return document_json(path); }, path, OIIO::Filesystem::parent_path(path),
-        scene, error, options);
-}
+namespace {
 
-bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
-                           const std::string& base_dir, Scene& scene, std::string& error,
-                           const LoadOptions& options) {
+// A document in memory; `path` names it in the scene
+bool load_bytes(const std::vector<unsigned char>& bytes, const std::string& base_dir,
+                const std::string& path, Scene& scene, std::string& error,
+                const LoadOptions& options) {
     const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
     MemoryBudget file_budget(options.max_memory);
     if (!file_budget.reserve(bytes.size(), 1, "the document", error))
@@ -1188,8 +1195,52 @@ bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
                                               reinterpret_cast<const char*>(bytes.data()),
                                               size, base_dir);
         },
-        [&] { return document_json(bytes.data(), bytes.size()); }, base_dir + "/(memory)",
-        base_dir, scene, error, options);
+        [&] { return document_json(bytes.data(), bytes.size()); }, path, base_dir, scene,
+        error, options);
+}
+
+} // namespace
+
+bool load_gltf(const std::string& path, Scene& scene, std::string& error,
+               const LoadOptions& options) {
+    const bool binary = is_binary_gltf(path);
+    if (binary && !check_glb_file(path, error))
+        return false;
+    // A KHR_draco_mesh_compression document goes to tinygltf from memory, without the
+    // indices accessors tinygltf 2.7 would refuse (gltf::without_draco_indices)
+    if (document_json(path).find("KHR_draco_mesh_compression") != std::string::npos) {
+        std::error_code ec;
+        const uintmax_t size = std::filesystem::file_size(path, ec);
+        std::vector<unsigned char> bytes(ec ? 0 : size_t(size));
+        std::ifstream file(path, std::ios::binary);
+        if (ec || !file.read(reinterpret_cast<char*>(bytes.data()),
+                             std::streamsize(bytes.size()))) {
+            error = "cannot read the file";
+            return false;
+        }
+        std::vector<unsigned char> rewritten = gltf::without_draco_indices(bytes);
+        if (!rewritten.empty()) {
+            std::vector<unsigned char>().swap(bytes);
+            return load_bytes(rewritten, OIIO::Filesystem::parent_path(path), path, scene,
+                              error, options);
+        }
+    }
+    return load_model(
+        [&](tinygltf::TinyGLTF& loader, tinygltf::Model& model, std::string& err,
+            std::string& warn) {
+            return binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                          : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+        },
+        [&] { return document_json(path); }, path, OIIO::Filesystem::parent_path(path),
+        scene, error, options);
+}
+
+bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
+                           const std::string& base_dir, Scene& scene, std::string& error,
+                           const LoadOptions& options) {
+    const std::vector<unsigned char> rewritten = gltf::without_draco_indices(bytes);
+    return load_bytes(rewritten.empty() ? bytes : rewritten, base_dir,
+                      base_dir + "/(memory)", scene, error, options);
 }
 
 } // namespace pixent

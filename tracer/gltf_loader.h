@@ -45,6 +45,41 @@ bool extension_read(const std::string& name);
 // decoded through OpenImageIO), else its source; -1 for none.
 int texture_image(const tinygltf::Texture& texture);
 
+// The bytes of bufferView `view`, checked to lie inside its buffer; null with `error`
+// naming `what` if they do not.
+const unsigned char* buffer_view_bytes(const tinygltf::Model& model, int view,
+                                       size_t& length, const std::string& what,
+                                       std::string& error);
+
+// A primitive's KHR_draco_mesh_compression data, decoded: every attribute the extension
+// names, as floats (normalised integers divided out), and the triangles.
+struct DracoPrimitive {
+    size_t points = 0;
+    std::vector<std::pair<std::string, std::vector<float>>> attributes;
+    std::vector<uint32_t> triangles; // 3 per triangle, indices below `points`
+    const std::vector<float>* find(const std::string& name) const {
+        for (const auto& [n, values] : attributes)
+            if (n == name)
+                return &values;
+        return nullptr;
+    }
+};
+
+// tinygltf 2.7 refuses a primitive whose indices accessor has no bufferView, which is how
+// a KHR_draco_mesh_compression document declares the indices its Draco data holds. The
+// document (.gltf text or GLB) rewritten without those primitives' "indices" (the loader
+// takes their triangles from the Draco data), or empty where it has none.
+std::vector<unsigned char>
+without_draco_indices(const std::vector<unsigned char>& document);
+
+// Whether the primitive carries KHR_draco_mesh_compression
+bool has_draco(const tinygltf::Primitive& primitive);
+// Decodes it; `components` gives the floats per element each attribute must have (3 for
+// POSITION, ...), from its accessor's type. `who` names the primitive in errors.
+bool decode_draco(const tinygltf::Model& model, const tinygltf::Primitive& primitive,
+                  const std::string& who, DracoPrimitive& out, MemoryBudget& budget,
+                  std::string& error);
+
 // Decodes accessor `index` to floats, `components` per element (accessor type must
 // match), applying normalisation of integer components and sparse substitution.
 bool read_float_accessor(const tinygltf::Model& model, int index, int components,

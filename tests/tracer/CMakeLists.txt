@@ -8,5 +8,8 @@ foreach(_src ${PIXENT_TRACER_TESTS})
         PIXENT_TRACE_EXE="$<TARGET_FILE:pixent-trace>"
         PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
     add_dependencies(tracer_${_t} pixent-trace)
+    if(_t STREQUAL "draco_test") # encodes its Draco fixtures with Google's encoder
+        target_link_libraries(tracer_${_t} PRIVATE pixent_draco)
+    endif()
     gtest_discover_tests(tracer_${_t} DISCOVERY_TIMEOUT 60)
 endforeach()

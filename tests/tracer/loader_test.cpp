@@ -1109,9 +1109,9 @@ TEST_F(TinyGltf, OnlyGltf2) {
 
 TEST_F(TinyGltf, RequiredExtensionNotSupported) {
     expect_failure(one_triangle(R"({"mesh": 0})", "",
-                                R"(, "extensionsUsed": ["KHR_draco_mesh_compression"],
-                                   "extensionsRequired": ["KHR_draco_mesh_compression"])"),
-                   "required extension 'KHR_draco_mesh_compression' is not supported");
+                                R"(, "extensionsUsed": ["KHR_texture_basisu"],
+                                   "extensionsRequired": ["KHR_texture_basisu"])"),
+                   "required extension 'KHR_texture_basisu' is not supported");
 }
 
 // A document tinygltf itself refuses because of an extension it requires is refused
