@@ -295,6 +295,7 @@ Texture make_texture(const tinygltf::Image& image, int source_channels, bool srg
 struct LocalPrimitive {
     // 3, 3, 2, 2, 3 floats per vertex
     std::vector<float> positions, normals, uvs, uvs1, colours;
+    std::vector<float> alphas;       // COLOR_0's alpha, 1 per vertex, where it is RGBA
     std::vector<uint32_t> triangles; // 3 per triangle
     int material = -1;
 };
@@ -355,9 +356,9 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
                     who + ": " + name + " " + std::to_string(i / 2) + " is not finite";
                 return false;
             }
-    // COLOR_0 (glTF 2.0 3.7.2.1): RGB or RGBA, a linear multiplier of the base colour.
-    // Its alpha goes unused, as the material's does; values outside [0, 1], which the
-    // specification does not allow, are clamped.
+    // COLOR_0 (glTF 2.0 3.7.2.1): RGB or RGBA, a linear multiplier of the base colour
+    // and its alpha; values outside [0, 1], which the specification does not allow, are
+    // clamped.
     if (auto it = p.attributes.find("COLOR_0"); it != p.attributes.end()) {
         const int components =
             model.accessors[size_t(it->second)].type == TINYGLTF_TYPE_VEC4 ? 4 : 3;
@@ -365,14 +366,17 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
         if (!attribute("COLOR_0", components, values))
             return false;
         out.colours.resize(3 * n);
+        if (components == 4)
+            out.alphas.resize(n);
         for (size_t i = 0; i < n; ++i)
-            for (size_t c = 0; c < 3; ++c) {
+            for (size_t c = 0; c < size_t(components); ++c) {
                 const float v = values[size_t(components) * i + c];
                 if (!std::isfinite(v)) {
                     error = who + ": COLOR_0 " + std::to_string(i) + " is not finite";
                     return false;
                 }
-                out.colours[3 * i + c] = std::clamp(v, 0.0f, 1.0f);
+                (c < 3 ? out.colours[3 * i + c] : out.alphas[i]) =
+                    std::clamp(v, 0.0f, 1.0f);
             }
     }
 
@@ -594,11 +598,12 @@ private:
         const bool indexed = !local.normals.empty();
         const size_t vertices = indexed ? local.positions.size() / 3 : triangles * 3;
         const bool has_uv = !local.uvs.empty(), has_uv1 = !local.uvs1.empty(),
-                   has_colour = !local.colours.empty();
+                   has_colour = !local.colours.empty(), has_alpha = !local.alphas.empty();
         if (!m_budget.reserve(vertices,
                               2 * sizeof(Imath::V3f) + (has_uv ? sizeof(Imath::V2f) : 0) +
                                   (has_uv1 ? sizeof(Imath::V2f) : 0) +
-                                  (has_colour ? sizeof(Imath::V3f) : 0),
+                                  (has_colour ? sizeof(Imath::V3f) : 0) +
+                                  (has_alpha ? sizeof(float) : 0),
                               name, error) ||
             !m_budget.reserve(triangles, 3 * sizeof(uint32_t), name, error))
             return false;
@@ -615,6 +620,8 @@ private:
             mesh.uvs1.resize(vertices);
         if (has_colour)
             mesh.colours.resize(vertices);
+        if (has_alpha)
+            mesh.alphas.resize(vertices);
         auto colour = [&](size_t i) {
             return Imath::V3f(local.colours[3 * i], local.colours[3 * i + 1],
                               local.colours[3 * i + 2]);
@@ -643,6 +650,8 @@ private:
                                 Imath::V2f(local.uvs1[2 * i], local.uvs1[2 * i + 1]);
                         if (has_colour)
                             mesh.colours[i] = colour(i);
+                        if (has_alpha)
+                            mesh.alphas[i] = local.alphas[i];
                     }
                 });
             for (size_t t = 0; t < triangles; ++t) {
@@ -675,6 +684,8 @@ private:
                                                local.uvs1[2 * size_t(corner[c]) + 1]);
                             if (has_colour)
                                 mesh.colours[3 * t + size_t(c)] = colour(corner[c]);
+                            if (has_alpha)
+                                mesh.alphas[3 * t + size_t(c)] = local.alphas[corner[c]];
                             mesh.indices[3 * t + size_t(c)] = uint32_t(3 * t + size_t(c));
                         }
                         const Imath::V3f* p = &mesh.positions[3 * t];

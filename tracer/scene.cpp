@@ -101,6 +101,11 @@ bool passes_through(const Scene& scene, const Mesh& mesh, uint32_t tri, float u,
                                 m.base_colour_uv.apply(uv))
                      .w;
     }
+    if (mesh.alphas.size() == mesh.positions.size()) {
+        const uint32_t* i = &mesh.indices[3 * size_t(tri)];
+        alpha *= mesh.alphas[i[0]] * (1.0f - u - v) + mesh.alphas[i[1]] * u +
+                 mesh.alphas[i[2]] * v;
+    }
     return m.alpha_mode == Material::AlphaMode::Mask ? alpha < m.alpha_cutoff
                                                      : xi >= alpha;
 }

@@ -55,7 +55,8 @@ struct Material {
     Imath::V3f emissive{0, 0, 0}; // emissiveFactor * KHR_materials_emissive_strength
     int emissive_texture = -1;    // sRGB decoded
     bool double_sided = false;
-    // alphaMode, on the alpha (base_alpha times the base colour texture's alpha): Mask
+    // alphaMode, on the alpha (base_alpha times the base colour texture's alpha times
+    // COLOR_0's, as glTF 2.0 section 3.9.2 has it): Mask
     // cuts the surface out where it is below alpha_cutoff; Blend makes it a surface that
     // each ray meets with probability alpha (stochastic transparency)
     enum class AlphaMode { Opaque, Mask, Blend };
@@ -75,6 +76,7 @@ struct Mesh {
     std::vector<Imath::V2f> uvs;       // TEXCOORD_0, empty if absent
     std::vector<Imath::V2f> uvs1;      // TEXCOORD_1, empty if absent
     std::vector<Imath::V3f> colours;   // COLOR_0's RGB in [0, 1], empty if absent
+    std::vector<float> alphas; // COLOR_0's alpha in [0, 1], empty if absent or RGB
     std::vector<uint32_t>
         indices;       // 3 per triangle, always filled (0..n-1 for non-indexed)
     int material = -1; // -1 = glTF default material

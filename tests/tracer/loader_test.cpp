@@ -777,7 +777,7 @@ TEST_F(TinyGltf, SecondTexcoordSet) {
 }
 
 TEST_F(TinyGltf, VertexColours) {
-    // COLOR_0 as normalised RGBA bytes (alpha dropped) and as float RGB (clamped to
+    // COLOR_0 as normalised RGBA bytes (alpha apart) and as float RGB (clamped to
     // [0, 1]); the meshes have no normals, so their vertices are un-indexed, corner by
     // corner, colours with them
     Bytes b = triangle_positions();
@@ -801,12 +801,19 @@ TEST_F(TinyGltf, VertexColours) {
     expect_near(bytes[0], V3f(1, 0.2f, 0));
     expect_near(bytes[1], V3f(0, 0, 0));
     expect_near(bytes[2], V3f(0.2f, 0.4f, 1));
+    const std::vector<float>& alphas = scene.meshes[0].alphas;
+    ASSERT_EQ(alphas.size(), 3u);
+    EXPECT_FLOAT_EQ(alphas[0], 1.0f);
+    EXPECT_FLOAT_EQ(alphas[1], 0.0f);
+    EXPECT_FLOAT_EQ(alphas[2], 10.0f / 255.0f);
+    EXPECT_TRUE(scene.meshes[1].alphas.empty()); // RGB
     EXPECT_EQ(scene.meshes[1].colours,
               (std::vector<V3f>{V3f(1, 0, 0.25f), V3f(0, 0, 0), V3f(1, 1, 1)}));
     // No COLOR_0: no colours
     pixent::Scene plain;
     ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})"), plain, error)) << error;
     EXPECT_TRUE(plain.meshes[0].colours.empty());
+    EXPECT_TRUE(plain.meshes[0].alphas.empty());
 }
 
 TEST_F(TinyGltf, SparseAccessor) {

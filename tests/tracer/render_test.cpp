@@ -235,6 +235,33 @@ TEST_F(RenderTest, AlphaMaskLetsCameraRaysThrough) {
                     << pixel_name(x, y);
 }
 
+// COLOR_0's alpha multiplies the material's: the quad of the test above, untextured,
+// with vertex alpha 0 on its left edge and 1 on its right, cut at 0.5, shows the
+// background on the left half and its emission on the right.
+TEST_F(RenderTest, AlphaMaskTakesTheVertexColoursAlpha) {
+    Fixture fx;
+    fx.materials.push_back({});
+    fx.materials[0].emissive = {2, 2, 2};
+    fx.meshes.push_back(test::quad_z(-2, 10, true, 0));
+    load(fx, [](Scene& scene) {
+        Mesh& mesh = scene.meshes[0];
+        mesh.alphas.clear();
+        for (const Imath::V3f& p : mesh.positions)
+            mesh.alphas.push_back(p.x < 0 ? 0.0f : 1.0f);
+        scene.materials[0].alpha_mode = Material::AlphaMode::Mask;
+    });
+    RenderOptions o;
+    o.width = o.height = 4;
+    o.integrator.max_depth = 0;
+    o.integrator.background = {0, 0, 1};
+    const Rendered r = run(o, uniform_rays(2));
+    for (int y = 0; y < 4; ++y)
+        for (int x = 0; x < 4; ++x)
+            for (const auto& ray : r.pixels[size_t(y * 4 + x)])
+                EXPECT_EQ(ray.radiance, x < 2 ? Imath::V3f(0, 0, 1) : Imath::V3f(2, 2, 2))
+                    << pixel_name(x, y);
+}
+
 // Shadow and bounce rays pass through a cut-out surface too: a diffuse plane under a
 // quad light renders ray for ray the same with a fully cut-out quad (alpha 0) between
 // them as without it.
