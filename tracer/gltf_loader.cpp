@@ -296,6 +296,7 @@ struct LocalPrimitive {
     // 3, 3, 2, 2, 3 floats per vertex
     std::vector<float> positions, normals, uvs, uvs1, colours;
     std::vector<float> alphas;       // COLOR_0's alpha, 1 per vertex, where it is RGBA
+    std::vector<float> tangents;     // TANGENT, 4 per vertex, where given
     std::vector<uint32_t> triangles; // 3 per triangle
     int material = -1;
 };
@@ -346,7 +347,7 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
         return true;
     };
     if (!attribute("NORMAL", 3, out.normals) || !attribute("TEXCOORD_0", 2, out.uvs) ||
-        !attribute("TEXCOORD_1", 2, out.uvs1))
+        !attribute("TEXCOORD_1", 2, out.uvs1) || !attribute("TANGENT", 4, out.tangents))
         return false;
     for (const auto& [name, uvs] :
          {std::pair("TEXCOORD_0", &out.uvs), std::pair("TEXCOORD_1", &out.uvs1)})
@@ -599,11 +600,15 @@ private:
         const size_t vertices = indexed ? local.positions.size() / 3 : triangles * 3;
         const bool has_uv = !local.uvs.empty(), has_uv1 = !local.uvs1.empty(),
                    has_colour = !local.colours.empty(), has_alpha = !local.alphas.empty();
+        const bool normal_mapped =
+            local.material >= 0 && size_t(local.material) < m_scene.materials.size() &&
+            m_scene.materials[size_t(local.material)].normal_texture >= 0;
         if (!m_budget.reserve(vertices,
                               2 * sizeof(Imath::V3f) + (has_uv ? sizeof(Imath::V2f) : 0) +
                                   (has_uv1 ? sizeof(Imath::V2f) : 0) +
                                   (has_colour ? sizeof(Imath::V3f) : 0) +
-                                  (has_alpha ? sizeof(float) : 0),
+                                  (has_alpha ? sizeof(float) : 0) +
+                                  (normal_mapped ? sizeof(Imath::V4f) : 0),
                               name, error) ||
             !m_budget.reserve(triangles, 3 * sizeof(uint32_t), name, error))
             return false;
@@ -663,6 +668,17 @@ private:
             }
             if (degenerate)
                 repair_normals(mesh);
+            if (normal_mapped && !local.tangents.empty()) {
+                mesh.tangents.resize(vertices);
+                for (size_t i = 0; i < vertices; ++i) {
+                    Imath::V3f t = transform_vector(linear, &local.tangents[4 * i]);
+                    const float w = local.tangents[4 * i + 3] < 0 ? -1.0f : 1.0f;
+                    // A mirroring transform turns the bitangent N x T the other way
+                    if (!unit(t))
+                        t = Imath::V3f(0);
+                    mesh.tangents[i] = Imath::V4f(t.x, t.y, t.z, flip ? -w : w);
+                }
+            }
         } else {
             // Flat normals: every triangle gets its own three vertices
             tbb::parallel_for(
@@ -697,6 +713,10 @@ private:
                     }
                 });
         }
+        if (normal_mapped && mesh.tangents.empty() &&
+            !make_tangents(mesh, m_scene.materials[size_t(local.material)].normal_uv.set))
+            m_scene.warnings.push_back(name +
+                                       ": normal map ignored, no texture coordinates");
         Imath::Box3f box;
         for (const Imath::V3f& p : mesh.positions)
             box.extendBy(p);
@@ -819,6 +839,12 @@ public:
                     strength;
             mat.emissive_texture =
                 texture(g.emissiveTexture, true, int(i), mat.emissive_uv);
+            tinygltf::TextureInfo normal;
+            normal.index = g.normalTexture.index;
+            normal.texCoord = g.normalTexture.texCoord;
+            normal.extensions = g.normalTexture.extensions;
+            mat.normal_texture = texture(normal, false, int(i), mat.normal_uv);
+            mat.normal_scale = float(g.normalTexture.scale);
             mat.double_sided = g.doubleSided;
             mat.alpha_mode = g.alphaMode == "MASK"    ? Material::AlphaMode::Mask
                              : g.alphaMode == "BLEND" ? Material::AlphaMode::Blend
@@ -1111,9 +1137,6 @@ void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings)
             ignored += (ignored.empty() ? "" : ", ") + e;
     if (!ignored.empty())
         warnings.push_back("extensions ignored: " + ignored);
-    size_t normal = 0;
-    for (const tinygltf::Material& mat : m.materials)
-        normal += mat.normalTexture.index >= 0;
     size_t morphed = 0;
     for (const tinygltf::Mesh& mesh : m.meshes)
         morphed +=
@@ -1123,7 +1146,6 @@ void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings)
         if (n)
             warnings.push_back(std::to_string(n) + " " + (n == 1 ? one : many) + what);
     };
-    say(normal, "material", "materials", ": normal map ignored");
     say(morphed, "mesh", "meshes", ": morph targets ignored, the base shape rendered");
     say(m.skins.size(), "skin", "skins", ": ignored, skinned meshes rendered unposed");
 }

@@ -56,6 +56,7 @@ struct SurfaceHit {
     Imath::V3f p, ng, ns; // ng: unit, from the glTF winding (front = counter-clockwise)
     Imath::V2f uv{0, 0}, uv1{0, 0}; // TEXCOORD_0 and TEXCOORD_1, 0 where absent
     Imath::V3f colour{1, 1, 1};     // COLOR_0, white where the mesh has none
+    Imath::V4f tangent{0, 0, 0, 0}; // where the mesh has tangents (a normal map)
     // Where `transform` looks its texture up
     Imath::V2f lookup(const UvTransform& transform) const {
         return transform.apply(transform.set == 1 ? uv1 : uv);
@@ -89,6 +90,9 @@ SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float
     h.uv1 = texture_coordinates(mesh, tri, 1, bw, bu, bv);
     if (mesh.colours.size() == mesh.positions.size())
         h.colour = mesh.colours[i0] * bw + mesh.colours[i1] * bu + mesh.colours[i2] * bv;
+    if (mesh.tangents.size() == mesh.positions.size())
+        h.tangent =
+            mesh.tangents[i0] * bw + mesh.tangents[i1] * bu + mesh.tangents[i2] * bv;
     return h;
 }
 
@@ -358,7 +362,16 @@ bool begin_vertex(const RenderScene& rscene, const ViewCamera& camera,
     // Shading frame on the side the ray arrived from
     lane.p = hit.p;
     lane.ng = front ? hit.ng : -hit.ng;
-    lane.ns = hit.ns.dot(lane.ng) < 0 ? -hit.ns : hit.ns;
+    // A normal map turns the shading normal; the deep file keeps the surface's own
+    Imath::V3f ns = hit.ns;
+    if (mat.normal_texture >= 0 && hit.tangent != Imath::V4f(0.0f)) {
+        const Imath::V3f texel =
+            texture_rgb(scene, mat.normal_texture, hit.lookup(mat.normal_uv));
+        const Imath::V3f n((2 * texel.x - 1) * mat.normal_scale,
+                           (2 * texel.y - 1) * mat.normal_scale, 2 * texel.z - 1);
+        ns = mapped_normal(hit.ns, hit.tangent, n);
+    }
+    lane.ns = ns.dot(lane.ng) < 0 ? -ns : ns;
     orthonormal_basis(lane.ns, lane.s, lane.tv);
     lane.wo = lane.to_local(-dir);
 

@@ -85,6 +85,61 @@ UvTransform UvTransform::from_offset_rotation_scale(const Imath::V2f& offset,
     return t;
 }
 
+bool make_tangents(Mesh& mesh, int set) {
+    const std::vector<Imath::V2f>& uvs = set == 1 ? mesh.uvs1 : mesh.uvs;
+    const size_t n = mesh.positions.size();
+    if (uvs.size() != n || mesh.normals.size() != n)
+        return false;
+    std::vector<Imath::V3f> t(n, Imath::V3f(0)), b(n, Imath::V3f(0));
+    for (size_t f = 0; f + 2 < mesh.indices.size(); f += 3) {
+        const uint32_t i0 = mesh.indices[f], i1 = mesh.indices[f + 1],
+                       i2 = mesh.indices[f + 2];
+        // e1 = du1 T + dv1 B, e2 = du2 T + dv2 B, solved for T and B
+        const Imath::V3f e1 = mesh.positions[i1] - mesh.positions[i0],
+                         e2 = mesh.positions[i2] - mesh.positions[i0];
+        const Imath::V2f d1 = uvs[i1] - uvs[i0], d2 = uvs[i2] - uvs[i0];
+        const float det = d1.x * d2.y - d2.x * d1.y;
+        if (!(std::abs(det) > 0))
+            continue;
+        const Imath::V3f tf = (e1 * d2.y - e2 * d1.y) / det,
+                         bf = (e2 * d1.x - e1 * d2.x) / det;
+        for (uint32_t i : {i0, i1, i2}) {
+            t[i] += tf;
+            b[i] += bf;
+        }
+    }
+    mesh.tangents.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        const Imath::V3f& nn = mesh.normals[i];
+        Imath::V3f tt = t[i] - nn * nn.dot(t[i]);
+        if (!(tt.length2() > 0)) {
+            // No uv gradient here: any direction across the normal
+            tt = std::abs(nn.x) < 0.9f ? Imath::V3f(1, 0, 0).cross(nn)
+                                       : Imath::V3f(0, 1, 0).cross(nn);
+        }
+        tt.normalize();
+        // glTF's v runs down the image and a normal map's +Y up it: the bitangent the
+        // map means is -dP/dv
+        const float w = nn.cross(tt).dot(b[i]) > 0 ? -1.0f : 1.0f;
+        mesh.tangents[i] = Imath::V4f(tt.x, tt.y, tt.z, w);
+    }
+    return true;
+}
+
+Imath::V3f mapped_normal(const Imath::V3f& normal, const Imath::V4f& tangent,
+                         const Imath::V3f& n) {
+    Imath::V3f t(tangent.x, tangent.y, tangent.z);
+    t -= normal * normal.dot(t); // interpolated tangents drift off the normal's plane
+    const float lt = t.length();
+    if (!(lt > 0))
+        return normal;
+    t /= lt;
+    const Imath::V3f b = normal.cross(t) * (tangent.w < 0 ? -1.0f : 1.0f);
+    const Imath::V3f m = t * n.x + b * n.y + normal * n.z;
+    const float lm = m.length();
+    return lm > 0 && std::isfinite(lm) ? m / lm : normal;
+}
+
 bool passes_through(const Scene& scene, const Mesh& mesh, uint32_t tri, float u, float v,
                     float xi) {
     if (mesh.material < 0 || size_t(mesh.material) >= scene.materials.size())

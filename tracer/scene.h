@@ -54,6 +54,10 @@ struct Material {
     int metallic_roughness_texture = -1; // B = metallic, G = roughness (linear)
     Imath::V3f emissive{0, 0, 0}; // emissiveFactor * KHR_materials_emissive_strength
     int emissive_texture = -1;    // sRGB decoded
+    // normalTexture (linear): the tangent-space normal n = (2 rgb - 1) * (scale, scale,
+    // 1)
+    int normal_texture = -1;
+    float normal_scale = 1;
     bool double_sided = false;
     // alphaMode, on the alpha (base_alpha times the base colour texture's alpha times
     // COLOR_0's, as glTF 2.0 section 3.9.2 has it): Mask
@@ -64,7 +68,7 @@ struct Material {
     float alpha_cutoff = 0.5f;
     bool unlit = false; // KHR_materials_unlit: shows its base colour, unlit
     // Each texture reference's KHR_texture_transform
-    UvTransform base_colour_uv, metallic_roughness_uv, emissive_uv;
+    UvTransform base_colour_uv, metallic_roughness_uv, emissive_uv, normal_uv;
     std::string name;
 };
 
@@ -77,6 +81,10 @@ struct Mesh {
     std::vector<Imath::V2f> uvs1;      // TEXCOORD_1, empty if absent
     std::vector<Imath::V3f> colours;   // COLOR_0's RGB in [0, 1], empty if absent
     std::vector<float> alphas; // COLOR_0's alpha in [0, 1], empty if absent or RGB
+    // Per vertex, where the mesh's material has a normal map: the world-space unit
+    // tangent (the direction of increasing u) and in w the bitangent's sign, B = w (N x
+    // T); from TANGENT, or made by make_tangents
+    std::vector<Imath::V4f> tangents;
     std::vector<uint32_t>
         indices;       // 3 per triangle, always filled (0..n-1 for non-indexed)
     int material = -1; // -1 = glTF default material
@@ -141,6 +149,19 @@ inline Imath::V2f texture_coordinates(const Mesh& mesh, uint32_t tri, int set, f
     const uint32_t* i = &mesh.indices[3 * size_t(tri)];
     return uvs[i[0]] * w0 + uvs[i[1]] * w1 + uvs[i[2]] * w2;
 }
+
+// Tangents for every vertex of `mesh` from its positions, normals and texture
+// coordinate set `set` (glTF 2.0 section 3.7.2.1 asks for MikkTSpace's; these are the
+// per-vertex sums of each triangle's uv gradient, as Lengyel derives it, made orthogonal
+// to the normal, with w = +1 where N x T points up the image, towards decreasing v):
+// false, leaving the mesh as it was, where it has no such set.
+bool make_tangents(Mesh& mesh, int set);
+
+// The shading normal a normal map gives: n, the tangent-space normal (its texel decoded
+// and scaled), in the frame of the unit normal `normal` and the tangent `tangent`
+// (w the bitangent's sign), normalised; `normal` itself where that frame is degenerate.
+Imath::V3f mapped_normal(const Imath::V3f& normal, const Imath::V4f& tangent,
+                         const Imath::V3f& n);
 
 // Whether a ray passes through triangle `tri` of `mesh` at barycentrics (u, v) (the
 // weights of its second and third vertices, as Embree reports them), given a uniform

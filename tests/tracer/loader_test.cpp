@@ -816,6 +816,64 @@ TEST_F(TinyGltf, VertexColours) {
     EXPECT_TRUE(plain.meshes[0].alphas.empty());
 }
 
+// normalTexture: a linear texture and its scale; tangents made from the texture
+// coordinates where the primitive has no TANGENT, and TANGENT transformed where it has.
+// The triangle lies in z = 0 facing +z with u = x and v = 1 - y (glTF's v runs down the
+// image): the tangent is +x, and the bitangent N x T = +y points up the image, w = +1. A
+// mirroring node (scale -1 in x) turns a given tangent (1, 0, 0, 1) into (-1, 0, 0) and
+// its w to -1, which keeps the bitangent w (N' x T') = +y.
+TEST_F(TinyGltf, NormalMapAndTangents) {
+    ASSERT_TRUE(write_png_texel(m_dir / "n.png", {128, 128, 255}));
+    Bytes b = triangle_positions();
+    b.add<float>({0, 0, 1, 0, 0, 1, 0, 0, 1});          // NORMAL, at 36
+    b.add<float>({0, 1, 1, 1, 0, 0});                   // TEXCOORD_0, at 72
+    b.add<float>({1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1}); // TANGENT, at 96
+    auto document = [&](const std::string& node, const std::string& tangent) {
+        return R"("scenes": [{"nodes": [0]}], "scene": 0, "nodes": [)" + node +
+               R"(], "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1,
+                  "TEXCOORD_0": 2)" +
+               tangent + R"(}, "material": 0}]}],
+            "materials": [{"normalTexture": {"index": 0, "scale": 0.5}}],
+            "textures": [{"source": 0}], "images": [{"uri": "n.png"}],
+            "accessors": [
+                {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
+                {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"},
+                {"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC2"},
+                {"bufferView": 3, "componentType": 5126, "count": 3, "type": "VEC4"}],
+            "bufferViews": [{"buffer": 0, "byteLength": 36},
+                {"buffer": 0, "byteOffset": 36, "byteLength": 36},
+                {"buffer": 0, "byteOffset": 72, "byteLength": 24},
+                {"buffer": 0, "byteOffset": 96, "byteLength": 48}], )" +
+               b.buffer_json();
+    };
+    pixent::Scene made;
+    std::string error;
+    ASSERT_TRUE(load_text(document(R"({"mesh": 0})", ""), made, error)) << error;
+    ASSERT_EQ(made.materials.size(), 1u);
+    EXPECT_EQ(made.materials[0].normal_texture, 0);
+    EXPECT_FLOAT_EQ(made.materials[0].normal_scale, 0.5f);
+    ASSERT_EQ(made.textures.size(), 1u);
+    EXPECT_FALSE(made.textures[0].srgb);
+    EXPECT_NEAR(made.textures[0].texels[0], 128.0f / 255.0f, 1e-6f); // not sRGB decoded
+    EXPECT_TRUE(made.warnings.empty());
+    ASSERT_EQ(made.meshes[0].tangents.size(), 3u);
+    for (const Imath::V4f& t : made.meshes[0].tangents)
+        EXPECT_EQ(t, Imath::V4f(1, 0, 0, 1));
+
+    pixent::Scene given;
+    ASSERT_TRUE(
+        load_text(document(R"({"mesh": 0, "scale": [-1, 1, 1]})", R"(, "TANGENT": 3)"),
+                  given, error))
+        << error;
+    ASSERT_EQ(given.meshes[0].tangents.size(), 3u);
+    for (size_t i = 0; i < 3; ++i) {
+        const Imath::V4f& t = given.meshes[0].tangents[i];
+        EXPECT_EQ(t, Imath::V4f(-1, 0, 0, -1));
+        const V3f n = given.meshes[0].normals[i];
+        EXPECT_EQ(n.cross(V3f(t.x, t.y, t.z)) * t.w, V3f(0, 1, 0));
+    }
+}
+
 TEST_F(TinyGltf, SparseAccessor) {
     // Base positions from the buffer; sparse replaces vertex 2 with (0, 5, 0)
     Bytes b = triangle_positions();
@@ -1304,11 +1362,13 @@ TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
     ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {128, 128, 255}));
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", "", extra), scene, error))
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", extra),
+                          scene, error))
         << error;
     const std::vector<std::string> expected = {
         "extensions ignored: KHR_materials_transmission",
-        "1 material: normal map ignored"};
+        "mesh 0 ('tri') primitive 0 (node 0): normal map ignored, no texture "
+        "coordinates"};
     for (const std::string& e : expected)
         EXPECT_NE(std::find(scene.warnings.begin(), scene.warnings.end(), e),
                   scene.warnings.end())

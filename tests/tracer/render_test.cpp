@@ -562,6 +562,53 @@ TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight) {
     expect_unbiased(all_rays(r), rho / k_pi * lux * std::cos(a), "directional light");
 }
 
+// A normal map turns the shading normal: the plane of the test above, its texture
+// coordinates u = x, v = -y (glTF's v runs down the image) and its tangents made from
+// them, under a constant normal map of the tangent-space normal (0, sin t, cos t) scaled
+// by s in x and y. The map's +Y is up the image, world +y, so the shading normal leans
+// by t' = atan(s tan t) towards +y, away from the light, which comes from -y at a from
+// the vertical: L = rho / pi * E cos(a + t') everywhere.
+TEST_F(RenderTest, NormalMapTurnsTheShadingNormal) {
+    const double rho = 0.4, lux = 3, a = 0.6, t = 0.5;
+    for (double s : {1.0, 0.5}) {
+        Fixture fx;
+        test::FixtureMaterial m;
+        m.base = {float(rho), float(rho), float(rho)};
+        fx.materials.push_back(m);
+        fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
+        fx.camera.position = {0, 0, 2};
+        test::FixtureLight light;
+        light.type = "directional";
+        light.intensity = float(lux);
+        light.rotation[0] = float(std::sin(a / 2)); // about +X
+        light.rotation[3] = float(std::cos(a / 2));
+        fx.lights.push_back(light);
+        load(fx, [&](Scene& scene) {
+            Texture map;
+            map.width = map.height = 1;
+            map.channels = 3;
+            map.texels = {0.5f, float((std::sin(t) + 1) / 2),
+                          float((std::cos(t) + 1) / 2)};
+            scene.textures = {map};
+            scene.materials[0].normal_texture = 0;
+            scene.materials[0].normal_scale = float(s);
+            Mesh& mesh = scene.meshes[0];
+            mesh.uvs.clear();
+            for (const Imath::V3f& p : mesh.positions)
+                mesh.uvs.emplace_back(p.x, -p.y);
+            ASSERT_TRUE(make_tangents(mesh, 0));
+        });
+        RenderOptions o;
+        o.width = o.height = 8;
+        o.integrator.specular = false;
+        const Rendered r = run(o, uniform_rays(4));
+        const double leaned = std::atan(s * std::tan(t));
+        expect_unbiased(all_rays(r), rho / k_pi * lux * std::cos(a + leaned),
+                        s == 1 ? "scale 1" : "scale 1/2");
+        std::filesystem::remove_all(m_dir);
+    }
+}
+
 // A spot light pointing straight down from height 1: inside the cone the
 // point-light law times KHR_lights_punctual's smooth falloff,
 // clamp((cos - cos_outer) / (cos_inner - cos_outer), 0, 1)^2, and nothing
