@@ -12,10 +12,10 @@ constexpr float k_pi = 3.14159265358979323846f;
 // very sharp glossy ones.
 constexpr float k_min_alpha = 1e-3f;
 
-Imath::V3f schlick_fresnel(const Imath::V3f& f0, float cos_theta) {
+Imath::V3f schlick_fresnel(const Imath::V3f& f0, float f90, float cos_theta) {
     const float m = std::clamp(1.0f - cos_theta, 0.0f, 1.0f);
     const float m5 = m * m * m * m * m;
-    return f0 + (Imath::V3f(1.0f) - f0) * m5;
+    return f0 + (Imath::V3f(f90) - f0) * m5;
 }
 
 Imath::V3f cosine_hemisphere(const Imath::V2f& u) {
@@ -26,6 +26,13 @@ Imath::V3f cosine_hemisphere(const Imath::V2f& u) {
 
 } // namespace
 
+Imath::V3f dielectric_f0(float ior, float weight, const Imath::V3f& colour) {
+    const float r = (ior - 1) / (ior + 1);
+    return {std::min(r * r * colour.x, 1.0f) * weight,
+            std::min(r * r * colour.y, 1.0f) * weight,
+            std::min(r * r * colour.z, 1.0f) * weight};
+}
+
 void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t) {
     // Duff et al. 2017, "Building an orthonormal basis, revisited"
     const float sign = std::copysign(1.0f, n.z);
@@ -35,12 +42,14 @@ void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t) {
     t = Imath::V3f(b, sign + n.y * n.y * a, -n.y);
 }
 
-Bsdf::Bsdf(const Imath::V3f& base_colour, float metallic, float roughness,
-           bool specular) {
+Bsdf::Bsdf(const Imath::V3f& base_colour, float metallic, float roughness, bool specular,
+           const Imath::V3f& dielectric_f0, float dielectric_f90) {
     metallic = std::clamp(metallic, 0.0f, 1.0f);
     roughness = std::clamp(roughness, 0.0f, 1.0f);
     m_diffuse = base_colour * (1.0f - metallic);
-    m_f0 = Imath::V3f(0.04f) * (1.0f - metallic) + base_colour * metallic;
+    m_f0 = dielectric_f0 * (1.0f - metallic) + base_colour * metallic;
+    // glTF's default dielectric grazes at 1, as a metal does: no mix to round
+    m_f90 = dielectric_f90 == 1.0f ? 1.0f : dielectric_f90 * (1.0f - metallic) + metallic;
     m_alpha = std::max(k_min_alpha, roughness * roughness);
     m_specular = specular;
 }
@@ -61,7 +70,7 @@ float Bsdf::smith_g1(float cos_v) const {
 float Bsdf::specular_probability(const Imath::V3f& wo) const {
     if (!m_specular)
         return 0.0f;
-    const float ws = luminance(schlick_fresnel(m_f0, std::max(0.0f, wo.z)));
+    const float ws = luminance(schlick_fresnel(m_f0, m_f90, std::max(0.0f, wo.z)));
     const float wd = luminance(m_diffuse);
     if (wd <= 0.0f)
         return 1.0f;
@@ -91,7 +100,7 @@ Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi, float& pdf) co
             h /= len;
             const float d = ggx_d(h.z);
             const float cos_oh = wo.dot(h);
-            const Imath::V3f fr = schlick_fresnel(m_f0, std::max(0.0f, wi.dot(h)));
+            const Imath::V3f fr = schlick_fresnel(m_f0, m_f90, std::max(0.0f, wi.dot(h)));
             const float g = m_g1_o * smith_g1(wi.z);
             f += fr * (d * g / (4.0f * wo.z * wi.z));
             if (ps > 0.0f && cos_oh > 0.0f)

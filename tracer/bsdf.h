@@ -22,8 +22,12 @@ public:
     // base colour and metallic as glTF gives them; roughness is the
     // perceptual one, alpha = roughness^2. With `specular` false the GGX lobe
     // is left out (a Lambert-only model, for validation against closed forms).
+    // The dielectric's Fresnel reflectance runs from dielectric_f0 at normal incidence
+    // to dielectric_f90 at grazing (glTF's 0.04 and 1, or KHR_materials_ior's and
+    // KHR_materials_specular's); a metal's from its base colour to 1.
     Bsdf(const Imath::V3f& base_colour, float metallic, float roughness,
-         bool specular = true);
+         bool specular = true, const Imath::V3f& dielectric_f0 = Imath::V3f(0.04f),
+         float dielectric_f90 = 1.0f);
 
     Imath::V3f eval(const Imath::V3f& wo, const Imath::V3f& wi) const;
     float pdf(const Imath::V3f& wo, const Imath::V3f& wi) const;
@@ -44,12 +48,18 @@ private:
     float smith_g1(float cos_v) const;
 
     Imath::V3f m_diffuse; // base colour * (1 - metallic)
-    Imath::V3f m_f0;      // mix(0.04, base colour, metallic)
+    Imath::V3f m_f0;      // mix(dielectric f0, base colour, metallic)
+    float m_f90 = 1;      // mix(dielectric f90, 1, metallic)
     float m_alpha;
     bool m_specular;
     mutable Imath::V3f m_wo{0, 0, 0}; // z = 0: nothing prepared yet
     mutable float m_ps = 0, m_g1_o = 0;
 };
+
+// A dielectric's reflectance at normal incidence by KHR_materials_ior and
+// KHR_materials_specular: min(((ior - 1) / (ior + 1))^2 colour, 1) weight, per channel
+// (its reflectance at grazing is the weight itself).
+Imath::V3f dielectric_f0(float ior, float weight, const Imath::V3f& colour);
 
 // Unit vectors s, t completing n to a right-handed orthonormal frame.
 void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t);

@@ -845,6 +845,7 @@ public:
             normal.extensions = g.normalTexture.extensions;
             mat.normal_texture = texture(normal, false, int(i), mat.normal_uv);
             mat.normal_scale = float(g.normalTexture.scale);
+            dielectric(g, int(i), mat);
             mat.double_sided = g.doubleSided;
             mat.alpha_mode = g.alphaMode == "MASK"    ? Material::AlphaMode::Mask
                              : g.alphaMode == "BLEND" ? Material::AlphaMode::Blend
@@ -874,6 +875,45 @@ private:
     // KHR_materials_pbrSpecularGlossiness (archived; checked by validate_model), which
     // takes the place of pbrMetallicRoughness where a renderer reads it: approximated
     // as a dielectric of the diffuse colour and roughness 1 - glossiness.
+    // A textureInfo inside an extension, which tinygltf leaves as JSON values (checked by
+    // validate_model)
+    static tinygltf::TextureInfo texture_info(const tinygltf::Value& t) {
+        tinygltf::TextureInfo info;
+        info.index = t.Get("index").GetNumberAsInt();
+        if (t.Has("texCoord"))
+            info.texCoord = t.Get("texCoord").GetNumberAsInt();
+        if (t.Has("extensions") && t.Get("extensions").Has("KHR_texture_transform"))
+            info.extensions["KHR_texture_transform"] =
+                t.Get("extensions").Get("KHR_texture_transform");
+        return info;
+    }
+
+    // KHR_materials_ior and KHR_materials_specular: the dielectric's reflectance
+    void dielectric(const tinygltf::Material& g, int material, Material& mat) {
+        if (auto ior = g.extensions.find("KHR_materials_ior");
+            ior != g.extensions.end() && ior->second.Has("ior"))
+            mat.ior = float(ior->second.Get("ior").GetNumberAsDouble());
+        auto ext = g.extensions.find("KHR_materials_specular");
+        if (ext == g.extensions.end())
+            return;
+        const tinygltf::Value& v = ext->second;
+        if (v.Has("specularFactor"))
+            mat.specular_factor = float(v.Get("specularFactor").GetNumberAsDouble());
+        if (v.Has("specularColorFactor")) {
+            const tinygltf::Value& c = v.Get("specularColorFactor");
+            mat.specular_colour = Imath::V3f(float(c.Get(0).GetNumberAsDouble()),
+                                             float(c.Get(1).GetNumberAsDouble()),
+                                             float(c.Get(2).GetNumberAsDouble()));
+        }
+        if (v.Has("specularTexture"))
+            mat.specular_texture = texture(texture_info(v.Get("specularTexture")), false,
+                                           material, mat.specular_uv);
+        if (v.Has("specularColorTexture"))
+            mat.specular_colour_texture =
+                texture(texture_info(v.Get("specularColorTexture")), true, material,
+                        mat.specular_colour_uv);
+    }
+
     void specular_glossiness(const tinygltf::Value& v, int material, Material& mat) {
         ++m_specular_glossiness;
         if (v.Has("diffuseFactor")) {
@@ -883,17 +923,9 @@ private:
                                          float(d.Get(2).GetNumberAsDouble()));
             mat.base_alpha = float(d.Get(3).GetNumberAsDouble());
         }
-        if (v.Has("diffuseTexture")) {
-            const tinygltf::Value& t = v.Get("diffuseTexture");
-            tinygltf::TextureInfo info;
-            info.index = t.Get("index").GetNumberAsInt();
-            if (t.Has("texCoord"))
-                info.texCoord = t.Get("texCoord").GetNumberAsInt();
-            if (t.Has("extensions") && t.Get("extensions").Has("KHR_texture_transform"))
-                info.extensions["KHR_texture_transform"] =
-                    t.Get("extensions").Get("KHR_texture_transform");
-            mat.base_colour_texture = texture(info, true, material, mat.base_colour_uv);
-        }
+        if (v.Has("diffuseTexture"))
+            mat.base_colour_texture = texture(texture_info(v.Get("diffuseTexture")), true,
+                                              material, mat.base_colour_uv);
         mat.metallic = 0;
         mat.roughness = 1.0f - (v.Has("glossinessFactor")
                                     ? float(v.Get("glossinessFactor").GetNumberAsDouble())

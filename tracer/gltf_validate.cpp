@@ -206,7 +206,7 @@ private:
                                    pbr.metallicRoughnessTexture) ||
                 !texture_transform(who, "emissiveTexture", mat.emissiveTexture))
                 return false;
-            if (!specular_glossiness(who, mat))
+            if (!specular_glossiness(who, mat) || !dielectric(who, mat))
                 return false;
             if (mat.alphaMode != "OPAQUE" && mat.alphaMode != "MASK" &&
                 mat.alphaMode != "BLEND")
@@ -223,6 +223,69 @@ private:
             }
         }
         return true;
+    }
+
+    // A textureInfo `name` inside extension object `v` (`what` names the extension of
+    // material `who`): an object whose integer index names a texture, with an integer
+    // texCoord >= 0 if any, and its KHR_texture_transform checked as any other's
+    bool extension_texture(const std::string& who, const std::string& what,
+                           const char* name, const tinygltf::Value& v) {
+        if (!v.Has(name))
+            return true;
+        const tinygltf::Value& t = v.Get(name);
+        if (!t.IsObject() || !t.Has("index") || !t.Get("index").IsInt())
+            return fail(what + ": " + name + " has no integer index");
+        if (!resolve(what + " " + name, "texture", t.Get("index").GetNumberAsInt(),
+                     m.textures, false))
+            return false;
+        if (t.Has("texCoord") &&
+            (!t.Get("texCoord").IsInt() || t.Get("texCoord").GetNumberAsInt() < 0))
+            return fail(what + ": " + name + " texCoord must be an integer >= 0");
+        if (t.Has("extensions") && t.Get("extensions").Has("KHR_texture_transform")) {
+            tinygltf::TextureInfo info;
+            info.extensions["KHR_texture_transform"] =
+                t.Get("extensions").Get("KHR_texture_transform");
+            if (!texture_transform(who, name, info))
+                return false;
+        }
+        return true;
+    }
+
+    // KHR_materials_ior: ior a finite number >= 1, or 0; KHR_materials_specular:
+    // specularFactor in [0, 1], specularColorFactor 3 finite numbers >= 0, and its two
+    // textures
+    bool dielectric(const std::string& who, const tinygltf::Material& mat) {
+        if (auto ior = mat.extensions.find("KHR_materials_ior");
+            ior != mat.extensions.end() && ior->second.Has("ior")) {
+            const tinygltf::Value& v = ior->second.Get("ior");
+            const double x = v.IsNumber() ? v.GetNumberAsDouble() : -1;
+            if (!finite_float(x) || !(x == 0 || x >= 1))
+                return fail(who + ": KHR_materials_ior: ior must be a number >= 1, or 0");
+        }
+        auto ext = mat.extensions.find("KHR_materials_specular");
+        if (ext == mat.extensions.end())
+            return true;
+        const tinygltf::Value& v = ext->second;
+        const std::string what = who + ": KHR_materials_specular";
+        if (!v.IsObject())
+            return fail(what + " is not an object");
+        if (v.Has("specularFactor")) {
+            const tinygltf::Value& f = v.Get("specularFactor");
+            if (!f.IsNumber() || !(f.GetNumberAsDouble() >= 0) ||
+                !(f.GetNumberAsDouble() <= 1))
+                return fail(what + ": specularFactor must be a number in [0, 1]");
+        }
+        if (v.Has("specularColorFactor")) {
+            const tinygltf::Value& c = v.Get("specularColorFactor");
+            bool ok = c.IsArray() && c.ArrayLen() == 3;
+            for (int k = 0; ok && k < 3; ++k)
+                ok = c.Get(k).IsNumber() && finite_float(c.Get(k).GetNumberAsDouble()) &&
+                     c.Get(k).GetNumberAsDouble() >= 0;
+            if (!ok)
+                return fail(what + ": specularColorFactor must be 3 finite numbers >= 0");
+        }
+        return extension_texture(who, what, "specularTexture", v) &&
+               extension_texture(who, what, "specularColorTexture", v);
     }
 
     // KHR_materials_pbrSpecularGlossiness, as far as the loader reads it: diffuseFactor
@@ -250,25 +313,7 @@ private:
                 !(g.GetNumberAsDouble() <= 1))
                 return fail(what + ": glossinessFactor must be a number in [0, 1]");
         }
-        if (v.Has("diffuseTexture")) {
-            const tinygltf::Value& t = v.Get("diffuseTexture");
-            if (!t.IsObject() || !t.Has("index") || !t.Get("index").IsInt())
-                return fail(what + ": diffuseTexture has no integer index");
-            if (!resolve(what + " diffuseTexture", "texture",
-                         t.Get("index").GetNumberAsInt(), m.textures, false))
-                return false;
-            if (t.Has("texCoord") &&
-                (!t.Get("texCoord").IsInt() || t.Get("texCoord").GetNumberAsInt() < 0))
-                return fail(what + ": diffuseTexture texCoord must be an integer >= 0");
-            if (t.Has("extensions") && t.Get("extensions").Has("KHR_texture_transform")) {
-                tinygltf::TextureInfo info;
-                info.extensions["KHR_texture_transform"] =
-                    t.Get("extensions").Get("KHR_texture_transform");
-                if (!texture_transform(who, "diffuseTexture", info))
-                    return false;
-            }
-        }
-        return true;
+        return extension_texture(who, what, "diffuseTexture", v);
     }
 
     // KHR_texture_transform: offset and scale 2 finite numbers, rotation a finite
@@ -477,6 +522,7 @@ bool extension_supported(const std::string& name) {
     static const char* supported[] = {
         "EXT_texture_webp",     "KHR_draco_mesh_compression",
         "KHR_lights_punctual",  "KHR_materials_emissive_strength",
+        "KHR_materials_ior",    "KHR_materials_specular",
         "KHR_materials_unlit",  "KHR_mesh_quantization",
         "KHR_texture_transform"};
     return std::find(std::begin(supported), std::end(supported), name) !=

@@ -382,7 +382,23 @@ bool begin_vertex(const RenderScene& rscene, const ViewCamera& camera,
         roughness *= mr.y;
         metallic *= mr.z;
     }
-    lane.bsdf.emplace(base_colour(), metallic, roughness, options.specular);
+    if (mat.default_dielectric()) {
+        lane.bsdf.emplace(base_colour(), metallic, roughness, options.specular);
+    } else {
+        // KHR_materials_ior and KHR_materials_specular
+        float weight = mat.specular_factor;
+        if (mat.specular_texture >= 0)
+            weight *=
+                texture_rgba(scene, mat.specular_texture, hit.lookup(mat.specular_uv)).w;
+        Imath::V3f colour = mat.specular_colour;
+        if (mat.specular_colour_texture >= 0) {
+            const Imath::V3f t = texture_rgb(scene, mat.specular_colour_texture,
+                                             hit.lookup(mat.specular_colour_uv));
+            colour = Imath::V3f(colour.x * t.x, colour.y * t.y, colour.z * t.z);
+        }
+        lane.bsdf.emplace(base_colour(), metallic, roughness, options.specular,
+                          dielectric_f0(mat.ior, weight, colour), weight);
+    }
     lane.origin = hit.p + lane.ng * offset_scale(hit.p);
     return true;
 }

@@ -54,8 +54,19 @@ struct Material {
     int metallic_roughness_texture = -1; // B = metallic, G = roughness (linear)
     Imath::V3f emissive{0, 0, 0}; // emissiveFactor * KHR_materials_emissive_strength
     int emissive_texture = -1;    // sRGB decoded
-    // normalTexture (linear): the tangent-space normal n = (2 rgb - 1) * (scale, scale,
-    // 1)
+    // The dielectric's reflectance (KHR_materials_ior, KHR_materials_specular): at normal
+    // incidence min(((ior - 1) / (ior + 1))^2 specular_colour, 1) specular_factor, at
+    // grazing specular_factor; the factors times their textures' (specular_texture's
+    // alpha, specular_colour_texture's sRGB colour)
+    float ior = 1.5f;
+    float specular_factor = 1;
+    Imath::V3f specular_colour{1, 1, 1};
+    int specular_texture = -1, specular_colour_texture = -1;
+    bool default_dielectric() const {
+        return ior == 1.5f && specular_factor == 1 && specular_colour == Imath::V3f(1) &&
+               specular_texture < 0 && specular_colour_texture < 0;
+    }
+    // normalTexture (linear): the tangent-space normal n = (2 rgb - 1) (scale, scale, 1)
     int normal_texture = -1;
     float normal_scale = 1;
     bool double_sided = false;
@@ -68,7 +79,8 @@ struct Material {
     float alpha_cutoff = 0.5f;
     bool unlit = false; // KHR_materials_unlit: shows its base colour, unlit
     // Each texture reference's KHR_texture_transform
-    UvTransform base_colour_uv, metallic_roughness_uv, emissive_uv, normal_uv;
+    UvTransform base_colour_uv, metallic_roughness_uv, emissive_uv, normal_uv,
+        specular_uv, specular_colour_uv;
     std::string name;
 };
 

@@ -42,6 +42,39 @@ TEST(Bsdf, LambertOnlyIsAlbedoOverPi) {
     EXPECT_EQ(b.eval(wo, Imath::V3f(0, 0.6f, -0.8f)), Imath::V3f(0.0f));
 }
 
+// KHR_materials_ior and KHR_materials_specular: f0 = min(((ior - 1) / (ior + 1))^2
+// colour, 1) weight. ior 2 gives (1/3)^2 = 1/9; colour (1, 1/2, 20) and weight 1/2 give
+// (1/18, 1/36, 1/2), the last clamped at 1 before the weight.
+TEST(Bsdf, DielectricF0FromIorAndSpecular) {
+    const Imath::V3f f0 = pixent::dielectric_f0(2.0f, 0.5f, {1.0f, 0.5f, 20.0f});
+    EXPECT_NEAR(f0.x, 1.0 / 18, 1e-7);
+    EXPECT_NEAR(f0.y, 1.0 / 36, 1e-7);
+    EXPECT_NEAR(f0.z, 0.5, 1e-7);
+    const Imath::V3f glass = pixent::dielectric_f0(1.5f, 1, Imath::V3f(1));
+    EXPECT_NEAR(glass.x, 0.04, 1e-7); // glTF's default dielectric
+}
+
+// The specular lobe in the mirror direction, where the half vector is the normal:
+// D = 1 / (pi alpha^2), G = G1(cos t)^2 with G1(c) = 2c / (c + sqrt(alpha^2 + (1 -
+// alpha^2) c^2)), and Schlick's F = f0 + (f90 - f0) (1 - cos t)^5, so f = F D G / (4
+// cos^2 t); a black dielectric has no diffuse lobe to add. At t = 1.2 the (1 - cos t)^5
+// = 0.106 share of f90 shows.
+TEST(Bsdf, DielectricFresnelRunsFromF0ToF90) {
+    const double f0 = 0.1, f90 = 0.6, roughness = 0.5, a = roughness * roughness;
+    const Bsdf b({0, 0, 0}, 0, float(roughness), true, Imath::V3f(float(f0)), float(f90));
+    for (double t : {0.0, 1.2}) {
+        const Imath::V3f wo = direction(t, 0.4), wi = direction(t, 0.4 + k_pi);
+        const double c = std::cos(t);
+        const double g1 = 2 * c / (c + std::sqrt(a * a + (1 - a * a) * c * c));
+        const double fresnel = f0 + (f90 - f0) * std::pow(1 - c, 5);
+        const double expected = fresnel / (k_pi * a * a) * g1 * g1 / (4 * c * c);
+        const Imath::V3f f = b.eval(wo, wi);
+        EXPECT_NEAR(f.x, expected, 1e-5 * expected) << "theta " << t;
+        EXPECT_EQ(f.x, f.y);
+        EXPECT_EQ(f.x, f.z);
+    }
+}
+
 TEST(Bsdf, MetalHasNoDiffuseAndF0IsBaseColour) {
     const Bsdf b({0.9f, 0.6f, 0.3f}, 1, 0.5f);
     EXPECT_EQ(b.diffuse(), Imath::V3f(0.0f));

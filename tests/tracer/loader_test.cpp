@@ -1313,6 +1313,50 @@ TEST_F(TinyGltf, TextureTransform) {
 
 // KHR_materials_pbrSpecularGlossiness is approximated: the diffuse colour and texture
 // as the base colour, not metallic, roughness 1 - glossiness, with one warning
+// KHR_materials_ior and KHR_materials_specular: their factors and textures (the colour
+// texture sRGB, the weight texture linear, each with its own KHR_texture_transform);
+// without them a material is glTF's default dielectric. An ior in (0, 1) and a
+// specularFactor above 1 are refused.
+TEST_F(TinyGltf, IorAndSpecular) {
+    ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
+    auto materials = [](const std::string& ior, const std::string& factor) {
+        return R"(,
+        "extensionsUsed": ["KHR_materials_ior", "KHR_materials_specular"],
+        "materials": [{"extensions": {"KHR_materials_ior": {"ior": )" +
+               ior + R"(},
+            "KHR_materials_specular": {"specularFactor": )" +
+               factor + R"(, "specularColorFactor": [1, 0.5, 2],
+                "specularTexture": {"index": 0},
+                "specularColorTexture": {"index": 0, "extensions": {
+                    "KHR_texture_transform": {"offset": [0.5, 0]}}}}}}, {}],
+        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
+    };
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(
+        one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials("2.0", "0.5")),
+        scene, error))
+        << error;
+    const pixent::Material& m = scene.materials[0];
+    EXPECT_EQ(m.ior, 2.0f);
+    EXPECT_EQ(m.specular_factor, 0.5f);
+    EXPECT_EQ(m.specular_colour, V3f(1, 0.5f, 2));
+    ASSERT_GE(m.specular_texture, 0);
+    ASSERT_GE(m.specular_colour_texture, 0);
+    EXPECT_FALSE(scene.textures[size_t(m.specular_texture)].srgb);
+    EXPECT_TRUE(scene.textures[size_t(m.specular_colour_texture)].srgb);
+    EXPECT_EQ(m.specular_colour_uv.apply(V2f(0.25f, 0.5f)), V2f(0.75f, 0.5f));
+    EXPECT_FALSE(m.default_dielectric());
+    EXPECT_TRUE(scene.materials[1].default_dielectric());
+    EXPECT_TRUE(scene.warnings.empty());
+
+    expect_failure(one_triangle(R"({"mesh": 0})", "", materials("0.5", "0.5")),
+                   "material 0: KHR_materials_ior: ior must be a number >= 1, or 0");
+    expect_failure(one_triangle(R"({"mesh": 0})", "", materials("1.5", "2")),
+                   "material 0: KHR_materials_specular: specularFactor must be a number "
+                   "in [0, 1]");
+}
+
 TEST_F(TinyGltf, SpecularGlossinessApproximated) {
     ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
     const std::string materials = R"(,
