@@ -4,9 +4,6 @@
 
 #include <draco/compression/decode.h>
 #include <draco/mesh/mesh.h>
-#include <nlohmann/json.hpp>
-
-#include <cstring>
 
 namespace pixent::gltf {
 
@@ -15,71 +12,6 @@ namespace {
 constexpr const char* k_draco = "KHR_draco_mesh_compression";
 
 } // namespace
-
-std::vector<unsigned char>
-without_draco_indices(const std::vector<unsigned char>& document) {
-    // The JSON text: the whole .gltf, or a GLB's first chunk (its header checked first)
-    const bool glb = document.size() >= 4 && std::memcmp(document.data(), "glTF", 4) == 0;
-    auto u32 = [&](size_t at) {
-        return uint32_t(document[at]) | uint32_t(document[at + 1]) << 8 |
-               uint32_t(document[at + 2]) << 16 | uint32_t(document[at + 3]) << 24;
-    };
-    size_t begin = 0, length = document.size();
-    if (glb) {
-        if (document.size() < 20 || std::memcmp(document.data() + 16, "JSON", 4) != 0 ||
-            u32(12) > document.size() - 20)
-            return {};
-        begin = 20;
-        length = u32(12);
-    }
-    const char* text = reinterpret_cast<const char*>(document.data()) + begin;
-    if (std::string_view(text, length).find(k_draco) == std::string_view::npos)
-        return {};
-    nlohmann::json j = nlohmann::json::parse(text, text + length, nullptr, false);
-    if (j.is_discarded() || !j.is_object() || !j.contains("meshes") ||
-        !j["meshes"].is_array())
-        return {}; // tinygltf says what is wrong with it
-    const nlohmann::json* accessors = j.contains("accessors") ? &j["accessors"] : nullptr;
-    bool changed = false;
-    for (nlohmann::json& mesh : j["meshes"]) {
-        if (!mesh.is_object() || !mesh.contains("primitives") ||
-            !mesh["primitives"].is_array())
-            continue;
-        for (nlohmann::json& p : mesh["primitives"]) {
-            if (!p.is_object() || !p.contains("indices") ||
-                !p["indices"].is_number_integer() || !p.contains("extensions") ||
-                !p["extensions"].is_object() || !p["extensions"].contains(k_draco))
-                continue;
-            const int64_t a = p["indices"].get<int64_t>();
-            if (accessors && accessors->is_array() && a >= 0 &&
-                size_t(a) < accessors->size() && (*accessors)[size_t(a)].is_object() &&
-                (*accessors)[size_t(a)].contains("bufferView"))
-                continue; // tinygltf takes it as it is
-            p.erase("indices");
-            changed = true;
-        }
-    }
-    if (!changed)
-        return {};
-    std::string json = j.dump();
-    if (!glb)
-        return std::vector<unsigned char>(json.begin(), json.end());
-    // The GLB again: header, the new JSON chunk padded with spaces, the chunks after it
-    json.append((4 - json.size() % 4) % 4, ' ');
-    const size_t rest = document.size() - 20 - length;
-    std::vector<unsigned char> out(20 + json.size() + rest);
-    auto put = [&](size_t at, uint32_t v) {
-        for (int b = 0; b < 4; ++b)
-            out[at + size_t(b)] = uint8_t(v >> (8 * b));
-    };
-    std::memcpy(out.data(), document.data(), 8); // magic and version
-    put(8, uint32_t(out.size()));
-    put(12, uint32_t(json.size()));
-    std::memcpy(out.data() + 16, "JSON", 4);
-    std::memcpy(out.data() + 20, json.data(), json.size());
-    std::memcpy(out.data() + 20 + json.size(), document.data() + 20 + length, rest);
-    return out;
-}
 
 bool has_draco(const tinygltf::Primitive& primitive) {
     return primitive.extensions.count(k_draco) != 0;

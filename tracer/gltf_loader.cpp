@@ -1271,9 +1271,9 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
     const bool binary = is_binary_gltf(path);
     if (binary && !check_glb_file(path, error))
         return false;
-    // A KHR_draco_mesh_compression document goes to tinygltf from memory, without the
-    // indices accessors tinygltf 2.7 would refuse (gltf::without_draco_indices)
-    if (document_json(path).find("KHR_draco_mesh_compression") != std::string::npos) {
+    // A document with what tinygltf 2.7 would refuse goes to it from memory, rewritten
+    // (gltf::rewritten_for_tinygltf)
+    if (gltf::needs_rewrite(document_json(path))) {
         std::error_code ec;
         const uintmax_t size = std::filesystem::file_size(path, ec);
         std::vector<unsigned char> bytes(ec ? 0 : size_t(size));
@@ -1283,7 +1283,7 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
             error = "cannot read the file";
             return false;
         }
-        std::vector<unsigned char> rewritten = gltf::without_draco_indices(bytes);
+        std::vector<unsigned char> rewritten = gltf::rewritten_for_tinygltf(bytes);
         if (!rewritten.empty()) {
             std::vector<unsigned char>().swap(bytes);
             return load_bytes(rewritten, OIIO::Filesystem::parent_path(path), path, scene,
@@ -1303,7 +1303,7 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
 bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
                            const std::string& base_dir, Scene& scene, std::string& error,
                            const LoadOptions& options) {
-    const std::vector<unsigned char> rewritten = gltf::without_draco_indices(bytes);
+    const std::vector<unsigned char> rewritten = gltf::rewritten_for_tinygltf(bytes);
     return load_bytes(rewritten.empty() ? bytes : rewritten, base_dir,
                       base_dir + "/(memory)", scene, error, options);
 }

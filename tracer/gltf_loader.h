@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace pixent::gltf {
@@ -65,12 +66,16 @@ struct DracoPrimitive {
     }
 };
 
-// tinygltf 2.7 refuses a primitive whose indices accessor has no bufferView, which is how
-// a KHR_draco_mesh_compression document declares the indices its Draco data holds. The
-// document (.gltf text or GLB) rewritten without those primitives' "indices" (the loader
-// takes their triangles from the Draco data), or empty where it has none.
+// Two things tinygltf 2.7 refuses that the loader reads: a primitive whose indices
+// accessor has no bufferView, which is how a KHR_draco_mesh_compression document
+// declares the indices its Draco data holds, and an image whose data URI is
+// image/webp. The document (.gltf text or GLB) rewritten, those primitives without their
+// "indices" (the loader takes their triangles from the Draco data) and those URIs as
+// application/octet-stream (the WebP is known by its bytes); empty where it has neither.
 std::vector<unsigned char>
-without_draco_indices(const std::vector<unsigned char>& document);
+rewritten_for_tinygltf(const std::vector<unsigned char>& document);
+// Whether a document's JSON text may need that
+bool needs_rewrite(std::string_view json);
 
 // Whether the primitive carries KHR_draco_mesh_compression
 bool has_draco(const tinygltf::Primitive& primitive);

@@ -1069,26 +1069,38 @@ TEST_F(TinyGltf, ImageStbCannotReadIsDecodedByOpenImageIO) {
 
 // EXT_texture_webp: a texture's WebP source is decoded through OpenImageIO, and wins over
 // its fallback source. The WebP is in a bufferView, so it is known by its bytes.
-TEST_F(TinyGltf, WebpTexture) {
-    const fs::path webp = m_dir / "tex.webp";
-    {
-        auto out = OIIO::ImageOutput::create("tex.webp");
-        ASSERT_TRUE(out);
-        std::vector<unsigned char> pixels(4 * 4 * 3);
-        for (size_t i = 0; i < pixels.size(); i += 3) {
-            pixels[i] = 255;
-            pixels[i + 1] = 128;
-            pixels[i + 2] = 0;
-        }
-        OIIO::ImageSpec spec(4, 4, 3, OIIO::TypeDesc::UINT8);
-        spec.attribute("compression", "lossless");
-        ASSERT_TRUE(out->open(webp.string(), spec));
-        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, pixels.data()));
-        ASSERT_TRUE(out->close());
+// The bytes of a lossless 4 x 4 WebP of sRGB (255, 128, 0), written by OpenImageIO to
+// `path`; empty if it cannot be
+std::vector<unsigned char> orange_webp(const fs::path& path) {
+    auto out = OIIO::ImageOutput::create("tex.webp");
+    if (!out)
+        return {};
+    std::vector<unsigned char> pixels(4 * 4 * 3);
+    for (size_t i = 0; i < pixels.size(); i += 3) {
+        pixels[i] = 255;
+        pixels[i + 1] = 128;
+        pixels[i + 2] = 0;
     }
-    std::ifstream in(webp, std::ios::binary);
-    const std::vector<unsigned char> bytes{std::istreambuf_iterator<char>(in),
-                                           std::istreambuf_iterator<char>()};
+    OIIO::ImageSpec spec(4, 4, 3, OIIO::TypeDesc::UINT8);
+    spec.attribute("compression", "lossless");
+    if (!out->open(path.string(), spec) ||
+        !out->write_image(OIIO::TypeDesc::UINT8, pixels.data()) || !out->close())
+        return {};
+    std::ifstream in(path, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void expect_orange(const pixent::Texture& t) {
+    ASSERT_EQ(t.width, 4);
+    ASSERT_GE(t.channels, 3);
+    EXPECT_NEAR(t.texels[0], 1.0f, 1e-6);
+    EXPECT_NEAR(t.texels[1], srgb_to_linear(128 / 255.0f), 1e-6);
+    EXPECT_NEAR(t.texels[2], 0.0f, 1e-6);
+}
+
+TEST_F(TinyGltf, WebpTexture) {
+    const std::vector<unsigned char> bytes = orange_webp(m_dir / "tex.webp");
+    ASSERT_FALSE(bytes.empty());
     Bytes b = triangle_positions();
     b.data.insert(b.data.end(), bytes.begin(), bytes.end());
     const std::string materials =
@@ -1111,17 +1123,33 @@ TEST_F(TinyGltf, WebpTexture) {
     ASSERT_TRUE(write_png_texel(m_dir / "missing-fallback.png", {0, 0, 255}));
     ASSERT_TRUE(load_text(document, scene, error)) << error;
     ASSERT_EQ(scene.textures.size(), 1u);
-    const pixent::Texture& t = scene.textures[0];
-    ASSERT_EQ(t.width, 4);
-    ASSERT_GE(t.channels, 3);
-    EXPECT_NEAR(t.texels[0], 1.0f, 1e-6);
-    EXPECT_NEAR(t.texels[1], srgb_to_linear(128 / 255.0f), 1e-6);
-    EXPECT_NEAR(t.texels[2], 0.0f, 1e-6);
+    expect_orange(scene.textures[0]);
 
     expect_failure(one_triangle(R"({"mesh": 0})", "",
                                 R"(, "textures": [{"extensions": {"EXT_texture_webp": {
                                        "source": 3}}}])"),
                    "texture 0 EXT_texture_webp: image 3 does not exist");
+}
+
+// The same WebP in a data URI, which tinygltf 2.7 does not decode for image/webp: the
+// loader hands the document to it with the URI as application/octet-stream.
+TEST_F(TinyGltf, WebpTextureInADataUri) {
+    const std::vector<unsigned char> bytes = orange_webp(m_dir / "tex.webp");
+    ASSERT_FALSE(bytes.empty());
+    ASSERT_TRUE(write_png_texel(m_dir / "fallback.png", {0, 0, 255}));
+    const std::string materials =
+        R"(, "extensionsUsed": ["EXT_texture_webp"],
+        "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+        "textures": [{"source": 1, "extensions": {"EXT_texture_webp": {"source": 0}}}],
+        "images": [{"uri": "data:image/webp;base64,)" +
+        base64(bytes) + R"("}, {"uri": "fallback.png"}])";
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials),
+                          scene, error))
+        << error;
+    ASSERT_EQ(scene.textures.size(), 1u);
+    expect_orange(scene.textures[0]);
 }
 
 // An image neither stb_image nor OpenImageIO decodes is an error where a texture in use
