@@ -225,6 +225,27 @@ private:
         return true;
     }
 
+    // Member `name` of extension object `v`, where it has one: a number in [0, 1]
+    static bool unit_number(const tinygltf::Value& v, const char* name) {
+        if (!v.Has(name))
+            return true;
+        const tinygltf::Value& x = v.Get(name);
+        return x.IsNumber() && x.GetNumberAsDouble() >= 0 && x.GetNumberAsDouble() <= 1;
+    }
+
+    // ... or an array of `count` finite numbers, each >= 0 if `non_negative`
+    static bool finite_numbers(const tinygltf::Value& v, const char* name, int count,
+                               bool non_negative) {
+        if (!v.Has(name))
+            return true;
+        const tinygltf::Value& a = v.Get(name);
+        bool ok = a.IsArray() && a.ArrayLen() == size_t(count);
+        for (int k = 0; ok && k < count; ++k)
+            ok = a.Get(k).IsNumber() && finite_float(a.Get(k).GetNumberAsDouble()) &&
+                 (!non_negative || a.Get(k).GetNumberAsDouble() >= 0);
+        return ok;
+    }
+
     // A textureInfo `name` inside extension object `v` (`what` names the extension of
     // material `who`): an object whose integer index names a texture, with an integer
     // texCoord >= 0 if any, and its KHR_texture_transform checked as any other's
@@ -269,21 +290,10 @@ private:
         const std::string what = who + ": KHR_materials_specular";
         if (!v.IsObject())
             return fail(what + " is not an object");
-        if (v.Has("specularFactor")) {
-            const tinygltf::Value& f = v.Get("specularFactor");
-            if (!f.IsNumber() || !(f.GetNumberAsDouble() >= 0) ||
-                !(f.GetNumberAsDouble() <= 1))
-                return fail(what + ": specularFactor must be a number in [0, 1]");
-        }
-        if (v.Has("specularColorFactor")) {
-            const tinygltf::Value& c = v.Get("specularColorFactor");
-            bool ok = c.IsArray() && c.ArrayLen() == 3;
-            for (int k = 0; ok && k < 3; ++k)
-                ok = c.Get(k).IsNumber() && finite_float(c.Get(k).GetNumberAsDouble()) &&
-                     c.Get(k).GetNumberAsDouble() >= 0;
-            if (!ok)
-                return fail(what + ": specularColorFactor must be 3 finite numbers >= 0");
-        }
+        if (!unit_number(v, "specularFactor"))
+            return fail(what + ": specularFactor must be a number in [0, 1]");
+        if (!finite_numbers(v, "specularColorFactor", 3, true))
+            return fail(what + ": specularColorFactor must be 3 finite numbers >= 0");
         return extension_texture(who, what, "specularTexture", v) &&
                extension_texture(who, what, "specularColorTexture", v);
     }
@@ -299,20 +309,10 @@ private:
         const std::string what = who + ": KHR_materials_pbrSpecularGlossiness";
         if (!v.IsObject())
             return fail(what + " is not an object");
-        if (v.Has("diffuseFactor")) {
-            const tinygltf::Value& d = v.Get("diffuseFactor");
-            bool ok = d.IsArray() && d.ArrayLen() == 4;
-            for (int k = 0; ok && k < 4; ++k)
-                ok = d.Get(k).IsNumber() && finite_float(d.Get(k).GetNumberAsDouble());
-            if (!ok)
-                return fail(what + ": diffuseFactor must be 4 finite numbers");
-        }
-        if (v.Has("glossinessFactor")) {
-            const tinygltf::Value& g = v.Get("glossinessFactor");
-            if (!g.IsNumber() || !(g.GetNumberAsDouble() >= 0) ||
-                !(g.GetNumberAsDouble() <= 1))
-                return fail(what + ": glossinessFactor must be a number in [0, 1]");
-        }
+        if (!finite_numbers(v, "diffuseFactor", 4, false))
+            return fail(what + ": diffuseFactor must be 4 finite numbers");
+        if (!unit_number(v, "glossinessFactor"))
+            return fail(what + ": glossinessFactor must be a number in [0, 1]");
         return extension_texture(who, what, "diffuseTexture", v);
     }
 

@@ -66,6 +66,28 @@ public:
         return r;
     }
 
+    // A quad emitting 2 that fills the view, x from -10 to 10, over a blue background,
+    // with `cut` applied: every camera ray in the left half of a 4 x 4 image must see the
+    // background, every one in the right half the quad.
+    void expect_left_half_cut_out(const std::function<void(Scene&)>& cut) {
+        Fixture fx;
+        fx.materials.push_back({});
+        fx.materials[0].emissive = {2, 2, 2};
+        fx.meshes.push_back(test::quad_z(-2, 10, true, 0));
+        load(fx, cut);
+        RenderOptions o;
+        o.width = o.height = 4;
+        o.integrator.max_depth = 0;
+        o.integrator.background = {0, 0, 1};
+        const Rendered r = run(o, uniform_rays(2));
+        for (int y = 0; y < 4; ++y)
+            for (int x = 0; x < 4; ++x)
+                for (const auto& ray : r.pixels[size_t(y * 4 + x)])
+                    EXPECT_EQ(ray.radiance,
+                              x < 2 ? Imath::V3f(0, 0, 1) : Imath::V3f(2, 2, 2))
+                        << "pixel " << x << "," << y;
+    }
+
     std::filesystem::path m_dir;
     Scene m_scene;
     std::unique_ptr<RenderScene> m_rscene;
@@ -203,11 +225,7 @@ TEST_F(RenderTest, TextureOnTheSecondTexcoordSet) {
 // right of it, and u runs from 0 to 1 left to right: the left half of the image sees the
 // background, the right half the quad's emission.
 TEST_F(RenderTest, AlphaMaskLetsCameraRaysThrough) {
-    Fixture fx;
-    fx.materials.push_back({});
-    fx.materials[0].emissive = {2, 2, 2};
-    fx.meshes.push_back(test::quad_z(-2, 10, true, 0));
-    load(fx, [](Scene& scene) {
+    expect_left_half_cut_out([](Scene& scene) {
         Texture t;
         t.width = 2;
         t.height = 1;
@@ -223,43 +241,19 @@ TEST_F(RenderTest, AlphaMaskLetsCameraRaysThrough) {
         m.base_colour_texture = 0;
         m.alpha_mode = Material::AlphaMode::Mask;
     });
-    RenderOptions o;
-    o.width = o.height = 4;
-    o.integrator.max_depth = 0;
-    o.integrator.background = {0, 0, 1};
-    const Rendered r = run(o, uniform_rays(2));
-    for (int y = 0; y < 4; ++y)
-        for (int x = 0; x < 4; ++x)
-            for (const auto& ray : r.pixels[size_t(y * 4 + x)])
-                EXPECT_EQ(ray.radiance, x < 2 ? Imath::V3f(0, 0, 1) : Imath::V3f(2, 2, 2))
-                    << pixel_name(x, y);
 }
 
 // COLOR_0's alpha multiplies the material's: the quad of the test above, untextured,
 // with vertex alpha 0 on its left edge and 1 on its right, cut at 0.5, shows the
 // background on the left half and its emission on the right.
 TEST_F(RenderTest, AlphaMaskTakesTheVertexColoursAlpha) {
-    Fixture fx;
-    fx.materials.push_back({});
-    fx.materials[0].emissive = {2, 2, 2};
-    fx.meshes.push_back(test::quad_z(-2, 10, true, 0));
-    load(fx, [](Scene& scene) {
+    expect_left_half_cut_out([](Scene& scene) {
         Mesh& mesh = scene.meshes[0];
         mesh.alphas.clear();
         for (const Imath::V3f& p : mesh.positions)
             mesh.alphas.push_back(p.x < 0 ? 0.0f : 1.0f);
         scene.materials[0].alpha_mode = Material::AlphaMode::Mask;
     });
-    RenderOptions o;
-    o.width = o.height = 4;
-    o.integrator.max_depth = 0;
-    o.integrator.background = {0, 0, 1};
-    const Rendered r = run(o, uniform_rays(2));
-    for (int y = 0; y < 4; ++y)
-        for (int x = 0; x < 4; ++x)
-            for (const auto& ray : r.pixels[size_t(y * 4 + x)])
-                EXPECT_EQ(ray.radiance, x < 2 ? Imath::V3f(0, 0, 1) : Imath::V3f(2, 2, 2))
-                    << pixel_name(x, y);
 }
 
 // Shadow and bounce rays pass through a cut-out surface too: a diffuse plane under a
@@ -538,10 +532,9 @@ TEST_F(RenderTest, DiffusePlaneUnderPointLight) {
     }
 }
 
-// A directional light of E lux, tilted by a from the vertical, over a
-// diffuse plane: L = rho / pi * E cos(a) everywhere.
-TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight) {
-    const double rho = 0.4, lux = 3, a = 0.6;
+// A diffuse plane of albedo rho at z = 0 seen from above, under a directional light of
+// E lux tilted by a about +X from the vertical: it comes from -y.
+Fixture plane_under_directional_light(double rho, double lux, double a) {
     Fixture fx;
     test::FixtureMaterial m;
     m.base = {float(rho), float(rho), float(rho)};
@@ -554,7 +547,13 @@ TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight) {
     light.rotation[0] = float(std::sin(a / 2)); // about +X
     light.rotation[3] = float(std::cos(a / 2));
     fx.lights.push_back(light);
-    load(fx);
+    return fx;
+}
+
+// That plane: L = rho / pi * E cos(a) everywhere.
+TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight) {
+    const double rho = 0.4, lux = 3, a = 0.6;
+    load(plane_under_directional_light(rho, lux, a));
     RenderOptions o;
     o.width = o.height = 8;
     o.integrator.specular = false;
@@ -571,19 +570,7 @@ TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight) {
 TEST_F(RenderTest, NormalMapTurnsTheShadingNormal) {
     const double rho = 0.4, lux = 3, a = 0.6, t = 0.5;
     for (double s : {1.0, 0.5}) {
-        Fixture fx;
-        test::FixtureMaterial m;
-        m.base = {float(rho), float(rho), float(rho)};
-        fx.materials.push_back(m);
-        fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
-        fx.camera.position = {0, 0, 2};
-        test::FixtureLight light;
-        light.type = "directional";
-        light.intensity = float(lux);
-        light.rotation[0] = float(std::sin(a / 2)); // about +X
-        light.rotation[3] = float(std::cos(a / 2));
-        fx.lights.push_back(light);
-        load(fx, [&](Scene& scene) {
+        load(plane_under_directional_light(rho, lux, a), [&](Scene& scene) {
             Texture map;
             map.width = map.height = 1;
             map.channels = 3;
