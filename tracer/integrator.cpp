@@ -392,9 +392,10 @@ bool begin_vertex(const RenderScene& rscene, const ViewCamera& camera,
                 texture_rgba(scene, mat.specular_texture, hit.lookup(mat.specular_uv)).w;
         Imath::V3f colour = mat.specular_colour;
         if (mat.specular_colour_texture >= 0) {
-            const Imath::V3f t = texture_rgb(scene, mat.specular_colour_texture,
-                                             hit.lookup(mat.specular_colour_uv));
-            colour = Imath::V3f(colour.x * t.x, colour.y * t.y, colour.z * t.z);
+            const Imath::V3f texel = texture_rgb(scene, mat.specular_colour_texture,
+                                                 hit.lookup(mat.specular_colour_uv));
+            colour =
+                Imath::V3f(colour.x * texel.x, colour.y * texel.y, colour.z * texel.z);
         }
         lane.bsdf.emplace(base_colour(), metallic, roughness, options.specular,
                           dielectric_f0(mat.ior, weight, colour), weight);
