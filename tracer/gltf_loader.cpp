@@ -1098,10 +1098,10 @@ bool is_binary_gltf(const std::string& path) {
 // and the loader does not support, or "". Used only to explain why tinygltf refused a
 // document: EXT_meshopt_compression's fallback buffers, for one, have no data, which
 // tinygltf reports as a bad byteLength.
-std::string unsupported_required_extension(const std::string& json) {
-    const std::string key = "\"extensionsRequired\"";
+std::string unsupported_required_extension(std::string_view json) {
+    const std::string_view key = "\"extensionsRequired\"";
     size_t at = json.find(key);
-    if (at == std::string::npos)
+    if (at == std::string_view::npos)
         return "";
     at += key.size();
     auto skip_space = [&] {
@@ -1118,9 +1118,9 @@ std::string unsupported_required_extension(const std::string& json) {
         if (!expect('"'))
             return "";
         const size_t end = json.find_first_of("\"\\", at);
-        if (end == std::string::npos || json[end] != '"')
+        if (end == std::string_view::npos || json[end] != '"')
             return "";
-        const std::string name = json.substr(at, end - at);
+        const std::string name(json.substr(at, end - at));
         if (!gltf::extension_supported(name))
             return name;
         at = end + 1;
@@ -1132,14 +1132,25 @@ std::string unsupported_required_extension(const std::string& json) {
 }
 
 // The JSON text of a .gltf document or of a GLB's first chunk
-std::string document_json(const unsigned char* bytes, size_t size) {
+std::string_view document_json(const unsigned char* bytes, size_t size) {
     if (size >= 4 && std::memcmp(bytes, "glTF", 4) == 0) {
         if (size < 20)
             return "";
-        return std::string(reinterpret_cast<const char*>(bytes) + 20,
-                           std::min<size_t>(little_endian_32(bytes + 12), size - 20));
+        return std::string_view(
+            reinterpret_cast<const char*>(bytes) + 20,
+            std::min<size_t>(little_endian_32(bytes + 12), size - 20));
     }
-    return std::string(reinterpret_cast<const char*>(bytes), size);
+    return std::string_view(reinterpret_cast<const char*>(bytes), size);
+}
+
+// False with `error` set where the document's JSON nests deeper than a glTF document
+// may (gltf::k_max_json_depth)
+bool check_nesting(std::string_view json, std::string& error) {
+    if (gltf::json_nesting_depth(json) <= gltf::k_max_json_depth)
+        return true;
+    error = "document: its JSON nests more than " +
+            std::to_string(gltf::k_max_json_depth) + " levels deep";
+    return false;
 }
 
 // The same for the file at `path`, reading no more of a GLB than its JSON chunk
@@ -1157,7 +1168,7 @@ std::string document_json(const std::string& path) {
     bytes.resize(bytes.size() + rest);
     file.read(reinterpret_cast<char*>(bytes.data()) + (bytes.size() - rest),
               std::streamsize(rest));
-    return document_json(bytes.data(), bytes.size());
+    return std::string(document_json(bytes.data(), bytes.size()));
 }
 
 // What the renderer leaves out of a document, said once for each kind, so that a model
@@ -1244,6 +1255,8 @@ bool load_bytes(const std::vector<unsigned char>& bytes, const std::string& base
                 const std::string& path, Scene& scene, std::string& error,
                 const LoadOptions& options) {
     const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
+    if (!check_nesting(document_json(bytes.data(), bytes.size()), error))
+        return false;
     MemoryBudget file_budget(options.max_memory);
     if (!file_budget.reserve(bytes.size(), 1, "the document", error))
         return false;
@@ -1271,9 +1284,12 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
     const bool binary = is_binary_gltf(path);
     if (binary && !check_glb_file(path, error))
         return false;
+    const std::string json = document_json(path);
+    if (!check_nesting(json, error))
+        return false;
     // A document with what tinygltf 2.7 would refuse goes to it from memory, rewritten
     // (gltf::rewritten_for_tinygltf)
-    if (gltf::needs_rewrite(document_json(path))) {
+    if (gltf::needs_rewrite(json)) {
         std::error_code ec;
         const uintmax_t size = std::filesystem::file_size(path, ec);
         std::vector<unsigned char> bytes(ec ? 0 : size_t(size));

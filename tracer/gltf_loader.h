@@ -77,6 +77,12 @@ rewritten_for_tinygltf(const std::vector<unsigned char>& document);
 // Whether a document's JSON text may need that
 bool needs_rewrite(std::string_view json);
 
+// How deep the arrays and objects of JSON text nest (strings skipped), and the most a
+// document may: tinygltf 2.7 turns extras into values recursively, and some thousands
+// of levels overflow the stack. glTF itself nests a dozen levels deep.
+int json_nesting_depth(std::string_view json);
+constexpr int k_max_json_depth = 512;
+
 // Whether the primitive carries KHR_draco_mesh_compression
 bool has_draco(const tinygltf::Primitive& primitive);
 // Decodes it; `components` gives the floats per element each attribute must have (3 for

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstring>
 
 namespace pixent::gltf {
@@ -15,6 +16,27 @@ constexpr const char* k_webp_uri = "data:image/webp;base64,";
 constexpr const char* k_octet_uri = "data:application/octet-stream;base64,";
 
 } // namespace
+
+int json_nesting_depth(std::string_view json) {
+    int depth = 0, deepest = 0;
+    bool in_string = false;
+    for (size_t i = 0; i < json.size(); ++i) {
+        const char c = json[i];
+        if (in_string) {
+            if (c == '\\')
+                ++i;
+            else if (c == '"')
+                in_string = false;
+        } else if (c == '"') {
+            in_string = true;
+        } else if (c == '[' || c == '{') {
+            deepest = std::max(deepest, ++depth);
+        } else if (c == ']' || c == '}') {
+            --depth;
+        }
+    }
+    return deepest;
+}
 
 bool needs_rewrite(std::string_view json) {
     return json.find(k_draco) != std::string_view::npos ||
@@ -38,7 +60,10 @@ rewritten_for_tinygltf(const std::vector<unsigned char>& document) {
         length = u32(12);
     }
     const char* text = reinterpret_cast<const char*>(document.data()) + begin;
-    if (!needs_rewrite(std::string_view(text, length)))
+    const std::string_view json_text(text, length);
+    // nlohmann-json's dump recurses once a level: a document nested deeper than any glTF
+    // is left to the loader, which refuses it
+    if (!needs_rewrite(json_text) || json_nesting_depth(json_text) > k_max_json_depth)
         return {};
     nlohmann::json j = nlohmann::json::parse(text, text + length, nullptr, false);
     if (j.is_discarded() || !j.is_object())

@@ -1424,6 +1424,29 @@ TEST_F(TinyGltf, SpecularGlossinessApproximated) {
         "be a number in [0, 1]");
 }
 
+// JSON nested deeper than any glTF document nests is refused before tinygltf, which
+// turns extras into values recursively and overflowed its stack at some thousands of
+// levels: 100 000 levels of extras are one clear error, from a file and from memory;
+// 100 levels load.
+TEST_F(TinyGltf, DeeplyNestedJsonIsRefused) {
+    auto nested = [](int levels) {
+        return R"(, "extras": )" + std::string(size_t(levels), '[') +
+               std::string(size_t(levels), ']');
+    };
+    expect_failure(one_triangle(R"({"mesh": 0})", "", nested(100000)),
+                   "document: its JSON nests more than 512 levels deep");
+    const std::string text = "{\"asset\": {\"version\": \"2.0\"}, " +
+                             one_triangle(R"({"mesh": 0})", "", nested(100000)) + "}";
+    pixent::Scene scene;
+    std::string error;
+    EXPECT_FALSE(pixent::load_gltf_from_memory(
+        std::vector<unsigned char>(text.begin(), text.end()), m_dir.string(), scene,
+        error));
+    EXPECT_EQ(error, "document: its JSON nests more than 512 levels deep");
+    EXPECT_TRUE(load_text(one_triangle(R"({"mesh": 0})", "", nested(100)), scene, error))
+        << error;
+}
+
 // What the renderer leaves out is said, once for each kind
 TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
     const std::string extra = R"(,
