@@ -315,8 +315,8 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
         return false;
     auto read = [&](int accessor, const char* name, int components,
                     std::vector<float>& values) {
-        if (const std::vector<float>* d = compressed ? draco.find(name) : nullptr) {
-            values = *d;
+        if (std::vector<float>* d = compressed ? draco.find(name) : nullptr) {
+            values = std::move(*d); // each attribute is read once
             return true;
         }
         return gltf::read_float_accessor(model, accessor, components, values, budget,
@@ -1290,14 +1290,20 @@ bool load_gltf(const std::string& path, Scene& scene, std::string& error,
     // A document with what tinygltf 2.7 would refuse goes to it from memory, rewritten
     // (gltf::rewritten_for_tinygltf)
     if (gltf::needs_rewrite(json)) {
-        std::error_code ec;
-        const uintmax_t size = std::filesystem::file_size(path, ec);
-        std::vector<unsigned char> bytes(ec ? 0 : size_t(size));
-        std::ifstream file(path, std::ios::binary);
-        if (ec || !file.read(reinterpret_cast<char*>(bytes.data()),
-                             std::streamsize(bytes.size()))) {
-            error = "cannot read the file";
-            return false;
+        // A .gltf's JSON is the whole file, already read; a GLB's chunks are read now
+        std::vector<unsigned char> bytes;
+        if (binary) {
+            std::error_code ec;
+            const uintmax_t size = std::filesystem::file_size(path, ec);
+            bytes.resize(ec ? 0 : size_t(size));
+            std::ifstream file(path, std::ios::binary);
+            if (ec || !file.read(reinterpret_cast<char*>(bytes.data()),
+                                 std::streamsize(bytes.size()))) {
+                error = "cannot read the file";
+                return false;
+            }
+        } else {
+            bytes.assign(json.begin(), json.end());
         }
         std::vector<unsigned char> rewritten = gltf::rewritten_for_tinygltf(bytes);
         if (!rewritten.empty()) {

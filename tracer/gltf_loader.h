@@ -58,8 +58,8 @@ struct DracoPrimitive {
     size_t points = 0;
     std::vector<std::pair<std::string, std::vector<float>>> attributes;
     std::vector<uint32_t> triangles; // 3 per triangle, indices below `points`
-    const std::vector<float>* find(const std::string& name) const {
-        for (const auto& [n, values] : attributes)
+    std::vector<float>* find(const std::string& name) {
+        for (auto& [n, values] : attributes)
             if (n == name)
                 return &values;
         return nullptr;
