@@ -13,6 +13,10 @@ add_library(pixent_tracer STATIC
     view.cpp
     ${PIXENT_LOADER_SOURCES})
 target_include_directories(pixent_tracer PUBLIC ${PROJECT_SOURCE_DIR})
+# The BSDF and the path arithmetic are one template for one lane and for the eight of a
+# packet (wide.h). Without contraction into FMA both keep the same IEEE operations,
+# whatever -march a build adds, so a ray's result does not depend on its packet.
+target_compile_options(pixent_tracer PRIVATE -ffp-contract=off)
 # A path vertex's draws for eight rays at once in AVX2 (sequence_lanes.cpp alone is built
 # for it; sequence.cpp calls it only where the CPU has AVX2).
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")

@@ -7,21 +7,25 @@ namespace pixent {
 
 namespace {
 
+using wide::imath;
+using wide::V3;
+using wide::v3;
+
 constexpr float k_pi = 3.14159265358979323846f;
 // Below this alpha GGX is too peaked for float; such surfaces are rendered as
 // very sharp glossy ones.
 constexpr float k_min_alpha = 1e-3f;
 
-Imath::V3f schlick_fresnel(const Imath::V3f& f0, float f90, float cos_theta) {
-    const float m = std::clamp(1.0f - cos_theta, 0.0f, 1.0f);
-    const float m5 = m * m * m * m * m;
-    return f0 + (Imath::V3f(f90) - f0) * m5;
+template <class T>
+T luminance_of(const V3<T>& c) {
+    return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; // Rec. 709
 }
 
-Imath::V3f cosine_hemisphere(const Imath::V2f& u) {
-    const float r = std::sqrt(u.x);
-    const float phi = 2.0f * k_pi * u.y;
-    return {r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.0f, 1.0f - u.x))};
+template <class T>
+V3<T> schlick_fresnel(const V3<T>& f0, T f90, T cos_theta) {
+    const T m = wide::clamp(1.0f - cos_theta, wide::splat<T>(0.0f), wide::splat<T>(1.0f));
+    const T m5 = m * m * m * m * m;
+    return f0 + (V3<T>{f90, f90, f90} - f0) * m5;
 }
 
 } // namespace
@@ -33,81 +37,128 @@ Imath::V3f dielectric_f0(float ior, float weight, const Imath::V3f& colour) {
             std::min(r * r * colour.z, 1.0f) * weight};
 }
 
-void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t) {
-    // Duff et al. 2017, "Building an orthonormal basis, revisited"
-    const float sign = std::copysign(1.0f, n.z);
-    const float a = -1.0f / (sign + n.z);
-    const float b = n.x * n.y * a;
-    s = Imath::V3f(1.0f + sign * n.x * n.x * a, sign * b, -sign * n.x);
-    t = Imath::V3f(b, sign + n.y * n.y * a, -n.y);
-}
-
-Bsdf::Bsdf(const Imath::V3f& base_colour, float metallic, float roughness, bool specular,
-           const Imath::V3f& dielectric_f0, float dielectric_f90) {
-    metallic = std::clamp(metallic, 0.0f, 1.0f);
-    roughness = std::clamp(roughness, 0.0f, 1.0f);
-    m_diffuse = base_colour * (1.0f - metallic);
-    m_f0 = dielectric_f0 * (1.0f - metallic) + base_colour * metallic;
+template <class T>
+BsdfLobes<T> BsdfLobes<T>::make(const V3& base_colour, T metallic, T roughness,
+                                bool specular, const V3& dielectric_f0,
+                                T dielectric_f90) {
+    const T zero = wide::splat<T>(0.0f), one = wide::splat<T>(1.0f);
+    metallic = wide::clamp(metallic, zero, one);
+    roughness = wide::clamp(roughness, zero, one);
+    BsdfLobes b;
+    b.diffuse = base_colour * (1.0f - metallic);
+    b.f0 = dielectric_f0 * (1.0f - metallic) + base_colour * metallic;
     // glTF's default dielectric grazes at 1, as a metal does: no mix to round
-    m_f90 = dielectric_f90 == 1.0f ? 1.0f : dielectric_f90 * (1.0f - metallic) + metallic;
-    m_alpha = std::max(k_min_alpha, roughness * roughness);
-    m_specular = specular;
+    b.f90 = wide::select(dielectric_f90 == 1.0f, one,
+                         dielectric_f90 * (1.0f - metallic) + metallic);
+    b.alpha = wide::max(wide::splat<T>(k_min_alpha), roughness * roughness);
+    b.specular = specular;
+    b.wo = wide::splat3<T>(0.0f);
+    b.ps = zero;
+    b.g1_o = zero;
+    return b;
 }
 
-float Bsdf::ggx_d(float cos_h) const {
-    const float a2 = m_alpha * m_alpha;
-    const float c2 = cos_h * cos_h;
-    const float d = c2 * (a2 - 1.0f) + 1.0f;
+template <class T>
+T BsdfLobes<T>::ggx_d(T cos_h) const {
+    const T a2 = alpha * alpha;
+    const T c2 = cos_h * cos_h;
+    const T d = c2 * (a2 - 1.0f) + 1.0f;
     return a2 / (k_pi * d * d);
 }
 
-float Bsdf::smith_g1(float cos_v) const {
-    const float a2 = m_alpha * m_alpha;
-    const float c = std::abs(cos_v);
-    return 2.0f * c / (c + std::sqrt(a2 + (1.0f - a2) * c * c));
+template <class T>
+T BsdfLobes<T>::smith_g1(T cos_v) const {
+    const T a2 = alpha * alpha;
+    const T c = wide::abs(cos_v);
+    return 2.0f * c / (c + wide::sqrt(a2 + (1.0f - a2) * c * c));
 }
 
-float Bsdf::specular_probability(const Imath::V3f& wo) const {
-    if (!m_specular)
-        return 0.0f;
-    const float ws = luminance(schlick_fresnel(m_f0, m_f90, std::max(0.0f, wo.z)));
-    const float wd = luminance(m_diffuse);
-    if (wd <= 0.0f)
-        return 1.0f;
-    return std::clamp(ws / (ws + wd), 0.1f, 0.9f);
+template <class T>
+T BsdfLobes<T>::specular_probability() const {
+    if (!specular)
+        return wide::splat<T>(0.0f);
+    const T ws =
+        luminance_of(schlick_fresnel(f0, f90, wide::max(wide::splat<T>(0.0f), wo.z)));
+    const T wd = luminance_of(diffuse);
+    return wide::select(
+        wd <= 0.0f, wide::splat<T>(1.0f),
+        wide::clamp(ws / (ws + wd), wide::splat<T>(0.1f), wide::splat<T>(0.9f)));
+}
+
+template <class T>
+void BsdfLobes<T>::prepare(const V3& w) {
+    wo = w;
+    ps = specular_probability();
+    g1_o = smith_g1(wo.z);
+}
+
+template <class T>
+wide::V3<T> BsdfLobes<T>::eval(const V3& wi, T& pdf) const {
+    const Mask below = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
+    V3 f = diffuse * (1.0f / k_pi);
+    pdf = (1.0f - ps) * wi.z / k_pi;
+    if (specular) {
+        V3 h = wo + wi;
+        const T len = wide::length(h);
+        const Mask has_h = len > 0.0f;
+        h = h / len;
+        const T d = ggx_d(h.z);
+        const T cos_oh = wo.dot(h);
+        const V3 fr =
+            schlick_fresnel(f0, f90, wide::max(wide::splat<T>(0.0f), wi.dot(h)));
+        const T g = g1_o * smith_g1(wi.z);
+        f = wide::select(has_h, f + fr * (d * g / (4.0f * wo.z * wi.z)), f);
+        const Mask has_pdf = wide::both(has_h, wide::both(ps > 0.0f, cos_oh > 0.0f));
+        pdf = wide::select(has_pdf, pdf + ps * d * h.z / (4.0f * cos_oh), pdf);
+    }
+    pdf = wide::select(below, wide::splat<T>(0.0f), pdf);
+    return wide::select(below, wide::splat3<T>(0.0f), f);
+}
+
+template <class T>
+void BsdfLobes<T>::sample(T u_lobe, T ux, T uy, V3& wi, V3& f, T& pdf) const {
+    const T zero = wide::splat<T>(0.0f);
+    T c, s;
+    wide::cos_sin_turn(uy, c, s); // of phi = 2 pi uy
+    // Specular: the half vector from D(h) cos(theta_h), tan^2 theta_h = alpha^2 u / (1 -
+    // u)
+    const T a2 = alpha * alpha;
+    const T cos2 = (1.0f - ux) / (1.0f + (a2 - 1.0f) * ux);
+    const T cos_h = wide::sqrt(wide::clamp(cos2, zero, wide::splat<T>(1.0f)));
+    const T sin_h = wide::sqrt(wide::max(zero, 1.0f - cos_h * cos_h));
+    const V3 h{sin_h * c, sin_h * s, cos_h};
+    const V3 reflected = h * (2.0f * wo.dot(h)) - wo;
+    // Diffuse: cosine-weighted
+    const T r = wide::sqrt(ux);
+    const V3 cosine{r * c, r * s, wide::sqrt(wide::max(zero, 1.0f - ux))};
+    wi = wide::select(u_lobe < ps, reflected, cosine);
+    const Mask none = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
+    f = eval(wi, pdf);
+    wi = wide::select(none, wide::splat3<T>(0.0f), wi);
+    f = wide::select(none, wide::splat3<T>(0.0f), f);
+    pdf = wide::select(none, zero, pdf);
+}
+
+template struct BsdfLobes<float>;
+template struct BsdfLobes<wide::F8>;
+
+Bsdf::Bsdf(const Imath::V3f& base_colour, float metallic, float roughness, bool specular,
+           const Imath::V3f& dielectric_f0, float dielectric_f90)
+    : m_lobes(BsdfLobes<float>::make(v3(base_colour), metallic, roughness, specular,
+                                     v3(dielectric_f0), dielectric_f90)) {}
+
+Imath::V3f Bsdf::diffuse() const {
+    return imath(m_lobes.diffuse);
 }
 
 void Bsdf::prepare(const Imath::V3f& wo) const {
-    if (wo == m_wo)
-        return;
-    m_wo = wo;
-    m_ps = specular_probability(wo);
-    m_g1_o = smith_g1(wo.z);
+    if (wo.x != m_lobes.wo.x || wo.y != m_lobes.wo.y || wo.z != m_lobes.wo.z)
+        m_lobes.prepare(v3(wo));
 }
 
 Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi, float& pdf) const {
-    pdf = 0.0f;
-    if (wo.z <= 0.0f || wi.z <= 0.0f)
-        return Imath::V3f(0.0f);
     prepare(wo);
-    const float ps = m_ps;
-    Imath::V3f f = m_diffuse * (1.0f / k_pi);
-    pdf = (1.0f - ps) * wi.z / k_pi;
-    if (m_specular) {
-        Imath::V3f h = wo + wi;
-        const float len = h.length();
-        if (len > 0.0f) {
-            h /= len;
-            const float d = ggx_d(h.z);
-            const float cos_oh = wo.dot(h);
-            const Imath::V3f fr = schlick_fresnel(m_f0, m_f90, std::max(0.0f, wi.dot(h)));
-            const float g = m_g1_o * smith_g1(wi.z);
-            f += fr * (d * g / (4.0f * wo.z * wi.z));
-            if (ps > 0.0f && cos_oh > 0.0f)
-                pdf += ps * d * h.z / (4.0f * cos_oh);
-        }
-    }
-    return f;
+    return imath(m_lobes.eval(v3(wi), pdf));
 }
 
 Imath::V3f Bsdf::eval(const Imath::V3f& wo, const Imath::V3f& wi) const {
@@ -122,26 +173,12 @@ float Bsdf::pdf(const Imath::V3f& wo, const Imath::V3f& wi) const {
 }
 
 BsdfSample Bsdf::sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u) const {
-    BsdfSample s;
-    if (wo.z <= 0.0f)
-        return s;
     prepare(wo);
-    const float ps = m_ps;
-    if (u_lobe < ps) {
-        // Half vector from D(h) cos(theta_h): tan^2 theta_h = alpha^2 u / (1 - u)
-        const float a2 = m_alpha * m_alpha;
-        const float cos2 = (1.0f - u.x) / (1.0f + (a2 - 1.0f) * u.x);
-        const float cos_h = std::sqrt(std::clamp(cos2, 0.0f, 1.0f));
-        const float sin_h = std::sqrt(std::max(0.0f, 1.0f - cos_h * cos_h));
-        const float phi = 2.0f * k_pi * u.y;
-        const Imath::V3f h(sin_h * std::cos(phi), sin_h * std::sin(phi), cos_h);
-        s.wi = h * (2.0f * wo.dot(h)) - wo;
-    } else {
-        s.wi = cosine_hemisphere(u);
-    }
-    if (s.wi.z <= 0.0f)
-        return BsdfSample{};
-    s.f = eval(wo, s.wi, s.pdf);
+    V3<float> wi, f;
+    BsdfSample s;
+    m_lobes.sample(u_lobe, u.x, u.y, wi, f, s.pdf);
+    s.wi = imath(wi);
+    s.f = imath(f);
     return s;
 }
 

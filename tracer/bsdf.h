@@ -5,9 +5,45 @@
 // away from the surface.
 #pragma once
 
+#include "tracer/wide.h"
+
 #include <Imath/ImathVec.h>
 
 namespace pixent {
+
+// The model itself, at one surface point (T = float) or at the eight of a packet
+// (T = wide::F8): the same code, lane by lane, for both. Directions are wide::V3<T>.
+template <class T>
+struct BsdfLobes {
+    using V3 = wide::V3<T>;
+    using Mask = wide::Mask<T>;
+
+    V3 diffuse; // base colour * (1 - metallic)
+    V3 f0;      // mix(dielectric f0, base colour, metallic)
+    T f90;      // mix(dielectric f90, 1, metallic)
+    T alpha;
+    bool specular = true; // false: the GGX lobe left out
+    // The terms of the outgoing direction, from prepare()
+    V3 wo;
+    T ps, g1_o;
+
+    // The arguments of Bsdf's constructor
+    static BsdfLobes make(const V3& base_colour, T metallic, T roughness, bool specular,
+                          const V3& dielectric_f0, T dielectric_f90);
+    // Sets the outgoing direction that eval and sample use.
+    void prepare(const V3& wo);
+    // f(wo, wi), and the density sample() has at wi; 0 where either is below the surface
+    V3 eval(const V3& wi, T& pdf) const;
+    // u_lobe picks diffuse or specular, (ux, uy) the direction within the lobe; pdf 0
+    // where no direction was made.
+    void sample(T u_lobe, T ux, T uy, V3& wi, V3& f, T& pdf) const;
+
+    T specular_probability() const;
+    T ggx_d(T cos_h) const;
+    T smith_g1(T cos_v) const;
+};
+extern template struct BsdfLobes<float>;
+extern template struct BsdfLobes<wide::F8>;
 
 struct BsdfSample {
     Imath::V3f wi{0, 0, 0};
@@ -36,24 +72,16 @@ public:
     // u_lobe picks diffuse or specular, u the direction within the lobe.
     BsdfSample sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u) const;
 
-    const Imath::V3f& diffuse() const { return m_diffuse; }
-    float alpha() const { return m_alpha; }
+    Imath::V3f diffuse() const;
+    float alpha() const { return m_lobes.alpha; }
+    const BsdfLobes<float>& lobes() const { return m_lobes; }
 
 private:
-    float specular_probability(const Imath::V3f& wo) const;
-    // The terms that depend on wo only, kept for the last wo seen: a vertex
+    // The terms that depend on wo only are kept for the last wo seen: a vertex
     // evaluates the same wo against several wi.
     void prepare(const Imath::V3f& wo) const;
-    float ggx_d(float cos_h) const;
-    float smith_g1(float cos_v) const;
 
-    Imath::V3f m_diffuse; // base colour * (1 - metallic)
-    Imath::V3f m_f0;      // mix(dielectric f0, base colour, metallic)
-    float m_f90 = 1;      // mix(dielectric f90, 1, metallic)
-    float m_alpha;
-    bool m_specular;
-    mutable Imath::V3f m_wo{0, 0, 0}; // z = 0: nothing prepared yet
-    mutable float m_ps = 0, m_g1_o = 0;
+    mutable BsdfLobes<float> m_lobes; // wo.z = 0: nothing prepared yet
 };
 
 // A dielectric's reflectance at normal incidence by KHR_materials_ior and
@@ -61,8 +89,16 @@ private:
 // (its reflectance at grazing is the weight itself).
 Imath::V3f dielectric_f0(float ior, float weight, const Imath::V3f& colour);
 
-// Unit vectors s, t completing n to a right-handed orthonormal frame.
-void orthonormal_basis(const Imath::V3f& n, Imath::V3f& s, Imath::V3f& t);
+// Unit vectors s, t completing the unit n to a right-handed orthonormal frame
+// (Duff et al. 2017, "Building an orthonormal basis, revisited").
+template <class T>
+void orthonormal_basis(const wide::V3<T>& n, wide::V3<T>& s, wide::V3<T>& t) {
+    const T sign = wide::sign_of(n.z);
+    const T a = -1.0f / (sign + n.z);
+    const T b = n.x * n.y * a;
+    s = {1.0f + sign * n.x * n.x * a, sign * b, -sign * n.x};
+    t = {b, sign + n.y * n.y * a, -n.y};
+}
 
 // Power heuristic with beta = 2 (Veach 1997, eq. 9.13).
 inline float power_heuristic(float pdf_a, float pdf_b) {

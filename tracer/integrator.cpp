@@ -7,7 +7,6 @@
 #include <cmath>
 #include <iterator>
 #include <limits>
-#include <optional>
 
 namespace pixent {
 
@@ -94,11 +93,6 @@ SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float
         h.tangent =
             mesh.tangents[i0] * bw + mesh.tangents[i1] * bu + mesh.tangents[i2] * bv;
     return h;
-}
-
-float offset_scale(const Imath::V3f& p) {
-    const float m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z), 1.0f});
-    return 1e-4f * m;
 }
 
 // Radiance arriving from a punctual light, and the unit direction to it
@@ -204,27 +198,41 @@ float RenderScene::emitter_pmf(uint32_t mesh, uint32_t tri) const {
 
 namespace {
 
-// The rays of a pixel traced together: each bounce's rays are one Embree packet, and so
-// are each vertex's shadow rays towards one light.
-constexpr int k_lanes = 8;
+using wide::F8;
+using wide::M8;
+using wide::V3;
 
-// One path of a packet, and the vertex it is at.
-struct Lane {
-    uint32_t index = 0;
-    bool live = false;
-    Imath::V3f org, dir; // the ray to trace next
-    Imath::V3f radiance{0.0f}, beta{1.0f};
-    float prev_bsdf_pdf = 0.0f;
+// The rays of a pixel are traced in packets, in lockstep: each bounce's rays are one
+// Embree packet, and so are each vertex's shadow rays towards one light. The packet's
+// paths are the lanes of wide::F8 vectors; what differs between the lanes' surfaces
+// (materials, textures, the emitter a light sample picks) is read lane by lane.
+constexpr int k_lanes = wide::k_lanes;
 
-    // The vertex being shaded: its point, its frame on the side the ray arrived from,
-    // its BSDF and its draws
-    Imath::V3f p, ng, ns, s, tv, wo, origin;
-    std::optional<Bsdf> bsdf;
-    PixelSequence::VertexDraws u;
+template <class T>
+T offset_scale(const V3<T>& p) {
+    // std::max of the list, in its order of comparisons
+    const T m =
+        wide::max(wide::max(wide::max(wide::abs(p.x), wide::abs(p.y)), wide::abs(p.z)),
+                  wide::splat<T>(1.0f));
+    return 1e-4f * m;
+}
 
-    Imath::V3f to_local(const Imath::V3f& v) const {
-        return Imath::V3f(v.dot(s), v.dot(tv), v.dot(ns));
-    }
+// The paths of a packet: lane j of each vector belongs to path j.
+struct Packet {
+    M8 live{};
+    V3<F8> org{}, dir{}; // the rays to trace next
+    V3<F8> radiance{}, beta = wide::splat3<F8>(1.0f);
+    F8 prev_bsdf_pdf{};
+
+    // The vertices being shaded: their points, their frames on the side the rays
+    // arrived from, the outgoing directions in those frames, the origins of the shadow
+    // and bounce rays, the BSDFs and the draws
+    V3<F8> p{}, ng{}, ns{}, s{}, tv{}, wo{}, origin{};
+    BsdfLobes<F8> bsdf;
+    PixelSequence::VertexDraws u[k_lanes];
+
+    V3<F8> to_local(const V3<F8>& v) const { return {v.dot(s), v.dot(tv), v.dot(ns)}; }
+    bool live_at(int j) const { return live[j] != 0; }
 };
 
 // Shadow rays of some of a packet's lanes, and the radiance each one carries to its
@@ -232,7 +240,7 @@ struct Lane {
 struct ShadowPacket {
     alignas(32) RTCRay8 rays;
     alignas(32) int valid[k_lanes];
-    Imath::V3f carried[k_lanes];
+    V3<F8> carried{};
     bool any = false;
 
     ShadowPacket() { std::fill(std::begin(valid), std::end(valid), 0); }
@@ -251,35 +259,33 @@ struct ShadowPacket {
         rays.id[j] = 0;
         rays.flags[j] = 0;
         valid[j] = -1;
-        carried[j] = radiance;
+        wide::set_lane(carried, j, radiance);
         any = true;
     }
     // Traces the packet and adds each unoccluded ray's radiance to its lane.
-    void trace(RTCScene rtc, Lane* lanes) {
+    void trace(RTCScene rtc, Packet& packet) {
         if (!any)
             return;
         RTCIntersectContext ctx;
         rtcInitIntersectContext(&ctx);
         rtcOccluded8(valid, rtc, &ctx, &rays);
+        M8 seen{};
         for (int j = 0; j < k_lanes; ++j)
-            if (valid[j] && rays.tfar[j] != -k_inf)
-                lanes[j].radiance += carried[j];
+            seen[j] = valid[j] && rays.tfar[j] != -k_inf ? -1 : 0;
+        packet.radiance = wide::select(seen, packet.radiance + carried, packet.radiance);
     }
 };
 
+void store(float* out, F8 v) {
+    for (int j = 0; j < k_lanes; ++j)
+        out[j] = v[j];
+}
+
 // Traces the live lanes' rays as one packet.
-void intersect(RTCScene rtc, const Lane* lanes, RTCRayHit8& rh) {
+void intersect(RTCScene rtc, const Packet& packet, RTCRayHit8& rh, bool coherent) {
     alignas(32) int valid[k_lanes];
     for (int j = 0; j < k_lanes; ++j) {
-        valid[j] = lanes[j].live ? -1 : 0;
-        if (!lanes[j].live)
-            continue;
-        rh.ray.org_x[j] = lanes[j].org.x;
-        rh.ray.org_y[j] = lanes[j].org.y;
-        rh.ray.org_z[j] = lanes[j].org.z;
-        rh.ray.dir_x[j] = lanes[j].dir.x;
-        rh.ray.dir_y[j] = lanes[j].dir.y;
-        rh.ray.dir_z[j] = lanes[j].dir.z;
+        valid[j] = packet.live[j];
         rh.ray.tnear[j] = 0.0f;
         rh.ray.tfar[j] = k_inf;
         rh.ray.time[j] = 0.0f;
@@ -290,21 +296,39 @@ void intersect(RTCScene rtc, const Lane* lanes, RTCRayHit8& rh) {
         rh.hit.primID[j] = RTC_INVALID_GEOMETRY_ID;
         rh.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
     }
+    store(rh.ray.org_x, packet.org.x);
+    store(rh.ray.org_y, packet.org.y);
+    store(rh.ray.org_z, packet.org.z);
+    store(rh.ray.dir_x, packet.dir.x);
+    store(rh.ray.dir_y, packet.dir.y);
+    store(rh.ray.dir_z, packet.dir.z);
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
+    if (coherent)
+        ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     rtcIntersect8(valid, rtc, &ctx, &rh);
 }
 
-// The hit of lane `j`'s ray, found at depth `depth`: records a camera ray's first hit in
-// `out`, adds the emission the ray sees, and prepares the vertex's frame and BSDF.
-// False where the path ends here.
-bool begin_vertex(const RenderScene& rscene, const ViewCamera& camera,
-                  const IntegratorOptions& options, const RTCRayHit8& rh, int j,
-                  int depth, Lane& lane, RaySample& out) {
+// What the shading of one hit hands on to its packet: the vertex, and its BSDF's
+// parameters as BsdfLobes::make takes them.
+struct VertexInputs {
+    Imath::V3f p, ng, ns; // ng on the side the ray arrived from; ns mapped, not flipped
+    Imath::V3f base_colour;
+    float metallic, roughness;
+    Imath::V3f dielectric_f0{0.04f};
+    float dielectric_f90 = 1.0f;
+};
+
+// The hit of lane `j`'s ray `dir`, found at depth `depth`: records a camera ray's first
+// hit in `out`, adds to `radiance` what the ray sees (the background, emission, an unlit
+// surface), and reads the vertex's surface into `v`. False where the path ends here.
+bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
+               const IntegratorOptions& options, const RTCRayHit8& rh, int j, int depth,
+               const Imath::V3f& dir, const Imath::V3f& beta, float prev_bsdf_pdf,
+               Imath::V3f& radiance, RaySample& out, VertexInputs& v) {
     const Scene& scene = rscene.scene();
-    const Imath::V3f& dir = lane.dir;
     if (rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) {
-        lane.radiance += lane.beta * options.background;
+        radiance += beta * options.background;
         if (depth == 0) {
             out.z = k_inf;
             out.distance = k_inf;
@@ -338,9 +362,9 @@ bool begin_vertex(const RenderScene& rscene, const ViewCamera& camera,
             const float area = 0.5f * (p1 - p0).cross(p2 - p0).length();
             const float light_pdf =
                 cos_l > 0 && area > 0 ? pmf * t * t / (area * cos_l) : 0;
-            w = power_heuristic(lane.prev_bsdf_pdf, light_pdf);
+            w = power_heuristic(prev_bsdf_pdf, light_pdf);
         }
-        lane.radiance += lane.beta * le * w;
+        radiance += beta * le * w;
     }
     // Base colour factor times texture times COLOR_0, looked up only where used
     auto base_colour = [&] {
@@ -353,38 +377,33 @@ bool begin_vertex(const RenderScene& rscene, const ViewCamera& camera,
     if (mat.unlit) {
         // KHR_materials_unlit: the surface shows its base colour, lit by nothing and
         // scattering nothing (baked lighting, as scans carry it)
-        lane.radiance += lane.beta * base_colour();
+        radiance += beta * base_colour();
         return false;
     }
     if (depth >= options.max_depth)
         return false;
 
-    // Shading frame on the side the ray arrived from
-    lane.p = hit.p;
-    lane.ng = front ? hit.ng : -hit.ng;
+    v.p = hit.p;
+    v.ng = front ? hit.ng : -hit.ng;
     // A normal map turns the shading normal; the deep file keeps the surface's own
-    Imath::V3f ns = hit.ns;
+    v.ns = hit.ns;
     if (mat.normal_texture >= 0 && hit.tangent != Imath::V4f(0.0f)) {
         const Imath::V3f texel =
             texture_rgb(scene, mat.normal_texture, hit.lookup(mat.normal_uv));
         const Imath::V3f n((2 * texel.x - 1) * mat.normal_scale,
                            (2 * texel.y - 1) * mat.normal_scale, 2 * texel.z - 1);
-        ns = mapped_normal(hit.ns, hit.tangent, n);
+        v.ns = mapped_normal(hit.ns, hit.tangent, n);
     }
-    lane.ns = ns.dot(lane.ng) < 0 ? -ns : ns;
-    orthonormal_basis(lane.ns, lane.s, lane.tv);
-    lane.wo = lane.to_local(-dir);
-
-    float metallic = mat.metallic, roughness = mat.roughness;
+    v.metallic = mat.metallic;
+    v.roughness = mat.roughness;
     if (mat.metallic_roughness_texture >= 0) {
         const Imath::V4f mr = texture_rgba(scene, mat.metallic_roughness_texture,
                                            hit.lookup(mat.metallic_roughness_uv));
-        roughness *= mr.y;
-        metallic *= mr.z;
+        v.roughness *= mr.y;
+        v.metallic *= mr.z;
     }
-    if (mat.default_dielectric()) {
-        lane.bsdf.emplace(base_colour(), metallic, roughness, options.specular);
-    } else {
+    v.base_colour = base_colour();
+    if (!mat.default_dielectric()) {
         // KHR_materials_ior and KHR_materials_specular
         float weight = mat.specular_factor;
         if (mat.specular_texture >= 0)
@@ -397,82 +416,177 @@ bool begin_vertex(const RenderScene& rscene, const ViewCamera& camera,
             colour =
                 Imath::V3f(colour.x * texel.x, colour.y * texel.y, colour.z * texel.z);
         }
-        lane.bsdf.emplace(base_colour(), metallic, roughness, options.specular,
-                          dielectric_f0(mat.ior, weight, colour), weight);
+        v.dielectric_f0 = dielectric_f0(mat.ior, weight, colour);
+        v.dielectric_f90 = weight;
     }
-    lane.origin = hit.p + lane.ng * offset_scale(hit.p);
     return true;
 }
 
-// Next-event estimation towards one emissive triangle, chosen by power with the
-// lane's draws: its shadow ray, if the sample can carry light.
-void sample_emitter(const RenderScene& rscene, const Lane& lane, int j,
-                    ShadowPacket& shadow, RayCounts& counts) {
+// The vertices of the lanes in `going`, from their inputs: shading frames, outgoing
+// directions, ray origins and BSDFs. The other lanes get a black surface seen edge-on,
+// which scatters nothing.
+void begin_vertices(Packet& packet, M8 going, const VertexInputs* in, bool specular) {
+    V3<F8> ns{}, base{}, f0 = wide::splat3<F8>(0.04f);
+    F8 metallic{}, roughness = wide::splat<F8>(1.0f), f90 = wide::splat<F8>(1.0f);
+    for (int j = 0; j < k_lanes; ++j) {
+        if (!going[j])
+            continue;
+        wide::set_lane(packet.p, j, in[j].p);
+        wide::set_lane(packet.ng, j, in[j].ng);
+        wide::set_lane(ns, j, in[j].ns);
+        wide::set_lane(base, j, in[j].base_colour);
+        metallic[j] = in[j].metallic;
+        roughness[j] = in[j].roughness;
+        wide::set_lane(f0, j, in[j].dielectric_f0);
+        f90[j] = in[j].dielectric_f90;
+    }
+    packet.ns = wide::select(ns.dot(packet.ng) < 0.0f, -ns, ns);
+    orthonormal_basis(packet.ns, packet.s, packet.tv);
+    packet.wo = wide::select(going, packet.to_local(-packet.dir), wide::splat3<F8>(0.0f));
+    packet.origin = packet.p + packet.ng * offset_scale(packet.p);
+    packet.bsdf = BsdfLobes<F8>::make(base, metallic, roughness, specular, f0, f90);
+    packet.bsdf.prepare(packet.wo);
+}
+
+// Next-event estimation towards every punctual light, each a packet of shadow rays.
+void sample_lights(const Scene& scene, RTCScene rtc, Packet& packet, RayCounts& counts) {
+    for (const Light& light : scene.lights) {
+        Imath::V3f wi[k_lanes], li[k_lanes];
+        float dist[k_lanes];
+        V3<F8> wl = wide::splat3<F8>(0.0f); // below the surface: f = 0
+        bool lit[k_lanes] = {};
+        for (int j = 0; j < k_lanes; ++j) {
+            if (!packet.live_at(j))
+                continue;
+            const Imath::V3f p = wide::lane(packet.p, j);
+            lit[j] = punctual_light(light, p, wi[j], dist[j], li[j]) &&
+                     !(wi[j].dot(wide::lane(packet.ng, j)) <= 0);
+            if (lit[j])
+                wide::set_lane(wl, j,
+                               {wi[j].dot(wide::lane(packet.s, j)),
+                                wi[j].dot(wide::lane(packet.tv, j)),
+                                wi[j].dot(wide::lane(packet.ns, j))});
+        }
+        F8 pdf;
+        const V3<F8> f = packet.bsdf.eval(wl, pdf);
+        const V3<F8> weight = packet.beta * f;
+        ShadowPacket shadow;
+        for (int j = 0; j < k_lanes; ++j) {
+            const Imath::V3f fj = wide::lane(f, j);
+            if (!lit[j] || (fj.x <= 0 && fj.y <= 0 && fj.z <= 0))
+                continue;
+            ++counts.shadow;
+            const float tfar = std::isinf(dist[j]) ? k_inf : dist[j] * (1.0f - 1e-4f);
+            shadow.add(j, wide::lane(packet.origin, j), wi[j], tfar,
+                       wide::lane(weight, j) * li[j] * std::abs(wl.z[j]));
+        }
+        shadow.trace(rtc, packet);
+    }
+}
+
+// Next-event estimation towards one emissive triangle for each live lane, chosen by
+// power with the lane's draws: the shadow rays of the samples that can carry light.
+void sample_emitters(const RenderScene& rscene, Packet& packet, RayCounts& counts) {
     const Scene& scene = rscene.scene();
     const auto& emitters = rscene.emitters();
-    const Imath::V2f& u_light = lane.u.light;
-    const Imath::V2f& u_tri = lane.u.triangle;
-    const size_t k = std::min<size_t>(last_not_above(rscene.emitter_cdf(), u_light.x),
-                                      emitters.size() - 1);
-    const auto& e = emitters[k];
-    const float pmf = e.pmf;
-    const Material& lm = *e.material;
-    // Uniform point on the triangle (square-root parametrisation)
-    const float su = std::sqrt(u_tri.x);
-    const float b0 = 1.0f - su, b1 = u_tri.y * su, b2 = 1.0f - b0 - b1;
-    const Imath::V3f q = e.p0 * b0 + e.p1 * b1 + e.p2 * b2;
-    const Imath::V3f& nl = e.normal;
-    Imath::V3f wi = q - lane.p;
-    const float d2 = wi.length2();
-    const float dist = std::sqrt(d2);
-    if (!(dist > 0))
-        return;
-    wi /= dist;
-    const float cos_l = -wi.dot(nl);
-    const bool lit = lm.double_sided ? cos_l != 0 : cos_l > 0;
-    if (!lit || wi.dot(lane.ng) <= 0 || pmf <= 0)
-        return;
-    const Imath::V3f wl = lane.to_local(wi);
-    float bsdf_pdf;
-    const Imath::V3f f = lane.bsdf->eval(lane.wo, wl, bsdf_pdf);
-    if (!(f.x > 0 || f.y > 0 || f.z > 0))
-        return;
-    Imath::V3f le = lm.emissive;
-    if (lm.emissive_texture >= 0) {
-        const Imath::V2f luv = texture_coordinates(scene.meshes[e.mesh], e.triangle,
-                                                   lm.emissive_uv.set, b0, b1, b2);
-        le = le * texture_rgb(scene, lm.emissive_texture, lm.emissive_uv.apply(luv));
+    const RenderScene::Emitter* chosen[k_lanes] = {};
+    V3<F8> p0{}, p1{}, p2{}, nl{};
+    F8 ux{}, uy{}, pmf{}, area = wide::splat<F8>(1.0f);
+    M8 double_sided{};
+    for (int j = 0; j < k_lanes; ++j) {
+        if (!packet.live_at(j))
+            continue;
+        const size_t k =
+            std::min<size_t>(last_not_above(rscene.emitter_cdf(), packet.u[j].light.x),
+                             emitters.size() - 1);
+        const RenderScene::Emitter& e = emitters[k];
+        chosen[j] = &e;
+        wide::set_lane(p0, j, e.p0);
+        wide::set_lane(p1, j, e.p1);
+        wide::set_lane(p2, j, e.p2);
+        wide::set_lane(nl, j, e.normal);
+        pmf[j] = e.pmf;
+        area[j] = e.area;
+        double_sided[j] = e.material->double_sided ? -1 : 0;
+        ux[j] = packet.u[j].triangle.x;
+        uy[j] = packet.u[j].triangle.y;
     }
-    const float light_pdf = pmf * d2 / (e.area * std::abs(cos_l));
-    const float w = power_heuristic(light_pdf, bsdf_pdf);
-    ++counts.shadow;
-    const float tfar = dist * (1.0f - 1e-4f) - offset_scale(q);
-    shadow.add(j, lane.origin, wi, tfar,
-               lane.beta * f * le * (std::abs(wl.z) * w / light_pdf));
+    // Uniform point on the triangle (square-root parametrisation)
+    const F8 su = wide::sqrt(ux);
+    const F8 b0 = 1.0f - su, b1 = uy * su, b2 = 1.0f - b0 - b1;
+    const V3<F8> q = p0 * b0 + p1 * b1 + p2 * b2;
+    V3<F8> wi = q - packet.p;
+    const F8 d2 = wi.length2();
+    const F8 dist = wide::sqrt(d2);
+    wi = wi / dist;
+    const F8 cos_l = -wi.dot(nl);
+    const M8 lit = wide::select(double_sided, cos_l != 0.0f, cos_l > 0.0f);
+    M8 ok =
+        packet.live & (dist > 0.0f) & lit & ~(wi.dot(packet.ng) <= 0.0f) & ~(pmf <= 0.0f);
+    if (!wide::any(ok))
+        return;
+    const V3<F8> wl = packet.to_local(wi);
+    F8 bsdf_pdf;
+    const V3<F8> f = packet.bsdf.eval(wl, bsdf_pdf);
+    ok &= (f.x > 0.0f) | (f.y > 0.0f) | (f.z > 0.0f);
+    const F8 light_pdf = pmf * d2 / (area * wide::abs(cos_l));
+    const F8 a = light_pdf * light_pdf, b = bsdf_pdf * bsdf_pdf;
+    const F8 w = wide::select(a + b > 0.0f, a / (a + b), F8{}); // power_heuristic
+    const F8 scale = wide::abs(wl.z) * w / light_pdf;
+    const V3<F8> weight = packet.beta * f;
+    const F8 tfar = dist * (1.0f - 1e-4f) - offset_scale(q);
+    ShadowPacket shadow;
+    for (int j = 0; j < k_lanes; ++j) {
+        if (!ok[j])
+            continue;
+        const RenderScene::Emitter& e = *chosen[j];
+        const Material& lm = *e.material;
+        Imath::V3f le = lm.emissive;
+        if (lm.emissive_texture >= 0) {
+            const Imath::V2f luv =
+                texture_coordinates(scene.meshes[e.mesh], e.triangle, lm.emissive_uv.set,
+                                    b0[j], b1[j], b2[j]);
+            le = le * texture_rgb(scene, lm.emissive_texture, lm.emissive_uv.apply(luv));
+        }
+        ++counts.shadow;
+        shadow.add(j, wide::lane(packet.origin, j), wide::lane(wi, j), tfar[j],
+                   wide::lane(weight, j) * le * scale[j]);
+    }
+    shadow.trace(rscene.rtc(), packet);
 }
 
-// Continues the lane's path by sampling its BSDF, with Russian roulette after
-// k_roulette_depth bounces; false where the path ends.
-bool continue_path(Lane& lane, int depth) {
-    const BsdfSample bs = lane.bsdf->sample(lane.wo, lane.u.light.y, lane.u.direction);
-    if (bs.pdf <= 0)
-        return false;
-    const Imath::V3f wi = lane.s * bs.wi.x + lane.tv * bs.wi.y + lane.ns * bs.wi.z;
-    if (wi.dot(lane.ng) <= 0)
-        return false;
-    lane.beta *= bs.f * (std::abs(bs.wi.z) / bs.pdf);
-    lane.prev_bsdf_pdf = bs.pdf;
-    if (depth >= k_roulette_depth) {
-        const float q = std::max({lane.beta.x, lane.beta.y, lane.beta.z});
-        if (q < 1.0f) {
-            if (lane.u.roulette >= q)
-                return false;
-            lane.beta /= q;
+// Continues the live lanes' paths by sampling their BSDFs, with Russian roulette after
+// k_roulette_depth bounces; the paths that end leave `live`.
+void continue_paths(Packet& packet, int depth) {
+    F8 u_lobe{}, ux{}, uy{}, u_roulette{};
+    for (int j = 0; j < k_lanes; ++j)
+        if (packet.live_at(j)) {
+            u_lobe[j] = packet.u[j].light.y;
+            ux[j] = packet.u[j].direction.x;
+            uy[j] = packet.u[j].direction.y;
+            u_roulette[j] = packet.u[j].roulette;
         }
+    V3<F8> wl, f;
+    F8 pdf;
+    packet.bsdf.sample(u_lobe, ux, uy, wl, f, pdf);
+    const V3<F8> wi = packet.s * wl.x + packet.tv * wl.y + packet.ns * wl.z;
+    M8 go = packet.live & ~(pdf <= 0.0f) & ~(wi.dot(packet.ng) <= 0.0f);
+    V3<F8> beta = packet.beta * (f * (wide::abs(wl.z) / pdf));
+    if (depth >= k_roulette_depth) {
+        // std::max of the list, in its order of comparisons
+        const F8 q = wide::max(wide::max(beta.x, beta.y), beta.z);
+        const M8 roulette = q < 1.0f;
+        go &= ~(roulette & (u_roulette >= q));
+        beta = wide::select(roulette, beta / q, beta);
     }
-    lane.org = lane.origin;
-    lane.dir = wi.normalized();
-    return true;
+    packet.beta = wide::select(go, beta, packet.beta);
+    packet.prev_bsdf_pdf = wide::select(go, pdf, packet.prev_bsdf_pdf);
+    packet.org = wide::select(go, packet.origin, packet.org);
+    // Imath's normalized(): 0 for the zero vector
+    const F8 len = wide::length(wi);
+    const V3<F8> dir = wide::select(len == 0.0f, wide::splat3<F8>(0.0f), wi / len);
+    packet.dir = wide::select(go, dir, packet.dir);
+    packet.live = go;
 }
 
 // Rays first .. first + n - 1 (n <= k_lanes) of pixel (x, y), in lockstep.
@@ -481,78 +595,68 @@ void trace_packet(const RenderScene& rscene, const ViewCamera& camera,
                   uint32_t first, int n, RaySample* out, RayCounts& counts) {
     const Scene& scene = rscene.scene();
     const RTCScene rtc = rscene.rtc();
-    Lane lanes[k_lanes];
+    Packet packet;
+    uint32_t index[k_lanes];
     for (int j = 0; j < n; ++j) {
-        Lane& lane = lanes[j];
-        lane.index = first + uint32_t(j);
-        lane.live = true;
+        index[j] = first + uint32_t(j);
+        packet.live[j] = -1;
         out[j] = RaySample();
-        out[j].index = lane.index;
-        camera.generate(x, y, PixelSequence(keys, lane.index).pair_2d(0), lane.org,
-                        lane.dir);
+        out[j].index = index[j];
+        Imath::V3f org, dir;
+        camera.generate(x, y, PixelSequence(keys, index[j]).pair_2d(0), org, dir);
+        wide::set_lane(packet.org, j, org);
+        wide::set_lane(packet.dir, j, dir);
     }
-    int live = n;
-    for (int depth = 0; live > 0; ++depth) {
+    for (int depth = 0; wide::any(packet.live); ++depth) {
         alignas(32) RTCRayHit8 rh;
-        intersect(rtc, lanes, rh);
-        (depth == 0 ? counts.camera : counts.bounce) += uint64_t(live);
-        // The vertices' draws, for the paths that go on, all at once
-        uint32_t index[k_lanes];
-        PixelSequence::VertexDraws draws[k_lanes];
-        int going = 0;
+        intersect(rtc, packet, rh, depth == 0);
+        int live = 0;
         for (int j = 0; j < n; ++j)
-            if (lanes[j].live) {
-                lanes[j].live =
-                    begin_vertex(rscene, camera, options, rh, j, depth, lanes[j], out[j]);
-                if (lanes[j].live)
-                    index[going++] = lanes[j].index;
+            live += packet.live_at(j);
+        (depth == 0 ? counts.camera : counts.bounce) += uint64_t(live);
+
+        // The hits, lane by lane
+        VertexInputs in[k_lanes];
+        M8 going{};
+        uint32_t going_index[k_lanes];
+        int ngoing = 0;
+        for (int j = 0; j < n; ++j) {
+            if (!packet.live_at(j))
+                continue;
+            Imath::V3f radiance = wide::lane(packet.radiance, j);
+            const bool on =
+                shade_hit(rscene, camera, options, rh, j, depth,
+                          wide::lane(packet.dir, j), wide::lane(packet.beta, j),
+                          packet.prev_bsdf_pdf[j], radiance, out[j], in[j]);
+            wide::set_lane(packet.radiance, j, radiance);
+            if (on) {
+                going[j] = -1;
+                going_index[ngoing++] = index[j];
             }
-        vertex_draws(keys, index, going, 1 + uint32_t(depth) * k_pairs_per_bounce, draws);
+        }
+        packet.live = going;
+        if (ngoing == 0)
+            break;
+        begin_vertices(packet, going, in, options.specular);
+        // The vertices' draws, all at once
+        PixelSequence::VertexDraws draws[k_lanes];
+        vertex_draws(keys, going_index, ngoing, 1 + uint32_t(depth) * k_pairs_per_bounce,
+                     draws);
         for (int j = 0, k = 0; j < n; ++j)
-            if (lanes[j].live)
-                lanes[j].u = draws[k++];
+            if (going[j])
+                packet.u[j] = draws[k++];
 
         // Next-event estimation: every punctual light, then one emissive triangle, each
         // a packet of shadow rays; a lane's radiance takes them in that order
-        for (const Light& light : scene.lights) {
-            ShadowPacket shadow;
-            for (int j = 0; j < n; ++j) {
-                const Lane& lane = lanes[j];
-                if (!lane.live)
-                    continue;
-                Imath::V3f wi, li;
-                float dist;
-                if (!punctual_light(light, lane.p, wi, dist, li) || wi.dot(lane.ng) <= 0)
-                    continue;
-                const Imath::V3f wl = lane.to_local(wi);
-                const Imath::V3f f = lane.bsdf->eval(lane.wo, wl);
-                if (f.x <= 0 && f.y <= 0 && f.z <= 0)
-                    continue;
-                ++counts.shadow;
-                const float tfar = std::isinf(dist) ? k_inf : dist * (1.0f - 1e-4f);
-                shadow.add(j, lane.origin, wi, tfar, lane.beta * f * li * std::abs(wl.z));
-            }
-            shadow.trace(rtc, lanes);
-        }
-        if (!rscene.emitters().empty()) {
-            ShadowPacket shadow;
-            for (int j = 0; j < n; ++j)
-                if (lanes[j].live)
-                    sample_emitter(rscene, lanes[j], j, shadow, counts);
-            shadow.trace(rtc, lanes);
-        }
-
-        live = 0;
-        for (int j = 0; j < n; ++j)
-            if (lanes[j].live) {
-                lanes[j].live = continue_path(lanes[j], depth);
-                live += lanes[j].live;
-            }
+        sample_lights(scene, rtc, packet, counts);
+        if (!rscene.emitters().empty())
+            sample_emitters(rscene, packet, counts);
+        continue_paths(packet, depth);
     }
     for (int j = 0; j < n; ++j) {
         // A degenerate path (zero-area geometry, a pdf underflow) must not poison
         // a pixel's mean: it counts as black.
-        const Imath::V3f& r = lanes[j].radiance;
+        const Imath::V3f r = wide::lane(packet.radiance, j);
         out[j].radiance = std::isfinite(r.x) && std::isfinite(r.y) && std::isfinite(r.z)
                               ? r
                               : Imath::V3f(0.0f);

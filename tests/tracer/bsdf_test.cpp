@@ -6,6 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
 
 namespace {
 
@@ -135,6 +138,102 @@ TEST(Bsdf, SamplingEstimatesTheReflectedIntegral) {
                         4 * sigma / std::sqrt(double(n)) + 5e-3 * expected)
                 << "roughness " << roughness << " metallic " << metallic;
         }
+}
+
+// The packet's cosine and sine of 2 pi u, against the double-precision functions, over
+// the whole range of u, and its eight lanes against the one-lane code.
+TEST(Wide, CosSinTurnIsAccurateAndTheSameOnEveryLane) {
+    using pixent::wide::F8;
+    double worst = 0;
+    int mismatches = 0;
+    for (uint32_t i = 0; i < (1u << 20); ++i) {
+        const float u = float(i) / float(1u << 20);
+        float c, s;
+        pixent::wide::cos_sin_turn(u, c, s);
+        worst = std::max({worst, std::abs(c - std::cos(2 * k_pi * u)),
+                          std::abs(s - std::sin(2 * k_pi * u))});
+        if (i % 8 == 7) {
+            F8 lanes = pixent::wide::splat<F8>(0.0f), wc, ws;
+            for (int j = 0; j < 8; ++j)
+                lanes[j] = float(i - 7 + uint32_t(j)) / float(1u << 20);
+            pixent::wide::cos_sin_turn(lanes, wc, ws);
+            for (int j = 0; j < 8; ++j) {
+                pixent::wide::cos_sin_turn(lanes[j], c, s);
+                mismatches += c != wc[j] || s != ws[j];
+            }
+        }
+    }
+    EXPECT_LT(worst, 2.5e-7); // two float ulps of 1
+    EXPECT_EQ(mismatches, 0);
+}
+
+bool same_bits(float a, float b) {
+    return std::memcmp(&a, &b, sizeof a) == 0;
+}
+
+// A packet's BSDFs give, lane by lane, the bits of the one-lane Bsdf: the tests above
+// hold for the integrator's packets as well.
+TEST(Wide, PacketLanesEqualTheScalarBsdf) {
+    using pixent::BsdfLobes;
+    using pixent::wide::F8;
+    using pixent::wide::V3;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+    auto unit_vector = [&] {
+        // Below the surface too, and grazing
+        const Imath::V3f v(unit(rng) - 0.5f, unit(rng) - 0.5f, unit(rng) - 0.3f);
+        return v.normalized();
+    };
+    int compared = 0, mismatches = 0;
+    for (int round = 0; round < 4000; ++round) {
+        V3<F8> base, f0, wo, wi;
+        F8 metallic, roughness, f90, u_lobe, ux, uy;
+        std::vector<Bsdf> scalar;
+        Imath::V3f wos[8], wis[8];
+        for (int j = 0; j < 8; ++j) {
+            const Imath::V3f c(unit(rng), unit(rng), unit(rng));
+            const float m = unit(rng) < 0.3f ? 0.0f : unit(rng), r = unit(rng);
+            const Imath::V3f df0 =
+                round % 2 ? Imath::V3f(0.04f) : Imath::V3f(unit(rng) * 0.2f);
+            const float df90 = round % 2 ? 1.0f : unit(rng);
+            scalar.emplace_back(c, m, r, true, df0, df90);
+            pixent::wide::set_lane(base, j, c);
+            pixent::wide::set_lane(f0, j, df0);
+            metallic[j] = m;
+            roughness[j] = r;
+            f90[j] = df90;
+            wos[j] = unit_vector();
+            wis[j] = unit_vector();
+            pixent::wide::set_lane(wo, j, wos[j]);
+            pixent::wide::set_lane(wi, j, wis[j]);
+            u_lobe[j] = unit(rng);
+            ux[j] = unit(rng);
+            uy[j] = unit(rng);
+        }
+        BsdfLobes<F8> packet =
+            BsdfLobes<F8>::make(base, metallic, roughness, true, f0, f90);
+        packet.prepare(wo);
+        F8 pdf;
+        const V3<F8> f = packet.eval(wi, pdf);
+        V3<F8> swi, sf;
+        F8 spdf;
+        packet.sample(u_lobe, ux, uy, swi, sf, spdf);
+        for (int j = 0; j < 8; ++j) {
+            float p;
+            const Imath::V3f fe = scalar[j].eval(wos[j], wis[j], p);
+            const pixent::BsdfSample s =
+                scalar[j].sample(wos[j], u_lobe[j], Imath::V2f(ux[j], uy[j]));
+            const float expected[] = {fe.x,   fe.y,  fe.z,  p,     s.wi.x, s.wi.y,
+                                      s.wi.z, s.f.x, s.f.y, s.f.z, s.pdf};
+            const float got[] = {f.x[j],   f.y[j],  f.z[j],  pdf[j],  swi.x[j], swi.y[j],
+                                 swi.z[j], sf.x[j], sf.y[j], sf.z[j], spdf[j]};
+            for (size_t k = 0; k < std::size(expected); ++k)
+                mismatches += !same_bits(expected[k], got[k]);
+            compared += int(std::size(expected));
+        }
+    }
+    EXPECT_EQ(compared, 4000 * 8 * 11);
+    EXPECT_EQ(mismatches, 0);
 }
 
 } // namespace
