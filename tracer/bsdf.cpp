@@ -38,24 +38,21 @@ Imath::V3f dielectric_f0(float ior, float weight, const Imath::V3f& colour) {
 }
 
 template <class T>
-BsdfLobes<T> BsdfLobes<T>::make(const V3& base_colour, T metallic, T roughness,
-                                bool specular, const V3& dielectric_f0,
-                                T dielectric_f90) {
+void BsdfLobes<T>::set(const V3& base_colour, T metallic, T roughness, bool with_specular,
+                       const V3& dielectric_f0, T dielectric_f90) {
     const T zero = wide::splat<T>(0.0f), one = wide::splat<T>(1.0f);
     metallic = wide::clamp(metallic, zero, one);
     roughness = wide::clamp(roughness, zero, one);
-    BsdfLobes b;
-    b.diffuse = base_colour * (1.0f - metallic);
-    b.f0 = dielectric_f0 * (1.0f - metallic) + base_colour * metallic;
+    diffuse = base_colour * (1.0f - metallic);
+    f0 = dielectric_f0 * (1.0f - metallic) + base_colour * metallic;
     // glTF's default dielectric grazes at 1, as a metal does: no mix to round
-    b.f90 = wide::select(dielectric_f90 == 1.0f, one,
-                         dielectric_f90 * (1.0f - metallic) + metallic);
-    b.alpha = wide::max(wide::splat<T>(k_min_alpha), roughness * roughness);
-    b.specular = specular;
-    b.wo = wide::splat3<T>(0.0f);
-    b.ps = zero;
-    b.g1_o = zero;
-    return b;
+    f90 = wide::select(dielectric_f90 == 1.0f, one,
+                       dielectric_f90 * (1.0f - metallic) + metallic);
+    alpha = wide::max(wide::splat<T>(k_min_alpha), roughness * roughness);
+    specular = with_specular;
+    wo = wide::splat3<T>(0.0f);
+    ps = zero;
+    g1_o = zero;
 }
 
 template <class T>

@@ -27,9 +27,15 @@ struct BsdfLobes {
     V3 wo;
     T ps, g1_o;
 
-    // The arguments of Bsdf's constructor
+    // The arguments of Bsdf's constructor; wo unset
+    void set(const V3& base_colour, T metallic, T roughness, bool specular,
+             const V3& dielectric_f0, T dielectric_f90);
     static BsdfLobes make(const V3& base_colour, T metallic, T roughness, bool specular,
-                          const V3& dielectric_f0, T dielectric_f90);
+                          const V3& dielectric_f0, T dielectric_f90) {
+        BsdfLobes b;
+        b.set(base_colour, metallic, roughness, specular, dielectric_f0, dielectric_f90);
+        return b;
+    }
     // Sets the outgoing direction that eval and sample use.
     void prepare(const V3& wo);
     // f(wo, wi), and the density sample() has at wi; 0 where either is below the surface

@@ -63,9 +63,9 @@ struct SurfaceHit {
     uint32_t mesh = 0, tri = 0;
 };
 
-SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float bu,
-                       float bv) {
-    const Mesh& mesh = scene.meshes[mesh_id];
+SurfaceHit surface_hit(const RenderScene& rscene, uint32_t mesh_id, uint32_t tri,
+                       float bu, float bv) {
+    const Mesh& mesh = rscene.scene().meshes[mesh_id];
     const uint32_t i0 = mesh.indices[3 * tri], i1 = mesh.indices[3 * tri + 1],
                    i2 = mesh.indices[3 * tri + 2];
     const float bw = 1.0f - bu - bv;
@@ -75,9 +75,7 @@ SurfaceHit surface_hit(const Scene& scene, uint32_t mesh_id, uint32_t tri, float
     const Imath::V3f &p0 = mesh.positions[i0], &p1 = mesh.positions[i1],
                      &p2 = mesh.positions[i2];
     h.p = p0 * bw + p1 * bu + p2 * bv;
-    h.ng = (p1 - p0).cross(p2 - p0);
-    const float len = h.ng.length();
-    h.ng = len > 0 ? h.ng / len : Imath::V3f(0, 0, 1);
+    h.ng = rscene.face_normal(mesh_id, tri);
     if (mesh.normals.size() == mesh.positions.size()) {
         h.ns = mesh.normals[i0] * bw + mesh.normals[i1] * bu + mesh.normals[i2] * bv;
         const float ls = h.ns.length();
@@ -145,6 +143,20 @@ std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string
     rs->m_rtc = EmbreeScene::create(rs->m_device, scene, error);
     if (!rs->m_rtc)
         return nullptr;
+
+    rs->m_face_normals.resize(scene.meshes.size());
+    for (size_t k = 0; k < scene.meshes.size(); ++k) {
+        const Mesh& mesh = scene.meshes[k];
+        std::vector<Imath::V3f>& normals = rs->m_face_normals[k];
+        normals.resize(mesh.indices.size() / 3);
+        for (size_t t = 0; t < normals.size(); ++t) {
+            const Imath::V3f& p0 = mesh.positions[mesh.indices[3 * t]];
+            const Imath::V3f n = (mesh.positions[mesh.indices[3 * t + 1]] - p0)
+                                     .cross(mesh.positions[mesh.indices[3 * t + 2]] - p0);
+            const float len = n.length();
+            normals[t] = len > 0 ? n / len : Imath::V3f(0, 0, 1);
+        }
+    }
 
     // Emissive triangles, chosen by power: area x luminance of the emissive factor
     rs->m_pmf.resize(scene.meshes.size());
@@ -337,7 +349,7 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
     }
     const float t = rh.ray.tfar[j];
     const SurfaceHit hit =
-        surface_hit(scene, rh.hit.geomID[j], rh.hit.primID[j], rh.hit.u[j], rh.hit.v[j]);
+        surface_hit(rscene, rh.hit.geomID[j], rh.hit.primID[j], rh.hit.u[j], rh.hit.v[j]);
     const Material& mat = rscene.material(scene.meshes[hit.mesh].material);
     if (depth == 0) {
         out.distance = t;
@@ -444,7 +456,7 @@ void begin_vertices(Packet& packet, M8 going, const VertexInputs* in, bool specu
     orthonormal_basis(packet.ns, packet.s, packet.tv);
     packet.wo = wide::select(going, packet.to_local(-packet.dir), wide::splat3<F8>(0.0f));
     packet.origin = packet.p + packet.ng * offset_scale(packet.p);
-    packet.bsdf = BsdfLobes<F8>::make(base, metallic, roughness, specular, f0, f90);
+    packet.bsdf.set(base, metallic, roughness, specular, f0, f90);
     packet.bsdf.prepare(packet.wo);
 }
 

@@ -69,6 +69,11 @@ public:
     const std::vector<float>& emitter_cdf() const { return m_cdf; }
     // Probability of choosing triangle `tri` of mesh `mesh`, 0 if not emissive.
     float emitter_pmf(uint32_t mesh, uint32_t tri) const;
+    // The unit normal of triangle `tri` of mesh `mesh`, on its front (counter-clockwise)
+    // side; (0, 0, 1) for a degenerate triangle.
+    const Imath::V3f& face_normal(uint32_t mesh, uint32_t tri) const {
+        return m_face_normals[mesh][tri];
+    }
     const Material& material(int index) const {
         return index >= 0 && size_t(index) < m_scene->materials.size()
                    ? m_scene->materials[size_t(index)]
@@ -85,6 +90,7 @@ private:
     std::vector<float> m_cdf;
     std::vector<std::vector<float>>
         m_pmf; // per mesh, per triangle (empty: mesh not emissive)
+    std::vector<std::vector<Imath::V3f>> m_face_normals; // per mesh, per triangle
     Material m_default_material;
 };
 

@@ -1,7 +1,10 @@
 // Built with -mavx2 (tracer/CMakeLists.txt); called only where the CPU has AVX2. The
 // operations are those of sequence.cpp's scramble_reversed, reverse_bits and
-// sobol1_reversed, lane by lane, in GCC's vector extensions.
+// sobol1_reversed, lane by lane, in GCC's vector extensions (the bit reversal by
+// vpshufb).
 #include "tracer/sequence_lanes.h"
+
+#include <immintrin.h> // intrinsics only: always inlined, so none is shared with other files
 
 namespace pixent::lanes {
 
@@ -13,12 +16,22 @@ inline u32x8 splat(uint32_t s) {
     return u32x8{s, s, s, s, s, s, s, s};
 }
 
+// Each byte's nibbles reversed by table (vpshufb), then the bytes of each word
 inline u32x8 reverse_bits(u32x8 v) {
-    v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
-    v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
-    v = ((v >> 4) & 0x0f0f0f0fu) | ((v & 0x0f0f0f0fu) << 4);
-    v = ((v >> 8) & 0x00ff00ffu) | ((v & 0x00ff00ffu) << 8);
-    return (v >> 16) | (v << 16);
+    const __m256i nibble_reversed = _mm256_setr_epi8(
+        0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf,
+        0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf);
+    const __m256i byte_swap =
+        _mm256_setr_epi8(3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12, 3, 2, 1, 0,
+                         7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12);
+    const __m256i x = (__m256i)v;
+    const __m256i low = _mm256_and_si256(x, _mm256_set1_epi8(0x0f));
+    const __m256i high =
+        _mm256_and_si256(_mm256_srli_epi16(x, 4), _mm256_set1_epi8(0x0f));
+    const __m256i bytes_reversed =
+        _mm256_or_si256(_mm256_slli_epi16(_mm256_shuffle_epi8(nibble_reversed, low), 4),
+                        _mm256_shuffle_epi8(nibble_reversed, high));
+    return (u32x8)_mm256_shuffle_epi8(bytes_reversed, byte_swap);
 }
 
 inline u32x8 scramble_reversed(u32x8 v, uint32_t seed) {
