@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iterator>
 #include <limits>
 
@@ -288,9 +289,9 @@ struct ShadowPacket {
     }
 };
 
-void store(float* out, F8 v) {
-    for (int j = 0; j < k_lanes; ++j)
-        out[j] = v[j];
+void store(float* out, const F8& v) {
+    static_assert(sizeof v == k_lanes * sizeof(float));
+    std::memcpy(out, &v, sizeof v);
 }
 
 // Traces the live lanes' rays as one packet.
