@@ -145,6 +145,7 @@ std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string
     if (!rs->m_rtc)
         return nullptr;
 
+    // Every triangle's unit normal, made once: a hit reads it instead of making it
     rs->m_face_normals.resize(scene.meshes.size());
     for (size_t k = 0; k < scene.meshes.size(); ++k) {
         const Mesh& mesh = scene.meshes[k];

@@ -131,12 +131,6 @@ inline bool either(bool a, bool b) {
 inline M8 either(M8 a, M8 b) {
     return a | b;
 }
-inline bool negate(bool a) {
-    return !a;
-}
-inline M8 negate(M8 a) {
-    return ~a;
-}
 
 inline float max(float a, float b) {
     return std::max(a, b);
