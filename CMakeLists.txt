@@ -32,6 +32,7 @@ find_package(embree 3 CONFIG REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
 find_package(draco CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
+find_package(meshoptimizer CONFIG REQUIRED)
 
 # Debian's OpenImageIO config names /usr/include/opencv4, which does not exist
 # without OpenCV installed, and the generate step fails on it.

@@ -46,7 +46,8 @@ add_dependencies(pixent_draco pixent_draco_archive)
 target_link_libraries(pixent_draco INTERFACE ${PIXENT_DRACO_ARCHIVE})
 target_include_directories(pixent_draco INTERFACE
     $<TARGET_PROPERTY:draco::draco_static,INTERFACE_INCLUDE_DIRECTORIES>)
-target_link_libraries(pixent_tracer PRIVATE pixent_draco nlohmann_json::nlohmann_json)
+target_link_libraries(pixent_tracer PRIVATE pixent_draco nlohmann_json::nlohmann_json
+    meshoptimizer::meshoptimizer)
 
 add_executable(pixent-trace cmd/pixent_trace.cpp)
 target_link_libraries(pixent-trace PRIVATE pixent_tracer pixent_cli pixent_zlib)

@@ -1220,7 +1220,8 @@ bool load_model(const Parse& parse, const Json& json, const std::string& path,
                     "' is not supported (tinygltf: " + error + ")";
         return false;
     }
-    if (!gltf::validate_model(model, error))
+    if (!gltf::decode_meshopt(model, budget, error) ||
+        !gltf::validate_model(model, error))
         return false;
 
     for (size_t i = 0; i < model.images.size(); ++i)

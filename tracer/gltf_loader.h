@@ -66,12 +66,14 @@ struct DracoPrimitive {
     }
 };
 
-// Two things tinygltf 2.7 refuses that the loader reads: a primitive whose indices
+// Three things tinygltf 2.7 refuses that the loader reads: a primitive whose indices
 // accessor has no bufferView, which is how a KHR_draco_mesh_compression document
-// declares the indices its Draco data holds, and an image whose data URI is
-// image/webp. The document (.gltf text or GLB) rewritten, those primitives without their
-// "indices" (the loader takes their triangles from the Draco data) and those URIs as
-// application/octet-stream (the WebP is known by its bytes); empty where it has neither.
+// declares the indices its Draco data holds; an image whose data URI is image/webp; and
+// an EXT_meshopt_compression fallback buffer, which has no uri. The document (.gltf
+// text or GLB) rewritten: those primitives without their "indices" (the loader takes
+// their triangles from the Draco data), those URIs as application/octet-stream (the
+// WebP is known by its bytes), those buffers with a placeholder of four bytes
+// (decode_meshopt fills them); empty where it has none of them.
 std::vector<unsigned char>
 rewritten_for_tinygltf(const std::vector<unsigned char>& document);
 // Whether a document's JSON text may need that
@@ -82,6 +84,11 @@ bool needs_rewrite(std::string_view json);
 // of levels overflow the stack. glTF itself nests a dozen levels deep.
 int json_nesting_depth(std::string_view json);
 constexpr int k_max_json_depth = 512;
+
+// EXT_meshopt_compression: decodes every bufferView that carries it into the buffer the
+// bufferView names, making room in a fallback buffer (which the rewrite gave a
+// placeholder); checks the extension's fields first. Before validate_model.
+bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& error);
 
 // Whether the primitive carries KHR_draco_mesh_compression
 bool has_draco(const tinygltf::Primitive& primitive);

@@ -14,6 +14,9 @@ namespace {
 constexpr const char* k_draco = "KHR_draco_mesh_compression";
 constexpr const char* k_webp_uri = "data:image/webp;base64,";
 constexpr const char* k_octet_uri = "data:application/octet-stream;base64,";
+constexpr const char* k_meshopt = "EXT_meshopt_compression";
+// Four zero bytes: tinygltf wants a buffer to have a uri and at least one byte
+constexpr const char* k_placeholder_uri = "data:application/octet-stream;base64,AAAAAA==";
 
 } // namespace
 
@@ -40,7 +43,8 @@ int json_nesting_depth(std::string_view json) {
 
 bool needs_rewrite(std::string_view json) {
     return json.find(k_draco) != std::string_view::npos ||
-           json.find(k_webp_uri) != std::string_view::npos;
+           json.find(k_webp_uri) != std::string_view::npos ||
+           json.find(k_meshopt) != std::string_view::npos;
 }
 
 std::vector<unsigned char>
@@ -80,6 +84,22 @@ rewritten_for_tinygltf(const std::vector<unsigned char>& document) {
             if (uri.rfind(k_webp_uri, 0) != 0)
                 continue;
             image["uri"] = k_octet_uri + uri.substr(std::strlen(k_webp_uri));
+            changed = true;
+        }
+    // EXT_meshopt_compression's fallback buffers without a uri (a GLB's first buffer is
+    // its binary chunk, and stays as it is)
+    if (j.contains("buffers") && j["buffers"].is_array())
+        for (size_t b = glb ? 1 : 0; b < j["buffers"].size(); ++b) {
+            nlohmann::json& buffer = j["buffers"][b];
+            if (!buffer.is_object() || buffer.contains("uri") ||
+                !buffer.contains("extensions") || !buffer["extensions"].is_object() ||
+                !buffer["extensions"].contains(k_meshopt))
+                continue;
+            const nlohmann::json& ext = buffer["extensions"][k_meshopt];
+            if (!ext.is_object() || !ext.contains("fallback") || ext["fallback"] != true)
+                continue;
+            buffer["uri"] = k_placeholder_uri;
+            buffer["byteLength"] = 4;
             changed = true;
         }
     // Draco primitives' indices, where their accessor has no bufferView

@@ -520,11 +520,11 @@ private:
 
 bool extension_supported(const std::string& name) {
     static const char* supported[] = {
-        "EXT_texture_webp",     "KHR_draco_mesh_compression",
-        "KHR_lights_punctual",  "KHR_materials_emissive_strength",
-        "KHR_materials_ior",    "KHR_materials_specular",
-        "KHR_materials_unlit",  "KHR_mesh_quantization",
-        "KHR_texture_transform"};
+        "EXT_meshopt_compression",         "EXT_texture_webp",
+        "KHR_draco_mesh_compression",      "KHR_lights_punctual",
+        "KHR_materials_emissive_strength", "KHR_materials_ior",
+        "KHR_materials_specular",          "KHR_materials_unlit",
+        "KHR_mesh_quantization",           "KHR_texture_transform"};
     return std::find(std::begin(supported), std::end(supported), name) !=
            std::end(supported);
 }

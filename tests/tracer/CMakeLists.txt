@@ -11,5 +11,8 @@ foreach(_src ${PIXENT_TRACER_TESTS})
     if(_t STREQUAL "draco_test") # encodes its Draco fixtures with Google's encoder
         target_link_libraries(tracer_${_t} PRIVATE pixent_draco)
     endif()
+    if(_t STREQUAL "meshopt_test") # encodes its fixtures with meshoptimizer's encoder
+        target_link_libraries(tracer_${_t} PRIVATE meshoptimizer::meshoptimizer)
+    endif()
     gtest_discover_tests(tracer_${_t} DISCOVERY_TIMEOUT 60)
 endforeach()

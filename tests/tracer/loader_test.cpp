@@ -1208,14 +1208,16 @@ TEST_F(TinyGltf, RequiredExtensionNotSupported) {
 }
 
 // A document tinygltf itself refuses because of an extension it requires is refused
-// for that extension: EXT_meshopt_compression's fallback buffer has a byteLength and no
-// data, which tinygltf reports as a bad buffer, in a .gltf and in a GLB alike.
+// for that extension: a compression extension the loader does not know gives its
+// buffer a byteLength and no data (as EXT_meshopt_compression's fallback buffer is,
+// which the loader does read), and tinygltf reports a bad buffer, in a .gltf and in a
+// GLB alike.
 TEST_F(TinyGltf, RequiredExtensionExplainsTinygltfsRefusal) {
     const std::string json =
-        R"({"asset": {"version": "2.0"}, "extensionsUsed": ["EXT_meshopt_compression"],
-            "extensionsRequired": [ "KHR_mesh_quantization" , "EXT_meshopt_compression"],
+        R"({"asset": {"version": "2.0"}, "extensionsUsed": ["EXT_vendor_compression"],
+            "extensionsRequired": [ "KHR_mesh_quantization" , "EXT_vendor_compression"],
             "buffers": [{"byteLength": 4},
-                        {"byteLength": 4000, "extensions": {"EXT_meshopt_compression": {
+                        {"byteLength": 4000, "extensions": {"EXT_vendor_compression": {
                             "fallback": true}}}]})";
     std::vector<unsigned char> glb;
     auto u32 = [&](uint32_t v) {
@@ -1243,7 +1245,7 @@ TEST_F(TinyGltf, RequiredExtensionExplainsTinygltfsRefusal) {
         pixent::Scene scene;
         std::string error;
         EXPECT_FALSE(load(path.string(), scene, error));
-        EXPECT_EQ(error.rfind("document: required extension 'EXT_meshopt_compression' is "
+        EXPECT_EQ(error.rfind("document: required extension 'EXT_vendor_compression' is "
                               "not supported (tinygltf: ",
                               0),
                   0u)
