@@ -1,5 +1,6 @@
 // KHR_draco_mesh_compression: a real model's geometry, Draco-encoded here with Google's
 // encoder, loads back triangle for triangle; broken Draco data is one clear error.
+#include "tests/tracer/compressed_box_fixture.h"
 #include "tracer/scene.h"
 
 #include <draco/compression/encode.h>
@@ -19,10 +20,6 @@
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path repo(const std::string& relative) {
-    return fs::path(PIXENT_SOURCE_DATA_DIR).parent_path() / relative;
-}
 
 struct Encoded {
     std::vector<char> bytes;
@@ -122,29 +119,10 @@ std::string write_document(const fs::path& dir, const Encoded& e, size_t length 
     return path.string();
 }
 
-// The document as scene.glb: its JSON chunk, then a BIN chunk of the Draco bytes (glTF
-// 2.0 section 4.4), both padded to four bytes
+// The document as scene.glb, its BIN chunk the Draco bytes
 std::string write_glb(const fs::path& dir, const Encoded& e) {
-    fs::create_directories(dir);
-    std::string json = document(e, 0, -2, "");
-    json.append((4 - json.size() % 4) % 4, ' ');
-    std::string bin(e.bytes.begin(), e.bytes.end());
-    bin.append((4 - bin.size() % 4) % 4, '\0');
-    std::string glb;
-    auto u32 = [&](uint32_t v) {
-        for (int b = 0; b < 4; ++b)
-            glb.push_back(char(v >> (8 * b)));
-    };
-    glb += "glTF";
-    u32(2);
-    u32(uint32_t(12 + 8 + json.size() + 8 + bin.size()));
-    u32(uint32_t(json.size()));
-    glb += "JSON" + json;
-    u32(uint32_t(bin.size()));
-    glb += std::string("BIN\0", 4) + bin;
-    const fs::path path = dir / "scene.glb";
-    std::ofstream(path, std::ios::binary).write(glb.data(), std::streamsize(glb.size()));
-    return path.string();
+    return pixent::test::write_glb(dir / "scene.glb", document(e, 0, -2, ""),
+                                   std::string(e.bytes.begin(), e.bytes.end()));
 }
 
 // A triangle as its three corners (position, normal, uv), turned so that its smallest
@@ -170,33 +148,14 @@ std::vector<Triangle> triangles(const pixent::Mesh& m) {
     return out;
 }
 
-class Draco : public ::testing::Test {
+class Draco : public pixent::test::CompressedBoxTest {
 protected:
     void SetUp() override {
-        m_dir = fs::temp_directory_path() /
-                ("pixent_draco_test_" +
-                 std::string(
-                     ::testing::UnitTest::GetInstance()->current_test_info()->name()));
-        fs::remove_all(m_dir);
-        std::string error;
-        ASSERT_TRUE(pixent::load_gltf(
-            repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf").string(), m_model, error))
-            << error;
-        ASSERT_EQ(m_model.meshes.size(), 1u);
-        m_encoded = encode(m_model.meshes[0]);
-    }
-    void TearDown() override { fs::remove_all(m_dir); }
-
-    void expect_failure(const std::string& path, const std::string& message_part) {
-        pixent::Scene scene;
-        std::string error;
-        EXPECT_FALSE(pixent::load_gltf(path, scene, error));
-        EXPECT_NE(error.find(message_part), std::string::npos) << error;
-        EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+        CompressedBoxTest::SetUp();
+        if (!HasFatalFailure())
+            m_encoded = encode(m_model.meshes[0]);
     }
 
-    fs::path m_dir;
-    pixent::Scene m_model;
     Encoded m_encoded;
 };
 

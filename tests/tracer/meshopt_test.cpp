@@ -3,6 +3,7 @@
 // fallback buffer without a uri), loads back triangle for triangle, from a .gltf and
 // from a GLB; octahedral normals decode within their precision; broken data is one
 // clear error.
+#include "tests/tracer/compressed_box_fixture.h"
 #include "tracer/scene.h"
 
 #include <meshoptimizer.h>
@@ -21,10 +22,6 @@
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path repo(const std::string& relative) {
-    return fs::path(PIXENT_SOURCE_DATA_DIR).parent_path() / relative;
-}
 
 // One bufferView's compressed stream: where it lies in the data buffer, and what the
 // extension says of it
@@ -144,53 +141,14 @@ std::string write_document(const fs::path& dir, const Encoded& e,
     return path.string();
 }
 
-// The document as scene.glb: its JSON chunk, then a BIN chunk of the streams (glTF 2.0
-// section 4.4), both padded to four bytes
+// The document as scene.glb, its BIN chunk the streams
 std::string write_glb(const fs::path& dir, const Encoded& e) {
-    fs::create_directories(dir);
-    std::string json = document(e, "");
-    json.append((4 - json.size() % 4) % 4, ' ');
-    std::string glb;
-    auto u32 = [&](uint32_t v) {
-        for (int b = 0; b < 4; ++b)
-            glb.push_back(char(v >> (8 * b)));
-    };
-    glb += "glTF";
-    u32(2);
-    u32(uint32_t(12 + 8 + json.size() + 8 + e.data.size()));
-    u32(uint32_t(json.size()));
-    glb += "JSON" + json;
-    u32(uint32_t(e.data.size()));
-    glb += std::string("BIN\0", 4) + std::string(e.data.begin(), e.data.end());
-    const fs::path path = dir / "scene.glb";
-    std::ofstream(path, std::ios::binary).write(glb.data(), std::streamsize(glb.size()));
-    return path.string();
+    return pixent::test::write_glb(dir / "scene.glb", document(e, ""),
+                                   std::string(e.data.begin(), e.data.end()));
 }
 
-class Meshopt : public ::testing::Test {
+class Meshopt : public pixent::test::CompressedBoxTest {
 protected:
-    void SetUp() override {
-        m_dir = fs::temp_directory_path() /
-                ("pixent_meshopt_test_" +
-                 std::string(
-                     ::testing::UnitTest::GetInstance()->current_test_info()->name()));
-        fs::remove_all(m_dir);
-        std::string error;
-        ASSERT_TRUE(pixent::load_gltf(
-            repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf").string(), m_model, error))
-            << error;
-        ASSERT_EQ(m_model.meshes.size(), 1u);
-    }
-    void TearDown() override { fs::remove_all(m_dir); }
-
-    void expect_failure(const std::string& path, const std::string& message_part) {
-        pixent::Scene scene;
-        std::string error;
-        EXPECT_FALSE(pixent::load_gltf(path, scene, error));
-        EXPECT_NE(error.find(message_part), std::string::npos) << error;
-        EXPECT_EQ(error.find('\n'), std::string::npos) << error;
-    }
-
     // The codecs are lossless: every vertex comes back exactly, and every triangle in
     // its place, with its winding (the index codec may start it at another corner)
     void expect_original(const pixent::Scene& scene) {
@@ -212,9 +170,6 @@ protected:
         }
         return out;
     }
-
-    fs::path m_dir;
-    pixent::Scene m_model;
 };
 
 TEST_F(Meshopt, RealModelLoadsBackExactly) {

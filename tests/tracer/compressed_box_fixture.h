@@ -1,0 +1,75 @@
+// The fixture of the compressed-geometry tests (Draco, meshopt): BoxTextured as the
+// loader reads it, a folder of the test's own to write encoded documents into, and a
+// GLB writer.
+#pragma once
+
+#include "tracer/scene.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace pixent::test {
+
+inline std::filesystem::path repo(const std::string& relative) {
+    return std::filesystem::path(PIXENT_SOURCE_DATA_DIR).parent_path() / relative;
+}
+
+// `path` as a GLB: the JSON chunk, then a BIN chunk of `bin` (glTF 2.0 section 4.4),
+// both padded to four bytes
+inline std::string write_glb(const std::filesystem::path& path, std::string json,
+                             std::string bin) {
+    json.append((4 - json.size() % 4) % 4, ' ');
+    bin.append((4 - bin.size() % 4) % 4, '\0');
+    std::string glb;
+    auto u32 = [&](uint32_t v) {
+        for (int b = 0; b < 4; ++b)
+            glb.push_back(char(v >> (8 * b)));
+    };
+    glb += "glTF";
+    u32(2);
+    u32(uint32_t(12 + 8 + json.size() + 8 + bin.size()));
+    u32(uint32_t(json.size()));
+    glb += "JSON" + json;
+    u32(uint32_t(bin.size()));
+    glb += std::string("BIN\0", 4) + bin;
+    std::filesystem::create_directories(path.parent_path());
+    std::ofstream(path, std::ios::binary).write(glb.data(), std::streamsize(glb.size()));
+    return path.string();
+}
+
+class CompressedBoxTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        m_dir = std::filesystem::temp_directory_path() /
+                ("pixent_compressed_test_" +
+                 std::string(::testing::UnitTest::GetInstance()
+                                 ->current_test_info()
+                                 ->test_suite_name()) +
+                 "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        std::filesystem::remove_all(m_dir);
+        std::string error;
+        ASSERT_TRUE(pixent::load_gltf(
+            repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf").string(), m_model, error))
+            << error;
+        ASSERT_EQ(m_model.meshes.size(), 1u);
+    }
+    void TearDown() override { std::filesystem::remove_all(m_dir); }
+
+    // The document fails to load with one line that holds `message_part`
+    void expect_failure(const std::string& path, const std::string& message_part) {
+        pixent::Scene scene;
+        std::string error;
+        EXPECT_FALSE(pixent::load_gltf(path, scene, error));
+        EXPECT_NE(error.find(message_part), std::string::npos) << error;
+        EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+    }
+
+    std::filesystem::path m_dir;
+    pixent::Scene m_model;
+};
+
+} // namespace pixent::test
