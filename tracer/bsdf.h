@@ -80,7 +80,6 @@ public:
 
     Imath::V3f diffuse() const;
     float alpha() const { return m_lobes.alpha; }
-    const BsdfLobes<float>& lobes() const { return m_lobes; }
 
 private:
     // The terms that depend on wo only are kept for the last wo seen: a vertex
