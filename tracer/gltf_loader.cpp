@@ -1096,8 +1096,8 @@ bool is_binary_gltf(const std::string& path) {
 
 // The first extension that `json`, a glTF document's text, lists in extensionsRequired
 // and the loader does not support, or "". Used only to explain why tinygltf refused a
-// document: EXT_meshopt_compression's fallback buffers, for one, have no data, which
-// tinygltf reports as a bad byteLength.
+// document: a compression extension's buffer without data, for one, which tinygltf
+// reports as a bad buffer.
 std::string unsupported_required_extension(std::string_view json) {
     const std::string_view key = "\"extensionsRequired\"";
     size_t at = json.find(key);

@@ -222,12 +222,12 @@ using wide::V3;
 // (materials, textures, the emitter a light sample picks) is read lane by lane.
 constexpr int k_lanes = wide::k_lanes;
 
-template <class T>
-T offset_scale(const V3<T>& p) {
-    // std::max of the list, in its order of comparisons
-    const T m =
+// How far a ray's origin is moved off the surface at p: 1e-4 of p's largest coordinate,
+// or of 1 (std::max of the list, in its order of comparisons)
+F8 offset_scale(const V3<F8>& p) {
+    const F8 m =
         wide::max(wide::max(wide::max(wide::abs(p.x), wide::abs(p.y)), wide::abs(p.z)),
-                  wide::splat<T>(1.0f));
+                  wide::splat<F8>(1.0f));
     return 1e-4f * m;
 }
 

@@ -3,7 +3,7 @@
 //
 // F8 is two GCC vectors of four floats, two SSE registers on baseline x86-64. Each
 // operation here is the IEEE operation lane by lane, and the helpers keep the
-// comparisons of std::max, std::min and std::clamp, so a lane of F8 code gives the bits
+// comparisons of std::max and std::clamp, so a lane of F8 code gives the bits
 // the same code gives on float.
 #pragma once
 
@@ -110,9 +110,6 @@ inline M8 select(M8 m, M8 a, M8 b) {
     return {m.lo ? a.lo : b.lo, m.hi ? a.hi : b.hi};
 }
 
-inline bool any(bool m) {
-    return m;
-}
 inline bool any(M8 m) {
     const M4 either = m.lo | m.hi;
     return either[0] | either[1] | either[2] | either[3];
@@ -137,12 +134,6 @@ inline float max(float a, float b) {
 }
 inline F8 max(F8 a, F8 b) {
     return select(a < b, b, a); // std::max's comparison
-}
-inline float min(float a, float b) {
-    return std::min(a, b);
-}
-inline F8 min(F8 a, F8 b) {
-    return select(b < a, b, a); // std::min's comparison
 }
 inline float clamp(float v, float lo, float hi) {
     return std::clamp(v, lo, hi);
