@@ -19,7 +19,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 # Every library is position-independent (the plugin and the image module link them),
 # and under -fPIC GCC assumes any global function may be replaced at load time, so it
 # does not inline one into another even within a file. pixent replaces none of its
-# own functions that way (zlib_libdeflate.cpp replaces libz's, which this does not
+# own functions that way (zlib_oneshot.cpp replaces libz's, which this does not
 # touch).
 add_compile_options(-fno-semantic-interposition)
 

@@ -31,13 +31,16 @@ set_target_properties(pixent_images_module PROPERTIES
 target_link_options(pixent_images_module PRIVATE -Wl,--exclude-libs,ALL)
 install(TARGETS pixent_images_module LIBRARY DESTINATION ${PIXENT_MODULE_DIR})
 
-# zlib's one-shot calls through libdeflate, for executables to link: OpenEXR's
-# ZIP codecs then inflate and deflate in about half the time (see the file).
+# zlib's one-shot calls through ISA-L's igzip and libdeflate, for executables to
+# link: OpenEXR's ZIP codecs then inflate in about half the time and deflate at
+# level 1 in about a seventh (see the file).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+pkg_check_modules(LIBISAL REQUIRED IMPORTED_TARGET libisal)
 find_package(ZLIB REQUIRED)
-add_library(pixent_zlib OBJECT zlib_libdeflate.cpp)
-target_link_libraries(pixent_zlib PUBLIC PkgConfig::LIBDEFLATE ZLIB::ZLIB ${CMAKE_DL_LIBS})
+add_library(pixent_zlib OBJECT zlib_oneshot.cpp)
+target_link_libraries(pixent_zlib PUBLIC PkgConfig::LIBDEFLATE PkgConfig::LIBISAL ZLIB::ZLIB
+                                         ${CMAKE_DL_LIBS})
 # Exported by name, so the dynamic linker binds libOpenEXR's calls to them.
 target_link_options(pixent_zlib INTERFACE
     "LINKER:--export-dynamic-symbol=compress"

@@ -293,7 +293,7 @@ int main(int argc, char** argv) {
     // flat image, with and without --deep.
     const auto dir = std::filesystem::temp_directory_path() / "pixent-bench-tracer";
     std::filesystem::create_directories(dir);
-    auto trace = [&](bool with_deep) {
+    auto trace = [&](bool with_deep, const std::vector<std::string>& env = {}) {
         std::vector<std::string> args = {PIXENT_BENCH_PIXENT_TRACE,
                                          box,
                                          "--width",
@@ -309,7 +309,7 @@ int main(int argc, char** argv) {
                                          (dir / "image.exr").string()};
         if (with_deep)
             args.insert(args.end(), {"--deep", (dir / "pass.deep.exr").string()});
-        const pixent::bench::ChildRun r = pixent::bench::run_child(args);
+        const pixent::bench::ChildRun r = pixent::bench::run_child(args, env);
         if (r.status != 0) {
             std::fprintf(stderr, "bench-tracer: pixent-trace failed (status %d)\n",
                          r.status);
@@ -317,21 +317,30 @@ int main(int argc, char** argv) {
         }
         return r;
     };
-    pixent::bench::ChildRun plain, with_deep;
+    // ZIPS deflates at zlib's level 1, which pixent's programs hand to igzip
+    // (sampler/zlib_oneshot.cpp); PIXENT_ZLIB=libdeflate gives the same run with
+    // libdeflate's level 1, for comparison.
+    pixent::bench::ChildRun plain, with_deep, with_libdeflate;
     for (int k = 0; k < 3; ++k) {
-        const auto a = trace(false), b = trace(true);
+        const auto a = trace(false), b = trace(true),
+                   c = trace(true, {"PIXENT_ZLIB=libdeflate"});
         if (k == 0 || a.seconds < plain.seconds)
             plain = a;
         if (k == 0 || b.seconds < with_deep.seconds)
             with_deep = b;
+        if (k == 0 || c.seconds < with_libdeflate.seconds)
+            with_libdeflate = c;
     }
     std::error_code ec;
     std::filesystem::remove_all(dir, ec);
-    std::printf(
-        "pixent-trace: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (ZIPS): "
-        "+%.0f%% (target <= 30%%); CPU %.2f and %.2f core-s (+%.2f)\n",
-        dw, dh, plain.seconds, with_deep.seconds,
-        100 * (with_deep.seconds / plain.seconds - 1), plain.cpu, with_deep.cpu,
-        with_deep.cpu - plain.cpu);
+    for (const auto& [name, run] :
+         {std::pair{"ZIPS", &with_deep},
+          std::pair{"ZIPS, PIXENT_ZLIB=libdeflate", &with_libdeflate}})
+        std::printf(
+            "pixent-trace: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (%s): "
+            "+%.0f%% (target <= 30%%); CPU %.2f and %.2f core-s (+%.2f)\n",
+            dw, dh, plain.seconds, run->seconds, name,
+            100 * (run->seconds / plain.seconds - 1), plain.cpu, run->cpu,
+            run->cpu - plain.cpu);
     return 0;
 }

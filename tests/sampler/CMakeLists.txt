@@ -21,7 +21,7 @@ foreach(_test maps reader)
     gtest_discover_tests(${_test}_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endforeach()
 
-# zlib's one-shot calls through libdeflate, as pixent's programs link them.
-add_executable(zlib_libdeflate_test zlib_libdeflate_test.cpp)
-target_link_libraries(zlib_libdeflate_test PRIVATE pixent_zlib OpenEXR::OpenEXR GTest::gtest_main)
-gtest_discover_tests(zlib_libdeflate_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+# zlib's one-shot calls through igzip and libdeflate, as pixent's programs link them.
+add_executable(zlib_oneshot_test zlib_oneshot_test.cpp)
+target_link_libraries(zlib_oneshot_test PRIVATE pixent_zlib OpenEXR::OpenEXR GTest::gtest_main)
+gtest_discover_tests(zlib_oneshot_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

@@ -172,23 +172,32 @@ std::vector<std::vector<float>> deep_samples(const std::string& path) {
     return all;
 }
 
-TEST_F(CliTest, DeepFilesDeflateThroughLibdeflateAndReadWithZlib) {
-    // pixent-trace's OpenEXR compresses through libdeflate (sampler/zlib_libdeflate.cpp);
-    // PIXENT_ZLIB=system sends it to libz. The bytes differ, the rays do not, and
-    // this process reads both with the system's zlib.
+TEST_F(CliTest, DeepFilesDeflateThroughIgzipAndReadWithZlib) {
+    // pixent-trace's OpenEXR deflates through igzip (sampler/zlib_oneshot.cpp);
+    // PIXENT_ZLIB=libdeflate and =system send it to libdeflate and to libz. The
+    // bytes differ, the rays do not, and this process reads all three with the
+    // system's zlib.
     std::string common = " ";
     common += quote(k_box);
     common += " --width 40 --height 30 --spp 4 --quiet";
-    ASSERT_EQ(run(m_dir, trace_exe() + common + " --deep fast.deep.exr").status, 0);
-    ASSERT_EQ(
-        run(m_dir, "PIXENT_ZLIB=system " + trace_exe() + common + " --deep zlib.deep.exr")
-            .status,
-        0);
-    EXPECT_FALSE(pixent::test::slurp(m_dir / "fast.deep.exr") ==
-                 pixent::test::slurp(m_dir / "zlib.deep.exr"));
-    const auto fast = deep_samples((m_dir / "fast.deep.exr").string());
-    EXPECT_FALSE(fast.empty());
-    EXPECT_TRUE(fast == deep_samples((m_dir / "zlib.deep.exr").string()))
+    ASSERT_EQ(run(m_dir, trace_exe() + common + " --deep igzip.deep.exr").status, 0);
+    for (const char* route : {"libdeflate", "system"})
+        ASSERT_EQ(run(m_dir, std::string("PIXENT_ZLIB=") + route + " " + trace_exe() +
+                                 common + " --deep " + route + ".deep.exr")
+                      .status,
+                  0)
+            << route;
+    const auto igzip = pixent::test::slurp(m_dir / "igzip.deep.exr");
+    const auto libdeflate = pixent::test::slurp(m_dir / "libdeflate.deep.exr");
+    const auto system = pixent::test::slurp(m_dir / "system.deep.exr");
+    EXPECT_FALSE(igzip == libdeflate);
+    EXPECT_FALSE(igzip == system);
+    EXPECT_FALSE(libdeflate == system);
+    const auto rays = deep_samples((m_dir / "igzip.deep.exr").string());
+    EXPECT_FALSE(rays.empty());
+    EXPECT_TRUE(rays == deep_samples((m_dir / "libdeflate.deep.exr").string()))
+        << "rays differ";
+    EXPECT_TRUE(rays == deep_samples((m_dir / "system.deep.exr").string()))
         << "rays differ";
 }
 

@@ -1,6 +1,6 @@
-// zlib's one-shot calls answered by libdeflate (sampler/zlib_libdeflate.cpp):
-// the streams are zlib's format both ways, the error codes are libz's own,
-// and OpenEXR's ZIP codecs really do call the replacements.
+// zlib's one-shot calls answered by igzip and libdeflate (sampler/zlib_oneshot.cpp):
+// the streams are zlib's format both ways, level 1 is igzip's, the error codes
+// are libz's own, and OpenEXR's ZIP codecs really do call the replacements.
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
@@ -8,10 +8,13 @@
 #include <OpenEXR/ImfOutputFile.h>
 #include <dlfcn.h>
 #include <gtest/gtest.h>
+#include <isa-l/igzip_lib.h>
+#include <libdeflate.h>
 #include <zlib.h>
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -67,7 +70,7 @@ Bytes stream_deflate(const Bytes& in, int level) {
 
 } // namespace
 
-TEST(ZlibLibdeflate, TheExecutablesDefinitionsAreTheOnesBound) {
+TEST(ZlibOneShot, TheExecutablesDefinitionsAreTheOnesBound) {
     // What the dynamic linker hands libOpenEXR is what the global scope finds.
     EXPECT_EQ(dlsym(RTLD_DEFAULT, "compress2"), reinterpret_cast<void*>(&compress2));
     EXPECT_EQ(dlsym(RTLD_DEFAULT, "uncompress"), reinterpret_cast<void*>(&uncompress));
@@ -76,7 +79,7 @@ TEST(ZlibLibdeflate, TheExecutablesDefinitionsAreTheOnesBound) {
     EXPECT_NE(reinterpret_cast<void*>(z_compress2), reinterpret_cast<void*>(&compress2));
 }
 
-TEST(ZlibLibdeflate, ItsStreamsInflateWithZlibAtEveryLevel) {
+TEST(ZlibOneShot, ItsStreamsInflateWithZlibAtEveryLevel) {
     const Bytes in = sample_data(300000, 1);
     for (int level : {Z_DEFAULT_COMPRESSION, 0, 1, 4, 6, 9}) {
         uLongf n = compressBound(uLong(in.size()));
@@ -96,7 +99,60 @@ TEST(ZlibLibdeflate, ItsStreamsInflateWithZlibAtEveryLevel) {
     EXPECT_EQ(stream_inflate(out, in.size()), in);
 }
 
-TEST(ZlibLibdeflate, ItInflatesZlibsStreams) {
+TEST(ZlibOneShot, LevelOneIsIgzipsAndTheOtherLevelsLibdeflates) {
+    const Bytes in = sample_data(250000, 6);
+    auto ours = [&](int level) {
+        uLongf n = compressBound(uLong(in.size()));
+        Bytes out(n);
+        EXPECT_EQ(compress2(out.data(), &n, in.data(), uLong(in.size()), level), Z_OK);
+        out.resize(n);
+        return out;
+    };
+    // igzip's own level 1, called here directly
+    Bytes igzip(compressBound(uLong(in.size())));
+    {
+        auto s = std::make_unique<isal_zstream>();
+        std::vector<uint8_t> level_buf(ISAL_DEF_LVL1_DEFAULT);
+        isal_deflate_stateless_init(s.get());
+        s->level = 1;
+        s->level_buf = level_buf.data();
+        s->level_buf_size = uint32_t(level_buf.size());
+        s->gzip_flag = IGZIP_ZLIB;
+        s->end_of_stream = 1;
+        s->next_in = const_cast<uint8_t*>(in.data());
+        s->avail_in = uint32_t(in.size());
+        s->next_out = igzip.data();
+        s->avail_out = uint32_t(igzip.size());
+        ASSERT_EQ(isal_deflate_stateless(s.get()), COMP_OK);
+        igzip.resize(s->total_out);
+    }
+    auto libdeflate = [&](int level) {
+        libdeflate_compressor* c = libdeflate_alloc_compressor(level);
+        Bytes out(libdeflate_zlib_compress_bound(c, in.size()));
+        out.resize(
+            libdeflate_zlib_compress(c, in.data(), in.size(), out.data(), out.size()));
+        libdeflate_free_compressor(c);
+        return out;
+    };
+    EXPECT_EQ(ours(1), igzip);
+    EXPECT_NE(ours(1), libdeflate(1));
+    for (int level : {2, 4, 9})
+        EXPECT_EQ(ours(level), libdeflate(level)) << level;
+    EXPECT_EQ(stream_inflate(igzip, in.size()), in);
+}
+
+TEST(ZlibOneShot, AnEmptyInputIsAnEmptyStream) {
+    for (int level : {1, 6}) {
+        const Bytes none;
+        uLongf n = compressBound(0);
+        Bytes out(n);
+        ASSERT_EQ(compress2(out.data(), &n, none.data(), 0, level), Z_OK) << level;
+        out.resize(n);
+        EXPECT_TRUE(stream_inflate(out, 0).empty()) << level;
+    }
+}
+
+TEST(ZlibOneShot, ItInflatesZlibsStreams) {
     const Bytes in = sample_data(200000, 2);
     for (int level : {1, 6, 9}) {
         const Bytes packed = stream_deflate(in, level);
@@ -108,7 +164,7 @@ TEST(ZlibLibdeflate, ItInflatesZlibsStreams) {
     }
 }
 
-TEST(ZlibLibdeflate, IncompressibleDataStillFitsZlibsBound) {
+TEST(ZlibOneShot, IncompressibleDataStillFitsZlibsBound) {
     // libdeflate's worst case is a little above compressBound; the call then
     // falls back to libz, which always fits.
     std::mt19937 rng(3);
@@ -125,7 +181,7 @@ TEST(ZlibLibdeflate, IncompressibleDataStillFitsZlibsBound) {
     }
 }
 
-TEST(ZlibLibdeflate, ErrorsAreLibzsOwn) {
+TEST(ZlibOneShot, ErrorsAreLibzsOwn) {
     const auto z_compress2 = libz<CompressFn>("compress2");
     const auto z_uncompress = libz<UncompressFn>("uncompress");
     ASSERT_NE(z_compress2, nullptr);
@@ -153,6 +209,15 @@ TEST(ZlibLibdeflate, ErrorsAreLibzsOwn) {
     const int r = both(truncated, in.size());
     EXPECT_TRUE(r == Z_DATA_ERROR || r == Z_BUF_ERROR) << r;
 
+    // No room for any stream, at igzip's level and at libdeflate's
+    for (int level : {1, 6}) {
+        Bytes a(16), b(16);
+        uLongf na = 16, nb = 16;
+        EXPECT_EQ(compress2(a.data(), &na, in.data(), uLong(in.size()), level),
+                  z_compress2(b.data(), &nb, in.data(), uLong(in.size()), level))
+            << level;
+    }
+
     // Levels outside zlib's range are refused as zlib refuses them.
     Bytes out(compressBound(uLong(in.size())));
     uLongf na = uLongf(out.size()), nb = na;
@@ -161,7 +226,7 @@ TEST(ZlibLibdeflate, ErrorsAreLibzsOwn) {
     EXPECT_EQ(na, nb);
 }
 
-TEST(ZlibLibdeflate, OpenExrZipFilesRoundTrip) {
+TEST(ZlibOneShot, OpenExrZipFilesRoundTrip) {
     // OpenEXR's ZIP and ZIPS codecs, writing and reading through the
     // replacements, give back every bit.
     const auto dir = std::filesystem::temp_directory_path() / "pixent-zlib-test";
