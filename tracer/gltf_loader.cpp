@@ -90,6 +90,9 @@ bool read_whole_file(std::vector<unsigned char>* out, std::string* err,
     return true;
 }
 
+// Instances of a node's mesh, each with its own TRS (EXT_mesh_gpu_instancing)
+constexpr const char* k_gpu_instancing = "EXT_mesh_gpu_instancing";
+
 // Bytes per texel the load implies: the decoded 8- or 16-bit RGBA copy, and the float
 // texture
 constexpr uint64_t texel_bytes = 4 * 2 + 4 * sizeof(float);
@@ -511,6 +514,10 @@ public:
                                       error))
                     return false;
         }
+        m_instances.resize(m.nodes.size());
+        for (size_t i = 0; i < m.nodes.size(); ++i)
+            if (!decode_instances(int(i), m_instances[i], error))
+                return false;
         return true;
     }
 
@@ -527,6 +534,34 @@ private:
     Scene& m_scene;
     MemoryBudget& m_budget;
     std::vector<std::vector<LocalPrimitive>> m_primitives;
+    // EXT_mesh_gpu_instancing's attributes of each node, decoded with the primitives
+    struct Instances {
+        std::vector<float> trs[3]; // TRANSLATION, ROTATION, SCALE; empty where absent
+        size_t count = 0;
+    };
+    std::vector<Instances> m_instances;
+
+    bool decode_instances(int index, Instances& out, std::string& error) {
+        const tinygltf::Node& node = m.nodes[size_t(index)];
+        auto ext = node.extensions.find(k_gpu_instancing);
+        if (ext == node.extensions.end() || node.mesh < 0)
+            return true;
+        // The validator checked the accessors' types and that their counts agree
+        const tinygltf::Value& attributes = ext->second.Get("attributes");
+        const char* names[3] = {"TRANSLATION", "ROTATION", "SCALE"};
+        for (int a = 0; a < 3; ++a)
+            if (attributes.Has(names[a])) {
+                const int components = a == 1 ? 4 : 3;
+                if (!read_float_accessor(m, attributes.Get(names[a]).GetNumberAsInt(),
+                                         components, out.trs[a], m_budget, error)) {
+                    error = label("node", index, node.name) +
+                            ": EXT_mesh_gpu_instancing " + names[a] + ": " + error;
+                    return false;
+                }
+                out.count = out.trs[a].size() / size_t(components);
+            }
+        return true;
+    }
 
     // Nodes of the default scene (or scene 0, or every root node) in depth-first
     // pre-order, with their world matrices
@@ -566,18 +601,78 @@ private:
             error = who + ": world transform is not finite";
             return false;
         }
-        if (node.mesh >= 0)
-            for (size_t k = 0; k < m_primitives[size_t(node.mesh)].size(); ++k)
-                if (!instance(m_primitives[size_t(node.mesh)][k], world,
-                              label("mesh", node.mesh, m.meshes[size_t(node.mesh)].name) +
-                                  " primitive " + std::to_string(k) + " (" + who + ")",
-                              error))
-                    return false;
+        if (node.mesh >= 0) {
+            std::vector<Imath::M44f> worlds;
+            if (!instance_transforms(index, who, world_d, worlds, error))
+                return false;
+            const std::string mesh =
+                label("mesh", node.mesh, m.meshes[size_t(node.mesh)].name);
+            for (size_t j = 0; j < worlds.size(); ++j) {
+                const std::string place =
+                    worlds.size() == 1 && !node.extensions.count(k_gpu_instancing)
+                        ? who
+                        : who + " instance " + std::to_string(j);
+                for (size_t k = 0; k < m_primitives[size_t(node.mesh)].size(); ++k)
+                    if (!instance(m_primitives[size_t(node.mesh)][k], worlds[j],
+                                  mesh + " primitive " + std::to_string(k) + " (" +
+                                      place + ")",
+                                  error))
+                        return false;
+            }
+        }
         if (node.camera >= 0)
             camera(m.cameras[size_t(node.camera)], node.camera, world, node, who);
         auto ext = node.extensions.find("KHR_lights_punctual");
         if (ext != node.extensions.end())
             light(m.lights[size_t(ext->second.Get("light").GetNumberAsInt())], world);
+        return true;
+    }
+
+    // The world transforms of a node's mesh: the node's own, or with
+    // EXT_mesh_gpu_instancing one per instance, the instance's TRS applied before the
+    // node's transform (the instances are in the node's space).
+    bool instance_transforms(int index, const std::string& who,
+                             const Imath::M44d& world_d, std::vector<Imath::M44f>& out,
+                             std::string& error) {
+        const tinygltf::Node& node = m.nodes[size_t(index)];
+        out.assign(1, Imath::M44f());
+        if (!to_float_matrix(world_d, out[0])) {
+            error = who + ": world transform is not finite";
+            return false;
+        }
+        const Instances& instances = m_instances[size_t(index)];
+        if (!node.extensions.count(k_gpu_instancing))
+            return true;
+        const std::vector<float>* trs = instances.trs;
+        const size_t count = instances.count;
+        out.resize(count);
+        for (size_t i = 0; i < count; ++i) {
+            const std::string instance = who + " instance " + std::to_string(i);
+            Imath::M44d s, r, t;
+            if (!trs[0].empty())
+                t.setTranslation(
+                    Imath::V3d(trs[0][3 * i], trs[0][3 * i + 1], trs[0][3 * i + 2]));
+            if (!trs[1].empty()) {
+                const float* q = &trs[1][4 * i];
+                const double l = double(q[0]) * q[0] + double(q[1]) * q[1] +
+                                 double(q[2]) * q[2] + double(q[3]) * q[3];
+                if (!std::isfinite(l) || !(l > 1e-12)) {
+                    error = instance + (std::isfinite(l)
+                                            ? ": rotation quaternion has zero length"
+                                            : ": rotation is not finite");
+                    return false;
+                }
+                r = Imath::Quatd(q[3], q[0], q[1], q[2]).normalize().toMatrix44();
+            }
+            if (!trs[2].empty())
+                s.setScale(
+                    Imath::V3d(trs[2][3 * i], trs[2][3 * i + 1], trs[2][3 * i + 2]));
+            // p' = W T R S p in glTF's column vectors, p * S * R * T * W in Imath's
+            if (!to_float_matrix(s * r * t * world_d, out[i])) {
+                error = instance + ": transform is not finite";
+                return false;
+            }
+        }
         return true;
     }
 

@@ -440,6 +440,9 @@ private:
                 if (!resolve(who, "light", light.GetNumberAsInt(), m.lights, false))
                     return false;
             }
+            ext = n.extensions.find("EXT_mesh_gpu_instancing");
+            if (ext != n.extensions.end() && !instancing(who, ext->second))
+                return false;
             if (!n.matrix.empty() && n.matrix.size() != 16)
                 return fail(who + ": matrix must have 16 numbers");
             if ((!n.translation.empty() && n.translation.size() != 3) ||
@@ -458,6 +461,52 @@ private:
                     return fail(who + ": rotation quaternion has zero length");
             }
         }
+        return true;
+    }
+
+    // EXT_mesh_gpu_instancing: TRANSLATION and SCALE are VEC3, ROTATION VEC4, all of
+    // one count. The extension allows float, or normalised bytes and shorts for
+    // ROTATION; integers for TRANSLATION and SCALE come with KHR_mesh_quantization.
+    // Other attributes (the application's own, named "_...") are not read.
+    bool instancing(const std::string& who, const tinygltf::Value& ext) {
+        const std::string what = who + ": EXT_mesh_gpu_instancing";
+        const tinygltf::Value& attributes = ext.Get("attributes");
+        // tinygltf reads an empty object as no value
+        if (!ext.IsObject() ||
+            !(attributes.IsObject() || attributes.Type() == tinygltf::NULL_TYPE))
+            return fail(what + ": attributes is not an object");
+        size_t count = 0;
+        for (const char* name : {"TRANSLATION", "ROTATION", "SCALE"}) {
+            if (!attributes.Has(name))
+                continue;
+            const std::string attr = what + " attribute " + name;
+            const tinygltf::Value& v = attributes.Get(name);
+            if (!v.IsInt())
+                return fail(attr + " is not an accessor index");
+            if (!resolve(attr, "accessor", v.GetNumberAsInt(), m.accessors, false))
+                return false;
+            const tinygltf::Accessor& a = m.accessors[size_t(v.GetNumberAsInt())];
+            const bool rotation = std::string(name) == "ROTATION";
+            const int c = a.componentType;
+            const bool small_int =
+                c == TINYGLTF_COMPONENT_TYPE_BYTE || c == TINYGLTF_COMPONENT_TYPE_SHORT ||
+                (!rotation && (c == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+                               c == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT));
+            if (a.type != (rotation ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3) ||
+                !(c == TINYGLTF_COMPONENT_TYPE_FLOAT ||
+                  (small_int && (a.normalized || !rotation))))
+                return fail(
+                    attr + ": accessor " + std::to_string(v.GetNumberAsInt()) +
+                    " must be " + (rotation ? "VEC4" : "VEC3") + " of float" +
+                    (rotation ? " or normalised byte or short" : ", byte or short"));
+            if (count != 0 && a.count != count)
+                return fail(what + ": attributes have different counts (" +
+                            std::to_string(count) + " and " + std::to_string(a.count) +
+                            ")");
+            count = a.count;
+        }
+        if (count == 0)
+            return fail(what + " has none of TRANSLATION, ROTATION and SCALE");
         return true;
     }
 
@@ -520,11 +569,12 @@ private:
 
 bool extension_supported(const std::string& name) {
     static const char* supported[] = {
-        "EXT_meshopt_compression",         "EXT_texture_webp",
-        "KHR_draco_mesh_compression",      "KHR_lights_punctual",
-        "KHR_materials_emissive_strength", "KHR_materials_ior",
-        "KHR_materials_specular",          "KHR_materials_unlit",
-        "KHR_mesh_quantization",           "KHR_texture_transform"};
+        "EXT_mesh_gpu_instancing", "EXT_meshopt_compression",
+        "EXT_texture_webp",        "KHR_draco_mesh_compression",
+        "KHR_lights_punctual",     "KHR_materials_emissive_strength",
+        "KHR_materials_ior",       "KHR_materials_specular",
+        "KHR_materials_unlit",     "KHR_mesh_quantization",
+        "KHR_texture_transform"};
     return std::find(std::begin(supported), std::end(supported), name) !=
            std::end(supported);
 }

@@ -8,9 +8,11 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -78,10 +80,11 @@ struct Bytes {
     std::vector<unsigned char> data;
     template <typename T>
     Bytes& add(std::initializer_list<T> values) {
+        size_t at = data.size();
+        data.resize(at + values.size() * sizeof(T));
         for (T v : values) {
-            unsigned char b[sizeof(T)];
-            std::memcpy(b, &v, sizeof(T));
-            data.insert(data.end(), b, b + sizeof(T));
+            std::memcpy(data.data() + at, &v, sizeof(T));
+            at += sizeof(T);
         }
         return *this;
     }
@@ -199,7 +202,7 @@ TEST(LoaderModels, EveryModelInDataLoads) {
         EXPECT_FALSE(scene.bounds.isEmpty()) << entry.path();
         ++models;
     }
-    EXPECT_EQ(models, 8); // Box x3, BoxTextured x2, Cameras x2, SimpleMeshes
+    EXPECT_EQ(models, 9); // Box x3, BoxTextured x2, Cameras x2, SimpleMeshes x2
 }
 
 TEST(LoaderModels, BoxFormsGiveTheSameTriangles) {
@@ -320,6 +323,27 @@ TEST(LoaderModels, SimpleMeshesInstancesAreTransformed) {
     }
     expect_near(scene.bounds.min, V3f(0, 0, 0));
     expect_near(scene.bounds.max, V3f(2, 1, 0));
+}
+
+TEST(LoaderModels, SimpleMeshesAsGpuInstancesGiveTheSameTriangles) {
+    // gltfpack's -mi makes the two nodes of one mesh one node with two instances
+    // (EXT_mesh_gpu_instancing, ROTATION as normalised shorts)
+    const pixent::Scene nodes =
+        load_ok(repo("data/gltf/SimpleMeshes/glTF/SimpleMeshes.gltf"));
+    const pixent::Scene instances =
+        load_ok(repo("data/gltf/SimpleMeshes/glTF-Instanced/SimpleMeshes.gltf"));
+    ASSERT_EQ(instances.meshes.size(), nodes.meshes.size());
+    for (size_t i = 0; i < nodes.meshes.size(); ++i) {
+        ASSERT_EQ(instances.meshes[i].positions.size(), 3u);
+        for (size_t v = 0; v < 3; ++v) {
+            expect_near(instances.meshes[i].positions[v], nodes.meshes[i].positions[v]);
+            expect_near(instances.meshes[i].normals[v], nodes.meshes[i].normals[v]);
+        }
+        EXPECT_EQ(instances.meshes[i].indices, nodes.meshes[i].indices);
+        EXPECT_NE(instances.meshes[i].name.find("instance " + std::to_string(i)),
+                  std::string::npos)
+            << instances.meshes[i].name;
+    }
 }
 
 TEST(LoaderModels, CornellBoxHasAnEmitter) {
@@ -635,6 +659,120 @@ TEST_F(TinyGltf, TrsHierarchyWorldPosition) {
     expect_near(m.positions[1], V3f(1, 6, 3));
     expect_near(m.positions[2], V3f(-1, 4, 3));
     expect_near(m.normals[0], V3f(0, 0, 1));
+}
+
+// One triangle node with EXT_mesh_gpu_instancing: `node` is the node's JSON up to its
+// extension, `attributes` the extension's attributes, accessors 1.. and bufferViews 1..
+// those of the instances, `b` the buffer after the triangle's 36 bytes.
+std::string instanced_triangle(const std::string& node, const std::string& attributes,
+                               const std::string& accessors, const std::string& views,
+                               const Bytes& b) {
+    Bytes all = triangle_positions();
+    all.data.insert(all.data.end(), b.data.begin(), b.data.end());
+    return R"("extensionsUsed": ["EXT_mesh_gpu_instancing"],
+        "extensionsRequired": ["EXT_mesh_gpu_instancing"],
+        "scenes": [{"nodes": [0]}], "nodes": [{)" +
+           node +
+           R"("mesh": 0, "extensions": {"EXT_mesh_gpu_instancing": {"attributes": {)" +
+           attributes + R"(}}}}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}, )" +
+           accessors + R"(],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}, )" +
+           views + "], " + all.buffer_json();
+}
+
+TEST_F(TinyGltf, GpuInstancesGoBeforeTheNodesTransform) {
+    // The node: T (10,0,0). Instance 0: T (1,0,0). Instance 1: S 2, then R 90 degrees
+    // about +z, the quaternion (0, 0, sin 45, cos 45) as normalised shorts 23170/32767.
+    // A point p of the mesh goes to W T_i R_i S_i p (EXT_mesh_gpu_instancing):
+    //   instance 0: (0,0,0) (1,0,0) (0,1,0) -> +(1,0,0) -> +(10,0,0): (11,0,0) (12,0,0)
+    //   (11,1,0) instance 1: S (0,0,0) (2,0,0) (0,2,0) -> R (0,0,0) (0,2,0) (-2,0,0) ->
+    //   (10,0,0) (10,2,0) (8,0,0)
+    Bytes b;
+    b.add<float>({1, 0, 0, 0, 0, 0});                     // TRANSLATION at 36
+    b.add<int16_t>({0, 0, 0, 32767, 0, 0, 23170, 23170}); // ROTATION at 60
+    b.add<float>({1, 1, 1, 2, 2, 2});                     // SCALE at 76
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(
+        instanced_triangle(
+            R"("translation": [10, 0, 0], )",
+            R"("TRANSLATION": 1, "ROTATION": 2, "SCALE": 3)",
+            R"({"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC3"},
+               {"bufferView": 2, "componentType": 5122, "normalized": true, "count": 2, "type": "VEC4"},
+               {"bufferView": 3, "componentType": 5126, "count": 2, "type": "VEC3"})",
+            R"({"buffer": 0, "byteOffset": 36, "byteLength": 24},
+               {"buffer": 0, "byteOffset": 60, "byteLength": 16},
+               {"buffer": 0, "byteOffset": 76, "byteLength": 24})",
+            b),
+        scene, error))
+        << error;
+    ASSERT_EQ(scene.meshes.size(), 2u);
+    const pixent::Mesh &first = scene.meshes[0], &second = scene.meshes[1];
+    expect_near(first.positions[0], V3f(11, 0, 0));
+    expect_near(first.positions[1], V3f(12, 0, 0));
+    expect_near(first.positions[2], V3f(11, 1, 0));
+    expect_near(second.positions[0], V3f(10, 0, 0));
+    expect_near(second.positions[1], V3f(10, 2, 0));
+    expect_near(second.positions[2], V3f(8, 0, 0));
+    for (const pixent::Mesh* m : {&first, &second})
+        for (const V3f& n : m->normals)
+            expect_near(n, V3f(0, 0, 1));
+    EXPECT_EQ(first.name, "mesh 0 primitive 0 (node 0 instance 0)");
+    EXPECT_EQ(second.name, "mesh 0 primitive 0 (node 0 instance 1)");
+    expect_near(scene.bounds.min, V3f(8, 0, 0));
+    expect_near(scene.bounds.max, V3f(12, 2, 0));
+}
+
+TEST_F(TinyGltf, GpuInstancingErrorsNameTheNode) {
+    Bytes b;
+    b.add<float>({1, 0, 0, 2, 0, 0, 3, 0, 0});
+    const std::string three =
+        R"({"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"})";
+    const std::string view = R"({"buffer": 0, "byteOffset": 36, "byteLength": 36})";
+    expect_failure(instanced_triangle("", "", three, view, b),
+                   "node 0: EXT_mesh_gpu_instancing has none of");
+    expect_failure(instanced_triangle("", R"("TRANSLATION": 7)", three, view, b),
+                   "attribute TRANSLATION: accessor 7 does not exist");
+    expect_failure(
+        instanced_triangle(
+            "", R"("TRANSLATION": 1, "SCALE": 2)",
+            three +
+                R"(, {"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC3"})",
+            view, b),
+        "attributes have different counts (3 and 2)");
+    // ROTATION as shorts must be normalised, and VEC4
+    expect_failure(
+        instanced_triangle(
+            "", R"("ROTATION": 1)",
+            R"({"bufferView": 1, "componentType": 5122, "count": 1, "type": "VEC4"})",
+            view, b),
+        "attribute ROTATION: accessor 1 must be VEC4 of float or normalised byte or "
+        "short");
+    expect_failure(instanced_triangle("", R"("ROTATION": 1)", three, view, b),
+                   "must be VEC4");
+    expect_failure(
+        R"("extensionsUsed": ["EXT_mesh_gpu_instancing"], "scenes": [{"nodes": [0]}],
+        "nodes": [{"extensions": {"EXT_mesh_gpu_instancing": {"attributes": 3}}}])",
+        "node 0: EXT_mesh_gpu_instancing: attributes is not an object");
+    // A zero quaternion and a non-finite translation, found as the instances are made
+    Bytes zero;
+    zero.add<float>({0, 0, 0, 0});
+    expect_failure(
+        instanced_triangle(
+            "", R"("ROTATION": 1)",
+            R"({"bufferView": 1, "componentType": 5126, "count": 1, "type": "VEC4"})",
+            R"({"buffer": 0, "byteOffset": 36, "byteLength": 16})", zero),
+        "node 0 instance 0: rotation quaternion has zero length");
+    Bytes nan;
+    nan.add<float>({0, 0, 0, std::numeric_limits<float>::quiet_NaN(), 0, 0});
+    expect_failure(
+        instanced_triangle(
+            "", R"("TRANSLATION": 1)",
+            R"({"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC3"})",
+            R"({"buffer": 0, "byteOffset": 36, "byteLength": 24})", nan),
+        "node 0 instance 1: transform is not finite");
 }
 
 TEST_F(TinyGltf, MatrixIsColumnMajor) {
