@@ -28,6 +28,19 @@ V3<T> schlick_fresnel(const V3<T>& f0, T f90, T cos_theta) {
     return f0 + (V3<T>{f90, f90, f90} - f0) * m5;
 }
 
+template <class T>
+T max_value(const V3<T>& c) {
+    return wide::max(wide::max(c.x, c.y), c.z);
+}
+
+// glTF's fresnel_mix: the share of light the dielectric's specular layer leaves to
+// the diffuse base, 1 - max_value(F), F its Schlick Fresnel at cos_theta (glTF 2.0
+// appendix B; KHR_materials_specular, whose weight is in f0 and f90)
+template <class T>
+T diffuse_weight(const V3<T>& f0, T f90, T cos_theta) {
+    return 1.0f - max_value(schlick_fresnel(f0, f90, cos_theta));
+}
+
 } // namespace
 
 Imath::V3f dielectric_f0(float ior, float weight, const Imath::V3f& colour) {
@@ -48,6 +61,8 @@ void BsdfLobes<T>::set(const V3& base_colour, T metallic, T roughness, bool with
     // glTF's default dielectric grazes at 1, as a metal does: no mix to round
     f90 = wide::select(dielectric_f90 == 1.0f, one,
                        dielectric_f90 * (1.0f - metallic) + metallic);
+    this->dielectric_f0 = dielectric_f0;
+    this->dielectric_f90 = dielectric_f90;
     alpha = wide::max(wide::splat<T>(k_min_alpha), roughness * roughness);
     specular = with_specular;
     wo = wide::splat3<T>(0.0f);
@@ -74,9 +89,10 @@ template <class T>
 T BsdfLobes<T>::specular_probability() const {
     if (!specular)
         return wide::splat<T>(0.0f);
-    const T ws =
-        luminance_of(schlick_fresnel(f0, f90, wide::max(wide::splat<T>(0.0f), wo.z)));
-    const T wd = luminance_of(diffuse);
+    const T cos_o = wide::max(wide::splat<T>(0.0f), wo.z);
+    const T ws = luminance_of(schlick_fresnel(f0, f90, cos_o));
+    const T wd =
+        luminance_of(diffuse) * diffuse_weight(dielectric_f0, dielectric_f90, cos_o);
     return wide::select(
         wd <= 0.0f, wide::splat<T>(1.0f),
         wide::clamp(ws / (ws + wd), wide::splat<T>(0.1f), wide::splat<T>(0.9f)));
@@ -101,10 +117,11 @@ wide::V3<T> BsdfLobes<T>::eval(const V3& wi, T& pdf) const {
         h = h / len;
         const T d = ggx_d(h.z);
         const T cos_oh = wo.dot(h);
-        const V3 fr =
-            schlick_fresnel(f0, f90, wide::max(wide::splat<T>(0.0f), wi.dot(h)));
+        const T cos_ih = wide::max(wide::splat<T>(0.0f), wi.dot(h));
+        const V3 fr = schlick_fresnel(f0, f90, cos_ih);
         const T g = g1_o * smith_g1(wi.z);
-        f = wide::select(has_h, f + fr * (d * g / (4.0f * wo.z * wi.z)), f);
+        const T kd = diffuse_weight(dielectric_f0, dielectric_f90, cos_ih);
+        f = wide::select(has_h, f * kd + fr * (d * g / (4.0f * wo.z * wi.z)), f);
         const Mask has_pdf = wide::both(has_h, wide::both(ps > 0.0f, cos_oh > 0.0f));
         pdf = wide::select(has_pdf, pdf + ps * d * h.z / (4.0f * cos_oh), pdf);
     }

@@ -1,5 +1,8 @@
-// The surface model: Lambert diffuse plus GGX microfacet specular, as glTF's
-// metallic-roughness material describes (glTF 2.0 spec, appendix B).
+// The surface model: Lambert diffuse under GGX microfacet specular, as glTF's
+// metallic-roughness material describes (glTF 2.0 spec, appendix B): the metal's
+// specular lobe, mixed by metallic with the dielectric's fresnel_mix of the two,
+// where the diffuse lobe is weighted by 1 - F, F the dielectric's Schlick Fresnel at
+// the half vector (by its largest channel, KHR_materials_specular's max_value).
 //
 // Directions are in the local shading frame, z = shading normal, both pointing
 // away from the surface.
@@ -21,6 +24,10 @@ struct BsdfLobes {
     V3 diffuse; // base colour * (1 - metallic)
     V3 f0;      // mix(dielectric f0, base colour, metallic)
     T f90;      // mix(dielectric f90, 1, metallic)
+    // The dielectric's own Fresnel terms: the diffuse lobe takes what its specular
+    // layer does not reflect
+    V3 dielectric_f0;
+    T dielectric_f90;
     T alpha;
     bool specular = true; // false: the GGX lobe left out
     // The terms of the outgoing direction, from prepare()

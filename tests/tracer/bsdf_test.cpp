@@ -1,10 +1,12 @@
 // The Lambert + GGX surface model: densities that integrate to one, sampling
-// consistent with them, and the Lambert lobe's closed form.
+// consistent with them, and the closed forms of the Lambert lobe, of the specular lobe
+// and of glTF's fresnel_mix of the two.
 #include "tracer/bsdf.h"
 #include "tracer/sequence.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -75,6 +77,41 @@ TEST(Bsdf, DielectricFresnelRunsFromF0ToF90) {
         EXPECT_NEAR(f.x, expected, 1e-5 * expected) << "theta " << t;
         EXPECT_EQ(f.x, f.y);
         EXPECT_EQ(f.x, f.z);
+    }
+}
+
+// glTF's material (glTF 2.0 appendix B, with KHR_materials_specular's weight in f0 and
+// f90): f = (1 - m) c (1 - max_value(F_d)) / pi + F D G / (4 cos_o cos_i), where F_d is
+// the dielectric's Schlick Fresnel at the half vector, F the metallic mix of it with the
+// metal's (f0 = mix(f0_d, c, m), f90 = mix(f90_d, 1, m)), and D and G are GGX's, all
+// at h = (wo + wi) / |wo + wi|, evaluated here in double precision.
+TEST(Bsdf, DiffuseTakesWhatTheDielectricsSpecularLeaves) {
+    const double c[3] = {0.8, 0.5, 0.2}, f0_d[3] = {0.02, 0.04, 0.08}, f90_d = 0.5;
+    const double roughness = 0.5, a = roughness * roughness, a2 = a * a;
+    const Imath::V3f wo = direction(0.9, 0.3), wi = direction(0.4, 2.5);
+    Imath::V3d h = Imath::V3d(wo) + Imath::V3d(wi);
+    h.normalize();
+    const double cos_ih = Imath::V3d(wi).dot(h), m5 = std::pow(1 - cos_ih, 5);
+    const double dd = h.z * h.z * (a2 - 1) + 1, d = a2 / (k_pi * dd * dd);
+    auto g1 = [&](double v) { return 2 * v / (v + std::sqrt(a2 + (1 - a2) * v * v)); };
+    const double g = g1(wo.z) * g1(wi.z);
+    double max_fd = 0;
+    for (int k = 0; k < 3; ++k)
+        max_fd = std::max(max_fd, f0_d[k] + (f90_d - f0_d[k]) * m5);
+    for (double metallic : {0.0, 0.5}) {
+        const Bsdf b({float(c[0]), float(c[1]), float(c[2])}, float(metallic),
+                     float(roughness), true,
+                     {float(f0_d[0]), float(f0_d[1]), float(f0_d[2])}, float(f90_d));
+        const Imath::V3f f = b.eval(wo, wi);
+        for (int k = 0; k < 3; ++k) {
+            const double f0 = f0_d[k] * (1 - metallic) + c[k] * metallic;
+            const double f90 = f90_d * (1 - metallic) + metallic;
+            const double fresnel = f0 + (f90 - f0) * m5;
+            const double expected = (1 - metallic) * c[k] * (1 - max_fd) / k_pi +
+                                    fresnel * d * g / (4 * wo.z * wi.z);
+            EXPECT_NEAR(f[k], expected, 1e-5 * expected)
+                << "metallic " << metallic << " channel " << k;
+        }
     }
 }
 
