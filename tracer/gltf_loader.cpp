@@ -602,16 +602,15 @@ private:
             return false;
         }
         if (node.mesh >= 0) {
-            std::vector<Imath::M44f> worlds;
-            if (!instance_transforms(index, who, world_d, worlds, error))
+            const bool instanced = m_instances[size_t(index)].count > 0;
+            std::vector<Imath::M44f> worlds{world};
+            if (instanced && !instance_transforms(index, who, world_d, worlds, error))
                 return false;
             const std::string mesh =
                 label("mesh", node.mesh, m.meshes[size_t(node.mesh)].name);
             for (size_t j = 0; j < worlds.size(); ++j) {
                 const std::string place =
-                    worlds.size() == 1 && !node.extensions.count(k_gpu_instancing)
-                        ? who
-                        : who + " instance " + std::to_string(j);
+                    instanced ? who + " instance " + std::to_string(j) : who;
                 for (size_t k = 0; k < m_primitives[size_t(node.mesh)].size(); ++k)
                     if (!instance(m_primitives[size_t(node.mesh)][k], worlds[j],
                                   mesh + " primitive " + std::to_string(k) + " (" +
@@ -628,23 +627,14 @@ private:
         return true;
     }
 
-    // The world transforms of a node's mesh: the node's own, or with
-    // EXT_mesh_gpu_instancing one per instance, the instance's TRS applied before the
-    // node's transform (the instances are in the node's space).
+    // The world transforms of an EXT_mesh_gpu_instancing node's instances: each
+    // instance's TRS applied before the node's transform (the instances are in the
+    // node's space).
     bool instance_transforms(int index, const std::string& who,
                              const Imath::M44d& world_d, std::vector<Imath::M44f>& out,
                              std::string& error) {
-        const tinygltf::Node& node = m.nodes[size_t(index)];
-        out.assign(1, Imath::M44f());
-        if (!to_float_matrix(world_d, out[0])) {
-            error = who + ": world transform is not finite";
-            return false;
-        }
-        const Instances& instances = m_instances[size_t(index)];
-        if (!node.extensions.count(k_gpu_instancing))
-            return true;
-        const std::vector<float>* trs = instances.trs;
-        const size_t count = instances.count;
+        const std::vector<float>* trs = m_instances[size_t(index)].trs;
+        const size_t count = m_instances[size_t(index)].count;
         out.resize(count);
         for (size_t i = 0; i < count; ++i) {
             const std::string instance = who + " instance " + std::to_string(i);
