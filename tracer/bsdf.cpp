@@ -52,7 +52,7 @@ Imath::V3f dielectric_f0(float ior, float weight, const Imath::V3f& colour) {
 
 template <class T>
 void BsdfLobes<T>::set(const V3& base_colour, T metallic, T roughness, bool with_specular,
-                       const V3& dielectric_f0, T dielectric_f90) {
+                       const V3& dielectric_f0, T dielectric_f90, T transmission) {
     const T zero = wide::splat<T>(0.0f), one = wide::splat<T>(1.0f);
     metallic = wide::clamp(metallic, zero, one);
     roughness = wide::clamp(roughness, zero, one);
@@ -65,6 +65,8 @@ void BsdfLobes<T>::set(const V3& base_colour, T metallic, T roughness, bool with
     this->dielectric_f90 = dielectric_f90;
     alpha = wide::max(wide::splat<T>(k_min_alpha), roughness * roughness);
     specular = with_specular;
+    this->transmission = wide::clamp(transmission, zero, one);
+    transmissive = specular && wide::any(this->transmission > 0.0f);
     wo = wide::splat3<T>(0.0f);
     ps = zero;
     g1_o = zero;
@@ -107,26 +109,75 @@ void BsdfLobes<T>::prepare(const V3& w) {
 
 template <class T>
 wide::V3<T> BsdfLobes<T>::eval(const V3& wi, T& pdf) const {
+    if (transmissive)
+        return eval_transmissive(wi, pdf);
     const Mask below = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
     V3 f = diffuse * (1.0f / k_pi);
     pdf = (1.0f - ps) * wi.z / k_pi;
     if (specular) {
-        V3 h = wo + wi;
-        const T len = wide::length(h);
-        const Mask has_h = len > 0.0f;
-        h = h / len;
-        const T d = ggx_d(h.z);
-        const T cos_oh = wo.dot(h);
-        const T cos_ih = wide::max(wide::splat<T>(0.0f), wi.dot(h));
-        const V3 fr = schlick_fresnel(f0, f90, cos_ih);
-        const T g = g1_o * smith_g1(wi.z);
-        const T kd = diffuse_weight(dielectric_f0, dielectric_f90, cos_ih);
-        f = wide::select(has_h, f * kd + fr * (d * g / (4.0f * wo.z * wi.z)), f);
-        const Mask has_pdf = wide::both(has_h, wide::both(ps > 0.0f, cos_oh > 0.0f));
-        pdf = wide::select(has_pdf, pdf + ps * d * h.z / (4.0f * cos_oh), pdf);
+        const V3 fs = specular_lobe(wi, f, pdf, wide::splat<T>(1.0f), ps);
+        f = fs;
     }
     pdf = wide::select(below, wide::splat<T>(0.0f), pdf);
     return wide::select(below, wide::splat3<T>(0.0f), f);
+}
+
+// The GGX lobe towards wi above the surface, added to the diffuse f (scaled by the
+// dielectric's 1 - max_value(F) at the half vector) and its density, chosen with
+// probability p, to pdf.
+template <class T>
+wide::V3<T> BsdfLobes<T>::specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf,
+                                        T diffuse_share, T p) const {
+    V3 h = wo + wi;
+    const T len = wide::length(h);
+    const Mask has_h = len > 0.0f;
+    h = h / len;
+    const T d = ggx_d(h.z);
+    const T cos_oh = wo.dot(h);
+    const T cos_ih = wide::max(wide::splat<T>(0.0f), wi.dot(h));
+    const V3 fr = schlick_fresnel(f0, f90, cos_ih);
+    const T g = g1_o * smith_g1(wi.z);
+    const T kd = diffuse_weight(dielectric_f0, dielectric_f90, cos_ih) * diffuse_share;
+    const Mask has_pdf = wide::both(has_h, wide::both(p > 0.0f, cos_oh > 0.0f));
+    pdf = wide::select(has_pdf, pdf + p * d * h.z / (4.0f * cos_oh), pdf);
+    return wide::select(has_h, f_diffuse * kd + fr * (d * g / (4.0f * wo.z * wi.z)),
+                        f_diffuse);
+}
+
+// eval where some lane transmits. Above the surface the diffuse lobe keeps 1 -
+// transmission of the base; below it, the base's transmission share goes through the
+// surface as the specular lobe of wi mirrored to wo's side, tinted by the diffuse
+// colour and weighted by 1 - max_value(F) there: KHR_materials_transmission's
+// thin-walled specular_btdf inside glTF's fresnel_mix.
+template <class T>
+wide::V3<T> BsdfLobes<T>::eval_transmissive(const V3& wi, T& pdf) const {
+    const T zero = wide::splat<T>(0.0f);
+    const T p_diffuse = (1.0f - ps) * (1.0f - transmission);
+    const T p_transmit = (1.0f - ps) * transmission;
+    // Above: diffuse and specular reflection
+    T pdf_r = p_diffuse * wi.z / k_pi;
+    const V3 f_r =
+        specular_lobe(wi, diffuse * (1.0f / k_pi), pdf_r, 1.0f - transmission, ps);
+    // Below: the mirrored lobe
+    const V3 wm{wi.x, wi.y, -wi.z};
+    V3 h = wo + wm;
+    const T len = wide::length(h);
+    const Mask has_h = len > 0.0f;
+    h = h / len;
+    const T d = ggx_d(h.z);
+    const T cos_oh = wo.dot(h);
+    const T cos_mh = wide::max(zero, wm.dot(h));
+    const T g = g1_o * smith_g1(wm.z);
+    const T kt = diffuse_weight(dielectric_f0, dielectric_f90, cos_mh) * transmission;
+    const T cos_om = 4.0f * wo.z * wm.z;
+    const V3 f_t = wide::select(wide::both(has_h, cos_om > 0.0f),
+                                diffuse * (kt * d * g / cos_om), wide::splat3<T>(0.0f));
+    const Mask has_pdf = wide::both(has_h, wide::both(p_transmit > 0.0f, cos_oh > 0.0f));
+    const T pdf_t = wide::select(has_pdf, p_transmit * d * h.z / (4.0f * cos_oh), zero);
+    const Mask above = wi.z > 0.0f;
+    const Mask none = wide::either(wo.z <= 0.0f, wi.z == 0.0f);
+    pdf = wide::select(none, zero, wide::select(above, pdf_r, pdf_t));
+    return wide::select(none, wide::splat3<T>(0.0f), wide::select(above, f_r, f_t));
 }
 
 template <class T>
@@ -146,7 +197,15 @@ void BsdfLobes<T>::sample(T u_lobe, T ux, T uy, V3& wi, V3& f, T& pdf) const {
     const T r = wide::sqrt(ux);
     const V3 cosine{r * c, r * s, wide::sqrt(wide::max(zero, 1.0f - ux))};
     wi = wide::select(u_lobe < ps, reflected, cosine);
-    const Mask none = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
+    Mask none = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
+    if (transmissive) {
+        // Transmission: the reflected direction mirrored through the surface
+        const Mask through =
+            wide::both(u_lobe >= ps, u_lobe < ps + (1.0f - ps) * transmission);
+        wi = wide::select(through, V3{reflected.x, reflected.y, -reflected.z}, wi);
+        none =
+            wide::either(wo.z <= 0.0f, wide::select(through, wi.z >= 0.0f, wi.z <= 0.0f));
+    }
     f = eval(wi, pdf);
     wi = wide::select(none, wide::splat3<T>(0.0f), wi);
     f = wide::select(none, wide::splat3<T>(0.0f), f);
@@ -157,9 +216,9 @@ template struct BsdfLobes<float>;
 template struct BsdfLobes<wide::F8>;
 
 Bsdf::Bsdf(const Imath::V3f& base_colour, float metallic, float roughness, bool specular,
-           const Imath::V3f& dielectric_f0, float dielectric_f90)
+           const Imath::V3f& dielectric_f0, float dielectric_f90, float transmission)
     : m_lobes(BsdfLobes<float>::make(v3(base_colour), metallic, roughness, specular,
-                                     v3(dielectric_f0), dielectric_f90)) {}
+                                     v3(dielectric_f0), dielectric_f90, transmission)) {}
 
 Imath::V3f Bsdf::diffuse() const {
     return imath(m_lobes.diffuse);

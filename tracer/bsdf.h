@@ -3,6 +3,9 @@
 // specular lobe, mixed by metallic with the dielectric's fresnel_mix of the two,
 // where the diffuse lobe is weighted by 1 - F, F the dielectric's Schlick Fresnel at
 // the half vector (by its largest channel, KHR_materials_specular's max_value).
+// KHR_materials_transmission, thin-walled as it is without KHR_materials_volume,
+// turns a share of the dielectric's diffuse base into a GGX lobe through the surface:
+// the reflection lobe mirrored to the other side, tinted by the base colour.
 //
 // Directions are in the local shading frame, z = shading normal, both pointing
 // away from the surface.
@@ -29,29 +32,36 @@ struct BsdfLobes {
     V3 dielectric_f0;
     T dielectric_f90;
     T alpha;
-    bool specular = true; // false: the GGX lobe left out
+    T transmission;            // KHR_materials_transmission: the base's share through
+    bool specular = true;      // false: the GGX lobes left out
+    bool transmissive = false; // some lane has transmission > 0 (and specular)
     // The terms of the outgoing direction, from prepare()
     V3 wo;
     T ps, g1_o;
 
     // The arguments of Bsdf's constructor; wo unset
     void set(const V3& base_colour, T metallic, T roughness, bool specular,
-             const V3& dielectric_f0, T dielectric_f90);
+             const V3& dielectric_f0, T dielectric_f90, T transmission);
     static BsdfLobes make(const V3& base_colour, T metallic, T roughness, bool specular,
-                          const V3& dielectric_f0, T dielectric_f90) {
+                          const V3& dielectric_f0, T dielectric_f90, T transmission) {
         BsdfLobes b;
-        b.set(base_colour, metallic, roughness, specular, dielectric_f0, dielectric_f90);
+        b.set(base_colour, metallic, roughness, specular, dielectric_f0, dielectric_f90,
+              transmission);
         return b;
     }
     // Sets the outgoing direction that eval and sample use.
     void prepare(const V3& wo);
-    // f(wo, wi), and the density sample() has at wi; 0 where either is below the surface
+    // f(wo, wi), and the density sample() has at wi; 0 where wo is below the surface,
+    // and where wi is unless the surface transmits.
     V3 eval(const V3& wi, T& pdf) const;
-    // u_lobe picks diffuse or specular, (ux, uy) the direction within the lobe; pdf 0
-    // where no direction was made.
+    // u_lobe picks specular reflection, transmission or diffuse, (ux, uy) the direction
+    // within the lobe; pdf 0 where no direction was made.
     void sample(T u_lobe, T ux, T uy, V3& wi, V3& f, T& pdf) const;
 
     T specular_probability() const;
+    V3 specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf, T diffuse_share,
+                     T p) const;
+    V3 eval_transmissive(const V3& wi, T& pdf) const;
     T ggx_d(T cos_h) const;
     T smith_g1(T cos_v) const;
 };
@@ -69,14 +79,16 @@ struct BsdfSample {
 class Bsdf {
 public:
     // base colour and metallic as glTF gives them; roughness is the
-    // perceptual one, alpha = roughness^2. With `specular` false the GGX lobe
-    // is left out (a Lambert-only model, for validation against closed forms).
+    // perceptual one, alpha = roughness^2. With `specular` false the GGX lobes,
+    // reflection and transmission, are left out (a Lambert-only model, for validation
+    // against closed forms).
     // The dielectric's Fresnel reflectance runs from dielectric_f0 at normal incidence
     // to dielectric_f90 at grazing (glTF's 0.04 and 1, or KHR_materials_ior's and
     // KHR_materials_specular's); a metal's from its base colour to 1.
+    // `transmission` is KHR_materials_transmission's factor.
     Bsdf(const Imath::V3f& base_colour, float metallic, float roughness,
          bool specular = true, const Imath::V3f& dielectric_f0 = Imath::V3f(0.04f),
-         float dielectric_f90 = 1.0f);
+         float dielectric_f90 = 1.0f, float transmission = 0.0f);
 
     Imath::V3f eval(const Imath::V3f& wo, const Imath::V3f& wi) const;
     float pdf(const Imath::V3f& wo, const Imath::V3f& wi) const;

@@ -973,8 +973,19 @@ private:
         return info;
     }
 
-    // KHR_materials_ior and KHR_materials_specular: the dielectric's reflectance
+    // KHR_materials_ior, KHR_materials_specular and KHR_materials_transmission: the
+    // dielectric's reflectance and its base's share through the surface
     void dielectric(const tinygltf::Material& g, int material, Material& mat) {
+        if (auto t = g.extensions.find("KHR_materials_transmission");
+            t != g.extensions.end()) {
+            if (t->second.Has("transmissionFactor"))
+                mat.transmission =
+                    float(t->second.Get("transmissionFactor").GetNumberAsDouble());
+            if (t->second.Has("transmissionTexture"))
+                mat.transmission_texture =
+                    texture(texture_info(t->second.Get("transmissionTexture")), false,
+                            material, mat.transmission_uv);
+        }
         if (auto ior = g.extensions.find("KHR_materials_ior");
             ior != g.extensions.end() && ior->second.Has("ior"))
             mat.ior = float(ior->second.Get("ior").GetNumberAsDouble());

@@ -274,8 +274,18 @@ private:
 
     // KHR_materials_ior: ior a finite number >= 1, or 0; KHR_materials_specular:
     // specularFactor in [0, 1], specularColorFactor 3 finite numbers >= 0, and its two
-    // textures
+    // textures; KHR_materials_transmission: transmissionFactor in [0, 1] and its texture
     bool dielectric(const std::string& who, const tinygltf::Material& mat) {
+        if (auto t = mat.extensions.find("KHR_materials_transmission");
+            t != mat.extensions.end()) {
+            const std::string what = who + ": KHR_materials_transmission";
+            if (!t->second.IsObject())
+                return fail(what + " is not an object");
+            if (!unit_number(t->second, "transmissionFactor"))
+                return fail(what + ": transmissionFactor must be a number in [0, 1]");
+            if (!extension_texture(who, what, "transmissionTexture", t->second))
+                return false;
+        }
         if (auto ior = mat.extensions.find("KHR_materials_ior");
             ior != mat.extensions.end() && ior->second.Has("ior")) {
             const tinygltf::Value& v = ior->second.Get("ior");
@@ -569,12 +579,12 @@ private:
 
 bool extension_supported(const std::string& name) {
     static const char* supported[] = {
-        "EXT_mesh_gpu_instancing", "EXT_meshopt_compression",
-        "EXT_texture_webp",        "KHR_draco_mesh_compression",
-        "KHR_lights_punctual",     "KHR_materials_emissive_strength",
-        "KHR_materials_ior",       "KHR_materials_specular",
-        "KHR_materials_unlit",     "KHR_mesh_quantization",
-        "KHR_texture_transform"};
+        "EXT_mesh_gpu_instancing",    "EXT_meshopt_compression",
+        "EXT_texture_webp",           "KHR_draco_mesh_compression",
+        "KHR_lights_punctual",        "KHR_materials_emissive_strength",
+        "KHR_materials_ior",          "KHR_materials_specular",
+        "KHR_materials_transmission", "KHR_materials_unlit",
+        "KHR_mesh_quantization",      "KHR_texture_transform"};
     return std::find(std::begin(supported), std::end(supported), name) !=
            std::end(supported);
 }

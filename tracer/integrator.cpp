@@ -241,12 +241,22 @@ struct Packet {
     // The vertices being shaded: their points, their frames on the side the rays
     // arrived from, the outgoing directions in those frames, the origins of the shadow
     // and bounce rays, the BSDFs and the draws
-    V3<F8> p{}, ng{}, ns{}, s{}, tv{}, wo{}, origin{};
+    V3<F8> p{}, ng{}, ns{}, s{}, tv{}, wo{}, origin{}, origin_through{};
     BsdfLobes<F8> bsdf;
     PixelSequence::VertexDraws u[k_lanes];
 
     V3<F8> to_local(const V3<F8>& v) const { return {v.dot(s), v.dot(tv), v.dot(ns)}; }
     bool live_at(int j) const { return live[j] != 0; }
+    // Whether world direction w, of local direction wl, leaves the surface on the side
+    // the shading frame says: the geometric and the shading normal agree on it.
+    static M8 consistent(const V3<F8>& ng, const V3<F8>& w, const V3<F8>& wl) {
+        const F8 side = w.dot(ng);
+        return ((side > 0.0f) & (wl.z > 0.0f)) | ((side < 0.0f) & (wl.z < 0.0f));
+    }
+    // The origin of a ray leaving in world direction w: on the side it leaves from
+    V3<F8> origin_towards(const V3<F8>& w) const {
+        return wide::select(w.dot(ng) > 0.0f, origin, origin_through);
+    }
 };
 
 // Shadow rays of some of a packet's lanes, and the radiance each one carries to its
@@ -331,6 +341,7 @@ struct VertexInputs {
     float metallic, roughness;
     Imath::V3f dielectric_f0{0.04f};
     float dielectric_f90 = 1.0f;
+    float transmission = 0.0f; // KHR_materials_transmission
 };
 
 // The hit of lane `j`'s ray `dir`, found at depth `depth`: records a camera ray's first
@@ -433,6 +444,11 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
         v.dielectric_f0 = dielectric_f0(mat.ior, weight, colour);
         v.dielectric_f90 = weight;
     }
+    v.transmission = mat.transmission;
+    if (mat.transmission_texture >= 0)
+        v.transmission *=
+            texture_rgba(scene, mat.transmission_texture, hit.lookup(mat.transmission_uv))
+                .x;
     return true;
 }
 
@@ -441,7 +457,8 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
 // which scatters nothing.
 void begin_vertices(Packet& packet, M8 going, const VertexInputs* in, bool specular) {
     V3<F8> ns{}, base{}, f0 = wide::splat3<F8>(0.04f);
-    F8 metallic{}, roughness = wide::splat<F8>(1.0f), f90 = wide::splat<F8>(1.0f);
+    F8 metallic{}, roughness = wide::splat<F8>(1.0f), f90 = wide::splat<F8>(1.0f),
+                   transmission{};
     for (int j = 0; j < k_lanes; ++j) {
         if (!going[j])
             continue;
@@ -453,12 +470,15 @@ void begin_vertices(Packet& packet, M8 going, const VertexInputs* in, bool specu
         roughness[j] = in[j].roughness;
         wide::set_lane(f0, j, in[j].dielectric_f0);
         f90[j] = in[j].dielectric_f90;
+        transmission[j] = in[j].transmission;
     }
     packet.ns = wide::select(ns.dot(packet.ng) < 0.0f, -ns, ns);
     orthonormal_basis(packet.ns, packet.s, packet.tv);
     packet.wo = wide::select(going, packet.to_local(-packet.dir), wide::splat3<F8>(0.0f));
-    packet.origin = packet.p + packet.ng * offset_scale(packet.p);
-    packet.bsdf.set(base, metallic, roughness, specular, f0, f90);
+    const F8 offset = offset_scale(packet.p);
+    packet.origin = packet.p + packet.ng * offset;
+    packet.origin_through = packet.p - packet.ng * offset;
+    packet.bsdf.set(base, metallic, roughness, specular, f0, f90, transmission);
     packet.bsdf.prepare(packet.wo);
 }
 
@@ -467,23 +487,27 @@ void sample_lights(const Scene& scene, RTCScene rtc, Packet& packet, RayCounts& 
     for (const Light& light : scene.lights) {
         Imath::V3f wi[k_lanes], li[k_lanes];
         float dist[k_lanes];
-        V3<F8> wl = wide::splat3<F8>(0.0f); // below the surface: f = 0
-        bool lit[k_lanes] = {};
+        V3<F8> wl = wide::splat3<F8>(0.0f), w = wide::splat3<F8>(0.0f); // unlit: f = 0
+        M8 lit{};
         for (int j = 0; j < k_lanes; ++j) {
             if (!packet.live_at(j))
                 continue;
             const Imath::V3f p = wide::lane(packet.p, j);
-            lit[j] = punctual_light(light, p, wi[j], dist[j], li[j]) &&
-                     !(wi[j].dot(wide::lane(packet.ng, j)) <= 0);
-            if (lit[j])
-                wide::set_lane(wl, j,
-                               {wi[j].dot(wide::lane(packet.s, j)),
-                                wi[j].dot(wide::lane(packet.tv, j)),
-                                wi[j].dot(wide::lane(packet.ns, j))});
+            if (!punctual_light(light, p, wi[j], dist[j], li[j]))
+                continue;
+            lit[j] = -1;
+            wide::set_lane(w, j, wi[j]);
+            wide::set_lane(wl, j,
+                           {wi[j].dot(wide::lane(packet.s, j)),
+                            wi[j].dot(wide::lane(packet.tv, j)),
+                            wi[j].dot(wide::lane(packet.ns, j))});
         }
+        // Behind the surface only where it transmits (eval is 0 there otherwise)
+        lit &= Packet::consistent(packet.ng, w, wl);
         F8 pdf;
         const V3<F8> f = packet.bsdf.eval(wl, pdf);
         const V3<F8> weight = packet.beta * f;
+        const V3<F8> origin = packet.origin_towards(w);
         ShadowPacket shadow;
         for (int j = 0; j < k_lanes; ++j) {
             const Imath::V3f fj = wide::lane(f, j);
@@ -491,7 +515,7 @@ void sample_lights(const Scene& scene, RTCScene rtc, Packet& packet, RayCounts& 
                 continue;
             ++counts.shadow;
             const float tfar = std::isinf(dist[j]) ? k_inf : dist[j] * (1.0f - 1e-4f);
-            shadow.add(j, wide::lane(packet.origin, j), wi[j], tfar,
+            shadow.add(j, wide::lane(origin, j), wi[j], tfar,
                        wide::lane(weight, j) * li[j] * std::abs(wl.z[j]));
         }
         shadow.trace(rtc, packet);
@@ -535,11 +559,12 @@ void sample_emitters(const RenderScene& rscene, Packet& packet, RayCounts& count
     wi = wi / dist;
     const F8 cos_l = -wi.dot(nl);
     const M8 lit = wide::select(double_sided, cos_l != 0.0f, cos_l > 0.0f);
-    M8 ok =
-        packet.live & (dist > 0.0f) & lit & ~(wi.dot(packet.ng) <= 0.0f) & ~(pmf <= 0.0f);
+    const V3<F8> wl = packet.to_local(wi);
+    // Behind the surface only where it transmits (eval is 0 there otherwise)
+    M8 ok = packet.live & (dist > 0.0f) & lit & Packet::consistent(packet.ng, wi, wl) &
+            ~(pmf <= 0.0f);
     if (!wide::any(ok))
         return;
-    const V3<F8> wl = packet.to_local(wi);
     F8 bsdf_pdf;
     const V3<F8> f = packet.bsdf.eval(wl, bsdf_pdf);
     ok &= (f.x > 0.0f) | (f.y > 0.0f) | (f.z > 0.0f);
@@ -549,6 +574,7 @@ void sample_emitters(const RenderScene& rscene, Packet& packet, RayCounts& count
     const F8 scale = wide::abs(wl.z) * w / light_pdf;
     const V3<F8> weight = packet.beta * f;
     const F8 tfar = dist * (1.0f - 1e-4f) - offset_scale(q);
+    const V3<F8> origin = packet.origin_towards(wi);
     ShadowPacket shadow;
     for (int j = 0; j < k_lanes; ++j) {
         if (!ok[j])
@@ -563,7 +589,7 @@ void sample_emitters(const RenderScene& rscene, Packet& packet, RayCounts& count
             le = le * texture_rgb(scene, lm.emissive_texture, lm.emissive_uv.apply(luv));
         }
         ++counts.shadow;
-        shadow.add(j, wide::lane(packet.origin, j), wide::lane(wi, j), tfar[j],
+        shadow.add(j, wide::lane(origin, j), wide::lane(wi, j), tfar[j],
                    wide::lane(weight, j) * le * scale[j]);
     }
     shadow.trace(rscene.rtc(), packet);
@@ -584,7 +610,7 @@ void continue_paths(Packet& packet, int depth) {
     F8 pdf;
     packet.bsdf.sample(u_lobe, ux, uy, wl, f, pdf);
     const V3<F8> wi = packet.s * wl.x + packet.tv * wl.y + packet.ns * wl.z;
-    M8 go = packet.live & ~(pdf <= 0.0f) & ~(wi.dot(packet.ng) <= 0.0f);
+    M8 go = packet.live & ~(pdf <= 0.0f) & Packet::consistent(packet.ng, wi, wl);
     V3<F8> beta = packet.beta * (f * (wide::abs(wl.z) / pdf));
     if (depth >= k_roulette_depth) {
         // std::max of the list, in its order of comparisons
@@ -595,7 +621,7 @@ void continue_paths(Packet& packet, int depth) {
     }
     packet.beta = wide::select(go, beta, packet.beta);
     packet.prev_bsdf_pdf = wide::select(go, pdf, packet.prev_bsdf_pdf);
-    packet.org = wide::select(go, packet.origin, packet.org);
+    packet.org = wide::select(go, packet.origin_towards(wi), packet.org);
     // Imath's normalized(): 0 for the zero vector
     const F8 len = wide::length(wi);
     const V3<F8> dir = wide::select(len == 0.0f, wide::splat3<F8>(0.0f), wi / len);

@@ -66,6 +66,11 @@ struct Material {
         return ior == 1.5f && specular_factor == 1 && specular_colour == Imath::V3f(1) &&
                specular_texture < 0 && specular_colour_texture < 0;
     }
+    // KHR_materials_transmission: the share of the dielectric's diffuse base that goes
+    // through the surface instead, thin-walled (no KHR_materials_volume), times the
+    // linear transmission_texture's red channel
+    float transmission = 0;
+    int transmission_texture = -1;
     // normalTexture (linear): the tangent-space normal n = (2 rgb - 1) (scale, scale, 1)
     int normal_texture = -1;
     float normal_scale = 1;
@@ -80,7 +85,7 @@ struct Material {
     bool unlit = false; // KHR_materials_unlit: shows its base colour, unlit
     // Each texture reference's KHR_texture_transform
     UvTransform base_colour_uv, metallic_roughness_uv, emissive_uv, normal_uv,
-        specular_uv, specular_colour_uv;
+        specular_uv, specular_colour_uv, transmission_uv;
     std::string name;
 };
 

@@ -103,6 +103,9 @@ inline F8 splat<F8>(float s) {
 inline float select(bool m, float a, float b) {
     return m ? a : b;
 }
+inline bool select(bool m, bool a, bool b) {
+    return m ? a : b;
+}
 inline F8 select(M8 m, F8 a, F8 b) {
     return {m.lo ? a.lo : b.lo, m.hi ? a.hi : b.hi};
 }
@@ -110,6 +113,9 @@ inline M8 select(M8 m, M8 a, M8 b) {
     return {m.lo ? a.lo : b.lo, m.hi ? a.hi : b.hi};
 }
 
+inline bool any(bool m) {
+    return m;
+}
 inline bool any(M8 m) {
     const M4 either = m.lo | m.hi;
     return either[0] | either[1] | either[2] | either[3];

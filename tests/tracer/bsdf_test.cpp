@@ -35,6 +35,14 @@ double hemisphere_integral(F f, int n = 400) {
     return sum * (1.0 / n) * (k_pi / n);
 }
 
+// The same over the whole sphere: the lower hemisphere as the upper one mirrored.
+template <class F>
+double sphere_integral(F f) {
+    return hemisphere_integral(f) + hemisphere_integral([&](const Imath::V3f& w) {
+               return f(Imath::V3f(w.x, w.y, -w.z));
+           });
+}
+
 TEST(Bsdf, LambertOnlyIsAlbedoOverPi) {
     const Bsdf b({0.8f, 0.5f, 0.2f}, 0, 1, false);
     const Imath::V3f wo = direction(0.7, 0.3), wi = direction(0.2, 2.0);
@@ -115,6 +123,49 @@ TEST(Bsdf, DiffuseTakesWhatTheDielectricsSpecularLeaves) {
     }
 }
 
+// KHR_materials_transmission, thin-walled: the base (1 - m) c is shared between the
+// diffuse lobe (1 - T) and a lobe through the surface (T), both under glTF's
+// fresnel_mix weight 1 - max_value(F_d). The lobe through is the specular lobe of wi
+// mirrored to wo's side, wm = (wi.x, wi.y, -wi.z), tinted by the base:
+//   below: f = (1 - m) T c (1 - max_value(F_d(wm.h))) D(h) G(wo, wm) / (4 cos_o cos_m),
+//          h = (wo + wm) / |wo + wm|
+//   above: f = (1 - m) (1 - T) c (1 - max_value(F_d(wi.h))) / pi + F D G / (4 cos cos)
+TEST(Bsdf, TransmissionIsTheMirroredLobeTintedByTheBase) {
+    const double c[3] = {0.9, 0.6, 0.3}, f0_d = 0.04, transmission = 0.7;
+    const double roughness = 0.4, a = roughness * roughness, a2 = a * a;
+    const Imath::V3f wo = direction(0.5, 0.2), wi = direction(k_pi - 0.8, 2.1);
+    const Imath::V3f wm(wi.x, wi.y, -wi.z);
+    Imath::V3d h = Imath::V3d(wo) + Imath::V3d(wm);
+    h.normalize();
+    const double m5 = std::pow(1 - Imath::V3d(wm).dot(h), 5);
+    const double fd = f0_d + (1 - f0_d) * m5; // glTF's default dielectric, f90 = 1
+    const double dd = h.z * h.z * (a2 - 1) + 1, d = a2 / (k_pi * dd * dd);
+    auto g1 = [&](double v) { return 2 * v / (v + std::sqrt(a2 + (1 - a2) * v * v)); };
+    const double g = g1(wo.z) * g1(wm.z);
+    for (double metallic : {0.0, 0.25}) {
+        const Bsdf b({float(c[0]), float(c[1]), float(c[2])}, float(metallic),
+                     float(roughness), true, Imath::V3f(float(f0_d)), 1.0f,
+                     float(transmission));
+        const Imath::V3f below = b.eval(wo, wi), above = b.eval(wo, wm);
+        for (int k = 0; k < 3; ++k) {
+            const double through = (1 - metallic) * transmission * c[k] * (1 - fd) * d *
+                                   g / (4 * wo.z * wm.z);
+            EXPECT_NEAR(below[k], through, 1e-5 * through)
+                << "metallic " << metallic << " channel " << k;
+            const double f0 = f0_d * (1 - metallic) + c[k] * metallic;
+            const double fresnel = f0 + (1 - f0) * m5;
+            const double reflected =
+                (1 - metallic) * (1 - transmission) * c[k] * (1 - fd) / k_pi +
+                fresnel * d * g / (4 * wo.z * wm.z);
+            EXPECT_NEAR(above[k], reflected, 1e-5 * reflected)
+                << "metallic " << metallic << " channel " << k;
+        }
+    }
+    // Without transmission nothing goes through
+    EXPECT_EQ(Bsdf({0.9f, 0.6f, 0.3f}, 0, float(roughness)).eval(wo, wi),
+              Imath::V3f(0.0f));
+}
+
 TEST(Bsdf, MetalHasNoDiffuseAndF0IsBaseColour) {
     const Bsdf b({0.9f, 0.6f, 0.3f}, 1, 0.5f);
     EXPECT_EQ(b.diffuse(), Imath::V3f(0.0f));
@@ -126,55 +177,64 @@ TEST(Bsdf, PdfIntegratesToTheAcceptedFraction) {
     // pdf integrates to the fraction of samples accepted, not to one. That
     // fraction is counted by sampling (binomial error: 4 sigma), the
     // integral by quadrature (1%: the midpoint rule on the peaked lobe).
-    for (float roughness : {1.0f, 0.6f, 0.3f})
-        for (double theta_o : {0.1, 0.8, 1.3}) {
-            const Bsdf b({0.5f, 0.5f, 0.5f}, 0.3f, roughness);
-            const Imath::V3f wo = direction(theta_o, 0.4);
-            const double total =
-                hemisphere_integral([&](const Imath::V3f& wi) { return b.pdf(wo, wi); });
-            const uint32_t n = 1 << 16;
-            uint32_t accepted = 0;
-            for (uint32_t i = 0; i < n; ++i) {
-                pixent::PixelSequence seq(4, 1, 2, i);
-                accepted += b.sample(wo, seq.pair_2d(1).x, seq.pair_2d(2)).pdf > 0;
+    // With transmission the pdf covers the lower hemisphere too.
+    for (float transmission : {0.0f, 0.6f})
+        for (float roughness : {1.0f, 0.6f, 0.3f})
+            for (double theta_o : {0.1, 0.8, 1.3}) {
+                const Bsdf b({0.5f, 0.5f, 0.5f}, 0.3f, roughness, true, Imath::V3f(0.04f),
+                             1.0f, transmission);
+                const Imath::V3f wo = direction(theta_o, 0.4);
+                const double total =
+                    sphere_integral([&](const Imath::V3f& wi) { return b.pdf(wo, wi); });
+                const uint32_t n = 1 << 16;
+                uint32_t accepted = 0;
+                for (uint32_t i = 0; i < n; ++i) {
+                    pixent::PixelSequence seq(4, 1, 2, i);
+                    accepted += b.sample(wo, seq.pair_2d(1).x, seq.pair_2d(2)).pdf > 0;
+                }
+                const double p = double(accepted) / n;
+                const double sigma = std::sqrt(p * (1 - p) / n);
+                EXPECT_NEAR(total, p, 4 * sigma + 0.01)
+                    << "roughness " << roughness << " theta_o " << theta_o
+                    << " transmission " << transmission;
+                EXPECT_LE(total, 1.01);
             }
-            const double p = double(accepted) / n;
-            const double sigma = std::sqrt(p * (1 - p) / n);
-            EXPECT_NEAR(total, p, 4 * sigma + 0.01)
-                << "roughness " << roughness << " theta_o " << theta_o;
-            EXPECT_LE(total, 1.01);
-        }
 }
 
 TEST(Bsdf, SamplingEstimatesTheReflectedIntegral) {
     // E[f cos / pdf] over the sampled directions equals the quadrature of
     // f cos over the hemisphere: the pdf matches the sampling.
-    for (float roughness : {1.0f, 0.5f})
-        for (float metallic : {0.0f, 1.0f}) {
-            const Bsdf b({0.7f, 0.7f, 0.7f}, metallic, roughness);
-            const Imath::V3f wo = direction(0.6, 1.1);
-            const double expected = hemisphere_integral(
-                [&](const Imath::V3f& wi) { return double(b.eval(wo, wi).x) * wi.z; });
-            const uint32_t n = 1 << 16;
-            double sum = 0, sum2 = 0;
-            for (uint32_t i = 0; i < n; ++i) {
-                pixent::PixelSequence seq(9, 0, 0, i);
-                const Imath::V2f u0 = seq.pair_2d(1), u1 = seq.pair_2d(2);
-                const pixent::BsdfSample s = b.sample(wo, u0.x, u1);
-                double v = 0;
-                if (s.pdf > 0) {
-                    v = double(s.f.x) * s.wi.z / s.pdf;
-                    EXPECT_NEAR(s.pdf, b.pdf(wo, s.wi), 1e-3 * s.pdf);
+    // f |cos| over the whole sphere, which transmission reaches below the surface
+    for (float transmission : {0.0f, 0.8f})
+        for (float roughness : {1.0f, 0.5f})
+            for (float metallic : {0.0f, 1.0f}) {
+                const Bsdf b({0.7f, 0.7f, 0.7f}, metallic, roughness, true,
+                             Imath::V3f(0.04f), 1.0f, transmission);
+                const Imath::V3f wo = direction(0.6, 1.1);
+                const double expected = sphere_integral([&](const Imath::V3f& wi) {
+                    return double(b.eval(wo, wi).x) * std::abs(wi.z);
+                });
+                const uint32_t n = 1 << 16;
+                double sum = 0, sum2 = 0;
+                for (uint32_t i = 0; i < n; ++i) {
+                    pixent::PixelSequence seq(9, 0, 0, i);
+                    const Imath::V2f u0 = seq.pair_2d(1), u1 = seq.pair_2d(2);
+                    const pixent::BsdfSample s = b.sample(wo, u0.x, u1);
+                    double v = 0;
+                    if (s.pdf > 0) {
+                        v = double(s.f.x) * std::abs(s.wi.z) / s.pdf;
+                        EXPECT_NEAR(s.pdf, b.pdf(wo, s.wi), 1e-3 * s.pdf);
+                    }
+                    sum += v;
+                    sum2 += v * v;
                 }
-                sum += v;
-                sum2 += v * v;
+                const double mean = sum / n, sigma = std::sqrt(sum2 / n - mean * mean);
+                // 4 sigma / sqrt(N) statistical bound plus 0.5% for the quadrature
+                EXPECT_NEAR(mean, expected,
+                            4 * sigma / std::sqrt(double(n)) + 5e-3 * expected)
+                    << "roughness " << roughness << " metallic " << metallic
+                    << " transmission " << transmission;
             }
-            const double mean = sum / n, sigma = std::sqrt(sum2 / n - mean * mean);
-            // 4 sigma / sqrt(N) statistical bound plus 0.5% for the quadrature
-            EXPECT_NEAR(mean, expected,
-                        4 * sigma / std::sqrt(double(n)) + 5e-3 * expected)
-                << "roughness " << roughness << " metallic " << metallic;
-        }
 }
 
 // The packet's cosine and sine of 2 pi u, against the double-precision functions, over
@@ -224,7 +284,7 @@ TEST(Wide, PacketLanesEqualTheScalarBsdf) {
     int compared = 0, mismatches = 0;
     for (int round = 0; round < 4000; ++round) {
         V3<F8> base, f0, wo, wi;
-        F8 metallic, roughness, f90, u_lobe, ux, uy;
+        F8 metallic, roughness, f90, transmission, u_lobe, ux, uy;
         std::vector<Bsdf> scalar;
         Imath::V3f wos[8], wis[8];
         for (int j = 0; j < 8; ++j) {
@@ -233,7 +293,11 @@ TEST(Wide, PacketLanesEqualTheScalarBsdf) {
             const Imath::V3f df0 =
                 round % 2 ? Imath::V3f(0.04f) : Imath::V3f(unit(rng) * 0.2f);
             const float df90 = round % 2 ? 1.0f : unit(rng);
-            scalar.emplace_back(c, m, r, true, df0, df90);
+            // Some packets without transmission, some with it on some of their lanes:
+            // a lane without it gives the same bits either way
+            const float t = round % 3 == 0 || unit(rng) < 0.4f ? 0.0f : unit(rng);
+            scalar.emplace_back(c, m, r, true, df0, df90, t);
+            transmission[j] = t;
             pixent::wide::set_lane(base, j, c);
             pixent::wide::set_lane(f0, j, df0);
             metallic[j] = m;
@@ -248,7 +312,7 @@ TEST(Wide, PacketLanesEqualTheScalarBsdf) {
             uy[j] = unit(rng);
         }
         BsdfLobes<F8> packet =
-            BsdfLobes<F8>::make(base, metallic, roughness, true, f0, f90);
+            BsdfLobes<F8>::make(base, metallic, roughness, true, f0, f90, transmission);
         packet.prepare(wo);
         F8 pdf;
         const V3<F8> f = packet.eval(wi, pdf);

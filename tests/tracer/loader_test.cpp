@@ -1525,6 +1525,43 @@ TEST_F(TinyGltf, IorAndSpecular) {
                    "in [0, 1]");
 }
 
+// KHR_materials_transmission: its factor and its linear texture, with the texture's
+// KHR_texture_transform; without it nothing is transmitted. A factor above 1 and a
+// texture that does not exist are refused.
+TEST_F(TinyGltf, Transmission) {
+    ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
+    auto materials = [](const std::string& factor, int texture) {
+        return R"(,
+        "extensionsUsed": ["KHR_materials_transmission"],
+        "materials": [{"extensions": {"KHR_materials_transmission": {
+            "transmissionFactor": )" +
+               factor + R"(, "transmissionTexture": {"index": )" +
+               std::to_string(texture) + R"(, "extensions": {
+                    "KHR_texture_transform": {"offset": [0.5, 0]}}}}}}, {}],
+        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
+    };
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(
+        one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials("0.75", 0)), scene,
+        error))
+        << error;
+    const pixent::Material& m = scene.materials[0];
+    EXPECT_EQ(m.transmission, 0.75f);
+    ASSERT_GE(m.transmission_texture, 0);
+    EXPECT_FALSE(scene.textures[size_t(m.transmission_texture)].srgb);
+    EXPECT_EQ(m.transmission_uv.apply(V2f(0.25f, 0.5f)), V2f(0.75f, 0.5f));
+    EXPECT_EQ(scene.materials[1].transmission, 0.0f);
+    EXPECT_EQ(scene.materials[1].transmission_texture, -1);
+    EXPECT_TRUE(scene.warnings.empty());
+
+    expect_failure(one_triangle(R"({"mesh": 0})", "", materials("1.5", 0)),
+                   "material 0: KHR_materials_transmission: transmissionFactor must be a "
+                   "number in [0, 1]");
+    expect_failure(one_triangle(R"({"mesh": 0})", "", materials("0.5", 3)),
+                   "material 0: KHR_materials_transmission");
+}
+
 TEST_F(TinyGltf, SpecularGlossinessApproximated) {
     ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
     const std::string materials = R"(,
@@ -1590,7 +1627,7 @@ TEST_F(TinyGltf, DeeplyNestedJsonIsRefused) {
 // What the renderer leaves out is said, once for each kind
 TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
     const std::string extra = R"(,
-        "extensionsUsed": ["KHR_materials_transmission", "KHR_lights_punctual"],
+        "extensionsUsed": ["KHR_materials_clearcoat", "KHR_lights_punctual"],
         "materials": [{"alphaMode": "BLEND", "normalTexture": {"index": 0}},
                       {"alphaMode": "MASK"}, {"alphaMode": "OPAQUE"}],
         "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
@@ -1601,7 +1638,7 @@ TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
                           scene, error))
         << error;
     const std::vector<std::string> expected = {
-        "extensions ignored: KHR_materials_transmission",
+        "extensions ignored: KHR_materials_clearcoat",
         "mesh 0 ('tri') primitive 0 (node 0): normal map ignored, no texture "
         "coordinates"};
     for (const std::string& e : expected)

@@ -434,6 +434,44 @@ TEST_F(RenderTest, FurnaceSingleSidedEmittersFacingInward) {
     expect_unbiased(all_rays(r), 0.5 * (1 + 0.8 + 0.64 + 0.512), "single-sided furnace");
 }
 
+// KHR_materials_transmission: a smooth thin sheet of base colour c facing the camera,
+// transmission T, in front of an emitter of radiance Le that fills the view, under a
+// black sky. The sheet's front sees nothing but black; what the camera sees is the
+// emitter through the sheet: the specular lobe mirrored through the surface, whose
+// half vector is the normal for the ray straight through, so
+// L = Le c T (1 - F) G with F = f0 = 0.04 at the near-normal incidence of a narrow
+// view (there (1 - cos)^5 < 1e-9), and G = 1 to 1e-6 for alpha = 1e-3. With T = 0 the
+// sheet is opaque and shows black.
+TEST_F(RenderTest, ThinTransmissionShowsWhatIsBehindTintedByTheBase) {
+    const Imath::V3f c(1.0f, 0.5f, 0.25f), le(2, 2, 2);
+    Fixture fx;
+    test::FixtureMaterial sheet;
+    sheet.base = c;
+    sheet.roughness = 0;
+    test::FixtureMaterial emitter;
+    emitter.base = {0, 0, 0};
+    emitter.emissive = le;
+    fx.materials = {sheet, emitter};
+    fx.meshes.push_back(test::quad_z(-1, 10, true, 0));
+    fx.meshes.push_back(test::quad_z(-2, 10, true, 1));
+    fx.camera.yfov = 0.1f;
+    for (float transmission : {1.0f, 0.6f, 0.0f}) {
+        load(fx, [&](Scene& scene) { scene.materials[0].transmission = transmission; });
+        RenderOptions o;
+        o.width = o.height = 4;
+        o.integrator.max_depth = 2;
+        const Rendered r = run(o, uniform_rays(256));
+        const std::vector<RaySample> rays = all_rays(r);
+        for (int k = 0; k < 3; ++k) {
+            const double expected = le[k] * c[k] * transmission * (1 - 0.04);
+            const Stat st = channel_stat(rays, k);
+            EXPECT_NEAR(st.mean, expected, 4 * st.sigma / std::sqrt(double(st.n)) + 1e-4)
+                << "transmission " << transmission << " channel " << k << ": sigma "
+                << st.sigma;
+        }
+    }
+}
+
 // A diffuse plane of albedo rho under a constant background Lb, its vertices coloured
 // (COLOR_0) or not: every hit sees Lb over its whole upper hemisphere, so L = rho * Lb,
 // times the vertex colour where there is one.

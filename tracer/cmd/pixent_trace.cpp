@@ -101,7 +101,8 @@ int main(int argc, const char** argv) {
     ap.arg("--background %s:R,G,B", &background_text)
         .help("Radiance of escaping rays (default 0,0,0, or 1,1,1 when the scene has no "
               "lights or emitters)");
-    ap.arg("--no-specular", &no_specular).help("Leave out the GGX lobe (Lambert only)");
+    ap.arg("--no-specular", &no_specular)
+        .help("Leave out the GGX lobes, reflection and transmission (Lambert only)");
     ap.arg("--deep-compression %s:C", &compression_text)
         .help("none, rle or zips (default zips)");
     ap.arg("--max-memory %s:BYTES", &max_memory_text)
