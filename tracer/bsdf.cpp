@@ -41,6 +41,27 @@ T diffuse_weight(const V3<T>& f0, T f90, T cos_theta) {
     return 1.0f - max_value(schlick_fresnel(f0, f90, cos_theta));
 }
 
+// The half vector of wo and a direction w on wo's side, and GGX's terms there
+template <class T>
+struct HalfVector {
+    V3<T> h;
+    wide::Mask<T> has; // false where wo + w is 0
+    T d, cos_oh, cos_wh;
+};
+
+template <class T>
+HalfVector<T> half_vector(const BsdfLobes<T>& b, const V3<T>& w) {
+    HalfVector<T> v;
+    v.h = b.wo + w;
+    const T len = wide::length(v.h);
+    v.has = len > 0.0f;
+    v.h = v.h / len;
+    v.d = b.ggx_d(v.h.z);
+    v.cos_oh = b.wo.dot(v.h);
+    v.cos_wh = wide::max(wide::splat<T>(0.0f), w.dot(v.h));
+    return v;
+}
+
 } // namespace
 
 Imath::V3f dielectric_f0(float ior, float weight, const Imath::V3f& colour) {
@@ -128,19 +149,13 @@ wide::V3<T> BsdfLobes<T>::eval(const V3& wi, T& pdf) const {
 template <class T>
 wide::V3<T> BsdfLobes<T>::specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf,
                                         T diffuse_share, T p) const {
-    V3 h = wo + wi;
-    const T len = wide::length(h);
-    const Mask has_h = len > 0.0f;
-    h = h / len;
-    const T d = ggx_d(h.z);
-    const T cos_oh = wo.dot(h);
-    const T cos_ih = wide::max(wide::splat<T>(0.0f), wi.dot(h));
-    const V3 fr = schlick_fresnel(f0, f90, cos_ih);
+    const HalfVector<T> hv = half_vector(*this, wi);
+    const V3 fr = schlick_fresnel(f0, f90, hv.cos_wh);
     const T g = g1_o * smith_g1(wi.z);
-    const T kd = diffuse_weight(dielectric_f0, dielectric_f90, cos_ih) * diffuse_share;
-    const Mask has_pdf = wide::both(has_h, wide::both(p > 0.0f, cos_oh > 0.0f));
-    pdf = wide::select(has_pdf, pdf + p * d * h.z / (4.0f * cos_oh), pdf);
-    return wide::select(has_h, f_diffuse * kd + fr * (d * g / (4.0f * wo.z * wi.z)),
+    const T kd = diffuse_weight(dielectric_f0, dielectric_f90, hv.cos_wh) * diffuse_share;
+    const Mask has_pdf = wide::both(hv.has, wide::both(p > 0.0f, hv.cos_oh > 0.0f));
+    pdf = wide::select(has_pdf, pdf + p * hv.d * hv.h.z / (4.0f * hv.cos_oh), pdf);
+    return wide::select(hv.has, f_diffuse * kd + fr * (hv.d * g / (4.0f * wo.z * wi.z)),
                         f_diffuse);
 }
 
@@ -160,20 +175,17 @@ wide::V3<T> BsdfLobes<T>::eval_transmissive(const V3& wi, T& pdf) const {
         specular_lobe(wi, diffuse * (1.0f / k_pi), pdf_r, 1.0f - transmission, ps);
     // Below: the mirrored lobe
     const V3 wm{wi.x, wi.y, -wi.z};
-    V3 h = wo + wm;
-    const T len = wide::length(h);
-    const Mask has_h = len > 0.0f;
-    h = h / len;
-    const T d = ggx_d(h.z);
-    const T cos_oh = wo.dot(h);
-    const T cos_mh = wide::max(zero, wm.dot(h));
+    const HalfVector<T> hv = half_vector(*this, wm);
     const T g = g1_o * smith_g1(wm.z);
-    const T kt = diffuse_weight(dielectric_f0, dielectric_f90, cos_mh) * transmission;
+    const T kt = diffuse_weight(dielectric_f0, dielectric_f90, hv.cos_wh) * transmission;
     const T cos_om = 4.0f * wo.z * wm.z;
-    const V3 f_t = wide::select(wide::both(has_h, cos_om > 0.0f),
-                                diffuse * (kt * d * g / cos_om), wide::splat3<T>(0.0f));
-    const Mask has_pdf = wide::both(has_h, wide::both(p_transmit > 0.0f, cos_oh > 0.0f));
-    const T pdf_t = wide::select(has_pdf, p_transmit * d * h.z / (4.0f * cos_oh), zero);
+    const V3 f_t =
+        wide::select(wide::both(hv.has, cos_om > 0.0f),
+                     diffuse * (kt * hv.d * g / cos_om), wide::splat3<T>(0.0f));
+    const Mask has_pdf =
+        wide::both(hv.has, wide::both(p_transmit > 0.0f, hv.cos_oh > 0.0f));
+    const T pdf_t =
+        wide::select(has_pdf, p_transmit * hv.d * hv.h.z / (4.0f * hv.cos_oh), zero);
     const Mask above = wi.z > 0.0f;
     const Mask none = wide::either(wo.z <= 0.0f, wi.z == 0.0f);
     pdf = wide::select(none, zero, wide::select(above, pdf_r, pdf_t));
