@@ -33,12 +33,17 @@ target_link_libraries(pixent_tracer PUBLIC
 # stb symbols, that copy takes the place of Debian's and the loader crashes. So the
 # decoder is linked from a copy of the static archive without its glTF members.
 set(PIXENT_DRACO_ARCHIVE ${CMAKE_CURRENT_BINARY_DIR}/libpixent_draco.a)
+# The copy is made under a temporary name and checked with nm before it takes the
+# final one, so that a failed check leaves nothing a later build takes as done.
 add_custom_command(OUTPUT ${PIXENT_DRACO_ARCHIVE}
     COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:draco::draco_static>
-        ${PIXENT_DRACO_ARCHIVE}
-    COMMAND ${CMAKE_AR} d ${PIXENT_DRACO_ARCHIVE} tiny_gltf_utils.cc.o gltf_decoder.cc.o
-        gltf_encoder.cc.o gltf_utils.cc.o mesh_io.cc.o scene_io.cc.o
-    DEPENDS $<TARGET_FILE:draco::draco_static>
+        ${PIXENT_DRACO_ARCHIVE}.tmp
+    COMMAND ${CMAKE_AR} d ${PIXENT_DRACO_ARCHIVE}.tmp tiny_gltf_utils.cc.o
+        gltf_decoder.cc.o gltf_encoder.cc.o gltf_utils.cc.o mesh_io.cc.o scene_io.cc.o
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DARCHIVE=${PIXENT_DRACO_ARCHIVE}.tmp
+        -DOUTPUT=${PIXENT_DRACO_ARCHIVE}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/check_draco_archive.cmake
+    DEPENDS $<TARGET_FILE:draco::draco_static> check_draco_archive.cmake
     COMMENT "Draco's archive without its glTF members")
 add_custom_target(pixent_draco_archive DEPENDS ${PIXENT_DRACO_ARCHIVE})
 add_library(pixent_draco INTERFACE)
