@@ -135,26 +135,23 @@ wide::V3<T> BsdfLobes<T>::eval(const V3& wi, T& pdf) const {
     const Mask below = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
     V3 f = diffuse * (1.0f / k_pi);
     pdf = (1.0f - ps) * wi.z / k_pi;
-    if (specular) {
-        const V3 fs = specular_lobe(wi, f, pdf, wide::splat<T>(1.0f), ps);
-        f = fs;
-    }
+    if (specular)
+        f = specular_lobe(wi, f, pdf);
     pdf = wide::select(below, wide::splat<T>(0.0f), pdf);
     return wide::select(below, wide::splat3<T>(0.0f), f);
 }
 
 // The GGX lobe towards wi above the surface, added to the diffuse f (scaled by the
 // dielectric's 1 - max_value(F) at the half vector) and its density, chosen with
-// probability p, to pdf.
+// probability ps, to pdf.
 template <class T>
-wide::V3<T> BsdfLobes<T>::specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf,
-                                        T diffuse_share, T p) const {
+wide::V3<T> BsdfLobes<T>::specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf) const {
     const HalfVector<T> hv = half_vector(*this, wi);
     const V3 fr = schlick_fresnel(f0, f90, hv.cos_wh);
     const T g = g1_o * smith_g1(wi.z);
-    const T kd = diffuse_weight(dielectric_f0, dielectric_f90, hv.cos_wh) * diffuse_share;
-    const Mask has_pdf = wide::both(hv.has, wide::both(p > 0.0f, hv.cos_oh > 0.0f));
-    pdf = wide::select(has_pdf, pdf + p * hv.d * hv.h.z / (4.0f * hv.cos_oh), pdf);
+    const T kd = diffuse_weight(dielectric_f0, dielectric_f90, hv.cos_wh);
+    const Mask has_pdf = wide::both(hv.has, wide::both(ps > 0.0f, hv.cos_oh > 0.0f));
+    pdf = wide::select(has_pdf, pdf + ps * hv.d * hv.h.z / (4.0f * hv.cos_oh), pdf);
     return wide::select(hv.has, f_diffuse * kd + fr * (hv.d * g / (4.0f * wo.z * wi.z)),
                         f_diffuse);
 }
@@ -172,7 +169,7 @@ wide::V3<T> BsdfLobes<T>::eval_transmissive(const V3& wi, T& pdf) const {
     // Above: diffuse and specular reflection
     T pdf_r = p_diffuse * wi.z / k_pi;
     const V3 f_r =
-        specular_lobe(wi, diffuse * (1.0f / k_pi), pdf_r, 1.0f - transmission, ps);
+        specular_lobe(wi, diffuse * (1.0f / k_pi) * (1.0f - transmission), pdf_r);
     // Below: the mirrored lobe
     const V3 wm{wi.x, wi.y, -wi.z};
     const HalfVector<T> hv = half_vector(*this, wm);

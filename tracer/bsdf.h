@@ -59,8 +59,7 @@ struct BsdfLobes {
     void sample(T u_lobe, T ux, T uy, V3& wi, V3& f, T& pdf) const;
 
     T specular_probability() const;
-    V3 specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf, T diffuse_share,
-                     T p) const;
+    V3 specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf) const;
     V3 eval_transmissive(const V3& wi, T& pdf) const;
     T ggx_d(T cos_h) const;
     T smith_g1(T cos_v) const;

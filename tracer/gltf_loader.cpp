@@ -444,6 +444,23 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
 // Node transforms: glTF's column-major array is Imath's row-vector matrix, element for
 // element
 
+// A translation, rotation (x, y, z, w, normalised here) and scale, each left out where
+// null, as one matrix: p' = T R S p in glTF's column vectors is p * S * R * T in
+// Imath's row vectors
+template <class Real>
+Imath::M44d trs_matrix(const Real* translation, const Real* rotation, const Real* scale) {
+    Imath::M44d s, r, t;
+    if (scale)
+        s.setScale(Imath::V3d(scale[0], scale[1], scale[2]));
+    if (rotation)
+        r = Imath::Quatd(rotation[3], rotation[0], rotation[1], rotation[2])
+                .normalize()
+                .toMatrix44();
+    if (translation)
+        t.setTranslation(Imath::V3d(translation[0], translation[1], translation[2]));
+    return s * r * t;
+}
+
 Imath::M44d local_matrix(const tinygltf::Node& node) {
     if (node.matrix.size() == 16) {
         Imath::M44d m;
@@ -452,19 +469,9 @@ Imath::M44d local_matrix(const tinygltf::Node& node) {
                 m[i][j] = node.matrix[size_t(i * 4 + j)];
         return m;
     }
-    // p' = T R S p in glTF's column vectors is p * S * R * T in Imath's row vectors
-    Imath::M44d s, r, t;
-    if (node.scale.size() == 3)
-        s.setScale(Imath::V3d(node.scale[0], node.scale[1], node.scale[2]));
-    if (node.rotation.size() == 4) {
-        Imath::Quatd q(node.rotation[3], node.rotation[0], node.rotation[1],
-                       node.rotation[2]);
-        r = q.normalize().toMatrix44();
-    }
-    if (node.translation.size() == 3)
-        t.setTranslation(
-            Imath::V3d(node.translation[0], node.translation[1], node.translation[2]));
-    return s * r * t;
+    return trs_matrix(node.translation.size() == 3 ? node.translation.data() : nullptr,
+                      node.rotation.size() == 4 ? node.rotation.data() : nullptr,
+                      node.scale.size() == 3 ? node.scale.data() : nullptr);
 }
 
 bool to_float_matrix(const Imath::M44d& m, Imath::M44f& out) {
@@ -637,29 +644,24 @@ private:
         const size_t count = m_instances[size_t(index)].count;
         out.resize(count);
         for (size_t i = 0; i < count; ++i) {
-            const std::string instance = who + " instance " + std::to_string(i);
-            Imath::M44d s, r, t;
-            if (!trs[0].empty())
-                t.setTranslation(
-                    Imath::V3d(trs[0][3 * i], trs[0][3 * i + 1], trs[0][3 * i + 2]));
-            if (!trs[1].empty()) {
-                const float* q = &trs[1][4 * i];
+            auto instance = [&] { return who + " instance " + std::to_string(i); };
+            const float* q = trs[1].empty() ? nullptr : &trs[1][4 * i];
+            if (q) {
                 const double l = double(q[0]) * q[0] + double(q[1]) * q[1] +
                                  double(q[2]) * q[2] + double(q[3]) * q[3];
                 if (!std::isfinite(l) || !(l > 1e-12)) {
-                    error = instance + (std::isfinite(l)
-                                            ? ": rotation quaternion has zero length"
-                                            : ": rotation is not finite");
+                    error = instance() + (std::isfinite(l)
+                                              ? ": rotation quaternion has zero length"
+                                              : ": rotation is not finite");
                     return false;
                 }
-                r = Imath::Quatd(q[3], q[0], q[1], q[2]).normalize().toMatrix44();
             }
-            if (!trs[2].empty())
-                s.setScale(
-                    Imath::V3d(trs[2][3 * i], trs[2][3 * i + 1], trs[2][3 * i + 2]));
+            const Imath::M44d local =
+                trs_matrix(trs[0].empty() ? nullptr : &trs[0][3 * i], q,
+                           trs[2].empty() ? nullptr : &trs[2][3 * i]);
             // p' = W T R S p in glTF's column vectors, p * S * R * T * W in Imath's
-            if (!to_float_matrix(s * r * t * world_d, out[i])) {
-                error = instance + ": transform is not finite";
+            if (!to_float_matrix(local * world_d, out[i])) {
+                error = instance() + ": transform is not finite";
                 return false;
             }
         }
