@@ -8,6 +8,7 @@ add_library(pixent_tracer STATIC
     embree_scene.cpp
     integrator.cpp
     output_file.cpp
+    paths.cpp
     render.cpp
     sequence.cpp
     view.cpp
@@ -17,13 +18,25 @@ target_include_directories(pixent_tracer PUBLIC ${PROJECT_SOURCE_DIR})
 # packet (wide.h). Without contraction into FMA both keep the same IEEE operations,
 # whatever -march a build adds, so a ray's result does not depend on its packet.
 target_compile_options(pixent_tracer PRIVATE -ffp-contract=off)
-# A path vertex's draws for eight rays at once in AVX2 (sequence_lanes.cpp alone is built
-# for it; sequence.cpp calls it only where the CPU has AVX2).
+# Two pieces in AVX2, each called only where the CPU has it: a path vertex's draws for
+# eight rays at once (sequence_lanes.cpp, built with -mavx2, called by sequence.cpp), and
+# the BSDF and the packet path tracer built once more (paths_avx2.cpp, which turns the
+# target on with a pragma for them alone; integrator.cpp's trace_rays calls it).
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
-    target_sources(pixent_tracer PRIVATE sequence_lanes.cpp)
+    target_sources(pixent_tracer PRIVATE sequence_lanes.cpp paths_avx2.cpp)
     set_source_files_properties(sequence_lanes.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
     set_source_files_properties(sequence.cpp PROPERTIES COMPILE_DEFINITIONS
         PIXENT_AVX2_LANES=1)
+    set_source_files_properties(integrator.cpp PROPERTIES COMPILE_DEFINITIONS
+        PIXENT_AVX2_PATHS=1)
+    # Checked before the archive is made: nothing in that object runs on a CPU without
+    # AVX2 except through integrator.cpp's check
+    add_custom_command(TARGET pixent_tracer PRE_LINK
+        COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DOBJDUMP=${CMAKE_OBJDUMP}
+            "-DOBJECT=$<FILTER:$<TARGET_OBJECTS:pixent_tracer>,INCLUDE,paths_avx2>"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_avx2_object.cmake
+        COMMENT "Checking that the AVX2 path tracer is reached only through its dispatch"
+        VERBATIM)
 endif()
 target_link_libraries(pixent_tracer PUBLIC
     TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath embree TBB::tbb)

@@ -4,6 +4,8 @@
 #include <cmath>
 
 namespace pixent {
+// The build of wide.h this file is compiled with (see there)
+inline namespace PIXENT_WIDE_ISA {
 
 namespace {
 
@@ -264,4 +266,5 @@ BsdfSample Bsdf::sample(const Imath::V3f& wo, float u_lobe, const Imath::V2f& u)
     return s;
 }
 
+} // namespace PIXENT_WIDE_ISA
 } // namespace pixent

@@ -16,6 +16,8 @@
 #include <Imath/ImathVec.h>
 
 namespace pixent {
+// The build of wide.h this file is compiled with (see there)
+inline namespace PIXENT_WIDE_ISA {
 
 // The model itself, at one surface point (T = float) or at the eight of a packet
 // (T = wide::F8): the same code, lane by lane, for both. Directions are wide::V3<T>.
@@ -133,4 +135,5 @@ inline float luminance(const Imath::V3f& c) {
     return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; // Rec. 709
 }
 
+} // namespace PIXENT_WIDE_ISA
 } // namespace pixent

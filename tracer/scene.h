@@ -54,6 +54,7 @@ struct Material {
     int metallic_roughness_texture = -1; // B = metallic, G = roughness (linear)
     Imath::V3f emissive{0, 0, 0}; // emissiveFactor * KHR_materials_emissive_strength
     int emissive_texture = -1;    // sRGB decoded
+    bool emits() const { return emissive.x > 0 || emissive.y > 0 || emissive.z > 0; }
     // The dielectric's reflectance (KHR_materials_ior, KHR_materials_specular): at normal
     // incidence min(((ior - 1) / (ior + 1))^2 specular_colour, 1) specular_factor, at
     // grazing specular_factor; the factors times their textures' (specular_texture's

@@ -1,10 +1,11 @@
 // Eight floats at once, for code written once for one lane (T = float) and for a packet
 // of eight (T = wide::F8).
 //
-// F8 is two GCC vectors of four floats, two SSE registers on baseline x86-64. Each
-// operation here is the IEEE operation lane by lane, and the helpers keep the
-// comparisons of std::max and std::clamp, so a lane of F8 code gives the bits
-// the same code gives on float.
+// F8 is two GCC vectors of four floats, two SSE registers on baseline x86-64, or one
+// vector of eight, an AVX register, in the AVX2 build. Each operation here is the IEEE
+// operation lane by lane, and the helpers keep the comparisons of std::max and
+// std::clamp, so a lane of F8 code gives the bits the same code gives on float, in
+// either build.
 #pragma once
 
 #include <Imath/ImathVec.h>
@@ -18,35 +19,62 @@ namespace pixent::wide {
 
 constexpr int k_lanes = 8;
 
-// Four lanes, one SSE register on x86-64; GCC lowers wider vectors' comparisons lane by
-// lane, so eight lanes are two of these.
-typedef float F4 __attribute__((vector_size(16)));
-typedef int32_t M4 __attribute__((vector_size(16)));
+// This header, the BSDF and the packet path tracer built on it are compiled once for
+// baseline x86-64 and once more for AVX2 (paths_avx2.cpp, which defines
+// PIXENT_WIDE_AVX2 and turns the target on with a pragma: GCC does not define __AVX2__
+// for a pragma in C++). Each build's names live in an inline namespace of its own, so
+// that the two builds' inline functions, which keep an F8 in different registers,
+// never stand in for each other at link time.
+#if defined(PIXENT_WIDE_AVX2)
+#define PIXENT_WIDE_ISA avx2
+#else
+#define PIXENT_WIDE_ISA baseline
+#endif
+inline namespace PIXENT_WIDE_ISA {
+
+// An F8 is k_parts vectors of k_part_lanes floats: one AVX register under AVX2, two
+// SSE registers on baseline x86-64 (GCC lowers the comparisons of vectors wider than
+// the target's registers lane by lane, so the halves are explicit).
+#if defined(PIXENT_WIDE_AVX2)
+constexpr int k_part_lanes = 8;
+#else
+constexpr int k_part_lanes = 4;
+#endif
+constexpr int k_parts = k_lanes / k_part_lanes;
+typedef float Part __attribute__((vector_size(4 * k_part_lanes)));
+typedef int32_t MaskPart __attribute__((vector_size(4 * k_part_lanes)));
 // A float or an int32_t that may alias a vector's lanes
 typedef float lane_float __attribute__((may_alias));
 typedef int32_t lane_int __attribute__((may_alias));
 
 // Eight lanes of floats, and of masks (-1 true, 0 false)
 struct F8 {
-    F4 lo, hi;
+    Part part[k_parts];
     float operator[](int j) const { return reinterpret_cast<const lane_float*>(this)[j]; }
     float& operator[](int j) { return reinterpret_cast<lane_float*>(this)[j]; }
 };
 struct M8 {
-    M4 lo, hi;
+    MaskPart part[k_parts];
     int32_t operator[](int j) const { return reinterpret_cast<const lane_int*>(this)[j]; }
     int32_t& operator[](int j) { return reinterpret_cast<lane_int*>(this)[j]; }
 };
 
+// r.part[i] = expr for every part i, where expr names the parts as a.part[i] etc.
+#define PIXENT_WIDE_PARTS(R, expr)                                                       \
+    R r;                                                                                 \
+    for (int i = 0; i < k_parts; ++i)                                                    \
+        r.part[i] = expr;                                                                \
+    return r
+
 #define PIXENT_WIDE_ARITHMETIC(op)                                                       \
     inline F8 operator op(F8 a, F8 b) {                                                  \
-        return {a.lo op b.lo, a.hi op b.hi};                                             \
+        PIXENT_WIDE_PARTS(F8, a.part[i] op b.part[i]);                                   \
     }                                                                                    \
     inline F8 operator op(F8 a, float s) {                                               \
-        return {a.lo op s, a.hi op s};                                                   \
+        PIXENT_WIDE_PARTS(F8, a.part[i] op s);                                           \
     }                                                                                    \
     inline F8 operator op(float s, F8 a) {                                               \
-        return {s op a.lo, s op a.hi};                                                   \
+        PIXENT_WIDE_PARTS(F8, s op a.part[i]);                                           \
     }
 PIXENT_WIDE_ARITHMETIC(+)
 PIXENT_WIDE_ARITHMETIC(-)
@@ -56,10 +84,10 @@ PIXENT_WIDE_ARITHMETIC(/)
 
 #define PIXENT_WIDE_COMPARISON(op)                                                       \
     inline M8 operator op(F8 a, F8 b) {                                                  \
-        return {a.lo op b.lo, a.hi op b.hi};                                             \
+        PIXENT_WIDE_PARTS(M8, a.part[i] op b.part[i]);                                   \
     }                                                                                    \
     inline M8 operator op(F8 a, float s) {                                               \
-        return {a.lo op s, a.hi op s};                                                   \
+        PIXENT_WIDE_PARTS(M8, a.part[i] op s);                                           \
     }
 PIXENT_WIDE_COMPARISON(<)
 PIXENT_WIDE_COMPARISON(<=)
@@ -70,16 +98,16 @@ PIXENT_WIDE_COMPARISON(!=)
 #undef PIXENT_WIDE_COMPARISON
 
 inline F8 operator-(F8 a) {
-    return {-a.lo, -a.hi};
+    PIXENT_WIDE_PARTS(F8, -a.part[i]);
 }
 inline M8 operator&(M8 a, M8 b) {
-    return {a.lo & b.lo, a.hi & b.hi};
+    PIXENT_WIDE_PARTS(M8, a.part[i] & b.part[i]);
 }
 inline M8 operator|(M8 a, M8 b) {
-    return {a.lo | b.lo, a.hi | b.hi};
+    PIXENT_WIDE_PARTS(M8, a.part[i] | b.part[i]);
 }
 inline M8 operator~(M8 a) {
-    return {~a.lo, ~a.hi};
+    PIXENT_WIDE_PARTS(M8, ~a.part[i]);
 }
 inline M8& operator&=(M8& a, M8 b) {
     return a = a & b;
@@ -97,7 +125,7 @@ inline float splat<float>(float s) {
 }
 template <>
 inline F8 splat<F8>(float s) {
-    return {F4{} + s, F4{} + s};
+    PIXENT_WIDE_PARTS(F8, Part{} + s);
 }
 
 inline float select(bool m, float a, float b) {
@@ -107,18 +135,23 @@ inline bool select(bool m, bool a, bool b) {
     return m ? a : b;
 }
 inline F8 select(M8 m, F8 a, F8 b) {
-    return {m.lo ? a.lo : b.lo, m.hi ? a.hi : b.hi};
+    PIXENT_WIDE_PARTS(F8, m.part[i] ? a.part[i] : b.part[i]);
 }
 inline M8 select(M8 m, M8 a, M8 b) {
-    return {m.lo ? a.lo : b.lo, m.hi ? a.hi : b.hi};
+    PIXENT_WIDE_PARTS(M8, m.part[i] ? a.part[i] : b.part[i]);
 }
 
 inline bool any(bool m) {
     return m;
 }
 inline bool any(M8 m) {
-    const M4 either = m.lo | m.hi;
-    return either[0] | either[1] | either[2] | either[3];
+    MaskPart either = m.part[0];
+    for (int i = 1; i < k_parts; ++i)
+        either |= m.part[i];
+    int32_t lanes = 0;
+    for (int j = 0; j < k_part_lanes; ++j)
+        lanes |= either[j];
+    return lanes != 0;
 }
 
 // Masks combined: && and || for bool, & and | for M8 (every lane computed)
@@ -151,7 +184,7 @@ inline float abs(float v) {
     return std::abs(v);
 }
 inline F8 abs(F8 v) {
-    return {(F4)((M4)v.lo & 0x7fffffff), (F4)((M4)v.hi & 0x7fffffff)};
+    PIXENT_WIDE_PARTS(F8, (Part)((MaskPart)v.part[i] & 0x7fffffff));
 }
 // copysign(1, v): 1 with v's sign
 inline float sign_of(float v) {
@@ -159,14 +192,16 @@ inline float sign_of(float v) {
 }
 inline F8 sign_of(F8 v) {
     const int32_t one = 0x3f800000, sign = int32_t(0x80000000u);
-    return {(F4)(((M4)v.lo & sign) | one), (F4)(((M4)v.hi & sign) | one)};
+    PIXENT_WIDE_PARTS(F8, (Part)(((MaskPart)v.part[i] & sign) | one));
 }
 inline float sqrt(float v) {
     return std::sqrt(v);
 }
 inline F8 sqrt(F8 v) {
-#if defined(__SSE__)
-    return {__builtin_ia32_sqrtps(v.lo), __builtin_ia32_sqrtps(v.hi)};
+#if defined(PIXENT_WIDE_AVX2)
+    PIXENT_WIDE_PARTS(F8, __builtin_ia32_sqrtps256(v.part[i]));
+#elif defined(__SSE__)
+    PIXENT_WIDE_PARTS(F8, __builtin_ia32_sqrtps(v.part[i]));
 #else
     for (int j = 0; j < k_lanes; ++j)
         v[j] = std::sqrt(v[j]);
@@ -178,8 +213,8 @@ inline float nearest_integer(float v) {
     return float(int32_t(v + 0.5f));
 }
 inline F8 nearest_integer(F8 v) {
-    return {__builtin_convertvector(__builtin_convertvector(v.lo + 0.5f, M4), F4),
-            __builtin_convertvector(__builtin_convertvector(v.hi + 0.5f, M4), F4)};
+    PIXENT_WIDE_PARTS(F8, __builtin_convertvector(
+                              __builtin_convertvector(v.part[i] + 0.5f, MaskPart), Part));
 }
 
 // cos and sin of 2 pi u for u in [0, 1), to about 2 ulp, the same on every lane as on
@@ -270,4 +305,7 @@ inline void set_lane(V3<F8>& v, int j, const Imath::V3f& s) {
     v.z[j] = s.z;
 }
 
+#undef PIXENT_WIDE_PARTS
+
+} // namespace PIXENT_WIDE_ISA
 } // namespace pixent::wide

@@ -9,6 +9,7 @@
 #include "tests/bench/child_run.h"
 #include "tracer/deep_writer.h"
 #include "tracer/output_file.h"
+#include "tracer/paths.h"
 #include "tracer/render.h"
 #include "tracer/scene.h"
 #include "tracer/sequence.h"
@@ -238,8 +239,9 @@ int main(int argc, char** argv) {
             tbb::global_control::max_allowed_parallelism, size_t(threads));
     const int nthreads = threads > 0 ? threads : int(std::thread::hardware_concurrency());
     openexr_on_calling_threads(); // as pixent-trace has it
-    std::printf("bench-tracer: %d threads, %dx%d, 8 rays per pixel\n", nthreads, width,
-                width);
+    std::printf("bench-tracer: %d threads, %dx%d, 8 rays per pixel, the %s build of the "
+                "path tracer\n",
+                nthreads, width, width, avx2_paths() ? "AVX2" : "baseline");
 
     const std::string box =
         std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
