@@ -27,6 +27,7 @@
 #include <filesystem>
 #include <memory>
 #include <thread>
+#include <tuple>
 
 namespace {
 
@@ -260,7 +261,9 @@ int main(int argc, char** argv) {
         return 0;
 
     // The deep file's cost on an 8-ray pass of the default scene, at 960x540 unless
-    // --deep-width says otherwise: the best of 3 alternating runs of each.
+    // --deep-width says otherwise: the best of 3 alternating runs of each. First
+    // in-process, the render and the deep file alone, to show where the time goes; the
+    // target is on the pass as a user runs it, pixent-trace's, below.
     std::string error2;
     const auto rs = RenderScene::create(cornell, error2);
     const Camera& cam = cornell.cameras.empty() ? default_camera(cornell.bounds, 1.0f)
@@ -283,9 +286,9 @@ int main(int argc, char** argv) {
         const auto bytes = std::filesystem::file_size(tmp, ec);
         std::filesystem::remove(tmp, ec);
         std::printf(
-            "deep: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (%s, %.1f MB): "
-            "+%.0f%% (target <= 30%%); CPU %.2f and %.2f core-s (+%.2f); %.2f s in the "
-            "row sink\n",
+            "deep, in-process (render and deep file only): %dx%d x 8 rays: %.2f s "
+            "without --deep, %.2f s with (%s, %.1f MB): +%.0f%%; CPU %.2f and %.2f "
+            "core-s (+%.2f); %.2f s in the row sink\n",
             dw, dh, plain.seconds, with_deep.seconds, name, double(bytes) / 1e6,
             100 * (with_deep.seconds / plain.seconds - 1), plain.cpu, with_deep.cpu,
             with_deep.cpu - plain.cpu, with_deep.sink_seconds);
@@ -335,14 +338,14 @@ int main(int argc, char** argv) {
     }
     std::error_code ec;
     std::filesystem::remove_all(dir, ec);
-    for (const auto& [name, run] :
-         {std::pair{"ZIPS", &with_deep},
-          std::pair{"ZIPS, PIXENT_ZLIB=libdeflate", &with_libdeflate}})
-        std::printf(
-            "pixent-trace: %dx%d x 8 rays: %.2f s without --deep, %.2f s with (%s): "
-            "+%.0f%% (target <= 30%%); CPU %.2f and %.2f core-s (+%.2f)\n",
-            dw, dh, plain.seconds, run->seconds, name,
-            100 * (run->seconds / plain.seconds - 1), plain.cpu, run->cpu,
-            run->cpu - plain.cpu);
+    for (const auto& [name, run, note] :
+         {std::tuple{"ZIPS", &with_deep, "target <= 30%"},
+          std::tuple{"ZIPS, PIXENT_ZLIB=libdeflate", &with_libdeflate,
+                     "the deflate before igzip, for comparison"}})
+        std::printf("pixent-trace: %dx%d x 8 rays: %.2f s without --deep, %.2f s with "
+                    "(%s): +%.0f%% (%s); CPU %.2f and %.2f core-s (+%.2f)\n",
+                    dw, dh, plain.seconds, run->seconds, name,
+                    100 * (run->seconds / plain.seconds - 1), note, plain.cpu, run->cpu,
+                    run->cpu - plain.cpu);
     return 0;
 }
