@@ -302,10 +302,21 @@ struct LocalPrimitive {
     std::vector<float> tangents;     // TANGENT, 4 per vertex, where given
     std::vector<uint32_t> triangles; // 3 per triangle
     int material = -1;
+    // Skinning: JOINTS_0 and WEIGHTS_0, then JOINTS_1 and WEIGHTS_1, 4 per vertex each;
+    // empty where absent
+    std::vector<float> joints[2], weights[2];
+    // Morph targets' displacements of positions, normals and tangents (xyz), 3 per
+    // vertex each; empty where a target leaves one out. Decoded only for a mesh some
+    // node shows with a weight that is not zero.
+    struct Target {
+        std::vector<float> positions, normals, tangents;
+    };
+    std::vector<Target> targets;
 };
 
-bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimitive& out,
-                      MemoryBudget& budget, std::string& error) {
+// `morphed`: the primitive's morph targets are decoded too
+bool decode_primitive(const tinygltf::Model& model, int mesh, int k, bool morphed,
+                      LocalPrimitive& out, MemoryBudget& budget, std::string& error) {
     const tinygltf::Primitive& p = model.meshes[size_t(mesh)].primitives[size_t(k)];
     const std::string who = label("mesh", mesh, model.meshes[size_t(mesh)].name) +
                             " primitive " + std::to_string(k);
@@ -352,6 +363,49 @@ bool decode_primitive(const tinygltf::Model& model, int mesh, int k, LocalPrimit
     if (!attribute("NORMAL", 3, out.normals) || !attribute("TEXCOORD_0", 2, out.uvs) ||
         !attribute("TEXCOORD_1", 2, out.uvs1) || !attribute("TANGENT", 4, out.tangents))
         return false;
+    // The validator checked that JOINTS_n and WEIGHTS_n come in pairs
+    for (int set = 0; set < 2; ++set) {
+        const std::string joints = "JOINTS_" + std::to_string(set),
+                          weights = "WEIGHTS_" + std::to_string(set);
+        if (!attribute(joints.c_str(), 4, out.joints[set]) ||
+            !attribute(weights.c_str(), 4, out.weights[set]))
+            return false;
+        for (size_t i = 0; i < out.weights[set].size(); ++i)
+            if (!std::isfinite(out.weights[set][i]) || out.weights[set][i] < 0) {
+                error = who + ": " + weights + " " + std::to_string(i / 4) +
+                        " is negative or not finite";
+                return false;
+            }
+    }
+    if (morphed) {
+        out.targets.resize(p.targets.size());
+        for (size_t t = 0; t < p.targets.size(); ++t)
+            for (const auto& [name, values] :
+                 {std::pair("POSITION", &out.targets[t].positions),
+                  std::pair("NORMAL", &out.targets[t].normals),
+                  std::pair("TANGENT", &out.targets[t].tangents)}) {
+                auto it = p.targets[t].find(name);
+                if (it == p.targets[t].end())
+                    continue;
+                const std::string what =
+                    who + " morph target " + std::to_string(t) + " " + name;
+                if (!gltf::read_float_accessor(model, it->second, 3, *values, budget,
+                                               error)) {
+                    error = what + ": " + error;
+                    return false;
+                }
+                if (values->size() != 3 * n) {
+                    error = what + " has " + std::to_string(values->size() / 3) +
+                            " elements, POSITION has " + std::to_string(n);
+                    return false;
+                }
+                for (size_t i = 0; i < values->size(); ++i)
+                    if (!std::isfinite((*values)[i])) {
+                        error = what + " " + std::to_string(i / 3) + " is not finite";
+                        return false;
+                    }
+            }
+    }
     for (const auto& [name, uvs] :
          {std::pair("TEXCOORD_0", &out.uvs), std::pair("TEXCOORD_1", &out.uvs1)})
         for (size_t i = 0; i < uvs->size(); ++i)
@@ -513,23 +567,44 @@ public:
 
     // Every primitive of every mesh, used or not, so that every one is checked
     bool decode(std::string& error) {
+        // Morph targets only where some node shows them with a weight that is not zero
+        std::vector<char> morphed(m.meshes.size(), 0);
+        auto nonzero = [](const std::vector<double>& w) {
+            return std::any_of(w.begin(), w.end(), [](double v) { return v != 0; });
+        };
+        for (size_t i = 0; i < m.meshes.size(); ++i)
+            morphed[i] = nonzero(m.meshes[i].weights);
+        for (const tinygltf::Node& node : m.nodes)
+            if (node.mesh >= 0 && nonzero(node.weights))
+                morphed[size_t(node.mesh)] = 1;
         m_primitives.resize(m.meshes.size());
         for (size_t i = 0; i < m.meshes.size(); ++i) {
             m_primitives[i].resize(m.meshes[i].primitives.size());
             for (size_t k = 0; k < m.meshes[i].primitives.size(); ++k)
-                if (!decode_primitive(m, int(i), int(k), m_primitives[i][k], m_budget,
-                                      error))
+                if (!decode_primitive(m, int(i), int(k), morphed[i], m_primitives[i][k],
+                                      m_budget, error))
                     return false;
         }
         m_instances.resize(m.nodes.size());
         for (size_t i = 0; i < m.nodes.size(); ++i)
             if (!decode_instances(int(i), m_instances[i], error))
                 return false;
+        m_inverse_binds.resize(m.skins.size());
+        for (size_t i = 0; i < m.skins.size(); ++i) {
+            const int accessor = m.skins[i].inverseBindMatrices;
+            if (accessor >= 0 && !read_float_accessor(m, accessor, 16, m_inverse_binds[i],
+                                                      m_budget, error)) {
+                error = label("skin", int(i), m.skins[i].name) +
+                        ": inverseBindMatrices: " + error;
+                return false;
+            }
+        }
         return true;
     }
 
     // The scene's nodes, without touching the buffers and images any more
     bool instantiate(std::string& error) {
+        m_node_worlds = node_worlds();
         for (const auto& [i, node] : traversal())
             if (!visit(i, node, error))
                 return false;
@@ -547,6 +622,11 @@ private:
         size_t count = 0;
     };
     std::vector<Instances> m_instances;
+    // Each skin's inverse bind matrices, 16 floats each (empty: identities)
+    std::vector<std::vector<float>> m_inverse_binds;
+    // Every node's world matrix, in whichever scene it is (a skin's joints may be in
+    // none)
+    std::vector<Imath::M44d> m_node_worlds;
 
     bool decode_instances(int index, Instances& out, std::string& error) {
         const tinygltf::Node& node = m.nodes[size_t(index)];
@@ -600,6 +680,49 @@ private:
         return order;
     }
 
+    // The world matrices of every node, from each root down (the validator checked that
+    // the nodes form a forest)
+    std::vector<Imath::M44d> node_worlds() const {
+        std::vector<int> parent(m.nodes.size(), -1);
+        for (size_t i = 0; i < m.nodes.size(); ++i)
+            for (int c : m.nodes[i].children)
+                parent[size_t(c)] = int(i);
+        std::vector<Imath::M44d> world(m.nodes.size());
+        std::vector<char> done(m.nodes.size(), 0);
+        std::vector<int> chain;
+        for (size_t start = 0; start < m.nodes.size(); ++start) {
+            for (int n = int(start); n != -1 && !done[size_t(n)]; n = parent[size_t(n)])
+                chain.push_back(n);
+            for (auto it = chain.rbegin(); it != chain.rend(); ++it) {
+                const int p = parent[size_t(*it)];
+                world[size_t(*it)] =
+                    p == -1 ? local_matrix(m.nodes[size_t(*it)])
+                            : local_matrix(m.nodes[size_t(*it)]) * world[size_t(p)];
+                done[size_t(*it)] = 1;
+            }
+            chain.clear();
+        }
+        return world;
+    }
+
+    // A skin's joint matrices as its nodes' transforms pose it: each joint's inverse
+    // bind matrix, then its world matrix (glTF 2.0 3.7.3.1; in Imath's row vectors
+    // p * IBM * W)
+    std::vector<Imath::M44d> joint_matrices(int skin) const {
+        const tinygltf::Skin& s = m.skins[size_t(skin)];
+        const std::vector<float>& ibm = m_inverse_binds[size_t(skin)];
+        std::vector<Imath::M44d> out(s.joints.size());
+        for (size_t k = 0; k < s.joints.size(); ++k) {
+            Imath::M44d inverse_bind;
+            if (!ibm.empty())
+                for (int i = 0; i < 4; ++i)
+                    for (int j = 0; j < 4; ++j)
+                        inverse_bind[i][j] = ibm[16 * k + size_t(4 * i + j)];
+            out[k] = inverse_bind * m_node_worlds[size_t(s.joints[k])];
+        }
+        return out;
+    }
+
     bool visit(int index, const Imath::M44d& world_d, std::string& error) {
         const tinygltf::Node& node = m.nodes[size_t(index)];
         const std::string who = label("node", index, node.name);
@@ -613,17 +736,40 @@ private:
             std::vector<Imath::M44f> worlds{world};
             if (instanced && !instance_transforms(index, who, world_d, worlds, error))
                 return false;
-            const std::string mesh =
-                label("mesh", node.mesh, m.meshes[size_t(node.mesh)].name);
+            const tinygltf::Mesh& gmesh = m.meshes[size_t(node.mesh)];
+            const std::string mesh = label("mesh", node.mesh, gmesh.name);
+            // The node's morph weights, or else its mesh's; the skin's joints
+            const std::vector<double>& weights =
+                node.weights.empty() ? gmesh.weights : node.weights;
+            const std::vector<Imath::M44d> joints =
+                node.skin >= 0 ? joint_matrices(node.skin) : std::vector<Imath::M44d>();
             for (size_t j = 0; j < worlds.size(); ++j) {
                 const std::string place =
                     instanced ? who + " instance " + std::to_string(j) : who;
-                for (size_t k = 0; k < m_primitives[size_t(node.mesh)].size(); ++k)
-                    if (!instance(m_primitives[size_t(node.mesh)][k], worlds[j],
-                                  mesh + " primitive " + std::to_string(k) + " (" +
-                                      place + ")",
+                for (size_t k = 0; k < m_primitives[size_t(node.mesh)].size(); ++k) {
+                    const LocalPrimitive& local = m_primitives[size_t(node.mesh)][k];
+                    const std::string name =
+                        mesh + " primitive " + std::to_string(k) + " (" + place + ")";
+                    const bool morph = !local.targets.empty() &&
+                                       std::any_of(weights.begin(), weights.end(),
+                                                   [](double w) { return w != 0; });
+                    const bool skinned = !joints.empty() && !local.joints[0].empty();
+                    if (!morph && !skinned) {
+                        if (!instance(local, worlds[j], name, error))
+                            return false;
+                        continue;
+                    }
+                    LocalPrimitive posed = local;
+                    if (morph)
+                        apply_morph(posed, weights);
+                    // A skinned mesh is placed by its joints alone, the node's own
+                    // transform ignored (glTF 2.0 3.7.3.1)
+                    if (skinned && !apply_skin(posed, joints, world_d, name, error))
+                        return false;
+                    if (!instance(posed, skinned ? Imath::M44f() : worlds[j], name,
                                   error))
                         return false;
+                }
             }
         }
         if (node.camera >= 0)
@@ -663,6 +809,83 @@ private:
             if (!to_float_matrix(local * world_d, out[i])) {
                 error = instance() + ": transform is not finite";
                 return false;
+            }
+        }
+        return true;
+    }
+
+    // The base shape plus the weighted sum of the morph targets' displacements (glTF 2.0
+    // 3.7.2.2); normals are made unit again by instance()
+    static void apply_morph(LocalPrimitive& p, const std::vector<double>& weights) {
+        for (size_t t = 0; t < p.targets.size() && t < weights.size(); ++t) {
+            const float w = float(weights[t]);
+            if (w == 0)
+                continue;
+            const LocalPrimitive::Target& target = p.targets[t];
+            for (size_t i = 0; i < target.positions.size(); ++i)
+                p.positions[i] += w * target.positions[i];
+            if (!p.normals.empty())
+                for (size_t i = 0; i < target.normals.size(); ++i)
+                    p.normals[i] += w * target.normals[i];
+            if (!p.tangents.empty())
+                for (size_t i = 0; i < target.tangents.size(); ++i)
+                    p.tangents[4 * (i / 3) + i % 3] += w * target.tangents[i];
+        }
+    }
+
+    // Linear blend skinning into world space: each vertex by the weighted sum of its
+    // joints' matrices, its weights scaled to sum to 1 (quantised weights rarely sum to
+    // exactly 1); a vertex of no weight stays where the node's own transform puts it.
+    // Normals by the sum's cofactor matrix, which is its inverse transpose times its
+    // determinant, made unit again by instance().
+    static bool apply_skin(LocalPrimitive& p, const std::vector<Imath::M44d>& joints,
+                           const Imath::M44d& node_world, const std::string& name,
+                           std::string& error) {
+        const size_t n = p.positions.size() / 3;
+        for (size_t v = 0; v < n; ++v) {
+            Imath::M44d blend(0.0);
+            // 4 per vertex, the length checked against POSITION's when decoded
+            double total = 0;
+            for (int set = 0; set < 2; ++set)
+                for (size_t c = 0; c < 4 && !p.weights[set].empty(); ++c) {
+                    const double w = p.weights[set][4 * v + c];
+                    if (w == 0)
+                        continue;
+                    const size_t joint = size_t(p.joints[set][4 * v + c]);
+                    if (joint >= joints.size()) {
+                        error = name + ": JOINTS_" + std::to_string(set) + " " +
+                                std::to_string(v) + " names joint " +
+                                std::to_string(joint) + ", the skin has " +
+                                std::to_string(joints.size());
+                        return false;
+                    }
+                    blend += joints[joint] * w;
+                    total += w;
+                }
+            const Imath::M44d mat = total > 0 ? blend * (1.0 / total) : node_world;
+            const Imath::V3d r0(mat[0][0], mat[0][1], mat[0][2]),
+                r1(mat[1][0], mat[1][1], mat[1][2]), r2(mat[2][0], mat[2][1], mat[2][2]);
+            const double det = r0.dot(r1.cross(r2));
+            const double sign = det < 0 ? -1.0 : 1.0;
+            const Imath::V3d c0 = r1.cross(r2) * sign, c1 = r2.cross(r0) * sign,
+                             c2 = r0.cross(r1) * sign;
+            float* pos = &p.positions[3 * v];
+            const Imath::V3d q = Imath::V3d(pos[0], pos[1], pos[2]) * mat;
+            for (int i = 0; i < 3; ++i)
+                pos[i] = float(q[i]);
+            if (!p.normals.empty()) {
+                float* nv = &p.normals[3 * v];
+                const Imath::V3d nn = c0 * nv[0] + c1 * nv[1] + c2 * nv[2];
+                for (int i = 0; i < 3; ++i)
+                    nv[i] = float(nn[i]);
+            }
+            if (!p.tangents.empty()) {
+                float* t = &p.tangents[4 * v];
+                const Imath::V3d tt = r0 * t[0] + r1 * t[1] + r2 * t[2];
+                for (int i = 0; i < 3; ++i)
+                    t[i] = float(tt[i]);
+                if (det < 0) // a mirroring blend turns the bitangent the other way
+                    t[3] = -t[3];
             }
         }
         return true;
@@ -1278,17 +1501,11 @@ void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings)
             ignored += (ignored.empty() ? "" : ", ") + e;
     if (!ignored.empty())
         warnings.push_back("extensions ignored: " + ignored);
-    size_t morphed = 0;
-    for (const tinygltf::Mesh& mesh : m.meshes)
-        morphed +=
-            std::any_of(mesh.primitives.begin(), mesh.primitives.end(),
-                        [](const tinygltf::Primitive& p) { return !p.targets.empty(); });
-    auto say = [&](size_t n, const char* one, const char* many, const char* what) {
-        if (n)
-            warnings.push_back(std::to_string(n) + " " + (n == 1 ? one : many) + what);
-    };
-    say(morphed, "mesh", "meshes", ": morph targets ignored, the base shape rendered");
-    say(m.skins.size(), "skin", "skins", ": ignored, skinned meshes rendered unposed");
+    if (!m.animations.empty())
+        warnings.push_back(std::to_string(m.animations.size()) +
+                           (m.animations.size() == 1 ? " animation" : " animations") +
+                           " ignored: nodes, skins and morph targets rendered as the "
+                           "nodes and the weights give them");
 }
 
 // The load once tinygltf has parsed: checks, external images, materials, meshes.

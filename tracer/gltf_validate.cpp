@@ -31,7 +31,7 @@ public:
     bool run(std::string& error) {
         if (!asset_and_extensions() || !buffers_and_views() || !accessors() ||
             !images_and_textures() || !materials() || !meshes() || !cameras() ||
-            !lights() || !nodes() || !hierarchy() || !scenes()) {
+            !lights() || !skins() || !nodes() || !hierarchy() || !scenes()) {
             error = m_error;
             return false;
         }
@@ -373,6 +373,106 @@ private:
                     return fail(who + ": no POSITION attribute");
                 if (p.mode < -1 || p.mode > TINYGLTF_MODE_TRIANGLE_FAN)
                     return fail(who + ": unknown mode " + std::to_string(p.mode));
+                if (!skinning_attributes(who, p) || !morph_targets(who, p))
+                    return false;
+                if (p.targets.size() != mesh.primitives[0].targets.size())
+                    return fail(who + ": " + std::to_string(p.targets.size()) +
+                                " morph targets, primitive 0 has " +
+                                std::to_string(mesh.primitives[0].targets.size()));
+            }
+            const std::string who = label("mesh", int(i), mesh.name);
+            if (!morph_weights(who, mesh.weights, mesh))
+                return false;
+        }
+        return true;
+    }
+
+    // JOINTS_n: VEC4 of unsigned bytes or shorts; WEIGHTS_n: VEC4 of float or of
+    // normalised unsigned bytes or shorts (glTF 2.0 3.7.3.3), the two sets in pairs
+    bool skinning_attributes(const std::string& who, const tinygltf::Primitive& p) {
+        for (const auto& [name, accessor] : p.attributes) {
+            const bool joints = name.rfind("JOINTS_", 0) == 0,
+                       weights = name.rfind("WEIGHTS_", 0) == 0;
+            if (!joints && !weights)
+                continue;
+            const std::string other =
+                joints ? "WEIGHTS_" + name.substr(7) : "JOINTS_" + name.substr(8);
+            if (p.attributes.find(other) == p.attributes.end())
+                return fail(who + ": " + name + " without " + other);
+            const tinygltf::Accessor& a = m.accessors[size_t(accessor)];
+            const int c = a.componentType;
+            const bool small = c == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+                               c == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
+            if (a.type != TINYGLTF_TYPE_VEC4 ||
+                !(joints ? small && !a.normalized
+                         : c == TINYGLTF_COMPONENT_TYPE_FLOAT || (small && a.normalized)))
+                return fail(who + " attribute " + name + ": accessor " +
+                            std::to_string(accessor) + " must be VEC4 of " +
+                            (joints ? "unsigned bytes or shorts"
+                                    : "float or normalised unsigned bytes or shorts"));
+        }
+        return true;
+    }
+
+    // A morph target displaces POSITION, NORMAL and TANGENT, each VEC3 (glTF 2.0
+    // 3.7.2.2; integers with KHR_mesh_quantization); others are not read
+    bool morph_targets(const std::string& who, const tinygltf::Primitive& p) {
+        for (size_t t = 0; t < p.targets.size(); ++t)
+            for (const auto& [name, accessor] : p.targets[t]) {
+                const std::string what =
+                    who + " morph target " + std::to_string(t) + " " + name;
+                if (!resolve(what, "accessor", accessor, m.accessors, false))
+                    return false;
+                if ((name == "POSITION" || name == "NORMAL" || name == "TANGENT") &&
+                    m.accessors[size_t(accessor)].type != TINYGLTF_TYPE_VEC3)
+                    return fail(what + ": accessor " + std::to_string(accessor) +
+                                " must be VEC3");
+            }
+        return true;
+    }
+
+    // A mesh's or a node's morph weights: one finite number per morph target
+    bool morph_weights(const std::string& who, const std::vector<double>& weights,
+                       const tinygltf::Mesh& mesh) {
+        if (weights.empty())
+            return true;
+        const size_t targets =
+            mesh.primitives.empty() ? 0 : mesh.primitives[0].targets.size();
+        if (weights.size() != targets)
+            return fail(who + ": " + std::to_string(weights.size()) +
+                        " morph weights for " + std::to_string(targets) +
+                        " morph targets");
+        if (!finite_all(weights))
+            return fail(who + ": a morph weight is not finite");
+        return true;
+    }
+
+    // Skins (glTF 2.0 3.7.3): joints that exist, one inverse bind matrix (MAT4 of float)
+    // for each
+    bool skins() {
+        for (size_t i = 0; i < m.skins.size(); ++i) {
+            const tinygltf::Skin& s = m.skins[i];
+            const std::string who = label("skin", int(i), s.name);
+            if (s.joints.empty())
+                return fail(who + ": no joints");
+            for (int j : s.joints)
+                if (!resolve(who, "joint node", j, m.nodes, false))
+                    return false;
+            if (!resolve(who, "skeleton node", s.skeleton, m.nodes) ||
+                !resolve(who, "inverseBindMatrices accessor", s.inverseBindMatrices,
+                         m.accessors))
+                return false;
+            if (s.inverseBindMatrices >= 0) {
+                const tinygltf::Accessor& a = m.accessors[size_t(s.inverseBindMatrices)];
+                if (a.type != TINYGLTF_TYPE_MAT4 ||
+                    a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT)
+                    return fail(who + ": inverseBindMatrices accessor " +
+                                std::to_string(s.inverseBindMatrices) +
+                                " must be MAT4 of float");
+                if (a.count < s.joints.size())
+                    return fail(who + ": " + std::to_string(a.count) +
+                                " inverse bind matrices for " +
+                                std::to_string(s.joints.size()) + " joints");
             }
         }
         return true;
@@ -438,6 +538,10 @@ private:
             if (!resolve(who, "mesh", n.mesh, m.meshes) ||
                 !resolve(who, "camera", n.camera, m.cameras) ||
                 !resolve(who, "skin", n.skin, m.skins))
+                return false;
+            if (!n.weights.empty() &&
+                (n.mesh < 0 ? !fail(who + ": morph weights without a mesh")
+                            : !morph_weights(who, n.weights, m.meshes[size_t(n.mesh)])))
                 return false;
             for (int child : n.children)
                 if (!resolve(who, "child node", child, m.nodes, false))

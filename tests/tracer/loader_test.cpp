@@ -725,6 +725,177 @@ TEST_F(TinyGltf, GpuInstancesGoBeforeTheNodesTransform) {
     expect_near(scene.bounds.max, V3f(12, 2, 0));
 }
 
+// The unit triangle skinned by two joints: `nodes` are nodes 1.. (node 0 is the mesh's,
+// translated by (100, 0, 0), which a skinned mesh ignores), `skin` the skin's JSON,
+// `joints` and `weights` the JOINTS_0 and WEIGHTS_0 of the three vertices (unsigned
+// bytes and floats); accessor 4 is the inverse bind matrices at bufferView 4.
+std::string skinned_triangle(const std::string& nodes, const std::string& skin,
+                             const std::vector<uint8_t>& joints,
+                             const std::vector<float>& weights,
+                             const std::vector<float>& inverse_binds) {
+    Bytes b = triangle_positions();            // POSITION at 0
+    b.add<float>({1, 1, 0, 1, 0, 0, 0, 0, 1}); // NORMAL at 36
+    for (uint8_t v : joints)                   // JOINTS_0 at 72
+        b.add<uint8_t>({v});
+    for (float v : weights) // WEIGHTS_0 at 84
+        b.add<float>({v});
+    for (float v : inverse_binds) // at 132
+        b.add<float>({v});
+    return R"("scenes": [{"nodes": [0, 1, 2]}], "nodes": [
+            {"mesh": 0, "skin": 0, "translation": [100, 0, 0]}, )" +
+           nodes + R"(], "skins": [)" + skin + R"(],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1,
+            "JOINTS_0": 2, "WEIGHTS_0": 3}}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
+            {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"},
+            {"bufferView": 2, "componentType": 5121, "count": 3, "type": "VEC4"},
+            {"bufferView": 3, "componentType": 5126, "count": 3, "type": "VEC4"},
+            {"bufferView": 4, "componentType": 5126, "count": 2, "type": "MAT4"}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 36, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 72, "byteLength": 12},
+            {"buffer": 0, "byteOffset": 84, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 132, "byteLength": 128}], )" +
+           b.buffer_json();
+}
+
+TEST_F(TinyGltf, SkinPosesTheMeshByItsJointsAndNotByItsNode) {
+    // Joint A (node 1): T (1,0,0) S (2,1,1), inverse bind identity. Joint B (node 2):
+    // T (0,2,0) R 90 degrees about +z, inverse bind T (-1,0,0). A vertex goes to
+    // sum_k w_k W_k IBM_k p, its weights scaled to sum to 1 (glTF 2.0 3.7.3):
+    //   v0 (0,0,0), A: S (0,0,0), +(1,0,0): (1,0,0)
+    //   v1 (1,0,0), B: -(1,0,0) (0,0,0), R (0,0,0), +(0,2,0): (0,2,0)
+    //   v2 (0,1,0), weights 0.25 and 0.25, so 1/2 each: A gives (1,1,0); B gives
+    //   (-1,1,0) -> R (-1,-1,0) -> (-1,1,0); their mean (0,1,0)
+    // Normals by the inverse transpose: v0's (1,1,0) under S (2,1,1) goes to
+    // (1/2,1,0), (1,2,0)/sqrt 5; v1's (1,0,0) under R to (0,1,0); v2's (0,0,1) stays.
+    const std::string joints =
+        R"({"translation": [1, 0, 0], "scale": [2, 1, 1]},
+           {"translation": [0, 2, 0], "rotation": [0, 0, 0.7071067811865476, 0.7071067811865476]})";
+    const std::string skin = R"({"joints": [1, 2], "inverseBindMatrices": 4})";
+    const std::vector<float> identity = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    std::vector<float> binds = identity;
+    // Column-major: the translation is the last column
+    binds.insert(binds.end(), {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -1, 0, 0, 1});
+    pixent::Scene scene;
+    std::string error;
+    const std::string doc =
+        skinned_triangle(joints, skin, {0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0},
+                         {1, 0, 0, 0, 1, 0, 0, 0, 0.25f, 0.25f, 0, 0}, binds);
+    ASSERT_TRUE(load_text(doc, scene, error)) << error;
+    ASSERT_EQ(scene.meshes.size(), 1u);
+    const pixent::Mesh& m = scene.meshes[0];
+    expect_near(m.positions[0], V3f(1, 0, 0));
+    expect_near(m.positions[1], V3f(0, 2, 0));
+    expect_near(m.positions[2], V3f(0, 1, 0));
+    expect_near(m.normals[0], V3f(1, 2, 0) / std::sqrt(5.0f));
+    expect_near(m.normals[1], V3f(0, 1, 0));
+    expect_near(m.normals[2], V3f(0, 0, 1));
+    EXPECT_TRUE(scene.warnings.empty()) << scene.warnings[0];
+
+    // A joint index past the skin's joints, with a weight, names the vertex
+    expect_failure(skinned_triangle(joints, skin, {0, 0, 0, 0, 2, 0, 0, 0, 0, 1, 0, 0},
+                                    {1, 0, 0, 0, 1, 0, 0, 0, 0.25f, 0.25f, 0, 0}, binds),
+                   "primitive 0 (node 0): JOINTS_0 1 names joint 2, the skin has 2");
+    // ... and without one it is not read
+    ASSERT_TRUE(
+        load_text(skinned_triangle(joints, skin, {0, 9, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0},
+                                   {1, 0, 0, 0, 1, 0, 0, 0, 0.25f, 0.25f, 0, 0},
+                                   {binds.begin(), binds.end()}),
+                  scene, error))
+        << error;
+}
+
+TEST_F(TinyGltf, SkinErrorsNameTheSkinOrThePrimitive) {
+    const std::string joints = R"({}, {})";
+    const std::vector<uint8_t> j = {0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0};
+    const std::vector<float> w = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
+    const std::vector<float> none(32, 0.0f);
+    expect_failure(skinned_triangle(joints, R"({"joints": [1, 7]})", j, w, none),
+                   "skin 0: joint node 7 does not exist");
+    expect_failure(skinned_triangle(joints, R"({"joints": []})", j, w, none),
+                   "skin 0: no joints");
+    // Accessor 3 is VEC4, not MAT4
+    expect_failure(skinned_triangle(joints,
+                                    R"({"joints": [1, 2], "inverseBindMatrices": 3})", j,
+                                    w, none),
+                   "skin 0: inverseBindMatrices accessor 3 must be MAT4 of float");
+    // Two matrices for three joints
+    expect_failure(skinned_triangle(joints + R"(, {})",
+                                    R"({"joints": [1, 2, 3], "inverseBindMatrices": 4})",
+                                    j, w, none),
+                   "skin 0: 2 inverse bind matrices for 3 joints");
+    // Joints as floats, and weights without joints
+    auto attributes = [](const std::string& extra) {
+        return R"("scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0, )" +
+               extra + R"(}}]}],
+            "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
+                {"bufferView": 0, "componentType": 5126, "count": 2, "type": "VEC4"}],
+            "bufferViews": [{"buffer": 0, "byteLength": 36}], )" +
+               triangle_positions().buffer_json();
+    };
+    expect_failure(attributes(R"("JOINTS_0": 1, "WEIGHTS_0": 1)"),
+                   "primitive 0 attribute JOINTS_0: accessor 1 must be VEC4 of unsigned "
+                   "bytes or shorts");
+    expect_failure(attributes(R"("WEIGHTS_1": 1)"),
+                   "primitive 0: WEIGHTS_1 without JOINTS_1");
+}
+
+// The unit triangle with two morph targets: target 0 moves every vertex by (0,0,1),
+// target 1 moves vertex 1 by (1,0,0); `nodes` are the document's nodes, `weights` the
+// mesh's ("" for none)
+std::string morphed_triangle(const std::string& nodes, const std::string& weights) {
+    Bytes b = triangle_positions();
+    b.add<float>({0, 0, 1, 0, 0, 1, 0, 0, 1}); // target 0 at 36
+    b.add<float>({0, 0, 0, 1, 0, 0, 0, 0, 0}); // target 1 at 72
+    return R"("scenes": [{"nodes": [0, 1]}], "nodes": [)" + nodes + R"(],
+        "meshes": [{)" +
+           weights + R"("primitives": [{"attributes": {"POSITION": 0},
+            "targets": [{"POSITION": 1}, {"POSITION": 2}]}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
+            {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"},
+            {"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3"}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 36, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 72, "byteLength": 36}], )" +
+           b.buffer_json();
+}
+
+TEST_F(TinyGltf, MorphTargetsTakeTheNodesWeightsOrElseTheMeshs) {
+    // Node 0 takes the mesh's weights (0.5, 0): every vertex up by 0.5. Node 1 has its
+    // own (0, 2) and is moved by (0, 0, 10): vertex 1 at (1,0,0) + 2 (1,0,0) = (3,0,0).
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(morphed_triangle(R"({"mesh": 0},
+        {"mesh": 0, "weights": [0, 2], "translation": [0, 0, 10]})",
+                                           R"("weights": [0.5, 0], )"),
+                          scene, error))
+        << error;
+    ASSERT_EQ(scene.meshes.size(), 2u);
+    const pixent::Mesh &a = scene.meshes[0], &b = scene.meshes[1];
+    expect_near(a.positions[0], V3f(0, 0, 0.5f));
+    expect_near(a.positions[1], V3f(1, 0, 0.5f));
+    expect_near(a.positions[2], V3f(0, 1, 0.5f));
+    expect_near(b.positions[0], V3f(0, 0, 10));
+    expect_near(b.positions[1], V3f(3, 0, 10));
+    expect_near(b.positions[2], V3f(0, 1, 10));
+    EXPECT_TRUE(scene.warnings.empty()) << scene.warnings[0];
+
+    // No weights: the base shape
+    ASSERT_TRUE(load_text(morphed_triangle(R"({"mesh": 0}, {})", ""), scene, error))
+        << error;
+    ASSERT_EQ(scene.meshes.size(), 1u);
+    expect_near(scene.meshes[0].positions[1], V3f(1, 0, 0));
+
+    expect_failure(morphed_triangle(R"({"mesh": 0}, {})", R"("weights": [1], )"),
+                   "mesh 0: 1 morph weights for 2 morph targets");
+    expect_failure(morphed_triangle(R"({"mesh": 0, "weights": [1, 2, 3]}, {})", ""),
+                   "node 0: 3 morph weights for 2 morph targets");
+    expect_failure(morphed_triangle(R"({"weights": [1, 2]}, {})", ""),
+                   "node 0: morph weights without a mesh");
+}
+
 TEST_F(TinyGltf, GpuInstancingErrorsNameTheNode) {
     Bytes b;
     b.add<float>({1, 0, 0, 2, 0, 0, 3, 0, 0});
@@ -1630,7 +1801,9 @@ TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
         "extensionsUsed": ["KHR_materials_clearcoat", "KHR_lights_punctual"],
         "materials": [{"alphaMode": "BLEND", "normalTexture": {"index": 0}},
                       {"alphaMode": "MASK"}, {"alphaMode": "OPAQUE"}],
-        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
+        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}],
+        "animations": [{"channels": [{"sampler": 0, "target": {"node": 0, "path": "scale"}}],
+            "samplers": [{"input": 0, "output": 0}]}])";
     ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {128, 128, 255}));
     pixent::Scene scene;
     std::string error;
@@ -1639,6 +1812,8 @@ TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
         << error;
     const std::vector<std::string> expected = {
         "extensions ignored: KHR_materials_clearcoat",
+        "1 animation ignored: nodes, skins and morph targets rendered as the nodes and "
+        "the weights give them",
         "mesh 0 ('tri') primitive 0 (node 0): normal map ignored, no texture "
         "coordinates"};
     for (const std::string& e : expected)
