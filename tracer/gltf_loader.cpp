@@ -1303,9 +1303,13 @@ private:
         transform.set = tex_coord == 1 ? 1 : 0;
         const int source = gltf::texture_image(m.textures[size_t(info.index)]);
         if (source < 0) {
+            const tinygltf::Texture& t = m.textures[size_t(info.index)];
             m_scene.warnings.push_back(
-                label("texture", info.index, m.textures[size_t(info.index)].name) +
-                ": no image source this loader reads, ignored");
+                label("texture", info.index, t.name) +
+                (t.extensions.count("KHR_texture_basisu")
+                     ? ": its image is KTX2 (KHR_texture_basisu), which this build "
+                       "cannot decode; ignored, the material's factors used alone"
+                     : ": no image source this loader reads, ignored"));
             return -1;
         }
         m_shown.insert(source);
@@ -1442,7 +1446,7 @@ std::string unsupported_required_extension(std::string_view json) {
         if (end == std::string_view::npos || json[end] != '"')
             return "";
         const std::string name(json.substr(at, end - at));
-        if (!gltf::extension_supported(name))
+        if (!gltf::extension_supported(name) && !gltf::extension_done_without(name))
             return name;
         at = end + 1;
         skip_space();

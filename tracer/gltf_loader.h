@@ -38,6 +38,10 @@ bool validate_model(const tinygltf::Model& model, std::string& error);
 
 // The glTF extensions the loader honours; a document that requires any other is refused.
 bool extension_supported(const std::string& name);
+// A required extension the loader does without, as a renderer missing a decoder does:
+// KHR_texture_basisu, whose KTX2 images no library here decodes. A texture with such an
+// image alone is left out, with a warning, and the material's factors are used.
+bool extension_done_without(const std::string& name);
 // Those and the ones it only approximates (KHR_materials_pbrSpecularGlossiness, with a
 // warning of its own): the extensions not said to be ignored.
 bool extension_read(const std::string& name);

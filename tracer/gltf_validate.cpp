@@ -66,7 +66,7 @@ private:
             return fail("document: asset.minVersion '" + m.asset.minVersion +
                         "' is newer than glTF 2.0");
         for (const std::string& e : m.extensionsRequired)
-            if (!extension_supported(e))
+            if (!extension_supported(e) && !extension_done_without(e))
                 return fail("document: required extension '" + e + "' is not supported");
         return true;
     }
@@ -691,6 +691,10 @@ bool extension_supported(const std::string& name) {
         "KHR_mesh_quantization",      "KHR_texture_transform"};
     return std::find(std::begin(supported), std::end(supported), name) !=
            std::end(supported);
+}
+
+bool extension_done_without(const std::string& name) {
+    return name == "KHR_texture_basisu";
 }
 
 bool extension_read(const std::string& name) {

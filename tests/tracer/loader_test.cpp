@@ -1511,9 +1511,38 @@ TEST_F(TinyGltf, OnlyGltf2) {
 
 TEST_F(TinyGltf, RequiredExtensionNotSupported) {
     expect_failure(one_triangle(R"({"mesh": 0})", "",
-                                R"(, "extensionsUsed": ["KHR_texture_basisu"],
-                                   "extensionsRequired": ["KHR_texture_basisu"])"),
-                   "required extension 'KHR_texture_basisu' is not supported");
+                                R"(, "extensionsUsed": ["KHR_materials_volume"],
+                                   "extensionsRequired": ["KHR_materials_volume"])"),
+                   "required extension 'KHR_materials_volume' is not supported");
+}
+
+// KHR_texture_basisu required, and a texture whose only image is KTX2: the document
+// loads, the texture is left out with a warning that says why, and the material keeps
+// its factors
+TEST_F(TinyGltf, RequiredBasisuTexturesAreDoneWithout) {
+    std::ofstream(m_dir / "tex.ktx2", std::ios::binary)
+        << "\xabKTX 20\xbb\r\n\x1a\n and no more";
+    const std::string ktx2_only = R"(, "extensionsUsed": ["KHR_texture_basisu"],
+        "extensionsRequired": ["KHR_texture_basisu"],
+        "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.25, 1, 1],
+            "baseColorTexture": {"index": 0}}}],
+        "textures": [{"extensions": {"KHR_texture_basisu": {"source": 0}}}],
+        "images": [{"uri": "tex.ktx2", "mimeType": "image/ktx2"}])";
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)", ktx2_only),
+                          scene, error))
+        << error;
+    ASSERT_EQ(scene.materials.size(), 1u);
+    EXPECT_EQ(scene.materials[0].base_colour_texture, -1);
+    EXPECT_EQ(scene.materials[0].base_colour, V3f(0.5f, 0.25f, 1));
+    EXPECT_TRUE(scene.textures.empty());
+    const std::string warning =
+        "texture 0: its image is KTX2 (KHR_texture_basisu), which "
+        "this build cannot decode; ignored, the material's "
+        "factors used alone";
+    EXPECT_NE(std::find(scene.warnings.begin(), scene.warnings.end(), warning),
+              scene.warnings.end());
 }
 
 // A document tinygltf itself refuses because of an extension it requires is refused
