@@ -14,6 +14,9 @@ include(GNUInstallDirs)
 
 option(PIXENT_BUILD_TESTS "Build the tests" ON)
 option(PIXENT_BUILD_BENCH "Build the benchmarks" ON)
+# On x86-64: the AVX2 builds of the tracer's hot loops, which it runs where the CPU has
+# AVX2 (the same bits as the baseline code); OFF builds the baseline code alone
+option(PIXENT_AVX2 "Build the tracer's AVX2 kernels, chosen at run time (x86-64)" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 # Every library is position-independent (the plugin and the image module link them),

@@ -22,13 +22,13 @@ target_compile_options(pixent_tracer PRIVATE -ffp-contract=off)
 # eight rays at once (sequence_lanes.cpp, built with -mavx2, called by sequence.cpp), and
 # the BSDF and the packet path tracer built once more (paths_avx2.cpp, which turns the
 # target on with a pragma for them alone; integrator.cpp's trace_rays calls it).
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+if(PIXENT_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
     target_sources(pixent_tracer PRIVATE sequence_lanes.cpp paths_avx2.cpp)
     set_source_files_properties(sequence_lanes.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
     set_source_files_properties(sequence.cpp PROPERTIES COMPILE_DEFINITIONS
         PIXENT_AVX2_LANES=1)
-    set_source_files_properties(integrator.cpp PROPERTIES COMPILE_DEFINITIONS
-        PIXENT_AVX2_PATHS=1)
+    # For integrator.cpp's dispatch and the tests that compare the two builds
+    target_compile_definitions(pixent_tracer PUBLIC PIXENT_AVX2_PATHS=1)
     # Checked before the archive is made: nothing in that object runs on a CPU without
     # AVX2 except through integrator.cpp's check
     add_custom_command(TARGET pixent_tracer PRE_LINK

@@ -1,52 +1,81 @@
 # Run before pixent_tracer's archive is made: fails the build if the AVX2 build of the
 # path tracer (paths_avx2.cpp) could run on a CPU without AVX2 outside the calls that
-# integrator.cpp makes only where the CPU has it. That is, if its object defines a
-# global or weak symbol outside an avx2 namespace (an inline function another object's
-# baseline copy could be replaced by at link time), or if its static initialisers, which
-# run on every CPU, hold AVX code or call the avx2 namespaces' functions. Its variables: NM, OBJDUMP and OBJECT.
+# integrator.cpp makes only where the CPU has it. That is, if its object has AVX code in
+# a global or weak function outside an avx2 namespace (an inline function or template
+# that another object's baseline copy could be replaced by at link time: the baseline
+# copies of inline functions it also emits, from the headers included before its target
+# pragma, are harmless), or if its static initialisers, which run on every CPU, hold AVX
+# code or call the avx2 namespaces' functions. Its variables: NM, OBJDUMP and OBJECT.
 foreach(tool NM OBJDUMP)
     if(NOT ${tool})
         message(FATAL_ERROR "no ${tool} (CMAKE_${tool}) to check ${OBJECT} with")
     endif()
 endforeach()
-execute_process(COMMAND ${NM} --defined-only --demangle ${OBJECT}
+
+# The functions that hold AVX instructions (a ymm register, or a VEX-encoded
+# instruction on xmm registers), by their mangled names
+execute_process(COMMAND ${OBJDUMP} -d --no-show-raw-insn ${OBJECT}
+    COMMAND awk "/^[0-9a-f]+ <.*>:$/ { name = $2 }
+                 /%ymm|\tv[a-z0-9]+[ \t].*%xmm/ { if (!(name in seen)) { seen[name] = 1; print name } }"
+    OUTPUT_VARIABLE avx_functions RESULT_VARIABLE objdump_result)
+if(NOT objdump_result EQUAL 0)
+    message(FATAL_ERROR "${OBJDUMP} ${OBJECT} failed")
+endif()
+string(REGEX REPLACE "[<>:]" "" avx_functions "${avx_functions}")
+string(REPLACE "\n" ";" avx_functions "${avx_functions}")
+
+# The object's global and weak definitions
+execute_process(COMMAND ${NM} --defined-only ${OBJECT}
     OUTPUT_VARIABLE symbols ERROR_VARIABLE nm_error RESULT_VARIABLE nm_result)
 if(NOT nm_result EQUAL 0)
     message(FATAL_ERROR "${NM} ${OBJECT} failed: ${nm_error}")
 endif()
 string(REPLACE "\n" ";" lines "${symbols}")
-# llvm-objdump names a symbol to disassemble with another option
-execute_process(COMMAND ${OBJDUMP} --version OUTPUT_VARIABLE objdump_version)
-if(objdump_version MATCHES "LLVM")
-    set(disassemble --disassemble-symbols=)
-else()
-    set(disassemble --disassemble=)
-endif()
+set(exported "")
 set(initialisers "")
 foreach(line IN LISTS lines)
-    # "address type name"; an upper-case type is a global or weak definition
-    if(NOT line MATCHES "^[0-9a-f]+ ([A-Za-z]) (.*)$")
+    if(NOT line MATCHES "^[0-9a-f]+ ([A-Za-z]) ([^ ]+)$")
         continue()
     endif()
+    # (each MATCHES below sets CMAKE_MATCH_n anew)
     set(type ${CMAKE_MATCH_1})
-    set(name "${CMAKE_MATCH_2}")
-    if(name MATCHES "^_GLOBAL__sub_I")
+    set(name ${CMAKE_MATCH_2})
+    if(type MATCHES "[A-Z]")
+        list(APPEND exported ${name})
+    endif()
+    if(name MATCHES "^(_GLOBAL__sub_I|__cxx_global_var_init)")
         list(APPEND initialisers ${name})
-    elseif(type MATCHES "[A-Z]" AND NOT name MATCHES "::avx2::")
-        message(FATAL_ERROR "${OBJECT} defines ${name} outside an avx2 namespace: an "
-            "inline function or template a baseline object's copy of may be replaced by "
-            "this AVX2 one (see tracer/paths_avx2.cpp)")
     endif()
 endforeach()
+
+foreach(name IN LISTS avx_functions)
+    if(name STREQUAL "")
+        continue()
+    endif()
+    list(FIND initialisers ${name} initialiser)
+    if(NOT initialiser EQUAL -1)
+        message(FATAL_ERROR "${OBJECT}: the static initialiser ${name} holds AVX code")
+    endif()
+    list(FIND exported ${name} global)
+    # pixent::avx2::, pixent::wide::avx2:: and pixent::paths::avx2::, mangled
+    if(NOT global EQUAL -1 AND NOT name MATCHES "^_ZNK?6pixent(4wide|5paths)?4avx2")
+        message(FATAL_ERROR "${OBJECT} defines ${name} with AVX code outside an avx2 "
+            "namespace: an inline function or template a baseline object's copy of may "
+            "be replaced by this AVX2 one (see tracer/paths_avx2.cpp)")
+    endif()
+endforeach()
+
+# What the initialisers call, by their relocations
 foreach(name IN LISTS initialisers)
-    # With its relocations: what it calls and reads is named
-    execute_process(COMMAND ${OBJDUMP} -d -r -C --no-show-raw-insn ${disassemble}${name}
-        ${OBJECT} OUTPUT_VARIABLE code RESULT_VARIABLE objdump_result)
+    execute_process(COMMAND ${OBJDUMP} -d -r --no-show-raw-insn ${OBJECT}
+        COMMAND awk "/^[0-9a-f]+ <.*>:$/ { inside = ($2 == \"<${name}>:\") }
+                     inside && /R_X86_64/ { print $3 }"
+        OUTPUT_VARIABLE called RESULT_VARIABLE objdump_result)
     if(NOT objdump_result EQUAL 0)
         message(FATAL_ERROR "${OBJDUMP} ${OBJECT} failed")
     endif()
-    if(code MATCHES "%ymm|[ \t]v[a-z0-9]+[ \t][^\n]*%xmm|::avx2::")
-        message(FATAL_ERROR "${OBJECT}: the static initialiser ${name} holds or calls "
-            "AVX2 code")
+    if(called MATCHES "_ZNK?6pixent(4wide|5paths)?4avx2[^\n]*")
+        message(FATAL_ERROR "${OBJECT}: the static initialiser ${name} calls AVX2 code "
+            "(${CMAKE_MATCH_0})")
     endif()
 endforeach()

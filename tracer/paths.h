@@ -14,7 +14,8 @@ void trace_rays(const RenderScene& scene, const ViewCamera& camera,
                 uint32_t first, uint32_t count, RaySample* out, RayCounts& counts);
 } // namespace baseline
 
-// Only where the CPU has AVX2 (avx2_paths()), and only in an x86-64 build
+// Only where the CPU has AVX2 (avx2_paths()), and only in an x86-64 build, which defines
+// PIXENT_AVX2_PATHS
 namespace avx2 {
 void trace_rays(const RenderScene& scene, const ViewCamera& camera,
                 const IntegratorOptions& options, PixelKeys& keys, int x, int y,

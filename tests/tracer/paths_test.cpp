@@ -18,8 +18,9 @@ namespace {
 
 using namespace pixent;
 
+// Whether this build has the AVX2 one and the CPU runs it
 bool cpu_has_avx2() {
-#if defined(__x86_64__)
+#if PIXENT_AVX2_PATHS
     return __builtin_cpu_supports("avx2");
 #else
     return false;
@@ -80,8 +81,10 @@ void expect_builds_agree(const std::string& path,
             PixelKeys keys_a(options.seed, x, y), keys_b(options.seed, x, y);
             paths::baseline::trace_rays(*rscene, view, options, keys_a, x, y, 3, 16, a,
                                         counts_baseline);
+#if PIXENT_AVX2_PATHS
             paths::avx2::trace_rays(*rscene, view, options, keys_b, x, y, 3, 16, b,
                                     counts_avx2);
+#endif
             for (int i = 0; i < 16; ++i) {
                 ++compared;
                 lit += a[i].radiance != Imath::V3f(0.0f);
@@ -168,11 +171,7 @@ TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnEveryBranchOfTheBsdf) {
 }
 
 TEST(PathsDispatch, TraceRaysRunsTheAvx2BuildWhereTheCpuHasIt) {
-#if defined(__x86_64__)
     EXPECT_EQ(avx2_paths(), cpu_has_avx2());
-#else
-    EXPECT_FALSE(avx2_paths());
-#endif
 }
 
 } // namespace
