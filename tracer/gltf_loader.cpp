@@ -844,22 +844,27 @@ private:
         const size_t n = p.positions.size() / 3;
         for (size_t v = 0; v < n; ++v) {
             Imath::M44d blend(0.0);
-            // 4 per vertex, the length checked against POSITION's when decoded
             double total = 0;
+            // 4 per vertex in each set, the lengths checked against POSITION's when
+            // decoded
             for (int set = 0; set < 2; ++set)
                 for (size_t c = 0; c < 4 && !p.weights[set].empty(); ++c) {
                     const double w = p.weights[set][4 * v + c];
                     if (w == 0)
                         continue;
-                    const size_t joint = size_t(p.joints[set][4 * v + c]);
-                    if (joint >= joints.size()) {
+                    // An unsigned integer, or whatever a Draco attribute decodes to
+                    const float joint = p.joints[set][4 * v + c];
+                    if (!(joint >= 0 && joint < float(joints.size()))) {
+                        const bool integer = joint >= 0 && joint < 16777216.0f &&
+                                             joint == std::floor(joint);
                         error = name + ": JOINTS_" + std::to_string(set) + " " +
                                 std::to_string(v) + " names joint " +
-                                std::to_string(joint) + ", the skin has " +
-                                std::to_string(joints.size());
+                                (integer ? std::to_string(int64_t(joint))
+                                         : std::to_string(double(joint))) +
+                                ", the skin has " + std::to_string(joints.size());
                         return false;
                     }
-                    blend += joints[joint] * w;
+                    blend += joints[size_t(joint)] * w;
                     total += w;
                 }
             const Imath::M44d mat = total > 0 ? blend * (1.0 / total) : node_world;
