@@ -43,6 +43,35 @@ T diffuse_weight(const V3<T>& f0, T f90, T cos_theta) {
     return 1.0f - max_value(schlick_fresnel(f0, f90, cos_theta));
 }
 
+// GGX's normal distribution D(h) of roughness alpha at cos_h = n.h
+template <class T>
+T ggx_d_of(T alpha, T cos_h) {
+    const T a2 = alpha * alpha;
+    const T c2 = cos_h * cos_h;
+    const T d = c2 * (a2 - 1.0f) + 1.0f;
+    return a2 / (k_pi * d * d);
+}
+
+// Smith's G1 for GGX of roughness alpha, at cos_v = n.v
+template <class T>
+T smith_g1_of(T alpha, T cos_v) {
+    const T a2 = alpha * alpha;
+    const T c = wide::abs(cos_v);
+    return 2.0f * c / (c + wide::sqrt(a2 + (1.0f - a2) * c * c));
+}
+
+// A half vector drawn from D(h) cos(theta_h) of roughness alpha: tan^2 theta_h =
+// alpha^2 u / (1 - u), at the azimuth whose cosine and sine are c and s
+template <class T>
+V3<T> ggx_half_vector(T alpha, T u, T c, T s) {
+    const T zero = wide::splat<T>(0.0f);
+    const T a2 = alpha * alpha;
+    const T cos2 = (1.0f - u) / (1.0f + (a2 - 1.0f) * u);
+    const T cos_h = wide::sqrt(wide::clamp(cos2, zero, wide::splat<T>(1.0f)));
+    const T sin_h = wide::sqrt(wide::max(zero, 1.0f - cos_h * cos_h));
+    return {sin_h * c, sin_h * s, cos_h};
+}
+
 // The half vector of wo and a direction w on wo's side, and GGX's terms there
 template <class T>
 struct HalfVector {
@@ -75,7 +104,8 @@ Imath::V3f dielectric_f0(float ior, float weight, const Imath::V3f& colour) {
 
 template <class T>
 void BsdfLobes<T>::set(const V3& base_colour, T metallic, T roughness, bool with_specular,
-                       const V3& dielectric_f0, T dielectric_f90, T transmission) {
+                       const V3& dielectric_f0, T dielectric_f90, T transmission,
+                       T clearcoat, T clearcoat_roughness) {
     const T zero = wide::splat<T>(0.0f), one = wide::splat<T>(1.0f);
     metallic = wide::clamp(metallic, zero, one);
     roughness = wide::clamp(roughness, zero, one);
@@ -90,24 +120,26 @@ void BsdfLobes<T>::set(const V3& base_colour, T metallic, T roughness, bool with
     specular = with_specular;
     this->transmission = wide::clamp(transmission, zero, one);
     transmissive = specular && wide::any(this->transmission > 0.0f);
+    this->clearcoat = wide::clamp(clearcoat, zero, one);
+    const T coat_roughness = wide::clamp(clearcoat_roughness, zero, one);
+    coat_alpha = wide::max(wide::splat<T>(k_min_alpha), coat_roughness * coat_roughness);
+    coated = specular && wide::any(this->clearcoat > 0.0f);
     wo = wide::splat3<T>(0.0f);
     ps = zero;
     g1_o = zero;
+    coat_weight = zero;
+    pc = zero;
+    coat_g1_o = zero;
 }
 
 template <class T>
 T BsdfLobes<T>::ggx_d(T cos_h) const {
-    const T a2 = alpha * alpha;
-    const T c2 = cos_h * cos_h;
-    const T d = c2 * (a2 - 1.0f) + 1.0f;
-    return a2 / (k_pi * d * d);
+    return ggx_d_of(alpha, cos_h);
 }
 
 template <class T>
 T BsdfLobes<T>::smith_g1(T cos_v) const {
-    const T a2 = alpha * alpha;
-    const T c = wide::abs(cos_v);
-    return 2.0f * c / (c + wide::sqrt(a2 + (1.0f - a2) * c * c));
+    return smith_g1_of(alpha, cos_v);
 }
 
 template <class T>
@@ -128,12 +160,58 @@ void BsdfLobes<T>::prepare(const V3& w) {
     wo = w;
     ps = specular_probability();
     g1_o = smith_g1(wo.z);
+    if (!coated)
+        return;
+    const T zero = wide::splat<T>(0.0f), one = wide::splat<T>(1.0f);
+    const T cos_o = wide::max(zero, wo.z);
+    const T m = wide::clamp(1.0f - cos_o, zero, one);
+    coat_weight = clearcoat * (0.04f + 0.96f * (m * m * m * m * m));
+    // The coat is sampled in proportion to its share against the base's lobes', as the
+    // base's lobes are (specular_probability), within [0.05, 0.95]
+    const T base =
+        luminance_of(schlick_fresnel(f0, f90, cos_o)) +
+        luminance_of(diffuse) * diffuse_weight(dielectric_f0, dielectric_f90, cos_o);
+    const T share = coat_weight + (1.0f - coat_weight) * base;
+    pc = wide::select(clearcoat > 0.0f,
+                      wide::select(share > 0.0f,
+                                   wide::clamp(coat_weight / share, wide::splat<T>(0.05f),
+                                               wide::splat<T>(0.95f)),
+                                   wide::splat<T>(0.95f)),
+                      zero);
+    coat_g1_o = smith_g1_of(coat_alpha, wo.z);
 }
 
 template <class T>
 wide::V3<T> BsdfLobes<T>::eval(const V3& wi, T& pdf) const {
-    if (transmissive)
-        return eval_transmissive(wi, pdf);
+    const V3 f = transmissive ? eval_transmissive(wi, pdf) : eval_opaque(wi, pdf);
+    return coated ? coat_lobe(wi, f, pdf) : f;
+}
+
+// The coat over the base's f and its density: f (1 - c Fr) plus the coat's GGX lobe
+// (glTF's specular_brdf, no Fresnel of its own) times c Fr, the lobe chosen with
+// probability pc. Where a lane has no coat, the base's f and pdf as they are.
+template <class T>
+wide::V3<T> BsdfLobes<T>::coat_lobe(const V3& wi, const V3& f_base, T& pdf) const {
+    const T zero = wide::splat<T>(0.0f);
+    V3 h = wo + wi;
+    const T len = wide::length(h);
+    h = h / len;
+    const Mask above = wide::both(len > 0.0f, wide::both(wo.z > 0.0f, wi.z > 0.0f));
+    const T d = ggx_d_of(coat_alpha, h.z);
+    const T g = coat_g1_o * smith_g1_of(coat_alpha, wi.z);
+    const T cos_oh = wo.dot(h);
+    const T f_coat = wide::select(above, d * g / (4.0f * wo.z * wi.z), zero);
+    const T pdf_coat =
+        wide::select(wide::both(above, cos_oh > 0.0f), d * h.z / (4.0f * cos_oh), zero);
+    const Mask has = clearcoat > 0.0f;
+    pdf = wide::select(has, (1.0f - pc) * pdf + pc * pdf_coat, pdf);
+    const T fc = f_coat * coat_weight;
+    return wide::select(has, f_base * (1.0f - coat_weight) + V3{fc, fc, fc}, f_base);
+}
+
+// eval where no lane transmits: diffuse and specular reflection above the surface
+template <class T>
+wide::V3<T> BsdfLobes<T>::eval_opaque(const V3& wi, T& pdf) const {
     const Mask below = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
     V3 f = diffuse * (1.0f / k_pi);
     pdf = (1.0f - ps) * wi.z / k_pi;
@@ -196,13 +274,15 @@ void BsdfLobes<T>::sample(T u_lobe, T ux, T uy, V3& wi, V3& f, T& pdf) const {
     const T zero = wide::splat<T>(0.0f);
     T c, s;
     wide::cos_sin_turn(uy, c, s); // of phi = 2 pi uy
-    // Specular: the half vector from D(h) cos(theta_h), tan^2 theta_h = alpha^2 u / (1 -
-    // u)
-    const T a2 = alpha * alpha;
-    const T cos2 = (1.0f - ux) / (1.0f + (a2 - 1.0f) * ux);
-    const T cos_h = wide::sqrt(wide::clamp(cos2, zero, wide::splat<T>(1.0f)));
-    const T sin_h = wide::sqrt(wide::max(zero, 1.0f - cos_h * cos_h));
-    const V3 h{sin_h * c, sin_h * s, cos_h};
+    // The coat with probability pc; the base's lobes share the rest of u_lobe (which
+    // is u_lobe itself where pc = 0)
+    Mask coat{};
+    if (coated) {
+        coat = u_lobe < pc;
+        u_lobe = wide::select(coat, u_lobe, (u_lobe - pc) / (1.0f - pc));
+    }
+    // Specular: the half vector from D(h) cos(theta_h)
+    const V3 h = ggx_half_vector(alpha, ux, c, s);
     const V3 reflected = h * (2.0f * wo.dot(h)) - wo;
     // Diffuse: cosine-weighted
     const T r = wide::sqrt(ux);
@@ -217,6 +297,12 @@ void BsdfLobes<T>::sample(T u_lobe, T ux, T uy, V3& wi, V3& f, T& pdf) const {
         none =
             wide::either(wo.z <= 0.0f, wide::select(through, wi.z >= 0.0f, wi.z <= 0.0f));
     }
+    if (coated) {
+        // The coat: reflection about a half vector of its own roughness
+        const V3 hc = ggx_half_vector(coat_alpha, ux, c, s);
+        wi = wide::select(coat, hc * (2.0f * wo.dot(hc)) - wo, wi);
+        none = wide::select(coat, wide::either(wo.z <= 0.0f, wi.z <= 0.0f), none);
+    }
     f = eval(wi, pdf);
     wi = wide::select(none, wide::splat3<T>(0.0f), wi);
     f = wide::select(none, wide::splat3<T>(0.0f), f);
@@ -227,9 +313,11 @@ template struct BsdfLobes<float>;
 template struct BsdfLobes<wide::F8>;
 
 Bsdf::Bsdf(const Imath::V3f& base_colour, float metallic, float roughness, bool specular,
-           const Imath::V3f& dielectric_f0, float dielectric_f90, float transmission)
+           const Imath::V3f& dielectric_f0, float dielectric_f90, float transmission,
+           float clearcoat, float clearcoat_roughness)
     : m_lobes(BsdfLobes<float>::make(v3(base_colour), metallic, roughness, specular,
-                                     v3(dielectric_f0), dielectric_f90, transmission)) {}
+                                     v3(dielectric_f0), dielectric_f90, transmission,
+                                     clearcoat, clearcoat_roughness)) {}
 
 Imath::V3f Bsdf::diffuse() const {
     return imath(m_lobes.diffuse);

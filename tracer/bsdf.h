@@ -6,6 +6,9 @@
 // KHR_materials_transmission, thin-walled as it is without KHR_materials_volume,
 // turns a share of the dielectric's diffuse base into a GGX lobe through the surface:
 // the reflection lobe mirrored to the other side, tinted by the base colour.
+// KHR_materials_clearcoat lays a coat over all of it: f = (1 - c Fr) f_base +
+// c Fr D_c G_c / (4 cos_o cos_i), Fr the coat's Schlick Fresnel (f0 = 0.04) at n.wo,
+// D_c and G_c GGX's of the coat's own roughness (the coat's normal is the base's).
 //
 // Directions are in the local shading frame, z = shading normal, both pointing
 // away from the surface.
@@ -34,21 +37,30 @@ struct BsdfLobes {
     V3 dielectric_f0;
     T dielectric_f90;
     T alpha;
-    T transmission;            // KHR_materials_transmission: the base's share through
+    T transmission; // KHR_materials_transmission: the base's share through
+    // KHR_materials_clearcoat: the coat's factor, and its GGX alpha
+    T clearcoat, coat_alpha;
     bool specular = true;      // false: the GGX lobes left out
     bool transmissive = false; // some lane has transmission > 0 (and specular)
-    // The terms of the outgoing direction, from prepare()
+    bool coated = false;       // some lane has clearcoat > 0 (and specular)
+    // The terms of the outgoing direction, from prepare(): the base's specular
+    // probability and G1; the coat's share of the light, clearcoat Fr(n.wo) (eq. of
+    // KHR_materials_clearcoat), the probability of sampling the coat and its G1
     V3 wo;
-    T ps, g1_o;
+    T ps, g1_o, coat_weight, pc, coat_g1_o;
 
     // The arguments of Bsdf's constructor; wo unset
     void set(const V3& base_colour, T metallic, T roughness, bool specular,
-             const V3& dielectric_f0, T dielectric_f90, T transmission);
+             const V3& dielectric_f0, T dielectric_f90, T transmission,
+             T clearcoat = wide::splat<T>(0.0f),
+             T clearcoat_roughness = wide::splat<T>(0.0f));
     static BsdfLobes make(const V3& base_colour, T metallic, T roughness, bool specular,
-                          const V3& dielectric_f0, T dielectric_f90, T transmission) {
+                          const V3& dielectric_f0, T dielectric_f90, T transmission,
+                          T clearcoat = wide::splat<T>(0.0f),
+                          T clearcoat_roughness = wide::splat<T>(0.0f)) {
         BsdfLobes b;
         b.set(base_colour, metallic, roughness, specular, dielectric_f0, dielectric_f90,
-              transmission);
+              transmission, clearcoat, clearcoat_roughness);
         return b;
     }
     // Sets the outgoing direction that eval and sample use.
@@ -62,7 +74,9 @@ struct BsdfLobes {
 
     T specular_probability() const;
     V3 specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf) const;
+    V3 eval_opaque(const V3& wi, T& pdf) const;
     V3 eval_transmissive(const V3& wi, T& pdf) const;
+    V3 coat_lobe(const V3& wi, const V3& f_base, T& pdf) const;
     T ggx_d(T cos_h) const;
     T smith_g1(T cos_v) const;
 };
@@ -86,10 +100,12 @@ public:
     // The dielectric's Fresnel reflectance runs from dielectric_f0 at normal incidence
     // to dielectric_f90 at grazing (glTF's 0.04 and 1, or KHR_materials_ior's and
     // KHR_materials_specular's); a metal's from its base colour to 1.
-    // `transmission` is KHR_materials_transmission's factor.
+    // `transmission` is KHR_materials_transmission's factor; `clearcoat` and
+    // `clearcoat_roughness` are KHR_materials_clearcoat's.
     Bsdf(const Imath::V3f& base_colour, float metallic, float roughness,
          bool specular = true, const Imath::V3f& dielectric_f0 = Imath::V3f(0.04f),
-         float dielectric_f90 = 1.0f, float transmission = 0.0f);
+         float dielectric_f90 = 1.0f, float transmission = 0.0f, float clearcoat = 0.0f,
+         float clearcoat_roughness = 0.0f);
 
     Imath::V3f eval(const Imath::V3f& wo, const Imath::V3f& wi) const;
     float pdf(const Imath::V3f& wo, const Imath::V3f& wi) const;

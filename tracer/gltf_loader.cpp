@@ -1203,9 +1203,30 @@ private:
         return info;
     }
 
-    // KHR_materials_ior, KHR_materials_specular and KHR_materials_transmission: the
-    // dielectric's reflectance and its base's share through the surface
+    // KHR_materials_clearcoat, KHR_materials_ior, KHR_materials_specular and
+    // KHR_materials_transmission: the coat, the dielectric's reflectance and its base's
+    // share through the surface
     void dielectric(const tinygltf::Material& g, int material, Material& mat) {
+        if (auto c = g.extensions.find("KHR_materials_clearcoat");
+            c != g.extensions.end()) {
+            const tinygltf::Value& v = c->second;
+            if (v.Has("clearcoatFactor"))
+                mat.clearcoat = float(v.Get("clearcoatFactor").GetNumberAsDouble());
+            if (v.Has("clearcoatRoughnessFactor"))
+                mat.clearcoat_roughness =
+                    float(v.Get("clearcoatRoughnessFactor").GetNumberAsDouble());
+            if (v.Has("clearcoatTexture"))
+                mat.clearcoat_texture = texture(texture_info(v.Get("clearcoatTexture")),
+                                                false, material, mat.clearcoat_uv);
+            if (v.Has("clearcoatRoughnessTexture"))
+                mat.clearcoat_roughness_texture =
+                    texture(texture_info(v.Get("clearcoatRoughnessTexture")), false,
+                            material, mat.clearcoat_roughness_uv);
+            if (v.Has("clearcoatNormalTexture"))
+                m_scene.warnings.push_back(
+                    label("material", material, g.name) +
+                    ": clearcoatNormalTexture ignored, the coat takes the base's normal");
+        }
         if (auto t = g.extensions.find("KHR_materials_transmission");
             t != g.extensions.end()) {
             if (t->second.Has("transmissionFactor"))

@@ -275,7 +275,22 @@ private:
     // KHR_materials_ior: ior a finite number >= 1, or 0; KHR_materials_specular:
     // specularFactor in [0, 1], specularColorFactor 3 finite numbers >= 0, and its two
     // textures; KHR_materials_transmission: transmissionFactor in [0, 1] and its texture
+    // (KHR_materials_clearcoat, checked here too, is layered over the dielectric)
     bool dielectric(const std::string& who, const tinygltf::Material& mat) {
+        if (auto c = mat.extensions.find("KHR_materials_clearcoat");
+            c != mat.extensions.end()) {
+            // KHR_materials_clearcoat: its two factors in [0, 1], and its textures
+            const std::string what = who + ": KHR_materials_clearcoat";
+            if (!c->second.IsObject())
+                return fail(what + " is not an object");
+            for (const char* factor : {"clearcoatFactor", "clearcoatRoughnessFactor"})
+                if (!unit_number(c->second, factor))
+                    return fail(what + ": " + factor + " must be a number in [0, 1]");
+            for (const char* texture : {"clearcoatTexture", "clearcoatRoughnessTexture",
+                                        "clearcoatNormalTexture"})
+                if (!extension_texture(who, what, texture, c->second))
+                    return false;
+        }
         if (auto t = mat.extensions.find("KHR_materials_transmission");
             t != mat.extensions.end()) {
             const std::string what = who + ": KHR_materials_transmission";
@@ -682,13 +697,19 @@ private:
 } // namespace
 
 bool extension_supported(const std::string& name) {
-    static const char* supported[] = {
-        "EXT_mesh_gpu_instancing",    "EXT_meshopt_compression",
-        "EXT_texture_webp",           "KHR_draco_mesh_compression",
-        "KHR_lights_punctual",        "KHR_materials_emissive_strength",
-        "KHR_materials_ior",          "KHR_materials_specular",
-        "KHR_materials_transmission", "KHR_materials_unlit",
-        "KHR_mesh_quantization",      "KHR_texture_transform"};
+    static const char* supported[] = {"EXT_mesh_gpu_instancing",
+                                      "EXT_meshopt_compression",
+                                      "EXT_texture_webp",
+                                      "KHR_draco_mesh_compression",
+                                      "KHR_lights_punctual",
+                                      "KHR_materials_clearcoat",
+                                      "KHR_materials_emissive_strength",
+                                      "KHR_materials_ior",
+                                      "KHR_materials_specular",
+                                      "KHR_materials_transmission",
+                                      "KHR_materials_unlit",
+                                      "KHR_mesh_quantization",
+                                      "KHR_texture_transform"};
     return std::find(std::begin(supported), std::end(supported), name) !=
            std::end(supported);
 }

@@ -262,7 +262,8 @@ struct VertexInputs {
     float metallic, roughness;
     Imath::V3f dielectric_f0{0.04f};
     float dielectric_f90 = 1.0f;
-    float transmission = 0.0f; // KHR_materials_transmission
+    float transmission = 0.0f;                          // KHR_materials_transmission
+    float clearcoat = 0.0f, clearcoat_roughness = 0.0f; // KHR_materials_clearcoat
 };
 
 // The hit of lane `j`'s ray `dir`, found at depth `depth`: records a camera ray's first
@@ -370,6 +371,15 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
         v.transmission *=
             texture_rgba(scene, mat.transmission_texture, hit.lookup(mat.transmission_uv))
                 .x;
+    v.clearcoat = mat.clearcoat;
+    if (mat.clearcoat > 0 && mat.clearcoat_texture >= 0)
+        v.clearcoat *=
+            texture_rgba(scene, mat.clearcoat_texture, hit.lookup(mat.clearcoat_uv)).x;
+    v.clearcoat_roughness = mat.clearcoat_roughness;
+    if (mat.clearcoat > 0 && mat.clearcoat_roughness_texture >= 0)
+        v.clearcoat_roughness *= texture_rgba(scene, mat.clearcoat_roughness_texture,
+                                              hit.lookup(mat.clearcoat_roughness_uv))
+                                     .y;
     return true;
 }
 
@@ -379,7 +389,7 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
 void begin_vertices(Packet& packet, M8 going, const VertexInputs* in, bool specular) {
     V3<F8> ns{}, base{}, f0 = wide::splat3<F8>(0.04f);
     F8 metallic{}, roughness = wide::splat<F8>(1.0f), f90 = wide::splat<F8>(1.0f),
-                   transmission{};
+                   transmission{}, clearcoat{}, clearcoat_roughness{};
     for (int j = 0; j < k_lanes; ++j) {
         if (!going[j])
             continue;
@@ -392,6 +402,8 @@ void begin_vertices(Packet& packet, M8 going, const VertexInputs* in, bool specu
         wide::set_lane(f0, j, in[j].dielectric_f0);
         f90[j] = in[j].dielectric_f90;
         transmission[j] = in[j].transmission;
+        clearcoat[j] = in[j].clearcoat;
+        clearcoat_roughness[j] = in[j].clearcoat_roughness;
     }
     packet.ns = wide::select(ns.dot(packet.ng) < 0.0f, -ns, ns);
     orthonormal_basis(packet.ns, packet.s, packet.tv);
@@ -399,7 +411,8 @@ void begin_vertices(Packet& packet, M8 going, const VertexInputs* in, bool specu
     const F8 offset = offset_scale(packet.p);
     packet.origin = packet.p + packet.ng * offset;
     packet.origin_through = packet.p - packet.ng * offset;
-    packet.bsdf.set(base, metallic, roughness, specular, f0, f90, transmission);
+    packet.bsdf.set(base, metallic, roughness, specular, f0, f90, transmission, clearcoat,
+                    clearcoat_roughness);
     packet.bsdf.prepare(packet.wo);
 }
 

@@ -72,6 +72,10 @@ struct Material {
     // linear transmission_texture's red channel
     float transmission = 0;
     int transmission_texture = -1;
+    // KHR_materials_clearcoat: the coat's factor times clearcoat_texture's red channel,
+    // its roughness times clearcoat_roughness_texture's green (both linear)
+    float clearcoat = 0, clearcoat_roughness = 0;
+    int clearcoat_texture = -1, clearcoat_roughness_texture = -1;
     // normalTexture (linear): the tangent-space normal n = (2 rgb - 1) (scale, scale, 1)
     int normal_texture = -1;
     float normal_scale = 1;
@@ -86,7 +90,8 @@ struct Material {
     bool unlit = false; // KHR_materials_unlit: shows its base colour, unlit
     // Each texture reference's KHR_texture_transform
     UvTransform base_colour_uv, metallic_roughness_uv, emissive_uv, normal_uv,
-        specular_uv, specular_colour_uv, transmission_uv;
+        specular_uv, specular_colour_uv, transmission_uv, clearcoat_uv,
+        clearcoat_roughness_uv;
     std::string name;
 };
 

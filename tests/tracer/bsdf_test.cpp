@@ -166,6 +166,47 @@ TEST(Bsdf, TransmissionIsTheMirroredLobeTintedByTheBase) {
               Imath::V3f(0.0f));
 }
 
+// KHR_materials_clearcoat over glTF's default dielectric: with Fr the coat's Schlick
+// Fresnel at n.wo (f0 0.04) and D_c, G_c GGX's of the coat's alpha, r_c^2,
+//   f = (1 - c Fr) f_base + c Fr D_c G_c / (4 cos_o cos_i),
+//   f_base = k (1 - F_d(wi.h)) / pi + F_d(wi.h) D G / (4 cos_o cos_i)
+// (the base's own lobes as in DiffuseTakesWhatTheDielectricsSpecularLeaves), and
+// nothing of the coat below the surface.
+TEST(Bsdf, ClearcoatIsAGgxCoatOverTheBase) {
+    const double k[3] = {0.2, 0.5, 0.8}, roughness = 0.7, coat_roughness = 0.2;
+    const Imath::V3f wo = direction(1.1, 0.3), wi = direction(0.6, 2.9);
+    Imath::V3d h = Imath::V3d(wo) + Imath::V3d(wi);
+    h.normalize();
+    const double m5 = std::pow(1 - Imath::V3d(wi).dot(h), 5);
+    const double fd = 0.04 + 0.96 * m5;
+    auto ggx = [&](double alpha, double& d, double& g) {
+        const double a2 = alpha * alpha, dd = h.z * h.z * (a2 - 1) + 1;
+        d = a2 / (k_pi * dd * dd);
+        auto g1 = [&](double v) {
+            return 2 * v / (v + std::sqrt(a2 + (1 - a2) * v * v));
+        };
+        g = g1(wo.z) * g1(wi.z);
+    };
+    double d, g, dc, gc;
+    ggx(roughness * roughness, d, g);
+    ggx(coat_roughness * coat_roughness, dc, gc);
+    const double fr = 0.04 + 0.96 * std::pow(1 - double(wo.z), 5);
+    for (double c : {0.0, 0.4, 1.0}) {
+        const Bsdf b({float(k[0]), float(k[1]), float(k[2])}, 0, float(roughness), true,
+                     Imath::V3f(0.04f), 1.0f, 0.0f, float(c), float(coat_roughness));
+        const Imath::V3f f = b.eval(wo, wi);
+        for (int ch = 0; ch < 3; ++ch) {
+            const double base = k[ch] * (1 - fd) / k_pi + fd * d * g / (4 * wo.z * wi.z);
+            const double expected =
+                (1 - c * fr) * base + c * fr * dc * gc / (4 * wo.z * wi.z);
+            EXPECT_NEAR(f[ch], expected, 1e-5 * expected)
+                << "clearcoat " << c << " channel " << ch;
+        }
+        // Below the surface neither the base nor the coat
+        EXPECT_EQ(b.eval(wo, Imath::V3f(wi.x, wi.y, -wi.z)), Imath::V3f(0.0f));
+    }
+}
+
 TEST(Bsdf, MetalHasNoDiffuseAndF0IsBaseColour) {
     const Bsdf b({0.9f, 0.6f, 0.3f}, 1, 0.5f);
     EXPECT_EQ(b.diffuse(), Imath::V3f(0.0f));
@@ -178,27 +219,30 @@ TEST(Bsdf, PdfIntegratesToTheAcceptedFraction) {
     // fraction is counted by sampling (binomial error: 4 sigma), the
     // integral by quadrature (1%: the midpoint rule on the peaked lobe).
     // With transmission the pdf covers the lower hemisphere too.
+    // A clear coat (of its own roughness) adds its lobe, sampled with a share of its own.
     for (float transmission : {0.0f, 0.6f})
         for (float roughness : {1.0f, 0.6f, 0.3f})
-            for (double theta_o : {0.1, 0.8, 1.3}) {
-                const Bsdf b({0.5f, 0.5f, 0.5f}, 0.3f, roughness, true, Imath::V3f(0.04f),
-                             1.0f, transmission);
-                const Imath::V3f wo = direction(theta_o, 0.4);
-                const double total =
-                    sphere_integral([&](const Imath::V3f& wi) { return b.pdf(wo, wi); });
-                const uint32_t n = 1 << 16;
-                uint32_t accepted = 0;
-                for (uint32_t i = 0; i < n; ++i) {
-                    pixent::PixelSequence seq(4, 1, 2, i);
-                    accepted += b.sample(wo, seq.pair_2d(1).x, seq.pair_2d(2)).pdf > 0;
+            for (double theta_o : {0.1, 0.8, 1.3})
+                for (float clearcoat : {0.0f, 0.7f}) {
+                    const Bsdf b({0.5f, 0.5f, 0.5f}, 0.3f, roughness, true,
+                                 Imath::V3f(0.04f), 1.0f, transmission, clearcoat, 0.25f);
+                    const Imath::V3f wo = direction(theta_o, 0.4);
+                    const double total = sphere_integral(
+                        [&](const Imath::V3f& wi) { return b.pdf(wo, wi); });
+                    const uint32_t n = 1 << 16;
+                    uint32_t accepted = 0;
+                    for (uint32_t i = 0; i < n; ++i) {
+                        pixent::PixelSequence seq(4, 1, 2, i);
+                        accepted +=
+                            b.sample(wo, seq.pair_2d(1).x, seq.pair_2d(2)).pdf > 0;
+                    }
+                    const double p = double(accepted) / n;
+                    const double sigma = std::sqrt(p * (1 - p) / n);
+                    EXPECT_NEAR(total, p, 4 * sigma + 0.01)
+                        << "roughness " << roughness << " theta_o " << theta_o
+                        << " transmission " << transmission << " clearcoat " << clearcoat;
+                    EXPECT_LE(total, 1.01);
                 }
-                const double p = double(accepted) / n;
-                const double sigma = std::sqrt(p * (1 - p) / n);
-                EXPECT_NEAR(total, p, 4 * sigma + 0.01)
-                    << "roughness " << roughness << " theta_o " << theta_o
-                    << " transmission " << transmission;
-                EXPECT_LE(total, 1.01);
-            }
 }
 
 TEST(Bsdf, SamplingEstimatesTheReflectedIntegral) {
@@ -207,34 +251,36 @@ TEST(Bsdf, SamplingEstimatesTheReflectedIntegral) {
     // f |cos| over the whole sphere, which transmission reaches below the surface
     for (float transmission : {0.0f, 0.8f})
         for (float roughness : {1.0f, 0.5f})
-            for (float metallic : {0.0f, 1.0f}) {
-                const Bsdf b({0.7f, 0.7f, 0.7f}, metallic, roughness, true,
-                             Imath::V3f(0.04f), 1.0f, transmission);
-                const Imath::V3f wo = direction(0.6, 1.1);
-                const double expected = sphere_integral([&](const Imath::V3f& wi) {
-                    return double(b.eval(wo, wi).x) * std::abs(wi.z);
-                });
-                const uint32_t n = 1 << 16;
-                double sum = 0, sum2 = 0;
-                for (uint32_t i = 0; i < n; ++i) {
-                    pixent::PixelSequence seq(9, 0, 0, i);
-                    const Imath::V2f u0 = seq.pair_2d(1), u1 = seq.pair_2d(2);
-                    const pixent::BsdfSample s = b.sample(wo, u0.x, u1);
-                    double v = 0;
-                    if (s.pdf > 0) {
-                        v = double(s.f.x) * std::abs(s.wi.z) / s.pdf;
-                        EXPECT_NEAR(s.pdf, b.pdf(wo, s.wi), 1e-3 * s.pdf);
+            for (float metallic : {0.0f, 1.0f})
+                for (float clearcoat : {0.0f, 1.0f}) {
+                    const Bsdf b({0.7f, 0.7f, 0.7f}, metallic, roughness, true,
+                                 Imath::V3f(0.04f), 1.0f, transmission, clearcoat, 0.3f);
+                    const Imath::V3f wo = direction(0.6, 1.1);
+                    const double expected = sphere_integral([&](const Imath::V3f& wi) {
+                        return double(b.eval(wo, wi).x) * std::abs(wi.z);
+                    });
+                    const uint32_t n = 1 << 16;
+                    double sum = 0, sum2 = 0;
+                    for (uint32_t i = 0; i < n; ++i) {
+                        pixent::PixelSequence seq(9, 0, 0, i);
+                        const Imath::V2f u0 = seq.pair_2d(1), u1 = seq.pair_2d(2);
+                        const pixent::BsdfSample s = b.sample(wo, u0.x, u1);
+                        double v = 0;
+                        if (s.pdf > 0) {
+                            v = double(s.f.x) * std::abs(s.wi.z) / s.pdf;
+                            EXPECT_NEAR(s.pdf, b.pdf(wo, s.wi), 1e-3 * s.pdf);
+                        }
+                        sum += v;
+                        sum2 += v * v;
                     }
-                    sum += v;
-                    sum2 += v * v;
+                    const double mean = sum / n,
+                                 sigma = std::sqrt(sum2 / n - mean * mean);
+                    // 4 sigma / sqrt(N) statistical bound plus 0.5% for the quadrature
+                    EXPECT_NEAR(mean, expected,
+                                4 * sigma / std::sqrt(double(n)) + 5e-3 * expected)
+                        << "roughness " << roughness << " metallic " << metallic
+                        << " transmission " << transmission << " clearcoat " << clearcoat;
                 }
-                const double mean = sum / n, sigma = std::sqrt(sum2 / n - mean * mean);
-                // 4 sigma / sqrt(N) statistical bound plus 0.5% for the quadrature
-                EXPECT_NEAR(mean, expected,
-                            4 * sigma / std::sqrt(double(n)) + 5e-3 * expected)
-                    << "roughness " << roughness << " metallic " << metallic
-                    << " transmission " << transmission;
-            }
 }
 
 // The packet's cosine and sine of 2 pi u, against the double-precision functions, over
@@ -284,7 +330,8 @@ TEST(Wide, PacketLanesEqualTheScalarBsdf) {
     int compared = 0, mismatches = 0;
     for (int round = 0; round < 4000; ++round) {
         V3<F8> base, f0, wo, wi;
-        F8 metallic, roughness, f90, transmission, u_lobe, ux, uy;
+        F8 metallic, roughness, f90, transmission, clearcoat, coat_roughness, u_lobe, ux,
+            uy;
         std::vector<Bsdf> scalar;
         Imath::V3f wos[8], wis[8];
         for (int j = 0; j < 8; ++j) {
@@ -296,8 +343,13 @@ TEST(Wide, PacketLanesEqualTheScalarBsdf) {
             // Some packets without transmission, some with it on some of their lanes:
             // a lane without it gives the same bits either way
             const float t = round % 3 == 0 || unit(rng) < 0.4f ? 0.0f : unit(rng);
-            scalar.emplace_back(c, m, r, true, df0, df90, t);
+            // ... and likewise a clear coat
+            const float cc = round % 5 == 0 || unit(rng) < 0.4f ? 0.0f : unit(rng),
+                        cr = unit(rng);
+            scalar.emplace_back(c, m, r, true, df0, df90, t, cc, cr);
             transmission[j] = t;
+            clearcoat[j] = cc;
+            coat_roughness[j] = cr;
             pixent::wide::set_lane(base, j, c);
             pixent::wide::set_lane(f0, j, df0);
             metallic[j] = m;
@@ -312,7 +364,8 @@ TEST(Wide, PacketLanesEqualTheScalarBsdf) {
             uy[j] = unit(rng);
         }
         BsdfLobes<F8> packet =
-            BsdfLobes<F8>::make(base, metallic, roughness, true, f0, f90, transmission);
+            BsdfLobes<F8>::make(base, metallic, roughness, true, f0, f90, transmission,
+                                clearcoat, coat_roughness);
         packet.prepare(wo);
         F8 pdf;
         const V3<F8> f = packet.eval(wi, pdf);

@@ -1762,6 +1762,59 @@ TEST_F(TinyGltf, Transmission) {
                    "material 0: KHR_materials_transmission");
 }
 
+TEST_F(TinyGltf, Clearcoat) {
+    ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
+    auto materials = [](const std::string& factor, const std::string& normal) {
+        return R"(,
+        "extensionsUsed": ["KHR_materials_clearcoat"],
+        "materials": [{"extensions": {"KHR_materials_clearcoat": {
+            "clearcoatFactor": )" +
+               factor + R"(, "clearcoatRoughnessFactor": 0.25,
+            "clearcoatTexture": {"index": 0},
+            "clearcoatRoughnessTexture": {"index": 0, "extensions": {
+                "KHR_texture_transform": {"offset": [0.5, 0]}}})" +
+               normal + R"(}}}, {}],
+        "textures": [{"source": 0}], "images": [{"uri": "tex.png"}])";
+    };
+    pixent::Scene scene;
+    std::string error;
+    ASSERT_TRUE(load_text(
+        one_triangle(R"({"mesh": 0})", R"(, "material": 0)", materials("0.75", "")),
+        scene, error))
+        << error;
+    const pixent::Material& m = scene.materials[0];
+    EXPECT_EQ(m.clearcoat, 0.75f);
+    EXPECT_EQ(m.clearcoat_roughness, 0.25f);
+    ASSERT_GE(m.clearcoat_texture, 0);
+    ASSERT_GE(m.clearcoat_roughness_texture, 0);
+    EXPECT_FALSE(scene.textures[size_t(m.clearcoat_texture)].srgb);
+    EXPECT_EQ(m.clearcoat_uv.apply(V2f(0.25f, 0.5f)), V2f(0.25f, 0.5f));
+    EXPECT_EQ(m.clearcoat_roughness_uv.apply(V2f(0.25f, 0.5f)), V2f(0.75f, 0.5f));
+    EXPECT_EQ(scene.materials[1].clearcoat, 0.0f);
+    EXPECT_EQ(scene.materials[1].clearcoat_texture, -1);
+    EXPECT_TRUE(scene.warnings.empty());
+
+    // The coat's own normal map is not read, and says so
+    ASSERT_TRUE(load_text(one_triangle(R"({"mesh": 0})", R"(, "material": 0)",
+                                       materials("1", R"(, "clearcoatNormalTexture": {
+                                           "index": 0})")),
+                          scene, error))
+        << error;
+    ASSERT_EQ(scene.warnings.size(), 1u);
+    EXPECT_EQ(scene.warnings[0],
+              "material 0: clearcoatNormalTexture ignored, the coat takes the base's "
+              "normal");
+
+    expect_failure(one_triangle(R"({"mesh": 0})", "", materials("1.5", "")),
+                   "material 0: KHR_materials_clearcoat: clearcoatFactor must be a "
+                   "number in [0, 1]");
+    expect_failure(
+        one_triangle(R"({"mesh": 0})", "", materials("1", R"(, "clearcoatNormalTexture": {
+                                    "index": 4})")),
+        "material 0: KHR_materials_clearcoat clearcoatNormalTexture: texture 4 "
+        "does not exist");
+}
+
 TEST_F(TinyGltf, SpecularGlossinessApproximated) {
     ASSERT_TRUE(write_png_texel(m_dir / "tex.png", {255, 255, 255}));
     const std::string materials = R"(,
@@ -1827,7 +1880,7 @@ TEST_F(TinyGltf, DeeplyNestedJsonIsRefused) {
 // What the renderer leaves out is said, once for each kind
 TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
     const std::string extra = R"(,
-        "extensionsUsed": ["KHR_materials_clearcoat", "KHR_lights_punctual"],
+        "extensionsUsed": ["KHR_materials_sheen", "KHR_lights_punctual"],
         "materials": [{"alphaMode": "BLEND", "normalTexture": {"index": 0}},
                       {"alphaMode": "MASK"}, {"alphaMode": "OPAQUE"}],
         "textures": [{"source": 0}], "images": [{"uri": "tex.png"}],
@@ -1840,7 +1893,7 @@ TEST_F(TinyGltf, WarnsOfWhatItLeavesOut) {
                           scene, error))
         << error;
     const std::vector<std::string> expected = {
-        "extensions ignored: KHR_materials_clearcoat",
+        "extensions ignored: KHR_materials_sheen",
         "1 animation ignored: nodes, skins and morph targets rendered as the nodes and "
         "the weights give them",
         "mesh 0 ('tri') primitive 0 (node 0): normal map ignored, no texture "

@@ -1,7 +1,7 @@
 // The packet path tracer's two builds (paths.h): the AVX2 one must give every ray the
 // baseline build's bits, on the scenes in data/ and on materials that take the BSDF's
-// other branches (metal, KHR_materials_ior and _specular, transmission, punctual
-// lights, textures).
+// other branches (metal, KHR_materials_ior and _specular, transmission, clear coats,
+// punctual lights, textures).
 #include "tracer/paths.h"
 #include "tracer/scene.h"
 #include "tracer/view.h"
@@ -126,8 +126,8 @@ TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnATexturedModel) {
 }
 
 // The Vinc3r box with every BSDF branch: metals, smooth and rough dielectrics, a
-// coloured specular layer and an index of refraction, transmission, and a point and a
-// spot light besides its emitters
+// coloured specular layer and an index of refraction, transmission, clear coats, and a
+// point and a spot light besides its emitters
 TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnEveryBranchOfTheBsdf) {
     expect_builds_agree(
         k_data + "/CornellBox-Vinc3r/cornellBox-2.80-Eevee-gltf.gltf", [](Scene& s) {
@@ -137,11 +137,14 @@ TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnEveryBranchOfTheBsdf) {
                 case 0:
                     m.metallic = 1;
                     m.roughness = 0.25f;
+                    m.clearcoat = 0.8f;
+                    m.clearcoat_roughness = 0.1f;
                     break;
                 case 1:
                     m.metallic = 0;
                     m.roughness = 0.05f;
                     m.transmission = 0.7f;
+                    m.clearcoat = 0.5f;
                     break;
                 case 2:
                     m.metallic = 0;

@@ -570,6 +570,83 @@ TEST_F(RenderTest, DiffusePlaneUnderPointLight) {
     }
 }
 
+// A clear-coated plane (KHR_materials_clearcoat, factor c, coat roughness r_c) over
+// glTF's default dielectric of base k and roughness r, at z = 0 under a point light of
+// I candela near the mirror direction of the camera above it, lit directly only: L =
+// f(wo, wi) I cos_i / d^2, with f the coat over the base as BsdfTest's
+// ClearcoatIsAGgxCoatOverTheBase derives it,
+//   f = (1 - c Fr(n.wo)) (k (1 - F(wi.h)) / pi + F(wi.h) D G / (4 cos_o cos_i))
+//       + c Fr(n.wo) D_c G_c / (4 cos_o cos_i),
+// integrated over each pixel as the point light's test integrates. The coat's lobe is
+// most of the light here: a coat the integrator left out would miss by far more than
+// the bound.
+TEST_F(RenderTest, ClearcoatedPlaneUnderPointLight) {
+    const double k[3] = {0.2, 0.5, 0.8}, roughness = 0.7, c = 1, coat_roughness = 0.3;
+    const double intensity = 10, h = 2, yfov = 0.02;
+    const Imath::V3d light(0.15, 0.05, 2.0);
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {float(k[0]), float(k[1]), float(k[2])};
+    m.roughness = float(roughness);
+    fx.materials.push_back(m);
+    fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
+    fx.camera.position = {0, 0, float(h)};
+    fx.camera.yfov = float(yfov);
+    fx.lights.push_back({Imath::V3f(light), {1, 1, 1}, float(intensity)});
+    load(fx, [&](Scene& scene) {
+        scene.materials[0].clearcoat = float(c);
+        scene.materials[0].clearcoat_roughness = float(coat_roughness);
+    });
+    const int w = 4;
+    RenderOptions o;
+    o.width = o.height = w;
+    o.integrator.max_depth = 1;
+    const Rendered r = run(o, uniform_rays(256));
+
+    auto ggx = [](double alpha, double cos_h, double cos_o, double cos_i) {
+        const double a2 = alpha * alpha, dd = cos_h * cos_h * (a2 - 1) + 1;
+        auto g1 = [&](double v) {
+            return 2 * v / (v + std::sqrt(a2 + (1 - a2) * v * v));
+        };
+        return a2 / (k_pi * dd * dd) * g1(cos_o) * g1(cos_i) / (4 * cos_o * cos_i);
+    };
+    const double t = std::tan(yfov / 2);
+    for (int py = 0; py < w; ++py)
+        for (int px = 0; px < w; ++px) {
+            const int q = 64;
+            double sum[3] = {0, 0, 0};
+            for (int j = 0; j < q; ++j)
+                for (int i = 0; i < q; ++i) {
+                    const double sx = (2 * (px + (i + 0.5) / q) / w - 1) * t;
+                    const double sy = (1 - 2 * (py + (j + 0.5) / q) / w) * t;
+                    const Imath::V3d p(sx * h, sy * h, 0);
+                    const Imath::V3d wo = (Imath::V3d(0, 0, h) - p).normalized();
+                    const Imath::V3d to_light = light - p;
+                    const double d2 = to_light.length2();
+                    const Imath::V3d wi = to_light / std::sqrt(d2);
+                    const Imath::V3d half = (wo + wi).normalized();
+                    const double fd = 0.04 + 0.96 * std::pow(1 - wi.dot(half), 5);
+                    const double fr = 0.04 + 0.96 * std::pow(1 - wo.z, 5);
+                    const double spec = ggx(roughness * roughness, half.z, wo.z, wi.z);
+                    const double coat =
+                        ggx(coat_roughness * coat_roughness, half.z, wo.z, wi.z);
+                    for (int ch = 0; ch < 3; ++ch) {
+                        const double base = k[ch] * (1 - fd) / k_pi + fd * spec;
+                        const double f = (1 - c * fr) * base + c * fr * coat;
+                        sum[ch] += f * intensity * wi.z / d2;
+                    }
+                }
+            const auto& rays = r.pixels[size_t(py * w + px)];
+            for (int ch = 0; ch < 3; ++ch) {
+                const Stat s = channel_stat(rays, ch);
+                const double expected = sum[ch] / (q * q);
+                EXPECT_NEAR(s.mean, expected,
+                            4 * s.sigma / std::sqrt(double(s.n)) + 1e-5 * expected)
+                    << pixel_name(px, py) << " channel " << ch;
+            }
+        }
+}
+
 // A diffuse plane of albedo rho at z = 0 seen from above, under a directional light of
 // E lux tilted by a about +X from the vertical: it comes from -y.
 Fixture plane_under_directional_light(double rho, double lux, double a) {
