@@ -121,15 +121,19 @@ void BsdfLobes<T>::set(const V3& base_colour, T metallic, T roughness, bool with
     this->transmission = wide::clamp(transmission, zero, one);
     transmissive = specular && wide::any(this->transmission > 0.0f);
     this->clearcoat = wide::clamp(clearcoat, zero, one);
-    const T coat_roughness = wide::clamp(clearcoat_roughness, zero, one);
-    coat_alpha = wide::max(wide::splat<T>(k_min_alpha), coat_roughness * coat_roughness);
     coated = specular && wide::any(this->clearcoat > 0.0f);
     wo = wide::splat3<T>(0.0f);
     ps = zero;
     g1_o = zero;
-    coat_weight = zero;
-    pc = zero;
-    coat_g1_o = zero;
+    // The coat's terms are read only where some lane has a coat
+    if (coated) {
+        const T coat_roughness = wide::clamp(clearcoat_roughness, zero, one);
+        coat_alpha =
+            wide::max(wide::splat<T>(k_min_alpha), coat_roughness * coat_roughness);
+        coat_weight = zero;
+        pc = zero;
+        coat_g1_o = zero;
+    }
 }
 
 template <class T>
@@ -183,7 +187,19 @@ void BsdfLobes<T>::prepare(const V3& w) {
 
 template <class T>
 wide::V3<T> BsdfLobes<T>::eval(const V3& wi, T& pdf) const {
-    const V3 f = transmissive ? eval_transmissive(wi, pdf) : eval_opaque(wi, pdf);
+    V3 f;
+    if (transmissive) {
+        f = eval_transmissive(wi, pdf);
+    } else {
+        // Diffuse and specular reflection above the surface
+        const Mask below = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
+        f = diffuse * (1.0f / k_pi);
+        pdf = (1.0f - ps) * wi.z / k_pi;
+        if (specular)
+            f = specular_lobe(wi, f, pdf);
+        pdf = wide::select(below, wide::splat<T>(0.0f), pdf);
+        f = wide::select(below, wide::splat3<T>(0.0f), f);
+    }
     return coated ? coat_lobe(wi, f, pdf) : f;
 }
 
@@ -207,18 +223,6 @@ wide::V3<T> BsdfLobes<T>::coat_lobe(const V3& wi, const V3& f_base, T& pdf) cons
     pdf = wide::select(has, (1.0f - pc) * pdf + pc * pdf_coat, pdf);
     const T fc = f_coat * coat_weight;
     return wide::select(has, f_base * (1.0f - coat_weight) + V3{fc, fc, fc}, f_base);
-}
-
-// eval where no lane transmits: diffuse and specular reflection above the surface
-template <class T>
-wide::V3<T> BsdfLobes<T>::eval_opaque(const V3& wi, T& pdf) const {
-    const Mask below = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
-    V3 f = diffuse * (1.0f / k_pi);
-    pdf = (1.0f - ps) * wi.z / k_pi;
-    if (specular)
-        f = specular_lobe(wi, f, pdf);
-    pdf = wide::select(below, wide::splat<T>(0.0f), pdf);
-    return wide::select(below, wide::splat3<T>(0.0f), f);
 }
 
 // The GGX lobe towards wi above the surface, added to the diffuse f (scaled by the

@@ -74,7 +74,6 @@ struct BsdfLobes {
 
     T specular_probability() const;
     V3 specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf) const;
-    V3 eval_opaque(const V3& wi, T& pdf) const;
     V3 eval_transmissive(const V3& wi, T& pdf) const;
     V3 coat_lobe(const V3& wi, const V3& f_base, T& pdf) const;
     T ggx_d(T cos_h) const;

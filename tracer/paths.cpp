@@ -266,6 +266,43 @@ struct VertexInputs {
     float clearcoat = 0.0f, clearcoat_roughness = 0.0f; // KHR_materials_clearcoat
 };
 
+// What the extensions add to a vertex's BSDF: KHR_materials_ior and _specular, the
+// transmission, the clear coat. Out of line, for the materials that have them, so that
+// shade_hit stays small enough for its one call site to take it in.
+[[gnu::noinline]] void layer_inputs(const Scene& scene, const Material& mat,
+                                    const SurfaceHit& hit, VertexInputs& v) {
+    if (!mat.default_dielectric()) {
+        // KHR_materials_ior and KHR_materials_specular
+        float weight = mat.specular_factor;
+        if (mat.specular_texture >= 0)
+            weight *=
+                texture_rgba(scene, mat.specular_texture, hit.lookup(mat.specular_uv)).w;
+        Imath::V3f colour = mat.specular_colour;
+        if (mat.specular_colour_texture >= 0) {
+            const Imath::V3f texel = texture_rgb(scene, mat.specular_colour_texture,
+                                                 hit.lookup(mat.specular_colour_uv));
+            colour =
+                Imath::V3f(colour.x * texel.x, colour.y * texel.y, colour.z * texel.z);
+        }
+        v.dielectric_f0 = dielectric_f0(mat.ior, weight, colour);
+        v.dielectric_f90 = weight;
+    }
+    v.transmission = mat.transmission;
+    if (mat.transmission_texture >= 0)
+        v.transmission *=
+            texture_rgba(scene, mat.transmission_texture, hit.lookup(mat.transmission_uv))
+                .x;
+    v.clearcoat = mat.clearcoat;
+    if (mat.clearcoat > 0 && mat.clearcoat_texture >= 0)
+        v.clearcoat *=
+            texture_rgba(scene, mat.clearcoat_texture, hit.lookup(mat.clearcoat_uv)).x;
+    v.clearcoat_roughness = mat.clearcoat_roughness;
+    if (mat.clearcoat > 0 && mat.clearcoat_roughness_texture >= 0)
+        v.clearcoat_roughness *= texture_rgba(scene, mat.clearcoat_roughness_texture,
+                                              hit.lookup(mat.clearcoat_roughness_uv))
+                                     .y;
+}
+
 // The hit of lane `j`'s ray `dir`, found at depth `depth`: records a camera ray's first
 // hit in `out`, adds to `radiance` what the ray sees (the background, emission, an unlit
 // surface), and reads the vertex's surface into `v`. False where the path ends here.
@@ -350,36 +387,8 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
         v.metallic *= mr.z;
     }
     v.base_colour = base_colour();
-    if (!mat.default_dielectric()) {
-        // KHR_materials_ior and KHR_materials_specular
-        float weight = mat.specular_factor;
-        if (mat.specular_texture >= 0)
-            weight *=
-                texture_rgba(scene, mat.specular_texture, hit.lookup(mat.specular_uv)).w;
-        Imath::V3f colour = mat.specular_colour;
-        if (mat.specular_colour_texture >= 0) {
-            const Imath::V3f texel = texture_rgb(scene, mat.specular_colour_texture,
-                                                 hit.lookup(mat.specular_colour_uv));
-            colour =
-                Imath::V3f(colour.x * texel.x, colour.y * texel.y, colour.z * texel.z);
-        }
-        v.dielectric_f0 = dielectric_f0(mat.ior, weight, colour);
-        v.dielectric_f90 = weight;
-    }
-    v.transmission = mat.transmission;
-    if (mat.transmission_texture >= 0)
-        v.transmission *=
-            texture_rgba(scene, mat.transmission_texture, hit.lookup(mat.transmission_uv))
-                .x;
-    v.clearcoat = mat.clearcoat;
-    if (mat.clearcoat > 0 && mat.clearcoat_texture >= 0)
-        v.clearcoat *=
-            texture_rgba(scene, mat.clearcoat_texture, hit.lookup(mat.clearcoat_uv)).x;
-    v.clearcoat_roughness = mat.clearcoat_roughness;
-    if (mat.clearcoat > 0 && mat.clearcoat_roughness_texture >= 0)
-        v.clearcoat_roughness *= texture_rgba(scene, mat.clearcoat_roughness_texture,
-                                              hit.lookup(mat.clearcoat_roughness_uv))
-                                     .y;
+    if (!mat.default_dielectric() || mat.transmission > 0 || mat.clearcoat > 0)
+        layer_inputs(scene, mat, hit, v);
     return true;
 }
 
