@@ -266,6 +266,20 @@ struct VertexInputs {
     float clearcoat = 0.0f, clearcoat_roughness = 0.0f; // KHR_materials_clearcoat
 };
 
+// What of an emitter's light leaves through its clear coat (KHR_materials_clearcoat):
+// 1 - c Fr(cos), Fr the coat's Schlick Fresnel (f0 0.04), c its factor times its
+// texture at `uv`, cos that of the direction with the emitter's geometric normal (the
+// same for a ray that hits the emitter and for a light sample of it, so that MIS
+// weighs the two alike)
+float coat_transmittance(const Scene& scene, const Material& m, const Imath::V2f& uv,
+                         float cos) {
+    float c = m.clearcoat;
+    if (m.clearcoat_texture >= 0)
+        c *= texture_rgba(scene, m.clearcoat_texture, uv).x;
+    const float k = std::clamp(1.0f - cos, 0.0f, 1.0f);
+    return 1.0f - c * (0.04f + 0.96f * (k * k * k * k * k));
+}
+
 // What the extensions add to a vertex's BSDF: KHR_materials_ior and _specular, the
 // transmission, the clear coat. Out of line, for the materials that have them, so that
 // shade_hit stays small enough for its one call site to take it in.
@@ -333,8 +347,11 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
     // Emission seen by this ray; a single-sided emitter emits on its front only
     const bool front = dir.dot(hit.ng) < 0;
     if (mat.emits() && (front || mat.double_sided)) {
-        const Imath::V3f le = mat.emissive * texture_rgb(scene, mat.emissive_texture,
-                                                         hit.lookup(mat.emissive_uv));
+        Imath::V3f le = mat.emissive * texture_rgb(scene, mat.emissive_texture,
+                                                   hit.lookup(mat.emissive_uv));
+        if (mat.clearcoat > 0)
+            le *= coat_transmittance(scene, mat, hit.lookup(mat.clearcoat_uv),
+                                     std::abs(dir.dot(hit.ng)));
         float w = 1.0f;
         if (depth > 0) {
             const float pmf = rscene.emitter_pmf(hit.mesh, hit.tri);
@@ -530,6 +547,13 @@ void sample_emitters(const RenderScene& rscene, Packet& packet, RayCounts& count
                 texture_coordinates(scene.meshes[e.mesh], e.triangle, lm.emissive_uv.set,
                                     b0[j], b1[j], b2[j]);
             le = le * texture_rgb(scene, lm.emissive_texture, lm.emissive_uv.apply(luv));
+        }
+        if (lm.clearcoat > 0) {
+            const Imath::V2f cuv =
+                texture_coordinates(scene.meshes[e.mesh], e.triangle, lm.clearcoat_uv.set,
+                                    b0[j], b1[j], b2[j]);
+            le *= coat_transmittance(scene, lm, lm.clearcoat_uv.apply(cuv),
+                                     std::abs(cos_l[j]));
         }
         ++counts.shadow;
         shadow.add(j, wide::lane(origin, j), wide::lane(wi, j), tfar[j],

@@ -647,6 +647,60 @@ TEST_F(RenderTest, ClearcoatedPlaneUnderPointLight) {
         }
 }
 
+// KHR_materials_clearcoat over an emitter dims its light by 1 - c Fr(cos_l), Fr the
+// coat's Schlick Fresnel (f0 0.04) at the emitter's normal: seen head-on, Le (1 - 0.04
+// c); lighting a diffuse plane of albedo rho at height H below it, a square of half
+// size s,
+//   L = rho / pi  int Le (1 - c Fr(cos_l)) cos_p cos_l / d^2 dA,  cos_p = cos_l = H / d,
+// by a 400 x 400 midpoint rule, which the light samples and the rays that hit the
+// emitter must both dim alike for the estimate to be unbiased.
+TEST_F(RenderTest, ClearcoatDimsTheEmissionUnderIt) {
+    const double le = 2, c = 1, rho = 0.5, height = 1, s = 1;
+    Fixture fx;
+    test::FixtureMaterial plane, emitter;
+    plane.base = {float(rho), float(rho), float(rho)};
+    emitter.base = {0, 0, 0};
+    emitter.emissive = {float(le), float(le), float(le)};
+    fx.materials = {plane, emitter};
+    fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
+    fx.meshes.push_back(test::quad_z(float(height), float(s), false, 1));
+    auto coat = [&](Scene& scene) { scene.materials[1].clearcoat = float(c); };
+
+    // Head-on, from below
+    fx.camera.position = {0, 0, 0.5f};
+    fx.camera.rotation[0] = 1; // half a turn about +X: looking up, +Z
+    fx.camera.rotation[3] = 0;
+    fx.camera.yfov = 0.01f;
+    load(fx, coat);
+    RenderOptions o;
+    o.width = o.height = 2;
+    o.integrator.max_depth = 0;
+    for (const RaySample& ray : all_rays(run(o, uniform_rays(16))))
+        EXPECT_NEAR(ray.radiance.x, le * (1 - 0.04 * c), 1e-5);
+
+    // The plane below it, direct light only
+    fx.camera.rotation[0] = 0;
+    fx.camera.rotation[3] = 1;
+    std::filesystem::remove_all(m_dir);
+    load(fx, coat);
+    o.width = o.height = 8;
+    o.integrator.max_depth = 1;
+    o.integrator.specular = false;
+    const std::vector<RaySample> rays = all_rays(run(o, uniform_rays(1024)));
+    const int q = 400;
+    double sum = 0;
+    for (int j = 0; j < q; ++j)
+        for (int i = 0; i < q; ++i) {
+            const double x = s * (2 * (i + 0.5) / q - 1), y = s * (2 * (j + 0.5) / q - 1);
+            const double d2 = x * x + y * y + height * height,
+                         cos = height / std::sqrt(d2);
+            const double fr = 0.04 + 0.96 * std::pow(1 - cos, 5);
+            sum += le * (1 - c * fr) * cos * cos / d2;
+        }
+    const double expected = rho / k_pi * sum * (2 * s / q) * (2 * s / q);
+    expect_unbiased(rays, expected, "plane under a coated emitter");
+}
+
 // A diffuse plane of albedo rho at z = 0 seen from above, under a directional light of
 // E lux tilted by a about +X from the vertical: it comes from -y.
 Fixture plane_under_directional_light(double rho, double lux, double a) {
