@@ -72,7 +72,19 @@ V3<T> ggx_half_vector(T alpha, T u, T c, T s) {
     return {sin_h * c, sin_h * s, cos_h};
 }
 
-// The half vector of wo and a direction w on wo's side, and GGX's terms there
+// The weights the lobes are chosen by at cos_o = n.wo: the luminance of the specular
+// Fresnel, and that of the diffuse colour under the dielectric's 1 - max_value(F)
+// (inlined: out of line its outputs go through memory, on every vertex)
+template <class T>
+[[gnu::always_inline]] inline void lobe_weights(const BsdfLobes<T>& b, T cos_o, T& ws,
+                                                T& wd) {
+    ws = luminance_of(schlick_fresnel(b.f0, b.f90, cos_o));
+    wd = luminance_of(b.diffuse) *
+         diffuse_weight(b.dielectric_f0, b.dielectric_f90, cos_o);
+}
+
+// The half vector of wo and a direction w on wo's side, and the terms there of GGX of
+// roughness alpha
 template <class T>
 struct HalfVector {
     V3<T> h;
@@ -81,13 +93,13 @@ struct HalfVector {
 };
 
 template <class T>
-HalfVector<T> half_vector(const BsdfLobes<T>& b, const V3<T>& w) {
+HalfVector<T> half_vector(const BsdfLobes<T>& b, const V3<T>& w, T alpha) {
     HalfVector<T> v;
     v.h = b.wo + w;
     const T len = wide::length(v.h);
     v.has = len > 0.0f;
     v.h = v.h / len;
-    v.d = b.ggx_d(v.h.z);
+    v.d = ggx_d_of(alpha, v.h.z);
     v.cos_oh = b.wo.dot(v.h);
     v.cos_wh = wide::max(wide::splat<T>(0.0f), w.dot(v.h));
     return v;
@@ -150,10 +162,8 @@ template <class T>
 T BsdfLobes<T>::specular_probability() const {
     if (!specular)
         return wide::splat<T>(0.0f);
-    const T cos_o = wide::max(wide::splat<T>(0.0f), wo.z);
-    const T ws = luminance_of(schlick_fresnel(f0, f90, cos_o));
-    const T wd =
-        luminance_of(diffuse) * diffuse_weight(dielectric_f0, dielectric_f90, cos_o);
+    T ws, wd;
+    lobe_weights(*this, wide::max(wide::splat<T>(0.0f), wo.z), ws, wd);
     return wide::select(
         wd <= 0.0f, wide::splat<T>(1.0f),
         wide::clamp(ws / (ws + wd), wide::splat<T>(0.1f), wide::splat<T>(0.9f)));
@@ -166,16 +176,14 @@ void BsdfLobes<T>::prepare(const V3& w) {
     g1_o = smith_g1(wo.z);
     if (!coated)
         return;
-    const T zero = wide::splat<T>(0.0f), one = wide::splat<T>(1.0f);
+    const T zero = wide::splat<T>(0.0f);
     const T cos_o = wide::max(zero, wo.z);
-    const T m = wide::clamp(1.0f - cos_o, zero, one);
-    coat_weight = clearcoat * (0.04f + 0.96f * (m * m * m * m * m));
-    // The coat is sampled in proportion to its share against the base's lobes', as the
-    // base's lobes are (specular_probability), within [0.05, 0.95]
-    const T base =
-        luminance_of(schlick_fresnel(f0, f90, cos_o)) +
-        luminance_of(diffuse) * diffuse_weight(dielectric_f0, dielectric_f90, cos_o);
-    const T share = coat_weight + (1.0f - coat_weight) * base;
+    coat_weight = clearcoat * coat_fresnel(cos_o);
+    // The coat is sampled in proportion to its share against the base's lobes', by the
+    // weights the base's lobes are chosen by (specular_probability), within [0.05, 0.95]
+    T ws, wd;
+    lobe_weights(*this, cos_o, ws, wd);
+    const T share = coat_weight + (1.0f - coat_weight) * (ws + wd);
     pc = wide::select(clearcoat > 0.0f,
                       wide::select(share > 0.0f,
                                    wide::clamp(coat_weight / share, wide::splat<T>(0.05f),
@@ -209,16 +217,12 @@ wide::V3<T> BsdfLobes<T>::eval(const V3& wi, T& pdf) const {
 template <class T>
 wide::V3<T> BsdfLobes<T>::coat_lobe(const V3& wi, const V3& f_base, T& pdf) const {
     const T zero = wide::splat<T>(0.0f);
-    V3 h = wo + wi;
-    const T len = wide::length(h);
-    h = h / len;
-    const Mask above = wide::both(len > 0.0f, wide::both(wo.z > 0.0f, wi.z > 0.0f));
-    const T d = ggx_d_of(coat_alpha, h.z);
+    const HalfVector<T> hv = half_vector(*this, wi, coat_alpha);
+    const Mask above = wide::both(hv.has, wide::both(wo.z > 0.0f, wi.z > 0.0f));
     const T g = coat_g1_o * smith_g1_of(coat_alpha, wi.z);
-    const T cos_oh = wo.dot(h);
-    const T f_coat = wide::select(above, d * g / (4.0f * wo.z * wi.z), zero);
-    const T pdf_coat =
-        wide::select(wide::both(above, cos_oh > 0.0f), d * h.z / (4.0f * cos_oh), zero);
+    const T f_coat = wide::select(above, hv.d * g / (4.0f * wo.z * wi.z), zero);
+    const T pdf_coat = wide::select(wide::both(above, hv.cos_oh > 0.0f),
+                                    hv.d * hv.h.z / (4.0f * hv.cos_oh), zero);
     const Mask has = clearcoat > 0.0f;
     pdf = wide::select(has, (1.0f - pc) * pdf + pc * pdf_coat, pdf);
     const T fc = f_coat * coat_weight;
@@ -230,7 +234,7 @@ wide::V3<T> BsdfLobes<T>::coat_lobe(const V3& wi, const V3& f_base, T& pdf) cons
 // probability ps, to pdf.
 template <class T>
 wide::V3<T> BsdfLobes<T>::specular_lobe(const V3& wi, const V3& f_diffuse, T& pdf) const {
-    const HalfVector<T> hv = half_vector(*this, wi);
+    const HalfVector<T> hv = half_vector(*this, wi, alpha);
     const V3 fr = schlick_fresnel(f0, f90, hv.cos_wh);
     const T g = g1_o * smith_g1(wi.z);
     const T kd = diffuse_weight(dielectric_f0, dielectric_f90, hv.cos_wh);
@@ -256,7 +260,7 @@ wide::V3<T> BsdfLobes<T>::eval_transmissive(const V3& wi, T& pdf) const {
         specular_lobe(wi, diffuse * (1.0f / k_pi) * (1.0f - transmission), pdf_r);
     // Below: the mirrored lobe
     const V3 wm{wi.x, wi.y, -wi.z};
-    const HalfVector<T> hv = half_vector(*this, wm);
+    const HalfVector<T> hv = half_vector(*this, wm, alpha);
     const T g = g1_o * smith_g1(wm.z);
     const T kt = diffuse_weight(dielectric_f0, dielectric_f90, hv.cos_wh) * transmission;
     const T cos_om = 4.0f * wo.z * wm.z;

@@ -140,6 +140,13 @@ void orthonormal_basis(const wide::V3<T>& n, wide::V3<T>& s, wide::V3<T>& t) {
     t = {b, sign + n.y * n.y * a, -n.y};
 }
 
+// KHR_materials_clearcoat's Fresnel at cos = n.v: Schlick's, f0 = 0.04 (ior 1.5)
+template <class T>
+T coat_fresnel(T cos) {
+    const T m = wide::clamp(1.0f - cos, wide::splat<T>(0.0f), wide::splat<T>(1.0f));
+    return 0.04f + 0.96f * (m * m * m * m * m);
+}
+
 // Power heuristic with beta = 2 (Veach 1997, eq. 9.13).
 inline float power_heuristic(float pdf_a, float pdf_b) {
     const float a = pdf_a * pdf_a, b = pdf_b * pdf_b;

@@ -559,6 +559,11 @@ bool unit(Imath::V3f& v) {
     return true;
 }
 
+// Whether some morph weight is not zero
+bool any_nonzero(const std::vector<double>& weights) {
+    return std::any_of(weights.begin(), weights.end(), [](double w) { return w != 0; });
+}
+
 // Flattens the scene's node hierarchy into world space
 class Builder {
 public:
@@ -569,13 +574,10 @@ public:
     bool decode(std::string& error) {
         // Morph targets only where some node shows them with a weight that is not zero
         std::vector<char> morphed(m.meshes.size(), 0);
-        auto nonzero = [](const std::vector<double>& w) {
-            return std::any_of(w.begin(), w.end(), [](double v) { return v != 0; });
-        };
         for (size_t i = 0; i < m.meshes.size(); ++i)
-            morphed[i] = nonzero(m.meshes[i].weights);
+            morphed[i] = any_nonzero(m.meshes[i].weights);
         for (const tinygltf::Node& node : m.nodes)
-            if (node.mesh >= 0 && nonzero(node.weights))
+            if (node.mesh >= 0 && any_nonzero(node.weights))
                 morphed[size_t(node.mesh)] = 1;
         m_primitives.resize(m.meshes.size());
         for (size_t i = 0; i < m.meshes.size(); ++i) {
@@ -741,6 +743,7 @@ private:
             // The node's morph weights, or else its mesh's; the skin's joints
             const std::vector<double>& weights =
                 node.weights.empty() ? gmesh.weights : node.weights;
+            const bool weighted = any_nonzero(weights);
             const std::vector<Imath::M44d> joints =
                 node.skin >= 0 ? joint_matrices(node.skin) : std::vector<Imath::M44d>();
             for (size_t j = 0; j < worlds.size(); ++j) {
@@ -750,9 +753,7 @@ private:
                     const LocalPrimitive& local = m_primitives[size_t(node.mesh)][k];
                     const std::string name =
                         mesh + " primitive " + std::to_string(k) + " (" + place + ")";
-                    const bool morph = !local.targets.empty() &&
-                                       std::any_of(weights.begin(), weights.end(),
-                                                   [](double w) { return w != 0; });
+                    const bool morph = weighted && !local.targets.empty();
                     const bool skinned = !joints.empty() && !local.joints[0].empty();
                     if (!morph && !skinned) {
                         if (!instance(local, worlds[j], name, error))

@@ -276,8 +276,7 @@ float coat_transmittance(const Scene& scene, const Material& m, const Imath::V2f
     float c = m.clearcoat;
     if (m.clearcoat_texture >= 0)
         c *= texture_rgba(scene, m.clearcoat_texture, uv).x;
-    const float k = std::clamp(1.0f - cos, 0.0f, 1.0f);
-    return 1.0f - c * (0.04f + 0.96f * (k * k * k * k * k));
+    return 1.0f - c * coat_fresnel(cos);
 }
 
 // What the extensions add to a vertex's BSDF: KHR_materials_ior and _specular, the
