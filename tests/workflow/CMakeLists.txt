@@ -5,3 +5,12 @@ target_compile_definitions(two_pass_test PRIVATE
     PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
 add_dependencies(two_pass_test pixent-render)
 gtest_discover_tests(two_pass_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
+# Every kind of output, decoded, against the list made before the layout moved:
+# pixels, deep samples and header attributes unchanged.
+find_program(PIXENT_IINFO iinfo REQUIRED)
+find_program(PIXENT_OIIOTOOL oiiotool REQUIRED)
+add_test(NAME workflow.ReferenceOutputs
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reference_outputs.sh
+                 ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PIXENT_BUILD_PLUGIN_DIR}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/reference_outputs.txt)
