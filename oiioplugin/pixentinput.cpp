@@ -1,11 +1,11 @@
 // pixent.imageio: an OpenImageIO reader that shows a deep ray-sample file as the flat
-// float image of its metric maps (CONTRACT section 4). `NAME.pixent` stands for the deep
-// file `NAME`. The maps come from the sampler library; this file only caches and serves
-// them.
+// float image of its metric maps (docs/file-formats.md section 4). `NAME.pixent` stands
+// for the deep file `NAME`. The maps come from the sampler library; this file only caches
+// and serves them.
 #include "oiioplugin/pixent_pvt.h"
 
-#include "sampler/huge_pages.h"
-#include "sampler/memory_limit.h"
+#include "sampler/core/huge_pages.h"
+#include "sampler/core/memory_limit.h"
 
 #include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfIntAttribute.h>

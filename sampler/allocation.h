@@ -1,16 +1,12 @@
-// pixent: the sample-count map (CONTRACT section 5).
+// pixent: the sample-count map's allocation (docs/file-formats.md section 5): the
+// extra rays shared out in proportion to a map.
 #pragma once
 
-#include "sampler/expected.h"
-#include "sampler/exr_output.h"
-
-#include <Imath/ImathBox.h>
+#include "sampler/core/expected.h"
 
 #include <cstdint>
-#include <memory>
 #include <optional>
 #include <span>
-#include <string>
 #include <vector>
 
 namespace pixent {
@@ -35,29 +31,5 @@ struct Allocation {
 // count differs from its exact share by less than one ray (largest remainders).
 Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts,
                     const AllocationOptions& options);
-
-// A flat float EXR with one channel `spp`, written through a temporary file.
-struct SppMapInfo {
-    std::string criterion;
-    std::string source;
-    double budget = 0;
-    uint32_t max_spp = 0;
-    uint64_t given = 0;
-};
-Status write_spp_map(const std::string& path, const Imath::Box2i& data_window,
-                     std::span<const uint32_t> target, const SppMapInfo& info);
-// The same file, left whole at its temporary name until the caller commits it.
-Expected<std::unique_ptr<FloatExrStream>>
-write_spp_map_uncommitted(const std::string& path, const Imath::Box2i& data_window,
-                          std::span<const uint32_t> target, const SppMapInfo& info);
-
-// Reads an spp map back: its data window and its `spp` channel, rounded to integers.
-// Refuses, before reading pixels, a map whose size needs more than `max_memory` bytes
-// (0: no limit).
-struct SppMap {
-    Imath::Box2i data_window;
-    std::vector<uint32_t> spp;
-};
-Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory = 0);
 
 } // namespace pixent

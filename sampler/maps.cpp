@@ -1,7 +1,7 @@
 #include "sampler/maps.h"
 
-#include "sampler/exr_output.h"
-#include "sampler/output_file.h"
+#include "sampler/core/output_file.h"
+#include "sampler/format/exr_output.h"
 
 #include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfIntAttribute.h>
@@ -142,7 +142,7 @@ Status parse_maps_options(std::string_view delta, std::string_view blend,
     return options.validate();
 }
 
-// Every channel of CONTRACT section 4 for one pixel.
+// Every channel of docs/file-formats.md section 4 for one pixel.
 void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
                 float out[kMapChannelCount], PixelEntropies* entropies) {
     thread_local PixelScratch scratch;

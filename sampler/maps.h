@@ -1,11 +1,11 @@
-// pixent: the metric maps of a deep file (CONTRACT section 4), shared by pixent-sample,
-// pixent-render and the OIIO plugin.
+// pixent: the metric maps of a deep file (docs/file-formats.md section 4), shared by
+// pixent-sample, pixent-render and the OIIO plugin.
 #pragma once
 
-#include "sampler/deep_reader.h"
-#include "sampler/expected.h"
-#include "sampler/exr_output.h"
-#include "sampler/huge_pages.h"
+#include "sampler/core/expected.h"
+#include "sampler/core/huge_pages.h"
+#include "sampler/format/deep_reader.h"
+#include "sampler/format/exr_output.h"
 #include "sampler/measures.h"
 
 #include <functional>
@@ -16,7 +16,7 @@
 
 namespace pixent {
 
-// The maps' channels, in CONTRACT section 4's order.
+// The maps' channels, in docs/file-formats.md section 4's order.
 enum class MapChannel {
     R,
     G,
@@ -89,8 +89,8 @@ struct PixelEntropies {
     std::array<double, 4> S{}, H{};
 };
 
-// Every channel of one pixel's maps from its cleaned rays (eq. 1-20, CONTRACT §4).
-// Without geometry (no cos channel), Hg, Qg, Cg, CgB and CgL are 0.
+// Every channel of one pixel's maps from its cleaned rays (eq. 1-20, docs/file-formats.md
+// section 4). Without geometry (no cos channel), Hg, Qg, Cg, CgB and CgL are 0.
 void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
                 float out[kMapChannelCount], PixelEntropies* entropies = nullptr);
 
@@ -132,8 +132,8 @@ struct Maps {
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
                             const ProgressFn& progress = {});
 
-// The maps image: float channels of CONTRACT §4 and the header attributes (options in
-// force, HT/HI). The maps file and the plugin both use it.
+// The maps image: float channels of docs/file-formats.md section 4 and the header
+// attributes (options in force, HT/HI). The maps file and the plugin both use it.
 FloatExrSpec maps_spec(const MapsSummary& summary);
 
 // Writes the maps to `path` through a temporary file in the same folder, renamed when

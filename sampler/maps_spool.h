@@ -4,8 +4,8 @@
 // the image width, not its height, for large images.
 #pragma once
 
-#include "sampler/expected.h"
-#include "sampler/huge_pages.h"
+#include "sampler/core/expected.h"
+#include "sampler/core/huge_pages.h"
 
 #include <cstdio>
 #include <span>

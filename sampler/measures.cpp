@@ -227,8 +227,8 @@ void ImagePlaneEntropy::merge(const ImagePlaneEntropy& o) {
     m_pixels += o.m_pixels;
 }
 
-// With S = 0 the fractions are undefined; as for a pixel (CONTRACT §3), the entropy is
-// then that of the uniform distribution.
+// With S = 0 the fractions are undefined; as for a pixel (docs/file-formats.md section
+// 3), the entropy is then that of the uniform distribution.
 double ImagePlaneEntropy::HT() const {
     if (m_rays < 2)
         return 0;

@@ -1,6 +1,6 @@
 // pixent: the measures of Rigau, Feixas and Sbert, "New contrast measures for pixel
-// supersampling" (CGI 2002), as CONTRACT sections 3 and 4 define them. Equation numbers
-// are the paper's. Entropies are in bits (log base 2), with 0 log 0 = 0.
+// supersampling" (CGI 2002), as docs/file-formats.md sections 3 and 4 define them.
+// Equation numbers are the paper's. Entropies are in bits (log base 2), with 0 log 0 = 0.
 #pragma once
 
 #include <array>
@@ -18,14 +18,14 @@ inline constexpr Rgb kDefaultWeights{0.4, 0.3, 0.6};
 // CgL (eq. 19) is capped here, and takes this value where pmin = 0.
 inline constexpr double kLogContrastCap = 10.0;
 
-// A ray as the measures see it, after the cleaning of CONTRACT section 2.
+// A ray as the measures see it, after the cleaning of docs/file-formats.md section 2.
 struct Ray {
     std::array<float, 3> colour{0, 0, 0}; // finite and >= 0
     float distance = 0;                   // +inf for a miss
     float cos = 0;                        // in [0, 1]; 0 for a miss
 };
 
-// Counts what the cleaning of CONTRACT section 2 had to repair.
+// Counts what the cleaning of docs/file-formats.md section 2 had to repair.
 struct CleaningCounts {
     uint64_t bad_colour = 0; // NaN, infinite or negative colour values set to 0
 };
@@ -77,9 +77,9 @@ double weighted_colour_contrast(const Rgb& contrast, const Rgb& mean, const Rgb&
 // δ·colour + (1 - δ)·geometry (eq. 20).
 double colour_geometry_contrast(double delta, double colour, double geometry);
 
-// Not in the paper: the noise estimate of variance-driven renderers (CONTRACT §4 `var`).
-// se_k = sqrt(Σ_i (v_ik - m_k)² / (n (n - 1))), S = Σ_k m_k,
-// var = Σ_k se_k / (1e-4 + (S < 1 ? √S : S)); 0 where n < 2.
+// Not in the paper: the noise estimate of variance-driven renderers (docs/file-formats.md
+// section 4 `var`). se_k = sqrt(Σ_i (v_ik - m_k)² / (n (n - 1))), S = Σ_k m_k, var = Σ_k
+// se_k / (1e-4 + (S < 1 ? √S : S)); 0 where n < 2.
 double variance_estimate(std::span<const Ray> rays);
 
 // Mean ray colour per channel, not clamped (the flattened image).

@@ -1,17 +1,19 @@
-# libpixent_tracer: glTF scene, camera, materials, sequence, integrator, deep writer
-file(GLOB PIXENT_LOADER_SOURCES CONFIGURE_DEPENDS
-     ${CMAKE_CURRENT_SOURCE_DIR}/scene.cpp ${CMAKE_CURRENT_SOURCE_DIR}/gltf_*.cpp)
+# libpixent_tracer: the scene and its glTF loader (gltf/), the camera, the Embree scene,
+# the path tracer (kernel/), rendering, and the passes (tracer.h)
+file(GLOB PIXENT_LOADER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gltf/*.cpp)
 
 add_library(pixent_tracer STATIC
-    bsdf.cpp
-    deep_writer.cpp
+    camera.cpp
     embree_scene.cpp
-    integrator.cpp
     output_file.cpp
-    paths.cpp
     render.cpp
-    sequence.cpp
-    view.cpp
+    render_scene.cpp
+    scene.cpp
+    tracer.cpp
+    kernel/bsdf.cpp
+    kernel/integrator.cpp
+    kernel/paths.cpp
+    kernel/sequence.cpp
     ${PIXENT_LOADER_SOURCES})
 target_include_directories(pixent_tracer PUBLIC ${PROJECT_SOURCE_DIR})
 # The BSDF and the path arithmetic are one template for one lane and for the eight of a
@@ -23,9 +25,9 @@ target_compile_options(pixent_tracer PRIVATE -ffp-contract=off)
 # the BSDF and the packet path tracer built once more (paths_avx2.cpp, which turns the
 # target on with a pragma for them alone; integrator.cpp's trace_rays calls it).
 if(PIXENT_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
-    target_sources(pixent_tracer PRIVATE sequence_lanes.cpp paths_avx2.cpp)
-    set_source_files_properties(sequence_lanes.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
-    set_source_files_properties(sequence.cpp PROPERTIES COMPILE_DEFINITIONS
+    target_sources(pixent_tracer PRIVATE kernel/sequence_lanes.cpp kernel/paths_avx2.cpp)
+    set_source_files_properties(kernel/sequence_lanes.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
+    set_source_files_properties(kernel/sequence.cpp PROPERTIES COMPILE_DEFINITIONS
         PIXENT_AVX2_LANES=1)
     # For integrator.cpp's dispatch and the tests that compare the two builds
     target_compile_definitions(pixent_tracer PUBLIC PIXENT_AVX2_PATHS=1)
@@ -34,11 +36,11 @@ if(PIXENT_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
     add_custom_command(TARGET pixent_tracer PRE_LINK
         COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DOBJDUMP=${CMAKE_OBJDUMP}
             "-DOBJECT=$<FILTER:$<TARGET_OBJECTS:pixent_tracer>,INCLUDE,paths_avx2>"
-            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_avx2_object.cmake
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/kernel/check_avx2_object.cmake
         COMMENT "Checking that the AVX2 path tracer is reached only through its dispatch"
         VERBATIM)
 endif()
-target_link_libraries(pixent_tracer PUBLIC
+target_link_libraries(pixent_tracer PUBLIC pixent_format pixent_core
     TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath embree TBB::tbb)
 # KHR_draco_mesh_compression, decoded by Draco. Debian's libdraco bundles a tinygltf and
 # stb of its own (for its glTF tools), built differently from libtinygltf: linked
@@ -55,8 +57,8 @@ add_custom_command(OUTPUT ${PIXENT_DRACO_ARCHIVE}
         gltf_decoder.cc.o gltf_encoder.cc.o gltf_utils.cc.o mesh_io.cc.o scene_io.cc.o
     COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DARCHIVE=${PIXENT_DRACO_ARCHIVE}.tmp
         -DOUTPUT=${PIXENT_DRACO_ARCHIVE}
-        -P ${CMAKE_CURRENT_SOURCE_DIR}/check_draco_archive.cmake
-    DEPENDS $<TARGET_FILE:draco::draco_static> check_draco_archive.cmake
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/gltf/check_draco_archive.cmake
+    DEPENDS $<TARGET_FILE:draco::draco_static> gltf/check_draco_archive.cmake
     COMMENT "Draco's archive without its glTF members")
 add_custom_target(pixent_draco_archive DEPENDS ${PIXENT_DRACO_ARCHIVE})
 add_library(pixent_draco INTERFACE)
@@ -68,17 +70,15 @@ target_link_libraries(pixent_tracer PRIVATE pixent_draco nlohmann_json::nlohmann
     meshoptimizer::meshoptimizer)
 
 add_executable(pixent-trace cmd/pixent_trace.cpp)
-target_link_libraries(pixent-trace PRIVATE pixent_tracer pixent_cli pixent_zlib)
+target_link_libraries(pixent-trace PRIVATE pixent_tracer pixent_zlib)
 target_compile_definitions(pixent-trace PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 install(TARGETS pixent-trace RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-# The two-pass workflow and the passes it shares with pixent-trace.
-target_sources(pixent_tracer PRIVATE pass.cpp)
 target_compile_definitions(pixent_tracer PRIVATE
     PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-target_link_libraries(pixent_tracer PUBLIC pixent_images)
+# The adaptive workflow: the tracer, the processor and its heat maps
 add_executable(pixent-render cmd/pixent_render.cpp)
-target_link_libraries(pixent-render PRIVATE pixent_tracer pixent_cli pixent_zlib)
+target_link_libraries(pixent-render PRIVATE pixent_tracer pixent_images pixent_zlib)
 target_compile_definitions(pixent-render PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 install(TARGETS pixent-render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,6 +1,6 @@
 #include "tracer/embree_scene.h"
 
-#include "tracer/sequence.h"
+#include "tracer/kernel/sequence.h"
 
 #include <cstring>
 

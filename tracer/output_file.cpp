@@ -1,6 +1,6 @@
 #include "tracer/output_file.h"
 
-#include "sampler/output_file.h"
+#include "sampler/core/output_file.h"
 
 #include <OpenEXR/ImfThreading.h>
 #include <OpenImageIO/imagebuf.h>

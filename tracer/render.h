@@ -3,8 +3,8 @@
 // next rows are traced.
 #pragma once
 
-#include "tracer/integrator.h"
-#include "tracer/view.h"
+#include "tracer/camera.h"
+#include "tracer/kernel/integrator.h"
 
 #include <functional>
 #include <optional>
@@ -23,22 +23,6 @@ using RayRequest = std::function<PixelRays(int x, int y)>;
 // Every pixel asks for rays [0, spp): a uniform first pass.
 RayRequest uniform_rays(uint32_t spp);
 
-// The samples of rows [y_begin, y_end), each pixel's in ray-index order.
-struct RowBlock {
-    int y_begin = 0, y_end = 0, width = 0;
-    std::vector<size_t> offsets;    // (y_end - y_begin) * width + 1, into samples
-    std::vector<RaySample> samples; // pixel (x, y): [offsets[k], offsets[k + 1]), k = (y
-                                    // - y_begin) * width + x
-    size_t pixel_index(int x, int y) const {
-        return size_t(y - y_begin) * size_t(width) + size_t(x);
-    }
-    const RaySample* begin(int x, int y) const {
-        return samples.data() + offsets[pixel_index(x, y)];
-    }
-    const RaySample* end(int x, int y) const {
-        return samples.data() + offsets[pixel_index(x, y) + 1];
-    }
-};
 // Receives blocks top to bottom, one at a time; returns false with `error`
 // set to stop the render.
 using RowSink = std::function<bool(const RowBlock& block, std::string& error)>;

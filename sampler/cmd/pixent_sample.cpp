@@ -1,13 +1,14 @@
 // pixent-sample: deep ray samples in, the paper's metric maps and a sample-count map out.
 
 #include "sampler/allocation.h"
-#include "sampler/cmd/cli.h"
-#include "sampler/cmd/images_loader.h"
-#include "sampler/exr_output.h"
+#include "sampler/core/cli.h"
+#include "sampler/core/memory_limit.h"
+#include "sampler/core/output_file.h"
+#include "sampler/format/exr_output.h"
+#include "sampler/format/spp_map.h"
+#include "sampler/images/images_loader.h"
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
-#include "sampler/memory_limit.h"
-#include "sampler/output_file.h"
 
 #include <OpenEXR/ImfThreading.h>
 #include <OpenImageIO/argparse.h>
@@ -64,7 +65,7 @@ int main(int argc, const char** argv) {
         positional.emplace_back(a[0]);
     });
     ap.arg("--maps %s:MAPS.exr", &maps_path)
-        .help("Write the metric maps (CONTRACT section 4)");
+        .help("Write the metric maps (docs/file-formats.md section 4)");
     ap.arg("-o %s:SPP.exr", &spp_path).help("Write the sample-count map");
     ap.arg("--criterion %s:MAP", &criterion_name)
         .help("Map that shares the rays out (blend)");

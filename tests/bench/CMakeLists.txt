@@ -8,7 +8,7 @@ add_library(pixent_bench_util STATIC child_run.cpp)
 target_include_directories(pixent_bench_util PUBLIC ${PROJECT_SOURCE_DIR})
 
 add_executable(bench-tracer tracer_bench.cpp)
-target_link_libraries(bench-tracer PRIVATE pixent_tracer pixent_cli pixent_zlib
+target_link_libraries(bench-tracer PRIVATE pixent_tracer pixent_core pixent_zlib
     pixent_bench_util)
 target_compile_definitions(bench-tracer PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"

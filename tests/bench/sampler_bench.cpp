@@ -1,8 +1,8 @@
 // bench-sampler: how much pixent-sample costs over merely reading its input. Writes a
-// deep file of 8 rays a pixel in the contract's layout (CONTRACT section 2), times
-// `pixent-sample --maps M.exr -o S.exr --threads 2` on it against a bare OpenEXR read of
-// the same file with the same two threads, and reports pixent-sample's peak memory at
-// 1080p and at 2160p. Prints figures; asserts nothing.
+// deep file of 8 rays a pixel in the contract's layout (docs/file-formats.md section 2),
+// times `pixent-sample --maps M.exr -o S.exr --threads 2` on it against a bare OpenEXR
+// read of the same file with the same two threads, and reports pixent-sample's peak
+// memory at 1080p and at 2160p. Prints figures; asserts nothing.
 #include "tests/bench/child_run.h"
 #include "tests/sampler/deep_fixture.h"
 

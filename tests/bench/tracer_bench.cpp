@@ -5,14 +5,14 @@
 // runs it (start-up, flat image and all).
 //
 //     bench-tracer [--threads N] [--width W] [--deep-width W] [--only throughput|deep]
-#include "sampler/cmd/cli.h"
+#include "sampler/core/cli.h"
+#include "sampler/format/deep_writer.h"
 #include "tests/bench/child_run.h"
-#include "tracer/deep_writer.h"
+#include "tracer/kernel/paths.h"
+#include "tracer/kernel/sequence.h"
 #include "tracer/output_file.h"
-#include "tracer/paths.h"
 #include "tracer/render.h"
 #include "tracer/scene.h"
-#include "tracer/sequence.h"
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>

@@ -14,5 +14,5 @@ gtest_discover_tests(pixent_sample_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # The programs' heap settings and the huge-page advice.
 add_executable(memory_test memory_test.cpp)
-target_link_libraries(memory_test PRIVATE pixent_cli GTest::gtest_main)
+target_link_libraries(memory_test PRIVATE pixent_core GTest::gtest_main)
 gtest_discover_tests(memory_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

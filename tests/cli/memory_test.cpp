@@ -1,7 +1,7 @@
 // The programs' heap settings (keep_freed_memory) and the huge-page advice: what the
 // kernel records for the memory, read back from /proc/self/smaps.
-#include "sampler/cmd/cli.h"
-#include "sampler/huge_pages.h"
+#include "sampler/core/cli.h"
+#include "sampler/core/huge_pages.h"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // pixent-sample as a user runs it: the real binary through the shell, its exit status,
-// its stderr, and the files it leaves behind (CONTRACT sections 1, 4 and 5).
+// its stderr, and the files it leaves behind (docs/file-formats.md sections 1, 4 and 5).
 #include "sampler/maps.h"
 #include "tests/sampler/deep_fixture.h"
 
@@ -335,9 +335,10 @@ TEST(PixentSample, RealDeepFilesWarnOnceAndMakeTheColourMaps) {
     }
 }
 
-// The sample-count map of CONTRACT section 5, checked against the maps file's own
-// criterion channel: E = round(B·P) extra rays in all, each pixel's extra count within
-// one ray of its share E·m_i/Σm (where no cap binds), and k_i <= target <= max-spp.
+// The sample-count map of docs/file-formats.md section 5, checked against the maps file's
+// own criterion channel: E = round(B·P) extra rays in all, each pixel's extra count
+// within one ray of its share E·m_i/Σm (where no cap binds), and k_i <= target <=
+// max-spp.
 void expect_allocation(const Image& maps, const Image& spp, const std::string& criterion,
                        double budget, uint32_t max_spp) {
     ASSERT_EQ(spp.spec.nchannels, 1);
@@ -423,7 +424,8 @@ TEST(PixentSample, DefaultRunPrintsASummaryAndNoProgressBarOffATerminal) {
 }
 
 // The maps file pixent-sample writes through its spool holds, pixel for pixel, what the
-// library computes in memory (CONTRACT section 4; the plugin presents the latter).
+// library computes in memory (docs/file-formats.md section 4; the plugin presents the
+// latter).
 TEST(PixentSample, MapsFileEqualsTheLibrarysMaps) {
     const fs::path dir = test_dir();
     // Taller than one 64-row block of the writer and wider than one chunk's pixels.

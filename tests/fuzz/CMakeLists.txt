@@ -22,7 +22,8 @@ if(PIXENT_FUZZ)
     endif()
     set(_sanitize -fsanitize=address,undefined -fno-sanitize-recover=undefined
                   -fno-omit-frame-pointer -g)
-    foreach(_lib pixent_sampler pixent_tracer pixent_imageio pixent_fuzz_entry)
+    foreach(_lib pixent_core pixent_format pixent_sampler pixent_tracer pixent_imageio
+                 pixent_fuzz_entry)
         if(TARGET ${_lib})
             target_compile_options(${_lib} PRIVATE ${_sanitize} -fsanitize=fuzzer-no-link)
         endif()

@@ -1,11 +1,12 @@
 #include "tests/fuzz/fuzz_entry.h"
 
 #include "sampler/allocation.h"
-#include "sampler/deep_reader.h"
+#include "sampler/format/deep_reader.h"
+#include "sampler/format/spp_map.h"
 #include "sampler/maps.h"
-#include "tracer/integrator.h"
+#include "tracer/camera.h"
+#include "tracer/kernel/integrator.h"
 #include "tracer/scene.h"
-#include "tracer/view.h"
 
 #include <OpenEXR/ImfThreading.h>
 #include <OpenImageIO/imageio.h>

@@ -1,5 +1,5 @@
-// Small deep ray-sample files (CONTRACT section 2) whose measures are known by hand,
-// written by the plugin tests themselves.
+// Small deep ray-sample files (docs/file-formats.md section 2) whose measures are known
+// by hand, written by the plugin tests themselves.
 #pragma once
 
 #include <cmath>
@@ -37,7 +37,7 @@ struct DeepFixture {
 DeepFixture reference_fixture();
 
 // Writes `fixture` as a ZIPS-compressed deep scanline OpenEXR file, samples sorted front
-// to back, A = 1/(n-i) and R, G, B premultiplied by it (CONTRACT section 2).
+// to back, A = 1/(n-i) and R, G, B premultiplied by it (docs/file-formats.md section 2).
 void write_deep_fixture(const std::string& path, const DeepFixture& fixture);
 
 // A flat float RGBA OpenEXR file, to check the plugin refuses non-deep input.

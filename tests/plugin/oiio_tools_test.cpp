@@ -152,7 +152,7 @@ TEST_F(OiioToolsTest, OutputEqualsTheMapsOfPixentSample) {
             << name;
         EXPECT_EQ(c.spec.metadata_val(*mine), a.spec.metadata_val(attr)) << name;
     }
-    // delta, weights, blend, HT, HI, HTg, HIg at least (CONTRACT section 4).
+    // delta, weights, blend, HT, HI, HTg, HIg at least (docs/file-formats.md section 4).
     EXPECT_GE(attributes, 7);
     for (const OIIO::ParamValue& attr : c.spec.extra_attribs)
         EXPECT_NE(a.spec.find_attribute(attr.name().string()), nullptr)

@@ -28,8 +28,8 @@ std::string quote(const std::string& word);
 std::vector<std::string> lines_starting_with(const std::string& text,
                                              const std::string& prefix);
 
-// The contract's channel list of the maps (CONTRACT section 4), spelled out here so
-// that a change in the library cannot move the test with it.
+// The contract's channel list of the maps (docs/file-formats.md section 4), spelled out
+// here so that a change in the library cannot move the test with it.
 const std::vector<std::string>& contract_channels();
 
 // Binary entropy in bits, h(x) = -x log2 x - (1 - x) log2 (1 - x), for expected values.

@@ -4,7 +4,7 @@ foreach(_test measures allocation)
     gtest_discover_tests(${_test}_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endforeach()
 
-# Deep ray-sample files written by the tests (CONTRACT section 2); other test folders
+# Deep ray-sample files written by the tests (docs/file-formats.md section 2); other test folders
 # link it too.
 add_library(pixent_test_fixture STATIC deep_fixture.cpp)
 target_include_directories(pixent_test_fixture PUBLIC ${PROJECT_SOURCE_DIR})

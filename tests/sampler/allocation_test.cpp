@@ -1,4 +1,5 @@
-// The allocation rules of CONTRACT section 5, checked against shares computed here.
+// The allocation rules of docs/file-formats.md section 5, checked against shares computed
+// here.
 
 #include "sampler/allocation.h"
 

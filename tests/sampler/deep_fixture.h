@@ -1,5 +1,5 @@
-// Deep ray-sample files in the layout of CONTRACT section 2, written by the tests
-// themselves from rays they choose, and what pixent must read back from them.
+// Deep ray-sample files in the layout of docs/file-formats.md section 2, written by the
+// tests themselves from rays they choose, and what pixent must read back from them.
 #pragma once
 
 #include "sampler/measures.h"
@@ -65,9 +65,9 @@ struct StoredRay {
 };
 StoredRay stored_ray(const FixtureRay& ray, int i, int n, const FixtureOptions& options);
 
-// The cleaned rays pixent's measures must see for a pixel's rays (CONTRACT section 2):
-// colour R/A where A is present and > 0 else R, distance from `distance` or else Z,
-// cos 0 without a cos channel; all through pixent::clean_ray.
+// The cleaned rays pixent's measures must see for a pixel's rays (docs/file-formats.md
+// section 2): colour R/A where A is present and > 0 else R, distance from `distance` or
+// else Z, cos 0 without a cos channel; all through pixent::clean_ray.
 std::vector<Ray> cleaned_rays(const std::vector<FixtureRay>& rays,
                               const FixtureOptions& options,
                               CleaningCounts* counts = nullptr);

@@ -1,10 +1,11 @@
-// The maps file (CONTRACT section 4) of deep files the test writes from its own random
-// rays: every channel of every pixel, read back through OIIO, against pixel_maps on the
-// same rays cleaned as CONTRACT section 2 says; the header's entropies against eq. 5
-// and 7 computed directly; and the same results whatever the chunk size or thread count.
-#include "sampler/deep_reader.h"
-#include "sampler/exr_output.h"
-#include "sampler/images_module.h"
+// The maps file (docs/file-formats.md section 4) of deep files the test writes from its
+// own random rays: every channel of every pixel, read back through OIIO, against
+// pixel_maps on the same rays cleaned as docs/file-formats.md section 2 says; the
+// header's entropies against eq. 5 and 7 computed directly; and the same results whatever
+// the chunk size or thread count.
+#include "sampler/format/deep_reader.h"
+#include "sampler/format/exr_output.h"
+#include "sampler/images/images_module.h"
 #include "sampler/maps.h"
 #include "tests/sampler/deep_fixture.h"
 

@@ -1,5 +1,6 @@
 // Analytic tests of the measures: every expected value is worked out by hand from the
-// paper's equations (or CONTRACT section 3's edge rules), not taken from the code.
+// paper's equations (or docs/file-formats.md section 3's edge rules), not taken from the
+// code.
 
 #include "sampler/maps.h"
 #include "sampler/measures.h"

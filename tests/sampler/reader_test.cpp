@@ -1,6 +1,6 @@
 // The deep reader on files the test writes (every sample back as the file stores it,
 // whatever the layout and chunk size) and on the real deep files of data/deep.
-#include "sampler/deep_reader.h"
+#include "sampler/format/deep_reader.h"
 #include "sampler/maps.h"
 #include "tests/sampler/deep_fixture.h"
 

@@ -1,8 +1,8 @@
 // The Lambert + GGX surface model: densities that integrate to one, sampling
 // consistent with them, and the closed forms of the Lambert lobe, of the specular lobe
 // and of glTF's fresnel_mix of the two.
-#include "tracer/bsdf.h"
-#include "tracer/sequence.h"
+#include "tracer/kernel/bsdf.h"
+#include "tracer/kernel/sequence.h"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // pixent-trace as a user runs it: help, version, errors, outputs that do not
 // depend on the thread count, temporary files that never stay behind.
-#include "sampler/deep_reader.h"
+#include "sampler/format/deep_reader.h"
 #include "tests/tracer/gltf_fixture.h"
 #include "tests/tracer/tool_run.h"
 

@@ -1,4 +1,4 @@
-// The deep ray-sample file against CONTRACT section 2: channels and types,
+// The deep ray-sample file against docs/file-formats.md section 2: channels and types,
 // header attributes, sort order, alpha, geometry channels, and flattening
 // (our own mean and the real oiiotool --flatten) equal to the flat image.
 #include "tracer/scene.h"

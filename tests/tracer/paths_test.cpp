@@ -2,9 +2,9 @@
 // baseline build's bits, on the scenes in data/ and on materials that take the BSDF's
 // other branches (metal, KHR_materials_ior and _specular, transmission, clear coats,
 // punctual lights, textures).
-#include "tracer/paths.h"
+#include "tracer/camera.h"
+#include "tracer/kernel/paths.h"
 #include "tracer/scene.h"
-#include "tracer/view.h"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // The per-pixel sequence: stratification of prefixes, and rays that depend
 // only on (seed, pixel, index).
-#include "tracer/sequence.h"
+#include "tracer/kernel/sequence.h"
 
 #include <gtest/gtest.h>
 

@@ -1,7 +1,7 @@
-// The second pass (CONTRACT section 6) and the pixent-render workflow.
+// The second pass (docs/file-formats.md section 6) and the pixent-render workflow.
 
-#include "sampler/deep_reader.h"
-#include "tracer/pass.h"
+#include "sampler/format/deep_reader.h"
+#include "tracer/tracer.h"
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
@@ -172,7 +172,7 @@ TEST(SecondPass, NonUniformMap) {
                 ASSERT_LE(d.channels[int(DeepChannel::Z)][s - 1],
                           d.channels[int(DeepChannel::Z)][s]);
             }
-            // A = 1/(n - i) (CONTRACT section 2)
+            // A = 1/(n - i) (docs/file-formats.md section 2)
             ASSERT_FLOAT_EQ(d.channels[int(DeepChannel::A)][s],
                             1.f / float(d.counts[p] - i));
             for (int k = 0; k < 3; ++k)

@@ -3,13 +3,14 @@
 // the extra rays where the chosen contrast map says they matter.
 
 #include "sampler/allocation.h"
-#include "sampler/cmd/cli.h"
-#include "sampler/heat_maps.h"
+#include "sampler/core/cli.h"
+#include "sampler/core/memory_limit.h"
+#include "sampler/format/spp_map.h"
+#include "sampler/images/heat_maps.h"
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
-#include "sampler/memory_limit.h"
 #include "tracer/output_file.h"
-#include "tracer/pass.h"
+#include "tracer/tracer.h"
 
 #include <OpenImageIO/argparse.h>
 #include <OpenImageIO/imagebuf.h>

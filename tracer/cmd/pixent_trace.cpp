@@ -1,11 +1,11 @@
 // pixent-trace: renders a glTF scene with the Embree path tracer, writing the flat
 // image and, optionally, the deep file of every ray. With a sample-count map it is
 // the second pass: each pixel gets the map's count, continuing a deep file's rays.
-#include "sampler/allocation.h"
-#include "sampler/cmd/cli.h"
-#include "sampler/memory_limit.h"
+#include "sampler/core/cli.h"
+#include "sampler/core/memory_limit.h"
+#include "sampler/format/spp_map.h"
 #include "tracer/output_file.h"
-#include "tracer/pass.h"
+#include "tracer/tracer.h"
 
 #include <OpenImageIO/argparse.h>
 
@@ -69,7 +69,8 @@ int main(int argc, const char** argv) {
         .help("Flat image: the mean of each pixel's rays. .exr = linear float RGB, "
               ".png/.jpg = sRGB 8 bit");
     ap.arg("--deep %s:DEEP", &deep_path)
-        .help("Deep OpenEXR file with one sample per ray (pixent CONTRACT section 2)");
+        .help("Deep OpenEXR file with one sample per ray (pixent docs/file-formats.md "
+              "section 2)");
     ap.arg("--spp %d:N", &spp).help("Rays per pixel (default 8)");
     ap.arg("--spp-map %s:SPP.exr", &spp_map_path)
         .help("Sample-count map: each pixel gets its 'spp' count of rays in all");

@@ -8,10 +8,10 @@ add_library(pixent_quality STATIC
     study.cpp
     study_scene.cpp)
 target_include_directories(pixent_quality PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_quality PUBLIC pixent_tracer pixent_sampler)
+target_link_libraries(pixent_quality PUBLIC pixent_tracer pixent_images)
 
 add_executable(pixent-quality-study cmd/pixent_quality_study.cpp)
-target_link_libraries(pixent-quality-study PRIVATE pixent_quality pixent_cli)
+target_link_libraries(pixent-quality-study PRIVATE pixent_quality pixent_core)
 target_compile_definitions(pixent-quality-study PRIVATE
     PIXENT_VERSION="${PROJECT_VERSION}")
 

@@ -1,6 +1,6 @@
 #include "tests/bench/quality/figures.h"
 
-#include "sampler/heat_maps.h"
+#include "sampler/images/heat_maps.h"
 
 #include <OpenImageIO/imagebufalgo.h>
 

@@ -2,7 +2,7 @@
 // sample-count maps of the criteria against the oracle's.
 #pragma once
 
-#include "sampler/expected.h"
+#include "sampler/core/expected.h"
 #include "tests/bench/quality/study.h"
 
 #include <string>

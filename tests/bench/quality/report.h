@@ -2,7 +2,7 @@
 // behind the plot, and a TSV of every run.
 #pragma once
 
-#include "sampler/expected.h"
+#include "sampler/core/expected.h"
 #include "tests/bench/quality/study.h"
 
 #include <string>

@@ -1,7 +1,7 @@
 #include "tests/bench/quality/study.h"
 
 #include "sampler/allocation.h"
-#include "tracer/pass.h"
+#include "tracer/tracer.h"
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imageio.h>
@@ -120,7 +120,7 @@ Status write_reference(const std::string& path, const PixelStatistics& s) {
 }
 
 // Every map channel of every pixel from the first counts[p] rays, as pixent-sample
-// computes them (pixel_maps of CONTRACT §3-4), pixel-interleaved.
+// computes them (pixel_maps of docs/file-formats.md section 3-4), pixel-interleaved.
 std::vector<float> all_maps(const RayBank& bank, std::span<const uint32_t> counts,
                             const MapsOptions& options) {
     std::vector<float> out(bank.pixels() * kMapChannelCount);

@@ -3,7 +3,7 @@
 // oracle's Neyman allocation, each against a cached reference.
 #pragma once
 
-#include "sampler/expected.h"
+#include "sampler/core/expected.h"
 #include "sampler/maps.h"
 #include "tests/bench/quality/metrics.h"
 #include "tests/bench/quality/study_scene.h"
@@ -55,7 +55,7 @@ std::vector<float> proposal_map(const RayBank& bank, std::span<const uint32_t> c
 const std::vector<MapsOptions>& maps_option_sets();
 // Every criterion the study runs, default first.
 const std::vector<Criterion>& study_criteria();
-int default_criterion(); // blend CB+CgB, δ 0.5 (CONTRACT §4's default)
+int default_criterion(); // blend CB+CgB, δ 0.5 (docs/file-formats.md section 4's default)
 int oracle_criterion();  // the plain Neyman oracle, the anchor of the oracle gain
 
 // One run on one seed.

@@ -1,6 +1,6 @@
 #include "tests/bench/quality/study_scene.h"
 
-#include "tracer/view.h"
+#include "tracer/camera.h"
 
 #include <tbb/parallel_for.h>
 

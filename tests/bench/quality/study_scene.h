@@ -3,7 +3,7 @@
 // adaptive, over several passes) is the first n_p rays of every pixel p.
 #pragma once
 
-#include "sampler/expected.h"
+#include "sampler/core/expected.h"
 #include "sampler/measures.h"
 #include "tracer/render.h"
 #include "tracer/scene.h"
@@ -52,7 +52,7 @@ Expected<PixelStatistics> trace_statistics(const StudyScene& scene, uint32_t see
                                            const Progress& progress);
 
 // Every ray traced so far in each pixel, cleaned as the processor cleans them
-// (CONTRACT section 2), in sequence order.
+// (docs/file-formats.md section 2), in sequence order.
 class RayBank {
 public:
     RayBank(const StudyScene& scene, uint32_t seed);

@@ -1,7 +1,7 @@
 // pixent-quality-study: the equal-ray quality study of every criterion against uniform
 // sampling, on every scene given, written to RESULTS.md with its figures.
 
-#include "sampler/cmd/cli.h"
+#include "sampler/core/cli.h"
 #include "tests/bench/quality/figures.h"
 #include "tests/bench/quality/report.h"
 #include "tests/bench/quality/study.h"

@@ -1,0 +1,22 @@
+# pixent_core: the foundations below both libraries (status, atomic outputs, the memory
+# limit, the command line). They include no header of pixent's libraries
+# (check_layers.cmake).
+add_library(pixent_core STATIC cli.cpp memory_limit.cpp output_file.cpp)
+target_include_directories(pixent_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(pixent_core PUBLIC OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR TBB::tbb)
+
+# zlib's one-shot calls through ISA-L's igzip and libdeflate, for executables to
+# link: OpenEXR's ZIP codecs then inflate in about half the time and deflate at
+# level 1 in about a seventh (docs/performance.md).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+pkg_check_modules(LIBISAL REQUIRED IMPORTED_TARGET libisal)
+find_package(ZLIB REQUIRED)
+add_library(pixent_zlib OBJECT zlib_oneshot.cpp)
+target_link_libraries(pixent_zlib PUBLIC PkgConfig::LIBDEFLATE PkgConfig::LIBISAL ZLIB::ZLIB
+                                         ${CMAKE_DL_LIBS})
+# Exported by name, so the dynamic linker binds libOpenEXR's calls to them.
+target_link_options(pixent_zlib INTERFACE
+    "LINKER:--export-dynamic-symbol=compress"
+    "LINKER:--export-dynamic-symbol=compress2"
+    "LINKER:--export-dynamic-symbol=uncompress")

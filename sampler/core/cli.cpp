@@ -1,0 +1,167 @@
+#include "sampler/core/cli.h"
+
+#include "sampler/core/huge_pages.h"
+
+#include <OpenEXR/ImfThreading.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include <algorithm>
+#include <climits>
+#include <csignal>
+#include <cstdint>
+#include <cstdlib>
+#include <malloc.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+namespace pixent::cli {
+
+ProgressBar::ProgressBar(std::string label, bool enabled)
+    : m_label(std::move(label)), m_enabled(enabled && ::isatty(STDERR_FILENO)),
+      m_start(std::chrono::steady_clock::now()), m_last(m_start) {}
+
+ProgressBar::~ProgressBar() {
+    done();
+}
+
+void ProgressBar::update(double fraction) {
+    if (!m_enabled)
+        return;
+    std::lock_guard<std::mutex> lock(m_mutex);
+    const auto now = std::chrono::steady_clock::now();
+    if (m_drawn && fraction < 1 && now - m_last < std::chrono::milliseconds(100))
+        return;
+    m_last = now;
+    m_drawn = true;
+    fraction = std::clamp(fraction, 0.0, 1.0);
+    const double elapsed = std::chrono::duration<double>(now - m_start).count();
+    const double eta = fraction > 0 ? elapsed * (1 - fraction) / fraction : 0;
+    const int width = 30, filled = int(fraction * width + 0.5);
+    std::fprintf(stderr, "\r%s [%.*s%*s] %3d%%  ETA %4.0fs ", m_label.c_str(), filled,
+                 "##############################", width - filled, "",
+                 int(fraction * 100), eta);
+    std::fflush(stderr);
+}
+
+void ProgressBar::done() {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    if (m_enabled && m_drawn) {
+        std::fprintf(stderr, "\r%*s\r", int(m_label.size()) + 52, "");
+        std::fflush(stderr);
+    }
+    m_drawn = false;
+}
+
+void keep_freed_memory() {
+    // Blocks up to 32 MiB (glibc's largest threshold) come from the heap, and the heap
+    // is not trimmed while the program runs.
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, INT_MAX);
+    // One arena: each thread's own would be a fresh 64 MiB mapping without the advice.
+    // The threads allocate per block, not per pixel, so they hardly contend for it.
+    mallopt(M_ARENA_MAX, 1);
+
+    // Grow the heap in blocks below the mmap threshold, so they are contiguous heap,
+    // advise huge pages on the whole span, and free them back into the heap's top.
+    // Not under an address-space limit, which the kept span would count against.
+    struct rlimit as {};
+    if (getrlimit(RLIMIT_AS, &as) != 0 || as.rlim_cur != RLIM_INFINITY)
+        return;
+    constexpr size_t block = 16 << 20, blocks = 16;
+    void* grown[blocks] = {};
+    uintptr_t lo = UINTPTR_MAX, hi = 0;
+    for (size_t i = 0; i < blocks; ++i) {
+        grown[i] = std::malloc(block);
+        if (!grown[i])
+            break;
+        lo = std::min(lo, uintptr_t(grown[i]));
+        hi = std::max(hi, uintptr_t(grown[i]) + block);
+    }
+    if (hi > lo)
+        advise_huge_pages(reinterpret_cast<void*>(lo), hi - lo);
+    for (void* p : grown)
+        std::free(p);
+}
+
+Threads::Threads(int threads) {
+    const int cores = int(tbb::info::default_concurrency());
+    m_count = threads > 0 ? threads : cores;
+    m_control = std::make_unique<tbb::global_control>(
+        tbb::global_control::max_allowed_parallelism, size_t(m_count));
+    Imf::setGlobalThreadCount(m_count);
+}
+
+Threads::~Threads() = default;
+
+int usage_error(const char* program, const std::string& message) {
+    std::fprintf(stderr, "%s: %s (see --help)\n", program, message.c_str());
+    return 2;
+}
+
+void add_common_options(OIIO::ArgParse& ap, CommonOptions& o) {
+    ap.arg("--threads %d:N", &o.threads).help("Threads (0: all cores)");
+    ap.arg("--quiet", &o.quiet).help("No progress bar, no summary");
+    ap.arg("--help", &o.help).help("Print this help and exit");
+    ap.arg("--version", &o.version).help("Print the version and exit");
+}
+
+std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char** argv,
+                                      const char* program, const char* version,
+                                      const CommonOptions& o) {
+    if (ap.parse_args(argc, argv) < 0)
+        return usage_error(program, ap.geterror());
+    if (o.help) {
+        ap.print_help();
+        return 0;
+    }
+    if (o.version) {
+        std::printf("%s %s\n", program, version);
+        return 0;
+    }
+    if (o.threads < 0)
+        return usage_error(program, "--threads: must be 0 or more");
+    return std::nullopt;
+}
+
+int fail(const char* program, const std::string& message) {
+    std::fprintf(stderr, "%s: %s\n", program, message.c_str());
+    return 1;
+}
+
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+volatile std::sig_atomic_t g_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free, "the signal handler needs it");
+
+extern "C" void on_interrupt(int signal) {
+    g_signal = signal;
+    g_interrupted.store(true);
+}
+
+} // namespace
+
+void install_interrupt_handler() {
+    struct sigaction action {};
+    action.sa_handler = &on_interrupt;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND; // a second Ctrl-C ends the program at once
+    ::sigaction(SIGINT, &action, nullptr);
+    ::sigaction(SIGTERM, &action, nullptr);
+}
+
+const std::atomic<bool>& interrupt_flag() {
+    return g_interrupted;
+}
+
+bool interrupted() {
+    return g_interrupted.load();
+}
+
+int interrupted_exit(const char* program) {
+    std::fprintf(stderr, "%s: interrupted\n", program);
+    return 128 + (g_signal ? int(g_signal) : SIGINT);
+}
+
+} // namespace pixent::cli

@@ -1,0 +1,93 @@
+// pixent: what every pixent program's main shares: the progress bar, thread setup and
+// the one-line error convention of docs/file-formats.md section 1.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include <OpenImageIO/argparse.h>
+
+#include <tbb/global_control.h>
+
+namespace pixent::cli {
+
+// A progress bar with an ETA on stderr, drawn only when stderr is a terminal.
+class ProgressBar {
+public:
+    ProgressBar(std::string label, bool enabled);
+    ~ProgressBar();
+    void update(double fraction); // thread-safe; redraws at most 10 times a second
+    void done();
+
+private:
+    std::string m_label;
+    bool m_enabled;
+    bool m_drawn = false;
+    std::mutex m_mutex;
+    std::chrono::steady_clock::time_point m_start, m_last;
+};
+
+// Limits TBB (and OpenEXR's pool) to `threads` (0: all cores) for the program's life.
+class Threads {
+public:
+    explicit Threads(int threads);
+    ~Threads();
+    int count() const { return m_count; }
+
+private:
+    std::unique_ptr<tbb::global_control> m_control;
+    int m_count = 1;
+};
+
+// Tells glibc's allocator to keep freed memory for reuse instead of returning it to the
+// system. OpenEXR allocates and frees its line and chunk buffers, pixent its row blocks,
+// on every block: with glibc's defaults each such buffer of more than 128 KiB to 32 MiB
+// is a fresh mmap, or trimmed back, and every one of its pages faults again when
+// touched (about 8 us a fault on the virtual machines measured; a quarter of
+// pixent-sample's CPU time). Call it first thing in main. Freed blocks stay mapped
+// until exit, for the next chunk to reuse.
+//
+// The heap is also one arena for every thread, grown up front by 256 MiB of address
+// space on which the kernel is asked for huge pages (madvise), so that a new page of
+// it faults once per 2 MiB rather than per 4 KiB (pixent-sample's faults 48 000 to
+// 16 500 at 1080p, 10% of its time). Nothing is touched: the resident size grows
+// only as the heap is used. Where the address space is limited (ulimit -v) the
+// growth is skipped.
+void keep_freed_memory();
+
+// Prints "program: message" on stderr and returns 1.
+int fail(const char* program, const std::string& message);
+// Prints "program: message (see --help)" on stderr and returns 2.
+int usage_error(const char* program, const std::string& message);
+
+// The options every program takes.
+struct CommonOptions {
+    int threads = 0;
+    bool quiet = false;
+    bool help = false;
+    bool version = false;
+};
+// Declares --threads, --quiet, --help and --version.
+void add_common_options(OIIO::ArgParse& ap, CommonOptions& options);
+// Parses the command line. Returns the exit status when the program is done: 0 after
+// printing --help or --version, 2 after a usage error; nullopt to go on.
+std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char** argv,
+                                      const char* program, const char* version,
+                                      const CommonOptions& options);
+
+// SIGINT and SIGTERM only set a flag (the handler does nothing else); the render loop
+// and the processing pipeline poll it, stop, and remove their temporary files. A
+// second signal of the same kind takes its default action.
+void install_interrupt_handler();
+// The flag the handler sets, for the libraries' stop options.
+const std::atomic<bool>& interrupt_flag();
+bool interrupted();
+// Prints "program: interrupted" on stderr and returns 128 + the signal (130 for SIGINT).
+int interrupted_exit(const char* program);
+
+} // namespace pixent::cli

@@ -1,0 +1,36 @@
+#include "sampler/core/memory_limit.h"
+
+#include <OpenImageIO/strutil.h>
+
+#include <cctype>
+#include <cmath>
+#include <string>
+#include <unistd.h>
+
+namespace pixent {
+
+uint64_t default_max_memory() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
+    return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) / 2 : 0;
+}
+
+std::optional<uint64_t> parse_memory_size(std::string_view view) {
+    std::string text(view);
+    uint64_t scale = 1;
+    if (!text.empty()) {
+        const char s = char(std::toupper((unsigned char)text.back()));
+        if (s == 'K' || s == 'M' || s == 'G') {
+            scale = s == 'K' ? 1ull << 10 : s == 'M' ? 1ull << 20 : 1ull << 30;
+            text.pop_back();
+        }
+    }
+    if (text.empty() ||
+        (!OIIO::Strutil::string_is_float(text) && !OIIO::Strutil::string_is_int(text)))
+        return std::nullopt;
+    const double v = OIIO::Strutil::stod(text) * double(scale);
+    if (!(v >= 0) || !std::isfinite(v) || v >= 18446744073709551615.0)
+        return std::nullopt;
+    return uint64_t(v);
+}
+
+} // namespace pixent

@@ -1,0 +1,89 @@
+#include "sampler/core/output_file.h"
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <fcntl.h>
+#include <filesystem>
+#include <system_error>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace pixent {
+
+std::string temporary_path(const std::string& path) {
+    static std::atomic<unsigned> counter{0};
+    const fs::path p(path);
+    const std::string name = "." + p.stem().string() + ".tmp-" +
+                             std::to_string(::getpid()) + "-" +
+                             std::to_string(counter++) + p.extension().string();
+    return (p.parent_path() / name).string();
+}
+
+Status write_atomically(const std::string& path,
+                        const std::function<Status(const std::string& tmp)>& write) {
+    const std::string tmp = temporary_path(path);
+    Status status = write(tmp);
+    std::error_code ec;
+    if (!status) {
+        fs::remove(tmp, ec);
+        return status;
+    }
+    return commit_temporary(tmp, path);
+}
+
+void start_writeback(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return;
+    ::sync_file_range(fd, 0, 0, SYNC_FILE_RANGE_WRITE);
+    ::close(fd);
+}
+
+Status commit_temporary(const std::string& tmp, const std::string& path) {
+    auto fail = [&](const std::string& what) -> Status {
+        const std::string message = path + ": cannot write: " + what;
+        std::error_code ec;
+        fs::remove(tmp, ec);
+        return Error{message};
+    };
+    // The data reach the disk before the name does.
+    const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return fail(std::strerror(errno));
+    const bool synced = ::fsync(fd) == 0;
+    const int sync_errno = errno;
+    ::close(fd);
+    if (!synced)
+        return fail(std::strerror(sync_errno));
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec)
+        return fail(ec.message());
+    // And the rename reaches it too.
+    fs::path dir = fs::path(path).parent_path();
+    if (dir.empty())
+        dir = ".";
+    const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dfd >= 0) {
+        ::fsync(dfd);
+        ::close(dfd);
+    }
+    return {};
+}
+
+Status check_not_input(const std::string& output,
+                       const std::vector<std::string>& inputs) {
+    for (const std::string& input : inputs) {
+        std::error_code ec;
+        const bool same = fs::absolute(output, ec).lexically_normal() ==
+                              fs::absolute(input, ec).lexically_normal() ||
+                          (fs::exists(output, ec) && fs::equivalent(output, input, ec));
+        if (same)
+            return Error{output + ": output would overwrite the input " + input};
+    }
+    return {};
+}
+
+} // namespace pixent

@@ -1,0 +1,54 @@
+// pixent: outputs that appear whole or not at all (docs/file-formats.md section 1).
+#pragma once
+
+#include "sampler/core/expected.h"
+
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace pixent {
+
+// A temporary name in the same folder as `path`, keeping its extension so that
+// OIIO picks the right format: "dir/.name.tmp-PID-N.ext".
+std::string temporary_path(const std::string& path);
+
+// Makes a complete temporary file the output: fsync of `tmp`, rename to `path`, fsync
+// of the folder, so that after a crash or a power cut `path` is either absent, the old
+// file, or the whole new one. On failure `tmp` is removed.
+Status commit_temporary(const std::string& tmp, const std::string& path);
+
+// Starts writing the pages of `path` written so far to the disk, without waiting for
+// them, so that the fsync of commit_temporary has little left to wait for. Best effort.
+void start_writeback(const std::string& path);
+
+// Calls start_writeback on a file being written every kBytes of what is handed to its
+// writer (the maps file, the deep file), so that the disk takes it while the rest is
+// made.
+class WritebackPacer {
+public:
+    static constexpr size_t kBytes = size_t(32) << 20;
+    explicit WritebackPacer(std::string path) : m_path(std::move(path)) {}
+    void wrote(size_t bytes) {
+        m_unflushed += bytes;
+        if (m_unflushed >= kBytes) {
+            start_writeback(m_path);
+            m_unflushed = 0;
+        }
+    }
+
+private:
+    std::string m_path;
+    size_t m_unflushed = 0;
+};
+
+// Writes `path` by calling `write(tmp)` on a temporary name, then commit_temporary once
+// `write` succeeded. On failure the temporary file is removed.
+Status write_atomically(const std::string& path,
+                        const std::function<Status(const std::string& tmp)>& write);
+
+// Fails when `output` is one of `inputs`: the same path, a symlink to it or a hard link.
+Status check_not_input(const std::string& output, const std::vector<std::string>& inputs);
+
+} // namespace pixent

@@ -1,0 +1,112 @@
+// pixent: a streaming reader of deep OpenEXR files, a chunk of scanlines at a time.
+#pragma once
+
+#include "sampler/core/expected.h"
+
+#include <Imath/ImathBox.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIO.h>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+// OpenEXR 3 names its public namespace Imf (OPENEXR_IMF_NAMESPACE); no alias, which
+// clang refuses as a redefinition.
+
+namespace pixent {
+
+// The deep channels pixent knows, by their docs/file-formats.md section 2 names.
+enum class DeepChannel { R, G, B, A, Z, Distance, NX, NY, NZ, Cos };
+inline constexpr int kDeepChannelCount = 10;
+const char* deep_channel_name(DeepChannel c);
+
+// One chunk of scanlines [y_begin, y_end) of the data window, all channels read as
+// FLOAT. A channel absent from the file (or not requested) has an empty vector.
+struct DeepChunk {
+    int y_begin = 0, y_end = 0;
+    int x_min = 0, width = 0;
+    // offsets[p] .. offsets[p + 1] are pixel p's samples, p = (y - y_begin) * width + x -
+    // x_min
+    std::vector<uint64_t> offsets;
+    std::array<std::vector<float>, kDeepChannelCount> channels;
+
+    size_t pixel_count() const { return offsets.empty() ? 0 : offsets.size() - 1; }
+    uint64_t sample_count() const { return offsets.empty() ? 0 : offsets.back(); }
+    const std::vector<float>& channel(DeepChannel c) const { return channels[int(c)]; }
+};
+
+struct DeepReaderOptions {
+    // Channels to read; the others are skipped even when present.
+    std::array<bool, kDeepChannelCount> wanted{true, true, true, true, true,
+                                               true, true, true, true, true};
+    // Refuse a file whose data window, or a chunk whose sample table, needs more bytes
+    // than this (0: no limit).
+    uint64_t max_memory = 0;
+    // Scanlines per chunk (0: chosen from the width and the file's block size).
+    int rows_per_chunk = 0;
+};
+
+// Reads every header of the OpenEXR file at `path` through once, without allocating
+// what its attributes claim, and fails on one that claims more bytes than the file
+// holds: OpenEXR 3.1 allocates an attribute's claimed size before reading it. A file
+// that is not OpenEXR passes (its reader says what it is). It also refuses a part whose
+// rows or tiles are beyond OpenEXR's int-sized buffers, or, with a `max_memory` (0: no
+// limit), a flat part that needs more bytes to read whole, or a deep part more for one
+// block's sample counts.
+Status check_exr_headers(const std::string& path, uint64_t max_memory = 0);
+
+// Reads part 0 of a deep scanline or deep tiled OpenEXR file. Each call of read_chunk
+// holds one chunk in memory, so memory grows with the width, not the height.
+class DeepReader {
+public:
+    static Expected<std::unique_ptr<DeepReader>>
+    open(const std::string& path, const DeepReaderOptions& options = {});
+    // Reads the file from `stream` (e.g. bytes in memory); `name` names it in messages.
+    static Expected<std::unique_ptr<DeepReader>>
+    open(std::unique_ptr<Imf::IStream> stream, const std::string& name,
+         const DeepReaderOptions& options = {});
+    ~DeepReader();
+
+    const std::string& path() const { return m_path; }
+    const Imf::Header& header() const;
+    Imath::Box2i data_window() const { return m_window; }
+    int width() const { return m_window.max.x - m_window.min.x + 1; }
+    int height() const { return m_window.max.y - m_window.min.y + 1; }
+    bool tiled() const { return m_tiled; }
+    // Present in the file (whether or not it was requested).
+    bool has(DeepChannel c) const { return m_present[int(c)]; }
+    int rows_per_chunk() const { return m_rows; }
+    int chunk_count() const { return (height() + m_rows - 1) / m_rows; }
+
+    // Reads chunk `index` (scanlines data_window.min.y + index * rows_per_chunk ...).
+    // Not thread-safe: call from one thread at a time.
+    Status read_chunk(int index, DeepChunk& chunk);
+    // Reads only the sample counts of chunk `index` (chunk.offsets); no channel data.
+    Status read_chunk_counts(int index, DeepChunk& chunk);
+
+    // Whether reopen() can open the file again: the reader was opened by path.
+    bool can_reopen() const { return m_can_reopen; }
+    // A second reader of the same file with the same options, so that another thread
+    // reads other chunks at the same time. Fails if the file no longer has the same
+    // data window and channels.
+    Expected<std::unique_ptr<DeepReader>> reopen() const;
+
+private:
+    struct Impl;
+    Status read(int index, DeepChunk& chunk, bool samples);
+    DeepReader() = default;
+    std::unique_ptr<Impl> m_impl;
+    std::string m_path;
+    Imath::Box2i m_window;
+    bool m_tiled = false;
+    std::array<bool, kDeepChannelCount> m_present{};
+    std::array<bool, kDeepChannelCount> m_read{};
+    int m_rows = 1;
+    DeepReaderOptions m_options;
+    bool m_can_reopen = false;
+};
+
+} // namespace pixent

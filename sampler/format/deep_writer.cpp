@@ -1,0 +1,218 @@
+#include "sampler/format/deep_writer.h"
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfDeepFrameBuffer.h>
+#include <OpenEXR/ImfDeepScanLineOutputFile.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfPartType.h>
+#include <OpenEXR/ImfStandardAttributes.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfVecAttribute.h>
+
+#include <Imath/half.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <numeric>
+
+namespace pixent {
+
+std::optional<DeepCompression> parse_deep_compression(const std::string& name) {
+    if (name == "none")
+        return DeepCompression::None;
+    if (name == "rle")
+        return DeepCompression::Rle;
+    if (name == "zips")
+        return DeepCompression::Zips;
+    return std::nullopt;
+}
+
+std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int width,
+                                               int height, const DeepFileInfo& info,
+                                               DeepCompression compression,
+                                               std::string& error) {
+    std::unique_ptr<DeepWriter> w(new DeepWriter);
+    w->m_path = path;
+    w->m_temporary = temporary_path(path);
+    w->m_writeback.emplace(w->m_temporary);
+    w->m_width = width;
+    w->m_height = height;
+
+    Imf::Header header(width, height);
+    header.setType(Imf::DEEPSCANLINE);
+    header.compression() = compression == DeepCompression::None  ? Imf::NO_COMPRESSION
+                           : compression == DeepCompression::Rle ? Imf::RLE_COMPRESSION
+                                                                 : Imf::ZIPS_COMPRESSION;
+    Imf::ChannelList& ch = header.channels();
+    for (const char* name : {"R", "G", "B", "A", "Z", "distance"})
+        ch.insert(name, Imf::Channel(Imf::FLOAT));
+    // Normals and cosines are unit-range: half keeps 3 decimal digits and
+    // halves their share of the file.
+    for (const char* name : {"N.X", "N.Y", "N.Z", "cos"})
+        ch.insert(name, Imf::Channel(Imf::HALF));
+    header.insert("pixent:spp", Imf::IntAttribute(info.spp));
+    header.insert("pixent:seed", Imf::IntAttribute(int(info.seed)));
+    header.insert("pixent:scene", Imf::StringAttribute(info.scene));
+    header.insert("pixent:camera", Imf::StringAttribute(info.camera));
+    header.insert("pixent:max_depth", Imf::IntAttribute(info.max_depth));
+    header.insert("pixent:background", Imf::V3fAttribute(info.background));
+    Imf::addWorldToCamera(header, info.world_to_camera);
+    Imf::addWorldToNDC(header, info.world_to_ndc);
+    Imf::addDeepImageState(header, Imf::DIS_SORTED);
+    // zlib level 1: float ray data barely compresses better at higher levels
+    // (1.5% smaller at level 4, the default) and costs 25% more time.
+    header.zipCompressionLevel() = 1;
+    try {
+        w->m_file =
+            std::make_unique<Imf::DeepScanLineOutputFile>(w->m_temporary.c_str(), header);
+    } catch (const std::exception& e) {
+        error = e.what();
+        std::error_code ec;
+        std::filesystem::remove(w->m_temporary, ec);
+        return nullptr;
+    }
+    return w;
+}
+
+DeepWriter::~DeepWriter() {
+    if (m_committed)
+        return;
+    m_file.reset();
+    std::error_code ec;
+    std::filesystem::remove(m_temporary, ec);
+}
+
+bool DeepWriter::write(const RowBlock& block, std::string& error) {
+    if (!m_file || block.y_begin != m_next_row || block.width != m_width ||
+        block.y_end > m_height) {
+        error = "deep rows out of order";
+        return false;
+    }
+    const size_t npix = size_t(block.y_end - block.y_begin) * size_t(m_width);
+    const size_t nsamples = block.offsets[npix];
+    m_counts.resize(npix);
+    for (auto& v : m_float)
+        v.resize(nsamples);
+    for (auto& v : m_half)
+        v.resize(nsamples);
+    float *r = m_float[0].data(), *g = m_float[1].data(), *b = m_float[2].data(),
+          *a = m_float[3].data(), *z = m_float[4].data(), *d = m_float[5].data();
+    half *nx = m_half[0].data(), *ny = m_half[1].data(), *nz = m_half[2].data(),
+         *cs = m_half[3].data();
+    unsigned* counts = m_counts.data();
+    // Sort and premultiply each pixel's samples, pixels in parallel (each is
+    // independent, so the result does not depend on the thread count)
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, npix, 64),
+        [&](const tbb::blocked_range<size_t>& range) {
+            std::vector<uint32_t> order;
+            for (size_t k = range.begin(); k != range.end(); ++k) {
+                const size_t first = block.offsets[k], n = block.offsets[k + 1] - first;
+                counts[k] = unsigned(n);
+                const RaySample* s = block.samples.data() + first;
+                order.resize(n);
+                std::iota(order.begin(), order.end(), 0u);
+                std::sort(order.begin(), order.end(), [s](uint32_t i, uint32_t j) {
+                    return s[i].z < s[j].z ||
+                           (s[i].z == s[j].z && s[i].index < s[j].index);
+                });
+                for (size_t i = 0; i < n; ++i) {
+                    const RaySample& v = s[order[i]];
+                    const size_t o = first + i;
+                    const float alpha = 1.0f / float(n - i);
+                    r[o] = v.radiance.x * alpha;
+                    g[o] = v.radiance.y * alpha;
+                    b[o] = v.radiance.z * alpha;
+                    a[o] = alpha;
+                    z[o] = v.z;
+                    d[o] = v.distance;
+                    nx[o] = half(v.normal.x);
+                    ny[o] = half(v.normal.y);
+                    nz[o] = half(v.normal.z);
+                    cs[o] = half(v.cos);
+                }
+            }
+        });
+    // Per-pixel pointers into the channel arrays; the frame buffer is indexed
+    // by absolute (x, y), so its origin is shifted up by y_begin rows.
+    const size_t row_shift = size_t(block.y_begin) * size_t(m_width);
+    auto fill = [&](int c, void* base, size_t elem) {
+        auto& ptrs = m_pointers[size_t(c)];
+        ptrs.resize(npix);
+        for (size_t k = 0; k < npix; ++k)
+            ptrs[k] = static_cast<char*>(base) + block.offsets[k] * elem;
+    };
+    for (int c = 0; c < 6; ++c)
+        fill(c, m_float[size_t(c)].data(), sizeof(float));
+    for (int c = 0; c < 4; ++c)
+        fill(6 + c, m_half[size_t(c)].data(), sizeof(half));
+
+    Imf::DeepFrameBuffer fb;
+    const size_t xs_ptr = sizeof(char*), ys_ptr = sizeof(char*) * size_t(m_width);
+    fb.insertSampleCountSlice(Imf::Slice(
+        Imf::UINT, reinterpret_cast<char*>(counts) - row_shift * sizeof(unsigned),
+        sizeof(unsigned), sizeof(unsigned) * size_t(m_width)));
+    const char* names[10] = {"R",        "G",   "B",   "A",   "Z",
+                             "distance", "N.X", "N.Y", "N.Z", "cos"};
+    for (int c = 0; c < 10; ++c) {
+        const bool is_half = c >= 6;
+        char* base =
+            reinterpret_cast<char*>(m_pointers[size_t(c)].data()) - row_shift * xs_ptr;
+        fb.insert(names[c],
+                  Imf::DeepSlice(is_half ? Imf::HALF : Imf::FLOAT, base, xs_ptr, ys_ptr,
+                                 is_half ? sizeof(half) : sizeof(float)));
+    }
+    try {
+        m_file->setFrameBuffer(fb);
+        m_file->writePixels(block.y_end - block.y_begin);
+    } catch (const std::exception& e) {
+        error = e.what();
+        return false;
+    }
+    m_next_row = block.y_end;
+    // The disk takes the file while the rest is traced (see FloatExrStream).
+    m_writeback->wrote(nsamples * (6 * sizeof(float) + 4 * sizeof(half)));
+    return true;
+}
+
+bool DeepWriter::finish(std::string& error) {
+    return close(error) && commit(error);
+}
+
+bool DeepWriter::close(std::string& error) {
+    if (!m_file)
+        return false;
+    if (m_next_row != m_height) {
+        error = "deep file incomplete: " + std::to_string(m_next_row) + " of " +
+                std::to_string(m_height) + " rows";
+        return false;
+    }
+    try {
+        m_file.reset(); // closes the file, writing the offset table
+    } catch (const std::exception& e) {
+        error = e.what();
+        return false;
+    }
+    m_closed = true;
+    return true;
+}
+
+bool DeepWriter::commit(std::string& error) {
+    if (!m_closed || m_committed) {
+        error = m_committed ? "deep file committed twice" : "deep file not closed";
+        return false;
+    }
+    m_committed = true; // commit_temporary removes the temporary file if it fails
+    if (Status s = commit_temporary(m_temporary, m_path); !s) {
+        // The callers name the file themselves.
+        const std::string& e = s.error();
+        error = e.substr(e.rfind(m_path + ": ", 0) == 0 ? m_path.size() + 2 : 0);
+        return false;
+    }
+    return true;
+}
+
+} // namespace pixent

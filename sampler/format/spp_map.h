@@ -1,0 +1,42 @@
+// The sample-count map (docs/file-formats.md section 5): a flat OpenEXR file of one
+// channel `spp`, the total rays each pixel should have after the next pass.
+#pragma once
+
+#include "sampler/core/expected.h"
+#include "sampler/format/exr_output.h"
+
+#include <Imath/ImathBox.h>
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace pixent {
+
+// A flat float EXR with one channel `spp`, written through a temporary file.
+struct SppMapInfo {
+    std::string criterion;
+    std::string source;
+    double budget = 0;
+    uint32_t max_spp = 0;
+    uint64_t given = 0;
+};
+Status write_spp_map(const std::string& path, const Imath::Box2i& data_window,
+                     std::span<const uint32_t> target, const SppMapInfo& info);
+// The same file, left whole at its temporary name until the caller commits it.
+Expected<std::unique_ptr<FloatExrStream>>
+write_spp_map_uncommitted(const std::string& path, const Imath::Box2i& data_window,
+                          std::span<const uint32_t> target, const SppMapInfo& info);
+
+// Reads an spp map back: its data window and its `spp` channel, rounded to integers.
+// Refuses, before reading pixels, a map whose size needs more than `max_memory` bytes
+// (0: no limit).
+struct SppMap {
+    Imath::Box2i data_window;
+    std::vector<uint32_t> spp;
+};
+Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory = 0);
+
+} // namespace pixent

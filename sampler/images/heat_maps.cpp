@@ -1,0 +1,200 @@
+#include "sampler/images/heat_maps.h"
+
+#include "sampler/core/output_file.h"
+#include "sampler/images/images_module.h"
+
+#include <OpenImageIO/imagebufalgo.h>
+
+#include <cmath>
+#include <filesystem>
+
+namespace pixent {
+
+namespace {
+
+OIIO::ImageBuf scaled(const OIIO::ImageBuf& src, float range) {
+    if (range == 1)
+        return src;
+    return OIIO::ImageBufAlgo::mul(src, 1.f / range);
+}
+
+OIIO::ImageSpec plane_spec(const MapsSummary& summary, int channels) {
+    const Imath::Box2i& w = summary.data_window;
+    OIIO::ImageSpec spec(w.max.x - w.min.x + 1, w.max.y - w.min.y + 1, channels,
+                         OIIO::TypeDesc::FLOAT);
+    spec.x = w.min.x;
+    spec.y = w.min.y;
+    return spec;
+}
+
+// The q-quantile of a plane's non-zero values, through OIIO's histogram: contrast maps
+// are mostly 0 with thin critical areas, and their largest values are outliers.
+float quantile_of_nonzero(const OIIO::ImageBuf& plane, double q) {
+    const auto stats = OIIO::ImageBufAlgo::computePixelStats(plane);
+    const float hi = stats.max.empty() ? 0.f : stats.max[0];
+    if (!(hi > 0))
+        return 1;
+    const int bins = 1024;
+    const auto counts = OIIO::ImageBufAlgo::histogram(plane, 0, bins, 0.f, hi, true);
+    uint64_t total = 0;
+    for (auto c : counts)
+        total += c;
+    uint64_t seen = 0;
+    for (int b = 0; b < int(counts.size()); ++b) {
+        seen += counts[b];
+        if (double(seen) >= q * double(total))
+            return hi * float(b + 1) / bins;
+    }
+    return hi;
+}
+
+} // namespace
+
+MapStats map_stats(std::span<const float> map, int width, int height) {
+    if (width <= 0 || height <= 0 || map.size() != size_t(width) * size_t(height))
+        return {NAN, NAN, NAN};
+    const OIIO::ImageSpec spec(width, height, 1, OIIO::TypeDesc::FLOAT);
+    const OIIO::ImageBuf image(spec, const_cast<float*>(map.data()));
+    const auto stats = OIIO::ImageBufAlgo::computePixelStats(image);
+    if (stats.min.empty())
+        return {};
+    return {stats.min[0], stats.avg[0], stats.max[0]};
+}
+
+OIIO::ImageBuf temperature_map(const OIIO::ImageBuf& src, float range) {
+    return OIIO::ImageBufAlgo::color_map(
+        OIIO::ImageBufAlgo::clamp(scaled(src, range), 0.f, 1.f), 0, "blue-red");
+}
+
+OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range, bool inverted) {
+    const float black_to_white[] = {0, 0, 0, 1, 1, 1};
+    const float white_to_black[] = {1, 1, 1, 0, 0, 0};
+    return OIIO::ImageBufAlgo::color_map(
+        OIIO::ImageBufAlgo::clamp(scaled(src, range), 0.f, 1.f), 0, 2, 3,
+        inverted ? white_to_black : black_to_white);
+}
+
+Status write_png(const std::string& path, const OIIO::ImageBuf& image,
+                 bool linear_to_srgb) {
+    OIIO::ImageBuf out = linear_to_srgb
+                             ? OIIO::ImageBufAlgo::colorconvert(image, "linear", "sRGB")
+                             : image;
+    if (out.has_error())
+        return Error{path + ": " + out.geterror()};
+    return write_atomically(path, [&](const std::string& tmp) -> Status {
+        if (!out.write(tmp, OIIO::TypeDesc::UINT8, "png"))
+            return Error{path + ": cannot write: " + out.geterror()};
+        return {};
+    });
+}
+
+Status write_png_maps(const std::string& dir, const std::string& image_name,
+                      const MapsSummary& summary,
+                      const std::function<Status(int, int, std::span<float>)>& rows,
+                      std::span<const uint32_t> target,
+                      std::vector<std::string>* written) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec)
+        return Error{dir + ": cannot create the folder: " + ec.message()};
+
+    enum class Style { Temperature, Grey, GreyInverted };
+    struct Picture {
+        const char* channel;
+        Style style;
+        float range; // the value drawn red or white; 0: the 99th percentile of the
+                     // non-zero values
+    };
+    std::vector<Picture> pictures = {{"Q", Style::Temperature, 1},
+                                     {"C", Style::Temperature, 0},
+                                     {"CB", Style::Temperature, 0},
+                                     {"p", Style::Temperature, 0},
+                                     {"blend", Style::Temperature, 0},
+                                     {"var", Style::Temperature, 0},
+                                     {"Qg", Style::GreyInverted, 1},
+                                     {"Cg", Style::Grey, 1},
+                                     {"CgB", Style::Grey, 1},
+                                     {"CgL", Style::Grey, float(kLogContrastCap)},
+                                     {"pd", Style::Grey, 1}};
+    if (!summary.geometric)
+        std::erase_if(pictures, [](const Picture& p) {
+            const std::string_view name(p.channel);
+            return name.starts_with("Qg") || name.starts_with("Cg");
+        });
+    if (summary.criterion >= 0) {
+        const std::string& name = map_channel_names()[summary.criterion];
+        const bool listed =
+            std::any_of(pictures.begin(), pictures.end(),
+                        [&](const Picture& p) { return name == p.channel; });
+        if (!listed && name != "R" && name != "G" && name != "B" && name != "spp")
+            pictures.push_back({name.c_str(), Style::Temperature, 0});
+    }
+
+    // Gather the planes in one pass over the maps.
+    const OIIO::ImageSpec rgb_spec = plane_spec(summary, 3);
+    OIIO::ImageBuf image(rgb_spec);
+    std::vector<OIIO::ImageBuf> planes;
+    std::vector<int> indices;
+    for (const Picture& p : pictures) {
+        planes.emplace_back(plane_spec(summary, 1));
+        indices.push_back(map_channel_index(p.channel));
+    }
+    const int width = rgb_spec.width;
+    std::vector<float> buffer;
+    for (int y = rgb_spec.y; y < rgb_spec.y + rgb_spec.height; y += 64) {
+        const int y1 = std::min(y + 64, rgb_spec.y + rgb_spec.height);
+        buffer.resize(size_t(y1 - y) * width * kMapChannelCount);
+        if (Status s = rows(y, y1, buffer); !s)
+            return s;
+        for (int yy = y; yy < y1; ++yy) {
+            for (int x = 0; x < width; ++x) {
+                const float* px =
+                    &buffer[(size_t(yy - y) * width + x) * kMapChannelCount];
+                image.setpixel(rgb_spec.x + x, yy, px, 3);
+                for (size_t i = 0; i < planes.size(); ++i)
+                    planes[i].setpixel(rgb_spec.x + x, yy, &px[indices[i]], 1);
+            }
+        }
+    }
+
+    auto emit = [&](const std::string& name, const OIIO::ImageBuf& buf,
+                    bool srgb) -> Status {
+        const std::string path = (std::filesystem::path(dir) / (name + ".png")).string();
+        if (Status s = write_png(path, buf, srgb); !s)
+            return s;
+        if (written)
+            written->push_back(path);
+        return {};
+    };
+    if (!image_name.empty())
+        if (Status s = emit(image_name, image, true); !s)
+            return s;
+    for (size_t i = 0; i < pictures.size(); ++i) {
+        const Picture& p = pictures[i];
+        const float range = p.range > 0 ? p.range : quantile_of_nonzero(planes[i], 0.99);
+        const OIIO::ImageBuf pic =
+            p.style == Style::Temperature
+                ? temperature_map(planes[i], range)
+                : grey_map(planes[i], range, p.style == Style::GreyInverted);
+        if (Status s = emit(p.channel, pic, false); !s)
+            return s;
+    }
+    if (!target.empty()) {
+        OIIO::ImageBuf spp(plane_spec(summary, 1));
+        for (int y = 0; y < rgb_spec.height; ++y)
+            for (int x = 0; x < width; ++x) {
+                const float v = float(target[size_t(y) * width + x]);
+                spp.setpixel(rgb_spec.x + x, rgb_spec.y + y, &v, 1);
+            }
+        const auto stats = OIIO::ImageBufAlgo::computePixelStats(spp);
+        const float lo = stats.min[0], hi = stats.max[0];
+        OIIO::ImageBuf normalised = OIIO::ImageBufAlgo::sub(spp, lo);
+        if (Status s =
+                emit("spp", temperature_map(normalised, hi > lo ? hi - lo : 1.f), false);
+            !s)
+            return s;
+    }
+    return {};
+}
+
+} // namespace pixent

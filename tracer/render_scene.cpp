@@ -1,0 +1,85 @@
+// The scene prepared for tracing: its Embree scene, emitter table and face normals.
+#include "tracer/render_scene.h"
+
+#include "tracer/kernel/bsdf.h"
+
+#include <algorithm>
+
+namespace pixent {
+
+std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string& error) {
+    std::unique_ptr<RenderScene> rs(new RenderScene);
+    rs->m_scene = &scene;
+    rs->m_device = EmbreeDevice::create("", error);
+    if (!rs->m_device)
+        return nullptr;
+    rs->m_rtc = EmbreeScene::create(rs->m_device, scene, error);
+    if (!rs->m_rtc)
+        return nullptr;
+
+    // Every triangle's unit normal, made once: a hit reads it instead of making it
+    rs->m_face_normals.resize(scene.meshes.size());
+    for (size_t k = 0; k < scene.meshes.size(); ++k) {
+        const Mesh& mesh = scene.meshes[k];
+        std::vector<Imath::V3f>& normals = rs->m_face_normals[k];
+        normals.resize(mesh.indices.size() / 3);
+        for (size_t t = 0; t < normals.size(); ++t) {
+            const Imath::V3f& p0 = mesh.positions[mesh.indices[3 * t]];
+            const Imath::V3f n = (mesh.positions[mesh.indices[3 * t + 1]] - p0)
+                                     .cross(mesh.positions[mesh.indices[3 * t + 2]] - p0);
+            const float len = n.length();
+            normals[t] = len > 0 ? n / len : Imath::V3f(0, 0, 1);
+        }
+    }
+
+    // Emissive triangles, chosen by power: area x luminance of the emissive factor
+    rs->m_pmf.resize(scene.meshes.size());
+    std::vector<double> power;
+    for (size_t k = 0; k < scene.meshes.size(); ++k) {
+        const Mesh& mesh = scene.meshes[k];
+        const Material& mat = rs->material(mesh.material);
+        if (!mat.emits())
+            continue;
+        const float lum = std::max(luminance(mat.emissive), 1e-6f);
+        const size_t nt = mesh.indices.size() / 3;
+        rs->m_pmf[k].assign(nt, 0.0f);
+        for (size_t t = 0; t < nt; ++t) {
+            const Imath::V3f& p0 = mesh.positions[mesh.indices[3 * t]];
+            const Imath::V3f& p1 = mesh.positions[mesh.indices[3 * t + 1]];
+            const Imath::V3f& p2 = mesh.positions[mesh.indices[3 * t + 2]];
+            const Imath::V3f n = (p1 - p0).cross(p2 - p0);
+            const float area = 0.5f * n.length();
+            if (!(area > 0))
+                continue;
+            rs->m_emitters.push_back({uint32_t(k), uint32_t(t), area, n / (2.0f * area),
+                                      0.0f, p0, p1, p2, &mat});
+            power.push_back(double(area) * lum);
+        }
+    }
+    double total = 0;
+    for (double w : power)
+        total += w;
+    rs->m_cdf.assign(power.size() + 1, 0.0f);
+    double run = 0;
+    for (size_t j = 0; j < power.size(); ++j) {
+        run += power[j];
+        rs->m_cdf[j + 1] = float(run / total);
+    }
+    if (!power.empty())
+        rs->m_cdf.back() = 1.0f;
+    // The probability a light sample actually has, for MIS
+    for (size_t j = 0; j < power.size(); ++j) {
+        Emitter& e = rs->m_emitters[j];
+        e.pmf = rs->m_cdf[j + 1] - rs->m_cdf[j];
+        rs->m_pmf[e.mesh][e.triangle] = e.pmf;
+    }
+    return rs;
+}
+
+float RenderScene::emitter_pmf(uint32_t mesh, uint32_t tri) const {
+    if (mesh >= m_pmf.size() || tri >= m_pmf[mesh].size())
+        return 0.0f;
+    return m_pmf[mesh][tri];
+}
+
+} // namespace pixent

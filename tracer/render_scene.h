@@ -1,0 +1,65 @@
+// The scene prepared for tracing: its Embree scene, its emitter table (the emissive
+// triangles, chosen by power) and its face normals.
+#pragma once
+
+#include "tracer/embree_scene.h"
+#include "tracer/scene.h"
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace pixent {
+
+// The scene prepared for tracing: the Embree scene and the emitter table.
+class RenderScene {
+public:
+    // `scene` must outlive the RenderScene.
+    static std::unique_ptr<RenderScene> create(const Scene& scene, std::string& error);
+
+    const Scene& scene() const { return *m_scene; }
+    RTCScene rtc() const { return m_rtc->handle(); }
+    bool has_lights() const { return !m_scene->lights.empty() || !m_emitters.empty(); }
+    size_t emissive_triangles() const { return m_emitters.size(); }
+
+    // An emissive triangle, with what a light sample of it reads
+    struct Emitter {
+        uint32_t mesh, triangle;
+        float area;
+        Imath::V3f normal; // unit, front side (counter-clockwise winding)
+        float pmf;         // the probability of choosing it
+        Imath::V3f p0, p1, p2;
+        const Material* material;
+    };
+    // Emitter j is chosen with probability pmf(j); cdf has size n + 1.
+    const std::vector<Emitter>& emitters() const { return m_emitters; }
+    const std::vector<float>& emitter_cdf() const { return m_cdf; }
+    // Probability of choosing triangle `tri` of mesh `mesh`, 0 if not emissive.
+    float emitter_pmf(uint32_t mesh, uint32_t tri) const;
+    // The unit normal of triangle `tri` of mesh `mesh`, on its front (counter-clockwise)
+    // side; (0, 0, 1) for a degenerate triangle.
+    const Imath::V3f& face_normal(uint32_t mesh, uint32_t tri) const {
+        return m_face_normals[mesh][tri];
+    }
+    const Material& material(int index) const {
+        return index >= 0 && size_t(index) < m_scene->materials.size()
+                   ? m_scene->materials[size_t(index)]
+                   : m_default_material;
+    }
+
+private:
+    RenderScene() = default;
+
+    const Scene* m_scene = nullptr;
+    std::shared_ptr<EmbreeDevice> m_device;
+    std::unique_ptr<EmbreeScene> m_rtc;
+    std::vector<Emitter> m_emitters;
+    std::vector<float> m_cdf;
+    std::vector<std::vector<float>>
+        m_pmf; // per mesh, per triangle (empty: mesh not emissive)
+    std::vector<std::vector<Imath::V3f>> m_face_normals; // per mesh, per triangle
+    Material m_default_material;
+};
+
+} // namespace pixent

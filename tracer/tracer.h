@@ -1,0 +1,87 @@
+// One tracing pass as the programs run it: a uniform first pass, a pass that gives
+// each pixel the count of a sample-count map, or a second pass that resumes a deep
+// file and traces only each pixel's missing rays (docs/file-formats.md sections 5 and 6).
+#pragma once
+
+#include "sampler/core/expected.h"
+#include "sampler/format/deep_writer.h"
+#include "tracer/kernel/integrator.h"
+#include "tracer/render.h"
+#include "tracer/scene.h"
+
+#include <atomic>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace pixent {
+
+// What fixes the rays of a pixel: the scene, the camera, the resolution, the seed and
+// the integrator. Unset values take their defaults, or, when resuming, the deep file's.
+struct TraceSettings {
+    std::string scene;            // path of the .gltf / .glb
+    std::string camera;           // "" = the first camera, a number, or a name
+    int width = 0, height = 0;    // 0 = from the other and the camera's aspect
+    std::optional<uint32_t> seed; // default 0
+    std::optional<int> max_depth; // default 5
+    std::optional<Imath::V3f> background;
+    bool specular = true;
+    uint64_t max_memory = 0; // refuse a scene or image needing more (0: no limit)
+};
+
+// The default scene: the Cornell box installed in share/pixent beside the program,
+// else the source tree's (for the build tree).
+std::string default_scene();
+
+// The scene's absolute path, as pixent:scene records it.
+std::string scene_identity(const std::string& path);
+
+// Reads what a deep file's header says of its rays and checks it against `settings`:
+// a value given in both that differs is an error naming both; a value given only by
+// the file is taken from it. Also checks that the file holds pixent's ray channels.
+Status inherit_from_deep(const std::string& deep_path, TraceSettings& settings);
+
+// A loaded scene with its camera, resolution and Embree scene, ready for passes.
+class Tracer {
+public:
+    static Expected<std::unique_ptr<Tracer>> create(const TraceSettings& settings);
+    ~Tracer();
+
+    int width() const { return m_options.width; }
+    int height() const { return m_options.height; }
+    const TraceSettings& settings() const { return m_settings; }
+    const std::vector<std::string>& warnings() const { return m_warnings; }
+
+    struct Pass {
+        uint32_t spp = 8; // uniform count, when there is no map
+        const std::vector<uint32_t>* targets =
+            nullptr;        // per-pixel totals, scanline order
+        std::string resume; // deep file whose rays are kept ("" = none)
+        std::string image;  // flat image ("" = none)
+        std::string deep;   // deep file ("" = none)
+        DeepCompression compression = DeepCompression::Zips;
+        // Polled between row blocks: once true the pass stops, writes nothing and
+        // fails with "interrupted" (a signal handler's flag).
+        const std::atomic<bool>* stop = nullptr;
+    };
+    struct PassStats {
+        RenderStats render;
+        uint64_t kept = 0;   // rays read back from `resume`
+        uint64_t traced = 0; // camera rays traced in this pass
+    };
+    // Runs one pass. Outputs appear whole or not at all.
+    Expected<PassStats> trace(const Pass& pass, const Progress& progress) const;
+
+private:
+    Tracer() = default;
+    TraceSettings m_settings;
+    Scene m_scene;
+    Camera m_camera;
+    std::string m_camera_name;
+    std::unique_ptr<RenderScene> m_render_scene;
+    RenderOptions m_options;
+    std::vector<std::string> m_warnings;
+};
+
+} // namespace pixent
