@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fcntl.h>
 #include <filesystem>
+#include <future>
 #include <system_error>
 #include <unistd.h>
 
@@ -31,6 +32,28 @@ Status write_atomically(const std::string& path,
         return status;
     }
     return commit_temporary(tmp, path);
+}
+
+Status commit_in_order(const PendingOutput& first,
+                       const std::function<Expected<PendingOutput>()>& encode_second) {
+    std::future<Status> first_committed;
+    if (first.commit)
+        first_committed = std::async(std::launch::async, first.commit);
+    Expected<PendingOutput> second = encode_second();
+    if (first_committed.valid()) {
+        if (Status s = first_committed.get(); !s) {
+            if (second && second->discard)
+                second->discard();
+            return s;
+        }
+    }
+    Status status = second ? (second->commit ? second->commit() : Status())
+                           : Status(Error{second.error()});
+    if (!status && first.commit) {
+        std::error_code ec;
+        fs::remove(first.path, ec);
+    }
+    return status;
 }
 
 void start_writeback(const std::string& path) {

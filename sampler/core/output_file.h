@@ -48,6 +48,23 @@ private:
 Status write_atomically(const std::string& path,
                         const std::function<Status(const std::string& tmp)>& write);
 
+// An output left whole at its temporary name: `commit` makes it the output, `discard`
+// removes it. Either may be called once.
+struct PendingOutput {
+    std::string path;
+    std::function<Status()> commit;
+    std::function<void()> discard;
+};
+
+// Commits `first` on a thread of its own while `encode_second` writes the second output
+// to its temporary name, then commits the second: the first's commit (fsync, rename,
+// fsync of the folder) waits on the disk while the second is encoded, and the two
+// fsyncs never contend. Both outputs appear or neither: when one fails, the other is
+// discarded, or removed if it was committed. `encode_second` may return an empty
+// PendingOutput (no second file).
+Status commit_in_order(const PendingOutput& first,
+                       const std::function<Expected<PendingOutput>()>& encode_second);
+
 // Fails when `output` is one of `inputs`: the same path, a symlink to it or a hard link.
 Status check_not_input(const std::string& output, const std::vector<std::string>& inputs);
 

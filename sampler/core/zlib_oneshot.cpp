@@ -62,8 +62,8 @@ Route route() {
 // working buffer are the thread's own. Returns the stream's length, or 0 where
 // it does not fit.
 size_t igzip_level1(const Bytef* source, uLong source_len, Bytef* dest, uLongf room) {
-    constexpr uLong k_max = std::numeric_limits<uint32_t>::max();
-    if (source_len > k_max)
+    constexpr uLong kMax = std::numeric_limits<uint32_t>::max();
+    if (source_len > kMax)
         return 0;
     struct State {
         isal_zstream stream;
@@ -81,7 +81,7 @@ size_t igzip_level1(const Bytef* source, uLong source_len, Bytef* dest, uLongf r
     s.next_in = const_cast<Bytef*>(source);
     s.avail_in = uint32_t(source_len);
     s.next_out = dest;
-    s.avail_out = uint32_t(std::min<uLongf>(room, k_max));
+    s.avail_out = uint32_t(std::min<uLongf>(room, kMax));
     return isal_deflate_stateless(&s) == COMP_OK ? size_t(s.total_out) : 0;
 }
 

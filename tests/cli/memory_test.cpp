@@ -64,9 +64,9 @@ int in_child(Body body) {
 
 // Under ASan or TSan malloc is the sanitizer's, which glibc's settings do not reach.
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool k_sanitizer_malloc = true;
+constexpr bool kSanitizerMalloc = true;
 #else
-constexpr bool k_sanitizer_malloc = false;
+constexpr bool kSanitizerMalloc = false;
 #endif
 
 } // namespace
@@ -97,7 +97,7 @@ TEST(HugePages, AdviceCoversTheWholeHugePagesInsideTheRange) {
 TEST(HugePages, AllocatorAlignsLargeBlocks) {
     pixent::HugePageVector<float> v(size_t(3) << 20); // 12 MiB
     EXPECT_EQ(reinterpret_cast<uintptr_t>(v.data()) % (size_t(2) << 20), 0u);
-    if (!transparent_huge_pages_off() && !k_sanitizer_malloc) {
+    if (!transparent_huge_pages_off() && !kSanitizerMalloc) {
         EXPECT_TRUE(advised(v.data()));
     }
     pixent::HugePageVector<float> small(16);
@@ -108,7 +108,7 @@ TEST(HugePages, AllocatorAlignsLargeBlocks) {
 TEST(KeepFreedMemory, TheHeapIsAdvisedAndKeptAfterFree) {
     if (transparent_huge_pages_off())
         GTEST_SKIP() << "transparent huge pages are off";
-    if (k_sanitizer_malloc)
+    if (kSanitizerMalloc)
         GTEST_SKIP() << "the sanitizer's malloc is not glibc's";
     const int status = in_child([] {
         pixent::cli::keep_freed_memory();

@@ -1,4 +1,4 @@
-foreach(_test measures allocation)
+foreach(_test measures allocation output_file)
     add_executable(${_test}_test ${_test}_test.cpp)
     target_link_libraries(${_test}_test PRIVATE pixent_sampler GTest::gtest_main)
     gtest_discover_tests(${_test}_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

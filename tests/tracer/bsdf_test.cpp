@@ -16,7 +16,7 @@ namespace {
 
 using pixent::Bsdf;
 
-constexpr double k_pi = 3.14159265358979323846;
+constexpr double kPi = 3.14159265358979323846;
 
 Imath::V3f direction(double theta, double phi) {
     return Imath::V3f(float(std::sin(theta) * std::cos(phi)),
@@ -29,10 +29,10 @@ double hemisphere_integral(F f, int n = 400) {
     double sum = 0;
     for (int i = 0; i < n; ++i)
         for (int j = 0; j < 2 * n; ++j) {
-            const double mu = (i + 0.5) / n, phi = (j + 0.5) * k_pi / n;
+            const double mu = (i + 0.5) / n, phi = (j + 0.5) * kPi / n;
             sum += f(direction(std::acos(mu), phi));
         }
-    return sum * (1.0 / n) * (k_pi / n);
+    return sum * (1.0 / n) * (kPi / n);
 }
 
 // The same over the whole sphere: the lower hemisphere as the upper one mirrored.
@@ -47,10 +47,10 @@ TEST(Bsdf, LambertOnlyIsAlbedoOverPi) {
     const Bsdf b({0.8f, 0.5f, 0.2f}, 0, 1, false);
     const Imath::V3f wo = direction(0.7, 0.3), wi = direction(0.2, 2.0);
     const Imath::V3f f = b.eval(wo, wi);
-    EXPECT_NEAR(f.x, 0.8 / k_pi, 1e-6);
-    EXPECT_NEAR(f.y, 0.5 / k_pi, 1e-6);
-    EXPECT_NEAR(f.z, 0.2 / k_pi, 1e-6);
-    EXPECT_NEAR(b.pdf(wo, wi), std::cos(0.2) / k_pi, 1e-6);
+    EXPECT_NEAR(f.x, 0.8 / kPi, 1e-6);
+    EXPECT_NEAR(f.y, 0.5 / kPi, 1e-6);
+    EXPECT_NEAR(f.z, 0.2 / kPi, 1e-6);
+    EXPECT_NEAR(b.pdf(wo, wi), std::cos(0.2) / kPi, 1e-6);
     // Below the surface: nothing
     EXPECT_EQ(b.eval(wo, Imath::V3f(0, 0.6f, -0.8f)), Imath::V3f(0.0f));
 }
@@ -76,11 +76,11 @@ TEST(Bsdf, DielectricFresnelRunsFromF0ToF90) {
     const double f0 = 0.1, f90 = 0.6, roughness = 0.5, a = roughness * roughness;
     const Bsdf b({0, 0, 0}, 0, float(roughness), true, Imath::V3f(float(f0)), float(f90));
     for (double t : {0.0, 1.2}) {
-        const Imath::V3f wo = direction(t, 0.4), wi = direction(t, 0.4 + k_pi);
+        const Imath::V3f wo = direction(t, 0.4), wi = direction(t, 0.4 + kPi);
         const double c = std::cos(t);
         const double g1 = 2 * c / (c + std::sqrt(a * a + (1 - a * a) * c * c));
         const double fresnel = f0 + (f90 - f0) * std::pow(1 - c, 5);
-        const double expected = fresnel / (k_pi * a * a) * g1 * g1 / (4 * c * c);
+        const double expected = fresnel / (kPi * a * a) * g1 * g1 / (4 * c * c);
         const Imath::V3f f = b.eval(wo, wi);
         EXPECT_NEAR(f.x, expected, 1e-5 * expected) << "theta " << t;
         EXPECT_EQ(f.x, f.y);
@@ -100,7 +100,7 @@ TEST(Bsdf, DiffuseTakesWhatTheDielectricsSpecularLeaves) {
     Imath::V3d h = Imath::V3d(wo) + Imath::V3d(wi);
     h.normalize();
     const double cos_ih = Imath::V3d(wi).dot(h), m5 = std::pow(1 - cos_ih, 5);
-    const double dd = h.z * h.z * (a2 - 1) + 1, d = a2 / (k_pi * dd * dd);
+    const double dd = h.z * h.z * (a2 - 1) + 1, d = a2 / (kPi * dd * dd);
     auto g1 = [&](double v) { return 2 * v / (v + std::sqrt(a2 + (1 - a2) * v * v)); };
     const double g = g1(wo.z) * g1(wi.z);
     double max_fd = 0;
@@ -115,7 +115,7 @@ TEST(Bsdf, DiffuseTakesWhatTheDielectricsSpecularLeaves) {
             const double f0 = f0_d[k] * (1 - metallic) + c[k] * metallic;
             const double f90 = f90_d * (1 - metallic) + metallic;
             const double fresnel = f0 + (f90 - f0) * m5;
-            const double expected = (1 - metallic) * c[k] * (1 - max_fd) / k_pi +
+            const double expected = (1 - metallic) * c[k] * (1 - max_fd) / kPi +
                                     fresnel * d * g / (4 * wo.z * wi.z);
             EXPECT_NEAR(f[k], expected, 1e-5 * expected)
                 << "metallic " << metallic << " channel " << k;
@@ -133,13 +133,13 @@ TEST(Bsdf, DiffuseTakesWhatTheDielectricsSpecularLeaves) {
 TEST(Bsdf, TransmissionIsTheMirroredLobeTintedByTheBase) {
     const double c[3] = {0.9, 0.6, 0.3}, f0_d = 0.04, transmission = 0.7;
     const double roughness = 0.4, a = roughness * roughness, a2 = a * a;
-    const Imath::V3f wo = direction(0.5, 0.2), wi = direction(k_pi - 0.8, 2.1);
+    const Imath::V3f wo = direction(0.5, 0.2), wi = direction(kPi - 0.8, 2.1);
     const Imath::V3f wm(wi.x, wi.y, -wi.z);
     Imath::V3d h = Imath::V3d(wo) + Imath::V3d(wm);
     h.normalize();
     const double m5 = std::pow(1 - Imath::V3d(wm).dot(h), 5);
     const double fd = f0_d + (1 - f0_d) * m5; // glTF's default dielectric, f90 = 1
-    const double dd = h.z * h.z * (a2 - 1) + 1, d = a2 / (k_pi * dd * dd);
+    const double dd = h.z * h.z * (a2 - 1) + 1, d = a2 / (kPi * dd * dd);
     auto g1 = [&](double v) { return 2 * v / (v + std::sqrt(a2 + (1 - a2) * v * v)); };
     const double g = g1(wo.z) * g1(wm.z);
     for (double metallic : {0.0, 0.25}) {
@@ -155,7 +155,7 @@ TEST(Bsdf, TransmissionIsTheMirroredLobeTintedByTheBase) {
             const double f0 = f0_d * (1 - metallic) + c[k] * metallic;
             const double fresnel = f0 + (1 - f0) * m5;
             const double reflected =
-                (1 - metallic) * (1 - transmission) * c[k] * (1 - fd) / k_pi +
+                (1 - metallic) * (1 - transmission) * c[k] * (1 - fd) / kPi +
                 fresnel * d * g / (4 * wo.z * wm.z);
             EXPECT_NEAR(above[k], reflected, 1e-5 * reflected)
                 << "metallic " << metallic << " channel " << k;
@@ -181,7 +181,7 @@ TEST(Bsdf, ClearcoatIsAGgxCoatOverTheBase) {
     const double fd = 0.04 + 0.96 * m5;
     auto ggx = [&](double alpha, double& d, double& g) {
         const double a2 = alpha * alpha, dd = h.z * h.z * (a2 - 1) + 1;
-        d = a2 / (k_pi * dd * dd);
+        d = a2 / (kPi * dd * dd);
         auto g1 = [&](double v) {
             return 2 * v / (v + std::sqrt(a2 + (1 - a2) * v * v));
         };
@@ -196,7 +196,7 @@ TEST(Bsdf, ClearcoatIsAGgxCoatOverTheBase) {
                      Imath::V3f(0.04f), 1.0f, 0.0f, float(c), float(coat_roughness));
         const Imath::V3f f = b.eval(wo, wi);
         for (int ch = 0; ch < 3; ++ch) {
-            const double base = k[ch] * (1 - fd) / k_pi + fd * d * g / (4 * wo.z * wi.z);
+            const double base = k[ch] * (1 - fd) / kPi + fd * d * g / (4 * wo.z * wi.z);
             const double expected =
                 (1 - c * fr) * base + c * fr * dc * gc / (4 * wo.z * wi.z);
             EXPECT_NEAR(f[ch], expected, 1e-5 * expected)
@@ -293,8 +293,8 @@ TEST(Wide, CosSinTurnIsAccurateAndTheSameOnEveryLane) {
         const float u = float(i) / float(1u << 20);
         float c, s;
         pixent::wide::cos_sin_turn(u, c, s);
-        worst = std::max({worst, std::abs(c - std::cos(2 * k_pi * u)),
-                          std::abs(s - std::sin(2 * k_pi * u))});
+        worst = std::max({worst, std::abs(c - std::cos(2 * kPi * u)),
+                          std::abs(s - std::sin(2 * kPi * u))});
         if (i % 8 == 7) {
             F8 lanes = pixent::wide::splat<F8>(0.0f), wc, ws;
             for (int j = 0; j < 8; ++j)

@@ -17,7 +17,7 @@ using pixent::test::quote;
 using pixent::test::run;
 using pixent::test::trace_exe;
 
-const std::string k_box =
+const std::string kBox =
     std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
 
 class CliTest : public ::testing::Test {
@@ -87,20 +87,20 @@ TEST_F(CliTest, BrokenSceneIsOneLineAndNoOutput) {
 
 TEST_F(CliTest, BadUsageExitsTwo) {
     EXPECT_EQ(run(m_dir, trace_exe() + " --spp").status, 2);
-    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box)).status, 2); // nothing to write
-    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(k_box) + " -o a.exr --background 1,2")
-                  .status,
-              2);
+    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(kBox)).status, 2); // nothing to write
     EXPECT_EQ(
-        run(m_dir, trace_exe() + " " + quote(k_box) + " -o a.exr --deep-compression piz")
+        run(m_dir, trace_exe() + " " + quote(kBox) + " -o a.exr --background 1,2").status,
+        2);
+    EXPECT_EQ(
+        run(m_dir, trace_exe() + " " + quote(kBox) + " -o a.exr --deep-compression piz")
             .status,
         2);
     EXPECT_TRUE(files().empty());
 }
 
 TEST_F(CliTest, RefusesToWriteOverTheScene) {
-    fs::copy_file(k_box, m_dir / "box.gltf");
-    fs::copy_file(fs::path(k_box).parent_path() / "cornell-box.bin",
+    fs::copy_file(kBox, m_dir / "box.gltf");
+    fs::copy_file(fs::path(kBox).parent_path() / "cornell-box.bin",
                   m_dir / "cornell-box.bin");
     const std::string before = pixent::test::slurp(m_dir / "box.gltf");
     const auto r =
@@ -127,7 +127,7 @@ TEST_F(CliTest, DefaultSceneRendersWithSummaryLine) {
 
 TEST_F(CliTest, ThreadCountDoesNotChangeTheFiles) {
     std::string common = " ";
-    common += quote(k_box);
+    common += quote(kBox);
     common += " --width 40 --height 30 --spp 4 --seed 5 --quiet";
     ASSERT_EQ(
         run(m_dir, trace_exe() + common + " --threads 1 -o t1.exr --deep t1.deep.exr")
@@ -145,7 +145,7 @@ TEST_F(CliTest, ThreadCountDoesNotChangeTheFiles) {
                 pixels((m_dir / "t2.exr").string()))
         << "flat pixels differ";
     // A different seed gives different rays
-    ASSERT_EQ(run(m_dir, trace_exe() + " " + quote(k_box) +
+    ASSERT_EQ(run(m_dir, trace_exe() + " " + quote(kBox) +
                              " --width 40 --height 30 --spp 4 --seed 6 --quiet -o s6.exr")
                   .status,
               0);
@@ -178,7 +178,7 @@ TEST_F(CliTest, DeepFilesDeflateThroughIgzipAndReadWithZlib) {
     // bytes differ, the rays do not, and this process reads all three with the
     // system's zlib.
     std::string common = " ";
-    common += quote(k_box);
+    common += quote(kBox);
     common += " --width 40 --height 30 --spp 4 --quiet";
     ASSERT_EQ(run(m_dir, trace_exe() + common + " --deep igzip.deep.exr").status, 0);
     for (const char* route : {"libdeflate", "system"})

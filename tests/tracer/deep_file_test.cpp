@@ -28,11 +28,11 @@ using pixent::test::quote;
 using pixent::test::run;
 using pixent::test::trace_exe;
 
-const std::string k_box =
+const std::string kBox =
     std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
-const char* const k_channels[] = {"R",        "G",   "B",   "A",   "Z",
-                                  "distance", "N.X", "N.Y", "N.Z", "cos"};
-constexpr int k_nchannels = 10;
+const char* const kChannels[] = {"R",        "G",   "B",   "A",   "Z",
+                                 "distance", "N.X", "N.Y", "N.Z", "cos"};
+constexpr int kNchannels = 10;
 
 struct DeepData {
     int width = 0, height = 0;
@@ -55,17 +55,17 @@ DeepData read_deep(const std::string& path) {
                    sizeof(unsigned), sizeof(unsigned) * size_t(d.width)));
     // One frame buffer for counts and samples; the sample pointers are
     // filled in once the counts are known.
-    d.values.assign(k_nchannels, std::vector<std::vector<float>>(npix));
-    std::vector<std::vector<float*>> ptrs(k_nchannels, std::vector<float*>(npix));
-    for (int c = 0; c < k_nchannels; ++c)
-        fb.insert(k_channels[c],
+    d.values.assign(kNchannels, std::vector<std::vector<float>>(npix));
+    std::vector<std::vector<float*>> ptrs(kNchannels, std::vector<float*>(npix));
+    for (int c = 0; c < kNchannels; ++c)
+        fb.insert(kChannels[c],
                   Imf::DeepSlice(Imf::FLOAT,
                                  reinterpret_cast<char*>(ptrs[size_t(c)].data() - origin),
                                  sizeof(float*), sizeof(float*) * size_t(d.width),
                                  sizeof(float)));
     file.setFrameBuffer(fb);
     file.readPixelSampleCounts(dw.min.y, dw.max.y);
-    for (int c = 0; c < k_nchannels; ++c)
+    for (int c = 0; c < kNchannels; ++c)
         for (size_t p = 0; p < npix; ++p) {
             d.values[size_t(c)][p].resize(d.counts[p]);
             ptrs[size_t(c)][p] = d.values[size_t(c)][p].data();
@@ -78,7 +78,7 @@ class DeepFileTest : public ::testing::Test {
 protected:
     static void SetUpTestSuite() {
         s_dir = pixent::test::temp_folder("deep-file");
-        const auto r = run(s_dir, trace_exe() + " " + quote(k_box) +
+        const auto r = run(s_dir, trace_exe() + " " + quote(kBox) +
                                       " --width 24 --height 20 --spp 8 --seed 3 --quiet"
                                       " -o flat.exr --deep pass.deep.exr");
         ASSERT_EQ(r.status, 0) << r.err;
@@ -94,10 +94,10 @@ TEST_F(DeepFileTest, ChannelsTypesAndHeader) {
     const Imf::Header& h = file.header();
     EXPECT_EQ(h.compression(), Imf::ZIPS_COMPRESSION);
     const Imf::ChannelList& ch = h.channels();
-    for (int c = 0; c < k_nchannels; ++c) {
-        const Imf::Channel* info = ch.findChannel(k_channels[c]);
-        ASSERT_NE(info, nullptr) << k_channels[c];
-        EXPECT_EQ(info->type, c < 6 ? Imf::FLOAT : Imf::HALF) << k_channels[c];
+    for (int c = 0; c < kNchannels; ++c) {
+        const Imf::Channel* info = ch.findChannel(kChannels[c]);
+        ASSERT_NE(info, nullptr) << kChannels[c];
+        EXPECT_EQ(info->type, c < 6 ? Imf::FLOAT : Imf::HALF) << kChannels[c];
     }
     const auto* spp = h.findTypedAttribute<Imf::IntAttribute>("pixent:spp");
     ASSERT_NE(spp, nullptr);
@@ -107,7 +107,7 @@ TEST_F(DeepFileTest, ChannelsTypesAndHeader) {
     EXPECT_EQ(seed->value(), 3);
     const auto* scene = h.findTypedAttribute<Imf::StringAttribute>("pixent:scene");
     ASSERT_NE(scene, nullptr);
-    EXPECT_TRUE(fs::equivalent(scene->value(), k_box)) << scene->value();
+    EXPECT_TRUE(fs::equivalent(scene->value(), kBox)) << scene->value();
     const auto* camera = h.findTypedAttribute<Imf::StringAttribute>("pixent:camera");
     ASSERT_NE(camera, nullptr);
     EXPECT_EQ(camera->value(), "camera");
@@ -167,7 +167,7 @@ TEST_F(DeepFileTest, NormalsCosinesAndDepths) {
     const DeepData d = read_deep(path("pass.deep.exr"));
     pixent::Scene scene;
     std::string error;
-    ASSERT_TRUE(pixent::load_gltf(k_box, scene, error)) << error;
+    ASSERT_TRUE(pixent::load_gltf(kBox, scene, error)) << error;
     ASSERT_FALSE(scene.cameras.empty());
     // Z / distance = cos of the ray to the view axis = 1 / sqrt(1 + sx^2 +
     // sy^2), bounded over the pixel by the nearest and farthest screen points.
@@ -218,7 +218,7 @@ TEST_F(DeepFileTest, NormalsCosinesAndDepths) {
 TEST_F(DeepFileTest, OtherCompressions) {
     for (const char* c : {"none", "rle"}) {
         const std::string name = std::string(c) + ".deep.exr";
-        const auto r = run(s_dir, trace_exe() + " " + quote(k_box) +
+        const auto r = run(s_dir, trace_exe() + " " + quote(kBox) +
                                       " --width 24 --height 20 --spp 8 --seed 3 --quiet"
                                       " --deep-compression " +
                                       c + " --deep " + name);

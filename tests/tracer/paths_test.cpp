@@ -102,7 +102,7 @@ void expect_builds_agree(const std::string& path,
     EXPECT_GT(lit, compared / 4);
 }
 
-const std::string k_data = PIXENT_SOURCE_DATA_DIR;
+const std::string kData = PIXENT_SOURCE_DATA_DIR;
 
 class PathsTest : public ::testing::Test {
 protected:
@@ -114,15 +114,15 @@ protected:
 };
 
 TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnTheCornellBox) {
-    expect_builds_agree(k_data + "/cornell-box/cornell-box.gltf");
+    expect_builds_agree(kData + "/cornell-box/cornell-box.gltf");
 }
 
 TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnTheCriticalScene) {
-    expect_builds_agree(k_data + "/critical/critical.gltf");
+    expect_builds_agree(kData + "/critical/critical.gltf");
 }
 
 TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnATexturedModel) {
-    expect_builds_agree(k_data + "/gltf/BoxTextured/glTF/BoxTextured.gltf");
+    expect_builds_agree(kData + "/gltf/BoxTextured/glTF/BoxTextured.gltf");
 }
 
 // The Vinc3r box with every BSDF branch: metals, smooth and rough dielectrics, a
@@ -130,7 +130,7 @@ TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnATexturedModel) {
 // point and a spot light besides its emitters
 TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnEveryBranchOfTheBsdf) {
     expect_builds_agree(
-        k_data + "/CornellBox-Vinc3r/cornellBox-2.80-Eevee-gltf.gltf", [](Scene& s) {
+        kData + "/CornellBox-Vinc3r/cornellBox-2.80-Eevee-gltf.gltf", [](Scene& s) {
             for (size_t k = 0; k < s.materials.size(); ++k) {
                 Material& m = s.materials[k];
                 switch (k % 4) {

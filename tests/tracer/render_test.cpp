@@ -18,7 +18,7 @@ namespace {
 using namespace pixent;
 using test::Fixture;
 
-constexpr double k_pi = 3.14159265358979323846;
+constexpr double kPi = 3.14159265358979323846;
 
 struct Rendered {
     int width = 0, height = 0;
@@ -190,20 +190,20 @@ void expect_emitter_lookup(RenderTest& fixture, const std::function<void(Scene&)
                 EXPECT_NEAR(ray.radiance[c], expected[c], 1e-5) << "channel " << c;
 }
 
-const Imath::V3f k_red(2, 0, 0), k_green(0, 2, 0);
+const Imath::V3f kRed(2, 0, 0), kGreen(0, 2, 0);
 
 // KHR_texture_transform moves the lookup: untransformed, uv (0, 0) is in the red texel;
 // offset by (0.75, 0.5) it is (0.75, 0.5), the green texel's centre.
 TEST_F(RenderTest, TextureTransformMovesTheLookup) {
     expect_emitter_lookup(
-        *this, [](Scene&) {}, k_red);
+        *this, [](Scene&) {}, kRed);
     expect_emitter_lookup(
         *this,
         [](Scene& scene) {
             scene.materials[0].emissive_uv =
                 UvTransform::from_offset_rotation_scale({0.75f, 0.5f}, 0, {1, 1});
         },
-        k_green);
+        kGreen);
 }
 
 // A texture on TEXCOORD_1 is looked up there: the quad's TEXCOORD_1 is (0.75, 0.5)
@@ -217,7 +217,7 @@ TEST_F(RenderTest, TextureOnTheSecondTexcoordSet) {
                                             Imath::V2f(0.75f, 0.5f));
                 scene.materials[0].emissive_uv.set = set;
             },
-            set == 1 ? k_green : k_red);
+            set == 1 ? kGreen : kRed);
 }
 
 // alphaMode MASK: where the alpha (factor times texture) is below the cutoff, camera
@@ -554,7 +554,7 @@ TEST_F(RenderTest, DiffusePlaneUnderPointLight) {
                         const double x = sx * h, y = sy * h;
                         const double dx = light.x - x, dy = light.y - y, dz = light.z;
                         const double d2 = dx * dx + dy * dy + dz * dz;
-                        sum += rho / k_pi * intensity * (dz / std::sqrt(d2)) / d2;
+                        sum += rho / kPi * intensity * (dz / std::sqrt(d2)) / d2;
                     }
                 const double expected = sum / (q * q);
                 expect_unbiased(r.pixels[size_t(py * w + px)], expected,
@@ -608,7 +608,7 @@ TEST_F(RenderTest, ClearcoatedPlaneUnderPointLight) {
         auto g1 = [&](double v) {
             return 2 * v / (v + std::sqrt(a2 + (1 - a2) * v * v));
         };
-        return a2 / (k_pi * dd * dd) * g1(cos_o) * g1(cos_i) / (4 * cos_o * cos_i);
+        return a2 / (kPi * dd * dd) * g1(cos_o) * g1(cos_i) / (4 * cos_o * cos_i);
     };
     const double t = std::tan(yfov / 2);
     for (int py = 0; py < w; ++py)
@@ -631,7 +631,7 @@ TEST_F(RenderTest, ClearcoatedPlaneUnderPointLight) {
                     const double coat =
                         ggx(coat_roughness * coat_roughness, half.z, wo.z, wi.z);
                     for (int ch = 0; ch < 3; ++ch) {
-                        const double base = k[ch] * (1 - fd) / k_pi + fd * spec;
+                        const double base = k[ch] * (1 - fd) / kPi + fd * spec;
                         const double f = (1 - c * fr) * base + c * fr * coat;
                         sum[ch] += f * intensity * wi.z / d2;
                     }
@@ -697,7 +697,7 @@ TEST_F(RenderTest, ClearcoatDimsTheEmissionUnderIt) {
             const double fr = 0.04 + 0.96 * std::pow(1 - cos, 5);
             sum += le * (1 - c * fr) * cos * cos / d2;
         }
-    const double expected = rho / k_pi * sum * (2 * s / q) * (2 * s / q);
+    const double expected = rho / kPi * sum * (2 * s / q) * (2 * s / q);
     expect_unbiased(rays, expected, "plane under a coated emitter");
 }
 
@@ -727,7 +727,7 @@ TEST_F(RenderTest, DiffusePlaneUnderDirectionalLight) {
     o.width = o.height = 8;
     o.integrator.specular = false;
     const Rendered r = run(o, uniform_rays(16));
-    expect_unbiased(all_rays(r), rho / k_pi * lux * std::cos(a), "directional light");
+    expect_unbiased(all_rays(r), rho / kPi * lux * std::cos(a), "directional light");
 }
 
 // A normal map turns the shading normal: the plane of the test above, its texture
@@ -759,7 +759,7 @@ TEST_F(RenderTest, NormalMapTurnsTheShadingNormal) {
         o.integrator.specular = false;
         const Rendered r = run(o, uniform_rays(4));
         const double leaned = std::atan(s * std::tan(t));
-        expect_unbiased(all_rays(r), rho / k_pi * lux * std::cos(a + leaned),
+        expect_unbiased(all_rays(r), rho / kPi * lux * std::cos(a + leaned),
                         s == 1 ? "scale 1" : "scale 1/2");
         std::filesystem::remove_all(m_dir);
     }
@@ -806,7 +806,7 @@ TEST_F(RenderTest, DiffusePlaneUnderSpotLight) {
                     const double s = std::clamp((cd - std::cos(outer)) /
                                                     (std::cos(inner) - std::cos(outer)),
                                                 0.0, 1.0);
-                    sum += rho / k_pi * intensity * s * s * cd / d2;
+                    sum += rho / kPi * intensity * s * s * cd / d2;
                 }
             const double expected = sum / (q * q);
             (expected > 0 ? lit : dark) += 1;

@@ -18,10 +18,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* const k_prog = "pixent-trace";
+const char* const kProg = "pixent-trace";
 
 int usage_error(const std::string& what) {
-    return pixent::cli::usage_error(k_prog, what);
+    return pixent::cli::usage_error(kProg, what);
 }
 
 bool parse_rgb(const std::string& text, Imath::V3f& rgb) {
@@ -112,8 +112,8 @@ int main(int argc, const char** argv) {
             "of physical memory)");
 
     pixent::cli::add_common_options(ap, common);
-    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, k_prog,
-                                                    PIXENT_VERSION, common))
+    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProg, PIXENT_VERSION,
+                                                    common))
         return *done;
     if (positional.size() > 1)
         return usage_error("more than one scene given");
@@ -164,9 +164,9 @@ int main(int argc, const char** argv) {
         for (const std::string& in : inputs)
             if (!out.empty() && !in.empty() && pixent::same_file(out, in))
                 return pixent::cli::fail(
-                    k_prog, out + ": is an input; refusing to write over it");
+                    kProg, out + ": is an input; refusing to write over it");
     if (!output.empty() && output == deep_path)
-        return pixent::cli::fail(k_prog, output + ": given as both -o and --deep");
+        return pixent::cli::fail(kProg, output + ": given as both -o and --deep");
 
     pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(common.threads);
@@ -175,12 +175,12 @@ int main(int argc, const char** argv) {
 
     if (!resume_path.empty())
         if (auto s = pixent::inherit_from_deep(resume_path, settings); !s)
-            return pixent::cli::fail(k_prog, s.error());
+            return pixent::cli::fail(kProg, s.error());
     auto tracer = pixent::Tracer::create(settings);
     if (!tracer)
-        return pixent::cli::fail(k_prog, tracer.error());
+        return pixent::cli::fail(kProg, tracer.error());
     for (const std::string& w : (*tracer)->warnings())
-        std::fprintf(stderr, "%s: warning: %s\n", k_prog, w.c_str());
+        std::fprintf(stderr, "%s: warning: %s\n", kProg, w.c_str());
 
     pixent::Tracer::Pass pass;
     pass.spp = uint32_t(spp);
@@ -193,31 +193,31 @@ int main(int argc, const char** argv) {
     if (!spp_map_path.empty()) {
         auto read = pixent::read_spp_map(spp_map_path, settings.max_memory);
         if (!read)
-            return pixent::cli::fail(k_prog, read.error());
+            return pixent::cli::fail(kProg, read.error());
         map = std::move(*read);
         const Imath::Box2i& w = map.data_window;
         if (w.min.x != 0 || w.min.y != 0 || w.max.x + 1 != (*tracer)->width() ||
             w.max.y + 1 != (*tracer)->height())
             return pixent::cli::fail(
-                k_prog, spp_map_path + ": map of " +
-                            std::to_string(w.max.x - w.min.x + 1) + "x" +
-                            std::to_string(w.max.y - w.min.y + 1) + " pixels at (" +
-                            std::to_string(w.min.x) + ", " + std::to_string(w.min.y) +
-                            ") does not cover the " + std::to_string((*tracer)->width()) +
-                            "x" + std::to_string((*tracer)->height()) + " image");
+                kProg, spp_map_path + ": map of " +
+                           std::to_string(w.max.x - w.min.x + 1) + "x" +
+                           std::to_string(w.max.y - w.min.y + 1) + " pixels at (" +
+                           std::to_string(w.min.x) + ", " + std::to_string(w.min.y) +
+                           ") does not cover the " + std::to_string((*tracer)->width()) +
+                           "x" + std::to_string((*tracer)->height()) + " image");
         pass.targets = &map.spp;
     }
 
-    pixent::cli::ProgressBar bar(k_prog, !common.quiet);
+    pixent::cli::ProgressBar bar(kProg, !common.quiet);
     const auto stats = (*tracer)->trace(pass, [&](double f) { bar.update(f); });
     bar.done();
     if (pixent::cli::interrupted())
-        return pixent::cli::interrupted_exit(k_prog);
+        return pixent::cli::interrupted_exit(kProg);
     if (!stats) {
         // The map's own complaints name the map.
         const std::string& e = stats.error();
         return pixent::cli::fail(
-            k_prog, e.rfind("sample-count map", 0) == 0 ? spp_map_path + ": " + e : e);
+            kProg, e.rfind("sample-count map", 0) == 0 ? spp_map_path + ": " + e : e);
     }
 
     if (!common.quiet) {
@@ -226,7 +226,7 @@ int main(int argc, const char** argv) {
         std::fprintf(stderr,
                      "%s: %llu rays (%llu camera, %llu shadow, %llu bounce) in %.2f s: "
                      "%.2f Mrays/s",
-                     k_prog, (unsigned long long)r.total(), (unsigned long long)r.camera,
+                     kProg, (unsigned long long)r.total(), (unsigned long long)r.camera,
                      (unsigned long long)r.shadow, (unsigned long long)r.bounce, s,
                      s > 0 ? double(r.total()) / s * 1e-6 : 0.0);
         if (!resume_path.empty())

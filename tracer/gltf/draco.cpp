@@ -9,19 +9,19 @@ namespace pixent::gltf {
 
 namespace {
 
-constexpr const char* k_draco = "KHR_draco_mesh_compression";
+constexpr const char* kDraco = "KHR_draco_mesh_compression";
 
 } // namespace
 
 bool has_draco(const tinygltf::Primitive& primitive) {
-    return primitive.extensions.count(k_draco) != 0;
+    return primitive.extensions.count(kDraco) != 0;
 }
 
 bool decode_draco(const tinygltf::Model& model, const tinygltf::Primitive& primitive,
                   const std::string& who, DracoPrimitive& out, MemoryBudget& budget,
                   std::string& error) {
-    const std::string what = who + ": " + k_draco;
-    const tinygltf::Value& ext = primitive.extensions.at(k_draco);
+    const std::string what = who + ": " + kDraco;
+    const tinygltf::Value& ext = primitive.extensions.at(kDraco);
     const tinygltf::Value& view = ext.Get("bufferView");
     const tinygltf::Value& names = ext.Get("attributes");
     if (!ext.IsObject() || !view.IsInt() || !names.IsObject()) {

@@ -91,7 +91,7 @@ bool read_whole_file(std::vector<unsigned char>* out, std::string* err,
 }
 
 // Instances of a node's mesh, each with its own TRS (EXT_mesh_gpu_instancing)
-constexpr const char* k_gpu_instancing = "EXT_mesh_gpu_instancing";
+constexpr const char* kGpuInstancing = "EXT_mesh_gpu_instancing";
 
 // Bytes per texel the load implies: the decoded 8- or 16-bit RGBA copy, and the float
 // texture
@@ -632,7 +632,7 @@ private:
 
     bool decode_instances(int index, Instances& out, std::string& error) {
         const tinygltf::Node& node = m.nodes[size_t(index)];
-        auto ext = node.extensions.find(k_gpu_instancing);
+        auto ext = node.extensions.find(kGpuInstancing);
         if (ext == node.extensions.end() || node.mesh < 0)
             return true;
         // The validator checked the accessors' types and that their counts agree
@@ -1496,12 +1496,12 @@ std::string_view document_json(const unsigned char* bytes, size_t size) {
 }
 
 // False with `error` set where the document's JSON nests deeper than a glTF document
-// may (gltf::k_max_json_depth)
+// may (gltf::kMaxJsonDepth)
 bool check_nesting(std::string_view json, std::string& error) {
-    if (gltf::json_nesting_depth(json) <= gltf::k_max_json_depth)
+    if (gltf::json_nesting_depth(json) <= gltf::kMaxJsonDepth)
         return true;
-    error = "document: its JSON nests more than " +
-            std::to_string(gltf::k_max_json_depth) + " levels deep";
+    error = "document: its JSON nests more than " + std::to_string(gltf::kMaxJsonDepth) +
+            " levels deep";
     return false;
 }
 

@@ -87,7 +87,7 @@ bool needs_rewrite(std::string_view json);
 // document may: tinygltf 2.7 turns extras into values recursively, and some thousands
 // of levels overflow the stack. glTF itself nests a dozen levels deep.
 int json_nesting_depth(std::string_view json);
-constexpr int k_max_json_depth = 512;
+constexpr int kMaxJsonDepth = 512;
 
 // EXT_meshopt_compression: decodes every bufferView that carries it into the buffer the
 // bufferView names, making room in a fallback buffer (which the rewrite gave a

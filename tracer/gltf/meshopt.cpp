@@ -11,10 +11,10 @@ namespace pixent::gltf {
 
 namespace {
 
-constexpr const char* k_meshopt = "EXT_meshopt_compression";
+constexpr const char* kMeshopt = "EXT_meshopt_compression";
 
 bool is_fallback(const tinygltf::Buffer& buffer) {
-    const auto it = buffer.extensions.find(k_meshopt);
+    const auto it = buffer.extensions.find(kMeshopt);
     if (it == buffer.extensions.end() || !it->second.IsObject())
         return false;
     const tinygltf::Value& fallback = it->second.Get("fallback");
@@ -59,10 +59,10 @@ bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& e
     std::vector<Job> jobs;
     for (size_t i = 0; i < model.bufferViews.size(); ++i) {
         const tinygltf::BufferView& view = model.bufferViews[i];
-        const auto it = view.extensions.find(k_meshopt);
+        const auto it = view.extensions.find(kMeshopt);
         if (it == view.extensions.end())
             continue;
-        const std::string who = label("bufferView", int(i), view.name) + ": " + k_meshopt;
+        const std::string who = label("bufferView", int(i), view.name) + ": " + kMeshopt;
         if (view.buffer < 0 || size_t(view.buffer) >= model.buffers.size()) {
             error = who + ": buffer " + std::to_string(view.buffer) + " does not exist";
             return false;
@@ -86,13 +86,13 @@ bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& e
         if (is_fallback(model.buffers[b])) {
             if (!budget.reserve(needed[b], 1,
                                 label("buffer", int(b), model.buffers[b].name) +
-                                    " (decoded from " + k_meshopt + ")",
+                                    " (decoded from " + kMeshopt + ")",
                                 error))
                 return false;
             data.assign(size_t(needed[b]), 0);
         } else {
             error = label("buffer", int(b), model.buffers[b].name) + ": holds " +
-                    std::to_string(data.size()) + " bytes, its " + k_meshopt +
+                    std::to_string(data.size()) + " bytes, its " + kMeshopt +
                     " bufferViews decode to " + std::to_string(needed[b]);
             return false;
         }
@@ -101,7 +101,7 @@ bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& e
         const tinygltf::BufferView& view = model.bufferViews[job.view];
         const tinygltf::Value& ext = *job.ext;
         const std::string who =
-            label("bufferView", int(job.view), view.name) + ": " + k_meshopt;
+            label("bufferView", int(job.view), view.name) + ": " + kMeshopt;
         int64_t source = -1, offset = 0, length = 0, stride = 0, count = 0;
         if (!member(ext, "buffer", -1, source) || !member(ext, "byteOffset", 0, offset) ||
             !member(ext, "byteLength", -1, length) ||

@@ -11,12 +11,12 @@ namespace pixent::gltf {
 
 namespace {
 
-constexpr const char* k_draco = "KHR_draco_mesh_compression";
-constexpr const char* k_webp_uri = "data:image/webp;base64,";
-constexpr const char* k_octet_uri = "data:application/octet-stream;base64,";
-constexpr const char* k_meshopt = "EXT_meshopt_compression";
+constexpr const char* kDraco = "KHR_draco_mesh_compression";
+constexpr const char* kWebpUri = "data:image/webp;base64,";
+constexpr const char* kOctetUri = "data:application/octet-stream;base64,";
+constexpr const char* kMeshopt = "EXT_meshopt_compression";
 // Four zero bytes: tinygltf wants a buffer to have a uri and at least one byte
-constexpr const char* k_placeholder_uri = "data:application/octet-stream;base64,AAAAAA==";
+constexpr const char* kPlaceholderUri = "data:application/octet-stream;base64,AAAAAA==";
 
 } // namespace
 
@@ -42,9 +42,9 @@ int json_nesting_depth(std::string_view json) {
 }
 
 bool needs_rewrite(std::string_view json) {
-    return json.find(k_draco) != std::string_view::npos ||
-           json.find(k_webp_uri) != std::string_view::npos ||
-           json.find(k_meshopt) != std::string_view::npos;
+    return json.find(kDraco) != std::string_view::npos ||
+           json.find(kWebpUri) != std::string_view::npos ||
+           json.find(kMeshopt) != std::string_view::npos;
 }
 
 std::vector<unsigned char>
@@ -67,7 +67,7 @@ rewritten_for_tinygltf(const std::vector<unsigned char>& document) {
     const std::string_view json_text(text, length);
     // nlohmann-json's dump recurses once a level: a document nested deeper than any glTF
     // is left to the loader, which refuses it
-    if (!needs_rewrite(json_text) || json_nesting_depth(json_text) > k_max_json_depth)
+    if (!needs_rewrite(json_text) || json_nesting_depth(json_text) > kMaxJsonDepth)
         return {};
     nlohmann::json j = nlohmann::json::parse(text, text + length, nullptr, false);
     if (j.is_discarded() || !j.is_object())
@@ -81,9 +81,9 @@ rewritten_for_tinygltf(const std::vector<unsigned char>& document) {
             if (!image.is_object() || !image.contains("uri") || !image["uri"].is_string())
                 continue;
             const std::string uri = image["uri"].get<std::string>();
-            if (uri.rfind(k_webp_uri, 0) != 0)
+            if (uri.rfind(kWebpUri, 0) != 0)
                 continue;
-            image["uri"] = k_octet_uri + uri.substr(std::strlen(k_webp_uri));
+            image["uri"] = kOctetUri + uri.substr(std::strlen(kWebpUri));
             changed = true;
         }
     // EXT_meshopt_compression's fallback buffers without a uri (a GLB's first buffer is
@@ -93,12 +93,12 @@ rewritten_for_tinygltf(const std::vector<unsigned char>& document) {
             nlohmann::json& buffer = j["buffers"][b];
             if (!buffer.is_object() || buffer.contains("uri") ||
                 !buffer.contains("extensions") || !buffer["extensions"].is_object() ||
-                !buffer["extensions"].contains(k_meshopt))
+                !buffer["extensions"].contains(kMeshopt))
                 continue;
-            const nlohmann::json& ext = buffer["extensions"][k_meshopt];
+            const nlohmann::json& ext = buffer["extensions"][kMeshopt];
             if (!ext.is_object() || !ext.contains("fallback") || ext["fallback"] != true)
                 continue;
-            buffer["uri"] = k_placeholder_uri;
+            buffer["uri"] = kPlaceholderUri;
             buffer["byteLength"] = 4;
             changed = true;
         }
@@ -113,7 +113,7 @@ rewritten_for_tinygltf(const std::vector<unsigned char>& document) {
         for (nlohmann::json& p : mesh["primitives"]) {
             if (!p.is_object() || !p.contains("indices") ||
                 !p["indices"].is_number_integer() || !p.contains("extensions") ||
-                !p["extensions"].is_object() || !p["extensions"].contains(k_draco))
+                !p["extensions"].is_object() || !p["extensions"].contains(kDraco))
                 continue;
             const int64_t a = p["indices"].get<int64_t>();
             if (accessors && accessors->is_array() && a >= 0 &&

@@ -13,10 +13,10 @@ using wide::imath;
 using wide::V3;
 using wide::v3;
 
-constexpr float k_pi = 3.14159265358979323846f;
+constexpr float kPi = 3.14159265358979323846f;
 // Below this alpha GGX is too peaked for float; such surfaces are rendered as
 // very sharp glossy ones.
-constexpr float k_min_alpha = 1e-3f;
+constexpr float kMinAlpha = 1e-3f;
 
 template <class T>
 T luminance_of(const V3<T>& c) {
@@ -49,7 +49,7 @@ T ggx_d_of(T alpha, T cos_h) {
     const T a2 = alpha * alpha;
     const T c2 = cos_h * cos_h;
     const T d = c2 * (a2 - 1.0f) + 1.0f;
-    return a2 / (k_pi * d * d);
+    return a2 / (kPi * d * d);
 }
 
 // Smith's G1 for GGX of roughness alpha, at cos_v = n.v
@@ -128,7 +128,7 @@ void BsdfLobes<T>::set(const V3& base_colour, T metallic, T roughness, bool with
                        dielectric_f90 * (1.0f - metallic) + metallic);
     this->dielectric_f0 = dielectric_f0;
     this->dielectric_f90 = dielectric_f90;
-    alpha = wide::max(wide::splat<T>(k_min_alpha), roughness * roughness);
+    alpha = wide::max(wide::splat<T>(kMinAlpha), roughness * roughness);
     specular = with_specular;
     this->transmission = wide::clamp(transmission, zero, one);
     transmissive = specular && wide::any(this->transmission > 0.0f);
@@ -141,7 +141,7 @@ void BsdfLobes<T>::set(const V3& base_colour, T metallic, T roughness, bool with
     if (coated) {
         const T coat_roughness = wide::clamp(clearcoat_roughness, zero, one);
         coat_alpha =
-            wide::max(wide::splat<T>(k_min_alpha), coat_roughness * coat_roughness);
+            wide::max(wide::splat<T>(kMinAlpha), coat_roughness * coat_roughness);
         coat_weight = zero;
         pc = zero;
         coat_g1_o = zero;
@@ -201,8 +201,8 @@ wide::V3<T> BsdfLobes<T>::eval(const V3& wi, T& pdf) const {
     } else {
         // Diffuse and specular reflection above the surface
         const Mask below = wide::either(wo.z <= 0.0f, wi.z <= 0.0f);
-        f = diffuse * (1.0f / k_pi);
-        pdf = (1.0f - ps) * wi.z / k_pi;
+        f = diffuse * (1.0f / kPi);
+        pdf = (1.0f - ps) * wi.z / kPi;
         if (specular)
             f = specular_lobe(wi, f, pdf);
         pdf = wide::select(below, wide::splat<T>(0.0f), pdf);
@@ -255,9 +255,9 @@ wide::V3<T> BsdfLobes<T>::eval_transmissive(const V3& wi, T& pdf) const {
     const T p_diffuse = (1.0f - ps) * (1.0f - transmission);
     const T p_transmit = (1.0f - ps) * transmission;
     // Above: diffuse and specular reflection
-    T pdf_r = p_diffuse * wi.z / k_pi;
+    T pdf_r = p_diffuse * wi.z / kPi;
     const V3 f_r =
-        specular_lobe(wi, diffuse * (1.0f / k_pi) * (1.0f - transmission), pdf_r);
+        specular_lobe(wi, diffuse * (1.0f / kPi) * (1.0f - transmission), pdf_r);
     // Below: the mirrored lobe
     const V3 wm{wi.x, wi.y, -wi.z};
     const HalfVector<T> hv = half_vector(*this, wm, alpha);

@@ -17,13 +17,13 @@ namespace pixent {
 
 namespace {
 
-constexpr float k_inf = std::numeric_limits<float>::infinity();
+constexpr float kInf = std::numeric_limits<float>::infinity();
 // Russian roulette starts after this many bounces.
-constexpr int k_roulette_depth = 3;
+constexpr int kRouletteDepth = 3;
 // Sequence pairs: pair 0 is the pixel plane; each bounce then uses
-// k_pairs_per_bounce pairs at fixed positions, whichever branch is taken, so
+// kPairsPerBounce pairs at fixed positions, whichever branch is taken, so
 // a dimension always means the same thing for every ray of a pixel.
-constexpr uint32_t k_pairs_per_bounce = 4;
+constexpr uint32_t kPairsPerBounce = 4;
 
 Imath::V3f texture_rgb(const Scene& scene, int index, const Imath::V2f& uv) {
     if (index < 0 || size_t(index) >= scene.textures.size())
@@ -104,7 +104,7 @@ bool punctual_light(const Light& light, const Imath::V3f& p, Imath::V3f& wi, flo
         if (l <= 0)
             return false;
         wi /= l;
-        dist = k_inf;
+        dist = kInf;
         li = light.intensity;
         return true;
     }
@@ -141,7 +141,7 @@ using wide::V3;
 // Embree packet, and so are each vertex's shadow rays towards one light. The packet's
 // paths are the lanes of wide::F8 vectors; what differs between the lanes' surfaces
 // (materials, textures, the emitter a light sample picks) is read lane by lane.
-constexpr int k_lanes = wide::k_lanes;
+constexpr int kLanes = wide::kLanes;
 
 // How far a ray's origin is moved off the surface at p: 1e-4 of p's largest coordinate,
 // or of 1 (std::max of the list, in its order of comparisons)
@@ -164,7 +164,7 @@ struct Packet {
     // and bounce rays, the BSDFs and the draws
     V3<F8> p{}, ng{}, ns{}, s{}, tv{}, wo{}, origin{}, origin_through{};
     BsdfLobes<F8> bsdf;
-    PixelSequence::VertexDraws u[k_lanes];
+    PixelSequence::VertexDraws u[kLanes];
 
     V3<F8> to_local(const V3<F8>& v) const { return {v.dot(s), v.dot(tv), v.dot(ns)}; }
     bool live_at(int j) const { return live[j] != 0; }
@@ -184,7 +184,7 @@ struct Packet {
 // lane unless it is occluded.
 struct ShadowPacket {
     alignas(32) RTCRay8 rays;
-    alignas(32) int valid[k_lanes];
+    alignas(32) int valid[kLanes];
     V3<F8> carried{};
     bool any = false;
 
@@ -215,24 +215,24 @@ struct ShadowPacket {
         rtcInitIntersectContext(&ctx);
         rtcOccluded8(valid, rtc, &ctx, &rays);
         M8 seen{};
-        for (int j = 0; j < k_lanes; ++j)
-            seen[j] = valid[j] && rays.tfar[j] != -k_inf ? -1 : 0;
+        for (int j = 0; j < kLanes; ++j)
+            seen[j] = valid[j] && rays.tfar[j] != -kInf ? -1 : 0;
         packet.radiance = wide::select(seen, packet.radiance + carried, packet.radiance);
     }
 };
 
 void store(float* out, const F8& v) {
-    static_assert(sizeof v == k_lanes * sizeof(float));
+    static_assert(sizeof v == kLanes * sizeof(float));
     std::memcpy(out, &v, sizeof v);
 }
 
 // Traces the live lanes' rays as one packet.
 void intersect(RTCScene rtc, const Packet& packet, RTCRayHit8& rh, bool coherent) {
-    alignas(32) int valid[k_lanes];
-    for (int j = 0; j < k_lanes; ++j) {
+    alignas(32) int valid[kLanes];
+    for (int j = 0; j < kLanes; ++j) {
         valid[j] = packet.live[j];
         rh.ray.tnear[j] = 0.0f;
-        rh.ray.tfar[j] = k_inf;
+        rh.ray.tfar[j] = kInf;
         rh.ray.time[j] = 0.0f;
         rh.ray.mask[j] = 0xffffffffu;
         rh.ray.id[j] = 0;
@@ -327,8 +327,8 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
     if (rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) {
         radiance += beta * options.background;
         if (depth == 0) {
-            out.z = k_inf;
-            out.distance = k_inf;
+            out.z = kInf;
+            out.distance = kInf;
         }
         return false;
     }
@@ -415,7 +415,7 @@ void begin_vertices(Packet& packet, M8 going, const VertexInputs* in, bool specu
     V3<F8> ns{}, base{}, f0 = wide::splat3<F8>(0.04f);
     F8 metallic{}, roughness = wide::splat<F8>(1.0f), f90 = wide::splat<F8>(1.0f),
                    transmission{}, clearcoat{}, clearcoat_roughness{};
-    for (int j = 0; j < k_lanes; ++j) {
+    for (int j = 0; j < kLanes; ++j) {
         if (!going[j])
             continue;
         wide::set_lane(packet.p, j, in[j].p);
@@ -444,11 +444,11 @@ void begin_vertices(Packet& packet, M8 going, const VertexInputs* in, bool specu
 // Next-event estimation towards every punctual light, each a packet of shadow rays.
 void sample_lights(const Scene& scene, RTCScene rtc, Packet& packet, RayCounts& counts) {
     for (const Light& light : scene.lights) {
-        Imath::V3f wi[k_lanes], li[k_lanes];
-        float dist[k_lanes];
+        Imath::V3f wi[kLanes], li[kLanes];
+        float dist[kLanes];
         V3<F8> wl = wide::splat3<F8>(0.0f), w = wide::splat3<F8>(0.0f); // unlit: f = 0
         M8 lit{};
-        for (int j = 0; j < k_lanes; ++j) {
+        for (int j = 0; j < kLanes; ++j) {
             if (!packet.live_at(j))
                 continue;
             const Imath::V3f p = wide::lane(packet.p, j);
@@ -468,12 +468,12 @@ void sample_lights(const Scene& scene, RTCScene rtc, Packet& packet, RayCounts& 
         const V3<F8> weight = packet.beta * f;
         const V3<F8> origin = packet.origin_towards(w);
         ShadowPacket shadow;
-        for (int j = 0; j < k_lanes; ++j) {
+        for (int j = 0; j < kLanes; ++j) {
             const Imath::V3f fj = wide::lane(f, j);
             if (!lit[j] || (fj.x <= 0 && fj.y <= 0 && fj.z <= 0))
                 continue;
             ++counts.shadow;
-            const float tfar = std::isinf(dist[j]) ? k_inf : dist[j] * (1.0f - 1e-4f);
+            const float tfar = std::isinf(dist[j]) ? kInf : dist[j] * (1.0f - 1e-4f);
             shadow.add(j, wide::lane(origin, j), wi[j], tfar,
                        wide::lane(weight, j) * li[j] * std::abs(wl.z[j]));
         }
@@ -486,11 +486,11 @@ void sample_lights(const Scene& scene, RTCScene rtc, Packet& packet, RayCounts& 
 void sample_emitters(const RenderScene& rscene, Packet& packet, RayCounts& counts) {
     const Scene& scene = rscene.scene();
     const auto& emitters = rscene.emitters();
-    const RenderScene::Emitter* chosen[k_lanes] = {};
+    const RenderScene::Emitter* chosen[kLanes] = {};
     V3<F8> p0{}, p1{}, p2{}, nl{};
     F8 ux{}, uy{}, pmf{}, area = wide::splat<F8>(1.0f);
     M8 double_sided{};
-    for (int j = 0; j < k_lanes; ++j) {
+    for (int j = 0; j < kLanes; ++j) {
         if (!packet.live_at(j))
             continue;
         const size_t k =
@@ -535,7 +535,7 @@ void sample_emitters(const RenderScene& rscene, Packet& packet, RayCounts& count
     const F8 tfar = dist * (1.0f - 1e-4f) - offset_scale(q);
     const V3<F8> origin = packet.origin_towards(wi);
     ShadowPacket shadow;
-    for (int j = 0; j < k_lanes; ++j) {
+    for (int j = 0; j < kLanes; ++j) {
         if (!ok[j])
             continue;
         const RenderScene::Emitter& e = *chosen[j];
@@ -562,10 +562,10 @@ void sample_emitters(const RenderScene& rscene, Packet& packet, RayCounts& count
 }
 
 // Continues the live lanes' paths by sampling their BSDFs, with Russian roulette after
-// k_roulette_depth bounces; the paths that end leave `live`.
+// kRouletteDepth bounces; the paths that end leave `live`.
 void continue_paths(Packet& packet, int depth) {
     F8 u_lobe{}, ux{}, uy{}, u_roulette{};
-    for (int j = 0; j < k_lanes; ++j)
+    for (int j = 0; j < kLanes; ++j)
         if (packet.live_at(j)) {
             u_lobe[j] = packet.u[j].light.y;
             ux[j] = packet.u[j].direction.x;
@@ -578,7 +578,7 @@ void continue_paths(Packet& packet, int depth) {
     const V3<F8> wi = packet.s * wl.x + packet.tv * wl.y + packet.ns * wl.z;
     M8 go = packet.live & ~(pdf <= 0.0f) & Packet::consistent(packet.ng, wi, wl);
     V3<F8> beta = packet.beta * (f * (wide::abs(wl.z) / pdf));
-    if (depth >= k_roulette_depth) {
+    if (depth >= kRouletteDepth) {
         // std::max of the list, in its order of comparisons
         const F8 q = wide::max(wide::max(beta.x, beta.y), beta.z);
         const M8 roulette = q < 1.0f;
@@ -595,14 +595,14 @@ void continue_paths(Packet& packet, int depth) {
     packet.live = go;
 }
 
-// Rays first .. first + n - 1 (n <= k_lanes) of pixel (x, y), in lockstep.
+// Rays first .. first + n - 1 (n <= kLanes) of pixel (x, y), in lockstep.
 void trace_packet(const RenderScene& rscene, const ViewCamera& camera,
                   const IntegratorOptions& options, PixelKeys& keys, int x, int y,
                   uint32_t first, int n, RaySample* out, RayCounts& counts) {
     const Scene& scene = rscene.scene();
     const RTCScene rtc = rscene.rtc();
     Packet packet;
-    uint32_t index[k_lanes];
+    uint32_t index[kLanes];
     for (int j = 0; j < n; ++j) {
         index[j] = first + uint32_t(j);
         packet.live[j] = -1;
@@ -622,9 +622,9 @@ void trace_packet(const RenderScene& rscene, const ViewCamera& camera,
         (depth == 0 ? counts.camera : counts.bounce) += uint64_t(live);
 
         // The hits, lane by lane
-        VertexInputs in[k_lanes];
+        VertexInputs in[kLanes];
         M8 going{};
-        uint32_t going_index[k_lanes];
+        uint32_t going_index[kLanes];
         int ngoing = 0;
         for (int j = 0; j < n; ++j) {
             if (!packet.live_at(j))
@@ -645,8 +645,8 @@ void trace_packet(const RenderScene& rscene, const ViewCamera& camera,
             break;
         begin_vertices(packet, going, in, options.specular);
         // The vertices' draws, all at once
-        PixelSequence::VertexDraws draws[k_lanes];
-        vertex_draws(keys, going_index, ngoing, 1 + uint32_t(depth) * k_pairs_per_bounce,
+        PixelSequence::VertexDraws draws[kLanes];
+        vertex_draws(keys, going_index, ngoing, 1 + uint32_t(depth) * kPairsPerBounce,
                      draws);
         for (int j = 0, k = 0; j < n; ++j)
             if (going[j])
@@ -682,7 +682,7 @@ void trace_rays(const RenderScene& rscene, const ViewCamera& camera,
     const uint32_t end = first + count;
     for (uint32_t i = first; i < end;) {
         const uint32_t block_end =
-            std::min(end, (i / uint32_t(k_lanes) + 1) * uint32_t(k_lanes));
+            std::min(end, (i / uint32_t(kLanes) + 1) * uint32_t(kLanes));
         trace_packet(rscene, camera, options, keys, x, y, i, int(block_end - i),
                      out + (i - first), counts);
         i = block_end;

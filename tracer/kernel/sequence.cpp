@@ -56,7 +56,7 @@ constexpr std::array<uint32_t, 32> sobol1_columns() {
     return c;
 }
 
-constexpr std::array<uint32_t, 32> k_sobol1 = sobol1_columns();
+constexpr std::array<uint32_t, 32> kSobol1 = sobol1_columns();
 
 // The matrix-vector product one index byte at a time: entry [b][v] is the
 // xor of the columns selected by the bits of v, for index bits 8b..8b+7,
@@ -69,13 +69,13 @@ struct Sobol1Tables {
                 uint32_t x = 0;
                 for (int j = 0; j < 8; ++j)
                     if (v & (1 << j))
-                        x ^= k_sobol1[size_t(8 * b + j)];
+                        x ^= kSobol1[size_t(8 * b + j)];
                 t[size_t(b)][size_t(v)] = reverse_bits(x);
             }
     }
 };
 
-constexpr Sobol1Tables k_sobol1_tables;
+constexpr Sobol1Tables kSobol1Tables;
 
 uint32_t hash32(uint32_t x) {
     // 32-bit integer finaliser (two multiply-xorshift rounds)
@@ -88,12 +88,12 @@ uint32_t hash32(uint32_t x) {
 }
 
 // 2^-32, and the largest float below 1
-constexpr float k_inv_2_32 = 0x1p-32f;
-constexpr float k_one_minus_epsilon = 0x1.fffffep-1f;
+constexpr float kInv232 = 0x1p-32f;
+constexpr float kOneMinusEpsilon = 0x1.fffffep-1f;
 
 float to_unit(uint32_t bits) {
-    float u = float(bits) * k_inv_2_32;
-    return u < k_one_minus_epsilon ? u : k_one_minus_epsilon;
+    float u = float(bits) * kInv232;
+    return u < kOneMinusEpsilon ? u : kOneMinusEpsilon;
 }
 
 } // namespace
@@ -119,7 +119,7 @@ namespace {
 
 // Sobol dimension 1 of `index`, bit-reversed
 uint32_t sobol1_reversed(uint32_t index) {
-    const auto& t = k_sobol1_tables.t;
+    const auto& t = kSobol1Tables.t;
     return t[0][index & 0xffu] ^ t[1][(index >> 8) & 0xffu] ^
            t[2][(index >> 16) & 0xffu] ^ t[3][index >> 24];
 }
@@ -168,7 +168,7 @@ PixelKeys::PixelKeys(uint32_t seed, int x, int y)
     : m_pixel_key(make_pixel_key(seed, x, y)) {}
 
 PairSeeds PixelKeys::make(uint32_t pair) {
-    if (pair >= k_kept)
+    if (pair >= kKept)
         return pair_seeds(m_pixel_key, pair);
     for (; m_made <= pair; ++m_made)
         m_pairs[m_made] = pair_seeds(m_pixel_key, m_made);

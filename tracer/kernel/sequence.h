@@ -54,8 +54,8 @@ private:
     uint32_t m_made = 0; // pairs 0 .. m_made - 1 are in m_pairs
     // Pairs kept: the pixel plane and 15 bounces of 4 pairs; deeper pairs are made each
     // time they are asked for.
-    static constexpr uint32_t k_kept = 61;
-    PairSeeds m_pairs[k_kept];
+    static constexpr uint32_t kKept = 61;
+    PairSeeds m_pairs[kKept];
 };
 
 class PixelSequence {

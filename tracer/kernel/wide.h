@@ -17,7 +17,7 @@
 
 namespace pixent::wide {
 
-constexpr int k_lanes = 8;
+constexpr int kLanes = 8;
 
 // This header, the BSDF and the packet path tracer built on it are compiled once for
 // baseline x86-64 and once more for AVX2 (paths_avx2.cpp, which defines
@@ -32,29 +32,29 @@ constexpr int k_lanes = 8;
 #endif
 inline namespace PIXENT_WIDE_ISA {
 
-// An F8 is k_parts vectors of k_part_lanes floats: one AVX register under AVX2, two
+// An F8 is kParts vectors of kPartLanes floats: one AVX register under AVX2, two
 // SSE registers on baseline x86-64 (GCC lowers the comparisons of vectors wider than
 // the target's registers lane by lane, so the halves are explicit).
 #if defined(PIXENT_WIDE_AVX2)
-constexpr int k_part_lanes = 8;
+constexpr int kPartLanes = 8;
 #else
-constexpr int k_part_lanes = 4;
+constexpr int kPartLanes = 4;
 #endif
-constexpr int k_parts = k_lanes / k_part_lanes;
-typedef float Part __attribute__((vector_size(4 * k_part_lanes)));
-typedef int32_t MaskPart __attribute__((vector_size(4 * k_part_lanes)));
+constexpr int kParts = kLanes / kPartLanes;
+typedef float Part __attribute__((vector_size(4 * kPartLanes)));
+typedef int32_t MaskPart __attribute__((vector_size(4 * kPartLanes)));
 // A float or an int32_t that may alias a vector's lanes
 typedef float lane_float __attribute__((may_alias));
 typedef int32_t lane_int __attribute__((may_alias));
 
 // Eight lanes of floats, and of masks (-1 true, 0 false)
 struct F8 {
-    Part part[k_parts];
+    Part part[kParts];
     float operator[](int j) const { return reinterpret_cast<const lane_float*>(this)[j]; }
     float& operator[](int j) { return reinterpret_cast<lane_float*>(this)[j]; }
 };
 struct M8 {
-    MaskPart part[k_parts];
+    MaskPart part[kParts];
     int32_t operator[](int j) const { return reinterpret_cast<const lane_int*>(this)[j]; }
     int32_t& operator[](int j) { return reinterpret_cast<lane_int*>(this)[j]; }
 };
@@ -62,7 +62,7 @@ struct M8 {
 // r.part[i] = expr for every part i, where expr names the parts as a.part[i] etc.
 #define PIXENT_WIDE_PARTS(R, expr)                                                       \
     R r;                                                                                 \
-    for (int i = 0; i < k_parts; ++i)                                                    \
+    for (int i = 0; i < kParts; ++i)                                                     \
         r.part[i] = expr;                                                                \
     return r
 
@@ -146,10 +146,10 @@ inline bool any(bool m) {
 }
 inline bool any(M8 m) {
     MaskPart either = m.part[0];
-    for (int i = 1; i < k_parts; ++i)
+    for (int i = 1; i < kParts; ++i)
         either |= m.part[i];
     int32_t lanes = 0;
-    for (int j = 0; j < k_part_lanes; ++j)
+    for (int j = 0; j < kPartLanes; ++j)
         lanes |= either[j];
     return lanes != 0;
 }
@@ -203,7 +203,7 @@ inline F8 sqrt(F8 v) {
 #elif defined(__SSE__)
     PIXENT_WIDE_PARTS(F8, __builtin_ia32_sqrtps(v.part[i]));
 #else
-    for (int j = 0; j < k_lanes; ++j)
+    for (int j = 0; j < kLanes; ++j)
         v[j] = std::sqrt(v[j]);
     return v;
 #endif
@@ -234,11 +234,11 @@ void cos_sin_turn(T u, T& c, T& s) {
                         (4.166664568298827e-2f +
                          x2 * (-1.388731625493765e-3f + x2 * 2.443315711809948e-5f));
     // (sin, cos) of x + k pi/2, for k = 0 .. 4
-    const T k_mod = select(k == 4.0f, splat<T>(0.0f), k);
-    const Mask<T> odd = either(k_mod == 1.0f, k_mod == 3.0f);
+    const T kMod = select(k == 4.0f, splat<T>(0.0f), k);
+    const Mask<T> odd = either(kMod == 1.0f, kMod == 3.0f);
     const T sin_k = select(odd, cos_x, sin_x), cos_k = select(odd, sin_x, cos_x);
-    s = select(either(k_mod == 2.0f, k_mod == 3.0f), -sin_k, sin_k);
-    c = select(either(k_mod == 1.0f, k_mod == 2.0f), -cos_k, cos_k);
+    s = select(either(kMod == 2.0f, kMod == 3.0f), -sin_k, sin_k);
+    c = select(either(kMod == 1.0f, kMod == 2.0f), -cos_k, cos_k);
 }
 
 // A vector of three T, with Imath::Vec3's arithmetic in Imath's order of operations.
@@ -282,7 +282,7 @@ inline F8 length(const V3<F8>& v) {
     F8 len = sqrt(l2);
     const M8 tiny = l2 < splat<F8>(2.0f * std::numeric_limits<float>::min());
     if (any(tiny))
-        for (int j = 0; j < k_lanes; ++j)
+        for (int j = 0; j < kLanes; ++j)
             if (tiny[j])
                 len[j] = Imath::V3f(v.x[j], v.y[j], v.z[j]).length();
     return len;
