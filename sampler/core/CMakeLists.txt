@@ -20,3 +20,20 @@ target_link_options(pixent_zlib INTERFACE
     "LINKER:--export-dynamic-symbol=compress"
     "LINKER:--export-dynamic-symbol=compress2"
     "LINKER:--export-dynamic-symbol=uncompress")
+
+# The layer check (check_layers.cmake), run whenever a source file changes, before the
+# foundations build.
+file(GLOB_RECURSE PIXENT_LAYERED_SOURCES CONFIGURE_DEPENDS
+     ${PROJECT_SOURCE_DIR}/sampler/*.h ${PROJECT_SOURCE_DIR}/sampler/*.cpp
+     ${PROJECT_SOURCE_DIR}/tracer/*.h ${PROJECT_SOURCE_DIR}/tracer/*.cpp
+     ${PROJECT_SOURCE_DIR}/oiioplugin/*.h ${PROJECT_SOURCE_DIR}/oiioplugin/*.cpp)
+set(_layers_checked ${CMAKE_CURRENT_BINARY_DIR}/layers.checked)
+add_custom_command(OUTPUT ${_layers_checked}
+    COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.cmake
+    COMMAND ${CMAKE_COMMAND} -E touch ${_layers_checked}
+    DEPENDS ${PIXENT_LAYERED_SOURCES} check_layers.cmake
+    COMMENT "Checking that no include climbs a layer"
+    VERBATIM)
+add_custom_target(pixent_check_layers ALL DEPENDS ${_layers_checked})
+add_dependencies(pixent_core pixent_check_layers)

@@ -25,3 +25,18 @@ endforeach()
 add_executable(zlib_oneshot_test zlib_oneshot_test.cpp)
 target_link_libraries(zlib_oneshot_test PRIVATE pixent_zlib OpenEXR::OpenEXR GTest::gtest_main)
 gtest_discover_tests(zlib_oneshot_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
+# The layer check itself, on a tree that breaks each of its rules once
+# (tests/data/bad-layers): every climb named, the allowed includes not.
+add_test(NAME Layers.CheckRefusesEachClimb
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}/tests/data/bad-layers
+                 -P ${PROJECT_SOURCE_DIR}/sampler/core/check_layers.cmake)
+set_tests_properties(Layers.CheckRefusesEachClimb PROPERTIES
+    PASS_REGULAR_EXPRESSION
+    "oiioplugin/input.cpp: includes \"tracer/tracer.h\"[^\n]*
+ *sampler/core/status.h: includes \"sampler/maps.h\"[^\n]*
+ *sampler/format/reader.cpp: includes \"tracer/scene.h\"[^\n]*
+ *sampler/maps.cpp: includes \"sampler/cmd/options.h\"[^\n]*
+ *tracer/camera.cpp: includes \"sampler/vector_log2.h\"[^\n]*
+ *tracer/kernel/paths.cpp: includes \"tracer/workflow/adaptive.h\""
+    FAIL_REGULAR_EXPRESSION "render.cpp|expected.h")

@@ -1,0 +1,2 @@
+// The plugin including the tracer
+#include "tracer/tracer.h"

@@ -1,0 +1,2 @@
+// A foundation that reaches into the processor
+#include "sampler/maps.h"

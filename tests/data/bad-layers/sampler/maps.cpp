@@ -1,0 +1,2 @@
+// The processor including a program
+#include "sampler/cmd/options.h"

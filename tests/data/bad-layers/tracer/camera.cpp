@@ -1,0 +1,2 @@
+// The tracer including a private header of the processor
+#include "sampler/vector_log2.h"

@@ -1,0 +1,2 @@
+// The kernel including the workflow above it
+#include "tracer/workflow/adaptive.h"
