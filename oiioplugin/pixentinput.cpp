@@ -6,6 +6,7 @@
 
 #include "sampler/core/huge_pages.h"
 #include "sampler/core/memory_limit.h"
+#include "sampler/format/maps_file.h"
 
 #include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfIntAttribute.h>
@@ -63,7 +64,7 @@ OIIO::ImageSpec image_spec(const FloatExrSpec& exr) {
         spec.attribute("compression", kCompressions[c]);
     for (auto a = exr.header.begin(); a != exr.header.end(); ++a) {
         const std::string_view name = a.name();
-        if (!OIIO::Strutil::starts_with(name, "pixent:"))
+        if (!OIIO::Strutil::starts_with(name, kAttributePrefix))
             continue;
         const Imf::Attribute& value = a.attribute();
         if (auto* f = dynamic_cast<const Imf::FloatAttribute*>(&value))
@@ -292,21 +293,21 @@ std::string config_text(const OIIO::ParamValue& p) {
 Status read_config(const OIIO::ImageSpec& config, MapsOptions& options) {
     for (const OIIO::ParamValue& p : config.extra_attribs) {
         const std::string name = p.name().string();
-        if (!OIIO::Strutil::istarts_with(name, "pixent:"))
+        if (!OIIO::Strutil::istarts_with(name, kAttributePrefix))
             continue;
         const std::string text = config_text(p);
         const bool is_string = p.type() == OIIO::TypeString;
         Status status;
-        if (OIIO::Strutil::iequals(name, "pixent:delta")) {
+        if (OIIO::Strutil::iequals(name, maps_option::kDelta)) {
             status = text.empty() ? Status(Error{"expected a float"})
                                   : parse_delta(text, options.delta);
-        } else if (OIIO::Strutil::iequals(name, "pixent:weights")) {
+        } else if (OIIO::Strutil::iequals(name, maps_option::kWeights)) {
             status = text.empty() ? Status(Error{"expected float[3] or \"r,g,b\""})
                                   : parse_weights(text, options.weights);
-        } else if (OIIO::Strutil::iequals(name, "pixent:blend")) {
+        } else if (OIIO::Strutil::iequals(name, maps_option::kBlend)) {
             status = is_string ? parse_blend(text, options)
                                : Status(Error{"expected a string such as \"CB+CgB\""});
-        } else if (OIIO::Strutil::iequals(name, "pixent:max_memory")) {
+        } else if (OIIO::Strutil::iequals(name, maps_option::kMaxMemory)) {
             // Bytes, as an integer or a string with a K, M or G suffix.
             const auto bytes = parse_memory_size(text);
             if (bytes)
@@ -314,9 +315,9 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options) {
             else
                 status = Error{"expected a size in bytes such as 1073741824 or \"1G\""};
         } else {
-            return Error{"unknown option " + name +
-                         " (known: pixent:delta, pixent:weights, "
-                         "pixent:blend, pixent:max_memory)"};
+            return Error{"unknown option " + name + " (known: " + maps_option::kDelta +
+                         ", " + maps_option::kWeights + ", " + maps_option::kBlend +
+                         ", " + maps_option::kMaxMemory + ")"};
         }
         if (!status)
             return Error{name + ": " + status.error()};

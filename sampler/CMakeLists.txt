@@ -16,4 +16,10 @@ target_link_libraries(pixent_sampler PUBLIC pixent_format pixent_core
     OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR Imath::Imath TBB::tbb mvec)
 
 add_subdirectory(images)
+
+# pixent-sample's work (sample.h): the maps, the allocation and the outputs, with the
+# pictures through the images module loaded at run time.
+add_library(pixent_sample STATIC sample.cpp)
+target_link_libraries(pixent_sample PUBLIC pixent_sampler pixent_images_loader)
+
 add_subdirectory(cmd)

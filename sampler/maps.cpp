@@ -3,10 +3,6 @@
 #include "sampler/core/output_file.h"
 #include "sampler/format/exr_output.h"
 
-#include <OpenEXR/ImfFloatAttribute.h>
-#include <OpenEXR/ImfIntAttribute.h>
-#include <OpenEXR/ImfStringAttribute.h>
-#include <OpenEXR/ImfVecAttribute.h>
 #include <OpenImageIO/strutil.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -25,12 +21,6 @@
 namespace pixent {
 
 namespace {
-
-const std::vector<std::string> kChannelNames = {
-    "R",          "G",          "B",          "spp",      "H.R", "H.G", "H.B",   "Q.R",
-    "Q.G",        "Q.B",        "Q",          "C.R",      "C.G", "C.B", "C",     "CB.R",
-    "CB.G",       "CB.B",       "CB",         "Hg",       "Qg",  "Cg",  "CgB",   "CgL",
-    "mitchell.R", "mitchell.G", "mitchell.B", "mitchell", "p",   "pd",  "blend", "var"};
 
 constexpr int ch(MapChannel c) {
     return int(c);
@@ -52,17 +42,6 @@ struct PixelScratch {
 };
 
 } // namespace
-
-const std::vector<std::string>& map_channel_names() {
-    return kChannelNames;
-}
-
-int map_channel_index(std::string_view name) {
-    for (size_t i = 0; i < kChannelNames.size(); ++i)
-        if (kChannelNames[i] == name)
-            return int(i);
-    return -1;
-}
 
 Status MapsOptions::validate() const {
     if (!(delta >= 0 && delta <= 1))
@@ -142,10 +121,10 @@ Status parse_maps_options(std::string_view delta, std::string_view blend,
     return options.validate();
 }
 
-// Every channel of docs/file-formats.md section 4 for one pixel.
-void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
-                float out[kMapChannelCount], PixelEntropies* entropies) {
-    thread_local PixelScratch scratch;
+namespace {
+
+// Copies the rays' colours, geometric factors and distances into the scratch.
+void gather_values(std::span<const Ray> rays, PixelScratch& scratch) {
     const size_t n = rays.size();
     for (int k = 0; k < 3; ++k)
         scratch.colour[k].resize(n);
@@ -157,22 +136,30 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
         scratch.geometry[i] = geometric_factor(rays[i].cos, rays[i].distance);
         scratch.distance[i] = rays[i].distance;
     }
+}
 
-    const Rgb mean = mean_colour(rays);
+// The measures of each colour channel that the pixel's later channels combine.
+struct ColourMeasures {
     Rgb q, c, cb, mitchell;
+};
+
+// R, G, B and their entropies, qualities and contrasts (eq. 1, 6, 8, 13, 14).
+ColourMeasures colour_measures(const PixelScratch& scratch, const Rgb& mean, size_t n,
+                               float* out, PixelEntropies* entropies) {
+    ColourMeasures m;
     for (int k = 0; k < 3; ++k) {
         const std::span<const double> v = scratch.colour[k];
-        const double h = entropy(v);        // eq. 6
-        q[k] = quality(h, n);               // eq. 8
-        c[k] = 1 - q[k];                    // eq. 13
-        cb[k] = binary_contrast(v);         // eq. 14
-        mitchell[k] = mitchell_contrast(v); // eq. 1
+        const double h = entropy(v);          // eq. 6
+        m.q[k] = quality(h, n);               // eq. 8
+        m.c[k] = 1 - m.q[k];                  // eq. 13
+        m.cb[k] = binary_contrast(v);         // eq. 14
+        m.mitchell[k] = mitchell_contrast(v); // eq. 1
         out[ch(MapChannel::R) + k] = float(mean[k]);
         out[ch(MapChannel::H_R) + k] = float(h);
-        out[ch(MapChannel::Q_R) + k] = float(q[k]);
-        out[ch(MapChannel::C_R) + k] = float(c[k]);
-        out[ch(MapChannel::CB_R) + k] = float(cb[k]);
-        out[ch(MapChannel::mitchell_R) + k] = float(mitchell[k]);
+        out[ch(MapChannel::Q_R) + k] = float(m.q[k]);
+        out[ch(MapChannel::C_R) + k] = float(m.c[k]);
+        out[ch(MapChannel::CB_R) + k] = float(m.cb[k]);
+        out[ch(MapChannel::mitchell_R) + k] = float(m.mitchell[k]);
         if (entropies) {
             double sum = 0;
             for (double x : v)
@@ -181,22 +168,26 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
             entropies->H[k] = h;
         }
     }
-    out[ch(MapChannel::spp)] = float(n);
-    out[ch(MapChannel::Q)] = float(colour_quality(q));                          // eq. 9
-    const double colour_c = weighted_colour_contrast(c, mean, options.weights); // eq. 15
-    const double colour_cb =
-        weighted_colour_contrast(cb, mean, options.weights); // eq. 16
-    out[ch(MapChannel::C)] = float(colour_c);
-    out[ch(MapChannel::CB)] = float(colour_cb);
+    return m;
+}
 
-    double hg = 0, qg = 0, cg = 0, cgb = 0, cgl = 0;
+// The contrasts of the geometric factor that eq. 20's blend may take.
+struct GeometryMeasures {
+    double cg = 0, cgb = 0, cgl = 0;
+};
+
+// Hg, Qg, Cg, CgB and CgL (eq. 11, 12, 17, 18, 19); all 0 without geometry.
+GeometryMeasures geometry_measures(const PixelScratch& scratch, bool geometric, size_t n,
+                                   float* out, PixelEntropies* entropies) {
+    double hg = 0, qg = 0;
+    GeometryMeasures m;
     if (geometric) {
         const std::span<const double> g = scratch.geometry;
-        hg = entropy(g);          // eq. 11
-        qg = quality(hg, n);      // eq. 12
-        cg = 1 - qg;              // eq. 17
-        cgb = binary_contrast(g); // eq. 18
-        cgl = log_contrast(g);    // eq. 19
+        hg = entropy(g);            // eq. 11
+        qg = quality(hg, n);        // eq. 12
+        m.cg = 1 - qg;              // eq. 17
+        m.cgb = binary_contrast(g); // eq. 18
+        m.cgl = log_contrast(g);    // eq. 19
     }
     if (entropies) {
         double s = 0;
@@ -207,20 +198,49 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
     }
     out[ch(MapChannel::Hg)] = float(hg);
     out[ch(MapChannel::Qg)] = float(qg);
-    out[ch(MapChannel::Cg)] = float(cg);
-    out[ch(MapChannel::CgB)] = float(cgb);
-    out[ch(MapChannel::CgL)] = float(cgl);
+    out[ch(MapChannel::Cg)] = float(m.cg);
+    out[ch(MapChannel::CgB)] = float(m.cgb);
+    out[ch(MapChannel::CgL)] = float(m.cgl);
+    return m;
+}
 
-    out[ch(MapChannel::mitchell)] = mitchell_refine(mitchell) ? 1.f : 0.f;
+} // namespace
+
+// Every channel of docs/file-formats.md section 4 for one pixel.
+void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
+                float out[kMapChannelCount], PixelEntropies* entropies) {
+    thread_local PixelScratch scratch;
+    const size_t n = rays.size();
+    gather_values(rays, scratch);
+
+    // Measure each colour channel, then weigh them together
+    const Rgb mean = mean_colour(rays);
+    const ColourMeasures colour = colour_measures(scratch, mean, n, out, entropies);
+    out[ch(MapChannel::spp)] = float(n);
+    out[ch(MapChannel::Q)] = float(colour_quality(colour.q)); // eq. 9
+    const double colour_c =
+        weighted_colour_contrast(colour.c, mean, options.weights); // eq. 15
+    const double colour_cb =
+        weighted_colour_contrast(colour.cb, mean, options.weights); // eq. 16
+    out[ch(MapChannel::C)] = float(colour_c);
+    out[ch(MapChannel::CB)] = float(colour_cb);
+
+    // Measure the geometric factor
+    const GeometryMeasures geometry =
+        geometry_measures(scratch, geometric, n, out, entropies);
+
+    // The earlier criteria: Mitchell's, Simmons's and the depth difference
+    out[ch(MapChannel::mitchell)] = mitchell_refine(colour.mitchell) ? 1.f : 0.f;
     out[ch(MapChannel::p)] =
-        float(simmons_priority(mitchell, mean, options.weights));        // eq. 2
+        float(simmons_priority(colour.mitchell, mean, options.weights)); // eq. 2
     out[ch(MapChannel::pd)] = float(depth_difference(scratch.distance)); // eq. 3
 
+    // Blend colour and geometry
     const double colour_term = options.colour == ColourTerm::C ? colour_c : colour_cb;
-    const double geometry_term = options.geometry == GeometryTerm::Cg ? cg
+    const double geometry_term = options.geometry == GeometryTerm::Cg ? geometry.cg
                                  : options.geometry == GeometryTerm::CgB
-                                     ? cgb
-                                     : cgl / kLogContrastCap;
+                                     ? geometry.cgb
+                                     : geometry.cgl / kLogContrastCap;
     out[ch(MapChannel::blend)] = float(
         colour_geometry_contrast(options.delta, colour_term, geometry_term)); // eq. 20
     out[ch(MapChannel::var)] = float(variance_estimate(rays));
@@ -333,74 +353,14 @@ private:
     std::string m_error;
 };
 
+// Which of the deep file's channels the maps read.
 struct ChannelPlan {
     bool alpha = false, distance = false, z = false, cos = false;
     std::array<bool, 3> colour{};
 };
 
-void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& options,
-                   bool geometric) {
-    const DeepChunk& chunk = work.chunk;
-    const int rows = chunk.y_end - chunk.y_begin;
-    work.maps.resize(chunk.pixel_count() * kMapChannelCount);
-    work.rows.assign(size_t(rows), {});
-    work.bad_colour.assign(size_t(rows), 0);
-    const auto& R = chunk.channel(DeepChannel::R);
-    const auto& G = chunk.channel(DeepChannel::G);
-    const auto& B = chunk.channel(DeepChannel::B);
-    const auto& A = chunk.channel(DeepChannel::A);
-    const auto& D = plan.distance ? chunk.channel(DeepChannel::Distance)
-                                  : chunk.channel(DeepChannel::Z);
-    const auto& Cs = chunk.channel(DeepChannel::Cos);
-
-    StageFence fence;
-    tbb::parallel_for(
-        tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& r) {
-            const auto scope = fence.enter();
-            std::vector<Ray> rays;
-            for (int row = r.begin(); row != r.end(); ++row) {
-                CleaningCounts counts;
-                for (int x = 0; x < chunk.width; ++x) {
-                    const size_t p = size_t(row) * chunk.width + x;
-                    const uint64_t s0 = chunk.offsets[p], s1 = chunk.offsets[p + 1];
-                    rays.resize(s1 - s0);
-                    for (uint64_t s = s0; s < s1; ++s) {
-                        const float a = plan.alpha ? A[s] : 1.f;
-                        const float d = (plan.distance || plan.z) ? D[s] : INFINITY;
-                        const float c = plan.cos ? Cs[s] : 0.f;
-                        rays[s - s0] = clean_ray(
-                            plan.colour[0] ? R[s] : 0.f, plan.colour[1] ? G[s] : 0.f,
-                            plan.colour[2] ? B[s] : 0.f, a, plan.alpha, d, c, counts);
-                    }
-                    PixelEntropies e;
-                    pixel_maps(rays, options, geometric, &work.maps[p * kMapChannelCount],
-                               &e);
-                    for (int k = 0; k < 4; ++k)
-                        work.rows[row][k].add_pixel(e.S[k], e.H[k], rays.size());
-                }
-                work.bad_colour[row] = counts.bad_colour;
-            }
-        });
-    fence.acquire();
-}
-
-} // namespace
-
-Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
-                                   int criterion, const MapsRowSink& sink,
-                                   const ProgressFn& progress) {
-    if (Status s = options.validate(); !s)
-        return Error{reader.path() + ": " + s.error()};
-    if (criterion >= kMapChannelCount)
-        return Error{reader.path() + ": criterion channel out of range"};
-
-    MapsSummary summary;
-    summary.path = reader.path();
-    summary.data_window = reader.data_window();
-    summary.display_window = reader.header().displayWindow();
-    summary.options = options;
-    summary.criterion = criterion;
-
+// Finds the channels present, and says what their absence costs.
+Expected<ChannelPlan> plan_channels(const DeepReader& reader, MapsSummary& summary) {
     ChannelPlan plan;
     for (int k = 0; k < 3; ++k)
         plan.colour[k] = reader.has(DeepChannel(k));
@@ -424,26 +384,75 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
             "no distance or Z channel: pd and geometric maps skipped");
     else if (!plan.cos)
         summary.warnings.push_back("no cos channel: geometric maps skipped");
+    return plan;
+}
 
-    const size_t pixels = size_t(reader.width()) * size_t(reader.height());
-    if (criterion >= 0)
-        summary.criterion_map.resize(pixels);
-    summary.spp.resize(pixels);
+// The channels of one chunk that the rays are made of.
+struct ChunkChannels {
+    const std::vector<float>&R, &G, &B, &A, &D, &Cs;
 
-    std::array<ImagePlaneEntropy, 4> image;
-    uint64_t bad_colour = 0;
-    const int chunks = reader.chunk_count();
-    const int threads = tbb::this_task_arena::max_concurrency();
-    int next = 0;
-    const size_t tokens = size_t(2 * threads + 1);
-    SparePool spare;
-    FirstFailure failure;
+    ChunkChannels(const DeepChunk& chunk, const ChannelPlan& plan)
+        : R(chunk.channel(DeepChannel::R)), G(chunk.channel(DeepChannel::G)),
+          B(chunk.channel(DeepChannel::B)), A(chunk.channel(DeepChannel::A)),
+          D(plan.distance ? chunk.channel(DeepChannel::Distance)
+                          : chunk.channel(DeepChannel::Z)),
+          Cs(chunk.channel(DeepChannel::Cos)) {}
+};
+
+// One row of a chunk: each pixel's rays cleaned, its maps, and the row's share of the
+// image-plane entropies.
+void compute_row(ChunkWork& work, int row, const ChunkChannels& in,
+                 const ChannelPlan& plan, const MapsOptions& options, bool geometric,
+                 std::vector<Ray>& rays) {
+    const DeepChunk& chunk = work.chunk;
+    CleaningCounts counts;
+    for (int x = 0; x < chunk.width; ++x) {
+        // Clean the pixel's rays
+        const size_t p = size_t(row) * chunk.width + x;
+        const uint64_t s0 = chunk.offsets[p], s1 = chunk.offsets[p + 1];
+        rays.resize(s1 - s0);
+        for (uint64_t s = s0; s < s1; ++s) {
+            const float a = plan.alpha ? in.A[s] : 1.f;
+            const float d = (plan.distance || plan.z) ? in.D[s] : INFINITY;
+            const float c = plan.cos ? in.Cs[s] : 0.f;
+            rays[s - s0] =
+                clean_ray(plan.colour[0] ? in.R[s] : 0.f, plan.colour[1] ? in.G[s] : 0.f,
+                          plan.colour[2] ? in.B[s] : 0.f, a, plan.alpha, d, c, counts);
+        }
+
+        // Compute its maps and add it to the row's entropies
+        PixelEntropies e;
+        pixel_maps(rays, options, geometric, &work.maps[p * kMapChannelCount], &e);
+        for (int k = 0; k < 4; ++k)
+            work.rows[row][k].add_pixel(e.S[k], e.H[k], rays.size());
+    }
+    work.bad_colour[row] = counts.bad_colour;
+}
+
+void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& options,
+                   bool geometric) {
+    const DeepChunk& chunk = work.chunk;
+    const int rows = chunk.y_end - chunk.y_begin;
+    work.maps.resize(chunk.pixel_count() * kMapChannelCount);
+    work.rows.assign(size_t(rows), {});
+    work.bad_colour.assign(size_t(rows), 0);
+    const ChunkChannels in(chunk, plan);
+
     StageFence fence;
+    tbb::parallel_for(tbb::blocked_range<int>(0, rows),
+                      [&](const tbb::blocked_range<int>& r) {
+                          const auto scope = fence.enter();
+                          std::vector<Ray> rays;
+                          for (int row = r.begin(); row != r.end(); ++row)
+                              compute_row(work, row, in, plan, options, geometric, rays);
+                      });
+    fence.acquire();
+}
 
-    // One reader per thread for a file opened by path, so that chunks are read and
-    // inflated side by side; a reader of a stream is shared, one chunk at a time.
-    std::vector<std::unique_ptr<DeepReader>> more_readers;
-    ReaderPool readers;
+// One reader per thread for a file opened by path, so that chunks are read and
+// inflated side by side; a reader of a stream is shared, one chunk at a time.
+Status open_readers(DeepReader& reader, int threads, ReaderPool& readers,
+                    std::vector<std::unique_ptr<DeepReader>>& more_readers) {
     readers.give(&reader);
     for (int t = 1; t < threads && reader.can_reopen(); ++t) {
         auto again = reader.reopen();
@@ -452,80 +461,171 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
         more_readers.push_back(std::move(*again));
         readers.give(more_readers.back().get());
     }
+    return {};
+}
 
+// The pass over the chunks: a serial stage hands out the chunks' numbers, a parallel
+// one reads and computes them, a serial one takes their results in order (the
+// per-pixel values the summary keeps, the rows' entropies, the rows to the sink).
+class MapsPipeline {
+public:
+    MapsPipeline(const DeepReader& reader, const ChannelPlan& plan,
+                 const MapsOptions& options, const MapsRowSink& sink,
+                 const ProgressFn& progress, MapsSummary& summary)
+        : m_reader(reader), m_plan(plan), m_options(options), m_sink(sink),
+          m_progress(progress), m_summary(summary), m_chunks(reader.chunk_count()) {}
+
+    Status run(ReaderPool& readers, size_t tokens);
+
+    // The image-plane entropies' accumulators of R, G, B and g, and the colour values
+    // the cleaning counted as 0, over every chunk delivered.
+    std::array<ImagePlaneEntropy, 4> image;
+    uint64_t bad_colour = 0;
+
+private:
+    std::shared_ptr<ChunkWork> next_chunk(tbb::flow_control& fc);
+    void read_and_compute(ChunkWork& work, ReaderPool& readers);
+    void deliver(std::shared_ptr<ChunkWork> work);
+
+    const DeepReader& m_reader;
+    const ChannelPlan& m_plan;
+    const MapsOptions& m_options;
+    const MapsRowSink& m_sink;
+    const ProgressFn& m_progress;
+    MapsSummary& m_summary;
+    const int m_chunks;
+    int m_next = 0;
+    SparePool m_spare;
+    FirstFailure m_failure;
+    StageFence m_fence;
+};
+
+Status MapsPipeline::run(ReaderPool& readers, size_t tokens) {
     tbb::parallel_pipeline(
         tokens,
         tbb::make_filter<void, std::shared_ptr<ChunkWork>>(
             tbb::filter_mode::serial_in_order,
-            [&](tbb::flow_control& fc) -> std::shared_ptr<ChunkWork> {
-                const auto scope = fence.enter();
-                if (next >= chunks || failure.any()) {
-                    fc.stop();
-                    return nullptr;
-                }
-                std::shared_ptr<ChunkWork> work = spare.take();
-                work->index = next++;
-                return work;
-            }) &
+            [&](tbb::flow_control& fc) { return next_chunk(fc); }) &
             tbb::make_filter<std::shared_ptr<ChunkWork>, std::shared_ptr<ChunkWork>>(
                 tbb::filter_mode::parallel,
                 [&](std::shared_ptr<ChunkWork> work) {
-                    const auto scope = fence.enter();
-                    DeepReader* r = readers.take();
-                    const Status s = r->read_chunk(work->index, work->chunk);
-                    readers.give(r);
-                    if (!s)
-                        failure.set(work->index, s);
-                    else
-                        compute_chunk(*work, plan, options, summary.geometric);
+                    read_and_compute(*work, readers);
                     return work;
                 }) &
             tbb::make_filter<std::shared_ptr<ChunkWork>, void>(
-                tbb::filter_mode::serial_in_order, [&](std::shared_ptr<ChunkWork> work) {
-                    const auto scope = fence.enter();
-                    if (failure.any())
-                        return;
-                    const int y0 = reader.data_window().min.y +
-                                   work->index * reader.rows_per_chunk();
-                    const int rows = int(work->rows.size());
-                    const size_t first =
-                        size_t(y0 - reader.data_window().min.y) * reader.width();
-                    const size_t count = size_t(rows) * reader.width();
-                    for (size_t p = 0; p < count; ++p) {
-                        const float* px = &work->maps[p * kMapChannelCount];
-                        summary.spp[first + p] = uint32_t(px[ch(MapChannel::spp)]);
-                        summary.rays += uint32_t(px[ch(MapChannel::spp)]);
-                        if (criterion >= 0)
-                            summary.criterion_map[first + p] = px[criterion];
-                    }
-                    for (int row = 0; row < rows; ++row) {
-                        for (int k = 0; k < 4; ++k)
-                            image[k].merge(work->rows[row][k]);
-                        bad_colour += work->bad_colour[row];
-                    }
-                    if (sink) {
-                        if (Status s = sink(y0, y0 + rows, work->maps); !s) {
-                            failure.set(work->index, s);
-                            return;
-                        }
-                    }
-                    if (progress)
-                        progress(double(work->index + 1) / chunks);
-                    spare.give(std::move(work));
-                }));
-    fence.acquire();
-    if (failure.any())
-        return Error{failure.error()};
+                tbb::filter_mode::serial_in_order,
+                [&](std::shared_ptr<ChunkWork> work) { deliver(std::move(work)); }));
+    m_fence.acquire();
+    if (m_failure.any())
+        return Error{m_failure.error()};
+    return {};
+}
 
-    for (int k = 0; k < 3; ++k) {
-        summary.HT[k] = image[k].HT();
-        summary.HI[k] = image[k].HI();
+std::shared_ptr<ChunkWork> MapsPipeline::next_chunk(tbb::flow_control& fc) {
+    const auto scope = m_fence.enter();
+    if (m_next >= m_chunks || m_failure.any()) {
+        fc.stop();
+        return nullptr;
     }
-    summary.HTg = summary.geometric ? image[3].HT() : 0;
-    summary.HIg = summary.geometric ? image[3].HI() : 0;
-    if (bad_colour)
+    std::shared_ptr<ChunkWork> work = m_spare.take();
+    work->index = m_next++;
+    return work;
+}
+
+void MapsPipeline::read_and_compute(ChunkWork& work, ReaderPool& readers) {
+    const auto scope = m_fence.enter();
+    DeepReader* r = readers.take();
+    const Status s = r->read_chunk(work.index, work.chunk);
+    readers.give(r);
+    if (!s)
+        m_failure.set(work.index, s);
+    else
+        compute_chunk(work, m_plan, m_options, m_summary.geometric);
+}
+
+void MapsPipeline::deliver(std::shared_ptr<ChunkWork> work) {
+    const auto scope = m_fence.enter();
+    if (m_failure.any())
+        return;
+    // Keep the ray counts and the criterion
+    const int y_min = m_reader.data_window().min.y;
+    const int y0 = y_min + work->index * m_reader.rows_per_chunk();
+    const int rows = int(work->rows.size());
+    const size_t first = size_t(y0 - y_min) * m_reader.width();
+    const size_t count = size_t(rows) * m_reader.width();
+    const int criterion = m_summary.criterion;
+    for (size_t p = 0; p < count; ++p) {
+        const float* px = &work->maps[p * kMapChannelCount];
+        m_summary.spp[first + p] = uint32_t(px[ch(MapChannel::spp)]);
+        m_summary.rays += uint32_t(px[ch(MapChannel::spp)]);
+        if (criterion >= 0)
+            m_summary.criterion_map[first + p] = px[criterion];
+    }
+
+    // Merge the rows' entropies, in row order
+    for (int row = 0; row < rows; ++row) {
+        for (int k = 0; k < 4; ++k)
+            image[k].merge(work->rows[row][k]);
+        bad_colour += work->bad_colour[row];
+    }
+
+    // Hand the rows on
+    if (m_sink) {
+        if (Status s = m_sink(y0, y0 + rows, work->maps); !s) {
+            m_failure.set(work->index, s);
+            return;
+        }
+    }
+    if (m_progress)
+        m_progress(double(work->index + 1) / m_chunks);
+    m_spare.give(std::move(work));
+}
+
+} // namespace
+
+Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
+                                   int criterion, const MapsRowSink& sink,
+                                   const ProgressFn& progress) {
+    if (Status s = options.validate(); !s)
+        return Error{reader.path() + ": " + s.error()};
+    if (criterion >= kMapChannelCount)
+        return Error{reader.path() + ": criterion channel out of range"};
+
+    // Plan the channels read and the summary's per-pixel values
+    MapsSummary summary;
+    summary.path = reader.path();
+    summary.data_window = reader.data_window();
+    summary.display_window = reader.header().displayWindow();
+    summary.options = options;
+    summary.criterion = criterion;
+    auto plan = plan_channels(reader, summary);
+    if (!plan)
+        return Error{plan.error()};
+    const size_t pixels = size_t(reader.width()) * size_t(reader.height());
+    if (criterion >= 0)
+        summary.criterion_map.resize(pixels);
+    summary.spp.resize(pixels);
+
+    // Read and compute every chunk
+    const int threads = tbb::this_task_arena::max_concurrency();
+    std::vector<std::unique_ptr<DeepReader>> more_readers;
+    ReaderPool readers;
+    if (Status s = open_readers(reader, threads, readers, more_readers); !s)
+        return Error{s.error()};
+    MapsPipeline pipeline(reader, *plan, options, sink, progress, summary);
+    if (Status s = pipeline.run(readers, size_t(2 * threads + 1)); !s)
+        return Error{s.error()};
+
+    // The image-plane entropies (eq. 5, 7, 10)
+    for (int k = 0; k < 3; ++k) {
+        summary.HT[k] = pipeline.image[k].HT();
+        summary.HI[k] = pipeline.image[k].HI();
+    }
+    summary.HTg = summary.geometric ? pipeline.image[3].HT() : 0;
+    summary.HIg = summary.geometric ? pipeline.image[3].HI() : 0;
+    if (pipeline.bad_colour)
         summary.warnings.push_back(
-            std::to_string(bad_colour) +
+            std::to_string(pipeline.bad_colour) +
             " NaN, infinite or negative colour values counted as 0");
     return summary;
 }
@@ -563,26 +663,18 @@ Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& opt
 }
 
 FloatExrSpec maps_spec(const MapsSummary& summary) {
-    // Noisy float maps shrink by a quarter at best under zip, which would double the
-    // processor's time: they are stored as they are.
-    FloatExrSpec spec(summary.data_window, summary.display_window, map_channel_names(),
-                      Imf::NO_COMPRESSION);
-    Imf::Header& h = spec.header;
-    const MapsOptions& o = summary.options;
-    auto v3f = [](const std::array<double, 3>& v) {
-        return Imf::V3fAttribute(Imath::V3f(float(v[0]), float(v[1]), float(v[2])));
-    };
-    h.insert("pixent:delta", Imf::FloatAttribute(float(o.delta)));
-    h.insert("pixent:weights", v3f(o.weights));
-    h.insert("pixent:blend", Imf::StringAttribute(blend_name(o)));
-    h.insert("pixent:HT", v3f(summary.HT));
-    h.insert("pixent:HI", v3f(summary.HI));
-    h.insert("pixent:HTg", Imf::FloatAttribute(float(summary.HTg)));
-    h.insert("pixent:HIg", Imf::FloatAttribute(float(summary.HIg)));
-    h.insert("pixent:geometric", Imf::IntAttribute(int(summary.geometric)));
-    h.insert("pixent:channels",
-             Imf::StringAttribute(OIIO::Strutil::join(map_channel_names(), ",")));
-    return spec;
+    MapsHeader header;
+    header.data_window = summary.data_window;
+    header.display_window = summary.display_window;
+    header.delta = summary.options.delta;
+    header.weights = summary.options.weights;
+    header.blend = blend_name(summary.options);
+    header.HT = summary.HT;
+    header.HI = summary.HI;
+    header.HTg = summary.HTg;
+    header.HIg = summary.HIg;
+    header.geometric = summary.geometric;
+    return maps_file_spec(header);
 }
 
 Status write_maps(const std::string& path, const MapsSummary& summary,

@@ -6,6 +6,7 @@
 #include "sampler/core/huge_pages.h"
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/exr_output.h"
+#include "sampler/format/maps_file.h"
 #include "sampler/measures.h"
 
 #include <functional>
@@ -15,47 +16,6 @@
 #include <vector>
 
 namespace pixent {
-
-// The maps' channels, in docs/file-formats.md section 4's order.
-enum class MapChannel {
-    R,
-    G,
-    B,
-    spp,
-    H_R,
-    H_G,
-    H_B,
-    Q_R,
-    Q_G,
-    Q_B,
-    Q,
-    C_R,
-    C_G,
-    C_B,
-    C,
-    CB_R,
-    CB_G,
-    CB_B,
-    CB,
-    Hg,
-    Qg,
-    Cg,
-    CgB,
-    CgL,
-    mitchell_R,
-    mitchell_G,
-    mitchell_B,
-    mitchell,
-    p,
-    pd,
-    blend,
-    var,
-};
-inline constexpr int kMapChannelCount = 32;
-
-const std::vector<std::string>& map_channel_names();
-// The index of a channel by its name, or -1.
-int map_channel_index(std::string_view name);
 
 // The colour and geometry terms of eq. 20's blend.
 enum class ColourTerm { C, CB };
@@ -132,8 +92,8 @@ struct Maps {
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
                             const ProgressFn& progress = {});
 
-// The maps image: float channels of docs/file-formats.md section 4 and the header
-// attributes (options in force, HT/HI). The maps file and the plugin both use it.
+// The maps image (maps_file.h) with the header of `summary`: the options in force and
+// the image-plane entropies. The maps file and the plugin both use it.
 FloatExrSpec maps_spec(const MapsSummary& summary);
 
 // Writes the maps to `path` through a temporary file in the same folder, renamed when

@@ -1,5 +1,5 @@
 add_executable(pixent-sample pixent_sample.cpp)
-target_link_libraries(pixent-sample PRIVATE pixent_images_loader pixent_sampler pixent_zlib)
+target_link_libraries(pixent-sample PRIVATE pixent_sample pixent_zlib)
 target_compile_definitions(pixent-sample PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 add_dependencies(pixent-sample pixent_images_module)
 install(TARGETS pixent-sample RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -28,13 +28,14 @@ Status write_spp_map(const std::string& path, const Imath::Box2i& w,
 Expected<std::unique_ptr<FloatExrStream>>
 write_spp_map_uncommitted(const std::string& path, const Imath::Box2i& w,
                           std::span<const uint32_t> target, const SppMapInfo& info) {
-    FloatExrSpec spec(w, w, {"spp"}, Imf::ZIP_COMPRESSION);
+    FloatExrSpec spec(w, w, {kSppMapChannel}, Imf::ZIP_COMPRESSION);
     Imf::Header& h = spec.header;
-    h.insert("pixent:criterion", Imf::StringAttribute(info.criterion));
-    h.insert("pixent:source", Imf::StringAttribute(info.source));
-    h.insert("pixent:budget", Imf::FloatAttribute(float(info.budget)));
-    h.insert("pixent:max_spp", Imf::IntAttribute(int(info.max_spp)));
-    h.insert("pixent:extra", Imf::StringAttribute(std::to_string(info.given)));
+    namespace a = spp_map_attribute;
+    h.insert(a::kCriterion, Imf::StringAttribute(info.criterion));
+    h.insert(a::kSource, Imf::StringAttribute(info.source));
+    h.insert(a::kBudget, Imf::FloatAttribute(float(info.budget)));
+    h.insert(a::kMaxSpp, Imf::IntAttribute(int(info.max_spp)));
+    h.insert(a::kExtra, Imf::StringAttribute(std::to_string(info.given)));
     return write_float_exr_uncommitted(
         path, spec, [&](int y0, int y1, std::span<float> out) {
             const size_t first = size_t(y0 - w.min.y) * size_t(spec.width());
@@ -58,7 +59,7 @@ Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
         const Imf::Header& header = in.header();
         if (header.hasType() && Imf::isDeepData(header.type()))
             return fail("a deep image, not a sample-count map");
-        if (!header.channels().findChannel("spp"))
+        if (!header.channels().findChannel(kSppMapChannel))
             return fail("no spp channel");
         const Imath::Box2i& w = header.dataWindow();
         const uint64_t width = uint64_t(int64_t(w.max.x) - w.min.x + 1);
@@ -73,7 +74,7 @@ Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
         const ptrdiff_t origin =
             ptrdiff_t(w.min.x) + ptrdiff_t(w.min.y) * ptrdiff_t(width);
         Imf::FrameBuffer fb;
-        fb.insert("spp",
+        fb.insert(kSppMapChannel,
                   Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(values.data() - origin),
                              sizeof(float), sizeof(float) * size_t(width)));
         in.setFrameBuffer(fb);

@@ -15,6 +15,19 @@
 
 namespace pixent {
 
+// The map's one channel, and its header attributes: the criterion that shared the rays
+// out (string), the deep file it read (string), the budget of extra rays per pixel
+// (float), the cap on a pixel's target (int) and the extra rays given (a decimal
+// string, since a float would round it).
+inline constexpr const char* kSppMapChannel = "spp";
+namespace spp_map_attribute {
+inline constexpr const char* kCriterion = "pixent:criterion";
+inline constexpr const char* kSource = "pixent:source";
+inline constexpr const char* kBudget = "pixent:budget";
+inline constexpr const char* kMaxSpp = "pixent:max_spp";
+inline constexpr const char* kExtra = "pixent:extra";
+} // namespace spp_map_attribute
+
 // A flat float EXR with one channel `spp`, written through a temporary file.
 struct SppMapInfo {
     std::string criterion;
