@@ -100,34 +100,37 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
 
     enum class Style { Temperature, Grey, GreyInverted };
     struct Picture {
-        const char* channel;
+        MapChannel channel;
         Style style;
         float range; // the value drawn red or white; 0: the 99th percentile of the
                      // non-zero values
     };
-    std::vector<Picture> pictures = {{"Q", Style::Temperature, 1},
-                                     {"C", Style::Temperature, 0},
-                                     {"CB", Style::Temperature, 0},
-                                     {"p", Style::Temperature, 0},
-                                     {"blend", Style::Temperature, 0},
-                                     {"var", Style::Temperature, 0},
-                                     {"Qg", Style::GreyInverted, 1},
-                                     {"Cg", Style::Grey, 1},
-                                     {"CgB", Style::Grey, 1},
-                                     {"CgL", Style::Grey, float(kLogContrastCap)},
-                                     {"pd", Style::Grey, 1}};
+    std::vector<Picture> pictures = {
+        {MapChannel::Q, Style::Temperature, 1},
+        {MapChannel::C, Style::Temperature, 0},
+        {MapChannel::CB, Style::Temperature, 0},
+        {MapChannel::p, Style::Temperature, 0},
+        {MapChannel::blend, Style::Temperature, 0},
+        {MapChannel::var, Style::Temperature, 0},
+        {MapChannel::Qg, Style::GreyInverted, 1},
+        {MapChannel::Cg, Style::Grey, 1},
+        {MapChannel::CgB, Style::Grey, 1},
+        {MapChannel::CgL, Style::Grey, float(kLogContrastCap)},
+        {MapChannel::pd, Style::Grey, 1}};
     if (!summary.geometric)
         std::erase_if(pictures, [](const Picture& p) {
-            const std::string_view name(p.channel);
-            return name.starts_with("Qg") || name.starts_with("Cg");
+            return p.channel == MapChannel::Qg || p.channel == MapChannel::Cg ||
+                   p.channel == MapChannel::CgB || p.channel == MapChannel::CgL;
         });
-    if (summary.criterion >= 0) {
-        const std::string& name = map_channel_names()[summary.criterion];
+    // The criterion's own picture, unless it is drawn already or is the image's colour
+    // or its ray count
+    if (summary.criterion > int(MapChannel::spp)) {
+        const MapChannel criterion = MapChannel(summary.criterion);
         const bool listed =
             std::any_of(pictures.begin(), pictures.end(),
-                        [&](const Picture& p) { return name == p.channel; });
-        if (!listed && name != "R" && name != "G" && name != "B" && name != "spp")
-            pictures.push_back({name.c_str(), Style::Temperature, 0});
+                        [&](const Picture& p) { return p.channel == criterion; });
+        if (!listed)
+            pictures.push_back({criterion, Style::Temperature, 0});
     }
 
     // Gather the planes in one pass over the maps.
@@ -137,7 +140,7 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
     std::vector<int> indices;
     for (const Picture& p : pictures) {
         planes.emplace_back(plane_spec(summary, 1));
-        indices.push_back(map_channel_index(p.channel));
+        indices.push_back(int(p.channel));
     }
     const int width = rgb_spec.width;
     std::vector<float> buffer;
@@ -176,7 +179,7 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
             p.style == Style::Temperature
                 ? temperature_map(planes[i], range)
                 : grey_map(planes[i], range, p.style == Style::GreyInverted);
-        if (Status s = emit(p.channel, pic, false); !s)
+        if (Status s = emit(std::string(map_channel_name(p.channel)), pic, false); !s)
             return s;
     }
     if (!target.empty()) {

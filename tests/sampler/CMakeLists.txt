@@ -21,6 +21,13 @@ foreach(_test maps reader)
     gtest_discover_tests(${_test}_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endforeach()
 
+# pixent-sample's work: its outputs, and none after a stop or a failure.
+add_executable(sample_test sample_test.cpp)
+target_link_libraries(sample_test PRIVATE pixent_test_fixture pixent_sample GTest::gtest_main)
+target_compile_definitions(sample_test PRIVATE
+    PIXENT_TEST_SCRATCH="${CMAKE_CURRENT_BINARY_DIR}/scratch")
+gtest_discover_tests(sample_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
 # zlib's one-shot calls through igzip and libdeflate, as pixent's programs link them.
 add_executable(zlib_oneshot_test zlib_oneshot_test.cpp)
 target_link_libraries(zlib_oneshot_test PRIVATE pixent_zlib OpenEXR::OpenEXR GTest::gtest_main)
