@@ -118,4 +118,15 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
     return result;
 }
 
+std::vector<uint64_t> refinement_shares(double budget, size_t pixels, int refinements) {
+    if (refinements < 1)
+        return {};
+    const uint64_t total = uint64_t(std::llround(budget * double(pixels)));
+    const uint64_t n = uint64_t(refinements);
+    std::vector<uint64_t> shares(n);
+    for (uint64_t j = 1; j <= n; ++j)
+        shares[j - 1] = total * j / n - total * (j - 1) / n;
+    return shares;
+}
+
 } // namespace pixent

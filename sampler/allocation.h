@@ -32,4 +32,10 @@ struct Allocation {
 Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts,
                     const AllocationOptions& options);
 
+// The budget of a K-pass refinement: E = round(B·P) extra rays over `pixels` pixels,
+// spread over `refinements` = K-1 passes, pass j (1-based) given
+// floor(E·j/n) - floor(E·(j-1)/n). The shares add up to E exactly and each lies within
+// one ray of E/n. Empty when `refinements` < 1.
+std::vector<uint64_t> refinement_shares(double budget, size_t pixels, int refinements);
+
 } // namespace pixent

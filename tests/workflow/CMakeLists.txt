@@ -6,6 +6,10 @@ target_compile_definitions(two_pass_test PRIVATE
 add_dependencies(two_pass_test pixent-render)
 gtest_discover_tests(two_pass_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
+add_executable(adaptive_test adaptive_test.cpp)
+target_link_libraries(adaptive_test PRIVATE pixent_workflow GTest::gtest_main)
+gtest_discover_tests(adaptive_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
 # Every kind of output, decoded, against the list made before the layout moved:
 # pixels, deep samples and header attributes unchanged.
 find_program(PIXENT_IINFO iinfo REQUIRED)

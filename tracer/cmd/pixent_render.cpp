@@ -2,28 +2,24 @@
 // uniform rays per pixel, the processor measures them, and each refinement pass traces
 // the extra rays where the chosen contrast map says they matter.
 
-#include "sampler/allocation.h"
 #include "sampler/core/cli.h"
 #include "sampler/core/memory_limit.h"
-#include "sampler/format/spp_map.h"
-#include "sampler/images/heat_maps.h"
 #include "sampler/maps.h"
-#include "sampler/maps_spool.h"
 #include "tracer/output_file.h"
 #include "tracer/tracer.h"
+#include "tracer/workflow/adaptive.h"
 
 #include <OpenImageIO/argparse.h>
-#include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/strutil.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <iomanip>
+#include <memory>
+#include <optional>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -55,17 +51,17 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-} // namespace
-
-int main(int argc, const char** argv) {
+// The command line as given.
+struct Command {
     std::string out_dir, criterion_name = "blend", delta_text, blend_text;
     std::string spp_text = "8", budget_text = "24", max_memory_text;
     int passes = 2, width = 0, height = 0, seed = 0, max_spp = 1024;
     bool force = false, seed_given = false;
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
+};
 
-    OIIO::ArgParse ap;
+void declare_options(OIIO::ArgParse& ap, Command& c) {
     ap.usage("pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--criterion blend] "
              "[--delta D]\n              [--blend CB+CgB] [--passes K] [--width W] "
              "[--height H] [--seed S]\n              [--threads N] [--quiet] [--force]")
@@ -76,68 +72,76 @@ int main(int argc, const char** argv) {
         .add_help(false)
         .exit_on_error(false);
     ap.arg("SCENE").hidden().action(
-        [&](OIIO::cspan<const char*> a) { positional.emplace_back(a[0]); });
-    ap.arg("-o %s:DIR", &out_dir).help("Folder for every result (required)");
-    ap.arg("--spp %s:N", &spp_text).help("Uniform rays per pixel of pass 1 (8)");
-    ap.arg("--budget %s:B", &budget_text).help("Average extra rays per pixel (24)");
-    ap.arg("--criterion %s:MAP", &criterion_name)
+        [&c](OIIO::cspan<const char*> a) { c.positional.emplace_back(a[0]); });
+    ap.arg("-o %s:DIR", &c.out_dir).help("Folder for every result (required)");
+    ap.arg("--spp %s:N", &c.spp_text).help("Uniform rays per pixel of pass 1 (8)");
+    ap.arg("--budget %s:B", &c.budget_text).help("Average extra rays per pixel (24)");
+    ap.arg("--criterion %s:MAP", &c.criterion_name)
         .help("Map that shares the rays out (blend)");
-    ap.arg("--delta %s:D", &delta_text).help("δ of eq. 20's blend (0.5)");
-    ap.arg("--blend %s:PAIR", &blend_text).help("Blend terms (CB+CgB)");
-    ap.arg("--passes %d:K", &passes).help("Passes in all, K >= 2 (2)");
-    ap.arg("--max-spp %d:N", &max_spp).help("No pixel above N rays (1024)");
-    ap.arg("--width %d:W", &width).help("Image width (512)");
-    ap.arg("--height %d:H", &height).help("Image height (from the camera's aspect)");
-    ap.arg("--seed %d:S", &seed)
+    ap.arg("--delta %s:D", &c.delta_text).help("δ of eq. 20's blend (0.5)");
+    ap.arg("--blend %s:PAIR", &c.blend_text).help("Blend terms (CB+CgB)");
+    ap.arg("--passes %d:K", &c.passes).help("Passes in all, K >= 2 (2)");
+    ap.arg("--max-spp %d:N", &c.max_spp).help("No pixel above N rays (1024)");
+    ap.arg("--width %d:W", &c.width).help("Image width (512)");
+    ap.arg("--height %d:H", &c.height).help("Image height (from the camera's aspect)");
+    ap.arg("--seed %d:S", &c.seed)
         .help("Seed of the sample sequence (0)")
-        .action([&](OIIO::cspan<const char*> a) {
-            seed_given = true;
-            seed = OIIO::Strutil::stoi(a[1]);
+        .action([&c](OIIO::cspan<const char*> a) {
+            c.seed_given = true;
+            c.seed = OIIO::Strutil::stoi(a[1]);
         });
-    ap.arg("--max-memory %s:BYTES", &max_memory_text)
+    ap.arg("--max-memory %s:BYTES", &c.max_memory_text)
         .help(
             "Refuse a scene or file needing more (K/M/G suffix; default half of physical "
             "memory)");
-    ap.arg("--force", &force).help("Write over the results of an earlier run in DIR");
-    pixent::cli::add_common_options(ap, common);
-    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram,
-                                                    PIXENT_VERSION, common))
-        return *done;
-    if (out_dir.empty())
+    ap.arg("--force", &c.force).help("Write over the results of an earlier run in DIR");
+    pixent::cli::add_common_options(ap, c.common);
+}
+
+// Checks the options and fills `options` from them; on a usage error returns the exit
+// status.
+std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& options) {
+    if (c.out_dir.empty())
         return usage_error("no output folder: give -o DIR");
-    if (positional.size() > 1)
+    if (c.positional.size() > 1)
         return usage_error("one scene at a time");
-    if (passes < 2)
+    if (c.passes < 2)
         return usage_error("--passes must be 2 or more");
-    if (width < 0 || height < 0 || max_spp < 1 || seed < 0)
+    if (c.width < 0 || c.height < 0 || c.max_spp < 1 || c.seed < 0)
         return usage_error("--width, --height, --seed and --max-spp take "
                            "non-negative numbers");
-    if (!OIIO::Strutil::string_is_int(spp_text) || OIIO::Strutil::stoi(spp_text) < 1)
-        return usage_error("--spp: '" + spp_text + "' is not a positive integer");
-    const uint32_t spp = uint32_t(OIIO::Strutil::stoi(spp_text));
-    if (!OIIO::Strutil::string_is_float(budget_text) &&
-        !OIIO::Strutil::string_is_int(budget_text))
-        return usage_error("--budget: '" + budget_text + "' is not a number");
-    const double budget = OIIO::Strutil::stod(budget_text);
-    if (!(budget >= 0) || !std::isfinite(budget))
+    if (!OIIO::Strutil::string_is_int(c.spp_text) || OIIO::Strutil::stoi(c.spp_text) < 1)
+        return usage_error("--spp: '" + c.spp_text + "' is not a positive integer");
+    if (!OIIO::Strutil::string_is_float(c.budget_text) &&
+        !OIIO::Strutil::string_is_int(c.budget_text))
+        return usage_error("--budget: '" + c.budget_text + "' is not a number");
+    options.budget = OIIO::Strutil::stod(c.budget_text);
+    if (!(options.budget >= 0) || !std::isfinite(options.budget))
         return usage_error("--budget: must be a non-negative number");
-    pixent::MapsOptions options;
-    if (auto s = pixent::parse_maps_options(delta_text, blend_text, "", options); !s)
+    if (auto s = pixent::parse_maps_options(c.delta_text, c.blend_text, "", options.maps);
+        !s)
         return usage_error(s.error());
-    const int criterion = pixent::map_channel_index(criterion_name);
-    if (criterion < 0)
-        return usage_error("--criterion: unknown map '" + criterion_name + "'");
-
-    options.max_memory = pixent::default_max_memory();
-    if (!max_memory_text.empty()) {
-        const auto bytes = pixent::parse_memory_size(max_memory_text);
+    if (pixent::map_channel_index(c.criterion_name) < 0)
+        return usage_error("--criterion: unknown map '" + c.criterion_name + "'");
+    options.maps.max_memory = pixent::default_max_memory();
+    if (!c.max_memory_text.empty()) {
+        const auto bytes = pixent::parse_memory_size(c.max_memory_text);
         if (!bytes)
-            return usage_error("--max-memory: '" + max_memory_text + "' is not a size");
-        options.max_memory = *bytes;
+            return usage_error("--max-memory: '" + c.max_memory_text + "' is not a size");
+        options.maps.max_memory = *bytes;
     }
+    options.out_dir = c.out_dir;
+    options.spp = uint32_t(OIIO::Strutil::stoi(c.spp_text));
+    options.passes = c.passes;
+    options.max_spp = uint32_t(c.max_spp);
+    options.criterion = c.criterion_name;
+    return std::nullopt;
+}
 
-    const std::string scene =
-        positional.empty() ? pixent::default_scene() : positional[0];
+// Refuses a DIR that is a file, holds the results of an earlier run (without --force)
+// or is the scene's own folder, and creates DIR/png; on failure returns the exit status.
+std::optional<int> prepare_folder(const std::string& out_dir, const std::string& scene,
+                                  bool force) {
     std::error_code ec;
     if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
         return pixent::cli::fail(kProgram, out_dir + ": not a folder");
@@ -155,172 +159,100 @@ int main(int argc, const char** argv) {
     fs::create_directories(fs::path(out_dir) / "png", ec);
     if (ec)
         return pixent::cli::fail(kProgram, out_dir + ": cannot create: " + ec.message());
+    return std::nullopt;
+}
 
-    pixent::cli::keep_freed_memory();
-    pixent::cli::Threads thread_control(common.threads);
-    pixent::openexr_on_calling_threads();
-    pixent::cli::install_interrupt_handler();
-    const auto stop = [&] { return pixent::cli::interrupted_exit(kProgram); };
-    auto path = [&](const std::string& name) {
-        return (fs::path(out_dir) / name).string();
-    };
-    std::ostringstream report;
-    report << std::fixed << std::setprecision(2); // seconds, and the mean rays a pixel
-    auto t_total = std::chrono::steady_clock::now();
-
-    // Load the scene once for every pass.
-    auto t0 = std::chrono::steady_clock::now();
+// The scene, loaded once for every pass.
+pixent::Expected<std::unique_ptr<pixent::Tracer>>
+load_scene(const Command& c, const std::string& scene, uint64_t max_memory) {
     pixent::TraceSettings settings;
     settings.scene = scene;
-    settings.width = width;
-    settings.height = height;
-    settings.max_memory = options.max_memory;
-    if (seed_given)
-        settings.seed = uint32_t(seed);
-    auto tracer = pixent::Tracer::create(settings);
+    settings.width = c.width;
+    settings.height = c.height;
+    settings.max_memory = max_memory;
+    if (c.seed_given)
+        settings.seed = uint32_t(c.seed);
+    return pixent::Tracer::create(settings);
+}
+
+// summary.txt: seconds and the mean rays a pixel with two decimals.
+std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
+                         double load_seconds, const pixent::AdaptiveOptions& options,
+                         const pixent::AdaptiveResult& result, double total_seconds) {
+    const size_t P = size_t(tracer.width()) * size_t(tracer.height());
+    std::ostringstream report;
+    report << std::fixed << std::setprecision(2);
+    report << "scene        " << scene << " (" << tracer.width() << "x" << tracer.height()
+           << ")\n";
+    report << "load         " << load_seconds << " s\n";
+    report << "pass 1       " << result.passes[0].traced << " rays (" << options.spp
+           << " per pixel) in " << result.passes[0].seconds << " s\n";
+    for (size_t j = 1; j < result.passes.size(); ++j) {
+        const pixent::RefinementReport& maps = result.refinements[j - 1];
+        report << "maps " << j << "       " << maps.seconds << " s (" << options.criterion
+               << ", " << maps.given << " extra rays)\n";
+        report << "pass " << j + 1 << "       " << result.passes[j].traced << " rays in "
+               << result.passes[j].seconds << " s\n";
+    }
+    report << "rays         " << result.rays << " in all, "
+           << double(result.rays) / double(P) << " per pixel (" << options.spp << " + "
+           << options.budget << ")\n";
+    char share[64];
+    std::snprintf(share, sizeof share, "%.1f%%", 100 * result.top_share);
+    report << "extra rays   " << share << " of them in the top 10% of pixels\n";
+    report << "total        " << total_seconds << " s\n";
+    return report.str();
+}
+
+} // namespace
+
+int main(int argc, const char** argv) {
+    Command c;
+    OIIO::ArgParse ap;
+    declare_options(ap, c);
+    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram,
+                                                    PIXENT_VERSION, c.common))
+        return *done;
+    pixent::AdaptiveOptions options;
+    if (auto status = check_options(c, options))
+        return *status;
+    const std::string scene =
+        c.positional.empty() ? pixent::default_scene() : c.positional[0];
+    if (auto status = prepare_folder(c.out_dir, scene, c.force))
+        return *status;
+
+    pixent::cli::keep_freed_memory();
+    pixent::cli::Threads thread_control(c.common.threads);
+    pixent::openexr_on_calling_threads();
+    pixent::cli::install_interrupt_handler();
+    const auto t_total = std::chrono::steady_clock::now();
+    auto tracer = load_scene(c, scene, options.maps.max_memory);
     if (!tracer)
         return pixent::cli::fail(kProgram, tracer.error());
     for (const std::string& w : (*tracer)->warnings())
         std::fprintf(stderr, "%s: warning: %s\n", kProgram, w.c_str());
-    const int W = (*tracer)->width(), H = (*tracer)->height();
-    const size_t P = size_t(W) * size_t(H);
-    report << "scene        " << scene << " (" << W << "x" << H << ")\n";
-    report << "load         " << seconds_since(t0) << " s\n";
+    const double load_seconds = seconds_since(t_total);
 
-    // Pass 1: uniform.
-    t0 = std::chrono::steady_clock::now();
-    pixent::Tracer::Pass pass;
-    pass.spp = spp;
-    pass.image = path("pass1.exr");
-    pass.deep = path("pass1.deep.exr");
-    pass.stop = &pixent::cli::interrupt_flag();
+    const bool bars = !c.common.quiet;
+    auto progress = [bars](int pass) -> pixent::Progress {
+        auto bar = std::make_shared<pixent::cli::ProgressBar>(
+            "pass " + std::to_string(pass), bars);
+        return [bar](double f) { bar->update(f); };
+    };
+    auto result =
+        pixent::run_adaptive(**tracer, options, progress, &pixent::cli::interrupt_flag());
+    if (!result && pixent::cli::interrupted())
+        return pixent::cli::interrupted_exit(kProgram);
+    if (!result)
+        return pixent::cli::fail(kProgram, result.error());
+
+    const std::string report = summary_text(scene, **tracer, load_seconds, options,
+                                            *result, seconds_since(t_total));
     {
-        pixent::cli::ProgressBar bar("pass 1", !common.quiet);
-        auto stats = (*tracer)->trace(pass, [&](double f) { bar.update(f); });
-        if (pixent::cli::interrupted())
-            return stop();
-        if (!stats)
-            return pixent::cli::fail(kProgram, stats.error());
-        report << "pass 1       " << stats->traced << " rays (" << spp
-               << " per pixel) in " << seconds_since(t0) << " s\n";
+        std::ofstream f((fs::path(c.out_dir) / "summary.txt").string());
+        f << report;
     }
-
-    // Refinement passes: each measures every ray so far and gives out its share of
-    // the budget; the shares add up to round(B·P) exactly.
-    const uint64_t total_extra = uint64_t(std::llround(budget * double(P)));
-    std::string previous = pass.deep;
-    std::vector<uint32_t> first_counts;
-    std::vector<uint32_t> targets;
-    double top_share = 0;
-    for (int j = 1; j < passes; ++j) {
-        const bool last = j == passes - 1;
-        t0 = std::chrono::steady_clock::now();
-        pixent::DeepReaderOptions reader_options;
-        for (pixent::DeepChannel c :
-             {pixent::DeepChannel::NX, pixent::DeepChannel::NY, pixent::DeepChannel::NZ})
-            reader_options.wanted[int(c)] = false;
-        reader_options.max_memory = options.max_memory;
-        auto reader = pixent::DeepReader::open(previous, reader_options);
-        if (!reader)
-            return pixent::cli::fail(kProgram, reader.error());
-        pixent::MapsSpool spool(size_t(W) * pixent::kMapChannelCount);
-        auto summary = pixent::compute_maps(
-            **reader, options, criterion,
-            [&](int, int, std::span<const float> rows) -> pixent::Status {
-                if (pixent::cli::interrupted())
-                    return pixent::Error{"interrupted"};
-                return spool.append(rows);
-            });
-        if (pixent::cli::interrupted())
-            return stop();
-        if (!summary)
-            return pixent::cli::fail(kProgram, summary.error());
-        if (first_counts.empty())
-            first_counts = summary->spp;
-        auto rows = [&](int y0, int, std::span<float> out) {
-            return spool.read(size_t(y0), out);
-        };
-        if (auto s = pixent::write_maps(path("maps.exr"), *summary, rows); !s)
-            return pixent::cli::fail(kProgram, s.error());
-
-        pixent::AllocationOptions allocation;
-        allocation.budget = budget;
-        allocation.max_spp = uint32_t(max_spp);
-        allocation.extra = total_extra * uint64_t(j) / uint64_t(passes - 1) -
-                           total_extra * uint64_t(j - 1) / uint64_t(passes - 1);
-        const pixent::Allocation shares =
-            pixent::allocate(summary->criterion_map, summary->spp, allocation);
-        targets = shares.target;
-        pixent::SppMapInfo info{criterion_name, previous, budget, allocation.max_spp,
-                                shares.given};
-        if (auto s = pixent::write_spp_map(path("spp.exr"), summary->data_window, targets,
-                                           info);
-            !s)
-            return pixent::cli::fail(kProgram, s.error());
-        if (j == 1) {
-            if (auto s = pixent::write_png_maps(path("png"), "pass1", *summary, rows,
-                                                targets, nullptr);
-                !s)
-                return pixent::cli::fail(kProgram, s.error());
-        }
-        report << "maps " << j << "       " << seconds_since(t0) << " s ("
-               << criterion_name << ", " << shares.given << " extra rays)\n";
-
-        t0 = std::chrono::steady_clock::now();
-        pixent::Tracer::Pass refine;
-        refine.targets = &targets;
-        refine.resume = previous;
-        refine.stop = &pixent::cli::interrupt_flag();
-        const std::string name = last ? "final" : "pass" + std::to_string(j + 1);
-        refine.image = path(name + ".exr");
-        refine.deep = path(name + ".deep.exr");
-        pixent::cli::ProgressBar bar("pass " + std::to_string(j + 1), !common.quiet);
-        auto stats = (*tracer)->trace(refine, [&](double f) { bar.update(f); });
-        if (pixent::cli::interrupted())
-            return stop();
-        if (!stats)
-            return pixent::cli::fail(kProgram, stats.error());
-        report << "pass " << j + 1 << "       " << stats->traced << " rays in "
-               << seconds_since(t0) << " s\n";
-        previous = refine.deep;
-    }
-
-    // Where the rays went: the share of the extra rays in the 10% of pixels given most.
-    std::vector<uint64_t> extra(P);
-    uint64_t given = 0;
-    for (size_t p = 0; p < P; ++p) {
-        extra[p] = targets[p] - first_counts[p];
-        given += extra[p];
-    }
-    std::sort(extra.begin(), extra.end(), std::greater<>());
-    uint64_t top = 0;
-    for (size_t p = 0; p < std::max<size_t>(P / 10, 1); ++p)
-        top += extra[p];
-    top_share = given ? double(top) / double(given) : 0;
-
-    OIIO::ImageBuf final_image(path("final.exr"));
-    if (auto s = pixent::write_png(path("png/final.png"), final_image, true); !s)
-        return pixent::cli::fail(kProgram, s.error());
-    if (auto s = pixent::write_png(path("png/pass1.png"),
-                                   OIIO::ImageBuf(path("pass1.exr")), true);
-        !s)
-        return pixent::cli::fail(kProgram, s.error());
-
-    uint64_t total_rays = 0;
-    for (uint32_t t : targets)
-        total_rays += t;
-    report << "rays         " << total_rays << " in all, "
-           << double(total_rays) / double(P) << " per pixel (" << spp << " + " << budget
-           << ")\n";
-    char share[64];
-    std::snprintf(share, sizeof share, "%.1f%%", 100 * top_share);
-    report << "extra rays   " << share << " of them in the top 10% of pixels\n";
-    report << "total        " << seconds_since(t_total) << " s\n";
-    {
-        std::ofstream f(path("summary.txt"));
-        f << report.str();
-    }
-    if (!common.quiet)
-        std::printf("%s: %s\n%s", kProgram, out_dir.c_str(), report.str().c_str());
+    if (!c.common.quiet)
+        std::printf("%s: %s\n%s", kProgram, c.out_dir.c_str(), report.c_str());
     return 0;
 }

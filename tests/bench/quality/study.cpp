@@ -175,8 +175,8 @@ Expected<RunImage> run_adaptive(RayBank& bank, std::span<const uint32_t> first_c
                                 const FirstMaps& first,
                                 const std::vector<std::vector<float>>& oracle_maps,
                                 double first_seconds, const StudyOptions& options) {
-    const size_t P = bank.pixels();
-    const uint64_t total_extra = uint64_t(std::llround(options.budget * double(P)));
+    const std::vector<uint64_t> extra =
+        refinement_shares(options.budget, bank.pixels(), passes - 1);
     std::vector<uint32_t> counts(first_counts.begin(), first_counts.end());
     RunImage run;
     run.result.passes = passes;
@@ -210,8 +210,7 @@ Expected<RunImage> run_adaptive(RayBank& bank, std::span<const uint32_t> first_c
         AllocationOptions allocation;
         allocation.budget = options.budget;
         allocation.max_spp = options.max_spp;
-        allocation.extra = total_extra * uint64_t(j) / uint64_t(passes - 1) -
-                           total_extra * uint64_t(j - 1) / uint64_t(passes - 1);
+        allocation.extra = extra[size_t(j - 1)];
         const Allocation shares = allocate(map, counts, allocation);
         run.result.process_seconds += seconds_since(t0);
         auto traced = bank.extend(shares.target);

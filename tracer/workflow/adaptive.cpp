@@ -1,0 +1,241 @@
+#include "tracer/workflow/adaptive.h"
+
+#include "sampler/allocation.h"
+#include "sampler/core/output_file.h"
+#include "sampler/format/deep_reader.h"
+#include "sampler/format/exr_output.h"
+#include "sampler/format/spp_map.h"
+#include "sampler/images/heat_maps.h"
+#include "sampler/maps_spool.h"
+
+#include <OpenImageIO/imagebuf.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <numeric>
+
+namespace pixent {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using MapsRows = std::function<Status(int, int, std::span<float>)>;
+
+double seconds_since(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// What the steps of one run share.
+struct Run {
+    const Tracer& tracer;
+    const AdaptiveOptions& options;
+    const PassProgress& progress;
+    const std::atomic<bool>* stop;
+    int criterion; // the criterion's map channel
+
+    bool stopped() const { return stop && stop->load(); }
+    std::string path(const std::string& name) const {
+        return (fs::path(options.out_dir) / name).string();
+    }
+};
+
+// What one refinement gives the next pass.
+struct Refinement {
+    std::vector<uint32_t> counts; // rays each pixel has so far
+    Allocation shares;
+};
+
+Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int number) {
+    const auto t0 = Clock::now();
+    auto stats = [&] {
+        const Progress update = run.progress ? run.progress(number) : Progress();
+        return run.tracer.trace(pass, update);
+    }();
+    if (run.stopped())
+        return Error{"interrupted"};
+    if (!stats)
+        return Error{stats.error()};
+    return PassReport{stats->traced, seconds_since(t0)};
+}
+
+// Reads the rays of `deep` (without their normals) and computes every map into `spool`.
+Expected<MapsSummary> measure(const Run& run, const std::string& deep, MapsSpool& spool) {
+    DeepReaderOptions reader_options;
+    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+        reader_options.wanted[int(c)] = false;
+    reader_options.max_memory = run.options.maps.max_memory;
+    auto reader = DeepReader::open(deep, reader_options);
+    if (!reader)
+        return Error{reader.error()};
+    auto summary = compute_maps(**reader, run.options.maps, run.criterion,
+                                [&](int, int, std::span<const float> rows) -> Status {
+                                    if (run.stopped())
+                                        return Error{"interrupted"};
+                                    return spool.append(rows);
+                                });
+    if (run.stopped())
+        return Error{"interrupted"};
+    return summary;
+}
+
+// A float EXR left at its temporary name, for commit_in_order.
+PendingOutput pending(const std::string& path, std::unique_ptr<FloatExrStream> stream) {
+    auto file = std::make_shared<std::unique_ptr<FloatExrStream>>(std::move(stream));
+    return {path, [file] { return (*file)->commit(); }, [file] { file->reset(); }};
+}
+
+// Writes maps.exr and spp.exr, both or neither; the extra rays are given out while the
+// maps file's commit waits on the disk.
+Expected<Allocation> allocate_and_write(const Run& run, const MapsSummary& summary,
+                                        const MapsRows& rows, const std::string& source,
+                                        uint64_t extra) {
+    auto maps =
+        write_float_exr_uncommitted(run.path("maps.exr"), maps_spec(summary), rows);
+    if (!maps)
+        return Error{maps.error()};
+    AllocationOptions allocation;
+    allocation.budget = run.options.budget;
+    allocation.max_spp = run.options.max_spp;
+    allocation.extra = extra;
+    Allocation shares;
+    Status written = commit_in_order(
+        pending(run.path("maps.exr"), std::move(*maps)),
+        [&]() -> Expected<PendingOutput> {
+            shares = allocate(summary.criterion_map, summary.spp, allocation);
+            const SppMapInfo info{run.options.criterion, source, run.options.budget,
+                                  allocation.max_spp, shares.given};
+            auto spp = write_spp_map_uncommitted(run.path("spp.exr"), summary.data_window,
+                                                 shares.target, info);
+            if (!spp)
+                return Error{spp.error()};
+            return pending(run.path("spp.exr"), std::move(*spp));
+        });
+    if (!written)
+        return Error{written.error()};
+    return shares;
+}
+
+// Refinement `j`: measures every ray of `previous` and gives out `extra` rays, writing
+// the maps and the spp map, and after pass 1 the maps as PNG.
+Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
+                            uint64_t extra) {
+    MapsSpool spool(size_t(run.tracer.width()) * kMapChannelCount);
+    auto summary = measure(run, previous, spool);
+    if (!summary)
+        return Error{summary.error()};
+    const MapsRows rows = [&](int y0, int, std::span<float> out) {
+        return spool.read(size_t(y0), out);
+    };
+    auto shares = allocate_and_write(run, *summary, rows, previous, extra);
+    if (!shares)
+        return Error{shares.error()};
+    if (j == 1) {
+        if (auto s = write_png_maps(run.path("png"), "pass1", *summary, rows,
+                                    shares->target, nullptr);
+            !s)
+            return Error{s.error()};
+    }
+    return Refinement{std::move(summary->spp), std::move(*shares)};
+}
+
+// The pass after refinement `j`: passJ, or final after the last refinement.
+Tracer::Pass next_pass(const Run& run, int j, const std::string& previous,
+                       const std::vector<uint32_t>& targets) {
+    Tracer::Pass pass;
+    pass.targets = &targets;
+    pass.resume = previous;
+    pass.stop = run.stop;
+    const std::string name =
+        j == run.options.passes - 1 ? "final" : "pass" + std::to_string(j + 1);
+    pass.image = run.path(name + ".exr");
+    pass.deep = run.path(name + ".deep.exr");
+    return pass;
+}
+
+// The share of the extra rays that went to the 10% of pixels given most.
+double top_decile_share(std::span<const uint32_t> before,
+                        std::span<const uint32_t> after) {
+    std::vector<uint64_t> extra(before.size());
+    uint64_t given = 0;
+    for (size_t p = 0; p < before.size(); ++p) {
+        extra[p] = after[p] - before[p];
+        given += extra[p];
+    }
+    std::sort(extra.begin(), extra.end(), std::greater<>());
+    uint64_t top = 0;
+    for (size_t p = 0; p < std::max<size_t>(extra.size() / 10, 1); ++p)
+        top += extra[p];
+    return given ? double(top) / double(given) : 0;
+}
+
+// png/final.png and png/pass1.png, from the flat images.
+Status write_pngs(const Run& run) {
+    if (auto s = write_png(run.path("png/final.png"),
+                           OIIO::ImageBuf(run.path("final.exr")), true);
+        !s)
+        return s;
+    return write_png(run.path("png/pass1.png"), OIIO::ImageBuf(run.path("pass1.exr")),
+                     true);
+}
+
+} // namespace
+
+Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
+                                      const AdaptiveOptions& options,
+                                      const PassProgress& progress,
+                                      const std::atomic<bool>* stop) {
+    if (options.passes < 2)
+        return Error{options.out_dir + ": the adaptive workflow needs 2 passes or more"};
+    const int criterion = map_channel_index(options.criterion);
+    if (criterion < 0)
+        return Error{options.out_dir + ": unknown criterion map '" + options.criterion +
+                     "'"};
+    const Run run{tracer, options, progress, stop, criterion};
+    AdaptiveResult result;
+
+    // Trace pass 1, uniform
+    Tracer::Pass pass;
+    pass.spp = options.spp;
+    pass.image = run.path("pass1.exr");
+    pass.deep = run.path("pass1.deep.exr");
+    pass.stop = stop;
+    auto first = trace_pass(run, pass, 1);
+    if (!first)
+        return Error{first.error()};
+    result.passes.push_back(*first);
+
+    // Refine: each pass measures every ray so far and traces its share of the budget
+    const size_t pixels = size_t(tracer.width()) * size_t(tracer.height());
+    const std::vector<uint64_t> extra =
+        refinement_shares(options.budget, pixels, options.passes - 1);
+    std::string previous = pass.deep;
+    std::vector<uint32_t> first_counts, targets;
+    for (int j = 1; j < options.passes; ++j) {
+        const auto t0 = Clock::now();
+        auto refinement = refine(run, j, previous, extra[size_t(j - 1)]);
+        if (!refinement)
+            return Error{refinement.error()};
+        if (j == 1)
+            first_counts = std::move(refinement->counts);
+        targets = std::move(refinement->shares.target);
+        result.refinements.push_back({seconds_since(t0), refinement->shares.given});
+        const Tracer::Pass next = next_pass(run, j, previous, targets);
+        auto traced = trace_pass(run, next, j + 1);
+        if (!traced)
+            return Error{traced.error()};
+        result.passes.push_back(*traced);
+        previous = next.deep;
+    }
+
+    // Count where the rays went, and write the PNGs
+    result.rays = std::accumulate(targets.begin(), targets.end(), uint64_t(0));
+    result.top_share = top_decile_share(first_counts, targets);
+    if (auto s = write_pngs(run); !s)
+        return Error{s.error()};
+    return result;
+}
+
+} // namespace pixent

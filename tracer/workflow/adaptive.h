@@ -1,0 +1,68 @@
+// pixent: the adaptive workflow of pixent-render. Pass 1 traces a few uniform rays per
+// pixel; each of the K-1 refinement passes measures every ray so far
+// (docs/file-formats.md section 3), gives out its share of the budget where the
+// criterion's map says (section 5) and traces the new rays, resuming the previous deep
+// file (section 6).
+#pragma once
+
+#include "sampler/core/expected.h"
+#include "sampler/maps.h"
+#include "tracer/render.h"
+#include "tracer/tracer.h"
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace pixent {
+
+struct AdaptiveOptions {
+    // The folder of every result (docs/file-formats.md section 1), existing and holding
+    // a folder png/.
+    std::string out_dir;
+    uint32_t spp = 8;                // uniform rays per pixel of pass 1
+    double budget = 24;              // B, average extra rays per pixel in all
+    int passes = 2;                  // K >= 2
+    uint32_t max_spp = 1024;         // no pixel above this
+    std::string criterion = "blend"; // the map that shares the rays out
+    MapsOptions maps;                // the measures' options and the memory limit
+};
+
+// One pass's tracing.
+struct PassReport {
+    uint64_t traced = 0; // camera rays traced in the pass
+    double seconds = 0;
+};
+
+// One refinement's measuring: reading the rays so far, the maps, the allocation and
+// their files.
+struct RefinementReport {
+    double seconds = 0;
+    uint64_t given = 0; // extra rays given to the next pass
+};
+
+// The figures of pixent-render's summary.
+struct AdaptiveResult {
+    std::vector<PassReport> passes;            // K: pass 1, then each refinement's pass
+    std::vector<RefinementReport> refinements; // K-1
+    uint64_t rays = 0;                         // rays of the final image, every pixel
+    double top_share = 0; // share of the extra rays in the 10% of pixels given most
+};
+
+// Called on the calling thread as pass `pass` (1 to K) begins. The function it returns
+// is given the fraction traced, from any thread, and is dropped when the pass ends.
+using PassProgress = std::function<Progress(int pass)>;
+
+// Runs the K passes on `tracer`'s scene, writing into options.out_dir: pass1.exr and
+// pass1.deep.exr, passJ.exr and passJ.deep.exr for the intermediate passes, final.exr
+// and final.deep.exr, maps.exr and spp.exr of the last refinement, and in png/ the maps
+// of pass 1, final.png and pass1.png. Once `stop` is true it stops at the next step and
+// fails with "interrupted".
+Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
+                                      const AdaptiveOptions& options,
+                                      const PassProgress& progress,
+                                      const std::atomic<bool>* stop);
+
+} // namespace pixent
