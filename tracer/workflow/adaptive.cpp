@@ -141,6 +141,16 @@ Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
     return Refinement{std::move(summary->spp), std::move(*shares)};
 }
 
+// Pass 1: options.spp rays in every pixel.
+Tracer::Pass uniform_pass(const Run& run) {
+    Tracer::Pass pass;
+    pass.spp = run.options.spp;
+    pass.image = run.path("pass1.exr");
+    pass.deep = run.path("pass1.deep.exr");
+    pass.stop = run.stop;
+    return pass;
+}
+
 // The pass after refinement `j`: passJ, or final after the last refinement.
 Tracer::Pass next_pass(const Run& run, int j, const std::string& previous,
                        const std::vector<uint32_t>& targets) {
@@ -197,11 +207,7 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
     AdaptiveResult result;
 
     // Trace pass 1, uniform
-    Tracer::Pass pass;
-    pass.spp = options.spp;
-    pass.image = run.path("pass1.exr");
-    pass.deep = run.path("pass1.deep.exr");
-    pass.stop = stop;
+    const Tracer::Pass pass = uniform_pass(run);
     auto first = trace_pass(run, pass, 1);
     if (!first)
         return Error{first.error()};
