@@ -3,13 +3,9 @@ if(NOT PIXENT_BUILD_BENCH)
     return()
 endif()
 
-# A child process's wall time, CPU time and peak memory, for both benchmarks.
-add_library(pixent_bench_util STATIC child_run.cpp)
-target_include_directories(pixent_bench_util PUBLIC ${PROJECT_SOURCE_DIR})
-
 add_executable(bench-tracer tracer_bench.cpp)
 target_link_libraries(bench-tracer PRIVATE pixent_tracer pixent_core pixent_zlib
-    pixent_bench_util)
+    pixent_test_support)
 target_compile_definitions(bench-tracer PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     PIXENT_BENCH_PIXENT_TRACE="$<TARGET_FILE:pixent-trace>")
@@ -18,8 +14,7 @@ add_subdirectory(quality)
 
 # pixent-sample against a bare OpenEXR read of the same deep file, and its peak memory.
 add_executable(bench-sampler sampler_bench.cpp)
-target_link_libraries(bench-sampler PRIVATE pixent_test_fixture pixent_bench_util
-    OpenImageIO::OpenImageIO)
+target_link_libraries(bench-sampler PRIVATE pixent_test_support OpenImageIO::OpenImageIO)
 target_compile_definitions(bench-sampler PRIVATE
     PIXENT_BENCH_PIXENT_SAMPLE="$<TARGET_FILE:pixent-sample>")
 add_dependencies(bench-sampler pixent-sample)

@@ -3,8 +3,8 @@
 // times `pixent-sample --maps M.exr -o S.exr --threads 2` on it against a bare OpenEXR
 // read of the same file with the same two threads, and reports pixent-sample's peak
 // memory at 1080p and at 2160p. Prints figures; asserts nothing.
-#include "tests/bench/child_run.h"
-#include "tests/sampler/deep_fixture.h"
+#include "tests/support/deep_fixture.h"
+#include "tests/support/run.h"
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfDeepFrameBuffer.h>
@@ -104,20 +104,22 @@ double write_file(const std::string& path, int width, int height) {
     return seconds_since(start);
 }
 
-using pixent::bench::ChildRun;
-using pixent::bench::own_cpu_seconds;
-using pixent::bench::run_child;
+using pixent::test::own_cpu_seconds;
+using pixent::test::RunResult;
 
-ChildRun run_sampler(const std::string& exe, const fs::path& dir, const std::string& deep,
-                     bool maps = true, bool spp = true,
-                     const std::vector<std::string>& extra_env = {}) {
+RunResult run_sampler(const std::string& exe, const fs::path& dir,
+                      const std::string& deep, bool maps = true, bool spp = true,
+                      const std::vector<std::string>& extra_env = {}) {
     std::vector<std::string> args = {exe, deep};
     if (maps)
         args.insert(args.end(), {"--maps", (dir / "M.exr").string()});
     if (spp)
         args.insert(args.end(), {"-o", (dir / "S.exr").string()});
     args.insert(args.end(), {"--threads", "2", "--quiet"});
-    return run_child(args, extra_env);
+    pixent::test::RunOptions options;
+    options.env = extra_env;
+    options.capture = false;
+    return pixent::test::run(args, options);
 }
 
 struct Timing {
@@ -236,7 +238,7 @@ int main(int argc, const char** argv) {
             const Timing read = bare_read(hd, checksum);
             best_read.seconds = std::min(best_read.seconds, read.seconds);
             best_read.cpu = std::min(best_read.cpu, read.cpu);
-            const ChildRun run = run_sampler(exe, dir, hd);
+            const RunResult run = run_sampler(exe, dir, hd);
             if (run.status != 0) {
                 std::fprintf(stderr, "bench-sampler: %s failed with status %d\n",
                              exe.c_str(), run.status);
@@ -247,7 +249,7 @@ int main(int argc, const char** argv) {
             rss_hd = std::max(rss_hd, run.max_rss_kib);
             // The same program with OpenEXR's ZIP codec on the system zlib, as
             // the bare read has it (sampler/zlib_libdeflate.cpp)
-            const ChildRun z =
+            const RunResult z =
                 run_sampler(exe, dir, hd, true, true, {"PIXENT_ZLIB=system"});
             best_system_zlib.seconds = std::min(best_system_zlib.seconds, z.seconds);
             best_system_zlib.cpu = std::min(best_system_zlib.cpu, z.cpu);
@@ -275,8 +277,8 @@ int main(int argc, const char** argv) {
                     width, height, mib(rss_hd));
         std::fflush(stdout);
         if (stages) {
-            const ChildRun spp_only = run_sampler(exe, dir, hd, false, true);
-            const ChildRun maps_only = run_sampler(exe, dir, hd, true, false);
+            const RunResult spp_only = run_sampler(exe, dir, hd, false, true);
+            const RunResult maps_only = run_sampler(exe, dir, hd, true, false);
             std::printf("  pixent-sample -o S.exr only (no maps file):          %7.2f s "
                         "%7.2f s\n",
                         spp_only.seconds, spp_only.cpu);
@@ -296,7 +298,7 @@ int main(int argc, const char** argv) {
             const double written4 = write_file(uhd, 3840, 2160);
             std::printf("  wrote %s: %.0f MiB in %.1f s\n", uhd.c_str(),
                         double(fs::file_size(uhd)) / (1 << 20), written4);
-            const ChildRun run = run_sampler(exe, dir, uhd);
+            const RunResult run = run_sampler(exe, dir, uhd);
             if (run.status != 0) {
                 std::fprintf(stderr, "bench-sampler: %s failed with status %d\n",
                              exe.c_str(), run.status);

@@ -7,7 +7,7 @@
 //     bench-tracer [--threads N] [--width W] [--deep-width W] [--only throughput|deep]
 #include "sampler/core/cli.h"
 #include "sampler/format/deep_writer.h"
-#include "tests/bench/child_run.h"
+#include "tests/support/run.h"
 #include "tracer/kernel/paths.h"
 #include "tracer/kernel/sequence.h"
 #include "tracer/output_file.h"
@@ -100,7 +100,7 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
     std::unique_ptr<DeepWriter> deep;
     std::string error;
     const auto t0 = Clock::now();
-    const double cpu0 = pixent::bench::own_cpu_seconds();
+    const double cpu0 = pixent::test::own_cpu_seconds();
     double sink_seconds = 0;
     if (!deep_path.empty()) {
         deep = DeepWriter::create(deep_path, width, height, DeepFileInfo{}, compression,
@@ -125,7 +125,7 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
         std::fprintf(stderr, "bench-tracer: %s\n", error.c_str());
         std::exit(1);
     }
-    return {*stats, seconds_since(t0), pixent::bench::own_cpu_seconds() - cpu0,
+    return {*stats, seconds_since(t0), pixent::test::own_cpu_seconds() - cpu0,
             sink_seconds};
 }
 
@@ -314,7 +314,10 @@ int main(int argc, char** argv) {
                                          (dir / "image.exr").string()};
         if (with_deep)
             args.insert(args.end(), {"--deep", (dir / "pass.deep.exr").string()});
-        const pixent::bench::ChildRun r = pixent::bench::run_child(args, env);
+        pixent::test::RunOptions options;
+        options.env = env;
+        options.capture = false;
+        const pixent::test::RunResult r = pixent::test::run(args, options);
         if (r.status != 0) {
             std::fprintf(stderr, "bench-tracer: pixent-trace failed (status %d)\n",
                          r.status);
@@ -325,7 +328,7 @@ int main(int argc, char** argv) {
     // ZIPS deflates at zlib's level 1, which pixent's programs hand to igzip
     // (sampler/zlib_oneshot.cpp); PIXENT_ZLIB=libdeflate gives the same run with
     // libdeflate's level 1, for comparison.
-    pixent::bench::ChildRun plain, with_deep, with_libdeflate;
+    pixent::test::RunResult plain, with_deep, with_libdeflate;
     for (int k = 0; k < 3; ++k) {
         const auto a = trace(false), b = trace(true),
                    c = trace(true, {"PIXENT_ZLIB=libdeflate"});

@@ -1,7 +1,9 @@
 // pixent-sample as a user runs it: the real binary through the shell, its exit status,
 // its stderr, and the files it leaves behind (docs/file-formats.md sections 1, 4 and 5).
 #include "sampler/maps.h"
-#include "tests/sampler/deep_fixture.h"
+#include "tests/support/deep_fixture.h"
+#include "tests/support/run.h"
+#include "tests/support/scratch.h"
 
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
@@ -15,7 +17,6 @@
 #include <set>
 #include <sstream>
 #include <string>
-#include <sys/wait.h>
 #include <vector>
 
 namespace pixent {
@@ -29,58 +30,19 @@ const std::string kProgram = PIXENT_TEST_PIXENT_SAMPLE;
 const std::string kDeepData = std::string(PIXENT_TEST_DATA_DIR) + "/deep";
 const std::string kBadExr = PIXENT_TEST_BAD_EXR_DIR;
 
-std::string quote(const std::string& s) {
-    std::string q = "'";
-    for (char c : s)
-        q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
-}
-
-std::string read_text(const fs::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
-std::vector<std::string> lines(const std::string& text) {
-    std::vector<std::string> out;
-    std::istringstream in(text);
-    for (std::string line; std::getline(in, line);)
-        out.push_back(line);
-    return out;
-}
-
-// A folder of its own for each test, emptied first.
-fs::path test_dir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = std::string(info->test_suite_name()) + "." + info->name();
-    std::replace(name.begin(), name.end(), '/', '_');
-    const fs::path dir = fs::path(PIXENT_TEST_SCRATCH) / name;
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir;
-}
-
-struct RunResult {
-    int status = -1; // exit status, or -1 when killed by a signal
-    std::string out, err;
-};
+using test::lines;
+using test::quote;
+using test::read_text;
+using test::RunResult;
 
 // Runs `pixent-sample ARGS` in `dir` through the shell, after `prefix` (e.g. a ulimit).
 RunResult run(const fs::path& dir, const std::string& args,
               const std::string& prefix = "", const std::string& program = kProgram) {
-    const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
-    const std::string command = "cd " + quote(dir.string()) + " && " + prefix +
-                                (prefix.empty() ? "" : "; ") + "exec " + quote(program) +
-                                " " + args + " >" + quote(out.string()) + " 2>" +
-                                quote(err.string());
-    const int raw = std::system(("sh -c " + quote(command)).c_str());
-    RunResult r;
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    r.out = read_text(out);
-    r.err = read_text(err);
-    fs::remove(out);
-    fs::remove(err);
-    return r;
+    test::RunOptions options;
+    options.dir = dir;
+    return test::run_shell(prefix + (prefix.empty() ? "" : "; ") + "exec " +
+                               quote(program) + " " + args,
+                           options);
 }
 
 // The names in a folder, hidden ones (the temporary outputs) included.
@@ -152,7 +114,7 @@ void expect_clean_failure(const RunResult& r, int status, const std::string& sub
 const std::string kOutputs = "--maps out/maps.exr -o out/spp.exr --png out/png --quiet";
 
 TEST(PixentSample, HelpAndVersion) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     const RunResult help = run(dir, "--help");
     EXPECT_EQ(help.status, 0);
     EXPECT_EQ(help.out.rfind("Usage:", 0), 0u) << help.out;
@@ -165,7 +127,7 @@ TEST(PixentSample, HelpAndVersion) {
 }
 
 TEST(PixentSample, UsageErrorsExitWithTwoAndOneLine) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     const std::string deep = write_fixture(dir, "in.exr");
     fs::create_directories(dir / "out");
     const std::vector<std::pair<std::string, std::string>> cases = {
@@ -193,7 +155,7 @@ TEST(PixentSample, UsageErrorsExitWithTwoAndOneLine) {
 }
 
 TEST(PixentSample, FileErrorsExitWithOneLineNamingTheFile) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     fs::create_directories(dir / "out");
     test::write_flat_exr((dir / "flat.exr").string(), 8, 4);
     std::ofstream(dir / "text.exr") << "This is not an OpenEXR file.\n";
@@ -222,7 +184,7 @@ TEST(PixentSample, FileErrorsExitWithOneLineNamingTheFile) {
 // OpenImageIO's testsuite). bomb.exr claims 12 GB: under a 1 GiB address-space limit it
 // must still fail with its one line, not with an allocation failure or a signal.
 TEST(PixentSample, CorruptFilesFailCleanly) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     fs::create_directories(dir / "out");
     int files = 0;
     for (const auto& e : fs::directory_iterator(kBadExr)) {
@@ -241,7 +203,7 @@ TEST(PixentSample, CorruptFilesFailCleanly) {
 // 200000 pixels (the per-pixel tables alone would need 320 GB): refused in one line,
 // under a 1 GiB address-space limit, without trying to allocate.
 TEST(PixentSample, HeaderClaimingAHugeWindowIsRefusedWithoutAllocating) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     fs::create_directories(dir / "out");
     std::string bytes = read_text(write_fixture(dir, "small.exr"));
     const std::string key("dataWindow\0box2i\0", 17);
@@ -264,7 +226,7 @@ TEST(PixentSample, HeaderClaimingAHugeWindowIsRefusedWithoutAllocating) {
 
 // A failure after some outputs are complete takes those back too.
 TEST(PixentSample, FailureWhileWritingRemovesTheOutputsAlreadyWritten) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     write_fixture(dir, "in.exr");
     fs::create_directories(dir / "out");
     std::ofstream(dir / "out" / "file") << "a file where the PNG folder should go\n";
@@ -283,7 +245,7 @@ TEST(PixentSample, FailureWhileWritingRemovesTheOutputsAlreadyWritten) {
 }
 
 TEST(PixentSample, NeverWritesOverItsInput) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     const std::string deep = write_fixture(dir, "in.exr");
     fs::create_symlink("in.exr", dir / "link.exr");
     fs::create_directories(dir / "sub");
@@ -301,7 +263,7 @@ TEST(PixentSample, NeverWritesOverItsInput) {
 
 // The real deep files: colour maps made, and each fallback warned about once.
 TEST(PixentSample, RealDeepFilesWarnOnceAndMakeTheColourMaps) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     for (const char* name :
          {"LowResLeftView_Balls.exr", "openexr/11.deep.exr", "openexr/42.deep.exr"}) {
         SCOPED_TRACE(name);
@@ -376,7 +338,7 @@ void expect_allocation(const Image& maps, const Image& spp, const std::string& c
 class CriterionTest : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(CriterionTest, SampleCountMapSharesTheBudgetByTheCriterion) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     const std::string deep = write_fixture(dir, "in.exr");
     const std::string criterion = GetParam();
     const RunResult r =
@@ -399,7 +361,7 @@ INSTANTIATE_TEST_SUITE_P(Criteria, CriterionTest,
                          });
 
 TEST(PixentSample, BudgetAndCapAreHonoured) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     write_fixture(dir, "in.exr");
     // Most pixels of the fixture hold 64 rays or fewer; a cap of 70 binds for many.
     const RunResult r = run(dir, "in.exr --maps maps.exr -o spp.exr --quiet --budget 2.5 "
@@ -413,7 +375,7 @@ TEST(PixentSample, BudgetAndCapAreHonoured) {
 // Without --maps the maps are still those of the file, and the default run's summary
 // goes to stdout, with nothing on stderr when it is not a terminal.
 TEST(PixentSample, DefaultRunPrintsASummaryAndNoProgressBarOffATerminal) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     write_fixture(dir, "in.exr");
     const RunResult r = run(dir, "in.exr -o spp.exr");
     ASSERT_EQ(r.status, 0) << r.err;
@@ -427,7 +389,7 @@ TEST(PixentSample, DefaultRunPrintsASummaryAndNoProgressBarOffATerminal) {
 // library computes in memory (docs/file-formats.md section 4; the plugin presents the
 // latter).
 TEST(PixentSample, MapsFileEqualsTheLibrarysMaps) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     // Taller than one 64-row block of the writer and wider than one chunk's pixels.
     const std::string deep = write_fixture(dir, "in.exr", {{-3, 5}, {699, 204}}, 6);
     const RunResult r = run(dir, "in.exr --maps maps.exr --quiet");
@@ -451,7 +413,7 @@ TEST(PixentSample, MapsFileEqualsTheLibrarysMaps) {
 
 // Same input, one thread or two: the same bytes (the outputs carry no DateTime).
 TEST(PixentSample, OutputDoesNotDependOnTheThreadCount) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     // Several chunks of 65536 pixels, so the pipeline runs chunks side by side.
     write_fixture(dir, "in.exr", {{0, 0}, {255, 599}}, 12);
     for (const char* threads : {"1", "2"}) {
@@ -478,7 +440,7 @@ TEST(PixentSample, OutputDoesNotDependOnTheThreadCount) {
 }
 
 TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     write_fixture(dir, "in.exr");
     const RunResult r = run(dir, "in.exr --png png --quiet --criterion CB.R");
     ASSERT_EQ(r.status, 0) << r.err;
@@ -506,7 +468,7 @@ TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
 }
 
 TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     const RunResult r =
         run(dir, quote(kDeepData + "/LowResLeftView_Balls.exr") + " --png png --quiet");
     ASSERT_EQ(r.status, 0) << r.err;
@@ -523,7 +485,7 @@ TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
 // The summary's criterion line gives the minimum, mean and maximum of the criterion's
 // map, here worked out from the maps file.
 TEST(PixentSample, SummaryGivesTheCriterionsMinimumMeanAndMaximum) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     write_fixture(dir, "in.exr");
     const RunResult r = run(dir, "in.exr --criterion CB --maps maps.exr");
     ASSERT_EQ(r.status, 0) << r.err;
@@ -556,7 +518,7 @@ TEST(PixentSample, SummaryGivesTheCriterionsMinimumMeanAndMaximum) {
 // fails in one line naming it and leaves nothing; a run without --png writes its
 // files and leaves out only the criterion's statistics, with a warning.
 TEST(PixentSample, MissingImageModuleCostsOnlyWhatNeedsIt) {
-    const fs::path dir = test_dir();
+    const fs::path dir = test::scratch_dir();
     fs::create_directories(dir / "bin");
     fs::copy_file(kProgram, dir / "bin" / "pixent-sample");
     const std::string program = (dir / "bin" / "pixent-sample").string();

@@ -2,11 +2,11 @@
 # and runs killed, interrupted or out of disk. The tests run the real programs.
 add_library(pixent_hardening_env STATIC hardening_env.cpp)
 target_include_directories(pixent_hardening_env PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_hardening_env PUBLIC OpenEXR::OpenEXR Imath::Imath)
+target_link_libraries(pixent_hardening_env PUBLIC pixent_test_support OpenEXR::OpenEXR
+                                                  Imath::Imath)
 target_compile_definitions(pixent_hardening_env PRIVATE
     PIXENT_HARDENING_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
-    PIXENT_HARDENING_REPO_DIR="${PROJECT_SOURCE_DIR}"
-    PIXENT_HARDENING_SCRATCH="${CMAKE_CURRENT_BINARY_DIR}/scratch")
+    PIXENT_HARDENING_REPO_DIR="${PROJECT_SOURCE_DIR}")
 
 foreach(_test hostile_input output_safety)
     add_executable(${_test}_test ${_test}_test.cpp)

@@ -1,25 +1,13 @@
 #include "tests/hardening/hardening_env.h"
 
 #include <OpenEXR/ImfChannelList.h>
-#include <OpenEXR/ImfDeepFrameBuffer.h>
-#include <OpenEXR/ImfDeepScanLineOutputFile.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfOutputFile.h>
-#include <OpenEXR/ImfPartType.h>
 
 #include <algorithm>
-#include <array>
-#include <chrono>
 #include <cstring>
-#include <fcntl.h>
-#include <fstream>
-#include <signal.h>
-#include <sstream>
 #include <stdexcept>
-#include <sys/wait.h>
-#include <thread>
-#include <unistd.h>
 
 namespace pixent::test {
 
@@ -35,96 +23,6 @@ fs::path cornell_box() {
     return repo_dir() / "data/cornell-box/cornell-box.gltf";
 }
 
-fs::path scratch_dir(const std::string& test_name) {
-    const fs::path dir = fs::path(PIXENT_HARDENING_SCRATCH) / test_name;
-    std::error_code ec;
-    if (fs::exists(dir, ec)) {
-        // A tmpfs left mounted by an earlier, aborted run.
-        (void)std::system(("umount " + dir.string() + "/disk 2>/dev/null").c_str());
-    }
-    fs::remove_all(dir, ec);
-    fs::create_directories(dir);
-    return dir;
-}
-
-std::string read_text(const fs::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-void write_text(const fs::path& path, const std::string& text) {
-    std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    out << text;
-}
-
-RunResult run(const std::vector<std::string>& argv, std::optional<double> signal_after,
-              int sig) {
-    if (!signal_after)
-        return run_until(argv, {}, 0, 0);
-    return run_until(
-        argv, [] { return true; }, *signal_after, sig);
-}
-
-RunResult run_until(const std::vector<std::string>& argv,
-                    const std::function<bool()>& ready, double delay, int sig) {
-    char out_name[] = "/tmp/pixent-hardening-out-XXXXXX";
-    char err_name[] = "/tmp/pixent-hardening-err-XXXXXX";
-    const int out_fd = ::mkstemp(out_name), err_fd = ::mkstemp(err_name);
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-        ::dup2(out_fd, STDOUT_FILENO);
-        ::dup2(err_fd, STDERR_FILENO);
-        const int null = ::open("/dev/null", O_RDONLY);
-        ::dup2(null, STDIN_FILENO);
-        std::vector<char*> args;
-        for (const std::string& a : argv)
-            args.push_back(const_cast<char*>(a.c_str()));
-        args.push_back(nullptr);
-        ::execv(args[0], args.data());
-        ::_exit(127);
-    }
-    ::close(out_fd);
-    ::close(err_fd);
-    int status = 0;
-    if (ready) {
-        while (!ready()) {
-            if (::waitpid(pid, &status, WNOHANG) == pid)
-                goto done;
-            std::this_thread::sleep_for(std::chrono::milliseconds(10));
-        }
-        const auto until =
-            std::chrono::steady_clock::now() + std::chrono::duration<double>(delay);
-        while (std::chrono::steady_clock::now() < until) {
-            if (::waitpid(pid, &status, WNOHANG) == pid)
-                goto done;
-            std::this_thread::sleep_for(std::chrono::milliseconds(10));
-        }
-        ::kill(pid, sig);
-    }
-    ::waitpid(pid, &status, 0);
-done:
-    RunResult r;
-    if (WIFEXITED(status))
-        r.status = WEXITSTATUS(status);
-    if (WIFSIGNALED(status))
-        r.signal = WTERMSIG(status);
-    r.out = read_text(out_name);
-    r.err = read_text(err_name);
-    ::unlink(out_name);
-    ::unlink(err_name);
-    return r;
-}
-
-std::vector<std::string> lines(const std::string& text) {
-    std::vector<std::string> out;
-    std::istringstream in(text);
-    for (std::string line; std::getline(in, line);)
-        out.push_back(line);
-    return out;
-}
-
 std::vector<std::string> listing(const fs::path& dir) {
     std::vector<std::string> names;
     std::error_code ec;
@@ -132,32 +30,6 @@ std::vector<std::string> listing(const fs::path& dir) {
         names.push_back(e.path().filename().string());
     std::sort(names.begin(), names.end());
     return names;
-}
-
-void write_tiny_deep(const fs::path& path, int width, int height) {
-    Imf::Header header(width, height);
-    header.setType(Imf::DEEPSCANLINE);
-    header.compression() = Imf::NO_COMPRESSION;
-    const char* names[] = {"R", "G", "B", "A", "Z"};
-    for (const char* n : names)
-        header.channels().insert(n, Imf::Channel(Imf::FLOAT));
-    Imf::DeepScanLineOutputFile file(path.c_str(), header);
-    const size_t pixels = size_t(width) * size_t(height);
-    std::vector<unsigned> counts(pixels, 1);
-    std::vector<float> values(pixels, 0.5f);
-    std::vector<float*> pointers(pixels);
-    for (size_t p = 0; p < pixels; ++p)
-        pointers[p] = &values[p];
-    Imf::DeepFrameBuffer fb;
-    fb.insertSampleCountSlice(
-        Imf::Slice(Imf::UINT, reinterpret_cast<char*>(counts.data()), sizeof(unsigned),
-                   sizeof(unsigned) * size_t(width)));
-    for (const char* n : names)
-        fb.insert(n, Imf::DeepSlice(Imf::FLOAT, reinterpret_cast<char*>(pointers.data()),
-                                    sizeof(float*), sizeof(float*) * size_t(width),
-                                    sizeof(float)));
-    file.setFrameBuffer(fb);
-    file.writePixels(height);
 }
 
 void write_tiny_spp_map(const fs::path& path, int width, int height, float value) {

@@ -23,7 +23,7 @@ void expect_refused(const RunResult& r, const std::string& program, const fs::pa
 }
 
 TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedBySample) {
-    const fs::path dir = scratch_dir("deep_window_sample");
+    const fs::path dir = scratch_dir();
     const fs::path deep = dir / "huge.exr";
     write_tiny_deep(deep, 1, 1);
     claim_data_window(deep, 99999, 99999);
@@ -38,7 +38,7 @@ TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedBySample) {
 }
 
 TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedByResume) {
-    const fs::path dir = scratch_dir("deep_window_trace");
+    const fs::path dir = scratch_dir();
     const fs::path deep = dir / "huge.exr";
     write_tiny_deep(deep, 1, 1);
     claim_data_window(deep, 99999, 99999);
@@ -52,7 +52,7 @@ TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedByResume) {
 }
 
 TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedByThePlugin) {
-    const fs::path dir = scratch_dir("deep_window_plugin");
+    const fs::path dir = scratch_dir();
     const fs::path deep = dir / "huge.exr";
     write_tiny_deep(deep, 1, 1);
     claim_data_window(deep, 99999, 99999);
@@ -70,7 +70,7 @@ TEST(HostileInput, DeepDataWindowOf100000SquaredIsRefusedByThePlugin) {
 }
 
 TEST(HostileInput, PluginRefusesABadMemoryOption) {
-    const fs::path dir = scratch_dir("plugin_option");
+    const fs::path dir = scratch_dir();
     const fs::path deep = dir / "tiny.exr";
     write_tiny_deep(deep, 2, 2);
     OIIO::attribute("plugin_searchpath", PIXENT_HARDENING_PLUGIN_DIR);
@@ -88,7 +88,7 @@ TEST(HostileInput, PluginRefusesABadMemoryOption) {
 // Four lines of one pixel, each claiming 2^30 samples: 2^32 in all, which a 32-bit sum
 // would see as 0.
 TEST(HostileInput, SampleCountsSummingPast32BitsAreRefused) {
-    const fs::path dir = scratch_dir("sample_counts");
+    const fs::path dir = scratch_dir();
     const fs::path deep = dir / "counts.exr";
     write_tiny_deep(deep, 1, 4);
     claim_sample_counts(deep, 1, 4, 1u << 30);
@@ -99,7 +99,7 @@ TEST(HostileInput, SampleCountsSummingPast32BitsAreRefused) {
 }
 
 TEST(HostileInput, SppMapOf100000SquaredIsRefusedByTrace) {
-    const fs::path dir = scratch_dir("spp_window");
+    const fs::path dir = scratch_dir();
     const fs::path map = dir / "spp.exr";
     write_tiny_spp_map(map, 1, 1, 4);
     claim_data_window(map, 99999, 99999);
@@ -113,7 +113,7 @@ TEST(HostileInput, SppMapOf100000SquaredIsRefusedByTrace) {
 // OpenEXR 3.1 allocates a flat file's line buffers on open, sized in int: a row of
 // 2^29 pixels is refused from the header, whatever the memory limit.
 TEST(HostileInput, SppMapRowBeyondOpenExrIsRefusedByTrace) {
-    const fs::path dir = scratch_dir("spp_row");
+    const fs::path dir = scratch_dir();
     const fs::path map = dir / "spp.exr";
     write_tiny_spp_map(map, 1, 1, 4);
     claim_data_window(map, (1 << 29) - 1, 0);
@@ -127,7 +127,7 @@ TEST(HostileInput, SppMapRowBeyondOpenExrIsRefusedByTrace) {
 // A 16777216 x 4 window in a 600-byte map: refused from the header, before OpenEXR's
 // line buffers are allocated, by the memory limit.
 TEST(HostileInput, SppMapWindowOverTheLimitIsRefusedFromTheHeader) {
-    const fs::path dir = scratch_dir("spp_wide");
+    const fs::path dir = scratch_dir();
     const fs::path map = dir / "spp.exr";
     write_tiny_spp_map(map, 1, 1, 4);
     claim_data_window(map, (1 << 24) - 1, 3);
@@ -139,7 +139,7 @@ TEST(HostileInput, SppMapWindowOverTheLimitIsRefusedFromTheHeader) {
 }
 
 TEST(HostileInput, DeepRowBeyondOpenExrIsRefusedBySample) {
-    const fs::path dir = scratch_dir("deep_row");
+    const fs::path dir = scratch_dir();
     const fs::path deep = dir / "wide.exr";
     write_tiny_deep(deep, 1, 1);
     claim_data_window(deep, (1 << 29) - 1, 0);
@@ -150,7 +150,7 @@ TEST(HostileInput, DeepRowBeyondOpenExrIsRefusedBySample) {
 }
 
 TEST(HostileInput, ImageOf100000SquaredIsRefusedBeforeRendering) {
-    const fs::path dir = scratch_dir("image_size");
+    const fs::path dir = scratch_dir();
     const auto r = run({program("pixent-trace"), cornell_box().string(), "--width",
                         "100000", "--height", "100000", "-o", (dir / "out.exr").string(),
                         "--max-memory", "1G", "--quiet"});
@@ -161,7 +161,7 @@ TEST(HostileInput, ImageOf100000SquaredIsRefusedBeforeRendering) {
 // A GLB whose BIN chunk claims 20 bytes where the file holds 16: tinygltf 2.7 copied
 // past the end of its buffer (fuzz-gltf, under ASan). Refused from the container.
 TEST(HostileInput, GlbChunkPastTheEndIsRefused) {
-    const fs::path dir = scratch_dir("glb_chunk");
+    const fs::path dir = scratch_dir();
     const fs::path scene = dir / "chunk.glb";
     std::string json = R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":16}]})";
     json.resize((json.size() + 3) / 4 * 4, ' ');
@@ -181,7 +181,7 @@ TEST(HostileInput, GlbChunkPastTheEndIsRefused) {
 
 // A glTF document with a 36-byte buffer and an accessor claiming 2^31 VEC3 floats.
 TEST(HostileInput, GltfAccessorCountOf2To31IsRefused) {
-    const fs::path dir = scratch_dir("gltf_accessor");
+    const fs::path dir = scratch_dir();
     const fs::path scene = dir / "accessor.gltf";
     write_text(scene, R"({
   "asset": {"version": "2.0"},
@@ -208,7 +208,7 @@ TEST(HostileInput, GltfAccessorCountOf2To31IsRefused) {
 
 // A texture whose PNG header claims 100000 x 100000 RGBA texels (2.6 TB as floats).
 TEST(HostileInput, TextureOf100000SquaredIsRefused) {
-    const fs::path dir = scratch_dir("texture");
+    const fs::path dir = scratch_dir();
     write_png_header(dir / "huge.png", 100000, 100000);
     const fs::path scene = dir / "textured.gltf";
     write_text(scene, R"({

@@ -54,7 +54,7 @@ fs::path traced_deep(const fs::path& dir) {
 }
 
 TEST(OutputSafety, SampleRefusesToWriteOverItsInput) {
-    const fs::path dir = scratch_dir("same_sample");
+    const fs::path dir = scratch_dir();
     const fs::path deep = traced_deep(dir);
     const std::string before = read_text(deep);
     for (const fs::path& out : aliases_of(deep, dir)) {
@@ -69,7 +69,7 @@ TEST(OutputSafety, SampleRefusesToWriteOverItsInput) {
 }
 
 TEST(OutputSafety, TraceRefusesToWriteOverItsInputs) {
-    const fs::path dir = scratch_dir("same_trace");
+    const fs::path dir = scratch_dir();
     const fs::path deep = traced_deep(dir);
     const fs::path map = dir / "spp.exr";
     ASSERT_EQ(
@@ -121,7 +121,7 @@ TEST(OutputSafety, TraceRefusesToWriteOverItsInputs) {
 // pixent-render writes into a folder: it refuses the scene's own folder, by its path
 // or through a symlink (a folder cannot be hard-linked).
 TEST(OutputSafety, RenderRefusesTheScenesFolder) {
-    const fs::path dir = scratch_dir("same_render");
+    const fs::path dir = scratch_dir();
     const fs::path scene_dir = dir / "scene";
     fs::create_directories(scene_dir);
     fs::copy_file(cornell_box(), scene_dir / "cornell-box.gltf");
@@ -165,8 +165,8 @@ std::function<bool()> writing(const fs::path& dir) {
 }
 
 TEST(OutputSafety, SigkillLeavesNothingAtTheTargetNames) {
-    const fs::path dir = scratch_dir("sigkill");
-    const auto r = run_until(long_render(dir), writing(dir), 0.5, SIGKILL);
+    const fs::path dir = scratch_dir();
+    const auto r = run(long_render(dir), signal_when(writing(dir), 0.5, SIGKILL));
     ASSERT_EQ(r.signal, SIGKILL) << "the render ended before it was killed: " << r.err;
     EXPECT_FALSE(fs::exists(dir / "big.deep.exr"));
     EXPECT_FALSE(fs::exists(dir / "big.exr"));
@@ -176,8 +176,8 @@ TEST(OutputSafety, SigkillLeavesNothingAtTheTargetNames) {
 }
 
 TEST(OutputSafety, SigintStopsARenderCleanly) {
-    const fs::path dir = scratch_dir("sigint_trace");
-    const auto r = run_until(long_render(dir), writing(dir), 0.5, SIGINT);
+    const fs::path dir = scratch_dir();
+    const auto r = run(long_render(dir), signal_when(writing(dir), 0.5, SIGINT));
     ASSERT_EQ(r.signal, 0) << r.err;
     EXPECT_EQ(r.status, 130);
     EXPECT_EQ(r.err, "pixent-trace: interrupted\n");
@@ -186,12 +186,12 @@ TEST(OutputSafety, SigintStopsARenderCleanly) {
 }
 
 TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
-    const fs::path dir = scratch_dir("sigint_render");
+    const fs::path dir = scratch_dir();
     const fs::path out = dir / "out";
     const auto r =
-        run_until({program("pixent-render"), cornell_box().string(), "-o", out.string(),
-                   "--width", "640", "--height", "480", "--spp", "64", "--quiet"},
-                  writing(out), 0.5, SIGINT);
+        run({program("pixent-render"), cornell_box().string(), "-o", out.string(),
+             "--width", "640", "--height", "480", "--spp", "64", "--quiet"},
+            signal_when(writing(out), 0.5, SIGINT));
     ASSERT_EQ(r.signal, 0) << r.err;
     EXPECT_EQ(r.status, 130);
     EXPECT_EQ(r.err, "pixent-render: interrupted\n");
@@ -204,8 +204,7 @@ TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
 class FullDisk : public ::testing::Test {
 protected:
     void SetUp() override {
-        m_dir =
-            scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+        m_dir = scratch_dir();
         m_disk = m_dir / "disk";
         fs::create_directories(m_disk);
         if (!mount_disk(1 << 20))

@@ -12,13 +12,13 @@ else()
     set(_pixent_sample ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/pixent-sample)
 endif()
 
-add_library(pixent_plugin_fixture STATIC deep_fixture.cpp plugin_env.cpp)
+add_library(pixent_plugin_fixture STATIC plugin_env.cpp)
 target_include_directories(pixent_plugin_fixture PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_plugin_fixture PUBLIC OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
+target_link_libraries(pixent_plugin_fixture PUBLIC pixent_test_support OpenImageIO::OpenImageIO
+                                                   OpenEXR::OpenEXR)
 target_compile_definitions(pixent_plugin_fixture PRIVATE
     PIXENT_TEST_PLUGIN_DIR="${PIXENT_BUILD_PLUGIN_DIR}"
-    PIXENT_TEST_PLUGIN_FILE="$<TARGET_FILE:pixent_imageio>"
-    PIXENT_TEST_SCRATCH="${CMAKE_CURRENT_BINARY_DIR}/scratch")
+    PIXENT_TEST_PLUGIN_FILE="$<TARGET_FILE:pixent_imageio>")
 
 set(_plugin_env "OIIO_LIBRARY_PATH=${PIXENT_BUILD_PLUGIN_DIR}")
 foreach(_test pixent_input oiio_tools)

@@ -1,6 +1,5 @@
 // The plugin through OIIO's own tools (oiiotool, iinfo, idiff) and the Python bindings,
 // the way a user meets it: OIIO_LIBRARY_PATH names the build tree's plugin folder.
-#include "tests/plugin/deep_fixture.h"
 #include "tests/plugin/plugin_env.h"
 
 #include <OpenImageIO/imageio.h>
@@ -59,8 +58,7 @@ class OiioToolsTest : public ::testing::Test {
 protected:
     void SetUp() override {
         OIIO::attribute("plugin_searchpath", plugin_dir());
-        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-        m_dir = scratch_dir(std::string("tools_") + info->name());
+        m_dir = scratch_dir().string();
         m_deep = m_dir + "/ref.deep.exr";
         write_deep_fixture(m_deep, reference_fixture());
         m_name = m_deep + ".pixent";
@@ -71,7 +69,7 @@ protected:
 };
 
 TEST_F(OiioToolsTest, InfoListsTheContractChannels) {
-    const CommandResult r = run(with_plugin(kOiiotool + " --info -v " + quote(m_name)));
+    const RunResult r = run_shell(with_plugin(kOiiotool + " --info -v " + quote(m_name)));
     ASSERT_EQ(r.status, 0) << r.err;
     std::string list;
     for (const std::string& c : contract_channels())
@@ -81,7 +79,7 @@ TEST_F(OiioToolsTest, InfoListsTheContractChannels) {
         << r.out;
     EXPECT_NE(r.out.find("pixent:blend: \"CB+CgB\""), std::string::npos) << r.out;
 
-    const CommandResult i = run(with_plugin(kIinfo + " -v " + quote(m_name)));
+    const RunResult i = run_shell(with_plugin(kIinfo + " -v " + quote(m_name)));
     ASSERT_EQ(i.status, 0) << i.err;
     EXPECT_NE(i.out.find("channel list: " + list + "\n"), std::string::npos) << i.out;
 }
@@ -92,16 +90,16 @@ TEST_F(OiioToolsTest, OutputEqualsTheMapsOfPixentSample) {
     // pixent-sample runs without the plugin on OIIO's search path: while OIIO knows a
     // format named `pixent`, its EXR writer drops every `pixent:*` attribute as metadata
     // meant for that other format (exroutput.cpp), and the maps file would lose them.
-    const CommandResult s = run("env -u OIIO_LIBRARY_PATH " + kPixentSample +
-                                " --quiet " + quote(m_deep) + " --maps " + quote(maps));
+    const RunResult s = run_shell("env -u OIIO_LIBRARY_PATH " + kPixentSample +
+                                  " --quiet " + quote(m_deep) + " --maps " + quote(maps));
     ASSERT_EQ(s.status, 0) << s.err;
-    const CommandResult o =
-        run(with_plugin(kOiiotool + " " + quote(m_name) + " -o " + quote(viewed)));
+    const RunResult o =
+        run_shell(with_plugin(kOiiotool + " " + quote(m_name) + " -o " + quote(viewed)));
     ASSERT_EQ(o.status, 0) << o.err;
 
     // idiff with every threshold at 0: any difference at all fails.
     const std::string zero = " -fail 0 -failpercent 0 -warn 0 -warnpercent 0 ";
-    const CommandResult d = run(kIdiff + zero + quote(maps) + " " + quote(viewed));
+    const RunResult d = run_shell(kIdiff + zero + quote(maps) + " " + quote(viewed));
     EXPECT_EQ(d.status, 0) << d.out << d.err;
     // idiff reading the plugin itself, against the maps file put in the contract's
     // channel order (idiff pairs channels by index; TIFF keeps the order it is given).
@@ -109,11 +107,11 @@ TEST_F(OiioToolsTest, OutputEqualsTheMapsOfPixentSample) {
     for (const std::string& c : contract_channels())
         list += (list.empty() ? "" : ",") + c;
     const std::string ordered = out("maps_ordered.tif");
-    const CommandResult t =
-        run(kOiiotool + " " + quote(maps) + " --ch " + list + " -o " + quote(ordered));
+    const RunResult t = run_shell(kOiiotool + " " + quote(maps) + " --ch " + list +
+                                  " -o " + quote(ordered));
     ASSERT_EQ(t.status, 0) << t.err;
-    const CommandResult p =
-        run(with_plugin(kIdiff + zero + quote(ordered) + " " + quote(m_name)));
+    const RunResult p =
+        run_shell(with_plugin(kIdiff + zero + quote(ordered) + " " + quote(m_name)));
     EXPECT_EQ(p.status, 0) << p.out << p.err;
 
     // The same through OIIO, channel by channel: every bit.
@@ -162,8 +160,8 @@ TEST_F(OiioToolsTest, OutputEqualsTheMapsOfPixentSample) {
 
 TEST_F(OiioToolsTest, DeltaConfigBlendsColourAndGeometry) {
     const std::string file = out("delta.exr");
-    const CommandResult r = run(with_plugin(kOiiotool + " -iconfig pixent:delta 0.2 " +
-                                            quote(m_name) + " -o " + quote(file)));
+    const RunResult r = run_shell(with_plugin(kOiiotool + " -iconfig pixent:delta 0.2 " +
+                                              quote(m_name) + " -o " + quote(file)));
     ASSERT_EQ(r.status, 0) << r.err;
     const Image image = read_image(file);
     ASSERT_EQ(image.pixels.size(), size_t(8 * 32));
@@ -181,15 +179,15 @@ TEST_F(OiioToolsTest, DeltaConfigBlendsColourAndGeometry) {
     // The same maps as pixent-sample's with --delta 0.2, bit for bit: the float 0.2 of
     // the config stands for the decimal 0.2, as the command line's text does.
     const std::string maps = out("maps.exr");
-    const CommandResult s =
-        run("env -u OIIO_LIBRARY_PATH " + kPixentSample + " --quiet --delta 0.2 " +
-            quote(m_deep) + " --maps " + quote(maps));
+    const RunResult s =
+        run_shell("env -u OIIO_LIBRARY_PATH " + kPixentSample + " --quiet --delta 0.2 " +
+                  quote(m_deep) + " --maps " + quote(maps));
     ASSERT_EQ(s.status, 0) << s.err;
-    const CommandResult d = run(kIdiff + " -fail 0 -failpercent 0 -warn 0 " +
-                                quote(maps) + " " + quote(file));
+    const RunResult d = run_shell(kIdiff + " -fail 0 -failpercent 0 -warn 0 " +
+                                  quote(maps) + " " + quote(file));
     EXPECT_EQ(d.status, 0) << d.out << d.err;
     // The options in force, as the plugin records them.
-    const CommandResult info = run(
+    const RunResult info = run_shell(
         with_plugin(kOiiotool + " --info -v -iconfig pixent:delta 0.2 " + quote(m_name)));
     ASSERT_EQ(info.status, 0) << info.err;
     EXPECT_NE(info.out.find("pixent:delta: 0.2\n"), std::string::npos) << info.out;
@@ -197,7 +195,7 @@ TEST_F(OiioToolsTest, DeltaConfigBlendsColourAndGeometry) {
 
 TEST_F(OiioToolsTest, WeightsAndBlendConfigs) {
     const std::string file = out("weights.exr");
-    const CommandResult r = run(with_plugin(
+    const RunResult r = run_shell(with_plugin(
         kOiiotool + " -iconfig pixent:weights 1,0,0 -iconfig pixent:blend C+Cg " +
         quote(m_name) + " -o " + quote(file)));
     ASSERT_EQ(r.status, 0) << r.err;
@@ -214,19 +212,19 @@ TEST_F(OiioToolsTest, WeightsAndBlendConfigs) {
 
 TEST_F(OiioToolsTest, StatsAndColormapRun) {
     // --stats, like --info, reports the inputs that follow it.
-    const CommandResult s = run(with_plugin(kOiiotool + " --stats " + quote(m_name)));
+    const RunResult s = run_shell(with_plugin(kOiiotool + " --stats " + quote(m_name)));
     ASSERT_EQ(s.status, 0) << s.err;
     EXPECT_NE(s.out.find("Stats Min:"), std::string::npos) << s.out;
-    const CommandResult one =
-        run(with_plugin(kOiiotool + " " + quote(m_name) + " --ch CB --printstats"));
+    const RunResult one =
+        run_shell(with_plugin(kOiiotool + " " + quote(m_name) + " --ch CB --printstats"));
     ASSERT_EQ(one.status, 0) << one.err;
     // The CB channel's largest value is pixel (0,0)'s 0.5 (deep_fixture.h).
     EXPECT_NE(one.out.find("Stats Max: 0.500000"), std::string::npos) << one.out;
 
     const std::string png = out("cb.png");
-    const CommandResult c =
-        run(with_plugin(kOiiotool + " " + quote(m_name) +
-                        " --ch CB --colormap blue-red -o " + quote(png)));
+    const RunResult c =
+        run_shell(with_plugin(kOiiotool + " " + quote(m_name) +
+                              " --ch CB --colormap blue-red -o " + quote(png)));
     ASSERT_EQ(c.status, 0) << c.err;
     const Image image = read_image(png);
     EXPECT_EQ(image.spec.width, 4);
@@ -238,18 +236,18 @@ TEST_F(OiioToolsTest, StatsAndColormapRun) {
 
 TEST_F(OiioToolsTest, MapsAreComputedOncePerCommand) {
     const std::string file = out("cb.exr");
-    const CommandResult r =
-        run(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " --info -v " + quote(m_name) +
-                        " --stats --ch CB -o " + quote(file)));
+    const RunResult r =
+        run_shell(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " --info -v " +
+                              quote(m_name) + " --stats --ch CB -o " + quote(file)));
     ASSERT_EQ(r.status, 0) << r.err;
     const auto lines = lines_starting_with(r.err, "pixent: computing maps of ");
     ASSERT_EQ(lines.size(), 1u) << r.err;
     EXPECT_EQ(lines[0], "pixent: computing maps of " + m_deep);
     // Two option sets in one command: two computations.
-    const CommandResult two =
-        run(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " " + quote(m_name) +
-                        " -iconfig pixent:delta 0.2 " + quote(m_name) + " --sub -o " +
-                        quote(out("diff.exr"))));
+    const RunResult two =
+        run_shell(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " " + quote(m_name) +
+                              " -iconfig pixent:delta 0.2 " + quote(m_name) +
+                              " --sub -o " + quote(out("diff.exr"))));
     ASSERT_EQ(two.status, 0) << two.err;
     EXPECT_EQ(lines_starting_with(two.err, "pixent: computing maps of ").size(), 2u)
         << two.err;
@@ -263,7 +261,7 @@ TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
     truncate_file(truncated, 0.6);
     const std::string no_colour = out("nocolour.deep.exr");
     DeepFixture fixture = reference_fixture();
-    fixture.colour = false;
+    fixture.options.colour = fixture.options.alpha = false;
     write_deep_fixture(no_colour, fixture);
 
     struct Case {
@@ -286,7 +284,7 @@ TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
     };
     for (const Case& c : cases) {
         const std::string result = out("result.exr");
-        const CommandResult r = run(with_plugin(
+        const RunResult r = run_shell(with_plugin(
             kOiiotool + " " + c.config + quote(c.file) + ".pixent -o " + quote(result)));
         EXPECT_NE(r.status, 0) << c.what;
         EXPECT_NE((r.out + r.err).find(c.file), std::string::npos)
@@ -295,8 +293,8 @@ TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
         fs::remove(result);
         // iinfo shows the plugin's own message: the deep file's name, then the reason.
         if (c.config.empty()) {
-            const CommandResult i =
-                run(with_plugin(kIinfo + " " + quote(c.file + ".pixent")));
+            const RunResult i =
+                run_shell(with_plugin(kIinfo + " " + quote(c.file + ".pixent")));
             EXPECT_NE(i.status, 0) << c.what;
             EXPECT_NE((i.out + i.err).find(": " + c.file + ": "), std::string::npos)
                 << c.what << ": " << i.out << i.err;
@@ -314,7 +312,7 @@ TEST_F(OiioToolsTest, PythonBindingsReadAChannel) {
                                "assert buf.has_error is False, buf.geterror()\n"
                                "print(spec.channelnames.index('CB'), buf.getpixel(0, "
                                "0)[spec.channelnames.index('CB')])\n";
-    const CommandResult r = run(with_plugin(kPython + " -c " + quote(script)));
+    const RunResult r = run_shell(with_plugin(kPython + " -c " + quote(script)));
     ASSERT_EQ(r.status, 0) << r.out << r.err;
     EXPECT_EQ(r.out, "18 0.5\n");
 
@@ -334,8 +332,8 @@ TEST_F(OiioToolsTest, PythonBindingsReadAChannel) {
         m_name +
         "')\n"
         "print(name, buf.spec().nchannels, round(buf.getpixel(1, 0)[22], 6))\n";
-    const CommandResult a =
-        run("env -u OIIO_LIBRARY_PATH " + kPython + " -c " + quote(attribute));
+    const RunResult a =
+        run_shell("env -u OIIO_LIBRARY_PATH " + kPython + " -c " + quote(attribute));
     ASSERT_EQ(a.status, 0) << a.out << a.err;
     // CgB of pixel (1,0) is 1 - h(0.2) = 0.278072.
     EXPECT_EQ(a.out, "pixent 32 0.278072\n");

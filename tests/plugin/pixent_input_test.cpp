@@ -1,5 +1,4 @@
 // The plugin through OIIO's C++ API: ImageInput, ImageBuf and ImageCache.
-#include "tests/plugin/deep_fixture.h"
 #include "tests/plugin/plugin_env.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -28,8 +27,7 @@ class PixentInputTest : public ::testing::Test {
 protected:
     void SetUp() override {
         OIIO::attribute("plugin_searchpath", plugin_dir());
-        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-        m_dir = scratch_dir(std::string("input_") + info->name());
+        m_dir = scratch_dir().string();
         m_deep = m_dir + "/ref.deep.exr";
         write_deep_fixture(m_deep, reference_fixture());
     }
@@ -204,16 +202,15 @@ TEST_F(PixentInputTest, ImageCacheServesTheSameValues) {
 
 TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
     // A bigger file than the reference, so that the two opens overlap in time.
-    DeepFixture big;
-    big.width = 256;
-    big.height = 128;
-    for (int p = 0; p < big.width * big.height; ++p)
-        big.pixels.push_back({{float(p % 7) / 7, 0.5f, 0.25f, 1 + float(p % 3), 1},
-                              {0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f},
-                              {0.3f, 0.2f, float(p % 11) / 11, kMiss, 0}});
+    DeepFixture big = deep_fixture({{0, 0}, {255, 127}});
+    for (size_t p = 0; p < big.image.pixels.size(); ++p)
+        big.image.pixels[p] = {
+            fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1 + float(p % 3), 1),
+            fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f),
+            fixture_ray(0.3f, 0.2f, float(p % 11) / 11, kMiss, 0)};
     const std::string name = m_dir + "/big.deep.exr";
     write_deep_fixture(name, big);
-    const size_t values = size_t(big.width) * big.height * 32;
+    const size_t values = size_t(big.image.width()) * big.image.height() * 32;
 
     const int before = computations();
     std::vector<float> first, second;
@@ -239,12 +236,12 @@ TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
 
     // One ImageCache, two threads reading different channels of the cached file.
     OIIO::ImageCache* cache = OIIO::ImageCache::create(false);
-    std::vector<float> cb(size_t(big.width) * big.height), cgb(cb.size());
+    std::vector<float> cb(size_t(big.image.width()) * big.image.height()), cgb(cb.size());
     bool ok_cb = false, ok_cgb = false;
     const OIIO::ustring file(name + ".pixent");
     auto read_channel = [&](int c, std::vector<float>& out, bool& ok) {
-        ok = cache->get_pixels(file, 0, 0, 0, big.width, 0, big.height, 0, 1, c, c + 1,
-                               OIIO::TypeFloat, out.data());
+        ok = cache->get_pixels(file, 0, 0, 0, big.image.width(), 0, big.image.height(), 0,
+                               1, c, c + 1, OIIO::TypeFloat, out.data());
     };
     std::thread c([&] { read_channel(channel("CB"), cb, ok_cb); });
     std::thread d([&] { read_channel(channel("CgB"), cgb, ok_cgb); });
@@ -275,7 +272,8 @@ TEST_F(PixentInputTest, CacheFollowsTheFileAndTheOptions) {
 
     // A different file under the same name (another size, a later mtime).
     DeepFixture changed = reference_fixture();
-    changed.pixels[4] = {{1, 1, 1, 1, 1}, {0, 0, 0, 2, 1}, {1, 0, 0, kMiss, 0}};
+    changed.image.pixels[4] = {fixture_ray(1, 1, 1, 1, 1), fixture_ray(0, 0, 0, 2, 1),
+                               fixture_ray(1, 0, 0, kMiss, 0)};
     std::filesystem::remove(m_deep);
     write_deep_fixture(m_deep, changed);
     const std::vector<float> after = read_all(name);
@@ -395,7 +393,7 @@ TEST_F(PixentInputTest, BadFilesFailNamingTheFile) {
     truncate_file(truncated, 0.6);
     const std::string no_colour = m_dir + "/nocolour.deep.exr";
     DeepFixture fixture = reference_fixture();
-    fixture.colour = false;
+    fixture.options.colour = fixture.options.alpha = false;
     write_deep_fixture(no_colour, fixture);
 
     for (const std::string& path : {missing, flat, truncated, no_colour}) {

@@ -1,6 +1,9 @@
-// Where the plugin tests find the plugin, the tools and their scratch space, and how
-// they run a tool.
+// Where the plugin tests find the plugin, and what their checks share.
 #pragma once
+
+#include "tests/support/deep_fixture.h"
+#include "tests/support/run.h"
+#include "tests/support/scratch.h"
 
 #include <string>
 #include <vector>
@@ -11,19 +14,6 @@ namespace pixent::test {
 std::string plugin_dir();
 // The plugin module itself.
 std::string plugin_file();
-// A fresh, empty folder for one test, under the build tree.
-std::string scratch_dir(const std::string& test_name);
-
-struct CommandResult {
-    int status = -1; // exit status, or -1 if the command did not exit normally
-    std::string out, err;
-};
-// Runs a shell command line with stdout and stderr captured apart.
-CommandResult run(const std::string& command);
-
-// Single-quotes a word for the shell.
-std::string quote(const std::string& word);
-
 // The lines of `text` that start with `prefix`.
 std::vector<std::string> lines_starting_with(const std::string& text,
                                              const std::string& prefix);

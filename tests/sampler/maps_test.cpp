@@ -7,7 +7,8 @@
 #include "sampler/format/exr_output.h"
 #include "sampler/images/images_module.h"
 #include "sampler/maps.h"
-#include "tests/sampler/deep_fixture.h"
+#include "tests/support/deep_fixture.h"
+#include "tests/support/scratch.h"
 
 #include <OpenEXR/ImfStdIO.h>
 #include <OpenImageIO/imageio.h>
@@ -30,9 +31,7 @@ namespace fs = std::filesystem;
 using test::FixtureImage;
 using test::FixtureOptions;
 
-std::string scratch(const std::string& name) {
-    return test::scratch_path(std::string(PIXENT_TEST_SCRATCH) + "/maps_test", name);
-}
+using test::scratch_path;
 
 const Imath::Box2i kOffsetWindow{{-3, 5}, {9, 15}}; // 13 x 11 pixels
 
@@ -182,7 +181,7 @@ TEST_P(MapsLayoutTest, EveryChannelOfEveryPixelMatchesPixelMapsForEveryChunkSize
     fo.tile_height = 3;
     fo.compression = layout.compression;
     const FixtureImage image = test::random_image(kOffsetWindow, 20021);
-    const std::string deep = scratch("deep.exr");
+    const std::string deep = scratch_path("deep.exr");
     test::write_deep_fixture(deep, fo, image.source());
 
     const MapsOptions mo;
@@ -192,7 +191,7 @@ TEST_P(MapsLayoutTest, EveryChannelOfEveryPixelMatchesPixelMapsForEveryChunkSize
         const LibraryMaps maps = library_maps(deep, mo, rows);
         ASSERT_EQ(maps.pixels.size(), size_t(13 * 11 * kMapChannelCount));
         const MapsFile file =
-            write_and_read(scratch("maps-" + std::to_string(rows) + ".exr"), maps);
+            write_and_read(scratch_path("maps-" + std::to_string(rows) + ".exr"), maps);
         ASSERT_EQ(file.spec.nchannels, kMapChannelCount);
         EXPECT_EQ(file.spec.x, -3);
         EXPECT_EQ(file.spec.y, 5);
@@ -248,12 +247,12 @@ TEST_P(MapsAbsenceTest, MapsFollowTheContractsFallbacks) {
     fo.distance = a.distance;
     fo.cos = a.cos;
     const FixtureImage image = test::random_image(kOffsetWindow, 7);
-    const std::string deep = scratch("deep.exr");
+    const std::string deep = scratch_path("deep.exr");
     test::write_deep_fixture(deep, fo, image.source());
 
     const MapsOptions mo;
     const LibraryMaps maps = library_maps(deep, mo, 0);
-    const MapsFile file = write_and_read(scratch("maps.exr"), maps);
+    const MapsFile file = write_and_read(scratch_path("maps.exr"), maps);
     ASSERT_EQ(file.spec.nchannels, kMapChannelCount);
     EXPECT_EQ(compare_maps(file, image, fo, mo), 0);
 
@@ -301,7 +300,7 @@ TEST(Maps, FileWithoutColourChannelsIsRefusedNamingIt) {
     FixtureOptions fo;
     fo.colour = false;
     const FixtureImage image = test::random_image(fo.data_window, 3, 4);
-    const std::string deep = scratch("zonly.exr");
+    const std::string deep = scratch_path("zonly.exr");
     test::write_deep_fixture(deep, fo, image.source());
     auto maps = compute_maps(deep, MapsOptions());
     ASSERT_FALSE(maps);
@@ -316,7 +315,7 @@ TEST(Maps, HeaderHoldsOptionsAndImagePlaneEntropies) {
     FixtureOptions fo;
     fo.data_window = kOffsetWindow;
     const FixtureImage image = test::random_image(kOffsetWindow, 5);
-    const std::string deep = scratch("deep.exr");
+    const std::string deep = scratch_path("deep.exr");
     test::write_deep_fixture(deep, fo, image.source());
 
     MapsOptions mo;
@@ -324,7 +323,7 @@ TEST(Maps, HeaderHoldsOptionsAndImagePlaneEntropies) {
     mo.delta = 0.25;
     mo.weights = {0.2, 0.5, 0.3};
     const LibraryMaps maps = library_maps(deep, mo, 3);
-    const MapsFile file = write_and_read(scratch("maps.exr"), maps);
+    const MapsFile file = write_and_read(scratch_path("maps.exr"), maps);
     ASSERT_EQ(file.spec.nchannels, kMapChannelCount);
     EXPECT_EQ(compare_maps(file, image, fo, mo), 0);
 
@@ -399,19 +398,19 @@ TEST(MapsFile, StreamedWithItsHeaderFinishedLaterEqualsTheFileWrittenAtTheEnd) {
     FixtureOptions fo;
     fo.data_window = kOffsetWindow;
     const FixtureImage image = test::random_image(kOffsetWindow, 7);
-    const std::string deep = scratch("stream-deep.exr");
+    const std::string deep = scratch_path("stream-deep.exr");
     test::write_deep_fixture(deep, fo, image.source());
     MapsOptions mo;
     mo.delta = 0.3;
     const LibraryMaps maps = library_maps(deep, mo, 4);
-    const std::string whole = scratch("stream-whole.exr");
+    const std::string whole = scratch_path("stream-whole.exr");
     (void)write_and_read(whole, maps);
 
     MapsSummary placeholder;
     placeholder.data_window = maps.summary.data_window;
     placeholder.display_window = maps.summary.display_window;
     placeholder.options = mo;
-    const std::string streamed = scratch("stream-streamed.exr");
+    const std::string streamed = scratch_path("stream-streamed.exr");
     fs::remove(streamed); // from an earlier run
     auto stream = FloatExrStream::create(streamed, maps_spec(placeholder));
     ASSERT_TRUE(stream) << stream.error();
@@ -432,7 +431,7 @@ TEST(MapsFile, StreamedWithItsHeaderFinishedLaterEqualsTheFileWrittenAtTheEnd) {
 }
 
 TEST(MapsFile, UnfinishedStreamLeavesNoFile) {
-    const std::string path = scratch("stream-unfinished.exr");
+    const std::string path = scratch_path("stream-unfinished.exr");
     fs::remove(path);
     MapsSummary placeholder;
     placeholder.data_window = kOffsetWindow;
@@ -465,12 +464,12 @@ TEST(Maps, BadColourValuesCountAsZeroAndAreCounted) {
         }
     }
     ASSERT_GT(planted, 30);
-    const std::string deep = scratch("deep.exr");
+    const std::string deep = scratch_path("deep.exr");
     test::write_deep_fixture(deep, fo, image.source());
 
     const MapsOptions mo;
     const LibraryMaps maps = library_maps(deep, mo, 0);
-    const MapsFile file = write_and_read(scratch("maps.exr"), maps);
+    const MapsFile file = write_and_read(scratch_path("maps.exr"), maps);
     ASSERT_EQ(file.spec.nchannels, kMapChannelCount);
     EXPECT_EQ(compare_maps(file, image, fo, mo), 0);
     ASSERT_EQ(maps.summary.warnings.size(), 1u);
@@ -504,7 +503,7 @@ TEST(Maps, ResultDoesNotDependOnTheThreadCount) {
     FixtureOptions fo;
     fo.data_window = {{-3, 5}, {60, 80}};
     const FixtureImage image = test::random_image(fo.data_window, 99);
-    const std::string deep = scratch("deep.exr");
+    const std::string deep = scratch_path("deep.exr");
     test::write_deep_fixture(deep, fo, image.source());
     DeepReaderOptions ro;
     ro.rows_per_chunk = 2; // 39 chunks, so that threads read side by side
@@ -541,9 +540,9 @@ TEST(Maps, FailureDoesNotDependOnTheThreadCount) {
     FixtureOptions fo;
     fo.data_window = {{0, 0}, {40, 63}};
     const FixtureImage image = test::random_image(fo.data_window, 5);
-    const std::string deep = scratch("whole.exr");
+    const std::string deep = scratch_path("whole.exr");
     test::write_deep_fixture(deep, fo, image.source());
-    const std::string cut = scratch("cut.exr");
+    const std::string cut = scratch_path("cut.exr");
     {
         std::ifstream in(deep, std::ios::binary);
         std::string bytes((std::istreambuf_iterator<char>(in)),
@@ -572,7 +571,7 @@ TEST(Maps, FailureDoesNotDependOnTheThreadCount) {
 TEST(DeepReaderReopen, RefusesAFileThatChanged) {
     FixtureOptions fo;
     fo.data_window = {{0, 0}, {7, 7}};
-    const std::string deep = scratch("changing.exr");
+    const std::string deep = scratch_path("changing.exr");
     test::write_deep_fixture(deep, fo, test::random_image(fo.data_window, 1).source());
     auto reader = DeepReader::open(deep);
     ASSERT_TRUE(reader) << reader.error();

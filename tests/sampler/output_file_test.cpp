@@ -1,11 +1,11 @@
 // commit_in_order: two outputs, both or neither.
 #include "sampler/core/output_file.h"
+#include "tests/support/scratch.h"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 namespace fs = std::filesystem;
 using namespace pixent;
@@ -14,14 +14,7 @@ namespace {
 
 class CommitInOrder : public ::testing::Test {
 protected:
-    void SetUp() override {
-        m_dir = fs::temp_directory_path() /
-                ("pixent-commit-" + std::to_string(::getpid()) + "-" +
-                 ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(m_dir);
-        fs::create_directories(m_dir);
-    }
-    void TearDown() override { fs::remove_all(m_dir); }
+    void SetUp() override { m_dir = pixent::test::scratch_dir(); }
 
     // A file written whole at its temporary name, with its commit and discard
     PendingOutput pending(const std::string& name, const std::string& text) {

@@ -2,7 +2,8 @@
 // whatever the layout and chunk size) and on the real deep files of data/deep.
 #include "sampler/format/deep_reader.h"
 #include "sampler/maps.h"
-#include "tests/sampler/deep_fixture.h"
+#include "tests/support/deep_fixture.h"
+#include "tests/support/scratch.h"
 
 #include <OpenImageIO/deepdata.h>
 #include <OpenImageIO/imageio.h>
@@ -19,9 +20,7 @@ namespace fs = std::filesystem;
 using test::FixtureImage;
 using test::FixtureOptions;
 
-std::string scratch(const std::string& name) {
-    return test::scratch_path(std::string(PIXENT_TEST_SCRATCH) + "/reader_test", name);
-}
+using test::scratch_path;
 
 const std::string kDeepData = std::string(PIXENT_TEST_DATA_DIR) + "/deep";
 
@@ -142,7 +141,7 @@ TEST_P(ReaderLayoutTest, EverySampleReadsBackForEveryChunkSize) {
     fo.tile_height = 4;
     fo.compression = rc.compression;
     const FixtureImage image = test::random_image(fo.data_window, 1234);
-    const std::string path = scratch("deep.exr");
+    const std::string path = scratch_path("deep.exr");
     test::write_deep_fixture(path, fo, image.source());
     for (int rows : {1, 3, 0, 7, 1000}) {
         SCOPED_TRACE("rows_per_chunk " + std::to_string(rows));
@@ -173,7 +172,7 @@ TEST(DeepReader, UnwantedAndAbsentChannelsAreEmpty) {
     fo.alpha = false;
     fo.cos = false;
     const FixtureImage image = test::random_image(fo.data_window, 77);
-    const std::string path = scratch("deep.exr");
+    const std::string path = scratch_path("deep.exr");
     test::write_deep_fixture(path, fo, image.source());
     DeepReaderOptions ro;
     for (DeepChannel c :
@@ -185,7 +184,7 @@ TEST(DeepReader, UnwantedAndAbsentChannelsAreEmpty) {
 TEST(DeepReader, EveryPixelEmpty) {
     FixtureOptions fo;
     FixtureImage image = test::random_image(fo.data_window, 1, [](size_t) { return 0; });
-    const std::string path = scratch("empty.exr");
+    const std::string path = scratch_path("empty.exr");
     test::write_deep_fixture(path, fo, image.source());
     expect_reads_back(path, image, fo, DeepReaderOptions());
     auto maps = compute_maps(path, MapsOptions());
@@ -203,12 +202,13 @@ TEST(DeepReader, EveryPixelEmpty) {
 }
 
 TEST(DeepReader, RefusesWhatIsNotThere) {
-    auto missing = DeepReader::open(scratch("missing.exr"));
+    auto missing = DeepReader::open(scratch_path("missing.exr"));
     ASSERT_FALSE(missing);
-    EXPECT_EQ(missing.error().find(scratch("missing.exr") + ": "), 0u) << missing.error();
-    auto dir = DeepReader::open(fs::path(scratch("x")).parent_path().string());
+    EXPECT_EQ(missing.error().find(scratch_path("missing.exr") + ": "), 0u)
+        << missing.error();
+    auto dir = DeepReader::open(fs::path(scratch_path("x")).parent_path().string());
     ASSERT_FALSE(dir);
-    const std::string flat = scratch("flat.exr");
+    const std::string flat = scratch_path("flat.exr");
     test::write_flat_exr(flat, 4, 3);
     auto flat_reader = DeepReader::open(flat);
     ASSERT_FALSE(flat_reader);
@@ -220,7 +220,7 @@ TEST(DeepReader, MemoryLimitRefusesLargeWindowsAndSampleTables) {
     FixtureOptions fo;
     fo.data_window = {{0, 0}, {99, 9}};
     const FixtureImage image = test::random_image(fo.data_window, 5, 64);
-    const std::string path = scratch("deep.exr");
+    const std::string path = scratch_path("deep.exr");
     test::write_deep_fixture(path, fo, image.source());
     DeepReaderOptions ro;
     ro.max_memory = 1000 * 8 - 1; // one byte short of the per-pixel tables

@@ -1,6 +1,8 @@
 // zlib's one-shot calls answered by igzip and libdeflate (sampler/zlib_oneshot.cpp):
 // the streams are zlib's format both ways, level 1 is igzip's, the error codes
 // are libz's own, and OpenEXR's ZIP codecs really do call the replacements.
+#include "tests/support/scratch.h"
+
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
@@ -229,8 +231,7 @@ TEST(ZlibOneShot, ErrorsAreLibzsOwn) {
 TEST(ZlibOneShot, OpenExrZipFilesRoundTrip) {
     // OpenEXR's ZIP and ZIPS codecs, writing and reading through the
     // replacements, give back every bit.
-    const auto dir = std::filesystem::temp_directory_path() / "pixent-zlib-test";
-    std::filesystem::create_directories(dir);
+    const auto dir = pixent::test::scratch_dir();
     const int w = 97, h = 41;
     std::mt19937 rng(5);
     // Noise in the low bits of a smooth ramp, as rendered pixels have
@@ -262,5 +263,4 @@ TEST(ZlibOneShot, OpenExrZipFilesRoundTrip) {
         // And the file is smaller than its pixels: the codec really ran.
         EXPECT_LT(std::filesystem::file_size(path), pixels.size() * sizeof(float));
     }
-    std::filesystem::remove_all(dir);
 }

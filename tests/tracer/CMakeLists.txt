@@ -3,7 +3,7 @@ file(GLOB PIXENT_TRACER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_te
 foreach(_src ${PIXENT_TRACER_TESTS})
     get_filename_component(_t ${_src} NAME_WE)
     add_executable(tracer_${_t} ${_src})
-    target_link_libraries(tracer_${_t} PRIVATE pixent_tracer GTest::gtest_main)
+    target_link_libraries(tracer_${_t} PRIVATE pixent_test_support pixent_tracer GTest::gtest_main)
     target_compile_definitions(tracer_${_t} PRIVATE
         PIXENT_TRACE_EXE="$<TARGET_FILE:pixent-trace>"
         PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

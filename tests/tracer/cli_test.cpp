@@ -1,8 +1,9 @@
 // pixent-trace as a user runs it: help, version, errors, outputs that do not
 // depend on the thread count, temporary files that never stay behind.
 #include "sampler/format/deep_reader.h"
+#include "tests/support/run.h"
+#include "tests/support/scratch.h"
 #include "tests/tracer/gltf_fixture.h"
-#include "tests/tracer/tool_run.h"
 
 #include <OpenImageIO/imagebuf.h>
 
@@ -14,20 +15,18 @@ namespace {
 
 namespace fs = std::filesystem;
 using pixent::test::quote;
-using pixent::test::run;
-using pixent::test::trace_exe;
+using pixent::test::run_shell;
+
+std::string trace_exe() {
+    return quote(PIXENT_TRACE_EXE);
+}
 
 const std::string kBox =
     std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
 
 class CliTest : public ::testing::Test {
 protected:
-    void SetUp() override {
-        m_dir = pixent::test::temp_folder(
-            std::string("cli-") +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    }
-    void TearDown() override { fs::remove_all(m_dir); }
+    void SetUp() override { m_dir = pixent::test::scratch_dir(); }
     std::vector<std::string> files() const {
         std::vector<std::string> names;
         for (const auto& e : fs::directory_iterator(m_dir))
@@ -53,7 +52,7 @@ size_t line_count(const std::string& s) {
 }
 
 TEST_F(CliTest, HelpStartsWithUsageAndShowsAnExample) {
-    const auto r = run(m_dir, trace_exe() + " --help");
+    const auto r = run_shell(m_dir, trace_exe() + " --help");
     EXPECT_EQ(r.status, 0);
     EXPECT_EQ(r.out.rfind("Usage:", 0), 0u) << r.out;
     EXPECT_NE(r.out.find("pixent-trace scene.gltf -o"), std::string::npos);
@@ -61,14 +60,14 @@ TEST_F(CliTest, HelpStartsWithUsageAndShowsAnExample) {
 }
 
 TEST_F(CliTest, Version) {
-    const auto r = run(m_dir, trace_exe() + " --version");
+    const auto r = run_shell(m_dir, trace_exe() + " --version");
     EXPECT_EQ(r.status, 0);
     EXPECT_EQ(r.out.rfind("pixent-trace ", 0), 0u) << r.out;
 }
 
 TEST_F(CliTest, MissingSceneIsOneLineAndNoOutput) {
-    const auto r =
-        run(m_dir, trace_exe() + " no-such-scene.gltf -o out.exr --deep out.deep.exr");
+    const auto r = run_shell(
+        m_dir, trace_exe() + " no-such-scene.gltf -o out.exr --deep out.deep.exr");
     EXPECT_EQ(r.status, 1);
     EXPECT_EQ(line_count(r.err), 1u) << r.err;
     EXPECT_EQ(r.err.rfind("pixent-trace: no-such-scene.gltf: ", 0), 0u) << r.err;
@@ -78,7 +77,7 @@ TEST_F(CliTest, MissingSceneIsOneLineAndNoOutput) {
 TEST_F(CliTest, BrokenSceneIsOneLineAndNoOutput) {
     std::ofstream(m_dir / "broken.gltf")
         << "{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [";
-    const auto r = run(m_dir, trace_exe() + " broken.gltf -o out.png");
+    const auto r = run_shell(m_dir, trace_exe() + " broken.gltf -o out.png");
     EXPECT_EQ(r.status, 1);
     EXPECT_EQ(line_count(r.err), 1u) << r.err;
     EXPECT_EQ(r.err.rfind("pixent-trace: broken.gltf: ", 0), 0u) << r.err;
@@ -86,15 +85,17 @@ TEST_F(CliTest, BrokenSceneIsOneLineAndNoOutput) {
 }
 
 TEST_F(CliTest, BadUsageExitsTwo) {
-    EXPECT_EQ(run(m_dir, trace_exe() + " --spp").status, 2);
-    EXPECT_EQ(run(m_dir, trace_exe() + " " + quote(kBox)).status, 2); // nothing to write
+    EXPECT_EQ(run_shell(m_dir, trace_exe() + " --spp").status, 2);
+    EXPECT_EQ(run_shell(m_dir, trace_exe() + " " + quote(kBox)).status,
+              2); // nothing to write
     EXPECT_EQ(
-        run(m_dir, trace_exe() + " " + quote(kBox) + " -o a.exr --background 1,2").status,
-        2);
-    EXPECT_EQ(
-        run(m_dir, trace_exe() + " " + quote(kBox) + " -o a.exr --deep-compression piz")
+        run_shell(m_dir, trace_exe() + " " + quote(kBox) + " -o a.exr --background 1,2")
             .status,
         2);
+    EXPECT_EQ(run_shell(m_dir, trace_exe() + " " + quote(kBox) +
+                                   " -o a.exr --deep-compression piz")
+                  .status,
+              2);
     EXPECT_TRUE(files().empty());
 }
 
@@ -102,16 +103,16 @@ TEST_F(CliTest, RefusesToWriteOverTheScene) {
     fs::copy_file(kBox, m_dir / "box.gltf");
     fs::copy_file(fs::path(kBox).parent_path() / "cornell-box.bin",
                   m_dir / "cornell-box.bin");
-    const std::string before = pixent::test::slurp(m_dir / "box.gltf");
+    const std::string before = pixent::test::read_text(m_dir / "box.gltf");
     const auto r =
-        run(m_dir, trace_exe() + " box.gltf --deep box.gltf --spp 1 --width 8");
+        run_shell(m_dir, trace_exe() + " box.gltf --deep box.gltf --spp 1 --width 8");
     EXPECT_EQ(r.status, 1);
     EXPECT_EQ(line_count(r.err), 1u) << r.err;
-    EXPECT_EQ(pixent::test::slurp(m_dir / "box.gltf"), before);
+    EXPECT_EQ(pixent::test::read_text(m_dir / "box.gltf"), before);
 }
 
 TEST_F(CliTest, DefaultSceneRendersWithSummaryLine) {
-    const auto r = run(m_dir, trace_exe() + " -o box.png --width 16 --spp 2");
+    const auto r = run_shell(m_dir, trace_exe() + " -o box.png --width 16 --spp 2");
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.err.find("Mrays/s"), std::string::npos) << r.err;
     EXPECT_EQ(files(), std::vector<std::string>{"box.png"});
@@ -120,7 +121,8 @@ TEST_F(CliTest, DefaultSceneRendersWithSummaryLine) {
     EXPECT_EQ(png.spec().width, 16);
     EXPECT_EQ(png.spec().height, 16); // the box's camera has aspect ratio 1
     EXPECT_EQ(png.spec().format, OIIO::TypeDesc::UINT8);
-    const auto q = run(m_dir, trace_exe() + " -o box2.exr --width 16 --spp 2 --quiet");
+    const auto q =
+        run_shell(m_dir, trace_exe() + " -o box2.exr --width 16 --spp 2 --quiet");
     EXPECT_EQ(q.status, 0);
     EXPECT_TRUE(q.err.empty()) << q.err;
 }
@@ -129,26 +131,28 @@ TEST_F(CliTest, ThreadCountDoesNotChangeTheFiles) {
     std::string common = " ";
     common += quote(kBox);
     common += " --width 40 --height 30 --spp 4 --seed 5 --quiet";
-    ASSERT_EQ(
-        run(m_dir, trace_exe() + common + " --threads 1 -o t1.exr --deep t1.deep.exr")
-            .status,
-        0);
-    ASSERT_EQ(
-        run(m_dir, trace_exe() + common + " --threads 2 -o t2.exr --deep t2.deep.exr")
-            .status,
-        0);
-    const std::string d1 = pixent::test::slurp(m_dir / "t1.deep.exr");
+    ASSERT_EQ(run_shell(m_dir, trace_exe() + common +
+                                   " --threads 1 -o t1.exr --deep t1.deep.exr")
+                  .status,
+              0);
+    ASSERT_EQ(run_shell(m_dir, trace_exe() + common +
+                                   " --threads 2 -o t2.exr --deep t2.deep.exr")
+                  .status,
+              0);
+    const std::string d1 = pixent::test::read_text(m_dir / "t1.deep.exr");
     EXPECT_GT(d1.size(), 1000u);
-    EXPECT_TRUE(d1 == pixent::test::slurp(m_dir / "t2.deep.exr")) << "deep files differ";
+    EXPECT_TRUE(d1 == pixent::test::read_text(m_dir / "t2.deep.exr"))
+        << "deep files differ";
     // The flat files carry OIIO's DateTime; their pixels must be bit-identical
     EXPECT_TRUE(pixels((m_dir / "t1.exr").string()) ==
                 pixels((m_dir / "t2.exr").string()))
         << "flat pixels differ";
     // A different seed gives different rays
-    ASSERT_EQ(run(m_dir, trace_exe() + " " + quote(kBox) +
+    ASSERT_EQ(
+        run_shell(m_dir, trace_exe() + " " + quote(kBox) +
                              " --width 40 --height 30 --spp 4 --seed 6 --quiet -o s6.exr")
-                  .status,
-              0);
+            .status,
+        0);
     EXPECT_FALSE(pixels((m_dir / "t1.exr").string()) ==
                  pixels((m_dir / "s6.exr").string()));
     EXPECT_EQ(files(), (std::vector<std::string>{"s6.exr", "t1.deep.exr", "t1.exr",
@@ -180,16 +184,18 @@ TEST_F(CliTest, DeepFilesDeflateThroughIgzipAndReadWithZlib) {
     std::string common = " ";
     common += quote(kBox);
     common += " --width 40 --height 30 --spp 4 --quiet";
-    ASSERT_EQ(run(m_dir, trace_exe() + common + " --deep igzip.deep.exr").status, 0);
+    ASSERT_EQ(run_shell(m_dir, trace_exe() + common + " --deep igzip.deep.exr").status,
+              0);
     for (const char* route : {"libdeflate", "system"})
-        ASSERT_EQ(run(m_dir, std::string("PIXENT_ZLIB=") + route + " " + trace_exe() +
-                                 common + " --deep " + route + ".deep.exr")
+        ASSERT_EQ(run_shell(m_dir, std::string("PIXENT_ZLIB=") + route + " " +
+                                       trace_exe() + common + " --deep " + route +
+                                       ".deep.exr")
                       .status,
                   0)
             << route;
-    const auto igzip = pixent::test::slurp(m_dir / "igzip.deep.exr");
-    const auto libdeflate = pixent::test::slurp(m_dir / "libdeflate.deep.exr");
-    const auto system = pixent::test::slurp(m_dir / "system.deep.exr");
+    const auto igzip = pixent::test::read_text(m_dir / "igzip.deep.exr");
+    const auto libdeflate = pixent::test::read_text(m_dir / "libdeflate.deep.exr");
+    const auto system = pixent::test::read_text(m_dir / "system.deep.exr");
     EXPECT_FALSE(igzip == libdeflate);
     EXPECT_FALSE(igzip == system);
     EXPECT_FALSE(libdeflate == system);
@@ -208,7 +214,8 @@ TEST_F(CliTest, SceneWithoutLightsWarnsAndUsesAWhiteBackground) {
     fx.materials.push_back(m);
     fx.meshes.push_back(pixent::test::quad_z(10, 1, true, 0)); // behind the camera
     pixent::test::write_gltf(m_dir, "bare", fx);
-    const auto r = run(m_dir, trace_exe() + " bare.gltf -o bare.exr --width 4 --spp 1");
+    const auto r =
+        run_shell(m_dir, trace_exe() + " bare.gltf -o bare.exr --width 4 --spp 1");
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.err.find("warning"), std::string::npos) << r.err;
     OIIO::ImageBuf img((m_dir / "bare.exr").string());

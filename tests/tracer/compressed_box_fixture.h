@@ -5,6 +5,8 @@
 
 #include "tracer/scene.h"
 
+#include "tests/support/scratch.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -44,20 +46,13 @@ inline std::string write_glb(const std::filesystem::path& path, std::string json
 class CompressedBoxTest : public ::testing::Test {
 protected:
     void SetUp() override {
-        m_dir = std::filesystem::temp_directory_path() /
-                ("pixent_compressed_test_" +
-                 std::string(::testing::UnitTest::GetInstance()
-                                 ->current_test_info()
-                                 ->test_suite_name()) +
-                 "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        std::filesystem::remove_all(m_dir);
+        m_dir = pixent::test::scratch_dir();
         std::string error;
         ASSERT_TRUE(pixent::load_gltf(
             repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf").string(), m_model, error))
             << error;
         ASSERT_EQ(m_model.meshes.size(), 1u);
     }
-    void TearDown() override { std::filesystem::remove_all(m_dir); }
 
     // The document fails to load with one line that holds `message_part`
     void expect_failure(const std::string& path, const std::string& message_part) {

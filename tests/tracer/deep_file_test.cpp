@@ -3,8 +3,9 @@
 // (our own mean and the real oiiotool --flatten) equal to the flat image.
 #include "tracer/scene.h"
 
+#include "tests/support/run.h"
+#include "tests/support/scratch.h"
 #include "tests/tracer/gltf_fixture.h"
-#include "tests/tracer/tool_run.h"
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfDeepFrameBuffer.h>
@@ -25,8 +26,11 @@ namespace {
 
 namespace fs = std::filesystem;
 using pixent::test::quote;
-using pixent::test::run;
-using pixent::test::trace_exe;
+using pixent::test::run_shell;
+
+std::string trace_exe() {
+    return quote(PIXENT_TRACE_EXE);
+}
 
 const std::string kBox =
     std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
@@ -77,13 +81,13 @@ DeepData read_deep(const std::string& path) {
 class DeepFileTest : public ::testing::Test {
 protected:
     static void SetUpTestSuite() {
-        s_dir = pixent::test::temp_folder("deep-file");
-        const auto r = run(s_dir, trace_exe() + " " + quote(kBox) +
-                                      " --width 24 --height 20 --spp 8 --seed 3 --quiet"
-                                      " -o flat.exr --deep pass.deep.exr");
+        s_dir = pixent::test::scratch_dir();
+        const auto r =
+            run_shell(s_dir, trace_exe() + " " + quote(kBox) +
+                                 " --width 24 --height 20 --spp 8 --seed 3 --quiet"
+                                 " -o flat.exr --deep pass.deep.exr");
         ASSERT_EQ(r.status, 0) << r.err;
     }
-    static void TearDownTestSuite() { fs::remove_all(s_dir); }
     static std::string path(const std::string& name) { return (s_dir / name).string(); }
     static fs::path s_dir;
 };
@@ -146,7 +150,7 @@ TEST_F(DeepFileTest, SortedAlphaAndMeanEqualsFlat) {
 }
 
 TEST_F(DeepFileTest, OiiotoolFlattenEqualsFlat) {
-    const auto r = run(s_dir, "oiiotool pass.deep.exr --flatten -o flattened.exr");
+    const auto r = run_shell(s_dir, "oiiotool pass.deep.exr --flatten -o flattened.exr");
     ASSERT_EQ(r.status, 0) << r.err;
     OIIO::ImageBuf flattened(path("flattened.exr")), flat(path("flat.exr"));
     ASSERT_TRUE(flattened.read() && flat.read());
@@ -218,10 +222,11 @@ TEST_F(DeepFileTest, NormalsCosinesAndDepths) {
 TEST_F(DeepFileTest, OtherCompressions) {
     for (const char* c : {"none", "rle"}) {
         const std::string name = std::string(c) + ".deep.exr";
-        const auto r = run(s_dir, trace_exe() + " " + quote(kBox) +
-                                      " --width 24 --height 20 --spp 8 --seed 3 --quiet"
-                                      " --deep-compression " +
-                                      c + " --deep " + name);
+        const auto r =
+            run_shell(s_dir, trace_exe() + " " + quote(kBox) +
+                                 " --width 24 --height 20 --spp 8 --seed 3 --quiet"
+                                 " --deep-compression " +
+                                 c + " --deep " + name);
         ASSERT_EQ(r.status, 0) << r.err;
         Imf::DeepScanLineInputFile file(path(name).c_str());
         EXPECT_EQ(file.header().compression(),

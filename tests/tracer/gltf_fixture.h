@@ -9,7 +9,6 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 namespace pixent::test {
@@ -50,15 +49,6 @@ struct Fixture {
     std::vector<FixtureLight> lights;
     FixtureCamera camera;
 };
-
-// A fresh, empty folder under the system temp folder.
-inline std::filesystem::path temp_folder(const std::string& name) {
-    auto dir = std::filesystem::temp_directory_path() /
-               ("pixent-test-" + name + "-" + std::to_string(::getpid()));
-    std::filesystem::remove_all(dir);
-    std::filesystem::create_directories(dir);
-    return dir;
-}
 
 // Axis-aligned quad at height z spanning [-h, h]^2, front face +Z (or -Z).
 inline FixtureMesh quad_z(float z, float h, bool up, int material) {

@@ -2,6 +2,8 @@
 // hand-written documents for each check the loader adds to tinygltf.
 #include "tracer/scene.h"
 
+#include "tests/support/scratch.h"
+
 #include <gtest/gtest.h>
 
 #include <OpenImageIO/imageio.h>
@@ -112,15 +114,7 @@ bool write_png_texel(const fs::path& path, std::array<unsigned char, 3> rgb) {
 class TinyGltf : public ::testing::Test {
 protected:
     fs::path m_dir;
-    void SetUp() override {
-        m_dir = fs::temp_directory_path() /
-                ("pixent_loader_test_" +
-                 std::string(
-                     ::testing::UnitTest::GetInstance()->current_test_info()->name()));
-        fs::remove_all(m_dir);
-        fs::create_directories(m_dir);
-    }
-    void TearDown() override { fs::remove_all(m_dir); }
+    void SetUp() override { m_dir = pixent::test::scratch_dir(); }
 
     std::string write(const std::string& body, const std::string& name = "scene.gltf") {
         const fs::path path = m_dir / name;

@@ -3,6 +3,7 @@
 #include "tracer/render.h"
 #include "tracer/scene.h"
 
+#include "tests/support/scratch.h"
 #include "tests/tracer/gltf_fixture.h"
 
 #include <gtest/gtest.h>
@@ -30,8 +31,7 @@ class RenderTest : public ::testing::Test {
 public:
     // `edit` changes the loaded scene before it is prepared for tracing.
     void load(const Fixture& fx, const std::function<void(Scene&)>& edit = nullptr) {
-        m_dir = test::temp_folder(
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        m_dir = test::scratch_dir();
         const std::string path = test::write_gltf(m_dir, "scene", fx);
         std::string error;
         m_scene = Scene();
@@ -42,7 +42,6 @@ public:
         ASSERT_TRUE(m_rscene) << error;
         ASSERT_FALSE(m_scene.cameras.empty());
     }
-    void TearDown() override { std::filesystem::remove_all(m_dir); }
 
     Rendered run(const RenderOptions& options, const RayRequest& request) {
         Rendered r;

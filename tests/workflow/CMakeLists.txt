@@ -1,5 +1,5 @@
 add_executable(two_pass_test two_pass_test.cpp)
-target_link_libraries(two_pass_test PRIVATE pixent_tracer GTest::gtest_main)
+target_link_libraries(two_pass_test PRIVATE pixent_test_support pixent_tracer GTest::gtest_main)
 target_compile_definitions(two_pass_test PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     PIXENT_RENDER="$<TARGET_FILE:pixent-render>")

@@ -3,6 +3,9 @@
 #include "sampler/format/deep_reader.h"
 #include "tracer/tracer.h"
 
+#include "tests/support/run.h"
+#include "tests/support/scratch.h"
+
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <gtest/gtest.h>
@@ -20,13 +23,6 @@ namespace {
 
 const std::string kScene =
     std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
-
-fs::path temp_dir(const std::string& name) {
-    const fs::path dir = fs::temp_directory_path() / ("pixent-workflow-" + name);
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir;
-}
 
 // Every sample of a deep file, all channels, pixel after pixel.
 struct DeepData {
@@ -76,7 +72,7 @@ constexpr float kColourTolerance = 1e-6f;
 } // namespace
 
 TEST(SecondPass, EightThenThirtyTwoEqualsThirtyTwo) {
-    const fs::path dir = temp_dir("invariant");
+    const fs::path dir = pixent::test::scratch_dir();
     auto tracer = make_tracer(16);
     ASSERT_TRUE(tracer);
     Tracer::Pass first;
@@ -119,7 +115,7 @@ TEST(SecondPass, EightThenThirtyTwoEqualsThirtyTwo) {
 }
 
 TEST(SecondPass, MapEqualToCountsTracesNothing) {
-    const fs::path dir = temp_dir("nothing");
+    const fs::path dir = pixent::test::scratch_dir();
     auto tracer = make_tracer(12);
     ASSERT_TRUE(tracer);
     Tracer::Pass first;
@@ -141,7 +137,7 @@ TEST(SecondPass, MapEqualToCountsTracesNothing) {
 }
 
 TEST(SecondPass, NonUniformMap) {
-    const fs::path dir = temp_dir("nonuniform");
+    const fs::path dir = pixent::test::scratch_dir();
     const int size = 14;
     auto tracer = make_tracer(size);
     ASSERT_TRUE(tracer);
@@ -187,7 +183,7 @@ TEST(SecondPass, NonUniformMap) {
 }
 
 TEST(SecondPass, RefusesMismatchedInputs) {
-    const fs::path dir = temp_dir("refuse");
+    const fs::path dir = pixent::test::scratch_dir();
     auto tracer = make_tracer(8);
     ASSERT_TRUE(tracer);
     Tracer::Pass first;
@@ -240,9 +236,11 @@ TEST(SecondPass, RefusesMismatchedInputs) {
 
 namespace {
 
+// Runs a command line, its output left in the test's log.
 int run(const std::string& command) {
-    const int status = std::system(command.c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    pixent::test::RunOptions options;
+    options.capture = false;
+    return pixent::test::run_shell(command, options).status;
 }
 
 uint64_t total(const std::vector<uint32_t>& v) {
@@ -255,7 +253,7 @@ uint64_t total(const std::vector<uint32_t>& v) {
 } // namespace
 
 TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
-    const fs::path dir = temp_dir("render");
+    const fs::path dir = pixent::test::scratch_dir();
     const fs::path out = dir / "out";
     ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " + out.string() +
                   " --width 24 --quiet --threads 2"),
@@ -277,7 +275,7 @@ TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
 }
 
 TEST(Render, ThreePassesAreExactAndThreadIndependent) {
-    const fs::path dir = temp_dir("passes");
+    const fs::path dir = pixent::test::scratch_dir();
     for (int threads : {1, 2})
         ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " +
                       (dir / std::to_string(threads)).string() +

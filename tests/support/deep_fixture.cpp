@@ -1,6 +1,4 @@
-#include "tests/sampler/deep_fixture.h"
-
-#include <gtest/gtest.h>
+#include "tests/support/deep_fixture.h"
 
 #include <algorithm>
 #include <filesystem>
@@ -23,15 +21,6 @@
 #include <random>
 
 namespace pixent::test {
-
-std::string scratch_path(const std::string& root, const std::string& name) {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string test = std::string(info->test_suite_name()) + "." + info->name();
-    std::replace(test.begin(), test.end(), '/', '_');
-    const std::filesystem::path dir = std::filesystem::path(root) / test;
-    std::filesystem::create_directories(dir);
-    return (dir / name).string();
-}
 
 namespace {
 
@@ -146,6 +135,17 @@ Imf::DeepFrameBuffer fill_strip(Strip& strip, int y0, int y1, const FixtureOptio
 
 } // namespace
 
+FixtureRay fixture_ray(float r, float g, float b, float distance, float cos) {
+    FixtureRay ray;
+    ray.r = r;
+    ray.g = g;
+    ray.b = b;
+    ray.z = ray.distance = distance;
+    ray.nz = distance != kMiss ? 1.f : 0.f;
+    ray.cos = cos;
+    return ray;
+}
+
 StoredRay stored_ray(const FixtureRay& ray, int i, int n, const FixtureOptions& o) {
     StoredRay s;
     const float a = 1.f / float(n - i);
@@ -194,7 +194,8 @@ void write_deep_fixture(const std::string& path, const FixtureOptions& o,
     const std::vector<FixtureChannel> channels = file_channels(o);
     for (const FixtureChannel& c : channels)
         header.channels().insert(c.name, Imf::Channel(c.type));
-    header.insert("pixent:spp", Imf::IntAttribute(o.spp_attribute));
+    if (o.spp_attribute)
+        header.insert("pixent:spp", Imf::IntAttribute(*o.spp_attribute));
     Strip strip;
     if (o.tiled) {
         header.setType(Imf::DEEPTILE);
@@ -279,6 +280,68 @@ void write_flat_exr(const std::string& path, int width, int height) {
     Imf::RgbaOutputFile file(path.c_str(), width, height, Imf::WRITE_RGBA);
     file.setFrameBuffer(pixels.data(), 1, size_t(width));
     file.writePixels(height);
+}
+
+DeepFixture deep_fixture(const Imath::Box2i& window) {
+    DeepFixture f;
+    f.image.data_window = window;
+    f.image.pixels.resize(size_t(f.image.width()) * size_t(f.image.height()));
+    f.options.data_window = window;
+    f.options.value_type = Imf::FLOAT;
+    f.options.normal_type = Imf::FLOAT;
+    f.options.compression = Imf::ZIPS_COMPRESSION;
+    f.options.spp_attribute.reset();
+    return f;
+}
+
+DeepFixture reference_fixture() {
+    DeepFixture f = deep_fixture({{0, 0}, {3, 1}});
+    std::vector<std::vector<FixtureRay>>& p = f.image.pixels;
+    const auto ray = fixture_ray;
+    // (0,0): p = (1, 0) per channel, so CB_k = 1 - h(0) = 1 and c̄_k = 0.5 give
+    // CB = Σ α_k · 1 · 0.5 / Σ α_k = 0.5 (eq. 16); equal g gives CgB = 1 - h(1/2) = 0.
+    p[0] = {ray(1, 1, 1, 1, 1), ray(0, 0, 0, 1, 1)};
+    // (1,0): g = cos/d² = 1 and 1/4, p = (0.8, 0.2): CgB = 1 - h(0.2) (eq. 18);
+    // pd = 1 - 1/2 (eq. 3).
+    p[1] = {ray(0.5f, 0.5f, 0.5f, 1, 1), ray(0.5f, 0.5f, 0.5f, 2, 1)};
+    // (2,0): four equal values, H = log2 4 = 2 bits (eq. 6), Q = 1 (eq. 8).
+    p[2] = std::vector<FixtureRay>(4, ray(0.25f, 0.5f, 0.75f, 1, 1));
+    // (3,0): g = (1, 0): pmin = 0, CgB = 1 - h(0) = 1; a hit and a miss give pd = 1.
+    p[3] = {ray(1, 0.5f, 0, 1, 1), ray(0.2f, 0.2f, 0.2f, kMiss, 0)};
+    // (0,1): empty. (1,1): a single ray.
+    p[5] = {ray(0.3f, 0.6f, 0.9f, 2, 0.5f)};
+    p[6] = {ray(0.9f, 0.1f, 0.4f, 1, 0.8f), ray(0.2f, 0.7f, 0.4f, 1.5f, 0.3f),
+            ray(0.6f, 0.3f, 0.1f, 4, 1)};
+    p[7] = {ray(0.8f, 0.1f, 0.4f, 1.5f, 0.5f), ray(0.2f, 0.3f, 0.4f, 3, 1)};
+    return f;
+}
+
+void write_deep_fixture(const std::string& path, const DeepFixture& fixture) {
+    FixtureImage sorted = fixture.image;
+    for (std::vector<FixtureRay>& rays : sorted.pixels)
+        std::stable_sort(rays.begin(), rays.end(),
+                         [](const FixtureRay& a, const FixtureRay& b) {
+                             return a.distance < b.distance;
+                         });
+    write_deep_fixture(path, fixture.options, sorted.source());
+}
+
+void write_tiny_deep(const std::string& path, int width, int height) {
+    FixtureOptions o;
+    o.data_window = {{0, 0}, {width - 1, height - 1}};
+    o.value_type = Imf::FLOAT;
+    o.compression = Imf::NO_COMPRESSION;
+    o.distance = o.normals = o.cos = false;
+    o.spp_attribute.reset();
+    FixtureRay ray;
+    ray.r = ray.g = ray.b = ray.z = 0.5f;
+    write_deep_fixture(
+        path, o, [&](int, int, std::vector<FixtureRay>& rays) { rays.assign(1, ray); });
+}
+
+void truncate_file(const std::string& path, double fraction) {
+    const auto size = std::filesystem::file_size(path);
+    std::filesystem::resize_file(path, uintmax_t(double(size) * fraction));
 }
 
 } // namespace pixent::test

@@ -1,5 +1,7 @@
 // Deep ray-sample files in the layout of docs/file-formats.md section 2, written by the
-// tests themselves from rays they choose, and what pixent must read back from them.
+// tests themselves from rays they choose, and what pixent must read back from them:
+// random images for the sampler, a small image whose measures are known by hand for the
+// plugin, and tiny files for the hostile-input tests to corrupt.
 #pragma once
 
 #include "sampler/measures.h"
@@ -11,13 +13,11 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace pixent::test {
-
-// A file `name` in a folder of its own for the running gtest, under `root`.
-std::string scratch_path(const std::string& root, const std::string& name);
 
 inline constexpr float kMiss = INFINITY;
 
@@ -38,14 +38,18 @@ struct FixtureOptions {
     bool tiled = false;
     int tile_width = 4, tile_height = 4;
     Imf::Compression compression = Imf::ZIPS_COMPRESSION;
-    bool colour = true;    // R, G, B
-    bool alpha = true;     // A
-    bool z = true;         // Z
-    bool distance = true;  // distance
-    bool normals = true;   // N.X, N.Y, N.Z
-    bool cos = true;       // cos
-    int spp_attribute = 0; // pixent:spp
+    bool colour = true;                   // R, G, B
+    bool alpha = true;                    // A
+    bool z = true;                        // Z
+    bool distance = true;                 // distance
+    bool normals = true;                  // N.X, N.Y, N.Z
+    bool cos = true;                      // cos
+    std::optional<int> spp_attribute = 0; // pixent:spp, none if empty
 };
+
+// A ray at `distance` (kMiss: a miss) as the plugin tests write it: Z = distance, and a
+// normal facing +Z where it hits.
+FixtureRay fixture_ray(float r, float g, float b, float distance, float cos);
 
 // The rays of pixel (x, y), front to back; the writer calls it once per pixel.
 using PixelRays = std::function<void(int x, int y, std::vector<FixtureRay>& rays)>;
@@ -93,7 +97,38 @@ FixtureImage random_image(const Imath::Box2i& window, uint32_t seed,
 // Every count 0..max_count, cycling over the pixels.
 FixtureImage random_image(const Imath::Box2i& window, uint32_t seed, int max_count = 64);
 
+// A whole image and how its file is written.
+struct DeepFixture {
+    FixtureImage image;
+    FixtureOptions options;
+};
+
+// An image of empty pixels over `window`, written as the plugin tests write theirs: every
+// channel FLOAT, ZIPS, no pixent:spp attribute.
+DeepFixture deep_fixture(const Imath::Box2i& window);
+
+// The 4×2 reference image, one case a pixel (deep_fixture.cpp lists them with their
+// hand-derived measures):
+//   (0,0) one white and one black ray, same depth     CB = 0.5, CgB = 0, blend = 0.25
+//   (1,0) two equal grey rays at d = 1 and d = 2      CB = 0, CgB = 1 - h(0.2), pd = 0.5
+//   (2,0) four identical rays                         H.R = 2 bits, Q = 1, CB = 0
+//   (3,0) one hit and one miss                        CgB = 1, pd = 1
+//   (0,1) no ray                                      spp = 0, R = 0
+//   (1,1) one ray                                     contrasts 0
+//   (2,1), (3,1) mixed rays, to exercise the general formulas
+DeepFixture reference_fixture();
+
+// Writes `fixture`, each pixel's rays sorted front to back by distance first.
+void write_deep_fixture(const std::string& path, const DeepFixture& fixture);
+
+// An uncompressed deep scanline file of width x height pixels, one FLOAT sample of R, G,
+// B, A, Z a pixel, no pixent:spp attribute: small enough to corrupt by hand.
+void write_tiny_deep(const std::string& path, int width, int height);
+
 // A flat (not deep) float RGBA OpenEXR file.
 void write_flat_exr(const std::string& path, int width, int height);
+
+// Cuts a file down to `fraction` of its size.
+void truncate_file(const std::string& path, double fraction);
 
 } // namespace pixent::test
