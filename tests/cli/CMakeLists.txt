@@ -10,8 +10,3 @@ target_compile_definitions(pixent_sample_test PRIVATE
 # The test runs the binary, so building it builds that.
 add_dependencies(pixent_sample_test pixent-sample)
 gtest_discover_tests(pixent_sample_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-
-# The programs' heap settings and the huge-page advice.
-add_executable(memory_test memory_test.cpp)
-target_link_libraries(memory_test PRIVATE pixent_core GTest::gtest_main)
-gtest_discover_tests(memory_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

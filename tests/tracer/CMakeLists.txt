@@ -1,9 +1,12 @@
-# Tracer tests: one gtest executable per concept (<concept>_test.cpp)
-file(GLOB PIXENT_TRACER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# Tracer tests: one gtest executable per concept (<concept>_test.cpp), in folders
+# mirroring tracer/ (gltf, kernel).
+file(GLOB PIXENT_TRACER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/gltf/*_test.cpp ${CMAKE_CURRENT_SOURCE_DIR}/kernel/*_test.cpp)
 foreach(_src ${PIXENT_TRACER_TESTS})
     get_filename_component(_t ${_src} NAME_WE)
     add_executable(tracer_${_t} ${_src})
-    target_link_libraries(tracer_${_t} PRIVATE pixent_test_support pixent_tracer GTest::gtest_main)
+    target_link_libraries(tracer_${_t} PRIVATE pixent_test_support pixent_tracer
+                                               GTest::gtest_main)
     target_compile_definitions(tracer_${_t} PRIVATE
         PIXENT_TRACE_EXE="$<TARGET_FILE:pixent-trace>"
         PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
