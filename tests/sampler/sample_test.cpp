@@ -2,7 +2,8 @@
 // sample-count map allocate's targets; a stop or a failing output leaves no file.
 #include "sampler/format/spp_map.h"
 #include "sampler/sample.h"
-#include "tests/sampler/deep_fixture.h"
+#include "tests/support/deep_fixture.h"
+#include "tests/support/scratch.h"
 
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
@@ -18,10 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string scratch(const std::string& name) {
-    return test::scratch_path(std::string(PIXENT_TEST_SCRATCH) + "/sample_test", name);
-}
-
 // A deep file of random rays, and run_sample's options for it.
 SampleOptions fixture(const std::string& deep) {
     test::FixtureOptions fo;
@@ -29,8 +26,8 @@ SampleOptions fixture(const std::string& deep) {
     test::write_deep_fixture(deep, fo, test::random_image(fo.data_window, 4242).source());
     SampleOptions o;
     o.deep_path = deep;
-    o.maps_path = scratch("maps.exr");
-    o.spp_path = scratch("spp.exr");
+    o.maps_path = test::scratch_path("maps.exr");
+    o.spp_path = test::scratch_path("spp.exr");
     o.allocation.budget = 6;
     fs::remove(o.maps_path);
     fs::remove(o.spp_path);
@@ -49,7 +46,7 @@ std::vector<float> read_pixels(const std::string& path, OIIO::ImageSpec& spec) {
 }
 
 TEST(RunSample, WritesTheMapsAndTheirAllocation) {
-    const SampleOptions o = fixture(scratch("deep.exr"));
+    const SampleOptions o = fixture(test::scratch_path("deep.exr"));
     int computed = 0;
     double last_progress = 0;
     SampleCallbacks callbacks;
@@ -94,7 +91,7 @@ TEST(RunSample, WritesTheMapsAndTheirAllocation) {
 }
 
 TEST(RunSample, AStopLeavesNoFile) {
-    SampleOptions o = fixture(scratch("deep.exr"));
+    SampleOptions o = fixture(test::scratch_path("deep.exr"));
     std::atomic<bool> stop{false};
     o.stop = &stop;
     SampleCallbacks callbacks;
@@ -107,8 +104,8 @@ TEST(RunSample, AStopLeavesNoFile) {
 }
 
 TEST(RunSample, BothFilesOrNeither) {
-    SampleOptions o = fixture(scratch("deep.exr"));
-    o.spp_path = scratch("no such folder/spp.exr");
+    SampleOptions o = fixture(test::scratch_path("deep.exr"));
+    o.spp_path = test::scratch_path("no such folder/spp.exr");
     auto result = run_sample(o);
     ASSERT_FALSE(result);
     EXPECT_NE(result.error().find("spp.exr"), std::string::npos) << result.error();

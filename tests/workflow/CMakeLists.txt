@@ -1,5 +1,5 @@
 add_executable(two_pass_test two_pass_test.cpp)
-target_link_libraries(two_pass_test PRIVATE pixent_tracer GTest::gtest_main)
+target_link_libraries(two_pass_test PRIVATE pixent_test_support pixent_tracer GTest::gtest_main)
 target_compile_definitions(two_pass_test PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
@@ -7,7 +7,8 @@ add_dependencies(two_pass_test pixent-render)
 gtest_discover_tests(two_pass_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 add_executable(adaptive_test adaptive_test.cpp)
-target_link_libraries(adaptive_test PRIVATE pixent_workflow GTest::gtest_main)
+target_link_libraries(adaptive_test PRIVATE pixent_test_support pixent_workflow
+                                            GTest::gtest_main)
 gtest_discover_tests(adaptive_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # Every kind of output, decoded, against the list made before the layout moved:

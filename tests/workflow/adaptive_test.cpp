@@ -2,6 +2,7 @@
 // budget over the refinement passes (sampler/allocation.h).
 
 #include "sampler/allocation.h"
+#include "tests/support/scratch.h"
 #include "tracer/workflow/adaptive.h"
 
 #include <gtest/gtest.h>
@@ -18,8 +19,7 @@ using namespace pixent;
 namespace {
 
 fs::path out_dir(const std::string& name) {
-    const fs::path dir = fs::temp_directory_path() / ("pixent-adaptive-" + name);
-    fs::remove_all(dir);
+    const fs::path dir = test::scratch_dir() / name;
     fs::create_directories(dir / "png");
     return dir;
 }
