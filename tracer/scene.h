@@ -2,6 +2,8 @@
 // materials, textures, punctual lights and cameras.
 #pragma once
 
+#include "sampler/core/expected.h"
+
 #include <Imath/ImathBox.h>
 #include <Imath/ImathMatrix.h>
 #include <Imath/ImathVec.h>
@@ -151,16 +153,15 @@ struct LoadOptions {
     uint64_t max_memory = 0; // 0 = no limit; refuse accessors/textures implying more
 };
 
-// Loads .gltf (external .bin/images or data URIs) or .glb. On failure returns false and
-// sets `error` to one line that names the element, e.g. "accessor 3: index 4000 out of
-// range (2400 vertices)".
-bool load_gltf(const std::string& path, Scene& scene, std::string& error,
-               const LoadOptions& options = {});
+// Loads .gltf (external .bin/images or data URIs) or .glb. On failure the error is one
+// line that names the element, e.g. "accessor 3: index 4000 out of range (2400
+// vertices)".
+Expected<Scene> load_gltf(const std::string& path, const LoadOptions& options = {});
 // The same from a document in memory: binary when it starts with "glTF", JSON otherwise;
 // relative URIs resolve against `base_dir`.
-bool load_gltf_from_memory(const std::vector<unsigned char>& bytes,
-                           const std::string& base_dir, Scene& scene, std::string& error,
-                           const LoadOptions& options = {});
+Expected<Scene> load_gltf_from_memory(const std::vector<unsigned char>& bytes,
+                                      const std::string& base_dir,
+                                      const LoadOptions& options = {});
 
 // Texture coordinate set `set` (0 or 1) of triangle `tri` of `mesh` at the point of
 // vertex weights (w0, w1, w2); (0, 0) where the mesh has no such set.

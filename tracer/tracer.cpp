@@ -130,8 +130,10 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     std::string error;
     LoadOptions load;
     load.max_memory = settings.max_memory;
-    if (!load_gltf(settings.scene, t->m_scene, error, load))
-        return Error{settings.scene + ": " + error};
+    Expected<Scene> scene = load_gltf(settings.scene, load);
+    if (!scene)
+        return Error{settings.scene + ": " + scene.error()};
+    t->m_scene = std::move(*scene);
 
     int width = settings.width, height = settings.height;
     const float wanted = width > 0 && height > 0 ? float(width) / float(height) : 1.0f;

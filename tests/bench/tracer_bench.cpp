@@ -246,12 +246,13 @@ int main(int argc, char** argv) {
 
     const std::string box =
         std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
-    Scene cornell;
-    std::string error;
-    if (!load_gltf(box, cornell, error)) {
-        std::fprintf(stderr, "bench-tracer: %s: %s\n", box.c_str(), error.c_str());
+    Expected<Scene> loaded = load_gltf(box);
+    if (!loaded) {
+        std::fprintf(stderr, "bench-tracer: %s: %s\n", box.c_str(),
+                     loaded.error().c_str());
         return 1;
     }
+    Scene& cornell = *loaded;
     if (only != "deep") {
         throughput("cornell-box", cornell, width, 8);
         const Scene big = generated_scene(707);

@@ -99,14 +99,14 @@ void gltf(const uint8_t* data, size_t size) {
     setup();
     // Relative URIs resolve in an empty folder: the document's own bytes are the input.
     const std::vector<unsigned char> bytes(data, data + size);
-    Scene scene;
-    std::string error;
     LoadOptions options;
     options.max_memory = kMaxMemory;
-    if (!load_gltf_from_memory(bytes, scratch().string(), scene, error, options))
+    Expected<Scene> scene = load_gltf_from_memory(bytes, scratch().string(), options);
+    if (!scene)
         return;
-    auto render_scene = RenderScene::create(scene, error);
-    (void)select_camera(scene, "", 1.0f, error);
+    std::string error;
+    auto render_scene = RenderScene::create(*scene, error);
+    (void)select_camera(*scene, "", 1.0f, error);
 }
 
 void plugin(const uint8_t* data, size_t size) {

@@ -51,19 +51,19 @@ protected:
                                  ->test_suite_name()) +
                  "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
         std::filesystem::remove_all(m_dir);
-        std::string error;
-        ASSERT_TRUE(pixent::load_gltf(
-            repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf").string(), m_model, error))
-            << error;
+        pixent::Expected<pixent::Scene> loaded = pixent::load_gltf(
+            repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf").string());
+        ASSERT_TRUE(loaded) << loaded.error();
+        m_model = std::move(*loaded);
         ASSERT_EQ(m_model.meshes.size(), 1u);
     }
     void TearDown() override { std::filesystem::remove_all(m_dir); }
 
     // The document fails to load with one line that holds `message_part`
     void expect_failure(const std::string& path, const std::string& message_part) {
-        pixent::Scene scene;
-        std::string error;
-        EXPECT_FALSE(pixent::load_gltf(path, scene, error));
+        pixent::Expected<pixent::Scene> loaded = pixent::load_gltf(path);
+        EXPECT_FALSE(loaded);
+        const std::string error = loaded ? std::string() : loaded.error();
         EXPECT_NE(error.find(message_part), std::string::npos) << error;
         EXPECT_EQ(error.find('\n'), std::string::npos) << error;
     }

@@ -165,9 +165,9 @@ TEST_F(DeepFileTest, OiiotoolFlattenEqualsFlat) {
 
 TEST_F(DeepFileTest, NormalsCosinesAndDepths) {
     const DeepData d = read_deep(path("pass.deep.exr"));
-    pixent::Scene scene;
-    std::string error;
-    ASSERT_TRUE(pixent::load_gltf(kBox, scene, error)) << error;
+    pixent::Expected<pixent::Scene> loaded = pixent::load_gltf(kBox);
+    ASSERT_TRUE(loaded) << loaded.error();
+    const pixent::Scene& scene = *loaded;
     ASSERT_FALSE(scene.cameras.empty());
     // Z / distance = cos of the ray to the view axis = 1 / sqrt(1 + sx^2 +
     // sy^2), bounded over the pixel by the nearest and farthest screen points.

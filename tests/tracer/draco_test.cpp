@@ -160,10 +160,10 @@ protected:
 };
 
 TEST_F(Draco, RealModelLoadsBackTriangleForTriangle) {
-    pixent::Scene scene;
-    std::string error;
-    ASSERT_TRUE(pixent::load_gltf(write_document(m_dir, m_encoded), scene, error))
-        << error;
+    pixent::Expected<pixent::Scene> loaded =
+        pixent::load_gltf(write_document(m_dir, m_encoded));
+    ASSERT_TRUE(loaded) << loaded.error();
+    const pixent::Scene& scene = *loaded;
     ASSERT_EQ(scene.meshes.size(), 1u);
     const pixent::Mesh& m = scene.meshes[0];
     EXPECT_EQ(m.positions.size(), m_encoded.points);
@@ -178,11 +178,10 @@ TEST_F(Draco, RealModelLoadsBackTriangleForTriangle) {
 // the original; the triangle count is the original's.
 TEST_F(Draco, QuantisedPositionsDecodeWithinHalfAStep) {
     const int bits = 14;
-    pixent::Scene scene;
-    std::string error;
-    ASSERT_TRUE(pixent::load_gltf(write_document(m_dir, encode(m_model.meshes[0], bits)),
-                                  scene, error))
-        << error;
+    pixent::Expected<pixent::Scene> loaded =
+        pixent::load_gltf(write_document(m_dir, encode(m_model.meshes[0], bits)));
+    ASSERT_TRUE(loaded) << loaded.error();
+    const pixent::Scene& scene = *loaded;
     ASSERT_EQ(scene.meshes.size(), 1u);
     const pixent::Mesh &m = scene.meshes[0], &original = m_model.meshes[0];
     EXPECT_EQ(m.indices.size(), original.indices.size());
@@ -199,9 +198,10 @@ TEST_F(Draco, QuantisedPositionsDecodeWithinHalfAStep) {
 }
 
 TEST_F(Draco, GlbLoadsTheSame) {
-    pixent::Scene scene;
-    std::string error;
-    ASSERT_TRUE(pixent::load_gltf(write_glb(m_dir, m_encoded), scene, error)) << error;
+    pixent::Expected<pixent::Scene> loaded =
+        pixent::load_gltf(write_glb(m_dir, m_encoded));
+    ASSERT_TRUE(loaded) << loaded.error();
+    const pixent::Scene& scene = *loaded;
     ASSERT_EQ(scene.meshes.size(), 1u);
     EXPECT_EQ(triangles(scene.meshes[0]), triangles(m_model.meshes[0]));
 }

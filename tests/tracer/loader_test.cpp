@@ -39,8 +39,14 @@ constexpr float eps = 1e-5f;
 
 bool load(const std::string& path, pixent::Scene& scene, std::string& error,
           const pixent::LoadOptions& options = {}) {
+    pixent::Expected<pixent::Scene> loaded = pixent::load_gltf(path, options);
+    if (!loaded) {
+        error = loaded.error();
+        return false;
+    }
     error.clear();
-    return pixent::load_gltf(path, scene, error, options);
+    scene = std::move(*loaded);
+    return true;
 }
 
 pixent::Scene load_ok(const std::string& path) {
@@ -1867,12 +1873,12 @@ TEST_F(TinyGltf, DeeplyNestedJsonIsRefused) {
                    "document: its JSON nests more than 512 levels deep");
     const std::string text = "{\"asset\": {\"version\": \"2.0\"}, " +
                              one_triangle(R"({"mesh": 0})", "", nested(100000)) + "}";
+    const pixent::Expected<pixent::Scene> loaded = pixent::load_gltf_from_memory(
+        std::vector<unsigned char>(text.begin(), text.end()), m_dir.string());
+    ASSERT_FALSE(loaded);
+    EXPECT_EQ(loaded.error(), "document: its JSON nests more than 512 levels deep");
     pixent::Scene scene;
     std::string error;
-    EXPECT_FALSE(pixent::load_gltf_from_memory(
-        std::vector<unsigned char>(text.begin(), text.end()), m_dir.string(), scene,
-        error));
-    EXPECT_EQ(error, "document: its JSON nests more than 512 levels deep");
     EXPECT_TRUE(load_text(one_triangle(R"({"mesh": 0})", "", nested(100)), scene, error))
         << error;
 }

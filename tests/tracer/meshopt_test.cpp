@@ -173,31 +173,28 @@ protected:
 };
 
 TEST_F(Meshopt, RealModelLoadsBackExactly) {
-    pixent::Scene scene;
-    std::string error;
-    ASSERT_TRUE(
-        pixent::load_gltf(write_document(m_dir, encode(m_model.meshes[0])), scene, error))
-        << error;
+    pixent::Expected<pixent::Scene> loaded =
+        pixent::load_gltf(write_document(m_dir, encode(m_model.meshes[0])));
+    ASSERT_TRUE(loaded) << loaded.error();
+    const pixent::Scene& scene = *loaded;
     expect_original(scene);
 }
 
 TEST_F(Meshopt, GlbLoadsTheSame) {
-    pixent::Scene scene;
-    std::string error;
-    ASSERT_TRUE(
-        pixent::load_gltf(write_glb(m_dir, encode(m_model.meshes[0])), scene, error))
-        << error;
+    pixent::Expected<pixent::Scene> loaded =
+        pixent::load_gltf(write_glb(m_dir, encode(m_model.meshes[0])));
+    ASSERT_TRUE(loaded) << loaded.error();
+    const pixent::Scene& scene = *loaded;
     expect_original(scene);
 }
 
 // 8-bit octahedral normals: each within the encoding's step of the original direction
 // (an 8-bit component is within 1/127 of its value; the angle within about 2 degrees)
 TEST_F(Meshopt, OctahedralNormalsDecodeWithinTheirPrecision) {
-    pixent::Scene scene;
-    std::string error;
-    ASSERT_TRUE(pixent::load_gltf(write_document(m_dir, encode(m_model.meshes[0], true)),
-                                  scene, error))
-        << error;
+    pixent::Expected<pixent::Scene> loaded =
+        pixent::load_gltf(write_document(m_dir, encode(m_model.meshes[0], true)));
+    ASSERT_TRUE(loaded) << loaded.error();
+    const pixent::Scene& scene = *loaded;
     ASSERT_EQ(scene.meshes.size(), 1u);
     const pixent::Mesh &m = scene.meshes[0], &o = m_model.meshes[0];
     ASSERT_EQ(m.normals.size(), o.normals.size());

@@ -57,9 +57,10 @@ std::string difference(const RaySample& a, const RaySample& b) {
 void expect_builds_agree(const std::string& path,
                          const std::function<void(Scene&)>& edit = nullptr) {
     SCOPED_TRACE(path);
-    Scene scene;
+    Expected<Scene> loaded = load_gltf(path);
+    ASSERT_TRUE(loaded) << loaded.error();
+    Scene& scene = *loaded;
     std::string error;
-    ASSERT_TRUE(load_gltf(path, scene, error)) << error;
     if (edit)
         edit(scene);
     const auto rscene = RenderScene::create(scene, error);

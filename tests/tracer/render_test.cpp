@@ -34,8 +34,9 @@ public:
             ::testing::UnitTest::GetInstance()->current_test_info()->name());
         const std::string path = test::write_gltf(m_dir, "scene", fx);
         std::string error;
-        m_scene = Scene();
-        ASSERT_TRUE(load_gltf(path, m_scene, error)) << error;
+        Expected<Scene> loaded = load_gltf(path);
+        ASSERT_TRUE(loaded) << loaded.error();
+        m_scene = std::move(*loaded);
         if (edit)
             edit(m_scene);
         m_rscene = RenderScene::create(m_scene, error);

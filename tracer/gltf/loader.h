@@ -2,11 +2,13 @@
 // the checks of what tinygltf lets through, accessor decoding and the memory budget.
 #pragma once
 
+#include "sampler/core/expected.h"
 #include "tracer/scene.h"
 
 #include <tiny_gltf.h>
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -19,8 +21,7 @@ class MemoryBudget {
 public:
     explicit MemoryBudget(uint64_t limit) : m_limit(limit) {}
     // Reserves count * size bytes for `what`; the product is checked for 64-bit overflow
-    bool reserve(uint64_t count, uint64_t size, const std::string& what,
-                 std::string& error);
+    Status reserve(uint64_t count, uint64_t size, const std::string& what);
     uint64_t used() const { return m_used; }
 
 private:
@@ -34,7 +35,7 @@ std::string label(const char* kind, int index, const std::string& name);
 // Checks every element of the document, used by the scene or not: references, node
 // hierarchy (one parent per node, no loops, scene roots are roots), finite values,
 // bufferViews and accessors inside their buffers, camera and light parameters.
-bool validate_model(const tinygltf::Model& model, std::string& error);
+Status validate_model(const tinygltf::Model& model);
 
 // The glTF extensions the loader honours; a document that requires any other is refused.
 bool extension_supported(const std::string& name);
@@ -50,11 +51,10 @@ bool extension_read(const std::string& name);
 // decoded through OpenImageIO), else its source; -1 for none.
 int texture_image(const tinygltf::Texture& texture);
 
-// The bytes of bufferView `view`, checked to lie inside its buffer; null with `error`
-// naming `what` if they do not.
-const unsigned char* buffer_view_bytes(const tinygltf::Model& model, int view,
-                                       size_t& length, const std::string& what,
-                                       std::string& error);
+// The bytes of bufferView `view`, checked to lie inside its buffer; an error naming
+// `what` if they do not.
+Expected<std::span<const unsigned char>>
+buffer_view_bytes(const tinygltf::Model& model, int view, const std::string& what);
 
 // A primitive's KHR_draco_mesh_compression data, decoded: every attribute the extension
 // names, as floats (normalised integers divided out), and the triangles.
@@ -92,25 +92,22 @@ constexpr int kMaxJsonDepth = 512;
 // EXT_meshopt_compression: decodes every bufferView that carries it into the buffer the
 // bufferView names, making room in a fallback buffer (which the rewrite gave a
 // placeholder); checks the extension's fields first. Before validate_model.
-bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& error);
+Status decode_meshopt(tinygltf::Model& model, MemoryBudget& budget);
 
 // Whether the primitive carries KHR_draco_mesh_compression
 bool has_draco(const tinygltf::Primitive& primitive);
 // Decodes it; `components` gives the floats per element each attribute must have (3 for
 // POSITION, ...), from its accessor's type. `who` names the primitive in errors.
-bool decode_draco(const tinygltf::Model& model, const tinygltf::Primitive& primitive,
-                  const std::string& who, DracoPrimitive& out, MemoryBudget& budget,
-                  std::string& error);
+Status decode_draco(const tinygltf::Model& model, const tinygltf::Primitive& primitive,
+                    const std::string& who, DracoPrimitive& out, MemoryBudget& budget);
 
 // Decodes accessor `index` to floats, `components` per element (accessor type must
 // match), applying normalisation of integer components and sparse substitution.
-bool read_float_accessor(const tinygltf::Model& model, int index, int components,
-                         std::vector<float>& out, MemoryBudget& budget,
-                         std::string& error);
+Status read_float_accessor(const tinygltf::Model& model, int index, int components,
+                           std::vector<float>& out, MemoryBudget& budget);
 
 // Decodes an index accessor (unsigned byte, short or int scalars)
-bool read_index_accessor(const tinygltf::Model& model, int index,
-                         std::vector<uint32_t>& out, MemoryBudget& budget,
-                         std::string& error);
+Status read_index_accessor(const tinygltf::Model& model, int index,
+                           std::vector<uint32_t>& out, MemoryBudget& budget);
 
 } // namespace pixent::gltf

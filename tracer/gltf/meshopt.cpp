@@ -49,7 +49,7 @@ std::string text_member(const tinygltf::Value& ext, const char* name,
 
 } // namespace
 
-bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& error) {
+Status decode_meshopt(tinygltf::Model& model, MemoryBudget& budget) {
     // The bytes each buffer must hold for the bufferViews decoded into it
     std::vector<uint64_t> needed(model.buffers.size(), 0);
     struct Job {
@@ -63,20 +63,17 @@ bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& e
         if (it == view.extensions.end())
             continue;
         const std::string who = label("bufferView", int(i), view.name) + ": " + kMeshopt;
-        if (view.buffer < 0 || size_t(view.buffer) >= model.buffers.size()) {
-            error = who + ": buffer " + std::to_string(view.buffer) + " does not exist";
-            return false;
-        }
-        if (!it->second.IsObject()) {
-            error = who + ": not an object";
-            return false;
-        }
+        if (view.buffer < 0 || size_t(view.buffer) >= model.buffers.size())
+            return Error{who + ": buffer " + std::to_string(view.buffer) +
+                         " does not exist"};
+        if (!it->second.IsObject())
+            return Error{who + ": not an object"};
         const uint64_t end = uint64_t(view.byteOffset) + uint64_t(view.byteLength);
         needed[size_t(view.buffer)] = std::max(needed[size_t(view.buffer)], end);
         jobs.push_back({i, &it->second});
     }
     if (jobs.empty())
-        return true;
+        return {};
     // Room for the decoded bytes: a fallback buffer has none of its own (the rewrite
     // gave it a placeholder), another must already hold them
     for (size_t b = 0; b < model.buffers.size(); ++b) {
@@ -84,18 +81,16 @@ bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& e
         if (needed[b] <= data.size())
             continue;
         if (is_fallback(model.buffers[b])) {
-            if (!budget.reserve(needed[b], 1,
-                                label("buffer", int(b), model.buffers[b].name) +
-                                    " (decoded from " + kMeshopt + ")",
-                                error))
-                return false;
+            if (Status s = budget.reserve(needed[b], 1,
+                                          label("buffer", int(b), model.buffers[b].name) +
+                                              " (decoded from " + kMeshopt + ")");
+                !s)
+                return s;
             data.assign(size_t(needed[b]), 0);
-        } else {
-            error = label("buffer", int(b), model.buffers[b].name) + ": holds " +
-                    std::to_string(data.size()) + " bytes, its " + kMeshopt +
-                    " bufferViews decode to " + std::to_string(needed[b]);
-            return false;
-        }
+        } else
+            return Error{label("buffer", int(b), model.buffers[b].name) + ": holds " +
+                         std::to_string(data.size()) + " bytes, its " + kMeshopt +
+                         " bufferViews decode to " + std::to_string(needed[b])};
     }
     for (const Job& job : jobs) {
         const tinygltf::BufferView& view = model.bufferViews[job.view];
@@ -105,58 +100,45 @@ bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& e
         int64_t source = -1, offset = 0, length = 0, stride = 0, count = 0;
         if (!member(ext, "buffer", -1, source) || !member(ext, "byteOffset", 0, offset) ||
             !member(ext, "byteLength", -1, length) ||
-            !member(ext, "byteStride", -1, stride) || !member(ext, "count", -1, count)) {
-            error = who + ": needs integer buffer, byteLength, byteStride and count, and "
-                          "a non-negative byteOffset";
-            return false;
-        }
+            !member(ext, "byteStride", -1, stride) || !member(ext, "count", -1, count))
+            return Error{who +
+                         ": needs integer buffer, byteLength, byteStride and count, and "
+                         "a non-negative byteOffset"};
         const std::string mode = text_member(ext, "mode", "");
         const std::string filter = text_member(ext, "filter", "NONE");
         if (size_t(source) >= model.buffers.size() ||
             uint64_t(offset) + uint64_t(length) >
-                model.buffers[size_t(source)].data.size()) {
-            error = who + ": its data (buffer " + std::to_string(source) + ", bytes " +
-                    std::to_string(offset) + " + " + std::to_string(length) +
-                    ") lie outside the buffers";
-            return false;
-        }
+                model.buffers[size_t(source)].data.size())
+            return Error{who + ": its data (buffer " + std::to_string(source) +
+                         ", bytes " + std::to_string(offset) + " + " +
+                         std::to_string(length) + ") lie outside the buffers"};
         if (size_t(source) == size_t(view.buffer) &&
             uint64_t(offset) < view.byteOffset + view.byteLength &&
-            view.byteOffset < uint64_t(offset) + uint64_t(length)) {
-            error = who + ": its data overlap the bytes they decode to";
-            return false;
-        }
-        if (uint64_t(count) * uint64_t(stride) != uint64_t(view.byteLength)) {
-            error = who + ": count " + std::to_string(count) + " x byteStride " +
-                    std::to_string(stride) + " is not the bufferView's byteLength " +
-                    std::to_string(view.byteLength);
-            return false;
-        }
+            view.byteOffset < uint64_t(offset) + uint64_t(length))
+            return Error{who + ": its data overlap the bytes they decode to"};
+        if (uint64_t(count) * uint64_t(stride) != uint64_t(view.byteLength))
+            return Error{who + ": count " + std::to_string(count) + " x byteStride " +
+                         std::to_string(stride) + " is not the bufferView's byteLength " +
+                         std::to_string(view.byteLength)};
         const bool attributes = mode == "ATTRIBUTES";
         const bool triangles = mode == "TRIANGLES", indices = mode == "INDICES";
         if (attributes               ? stride == 0 || stride > 256 || stride % 4 != 0
             : (triangles || indices) ? stride != 2 && stride != 4
-                                     : true) {
-            error =
+                                     : true)
+            return Error{
                 who + ": mode '" + mode + "' with byteStride " + std::to_string(stride) +
                 " (ATTRIBUTES takes a multiple of 4 up to 256, TRIANGLES and INDICES 2 "
-                "or 4)";
-            return false;
-        }
-        if (triangles && count % 3 != 0) {
-            error = who + ": TRIANGLES with a count of " + std::to_string(count) +
-                    ", not a multiple of 3";
-            return false;
-        }
+                "or 4)"};
+        if (triangles && count % 3 != 0)
+            return Error{who + ": TRIANGLES with a count of " + std::to_string(count) +
+                         ", not a multiple of 3"};
         const bool filter_fits =
             filter == "NONE" ||
             (filter == "OCTAHEDRAL" && (stride == 4 || stride == 8)) ||
             (filter == "QUATERNION" && stride == 8) || filter == "EXPONENTIAL";
-        if (!filter_fits || (filter != "NONE" && !attributes)) {
-            error = who + ": filter '" + filter + "' cannot apply to mode '" + mode +
-                    "' with byteStride " + std::to_string(stride);
-            return false;
-        }
+        if (!filter_fits || (filter != "NONE" && !attributes))
+            return Error{who + ": filter '" + filter + "' cannot apply to mode '" + mode +
+                         "' with byteStride " + std::to_string(stride)};
         unsigned char* out =
             model.buffers[size_t(view.buffer)].data.data() + view.byteOffset;
         const unsigned char* in = model.buffers[size_t(source)].data.data() + offset;
@@ -167,12 +149,9 @@ bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& e
                                                     in, size_t(length))
                         : meshopt_decodeIndexSequence(out, size_t(count), size_t(stride),
                                                       in, size_t(length));
-        if (status != 0) {
-            error = who +
-                    ": its data do not decode (meshoptimizer: " + std::to_string(status) +
-                    ")";
-            return false;
-        }
+        if (status != 0)
+            return Error{who + ": its data do not decode (meshoptimizer: " +
+                         std::to_string(status) + ")"};
         if (filter == "OCTAHEDRAL")
             meshopt_decodeFilterOct(out, size_t(count), size_t(stride));
         else if (filter == "QUATERNION")
@@ -180,7 +159,7 @@ bool decode_meshopt(tinygltf::Model& model, MemoryBudget& budget, std::string& e
         else if (filter == "EXPONENTIAL")
             meshopt_decodeFilterExp(out, size_t(count), size_t(stride));
     }
-    return true;
+    return {};
 }
 
 } // namespace pixent::gltf

@@ -28,14 +28,12 @@ class Checker {
 public:
     explicit Checker(const tinygltf::Model& model) : m(model) {}
 
-    bool run(std::string& error) {
+    Status run() {
         if (!asset_and_extensions() || !buffers_and_views() || !accessors() ||
             !images_and_textures() || !materials() || !meshes() || !cameras() ||
-            !lights() || !skins() || !nodes() || !hierarchy() || !scenes()) {
-            error = m_error;
-            return false;
-        }
-        return true;
+            !lights() || !skins() || !nodes() || !hierarchy() || !scenes())
+            return Error{m_error};
+        return {};
     }
 
 private:
@@ -730,8 +728,8 @@ int texture_image(const tinygltf::Texture& texture) {
     return texture.source;
 }
 
-bool validate_model(const tinygltf::Model& model, std::string& error) {
-    return Checker(model).run(error);
+Status validate_model(const tinygltf::Model& model) {
+    return Checker(model).run();
 }
 
 } // namespace pixent::gltf

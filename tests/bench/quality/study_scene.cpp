@@ -34,10 +34,11 @@ Expected<std::unique_ptr<StudyScene>> load_study_scene(const std::string& path, 
     auto s = std::make_unique<StudyScene>();
     s->path = path;
     s->name = fs::path(path).stem().string();
-    s->scene = std::make_unique<Scene>();
+    Expected<Scene> loaded = load_gltf(path);
+    if (!loaded)
+        return Error{path + ": " + loaded.error()};
+    s->scene = std::make_unique<Scene>(std::move(*loaded));
     std::string error;
-    if (!load_gltf(path, *s->scene, error))
-        return Error{path + ": " + error};
     auto camera = select_camera(*s->scene, "", float(width) / float(height), error);
     if (!camera)
         return Error{path + ": " + error};
