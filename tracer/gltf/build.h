@@ -52,7 +52,6 @@ Texture make_texture(const tinygltf::Image& image, int source_channels, bool srg
 // Mesh primitives
 
 // Geometry of one glTF primitive in its mesh's space, decoded once per mesh
-
 struct LocalPrimitive {
     // 3, 3, 2, 2, 3 floats per vertex
     std::vector<float> positions, normals, uvs, uvs1, colours;

@@ -121,6 +121,11 @@ std::string percent_decode(const std::string& uri) {
     return out;
 }
 
+// Reserves the bytes a width x height image implies
+Status reserve_texels(LoadContext& ctx, int width, int height, const std::string& who) {
+    return ctx.budget->reserve(uint64_t(width) * uint64_t(height), texel_bytes, who);
+}
+
 // sRGB transfer function inverse (IEC 61966-2-1)
 float srgb_to_linear(float c) {
     return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
@@ -175,12 +180,9 @@ bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
     if (!ext.empty())
         in = OIIO::ImageInput::open("image." + ext, nullptr, &reader);
     if (in) {
-        const OIIO::ImageSpec& spec = in->spec();
-        if (Status s = ctx.budget->reserve(uint64_t(spec.width) * uint64_t(spec.height),
-                                           texel_bytes, who);
-            !s)
+        if (Status s = reserve_texels(ctx, in->spec().width, in->spec().height, who); !s)
             return refuse(s);
-        ctx.source_channels[index] = spec.nchannels;
+        ctx.source_channels[index] = in->spec().nchannels;
     } else {
         (void)OIIO::geterror();
     }
@@ -189,13 +191,9 @@ bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
     if (tinygltf::LoadImageData(image, index, &stb_error, &stb_warning, req_width,
                                 req_height, bytes, size, nullptr) &&
         !image->image.empty()) {
-        if (in)
-            return true;
-        if (Status s = ctx.budget->reserve(
-                uint64_t(image->width) * uint64_t(image->height), texel_bytes, who);
-            !s)
-            return refuse(s);
-        return true;
+        // Reserve its texels where OpenImageIO did not read its header
+        Status s = in ? Status() : reserve_texels(ctx, image->width, image->height, who);
+        return s ? true : refuse(s);
     }
     Status decoded = in ? decode_with_oiio(*in, *image, who)
                         : Status(Error{who +
@@ -221,12 +219,9 @@ Status load_external_image(tinygltf::Image& image, int index, const std::string&
     if (!in)
         return Error{who + ": cannot read '" + image.uri +
                      "': " + first_line(OIIO::geterror())};
-    const OIIO::ImageSpec& spec = in->spec();
-    if (Status s = ctx.budget->reserve(uint64_t(spec.width) * uint64_t(spec.height),
-                                       texel_bytes, who);
-        !s)
+    if (Status s = reserve_texels(ctx, in->spec().width, in->spec().height, who); !s)
         return s;
-    ctx.source_channels[index] = spec.nchannels;
+    ctx.source_channels[index] = in->spec().nchannels;
     return decode_with_oiio(*in, image, who);
 }
 
