@@ -47,18 +47,18 @@ class CompressedBoxTest : public ::testing::Test {
 protected:
     void SetUp() override {
         m_dir = pixent::test::scratch_dir();
-        std::string error;
-        ASSERT_TRUE(pixent::load_gltf(
-            repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf").string(), m_model, error))
-            << error;
+        pixent::Expected<pixent::Scene> loaded = pixent::load_gltf(
+            repo("data/gltf/BoxTextured/glTF/BoxTextured.gltf").string());
+        ASSERT_TRUE(loaded) << loaded.error();
+        m_model = std::move(*loaded);
         ASSERT_EQ(m_model.meshes.size(), 1u);
     }
 
     // The document fails to load with one line that holds `message_part`
     void expect_failure(const std::string& path, const std::string& message_part) {
-        pixent::Scene scene;
-        std::string error;
-        EXPECT_FALSE(pixent::load_gltf(path, scene, error));
+        pixent::Expected<pixent::Scene> loaded = pixent::load_gltf(path);
+        EXPECT_FALSE(loaded);
+        const std::string error = loaded ? std::string() : loaded.error();
         EXPECT_NE(error.find(message_part), std::string::npos) << error;
         EXPECT_EQ(error.find('\n'), std::string::npos) << error;
     }
