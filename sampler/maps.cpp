@@ -388,7 +388,7 @@ void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& 
 
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
                                    int criterion, const MapsRowSink& sink,
-                                   const ProgressFn& progress) {
+                                   const Progress& progress) {
     if (Status s = options.validate(); !s)
         return Error{reader.path() + ": " + s.error()};
     if (criterion >= kMapChannelCount)
@@ -531,7 +531,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
 }
 
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
-                            const ProgressFn& progress) {
+                            const Progress& progress) {
     DeepReaderOptions reader_options;
     reader_options.max_memory = options.max_memory;
     for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})

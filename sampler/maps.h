@@ -4,6 +4,7 @@
 
 #include "sampler/core/expected.h"
 #include "sampler/core/huge_pages.h"
+#include "sampler/core/progress.h"
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/exr_output.h"
 #include "sampler/measures.h"
@@ -115,13 +116,12 @@ struct MapsSummary {
 // with kMapChannelCount floats a pixel.
 using MapsRowSink =
     std::function<Status(int y_begin, int y_end, std::span<const float> rows)>;
-using ProgressFn = std::function<void(double fraction)>;
 
 // Reads the deep file once and computes every map, in parallel over chunks and pixels.
 // The result does not depend on the thread count.
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
                                    int criterion, const MapsRowSink& sink,
-                                   const ProgressFn& progress = {});
+                                   const Progress& progress = {});
 
 // The maps of a deep file held in memory (the plugin, tests). A 1080p image's maps are
 // 265 MiB, filled once: huge pages.
@@ -130,7 +130,7 @@ struct Maps {
     HugePageVector<float> pixels; // pixel-interleaved, kMapChannelCount floats a pixel
 };
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
-                            const ProgressFn& progress = {});
+                            const Progress& progress = {});
 
 // The maps image: float channels of docs/file-formats.md section 4 and the header
 // attributes (options in force, HT/HI). The maps file and the plugin both use it.

@@ -40,8 +40,8 @@ Imath::M44f ViewCamera::world_to_ndc() const {
     return world_to_camera() * p;
 }
 
-std::optional<Camera> select_camera(const Scene& scene, const std::string& spec,
-                                    float aspect, std::string& error) {
+Expected<Camera> select_camera(const Scene& scene, const std::string& spec,
+                               float aspect) {
     if (spec.empty()) {
         if (!scene.cameras.empty())
             return scene.cameras.front();
@@ -50,18 +50,15 @@ std::optional<Camera> select_camera(const Scene& scene, const std::string& spec,
     int index = -1;
     auto [end, ec] = std::from_chars(spec.data(), spec.data() + spec.size(), index);
     if (ec == std::errc() && end == spec.data() + spec.size()) {
-        if (index < 0 || size_t(index) >= scene.cameras.size()) {
-            error = "no camera " + spec + " (the scene has " +
-                    std::to_string(scene.cameras.size()) + ")";
-            return std::nullopt;
-        }
+        if (index < 0 || size_t(index) >= scene.cameras.size())
+            return Error{"no camera " + spec + " (the scene has " +
+                         std::to_string(scene.cameras.size()) + ")"};
         return scene.cameras[size_t(index)];
     }
     for (const Camera& c : scene.cameras)
         if (c.name == spec)
             return c;
-    error = "no camera named '" + spec + "'";
-    return std::nullopt;
+    return Error{"no camera named '" + spec + "'"};
 }
 
 } // namespace pixent

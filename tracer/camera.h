@@ -2,9 +2,9 @@
 // matrices the deep file records.
 #pragma once
 
+#include "sampler/core/expected.h"
 #include "tracer/scene.h"
 
-#include <optional>
 #include <string>
 
 namespace pixent {
@@ -33,8 +33,8 @@ private:
 };
 
 // The camera named by `spec`: "" = the scene's first camera (or
-// default_camera when it has none), a number = that index, else a name.
-std::optional<Camera> select_camera(const Scene& scene, const std::string& spec,
-                                    float aspect, std::string& error);
+// default_camera when it has none), a number = that index, else a name. The message
+// names no file: the caller names the scene.
+Expected<Camera> select_camera(const Scene& scene, const std::string& spec, float aspect);
 
 } // namespace pixent

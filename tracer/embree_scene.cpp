@@ -38,15 +38,12 @@ void EmbreeDevice::on_error(void* user, RTCError code, const char* message) {
                         (message && *message ? std::string(": ") + message : "");
 }
 
-std::unique_ptr<EmbreeDevice> EmbreeDevice::create(const std::string& config,
-                                                   std::string& error) {
+Expected<std::unique_ptr<EmbreeDevice>> EmbreeDevice::create(const std::string& config) {
     std::unique_ptr<EmbreeDevice> device(new EmbreeDevice);
     device->m_device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
-    if (!device->m_device) {
-        error = std::string("Embree: cannot create a device: ") +
-                error_name(rtcGetDeviceError(nullptr));
-        return nullptr;
-    }
+    if (!device->m_device)
+        return Error{std::string("Embree: cannot create a device: ") +
+                     error_name(rtcGetDeviceError(nullptr))};
     rtcSetDeviceErrorFunction(device->m_device, &EmbreeDevice::on_error, device.get());
     return device;
 }
@@ -102,8 +99,8 @@ void EmbreeScene::alpha_filter(const RTCFilterFunctionNArguments* args) {
     }
 }
 
-std::unique_ptr<EmbreeScene> EmbreeScene::create(std::shared_ptr<EmbreeDevice> device,
-                                                 const Scene& scene, std::string& error) {
+Expected<std::unique_ptr<EmbreeScene>>
+EmbreeScene::create(std::shared_ptr<EmbreeDevice> device, const Scene& scene) {
     std::unique_ptr<EmbreeScene> owner(new EmbreeScene);
     owner->m_device = device;
     RTCDevice dev = device->handle();
@@ -139,9 +136,8 @@ std::unique_ptr<EmbreeScene> EmbreeScene::create(std::shared_ptr<EmbreeDevice> d
         rtcReleaseGeometry(geom);
     }
     rtcCommitScene(owner->m_scene);
-    error = device->error();
-    if (!error.empty())
-        return nullptr;
+    if (std::string error = device->error(); !error.empty())
+        return Error{error};
     return owner;
 }
 

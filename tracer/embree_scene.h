@@ -5,6 +5,7 @@
 // calls need no checks and the owner reports the error once.
 #pragma once
 
+#include "sampler/core/expected.h"
 #include "tracer/scene.h"
 
 #include <embree3/rtcore.h>
@@ -19,8 +20,7 @@ namespace pixent {
 class EmbreeDevice {
 public:
     // `config` is Embree's device configuration string ("" = defaults).
-    static std::unique_ptr<EmbreeDevice> create(const std::string& config,
-                                                std::string& error);
+    static Expected<std::unique_ptr<EmbreeDevice>> create(const std::string& config);
     ~EmbreeDevice();
     EmbreeDevice(const EmbreeDevice&) = delete;
     EmbreeDevice& operator=(const EmbreeDevice&) = delete;
@@ -42,8 +42,9 @@ private:
 // geometry ID of mesh k is k.
 class EmbreeScene {
 public:
-    static std::unique_ptr<EmbreeScene> create(std::shared_ptr<EmbreeDevice> device,
-                                               const Scene& scene, std::string& error);
+    // Fails with the first error Embree reported.
+    static Expected<std::unique_ptr<EmbreeScene>>
+    create(std::shared_ptr<EmbreeDevice> device, const Scene& scene);
     ~EmbreeScene();
     EmbreeScene(const EmbreeScene&) = delete;
     EmbreeScene& operator=(const EmbreeScene&) = delete;

@@ -17,24 +17,17 @@ RayRequest uniform_rays(uint32_t spp) {
     return [spp](int, int) { return PixelRays{0, spp}; };
 }
 
-std::optional<RenderStats> render(const RenderScene& scene, const Camera& camera,
-                                  const RenderOptions& options, const RayRequest& request,
-                                  const RowSink& sink, const Progress& progress,
-                                  std::string& error) {
-    if (options.width <= 0 || options.height <= 0) {
-        error = "width and height must be positive (got " +
-                std::to_string(options.width) + "x" + std::to_string(options.height) +
-                ")";
-        return std::nullopt;
-    }
-    if (options.integrator.max_depth < 0) {
-        error = "max depth must not be negative";
-        return std::nullopt;
-    }
-    if (!(camera.yfov > 0 && camera.yfov < 3.14159f)) {
-        error = "camera '" + camera.name + "': yfov must be in (0, pi)";
-        return std::nullopt;
-    }
+Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
+                             const RenderOptions& options, const RayRequest& request,
+                             const RowSink& sink, const Progress& progress) {
+    if (options.width <= 0 || options.height <= 0)
+        return Error{"width and height must be positive (got " +
+                     std::to_string(options.width) + "x" +
+                     std::to_string(options.height) + ")"};
+    if (options.integrator.max_depth < 0)
+        return Error{"max depth must not be negative"};
+    if (!(camera.yfov > 0 && camera.yfov < 3.14159f))
+        return Error{"camera '" + camera.name + "': yfov must be in (0, pi)"};
     const auto start = std::chrono::steady_clock::now();
     const ViewCamera view(camera, options.width, options.height);
     const int width = options.width, height = options.height;
@@ -46,7 +39,7 @@ std::optional<RenderStats> render(const RenderScene& scene, const Camera& camera
 
     tbb::enumerable_thread_specific<RayCounts> counts;
     std::atomic<bool> failed{false};
-    std::string sink_error;
+    Status sink_status;
     int next_block = 0;
     int done_blocks = 0;
 
@@ -102,63 +95,25 @@ std::optional<RenderStats> render(const RenderScene& scene, const Camera& camera
                 tbb::filter_mode::serial_in_order, [&](std::shared_ptr<RowBlock> block) {
                     if (failed.load())
                         return;
-                    if (sink && !sink(*block, sink_error)) {
-                        failed = true;
-                        return;
+                    if (sink) {
+                        if (Status s = sink(*block); !s) {
+                            sink_status = std::move(s);
+                            failed = true;
+                            return;
+                        }
                     }
                     ++done_blocks;
                     if (progress)
                         progress(double(done_blocks) / double(nblocks));
                 }));
-    if (failed) {
-        error = sink_error;
-        return std::nullopt;
-    }
+    if (failed)
+        return Error{sink_status.error()};
     RenderStats stats;
     for (const RayCounts& c : counts)
         stats.rays += c;
     stats.seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return stats;
-}
-
-FlatImage::FlatImage(int width, int height)
-    : m_width(width), m_height(height), m_sum(size_t(width) * size_t(height) * 3, 0.0),
-      m_count(size_t(width) * size_t(height), 0) {}
-
-void FlatImage::add(const RowBlock& block) {
-    for (int y = block.y_begin; y < block.y_end; ++y)
-        for (int x = 0; x < block.width; ++x) {
-            const size_t p = size_t(y) * size_t(m_width) + size_t(x);
-            for (const RaySample* s = block.begin(x, y); s != block.end(x, y); ++s) {
-                m_sum[3 * p] += s->radiance.x;
-                m_sum[3 * p + 1] += s->radiance.y;
-                m_sum[3 * p + 2] += s->radiance.z;
-                ++m_count[p];
-            }
-        }
-}
-
-Imath::V3f FlatImage::mean(int x, int y) const {
-    const size_t p = size_t(y) * size_t(m_width) + size_t(x);
-    if (m_count[p] == 0)
-        return Imath::V3f(0.0f);
-    const double n = m_count[p];
-    return Imath::V3f(float(m_sum[3 * p] / n), float(m_sum[3 * p + 1] / n),
-                      float(m_sum[3 * p + 2] / n));
-}
-
-std::vector<float> FlatImage::pixels() const {
-    std::vector<float> out(size_t(m_width) * size_t(m_height) * 3);
-    for (int y = 0; y < m_height; ++y)
-        for (int x = 0; x < m_width; ++x) {
-            const Imath::V3f m = mean(x, y);
-            const size_t p = size_t(y) * size_t(m_width) + size_t(x);
-            out[3 * p] = m.x;
-            out[3 * p + 1] = m.y;
-            out[3 * p + 2] = m.z;
-        }
-    return out;
 }
 
 } // namespace pixent

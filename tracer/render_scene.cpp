@@ -7,15 +7,17 @@
 
 namespace pixent {
 
-std::unique_ptr<RenderScene> RenderScene::create(const Scene& scene, std::string& error) {
+Expected<std::unique_ptr<RenderScene>> RenderScene::create(const Scene& scene) {
     std::unique_ptr<RenderScene> rs(new RenderScene);
     rs->m_scene = &scene;
-    rs->m_device = EmbreeDevice::create("", error);
-    if (!rs->m_device)
-        return nullptr;
-    rs->m_rtc = EmbreeScene::create(rs->m_device, scene, error);
-    if (!rs->m_rtc)
-        return nullptr;
+    auto device = EmbreeDevice::create("");
+    if (!device)
+        return Error{device.error()};
+    rs->m_device = std::move(*device);
+    auto rtc = EmbreeScene::create(rs->m_device, scene);
+    if (!rtc)
+        return Error{rtc.error()};
+    rs->m_rtc = std::move(*rtc);
 
     // Every triangle's unit normal, made once: a hit reads it instead of making it
     rs->m_face_normals.resize(scene.meshes.size());

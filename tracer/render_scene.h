@@ -2,6 +2,7 @@
 // triangles, chosen by power) and its face normals.
 #pragma once
 
+#include "sampler/core/expected.h"
 #include "tracer/embree_scene.h"
 #include "tracer/scene.h"
 
@@ -15,8 +16,9 @@ namespace pixent {
 // The scene prepared for tracing: the Embree scene and the emitter table.
 class RenderScene {
 public:
-    // `scene` must outlive the RenderScene.
-    static std::unique_ptr<RenderScene> create(const Scene& scene, std::string& error);
+    // `scene` must outlive the RenderScene. Fails with Embree's message, which names
+    // no file: the caller names the scene.
+    static Expected<std::unique_ptr<RenderScene>> create(const Scene& scene);
 
     const Scene& scene() const { return *m_scene; }
     RTCScene rtc() const { return m_rtc->handle(); }

@@ -1,15 +1,16 @@
 #include "tracer/tracer.h"
 
+#include "sampler/core/output_file.h"
+#include "sampler/format/deep_rays.h"
 #include "sampler/format/deep_reader.h"
 #include "tracer/camera.h"
-#include "tracer/output_file.h"
+#include "tracer/flat_image.h"
 
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
 
 #include <filesystem>
-#include <future>
 
 namespace fs = std::filesystem;
 
@@ -88,13 +89,13 @@ Status inherit_from_deep(const std::string& deep_path, TraceSettings& s) {
     s.height = r.height();
 
     const Imf::Header& h = r.header();
-    const auto* scene = find<Imf::StringAttribute>(h, "pixent:scene");
-    const auto* seed = find<Imf::IntAttribute>(h, "pixent:seed");
-    const auto* camera = find<Imf::StringAttribute>(h, "pixent:camera");
+    const auto* scene = find<Imf::StringAttribute>(h, deep_attribute::kScene);
+    const auto* seed = find<Imf::IntAttribute>(h, deep_attribute::kSeed);
+    const auto* camera = find<Imf::StringAttribute>(h, deep_attribute::kCamera);
     if (!scene || !seed || !camera)
-        return Error{deep_path +
-                     ": not a pixent ray file: no pixent:scene, pixent:seed or "
-                     "pixent:camera attribute"};
+        return Error{deep_path + ": not a pixent ray file: no " + deep_attribute::kScene +
+                     ", " + deep_attribute::kSeed + " or " + deep_attribute::kCamera +
+                     " attribute"};
     if (s.scene.empty())
         s.scene = scene->value();
     else if (scene_identity(s.scene) != scene->value())
@@ -105,13 +106,13 @@ Status inherit_from_deep(const std::string& deep_path, TraceSettings& s) {
     s.seed = uint32_t(seed->value());
     if (s.camera.empty() && camera->value() != "default")
         s.camera = camera->value();
-    if (const auto* depth = find<Imf::IntAttribute>(h, "pixent:max_depth")) {
+    if (const auto* depth = find<Imf::IntAttribute>(h, deep_attribute::kMaxDepth)) {
         if (s.max_depth && *s.max_depth != depth->value())
             return differs("max depth", std::to_string(*s.max_depth),
                            std::to_string(depth->value()));
         s.max_depth = depth->value();
     }
-    if (const auto* bg = find<Imf::V3fAttribute>(h, "pixent:background")) {
+    if (const auto* bg = find<Imf::V3fAttribute>(h, deep_attribute::kBackground)) {
         if (s.background && *s.background != bg->value())
             return differs("background", rgb_text(*s.background), rgb_text(bg->value()));
         s.background = bg->value();
@@ -127,7 +128,7 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     std::error_code ec;
     if (!fs::exists(settings.scene, ec))
         return Error{settings.scene + ": no such file"};
-    std::string error;
+    std::string error; // the glTF loader's
     LoadOptions load;
     load.max_memory = settings.max_memory;
     if (!load_gltf(settings.scene, t->m_scene, error, load))
@@ -135,9 +136,9 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
 
     int width = settings.width, height = settings.height;
     const float wanted = width > 0 && height > 0 ? float(width) / float(height) : 1.0f;
-    auto camera = select_camera(t->m_scene, settings.camera, wanted, error);
+    auto camera = select_camera(t->m_scene, settings.camera, wanted);
     if (!camera)
-        return Error{settings.scene + ": " + error};
+        return Error{settings.scene + ": " + camera.error()};
     t->m_camera = *camera;
     t->m_camera_name = camera_identity(t->m_scene, *camera, settings.camera);
     const float aspect = camera->aspect > 0 ? camera->aspect : 1.0f;
@@ -157,9 +158,10 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
                      std::to_string(height) +
                      " pixels needs more memory than the limit allows"};
 
-    t->m_render_scene = RenderScene::create(t->m_scene, error);
-    if (!t->m_render_scene)
-        return Error{settings.scene + ": " + error};
+    auto render_scene = RenderScene::create(t->m_scene);
+    if (!render_scene)
+        return Error{settings.scene + ": " + render_scene.error()};
+    t->m_render_scene = std::move(*render_scene);
     if (!settings.background && !t->m_render_scene->has_lights()) {
         t->m_settings.background = Imath::V3f(1.0f);
         t->m_warnings.push_back(settings.scene +
@@ -179,45 +181,49 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     return t;
 }
 
-Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
-                                          const Progress& progress) const {
-    const int width = m_options.width, height = m_options.height;
-    const size_t pixels = size_t(width) * size_t(height);
-    RenderOptions options = m_options;
-    PassStats stats;
+namespace {
 
-    // The rays already traced, kept from the file being resumed.
-    std::unique_ptr<DeepReader> kept;
-    std::vector<uint32_t> have(pixels, 0);
-    if (!pass.resume.empty()) {
-        DeepReaderOptions reader_options;
-        reader_options.max_memory = m_settings.max_memory;
-        auto reader = DeepReader::open(pass.resume, reader_options);
-        if (!reader)
-            return Error{reader.error()};
-        kept = std::move(*reader);
-        const auto* camera = find<Imf::StringAttribute>(kept->header(), "pixent:camera");
-        if (!camera || camera->value() != m_camera_name)
-            return Error{pass.resume + ": camera '" + m_camera_name +
-                         "' differs from the '" +
-                         (camera ? camera->value() : std::string()) +
-                         "' this file was traced with"};
-        if (kept->width() != width || kept->height() != height)
-            return Error{pass.resume + ": resolution " + std::to_string(kept->width()) +
-                         "x" + std::to_string(kept->height()) + " differs from " +
-                         std::to_string(width) + "x" + std::to_string(height)};
-        DeepChunk chunk;
-        for (int i = 0; i < kept->chunk_count(); ++i) {
-            if (Status s = kept->read_chunk_counts(i, chunk); !s)
-                return Error{s.error()};
-            const size_t first = size_t(chunk.y_begin) * size_t(width);
-            for (size_t p = 0; p < chunk.pixel_count(); ++p) {
-                have[first + p] = uint32_t(chunk.offsets[p + 1] - chunk.offsets[p]);
-                stats.kept += have[first + p];
-            }
-        }
-        options.rows_per_block = kept->rows_per_chunk();
-    }
+// The rays already traced, kept from the file being resumed: its reader, and each
+// pixel's count.
+struct Resumed {
+    std::optional<DeepRayReader> reader;
+    std::vector<uint32_t> have;
+    uint64_t kept = 0;
+};
+
+Expected<Resumed> read_resumed(const std::string& path, uint64_t max_memory,
+                               const std::string& camera_name, int width, int height) {
+    Resumed resumed;
+    resumed.have.assign(size_t(width) * size_t(height), 0);
+    if (path.empty())
+        return resumed;
+    auto reader = DeepRayReader::open(path, max_memory);
+    if (!reader)
+        return Error{reader.error()};
+    const auto* camera =
+        find<Imf::StringAttribute>(reader->header(), deep_attribute::kCamera);
+    if (!camera || camera->value() != camera_name)
+        return Error{path + ": camera '" + camera_name + "' differs from the '" +
+                     (camera ? camera->value() : std::string()) +
+                     "' this file was traced with"};
+    if (reader->width() != width || reader->height() != height)
+        return Error{path + ": resolution " + std::to_string(reader->width()) + "x" +
+                     std::to_string(reader->height()) + " differs from " +
+                     std::to_string(width) + "x" + std::to_string(height)};
+    auto have = reader->read_counts();
+    if (!have)
+        return Error{have.error()};
+    resumed.have = std::move(*have);
+    for (uint32_t n : resumed.have)
+        resumed.kept += n;
+    resumed.reader.emplace(std::move(*reader));
+    return resumed;
+}
+
+// Each pixel's new rays: from the ones it has to the map's count, or the uniform one.
+Expected<RayRequest> pixel_requests(const Tracer::Pass& pass,
+                                    const std::vector<uint32_t>& have, int width) {
+    const size_t pixels = have.size();
     if (pass.targets) {
         if (pass.targets->size() != pixels)
             return Error{"sample-count map has " + std::to_string(pass.targets->size()) +
@@ -230,126 +236,154 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
                              std::to_string(p / width) + "), which already has " +
                              std::to_string(have[p])};
     }
-    const RayRequest request = [&](int x, int y) {
+    const std::vector<uint32_t>* targets = pass.targets;
+    const uint32_t spp = pass.spp;
+    return RayRequest([&have, targets, spp, width](int x, int y) {
         const size_t p = size_t(y) * size_t(width) + size_t(x);
-        const uint32_t target = pass.targets ? (*pass.targets)[p] : pass.spp;
+        const uint32_t target = targets ? (*targets)[p] : spp;
         return PixelRays{have[p], target > have[p] ? target - have[p] : 0};
-    };
+    });
+}
 
-    std::string error;
-    std::unique_ptr<DeepWriter> deep;
-    if (!pass.deep.empty()) {
-        const ViewCamera view(m_camera, width, height);
-        DeepFileInfo info;
-        info.spp = pass.targets ? 0 : int(pass.spp);
-        info.seed = m_options.integrator.seed;
-        info.scene = scene_identity(m_settings.scene);
-        info.camera = m_camera_name;
-        info.max_depth = m_options.integrator.max_depth;
-        info.background = m_options.integrator.background;
-        info.world_to_camera = view.world_to_camera();
-        info.world_to_ndc = view.world_to_ndc();
-        deep =
-            DeepWriter::create(pass.deep, width, height, info, pass.compression, error);
-        if (!deep)
-            return Error{pass.deep + ": " + error};
+// Every kept ray of each pixel first (front to back, as the file holds them), then the
+// new ones, numbered after them so that ties in Z keep the sequence's order.
+void merge_rows(const RowBlock& kept, const RowBlock& traced, RowBlock& merged) {
+    merged.y_begin = traced.y_begin;
+    merged.y_end = traced.y_end;
+    merged.width = traced.width;
+    merged.offsets.assign(1, 0);
+    merged.samples.clear();
+    auto append = [&merged](const RowBlock& b, size_t p) {
+        merged.samples.insert(merged.samples.end(),
+                              b.samples.begin() + ptrdiff_t(b.offsets[p]),
+                              b.samples.begin() + ptrdiff_t(b.offsets[p + 1]));
+    };
+    for (size_t p = 0; p + 1 < traced.offsets.size(); ++p) {
+        append(kept, p);
+        append(traced, p);
+        merged.offsets.push_back(merged.samples.size());
+    }
+}
+
+// What the render's blocks go to: merged with the kept rays, into the flat image and
+// the deep file.
+class PassSink {
+public:
+    PassSink(const Tracer::Pass& pass, const std::string& scene, DeepRayReader* kept,
+             FlatImage& flat, DeepWriter* deep)
+        : m_pass(pass), m_scene(scene), m_kept(kept), m_flat(flat), m_deep(deep) {}
+
+    Status operator()(const RowBlock& block) {
+        if (m_pass.stop && m_pass.stop->load())
+            return Error{m_scene + ": interrupted"};
+        const RowBlock* out = &block;
+        if (m_kept) {
+            if (Status s = m_kept->read_rows(block.y_begin / m_kept->rows_per_chunk(),
+                                             m_kept_rows);
+                !s)
+                return s;
+            merge_rows(m_kept_rows, block, m_merged);
+            out = &m_merged;
+        }
+        m_flat.add(*out);
+        return m_deep ? m_deep->write(*out) : Status();
     }
 
+private:
+    const Tracer::Pass& m_pass;
+    const std::string& m_scene;
+    DeepRayReader* m_kept;
+    FlatImage& m_flat;
+    DeepWriter* m_deep;
+    RowBlock m_kept_rows, m_merged;
+};
+
+// The deep file's commit (fsync, rename, fsync of the folder) waits on the disk, and a
+// rename over an old file of 130 MB frees its blocks for 0.1 s: the flat image is
+// encoded meanwhile, and committed after it. Both appear or neither.
+Status commit_outputs(DeepWriter* deep, const std::string& deep_path,
+                      const std::string& image_path, const FlatImage& flat) {
+    PendingOutput first;
+    if (deep) {
+        if (Status s = deep->close(); !s)
+            return s;
+        first.path = deep_path;
+        first.commit = [deep] { return deep->commit(); };
+    }
+    return commit_in_order(first, [&]() -> Expected<PendingOutput> {
+        if (image_path.empty())
+            return PendingOutput{};
+        return write_flat_image_uncommitted(image_path, flat);
+    });
+}
+
+} // namespace
+
+Expected<std::unique_ptr<DeepWriter>> Tracer::open_deep(const Pass& pass) const {
+    if (pass.deep.empty())
+        return std::unique_ptr<DeepWriter>();
+    const ViewCamera view(m_camera, m_options.width, m_options.height);
+    DeepFileInfo info;
+    info.spp = pass.targets ? 0 : int(pass.spp);
+    info.seed = m_options.integrator.seed;
+    info.scene = scene_identity(m_settings.scene);
+    info.camera = m_camera_name;
+    info.max_depth = m_options.integrator.max_depth;
+    info.background = m_options.integrator.background;
+    info.world_to_camera = view.world_to_camera();
+    info.world_to_ndc = view.world_to_ndc();
+    return DeepWriter::create(pass.deep, m_options.width, m_options.height, info,
+                              pass.compression);
+}
+
+Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
+                                          const Progress& progress) const {
+    const int width = m_options.width, height = m_options.height;
+    RenderOptions options = m_options;
+    PassStats stats;
+
+    // Read the resumed rays
+    auto resumed =
+        read_resumed(pass.resume, m_settings.max_memory, m_camera_name, width, height);
+    if (!resumed)
+        return Error{resumed.error()};
+    DeepRayReader* kept = resumed->reader ? &*resumed->reader : nullptr;
+    if (kept)
+        options.rows_per_block = kept->rows_per_chunk();
+    stats.kept = resumed->kept;
+
+    // Ask each pixel for its missing rays
+    auto request = pixel_requests(pass, resumed->have, width);
+    if (!request)
+        return Error{request.error()};
+
+    // Open the deep file
+    auto deep = open_deep(pass);
+    if (!deep)
+        return Error{deep.error()};
+
+    // Render into the flat image and the deep file
     FlatImage flat(width, height);
-    std::string failed_file;
-    DeepChunk chunk;
-    RowBlock merged;
-    const RowSink sink = [&](const RowBlock& block, std::string& err) {
-        if (pass.stop && pass.stop->load()) {
-            err = "interrupted";
-            return false;
-        }
-        const RowBlock* out = &block;
-        if (kept) {
-            // Every kept ray first (front to back, as the file holds them), then the new
-            // ones, numbered after them so that ties in Z keep the sequence's order.
-            const int index = block.y_begin / kept->rows_per_chunk();
-            if (Status s = kept->read_chunk(index, chunk); !s) {
-                err = s.error();
-                failed_file = pass.resume;
-                return false;
-            }
-            merged.y_begin = block.y_begin;
-            merged.y_end = block.y_end;
-            merged.width = block.width;
-            merged.offsets.assign(1, 0);
-            merged.samples.clear();
-            const auto& c = chunk.channels;
-            for (size_t p = 0; p + 1 < block.offsets.size(); ++p) {
-                for (uint64_t s = chunk.offsets[p]; s < chunk.offsets[p + 1]; ++s) {
-                    RaySample r;
-                    const float a = c[int(DeepChannel::A)][s];
-                    // The colour is R/A (docs/file-formats.md section 2).
-                    const float scale = a > 0 ? a : 1.0f;
-                    r.radiance = Imath::V3f(c[int(DeepChannel::R)][s] / scale,
-                                            c[int(DeepChannel::G)][s] / scale,
-                                            c[int(DeepChannel::B)][s] / scale);
-                    r.z = c[int(DeepChannel::Z)][s];
-                    r.distance = c[int(DeepChannel::Distance)][s];
-                    r.normal =
-                        Imath::V3f(c[int(DeepChannel::NX)][s], c[int(DeepChannel::NY)][s],
-                                   c[int(DeepChannel::NZ)][s]);
-                    r.cos = c[int(DeepChannel::Cos)][s];
-                    r.index = uint32_t(s - chunk.offsets[p]);
-                    merged.samples.push_back(r);
-                }
-                merged.samples.insert(merged.samples.end(),
-                                      block.samples.begin() + ptrdiff_t(block.offsets[p]),
-                                      block.samples.begin() +
-                                          ptrdiff_t(block.offsets[p + 1]));
-                merged.offsets.push_back(merged.samples.size());
-            }
-            out = &merged;
-        }
-        flat.add(*out);
-        if (deep && !deep->write(*out, err)) {
-            failed_file = pass.deep;
-            return false;
-        }
-        return true;
+    PassSink pass_sink(pass, m_settings.scene, kept, flat, deep->get());
+    bool sink_failed = false;
+    const RowSink sink = [&](const RowBlock& block) {
+        Status s = pass_sink(block);
+        sink_failed = !s;
+        return s;
     };
     const auto render_stats =
-        render(*m_render_scene, m_camera, options, request, sink, progress, error);
+        render(*m_render_scene, m_camera, options, *request, sink, progress);
     if (!render_stats)
-        return Error{(failed_file.empty() ? m_settings.scene : failed_file) + ": " +
-                     error};
+        return Error{sink_failed ? render_stats.error()
+                                 : m_settings.scene + ": " + render_stats.error()};
     stats.render = *render_stats;
     stats.traced = render_stats->rays.camera;
     if (pass.stop && pass.stop->load())
         return Error{m_settings.scene + ": interrupted"};
-    // The deep file's commit (fsync, rename, fsync of the folder) waits on the disk,
-    // and a rename over an old file of 130 MB frees its blocks for 0.1 s: the flat image
-    // is encoded meanwhile, and committed after it. A flat image that fails takes the
-    // new deep file with it.
-    if (deep && !deep->close(error))
-        return Error{pass.deep + ": " + error};
-    std::string deep_error;
-    std::future<bool> deep_committed;
-    if (deep)
-        deep_committed = std::async(std::launch::async, [&deep, &deep_error] {
-            return deep->commit(deep_error);
-        });
-    std::string flat_tmp;
-    if (!pass.image.empty())
-        flat_tmp = write_flat_image_uncommitted(pass.image, flat, error);
-    if (deep_committed.valid() && !deep_committed.get()) {
-        std::error_code ec;
-        if (!flat_tmp.empty())
-            fs::remove(flat_tmp, ec);
-        return Error{pass.deep + ": " + deep_error};
-    }
-    if (!pass.image.empty() &&
-        (flat_tmp.empty() || !commit_file(flat_tmp, pass.image, error))) {
-        std::error_code ec;
-        if (deep)
-            fs::remove(pass.deep, ec);
-        return Error{pass.image + ": " + error};
-    }
+
+    // Commit the outputs
+    if (Status s = commit_outputs(deep->get(), pass.deep, pass.image, flat); !s)
+        return Error{s.error()};
     return stats;
 }
 

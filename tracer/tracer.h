@@ -4,9 +4,11 @@
 #pragma once
 
 #include "sampler/core/expected.h"
+#include "sampler/core/progress.h"
 #include "sampler/format/deep_writer.h"
 #include "tracer/kernel/integrator.h"
 #include "tracer/render.h"
+#include "tracer/render_scene.h"
 #include "tracer/scene.h"
 
 #include <atomic>
@@ -75,6 +77,9 @@ public:
 
 private:
     Tracer() = default;
+    // The pass's deep file at its temporary name, or none.
+    Expected<std::unique_ptr<DeepWriter>> open_deep(const Pass& pass) const;
+
     TraceSettings m_settings;
     Scene m_scene;
     Camera m_camera;

@@ -96,6 +96,11 @@ Status commit_temporary(const std::string& tmp, const std::string& path) {
     return {};
 }
 
+bool same_file(const std::string& a, const std::string& b) {
+    std::error_code ec;
+    return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
+}
+
 Status check_not_input(const std::string& output,
                        const std::vector<std::string>& inputs) {
     for (const std::string& input : inputs) {

@@ -65,6 +65,9 @@ struct PendingOutput {
 Status commit_in_order(const PendingOutput& first,
                        const std::function<Expected<PendingOutput>()>& encode_second);
 
+// True when `a` and `b` name the same existing file (a symlink to it or a hard link).
+bool same_file(const std::string& a, const std::string& b);
+
 // Fails when `output` is one of `inputs`: the same path, a symlink to it or a hard link.
 Status check_not_input(const std::string& output, const std::vector<std::string>& inputs);
 

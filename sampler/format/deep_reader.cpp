@@ -20,9 +20,6 @@ namespace pixent {
 
 namespace {
 
-constexpr const char* kChannelNames[kDeepChannelCount] = {
-    "R", "G", "B", "A", "Z", "distance", "N.X", "N.Y", "N.Z", "cos"};
-
 // OpenEXR's messages sometimes span lines; ours are one line.
 std::string one_line(std::string text) {
     std::replace(text.begin(), text.end(), '\n', ' ');
@@ -250,10 +247,6 @@ constexpr int64_t kChunkPixels = 1 << 16;
 
 } // namespace
 
-const char* deep_channel_name(DeepChannel c) {
-    return kChannelNames[int(c)];
-}
-
 Status check_exr_headers(const std::string& path, uint64_t max_memory) {
     std::unique_ptr<Imf::StdIFStream> in;
     try {
@@ -352,7 +345,8 @@ DeepReader::open(std::unique_ptr<Imf::IStream> stream, const std::string& path,
 
         const Imf::ChannelList& channels = header.channels();
         for (int c = 0; c < kDeepChannelCount; ++c) {
-            reader->m_present[c] = channels.findChannel(kChannelNames[c]) != nullptr;
+            reader->m_present[c] =
+                channels.findChannel(kDeepChannels[size_t(c)].name) != nullptr;
             reader->m_read[c] = reader->m_present[c] && options.wanted[c];
         }
 
@@ -418,7 +412,7 @@ Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
             if (!m_read[c] || !samples)
                 continue;
             impl.pointers[c].assign(pixels, nullptr);
-            fb.insert(kChannelNames[c],
+            fb.insert(kDeepChannels[size_t(c)].name,
                       Imf::DeepSlice(
                           Imf::FLOAT,
                           reinterpret_cast<char*>(impl.pointers[c].data() - origin),

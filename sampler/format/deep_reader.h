@@ -2,6 +2,7 @@
 #pragma once
 
 #include "sampler/core/expected.h"
+#include "sampler/format/deep_schema.h"
 
 #include <Imath/ImathBox.h>
 #include <OpenEXR/ImfHeader.h>
@@ -17,11 +18,6 @@
 // clang refuses as a redefinition.
 
 namespace pixent {
-
-// The deep channels pixent knows, by their docs/file-formats.md section 2 names.
-enum class DeepChannel { R, G, B, A, Z, Distance, NX, NY, NZ, Cos };
-inline constexpr int kDeepChannelCount = 10;
-const char* deep_channel_name(DeepChannel c);
 
 // One chunk of scanlines [y_begin, y_end) of the data window, all channels read as
 // FLOAT. A channel absent from the file (or not requested) has an empty vector.

@@ -1,14 +1,76 @@
-// The deep ray-sample file's schema (docs/file-formats.md section 2): the record of one
-// ray, and the rows of records that the tracer hands to the writer.
+// The deep ray-sample file's schema (docs/file-formats.md section 2): its channels and
+// their types, its header attributes, the record of one ray, and the rows of records
+// that the tracer hands to the writer. The writer, the reader, the tracer's resume and
+// the plugin all name the file's parts from here.
 #pragma once
 
+#include <Imath/ImathMatrix.h>
 #include <Imath/ImathVec.h>
+#include <OpenEXR/ImfPixelType.h>
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
+#include <string>
 #include <vector>
 
 namespace pixent {
+
+// The deep channels pixent knows, in the order of kDeepChannels.
+enum class DeepChannel { R, G, B, A, Z, Distance, NX, NY, NZ, Cos };
+inline constexpr int kDeepChannelCount = 10;
+
+struct DeepChannelSpec {
+    const char* name;
+    Imf::PixelType type; // as the tracer writes it; the reader takes any as FLOAT
+};
+// Normals and cosines are unit-range: half keeps 3 decimal digits and halves their share
+// of the file. The float channels come first.
+inline constexpr std::array<DeepChannelSpec, kDeepChannelCount> kDeepChannels = {{
+    {"R", Imf::FLOAT},
+    {"G", Imf::FLOAT},
+    {"B", Imf::FLOAT},
+    {"A", Imf::FLOAT},
+    {"Z", Imf::FLOAT},
+    {"distance", Imf::FLOAT},
+    {"N.X", Imf::HALF},
+    {"N.Y", Imf::HALF},
+    {"N.Z", Imf::HALF},
+    {"cos", Imf::HALF},
+}};
+inline constexpr int kDeepFloatChannelCount = 6; // R, G, B, A, Z, distance
+inline constexpr int kDeepHalfChannelCount = kDeepChannelCount - kDeepFloatChannelCount;
+
+inline const char* deep_channel_name(DeepChannel c) {
+    return kDeepChannels[size_t(c)].name;
+}
+
+// The header attributes the tracer writes beside OpenEXR's worldToCamera, worldToNDC
+// and deepImageState.
+namespace deep_attribute {
+inline constexpr const char* kSpp = "pixent:spp";               // int
+inline constexpr const char* kSeed = "pixent:seed";             // int (the uint32 seed)
+inline constexpr const char* kScene = "pixent:scene";           // string
+inline constexpr const char* kCamera = "pixent:camera";         // string
+inline constexpr const char* kMaxDepth = "pixent:max_depth";    // int
+inline constexpr const char* kBackground = "pixent:background"; // v3f
+} // namespace deep_attribute
+
+// What the header records of the rays.
+struct DeepFileInfo {
+    int spp = 0;                    // pixent:spp, rays per pixel of a uniform pass, or 0
+    uint32_t seed = 0;              // pixent:seed
+    std::string scene;              // pixent:scene
+    std::string camera;             // pixent:camera
+    int max_depth = 5;              // pixent:max_depth
+    Imath::V3f background{0, 0, 0}; // pixent:background
+    Imath::M44f world_to_camera, world_to_ndc;
+};
+
+enum class DeepCompression { None, Rle, Zips };
+// "none", "rle" or "zips"
+std::optional<DeepCompression> parse_deep_compression(const std::string& name);
 
 // One traced ray, as the deep file records it.
 struct RaySample {

@@ -30,10 +30,23 @@ std::optional<DeepCompression> parse_deep_compression(const std::string& name) {
     return std::nullopt;
 }
 
-std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int width,
-                                               int height, const DeepFileInfo& info,
-                                               DeepCompression compression,
-                                               std::string& error) {
+namespace {
+
+// The float channels, then the half ones, as the writer's arrays hold them.
+constexpr bool floats_then_halves() {
+    for (int c = 0; c < kDeepChannelCount; ++c)
+        if ((kDeepChannels[size_t(c)].type == Imf::FLOAT) != (c < kDeepFloatChannelCount))
+            return false;
+    return true;
+}
+static_assert(floats_then_halves());
+
+} // namespace
+
+Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path,
+                                                         int width, int height,
+                                                         const DeepFileInfo& info,
+                                                         DeepCompression compression) {
     std::unique_ptr<DeepWriter> w(new DeepWriter);
     w->m_path = path;
     w->m_temporary = temporary_path(path);
@@ -47,18 +60,14 @@ std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int widt
                            : compression == DeepCompression::Rle ? Imf::RLE_COMPRESSION
                                                                  : Imf::ZIPS_COMPRESSION;
     Imf::ChannelList& ch = header.channels();
-    for (const char* name : {"R", "G", "B", "A", "Z", "distance"})
-        ch.insert(name, Imf::Channel(Imf::FLOAT));
-    // Normals and cosines are unit-range: half keeps 3 decimal digits and
-    // halves their share of the file.
-    for (const char* name : {"N.X", "N.Y", "N.Z", "cos"})
-        ch.insert(name, Imf::Channel(Imf::HALF));
-    header.insert("pixent:spp", Imf::IntAttribute(info.spp));
-    header.insert("pixent:seed", Imf::IntAttribute(int(info.seed)));
-    header.insert("pixent:scene", Imf::StringAttribute(info.scene));
-    header.insert("pixent:camera", Imf::StringAttribute(info.camera));
-    header.insert("pixent:max_depth", Imf::IntAttribute(info.max_depth));
-    header.insert("pixent:background", Imf::V3fAttribute(info.background));
+    for (const DeepChannelSpec& c : kDeepChannels)
+        ch.insert(c.name, Imf::Channel(c.type));
+    header.insert(deep_attribute::kSpp, Imf::IntAttribute(info.spp));
+    header.insert(deep_attribute::kSeed, Imf::IntAttribute(int(info.seed)));
+    header.insert(deep_attribute::kScene, Imf::StringAttribute(info.scene));
+    header.insert(deep_attribute::kCamera, Imf::StringAttribute(info.camera));
+    header.insert(deep_attribute::kMaxDepth, Imf::IntAttribute(info.max_depth));
+    header.insert(deep_attribute::kBackground, Imf::V3fAttribute(info.background));
     Imf::addWorldToCamera(header, info.world_to_camera);
     Imf::addWorldToNDC(header, info.world_to_ndc);
     Imf::addDeepImageState(header, Imf::DIS_SORTED);
@@ -69,10 +78,9 @@ std::unique_ptr<DeepWriter> DeepWriter::create(const std::string& path, int widt
         w->m_file =
             std::make_unique<Imf::DeepScanLineOutputFile>(w->m_temporary.c_str(), header);
     } catch (const std::exception& e) {
-        error = e.what();
         std::error_code ec;
         std::filesystem::remove(w->m_temporary, ec);
-        return nullptr;
+        return Error{path + ": " + e.what()};
     }
     return w;
 }
@@ -85,12 +93,10 @@ DeepWriter::~DeepWriter() {
     std::filesystem::remove(m_temporary, ec);
 }
 
-bool DeepWriter::write(const RowBlock& block, std::string& error) {
+Status DeepWriter::write(const RowBlock& block) {
     if (!m_file || block.y_begin != m_next_row || block.width != m_width ||
-        block.y_end > m_height) {
-        error = "deep rows out of order";
-        return false;
-    }
+        block.y_end > m_height)
+        return Error{m_path + ": deep rows out of order"};
     const size_t npix = size_t(block.y_end - block.y_begin) * size_t(m_width);
     const size_t nsamples = block.offsets[npix];
     m_counts.resize(npix);
@@ -145,74 +151,64 @@ bool DeepWriter::write(const RowBlock& block, std::string& error) {
         for (size_t k = 0; k < npix; ++k)
             ptrs[k] = static_cast<char*>(base) + block.offsets[k] * elem;
     };
-    for (int c = 0; c < 6; ++c)
+    for (int c = 0; c < kDeepFloatChannelCount; ++c)
         fill(c, m_float[size_t(c)].data(), sizeof(float));
-    for (int c = 0; c < 4; ++c)
-        fill(6 + c, m_half[size_t(c)].data(), sizeof(half));
+    for (int c = 0; c < kDeepHalfChannelCount; ++c)
+        fill(kDeepFloatChannelCount + c, m_half[size_t(c)].data(), sizeof(half));
 
     Imf::DeepFrameBuffer fb;
     const size_t xs_ptr = sizeof(char*), ys_ptr = sizeof(char*) * size_t(m_width);
     fb.insertSampleCountSlice(Imf::Slice(
         Imf::UINT, reinterpret_cast<char*>(counts) - row_shift * sizeof(unsigned),
         sizeof(unsigned), sizeof(unsigned) * size_t(m_width)));
-    const char* names[10] = {"R",        "G",   "B",   "A",   "Z",
-                             "distance", "N.X", "N.Y", "N.Z", "cos"};
-    for (int c = 0; c < 10; ++c) {
-        const bool is_half = c >= 6;
+    for (int c = 0; c < kDeepChannelCount; ++c) {
+        const DeepChannelSpec& spec = kDeepChannels[size_t(c)];
         char* base =
             reinterpret_cast<char*>(m_pointers[size_t(c)].data()) - row_shift * xs_ptr;
-        fb.insert(names[c],
-                  Imf::DeepSlice(is_half ? Imf::HALF : Imf::FLOAT, base, xs_ptr, ys_ptr,
-                                 is_half ? sizeof(half) : sizeof(float)));
+        fb.insert(spec.name,
+                  Imf::DeepSlice(spec.type, base, xs_ptr, ys_ptr,
+                                 spec.type == Imf::HALF ? sizeof(half) : sizeof(float)));
     }
     try {
         m_file->setFrameBuffer(fb);
         m_file->writePixels(block.y_end - block.y_begin);
     } catch (const std::exception& e) {
-        error = e.what();
-        return false;
+        return Error{m_path + ": " + e.what()};
     }
     m_next_row = block.y_end;
     // The disk takes the file while the rest is traced (see FloatExrStream).
-    m_writeback->wrote(nsamples * (6 * sizeof(float) + 4 * sizeof(half)));
-    return true;
+    m_writeback->wrote(nsamples * (kDeepFloatChannelCount * sizeof(float) +
+                                   kDeepHalfChannelCount * sizeof(half)));
+    return {};
 }
 
-bool DeepWriter::finish(std::string& error) {
-    return close(error) && commit(error);
+Status DeepWriter::finish() {
+    if (Status s = close(); !s)
+        return s;
+    return commit();
 }
 
-bool DeepWriter::close(std::string& error) {
+Status DeepWriter::close() {
     if (!m_file)
-        return false;
-    if (m_next_row != m_height) {
-        error = "deep file incomplete: " + std::to_string(m_next_row) + " of " +
-                std::to_string(m_height) + " rows";
-        return false;
-    }
+        return Error{m_path + ": deep file already closed"};
+    if (m_next_row != m_height)
+        return Error{m_path + ": deep file incomplete: " + std::to_string(m_next_row) +
+                     " of " + std::to_string(m_height) + " rows"};
     try {
         m_file.reset(); // closes the file, writing the offset table
     } catch (const std::exception& e) {
-        error = e.what();
-        return false;
+        return Error{m_path + ": " + e.what()};
     }
     m_closed = true;
-    return true;
+    return {};
 }
 
-bool DeepWriter::commit(std::string& error) {
-    if (!m_closed || m_committed) {
-        error = m_committed ? "deep file committed twice" : "deep file not closed";
-        return false;
-    }
+Status DeepWriter::commit() {
+    if (!m_closed || m_committed)
+        return Error{m_path + (m_committed ? ": deep file committed twice"
+                                           : ": deep file not closed")};
     m_committed = true; // commit_temporary removes the temporary file if it fails
-    if (Status s = commit_temporary(m_temporary, m_path); !s) {
-        // The callers name the file themselves.
-        const std::string& e = s.error();
-        error = e.substr(e.rfind(m_path + ": ", 0) == 0 ? m_path.size() + 2 : 0);
-        return false;
-    }
-    return true;
+    return commit_temporary(m_temporary, m_path);
 }
 
 } // namespace pixent

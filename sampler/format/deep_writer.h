@@ -8,7 +8,6 @@
 
 #include <OpenEXR/ImfDeepScanLineOutputFile.h>
 
-#include <Imath/ImathMatrix.h>
 #include <Imath/half.h>
 
 #include <array>
@@ -19,42 +18,29 @@
 
 namespace pixent {
 
-enum class DeepCompression { None, Rle, Zips };
-// "none", "rle" or "zips"
-std::optional<DeepCompression> parse_deep_compression(const std::string& name);
-
-struct DeepFileInfo {
-    int spp = 0;                    // pixent:spp, rays per pixel of a uniform pass, or 0
-    uint32_t seed = 0;              // pixent:seed
-    std::string scene;              // pixent:scene
-    std::string camera;             // pixent:camera
-    int max_depth = 5;              // pixent:max_depth
-    Imath::V3f background{0, 0, 0}; // pixent:background
-    Imath::M44f world_to_camera, world_to_ndc;
-};
-
 class DeepWriter {
 public:
     // Opens a temporary file beside `path`; `finish` renames it to `path`,
-    // and the destructor removes it if `finish` was not reached.
-    static std::unique_ptr<DeepWriter> create(const std::string& path, int width,
-                                              int height, const DeepFileInfo& info,
-                                              DeepCompression compression,
-                                              std::string& error);
+    // and the destructor removes it if `finish` was not reached. Every message names
+    // `path`.
+    static Expected<std::unique_ptr<DeepWriter>> create(const std::string& path,
+                                                        int width, int height,
+                                                        const DeepFileInfo& info,
+                                                        DeepCompression compression);
     ~DeepWriter();
     DeepWriter(const DeepWriter&) = delete;
     DeepWriter& operator=(const DeepWriter&) = delete;
 
     // Writes the next rows; blocks must come top to bottom and cover the
     // image. Samples need not be sorted.
-    bool write(const RowBlock& block, std::string& error);
+    Status write(const RowBlock& block);
     // close() then commit().
-    bool finish(std::string& error);
+    Status finish();
     // The two halves of finish(). close() writes the offset table and closes the
     // file, still at its temporary name; commit() (fsync, rename, fsync of the folder)
     // is the half that waits on the disk, and may run on another thread.
-    bool close(std::string& error);
-    bool commit(std::string& error);
+    Status close();
+    Status commit();
 
 private:
     DeepWriter() = default;
@@ -69,9 +55,10 @@ private:
     // A block's channels and OpenEXR's per-pixel pointers into them, kept from
     // block to block so that their pages stay mapped.
     std::vector<unsigned> m_counts;
-    std::array<std::vector<float>, 6> m_float; // R, G, B, A, Z, distance
-    std::array<std::vector<half>, 4> m_half;   // N.X, N.Y, N.Z, cos
-    std::array<std::vector<char*>, 10> m_pointers;
+    std::array<std::vector<float>, kDeepFloatChannelCount>
+        m_float; // R, G, B, A, Z, distance
+    std::array<std::vector<half>, kDeepHalfChannelCount> m_half; // N.X, N.Y, N.Z, cos
+    std::array<std::vector<char*>, kDeepChannelCount> m_pointers;
 };
 
 } // namespace pixent

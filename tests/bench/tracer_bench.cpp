@@ -7,10 +7,11 @@
 //     bench-tracer [--threads N] [--width W] [--deep-width W] [--only throughput|deep]
 #include "sampler/core/cli.h"
 #include "sampler/format/deep_writer.h"
+#include "sampler/format/openexr_threads.h"
 #include "tests/bench/child_run.h"
+#include "tracer/flat_image.h"
 #include "tracer/kernel/paths.h"
 #include "tracer/kernel/sequence.h"
-#include "tracer/output_file.h"
 #include "tracer/render.h"
 #include "tracer/scene.h"
 
@@ -98,31 +99,34 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
     o.integrator.seed = 1;
     FlatImage flat(width, height);
     std::unique_ptr<DeepWriter> deep;
-    std::string error;
     const auto t0 = Clock::now();
     const double cpu0 = pixent::bench::own_cpu_seconds();
     double sink_seconds = 0;
     if (!deep_path.empty()) {
-        deep = DeepWriter::create(deep_path, width, height, DeepFileInfo{}, compression,
-                                  error);
-        if (!deep) {
-            std::fprintf(stderr, "bench-tracer: %s: %s\n", deep_path.c_str(),
-                         error.c_str());
+        auto created =
+            DeepWriter::create(deep_path, width, height, DeepFileInfo{}, compression);
+        if (!created) {
+            std::fprintf(stderr, "bench-tracer: %s\n", created.error().c_str());
             std::exit(1);
         }
+        deep = std::move(*created);
     }
     const auto stats = render(
         rs, camera, o, uniform_rays(uint32_t(spp)),
-        [&](const RowBlock& b, std::string& err) {
+        [&](const RowBlock& b) {
             const auto ts = Clock::now();
             flat.add(b);
-            const bool ok = !deep || deep->write(b, err);
+            Status written = deep ? deep->write(b) : Status();
             sink_seconds += seconds_since(ts);
-            return ok;
+            return written;
         },
-        nullptr, error);
-    if (!stats || (deep && !deep->finish(error))) {
-        std::fprintf(stderr, "bench-tracer: %s\n", error.c_str());
+        nullptr);
+    if (!stats) {
+        std::fprintf(stderr, "bench-tracer: %s\n", stats.error().c_str());
+        std::exit(1);
+    }
+    if (Status s = deep ? deep->finish() : Status(); !s) {
+        std::fprintf(stderr, "bench-tracer: %s\n", s.error().c_str());
         std::exit(1);
     }
     return {*stats, seconds_since(t0), pixent::bench::own_cpu_seconds() - cpu0,
@@ -130,13 +134,13 @@ Pass render_pass(const RenderScene& rs, const Camera& camera, int width, int hei
 }
 
 void throughput(const char* name, const Scene& scene, int width, int spp) {
-    std::string error;
     const auto t0 = Clock::now();
-    const auto rs = RenderScene::create(scene, error);
-    if (!rs) {
-        std::fprintf(stderr, "bench-tracer: %s: %s\n", name, error.c_str());
+    auto created = RenderScene::create(scene);
+    if (!created) {
+        std::fprintf(stderr, "bench-tracer: %s: %s\n", name, created.error().c_str());
         std::exit(1);
     }
+    const std::unique_ptr<RenderScene> rs = std::move(*created);
     const double build = seconds_since(t0);
     const Camera camera =
         scene.cameras.empty() ? default_camera(scene.bounds, 1.0f) : scene.cameras[0];
@@ -264,8 +268,13 @@ int main(int argc, char** argv) {
     // --deep-width says otherwise: the best of 3 alternating runs of each. First
     // in-process, the render and the deep file alone, to show where the time goes; the
     // target is on the pass as a user runs it, pixent-trace's, below.
-    std::string error2;
-    const auto rs = RenderScene::create(cornell, error2);
+    auto created = RenderScene::create(cornell);
+    if (!created) {
+        std::fprintf(stderr, "bench-tracer: %s: %s\n", box.c_str(),
+                     created.error().c_str());
+        return 1;
+    }
+    const std::unique_ptr<RenderScene> rs = std::move(*created);
     const Camera& cam = cornell.cameras.empty() ? default_camera(cornell.bounds, 1.0f)
                                                 : cornell.cameras[0];
     const int dw = deep_width, dh = deep_width * 9 / 16;

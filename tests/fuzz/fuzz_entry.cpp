@@ -105,8 +105,8 @@ void gltf(const uint8_t* data, size_t size) {
     options.max_memory = kMaxMemory;
     if (!load_gltf_from_memory(bytes, scratch().string(), scene, error, options))
         return;
-    auto render_scene = RenderScene::create(scene, error);
-    (void)select_camera(scene, "", 1.0f, error);
+    auto render_scene = RenderScene::create(scene);
+    (void)select_camera(scene, "", 1.0f);
 }
 
 void plugin(const uint8_t* data, size_t size) {

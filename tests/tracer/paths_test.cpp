@@ -62,8 +62,9 @@ void expect_builds_agree(const std::string& path,
     ASSERT_TRUE(load_gltf(path, scene, error)) << error;
     if (edit)
         edit(scene);
-    const auto rscene = RenderScene::create(scene, error);
-    ASSERT_TRUE(rscene) << error;
+    const auto created = RenderScene::create(scene);
+    ASSERT_TRUE(created) << created.error();
+    const auto& rscene = *created;
     const Camera camera =
         scene.cameras.empty() ? default_camera(scene.bounds, 4.0f / 3) : scene.cameras[0];
     const int width = 24, height = 18;

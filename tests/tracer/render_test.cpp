@@ -38,8 +38,9 @@ public:
         ASSERT_TRUE(load_gltf(path, m_scene, error)) << error;
         if (edit)
             edit(m_scene);
-        m_rscene = RenderScene::create(m_scene, error);
-        ASSERT_TRUE(m_rscene) << error;
+        auto rscene = RenderScene::create(m_scene);
+        ASSERT_TRUE(rscene) << rscene.error();
+        m_rscene = std::move(*rscene);
         ASSERT_FALSE(m_scene.cameras.empty());
     }
     void TearDown() override { std::filesystem::remove_all(m_dir); }
@@ -49,18 +50,17 @@ public:
         r.width = options.width;
         r.height = options.height;
         r.pixels.resize(size_t(options.width * options.height));
-        std::string error;
         const auto stats = render(
             *m_rscene, m_scene.cameras[0], options, request,
-            [&](const RowBlock& b, std::string&) {
+            [&](const RowBlock& b) {
                 for (int y = b.y_begin; y < b.y_end; ++y)
                     for (int x = 0; x < b.width; ++x)
                         r.pixels[size_t(y * b.width + x)].assign(b.begin(x, y),
                                                                  b.end(x, y));
-                return true;
+                return Status();
             },
-            nullptr, error);
-        EXPECT_TRUE(stats) << error;
+            nullptr);
+        EXPECT_TRUE(stats) << stats.error();
         if (stats)
             r.stats = *stats;
         return r;
@@ -871,10 +871,10 @@ TEST_F(RenderTest, InvalidOptionsAreRefused) {
     load(fx);
     RenderOptions o;
     o.width = 0;
-    std::string error;
-    EXPECT_FALSE(render(*m_rscene, m_scene.cameras[0], o, uniform_rays(1), nullptr,
-                        nullptr, error));
-    EXPECT_NE(error.find("width"), std::string::npos);
+    const auto stats =
+        render(*m_rscene, m_scene.cameras[0], o, uniform_rays(1), nullptr, nullptr);
+    ASSERT_FALSE(stats);
+    EXPECT_NE(stats.error().find("width"), std::string::npos);
 }
 
 } // namespace

@@ -5,11 +5,11 @@
 #include "sampler/allocation.h"
 #include "sampler/core/cli.h"
 #include "sampler/core/memory_limit.h"
+#include "sampler/format/openexr_threads.h"
 #include "sampler/format/spp_map.h"
 #include "sampler/images/heat_maps.h"
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
-#include "tracer/output_file.h"
 #include "tracer/tracer.h"
 
 #include <OpenImageIO/argparse.h>

@@ -3,8 +3,9 @@
 // the second pass: each pixel gets the map's count, continuing a deep file's rays.
 #include "sampler/core/cli.h"
 #include "sampler/core/memory_limit.h"
+#include "sampler/core/output_file.h"
+#include "sampler/format/openexr_threads.h"
 #include "sampler/format/spp_map.h"
-#include "tracer/output_file.h"
 #include "tracer/tracer.h"
 
 #include <OpenImageIO/argparse.h>

@@ -38,13 +38,14 @@ Expected<std::unique_ptr<StudyScene>> load_study_scene(const std::string& path, 
     std::string error;
     if (!load_gltf(path, *s->scene, error))
         return Error{path + ": " + error};
-    auto camera = select_camera(*s->scene, "", float(width) / float(height), error);
+    auto camera = select_camera(*s->scene, "", float(width) / float(height));
     if (!camera)
-        return Error{path + ": " + error};
+        return Error{path + ": " + camera.error()};
     s->camera = *camera;
-    s->render_scene = RenderScene::create(*s->scene, error);
-    if (!s->render_scene)
-        return Error{path + ": " + error};
+    auto render_scene = RenderScene::create(*s->scene);
+    if (!render_scene)
+        return Error{path + ": " + render_scene.error()};
+    s->render_scene = std::move(*render_scene);
     s->options.width = width;
     s->options.height = height;
     s->options.integrator.max_depth = kMaxDepth;
@@ -69,16 +70,17 @@ Expected<uint64_t> tracer_fingerprint(const StudyScene& scene, uint32_t seed) {
             h *= 1099511628211ull;
         }
     };
-    const RowSink sink = [&](const RowBlock& block, std::string&) {
+    const RowSink sink = [&](const RowBlock& block) {
         for (const RaySample& r : block.samples)
             for (float v : {r.radiance.x, r.radiance.y, r.radiance.z, r.z, r.distance,
                             r.normal.x, r.normal.y, r.normal.z, r.cos})
                 mix(v);
-        return true;
+        return Status();
     };
-    std::string error;
-    if (!render(*scene.render_scene, scene.camera, options, request, sink, {}, error))
-        return Error{scene.path + ": " + error};
+    if (auto rendered =
+            render(*scene.render_scene, scene.camera, options, request, sink, {});
+        !rendered)
+        return Error{scene.path + ": " + rendered.error()};
     return h;
 }
 
@@ -95,7 +97,7 @@ Expected<PixelStatistics> trace_statistics(const StudyScene& scene, uint32_t see
     for (uint32_t first = 0; first < spp; first += chunk) {
         const uint32_t n = std::min(chunk, spp - first);
         const RayRequest request = [&](int, int) { return PixelRays{first, n}; };
-        const RowSink sink = [&](const RowBlock& block, std::string&) {
+        const RowSink sink = [&](const RowBlock& block) {
             for (int y = block.y_begin; y < block.y_end; ++y)
                 for (int x = 0; x < W; ++x) {
                     const size_t p = size_t(y) * size_t(W) + size_t(x);
@@ -108,16 +110,16 @@ Expected<PixelStatistics> trace_statistics(const StudyScene& scene, uint32_t see
                         }
                     }
                 }
-            return true;
+            return Status();
         };
         const Progress part = [&](double f) {
             if (progress)
                 progress((double(first) + f * double(n)) / double(spp));
         };
-        std::string error;
-        if (!render(*scene.render_scene, scene.camera, options, request, sink, part,
-                    error))
-            return Error{scene.path + ": " + error};
+        if (auto rendered =
+                render(*scene.render_scene, scene.camera, options, request, sink, part);
+            !rendered)
+            return Error{scene.path + ": " + rendered.error()};
     }
     PixelStatistics stats;
     stats.width = W;
@@ -164,7 +166,7 @@ Expected<double> RayBank::extend(std::span<const uint32_t> targets) {
         return PixelRays{have[p], targets[p] > have[p] ? targets[p] - have[p] : 0};
     };
     CleaningCounts cleaning;
-    const RowSink sink = [&](const RowBlock& block, std::string&) {
+    const RowSink sink = [&](const RowBlock& block) {
         for (int y = block.y_begin; y < block.y_end; ++y)
             for (int x = 0; x < W; ++x) {
                 auto& rays = m_rays[size_t(y) * size_t(W) + size_t(x)];
@@ -172,13 +174,13 @@ Expected<double> RayBank::extend(std::span<const uint32_t> targets) {
                     rays.push_back(cleaned(*r, cleaning));
                 m_traced += uint64_t(block.end(x, y) - block.begin(x, y));
             }
-        return true;
+        return Status();
     };
     const auto t0 = std::chrono::steady_clock::now();
-    std::string error;
-    if (!render(*m_scene->render_scene, m_scene->camera, options, request, sink, {},
-                error))
-        return Error{m_scene->path + ": " + error};
+    if (auto rendered =
+            render(*m_scene->render_scene, m_scene->camera, options, request, sink, {});
+        !rendered)
+        return Error{m_scene->path + ": " + rendered.error()};
     return seconds_since(t0);
 }
 
