@@ -3,6 +3,7 @@
 #include "sampler/core/output_file.h"
 #include "sampler/format/deep_rays.h"
 #include "sampler/format/deep_reader.h"
+#include "sampler/format/spp_map.h"
 #include "tracer/camera.h"
 #include "tracer/flat_image.h"
 
@@ -384,6 +385,48 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
     // Commit the outputs
     if (Status s = commit_outputs(deep->get(), pass.deep, pass.image, flat); !s)
         return Error{s.error()};
+    return stats;
+}
+
+Expected<Tracer::PassStats> run_trace(const TraceRun& run,
+                                      const std::function<void(const std::string&)>& warn,
+                                      const Progress& progress) {
+    // Take the resumed file's settings and load the scene
+    TraceSettings settings = run.settings;
+    if (!run.pass.resume.empty())
+        if (Status s = inherit_from_deep(run.pass.resume, settings); !s)
+            return Error{s.error()};
+    auto tracer = Tracer::create(settings);
+    if (!tracer)
+        return Error{tracer.error()};
+    if (warn)
+        for (const std::string& w : (*tracer)->warnings())
+            warn(w);
+
+    // Read the sample-count map
+    Tracer::Pass pass = run.pass;
+    SppMap map;
+    if (!run.spp_map.empty()) {
+        auto read = read_spp_map(run.spp_map, settings.max_memory);
+        if (!read)
+            return Error{read.error()};
+        map = std::move(*read);
+        const Imath::Box2i& w = map.data_window;
+        const int width = (*tracer)->width(), height = (*tracer)->height();
+        if (w.min.x != 0 || w.min.y != 0 || w.max.x + 1 != width || w.max.y + 1 != height)
+            return Error{run.spp_map + ": map of " +
+                         std::to_string(w.max.x - w.min.x + 1) + "x" +
+                         std::to_string(w.max.y - w.min.y + 1) + " pixels at (" +
+                         std::to_string(w.min.x) + ", " + std::to_string(w.min.y) +
+                         ") does not cover the " + std::to_string(width) + "x" +
+                         std::to_string(height) + " image"};
+        pass.targets = &map.spp;
+    }
+
+    // Trace the pass; the map's own complaints name the map
+    auto stats = (*tracer)->trace(pass, progress);
+    if (!stats && stats.error().rfind("sample-count map", 0) == 0)
+        return Error{run.spp_map + ": " + stats.error()};
     return stats;
 }
 

@@ -12,6 +12,7 @@
 #include "tracer/scene.h"
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -88,5 +89,19 @@ private:
     RenderOptions m_options;
     std::vector<std::string> m_warnings;
 };
+
+// One run of pixent-trace: a pass of `settings` that reads its per-pixel totals from
+// the sample-count map at `spp_map` ("" = uniform, pass.spp) and, when pass.resume is
+// set, takes the resumed file's settings (inherit_from_deep) and keeps its rays.
+struct TraceRun {
+    TraceSettings settings;
+    Tracer::Pass pass; // pass.targets is set from spp_map
+    std::string spp_map;
+};
+// Loads the scene, hands its warnings to `warn`, reads the map and traces the pass.
+// Every message names the file it is about.
+Expected<Tracer::PassStats> run_trace(const TraceRun& run,
+                                      const std::function<void(const std::string&)>& warn,
+                                      const Progress& progress);
 
 } // namespace pixent

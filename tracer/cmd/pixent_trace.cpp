@@ -5,7 +5,6 @@
 #include "sampler/core/memory_limit.h"
 #include "sampler/core/output_file.h"
 #include "sampler/format/openexr_threads.h"
-#include "sampler/format/spp_map.h"
 #include "tracer/tracer.h"
 
 #include <OpenImageIO/argparse.h>
@@ -174,52 +173,27 @@ int main(int argc, const char** argv) {
     pixent::openexr_on_calling_threads();
     pixent::cli::install_interrupt_handler();
 
-    if (!resume_path.empty())
-        if (auto s = pixent::inherit_from_deep(resume_path, settings); !s)
-            return pixent::cli::fail(kProg, s.error());
-    auto tracer = pixent::Tracer::create(settings);
-    if (!tracer)
-        return pixent::cli::fail(kProg, tracer.error());
-    for (const std::string& w : (*tracer)->warnings())
-        std::fprintf(stderr, "%s: warning: %s\n", kProg, w.c_str());
-
-    pixent::Tracer::Pass pass;
-    pass.spp = uint32_t(spp);
-    pass.resume = resume_path;
-    pass.image = output;
-    pass.deep = deep_path;
-    pass.compression = *compression;
-    pass.stop = &pixent::cli::interrupt_flag();
-    pixent::SppMap map;
-    if (!spp_map_path.empty()) {
-        auto read = pixent::read_spp_map(spp_map_path, settings.max_memory);
-        if (!read)
-            return pixent::cli::fail(kProg, read.error());
-        map = std::move(*read);
-        const Imath::Box2i& w = map.data_window;
-        if (w.min.x != 0 || w.min.y != 0 || w.max.x + 1 != (*tracer)->width() ||
-            w.max.y + 1 != (*tracer)->height())
-            return pixent::cli::fail(
-                kProg, spp_map_path + ": map of " +
-                           std::to_string(w.max.x - w.min.x + 1) + "x" +
-                           std::to_string(w.max.y - w.min.y + 1) + " pixels at (" +
-                           std::to_string(w.min.x) + ", " + std::to_string(w.min.y) +
-                           ") does not cover the " + std::to_string((*tracer)->width()) +
-                           "x" + std::to_string((*tracer)->height()) + " image");
-        pass.targets = &map.spp;
-    }
-
+    pixent::TraceRun run;
+    run.settings = settings;
+    run.spp_map = spp_map_path;
+    run.pass.spp = uint32_t(spp);
+    run.pass.resume = resume_path;
+    run.pass.image = output;
+    run.pass.deep = deep_path;
+    run.pass.compression = *compression;
+    run.pass.stop = &pixent::cli::interrupt_flag();
     pixent::cli::ProgressBar bar(kProg, !common.quiet);
-    const auto stats = (*tracer)->trace(pass, [&](double f) { bar.update(f); });
+    const auto stats = pixent::run_trace(
+        run,
+        [](const std::string& w) {
+            std::fprintf(stderr, "%s: warning: %s\n", kProg, w.c_str());
+        },
+        [&](double f) { bar.update(f); });
     bar.done();
     if (pixent::cli::interrupted())
         return pixent::cli::interrupted_exit(kProg);
-    if (!stats) {
-        // The map's own complaints name the map.
-        const std::string& e = stats.error();
-        return pixent::cli::fail(
-            kProg, e.rfind("sample-count map", 0) == 0 ? spp_map_path + ": " + e : e);
-    }
+    if (!stats)
+        return pixent::cli::fail(kProg, stats.error());
 
     if (!common.quiet) {
         const auto& r = stats->render.rays;
