@@ -1,5 +1,6 @@
 // The deep reader on files the test writes (every sample back as the file stores it,
 // whatever the layout and chunk size) and on the real deep files of data/deep.
+#include "sampler/format/deep_rays.h"
 #include "sampler/format/deep_reader.h"
 #include "sampler/maps.h"
 #include "tests/sampler/deep_fixture.h"
@@ -315,6 +316,58 @@ TEST(RealDeepFile, ZOnlyFilesHaveNoColourAndAreRefusedInOneLine) {
         ASSERT_FALSE(maps) << name;
         EXPECT_EQ(maps.error(), path + ": no colour channel (R, G or B)");
     }
+}
+
+// The ray reader gives back each ray as the file stores it: the colour R/A, the other
+// channels as they are, each pixel's rays front to back numbered in that order.
+TEST(DeepRayReader, RaysReadBackAsStored) {
+    FixtureOptions fo;
+    const FixtureImage image = test::random_image(fo.data_window, 11, 9);
+    const std::string path = scratch("rays.exr");
+    test::write_deep_fixture(path, fo, image.source());
+    auto reader = DeepRayReader::open(path, 0);
+    ASSERT_TRUE(reader) << reader.error();
+    ASSERT_EQ(reader->width(), image.width());
+    ASSERT_EQ(reader->height(), image.height());
+    auto counts = reader->read_counts();
+    ASSERT_TRUE(counts) << counts.error();
+    for (int y = 0; y < image.height(); ++y)
+        for (int x = 0; x < image.width(); ++x)
+            EXPECT_EQ((*counts)[size_t(y) * size_t(image.width()) + size_t(x)],
+                      image.at(x, y).size());
+    RowBlock rows;
+    for (int c = 0; c < reader->chunk_count(); ++c) {
+        ASSERT_TRUE(reader->read_rows(c, rows));
+        EXPECT_EQ(rows.y_begin, c * reader->rows_per_chunk());
+        for (int y = rows.y_begin; y < rows.y_end; ++y)
+            for (int x = 0; x < rows.width; ++x) {
+                const auto& rays = image.at(x, y);
+                ASSERT_EQ(size_t(rows.end(x, y) - rows.begin(x, y)), rays.size());
+                for (size_t i = 0; i < rays.size(); ++i) {
+                    const RaySample& got = rows.begin(x, y)[i];
+                    const test::StoredRay want =
+                        test::stored_ray(rays[i], int(i), int(rays.size()), fo);
+                    const float a = want.A > 0 ? want.A : 1.0f;
+                    EXPECT_EQ(got.radiance,
+                              Imath::V3f(want.R / a, want.G / a, want.B / a));
+                    EXPECT_TRUE(same_value(got.z, want.Z));
+                    EXPECT_TRUE(same_value(got.distance, want.distance));
+                    EXPECT_EQ(got.normal, Imath::V3f(want.nx, want.ny, want.nz));
+                    EXPECT_EQ(got.cos, want.cos);
+                    EXPECT_EQ(got.index, uint32_t(i));
+                }
+            }
+    }
+}
+
+TEST(DeepRayReader, RefusesAFileWithoutTheRayChannels) {
+    FixtureOptions fo;
+    fo.cos = false;
+    const std::string path = scratch("no-cos.exr");
+    test::write_deep_fixture(path, fo, test::random_image(fo.data_window, 3, 2).source());
+    auto reader = DeepRayReader::open(path, 0);
+    ASSERT_FALSE(reader);
+    EXPECT_EQ(reader.error(), path + ": not a pixent ray file: no cos channel");
 }
 
 } // namespace
