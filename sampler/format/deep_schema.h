@@ -1,7 +1,7 @@
 // The deep ray-sample file's schema (docs/file-formats.md section 2): its channels and
 // their types, its header attributes, the record of one ray, and the rows of records
-// that the tracer hands to the writer. The writer, the reader, the tracer's resume and
-// the plugin all name the file's parts from here.
+// that the tracer hands to the writer. The writer, the readers (deep_reader.h,
+// deep_rays.h) and the tracer's resume all name the file's parts from here.
 #pragma once
 
 #include <Imath/ImathMatrix.h>
