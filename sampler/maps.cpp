@@ -471,7 +471,7 @@ class MapsPipeline {
 public:
     MapsPipeline(const DeepReader& reader, const ChannelPlan& plan,
                  const MapsOptions& options, const MapsRowSink& sink,
-                 const ProgressFn& progress, MapsSummary& summary)
+                 const Progress& progress, MapsSummary& summary)
         : m_reader(reader), m_plan(plan), m_options(options), m_sink(sink),
           m_progress(progress), m_summary(summary), m_chunks(reader.chunk_count()) {}
 
@@ -491,7 +491,7 @@ private:
     const ChannelPlan& m_plan;
     const MapsOptions& m_options;
     const MapsRowSink& m_sink;
-    const ProgressFn& m_progress;
+    const Progress& m_progress;
     MapsSummary& m_summary;
     const int m_chunks;
     int m_next = 0;
@@ -585,7 +585,7 @@ void MapsPipeline::deliver(std::shared_ptr<ChunkWork> work) {
 
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
                                    int criterion, const MapsRowSink& sink,
-                                   const ProgressFn& progress) {
+                                   const Progress& progress) {
     if (Status s = options.validate(); !s)
         return Error{reader.path() + ": " + s.error()};
     if (criterion >= kMapChannelCount)
@@ -631,7 +631,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
 }
 
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
-                            const ProgressFn& progress) {
+                            const Progress& progress) {
     DeepReaderOptions reader_options;
     reader_options.max_memory = options.max_memory;
     for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})

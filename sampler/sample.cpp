@@ -58,7 +58,7 @@ Expected<std::unique_ptr<FloatExrStream>> create_maps_file(const SampleOptions& 
 // them in `spool` (when given) for the pictures.
 Expected<MapsSummary> compute(const SampleOptions& o, DeepReader& reader,
                               FloatExrStream* maps_file, MapsSpool* spool,
-                              const ProgressFn& progress) {
+                              const Progress& progress) {
     return compute_maps(
         reader, o.maps, o.criterion,
         [&](int y0, int y1, std::span<const float> rows) -> Status {

@@ -41,7 +41,7 @@ struct SampleResult {
 
 // What run_sample tells its caller while it works.
 struct SampleCallbacks {
-    ProgressFn progress; // the fraction of the deep file's chunks done
+    Progress progress; // the fraction of the deep file's chunks done
     // The maps are computed; the outputs are finished next. The summary's warnings
     // are final.
     std::function<void(const MapsSummary&)> computed;

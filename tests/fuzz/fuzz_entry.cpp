@@ -104,9 +104,8 @@ void gltf(const uint8_t* data, size_t size) {
     Expected<Scene> scene = load_gltf_from_memory(bytes, scratch().string(), options);
     if (!scene)
         return;
-    std::string error;
-    auto render_scene = RenderScene::create(*scene, error);
-    (void)select_camera(*scene, "", 1.0f, error);
+    auto render_scene = RenderScene::create(*scene);
+    (void)select_camera(*scene, "", 1.0f);
 }
 
 void plugin(const uint8_t* data, size_t size) {

@@ -4,8 +4,8 @@
 
 #include "sampler/core/cli.h"
 #include "sampler/core/memory_limit.h"
+#include "sampler/format/openexr_threads.h"
 #include "sampler/maps.h"
-#include "tracer/output_file.h"
 #include "tracer/tracer.h"
 #include "tracer/workflow/adaptive.h"
 
