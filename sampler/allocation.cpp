@@ -129,4 +129,19 @@ std::vector<uint64_t> refinement_shares(double budget, size_t pixels, int refine
     return shares;
 }
 
+double top_decile_share(std::span<const uint32_t> before,
+                        std::span<const uint32_t> after) {
+    std::vector<uint64_t> extra(before.size());
+    uint64_t given = 0;
+    for (size_t p = 0; p < before.size(); ++p) {
+        extra[p] = after[p] - before[p];
+        given += extra[p];
+    }
+    std::sort(extra.begin(), extra.end(), std::greater<>());
+    uint64_t top = 0;
+    for (size_t p = 0; p < std::max<size_t>(extra.size() / 10, 1); ++p)
+        top += extra[p];
+    return given ? double(top) / double(given) : 0.0;
+}
+
 } // namespace pixent

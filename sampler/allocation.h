@@ -38,4 +38,9 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
 // one ray of E/n. Empty when `refinements` < 1.
 std::vector<uint64_t> refinement_shares(double budget, size_t pixels, int refinements);
 
+// The share of the extra rays, after[p] - before[p], that went to the tenth of the
+// pixels given most (at least one pixel); 0 where none were given.
+double top_decile_share(std::span<const uint32_t> before,
+                        std::span<const uint32_t> after);
+
 } // namespace pixent

@@ -140,3 +140,21 @@ TEST(Allocation, ZeroBudget) {
     negative.budget = -1;
     EXPECT_FALSE(negative.validate());
 }
+
+// 20 pixels of 8 rays: two get 10 more, the other 18 one more. The top tenth is those
+// two: 20 of the 38 extra rays.
+TEST(TopDecileShare, TheTenthGivenMost) {
+    const std::vector<uint32_t> before(20, 8);
+    std::vector<uint32_t> after(20, 9);
+    after[3] = after[17] = 18;
+    EXPECT_DOUBLE_EQ(top_decile_share(before, after), 20.0 / 38.0);
+}
+
+// Under ten pixels the top tenth is one pixel; with no extra rays the share is 0.
+TEST(TopDecileShare, SmallImagesAndNoExtraRays) {
+    EXPECT_DOUBLE_EQ(
+        top_decile_share(std::vector<uint32_t>{1, 1, 1}, std::vector<uint32_t>{2, 4, 1}),
+        3.0 / 4.0);
+    EXPECT_DOUBLE_EQ(
+        top_decile_share(std::vector<uint32_t>{5, 5}, std::vector<uint32_t>{5, 5}), 0.0);
+}

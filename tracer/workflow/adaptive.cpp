@@ -165,22 +165,6 @@ Tracer::Pass next_pass(const Run& run, int j, const std::string& previous,
     return pass;
 }
 
-// The share of the extra rays that went to the 10% of pixels given most.
-double top_decile_share(std::span<const uint32_t> before,
-                        std::span<const uint32_t> after) {
-    std::vector<uint64_t> extra(before.size());
-    uint64_t given = 0;
-    for (size_t p = 0; p < before.size(); ++p) {
-        extra[p] = after[p] - before[p];
-        given += extra[p];
-    }
-    std::sort(extra.begin(), extra.end(), std::greater<>());
-    uint64_t top = 0;
-    for (size_t p = 0; p < std::max<size_t>(extra.size() / 10, 1); ++p)
-        top += extra[p];
-    return given ? double(top) / double(given) : 0;
-}
-
 // png/final.png and png/pass1.png, from the flat images.
 Status write_pngs(const Run& run) {
     if (auto s = write_png(run.path("png/final.png"),

@@ -8,7 +8,7 @@ add_library(pixent_quality STATIC
     study.cpp
     study_scene.cpp)
 target_include_directories(pixent_quality PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_quality PUBLIC pixent_tracer pixent_images)
+target_link_libraries(pixent_quality PUBLIC pixent_workflow)
 
 add_executable(pixent-quality-study cmd/pixent_quality_study.cpp)
 target_link_libraries(pixent-quality-study PRIVATE pixent_quality pixent_core)

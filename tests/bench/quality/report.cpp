@@ -304,12 +304,11 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
                                   : "traced in " + num(s.reference_seconds, 3) + " s")
            << ").\n\n";
         const Summary* d = find(summaries[i], default_criterion(), 2);
-        md << "Workflow check: the default criterion run as `pixent-render` runs it "
-              "(deep "
-              "pass 1 on disk, the processor reading it back, pass 2 resuming it), first "
-              "seed: RMSE "
+        md << "Workflow check: the default criterion run by `run_adaptive`, as "
+              "`pixent-render` runs it (every file it writes, the processor reading pass "
+              "1 back, pass 2 resuming it), first seed: RMSE "
            << num(s.workflow.rmse) << " against " << num(s.workflow.rmse_in_memory)
-           << " in memory; " << num(s.workflow.seconds(), 3) << " s (pass 1 "
+           << " in memory; " << num(s.workflow.seconds(), 3) << " s in all (pass 1 "
            << num(s.workflow.pass1, 3) << " s, processor " << num(s.workflow.maps, 3)
            << " s, pass 2 " << num(s.workflow.pass2, 3) << " s) against "
            << num(d->seconds, 3) << " s in memory.\n\n";

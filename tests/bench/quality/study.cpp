@@ -2,6 +2,7 @@
 
 #include "sampler/allocation.h"
 #include "tracer/tracer.h"
+#include "tracer/workflow/adaptive.h"
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imageio.h>
@@ -141,21 +142,6 @@ std::vector<float> channel_of(std::span<const float> maps, int channel) {
     return out;
 }
 
-double top_decile_share(std::span<const uint32_t> before,
-                        std::span<const uint32_t> after) {
-    std::vector<uint64_t> extra(before.size());
-    uint64_t given = 0;
-    for (size_t p = 0; p < before.size(); ++p) {
-        extra[p] = after[p] - before[p];
-        given += extra[p];
-    }
-    std::sort(extra.begin(), extra.end(), std::greater<>());
-    uint64_t top = 0;
-    for (size_t p = 0; p < std::max<size_t>(extra.size() / 10, 1); ++p)
-        top += extra[p];
-    return given ? double(top) / double(given) : 0.0;
-}
-
 // The maps of pass 1 (8 rays each), one set per option set, with the time each took.
 struct FirstMaps {
     std::vector<std::vector<float>> maps;
@@ -170,11 +156,11 @@ struct RunImage {
 
 // One adaptive run over `passes` passes: each refinement pass measures every ray so far,
 // gives out its share of the budget (pixent-render's split) and traces the new rays.
-Expected<RunImage> run_adaptive(RayBank& bank, std::span<const uint32_t> first_counts,
-                                const Criterion& criterion, int passes,
-                                const FirstMaps& first,
-                                const std::vector<std::vector<float>>& oracle_maps,
-                                double first_seconds, const StudyOptions& options) {
+Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> first_counts,
+                                    const Criterion& criterion, int passes,
+                                    const FirstMaps& first,
+                                    const std::vector<std::vector<float>>& oracle_maps,
+                                    double first_seconds, const StudyOptions& options) {
     const std::vector<uint64_t> extra =
         refinement_shares(options.budget, bank.pixels(), passes - 1);
     std::vector<uint32_t> counts(first_counts.begin(), first_counts.end());
@@ -226,15 +212,16 @@ Expected<RunImage> run_adaptive(RayBank& bank, std::span<const uint32_t> first_c
     return run;
 }
 
-// The default criterion as pixent-render runs it: Tracer passes with a deep pass 1, the
-// processor reading it back (compute_maps), allocate, and a pass 2 resuming the file.
+// The default criterion as pixent-render runs it: run_adaptive, 2 passes, every file
+// it writes, timed from the call to its return.
 Expected<SceneStudy::Workflow>
 run_workflow(const std::string& scene_path, const StudyOptions& options, uint32_t seed,
              const std::function<double(const std::vector<float>&)>& rmse) {
     SceneStudy::Workflow w;
     std::error_code ec;
     const fs::path dir = fs::path(options.cache_dir) / "workflow";
-    fs::create_directories(dir, ec);
+    fs::remove_all(dir, ec);
+    fs::create_directories(dir / "png", ec);
     TraceSettings settings;
     settings.scene = scene_path;
     settings.width = options.width;
@@ -243,38 +230,29 @@ run_workflow(const std::string& scene_path, const StudyOptions& options, uint32_
     auto tracer = Tracer::create(settings);
     if (!tracer)
         return Error{tracer.error()};
-    auto t0 = Clock::now();
-    Tracer::Pass pass;
-    pass.spp = options.first_spp;
-    pass.deep = (dir / "pass1.deep.exr").string();
-    if (auto s = (*tracer)->trace(pass, {}); !s)
-        return Error{s.error()};
-    w.pass1 = seconds_since(t0);
-    t0 = Clock::now();
     const Criterion& c = study_criteria()[size_t(default_criterion())];
-    auto maps = compute_maps(pass.deep, maps_option_sets()[size_t(c.option_set)]);
-    if (!maps)
-        return Error{maps.error()};
-    AllocationOptions allocation;
-    allocation.budget = options.budget;
-    allocation.max_spp = options.max_spp;
-    const Allocation shares =
-        allocate(channel_of(maps->pixels, c.channel), maps->summary.spp, allocation);
-    w.maps = seconds_since(t0);
-    t0 = Clock::now();
-    Tracer::Pass refine;
-    refine.targets = &shares.target;
-    refine.resume = pass.deep;
-    refine.image = (dir / "final.exr").string();
-    if (auto s = (*tracer)->trace(refine, {}); !s)
-        return Error{s.error()};
-    w.pass2 = seconds_since(t0);
-    OIIO::ImageBuf final_image(refine.image);
+    AdaptiveOptions adaptive;
+    adaptive.out_dir = dir.string();
+    adaptive.spp = options.first_spp;
+    adaptive.budget = options.budget;
+    adaptive.max_spp = options.max_spp;
+    adaptive.criterion = std::string(map_channel_name(MapChannel(c.channel)));
+    adaptive.maps = maps_option_sets()[size_t(c.option_set)];
+    const auto t0 = Clock::now();
+    auto run = run_adaptive(**tracer, adaptive, {}, nullptr);
+    if (!run)
+        return Error{run.error()};
+    w.total = seconds_since(t0);
+    w.pass1 = run->passes[0].seconds;
+    w.maps = run->refinements[0].seconds;
+    w.pass2 = run->passes[1].seconds;
+    const std::string final_path = (dir / "final.exr").string();
+    OIIO::ImageBuf final_image(final_path);
     std::vector<float> rgb(size_t(options.width) * size_t(options.height) * 3);
     if (!final_image.get_pixels(
             OIIO::ROI(0, options.width, 0, options.height, 0, 1, 0, 3),
             OIIO::TypeDesc::FLOAT, rgb.data()))
-        return Error{refine.image + ": cannot read back"};
+        return Error{final_path + ": cannot read back"};
     w.rmse = rmse(rgb);
     fs::remove_all(dir, ec);
     return w;
@@ -555,8 +533,8 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
             if (timed)
                 own = std::make_unique<RayBank>(*st.first);
             RayBank& bank = timed ? *own : *st.shared;
-            auto run = run_adaptive(bank, first_counts, criteria[c], 2, st.first_maps,
-                                    oracle_maps, st.first_seconds, options);
+            auto run = refine_in_memory(bank, first_counts, criteria[c], 2, st.first_maps,
+                                        oracle_maps, st.first_seconds, options);
             if (!run)
                 return Error{run.error()};
             run->result.criterion = int(c);
@@ -599,9 +577,9 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
                 if (si == 0)
                     own = std::make_unique<RayBank>(*st.first);
                 RayBank& bank = si == 0 ? *own : *st.shared;
-                auto run =
-                    run_adaptive(bank, first_counts, criteria[size_t(c)], passes,
-                                 st.first_maps, oracle_maps, st.first_seconds, options);
+                auto run = refine_in_memory(bank, first_counts, criteria[size_t(c)],
+                                            passes, st.first_maps, oracle_maps,
+                                            st.first_seconds, options);
                 if (!run)
                     return Error{run.error()};
                 run->result.criterion = c;

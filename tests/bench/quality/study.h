@@ -89,9 +89,10 @@ struct SceneStudy {
     // reading pass 1 back), first seed: its times and its RMSE against the in-memory
     // run's.
     struct Workflow {
-        double pass1 = 0, maps = 0, pass2 = 0;
+        double pass1 = 0, maps = 0, pass2 = 0; // run_adaptive's steps
+        double total = 0; // the whole call: the steps, every file and the PNGs
         double rmse = NAN, rmse_in_memory = NAN;
-        double seconds() const { return pass1 + maps + pass2; }
+        double seconds() const { return total; }
     } workflow;
     // Images of the first seed for the figures: RGB, scanline order.
     std::vector<float> reference, uniform32, oracle, default_image, best_image;
