@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -34,18 +35,17 @@ bool parse_rgb(const std::string& text, Imath::V3f& rgb) {
            std::isfinite(rgb.z) && rgb.x >= 0 && rgb.y >= 0 && rgb.z >= 0;
 }
 
-} // namespace
-
-int main(int argc, const char** argv) {
+// The command line as given.
+struct CommandLine {
     std::string output, deep_path, camera_spec, background_text, spp_map_path,
         resume_path, compression_text = "zips", max_memory_text;
     int spp = 8, seed = 0, width = 0, height = 0, max_depth = 5;
-    bool no_specular = false;
+    bool no_specular = false, seed_given = false, depth_given = false;
     pixent::cli::CommonOptions common;
-    bool seed_given = false, depth_given = false;
     std::vector<std::string> positional;
+};
 
-    OIIO::ArgParse ap;
+void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
     ap.intro(
           "Usage: pixent-trace [SCENE] -o IMAGE [--deep DEEP.exr] [options]\n"
           "       pixent-trace [SCENE] --spp-map SPP.exr [--resume PASS1.deep.exr] -o "
@@ -63,126 +63,161 @@ int main(int argc, const char** argv) {
         .exit_on_error(false)
         .add_help(false);
     ap.arg("filename").hidden().action([&](OIIO::cspan<const char*> args) {
-        positional.emplace_back(args[0]);
+        c.positional.emplace_back(args[0]);
     });
-    ap.arg("-o %s:IMAGE", &output)
+    ap.arg("-o %s:IMAGE", &c.output)
         .help("Flat image: the mean of each pixel's rays. .exr = linear float RGB, "
               ".png/.jpg = sRGB 8 bit");
-    ap.arg("--deep %s:DEEP", &deep_path)
+    ap.arg("--deep %s:DEEP", &c.deep_path)
         .help("Deep OpenEXR file with one sample per ray (pixent docs/file-formats.md "
               "section 2)");
-    ap.arg("--spp %d:N", &spp).help("Rays per pixel (default 8)");
-    ap.arg("--spp-map %s:SPP.exr", &spp_map_path)
+    ap.arg("--spp %d:N", &c.spp).help("Rays per pixel (default 8)");
+    ap.arg("--spp-map %s:SPP.exr", &c.spp_map_path)
         .help("Sample-count map: each pixel gets its 'spp' count of rays in all");
-    ap.arg("--resume %s:PASS1.deep.exr", &resume_path)
+    ap.arg("--resume %s:PASS1.deep.exr", &c.resume_path)
         .help("Keep this deep file's rays and trace only the missing ones (needs "
               "--spp-map); "
               "resolution, seed and camera default to the file's");
-    ap.arg("--seed %d:S", &seed)
+    ap.arg("--seed %d:S", &c.seed)
         .help("Seed of the sample sequence (default 0)")
         .action([&](OIIO::cspan<const char*> a) {
-            seed_given = true;
-            seed = std::atoi(a[1]);
+            c.seed_given = true;
+            c.seed = std::atoi(a[1]);
         });
-    ap.arg("--width %d:W", &width)
+    ap.arg("--width %d:W", &c.width)
         .help("Image width (default 512, or from --height and the aspect ratio)");
-    ap.arg("--height %d:H", &height)
+    ap.arg("--height %d:H", &c.height)
         .help(
             "Image height (default from the width and the camera's aspect ratio, 1 when "
             "the camera gives none)");
-    ap.arg("--camera %s:N|NAME", &camera_spec)
+    ap.arg("--camera %s:N|NAME", &c.camera_spec)
         .help(
             "glTF camera by index or name (default the first; a framing camera if none)");
-    ap.arg("--max-depth %d:D", &max_depth)
+    ap.arg("--max-depth %d:D", &c.max_depth)
         .help("Bounces: 0 = emitted light only, 1 = direct lighting (default 5)")
         .action([&](OIIO::cspan<const char*> a) {
-            depth_given = true;
-            max_depth = std::atoi(a[1]);
+            c.depth_given = true;
+            c.max_depth = std::atoi(a[1]);
         });
-    ap.arg("--background %s:R,G,B", &background_text)
+    ap.arg("--background %s:R,G,B", &c.background_text)
         .help("Radiance of escaping rays (default 0,0,0, or 1,1,1 when the scene has no "
               "lights or emitters)");
-    ap.arg("--no-specular", &no_specular)
+    ap.arg("--no-specular", &c.no_specular)
         .help("Leave out the GGX lobes, reflection and transmission (Lambert only)");
-    ap.arg("--deep-compression %s:C", &compression_text)
+    ap.arg("--deep-compression %s:C", &c.compression_text)
         .help("none, rle or zips (default zips)");
-    ap.arg("--max-memory %s:BYTES", &max_memory_text)
+    ap.arg("--max-memory %s:BYTES", &c.max_memory_text)
         .help(
             "Refuse a scene, image or deep file needing more (K/M/G suffix; default half "
             "of physical memory)");
+    pixent::cli::add_common_options(ap, c.common);
+}
 
-    pixent::cli::add_common_options(ap, common);
-    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProg, PIXENT_VERSION,
-                                                    common))
-        return *done;
-    if (positional.size() > 1)
+// The scene's settings from the command line; an exit status where it is wrong.
+std::optional<int> check_settings(const CommandLine& c, pixent::TraceSettings& settings) {
+    settings.max_memory = pixent::default_max_memory();
+    if (!c.max_memory_text.empty()) {
+        const auto bytes = pixent::parse_memory_size(c.max_memory_text);
+        if (!bytes)
+            return usage_error("--max-memory: '" + c.max_memory_text + "' is not a size");
+        settings.max_memory = *bytes;
+    }
+    settings.camera = c.camera_spec;
+    settings.width = c.width;
+    settings.height = c.height;
+    settings.specular = !c.no_specular;
+    if (c.seed_given)
+        settings.seed = uint32_t(c.seed);
+    if (c.depth_given)
+        settings.max_depth = c.max_depth;
+    if (!c.background_text.empty()) {
+        Imath::V3f background(0.0f);
+        if (!parse_rgb(c.background_text, background))
+            return usage_error(
+                "--background takes three non-negative numbers r,g,b, not '" +
+                c.background_text + "'");
+        settings.background = background;
+    }
+    settings.scene = c.positional.empty() && c.resume_path.empty()
+                         ? pixent::default_scene()
+                     : c.positional.empty() ? std::string()
+                                            : c.positional.front();
+    return std::nullopt;
+}
+
+// The pass from the command line; an exit status where it is wrong.
+std::optional<int> check_options(const CommandLine& c, pixent::TraceRun& run) {
+    if (c.positional.size() > 1)
         return usage_error("more than one scene given");
-    if (output.empty() && deep_path.empty())
+    if (c.output.empty() && c.deep_path.empty())
         return usage_error("nothing to write: give -o IMAGE and/or --deep DEEP.exr");
-    if (spp < 0 || width < 0 || height < 0 || max_depth < 0 || seed < 0)
+    if (c.spp < 0 || c.width < 0 || c.height < 0 || c.max_depth < 0 || c.seed < 0)
         return usage_error("--spp, --seed, --width, --height and --max-depth take "
                            "non-negative numbers");
-    if (!resume_path.empty() && spp_map_path.empty())
+    if (!c.resume_path.empty() && c.spp_map_path.empty())
         return usage_error(
             "--resume needs --spp-map: the map says how many rays each pixel "
             "should have");
-    const auto compression = pixent::parse_deep_compression(compression_text);
+    const auto compression = pixent::parse_deep_compression(c.compression_text);
     if (!compression)
         return usage_error("--deep-compression must be none, rle or zips, not '" +
-                           compression_text + "'");
-    pixent::TraceSettings settings;
-    settings.max_memory = pixent::default_max_memory();
-    if (!max_memory_text.empty()) {
-        const auto bytes = pixent::parse_memory_size(max_memory_text);
-        if (!bytes)
-            return usage_error("--max-memory: '" + max_memory_text + "' is not a size");
-        settings.max_memory = *bytes;
-    }
-    settings.camera = camera_spec;
-    settings.width = width;
-    settings.height = height;
-    settings.specular = !no_specular;
-    if (seed_given)
-        settings.seed = uint32_t(seed);
-    if (depth_given)
-        settings.max_depth = max_depth;
-    if (!background_text.empty()) {
-        Imath::V3f background(0.0f);
-        if (!parse_rgb(background_text, background))
-            return usage_error(
-                "--background takes three non-negative numbers r,g,b, not '" +
-                background_text + "'");
-        settings.background = background;
-    }
-    settings.scene = positional.empty() && resume_path.empty() ? pixent::default_scene()
-                     : positional.empty()                      ? std::string()
-                                                               : positional.front();
+                           c.compression_text + "'");
+    if (auto failed = check_settings(c, run.settings))
+        return failed;
 
     // No output may overwrite an input.
-    std::vector<std::string> inputs{settings.scene, spp_map_path, resume_path};
-    for (const std::string& out : {output, deep_path})
+    std::vector<std::string> inputs{run.settings.scene, c.spp_map_path, c.resume_path};
+    for (const std::string& out : {c.output, c.deep_path})
         for (const std::string& in : inputs)
             if (!out.empty() && !in.empty() && pixent::same_file(out, in))
                 return pixent::cli::fail(
                     kProg, out + ": is an input; refusing to write over it");
-    if (!output.empty() && output == deep_path)
-        return pixent::cli::fail(kProg, output + ": given as both -o and --deep");
+    if (!c.output.empty() && c.output == c.deep_path)
+        return pixent::cli::fail(kProg, c.output + ": given as both -o and --deep");
+
+    run.spp_map = c.spp_map_path;
+    run.pass.spp = uint32_t(c.spp);
+    run.pass.resume = c.resume_path;
+    run.pass.image = c.output;
+    run.pass.deep = c.deep_path;
+    run.pass.compression = *compression;
+    return std::nullopt;
+}
+
+void print_stats(const pixent::Tracer::PassStats& stats, const std::string& resume_path) {
+    const auto& r = stats.render.rays;
+    const double s = stats.render.seconds;
+    std::fprintf(stderr,
+                 "%s: %llu rays (%llu camera, %llu shadow, %llu bounce) in %.2f s: "
+                 "%.2f Mrays/s",
+                 kProg, (unsigned long long)r.total(), (unsigned long long)r.camera,
+                 (unsigned long long)r.shadow, (unsigned long long)r.bounce, s,
+                 s > 0 ? double(r.total()) / s * 1e-6 : 0.0);
+    if (!resume_path.empty())
+        std::fprintf(stderr, "; %llu rays kept from %s", (unsigned long long)stats.kept,
+                     resume_path.c_str());
+    std::fprintf(stderr, "\n");
+}
+
+} // namespace
+
+int main(int argc, const char** argv) {
+    CommandLine c;
+    OIIO::ArgParse ap;
+    declare_options(ap, c);
+    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProg, PIXENT_VERSION,
+                                                    c.common))
+        return *done;
+    pixent::TraceRun run;
+    if (auto failed = check_options(c, run))
+        return *failed;
 
     pixent::cli::keep_freed_memory();
-    pixent::cli::Threads thread_control(common.threads);
+    pixent::cli::Threads thread_control(c.common.threads);
     pixent::openexr_on_calling_threads();
     pixent::cli::install_interrupt_handler();
-
-    pixent::TraceRun run;
-    run.settings = settings;
-    run.spp_map = spp_map_path;
-    run.pass.spp = uint32_t(spp);
-    run.pass.resume = resume_path;
-    run.pass.image = output;
-    run.pass.deep = deep_path;
-    run.pass.compression = *compression;
     run.pass.stop = &pixent::cli::interrupt_flag();
-    pixent::cli::ProgressBar bar(kProg, !common.quiet);
+    pixent::cli::ProgressBar bar(kProg, !c.common.quiet);
     const auto stats = pixent::run_trace(
         run,
         [](const std::string& w) {
@@ -194,20 +229,7 @@ int main(int argc, const char** argv) {
         return pixent::cli::interrupted_exit(kProg);
     if (!stats)
         return pixent::cli::fail(kProg, stats.error());
-
-    if (!common.quiet) {
-        const auto& r = stats->render.rays;
-        const double s = stats->render.seconds;
-        std::fprintf(stderr,
-                     "%s: %llu rays (%llu camera, %llu shadow, %llu bounce) in %.2f s: "
-                     "%.2f Mrays/s",
-                     kProg, (unsigned long long)r.total(), (unsigned long long)r.camera,
-                     (unsigned long long)r.shadow, (unsigned long long)r.bounce, s,
-                     s > 0 ? double(r.total()) / s * 1e-6 : 0.0);
-        if (!resume_path.empty())
-            std::fprintf(stderr, "; %llu rays kept from %s",
-                         (unsigned long long)stats->kept, resume_path.c_str());
-        std::fprintf(stderr, "\n");
-    }
+    if (!c.common.quiet)
+        print_stats(*stats, c.resume_path);
     return 0;
 }
