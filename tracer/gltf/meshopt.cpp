@@ -47,16 +47,17 @@ std::string text_member(const tinygltf::Value& ext, const char* name,
     return v.IsString() ? v.Get<std::string>() : std::string();
 }
 
-} // namespace
+// A bufferView to decode, and its extension object.
+struct Job {
+    size_t view;
+    const tinygltf::Value* ext;
+};
 
-Status decode_meshopt(tinygltf::Model& model, MemoryBudget& budget) {
-    // The bytes each buffer must hold for the bufferViews decoded into it
-    std::vector<uint64_t> needed(model.buffers.size(), 0);
-    struct Job {
-        size_t view;
-        const tinygltf::Value* ext;
-    };
-    std::vector<Job> jobs;
+// The bufferViews that carry the extension, and the bytes each buffer must hold for
+// them.
+Status find_jobs(const tinygltf::Model& model, std::vector<Job>& jobs,
+                 std::vector<uint64_t>& needed) {
+    needed.assign(model.buffers.size(), 0);
     for (size_t i = 0; i < model.bufferViews.size(); ++i) {
         const tinygltf::BufferView& view = model.bufferViews[i];
         const auto it = view.extensions.find(kMeshopt);
@@ -72,93 +73,132 @@ Status decode_meshopt(tinygltf::Model& model, MemoryBudget& budget) {
         needed[size_t(view.buffer)] = std::max(needed[size_t(view.buffer)], end);
         jobs.push_back({i, &it->second});
     }
-    if (jobs.empty())
-        return {};
-    // Room for the decoded bytes: a fallback buffer has none of its own (the rewrite
-    // gave it a placeholder), another must already hold them
+    return {};
+}
+
+// Room for the decoded bytes: a fallback buffer has none of its own (the rewrite gave it
+// a placeholder), another must already hold them.
+Status make_room(tinygltf::Model& model, const std::vector<uint64_t>& needed,
+                 MemoryBudget& budget) {
     for (size_t b = 0; b < model.buffers.size(); ++b) {
         std::vector<unsigned char>& data = model.buffers[b].data;
         if (needed[b] <= data.size())
             continue;
-        if (is_fallback(model.buffers[b])) {
-            if (Status s = budget.reserve(needed[b], 1,
-                                          label("buffer", int(b), model.buffers[b].name) +
-                                              " (decoded from " + kMeshopt + ")");
-                !s)
-                return s;
-            data.assign(size_t(needed[b]), 0);
-        } else
-            return Error{label("buffer", int(b), model.buffers[b].name) + ": holds " +
-                         std::to_string(data.size()) + " bytes, its " + kMeshopt +
-                         " bufferViews decode to " + std::to_string(needed[b])};
+        const std::string who = label("buffer", int(b), model.buffers[b].name);
+        if (!is_fallback(model.buffers[b]))
+            return Error{who + ": holds " + std::to_string(data.size()) + " bytes, its " +
+                         kMeshopt + " bufferViews decode to " +
+                         std::to_string(needed[b])};
+        if (Status s =
+                budget.reserve(needed[b], 1, who + " (decoded from " + kMeshopt + ")");
+            !s)
+            return s;
+        data.assign(size_t(needed[b]), 0);
     }
-    for (const Job& job : jobs) {
-        const tinygltf::BufferView& view = model.bufferViews[job.view];
-        const tinygltf::Value& ext = *job.ext;
-        const std::string who =
-            label("bufferView", int(job.view), view.name) + ": " + kMeshopt;
-        int64_t source = -1, offset = 0, length = 0, stride = 0, count = 0;
-        if (!member(ext, "buffer", -1, source) || !member(ext, "byteOffset", 0, offset) ||
-            !member(ext, "byteLength", -1, length) ||
-            !member(ext, "byteStride", -1, stride) || !member(ext, "count", -1, count))
-            return Error{who +
-                         ": needs integer buffer, byteLength, byteStride and count, and "
-                         "a non-negative byteOffset"};
-        const std::string mode = text_member(ext, "mode", "");
-        const std::string filter = text_member(ext, "filter", "NONE");
-        if (size_t(source) >= model.buffers.size() ||
-            uint64_t(offset) + uint64_t(length) >
-                model.buffers[size_t(source)].data.size())
-            return Error{who + ": its data (buffer " + std::to_string(source) +
-                         ", bytes " + std::to_string(offset) + " + " +
-                         std::to_string(length) + ") lie outside the buffers"};
-        if (size_t(source) == size_t(view.buffer) &&
-            uint64_t(offset) < view.byteOffset + view.byteLength &&
-            view.byteOffset < uint64_t(offset) + uint64_t(length))
-            return Error{who + ": its data overlap the bytes they decode to"};
-        if (uint64_t(count) * uint64_t(stride) != uint64_t(view.byteLength))
-            return Error{who + ": count " + std::to_string(count) + " x byteStride " +
-                         std::to_string(stride) + " is not the bufferView's byteLength " +
-                         std::to_string(view.byteLength)};
-        const bool attributes = mode == "ATTRIBUTES";
-        const bool triangles = mode == "TRIANGLES", indices = mode == "INDICES";
-        if (attributes               ? stride == 0 || stride > 256 || stride % 4 != 0
-            : (triangles || indices) ? stride != 2 && stride != 4
-                                     : true)
-            return Error{
-                who + ": mode '" + mode + "' with byteStride " + std::to_string(stride) +
-                " (ATTRIBUTES takes a multiple of 4 up to 256, TRIANGLES and INDICES 2 "
-                "or 4)"};
-        if (triangles && count % 3 != 0)
-            return Error{who + ": TRIANGLES with a count of " + std::to_string(count) +
-                         ", not a multiple of 3"};
-        const bool filter_fits =
-            filter == "NONE" ||
-            (filter == "OCTAHEDRAL" && (stride == 4 || stride == 8)) ||
-            (filter == "QUATERNION" && stride == 8) || filter == "EXPONENTIAL";
-        if (!filter_fits || (filter != "NONE" && !attributes))
-            return Error{who + ": filter '" + filter + "' cannot apply to mode '" + mode +
-                         "' with byteStride " + std::to_string(stride)};
-        unsigned char* out =
-            model.buffers[size_t(view.buffer)].data.data() + view.byteOffset;
-        const unsigned char* in = model.buffers[size_t(source)].data.data() + offset;
-        const int status =
-            attributes  ? meshopt_decodeVertexBuffer(out, size_t(count), size_t(stride),
-                                                     in, size_t(length))
-            : triangles ? meshopt_decodeIndexBuffer(out, size_t(count), size_t(stride),
-                                                    in, size_t(length))
-                        : meshopt_decodeIndexSequence(out, size_t(count), size_t(stride),
-                                                      in, size_t(length));
-        if (status != 0)
-            return Error{who + ": its data do not decode (meshoptimizer: " +
-                         std::to_string(status) + ")"};
-        if (filter == "OCTAHEDRAL")
-            meshopt_decodeFilterOct(out, size_t(count), size_t(stride));
-        else if (filter == "QUATERNION")
-            meshopt_decodeFilterQuat(out, size_t(count), size_t(stride));
-        else if (filter == "EXPONENTIAL")
-            meshopt_decodeFilterExp(out, size_t(count), size_t(stride));
-    }
+    return {};
+}
+
+// The extension's members, checked against each other and the buffers.
+struct Compressed {
+    int64_t source = -1, offset = 0, length = 0, stride = 0, count = 0;
+    std::string mode, filter;
+    bool attributes() const { return mode == "ATTRIBUTES"; }
+    bool triangles() const { return mode == "TRIANGLES"; }
+    bool indices() const { return mode == "INDICES"; }
+};
+
+Status read_members(const tinygltf::Model& model, const tinygltf::BufferView& view,
+                    const tinygltf::Value& ext, const std::string& who, Compressed& c) {
+    if (!member(ext, "buffer", -1, c.source) || !member(ext, "byteOffset", 0, c.offset) ||
+        !member(ext, "byteLength", -1, c.length) ||
+        !member(ext, "byteStride", -1, c.stride) || !member(ext, "count", -1, c.count))
+        return Error{who +
+                     ": needs integer buffer, byteLength, byteStride and count, and "
+                     "a non-negative byteOffset"};
+    c.mode = text_member(ext, "mode", "");
+    c.filter = text_member(ext, "filter", "NONE");
+    if (size_t(c.source) >= model.buffers.size() ||
+        uint64_t(c.offset) + uint64_t(c.length) >
+            model.buffers[size_t(c.source)].data.size())
+        return Error{who + ": its data (buffer " + std::to_string(c.source) + ", bytes " +
+                     std::to_string(c.offset) + " + " + std::to_string(c.length) +
+                     ") lie outside the buffers"};
+    if (size_t(c.source) == size_t(view.buffer) &&
+        uint64_t(c.offset) < view.byteOffset + view.byteLength &&
+        view.byteOffset < uint64_t(c.offset) + uint64_t(c.length))
+        return Error{who + ": its data overlap the bytes they decode to"};
+    if (uint64_t(c.count) * uint64_t(c.stride) != uint64_t(view.byteLength))
+        return Error{who + ": count " + std::to_string(c.count) + " x byteStride " +
+                     std::to_string(c.stride) + " is not the bufferView's byteLength " +
+                     std::to_string(view.byteLength)};
+    return {};
+}
+
+// The mode, the stride and the filter fit together.
+Status check_mode(const Compressed& c, const std::string& who) {
+    if (c.attributes() ? c.stride == 0 || c.stride > 256 || c.stride % 4 != 0
+        : (c.triangles() || c.indices()) ? c.stride != 2 && c.stride != 4
+                                         : true)
+        return Error{
+            who + ": mode '" + c.mode + "' with byteStride " + std::to_string(c.stride) +
+            " (ATTRIBUTES takes a multiple of 4 up to 256, TRIANGLES and INDICES 2 "
+            "or 4)"};
+    if (c.triangles() && c.count % 3 != 0)
+        return Error{who + ": TRIANGLES with a count of " + std::to_string(c.count) +
+                     ", not a multiple of 3"};
+    const bool filter_fits =
+        c.filter == "NONE" ||
+        (c.filter == "OCTAHEDRAL" && (c.stride == 4 || c.stride == 8)) ||
+        (c.filter == "QUATERNION" && c.stride == 8) || c.filter == "EXPONENTIAL";
+    if (!filter_fits || (c.filter != "NONE" && !c.attributes()))
+        return Error{who + ": filter '" + c.filter + "' cannot apply to mode '" + c.mode +
+                     "' with byteStride " + std::to_string(c.stride)};
+    return {};
+}
+
+// Decodes one bufferView in place, then undoes its filter.
+Status decode_view(tinygltf::Model& model, const Job& job) {
+    const tinygltf::BufferView& view = model.bufferViews[job.view];
+    const std::string who =
+        label("bufferView", int(job.view), view.name) + ": " + kMeshopt;
+    Compressed c;
+    if (Status s = read_members(model, view, *job.ext, who, c); !s)
+        return s;
+    if (Status s = check_mode(c, who); !s)
+        return s;
+    unsigned char* out = model.buffers[size_t(view.buffer)].data.data() + view.byteOffset;
+    const unsigned char* in = model.buffers[size_t(c.source)].data.data() + c.offset;
+    const size_t count = size_t(c.count), stride = size_t(c.stride);
+    const int status =
+        c.attributes()
+            ? meshopt_decodeVertexBuffer(out, count, stride, in, size_t(c.length))
+        : c.triangles()
+            ? meshopt_decodeIndexBuffer(out, count, stride, in, size_t(c.length))
+            : meshopt_decodeIndexSequence(out, count, stride, in, size_t(c.length));
+    if (status != 0)
+        return Error{who + ": its data do not decode (meshoptimizer: " +
+                     std::to_string(status) + ")"};
+    if (c.filter == "OCTAHEDRAL")
+        meshopt_decodeFilterOct(out, count, stride);
+    else if (c.filter == "QUATERNION")
+        meshopt_decodeFilterQuat(out, count, stride);
+    else if (c.filter == "EXPONENTIAL")
+        meshopt_decodeFilterExp(out, count, stride);
+    return {};
+}
+
+} // namespace
+
+Status decode_meshopt(tinygltf::Model& model, MemoryBudget& budget) {
+    std::vector<Job> jobs;
+    std::vector<uint64_t> needed;
+    if (Status s = find_jobs(model, jobs, needed); !s || jobs.empty())
+        return s;
+    if (Status s = make_room(model, needed, budget); !s)
+        return s;
+    for (const Job& job : jobs)
+        if (Status s = decode_view(model, job); !s)
+            return s;
     return {};
 }
 
