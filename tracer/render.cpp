@@ -17,9 +17,11 @@ RayRequest uniform_rays(uint32_t spp) {
     return [spp](int, int) { return PixelRays{0, spp}; };
 }
 
-Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
-                             const RenderOptions& options, const RayRequest& request,
-                             const RowSink& sink, const Progress& progress) {
+namespace {
+
+using ThreadCounts = tbb::enumerable_thread_specific<RayCounts>;
+
+Status check_options(const Camera& camera, const RenderOptions& options) {
     if (options.width <= 0 || options.height <= 0)
         return Error{"width and height must be positive (got " +
                      std::to_string(options.width) + "x" +
@@ -28,6 +30,55 @@ Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
         return Error{"max depth must not be negative"};
     if (!(camera.yfov > 0 && camera.yfov < 3.14159f))
         return Error{"camera '" + camera.name + "': yfov must be in (0, pi)"};
+    return {};
+}
+
+// Rows [y_begin, y_end): each pixel's requested rays, traced in parallel.
+std::shared_ptr<RowBlock> trace_block(const RenderScene& scene, const ViewCamera& view,
+                                      const RenderOptions& options,
+                                      const RayRequest& request, int y_begin, int y_end,
+                                      ThreadCounts& counts) {
+    const int width = options.width;
+    auto block = std::make_shared<RowBlock>();
+    block->y_begin = y_begin;
+    block->y_end = y_end;
+    block->width = width;
+    const size_t npix = size_t(y_end - y_begin) * size_t(width);
+
+    // Ask each pixel for its rays
+    std::vector<PixelRays> req(npix);
+    block->offsets.assign(npix + 1, 0);
+    for (size_t k = 0; k < npix; ++k) {
+        const int x = int(k % size_t(width));
+        const int y = y_begin + int(k / size_t(width));
+        req[k] = request(x, y);
+        block->offsets[k + 1] = block->offsets[k] + req[k].count;
+    }
+    block->samples.resize(block->offsets[npix]);
+
+    // Trace them
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, npix, 8),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          RayCounts& c = counts.local();
+                          for (size_t k = r.begin(); k != r.end(); ++k) {
+                              const int x = int(k % size_t(width));
+                              const int y = y_begin + int(k / size_t(width));
+                              RaySample* out = block->samples.data() + block->offsets[k];
+                              PixelKeys keys(options.integrator.seed, x, y);
+                              trace_rays(scene, view, options.integrator, keys, x, y,
+                                         req[k].first, req[k].count, out, c);
+                          }
+                      });
+    return block;
+}
+
+} // namespace
+
+Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
+                             const RenderOptions& options, const RayRequest& request,
+                             const RowSink& sink, const Progress& progress) {
+    if (Status s = check_options(camera, options); !s)
+        return Error{s.error()};
     const auto start = std::chrono::steady_clock::now();
     const ViewCamera view(camera, options.width, options.height);
     const int width = options.width, height = options.height;
@@ -37,77 +88,51 @@ Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
                                                 : std::clamp(4096 / width, 1, 64);
     const int nblocks = (height + rows - 1) / rows;
 
-    tbb::enumerable_thread_specific<RayCounts> counts;
+    ThreadCounts counts;
     std::atomic<bool> failed{false};
     Status sink_status;
     int next_block = 0;
     int done_blocks = 0;
 
-    // Tokens in flight: tracing is parallel inside a block, and a few blocks
-    // wait for the in-order sink.
+    // Trace the blocks in parallel, and hand them to the sink in order. Tokens in
+    // flight: tracing is parallel inside a block, and a few blocks wait for the sink.
     const size_t tokens =
         size_t(std::max(2, tbb::this_task_arena::max_concurrency() + 1));
+    auto next = [&](tbb::flow_control& fc) -> int {
+        if (next_block >= nblocks || failed.load()) {
+            fc.stop();
+            return 0;
+        }
+        return next_block++;
+    };
+    auto trace = [&](int b) {
+        return trace_block(scene, view, options, request, b * rows,
+                           std::min(height, b * rows + rows), counts);
+    };
+    auto deliver = [&](std::shared_ptr<RowBlock> block) {
+        if (failed.load())
+            return;
+        if (sink) {
+            if (Status s = sink(*block); !s) {
+                sink_status = std::move(s);
+                failed = true;
+                return;
+            }
+        }
+        ++done_blocks;
+        if (progress)
+            progress(double(done_blocks) / double(nblocks));
+    };
     tbb::parallel_pipeline(
-        tokens,
-        tbb::make_filter<void, int>(tbb::filter_mode::serial_in_order,
-                                    [&](tbb::flow_control& fc) -> int {
-                                        if (next_block >= nblocks || failed.load()) {
-                                            fc.stop();
-                                            return 0;
-                                        }
-                                        return next_block++;
-                                    }) &
-            tbb::make_filter<int, std::shared_ptr<RowBlock>>(
-                tbb::filter_mode::parallel,
-                [&](int b) {
-                    auto block = std::make_shared<RowBlock>();
-                    block->y_begin = b * rows;
-                    block->y_end = std::min(height, block->y_begin + rows);
-                    block->width = width;
-                    const size_t npix =
-                        size_t(block->y_end - block->y_begin) * size_t(width);
-                    std::vector<PixelRays> req(npix);
-                    block->offsets.assign(npix + 1, 0);
-                    for (size_t k = 0; k < npix; ++k) {
-                        const int x = int(k % size_t(width));
-                        const int y = block->y_begin + int(k / size_t(width));
-                        req[k] = request(x, y);
-                        block->offsets[k + 1] = block->offsets[k] + req[k].count;
-                    }
-                    block->samples.resize(block->offsets[npix]);
-                    tbb::parallel_for(
-                        tbb::blocked_range<size_t>(0, npix, 8),
-                        [&](const tbb::blocked_range<size_t>& r) {
-                            RayCounts& c = counts.local();
-                            for (size_t k = r.begin(); k != r.end(); ++k) {
-                                const int x = int(k % size_t(width));
-                                const int y = block->y_begin + int(k / size_t(width));
-                                RaySample* out =
-                                    block->samples.data() + block->offsets[k];
-                                PixelKeys keys(options.integrator.seed, x, y);
-                                trace_rays(scene, view, options.integrator, keys, x, y,
-                                           req[k].first, req[k].count, out, c);
-                            }
-                        });
-                    return block;
-                }) &
-            tbb::make_filter<std::shared_ptr<RowBlock>, void>(
-                tbb::filter_mode::serial_in_order, [&](std::shared_ptr<RowBlock> block) {
-                    if (failed.load())
-                        return;
-                    if (sink) {
-                        if (Status s = sink(*block); !s) {
-                            sink_status = std::move(s);
-                            failed = true;
-                            return;
-                        }
-                    }
-                    ++done_blocks;
-                    if (progress)
-                        progress(double(done_blocks) / double(nblocks));
-                }));
+        tokens, tbb::make_filter<void, int>(tbb::filter_mode::serial_in_order, next) &
+                    tbb::make_filter<int, std::shared_ptr<RowBlock>>(
+                        tbb::filter_mode::parallel, trace) &
+                    tbb::make_filter<std::shared_ptr<RowBlock>, void>(
+                        tbb::filter_mode::serial_in_order, deliver));
     if (failed)
         return Error{sink_status.error()};
+
+    // Sum the threads' ray counts
     RenderStats stats;
     for (const RayCounts& c : counts)
         stats.rays += c;
