@@ -88,23 +88,20 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image,
     });
 }
 
-Status write_png_maps(const std::string& dir, const std::string& image_name,
-                      const MapsSummary& summary,
-                      const std::function<Status(int, int, std::span<float>)>& rows,
-                      std::span<const uint32_t> target,
-                      std::vector<std::string>* written) {
-    std::error_code ec;
-    std::filesystem::create_directories(dir, ec);
-    if (ec)
-        return Error{dir + ": cannot create the folder: " + ec.message()};
+namespace {
 
-    enum class Style { Temperature, Grey, GreyInverted };
-    struct Picture {
-        MapChannel channel;
-        Style style;
-        float range; // the value drawn red or white; 0: the 99th percentile of the
-                     // non-zero values
-    };
+enum class Style { Temperature, Grey, GreyInverted };
+struct Picture {
+    MapChannel channel;
+    Style style;
+    float range; // the value drawn red or white; 0: the 99th percentile of the non-zero
+                 // values
+};
+
+// The maps drawn, and how: the paper's figures, the geometric ones only where the maps
+// were made, and the criterion's own unless it is drawn already or is the image's colour
+// or its ray count.
+std::vector<Picture> pictures_of(const MapsSummary& summary) {
     std::vector<Picture> pictures = {
         {MapChannel::Q, Style::Temperature, 1},
         {MapChannel::C, Style::Temperature, 0},
@@ -122,8 +119,6 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
             return p.channel == MapChannel::Qg || p.channel == MapChannel::Cg ||
                    p.channel == MapChannel::CgB || p.channel == MapChannel::CgL;
         });
-    // The criterion's own picture, unless it is drawn already or is the image's colour
-    // or its ray count
     if (summary.criterion > int(MapChannel::spp)) {
         const MapChannel criterion = MapChannel(summary.criterion);
         const bool listed =
@@ -132,16 +127,18 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
         if (!listed)
             pictures.push_back({criterion, Style::Temperature, 0});
     }
+    return pictures;
+}
 
-    // Gather the planes in one pass over the maps.
+// The image's colour and each picture's plane, in one pass over the maps' rows.
+Status gather_planes(const MapsSummary& summary,
+                     const std::function<Status(int, int, std::span<float>)>& rows,
+                     const std::vector<Picture>& pictures, OIIO::ImageBuf& image,
+                     std::vector<OIIO::ImageBuf>& planes) {
     const OIIO::ImageSpec rgb_spec = plane_spec(summary, 3);
-    OIIO::ImageBuf image(rgb_spec);
-    std::vector<OIIO::ImageBuf> planes;
-    std::vector<int> indices;
-    for (const Picture& p : pictures) {
+    image.reset(rgb_spec);
+    for (size_t i = 0; i < pictures.size(); ++i)
         planes.emplace_back(plane_spec(summary, 1));
-        indices.push_back(int(p.channel));
-    }
     const int width = rgb_spec.width;
     std::vector<float> buffer;
     for (int y = rgb_spec.y; y < rgb_spec.y + rgb_spec.height; y += 64) {
@@ -155,11 +152,50 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
                     &buffer[(size_t(yy - y) * width + x) * kMapChannelCount];
                 image.setpixel(rgb_spec.x + x, yy, px, 3);
                 for (size_t i = 0; i < planes.size(); ++i)
-                    planes[i].setpixel(rgb_spec.x + x, yy, &px[indices[i]], 1);
+                    planes[i].setpixel(rgb_spec.x + x, yy, &px[int(pictures[i].channel)],
+                                       1);
             }
         }
     }
+    return {};
+}
 
+// The rays each pixel gets, from the fewest (blue) to the most (red).
+OIIO::ImageBuf sample_count_picture(const MapsSummary& summary,
+                                    std::span<const uint32_t> target) {
+    OIIO::ImageBuf spp(plane_spec(summary, 1));
+    const OIIO::ImageSpec& spec = spp.spec();
+    for (int y = 0; y < spec.height; ++y)
+        for (int x = 0; x < spec.width; ++x) {
+            const float v = float(target[size_t(y) * spec.width + x]);
+            spp.setpixel(spec.x + x, spec.y + y, &v, 1);
+        }
+    const auto stats = OIIO::ImageBufAlgo::computePixelStats(spp);
+    const float lo = stats.min[0], hi = stats.max[0];
+    OIIO::ImageBuf normalised = OIIO::ImageBufAlgo::sub(spp, lo);
+    return temperature_map(normalised, hi > lo ? hi - lo : 1.f);
+}
+
+} // namespace
+
+Status write_png_maps(const std::string& dir, const std::string& image_name,
+                      const MapsSummary& summary,
+                      const std::function<Status(int, int, std::span<float>)>& rows,
+                      std::span<const uint32_t> target,
+                      std::vector<std::string>* written) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec)
+        return Error{dir + ": cannot create the folder: " + ec.message()};
+
+    // Gather the planes
+    const std::vector<Picture> pictures = pictures_of(summary);
+    OIIO::ImageBuf image;
+    std::vector<OIIO::ImageBuf> planes;
+    if (Status s = gather_planes(summary, rows, pictures, image, planes); !s)
+        return s;
+
+    // Draw and write each picture
     auto emit = [&](const std::string& name, const OIIO::ImageBuf& buf,
                     bool srgb) -> Status {
         const std::string path = (std::filesystem::path(dir) / (name + ".png")).string();
@@ -182,21 +218,8 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
         if (Status s = emit(std::string(map_channel_name(p.channel)), pic, false); !s)
             return s;
     }
-    if (!target.empty()) {
-        OIIO::ImageBuf spp(plane_spec(summary, 1));
-        for (int y = 0; y < rgb_spec.height; ++y)
-            for (int x = 0; x < width; ++x) {
-                const float v = float(target[size_t(y) * width + x]);
-                spp.setpixel(rgb_spec.x + x, rgb_spec.y + y, &v, 1);
-            }
-        const auto stats = OIIO::ImageBufAlgo::computePixelStats(spp);
-        const float lo = stats.min[0], hi = stats.max[0];
-        OIIO::ImageBuf normalised = OIIO::ImageBufAlgo::sub(spp, lo);
-        if (Status s =
-                emit("spp", temperature_map(normalised, hi > lo ? hi - lo : 1.f), false);
-            !s)
-            return s;
-    }
+    if (!target.empty())
+        return emit("spp", sample_count_picture(summary, target), false);
     return {};
 }
 
