@@ -15,6 +15,113 @@ Status AllocationOptions::validate() const {
     return {};
 }
 
+namespace {
+
+// What the map and the counts give each pixel: its weight (negative and NaN values
+// count as 0) and its room below the cap.
+struct Pixels {
+    std::span<const float> map;
+    std::span<const uint32_t> counts;
+    uint32_t max_spp;
+
+    size_t size() const { return counts.size(); }
+    double weight(size_t i) const {
+        const double m = i < map.size() ? double(map[i]) : 0.0;
+        return std::isfinite(m) && m > 0 ? m : 0.0;
+    }
+    double room(size_t i) const {
+        return counts[i] >= max_spp ? 0.0 : double(max_spp - counts[i]);
+    }
+};
+
+// Exact (real) shares of `requested` rays, found by repeated capping: a pixel whose
+// share would pass its cap is fixed at the cap, and the rest is shared again among the
+// others (uniformly where their weights are all 0).
+std::vector<double> exact_shares(const Pixels& px, uint64_t requested) {
+    const size_t P = px.size();
+    std::vector<double> share(P, 0.0);
+    std::vector<char> capped(P, 0);
+    for (size_t i = 0; i < P; ++i)
+        capped[i] = px.room(i) <= 0;
+    double remaining = double(requested);
+    for (;;) {
+        double total = 0;
+        size_t open = 0;
+        for (size_t i = 0; i < P; ++i) {
+            if (capped[i])
+                continue;
+            total += px.weight(i);
+            ++open;
+        }
+        if (open == 0)
+            break;
+        const bool uniform = !(total > 0);
+        bool changed = false;
+        for (size_t i = 0; i < P; ++i) {
+            if (capped[i])
+                continue;
+            const double s =
+                remaining * (uniform ? 1.0 / double(open) : px.weight(i) / total);
+            if (s >= px.room(i)) {
+                capped[i] = 1;
+                share[i] = px.room(i);
+                remaining -= px.room(i);
+                changed = true;
+            }
+        }
+        if (!changed) {
+            for (size_t i = 0; i < P; ++i)
+                if (!capped[i])
+                    share[i] =
+                        remaining * (uniform ? 1.0 / double(open) : px.weight(i) / total);
+            break;
+        }
+        if (remaining <= 0)
+            break;
+    }
+    return share;
+}
+
+// Whole extra rays by largest remainders: floors first, then one more ray to the pixels
+// with room and the largest fractional parts (ties to the lower index) until the sum is
+// `requested` or every pixel is capped, so each count is within one ray of its share.
+std::vector<uint64_t> round_shares(const Pixels& px, const std::vector<double>& share,
+                                   uint64_t requested, uint64_t& given) {
+    const size_t P = px.size();
+    std::vector<uint64_t> extra(P);
+    given = 0;
+    for (size_t i = 0; i < P; ++i) {
+        extra[i] = uint64_t(std::floor(share[i]));
+        given += extra[i];
+    }
+    uint64_t goal = requested;
+    double capacity = 0;
+    for (size_t i = 0; i < P; ++i)
+        capacity += px.room(i);
+    if (double(goal) > capacity)
+        goal = uint64_t(capacity);
+    if (given >= goal)
+        return extra;
+    // A selection, not a sort
+    std::vector<std::pair<double, size_t>> order;
+    order.reserve(P);
+    for (size_t i = 0; i < P; ++i)
+        if (double(extra[i]) + 1 <= px.room(i))
+            order.emplace_back(share[i] - double(extra[i]), i);
+    const size_t take = size_t(std::min<uint64_t>(goal - given, order.size()));
+    std::nth_element(order.begin(), order.begin() + ptrdiff_t(take), order.end(),
+                     [](const auto& a, const auto& b) {
+                         return a.first > b.first ||
+                                (a.first == b.first && a.second < b.second);
+                     });
+    for (size_t j = 0; j < take; ++j)
+        ++extra[order[j].second];
+    given += take;
+    return extra;
+}
+
+} // namespace
+
 // Share the extra rays out by the map, capping pixels at max_spp and giving what a
 // cap refuses to the others in proportion (docs/file-formats.md section 5).
 Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts,
@@ -26,95 +133,12 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
                                      : uint64_t(std::llround(options.budget * double(P)));
     if (P == 0 || result.requested == 0)
         return result;
-
-    auto weight = [&](size_t i) {
-        const double m = i < map.size() ? double(map[i]) : 0.0;
-        return std::isfinite(m) && m > 0 ? m : 0.0;
-    };
-    auto room = [&](size_t i) {
-        return counts[i] >= options.max_spp ? 0.0 : double(options.max_spp - counts[i]);
-    };
-
-    // Exact (real) shares, found by repeated capping: a pixel whose share would pass
-    // its cap is fixed at the cap, and the rest is shared again among the others.
-    std::vector<double> share(P, 0.0);
-    std::vector<char> capped(P, 0);
-    for (size_t i = 0; i < P; ++i)
-        capped[i] = room(i) <= 0;
-    double remaining = double(result.requested);
-    for (;;) {
-        double total = 0;
-        size_t open = 0;
-        for (size_t i = 0; i < P; ++i) {
-            if (capped[i])
-                continue;
-            total += weight(i);
-            ++open;
-        }
-        if (open == 0)
-            break;
-        const bool uniform = !(total > 0);
-        bool changed = false;
-        for (size_t i = 0; i < P; ++i) {
-            if (capped[i])
-                continue;
-            const double s =
-                remaining * (uniform ? 1.0 / double(open) : weight(i) / total);
-            if (s >= room(i)) {
-                capped[i] = 1;
-                share[i] = room(i);
-                remaining -= room(i);
-                changed = true;
-            }
-        }
-        if (!changed) {
-            for (size_t i = 0; i < P; ++i)
-                if (!capped[i])
-                    share[i] =
-                        remaining * (uniform ? 1.0 / double(open) : weight(i) / total);
-            remaining = 0;
-            break;
-        }
-        if (remaining <= 0)
-            break;
-    }
-
-    // Round by largest remainders: floors first, then one more ray to the pixels
-    // with the largest fractional parts (ties to the lower index) until the sum is
-    // exact, so each count is within one ray of its share.
-    std::vector<uint64_t> extra(P);
-    uint64_t given = 0;
-    for (size_t i = 0; i < P; ++i) {
-        extra[i] = uint64_t(std::floor(share[i]));
-        given += extra[i];
-    }
-    uint64_t goal = result.requested;
-    double capacity = 0;
-    for (size_t i = 0; i < P; ++i)
-        capacity += room(i);
-    if (double(goal) > capacity)
-        goal = uint64_t(capacity);
-    if (given < goal) {
-        // A selection, not a sort: the pixels with room and the largest fractional
-        // parts (ties to the lower index) take one more ray each.
-        std::vector<std::pair<double, size_t>> order;
-        order.reserve(P);
-        for (size_t i = 0; i < P; ++i)
-            if (double(extra[i]) + 1 <= room(i))
-                order.emplace_back(share[i] - double(extra[i]), i);
-        const size_t take = size_t(std::min<uint64_t>(goal - given, order.size()));
-        std::nth_element(order.begin(), order.begin() + ptrdiff_t(take), order.end(),
-                         [](const auto& a, const auto& b) {
-                             return a.first > b.first ||
-                                    (a.first == b.first && a.second < b.second);
-                         });
-        for (size_t j = 0; j < take; ++j)
-            ++extra[order[j].second];
-        given += take;
-    }
+    const Pixels px{map, counts, options.max_spp};
+    const std::vector<double> share = exact_shares(px, result.requested);
+    const std::vector<uint64_t> extra =
+        round_shares(px, share, result.requested, result.given);
     for (size_t i = 0; i < P; ++i)
         result.target[i] = counts[i] + uint32_t(extra[i]);
-    result.given = given;
     return result;
 }
 
