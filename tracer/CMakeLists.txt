@@ -5,6 +5,7 @@ file(GLOB PIXENT_LOADER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gl
 add_library(pixent_tracer STATIC
     camera.cpp
     embree_scene.cpp
+    hash.cpp
     flat_image.cpp
     render.cpp
     render_scene.cpp

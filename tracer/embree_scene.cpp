@@ -1,6 +1,6 @@
 #include "tracer/embree_scene.h"
 
-#include "tracer/kernel/sequence.h"
+#include "tracer/hash.h"
 
 #include <cstring>
 

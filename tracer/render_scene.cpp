@@ -1,8 +1,6 @@
 // The scene prepared for tracing: its Embree scene, emitter table and face normals.
 #include "tracer/render_scene.h"
 
-#include "tracer/kernel/bsdf.h"
-
 #include <algorithm>
 
 namespace pixent {
@@ -42,7 +40,7 @@ Expected<std::unique_ptr<RenderScene>> RenderScene::create(const Scene& scene) {
         const Material& mat = rs->material(mesh.material);
         if (!mat.emits())
             continue;
-        const float lum = std::max(luminance(mat.emissive), 1e-6f);
+        const float lum = std::max(kLuminanceWeights.dot(mat.emissive), 1e-6f);
         const size_t nt = mesh.indices.size() / 3;
         rs->m_pmf[k].assign(nt, 0.0f);
         for (size_t t = 0; t < nt; ++t) {

@@ -14,6 +14,9 @@
 
 namespace pixent {
 
+// The Rec. 709 luminance weights of linear RGB: luminance = kLuminanceWeights · rgb.
+inline constexpr Imath::V3f kLuminanceWeights{0.2126f, 0.7152f, 0.0722f};
+
 // Decoded texels, row 0 = top of the image (glTF uv (0,0) is top-left)
 struct Texture {
     int width = 0, height = 0, channels = 0; // channels 1..4

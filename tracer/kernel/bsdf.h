@@ -15,6 +15,7 @@
 #pragma once
 
 #include "tracer/kernel/wide.h"
+#include "tracer/scene.h"
 
 #include <Imath/ImathVec.h>
 
@@ -154,7 +155,8 @@ inline float power_heuristic(float pdf_a, float pdf_b) {
 }
 
 inline float luminance(const Imath::V3f& c) {
-    return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; // Rec. 709
+    return kLuminanceWeights.x * c.x + kLuminanceWeights.y * c.y +
+           kLuminanceWeights.z * c.z;
 }
 
 } // namespace PIXENT_WIDE_ISA

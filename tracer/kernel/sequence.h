@@ -11,6 +11,8 @@
 // (seed, x, y, i).
 #pragma once
 
+#include "tracer/hash.h"
+
 #include <Imath/ImathVec.h>
 
 #include <cstdint>
@@ -24,9 +26,6 @@ uint32_t nested_scramble(uint32_t v, uint32_t seed);
 
 // Point `index` of Sobol dimension 0 or 1, unscrambled, as 32 fixed-point bits.
 uint32_t sobol_bits(uint32_t index, int dimension);
-
-// 64-bit hash of a few words (splitmix-style finaliser).
-uint64_t mix_hash(uint64_t a, uint64_t b = 0, uint64_t c = 0, uint64_t d = 0);
 
 // The scramble seeds of one dimension pair of one pixel: the index shuffle's, and the
 // x and y coordinates'.
