@@ -10,7 +10,6 @@
 #include <OpenImageIO/strutil.h>
 
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <optional>
 #include <string>
@@ -65,11 +64,13 @@ struct CommandLine {
     std::vector<std::string> positional;
     std::string maps_path, spp_path, png_dir;
     std::string criterion{pixent::map_channel_name(pixent::kDefaultCriterion)};
-    std::string delta, blend, weights, budget = "24", max_spp = "1024", max_memory;
+    std::string blend, weights;
+    pixent::cli::OptionText delta, budget, max_spp, max_memory;
     pixent::cli::CommonOptions common;
 };
 
 void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
+    using pixent::cli::text_option;
     ap.usage("pixent-sample DEEP.exr [--maps MAPS.exr] [-o SPP.exr] [--criterion MAP] "
              "[--delta D]\n              [--blend CB+CgB] [--weights 0.4,0.3,0.6] "
              "[--budget 24] [--max-spp 1024]\n              [--png DIR] [--threads N] "
@@ -89,34 +90,37 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
     ap.arg("-o %s:SPP.exr", &c.spp_path).help("Write the sample-count map");
     ap.arg("--criterion %s:MAP", &c.criterion)
         .help("Map that shares the rays out (blend)");
-    ap.arg("--delta %s:D", &c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
+    text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
     ap.arg("--blend %s:PAIR", &c.blend)
         .help("Blend terms: C or CB, + Cg, CgB or CgL (CB+CgB)");
     ap.arg("--weights %s:R,G,B", &c.weights).help("Colour weights α (0.4,0.3,0.6)");
-    ap.arg("--budget %s:B", &c.budget).help("Average extra rays per pixel (24)");
-    ap.arg("--max-spp %s:N", &c.max_spp).help("No pixel's target above N (1024)");
-    ap.arg("--max-memory %s:BYTES", &c.max_memory)
+    text_option(ap, "--budget %s:B", c.budget)
+        .help("Average extra rays per pixel, a number >= 0 (24)");
+    text_option(ap, "--max-spp %s:N", c.max_spp)
+        .help("No pixel's target above N, a positive integer (1024)");
+    text_option(ap, "--max-memory %s:BYTES", c.max_memory)
         .help(
             "Refuse inputs needing more (K/M/G suffix; default half of physical memory)");
     ap.arg("--png %s:DIR", &c.png_dir).help("Write the paper's pictures as PNG into DIR");
     pixent::cli::add_common_options(ap, c.common);
 }
 
-// --budget and --max-spp; an exit status when one is bad.
-std::optional<int> check_allocation(const CommandLine& c,
-                                    pixent::AllocationOptions& allocation) {
-    if (!OIIO::Strutil::string_is_float(c.budget) &&
-        !OIIO::Strutil::string_is_int(c.budget))
-        return usage_error("--budget: '" + c.budget + "' is not a non-negative number");
-    allocation.budget = OIIO::Strutil::stod(c.budget);
-    if (!(allocation.budget >= 0) || !std::isfinite(allocation.budget))
-        return usage_error("--budget: '" + c.budget + "' is not a non-negative number");
-    int max_spp = 0;
-    if (!OIIO::Strutil::string_is_int(c.max_spp) ||
-        (max_spp = OIIO::Strutil::stoi(c.max_spp)) < 1)
-        return usage_error("--max-spp: '" + c.max_spp + "' is not a positive integer");
-    allocation.max_spp = uint32_t(max_spp);
-    if (auto s = allocation.validate(); !s)
+// --delta, --budget, --max-spp and --max-memory; an exit status when one is bad.
+std::optional<int> check_numbers(const CommandLine& c, pixent::SampleOptions& o) {
+    using namespace pixent::cli;
+    const auto budget = [](auto flag, auto text) { return parse_number(flag, text, 0); };
+    const auto delta = [](auto flag, auto text) {
+        return parse_number(flag, text, 0, 1);
+    };
+    o.maps.max_memory = pixent::default_max_memory();
+    pixent::Status s;
+    if (!(s = read_option("--delta", c.delta, delta, o.maps.delta)) ||
+        !(s = read_option("--budget", c.budget, budget, o.allocation.budget)) ||
+        !(s = read_option("--max-spp", c.max_spp, parse_positive_int,
+                          o.allocation.max_spp)) ||
+        !(s = read_option("--max-memory", c.max_memory, parse_size, o.maps.max_memory)))
+        return usage_error(s.error());
+    if (auto s = o.allocation.validate(); !s)
         return usage_error(s.error());
     return std::nullopt;
 }
@@ -131,21 +135,14 @@ std::optional<int> check_options(const CommandLine& c, pixent::SampleOptions& o)
     o.spp_path = c.spp_path;
     o.png_dir = c.png_dir;
     o.statistics = !c.common.quiet;
-    if (auto s = pixent::parse_maps_options(c.delta, c.blend, c.weights, o.maps); !s)
+    if (auto failed = check_numbers(c, o))
+        return failed;
+    if (auto s = pixent::parse_maps_options("", c.blend, c.weights, o.maps); !s)
         return usage_error(s.error());
     o.criterion = pixent::map_channel_index(c.criterion);
     if (o.criterion < 0)
         return usage_error("--criterion: unknown map '" + c.criterion + "' (one of: " +
                            OIIO::Strutil::join(pixent::map_channel_names(), ", ") + ")");
-    if (auto failed = check_allocation(c, o.allocation))
-        return failed;
-    o.maps.max_memory = pixent::default_max_memory();
-    if (!c.max_memory.empty()) {
-        auto bytes = pixent::parse_memory_size(c.max_memory);
-        if (!bytes)
-            return usage_error("--max-memory: '" + c.max_memory + "' is not a size");
-        o.maps.max_memory = *bytes;
-    }
 
     // No output over the input or over the other output
     for (const std::string* out : {&o.maps_path, &o.spp_path})

@@ -1,19 +1,25 @@
 #include "sampler/core/cli.h"
 
 #include "sampler/core/huge_pages.h"
+#include "sampler/core/memory_limit.h"
 
 #include <OpenEXR/ImfThreading.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
 
+#include <OpenImageIO/strutil.h>
+
 #include <algorithm>
+#include <charconv>
 #include <climits>
+#include <cmath>
 #include <csignal>
 #include <cstdint>
 #include <cstdlib>
 #include <malloc.h>
 #include <sys/resource.h>
 #include <unistd.h>
+#include <vector>
 
 namespace pixent::cli {
 
@@ -99,17 +105,106 @@ int usage_error(const char* program, const std::string& message) {
     return 2;
 }
 
+OIIO::ArgParse::Arg& text_option(OIIO::ArgParse& ap, const char* spec, OptionText& text) {
+    return ap.arg(spec).action([&text](OIIO::cspan<const char*> a) { text = a[1]; });
+}
+
+namespace {
+
+Error not_a(std::string_view flag, std::string_view text, const std::string& what) {
+    return Error{std::string(flag) + ": '" + std::string(text) + "' is not " + what};
+}
+
+// "a positive integer", "an integer in [2, 64]", ...
+std::string integer_range(int min, int max) {
+    if (max == std::numeric_limits<int>::max())
+        return min == 1   ? "a positive integer"
+               : min == 0 ? "a non-negative integer"
+                          : "an integer >= " + std::to_string(min);
+    return "an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
+}
+
+std::string number_range(double min, double max) {
+    if (std::isinf(max))
+        return min == 0 ? "a non-negative number"
+                        : OIIO::Strutil::sprintf("a number >= %g", min);
+    return OIIO::Strutil::sprintf("a number in [%g, %g]", min, max);
+}
+
+} // namespace
+
+Expected<int> parse_int(std::string_view flag, std::string_view text, int min, int max) {
+    int value = 0;
+    const char* end = text.data() + text.size();
+    const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+    if (text.empty() || ec != std::errc() || ptr != end || value < min || value > max)
+        return not_a(flag, text, integer_range(min, max));
+    return value;
+}
+
+Expected<int> parse_positive_int(std::string_view flag, std::string_view text) {
+    return parse_int(flag, text, 1);
+}
+
+Expected<int> parse_non_negative_int(std::string_view flag, std::string_view text) {
+    return parse_int(flag, text, 0);
+}
+
+Expected<double> parse_number(std::string_view flag, std::string_view text, double min,
+                              double max) {
+    double value = 0;
+    const char* end = text.data() + text.size();
+    const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+    if (text.empty() || ec != std::errc() || ptr != end || !std::isfinite(value) ||
+        !(value >= min && value <= max))
+        return not_a(flag, text, number_range(min, max));
+    return value;
+}
+
+Expected<uint64_t> parse_size(std::string_view flag, std::string_view text) {
+    const auto bytes = parse_memory_size(text);
+    if (!bytes)
+        return not_a(flag, text, "a size such as 4096, 512K, 64M or 2G");
+    return *bytes;
+}
+
 void add_common_options(OIIO::ArgParse& ap, CommonOptions& o) {
-    ap.arg("--threads %d:N", &o.threads).help("Threads (0: all cores)");
+    text_option(ap, "--threads %s:N", o.threads_text).help("Threads (0: all cores)");
     ap.arg("--quiet", &o.quiet).help("No progress bar, no summary");
-    ap.arg("--help", &o.help).help("Print this help and exit");
+    ap.arg("--help", &o.help).help("Print this help and exit (also -h)");
+    ap.arg("-h", &o.help).hidden();
     ap.arg("--version", &o.version).help("Print the version and exit");
 }
 
+namespace {
+
+// The arguments with each "--name=value" split in two, as ArgParse takes them.
+std::vector<std::string> split_assignments(int argc, const char** argv) {
+    std::vector<std::string> args;
+    for (int i = 0; i < argc; ++i) {
+        const std::string_view a(argv[i]);
+        const size_t equals = a.find('=');
+        if (i > 0 && a.size() > 2 && a.substr(0, 2) == "--" && equals != a.npos &&
+            equals > 2) {
+            args.emplace_back(a.substr(0, equals));
+            args.emplace_back(a.substr(equals + 1));
+        } else {
+            args.emplace_back(a);
+        }
+    }
+    return args;
+}
+
+} // namespace
+
 std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char** argv,
                                       const char* program, const char* version,
-                                      const CommonOptions& o) {
-    if (ap.parse_args(argc, argv) < 0)
+                                      CommonOptions& o) {
+    const std::vector<std::string> args = split_assignments(argc, argv);
+    std::vector<const char*> pointers;
+    for (const std::string& a : args)
+        pointers.push_back(a.c_str());
+    if (ap.parse_args(int(pointers.size()), pointers.data()) < 0)
         return usage_error(program, ap.geterror());
     if (o.help) {
         ap.print_help();
@@ -119,8 +214,12 @@ std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char**
         std::printf("%s %s\n", program, version);
         return 0;
     }
-    if (o.threads < 0)
-        return usage_error(program, "--threads: must be 0 or more");
+    if (o.threads_text) {
+        const auto threads = parse_non_negative_int("--threads", *o.threads_text);
+        if (!threads)
+            return usage_error(program, threads.error());
+        o.threads = *threads;
+    }
     return std::nullopt;
 }
 

@@ -1,14 +1,20 @@
-// pixent: what every pixent program's main shares: the progress bar, thread setup and
-// the one-line error convention of docs/file-formats.md section 1.
+// pixent: what every pixent program's main shares: the progress bar, thread setup, the
+// strict reading of option values and the one-line error convention of
+// docs/file-formats.md section 1.
 #pragma once
+
+#include "sampler/core/expected.h"
 
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include <OpenImageIO/argparse.h>
 
@@ -65,20 +71,54 @@ int fail(const char* program, const std::string& message);
 // Prints "program: message (see --help)" on stderr and returns 2.
 int usage_error(const char* program, const std::string& message);
 
+// An option's value as given, unchecked; empty when the option is not given.
+using OptionText = std::optional<std::string>;
+// Declares an option with one value, e.g. `"--width %s:W"`, kept as text for the
+// parse_* helpers below.
+OIIO::ArgParse::Arg& text_option(OIIO::ArgParse& ap, const char* spec, OptionText& text);
+
+// Option values, read strictly: the whole text is the value, in its range. Each error
+// names the flag, the text and what it takes, e.g. "--width: 'abc' is not a positive
+// integer", for usage_error.
+Expected<int> parse_int(std::string_view flag, std::string_view text, int min,
+                        int max = std::numeric_limits<int>::max());
+Expected<int> parse_positive_int(std::string_view flag, std::string_view text);
+Expected<int> parse_non_negative_int(std::string_view flag, std::string_view text);
+// A finite decimal number in [min, max].
+Expected<double> parse_number(std::string_view flag, std::string_view text, double min,
+                              double max = std::numeric_limits<double>::infinity());
+// A byte count, with an optional K, M or G suffix (parse_memory_size).
+Expected<uint64_t> parse_size(std::string_view flag, std::string_view text);
+
+// Reads `text`, when the option was given, into `value` with one of the parse_*
+// helpers; `value` is left as it is when it was not.
+template <typename T, typename Parse>
+Status read_option(std::string_view flag, const OptionText& text, Parse parse, T& value) {
+    if (!text)
+        return {};
+    auto parsed = parse(flag, *text);
+    if (!parsed)
+        return Error{parsed.error()};
+    value = T(*parsed);
+    return {};
+}
+
 // The options every program takes.
 struct CommonOptions {
-    int threads = 0;
+    int threads = 0; // set by parse_command_line from --threads
     bool quiet = false;
     bool help = false;
     bool version = false;
+    OptionText threads_text;
 };
-// Declares --threads, --quiet, --help and --version.
+// Declares --threads, --quiet, --help (and -h) and --version.
 void add_common_options(OIIO::ArgParse& ap, CommonOptions& options);
-// Parses the command line. Returns the exit status when the program is done: 0 after
-// printing --help or --version, 2 after a usage error; nullopt to go on.
+// Parses the command line, "--name=value" as "--name value". Returns the exit status
+// when the program is done: 0 after printing --help or --version, 2 after a usage
+// error; nullopt to go on.
 std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char** argv,
                                       const char* program, const char* version,
-                                      const CommonOptions& options);
+                                      CommonOptions& options);
 
 // SIGINT and SIGTERM only set a flag (the handler does nothing else); the render loop
 // and the processing pipeline poll it, stop, and remove their temporary files. A

@@ -10,10 +10,8 @@
 #include "tracer/workflow/adaptive.h"
 
 #include <OpenImageIO/argparse.h>
-#include <OpenImageIO/strutil.h>
 
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -53,15 +51,16 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // The command line as given.
 struct Command {
-    std::string out_dir, criterion_name = "blend", delta_text, blend_text;
-    std::string spp_text = "8", budget_text = "24", max_memory_text;
-    int passes = 2, width = 0, height = 0, seed = 0, max_spp = 1024;
-    bool force = false, seed_given = false;
+    std::string out_dir, criterion_name = "blend", blend_text;
+    pixent::cli::OptionText spp, budget, delta, passes, max_spp, width, height, seed,
+        max_memory;
+    bool force = false;
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
 };
 
 void declare_options(OIIO::ArgParse& ap, Command& c) {
+    using pixent::cli::text_option;
     ap.usage("pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--criterion blend] "
              "[--delta D]\n              [--blend CB+CgB] [--passes K] [--width W] "
              "[--height H] [--seed S]\n              [--threads N] [--quiet] [--force]")
@@ -74,23 +73,24 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
     ap.arg("SCENE").hidden().action(
         [&c](OIIO::cspan<const char*> a) { c.positional.emplace_back(a[0]); });
     ap.arg("-o %s:DIR", &c.out_dir).help("Folder for every result (required)");
-    ap.arg("--spp %s:N", &c.spp_text).help("Uniform rays per pixel of pass 1 (8)");
-    ap.arg("--budget %s:B", &c.budget_text).help("Average extra rays per pixel (24)");
+    text_option(ap, "--spp %s:N", c.spp)
+        .help("Uniform rays per pixel of pass 1, a positive integer (8)");
+    text_option(ap, "--budget %s:B", c.budget)
+        .help("Average extra rays per pixel, a number >= 0 (24)");
     ap.arg("--criterion %s:MAP", &c.criterion_name)
         .help("Map that shares the rays out (blend)");
-    ap.arg("--delta %s:D", &c.delta_text).help("δ of eq. 20's blend (0.5)");
+    text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
     ap.arg("--blend %s:PAIR", &c.blend_text).help("Blend terms (CB+CgB)");
-    ap.arg("--passes %d:K", &c.passes).help("Passes in all, K >= 2 (2)");
-    ap.arg("--max-spp %d:N", &c.max_spp).help("No pixel above N rays (1024)");
-    ap.arg("--width %d:W", &c.width).help("Image width (512)");
-    ap.arg("--height %d:H", &c.height).help("Image height (from the camera's aspect)");
-    ap.arg("--seed %d:S", &c.seed)
-        .help("Seed of the sample sequence (0)")
-        .action([&c](OIIO::cspan<const char*> a) {
-            c.seed_given = true;
-            c.seed = OIIO::Strutil::stoi(a[1]);
-        });
-    ap.arg("--max-memory %s:BYTES", &c.max_memory_text)
+    text_option(ap, "--passes %s:K", c.passes)
+        .help("Passes in all, an integer K >= 2 (2)");
+    text_option(ap, "--max-spp %s:N", c.max_spp)
+        .help("No pixel above N rays, a positive integer (1024)");
+    text_option(ap, "--width %s:W", c.width).help("Image width (512)");
+    text_option(ap, "--height %s:H", c.height)
+        .help("Image height (from the camera's aspect)");
+    text_option(ap, "--seed %s:S", c.seed)
+        .help("Seed of the sample sequence, a non-negative integer (0)");
+    text_option(ap, "--max-memory %s:BYTES", c.max_memory)
         .help(
             "Refuse a scene or file needing more (K/M/G suffix; default half of physical "
             "memory)");
@@ -98,42 +98,51 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
     pixent::cli::add_common_options(ap, c.common);
 }
 
-// Checks the options and fills `options` from them; on a usage error returns the exit
-// status.
-std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& options) {
+// The numbers of the command line into `options` and `settings`; an exit status when
+// one is wrong.
+std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& options,
+                                 pixent::TraceSettings& settings) {
+    using namespace pixent::cli;
+    const auto budget = [](auto flag, auto text) { return parse_number(flag, text, 0); };
+    const auto delta = [](auto flag, auto text) {
+        return parse_number(flag, text, 0, 1);
+    };
+    const auto passes = [](auto flag, auto text) { return parse_int(flag, text, 2); };
+    uint32_t seed = 0;
+    pixent::Status s;
+    if (!(s = read_option("--spp", c.spp, parse_positive_int, options.spp)) ||
+        !(s = read_option("--budget", c.budget, budget, options.budget)) ||
+        !(s = read_option("--delta", c.delta, delta, options.maps.delta)) ||
+        !(s = read_option("--passes", c.passes, passes, options.passes)) ||
+        !(s = read_option("--max-spp", c.max_spp, parse_positive_int, options.max_spp)) ||
+        !(s = read_option("--width", c.width, parse_positive_int, settings.width)) ||
+        !(s = read_option("--height", c.height, parse_positive_int, settings.height)) ||
+        !(s = read_option("--seed", c.seed, parse_non_negative_int, seed)) ||
+        !(s = read_option("--max-memory", c.max_memory, parse_size,
+                          options.maps.max_memory)))
+        return usage_error(s.error());
+    if (c.seed)
+        settings.seed = seed;
+    settings.max_memory = options.maps.max_memory;
+    return std::nullopt;
+}
+
+// Checks the options and fills `options` and the scene's `settings` from them; on a
+// usage error returns the exit status.
+std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& options,
+                                 pixent::TraceSettings& settings) {
     if (c.out_dir.empty())
         return usage_error("no output folder: give -o DIR");
     if (c.positional.size() > 1)
         return usage_error("one scene at a time");
-    if (c.passes < 2)
-        return usage_error("--passes must be 2 or more");
-    if (c.width < 0 || c.height < 0 || c.max_spp < 1 || c.seed < 0)
-        return usage_error("--width, --height, --seed and --max-spp take "
-                           "non-negative numbers");
-    if (!OIIO::Strutil::string_is_int(c.spp_text) || OIIO::Strutil::stoi(c.spp_text) < 1)
-        return usage_error("--spp: '" + c.spp_text + "' is not a positive integer");
-    if (!OIIO::Strutil::string_is_float(c.budget_text) &&
-        !OIIO::Strutil::string_is_int(c.budget_text))
-        return usage_error("--budget: '" + c.budget_text + "' is not a number");
-    options.budget = OIIO::Strutil::stod(c.budget_text);
-    if (!(options.budget >= 0) || !std::isfinite(options.budget))
-        return usage_error("--budget: must be a non-negative number");
-    if (auto s = pixent::parse_maps_options(c.delta_text, c.blend_text, "", options.maps);
-        !s)
+    options.maps.max_memory = pixent::default_max_memory();
+    if (auto failed = check_numbers(c, options, settings))
+        return failed;
+    if (auto s = pixent::parse_maps_options("", c.blend_text, "", options.maps); !s)
         return usage_error(s.error());
     if (pixent::map_channel_index(c.criterion_name) < 0)
         return usage_error("--criterion: unknown map '" + c.criterion_name + "'");
-    options.maps.max_memory = pixent::default_max_memory();
-    if (!c.max_memory_text.empty()) {
-        const auto bytes = pixent::parse_memory_size(c.max_memory_text);
-        if (!bytes)
-            return usage_error("--max-memory: '" + c.max_memory_text + "' is not a size");
-        options.maps.max_memory = *bytes;
-    }
     options.out_dir = c.out_dir;
-    options.spp = uint32_t(OIIO::Strutil::stoi(c.spp_text));
-    options.passes = c.passes;
-    options.max_spp = uint32_t(c.max_spp);
     options.criterion = c.criterion_name;
     return std::nullopt;
 }
@@ -160,19 +169,6 @@ std::optional<int> prepare_folder(const std::string& out_dir, const std::string&
     if (ec)
         return pixent::cli::fail(kProgram, out_dir + ": cannot create: " + ec.message());
     return std::nullopt;
-}
-
-// The scene, loaded once for every pass.
-pixent::Expected<std::unique_ptr<pixent::Tracer>>
-load_scene(const Command& c, const std::string& scene, uint64_t max_memory) {
-    pixent::TraceSettings settings;
-    settings.scene = scene;
-    settings.width = c.width;
-    settings.height = c.height;
-    settings.max_memory = max_memory;
-    if (c.seed_given)
-        settings.seed = uint32_t(c.seed);
-    return pixent::Tracer::create(settings);
 }
 
 // summary.txt: seconds and the mean rays a pixel with two decimals.
@@ -214,10 +210,11 @@ int main(int argc, const char** argv) {
                                                     PIXENT_VERSION, c.common))
         return *done;
     pixent::AdaptiveOptions options;
-    if (auto status = check_options(c, options))
+    pixent::TraceSettings settings;
+    if (auto status = check_options(c, options, settings))
         return *status;
-    const std::string scene =
-        c.positional.empty() ? pixent::default_scene() : c.positional[0];
+    settings.scene = c.positional.empty() ? pixent::default_scene() : c.positional[0];
+    const std::string& scene = settings.scene;
     if (auto status = prepare_folder(c.out_dir, scene, c.force))
         return *status;
 
@@ -226,7 +223,8 @@ int main(int argc, const char** argv) {
     pixent::openexr_on_calling_threads();
     pixent::cli::install_interrupt_handler();
     const auto t_total = std::chrono::steady_clock::now();
-    auto tracer = load_scene(c, scene, options.maps.max_memory);
+    // Load the scene, once for every pass
+    auto tracer = pixent::Tracer::create(settings);
     if (!tracer)
         return pixent::cli::fail(kProgram, tracer.error());
     for (const std::string& w : (*tracer)->warnings())

@@ -38,9 +38,9 @@ bool parse_rgb(const std::string& text, Imath::V3f& rgb) {
 // The command line as given.
 struct CommandLine {
     std::string output, deep_path, camera_spec, background_text, spp_map_path,
-        resume_path, compression_text = "zips", max_memory_text;
-    int spp = 8, seed = 0, width = 0, height = 0, max_depth = 5;
-    bool no_specular = false, seed_given = false, depth_given = false;
+        resume_path, compression_text = "zips";
+    pixent::cli::OptionText spp, seed, width, height, max_depth, max_memory;
+    bool no_specular = false;
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
 };
@@ -71,34 +71,27 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
     ap.arg("--deep %s:DEEP", &c.deep_path)
         .help("Deep OpenEXR file with one sample per ray (pixent docs/file-formats.md "
               "section 2)");
-    ap.arg("--spp %d:N", &c.spp).help("Rays per pixel (default 8)");
+    pixent::cli::text_option(ap, "--spp %s:N", c.spp)
+        .help("Rays per pixel, a positive integer (default 8)");
     ap.arg("--spp-map %s:SPP.exr", &c.spp_map_path)
         .help("Sample-count map: each pixel gets its 'spp' count of rays in all");
     ap.arg("--resume %s:PASS1.deep.exr", &c.resume_path)
         .help("Keep this deep file's rays and trace only the missing ones (needs "
               "--spp-map); "
               "resolution, seed and camera default to the file's");
-    ap.arg("--seed %d:S", &c.seed)
-        .help("Seed of the sample sequence (default 0)")
-        .action([&](OIIO::cspan<const char*> a) {
-            c.seed_given = true;
-            c.seed = std::atoi(a[1]);
-        });
-    ap.arg("--width %d:W", &c.width)
+    pixent::cli::text_option(ap, "--seed %s:S", c.seed)
+        .help("Seed of the sample sequence, a non-negative integer (default 0)");
+    pixent::cli::text_option(ap, "--width %s:W", c.width)
         .help("Image width (default 512, or from --height and the aspect ratio)");
-    ap.arg("--height %d:H", &c.height)
+    pixent::cli::text_option(ap, "--height %s:H", c.height)
         .help(
             "Image height (default from the width and the camera's aspect ratio, 1 when "
             "the camera gives none)");
     ap.arg("--camera %s:N|NAME", &c.camera_spec)
         .help(
             "glTF camera by index or name (default the first; a framing camera if none)");
-    ap.arg("--max-depth %d:D", &c.max_depth)
-        .help("Bounces: 0 = emitted light only, 1 = direct lighting (default 5)")
-        .action([&](OIIO::cspan<const char*> a) {
-            c.depth_given = true;
-            c.max_depth = std::atoi(a[1]);
-        });
+    pixent::cli::text_option(ap, "--max-depth %s:D", c.max_depth)
+        .help("Bounces: 0 = emitted light only, 1 = direct lighting (default 5)");
     ap.arg("--background %s:R,G,B", &c.background_text)
         .help("Radiance of escaping rays (default 0,0,0, or 1,1,1 when the scene has no "
               "lights or emitters)");
@@ -106,30 +99,41 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
         .help("Leave out the GGX lobes, reflection and transmission (Lambert only)");
     ap.arg("--deep-compression %s:C", &c.compression_text)
         .help("none, rle or zips (default zips)");
-    ap.arg("--max-memory %s:BYTES", &c.max_memory_text)
+    pixent::cli::text_option(ap, "--max-memory %s:BYTES", c.max_memory)
         .help(
             "Refuse a scene, image or deep file needing more (K/M/G suffix; default half "
             "of physical memory)");
     pixent::cli::add_common_options(ap, c.common);
 }
 
+// The numbers of the command line; an exit status where one is wrong.
+std::optional<int> check_numbers(const CommandLine& c, pixent::TraceRun& run) {
+    using namespace pixent::cli;
+    using pixent::Status;
+    pixent::TraceSettings& settings = run.settings;
+    settings.max_memory = pixent::default_max_memory();
+    uint32_t seed = 0;
+    int max_depth = 0;
+    Status s;
+    if (!(s = read_option("--spp", c.spp, parse_positive_int, run.pass.spp)) ||
+        !(s = read_option("--width", c.width, parse_positive_int, settings.width)) ||
+        !(s = read_option("--height", c.height, parse_positive_int, settings.height)) ||
+        !(s = read_option("--seed", c.seed, parse_non_negative_int, seed)) ||
+        !(s = read_option("--max-depth", c.max_depth, parse_non_negative_int,
+                          max_depth)) ||
+        !(s = read_option("--max-memory", c.max_memory, parse_size, settings.max_memory)))
+        return usage_error(s.error());
+    if (c.seed)
+        settings.seed = seed;
+    if (c.max_depth)
+        settings.max_depth = max_depth;
+    return std::nullopt;
+}
+
 // The scene's settings from the command line; an exit status where it is wrong.
 std::optional<int> check_settings(const CommandLine& c, pixent::TraceSettings& settings) {
-    settings.max_memory = pixent::default_max_memory();
-    if (!c.max_memory_text.empty()) {
-        const auto bytes = pixent::parse_memory_size(c.max_memory_text);
-        if (!bytes)
-            return usage_error("--max-memory: '" + c.max_memory_text + "' is not a size");
-        settings.max_memory = *bytes;
-    }
     settings.camera = c.camera_spec;
-    settings.width = c.width;
-    settings.height = c.height;
     settings.specular = !c.no_specular;
-    if (c.seed_given)
-        settings.seed = uint32_t(c.seed);
-    if (c.depth_given)
-        settings.max_depth = c.max_depth;
     if (!c.background_text.empty()) {
         Imath::V3f background(0.0f);
         if (!parse_rgb(c.background_text, background))
@@ -151,9 +155,8 @@ std::optional<int> check_options(const CommandLine& c, pixent::TraceRun& run) {
         return usage_error("more than one scene given");
     if (c.output.empty() && c.deep_path.empty())
         return usage_error("nothing to write: give -o IMAGE and/or --deep DEEP.exr");
-    if (c.spp < 0 || c.width < 0 || c.height < 0 || c.max_depth < 0 || c.seed < 0)
-        return usage_error("--spp, --seed, --width, --height and --max-depth take "
-                           "non-negative numbers");
+    if (auto failed = check_numbers(c, run))
+        return failed;
     if (!c.resume_path.empty() && c.spp_map_path.empty())
         return usage_error(
             "--resume needs --spp-map: the map says how many rays each pixel "
@@ -176,7 +179,6 @@ std::optional<int> check_options(const CommandLine& c, pixent::TraceRun& run) {
         return pixent::cli::fail(kProg, c.output + ": given as both -o and --deep");
 
     run.spp_map = c.spp_map_path;
-    run.pass.spp = uint32_t(c.spp);
     run.pass.resume = c.resume_path;
     run.pass.image = c.output;
     run.pass.deep = c.deep_path;
