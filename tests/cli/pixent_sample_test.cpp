@@ -154,6 +154,53 @@ TEST(PixentSample, UsageErrorsExitWithTwoAndOneLine) {
     }
 }
 
+// A mistyped or out-of-range number: the one line names the flag and the value, in
+// the words every pixent program uses (docs/file-formats.md section 1).
+TEST(PixentSample, BadNumbersNameTheFlagAndTheValue) {
+    const fs::path dir = test::scratch_dir();
+    write_fixture(dir, "in.exr");
+    fs::create_directories(dir / "out");
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"--budget abc", "--budget: 'abc' is not a non-negative number"},
+        {"--budget=-1", "--budget: '-1' is not a non-negative number"},
+        {"--budget 3x", "--budget: '3x' is not a non-negative number"},
+        {"--max-spp 0", "--max-spp: '0' is not a positive integer"},
+        {"--max-spp 2.5", "--max-spp: '2.5' is not a positive integer"},
+        {"--max-spp 64x", "--max-spp: '64x' is not a positive integer"},
+        {"--max-spp -5", "--max-spp: '-5' is not a positive integer"},
+        {"--delta 1.5", "--delta: '1.5' is not a number in [0, 1]"},
+        {"--delta=abc", "--delta: 'abc' is not a number in [0, 1]"},
+        {"--threads -1", "--threads: '-1' is not a non-negative integer"},
+        {"--threads 2.5", "--threads: '2.5' is not a non-negative integer"},
+        {"--max-memory 3Q", "--max-memory: '3Q' is not a size"},
+    };
+    for (const auto& [args, message] : cases) {
+        SCOPED_TRACE(args);
+        const RunResult r = run(dir, "in.exr " + args + " " + kOutputs);
+        expect_clean_failure(r, 2, "pixent-sample: " + message, dir / "out");
+    }
+}
+
+TEST(PixentSample, EqualsSignAndShortHelp) {
+    const fs::path dir = test::scratch_dir();
+    write_fixture(dir, "in.exr");
+    const RunResult h = run(dir, "-h");
+    EXPECT_EQ(h.status, 0);
+    EXPECT_EQ(h.out, run(dir, "--help").out);
+    const RunResult spaced =
+        run(dir, "in.exr -o spaced.exr --budget 4 --max-spp 16 --quiet");
+    ASSERT_EQ(spaced.status, 0) << spaced.err;
+    const RunResult joined =
+        run(dir, "in.exr -o joined.exr --budget=4 --max-spp=16 --quiet");
+    ASSERT_EQ(joined.status, 0) << joined.err;
+    EXPECT_EQ(read_image(dir / "joined.exr").pixels,
+              read_image(dir / "spaced.exr").pixels);
+    // Which the default budget would not give.
+    ASSERT_EQ(run(dir, "in.exr -o default.exr --quiet").status, 0);
+    EXPECT_NE(read_image(dir / "default.exr").pixels,
+              read_image(dir / "spaced.exr").pixels);
+}
+
 TEST(PixentSample, FileErrorsExitWithOneLineNamingTheFile) {
     const fs::path dir = test::scratch_dir();
     fs::create_directories(dir / "out");

@@ -49,6 +49,11 @@ set_tests_properties(Layers.CheckRefusesEachClimb PROPERTIES
  *tracer/kernel/paths.cpp: includes \"tracer/workflow/adaptive.h\""
     FAIL_REGULAR_EXPRESSION "render.cpp|expected.h")
 
+# The programs' shared reading of option values.
+add_executable(cli_test core/cli_test.cpp)
+target_link_libraries(cli_test PRIVATE pixent_core GTest::gtest_main)
+gtest_discover_tests(cli_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
 # The programs' heap settings and the huge-page advice.
 add_executable(memory_test core/memory_test.cpp)
 target_link_libraries(memory_test PRIVATE pixent_core GTest::gtest_main)

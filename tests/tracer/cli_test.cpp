@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <tuple>
 
 namespace {
 
@@ -97,6 +98,54 @@ TEST_F(CliTest, BadUsageExitsTwo) {
                   .status,
               2);
     EXPECT_TRUE(files().empty());
+}
+
+// A mistyped or out-of-range number: exit status 2, one line naming the flag and the
+// value, and no output.
+TEST_F(CliTest, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
+    const std::vector<std::tuple<std::string, std::string, std::string>> cases = {
+        {"--width abc -o a.exr", "--width", "abc"},
+        {"--width=abc -o a.exr", "--width", "abc"},
+        {"--spp abc --deep d.exr", "--spp", "abc"},
+        {"--spp 0 --deep d.exr", "--spp", "0"},
+        {"--spp 2.5 -o a.exr", "--spp", "2.5"},
+        {"--width 64x -o a.exr", "--width", "64x"},
+        {"--width 0 -o a.exr", "--width", "0"},
+        {"--height 0 -o a.exr", "--height", "0"},
+        {"--width -5 -o a.exr", "--width", "-5"},
+        {"--seed -1 -o a.exr", "--seed", "-1"},
+        {"--max-depth two -o a.exr", "--max-depth", "two"},
+        {"--threads -1 -o a.exr", "--threads", "-1"},
+        {"--threads=4x -o a.exr", "--threads", "4x"},
+        {"--max-memory 3Q -o a.exr", "--max-memory", "3Q"},
+    };
+    for (const auto& [args, flag, value] : cases) {
+        SCOPED_TRACE(args);
+        const auto r = run_shell(m_dir, trace_exe() + " " + quote(kBox) + " " + args);
+        EXPECT_EQ(r.status, 2);
+        ASSERT_EQ(line_count(r.err), 1u) << r.err;
+        EXPECT_EQ(r.err.rfind("pixent-trace: " + flag + ": '" + value + "' is not ", 0),
+                  0u)
+            << r.err;
+        EXPECT_TRUE(files().empty());
+    }
+    const auto r = run_shell(m_dir, trace_exe() + " --width -5 -o a.exr");
+    EXPECT_EQ(r.err,
+              "pixent-trace: --width: '-5' is not a positive integer (see --help)\n");
+}
+
+TEST_F(CliTest, EqualsSignAndShortHelp) {
+    const auto h = run_shell(m_dir, trace_exe() + " -h");
+    EXPECT_EQ(h.status, 0);
+    EXPECT_EQ(h.out, run_shell(m_dir, trace_exe() + " --help").out);
+    EXPECT_EQ(h.out.rfind("Usage:", 0), 0u) << h.out;
+    const auto r = run_shell(
+        m_dir, trace_exe() + " -o box.png --width=12 --height=8 --spp=1 --quiet");
+    ASSERT_EQ(r.status, 0) << r.err;
+    OIIO::ImageBuf png((m_dir / "box.png").string());
+    ASSERT_TRUE(png.read()) << png.geterror();
+    EXPECT_EQ(png.spec().width, 12);
+    EXPECT_EQ(png.spec().height, 8);
 }
 
 TEST_F(CliTest, RefusesToWriteOverTheScene) {

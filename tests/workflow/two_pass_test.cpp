@@ -291,3 +291,54 @@ TEST(Render, ThreePassesAreExactAndThreadIndependent) {
     for (int c = 0; c < kDeepChannelCount; ++c)
         EXPECT_EQ(a.channels[c], b.channels[c]) << deep_channel_name(DeepChannel(c));
 }
+
+// A mistyped or out-of-range number: exit status 2, one line naming the flag and the
+// value, and no folder made.
+TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"--width abc", "--width: 'abc' is not a positive integer"},
+        {"--width=abc", "--width: 'abc' is not a positive integer"},
+        {"--width 0", "--width: '0' is not a positive integer"},
+        {"--width 64x", "--width: '64x' is not a positive integer"},
+        {"--width -5", "--width: '-5' is not a positive integer"},
+        {"--height 0", "--height: '0' is not a positive integer"},
+        {"--spp abc", "--spp: 'abc' is not a positive integer"},
+        {"--spp 0", "--spp: '0' is not a positive integer"},
+        {"--spp 2.5", "--spp: '2.5' is not a positive integer"},
+        {"--seed -1", "--seed: '-1' is not a non-negative integer"},
+        {"--passes 1", "--passes: '1' is not an integer >= 2"},
+        {"--passes two", "--passes: 'two' is not an integer >= 2"},
+        {"--max-spp 0", "--max-spp: '0' is not a positive integer"},
+        {"--budget -1", "--budget: '-1' is not a non-negative number"},
+        {"--delta 2", "--delta: '2' is not a number in [0, 1]"},
+        {"--threads -1", "--threads: '-1' is not a non-negative integer"},
+        {"--max-memory 3Q", "--max-memory: '3Q' is not a size"},
+    };
+    for (const auto& [args, message] : cases) {
+        SCOPED_TRACE(args);
+        pixent::test::RunOptions options;
+        options.dir = dir;
+        const auto r = pixent::test::run_shell(
+            pixent::test::quote(PIXENT_RENDER) + " -o out --quiet " + args, options);
+        EXPECT_EQ(r.status, 2);
+        const std::vector<std::string> err = pixent::test::lines(r.err);
+        ASSERT_EQ(err.size(), 1u) << r.err;
+        EXPECT_EQ(err[0].rfind("pixent-render: " + message, 0), 0u) << err[0];
+        EXPECT_TRUE(fs::is_empty(dir)) << "an output was left";
+    }
+}
+
+TEST(Render, EqualsSignAndShortHelp) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const auto h = pixent::test::run_shell(std::string(PIXENT_RENDER) + " -h");
+    EXPECT_EQ(h.status, 0);
+    EXPECT_EQ(h.out.rfind("Usage:", 0), 0u) << h.out;
+    EXPECT_EQ(h.out, pixent::test::run_shell(std::string(PIXENT_RENDER) + " --help").out);
+    ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " + (dir / "out").string() +
+                  " --width=12 --height=8 --spp=2 --budget=2 --quiet --threads=2"),
+              0);
+    const DeepData d = read_deep((dir / "out/final.deep.exr").string());
+    EXPECT_EQ(d.counts.size(), 12u * 8);
+    EXPECT_EQ(total(d.counts), 4u * 12 * 8);
+}

@@ -1,0 +1,128 @@
+// The programs' shared reading of option values (docs/file-formats.md section 1): the
+// whole text is the value, in its range, and an error names the flag, the text and
+// what the flag takes.
+#include "sampler/core/cli.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace pixent::cli {
+namespace {
+
+TEST(CliParse, PositiveIntegers) {
+    EXPECT_EQ(*parse_positive_int("--width", "1"), 1);
+    EXPECT_EQ(*parse_positive_int("--width", "640"), 640);
+    EXPECT_EQ(*parse_positive_int("--width", "2147483647"), 2147483647);
+    for (const char* bad : {"", "0", "-5", "abc", "64x", "2.5", " 8", "8 ", "+8", "1e3",
+                            "0x10", "2147483648", "99999999999999999999"}) {
+        SCOPED_TRACE(bad);
+        const auto r = parse_positive_int("--width", bad);
+        ASSERT_FALSE(r);
+        EXPECT_EQ(r.error(),
+                  "--width: '" + std::string(bad) + "' is not a positive integer");
+    }
+}
+
+TEST(CliParse, NonNegativeAndBoundedIntegers) {
+    EXPECT_EQ(*parse_non_negative_int("--seed", "0"), 0);
+    EXPECT_EQ(*parse_non_negative_int("--seed", "17"), 17);
+    EXPECT_EQ(parse_non_negative_int("--seed", "-1").error(),
+              "--seed: '-1' is not a non-negative integer");
+    EXPECT_EQ(*parse_int("--passes", "2", 2), 2);
+    EXPECT_EQ(parse_int("--passes", "1", 2).error(),
+              "--passes: '1' is not an integer >= 2");
+    EXPECT_EQ(*parse_int("--n", "4", 1, 4), 4);
+    EXPECT_EQ(parse_int("--n", "5", 1, 4).error(),
+              "--n: '5' is not an integer in [1, 4]");
+}
+
+TEST(CliParse, Numbers) {
+    EXPECT_EQ(*parse_number("--budget", "24", 0), 24.0);
+    EXPECT_EQ(*parse_number("--budget", "0", 0), 0.0);
+    EXPECT_EQ(*parse_number("--budget", "2.5", 0), 2.5);
+    EXPECT_EQ(*parse_number("--budget", "1e2", 0), 100.0);
+    EXPECT_EQ(*parse_number("--delta", "1", 0, 1), 1.0);
+    EXPECT_EQ(*parse_number("--delta", ".25", 0, 1), 0.25);
+    for (const char* bad : {"", "-1", "lots", "3x", "inf", "nan", "1e400", " 1"}) {
+        SCOPED_TRACE(bad);
+        const auto r = parse_number("--budget", bad, 0);
+        ASSERT_FALSE(r);
+        EXPECT_EQ(r.error(),
+                  "--budget: '" + std::string(bad) + "' is not a non-negative number");
+    }
+    EXPECT_EQ(parse_number("--delta", "1.5", 0, 1).error(),
+              "--delta: '1.5' is not a number in [0, 1]");
+    EXPECT_EQ(parse_number("--x", "0.5", 1).error(), "--x: '0.5' is not a number >= 1");
+}
+
+TEST(CliParse, Sizes) {
+    EXPECT_EQ(*parse_size("--max-memory", "4096"), 4096u);
+    EXPECT_EQ(*parse_size("--max-memory", "2K"), 2048u);
+    EXPECT_EQ(*parse_size("--max-memory", "1G"), uint64_t(1) << 30);
+    EXPECT_EQ(parse_size("--max-memory", "3Q").error(),
+              "--max-memory: '3Q' is not a size such as 4096, 512K, 64M or 2G");
+    EXPECT_FALSE(parse_size("--max-memory", ""));
+    EXPECT_FALSE(parse_size("--max-memory", "-1K"));
+}
+
+TEST(CliParse, ReadOptionLeavesTheDefaultWhenNotGiven) {
+    int value = 8;
+    EXPECT_TRUE(read_option("--spp", OptionText{}, parse_positive_int, value));
+    EXPECT_EQ(value, 8);
+    EXPECT_TRUE(read_option("--spp", OptionText{"32"}, parse_positive_int, value));
+    EXPECT_EQ(value, 32);
+    const Status bad = read_option("--spp", OptionText{"0"}, parse_positive_int, value);
+    ASSERT_FALSE(bad);
+    EXPECT_EQ(bad.error(), "--spp: '0' is not a positive integer");
+    EXPECT_EQ(value, 32);
+    // Given but empty is a value, and a wrong one.
+    EXPECT_FALSE(read_option("--spp", OptionText{""}, parse_positive_int, value));
+}
+
+// The command line through ArgParse as a program declares it.
+struct Parsed {
+    std::optional<int> done;
+    OptionText width;
+    std::string output;
+    CommonOptions common;
+};
+
+Parsed parse(std::vector<const char*> args) {
+    Parsed p;
+    OIIO::ArgParse ap;
+    ap.add_help(false).exit_on_error(false);
+    text_option(ap, "--width %s:W", p.width);
+    ap.arg("-o %s:FILE", &p.output);
+    add_common_options(ap, p.common);
+    args.insert(args.begin(), "pixent-test");
+    p.done = parse_command_line(ap, int(args.size()), args.data(), "pixent-test", "1",
+                                p.common);
+    return p;
+}
+
+TEST(CliParse, EqualsSignsSplitLongOptions) {
+    const Parsed p = parse({"--width=64", "-o", "a=b.exr", "--threads=3"});
+    EXPECT_FALSE(p.done);
+    EXPECT_EQ(p.width, OptionText{"64"});
+    EXPECT_EQ(p.output, "a=b.exr");
+    EXPECT_EQ(p.common.threads, 3);
+    const Parsed same = parse({"--width", "64", "--threads", "3"});
+    EXPECT_EQ(same.width, p.width);
+    EXPECT_EQ(same.common.threads, 3);
+    // A value may itself hold '='.
+    EXPECT_EQ(parse({"--width=a=b"}).width, OptionText{"a=b"});
+    EXPECT_EQ(parse({"--width="}).width, OptionText{""});
+}
+
+TEST(CliParse, ThreadsAreCheckedAndHelpHasAShortForm) {
+    EXPECT_EQ(parse({"--threads", "-2"}).done, 2);
+    EXPECT_EQ(parse({"--threads", "two"}).done, 2);
+    EXPECT_EQ(parse({"--threads", "0"}).common.threads, 0);
+    EXPECT_EQ(parse({"--frobnicate"}).done, 2);
+    EXPECT_TRUE(parse({"-h"}).common.help);
+    EXPECT_TRUE(parse({"--help"}).common.help);
+}
+
+} // namespace
+} // namespace pixent::cli
