@@ -82,7 +82,7 @@ Expected<PendingOutput> write_flat_image_uncommitted(const std::string& path,
     };
     if (!result.write(tmp, dtype)) {
         remove_tmp();
-        return Error{path + ": " + result.geterror()};
+        return write_error(path, tmp, result.geterror());
     }
     return PendingOutput{path, [tmp, path] { return commit_temporary(tmp, path); },
                          remove_tmp};

@@ -3,6 +3,7 @@
 #include "sampler/core/cli.h"
 #include "sampler/core/memory_limit.h"
 #include "sampler/core/output_file.h"
+#include "sampler/format/maps_file.h"
 #include "sampler/sample.h"
 
 #include <OpenEXR/ImfThreading.h>
@@ -126,6 +127,9 @@ std::optional<int> check_options(const CommandLine& c, pixent::SampleOptions& o)
     if (c.positional.size() != 1)
         return usage_error(c.positional.empty() ? "no deep file given"
                                                 : "one deep file at a time");
+    if (c.maps_path.empty() && c.spp_path.empty() && c.png_dir.empty())
+        return usage_error("nothing to write: give -o SPP.exr, --maps MAPS.exr and/or "
+                           "--png DIR");
     o.deep_path = c.positional[0];
     o.maps_path = c.maps_path;
     o.spp_path = c.spp_path;
@@ -135,8 +139,7 @@ std::optional<int> check_options(const CommandLine& c, pixent::SampleOptions& o)
         return usage_error(s.error());
     o.criterion = pixent::map_channel_index(c.criterion);
     if (o.criterion < 0)
-        return usage_error("--criterion: unknown map '" + c.criterion + "' (one of: " +
-                           OIIO::Strutil::join(pixent::map_channel_names(), ", ") + ")");
+        return usage_error(pixent::unknown_map_message("--criterion", c.criterion));
     if (auto failed = check_allocation(c, o.allocation))
         return failed;
     o.maps.max_memory = pixent::default_max_memory();
@@ -146,6 +149,18 @@ std::optional<int> check_options(const CommandLine& c, pixent::SampleOptions& o)
             return usage_error("--max-memory: '" + c.max_memory + "' is not a size");
         o.maps.max_memory = *bytes;
     }
+
+    // OpenEXR outputs named as such, in folders that exist
+    if (!c.maps_path.empty())
+        if (auto s = pixent::check_exr_name("--maps", c.maps_path, "a maps file"); !s)
+            return usage_error(s.error());
+    if (!c.spp_path.empty())
+        if (auto s = pixent::check_exr_name("-o", c.spp_path, "an spp map"); !s)
+            return usage_error(s.error());
+    for (const std::string* out : {&o.maps_path, &o.spp_path})
+        if (!out->empty())
+            if (auto s = pixent::check_output_folder(*out); !s)
+                return pixent::cli::fail(kProgram, s.error());
 
     // No output over the input or over the other output
     for (const std::string* out : {&o.maps_path, &o.spp_path})

@@ -1,6 +1,7 @@
 #include "sampler/core/output_file.h"
 
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <fcntl.h>
@@ -22,14 +23,46 @@ std::string temporary_path(const std::string& path) {
     return (p.parent_path() / name).string();
 }
 
+Status check_exr_name(const std::string& option, const std::string& path,
+                      const std::string& what) {
+    std::string extension = fs::path(path).extension().string();
+    for (char& c : extension)
+        c = char(std::tolower(static_cast<unsigned char>(c)));
+    if (extension == ".exr")
+        return {};
+    return Error{option + " " + path + ": " + what +
+                 " is OpenEXR: give a name ending in .exr"};
+}
+
+Status check_output_folder(const std::string& path) {
+    const fs::path dir = fs::path(path).parent_path();
+    std::error_code ec;
+    if (dir.empty() || fs::is_directory(dir, ec))
+        return {};
+    if (fs::exists(dir, ec))
+        return Error{path + ": cannot write: " + dir.string() + " is not a folder"};
+    return Error{path + ": cannot write: no such folder"};
+}
+
+Error write_error(const std::string& path, const std::string& tmp, std::string what) {
+    if (Status s = check_output_folder(path); !s)
+        return Error{s.error()};
+    for (size_t at = what.find(tmp); !tmp.empty() && at != std::string::npos;
+         at = what.find(tmp, at + path.size()))
+        what.replace(at, tmp.size(), path);
+    return Error{path + ": cannot write: " + what};
+}
+
 Status write_atomically(const std::string& path,
                         const std::function<Status(const std::string& tmp)>& write) {
+    if (Status s = check_output_folder(path); !s)
+        return s;
     const std::string tmp = temporary_path(path);
     Status status = write(tmp);
     std::error_code ec;
     if (!status) {
         fs::remove(tmp, ec);
-        return status;
+        return write_error(path, tmp, status.error());
     }
     return commit_temporary(tmp, path);
 }
@@ -66,10 +99,9 @@ void start_writeback(const std::string& path) {
 
 Status commit_temporary(const std::string& tmp, const std::string& path) {
     auto fail = [&](const std::string& what) -> Status {
-        const std::string message = path + ": cannot write: " + what;
         std::error_code ec;
         fs::remove(tmp, ec);
-        return Error{message};
+        return write_error(path, tmp, what);
     };
     // The data reach the disk before the name does.
     const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);

@@ -14,6 +14,23 @@ namespace pixent {
 // OIIO picks the right format: "dir/.name.tmp-PID-N.ext".
 std::string temporary_path(const std::string& path);
 
+// Fails unless `path` ends in ".exr", in any case: `what`, say "a deep file", is
+// OpenEXR, and other programs pick a file's format by its name. The message is
+// "OPTION PATH: WHAT is OpenEXR: give a name ending in .exr".
+Status check_exr_name(const std::string& option, const std::string& path,
+                      const std::string& what);
+
+// Fails, naming `path`, when the folder `path` would be written in is missing or is not
+// a folder: "PATH: cannot write: no such folder". The programs check their outputs
+// with it before any work; the writers create no folder (docs/file-formats.md
+// section 1).
+Status check_output_folder(const std::string& path);
+
+// Why writing `path` through its temporary name `tmp` failed, naming the user's path
+// and never the temporary one: the missing folder when that is why, else
+// "PATH: cannot write: WHAT" with `tmp` replaced by `path` in `what`.
+Error write_error(const std::string& path, const std::string& tmp, std::string what);
+
 // Makes a complete temporary file the output: fsync of `tmp`, rename to `path`, fsync
 // of the folder, so that after a crash or a power cut `path` is either absent, the old
 // file, or the whole new one. On failure `tmp` is removed.
@@ -44,7 +61,8 @@ private:
 };
 
 // Writes `path` by calling `write(tmp)` on a temporary name, then commit_temporary once
-// `write` succeeded. On failure the temporary file is removed.
+// `write` succeeded. On failure the temporary file is removed and the error is
+// write_error's, `write` returning only why it failed.
 Status write_atomically(const std::string& path,
                         const std::function<Status(const std::string& tmp)>& write);
 

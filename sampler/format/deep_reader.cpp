@@ -124,14 +124,16 @@ void check_part_layout(const PartLayout& part, uint64_t max_memory) {
 
 void check_header_sizes(Imf::IStream& in, uint64_t max_memory) {
     char start[8];
-    in.read(start, 8);
-    int32_t magic, version;
-    std::memcpy(&magic, start, 4);
-    std::memcpy(&version, start + 4, 4);
-    if (magic != 20000630) { // not OpenEXR: OpenEXR's own message says so
-        in.seekg(0);
-        return;
+    int32_t magic = 0, version = 0;
+    try {
+        in.read(start, 8);
+        std::memcpy(&magic, start, 4);
+        std::memcpy(&version, start + 4, 4);
+    } catch (const std::exception&) {
+        // shorter than OpenEXR's magic number and version
     }
+    if (magic != 20000630)
+        throw std::runtime_error("not an OpenEXR file");
     const bool multipart = version & 0x1000;
     // A single-part file says in its version field whether it is tiled or deep.
     const bool single_tiled = !multipart && (version & 0x200);

@@ -48,10 +48,11 @@ struct DeepReaderOptions {
 // Reads every header of the OpenEXR file at `path` through once, without allocating
 // what its attributes claim, and fails on one that claims more bytes than the file
 // holds: OpenEXR 3.1 allocates an attribute's claimed size before reading it. A file
-// that is not OpenEXR passes (its reader says what it is). It also refuses a part whose
-// rows or tiles are beyond OpenEXR's int-sized buffers, or, with a `max_memory` (0: no
-// limit), a flat part that needs more bytes to read whole, or a deep part more for one
-// block's sample counts.
+// that is not OpenEXR fails ("PATH: not an OpenEXR file"), as it does in
+// DeepReader::open; one that cannot be opened passes (its reader says why). It also
+// refuses a part whose rows or tiles are beyond OpenEXR's int-sized buffers, or, with
+// a `max_memory` (0: no limit), a flat part that needs more bytes to read whole, or a
+// deep part more for one block's sample counts.
 Status check_exr_headers(const std::string& path, uint64_t max_memory = 0);
 
 // Reads part 0 of a deep scanline or deep tiled OpenEXR file. Each call of read_chunk

@@ -80,7 +80,7 @@ Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path
     } catch (const std::exception& e) {
         std::error_code ec;
         std::filesystem::remove(w->m_temporary, ec);
-        return Error{path + ": " + e.what()};
+        return write_error(path, w->m_temporary, e.what());
     }
     return w;
 }
@@ -173,7 +173,7 @@ Status DeepWriter::write(const RowBlock& block) {
         m_file->setFrameBuffer(fb);
         m_file->writePixels(block.y_end - block.y_begin);
     } catch (const std::exception& e) {
-        return Error{m_path + ": " + e.what()};
+        return write_error(m_path, m_temporary, e.what());
     }
     m_next_row = block.y_end;
     // The disk takes the file while the rest is traced (see FloatExrStream).
@@ -197,7 +197,7 @@ Status DeepWriter::close() {
     try {
         m_file.reset(); // closes the file, writing the offset table
     } catch (const std::exception& e) {
-        return Error{m_path + ": " + e.what()};
+        return write_error(m_path, m_temporary, e.what());
     }
     m_closed = true;
     return {};

@@ -60,10 +60,12 @@ bool attribute_bytes(const Imf::Attribute& a, std::string& bytes) {
 }
 
 // Overwrites the values of the fixed-size attributes of `header` in the single-part
-// header of the OpenEXR file `path` (which OpenEXR has just written): the header is
-// walked attribute by attribute from the start of the file.
-Status patch_header(const std::string& path, const Imf::Header& header) {
-    const int fd = ::open(path.c_str(), O_RDWR);
+// header of the OpenEXR file `file` (which OpenEXR has just written, the temporary
+// name of `path`, which the messages name): the header is walked attribute by
+// attribute from the start of the file.
+Status patch_header(const std::string& file, const std::string& path,
+                    const Imf::Header& header) {
+    const int fd = ::open(file.c_str(), O_RDWR);
     if (fd < 0)
         return Error{path +
                      ": cannot reopen to finish its header: " + std::strerror(errno)};
@@ -172,7 +174,7 @@ FloatExrStream::create(const std::string& path, const FloatExrSpec& spec) {
     } catch (const std::exception& e) {
         std::error_code ec;
         std::filesystem::remove(impl.tmp, ec);
-        return Error{path + ": cannot write: " + e.what()};
+        return write_error(path, impl.tmp, e.what());
     }
     return s;
 }
@@ -186,7 +188,7 @@ Status FloatExrStream::write_rows(int y0, int y1, std::span<const float> rows) {
     try {
         write_pixels(*impl.file, impl.spec, y0, y1, rows.data());
     } catch (const std::exception& e) {
-        return Error{impl.path + ": cannot write: " + e.what()};
+        return write_error(impl.path, impl.tmp, e.what());
     }
     impl.next_row = y1;
     impl.writeback->wrote(rows.size_bytes());
@@ -200,9 +202,9 @@ Status FloatExrStream::close(const FloatExrSpec& final_spec) {
     try {
         impl.file.reset(); // writes the offset table and closes
     } catch (const std::exception& e) {
-        return Error{impl.path + ": cannot write: " + e.what()};
+        return write_error(impl.path, impl.tmp, e.what());
     }
-    if (Status s = patch_header(impl.tmp, final_spec.header); !s)
+    if (Status s = patch_header(impl.tmp, impl.path, final_spec.header); !s)
         return s;
     impl.closed = true;
     return {};

@@ -74,6 +74,10 @@ const std::vector<std::string>& map_channel_names();
 // The index of a channel by its name, or -1. Every channel may serve as the criterion
 // that shares the next pass's rays out.
 int map_channel_index(std::string_view name);
+// Why `name`, given to `option`, names no map: the nearest name when one is close, and
+// every name, e.g. "--criterion: unknown map 'CBB' (did you mean CB?); the maps: R, G,
+// B, spp, ...".
+std::string unknown_map_message(std::string_view option, std::string_view name);
 
 // The criterion when none is given.
 inline constexpr MapChannel kDefaultCriterion = MapChannel::blend;
@@ -118,6 +122,10 @@ struct MapsHeader {
     double HTg = 0, HIg = 0;
     bool geometric = false;
 };
+
+// True when `header` is a maps file's: it names the maps' channels (pixent:channels) or
+// holds every one of them.
+bool is_maps_header(const Imf::Header& header);
 
 // The maps image: the float channels above and the header's attributes.
 FloatExrSpec maps_file_spec(const MapsHeader& header);

@@ -2,6 +2,7 @@
 
 #include "sampler/core/output_file.h"
 #include "sampler/format/deep_reader.h"
+#include "sampler/format/maps_file.h"
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFloatAttribute.h>
@@ -59,8 +60,10 @@ Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
         const Imf::Header& header = in.header();
         if (header.hasType() && Imf::isDeepData(header.type()))
             return fail("a deep image, not a sample-count map");
+        if (is_maps_header(header))
+            return fail("not a sample-count map (it is a maps file: give spp.exr)");
         if (!header.channels().findChannel(kSppMapChannel))
-            return fail("no spp channel");
+            return fail("not a sample-count map (no spp channel)");
         const Imath::Box2i& w = header.dataWindow();
         const uint64_t width = uint64_t(int64_t(w.max.x) - w.min.x + 1);
         const uint64_t height = uint64_t(int64_t(w.max.y) - w.min.y + 1);

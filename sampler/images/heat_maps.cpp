@@ -83,7 +83,7 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image,
         return Error{path + ": " + out.geterror()};
     return write_atomically(path, [&](const std::string& tmp) -> Status {
         if (!out.write(tmp, OIIO::TypeDesc::UINT8, "png"))
-            return Error{path + ": cannot write: " + out.geterror()};
+            return Error{out.geterror()};
         return {};
     });
 }

@@ -4,6 +4,7 @@
 
 #include "sampler/core/cli.h"
 #include "sampler/core/memory_limit.h"
+#include "sampler/format/maps_file.h"
 #include "sampler/format/openexr_threads.h"
 #include "sampler/maps.h"
 #include "tracer/tracer.h"
@@ -122,7 +123,7 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         !s)
         return usage_error(s.error());
     if (pixent::map_channel_index(c.criterion_name) < 0)
-        return usage_error("--criterion: unknown map '" + c.criterion_name + "'");
+        return usage_error(pixent::unknown_map_message("--criterion", c.criterion_name));
     options.maps.max_memory = pixent::default_max_memory();
     if (!c.max_memory_text.empty()) {
         const auto bytes = pixent::parse_memory_size(c.max_memory_text);

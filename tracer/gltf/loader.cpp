@@ -80,10 +80,26 @@ void warn_left_out(const tinygltf::Model& m, std::vector<std::string>& warnings)
                            "nodes and the weights give them");
 }
 
-// tinygltf's parse refused the document: why, in one line
+// True when `text` may be JSON: after a byte order mark and white space, an object or
+// an array begins.
+bool looks_like_json(std::string_view text) {
+    if (text.substr(0, 3) == "\xEF\xBB\xBF")
+        text.remove_prefix(3);
+    const size_t first = text.find_first_not_of(" \t\r\n");
+    return first != std::string_view::npos && (text[first] == '{' || text[first] == '[');
+}
+
+// tinygltf's parse refused the document: why, in one line. A file neither GLB nor JSON
+// is not glTF; broken JSON keeps nlohmann-json's where and why, without its exception's
+// name.
 Error parse_error(const gltf::LoadContext& images, const std::string& err,
                   std::string_view json) {
+    if (images.error.empty() && !looks_like_json(json))
+        return Error{"not a glTF 2.0 file (.gltf or .glb)"};
     std::string error = !images.error.empty() ? images.error : gltf::first_line(err);
+    if (const size_t tag = error.find("[json.exception."); tag != std::string::npos)
+        if (const size_t end = error.find("] ", tag); end != std::string::npos)
+            error.erase(tag, end + 2 - tag);
     if (error.empty())
         error = "not a glTF file tinygltf can read";
     const std::string extension = unsupported_required_extension(json);
