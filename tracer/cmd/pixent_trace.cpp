@@ -154,9 +154,6 @@ std::optional<int> check_options(const CommandLine& c, pixent::TraceRun& run) {
     if (c.spp < 0 || c.width < 0 || c.height < 0 || c.max_depth < 0 || c.seed < 0)
         return usage_error("--spp, --seed, --width, --height and --max-depth take "
                            "non-negative numbers");
-    if (!c.deep_path.empty())
-        if (auto s = pixent::check_exr_name("--deep", c.deep_path, "a deep file"); !s)
-            return usage_error(s.error());
     if (!c.resume_path.empty() && c.spp_map_path.empty())
         return usage_error(
             "--resume needs --spp-map: the map says how many rays each pixel "
@@ -177,6 +174,11 @@ std::optional<int> check_options(const CommandLine& c, pixent::TraceRun& run) {
                     kProg, out + ": is an input; refusing to write over it");
     if (!c.output.empty() && c.output == c.deep_path)
         return pixent::cli::fail(kProg, c.output + ": given as both -o and --deep");
+
+    // The deep file named as OpenEXR, the outputs in folders that exist
+    if (!c.deep_path.empty())
+        if (auto s = pixent::check_exr_name("--deep", c.deep_path, "a deep file"); !s)
+            return usage_error(s.error());
     for (const std::string& out : {c.output, c.deep_path})
         if (!out.empty())
             if (auto s = pixent::check_output_folder(out); !s)
