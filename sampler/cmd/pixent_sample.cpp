@@ -3,6 +3,7 @@
 #include "sampler/core/cli.h"
 #include "sampler/core/memory_limit.h"
 #include "sampler/core/output_file.h"
+#include "sampler/format/maps_file.h"
 #include "sampler/sample.h"
 
 #include <OpenEXR/ImfThreading.h>
@@ -130,6 +131,9 @@ std::optional<int> check_options(const CommandLine& c, pixent::SampleOptions& o)
     if (c.positional.size() != 1)
         return usage_error(c.positional.empty() ? "no deep file given"
                                                 : "one deep file at a time");
+    if (c.maps_path.empty() && c.spp_path.empty() && c.png_dir.empty())
+        return usage_error("nothing to write: give -o SPP.exr, --maps MAPS.exr and/or "
+                           "--png DIR");
     o.deep_path = c.positional[0];
     o.maps_path = c.maps_path;
     o.spp_path = c.spp_path;
@@ -141,8 +145,19 @@ std::optional<int> check_options(const CommandLine& c, pixent::SampleOptions& o)
         return usage_error(s.error());
     o.criterion = pixent::map_channel_index(c.criterion);
     if (o.criterion < 0)
-        return usage_error("--criterion: unknown map '" + c.criterion + "' (one of: " +
-                           OIIO::Strutil::join(pixent::map_channel_names(), ", ") + ")");
+        return usage_error(pixent::unknown_map_message("--criterion", c.criterion));
+
+    // OpenEXR outputs named as such, in folders that exist
+    if (!c.maps_path.empty())
+        if (auto s = pixent::check_exr_name("--maps", c.maps_path, "a maps file"); !s)
+            return usage_error(s.error());
+    if (!c.spp_path.empty())
+        if (auto s = pixent::check_exr_name("-o", c.spp_path, "an spp map"); !s)
+            return usage_error(s.error());
+    for (const std::string* out : {&o.maps_path, &o.spp_path})
+        if (!out->empty())
+            if (auto s = pixent::check_output_folder(*out); !s)
+                return pixent::cli::fail(kProgram, s.error());
 
     // No output over the input or over the other output
     for (const std::string* out : {&o.maps_path, &o.spp_path})

@@ -178,6 +178,15 @@ std::optional<int> check_options(const CommandLine& c, pixent::TraceRun& run) {
     if (!c.output.empty() && c.output == c.deep_path)
         return pixent::cli::fail(kProg, c.output + ": given as both -o and --deep");
 
+    // The deep file named as OpenEXR, the outputs in folders that exist
+    if (!c.deep_path.empty())
+        if (auto s = pixent::check_exr_name("--deep", c.deep_path, "a deep file"); !s)
+            return usage_error(s.error());
+    for (const std::string& out : {c.output, c.deep_path})
+        if (!out.empty())
+            if (auto s = pixent::check_output_folder(out); !s)
+                return pixent::cli::fail(kProg, s.error());
+
     run.spp_map = c.spp_map_path;
     run.pass.resume = c.resume_path;
     run.pass.image = c.output;
