@@ -195,8 +195,8 @@ TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
     ASSERT_EQ(r.signal, 0) << r.err;
     EXPECT_EQ(r.status, 130);
     EXPECT_EQ(r.err, "pixent-render: interrupted\n");
-    EXPECT_EQ(temporaries(out), 0u);
-    EXPECT_FALSE(fs::exists(out / "pass1.deep.exr"));
+    // Stopped in pass 1, it removes the folder it made and left empty.
+    EXPECT_FALSE(fs::exists(out)) << "left behind: " << listing(out).size() << " files";
 }
 
 // A 1 MB tmpfs, mounted for the test (skipped where mounting is not permitted); a test

@@ -10,6 +10,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -314,6 +315,7 @@ TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
         {"--delta 2", "--delta: '2' is not a number in [0, 1]"},
         {"--threads -1", "--threads: '-1' is not a non-negative integer"},
         {"--max-memory 3Q", "--max-memory: '3Q' is not a size"},
+        {"--keep-deep some", "--keep-deep: 'some' is not one of all, pass1, none"},
     };
     for (const auto& [args, message] : cases) {
         SCOPED_TRACE(args);
@@ -341,4 +343,92 @@ TEST(Render, EqualsSignAndShortHelp) {
     const DeepData d = read_deep((dir / "out/final.deep.exr").string());
     EXPECT_EQ(d.counts.size(), 12u * 8);
     EXPECT_EQ(total(d.counts), 4u * 12 * 8);
+}
+
+namespace {
+
+// The names in a folder, sorted.
+std::vector<std::string> names_in(const fs::path& dir) {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir))
+        names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+}
+
+// The decoded pixels of a flat image.
+std::vector<float> pixels_of(const fs::path& image) {
+    OIIO::ImageBuf buf(image.string());
+    EXPECT_TRUE(buf.read(0, 0, true, OIIO::TypeDesc::FLOAT)) << buf.geterror();
+    const OIIO::ImageSpec& spec = buf.spec();
+    std::vector<float> pixels(spec.image_pixels() * size_t(spec.nchannels));
+    buf.get_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, pixels.data());
+    return pixels;
+}
+
+std::string render(const fs::path& out, const std::string& args) {
+    return pixent::test::quote(PIXENT_RENDER) + " -o " +
+           pixent::test::quote(out.string()) + " --quiet --threads 2 " + args;
+}
+
+} // namespace
+
+// A folder given as the scene fails and leaves no output folder; the corrected command
+// then runs. An existing empty folder is no earlier run.
+TEST(Render, AFailedRunLeavesNoFolderItMade) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const fs::path out = dir / "rf";
+    const auto r = pixent::test::run_shell(
+        render(out, "--width 8 " +
+                        pixent::test::quote(fs::path(kScene).parent_path().string())));
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_EQ(run(render(out, "--width 8 --spp 2 --budget 2")), 0);
+    fs::create_directories(dir / "empty/png");
+    EXPECT_EQ(run(render(dir / "empty", "--width 8 --spp 2 --budget 2")), 0);
+    EXPECT_TRUE(fs::exists(dir / "empty/final.exr"));
+}
+
+// --force removes every file of the earlier run and nothing else.
+TEST(Render, ForceReplacesTheWholeEarlierRun) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const fs::path out = dir / "r3";
+    ASSERT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --passes 3")), 0);
+    ASSERT_TRUE(fs::exists(out / "pass2.deep.exr"));
+    pixent::test::write_text(out / "notes.txt", "mine");
+    pixent::test::write_text(out / "png/notes.txt", "mine too");
+    EXPECT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 2>/dev/null")), 1);
+    ASSERT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --force")), 0);
+    EXPECT_FALSE(fs::exists(out / "pass2.exr"));
+    EXPECT_FALSE(fs::exists(out / "pass2.deep.exr"));
+    EXPECT_EQ(pixent::test::read_text(out / "notes.txt"), "mine");
+    EXPECT_EQ(pixent::test::read_text(out / "png/notes.txt"), "mine too");
+    EXPECT_TRUE(fs::exists(out / "final.deep.exr"));
+}
+
+// --keep-deep pass1 and none keep the wanted deep files and the same final image.
+TEST(Render, KeepDeepKeepsTheWantedDeepFiles) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const std::string args = "--width 12 --spp 2 --budget 6 --passes 3 --keep-deep ";
+    for (const char* keep : {"all", "pass1", "none"})
+        ASSERT_EQ(run(render(dir / keep, args + keep)), 0) << keep;
+    const auto deep_files = [&](const char* keep) {
+        std::vector<std::string> deep;
+        for (const std::string& name : names_in(dir / keep))
+            if (name.find(".deep.") != std::string::npos)
+                deep.push_back(name);
+        return deep;
+    };
+    EXPECT_EQ(
+        deep_files("all"),
+        (std::vector<std::string>{"final.deep.exr", "pass1.deep.exr", "pass2.deep.exr"}));
+    EXPECT_EQ(deep_files("pass1"), (std::vector<std::string>{"pass1.deep.exr"}));
+    EXPECT_TRUE(deep_files("none").empty());
+    const std::vector<float> all = pixels_of(dir / "all/final.exr");
+    EXPECT_FALSE(all.empty());
+    for (const char* keep : {"pass1", "none"}) {
+        EXPECT_EQ(pixels_of(dir / keep / "final.exr"), all) << keep;
+        EXPECT_EQ(pixels_of(dir / keep / "pass2.exr"), pixels_of(dir / "all/pass2.exr"))
+            << keep;
+    }
 }

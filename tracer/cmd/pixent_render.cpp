@@ -35,12 +35,8 @@ Example: the paper's workflow on the default scene, 8 uniform rays per pixel and
   pixent-render scene.gltf -o out2 --criterion CB --passes 3 --width 256
 
 With --passes K the budget is spread over K-1 refinement passes; each measures all the
-rays so far. Intermediate passes are kept as passJ.exr and passJ.deep.exr.)";
-
-// Files a previous run leaves; DIR holding any of them is refused without --force.
-const std::vector<std::string> kResults = {
-    "pass1.exr", "pass1.deep.exr", "maps.exr", "spp.exr",
-    "final.exr", "final.deep.exr", "png",      "summary.txt"};
+rays so far. Intermediate passes are kept as passJ.exr and passJ.deep.exr; --keep-deep
+pass1 keeps pass1.deep.exr alone, --keep-deep none no deep file.)";
 
 int usage_error(const std::string& message) {
     return pixent::cli::usage_error(kProgram, message);
@@ -52,7 +48,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // The command line as given.
 struct Command {
-    std::string out_dir, criterion_name = "blend", blend_text;
+    std::string out_dir, criterion_name = "blend", blend_text, keep_deep = "all";
     pixent::cli::OptionText spp, budget, delta, passes, max_spp, width, height, seed,
         max_memory;
     bool force = false;
@@ -64,7 +60,8 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
     using pixent::cli::text_option;
     ap.usage("pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--criterion blend] "
              "[--delta D]\n              [--blend CB+CgB] [--passes K] [--width W] "
-             "[--height H] [--seed S]\n              [--threads N] [--quiet] [--force]")
+             "[--height H] [--seed S]\n              [--keep-deep all|pass1|none] "
+             "[--threads N] [--quiet] [--force]")
         .description(
             "Renders a glTF scene adaptively: a uniform pass, the contrast maps of "
             "Rigau, Feixas and Sbert, then the extra rays where the maps say.")
@@ -95,7 +92,9 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
         .help(
             "Refuse a scene or file needing more (K/M/G suffix; default half of physical "
             "memory)");
-    ap.arg("--force", &c.force).help("Write over the results of an earlier run in DIR");
+    ap.arg("--keep-deep %s:WHICH", &c.keep_deep)
+        .help("Deep files kept: all, pass1 or none (all)");
+    ap.arg("--force", &c.force).help("Replace the results of an earlier run in DIR");
     pixent::cli::add_common_options(ap, c.common);
 }
 
@@ -143,32 +142,70 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         return usage_error(s.error());
     if (pixent::map_channel_index(c.criterion_name) < 0)
         return usage_error(pixent::unknown_map_message("--criterion", c.criterion_name));
+    if (c.keep_deep == "all")
+        options.keep_deep = pixent::KeepDeep::All;
+    else if (c.keep_deep == "pass1")
+        options.keep_deep = pixent::KeepDeep::Pass1;
+    else if (c.keep_deep == "none")
+        options.keep_deep = pixent::KeepDeep::None;
+    else
+        return usage_error("--keep-deep: '" + c.keep_deep +
+                           "' is not one of all, pass1, none (see --help)");
     options.out_dir = c.out_dir;
     options.criterion = c.criterion_name;
     return std::nullopt;
 }
 
+// DIR and DIR/png as pixent-render found them: the ones it created are removed again
+// when a failed run leaves them empty.
+struct OutputFolder {
+    fs::path dir;
+    bool made_dir = false, made_png = false;
+
+    void remove_if_empty() const {
+        std::error_code ec;
+        if (made_png)
+            fs::remove(dir / "png", ec); // fails, and keeps it, unless empty
+        if (made_dir)
+            fs::remove(dir, ec);
+    }
+};
+
 // Refuses a DIR that is a file, holds the results of an earlier run (without --force)
 // or is the scene's own folder, and creates DIR/png; on failure returns the exit status.
 std::optional<int> prepare_folder(const std::string& out_dir, const std::string& scene,
-                                  bool force) {
+                                  bool force, OutputFolder& folder) {
     std::error_code ec;
     if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
         return pixent::cli::fail(kProgram, out_dir + ": not a folder");
-    if (!force)
-        for (const std::string& r : kResults)
-            if (fs::exists(fs::path(out_dir) / r, ec))
-                return pixent::cli::fail(kProgram,
-                                         out_dir +
-                                             ": holds the results of an earlier "
-                                             "run (" +
-                                             r + "); give --force to replace them");
+    if (const auto earlier = pixent::adaptive_outputs(out_dir);
+        !force && !earlier.empty())
+        return pixent::cli::fail(kProgram,
+                                 out_dir + ": holds the results of an earlier run (" +
+                                     fs::relative(earlier[0], out_dir, ec).string() +
+                                     "); give --force to replace them");
     if (fs::exists(out_dir, ec) &&
         fs::equivalent(out_dir, fs::path(scene).parent_path(), ec) && !ec)
         return pixent::cli::fail(kProgram, out_dir + ": is the scene's own folder");
-    fs::create_directories(fs::path(out_dir) / "png", ec);
-    if (ec)
+    folder.dir = out_dir;
+    folder.made_dir = !fs::exists(out_dir, ec);
+    folder.made_png = !fs::exists(folder.dir / "png", ec);
+    fs::create_directories(folder.dir / "png", ec);
+    if (ec) {
+        folder.remove_if_empty();
         return pixent::cli::fail(kProgram, out_dir + ": cannot create: " + ec.message());
+    }
+    return std::nullopt;
+}
+
+// --force: removes the earlier run's files (docs/file-formats.md section 1), once the
+// scene has loaded and before the new run writes any.
+std::optional<int> remove_earlier_run(const std::string& out_dir) {
+    for (const std::string& file : pixent::adaptive_outputs(out_dir)) {
+        std::error_code ec;
+        if (!fs::remove(file, ec) && ec)
+            return pixent::cli::fail(kProgram, file + ": cannot remove: " + ec.message());
+    }
     return std::nullopt;
 }
 
@@ -216,8 +253,13 @@ int main(int argc, const char** argv) {
         return *status;
     settings.scene = c.positional.empty() ? pixent::default_scene() : c.positional[0];
     const std::string& scene = settings.scene;
-    if (auto status = prepare_folder(c.out_dir, scene, c.force))
+    OutputFolder folder;
+    if (auto status = prepare_folder(c.out_dir, scene, c.force, folder))
         return *status;
+    const auto failed = [&folder](int status) {
+        folder.remove_if_empty();
+        return status;
+    };
 
     pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(c.common.threads);
@@ -227,10 +269,14 @@ int main(int argc, const char** argv) {
     // Load the scene, once for every pass
     auto tracer = pixent::Tracer::create(settings);
     if (!tracer)
-        return pixent::cli::fail(kProgram, tracer.error());
+        return failed(pixent::cli::fail(kProgram, tracer.error()));
     for (const std::string& w : (*tracer)->warnings())
         std::fprintf(stderr, "%s: warning: %s\n", kProgram, w.c_str());
     const double load_seconds = seconds_since(t_total);
+    if (pixent::cli::interrupted())
+        return failed(pixent::cli::interrupted_exit(kProgram));
+    if (auto status = c.force ? remove_earlier_run(c.out_dir) : std::nullopt)
+        return failed(*status);
 
     const bool bars = !c.common.quiet;
     auto progress = [bars](int pass) -> pixent::Progress {
@@ -241,9 +287,9 @@ int main(int argc, const char** argv) {
     auto result =
         pixent::run_adaptive(**tracer, options, progress, &pixent::cli::interrupt_flag());
     if (!result && pixent::cli::interrupted())
-        return pixent::cli::interrupted_exit(kProgram);
+        return failed(pixent::cli::interrupted_exit(kProgram));
     if (!result)
-        return pixent::cli::fail(kProgram, result.error());
+        return failed(pixent::cli::fail(kProgram, result.error()));
 
     const std::string report = summary_text(scene, **tracer, load_seconds, options,
                                             *result, seconds_since(t_total));

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <memory>
 #include <numeric>
+#include <regex>
 
 namespace pixent {
 
@@ -161,7 +162,8 @@ Tracer::Pass next_pass(const Run& run, int j, const std::string& previous,
     const std::string name =
         j == run.options.passes - 1 ? "final" : "pass" + std::to_string(j + 1);
     pass.image = run.path(name + ".exr");
-    pass.deep = run.path(name + ".deep.exr");
+    if (name != "final" || run.options.keep_deep == KeepDeep::All)
+        pass.deep = run.path(name + ".deep.exr");
     return pass;
 }
 
@@ -173,6 +175,19 @@ Status write_pngs(const Run& run) {
         return s;
     return write_png(run.path("png/pass1.png"), OIIO::ImageBuf(run.path("pass1.exr")),
                      true);
+}
+
+// Removes `deep`, consumed by the pass that resumed it, unless options.keep_deep keeps
+// it.
+Status drop_consumed(const Run& run, const std::string& deep) {
+    const KeepDeep keep = run.options.keep_deep;
+    if (keep == KeepDeep::All ||
+        (keep == KeepDeep::Pass1 && deep == run.path("pass1.deep.exr")))
+        return {};
+    std::error_code ec;
+    if (!fs::remove(deep, ec) && ec)
+        return Error{deep + ": cannot remove: " + ec.message()};
+    return {};
 }
 
 } // namespace
@@ -217,6 +232,8 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
         if (!traced)
             return Error{traced.error()};
         result.passes.push_back(*traced);
+        if (auto s = drop_consumed(run, previous); !s)
+            return Error{s.error()};
         previous = next.deep;
     }
 
@@ -226,6 +243,22 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
     if (auto s = write_pngs(run); !s)
         return Error{s.error()};
     return result;
+}
+
+std::vector<std::string> adaptive_outputs(const std::string& out_dir) {
+    static const std::regex kOutput(
+        R"((pass[0-9]+|final)(\.deep)?\.exr|maps\.exr|spp\.exr|summary\.txt)");
+    std::vector<std::string> found;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(out_dir, ec))
+        if (!e.is_directory(ec) &&
+            std::regex_match(e.path().filename().string(), kOutput))
+            found.push_back(e.path().string());
+    for (const auto& e : fs::directory_iterator(fs::path(out_dir) / "png", ec))
+        if (!e.is_directory(ec) && e.path().extension() == ".png")
+            found.push_back(e.path().string());
+    std::sort(found.begin(), found.end());
+    return found;
 }
 
 } // namespace pixent

@@ -18,6 +18,10 @@
 
 namespace pixent {
 
+// Which deep files a run keeps (docs/file-formats.md section 1): every pass's, pass 1's
+// alone, or none. A pass the next one resumes writes its deep file whatever this says.
+enum class KeepDeep { All, Pass1, None };
+
 struct AdaptiveOptions {
     // The folder of every result (docs/file-formats.md section 1), existing and holding
     // a folder png/.
@@ -28,6 +32,7 @@ struct AdaptiveOptions {
     uint32_t max_spp = 1024;         // no pixel above this
     std::string criterion = "blend"; // the map that shares the rays out
     MapsOptions maps;                // the measures' options and the memory limit
+    KeepDeep keep_deep = KeepDeep::All;
 };
 
 // One pass's tracing.
@@ -58,11 +63,17 @@ using PassProgress = std::function<Progress(int pass)>;
 // Runs the K passes on `tracer`'s scene, writing into options.out_dir: pass1.exr and
 // pass1.deep.exr, passJ.exr and passJ.deep.exr for the intermediate passes, final.exr
 // and final.deep.exr, maps.exr and spp.exr of the last refinement, and in png/ the maps
-// of pass 1, final.png and pass1.png. Once `stop` is true it stops at the next step and
-// fails with "interrupted".
+// of pass 1, final.png and pass1.png; with options.keep_deep other than All, the deep
+// files it does not keep are removed once consumed, and the last is not written. Once
+// `stop` is true it stops at the next step and fails with "interrupted".
 Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
                                       const AdaptiveOptions& options,
                                       const PassProgress& progress,
                                       const std::atomic<bool>* stop);
+
+// The files an earlier run left in `out_dir` (docs/file-formats.md section 1): passJ.exr,
+// passJ.deep.exr, final.exr, final.deep.exr, maps.exr, spp.exr, summary.txt, and every
+// PNG in png/. Nothing else of the folder is listed.
+std::vector<std::string> adaptive_outputs(const std::string& out_dir);
 
 } // namespace pixent
