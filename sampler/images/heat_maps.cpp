@@ -5,8 +5,12 @@
 
 #include <OpenImageIO/imagebufalgo.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <functional>
 
 namespace pixent {
 
@@ -90,6 +94,67 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image,
 
 namespace {
 
+// The legend's layout, in pixels (docs/file-formats.md section 4).
+constexpr int kFontSize = 12;
+constexpr int kMargin = 4;
+constexpr int kBarTop = 20, kBarHeight = 10, kNumbersBaseline = 44;
+constexpr float kBackground[] = {0.15f, 0.15f, 0.15f};
+
+std::string legend_font() {
+    const char* font = std::getenv("PIXENT_LEGEND_FONT");
+    return font && *font ? font : "DejaVuSans";
+}
+
+std::string number(double v) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3g", v);
+    return text;
+}
+
+} // namespace
+
+OIIO::ImageBuf with_legend(const OIIO::ImageBuf& map, const Legend& legend) {
+    namespace iba = OIIO::ImageBufAlgo;
+    const std::string font = legend_font();
+    const std::string lo = number(legend.lo), mid = number(legend.mid),
+                      hi = number(legend.hi);
+    // Measure the text (no font: the map alone)
+    const OIIO::ROI name_size = iba::text_size(legend.name, kFontSize, font);
+    if (!name_size.defined())
+        return map;
+    int numbers_width = 2 * kMargin * 2;
+    for (const std::string* t : {&lo, &mid, &hi})
+        numbers_width += iba::text_size(*t, kFontSize, font).width();
+    const int map_width = map.spec().width, map_height = map.spec().height;
+    const int width =
+        std::max(map_width, std::max(name_size.width(), numbers_width) + 2 * kMargin);
+
+    // Lay out the canvas: the map above, the legend below
+    OIIO::ImageSpec spec(width, map_height + kLegendHeight, 3, OIIO::TypeDesc::FLOAT);
+    OIIO::ImageBuf canvas(spec);
+    iba::fill(canvas, kBackground);
+    iba::paste(canvas, 0, 0, 0, 0, map);
+
+    // Draw the colour bar and the text
+    OIIO::ImageBuf ramp(
+        OIIO::ImageSpec(width - 2 * kMargin, kBarHeight, 1, OIIO::TypeDesc::FLOAT));
+    const float zero[] = {0}, one[] = {1};
+    iba::fill(ramp, zero, one, zero, one);
+    iba::paste(canvas, kMargin, map_height + kBarTop, 0, 0, legend.colour(ramp));
+    const float white[] = {1, 1, 1};
+    bool ok = iba::render_text(canvas, kMargin, map_height + kFontSize + 2, legend.name,
+                               kFontSize, font, white);
+    const int y = map_height + kNumbersBaseline;
+    ok = ok && iba::render_text(canvas, kMargin, y, lo, kFontSize, font, white);
+    ok = ok && iba::render_text(canvas, width / 2, y, mid, kFontSize, font, white,
+                                OIIO::ImageBufAlgo::TextAlignX::Center);
+    ok = ok && iba::render_text(canvas, width - kMargin, y, hi, kFontSize, font, white,
+                                OIIO::ImageBufAlgo::TextAlignX::Right);
+    return ok ? canvas : map;
+}
+
+namespace {
+
 enum class Style { Temperature, Grey, GreyInverted };
 struct Picture {
     MapChannel channel;
@@ -110,7 +175,7 @@ std::vector<Picture> pictures_of(const MapsSummary& summary) {
         {MapChannel::blend, Style::Temperature, 0},
         {MapChannel::var, Style::Temperature, 0},
         {MapChannel::Qg, Style::GreyInverted, 1},
-        {MapChannel::Cg, Style::Grey, 1},
+        {MapChannel::Cg, Style::Temperature, 1},
         {MapChannel::CgB, Style::Grey, 1},
         {MapChannel::CgL, Style::Grey, float(kLogContrastCap)},
         {MapChannel::pd, Style::Grey, 1}};
@@ -160,20 +225,24 @@ Status gather_planes(const MapsSummary& summary,
     return {};
 }
 
-// The rays each pixel gets, from the fewest (blue) to the most (red).
+// The rays each pixel gets, from the fewest (blue) to the most (red) on a log scale:
+// most pixels get few extra rays, a few get many.
 OIIO::ImageBuf sample_count_picture(const MapsSummary& summary,
                                     std::span<const uint32_t> target) {
+    const auto [min, max] = std::minmax_element(target.begin(), target.end());
+    const double lo = std::max(1u, *min), hi = std::max(double(*max), lo);
+    const double scale = hi > lo ? 1 / std::log(hi / lo) : 0;
     OIIO::ImageBuf spp(plane_spec(summary, 1));
     const OIIO::ImageSpec& spec = spp.spec();
     for (int y = 0; y < spec.height; ++y)
         for (int x = 0; x < spec.width; ++x) {
-            const float v = float(target[size_t(y) * spec.width + x]);
+            const double n = std::max(double(target[size_t(y) * spec.width + x]), lo);
+            const float v = float(std::log(n / lo) * scale);
             spp.setpixel(spec.x + x, spec.y + y, &v, 1);
         }
-    const auto stats = OIIO::ImageBufAlgo::computePixelStats(spp);
-    const float lo = stats.min[0], hi = stats.max[0];
-    OIIO::ImageBuf normalised = OIIO::ImageBufAlgo::sub(spp, lo);
-    return temperature_map(normalised, hi > lo ? hi - lo : 1.f);
+    const Legend legend{"spp (log scale)", lo, std::sqrt(lo * hi), hi,
+                        [](const OIIO::ImageBuf& ramp) { return temperature_map(ramp); }};
+    return with_legend(temperature_map(spp), legend);
 }
 
 } // namespace
@@ -211,11 +280,16 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
     for (size_t i = 0; i < pictures.size(); ++i) {
         const Picture& p = pictures[i];
         const float range = p.range > 0 ? p.range : quantile_of_nonzero(planes[i], 0.99);
-        const OIIO::ImageBuf pic =
-            p.style == Style::Temperature
-                ? temperature_map(planes[i], range)
-                : grey_map(planes[i], range, p.style == Style::GreyInverted);
-        if (Status s = emit(std::string(map_channel_name(p.channel)), pic, false); !s)
+        auto colour = [&](const OIIO::ImageBuf& plane, float r) {
+            return p.style == Style::Temperature
+                       ? temperature_map(plane, r)
+                       : grey_map(plane, r, p.style == Style::GreyInverted);
+        };
+        const std::string name(map_channel_name(p.channel));
+        const Legend legend{name, 0, range / 2., range,
+                            [&](const OIIO::ImageBuf& ramp) { return colour(ramp, 1); }};
+        const OIIO::ImageBuf pic = with_legend(colour(planes[i], range), legend);
+        if (Status s = emit(name, pic, false); !s)
             return s;
     }
     if (!target.empty())

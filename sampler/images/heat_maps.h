@@ -6,6 +6,7 @@
 
 #include <OpenImageIO/imagebuf.h>
 
+#include <functional>
 #include <span>
 #include <string>
 #include <vector>
@@ -20,16 +21,31 @@ OIIO::ImageBuf temperature_map(const OIIO::ImageBuf& src, float range = 1);
 OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range = 1,
                         bool inverted = false);
 
+// A heat map's legend: its name, and a colour bar from `lo` through `mid` to `hi`,
+// drawn by `colour` from a ramp of values 0 to 1.
+struct Legend {
+    std::string name;
+    double lo, mid, hi;
+    std::function<OIIO::ImageBuf(const OIIO::ImageBuf&)> colour;
+};
+// The legend's height below the map, in pixels.
+inline constexpr int kLegendHeight = 48;
+// `map` with `legend` below it, in the font named by $PIXENT_LEGEND_FONT (by default
+// DejaVuSans), on a canvas widened to the legend's text when the map is narrower; `map`
+// alone when the font cannot be found (docs/file-formats.md section 4).
+OIIO::ImageBuf with_legend(const OIIO::ImageBuf& map, const Legend& legend);
+
 // Writes an RGB float image (linear) as an sRGB PNG, atomically.
 Status write_png(const std::string& path, const OIIO::ImageBuf& image,
                  bool linear_to_srgb);
 
 // Writes into `dir`: IMAGE.png (the flattened image; skipped when `image` is ""), the
-// temperature maps (Q on [0, 1]; the contrasts up to the 99th percentile of their
-// non-zero values, so that thin critical areas show) of Q, C,
-// CB, p, blend and var, the grey maps of Qg, Cg, CgB, CgL and pd, the criterion's map
-// and, when `target` is not empty, spp.png (the sample-count map, blue to red from
-// its minimum to its maximum). `rows` fills rows of the maps as in write_maps.
+// temperature maps (Q and Cg on [0, 1]; the contrasts up to the 99th percentile of their
+// non-zero values, so that thin critical areas show) of Q, C, CB, p, blend, var and Cg,
+// the grey maps of Qg (inverted), CgB, CgL and pd, the criterion's map and, when
+// `target` is not empty, spp.png (the sample-count map, blue to red from its minimum to
+// its maximum on a log scale); each map with its legend (with_legend). `rows` fills rows
+// of the maps as in write_maps.
 Status write_png_maps(const std::string& dir, const std::string& image,
                       const MapsSummary& summary,
                       const std::function<Status(int, int, std::span<float>)>& rows,

@@ -499,17 +499,22 @@ TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
         SCOPED_TRACE(name);
         const Image png = read_image(dir / "png" / name);
         EXPECT_EQ(png.spec.nchannels, 3);
-        EXPECT_EQ(png.spec.width, 24);
-        EXPECT_EQ(png.spec.height, 17);
+        // The maps get their legend below them (48 rows, docs/file-formats.md section
+        // 4) on a canvas as wide as its text; the flattened image none.
+        const bool map = name != "image.png";
+        EXPECT_EQ(png.spec.width > 24, map);
+        EXPECT_EQ(png.spec.height, map ? 17 + 48 : 17);
         EXPECT_EQ(png.spec.format, OIIO::TypeDesc::UINT8);
     }
     // The sample-count picture runs blue to red from the fewest rays to the most.
     const Image spp = read_image(dir / "png" / "spp.png");
     float reddest = 0, bluest = 0;
-    for (size_t p = 0; p < size_t(spp.spec.image_pixels()); ++p) {
-        reddest = std::max(reddest, spp.pixels[p * 3] - spp.pixels[p * 3 + 2]);
-        bluest = std::max(bluest, spp.pixels[p * 3 + 2] - spp.pixels[p * 3]);
-    }
+    for (int y = 0; y < 17; ++y)
+        for (int x = 0; x < 24; ++x) {
+            const size_t p = size_t(y) * spp.spec.width + x;
+            reddest = std::max(reddest, spp.pixels[p * 3] - spp.pixels[p * 3 + 2]);
+            bluest = std::max(bluest, spp.pixels[p * 3 + 2] - spp.pixels[p * 3]);
+        }
     EXPECT_GT(reddest, 0.5f);
     EXPECT_GT(bluest, 0.5f);
 }

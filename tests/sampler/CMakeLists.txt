@@ -58,3 +58,9 @@ gtest_discover_tests(cli_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 add_executable(memory_test core/memory_test.cpp)
 target_link_libraries(memory_test PRIVATE pixent_core GTest::gtest_main)
 gtest_discover_tests(memory_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
+# The heat maps' pictures and their legends (sampler/images/heat_maps.h).
+add_executable(heat_maps_test images/heat_maps_test.cpp)
+target_link_libraries(heat_maps_test PRIVATE pixent_test_support pixent_images
+                                             GTest::gtest_main)
+gtest_discover_tests(heat_maps_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
