@@ -133,7 +133,7 @@ Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
     if (!shares)
         return Error{shares.error()};
     if (j == 1) {
-        if (auto s = write_png_maps(run.path("png"), "pass1", *summary, rows,
+        if (auto s = write_png_maps(run.path("png"), "", *summary, rows,
                                     shares->target, nullptr);
             !s)
             return Error{s.error()};
