@@ -94,7 +94,7 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image,
 
 namespace {
 
-// The legend's layout, in pixels (docs/file-formats.md section 4).
+// The legend's layout, in pixels (docs/file-formats.md, "PNG pictures").
 constexpr int kFontSize = 12;
 constexpr int kMargin = 4;
 constexpr int kBarTop = 20, kBarHeight = 10, kNumbersBaseline = 44;

@@ -32,7 +32,7 @@ struct Legend {
 inline constexpr int kLegendHeight = 48;
 // `map` with `legend` below it, in the font named by $PIXENT_LEGEND_FONT (by default
 // DejaVuSans), on a canvas widened to the legend's text when the map is narrower; `map`
-// alone when the font cannot be found (docs/file-formats.md section 4).
+// alone when the font cannot be found (docs/file-formats.md, "PNG pictures").
 OIIO::ImageBuf with_legend(const OIIO::ImageBuf& map, const Legend& legend);
 
 // Writes an RGB float image (linear) as an sRGB PNG, atomically.

@@ -499,8 +499,8 @@ TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
         SCOPED_TRACE(name);
         const Image png = read_image(dir / "png" / name);
         EXPECT_EQ(png.spec.nchannels, 3);
-        // The maps get their legend below them (48 rows, docs/file-formats.md section
-        // 4) on a canvas as wide as its text; the flattened image none.
+        // The maps get their legend below them (48 rows, docs/file-formats.md, "PNG
+        // pictures") on a canvas as wide as its text; the flattened image none.
         const bool map = name != "image.png";
         EXPECT_EQ(png.spec.width > 24, map);
         EXPECT_EQ(png.spec.height, map ? 17 + 48 : 17);
