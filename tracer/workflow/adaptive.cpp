@@ -133,8 +133,8 @@ Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
     if (!shares)
         return Error{shares.error()};
     if (j == 1) {
-        if (auto s = write_png_maps(run.path("png"), "", *summary, rows,
-                                    shares->target, nullptr);
+        if (auto s = write_png_maps(run.path("png"), "", *summary, rows, shares->target,
+                                    nullptr);
             !s)
             return Error{s.error()};
     }
