@@ -314,7 +314,8 @@ TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
         {"--budget -1", "--budget: '-1' is not a non-negative number"},
         {"--delta 2", "--delta: '2' is not a number in [0, 1]"},
         {"--threads -1", "--threads: '-1' is not a non-negative integer"},
-        {"--max-memory 3Q", "--max-memory: '3Q' is not a size"},
+        {"--max-memory 3Q",
+         "--max-memory: '3Q' is not a size such as 4096, 512K, 64M or 2G"},
         {"--keep-deep some", "--keep-deep: 'some' is not one of all, pass1, none"},
     };
     for (const auto& [args, message] : cases) {
@@ -326,7 +327,7 @@ TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
         EXPECT_EQ(r.status, 2);
         const std::vector<std::string> err = pixent::test::lines(r.err);
         ASSERT_EQ(err.size(), 1u) << r.err;
-        EXPECT_EQ(err[0].rfind("pixent-render: " + message, 0), 0u) << err[0];
+        EXPECT_EQ(err[0], "pixent-render: " + message + " (see --help)");
         EXPECT_TRUE(fs::is_empty(dir)) << "an output was left";
     }
 }

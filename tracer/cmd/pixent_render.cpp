@@ -150,7 +150,7 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         options.keep_deep = pixent::KeepDeep::None;
     else
         return usage_error("--keep-deep: '" + c.keep_deep +
-                           "' is not one of all, pass1, none (see --help)");
+                           "' is not one of all, pass1, none");
     options.out_dir = c.out_dir;
     options.criterion = c.criterion_name;
     return std::nullopt;
