@@ -5,6 +5,7 @@ add_subdirectory(format)
 
 add_library(pixent_sampler STATIC
     allocation.cpp
+    criterion.cpp
     maps.cpp
     maps_spool.cpp
     measures.cpp

@@ -244,6 +244,34 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
     out[ch(MapChannel::blend)] = float(
         colour_geometry_contrast(options.delta, colour_term, geometry_term)); // eq. 20
     out[ch(MapChannel::var)] = float(variance_estimate(rays));
+
+    // Beyond the paper: the noise estimates; sigma3 is pooled once the neighbours are in
+    const double sigma = sigma_estimate(rays);
+    out[ch(MapChannel::sigma)] = float(sigma);
+    out[ch(MapChannel::sigma3)] = float(sigma);
+    out[ch(MapChannel::halfbuf)] = float(half_buffer_error(rays));
+}
+
+void pool_sigma_row(std::span<const float> above, std::span<float> row,
+                    std::span<const float> below) {
+    const size_t width = row.size() / kMapChannelCount;
+    const auto sigma = [](std::span<const float> r, size_t x) {
+        return double(r[x * kMapChannelCount + ch(MapChannel::sigma)]);
+    };
+    for (size_t x = 0; x < width; ++x) {
+        double sum = 0;
+        int count = 0;
+        for (std::span<const float> r : {above, std::span<const float>(row), below}) {
+            if (r.empty())
+                continue;
+            for (size_t xx = x ? x - 1 : 0; xx <= std::min(x + 1, width - 1); ++xx) {
+                const double s = sigma(r, xx);
+                sum += s * s;
+                ++count;
+            }
+        }
+        row[x * kMapChannelCount + ch(MapChannel::sigma3)] = float(std::sqrt(sum / count));
+    }
 }
 
 namespace {
@@ -263,6 +291,51 @@ public:
 
 private:
     std::atomic<uint64_t> m_done{0};
+};
+
+// sigma3 pools each pixel's neighbours (docs/file-formats.md section 4), so a chunk's
+// last row waits for the next chunk's first; rows leave in order, each once complete.
+class NeighbourPool {
+public:
+    using Emit = std::function<Status(int y_begin, int y_end, std::span<const float>)>;
+
+    // Rows [y0, y0 + rows) of the data window, pixel-interleaved.
+    Status add(int y0, int rows, std::span<float> maps, const Emit& emit) {
+        const size_t row_size = maps.size() / size_t(rows);
+        const auto row = [&](int i) { return maps.subspan(size_t(i) * row_size, row_size); };
+        if (!m_held.empty()) {
+            pool_sigma_row(m_above, m_held, row(0));
+            if (Status s = emit(m_held_y, m_held_y + 1, m_held); !s)
+                return s;
+            m_above = m_held;
+        }
+        for (int i = 0; i + 1 < rows; ++i)
+            pool_sigma_row(i ? row(i - 1) : std::span<const float>(m_above), row(i),
+                           row(i + 1));
+        if (rows > 1) {
+            if (Status s = emit(y0, y0 + rows - 1, maps.first(size_t(rows - 1) * row_size));
+                !s)
+                return s;
+            const auto above = row(rows - 2);
+            m_above.assign(above.begin(), above.end());
+        }
+        const auto last = row(rows - 1);
+        m_held.assign(last.begin(), last.end());
+        m_held_y = y0 + rows - 1;
+        return {};
+    }
+
+    // The last row, which has none below.
+    Status finish(const Emit& emit) {
+        if (m_held.empty())
+            return {};
+        pool_sigma_row(m_above, m_held, {});
+        return emit(m_held_y, m_held_y + 1, m_held);
+    }
+
+private:
+    std::vector<float> m_above, m_held; // the held row and the one above it
+    int m_held_y = 0;
 };
 
 // What the pipeline carries for one chunk.
@@ -476,16 +549,23 @@ public:
           m_progress(progress), m_summary(summary), m_chunks(reader.chunk_count()) {}
 
     Status run(ReaderPool& readers, size_t tokens);
+    // Hands on the last row, held back for the neighbours it has not got.
+    Status finish() {
+        return m_pool.finish([&](int y0, int y1, auto rows) { return emit(y0, y1, rows); });
+    }
 
     // The image-plane entropies' accumulators of R, G, B and g, and the colour values
     // the cleaning counted as 0, over every chunk delivered.
     std::array<ImagePlaneEntropy, 4> image;
     uint64_t bad_colour = 0;
+    // The maps of the criterion's terms, one value per pixel each.
+    std::vector<std::vector<float>> term_maps;
 
 private:
     std::shared_ptr<ChunkWork> next_chunk(tbb::flow_control& fc);
     void read_and_compute(ChunkWork& work, ReaderPool& readers);
     void deliver(std::shared_ptr<ChunkWork> work);
+    Status emit(int y0, int y1, std::span<const float> rows);
 
     const DeepReader& m_reader;
     const ChannelPlan& m_plan;
@@ -498,6 +578,7 @@ private:
     SparePool m_spare;
     FirstFailure m_failure;
     StageFence m_fence;
+    NeighbourPool m_pool;
 };
 
 Status MapsPipeline::run(ReaderPool& readers, size_t tokens) {
@@ -547,49 +628,51 @@ void MapsPipeline::deliver(std::shared_ptr<ChunkWork> work) {
     const auto scope = m_fence.enter();
     if (m_failure.any())
         return;
-    // Keep the ray counts and the criterion
-    const int y_min = m_reader.data_window().min.y;
-    const int y0 = y_min + work->index * m_reader.rows_per_chunk();
-    const int rows = int(work->rows.size());
-    const size_t first = size_t(y0 - y_min) * m_reader.width();
-    const size_t count = size_t(rows) * m_reader.width();
-    const int criterion = m_summary.criterion;
-    for (size_t p = 0; p < count; ++p) {
-        const float* px = &work->maps[p * kMapChannelCount];
-        m_summary.spp[first + p] = uint32_t(px[ch(MapChannel::spp)]);
-        m_summary.rays += uint32_t(px[ch(MapChannel::spp)]);
-        if (criterion >= 0)
-            m_summary.criterion_map[first + p] = px[criterion];
-    }
-
     // Merge the rows' entropies, in row order
+    const int y0 = m_reader.data_window().min.y + work->index * m_reader.rows_per_chunk();
+    const int rows = int(work->rows.size());
     for (int row = 0; row < rows; ++row) {
         for (int k = 0; k < 4; ++k)
             image[k].merge(work->rows[row][k]);
         bad_colour += work->bad_colour[row];
     }
 
-    // Hand the rows on
-    if (m_sink) {
-        if (Status s = m_sink(y0, y0 + rows, work->maps); !s) {
-            m_failure.set(work->index, s);
-            return;
-        }
+    // Pool the neighbours and hand the complete rows on
+    const auto to_emit = [&](int a, int b, auto r) { return emit(a, b, r); };
+    if (Status s = m_pool.add(y0, rows, work->maps, to_emit); !s) {
+        m_failure.set(work->index, s);
+        return;
     }
     if (m_progress)
         m_progress(double(work->index + 1) / m_chunks);
     m_spare.give(std::move(work));
 }
 
+// Keeps the ray counts and the criterion of rows [y0, y1), and hands them to the sink.
+Status MapsPipeline::emit(int y0, int y1, std::span<const float> rows) {
+    const size_t first = size_t(y0 - m_reader.data_window().min.y) * m_reader.width();
+    const size_t count = size_t(y1 - y0) * m_reader.width();
+    const std::vector<Criterion::Term>& terms = m_summary.criterion.terms;
+    for (size_t p = 0; p < count; ++p) {
+        const float* px = &rows[p * kMapChannelCount];
+        m_summary.spp[first + p] = uint32_t(px[ch(MapChannel::spp)]);
+        m_summary.rays += uint32_t(px[ch(MapChannel::spp)]);
+        for (size_t t = 0; t < terms.size(); ++t)
+            term_maps[t][first + p] = px[terms[t].channel];
+    }
+    return m_sink ? m_sink(y0, y1, rows) : Status();
+}
+
 } // namespace
 
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
-                                   int criterion, const MapsRowSink& sink,
+                                   const Criterion& criterion, const MapsRowSink& sink,
                                    const Progress& progress) {
     if (Status s = options.validate(); !s)
         return Error{reader.path() + ": " + s.error()};
-    if (criterion >= kMapChannelCount)
-        return Error{reader.path() + ": criterion channel out of range"};
+    for (const Criterion::Term& t : criterion.terms)
+        if (t.channel < 0 || t.channel >= kMapChannelCount)
+            return Error{reader.path() + ": criterion channel out of range"};
 
     // Plan the channels read and the summary's per-pixel values
     MapsSummary summary;
@@ -602,8 +685,6 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     if (!plan)
         return Error{plan.error()};
     const size_t pixels = size_t(reader.width()) * size_t(reader.height());
-    if (criterion >= 0)
-        summary.criterion_map.resize(pixels);
     summary.spp.resize(pixels);
 
     // Read and compute every chunk
@@ -613,8 +694,13 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     if (Status s = open_readers(reader, threads, readers, more_readers); !s)
         return Error{s.error()};
     MapsPipeline pipeline(reader, *plan, options, sink, progress, summary);
+    pipeline.term_maps.assign(criterion.terms.size(), std::vector<float>(pixels));
     if (Status s = pipeline.run(readers, size_t(2 * threads + 1)); !s)
         return Error{s.error()};
+    if (Status s = pipeline.finish(); !s)
+        return Error{s.error()};
+    if (!criterion.empty())
+        summary.criterion_map = criterion_map(criterion, std::move(pipeline.term_maps));
 
     // The image-plane entropies (eq. 5, 7, 10)
     for (int k = 0; k < 3; ++k) {
@@ -648,7 +734,7 @@ Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& opt
     const Imath::Box2i window = (*reader)->data_window();
     const int width = (*reader)->width();
     auto summary = compute_maps(
-        **reader, options, -1,
+        **reader, options, Criterion(),
         [&](int y0, int, std::span<const float> rows) {
             std::copy(rows.begin(), rows.end(),
                       maps.pixels.begin() + ptrdiff_t(size_t(y0 - window.min.y) * width *

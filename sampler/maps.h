@@ -5,6 +5,7 @@
 #include "sampler/core/expected.h"
 #include "sampler/core/huge_pages.h"
 #include "sampler/core/progress.h"
+#include "sampler/criterion.h"
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/exr_output.h"
 #include "sampler/format/maps_file.h"
@@ -51,9 +52,16 @@ struct PixelEntropies {
 };
 
 // Every channel of one pixel's maps from its cleaned rays (eq. 1-20, docs/file-formats.md
-// section 4). Without geometry (no cos channel), Hg, Qg, Cg, CgB and CgL are 0.
+// section 4). Without geometry (no cos channel), Hg, Qg, Cg, CgB and CgL are 0. sigma3
+// needs the neighbours: here it is the pixel's own σ̂, until pool_sigma_row.
 void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
                 float out[kMapChannelCount], PixelEntropies* entropies = nullptr);
+
+// sigma3 of one row of maps (docs/file-formats.md section 4): the root of the mean σ̂²
+// (`sigma`) over each pixel's 3×3 neighbourhood, clipped to the data window. Rows are
+// pixel-interleaved; `above` and `below` are empty at the window's edges.
+void pool_sigma_row(std::span<const float> above, std::span<float> row,
+                    std::span<const float> below);
 
 // What a pass over a deep file learns besides the per-pixel maps.
 struct MapsSummary {
@@ -67,7 +75,7 @@ struct MapsSummary {
     double HTg = 0, HIg = 0;      // eq. 10 and 7 for the geometric factor
     std::vector<std::string> warnings;
     MapsOptions options;
-    int criterion = -1;               // the channel kept in `criterion`, or -1
+    Criterion criterion;              // the criterion kept in criterion_map, or none
     std::vector<float> criterion_map; // one value per pixel, scanline order
     std::vector<uint32_t> spp;        // rays per pixel, scanline order
 };
@@ -80,7 +88,7 @@ using MapsRowSink =
 // Reads the deep file once and computes every map, in parallel over chunks and pixels.
 // The result does not depend on the thread count.
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
-                                   int criterion, const MapsRowSink& sink,
+                                   const Criterion& criterion, const MapsRowSink& sink,
                                    const Progress& progress = {});
 
 // The maps of a deep file held in memory (the plugin, tests). A 1080p image's maps are

@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
+#include <utility>
+#include <vector>
 
 namespace pixent {
 
@@ -202,6 +205,73 @@ double variance_estimate(std::span<const Ray> rays) {
     }
     const double s = m[0] + m[1] + m[2];
     return se_sum / (1e-4 + (s < 1 ? std::sqrt(s) : s));
+}
+
+double sigma_estimate(std::span<const Ray> rays) {
+    const size_t n = rays.size();
+    if (n < 2)
+        return 0;
+    const Rgb m = mean_colour(rays);
+    double s2 = 0;
+    for (int k = 0; k < 3; ++k) {
+        double ss = 0;
+        for (const Ray& r : rays) {
+            const double d = r.colour[k] - m[k];
+            ss += d * d;
+        }
+        s2 += ss / double(n - 1);
+    }
+    return std::sqrt(s2);
+}
+
+namespace {
+
+// A ray's place in the order half_buffer_error splits by: a hash of its values, so that
+// the split does not depend on the order the rays are stored in.
+uint64_t ray_key(const Ray& r) {
+    uint64_t h = 0x9e3779b97f4a7c15ull;
+    const std::array<float, 5> values{r.colour[0], r.colour[1], r.colour[2], r.distance,
+                                      r.cos};
+    for (float v : values) {
+        uint32_t bits = 0;
+        std::memcpy(&bits, &v, sizeof bits);
+        h ^= bits;
+        // splitmix64's finaliser
+        h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ull;
+        h = (h ^ (h >> 27)) * 0x94d049bb133111ebull;
+        h ^= h >> 31;
+    }
+    return h;
+}
+
+} // namespace
+
+double half_buffer_error(std::span<const Ray> rays) {
+    const size_t n = rays.size();
+    if (n < 2)
+        return 0;
+    thread_local std::vector<std::pair<uint64_t, uint32_t>> order;
+    order.resize(n);
+    for (size_t i = 0; i < n; ++i)
+        order[i] = {ray_key(rays[i]), uint32_t(i)};
+    // Equal keys are equal rays (or a 2^-64 collision): their order changes no sum.
+    std::sort(order.begin(), order.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    Rgb all{0, 0, 0}, odd{0, 0, 0};
+    for (size_t i = 0; i < n; ++i) {
+        const Ray& r = rays[order[i].second];
+        for (int k = 0; k < 3; ++k) {
+            all[k] += r.colour[k];
+            if (i & 1)
+                odd[k] += r.colour[k];
+        }
+    }
+    double difference = 0, intensity = 0;
+    for (int k = 0; k < 3; ++k) {
+        difference += std::abs(all[k] - 2 * odd[k]);
+        intensity += all[k];
+    }
+    return difference / double(n) / (1e-4 + std::sqrt(intensity / double(n)));
 }
 
 void ImagePlaneEntropy::add_pixel(std::span<const double> v) {

@@ -82,6 +82,18 @@ double colour_geometry_contrast(double delta, double colour, double geometry);
 // se_k / (1e-4 + (S < 1 ? √S : S)); 0 where n < 2.
 double variance_estimate(std::span<const Ray> rays);
 
+// Not in the paper: σ̂ = √(Σ_k s²_k), s²_k the unbiased variance of channel k over the
+// pixel's rays, the per-ray standard deviation that Neyman allocation shares rays by
+// (docs/file-formats.md section 4 `sigma`); 0 where n < 2.
+double sigma_estimate(std::span<const Ray> rays);
+
+// Not in the paper: the error estimate of Blender Cycles' adaptive sampling, from two
+// half-buffers (docs/file-formats.md section 4 `halfbuf`): Σ_k |I_k - A_k| / n /
+// (1e-4 + √(Σ_k I_k / n)), I_k the sum of the n rays' channel k and A_k twice the sum of
+// the odd-indexed half. The deep file keeps no ray order, so the rays are ordered by a
+// hash of their own values first; 0 where n < 2.
+double half_buffer_error(std::span<const Ray> rays);
+
 // Mean ray colour per channel, not clamped (the flattened image).
 Rgb mean_colour(std::span<const Ray> rays);
 

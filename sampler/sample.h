@@ -21,7 +21,9 @@ struct SampleOptions {
     std::string maps_path;                  // "": no maps file
     std::string spp_path;                   // "": no sample-count map
     std::string png_dir;                    // "": no PNG pictures
-    int criterion = int(kDefaultCriterion); // the map that shares the rays out
+    // The map, or the sum of maps, that shares the rays out (docs/file-formats.md
+    // section 5).
+    Criterion criterion = Criterion::of(int(kDefaultCriterion));
     MapsOptions maps;
     AllocationOptions allocation;
     // The criterion's minimum, mean and maximum (SampleResult::statistics).

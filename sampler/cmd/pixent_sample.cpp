@@ -48,7 +48,7 @@ void print_summary(const pixent::SampleOptions& o, const pixent::SampleResult& r
                 double(summary.rays) / double(std::max<size_t>(summary.spp.size(), 1)));
     if (r.statistics)
         std::printf("  criterion   %s: min %.6g, mean %.6g, max %.6g\n",
-                    pixent::map_channel_names()[size_t(o.criterion)].c_str(),
+                    o.criterion.name().c_str(),
                     r.statistics->min, r.statistics->mean, r.statistics->max);
     std::printf("  extra rays  %llu given of %llu (budget %g per pixel, max-spp %u)\n",
                 (unsigned long long)r.shares.given,
@@ -143,9 +143,10 @@ std::optional<int> check_options(const CommandLine& c, pixent::SampleOptions& o)
         return failed;
     if (auto s = pixent::parse_maps_options("", c.blend, c.weights, o.maps); !s)
         return usage_error(s.error());
-    o.criterion = pixent::map_channel_index(c.criterion);
-    if (o.criterion < 0)
-        return usage_error(pixent::unknown_map_message("--criterion", c.criterion));
+    auto criterion = pixent::parse_criterion("--criterion", c.criterion);
+    if (!criterion)
+        return usage_error(criterion.error());
+    o.criterion = std::move(*criterion);
 
     // OpenEXR outputs named as such, in folders that exist
     if (!c.maps_path.empty())

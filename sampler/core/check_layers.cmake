@@ -15,6 +15,7 @@ endif()
 # What the tracer, the plugin and the workflow may include of the processor.
 set(processor_public
     sampler/allocation.h
+    sampler/criterion.h
     sampler/maps.h
     sampler/maps_spool.h
     sampler/measures.h

@@ -50,16 +50,20 @@ enum class MapChannel {
     pd,
     blend,
     var,
+    sigma,
+    sigma3,
+    halfbuf,
 };
-inline constexpr int kMapChannelCount = 32;
+inline constexpr int kMapChannelCount = 35;
 
 // The channels' names, one per MapChannel in its order.
 inline constexpr std::array<std::string_view, kMapChannelCount> kMapChannelNames = {
     "R",          "G",          "B",          "spp",      "H.R", "H.G", "H.B",   "Q.R",
     "Q.G",        "Q.B",        "Q",          "C.R",      "C.G", "C.B", "C",     "CB.R",
     "CB.G",       "CB.B",       "CB",         "Hg",       "Qg",  "Cg",  "CgB",   "CgL",
-    "mitchell.R", "mitchell.G", "mitchell.B", "mitchell", "p",   "pd",  "blend", "var"};
-static_assert(int(MapChannel::var) + 1 == kMapChannelCount);
+    "mitchell.R", "mitchell.G", "mitchell.B", "mitchell", "p",   "pd",  "blend", "var",
+    "sigma",      "sigma3",     "halfbuf"};
+static_assert(int(MapChannel::halfbuf) + 1 == kMapChannelCount);
 
 constexpr std::string_view map_channel_name(MapChannel channel) {
     return kMapChannelNames[size_t(channel)];
@@ -67,7 +71,8 @@ constexpr std::string_view map_channel_name(MapChannel channel) {
 static_assert(map_channel_name(MapChannel::H_R) == "H.R" &&
               map_channel_name(MapChannel::Hg) == "Hg" &&
               map_channel_name(MapChannel::mitchell_R) == "mitchell.R" &&
-              map_channel_name(MapChannel::var) == "var");
+              map_channel_name(MapChannel::var) == "var" &&
+              map_channel_name(MapChannel::sigma3) == "sigma3");
 
 // The same names as strings, in order.
 const std::vector<std::string>& map_channel_names();

@@ -164,8 +164,8 @@ struct Picture {
 };
 
 // The maps drawn, and how: the paper's figures, the geometric ones only where the maps
-// were made, and the criterion's own unless it is drawn already or is the image's colour
-// or its ray count.
+// were made, and each map of the criterion unless it is drawn already or is the image's
+// colour or its ray count.
 std::vector<Picture> pictures_of(const MapsSummary& summary) {
     std::vector<Picture> pictures = {
         {MapChannel::Q, Style::Temperature, 1},
@@ -184,8 +184,10 @@ std::vector<Picture> pictures_of(const MapsSummary& summary) {
             return p.channel == MapChannel::Qg || p.channel == MapChannel::Cg ||
                    p.channel == MapChannel::CgB || p.channel == MapChannel::CgL;
         });
-    if (summary.criterion > int(MapChannel::spp)) {
-        const MapChannel criterion = MapChannel(summary.criterion);
+    for (const Criterion::Term& term : summary.criterion.terms) {
+        if (term.channel <= int(MapChannel::spp))
+            continue;
+        const MapChannel criterion = MapChannel(term.channel);
         const bool listed =
             std::any_of(pictures.begin(), pictures.end(),
                         [&](const Picture& p) { return p.channel == criterion; });

@@ -83,7 +83,7 @@ void deep_reader(const uint8_t* data, size_t size) {
         return;
     MapsOptions maps;
     maps.max_memory = kMaxMemory;
-    (void)compute_maps(**reader, maps, int(MapChannel::blend), {}, {});
+    (void)compute_maps(**reader, maps, Criterion::of(int(MapChannel::blend)), {}, {});
 }
 
 void spp_map(const uint8_t* data, size_t size) {

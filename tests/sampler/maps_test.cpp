@@ -48,7 +48,7 @@ LibraryMaps library_maps(DeepReader& reader, const MapsOptions& options) {
     maps.pixels.assign(width * reader.height() * kMapChannelCount, NAN);
     int expected_y = w.min.y;
     auto summary = compute_maps(
-        reader, options, map_channel_index("blend"),
+        reader, options, Criterion::of(map_channel_index("blend")),
         [&](int y0, int y1, std::span<const float> rows) {
             EXPECT_EQ(y0, expected_y) << "rows out of order";
             EXPECT_EQ(rows.size(), size_t(y1 - y0) * width * kMapChannelCount);
@@ -125,7 +125,23 @@ bool same_float(float a, float b) {
     return std::memcmp(&a, &b, sizeof(float)) == 0 || (std::isnan(a) && std::isnan(b));
 }
 
-// Every channel of every pixel of the file against pixel_maps on the cleaned rays, and
+// sigma3 by its definition: the root of the mean σ̂² of the pixels of the 3×3
+// neighbourhood inside the data window, each σ̂ from its own rays.
+float pooled_sigma(const FixtureImage& image, const FixtureOptions& fo, int x, int y) {
+    const Imath::Box2i& w = image.data_window;
+    double sum = 0;
+    int count = 0;
+    for (int yy = std::max(y - 1, w.min.y); yy <= std::min(y + 1, w.max.y); ++yy)
+        for (int xx = std::max(x - 1, w.min.x); xx <= std::min(x + 1, w.max.x); ++xx) {
+            const double s = float(sigma_estimate(test::cleaned_rays(image.at(xx, yy), fo)));
+            sum += s * s;
+            ++count;
+        }
+    return float(std::sqrt(sum / count));
+}
+
+// Every channel of every pixel of the file against pixel_maps on the cleaned rays
+// (sigma3 against its pooled definition), and
 // the flattened colour and spp against the test's own sums. Returns the mismatches.
 int compare_maps(const MapsFile& file, const FixtureImage& image,
                  const FixtureOptions& fo, const MapsOptions& mo) {
@@ -137,6 +153,7 @@ int compare_maps(const MapsFile& file, const FixtureImage& image,
             const std::vector<Ray> rays = test::cleaned_rays(image.at(x, y), fo);
             float expected[kMapChannelCount];
             pixel_maps(rays, mo, geometric, expected);
+            expected[int(MapChannel::sigma3)] = pooled_sigma(image, fo, x, y);
             for (int c = 0; c < kMapChannelCount; ++c) {
                 const float got = file.at(x, y, names[c]);
                 if (!same_float(got, expected[c]) && ++mismatches <= 10)
@@ -558,7 +575,7 @@ TEST(Maps, FailureDoesNotDependOnTheThreadCount) {
                                     threads);
         auto reader = DeepReader::open(cut, ro);
         ASSERT_TRUE(reader) << reader.error();
-        auto summary = compute_maps(**reader, MapsOptions(), -1, {}, {});
+        auto summary = compute_maps(**reader, MapsOptions(), Criterion(), {}, {});
         ASSERT_FALSE(summary);
         errors.push_back(summary.error());
     }

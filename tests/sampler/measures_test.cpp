@@ -274,6 +274,56 @@ TEST(Variance, TwoRays) {
     EXPECT_EQ(variance_estimate(std::vector<Ray>{ray(1, 1, 1)}), 0.0);
 }
 
+TEST(Sigma, UnbiasedVarianceOfEachChannel) {
+    // R: 0 and 2 (s² = 2); G: 1 and 1 (0); B: 0 and 4 (8). σ̂ = √10.
+    const std::vector<Ray> rays = {{{0, 1, 0}, 1, 1}, {{2, 1, 4}, 1, 1}};
+    EXPECT_NEAR(sigma_estimate(rays), std::sqrt(10.0), 1e-12);
+    // Three rays of R 1, 2, 6: mean 3, s² = (4 + 1 + 9) / 2 = 7.
+    const std::vector<Ray> three = {{{1, 0, 0}, 1, 1}, {{2, 0, 0}, 1, 1}, {{6, 0, 0}, 1, 1}};
+    EXPECT_NEAR(sigma_estimate(three), std::sqrt(7.0), 1e-12);
+    EXPECT_EQ(sigma_estimate(std::vector<Ray>(rays.begin(), rays.begin() + 1)), 0.0);
+    EXPECT_EQ(sigma_estimate({}), 0.0);
+    // Misses and black rays count like any other value: all black, σ̂ = 0.
+    EXPECT_EQ(sigma_estimate(std::vector<Ray>(4, Ray{{0, 0, 0}, INFINITY, 0})), 0.0);
+}
+
+TEST(HalfBuffer, CyclesErrorOfTwoHalves) {
+    // Two rays, one of (1,1,1) and one black: whichever is odd, |I - A| = 1 a channel,
+    // so the error is 3 / 2 / (1e-4 + √(3 / 2)).
+    const std::vector<Ray> two = {{{1, 1, 1}, 1, 1}, {{0, 0, 0}, 1, 1}};
+    EXPECT_NEAR(half_buffer_error(two), 1.5 / (1e-4 + std::sqrt(1.5)), 1e-12);
+    // Equal rays: the halves agree, error 0.
+    EXPECT_EQ(half_buffer_error(std::vector<Ray>(6, Ray{{0.3f, 0.2f, 0.1f}, 2, 0.5f})),
+              0.0);
+    // Four rays, two of 1 and two of 0 in R: either the halves match (0) or not
+    // (|I - A| = 2, error 2 / 4 / (1e-4 + √(2 / 4))).
+    const std::vector<Ray> four = {
+        {{1, 0, 0}, 1, 1}, {{1, 0, 0}, 2, 1}, {{0, 0, 0}, 3, 1}, {{0, 0, 0}, 4, 1}};
+    const double e = half_buffer_error(four);
+    EXPECT_TRUE(e == 0.0 || std::abs(e - 0.5 / (1e-4 + std::sqrt(0.5))) < 1e-12) << e;
+    // The rays' order does not matter.
+    std::vector<Ray> reversed(four.rbegin(), four.rend());
+    EXPECT_EQ(half_buffer_error(reversed), e);
+    EXPECT_EQ(half_buffer_error(std::vector<Ray>(two.begin(), two.begin() + 1)), 0.0);
+}
+
+TEST(HalfBuffer, EstimatesTheErrorOfTheMean) {
+    // n rays of R ~ N(10, 1): I - A is the difference of two sums of n/2 rays, of sd
+    // √n, so E|I - A| / n = √(2/π) / √n, here divided by √(I/n) ≈ √10. Within 5%.
+    std::mt19937 rng(3);
+    std::normal_distribution<float> normal(10.f, 1.f);
+    const int n = 64, pixels = 4000;
+    double sum = 0;
+    for (int p = 0; p < pixels; ++p) {
+        std::vector<Ray> rays(static_cast<size_t>(n));
+        for (Ray& r : rays)
+            r = {{normal(rng), 0, 0}, 1, 1};
+        sum += half_buffer_error(rays) * (1e-4 + std::sqrt(10.0));
+    }
+    const double expected = std::sqrt(2 / M_PI) / std::sqrt(double(n));
+    EXPECT_NEAR(sum / pixels, expected, 0.05 * expected);
+}
+
 TEST(Cleaning, ContractSection2) {
     CleaningCounts counts;
     // Premultiplied by A: the colour is R/A.

@@ -117,13 +117,13 @@ TEST(RunAdaptive, StopsWhenAskedAndLeavesNoPass) {
     EXPECT_FALSE(fs::exists(dir / "pass1.exr"));
 }
 
-TEST(RunAdaptive, RefusesFewerThanTwoPassesAndAnUnknownCriterion) {
+TEST(RunAdaptive, RefusesFewerThanTwoPassesAndNoCriterion) {
     const auto tracer = small_tracer();
     ASSERT_TRUE(tracer);
     const fs::path dir = out_dir("refused");
     EXPECT_FALSE(run_adaptive(*tracer, small_run(dir, 1), {}, nullptr));
     AdaptiveOptions options = small_run(dir, 2);
-    options.criterion = "no-such-map";
+    options.criterion = Criterion();
     EXPECT_FALSE(run_adaptive(*tracer, options, {}, nullptr));
     EXPECT_TRUE(fs::is_empty(dir / "png"));
     EXPECT_FALSE(fs::exists(dir / "pass1.exr"));

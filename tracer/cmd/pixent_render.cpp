@@ -140,8 +140,10 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         return failed;
     if (auto s = pixent::parse_maps_options("", c.blend_text, "", options.maps); !s)
         return usage_error(s.error());
-    if (pixent::map_channel_index(c.criterion_name) < 0)
-        return usage_error(pixent::unknown_map_message("--criterion", c.criterion_name));
+    auto criterion = pixent::parse_criterion("--criterion", c.criterion_name);
+    if (!criterion)
+        return usage_error(criterion.error());
+    options.criterion = std::move(*criterion);
     if (c.keep_deep == "all")
         options.keep_deep = pixent::KeepDeep::All;
     else if (c.keep_deep == "pass1")
@@ -152,7 +154,6 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         return usage_error("--keep-deep: '" + c.keep_deep +
                            "' is not one of all, pass1, none");
     options.out_dir = c.out_dir;
-    options.criterion = c.criterion_name;
     return std::nullopt;
 }
 
@@ -223,7 +224,7 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
            << " per pixel) in " << result.passes[0].seconds << " s\n";
     for (size_t j = 1; j < result.passes.size(); ++j) {
         const pixent::RefinementReport& maps = result.refinements[j - 1];
-        report << "maps " << j << "       " << maps.seconds << " s (" << options.criterion
+        report << "maps " << j << "       " << maps.seconds << " s (" << options.criterion.name()
                << ", " << maps.given << " extra rays)\n";
         report << "pass " << j + 1 << "       " << result.passes[j].traced << " rays in "
                << result.passes[j].seconds << " s\n";

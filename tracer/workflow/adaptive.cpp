@@ -35,7 +35,6 @@ struct Run {
     const AdaptiveOptions& options;
     const PassProgress& progress;
     const std::atomic<bool>* stop;
-    int criterion; // the criterion's map channel
 
     bool stopped() const { return stop && stop->load(); }
     std::string path(const std::string& name) const {
@@ -71,7 +70,7 @@ Expected<MapsSummary> measure(const Run& run, const std::string& deep, MapsSpool
     auto reader = DeepReader::open(deep, reader_options);
     if (!reader)
         return Error{reader.error()};
-    auto summary = compute_maps(**reader, run.options.maps, run.criterion,
+    auto summary = compute_maps(**reader, run.options.maps, run.options.criterion,
                                 [&](int, int, std::span<const float> rows) -> Status {
                                     if (run.stopped())
                                         return Error{"interrupted"};
@@ -106,7 +105,7 @@ Expected<Allocation> allocate_and_write(const Run& run, const MapsSummary& summa
         pending(run.path("maps.exr"), std::move(*maps)),
         [&]() -> Expected<PendingOutput> {
             shares = allocate(summary.criterion_map, summary.spp, allocation);
-            const SppMapInfo info{run.options.criterion, source, run.options.budget,
+            const SppMapInfo info{run.options.criterion.name(), source, run.options.budget,
                                   allocation.max_spp, shares.given};
             auto spp = write_spp_map_uncommitted(run.path("spp.exr"), summary.data_window,
                                                  shares.target, info);
@@ -198,11 +197,9 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
                                       const std::atomic<bool>* stop) {
     if (options.passes < 2)
         return Error{options.out_dir + ": the adaptive workflow needs 2 passes or more"};
-    const int criterion = map_channel_index(options.criterion);
-    if (criterion < 0)
-        return Error{options.out_dir + ": unknown criterion map '" + options.criterion +
-                     "'"};
-    const Run run{tracer, options, progress, stop, criterion};
+    if (options.criterion.empty())
+        return Error{options.out_dir + ": no criterion"};
+    const Run run{tracer, options, progress, stop};
     AdaptiveResult result;
 
     // Trace pass 1, uniform

@@ -30,7 +30,8 @@ struct AdaptiveOptions {
     double budget = 24;              // B, average extra rays per pixel in all
     int passes = 2;                  // K >= 2
     uint32_t max_spp = 1024;         // no pixel above this
-    std::string criterion = "blend"; // the map that shares the rays out
+    // The map, or sum of maps, that shares the rays out (docs/file-formats.md section 5).
+    Criterion criterion = Criterion::of(int(kDefaultCriterion));
     MapsOptions maps;                // the measures' options and the memory limit
     KeepDeep keep_deep = KeepDeep::All;
 };

@@ -236,7 +236,7 @@ run_workflow(const std::string& scene_path, const StudyOptions& options, uint32_
     adaptive.spp = options.first_spp;
     adaptive.budget = options.budget;
     adaptive.max_spp = options.max_spp;
-    adaptive.criterion = std::string(map_channel_name(MapChannel(c.channel)));
+    adaptive.criterion = pixent::Criterion::of(c.channel);
     adaptive.maps = maps_option_sets()[size_t(c.option_set)];
     const auto t0 = Clock::now();
     auto run = run_adaptive(**tracer, adaptive, {}, nullptr);
