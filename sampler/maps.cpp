@@ -270,7 +270,8 @@ void pool_sigma_row(std::span<const float> above, std::span<float> row,
                 ++count;
             }
         }
-        row[x * kMapChannelCount + ch(MapChannel::sigma3)] = float(std::sqrt(sum / count));
+        row[x * kMapChannelCount + ch(MapChannel::sigma3)] =
+            float(std::sqrt(sum / count));
     }
 }
 
@@ -302,7 +303,9 @@ public:
     // Rows [y0, y0 + rows) of the data window, pixel-interleaved.
     Status add(int y0, int rows, std::span<float> maps, const Emit& emit) {
         const size_t row_size = maps.size() / size_t(rows);
-        const auto row = [&](int i) { return maps.subspan(size_t(i) * row_size, row_size); };
+        const auto row = [&](int i) {
+            return maps.subspan(size_t(i) * row_size, row_size);
+        };
         if (!m_held.empty()) {
             pool_sigma_row(m_above, m_held, row(0));
             if (Status s = emit(m_held_y, m_held_y + 1, m_held); !s)
@@ -313,7 +316,8 @@ public:
             pool_sigma_row(i ? row(i - 1) : std::span<const float>(m_above), row(i),
                            row(i + 1));
         if (rows > 1) {
-            if (Status s = emit(y0, y0 + rows - 1, maps.first(size_t(rows - 1) * row_size));
+            if (Status s =
+                    emit(y0, y0 + rows - 1, maps.first(size_t(rows - 1) * row_size));
                 !s)
                 return s;
             const auto above = row(rows - 2);
@@ -551,7 +555,8 @@ public:
     Status run(ReaderPool& readers, size_t tokens);
     // Hands on the last row, held back for the neighbours it has not got.
     Status finish() {
-        return m_pool.finish([&](int y0, int y1, auto rows) { return emit(y0, y1, rows); });
+        return m_pool.finish(
+            [&](int y0, int y1, auto rows) { return emit(y0, y1, rows); });
     }
 
     // The image-plane entropies' accumulators of R, G, B and g, and the colour values

@@ -90,9 +90,8 @@ Status write_files(const SampleOptions& o, const MapsSummary& summary,
     auto encode_spp_map = [&]() -> Expected<PendingOutput> {
         shares = allocate(summary.criterion_map, summary.spp, o.allocation);
         if (!o.spp_path.empty() && !stopped(o)) {
-            const SppMapInfo info{o.criterion.name(), o.deep_path,
-                                  o.allocation.budget, o.allocation.max_spp,
-                                  shares.given};
+            const SppMapInfo info{o.criterion.name(), o.deep_path, o.allocation.budget,
+                                  o.allocation.max_spp, shares.given};
             auto file = write_spp_map_uncommitted(o.spp_path, summary.data_window,
                                                   shares.target, info);
             if (!file)

@@ -18,9 +18,9 @@ namespace pixent {
 
 struct SampleOptions {
     std::string deep_path;
-    std::string maps_path;                  // "": no maps file
-    std::string spp_path;                   // "": no sample-count map
-    std::string png_dir;                    // "": no PNG pictures
+    std::string maps_path; // "": no maps file
+    std::string spp_path;  // "": no sample-count map
+    std::string png_dir;   // "": no PNG pictures
     // The map, or the sum of maps, that shares the rays out (docs/file-formats.md
     // section 5).
     Criterion criterion = Criterion::of(int(kDefaultCriterion));

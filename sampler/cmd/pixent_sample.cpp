@@ -48,8 +48,8 @@ void print_summary(const pixent::SampleOptions& o, const pixent::SampleResult& r
                 double(summary.rays) / double(std::max<size_t>(summary.spp.size(), 1)));
     if (r.statistics)
         std::printf("  criterion   %s: min %.6g, mean %.6g, max %.6g\n",
-                    o.criterion.name().c_str(),
-                    r.statistics->min, r.statistics->mean, r.statistics->max);
+                    o.criterion.name().c_str(), r.statistics->min, r.statistics->mean,
+                    r.statistics->max);
     std::printf("  extra rays  %llu given of %llu (budget %g per pixel, max-spp %u)\n",
                 (unsigned long long)r.shares.given,
                 (unsigned long long)r.shares.requested, o.allocation.budget,

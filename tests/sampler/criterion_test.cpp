@@ -42,8 +42,8 @@ TEST(Criterion, ParsesOneMapAndWeightedSums) {
 TEST(Criterion, RefusalsNameTheOptionAndTheTerm) {
     auto unknown = parse_criterion("--criterion", "sigma3+CBB");
     ASSERT_FALSE(unknown);
-    EXPECT_EQ(unknown.error().rfind("--criterion: unknown map 'CBB' (did you mean CB?)", 0),
-              0u)
+    EXPECT_EQ(
+        unknown.error().rfind("--criterion: unknown map 'CBB' (did you mean CB?)", 0), 0u)
         << unknown.error();
     auto weight = parse_criterion("--criterion", "-1*sigma+CB");
     ASSERT_FALSE(weight);

@@ -133,7 +133,8 @@ float pooled_sigma(const FixtureImage& image, const FixtureOptions& fo, int x, i
     int count = 0;
     for (int yy = std::max(y - 1, w.min.y); yy <= std::min(y + 1, w.max.y); ++yy)
         for (int xx = std::max(x - 1, w.min.x); xx <= std::min(x + 1, w.max.x); ++xx) {
-            const double s = float(sigma_estimate(test::cleaned_rays(image.at(xx, yy), fo)));
+            const double s =
+                float(sigma_estimate(test::cleaned_rays(image.at(xx, yy), fo)));
             sum += s * s;
             ++count;
         }

@@ -279,7 +279,8 @@ TEST(Sigma, UnbiasedVarianceOfEachChannel) {
     const std::vector<Ray> rays = {{{0, 1, 0}, 1, 1}, {{2, 1, 4}, 1, 1}};
     EXPECT_NEAR(sigma_estimate(rays), std::sqrt(10.0), 1e-12);
     // Three rays of R 1, 2, 6: mean 3, s² = (4 + 1 + 9) / 2 = 7.
-    const std::vector<Ray> three = {{{1, 0, 0}, 1, 1}, {{2, 0, 0}, 1, 1}, {{6, 0, 0}, 1, 1}};
+    const std::vector<Ray> three = {
+        {{1, 0, 0}, 1, 1}, {{2, 0, 0}, 1, 1}, {{6, 0, 0}, 1, 1}};
     EXPECT_NEAR(sigma_estimate(three), std::sqrt(7.0), 1e-12);
     EXPECT_EQ(sigma_estimate(std::vector<Ray>(rays.begin(), rays.begin() + 1)), 0.0);
     EXPECT_EQ(sigma_estimate({}), 0.0);

@@ -224,8 +224,8 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
            << " per pixel) in " << result.passes[0].seconds << " s\n";
     for (size_t j = 1; j < result.passes.size(); ++j) {
         const pixent::RefinementReport& maps = result.refinements[j - 1];
-        report << "maps " << j << "       " << maps.seconds << " s (" << options.criterion.name()
-               << ", " << maps.given << " extra rays)\n";
+        report << "maps " << j << "       " << maps.seconds << " s ("
+               << options.criterion.name() << ", " << maps.given << " extra rays)\n";
         report << "pass " << j + 1 << "       " << result.passes[j].traced << " rays in "
                << result.passes[j].seconds << " s\n";
     }

@@ -105,8 +105,8 @@ Expected<Allocation> allocate_and_write(const Run& run, const MapsSummary& summa
         pending(run.path("maps.exr"), std::move(*maps)),
         [&]() -> Expected<PendingOutput> {
             shares = allocate(summary.criterion_map, summary.spp, allocation);
-            const SppMapInfo info{run.options.criterion.name(), source, run.options.budget,
-                                  allocation.max_spp, shares.given};
+            const SppMapInfo info{run.options.criterion.name(), source,
+                                  run.options.budget, allocation.max_spp, shares.given};
             auto spp = write_spp_map_uncommitted(run.path("spp.exr"), summary.data_window,
                                                  shares.target, info);
             if (!spp)

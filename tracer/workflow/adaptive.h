@@ -26,13 +26,13 @@ struct AdaptiveOptions {
     // The folder of every result (docs/file-formats.md section 1), existing and holding
     // a folder png/.
     std::string out_dir;
-    uint32_t spp = 8;                // uniform rays per pixel of pass 1
-    double budget = 24;              // B, average extra rays per pixel in all
-    int passes = 2;                  // K >= 2
-    uint32_t max_spp = 1024;         // no pixel above this
+    uint32_t spp = 8;        // uniform rays per pixel of pass 1
+    double budget = 24;      // B, average extra rays per pixel in all
+    int passes = 2;          // K >= 2
+    uint32_t max_spp = 1024; // no pixel above this
     // The map, or sum of maps, that shares the rays out (docs/file-formats.md section 5).
     Criterion criterion = Criterion::of(int(kDefaultCriterion));
-    MapsOptions maps;                // the measures' options and the memory limit
+    MapsOptions maps; // the measures' options and the memory limit
     KeepDeep keep_deep = KeepDeep::All;
 };
 
