@@ -15,20 +15,18 @@ target_link_libraries(pixent-quality-study PRIVATE pixent_quality pixent_core)
 target_compile_definitions(pixent-quality-study PRIVATE
     PIXENT_VERSION="${PROJECT_VERSION}")
 
-# The study's size; the defaults are the full study of the issue.
-set(PIXENT_QUALITY_WIDTH 256 CACHE STRING "bench-quality: image width and height")
+# The study's size and scenes: one scene per kind of light transport (docs/quality.md),
+# the default scene first.
+set(PIXENT_QUALITY_WIDTH 128 CACHE STRING "bench-quality: image width and height")
 set(PIXENT_QUALITY_REFERENCE_SPP 4096 CACHE STRING "bench-quality: rays per pixel of the reference")
-set(PIXENT_QUALITY_SEEDS 6 CACHE STRING "bench-quality: seeds of the runs")
-
-file(GLOB _scenes ${PROJECT_SOURCE_DIR}/data/*/*.gltf ${PROJECT_SOURCE_DIR}/data/*/*.glb)
-list(SORT _scenes)
-# The default scene first.
-list(FILTER _scenes EXCLUDE REGEX "/gltf/")
-set(_default ${PROJECT_SOURCE_DIR}/data/cornell-box/cornell-box.gltf)
-if(_default IN_LIST _scenes)
-    list(REMOVE_ITEM _scenes ${_default})
-    list(PREPEND _scenes ${_default})
-endif()
+set(PIXENT_QUALITY_SEEDS 8 CACHE STRING "bench-quality: seeds of the runs")
+set(_scenes
+    ${PROJECT_SOURCE_DIR}/data/cornell-box/cornell-box.gltf              # indirect light
+    ${PROJECT_SOURCE_DIR}/data/critical/critical.gltf                    # direct, hard edges
+    ${PROJECT_SOURCE_DIR}/data/glossy/glossy.gltf                        # glossy and specular
+    ${PROJECT_SOURCE_DIR}/data/CornellBox-Vinc3r/cornellBox-2.80-Eevee-gltf.gltf # textures
+    ${PROJECT_SOURCE_DIR}/data/gltf/BoxTextured/glTF/BoxTextured.gltf    # the environment
+    ${PROJECT_SOURCE_DIR}/data/small-light/small-light.gltf)             # a small emitter
 
 set(_out ${CMAKE_BINARY_DIR}/bench-quality)
 find_program(PIXENT_GNUPLOT gnuplot)

@@ -23,11 +23,15 @@ std::string machine_description();
 
 Status write_results(const std::string& path, const std::vector<SceneStudy>& studies,
                      const std::vector<std::vector<Summary>>& summaries,
-                     const StudyOptions& options, const ReportContext& context);
+                     const StudyOptions& options, const ReportContext& context,
+                     const DefaultChoice& choice);
+// The "which criterion" table of docs/quality.md (criterion by scene, the default's
+// choice and the rule).
 Status write_readme_section(const std::string& path,
                             const std::vector<SceneStudy>& studies,
                             const std::vector<std::vector<Summary>>& summaries,
-                            const StudyOptions& options, const ReportContext& context);
+                            const StudyOptions& options, const ReportContext& context,
+                            const DefaultChoice& choice);
 // runs.tsv (every run), plot-I-uniform.tsv, plot-I-points.tsv and plot-I.title per scene.
 Status write_data(const std::string& dir, const std::vector<SceneStudy>& studies,
                   const std::vector<std::vector<Summary>>& summaries,

@@ -121,7 +121,8 @@ Status write_reference(const std::string& path, const PixelStatistics& s) {
 }
 
 // Every map channel of every pixel from the first counts[p] rays, as pixent-sample
-// computes them (pixel_maps of docs/file-formats.md section 3-4), pixel-interleaved.
+// computes them (pixel_maps, then pool_sigma_row: docs/file-formats.md section 3-4),
+// pixel-interleaved.
 std::vector<float> all_maps(const RayBank& bank, std::span<const uint32_t> counts,
                             const MapsOptions& options) {
     std::vector<float> out(bank.pixels() * kMapChannelCount);
@@ -131,6 +132,13 @@ std::vector<float> all_maps(const RayBank& bank, std::span<const uint32_t> count
                               pixel_maps(bank.rays(p, counts[p]), options, true,
                                          &out[p * kMapChannelCount]);
                       });
+    const size_t row = size_t(bank.width()) * kMapChannelCount;
+    const auto row_of = [&](int y) {
+        return std::span<float>(out).subspan(size_t(y) * row, row);
+    };
+    for (int y = 0; y < bank.height(); ++y)
+        pool_sigma_row(y > 0 ? row_of(y - 1) : std::span<float>(), row_of(y),
+                       y + 1 < bank.height() ? row_of(y + 1) : std::span<float>());
     return out;
 }
 
@@ -140,6 +148,14 @@ std::vector<float> channel_of(std::span<const float> maps, int channel) {
     for (size_t p = 0; p < P; ++p)
         out[p] = maps[p * kMapChannelCount + size_t(channel)];
     return out;
+}
+
+// The criterion's map from every pixel's maps, by the processor's criterion_map.
+std::vector<float> map_of(std::span<const float> maps, const pixent::Criterion& c) {
+    std::vector<std::vector<float>> terms;
+    for (const pixent::Criterion::Term& t : c.terms)
+        terms.push_back(channel_of(maps, t.channel));
+    return criterion_map(c, std::move(terms));
 }
 
 // The maps of pass 1 (8 rays each), one set per option set, with the time each took.
@@ -157,7 +173,7 @@ struct RunImage {
 // One adaptive run over `passes` passes: each refinement pass measures every ray so far,
 // gives out its share of the budget (pixent-render's split) and traces the new rays.
 Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> first_counts,
-                                    const Criterion& criterion, int passes,
+                                    const StudyCriterion& criterion, int passes,
                                     const FirstMaps& first,
                                     const std::vector<std::vector<float>>& oracle_maps,
                                     double first_seconds, const StudyOptions& options) {
@@ -170,26 +186,18 @@ Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> fir
     run.result.process_seconds = 0;
     for (int j = 1; j < passes; ++j) {
         std::vector<float> map;
-        if (criterion.oracle) {
+        if (criterion.kind == StudyCriterion::Oracle) {
             map = oracle_maps[size_t(criterion.oracle_radius)];
-        } else if (criterion.proposal) {
-            const auto t0 = Clock::now();
-            std::vector<float> blend;
-            if (criterion.proposal == 3)
-                blend = j == 1 ? channel_of(first.maps[0], criterion.channel)
-                               : channel_of(all_maps(bank, counts, maps_option_sets()[0]),
-                                            criterion.channel);
-            map = proposal_map(bank, counts, bank.width(), bank.height(),
-                               criterion.proposal, blend);
-            run.result.process_seconds += seconds_since(t0);
         } else if (j == 1) {
-            map = channel_of(first.maps[size_t(criterion.option_set)], criterion.channel);
-            run.result.process_seconds += first.seconds[size_t(criterion.option_set)];
+            const auto t0 = Clock::now();
+            map = map_of(first.maps[size_t(criterion.option_set)], criterion.map);
+            run.result.process_seconds +=
+                first.seconds[size_t(criterion.option_set)] + seconds_since(t0);
         } else {
             const auto t0 = Clock::now();
-            map = channel_of(
+            map = map_of(
                 all_maps(bank, counts, maps_option_sets()[size_t(criterion.option_set)]),
-                criterion.channel);
+                criterion.map);
             run.result.process_seconds += seconds_since(t0);
         }
         const auto t0 = Clock::now();
@@ -212,11 +220,12 @@ Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> fir
     return run;
 }
 
-// The default criterion as pixent-render runs it: run_adaptive, 2 passes, every file
-// it writes, timed from the call to its return.
+// pixent-render's default run: run_adaptive with AdaptiveOptions' own criterion,
+// passes and maps options, every file it writes, timed from the call to its return.
 Expected<SceneStudy::Workflow>
-run_workflow(const std::string& scene_path, const StudyOptions& options, uint32_t seed,
-             const std::function<double(const std::vector<float>&)>& rmse) {
+run_default_workflow(const std::string& scene_path, const StudyOptions& options,
+                     uint32_t seed,
+                     const std::function<double(const std::vector<float>&)>& rmse) {
     SceneStudy::Workflow w;
     std::error_code ec;
     const fs::path dir = fs::path(options.cache_dir) / "workflow";
@@ -230,22 +239,23 @@ run_workflow(const std::string& scene_path, const StudyOptions& options, uint32_
     auto tracer = Tracer::create(settings);
     if (!tracer)
         return Error{tracer.error()};
-    const Criterion& c = study_criteria()[size_t(default_criterion())];
     AdaptiveOptions adaptive;
     adaptive.out_dir = dir.string();
     adaptive.spp = options.first_spp;
     adaptive.budget = options.budget;
     adaptive.max_spp = options.max_spp;
-    adaptive.criterion = pixent::Criterion::of(c.channel);
-    adaptive.maps = maps_option_sets()[size_t(c.option_set)];
+    w.criterion = adaptive.criterion.name();
+    w.passes = adaptive.passes;
     const auto t0 = Clock::now();
     auto run = run_adaptive(**tracer, adaptive, {}, nullptr);
     if (!run)
         return Error{run.error()};
     w.total = seconds_since(t0);
-    w.pass1 = run->passes[0].seconds;
-    w.maps = run->refinements[0].seconds;
-    w.pass2 = run->passes[1].seconds;
+    w.first_pass = run->passes[0].seconds;
+    for (const RefinementReport& r : run->refinements)
+        w.refinements += r.seconds;
+    for (size_t j = 1; j < run->passes.size(); ++j)
+        w.later_passes += run->passes[j].seconds;
     const std::string final_path = (dir / "final.exr").string();
     OIIO::ImageBuf final_image(final_path);
     std::vector<float> rgb(size_t(options.width) * size_t(options.height) * 3);
@@ -258,108 +268,73 @@ run_workflow(const std::string& scene_path, const StudyOptions& options, uint32_
     return w;
 }
 
+// The study's criterion that AdaptiveOptions' default is, or -1.
+int product_default_criterion() {
+    const AdaptiveOptions defaults;
+    const auto& list = study_criteria();
+    for (size_t i = 0; i < list.size(); ++i) {
+        const MapsOptions& m = maps_option_sets()[size_t(list[i].option_set)];
+        if (list[i].kind != StudyCriterion::Oracle &&
+            list[i].map.name() == defaults.criterion.name() &&
+            m.delta == defaults.maps.delta && blend_name(m) == blend_name(defaults.maps))
+            return int(i);
+    }
+    return -1;
+}
+
 } // namespace
 
 const std::vector<MapsOptions>& maps_option_sets() {
     static const std::vector<MapsOptions> sets = {
         blend_options(ColourTerm::CB, GeometryTerm::CgB, 0.5),
-        blend_options(ColourTerm::CB, GeometryTerm::CgB, 0.1),
-        blend_options(ColourTerm::CB, GeometryTerm::CgB, 0.2),
         blend_options(ColourTerm::CB, GeometryTerm::CgB, 0.8),
-        blend_options(ColourTerm::C, GeometryTerm::Cg, 0.1),
-        blend_options(ColourTerm::C, GeometryTerm::Cg, 0.2),
-        blend_options(ColourTerm::C, GeometryTerm::Cg, 0.5),
         blend_options(ColourTerm::C, GeometryTerm::Cg, 0.8),
     };
     return sets;
 }
 
-const std::vector<Criterion>& study_criteria() {
-    static const std::vector<Criterion> list = [] {
-        std::vector<Criterion> c;
-        auto channel = [](const char* name) { return map_channel_index(name); };
-        const int blend = channel("blend");
-        c.push_back({"blend CB+CgB δ=0.5 (default)", 0, blend, false});
-        const char* delta_text[] = {"0.5", "0.1", "0.2", "0.8",
-                                    "0.1", "0.2", "0.5", "0.8"};
-        for (int s = 1; s < 8; ++s)
-            c.push_back(
-                {std::string(s < 4 ? "blend CB+CgB δ=" : "blend C+Cg δ=") + delta_text[s],
-                 s, blend, false});
-        for (const char* name :
-             {"C", "CB", "Cg", "CgB", "CgL", "mitchell", "p", "pd", "var"})
-            c.push_back({name, 0, channel(name), false});
-        c.push_back({"new: σ̂ of the own rays", 0, -1, false, 0, 1});
-        c.push_back({"new: σ̂ pooled 3×3", 0, -1, false, 0, 2});
-        c.push_back({"new: σ̂ pooled 3×3 + blend", 0, blend, false, 0, 3});
-        c.push_back({"oracle (Neyman)", 0, -1, true, 0, 0});
-        c.push_back({"oracle, σ² box-filtered 3×3", 0, -1, true, 1, 0});
+const std::vector<StudyCriterion>& study_criteria() {
+    static const std::vector<StudyCriterion> list = [] {
+        using K = StudyCriterion;
+        std::vector<StudyCriterion> c;
+        auto of = [](const char* text) { return *parse_criterion("--criterion", text); };
+        c.push_back({"blend CB+CgB δ=0.5 (the paper)", 0, of("blend"), K::Paper});
+        c.push_back({"blend CB+CgB δ=0.8", 1, of("blend"), K::Measure});
+        c.push_back({"blend C+Cg δ=0.8", 2, of("blend"), K::Measure});
+        for (const char* name : {"C", "Cg", "CgB", "CgL", "mitchell", "pd", "var"})
+            c.push_back({name, 0, of(name), K::Measure});
+        for (const char* name : {"CB", "p", "sigma", "sigma3", "0.5*sigma3+0.5*blend",
+                                 "0.75*sigma3+0.25*blend", "0.75*sigma3+0.25*CB",
+                                 "0.75*sigma3+0.25*p", "0.5*sigma3+0.5*p"})
+            c.push_back({name, 0, of(name), K::Candidate});
+        c.push_back({"halfbuf (Cycles' criterion)", 0, of("halfbuf"), K::Peer});
+        c.push_back({"oracle (Neyman)", 0, {}, K::Oracle, 0});
+        c.push_back({"oracle, σ² box-filtered 3×3", 0, {}, K::Oracle, 1});
         return c;
     }();
     return list;
 }
 
-int default_criterion() {
+int paper_criterion() {
     return 0;
 }
 
-std::vector<float> proposal_map(const RayBank& bank, std::span<const uint32_t> counts,
-                                int width, int height, int kind,
-                                std::span<const float> blend) {
-    const size_t P = bank.pixels();
-    std::vector<double> s2(P, 0.0);
-    tbb::parallel_for(size_t(0), P, [&](size_t p) {
-        const auto rays = bank.rays(p, counts[p]);
-        const double n = double(rays.size());
-        if (rays.size() < 2)
-            return;
-        double v = 0;
-        for (int k = 0; k < 3; ++k) {
-            double m = 0, q = 0;
-            for (const Ray& r : rays)
-                m += r.colour[size_t(k)];
-            m /= n;
-            for (const Ray& r : rays)
-                q += (r.colour[size_t(k)] - m) * (r.colour[size_t(k)] - m);
-            v += q / (n - 1);
-        }
-        s2[p] = v;
-    });
-    std::vector<float> map(P);
-    const int radius = kind == 1 ? 0 : 1;
-    for (int y = 0; y < height; ++y)
-        for (int x = 0; x < width; ++x) {
-            double v = 0;
-            int n = 0;
-            for (int dy = -radius; dy <= radius; ++dy)
-                for (int dx = -radius; dx <= radius; ++dx) {
-                    const int u = x + dx, w = y + dy;
-                    if (u < 0 || w < 0 || u >= width || w >= height)
-                        continue;
-                    v += s2[size_t(w) * size_t(width) + size_t(u)];
-                    ++n;
-                }
-            map[size_t(y) * size_t(width) + size_t(x)] = float(std::sqrt(v / n));
-        }
-    if (kind == 3) {
-        double ms = 0, mb = 0;
-        for (size_t p = 0; p < P; ++p) {
-            ms += map[p];
-            mb += std::max(0.0f, blend[p]);
-        }
-        ms /= double(P);
-        mb /= double(P);
-        for (size_t p = 0; p < P; ++p)
-            map[p] = float((ms > 0 ? map[p] / ms : 0.0) +
-                           (mb > 0 ? std::max(0.0f, blend[p]) / mb : 0.0));
-    }
-    return map;
+int find_criterion(const std::string& label) {
+    const auto& c = study_criteria();
+    for (size_t i = 0; i < c.size(); ++i)
+        if (c[i].label == label)
+            return int(i);
+    return -1;
+}
+
+int peer_criterion() {
+    return find_criterion("halfbuf (Cycles' criterion)");
 }
 
 int oracle_criterion() {
     const auto& c = study_criteria();
     for (size_t i = 0; i < c.size(); ++i)
-        if (c[i].oracle && c[i].oracle_radius == 0)
+        if (c[i].kind == StudyCriterion::Oracle && c[i].oracle_radius == 0)
             return int(i);
     return -1;
 }
@@ -473,88 +448,85 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
     };
 
     const auto& criteria = study_criteria();
-    struct SeedState {
-        uint32_t seed;
-        std::unique_ptr<RayBank> shared, first;
-        FirstMaps first_maps;
-        double first_seconds = 0;
-    };
-    std::vector<SeedState> seeds;
-    std::map<int, std::vector<double>>
-        efficiency; // criterion -> RMSE per seed (2 passes)
-    std::map<int, RunImage> first_seed_runs;
-
+    std::map<int, std::vector<double>> mse; // criterion -> MSE per seed (2 passes)
     for (size_t si = 0; si < options.seeds.size(); ++si) {
-        SeedState st;
-        st.seed = options.seeds[si];
-        log(scene.name + ": seed " + std::to_string(st.seed) + ", uniform curve");
-        st.shared = std::make_unique<RayBank>(scene, st.seed);
-        double cumulative = 0;
+        const uint32_t seed = options.seeds[si];
+        log(scene.name + ": seed " + std::to_string(seed) + ", uniform curve");
+        RayBank shared(scene, seed);
+        std::unique_ptr<RayBank> first;
+        double cumulative = 0, first_seconds = 0;
         for (uint32_t spp : options.uniform_spp) {
-            auto dt = st.shared->extend(spp);
+            auto dt = shared.extend(spp);
             if (!dt)
                 return Error{dt.error()};
             cumulative += *dt;
             const std::vector<uint32_t> counts(P, spp);
             RunResult r;
-            r.seed = st.seed;
+            r.seed = seed;
             r.spp = spp;
             r.rays = uint64_t(spp) * P;
             r.trace_seconds = cumulative;
-            const std::vector<float> image = st.shared->image(counts);
+            const std::vector<float> image = shared.image(counts);
             r.error = metrics(image);
             study.uniform.push_back(r);
             if (spp == options.first_spp) {
-                st.first = std::make_unique<RayBank>(*st.shared);
-                st.first_seconds = cumulative;
+                first = std::make_unique<RayBank>(shared);
+                first_seconds = cumulative;
             }
             if (si == 0 && spp == uint32_t(options.first_spp + options.budget))
                 study.uniform32 = image;
         }
-        if (!st.first)
+        if (!first)
             return Error{scene_path + ": the uniform counts lack the first pass's " +
                          std::to_string(options.first_spp)};
 
         // The processor's maps of pass 1, every option set.
         const std::vector<uint32_t> first_counts(P, options.first_spp);
+        FirstMaps first_maps;
         for (const MapsOptions& o : maps_option_sets()) {
             const auto t0 = Clock::now();
-            st.first_maps.maps.push_back(all_maps(*st.first, first_counts, o));
-            st.first_maps.seconds.push_back(seconds_since(t0));
+            first_maps.maps.push_back(all_maps(*first, first_counts, o));
+            first_maps.seconds.push_back(seconds_since(t0));
         }
 
-        log(scene.name + ": seed " + std::to_string(st.seed) + ", " +
+        log(scene.name + ": seed " + std::to_string(seed) + ", " +
             std::to_string(criteria.size()) + " criteria");
+        // The first seed's runs trace their own rays and are timed; the others share one
+        // bank of rays (each pixel's rays are a prefix of its sequence).
         const bool timed = si == 0;
-        for (size_t c = 0; c < criteria.size(); ++c) {
-            // The first seed's runs trace their own rays and are timed; the others share
-            // one bank of rays (each pixel's rays are a prefix of its sequence).
-            std::unique_ptr<RayBank> own;
-            if (timed)
-                own = std::make_unique<RayBank>(*st.first);
-            RayBank& bank = timed ? *own : *st.shared;
-            auto run = refine_in_memory(bank, first_counts, criteria[c], 2, st.first_maps,
-                                        oracle_maps, st.first_seconds, options);
-            if (!run)
-                return Error{run.error()};
-            run->result.criterion = int(c);
-            run->result.seed = st.seed;
-            run->result.error = metrics(run->image);
-            run->result.oracle_overlap = oracle_overlap(run->counts);
-            if (!timed)
-                run->result.trace_seconds = run->result.process_seconds = NAN;
-            efficiency[int(c)].push_back(run->result.error.rmse[kAll]);
-            study.adaptive.push_back(run->result);
-            if (timed)
-                first_seed_runs[int(c)] = std::move(*run);
-        }
-        seeds.push_back(std::move(st));
+        for (size_t c = 0; c < criteria.size(); ++c)
+            for (int passes : kStudyPasses) {
+                if (passes != 2 && !criteria[c].multipass())
+                    continue;
+                std::unique_ptr<RayBank> own;
+                if (timed)
+                    own = std::make_unique<RayBank>(*first);
+                RayBank& bank = timed ? *own : shared;
+                auto run =
+                    refine_in_memory(bank, first_counts, criteria[c], passes, first_maps,
+                                     oracle_maps, first_seconds, options);
+                if (!run)
+                    return Error{run.error()};
+                run->result.criterion = int(c);
+                run->result.seed = seed;
+                run->result.error = metrics(run->image);
+                run->result.oracle_overlap = oracle_overlap(run->counts);
+                if (!timed)
+                    run->result.trace_seconds = run->result.process_seconds = NAN;
+                if (passes == 2)
+                    mse[int(c)].push_back(run->result.error.rmse[kAll] *
+                                          run->result.error.rmse[kAll]);
+                study.adaptive.push_back(run->result);
+                if (timed)
+                    study.pictures[{int(c), passes}] = {std::move(run->image),
+                                                        std::move(run->counts)};
+            }
     }
 
-    // The best criterion: the lowest mean RMSE over the seeds, so the highest efficiency.
+    // The best criterion: the lowest mean MSE over the seeds, so the highest efficiency.
     double best = INFINITY;
-    for (const auto& [c, e] : efficiency) {
-        if (criteria[size_t(c)].oracle || criteria[size_t(c)].proposal)
+    for (const auto& [c, e] : mse) {
+        if (criteria[size_t(c)].kind == StudyCriterion::Oracle)
             continue;
         const double m = std::accumulate(e.begin(), e.end(), 0.0) / double(e.size());
         if (m < best) {
@@ -562,65 +534,108 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
             study.best = c;
         }
     }
+    return study;
+}
 
-    // Refinement over 3 and 5 passes, the default criterion and the best.
-    std::vector<int> refined = {default_criterion()};
-    if (study.best != default_criterion())
-        refined.push_back(study.best);
-    for (size_t si = 0; si < seeds.size(); ++si) {
-        SeedState& st = seeds[si];
-        const std::vector<uint32_t> first_counts(P, options.first_spp);
-        log(scene.name + ": seed " + std::to_string(st.seed) + ", 3 and 5 passes");
-        for (int c : refined)
-            for (int passes : {3, 5}) {
-                std::unique_ptr<RayBank> own;
-                if (si == 0)
-                    own = std::make_unique<RayBank>(*st.first);
-                RayBank& bank = si == 0 ? *own : *st.shared;
-                auto run = refine_in_memory(bank, first_counts, criteria[size_t(c)],
-                                            passes, st.first_maps, oracle_maps,
-                                            st.first_seconds, options);
-                if (!run)
-                    return Error{run.error()};
-                run->result.criterion = c;
-                run->result.seed = st.seed;
-                run->result.error = metrics(run->image);
-                run->result.oracle_overlap = oracle_overlap(run->counts);
-                if (si != 0)
-                    run->result.trace_seconds = run->result.process_seconds = NAN;
-                study.adaptive.push_back(run->result);
-            }
-        st.shared.reset();
-        st.first.reset();
-    }
-
-    auto workflow = run_workflow(
-        scene_path, options, options.seeds.front(),
-        [&](const std::vector<float>& image) { return metrics(image).rmse[kAll]; });
+Status run_workflow_check(SceneStudy& study, const StudyOptions& options) {
+    auto metrics = [&](const std::vector<float>& image) {
+        return measure(image, study.reference, study.width, study.height, study.critical);
+    };
+    auto workflow = run_default_workflow(
+        study.path, options, options.seeds.front(),
+        [&](const std::vector<float>& i) { return metrics(i).rmse[kAll]; });
     if (!workflow)
         return Error{workflow.error()};
     study.workflow = *workflow;
-    study.workflow.rmse_in_memory =
-        first_seed_runs[default_criterion()].result.error.rmse[kAll];
+    const int c = product_default_criterion();
+    const auto in_memory = study.pictures.find({c, study.workflow.passes});
+    if (in_memory != study.pictures.end())
+        study.workflow.rmse_in_memory = metrics(in_memory->second.image).rmse[kAll];
+    for (const RunResult& r : study.adaptive)
+        if (r.criterion == c && r.passes == study.workflow.passes &&
+            r.seed == options.seeds.front())
+            study.workflow.in_memory_seconds = r.seconds();
+    // Equal time: the first seed's uniform curve, time against RMSE.
+    std::vector<double> seconds, rmse;
+    for (const RunResult& r : study.uniform)
+        if (r.seed == options.seeds.front()) {
+            seconds.push_back(r.trace_seconds);
+            rmse.push_back(r.error.rmse[kAll]);
+        }
+    study.workflow.time_gain =
+        inverse_log_log(seconds, rmse, study.workflow.rmse) / study.workflow.total;
+    return {};
+}
 
-    const int oracle = oracle_criterion();
-    study.oracle = first_seed_runs[oracle].image;
-    study.oracle_spp = first_seed_runs[oracle].counts;
-    study.default_image = first_seed_runs[default_criterion()].image;
-    study.default_spp = first_seed_runs[default_criterion()].counts;
-    study.best_image = first_seed_runs[study.best].image;
-    study.best_spp = first_seed_runs[study.best].counts;
-    return study;
+const Summary* find_summary(const std::vector<Summary>& list, int criterion, int passes) {
+    for (const Summary& s : list)
+        if (s.criterion == criterion && s.passes == passes)
+            return &s;
+    return nullptr;
+}
+
+DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
+                             const std::vector<std::vector<Summary>>& summaries) {
+    DefaultChoice choice;
+    choice.worst = -1;
+    const auto& criteria = study_criteria();
+    for (size_t c = 0; c < criteria.size(); ++c) {
+        if (criteria[c].kind != StudyCriterion::Candidate &&
+            criteria[c].kind != StudyCriterion::Paper)
+            continue;
+        for (int passes : kStudyPasses) {
+            double worst = INFINITY, mean = 0;
+            std::string worst_scene;
+            bool everywhere = true;
+            for (size_t i = 0; i < summaries.size(); ++i) {
+                const Summary* x = find_summary(summaries[i], int(c), passes);
+                if (!x) {
+                    everywhere = false;
+                    break;
+                }
+                mean += x->efficiency / double(summaries.size());
+                if (x->efficiency < worst) {
+                    worst = x->efficiency;
+                    worst_scene = studies[i].name;
+                }
+            }
+            if (!everywhere)
+                continue;
+            const bool better = worst > choice.worst * 1.01 ||
+                                (worst > choice.worst * 0.99 && mean > choice.mean);
+            if (better)
+                choice = {int(c), passes, worst, mean, worst_scene};
+        }
+    }
+    return choice;
+}
+
+void set_figure_runs(SceneStudy& study, const DefaultChoice& choice) {
+    auto take = [&](int c, int passes, std::vector<float>& image,
+                    std::vector<uint32_t>& counts) {
+        const auto it = study.pictures.find({c, passes});
+        if (it == study.pictures.end())
+            return;
+        image = it->second.image;
+        counts = it->second.counts;
+    };
+    take(choice.criterion, choice.passes, study.default_image, study.default_spp);
+    take(study.best, 2, study.best_image, study.best_spp);
+    take(oracle_criterion(), 2, study.oracle, study.oracle_spp);
+    const auto& criteria = study_criteria();
+    study.default_label = criteria[size_t(choice.criterion)].label + ", " +
+                          std::to_string(choice.passes) + " passes";
+    study.best_label = criteria[size_t(study.best)].label;
 }
 
 std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& options) {
     const int oracle = oracle_criterion();
     const double equal_rays = options.first_spp + options.budget;
-    // Per seed: the uniform curve in rays and in time, and the two anchors of the
-    // oracle's fraction.
+    // Per seed: the uniform curve in rays and in time (RMSE and √relMSE), and the two
+    // anchors of the oracle's fraction.
     struct Curve {
-        std::vector<double> spp, seconds, rmse;
-        double rmse32 = NAN, oracle = NAN;
+        std::vector<double> spp, seconds, rmse, relerr;
+        double mse32 = NAN, oracle = NAN;
     };
     std::map<uint32_t, Curve> curves;
     for (const RunResult& r : study.uniform) {
@@ -628,31 +643,38 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         c.spp.push_back(r.spp);
         c.seconds.push_back(r.trace_seconds);
         c.rmse.push_back(r.error.rmse[kAll]);
+        c.relerr.push_back(std::sqrt(r.error.relmse[kAll]));
         if (double(r.spp) == equal_rays)
-            c.rmse32 = r.error.rmse[kAll];
+            c.mse32 = r.error.rmse[kAll] * r.error.rmse[kAll];
     }
     for (const RunResult& r : study.adaptive)
         if (r.criterion == oracle && r.passes == 2)
-            curves[r.seed].oracle = r.error.rmse[kAll];
+            curves[r.seed].oracle = r.error.rmse[kAll] * r.error.rmse[kAll];
     const uint32_t first_seed = options.seeds.front();
-    // The mean uniform curve over the seeds: rays, seconds and RMSE.
+    // The uniform curve of the seed-averaged MSE (and relMSE, and seconds), as RMSE.
     Curve mean_curve;
     {
         const double n = double(curves.size());
-        for (const auto& [seed, c] : curves)
+        std::vector<double> mse, relmse;
+        mean_curve.mse32 = mean_curve.oracle = 0;
+        for (const auto& [seed, c] : curves) {
             for (size_t i = 0; i < c.spp.size(); ++i) {
                 if (mean_curve.spp.size() <= i) {
                     mean_curve.spp.push_back(c.spp[i]);
                     mean_curve.seconds.push_back(0);
-                    mean_curve.rmse.push_back(0);
-                    mean_curve.rmse32 = mean_curve.oracle = 0;
+                    mse.push_back(0);
+                    relmse.push_back(0);
                 }
                 mean_curve.seconds[i] += c.seconds[i] / n;
-                mean_curve.rmse[i] += c.rmse[i] / n;
+                mse[i] += c.rmse[i] * c.rmse[i] / n;
+                relmse[i] += c.relerr[i] * c.relerr[i] / n;
             }
-        for (const auto& [seed, c] : curves) {
-            mean_curve.rmse32 += c.rmse32 / n;
+            mean_curve.mse32 += c.mse32 / n;
             mean_curve.oracle += c.oracle / n;
+        }
+        for (size_t i = 0; i < mse.size(); ++i) {
+            mean_curve.rmse.push_back(std::sqrt(mse[i]));
+            mean_curve.relerr.push_back(std::sqrt(relmse[i]));
         }
     }
 
@@ -672,47 +694,45 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         s.passes = key.second;
         s.seeds = int(runs.size());
         std::vector<double> eff, rmse;
+        double mse = 0, relmse = 0;
+        const double n = double(runs.size());
         for (const RunResult* r : runs) {
             const Curve& c = curves[r->seed];
             eff.push_back(inverse_log_log(c.spp, c.rmse, r->error.rmse[kAll]) /
                           equal_rays);
             rmse.push_back(r->error.rmse[kAll]);
+            mse += r->error.rmse[kAll] * r->error.rmse[kAll] / n;
+            relmse += r->error.relmse[kAll] / n;
             for (int g = 0; g < 3; ++g) {
-                s.error.rmse[size_t(g)] += r->error.rmse[size_t(g)] / double(runs.size());
-                s.error.relmse[size_t(g)] +=
-                    r->error.relmse[size_t(g)] / double(runs.size());
+                s.error.rmse[size_t(g)] += r->error.rmse[size_t(g)] / n;
+                s.error.relmse[size_t(g)] += r->error.relmse[size_t(g)] / n;
             }
-            s.top_share += r->top_share / double(runs.size());
-            s.oracle_overlap += r->oracle_overlap / double(runs.size());
+            s.top_share += r->top_share / n;
+            s.oracle_overlap += r->oracle_overlap / n;
             if (r->seed == first_seed && !std::isnan(r->trace_seconds))
                 s.seconds = r->seconds();
         }
-        auto mean = [](const std::vector<double>& v) {
-            return std::accumulate(v.begin(), v.end(), 0.0) / double(v.size());
-        };
-        auto sd = [&](const std::vector<double>& v) {
-            if (v.size() < 2)
-                return 0.0;
-            const double m = mean(v);
-            double q = 0;
-            for (double x : v)
-                q += (x - m) * (x - m);
-            return std::sqrt(q / double(v.size() - 1));
-        };
-        // Read off the mean curve at the mean RMSE: a ratio of means, which one seed's
-        // rare bright paths cannot blow up as they can a mean of per-seed ratios. The
-        // spread is that of the per-seed efficiencies.
-        const double r = s.error.rmse[kAll];
-        s.efficiency =
-            inverse_log_log(mean_curve.spp, mean_curve.rmse, r, &s.extrapolated) /
+        std::sort(eff.begin(), eff.end());
+        s.efficiency_median = eff.size() % 2
+                                  ? eff[eff.size() / 2]
+                                  : (eff[eff.size() / 2 - 1] + eff[eff.size() / 2]) / 2;
+        const double m = std::accumulate(rmse.begin(), rmse.end(), 0.0) / n;
+        double q = 0;
+        for (double x : rmse)
+            q += (x - m) * (x - m);
+        s.rmse_sd = rmse.size() > 1 ? std::sqrt(q / (n - 1)) : 0;
+        s.efficiency = inverse_log_log(mean_curve.spp, mean_curve.rmse, std::sqrt(mse),
+                                       &s.extrapolated) /
+                       equal_rays;
+        s.relmse_efficiency =
+            inverse_log_log(mean_curve.spp, mean_curve.relerr, std::sqrt(relmse)) /
             equal_rays;
-        s.efficiency_sd = sd(eff);
         s.oracle_fraction =
-            (mean_curve.rmse32 - r) / (mean_curve.rmse32 - mean_curve.oracle);
-        s.rmse_sd = sd(rmse);
+            (mean_curve.mse32 - mse) / (mean_curve.mse32 - mean_curve.oracle);
         if (!std::isnan(s.seconds))
             s.time_gain =
-                inverse_log_log(mean_curve.seconds, mean_curve.rmse, r) / s.seconds;
+                inverse_log_log(mean_curve.seconds, mean_curve.rmse, std::sqrt(mse)) /
+                s.seconds;
         out.push_back(s);
     }
     return out;

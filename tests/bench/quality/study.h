@@ -4,12 +4,14 @@
 #pragma once
 
 #include "sampler/core/expected.h"
+#include "sampler/criterion.h"
 #include "sampler/maps.h"
 #include "tests/bench/quality/metrics.h"
 #include "tests/bench/quality/study_scene.h"
 
 #include <cmath>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -32,31 +34,32 @@ struct StudyOptions {
     std::function<void(const std::string&)> log;
 };
 
-// A map that shares the extra rays out: a channel of the maps made with `maps`
-// options (index into maps_option_sets()), or the oracle.
-struct Criterion {
+// A map that shares the extra rays out: the processor's criterion (one map of the maps
+// made with `maps` options, index into maps_option_sets(), or a sum of maps), or the
+// oracle.
+struct StudyCriterion {
     std::string label;
     int option_set = 0;
-    int channel = -1;
-    bool oracle = false;
+    pixent::Criterion map; // computed by the processor's criterion_map
+    enum Kind {
+        Paper,     // the paper's workflow (pixent-render --paper)
+        Measure,   // another map of the processor, 2 passes only
+        Candidate, // run over 2, 3 and 5 passes; may become pixent-render's default
+        Peer,      // Blender Cycles' criterion (halfbuf), 2, 3 and 5 passes
+        Oracle,
+    } kind = Measure;
     int oracle_radius = 0; // the oracle's variance box-filtered over (2r+1)² pixels
-    // Not in the paper: shares rays like the oracle with the standard deviation the
-    // pixel's own rays estimate (1), pooled over the 3×3 neighbourhood (2), and half by
-    // that, half by the default blend (3). See proposal_map.
-    int proposal = 0;
+    bool multipass() const { return kind == Candidate || kind == Peer || kind == Paper; }
 };
-// The proposal's map from the first counts[p] rays of every pixel: σ̂_p = √(Σ_k s²_pk),
-// s²_pk the unbiased variance of channel k over the pixel's rays (0 where n < 2);
-// pooled: √(mean of Σ_k s²_qk over the 3×3 neighbourhood q, clipped at the border);
-// with blend: σ̂/mean(σ̂) + blend/mean(blend), each term averaging 1 over the image.
-std::vector<float> proposal_map(const RayBank& bank, std::span<const uint32_t> counts,
-                                int width, int height, int kind,
-                                std::span<const float> blend);
 const std::vector<MapsOptions>& maps_option_sets();
-// Every criterion the study runs, default first.
-const std::vector<Criterion>& study_criteria();
-int default_criterion(); // blend CB+CgB, δ 0.5 (docs/file-formats.md section 4's default)
-int oracle_criterion();  // the plain Neyman oracle, the anchor of the oracle gain
+// Every criterion the study runs, the paper's first.
+const std::vector<StudyCriterion>& study_criteria();
+int paper_criterion();  // blend CB+CgB, δ 0.5, 2 passes: the paper's workflow
+int peer_criterion();   // halfbuf, Cycles' criterion
+int oracle_criterion(); // the plain Neyman oracle, the anchor of the oracle gain
+int find_criterion(const std::string& label);
+// The passes of the study's multi-pass runs.
+inline const std::vector<int> kStudyPasses{2, 3, 5};
 
 // One run on one seed.
 struct RunResult {
@@ -84,36 +87,54 @@ struct SceneStudy {
     double reference_seconds = 0;
     std::vector<RunResult> uniform;  // every seed, every count
     std::vector<RunResult> adaptive; // every seed, every criterion and pass count
-    int best = -1; // the criterion of highest mean efficiency (2 passes)
-    // The default criterion run the way pixent-render runs it (deep files, the processor
-    // reading pass 1 back), first seed: its times and its RMSE against the in-memory
-    // run's.
+    int best = -1; // the criterion of highest mean efficiency (2 passes), not an oracle
+    // pixent-render's default run as pixent-render runs it (run_adaptive: deep files,
+    // the processor reading each pass back), first seed: its times and its RMSE against
+    // the in-memory run's.
     struct Workflow {
-        double pass1 = 0, maps = 0, pass2 = 0; // run_adaptive's steps
-        double total = 0; // the whole call: the steps, every file and the PNGs
-        double rmse = NAN, rmse_in_memory = NAN;
+        std::string criterion;
+        int passes = 2;
+        double total = 0; // the whole call: the passes, every file and the PNGs
+        double first_pass = 0, refinements = 0, later_passes = 0;
+        double rmse = NAN, rmse_in_memory = NAN, in_memory_seconds = NAN;
+        double time_gain = NAN; // uniform time to its RMSE / total
         double seconds() const { return total; }
     } workflow;
-    // Images of the first seed for the figures: RGB, scanline order.
-    std::vector<float> reference, uniform32, oracle, default_image, best_image;
+    // The first seed's images (RGB, scanline order) and ray counts, per criterion and
+    // pass count, for the figures.
+    struct Picture {
+        std::vector<float> image;
+        std::vector<uint32_t> counts;
+    };
+    std::map<std::pair<int, int>, Picture> pictures;
+    std::vector<float> reference, uniform32;
+    // The images of the figures, set once the default is chosen (set_figure_runs).
+    std::vector<float> oracle, default_image, best_image;
     std::vector<uint32_t> oracle_spp, default_spp, best_spp;
+    std::string default_label, best_label;
     std::vector<uint8_t> critical;
 };
 
 Expected<SceneStudy> run_scene_study(const std::string& scene_path,
                                      const StudyOptions& options);
+// Times pixent-render's default (AdaptiveOptions' own, as the program runs with no
+// criterion option) on the first seed, and compares it with the in-memory run.
+Status run_workflow_check(SceneStudy& study, const StudyOptions& options);
 
 // The study's derived figures for one criterion and pass count over the seeds.
 struct Summary {
     int criterion = -1, passes = 2;
     int seeds = 0;
-    // Effective rays / 32: the mean uniform curve read at the mean RMSE; the spread is
-    // the sd of the per-seed efficiencies (each seed against its own uniform curve).
-    double efficiency = 0, efficiency_sd = 0;
-    bool extrapolated = false; // beyond the uniform curve
-    ErrorMetrics error;        // means over seeds
+    // Effective rays / 32 from the seed-averaged MSE: the uniform curve of the
+    // seed-averaged MSE read at the run's seed-averaged MSE. The median of the per-seed
+    // efficiencies (each seed against its own uniform curve) is robust to one seed's
+    // rare bright paths, which a mean or a standard deviation of ratios is not.
+    double efficiency = 0, efficiency_median = 0;
+    double relmse_efficiency = 0; // the same from the seed-averaged relMSE
+    bool extrapolated = false;    // beyond the uniform curve
+    ErrorMetrics error;           // means over seeds
     double rmse_sd = 0;
-    double oracle_fraction = NAN; // of the mean RMSEs
+    double oracle_fraction = NAN; // of the seed-averaged MSEs
     double seconds = NAN;         // first seed
     // Uniform time to reach the mean RMSE (mean uniform curve) / this run's time (first
     // seed).
@@ -122,5 +143,19 @@ struct Summary {
     double oracle_overlap = 0;
 };
 std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& options);
+const Summary* find_summary(const std::vector<Summary>& list, int criterion, int passes);
+
+// The rule that picks pixent-render's default (docs/quality.md): of the candidate
+// criteria and pass counts run on every scene, the one of highest worst-case MSE
+// efficiency over the scenes; a tie (within 1%) goes to the higher mean.
+struct DefaultChoice {
+    int criterion = -1, passes = 2;
+    double worst = 0, mean = 0;
+    std::string worst_scene;
+};
+DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
+                             const std::vector<std::vector<Summary>>& summaries);
+// Fills the figures' images: the default's run, the scene's best and the oracle's.
+void set_figure_runs(SceneStudy& study, const DefaultChoice& choice);
 
 } // namespace pixent::study

@@ -132,17 +132,31 @@ int main(int argc, const char** argv) {
             continue;
         }
         summaries.push_back(pixent::study::summarise(*study, options));
-        // Small figures for the report, full-size ones beside the data.
-        const std::string full = (fs::path(out) / "figures-full" / study->name).string();
-        const std::string small = (fs::path(figures) / study->name).string();
+        studies.push_back(std::move(*study));
+    }
+    if (references_only)
+        return 0;
+
+    // The default by the study's rule, then pixent-render's own default timed, and the
+    // figures: small ones for the report, full-size ones beside the data
+    const pixent::study::DefaultChoice choice =
+        pixent::study::choose_default(studies, summaries);
+    for (pixent::study::SceneStudy& study : studies) {
+        if (!quiet)
+            std::fprintf(stderr, "%s: [%6.0f s] %s: pixent-render's default, timed\n",
+                         kProgram, elapsed(), study.name.c_str());
+        if (auto s = pixent::study::run_workflow_check(study, options); !s)
+            return pixent::cli::fail(kProgram, s.error());
+        pixent::study::set_figure_runs(study, choice);
+        const std::string full = (fs::path(out) / "figures-full" / study.name).string();
+        const std::string small = (fs::path(figures) / study.name).string();
         for (auto s :
-             {pixent::study::write_crops(small + "-crops.png", *study, 3),
-              pixent::study::write_crops(full + "-crops.png", *study, 4),
-              pixent::study::write_spp_maps(small + "-spp.png", *study, 160),
-              pixent::study::write_spp_maps(full + "-spp.png", *study, study->height)})
+             {pixent::study::write_crops(small + "-crops.png", study, 3),
+              pixent::study::write_crops(full + "-crops.png", study, 4),
+              pixent::study::write_spp_maps(small + "-spp.png", study, 160),
+              pixent::study::write_spp_maps(full + "-spp.png", study, study.height)})
             if (!s)
                 return pixent::cli::fail(kProgram, s.error());
-        studies.push_back(std::move(*study));
     }
 
     if (references_only)
@@ -159,12 +173,12 @@ int main(int argc, const char** argv) {
     context.readme_figures_link = "tests/bench/figures";
     if (auto s = pixent::study::write_data(out, studies, summaries, options); !s)
         return pixent::cli::fail(kProgram, s.error());
-    if (auto s =
-            pixent::study::write_results(report, studies, summaries, options, context);
+    if (auto s = pixent::study::write_results(report, studies, summaries, options,
+                                              context, choice);
         !s)
         return pixent::cli::fail(kProgram, s.error());
     if (auto s = pixent::study::write_readme_section(readme, studies, summaries, options,
-                                                     context);
+                                                     context, choice);
         !s)
         return pixent::cli::fail(kProgram, s.error());
     if (!quiet)
