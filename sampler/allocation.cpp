@@ -142,6 +142,32 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
     return result;
 }
 
+ErrorAllocation allocate_to_error(std::span<const float> relerr,
+                                  std::span<const uint32_t> counts, double target,
+                                  uint32_t max_spp) {
+    ErrorAllocation result;
+    result.shares.target.assign(counts.begin(), counts.end());
+    for (size_t p = 0; p < counts.size(); ++p) {
+        const double e = relerr[p];
+        const uint32_t n = counts[p];
+        if (!(e >= target)) {
+            ++result.converged;
+            continue;
+        }
+        if (n >= max_spp)
+            continue;
+        const double ratio = e / target;
+        const double needed = std::ceil(double(n) * ratio * ratio);
+        const double most = std::min(2.0 * std::max<uint32_t>(n, 1), double(max_spp));
+        const double least = std::max(double(n) + 1, std::ceil(1.25 * double(n)));
+        const uint32_t next = uint32_t(std::clamp(needed, std::min(least, most), most));
+        result.shares.target[p] = next;
+        result.shares.given += next - n;
+    }
+    result.shares.requested = result.shares.given;
+    return result;
+}
+
 std::vector<uint64_t> refinement_shares(double budget, size_t pixels, int refinements) {
     if (refinements < 1)
         return {};

@@ -32,6 +32,20 @@ struct Allocation {
 Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts,
                     const AllocationOptions& options);
 
+// Halting on noise (docs/file-formats.md section 5, `--target-error`): a pixel whose
+// estimated relative error e (the `relerr` map) is at least `target` and which has
+// fewer than max_spp rays gets ⌈n (e / target)²⌉ rays, the count that brings e to the
+// target if its rays' spread holds, but at least max(n + 1, ⌈1.25 n⌉) (so that a pixel
+// just above the target does not cost a pass a ray) and at most 2n (an estimate from few
+// rays is itself noisy), and at most max_spp. Every other pixel is done and keeps n.
+struct ErrorAllocation {
+    Allocation shares;      // requested = given: the extra rays of the next pass
+    uint64_t converged = 0; // pixels whose e is below the target
+};
+ErrorAllocation allocate_to_error(std::span<const float> relerr,
+                                  std::span<const uint32_t> counts, double target,
+                                  uint32_t max_spp);
+
 // The budget of a K-pass refinement: E = round(B·P) extra rays over `pixels` pixels,
 // spread over `refinements` = K-1 passes, pass j (1-based) given
 // floor(E·j/n) - floor(E·(j-1)/n). The shares add up to E exactly and each lies within

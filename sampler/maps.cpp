@@ -250,6 +250,7 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
     out[ch(MapChannel::sigma)] = float(sigma);
     out[ch(MapChannel::sigma3)] = float(sigma);
     out[ch(MapChannel::halfbuf)] = float(half_buffer_error(rays));
+    out[ch(MapChannel::relerr)] = float(relative_error_estimate(rays));
 }
 
 void pool_sigma_row(std::span<const float> above, std::span<float> row,

@@ -224,6 +224,24 @@ double sigma_estimate(std::span<const Ray> rays) {
     return std::sqrt(s2);
 }
 
+double relative_error_estimate(std::span<const Ray> rays) {
+    const size_t n = rays.size();
+    if (n < 2)
+        return 0;
+    const Rgb m = mean_colour(rays);
+    double sum = 0;
+    for (int k = 0; k < 3; ++k) {
+        double ss = 0;
+        for (const Ray& r : rays) {
+            const double d = r.colour[k] - m[k];
+            ss += d * d;
+        }
+        const double scale = m[k] + kRelativeErrorEpsilon;
+        sum += ss / double(n - 1) / (double(n) * scale * scale);
+    }
+    return std::sqrt(sum / 3);
+}
+
 namespace {
 
 // A ray's place in the order half_buffer_error splits by: a hash of its values, so that

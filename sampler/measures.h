@@ -94,6 +94,13 @@ double sigma_estimate(std::span<const Ray> rays);
 // hash of their own values first; 0 where n < 2.
 double half_buffer_error(std::span<const Ray> rays);
 
+// Not in the paper: the estimated relative error of the pixel's mean, the quantity
+// `pixent-render --target-error` halts on (docs/file-formats.md section 4 `relerr`):
+// √((1/3) Σ_k s²_k / (n (m_k + kRelativeErrorEpsilon)²)), m_k the channel's mean and s²_k
+// its unbiased variance; 0 where n < 2.
+inline constexpr double kRelativeErrorEpsilon = 0.01;
+double relative_error_estimate(std::span<const Ray> rays);
+
 // Mean ray colour per channel, not clamped (the flattened image).
 Rgb mean_colour(std::span<const Ray> rays);
 

@@ -78,7 +78,7 @@ TEST_F(PixentInputTest, ChannelsAndSpecFollowTheContract) {
     EXPECT_STREQ(in->format_name(), "pixent");
     const OIIO::ImageSpec& spec = in->spec();
     EXPECT_EQ(spec.channelnames, contract_channels());
-    EXPECT_EQ(spec.nchannels, 35);
+    EXPECT_EQ(spec.nchannels, 36);
     EXPECT_EQ(spec.format, OIIO::TypeFloat);
     EXPECT_FALSE(spec.deep);
     EXPECT_EQ(spec.width, 4);
@@ -142,24 +142,24 @@ TEST_F(PixentInputTest, ValuesAreTheHandDerivedMeasures) {
 
 TEST_F(PixentInputTest, ScanlinesAndChannelSubsetsAgree) {
     const std::vector<float> all = read_all(m_deep + ".pixent");
-    ASSERT_EQ(all.size(), size_t(4 * 2 * 35));
+    ASSERT_EQ(all.size(), size_t(4 * 2 * 36));
     auto in = OIIO::ImageInput::open(m_deep + ".pixent");
     ASSERT_TRUE(in);
     // One scanline, native.
-    std::vector<float> row(4 * 35);
+    std::vector<float> row(4 * 36);
     ASSERT_TRUE(in->read_native_scanline(0, 0, 1, 0, row.data())) << in->geterror();
-    EXPECT_EQ(std::memcmp(row.data(), all.data() + 4 * 35, row.size() * sizeof(float)),
+    EXPECT_EQ(std::memcmp(row.data(), all.data() + 4 * 36, row.size() * sizeof(float)),
               0);
     // Channels [18, 23): CB .. CgB, both rows.
     std::vector<float> part(2 * 4 * 5);
     ASSERT_TRUE(in->read_scanlines(0, 0, 0, 2, 0, 18, 23, OIIO::TypeFloat, part.data()));
     for (int p = 0; p < 8; ++p)
         for (int c = 0; c < 5; ++c)
-            EXPECT_EQ(part[p * 5 + c], all[p * 35 + 18 + c]);
+            EXPECT_EQ(part[p * 5 + c], all[p * 36 + 18 + c]);
     // Channels [4, 7) of both rows into a padded buffer: 4 floats a pixel, 20 a row.
     // Compared with the native read, which does not go through read_scanlines; the
     // padding is left as it was.
-    std::vector<float> native(2 * 4 * 35);
+    std::vector<float> native(2 * 4 * 36);
     ASSERT_TRUE(in->read_native_scanlines(0, 0, 0, 2, 0, native.data()))
         << in->geterror();
     std::vector<float> padded(2 * 20, -7.f);
@@ -169,16 +169,16 @@ TEST_F(PixentInputTest, ScanlinesAndChannelSubsetsAgree) {
     for (int y = 0; y < 2; ++y) {
         for (int x = 0; x < 4; ++x) {
             for (int c = 0; c < 3; ++c)
-                EXPECT_EQ(padded[y * 20 + x * 4 + c], native[(y * 4 + x) * 35 + 4 + c]);
+                EXPECT_EQ(padded[y * 20 + x * 4 + c], native[(y * 4 + x) * 36 + 4 + c]);
             EXPECT_EQ(padded[y * 20 + x * 4 + 3], -7.f);
         }
         for (int i = 16; i < 20; ++i)
             EXPECT_EQ(padded[y * 20 + i], -7.f);
     }
     // Another type goes through OIIO's conversion.
-    std::vector<double> doubles(2 * 4 * 35);
+    std::vector<double> doubles(2 * 4 * 36);
     ASSERT_TRUE(
-        in->read_scanlines(0, 0, 0, 2, 0, 0, 35, OIIO::TypeDesc::DOUBLE, doubles.data()));
+        in->read_scanlines(0, 0, 0, 2, 0, 0, 36, OIIO::TypeDesc::DOUBLE, doubles.data()));
     for (size_t i = 0; i < doubles.size(); ++i)
         EXPECT_EQ(doubles[i], double(native[i])) << i;
     // Rows outside the data window are an error, not a crash.
@@ -197,7 +197,7 @@ TEST_F(PixentInputTest, ImageCacheServesTheSameValues) {
     OIIO::ImageCache::destroy(cache);
     ASSERT_TRUE(ok) << error;
     for (int p = 0; p < 8; ++p)
-        EXPECT_EQ(cb[p], all[p * 35 + c]) << "pixel " << p;
+        EXPECT_EQ(cb[p], all[p * 36 + c]) << "pixel " << p;
 }
 
 TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
@@ -210,7 +210,7 @@ TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
             fixture_ray(0.3f, 0.2f, float(p % 11) / 11, kMiss, 0)};
     const std::string name = m_dir + "/big.deep.exr";
     write_deep_fixture(name, big);
-    const size_t values = size_t(big.image.width()) * big.image.height() * 35;
+    const size_t values = size_t(big.image.width()) * big.image.height() * 36;
 
     const int before = computations();
     std::vector<float> first, second;
@@ -251,8 +251,8 @@ TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
     ASSERT_TRUE(ok_cb && ok_cgb);
     EXPECT_EQ(computations(), before + 1) << "the cache already held these maps";
     for (size_t p = 0; p < cb.size(); ++p) {
-        ASSERT_EQ(cb[p], first[p * 35 + channel("CB")]) << "pixel " << p;
-        ASSERT_EQ(cgb[p], first[p * 35 + channel("CgB")]) << "pixel " << p;
+        ASSERT_EQ(cb[p], first[p * 36 + channel("CB")]) << "pixel " << p;
+        ASSERT_EQ(cgb[p], first[p * 36 + channel("CgB")]) << "pixel " << p;
     }
 }
 
@@ -278,8 +278,8 @@ TEST_F(PixentInputTest, CacheFollowsTheFileAndTheOptions) {
     write_deep_fixture(m_deep, changed);
     const std::vector<float> after = read_all(name);
     EXPECT_EQ(computations(), start + 3) << "a changed file must be read again";
-    ASSERT_EQ(after.size(), size_t(8 * 35));
-    EXPECT_EQ(after[4 * 35 + channel("spp")], 3.0f);
+    ASSERT_EQ(after.size(), size_t(8 * 36));
+    EXPECT_EQ(after[4 * 36 + channel("spp")], 3.0f);
 }
 
 // The cache keeps the last 4 results (pixent_pvt.h kCacheEntries): of five files
@@ -321,10 +321,10 @@ TEST_F(PixentInputTest, ConfigOptionsAreReadAndRecorded) {
     EXPECT_EQ(weights[0], 1.0f);
     EXPECT_EQ(weights[1], 0.0f);
     EXPECT_EQ(weights[2], 0.0f);
-    std::vector<float> pixels(8 * 35);
-    ASSERT_TRUE(in->read_image(0, 0, 0, 35, OIIO::TypeFloat, pixels.data()));
+    std::vector<float> pixels(8 * 36);
+    ASSERT_TRUE(in->read_image(0, 0, 0, 36, OIIO::TypeFloat, pixels.data()));
     for (int p = 0; p < 8; ++p) {
-        const float* px = &pixels[p * 35];
+        const float* px = &pixels[p * 36];
         // Eq. 15 with α = (1, 0, 0): C = C.R · min(R, 1).
         EXPECT_NEAR(px[channel("C")], px[channel("C.R")] * std::min(px[0], 1.0f),
                     kTolerance);
@@ -373,7 +373,7 @@ TEST_F(PixentInputTest, BadOptionsFailNamingTheFile) {
     OIIO::ImageSpec memory;
     memory.attribute("pixent:max_memory", "lots");
     fails(memory, "max_memory not a size");
-    // A limit below the maps' own 1.1 KiB (8 pixels, 35 floats): refused, not read.
+    // A limit below the maps' own 1.1 KiB (8 pixels, 36 floats): refused, not read.
     OIIO::ImageSpec small;
     small.attribute("pixent:max_memory", "100");
     fails(small, "maps over the memory limit");
@@ -413,7 +413,7 @@ TEST_F(PixentInputTest, BadFilesFailNamingTheFile) {
     EXPECT_FALSE(in->valid_file(m_deep));
     OIIO::ImageSpec spec;
     EXPECT_TRUE(in->open(m_deep, spec)) << in->geterror();
-    EXPECT_EQ(spec.nchannels, 35);
+    EXPECT_EQ(spec.nchannels, 36);
 }
 
 // A production deep file from outside the project (data/deep, R G B A half and Z, no

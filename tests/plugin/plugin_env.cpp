@@ -28,7 +28,7 @@ const std::vector<std::string>& contract_channels() {
         "Q.R", "Q.G",  "Q.B",   "Q",          "C.R",        "C.G",        "C.B",
         "C",   "CB.R", "CB.G",  "CB.B",       "CB",         "Hg",         "Qg",
         "Cg",  "CgB",  "CgL",   "mitchell.R", "mitchell.G", "mitchell.B", "mitchell",
-        "p",   "pd",   "blend", "var",        "sigma",      "sigma3",     "halfbuf"};
+        "p",   "pd",   "blend", "var",        "sigma",      "sigma3",     "halfbuf",    "relerr"};
     return channels;
 }
 

@@ -158,3 +158,21 @@ TEST(TopDecileShare, SmallImagesAndNoExtraRays) {
     EXPECT_DOUBLE_EQ(
         top_decile_share(std::vector<uint32_t>{5, 5}, std::vector<uint32_t>{5, 5}), 0.0);
 }
+
+TEST(AllocateToError, GrowsEachNoisyPixelTowardsTheTargetAtMostTwofold) {
+    // Target 0.1, max 1024. Pixel 0 is below the target: done. Pixel 1 (e = 0.2) needs
+    // 8 · 2² = 32 rays, held to 2n = 16. Pixel 2 (e = 0.1, not below) gets 1.25n = 10.
+    // Pixel 3 (e = 0.4, 1000 rays) would need 16000, held to the cap. Pixel 4 is at the
+    // cap already.
+    const std::vector<float> relerr = {0.05f, 0.2f, 0.1f, 0.4f, 0.9f};
+    const std::vector<uint32_t> counts = {8, 8, 8, 1000, 1024};
+    const ErrorAllocation a = allocate_to_error(relerr, counts, 0.1, 1024);
+    EXPECT_EQ(a.shares.target, (std::vector<uint32_t>{8, 16, 10, 1024, 1024}));
+    EXPECT_EQ(a.shares.given, 8u + 2u + 24u);
+    EXPECT_EQ(a.shares.requested, a.shares.given);
+    EXPECT_EQ(a.converged, 1u);
+    // Pixel 1 at e = 0.15 needs ⌈8 · 2.25⌉ = 18, held to 16; at 0.12, ⌈11.52⌉ = 12.
+    const ErrorAllocation b = allocate_to_error({{0.15f, 0.12f}}, {{8, 8}}, 0.1, 1024);
+    EXPECT_EQ(b.shares.target, (std::vector<uint32_t>{16, 12}));
+    EXPECT_EQ(b.converged, 0u);
+}

@@ -288,6 +288,23 @@ TEST(Sigma, UnbiasedVarianceOfEachChannel) {
     EXPECT_EQ(sigma_estimate(std::vector<Ray>(4, Ray{{0, 0, 0}, INFINITY, 0})), 0.0);
 }
 
+TEST(RelativeError, StandardErrorOverTheMeanPerChannel) {
+    // R: 0 and 2 (mean 1, s² 2); G and B: 1 and 1 (s² 0). n = 2:
+    // √((1/3) · 2 / (2 · 1.01²)) = √(1/3) / 1.01.
+    const std::vector<Ray> rays = {{{0, 1, 1}, 1, 1}, {{2, 1, 1}, 1, 1}};
+    EXPECT_NEAR(relative_error_estimate(rays), std::sqrt(1.0 / 3) / 1.01, 1e-12);
+    // Black and noiseless: 0; a single ray: 0.
+    EXPECT_EQ(relative_error_estimate(std::vector<Ray>(3, Ray{{0, 0, 0}, 1, 1})), 0.0);
+    EXPECT_EQ(relative_error_estimate(std::vector<Ray>(1, Ray{{5, 0, 0}, 1, 1})), 0.0);
+    // Four times the rays of the same values: half the error (s² is unchanged up to
+    // (n - 1) / n: 2 rays give s² = 2, 8 rays of 0,2,0,2,... give s² = 8/7).
+    std::vector<Ray> eight;
+    for (int i = 0; i < 8; ++i)
+        eight.push_back({{float(2 * (i % 2)), 1, 1}, 1, 1});
+    EXPECT_NEAR(relative_error_estimate(eight),
+                std::sqrt((8.0 / 7) / (3 * 8 * 1.01 * 1.01)), 1e-12);
+}
+
 TEST(HalfBuffer, CyclesErrorOfTwoHalves) {
     // Two rays, one of (1,1,1) and one black: whichever is odd, |I - A| = 1 a channel,
     // so the error is 3 / 2 / (1e-4 + √(3 / 2)).

@@ -5,6 +5,7 @@
 #include "tests/support/scratch.h"
 #include "tracer/workflow/adaptive.h"
 
+#include <OpenImageIO/imagebuf.h>
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -33,11 +34,12 @@ AdaptiveOptions small_run(const fs::path& dir, int passes) {
     return options;
 }
 
-std::unique_ptr<Tracer> small_tracer() {
+std::unique_ptr<Tracer> small_tracer(int width = 12, int height = 10, uint32_t seed = 0) {
     TraceSettings settings;
     settings.scene = default_scene();
-    settings.width = 12;
-    settings.height = 10;
+    settings.width = width;
+    settings.height = height;
+    settings.seed = seed;
     auto tracer = Tracer::create(settings);
     EXPECT_TRUE(tracer) << tracer.error();
     return tracer ? std::move(*tracer) : nullptr;
@@ -127,4 +129,78 @@ TEST(RunAdaptive, RefusesFewerThanTwoPassesAndNoCriterion) {
     EXPECT_FALSE(run_adaptive(*tracer, options, {}, nullptr));
     EXPECT_TRUE(fs::is_empty(dir / "png"));
     EXPECT_FALSE(fs::exists(dir / "pass1.exr"));
+}
+
+namespace {
+
+std::vector<float> rgb_of(const fs::path& path) {
+    OIIO::ImageBuf image(path.string());
+    const OIIO::ROI roi = image.roi();
+    std::vector<float> rgb(size_t(roi.width()) * size_t(roi.height()) * 3);
+    EXPECT_TRUE(image.get_pixels(OIIO::ROI(roi.xbegin, roi.xend, roi.ybegin, roi.yend, 0,
+                                           1, 0, 3),
+                                 OIIO::TypeDesc::FLOAT, rgb.data()))
+        << path;
+    return rgb;
+}
+
+} // namespace
+
+// Halting on noise: the default scene at 24×24 to a relative error of 0.1, against a
+// reference of 4096 rays (another seed). The estimate is what each pixel halts on, so
+// the measured √relMSE (docs/file-formats.md section 4 `relerr`) must come out at the
+// target or below it, within the estimate's own noise: 20%.
+TEST(RunAdaptive, TargetErrorIsReachedAgainstAReference) {
+    const auto reference_tracer = small_tracer(24, 24, 77);
+    ASSERT_TRUE(reference_tracer);
+    const fs::path dir = out_dir("target");
+    Tracer::Pass reference;
+    reference.spp = 4096;
+    reference.image = (dir / "reference.exr").string();
+    ASSERT_TRUE(reference_tracer->trace(reference, {}));
+
+    const auto tracer = small_tracer(24, 24);
+    ASSERT_TRUE(tracer);
+    AdaptiveOptions options;
+    options.out_dir = dir.string();
+    options.target_error = 0.1;
+    options.max_spp = 4096;
+    auto result = run_adaptive(*tracer, options, {}, nullptr);
+    ASSERT_TRUE(result) << result.error();
+    EXPECT_GT(result->passes.size(), 2u);
+    EXPECT_EQ(result->pixels, 24u * 24u);
+    EXPECT_GE(double(result->converged), 0.95 * 24 * 24);
+    EXPECT_FALSE(result->time_limited);
+
+    const std::vector<float> ref = rgb_of(dir / "reference.exr");
+    const std::vector<float> got = rgb_of(dir / "final.exr");
+    ASSERT_EQ(ref.size(), got.size());
+    double relmse = 0;
+    for (size_t i = 0; i < ref.size(); ++i) {
+        const double d = got[i] - ref[i], scale = ref[i] + kRelativeErrorEpsilon;
+        relmse += d * d / (scale * scale) / double(ref.size());
+    }
+    EXPECT_LE(std::sqrt(relmse), 1.2 * options.target_error);
+    // Far fewer rays than the cap everywhere: the noisy pixels got more than the rest.
+    EXPECT_LT(result->rays, uint64_t(24 * 24) * 1024);
+    for (const char* f : {"pass1.exr", "final.exr", "final.deep.exr", "maps.exr", "spp.exr"})
+        EXPECT_TRUE(fs::exists(dir / f)) << f;
+}
+
+// A time limit too short for any refinement pass: pass 1 is the final image.
+TEST(RunAdaptive, ATimeLimitKeepsTheLastCompletePass) {
+    const auto tracer = small_tracer();
+    ASSERT_TRUE(tracer);
+    const fs::path dir = out_dir("time");
+    AdaptiveOptions options = small_run(dir, 3);
+    options.time_limit = 1e-9;
+    auto result = run_adaptive(*tracer, options, {}, nullptr);
+    ASSERT_TRUE(result) << result.error();
+    EXPECT_TRUE(result->time_limited);
+    ASSERT_EQ(result->passes.size(), 1u);
+    EXPECT_EQ(result->rays, 4u * 12 * 10);
+    EXPECT_EQ(rgb_of(dir / "final.exr"), rgb_of(dir / "pass1.exr"));
+    EXPECT_TRUE(fs::exists(dir / "final.deep.exr"));
+    EXPECT_TRUE(fs::exists(dir / "pass1.deep.exr"));
+    EXPECT_FALSE(fs::exists(dir / "pass2.exr"));
 }

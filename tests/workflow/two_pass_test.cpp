@@ -317,6 +317,20 @@ TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
         {"--max-memory 3Q",
          "--max-memory: '3Q' is not a size such as 4096, 512K, 64M or 2G"},
         {"--keep-deep some", "--keep-deep: 'some' is not one of all, pass1, none"},
+        {"--target-error 0", "--target-error: '0' is not a number > 0"},
+        {"--target-error x", "--target-error: 'x' is not a non-negative number"},
+        {"--time-limit -3", "--time-limit: '-3' is not a non-negative number"},
+        {"--target-error 0.1 --passes 3",
+         "--target-error replaces --budget and --passes: give one or the other"},
+        {"--min-spp 16", "--min-spp: only with --target-error (pass 1 is --spp)"},
+        {"--paper --criterion p",
+         "--paper runs the paper's workflow as it is: give it without --criterion, "
+         "--delta, --blend, --spp, --budget, --passes, --target-error and --min-spp"},
+        {"--criterion '2*sigma3+CBB'",
+         "--criterion: unknown map 'CBB' (did you mean CB?); the maps: R, G, B, spp, H.R, "
+         "H.G, H.B, Q.R, Q.G, Q.B, Q, C.R, C.G, C.B, C, CB.R, CB.G, CB.B, CB, Hg, Qg, Cg, "
+         "CgB, CgL, mitchell.R, mitchell.G, mitchell.B, mitchell, p, pd, blend, var, "
+         "sigma, sigma3, halfbuf, relerr"},
     };
     for (const auto& [args, message] : cases) {
         SCOPED_TRACE(args);

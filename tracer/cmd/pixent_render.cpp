@@ -48,20 +48,21 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // The command line as given.
 struct Command {
-    std::string out_dir, criterion_name = "blend", blend_text, keep_deep = "all";
+    std::string out_dir, criterion_name, blend_text, keep_deep = "all";
     pixent::cli::OptionText spp, budget, delta, passes, max_spp, width, height, seed,
-        max_memory;
-    bool force = false;
+        max_memory, target_error, min_spp, time_limit;
+    bool force = false, paper = false;
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
 };
 
 void declare_options(OIIO::ArgParse& ap, Command& c) {
     using pixent::cli::text_option;
-    ap.usage("pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--criterion blend] "
-             "[--delta D]\n              [--blend CB+CgB] [--passes K] [--width W] "
-             "[--height H] [--seed S]\n              [--keep-deep all|pass1|none] "
-             "[--threads N] [--quiet] [--force]")
+    ap.usage("pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--criterion MAP] "
+             "[--passes K]\n              [--target-error E [--min-spp 8] [--max-spp N]] "
+             "[--time-limit S] [--paper]\n              [--delta D] [--blend CB+CgB] "
+             "[--width W] [--height H] [--seed S]\n              [--keep-deep "
+             "all|pass1|none] [--threads N] [--quiet] [--force]")
         .description(
             "Renders a glTF scene adaptively: a uniform pass, the contrast maps of "
             "Rigau, Feixas and Sbert, then the extra rays where the maps say.")
@@ -76,13 +77,25 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
     text_option(ap, "--budget %s:B", c.budget)
         .help("Average extra rays per pixel, a number >= 0 (24)");
     ap.arg("--criterion %s:MAP", &c.criterion_name)
-        .help("Map that shares the rays out (blend)");
+        .help(std::string("Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (") +
+              pixent::AdaptiveOptions().criterion.name() + ")");
     text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
     ap.arg("--blend %s:PAIR", &c.blend_text).help("Blend terms (CB+CgB)");
     text_option(ap, "--passes %s:K", c.passes)
         .help("Passes in all, an integer K >= 2 (2)");
     text_option(ap, "--max-spp %s:N", c.max_spp)
         .help("No pixel above N rays, a positive integer (1024)");
+    text_option(ap, "--target-error %s:E", c.target_error)
+        .help("Add passes until each pixel's estimated relative error is below E, a "
+              "number > 0 (replaces --budget and --passes)");
+    text_option(ap, "--min-spp %s:N", c.min_spp)
+        .help("With --target-error: rays of pass 1 and of every pixel at least (8)");
+    text_option(ap, "--time-limit %s:S", c.time_limit)
+        .help("Begin no pass that would end after S seconds; the last complete pass is "
+              "final.exr");
+    ap.arg("--paper", &c.paper)
+        .help("The paper's workflow exactly: blend CB+CgB, δ 0.5, 8 + 24 rays in 2 "
+              "passes");
     text_option(ap, "--width %s:W", c.width).help("Image width (512)");
     text_option(ap, "--height %s:H", c.height)
         .help("Image height (from the camera's aspect)");
@@ -108,6 +121,14 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
         return parse_number(flag, text, 0, 1);
     };
     const auto passes = [](auto flag, auto text) { return parse_int(flag, text, 2); };
+    const auto positive = [](std::string_view flag,
+                             std::string_view text) -> pixent::Expected<double> {
+        auto v = parse_number(flag, text, 0);
+        if (v && !(*v > 0))
+            return pixent::Error{std::string(flag) + ": '" + std::string(text) +
+                                 "' is not a number > 0"};
+        return v;
+    };
     uint32_t seed = 0;
     pixent::Status s;
     if (!(s = read_option("--spp", c.spp, parse_positive_int, options.spp)) ||
@@ -119,11 +140,32 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
         !(s = read_option("--height", c.height, parse_positive_int, settings.height)) ||
         !(s = read_option("--seed", c.seed, parse_non_negative_int, seed)) ||
         !(s = read_option("--max-memory", c.max_memory, parse_size,
-                          options.maps.max_memory)))
+                          options.maps.max_memory)) ||
+        !(s = read_option("--target-error", c.target_error, positive,
+                          options.target_error)) ||
+        !(s = read_option("--min-spp", c.min_spp, parse_positive_int, options.spp)) ||
+        !(s = read_option("--time-limit", c.time_limit, positive, options.time_limit)))
         return usage_error(s.error());
     if (c.seed)
         settings.seed = seed;
     settings.max_memory = options.maps.max_memory;
+    return std::nullopt;
+}
+
+// --paper and --target-error against the options they replace.
+std::optional<int> check_modes(const Command& c) {
+    if (c.paper && (!c.criterion_name.empty() || c.delta || !c.blend_text.empty() ||
+                    c.passes || c.budget || c.spp || c.target_error || c.min_spp))
+        return usage_error("--paper runs the paper's workflow as it is: give it without "
+                           "--criterion, --delta, --blend, --spp, --budget, --passes, "
+                           "--target-error and --min-spp");
+    if (c.target_error && (c.budget || c.passes))
+        return usage_error("--target-error replaces --budget and --passes: give one or "
+                           "the other");
+    if (c.min_spp && !c.target_error)
+        return usage_error("--min-spp: only with --target-error (pass 1 is --spp)");
+    if (c.min_spp && c.spp)
+        return usage_error("--min-spp and --spp both set pass 1's rays: give one");
     return std::nullopt;
 }
 
@@ -135,15 +177,28 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         return usage_error("no output folder: give -o DIR");
     if (c.positional.size() > 1)
         return usage_error("one scene at a time");
+    if (auto failed = check_modes(c))
+        return failed;
     options.maps.max_memory = pixent::default_max_memory();
     if (auto failed = check_numbers(c, options, settings))
         return failed;
     if (auto s = pixent::parse_maps_options("", c.blend_text, "", options.maps); !s)
         return usage_error(s.error());
-    auto criterion = pixent::parse_criterion("--criterion", c.criterion_name);
-    if (!criterion)
-        return usage_error(criterion.error());
-    options.criterion = std::move(*criterion);
+    if (c.paper) { // the paper's section 4: 8 uniform rays, 24 more in one pass, eq. 20
+        options.criterion = pixent::Criterion::of(int(pixent::MapChannel::blend));
+        options.maps.delta = 0.5;
+        options.maps.colour = pixent::ColourTerm::CB;
+        options.maps.geometry = pixent::GeometryTerm::CgB;
+        options.spp = 8;
+        options.budget = 24;
+        options.passes = 2;
+    }
+    if (!c.criterion_name.empty()) {
+        auto criterion = pixent::parse_criterion("--criterion", c.criterion_name);
+        if (!criterion)
+            return usage_error(criterion.error());
+        options.criterion = std::move(*criterion);
+    }
     if (c.keep_deep == "all")
         options.keep_deep = pixent::KeepDeep::All;
     else if (c.keep_deep == "pass1")
@@ -222,16 +277,32 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
     report << "load         " << load_seconds << " s\n";
     report << "pass 1       " << result.passes[0].traced << " rays (" << options.spp
            << " per pixel) in " << result.passes[0].seconds << " s\n";
-    for (size_t j = 1; j < result.passes.size(); ++j) {
-        const pixent::RefinementReport& maps = result.refinements[j - 1];
-        report << "maps " << j << "       " << maps.seconds << " s ("
-               << options.criterion.name() << ", " << maps.given << " extra rays)\n";
-        report << "pass " << j + 1 << "       " << result.passes[j].traced << " rays in "
-               << result.passes[j].seconds << " s\n";
+    const std::string criterion =
+        options.target_error > 0 ? "relerr" : options.criterion.name();
+    for (size_t j = 0; j < result.refinements.size(); ++j) {
+        const pixent::RefinementReport& maps = result.refinements[j];
+        report << "maps " << j + 1 << "       " << maps.seconds << " s (" << criterion
+               << ", " << maps.given << " extra rays)\n";
+        if (j + 1 < result.passes.size())
+            report << "pass " << j + 2 << "       " << result.passes[j + 1].traced
+                   << " rays in " << result.passes[j + 1].seconds << " s\n";
     }
     report << "rays         " << result.rays << " in all, "
-           << double(result.rays) / double(P) << " per pixel (" << options.spp << " + "
-           << options.budget << ")\n";
+           << double(result.rays) / double(P) << " per pixel";
+    if (options.target_error > 0)
+        report << " (" << options.spp << " to " << options.max_spp << ")\n";
+    else
+        report << " (" << options.spp << " + " << options.budget << ")\n";
+    report << "passes       " << result.passes.size()
+           << (result.time_limited ? " (the time limit left the next one out)" : "")
+           << "\n";
+    if (options.target_error > 0) {
+        char converged[64];
+        std::snprintf(converged, sizeof converged, "%.1f%%",
+                      100.0 * double(result.converged) / double(P));
+        report << "converged    " << converged << " of the pixels below relative error "
+               << options.target_error << "\n";
+    }
     char share[64];
     std::snprintf(share, sizeof share, "%.1f%%", 100 * result.top_share);
     report << "extra rays   " << share << " of them in the top 10% of pixels\n";

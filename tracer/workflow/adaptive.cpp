@@ -25,6 +25,9 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using MapsRows = std::function<Status(int, int, std::span<float>)>;
 
+// Halting on noise stops after this many refinements whatever the estimates say.
+constexpr int kMaxErrorRefinements = 32;
+
 double seconds_since(Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -35,7 +38,10 @@ struct Run {
     const AdaptiveOptions& options;
     const PassProgress& progress;
     const std::atomic<bool>* stop;
+    Criterion criterion; // the criterion's, or relerr when halting on noise
+    Clock::time_point start = Clock::now();
 
+    bool open_ended() const { return options.target_error > 0 || options.time_limit > 0; }
     bool stopped() const { return stop && stop->load(); }
     std::string path(const std::string& name) const {
         return (fs::path(options.out_dir) / name).string();
@@ -46,6 +52,7 @@ struct Run {
 struct Refinement {
     std::vector<uint32_t> counts; // rays each pixel has so far
     Allocation shares;
+    uint64_t converged = 0; // with a target error: the pixels below it
 };
 
 Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int number) {
@@ -70,7 +77,7 @@ Expected<MapsSummary> measure(const Run& run, const std::string& deep, MapsSpool
     auto reader = DeepReader::open(deep, reader_options);
     if (!reader)
         return Error{reader.error()};
-    auto summary = compute_maps(**reader, run.options.maps, run.options.criterion,
+    auto summary = compute_maps(**reader, run.options.maps, run.criterion,
                                 [&](int, int, std::span<const float> rows) -> Status {
                                     if (run.stopped())
                                         return Error{"interrupted"};
@@ -87,35 +94,44 @@ PendingOutput pending(const std::string& path, std::unique_ptr<FloatExrStream> s
     return {path, [file] { return (*file)->commit(); }, [file] { file->reset(); }};
 }
 
+// The next pass's counts: the budget's share `extra`, or to the target error.
+ErrorAllocation next_counts(const Run& run, const MapsSummary& summary, uint64_t extra) {
+    const AdaptiveOptions& o = run.options;
+    if (o.target_error > 0)
+        return allocate_to_error(summary.criterion_map, summary.spp, o.target_error,
+                                 o.max_spp);
+    AllocationOptions allocation;
+    allocation.budget = o.budget;
+    allocation.max_spp = o.max_spp;
+    allocation.extra = extra;
+    return {allocate(summary.criterion_map, summary.spp, allocation), 0};
+}
+
 // Writes maps.exr and spp.exr, both or neither; the extra rays are given out while the
 // maps file's commit waits on the disk.
-Expected<Allocation> allocate_and_write(const Run& run, const MapsSummary& summary,
-                                        const MapsRows& rows, const std::string& source,
-                                        uint64_t extra) {
+Expected<ErrorAllocation> allocate_and_write(const Run& run, const MapsSummary& summary,
+                                             const MapsRows& rows,
+                                             const std::string& source, uint64_t extra) {
     auto maps =
         write_float_exr_uncommitted(run.path("maps.exr"), maps_spec(summary), rows);
     if (!maps)
         return Error{maps.error()};
-    AllocationOptions allocation;
-    allocation.budget = run.options.budget;
-    allocation.max_spp = run.options.max_spp;
-    allocation.extra = extra;
-    Allocation shares;
+    ErrorAllocation next;
     Status written = commit_in_order(
         pending(run.path("maps.exr"), std::move(*maps)),
         [&]() -> Expected<PendingOutput> {
-            shares = allocate(summary.criterion_map, summary.spp, allocation);
-            const SppMapInfo info{run.options.criterion.name(), source,
-                                  run.options.budget, allocation.max_spp, shares.given};
+            next = next_counts(run, summary, extra);
+            const SppMapInfo info{run.criterion.name(), source, run.options.budget,
+                                  run.options.max_spp, next.shares.given};
             auto spp = write_spp_map_uncommitted(run.path("spp.exr"), summary.data_window,
-                                                 shares.target, info);
+                                                 next.shares.target, info);
             if (!spp)
                 return Error{spp.error()};
             return pending(run.path("spp.exr"), std::move(*spp));
         });
     if (!written)
         return Error{written.error()};
-    return shares;
+    return next;
 }
 
 // Refinement `j`: measures every ray of `previous` and gives out `extra` rays, writing
@@ -129,16 +145,16 @@ Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
     const MapsRows rows = [&](int y0, int, std::span<float> out) {
         return spool.read(size_t(y0), out);
     };
-    auto shares = allocate_and_write(run, *summary, rows, previous, extra);
-    if (!shares)
-        return Error{shares.error()};
+    auto next = allocate_and_write(run, *summary, rows, previous, extra);
+    if (!next)
+        return Error{next.error()};
     if (j == 1) {
-        if (auto s = write_png_maps(run.path("png"), "", *summary, rows, shares->target,
-                                    nullptr);
+        if (auto s = write_png_maps(run.path("png"), "", *summary, rows,
+                                    next->shares.target, nullptr);
             !s)
             return Error{s.error()};
     }
-    return Refinement{std::move(summary->spp), std::move(*shares)};
+    return Refinement{std::move(summary->spp), std::move(next->shares), next->converged};
 }
 
 // Pass 1: options.spp rays in every pixel.
@@ -158,22 +174,12 @@ Tracer::Pass next_pass(const Run& run, int j, const std::string& previous,
     pass.targets = &targets;
     pass.resume = previous;
     pass.stop = run.stop;
-    const std::string name =
-        j == run.options.passes - 1 ? "final" : "pass" + std::to_string(j + 1);
+    const bool last = !run.open_ended() && j == run.options.passes - 1;
+    const std::string name = last ? "final" : "pass" + std::to_string(j + 1);
     pass.image = run.path(name + ".exr");
-    if (name != "final" || run.options.keep_deep == KeepDeep::All)
+    if (!last || run.options.keep_deep == KeepDeep::All)
         pass.deep = run.path(name + ".deep.exr");
     return pass;
-}
-
-// png/final.png and png/pass1.png, from the flat images.
-Status write_pngs(const Run& run) {
-    if (auto s = write_png(run.path("png/final.png"),
-                           OIIO::ImageBuf(run.path("final.exr")), true);
-        !s)
-        return s;
-    return write_png(run.path("png/pass1.png"), OIIO::ImageBuf(run.path("pass1.exr")),
-                     true);
 }
 
 // Removes `deep`, consumed by the pass that resumed it, unless options.keep_deep keeps
@@ -189,6 +195,52 @@ Status drop_consumed(const Run& run, const std::string& deep) {
     return {};
 }
 
+// Whether the time limit leaves out a pass of `rays` rays, foreseen at the rays per
+// second of `previous`.
+bool out_of_time(const Run& run, uint64_t rays, const PassReport& previous) {
+    if (!(run.options.time_limit > 0))
+        return false;
+    const double per_ray = previous.traced ? previous.seconds / double(previous.traced) : 0;
+    return seconds_since(run.start) + double(rays) * per_ray > run.options.time_limit;
+}
+
+// With a target error or a time limit: the last pass traced, `last` (its image and its
+// deep file), becomes final.exr and final.deep.exr. Pass 1 is copied, not moved, since
+// it keeps its name.
+Status name_final(const Run& run, const Tracer::Pass& last) {
+    const auto move = [&](const std::string& from, const std::string& to) -> Status {
+        std::error_code ec;
+        if (from == run.path("pass1.exr") || from == run.path("pass1.deep.exr")) {
+            const std::string tmp = temporary_path(to);
+            fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
+            if (!ec)
+                fs::rename(tmp, to, ec);
+        } else {
+            fs::rename(from, to, ec);
+        }
+        if (ec)
+            return Error{to + ": cannot write: " + ec.message()};
+        return {};
+    };
+    if (Status s = move(last.image, run.path("final.exr")); !s)
+        return s;
+    if (last.deep.empty())
+        return {};
+    if (run.options.keep_deep == KeepDeep::All)
+        return move(last.deep, run.path("final.deep.exr"));
+    return drop_consumed(run, last.deep);
+}
+
+// png/final.png and png/pass1.png, from the flat images.
+Status write_pngs(const Run& run) {
+    if (auto s = write_png(run.path("png/final.png"),
+                           OIIO::ImageBuf(run.path("final.exr")), true);
+        !s)
+        return s;
+    return write_png(run.path("png/pass1.png"), OIIO::ImageBuf(run.path("pass1.exr")),
+                     true);
+}
+
 } // namespace
 
 Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
@@ -199,42 +251,59 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
         return Error{options.out_dir + ": the adaptive workflow needs 2 passes or more"};
     if (options.criterion.empty())
         return Error{options.out_dir + ": no criterion"};
-    const Run run{tracer, options, progress, stop};
+    const Run run{tracer, options, progress, stop,
+                  options.target_error > 0 ? Criterion::of(int(MapChannel::relerr))
+                                           : options.criterion};
     AdaptiveResult result;
 
     // Trace pass 1, uniform
-    const Tracer::Pass pass = uniform_pass(run);
-    auto first = trace_pass(run, pass, 1);
+    Tracer::Pass last = uniform_pass(run);
+    auto first = trace_pass(run, last, 1);
     if (!first)
         return Error{first.error()};
     result.passes.push_back(*first);
 
-    // Refine: each pass measures every ray so far and traces its share of the budget
+    // Refine: each pass measures every ray so far and traces its share of the budget,
+    // or what each pixel lacks for the target error
     const size_t pixels = size_t(tracer.width()) * size_t(tracer.height());
+    const bool to_error = options.target_error > 0;
+    const int refinements = to_error ? kMaxErrorRefinements : options.passes - 1;
     const std::vector<uint64_t> extra =
-        refinement_shares(options.budget, pixels, options.passes - 1);
-    std::string previous = pass.deep;
-    std::vector<uint32_t> first_counts, targets;
-    for (int j = 1; j < options.passes; ++j) {
+        to_error ? std::vector<uint64_t>()
+                 : refinement_shares(options.budget, pixels, options.passes - 1);
+    std::vector<uint32_t> first_counts, targets(pixels, options.spp);
+    for (int j = 1; j <= refinements; ++j) {
         const auto t0 = Clock::now();
-        auto refinement = refine(run, j, previous, extra[size_t(j - 1)]);
+        auto refinement =
+            refine(run, j, last.deep, extra.empty() ? 0 : extra[size_t(j - 1)]);
         if (!refinement)
             return Error{refinement.error()};
         if (j == 1)
-            first_counts = std::move(refinement->counts);
-        targets = std::move(refinement->shares.target);
+            first_counts = refinement->counts;
+        result.converged = refinement->converged;
         result.refinements.push_back({seconds_since(t0), refinement->shares.given});
-        const Tracer::Pass next = next_pass(run, j, previous, targets);
+        if (to_error && refinement->shares.given == 0)
+            break; // every pixel converged or capped
+        if (out_of_time(run, refinement->shares.given, result.passes.back())) {
+            result.time_limited = true;
+            break;
+        }
+        targets = std::move(refinement->shares.target);
+        const Tracer::Pass next = next_pass(run, j, last.deep, targets);
         auto traced = trace_pass(run, next, j + 1);
         if (!traced)
             return Error{traced.error()};
         result.passes.push_back(*traced);
-        if (auto s = drop_consumed(run, previous); !s)
+        if (auto s = drop_consumed(run, last.deep); !s)
             return Error{s.error()};
-        previous = next.deep;
+        last = next;
     }
+    if (run.open_ended())
+        if (auto s = name_final(run, last); !s)
+            return Error{s.error()};
 
     // Count where the rays went, and write the PNGs
+    result.pixels = pixels;
     result.rays = std::accumulate(targets.begin(), targets.end(), uint64_t(0));
     result.top_share = top_decile_share(first_counts, targets);
     if (auto s = write_pngs(run); !s)

@@ -26,10 +26,18 @@ struct AdaptiveOptions {
     // The folder of every result (docs/file-formats.md section 1), existing and holding
     // a folder png/.
     std::string out_dir;
-    uint32_t spp = 8;        // uniform rays per pixel of pass 1
+    uint32_t spp = 8;        // uniform rays per pixel of pass 1 (--spp, --min-spp)
     double budget = 24;      // B, average extra rays per pixel in all
     int passes = 2;          // K >= 2
     uint32_t max_spp = 1024; // no pixel above this
+    // Halting on noise, when > 0: passes follow one another until every pixel's
+    // estimated relative error (`relerr`) is below it or the pixel has max_spp rays;
+    // `budget` and `passes` are then unused.
+    double target_error = 0;
+    // When > 0: no pass begins that would end after this many seconds from the start
+    // (its time foreseen from the previous pass's rays per second); the last complete
+    // pass is the final image.
+    double time_limit = 0;
     // The map, or sum of maps, that shares the rays out (docs/file-formats.md section 5).
     Criterion criterion = Criterion::of(int(kDefaultCriterion));
     MapsOptions maps; // the measures' options and the memory limit
@@ -55,18 +63,23 @@ struct AdaptiveResult {
     std::vector<RefinementReport> refinements; // K-1
     uint64_t rays = 0;                         // rays of the final image, every pixel
     double top_share = 0; // share of the extra rays in the 10% of pixels given most
+    // With a target error: the pixels whose estimate is below it, after the last pass.
+    uint64_t converged = 0, pixels = 0;
+    bool time_limited = false; // the time limit left a pass out
 };
 
 // Called on the calling thread as pass `pass` (1 to K) begins. The function it returns
 // is given the fraction traced, from any thread, and is dropped when the pass ends.
 using PassProgress = std::function<Progress(int pass)>;
 
-// Runs the K passes on `tracer`'s scene, writing into options.out_dir: pass1.exr and
+// Runs the passes on `tracer`'s scene, writing into options.out_dir: pass1.exr and
 // pass1.deep.exr, passJ.exr and passJ.deep.exr for the intermediate passes, final.exr
 // and final.deep.exr, maps.exr and spp.exr of the last refinement, and in png/ the maps
 // of pass 1, final.png and pass1.png; with options.keep_deep other than All, the deep
-// files it does not keep are removed once consumed, and the last is not written. Once
-// `stop` is true it stops at the next step and fails with "interrupted".
+// files it does not keep are removed once consumed. With a target error or a time limit
+// the last pass is traced as passJ and renamed final once no other follows; maps.exr
+// then holds the maps of the final rays, and spp.exr the counts a next pass would
+// trace. Once `stop` is true it stops at the next step and fails with "interrupted".
 Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
                                       const AdaptiveOptions& options,
                                       const PassProgress& progress,
