@@ -3,11 +3,12 @@
 
 Usage: make_scenes.py [--check] [--out DIR]
 
-Writes DIR/cornell-box/cornell-box.gltf + .bin and DIR/critical/critical.gltf
-+ .bin (DIR defaults to the data/ folder this script lives in). The output is
+Writes DIR/cornell-box/, DIR/critical/, DIR/glossy/ and DIR/small-light/, each
+holding NAME.gltf + NAME.bin (DIR defaults to the data/ folder this script
+lives in). The output is
 a pure function of this file: running it twice gives the same bytes.
 
-  --check    write nothing; rebuild both scenes in memory, check the files on
+  --check    write nothing; rebuild the scenes in memory, check the files on
              disk, and fail unless they are byte-identical to the rebuild
   --out DIR  write the scene folders under DIR
   --quiet    print nothing but errors
@@ -508,6 +509,150 @@ def build_critical():
 
 
 # ---------------------------------------------------------------------------
+# The glossy room: glossy and specular paths. A closed room of diffuse walls
+# (albedo 0.6, the side walls tinted so that their reflections tell them
+# apart) lit by one 30 cm square ceiling light the camera cannot see, holding
+# metal spheres of roughness 0.05, 0.2 and 0.5, a glossy dielectric sphere
+# (roughness 0.1) and a mirror-like metal block, so that much of the image is
+# the light and the walls seen through glossy reflections. Metres, +y up, the
+# floor at y = 0; the camera stands inside the room, in front of its front
+# wall, and looks down -z.
+
+GLOSSY_ROOM_LO = (-0.7, 0.0, -1.5)
+GLOSSY_ROOM_HI = (0.7, 1.3, 0.5)
+GLOSSY_WALL_ALBEDO = 0.6
+GLOSSY_LIGHT_SIDE = 0.3
+GLOSSY_LIGHT_CENTRE = (0.0, 1.2999, -0.75)
+# Power 15 x 0.09 x pi = 4.2 W (R), 18 times the Cornell box light's, for a
+# room of 21 times its area
+GLOSSY_LIGHT_STRENGTH = 15.0
+GLOSSY_CAMERA = (0.0, 0.62, 0.42)
+GLOSSY_PITCH = math.radians(-12.0)
+GLOSSY_YFOV = 0.85
+GLOSSY_SPHERE_RADIUS = 0.17
+GLOSSY_SPHERE_SEGMENTS = 40
+GLOSSY_SPHERE_RINGS = 20
+# (name, centre, base colour, metallic, roughness)
+GLOSSY_SPHERES = [
+    ("sphere_metal_r005", (-0.3, 0.17, -0.6), (0.95, 0.95, 0.95), 1.0, 0.05),
+    ("sphere_metal_r02", (0.0, 0.17, -0.72), (0.95, 0.64, 0.54), 1.0, 0.2),
+    ("sphere_metal_r05", (0.3, 0.17, -0.6), (0.91, 0.92, 0.92), 1.0, 0.5),
+    ("sphere_dielectric_r01", (0.2, 0.17, -1.05), (0.1, 0.2, 0.6), 0.0, 0.1),
+]
+GLOSSY_BLOCK = ((-0.38, 0.3, -1.1), math.radians(25), (0.16, 0.3, 0.16))
+
+
+def pitch_rotation(pitch):
+    """The quaternion of a pitch about +x (negative: looking down)."""
+    return (math.sin(pitch / 2), 0.0, 0.0, math.cos(pitch / 2))
+
+
+def add_room(g, lo, hi, walls):
+    """The six inward-facing walls of the box lo..hi, one mesh each:
+    walls maps floor, ceiling, back_wall, front_wall, left_wall and right_wall
+    (left: small x) to a material."""
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    faces = {
+        "floor": [(x0, y0, z1), (x1, y0, z1), (x1, y0, z0), (x0, y0, z0)],
+        "ceiling": [(x0, y1, z0), (x1, y1, z0), (x1, y1, z1), (x0, y1, z1)],
+        "back_wall": [(x0, y0, z0), (x1, y0, z0), (x1, y1, z0), (x0, y1, z0)],
+        "front_wall": [(x1, y0, z1), (x0, y0, z1), (x0, y1, z1), (x1, y1, z1)],
+        "left_wall": [(x0, y0, z1), (x0, y0, z0), (x0, y1, z0), (x0, y1, z1)],
+        "right_wall": [(x1, y0, z0), (x1, y0, z1), (x1, y1, z1), (x1, y1, z0)],
+    }
+    for name in ("floor", "ceiling", "back_wall", "front_wall", "left_wall", "right_wall"):
+        mesh = Mesh(name, walls[name])
+        mesh.add_flat_quad(faces[name])
+        g.add_mesh(mesh)
+
+
+def add_ceiling_light(g, material, centre, side):
+    """A square quad of the given side facing -y (counter-clockwise seen from below)."""
+    lamp = Mesh("light", material)
+    cx, cy, cz = centre
+    h = side / 2
+    lamp.add_flat_quad([(cx - h, cy, cz - h), (cx + h, cy, cz - h), (cx + h, cy, cz + h),
+                        (cx - h, cy, cz + h)])
+    g.add_mesh(lamp)
+
+
+def build_glossy():
+    g = GltfBuilder("glossy", "glossy")
+    a = GLOSSY_WALL_ALBEDO
+    white = g.add_material(pbr_material("wall_white", (a, a, a)))
+    warm = g.add_material(pbr_material("wall_warm", (a, 0.3, 0.22)))
+    cool = g.add_material(pbr_material("wall_cool", (0.22, 0.38, a)))
+    add_room(g, GLOSSY_ROOM_LO, GLOSSY_ROOM_HI, {
+        "floor": white, "ceiling": white, "back_wall": white, "front_wall": white,
+        "left_wall": warm, "right_wall": cool})
+    for name, centre, colour, metallic, roughness in GLOSSY_SPHERES:
+        material = g.add_material(pbr_material(name, colour, metallic=metallic,
+                                               roughness=roughness))
+        sphere = Mesh(name, material)
+        sphere.add_uv_sphere(centre, GLOSSY_SPHERE_RADIUS, GLOSSY_SPHERE_SEGMENTS,
+                             GLOSSY_SPHERE_RINGS)
+        g.add_mesh(sphere)
+    mirror = g.add_material(pbr_material("block_metal_r005", (0.95, 0.95, 0.95),
+                                         metallic=1.0, roughness=0.05))
+    block = Mesh("block_metal_r005", mirror)
+    centre, yaw, half = GLOSSY_BLOCK
+    block.add_box(centre, yaw_axes(yaw), half)
+    g.add_mesh(block)
+    light = g.add_material(pbr_material("light", (0.8, 0.8, 0.8), emissive=(1.0, 1.0, 1.0),
+                                        strength=GLOSSY_LIGHT_STRENGTH))
+    add_ceiling_light(g, light, GLOSSY_LIGHT_CENTRE, GLOSSY_LIGHT_SIDE)
+    g.add_camera("camera", GLOSSY_YFOV, GLOSSY_CAMERA, pitch_rotation(GLOSSY_PITCH))
+    return g
+
+
+# ---------------------------------------------------------------------------
+# The small light: the Cornell box's geometry, walls and blocks with their
+# published reflectances, lit only by a 1.5 cm square at the centre of the
+# published light, 0.1 mm below the ceiling. Its radiance is 60 times the
+# Cornell light's, so that the two emit nearly the same power
+# (1020 x 0.015^2 = 0.23 against 17 x 0.130 x 0.105 = 0.23, red channel):
+# the two scenes differ only in the light's size. Seen from the camera it
+# covers about 5 x 1 pixels at 256 x 256; what it lights beyond the first
+# bounce arrives through paths that rarely find it, and its shadows are sharp.
+
+SMALL_LIGHT_SIDE = 0.015
+SMALL_LIGHT_STRENGTH = 1020.0
+
+
+def small_light_centre():
+    """The centre of the published light, in glTF metres."""
+    return centroid([cornell_to_gltf(p) for p in CORNELL_LIGHT])
+
+
+def build_small_light():
+    g = GltfBuilder("small-light", "small-light")
+    white = g.add_material(pbr_material("white", (0.73, 0.73, 0.73)))
+    red = g.add_material(pbr_material("red", (0.63, 0.065, 0.05)))
+    green = g.add_material(pbr_material("green", (0.14, 0.45, 0.091)))
+    light = g.add_material(pbr_material("light", (0.78, 0.78, 0.78),
+                                        emissive=CORNELL_LIGHT_FACTOR,
+                                        strength=SMALL_LIGHT_STRENGTH))
+
+    def quads(name, material, faces):
+        mesh = Mesh(name, material)
+        for face in faces:
+            mesh.add_flat_quad([cornell_to_gltf(p) for p in face])
+        g.add_mesh(mesh)
+
+    quads("floor", white, [CORNELL_FLOOR])
+    quads("ceiling", white, [CORNELL_CEILING])
+    quads("back_wall", white, [CORNELL_BACK_WALL])
+    quads("left_wall_red", red, [CORNELL_LEFT_WALL])
+    quads("right_wall_green", green, [CORNELL_RIGHT_WALL])
+    quads("short_block", white, CORNELL_SHORT_BLOCK)
+    quads("tall_block", white, CORNELL_TALL_BLOCK)
+    add_ceiling_light(g, light, small_light_centre(), SMALL_LIGHT_SIDE)
+    g.add_camera("camera", CORNELL_YFOV, cornell_to_gltf(CORNELL_CAMERA))
+    return g
+
+
+# ---------------------------------------------------------------------------
 # Checks of a written glTF file, independent of the builder above
 
 
@@ -844,6 +989,125 @@ def check_critical(doc, meshes, sizes):
     }
 
 
+def check_light_quad(doc, meshes, label, side):
+    """The mesh 'light': one single-sided square quad of the given side facing
+    -y. Returns its bounds and radiance."""
+    positions, normals, triangles, material = meshes["light"]
+    if len(triangles) != 2 or any(not close(n, (0.0, -1.0, 0.0)) for n in normals):
+        fail(label, "the light is not one quad facing -y")
+    llo, lhi = bounds_of(positions)
+    if not close([lhi[0] - llo[0], lhi[2] - llo[2]], [side, side], 1e-6):
+        fail(label, "the light is not %g m square" % side)
+    if doc["materials"][material].get("doubleSided", False):
+        fail(label, "the light must be single-sided")
+    return llo, lhi, emitted_radiance(doc, material)
+
+
+def check_faces_inward(meshes, names, inside, label):
+    for name in names:
+        positions, normals, triangles, _ = meshes[name]
+        for t in triangles:
+            c = centroid([positions[v] for v in t])
+            if dot(normals[t[0]], sub(inside, c)) <= 0.0:
+                fail(label, "%s faces out of the room" % name)
+
+
+def check_small(label, sizes):
+    if sum(sizes) >= 200 * 1024:
+        fail(label, "%d bytes, not under 200 KB" % sum(sizes))
+
+
+def check_glossy(doc, meshes, sizes):
+    label = "glossy.gltf"
+    check_small(label, sizes)
+    lo, hi = bounds_of([p for m in meshes.values() for p in m[0]])
+    if not close(lo, GLOSSY_ROOM_LO) or not close(hi, GLOSSY_ROOM_HI):
+        fail(label, "bounds %s..%s are not the room" % (lo, hi))
+    inside = centroid(box_corners(lo, hi))
+    walls = ("floor", "ceiling", "back_wall", "front_wall", "left_wall", "right_wall")
+    check_faces_inward(meshes, walls, inside, label)
+    for name in walls:
+        albedo = doc["materials"][meshes[name][3]]["pbrMetallicRoughness"]["baseColorFactor"]
+        if max(albedo[:3]) != GLOSSY_WALL_ALBEDO:
+            fail(label, "%s's albedo %s does not peak at %g" % (name, albedo[:3],
+                                                               GLOSSY_WALL_ALBEDO))
+
+    node, persp = camera_of(doc, "camera")
+    if persp["aspectRatio"] != 1.0:
+        fail(label, "camera aspectRatio is not 1")
+    if not all(lo[k] < node["translation"][k] < hi[k] for k in range(3)):
+        fail(label, "the camera is not inside the room")
+    # the glossy objects wholly in view, with their metallic and roughness
+    glossy = [(name, metallic, roughness) for name, _, _, metallic, roughness in GLOSSY_SPHERES]
+    glossy.append(("block_metal_r005", 1.0, 0.05))
+    for name, metallic, roughness in glossy:
+        check_in_view(node, persp, meshes[name][0], "%s %s" % (label, name))
+        pbr = doc["materials"][meshes[name][3]]["pbrMetallicRoughness"]
+        if pbr["metallicFactor"] != metallic or pbr["roughnessFactor"] != roughness:
+            fail(label, "%s is not metallic %g, roughness %g" % (name, metallic, roughness))
+    for name, centre, _, _, _ in GLOSSY_SPHERES:
+        for p, n in zip(meshes[name][0], meshes[name][1]):
+            if abs(length(sub(p, centre)) - GLOSSY_SPHERE_RADIUS) > 1e-6 or not close(
+                    normalize(sub(p, centre)), n, 1e-6):
+                fail(label, "%s vertex %s is off the sphere or its normal not radial"
+                     % (name, p))
+
+    # the light: in the ceiling, out of the camera's view (seen only reflected)
+    llo, lhi, radiance = check_light_quad(doc, meshes, label, GLOSSY_LIGHT_SIDE)
+    if not hi[1] - 0.001 < llo[1] < hi[1]:
+        fail(label, "the light is not just below the ceiling")
+    for p in meshes["light"][0]:
+        x, y, depth = project(node, persp, p)
+        if depth > 0.0 and abs(x) <= 1.0 and abs(y) <= 1.0:
+            fail(label, "the light's corner %s is in view" % (p,))
+    area = (lhi[0] - llo[0]) * (lhi[2] - llo[2])
+    below = (centroid(meshes["light"][0])[0], 0.0, centroid(meshes["light"][0])[2])
+    return {
+        "light power (R)": round(radiance[0] * area * math.pi, 4),
+        "floor irradiance below the light": round(light_irradiance(llo, lhi, below,
+                                                                   radiance[0]), 4),
+        "triangles": sum(len(m[2]) for m in meshes.values()),
+        "bytes": sum(sizes),
+    }
+
+
+def check_small_light(doc, meshes, sizes):
+    label = "small-light.gltf"
+    check_small(label, sizes)
+    lo, hi = bounds_of([p for m in meshes.values() for p in m[0]])
+    if not close(lo, [0.0, 0.0, -0.5592]) or not close(hi, [0.556, 0.5488, 0.0]):
+        fail(label, "bounds %s..%s are not the Cornell box" % (lo, hi))
+    inside = centroid(box_corners(lo, hi))
+    check_faces_inward(meshes, ("floor", "ceiling", "back_wall", "left_wall_red",
+                                "right_wall_green"), inside, label)
+
+    node, persp = camera_of(doc, "camera")
+    if not close(node["translation"], (0.278, 0.273, 0.8)) or "rotation" in node:
+        fail(label, "camera node is not the Cornell box's")
+    if persp["aspectRatio"] != 1.0:
+        fail(label, "camera aspectRatio is not 1")
+    check_in_view(node, persp, box_corners(lo, hi), label + " box corner")
+
+    # the one emitter: 1.5 cm across at the centre of the Cornell light, with
+    # the Cornell light's power to within 5 %
+    llo, lhi, radiance = check_light_quad(doc, meshes, label, SMALL_LIGHT_SIDE)
+    emitters = [m for m in range(len(doc["materials"])) if max(emitted_radiance(doc, m)) > 0]
+    if len(emitters) != 1:
+        fail(label, "%d emissive materials, not 1" % len(emitters))
+    if not close(centroid(meshes["light"][0]), (0.278, f32(0.5487), -0.2795), 1e-6):
+        fail(label, "the light is not at the centre of the Cornell light")
+    area = (lhi[0] - llo[0]) * (lhi[2] - llo[2])
+    cornell_power = 17.0 * 0.130 * 0.105
+    power = radiance[0] * area
+    if abs(power / cornell_power - 1.0) > 0.05:
+        fail(label, "light power %.4f is not within 5 %% of the Cornell light's %.4f"
+             % (power, cornell_power))
+    e = light_irradiance(llo, lhi, (0.278, 0.0, -0.2796), radiance[0])
+    return {"light radiance (R)": radiance[0], "power / Cornell light": round(
+        power / cornell_power, 4), "floor-centre direct irradiance (R)": round(e, 4),
+        "bytes": sum(sizes)}
+
+
 # ---------------------------------------------------------------------------
 # Writing and checking
 
@@ -856,6 +1120,8 @@ def check_files(gltf_bytes, bin_bytes, label):
 SCENES = [
     ("cornell-box", build_cornell_box, lambda doc, meshes, sizes: check_cornell_box(doc, meshes)),
     ("critical", build_critical, check_critical),
+    ("glossy", build_glossy, check_glossy),
+    ("small-light", build_small_light, check_small_light),
 ]
 
 
@@ -874,7 +1140,7 @@ def main(argv):
                         help="check the files on disk against a rebuild; write nothing")
     parser.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)),
                                                       os.pardir),
-                        help="folder that receives cornell-box/ and critical/ (default: data/)")
+                        help="folder that receives the scene folders (default: data/)")
     parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
     parser.format_help = lambda: "Usage: " + __doc__.split("Usage: ", 1)[1]
     args = parser.parse_args(argv)
