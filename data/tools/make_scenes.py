@@ -613,7 +613,7 @@ def build_glossy():
 # Cornell light's, so that the two emit nearly the same power
 # (1020 x 0.015^2 = 0.23 against 17 x 0.130 x 0.105 = 0.23, red channel):
 # the two scenes differ only in the light's size. Seen from the camera it
-# covers about 5 x 1 pixels at 256 x 256; what it lights beyond the first
+# covers about 6 x 1 pixels at 256 x 256; what it lights beyond the first
 # bounce arrives through paths that rarely find it, and its shadows are sharp.
 
 SMALL_LIGHT_SIDE = 0.015
