@@ -5,8 +5,8 @@ Usage: make_scenes.py [--check] [--out DIR]
 
 Writes DIR/cornell-box/, DIR/critical/, DIR/glossy/ and DIR/small-light/, each
 holding NAME.gltf + NAME.bin (DIR defaults to the data/ folder this script
-lives in). The output is
-a pure function of this file: running it twice gives the same bytes.
+lives in). The output is a pure function of this file: running it twice gives
+the same bytes.
 
   --check    write nothing; rebuild the scenes in memory, check the files on
              disk, and fail unless they are byte-identical to the rebuild
