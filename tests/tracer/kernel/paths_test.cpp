@@ -123,6 +123,14 @@ TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnTheCriticalScene) {
     expect_builds_agree(kData + "/critical/critical.gltf");
 }
 
+TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnTheGlossyScene) {
+    expect_builds_agree(kData + "/glossy/glossy.gltf");
+}
+
+TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnTheSmallLightScene) {
+    expect_builds_agree(kData + "/small-light/small-light.gltf");
+}
+
 TEST_F(PathsTest, Avx2BuildGivesTheBaselineBitsOnATexturedModel) {
     expect_builds_agree(kData + "/gltf/BoxTextured/glTF/BoxTextured.gltf");
 }
