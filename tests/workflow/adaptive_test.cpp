@@ -137,9 +137,9 @@ std::vector<float> rgb_of(const fs::path& path) {
     OIIO::ImageBuf image(path.string());
     const OIIO::ROI roi = image.roi();
     std::vector<float> rgb(size_t(roi.width()) * size_t(roi.height()) * 3);
-    EXPECT_TRUE(image.get_pixels(OIIO::ROI(roi.xbegin, roi.xend, roi.ybegin, roi.yend, 0,
-                                           1, 0, 3),
-                                 OIIO::TypeDesc::FLOAT, rgb.data()))
+    EXPECT_TRUE(image.get_pixels(
+        OIIO::ROI(roi.xbegin, roi.xend, roi.ybegin, roi.yend, 0, 1, 0, 3),
+        OIIO::TypeDesc::FLOAT, rgb.data()))
         << path;
     return rgb;
 }
@@ -183,7 +183,8 @@ TEST(RunAdaptive, TargetErrorIsReachedAgainstAReference) {
     EXPECT_LE(std::sqrt(relmse), 1.2 * options.target_error);
     // Far fewer rays than the cap everywhere: the noisy pixels got more than the rest.
     EXPECT_LT(result->rays, uint64_t(24 * 24) * 1024);
-    for (const char* f : {"pass1.exr", "final.exr", "final.deep.exr", "maps.exr", "spp.exr"})
+    for (const char* f :
+         {"pass1.exr", "final.exr", "final.deep.exr", "maps.exr", "spp.exr"})
         EXPECT_TRUE(fs::exists(dir / f)) << f;
 }
 

@@ -327,8 +327,10 @@ TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
          "--paper runs the paper's workflow as it is: give it without --criterion, "
          "--delta, --blend, --spp, --budget, --passes, --target-error and --min-spp"},
         {"--criterion '2*sigma3+CBB'",
-         "--criterion: unknown map 'CBB' (did you mean CB?); the maps: R, G, B, spp, H.R, "
-         "H.G, H.B, Q.R, Q.G, Q.B, Q, C.R, C.G, C.B, C, CB.R, CB.G, CB.B, CB, Hg, Qg, Cg, "
+         "--criterion: unknown map 'CBB' (did you mean CB?); the maps: R, G, B, spp, "
+         "H.R, "
+         "H.G, H.B, Q.R, Q.G, Q.B, Q, C.R, C.G, C.B, C, CB.R, CB.G, CB.B, CB, Hg, Qg, "
+         "Cg, "
          "CgB, CgL, mitchell.R, mitchell.G, mitchell.B, mitchell, p, pd, blend, var, "
          "sigma, sigma3, halfbuf, relerr"},
     };

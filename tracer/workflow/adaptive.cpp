@@ -200,7 +200,8 @@ Status drop_consumed(const Run& run, const std::string& deep) {
 bool out_of_time(const Run& run, uint64_t rays, const PassReport& previous) {
     if (!(run.options.time_limit > 0))
         return false;
-    const double per_ray = previous.traced ? previous.seconds / double(previous.traced) : 0;
+    const double per_ray =
+        previous.traced ? previous.seconds / double(previous.traced) : 0;
     return seconds_since(run.start) + double(rays) * per_ray > run.options.time_limit;
 }
 
