@@ -205,8 +205,9 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
        << "## pixent-render's default\n\n"
        << "**The rule** (`choose_default` in tests/bench/quality/study.cpp): of the "
           "candidate criteria and the paper's blend, each over 2, 3 and 5 passes, the "
-          "one whose *worst* MSE efficiency over the scenes is highest; a tie within 1% "
-          "goes to the higher mean.\n\n"
+          "one whose *worst* MSE efficiency over the scenes is highest; worst cases "
+          "within 2% are a tie, won by the fewer passes (each pass costs a measuring "
+          "step and a deep file's round trip), then by the higher mean.\n\n"
        << "**The choice:** `" << study_criteria()[size_t(choice.criterion)].map.name()
        << "` over " << choice.passes << " passes: worst " << num(choice.worst, 3)
        << " (on `" << choice.worst_scene << "`), mean " << num(choice.mean, 3) << ".\n\n";

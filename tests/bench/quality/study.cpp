@@ -576,6 +576,9 @@ const Summary* find_summary(const std::vector<Summary>& list, int criterion, int
 
 DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
                              const std::vector<std::vector<Summary>>& summaries) {
+    // Worst cases within 2% of each other are a tie: each pass costs a measuring step
+    // and a deep file's round trip, so the fewer passes win it, then the higher mean.
+    constexpr double kTie = 1.02;
     DefaultChoice choice;
     choice.worst = -1;
     const auto& criteria = study_criteria();
@@ -601,8 +604,10 @@ DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
             }
             if (!everywhere)
                 continue;
-            const bool better = worst > choice.worst * 1.01 ||
-                                (worst > choice.worst * 0.99 && mean > choice.mean);
+            const bool better = worst > choice.worst * kTie ||
+                                (worst >= choice.worst / kTie &&
+                                 (passes < choice.passes ||
+                                  (passes == choice.passes && mean > choice.mean)));
             if (better)
                 choice = {int(c), passes, worst, mean, worst_scene};
         }

@@ -22,7 +22,9 @@ struct StudyOptions {
     uint32_t reference_spp = 4096;
     uint32_t reference_seed = 7919; // differs from every run's seed
     std::vector<uint32_t> seeds{1, 2, 3};
-    std::vector<uint32_t> uniform_spp{8, 16, 24, 32, 48, 64, 96, 128};
+    // Up to 16 times the adaptive runs' 32, so that their efficiency is read off the
+    // curve rather than extrapolated beyond it.
+    std::vector<uint32_t> uniform_spp{8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512};
     uint32_t first_spp = 8;
     double budget = 24;
     uint32_t max_spp = 1024;
@@ -147,7 +149,8 @@ const Summary* find_summary(const std::vector<Summary>& list, int criterion, int
 
 // The rule that picks pixent-render's default (docs/quality.md): of the candidate
 // criteria and pass counts run on every scene, the one of highest worst-case MSE
-// efficiency over the scenes; a tie (within 1%) goes to the higher mean.
+// efficiency over the scenes; worst cases within 2% are a tie, which the fewer passes
+// win, then the higher mean.
 struct DefaultChoice {
     int criterion = -1, passes = 2;
     double worst = 0, mean = 0;
