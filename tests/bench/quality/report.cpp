@@ -139,6 +139,29 @@ void write_targets(std::ostringstream& md, const std::vector<SceneStudy>& studie
        << met(worst_vs_peer >= 0.9) << ".\n\n";
 }
 
+// Halting on noise against uniform sampling, every scene.
+void write_halting(std::ostringstream& md, const std::vector<SceneStudy>& studies) {
+    md << "### Halting on noise\n\n`pixent-render --target-error E` in memory "
+          "(allocate_to_error on the `relerr` map, every pass measuring every ray), "
+          "seed-averaged: the rays it spent, the relative error it reached (√relMSE "
+          "against the reference), and the uniform rays that reach the same.\n\n"
+          "| scene | E | passes | rays/pixel | √relMSE reached | uniform rays/pixel for "
+          "it | uniform / adaptive |\n|---|---|---|---|---|---|---|\n";
+    int fewer = 0, all = 0;
+    for (const SceneStudy& s : studies)
+        for (const TargetSummary& t : summarise_targets(s)) {
+            ++all;
+            fewer += t.ratio() > 1;
+            md << "| " << s.name << " | " << num(t.target, 3) << " | " << num(t.passes, 3)
+               << " | " << num(t.rays_per_pixel, 4) << " | " << num(t.relative_error, 3)
+               << " | " << num(t.uniform_rays_per_pixel, 4)
+               << (t.extrapolated ? " extrap." : "") << " | " << num(t.ratio(), 3)
+               << " |\n";
+        }
+    md << "\nFewer rays than uniform sampling for the same relative error on " << fewer
+       << " of " << all << ": " << met(fewer == all) << ".\n\n";
+}
+
 } // namespace
 
 std::string machine_description() {
@@ -238,6 +261,7 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
     }
     md << "\n";
     write_targets(md, studies, summaries, choice);
+    write_halting(md, studies);
 
     // Every candidate over the scenes
     md << "### Every candidate, MSE efficiency by scene\n\n| criterion | passes |";
@@ -368,7 +392,7 @@ Status write_readme_section(const std::string& path,
        << "×" << o.height << ", " << o.seeds.size()
        << " seeds, the uniform ray count of the same seed-averaged MSE / " << rays
        << "), from `cmake --build build --target bench-quality` ("
-       << "[tests/bench/RESULTS.md](" << ctx.readme_figures_link << "/../RESULTS.md)).\n";
+       << "[tests/bench/RESULTS.md](../tests/bench/RESULTS.md), for docs/quality.md).\n";
     return write_text(path, md.str());
 }
 

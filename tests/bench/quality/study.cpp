@@ -220,6 +220,32 @@ Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> fir
     return run;
 }
 
+// pixent-render --target-error in memory: each pass measures every ray so far and
+// gives each pixel above the target what it lacks (allocate_to_error), until none is.
+// `counts` receives the rays of every pixel at the end.
+Expected<SceneStudy::TargetRun>
+refine_to_error(RayBank& bank, std::span<const uint32_t> first_counts, double target,
+                const StudyOptions& options, std::vector<uint32_t>& counts) {
+    constexpr int kMostPasses = 32;
+    counts.assign(first_counts.begin(), first_counts.end());
+    SceneStudy::TargetRun run;
+    run.target = target;
+    run.passes = 1;
+    for (int j = 1; j < kMostPasses; ++j) {
+        const std::vector<float> relerr = channel_of(
+            all_maps(bank, counts, maps_option_sets()[0]), int(MapChannel::relerr));
+        ErrorAllocation next = allocate_to_error(relerr, counts, target, options.max_spp);
+        if (next.shares.given == 0)
+            break;
+        if (auto traced = bank.extend(next.shares.target); !traced)
+            return Error{traced.error()};
+        counts = std::move(next.shares.target);
+        ++run.passes;
+    }
+    run.rays = std::accumulate(counts.begin(), counts.end(), uint64_t(0));
+    return run;
+}
+
 // pixent-render's default run: run_adaptive with AdaptiveOptions' own criterion,
 // passes and maps options, every file it writes, timed from the call to its return.
 Expected<SceneStudy::Workflow>
@@ -489,6 +515,16 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
             first_maps.seconds.push_back(seconds_since(t0));
         }
 
+        for (double target : options.target_errors) {
+            std::vector<uint32_t> counts;
+            auto run = refine_to_error(shared, first_counts, target, options, counts);
+            if (!run)
+                return Error{run.error()};
+            run->seed = seed;
+            run->error = metrics(shared.image(counts));
+            study.target_runs.push_back(*run);
+        }
+
         log(scene.name + ": seed " + std::to_string(seed) + ", " +
             std::to_string(criteria.size()) + " criteria");
         // The first seed's runs trace their own rays and are timed; the others share one
@@ -565,6 +601,40 @@ Status run_workflow_check(SceneStudy& study, const StudyOptions& options) {
     study.workflow.time_gain =
         inverse_log_log(seconds, rmse, study.workflow.rmse) / study.workflow.total;
     return {};
+}
+
+std::vector<TargetSummary> summarise_targets(const SceneStudy& study) {
+    // The uniform curve of the seed-averaged relMSE, as its root.
+    std::map<uint32_t, std::pair<double, int>> uniform;
+    for (const RunResult& r : study.uniform) {
+        uniform[r.spp].first += r.error.relmse[kAll];
+        ++uniform[r.spp].second;
+    }
+    std::vector<double> spp, relerr;
+    for (const auto& [n, sum] : uniform) {
+        spp.push_back(n);
+        relerr.push_back(std::sqrt(sum.first / sum.second));
+    }
+    std::map<double, std::vector<const SceneStudy::TargetRun*>> by;
+    for (const SceneStudy::TargetRun& r : study.target_runs)
+        by[r.target].push_back(&r);
+    std::vector<TargetSummary> out;
+    const double P = double(study.width) * double(study.height);
+    for (const auto& [target, runs] : by) {
+        TargetSummary s;
+        s.target = target;
+        double relmse = 0;
+        for (const SceneStudy::TargetRun* r : runs) {
+            s.rays_per_pixel += double(r->rays) / P / double(runs.size());
+            s.passes += double(r->passes) / double(runs.size());
+            relmse += r->error.relmse[kAll] / double(runs.size());
+        }
+        s.relative_error = std::sqrt(relmse);
+        s.uniform_rays_per_pixel =
+            inverse_log_log(spp, relerr, s.relative_error, &s.extrapolated);
+        out.push_back(s);
+    }
+    return out;
 }
 
 const Summary* find_summary(const std::vector<Summary>& list, int criterion, int passes) {

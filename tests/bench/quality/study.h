@@ -33,6 +33,8 @@ struct StudyOptions {
     std::string version; // PROJECT_VERSION; with the tracer fingerprint and the scene it
                          // keys the cache
     bool references_only = false; // trace and cache the references, run nothing
+    // pixent-render --target-error's halting, in memory, to each of these errors.
+    std::vector<double> target_errors{0.1};
     std::function<void(const std::string&)> log;
 };
 
@@ -109,6 +111,15 @@ struct SceneStudy {
         std::vector<uint32_t> counts;
     };
     std::map<std::pair<int, int>, Picture> pictures;
+    // Halting on noise (allocate_to_error over the relerr map), per target and seed.
+    struct TargetRun {
+        double target = 0;
+        uint32_t seed = 0;
+        int passes = 0;
+        uint64_t rays = 0;
+        ErrorMetrics error;
+    };
+    std::vector<TargetRun> target_runs;
     std::vector<float> reference, uniform32;
     // The images of the figures, set once the default is chosen (set_figure_runs).
     std::vector<float> oracle, default_image, best_image;
@@ -145,6 +156,18 @@ struct Summary {
     double oracle_overlap = 0;
 };
 std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& options);
+
+// Halting on noise against uniform sampling: the seed-averaged rays and relMSE of the
+// runs to one target, and the uniform rays that reach that relMSE.
+struct TargetSummary {
+    double target = 0;
+    double rays_per_pixel = 0, relative_error = 0; // √ of the seed-averaged relMSE
+    double passes = 0;
+    double uniform_rays_per_pixel = 0; // of the same relMSE, on the uniform curve
+    bool extrapolated = false;
+    double ratio() const { return uniform_rays_per_pixel / rays_per_pixel; }
+};
+std::vector<TargetSummary> summarise_targets(const SceneStudy& study);
 const Summary* find_summary(const std::vector<Summary>& list, int criterion, int passes);
 
 // The rule that picks pixent-render's default (docs/quality.md): of the candidate
