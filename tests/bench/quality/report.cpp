@@ -1,7 +1,5 @@
 #include "tests/bench/quality/report.h"
 
-#include "tracer/workflow/adaptive.h"
-
 #include <OpenImageIO/strutil.h>
 
 #include <algorithm>
@@ -234,15 +232,8 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
        << "**The choice:** `" << study_criteria()[size_t(choice.criterion)].map.name()
        << "` over " << choice.passes << " passes: worst " << num(choice.worst, 3)
        << " (on `" << choice.worst_scene << "`), mean " << num(choice.mean, 3) << ".\n\n";
-    const AdaptiveOptions product;
-    const bool matches = product.criterion.name() ==
-                             study_criteria()[size_t(choice.criterion)].map.name() &&
-                         product.passes == choice.passes;
-    md << "pixent-render's built-in default is `" << product.criterion.name() << "` over "
-       << product.passes << " passes: "
-       << (matches ? "the study's choice." : "**not** the study's choice: change it.")
-       << "\n\n";
-
+    md << "pixent-render's built-in default (`AdaptiveOptions`) must be this choice: the "
+          "test `Quality.TheDefaultIsTheStudysChoice` reads it here.\n\n";
     // The summary table: the default, the paper, the peer and the oracle
     md << "| scene | default | the paper (blend, 2 passes) | halfbuf (Cycles) | best "
           "criterion | oracle | default, equal time (`pixent-render`) |\n"
@@ -392,7 +383,7 @@ Status write_readme_section(const std::string& path,
        << "×" << o.height << ", " << o.seeds.size()
        << " seeds, the uniform ray count of the same seed-averaged MSE / " << rays
        << "), from `cmake --build build --target bench-quality` ("
-       << "[tests/bench/RESULTS.md](../tests/bench/RESULTS.md), for docs/quality.md).\n";
+       << "[tests/bench/RESULTS.md](../tests/bench/RESULTS.md)).\n";
     return write_text(path, md.str());
 }
 

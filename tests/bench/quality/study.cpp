@@ -246,11 +246,12 @@ refine_to_error(RayBank& bank, std::span<const uint32_t> first_counts, double ta
     return run;
 }
 
-// pixent-render's default run: run_adaptive with AdaptiveOptions' own criterion,
-// passes and maps options, every file it writes, timed from the call to its return.
+// The chosen default as pixent-render runs it: run_adaptive with the criterion, the
+// passes and the maps options of `choice`, every file it writes, timed from the call to
+// its return.
 Expected<SceneStudy::Workflow>
 run_default_workflow(const std::string& scene_path, const StudyOptions& options,
-                     uint32_t seed,
+                     uint32_t seed, const DefaultChoice& choice,
                      const std::function<double(const std::vector<float>&)>& rmse) {
     SceneStudy::Workflow w;
     std::error_code ec;
@@ -265,11 +266,15 @@ run_default_workflow(const std::string& scene_path, const StudyOptions& options,
     auto tracer = Tracer::create(settings);
     if (!tracer)
         return Error{tracer.error()};
+    const StudyCriterion& c = study_criteria()[size_t(choice.criterion)];
     AdaptiveOptions adaptive;
     adaptive.out_dir = dir.string();
     adaptive.spp = options.first_spp;
     adaptive.budget = options.budget;
     adaptive.max_spp = options.max_spp;
+    adaptive.criterion = c.map;
+    adaptive.passes = choice.passes;
+    adaptive.maps = maps_option_sets()[size_t(c.option_set)];
     w.criterion = adaptive.criterion.name();
     w.passes = adaptive.passes;
     const auto t0 = Clock::now();
@@ -292,20 +297,6 @@ run_default_workflow(const std::string& scene_path, const StudyOptions& options,
     w.rmse = rmse(rgb);
     fs::remove_all(dir, ec);
     return w;
-}
-
-// The study's criterion that AdaptiveOptions' default is, or -1.
-int product_default_criterion() {
-    const AdaptiveOptions defaults;
-    const auto& list = study_criteria();
-    for (size_t i = 0; i < list.size(); ++i) {
-        const MapsOptions& m = maps_option_sets()[size_t(list[i].option_set)];
-        if (list[i].kind != StudyCriterion::Oracle &&
-            list[i].map.name() == defaults.criterion.name() &&
-            m.delta == defaults.maps.delta && blend_name(m) == blend_name(defaults.maps))
-            return int(i);
-    }
-    return -1;
 }
 
 } // namespace
@@ -573,17 +564,18 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
     return study;
 }
 
-Status run_workflow_check(SceneStudy& study, const StudyOptions& options) {
+Status run_workflow_check(SceneStudy& study, const StudyOptions& options,
+                          const DefaultChoice& choice) {
     auto metrics = [&](const std::vector<float>& image) {
         return measure(image, study.reference, study.width, study.height, study.critical);
     };
     auto workflow = run_default_workflow(
-        study.path, options, options.seeds.front(),
+        study.path, options, options.seeds.front(), choice,
         [&](const std::vector<float>& i) { return metrics(i).rmse[kAll]; });
     if (!workflow)
         return Error{workflow.error()};
     study.workflow = *workflow;
-    const int c = product_default_criterion();
+    const int c = choice.criterion;
     const auto in_memory = study.pictures.find({c, study.workflow.passes});
     if (in_memory != study.pictures.end())
         study.workflow.rmse_in_memory = metrics(in_memory->second.image).rmse[kAll];
@@ -646,41 +638,44 @@ const Summary* find_summary(const std::vector<Summary>& list, int criterion, int
 
 DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
                              const std::vector<std::vector<Summary>>& summaries) {
-    // Worst cases within 2% of each other are a tie: each pass costs a measuring step
-    // and a deep file's round trip, so the fewer passes win it, then the higher mean.
-    constexpr double kTie = 1.02;
-    DefaultChoice choice;
-    choice.worst = -1;
+    // Every candidate run on every scene, with its worst case and its mean
+    std::vector<DefaultChoice> all;
     const auto& criteria = study_criteria();
     for (size_t c = 0; c < criteria.size(); ++c) {
         if (criteria[c].kind != StudyCriterion::Candidate &&
             criteria[c].kind != StudyCriterion::Paper)
             continue;
         for (int passes : kStudyPasses) {
-            double worst = INFINITY, mean = 0;
-            std::string worst_scene;
+            DefaultChoice x{int(c), passes, INFINITY, 0, ""};
             bool everywhere = true;
-            for (size_t i = 0; i < summaries.size(); ++i) {
-                const Summary* x = find_summary(summaries[i], int(c), passes);
-                if (!x) {
-                    everywhere = false;
+            for (size_t i = 0; i < summaries.size() && everywhere; ++i) {
+                const Summary* s = find_summary(summaries[i], int(c), passes);
+                everywhere = s != nullptr;
+                if (!s)
                     break;
-                }
-                mean += x->efficiency / double(summaries.size());
-                if (x->efficiency < worst) {
-                    worst = x->efficiency;
-                    worst_scene = studies[i].name;
+                x.mean += s->efficiency / double(summaries.size());
+                if (s->efficiency < x.worst) {
+                    x.worst = s->efficiency;
+                    x.worst_scene = studies[i].name;
                 }
             }
-            if (!everywhere)
-                continue;
-            const bool better = worst > choice.worst * kTie ||
-                                (worst >= choice.worst / kTie &&
-                                 (passes < choice.passes ||
-                                  (passes == choice.passes && mean > choice.mean)));
-            if (better)
-                choice = {int(c), passes, worst, mean, worst_scene};
+            if (everywhere)
+                all.push_back(x);
         }
+    }
+    // The highest worst case; within 2% of it, a tie: each pass costs a measuring step
+    // and a deep file's round trip, so the fewer passes win it, then the higher mean
+    constexpr double kTie = 1.02;
+    double best = 0;
+    for (const DefaultChoice& x : all)
+        best = std::max(best, x.worst);
+    DefaultChoice choice;
+    for (const DefaultChoice& x : all) {
+        if (x.worst * kTie < best)
+            continue;
+        if (choice.criterion < 0 || x.passes < choice.passes ||
+            (x.passes == choice.passes && x.mean > choice.mean))
+            choice = x;
     }
     return choice;
 }

@@ -130,9 +130,11 @@ struct SceneStudy {
 
 Expected<SceneStudy> run_scene_study(const std::string& scene_path,
                                      const StudyOptions& options);
-// Times pixent-render's default (AdaptiveOptions' own, as the program runs with no
-// criterion option) on the first seed, and compares it with the in-memory run.
-Status run_workflow_check(SceneStudy& study, const StudyOptions& options);
+struct DefaultChoice;
+// Times the chosen default as pixent-render runs it (run_adaptive, every file) on the
+// first seed, and compares it with the in-memory run.
+Status run_workflow_check(SceneStudy& study, const StudyOptions& options,
+                          const DefaultChoice& choice);
 
 // The study's derived figures for one criterion and pass count over the seeds.
 struct Summary {

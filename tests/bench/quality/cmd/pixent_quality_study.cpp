@@ -145,7 +145,7 @@ int main(int argc, const char** argv) {
         if (!quiet)
             std::fprintf(stderr, "%s: [%6.0f s] %s: pixent-render's default, timed\n",
                          kProgram, elapsed(), study.name.c_str());
-        if (auto s = pixent::study::run_workflow_check(study, options); !s)
+        if (auto s = pixent::study::run_workflow_check(study, options, choice); !s)
             return pixent::cli::fail(kProgram, s.error());
         pixent::study::set_figure_runs(study, choice);
         const std::string full = (fs::path(out) / "figures-full" / study.name).string();
