@@ -70,7 +70,7 @@ target_include_directories(pixent_draco INTERFACE
 target_link_libraries(pixent_tracer PRIVATE pixent_draco nlohmann_json::nlohmann_json
     meshoptimizer::meshoptimizer)
 
-add_executable(pixent-trace cmd/pixent_trace.cpp)
+add_executable(pixent-trace cmd/pixent_trace.cpp cmd/trace_options.cpp)
 target_link_libraries(pixent-trace PRIVATE pixent_tracer pixent_zlib)
 target_compile_definitions(pixent-trace PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 install(TARGETS pixent-trace RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -80,7 +80,7 @@ target_compile_definitions(pixent_tracer PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # The adaptive workflow: the tracer, the processor and its heat maps
 add_subdirectory(workflow)
-add_executable(pixent-render cmd/pixent_render.cpp)
+add_executable(pixent-render cmd/pixent_render.cpp cmd/trace_options.cpp)
 target_link_libraries(pixent-render PRIVATE pixent_workflow pixent_zlib)
 target_compile_definitions(pixent-render PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 install(TARGETS pixent-render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

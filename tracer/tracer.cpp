@@ -11,6 +11,8 @@
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 
 namespace fs = std::filesystem;
@@ -21,6 +23,11 @@ namespace {
 
 constexpr uint32_t kDefaultSeed = 0;
 constexpr int kDefaultMaxDepth = 5;
+// A scene without lights is warned of when its emitters cover less of the view than
+// this and the light they give the view has a mean luminance below kDarkLuminance
+// (docs/renderer.md).
+constexpr double kSmallEmitterCoverage = 0.01;
+constexpr double kDarkLuminance = 0.01;
 
 template <typename Attribute>
 const Attribute* find(const Imf::Header& header, const char* name) {
@@ -39,6 +46,42 @@ std::string camera_identity(const Scene& scene, const Camera& camera,
     if (!spec.empty())
         return spec;
     return scene.cameras.empty() ? "default" : "0";
+}
+
+// What a probe of the view sees: one ray through each pixel of a grid of up to
+// kProbeGrid x kProbeGrid over the image, traced as the pass would trace it
+// (docs/renderer.md, "Scenes lit by small emitters").
+constexpr int kProbeGrid = 64;
+
+struct ViewProbe {
+    double emitters = 0;  // share of the rays whose first hit emits
+    double reflected = 0; // the rays' mean luminance, less the emission seen directly
+};
+
+ViewProbe probe_view(const RenderScene& scene, const Camera& camera,
+                     const RenderOptions& options) {
+    const ViewCamera view(camera, options.width, options.height);
+    IntegratorOptions emitted = options.integrator;
+    emitted.max_depth = 0;
+    const int nx = std::min(options.width, kProbeGrid);
+    const int ny = std::min(options.height, kProbeGrid);
+    RayCounts counts;
+    ViewProbe probe;
+    for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+            const int x = int((int64_t(2 * i + 1) * options.width) / (2 * nx));
+            const int y = int((int64_t(2 * j + 1) * options.height) / (2 * ny));
+            const RaySample seen = trace_ray(scene, view, emitted, x, y, 0, counts);
+            if (seen.radiance.x > 0 || seen.radiance.y > 0 || seen.radiance.z > 0)
+                probe.emitters += 1;
+            const RaySample ray =
+                trace_ray(scene, view, options.integrator, x, y, 0, counts);
+            probe.reflected +=
+                double(kLuminanceWeights.dot(ray.radiance - seen.radiance));
+        }
+    probe.emitters /= double(nx * ny);
+    probe.reflected /= double(nx * ny);
+    return probe;
 }
 
 } // namespace
@@ -181,6 +224,20 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     t->m_settings.max_depth = o.integrator.max_depth;
     t->m_settings.seed = o.integrator.seed;
     t->m_settings.background = o.integrator.background;
+
+    // Warn of a scene lit only by emitters that cover a tiny part of the view
+    if (!settings.background && t->m_scene.lights.empty() &&
+        t->m_render_scene->emissive_triangles() > 0) {
+        const ViewProbe probe = probe_view(*t->m_render_scene, t->m_camera, o);
+        if (probe.emitters < kSmallEmitterCoverage && probe.reflected < kDarkLuminance) {
+            char share[32];
+            std::snprintf(share, sizeof share, "%.2g%%", 100 * probe.emitters);
+            t->m_warnings.push_back(
+                settings.scene + ": lit only by emitters that cover " + share +
+                " of the view, and it renders dark; give --background R,G,B (e.g. "
+                "1,1,1) to light it");
+        }
+    }
     return t;
 }
 

@@ -19,3 +19,14 @@ add_test(NAME workflow.ReferenceOutputs
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reference_outputs.sh
                  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PIXENT_BUILD_PLUGIN_DIR}
                  ${CMAKE_CURRENT_SOURCE_DIR}/reference_outputs.txt)
+
+# The option set pixent-trace and pixent-render share, run as a user runs them
+add_executable(trace_options_test trace_options_test.cpp)
+target_link_libraries(trace_options_test PRIVATE pixent_test_support OpenEXR::OpenEXR
+                                                 GTest::gtest_main)
+target_compile_definitions(trace_options_test PRIVATE
+    PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+    PIXENT_TRACE="$<TARGET_FILE:pixent-trace>"
+    PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
+add_dependencies(trace_options_test pixent-trace pixent-render)
+gtest_discover_tests(trace_options_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

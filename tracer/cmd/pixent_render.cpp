@@ -3,10 +3,10 @@
 // the extra rays where the chosen contrast map says they matter.
 
 #include "sampler/core/cli.h"
-#include "sampler/core/memory_limit.h"
 #include "sampler/format/maps_file.h"
 #include "sampler/format/openexr_threads.h"
 #include "sampler/maps.h"
+#include "tracer/cmd/trace_options.h"
 #include "tracer/tracer.h"
 #include "tracer/workflow/adaptive.h"
 
@@ -49,8 +49,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 // The command line as given.
 struct Command {
     std::string out_dir, criterion_name = "blend", blend_text, keep_deep = "all";
-    pixent::cli::OptionText spp, budget, delta, passes, max_spp, width, height, seed,
-        max_memory;
+    pixent::cli::OptionText spp, budget, delta, passes, max_spp;
+    pixent::cli::TraceOptionText trace; // docs/file-formats.md section 1
     bool force = false;
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
@@ -83,18 +83,10 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
         .help("Passes in all, an integer K >= 2 (2)");
     text_option(ap, "--max-spp %s:N", c.max_spp)
         .help("No pixel above N rays, a positive integer (1024)");
-    text_option(ap, "--width %s:W", c.width).help("Image width (512)");
-    text_option(ap, "--height %s:H", c.height)
-        .help("Image height (from the camera's aspect)");
-    text_option(ap, "--seed %s:S", c.seed)
-        .help("Seed of the sample sequence, a non-negative integer (0)");
-    text_option(ap, "--max-memory %s:BYTES", c.max_memory)
-        .help(
-            "Refuse a scene or file needing more (K/M/G suffix; default half of physical "
-            "memory)");
     ap.arg("--keep-deep %s:WHICH", &c.keep_deep)
         .help("Deep files kept: all, pass1 or none (all)");
     ap.arg("--force", &c.force).help("Replace the results of an earlier run in DIR");
+    pixent::cli::declare_trace_options(ap, c.trace);
     pixent::cli::add_common_options(ap, c.common);
 }
 
@@ -108,22 +100,18 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
         return parse_number(flag, text, 0, 1);
     };
     const auto passes = [](auto flag, auto text) { return parse_int(flag, text, 2); };
-    uint32_t seed = 0;
+    pixent::cli::TraceOptionValues values;
     pixent::Status s;
     if (!(s = read_option("--spp", c.spp, parse_positive_int, options.spp)) ||
         !(s = read_option("--budget", c.budget, budget, options.budget)) ||
         !(s = read_option("--delta", c.delta, delta, options.maps.delta)) ||
         !(s = read_option("--passes", c.passes, passes, options.passes)) ||
         !(s = read_option("--max-spp", c.max_spp, parse_positive_int, options.max_spp)) ||
-        !(s = read_option("--width", c.width, parse_positive_int, settings.width)) ||
-        !(s = read_option("--height", c.height, parse_positive_int, settings.height)) ||
-        !(s = read_option("--seed", c.seed, parse_non_negative_int, seed)) ||
-        !(s = read_option("--max-memory", c.max_memory, parse_size,
-                          options.maps.max_memory)))
+        !(s = check_trace_options(c.trace, values)))
         return usage_error(s.error());
-    if (c.seed)
-        settings.seed = seed;
-    settings.max_memory = options.maps.max_memory;
+    settings = values.settings;
+    options.compression = values.compression;
+    options.maps.max_memory = settings.max_memory;
     return std::nullopt;
 }
 
@@ -135,7 +123,6 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         return usage_error("no output folder: give -o DIR");
     if (c.positional.size() > 1)
         return usage_error("one scene at a time");
-    options.maps.max_memory = pixent::default_max_memory();
     if (auto failed = check_numbers(c, options, settings))
         return failed;
     if (auto s = pixent::parse_maps_options("", c.blend_text, "", options.maps); !s)

@@ -2,18 +2,16 @@
 // image and, optionally, the deep file of every ray. With a sample-count map it is
 // the second pass: each pixel gets the map's count, continuing a deep file's rays.
 #include "sampler/core/cli.h"
-#include "sampler/core/memory_limit.h"
 #include "sampler/core/output_file.h"
 #include "sampler/format/openexr_threads.h"
+#include "tracer/cmd/trace_options.h"
 #include "tracer/tracer.h"
 
 #include <OpenImageIO/argparse.h>
 
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
-#include <sstream>
 
 namespace fs = std::filesystem;
 
@@ -25,22 +23,11 @@ int usage_error(const std::string& what) {
     return pixent::cli::usage_error(kProg, what);
 }
 
-bool parse_rgb(const std::string& text, Imath::V3f& rgb) {
-    std::istringstream in(text);
-    char c1 = 0, c2 = 0;
-    if (!(in >> rgb.x >> c1 >> rgb.y >> c2 >> rgb.z) || c1 != ',' || c2 != ',')
-        return false;
-    in >> std::ws;
-    return in.eof() && std::isfinite(rgb.x) && std::isfinite(rgb.y) &&
-           std::isfinite(rgb.z) && rgb.x >= 0 && rgb.y >= 0 && rgb.z >= 0;
-}
-
 // The command line as given.
 struct CommandLine {
-    std::string output, deep_path, camera_spec, background_text, spp_map_path,
-        resume_path, compression_text = "zips";
-    pixent::cli::OptionText spp, seed, width, height, max_depth, max_memory;
-    bool no_specular = false;
+    std::string output, deep_path, spp_map_path, resume_path;
+    pixent::cli::OptionText spp;
+    pixent::cli::TraceOptionText trace; // docs/file-formats.md section 1
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
 };
@@ -79,73 +66,25 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
         .help("Keep this deep file's rays and trace only the missing ones (needs "
               "--spp-map); "
               "resolution, seed and camera default to the file's");
-    pixent::cli::text_option(ap, "--seed %s:S", c.seed)
-        .help("Seed of the sample sequence, a non-negative integer (default 0)");
-    pixent::cli::text_option(ap, "--width %s:W", c.width)
-        .help("Image width (default 512, or from --height and the aspect ratio)");
-    pixent::cli::text_option(ap, "--height %s:H", c.height)
-        .help(
-            "Image height (default from the width and the camera's aspect ratio, 1 when "
-            "the camera gives none)");
-    ap.arg("--camera %s:N|NAME", &c.camera_spec)
-        .help(
-            "glTF camera by index or name (default the first; a framing camera if none)");
-    pixent::cli::text_option(ap, "--max-depth %s:D", c.max_depth)
-        .help("Bounces: 0 = emitted light only, 1 = direct lighting (default 5)");
-    ap.arg("--background %s:R,G,B", &c.background_text)
-        .help("Radiance of escaping rays (default 0,0,0, or 1,1,1 when the scene has no "
-              "lights or emitters)");
-    ap.arg("--no-specular", &c.no_specular)
-        .help("Leave out the GGX lobes, reflection and transmission (Lambert only)");
-    ap.arg("--deep-compression %s:C", &c.compression_text)
-        .help("none, rle or zips (default zips)");
-    pixent::cli::text_option(ap, "--max-memory %s:BYTES", c.max_memory)
-        .help(
-            "Refuse a scene, image or deep file needing more (K/M/G suffix; default half "
-            "of physical memory)");
+    pixent::cli::declare_trace_options(ap, c.trace);
     pixent::cli::add_common_options(ap, c.common);
 }
 
-// The numbers of the command line; an exit status where one is wrong.
+// The numbers and the shared options of the command line; an exit status where one is
+// wrong.
 std::optional<int> check_numbers(const CommandLine& c, pixent::TraceRun& run) {
-    using namespace pixent::cli;
-    using pixent::Status;
-    pixent::TraceSettings& settings = run.settings;
-    settings.max_memory = pixent::default_max_memory();
-    uint32_t seed = 0;
-    int max_depth = 0;
-    Status s;
-    if (!(s = read_option("--spp", c.spp, parse_positive_int, run.pass.spp)) ||
-        !(s = read_option("--width", c.width, parse_positive_int, settings.width)) ||
-        !(s = read_option("--height", c.height, parse_positive_int, settings.height)) ||
-        !(s = read_option("--seed", c.seed, parse_non_negative_int, seed)) ||
-        !(s = read_option("--max-depth", c.max_depth, parse_non_negative_int,
-                          max_depth)) ||
-        !(s = read_option("--max-memory", c.max_memory, parse_size, settings.max_memory)))
+    pixent::cli::TraceOptionValues values;
+    pixent::Status s;
+    if (!(s = pixent::cli::read_option("--spp", c.spp, pixent::cli::parse_positive_int,
+                                       run.pass.spp)) ||
+        !(s = pixent::cli::check_trace_options(c.trace, values)))
         return usage_error(s.error());
-    if (c.seed)
-        settings.seed = seed;
-    if (c.max_depth)
-        settings.max_depth = max_depth;
-    return std::nullopt;
-}
-
-// The scene's settings from the command line; an exit status where it is wrong.
-std::optional<int> check_settings(const CommandLine& c, pixent::TraceSettings& settings) {
-    settings.camera = c.camera_spec;
-    settings.specular = !c.no_specular;
-    if (!c.background_text.empty()) {
-        Imath::V3f background(0.0f);
-        if (!parse_rgb(c.background_text, background))
-            return usage_error(
-                "--background takes three non-negative numbers r,g,b, not '" +
-                c.background_text + "'");
-        settings.background = background;
-    }
-    settings.scene = c.positional.empty() && c.resume_path.empty()
-                         ? pixent::default_scene()
-                     : c.positional.empty() ? std::string()
-                                            : c.positional.front();
+    run.settings = values.settings;
+    run.pass.compression = values.compression;
+    run.settings.scene = c.positional.empty() && c.resume_path.empty()
+                             ? pixent::default_scene()
+                         : c.positional.empty() ? std::string()
+                                                : c.positional.front();
     return std::nullopt;
 }
 
@@ -161,12 +100,6 @@ std::optional<int> check_options(const CommandLine& c, pixent::TraceRun& run) {
         return usage_error(
             "--resume needs --spp-map: the map says how many rays each pixel "
             "should have");
-    const auto compression = pixent::parse_deep_compression(c.compression_text);
-    if (!compression)
-        return usage_error("--deep-compression must be none, rle or zips, not '" +
-                           c.compression_text + "'");
-    if (auto failed = check_settings(c, run.settings))
-        return failed;
 
     // No output may overwrite an input.
     std::vector<std::string> inputs{run.settings.scene, c.spp_map_path, c.resume_path};
@@ -191,7 +124,6 @@ std::optional<int> check_options(const CommandLine& c, pixent::TraceRun& run) {
     run.pass.resume = c.resume_path;
     run.pass.image = c.output;
     run.pass.deep = c.deep_path;
-    run.pass.compression = *compression;
     return std::nullopt;
 }
 

@@ -148,6 +148,7 @@ Tracer::Pass uniform_pass(const Run& run) {
     pass.spp = run.options.spp;
     pass.image = run.path("pass1.exr");
     pass.deep = run.path("pass1.deep.exr");
+    pass.compression = run.options.compression;
     pass.stop = run.stop;
     return pass;
 }
@@ -158,6 +159,7 @@ Tracer::Pass next_pass(const Run& run, int j, const std::string& previous,
     Tracer::Pass pass;
     pass.targets = &targets;
     pass.resume = previous;
+    pass.compression = run.options.compression;
     pass.stop = run.stop;
     const std::string name =
         j == run.options.passes - 1 ? "final" : "pass" + std::to_string(j + 1);

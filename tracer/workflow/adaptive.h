@@ -33,6 +33,7 @@ struct AdaptiveOptions {
     std::string criterion = "blend"; // the map that shares the rays out
     MapsOptions maps;                // the measures' options and the memory limit
     KeepDeep keep_deep = KeepDeep::All;
+    DeepCompression compression = DeepCompression::Zips; // of every deep file
 };
 
 // One pass's tracing.
