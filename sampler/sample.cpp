@@ -192,6 +192,7 @@ Expected<SampleResult> run_sample(const SampleOptions& o,
             return outputs.fail(s.error());
     if (o.statistics)
         measure_criterion(result, images);
+    result.written = *outputs.list();
     return result;
 }
 

@@ -13,6 +13,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace pixent {
 
@@ -37,6 +38,9 @@ struct SampleResult {
     // does not load, why not.
     std::optional<MapStats> statistics;
     std::string statistics_error;
+    // The files written, in the order they were: the maps file, the sample-count map,
+    // the pictures.
+    std::vector<std::string> written;
 };
 
 // What run_sample tells its caller while it works.

@@ -5,10 +5,12 @@
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
+#include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <mutex>
 
 namespace pixent {
@@ -33,11 +35,52 @@ Status check_options(const Camera& camera, const RenderOptions& options) {
     return {};
 }
 
+// The progress of a render: the camera rays traced so far over the rays asked for,
+// reported from the tracing threads at most once a thousandth of the work.
+class RayProgress {
+public:
+    RayProgress(const Progress& progress, uint64_t total)
+        : m_progress(progress), m_total(total) {}
+
+    bool counts_rays() const { return m_progress && m_total > 0; }
+    void add(uint64_t rays) {
+        if (!counts_rays() || rays == 0)
+            return;
+        const uint64_t done = m_done.fetch_add(rays) + rays;
+        const uint64_t step = done * kSteps / m_total;
+        uint64_t last = m_step.load();
+        while (step > last)
+            if (m_step.compare_exchange_weak(last, step)) {
+                m_progress(double(done) / double(m_total));
+                return;
+            }
+    }
+
+private:
+    static constexpr uint64_t kSteps = 1000;
+    const Progress& m_progress;
+    const uint64_t m_total;
+    std::atomic<uint64_t> m_done{0}, m_step{0};
+};
+
+// The camera rays every pixel asks for.
+uint64_t requested_rays(const RayRequest& request, int width, int height) {
+    return tbb::parallel_reduce(
+        tbb::blocked_range<int>(0, height), uint64_t(0),
+        [&](const tbb::blocked_range<int>& rows, uint64_t sum) {
+            for (int y = rows.begin(); y != rows.end(); ++y)
+                for (int x = 0; x < width; ++x)
+                    sum += request(x, y).count;
+            return sum;
+        },
+        std::plus<uint64_t>());
+}
+
 // Rows [y_begin, y_end): each pixel's requested rays, traced in parallel.
 std::shared_ptr<RowBlock> trace_block(const RenderScene& scene, const ViewCamera& view,
                                       const RenderOptions& options,
                                       const RayRequest& request, int y_begin, int y_end,
-                                      ThreadCounts& counts) {
+                                      ThreadCounts& counts, RayProgress& progress) {
     const int width = options.width;
     auto block = std::make_shared<RowBlock>();
     block->y_begin = y_begin;
@@ -60,6 +103,7 @@ std::shared_ptr<RowBlock> trace_block(const RenderScene& scene, const ViewCamera
     tbb::parallel_for(tbb::blocked_range<size_t>(0, npix, 8),
                       [&](const tbb::blocked_range<size_t>& r) {
                           RayCounts& c = counts.local();
+                          uint64_t traced = 0;
                           for (size_t k = r.begin(); k != r.end(); ++k) {
                               const int x = int(k % size_t(width));
                               const int y = y_begin + int(k / size_t(width));
@@ -67,7 +111,9 @@ std::shared_ptr<RowBlock> trace_block(const RenderScene& scene, const ViewCamera
                               PixelKeys keys(options.integrator.seed, x, y);
                               trace_rays(scene, view, options.integrator, keys, x, y,
                                          req[k].first, req[k].count, out, c);
+                              traced += req[k].count;
                           }
+                          progress.add(traced);
                       });
     return block;
 }
@@ -93,6 +139,8 @@ Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
     Status sink_status;
     int next_block = 0;
     int done_blocks = 0;
+    RayProgress ray_progress(progress,
+                             progress ? requested_rays(request, width, height) : 0);
 
     // Trace the blocks in parallel, and hand them to the sink in order. Tokens in
     // flight: tracing is parallel inside a block, and a few blocks wait for the sink.
@@ -107,7 +155,7 @@ Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
     };
     auto trace = [&](int b) {
         return trace_block(scene, view, options, request, b * rows,
-                           std::min(height, b * rows + rows), counts);
+                           std::min(height, b * rows + rows), counts, ray_progress);
     };
     auto deliver = [&](std::shared_ptr<RowBlock> block) {
         if (failed.load())
@@ -120,7 +168,7 @@ Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
             }
         }
         ++done_blocks;
-        if (progress)
+        if (progress && !ray_progress.counts_rays())
             progress(double(done_blocks) / double(nblocks));
     };
     tbb::parallel_pipeline(

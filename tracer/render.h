@@ -40,7 +40,8 @@ struct RenderStats {
 // Traces every pixel's requested rays. Output depends only on the scene, the
 // camera, the options and the requests, never on the thread count. Fails if an option
 // is invalid (a message that names no file: the caller names the scene) or with the
-// sink's error. `progress` gets the fraction of the image done, from the sink's thread.
+// sink's error. `progress` gets the camera rays traced so far over the rays requested,
+// from the tracing threads (the blocks handed to the sink when no ray is requested).
 Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
                              const RenderOptions& options, const RayRequest& request,
                              const RowSink& sink, const Progress& progress);

@@ -207,7 +207,9 @@ int main(int argc, const char** argv) {
         return pixent::cli::interrupted_exit(kProgram);
     if (!result)
         return pixent::cli::fail(kProgram, result.error());
-    if (!command_line.common.quiet)
+    if (!command_line.common.quiet) {
         print_summary(options, *result);
+        pixent::cli::print_written(result->written);
+    }
     return 0;
 }

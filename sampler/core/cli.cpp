@@ -59,6 +59,11 @@ void ProgressBar::done() {
     m_drawn = false;
 }
 
+void print_written(const std::vector<std::string>& files) {
+    for (const std::string& file : files)
+        std::printf("wrote %s\n", file.c_str());
+}
+
 void keep_freed_memory() {
     // Blocks up to 32 MiB (glibc's largest threshold) come from the heap, and the heap
     // is not trimmed while the program runs.

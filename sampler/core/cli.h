@@ -15,6 +15,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <OpenImageIO/argparse.h>
 
@@ -65,6 +66,9 @@ private:
 // only as the heap is used. Where the address space is limited (ulimit -v) the
 // growth is skipped.
 void keep_freed_memory();
+
+// Prints the files a program wrote on stdout, one line each: "wrote PATH".
+void print_written(const std::vector<std::string>& files);
 
 // Prints "program: message" on stderr and returns 1.
 int fail(const char* program, const std::string& message);

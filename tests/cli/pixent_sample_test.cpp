@@ -430,6 +430,15 @@ TEST(PixentSample, DefaultRunPrintsASummaryAndNoProgressBarOffATerminal) {
     EXPECT_EQ(r.out.rfind("pixent-sample: in.exr\n", 0), 0u) << r.out;
     EXPECT_NE(r.out.find("HT (eq. 5)"), std::string::npos) << r.out;
     EXPECT_EQ(listing(dir), (std::set<std::string>{"in.exr", "spp.exr"}));
+    // The summary ends with the files written, one line each
+    const std::string wrote = "\nwrote spp.exr\n";
+    EXPECT_EQ(r.out.substr(r.out.size() - std::min(r.out.size(), wrote.size())), wrote)
+        << r.out;
+    const RunResult m = run(dir, "in.exr --maps m.exr -o s.exr --png pics");
+    ASSERT_EQ(m.status, 0) << m.err;
+    EXPECT_NE(m.out.find("\nwrote m.exr\nwrote s.exr\nwrote pics/"), std::string::npos)
+        << m.out;
+    EXPECT_NE(m.out.find("\nwrote pics/image.png\n"), std::string::npos) << m.out;
 }
 
 // The maps file pixent-sample writes through its spool holds, pixel for pixel, what the

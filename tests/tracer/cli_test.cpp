@@ -163,7 +163,8 @@ TEST_F(CliTest, RefusesToWriteOverTheScene) {
 TEST_F(CliTest, DefaultSceneRendersWithSummaryLine) {
     const auto r = run_shell(m_dir, trace_exe() + " -o box.png --width 16 --spp 2");
     ASSERT_EQ(r.status, 0) << r.err;
-    EXPECT_NE(r.err.find("Mrays/s"), std::string::npos) << r.err;
+    EXPECT_NE(r.out.find("Mrays/s"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.substr(r.out.find('\n')), "\nwrote box.png\n") << r.out;
     EXPECT_EQ(files(), std::vector<std::string>{"box.png"});
     OIIO::ImageBuf png((m_dir / "box.png").string());
     ASSERT_TRUE(png.read()) << png.geterror();

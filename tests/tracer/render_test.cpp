@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <mutex>
 #include <optional>
 #include <sstream>
 
@@ -878,3 +879,33 @@ TEST_F(RenderTest, InvalidOptionsAreRefused) {
 }
 
 } // namespace
+
+// The progress counts the rays traced, not the blocks: an image of one block, whose
+// pixels ask for different counts, still reports its way up from 0 to 1.
+TEST_F(RenderTest, ProgressFollowsTheRaysTracedWithinABlock) {
+    Fixture fx;
+    fx.materials.push_back({});
+    fx.meshes.push_back(test::quad_z(0, 1, true, 0));
+    fx.camera.position = {0, 0, 2};
+    load(fx);
+    RenderOptions o;
+    o.width = 64;
+    o.height = 48;
+    o.rows_per_block = o.height; // the whole image in one block, as a resumed pass reads
+    const RayRequest request = [](int x, int) { return PixelRays{0, uint32_t(x % 5)}; };
+    std::mutex mutex;
+    std::vector<double> fractions;
+    const Progress progress = [&](double f) {
+        std::lock_guard<std::mutex> lock(mutex);
+        fractions.push_back(f);
+    };
+    const auto stats =
+        render(*m_rscene, m_scene.cameras[0], o, request, nullptr, progress);
+    ASSERT_TRUE(stats) << stats.error();
+    ASSERT_FALSE(fractions.empty());
+    EXPECT_EQ(*std::max_element(fractions.begin(), fractions.end()), 1.0);
+    const auto between = std::count_if(fractions.begin(), fractions.end(),
+                                       [](double f) { return f > 0 && f < 1; });
+    EXPECT_GE(between, 10) << "intermediate values reported";
+    EXPECT_LE(fractions.size(), 1001u);
+}

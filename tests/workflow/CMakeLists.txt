@@ -30,3 +30,13 @@ target_compile_definitions(trace_options_test PRIVATE
     PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
 add_dependencies(trace_options_test pixent-trace pixent-render)
 gtest_discover_tests(trace_options_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
+# Progress bars and the lists of files written, run as a user runs the programs
+add_executable(progress_test progress_test.cpp)
+target_link_libraries(progress_test PRIVATE pixent_test_support GTest::gtest_main)
+target_compile_definitions(progress_test PRIVATE
+    PIXENT_TRACE="$<TARGET_FILE:pixent-trace>"
+    PIXENT_SAMPLE="$<TARGET_FILE:pixent-sample>"
+    PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
+add_dependencies(progress_test pixent-trace pixent-sample pixent-render)
+gtest_discover_tests(progress_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

@@ -10,6 +10,8 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <mutex>
 #include <numeric>
 #include <vector>
 
@@ -70,23 +72,31 @@ TEST(RefinementShares, OnePassTakesTheWholeBudgetAndNoPassNothing) {
     EXPECT_TRUE(refinement_shares(13, 400, 0).empty());
 }
 
-// Three passes: pass 1's rays, then the budget split in two, every pass announced in
-// order and every file written.
+// Three passes: pass 1's rays, then the budget split in two, every pass and every
+// measuring announced in order, each reporting its way to 1, and every file written.
 TEST(RunAdaptive, ThreePassesTraceTheBudgetAndWriteEveryFile) {
     const auto tracer = small_tracer();
     ASSERT_TRUE(tracer);
     const fs::path dir = out_dir("three");
-    std::vector<int> announced;
-    const auto progress = [&](int pass) -> Progress {
-        announced.push_back(pass);
-        return [](double) {};
+    std::vector<std::string> announced;
+    std::mutex mutex;
+    std::map<std::string, double> reached;
+    const auto progress = [&](const std::string& step) -> Progress {
+        announced.push_back(step);
+        return [&, step](double f) {
+            std::lock_guard<std::mutex> lock(mutex);
+            reached[step] = std::max(reached[step], f);
+        };
     };
     std::atomic<bool> stop{false};
     auto result = run_adaptive(*tracer, small_run(dir, 3), progress, &stop);
     ASSERT_TRUE(result) << result.error();
     const size_t P = 12 * 10;
     const std::vector<uint64_t> extra = refinement_shares(5.3, P, 2);
-    EXPECT_EQ(announced, (std::vector<int>{1, 2, 3}));
+    EXPECT_EQ(announced, (std::vector<std::string>{"pass 1", "maps 1", "pass 2", "maps 2",
+                                                   "pass 3"}));
+    for (const std::string& step : announced)
+        EXPECT_EQ(reached[step], 1.0) << step;
     ASSERT_EQ(result->passes.size(), 3u);
     ASSERT_EQ(result->refinements.size(), 2u);
     EXPECT_EQ(result->passes[0].traced, 4 * P);

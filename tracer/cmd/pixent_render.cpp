@@ -266,9 +266,8 @@ int main(int argc, const char** argv) {
         return failed(*status);
 
     const bool bars = !c.common.quiet;
-    auto progress = [bars](int pass) -> pixent::Progress {
-        auto bar = std::make_shared<pixent::cli::ProgressBar>(
-            "pass " + std::to_string(pass), bars);
+    auto progress = [bars](const std::string& step) -> pixent::Progress {
+        auto bar = std::make_shared<pixent::cli::ProgressBar>(step, bars);
         return [bar](double f) { bar->update(f); };
     };
     auto result =
@@ -284,7 +283,9 @@ int main(int argc, const char** argv) {
         std::ofstream f((fs::path(c.out_dir) / "summary.txt").string());
         f << report;
     }
-    if (!c.common.quiet)
+    if (!c.common.quiet) {
         std::printf("%s: %s\n%s", kProgram, c.out_dir.c_str(), report.c_str());
+        pixent::cli::print_written(pixent::adaptive_outputs(c.out_dir));
+    }
     return 0;
 }

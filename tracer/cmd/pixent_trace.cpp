@@ -130,16 +130,15 @@ std::optional<int> check_options(const CommandLine& c, pixent::TraceRun& run) {
 void print_stats(const pixent::Tracer::PassStats& stats, const std::string& resume_path) {
     const auto& r = stats.render.rays;
     const double s = stats.render.seconds;
-    std::fprintf(stderr,
-                 "%s: %llu rays (%llu camera, %llu shadow, %llu bounce) in %.2f s: "
-                 "%.2f Mrays/s",
-                 kProg, (unsigned long long)r.total(), (unsigned long long)r.camera,
-                 (unsigned long long)r.shadow, (unsigned long long)r.bounce, s,
-                 s > 0 ? double(r.total()) / s * 1e-6 : 0.0);
+    std::printf("%s: %llu rays (%llu camera, %llu shadow, %llu bounce) in %.2f s: "
+                "%.2f Mrays/s",
+                kProg, (unsigned long long)r.total(), (unsigned long long)r.camera,
+                (unsigned long long)r.shadow, (unsigned long long)r.bounce, s,
+                s > 0 ? double(r.total()) / s * 1e-6 : 0.0);
     if (!resume_path.empty())
-        std::fprintf(stderr, "; %llu rays kept from %s", (unsigned long long)stats.kept,
-                     resume_path.c_str());
-    std::fprintf(stderr, "\n");
+        std::printf("; %llu rays kept from %s", (unsigned long long)stats.kept,
+                    resume_path.c_str());
+    std::printf("\n");
 }
 
 } // namespace
@@ -172,7 +171,13 @@ int main(int argc, const char** argv) {
         return pixent::cli::interrupted_exit(kProg);
     if (!stats)
         return pixent::cli::fail(kProg, stats.error());
-    if (!c.common.quiet)
+    if (!c.common.quiet) {
         print_stats(*stats, c.resume_path);
+        std::vector<std::string> written;
+        for (const std::string& out : {c.deep_path, c.output})
+            if (!out.empty())
+                written.push_back(out);
+        pixent::cli::print_written(written);
+    }
     return 0;
 }

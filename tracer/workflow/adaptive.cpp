@@ -52,7 +52,8 @@ struct Refinement {
 Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int number) {
     const auto t0 = Clock::now();
     auto stats = [&] {
-        const Progress update = run.progress ? run.progress(number) : Progress();
+        const Progress update =
+            run.progress ? run.progress("pass " + std::to_string(number)) : Progress();
         return run.tracer.trace(pass, update);
     }();
     if (run.stopped())
@@ -62,8 +63,10 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
     return PassReport{stats->traced, seconds_since(t0)};
 }
 
-// Reads the rays of `deep` (without their normals) and computes every map into `spool`.
-Expected<MapsSummary> measure(const Run& run, const std::string& deep, MapsSpool& spool) {
+// Reads the rays of `deep` (without their normals) and computes every map into `spool`,
+// as refinement `j`'s measuring.
+Expected<MapsSummary> measure(const Run& run, int j, const std::string& deep,
+                              MapsSpool& spool) {
     DeepReaderOptions reader_options;
     for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
         reader_options.wanted[int(c)] = false;
@@ -71,12 +74,14 @@ Expected<MapsSummary> measure(const Run& run, const std::string& deep, MapsSpool
     auto reader = DeepReader::open(deep, reader_options);
     if (!reader)
         return Error{reader.error()};
-    auto summary = compute_maps(**reader, run.options.maps, run.criterion,
-                                [&](int, int, std::span<const float> rows) -> Status {
-                                    if (run.stopped())
-                                        return Error{"interrupted"};
-                                    return spool.append(rows);
-                                });
+    auto summary = compute_maps(
+        **reader, run.options.maps, run.criterion,
+        [&](int, int, std::span<const float> rows) -> Status {
+            if (run.stopped())
+                return Error{"interrupted"};
+            return spool.append(rows);
+        },
+        run.progress ? run.progress("maps " + std::to_string(j)) : Progress());
     if (run.stopped())
         return Error{"interrupted"};
     return summary;
@@ -124,7 +129,7 @@ Expected<Allocation> allocate_and_write(const Run& run, const MapsSummary& summa
 Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
                             uint64_t extra) {
     MapsSpool spool(size_t(run.tracer.width()) * kMapChannelCount);
-    auto summary = measure(run, previous, spool);
+    auto summary = measure(run, j, previous, spool);
     if (!summary)
         return Error{summary.error()};
     const MapsRows rows = [&](int y0, int, std::span<float> out) {

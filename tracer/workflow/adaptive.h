@@ -57,9 +57,11 @@ struct AdaptiveResult {
     double top_share = 0; // share of the extra rays in the 10% of pixels given most
 };
 
-// Called on the calling thread as pass `pass` (1 to K) begins. The function it returns
-// is given the fraction traced, from any thread, and is dropped when the pass ends.
-using PassProgress = std::function<Progress(int pass)>;
+// Called on the calling thread as each step begins, with the step's name as the
+// summary gives it: "pass 1", then for each refinement j "maps j" (the measuring) and
+// "pass j+1". The function it returns is given the fraction of the step's work done
+// (rays traced, chunks measured), from any thread, and is dropped when the step ends.
+using PassProgress = std::function<Progress(const std::string& step)>;
 
 // Runs the K passes on `tracer`'s scene, writing into options.out_dir: pass1.exr and
 // pass1.deep.exr, passJ.exr and passJ.deep.exr for the intermediate passes, final.exr
