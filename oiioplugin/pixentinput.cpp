@@ -6,6 +6,7 @@
 
 #include "sampler/core/huge_pages.h"
 #include "sampler/core/memory_limit.h"
+#include "sampler/format/deep_reader.h"
 #include "sampler/format/maps_file.h"
 
 #include <OpenEXR/ImfFloatAttribute.h>
@@ -62,6 +63,15 @@ OIIO::ImageSpec image_spec(const FloatExrSpec& exr) {
     const int c = int(exr.header.compression());
     if (c >= 0 && c < int(std::size(kCompressions)))
         spec.attribute("compression", kCompressions[c]);
+    // The deep file's source attributes, named as OIIO's OpenEXR reader names them
+    static const std::pair<const char*, const char*> kSourceNames[] = {
+        {"view", "view"},
+        {"owner", "Copyright"},
+        {"Copyright", "Copyright"},
+        {"comments", "ImageDescription"}};
+    for (const auto& [exr_name, oiio_name] : kSourceNames)
+        if (const auto* t = exr.header.findTypedAttribute<Imf::StringAttribute>(exr_name))
+            spec.attribute(oiio_name, t->value());
     for (auto a = exr.header.begin(); a != exr.header.end(); ++a) {
         const std::string_view name = a.name();
         if (!OIIO::Strutil::starts_with(name, kAttributePrefix))
@@ -96,6 +106,7 @@ struct CacheKey {
     ColourTerm colour{};
     GeometryTerm geometry{};
     uint64_t max_memory = 0;
+    int part = 0;
     bool operator==(const CacheKey&) const = default;
 };
 
@@ -109,11 +120,12 @@ struct CacheEntry {
 
 class MapsCache {
 public:
-    MapsResult get(const std::string& deep_path, const MapsOptions& options);
+    MapsResult get(const std::string& deep_path, const MapsOptions& options, int part);
 
 private:
     void evict_locked();
-    MapsResult compute(const std::string& deep_path, const MapsOptions& options);
+    MapsResult compute(const std::string& deep_path, const MapsOptions& options,
+                       int part);
 
     std::mutex m_mutex;
     std::list<std::shared_ptr<CacheEntry>> m_entries; // most recently used first
@@ -124,7 +136,8 @@ MapsCache& maps_cache() {
     return cache;
 }
 
-Expected<CacheKey> make_key(const std::string& deep_path, const MapsOptions& options) {
+Expected<CacheKey> make_key(const std::string& deep_path, const MapsOptions& options,
+                            int part) {
     namespace fs = std::filesystem;
     std::error_code ec;
     fs::path canonical = fs::canonical(deep_path, ec);
@@ -146,20 +159,59 @@ Expected<CacheKey> make_key(const std::string& deep_path, const MapsOptions& opt
     key.colour = options.colour;
     key.geometry = options.geometry;
     key.max_memory = options.max_memory;
+    key.part = part;
     return key;
 }
 
-MapsResult MapsCache::compute(const std::string& deep_path, const MapsOptions& options) {
+// The maps of part `part` of a deep file, every row kept, and the part's header.
+Expected<Maps> compute_part_maps(const std::string& deep_path, const MapsOptions& options,
+                                 int part, Imf::Header& header) {
+    DeepReaderOptions reader_options;
+    reader_options.max_memory = options.max_memory;
+    reader_options.part = part;
+    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+        reader_options.wanted[int(c)] = false;
+    auto reader = DeepReader::open(deep_path, reader_options);
+    if (!reader)
+        return Error{reader.error()};
+    header = (*reader)->header();
+    const size_t pixels = size_t((*reader)->width()) * size_t((*reader)->height());
+    if (options.max_memory &&
+        pixels > options.max_memory / (kMapChannelCount * sizeof(float)))
+        return Error{deep_path + ": its maps need more memory than the limit allows"};
+    Maps maps;
+    maps.pixels.resize(pixels * kMapChannelCount);
+    const int y_min = (*reader)->data_window().min.y;
+    const size_t row_values = size_t((*reader)->width()) * kMapChannelCount;
+    auto summary = compute_maps(
+        **reader, options, -1, [&](int y0, int, std::span<const float> rows) {
+            std::copy(rows.begin(), rows.end(),
+                      maps.pixels.begin() + ptrdiff_t(size_t(y0 - y_min) * row_values));
+            return Status();
+        });
+    if (!summary)
+        return Error{summary.error()};
+    maps.summary = std::move(*summary);
+    return maps;
+}
+
+MapsResult MapsCache::compute(const std::string& deep_path, const MapsOptions& options,
+                              int part) {
     try {
         ++g_computations;
         if (debug_enabled())
             std::fprintf(stderr, "pixent: computing maps of %s\n", deep_path.c_str());
-        auto maps = compute_maps(deep_path, options);
+        Imf::Header source;
+        auto maps = compute_part_maps(deep_path, options, part, source);
         if (!maps)
             return Error{naming(maps.error(), deep_path)};
         auto cached = std::make_shared<CachedMaps>();
         cached->maps = std::move(*maps);
-        cached->spec = image_spec(maps_spec(cached->maps.summary));
+        FloatExrSpec exr = maps_spec(cached->maps.summary);
+        copy_source_attributes(source, exr.header);
+        cached->spec = image_spec(exr);
+        if (source.hasName())
+            cached->spec.attribute("oiio:subimagename", source.name());
         // The plugin serves scanlines; a tile size meant for writing the maps file
         // would not describe how it lays them out.
         cached->spec.tile_width = cached->spec.tile_height = 0;
@@ -191,8 +243,9 @@ void MapsCache::evict_locked() {
     }
 }
 
-MapsResult MapsCache::get(const std::string& deep_path, const MapsOptions& options) {
-    auto key = make_key(deep_path, options);
+MapsResult MapsCache::get(const std::string& deep_path, const MapsOptions& options,
+                          int part) {
+    auto key = make_key(deep_path, options, part);
     if (!key)
         return Error{key.error()};
 
@@ -219,7 +272,7 @@ MapsResult MapsCache::get(const std::string& deep_path, const MapsOptions& optio
         evict_locked();
     }
 
-    MapsResult result = compute(deep_path, options);
+    MapsResult result = compute(deep_path, options, part);
     promise.set_value(result);
 
     std::lock_guard<std::mutex> lock(m_mutex);
@@ -290,7 +343,8 @@ std::string config_text(const OIIO::ParamValue& p) {
 
 } // namespace
 
-Status read_config(const OIIO::ImageSpec& config, MapsOptions& options) {
+Status read_config(const OIIO::ImageSpec& config, MapsOptions& options,
+                   std::string* part) {
     for (const OIIO::ParamValue& p : config.extra_attribs) {
         const std::string name = p.name().string();
         if (!OIIO::Strutil::istarts_with(name, kAttributePrefix))
@@ -314,10 +368,16 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options) {
                 options.max_memory = *bytes;
             else
                 status = Error{"expected a size in bytes such as 1073741824 or \"1G\""};
+        } else if (OIIO::Strutil::iequals(name, kPartOption)) {
+            // A number or a part's name
+            if (text.empty())
+                status = Error{"expected a part's number or name"};
+            else if (part)
+                *part = text;
         } else {
             return Error{"unknown option " + name + " (known: " + maps_option::kDelta +
                          ", " + maps_option::kWeights + ", " + maps_option::kBlend +
-                         ", " + maps_option::kMaxMemory + ")"};
+                         ", " + maps_option::kMaxMemory + ", " + kPartOption + ")"};
         }
         if (!status)
             return Error{name + ": " + status.error()};
@@ -327,9 +387,9 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options) {
     return {};
 }
 
-Expected<std::shared_ptr<const CachedMaps>> cached_maps(const std::string& deep_path,
-                                                        const MapsOptions& options) {
-    return maps_cache().get(deep_path, options);
+Expected<std::shared_ptr<const CachedMaps>>
+cached_maps(const std::string& deep_path, const MapsOptions& options, int part) {
+    return maps_cache().get(deep_path, options, part);
 }
 
 int computations() {
@@ -354,9 +414,8 @@ public:
     bool open(const std::string& name, ImageSpec& newspec,
               const ImageSpec& config) override;
     bool close() override;
-    bool seek_subimage(int subimage, int miplevel) override {
-        return subimage == 0 && miplevel == 0 && m_maps;
-    }
+    int current_subimage() const override { return m_subimage; }
+    bool seek_subimage(int subimage, int miplevel) override;
     bool read_native_scanline(int subimage, int miplevel, int y, int z,
                               void* data) override;
     bool read_native_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
@@ -372,10 +431,18 @@ public:
                         stride_t ystride = AutoStride) override;
 
 private:
+    bool choose_parts(const std::string& part);
+    bool load(int subimage);
     bool check_rows(int subimage, int miplevel, int ybegin, int yend, int z);
     const float* row(int y) const;
 
-    std::string m_name;
+    std::string m_name, m_deep;
+    pixent::MapsOptions m_options;
+    // The file's parts shown as subimages, by their numbers in the file, and the line
+    // that lists every part of a multipart file ("" for a single part).
+    std::vector<int> m_parts;
+    std::string m_parts_line;
+    int m_subimage = -1;
     std::shared_ptr<const pixent::plugin::CachedMaps> m_maps;
 };
 
@@ -418,26 +485,80 @@ bool PixentInput::open(const std::string& name, ImageSpec& newspec) {
     return open(name, newspec, ImageSpec());
 }
 
+// The subimages: pixent:part's part alone, or every deep part of the file (part 0 when
+// its parts cannot be listed: measuring it says what is wrong).
+bool PixentInput::choose_parts(const std::string& part) {
+    m_parts.clear();
+    m_parts_line.clear();
+    const auto parts = pixent::list_exr_parts(m_deep);
+    if (!parts) {
+        m_parts = {0};
+        return true;
+    }
+    if (parts->size() > 1)
+        m_parts_line = pixent::describe_exr_parts(*parts);
+    if (!part.empty()) {
+        const auto chosen = pixent::find_exr_part(*parts, part, m_deep);
+        if (!chosen) {
+            errorfmt("{}: {}: {}", m_name, pixent::plugin::kPartOption, chosen.error());
+            return false;
+        }
+        m_parts = {*chosen};
+        return true;
+    }
+    for (const pixent::ExrPart& p : *parts)
+        if (p.deep)
+            m_parts.push_back(p.index);
+    if (m_parts.empty())
+        m_parts = {0};
+    return true;
+}
+
+// Measures (or finds in the cache) the part shown as `subimage` and makes it current.
+bool PixentInput::load(int subimage) {
+    auto maps = pixent::plugin::cached_maps(m_deep, m_options, m_parts[size_t(subimage)]);
+    if (!maps) {
+        errorfmt("{}", maps.error());
+        return false;
+    }
+    m_maps = std::move(*maps);
+    m_spec = m_maps->spec;
+    if (!m_parts_line.empty())
+        m_spec.attribute("pixent:parts", m_parts_line);
+    m_subimage = subimage;
+    return true;
+}
+
+bool PixentInput::seek_subimage(int subimage, int miplevel) {
+    if (subimage < 0 || subimage >= int(m_parts.size()) || miplevel != 0)
+        return false;
+    if (subimage == m_subimage && m_maps)
+        return true;
+    try {
+        return load(subimage);
+    } catch (const std::exception& e) {
+        errorfmt("{}: {}", m_name, e.what());
+    }
+    return false;
+}
+
 bool PixentInput::open(const std::string& name, ImageSpec& newspec,
                        const ImageSpec& config) {
     try {
         close();
-        pixent::MapsOptions options;
-        options.max_memory = pixent::default_max_memory();
-        if (pixent::Status status = pixent::plugin::read_config(config, options);
+        m_options.max_memory = pixent::default_max_memory();
+        std::string part;
+        if (pixent::Status status = pixent::plugin::read_config(config, m_options, &part);
             !status) {
             errorfmt("{}: {}", name, status.error());
             return false;
         }
-        auto maps =
-            pixent::plugin::cached_maps(pixent::plugin::deep_path_of(name), options);
-        if (!maps) {
-            errorfmt("{}", maps.error());
+        m_name = name;
+        m_deep = pixent::plugin::deep_path_of(name);
+        if (!choose_parts(part) || !load(0)) {
+            close();
             return false;
         }
-        m_name = name;
-        m_maps = std::move(*maps);
-        m_spec = m_maps->spec;
         newspec = m_spec;
         return true;
     } catch (const std::exception& e) {
@@ -452,6 +573,11 @@ bool PixentInput::open(const std::string& name, ImageSpec& newspec,
 bool PixentInput::close() {
     m_maps.reset();
     m_name.clear();
+    m_deep.clear();
+    m_options = pixent::MapsOptions();
+    m_parts.clear();
+    m_parts_line.clear();
+    m_subimage = -1;
     return true;
 }
 
@@ -460,8 +586,10 @@ bool PixentInput::check_rows(int subimage, int miplevel, int ybegin, int yend, i
         errorfmt("pixent: no file is open");
         return false;
     }
-    if (subimage != 0 || miplevel != 0 || z != 0 || ybegin < m_spec.y ||
-        yend > m_spec.y + m_spec.height || ybegin > yend) {
+    if (subimage != m_subimage && !seek_subimage(subimage, miplevel))
+        return false;
+    if (miplevel != 0 || z != 0 || ybegin < m_spec.y || yend > m_spec.y + m_spec.height ||
+        ybegin > yend) {
         errorfmt("{}: no scanlines [{}, {}) in subimage {} miplevel {}", m_name, ybegin,
                  yend, subimage, miplevel);
         return false;

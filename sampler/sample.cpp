@@ -38,6 +38,7 @@ private:
 Expected<std::unique_ptr<DeepReader>> open_deep(const SampleOptions& o) {
     DeepReaderOptions reader_options;
     reader_options.max_memory = o.maps.max_memory;
+    reader_options.part = o.part;
     for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
         reader_options.wanted[int(c)] = false;
     return DeepReader::open(o.deep_path, reader_options);
@@ -51,7 +52,9 @@ Expected<std::unique_ptr<FloatExrStream>> create_maps_file(const SampleOptions& 
     so_far.data_window = reader.data_window();
     so_far.display_window = reader.header().displayWindow();
     so_far.options = o.maps;
-    return FloatExrStream::create(o.maps_path, maps_spec(so_far));
+    FloatExrSpec spec = maps_spec(so_far);
+    copy_source_attributes(reader.header(), spec.header);
+    return FloatExrStream::create(o.maps_path, spec);
 }
 
 // Computes the maps, writing their rows to the maps file as they come and keeping
@@ -77,11 +80,13 @@ Expected<MapsSummary> compute(const SampleOptions& o, DeepReader& reader,
 // about 0.2 s at 1080p: the allocation and the sample-count map's encoding run
 // meanwhile, and that map is committed after it, both or neither.
 Status write_files(const SampleOptions& o, const MapsSummary& summary,
-                   std::unique_ptr<FloatExrStream>& maps_file, Allocation& shares,
-                   Outputs& outputs) {
+                   const Imf::Header& source, std::unique_ptr<FloatExrStream>& maps_file,
+                   Allocation& shares, Outputs& outputs) {
     PendingOutput maps_output;
     if (maps_file) {
-        if (Status s = maps_file->close(maps_spec(summary)); !s)
+        FloatExrSpec spec = maps_spec(summary);
+        copy_source_attributes(source, spec.header);
+        if (Status s = maps_file->close(spec); !s)
             return s;
         maps_output = {o.maps_path, [&] { return maps_file->commit(); },
                        [&] { maps_file.reset(); }};
@@ -185,7 +190,9 @@ Expected<SampleResult> run_sample(const SampleOptions& o,
 
     // Share the rays out, write the files, then draw the pictures
     Outputs outputs;
-    if (Status s = write_files(o, result.summary, maps_file, result.shares, outputs); !s)
+    if (Status s = write_files(o, result.summary, (*reader)->header(), maps_file,
+                               result.shares, outputs);
+        !s)
         return outputs.fail(s.error());
     if (spool)
         if (Status s = draw_pictures(o, result, *spool, images, outputs); !s)

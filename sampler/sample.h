@@ -19,6 +19,7 @@ namespace pixent {
 
 struct SampleOptions {
     std::string deep_path;
+    int part = 0;                           // the part of a multipart deep file
     std::string maps_path;                  // "": no maps file
     std::string spp_path;                   // "": no sample-count map
     std::string png_dir;                    // "": no PNG pictures

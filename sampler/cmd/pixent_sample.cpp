@@ -3,6 +3,7 @@
 #include "sampler/core/cli.h"
 #include "sampler/core/memory_limit.h"
 #include "sampler/core/output_file.h"
+#include "sampler/format/deep_reader.h"
 #include "sampler/format/maps_file.h"
 #include "sampler/sample.h"
 
@@ -66,7 +67,7 @@ struct CommandLine {
     std::string maps_path, spp_path, png_dir;
     std::string criterion{pixent::map_channel_name(pixent::kDefaultCriterion)};
     std::string blend, weights;
-    pixent::cli::OptionText delta, budget, max_spp, max_memory;
+    pixent::cli::OptionText delta, budget, max_spp, max_memory, part;
     pixent::cli::CommonOptions common;
 };
 
@@ -86,6 +87,8 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
     ap.arg("DEEP.exr").hidden().action([&](OIIO::cspan<const char*> a) {
         c.positional.emplace_back(a[0]);
     });
+    text_option(ap, "--part %s:N|NAME", c.part)
+        .help("Part of a multipart deep file, by number or name (0)");
     ap.arg("--maps %s:MAPS.exr", &c.maps_path)
         .help("Write the metric maps (docs/file-formats.md section 4)");
     ap.arg("-o %s:SPP.exr", &c.spp_path).help("Write the sample-count map");
@@ -170,6 +173,28 @@ std::optional<int> check_options(const CommandLine& c, pixent::SampleOptions& o)
     return std::nullopt;
 }
 
+// The part of a multipart file to read: --part's, or part 0 with a line listing the
+// parts; an exit status when --part names none. A file whose parts cannot be listed is
+// left to the reader, whose message names what is wrong.
+std::optional<int> choose_part(const CommandLine& c, pixent::SampleOptions& o) {
+    const auto parts = pixent::list_exr_parts(o.deep_path);
+    if (!parts)
+        return std::nullopt;
+    if (c.part) {
+        const auto part = pixent::find_exr_part(*parts, *c.part, o.deep_path);
+        if (!part)
+            return pixent::cli::fail(kProgram, "--part: " + part.error());
+        o.part = *part;
+    } else if (parts->size() > 1) {
+        std::fprintf(stderr,
+                     "%s: warning: %s: %s; reading part 0 (give --part N|NAME for "
+                     "another)\n",
+                     kProgram, o.deep_path.c_str(),
+                     pixent::describe_exr_parts(*parts).c_str());
+    }
+    return std::nullopt;
+}
+
 } // namespace
 
 int main(int argc, const char** argv) {
@@ -181,6 +206,8 @@ int main(int argc, const char** argv) {
         return *done;
     pixent::SampleOptions options;
     if (auto failed = check_options(command_line, options))
+        return *failed;
+    if (auto failed = choose_part(command_line, options))
         return *failed;
 
     pixent::cli::keep_freed_memory();

@@ -7,6 +7,7 @@
 #include <OpenEXR/ImfMultiPartInputFile.h>
 #include <OpenEXR/ImfPartType.h>
 #include <OpenEXR/ImfStdIO.h>
+#include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfThreading.h>
 #include <OpenEXR/ImfTileDescription.h>
 
@@ -276,7 +277,7 @@ struct DeepReader::Impl {
 DeepReader::~DeepReader() = default;
 
 const Imf::Header& DeepReader::header() const {
-    return m_impl->file->header(0);
+    return m_impl->file->header(m_options.part);
 }
 
 Expected<std::unique_ptr<DeepReader>> DeepReader::open(const std::string& path,
@@ -324,10 +325,17 @@ DeepReader::open(std::unique_ptr<Imf::IStream> stream, const std::string& path,
         check_header_sizes(*impl.stream, options.max_memory);
         impl.file = std::make_unique<Imf::MultiPartInputFile>(*impl.stream,
                                                               Imf::globalThreadCount());
-        const Imf::Header& header = impl.file->header(0);
+        const int part = options.part;
+        if (part < 0 || part >= impl.file->parts())
+            return file_error(path, "no part " + std::to_string(part) +
+                                        " (the file has " +
+                                        std::to_string(impl.file->parts()) + ")");
+        const Imf::Header& header = impl.file->header(part);
         const std::string type = header.hasType() ? header.type() : std::string();
         if (type != Imf::DEEPSCANLINE && type != Imf::DEEPTILE)
-            return file_error(path, "not a deep OpenEXR file (a flat image)");
+            return file_error(path, part == 0 ? "not a deep OpenEXR file (a flat image)"
+                                              : "part " + std::to_string(part) +
+                                                    " is not deep (a flat image)");
         reader->m_window = header.dataWindow();
         const Imath::Box2i& w = reader->m_window;
         if (w.max.x < w.min.x || w.max.y < w.min.y)
@@ -355,10 +363,11 @@ DeepReader::open(std::unique_ptr<Imf::IStream> stream, const std::string& path,
         int block = 1;
         if (type == Imf::DEEPTILE) {
             reader->m_tiled = true;
-            impl.tiled = std::make_unique<Imf::DeepTiledInputPart>(*impl.file, 0);
+            impl.tiled = std::make_unique<Imf::DeepTiledInputPart>(*impl.file, part);
             block = int(impl.tiled->tileYSize());
         } else {
-            impl.scanline = std::make_unique<Imf::DeepScanLineInputPart>(*impl.file, 0);
+            impl.scanline =
+                std::make_unique<Imf::DeepScanLineInputPart>(*impl.file, part);
             // Scanlines per compressed block of the deep compressions (ZIP: 16).
             block =
                 impl.scanline->header().compression() == Imf::ZIP_COMPRESSION ? 16 : 1;
@@ -477,6 +486,66 @@ Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
         return file_error(m_path, e.what());
     }
     return {};
+}
+
+// The parts of a file (docs/file-formats.md section 2)
+
+Expected<std::vector<ExrPart>> list_exr_parts(const std::string& path) {
+    if (Status s = check_exr_headers(path); !s)
+        return Error{s.error()};
+    try {
+        Imf::StdIFStream stream(path.c_str());
+        Imf::MultiPartInputFile file(stream, 1);
+        std::vector<ExrPart> parts;
+        for (int i = 0; i < file.parts(); ++i) {
+            const Imf::Header& h = file.header(i);
+            ExrPart part;
+            part.index = i;
+            part.name = h.hasName() ? h.name() : std::string();
+            part.view = h.hasView() ? h.view() : std::string();
+            const std::string type = h.hasType() ? h.type() : std::string();
+            part.deep = type == Imf::DEEPSCANLINE || type == Imf::DEEPTILE;
+            parts.push_back(std::move(part));
+        }
+        return parts;
+    } catch (const std::exception& e) {
+        return file_error(path, e.what());
+    }
+}
+
+Expected<int> find_exr_part(const std::vector<ExrPart>& parts, const std::string& spec,
+                            const std::string& path) {
+    for (const ExrPart& part : parts)
+        if (part.name == spec)
+            return part.index;
+    if (!spec.empty() && spec.find_first_not_of("0123456789") == std::string::npos &&
+        spec.size() < 10) {
+        const int index = std::stoi(spec);
+        if (index < int(parts.size()))
+            return index;
+    }
+    return file_error(path, "no part '" + spec + "'; " + describe_exr_parts(parts));
+}
+
+std::string describe_exr_parts(const std::vector<ExrPart>& parts) {
+    std::string text =
+        std::to_string(parts.size()) + (parts.size() == 1 ? " part:" : " parts:");
+    for (const ExrPart& part : parts) {
+        text += (part.index ? ", " : " ") + std::to_string(part.index);
+        if (!part.name.empty())
+            text += " '" + part.name + "'";
+        text += " (";
+        if (!part.view.empty())
+            text += "view " + part.view + ", ";
+        text += part.deep ? "deep)" : "flat)";
+    }
+    return text;
+}
+
+void copy_source_attributes(const Imf::Header& from, Imf::Header& to) {
+    for (const char* name : kSourceAttributes)
+        if (const auto* a = from.findTypedAttribute<Imf::StringAttribute>(name))
+            to.insert(name, *a);
 }
 
 } // namespace pixent

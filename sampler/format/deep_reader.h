@@ -43,7 +43,34 @@ struct DeepReaderOptions {
     uint64_t max_memory = 0;
     // Scanlines per chunk (0: chosen from the width and the file's block size).
     int rows_per_chunk = 0;
+    // The part of a multipart file to read (its number in the file, 0 for the first).
+    int part = 0;
 };
+
+// One part of an OpenEXR file, as its header names it (docs/file-formats.md section 2).
+struct ExrPart {
+    int index = 0;
+    std::string name; // "" when the header has none (a single-part file)
+    std::string view; // "" when the header has none
+    bool deep = false;
+};
+
+// The parts of the OpenEXR file at `path`, in the file's order, after the checks of
+// check_exr_headers.
+Expected<std::vector<ExrPart>> list_exr_parts(const std::string& path);
+// The part `spec` names in `parts`: its number or its name. A spec naming none fails
+// with a message that names `path` and lists the parts.
+Expected<int> find_exr_part(const std::vector<ExrPart>& parts, const std::string& spec,
+                            const std::string& path);
+// The parts on one line: "2 parts: 0 'left' (view left, deep), 1 'right' (...)".
+std::string describe_exr_parts(const std::vector<ExrPart>& parts);
+
+// The string attributes of a deep file's header that say where it comes from, which
+// the maps of it carry (docs/file-formats.md section 4).
+inline constexpr const char* kSourceAttributes[] = {"view", "owner", "comments",
+                                                    "Copyright"};
+// Copies those of kSourceAttributes that `from` has as strings into `to`.
+void copy_source_attributes(const Imf::Header& from, Imf::Header& to);
 
 // Reads every header of the OpenEXR file at `path` through once, without allocating
 // what its attributes claim, and fails on one that claims more bytes than the file
@@ -55,7 +82,8 @@ struct DeepReaderOptions {
 // deep part more for one block's sample counts.
 Status check_exr_headers(const std::string& path, uint64_t max_memory = 0);
 
-// Reads part 0 of a deep scanline or deep tiled OpenEXR file. Each call of read_chunk
+// Reads one part (DeepReaderOptions::part, 0 by default) of a deep scanline or deep
+// tiled OpenEXR file. Each call of read_chunk
 // holds one chunk in memory, so memory grows with the width, not the height.
 class DeepReader {
 public:
@@ -68,7 +96,9 @@ public:
     ~DeepReader();
 
     const std::string& path() const { return m_path; }
+    // The header of the part read.
     const Imf::Header& header() const;
+    int part() const { return m_options.part; }
     Imath::Box2i data_window() const { return m_window; }
     int width() const { return m_window.max.x - m_window.min.x + 1; }
     int height() const { return m_window.max.y - m_window.min.y + 1; }

@@ -5,6 +5,8 @@
 #include "tests/support/run.h"
 #include "tests/support/scratch.h"
 
+#include <OpenEXR/ImfInputFile.h>
+#include <OpenEXR/ImfStringAttribute.h>
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
@@ -598,6 +600,55 @@ TEST(PixentSample, MissingImageModuleCostsOnlyWhatNeedsIt) {
     EXPECT_NE(plain.out.find("HT (eq. 5)"), std::string::npos) << plain.out;
     EXPECT_EQ(plain.out.find("criterion"), std::string::npos) << plain.out;
     EXPECT_EQ(listing(dir / "out"), (std::set<std::string>{"spp.exr"}));
+}
+
+// A two-view deep file: without --part one line lists the parts and part 0 is read;
+// --part picks a part by number or name, and a part that is not there is one line that
+// lists them. The maps file carries the part's view and the source's owner and comments.
+TEST(PixentSample, MultipartFilesListTheirPartsAndReadTheOneAskedFor) {
+    const fs::path dir = test::scratch_dir();
+    test::write_two_view_fixture((dir / "views.exr").string());
+    const std::string parts =
+        "2 parts: 0 'left' (view left, deep), 1 'right' (view right, deep)";
+    const RunResult plain = run(dir, "views.exr --maps plain.exr --quiet");
+    ASSERT_EQ(plain.status, 0) << plain.err;
+    EXPECT_EQ(plain.err, "pixent-sample: warning: views.exr: " + parts +
+                             "; reading part 0 (give --part N|NAME for another)\n");
+    for (const char* args :
+         {"--part 0 --maps left.exr", "--part=left --maps left2.exr",
+          "--part 1 --maps right.exr", "--part right --maps right2.exr"}) {
+        const RunResult r = run(dir, std::string("views.exr --quiet ") + args);
+        ASSERT_EQ(r.status, 0) << args << ": " << r.err;
+        EXPECT_TRUE(r.err.empty()) << args << ": " << r.err;
+    }
+    const auto pixels = [&](const char* name) {
+        auto in = OIIO::ImageInput::open((dir / name).string());
+        EXPECT_TRUE(in) << name;
+        std::vector<float> values;
+        if (!in)
+            return values;
+        values.resize(in->spec().image_pixels() * size_t(in->spec().nchannels));
+        EXPECT_TRUE(in->read_image(0, 0, 0, -1, OIIO::TypeFloat, values.data()));
+        return values;
+    };
+    EXPECT_EQ(pixels("plain.exr"), pixels("left.exr"));
+    EXPECT_EQ(pixels("left.exr"), pixels("left2.exr"));
+    EXPECT_EQ(pixels("right.exr"), pixels("right2.exr"));
+    EXPECT_NE(pixels("left.exr"), pixels("right.exr"));
+    Imf::InputFile right((dir / "right.exr").string().c_str());
+    const auto string_of = [&](const char* name) {
+        const auto* a = right.header().findTypedAttribute<Imf::StringAttribute>(name);
+        return a ? a->value() : std::string("(none)");
+    };
+    EXPECT_EQ(string_of("view"), "right");
+    EXPECT_EQ(string_of("owner"), "pixent tests");
+    EXPECT_EQ(string_of("comments"), "two views");
+
+    const RunResult missing = run(dir, "views.exr --part centre --maps c.exr");
+    EXPECT_EQ(missing.status, 1);
+    EXPECT_EQ(missing.err,
+              "pixent-sample: --part: views.exr: no part 'centre'; " + parts + "\n");
+    EXPECT_FALSE(fs::exists(dir / "c.exr"));
 }
 
 } // namespace

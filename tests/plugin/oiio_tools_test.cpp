@@ -339,5 +339,70 @@ TEST_F(OiioToolsTest, PythonBindingsReadAChannel) {
     EXPECT_EQ(a.out, "pixent 32 0.278072\n");
 }
 
+// A two-view deep file: one subimage per part, named after it and carrying its view and
+// the source's owner and comments; pixent:part picks one; oiiotool --subimage 1 reads
+// the right view's maps, which pixent-sample --part 1 writes too.
+TEST_F(OiioToolsTest, MultipartFilesShowEveryPartAsASubimage) {
+    const std::string views = out("views.exr");
+    write_two_view_fixture(views);
+    const RunResult info =
+        run_shell(with_plugin(kIinfo + " -v " + quote(views + ".pixent")));
+    ASSERT_EQ(info.status, 0) << info.err;
+    EXPECT_NE(info.out.find("2 subimages: 8x6"), std::string::npos) << info.out;
+    EXPECT_NE(info.out.find("pixent:parts: \"2 parts: 0 'left' (view left, deep), 1 "
+                            "'right' (view right, deep)\""),
+              std::string::npos)
+        << info.out;
+
+    auto in = OIIO::ImageInput::open(views + ".pixent");
+    ASSERT_TRUE(in) << OIIO::geterror();
+    for (int subimage : {0, 1}) {
+        SCOPED_TRACE(subimage);
+        ASSERT_TRUE(in->seek_subimage(subimage, 0)) << in->geterror();
+        const OIIO::ImageSpec& spec = in->spec();
+        const std::string name = subimage ? "right" : "left";
+        EXPECT_EQ(spec.get_string_attribute("oiio:subimagename"), name);
+        EXPECT_EQ(spec.get_string_attribute("view"), name);
+        EXPECT_EQ(spec.get_string_attribute("Copyright"), "pixent tests");
+        EXPECT_EQ(spec.get_string_attribute("ImageDescription"), "two views");
+    }
+    EXPECT_FALSE(in->seek_subimage(2, 0));
+    in.reset();
+
+    // --subimage 1, pixent:part and pixent-sample --part give the same maps
+    ASSERT_EQ(run_shell(with_plugin(kOiiotool + " " + quote(views) +
+                                    ".pixent --subimage 1 -o " + quote(out("sub1.exr"))))
+                  .status,
+              0);
+    ASSERT_EQ(
+        run_shell(with_plugin(kOiiotool + " -iconfig pixent:part right " + quote(views) +
+                              ".pixent -o " + quote(out("part.exr"))))
+            .status,
+        0);
+    ASSERT_EQ(run_shell(quote(kPixentSample) + " " + quote(views) + " --part 1 --maps " +
+                        quote(out("sample.exr")) + " --quiet")
+                  .status,
+              0);
+    const RunResult same =
+        run_shell(kIdiff + " " + quote(out("sub1.exr")) + " " + quote(out("part.exr")));
+    EXPECT_EQ(same.status, 0) << same.out;
+    const RunResult sample =
+        run_shell(kIdiff + " " + quote(out("sub1.exr")) + " " + quote(out("sample.exr")));
+    EXPECT_EQ(sample.status, 0) << sample.out;
+    const RunResult left = run_shell(with_plugin(kIdiff + " " + quote(out("sub1.exr")) +
+                                                 " " + quote(views) + ".pixent"));
+    EXPECT_NE(left.status, 0) << "the left view's maps differ: " << left.out;
+
+    // A part that is not there fails, naming the parts
+    const RunResult bad =
+        run_shell(with_plugin(kOiiotool + " -iconfig pixent:part centre " + quote(views) +
+                              ".pixent -o " + quote(out("bad.exr"))));
+    EXPECT_NE(bad.status, 0);
+    EXPECT_NE((bad.out + bad.err).find("no part 'centre'; 2 parts: 0 'left'"),
+              std::string::npos)
+        << bad.out << bad.err;
+    EXPECT_FALSE(fs::exists(out("bad.exr")));
+}
+
 } // namespace
 } // namespace pixent::test

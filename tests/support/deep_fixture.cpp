@@ -7,12 +7,15 @@
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfDeepFrameBuffer.h>
 #include <OpenEXR/ImfDeepScanLineOutputFile.h>
+#include <OpenEXR/ImfDeepScanLineOutputPart.h>
 #include <OpenEXR/ImfDeepTiledOutputFile.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfMultiPartOutputFile.h>
 #include <OpenEXR/ImfPartType.h>
 #include <OpenEXR/ImfRgbaFile.h>
 #include <OpenEXR/ImfStandardAttributes.h>
+#include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfThreading.h>
 #include <OpenEXR/ImfTileDescriptionAttribute.h>
 
@@ -219,6 +222,52 @@ void write_deep_fixture(const std::string& path, const FixtureOptions& o,
             file.writePixels(y1 - y0);
         }
     }
+}
+
+void write_multipart_deep_fixture(
+    const std::string& path, const FixtureOptions& o,
+    const std::vector<FixturePart>& parts,
+    const std::vector<std::pair<std::string, std::string>>& strings) {
+    const Imath::Box2i& w = o.data_window;
+    const std::vector<FixtureChannel> channels = file_channels(o);
+    std::vector<Imf::Header> headers;
+    for (const FixturePart& part : parts) {
+        Imf::Header header(w, w);
+        header.compression() = o.compression;
+        for (const FixtureChannel& c : channels)
+            header.channels().insert(c.name, Imf::Channel(c.type));
+        if (o.spp_attribute)
+            header.insert("pixent:spp", Imf::IntAttribute(*o.spp_attribute));
+        header.setType(Imf::DEEPSCANLINE);
+        header.setName(part.name);
+        if (!part.view.empty())
+            header.setView(part.view);
+        for (const auto& [name, value] : strings)
+            header.insert(name, Imf::StringAttribute(value));
+        headers.push_back(std::move(header));
+    }
+    Imf::MultiPartOutputFile file(path.c_str(), headers.data(), int(headers.size()));
+    Strip strip;
+    for (size_t i = 0; i < parts.size(); ++i) {
+        Imf::DeepScanLineOutputPart out(file, int(i));
+        const int rows = 64;
+        for (int y0 = w.min.y; y0 <= w.max.y; y0 += rows) {
+            const int y1 = std::min(y0 + rows, w.max.y + 1);
+            out.setFrameBuffer(fill_strip(strip, y0, y1, o, channels, parts[i].rays));
+            out.writePixels(y1 - y0);
+        }
+    }
+}
+
+void write_two_view_fixture(const std::string& path) {
+    FixtureOptions options;
+    options.data_window = Imath::Box2i({0, 0}, {7, 5});
+    const FixtureImage left = random_image(options.data_window, 11, 6);
+    const FixtureImage right = random_image(options.data_window, 12, 6);
+    write_multipart_deep_fixture(
+        path, options,
+        {{"left", "left", left.source()}, {"right", "right", right.source()}},
+        {{"owner", "pixent tests"}, {"comments", "two views"}});
 }
 
 PixelRays FixtureImage::source() const {

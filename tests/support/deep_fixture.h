@@ -15,6 +15,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace pixent::test {
@@ -60,6 +61,24 @@ using PixelRays = std::function<void(int x, int y, std::vector<FixtureRay>& rays
 // type exactly as stored_ray says. Throws on an OpenEXR error.
 void write_deep_fixture(const std::string& path, const FixtureOptions& options,
                         const PixelRays& rays);
+
+// One part of a multipart file: its name, its view ("" for none) and its rays.
+struct FixturePart {
+    std::string name, view;
+    PixelRays rays;
+};
+// Writes a multipart deep scanline file, one part per entry of `parts`, each as
+// write_deep_fixture writes a file with `options` (tiled is not taken), and each header
+// with the string attributes `strings` (name, value).
+void write_multipart_deep_fixture(
+    const std::string& path, const FixtureOptions& options,
+    const std::vector<FixturePart>& parts,
+    const std::vector<std::pair<std::string, std::string>>& strings = {});
+
+// A two-part deep file as a stereo render writes it: parts "left" and "right" of 8x6
+// pixels, views left and right, different random rays (random_image, seeds 11 and 12,
+// up to 6 rays a pixel), owner "pixent tests" and comments "two views" in both headers.
+void write_two_view_fixture(const std::string& path);
 
 // The values of one sample as the file holds them (after rounding to HALF where the
 // channel is HALF), read back as FLOAT. Absent channels hold 0.

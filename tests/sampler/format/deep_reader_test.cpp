@@ -370,5 +370,56 @@ TEST(DeepRayReader, RefusesAFileWithoutTheRayChannels) {
     EXPECT_EQ(reader.error(), path + ": not a pixent ray file: no cos channel");
 }
 
+// A multipart file: its parts listed with their names and views, found by number or
+// name, and each read as it was written.
+TEST(DeepReader, ReadsThePartItIsGiven) {
+    const std::string path = (pixent::test::scratch_dir() / "views.exr").string();
+    pixent::test::write_two_view_fixture(path);
+    const auto parts = list_exr_parts(path);
+    ASSERT_TRUE(parts) << parts.error();
+    ASSERT_EQ(parts->size(), 2u);
+    EXPECT_EQ((*parts)[1].index, 1);
+    EXPECT_EQ((*parts)[1].name, "right");
+    EXPECT_EQ((*parts)[1].view, "right");
+    EXPECT_TRUE((*parts)[1].deep);
+    EXPECT_EQ(describe_exr_parts(*parts),
+              "2 parts: 0 'left' (view left, deep), 1 'right' (view right, deep)");
+    EXPECT_EQ(*find_exr_part(*parts, "right", path), 1);
+    EXPECT_EQ(*find_exr_part(*parts, "1", path), 1);
+    EXPECT_EQ(*find_exr_part(*parts, "left", path), 0);
+    const auto none = find_exr_part(*parts, "centre", path);
+    ASSERT_FALSE(none);
+    EXPECT_EQ(none.error(), path + ": no part 'centre'; " + describe_exr_parts(*parts));
+    EXPECT_FALSE(find_exr_part(*parts, "2", path));
+
+    FixtureOptions options;
+    options.data_window = Imath::Box2i({0, 0}, {7, 5});
+    for (int part : {0, 1}) {
+        SCOPED_TRACE(part);
+        DeepReaderOptions ro;
+        ro.part = part;
+        expect_reads_back(path,
+                          test::random_image(options.data_window, 11 + uint32_t(part), 6),
+                          options, ro);
+        auto reader = DeepReader::open(path, ro);
+        ASSERT_TRUE(reader) << reader.error();
+        EXPECT_EQ((*reader)->part(), part);
+        EXPECT_EQ((*reader)->header().name(), part ? "right" : "left");
+    }
+    DeepReaderOptions beyond;
+    beyond.part = 2;
+    const auto missing = DeepReader::open(path, beyond);
+    ASSERT_FALSE(missing);
+    EXPECT_EQ(missing.error(), path + ": no part 2 (the file has 2)");
+    // A single-part file is one part without a name
+    const std::string single = (pixent::test::scratch_dir() / "one.exr").string();
+    pixent::test::write_deep_fixture(
+        single, options, test::random_image(options.data_window, 3, 2).source());
+    const auto one = list_exr_parts(single);
+    ASSERT_TRUE(one) << one.error();
+    ASSERT_EQ(one->size(), 1u);
+    EXPECT_TRUE((*one)[0].deep);
+}
+
 } // namespace
 } // namespace pixent
