@@ -40,3 +40,15 @@ target_compile_definitions(progress_test PRIVATE
     PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
 add_dependencies(progress_test pixent-trace pixent-sample pixent-render)
 gtest_discover_tests(progress_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
+# The commands and outputs the README and docs/plugin.md show, and pixent-trace --help's
+# example, run with the build's programs and plugin
+add_executable(docs_test docs_test.cpp)
+target_link_libraries(docs_test PRIVATE pixent_test_support GTest::gtest_main)
+target_compile_definitions(docs_test PRIVATE
+    PIXENT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    PIXENT_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+    PIXENT_PLUGIN_DIR="${PIXENT_BUILD_PLUGIN_DIR}")
+add_dependencies(docs_test pixent-trace pixent-sample pixent-render pixent_imageio)
+gtest_discover_tests(docs_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                     PROPERTIES TIMEOUT 300)
