@@ -84,6 +84,23 @@ ViewProbe probe_view(const RenderScene& scene, const Camera& camera,
     return probe;
 }
 
+// The warning of a scene without lights whose emitters cover less than
+// kSmallEmitterCoverage of the view and light it dark (docs/renderer.md), or none.
+std::optional<std::string> small_emitters_warning(const RenderScene& scene,
+                                                  const Camera& camera,
+                                                  const RenderOptions& options) {
+    if (!scene.scene().lights.empty() || scene.emissive_triangles() == 0)
+        return std::nullopt;
+    const ViewProbe probe = probe_view(scene, camera, options);
+    if (probe.emitters >= kSmallEmitterCoverage || probe.reflected >= kDarkLuminance)
+        return std::nullopt;
+    char share[32];
+    std::snprintf(share, sizeof share, "%.2g%%", 100 * probe.emitters);
+    return std::string("lit only by emitters that cover ") + share +
+           " of the view, and it renders dark; give --background R,G,B (e.g. 1,1,1) "
+           "to light it";
+}
+
 } // namespace
 
 std::string default_scene() {
@@ -226,18 +243,9 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     t->m_settings.background = o.integrator.background;
 
     // Warn of a scene lit only by emitters that cover a tiny part of the view
-    if (!settings.background && t->m_scene.lights.empty() &&
-        t->m_render_scene->emissive_triangles() > 0) {
-        const ViewProbe probe = probe_view(*t->m_render_scene, t->m_camera, o);
-        if (probe.emitters < kSmallEmitterCoverage && probe.reflected < kDarkLuminance) {
-            char share[32];
-            std::snprintf(share, sizeof share, "%.2g%%", 100 * probe.emitters);
-            t->m_warnings.push_back(
-                settings.scene + ": lit only by emitters that cover " + share +
-                " of the view, and it renders dark; give --background R,G,B (e.g. "
-                "1,1,1) to light it");
-        }
-    }
+    if (!settings.background)
+        if (auto warning = small_emitters_warning(*t->m_render_scene, t->m_camera, o))
+            t->m_warnings.push_back(settings.scene + ": " + *warning);
     return t;
 }
 
