@@ -23,6 +23,7 @@ add_test(NAME workflow.ReferenceOutputs
 # The option set pixent-trace and pixent-render share, run as a user runs them
 add_executable(trace_options_test trace_options_test.cpp)
 target_link_libraries(trace_options_test PRIVATE pixent_test_support OpenEXR::OpenEXR
+                                                 OpenImageIO::OpenImageIO
                                                  GTest::gtest_main)
 target_compile_definitions(trace_options_test PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"

@@ -9,6 +9,7 @@
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
+#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -36,6 +37,52 @@ std::string floor_and_emitter(const fs::path& dir, float h) {
                  pixent::test::quad_z(1, h, true, 1)};
     fx.camera.position = {0, 0, 3};
     return pixent::test::write_gltf(dir, h < 1 ? "small" : "large", fx);
+}
+
+// DamagedHelmet's case: a grey quad filling most of the view, emissive through a
+// texture that is black but for a spot of `spot` x `spot` of its 64 x 64 texels (the
+// whole quad counts as an emitter, its emission is the spot's), and no light.
+std::string textured_emitter(const fs::path& dir, const std::string& name, int spot) {
+    std::vector<float> texels(64 * 64 * 3, 0.0f);
+    const int first = (64 - spot) / 2; // the spot in the middle
+    for (int y = first; y < first + spot; ++y)
+        for (int x = first; x < first + spot; ++x)
+            for (int c = 0; c < 3; ++c)
+                texels[size_t(y * 64 + x) * 3 + c] = 1.0f;
+    const std::string png = (dir / (name + ".png")).string();
+    auto out = OIIO::ImageOutput::create(png);
+    EXPECT_TRUE(out &&
+                out->open(png, OIIO::ImageSpec(64, 64, 3, OIIO::TypeDesc::UINT8)) &&
+                out->write_image(OIIO::TypeDesc::FLOAT, texels.data()) && out->close());
+    const float positions[] = {-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0};
+    const float uvs[] = {0, 1, 1, 1, 1, 0, 0, 0};
+    const uint32_t indices[] = {0, 1, 2, 0, 2, 3};
+    std::string bin(reinterpret_cast<const char*>(positions), sizeof positions);
+    bin.append(reinterpret_cast<const char*>(uvs), sizeof uvs);
+    bin.append(reinterpret_cast<const char*>(indices), sizeof indices);
+    pixent::test::write_text(dir / (name + ".bin"), bin);
+    const std::string gltf = R"({"asset":{"version":"2.0"},"scene":0,
+ "scenes":[{"nodes":[0,1]}],
+ "nodes":[{"mesh":0},{"camera":0,"translation":[0,0,3]}],
+ "cameras":[{"type":"perspective","perspective":{"yfov":0.8,"aspectRatio":1,"znear":0.01}}],
+ "buffers":[{"uri":")" + name +
+                             R"(.bin","byteLength":104}],
+ "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},
+                {"buffer":0,"byteOffset":48,"byteLength":32},
+                {"buffer":0,"byteOffset":80,"byteLength":24}],
+ "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3",
+               "min":[-1,-1,0],"max":[1,1,0]},
+              {"bufferView":1,"componentType":5126,"count":4,"type":"VEC2"},
+              {"bufferView":2,"componentType":5125,"count":6,"type":"SCALAR"}],
+ "images":[{"uri":")" + name +
+                             R"(.png"}],
+ "textures":[{"source":0}],
+ "materials":[{"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.5,0.5,1]},
+               "emissiveFactor":[1,1,1],"emissiveTexture":{"index":0}}],
+ "meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"indices":2,
+                           "material":0}]}]})";
+    pixent::test::write_text(dir / (name + ".gltf"), gltf);
+    return (dir / (name + ".gltf")).string();
 }
 
 // The lines of `text` that contain `what`, each with its runs of spaces made one.
@@ -78,15 +125,20 @@ TEST(TraceOptions, SmallEmittersAreWarnedOfByBothPrograms) {
     const fs::path dir = pixent::test::scratch_dir();
     const std::string small = floor_and_emitter(dir, 0.05f);
     const std::string large = floor_and_emitter(dir, 3.0f);
+    const std::string helmet = textured_emitter(dir, "helmet", 2);
+    const std::string glowing = textured_emitter(dir, "glowing", 64);
     for (const std::string& command :
-         {trace(quote(small) + " -o a.exr --width 32 --spp 1 --quiet"),
+         {trace(quote(helmet) + " -o h.exr --width 32 --spp 1 --quiet"),
+          trace(quote(small) + " -o a.exr --width 32 --spp 1 --quiet"),
           render(quote(small) + " -o r --width 16 --spp 1 --budget 1 --quiet")}) {
         SCOPED_TRACE(command);
         const auto r = run_shell(dir, command);
         ASSERT_EQ(r.status, 0) << r.err;
         const auto warnings = lines_with(r.err, "warning");
         ASSERT_EQ(warnings.size(), 1u) << r.err;
-        EXPECT_NE(warnings[0].find(small + ": lit only by emitters that cover"),
+        const std::string& scene =
+            command.find(helmet) != std::string::npos ? helmet : small;
+        EXPECT_NE(warnings[0].find(scene + ": lit only by emitters that cover"),
                   std::string::npos)
             << warnings[0];
         EXPECT_NE(warnings[0].find("--background"), std::string::npos) << warnings[0];
@@ -94,6 +146,7 @@ TEST(TraceOptions, SmallEmittersAreWarnedOfByBothPrograms) {
     for (const std::string& command :
          {trace(quote(small) + " -o b.exr --width 32 --spp 1 --background 1,1,1"),
           trace(quote(large) + " -o c.exr --width 32 --spp 1"),
+          trace(quote(glowing) + " -o g.exr --width 32 --spp 1"),
           trace(quote(kBox) + " -o d.exr --width 32 --spp 1"),
           render(quote(small) +
                  " -o r2 --width 16 --spp 1 --budget 1 --background 1,1,1")}) {
