@@ -13,11 +13,13 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace pixent {
 
 struct SampleOptions {
     std::string deep_path;
+    int part = 0;          // the part of a multipart deep file
     std::string maps_path; // "": no maps file
     std::string spp_path;  // "": no sample-count map
     std::string png_dir;   // "": no PNG pictures
@@ -39,6 +41,9 @@ struct SampleResult {
     // does not load, why not.
     std::optional<MapStats> statistics;
     std::string statistics_error;
+    // The files written, in the order they were: the maps file, the sample-count map,
+    // the pictures.
+    std::vector<std::string> written;
 };
 
 // What run_sample tells its caller while it works.

@@ -3,10 +3,10 @@
 // the extra rays where the chosen contrast map says they matter.
 
 #include "sampler/core/cli.h"
-#include "sampler/core/memory_limit.h"
 #include "sampler/format/maps_file.h"
 #include "sampler/format/openexr_threads.h"
 #include "sampler/maps.h"
+#include "tracer/cmd/trace_options.h"
 #include "tracer/tracer.h"
 #include "tracer/workflow/adaptive.h"
 
@@ -49,8 +49,9 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 // The command line as given.
 struct Command {
     std::string out_dir, criterion_name, blend_text, keep_deep = "all";
-    pixent::cli::OptionText spp, budget, delta, passes, max_spp, width, height, seed,
-        max_memory, target_error, min_spp, time_limit;
+    pixent::cli::OptionText spp, budget, delta, passes, max_spp, target_error, min_spp,
+        time_limit;
+    pixent::cli::TraceOptionText trace; // docs/file-formats.md section 1
     bool force = false, paper = false;
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
@@ -96,18 +97,10 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
     ap.arg("--paper", &c.paper)
         .help("The paper's workflow exactly: blend CB+CgB, δ 0.5, 8 + 24 rays in 2 "
               "passes");
-    text_option(ap, "--width %s:W", c.width).help("Image width (512)");
-    text_option(ap, "--height %s:H", c.height)
-        .help("Image height (from the camera's aspect)");
-    text_option(ap, "--seed %s:S", c.seed)
-        .help("Seed of the sample sequence, a non-negative integer (0)");
-    text_option(ap, "--max-memory %s:BYTES", c.max_memory)
-        .help(
-            "Refuse a scene or file needing more (K/M/G suffix; default half of physical "
-            "memory)");
     ap.arg("--keep-deep %s:WHICH", &c.keep_deep)
         .help("Deep files kept: all, pass1 or none (all)");
     ap.arg("--force", &c.force).help("Replace the results of an earlier run in DIR");
+    pixent::cli::declare_trace_options(ap, c.trace);
     pixent::cli::add_common_options(ap, c.common);
 }
 
@@ -129,26 +122,22 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
                                  "' is not a number > 0"};
         return v;
     };
-    uint32_t seed = 0;
+    pixent::cli::TraceOptionValues values;
     pixent::Status s;
     if (!(s = read_option("--spp", c.spp, parse_positive_int, options.spp)) ||
         !(s = read_option("--budget", c.budget, budget, options.budget)) ||
         !(s = read_option("--delta", c.delta, delta, options.maps.delta)) ||
         !(s = read_option("--passes", c.passes, passes, options.passes)) ||
         !(s = read_option("--max-spp", c.max_spp, parse_positive_int, options.max_spp)) ||
-        !(s = read_option("--width", c.width, parse_positive_int, settings.width)) ||
-        !(s = read_option("--height", c.height, parse_positive_int, settings.height)) ||
-        !(s = read_option("--seed", c.seed, parse_non_negative_int, seed)) ||
-        !(s = read_option("--max-memory", c.max_memory, parse_size,
-                          options.maps.max_memory)) ||
         !(s = read_option("--target-error", c.target_error, positive,
                           options.target_error)) ||
         !(s = read_option("--min-spp", c.min_spp, parse_positive_int, options.spp)) ||
-        !(s = read_option("--time-limit", c.time_limit, positive, options.time_limit)))
+        !(s = read_option("--time-limit", c.time_limit, positive, options.time_limit)) ||
+        !(s = check_trace_options(c.trace, values)))
         return usage_error(s.error());
-    if (c.seed)
-        settings.seed = seed;
-    settings.max_memory = options.maps.max_memory;
+    settings = values.settings;
+    options.compression = values.compression;
+    options.maps.max_memory = settings.max_memory;
     return std::nullopt;
 }
 
@@ -179,7 +168,6 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         return usage_error("one scene at a time");
     if (auto failed = check_modes(c))
         return failed;
-    options.maps.max_memory = pixent::default_max_memory();
     if (auto failed = check_numbers(c, options, settings))
         return failed;
     if (auto s = pixent::parse_maps_options("", c.blend_text, "", options.maps); !s)
@@ -351,9 +339,8 @@ int main(int argc, const char** argv) {
         return failed(*status);
 
     const bool bars = !c.common.quiet;
-    auto progress = [bars](int pass) -> pixent::Progress {
-        auto bar = std::make_shared<pixent::cli::ProgressBar>(
-            "pass " + std::to_string(pass), bars);
+    auto progress = [bars](const std::string& step) -> pixent::Progress {
+        auto bar = std::make_shared<pixent::cli::ProgressBar>(step, bars);
         return [bar](double f) { bar->update(f); };
     };
     auto result =
@@ -369,7 +356,9 @@ int main(int argc, const char** argv) {
         std::ofstream f((fs::path(c.out_dir) / "summary.txt").string());
         f << report;
     }
-    if (!c.common.quiet)
+    if (!c.common.quiet) {
         std::printf("%s: %s\n%s", kProgram, c.out_dir.c_str(), report.c_str());
+        pixent::cli::print_written(pixent::adaptive_outputs(c.out_dir));
+    }
     return 0;
 }

@@ -58,7 +58,8 @@ struct Refinement {
 Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int number) {
     const auto t0 = Clock::now();
     auto stats = [&] {
-        const Progress update = run.progress ? run.progress(number) : Progress();
+        const Progress update =
+            run.progress ? run.progress("pass " + std::to_string(number)) : Progress();
         return run.tracer.trace(pass, update);
     }();
     if (run.stopped())
@@ -68,8 +69,10 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
     return PassReport{stats->traced, seconds_since(t0)};
 }
 
-// Reads the rays of `deep` (without their normals) and computes every map into `spool`.
-Expected<MapsSummary> measure(const Run& run, const std::string& deep, MapsSpool& spool) {
+// Reads the rays of `deep` (without their normals) and computes every map into `spool`,
+// as refinement `j`'s measuring.
+Expected<MapsSummary> measure(const Run& run, int j, const std::string& deep,
+                              MapsSpool& spool) {
     DeepReaderOptions reader_options;
     for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
         reader_options.wanted[int(c)] = false;
@@ -77,12 +80,14 @@ Expected<MapsSummary> measure(const Run& run, const std::string& deep, MapsSpool
     auto reader = DeepReader::open(deep, reader_options);
     if (!reader)
         return Error{reader.error()};
-    auto summary = compute_maps(**reader, run.options.maps, run.criterion,
-                                [&](int, int, std::span<const float> rows) -> Status {
-                                    if (run.stopped())
-                                        return Error{"interrupted"};
-                                    return spool.append(rows);
-                                });
+    auto summary = compute_maps(
+        **reader, run.options.maps, run.criterion,
+        [&](int, int, std::span<const float> rows) -> Status {
+            if (run.stopped())
+                return Error{"interrupted"};
+            return spool.append(rows);
+        },
+        run.progress ? run.progress("maps " + std::to_string(j)) : Progress());
     if (run.stopped())
         return Error{"interrupted"};
     return summary;
@@ -139,7 +144,7 @@ Expected<ErrorAllocation> allocate_and_write(const Run& run, const MapsSummary& 
 Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
                             uint64_t extra) {
     MapsSpool spool(size_t(run.tracer.width()) * kMapChannelCount);
-    auto summary = measure(run, previous, spool);
+    auto summary = measure(run, j, previous, spool);
     if (!summary)
         return Error{summary.error()};
     const MapsRows rows = [&](int y0, int, std::span<float> out) {
@@ -163,6 +168,7 @@ Tracer::Pass uniform_pass(const Run& run) {
     pass.spp = run.options.spp;
     pass.image = run.path("pass1.exr");
     pass.deep = run.path("pass1.deep.exr");
+    pass.compression = run.options.compression;
     pass.stop = run.stop;
     return pass;
 }
@@ -173,6 +179,7 @@ Tracer::Pass next_pass(const Run& run, int j, const std::string& previous,
     Tracer::Pass pass;
     pass.targets = &targets;
     pass.resume = previous;
+    pass.compression = run.options.compression;
     pass.stop = run.stop;
     const bool last = !run.open_ended() && j == run.options.passes - 1;
     const std::string name = last ? "final" : "pass" + std::to_string(j + 1);

@@ -1,0 +1,208 @@
+// The option set pixent-trace and pixent-render share (scene, camera, lights, depth and
+// files), and the warning of a scene lit only by small emitters, as a user meets them.
+
+#include "tests/support/run.h"
+#include "tests/support/scratch.h"
+#include "tests/tracer/gltf_fixture.h"
+
+#include <OpenEXR/ImfDeepScanLineInputFile.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfVecAttribute.h>
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+namespace fs = std::filesystem;
+using pixent::test::quote;
+using pixent::test::run_shell;
+
+namespace {
+
+const std::string kBox =
+    std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
+
+// A grey floor filling the view under one emitter: a quad of side 2h at height 1,
+// emitting 4 on both sides, seen from above.
+std::string floor_and_emitter(const fs::path& dir, float h) {
+    pixent::test::Fixture fx;
+    pixent::test::FixtureMaterial grey, light;
+    grey.base = {0.5f, 0.5f, 0.5f};
+    light.base = {0, 0, 0};
+    light.emissive = {4, 4, 4};
+    light.double_sided = true;
+    fx.materials = {grey, light};
+    fx.meshes = {pixent::test::quad_z(0, 10, true, 0),
+                 pixent::test::quad_z(1, h, true, 1)};
+    fx.camera.position = {0, 0, 3};
+    return pixent::test::write_gltf(dir, h < 1 ? "small" : "large", fx);
+}
+
+// DamagedHelmet's case: a grey quad filling most of the view, emissive through a
+// texture that is black but for a spot of `spot` x `spot` of its 64 x 64 texels (the
+// whole quad counts as an emitter, its emission is the spot's), and no light.
+std::string textured_emitter(const fs::path& dir, const std::string& name, int spot) {
+    std::vector<float> texels(64 * 64 * 3, 0.0f);
+    const int first = (64 - spot) / 2; // the spot in the middle
+    for (int y = first; y < first + spot; ++y)
+        for (int x = first; x < first + spot; ++x)
+            for (int c = 0; c < 3; ++c)
+                texels[size_t(y * 64 + x) * 3 + c] = 1.0f;
+    const std::string png = (dir / (name + ".png")).string();
+    auto out = OIIO::ImageOutput::create(png);
+    EXPECT_TRUE(out &&
+                out->open(png, OIIO::ImageSpec(64, 64, 3, OIIO::TypeDesc::UINT8)) &&
+                out->write_image(OIIO::TypeDesc::FLOAT, texels.data()) && out->close());
+    const float positions[] = {-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0};
+    const float uvs[] = {0, 1, 1, 1, 1, 0, 0, 0};
+    const uint32_t indices[] = {0, 1, 2, 0, 2, 3};
+    std::string bin(reinterpret_cast<const char*>(positions), sizeof positions);
+    bin.append(reinterpret_cast<const char*>(uvs), sizeof uvs);
+    bin.append(reinterpret_cast<const char*>(indices), sizeof indices);
+    pixent::test::write_text(dir / (name + ".bin"), bin);
+    const std::string gltf = R"({"asset":{"version":"2.0"},"scene":0,
+ "scenes":[{"nodes":[0,1]}],
+ "nodes":[{"mesh":0},{"camera":0,"translation":[0,0,3]}],
+ "cameras":[{"type":"perspective","perspective":{"yfov":0.8,"aspectRatio":1,"znear":0.01}}],
+ "buffers":[{"uri":")" + name +
+                             R"(.bin","byteLength":104}],
+ "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},
+                {"buffer":0,"byteOffset":48,"byteLength":32},
+                {"buffer":0,"byteOffset":80,"byteLength":24}],
+ "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3",
+               "min":[-1,-1,0],"max":[1,1,0]},
+              {"bufferView":1,"componentType":5126,"count":4,"type":"VEC2"},
+              {"bufferView":2,"componentType":5125,"count":6,"type":"SCALAR"}],
+ "images":[{"uri":")" + name +
+                             R"(.png"}],
+ "textures":[{"source":0}],
+ "materials":[{"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.5,0.5,1]},
+               "emissiveFactor":[1,1,1],"emissiveTexture":{"index":0}}],
+ "meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"indices":2,
+                           "material":0}]}]})";
+    pixent::test::write_text(dir / (name + ".gltf"), gltf);
+    return (dir / (name + ".gltf")).string();
+}
+
+// The lines of `text` that contain `what`, each with its runs of spaces made one.
+std::vector<std::string> lines_with(const std::string& text, const std::string& what) {
+    std::vector<std::string> found;
+    for (const std::string& line : pixent::test::lines(text)) {
+        if (line.find(what) == std::string::npos)
+            continue;
+        std::string words;
+        for (char c : line)
+            if (c != ' ' || (!words.empty() && words.back() != ' '))
+                words += c;
+        found.push_back(words);
+    }
+    return found;
+}
+
+// The lines of a --help that describe `flag`.
+std::vector<std::string> option_lines(const std::string& help, const std::string& flag) {
+    std::vector<std::string> found;
+    for (const std::string& line : lines_with(help, flag))
+        if (line.rfind(flag + " ", 0) == 0)
+            found.push_back(line);
+    return found;
+}
+
+std::string trace(const std::string& args) {
+    return quote(PIXENT_TRACE) + " --threads 2 " + args;
+}
+
+std::string render(const std::string& args) {
+    return quote(PIXENT_RENDER) + " --threads 2 " + args;
+}
+
+} // namespace
+
+// A scene lit only by a tiny emitter in view gets one warning naming --background, from
+// both programs; a large emitter, the Cornell box and --background get none.
+TEST(TraceOptions, SmallEmittersAreWarnedOfByBothPrograms) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const std::string small = floor_and_emitter(dir, 0.05f);
+    const std::string large = floor_and_emitter(dir, 3.0f);
+    const std::string helmet = textured_emitter(dir, "helmet", 2);
+    const std::string glowing = textured_emitter(dir, "glowing", 64);
+    for (const std::string& command :
+         {trace(quote(helmet) + " -o h.exr --width 32 --spp 1 --quiet"),
+          trace(quote(small) + " -o a.exr --width 32 --spp 1 --quiet"),
+          render(quote(small) + " -o r --width 16 --spp 1 --budget 1 --quiet")}) {
+        SCOPED_TRACE(command);
+        const auto r = run_shell(dir, command);
+        ASSERT_EQ(r.status, 0) << r.err;
+        const auto warnings = lines_with(r.err, "warning");
+        ASSERT_EQ(warnings.size(), 1u) << r.err;
+        const std::string& scene =
+            command.find(helmet) != std::string::npos ? helmet : small;
+        EXPECT_NE(warnings[0].find(scene + ": lit only by emitters that cover"),
+                  std::string::npos)
+            << warnings[0];
+        EXPECT_NE(warnings[0].find("--background"), std::string::npos) << warnings[0];
+    }
+    for (const std::string& command :
+         {trace(quote(small) + " -o b.exr --width 32 --spp 1 --background 1,1,1"),
+          trace(quote(large) + " -o c.exr --width 32 --spp 1"),
+          trace(quote(glowing) + " -o g.exr --width 32 --spp 1"),
+          trace(quote(kBox) + " -o d.exr --width 32 --spp 1"),
+          render(quote(small) +
+                 " -o r2 --width 16 --spp 1 --budget 1 --background 1,1,1")}) {
+        SCOPED_TRACE(command);
+        const auto r = run_shell(dir, command);
+        ASSERT_EQ(r.status, 0) << r.err;
+        EXPECT_TRUE(lines_with(r.err, "warning").empty()) << r.err;
+    }
+}
+
+// pixent-render takes the camera, lights, depth and file options of pixent-trace, with
+// the same meaning: its pass 1 is pixent-trace's pass with the same options.
+TEST(TraceOptions, RenderTakesTheSceneCameraLightAndFileOptions) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const std::string options = " --width 12 --height 10 --spp 2 --seed 4 --camera 0 "
+                                "--max-depth 2 --background 0.5,0.25,1 "
+                                "--no-specular --deep-compression rle --quiet";
+    ASSERT_EQ(run_shell(dir, render(quote(kBox) + " -o r --budget 2" + options)).status,
+              0);
+    ASSERT_EQ(run_shell(dir, trace(quote(kBox) + " --deep t.deep.exr" + options)).status,
+              0);
+    EXPECT_EQ(pixent::test::read_text(dir / "r/pass1.deep.exr"),
+              pixent::test::read_text(dir / "t.deep.exr"));
+    Imf::DeepScanLineInputFile file((dir / "r/final.deep.exr").string().c_str());
+    const Imf::Header& header = file.header();
+    EXPECT_EQ(header.compression(), Imf::RLE_COMPRESSION);
+    const auto* depth = header.findTypedAttribute<Imf::IntAttribute>("pixent:max_depth");
+    ASSERT_NE(depth, nullptr);
+    EXPECT_EQ(depth->value(), 2);
+    const auto* background =
+        header.findTypedAttribute<Imf::V3fAttribute>("pixent:background");
+    ASSERT_NE(background, nullptr);
+    EXPECT_EQ(background->value(), Imath::V3f(0.5f, 0.25f, 1.0f));
+    // A wrong value is the same one-line usage error in both programs
+    for (const std::string& program :
+         {std::string(PIXENT_TRACE), std::string(PIXENT_RENDER)}) {
+        const auto r = run_shell(dir, quote(program) + " -o x.exr --background 1,2");
+        EXPECT_EQ(r.status, 2);
+        EXPECT_EQ(pixent::test::lines(r.err).size(), 1u) << r.err;
+        EXPECT_NE(r.err.find(": --background takes three non-negative numbers r,g,b, not "
+                             "'1,2' (see --help)"),
+                  std::string::npos)
+            << r.err;
+    }
+}
+
+// Both programs' --help give each shared option the same line.
+TEST(TraceOptions, BothHelpsListTheSharedOptionsAlike) {
+    const std::string trace_help = run_shell(quote(PIXENT_TRACE) + " --help").out;
+    const std::string render_help = run_shell(quote(PIXENT_RENDER) + " --help").out;
+    for (const char* flag :
+         {"--width", "--height", "--seed", "--camera", "--max-depth", "--background",
+          "--no-specular", "--deep-compression", "--max-memory"}) {
+        SCOPED_TRACE(flag);
+        const auto in_trace = option_lines(trace_help, flag);
+        ASSERT_EQ(in_trace.size(), 1u) << trace_help;
+        EXPECT_EQ(in_trace, option_lines(render_help, flag));
+    }
+}
