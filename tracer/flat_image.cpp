@@ -10,8 +10,14 @@
 namespace pixent {
 
 FlatImage::FlatImage(int width, int height)
-    : m_width(width), m_height(height), m_sum(size_t(width) * size_t(height) * 3, 0.0),
-      m_count(size_t(width) * size_t(height), 0) {}
+    : FlatImage(Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(width - 1, height - 1)), width,
+                height) {}
+
+FlatImage::FlatImage(const Imath::Box2i& window, int full_width, int full_height)
+    : m_width(window.max.x - window.min.x + 1), m_height(window.max.y - window.min.y + 1),
+      m_window(window), m_full_width(full_width), m_full_height(full_height),
+      m_sum(size_t(m_width) * size_t(m_height) * 3, 0.0),
+      m_count(size_t(m_width) * size_t(m_height), 0) {}
 
 void FlatImage::add(const RowBlock& block) {
     for (int y = block.y_begin; y < block.y_end; ++y)
@@ -50,6 +56,14 @@ std::vector<float> FlatImage::pixels() const {
 
 Expected<PendingOutput> write_flat_image_uncommitted(const std::string& path,
                                                      const FlatImage& image) {
+    return write_rgb_image_uncommitted(path, image.window(), image.full_width(),
+                                       image.full_height(), image.pixels());
+}
+
+Expected<PendingOutput> write_rgb_image_uncommitted(const std::string& path,
+                                                    const Imath::Box2i& window,
+                                                    int full_width, int full_height,
+                                                    const std::vector<float>& pixels) {
     using namespace OIIO;
     auto out = ImageOutput::create(path);
     if (!out)
@@ -58,9 +72,15 @@ Expected<PendingOutput> write_flat_image_uncommitted(const std::string& path,
     const std::string format = out->format_name();
     out.reset();
 
-    ImageSpec spec(image.width(), image.height(), 3, TypeDesc::FLOAT);
+    ImageSpec spec(window.max.x - window.min.x + 1, window.max.y - window.min.y + 1, 3,
+                   TypeDesc::FLOAT);
+    spec.x = window.min.x;
+    spec.y = window.min.y;
+    spec.full_x = 0;
+    spec.full_y = 0;
+    spec.full_width = full_width;
+    spec.full_height = full_height;
     spec.attribute("DateTime", ""); // none: the same inputs give the same bytes
-    const std::vector<float> pixels = image.pixels();
     ImageBuf linear(spec, const_cast<float*>(pixels.data()));
     ImageBuf result;
     TypeDesc dtype = TypeDesc::FLOAT;

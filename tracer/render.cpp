@@ -17,6 +17,13 @@ RayRequest uniform_rays(uint32_t spp) {
     return [spp](int, int) { return PixelRays{0, spp}; };
 }
 
+Imath::Box2i render_window(const RenderOptions& options) {
+    if (!options.region.isEmpty())
+        return options.region;
+    return Imath::Box2i(Imath::V2i(0, 0),
+                        Imath::V2i(options.width - 1, options.height - 1));
+}
+
 namespace {
 
 using ThreadCounts = tbb::enumerable_thread_specific<RayCounts>;
@@ -28,17 +35,26 @@ Status check_options(const Camera& camera, const RenderOptions& options) {
                      std::to_string(options.height) + ")"};
     if (options.integrator.max_depth < 0)
         return Error{"max depth must not be negative"};
+    const Imath::Box2i& r = options.region;
+    if (!r.isEmpty() && (r.min.x < 0 || r.min.y < 0 || r.max.x >= options.width ||
+                         r.max.y >= options.height))
+        return Error{"region " + std::to_string(r.min.x) + "," + std::to_string(r.min.y) +
+                     "," + std::to_string(r.max.x) + "," + std::to_string(r.max.y) +
+                     " is not inside the " + std::to_string(options.width) + "x" +
+                     std::to_string(options.height) + " frame"};
     if (!(camera.yfov > 0 && camera.yfov < 3.14159f))
         return Error{"camera '" + camera.name + "': yfov must be in (0, pi)"};
     return {};
 }
 
-// Rows [y_begin, y_end): each pixel's requested rays, traced in parallel.
+// Rows [y_begin, y_end) of the window: each pixel's requested rays, traced in parallel
+// at its place in the full frame.
 std::shared_ptr<RowBlock> trace_block(const RenderScene& scene, const ViewCamera& view,
                                       const RenderOptions& options,
                                       const RayRequest& request, int y_begin, int y_end,
                                       ThreadCounts& counts) {
-    const int width = options.width;
+    const Imath::Box2i window = render_window(options);
+    const int width = window.max.x - window.min.x + 1;
     auto block = std::make_shared<RowBlock>();
     block->y_begin = y_begin;
     block->y_end = y_end;
@@ -57,18 +73,18 @@ std::shared_ptr<RowBlock> trace_block(const RenderScene& scene, const ViewCamera
     block->samples.resize(block->offsets[npix]);
 
     // Trace them
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, npix, 8),
-                      [&](const tbb::blocked_range<size_t>& r) {
-                          RayCounts& c = counts.local();
-                          for (size_t k = r.begin(); k != r.end(); ++k) {
-                              const int x = int(k % size_t(width));
-                              const int y = y_begin + int(k / size_t(width));
-                              RaySample* out = block->samples.data() + block->offsets[k];
-                              PixelKeys keys(options.integrator.seed, x, y);
-                              trace_rays(scene, view, options.integrator, keys, x, y,
-                                         req[k].first, req[k].count, out, c);
-                          }
-                      });
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, npix, 8), [&](const tbb::blocked_range<size_t>& r) {
+            RayCounts& c = counts.local();
+            for (size_t k = r.begin(); k != r.end(); ++k) {
+                const int x = window.min.x + int(k % size_t(width));
+                const int y = window.min.y + y_begin + int(k / size_t(width));
+                RaySample* out = block->samples.data() + block->offsets[k];
+                PixelKeys keys(options.integrator.seed, x, y);
+                trace_rays(scene, view, options.integrator, keys, x, y, req[k].first,
+                           req[k].count, out, c);
+            }
+        });
     return block;
 }
 
@@ -81,7 +97,9 @@ Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
         return Error{s.error()};
     const auto start = std::chrono::steady_clock::now();
     const ViewCamera view(camera, options.width, options.height);
-    const int width = options.width, height = options.height;
+    const Imath::Box2i window = render_window(options);
+    const int width = window.max.x - window.min.x + 1;
+    const int height = window.max.y - window.min.y + 1;
     // Blocks of about 4k pixels: large enough to keep every thread busy,
     // small enough that the sink of one block overlaps tracing the next.
     const int rows = options.rows_per_block > 0 ? options.rows_per_block

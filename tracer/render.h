@@ -8,6 +8,8 @@
 #include "tracer/camera.h"
 #include "tracer/kernel/integrator.h"
 
+#include <Imath/ImathBox.h>
+
 #include <functional>
 #include <string>
 
@@ -27,10 +29,17 @@ RayRequest uniform_rays(uint32_t spp);
 using RowSink = std::function<Status(const RowBlock& block)>;
 
 struct RenderOptions {
-    int width = 512, height = 512;
+    int width = 512, height = 512; // the full frame
     IntegratorOptions integrator;
-    int rows_per_block = 0; // 0 = chosen from the width
+    int rows_per_block = 0; // 0 = chosen from the region's width
+    // The window traced, inclusive bounds inside the full frame (empty: all of it).
+    // Blocks and requests count pixels from its top left corner; each pixel's rays are
+    // those it has in the full frame (docs/file-formats.md section 1).
+    Imath::Box2i region;
 };
+
+// The window `options` traces: its region, or the full frame.
+Imath::Box2i render_window(const RenderOptions& options);
 
 struct RenderStats {
     RayCounts rays;

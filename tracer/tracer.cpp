@@ -12,6 +12,7 @@
 #include <OpenEXR/ImfVecAttribute.h>
 
 #include <filesystem>
+#include <sstream>
 
 namespace fs = std::filesystem;
 
@@ -71,23 +72,30 @@ Status inherit_from_deep(const std::string& deep_path, TraceSettings& s) {
         if (!r.has(DeepChannel(c)))
             return Error{deep_path + ": not a pixent ray file: no " +
                          deep_channel_name(DeepChannel(c)) + " channel"};
+    // A region's file: its data window inside the full frame, the display window
     const Imath::Box2i w = r.data_window();
-    if (w.min.x != 0 || w.min.y != 0)
+    const Imath::Box2i full = r.header().displayWindow();
+    const bool region = w != full;
+    if (full.min.x != 0 || full.min.y != 0 || w.min.x < 0 || w.min.y < 0 ||
+        w.max.x > full.max.x || w.max.y > full.max.y)
         return Error{deep_path + ": data window starts at (" + std::to_string(w.min.x) +
                      ", " + std::to_string(w.min.y) +
-                     "), not at (0, 0) as pixent-trace writes it"};
+                     "), not at (0, 0) or inside the display window as pixent-trace "
+                     "writes it"};
+    const int full_width = region ? full.max.x + 1 : r.width();
+    const int full_height = region ? full.max.y + 1 : r.height();
     auto differs = [&](const std::string& what, const std::string& given,
                        const std::string& recorded) {
         return Error{deep_path + ": " + what + " " + given + " differs from the " +
                      recorded + " this file was traced with"};
     };
-    if ((s.width && s.width != r.width()) || (s.height && s.height != r.height()))
+    if ((s.width && s.width != full_width) || (s.height && s.height != full_height))
         return differs("resolution",
-                       std::to_string(s.width ? s.width : r.width()) + "x" +
-                           std::to_string(s.height ? s.height : r.height()),
-                       std::to_string(r.width()) + "x" + std::to_string(r.height()));
-    s.width = r.width();
-    s.height = r.height();
+                       std::to_string(s.width ? s.width : full_width) + "x" +
+                           std::to_string(s.height ? s.height : full_height),
+                       std::to_string(full_width) + "x" + std::to_string(full_height));
+    s.width = full_width;
+    s.height = full_height;
 
     const Imf::Header& h = r.header();
     const auto* scene = find<Imf::StringAttribute>(h, deep_attribute::kScene);
@@ -119,6 +127,24 @@ Status inherit_from_deep(const std::string& deep_path, TraceSettings& s) {
         s.background = bg->value();
     }
     return {};
+}
+
+std::string region_text(const Imath::Box2i& w) {
+    return std::to_string(w.min.x) + "," + std::to_string(w.min.y) + "," +
+           std::to_string(w.max.x) + "," + std::to_string(w.max.y);
+}
+
+Expected<Imath::Box2i> parse_region(const std::string& text) {
+    std::istringstream in(text);
+    int v[4] = {-1, -1, -1, -1};
+    char c[3] = {0, 0, 0};
+    in >> v[0] >> c[0] >> v[1] >> c[1] >> v[2] >> c[2] >> v[3];
+    const bool read = !in.fail() && in.eof() && c[0] == ',' && c[1] == ',' && c[2] == ',';
+    if (!read || v[0] < 0 || v[1] < 0 || v[2] < v[0] || v[3] < v[1])
+        return Error{"a region is X0,Y0,X1,Y1 with 0 <= X0 <= X1 and 0 <= Y0 <= Y1 "
+                     "(inclusive), not '" +
+                     text + "'"};
+    return Imath::Box2i(Imath::V2i(v[0], v[1]), Imath::V2i(v[2], v[3]));
 }
 
 Tracer::~Tracer() = default;
@@ -195,7 +221,10 @@ struct Resumed {
 };
 
 Expected<Resumed> read_resumed(const std::string& path, uint64_t max_memory,
-                               const std::string& camera_name, int width, int height) {
+                               const std::string& camera_name, const Imath::Box2i& window,
+                               int full_width, int full_height) {
+    const int width = window.max.x - window.min.x + 1;
+    const int height = window.max.y - window.min.y + 1;
     Resumed resumed;
     resumed.have.assign(size_t(width) * size_t(height), 0);
     if (path.empty())
@@ -209,10 +238,15 @@ Expected<Resumed> read_resumed(const std::string& path, uint64_t max_memory,
         return Error{path + ": camera '" + camera_name + "' differs from the '" +
                      (camera ? camera->value() : std::string()) +
                      "' this file was traced with"};
-    if (reader->width() != width || reader->height() != height)
-        return Error{path + ": resolution " + std::to_string(reader->width()) + "x" +
-                     std::to_string(reader->height()) + " differs from " +
-                     std::to_string(width) + "x" + std::to_string(height)};
+    const Imath::Box2i& display = reader->header().displayWindow();
+    if (display.max.x + 1 != full_width || display.max.y + 1 != full_height)
+        return Error{path + ": resolution " + std::to_string(display.max.x + 1) + "x" +
+                     std::to_string(display.max.y + 1) + " differs from " +
+                     std::to_string(full_width) + "x" + std::to_string(full_height)};
+    if (reader->header().dataWindow() != window)
+        return Error{path + ": holds the region " +
+                     region_text(reader->header().dataWindow()) + ", not " +
+                     region_text(window)};
     auto have = reader->read_counts();
     if (!have)
         return Error{have.error()};
@@ -335,19 +369,31 @@ Expected<std::unique_ptr<DeepWriter>> Tracer::open_deep(const Pass& pass) const 
     info.background = m_options.integrator.background;
     info.world_to_camera = view.world_to_camera();
     info.world_to_ndc = view.world_to_ndc();
-    return DeepWriter::create(pass.deep, m_options.width, m_options.height, info,
-                              pass.compression);
+    if (pass.region.isEmpty())
+        return DeepWriter::create(pass.deep, m_options.width, m_options.height, info,
+                                  pass.compression);
+    return DeepWriter::create(pass.deep, m_options.width, m_options.height, pass.region,
+                              info, pass.compression);
 }
 
 Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
                                           const Progress& progress) const {
-    const int width = m_options.width, height = m_options.height;
     RenderOptions options = m_options;
+    options.region = pass.region;
+    const Imath::Box2i window = render_window(options);
+    const int width = window.max.x - window.min.x + 1;
+    if (!pass.region.isEmpty() &&
+        (window.min.x < 0 || window.min.y < 0 || window.max.x >= m_options.width ||
+         window.max.y >= m_options.height || window.min.x > window.max.x ||
+         window.min.y > window.max.y))
+        return Error{m_settings.scene + ": region " + region_text(window) +
+                     " is not inside the " + std::to_string(m_options.width) + "x" +
+                     std::to_string(m_options.height) + " frame"};
     PassStats stats;
 
     // Read the resumed rays
-    auto resumed =
-        read_resumed(pass.resume, m_settings.max_memory, m_camera_name, width, height);
+    auto resumed = read_resumed(pass.resume, m_settings.max_memory, m_camera_name, window,
+                                m_options.width, m_options.height);
     if (!resumed)
         return Error{resumed.error()};
     DeepRayReader* kept = resumed->reader ? &*resumed->reader : nullptr;
@@ -366,7 +412,7 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
         return Error{deep.error()};
 
     // Render into the flat image and the deep file
-    FlatImage flat(width, height);
+    FlatImage flat(window, m_options.width, m_options.height);
     PassSink pass_sink(pass, m_settings.scene, kept, flat, deep->get());
     bool sink_failed = false;
     const RowSink sink = [&](const RowBlock& block) {
@@ -415,13 +461,18 @@ Expected<Tracer::PassStats> run_trace(const TraceRun& run,
         map = std::move(*read);
         const Imath::Box2i& w = map.data_window;
         const int width = (*tracer)->width(), height = (*tracer)->height();
-        if (w.min.x != 0 || w.min.y != 0 || w.max.x + 1 != width || w.max.y + 1 != height)
+        const Imath::Box2i& r = pass.region;
+        if (r.isEmpty() && (w.min.x != 0 || w.min.y != 0 || w.max.x + 1 != width ||
+                            w.max.y + 1 != height))
             return Error{run.spp_map + ": map of " +
                          std::to_string(w.max.x - w.min.x + 1) + "x" +
                          std::to_string(w.max.y - w.min.y + 1) + " pixels at (" +
                          std::to_string(w.min.x) + ", " + std::to_string(w.min.y) +
                          ") does not cover the " + std::to_string(width) + "x" +
                          std::to_string(height) + " image"};
+        if (!r.isEmpty() && w != r)
+            return Error{run.spp_map + ": map of the window " + region_text(w) +
+                         ", not of the region " + region_text(r)};
         pass.targets = &map.spp;
     }
 

@@ -45,6 +45,11 @@ std::string scene_identity(const std::string& path);
 // the file is taken from it. Also checks that the file holds pixent's ray channels.
 Status inherit_from_deep(const std::string& deep_path, TraceSettings& settings);
 
+// A region of the frame as the programs write it, "X0,Y0,X1,Y1", inclusive bounds as
+// OpenEXR's data window (docs/file-formats.md section 1), and its parser.
+std::string region_text(const Imath::Box2i& region);
+Expected<Imath::Box2i> parse_region(const std::string& text);
+
 // A loaded scene with its camera, resolution and Embree scene, ready for passes.
 class Tracer {
 public:
@@ -63,6 +68,10 @@ public:
         std::string resume; // deep file whose rays are kept ("" = none)
         std::string image;  // flat image ("" = none)
         std::string deep;   // deep file ("" = none)
+        // The window traced, inclusive bounds (empty: the full frame): the image, the
+        // deep file, `targets` and `resume` cover it alone, the data window inside the
+        // full display window (docs/file-formats.md section 1).
+        Imath::Box2i region;
         DeepCompression compression = DeepCompression::Zips;
         // Polled between row blocks: once true the pass stops, writes nothing and
         // fails with "interrupted" (a signal handler's flag).
@@ -92,7 +101,8 @@ private:
 
 // One run of pixent-trace: a pass of `settings` that reads its per-pixel totals from
 // the sample-count map at `spp_map` ("" = uniform, pass.spp) and, when pass.resume is
-// set, takes the resumed file's settings (inherit_from_deep) and keeps its rays.
+// set, takes the resumed file's settings (inherit_from_deep) and keeps its rays. The
+// map's data window must be the pass's region (the full frame without one).
 struct TraceRun {
     TraceSettings settings;
     Tracer::Pass pass; // pass.targets is set from spp_map

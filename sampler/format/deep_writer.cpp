@@ -47,14 +47,26 @@ Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path
                                                          int width, int height,
                                                          const DeepFileInfo& info,
                                                          DeepCompression compression) {
+    return create(path, width, height,
+                  Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(width - 1, height - 1)), info,
+                  compression);
+}
+
+Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path,
+                                                         int width, int height,
+                                                         const Imath::Box2i& data_window,
+                                                         const DeepFileInfo& info,
+                                                         DeepCompression compression) {
     std::unique_ptr<DeepWriter> w(new DeepWriter);
     w->m_path = path;
     w->m_temporary = temporary_path(path);
     w->m_writeback.emplace(w->m_temporary);
-    w->m_width = width;
-    w->m_height = height;
+    w->m_width = data_window.max.x - data_window.min.x + 1;
+    w->m_height = data_window.max.y - data_window.min.y + 1;
+    w->m_origin = data_window.min;
 
-    Imf::Header header(width, height);
+    const Imath::Box2i display(Imath::V2i(0, 0), Imath::V2i(width - 1, height - 1));
+    Imf::Header header(display, data_window);
     header.setType(Imf::DEEPSCANLINE);
     header.compression() = compression == DeepCompression::None  ? Imf::NO_COMPRESSION
                            : compression == DeepCompression::Rle ? Imf::RLE_COMPRESSION
@@ -143,8 +155,10 @@ Status DeepWriter::write(const RowBlock& block) {
             }
         });
     // Per-pixel pointers into the channel arrays; the frame buffer is indexed
-    // by absolute (x, y), so its origin is shifted up by y_begin rows.
-    const size_t row_shift = size_t(block.y_begin) * size_t(m_width);
+    // by absolute (x, y), so its origin is shifted up by the block's first pixel.
+    const ptrdiff_t row_shift =
+        (ptrdiff_t(m_origin.y) + block.y_begin) * ptrdiff_t(m_width) +
+        ptrdiff_t(m_origin.x);
     auto fill = [&](int c, void* base, size_t elem) {
         auto& ptrs = m_pointers[size_t(c)];
         ptrs.resize(npix);
@@ -159,12 +173,13 @@ Status DeepWriter::write(const RowBlock& block) {
     Imf::DeepFrameBuffer fb;
     const size_t xs_ptr = sizeof(char*), ys_ptr = sizeof(char*) * size_t(m_width);
     fb.insertSampleCountSlice(Imf::Slice(
-        Imf::UINT, reinterpret_cast<char*>(counts) - row_shift * sizeof(unsigned),
+        Imf::UINT,
+        reinterpret_cast<char*>(counts) - row_shift * ptrdiff_t(sizeof(unsigned)),
         sizeof(unsigned), sizeof(unsigned) * size_t(m_width)));
     for (int c = 0; c < kDeepChannelCount; ++c) {
         const DeepChannelSpec& spec = kDeepChannels[size_t(c)];
-        char* base =
-            reinterpret_cast<char*>(m_pointers[size_t(c)].data()) - row_shift * xs_ptr;
+        char* base = reinterpret_cast<char*>(m_pointers[size_t(c)].data()) -
+                     row_shift * ptrdiff_t(xs_ptr);
         fb.insert(spec.name,
                   Imf::DeepSlice(spec.type, base, xs_ptr, ys_ptr,
                                  spec.type == Imf::HALF ? sizeof(half) : sizeof(float)));

@@ -27,6 +27,14 @@ public:
                                                         int width, int height,
                                                         const DeepFileInfo& info,
                                                         DeepCompression compression);
+    // The same for the pixels of `data_window` (inclusive bounds) inside a full frame of
+    // `width` x `height`, its display window. Blocks count rows and columns from the
+    // data window's top left corner.
+    static Expected<std::unique_ptr<DeepWriter>> create(const std::string& path,
+                                                        int width, int height,
+                                                        const Imath::Box2i& data_window,
+                                                        const DeepFileInfo& info,
+                                                        DeepCompression compression);
     ~DeepWriter();
     DeepWriter(const DeepWriter&) = delete;
     DeepWriter& operator=(const DeepWriter&) = delete;
@@ -47,7 +55,8 @@ private:
 
     std::string m_path, m_temporary;
     bool m_closed = false, m_committed = false;
-    int m_width = 0, m_height = 0, m_next_row = 0;
+    int m_width = 0, m_height = 0, m_next_row = 0; // of the data window
+    Imath::V2i m_origin{0, 0};                     // its top left corner
     // Paced by the sample bytes handed to OpenEXR: a 32 MiB step is about 10 MiB of
     // ZIPS file.
     std::optional<WritebackPacer> m_writeback;

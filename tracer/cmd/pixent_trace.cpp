@@ -43,7 +43,27 @@ struct CommandLine {
     bool no_specular = false;
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
+    std::string region_text; // --region
 };
+
+// --region: the window of the full frame traced (docs/file-formats.md section 1).
+void declare_region_option(OIIO::ArgParse& ap, CommandLine& c) {
+    ap.arg("--region %s:X0,Y0,X1,Y1", &c.region_text)
+        .help("Trace only this window of the full frame, bounds inclusive: the image and "
+              "the deep file get it as their data window, --spp-map and --resume cover "
+              "it");
+}
+
+// The region from the command line; an exit status where it is wrong.
+std::optional<int> check_region(const CommandLine& c, pixent::TraceRun& run) {
+    if (c.region_text.empty())
+        return std::nullopt;
+    auto region = pixent::parse_region(c.region_text);
+    if (!region)
+        return usage_error("--region: " + region.error());
+    run.pass.region = *region;
+    return std::nullopt;
+}
 
 void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
     ap.intro(
@@ -103,6 +123,7 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
         .help(
             "Refuse a scene, image or deep file needing more (K/M/G suffix; default half "
             "of physical memory)");
+    declare_region_option(ap, c);
     pixent::cli::add_common_options(ap, c.common);
 }
 
@@ -221,6 +242,8 @@ int main(int argc, const char** argv) {
         return *done;
     pixent::TraceRun run;
     if (auto failed = check_options(c, run))
+        return *failed;
+    if (auto failed = check_region(c, run))
         return *failed;
 
     pixent::cli::keep_freed_memory();
