@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <string>
 
 namespace pixent {
 
@@ -139,6 +140,75 @@ Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts
         round_shares(px, share, result.requested, result.given);
     for (size_t i = 0; i < P; ++i)
         result.target[i] = counts[i] + uint32_t(extra[i]);
+    return result;
+}
+
+namespace {
+
+std::string region_name(const RegionInput& r) {
+    return "region " + std::to_string(r.x0) + "," + std::to_string(r.y0) + "," +
+           std::to_string(r.x0 + r.width - 1) + "," + std::to_string(r.y0 + r.height - 1);
+}
+
+// The frame's map and counts, assembled from regions that cover it once each.
+Status assemble(std::span<const RegionInput> regions, int frame_width, int frame_height,
+                std::vector<float>& map, std::vector<uint32_t>& counts) {
+    const size_t P = size_t(frame_width) * size_t(frame_height);
+    map.assign(P, 0.0f);
+    counts.assign(P, 0);
+    std::vector<char> covered(P, 0);
+    for (const RegionInput& r : regions) {
+        const size_t n = size_t(r.width) * size_t(r.height);
+        if (r.width <= 0 || r.height <= 0 || r.x0 < 0 || r.y0 < 0 ||
+            r.x0 + r.width > frame_width || r.y0 + r.height > frame_height)
+            return Error{region_name(r) + ": not inside the " +
+                         std::to_string(frame_width) + "x" +
+                         std::to_string(frame_height) + " frame"};
+        if (r.map.size() != n || r.counts.size() != n)
+            return Error{region_name(r) + ": its map or counts are not of its size"};
+        for (int y = 0; y < r.height; ++y)
+            for (int x = 0; x < r.width; ++x) {
+                const size_t i = size_t(y) * size_t(r.width) + size_t(x);
+                const size_t p =
+                    size_t(r.y0 + y) * size_t(frame_width) + size_t(r.x0 + x);
+                if (covered[p]++)
+                    return Error{region_name(r) + ": overlaps another region at (" +
+                                 std::to_string(r.x0 + x) + ", " +
+                                 std::to_string(r.y0 + y) + ")"};
+                map[p] = r.map[i];
+                counts[p] = r.counts[i];
+            }
+    }
+    for (size_t p = 0; p < P; ++p)
+        if (!covered[p])
+            return Error{"no region covers pixel (" + std::to_string(p % frame_width) +
+                         ", " + std::to_string(p / frame_width) + ")"};
+    return {};
+}
+
+} // namespace
+
+// The regions' pixels in the full frame's order, shared out at once: the caps and the
+// largest remainders see every pixel of the frame, as one machine's run does.
+Expected<RegionAllocation> allocate_regions(std::span<const RegionInput> regions,
+                                            int frame_width, int frame_height,
+                                            const AllocationOptions& options) {
+    std::vector<float> map;
+    std::vector<uint32_t> counts;
+    if (Status s = assemble(regions, frame_width, frame_height, map, counts); !s)
+        return Error{s.error()};
+    const Allocation whole = allocate(map, counts, options);
+    RegionAllocation result;
+    result.requested = whole.requested;
+    result.given = whole.given;
+    for (const RegionInput& r : regions) {
+        std::vector<uint32_t>& t = result.target.emplace_back();
+        t.reserve(size_t(r.width) * size_t(r.height));
+        for (int y = 0; y < r.height; ++y)
+            for (int x = 0; x < r.width; ++x)
+                t.push_back(whole.target[size_t(r.y0 + y) * size_t(frame_width) +
+                                         size_t(r.x0 + x)]);
+    }
     return result;
 }
 

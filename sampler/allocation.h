@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace pixent {
@@ -31,6 +32,26 @@ struct Allocation {
 // count differs from its exact share by less than one ray (largest remainders).
 Allocation allocate(std::span<const float> map, std::span<const uint32_t> counts,
                     const AllocationOptions& options);
+
+// One region of a frame cut into windows: its place (x0, y0) and size, its criterion
+// map and its ray counts, each in the region's own scanline order.
+struct RegionInput {
+    int x0 = 0, y0 = 0, width = 0, height = 0;
+    std::span<const float> map;
+    std::span<const uint32_t> counts;
+};
+// The allocation of a frame of `frame_width` x `frame_height` from its regions, which
+// must cover it once each: the targets of every region (in its own order), and the
+// whole frame's requested and given counts. The same as `allocate` over the
+// full-frame map, since E, the caps and the rounding are the whole frame's
+// (docs/file-formats.md section 5).
+struct RegionAllocation {
+    std::vector<std::vector<uint32_t>> target; // one per region
+    uint64_t requested = 0, given = 0;
+};
+Expected<RegionAllocation> allocate_regions(std::span<const RegionInput> regions,
+                                            int frame_width, int frame_height,
+                                            const AllocationOptions& options);
 
 // The budget of a K-pass refinement: E = round(B·P) extra rays over `pixels` pixels,
 // spread over `refinements` = K-1 passes, pass j (1-based) given

@@ -158,3 +158,98 @@ TEST(TopDecileShare, SmallImagesAndNoExtraRays) {
     EXPECT_DOUBLE_EQ(
         top_decile_share(std::vector<uint32_t>{5, 5}, std::vector<uint32_t>{5, 5}), 0.0);
 }
+
+namespace {
+
+// A frame cut at uneven columns and rows into regions, each with its own map and counts
+// in its own order.
+struct CutFrame {
+    std::vector<RegionInput> regions;
+    std::vector<std::vector<float>> maps;
+    std::vector<std::vector<uint32_t>> counts;
+};
+
+CutFrame cut(const std::vector<float>& map, const std::vector<uint32_t>& counts,
+             int width, const std::vector<int>& xs, const std::vector<int>& ys) {
+    CutFrame f;
+    f.maps.reserve(xs.size() * ys.size());
+    f.counts.reserve(xs.size() * ys.size());
+    for (size_t j = 0; j + 1 < ys.size(); ++j)
+        for (size_t i = 0; i + 1 < xs.size(); ++i) {
+            RegionInput r{xs[i], ys[j], xs[i + 1] - xs[i], ys[j + 1] - ys[j], {}, {}};
+            auto& m = f.maps.emplace_back();
+            auto& c = f.counts.emplace_back();
+            for (int y = r.y0; y < r.y0 + r.height; ++y)
+                for (int x = r.x0; x < r.x0 + r.width; ++x) {
+                    m.push_back(map[size_t(y) * width + x]);
+                    c.push_back(counts[size_t(y) * width + x]);
+                }
+            r.map = m;
+            r.counts = c;
+            f.regions.push_back(r);
+        }
+    return f;
+}
+
+} // namespace
+
+TEST(RegionAllocation, EqualsTheFullFramesWithUnevenRegionsCapsAndAZeroRegion) {
+    const int W = 37, H = 23;
+    const std::vector<int> xs{0, 5, 21, 37}, ys{0, 9, 10, 23};
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    std::vector<float> map(size_t(W) * H);
+    std::vector<uint32_t> counts(map.size());
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const size_t p = size_t(y) * W + x;
+            // A few bright pixels that the cap stops, the rest faint; the top left
+            // region all zeros
+            const float v = u(rng);
+            map[p] = x < 5 && y < 9 ? 0.0f : v > 0.95f ? 50.0f * v : v * v;
+            counts[p] = 4 + uint32_t(rng() % 3);
+        }
+    counts[size_t(12) * W + 30] = 40; // above the cap already
+    AllocationOptions options;
+    options.budget = 9.3;
+    options.max_spp = 20;
+    const Allocation whole = allocate(map, counts, options);
+    ASSERT_GT(std::count(whole.target.begin(), whole.target.end(), 20u), 10)
+        << "the caps do not bite";
+
+    const CutFrame f = cut(map, counts, W, xs, ys);
+    const auto regions = allocate_regions(f.regions, W, H, options);
+    ASSERT_TRUE(regions) << regions.error();
+    EXPECT_EQ(regions->requested, whole.requested);
+    EXPECT_EQ(regions->given, whole.given);
+    ASSERT_EQ(regions->target.size(), f.regions.size());
+    uint64_t zero_region_extra = 0;
+    for (size_t k = 0; k < f.regions.size(); ++k) {
+        const RegionInput& r = f.regions[k];
+        size_t i = 0;
+        for (int y = r.y0; y < r.y0 + r.height; ++y)
+            for (int x = r.x0; x < r.x0 + r.width; ++x, ++i) {
+                ASSERT_EQ(regions->target[k][i], whole.target[size_t(y) * W + x])
+                    << "pixel " << x << "," << y;
+                if (k == 0)
+                    zero_region_extra += regions->target[k][i] - f.counts[k][i];
+            }
+    }
+    EXPECT_EQ(zero_region_extra, 0u) << "a region of zeros gets no rays here";
+}
+
+TEST(RegionAllocation, RegionsThatMissOrOverlapAPixelAreRefused) {
+    const std::vector<float> map(12, 1.0f);
+    const std::vector<uint32_t> counts(12, 2);
+    AllocationOptions options;
+    CutFrame f = cut(map, counts, 4, {0, 2, 4}, {0, 3});
+    EXPECT_TRUE(allocate_regions(f.regions, 4, 3, options));
+    std::vector<RegionInput> missing(f.regions.begin(), f.regions.begin() + 1);
+    const auto a = allocate_regions(missing, 4, 3, options);
+    ASSERT_FALSE(a);
+    EXPECT_EQ(a.error(), "no region covers pixel (2, 0)");
+    std::vector<RegionInput> twice{f.regions[0], f.regions[0], f.regions[1]};
+    const auto b = allocate_regions(twice, 4, 3, options);
+    ASSERT_FALSE(b);
+    EXPECT_EQ(b.error(), "region 0,0,1,2: overlaps another region at (0, 0)");
+}
