@@ -274,6 +274,8 @@ struct ChunkWork {
     // sums do not depend on the thread count.
     std::vector<std::array<ImagePlaneEntropy, 4>> rows;
     std::vector<uint64_t> bad_colour;
+    // Each pixel's entropies, when the caller keeps them.
+    std::vector<PixelEntropies> entropies;
 };
 
 // Chunk buffers handed back by the pipeline's last stage to its first, so that they
@@ -423,6 +425,8 @@ void compute_row(ChunkWork& work, int row, const ChunkChannels& in,
         // Compute its maps and add it to the row's entropies
         PixelEntropies e;
         pixel_maps(rays, options, geometric, &work.maps[p * kMapChannelCount], &e);
+        if (!work.entropies.empty())
+            work.entropies[p] = e;
         for (int k = 0; k < 4; ++k)
             work.rows[row][k].add_pixel(e.S[k], e.H[k], rays.size());
     }
@@ -430,12 +434,14 @@ void compute_row(ChunkWork& work, int row, const ChunkChannels& in,
 }
 
 void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& options,
-                   bool geometric) {
+                   bool geometric, bool keep_entropies) {
     const DeepChunk& chunk = work.chunk;
     const int rows = chunk.y_end - chunk.y_begin;
     work.maps.resize(chunk.pixel_count() * kMapChannelCount);
     work.rows.assign(size_t(rows), {});
     work.bad_colour.assign(size_t(rows), 0);
+    if (keep_entropies)
+        work.entropies.resize(chunk.pixel_count());
     const ChunkChannels in(chunk, plan);
 
     StageFence fence;
@@ -471,9 +477,11 @@ class MapsPipeline {
 public:
     MapsPipeline(const DeepReader& reader, const ChannelPlan& plan,
                  const MapsOptions& options, const MapsRowSink& sink,
-                 const Progress& progress, MapsSummary& summary)
+                 const Progress& progress, MapsSummary& summary,
+                 std::vector<PixelEntropies>* entropies)
         : m_reader(reader), m_plan(plan), m_options(options), m_sink(sink),
-          m_progress(progress), m_summary(summary), m_chunks(reader.chunk_count()) {}
+          m_progress(progress), m_summary(summary), m_entropies(entropies),
+          m_chunks(reader.chunk_count()) {}
 
     Status run(ReaderPool& readers, size_t tokens);
 
@@ -493,6 +501,7 @@ private:
     const MapsRowSink& m_sink;
     const Progress& m_progress;
     MapsSummary& m_summary;
+    std::vector<PixelEntropies>* m_entropies;
     const int m_chunks;
     int m_next = 0;
     SparePool m_spare;
@@ -540,7 +549,7 @@ void MapsPipeline::read_and_compute(ChunkWork& work, ReaderPool& readers) {
     if (!s)
         m_failure.set(work.index, s);
     else
-        compute_chunk(work, m_plan, m_options, m_summary.geometric);
+        compute_chunk(work, m_plan, m_options, m_summary.geometric, m_entropies);
 }
 
 void MapsPipeline::deliver(std::shared_ptr<ChunkWork> work) {
@@ -561,6 +570,10 @@ void MapsPipeline::deliver(std::shared_ptr<ChunkWork> work) {
         if (criterion >= 0)
             m_summary.criterion_map[first + p] = px[criterion];
     }
+
+    if (m_entropies)
+        std::copy(work->entropies.begin(), work->entropies.end(),
+                  m_entropies->begin() + ptrdiff_t(first));
 
     // Merge the rows' entropies, in row order
     for (int row = 0; row < rows; ++row) {
@@ -583,8 +596,11 @@ void MapsPipeline::deliver(std::shared_ptr<ChunkWork> work) {
 
 } // namespace
 
+namespace {
+
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
                                    int criterion, const MapsRowSink& sink,
+                                   std::vector<PixelEntropies>* entropies,
                                    const Progress& progress) {
     if (Status s = options.validate(); !s)
         return Error{reader.path() + ": " + s.error()};
@@ -605,6 +621,8 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     if (criterion >= 0)
         summary.criterion_map.resize(pixels);
     summary.spp.resize(pixels);
+    if (entropies)
+        entropies->assign(pixels, PixelEntropies{});
 
     // Read and compute every chunk
     const int threads = tbb::this_task_arena::max_concurrency();
@@ -612,7 +630,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     ReaderPool readers;
     if (Status s = open_readers(reader, threads, readers, more_readers); !s)
         return Error{s.error()};
-    MapsPipeline pipeline(reader, *plan, options, sink, progress, summary);
+    MapsPipeline pipeline(reader, *plan, options, sink, progress, summary, entropies);
     if (Status s = pipeline.run(readers, size_t(2 * threads + 1)); !s)
         return Error{s.error()};
 
@@ -628,6 +646,41 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
             std::to_string(pipeline.bad_colour) +
             " NaN, infinite or negative colour values counted as 0");
     return summary;
+}
+
+} // namespace
+
+Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
+                                   int criterion, const MapsRowSink& sink,
+                                   const Progress& progress) {
+    return compute_maps(reader, options, criterion, sink, nullptr, progress);
+}
+
+Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
+                                   int criterion, const MapsRowSink& sink,
+                                   std::vector<PixelEntropies>& entropies,
+                                   const Progress& progress) {
+    return compute_maps(reader, options, criterion, sink, &entropies, progress);
+}
+
+void set_image_plane_entropies(MapsSummary& summary,
+                               std::span<const PixelEntropies> entropies,
+                               std::span<const uint32_t> counts, int width) {
+    std::array<ImagePlaneEntropy, 4> image;
+    for (size_t y0 = 0; y0 < entropies.size(); y0 += size_t(width)) {
+        std::array<ImagePlaneEntropy, 4> row;
+        for (size_t p = y0; p < y0 + size_t(width); ++p)
+            for (int k = 0; k < 4; ++k)
+                row[k].add_pixel(entropies[p].S[k], entropies[p].H[k], counts[p]);
+        for (int k = 0; k < 4; ++k)
+            image[k].merge(row[k]);
+    }
+    for (int k = 0; k < 3; ++k) {
+        summary.HT[k] = image[k].HT();
+        summary.HI[k] = image[k].HI();
+    }
+    summary.HTg = summary.geometric ? image[3].HT() : 0;
+    summary.HIg = summary.geometric ? image[3].HI() : 0;
 }
 
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,

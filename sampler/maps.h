@@ -83,6 +83,23 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                                    int criterion, const MapsRowSink& sink,
                                    const Progress& progress = {});
 
+// The same, also giving each pixel's entropies (PixelEntropies), scanline order of the
+// data window, to `entropies`: what the image-plane entropies of a frame cut into
+// regions are summed from (image_plane_entropies).
+Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
+                                   int criterion, const MapsRowSink& sink,
+                                   std::vector<PixelEntropies>& entropies,
+                                   const Progress& progress = {});
+
+// Sets summary.HT, HI, HTg and HIg (eq. 5, 7, 10) from every pixel's entropies and ray
+// count, scanline order of a `width` pixels wide image, summed as compute_maps sums
+// them (each row left to right, the rows top to bottom): the same bits for a frame
+// measured whole or assembled from its regions. HTg and HIg are 0 unless
+// summary.geometric.
+void set_image_plane_entropies(MapsSummary& summary,
+                               std::span<const PixelEntropies> entropies,
+                               std::span<const uint32_t> counts, int width);
+
 // The maps of a deep file held in memory (the plugin, tests). A 1080p image's maps are
 // 265 MiB, filled once: huge pages.
 struct Maps {

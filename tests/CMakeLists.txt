@@ -1,7 +1,7 @@
 include(GoogleTest)
 
 # Each test folder mirrors a source folder; a folder joins once it exists.
-foreach(_dir support sampler tracer workflow cli plugin bench fuzz hardening)
+foreach(_dir support sampler tracer workflow farm cli plugin bench fuzz hardening)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_dir}/CMakeLists.txt)
         add_subdirectory(${_dir})
     endif()

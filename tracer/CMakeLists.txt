@@ -80,7 +80,9 @@ target_compile_definitions(pixent_tracer PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # The adaptive workflow: the tracer, the processor and its heat maps
 add_subdirectory(workflow)
+# The workflow on a Slurm cluster
+add_subdirectory(farm)
 add_executable(pixent-render cmd/pixent_render.cpp)
-target_link_libraries(pixent-render PRIVATE pixent_workflow pixent_zlib)
+target_link_libraries(pixent-render PRIVATE pixent_workflow pixent_farm pixent_zlib)
 target_compile_definitions(pixent-render PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 install(TARGETS pixent-render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

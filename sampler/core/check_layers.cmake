@@ -4,7 +4,9 @@
 #   sampler/format     the file formats: core and format only
 #   sampler/, images   the processor: not the tracer
 #   tracer/            the processor's public headers only, never its private ones
-#   tracer/workflow    included only by the programs (and the tests, not checked here)
+#   tracer/workflow    included only by the programs and the farm (and the tests, not
+#                      checked here)
+#   tracer/farm        included only by the programs
 #   oiioplugin/        the processor, not the tracer
 #   */cmd/             the programs: included by nothing
 # Run as cmake -DROOT=<tree> -P check_layers.cmake.
@@ -29,11 +31,11 @@ function(allowed_for file out)
         set(ok sampler/core/ sampler/format/)
     elseif(file MATCHES "^sampler/")
         set(ok sampler/)
-    elseif(file MATCHES "^tracer/(workflow|cmd)/")
+    elseif(file MATCHES "^tracer/(workflow|farm|cmd)/")
         set(ok sampler/core/ sampler/format/ ${processor_public} tracer/)
     elseif(file MATCHES "^tracer/")
         set(ok sampler/core/ sampler/format/ ${processor_public} tracer/)
-        set(not_ok tracer/workflow/)
+        set(not_ok tracer/workflow/ tracer/farm/)
     elseif(file MATCHES "^oiioplugin/")
         set(ok sampler/core/ sampler/format/ ${processor_public} oiioplugin/)
     endif()

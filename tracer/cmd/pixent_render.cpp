@@ -7,6 +7,7 @@
 #include "sampler/format/maps_file.h"
 #include "sampler/format/openexr_threads.h"
 #include "sampler/maps.h"
+#include "tracer/farm/slurm.h"
 #include "tracer/tracer.h"
 #include "tracer/workflow/adaptive.h"
 
@@ -209,6 +210,61 @@ std::optional<int> remove_earlier_run(const std::string& out_dir) {
     return std::nullopt;
 }
 
+// --slurm and its options, and the hidden ones of the jobs' own steps (docs/farm.md).
+struct FarmCommand {
+    bool slurm = false, wait = false;
+    std::string regions, region_size, sbatch = "sbatch", sbatch_args, step, source_dir;
+    pixent::cli::OptionText pass, task;
+};
+
+void declare_farm_options(OIIO::ArgParse& ap, FarmCommand& f) {
+    ap.separator("Farm (docs/farm.md):");
+    ap.arg("--slurm", &f.slurm)
+        .help("Run the passes as Slurm jobs over regions of the frame, with the same "
+              "files as one machine");
+    ap.arg("--regions %s:NxM", &f.regions)
+        .help("With --slurm: N columns, M rows of regions");
+    ap.arg("--region-size %s:W,H", &f.region_size)
+        .help("With --slurm: regions of W x H pixels");
+    ap.arg("--sbatch %s:PATH", &f.sbatch).help("The program that submits a job (sbatch)");
+    ap.arg("--sbatch-args %s:ARGS", &f.sbatch_args)
+        .help("Added to every sbatch call: partition, account, time, ...");
+    ap.arg("--wait", &f.wait)
+        .help("With --slurm: wait for the jobs and return their status");
+    ap.arg("--farm-step %s", &f.step).hidden();
+    pixent::cli::text_option(ap, "--farm-pass %s", f.pass).hidden();
+    pixent::cli::text_option(ap, "--farm-task %s", f.task).hidden();
+    ap.arg("--farm-source-dir %s", &f.source_dir).hidden();
+}
+
+// The farm's options; an exit status where one is wrong.
+std::optional<int> check_farm_options(const FarmCommand& f, const Command& c,
+                                      pixent::farm::SlurmOptions& slurm) {
+    if (!f.slurm) {
+        if (!f.regions.empty() || !f.region_size.empty() || f.wait || !f.step.empty())
+            return usage_error("--regions, --region-size, --wait need --slurm");
+        return std::nullopt;
+    }
+    if (f.regions.empty() == f.region_size.empty())
+        return usage_error("--slurm needs one of --regions NxM and --region-size W,H");
+    pixent::Status s = f.regions.empty()
+                           ? pixent::farm::parse_region_size(f.region_size, slurm)
+                           : pixent::farm::parse_region_grid(f.regions, slurm);
+    if (!s ||
+        !(s = pixent::cli::read_option(
+              "--farm-pass", f.pass, pixent::cli::parse_non_negative_int, slurm.pass)) ||
+        !(s = pixent::cli::read_option("--farm-task", f.task,
+                                       pixent::cli::parse_non_negative_int, slurm.task)))
+        return usage_error(s.error());
+    slurm.sbatch = f.sbatch;
+    slurm.sbatch_args = f.sbatch_args;
+    slurm.wait = f.wait;
+    slurm.force = c.force;
+    slurm.step = f.step;
+    slurm.source_dir = f.source_dir;
+    return std::nullopt;
+}
+
 // summary.txt: seconds and the mean rays a pixel with two decimals.
 std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
                          double load_seconds, const pixent::AdaptiveOptions& options,
@@ -242,8 +298,10 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
 
 int main(int argc, const char** argv) {
     Command c;
+    FarmCommand farm;
     OIIO::ArgParse ap;
     declare_options(ap, c);
+    declare_farm_options(ap, farm);
     if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram,
                                                     PIXENT_VERSION, c.common))
         return *done;
@@ -253,6 +311,17 @@ int main(int argc, const char** argv) {
         return *status;
     settings.scene = c.positional.empty() ? pixent::default_scene() : c.positional[0];
     const std::string& scene = settings.scene;
+    pixent::farm::SlurmOptions slurm;
+    if (auto status = check_farm_options(farm, c, slurm))
+        return *status;
+    if (farm.slurm) {
+        auto said = pixent::farm::run_farm(options, settings, slurm);
+        if (!said)
+            return pixent::cli::fail(kProgram, said.error());
+        if (!c.common.quiet)
+            std::printf("%s", said->c_str());
+        return 0;
+    }
     OutputFolder folder;
     if (auto status = prepare_folder(c.out_dir, scene, c.force, folder))
         return *status;

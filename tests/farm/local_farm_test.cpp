@@ -1,0 +1,127 @@
+// pixent-render --slurm without a cluster: tests/farm/fake_sbatch runs each job at once,
+// in order, so that the job graph, the regions' steps and the merge are checked by the
+// ordinary suite. The real cluster's tests (tests/farm/run_farm_tests) add the
+// scheduler: --wait, a cancelled task, afterok.
+#include "tests/support/run.h"
+#include "tests/support/scratch.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using pixent::test::quote;
+using pixent::test::read_text;
+using pixent::test::run_shell;
+
+const std::string kScene =
+    std::string(PIXENT_SOURCE_DATA_DIR) + "/cornell-box/cornell-box.gltf";
+
+std::string render(const fs::path& out, const std::string& args) {
+    return quote(PIXENT_RENDER) + " " + quote(kScene) + " -o " + quote(out.string()) +
+           " --width 48 --height 32 --spp 4 --budget 6 --max-spp 9 --seed 5 " + args +
+           " 2>&1";
+}
+
+std::string farm(const fs::path& out, const std::string& args) {
+    return render(out, "--slurm --sbatch " + quote(PIXENT_FAKE_SBATCH) + " " + args);
+}
+
+// One machine's run into `dir`, moved to `dir`-one: the farm's run then writes the same
+// folder name, which spp.exr's pixent:source records.
+fs::path one_machine(const fs::path& dir, const std::string& args) {
+    const auto r = run_shell(render(dir, "--quiet " + args));
+    EXPECT_EQ(r.status, 0) << r.out;
+    const fs::path one = dir.string() + "-one";
+    fs::rename(dir, one);
+    return one;
+}
+
+void expect_same_files(const fs::path& one, const fs::path& dir) {
+    for (const char* f :
+         {"final.exr", "pass1.exr", "maps.exr", "spp.exr", "png/spp.png"}) {
+        const std::string a = read_text(one / f), b = read_text(dir / f);
+        EXPECT_FALSE(a.empty()) << f;
+        EXPECT_TRUE(a == b) << f << " differs from one machine's";
+    }
+}
+
+// The farm's files against one machine's for a cut of the frame.
+void expect_same_bytes(const std::string& regions, const std::string& passes) {
+    const fs::path dir = pixent::test::scratch_dir() / "out";
+    const fs::path one = one_machine(dir, "--passes " + passes);
+    const auto r = run_shell(farm(dir, regions + " --passes " + passes));
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("squeue -j "), std::string::npos) << r.out;
+    expect_same_files(one, dir);
+}
+
+// Even and uneven cuts: 48 = 16 + 16 + 16, 32 = 10 + 11 + 11, 48 = 32 + 16
+TEST(LocalFarm, SameBytesAsOneMachineIn3x2Regions) {
+    expect_same_bytes("--regions 3x2", "2");
+}
+TEST(LocalFarm, SameBytesAsOneMachineIn2x3RegionsAnd3Passes) {
+    expect_same_bytes("--regions 2x3", "3");
+}
+TEST(LocalFarm, SameBytesAsOneMachineInRegionsOf32x20) {
+    expect_same_bytes("--region-size 32,20", "2");
+}
+
+TEST(LocalFarm, ARerunTracesOnlyTheRegionsWhoseFilesAreMissingOrTruncated) {
+    const fs::path dir = pixent::test::scratch_dir() / "out";
+    const fs::path one = one_machine(dir, "");
+    ASSERT_EQ(run_shell(farm(dir, "--regions 3x2")).status, 0);
+
+    // Complete: nothing to submit
+    auto r = run_shell(farm(dir, "--regions 3x2"));
+    EXPECT_EQ(r.status, 0);
+    EXPECT_NE(r.out.find("complete already, nothing to submit"), std::string::npos)
+        << r.out;
+
+    // A region file cut short by hand is traced again, and the merge made again
+    const fs::path cut = dir / "regions/r-2-1.pass2.exr";
+    const auto size = fs::file_size(cut);
+    fs::resize_file(cut, size / 2);
+    fs::remove(dir / "final.exr");
+    r = run_shell(farm(dir, "--regions 3x2"));
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("submitted pass2 "), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("(1 region) merge "), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("pass1 "), std::string::npos) << r.out;
+    EXPECT_EQ(fs::file_size(cut), size);
+    expect_same_files(one, dir);
+
+    // Other options in the same folder are refused
+    r = run_shell(farm(dir, "--regions 2x2"));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.out.find("holds a farm run of other options"), std::string::npos)
+        << r.out;
+}
+
+TEST(LocalFarm, OptionsThatNeedSlurmOrAGridAreUsageErrors) {
+    const fs::path dir = pixent::test::scratch_dir() / "out";
+    auto r = run_shell(render(dir, "--regions 3x2"));
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.out.find("--regions, --region-size, --wait need --slurm"),
+              std::string::npos)
+        << r.out;
+    r = run_shell(farm(dir, ""));
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.out.find("--slurm needs one of --regions NxM and --region-size W,H"),
+              std::string::npos)
+        << r.out;
+    r = run_shell(farm(dir, "--regions 3by2"));
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.out.find("--regions: '3by2' is not NxM"), std::string::npos) << r.out;
+    r = run_shell(farm(dir, "--regions 49x1"));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.out.find("at most one pixel a region of the 48x32 frame"),
+              std::string::npos)
+        << r.out;
+}
+
+} // namespace

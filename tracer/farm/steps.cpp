@@ -1,0 +1,384 @@
+#include "tracer/farm/steps.h"
+
+#include "sampler/allocation.h"
+#include "sampler/core/output_file.h"
+#include "sampler/format/deep_reader.h"
+#include "sampler/format/maps_file.h"
+#include "sampler/format/spp_map.h"
+#include "sampler/images/heat_maps.h"
+#include "sampler/maps.h"
+#include "tracer/flat_image.h"
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+namespace fs = std::filesystem;
+
+namespace pixent::farm {
+
+namespace {
+
+constexpr char kEntropyMagic[8] = {'p', 'x', 'e', 'n', 't', 'r', 'o', '1'};
+
+Imath::Box2i frame_window(const FarmRun& run) {
+    return Imath::Box2i(Imath::V2i(0, 0),
+                        Imath::V2i(run.settings.width - 1, run.settings.height - 1));
+}
+
+// Each pixel's entropies, as doubles: the magic, the pixel count, then S[4] and H[4]
+// a pixel.
+Status write_entropies(const std::string& path, const std::vector<PixelEntropies>& e) {
+    return write_atomically(path, [&](const std::string& tmp) -> Status {
+        std::ofstream out(tmp, std::ios::binary);
+        const uint64_t n = e.size();
+        out.write(kEntropyMagic, sizeof kEntropyMagic);
+        out.write(reinterpret_cast<const char*>(&n), sizeof n);
+        for (const PixelEntropies& p : e) {
+            out.write(reinterpret_cast<const char*>(p.S.data()), sizeof p.S);
+            out.write(reinterpret_cast<const char*>(p.H.data()), sizeof p.H);
+        }
+        out.close();
+        return out ? Status() : Error{"cannot write"};
+    });
+}
+
+Expected<std::vector<PixelEntropies>> read_entropies(const std::string& path,
+                                                     size_t pixels) {
+    std::ifstream in(path, std::ios::binary);
+    char magic[sizeof kEntropyMagic] = {};
+    uint64_t n = 0;
+    in.read(magic, sizeof magic);
+    in.read(reinterpret_cast<char*>(&n), sizeof n);
+    if (!in || std::memcmp(magic, kEntropyMagic, sizeof magic) != 0 || n != pixels)
+        return Error{path + ": not the entropies of " + std::to_string(pixels) +
+                     " pixels"};
+    std::vector<PixelEntropies> e(pixels);
+    for (PixelEntropies& p : e) {
+        in.read(reinterpret_cast<char*>(p.S.data()), sizeof p.S);
+        in.read(reinterpret_cast<char*>(p.H.data()), sizeof p.H);
+    }
+    if (!in)
+        return Error{path + ": truncated"};
+    return e;
+}
+
+// The named channels of a region's file through OIIO, pixel-interleaved in the order
+// of `names`, after checking that the file holds that region.
+Expected<std::vector<float>> read_region(const std::string& path, const Region& r,
+                                         const std::vector<std::string>& names,
+                                         OIIO::ImageSpec* spec_out = nullptr) {
+    auto in = OIIO::ImageInput::open(path);
+    if (!in)
+        return Error{path + ": " + OIIO::geterror()};
+    const OIIO::ImageSpec spec = in->spec();
+    if (spec.x != r.window.min.x || spec.y != r.window.min.y || spec.width != r.width() ||
+        spec.height != r.height())
+        return Error{path + ": does not hold the region " + region_text(r.window)};
+    std::vector<float> all(size_t(spec.width) * size_t(spec.height) *
+                           size_t(spec.nchannels));
+    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat, all.data()))
+        return Error{path + ": " + in->geterror()};
+    std::vector<int> index;
+    for (const std::string& n : names) {
+        index.push_back(spec.channelindex(n));
+        if (index.back() < 0)
+            return Error{path + ": no " + n + " channel"};
+    }
+    const size_t pixels = size_t(spec.width) * size_t(spec.height);
+    std::vector<float> out(pixels * names.size());
+    for (size_t p = 0; p < pixels; ++p)
+        for (size_t c = 0; c < names.size(); ++c)
+            out[p * names.size() + c] =
+                all[p * size_t(spec.nchannels) + size_t(index[c])];
+    if (spec_out)
+        *spec_out = spec;
+    return out;
+}
+
+// Copies a region's pixels of `channels` floats into the full frame's.
+void paste(const FarmRun& run, const Region& r, const std::vector<float>& region,
+           size_t channels, std::vector<float>& frame) {
+    for (int y = 0; y < r.height(); ++y)
+        std::copy_n(region.begin() + ptrdiff_t(size_t(y) * size_t(r.width()) * channels),
+                    size_t(r.width()) * channels,
+                    frame.begin() + ptrdiff_t((size_t(r.window.min.y + y) *
+                                                   size_t(run.settings.width) +
+                                               size_t(r.window.min.x)) *
+                                              channels));
+}
+
+std::string deep_source(const FarmRun& run, int pass) {
+    return (fs::path(run.out_dir_text) / ("pass" + std::to_string(pass) + ".deep.exr"))
+        .string();
+}
+
+} // namespace
+
+Status finish_region_pass(const FarmRun& run, int task, int pass) {
+    const Region& r = run.regions[size_t(task)];
+    const Layout layout = run.layout();
+    std::vector<std::string> files{layout.image(r, pass), layout.deep(r, pass)};
+    if (pass < run.options.passes) {
+        // Measure the region's rays
+        DeepReaderOptions reader_options;
+        for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+            reader_options.wanted[int(c)] = false;
+        reader_options.max_memory = run.options.maps.max_memory;
+        auto reader = DeepReader::open(layout.deep(r, pass), reader_options);
+        if (!reader)
+            return Error{reader.error()};
+        const size_t row = size_t(r.width()) * kMapChannelCount;
+        std::vector<float> maps(row * size_t(r.height()));
+        std::vector<PixelEntropies> entropies;
+        auto summary = compute_maps(
+            **reader, run.options.maps, map_channel_index(run.options.criterion),
+            [&](int y0, int, std::span<const float> rows) -> Status {
+                std::copy(rows.begin(), rows.end(),
+                          maps.begin() + ptrdiff_t(size_t(y0 - r.window.min.y) * row));
+                return {};
+            },
+            entropies);
+        if (!summary)
+            return Error{summary.error()};
+
+        // Write its maps and its pixels' entropies
+        if (Status s = write_maps(
+                layout.maps(r, pass), *summary,
+                [&](int y0, int y1, std::span<float> out) {
+                    std::copy_n(maps.begin() +
+                                    ptrdiff_t(size_t(y0 - r.window.min.y) * row),
+                                size_t(y1 - y0) * row, out.begin());
+                    return Status();
+                });
+            !s)
+            return s;
+        if (Status s = write_entropies(layout.entropies(r, pass), entropies); !s)
+            return s;
+        files.push_back(layout.maps(r, pass));
+        files.push_back(layout.entropies(r, pass));
+    }
+    return write_marker(layout.pass_done(r, pass), files);
+}
+
+Status allocate_refinement(const FarmRun& run, int pass) {
+    const Layout layout = run.layout();
+    const std::string criterion(run.options.criterion);
+
+    // Read every region's criterion and counts
+    std::vector<std::vector<float>> values;
+    std::vector<std::vector<float>> maps;
+    std::vector<std::vector<uint32_t>> counts;
+    std::vector<RegionInput> inputs;
+    maps.reserve(run.regions.size());
+    counts.reserve(run.regions.size());
+    for (const Region& r : run.regions) {
+        auto read = read_region(layout.maps(r, pass), r, {criterion, "spp"});
+        if (!read)
+            return Error{read.error()};
+        auto& m = maps.emplace_back();
+        auto& c = counts.emplace_back();
+        for (size_t p = 0; p < read->size(); p += 2) {
+            m.push_back((*read)[p]);
+            c.push_back(uint32_t((*read)[p + 1]));
+        }
+        inputs.push_back({r.window.min.x, r.window.min.y, r.width(), r.height(), m, c});
+    }
+
+    // Give the refinement's share of the budget out over the whole frame
+    const size_t pixels = size_t(run.settings.width) * size_t(run.settings.height);
+    AllocationOptions allocation;
+    allocation.budget = run.options.budget;
+    allocation.max_spp = run.options.max_spp;
+    allocation.extra = refinement_shares(run.options.budget, pixels,
+                                         run.options.passes - 1)[size_t(pass - 1)];
+    auto shares =
+        allocate_regions(inputs, run.settings.width, run.settings.height, allocation);
+    if (!shares)
+        return Error{layout.regions_dir() + ": " + shares.error()};
+
+    // Write one spp map per region
+    const SppMapInfo info{criterion, deep_source(run, pass), run.options.budget,
+                          run.options.max_spp, shares->given};
+    std::vector<std::string> files;
+    for (size_t k = 0; k < run.regions.size(); ++k) {
+        const std::string path = layout.spp(run.regions[k], pass);
+        if (Status s =
+                write_spp_map(path, run.regions[k].window, shares->target[k], info);
+            !s)
+            return s;
+        files.push_back(path);
+    }
+    return write_marker(layout.allocation_done(pass), files);
+}
+
+namespace {
+
+// A refinement's maps at full frame: the regions' channels pasted in place, the
+// summary's image-plane entropies summed over every pixel in the full frame's order.
+struct FrameMaps {
+    MapsSummary summary;
+    std::vector<float> pixels; // kMapChannelCount floats a pixel
+    std::vector<uint32_t> target;
+    uint64_t given = 0;
+
+    Status rows(int y0, int y1, std::span<float> out, int width) const {
+        const size_t row = size_t(width) * kMapChannelCount;
+        std::copy_n(pixels.begin() + ptrdiff_t(size_t(y0) * row), size_t(y1 - y0) * row,
+                    out.begin());
+        return {};
+    }
+};
+
+Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
+    const Layout layout = run.layout();
+    const size_t pixels = size_t(run.settings.width) * size_t(run.settings.height);
+    FrameMaps f;
+    f.pixels.resize(pixels * kMapChannelCount);
+    std::vector<float> target(pixels);
+    std::vector<PixelEntropies> entropies(pixels);
+    MapsSummary& s = f.summary;
+    for (const Region& r : run.regions) {
+        // The maps, the pixels' entropies and the targets of the region
+        OIIO::ImageSpec spec;
+        auto maps = read_region(layout.maps(r, pass), r, map_channel_names(), &spec);
+        if (!maps)
+            return Error{maps.error()};
+        paste(run, r, *maps, kMapChannelCount, f.pixels);
+        s.geometric = spec.get_int_attribute(maps_attribute::kGeometric) != 0;
+        auto e = read_entropies(layout.entropies(r, pass),
+                                size_t(r.width()) * size_t(r.height()));
+        if (!e)
+            return Error{e.error()};
+        for (int y = 0; y < r.height(); ++y)
+            std::copy_n(e->begin() + ptrdiff_t(size_t(y) * size_t(r.width())),
+                        size_t(r.width()),
+                        entropies.begin() + ptrdiff_t(size_t(r.window.min.y + y) *
+                                                          size_t(run.settings.width) +
+                                                      size_t(r.window.min.x)));
+        OIIO::ImageSpec spp_spec;
+        auto spp = read_region(layout.spp(r, pass), r, {kSppMapChannel}, &spp_spec);
+        if (!spp)
+            return Error{spp.error()};
+        paste(run, r, *spp, 1, target);
+        f.given =
+            std::stoull(spp_spec.get_string_attribute(spp_map_attribute::kExtra, "0"));
+    }
+
+    // The summary of the whole frame
+    s.data_window = s.display_window = frame_window(run);
+    s.options = run.options.maps;
+    s.criterion = map_channel_index(run.options.criterion);
+    s.spp.resize(pixels);
+    s.criterion_map.resize(pixels);
+    f.target.resize(pixels);
+    for (size_t p = 0; p < pixels; ++p) {
+        s.spp[p] = uint32_t(f.pixels[p * kMapChannelCount + size_t(MapChannel::spp)]);
+        s.criterion_map[p] = f.pixels[p * kMapChannelCount + size_t(s.criterion)];
+        f.target[p] = uint32_t(target[p]);
+    }
+    set_image_plane_entropies(s, entropies, s.spp, run.settings.width);
+    return f;
+}
+
+// A pass's flat image at full frame, from the regions' images.
+Status merge_image(const FarmRun& run, int pass, const std::string& path) {
+    std::vector<float> frame(size_t(run.settings.width) * size_t(run.settings.height) *
+                             3);
+    for (const Region& r : run.regions) {
+        auto rgb = read_region(run.layout().image(r, pass), r, {"R", "G", "B"});
+        if (!rgb)
+            return Error{rgb.error()};
+        paste(run, r, *rgb, 3, frame);
+    }
+    auto out = write_rgb_image_uncommitted(path, frame_window(run), run.settings.width,
+                                           run.settings.height, frame);
+    if (!out)
+        return Error{out.error()};
+    return out->commit();
+}
+
+// maps.exr and spp.exr of refinement `pass`, as one machine writes them.
+Status write_maps_and_spp(const FarmRun& run, const FrameMaps& f, int pass) {
+    const Layout layout = run.layout();
+    const int width = run.settings.width;
+    if (Status s = write_maps(layout.path("maps.exr"), f.summary,
+                              [&](int y0, int y1, std::span<float> out) {
+                                  return f.rows(y0, y1, out, width);
+                              });
+        !s)
+        return s;
+    const SppMapInfo info{run.options.criterion, deep_source(run, pass),
+                          run.options.budget, run.options.max_spp, f.given};
+    return write_spp_map(layout.path("spp.exr"), frame_window(run), f.target, info);
+}
+
+// The PNG pictures: the maps of refinement 1 with its sample-count map, final.png and
+// pass1.png.
+Status write_pictures(const FarmRun& run, const FrameMaps& first) {
+    const Layout layout = run.layout();
+    const int width = run.settings.width;
+    if (Status s = write_png_maps(
+            layout.path("png"), "", first.summary,
+            [&](int y0, int y1, std::span<float> out) {
+                return first.rows(y0, y1, out, width);
+            },
+            first.target, nullptr);
+        !s)
+        return s;
+    for (const char* name : {"final", "pass1"})
+        if (Status s =
+                write_png(layout.path(std::string("png/") + name + ".png"),
+                          OIIO::ImageBuf(layout.path(std::string(name) + ".exr")), true);
+            !s)
+            return s;
+    return {};
+}
+
+} // namespace
+
+Status merge_regions(const FarmRun& run) {
+    const Layout layout = run.layout();
+    const int K = run.options.passes;
+    std::vector<std::string> files;
+
+    // The flat images of every pass
+    for (int p = 1; p <= K; ++p) {
+        const std::string name =
+            p == K ? "final.exr" : "pass" + std::to_string(p) + ".exr";
+        if (Status s = merge_image(run, p, layout.path(name)); !s)
+            return s;
+        files.push_back(layout.path(name));
+    }
+
+    // The maps and the spp map of the last refinement; a channel pooled over
+    // neighbouring pixels would be computed here, on the assembled frame
+    auto last = assemble_maps(run, K - 1);
+    if (!last)
+        return Error{last.error()};
+    if (Status s = write_maps_and_spp(run, *last, K - 1); !s)
+        return s;
+    files.push_back(layout.path("maps.exr"));
+    files.push_back(layout.path("spp.exr"));
+
+    // The pictures, from refinement 1
+    std::optional<FrameMaps> first;
+    if (K > 2) {
+        auto read = assemble_maps(run, 1);
+        if (!read)
+            return Error{read.error()};
+        first = std::move(*read);
+    }
+    if (Status s = write_pictures(run, first ? *first : *last); !s)
+        return s;
+    for (const std::string& f : adaptive_outputs(run.options.out_dir))
+        if (f.ends_with(".png"))
+            files.push_back(f);
+    return write_marker(layout.merge_done(), files);
+}
+
+} // namespace pixent::farm
