@@ -663,17 +663,20 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     return compute_maps(reader, options, criterion, sink, &entropies, progress);
 }
 
-void set_image_plane_entropies(MapsSummary& summary,
-                               std::span<const PixelEntropies> entropies,
-                               std::span<const uint32_t> counts, int width) {
+void set_image_plane_entropies(
+    MapsSummary& summary, int width, int height,
+    const std::function<std::span<const PixelEntropies>(int y)>& row,
+    std::span<const uint32_t> counts) {
     std::array<ImagePlaneEntropy, 4> image;
-    for (size_t y0 = 0; y0 < entropies.size(); y0 += size_t(width)) {
-        std::array<ImagePlaneEntropy, 4> row;
-        for (size_t p = y0; p < y0 + size_t(width); ++p)
+    for (int y = 0; y < height; ++y) {
+        const std::span<const PixelEntropies> pixels = row(y);
+        const uint32_t* n = counts.data() + size_t(y) * size_t(width);
+        std::array<ImagePlaneEntropy, 4> sums;
+        for (int x = 0; x < width; ++x)
             for (int k = 0; k < 4; ++k)
-                row[k].add_pixel(entropies[p].S[k], entropies[p].H[k], counts[p]);
+                sums[k].add_pixel(pixels[size_t(x)].S[k], pixels[size_t(x)].H[k], n[x]);
         for (int k = 0; k < 4; ++k)
-            image[k].merge(row[k]);
+            image[k].merge(sums[k]);
     }
     for (int k = 0; k < 3; ++k) {
         summary.HT[k] = image[k].HT();

@@ -92,13 +92,14 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                                    const Progress& progress = {});
 
 // Sets summary.HT, HI, HTg and HIg (eq. 5, 7, 10) from every pixel's entropies and ray
-// count, scanline order of a `width` pixels wide image, summed as compute_maps sums
-// them (each row left to right, the rows top to bottom): the same bits for a frame
-// measured whole or assembled from its regions. HTg and HIg are 0 unless
-// summary.geometric.
-void set_image_plane_entropies(MapsSummary& summary,
-                               std::span<const PixelEntropies> entropies,
-                               std::span<const uint32_t> counts, int width);
+// count (`counts`, scanline order), `row(y)` giving row y's `width` pixels' entropies,
+// summed as compute_maps sums them (each row left to right, the rows top to bottom):
+// the same bits for a frame measured whole or assembled from its regions. HTg and HIg
+// are 0 unless summary.geometric.
+void set_image_plane_entropies(
+    MapsSummary& summary, int width, int height,
+    const std::function<std::span<const PixelEntropies>(int y)>& row,
+    std::span<const uint32_t> counts);
 
 // The maps of a deep file held in memory (the plugin, tests). A 1080p image's maps are
 // 265 MiB, filled once: huge pages.

@@ -18,3 +18,12 @@ target_link_libraries(bench-sampler PRIVATE pixent_test_support OpenImageIO::Ope
 target_compile_definitions(bench-sampler PRIVATE
     PIXENT_BENCH_PIXENT_SAMPLE="$<TARGET_FILE:pixent-sample>")
 add_dependencies(bench-sampler pixent-sample)
+
+# pixent-render --slurm against one machine, on the cluster SLURM_CONF names: the
+# overhead at 512x512 and a 4K frame's memory per task (docs/farm.md).
+add_executable(bench-farm farm_bench.cpp)
+target_link_libraries(bench-farm PRIVATE pixent_test_support)
+target_compile_definitions(bench-farm PRIVATE
+    PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+    PIXENT_BENCH_PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
+add_dependencies(bench-farm pixent-render pixent-trace)

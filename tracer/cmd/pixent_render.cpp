@@ -245,6 +245,11 @@ std::optional<int> check_farm_options(const FarmCommand& f, const Command& c,
             return usage_error("--regions, --region-size, --wait need --slurm");
         return std::nullopt;
     }
+    if (c.keep_deep != "all")
+        return usage_error(
+            "--keep-deep " + c.keep_deep +
+            ": with --slurm the regions' deep files are kept, since a rerun "
+            "resumes them (docs/farm.md)");
     if (f.regions.empty() == f.region_size.empty())
         return usage_error("--slurm needs one of --regions NxM and --region-size W,H");
     pixent::Status s = f.regions.empty()

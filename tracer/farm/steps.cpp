@@ -16,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 
 namespace fs = std::filesystem;
 
@@ -47,25 +48,42 @@ Status write_entropies(const std::string& path, const std::vector<PixelEntropies
     });
 }
 
-Expected<std::vector<PixelEntropies>> read_entropies(const std::string& path,
-                                                     size_t pixels) {
-    std::ifstream in(path, std::ios::binary);
-    char magic[sizeof kEntropyMagic] = {};
-    uint64_t n = 0;
-    in.read(magic, sizeof magic);
-    in.read(reinterpret_cast<char*>(&n), sizeof n);
-    if (!in || std::memcmp(magic, kEntropyMagic, sizeof magic) != 0 || n != pixels)
-        return Error{path + ": not the entropies of " + std::to_string(pixels) +
-                     " pixels"};
-    std::vector<PixelEntropies> e(pixels);
-    for (PixelEntropies& p : e) {
-        in.read(reinterpret_cast<char*>(p.S.data()), sizeof p.S);
-        in.read(reinterpret_cast<char*>(p.H.data()), sizeof p.H);
+// A region's entropies file, read a row at a time.
+class EntropyRows {
+public:
+    static Expected<EntropyRows> open(const std::string& path, const Region& r) {
+        EntropyRows rows;
+        rows.m_path = path;
+        rows.m_width = size_t(r.width());
+        rows.m_in = std::make_unique<std::ifstream>(path, std::ios::binary);
+        char magic[sizeof kEntropyMagic] = {};
+        uint64_t n = 0;
+        rows.m_in->read(magic, sizeof magic);
+        rows.m_in->read(reinterpret_cast<char*>(&n), sizeof n);
+        const uint64_t pixels = uint64_t(r.width()) * uint64_t(r.height());
+        if (!*rows.m_in || std::memcmp(magic, kEntropyMagic, sizeof magic) != 0 ||
+            n != pixels)
+            return Error{path + ": not the entropies of " + std::to_string(pixels) +
+                         " pixels"};
+        return rows;
     }
-    if (!in)
-        return Error{path + ": truncated"};
-    return e;
-}
+    // Row `y` of the region (0 at its top) into `out`.
+    Status read(int y, PixelEntropies* out) {
+        m_in->seekg(std::streamoff(sizeof kEntropyMagic + sizeof(uint64_t) +
+                                   size_t(y) * m_width * kPixelBytes));
+        for (size_t x = 0; x < m_width; ++x) {
+            m_in->read(reinterpret_cast<char*>(out[x].S.data()), sizeof out[x].S);
+            m_in->read(reinterpret_cast<char*>(out[x].H.data()), sizeof out[x].H);
+        }
+        return *m_in ? Status() : Error{m_path + ": truncated"};
+    }
+
+private:
+    static constexpr size_t kPixelBytes = 8 * sizeof(double);
+    std::string m_path;
+    size_t m_width = 0;
+    std::unique_ptr<std::ifstream> m_in;
+};
 
 // The named channels of a region's file through OIIO, pixel-interleaved in the order
 // of `names`, after checking that the file holds that region.
@@ -240,7 +258,7 @@ Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
     FrameMaps f;
     f.pixels.resize(pixels * kMapChannelCount);
     std::vector<float> target(pixels);
-    std::vector<PixelEntropies> entropies(pixels);
+    std::vector<EntropyRows> entropies;
     MapsSummary& s = f.summary;
     for (const Region& r : run.regions) {
         // The maps, the pixels' entropies and the targets of the region
@@ -250,16 +268,10 @@ Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
             return Error{maps.error()};
         paste(run, r, *maps, kMapChannelCount, f.pixels);
         s.geometric = spec.get_int_attribute(maps_attribute::kGeometric) != 0;
-        auto e = read_entropies(layout.entropies(r, pass),
-                                size_t(r.width()) * size_t(r.height()));
+        auto e = EntropyRows::open(layout.entropies(r, pass), r);
         if (!e)
             return Error{e.error()};
-        for (int y = 0; y < r.height(); ++y)
-            std::copy_n(e->begin() + ptrdiff_t(size_t(y) * size_t(r.width())),
-                        size_t(r.width()),
-                        entropies.begin() + ptrdiff_t(size_t(r.window.min.y + y) *
-                                                          size_t(run.settings.width) +
-                                                      size_t(r.window.min.x)));
+        entropies.push_back(std::move(*e));
         OIIO::ImageSpec spp_spec;
         auto spp = read_region(layout.spp(r, pass), r, {kSppMapChannel}, &spp_spec);
         if (!spp)
@@ -281,7 +293,23 @@ Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
         s.criterion_map[p] = f.pixels[p * kMapChannelCount + size_t(s.criterion)];
         f.target[p] = uint32_t(target[p]);
     }
-    set_image_plane_entropies(s, entropies, s.spp, run.settings.width);
+    // The image-plane entropies, a row of the frame at a time from its regions' rows
+    std::vector<PixelEntropies> row(size_t(run.settings.width));
+    Status read;
+    set_image_plane_entropies(
+        s, run.settings.width, run.settings.height,
+        [&](int y) {
+            for (size_t k = 0; k < run.regions.size() && read; ++k) {
+                const Region& r = run.regions[k];
+                if (y >= r.window.min.y && y <= r.window.max.y)
+                    read = entropies[k].read(y - r.window.min.y,
+                                             &row[size_t(r.window.min.x)]);
+            }
+            return std::span<const PixelEntropies>(row);
+        },
+        s.spp);
+    if (!read)
+        return Error{read.error()};
     return f;
 }
 
