@@ -25,9 +25,15 @@ struct Output {
     std::string text;
 };
 
-// Runs argv[0], searched in PATH, with stdin from /dev/null.
+// Runs argv[0], searched in PATH, with stdin from /dev/null. The child calls only
+// what is safe after a fork.
 Output run_program(const std::vector<std::string>& argv) {
     Output out;
+    std::vector<char*> args;
+    for (const std::string& a : argv)
+        args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    const std::string cannot = "cannot run " + argv[0] + "\n";
     int pipe_fd[2];
     if (pipe(pipe_fd) != 0)
         return out;
@@ -38,12 +44,8 @@ Output run_program(const std::vector<std::string>& argv) {
         dup2(pipe_fd[1], 1);
         dup2(pipe_fd[1], 2);
         close(pipe_fd[0]);
-        std::vector<char*> args;
-        for (const std::string& a : argv)
-            args.push_back(const_cast<char*>(a.c_str()));
-        args.push_back(nullptr);
         execvp(args[0], args.data());
-        std::fprintf(stderr, "cannot run %s\n", args[0]);
+        (void)!write(2, cannot.data(), cannot.size());
         _exit(127);
     }
     close(pipe_fd[1]);
