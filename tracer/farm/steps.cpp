@@ -7,6 +7,7 @@
 #include "sampler/format/spp_map.h"
 #include "sampler/images/heat_maps.h"
 #include "sampler/maps.h"
+#include "sampler/maps_spool.h"
 #include "tracer/flat_image.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -119,12 +120,14 @@ Expected<std::vector<float>> read_region(const std::string& path, const Region& 
 }
 
 // Copies a region's pixels of `channels` floats into the full frame's.
+// Copies a region's pixels of `channels` floats into the full frame's, or, with
+// `first_row`, into a band of the frame's rows starting there.
 void paste(const FarmRun& run, const Region& r, const std::vector<float>& region,
-           size_t channels, std::vector<float>& frame) {
+           size_t channels, std::vector<float>& frame, int first_row = 0) {
     for (int y = 0; y < r.height(); ++y)
         std::copy_n(region.begin() + ptrdiff_t(size_t(y) * size_t(r.width()) * channels),
                     size_t(r.width()) * channels,
-                    frame.begin() + ptrdiff_t((size_t(r.window.min.y + y) *
+                    frame.begin() + ptrdiff_t((size_t(r.window.min.y - first_row + y) *
                                                    size_t(run.settings.width) +
                                                size_t(r.window.min.x)) *
                                               channels));
@@ -240,59 +243,74 @@ namespace {
 // summary's image-plane entropies summed over every pixel in the full frame's order.
 struct FrameMaps {
     MapsSummary summary;
-    std::vector<float> pixels; // kMapChannelCount floats a pixel
+    // The maps' rows, kMapChannelCount floats a pixel, in a spool as one machine keeps
+    // them: in memory up to its budget, on disk past it
+    std::unique_ptr<MapsSpool> spool;
     std::vector<uint32_t> target;
     uint64_t given = 0;
 
-    Status rows(int y0, int y1, std::span<float> out, int width) const {
-        const size_t row = size_t(width) * kMapChannelCount;
-        std::copy_n(pixels.begin() + ptrdiff_t(size_t(y0) * row), size_t(y1 - y0) * row,
-                    out.begin());
-        return {};
+    Status rows(int y0, int, std::span<float> out) const {
+        return spool->read(size_t(y0), out);
     }
 };
 
 Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
     const Layout layout = run.layout();
-    const size_t pixels = size_t(run.settings.width) * size_t(run.settings.height);
+    const size_t width = size_t(run.settings.width);
+    const size_t pixels = width * size_t(run.settings.height);
     FrameMaps f;
-    f.pixels.resize(pixels * kMapChannelCount);
+    f.spool = std::make_unique<MapsSpool>(width * kMapChannelCount);
     std::vector<float> target(pixels);
     std::vector<EntropyRows> entropies;
     MapsSummary& s = f.summary;
-    for (const Region& r : run.regions) {
-        // The maps, the pixels' entropies and the targets of the region
-        OIIO::ImageSpec spec;
-        auto maps = read_region(layout.maps(r, pass), r, map_channel_names(), &spec);
-        if (!maps)
-            return Error{maps.error()};
-        paste(run, r, *maps, kMapChannelCount, f.pixels);
-        s.geometric = spec.get_int_attribute(maps_attribute::kGeometric) != 0;
-        auto e = EntropyRows::open(layout.entropies(r, pass), r);
-        if (!e)
-            return Error{e.error()};
-        entropies.push_back(std::move(*e));
-        OIIO::ImageSpec spp_spec;
-        auto spp = read_region(layout.spp(r, pass), r, {kSppMapChannel}, &spp_spec);
-        if (!spp)
-            return Error{spp.error()};
-        paste(run, r, *spp, 1, target);
-        f.given =
-            std::stoull(spp_spec.get_string_attribute(spp_map_attribute::kExtra, "0"));
+    s.criterion = map_channel_index(run.options.criterion);
+    s.spp.resize(pixels);
+    s.criterion_map.resize(pixels);
+    // A band of the frame's rows: the regions that start at its first row (the regions
+    // come row after row)
+    std::vector<float> band;
+    for (size_t k = 0; k < run.regions.size();) {
+        const Imath::Box2i& first = run.regions[k].window;
+        const int y0 = first.min.y, rows = first.max.y - first.min.y + 1;
+        band.assign(size_t(rows) * width * kMapChannelCount, 0.0f);
+        for (; k < run.regions.size() && run.regions[k].window.min.y == y0; ++k) {
+            // The maps, the pixels' entropies and the targets of the region
+            const Region& r = run.regions[k];
+            OIIO::ImageSpec spec;
+            auto maps = read_region(layout.maps(r, pass), r, map_channel_names(), &spec);
+            if (!maps)
+                return Error{maps.error()};
+            paste(run, r, *maps, kMapChannelCount, band, y0);
+            s.geometric = spec.get_int_attribute(maps_attribute::kGeometric) != 0;
+            auto e = EntropyRows::open(layout.entropies(r, pass), r);
+            if (!e)
+                return Error{e.error()};
+            entropies.push_back(std::move(*e));
+            OIIO::ImageSpec spp_spec;
+            auto spp = read_region(layout.spp(r, pass), r, {kSppMapChannel}, &spp_spec);
+            if (!spp)
+                return Error{spp.error()};
+            paste(run, r, *spp, 1, target);
+            f.given = std::stoull(
+                spp_spec.get_string_attribute(spp_map_attribute::kExtra, "0"));
+        }
+        // The band's counts and criterion, then its rows into the spool
+        const size_t p0 = size_t(y0) * width;
+        for (size_t p = 0; p < size_t(rows) * width; ++p) {
+            s.spp[p0 + p] =
+                uint32_t(band[p * kMapChannelCount + size_t(MapChannel::spp)]);
+            s.criterion_map[p0 + p] = band[p * kMapChannelCount + size_t(s.criterion)];
+        }
+        if (Status st = f.spool->append(band); !st)
+            return Error{layout.regions_dir() + ": " + st.error()};
     }
 
     // The summary of the whole frame
     s.data_window = s.display_window = frame_window(run);
     s.options = run.options.maps;
-    s.criterion = map_channel_index(run.options.criterion);
-    s.spp.resize(pixels);
-    s.criterion_map.resize(pixels);
     f.target.resize(pixels);
-    for (size_t p = 0; p < pixels; ++p) {
-        s.spp[p] = uint32_t(f.pixels[p * kMapChannelCount + size_t(MapChannel::spp)]);
-        s.criterion_map[p] = f.pixels[p * kMapChannelCount + size_t(s.criterion)];
+    for (size_t p = 0; p < pixels; ++p)
         f.target[p] = uint32_t(target[p]);
-    }
     // The image-plane entropies, a row of the frame at a time from its regions' rows
     std::vector<PixelEntropies> row(size_t(run.settings.width));
     Status read;
@@ -333,11 +351,9 @@ Status merge_image(const FarmRun& run, int pass, const std::string& path) {
 // maps.exr and spp.exr of refinement `pass`, as one machine writes them.
 Status write_maps_and_spp(const FarmRun& run, const FrameMaps& f, int pass) {
     const Layout layout = run.layout();
-    const int width = run.settings.width;
-    if (Status s = write_maps(layout.path("maps.exr"), f.summary,
-                              [&](int y0, int y1, std::span<float> out) {
-                                  return f.rows(y0, y1, out, width);
-                              });
+    if (Status s = write_maps(
+            layout.path("maps.exr"), f.summary,
+            [&](int y0, int y1, std::span<float> out) { return f.rows(y0, y1, out); });
         !s)
         return s;
     const SppMapInfo info{run.options.criterion, deep_source(run, pass),
@@ -349,12 +365,9 @@ Status write_maps_and_spp(const FarmRun& run, const FrameMaps& f, int pass) {
 // pass1.png.
 Status write_pictures(const FarmRun& run, const FrameMaps& first) {
     const Layout layout = run.layout();
-    const int width = run.settings.width;
     if (Status s = write_png_maps(
             layout.path("png"), "", first.summary,
-            [&](int y0, int y1, std::span<float> out) {
-                return first.rows(y0, y1, out, width);
-            },
+            [&](int y0, int y1, std::span<float> out) { return first.rows(y0, y1, out); },
             first.target, nullptr);
         !s)
         return s;
@@ -384,7 +397,7 @@ Status merge_regions(const FarmRun& run) {
     }
 
     // The maps and the spp map of the last refinement; a channel pooled over
-    // neighbouring pixels would be computed here, on the assembled frame
+    // neighbouring pixels would be computed here, on the assembled frame's rows
     auto last = assemble_maps(run, K - 1);
     if (!last)
         return Error{last.error()};
