@@ -254,8 +254,52 @@ struct FrameMaps {
     }
 };
 
-Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
+// One region of refinement `pass` into the frame: its maps into the band of rows
+// from `band_y0`, its targets into `target`, its entropies file opened.
+Status add_region(const FarmRun& run, const Region& r, int pass, int band_y0,
+                  std::vector<float>& band, std::vector<float>& target, FrameMaps& f,
+                  std::vector<EntropyRows>& entropies) {
     const Layout layout = run.layout();
+    OIIO::ImageSpec spec;
+    auto maps = read_region(layout.maps(r, pass), r, map_channel_names(), &spec);
+    if (!maps)
+        return Error{maps.error()};
+    paste(run, r, *maps, kMapChannelCount, band, band_y0);
+    f.summary.geometric = spec.get_int_attribute(maps_attribute::kGeometric) != 0;
+    auto e = EntropyRows::open(layout.entropies(r, pass), r);
+    if (!e)
+        return Error{e.error()};
+    entropies.push_back(std::move(*e));
+    OIIO::ImageSpec spp_spec;
+    auto spp = read_region(layout.spp(r, pass), r, {kSppMapChannel}, &spp_spec);
+    if (!spp)
+        return Error{spp.error()};
+    paste(run, r, *spp, 1, target);
+    f.given = std::stoull(spp_spec.get_string_attribute(spp_map_attribute::kExtra, "0"));
+    return {};
+}
+
+// The image-plane entropies of the frame, a row at a time from its regions' rows.
+Status sum_entropies(const FarmRun& run, std::vector<EntropyRows>& entropies,
+                     MapsSummary& summary) {
+    std::vector<PixelEntropies> row(size_t(run.settings.width));
+    Status read;
+    set_image_plane_entropies(
+        summary, run.settings.width, run.settings.height,
+        [&](int y) {
+            for (size_t k = 0; k < run.regions.size() && read; ++k) {
+                const Region& r = run.regions[k];
+                if (y >= r.window.min.y && y <= r.window.max.y)
+                    read = entropies[k].read(y - r.window.min.y,
+                                             &row[size_t(r.window.min.x)]);
+            }
+            return std::span<const PixelEntropies>(row);
+        },
+        summary.spp);
+    return read;
+}
+
+Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
     const size_t width = size_t(run.settings.width);
     const size_t pixels = width * size_t(run.settings.height);
     FrameMaps f;
@@ -266,34 +310,19 @@ Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
     s.criterion = map_channel_index(run.options.criterion);
     s.spp.resize(pixels);
     s.criterion_map.resize(pixels);
-    // A band of the frame's rows: the regions that start at its first row (the regions
-    // come row after row)
+
+    // A band of the frame's rows at a time: the regions that start at its first row
+    // (the regions come row after row)
     std::vector<float> band;
     for (size_t k = 0; k < run.regions.size();) {
         const Imath::Box2i& first = run.regions[k].window;
         const int y0 = first.min.y, rows = first.max.y - first.min.y + 1;
         band.assign(size_t(rows) * width * kMapChannelCount, 0.0f);
-        for (; k < run.regions.size() && run.regions[k].window.min.y == y0; ++k) {
-            // The maps, the pixels' entropies and the targets of the region
-            const Region& r = run.regions[k];
-            OIIO::ImageSpec spec;
-            auto maps = read_region(layout.maps(r, pass), r, map_channel_names(), &spec);
-            if (!maps)
-                return Error{maps.error()};
-            paste(run, r, *maps, kMapChannelCount, band, y0);
-            s.geometric = spec.get_int_attribute(maps_attribute::kGeometric) != 0;
-            auto e = EntropyRows::open(layout.entropies(r, pass), r);
-            if (!e)
-                return Error{e.error()};
-            entropies.push_back(std::move(*e));
-            OIIO::ImageSpec spp_spec;
-            auto spp = read_region(layout.spp(r, pass), r, {kSppMapChannel}, &spp_spec);
-            if (!spp)
-                return Error{spp.error()};
-            paste(run, r, *spp, 1, target);
-            f.given = std::stoull(
-                spp_spec.get_string_attribute(spp_map_attribute::kExtra, "0"));
-        }
+        for (; k < run.regions.size() && run.regions[k].window.min.y == y0; ++k)
+            if (Status st =
+                    add_region(run, run.regions[k], pass, y0, band, target, f, entropies);
+                !st)
+                return Error{st.error()};
         // The band's counts and criterion, then its rows into the spool
         const size_t p0 = size_t(y0) * width;
         for (size_t p = 0; p < size_t(rows) * width; ++p) {
@@ -302,32 +331,15 @@ Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
             s.criterion_map[p0 + p] = band[p * kMapChannelCount + size_t(s.criterion)];
         }
         if (Status st = f.spool->append(band); !st)
-            return Error{layout.regions_dir() + ": " + st.error()};
+            return Error{run.layout().regions_dir() + ": " + st.error()};
     }
 
     // The summary of the whole frame
     s.data_window = s.display_window = frame_window(run);
     s.options = run.options.maps;
-    f.target.resize(pixels);
-    for (size_t p = 0; p < pixels; ++p)
-        f.target[p] = uint32_t(target[p]);
-    // The image-plane entropies, a row of the frame at a time from its regions' rows
-    std::vector<PixelEntropies> row(size_t(run.settings.width));
-    Status read;
-    set_image_plane_entropies(
-        s, run.settings.width, run.settings.height,
-        [&](int y) {
-            for (size_t k = 0; k < run.regions.size() && read; ++k) {
-                const Region& r = run.regions[k];
-                if (y >= r.window.min.y && y <= r.window.max.y)
-                    read = entropies[k].read(y - r.window.min.y,
-                                             &row[size_t(r.window.min.x)]);
-            }
-            return std::span<const PixelEntropies>(row);
-        },
-        s.spp);
-    if (!read)
-        return Error{read.error()};
+    f.target.assign(target.begin(), target.end());
+    if (Status st = sum_entropies(run, entropies, s); !st)
+        return Error{st.error()};
     return f;
 }
 
