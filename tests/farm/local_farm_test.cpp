@@ -5,6 +5,7 @@
 #include "tests/support/run.h"
 #include "tests/support/scratch.h"
 
+#include <OpenImageIO/imagebuf.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -100,6 +101,40 @@ TEST(LocalFarm, ARerunTracesOnlyTheRegionsWhoseFilesAreMissingOrTruncated) {
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.out.find("holds a farm run of other options"), std::string::npos)
         << r.out;
+}
+
+// pixent-sample takes a region's deep file as any other: its maps are the region's
+// maps file of the farm, pixel for pixel, at the region's data window.
+TEST(LocalFarm, PixentSampleReadsARegionsDeepFile) {
+    const fs::path dir = pixent::test::scratch_dir() / "out";
+    ASSERT_EQ(run_shell(farm(dir, "--regions 3x2")).status, 0);
+    const fs::path deep = dir / "regions/r-1-1.pass1.deep.exr";
+    const fs::path maps = pixent::test::scratch_dir() / "maps.exr";
+    const fs::path spp = pixent::test::scratch_dir() / "spp.exr";
+    const auto r =
+        run_shell(quote(PIXENT_SAMPLE) + " " + quote(deep.string()) + " --maps " +
+                  quote(maps.string()) + " -o " + quote(spp.string()) + " --quiet 2>&1");
+    ASSERT_EQ(r.status, 0) << r.out;
+    OIIO::ImageBuf sampled(maps.string()),
+        farmed((dir / "regions/r-1-1.maps1.exr").string());
+    ASSERT_TRUE(sampled.read() && farmed.read()) << sampled.geterror();
+    const OIIO::ImageSpec& s = sampled.spec();
+    EXPECT_EQ(s.x, 16);
+    EXPECT_EQ(s.y, 16);
+    EXPECT_EQ(s.width, 16);
+    EXPECT_EQ(s.height, 16);
+    EXPECT_EQ(s.full_width, 48);
+    EXPECT_EQ(s.full_height, 32);
+    ASSERT_EQ(s.nchannels, farmed.nchannels());
+    for (int y = s.y; y < s.y + s.height; ++y)
+        for (int x = s.x; x < s.x + s.width; ++x)
+            for (int c = 0; c < s.nchannels; ++c)
+                ASSERT_EQ(sampled.getchannel(x, y, 0, c), farmed.getchannel(x, y, 0, c))
+                    << s.channelnames[size_t(c)] << " at " << x << "," << y;
+    OIIO::ImageBuf map(spp.string());
+    ASSERT_TRUE(map.read()) << map.geterror();
+    EXPECT_EQ(map.spec().x, 16);
+    EXPECT_EQ(map.spec().width, 16);
 }
 
 TEST(LocalFarm, OptionsThatNeedSlurmOrAGridAreUsageErrors) {
