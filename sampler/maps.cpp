@@ -253,27 +253,50 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
     out[ch(MapChannel::relerr)] = float(relative_error_estimate(rays));
 }
 
+namespace {
+
+// √ of the mean σ̂² over pixel x's 3×3 neighbourhood: rows of `width` pixels whose σ̂
+// lie `stride` floats apart; a row outside the window is null.
+float pooled_sigma(const float* above, const float* row, const float* below, size_t width,
+                   size_t stride, size_t x) {
+    double sum = 0;
+    int count = 0;
+    for (const float* r : {above, row, below}) {
+        if (!r)
+            continue;
+        for (size_t xx = x ? x - 1 : 0; xx <= std::min(x + 1, width - 1); ++xx) {
+            const double s = r[xx * stride];
+            sum += s * s;
+            ++count;
+        }
+    }
+    return float(std::sqrt(sum / count));
+}
+
+} // namespace
+
 void pool_sigma_row(std::span<const float> above, std::span<float> row,
                     std::span<const float> below) {
     const size_t width = row.size() / kMapChannelCount;
-    const auto sigma = [](std::span<const float> r, size_t x) {
-        return double(r[x * kMapChannelCount + ch(MapChannel::sigma)]);
+    const auto sigma = [](std::span<const float> r) {
+        return r.empty() ? nullptr : r.data() + ch(MapChannel::sigma);
     };
-    for (size_t x = 0; x < width; ++x) {
-        double sum = 0;
-        int count = 0;
-        for (std::span<const float> r : {above, std::span<const float>(row), below}) {
-            if (r.empty())
-                continue;
-            for (size_t xx = x ? x - 1 : 0; xx <= std::min(x + 1, width - 1); ++xx) {
-                const double s = sigma(r, xx);
-                sum += s * s;
-                ++count;
-            }
-        }
-        row[x * kMapChannelCount + ch(MapChannel::sigma3)] =
-            float(std::sqrt(sum / count));
+    for (size_t x = 0; x < width; ++x)
+        row[x * kMapChannelCount + ch(MapChannel::sigma3)] = pooled_sigma(
+            sigma(above), sigma(row), sigma(below), width, kMapChannelCount, x);
+}
+
+std::vector<float> pool_sigma_map(std::span<const float> sigma, int width, int height) {
+    std::vector<float> out(sigma.size());
+    const size_t w = size_t(width);
+    for (int y = 0; y < height; ++y) {
+        const float* row = sigma.data() + size_t(y) * w;
+        const float* above = y > 0 ? row - w : nullptr;
+        const float* below = y + 1 < height ? row + w : nullptr;
+        for (size_t x = 0; x < w; ++x)
+            out[size_t(y) * w + x] = pooled_sigma(above, row, below, w, 1, x);
     }
+    return out;
 }
 
 namespace {
@@ -352,6 +375,8 @@ struct ChunkWork {
     // sums do not depend on the thread count.
     std::vector<std::array<ImagePlaneEntropy, 4>> rows;
     std::vector<uint64_t> bad_colour;
+    // Each pixel's entropies, when the caller keeps them.
+    std::vector<PixelEntropies> entropies;
 };
 
 // Chunk buffers handed back by the pipeline's last stage to its first, so that they
@@ -501,6 +526,8 @@ void compute_row(ChunkWork& work, int row, const ChunkChannels& in,
         // Compute its maps and add it to the row's entropies
         PixelEntropies e;
         pixel_maps(rays, options, geometric, &work.maps[p * kMapChannelCount], &e);
+        if (!work.entropies.empty())
+            work.entropies[p] = e;
         for (int k = 0; k < 4; ++k)
             work.rows[row][k].add_pixel(e.S[k], e.H[k], rays.size());
     }
@@ -508,12 +535,14 @@ void compute_row(ChunkWork& work, int row, const ChunkChannels& in,
 }
 
 void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& options,
-                   bool geometric) {
+                   bool geometric, bool keep_entropies) {
     const DeepChunk& chunk = work.chunk;
     const int rows = chunk.y_end - chunk.y_begin;
     work.maps.resize(chunk.pixel_count() * kMapChannelCount);
     work.rows.assign(size_t(rows), {});
     work.bad_colour.assign(size_t(rows), 0);
+    if (keep_entropies)
+        work.entropies.resize(chunk.pixel_count());
     const ChunkChannels in(chunk, plan);
 
     StageFence fence;
@@ -549,9 +578,11 @@ class MapsPipeline {
 public:
     MapsPipeline(const DeepReader& reader, const ChannelPlan& plan,
                  const MapsOptions& options, const MapsRowSink& sink,
-                 const Progress& progress, MapsSummary& summary)
+                 const Progress& progress, MapsSummary& summary,
+                 std::vector<PixelEntropies>* entropies)
         : m_reader(reader), m_plan(plan), m_options(options), m_sink(sink),
-          m_progress(progress), m_summary(summary), m_chunks(reader.chunk_count()) {}
+          m_progress(progress), m_summary(summary), m_entropies(entropies),
+          m_chunks(reader.chunk_count()) {}
 
     Status run(ReaderPool& readers, size_t tokens);
     // Hands on the last row, held back for the neighbours it has not got.
@@ -579,6 +610,7 @@ private:
     const MapsRowSink& m_sink;
     const Progress& m_progress;
     MapsSummary& m_summary;
+    std::vector<PixelEntropies>* m_entropies;
     const int m_chunks;
     int m_next = 0;
     SparePool m_spare;
@@ -627,16 +659,21 @@ void MapsPipeline::read_and_compute(ChunkWork& work, ReaderPool& readers) {
     if (!s)
         m_failure.set(work.index, s);
     else
-        compute_chunk(work, m_plan, m_options, m_summary.geometric);
+        compute_chunk(work, m_plan, m_options, m_summary.geometric, m_entropies);
 }
 
 void MapsPipeline::deliver(std::shared_ptr<ChunkWork> work) {
     const auto scope = m_fence.enter();
     if (m_failure.any())
         return;
-    // Merge the rows' entropies, in row order
+    // Keep each pixel's entropies, and merge the rows', in row order
     const int y0 = m_reader.data_window().min.y + work->index * m_reader.rows_per_chunk();
     const int rows = int(work->rows.size());
+    if (m_entropies) {
+        const size_t first = size_t(y0 - m_reader.data_window().min.y) * m_reader.width();
+        std::copy(work->entropies.begin(), work->entropies.end(),
+                  m_entropies->begin() + ptrdiff_t(first));
+    }
     for (int row = 0; row < rows; ++row) {
         for (int k = 0; k < 4; ++k)
             image[k].merge(work->rows[row][k]);
@@ -671,8 +708,11 @@ Status MapsPipeline::emit(int y0, int y1, std::span<const float> rows) {
 
 } // namespace
 
+namespace {
+
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
                                    const Criterion& criterion, const MapsRowSink& sink,
+                                   std::vector<PixelEntropies>* entropies,
                                    const Progress& progress) {
     if (Status s = options.validate(); !s)
         return Error{reader.path() + ": " + s.error()};
@@ -692,6 +732,8 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
         return Error{plan.error()};
     const size_t pixels = size_t(reader.width()) * size_t(reader.height());
     summary.spp.resize(pixels);
+    if (entropies)
+        entropies->assign(pixels, PixelEntropies{});
 
     // Read and compute every chunk
     const int threads = tbb::this_task_arena::max_concurrency();
@@ -699,7 +741,7 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     ReaderPool readers;
     if (Status s = open_readers(reader, threads, readers, more_readers); !s)
         return Error{s.error()};
-    MapsPipeline pipeline(reader, *plan, options, sink, progress, summary);
+    MapsPipeline pipeline(reader, *plan, options, sink, progress, summary, entropies);
     pipeline.term_maps.assign(criterion.terms.size(), std::vector<float>(pixels));
     if (Status s = pipeline.run(readers, size_t(2 * threads + 1)); !s)
         return Error{s.error()};
@@ -720,6 +762,44 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
             std::to_string(pipeline.bad_colour) +
             " NaN, infinite or negative colour values counted as 0");
     return summary;
+}
+
+} // namespace
+
+Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
+                                   const Criterion& criterion, const MapsRowSink& sink,
+                                   const Progress& progress) {
+    return compute_maps(reader, options, criterion, sink, nullptr, progress);
+}
+
+Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
+                                   const Criterion& criterion, const MapsRowSink& sink,
+                                   std::vector<PixelEntropies>& entropies,
+                                   const Progress& progress) {
+    return compute_maps(reader, options, criterion, sink, &entropies, progress);
+}
+
+void set_image_plane_entropies(
+    MapsSummary& summary, int width, int height,
+    const std::function<std::span<const PixelEntropies>(int y)>& row,
+    std::span<const uint32_t> counts) {
+    std::array<ImagePlaneEntropy, 4> image;
+    for (int y = 0; y < height; ++y) {
+        const std::span<const PixelEntropies> pixels = row(y);
+        const uint32_t* n = counts.data() + size_t(y) * size_t(width);
+        std::array<ImagePlaneEntropy, 4> sums;
+        for (int x = 0; x < width; ++x)
+            for (int k = 0; k < 4; ++k)
+                sums[k].add_pixel(pixels[size_t(x)].S[k], pixels[size_t(x)].H[k], n[x]);
+        for (int k = 0; k < 4; ++k)
+            image[k].merge(sums[k]);
+    }
+    for (int k = 0; k < 3; ++k) {
+        summary.HT[k] = image[k].HT();
+        summary.HI[k] = image[k].HI();
+    }
+    summary.HTg = summary.geometric ? image[3].HT() : 0;
+    summary.HIg = summary.geometric ? image[3].HI() : 0;
 }
 
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,

@@ -62,6 +62,10 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
 // pixel-interleaved; `above` and `below` are empty at the window's edges.
 void pool_sigma_row(std::span<const float> above, std::span<float> row,
                     std::span<const float> below);
+// The same over a whole frame's `sigma` channel (one value per pixel, scanline order):
+// its `sigma3`, bit for bit as pool_sigma_row gives it. A frame measured in regions is
+// pooled again once assembled.
+std::vector<float> pool_sigma_map(std::span<const float> sigma, int width, int height);
 
 // What a pass over a deep file learns besides the per-pixel maps.
 struct MapsSummary {
@@ -90,6 +94,24 @@ using MapsRowSink =
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
                                    const Criterion& criterion, const MapsRowSink& sink,
                                    const Progress& progress = {});
+
+// The same, also giving each pixel's entropies (PixelEntropies), scanline order of the
+// data window, to `entropies`: what the image-plane entropies of a frame cut into
+// regions are summed from (image_plane_entropies).
+Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
+                                   const Criterion& criterion, const MapsRowSink& sink,
+                                   std::vector<PixelEntropies>& entropies,
+                                   const Progress& progress = {});
+
+// Sets summary.HT, HI, HTg and HIg (eq. 5, 7, 10) from every pixel's entropies and ray
+// count (`counts`, scanline order), `row(y)` giving row y's `width` pixels' entropies,
+// summed as compute_maps sums them (each row left to right, the rows top to bottom):
+// the same bits for a frame measured whole or assembled from its regions. HTg and HIg
+// are 0 unless summary.geometric.
+void set_image_plane_entropies(
+    MapsSummary& summary, int width, int height,
+    const std::function<std::span<const PixelEntropies>(int y)>& row,
+    std::span<const uint32_t> counts);
 
 // The maps of a deep file held in memory (the plugin, tests). A 1080p image's maps are
 // 265 MiB, filled once: huge pages.
