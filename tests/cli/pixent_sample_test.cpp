@@ -494,7 +494,7 @@ TEST(PixentSample, OutputDoesNotDependOnTheThreadCount) {
         EXPECT_TRUE(read_text(e.path()) == read_text(dir / "png2" / e.path().filename()))
             << e.path().filename();
     }
-    EXPECT_EQ(pngs, 13);
+    EXPECT_EQ(pngs, 14); // the 13 of the paper's maps and sigma3.png, the criterion's
 }
 
 TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
@@ -537,7 +537,8 @@ TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
     ASSERT_EQ(r.status, 0) << r.err;
     const std::set<std::string> expected = {"image.png", "spp.png", "Q.png",
                                             "C.png",     "CB.png",  "p.png",
-                                            "blend.png", "var.png", "pd.png"};
+                                            "blend.png", "var.png", "pd.png",
+                                            "sigma3.png"};
     EXPECT_EQ(listing(dir / "png"), expected) << describe(listing(dir / "png"));
     const Image image = read_image(dir / "png" / "image.png");
     EXPECT_EQ(image.spec.nchannels, 3);

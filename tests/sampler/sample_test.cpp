@@ -78,13 +78,13 @@ TEST(RunSample, WritesTheMapsAndTheirAllocation) {
     EXPECT_FLOAT_EQ(spec.get_float_attribute(maps_attribute::kHTg, -1),
                     float(maps->summary.HTg));
 
-    // The sample-count map against allocate on the blend map
+    // The sample-count map against allocate on the default criterion's map, sigma3
     auto spp = read_spp_map(o.spp_path);
     ASSERT_TRUE(spp) << spp.error();
-    std::vector<float> blend(maps->summary.spp.size());
-    for (size_t p = 0; p < blend.size(); ++p)
-        blend[p] = maps->pixels[p * kMapChannelCount + size_t(MapChannel::blend)];
-    const Allocation shares = allocate(blend, maps->summary.spp, o.allocation);
+    std::vector<float> sigma3(maps->summary.spp.size());
+    for (size_t p = 0; p < sigma3.size(); ++p)
+        sigma3[p] = maps->pixels[p * kMapChannelCount + size_t(MapChannel::sigma3)];
+    const Allocation shares = allocate(sigma3, maps->summary.spp, o.allocation);
     EXPECT_EQ(spp->spp, shares.target);
     EXPECT_EQ(result->shares.target, shares.target);
     EXPECT_EQ(result->shares.given, shares.given);

@@ -11,9 +11,12 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <mutex>
 #include <numeric>
+#include <regex>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -214,4 +217,21 @@ TEST(RunAdaptive, ATimeLimitKeepsTheLastCompletePass) {
     EXPECT_TRUE(fs::exists(dir / "final.deep.exr"));
     EXPECT_TRUE(fs::exists(dir / "pass1.deep.exr"));
     EXPECT_FALSE(fs::exists(dir / "pass2.exr"));
+}
+
+// pixent-render's default is what the quality study's rule chose, as the study's last
+// report (bench-quality) records it: "**The choice:** `sigma3` over 3 passes".
+TEST(Quality, TheDefaultIsTheStudysChoice) {
+    std::ifstream f("tests/bench/RESULTS.md");
+    ASSERT_TRUE(f) << "tests/bench/RESULTS.md (run from the source tree)";
+    const std::string text((std::istreambuf_iterator<char>(f)),
+                           std::istreambuf_iterator<char>());
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(
+        text, m, std::regex(R"(\*\*The choice:\*\* `([^`]+)` over ([0-9]+) passes)")));
+    const AdaptiveOptions defaults;
+    EXPECT_EQ(defaults.criterion.name(), m[1].str());
+    EXPECT_EQ(defaults.passes, std::stoi(m[2].str()));
+    EXPECT_EQ(defaults.spp, 8u);
+    EXPECT_EQ(defaults.budget, 24.0);
 }

@@ -414,8 +414,8 @@ TEST(Render, ForceReplacesTheWholeEarlierRun) {
     ASSERT_TRUE(fs::exists(out / "pass2.deep.exr"));
     pixent::test::write_text(out / "notes.txt", "mine");
     pixent::test::write_text(out / "png/notes.txt", "mine too");
-    EXPECT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 2>/dev/null")), 1);
-    ASSERT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --force")), 0);
+    EXPECT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --passes 2 2>/dev/null")), 1);
+    ASSERT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --passes 2 --force")), 0);
     EXPECT_FALSE(fs::exists(out / "pass2.exr"));
     EXPECT_FALSE(fs::exists(out / "pass2.deep.exr"));
     EXPECT_EQ(pixent::test::read_text(out / "notes.txt"), "mine");

@@ -29,11 +29,13 @@ namespace {
 constexpr const char* kProgram = "pixent-render";
 
 constexpr const char* kExample = R"(
-Example: the paper's workflow on the default scene, 8 uniform rays per pixel and then
-24 more on average where the blend of binary contrasts (eq. 20) says they matter:
+Example: the default scene, 8 uniform rays per pixel, then 24 more on average over two
+refinement passes, each shared out by σ̂ pooled over 3×3 pixels (the measured best):
   pixent-render -o out
-  ls out       # pass1.exr pass1.deep.exr maps.exr spp.exr final.exr final.deep.exr png/
-  pixent-render scene.gltf -o out2 --criterion CB --passes 3 --width 256
+  ls out   # pass1.exr pass1.deep.exr pass2.exr pass2.deep.exr maps.exr spp.exr final.exr ...
+  pixent-render -o paper --paper                   # the paper's blend CB+CgB, 8 + 24, 2 passes
+  pixent-render scene.gltf -o out2 --criterion '0.75*sigma3+0.25*CB' --width 256
+  pixent-render -o clean --target-error 0.05 --max-spp 2048   # halt on noise
 
 With --passes K the budget is spread over K-1 refinement passes; each measures all the
 rays so far. Intermediate passes are kept as passJ.exr and passJ.deep.exr; --keep-deep
@@ -84,7 +86,8 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
     text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
     ap.arg("--blend %s:PAIR", &c.blend_text).help("Blend terms (CB+CgB)");
     text_option(ap, "--passes %s:K", c.passes)
-        .help("Passes in all, an integer K >= 2 (2)");
+        .help("Passes in all, an integer K >= 2 (" +
+              std::to_string(pixent::AdaptiveOptions().passes) + ")");
     text_option(ap, "--max-spp %s:N", c.max_spp)
         .help("No pixel above N rays, a positive integer (1024)");
     text_option(ap, "--target-error %s:E", c.target_error)
