@@ -20,9 +20,10 @@ export OIIO_LIBRARY_PATH=$plugin_dir
 run() { "$@" --quiet > /dev/null; }
 
 cd "$scratch"
-# Two pixent-render runs: the paper's defaults, and three passes of another criterion
+# Two pixent-render runs: the paper's workflow (--paper, the defaults before the quality
+# study chose sigma3 over 3 passes), and three passes of another criterion
 run "$bin/pixent-render" "$repo/data/cornell-box/cornell-box.gltf" -o render-cb \
-    --width 40 --seed 3
+    --width 40 --seed 3 --paper
 run "$bin/pixent-render" "$repo/data/critical/critical.gltf" -o render-critical \
     --width 32 --passes 3 --criterion CB --budget 12
 # The three steps by hand, on a textured third-party scene
