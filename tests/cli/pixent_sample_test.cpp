@@ -535,10 +535,9 @@ TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
     const RunResult r =
         run(dir, quote(kDeepData + "/LowResLeftView_Balls.exr") + " --png png --quiet");
     ASSERT_EQ(r.status, 0) << r.err;
-    const std::set<std::string> expected = {"image.png", "spp.png", "Q.png",
-                                            "C.png",     "CB.png",  "p.png",
-                                            "blend.png", "var.png", "pd.png",
-                                            "sigma3.png"};
+    const std::set<std::string> expected = {
+        "image.png", "spp.png",   "Q.png",   "C.png",  "CB.png",
+        "p.png",     "blend.png", "var.png", "pd.png", "sigma3.png"};
     EXPECT_EQ(listing(dir / "png"), expected) << describe(listing(dir / "png"));
     const Image image = read_image(dir / "png" / "image.png");
     EXPECT_EQ(image.spec.nchannels, 3);
