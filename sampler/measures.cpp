@@ -189,20 +189,30 @@ Rgb mean_colour(std::span<const Ray> rays) {
     return m;
 }
 
+namespace {
+
+// Σ_i (v_ik - m_k)², the squared deviations of each colour channel from its mean m.
+Rgb squared_deviations(std::span<const Ray> rays, const Rgb& m) {
+    Rgb ss{0, 0, 0};
+    for (int k = 0; k < 3; ++k)
+        for (const Ray& r : rays) {
+            const double d = r.colour[k] - m[k];
+            ss[k] += d * d;
+        }
+    return ss;
+}
+
+} // namespace
+
 double variance_estimate(std::span<const Ray> rays) {
     const size_t n = rays.size();
     if (n < 2)
         return 0;
     const Rgb m = mean_colour(rays);
+    const Rgb ss = squared_deviations(rays, m);
     double se_sum = 0;
-    for (int k = 0; k < 3; ++k) {
-        double ss = 0;
-        for (const Ray& r : rays) {
-            const double d = r.colour[k] - m[k];
-            ss += d * d;
-        }
-        se_sum += std::sqrt(ss / (double(n) * double(n - 1)));
-    }
+    for (int k = 0; k < 3; ++k)
+        se_sum += std::sqrt(ss[k] / (double(n) * double(n - 1)));
     const double s = m[0] + m[1] + m[2];
     return se_sum / (1e-4 + (s < 1 ? std::sqrt(s) : s));
 }
@@ -211,16 +221,10 @@ double sigma_estimate(std::span<const Ray> rays) {
     const size_t n = rays.size();
     if (n < 2)
         return 0;
-    const Rgb m = mean_colour(rays);
+    const Rgb ss = squared_deviations(rays, mean_colour(rays));
     double s2 = 0;
-    for (int k = 0; k < 3; ++k) {
-        double ss = 0;
-        for (const Ray& r : rays) {
-            const double d = r.colour[k] - m[k];
-            ss += d * d;
-        }
-        s2 += ss / double(n - 1);
-    }
+    for (int k = 0; k < 3; ++k)
+        s2 += ss[k] / double(n - 1);
     return std::sqrt(s2);
 }
 
@@ -229,15 +233,11 @@ double relative_error_estimate(std::span<const Ray> rays) {
     if (n < 2)
         return 0;
     const Rgb m = mean_colour(rays);
+    const Rgb ss = squared_deviations(rays, m);
     double sum = 0;
     for (int k = 0; k < 3; ++k) {
-        double ss = 0;
-        for (const Ray& r : rays) {
-            const double d = r.colour[k] - m[k];
-            ss += d * d;
-        }
         const double scale = m[k] + kRelativeErrorEpsilon;
-        sum += ss / double(n - 1) / (double(n) * scale * scale);
+        sum += ss[k] / double(n - 1) / (double(n) * scale * scale);
     }
     return std::sqrt(sum / 3);
 }
