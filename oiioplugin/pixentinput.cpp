@@ -163,50 +163,18 @@ Expected<CacheKey> make_key(const std::string& deep_path, const MapsOptions& opt
     return key;
 }
 
-// The maps of part `part` of a deep file, every row kept, and the part's header.
-Expected<Maps> compute_part_maps(const std::string& deep_path, const MapsOptions& options,
-                                 int part, Imf::Header& header) {
-    DeepReaderOptions reader_options;
-    reader_options.max_memory = options.max_memory;
-    reader_options.part = part;
-    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
-        reader_options.wanted[int(c)] = false;
-    auto reader = DeepReader::open(deep_path, reader_options);
-    if (!reader)
-        return Error{reader.error()};
-    header = (*reader)->header();
-    const size_t pixels = size_t((*reader)->width()) * size_t((*reader)->height());
-    if (options.max_memory &&
-        pixels > options.max_memory / (kMapChannelCount * sizeof(float)))
-        return Error{deep_path + ": its maps need more memory than the limit allows"};
-    Maps maps;
-    maps.pixels.resize(pixels * kMapChannelCount);
-    const int y_min = (*reader)->data_window().min.y;
-    const size_t row_values = size_t((*reader)->width()) * kMapChannelCount;
-    auto summary = compute_maps(
-        **reader, options, Criterion(), [&](int y0, int, std::span<const float> rows) {
-            std::copy(rows.begin(), rows.end(),
-                      maps.pixels.begin() + ptrdiff_t(size_t(y0 - y_min) * row_values));
-            return Status();
-        });
-    if (!summary)
-        return Error{summary.error()};
-    maps.summary = std::move(*summary);
-    return maps;
-}
-
 MapsResult MapsCache::compute(const std::string& deep_path, const MapsOptions& options,
                               int part) {
     try {
         ++g_computations;
         if (debug_enabled())
             std::fprintf(stderr, "pixent: computing maps of %s\n", deep_path.c_str());
-        Imf::Header source;
-        auto maps = compute_part_maps(deep_path, options, part, source);
+        auto maps = compute_maps(deep_path, options, {}, part);
         if (!maps)
             return Error{naming(maps.error(), deep_path)};
         auto cached = std::make_shared<CachedMaps>();
         cached->maps = std::move(*maps);
+        const Imf::Header& source = cached->maps.header;
         FloatExrSpec exr = maps_spec(cached->maps.summary);
         copy_source_attributes(source, exr.header);
         cached->spec = image_spec(exr);

@@ -803,9 +803,10 @@ void set_image_plane_entropies(
 }
 
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
-                            const Progress& progress) {
+                            const Progress& progress, int part) {
     DeepReaderOptions reader_options;
     reader_options.max_memory = options.max_memory;
+    reader_options.part = part;
     for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
         reader_options.wanted[int(c)] = false;
     auto reader = DeepReader::open(deep_path, reader_options);
@@ -817,6 +818,7 @@ Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& opt
         return Error{deep_path + ": its maps need more memory than the limit allows"};
     Maps maps;
     maps.pixels.resize(pixels * kMapChannelCount);
+    maps.header = (*reader)->header();
     const Imath::Box2i window = (*reader)->data_window();
     const int width = (*reader)->width();
     auto summary = compute_maps(

@@ -118,9 +118,11 @@ void set_image_plane_entropies(
 struct Maps {
     MapsSummary summary;
     HugePageVector<float> pixels; // pixel-interleaved, kMapChannelCount floats a pixel
+    Imf::Header header;           // the deep part's own header
 };
+// The maps of part `part` of a deep file (docs/file-formats.md section 4).
 Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& options,
-                            const Progress& progress = {});
+                            const Progress& progress = {}, int part = 0);
 
 // The maps image (maps_file.h) with the header of `summary`: the options in force and
 // the image-plane entropies. The maps file and the plugin both use it.
