@@ -22,14 +22,15 @@ namespace {
 constexpr const char* kProgram = "pixent-sample";
 
 constexpr const char* kExample = R"(
-Example: the paper's workflow, 8 uniform rays then 24 more on average:
+Example: two passes, 8 uniform rays then 24 more on average:
   pixent-trace scene.gltf --spp 8 -o pass1.exr --deep pass1.deep.exr
   pixent-sample pass1.deep.exr --maps maps.exr -o spp.exr --png png/
   pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr -o final.exr
 
-Criteria (--criterion): any channel of the maps file, e.g. blend (default), C, CB,
-Cg, CgB, CgL, Q, p, pd, mitchell, var, C.R, CB.G. Exit status: 0 on success, 1 when
-a file cannot be read or written, 2 for bad command-line usage.)";
+Criteria (--criterion): any channel of the maps file, e.g. sigma3 (default),
+sigma, blend, C, CB, Cg, CgB, CgL, Q, p, pd, mitchell, var, halfbuf, relerr,
+C.R, CB.G, or a mix such as '0.75*sigma3+0.25*CB'. Exit status: 0 on success,
+1 when a file cannot be read or written, 2 for bad command-line usage.)";
 
 int usage_error(const std::string& message) {
     return pixent::cli::usage_error(kProgram, message);
@@ -73,14 +74,15 @@ struct CommandLine {
 
 void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
     using pixent::cli::text_option;
-    ap.usage("pixent-sample DEEP.exr [--maps MAPS.exr] [-o SPP.exr] [--criterion MAP] "
-             "[--delta D]\n              [--blend CB+CgB] [--weights 0.4,0.3,0.6] "
-             "[--budget 24] [--max-spp 1024]\n              [--png DIR] [--threads N] "
-             "[--quiet]")
+    ap.usage("pixent-sample DEEP.exr [--maps MAPS.exr] [-o SPP.exr] [--criterion MAP]\n"
+             "              [--delta D] [--blend CB+CgB] [--weights 0.4,0.3,0.6] "
+             "[--budget 24]\n"
+             "              [--max-spp 1024] [--png DIR] [--part N|NAME] [--threads N]\n"
+             "              [--quiet]")
         .description(
             "Computes every measure of Rigau, Feixas and Sbert, \"New contrast "
-            "measures for pixel supersampling\", from the rays of a deep OpenEXR "
-            "file, and shares out the next pass's rays by one of them.")
+            "measures for\npixel supersampling\", from the rays of a deep OpenEXR "
+            "file, and shares out the\nnext pass's rays by one of them.")
         .epilog(kExample)
         .add_help(false)
         .exit_on_error(false);

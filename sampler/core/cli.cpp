@@ -16,7 +16,10 @@
 #include <csignal>
 #include <cstdint>
 #include <cstdlib>
+#include <fcntl.h>
+#include <iostream>
 #include <malloc.h>
+#include <sys/ioctl.h>
 #include <sys/resource.h>
 #include <unistd.h>
 #include <vector>
@@ -183,6 +186,58 @@ void add_common_options(OIIO::ArgParse& ap, CommonOptions& o) {
 
 namespace {
 
+// A pseudo-terminal `columns` wide, while it lives.
+class SizedTerminal {
+public:
+    explicit SizedTerminal(int columns) {
+        m_master = ::posix_openpt(O_RDWR | O_NOCTTY);
+        if (m_master < 0 || ::grantpt(m_master) != 0 || ::unlockpt(m_master) != 0)
+            return;
+        struct winsize size {};
+        size.ws_row = 24;
+        size.ws_col = static_cast<unsigned short>(columns);
+        if (::ioctl(m_master, TIOCSWINSZ, &size) != 0)
+            return;
+        if (const char* name = ::ptsname(m_master))
+            m_terminal = ::open(name, O_RDWR | O_NOCTTY);
+    }
+    ~SizedTerminal() {
+        if (m_terminal >= 0)
+            ::close(m_terminal);
+        if (m_master >= 0)
+            ::close(m_master);
+    }
+    int fd() const { return m_terminal; } // -1 if none could be opened
+
+private:
+    int m_master = -1, m_terminal = -1;
+};
+
+} // namespace
+
+void print_help(const OIIO::ArgParse& ap) {
+    // OIIO 2.4 wraps at the width ioctl(0, TIOCGWINSZ) reports, without checking that
+    // the call worked: with stdin not a terminal, the width is whatever the stack held.
+    // Lend it stdout when that is a terminal, else a terminal of 80 columns.
+    if (::isatty(STDIN_FILENO)) {
+        ap.print_help();
+        return;
+    }
+    const SizedTerminal eighty(::isatty(STDOUT_FILENO) ? 0 : 80);
+    const int lent = ::isatty(STDOUT_FILENO) ? STDOUT_FILENO : eighty.fd();
+    const int saved = lent >= 0 ? ::dup(STDIN_FILENO) : -1;
+    if (saved >= 0)
+        ::dup2(lent, STDIN_FILENO);
+    ap.print_help();
+    std::cout.flush();
+    if (saved >= 0) {
+        ::dup2(saved, STDIN_FILENO);
+        ::close(saved);
+    }
+}
+
+namespace {
+
 // The arguments with each "--name=value" split in two, as ArgParse takes them.
 std::vector<std::string> split_assignments(int argc, const char** argv) {
     std::vector<std::string> args;
@@ -212,7 +267,7 @@ std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char**
     if (ap.parse_args(int(pointers.size()), pointers.data()) < 0)
         return usage_error(program, ap.geterror());
     if (o.help) {
-        ap.print_help();
+        print_help(ap);
         return 0;
     }
     if (o.version) {

@@ -117,6 +117,10 @@ struct CommonOptions {
 };
 // Declares --threads, --quiet, --help (and -h) and --version.
 void add_common_options(OIIO::ArgParse& ap, CommonOptions& options);
+// ArgParse's full help on stdout, wrapped to stdout's width when it is a terminal and
+// to 80 columns otherwise.
+void print_help(const OIIO::ArgParse& ap);
+
 // Parses the command line, "--name=value" as "--name value". Returns the exit status
 // when the program is done: 0 after printing --help or --version, 2 after a usage
 // error; nullopt to go on.

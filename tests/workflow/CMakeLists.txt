@@ -28,8 +28,9 @@ target_link_libraries(trace_options_test PRIVATE pixent_test_support OpenEXR::Op
 target_compile_definitions(trace_options_test PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     PIXENT_TRACE="$<TARGET_FILE:pixent-trace>"
+    PIXENT_SAMPLE="$<TARGET_FILE:pixent-sample>"
     PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
-add_dependencies(trace_options_test pixent-trace pixent-render)
+add_dependencies(trace_options_test pixent-trace pixent-sample pixent-render)
 gtest_discover_tests(trace_options_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # Progress bars and the lists of files written, run as a user runs the programs

@@ -121,9 +121,13 @@ TEST(Docs, PixentTraceHelpExampleRuns) {
     ASSERT_EQ(help.status, 0);
     std::string script;
     const std::regex command("^    (pixent-|oiiotool |idiff ).*");
-    for (const std::string& line : lines(help.out))
-        if (std::regex_match(line, command))
-            script += line.substr(4) + "\n";
+    bool continued = false; // the line before ended in a backslash
+    for (const std::string& line : lines(help.out)) {
+        if (continued || std::regex_match(line, command)) {
+            script += (continued ? line : line.substr(4)) + "\n";
+            continued = !line.empty() && line.back() == '\\';
+        }
+    }
     EXPECT_NE(script.find("--flatten"), std::string::npos) << help.out;
     EXPECT_NE(script.find("idiff"), std::string::npos) << help.out;
     const auto r = shell(dir, script);

@@ -12,6 +12,7 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
 namespace fs = std::filesystem;
@@ -100,12 +101,30 @@ std::vector<std::string> lines_with(const std::string& text, const std::string& 
     return found;
 }
 
-// The lines of a --help that describe `flag`.
-std::vector<std::string> option_lines(const std::string& help, const std::string& flag) {
+// The entries of a --help that describe `flag`: its line and the lines it wraps onto,
+// with runs of spaces as one.
+std::vector<std::string> option_entries(const std::string& help,
+                                        const std::string& flag) {
     std::vector<std::string> found;
-    for (const std::string& line : lines_with(help, flag))
-        if (line.rfind(flag + " ", 0) == 0)
-            found.push_back(line);
+    bool inside = false;
+    for (const std::string& line : pixent::test::lines(help)) {
+        const size_t text = line.find_first_not_of(' ');
+        const bool wrapped = text != std::string::npos && text > 4 && line[text] != '-';
+        if (inside && wrapped) {
+            found.back().append(" ").append(line, text);
+            continue;
+        }
+        inside = text == 4 && line.compare(4, flag.size() + 1, flag + " ") == 0;
+        if (inside)
+            found.push_back(line.substr(4));
+    }
+    for (std::string& entry : found) {
+        std::string words;
+        for (char c : entry)
+            if (c != ' ' || (!words.empty() && words.back() != ' '))
+                words += c;
+        entry = words;
+    }
     return found;
 }
 
@@ -193,7 +212,7 @@ TEST(TraceOptions, RenderTakesTheSceneCameraLightAndFileOptions) {
     }
 }
 
-// Both programs' --help give each shared option the same line.
+// Both programs' --help describe each shared option in the same words.
 TEST(TraceOptions, BothHelpsListTheSharedOptionsAlike) {
     const std::string trace_help = run_shell(quote(PIXENT_TRACE) + " --help").out;
     const std::string render_help = run_shell(quote(PIXENT_RENDER) + " --help").out;
@@ -201,8 +220,30 @@ TEST(TraceOptions, BothHelpsListTheSharedOptionsAlike) {
          {"--width", "--height", "--seed", "--camera", "--max-depth", "--background",
           "--no-specular", "--deep-compression", "--max-memory"}) {
         SCOPED_TRACE(flag);
-        const auto in_trace = option_lines(trace_help, flag);
+        const auto in_trace = option_entries(trace_help, flag);
         ASSERT_EQ(in_trace.size(), 1u) << trace_help;
-        EXPECT_EQ(in_trace, option_lines(render_help, flag));
+        EXPECT_EQ(in_trace, option_entries(render_help, flag));
+    }
+}
+
+// Off a terminal (stdin /dev/null, stdout a file) every --help is wrapped to 80 columns,
+// the same bytes each time.
+TEST(TraceOptions, EveryHelpIsEightyColumnsWideOffATerminal) {
+    for (const char* program : {PIXENT_TRACE, PIXENT_SAMPLE, PIXENT_RENDER}) {
+        SCOPED_TRACE(program);
+        const auto help = run_shell(quote(program) + " --help");
+        ASSERT_EQ(help.status, 0);
+        size_t widest = 0;
+        for (const std::string& line : pixent::test::lines(help.out)) {
+            // columns: UTF-8 characters, the bytes that do not continue one
+            const size_t columns =
+                size_t(std::count_if(line.begin(), line.end(), [](char c) {
+                    return (static_cast<unsigned char>(c) & 0xC0) != 0x80;
+                }));
+            EXPECT_LE(columns, 80u) << line;
+            widest = std::max(widest, columns);
+        }
+        EXPECT_GE(widest, 70u) << help.out; // wrapped at 80, not at a narrower width
+        EXPECT_EQ(run_shell(quote(program) + " --help").out, help.out);
     }
 }

@@ -29,17 +29,19 @@ namespace {
 constexpr const char* kProgram = "pixent-render";
 
 constexpr const char* kExample = R"(
-Example: the default scene, 8 uniform rays per pixel, then 24 more on average over two
-refinement passes, each shared out by σ̂ pooled over 3×3 pixels (the measured best):
+Example: the default scene, 8 uniform rays per pixel, then 24 more on average
+over two refinement passes, each shared out by σ̂ pooled over 3×3 pixels (the
+measured best):
   pixent-render -o out
-  ls out   # pass1.exr pass1.deep.exr pass2.exr pass2.deep.exr maps.exr spp.exr final.exr ...
-  pixent-render -o paper --paper                   # the paper's blend CB+CgB, 8 + 24, 2 passes
+  ls out   # pass1.exr pass1.deep.exr pass2.exr ... maps.exr spp.exr final.exr
+  pixent-render -o paper --paper   # the paper's blend CB+CgB, 8 + 24, 2 passes
   pixent-render scene.gltf -o out2 --criterion '0.75*sigma3+0.25*CB' --width 256
   pixent-render -o clean --target-error 0.05 --max-spp 2048   # halt on noise
 
-With --passes K the budget is spread over K-1 refinement passes; each measures all the
-rays so far. Intermediate passes are kept as passJ.exr and passJ.deep.exr; --keep-deep
-pass1 keeps pass1.deep.exr alone, --keep-deep none no deep file.)";
+With --passes K the budget is spread over K-1 refinement passes; each measures
+all the rays so far. Intermediate passes are kept as passJ.exr and
+passJ.deep.exr; --keep-deep pass1 keeps pass1.deep.exr alone, --keep-deep none
+no deep file.)";
 
 int usage_error(const std::string& message) {
     return pixent::cli::usage_error(kProgram, message);
@@ -62,14 +64,16 @@ struct Command {
 
 void declare_options(OIIO::ArgParse& ap, Command& c) {
     using pixent::cli::text_option;
-    ap.usage("pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--criterion MAP] "
-             "[--passes K]\n              [--target-error E [--min-spp 8] [--max-spp N]] "
-             "[--time-limit S] [--paper]\n              [--delta D] [--blend CB+CgB] "
-             "[--width W] [--height H] [--seed S]\n              [--keep-deep "
-             "all|pass1|none] [--threads N] [--quiet] [--force]")
+    ap.usage("pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--passes K]\n"
+             "              [--criterion MAP] [--target-error E [--min-spp 8] "
+             "[--max-spp N]]\n"
+             "              [--time-limit S] [--paper] [--delta D] [--blend CB+CgB]\n"
+             "              [--width W] [--height H] [--seed S] "
+             "[--keep-deep all|pass1|none]\n"
+             "              [--threads N] [--quiet] [--force]")
         .description(
             "Renders a glTF scene adaptively: a uniform pass, the contrast maps of "
-            "Rigau, Feixas and Sbert, then the extra rays where the maps say.")
+            "Rigau,\nFeixas and Sbert, then the extra rays where the maps say.")
         .epilog(kExample)
         .add_help(false)
         .exit_on_error(false);

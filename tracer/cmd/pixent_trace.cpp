@@ -55,24 +55,23 @@ std::optional<int> check_region(const CommandLine& c, pixent::TraceRun& run) {
 void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
     ap.intro(
           "Usage: pixent-trace [SCENE] -o IMAGE [--deep DEEP.exr] [options]\n"
-          "       pixent-trace [SCENE] --spp-map SPP.exr [--resume PASS1.deep.exr] -o "
-          "IMAGE "
-          "[--deep DEEP.exr]\n\n"
+          "       pixent-trace [SCENE] --spp-map SPP.exr [--resume PASS1.deep.exr]\n"
+          "                    -o IMAGE [--deep DEEP.exr]\n\n"
           "Renders a glTF 2.0 scene (.gltf or .glb) with a unidirectional path tracer.\n"
           "Without SCENE it renders the Cornell box installed in share/pixent.\n\n"
           "Example: the two-pass workflow, 8 uniform rays then 24 more on average:\n"
           "    pixent-trace scene.gltf -o pass1.exr --deep pass1.deep.exr --spp 8 --seed "
           "1\n"
           "    pixent-sample pass1.deep.exr -o spp.exr\n"
-          "    pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr -o "
-          "final.exr\n\n"
+          "    pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr \\\n"
+          "                 -o final.exr\n\n"
           "The deep file flattened by oiiotool is pass1.exr in R, G and B to float "
           "rounding\n(oiiotool composites the rays in float, pixent-trace averages them "
           "in double;\nthe flattened file also holds oiiotool's composite of A, Z and "
-          "the other channels):\n"
+          "the other\nchannels):\n"
           "    oiiotool pass1.deep.exr --flatten --ch R,G,B -o flat.exr\n"
-          "    idiff -fail 0 -failrelative 1e-6 -warn 0 -warnrelative 1e-6 flat.exr "
-          "pass1.exr\n")
+          "    idiff -fail 0 -failrelative 1e-6 -warn 0 -warnrelative 1e-6 \\\n"
+          "          flat.exr pass1.exr\n")
         .exit_on_error(false)
         .add_help(false);
     ap.arg("filename").hidden().action([&](OIIO::cspan<const char*> args) {

@@ -74,7 +74,7 @@ int main(int argc, const char** argv) {
     if (ap.parse_args(argc, argv) < 0)
         return usage_error(ap.geterror());
     if (help) {
-        ap.print_help();
+        pixent::cli::print_help(ap);
         return 0;
     }
     if (version) {
