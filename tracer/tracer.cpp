@@ -285,16 +285,18 @@ struct Resumed {
     uint64_t kept = 0;
 };
 
-Expected<Resumed> read_resumed(const std::string& path, uint64_t max_memory,
+Expected<Resumed> read_resumed(const Tracer::Pass& pass, uint64_t max_memory,
                                const std::string& camera_name, const Imath::Box2i& window,
                                int full_width, int full_height) {
     const int width = window.max.x - window.min.x + 1;
     const int height = window.max.y - window.min.y + 1;
     Resumed resumed;
     resumed.have.assign(size_t(width) * size_t(height), 0);
-    if (path.empty())
+    const std::string& path = pass.resume;
+    if (path.empty() && !pass.resume_rays)
         return resumed;
-    auto reader = DeepRayReader::open(path, max_memory);
+    auto reader = pass.resume_rays ? DeepRayReader::open(pass.resume_rays, path)
+                                   : DeepRayReader::open(path, max_memory);
     if (!reader)
         return Error{reader.error()};
     const auto* camera =
@@ -409,8 +411,10 @@ Status commit_outputs(DeepWriter* deep, const std::string& deep_path,
     if (deep) {
         if (Status s = deep->close(); !s)
             return s;
-        first.path = deep_path;
-        first.commit = [deep] { return deep->commit(); };
+        if (!deep_path.empty()) { // else the rays are kept in memory alone
+            first.path = deep_path;
+            first.commit = [deep] { return deep->commit(); };
+        }
     }
     return commit_in_order(first, [&]() -> Expected<PendingOutput> {
         if (image_path.empty())
@@ -422,7 +426,7 @@ Status commit_outputs(DeepWriter* deep, const std::string& deep_path,
 } // namespace
 
 Expected<std::unique_ptr<DeepWriter>> Tracer::open_deep(const Pass& pass) const {
-    if (pass.deep.empty())
+    if (pass.deep.empty() && !pass.keep_rays)
         return std::unique_ptr<DeepWriter>();
     const ViewCamera view(m_camera, m_options.width, m_options.height);
     DeepFileInfo info;
@@ -434,11 +438,19 @@ Expected<std::unique_ptr<DeepWriter>> Tracer::open_deep(const Pass& pass) const 
     info.background = m_options.integrator.background;
     info.world_to_camera = view.world_to_camera();
     info.world_to_ndc = view.world_to_ndc();
-    if (pass.region.isEmpty())
-        return DeepWriter::create(pass.deep, m_options.width, m_options.height, info,
-                                  pass.compression);
-    return DeepWriter::create(pass.deep, m_options.width, m_options.height, pass.region,
-                              info, pass.compression);
+    const Imath::Box2i window =
+        pass.region.isEmpty()
+            ? Imath::Box2i(Imath::V2i(0, 0),
+                           Imath::V2i(m_options.width - 1, m_options.height - 1))
+            : pass.region;
+    if (pass.deep.empty())
+        return DeepWriter::create_in_memory(m_options.width, m_options.height, window,
+                                            info, pass.keep_rays);
+    auto writer = DeepWriter::create(pass.deep, m_options.width, m_options.height, window,
+                                     info, pass.compression);
+    if (writer && pass.keep_rays)
+        (*writer)->keep_in(pass.keep_rays);
+    return writer;
 }
 
 Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
@@ -457,7 +469,7 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
     PassStats stats;
 
     // Read the resumed rays
-    auto resumed = read_resumed(pass.resume, m_settings.max_memory, m_camera_name, window,
+    auto resumed = read_resumed(pass, m_settings.max_memory, m_camera_name, window,
                                 m_options.width, m_options.height);
     if (!resumed)
         return Error{resumed.error()};

@@ -66,8 +66,13 @@ public:
         const std::vector<uint32_t>* targets =
             nullptr;        // per-pixel totals, scanline order
         std::string resume; // deep file whose rays are kept ("" = none)
-        std::string image;  // flat image ("" = none)
-        std::string deep;   // deep file ("" = none)
+        // When set, the kept rays are read from here instead, `resume` naming them.
+        std::shared_ptr<const DeepImage> resume_rays;
+        std::string image; // flat image ("" = none)
+        std::string deep;  // deep file ("" = none)
+        // When set, every ray of the pass is also kept here, as the deep file holds it
+        // (DeepWriter::keep_in), whether or not the file is written.
+        std::shared_ptr<DeepImage> keep_rays;
         // The window traced, inclusive bounds (empty: the full frame): the image, the
         // deep file, `targets` and `resume` cover it alone, the data window inside the
         // full display window (docs/file-formats.md section 1).

@@ -6,12 +6,20 @@ Expected<DeepRayReader> DeepRayReader::open(const std::string& path,
                                             uint64_t max_memory) {
     DeepReaderOptions options;
     options.max_memory = max_memory;
-    auto reader = DeepReader::open(path, options);
+    return of(DeepReader::open(path, options));
+}
+
+Expected<DeepRayReader> DeepRayReader::open(std::shared_ptr<const DeepImage> image,
+                                            const std::string& name) {
+    return of(DeepReader::open(std::move(image), name));
+}
+
+Expected<DeepRayReader> DeepRayReader::of(Expected<std::unique_ptr<DeepReader>> reader) {
     if (!reader)
         return Error{reader.error()};
     for (int c = 0; c < kDeepChannelCount; ++c)
         if (!(*reader)->has(DeepChannel(c)))
-            return Error{path + ": not a pixent ray file: no " +
+            return Error{(*reader)->path() + ": not a pixent ray file: no " +
                          deep_channel_name(DeepChannel(c)) + " channel"};
     return DeepRayReader(std::move(*reader));
 }

@@ -18,6 +18,9 @@ public:
     // Opens the ray file at `path`, refusing one that needs more than `max_memory`
     // bytes (0: no limit). Every message names the file.
     static Expected<DeepRayReader> open(const std::string& path, uint64_t max_memory);
+    // Reads the rays of `image` as those of the file it was written to; `name` names it.
+    static Expected<DeepRayReader> open(std::shared_ptr<const DeepImage> image,
+                                        const std::string& name);
 
     const std::string& path() const { return m_reader->path(); }
     const Imf::Header& header() const { return m_reader->header(); }
@@ -34,6 +37,7 @@ public:
     Status read_rows(int index, RowBlock& rows);
 
 private:
+    static Expected<DeepRayReader> of(Expected<std::unique_ptr<DeepReader>> reader);
     explicit DeepRayReader(std::unique_ptr<DeepReader> reader)
         : m_reader(std::move(reader)) {}
     std::unique_ptr<DeepReader> m_reader;

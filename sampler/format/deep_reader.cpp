@@ -266,7 +266,8 @@ Status check_exr_headers(const std::string& path, uint64_t max_memory) {
 }
 
 struct DeepReader::Impl {
-    std::unique_ptr<Imf::IStream> stream; // outlives the file reading it
+    std::shared_ptr<const DeepImage> image; // when reading from memory
+    std::unique_ptr<Imf::IStream> stream;   // outlives the file reading it
     std::unique_ptr<Imf::MultiPartInputFile> file;
     std::unique_ptr<Imf::DeepScanLineInputPart> scanline;
     std::unique_ptr<Imf::DeepTiledInputPart> tiled;
@@ -277,6 +278,8 @@ struct DeepReader::Impl {
 DeepReader::~DeepReader() = default;
 
 const Imf::Header& DeepReader::header() const {
+    if (m_impl->image)
+        return m_impl->image->header;
     return m_impl->file->header(m_options.part);
 }
 
@@ -302,6 +305,8 @@ Expected<std::unique_ptr<DeepReader>> DeepReader::open(const std::string& path,
 Expected<std::unique_ptr<DeepReader>> DeepReader::reopen() const {
     if (!m_can_reopen)
         return file_error(m_path, "read from a stream: cannot be opened again");
+    if (m_impl->image)
+        return open(m_impl->image, m_path, m_options);
     auto again = open(m_path, m_options);
     if (!again)
         return again;
@@ -388,6 +393,55 @@ DeepReader::open(std::unique_ptr<Imf::IStream> stream, const std::string& path,
     return reader;
 }
 
+Expected<std::unique_ptr<DeepReader>>
+DeepReader::open(std::shared_ptr<const DeepImage> image, const std::string& path,
+                 const DeepReaderOptions& options) {
+    const Imath::Box2i& w = image->header.dataWindow();
+    const int height = w.max.y - w.min.y + 1;
+    if (w.max.x < w.min.x || height <= 0 || image->rows_per_chunk <= 0 ||
+        image->chunks.size() !=
+            size_t((height + image->rows_per_chunk - 1) / image->rows_per_chunk))
+        return file_error(path, "incomplete image in memory");
+    if (options.rows_per_chunk > 0 && options.rows_per_chunk != image->rows_per_chunk)
+        return file_error(path,
+                          "held in chunks of " + std::to_string(image->rows_per_chunk) +
+                              " rows, not " + std::to_string(options.rows_per_chunk));
+    std::unique_ptr<DeepReader> reader(new DeepReader);
+    reader->m_path = path;
+    reader->m_impl = std::make_unique<Impl>();
+    reader->m_impl->image = std::move(image);
+    reader->m_options = options;
+    reader->m_window = w;
+    reader->m_rows = reader->m_impl->image->rows_per_chunk;
+    reader->m_can_reopen = true;
+    const Imf::ChannelList& channels = reader->m_impl->image->header.channels();
+    for (int c = 0; c < kDeepChannelCount; ++c) {
+        reader->m_present[c] =
+            channels.findChannel(kDeepChannels[size_t(c)].name) != nullptr;
+        reader->m_read[c] = reader->m_present[c] && options.wanted[c];
+    }
+    return reader;
+}
+
+Status DeepReader::read_image(int index, DeepChunk& chunk, bool samples) {
+    const DeepImage& image = *m_impl->image;
+    if (index < 0 || size_t(index) >= image.chunks.size())
+        return file_error(m_path, "chunk " + std::to_string(index) + " out of range");
+    const DeepChunk& held = image.chunks[size_t(index)];
+    chunk.y_begin = held.y_begin;
+    chunk.y_end = held.y_end;
+    chunk.x_min = held.x_min;
+    chunk.width = held.width;
+    chunk.offsets = held.offsets;
+    for (int c = 0; c < kDeepChannelCount; ++c) {
+        if (samples && m_read[c])
+            chunk.channels[c] = held.channels[c];
+        else
+            chunk.channels[c].clear();
+    }
+    return {};
+}
+
 Status DeepReader::read_chunk(int index, DeepChunk& chunk) {
     return read(index, chunk, true);
 }
@@ -398,6 +452,8 @@ Status DeepReader::read_chunk_counts(int index, DeepChunk& chunk) {
 
 Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
     Impl& impl = *m_impl;
+    if (impl.image)
+        return read_image(index, chunk, samples);
     const int width = this->width();
     const int y0 = m_window.min.y + index * m_rows;
     const int y1 = std::min(y0 + m_rows, m_window.max.y + 1);

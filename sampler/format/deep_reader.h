@@ -34,6 +34,21 @@ struct DeepChunk {
     const std::vector<float>& channel(DeepChannel c) const { return channels[int(c)]; }
 };
 
+// A deep file's part held in memory as DeepReader reads it: its header and every chunk,
+// rows_per_chunk scanlines each but the last (DeepWriter::keep_in fills one). What
+// pixent-render keeps between passes instead of reading its deep file back.
+struct DeepImage {
+    Imf::Header header;
+    int rows_per_chunk = 0;
+    std::vector<DeepChunk> chunks;
+    uint64_t samples = 0; // of every chunk
+};
+
+// The bytes a DeepImage of `samples` rays over `pixels` pixels holds.
+inline uint64_t deep_image_bytes(uint64_t samples, uint64_t pixels) {
+    return samples * kDeepChannelCount * sizeof(float) + pixels * sizeof(uint64_t);
+}
+
 struct DeepReaderOptions {
     // Channels to read; the others are skipped even when present.
     std::array<bool, kDeepChannelCount> wanted{true, true, true, true, true,
@@ -93,6 +108,12 @@ public:
     static Expected<std::unique_ptr<DeepReader>>
     open(std::unique_ptr<Imf::IStream> stream, const std::string& name,
          const DeepReaderOptions& options = {});
+    // Reads the chunks of `image`, as the file they were written to would give them;
+    // `name` names it in messages. options.part and max_memory are not used, and
+    // options.rows_per_chunk must be 0 or the image's.
+    static Expected<std::unique_ptr<DeepReader>>
+    open(std::shared_ptr<const DeepImage> image, const std::string& name,
+         const DeepReaderOptions& options = {});
     ~DeepReader();
 
     const std::string& path() const { return m_path; }
@@ -114,7 +135,8 @@ public:
     // Reads only the sample counts of chunk `index` (chunk.offsets); no channel data.
     Status read_chunk_counts(int index, DeepChunk& chunk);
 
-    // Whether reopen() can open the file again: the reader was opened by path.
+    // Whether reopen() can open the file again: the reader was opened by path or
+    // reads an image in memory.
     bool can_reopen() const { return m_can_reopen; }
     // A second reader of the same file with the same options, so that another thread
     // reads other chunks at the same time. Fails if the file no longer has the same
@@ -124,6 +146,7 @@ public:
 private:
     struct Impl;
     Status read(int index, DeepChunk& chunk, bool samples);
+    Status read_image(int index, DeepChunk& chunk, bool samples);
     DeepReader() = default;
     std::unique_ptr<Impl> m_impl;
     std::string m_path;

@@ -52,19 +52,11 @@ Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path
                   compression);
 }
 
-Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path,
-                                                         int width, int height,
-                                                         const Imath::Box2i& data_window,
-                                                         const DeepFileInfo& info,
-                                                         DeepCompression compression) {
-    std::unique_ptr<DeepWriter> w(new DeepWriter);
-    w->m_path = path;
-    w->m_temporary = temporary_path(path);
-    w->m_writeback.emplace(w->m_temporary);
-    w->m_width = data_window.max.x - data_window.min.x + 1;
-    w->m_height = data_window.max.y - data_window.min.y + 1;
-    w->m_origin = data_window.min;
+namespace {
 
+// The ray file's header (docs/file-formats.md section 2).
+Imf::Header ray_file_header(int width, int height, const Imath::Box2i& data_window,
+                            const DeepFileInfo& info, DeepCompression compression) {
     const Imath::Box2i display(Imath::V2i(0, 0), Imath::V2i(width - 1, height - 1));
     Imf::Header header(display, data_window);
     header.setType(Imf::DEEPSCANLINE);
@@ -86,9 +78,27 @@ Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path
     // zlib level 1: float ray data barely compresses better at higher levels
     // (1.5% smaller at level 4, the default) and costs 25% more time.
     header.zipCompressionLevel() = 1;
+    return header;
+}
+
+} // namespace
+
+Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path,
+                                                         int width, int height,
+                                                         const Imath::Box2i& data_window,
+                                                         const DeepFileInfo& info,
+                                                         DeepCompression compression) {
+    std::unique_ptr<DeepWriter> w(new DeepWriter);
+    w->m_path = path;
+    w->m_temporary = temporary_path(path);
+    w->m_writeback.emplace(w->m_temporary);
+    w->m_width = data_window.max.x - data_window.min.x + 1;
+    w->m_height = data_window.max.y - data_window.min.y + 1;
+    w->m_origin = data_window.min;
+    w->m_header = ray_file_header(width, height, data_window, info, compression);
     try {
-        w->m_file =
-            std::make_unique<Imf::DeepScanLineOutputFile>(w->m_temporary.c_str(), header);
+        w->m_file = std::make_unique<Imf::DeepScanLineOutputFile>(w->m_temporary.c_str(),
+                                                                  w->m_header);
     } catch (const std::exception& e) {
         std::error_code ec;
         std::filesystem::remove(w->m_temporary, ec);
@@ -97,8 +107,30 @@ Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path
     return w;
 }
 
+std::unique_ptr<DeepWriter>
+DeepWriter::create_in_memory(int width, int height, const Imath::Box2i& data_window,
+                             const DeepFileInfo& info, std::shared_ptr<DeepImage> image) {
+    std::unique_ptr<DeepWriter> w(new DeepWriter);
+    w->m_path = "(rays in memory)";
+    w->m_width = data_window.max.x - data_window.min.x + 1;
+    w->m_height = data_window.max.y - data_window.min.y + 1;
+    w->m_origin = data_window.min;
+    w->m_header =
+        ray_file_header(width, height, data_window, info, DeepCompression::None);
+    w->keep_in(std::move(image));
+    return w;
+}
+
+void DeepWriter::keep_in(std::shared_ptr<DeepImage> image) {
+    m_image = std::move(image);
+    m_image->header = m_header;
+    m_image->rows_per_chunk = 0;
+    m_image->chunks.clear();
+    m_image->samples = 0;
+}
+
 DeepWriter::~DeepWriter() {
-    if (m_committed)
+    if (m_committed || m_temporary.empty())
         return;
     m_file.reset();
     std::error_code ec;
@@ -106,8 +138,8 @@ DeepWriter::~DeepWriter() {
 }
 
 Status DeepWriter::write(const RowBlock& block) {
-    if (!m_file || block.y_begin != m_next_row || block.width != m_width ||
-        block.y_end > m_height)
+    if (m_closed || (!m_file && !m_image) || block.y_begin != m_next_row ||
+        block.width != m_width || block.y_end > m_height)
         return Error{m_path + ": deep rows out of order"};
     const size_t npix = size_t(block.y_end - block.y_begin) * size_t(m_width);
     const size_t nsamples = block.offsets[npix];
@@ -154,6 +186,14 @@ Status DeepWriter::write(const RowBlock& block) {
                 }
             }
         });
+    if (m_image)
+        if (Status s = keep_block(block); !s)
+            return s;
+    if (!m_file) {
+        m_next_row = block.y_end;
+        return {};
+    }
+
     // Per-pixel pointers into the channel arrays; the frame buffer is indexed
     // by absolute (x, y), so its origin is shifted up by the block's first pixel.
     const ptrdiff_t row_shift =
@@ -197,6 +237,36 @@ Status DeepWriter::write(const RowBlock& block) {
     return {};
 }
 
+Status DeepWriter::keep_block(const RowBlock& block) {
+    const int rows = block.y_end - block.y_begin;
+    DeepImage& image = *m_image;
+    if (image.rows_per_chunk == 0)
+        image.rows_per_chunk = rows;
+    if (rows != image.rows_per_chunk && block.y_end != m_height)
+        return Error{m_path + ": deep rows in uneven blocks"};
+    const size_t npix = size_t(rows) * size_t(m_width);
+    const size_t nsamples = block.offsets[npix];
+    DeepChunk& chunk = image.chunks.emplace_back();
+    chunk.y_begin = m_origin.y + block.y_begin;
+    chunk.y_end = m_origin.y + block.y_end;
+    chunk.x_min = m_origin.x;
+    chunk.width = m_width;
+    chunk.offsets.assign(block.offsets.begin(),
+                         block.offsets.begin() + ptrdiff_t(npix + 1));
+    for (int c = 0; c < kDeepFloatChannelCount; ++c)
+        chunk.channels[size_t(c)].assign(
+            m_float[size_t(c)].begin(), m_float[size_t(c)].begin() + ptrdiff_t(nsamples));
+    for (int c = 0; c < kDeepHalfChannelCount; ++c) {
+        std::vector<float>& out = chunk.channels[size_t(kDeepFloatChannelCount + c)];
+        const half* in = m_half[size_t(c)].data();
+        out.resize(nsamples);
+        for (size_t i = 0; i < nsamples; ++i)
+            out[i] = float(in[i]);
+    }
+    image.samples += nsamples;
+    return {};
+}
+
 Status DeepWriter::finish() {
     if (Status s = close(); !s)
         return s;
@@ -204,11 +274,15 @@ Status DeepWriter::finish() {
 }
 
 Status DeepWriter::close() {
-    if (!m_file)
+    if (m_closed)
         return Error{m_path + ": deep file already closed"};
     if (m_next_row != m_height)
         return Error{m_path + ": deep file incomplete: " + std::to_string(m_next_row) +
                      " of " + std::to_string(m_height) + " rows"};
+    if (!m_file) { // in memory alone
+        m_closed = true;
+        return {};
+    }
     try {
         m_file.reset(); // closes the file, writing the offset table
     } catch (const std::exception& e) {
@@ -223,6 +297,8 @@ Status DeepWriter::commit() {
         return Error{m_path + (m_committed ? ": deep file committed twice"
                                            : ": deep file not closed")};
     m_committed = true; // commit_temporary removes the temporary file if it fails
+    if (m_temporary.empty())
+        return {};
     return commit_temporary(m_temporary, m_path);
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "sampler/core/output_file.h"
+#include "sampler/format/deep_reader.h"
 #include "sampler/format/deep_schema.h"
 
 #include <OpenEXR/ImfDeepScanLineOutputFile.h>
@@ -35,9 +36,20 @@ public:
                                                         const Imath::Box2i& data_window,
                                                         const DeepFileInfo& info,
                                                         DeepCompression compression);
+    // A writer that writes no file and only keeps the rays in `image` (keep_in); close
+    // and commit do nothing.
+    static std::unique_ptr<DeepWriter> create_in_memory(int width, int height,
+                                                        const Imath::Box2i& data_window,
+                                                        const DeepFileInfo& info,
+                                                        std::shared_ptr<DeepImage> image);
     ~DeepWriter();
     DeepWriter(const DeepWriter&) = delete;
     DeepWriter& operator=(const DeepWriter&) = delete;
+
+    // Also keeps every block written in `image`, as DeepReader would read it from the
+    // file: its header is the file's, and its chunks the blocks. Call before the first
+    // write; the blocks must then all have the first one's rows, but the last.
+    void keep_in(std::shared_ptr<DeepImage> image);
 
     // Writes the next rows; blocks must come top to bottom and cover the
     // image. Samples need not be sorted.
@@ -52,6 +64,8 @@ public:
 
 private:
     DeepWriter() = default;
+    // The block just laid out in the channel arrays, into m_image.
+    Status keep_block(const RowBlock& block);
 
     std::string m_path, m_temporary;
     bool m_closed = false, m_committed = false;
@@ -60,7 +74,9 @@ private:
     // Paced by the sample bytes handed to OpenEXR: a 32 MiB step is about 10 MiB of
     // ZIPS file.
     std::optional<WritebackPacer> m_writeback;
-    std::unique_ptr<Imf::DeepScanLineOutputFile> m_file;
+    std::unique_ptr<Imf::DeepScanLineOutputFile> m_file; // none in memory alone
+    Imf::Header m_header;
+    std::shared_ptr<DeepImage> m_image; // see keep_in
     // A block's channels and OpenEXR's per-pixel pointers into them, kept from
     // block to block so that their pages stay mapped.
     std::vector<unsigned> m_counts;

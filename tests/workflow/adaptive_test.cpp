@@ -219,6 +219,79 @@ TEST(RunAdaptive, ATimeLimitKeepsTheLastCompletePass) {
     EXPECT_FALSE(fs::exists(dir / "pass2.exr"));
 }
 
+// Every output file of the run in `dir`, by name, as bytes.
+std::map<std::string, std::string> outputs_of(const fs::path& dir) {
+    std::map<std::string, std::string> files;
+    for (const std::string& path : adaptive_outputs(dir.string())) {
+        std::ifstream in(path, std::ios::binary);
+        files[fs::relative(path, dir).string()] =
+            std::string(std::istreambuf_iterator<char>(in), {});
+    }
+    return files;
+}
+
+// The passes keep their rays in memory: the deep files they write are moved away while
+// the next steps run, and the run still ends with the same bytes in every file as
+// when, under a memory limit too low to hold them, the rays are read back from disk.
+TEST(RunAdaptive, RaysStayInMemoryBetweenPasses) {
+    const auto tracer = small_tracer();
+    ASSERT_TRUE(tracer);
+    const fs::path dir = out_dir("memory");
+
+    // From disk: pass 1's 480 rays need 20 KB in memory, over half of 36 KB
+    AdaptiveOptions on_disk = small_run(dir, 3);
+    on_disk.maps.max_memory = 36 << 10;
+    ASSERT_TRUE(run_adaptive(*tracer, on_disk, {}, nullptr));
+    const auto from_disk = outputs_of(dir);
+    for (const auto& [name, bytes] : from_disk)
+        fs::remove(dir / name);
+
+    // In memory, each deep file away from the step after its pass until the run ends
+    std::vector<std::string> away;
+    const auto hide = [&](const std::string& step) -> Progress {
+        const std::string deep = step == "maps 1"   ? "pass1.deep.exr"
+                                 : step == "maps 2" ? "pass2.deep.exr"
+                                                    : "";
+        if (!deep.empty()) {
+            EXPECT_TRUE(fs::exists(dir / deep)) << deep;
+            fs::rename(dir / deep, dir / (deep + ".away"));
+            away.push_back(deep);
+        }
+        return {};
+    };
+    auto result = run_adaptive(*tracer, small_run(dir, 3), hide, nullptr);
+    ASSERT_TRUE(result) << result.error();
+    ASSERT_EQ(away.size(), 2u);
+    for (const std::string& deep : away)
+        fs::rename(dir / (deep + ".away"), dir / deep);
+    const auto in_memory = outputs_of(dir);
+    ASSERT_EQ(in_memory.size(), from_disk.size());
+    for (const auto& [name, bytes] : from_disk) {
+        ASSERT_TRUE(in_memory.count(name)) << name;
+        EXPECT_TRUE(in_memory.at(name) == bytes) << name;
+    }
+}
+
+// With --keep-deep none and the rays in memory, no deep file is ever written.
+TEST(RunAdaptive, KeepDeepNoneWritesNoDeepFile) {
+    const auto tracer = small_tracer();
+    ASSERT_TRUE(tracer);
+    const fs::path dir = out_dir("no-deep");
+    AdaptiveOptions options = small_run(dir, 3);
+    options.keep_deep = KeepDeep::None;
+    bool any_deep = false;
+    const auto look = [&](const std::string&) -> Progress {
+        for (const auto& e : fs::directory_iterator(dir))
+            any_deep |= e.path().string().find(".deep.") != std::string::npos;
+        return {};
+    };
+    ASSERT_TRUE(run_adaptive(*tracer, options, look, nullptr));
+    look("end");
+    EXPECT_FALSE(any_deep);
+    EXPECT_TRUE(fs::exists(dir / "final.exr"));
+    EXPECT_TRUE(fs::exists(dir / "maps.exr"));
+}
+
 // pixent-render's default is what the quality study's rule chose, as the study's last
 // report (bench-quality) records it: "**The choice:** `sigma3` over 3 passes".
 TEST(Quality, TheDefaultIsTheStudysChoice) {

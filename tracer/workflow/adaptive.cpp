@@ -42,6 +42,18 @@ struct Run {
     Clock::time_point start = Clock::now();
 
     bool open_ended() const { return options.target_error > 0 || options.time_limit > 0; }
+    // Whether a pass of `rays` rays keeps them in memory for the next one: when twice
+    // their bytes (the rays resumed and those of the pass after) fit the memory limit.
+    bool in_memory(uint64_t rays) const {
+        const uint64_t limit = options.maps.max_memory;
+        const uint64_t pixels = uint64_t(tracer.width()) * uint64_t(tracer.height());
+        return limit == 0 || deep_image_bytes(rays, pixels) <= limit / 2;
+    }
+    // Whether options.keep_deep keeps the deep file of pass `number`.
+    bool keeps_deep(int number) const {
+        return options.keep_deep == KeepDeep::All ||
+               (options.keep_deep == KeepDeep::Pass1 && number == 1);
+    }
     bool stopped() const { return stop && stop->load(); }
     std::string path(const std::string& name) const {
         return (fs::path(options.out_dir) / name).string();
@@ -53,6 +65,14 @@ struct Refinement {
     std::vector<uint32_t> counts; // rays each pixel has so far
     Allocation shares;
     uint64_t converged = 0; // with a target error: the pixels below it
+};
+
+// A pass and the name of its rays: its deep file, whether or not it is written (the
+// rays may be kept in memory alone, Tracer::Pass::keep_rays).
+struct PassPlan {
+    Tracer::Pass pass;
+    std::string rays;
+    int number = 1;
 };
 
 Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int number) {
@@ -69,15 +89,18 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
     return PassReport{stats->traced, seconds_since(t0)};
 }
 
-// Reads the rays of `deep` (without their normals) and computes every map into `spool`,
-// as refinement `j`'s measuring.
-Expected<MapsSummary> measure(const Run& run, int j, const std::string& deep,
+// Reads the rays of the pass `previous` (without their normals), from memory when it
+// kept them, and computes every map into `spool`, as refinement `j`'s measuring.
+Expected<MapsSummary> measure(const Run& run, int j, const PassPlan& previous,
                               MapsSpool& spool) {
     DeepReaderOptions reader_options;
     for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
         reader_options.wanted[int(c)] = false;
     reader_options.max_memory = run.options.maps.max_memory;
-    auto reader = DeepReader::open(deep, reader_options);
+    auto reader =
+        previous.pass.keep_rays
+            ? DeepReader::open(previous.pass.keep_rays, previous.rays, reader_options)
+            : DeepReader::open(previous.rays, reader_options);
     if (!reader)
         return Error{reader.error()};
     auto summary = compute_maps(
@@ -141,7 +164,7 @@ Expected<ErrorAllocation> allocate_and_write(const Run& run, const MapsSummary& 
 
 // Refinement `j`: measures every ray of `previous` and gives out `extra` rays, writing
 // the maps and the spp map, and after pass 1 the maps as PNG.
-Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
+Expected<Refinement> refine(const Run& run, int j, const PassPlan& previous,
                             uint64_t extra) {
     MapsSpool spool(size_t(run.tracer.width()) * kMapChannelCount);
     auto summary = measure(run, j, previous, spool);
@@ -150,7 +173,7 @@ Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
     const MapsRows rows = [&](int y0, int, std::span<float> out) {
         return spool.read(size_t(y0), out);
     };
-    auto next = allocate_and_write(run, *summary, rows, previous, extra);
+    auto next = allocate_and_write(run, *summary, rows, previous.rays, extra);
     if (!next)
         return Error{next.error()};
     if (j == 1) {
@@ -162,43 +185,59 @@ Expected<Refinement> refine(const Run& run, int j, const std::string& previous,
     return Refinement{std::move(summary->spp), std::move(next->shares), next->converged};
 }
 
+// The deep file of pass `plan.number`, named `name`: written when options.keep_deep
+// keeps it, or when the next pass cannot take its rays from memory. Its rays are kept
+// in memory when a next pass may resume them (`followed`) and they fit.
+void plan_rays(const Run& run, PassPlan& plan, const std::string& name, uint64_t rays,
+               bool followed) {
+    plan.rays = run.path(name + ".deep.exr");
+    const bool in_memory = followed && run.in_memory(rays);
+    if (in_memory)
+        plan.pass.keep_rays = std::make_shared<DeepImage>();
+    if (run.keeps_deep(plan.number) || (followed && !in_memory))
+        plan.pass.deep = plan.rays;
+}
+
 // Pass 1: options.spp rays in every pixel.
-Tracer::Pass uniform_pass(const Run& run) {
-    Tracer::Pass pass;
+PassPlan uniform_pass(const Run& run) {
+    PassPlan plan;
+    Tracer::Pass& pass = plan.pass;
     pass.spp = run.options.spp;
     pass.image = run.path("pass1.exr");
-    pass.deep = run.path("pass1.deep.exr");
     pass.compression = run.options.compression;
     pass.stop = run.stop;
-    return pass;
+    const uint64_t pixels = uint64_t(run.tracer.width()) * uint64_t(run.tracer.height());
+    plan_rays(run, plan, "pass1", pixels * run.options.spp, true);
+    return plan;
 }
 
 // The pass after refinement `j`: passJ, or final after the last refinement.
-Tracer::Pass next_pass(const Run& run, int j, const std::string& previous,
-                       const std::vector<uint32_t>& targets) {
-    Tracer::Pass pass;
+PassPlan next_pass(const Run& run, int j, const PassPlan& previous,
+                   const std::vector<uint32_t>& targets) {
+    PassPlan plan;
+    plan.number = j + 1;
+    Tracer::Pass& pass = plan.pass;
     pass.targets = &targets;
-    pass.resume = previous;
+    pass.resume = previous.rays;
+    pass.resume_rays = previous.pass.keep_rays;
     pass.compression = run.options.compression;
     pass.stop = run.stop;
     const bool last = !run.open_ended() && j == run.options.passes - 1;
     const std::string name = last ? "final" : "pass" + std::to_string(j + 1);
     pass.image = run.path(name + ".exr");
-    if (!last || run.options.keep_deep == KeepDeep::All)
-        pass.deep = run.path(name + ".deep.exr");
-    return pass;
+    const uint64_t rays = std::accumulate(targets.begin(), targets.end(), uint64_t(0));
+    plan_rays(run, plan, name, rays, !last);
+    return plan;
 }
 
-// Removes `deep`, consumed by the pass that resumed it, unless options.keep_deep keeps
-// it.
-Status drop_consumed(const Run& run, const std::string& deep) {
-    const KeepDeep keep = run.options.keep_deep;
-    if (keep == KeepDeep::All ||
-        (keep == KeepDeep::Pass1 && deep == run.path("pass1.deep.exr")))
+// Removes the deep file of `consumed`, resumed by the pass after it, when it was
+// written only for that pass.
+Status drop_consumed(const Run& run, const PassPlan& consumed) {
+    if (consumed.pass.deep.empty() || run.keeps_deep(consumed.number))
         return {};
     std::error_code ec;
-    if (!fs::remove(deep, ec) && ec)
-        return Error{deep + ": cannot remove: " + ec.message()};
+    if (!fs::remove(consumed.pass.deep, ec) && ec)
+        return Error{consumed.pass.deep + ": cannot remove: " + ec.message()};
     return {};
 }
 
@@ -215,7 +254,7 @@ bool out_of_time(const Run& run, uint64_t rays, const PassReport& previous) {
 // With a target error or a time limit: the last pass traced, `last` (its image and its
 // deep file), becomes final.exr and final.deep.exr. Pass 1 is copied, not moved, since
 // it keeps its name.
-Status name_final(const Run& run, const Tracer::Pass& last) {
+Status name_final(const Run& run, const PassPlan& last) {
     const auto move = [&](const std::string& from, const std::string& to) -> Status {
         std::error_code ec;
         if (from == run.path("pass1.exr") || from == run.path("pass1.deep.exr")) {
@@ -230,13 +269,13 @@ Status name_final(const Run& run, const Tracer::Pass& last) {
             return Error{to + ": cannot write: " + ec.message()};
         return {};
     };
-    if (Status s = move(last.image, run.path("final.exr")); !s)
+    if (Status s = move(last.pass.image, run.path("final.exr")); !s)
         return s;
-    if (last.deep.empty())
+    if (last.pass.deep.empty())
         return {};
     if (run.options.keep_deep == KeepDeep::All)
-        return move(last.deep, run.path("final.deep.exr"));
-    return drop_consumed(run, last.deep);
+        return move(last.pass.deep, run.path("final.deep.exr"));
+    return drop_consumed(run, last);
 }
 
 // png/final.png and png/pass1.png, from the flat images.
@@ -265,8 +304,8 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
     AdaptiveResult result;
 
     // Trace pass 1, uniform
-    Tracer::Pass last = uniform_pass(run);
-    auto first = trace_pass(run, last, 1);
+    PassPlan last = uniform_pass(run);
+    auto first = trace_pass(run, last.pass, 1);
     if (!first)
         return Error{first.error()};
     result.passes.push_back(*first);
@@ -282,8 +321,7 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
     std::vector<uint32_t> first_counts, targets(pixels, options.spp);
     for (int j = 1; j <= refinements; ++j) {
         const auto t0 = Clock::now();
-        auto refinement =
-            refine(run, j, last.deep, extra.empty() ? 0 : extra[size_t(j - 1)]);
+        auto refinement = refine(run, j, last, extra.empty() ? 0 : extra[size_t(j - 1)]);
         if (!refinement)
             return Error{refinement.error()};
         if (j == 1)
@@ -297,14 +335,14 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
             break;
         }
         targets = std::move(refinement->shares.target);
-        const Tracer::Pass next = next_pass(run, j, last.deep, targets);
-        auto traced = trace_pass(run, next, j + 1);
+        PassPlan next = next_pass(run, j, last, targets);
+        auto traced = trace_pass(run, next.pass, j + 1);
         if (!traced)
             return Error{traced.error()};
         result.passes.push_back(*traced);
-        if (auto s = drop_consumed(run, last.deep); !s)
+        if (auto s = drop_consumed(run, last); !s)
             return Error{s.error()};
-        last = next;
+        last = std::move(next);
     }
     if (run.open_ended())
         if (auto s = name_final(run, last); !s)

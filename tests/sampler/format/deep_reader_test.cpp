@@ -2,6 +2,7 @@
 // whatever the layout and chunk size) and on the real deep files of data/deep.
 #include "sampler/format/deep_rays.h"
 #include "sampler/format/deep_reader.h"
+#include "sampler/format/deep_writer.h"
 #include "sampler/maps.h"
 #include "tests/support/deep_fixture.h"
 #include "tests/support/scratch.h"
@@ -11,7 +12,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
+#include <memory>
 #include <string>
 
 namespace pixent {
@@ -422,4 +425,145 @@ TEST(DeepReader, ReadsThePartItIsGiven) {
 }
 
 } // namespace
+} // namespace pixent
+
+namespace pixent {
+namespace {
+
+// Rows [y0, y1) of a 5-pixel-wide window: pixel (x, y) has (x + 2y) % 4 rays, with
+// depths that tie, misses, and normals that half cannot hold exactly.
+RowBlock ray_rows(int y0, int y1) {
+    RowBlock block;
+    block.y_begin = y0;
+    block.y_end = y1;
+    block.width = 5;
+    block.offsets.assign(1, 0);
+    for (int y = y0; y < y1; ++y)
+        for (int x = 0; x < 5; ++x) {
+            const int n = (x + 2 * y) % 4;
+            for (int i = 0; i < n; ++i) {
+                RaySample s;
+                s.radiance = Imath::V3f(0.1f * float(x + i), 0.3f * float(y), 1.7f);
+                s.z = i == 2 ? INFINITY : float((x * 7 + i * 3) % 4);
+                s.distance = s.z * 1.25f;
+                s.normal = Imath::V3f(0.1234567f, -0.7654321f, 0.5f + 0.0001f * float(i));
+                s.cos = 0.333333f;
+                s.index = uint32_t(n - 1 - i);
+                block.samples.push_back(s);
+            }
+            block.offsets.push_back(block.samples.size());
+        }
+    return block;
+}
+
+void expect_same_chunks(DeepReader& a, DeepReader& b) {
+    ASSERT_EQ(a.chunk_count(), b.chunk_count());
+    ASSERT_EQ(a.data_window(), b.data_window());
+    DeepChunk ca, cb;
+    for (int i = 0; i < a.chunk_count(); ++i) {
+        ASSERT_TRUE(a.read_chunk(i, ca));
+        ASSERT_TRUE(b.read_chunk(i, cb));
+        EXPECT_EQ(ca.y_begin, cb.y_begin);
+        EXPECT_EQ(ca.y_end, cb.y_end);
+        EXPECT_EQ(ca.x_min, cb.x_min);
+        EXPECT_EQ(ca.width, cb.width);
+        EXPECT_EQ(ca.offsets, cb.offsets);
+        for (int c = 0; c < kDeepChannelCount; ++c) {
+            ASSERT_EQ(ca.channels[c].size(), cb.channels[c].size()) << c;
+            EXPECT_EQ(std::memcmp(ca.channels[c].data(), cb.channels[c].data(),
+                                  ca.channels[c].size() * sizeof(float)),
+                      0)
+                << deep_channel_name(DeepChannel(c));
+        }
+    }
+}
+
+} // namespace
+
+// The rays a writer keeps in memory read back bit for bit as the file it writes beside
+// them, and so do those of a writer that writes no file; in chunks of the blocks.
+TEST(DeepImage, KeptRaysReadAsTheFileWrittenBesideThem) {
+    const Imath::Box2i window(Imath::V2i(2, 1), Imath::V2i(6, 5)); // 5 x 5 in 8 x 6
+    DeepFileInfo info;
+    info.camera = "cam";
+    const std::string path = test::scratch_path("kept.deep.exr");
+    auto file = DeepWriter::create(path, 8, 6, window, info, DeepCompression::Zips);
+    ASSERT_TRUE(file) << file.error();
+    auto kept = std::make_shared<DeepImage>();
+    (*file)->keep_in(kept);
+    auto alone = std::make_shared<DeepImage>();
+    auto memory = DeepWriter::create_in_memory(8, 6, window, info, alone);
+    for (int y0 : {0, 2, 4}) {
+        const RowBlock block = ray_rows(y0, std::min(y0 + 2, 5));
+        ASSERT_TRUE((*file)->write(block));
+        ASSERT_TRUE(memory->write(block));
+    }
+    ASSERT_TRUE((*file)->finish());
+    ASSERT_TRUE(memory->finish());
+    EXPECT_EQ(kept->rows_per_chunk, 2);
+    EXPECT_EQ(kept->chunks.size(), 3u);
+    uint64_t rays = 0;
+    for (int y = 0; y < 5; ++y)
+        for (int x = 0; x < 5; ++x)
+            rays += uint64_t((x + 2 * y) % 4);
+    EXPECT_EQ(kept->samples, rays);
+    EXPECT_EQ(alone->samples, rays);
+
+    DeepReaderOptions two_rows;
+    two_rows.rows_per_chunk = 2;
+    auto from_file = DeepReader::open(path, two_rows);
+    ASSERT_TRUE(from_file) << from_file.error();
+    auto from_kept = DeepReader::open(kept, "kept");
+    ASSERT_TRUE(from_kept) << from_kept.error();
+    auto from_alone = DeepReader::open(alone, "alone");
+    ASSERT_TRUE(from_alone) << from_alone.error();
+    expect_same_chunks(**from_file, **from_kept);
+    expect_same_chunks(**from_kept, **from_alone);
+    EXPECT_EQ((*from_kept)->header().displayWindow(),
+              (*from_file)->header().displayWindow());
+    for (int c = 0; c < kDeepChannelCount; ++c)
+        EXPECT_TRUE((*from_kept)->has(DeepChannel(c)));
+
+    // Counts alone, channels not wanted, and a reopened reader
+    DeepChunk chunk;
+    ASSERT_TRUE((*from_kept)->read_chunk_counts(1, chunk));
+    ASSERT_EQ(chunk.offsets.size(), 11u); // rows 2 and 3: 10 pixels
+    EXPECT_EQ(chunk.offsets.back(), 14u); // (x + 2y) % 4: 0+1+2+3+0 and 2+3+0+1+2
+    for (const auto& channel : chunk.channels)
+        EXPECT_TRUE(channel.empty());
+    DeepReaderOptions red;
+    red.wanted.fill(false);
+    red.wanted[int(DeepChannel::R)] = true;
+    auto only_red = DeepReader::open(kept, "kept", red);
+    ASSERT_TRUE(only_red);
+    ASSERT_TRUE((*only_red)->read_chunk(0, chunk));
+    EXPECT_FALSE(chunk.channel(DeepChannel::R).empty());
+    EXPECT_TRUE(chunk.channel(DeepChannel::G).empty());
+    auto again = (*from_kept)->reopen();
+    ASSERT_TRUE(again) << again.error();
+    expect_same_chunks(**from_file, **again);
+
+    // Other chunks than the blocks are refused; the rays read as the file's
+    DeepReaderOptions three_rows;
+    three_rows.rows_per_chunk = 3;
+    auto refused = DeepReader::open(kept, "kept", three_rows);
+    ASSERT_FALSE(refused);
+    EXPECT_EQ(refused.error(), "kept: held in chunks of 2 rows, not 3");
+    auto rays_file = DeepRayReader::open(path, 0);
+    auto rays_kept = DeepRayReader::open(kept, "kept");
+    ASSERT_TRUE(rays_file && rays_kept);
+    EXPECT_EQ(rays_kept->header().displayWindow(), rays_file->header().displayWindow());
+    RowBlock a, b; // the file's one chunk of 5 rows; the first 2 of them
+    ASSERT_TRUE(rays_file->read_rows(0, a));
+    ASSERT_TRUE(rays_kept->read_rows(0, b));
+    ASSERT_EQ(b.offsets.size(), 11u);
+    EXPECT_TRUE(std::equal(b.offsets.begin(), b.offsets.end(), a.offsets.begin()));
+    ASSERT_EQ(b.samples.size(), b.offsets.back());
+    for (size_t i = 0; i < b.samples.size(); ++i) {
+        EXPECT_EQ(a.samples[i].radiance, b.samples[i].radiance);
+        EXPECT_EQ(a.samples[i].normal, b.samples[i].normal);
+        EXPECT_EQ(a.samples[i].index, b.samples[i].index);
+    }
+}
+
 } // namespace pixent
