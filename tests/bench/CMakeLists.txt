@@ -27,3 +27,13 @@ target_compile_definitions(bench-farm PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     PIXENT_BENCH_PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
 add_dependencies(bench-farm pixent-render pixent-trace)
+
+# pixent-render against pixent-trace --spp 32 at the same total rays, with and without
+# deep files, at 128x128, 512x512 and 1920x1080 (docs/performance.md).
+add_executable(bench-perf perf_bench.cpp)
+target_link_libraries(bench-perf PRIVATE pixent_test_support)
+target_compile_definitions(bench-perf PRIVATE
+    PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+    PIXENT_BENCH_PIXENT_RENDER="$<TARGET_FILE:pixent-render>"
+    PIXENT_BENCH_PIXENT_TRACE="$<TARGET_FILE:pixent-trace>")
+add_dependencies(bench-perf pixent-render pixent-trace)

@@ -56,23 +56,23 @@ add_custom_target(bench-quality
     VERBATIM
     COMMENT "bench-quality: every criterion against uniform sampling (minutes)")
 
-# bench-perf: the benchmarks of the tracer, the processor and the plugin in one table.
+# bench-tables: the benchmarks of the tracer, the processor and the plugin in one table.
 # Defined once the whole project is read, so that it sees the benchmarks of tests/bench
 # whichever order they are added in.
-function(pixent_add_bench_perf)
+function(pixent_add_bench_tables)
     set(_needed bench-tracer bench-sampler pixent-trace pixent-sample pixent_imageio)
     foreach(_t ${_needed})
         if(NOT TARGET ${_t})
-            message(STATUS "bench-perf: no target ${_t}; bench-perf left out")
+            message(STATUS "bench-tables: no target ${_t}; bench-tables left out")
             return()
         endif()
     endforeach()
     find_package(Python3 COMPONENTS Interpreter)
     if(NOT Python3_Interpreter_FOUND)
-        message(STATUS "bench-perf: no Python 3; bench-perf left out")
+        message(STATUS "bench-tables: no Python 3; bench-tables left out")
         return()
     endif()
-    add_custom_target(bench-perf
+    add_custom_target(bench-tables
         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/bench/quality/perf_table.py
             --bench-tracer $<TARGET_FILE:bench-tracer>
             --bench-sampler $<TARGET_FILE:bench-sampler>
@@ -80,11 +80,11 @@ function(pixent_add_bench_perf)
             --pixent-sample $<TARGET_FILE:pixent-sample>
             --plugin-dir ${PIXENT_BUILD_PLUGIN_DIR}
             --scene ${PROJECT_SOURCE_DIR}/data/cornell-box/cornell-box.gltf
-            --work ${CMAKE_BINARY_DIR}/bench-perf
+            --work ${CMAKE_BINARY_DIR}/bench-tables
         WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
         USES_TERMINAL
         VERBATIM
-        COMMENT "bench-perf: tracer, processor and plugin benchmarks")
-    add_dependencies(bench-perf ${_needed})
+        COMMENT "bench-tables: tracer, processor and plugin benchmarks")
+    add_dependencies(bench-tables ${_needed})
 endfunction()
-cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL pixent_add_bench_perf)
+cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL pixent_add_bench_tables)

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""bench-perf: runs the benchmarks of the tracer, the processor and the plugin, and
+"""bench-tables: runs the benchmarks of the tracer, the processor and the plugin, and
 prints their figures as one table.
 
     perf_table.py --bench-tracer B --bench-sampler S --pixent-trace T --pixent-sample P
@@ -23,7 +23,7 @@ def run(cmd, env=None):
     seconds = time.monotonic() - t0
     if p.returncode != 0:
         sys.stderr.write(p.stdout)
-        raise SystemExit(f"bench-perf: {cmd[0]}: exit status {p.returncode}")
+        raise SystemExit(f"bench-tables: {cmd[0]}: exit status {p.returncode}")
     return p.stdout, seconds
 
 
