@@ -85,6 +85,9 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image,
                              : image;
     if (out.has_error())
         return Error{path + ": " + out.geterror()};
+    // zlib's fastest level: the pictures are a few times larger than at its default, 6,
+    // and are written in a third of the time (docs/performance.md)
+    out.specmod().attribute("png:compressionLevel", 1);
     return write_atomically(path, [&](const std::string& tmp) -> Status {
         if (!out.write(tmp, OIIO::TypeDesc::UINT8, "png"))
             return Error{out.geterror()};
@@ -213,16 +216,17 @@ Status gather_planes(const MapsSummary& summary,
         buffer.resize(size_t(y1 - y) * width * kMapChannelCount);
         if (Status s = rows(y, y1, buffer); !s)
             return s;
-        for (int yy = y; yy < y1; ++yy) {
-            for (int x = 0; x < width; ++x) {
-                const float* px =
-                    &buffer[(size_t(yy - y) * width + x) * kMapChannelCount];
-                image.setpixel(rgb_spec.x + x, yy, px, 3);
-                for (size_t i = 0; i < planes.size(); ++i)
-                    planes[i].setpixel(rgb_spec.x + x, yy, &px[int(pictures[i].channel)],
-                                       1);
-            }
-        }
+        // Each plane takes its channel of the rows, kMapChannelCount floats apart
+        const OIIO::ROI roi(rgb_spec.x, rgb_spec.x + width, y, y1, 0, 1, 0, 3);
+        const OIIO::stride_t x_stride = kMapChannelCount * sizeof(float);
+        bool ok = image.set_pixels(roi, OIIO::TypeDesc::FLOAT, buffer.data(), x_stride);
+        for (size_t i = 0; i < planes.size(); ++i)
+            ok = ok &&
+                 planes[i].set_pixels(OIIO::ROI(roi.xbegin, roi.xend, y, y1, 0, 1, 0, 1),
+                                      OIIO::TypeDesc::FLOAT,
+                                      &buffer[size_t(pictures[i].channel)], x_stride);
+        if (!ok)
+            return Error{summary.path + ": cannot gather the maps' pictures"};
     }
     return {};
 }

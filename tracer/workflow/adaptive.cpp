@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <future>
 #include <memory>
 #include <numeric>
 #include <regex>
@@ -32,6 +33,29 @@ double seconds_since(Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+// The record of one refinement, written on a thread of its own: one at a time, each
+// waited for before the next begins and before the run ends.
+class RecordWriter {
+public:
+    ~RecordWriter() { static_cast<void>(wait()); }
+    // Waits for the record before, then starts `write`; fails with the one before's
+    // error.
+    Status start(std::function<Status()> write) {
+        if (Status s = wait(); !s)
+            return s;
+        m_writing = std::async(std::launch::async, std::move(write));
+        return {};
+    }
+    Status wait() {
+        if (!m_writing.valid())
+            return {};
+        return m_writing.get();
+    }
+
+private:
+    std::future<Status> m_writing;
+};
+
 // What the steps of one run share.
 struct Run {
     const Tracer& tracer;
@@ -40,6 +64,7 @@ struct Run {
     const std::atomic<bool>* stop;
     Criterion criterion; // the criterion's, or relerr when halting on noise
     Clock::time_point start = Clock::now();
+    RecordWriter record; // maps.exr, spp.exr and the PNG maps, beside the passes
 
     bool open_ended() const { return options.target_error > 0 || options.time_limit > 0; }
     // Whether a pass of `rays` rays keeps them in memory for the next one: when twice
@@ -135,54 +160,70 @@ ErrorAllocation next_counts(const Run& run, const MapsSummary& summary, uint64_t
     return {allocate(summary.criterion_map, summary.spp, allocation), 0};
 }
 
-// Writes maps.exr and spp.exr, both or neither; the extra rays are given out while the
-// maps file's commit waits on the disk.
-Expected<ErrorAllocation> allocate_and_write(const Run& run, const MapsSummary& summary,
-                                             const MapsRows& rows,
-                                             const std::string& source, uint64_t extra) {
+// What a refinement's record is written from, held by the thread that writes it.
+struct RecordData {
+    std::unique_ptr<MapsSpool> spool; // the maps rows
+    MapsSummary summary;
+    std::vector<uint32_t> target; // the next pass's counts
+    uint64_t given = 0;           // its extra rays
+    std::string source;           // the deep file measured
+};
+
+// Writes maps.exr and spp.exr, both or neither.
+Status write_maps_and_counts(const Run& run, const RecordData& d, const MapsRows& rows) {
     auto maps =
-        write_float_exr_uncommitted(run.path("maps.exr"), maps_spec(summary), rows);
+        write_float_exr_uncommitted(run.path("maps.exr"), maps_spec(d.summary), rows);
     if (!maps)
         return Error{maps.error()};
-    ErrorAllocation next;
-    Status written = commit_in_order(
+    return commit_in_order(
         pending(run.path("maps.exr"), std::move(*maps)),
         [&]() -> Expected<PendingOutput> {
-            next = next_counts(run, summary, extra);
-            const SppMapInfo info{run.criterion.name(), source, run.options.budget,
-                                  run.options.max_spp, next.shares.given};
-            auto spp = write_spp_map_uncommitted(run.path("spp.exr"), summary.data_window,
-                                                 next.shares.target, info);
+            const SppMapInfo info{run.criterion.name(), d.source, run.options.budget,
+                                  run.options.max_spp, d.given};
+            auto spp = write_spp_map_uncommitted(run.path("spp.exr"),
+                                                 d.summary.data_window, d.target, info);
             if (!spp)
                 return Error{spp.error()};
             return pending(run.path("spp.exr"), std::move(*spp));
         });
-    if (!written)
-        return Error{written.error()};
-    return next;
 }
 
-// Refinement `j`: measures every ray of `previous` and gives out `extra` rays, writing
-// the maps and the spp map, and after pass 1 the maps as PNG.
-Expected<Refinement> refine(const Run& run, int j, const PassPlan& previous,
-                            uint64_t extra) {
-    MapsSpool spool(size_t(run.tracer.width()) * kMapChannelCount);
-    auto summary = measure(run, j, previous, spool);
+// Refinement `j`: measures every ray of `previous` and gives out `extra` rays. Its
+// record is written on a thread while the next pass is traced: the maps and the spp map
+// when it is the last refinement (or may be, with a target error or a time limit), and
+// after pass 1 the maps as PNG.
+Expected<Refinement> refine(Run& run, int j, const PassPlan& previous, uint64_t extra) {
+    auto data = std::make_shared<RecordData>();
+    data->spool =
+        std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
+    auto summary = measure(run, j, previous, *data->spool);
     if (!summary)
         return Error{summary.error()};
-    const MapsRows rows = [&](int y0, int, std::span<float> out) {
-        return spool.read(size_t(y0), out);
-    };
-    auto next = allocate_and_write(run, *summary, rows, previous.rays, extra);
-    if (!next)
-        return Error{next.error()};
-    if (j == 1) {
-        if (auto s = write_png_maps(run.path("png"), "", *summary, rows,
-                                    next->shares.target, nullptr);
+    ErrorAllocation next = next_counts(run, *summary, extra);
+
+    // Write the record
+    const bool maps_file = run.open_ended() || j == run.options.passes - 1;
+    if (maps_file || j == 1) {
+        data->summary = *summary;
+        data->target = next.shares.target;
+        data->given = next.shares.given;
+        data->source = previous.rays;
+        if (Status s = run.record.start([&run, data, j, maps_file]() -> Status {
+                const MapsRows rows = [&](int y0, int, std::span<float> out) {
+                    return data->spool->read(size_t(y0), out);
+                };
+                if (maps_file)
+                    if (Status s = write_maps_and_counts(run, *data, rows); !s)
+                        return s;
+                if (j == 1)
+                    return write_png_maps(run.path("png"), "", data->summary, rows,
+                                          data->target, nullptr);
+                return {};
+            });
             !s)
             return Error{s.error()};
     }
-    return Refinement{std::move(summary->spp), std::move(next->shares), next->converged};
+    return Refinement{std::move(summary->spp), std::move(next.shares), next.converged};
 }
 
 // The deep file of pass `plan.number`, named `name`: written when options.keep_deep
@@ -298,9 +339,9 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
         return Error{options.out_dir + ": the adaptive workflow needs 2 passes or more"};
     if (options.criterion.empty())
         return Error{options.out_dir + ": no criterion"};
-    const Run run{tracer, options, progress, stop,
-                  options.target_error > 0 ? Criterion::of(int(MapChannel::relerr))
-                                           : options.criterion};
+    Run run{tracer, options, progress, stop,
+            options.target_error > 0 ? Criterion::of(int(MapChannel::relerr))
+                                     : options.criterion};
     AdaptiveResult result;
 
     // Trace pass 1, uniform
@@ -348,7 +389,9 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
         if (auto s = name_final(run, last); !s)
             return Error{s.error()};
 
-    // Count where the rays went, and write the PNGs
+    // Count where the rays went, and finish the record
+    if (Status s = run.record.wait(); !s)
+        return Error{s.error()};
     result.pixels = pixels;
     result.rays = std::accumulate(targets.begin(), targets.end(), uint64_t(0));
     result.top_share = top_decile_share(first_counts, targets);
