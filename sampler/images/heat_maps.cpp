@@ -3,6 +3,7 @@
 #include "sampler/core/output_file.h"
 #include "sampler/images/images_module.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imagebufalgo.h>
 
 #include <algorithm>
@@ -108,6 +109,33 @@ std::string legend_font() {
     return font && *font ? font : "DejaVuSans";
 }
 
+// The legend's font as a file, looked for once in OIIO's font folders; its name when
+// none holds it (OIIO then looks itself). OIIO 2.4 searches the folders, every file of
+// them, on each call that draws or measures text given by name (docs/performance.md).
+const std::string& legend_font_file() {
+    static const std::string file = [] {
+        const std::string name = legend_font();
+        if (OIIO::Filesystem::exists(name))
+            return name;
+        std::vector<std::string> dirs;
+        if (const char* env = std::getenv("OPENIMAGEIO_FONTS"))
+            OIIO::Filesystem::searchpath_split(env, dirs, true);
+        if (const char* home = std::getenv("HOME"))
+            dirs.push_back(std::string(home) + "/fonts");
+        for (const char* d : {"/usr/share/fonts", "/usr/local/share/fonts",
+                              "/Library/Fonts", "/System/Library/Fonts"})
+            dirs.emplace_back(d);
+        for (const char* ext : {".ttf", ".ttc", ".otf", ".pfa", ".pfb"}) {
+            const std::string found =
+                OIIO::Filesystem::searchpath_find(name + ext, dirs, true, true);
+            if (!found.empty())
+                return found;
+        }
+        return name;
+    }();
+    return file;
+}
+
 std::string number(double v) {
     char text[32];
     std::snprintf(text, sizeof text, "%.3g", v);
@@ -118,7 +146,7 @@ std::string number(double v) {
 
 OIIO::ImageBuf with_legend(const OIIO::ImageBuf& map, const Legend& legend) {
     namespace iba = OIIO::ImageBufAlgo;
-    const std::string font = legend_font();
+    const std::string& font = legend_font_file();
     const std::string lo = number(legend.lo), mid = number(legend.mid),
                       hi = number(legend.hi);
     // Measure the text (no font: the map alone)
