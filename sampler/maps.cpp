@@ -206,15 +206,80 @@ GeometryMeasures geometry_measures(const PixelScratch& scratch, bool geometric, 
 
 } // namespace
 
+uint32_t map_groups(int channel) {
+    switch (MapChannel(channel)) {
+    case MapChannel::R:
+    case MapChannel::G:
+    case MapChannel::B:
+    case MapChannel::spp:
+        return 0;
+    case MapChannel::Hg:
+    case MapChannel::Qg:
+    case MapChannel::Cg:
+    case MapChannel::CgB:
+    case MapChannel::CgL:
+        return kGeometryMaps;
+    case MapChannel::pd:
+        return kDepthMaps;
+    case MapChannel::blend:
+        return kColourMaps | kGeometryMaps;
+    case MapChannel::var:
+    case MapChannel::sigma:
+    case MapChannel::sigma3:
+    case MapChannel::halfbuf:
+    case MapChannel::relerr:
+        return kNoiseMaps;
+    default:
+        return channel >= 0 && channel < kMapChannelCount ? uint32_t(kColourMaps)
+                                                          : uint32_t(kAllMaps);
+    }
+}
+
+uint32_t map_groups(const Criterion& criterion) {
+    uint32_t groups = 0;
+    for (const Criterion::Term& t : criterion.terms)
+        groups |= map_groups(t.channel);
+    return groups;
+}
+
+namespace {
+
+// The noise estimates beyond the paper; sigma3 is pooled once the neighbours are in.
+void noise_maps(std::span<const Ray> rays, float* out) {
+    out[ch(MapChannel::var)] = float(variance_estimate(rays));
+    const double sigma = sigma_estimate(rays);
+    out[ch(MapChannel::sigma)] = float(sigma);
+    out[ch(MapChannel::sigma3)] = float(sigma);
+    out[ch(MapChannel::halfbuf)] = float(half_buffer_error(rays));
+    out[ch(MapChannel::relerr)] = float(relative_error_estimate(rays));
+}
+
+} // namespace
+
 // Every channel of docs/file-formats.md section 4 for one pixel.
 void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
                 float out[kMapChannelCount], PixelEntropies* entropies) {
-    thread_local PixelScratch scratch;
     const size_t n = rays.size();
+    const Rgb mean = mean_colour(rays);
+    if (options.groups != kAllMaps) {
+        std::fill(out, out + kMapChannelCount, 0.f);
+        for (int k = 0; k < 3; ++k)
+            out[ch(MapChannel::R) + k] = float(mean[k]);
+        out[ch(MapChannel::spp)] = float(n);
+        if (options.groups & kNoiseMaps)
+            noise_maps(rays, out);
+        if (!(options.groups & ~uint32_t(kNoiseMaps)))
+            return;
+        // Only the noise estimates are computed alone; any other group makes every map
+        MapsOptions all = options;
+        all.groups = kAllMaps;
+        pixel_maps(rays, all, geometric, out, entropies);
+        return;
+    }
+    thread_local PixelScratch scratch;
     gather_values(rays, scratch);
 
     // Measure each colour channel, then weigh them together
-    const Rgb mean = mean_colour(rays);
     const ColourMeasures colour = colour_measures(scratch, mean, n, out, entropies);
     out[ch(MapChannel::spp)] = float(n);
     out[ch(MapChannel::Q)] = float(colour_quality(colour.q)); // eq. 9
@@ -243,14 +308,7 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
                                      : geometry.cgl / kLogContrastCap;
     out[ch(MapChannel::blend)] = float(
         colour_geometry_contrast(options.delta, colour_term, geometry_term)); // eq. 20
-    out[ch(MapChannel::var)] = float(variance_estimate(rays));
-
-    // Beyond the paper: the noise estimates; sigma3 is pooled once the neighbours are in
-    const double sigma = sigma_estimate(rays);
-    out[ch(MapChannel::sigma)] = float(sigma);
-    out[ch(MapChannel::sigma3)] = float(sigma);
-    out[ch(MapChannel::halfbuf)] = float(half_buffer_error(rays));
-    out[ch(MapChannel::relerr)] = float(relative_error_estimate(rays));
+    noise_maps(rays, out);
 }
 
 namespace {

@@ -23,7 +23,24 @@ namespace pixent {
 enum class ColourTerm { C, CB };
 enum class GeometryTerm { Cg, CgB, CgL }; // CgL enters as CgL / 10
 
+// The channels pixel_maps computes together (docs/file-formats.md section 4); R, G, B
+// and spp are always computed.
+enum MapGroup : uint32_t {
+    kColourMaps = 1,   // H, Q, C, CB and mitchell of R, G, B; Q, C, CB, mitchell, p
+    kGeometryMaps = 2, // Hg, Qg, Cg, CgB, CgL
+    kDepthMaps = 4,    // pd
+    kNoiseMaps = 8,    // var, sigma, sigma3, halfbuf, relerr
+    kAllMaps = 15,     // and blend, which needs colour and geometry
+};
+// The groups that channel `channel` needs.
+uint32_t map_groups(int channel);
+// The groups that the terms of `criterion` need.
+uint32_t map_groups(const Criterion& criterion);
+
 struct MapsOptions {
+    // The groups computed (MapGroup); the channels of the others are 0, and so are the
+    // image-plane entropies unless both colour and geometry are computed.
+    uint32_t groups = kAllMaps;
     Rgb weights = kDefaultWeights; // α of eq. 2, 15, 16
     double delta = 0.5;            // δ of eq. 20
     ColourTerm colour = ColourTerm::CB;

@@ -440,3 +440,44 @@ TEST(Options, ParsingNamesTheBadValue) {
     ASSERT_FALSE(bad);
     EXPECT_NE(bad.error().find("Z"), std::string::npos);
 }
+
+// The groups each channel needs, and a criterion's: the union of its terms'.
+TEST(MapGroups, EachChannelNeedsItsGroup) {
+    EXPECT_EQ(map_groups(int(MapChannel::R)), 0u);
+    EXPECT_EQ(map_groups(int(MapChannel::spp)), 0u);
+    EXPECT_EQ(map_groups(int(MapChannel::CB)), uint32_t(kColourMaps));
+    EXPECT_EQ(map_groups(int(MapChannel::p)), uint32_t(kColourMaps));
+    EXPECT_EQ(map_groups(int(MapChannel::CgL)), uint32_t(kGeometryMaps));
+    EXPECT_EQ(map_groups(int(MapChannel::pd)), uint32_t(kDepthMaps));
+    EXPECT_EQ(map_groups(int(MapChannel::blend)), uint32_t(kColourMaps | kGeometryMaps));
+    EXPECT_EQ(map_groups(int(MapChannel::sigma3)), uint32_t(kNoiseMaps));
+    EXPECT_EQ(map_groups(-1), uint32_t(kAllMaps));
+    auto mixed = parse_criterion("--criterion", "0.75*sigma3+0.25*pd");
+    ASSERT_TRUE(mixed) << mixed.error();
+    EXPECT_EQ(map_groups(*mixed), uint32_t(kNoiseMaps | kDepthMaps));
+}
+
+// The noise estimates alone: the same bits as among every map, the colour and the ray
+// count beside them, every other channel 0.
+TEST(MapGroups, TheNoiseEstimatesAloneAreThoseOfEveryMap) {
+    const std::vector<Ray> rays{ray(1, 0, 0, 1, 1), ray(0, 0.5f, 0, 2, 0.5f),
+                                ray(0.2f, 0.2f, 0.9f, 3, 0.7f), ray(0, 0, 0, 4, 0.1f)};
+    const std::vector<float> every = maps_of(rays);
+    MapsOptions noise;
+    noise.groups = kNoiseMaps;
+    const std::vector<float> alone = maps_of(rays, noise);
+    for (int c = 0; c < kMapChannelCount; ++c) {
+        const bool kept = map_groups(c) == 0 || map_groups(c) == kNoiseMaps;
+        SCOPED_TRACE(map_channel_name(MapChannel(c)));
+        if (kept)
+            EXPECT_EQ(alone[size_t(c)], every[size_t(c)]);
+        else
+            EXPECT_EQ(alone[size_t(c)], 0.f);
+    }
+    EXPECT_GT(at(alone, "sigma"), 0.f);
+    EXPECT_GT(at(every, "CB"), 0.f);
+    // Any other group makes every map
+    MapsOptions colour;
+    colour.groups = kColourMaps;
+    EXPECT_EQ(maps_of(rays, colour), every);
+}

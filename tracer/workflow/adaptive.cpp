@@ -115,9 +115,11 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
 }
 
 // Reads the rays of the pass `previous` (without their normals), from memory when it
-// kept them, and computes every map into `spool`, as refinement `j`'s measuring.
+// kept them, and computes the maps of `groups` (MapGroup), their rows into `spool` when
+// there is one. As refinement `j`'s measuring when `j` > 0, with its progress; 0 for a
+// record's.
 Expected<MapsSummary> measure(const Run& run, int j, const PassPlan& previous,
-                              MapsSpool& spool) {
+                              uint32_t groups, MapsSpool* spool) {
     DeepReaderOptions reader_options;
     for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
         reader_options.wanted[int(c)] = false;
@@ -128,14 +130,16 @@ Expected<MapsSummary> measure(const Run& run, int j, const PassPlan& previous,
             : DeepReader::open(previous.rays, reader_options);
     if (!reader)
         return Error{reader.error()};
+    MapsOptions options = run.options.maps;
+    options.groups = groups;
     auto summary = compute_maps(
-        **reader, run.options.maps, run.criterion,
+        **reader, options, run.criterion,
         [&](int, int, std::span<const float> rows) -> Status {
             if (run.stopped())
                 return Error{"interrupted"};
-            return spool.append(rows);
+            return spool ? spool->append(rows) : Status();
         },
-        run.progress ? run.progress("maps " + std::to_string(j)) : Progress());
+        j > 0 && run.progress ? run.progress("maps " + std::to_string(j)) : Progress());
     if (run.stopped())
         return Error{"interrupted"};
     return summary;
@@ -167,6 +171,7 @@ struct RecordData {
     std::vector<uint32_t> target; // the next pass's counts
     uint64_t given = 0;           // its extra rays
     std::string source;           // the deep file measured
+    PassPlan measured;            // its rays, when the maps are still to be made
 };
 
 // Writes maps.exr and spp.exr, both or neither.
@@ -188,37 +193,62 @@ Status write_maps_and_counts(const Run& run, const RecordData& d, const MapsRows
         });
 }
 
+// Writes the record of refinement `j`: the maps (made first when `data` has no rows),
+// the spp map when `maps_file`, and after pass 1 the maps as PNG.
+Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
+    if (!data.spool) {
+        data.spool =
+            std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
+        auto summary = measure(run, 0, data.measured, kAllMaps, data.spool.get());
+        if (!summary)
+            return Error{summary.error()};
+        data.summary = std::move(*summary);
+        data.measured = PassPlan{}; // its rays may go
+    }
+    const MapsRows rows = [&](int y0, int, std::span<float> out) {
+        return data.spool->read(size_t(y0), out);
+    };
+    if (maps_file)
+        if (Status s = write_maps_and_counts(run, data, rows); !s)
+            return s;
+    if (j == 1)
+        return write_png_maps(run.path("png"), "", data.summary, rows, data.target,
+                              nullptr);
+    return {};
+}
+
 // Refinement `j`: measures every ray of `previous` and gives out `extra` rays. Its
 // record is written on a thread while the next pass is traced: the maps and the spp map
 // when it is the last refinement (or may be, with a target error or a time limit), and
-// after pass 1 the maps as PNG.
+// after pass 1 the maps as PNG. With the rays in memory, the refinement makes only the
+// criterion's maps and the record every map; from a deep file, the refinement makes
+// them all.
 Expected<Refinement> refine(Run& run, int j, const PassPlan& previous, uint64_t extra) {
+    const bool maps_file = run.open_ended() || j == run.options.passes - 1;
+    const bool record = maps_file || j == 1;
+    const bool in_memory = previous.pass.keep_rays != nullptr;
     auto data = std::make_shared<RecordData>();
-    data->spool =
-        std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
-    auto summary = measure(run, j, previous, *data->spool);
+    if (record && !in_memory)
+        data->spool =
+            std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
+    const uint32_t groups =
+        record && !in_memory ? uint32_t(kAllMaps) : map_groups(run.criterion);
+    auto summary = measure(run, j, previous, groups, data->spool.get());
     if (!summary)
         return Error{summary.error()};
     ErrorAllocation next = next_counts(run, *summary, extra);
 
     // Write the record
-    const bool maps_file = run.open_ended() || j == run.options.passes - 1;
-    if (maps_file || j == 1) {
-        data->summary = *summary;
+    if (record) {
+        if (in_memory)
+            data->measured = previous;
+        else
+            data->summary = *summary;
         data->target = next.shares.target;
         data->given = next.shares.given;
         data->source = previous.rays;
-        if (Status s = run.record.start([&run, data, j, maps_file]() -> Status {
-                const MapsRows rows = [&](int y0, int, std::span<float> out) {
-                    return data->spool->read(size_t(y0), out);
-                };
-                if (maps_file)
-                    if (Status s = write_maps_and_counts(run, *data, rows); !s)
-                        return s;
-                if (j == 1)
-                    return write_png_maps(run.path("png"), "", data->summary, rows,
-                                          data->target, nullptr);
-                return {};
+        if (Status s = run.record.start([&run, data, j, maps_file] {
+                return write_record(run, *data, j, maps_file);
             });
             !s)
             return Error{s.error()};

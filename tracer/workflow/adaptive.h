@@ -51,8 +51,9 @@ struct PassReport {
     double seconds = 0;
 };
 
-// One refinement's measuring: reading the rays so far, the maps, the allocation and
-// their files.
+// One refinement's measuring: reading the rays so far, the criterion's maps and the
+// allocation. Its record (maps.exr, spp.exr, the PNG maps) is written on a thread while
+// the next pass is traced, and is not counted here.
 struct RefinementReport {
     double seconds = 0;
     uint64_t given = 0; // extra rays given to the next pass
@@ -78,11 +79,15 @@ using PassProgress = std::function<Progress(const std::string& step)>;
 // Runs the passes on `tracer`'s scene, writing into options.out_dir: pass1.exr and
 // pass1.deep.exr, passJ.exr and passJ.deep.exr for the intermediate passes, final.exr
 // and final.deep.exr, maps.exr and spp.exr of the last refinement, and in png/ the maps
-// of pass 1, final.png and pass1.png; with options.keep_deep other than All, the deep
-// files it does not keep are removed once consumed. With a target error or a time limit
-// the last pass is traced as passJ and renamed final once no other follows; maps.exr
-// then holds the maps of the final rays, and spp.exr the counts a next pass would
-// trace. Once `stop` is true it stops at the next step and fails with "interrupted".
+// of pass 1, final.png and pass1.png. With a target error or a time limit the last pass
+// is traced as passJ and renamed final once no other follows; maps.exr then holds the
+// maps of the final rays, and spp.exr the counts a next pass would trace. Once `stop`
+// is true it stops at the next step and fails with "interrupted".
+//
+// Each pass keeps its rays in memory for the next one when twice their bytes fit the
+// memory limit (options.maps.max_memory); its deep file is then written only if
+// options.keep_deep keeps it. Else the file is written, read back by the next steps and
+// removed once consumed unless kept.
 Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
                                       const AdaptiveOptions& options,
                                       const PassProgress& progress,
