@@ -228,7 +228,7 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
           "candidate criteria and the paper's blend, each over 2, 3 and 5 passes, the "
           "one whose *worst* MSE efficiency over the scenes is highest; worst cases "
           "within 2% are a tie, won by the fewer passes (each pass costs a measuring "
-          "step and a deep file's round trip), then by the higher mean.\n\n"
+          "step and a deep file), then by the higher mean.\n\n"
        << "**The choice:** `" << study_criteria()[size_t(choice.criterion)].map.name()
        << "` over " << choice.passes << " passes: worst " << num(choice.worst, 3)
        << " (on `" << choice.worst_scene << "`), mean " << num(choice.mean, 3) << ".\n\n";
@@ -294,8 +294,8 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
         const SceneStudy::Workflow& w = s.workflow;
         md << "Workflow check: pixent-render's default (`" << w.criterion << "`, "
            << w.passes
-           << " passes) run by `run_adaptive`, every file written and read back, first "
-              "seed: RMSE "
+           << " passes) run by `run_adaptive`, every file written, the rays kept in "
+              "memory between passes, first seed: RMSE "
            << num(w.rmse) << " against " << num(w.rmse_in_memory) << " in memory; "
            << num(w.total, 3) << " s in all (pass 1 " << num(w.first_pass, 3)
            << " s, processor " << num(w.refinements, 3) << " s, later passes "

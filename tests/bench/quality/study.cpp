@@ -664,7 +664,7 @@ DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
         }
     }
     // The highest worst case; within 2% of it, a tie: each pass costs a measuring step
-    // and a deep file's round trip, so the fewer passes win it, then the higher mean
+    // and a deep file, so the fewer passes win it, then the higher mean
     constexpr double kTie = 1.02;
     double best = 0;
     for (const DefaultChoice& x : all)
