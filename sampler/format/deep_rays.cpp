@@ -39,9 +39,13 @@ Expected<std::vector<uint32_t>> DeepRayReader::read_counts() {
 }
 
 Status DeepRayReader::read_rows(int index, RowBlock& rows) {
-    if (Status s = m_reader->read_chunk(index, m_chunk); !s)
-        return s;
-    const DeepChunk& chunk = m_chunk;
+    const DeepChunk* held = m_reader->held_chunk(index);
+    if (!held) {
+        if (Status s = m_reader->read_chunk(index, m_chunk); !s)
+            return s;
+        held = &m_chunk;
+    }
+    const DeepChunk& chunk = *held;
     rows.y_begin = chunk.y_begin;
     rows.y_end = chunk.y_end;
     rows.width = chunk.width;

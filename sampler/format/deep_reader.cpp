@@ -423,6 +423,13 @@ DeepReader::open(std::shared_ptr<const DeepImage> image, const std::string& path
     return reader;
 }
 
+const DeepChunk* DeepReader::held_chunk(int index) const {
+    const auto& image = m_impl->image;
+    if (!image || index < 0 || size_t(index) >= image->chunks.size())
+        return nullptr;
+    return &image->chunks[size_t(index)];
+}
+
 Status DeepReader::read_image(int index, DeepChunk& chunk, bool samples) {
     const DeepImage& image = *m_impl->image;
     if (index < 0 || size_t(index) >= image.chunks.size())

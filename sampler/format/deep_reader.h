@@ -132,6 +132,9 @@ public:
     // Reads chunk `index` (scanlines data_window.min.y + index * rows_per_chunk ...).
     // Not thread-safe: call from one thread at a time.
     Status read_chunk(int index, DeepChunk& chunk);
+    // Chunk `index` itself, every channel, when the reader reads a DeepImage; null when
+    // it reads a file or there is no such chunk (read_chunk then says why).
+    const DeepChunk* held_chunk(int index) const;
     // Reads only the sample counts of chunk `index` (chunk.offsets); no channel data.
     Status read_chunk_counts(int index, DeepChunk& chunk);
 

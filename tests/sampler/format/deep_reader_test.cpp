@@ -524,6 +524,11 @@ TEST(DeepImage, KeptRaysReadAsTheFileWrittenBesideThem) {
     for (int c = 0; c < kDeepChannelCount; ++c)
         EXPECT_TRUE((*from_kept)->has(DeepChannel(c)));
 
+    // The chunks themselves, from memory only
+    EXPECT_EQ((*from_kept)->held_chunk(1), &kept->chunks[1]);
+    EXPECT_EQ((*from_kept)->held_chunk(3), nullptr);
+    EXPECT_EQ((*from_file)->held_chunk(0), nullptr);
+
     // Counts alone, channels not wanted, and a reopened reader
     DeepChunk chunk;
     ASSERT_TRUE((*from_kept)->read_chunk_counts(1, chunk));
