@@ -261,19 +261,14 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
                 float out[kMapChannelCount], PixelEntropies* entropies) {
     const size_t n = rays.size();
     const Rgb mean = mean_colour(rays);
-    if (options.groups != kAllMaps) {
+    // Only the noise estimates are computed alone; any other group makes every map
+    if (!(options.groups & ~uint32_t(kNoiseMaps))) {
         std::fill(out, out + kMapChannelCount, 0.f);
         for (int k = 0; k < 3; ++k)
             out[ch(MapChannel::R) + k] = float(mean[k]);
         out[ch(MapChannel::spp)] = float(n);
         if (options.groups & kNoiseMaps)
             noise_maps(rays, out);
-        if (!(options.groups & ~uint32_t(kNoiseMaps)))
-            return;
-        // Only the noise estimates are computed alone; any other group makes every map
-        MapsOptions all = options;
-        all.groups = kAllMaps;
-        pixel_maps(rays, all, geometric, out, entropies);
         return;
     }
     thread_local PixelScratch scratch;
