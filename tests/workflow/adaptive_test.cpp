@@ -238,15 +238,7 @@ TEST(RunAdaptive, RaysStayInMemoryBetweenPasses) {
     ASSERT_TRUE(tracer);
     const fs::path dir = out_dir("memory");
 
-    // From disk: pass 1's 480 rays need 20 KB in memory, over half of 36 KB
-    AdaptiveOptions on_disk = small_run(dir, 3);
-    on_disk.maps.max_memory = 36 << 10;
-    ASSERT_TRUE(run_adaptive(*tracer, on_disk, {}, nullptr));
-    const auto from_disk = outputs_of(dir);
-    for (const auto& [name, bytes] : from_disk)
-        fs::remove(dir / name);
-
-    // In memory, each deep file away from the step after its pass until the run ends
+    // Each deep file away from the step after its pass until the run ends
     std::vector<std::string> away;
     const auto hide = [&](const std::string& step) -> Progress {
         const std::string deep = step == "maps 1"   ? "pass1.deep.exr"
@@ -259,6 +251,28 @@ TEST(RunAdaptive, RaysStayInMemoryBetweenPasses) {
         }
         return {};
     };
+    const auto clear = [&] {
+        for (const std::string& path : adaptive_outputs(dir.string()))
+            fs::remove(path);
+        for (const auto& e : fs::directory_iterator(dir))
+            if (e.path().extension() == ".away")
+                fs::remove(e.path());
+        away.clear();
+    };
+
+    // From disk: pass 1's 480 rays need 20 KB in memory, over half of 36 KB. The
+    // maps step reads the file: hidden, it is missed
+    AdaptiveOptions on_disk = small_run(dir, 3);
+    on_disk.maps.max_memory = 36 << 10;
+    const auto missed = run_adaptive(*tracer, on_disk, hide, nullptr);
+    ASSERT_FALSE(missed);
+    EXPECT_NE(missed.error().find("pass1.deep.exr"), std::string::npos) << missed.error();
+    clear();
+    ASSERT_TRUE(run_adaptive(*tracer, on_disk, {}, nullptr));
+    const auto from_disk = outputs_of(dir);
+    clear();
+
+    // In memory, with the deep files hidden
     auto result = run_adaptive(*tracer, small_run(dir, 3), hide, nullptr);
     ASSERT_TRUE(result) << result.error();
     ASSERT_EQ(away.size(), 2u);
