@@ -85,6 +85,21 @@ void expect_deep_equal(const std::string& full_path, const std::string& region_p
         }
 }
 
+// What the test's sample-count maps say of themselves.
+pixent::SppMapInfo map_info() {
+    return {"blend", "test", 2, 1024, 0};
+}
+
+// The same counts as FULL.spp.exr, over the frame, and PART.spp.exr, over kRegion.
+void write_spp_maps(const std::string& full, const std::string& part) {
+    const std::vector<uint32_t> targets = full_targets();
+    const pixent::SppMapInfo info = map_info();
+    const Imath::Box2i frame(Imath::V2i(0, 0), Imath::V2i(kWidth - 1, kHeight - 1));
+    ASSERT_TRUE(pixent::write_spp_map(full + ".spp.exr", frame, targets, info));
+    ASSERT_TRUE(
+        pixent::write_spp_map(part + ".spp.exr", kRegion, region_targets(targets), info));
+}
+
 TEST(Region, PixelsAndRaysAreTheFullFrames) {
     const std::string full = scratch_path("full"), part = scratch_path("part");
     ASSERT_EQ(run_shell(trace("--spp 4 -o " + full + ".exr --deep " + full + ".deep.exr"))
@@ -103,12 +118,7 @@ TEST(Region, SecondPassFromARegionMapResumesTheRegionsRays) {
     ASSERT_EQ(run_shell(trace("--spp 3 --region 11,5,30,22 --deep " + part + ".deep.exr"))
                   .status,
               0);
-    const std::vector<uint32_t> targets = full_targets();
-    const pixent::SppMapInfo info{"blend", "test", 2, 1024, 0};
-    const Imath::Box2i frame(Imath::V2i(0, 0), Imath::V2i(kWidth - 1, kHeight - 1));
-    ASSERT_TRUE(pixent::write_spp_map(full + ".spp.exr", frame, targets, info));
-    ASSERT_TRUE(
-        pixent::write_spp_map(part + ".spp.exr", kRegion, region_targets(targets), info));
+    write_spp_maps(full, part);
 
     ASSERT_EQ(
         run_shell(trace("--spp-map " + full + ".spp.exr --resume " + full +
@@ -128,12 +138,7 @@ TEST(Region, MapsAndResumedFilesOfAnotherWindowAreRefused) {
     ASSERT_EQ(run_shell(trace("--spp 2 --region 11,5,30,22 --deep " + part + ".deep.exr"))
                   .status,
               0);
-    const std::vector<uint32_t> targets = full_targets();
-    const pixent::SppMapInfo info{"blend", "test", 2, 1024, 0};
-    const Imath::Box2i frame(Imath::V2i(0, 0), Imath::V2i(kWidth - 1, kHeight - 1));
-    ASSERT_TRUE(pixent::write_spp_map(full + ".spp.exr", frame, targets, info));
-    ASSERT_TRUE(
-        pixent::write_spp_map(part + ".spp.exr", kRegion, region_targets(targets), info));
+    write_spp_maps(full, part);
 
     // The full frame's map for a region
     auto r =
@@ -144,7 +149,7 @@ TEST(Region, MapsAndResumedFilesOfAnotherWindowAreRefused) {
     // A region's rays resumed for another region
     const Imath::Box2i shifted(Imath::V2i(10, 5), Imath::V2i(29, 22));
     ASSERT_TRUE(pixent::write_spp_map(part + ".shifted.spp.exr", shifted,
-                                      region_targets(targets), info));
+                                      region_targets(full_targets()), map_info()));
     r = run_shell(trace("--region 10,5,29,22 --spp-map " + part +
                         ".shifted.spp.exr --resume " + part + ".deep.exr -o " + part +
                         "2.exr"));

@@ -86,18 +86,21 @@ std::string textured_emitter(const fs::path& dir, const std::string& name, int s
     return (dir / (name + ".gltf")).string();
 }
 
-// The lines of `text` that contain `what`, each with its runs of spaces made one.
+// `text` without its leading spaces, each run of spaces inside it as one.
+std::string single_spaced(const std::string& text) {
+    std::string words;
+    for (char c : text)
+        if (c != ' ' || (!words.empty() && words.back() != ' '))
+            words += c;
+    return words;
+}
+
+// The lines of `text` that contain `what`, single-spaced.
 std::vector<std::string> lines_with(const std::string& text, const std::string& what) {
     std::vector<std::string> found;
-    for (const std::string& line : pixent::test::lines(text)) {
-        if (line.find(what) == std::string::npos)
-            continue;
-        std::string words;
-        for (char c : line)
-            if (c != ' ' || (!words.empty() && words.back() != ' '))
-                words += c;
-        found.push_back(words);
-    }
+    for (const std::string& line : pixent::test::lines(text))
+        if (line.find(what) != std::string::npos)
+            found.push_back(single_spaced(line));
     return found;
 }
 
@@ -118,13 +121,8 @@ std::vector<std::string> option_entries(const std::string& help,
         if (inside)
             found.push_back(line.substr(4));
     }
-    for (std::string& entry : found) {
-        std::string words;
-        for (char c : entry)
-            if (c != ' ' || (!words.empty() && words.back() != ' '))
-                words += c;
-        entry = words;
-    }
+    for (std::string& entry : found)
+        entry = single_spaced(entry);
     return found;
 }
 
