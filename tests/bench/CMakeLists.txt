@@ -35,5 +35,7 @@ target_link_libraries(bench-perf PRIVATE pixent_test_support)
 target_compile_definitions(bench-perf PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     PIXENT_BENCH_PIXENT_RENDER="$<TARGET_FILE:pixent-render>"
-    PIXENT_BENCH_PIXENT_TRACE="$<TARGET_FILE:pixent-trace>")
-add_dependencies(bench-perf pixent-render pixent-trace)
+    PIXENT_BENCH_PIXENT_TRACE="$<TARGET_FILE:pixent-trace>"
+    PIXENT_BENCH_QUALITY_STUDY="$<TARGET_FILE:pixent-quality-study>"
+    PIXENT_BENCH_CACHE="${CMAKE_BINARY_DIR}/bench-cache")
+add_dependencies(bench-perf pixent-render pixent-trace pixent-quality-study)

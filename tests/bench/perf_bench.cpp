@@ -6,9 +6,12 @@
 // trace, N times in fresh folders; it prints the median and range of the wall time, CPU
 // time and peak memory of each program, the ratios render/trace taken within each pair of
 // runs, the target of issue 20 beside the median wall ratio, and the summary.txt of
-// pixent-render's median run (docs/performance.md). Prints figures; asserts nothing.
+// pixent-render's median run (docs/performance.md). Then `equal`: the default's
+// efficiency on the Cornell box at 128x128 at equal rays and at equal time, from the
+// quality study run on that scene alone (2 seeds, its references cached in the build
+// tree's bench-cache). Prints figures; asserts nothing.
 //
-//   bench-perf [128|512|1080 ...] [--runs N]      (every size and 3 runs by default)
+//   bench-perf [128|512|1080|equal ...] [--runs N]  (all of them, 3 runs, by default)
 #include "tests/support/run.h"
 
 #include <unistd.h>
@@ -233,11 +236,36 @@ void bench_size(const Size& size, int runs, const fs::path& dir) {
     std::fflush(stdout);
 }
 
-// The sizes named on the command line (every size if none) and --runs N.
-std::vector<Size> parse(int argc, char** argv, int& runs) {
+// The default at equal rays and at equal time on the Cornell box, from the quality
+// study (tests/bench/quality) run on that scene alone.
+void bench_equal_time(const fs::path& dir) {
+    const fs::path out = dir / "equal-time";
+    fresh(out);
+    std::printf(
+        "\nequal time: pixent-quality-study cornell-box.gltf --width 128 --seeds 2 "
+        "--builtin-default (docs/quality.md)\n");
+    std::fflush(stdout);
+    RunResult r = pixent::test::run(
+        {PIXENT_BENCH_QUALITY_STUDY, kScene, "--width", "128", "--seeds", "2", "--cache",
+         PIXENT_BENCH_CACHE, "--out", (out / "data").string(), "--report",
+         (out / "RESULTS.md").string(), "--figures", (out / "figures").string(),
+         "--readme", (out / "quality.md").string(), "--builtin-default", "--quiet"});
+    if (r.status != 0)
+        fail("the quality study failed: " + r.err);
+    std::printf("%s", r.out.c_str());
+    remove_folder(out);
+}
+
+// The sizes named on the command line (every size if none), `equal`, and --runs N.
+std::vector<Size> parse(int argc, char** argv, int& runs, bool& equal) {
     std::vector<Size> sizes;
+    bool named = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
+        if (a == "equal") {
+            equal = named = true;
+            continue;
+        }
         if (a == "--runs" && i + 1 < argc) {
             char* end = nullptr;
             runs = int(std::strtol(argv[++i], &end, 10));
@@ -248,17 +276,21 @@ std::vector<Size> parse(int argc, char** argv, int& runs) {
         const auto s = std::find_if(kSizes.begin(), kSizes.end(),
                                     [&a](const Size& k) { return k.name == a; });
         if (s == kSizes.end())
-            fail("'" + a + "': usage: bench-perf [128|512|1080 ...] [--runs N]");
+            fail("'" + a + "': usage: bench-perf [128|512|1080|equal ...] [--runs N]");
         sizes.push_back(*s);
+        named = true;
     }
-    return sizes.empty() ? kSizes : sizes;
+    if (!named)
+        equal = true;
+    return sizes.empty() && !named ? kSizes : sizes;
 }
 
 } // namespace
 
 int main(int argc, char** argv) {
     int runs = 3;
-    const std::vector<Size> sizes = parse(argc, argv, runs);
+    bool equal = false;
+    const std::vector<Size> sizes = parse(argc, argv, runs, equal);
     scratch_dir =
         fs::temp_directory_path() / ("pixent-bench-perf-" + std::to_string(getpid()));
     fresh(scratch_dir);
@@ -269,6 +301,8 @@ int main(int argc, char** argv) {
                 "alternately, render then trace; ratios within each pair of runs\n");
     for (const Size& size : sizes)
         bench_size(size, runs, scratch_dir);
+    if (equal)
+        bench_equal_time(scratch_dir);
     remove_folder(scratch_dir);
     return 0;
 }

@@ -160,7 +160,49 @@ void write_halting(std::ostringstream& md, const std::vector<SceneStudy>& studie
        << " of " << all << ": " << met(fewer == all) << ".\n\n";
 }
 
+// The default at equal time, against uniform sampling three ways, every scene.
+void write_equal_time(std::ostringstream& md, const std::vector<SceneStudy>& studies,
+                      const std::vector<std::vector<Summary>>& summaries,
+                      const DefaultChoice& choice) {
+    md << "### Equal time\n\n"
+       << equal_time_table(studies, summaries, choice) << "\n"
+       << "Each time is the median of "
+       << (studies.empty() ? 0 : studies[0].workflow.runs)
+       << " calls on the first seed, timed from the library call to its return, after "
+          "the scene has loaded: `run_adaptive` for pixent-render, one `Tracer` pass "
+          "writing its image (and its deep file) for pixent-trace. The uniform jobs are "
+          "timed at the levels of the uniform curve around the default's RMSE, and "
+          "their time to that RMSE is read off their own time-RMSE curve (log-log).\n\n";
+    bool all_jobs = true, cornell = false;
+    for (const SceneStudy& s : studies) {
+        all_jobs = all_jobs && s.workflow.job_gain >= 1.3;
+        if (s.name == "cornell-box")
+            cornell = s.workflow.job_gain >= 2.0;
+    }
+    md << "- At equal time against `pixent-trace --spp N`, at least 1.3 on every scene: "
+       << met(all_jobs) << "; at least 2.0 on the Cornell box: " << met(cornell)
+       << ".\n\n";
+}
+
 } // namespace
+
+std::string equal_time_table(const std::vector<SceneStudy>& studies,
+                             const std::vector<std::vector<Summary>>& summaries,
+                             const DefaultChoice& choice) {
+    std::ostringstream md;
+    md << "| scene | equal rays | default s | in memory | vs `pixent-trace --spp N` | "
+          "vs `pixent-trace --spp N --deep` | `--keep-deep none` s | vs `pixent-trace "
+          "--spp N` |\n|---|---|---|---|---|---|---|---|\n";
+    for (size_t i = 0; i < studies.size(); ++i) {
+        const SceneStudy::Workflow& w = studies[i].workflow;
+        const Summary* d = find_summary(summaries[i], choice.criterion, choice.passes);
+        md << "| " << studies[i].name << " | " << (d ? num(d->efficiency, 3) : "–")
+           << " | " << num(w.total, 3) << " | " << num(w.time_gain, 3) << " | "
+           << num(w.job_gain, 3) << " | " << num(w.job_gain_deep, 3) << " | "
+           << num(w.total_none, 3) << " | " << num(w.job_gain_none, 3) << " |\n";
+    }
+    return md.str();
+}
 
 std::string machine_description() {
     std::string model = "unknown CPU";
@@ -219,7 +261,9 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
           "inside pixent.\n"
        << "- **Equal time** (in memory): the uniform time that reaches the run's MSE "
           "divided by the run's time (pass 1, the processor, the later passes), first "
-          "seed. The workflow check counts every second of `run_adaptive` instead.\n"
+          "seed. The workflow check counts every second of `run_adaptive` instead, and "
+          "sets it "
+          "against pixent-trace's own jobs too (Equal time, below).\n"
        << "- RMSE and relMSE are also given on the **critical** "
        << int(std::lround(o.critical_fraction * 100))
        << "% of pixels (highest local contrast of the reference) and on the rest.\n\n"
@@ -252,6 +296,7 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
     }
     md << "\n";
     write_targets(md, studies, summaries, choice);
+    write_equal_time(md, studies, summaries, choice);
     write_halting(md, studies);
 
     // Every candidate over the scenes

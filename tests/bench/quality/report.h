@@ -21,6 +21,13 @@ struct ReportContext {
 
 std::string machine_description();
 
+// The default's efficiency at equal rays and at equal time, by scene, as a Markdown
+// table: against the in-memory uniform curve, and against pixent-trace's jobs with and
+// without a deep file (run_workflow_check).
+std::string equal_time_table(const std::vector<SceneStudy>& studies,
+                             const std::vector<std::vector<Summary>>& summaries,
+                             const DefaultChoice& choice);
+
 Status write_results(const std::string& path, const std::vector<SceneStudy>& studies,
                      const std::vector<std::vector<Summary>>& summaries,
                      const StudyOptions& options, const ReportContext& context,

@@ -18,6 +18,7 @@
 #include <iterator>
 #include <map>
 #include <numeric>
+#include <optional>
 
 namespace fs = std::filesystem;
 
@@ -246,57 +247,156 @@ refine_to_error(RayBank& bank, std::span<const uint32_t> first_counts, double ta
     return run;
 }
 
-// The chosen default as pixent-render runs it: run_adaptive with the criterion, the
-// passes and the maps options of `choice`, every file it writes, timed from the call to
-// its return.
-Expected<SceneStudy::Workflow>
-run_default_workflow(const std::string& scene_path, const StudyOptions& options,
-                     uint32_t seed, const DefaultChoice& choice,
-                     const std::function<double(const std::vector<float>&)>& rmse) {
-    SceneStudy::Workflow w;
+// The median of a few timed calls, by total time.
+template <typename T>
+T median_by_seconds(std::vector<T> runs) {
+    std::sort(runs.begin(), runs.end(),
+              [](const T& a, const T& b) { return a.seconds() < b.seconds(); });
+    return runs[runs.size() / 2];
+}
+
+// The RGB of the flat image at `path`.
+Expected<std::vector<float>> read_rgb(const std::string& path, int width, int height) {
+    OIIO::ImageBuf image(path);
+    std::vector<float> rgb(size_t(width) * size_t(height) * 3);
+    if (!image.get_pixels(OIIO::ROI(0, width, 0, height, 0, 1, 0, 3),
+                          OIIO::TypeDesc::FLOAT, rgb.data()))
+        return Error{path + ": cannot read back"};
+    return rgb;
+}
+
+// A fresh folder for a timed call, with pixent-render's png/ in it.
+fs::path fresh_folder(const StudyOptions& options, const std::string& name) {
     std::error_code ec;
-    const fs::path dir = fs::path(options.cache_dir) / "workflow";
+    const fs::path dir = fs::path(options.cache_dir) / name;
     fs::remove_all(dir, ec);
     fs::create_directories(dir / "png", ec);
+    return dir;
+}
+
+Expected<std::unique_ptr<Tracer>>
+study_tracer(const std::string& scene_path, const StudyOptions& options, uint32_t seed) {
     TraceSettings settings;
     settings.scene = scene_path;
     settings.width = options.width;
     settings.height = options.height;
     settings.seed = seed;
-    auto tracer = Tracer::create(settings);
+    return Tracer::create(settings);
+}
+
+// The chosen default as pixent-render runs it: run_adaptive with the criterion, the
+// passes and the maps options of `choice`, every file that `keep` leaves it to write,
+// timed from the call to its return; the median of options.timing_runs calls.
+Expected<SceneStudy::Workflow>
+run_default_workflow(const std::string& scene_path, const StudyOptions& options,
+                     uint32_t seed, const DefaultChoice& choice, KeepDeep keep,
+                     const std::function<double(const std::vector<float>&)>& rmse) {
+    auto tracer = study_tracer(scene_path, options, seed);
     if (!tracer)
         return Error{tracer.error()};
     const StudyCriterion& c = study_criteria()[size_t(choice.criterion)];
-    AdaptiveOptions adaptive;
-    adaptive.out_dir = dir.string();
-    adaptive.spp = options.first_spp;
-    adaptive.budget = options.budget;
-    adaptive.max_spp = options.max_spp;
-    adaptive.criterion = c.map;
-    adaptive.passes = choice.passes;
-    adaptive.maps = maps_option_sets()[size_t(c.option_set)];
-    w.criterion = adaptive.criterion.name();
-    w.passes = adaptive.passes;
-    const auto t0 = Clock::now();
-    auto run = run_adaptive(**tracer, adaptive, {}, nullptr);
-    if (!run)
-        return Error{run.error()};
-    w.total = seconds_since(t0);
-    w.first_pass = run->passes[0].seconds;
-    for (const RefinementReport& r : run->refinements)
-        w.refinements += r.seconds;
-    for (size_t j = 1; j < run->passes.size(); ++j)
-        w.later_passes += run->passes[j].seconds;
-    const std::string final_path = (dir / "final.exr").string();
-    OIIO::ImageBuf final_image(final_path);
-    std::vector<float> rgb(size_t(options.width) * size_t(options.height) * 3);
-    if (!final_image.get_pixels(
-            OIIO::ROI(0, options.width, 0, options.height, 0, 1, 0, 3),
-            OIIO::TypeDesc::FLOAT, rgb.data()))
-        return Error{final_path + ": cannot read back"};
-    w.rmse = rmse(rgb);
-    fs::remove_all(dir, ec);
+    std::vector<SceneStudy::Workflow> runs;
+    for (int i = 0; i < std::max(1, options.timing_runs); ++i) {
+        const fs::path dir = fresh_folder(options, "workflow");
+        AdaptiveOptions adaptive;
+        adaptive.out_dir = dir.string();
+        adaptive.spp = options.first_spp;
+        adaptive.budget = options.budget;
+        adaptive.max_spp = options.max_spp;
+        adaptive.criterion = c.map;
+        adaptive.passes = choice.passes;
+        adaptive.maps = maps_option_sets()[size_t(c.option_set)];
+        adaptive.keep_deep = keep;
+        SceneStudy::Workflow w;
+        w.criterion = adaptive.criterion.name();
+        w.passes = adaptive.passes;
+        const auto t0 = Clock::now();
+        auto run = run_adaptive(**tracer, adaptive, {}, nullptr);
+        if (!run)
+            return Error{run.error()};
+        w.total = seconds_since(t0);
+        w.first_pass = run->passes[0].seconds;
+        for (const RefinementReport& r : run->refinements)
+            w.refinements += r.seconds;
+        for (size_t j = 1; j < run->passes.size(); ++j)
+            w.later_passes += run->passes[j].seconds;
+        auto rgb = read_rgb((dir / "final.exr").string(), options.width, options.height);
+        if (!rgb)
+            return Error{rgb.error()};
+        w.rmse = rmse(*rgb);
+        runs.push_back(w);
+    }
+    std::error_code ec;
+    fs::remove_all(fs::path(options.cache_dir) / "workflow", ec);
+    SceneStudy::Workflow w = median_by_seconds(runs);
+    w.runs = int(runs.size());
     return w;
+}
+
+// The uniform renderer's job as pixent-trace --spp N [--deep] runs it: one pass writing
+// its flat image, and with `deep` its deep file, timed from the call to its return as
+// run_default_workflow times its call; the median of options.timing_runs calls.
+Expected<SceneStudy::UniformJob>
+time_uniform_job(const Tracer& tracer, const StudyOptions& options, uint32_t spp,
+                 bool deep,
+                 const std::function<double(const std::vector<float>&)>& rmse) {
+    struct Timed {
+        double s;
+        double seconds() const { return s; }
+    };
+    std::vector<Timed> runs;
+    SceneStudy::UniformJob job;
+    job.spp = spp;
+    job.deep = deep;
+    for (int i = 0; i < std::max(1, options.timing_runs); ++i) {
+        const fs::path dir = fresh_folder(options, "uniform-job");
+        Tracer::Pass pass;
+        pass.spp = spp;
+        pass.image = (dir / "uniform.exr").string();
+        if (deep)
+            pass.deep = (dir / "uniform.deep.exr").string();
+        const auto t0 = Clock::now();
+        auto traced = tracer.trace(pass, {});
+        if (!traced)
+            return Error{traced.error()};
+        runs.push_back({seconds_since(t0)});
+        auto rgb = read_rgb(pass.image, options.width, options.height);
+        if (!rgb)
+            return Error{rgb.error()};
+        job.rmse = rmse(*rgb);
+    }
+    std::error_code ec;
+    fs::remove_all(fs::path(options.cache_dir) / "uniform-job", ec);
+    job.seconds = median_by_seconds(runs).s;
+    return job;
+}
+
+// The levels of the uniform curve (spp, ascending, and their RMSE) around `target`: the
+// two that bracket it and one more on each side, or the last three when it lies beyond.
+std::vector<uint32_t> levels_around(const std::vector<uint32_t>& spp,
+                                    const std::vector<double>& rmse, double target) {
+    size_t i = 0;
+    while (i + 1 < rmse.size() && rmse[i + 1] > target)
+        ++i;
+    const size_t lo = i == 0 ? 0 : i - 1;
+    const size_t hi = std::min(spp.size(), i + 3);
+    const size_t first = hi - lo >= 3 || hi < 3 ? lo : hi - 3;
+    return {spp.begin() + long(first), spp.begin() + long(hi)};
+}
+
+// Equal time against the jobs: their time to `rmse`, read off their own time-RMSE
+// curve, over `seconds`.
+double job_time_gain(const std::vector<SceneStudy::UniformJob>& jobs, bool deep,
+                     double rmse, double seconds) {
+    std::vector<double> t, e;
+    for (const SceneStudy::UniformJob& j : jobs)
+        if (j.deep == deep) {
+            t.push_back(j.seconds);
+            e.push_back(j.rmse);
+        }
+    if (t.size() < 2)
+        return NAN;
+    return inverse_log_log(t, e, rmse) / seconds;
 }
 
 } // namespace
@@ -569,29 +669,53 @@ Status run_workflow_check(SceneStudy& study, const StudyOptions& options,
     auto metrics = [&](const std::vector<float>& image) {
         return measure(image, study.reference, study.width, study.height, study.critical);
     };
-    auto workflow = run_default_workflow(
-        study.path, options, options.seeds.front(), choice,
-        [&](const std::vector<float>& i) { return metrics(i).rmse[kAll]; });
+    auto rmse_of = [&](const std::vector<float>& i) { return metrics(i).rmse[kAll]; };
+    const uint32_t seed = options.seeds.front();
+    auto workflow =
+        run_default_workflow(study.path, options, seed, choice, KeepDeep::All, rmse_of);
     if (!workflow)
         return Error{workflow.error()};
     study.workflow = *workflow;
+    auto none =
+        run_default_workflow(study.path, options, seed, choice, KeepDeep::None, rmse_of);
+    if (!none)
+        return Error{none.error()};
+    study.workflow.total_none = none->total;
     const int c = choice.criterion;
     const auto in_memory = study.pictures.find({c, study.workflow.passes});
     if (in_memory != study.pictures.end())
         study.workflow.rmse_in_memory = metrics(in_memory->second.image).rmse[kAll];
     for (const RunResult& r : study.adaptive)
-        if (r.criterion == c && r.passes == study.workflow.passes &&
-            r.seed == options.seeds.front())
+        if (r.criterion == c && r.passes == study.workflow.passes && r.seed == seed)
             study.workflow.in_memory_seconds = r.seconds();
-    // Equal time: the first seed's uniform curve, time against RMSE.
+    // Equal time against the first seed's in-memory uniform curve, time against RMSE.
     std::vector<double> seconds, rmse;
+    std::vector<uint32_t> spp;
     for (const RunResult& r : study.uniform)
-        if (r.seed == options.seeds.front()) {
+        if (r.seed == seed) {
             seconds.push_back(r.trace_seconds);
             rmse.push_back(r.error.rmse[kAll]);
+            spp.push_back(r.spp);
         }
     study.workflow.time_gain =
         inverse_log_log(seconds, rmse, study.workflow.rmse) / study.workflow.total;
+
+    // Equal time against the uniform renderer's jobs, at the levels around the RMSE
+    auto tracer = study_tracer(study.path, options, seed);
+    if (!tracer)
+        return Error{tracer.error()};
+    study.uniform_jobs.clear();
+    for (bool deep : {false, true})
+        for (uint32_t n : levels_around(spp, rmse, study.workflow.rmse)) {
+            auto job = time_uniform_job(**tracer, options, n, deep, rmse_of);
+            if (!job)
+                return Error{job.error()};
+            study.uniform_jobs.push_back(*job);
+        }
+    SceneStudy::Workflow& w = study.workflow;
+    w.job_gain = job_time_gain(study.uniform_jobs, false, w.rmse, w.total);
+    w.job_gain_deep = job_time_gain(study.uniform_jobs, true, w.rmse, w.total);
+    w.job_gain_none = job_time_gain(study.uniform_jobs, false, w.rmse, w.total_none);
     return {};
 }
 
@@ -636,6 +760,41 @@ const Summary* find_summary(const std::vector<Summary>& list, int criterion, int
     return nullptr;
 }
 
+namespace {
+
+// Criterion `c` over `passes` with its worst case and mean over the scenes, or nothing
+// when a scene lacks it.
+std::optional<DefaultChoice>
+scored_choice(const std::vector<SceneStudy>& studies,
+              const std::vector<std::vector<Summary>>& summaries, int c, int passes) {
+    DefaultChoice x{c, passes, INFINITY, 0, ""};
+    for (size_t i = 0; i < summaries.size(); ++i) {
+        const Summary* s = find_summary(summaries[i], c, passes);
+        if (!s)
+            return std::nullopt;
+        x.mean += s->efficiency / double(summaries.size());
+        if (s->efficiency < x.worst) {
+            x.worst = s->efficiency;
+            x.worst_scene = studies[i].name;
+        }
+    }
+    return x;
+}
+
+} // namespace
+
+DefaultChoice builtin_default(const std::vector<SceneStudy>& studies,
+                              const std::vector<std::vector<Summary>>& summaries) {
+    const AdaptiveOptions defaults;
+    const auto& criteria = study_criteria();
+    for (size_t c = 0; c < criteria.size(); ++c)
+        if (criteria[c].kind == StudyCriterion::Candidate &&
+            criteria[c].map.name() == defaults.criterion.name())
+            if (auto x = scored_choice(studies, summaries, int(c), defaults.passes))
+                return *x;
+    return {};
+}
+
 DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
                              const std::vector<std::vector<Summary>>& summaries) {
     // Every candidate run on every scene, with its worst case and its mean
@@ -645,23 +804,9 @@ DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
         if (criteria[c].kind != StudyCriterion::Candidate &&
             criteria[c].kind != StudyCriterion::Paper)
             continue;
-        for (int passes : kStudyPasses) {
-            DefaultChoice x{int(c), passes, INFINITY, 0, ""};
-            bool everywhere = true;
-            for (size_t i = 0; i < summaries.size() && everywhere; ++i) {
-                const Summary* s = find_summary(summaries[i], int(c), passes);
-                everywhere = s != nullptr;
-                if (!s)
-                    break;
-                x.mean += s->efficiency / double(summaries.size());
-                if (s->efficiency < x.worst) {
-                    x.worst = s->efficiency;
-                    x.worst_scene = studies[i].name;
-                }
-            }
-            if (everywhere)
-                all.push_back(x);
-        }
+        for (int passes : kStudyPasses)
+            if (auto x = scored_choice(studies, summaries, int(c), passes))
+                all.push_back(*x);
     }
     // The highest worst case; within 2% of it, a tie: each pass costs a measuring step
     // and a deep file, so the fewer passes win it, then the higher mean

@@ -35,6 +35,8 @@ struct StudyOptions {
     bool references_only = false; // trace and cache the references, run nothing
     // pixent-render --target-error's halting, in memory, to each of these errors.
     std::vector<double> target_errors{0.1};
+    // The workflow check's calls, timed this many times each (the median is kept).
+    int timing_runs = 3;
     std::function<void(const std::string&)> log;
 };
 
@@ -103,7 +105,24 @@ struct SceneStudy {
         double rmse = NAN, rmse_in_memory = NAN, in_memory_seconds = NAN;
         double time_gain = NAN; // uniform time to its RMSE / total
         double seconds() const { return total; }
+        // The same call with --keep-deep none (no deep file), its median time.
+        double total_none = NAN;
+        // Equal time against the uniform renderer's jobs, as pixent-trace --spp N runs
+        // them (one pass writing its image, and with --deep its deep file), each timed as
+        // the workflow is: the jobs' time to the workflow's RMSE / the workflow's time.
+        double job_gain = NAN;      // the default against pixent-trace --spp N
+        double job_gain_deep = NAN; // the default against pixent-trace --spp N --deep
+        double job_gain_none = NAN; // --keep-deep none against pixent-trace --spp N
+        int runs = 1;               // the times are medians of this many calls
     } workflow;
+    // The uniform jobs timed for the workflow's equal-time figures, the levels of the
+    // uniform curve around the workflow's RMSE.
+    struct UniformJob {
+        uint32_t spp = 0;
+        bool deep = false;
+        double seconds = NAN, rmse = NAN;
+    };
+    std::vector<UniformJob> uniform_jobs;
     // The first seed's images (RGB, scanline order) and ray counts, per criterion and
     // pass count, for the figures.
     struct Picture {
@@ -131,8 +150,9 @@ struct SceneStudy {
 Expected<SceneStudy> run_scene_study(const std::string& scene_path,
                                      const StudyOptions& options);
 struct DefaultChoice;
-// Times the chosen default as pixent-render runs it (run_adaptive, every file) on the
-// first seed, and compares it with the in-memory run.
+// Times the chosen default as pixent-render runs it (run_adaptive, every file, and with
+// --keep-deep none) on the first seed, compares it with the in-memory run, and times
+// the uniform renderer's jobs around its RMSE for the equal-time figures.
 Status run_workflow_check(SceneStudy& study, const StudyOptions& options,
                           const DefaultChoice& choice);
 
@@ -183,6 +203,10 @@ struct DefaultChoice {
 };
 DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
                              const std::vector<std::vector<Summary>>& summaries);
+// pixent-render's built-in default (AdaptiveOptions) as a choice, scored over the
+// scenes; criterion -1 when the study did not run it.
+DefaultChoice builtin_default(const std::vector<SceneStudy>& studies,
+                              const std::vector<std::vector<Summary>>& summaries);
 // Fills the figures' images: the default's run, the scene's best and the oracle's.
 void set_figure_runs(SceneStudy& study, const DefaultChoice& choice);
 

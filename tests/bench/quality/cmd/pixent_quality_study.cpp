@@ -39,6 +39,7 @@ int main(int argc, const char** argv) {
     std::string cache, out, report, figures, readme;
     int width = 256, height = 0, reference_spp = 4096, seeds = 3, threads = 0;
     bool quiet = false, help = false, version = false, references_only = false;
+    bool builtin = false;
 
     OIIO::ArgParse ap;
     ap.usage("pixent-quality-study SCENE... --cache DIR --out DIR [--report FILE] "
@@ -66,6 +67,9 @@ int main(int argc, const char** argv) {
         .help("Rays per pixel of the reference (4096)");
     ap.arg("--seeds %d:N", &seeds).help("Seeds 1..N of the runs (3)");
     ap.arg("--threads %d:N", &threads).help("Threads (0: all cores)");
+    ap.arg("--builtin-default", &builtin)
+        .help("Time pixent-render's built-in default instead of the rule's choice (for a "
+              "study of fewer scenes)");
     ap.arg("--references-only", &references_only)
         .help("Trace and cache the references, and stop");
     ap.arg("--quiet", &quiet).help("No progress on stderr");
@@ -140,7 +144,11 @@ int main(int argc, const char** argv) {
     // The default by the study's rule, then pixent-render's own default timed, and the
     // figures: small ones for the report, full-size ones beside the data
     const pixent::study::DefaultChoice choice =
-        pixent::study::choose_default(studies, summaries);
+        builtin ? pixent::study::builtin_default(studies, summaries)
+                : pixent::study::choose_default(studies, summaries);
+    if (choice.criterion < 0)
+        return pixent::cli::fail(kProgram,
+                                 "no default to time: the study did not run it");
     for (pixent::study::SceneStudy& study : studies) {
         if (!quiet)
             std::fprintf(stderr, "%s: [%6.0f s] %s: pixent-render's default, timed\n",
@@ -161,6 +169,8 @@ int main(int argc, const char** argv) {
 
     if (references_only)
         return 0;
+    std::printf("Equal time, pixent-render's default:\n%s",
+                pixent::study::equal_time_table(studies, summaries, choice).c_str());
     pixent::study::ReportContext context;
     context.command = "cmake --build build --target bench-quality";
     context.machine = pixent::study::machine_description();
