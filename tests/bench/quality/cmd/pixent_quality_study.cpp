@@ -2,6 +2,7 @@
 // sampling, on every scene given, written to RESULTS.md with its figures.
 
 #include "sampler/core/cli.h"
+#include "sampler/format/openexr_threads.h"
 #include "tests/bench/quality/figures.h"
 #include "tests/bench/quality/report.h"
 #include "tests/bench/quality/study.h"
@@ -99,7 +100,10 @@ int main(int argc, const char** argv) {
     if (readme.empty())
         readme = out + "/results_readme.md";
 
+    // The process as pixent-render and pixent-trace set theirs up, for the timed calls
+    pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(threads);
+    pixent::openexr_on_calling_threads();
     pixent::study::StudyOptions options;
     options.width = width;
     options.height = height ? height : width;
