@@ -2,7 +2,9 @@
 // at the same total rays, on the Cornell box at 128x128, 512x512 and 1920x1080. Two pairs
 // per size: pixent-render's default (8 + 24 rays, default outputs) against
 // `pixent-trace --spp 32` with a deep file, and `pixent-render --keep-deep none`
-// against `pixent-trace --spp 32` without one. Each pair runs alternately, render then
+// against `pixent-trace --spp 32` without one; and the floor of their ratios, the
+// default's final counts traced by `pixent-trace --spp-map` in one pass against
+// `--spp 32`. Each pair runs alternately, render then
 // trace, N times in fresh folders; it prints the median and range of the wall time, CPU
 // time and peak memory of each program, the ratios render/trace taken within each pair of
 // runs, the target of issue 20 beside the median wall ratio, and the summary.txt of
@@ -112,6 +114,12 @@ Runs run_pair(const Size& size, const Pair& pair, int runs, const fs::path& dir)
         result.summaries.push_back(pixent::test::read_text(out / "summary.txt"));
         if (result.summaries.back().empty())
             fail(pair.render_label + ": no " + (out / "summary.txt").string());
+        // Its final counts, for the rays' own cost (run_counts)
+        std::error_code ec;
+        fs::copy_file(out / "spp.exr", dir / "final-counts.exr",
+                      fs::copy_options::overwrite_existing, ec);
+        if (ec)
+            fail((out / "spp.exr").string() + ": cannot copy: " + ec.message());
         remove_folder(out);
 
         // pixent-trace
@@ -125,6 +133,31 @@ Runs run_pair(const Size& size, const Pair& pair, int runs, const fs::path& dir)
         result.trace.push_back(timed(pair.trace_label, trace));
         remove_folder(flat);
     }
+    return result;
+}
+
+// The rays alone: pixent-trace --spp-map of pixent-render's final counts, all in one
+// pass without a deep file, then pixent-trace --spp 32, `runs` times. Their ratio is the
+// floor of render/trace: what the rays the criterion asks for cost against uniform ones.
+Runs run_counts(const Size& size, int runs, const fs::path& dir) {
+    Runs result;
+    for (int i = 0; i < runs; ++i)
+        for (const bool counts : {true, false}) {
+            const fs::path flat = fresh(dir / "trace");
+            std::vector<std::string> trace = {PIXENT_BENCH_PIXENT_TRACE, kScene};
+            for (const std::string& a : size_args(size))
+                trace.push_back(a);
+            if (counts)
+                trace.insert(trace.end(),
+                             {"--spp-map", (dir / "final-counts.exr").string()});
+            else
+                trace.insert(trace.end(), {"--spp", "32"});
+            trace.insert(trace.end(), {"-o", (flat / "X.exr").string()});
+            (counts ? result.render : result.trace)
+                .push_back(
+                    timed(counts ? "pixent-trace --spp-map" : "pixent-trace", trace));
+            remove_folder(flat);
+        }
     return result;
 }
 
@@ -191,15 +224,16 @@ void print_row(const std::string& label, const std::string& wall_text,
                 cpu_text.c_str(), rss_text.c_str(), target.c_str());
 }
 
-void print_pair(const Pair& pair, const Runs& runs, double target) {
+void print_pair(const Pair& pair, const Runs& runs, double target = 0) {
     print_row(pair.render_label, spread(wall(runs.render), "%.2f"),
               spread(cpu(runs.render), "%.2f"), spread(rss_mib(runs.render), "%.0f"), "");
     print_row(pair.trace_label, spread(wall(runs.trace), "%.2f"),
               spread(cpu(runs.trace), "%.2f"), spread(rss_mib(runs.trace), "%.0f"), "");
     const std::vector<double> w = ratios(wall(runs.render), wall(runs.trace));
-    char goal[64];
-    std::snprintf(goal, sizeof goal, "<= %.2f: %s", target,
-                  median(w) <= target ? "met" : "not met");
+    char goal[64] = "";
+    if (target > 0)
+        std::snprintf(goal, sizeof goal, "<= %.2f: %s", target,
+                      median(w) <= target ? "met" : "not met");
     print_row("  render/trace", spread(w, "%.3f"),
               spread(ratios(cpu(runs.render), cpu(runs.trace)), "%.3f"),
               spread(ratios(rss_mib(runs.render), rss_mib(runs.trace)), "%.3f"), goal);
@@ -224,6 +258,8 @@ void bench_size(const Size& size, int runs, const fs::path& dir) {
     std::vector<Runs> results;
     for (const Pair& pair : pairs)
         results.push_back(run_pair(size, pair, runs, dir));
+    const Pair floor = {"pixent-trace --spp-map (a)", "pixent-trace --spp 32", {}, false};
+    const Runs counts = run_counts(size, runs, dir);
 
     std::printf("\n%dx%d, Cornell box, 32 rays a pixel, %d run%s each: median "
                 "(min-max)\n",
@@ -231,6 +267,9 @@ void bench_size(const Size& size, int runs, const fs::path& dir) {
     print_row("", "wall s", "CPU s", "peak RSS MiB", "target (median wall)");
     print_pair(pairs[0], results[0], size.deep_target);
     print_pair(pairs[1], results[1], size.flat_target);
+    print_pair(floor, counts);
+    std::printf("  (a) the final counts of pixent-render's default in one pass, no deep "
+                "file:\n      the rays alone, the floor of render/trace\n");
     for (size_t p = 0; p < pairs.size(); ++p)
         print_summary(pairs[p], results[p]);
     std::fflush(stdout);
