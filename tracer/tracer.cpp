@@ -356,7 +356,9 @@ void merge_rows(const RowBlock& kept, const RowBlock& traced, RowBlock& merged) 
     merged.y_end = traced.y_end;
     merged.width = traced.width;
     merged.offsets.assign(1, 0);
+    merged.offsets.reserve(traced.offsets.size());
     merged.samples.clear();
+    merged.samples.reserve(kept.samples.size() + traced.samples.size());
     auto append = [&merged](const RowBlock& b, size_t p) {
         merged.samples.insert(merged.samples.end(),
                               b.samples.begin() + ptrdiff_t(b.offsets[p]),

@@ -256,12 +256,11 @@ Status DeepWriter::keep_block(const RowBlock& block) {
     for (int c = 0; c < kDeepFloatChannelCount; ++c)
         chunk.channels[size_t(c)].assign(
             m_float[size_t(c)].begin(), m_float[size_t(c)].begin() + ptrdiff_t(nsamples));
+    // The halves as the reader gives them, widened to float (constructed in place, not
+    // zeroed first)
     for (int c = 0; c < kDeepHalfChannelCount; ++c) {
-        std::vector<float>& out = chunk.channels[size_t(kDeepFloatChannelCount + c)];
         const half* in = m_half[size_t(c)].data();
-        out.resize(nsamples);
-        for (size_t i = 0; i < nsamples; ++i)
-            out[i] = float(in[i]);
+        chunk.channels[size_t(kDeepFloatChannelCount + c)].assign(in, in + nsamples);
     }
     image.samples += nsamples;
     return {};
