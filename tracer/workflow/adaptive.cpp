@@ -17,6 +17,7 @@
 #include <memory>
 #include <numeric>
 #include <regex>
+#include <system_error>
 
 namespace pixent {
 
@@ -39,11 +40,23 @@ class RecordWriter {
 public:
     ~RecordWriter() { static_cast<void>(wait()); }
     // Waits for the record before, then starts `write`; fails with the one before's
-    // error.
+    // error. Where no thread can be started, `write` runs here and now.
     Status start(std::function<Status()> write) {
         if (Status s = wait(); !s)
             return s;
-        m_writing = std::async(std::launch::async, std::move(write));
+        auto task = std::make_shared<std::function<Status()>>(std::move(write));
+        auto guarded = [task]() -> Status {
+            try {
+                return (*task)();
+            } catch (const std::exception& e) {
+                return Error{std::string("writing the record: ") + e.what()};
+            }
+        };
+        try {
+            m_writing = std::async(std::launch::async, guarded);
+        } catch (const std::system_error&) {
+            return guarded();
+        }
         return {};
     }
     Status wait() {
