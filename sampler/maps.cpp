@@ -123,21 +123,6 @@ Status parse_maps_options(std::string_view delta, std::string_view blend,
 
 namespace {
 
-// Copies the rays' colours, geometric factors and distances into the scratch.
-void gather_values(std::span<const Ray> rays, PixelScratch& scratch) {
-    const size_t n = rays.size();
-    for (int k = 0; k < 3; ++k)
-        scratch.colour[k].resize(n);
-    scratch.geometry.resize(n);
-    scratch.distance.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-        for (int k = 0; k < 3; ++k)
-            scratch.colour[k][i] = rays[i].colour[k];
-        scratch.geometry[i] = geometric_factor(rays[i].cos, rays[i].distance);
-        scratch.distance[i] = rays[i].distance;
-    }
-}
-
 // The measures of each colour channel that the pixel's later channels combine.
 struct ColourMeasures {
     Rgb q, c, cb, mitchell;
@@ -256,54 +241,89 @@ void noise_maps(std::span<const Ray> rays, float* out) {
 
 } // namespace
 
-// Every channel of docs/file-formats.md section 4 for one pixel.
-void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
-                float out[kMapChannelCount], PixelEntropies* entropies) {
-    const size_t n = rays.size();
-    const Rgb mean = mean_colour(rays);
-    // Only the noise estimates are computed alone; any other group makes every map
-    if (!(options.groups & ~uint32_t(kNoiseMaps))) {
-        std::fill(out, out + kMapChannelCount, 0.f);
-        for (int k = 0; k < 3; ++k)
-            out[ch(MapChannel::R) + k] = float(mean[k]);
-        out[ch(MapChannel::spp)] = float(n);
-        if (options.groups & kNoiseMaps)
-            noise_maps(rays, out);
-        return;
-    }
-    thread_local PixelScratch scratch;
-    gather_values(rays, scratch);
+namespace {
 
-    // Measure each colour channel, then weigh them together
-    const ColourMeasures colour = colour_measures(scratch, mean, n, out, entropies);
-    out[ch(MapChannel::spp)] = float(n);
-    out[ch(MapChannel::Q)] = float(colour_quality(colour.q)); // eq. 9
-    const double colour_c =
-        weighted_colour_contrast(colour.c, mean, options.weights); // eq. 15
-    const double colour_cb =
-        weighted_colour_contrast(colour.cb, mean, options.weights); // eq. 16
+// Copies what `groups` need of the rays' colours, geometric factors and distances into
+// the scratch.
+void gather_values(std::span<const Ray> rays, uint32_t groups, PixelScratch& scratch) {
+    const size_t n = rays.size();
+    const bool colour = groups & kColourMaps, geometry = groups & kGeometryMaps,
+               depth = groups & kDepthMaps;
+    for (int k = 0; k < 3; ++k)
+        scratch.colour[k].resize(colour ? n : 0);
+    scratch.geometry.resize(geometry ? n : 0);
+    scratch.distance.resize(depth ? n : 0);
+    for (size_t i = 0; i < n; ++i) {
+        if (colour)
+            for (int k = 0; k < 3; ++k)
+                scratch.colour[k][i] = rays[i].colour[k];
+        if (geometry)
+            scratch.geometry[i] = geometric_factor(rays[i].cos, rays[i].distance);
+        if (depth)
+            scratch.distance[i] = rays[i].distance;
+    }
+}
+
+// Q, C, CB, mitchell and p from the colour channels' measures (eq. 2, 9, 15, 16, 1).
+void combine_colour(const ColourMeasures& colour, const Rgb& mean,
+                    const MapsOptions& options, float* out, double& colour_c,
+                    double& colour_cb) {
+    out[ch(MapChannel::Q)] = float(colour_quality(colour.q));               // eq. 9
+    colour_c = weighted_colour_contrast(colour.c, mean, options.weights);   // eq. 15
+    colour_cb = weighted_colour_contrast(colour.cb, mean, options.weights); // eq. 16
     out[ch(MapChannel::C)] = float(colour_c);
     out[ch(MapChannel::CB)] = float(colour_cb);
-
-    // Measure the geometric factor
-    const GeometryMeasures geometry =
-        geometry_measures(scratch, geometric, n, out, entropies);
-
-    // The earlier criteria: Mitchell's, Simmons's and the depth difference
     out[ch(MapChannel::mitchell)] = mitchell_refine(colour.mitchell) ? 1.f : 0.f;
     out[ch(MapChannel::p)] =
         float(simmons_priority(colour.mitchell, mean, options.weights)); // eq. 2
-    out[ch(MapChannel::pd)] = float(depth_difference(scratch.distance)); // eq. 3
+}
+
+} // namespace
+
+// The channels of docs/file-formats.md section 4 for one pixel, those of
+// options.groups; the others are 0.
+void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
+                float out[kMapChannelCount], PixelEntropies* entropies) {
+    const size_t n = rays.size();
+    const uint32_t groups = options.groups;
+    const Rgb mean = mean_colour(rays);
+    if (groups != kAllMaps)
+        std::fill(out, out + kMapChannelCount, 0.f);
+    for (int k = 0; k < 3; ++k)
+        out[ch(MapChannel::R) + k] = float(mean[k]);
+    out[ch(MapChannel::spp)] = float(n);
+    thread_local PixelScratch scratch;
+    gather_values(rays, groups, scratch);
+    // The image-plane entropies need the pixel's entropies of colour and geometry
+    const bool both = (groups & kColourMaps) && (groups & kGeometryMaps);
+    PixelEntropies* e = both ? entropies : nullptr;
+
+    // Measure each colour channel, then weigh them together
+    double colour_c = 0, colour_cb = 0;
+    if (groups & kColourMaps) {
+        const ColourMeasures colour = colour_measures(scratch, mean, n, out, e);
+        combine_colour(colour, mean, options, out, colour_c, colour_cb);
+    }
+
+    // Measure the geometric factor, and the depth difference (eq. 3)
+    GeometryMeasures geometry;
+    if (groups & kGeometryMaps)
+        geometry = geometry_measures(scratch, geometric, n, out, e);
+    if (groups & kDepthMaps)
+        out[ch(MapChannel::pd)] = float(depth_difference(scratch.distance));
 
     // Blend colour and geometry
-    const double colour_term = options.colour == ColourTerm::C ? colour_c : colour_cb;
-    const double geometry_term = options.geometry == GeometryTerm::Cg ? geometry.cg
-                                 : options.geometry == GeometryTerm::CgB
-                                     ? geometry.cgb
-                                     : geometry.cgl / kLogContrastCap;
-    out[ch(MapChannel::blend)] = float(
-        colour_geometry_contrast(options.delta, colour_term, geometry_term)); // eq. 20
-    noise_maps(rays, out);
+    if (both) {
+        const double colour_term = options.colour == ColourTerm::C ? colour_c : colour_cb;
+        const double geometry_term = options.geometry == GeometryTerm::Cg ? geometry.cg
+                                     : options.geometry == GeometryTerm::CgB
+                                         ? geometry.cgb
+                                         : geometry.cgl / kLogContrastCap;
+        out[ch(MapChannel::blend)] = float(colour_geometry_contrast(
+            options.delta, colour_term, geometry_term)); // eq. 20
+    }
+    if (groups & kNoiseMaps)
+        noise_maps(rays, out);
 }
 
 namespace {

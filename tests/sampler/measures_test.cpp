@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -476,8 +477,39 @@ TEST(MapGroups, TheNoiseEstimatesAloneAreThoseOfEveryMap) {
     }
     EXPECT_GT(at(alone, "sigma"), 0.f);
     EXPECT_GT(at(every, "CB"), 0.f);
-    // Any other group makes every map
-    MapsOptions colour;
-    colour.groups = kColourMaps;
-    EXPECT_EQ(maps_of(rays, colour), every);
+}
+
+// Each set of groups computes its channels with the bits they have among every map, and
+// leaves the others 0; the pixel's entropies come with colour and geometry together.
+TEST(MapGroups, EachSetOfGroupsGivesItsChannelsBits) {
+    const std::vector<Ray> rays{ray(1, 0, 0, 1, 1), ray(0, 0.5f, 0, 2, 0.5f),
+                                ray(0.2f, 0.2f, 0.9f, 3, 0.7f),
+                                ray(0, 0, 0, INFINITY, 0)};
+    std::vector<float> every(kMapChannelCount, -1.f);
+    PixelEntropies all_entropies;
+    pixel_maps(rays, MapsOptions{}, true, every.data(), &all_entropies);
+    for (uint32_t groups = 0; groups <= kAllMaps; ++groups) {
+        SCOPED_TRACE("groups " + std::to_string(groups));
+        MapsOptions options;
+        options.groups = groups;
+        std::vector<float> some(kMapChannelCount, -1.f);
+        PixelEntropies entropies;
+        pixel_maps(rays, options, true, some.data(), &entropies);
+        for (int c = 0; c < kMapChannelCount; ++c) {
+            SCOPED_TRACE(map_channel_name(MapChannel(c)));
+            if ((map_groups(c) & ~groups) == 0)
+                EXPECT_EQ(std::memcmp(&some[size_t(c)], &every[size_t(c)], sizeof(float)),
+                          0);
+            else
+                EXPECT_EQ(some[size_t(c)], 0.f);
+        }
+        const bool both = (groups & kColourMaps) && (groups & kGeometryMaps);
+        for (int k = 0; k < 4; ++k) {
+            EXPECT_EQ(entropies.S[size_t(k)], both ? all_entropies.S[size_t(k)] : 0.0);
+            EXPECT_EQ(entropies.H[size_t(k)], both ? all_entropies.H[size_t(k)] : 0.0);
+        }
+    }
+    EXPECT_GT(at(every, "pd"), 0.f);
+    EXPECT_GT(at(every, "CgB"), 0.f);
+    EXPECT_GT(all_entropies.H[3], 0.0);
 }
