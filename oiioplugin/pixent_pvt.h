@@ -2,14 +2,20 @@
 // cache of computed maps that several opens of one file share.
 #pragma once
 
+#include "sampler/core/huge_pages.h"
 #include "sampler/maps.h"
 
 #include <OpenImageIO/imageio.h>
 
+#include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
+#include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace pixent::plugin {
 
@@ -20,33 +26,72 @@ std::string deep_path_of(std::string_view name);
 // name (docs/plugin.md).
 inline constexpr const char* kPartOption = "pixent:part";
 
-// Reads the `pixent:*` names of an open configuration into `options` (delta, weights,
-// blend, max_memory) and `part` (pixent:part, as text; left alone when not given or
-// when `part` is null); other names belong to OIIO and are left alone. An unknown
-// `pixent:*` name or a bad value fails with a message naming it.
-Status read_config(const OIIO::ImageSpec& config, MapsOptions& options,
-                   std::string* part = nullptr);
+// The configuration name that picks the channels shown, by name: "CB" or "CB,CgB" (the
+// whole contract when absent; docs/plugin.md).
+inline constexpr const char* kChannelsOption = "pixent:channels";
 
-// The maps of one deep file under one set of options, shared by every open of it.
-struct CachedMaps {
-    Maps maps;
-    OIIO::ImageSpec spec; // of maps_spec(maps.summary)
+// Reads the `pixent:*` names of an open configuration into `options` (delta, weights,
+// blend, max_memory), `part` (pixent:part, as text) and `channels` (pixent:channels, as
+// the contract's channel numbers in its order); `part` and `channels` are left alone
+// when not given or when null. Other names belong to OIIO and are left alone. An
+// unknown `pixent:*` name or a bad value fails with a message naming it.
+Status read_config(const OIIO::ImageSpec& config, MapsOptions& options,
+                   std::string* part = nullptr, std::vector<int>* channels = nullptr);
+
+// One channel of the maps: one float a pixel, scanline order of the data window.
+using MapPlane = HugePageVector<float>;
+
+// The maps of one deep part under one set of options, shared by every open of it. It
+// grows: each call of ensure computes, in one pass over the deep file, the channels
+// asked for that it does not hold yet (the first also the spec, whose image-plane
+// entropies need the colour and geometry maps), and keeps those channels alone.
+class CachedMaps {
+public:
+    CachedMaps(std::string deep_path, const MapsOptions& options, int part);
+
+    // Holds the spec and the planes of `channels` (contract numbers) on success.
+    Status ensure(std::span<const int> channels);
+    bool has_spec() const;
+    // The spec of every channel, the contract's (maps_spec of the first pass's
+    // summary); valid once ensure has succeeded.
+    const OIIO::ImageSpec& spec() const { return m_spec; }
+    // Channel `channel`'s plane, or null when not held.
+    std::shared_ptr<const MapPlane> plane(int channel) const;
+    // The bytes of the planes held.
+    uint64_t bytes() const { return m_bytes.load(); }
+
+private:
+    Status compute(uint32_t groups, const std::vector<int>& missing);
+    Status set_spec(const MapsSummary& summary, const Imf::Header& source, size_t pixels);
+
+    const std::string m_deep_path;
+    const MapsOptions m_options;
+    const int m_part;
+    mutable std::mutex m_mutex;
+    bool m_has_spec = false;
+    OIIO::ImageSpec m_spec;
+    std::array<std::shared_ptr<const MapPlane>, kMapChannelCount> m_planes;
+    std::atomic<uint64_t> m_bytes{0};
 };
 
-// Computes the maps of `deep_path` once per (canonical path, size, mtime, options) and
-// hands the same result to every caller while those are unchanged. Thread-safe: two
-// threads asking for the same uncached key wait for one computation. At most
-// kCacheEntries results (and kCacheBytes of pixels, the newest always kept) stay cached;
-// an evicted result lives on while an open ImageInput holds it.
+// The maps of `deep_path` under `options`, one entry per (canonical path, size, mtime,
+// options, part), handed to every caller while those are unchanged, with the planes of
+// `channels` (every channel when empty) computed. Thread-safe: two threads asking for
+// the same channels of one uncached file wait for one computation. At most
+// kCacheEntries entries (and kCacheBytes of planes, the newest always kept) stay cached;
+// an evicted entry lives on while an open ImageInput holds it.
 inline constexpr size_t kCacheEntries = 4;
 inline constexpr uint64_t kCacheBytes = uint64_t(2) << 30;
 // `part` is the part of the file to measure (its number in the file). The spec carries
 // the part's name (oiio:subimagename) and the deep file's source attributes as OIIO's
 // OpenEXR reader names them: view, Copyright (owner), ImageDescription (comments).
 Expected<std::shared_ptr<const CachedMaps>>
-cached_maps(const std::string& deep_path, const MapsOptions& options, int part = 0);
+cached_maps(const std::string& deep_path, const MapsOptions& options, int part = 0,
+            std::span<const int> channels = {});
 
-// How many times the maps were computed since the plugin was loaded (tests).
+// Passes over a deep file since the plugin was loaded, and the groups (MapGroup) the
+// last one computed (tests).
 int computations();
+uint32_t last_groups();
 
 } // namespace pixent::plugin

@@ -34,6 +34,7 @@ namespace pixent::plugin {
 namespace {
 
 std::atomic<int> g_computations{0};
+std::atomic<uint32_t> g_last_groups{0};
 
 // PIXENT_DEBUG set (and not "0"): one line on stderr per computation, for tests that
 // count them across a tool's several opens.
@@ -110,25 +111,22 @@ struct CacheKey {
     bool operator==(const CacheKey&) const = default;
 };
 
-using MapsResult = Expected<std::shared_ptr<const CachedMaps>>;
-
 struct CacheEntry {
     CacheKey key;
-    std::shared_future<MapsResult> result;
-    uint64_t bytes = 0; // 0 until computed
+    std::shared_ptr<CachedMaps> maps;
 };
 
 class MapsCache {
 public:
-    MapsResult get(const std::string& deep_path, const MapsOptions& options, int part);
+    Expected<std::shared_ptr<const CachedMaps>> get(const std::string& deep_path,
+                                                    const MapsOptions& options, int part,
+                                                    std::span<const int> channels);
 
 private:
     void evict_locked();
-    MapsResult compute(const std::string& deep_path, const MapsOptions& options,
-                       int part);
 
     std::mutex m_mutex;
-    std::list<std::shared_ptr<CacheEntry>> m_entries; // most recently used first
+    std::list<CacheEntry> m_entries; // most recently used first
 };
 
 MapsCache& maps_cache() {
@@ -163,95 +161,176 @@ Expected<CacheKey> make_key(const std::string& deep_path, const MapsOptions& opt
     return key;
 }
 
-MapsResult MapsCache::compute(const std::string& deep_path, const MapsOptions& options,
-                              int part) {
+} // namespace
+
+CachedMaps::CachedMaps(std::string deep_path, const MapsOptions& options, int part)
+    : m_deep_path(std::move(deep_path)), m_options(options), m_part(part) {}
+
+bool CachedMaps::has_spec() const {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    return m_has_spec;
+}
+
+std::shared_ptr<const MapPlane> CachedMaps::plane(int channel) const {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    return m_planes[size_t(channel)];
+}
+
+Status CachedMaps::ensure(std::span<const int> channels) {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    std::vector<int> missing;
+    for (int c : channels)
+        if (!m_planes[size_t(c)] &&
+            std::find(missing.begin(), missing.end(), c) == missing.end())
+            missing.push_back(c);
+    if (m_has_spec && missing.empty())
+        return {};
+    // The spec's image-plane entropies need the colour and geometry maps
+    uint32_t groups = m_has_spec ? 0u : uint32_t(kColourMaps | kGeometryMaps);
+    for (int c : missing)
+        groups |= map_groups(c);
     try {
-        ++g_computations;
-        if (debug_enabled())
-            std::fprintf(stderr, "pixent: computing maps of %s\n", deep_path.c_str());
-        auto maps = compute_maps(deep_path, options, {}, part);
-        if (!maps)
-            return Error{naming(maps.error(), deep_path)};
-        auto cached = std::make_shared<CachedMaps>();
-        cached->maps = std::move(*maps);
-        const Imf::Header& source = cached->maps.header;
-        FloatExrSpec exr = maps_spec(cached->maps.summary);
-        copy_source_attributes(source, exr.header);
-        cached->spec = image_spec(exr);
-        if (source.hasName())
-            cached->spec.attribute("oiio:subimagename", source.name());
-        // The plugin serves scanlines; a tile size meant for writing the maps file
-        // would not describe how it lays them out.
-        cached->spec.tile_width = cached->spec.tile_height = 0;
-        cached->spec.tile_depth = 1;
-        const OIIO::ImageSpec& spec = cached->spec;
-        const size_t expected =
-            size_t(spec.width) * size_t(spec.height) * size_t(kMapChannelCount);
-        if (spec.nchannels != kMapChannelCount || spec.format != OIIO::TypeFloat ||
-            spec.depth != 1 || spec.deep || cached->maps.pixels.size() != expected)
-            return Error{deep_path + ": the maps do not match their spec (" +
-                         std::to_string(spec.nchannels) + " channels, " +
-                         std::to_string(cached->maps.pixels.size()) + " values)"};
-        return std::shared_ptr<const CachedMaps>(std::move(cached));
+        return compute(groups, missing);
     } catch (const std::exception& e) {
-        return Error{naming(e.what(), deep_path)};
+        return Error{naming(e.what(), m_deep_path)};
     } catch (...) {
-        return Error{deep_path + ": unknown error while computing the maps"};
+        return Error{m_deep_path + ": unknown error while computing the maps"};
     }
 }
+
+// One pass over the deep file: the maps of `groups`, of which the planes of `missing`
+// are kept (and the spec, the first time). Called with m_mutex held.
+Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing) {
+    ++g_computations;
+    g_last_groups = groups;
+    if (debug_enabled())
+        std::fprintf(stderr, "pixent: computing maps of %s\n", m_deep_path.c_str());
+
+    // Open the part, and check the planes fit the memory limit
+    DeepReaderOptions reader_options;
+    reader_options.max_memory = m_options.max_memory;
+    reader_options.part = m_part;
+    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+        reader_options.wanted[int(c)] = false;
+    auto reader = DeepReader::open(m_deep_path, reader_options);
+    if (!reader)
+        return Error{naming(reader.error(), m_deep_path)};
+    const int width = (*reader)->width();
+    const size_t pixels = size_t(width) * size_t((*reader)->height());
+    size_t held = missing.size();
+    for (const auto& p : m_planes)
+        held += p ? 1 : 0;
+    if (m_options.max_memory && held &&
+        pixels > m_options.max_memory / (held * sizeof(float)))
+        return Error{m_deep_path + ": its maps need more memory than the limit allows"};
+
+    // Measure, keeping the planes asked for
+    std::vector<std::shared_ptr<MapPlane>> planes(missing.size());
+    for (auto& p : planes)
+        p = std::make_shared<MapPlane>(pixels);
+    MapsOptions options = m_options;
+    options.groups = groups;
+    const int y_min = (*reader)->data_window().min.y;
+    const Imf::Header source = (*reader)->header();
+    auto summary = compute_maps(
+        **reader, options, Criterion(), [&](int y0, int y1, std::span<const float> rows) {
+            const size_t first = size_t(y0 - y_min) * size_t(width);
+            const size_t count = size_t(y1 - y0) * size_t(width);
+            for (size_t i = 0; i < missing.size(); ++i) {
+                float* out = planes[i]->data() + first;
+                const float* in = rows.data() + missing[i];
+                for (size_t p = 0; p < count; ++p)
+                    out[p] = in[p * kMapChannelCount];
+            }
+            return Status();
+        });
+    if (!summary)
+        return Error{naming(summary.error(), m_deep_path)};
+    if (!m_has_spec)
+        if (Status s = set_spec(*summary, source, pixels); !s)
+            return s;
+    for (size_t i = 0; i < missing.size(); ++i)
+        m_planes[size_t(missing[i])] = std::move(planes[i]);
+    m_bytes += missing.size() * pixels * sizeof(float);
+    return {};
+}
+
+// The spec of the maps image from the first pass's summary (maps_spec) and the deep
+// part's header.
+Status CachedMaps::set_spec(const MapsSummary& summary, const Imf::Header& source,
+                            size_t pixels) {
+    FloatExrSpec exr = maps_spec(summary);
+    copy_source_attributes(source, exr.header);
+    OIIO::ImageSpec spec = image_spec(exr);
+    if (source.hasName())
+        spec.attribute("oiio:subimagename", source.name());
+    // The plugin serves scanlines; a tile size meant for writing the maps file
+    // would not describe how it lays them out.
+    spec.tile_width = spec.tile_height = 0;
+    spec.tile_depth = 1;
+    if (spec.nchannels != kMapChannelCount || spec.format != OIIO::TypeFloat ||
+        spec.depth != 1 || spec.deep || spec.image_pixels() != pixels)
+        return Error{m_deep_path + ": the maps do not match their spec (" +
+                     std::to_string(spec.nchannels) + " channels, " +
+                     std::to_string(pixels) + " pixels)"};
+    m_spec = std::move(spec);
+    m_has_spec = true;
+    return {};
+}
+
+namespace {
 
 void MapsCache::evict_locked() {
     uint64_t bytes = 0;
     for (const auto& entry : m_entries)
-        bytes += entry->bytes;
+        bytes += entry.maps->bytes();
     while (m_entries.size() > kCacheEntries ||
            (m_entries.size() > 1 && bytes > kCacheBytes)) {
-        bytes -= m_entries.back()->bytes;
+        bytes -= m_entries.back().maps->bytes();
         m_entries.pop_back();
     }
 }
 
-MapsResult MapsCache::get(const std::string& deep_path, const MapsOptions& options,
-                          int part) {
+Expected<std::shared_ptr<const CachedMaps>>
+MapsCache::get(const std::string& deep_path, const MapsOptions& options, int part,
+               std::span<const int> channels) {
     auto key = make_key(deep_path, options, part);
     if (!key)
         return Error{key.error()};
 
-    std::promise<MapsResult> promise;
-    auto entry = std::make_shared<CacheEntry>();
+    // Find the entry, or make an empty one
+    std::shared_ptr<CachedMaps> maps;
     {
-        std::unique_lock<std::mutex> lock(m_mutex);
-        for (auto it = m_entries.begin(); it != m_entries.end(); ++it) {
-            if ((*it)->key == *key) {
-                std::shared_future<MapsResult> result = (*it)->result;
-                m_entries.splice(m_entries.begin(), m_entries, it);
-                // Wait outside the lock: another thread may still be computing it.
-                lock.unlock();
-                try {
-                    return result.get();
-                } catch (const std::exception& e) {
-                    return Error{naming(e.what(), deep_path)};
-                }
-            }
+        std::lock_guard<std::mutex> lock(m_mutex);
+        auto it = std::find_if(m_entries.begin(), m_entries.end(),
+                               [&](const CacheEntry& e) { return e.key == *key; });
+        if (it != m_entries.end()) {
+            m_entries.splice(m_entries.begin(), m_entries, it);
+            maps = it->maps;
+        } else {
+            maps = std::make_shared<CachedMaps>(deep_path, options, part);
+            m_entries.push_front({*key, maps});
+            evict_locked();
         }
-        entry->key = *key;
-        entry->result = promise.get_future().share();
-        m_entries.push_front(entry);
-        evict_locked();
     }
 
-    MapsResult result = compute(deep_path, options, part);
-    promise.set_value(result);
-
+    // Compute what it lacks, outside the cache's lock: another thread may be at it
+    std::vector<int> every;
+    if (channels.empty()) {
+        for (int c = 0; c < kMapChannelCount; ++c)
+            every.push_back(c);
+        channels = every;
+    }
+    const Status status = maps->ensure(channels);
     std::lock_guard<std::mutex> lock(m_mutex);
-    if (result) {
-        entry->bytes = (*result)->maps.pixels.size() * sizeof(float);
-        evict_locked();
-    } else {
+    if (!status) {
         // A failure is not kept: the file may be repaired before the next open.
-        m_entries.remove(entry);
+        if (!maps->has_spec())
+            m_entries.remove_if([&](const CacheEntry& e) { return e.maps == maps; });
+        return Error{status.error()};
     }
-    return result;
+    evict_locked();
+    return std::shared_ptr<const CachedMaps>(std::move(maps));
 }
 
 } // namespace
@@ -309,10 +388,34 @@ std::string config_text(const OIIO::ParamValue& p) {
     return text;
 }
 
+// pixent:channels: names separated by commas, each a channel of the contract, kept in
+// the contract's order.
+Status parse_channels(std::string_view text, std::vector<int>* channels) {
+    std::vector<std::string> names;
+    OIIO::Strutil::split(text, names, ",");
+    std::array<bool, kMapChannelCount> shown{};
+    for (const std::string& name : names) {
+        const std::string trimmed(OIIO::Strutil::strip(name));
+        const int c = map_channel_index(trimmed);
+        if (c < 0)
+            return Error{unknown_map_message(kChannelsOption, trimmed)};
+        shown[size_t(c)] = true;
+    }
+    if (names.empty())
+        return Error{"expected channel names such as \"CB,CgB\""};
+    if (channels) {
+        channels->clear();
+        for (int c = 0; c < kMapChannelCount; ++c)
+            if (shown[size_t(c)])
+                channels->push_back(c);
+    }
+    return {};
+}
+
 } // namespace
 
-Status read_config(const OIIO::ImageSpec& config, MapsOptions& options,
-                   std::string* part) {
+Status read_config(const OIIO::ImageSpec& config, MapsOptions& options, std::string* part,
+                   std::vector<int>* channels) {
     for (const OIIO::ParamValue& p : config.extra_attribs) {
         const std::string name = p.name().string();
         if (!OIIO::Strutil::istarts_with(name, kAttributePrefix))
@@ -342,10 +445,14 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options,
                 status = Error{"expected a part's number or name"};
             else if (part)
                 *part = text;
+        } else if (OIIO::Strutil::iequals(name, kChannelsOption)) {
+            status = is_string ? parse_channels(text, channels)
+                               : Status(Error{"expected a string such as \"CB,CgB\""});
         } else {
             return Error{"unknown option " + name + " (known: " + maps_option::kDelta +
                          ", " + maps_option::kWeights + ", " + maps_option::kBlend +
-                         ", " + maps_option::kMaxMemory + ", " + kPartOption + ")"};
+                         ", " + maps_option::kMaxMemory + ", " + kPartOption + ", " +
+                         kChannelsOption + ")"};
         }
         if (!status)
             return Error{name + ": " + status.error()};
@@ -355,13 +462,19 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options,
     return {};
 }
 
-Expected<std::shared_ptr<const CachedMaps>>
-cached_maps(const std::string& deep_path, const MapsOptions& options, int part) {
-    return maps_cache().get(deep_path, options, part);
+Expected<std::shared_ptr<const CachedMaps>> cached_maps(const std::string& deep_path,
+                                                        const MapsOptions& options,
+                                                        int part,
+                                                        std::span<const int> channels) {
+    return maps_cache().get(deep_path, options, part, channels);
 }
 
 int computations() {
     return g_computations.load();
+}
+
+uint32_t last_groups() {
+    return g_last_groups.load();
 }
 
 } // namespace pixent::plugin
@@ -390,7 +503,7 @@ public:
                                void* data) override;
     bool read_native_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
                                int chbegin, int chend, void* data) override;
-    // Float reads go straight from the maps to the caller's buffer, with its strides:
+    // Float reads go straight from the planes to the caller's buffer, with its strides:
     // OIIO's generic path reads into a buffer of its own and converts from it, which
     // for ImageCache's whole-image reads is one more 265 MiB copy at 1080p.
     bool read_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
@@ -402,7 +515,11 @@ private:
     bool choose_parts(const std::string& part);
     bool load(int subimage);
     bool check_rows(int subimage, int miplevel, int ybegin, int yend, int z);
-    const float* row(int y) const;
+    bool check_channels(int chbegin, int chend);
+    // Channels [chbegin, chend) of rows [ybegin, yend) into `data`, `xstride` bytes a
+    // pixel and `ystride` a row.
+    void copy_rows(int ybegin, int yend, int chbegin, int chend, char* data,
+                   stride_t xstride, stride_t ystride) const;
 
     std::string m_name, m_deep;
     pixent::MapsOptions m_options;
@@ -410,6 +527,9 @@ private:
     // that lists every part of a multipart file ("" for a single part).
     std::vector<int> m_parts;
     std::string m_parts_line;
+    // The contract's channels shown (pixent:channels; empty: all), and their planes.
+    std::vector<int> m_channels;
+    std::vector<std::shared_ptr<const pixent::plugin::MapPlane>> m_planes;
     int m_subimage = -1;
     std::shared_ptr<const pixent::plugin::CachedMaps> m_maps;
 };
@@ -431,6 +551,11 @@ OIIO_EXPORT const char* pixent_input_extensions[] = {"pixent", nullptr};
 // Computations of maps since the plugin was loaded; tests read it through dlsym.
 OIIO_EXPORT int pixent_debug_computations() {
     return pixent::plugin::computations();
+}
+
+// The groups of maps (pixent::MapGroup) the last computation made.
+OIIO_EXPORT unsigned pixent_debug_last_groups() {
+    return pixent::plugin::last_groups();
 }
 
 OIIO_PLUGIN_EXPORTS_END
@@ -484,13 +609,30 @@ bool PixentInput::choose_parts(const std::string& part) {
 
 // Measures (or finds in the cache) the part shown as `subimage` and makes it current.
 bool PixentInput::load(int subimage) {
-    auto maps = pixent::plugin::cached_maps(m_deep, m_options, m_parts[size_t(subimage)]);
+    auto maps = pixent::plugin::cached_maps(m_deep, m_options, m_parts[size_t(subimage)],
+                                            m_channels);
     if (!maps) {
         errorfmt("{}", maps.error());
         return false;
     }
     m_maps = std::move(*maps);
-    m_spec = m_maps->spec;
+    m_spec = m_maps->spec();
+    std::vector<int> shown = m_channels;
+    if (shown.empty())
+        for (int c = 0; c < pixent::kMapChannelCount; ++c)
+            shown.push_back(c);
+    m_planes.clear();
+    for (int c : shown)
+        m_planes.push_back(m_maps->plane(c));
+    if (!m_channels.empty()) {
+        // Only the channels asked for, named as in the maps file's pixent:channels
+        std::vector<std::string> names;
+        for (int c : shown)
+            names.emplace_back(pixent::map_channel_name(pixent::MapChannel(c)));
+        m_spec.nchannels = int(shown.size());
+        m_spec.channelnames = names;
+        m_spec.attribute(pixent::maps_attribute::kChannels, Strutil::join(names, ","));
+    }
     if (!m_parts_line.empty())
         m_spec.attribute("pixent:parts", m_parts_line);
     m_subimage = subimage;
@@ -516,7 +658,8 @@ bool PixentInput::open(const std::string& name, ImageSpec& newspec,
         close();
         m_options.max_memory = pixent::default_max_memory();
         std::string part;
-        if (pixent::Status status = pixent::plugin::read_config(config, m_options, &part);
+        if (pixent::Status status =
+                pixent::plugin::read_config(config, m_options, &part, &m_channels);
             !status) {
             errorfmt("{}: {}", name, status.error());
             return false;
@@ -545,6 +688,8 @@ bool PixentInput::close() {
     m_options = pixent::MapsOptions();
     m_parts.clear();
     m_parts_line.clear();
+    m_channels.clear();
+    m_planes.clear();
     m_subimage = -1;
     return true;
 }
@@ -565,9 +710,28 @@ bool PixentInput::check_rows(int subimage, int miplevel, int ybegin, int yend, i
     return true;
 }
 
-const float* PixentInput::row(int y) const {
-    return m_maps->maps.pixels.data() +
-           size_t(y - m_spec.y) * size_t(m_spec.width) * size_t(m_spec.nchannels);
+bool PixentInput::check_channels(int chbegin, int chend) {
+    if (chbegin < 0 || chend > m_spec.nchannels || chbegin >= chend) {
+        errorfmt("{}: no channels [{}, {})", m_name, chbegin, chend);
+        return false;
+    }
+    return true;
+}
+
+void PixentInput::copy_rows(int ybegin, int yend, int chbegin, int chend, char* data,
+                            stride_t xstride, stride_t ystride) const {
+    // A row at a time, so that the destination row stays in cache across its channels
+    const size_t width = size_t(m_spec.width);
+    for (int y = ybegin; y < yend; ++y) {
+        const size_t first = size_t(y - m_spec.y) * width;
+        for (int c = chbegin; c < chend; ++c) {
+            const float* in = m_planes[size_t(c)]->data() + first;
+            char* out = data + ptrdiff_t(y - ybegin) * ystride +
+                        ptrdiff_t(c - chbegin) * ptrdiff_t(sizeof(float));
+            for (size_t x = 0; x < width; ++x, out += xstride)
+                std::memcpy(out, in + x, sizeof(float));
+        }
+    }
 }
 
 bool PixentInput::read_native_scanline(int subimage, int miplevel, int y, int z,
@@ -577,29 +741,18 @@ bool PixentInput::read_native_scanline(int subimage, int miplevel, int y, int z,
 
 bool PixentInput::read_native_scanlines(int subimage, int miplevel, int ybegin, int yend,
                                         int z, void* data) {
-    if (!check_rows(subimage, miplevel, ybegin, yend, z))
-        return false;
-    const size_t values =
-        size_t(yend - ybegin) * size_t(m_spec.width) * size_t(m_spec.nchannels);
-    std::memcpy(data, row(ybegin), values * sizeof(float));
-    return true;
+    return read_native_scanlines(subimage, miplevel, ybegin, yend, z, 0, m_spec.nchannels,
+                                 data);
 }
 
 bool PixentInput::read_native_scanlines(int subimage, int miplevel, int ybegin, int yend,
                                         int z, int chbegin, int chend, void* data) {
-    if (!check_rows(subimage, miplevel, ybegin, yend, z))
+    if (!check_rows(subimage, miplevel, ybegin, yend, z) ||
+        !check_channels(chbegin, chend))
         return false;
-    if (chbegin < 0 || chend > m_spec.nchannels || chbegin >= chend) {
-        errorfmt("{}: no channels [{}, {})", m_name, chbegin, chend);
-        return false;
-    }
-    const size_t pixels = size_t(yend - ybegin) * size_t(m_spec.width);
-    const size_t nchannels = size_t(m_spec.nchannels);
-    const size_t count = size_t(chend - chbegin);
-    const float* in = row(ybegin) + chbegin;
-    float* out = static_cast<float*>(data);
-    for (size_t p = 0; p < pixels; ++p, in += nchannels, out += count)
-        std::memcpy(out, in, count * sizeof(float));
+    const stride_t pixel = stride_t(chend - chbegin) * stride_t(sizeof(float));
+    copy_rows(ybegin, yend, chbegin, chend, static_cast<char*>(data), pixel,
+              pixel * m_spec.width);
     return true;
 }
 
@@ -612,26 +765,17 @@ bool PixentInput::read_scanlines(int subimage, int miplevel, int ybegin, int yen
     lock_guard lock(*this);
     if (!check_rows(subimage, miplevel, ybegin, yend, z))
         return false;
-    if (chbegin < 0 || chbegin >= m_spec.nchannels || chend <= chbegin) {
-        errorfmt("{}: no channels [{}, {})", m_name, chbegin, chend);
-        return false;
-    }
     chend = std::min(chend, m_spec.nchannels);
-    const size_t count = size_t(chend - chbegin);
+    if (!check_channels(chbegin, chend))
+        return false;
     stride_t zstride = AutoStride;
-    ImageSpec::auto_stride(xstride, ystride, zstride, sizeof(float), int(count),
+    ImageSpec::auto_stride(xstride, ystride, zstride, sizeof(float), chend - chbegin,
                            m_spec.width, yend - ybegin);
-    const size_t nchannels = size_t(m_spec.nchannels);
     // A whole image read goes into a buffer just allocated, whose every page would
     // fault on first touch (oiiotool's 265 MiB at 1080p: 65 000 faults).
     if (xstride > 0 && ystride > 0 && yend > ybegin)
         pixent::advise_huge_pages(data, size_t(yend - ybegin) * size_t(ystride));
-    for (int y = ybegin; y < yend; ++y) {
-        const float* in = row(y) + chbegin;
-        char* out = static_cast<char*>(data) + ptrdiff_t(y - ybegin) * ystride;
-        for (int x = 0; x < m_spec.width; ++x, in += nchannels, out += xstride)
-            std::memcpy(out, in, count * sizeof(float));
-    }
+    copy_rows(ybegin, yend, chbegin, chend, static_cast<char*>(data), xstride, ystride);
     return true;
 }
 
