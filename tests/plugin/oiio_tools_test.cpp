@@ -253,6 +253,30 @@ TEST_F(OiioToolsTest, MapsAreComputedOncePerCommand) {
         << two.err;
 }
 
+// `-iconfig pixent:channels` computes the channels named (and the spec) in one pass,
+// and oiiotool writes them alone, with the bits that `--ch` selects from every map.
+TEST_F(OiioToolsTest, ChannelsConfigWritesThoseChannels) {
+    const std::string chosen = out("chosen.exr"), selected = out("selected.exr");
+    const RunResult c = run_shell(with_plugin("PIXENT_DEBUG=1 " + kOiiotool +
+                                              " -iconfig pixent:channels CgB,CB " +
+                                              quote(m_name) + " -o " + quote(chosen)));
+    ASSERT_EQ(c.status, 0) << c.err;
+    EXPECT_EQ(lines_starting_with(c.err, "pixent: computing maps of ").size(), 1u)
+        << c.err;
+    const RunResult s = run_shell(with_plugin(kOiiotool + " " + quote(m_name) +
+                                              " --ch CB,CgB -o " + quote(selected)));
+    ASSERT_EQ(s.status, 0) << s.err;
+    const Image a = read_image(chosen), b = read_image(selected);
+    ASSERT_EQ(a.spec.nchannels, 2);
+    ASSERT_EQ(b.spec.nchannels, 2);
+    for (const char* name : {"CB", "CgB"})
+        for (int pixel = 0; pixel < 8; ++pixel) {
+            const float x = a.at(pixel, name), y = b.at(pixel, name);
+            EXPECT_EQ(std::memcmp(&x, &y, sizeof x), 0) << name << " at pixel " << pixel;
+        }
+    EXPECT_GT(a.at(0, "CB"), 0.f);
+}
+
 TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
     const std::string flat = out("flat.exr");
     write_flat_exr(flat, 4, 2);

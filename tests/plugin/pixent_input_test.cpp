@@ -32,22 +32,27 @@ protected:
         write_deep_fixture(m_deep, reference_fixture());
     }
 
-    // The plugin's own count of map computations, read from the module OIIO loaded.
-    static int computations() {
+    // A debug function of the plugin, called in the module OIIO loaded.
+    template <typename T>
+    static T debug_value(const char* symbol) {
         // Loads the plugin, if OIIO has not yet.
         auto probe = OIIO::ImageInput::create("pixent");
         EXPECT_TRUE(probe) << OIIO::geterror();
         void* module = dlopen(plugin_file().c_str(), RTLD_NOW | RTLD_NOLOAD);
         EXPECT_NE(module, nullptr) << "the plugin is not the module OIIO loaded";
         if (!module)
-            return -1;
-        using CountFn = int (*)();
-        auto count =
-            reinterpret_cast<CountFn>(dlsym(module, "pixent_debug_computations"));
-        EXPECT_NE(count, nullptr);
-        const int n = count ? count() : -1;
+            return T(-1);
+        using Fn = T (*)();
+        auto fn = reinterpret_cast<Fn>(dlsym(module, symbol));
+        EXPECT_NE(fn, nullptr) << symbol;
+        const T value = fn ? fn() : T(-1);
         dlclose(module);
-        return n;
+        return value;
+    }
+    // The plugin's own count of map computations, and the groups the last one made.
+    static int computations() { return debug_value<int>("pixent_debug_computations"); }
+    static unsigned last_groups() {
+        return debug_value<unsigned>("pixent_debug_last_groups");
     }
 
     static std::vector<float> read_all(const std::string& name,
@@ -300,6 +305,92 @@ TEST_F(PixentInputTest, CacheKeepsTheLastFourFiles) {
     EXPECT_EQ(computations(), start + 5) << "the last four are cached";
     read_all(names[0]);
     EXPECT_EQ(computations(), start + 6) << "the oldest was evicted";
+}
+
+// pixent:channels: the image shows those channels alone, with the spec's attributes
+// of every channel; the first open computes their groups and the spec's (colour and
+// geometry, for the image-plane entropies), a later one only its channels' groups, and
+// each channel has the bits of the maps computed whole.
+TEST_F(PixentInputTest, ChannelsOptionComputesOnlyTheirGroups) {
+    DeepFixture big = deep_fixture({{0, 0}, {63, 31}});
+    for (size_t p = 0; p < big.image.pixels.size(); ++p)
+        big.image.pixels[p] = {
+            fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1 + float(p % 3), 1),
+            fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f),
+            fixture_ray(0.3f, 0.2f, float(p % 11) / 11, kMiss, 0)};
+    const std::string name = m_dir + "/channels.deep.exr";
+    const std::string whole = m_dir + "/whole.deep.exr";
+    write_deep_fixture(name, big);
+    write_deep_fixture(whole, big);
+    const size_t pixels = size_t(big.image.width()) * big.image.height();
+    const std::vector<float> every = read_all(whole + ".pixent");
+    ASSERT_EQ(every.size(), pixels * 36);
+    auto full = OIIO::ImageInput::open(whole + ".pixent");
+    ASSERT_TRUE(full) << OIIO::geterror();
+
+    // One channel: its group and the spec's
+    const int start = computations();
+    OIIO::ImageSpec cb_config;
+    cb_config.attribute("pixent:channels", "CB");
+    auto cb = OIIO::ImageInput::open(name + ".pixent", &cb_config);
+    ASSERT_TRUE(cb) << OIIO::geterror();
+    EXPECT_EQ(computations(), start + 1);
+    EXPECT_EQ(last_groups(), 1u | 2u) << "colour and geometry";
+    EXPECT_EQ(cb->spec().channelnames, std::vector<std::string>{"CB"});
+    EXPECT_EQ(cb->spec().get_string_attribute("pixent:channels"), "CB");
+    for (const char* a : {"pixent:HT", "pixent:HI", "pixent:HTg", "pixent:HIg",
+                          "pixent:delta", "pixent:blend", "pixent:geometric"}) {
+        const OIIO::ParamValue* mine = cb->spec().find_attribute(a);
+        const OIIO::ParamValue* theirs = full->spec().find_attribute(a);
+        ASSERT_TRUE(mine && theirs) << a;
+        ASSERT_EQ(mine->type(), theirs->type()) << a;
+        EXPECT_EQ(std::memcmp(mine->data(), theirs->data(), mine->type().size()), 0) << a;
+    }
+    std::vector<float> values(pixels);
+    ASSERT_TRUE(cb->read_image(0, 0, 0, 1, OIIO::TypeFloat, values.data()));
+    for (size_t p = 0; p < pixels; ++p)
+        ASSERT_EQ(std::memcmp(&values[p], &every[p * 36 + channel("CB")], 4), 0) << p;
+
+    // Two more channels of the same file: only the depth and noise groups
+    OIIO::ImageSpec two;
+    two.attribute("pixent:channels", "sigma3, pd");
+    auto more = OIIO::ImageInput::open(name + ".pixent", &two);
+    ASSERT_TRUE(more) << OIIO::geterror();
+    EXPECT_EQ(computations(), start + 2);
+    EXPECT_EQ(last_groups(), 4u | 8u) << "depth and noise";
+    EXPECT_EQ(more->spec().channelnames, (std::vector<std::string>{"pd", "sigma3"}));
+    std::vector<float> pair(pixels * 2);
+    ASSERT_TRUE(more->read_image(0, 0, 0, 2, OIIO::TypeFloat, pair.data()));
+    for (size_t p = 0; p < pixels; ++p) {
+        ASSERT_EQ(std::memcmp(&pair[p * 2], &every[p * 36 + channel("pd")], 4), 0) << p;
+        ASSERT_EQ(std::memcmp(&pair[p * 2 + 1], &every[p * 36 + channel("sigma3")], 4), 0)
+            << p;
+    }
+    // Reopened: nothing computed
+    auto again = OIIO::ImageInput::open(name + ".pixent", &cb_config);
+    ASSERT_TRUE(again);
+    EXPECT_EQ(computations(), start + 2);
+
+    // Every channel: the rest computed once, the whole the same bits as in one pass
+    const std::vector<float> grown = read_all(name + ".pixent");
+    EXPECT_EQ(computations(), start + 3);
+    ASSERT_EQ(grown.size(), every.size());
+    EXPECT_EQ(std::memcmp(grown.data(), every.data(), every.size() * sizeof(float)), 0);
+}
+
+TEST_F(PixentInputTest, ChannelsOptionRefusesUnknownNames) {
+    OIIO::ImageSpec config;
+    config.attribute("pixent:channels", "CB,CBB");
+    auto in = OIIO::ImageInput::create("pixent");
+    ASSERT_TRUE(in);
+    OIIO::ImageSpec spec;
+    EXPECT_FALSE(in->open(m_deep + ".pixent", spec, config));
+    const std::string error = in->geterror();
+    EXPECT_NE(error.find(m_deep), std::string::npos) << error;
+    EXPECT_NE(error.find("'CBB'"), std::string::npos) << error;
+    OIIO::ImageSpec number;
+    number.attribute("pixent:channels", 18);
+    EXPECT_FALSE(in->open(m_deep + ".pixent", spec, number));
 }
 
 TEST_F(PixentInputTest, ConfigOptionsAreReadAndRecorded) {
