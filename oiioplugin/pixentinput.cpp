@@ -505,7 +505,7 @@ public:
                                int chbegin, int chend, void* data) override;
     // Float reads go straight from the planes to the caller's buffer, with its strides:
     // OIIO's generic path reads into a buffer of its own and converts from it, which
-    // for ImageCache's whole-image reads is one more 265 MiB copy at 1080p.
+    // for ImageCache's whole-image reads is one more 285 MiB copy at 1080p.
     bool read_scanlines(int subimage, int miplevel, int ybegin, int yend, int z,
                         int chbegin, int chend, TypeDesc format, void* data,
                         stride_t xstride = AutoStride,
@@ -772,7 +772,7 @@ bool PixentInput::read_scanlines(int subimage, int miplevel, int ybegin, int yen
     ImageSpec::auto_stride(xstride, ystride, zstride, sizeof(float), chend - chbegin,
                            m_spec.width, yend - ybegin);
     // A whole image read goes into a buffer just allocated, whose every page would
-    // fault on first touch (oiiotool's 265 MiB at 1080p: 65 000 faults).
+    // fault on first touch (oiiotool's 285 MiB at 1080p: 65 000 faults).
     if (xstride > 0 && ystride > 0 && yend > ybegin)
         pixent::advise_huge_pages(data, size_t(yend - ybegin) * size_t(ystride));
     copy_rows(ybegin, yend, chbegin, chend, static_cast<char*>(data), xstride, ystride);
