@@ -85,6 +85,9 @@ def main():
     env = dict(os.environ, OIIO_LIBRARY_PATH=a.plugin_dir)
     plugin = min(run(["oiiotool", "--threads", str(a.threads), deep + ".pixent", "--ch", "CB",
                       "-o", os.path.join(a.work, "cb.exr")], env)[1] for _ in range(3))
+    one = min(run(["oiiotool", "--threads", str(a.threads), "-iconfig", "pixent:channels", "CB",
+                   deep + ".pixent", "-o", os.path.join(a.work, "cb1.exr")], env)[1]
+              for _ in range(3))
     sample = min(run([a.pixent_sample, deep, "--maps", os.path.join(a.work, "maps.exr"),
                       "-o", os.path.join(a.work, "spp.exr"), "--quiet",
                       "--threads", str(a.threads)])[1] for _ in range(3))
@@ -92,8 +95,12 @@ def main():
     rows.append(("plugin", f"deep file: {a.width} wide, 8 rays a pixel", f"{size:.1f} MiB"))
     rows.append(("plugin", "oiiotool FILE.pixent --ch CB -o cb.exr (all maps computed)",
                  f"{plugin:.2f} s"))
+    rows.append(("plugin", "oiiotool -iconfig pixent:channels CB FILE.pixent -o cb.exr "
+                 "(CB and the spec's maps)", f"{one:.2f} s"))
     rows.append(("plugin", "pixent-sample FILE --maps M.exr -o S.exr", f"{sample:.2f} s"))
     rows.append(("plugin", "ratio plugin / pixent-sample", f"{plugin / sample:.2f}"))
+    rows.append(("plugin", "ratio plugin, pixent:channels CB / pixent-sample",
+                 f"{one / sample:.2f}"))
 
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
