@@ -234,13 +234,17 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing) {
     const Imf::Header source = (*reader)->header();
     auto summary = compute_maps(
         **reader, options, Criterion(), [&](int y0, int y1, std::span<const float> rows) {
-            const size_t first = size_t(y0 - y_min) * size_t(width);
-            const size_t count = size_t(y1 - y0) * size_t(width);
-            for (size_t i = 0; i < missing.size(); ++i) {
-                float* out = planes[i]->data() + first;
-                const float* in = rows.data() + missing[i];
-                for (size_t p = 0; p < count; ++p)
-                    out[p] = in[p * kMapChannelCount];
+            // A row at a time, so that the row stays in cache across the planes
+            const size_t w = size_t(width);
+            for (int y = y0; y < y1; ++y) {
+                const size_t first = size_t(y - y_min) * w;
+                const float* row = rows.data() + size_t(y - y0) * w * kMapChannelCount;
+                for (size_t i = 0; i < missing.size(); ++i) {
+                    float* out = planes[i]->data() + first;
+                    const float* in = row + missing[i];
+                    for (size_t x = 0; x < w; ++x)
+                        out[x] = in[x * kMapChannelCount];
+                }
             }
             return Status();
         });
