@@ -25,7 +25,6 @@
 #include <cstring>
 #include <exception>
 #include <filesystem>
-#include <future>
 #include <list>
 #include <mutex>
 
