@@ -378,6 +378,45 @@ TEST_F(PixentInputTest, ChannelsOptionComputesOnlyTheirGroups) {
     EXPECT_EQ(std::memcmp(grown.data(), every.data(), every.size() * sizeof(float)), 0);
 }
 
+// Two threads opening one uncached file for different channels: one computes the spec
+// and its channel, the other waits for it and computes only its own; both get the bits
+// of every map.
+TEST_F(PixentInputTest, TwoThreadsGrowingOneEntryComputeEachChannelOnce) {
+    DeepFixture big = deep_fixture({{0, 0}, {127, 63}});
+    for (size_t p = 0; p < big.image.pixels.size(); ++p)
+        big.image.pixels[p] = {fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1, 1),
+                               fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f)};
+    const std::string name = m_dir + "/grown.deep.exr", whole = m_dir + "/one.deep.exr";
+    write_deep_fixture(name, big);
+    write_deep_fixture(whole, big);
+    const size_t pixels = size_t(big.image.width()) * big.image.height();
+    const std::vector<float> every = read_all(whole + ".pixent");
+    ASSERT_EQ(every.size(), pixels * 36);
+
+    const int before = computations();
+    std::vector<float> cb(pixels), relerr(pixels);
+    bool ok_cb = false, ok_relerr = false;
+    std::latch start(2);
+    auto read_one = [&](const char* channel, std::vector<float>& out, bool& ok) {
+        OIIO::ImageSpec config;
+        config.attribute("pixent:channels", channel);
+        start.arrive_and_wait();
+        auto in = OIIO::ImageInput::open(name + ".pixent", &config);
+        ok = in && in->spec().nchannels == 1 &&
+             in->read_image(0, 0, 0, 1, OIIO::TypeFloat, out.data());
+    };
+    std::thread a([&] { read_one("CB", cb, ok_cb); });
+    std::thread b([&] { read_one("relerr", relerr, ok_relerr); });
+    a.join();
+    b.join();
+    ASSERT_TRUE(ok_cb && ok_relerr);
+    EXPECT_EQ(computations(), before + 2);
+    for (size_t p = 0; p < pixels; ++p) {
+        ASSERT_EQ(std::memcmp(&cb[p], &every[p * 36 + channel("CB")], 4), 0) << p;
+        ASSERT_EQ(std::memcmp(&relerr[p], &every[p * 36 + channel("relerr")], 4), 0) << p;
+    }
+}
+
 TEST_F(PixentInputTest, ChannelsOptionRefusesUnknownNames) {
     OIIO::ImageSpec config;
     config.attribute("pixent:channels", "CB,CBB");
