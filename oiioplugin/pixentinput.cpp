@@ -209,9 +209,16 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing) {
     DeepReaderOptions reader_options;
     reader_options.max_memory = m_options.max_memory;
     reader_options.part = m_part;
-    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+    // The maps take distances from Z only where there is no distance channel
+    for (DeepChannel c :
+         {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ, DeepChannel::Z})
         reader_options.wanted[int(c)] = false;
     auto reader = DeepReader::open(m_deep_path, reader_options);
+    if (reader && !(*reader)->has(DeepChannel::Distance) &&
+        (*reader)->has(DeepChannel::Z)) {
+        reader_options.wanted[int(DeepChannel::Z)] = true;
+        reader = DeepReader::open(m_deep_path, reader_options);
+    }
     if (!reader)
         return Error{naming(reader.error(), m_deep_path)};
     const int width = (*reader)->width();

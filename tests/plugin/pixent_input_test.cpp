@@ -571,6 +571,8 @@ TEST_F(PixentInputTest, ReadsAThirdPartyDeepFile) {
     // Up to 2 samples a pixel (data/README.md), and some pixels with 2.
     EXPECT_EQ(stats.max[channel("spp")], 2.0f);
     EXPECT_GT(stats.max[channel("CB")], 0.0f);
+    // No distance channel: pd from Z.
+    EXPECT_GT(stats.max[channel("pd")], 0.0f);
 }
 
 // The corrupt-file corpus (tests/data/bad-exr, with its origins in data/README.md): each
