@@ -211,9 +211,11 @@ uint32_t map_groups(int channel) {
     case MapChannel::var:
     case MapChannel::sigma:
     case MapChannel::sigma3:
+        return kSigmaMaps;
     case MapChannel::halfbuf:
+        return kHalfBufMaps;
     case MapChannel::relerr:
-        return kNoiseMaps;
+        return kRelErrMaps;
     default:
         return channel >= 0 && channel < kMapChannelCount ? uint32_t(kColourMaps)
                                                           : uint32_t(kAllMaps);
@@ -229,14 +231,19 @@ uint32_t map_groups(const Criterion& criterion) {
 
 namespace {
 
-// The noise estimates beyond the paper; sigma3 is pooled once the neighbours are in.
-void noise_maps(std::span<const Ray> rays, float* out) {
-    out[ch(MapChannel::var)] = float(variance_estimate(rays));
-    const double sigma = sigma_estimate(rays);
-    out[ch(MapChannel::sigma)] = float(sigma);
-    out[ch(MapChannel::sigma3)] = float(sigma);
-    out[ch(MapChannel::halfbuf)] = float(half_buffer_error(rays));
-    out[ch(MapChannel::relerr)] = float(relative_error_estimate(rays));
+// The noise estimates beyond the paper, those of `groups`; sigma3 is pooled once the
+// neighbours are in.
+void noise_maps(std::span<const Ray> rays, uint32_t groups, float* out) {
+    if (groups & kSigmaMaps) {
+        out[ch(MapChannel::var)] = float(variance_estimate(rays));
+        const double sigma = sigma_estimate(rays);
+        out[ch(MapChannel::sigma)] = float(sigma);
+        out[ch(MapChannel::sigma3)] = float(sigma);
+    }
+    if (groups & kHalfBufMaps)
+        out[ch(MapChannel::halfbuf)] = float(half_buffer_error(rays));
+    if (groups & kRelErrMaps)
+        out[ch(MapChannel::relerr)] = float(relative_error_estimate(rays));
 }
 
 } // namespace
@@ -323,7 +330,7 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
             options.delta, colour_term, geometry_term)); // eq. 20
     }
     if (groups & kNoiseMaps)
-        noise_maps(rays, out);
+        noise_maps(rays, groups, out);
 }
 
 namespace {

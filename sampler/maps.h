@@ -29,8 +29,11 @@ enum MapGroup : uint32_t {
     kColourMaps = 1,   // H, Q, C, CB and mitchell of R, G, B; Q, C, CB, mitchell, p
     kGeometryMaps = 2, // Hg, Qg, Cg, CgB, CgL
     kDepthMaps = 4,    // pd
-    kNoiseMaps = 8,    // var, sigma, sigma3, halfbuf, relerr
-    kAllMaps = 15,     // and blend, which needs colour and geometry
+    kSigmaMaps = 8,    // var, sigma, sigma3
+    kHalfBufMaps = 16, // halfbuf
+    kRelErrMaps = 32,  // relerr
+    kNoiseMaps = kSigmaMaps | kHalfBufMaps | kRelErrMaps,
+    kAllMaps = 63, // and blend, which needs colour and geometry
 };
 // The groups that channel `channel` needs.
 uint32_t map_groups(int channel);

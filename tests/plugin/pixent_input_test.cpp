@@ -357,7 +357,7 @@ TEST_F(PixentInputTest, ChannelsOptionComputesOnlyTheirGroups) {
     auto more = OIIO::ImageInput::open(name + ".pixent", &two);
     ASSERT_TRUE(more) << OIIO::geterror();
     EXPECT_EQ(computations(), start + 2);
-    EXPECT_EQ(last_groups(), 4u | 8u) << "depth and noise";
+    EXPECT_EQ(last_groups(), 4u | 8u) << "depth and the σ̂ maps";
     EXPECT_EQ(more->spec().channelnames, (std::vector<std::string>{"pd", "sigma3"}));
     std::vector<float> pair(pixels * 2);
     ASSERT_TRUE(more->read_image(0, 0, 0, 2, OIIO::TypeFloat, pair.data()));

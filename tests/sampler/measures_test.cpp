@@ -451,11 +451,14 @@ TEST(MapGroups, EachChannelNeedsItsGroup) {
     EXPECT_EQ(map_groups(int(MapChannel::CgL)), uint32_t(kGeometryMaps));
     EXPECT_EQ(map_groups(int(MapChannel::pd)), uint32_t(kDepthMaps));
     EXPECT_EQ(map_groups(int(MapChannel::blend)), uint32_t(kColourMaps | kGeometryMaps));
-    EXPECT_EQ(map_groups(int(MapChannel::sigma3)), uint32_t(kNoiseMaps));
+    EXPECT_EQ(map_groups(int(MapChannel::sigma3)), uint32_t(kSigmaMaps));
+    EXPECT_EQ(map_groups(int(MapChannel::var)), uint32_t(kSigmaMaps));
+    EXPECT_EQ(map_groups(int(MapChannel::halfbuf)), uint32_t(kHalfBufMaps));
+    EXPECT_EQ(map_groups(int(MapChannel::relerr)), uint32_t(kRelErrMaps));
     EXPECT_EQ(map_groups(-1), uint32_t(kAllMaps));
     auto mixed = parse_criterion("--criterion", "0.75*sigma3+0.25*pd");
     ASSERT_TRUE(mixed) << mixed.error();
-    EXPECT_EQ(map_groups(*mixed), uint32_t(kNoiseMaps | kDepthMaps));
+    EXPECT_EQ(map_groups(*mixed), uint32_t(kSigmaMaps | kDepthMaps));
 }
 
 // The noise estimates alone: the same bits as among every map, the colour and the ray
@@ -468,7 +471,7 @@ TEST(MapGroups, TheNoiseEstimatesAloneAreThoseOfEveryMap) {
     noise.groups = kNoiseMaps;
     const std::vector<float> alone = maps_of(rays, noise);
     for (int c = 0; c < kMapChannelCount; ++c) {
-        const bool kept = map_groups(c) == 0 || map_groups(c) == kNoiseMaps;
+        const bool kept = (map_groups(c) & ~uint32_t(kNoiseMaps)) == 0;
         SCOPED_TRACE(map_channel_name(MapChannel(c)));
         if (kept)
             EXPECT_EQ(alone[size_t(c)], every[size_t(c)]);
