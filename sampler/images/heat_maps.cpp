@@ -6,21 +6,30 @@
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imagebufalgo.h>
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <string>
+#include <vector>
 
 namespace pixent {
 
 namespace {
 
+// Every picture is drawn on one thread: write_png_maps draws them side by side, and
+// beside pixent-render's passes OIIO's own fan-out only adds hand-offs
+// (docs/performance.md).
+constexpr int kPictureThreads = 1;
+
 OIIO::ImageBuf scaled(const OIIO::ImageBuf& src, float range) {
     if (range == 1)
         return src;
-    return OIIO::ImageBufAlgo::mul(src, 1.f / range);
+    return OIIO::ImageBufAlgo::mul(src, 1.f / range, {}, kPictureThreads);
 }
 
 OIIO::ImageSpec plane_spec(const MapsSummary& summary, int channels) {
@@ -35,12 +44,13 @@ OIIO::ImageSpec plane_spec(const MapsSummary& summary, int channels) {
 // The q-quantile of a plane's non-zero values, through OIIO's histogram: contrast maps
 // are mostly 0 with thin critical areas, and their largest values are outliers.
 float quantile_of_nonzero(const OIIO::ImageBuf& plane, double q) {
-    const auto stats = OIIO::ImageBufAlgo::computePixelStats(plane);
+    const auto stats = OIIO::ImageBufAlgo::computePixelStats(plane, {}, kPictureThreads);
     const float hi = stats.max.empty() ? 0.f : stats.max[0];
     if (!(hi > 0))
         return 1;
     const int bins = 1024;
-    const auto counts = OIIO::ImageBufAlgo::histogram(plane, 0, bins, 0.f, hi, true);
+    const auto counts =
+        OIIO::ImageBufAlgo::histogram(plane, 0, bins, 0.f, hi, true, {}, kPictureThreads);
     uint64_t total = 0;
     for (auto c : counts)
         total += c;
@@ -67,28 +77,34 @@ MapStats map_stats(std::span<const float> map, int width, int height) {
 }
 
 OIIO::ImageBuf temperature_map(const OIIO::ImageBuf& src, float range) {
-    return OIIO::ImageBufAlgo::color_map(
-        OIIO::ImageBufAlgo::clamp(scaled(src, range), 0.f, 1.f), 0, "blue-red");
+    return OIIO::ImageBufAlgo::color_map(OIIO::ImageBufAlgo::clamp(scaled(src, range),
+                                                                   0.f, 1.f, false, {},
+                                                                   kPictureThreads),
+                                         0, "blue-red", {}, kPictureThreads);
 }
 
 OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range, bool inverted) {
     const float black_to_white[] = {0, 0, 0, 1, 1, 1};
     const float white_to_black[] = {1, 1, 1, 0, 0, 0};
     return OIIO::ImageBufAlgo::color_map(
-        OIIO::ImageBufAlgo::clamp(scaled(src, range), 0.f, 1.f), 0, 2, 3,
-        inverted ? white_to_black : black_to_white);
+        OIIO::ImageBufAlgo::clamp(scaled(src, range), 0.f, 1.f, false, {},
+                                  kPictureThreads),
+        0, 2, 3, inverted ? white_to_black : black_to_white, {}, kPictureThreads);
 }
 
 Status write_png(const std::string& path, const OIIO::ImageBuf& image,
                  bool linear_to_srgb) {
-    OIIO::ImageBuf out = linear_to_srgb
-                             ? OIIO::ImageBufAlgo::colorconvert(image, "linear", "sRGB")
-                             : image;
+    OIIO::ImageBuf out =
+        linear_to_srgb
+            ? OIIO::ImageBufAlgo::colorconvert(image, "linear", "sRGB", true, "", "",
+                                               nullptr, {}, kPictureThreads)
+            : image;
     if (out.has_error())
         return Error{path + ": " + out.geterror()};
     // zlib's fastest level: the pictures are a few times larger than at its default, 6,
     // and are written in a third of the time (docs/performance.md)
     out.specmod().attribute("png:compressionLevel", 1);
+    out.threads(kPictureThreads);
     return write_atomically(path, [&](const std::string& tmp) -> Status {
         if (!out.write(tmp, OIIO::TypeDesc::UINT8, "png"))
             return Error{out.geterror()};
@@ -163,24 +179,30 @@ OIIO::ImageBuf with_legend(const OIIO::ImageBuf& map, const Legend& legend) {
     // Lay out the canvas: the map above, the legend below
     OIIO::ImageSpec spec(width, map_height + kLegendHeight, 3, OIIO::TypeDesc::FLOAT);
     OIIO::ImageBuf canvas(spec);
-    iba::fill(canvas, kBackground);
-    iba::paste(canvas, 0, 0, 0, 0, map);
+    iba::fill(canvas, kBackground, {}, kPictureThreads);
+    iba::paste(canvas, 0, 0, 0, 0, map, {}, kPictureThreads);
 
     // Draw the colour bar and the text
     OIIO::ImageBuf ramp(
         OIIO::ImageSpec(width - 2 * kMargin, kBarHeight, 1, OIIO::TypeDesc::FLOAT));
     const float zero[] = {0}, one[] = {1};
-    iba::fill(ramp, zero, one, zero, one);
-    iba::paste(canvas, kMargin, map_height + kBarTop, 0, 0, legend.colour(ramp));
+    iba::fill(ramp, zero, one, zero, one, {}, kPictureThreads);
+    iba::paste(canvas, kMargin, map_height + kBarTop, 0, 0, legend.colour(ramp), {},
+               kPictureThreads);
     const float white[] = {1, 1, 1};
     bool ok = iba::render_text(canvas, kMargin, map_height + kFontSize + 2, legend.name,
-                               kFontSize, font, white);
+                               kFontSize, font, white, iba::TextAlignX::Left,
+                               iba::TextAlignY::Baseline, 0, {}, kPictureThreads);
     const int y = map_height + kNumbersBaseline;
-    ok = ok && iba::render_text(canvas, kMargin, y, lo, kFontSize, font, white);
+    ok = ok && iba::render_text(canvas, kMargin, y, lo, kFontSize, font, white,
+                                iba::TextAlignX::Left, iba::TextAlignY::Baseline, 0, {},
+                                kPictureThreads);
     ok = ok && iba::render_text(canvas, width / 2, y, mid, kFontSize, font, white,
-                                OIIO::ImageBufAlgo::TextAlignX::Center);
+                                iba::TextAlignX::Center, iba::TextAlignY::Baseline, 0, {},
+                                kPictureThreads);
     ok = ok && iba::render_text(canvas, width - kMargin, y, hi, kFontSize, font, white,
-                                OIIO::ImageBufAlgo::TextAlignX::Right);
+                                iba::TextAlignX::Right, iba::TextAlignY::Baseline, 0, {},
+                                kPictureThreads);
     return ok ? canvas : map;
 }
 
@@ -298,36 +320,48 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
     if (Status s = gather_planes(summary, rows, pictures, image, planes); !s)
         return s;
 
-    // Draw and write each picture
-    auto emit = [&](const std::string& name, const OIIO::ImageBuf& buf,
-                    bool srgb) -> Status {
-        const std::string path = (std::filesystem::path(dir) / (name + ".png")).string();
-        if (Status s = write_png(path, buf, srgb); !s)
-            return s;
-        if (written)
-            written->push_back(path);
-        return {};
+    // Draw and write the pictures side by side, each on one thread
+    struct Job {
+        std::string name;
+        std::function<OIIO::ImageBuf()> draw;
+        bool srgb = false;
     };
+    std::vector<Job> jobs;
     if (!image_name.empty())
-        if (Status s = emit(image_name, image, true); !s)
-            return s;
+        jobs.push_back({image_name, [&image] { return image; }, true});
     for (size_t i = 0; i < pictures.size(); ++i) {
         const Picture& p = pictures[i];
-        const float range = p.range > 0 ? p.range : quantile_of_nonzero(planes[i], 0.99);
-        auto colour = [&](const OIIO::ImageBuf& plane, float r) {
-            return p.style == Style::Temperature
-                       ? temperature_map(plane, r)
-                       : grey_map(plane, r, p.style == Style::GreyInverted);
-        };
         const std::string name(map_channel_name(p.channel));
-        const Legend legend{name, 0, range / 2., range,
-                            [&](const OIIO::ImageBuf& ramp) { return colour(ramp, 1); }};
-        const OIIO::ImageBuf pic = with_legend(colour(planes[i], range), legend);
-        if (Status s = emit(name, pic, false); !s)
-            return s;
+        jobs.push_back({name, [&p, &plane = planes[i], name] {
+                            const float range =
+                                p.range > 0 ? p.range : quantile_of_nonzero(plane, 0.99);
+                            auto colour = [&p](const OIIO::ImageBuf& in, float r) {
+                                return p.style == Style::Temperature
+                                           ? temperature_map(in, r)
+                                           : grey_map(in, r,
+                                                      p.style == Style::GreyInverted);
+                            };
+                            const Legend legend{name, 0, range / 2., range,
+                                                [&](const OIIO::ImageBuf& ramp) {
+                                                    return colour(ramp, 1);
+                                                }};
+                            return with_legend(colour(plane, range), legend);
+                        }});
     }
     if (!target.empty())
-        return emit("spp", sample_count_picture(summary, target), false);
+        jobs.push_back({"spp", [&] { return sample_count_picture(summary, target); }});
+    std::vector<Status> done(jobs.size());
+    std::vector<std::string> paths(jobs.size());
+    tbb::parallel_for(size_t(0), jobs.size(), [&](size_t j) {
+        paths[j] = (std::filesystem::path(dir) / (jobs[j].name + ".png")).string();
+        done[j] = write_png(paths[j], jobs[j].draw(), jobs[j].srgb);
+    });
+    for (size_t j = 0; j < jobs.size(); ++j) {
+        if (!done[j])
+            return done[j];
+        if (written)
+            written->push_back(paths[j]);
+    }
     return {};
 }
 
