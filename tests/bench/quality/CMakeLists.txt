@@ -11,7 +11,8 @@ target_include_directories(pixent_quality PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(pixent_quality PUBLIC pixent_workflow)
 
 add_executable(pixent-quality-study cmd/pixent_quality_study.cpp)
-target_link_libraries(pixent-quality-study PRIVATE pixent_quality pixent_core)
+# pixent_zlib: the zlib calls answered as the programs answer them, for the timed runs
+target_link_libraries(pixent-quality-study PRIVATE pixent_quality pixent_core pixent_zlib)
 target_compile_definitions(pixent-quality-study PRIVATE
     PIXENT_VERSION="${PROJECT_VERSION}")
 

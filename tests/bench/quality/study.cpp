@@ -4,6 +4,8 @@
 #include "tracer/tracer.h"
 #include "tracer/workflow/adaptive.h"
 
+#include <unistd.h>
+
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imageio.h>
 
@@ -265,11 +267,14 @@ Expected<std::vector<float>> read_rgb(const std::string& path, int width, int he
     return rgb;
 }
 
-// A fresh folder for a timed call, with pixent-render's png/ in it.
+// A fresh folder for a timed call, with pixent-render's png/ in it. The call before's
+// files are removed and the disk given every change first, so that a timed call's
+// fsyncs do not wait for the removal, as no single run of a program does.
 fs::path fresh_folder(const StudyOptions& options, const std::string& name) {
     std::error_code ec;
     const fs::path dir = fs::path(options.cache_dir) / name;
     fs::remove_all(dir, ec);
+    ::sync();
     fs::create_directories(dir / "png", ec);
     return dir;
 }
