@@ -23,6 +23,18 @@ namespace {
 // R by A = 1/(n-i), which rounds: 1e-6 covers a few float ulps of values <= 1.
 constexpr float kTolerance = 1e-6f;
 
+// Three rays a pixel over `window` whose colours vary from pixel to pixel, the last a
+// miss: every group of maps has something to measure.
+DeepFixture varied_fixture(const Imath::Box2i& window) {
+    DeepFixture f = deep_fixture(window);
+    for (size_t p = 0; p < f.image.pixels.size(); ++p)
+        f.image.pixels[p] = {
+            fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1 + float(p % 3), 1),
+            fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f),
+            fixture_ray(0.3f, 0.2f, float(p % 11) / 11, kMiss, 0)};
+    return f;
+}
+
 class PixentInputTest : public ::testing::Test {
 protected:
     void SetUp() override {
@@ -207,12 +219,7 @@ TEST_F(PixentInputTest, ImageCacheServesTheSameValues) {
 
 TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
     // A bigger file than the reference, so that the two opens overlap in time.
-    DeepFixture big = deep_fixture({{0, 0}, {255, 127}});
-    for (size_t p = 0; p < big.image.pixels.size(); ++p)
-        big.image.pixels[p] = {
-            fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1 + float(p % 3), 1),
-            fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f),
-            fixture_ray(0.3f, 0.2f, float(p % 11) / 11, kMiss, 0)};
+    DeepFixture big = varied_fixture({{0, 0}, {255, 127}});
     const std::string name = m_dir + "/big.deep.exr";
     write_deep_fixture(name, big);
     const size_t values = size_t(big.image.width()) * big.image.height() * 36;
@@ -312,12 +319,7 @@ TEST_F(PixentInputTest, CacheKeepsTheLastFourFiles) {
 // geometry, for the image-plane entropies), a later one only its channels' groups, and
 // each channel has the bits of the maps computed whole.
 TEST_F(PixentInputTest, ChannelsOptionComputesOnlyTheirGroups) {
-    DeepFixture big = deep_fixture({{0, 0}, {63, 31}});
-    for (size_t p = 0; p < big.image.pixels.size(); ++p)
-        big.image.pixels[p] = {
-            fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1 + float(p % 3), 1),
-            fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f),
-            fixture_ray(0.3f, 0.2f, float(p % 11) / 11, kMiss, 0)};
+    DeepFixture big = varied_fixture({{0, 0}, {63, 31}});
     const std::string name = m_dir + "/channels.deep.exr";
     const std::string whole = m_dir + "/whole.deep.exr";
     write_deep_fixture(name, big);
