@@ -246,10 +246,6 @@ void noise_maps(std::span<const Ray> rays, uint32_t groups, float* out) {
         out[ch(MapChannel::relerr)] = float(relative_error_estimate(rays));
 }
 
-} // namespace
-
-namespace {
-
 // Copies what `groups` need of the rays' colours, geometric factors and distances into
 // the scratch.
 void gather_values(std::span<const Ray> rays, uint32_t groups, PixelScratch& scratch) {
@@ -449,7 +445,8 @@ private:
 // What the pipeline carries for one chunk.
 struct ChunkWork {
     int index = 0;
-    DeepChunk chunk;
+    DeepChunk chunk; // the chunk read, when the reader holds none in memory
+    const DeepChunk* source = nullptr; // the chunk measured: `chunk`, or the one held
     std::vector<float> maps;
     // One accumulator per row and per value (R, G, B, g), merged in row order so the
     // sums do not depend on the thread count.
@@ -587,7 +584,7 @@ struct ChunkChannels {
 void compute_row(ChunkWork& work, int row, const ChunkChannels& in,
                  const ChannelPlan& plan, const MapsOptions& options, bool geometric,
                  std::vector<Ray>& rays) {
-    const DeepChunk& chunk = work.chunk;
+    const DeepChunk& chunk = *work.source;
     CleaningCounts counts;
     for (int x = 0; x < chunk.width; ++x) {
         // Clean the pixel's rays
@@ -616,7 +613,7 @@ void compute_row(ChunkWork& work, int row, const ChunkChannels& in,
 
 void compute_chunk(ChunkWork& work, const ChannelPlan& plan, const MapsOptions& options,
                    bool geometric, bool keep_entropies) {
-    const DeepChunk& chunk = work.chunk;
+    const DeepChunk& chunk = *work.source;
     const int rows = chunk.y_end - chunk.y_begin;
     work.maps.resize(chunk.pixel_count() * kMapChannelCount);
     work.rows.assign(size_t(rows), {});
@@ -733,8 +730,12 @@ std::shared_ptr<ChunkWork> MapsPipeline::next_chunk(tbb::flow_control& fc) {
 
 void MapsPipeline::read_and_compute(ChunkWork& work, ReaderPool& readers) {
     const auto scope = m_fence.enter();
+    // A chunk held in memory is measured in place
     DeepReader* r = readers.take();
-    const Status s = r->read_chunk(work.index, work.chunk);
+    work.source = r->held_chunk(work.index);
+    const Status s = work.source ? Status() : r->read_chunk(work.index, work.chunk);
+    if (!work.source)
+        work.source = &work.chunk;
     readers.give(r);
     if (!s)
         m_failure.set(work.index, s);
