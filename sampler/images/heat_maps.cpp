@@ -26,10 +26,12 @@ namespace {
 // (docs/performance.md).
 constexpr int kPictureThreads = 1;
 
-OIIO::ImageBuf scaled(const OIIO::ImageBuf& src, float range) {
+// `draw` of `src` scaled by 1 / `range`, a scaled copy only when range != 1.
+template <typename Draw>
+bool draw_scaled(const OIIO::ImageBuf& src, float range, const Draw& draw) {
     if (range == 1)
-        return src;
-    return OIIO::ImageBufAlgo::mul(src, 1.f / range, {}, kPictureThreads);
+        return draw(src);
+    return draw(OIIO::ImageBufAlgo::mul(src, 1.f / range, {}, kPictureThreads));
 }
 
 OIIO::ImageSpec plane_spec(const MapsSummary& summary, int channels) {
@@ -38,6 +40,13 @@ OIIO::ImageSpec plane_spec(const MapsSummary& summary, int channels) {
                          OIIO::TypeDesc::FLOAT);
     spec.x = w.min.x;
     spec.y = w.min.y;
+    return spec;
+}
+
+// A picture's plane: the data window's size, at the origin of the picture drawn from it.
+OIIO::ImageSpec picture_spec(const MapsSummary& summary) {
+    OIIO::ImageSpec spec = plane_spec(summary, 1);
+    spec.x = spec.y = 0;
     return spec;
 }
 
@@ -76,20 +85,39 @@ MapStats map_stats(std::span<const float> map, int width, int height) {
     return {stats.min[0], stats.avg[0], stats.max[0]};
 }
 
+// OIIO's color_map clamps its input to [0, 1] (interpolate_linear), as
+// ImageBufAlgo::clamp would, NaN to 0, so the scaled plane is mapped as it is.
+bool temperature_map(OIIO::ImageBuf& dst, const OIIO::ImageBuf& src, float range,
+                     OIIO::ROI roi) {
+    return draw_scaled(src, range, [&](const OIIO::ImageBuf& in) {
+        return OIIO::ImageBufAlgo::color_map(dst, in, 0, "blue-red", roi,
+                                             kPictureThreads);
+    });
+}
+
+bool grey_map(OIIO::ImageBuf& dst, const OIIO::ImageBuf& src, float range, bool inverted,
+              OIIO::ROI roi) {
+    const float black_to_white[] = {0, 0, 0, 1, 1, 1};
+    const float white_to_black[] = {1, 1, 1, 0, 0, 0};
+    return draw_scaled(src, range, [&](const OIIO::ImageBuf& in) {
+        return OIIO::ImageBufAlgo::color_map(dst, in, 0, 2, 3,
+                                             inverted ? white_to_black : black_to_white,
+                                             roi, kPictureThreads);
+    });
+}
+
 OIIO::ImageBuf temperature_map(const OIIO::ImageBuf& src, float range) {
-    return OIIO::ImageBufAlgo::color_map(OIIO::ImageBufAlgo::clamp(scaled(src, range),
-                                                                   0.f, 1.f, false, {},
-                                                                   kPictureThreads),
-                                         0, "blue-red", {}, kPictureThreads);
+    OIIO::ImageBuf dst;
+    if (!temperature_map(dst, src, range, {}) && !dst.has_error())
+        dst.errorfmt("temperature_map() error");
+    return dst;
 }
 
 OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range, bool inverted) {
-    const float black_to_white[] = {0, 0, 0, 1, 1, 1};
-    const float white_to_black[] = {1, 1, 1, 0, 0, 0};
-    return OIIO::ImageBufAlgo::color_map(
-        OIIO::ImageBufAlgo::clamp(scaled(src, range), 0.f, 1.f, false, {},
-                                  kPictureThreads),
-        0, 2, 3, inverted ? white_to_black : black_to_white, {}, kPictureThreads);
+    OIIO::ImageBuf dst;
+    if (!grey_map(dst, src, range, inverted, {}) && !dst.has_error())
+        dst.errorfmt("grey_map() error");
+    return dst;
 }
 
 Status write_png(const std::string& path, const OIIO::ImageBuf& image,
@@ -160,27 +188,40 @@ std::string number(double v) {
 
 } // namespace
 
-OIIO::ImageBuf with_legend(const OIIO::ImageBuf& map, const Legend& legend) {
+OIIO::ImageBuf with_legend(int map_width, int map_height, const DrawMap& draw,
+                           const Legend& legend) {
     namespace iba = OIIO::ImageBufAlgo;
     const std::string& font = legend_font_file();
     const std::string lo = number(legend.lo), mid = number(legend.mid),
                       hi = number(legend.hi);
+    const OIIO::ROI map_roi(0, map_width, 0, map_height, 0, 1, 0, 3);
     // Measure the text (no font: the map alone)
     const OIIO::ROI name_size = iba::text_size(legend.name, kFontSize, font);
-    if (!name_size.defined())
+    if (!name_size.defined()) {
+        OIIO::ImageBuf map(
+            OIIO::ImageSpec(map_width, map_height, 3, OIIO::TypeDesc::FLOAT),
+            OIIO::InitializePixels::No);
+        draw(map, map_roi);
         return map;
+    }
     int numbers_width = 2 * kMargin * 2;
     for (const std::string* t : {&lo, &mid, &hi})
         numbers_width += iba::text_size(*t, kFontSize, font).width();
-    const int map_width = map.spec().width, map_height = map.spec().height;
     const int width =
         std::max(map_width, std::max(name_size.width(), numbers_width) + 2 * kMargin);
 
-    // Lay out the canvas: the map above, the legend below
+    // Lay out the canvas: the map drawn into its top, the legend below
     OIIO::ImageSpec spec(width, map_height + kLegendHeight, 3, OIIO::TypeDesc::FLOAT);
-    OIIO::ImageBuf canvas(spec);
-    iba::fill(canvas, kBackground, {}, kPictureThreads);
-    iba::paste(canvas, 0, 0, 0, 0, map, {}, kPictureThreads);
+    OIIO::ImageBuf canvas(spec, OIIO::InitializePixels::No);
+    if (!draw(canvas, map_roi))
+        return canvas;
+    iba::fill(canvas, kBackground,
+              OIIO::ROI(0, width, map_height, map_height + kLegendHeight, 0, 1, 0, 3),
+              kPictureThreads);
+    if (width > map_width) // beside a map narrower than its legend
+        iba::fill(canvas, kBackground,
+                  OIIO::ROI(map_width, width, 0, map_height, 0, 1, 0, 3),
+                  kPictureThreads);
 
     // Draw the colour bar and the text
     OIIO::ImageBuf ramp(
@@ -203,7 +244,13 @@ OIIO::ImageBuf with_legend(const OIIO::ImageBuf& map, const Legend& legend) {
     ok = ok && iba::render_text(canvas, width - kMargin, y, hi, kFontSize, font, white,
                                 iba::TextAlignX::Right, iba::TextAlignY::Baseline, 0, {},
                                 kPictureThreads);
-    return ok ? canvas : map;
+    if (ok)
+        return canvas;
+    // The map alone, as when the font cannot be found
+    OIIO::ImageBuf map(OIIO::ImageSpec(map_width, map_height, 3, OIIO::TypeDesc::FLOAT),
+                       OIIO::InitializePixels::No);
+    draw(map, map_roi);
+    return map;
 }
 
 namespace {
@@ -256,9 +303,9 @@ Status gather_planes(const MapsSummary& summary,
                      const std::vector<Picture>& pictures, OIIO::ImageBuf& image,
                      std::vector<OIIO::ImageBuf>& planes) {
     const OIIO::ImageSpec rgb_spec = plane_spec(summary, 3);
-    image.reset(rgb_spec);
+    image.reset(rgb_spec, OIIO::InitializePixels::No);
     for (size_t i = 0; i < pictures.size(); ++i)
-        planes.emplace_back(plane_spec(summary, 1));
+        planes.emplace_back(picture_spec(summary), OIIO::InitializePixels::No);
     const int width = rgb_spec.width;
     std::vector<float> buffer;
     for (int y = rgb_spec.y; y < rgb_spec.y + rgb_spec.height; y += 64) {
@@ -272,9 +319,10 @@ Status gather_planes(const MapsSummary& summary,
         bool ok = image.set_pixels(roi, OIIO::TypeDesc::FLOAT, buffer.data(), x_stride);
         for (size_t i = 0; i < planes.size(); ++i)
             ok = ok &&
-                 planes[i].set_pixels(OIIO::ROI(roi.xbegin, roi.xend, y, y1, 0, 1, 0, 1),
-                                      OIIO::TypeDesc::FLOAT,
-                                      &buffer[size_t(pictures[i].channel)], x_stride);
+                 planes[i].set_pixels(
+                     OIIO::ROI(0, width, y - rgb_spec.y, y1 - rgb_spec.y, 0, 1, 0, 1),
+                     OIIO::TypeDesc::FLOAT, &buffer[size_t(pictures[i].channel)],
+                     x_stride);
         if (!ok)
             return Error{summary.path + ": cannot gather the maps' pictures"};
     }
@@ -288,17 +336,22 @@ OIIO::ImageBuf sample_count_picture(const MapsSummary& summary,
     const auto [min, max] = std::minmax_element(target.begin(), target.end());
     const double lo = std::max(1u, *min), hi = std::max(double(*max), lo);
     const double scale = hi > lo ? 1 / std::log(hi / lo) : 0;
-    OIIO::ImageBuf spp(plane_spec(summary, 1));
+    OIIO::ImageBuf spp(picture_spec(summary), OIIO::InitializePixels::No);
     const OIIO::ImageSpec& spec = spp.spec();
     for (int y = 0; y < spec.height; ++y)
         for (int x = 0; x < spec.width; ++x) {
             const double n = std::max(double(target[size_t(y) * spec.width + x]), lo);
             const float v = float(std::log(n / lo) * scale);
-            spp.setpixel(spec.x + x, spec.y + y, &v, 1);
+            spp.setpixel(x, y, &v, 1);
         }
     const Legend legend{"spp (log scale)", lo, std::sqrt(lo * hi), hi,
                         [](const OIIO::ImageBuf& ramp) { return temperature_map(ramp); }};
-    return with_legend(temperature_map(spp), legend);
+    return with_legend(
+        spec.width, spec.height,
+        [&spp](OIIO::ImageBuf& dst, OIIO::ROI roi) {
+            return temperature_map(dst, spp, 1, roi);
+        },
+        legend);
 }
 
 } // namespace
@@ -332,21 +385,31 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
     for (size_t i = 0; i < pictures.size(); ++i) {
         const Picture& p = pictures[i];
         const std::string name(map_channel_name(p.channel));
-        jobs.push_back({name, [&p, &plane = planes[i], name] {
-                            const float range =
-                                p.range > 0 ? p.range : quantile_of_nonzero(plane, 0.99);
-                            auto colour = [&p](const OIIO::ImageBuf& in, float r) {
-                                return p.style == Style::Temperature
-                                           ? temperature_map(in, r)
-                                           : grey_map(in, r,
-                                                      p.style == Style::GreyInverted);
-                            };
-                            const Legend legend{name, 0, range / 2., range,
-                                                [&](const OIIO::ImageBuf& ramp) {
-                                                    return colour(ramp, 1);
-                                                }};
-                            return with_legend(colour(plane, range), legend);
-                        }});
+        jobs.push_back(
+            {name, [&p, &plane = planes[i], name] {
+                 const float range =
+                     p.range > 0 ? p.range : quantile_of_nonzero(plane, 0.99);
+                 auto colour = [&p](OIIO::ImageBuf& dst, const OIIO::ImageBuf& in,
+                                    float r, OIIO::ROI roi) {
+                     return p.style == Style::Temperature
+                                ? temperature_map(dst, in, r, roi)
+                                : grey_map(dst, in, r, p.style == Style::GreyInverted,
+                                           roi);
+                 };
+                 const Legend legend{name, 0, range / 2., range,
+                                     [&](const OIIO::ImageBuf& ramp) {
+                                         OIIO::ImageBuf bar;
+                                         colour(bar, ramp, 1, {});
+                                         return bar;
+                                     }};
+                 const OIIO::ImageSpec& spec = plane.spec();
+                 return with_legend(
+                     spec.width, spec.height,
+                     [&](OIIO::ImageBuf& dst, OIIO::ROI roi) {
+                         return colour(dst, plane, range, roi);
+                     },
+                     legend);
+             }});
     }
     if (!target.empty())
         jobs.push_back({"spp", [&] { return sample_count_picture(summary, target); }});

@@ -20,6 +20,12 @@ OIIO::ImageBuf temperature_map(const OIIO::ImageBuf& src, float range = 1);
 // geometric quality with the highest entropy darkest).
 OIIO::ImageBuf grey_map(const OIIO::ImageBuf& src, float range = 1,
                         bool inverted = false);
+// The same, drawn into `dst` over `roi` as ImageBufAlgo's functions draw (channels 0
+// to 2; the whole of `src` into a new image when `dst` is empty and `roi` undefined).
+bool temperature_map(OIIO::ImageBuf& dst, const OIIO::ImageBuf& src, float range,
+                     OIIO::ROI roi);
+bool grey_map(OIIO::ImageBuf& dst, const OIIO::ImageBuf& src, float range, bool inverted,
+              OIIO::ROI roi);
 
 // A heat map's legend: its name, and a colour bar from `lo` through `mid` to `hi`,
 // drawn by `colour` from a ramp of values 0 to 1.
@@ -30,10 +36,14 @@ struct Legend {
 };
 // The legend's height below the map, in pixels.
 inline constexpr int kLegendHeight = 48;
-// `map` with `legend` below it, in the font named by $PIXENT_LEGEND_FONT (by default
-// DejaVuSans), on a canvas widened to the legend's text when the map is narrower; `map`
-// alone when the font cannot be found (docs/file-formats.md, "PNG pictures").
-OIIO::ImageBuf with_legend(const OIIO::ImageBuf& map, const Legend& legend);
+// Draws a map into the rectangle `roi` of `dst` (its channels 0 to 2).
+using DrawMap = std::function<bool(OIIO::ImageBuf& dst, OIIO::ROI roi)>;
+// A map of `map_width` by `map_height` drawn by `draw`, with `legend` below it, in the
+// font named by $PIXENT_LEGEND_FONT (by default DejaVuSans), on a canvas widened to the
+// legend's text when the map is narrower; the map alone when the font cannot be found
+// (docs/file-formats.md, "PNG pictures"). The map is drawn into the canvas itself.
+OIIO::ImageBuf with_legend(int map_width, int map_height, const DrawMap& draw,
+                           const Legend& legend);
 
 // Writes an RGB float image (linear) as an sRGB PNG, atomically.
 Status write_png(const std::string& path, const OIIO::ImageBuf& image,

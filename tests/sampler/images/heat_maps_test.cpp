@@ -41,15 +41,18 @@ Status ramp_rows(int y0, int y1, std::span<float> out, int width) {
 }
 
 // Draws the pictures of a 32x32 ramp into `dir`, with rays 8, 66 and 542 in the
-// first three pixels of every row and 8 elsewhere.
-void draw(const fs::path& dir) {
+// first three pixels of every row and 8 elsewhere; the data window at `origin`.
+void draw(const fs::path& dir, Imath::V2i origin = {0, 0}) {
     std::vector<uint32_t> target(size_t(kWidth) * kHeight, 8);
     for (int y = 0; y < kHeight; ++y) {
         target[size_t(y) * kWidth + 1] = 66;
         target[size_t(y) * kWidth + 2] = 542;
     }
+    MapsSummary summary = summary_of(kWidth, kHeight);
+    summary.data_window =
+        Imath::Box2i(origin, origin + Imath::V2i(kWidth - 1, kHeight - 1));
     const Status s = write_png_maps(
-        dir.string(), "image", summary_of(kWidth, kHeight),
+        dir.string(), "image", summary,
         [](int y0, int y1, std::span<float> out) {
             return ramp_rows(y0, y1, out, kWidth);
         },
@@ -148,6 +151,34 @@ TEST_F(HeatMaps, CgDiffersFromQg) {
     const std::array<float, 3> red = blue_red(1);
     for (int k = 0; k < 3; ++k)
         EXPECT_NEAR(px[k], red[k], 1.f / 255);
+}
+
+// A region's maps (a data window away from the frame's origin) fill their pictures'
+// top left as a full frame's do: Q runs blue (0) to red (1) along x from the first
+// column, and spp.png is blue at 8 rays, red at 542.
+TEST_F(HeatMaps, ARegionsMapIsDrawnFromThePicturesCorner) {
+    const fs::path dir = test::scratch_dir();
+    draw(dir, {40, 30});
+    const OIIO::ImageBuf q = read(dir / "Q.png");
+    const OIIO::ImageBuf spp = read(dir / "spp.png");
+    ASSERT_EQ(q.spec().height, kHeight + kLegendHeight);
+    const struct {
+        const OIIO::ImageBuf& png;
+        int x, y;
+        float at;
+    } checks[] = {{q, 0, 0, 0.f},
+                  {q, kWidth - 1, 0, 1.f},
+                  {q, kWidth - 1, kHeight - 1, 1.f},
+                  {spp, 0, 0, 0.f},
+                  {spp, 2, kHeight - 1, 1.f}};
+    for (const auto& c : checks) {
+        SCOPED_TRACE(std::to_string(c.x) + "," + std::to_string(c.y));
+        const std::array<float, 3> want = blue_red(c.at);
+        float got[3];
+        c.png.getpixel(c.x, c.y, got, 3);
+        for (int k = 0; k < 3; ++k)
+            EXPECT_NEAR(got[k], want[k], 1.f / 255) << "channel " << k;
+    }
 }
 
 // A font that cannot be found: every picture is written, without its legend.
