@@ -206,13 +206,16 @@ Status write_maps_and_counts(const Run& run, const RecordData& d, const MapsRows
         });
 }
 
-// Writes the record of refinement `j`: the maps (made first when `data` has no rows),
-// the spp map when `maps_file`, and after pass 1 the maps as PNG.
+// Writes the record of refinement `j`: the maps (made first when `data` has no rows:
+// every map for the maps file, else those the PNG maps draw), the spp map when
+// `maps_file`, and after pass 1 the maps as PNG.
 Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
     if (!data.spool) {
         data.spool =
             std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
-        auto summary = measure(run, 0, data.measured, kAllMaps, data.spool.get());
+        const uint32_t groups =
+            maps_file ? uint32_t(kAllMaps) : png_map_groups(run.criterion);
+        auto summary = measure(run, 0, data.measured, groups, data.spool.get());
         if (!summary)
             return Error{summary.error()};
         data.summary = std::move(*summary);
