@@ -382,17 +382,27 @@ public:
     Status operator()(const RowBlock& block) {
         if (m_pass.stop && m_pass.stop->load())
             return Error{m_scene + ": interrupted"};
-        const RowBlock* out = &block;
-        if (m_kept) {
-            if (Status s = m_kept->read_rows(block.y_begin / m_kept->rows_per_chunk(),
-                                             m_kept_rows);
-                !s)
-                return s;
-            merge_rows(m_kept_rows, block, m_merged);
-            out = &m_merged;
+        if (!m_kept) {
+            m_flat.add(block);
+            return m_deep ? m_deep->write(block) : Status();
         }
-        m_flat.add(*out);
-        return m_deep ? m_deep->write(*out) : Status();
+        if (Status s =
+                m_kept->read_rows(block.y_begin / m_kept->rows_per_chunk(), m_kept_rows);
+            !s)
+            return s;
+        if (!m_deep) {
+            // The flat image alone: each pixel's kept rays, then its new ones, summed
+            // in the order of the merge without making it (the kept rows counted in
+            // the window, as the block's are)
+            m_kept_rows.y_begin = block.y_begin;
+            m_kept_rows.y_end = block.y_end;
+            m_flat.add(m_kept_rows);
+            m_flat.add(block);
+            return {};
+        }
+        merge_rows(m_kept_rows, block, m_merged);
+        m_flat.add(m_merged);
+        return m_deep->write(m_merged);
     }
 
 private:
