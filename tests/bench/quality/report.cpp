@@ -172,16 +172,27 @@ void write_equal_time(std::ostringstream& md, const std::vector<SceneStudy>& stu
           "the scene has loaded: `run_adaptive` for pixent-render, one `Tracer` pass "
           "writing its image (and its deep file) for pixent-trace. The uniform jobs are "
           "timed at the levels of the uniform curve around the default's RMSE, and "
-          "their time to that RMSE is read off their own time-RMSE curve (log-log).\n\n";
+          "their time to that RMSE is read off their own time-RMSE curve (log-log). "
+          "*The oracle, in memory*: the oracle's rays (Neyman allocation from the "
+          "reference, 2 passes) at equal time against the in-memory uniform curve, with "
+          "nothing written.\n\n";
     bool all_jobs = true, cornell = false;
-    for (const SceneStudy& s : studies) {
+    double cornell_oracle = NAN;
+    for (size_t i = 0; i < studies.size(); ++i) {
+        const SceneStudy& s = studies[i];
         all_jobs = all_jobs && s.workflow.job_gain >= 1.3;
-        if (s.name == "cornell-box")
+        if (s.name == "cornell-box") {
             cornell = s.workflow.job_gain >= 2.0;
+            if (const Summary* o = find_summary(summaries[i], oracle_criterion(), 2))
+                cornell_oracle = o->time_gain;
+        }
     }
     md << "- At equal time against `pixent-trace --spp N`, at least 1.3 on every scene: "
        << met(all_jobs) << "; at least 2.0 on the Cornell box: " << met(cornell)
-       << ".\n\n";
+       << " (the oracle, in memory: " << num(cornell_oracle, 3)
+       << "; where the default's rays cost no less than uniform ones, as bench-perf's "
+          "floor finds on the Cornell box, its efficiency at equal rays bounds its "
+          "efficiency at equal time).\n\n";
 }
 
 } // namespace
@@ -192,14 +203,16 @@ std::string equal_time_table(const std::vector<SceneStudy>& studies,
     std::ostringstream md;
     md << "| scene | equal rays | default s | in memory | vs `pixent-trace --spp N` | "
           "vs `pixent-trace --spp N --deep` | `--keep-deep none` s | vs `pixent-trace "
-          "--spp N` |\n|---|---|---|---|---|---|---|---|\n";
+          "--spp N` | the oracle, in memory |\n|---|---|---|---|---|---|---|---|---|\n";
     for (size_t i = 0; i < studies.size(); ++i) {
         const SceneStudy::Workflow& w = studies[i].workflow;
         const Summary* d = find_summary(summaries[i], choice.criterion, choice.passes);
+        const Summary* o = find_summary(summaries[i], oracle_criterion(), 2);
         md << "| " << studies[i].name << " | " << (d ? num(d->efficiency, 3) : "–")
            << " | " << num(w.total, 3) << " | " << num(w.time_gain, 3) << " | "
            << num(w.job_gain, 3) << " | " << num(w.job_gain_deep, 3) << " | "
-           << num(w.total_none, 3) << " | " << num(w.job_gain_none, 3) << " |\n";
+           << num(w.total_none, 3) << " | " << num(w.job_gain_none, 3) << " | "
+           << (o ? num(o->time_gain, 3) : "–") << " |\n";
     }
     return md.str();
 }
