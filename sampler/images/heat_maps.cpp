@@ -14,6 +14,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <map>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -153,14 +155,19 @@ std::string legend_font() {
     return font && *font ? font : "DejaVuSans";
 }
 
-// The legend's font as a file, looked for once in OIIO's font folders; its name when
-// none holds it (OIIO then looks itself). OIIO 2.4 searches the folders, every file of
-// them, on each call that draws or measures text given by name (docs/performance.md).
-const std::string& legend_font_file() {
-    static const std::string file = [] {
-        const std::string name = legend_font();
-        if (OIIO::Filesystem::exists(name))
-            return name;
+// The legend's font as a file, looked for once per name in OIIO's font folders; its
+// name when none holds it (OIIO then looks itself). OIIO 2.4 searches the folders, every
+// file of them, on each call that draws or measures text given by name
+// (docs/performance.md). Per name, since $PIXENT_LEGEND_FONT may change in a process.
+std::string legend_font_file() {
+    static std::mutex mutex;
+    static std::map<std::string, std::string> files;
+    const std::string name = legend_font();
+    std::lock_guard<std::mutex> lock(mutex);
+    if (auto it = files.find(name); it != files.end())
+        return it->second;
+    std::string file = name;
+    if (!OIIO::Filesystem::exists(name)) {
         std::vector<std::string> dirs;
         if (const char* env = std::getenv("OPENIMAGEIO_FONTS"))
             OIIO::Filesystem::searchpath_split(env, dirs, true);
@@ -172,12 +179,13 @@ const std::string& legend_font_file() {
         for (const char* ext : {".ttf", ".ttc", ".otf", ".pfa", ".pfb"}) {
             const std::string found =
                 OIIO::Filesystem::searchpath_find(name + ext, dirs, true, true);
-            if (!found.empty())
-                return found;
+            if (!found.empty()) {
+                file = found;
+                break;
+            }
         }
-        return name;
-    }();
-    return file;
+    }
+    return files.emplace(name, file).first->second;
 }
 
 std::string number(double v) {
@@ -191,7 +199,7 @@ std::string number(double v) {
 OIIO::ImageBuf with_legend(int map_width, int map_height, const DrawMap& draw,
                            const Legend& legend) {
     namespace iba = OIIO::ImageBufAlgo;
-    const std::string& font = legend_font_file();
+    const std::string font = legend_font_file();
     const std::string lo = number(legend.lo), mid = number(legend.mid),
                       hi = number(legend.hi);
     const OIIO::ROI map_roi(0, map_width, 0, map_height, 0, 1, 0, 3);
