@@ -203,15 +203,17 @@ OIIO::ImageBuf with_legend(int map_width, int map_height, const DrawMap& draw,
     const std::string lo = number(legend.lo), mid = number(legend.mid),
                       hi = number(legend.hi);
     const OIIO::ROI map_roi(0, map_width, 0, map_height, 0, 1, 0, 3);
-    // Measure the text (no font: the map alone)
-    const OIIO::ROI name_size = iba::text_size(legend.name, kFontSize, font);
-    if (!name_size.defined()) {
+    auto map_alone = [&] {
         OIIO::ImageBuf map(
             OIIO::ImageSpec(map_width, map_height, 3, OIIO::TypeDesc::FLOAT),
             OIIO::InitializePixels::No);
         draw(map, map_roi);
         return map;
-    }
+    };
+    // Measure the text (no font: the map alone)
+    const OIIO::ROI name_size = iba::text_size(legend.name, kFontSize, font);
+    if (!name_size.defined())
+        return map_alone();
     int numbers_width = 2 * kMargin * 2;
     for (const std::string* t : {&lo, &mid, &hi})
         numbers_width += iba::text_size(*t, kFontSize, font).width();
@@ -252,13 +254,7 @@ OIIO::ImageBuf with_legend(int map_width, int map_height, const DrawMap& draw,
     ok = ok && iba::render_text(canvas, width - kMargin, y, hi, kFontSize, font, white,
                                 iba::TextAlignX::Right, iba::TextAlignY::Baseline, 0, {},
                                 kPictureThreads);
-    if (ok)
-        return canvas;
-    // The map alone, as when the font cannot be found
-    OIIO::ImageBuf map(OIIO::ImageSpec(map_width, map_height, 3, OIIO::TypeDesc::FLOAT),
-                       OIIO::InitializePixels::No);
-    draw(map, map_roi);
-    return map;
+    return ok ? canvas : map_alone(); // as when the font cannot be found
 }
 
 namespace {
@@ -271,22 +267,25 @@ struct Picture {
                  // values
 };
 
-// The maps drawn, and how: the paper's figures, the geometric ones only where the maps
-// were made, and each map of the criterion unless it is drawn already or is the image's
-// colour or its ray count.
+// The paper's figures, and how each is drawn.
+constexpr Picture kPaperPictures[] = {
+    {MapChannel::Q, Style::Temperature, 1},
+    {MapChannel::C, Style::Temperature, 0},
+    {MapChannel::CB, Style::Temperature, 0},
+    {MapChannel::p, Style::Temperature, 0},
+    {MapChannel::blend, Style::Temperature, 0},
+    {MapChannel::var, Style::Temperature, 0},
+    {MapChannel::Qg, Style::GreyInverted, 1},
+    {MapChannel::Cg, Style::Temperature, 1},
+    {MapChannel::CgB, Style::Grey, 1},
+    {MapChannel::CgL, Style::Grey, float(kLogContrastCap)},
+    {MapChannel::pd, Style::Grey, 1}};
+
+// The maps drawn: the paper's figures, the geometric ones only where the maps were made,
+// and each map of the criterion unless it is drawn already or is the image's colour or
+// its ray count.
 std::vector<Picture> pictures_of(const MapsSummary& summary) {
-    std::vector<Picture> pictures = {
-        {MapChannel::Q, Style::Temperature, 1},
-        {MapChannel::C, Style::Temperature, 0},
-        {MapChannel::CB, Style::Temperature, 0},
-        {MapChannel::p, Style::Temperature, 0},
-        {MapChannel::blend, Style::Temperature, 0},
-        {MapChannel::var, Style::Temperature, 0},
-        {MapChannel::Qg, Style::GreyInverted, 1},
-        {MapChannel::Cg, Style::Temperature, 1},
-        {MapChannel::CgB, Style::Grey, 1},
-        {MapChannel::CgL, Style::Grey, float(kLogContrastCap)},
-        {MapChannel::pd, Style::Grey, 1}};
+    std::vector<Picture> pictures(std::begin(kPaperPictures), std::end(kPaperPictures));
     if (!summary.geometric)
         std::erase_if(pictures, [](const Picture& p) {
             return p.channel == MapChannel::Qg || p.channel == MapChannel::Cg ||
@@ -304,6 +303,17 @@ std::vector<Picture> pictures_of(const MapsSummary& summary) {
     }
     return pictures;
 }
+
+} // namespace
+
+uint32_t png_map_groups(const Criterion& criterion) {
+    uint32_t groups = map_groups(criterion);
+    for (const Picture& p : kPaperPictures)
+        groups |= map_groups(int(p.channel));
+    return groups;
+}
+
+namespace {
 
 // The image's colour and each picture's plane, in one pass over the maps' rows.
 Status gather_planes(const MapsSummary& summary,

@@ -50,9 +50,7 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image,
                  bool linear_to_srgb);
 
 // The groups of maps (MapGroup) that write_png_maps draws from, with `criterion`'s.
-inline uint32_t png_map_groups(const Criterion& criterion) {
-    return kColourMaps | kGeometryMaps | kDepthMaps | kSigmaMaps | map_groups(criterion);
-}
+uint32_t png_map_groups(const Criterion& criterion);
 
 // Writes into `dir`: IMAGE.png (the flattened image; skipped when `image` is ""), the
 // temperature maps (Q and Cg on [0, 1]; the contrasts up to the 99th percentile of their

@@ -131,6 +131,14 @@ TEST(Region, SecondPassFromARegionMapResumesTheRegionsRays) {
     ASSERT_EQ(r.status, 0) << r.out;
     expect_flat_equal(full + "2.exr", part + "2.exr");
     expect_deep_equal(full + "2.deep.exr", part + "2.deep.exr");
+
+    // Without a deep file the kept and new rays go to the image unmerged, at the same
+    // rows of the region
+    const auto flat =
+        run_shell(trace("--region 11,5,30,22 --spp-map " + part + ".spp.exr --resume " +
+                        part + ".deep.exr -o " + part + "3.exr"));
+    ASSERT_EQ(flat.status, 0) << flat.out;
+    expect_flat_equal(full + "2.exr", part + "3.exr");
 }
 
 TEST(Region, MapsAndResumedFilesOfAnotherWindowAreRefused) {
