@@ -129,15 +129,19 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image,
             ? OIIO::ImageBufAlgo::colorconvert(image, "linear", "sRGB", true, "", "",
                                                nullptr, {}, kPictureThreads)
             : image;
-    if (out.has_error())
-        return Error{path + ": " + out.geterror()};
+    // The bytes made here: ImageBuf::write would make them a scanline at a time on OIIO's
+    // pool, whatever the buffer's threads(), 14 000 hand-offs for one set of 128x128 maps
+    OIIO::ImageBuf bytes;
+    if (!out.has_error())
+        OIIO::ImageBufAlgo::copy(bytes, out, OIIO::TypeDesc::UINT8, {}, kPictureThreads);
+    if (out.has_error() || bytes.has_error())
+        return Error{path + ": " + (out.has_error() ? out : bytes).geterror()};
     // zlib's fastest level: the pictures are a few times larger than at its default, 6,
     // and are written in a third of the time (docs/performance.md)
-    out.specmod().attribute("png:compressionLevel", 1);
-    out.threads(kPictureThreads);
+    bytes.specmod().attribute("png:compressionLevel", 1);
     return write_atomically(path, [&](const std::string& tmp) -> Status {
-        if (!out.write(tmp, OIIO::TypeDesc::UINT8, "png"))
-            return Error{out.geterror()};
+        if (!bytes.write(tmp, OIIO::TypeDesc::UINT8, "png"))
+            return Error{bytes.geterror()};
         return {};
     });
 }
