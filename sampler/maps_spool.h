@@ -6,6 +6,7 @@
 
 #include "sampler/core/expected.h"
 #include "sampler/core/huge_pages.h"
+#include "sampler/format/maps_file.h"
 
 #include <cstdio>
 #include <span>
@@ -21,13 +22,17 @@ public:
     MapsSpool(const MapsSpool&) = delete;
     MapsSpool& operator=(const MapsSpool&) = delete;
 
-    // 256 MiB: a 1080p image's maps (253 MiB) stay in memory, a 2160p image's go to disk.
-    static constexpr size_t kDefaultBudget = size_t(256) << 20;
+    // The maps of a 1920x1080 frame (285 MiB): those of a frame up to that stay in
+    // memory, a 2160p frame's go to disk past it. Stated by the channels, which grow.
+    static constexpr size_t kDefaultBudget =
+        size_t(1920) * 1080 * kMapChannelCount * sizeof(float);
 
     // Appends rows; they must come in order.
     Status append(std::span<const float> rows);
     // Reads rows [row0, row0 + out.size() / row_floats), counted from the first row.
     Status read(size_t row0, std::span<float> out);
+    // Whether the rows went to the temporary file.
+    bool spilled() const { return m_file != nullptr; }
 
 private:
     Status spill();

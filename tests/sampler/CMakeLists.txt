@@ -1,5 +1,5 @@
 # The sampler's tests, in folders mirroring sampler/ (core, format).
-foreach(_test measures allocation criterion core/output_file)
+foreach(_test measures allocation criterion maps_spool core/output_file)
     get_filename_component(_name ${_test} NAME)
     add_executable(${_name}_test ${_test}_test.cpp)
     target_link_libraries(${_name}_test PRIVATE pixent_test_support pixent_sampler
