@@ -134,7 +134,7 @@ void set_image_plane_entropies(
     std::span<const uint32_t> counts);
 
 // The maps of a deep file held in memory (the plugin, tests). A 1080p image's maps are
-// 265 MiB, filled once: huge pages.
+// 285 MiB (36 channels), filled once: huge pages.
 struct Maps {
     MapsSummary summary;
     HugePageVector<float> pixels; // pixel-interleaved, kMapChannelCount floats a pixel
