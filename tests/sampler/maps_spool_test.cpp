@@ -33,7 +33,7 @@ void round_trip(MapsSpool& spool, size_t total, size_t block, size_t row_floats)
 TEST(MapsSpool, RowsWithinTheBudgetStayInMemoryAndReadBackAcrossBlocks) {
     const size_t row_floats = 6;
     MapsSpool spool(row_floats, 10 * row_floats * sizeof(float)); // 10 rows
-    round_trip(spool, 10, 3, row_floats);                          // blocks 3, 3, 3, 1
+    round_trip(spool, 10, 3, row_floats);                         // blocks 3, 3, 3, 1
     EXPECT_FALSE(spool.spilled());
 }
 
