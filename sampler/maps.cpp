@@ -733,7 +733,8 @@ void MapsPipeline::read_and_compute(ChunkWork& work, ReaderPool& readers) {
     // A chunk held in memory is measured in place
     DeepReader* r = readers.take();
     work.source = r->held_chunk(work.index);
-    const Status s = work.source ? Status() : r->read_chunk(work.index, work.chunk);
+    const bool held = work.source != nullptr;
+    const Status s = held ? Status() : r->read_chunk(work.index, work.chunk);
     if (!work.source)
         work.source = &work.chunk;
     readers.give(r);
@@ -741,6 +742,8 @@ void MapsPipeline::read_and_compute(ChunkWork& work, ReaderPool& readers) {
         m_failure.set(work.index, s);
     else
         compute_chunk(work, m_plan, m_options, m_summary.geometric, m_entropies);
+    if (held)
+        m_reader.release_held(work.index);
 }
 
 void MapsPipeline::deliver(std::shared_ptr<ChunkWork> work) {

@@ -69,6 +69,8 @@ Status DeepRayReader::read_rows(int index, RowBlock& rows) {
             ray.cos = cs[s];
             ray.index = uint32_t(s - chunk.offsets[p]);
         }
+    if (held != &m_chunk)
+        m_reader->release_held(index);
     return {};
 }
 

@@ -33,7 +33,7 @@ public:
     Expected<std::vector<uint32_t>> read_counts();
     // The rays of chunk `index` (rows index * rows_per_chunk() ...): each pixel's front
     // to back as the file holds them, the colour R/A, and each ray's index its place in
-    // that order.
+    // that order. A chunk held in memory is then released (DeepImage::release).
     Status read_rows(int index, RowBlock& rows);
 
 private:

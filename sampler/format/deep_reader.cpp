@@ -423,17 +423,51 @@ DeepReader::open(std::shared_ptr<const DeepImage> image, const std::string& path
     return reader;
 }
 
+void DeepImage::share_out(int readers) const {
+    m_readers = std::make_unique<std::atomic<int>[]>(chunks.size());
+    for (size_t k = 0; k < chunks.size(); ++k)
+        m_readers[k].store(readers, std::memory_order_relaxed);
+}
+
+void DeepImage::release(int index) const {
+    if (!m_readers || index < 0 || size_t(index) >= chunks.size())
+        return;
+    // The last reader frees the rays; the others' reads of them happen before
+    if (m_readers[size_t(index)].fetch_sub(1, std::memory_order_acq_rel) != 1)
+        return;
+    // Held as a non-const image (DeepWriter::keep_in); only its chunks' storage goes
+    DeepChunk& chunk = const_cast<DeepChunk&>(chunks[size_t(index)]);
+    // (`= {}` would keep the storage: it assigns an empty initializer list)
+    std::vector<uint64_t>().swap(chunk.offsets);
+    for (std::vector<float>& channel : chunk.channels)
+        std::vector<float>().swap(channel);
+}
+
+bool DeepImage::released(int index) const {
+    return m_readers && index >= 0 && size_t(index) < chunks.size() &&
+           m_readers[size_t(index)].load(std::memory_order_acquire) <= 0;
+}
+
 const DeepChunk* DeepReader::held_chunk(int index) const {
     const auto& image = m_impl->image;
-    if (!image || index < 0 || size_t(index) >= image->chunks.size())
+    if (!image || index < 0 || size_t(index) >= image->chunks.size() ||
+        image->released(index))
         return nullptr;
     return &image->chunks[size_t(index)];
+}
+
+void DeepReader::release_held(int index) const {
+    if (m_impl->image)
+        m_impl->image->release(index);
 }
 
 Status DeepReader::read_image(int index, DeepChunk& chunk, bool samples) {
     const DeepImage& image = *m_impl->image;
     if (index < 0 || size_t(index) >= image.chunks.size())
         return file_error(m_path, "chunk " + std::to_string(index) + " out of range");
+    if (image.released(index))
+        return file_error(m_path, "chunk " + std::to_string(index) +
+                                      " read again after its rays were freed");
     const DeepChunk& held = image.chunks[size_t(index)];
     chunk.y_begin = held.y_begin;
     chunk.y_end = held.y_end;

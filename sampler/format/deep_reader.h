@@ -9,6 +9,7 @@
 #include <OpenEXR/ImfIO.h>
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -42,6 +43,18 @@ struct DeepImage {
     int rows_per_chunk = 0;
     std::vector<DeepChunk> chunks;
     uint64_t samples = 0; // of every chunk
+
+    // From now on each chunk is read `readers` more times, and its rays are freed by
+    // the last of them (release), so that the next pass's rays can take their memory.
+    // Call before those readers start. Until then, release does nothing.
+    void share_out(int readers) const;
+    // One reader is done with chunk `index`.
+    void release(int index) const;
+    // Whether chunk `index`'s rays are freed: reading it again is an error.
+    bool released(int index) const;
+
+private:
+    mutable std::unique_ptr<std::atomic<int>[]> m_readers; // per chunk, once shared out
 };
 
 // The bytes a DeepImage of `samples` rays over `pixels` pixels holds.
@@ -133,8 +146,11 @@ public:
     // Not thread-safe: call from one thread at a time.
     Status read_chunk(int index, DeepChunk& chunk);
     // Chunk `index` itself, every channel, when the reader reads a DeepImage; null when
-    // it reads a file or there is no such chunk (read_chunk then says why).
+    // it reads a file, there is no such chunk or its rays are freed (read_chunk then
+    // says why).
     const DeepChunk* held_chunk(int index) const;
+    // This reader is done with chunk `index` (DeepImage::release); nothing from a file.
+    void release_held(int index) const;
     // Reads only the sample counts of chunk `index` (chunk.offsets); no channel data.
     Status read_chunk_counts(int index, DeepChunk& chunk);
 

@@ -254,6 +254,11 @@ Expected<Refinement> refine(Run& run, int j, const PassPlan& previous, uint64_t 
         return Error{summary.error()};
     ErrorAllocation next = next_counts(run, *summary, extra);
 
+    // Once the record (if any) and the next pass have read a chunk of the rays, it is
+    // freed, and the next pass's rays take its memory
+    if (in_memory)
+        previous.pass.keep_rays->share_out(record ? 2 : 1);
+
     // Write the record
     if (record) {
         if (in_memory)

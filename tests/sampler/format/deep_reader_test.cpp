@@ -571,4 +571,53 @@ TEST(DeepImage, KeptRaysReadAsTheFileWrittenBesideThem) {
     }
 }
 
+// A chunk shared out to two readers, the maps and the next pass's rays, keeps its rays
+// until both have read it, and then frees them; reading it once more is an error, not
+// a chunk of no rays. Before share_out, releasing frees nothing.
+TEST(DeepImage, ASharedOutChunkIsFreedByItsLastReaderAndNotReadAgain) {
+    const Imath::Box2i window(Imath::V2i(0, 0), Imath::V2i(4, 4)); // 5 x 5
+    auto kept = std::make_shared<DeepImage>();
+    auto memory = DeepWriter::create_in_memory(5, 5, window, DeepFileInfo(), kept);
+    for (int y0 : {0, 2, 4})
+        ASSERT_TRUE(memory->write(ray_rows(y0, std::min(y0 + 2, 5))));
+    ASSERT_TRUE(memory->finish());
+    const std::vector<float> red0 = kept->chunks[0].channel(DeepChannel::R);
+    ASSERT_FALSE(red0.empty());
+
+    kept->release(0); // not shared out: nothing happens
+    EXPECT_FALSE(kept->released(0));
+    EXPECT_EQ(kept->chunks[0].channel(DeepChannel::R), red0);
+
+    kept->share_out(2);
+    auto maps_reader = DeepReader::open(kept, "kept");
+    ASSERT_TRUE(maps_reader) << maps_reader.error();
+    auto maps = compute_maps(**maps_reader, MapsOptions(), Criterion(),
+                             [](int, int, std::span<const float>) { return Status(); });
+    ASSERT_TRUE(maps) << maps.error();
+    // One of the two readers done: every chunk still holds its rays
+    for (int k = 0; k < 3; ++k)
+        EXPECT_FALSE(kept->released(k)) << k;
+    EXPECT_EQ(kept->chunks[0].channel(DeepChannel::R), red0);
+
+    auto rays = DeepRayReader::open(kept, "kept");
+    ASSERT_TRUE(rays) << rays.error();
+    RowBlock rows;
+    ASSERT_TRUE(rays->read_rows(0, rows));
+    ASSERT_EQ(rows.samples.size(), red0.size());
+    EXPECT_EQ(rows.offsets.back(), red0.size());
+    // The second reader done with chunk 0: its storage is gone, the others' is not
+    EXPECT_TRUE(kept->released(0));
+    EXPECT_EQ(kept->chunks[0].channel(DeepChannel::R).capacity(), 0u);
+    EXPECT_EQ(kept->chunks[0].offsets.capacity(), 0u);
+    EXPECT_FALSE(kept->released(1));
+    EXPECT_FALSE(kept->chunks[1].channel(DeepChannel::R).empty());
+
+    EXPECT_EQ((*maps_reader)->held_chunk(0), nullptr);
+    const Status again = rays->read_rows(0, rows);
+    ASSERT_FALSE(again);
+    EXPECT_NE(again.error().find("kept: chunk 0 read again after its rays were freed"),
+              std::string::npos)
+        << again.error();
+}
+
 } // namespace pixent
