@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <thread>
 
 namespace pixent {
 namespace {
@@ -618,6 +619,79 @@ TEST(DeepImage, ASharedOutChunkIsFreedByItsLastReaderAndNotReadAgain) {
     EXPECT_NE(again.error().find("kept: chunk 0 read again after its rays were freed"),
               std::string::npos)
         << again.error();
+}
+
+// The two readers of a shared-out image at once, as pixent-render runs them (the
+// record's maps on its thread, the next pass's rows beside it): each reads what an image
+// never shared out gives, and every chunk is freed at the end. Under TSan in .ci/run.
+TEST(DeepImage, ItsTwoReadersAtOnceReadWhatAnUnsharedImageGives) {
+    const int height = 200; // 100 chunks of 2 rows
+    const Imath::Box2i window(Imath::V2i(0, 0), Imath::V2i(4, height - 1));
+    const auto make = [&] {
+        auto image = std::make_shared<DeepImage>();
+        auto memory =
+            DeepWriter::create_in_memory(5, height, window, DeepFileInfo(), image);
+        for (int y0 = 0; y0 < height; y0 += 2)
+            EXPECT_TRUE(memory->write(ray_rows(y0, y0 + 2)));
+        EXPECT_TRUE(memory->finish());
+        return image;
+    };
+    const auto maps_of = [](std::shared_ptr<DeepImage> image,
+                            std::vector<float>& out) -> Status {
+        auto reader = DeepReader::open(std::move(image), "maps");
+        if (!reader)
+            return Error{reader.error()};
+        auto summary = compute_maps(**reader, MapsOptions(), Criterion(),
+                                    [&](int, int, std::span<const float> rows) {
+                                        out.insert(out.end(), rows.begin(), rows.end());
+                                        return Status();
+                                    });
+        return summary ? Status() : Status(Error{summary.error()});
+    };
+    const auto rays_of = [](std::shared_ptr<DeepImage> image,
+                            std::vector<RowBlock>& out) -> Status {
+        auto reader = DeepRayReader::open(std::move(image), "rays");
+        if (!reader)
+            return Error{reader.error()};
+        out.resize(size_t(reader->chunk_count()));
+        for (int k = 0; k < reader->chunk_count(); ++k)
+            if (Status s = reader->read_rows(k, out[size_t(k)]); !s)
+                return s;
+        return {};
+    };
+
+    auto shared = make(), plain = make();
+    shared->share_out(2);
+    std::vector<float> maps_shared, maps_plain;
+    std::vector<RowBlock> rays_shared, rays_plain;
+    Status maps_status;
+    std::thread record([&] { maps_status = maps_of(shared, maps_shared); });
+    const Status rays_status = rays_of(shared, rays_shared);
+    record.join();
+    ASSERT_TRUE(maps_status) << maps_status.error();
+    ASSERT_TRUE(rays_status) << rays_status.error();
+    ASSERT_TRUE(maps_of(plain, maps_plain));
+    ASSERT_TRUE(rays_of(plain, rays_plain));
+
+    ASSERT_EQ(maps_shared.size(), maps_plain.size());
+    EXPECT_EQ(std::memcmp(maps_shared.data(), maps_plain.data(),
+                          maps_plain.size() * sizeof(float)),
+              0);
+    ASSERT_EQ(rays_shared.size(), rays_plain.size());
+    for (size_t k = 0; k < rays_plain.size(); ++k) {
+        const RowBlock &a = rays_shared[k], &b = rays_plain[k];
+        ASSERT_EQ(a.offsets, b.offsets) << k;
+        for (size_t i = 0; i < b.samples.size(); ++i) {
+            EXPECT_EQ(a.samples[i].radiance, b.samples[i].radiance);
+            EXPECT_EQ(a.samples[i].z, b.samples[i].z);
+            EXPECT_EQ(a.samples[i].normal, b.samples[i].normal);
+            EXPECT_EQ(a.samples[i].index, b.samples[i].index);
+        }
+    }
+    for (int k = 0; k < height / 2; ++k) {
+        EXPECT_TRUE(shared->released(k)) << k;
+        EXPECT_FALSE(plain->released(k)) << k;
+    }
 }
 
 } // namespace pixent
