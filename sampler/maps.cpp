@@ -732,11 +732,9 @@ void MapsPipeline::read_and_compute(ChunkWork& work, ReaderPool& readers) {
     const auto scope = m_fence.enter();
     // A chunk held in memory is measured in place
     DeepReader* r = readers.take();
-    work.source = r->held_chunk(work.index);
-    const bool held = work.source != nullptr;
+    const DeepChunk* held = r->held_chunk(work.index);
     const Status s = held ? Status() : r->read_chunk(work.index, work.chunk);
-    if (!work.source)
-        work.source = &work.chunk;
+    work.source = held ? held : &work.chunk;
     readers.give(r);
     if (!s)
         m_failure.set(work.index, s);
