@@ -211,6 +211,10 @@ uint32_t map_groups(int channel) {
     case MapChannel::var:
     case MapChannel::sigma:
     case MapChannel::sigma3:
+    case MapChannel::relsigma:
+    case MapChannel::relsigma3:
+    case MapChannel::dispsigma:
+    case MapChannel::dispsigma3:
         return kSigmaMaps;
     case MapChannel::halfbuf:
         return kHalfBufMaps;
@@ -231,14 +235,20 @@ uint32_t map_groups(const Criterion& criterion) {
 
 namespace {
 
-// The noise estimates beyond the paper, those of `groups`; sigma3 is pooled once the
-// neighbours are in.
+// The noise estimates beyond the paper, those of `groups`; sigma3, relsigma3 and
+// dispsigma3 are pooled once the neighbours are in.
 void noise_maps(std::span<const Ray> rays, uint32_t groups, float* out) {
     if (groups & kSigmaMaps) {
         out[ch(MapChannel::var)] = float(variance_estimate(rays));
         const double sigma = sigma_estimate(rays);
         out[ch(MapChannel::sigma)] = float(sigma);
         out[ch(MapChannel::sigma3)] = float(sigma);
+        const double relative = relative_sigma_estimate(rays);
+        out[ch(MapChannel::relsigma)] = float(relative);
+        out[ch(MapChannel::relsigma3)] = float(relative);
+        const double display = display_sigma_estimate(rays);
+        out[ch(MapChannel::dispsigma)] = float(display);
+        out[ch(MapChannel::dispsigma3)] = float(display);
     }
     if (groups & kHalfBufMaps)
         out[ch(MapChannel::halfbuf)] = float(half_buffer_error(rays));
@@ -351,15 +361,32 @@ float pooled_sigma(const float* above, const float* row, const float* below, siz
 
 } // namespace
 
+int pooled_from(int channel) {
+    switch (MapChannel(channel)) {
+    case MapChannel::sigma3:
+        return ch(MapChannel::sigma);
+    case MapChannel::relsigma3:
+        return ch(MapChannel::relsigma);
+    case MapChannel::dispsigma3:
+        return ch(MapChannel::dispsigma);
+    default:
+        return -1;
+    }
+}
+
 void pool_sigma_row(std::span<const float> above, std::span<float> row,
                     std::span<const float> below) {
     const size_t width = row.size() / kMapChannelCount;
-    const auto sigma = [](std::span<const float> r) {
-        return r.empty() ? nullptr : r.data() + ch(MapChannel::sigma);
-    };
-    for (size_t x = 0; x < width; ++x)
-        row[x * kMapChannelCount + ch(MapChannel::sigma3)] = pooled_sigma(
-            sigma(above), sigma(row), sigma(below), width, kMapChannelCount, x);
+    for (MapChannel pooled :
+         {MapChannel::sigma3, MapChannel::relsigma3, MapChannel::dispsigma3}) {
+        const int own = pooled_from(ch(pooled));
+        const auto source = [own](std::span<const float> r) {
+            return r.empty() ? nullptr : r.data() + own;
+        };
+        for (size_t x = 0; x < width; ++x)
+            row[x * kMapChannelCount + ch(pooled)] = pooled_sigma(
+                source(above), source(row), source(below), width, kMapChannelCount, x);
+    }
 }
 
 std::vector<float> pool_sigma_map(std::span<const float> sigma, int width, int height) {

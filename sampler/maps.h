@@ -77,14 +77,20 @@ struct PixelEntropies {
 void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
                 float out[kMapChannelCount], PixelEntropies* entropies = nullptr);
 
-// sigma3 of one row of maps (docs/file-formats.md section 4): the root of the mean σ̂²
-// (`sigma`) over each pixel's 3×3 neighbourhood, clipped to the data window. Rows are
-// pixel-interleaved; `above` and `below` are empty at the window's edges.
+// The channel that pooled channel `channel` pools over 3×3 pixels (`sigma` for
+// `sigma3`, `relsigma` for `relsigma3`, `dispsigma` for `dispsigma3`), or -1 for a
+// channel that is not pooled.
+int pooled_from(int channel);
+
+// sigma3, relsigma3 and dispsigma3 of one row of maps (docs/file-formats.md section 4):
+// the root of the mean square of `sigma` (`relsigma`, `dispsigma`) over each pixel's
+// 3×3 neighbourhood, clipped to the data window. Rows are pixel-interleaved; `above`
+// and `below` are empty at the window's edges.
 void pool_sigma_row(std::span<const float> above, std::span<float> row,
                     std::span<const float> below);
-// The same over a whole frame's `sigma` channel (one value per pixel, scanline order):
-// its `sigma3`, bit for bit as pool_sigma_row gives it. A frame measured in regions is
-// pooled again once assembled.
+// The same over a whole frame's `sigma` (`relsigma`, `dispsigma`) channel, one value
+// per pixel, scanline order: its `sigma3` (...), bit for bit as pool_sigma_row gives it.
+// A frame measured in regions is pooled again once assembled.
 std::vector<float> pool_sigma_map(std::span<const float> sigma, int width, int height);
 
 // What a pass over a deep file learns besides the per-pixel maps.
@@ -134,7 +140,7 @@ void set_image_plane_entropies(
     std::span<const uint32_t> counts);
 
 // The maps of a deep file held in memory (the plugin, tests). A 1080p image's maps are
-// 285 MiB (36 channels), filled once: huge pages.
+// 316 MiB (40 channels), filled once: huge pages.
 struct Maps {
     MapsSummary summary;
     HugePageVector<float> pixels; // pixel-interleaved, kMapChannelCount floats a pixel

@@ -22,7 +22,7 @@ public:
     MapsSpool(const MapsSpool&) = delete;
     MapsSpool& operator=(const MapsSpool&) = delete;
 
-    // The maps of a 1920x1080 frame (285 MiB): those of a frame up to that stay in
+    // The maps of a 1920x1080 frame (316 MiB): those of a frame up to that stay in
     // memory, a 2160p frame's go to disk past it. Stated by the channels, which grow.
     static constexpr size_t kDefaultBudget =
         size_t(1920) * 1080 * kMapChannelCount * sizeof(float);

@@ -228,6 +228,40 @@ double sigma_estimate(std::span<const Ray> rays) {
     return std::sqrt(s2);
 }
 
+double relative_sigma_estimate(std::span<const Ray> rays) {
+    const size_t n = rays.size();
+    if (n < 2)
+        return 0;
+    const Rgb m = mean_colour(rays);
+    const Rgb ss = squared_deviations(rays, m);
+    double sum = 0;
+    for (int k = 0; k < 3; ++k)
+        sum += ss[k] / double(n - 1) / (m[k] * m[k] + kRelativeSigmaEpsilon);
+    return std::sqrt(sum);
+}
+
+double display_slope(double m) {
+    if (!(m >= 0) || m >= 1)
+        return 0;
+    if (m <= 0.0031308)
+        return 12.92;
+    return 1.055 / 2.4 * std::pow(m, 1 / 2.4 - 1);
+}
+
+double display_sigma_estimate(std::span<const Ray> rays) {
+    const size_t n = rays.size();
+    if (n < 2)
+        return 0;
+    const Rgb m = mean_colour(rays);
+    const Rgb ss = squared_deviations(rays, m);
+    double sum = 0;
+    for (int k = 0; k < 3; ++k) {
+        const double slope = display_slope(m[k]);
+        sum += slope * slope * ss[k] / double(n - 1);
+    }
+    return std::sqrt(sum);
+}
+
 double relative_error_estimate(std::span<const Ray> rays) {
     const size_t n = rays.size();
     if (n < 2)

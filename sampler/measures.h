@@ -87,6 +87,22 @@ double variance_estimate(std::span<const Ray> rays);
 // (docs/file-formats.md section 4 `sigma`); 0 where n < 2.
 double sigma_estimate(std::span<const Ray> rays);
 
+// Not in the paper: σ̂ weighted for the study's relMSE, (v - ref)² / (ref² + ε)
+// (docs/file-formats.md section 4 `relsigma`): √(Σ_k s²_k / (m_k² + ε)),
+// ε = kRelativeSigmaEpsilon; 0 where n < 2.
+inline constexpr double kRelativeSigmaEpsilon = 0.01;
+double relative_sigma_estimate(std::span<const Ray> rays);
+
+// The slope of the display transform, sRGB encoding of the value clamped to [0, 1]
+// (IEC 61966-2-1), at `m`: 12.92 up to 0.0031308, 1.055/2.4 · m^(1/2.4 - 1) up to 1,
+// and 0 above 1 (saturated) and below 0.
+double display_slope(double m);
+
+// Not in the paper: σ̂ weighted by the display transform's slope at the pixel's mean
+// (docs/file-formats.md section 4 `dispsigma`): √(Σ_k (f'(m_k) s_k)²), f' =
+// display_slope; 0 where n < 2.
+double display_sigma_estimate(std::span<const Ray> rays);
+
 // Not in the paper: the error estimate of Blender Cycles' adaptive sampling, from two
 // half-buffers (docs/file-formats.md section 4 `halfbuf`): Σ_k |I_k - A_k| / n /
 // (1e-4 + √(Σ_k I_k / n)), I_k the sum of the n rays' channel k and A_k twice the sum of

@@ -28,8 +28,9 @@ Example: two passes, 8 uniform rays then 24 more on average:
   pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr -o final.exr
 
 Criteria (--criterion): any channel of the maps file, e.g. sigma3 (default),
-sigma, blend, C, CB, Cg, CgB, CgL, Q, p, pd, mitchell, var, halfbuf, relerr,
-C.R, CB.G, or a mix such as '0.75*sigma3+0.25*CB'. Exit status: 0 on success,
+sigma, relsigma3 (for relative error), dispsigma3 (for the displayed picture),
+blend, C, CB, Cg, CgB, CgL, Q, p, pd, mitchell, var, halfbuf, relerr, C.R, CB.G,
+or a mix such as '0.75*sigma3+0.25*CB'. Exit status: 0 on success,
 1 when a file cannot be read or written, 2 for bad command-line usage.)";
 
 int usage_error(const std::string& message) {

@@ -54,17 +54,23 @@ enum class MapChannel {
     sigma3,
     halfbuf,
     relerr,
+    relsigma,
+    relsigma3,
+    dispsigma,
+    dispsigma3,
 };
-inline constexpr int kMapChannelCount = 36;
+inline constexpr int kMapChannelCount = 40;
 
 // The channels' names, one per MapChannel in its order.
 inline constexpr std::array<std::string_view, kMapChannelCount> kMapChannelNames = {
-    "R",          "G",          "B",          "spp",      "H.R", "H.G", "H.B",   "Q.R",
-    "Q.G",        "Q.B",        "Q",          "C.R",      "C.G", "C.B", "C",     "CB.R",
-    "CB.G",       "CB.B",       "CB",         "Hg",       "Qg",  "Cg",  "CgB",   "CgL",
-    "mitchell.R", "mitchell.G", "mitchell.B", "mitchell", "p",   "pd",  "blend", "var",
-    "sigma",      "sigma3",     "halfbuf",    "relerr"};
-static_assert(int(MapChannel::relerr) + 1 == kMapChannelCount);
+    "R",          "G",          "B",          "spp",       "H.R",     "H.G",
+    "H.B",        "Q.R",        "Q.G",        "Q.B",       "Q",       "C.R",
+    "C.G",        "C.B",        "C",          "CB.R",      "CB.G",    "CB.B",
+    "CB",         "Hg",         "Qg",         "Cg",        "CgB",     "CgL",
+    "mitchell.R", "mitchell.G", "mitchell.B", "mitchell",  "p",       "pd",
+    "blend",      "var",        "sigma",      "sigma3",    "halfbuf", "relerr",
+    "relsigma",   "relsigma3",  "dispsigma",  "dispsigma3"};
+static_assert(int(MapChannel::dispsigma3) + 1 == kMapChannelCount);
 
 constexpr std::string_view map_channel_name(MapChannel channel) {
     return kMapChannelNames[size_t(channel)];

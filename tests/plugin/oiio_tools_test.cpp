@@ -75,7 +75,7 @@ TEST_F(OiioToolsTest, InfoListsTheContractChannels) {
     for (const std::string& c : contract_channels())
         list += (list.empty() ? "" : ", ") + c;
     EXPECT_NE(r.out.find("channel list: " + list + "\n"), std::string::npos) << r.out;
-    EXPECT_NE(r.out.find("4 x    2, 36 channel, float pixent"), std::string::npos)
+    EXPECT_NE(r.out.find("4 x    2, 40 channel, float pixent"), std::string::npos)
         << r.out;
     EXPECT_NE(r.out.find("pixent:blend: \"CB+CgB\""), std::string::npos) << r.out;
 
@@ -164,7 +164,7 @@ TEST_F(OiioToolsTest, DeltaConfigBlendsColourAndGeometry) {
                                               quote(m_name) + " -o " + quote(file)));
     ASSERT_EQ(r.status, 0) << r.err;
     const Image image = read_image(file);
-    ASSERT_EQ(image.pixels.size(), size_t(8 * 36));
+    ASSERT_EQ(image.pixels.size(), size_t(8 * 40));
     double largest = 0;
     for (int p = 0; p < 8; ++p) {
         // Eq. 20 in float; 1e-6 is a few ulps of values <= 1.
@@ -200,7 +200,7 @@ TEST_F(OiioToolsTest, WeightsAndBlendConfigs) {
         quote(m_name) + " -o " + quote(file)));
     ASSERT_EQ(r.status, 0) << r.err;
     const Image image = read_image(file);
-    ASSERT_EQ(image.pixels.size(), size_t(8 * 36));
+    ASSERT_EQ(image.pixels.size(), size_t(8 * 40));
     for (int p = 0; p < 8; ++p) {
         // Eq. 16 with α = (1, 0, 0): CB = CB.R · min(R, 1); eq. 20 with C and Cg.
         EXPECT_NEAR(image.at(p, "CB"),
@@ -360,7 +360,7 @@ TEST_F(OiioToolsTest, PythonBindingsReadAChannel) {
         run_shell("env -u OIIO_LIBRARY_PATH " + kPython + " -c " + quote(attribute));
     ASSERT_EQ(a.status, 0) << a.out << a.err;
     // CgB of pixel (1,0) is 1 - h(0.2) = 0.278072.
-    EXPECT_EQ(a.out, "pixent 36 0.278072\n");
+    EXPECT_EQ(a.out, "pixent 40 0.278072\n");
 }
 
 // A two-view deep file: one subimage per part, named after it and carrying its view and

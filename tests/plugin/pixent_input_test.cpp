@@ -95,7 +95,7 @@ TEST_F(PixentInputTest, ChannelsAndSpecFollowTheContract) {
     EXPECT_STREQ(in->format_name(), "pixent");
     const OIIO::ImageSpec& spec = in->spec();
     EXPECT_EQ(spec.channelnames, contract_channels());
-    EXPECT_EQ(spec.nchannels, 36);
+    EXPECT_EQ(spec.nchannels, 40);
     EXPECT_EQ(spec.format, OIIO::TypeFloat);
     EXPECT_FALSE(spec.deep);
     EXPECT_EQ(spec.width, 4);
@@ -159,24 +159,24 @@ TEST_F(PixentInputTest, ValuesAreTheHandDerivedMeasures) {
 
 TEST_F(PixentInputTest, ScanlinesAndChannelSubsetsAgree) {
     const std::vector<float> all = read_all(m_deep + ".pixent");
-    ASSERT_EQ(all.size(), size_t(4 * 2 * 36));
+    ASSERT_EQ(all.size(), size_t(4 * 2 * 40));
     auto in = OIIO::ImageInput::open(m_deep + ".pixent");
     ASSERT_TRUE(in);
     // One scanline, native.
-    std::vector<float> row(4 * 36);
+    std::vector<float> row(4 * 40);
     ASSERT_TRUE(in->read_native_scanline(0, 0, 1, 0, row.data())) << in->geterror();
-    EXPECT_EQ(std::memcmp(row.data(), all.data() + 4 * 36, row.size() * sizeof(float)),
+    EXPECT_EQ(std::memcmp(row.data(), all.data() + 4 * 40, row.size() * sizeof(float)),
               0);
     // Channels [18, 23): CB .. CgB, both rows.
     std::vector<float> part(2 * 4 * 5);
     ASSERT_TRUE(in->read_scanlines(0, 0, 0, 2, 0, 18, 23, OIIO::TypeFloat, part.data()));
     for (int p = 0; p < 8; ++p)
         for (int c = 0; c < 5; ++c)
-            EXPECT_EQ(part[p * 5 + c], all[p * 36 + 18 + c]);
+            EXPECT_EQ(part[p * 5 + c], all[p * 40 + 18 + c]);
     // Channels [4, 7) of both rows into a padded buffer: 4 floats a pixel, 20 a row.
     // Compared with the native read, which does not go through read_scanlines; the
     // padding is left as it was.
-    std::vector<float> native(2 * 4 * 36);
+    std::vector<float> native(2 * 4 * 40);
     ASSERT_TRUE(in->read_native_scanlines(0, 0, 0, 2, 0, native.data()))
         << in->geterror();
     std::vector<float> padded(2 * 20, -7.f);
@@ -186,16 +186,16 @@ TEST_F(PixentInputTest, ScanlinesAndChannelSubsetsAgree) {
     for (int y = 0; y < 2; ++y) {
         for (int x = 0; x < 4; ++x) {
             for (int c = 0; c < 3; ++c)
-                EXPECT_EQ(padded[y * 20 + x * 4 + c], native[(y * 4 + x) * 36 + 4 + c]);
+                EXPECT_EQ(padded[y * 20 + x * 4 + c], native[(y * 4 + x) * 40 + 4 + c]);
             EXPECT_EQ(padded[y * 20 + x * 4 + 3], -7.f);
         }
         for (int i = 16; i < 20; ++i)
             EXPECT_EQ(padded[y * 20 + i], -7.f);
     }
     // Another type goes through OIIO's conversion.
-    std::vector<double> doubles(2 * 4 * 36);
+    std::vector<double> doubles(2 * 4 * 40);
     ASSERT_TRUE(
-        in->read_scanlines(0, 0, 0, 2, 0, 0, 36, OIIO::TypeDesc::DOUBLE, doubles.data()));
+        in->read_scanlines(0, 0, 0, 2, 0, 0, 40, OIIO::TypeDesc::DOUBLE, doubles.data()));
     for (size_t i = 0; i < doubles.size(); ++i)
         EXPECT_EQ(doubles[i], double(native[i])) << i;
     // Rows outside the data window are an error, not a crash.
@@ -214,7 +214,7 @@ TEST_F(PixentInputTest, ImageCacheServesTheSameValues) {
     OIIO::ImageCache::destroy(cache);
     ASSERT_TRUE(ok) << error;
     for (int p = 0; p < 8; ++p)
-        EXPECT_EQ(cb[p], all[p * 36 + c]) << "pixel " << p;
+        EXPECT_EQ(cb[p], all[p * 40 + c]) << "pixel " << p;
 }
 
 TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
@@ -222,7 +222,7 @@ TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
     DeepFixture big = varied_fixture({{0, 0}, {255, 127}});
     const std::string name = m_dir + "/big.deep.exr";
     write_deep_fixture(name, big);
-    const size_t values = size_t(big.image.width()) * big.image.height() * 36;
+    const size_t values = size_t(big.image.width()) * big.image.height() * 40;
 
     const int before = computations();
     std::vector<float> first, second;
@@ -263,8 +263,8 @@ TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
     ASSERT_TRUE(ok_cb && ok_cgb);
     EXPECT_EQ(computations(), before + 1) << "the cache already held these maps";
     for (size_t p = 0; p < cb.size(); ++p) {
-        ASSERT_EQ(cb[p], first[p * 36 + channel("CB")]) << "pixel " << p;
-        ASSERT_EQ(cgb[p], first[p * 36 + channel("CgB")]) << "pixel " << p;
+        ASSERT_EQ(cb[p], first[p * 40 + channel("CB")]) << "pixel " << p;
+        ASSERT_EQ(cgb[p], first[p * 40 + channel("CgB")]) << "pixel " << p;
     }
 }
 
@@ -290,8 +290,8 @@ TEST_F(PixentInputTest, CacheFollowsTheFileAndTheOptions) {
     write_deep_fixture(m_deep, changed);
     const std::vector<float> after = read_all(name);
     EXPECT_EQ(computations(), start + 3) << "a changed file must be read again";
-    ASSERT_EQ(after.size(), size_t(8 * 36));
-    EXPECT_EQ(after[4 * 36 + channel("spp")], 3.0f);
+    ASSERT_EQ(after.size(), size_t(8 * 40));
+    EXPECT_EQ(after[4 * 40 + channel("spp")], 3.0f);
 }
 
 // The cache keeps the last 4 results (pixent_pvt.h kCacheEntries): of five files
@@ -326,7 +326,7 @@ TEST_F(PixentInputTest, ChannelsOptionComputesOnlyTheirGroups) {
     write_deep_fixture(whole, big);
     const size_t pixels = size_t(big.image.width()) * big.image.height();
     const std::vector<float> every = read_all(whole + ".pixent");
-    ASSERT_EQ(every.size(), pixels * 36);
+    ASSERT_EQ(every.size(), pixels * 40);
     auto full = OIIO::ImageInput::open(whole + ".pixent");
     ASSERT_TRUE(full) << OIIO::geterror();
 
@@ -351,7 +351,7 @@ TEST_F(PixentInputTest, ChannelsOptionComputesOnlyTheirGroups) {
     std::vector<float> values(pixels);
     ASSERT_TRUE(cb->read_image(0, 0, 0, 1, OIIO::TypeFloat, values.data()));
     for (size_t p = 0; p < pixels; ++p)
-        ASSERT_EQ(std::memcmp(&values[p], &every[p * 36 + channel("CB")], 4), 0) << p;
+        ASSERT_EQ(std::memcmp(&values[p], &every[p * 40 + channel("CB")], 4), 0) << p;
 
     // Two more channels of the same file: only the depth and noise groups
     OIIO::ImageSpec two;
@@ -364,8 +364,8 @@ TEST_F(PixentInputTest, ChannelsOptionComputesOnlyTheirGroups) {
     std::vector<float> pair(pixels * 2);
     ASSERT_TRUE(more->read_image(0, 0, 0, 2, OIIO::TypeFloat, pair.data()));
     for (size_t p = 0; p < pixels; ++p) {
-        ASSERT_EQ(std::memcmp(&pair[p * 2], &every[p * 36 + channel("pd")], 4), 0) << p;
-        ASSERT_EQ(std::memcmp(&pair[p * 2 + 1], &every[p * 36 + channel("sigma3")], 4), 0)
+        ASSERT_EQ(std::memcmp(&pair[p * 2], &every[p * 40 + channel("pd")], 4), 0) << p;
+        ASSERT_EQ(std::memcmp(&pair[p * 2 + 1], &every[p * 40 + channel("sigma3")], 4), 0)
             << p;
     }
     // Reopened: nothing computed
@@ -393,7 +393,7 @@ TEST_F(PixentInputTest, TwoThreadsGrowingOneEntryComputeEachChannelOnce) {
     write_deep_fixture(whole, big);
     const size_t pixels = size_t(big.image.width()) * big.image.height();
     const std::vector<float> every = read_all(whole + ".pixent");
-    ASSERT_EQ(every.size(), pixels * 36);
+    ASSERT_EQ(every.size(), pixels * 40);
 
     const int before = computations();
     std::vector<float> cb(pixels), relerr(pixels);
@@ -414,8 +414,8 @@ TEST_F(PixentInputTest, TwoThreadsGrowingOneEntryComputeEachChannelOnce) {
     ASSERT_TRUE(ok_cb && ok_relerr);
     EXPECT_EQ(computations(), before + 2);
     for (size_t p = 0; p < pixels; ++p) {
-        ASSERT_EQ(std::memcmp(&cb[p], &every[p * 36 + channel("CB")], 4), 0) << p;
-        ASSERT_EQ(std::memcmp(&relerr[p], &every[p * 36 + channel("relerr")], 4), 0) << p;
+        ASSERT_EQ(std::memcmp(&cb[p], &every[p * 40 + channel("CB")], 4), 0) << p;
+        ASSERT_EQ(std::memcmp(&relerr[p], &every[p * 40 + channel("relerr")], 4), 0) << p;
     }
 }
 
@@ -453,10 +453,10 @@ TEST_F(PixentInputTest, ConfigOptionsAreReadAndRecorded) {
     EXPECT_EQ(weights[0], 1.0f);
     EXPECT_EQ(weights[1], 0.0f);
     EXPECT_EQ(weights[2], 0.0f);
-    std::vector<float> pixels(8 * 36);
-    ASSERT_TRUE(in->read_image(0, 0, 0, 36, OIIO::TypeFloat, pixels.data()));
+    std::vector<float> pixels(8 * 40);
+    ASSERT_TRUE(in->read_image(0, 0, 0, 40, OIIO::TypeFloat, pixels.data()));
     for (int p = 0; p < 8; ++p) {
-        const float* px = &pixels[p * 36];
+        const float* px = &pixels[p * 40];
         // Eq. 15 with α = (1, 0, 0): C = C.R · min(R, 1).
         EXPECT_NEAR(px[channel("C")], px[channel("C.R")] * std::min(px[0], 1.0f),
                     kTolerance);
@@ -505,7 +505,7 @@ TEST_F(PixentInputTest, BadOptionsFailNamingTheFile) {
     OIIO::ImageSpec memory;
     memory.attribute("pixent:max_memory", "lots");
     fails(memory, "max_memory not a size");
-    // A limit below the maps' own 1.1 KiB (8 pixels, 36 floats): refused, not read.
+    // A limit below the maps' own 1.25 KiB (8 pixels, 40 floats): refused, not read.
     OIIO::ImageSpec small;
     small.attribute("pixent:max_memory", "100");
     fails(small, "maps over the memory limit");
@@ -545,7 +545,7 @@ TEST_F(PixentInputTest, BadFilesFailNamingTheFile) {
     EXPECT_FALSE(in->valid_file(m_deep));
     OIIO::ImageSpec spec;
     EXPECT_TRUE(in->open(m_deep, spec)) << in->geterror();
-    EXPECT_EQ(spec.nchannels, 36);
+    EXPECT_EQ(spec.nchannels, 40);
 }
 
 // A production deep file from outside the project (data/deep, R G B A half and Z, no

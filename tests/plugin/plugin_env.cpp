@@ -24,12 +24,13 @@ std::vector<std::string> lines_starting_with(const std::string& text,
 
 const std::vector<std::string>& contract_channels() {
     static const std::vector<std::string> channels = {
-        "R",          "G",          "B",          "spp",      "H.R",     "H.G",
-        "H.B",        "Q.R",        "Q.G",        "Q.B",      "Q",       "C.R",
-        "C.G",        "C.B",        "C",          "CB.R",     "CB.G",    "CB.B",
-        "CB",         "Hg",         "Qg",         "Cg",       "CgB",     "CgL",
-        "mitchell.R", "mitchell.G", "mitchell.B", "mitchell", "p",       "pd",
-        "blend",      "var",        "sigma",      "sigma3",   "halfbuf", "relerr"};
+        "R",          "G",          "B",          "spp",       "H.R",     "H.G",
+        "H.B",        "Q.R",        "Q.G",        "Q.B",       "Q",       "C.R",
+        "C.G",        "C.B",        "C",          "CB.R",      "CB.G",    "CB.B",
+        "CB",         "Hg",         "Qg",         "Cg",        "CgB",     "CgL",
+        "mitchell.R", "mitchell.G", "mitchell.B", "mitchell",  "p",       "pd",
+        "blend",      "var",        "sigma",      "sigma3",    "halfbuf", "relerr",
+        "relsigma",   "relsigma3",  "dispsigma",  "dispsigma3"};
     return channels;
 }
 

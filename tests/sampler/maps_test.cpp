@@ -126,15 +126,17 @@ bool same_float(float a, float b) {
 }
 
 // sigma3 by its definition: the root of the mean σ̂² of the pixels of the 3×3
-// neighbourhood inside the data window, each σ̂ from its own rays.
-float pooled_sigma(const FixtureImage& image, const FixtureOptions& fo, int x, int y) {
+// neighbourhood inside the data window, each σ̂ from its own rays (`estimate`:
+// sigma_estimate; relative_sigma_estimate for relsigma3, display_sigma_estimate for
+// dispsigma3).
+float pooled_sigma(const FixtureImage& image, const FixtureOptions& fo, int x, int y,
+                   double (*estimate)(std::span<const Ray>) = sigma_estimate) {
     const Imath::Box2i& w = image.data_window;
     double sum = 0;
     int count = 0;
     for (int yy = std::max(y - 1, w.min.y); yy <= std::min(y + 1, w.max.y); ++yy)
         for (int xx = std::max(x - 1, w.min.x); xx <= std::min(x + 1, w.max.x); ++xx) {
-            const double s =
-                float(sigma_estimate(test::cleaned_rays(image.at(xx, yy), fo)));
+            const double s = float(estimate(test::cleaned_rays(image.at(xx, yy), fo)));
             sum += s * s;
             ++count;
         }
@@ -155,6 +157,10 @@ int compare_maps(const MapsFile& file, const FixtureImage& image,
             float expected[kMapChannelCount];
             pixel_maps(rays, mo, geometric, expected);
             expected[int(MapChannel::sigma3)] = pooled_sigma(image, fo, x, y);
+            expected[int(MapChannel::relsigma3)] =
+                pooled_sigma(image, fo, x, y, relative_sigma_estimate);
+            expected[int(MapChannel::dispsigma3)] =
+                pooled_sigma(image, fo, x, y, display_sigma_estimate);
             for (int c = 0; c < kMapChannelCount; ++c) {
                 const float got = file.at(x, y, names[c]);
                 if (!same_float(got, expected[c]) && ++mismatches <= 10)

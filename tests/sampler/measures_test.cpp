@@ -306,6 +306,55 @@ TEST(RelativeError, StandardErrorOverTheMeanPerChannel) {
                 std::sqrt((8.0 / 7) / (3 * 8 * 1.01 * 1.01)), 1e-12);
 }
 
+TEST(RelativeSigma, EachChannelsVarianceOverItsMeanSquaredPlusEpsilon) {
+    // R: 0 and 2 (mean 1, s² 2); G: 1 and 1 (s² 0); B: 0 and 0.2 (mean 0.1, s² 0.02):
+    // √(2 / (1 + 0.01) + 0.02 / (0.01 + 0.01)) = √(2/1.01 + 1).
+    const std::vector<Ray> rays = {{{0, 1, 0}, 1, 1}, {{2, 1, 0.2f}, 1, 1}};
+    EXPECT_NEAR(relative_sigma_estimate(rays), std::sqrt(2 / 1.01 + 1), 1e-6);
+    // The same relative spread ten times brighter: nearly the same value.
+    const std::vector<Ray> bright = {{{0, 10, 0}, 1, 1}, {{20, 10, 0}, 1, 1}};
+    EXPECT_NEAR(relative_sigma_estimate(bright), std::sqrt(200 / 100.01), 1e-9);
+    EXPECT_EQ(relative_sigma_estimate(std::vector<Ray>(3, Ray{{0, 0, 0}, 1, 1})), 0.0);
+    EXPECT_EQ(relative_sigma_estimate(std::vector<Ray>(1, Ray{{5, 0, 0}, 1, 1})), 0.0);
+}
+
+// The sRGB encoding of IEC 61966-2-1, written here to check its slope.
+double srgb(double x) {
+    return x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1 / 2.4) - 0.055;
+}
+
+TEST(DisplaySlope, TheSlopeOfSrgbOfTheClampedValue) {
+    // The linear toe, and 0 where the display saturates (and below 0).
+    EXPECT_EQ(display_slope(0), 12.92);
+    EXPECT_EQ(display_slope(0.002), 12.92);
+    EXPECT_EQ(display_slope(1), 0.0);
+    EXPECT_EQ(display_slope(17), 0.0);
+    EXPECT_EQ(display_slope(-0.5), 0.0);
+    EXPECT_EQ(display_slope(NAN), 0.0);
+    // 0.5: (1.055 / 2.4) · 2^(7/12) = 0.4395833 · 1.4983071 = 0.658631.
+    EXPECT_NEAR(display_slope(0.5), 0.658631, 1e-6);
+    // Against the encoding's own central differences over the curve.
+    for (double m : {0.01, 0.05, 0.18, 0.5, 0.9, 0.99}) {
+        const double h = 1e-6;
+        EXPECT_NEAR(display_slope(m), (srgb(m + h) - srgb(m - h)) / (2 * h), 1e-5) << m;
+    }
+}
+
+TEST(DisplaySigma, SigmaWeightedByTheSlopeAtTheMean) {
+    // R: 0.2 and 0.6 (mean 0.4, s² 0.08); G and B equal: f'(0.4) · √0.08.
+    const std::vector<Ray> rays = {{{0.2f, 0.3f, 0.3f}, 1, 1},
+                                   {{0.6f, 0.3f, 0.3f}, 1, 1}};
+    const double slope = (srgb(0.4 + 1e-7) - srgb(0.4 - 1e-7)) / 2e-7;
+    EXPECT_NEAR(display_sigma_estimate(rays), slope * std::sqrt(0.08), 1e-6);
+    // A saturated pixel, however noisy, asks for nothing: R 1.5 and 2.5 (mean 2).
+    const std::vector<Ray> saturated = {{{1.5f, 0, 0}, 1, 1}, {{2.5f, 0, 0}, 1, 1}};
+    EXPECT_EQ(display_sigma_estimate(saturated), 0.0);
+    // Dark pixels weigh most: R 0 and 0.002 (mean 0.001, s² 2e-6): 12.92 · √2e-6.
+    const std::vector<Ray> dark = {{{0, 0, 0}, 1, 1}, {{0.002f, 0, 0}, 1, 1}};
+    EXPECT_NEAR(display_sigma_estimate(dark), 12.92 * std::sqrt(2e-6), 1e-8);
+    EXPECT_EQ(display_sigma_estimate(std::vector<Ray>(1, Ray{{0.5f, 0, 0}, 1, 1})), 0.0);
+}
+
 TEST(HalfBuffer, CyclesErrorOfTwoHalves) {
     // Two rays, one of (1,1,1) and one black: whichever is odd, |I - A| = 1 a channel,
     // so the error is 3 / 2 / (1e-4 + √(3 / 2)).

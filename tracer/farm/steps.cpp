@@ -189,8 +189,9 @@ Status finish_region_pass(const FarmRun& run, int task, int pass) {
 namespace {
 
 // The criterion of refinement `pass` over the whole frame, and its ray counts: the
-// terms' maps assembled from the regions, sigma3 pooled again over the assembled sigma
-// (a region alone does not see its neighbours), each term of a sum over the frame's
+// terms' maps assembled from the regions, sigma3 (relsigma3, dispsigma3) pooled again
+// over the assembled sigma (relsigma, dispsigma): a region alone does not see its
+// neighbours, each term of a sum over the frame's
 // mean (docs/file-formats.md section 5).
 struct FrameCriterion {
     std::vector<float> map;
@@ -198,11 +199,11 @@ struct FrameCriterion {
 };
 Expected<FrameCriterion> frame_criterion(const FarmRun& run, int pass) {
     const Criterion& criterion = run.options.criterion;
-    const int sigma3 = int(MapChannel::sigma3);
     std::vector<std::string> names;
-    for (const Criterion::Term& t : criterion.terms)
-        names.push_back(map_channel_names()[size_t(
-            t.channel == sigma3 ? int(MapChannel::sigma) : t.channel)]);
+    for (const Criterion::Term& t : criterion.terms) {
+        const int own = pooled_from(t.channel);
+        names.push_back(map_channel_names()[size_t(own >= 0 ? own : t.channel)]);
+    }
     names.push_back("spp");
     const size_t n = names.size(), P = size_t(run.settings.width) * run.settings.height;
     std::vector<float> frame(P * n);
@@ -221,7 +222,7 @@ Expected<FrameCriterion> frame_criterion(const FarmRun& run, int pass) {
         f.counts[p] = uint32_t(frame[p * n + n - 1]);
     }
     for (size_t t = 0; t + 1 < n; ++t)
-        if (criterion.terms[t].channel == sigma3)
+        if (pooled_from(criterion.terms[t].channel) >= 0)
             terms[t] = pool_sigma_map(terms[t], run.settings.width, run.settings.height);
     f.map = criterion_map(criterion, std::move(terms));
     return f;
@@ -354,16 +355,22 @@ Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
     if (!criterion)
         return Error{criterion.error()};
     s.criterion_map = std::move(criterion->map);
-    // sigma3 pools each pixel's neighbours, so it is pooled again over the frame
-    std::vector<float> sigma(pixels);
-    for (const Region& r : run.regions) {
-        auto read = read_region(run.layout().maps(r, pass), r, {"sigma"});
-        if (!read)
-            return Error{read.error()};
-        paste(run, r, *read, 1, sigma);
+    // sigma3, relsigma3 and dispsigma3 pool each pixel's neighbours, so they are pooled
+    // again over the frame
+    constexpr std::array<MapChannel, 3> kPooled{MapChannel::sigma3, MapChannel::relsigma3,
+                                                MapChannel::dispsigma3};
+    std::vector<std::vector<float>> pooled;
+    for (MapChannel c : kPooled) {
+        const std::string own = map_channel_names()[size_t(pooled_from(int(c)))];
+        std::vector<float> values(pixels);
+        for (const Region& r : run.regions) {
+            auto read = read_region(run.layout().maps(r, pass), r, {own});
+            if (!read)
+                return Error{read.error()};
+            paste(run, r, *read, 1, values);
+        }
+        pooled.push_back(pool_sigma_map(values, run.settings.width, run.settings.height));
     }
-    const std::vector<float> sigma3 =
-        pool_sigma_map(sigma, run.settings.width, run.settings.height);
 
     // A band of the frame's rows at a time: the regions that start at its first row
     // (the regions come row after row)
@@ -382,7 +389,8 @@ Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
         for (size_t p = 0; p < size_t(rows) * width; ++p) {
             s.spp[p0 + p] =
                 uint32_t(band[p * kMapChannelCount + size_t(MapChannel::spp)]);
-            band[p * kMapChannelCount + size_t(MapChannel::sigma3)] = sigma3[p0 + p];
+            for (size_t c = 0; c < kPooled.size(); ++c)
+                band[p * kMapChannelCount + size_t(kPooled[c])] = pooled[c][p0 + p];
         }
         if (Status st = f.spool->append(band); !st)
             return Error{run.layout().regions_dir() + ": " + st.error()};
