@@ -3,7 +3,8 @@
 
 Usage: make_scenes.py [--check] [--out DIR]
 
-Writes DIR/cornell-box/, DIR/critical/, DIR/glossy/ and DIR/small-light/, each
+Writes DIR/cornell-box/, DIR/critical/, DIR/glossy/, DIR/small-light/ and
+DIR/window/, each
 holding NAME.gltf + NAME.bin (DIR defaults to the data/ folder this script
 lives in). The output is a pure function of this file: running it twice gives
 the same bytes.
@@ -653,6 +654,56 @@ def build_small_light():
 
 
 # ---------------------------------------------------------------------------
+# The window: a dim room whose only light is a bright window in its back wall,
+# seen straight on by the camera, so that HDR error, relative error and the
+# displayed picture's error disagree. The window's radiance (12) saturates on
+# screen and holds most of the HDR error of uniform sampling; the room (walls
+# of albedo 0.35, two blocks) is lit by it alone and stays dim, where a viewer
+# sees the noise. Metres, +y up, the floor at y = 0; the window is a quad
+# facing +z, 1 mm in front of the back wall.
+
+WINDOW_ROOM_LO = (-1.0, 0.0, -2.0)
+WINDOW_ROOM_HI = (1.0, 1.6, 0.6)
+WINDOW_WALL_ALBEDO = 0.35
+WINDOW_LO = (-0.35, 0.55)  # x, y
+WINDOW_HI = (0.35, 1.15)
+WINDOW_Z = -1.999
+WINDOW_STRENGTH = 12.0
+WINDOW_COLOUR = (1.0, 0.93, 0.8)
+WINDOW_CAMERA = (0.25, 0.75, 0.45)
+WINDOW_YFOV = 1.0
+# (centre, yaw, half sizes)
+WINDOW_BLOCKS = [
+    ((-0.45, 0.25, -1.3), math.radians(20), (0.2, 0.25, 0.2)),
+    ((0.5, 0.4, -0.8), math.radians(-30), (0.15, 0.4, 0.15)),
+]
+
+
+def build_window():
+    g = GltfBuilder("window", "window")
+    a = WINDOW_WALL_ALBEDO
+    grey = g.add_material(pbr_material("wall_grey", (a, a, a)))
+    warm = g.add_material(pbr_material("wall_warm", (a, 0.22, 0.16)))
+    add_room(g, WINDOW_ROOM_LO, WINDOW_ROOM_HI, {
+        "floor": grey, "ceiling": grey, "back_wall": grey, "front_wall": grey,
+        "left_wall": warm, "right_wall": grey})
+    block_white = g.add_material(pbr_material("block_white", (0.7, 0.7, 0.7)))
+    for i, (centre, yaw, half) in enumerate(WINDOW_BLOCKS):
+        block = Mesh("block_%d" % i, block_white)
+        block.add_box(centre, yaw_axes(yaw), half)
+        g.add_mesh(block)
+    light = g.add_material(pbr_material("window", (0.8, 0.8, 0.8), emissive=WINDOW_COLOUR,
+                                        strength=WINDOW_STRENGTH))
+    window = Mesh("light", light)
+    (x0, y0), (x1, y1) = WINDOW_LO, WINDOW_HI
+    window.add_flat_quad([(x0, y0, WINDOW_Z), (x1, y0, WINDOW_Z), (x1, y1, WINDOW_Z),
+                          (x0, y1, WINDOW_Z)])
+    g.add_mesh(window)
+    g.add_camera("camera", WINDOW_YFOV, WINDOW_CAMERA)
+    return g
+
+
+# ---------------------------------------------------------------------------
 # Checks of a written glTF file, independent of the builder above
 
 
@@ -1108,6 +1159,37 @@ def check_small_light(doc, meshes, sizes):
         "bytes": sum(sizes)}
 
 
+def check_window(doc, meshes, sizes):
+    label = "window.gltf"
+    check_small(label, sizes)
+    lo, hi = bounds_of([p for m in meshes.values() for p in m[0]])
+    if not close(lo, WINDOW_ROOM_LO, 1e-6) or not close(hi, WINDOW_ROOM_HI, 1e-6):
+        fail(label, "bounds %s..%s are not the room's" % (lo, hi))
+    inside = centroid(box_corners(lo, hi))
+    check_faces_inward(meshes, ("floor", "ceiling", "back_wall", "front_wall",
+                                "left_wall", "right_wall"), inside, label)
+    node, persp = camera_of(doc, "camera")
+    if persp["aspectRatio"] != 1.0:
+        fail(label, "camera aspectRatio is not 1")
+    # the one emitter: the window, facing the camera, wholly in view
+    positions, normals, triangles, material = meshes["light"]
+    if len(triangles) != 2 or any(not close(n, (0.0, 0.0, 1.0)) for n in normals):
+        fail(label, "the window is not one quad facing +z")
+    if doc["materials"][material].get("doubleSided", False):
+        fail(label, "the window must be single-sided")
+    check_in_view(node, persp, positions, label + " window corner")
+    emitters = [m for m in range(len(doc["materials"])) if max(emitted_radiance(doc, m)) > 0]
+    if emitters != [material]:
+        fail(label, "%d emissive materials, not the window alone" % len(emitters))
+    radiance = emitted_radiance(doc, material)
+    if not close(radiance, [WINDOW_STRENGTH * c for c in WINDOW_COLOUR], 1e-5):
+        fail(label, "the window's radiance is %s" % (radiance,))
+    llo, lhi = bounds_of(positions)
+    return {"window radiance (R)": radiance[0],
+            "window area": round((lhi[0] - llo[0]) * (lhi[1] - llo[1]), 4),
+            "bytes": sum(sizes)}
+
+
 # ---------------------------------------------------------------------------
 # Writing and checking
 
@@ -1122,6 +1204,7 @@ SCENES = [
     ("critical", build_critical, check_critical),
     ("glossy", build_glossy, check_glossy),
     ("small-light", build_small_light, check_small_light),
+    ("window", build_window, check_window),
 ]
 
 

@@ -27,7 +27,8 @@ set(_scenes
     ${PROJECT_SOURCE_DIR}/data/glossy/glossy.gltf                        # glossy and specular
     ${PROJECT_SOURCE_DIR}/data/CornellBox-Vinc3r/cornellBox-2.80-Eevee-gltf.gltf # textures
     ${PROJECT_SOURCE_DIR}/data/gltf/BoxTextured/glTF/BoxTextured.gltf    # the environment
-    ${PROJECT_SOURCE_DIR}/data/small-light/small-light.gltf)             # a small emitter
+    ${PROJECT_SOURCE_DIR}/data/small-light/small-light.gltf              # a small emitter
+    ${PROJECT_SOURCE_DIR}/data/window/window.gltf)                       # a bright emitter seen
 
 set(_out ${CMAKE_BINARY_DIR}/bench-quality)
 find_program(PIXENT_GNUPLOT gnuplot)

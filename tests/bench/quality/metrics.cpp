@@ -44,22 +44,53 @@ std::vector<uint8_t> critical_mask(std::span<const float> reference, int width,
     return mask;
 }
 
+double root_error(const ErrorMetrics& m, int k, int region) {
+    switch (k) {
+    case kRelMse:
+        return std::sqrt(m.relmse[size_t(region)]);
+    case kDisplay:
+        return m.display[size_t(region)];
+    default:
+        return m.rmse[size_t(region)];
+    }
+}
+
+namespace {
+
+// The picture as final.png shows it: clamped to [0, 1], then sRGB-encoded by OIIO.
+OIIO::ImageBuf displayed(const OIIO::ImageBuf& linear) {
+    return OIIO::ImageBufAlgo::colorconvert(OIIO::ImageBufAlgo::clamp(linear, 0.0f, 1.0f),
+                                            "linear", "sRGB");
+}
+
+} // namespace
+
 ErrorMetrics measure(std::span<const float> image, std::span<const float> reference,
                      int width, int height, std::span<const uint8_t> critical) {
-    ErrorMetrics m;
-    std::array<double, 3> se{}, rel{};
-    std::array<size_t, 3> n{};
+    const OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::FLOAT);
+    OIIO::ImageBuf a(spec, const_cast<float*>(image.data()));
+    OIIO::ImageBuf b(spec, const_cast<float*>(reference.data()));
+    const OIIO::ImageBuf da = displayed(a), db = displayed(b);
     const size_t P = size_t(width) * size_t(height);
+    std::vector<float> fa(3 * P), fb(3 * P);
+    da.get_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, fa.data());
+    db.get_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, fb.data());
+
+    ErrorMetrics m;
+    std::array<double, 3> se{}, rel{}, disp{};
+    std::array<size_t, 3> n{};
     for (size_t p = 0; p < P; ++p) {
         const int region = critical[p] ? kCritical : kRest;
         for (int k = 0; k < 3; ++k) {
             const double v = image[3 * p + k], r = reference[3 * p + k];
             const double e2 = (v - r) * (v - r);
-            // relMSE as pbrt-v4's imgtool: the 0.01 keeps black pixels finite.
-            const double q = e2 / ((r + 0.01) * (r + 0.01));
+            // relMSE as Rousselle et al. 2011: the 0.01 keeps black pixels finite.
+            const double q = e2 / (r * r + 0.01);
+            const double d = double(fa[3 * p + k]) - double(fb[3 * p + k]);
             for (int g : {int(kAll), region}) {
                 se[g] += e2;
                 rel[g] += q;
+                disp[g] += d * d;
                 n[g] += 1;
             }
         }
@@ -67,16 +98,18 @@ ErrorMetrics measure(std::span<const float> image, std::span<const float> refere
     for (int g = 0; g < 3; ++g) {
         m.rmse[g] = n[g] ? std::sqrt(se[g] / double(n[g])) : 0.0;
         m.relmse[g] = n[g] ? rel[g] / double(n[g]) : 0.0;
+        m.display[g] = n[g] ? std::sqrt(disp[g] / double(n[g])) : 0.0;
     }
 
-    // The all-pixel RMSE as OIIO computes it.
-    const OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::FLOAT);
-    OIIO::ImageBuf a(spec, const_cast<float*>(image.data()));
-    OIIO::ImageBuf b(spec, const_cast<float*>(reference.data()));
+    // The all-pixel RMSEs as OIIO computes them.
     const OIIO::ImageBufAlgo::CompareResults c =
         OIIO::ImageBufAlgo::compare(a, b, 0.0f, 0.0f);
     if (!c.error)
         m.rmse[kAll] = c.rms_error;
+    const OIIO::ImageBufAlgo::CompareResults cd =
+        OIIO::ImageBufAlgo::compare(da, db, 0.0f, 0.0f);
+    if (!cd.error)
+        m.display[kAll] = cd.rms_error;
     return m;
 }
 

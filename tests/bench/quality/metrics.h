@@ -13,11 +13,22 @@ namespace pixent::study {
 // The regions the metrics are given on.
 enum Region { kAll = 0, kCritical = 1, kRest = 2 };
 
+// The three errors of docs/quality.md, each over pixels and RGB: HDR RMSE, relMSE
+// (v - ref)² / (ref² + 0.01), and the displayed picture's RMSE, that of f(v) - f(ref)
+// with f the sRGB encoding of the value clamped to [0, 1], as final.png shows it.
 struct ErrorMetrics {
-    std::array<double, 3> rmse{}; // sqrt of the mean over pixels and RGB of (v - ref)²
-    std::array<double, 3>
-        relmse{}; // mean over pixels and RGB of (v - ref)² / (ref + 0.01)²
+    std::array<double, 3> rmse{};
+    std::array<double, 3> relmse{};
+    std::array<double, 3> display{};
 };
+// The measures the study reports, in its tables' order.
+enum Measure { kMse = 0, kRelMse = 1, kDisplay = 2 };
+inline constexpr int kMeasureCount = 3;
+inline constexpr const char* kMeasureNames[kMeasureCount] = {"HDR MSE", "relMSE",
+                                                             "display"};
+// The error of `m` under measure `k` on `region`, as a root (RMSE, √relMSE, display
+// RMSE), so that every uniform curve is read the same way.
+double root_error(const ErrorMetrics& m, int k, int region = 0);
 
 // Rec. 709 luminance of pixel p of an RGB image.
 double luminance(std::span<const float> rgb, size_t p);

@@ -3,6 +3,7 @@
 #include <OpenImageIO/strutil.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -94,44 +95,125 @@ const char* met(bool yes) {
     return yes ? "**met**" : "**not met**";
 }
 
-// The targets of the default against the peer and the oracle, over the scenes.
+// The text of a criterion's efficiency under every measure: "1.9 / 0.93 / 0.81".
+std::string measures_text(const Summary* s, bool at_equal_time = false) {
+    if (!s)
+        return "– / – / –";
+    const auto& v = at_equal_time ? s->time_by_measure : s->by_measure;
+    return num(v[kMse], 3) + " / " + num(v[kRelMse], 3) + " / " + num(v[kDisplay], 3);
+}
+
+// The default under the three measures against each measure's oracle, and the three
+// measures side by side for the anchors, every scene.
+void write_measures(std::ostringstream& md, const std::vector<SceneStudy>& studies,
+                    const std::vector<std::vector<Summary>>& summaries,
+                    const DefaultChoice& choice) {
+    md << "### Under the three measures\n\n"
+          "Each cell is *HDR MSE / relMSE / display* efficiency, at equal rays and then "
+          "at equal time in memory (the uniform time to the same error over the run's "
+          "time, first seed). Each measure's oracle is Neyman allocation under that "
+          "measure's weights, from the reference's σ.\n\n"
+          "| scene | default | the paper | halfbuf (Cycles) | oracle for MSE | oracle "
+          "for "
+          "relMSE | oracle for the display | default, equal time |\n"
+          "|---|---|---|---|---|---|---|---|\n";
+    for (size_t i = 0; i < studies.size(); ++i) {
+        const auto& sum = summaries[i];
+        md << "| " << studies[i].name << " | "
+           << measures_text(find_summary(sum, choice.criterion, choice.passes)) << " | "
+           << measures_text(find_summary(sum, paper_criterion(), 2)) << " | "
+           << measures_text(find_summary(sum, peer_criterion(), 2)) << " | ";
+        for (int k = 0; k < kMeasureCount; ++k)
+            md << measures_text(find_summary(sum, oracle_criterion(k), 2)) << " | ";
+        md << measures_text(find_summary(sum, choice.criterion, choice.passes), true)
+           << " |\n";
+    }
+    md << "\n**Where the measures disagree**: the runs that beat uniform sampling under "
+          "one measure and lose to it under another (efficiency above 1 under one, "
+          "below 1 under another).\n\n";
+    int disagreements = 0;
+    for (size_t i = 0; i < studies.size(); ++i)
+        for (const Summary& x : summaries[i]) {
+            if (study_criteria()[size_t(x.criterion)].kind == StudyCriterion::Oracle)
+                continue;
+            int best = 0, worst = 0;
+            for (int k = 1; k < kMeasureCount; ++k) {
+                if (x.by_measure[size_t(k)] > x.by_measure[size_t(best)])
+                    best = k;
+                if (x.by_measure[size_t(k)] < x.by_measure[size_t(worst)])
+                    worst = k;
+            }
+            if (x.by_measure[size_t(best)] > 1 && x.by_measure[size_t(worst)] < 1) {
+                md << "- `" << studies[i].name << "`, " << label(x) << ": wins under "
+                   << kMeasureNames[best] << " (" << num(x.by_measure[size_t(best)], 3)
+                   << "), loses under " << kMeasureNames[worst] << " ("
+                   << num(x.by_measure[size_t(worst)], 3) << ").\n";
+                ++disagreements;
+            }
+        }
+    if (!disagreements)
+        md << "- None.\n";
+    md << "\n";
+}
+
+// The targets of the default under each measure against that measure's oracle and
+// against uniform sampling, and against the peer, over the scenes.
 void write_targets(std::ostringstream& md, const std::vector<SceneStudy>& studies,
                    const std::vector<std::vector<Summary>>& summaries,
                    const DefaultChoice& choice) {
-    const int peer = peer_criterion(), oracle = oracle_criterion();
-    int beats_peer = 0, near_oracle = 0, oracle_scenes = 0;
-    double worst_vs_peer = INFINITY;
-    bool every_scene = true;
-    std::string cornell;
+    const int peer = peer_criterion();
+    int beats_peer = 0, allowed = 0, reached = 0, cells = 0, near = 0, above_one = 0;
+    double worst_vs_peer = INFINITY, worst_fraction = INFINITY;
+    std::string worst_fraction_at;
+    std::array<double, kMeasureCount> cornell{NAN, NAN, NAN};
     for (size_t i = 0; i < studies.size(); ++i) {
         const Summary* d = find_summary(summaries[i], choice.criterion, choice.passes);
         const Summary* p = find_summary(summaries[i], peer, 2);
-        const Summary* o = find_summary(summaries[i], oracle, 2);
         if (!d)
             continue;
-        every_scene = every_scene && d->efficiency >= 1.5;
+        for (int k = 0; k < kMeasureCount; ++k) {
+            const double e = d->by_measure[size_t(k)];
+            const Summary* o = find_summary(summaries[i], oracle_criterion(k), 2);
+            const double oracle = o ? o->by_measure[size_t(k)] : NAN;
+            ++cells;
+            above_one += e >= 1.0;
+            if (oracle >= 1.5) {
+                ++allowed;
+                reached += e >= 1.5;
+            }
+            const double fraction = e / oracle;
+            near += fraction >= 0.9;
+            if (fraction < worst_fraction) {
+                worst_fraction = fraction;
+                worst_fraction_at =
+                    "`" + studies[i].name + "`, " + std::string(kMeasureNames[k]);
+            }
+            if (studies[i].name == "cornell-box")
+                cornell[size_t(k)] = e;
+        }
         if (p) {
             beats_peer += d->efficiency > p->efficiency;
             worst_vs_peer = std::min(worst_vs_peer, d->efficiency / p->efficiency);
         }
-        if (o && o->efficiency > 1.2) {
-            ++oracle_scenes;
-            near_oracle += d->efficiency >= 0.85 * o->efficiency;
-        }
-        if (studies[i].name == "cornell-box")
-            cornell = num(d->efficiency, 3);
     }
     md << "### Targets\n\n"
-       << "- The default's efficiency is at least 1.5 on every scene: "
-       << met(every_scene) << " (worst " << num(choice.worst, 3) << ", on `"
-       << choice.worst_scene << "`).\n"
-       << "- At least 2.3 on the Cornell box: "
-       << met(!cornell.empty() && std::stod(cornell) >= 2.3) << " ("
-       << (cornell.empty() ? "–" : cornell) << ").\n"
-       << "- Within 85% of the oracle where the oracle exceeds 1.2: " << near_oracle
-       << " of " << oracle_scenes << " scenes, " << met(near_oracle == oracle_scenes)
-       << ".\n"
-       << "- Beats `halfbuf` (Cycles' criterion, 2 passes, in pixent) on at least 4 of "
+       << "- Never below 1.0 under any measure on any scene: " << above_one << " of "
+       << cells << ", " << met(above_one == cells) << " (worst " << num(choice.worst, 3)
+       << ", `" << choice.worst_scene << "` under " << kMeasureNames[choice.worst_measure]
+       << ").\n"
+       << "- At least 1.5 under each measure wherever that measure's oracle reaches 1.5: "
+       << reached << " of " << allowed << ", " << met(reached == allowed) << ".\n"
+       << "- At least 90% of each measure's oracle: " << near << " of " << cells << ", "
+       << met(near == cells) << " (lowest " << num(100 * worst_fraction, 3) << "%, "
+       << worst_fraction_at << ").\n"
+       << "- The Cornell box: HDR MSE at least 2.0: " << met(cornell[kMse] >= 2.0) << " ("
+       << num(cornell[kMse], 3)
+       << "); relMSE at least 1.2: " << met(cornell[kRelMse] >= 1.2) << " ("
+       << num(cornell[kRelMse], 3)
+       << "); display at least 1.15: " << met(cornell[kDisplay] >= 1.15) << " ("
+       << num(cornell[kDisplay], 3) << ").\n"
+       << "- Beats `halfbuf` (Cycles' criterion, 2 passes, in pixent) under HDR MSE on "
+          "at least 4 of "
        << studies.size() << " scenes: " << beats_peer << ", " << met(beats_peer >= 4)
        << "; never below 0.9× of it: worst ratio " << num(worst_vs_peer, 3) << ", "
        << met(worst_vs_peer >= 0.9) << ".\n\n";
@@ -265,9 +347,13 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
           "(log-log interpolation; *extrap.* beyond its end). The *median* is that of "
           "the per-seed efficiencies, each seed against its own curve. *relMSE "
           "efficiency*: the same with relMSE = mean over pixels and channels of "
-          "(v − ref)² / (ref + 0.01)².\n"
+          "(v − ref)² / (ref² + 0.01) (Rousselle et al. 2011); *display efficiency*: "
+          "with the MSE of the displayed picture, the image clamped to [0, 1] and "
+          "sRGB-encoded (OIIO's `colorconvert`), as final.png shows it.\n"
        << "- **Oracle**: the extra rays in proportion to each pixel's true σ of one "
-          "ray, √(σ²_R + σ²_G + σ²_B), from the reference's rays (Neyman allocation). "
+          "ray, √(σ²_R + σ²_G + σ²_B), from the reference's rays (Neyman allocation); "
+          "for relMSE √(Σ_k σ²_k / (ref²_k + 0.01)), for the display √(Σ_k f′(ref_k)² "
+          "σ²_k), f the display transform. "
           "*Oracle gain* = (MSE_uniform32 − MSE) / (MSE_uniform32 − MSE_oracle).\n"
        << "- **Peer**: `halfbuf`, the error estimate of Blender Cycles' adaptive "
           "sampling (two half-buffers, docs/file-formats.md section 4), as a criterion "
@@ -283,12 +369,18 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
        << "## pixent-render's default\n\n"
        << "**The rule** (`choose_default` in tests/bench/quality/study.cpp): of the "
           "candidate criteria and the paper's blend, each over 2, 3 and 5 passes, the "
-          "one whose *worst* MSE efficiency over the scenes is highest; worst cases "
-          "within 2% are a tie, won by the fewer passes (each pass costs a measuring "
-          "step and a deep file), then by the higher mean.\n\n"
+          "one whose *worst* efficiency over the scenes and the three measures (HDR "
+          "MSE, relMSE, the display) is highest; worst cases within 2% are a tie, won "
+          "by the fewer passes (each pass costs a measuring step and a deep file), then "
+          "by the higher mean.\n\n"
        << "**The choice:** `" << study_criteria()[size_t(choice.criterion)].map.name()
-       << "` over " << choice.passes << " passes: worst " << num(choice.worst, 3)
-       << " (on `" << choice.worst_scene << "`), mean " << num(choice.mean, 3) << ".\n\n";
+       << "` over " << choice.passes << " passes, at most "
+       << (study_criteria()[size_t(choice.criterion)].max_spp
+               ? study_criteria()[size_t(choice.criterion)].max_spp
+               : o.max_spp)
+       << " rays a pixel: worst " << num(choice.worst, 3) << " (on `"
+       << choice.worst_scene << "` under " << kMeasureNames[choice.worst_measure]
+       << "), mean " << num(choice.mean, 3) << ".\n\n";
     md << "pixent-render's built-in default (`AdaptiveOptions`) must be this choice: the "
           "test `Quality.TheDefaultIsTheStudysChoice` reads it here.\n\n";
     // The summary table: the default, the paper, the peer and the oracle
@@ -308,12 +400,15 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
            << num(st.workflow.time_gain, 3) << " |\n";
     }
     md << "\n";
+    write_measures(md, studies, summaries, choice);
     write_targets(md, studies, summaries, choice);
     write_equal_time(md, studies, summaries, choice);
     write_halting(md, studies);
 
     // Every candidate over the scenes
-    md << "### Every candidate, MSE efficiency by scene\n\n| criterion | passes |";
+    md << "### Every candidate by scene\n\n*HDR MSE / relMSE / display* efficiency; "
+          "the worst and the mean are over the scenes and the three measures.\n\n"
+          "| criterion | passes |";
     for (const SceneStudy& st : studies)
         md << " " << st.name << " |";
     md << " worst | mean |\n|---|---|";
@@ -328,14 +423,15 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
             std::ostringstream row;
             for (const auto& sum : summaries) {
                 const Summary* x = find_summary(sum, int(c), passes);
-                row << " " << (x ? num(x->efficiency, 3) : "–") << " |";
-                if (x) {
-                    worst = std::min(worst, x->efficiency);
-                    mean += x->efficiency / double(summaries.size());
-                }
+                row << " " << measures_text(x) << " |";
+                if (x)
+                    for (double e : x->by_measure) {
+                        worst = std::min(worst, e);
+                        mean += e / double(summaries.size() * kMeasureCount);
+                    }
             }
             const bool chosen = int(c) == choice.criterion && passes == choice.passes;
-            const std::string name = "`" + study_criteria()[c].map.name() + "`";
+            const std::string name = study_criteria()[c].label;
             md << "| " << (chosen ? "**" + name + "**" : name) << " | " << passes << " |"
                << row.str() << " " << num(worst, 3) << " | " << num(mean, 3) << " |\n";
         }
@@ -368,9 +464,12 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
                << " | " << num(u.error.relmse[kAll]) << " | " << num(u.seconds, 3)
                << " |\n";
         md << "\nEvery criterion at " << rays
-           << " rays per pixel:\n\n| criterion | efficiency | relMSE eff. | RMSE | RMSE "
+           << " rays per pixel:\n\n| criterion | efficiency | relMSE eff. | display eff. "
+              "| "
+              "RMSE | RMSE "
               "crit. | RMSE rest | relMSE | oracle gain | time s | equal-time | top 10% "
-              "| oracle overlap |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+              "| oracle overlap "
+              "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
         std::vector<const Summary*> rows;
         for (const Summary& x : summaries[i])
             rows.push_back(&x);
@@ -383,12 +482,12 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
                 x->criterion == choice.criterion && x->passes == choice.passes;
             md << "| " << (mark ? "**" + label(*x) + "**" : label(*x)) << " | "
                << efficiency_text(x) << " | " << num(x->relmse_efficiency, 3) << " | "
-               << num(x->error.rmse[kAll]) << " | " << num(x->error.rmse[kCritical])
-               << " | " << num(x->error.rmse[kRest]) << " | "
-               << num(x->error.relmse[kAll]) << " | " << num(x->oracle_fraction, 3)
-               << " | " << num(x->seconds, 3) << " | " << num(x->time_gain, 3) << " | "
-               << num(100 * x->top_share, 3) << "% | " << num(100 * x->oracle_overlap, 3)
-               << "% |\n";
+               << num(x->by_measure[kDisplay], 3) << " | " << num(x->error.rmse[kAll])
+               << " | " << num(x->error.rmse[kCritical]) << " | "
+               << num(x->error.rmse[kRest]) << " | " << num(x->error.relmse[kAll])
+               << " | " << num(x->oracle_fraction, 3) << " | " << num(x->seconds, 3)
+               << " | " << num(x->time_gain, 3) << " | " << num(100 * x->top_share, 3)
+               << "% | " << num(100 * x->oracle_overlap, 3) << "% |\n";
         }
         md << "\n![" << s.name << ": crops](" << ctx.figures_link << "/" << s.name
            << "-crops.png)\n\n*Crops in the manner of the paper's figure 7 (c–f): the "
@@ -424,23 +523,24 @@ Status write_readme_section(const std::string& path,
     md << "\n";
     auto row = [&](const std::string& name, int c, int passes) {
         md << "| " << name << " | " << passes << " |";
-        for (const auto& sum : summaries) {
-            const Summary* x = find_summary(sum, c, passes);
-            md << " " << (x ? num(x->efficiency, 3) : "–") << " |";
-        }
+        for (const auto& sum : summaries)
+            md << " " << measures_text(find_summary(sum, c, passes)) << " |";
         md << "\n";
     };
-    row("**default**: `" + study_criteria()[size_t(choice.criterion)].map.name() + "`",
+    row("**default**: `" + study_criteria()[size_t(choice.criterion)].label + "`",
         choice.criterion, choice.passes);
     row("`--paper`: blend CB+CgB δ 0.5", paper_criterion(), 2);
-    for (const char* name : {"sigma3", "p", "CB", "var"})
-        row("`" + std::string(name) + "`", find_criterion(name), 2);
+    for (const char* name : {"sigma3", "relsigma3", "dispsigma3"})
+        row("`" + std::string(name) + "`", find_criterion(name), 3);
     row("`halfbuf` (Cycles' criterion)", peer_criterion(), 2);
-    row("oracle (Neyman, from the reference)", oracle_criterion(), 2);
+    row("oracle for HDR MSE", oracle_criterion(kMse), 2);
+    row("oracle for relMSE", oracle_criterion(kRelMse), 2);
+    row("oracle for the display", oracle_criterion(kDisplay), 2);
     md << "\nSample efficiency at " << rays << " rays per pixel on average (" << o.width
        << "×" << o.height << ", " << o.seeds.size()
-       << " seeds, the uniform ray count of the same seed-averaged MSE / " << rays
-       << "), from `cmake --build build --target bench-quality` ("
+       << " seeds: the uniform ray count of the same seed-averaged error / " << rays
+       << ") under *HDR MSE / relMSE / the displayed picture's MSE*, from `cmake --build "
+          "build --target bench-quality` ("
        << "[tests/bench/RESULTS.md](../tests/bench/RESULTS.md)).\n";
     return write_text(path, md.str());
 }

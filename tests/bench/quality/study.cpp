@@ -190,7 +190,7 @@ Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> fir
     for (int j = 1; j < passes; ++j) {
         std::vector<float> map;
         if (criterion.kind == StudyCriterion::Oracle) {
-            map = oracle_maps[size_t(criterion.oracle_radius)];
+            map = oracle_maps[size_t(criterion.oracle)];
         } else if (j == 1) {
             const auto t0 = Clock::now();
             map = map_of(first.maps[size_t(criterion.option_set)], criterion.map);
@@ -206,7 +206,7 @@ Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> fir
         const auto t0 = Clock::now();
         AllocationOptions allocation;
         allocation.budget = options.budget;
-        allocation.max_spp = options.max_spp;
+        allocation.max_spp = criterion.max_spp ? criterion.max_spp : options.max_spp;
         allocation.extra = extra[size_t(j - 1)];
         const Allocation shares = allocate(map, counts, allocation);
         run.result.process_seconds += seconds_since(t0);
@@ -307,7 +307,7 @@ run_default_workflow(const std::string& scene_path, const StudyOptions& options,
         adaptive.out_dir = dir.string();
         adaptive.spp = options.first_spp;
         adaptive.budget = options.budget;
-        adaptive.max_spp = options.max_spp;
+        adaptive.max_spp = c.max_spp ? c.max_spp : options.max_spp;
         adaptive.criterion = c.map;
         adaptive.passes = choice.passes;
         adaptive.maps = maps_option_sets()[size_t(c.option_set)];
@@ -425,13 +425,23 @@ const std::vector<StudyCriterion>& study_criteria() {
         c.push_back({"blend C+Cg δ=0.8", 2, of("blend"), K::Measure});
         for (const char* name : {"C", "Cg", "CgB", "CgL", "mitchell", "pd", "var"})
             c.push_back({name, 0, of(name), K::Measure});
-        for (const char* name : {"CB", "p", "sigma", "sigma3", "0.5*sigma3+0.5*blend",
-                                 "0.75*sigma3+0.25*blend", "0.75*sigma3+0.25*CB",
-                                 "0.75*sigma3+0.25*p", "0.5*sigma3+0.5*p"})
+        for (const char* name :
+             {"CB", "p", "sigma", "sigma3", "0.5*sigma3+0.5*blend", "0.75*sigma3+0.25*CB",
+              "0.75*sigma3+0.25*p", "relsigma3", "dispsigma3", "0.5*sigma3+0.5*relsigma3",
+              "0.5*sigma3+0.5*dispsigma3", "0.5*relsigma3+0.5*dispsigma3",
+              "sigma3+relsigma3+dispsigma3"})
             c.push_back({name, 0, of(name), K::Candidate});
+        // A pixel's rays capped at a multiple of the mean, as production renderers bound
+        // a pixel's samples: 8× the 32 rays a pixel of the study's runs.
+        for (const char* name : {"sigma3", "dispsigma3", "0.5*sigma3+0.5*dispsigma3",
+                                 "sigma3+relsigma3+dispsigma3"})
+            c.push_back({std::string(name) + ", at most 8× the mean", 0, of(name),
+                         K::Candidate, 0, kCappedSpp});
         c.push_back({"halfbuf (Cycles' criterion)", 0, of("halfbuf"), K::Peer});
-        c.push_back({"oracle (Neyman)", 0, {}, K::Oracle, 0});
-        c.push_back({"oracle, σ² box-filtered 3×3", 0, {}, K::Oracle, 1});
+        c.push_back({"oracle (Neyman)", 0, {}, K::Oracle, kOracleMse});
+        c.push_back({"oracle, σ² box-filtered 3×3", 0, {}, K::Oracle, kOracleMseBox});
+        c.push_back({"oracle for relMSE", 0, {}, K::Oracle, kOracleRelMse});
+        c.push_back({"oracle for the display", 0, {}, K::Oracle, kOracleDisplay});
         return c;
     }();
     return list;
@@ -453,10 +463,13 @@ int peer_criterion() {
     return find_criterion("halfbuf (Cycles' criterion)");
 }
 
-int oracle_criterion() {
+int oracle_criterion(int measure) {
+    const int oracle = measure == kRelMse    ? kOracleRelMse
+                       : measure == kDisplay ? kOracleDisplay
+                                             : kOracleMse;
     const auto& c = study_criteria();
     for (size_t i = 0; i < c.size(); ++i)
-        if (c[i].kind == StudyCriterion::Oracle && c[i].oracle_radius == 0)
+        if (c[i].kind == StudyCriterion::Oracle && c[i].oracle == oracle)
             return int(i);
     return -1;
 }
@@ -545,6 +558,23 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
                     }
                 map[size_t(y) * size_t(W) + size_t(x)] = float(std::sqrt(v / n));
             }
+        oracle_maps.push_back(std::move(map));
+    }
+    // The oracles of the other two measures: Neyman allocation under each measure's
+    // weight w_k, n ∝ √(Σ_k w_k σ²_k): relMSE's 1 / (ref² + 0.01), and the displayed
+    // picture's f'(ref)², f the display transform (the delta method).
+    for (int measure : {int(kRelMse), int(kDisplay)}) {
+        std::vector<float> map(P);
+        for (size_t p = 0; p < P; ++p) {
+            double v = 0;
+            for (int k = 0; k < 3; ++k) {
+                const double r = ref[3 * p + size_t(k)];
+                const double w = measure == kRelMse ? 1 / (r * r + kRelativeSigmaEpsilon)
+                                                    : display_slope(r) * display_slope(r);
+                v += w * reference->variance[3 * p + size_t(k)];
+            }
+            map[p] = float(std::sqrt(v));
+        }
         oracle_maps.push_back(std::move(map));
     }
 
@@ -772,15 +802,20 @@ namespace {
 std::optional<DefaultChoice>
 scored_choice(const std::vector<SceneStudy>& studies,
               const std::vector<std::vector<Summary>>& summaries, int c, int passes) {
-    DefaultChoice x{c, passes, INFINITY, 0, ""};
+    DefaultChoice x{c, passes, INFINITY, 0, "", kMse};
+    const double n = double(summaries.size() * kMeasureCount);
     for (size_t i = 0; i < summaries.size(); ++i) {
         const Summary* s = find_summary(summaries[i], c, passes);
         if (!s)
             return std::nullopt;
-        x.mean += s->efficiency / double(summaries.size());
-        if (s->efficiency < x.worst) {
-            x.worst = s->efficiency;
-            x.worst_scene = studies[i].name;
+        for (int k = 0; k < kMeasureCount; ++k) {
+            const double e = s->by_measure[size_t(k)];
+            x.mean += e / n;
+            if (e < x.worst) {
+                x.worst = e;
+                x.worst_scene = studies[i].name;
+                x.worst_measure = k;
+            }
         }
     }
     return x;
@@ -794,7 +829,9 @@ DefaultChoice builtin_default(const std::vector<SceneStudy>& studies,
     const auto& criteria = study_criteria();
     for (size_t c = 0; c < criteria.size(); ++c)
         if (criteria[c].kind == StudyCriterion::Candidate &&
-            criteria[c].map.name() == defaults.criterion.name())
+            criteria[c].map.name() == defaults.criterion.name() &&
+            (criteria[c].max_spp ? criteria[c].max_spp : StudyOptions{}.max_spp) ==
+                defaults.max_spp)
             if (auto x = scored_choice(studies, summaries, int(c), defaults.passes))
                 return *x;
     return {};
@@ -851,10 +888,11 @@ void set_figure_runs(SceneStudy& study, const DefaultChoice& choice) {
 std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& options) {
     const int oracle = oracle_criterion();
     const double equal_rays = options.first_spp + options.budget;
-    // Per seed: the uniform curve in rays and in time (RMSE and √relMSE), and the two
-    // anchors of the oracle's fraction.
+    // Per seed: the uniform curve in rays and in time under each measure (as a root:
+    // root_error), and the two anchors of the oracle's fraction.
     struct Curve {
-        std::vector<double> spp, seconds, rmse, relerr;
+        std::vector<double> spp, seconds;
+        std::array<std::vector<double>, kMeasureCount> err;
         double mse32 = NAN, oracle = NAN;
     };
     std::map<uint32_t, Curve> curves;
@@ -862,8 +900,8 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         Curve& c = curves[r.seed];
         c.spp.push_back(r.spp);
         c.seconds.push_back(r.trace_seconds);
-        c.rmse.push_back(r.error.rmse[kAll]);
-        c.relerr.push_back(std::sqrt(r.error.relmse[kAll]));
+        for (int k = 0; k < kMeasureCount; ++k)
+            c.err[size_t(k)].push_back(root_error(r.error, k));
         if (double(r.spp) == equal_rays)
             c.mse32 = r.error.rmse[kAll] * r.error.rmse[kAll];
     }
@@ -871,31 +909,30 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         if (r.criterion == oracle && r.passes == 2)
             curves[r.seed].oracle = r.error.rmse[kAll] * r.error.rmse[kAll];
     const uint32_t first_seed = options.seeds.front();
-    // The uniform curve of the seed-averaged MSE (and relMSE, and seconds), as RMSE.
+    // The uniform curve of the seed-averaged squared errors (and seconds), as roots.
     Curve mean_curve;
     {
         const double n = double(curves.size());
-        std::vector<double> mse, relmse;
+        std::array<std::vector<double>, kMeasureCount> squares;
         mean_curve.mse32 = mean_curve.oracle = 0;
         for (const auto& [seed, c] : curves) {
             for (size_t i = 0; i < c.spp.size(); ++i) {
                 if (mean_curve.spp.size() <= i) {
                     mean_curve.spp.push_back(c.spp[i]);
                     mean_curve.seconds.push_back(0);
-                    mse.push_back(0);
-                    relmse.push_back(0);
+                    for (auto& q : squares)
+                        q.push_back(0);
                 }
                 mean_curve.seconds[i] += c.seconds[i] / n;
-                mse[i] += c.rmse[i] * c.rmse[i] / n;
-                relmse[i] += c.relerr[i] * c.relerr[i] / n;
+                for (size_t k = 0; k < squares.size(); ++k)
+                    squares[k][i] += c.err[k][i] * c.err[k][i] / n;
             }
             mean_curve.mse32 += c.mse32 / n;
             mean_curve.oracle += c.oracle / n;
         }
-        for (size_t i = 0; i < mse.size(); ++i) {
-            mean_curve.rmse.push_back(std::sqrt(mse[i]));
-            mean_curve.relerr.push_back(std::sqrt(relmse[i]));
-        }
+        for (size_t k = 0; k < squares.size(); ++k)
+            for (double q : squares[k])
+                mean_curve.err[k].push_back(std::sqrt(q));
     }
 
     std::map<std::pair<int, int>, std::vector<const RunResult*>> groups;
@@ -914,18 +951,19 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         s.passes = key.second;
         s.seeds = int(runs.size());
         std::vector<double> eff, rmse;
-        double mse = 0, relmse = 0;
+        std::array<double, kMeasureCount> squares{};
         const double n = double(runs.size());
         for (const RunResult* r : runs) {
             const Curve& c = curves[r->seed];
-            eff.push_back(inverse_log_log(c.spp, c.rmse, r->error.rmse[kAll]) /
+            eff.push_back(inverse_log_log(c.spp, c.err[kMse], r->error.rmse[kAll]) /
                           equal_rays);
             rmse.push_back(r->error.rmse[kAll]);
-            mse += r->error.rmse[kAll] * r->error.rmse[kAll] / n;
-            relmse += r->error.relmse[kAll] / n;
+            for (int k = 0; k < kMeasureCount; ++k)
+                squares[size_t(k)] += std::pow(root_error(r->error, k), 2) / n;
             for (int g = 0; g < 3; ++g) {
                 s.error.rmse[size_t(g)] += r->error.rmse[size_t(g)] / n;
                 s.error.relmse[size_t(g)] += r->error.relmse[size_t(g)] / n;
+                s.error.display[size_t(g)] += r->error.display[size_t(g)] / n;
             }
             s.top_share += r->top_share / n;
             s.oracle_overlap += r->oracle_overlap / n;
@@ -941,18 +979,25 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         for (double x : rmse)
             q += (x - m) * (x - m);
         s.rmse_sd = rmse.size() > 1 ? std::sqrt(q / (n - 1)) : 0;
-        s.efficiency = inverse_log_log(mean_curve.spp, mean_curve.rmse, std::sqrt(mse),
-                                       &s.extrapolated) /
-                       equal_rays;
-        s.relmse_efficiency =
-            inverse_log_log(mean_curve.spp, mean_curve.relerr, std::sqrt(relmse)) /
-            equal_rays;
+        for (int k = 0; k < kMeasureCount; ++k) {
+            const double root = std::sqrt(squares[size_t(k)]);
+            bool outside = false;
+            s.by_measure[size_t(k)] =
+                inverse_log_log(mean_curve.spp, mean_curve.err[size_t(k)], root,
+                                &outside) /
+                equal_rays;
+            if (!std::isnan(s.seconds))
+                s.time_by_measure[size_t(k)] =
+                    inverse_log_log(mean_curve.seconds, mean_curve.err[size_t(k)], root) /
+                    s.seconds;
+            if (k == kMse)
+                s.extrapolated = outside;
+        }
+        s.efficiency = s.by_measure[kMse];
+        s.relmse_efficiency = s.by_measure[kRelMse];
+        s.time_gain = s.time_by_measure[kMse];
         s.oracle_fraction =
-            (mean_curve.mse32 - mse) / (mean_curve.mse32 - mean_curve.oracle);
-        if (!std::isnan(s.seconds))
-            s.time_gain =
-                inverse_log_log(mean_curve.seconds, mean_curve.rmse, std::sqrt(mse)) /
-                s.seconds;
+            (mean_curve.mse32 - squares[kMse]) / (mean_curve.mse32 - mean_curve.oracle);
         out.push_back(s);
     }
     return out;

@@ -9,6 +9,7 @@
 #include "tests/bench/quality/metrics.h"
 #include "tests/bench/quality/study_scene.h"
 
+#include <array>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -54,15 +55,23 @@ struct StudyCriterion {
         Peer,      // Blender Cycles' criterion (halfbuf), 2, 3 and 5 passes
         Oracle,
     } kind = Measure;
-    int oracle_radius = 0; // the oracle's variance box-filtered over (2r+1)² pixels
+    int oracle = 0;       // the oracle's map: kOracleMse, ...
+    uint32_t max_spp = 0; // a pixel's rays at most; 0: StudyOptions::max_spp
     bool multipass() const { return kind == Candidate || kind == Peer || kind == Paper; }
 };
+// The oracles' maps: Neyman allocation from the reference's σ under HDR MSE, the same
+// with σ² box-filtered over 3×3 pixels, and under relMSE's and the display's weights.
+enum Oracle { kOracleMse = 0, kOracleMseBox = 1, kOracleRelMse = 2, kOracleDisplay = 3 };
+// The capped candidates' bound: 8 times the runs' 32 rays a pixel.
+inline constexpr uint32_t kCappedSpp = 256;
 const std::vector<MapsOptions>& maps_option_sets();
 // Every criterion the study runs, the paper's first.
 const std::vector<StudyCriterion>& study_criteria();
-int paper_criterion();  // blend CB+CgB, δ 0.5, 2 passes: the paper's workflow
-int peer_criterion();   // halfbuf, Cycles' criterion
-int oracle_criterion(); // the plain Neyman oracle, the anchor of the oracle gain
+int paper_criterion(); // blend CB+CgB, δ 0.5, 2 passes: the paper's workflow
+int peer_criterion();  // halfbuf, Cycles' criterion
+// The oracle of a Measure (the plain Neyman oracle for HDR MSE, the anchor of the
+// oracle gain).
+int oracle_criterion(int measure = kMse);
 int find_criterion(const std::string& label);
 // The passes of the study's multi-pass runs.
 inline const std::vector<int> kStudyPasses{2, 3, 5};
@@ -166,8 +175,11 @@ struct Summary {
     // rare bright paths, which a mean or a standard deviation of ratios is not.
     double efficiency = 0, efficiency_median = 0;
     double relmse_efficiency = 0; // the same from the seed-averaged relMSE
-    bool extrapolated = false;    // beyond the uniform curve
-    ErrorMetrics error;           // means over seeds
+    // The efficiency under each Measure (HDR MSE, relMSE, the display), each read off
+    // the uniform curve of the same measure, and the same at equal time.
+    std::array<double, kMeasureCount> by_measure{}, time_by_measure{NAN, NAN, NAN};
+    bool extrapolated = false; // beyond the uniform curve
+    ErrorMetrics error;        // means over seeds
     double rmse_sd = 0;
     double oracle_fraction = NAN; // of the seed-averaged MSEs
     double seconds = NAN;         // first seed
@@ -193,13 +205,14 @@ std::vector<TargetSummary> summarise_targets(const SceneStudy& study);
 const Summary* find_summary(const std::vector<Summary>& list, int criterion, int passes);
 
 // The rule that picks pixent-render's default (docs/quality.md): of the candidate
-// criteria and pass counts run on every scene, the one of highest worst-case MSE
-// efficiency over the scenes; worst cases within 2% are a tie, which the fewer passes
-// win, then the higher mean.
+// criteria and pass counts run on every scene, the one whose worst efficiency over the
+// scenes and the three measures (HDR MSE, relMSE, the display) is highest; worst cases
+// within 2% are a tie, which the fewer passes win, then the higher mean.
 struct DefaultChoice {
     int criterion = -1, passes = 2;
     double worst = 0, mean = 0;
     std::string worst_scene;
+    int worst_measure = kMse;
 };
 DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
                              const std::vector<std::vector<Summary>>& summaries);
