@@ -225,7 +225,9 @@ TEST(FileTypes, AnUnknownMapIsAnsweredWithTheNearestAndEveryName) {
     const std::string maps =
         "the maps: R, G, B, spp, H.R, H.G, H.B, Q.R, Q.G, Q.B, Q, C.R, C.G, C.B, C, "
         "CB.R, CB.G, CB.B, CB, Hg, Qg, Cg, CgB, CgL, mitchell.R, mitchell.G, mitchell.B, "
-        "mitchell, p, pd, blend, var, sigma, sigma3, halfbuf, relerr (see --help)";
+        "mitchell, p, pd, blend, var, sigma, sigma3, halfbuf, relerr, relsigma, "
+        "relsigma3, "
+        "dispsigma, dispsigma3 (see --help)";
     const std::string cbb =
         ": --criterion: unknown map 'CBB' (did you mean CB?); " + maps;
     expect_refused(run_in(dir, {"pixent-sample", "pass1.deep.exr", "--criterion", "CBB",

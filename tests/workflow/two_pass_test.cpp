@@ -332,7 +332,7 @@ TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
          "H.G, H.B, Q.R, Q.G, Q.B, Q, C.R, C.G, C.B, C, CB.R, CB.G, CB.B, CB, Hg, Qg, "
          "Cg, "
          "CgB, CgL, mitchell.R, mitchell.G, mitchell.B, mitchell, p, pd, blend, var, "
-         "sigma, sigma3, halfbuf, relerr"},
+         "sigma, sigma3, halfbuf, relerr, relsigma, relsigma3, dispsigma, dispsigma3"},
     };
     for (const auto& [args, message] : cases) {
         SCOPED_TRACE(args);

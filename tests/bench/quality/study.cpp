@@ -426,15 +426,20 @@ const std::vector<StudyCriterion>& study_criteria() {
         for (const char* name : {"C", "Cg", "CgB", "CgL", "mitchell", "pd", "var"})
             c.push_back({name, 0, of(name), K::Measure});
         for (const char* name :
-             {"CB", "p", "sigma", "sigma3", "0.5*sigma3+0.5*blend", "0.75*sigma3+0.25*CB",
-              "0.75*sigma3+0.25*p", "relsigma3", "dispsigma3", "0.5*sigma3+0.5*relsigma3",
-              "0.5*sigma3+0.5*dispsigma3", "0.5*relsigma3+0.5*dispsigma3",
-              "sigma3+relsigma3+dispsigma3"})
+             {"0.5*sigma3+0.5*blend", "0.75*sigma3+0.25*CB", "0.75*sigma3+0.25*p"})
+            c.push_back({name, 0, of(name), K::Measure});
+        for (const char* name :
+             {"CB", "p", "sigma", "sigma3", "relsigma3", "dispsigma3",
+              "0.5*sigma3+0.5*relsigma3", "0.5*sigma3+0.5*dispsigma3",
+              "0.5*relsigma3+0.5*dispsigma3", "sigma3+relsigma3+dispsigma3",
+              "0.25*sigma3+0.25*relsigma3+0.5*dispsigma3",
+              "0.15*sigma3+0.25*relsigma3+0.6*dispsigma3",
+              "0.1*sigma3+0.3*relsigma3+0.6*dispsigma3",
+              "0.1*sigma3+0.2*relsigma3+0.7*dispsigma3"})
             c.push_back({name, 0, of(name), K::Candidate});
         // A pixel's rays capped at a multiple of the mean, as production renderers bound
         // a pixel's samples: 8× the 32 rays a pixel of the study's runs.
-        for (const char* name : {"sigma3", "dispsigma3", "0.5*sigma3+0.5*dispsigma3",
-                                 "sigma3+relsigma3+dispsigma3"})
+        for (const char* name : {"sigma3", "sigma3+relsigma3+dispsigma3"})
             c.push_back({std::string(name) + ", at most 8× the mean", 0, of(name),
                          K::Candidate, 0, kCappedSpp});
         c.push_back({"halfbuf (Cycles' criterion)", 0, of("halfbuf"), K::Peer});
