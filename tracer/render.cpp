@@ -136,6 +136,19 @@ std::shared_ptr<RowBlock> trace_block(const RenderScene& scene, const ViewCamera
 
 } // namespace
 
+int block_rows(const RenderOptions& options) {
+    const Imath::Box2i window = render_window(options);
+    const int width = window.max.x - window.min.x + 1;
+    // Blocks of about 4k pixels: large enough to keep every thread busy,
+    // small enough that the sink of one block overlaps tracing the next.
+    return options.rows_per_block > 0 ? options.rows_per_block
+                                      : std::clamp(4096 / std::max(width, 1), 1, 64);
+}
+
+int blocks_in_flight() {
+    return std::max(2, tbb::this_task_arena::max_concurrency() + 1);
+}
+
 Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
                              const RenderOptions& options, const RayRequest& request,
                              const RowSink& sink, const Progress& progress) {
@@ -146,10 +159,7 @@ Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
     const Imath::Box2i window = render_window(options);
     const int width = window.max.x - window.min.x + 1;
     const int height = window.max.y - window.min.y + 1;
-    // Blocks of about 4k pixels: large enough to keep every thread busy,
-    // small enough that the sink of one block overlaps tracing the next.
-    const int rows = options.rows_per_block > 0 ? options.rows_per_block
-                                                : std::clamp(4096 / width, 1, 64);
+    const int rows = block_rows(options);
     const int nblocks = (height + rows - 1) / rows;
 
     ThreadCounts counts;
@@ -162,8 +172,7 @@ Expected<RenderStats> render(const RenderScene& scene, const Camera& camera,
 
     // Trace the blocks in parallel, and hand them to the sink in order. Tokens in
     // flight: tracing is parallel inside a block, and a few blocks wait for the sink.
-    const size_t tokens =
-        size_t(std::max(2, tbb::this_task_arena::max_concurrency() + 1));
+    const size_t tokens = size_t(blocks_in_flight());
     auto next = [&](tbb::flow_control& fc) -> int {
         if (next_block >= nblocks || failed.load()) {
             fc.stop();

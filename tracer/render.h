@@ -41,6 +41,11 @@ struct RenderOptions {
 // The window `options` traces: its region, or the full frame.
 Imath::Box2i render_window(const RenderOptions& options);
 
+// The rows of each block render() hands to its sink, and the most blocks it holds at
+// once (traced, waiting for the sink, in the sink).
+int block_rows(const RenderOptions& options);
+int blocks_in_flight();
+
 struct RenderStats {
     RayCounts rays;
     double seconds = 0;

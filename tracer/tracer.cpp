@@ -349,6 +349,43 @@ Expected<RayRequest> pixel_requests(const Tracer::Pass& pass,
     });
 }
 
+// Refuses, before any file is opened, a pass whose largest block of rows holds more
+// rays than the memory limit allows for the blocks in flight at once. A ray costs its
+// traced sample, and with a resumed file its read and merged copies, with a deep file
+// the writer's channels (docs/hardening.md#memory-limit).
+Status check_block_memory(const Tracer::Pass& pass, const RenderOptions& options,
+                          const RayRequest& request, bool resumed, uint64_t max_memory,
+                          const std::string& scene) {
+    if (max_memory == 0)
+        return {};
+    constexpr uint64_t channels = kDeepChannelCount * sizeof(float);
+    const uint64_t ray_bytes = sizeof(RaySample) +
+                               (resumed ? sizeof(RaySample) + channels : 0) +
+                               (pass.deep.empty() && !pass.keep_rays ? 0 : channels);
+    const Imath::Box2i window = render_window(options);
+    const int width = window.max.x - window.min.x + 1;
+    const int height = window.max.y - window.min.y + 1;
+    const int rows = block_rows(options);
+    const uint64_t limit = max_memory / ray_bytes / uint64_t(blocks_in_flight());
+    for (int y0 = 0; y0 < height; y0 += rows) {
+        const int y1 = std::min(height, y0 + rows);
+        uint64_t rays = 0;
+        for (int y = y0; y < y1; ++y)
+            for (int x = 0; x < width; ++x) {
+                const PixelRays r = request(x, y);
+                rays += uint64_t(r.first) + r.count;
+            }
+        if (rays > limit)
+            return Error{(pass.targets ? std::string("sample-count map")
+                                       : scene + ": --spp " + std::to_string(pass.spp)) +
+                         " asks for " + std::to_string(rays) + " rays in rows " +
+                         std::to_string(window.min.y + y0) + " to " +
+                         std::to_string(window.min.y + y1 - 1) +
+                         ", more than the memory limit allows (--max-memory)"};
+    }
+    return {};
+}
+
 // Every kept ray of each pixel first (front to back, as the file holds them), then the
 // new ones, numbered after them so that ties in Z keep the sequence's order.
 void merge_rows(const RowBlock& kept, const RowBlock& traced, RowBlock& merged) {
@@ -495,6 +532,11 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
     if (!request)
         return Error{request.error()};
 
+    if (Status s = check_block_memory(pass, options, *request, kept != nullptr,
+                                      m_settings.max_memory, m_settings.scene);
+        !s)
+        return Error{s.error()};
+
     // Open the deep file
     auto deep = open_deep(pass);
     if (!deep)
@@ -544,7 +586,7 @@ Expected<Tracer::PassStats> run_trace(const TraceRun& run,
     Tracer::Pass pass = run.pass;
     SppMap map;
     if (!run.spp_map.empty()) {
-        auto read = read_spp_map(run.spp_map, settings.max_memory);
+        auto read = read_spp_map(run.spp_map, settings.max_memory, run.max_spp);
         if (!read)
             return Error{read.error()};
         map = std::move(*read);

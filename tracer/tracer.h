@@ -107,11 +107,13 @@ private:
 // One run of pixent-trace: a pass of `settings` that reads its per-pixel totals from
 // the sample-count map at `spp_map` ("" = uniform, pass.spp) and, when pass.resume is
 // set, takes the resumed file's settings (inherit_from_deep) and keeps its rays. The
-// map's data window must be the pass's region (the full frame without one).
+// map's data window must be the pass's region (the full frame without one), and no
+// count of it above max_spp.
 struct TraceRun {
     TraceSettings settings;
     Tracer::Pass pass; // pass.targets is set from spp_map
     std::string spp_map;
+    uint32_t max_spp = 1024; // a map's count above this is refused
 };
 // Loads the scene, hands its warnings to `warn`, reads the map and traces the pass.
 // Every message names the file it is about.

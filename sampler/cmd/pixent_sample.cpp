@@ -200,7 +200,7 @@ std::optional<int> choose_part(const CommandLine& c, pixent::SampleOptions& o) {
 
 } // namespace
 
-int main(int argc, const char** argv) {
+static int run_program(int argc, const char** argv) {
     CommandLine command_line;
     OIIO::ArgParse ap;
     declare_options(ap, command_line);
@@ -242,4 +242,8 @@ int main(int argc, const char** argv) {
         pixent::cli::print_written(result->written);
     }
     return 0;
+}
+
+int main(int argc, const char** argv) {
+    return pixent::cli::guard_main(kProgram, [&] { return run_program(argc, argv); });
 }

@@ -19,6 +19,7 @@
 #include <fcntl.h>
 #include <iostream>
 #include <malloc.h>
+#include <new>
 #include <sys/ioctl.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -173,7 +174,20 @@ Expected<uint64_t> parse_size(std::string_view flag, std::string_view text) {
     const auto bytes = parse_memory_size(text);
     if (!bytes)
         return not_a(flag, text, "a size such as 4096, 512K, 64M or 2G");
+    // 0 is no size: a limit of nothing would refuse every input, and no limit at all is
+    // not offered (docs/hardening.md#memory-limit).
+    if (*bytes == 0)
+        return Error{std::string(flag) + ": '" + std::string(text) +
+                     "' is not a size above 0 (the default is half of physical memory)"};
     return *bytes;
+}
+
+int guard_main(const char* program, const std::function<int()>& body) {
+    try {
+        return body();
+    } catch (const std::bad_alloc&) {
+        return fail(program, "out of memory");
+    }
 }
 
 void add_common_options(OIIO::ArgParse& ap, CommonOptions& o) {

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -91,7 +92,7 @@ Expected<int> parse_non_negative_int(std::string_view flag, std::string_view tex
 // A finite decimal number in [min, max].
 Expected<double> parse_number(std::string_view flag, std::string_view text, double min,
                               double max = std::numeric_limits<double>::infinity());
-// A byte count, with an optional K, M or G suffix (parse_memory_size).
+// A byte count above 0, with an optional K, M or G suffix (parse_memory_size).
 Expected<uint64_t> parse_size(std::string_view flag, std::string_view text);
 
 // Reads `text`, when the option was given, into `value` with one of the parse_*
@@ -127,6 +128,11 @@ void print_help(const OIIO::ArgParse& ap);
 std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char** argv,
                                       const char* program, const char* version,
                                       CommonOptions& options);
+
+// Runs a program's body, turning an allocation that fails past every limit's check
+// into one line "program: out of memory" and exit status 1. The stack unwinds first,
+// so every output's owner removes its temporary file.
+int guard_main(const char* program, const std::function<int()>& body);
 
 // SIGINT and SIGTERM only set a flag (the handler does nothing else); the render loop
 // and the processing pipeline poll it, stop, and remove their temporary files. A

@@ -46,7 +46,8 @@ write_spp_map_uncommitted(const std::string& path, const Imath::Box2i& w,
         });
 }
 
-Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
+Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory,
+                              uint32_t max_spp) {
     if (Status s = check_exr_headers(path, max_memory); !s)
         return Error{s.error()};
     auto fail = [&](std::string what) -> Error {
@@ -54,7 +55,10 @@ Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
         return Error{path + ": " + what};
     };
     SppMap map;
+    // A UINT channel is read as it is: through float, 4294967295 would become 2^32.
+    bool is_uint = false;
     std::vector<float> values;
+    uint64_t width = 0;
     try {
         Imf::InputFile in(path.c_str(), Imf::globalThreadCount());
         const Imf::Header& header = in.header();
@@ -62,36 +66,52 @@ Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory) {
             return fail("a deep image, not a sample-count map");
         if (is_maps_header(header))
             return fail("not a sample-count map (it is a maps file: give spp.exr)");
-        if (!header.channels().findChannel(kSppMapChannel))
+        const Imf::Channel* channel = header.channels().findChannel(kSppMapChannel);
+        if (!channel)
             return fail("not a sample-count map (no spp channel)");
+        is_uint = channel->type == Imf::UINT;
         const Imath::Box2i& w = header.dataWindow();
-        const uint64_t width = uint64_t(int64_t(w.max.x) - w.min.x + 1);
+        width = uint64_t(int64_t(w.max.x) - w.min.x + 1);
         const uint64_t height = uint64_t(int64_t(w.max.y) - w.min.y + 1);
         // The float read and the counts: 8 bytes a pixel.
         if (max_memory && width * height > max_memory / 8)
             return fail("map of " + std::to_string(width) + "x" + std::to_string(height) +
                         " pixels needs more memory than the limit allows");
         map.data_window = w;
-        values.resize(size_t(width * height));
+        map.spp.resize(size_t(width * height));
+        if (!is_uint)
+            values.resize(size_t(width * height));
+        char* base = is_uint ? reinterpret_cast<char*>(map.spp.data())
+                             : reinterpret_cast<char*>(values.data());
         // Pixel (x, y) at base + x * 4 + y * 4 * width: the base is offset by the origin.
         const ptrdiff_t origin =
             ptrdiff_t(w.min.x) + ptrdiff_t(w.min.y) * ptrdiff_t(width);
         Imf::FrameBuffer fb;
         fb.insert(kSppMapChannel,
-                  Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(values.data() - origin),
-                             sizeof(float), sizeof(float) * size_t(width)));
+                  Imf::Slice(is_uint ? Imf::UINT : Imf::FLOAT,
+                             base - origin * ptrdiff_t(sizeof(float)), sizeof(float),
+                             sizeof(float) * size_t(width)));
         in.setFrameBuffer(fb);
         in.readPixels(w.min.y, w.max.y);
     } catch (const std::exception& e) {
         return fail(e.what());
     }
-    map.spp.resize(values.size());
-    for (size_t i = 0; i < values.size(); ++i) {
-        const float v = values[i];
-        if (!std::isfinite(v) || v < 0 || v > 4294967295.f || v != std::floor(v))
-            return fail("spp value " + std::to_string(v) + " at pixel " +
-                        std::to_string(i) + " is not a ray count");
-        map.spp[i] = uint32_t(v);
+    auto pixel = [&](size_t i) {
+        const Imath::V2i& o = map.data_window.min;
+        return "(" + std::to_string(int64_t(i % width) + o.x) + ", " +
+               std::to_string(int64_t(i / width) + o.y) + ")";
+    };
+    for (size_t i = 0; i < map.spp.size(); ++i) {
+        if (!is_uint) {
+            const float v = values[i];
+            if (!std::isfinite(v) || v < 0 || v != std::floor(v) || v >= 4294967296.f)
+                return fail("spp value " + std::to_string(v) + " at pixel " + pixel(i) +
+                            " is not a ray count");
+            map.spp[i] = uint32_t(v);
+        }
+        if (map.spp[i] > max_spp)
+            return fail("spp value " + std::to_string(map.spp[i]) + " at pixel " +
+                        pixel(i) + " is more than --max-spp " + std::to_string(max_spp));
     }
     return map;
 }

@@ -43,13 +43,15 @@ Expected<std::unique_ptr<FloatExrStream>>
 write_spp_map_uncommitted(const std::string& path, const Imath::Box2i& data_window,
                           std::span<const uint32_t> target, const SppMapInfo& info);
 
-// Reads an spp map back: its data window and its `spp` channel, rounded to integers.
-// Refuses, before reading pixels, a map whose size needs more than `max_memory` bytes
-// (0: no limit).
+// Reads an spp map back: its data window and its `spp` channel (a UINT channel as
+// UINT, any other through float). Refuses, before reading pixels, a map whose size
+// needs more than `max_memory` bytes (0: no limit), and after, a count that is not an
+// integer in [0, max_spp].
 struct SppMap {
     Imath::Box2i data_window;
     std::vector<uint32_t> spp;
 };
-Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory = 0);
+Expected<SppMap> read_spp_map(const std::string& path, uint64_t max_memory = 0,
+                              uint32_t max_spp = UINT32_MAX);
 
 } // namespace pixent

@@ -9,7 +9,7 @@ target_compile_definitions(pixent_hardening_env PRIVATE
     PIXENT_HARDENING_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
     PIXENT_HARDENING_REPO_DIR="${PROJECT_SOURCE_DIR}")
 
-foreach(_test hostile_input output_safety file_types)
+foreach(_test hostile_input output_safety file_types counts)
     add_executable(${_test}_test ${_test}_test.cpp)
     target_link_libraries(${_test}_test PRIVATE pixent_hardening_env OpenImageIO::OpenImageIO
                                                 GTest::gtest_main)

@@ -45,6 +45,24 @@ void write_tiny_spp_map(const fs::path& path, int width, int height, float value
     file.writePixels(height);
 }
 
+void write_spp_map_with(const fs::path& path, int width, int height, uint32_t value,
+                        int x, int y, uint32_t odd, bool as_uint) {
+    Imf::Header header(width, height);
+    header.compression() = Imf::NO_COMPRESSION;
+    const Imf::PixelType type = as_uint ? Imf::UINT : Imf::FLOAT;
+    header.channels().insert("spp", Imf::Channel(type));
+    std::vector<uint32_t> counts(size_t(width) * size_t(height), value);
+    counts[size_t(y) * size_t(width) + size_t(x)] = odd;
+    std::vector<float> floats(counts.begin(), counts.end());
+    char* base = as_uint ? reinterpret_cast<char*>(counts.data())
+                         : reinterpret_cast<char*>(floats.data());
+    Imf::OutputFile file(path.c_str(), header);
+    Imf::FrameBuffer fb;
+    fb.insert("spp", Imf::Slice(type, base, 4, 4 * size_t(width)));
+    file.setFrameBuffer(fb);
+    file.writePixels(height);
+}
+
 namespace {
 
 std::string read_bytes(const fs::path& path) {

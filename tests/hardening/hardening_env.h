@@ -26,6 +26,10 @@ std::vector<std::string> listing(const fs::path& dir);
 
 // A flat float file with one channel `spp`, uncompressed.
 void write_tiny_spp_map(const fs::path& path, int width, int height, float value);
+// A width x height map of `value` everywhere but pixel (x, y), which holds `odd`, in a
+// FLOAT or a UINT channel `spp`.
+void write_spp_map_with(const fs::path& path, int width, int height, uint32_t value,
+                        int x, int y, uint32_t odd, bool as_uint);
 // Overwrites the dataWindow attribute's max corner: a header that claims a larger image
 // than the file holds (with 8 zero bytes a claimed line, less than 1 MB for 100000).
 void claim_data_window(const fs::path& path, int xmax, int ymax);

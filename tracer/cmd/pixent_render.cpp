@@ -376,7 +376,7 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
 
 } // namespace
 
-int main(int argc, const char** argv) {
+static int run_program(int argc, const char** argv) {
     Command c;
     FarmCommand farm;
     OIIO::ArgParse ap;
@@ -450,4 +450,8 @@ int main(int argc, const char** argv) {
         pixent::cli::print_written(pixent::adaptive_outputs(c.out_dir));
     }
     return 0;
+}
+
+int main(int argc, const char** argv) {
+    return pixent::cli::guard_main(kProgram, [&] { return run_program(argc, argv); });
 }

@@ -26,7 +26,7 @@ int usage_error(const std::string& what) {
 // The command line as given.
 struct CommandLine {
     std::string output, deep_path, spp_map_path, resume_path;
-    pixent::cli::OptionText spp;
+    pixent::cli::OptionText spp, max_spp;
     pixent::cli::TraceOptionText trace; // docs/file-formats.md section 1
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
@@ -85,6 +85,9 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
               "section 2)");
     pixent::cli::text_option(ap, "--spp %s:N", c.spp)
         .help("Rays per pixel, a positive integer (default 8)");
+    pixent::cli::text_option(ap, "--max-spp %s:N", c.max_spp)
+        .help("Refuse a pixel of more rays than this, in --spp or --spp-map (default "
+              "1024, as pixent-sample's)");
     ap.arg("--spp-map %s:SPP.exr", &c.spp_map_path)
         .help("Sample-count map: each pixel gets its 'spp' count of rays in all");
     ap.arg("--resume %s:PASS1.deep.exr", &c.resume_path)
@@ -103,8 +106,13 @@ std::optional<int> check_numbers(const CommandLine& c, pixent::TraceRun& run) {
     pixent::Status s;
     if (!(s = pixent::cli::read_option("--spp", c.spp, pixent::cli::parse_positive_int,
                                        run.pass.spp)) ||
+        !(s = pixent::cli::read_option("--max-spp", c.max_spp,
+                                       pixent::cli::parse_positive_int, run.max_spp)) ||
         !(s = pixent::cli::check_trace_options(c.trace, values)))
         return usage_error(s.error());
+    if (run.pass.spp > run.max_spp)
+        return usage_error("--spp " + std::to_string(run.pass.spp) +
+                           " is more than --max-spp " + std::to_string(run.max_spp));
     run.settings = values.settings;
     run.pass.compression = values.compression;
     run.settings.scene = c.positional.empty() && c.resume_path.empty()
@@ -169,7 +177,7 @@ void print_stats(const pixent::Tracer::PassStats& stats, const std::string& resu
 
 } // namespace
 
-int main(int argc, const char** argv) {
+static int run_program(int argc, const char** argv) {
     CommandLine c;
     OIIO::ArgParse ap;
     declare_options(ap, c);
@@ -208,4 +216,8 @@ int main(int argc, const char** argv) {
         pixent::cli::print_written(written);
     }
     return 0;
+}
+
+int main(int argc, const char** argv) {
+    return pixent::cli::guard_main(kProg, [&] { return run_program(argc, argv); });
 }

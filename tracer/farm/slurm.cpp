@@ -181,7 +181,8 @@ std::string task_commands(const Submission& sub, int task, int p) {
         trace.insert(trace.end(), {"--spp-map", layout.spp(r, p - 1), "--resume",
                                    layout.deep(r, p - 1)});
     trace.insert(trace.end(),
-                 {"--region", region_text(r.window), "-o", layout.image(r, p), "--deep",
+                 {"--max-spp", std::to_string(run.options.max_spp), "--region",
+                  region_text(r.window), "-o", layout.image(r, p), "--deep",
                   layout.deep(r, p), "--quiet"});
     std::vector<std::string> finish{own_program()};
     finish.insert(finish.end(), sub.step_args.begin(), sub.step_args.end());
