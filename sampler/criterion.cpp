@@ -62,6 +62,10 @@ Expected<Criterion> parse_criterion(std::string_view option, std::string_view te
     }
     if (criterion.terms.empty())
         return Error{std::string(option) + ": no map given"};
+    // Each weight is finite; their sum may not be, and dividing by it gives 0s.
+    if (!std::isfinite(total))
+        return Error{std::string(option) + ": the weights of '" + std::string(text) +
+                     "' add up to more than a double holds"};
     for (Criterion::Term& t : criterion.terms)
         t.weight = criterion.terms.size() == 1 ? 1 : t.weight / total;
     return criterion;

@@ -10,8 +10,10 @@
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
+#include <OpenImageIO/strutil.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -195,12 +197,17 @@ std::string region_text(const Imath::Box2i& w) {
 }
 
 Expected<Imath::Box2i> parse_region(const std::string& text) {
-    std::istringstream in(text);
+    // Four integers, each the whole of its text, as cli's numbers: no sign, no space.
+    const std::vector<std::string> parts = OIIO::Strutil::splits(text, ",");
     int v[4] = {-1, -1, -1, -1};
-    char c[3] = {0, 0, 0};
-    in >> v[0] >> c[0] >> v[1] >> c[1] >> v[2] >> c[2] >> v[3];
-    const bool read = !in.fail() && in.eof() && c[0] == ',' && c[1] == ',' && c[2] == ',';
-    if (!read || v[0] < 0 || v[1] < 0 || v[2] < v[0] || v[3] < v[1])
+    bool read = parts.size() == 4;
+    for (size_t k = 0; read && k < 4; ++k) {
+        const std::string& p = parts[k];
+        const auto [ptr, ec] = std::from_chars(p.data(), p.data() + p.size(), v[k]);
+        read =
+            !p.empty() && p[0] != '-' && ec == std::errc() && ptr == p.data() + p.size();
+    }
+    if (!read || v[2] < v[0] || v[3] < v[1])
         return Error{"a region is X0,Y0,X1,Y1 with 0 <= X0 <= X1 and 0 <= Y0 <= Y1 "
                      "(inclusive), not '" +
                      text + "'"};

@@ -170,6 +170,13 @@ Expected<double> parse_number(std::string_view flag, std::string_view text, doub
     return value;
 }
 
+Expected<double> parse_positive_number(std::string_view flag, std::string_view text) {
+    auto v = parse_number(flag, text, 0);
+    if (!v || !(*v > 0))
+        return not_a(flag, text, "a positive number");
+    return v;
+}
+
 Expected<uint64_t> parse_size(std::string_view flag, std::string_view text) {
     const auto bytes = parse_memory_size(text);
     if (!bytes)

@@ -92,6 +92,8 @@ Expected<int> parse_non_negative_int(std::string_view flag, std::string_view tex
 // A finite decimal number in [min, max].
 Expected<double> parse_number(std::string_view flag, std::string_view text, double min,
                               double max = std::numeric_limits<double>::infinity());
+// A finite decimal number > 0: "--target-error: '-1' is not a positive number".
+Expected<double> parse_positive_number(std::string_view flag, std::string_view text);
 // A byte count above 0, with an optional K, M or G suffix (parse_memory_size).
 Expected<uint64_t> parse_size(std::string_view flag, std::string_view text);
 

@@ -51,6 +51,15 @@ TEST(Criterion, RefusalsNameTheOptionAndTheTerm) {
     auto twice = parse_criterion("--criterion", "CB+CB");
     ASSERT_FALSE(twice);
     EXPECT_EQ(twice.error(), "--criterion: map 'CB' given twice");
+    // Each weight finite, their sum not: scaled by it they would all be 0.
+    auto huge = parse_criterion("--criterion", "1e308*CB+1e308*p");
+    ASSERT_FALSE(huge);
+    EXPECT_EQ(huge.error(), "--criterion: the weights of '1e308*CB+1e308*p' add up to "
+                            "more than a double holds");
+    // 1e308 + 1e307 is finite: 1/1.1 and 0.1/1.1 of it.
+    auto large = parse_criterion("--criterion", "1e308*CB+1e307*p");
+    ASSERT_TRUE(large) << large.error();
+    EXPECT_NEAR(large->terms[0].weight, 1 / 1.1, 1e-12); // a double's rounding
     EXPECT_FALSE(parse_criterion("--criterion", ""));
     EXPECT_FALSE(parse_criterion("--criterion", "CB+"));
 }

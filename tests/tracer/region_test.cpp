@@ -3,6 +3,7 @@
 #include "sampler/format/spp_map.h"
 #include "tests/support/run.h"
 #include "tests/support/scratch.h"
+#include "tracer/tracer.h"
 
 #include <OpenImageIO/deepdata.h>
 #include <OpenImageIO/imagebuf.h>
@@ -170,6 +171,32 @@ TEST(Region, MapsAndResumedFilesOfAnotherWindowAreRefused) {
     r = run_shell(trace("--spp 2 --region 5,5,2,9 -o " + part + "3.exr"));
     EXPECT_EQ(r.status, 2);
     EXPECT_NE(r.out.find("--region: a region is X0,Y0,X1,Y1"), std::string::npos)
+        << r.out;
+}
+
+} // namespace
+
+namespace {
+
+// A region is read as strictly as --width: four unsigned integers, nothing around them;
+// an empty one is refused, not the full frame.
+TEST(Region, TextIsReadAsStrictlyAsNumbers) {
+    const auto region = pixent::parse_region("11,5,30,22");
+    ASSERT_TRUE(region) << region.error();
+    EXPECT_EQ(*region, kRegion);
+    for (const char* bad : {"", " 2,0,3,3", "+1,0,3,3", "0,0,3,3 ", "0, 0,3,3", "0,0,3",
+                            "0,0,3,3,4", "-1,0,3,3", "3,0,2,3", "0,0,3,3x", ",0,3,3"}) {
+        SCOPED_TRACE(bad);
+        const auto r = pixent::parse_region(bad);
+        ASSERT_FALSE(r);
+        EXPECT_EQ(r.error(), "a region is X0,Y0,X1,Y1 with 0 <= X0 <= X1 and 0 <= Y0 <= "
+                             "Y1 (inclusive), not '" +
+                                 std::string(bad) + "'");
+    }
+    const std::string out = scratch_path("empty.exr");
+    const auto r = run_shell(trace("--region '' -o " + quote(out)));
+    EXPECT_EQ(r.status, 2) << r.out;
+    EXPECT_NE(r.out.find("pixent-trace: --region: a region is"), std::string::npos)
         << r.out;
 }
 

@@ -53,9 +53,9 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // The command line as given.
 struct Command {
-    std::string out_dir, criterion_name, blend_text, keep_deep = "all";
-    pixent::cli::OptionText spp, budget, delta, passes, max_spp, target_error, min_spp,
-        time_limit;
+    std::string out_dir, blend_text, keep_deep = "all";
+    pixent::cli::OptionText criterion, spp, budget, delta, passes, max_spp, target_error,
+        min_spp, time_limit;
     pixent::cli::TraceOptionText trace; // docs/file-formats.md section 1
     bool force = false, paper = false;
     pixent::cli::CommonOptions common;
@@ -84,7 +84,7 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
         .help("Uniform rays per pixel of pass 1, a positive integer (8)");
     text_option(ap, "--budget %s:B", c.budget)
         .help("Average extra rays per pixel, a number >= 0 (24)");
-    ap.arg("--criterion %s:MAP", &c.criterion_name)
+    text_option(ap, "--criterion %s:MAP", c.criterion)
         .help(std::string("Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (") +
               pixent::AdaptiveOptions().criterion.name() + ")");
     text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
@@ -122,14 +122,6 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
         return parse_number(flag, text, 0, 1);
     };
     const auto passes = [](auto flag, auto text) { return parse_int(flag, text, 2); };
-    const auto positive = [](std::string_view flag,
-                             std::string_view text) -> pixent::Expected<double> {
-        auto v = parse_number(flag, text, 0);
-        if (v && !(*v > 0))
-            return pixent::Error{std::string(flag) + ": '" + std::string(text) +
-                                 "' is not a number > 0"};
-        return v;
-    };
     pixent::cli::TraceOptionValues values;
     pixent::Status s;
     if (!(s = read_option("--spp", c.spp, parse_positive_int, options.spp)) ||
@@ -137,12 +129,17 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
         !(s = read_option("--delta", c.delta, delta, options.maps.delta)) ||
         !(s = read_option("--passes", c.passes, passes, options.passes)) ||
         !(s = read_option("--max-spp", c.max_spp, parse_positive_int, options.max_spp)) ||
-        !(s = read_option("--target-error", c.target_error, positive,
+        !(s = read_option("--target-error", c.target_error, parse_positive_number,
                           options.target_error)) ||
         !(s = read_option("--min-spp", c.min_spp, parse_positive_int, options.spp)) ||
-        !(s = read_option("--time-limit", c.time_limit, positive, options.time_limit)) ||
+        !(s = read_option("--time-limit", c.time_limit, parse_positive_number,
+                          options.time_limit)) ||
         !(s = check_trace_options(c.trace, values)))
         return usage_error(s.error());
+    if (options.spp > options.max_spp)
+        return usage_error(std::string(c.min_spp ? "--min-spp " : "--spp ") +
+                           std::to_string(options.spp) + " is more than --max-spp " +
+                           std::to_string(options.max_spp));
     settings = values.settings;
     options.compression = values.compression;
     options.maps.max_memory = settings.max_memory;
@@ -151,8 +148,8 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
 
 // --paper and --target-error against the options they replace.
 std::optional<int> check_modes(const Command& c) {
-    if (c.paper && (!c.criterion_name.empty() || c.delta || !c.blend_text.empty() ||
-                    c.passes || c.budget || c.spp || c.target_error || c.min_spp))
+    if (c.paper && (c.criterion || c.delta || !c.blend_text.empty() || c.passes ||
+                    c.budget || c.spp || c.target_error || c.min_spp))
         return usage_error("--paper runs the paper's workflow as it is: give it without "
                            "--criterion, --delta, --blend, --spp, --budget, --passes, "
                            "--target-error and --min-spp");
@@ -189,8 +186,8 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         options.budget = 24;
         options.passes = 2;
     }
-    if (!c.criterion_name.empty()) {
-        auto criterion = pixent::parse_criterion("--criterion", c.criterion_name);
+    if (c.criterion) {
+        auto criterion = pixent::parse_criterion("--criterion", *c.criterion);
         if (!criterion)
             return usage_error(criterion.error());
         options.criterion = std::move(*criterion);

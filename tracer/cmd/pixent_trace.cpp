@@ -30,12 +30,12 @@ struct CommandLine {
     pixent::cli::TraceOptionText trace; // docs/file-formats.md section 1
     pixent::cli::CommonOptions common;
     std::vector<std::string> positional;
-    std::string region_text; // --region
+    pixent::cli::OptionText region; // --region
 };
 
 // --region: the window of the full frame traced (docs/file-formats.md section 1).
 void declare_region_option(OIIO::ArgParse& ap, CommandLine& c) {
-    ap.arg("--region %s:X0,Y0,X1,Y1", &c.region_text)
+    pixent::cli::text_option(ap, "--region %s:X0,Y0,X1,Y1", c.region)
         .help("Trace only this window of the full frame, bounds inclusive: the image and "
               "the deep file get it as their data window, --spp-map and --resume cover "
               "it");
@@ -43,9 +43,9 @@ void declare_region_option(OIIO::ArgParse& ap, CommandLine& c) {
 
 // The region from the command line; an exit status where it is wrong.
 std::optional<int> check_region(const CommandLine& c, pixent::TraceRun& run) {
-    if (c.region_text.empty())
+    if (!c.region)
         return std::nullopt;
-    auto region = pixent::parse_region(c.region_text);
+    auto region = pixent::parse_region(*c.region);
     if (!region)
         return usage_error("--region: " + region.error());
     run.pass.region = *region;

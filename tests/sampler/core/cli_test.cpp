@@ -56,6 +56,15 @@ TEST(CliParse, Numbers) {
     EXPECT_EQ(parse_number("--x", "0.5", 1).error(), "--x: '0.5' is not a number >= 1");
 }
 
+TEST(CliParse, PositiveNumbers) {
+    EXPECT_EQ(*parse_positive_number("--target-error", "0.05"), 0.05);
+    for (const char* bad : {"0", "-1", "", "x", "inf"}) {
+        SCOPED_TRACE(bad);
+        EXPECT_EQ(parse_positive_number("--target-error", bad).error(),
+                  "--target-error: '" + std::string(bad) + "' is not a positive number");
+    }
+}
+
 TEST(CliParse, Sizes) {
     EXPECT_EQ(*parse_size("--max-memory", "4096"), 4096u);
     EXPECT_EQ(*parse_size("--max-memory", "2K"), 2048u);
@@ -64,6 +73,13 @@ TEST(CliParse, Sizes) {
               "--max-memory: '3Q' is not a size such as 4096, 512K, 64M or 2G");
     EXPECT_FALSE(parse_size("--max-memory", ""));
     EXPECT_FALSE(parse_size("--max-memory", "-1K"));
+    // 0 is no limit of any use, and was taken as none.
+    for (const char* zero : {"0", "0K", "0.1"}) {
+        SCOPED_TRACE(zero);
+        EXPECT_EQ(parse_size("--max-memory", zero).error(),
+                  "--max-memory: '" + std::string(zero) +
+                      "' is not a size above 0 (the default is half of physical memory)");
+    }
 }
 
 TEST(CliParse, ReadOptionLeavesTheDefaultWhenNotGiven) {
