@@ -1,5 +1,7 @@
 #include "tracer/flat_image.h"
 
+#include "sampler/format/image_file.h"
+
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
@@ -100,9 +102,9 @@ Expected<PendingOutput> write_rgb_image_uncommitted(const std::string& path,
         std::error_code ec;
         std::filesystem::remove(tmp, ec);
     };
-    if (!result.write(tmp, dtype)) {
+    if (Status s = write_image_file(result, tmp, dtype); !s) {
         remove_tmp();
-        return write_error(path, tmp, result.geterror());
+        return write_error(path, tmp, s.error());
     }
     return PendingOutput{path, [tmp, path] { return commit_temporary(tmp, path); },
                          remove_tmp};

@@ -53,6 +53,79 @@ Error write_error(const std::string& path, const std::string& tmp, std::string w
     return Error{path + ": cannot write: " + what};
 }
 
+namespace {
+
+std::string cause(int error) {
+    std::string text = std::strerror(error);
+    if (!text.empty())
+        text[0] = char(std::tolower(static_cast<unsigned char>(text[0])));
+    return text;
+}
+
+} // namespace
+
+CheckedFile::~CheckedFile() {
+    if (m_fd >= 0)
+        ::close(m_fd);
+}
+
+Status CheckedFile::failed() {
+    if (m_error.empty())
+        m_error = cause(errno);
+    return Error{m_error};
+}
+
+Status CheckedFile::open(const std::string& path) {
+    m_fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    return m_fd < 0 ? failed() : Status();
+}
+
+Status CheckedFile::write(const void* data, size_t bytes) {
+    if (!m_error.empty() || m_fd < 0)
+        return Error{m_error.empty() ? "not open" : m_error};
+    const char* p = static_cast<const char*>(data);
+    while (bytes > 0) {
+        const ssize_t n = ::pwrite(m_fd, p, bytes, off_t(m_offset));
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0) {
+            if (n == 0)
+                errno = ENOSPC;
+            return failed();
+        }
+        p += n;
+        bytes -= size_t(n);
+        m_offset += uint64_t(n);
+    }
+    return {};
+}
+
+Status CheckedFile::seek(uint64_t offset) {
+    if (!m_error.empty())
+        return Error{m_error};
+    m_offset = offset;
+    return {};
+}
+
+Status CheckedFile::close() {
+    if (m_fd < 0)
+        return m_error.empty() ? Status() : Status(Error{m_error});
+    const int fd = m_fd;
+    m_fd = -1;
+    if (::close(fd) != 0)
+        return failed();
+    return m_error.empty() ? Status() : Status(Error{m_error});
+}
+
+Status write_whole_file(const std::string& path, std::string_view bytes) {
+    CheckedFile file;
+    Status s = file.open(path);
+    if (s)
+        s = file.write(bytes.data(), bytes.size());
+    Status closed = file.close();
+    return !s ? s : closed;
+}
+
 Status write_atomically(const std::string& path,
                         const std::function<Status(const std::string& tmp)>& write) {
     if (Status s = check_output_folder(path); !s)

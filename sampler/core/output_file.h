@@ -4,8 +4,10 @@
 #include "sampler/core/expected.h"
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace pixent {
@@ -30,6 +32,33 @@ Status check_output_folder(const std::string& path);
 // and never the temporary one: the missing folder when that is why, else
 // "PATH: cannot write: WHAT" with `tmp` replaced by `path` in `what`.
 Error write_error(const std::string& path, const std::string& tmp, std::string what);
+
+// A new file written through its descriptor, every write and the close checked: a
+// full disk is an error here, never a silently short file (docs/hardening.md#full-disk).
+// Each error is the cause as strerror gives it, in lower case ("no space left on
+// device"), for write_error; after one, every call fails with it.
+class CheckedFile {
+public:
+    CheckedFile() = default;
+    ~CheckedFile();
+    CheckedFile(const CheckedFile&) = delete;
+    CheckedFile& operator=(const CheckedFile&) = delete;
+    Status open(const std::string& path);
+    Status write(const void* data, size_t bytes);
+    Status seek(uint64_t offset);
+    uint64_t tell() const { return m_offset; }
+    Status close();
+    const std::string& error() const { return m_error; } // the first, or ""
+
+private:
+    Status failed();
+    int m_fd = -1;
+    uint64_t m_offset = 0;
+    std::string m_error;
+};
+
+// Writes `bytes` to the new file `path` with CheckedFile.
+Status write_whole_file(const std::string& path, std::string_view bytes);
 
 // Makes a complete temporary file the output: fsync of `tmp`, rename to `path`, fsync
 // of the folder, so that after a crash or a power cut `path` is either absent, the old

@@ -96,13 +96,19 @@ Expected<std::unique_ptr<DeepWriter>> DeepWriter::create(const std::string& path
     w->m_height = data_window.max.y - data_window.min.y + 1;
     w->m_origin = data_window.min;
     w->m_header = ray_file_header(width, height, data_window, info, compression);
+    auto stream = CheckedExrStream::create(w->m_temporary);
+    if (!stream)
+        return write_error(path, w->m_temporary, stream.error());
+    w->m_stream = std::move(*stream);
     try {
-        w->m_file = std::make_unique<Imf::DeepScanLineOutputFile>(w->m_temporary.c_str(),
-                                                                  w->m_header);
+        w->m_file =
+            std::make_unique<Imf::DeepScanLineOutputFile>(*w->m_stream, w->m_header);
     } catch (const std::exception& e) {
+        Error failed = w->failure(e);
+        w->m_stream.reset();
         std::error_code ec;
         std::filesystem::remove(w->m_temporary, ec);
-        return write_error(path, w->m_temporary, e.what());
+        return failed;
     }
     return w;
 }
@@ -129,10 +135,17 @@ void DeepWriter::keep_in(std::shared_ptr<DeepImage> image) {
     m_image->samples = 0;
 }
 
+Error DeepWriter::failure(const std::exception& e) const {
+    return write_error(m_path, m_temporary,
+                       m_stream && !m_stream->error().empty() ? m_stream->error()
+                                                              : e.what());
+}
+
 DeepWriter::~DeepWriter() {
     if (m_committed || m_temporary.empty())
         return;
     m_file.reset();
+    m_stream.reset();
     std::error_code ec;
     std::filesystem::remove(m_temporary, ec);
 }
@@ -228,7 +241,7 @@ Status DeepWriter::write(const RowBlock& block) {
         m_file->setFrameBuffer(fb);
         m_file->writePixels(block.y_end - block.y_begin);
     } catch (const std::exception& e) {
-        return write_error(m_path, m_temporary, e.what());
+        return failure(e);
     }
     m_next_row = block.y_end;
     // The disk takes the file while the rest is traced (see FloatExrStream).
@@ -283,10 +296,12 @@ Status DeepWriter::close() {
         return {};
     }
     try {
-        m_file.reset(); // closes the file, writing the offset table
+        m_file.reset(); // writes the offset table, ignoring a failure
     } catch (const std::exception& e) {
-        return write_error(m_path, m_temporary, e.what());
+        return failure(e);
     }
+    if (Status s = m_stream->finish(); !s)
+        return write_error(m_path, m_temporary, s.error());
     m_closed = true;
     return {};
 }

@@ -6,6 +6,7 @@
 #include "sampler/core/output_file.h"
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/deep_schema.h"
+#include "sampler/format/exr_stream.h"
 
 #include <OpenEXR/ImfDeepScanLineOutputFile.h>
 
@@ -74,6 +75,9 @@ private:
     // Paced by the sample bytes handed to OpenEXR: a 32 MiB step is about 10 MiB of
     // ZIPS file.
     std::optional<WritebackPacer> m_writeback;
+    // Why a write failed: the stream's cause (a full disk), else OpenEXR's message.
+    Error failure(const std::exception& e) const;
+    std::unique_ptr<CheckedExrStream> m_stream;          // outlives m_file
     std::unique_ptr<Imf::DeepScanLineOutputFile> m_file; // none in memory alone
     Imf::Header m_header;
     std::shared_ptr<DeepImage> m_image; // see keep_in

@@ -1,6 +1,7 @@
 #include "sampler/format/exr_output.h"
 
 #include "sampler/core/output_file.h"
+#include "sampler/format/exr_stream.h"
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFloatAttribute.h>
@@ -139,7 +140,14 @@ struct FloatExrStream::Impl {
     explicit Impl(const FloatExrSpec& s) : spec(s) {}
     std::string path, tmp;
     FloatExrSpec spec;
+    std::unique_ptr<CheckedExrStream> stream; // outlives `file`, which writes to it
     std::unique_ptr<Imf::OutputFile> file;
+    // Why a write failed: the stream's cause when it has one (a full disk), else
+    // OpenEXR's message.
+    Error failure(const std::exception& e) const {
+        return write_error(
+            path, tmp, stream && !stream->error().empty() ? stream->error() : e.what());
+    }
     int next_row = 0;
     std::optional<WritebackPacer> writeback;
     bool closed = false;
@@ -156,6 +164,7 @@ FloatExrStream::~FloatExrStream() {
         m_impl->file.reset();
     } catch (const std::exception&) {
     }
+    m_impl->stream.reset();
     std::error_code ec;
     std::filesystem::remove(m_impl->tmp, ec);
 }
@@ -168,13 +177,19 @@ FloatExrStream::create(const std::string& path, const FloatExrSpec& spec) {
     impl.tmp = temporary_path(path);
     impl.writeback.emplace(impl.tmp);
     impl.next_row = spec.data_window().min.y;
+    auto stream = CheckedExrStream::create(impl.tmp);
+    if (!stream)
+        return write_error(path, impl.tmp, stream.error());
+    impl.stream = std::move(*stream);
     try {
-        impl.file = std::make_unique<Imf::OutputFile>(impl.tmp.c_str(), spec.header,
+        impl.file = std::make_unique<Imf::OutputFile>(*impl.stream, spec.header,
                                                       Imf::globalThreadCount());
     } catch (const std::exception& e) {
+        Error failed = impl.failure(e);
+        impl.stream.reset();
         std::error_code ec;
         std::filesystem::remove(impl.tmp, ec);
-        return write_error(path, impl.tmp, e.what());
+        return failed;
     }
     return s;
 }
@@ -188,7 +203,7 @@ Status FloatExrStream::write_rows(int y0, int y1, std::span<const float> rows) {
     try {
         write_pixels(*impl.file, impl.spec, y0, y1, rows.data());
     } catch (const std::exception& e) {
-        return write_error(impl.path, impl.tmp, e.what());
+        return impl.failure(e);
     }
     impl.next_row = y1;
     impl.writeback->wrote(rows.size_bytes());
@@ -200,10 +215,12 @@ Status FloatExrStream::close(const FloatExrSpec& final_spec) {
     if (!impl.file || impl.next_row != impl.spec.data_window().max.y + 1)
         return Error{impl.path + ": incomplete"};
     try {
-        impl.file.reset(); // writes the offset table and closes
+        impl.file.reset(); // writes the offset table, ignoring a failure
     } catch (const std::exception& e) {
-        return write_error(impl.path, impl.tmp, e.what());
+        return impl.failure(e);
     }
+    if (Status s = impl.stream->finish(); !s)
+        return write_error(impl.path, impl.tmp, s.error());
     if (Status s = patch_header(impl.tmp, impl.path, final_spec.header); !s)
         return s;
     impl.closed = true;

@@ -1,6 +1,7 @@
 #include "sampler/images/heat_maps.h"
 
 #include "sampler/core/output_file.h"
+#include "sampler/format/image_file.h"
 #include "sampler/images/images_module.h"
 
 #include <OpenImageIO/filesystem.h>
@@ -140,9 +141,7 @@ Status write_png(const std::string& path, const OIIO::ImageBuf& image,
     // and are written in a third of the time (docs/performance.md)
     bytes.specmod().attribute("png:compressionLevel", 1);
     return write_atomically(path, [&](const std::string& tmp) -> Status {
-        if (!bytes.write(tmp, OIIO::TypeDesc::UINT8, "png"))
-            return Error{bytes.geterror()};
-        return {};
+        return write_image_file(bytes, tmp, OIIO::TypeDesc::UINT8, "png");
     });
 }
 

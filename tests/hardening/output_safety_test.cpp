@@ -4,6 +4,8 @@
 // line and no partial output.
 #include "tests/hardening/hardening_env.h"
 
+#include <OpenImageIO/imagebuf.h>
+
 #include <gtest/gtest.h>
 
 #include <cerrno>
@@ -286,6 +288,91 @@ TEST_F(FullDisk, RenderFailsWithOneLineAndNoPartialOutput) {
     expect_one_line_error(r, "pixent-render");
     EXPECT_EQ(temporaries(m_disk / "out"), 0u);
     EXPECT_FALSE(fs::exists(m_disk / "out/final.exr"));
+}
+
+// Every file under `dir` is whole: no temporary name, every image read back to its
+// last pixel, every text file ending in a newline.
+void expect_every_file_whole(const fs::path& dir) {
+    for (const auto& e : fs::recursive_directory_iterator(dir)) {
+        if (!e.is_regular_file() || e.path().filename() == "pad")
+            continue;
+        const std::string name = e.path().filename().string();
+        EXPECT_FALSE(is_temporary(name)) << e.path();
+        const std::string ext = e.path().extension().string();
+        if (ext == ".exr" || ext == ".png") {
+            OIIO::ImageBuf image(e.path().string());
+            EXPECT_TRUE(image.read(0, 0, true)) << e.path() << ": " << image.geterror();
+        } else {
+            const std::string text = read_text(e.path());
+            EXPECT_TRUE(!text.empty() && text.back() == '\n') << e.path();
+        }
+    }
+}
+
+// A run on a disk with `free` bytes left: it succeeds with every output whole, or fails
+// in one line naming the cause and leaves no broken file. Returns whether it failed.
+bool run_on_nearly_full_disk(const fs::path& disk, uintmax_t size, uintmax_t free,
+                             const std::vector<std::string>& argv,
+                             const std::string& tool) {
+    SCOPED_TRACE(tool + " with " + std::to_string(free) + " bytes free");
+    write_text(disk / "pad", std::string(size - free, '\0'));
+    const auto r = run(argv);
+    EXPECT_EQ(r.signal, 0) << r.err;
+    if (r.status != 0) {
+        EXPECT_EQ(r.status, 1) << r.err;
+        const auto err = lines(r.err);
+        EXPECT_EQ(err.size(), 1u) << r.err;
+        EXPECT_NE(r.err.find(": cannot write: no space left on device"),
+                  std::string::npos)
+            << r.err;
+    }
+    expect_every_file_whole(disk);
+    for (const auto& e : fs::directory_iterator(disk))
+        if (e.path().filename() != "pad")
+            fs::remove_all(e.path());
+    return r.status != 0;
+}
+
+// The disk is filled to leave 4 KB, 8 KB, ... free: OIIO's PNG writer and OpenEXR's
+// file stream used to leave a short file under the final name, and exit 0.
+TEST_F(FullDisk, ANearlyFullDiskNeverLeavesABrokenFile) {
+    const uintmax_t size = 256 << 10, page = 4096;
+    ASSERT_TRUE(mount_disk(size));
+    const std::string trace = program("pixent-trace"), scene = cornell_box().string();
+    int failed = 0, runs = 0;
+    for (uintmax_t free = page; free <= 48 * page; free += 4 * page) {
+        for (const std::string ext : {".png", ".exr"}) {
+            failed += run_on_nearly_full_disk(m_disk, size, free,
+                                              {trace, scene, "--width", "128", "--spp",
+                                               "1", "-o", (m_disk / ("x" + ext)).string(),
+                                               "--quiet"},
+                                              "pixent-trace -o x" + ext);
+            ++runs;
+        }
+        failed += run_on_nearly_full_disk(m_disk, size, free,
+                                          {program("pixent-render"), scene, "-o",
+                                           (m_disk / "r").string(), "--keep-deep", "none",
+                                           "--passes", "2", "--width", "16", "--quiet"},
+                                          "pixent-render");
+        ++runs;
+    }
+    // Some runs found the disk full, and the runs with the most room did not.
+    EXPECT_GT(failed, 0);
+    EXPECT_LT(failed, runs);
+}
+
+TEST_F(FullDisk, SamplePicturesOnANearlyFullDiskAreWholeOrAbsent) {
+    const fs::path deep = traced_deep(m_dir);
+    const uintmax_t size = 128 << 10, page = 4096;
+    ASSERT_TRUE(mount_disk(size));
+    int failed = 0, runs = 0;
+    for (uintmax_t free = page; free <= 28 * page; free += 3 * page, ++runs)
+        failed += run_on_nearly_full_disk(m_disk, size, free,
+                                          {program("pixent-sample"), deep.string(),
+                                           "--png", (m_disk / "png").string(), "--quiet"},
+                                          "pixent-sample --png");
+    EXPECT_GT(failed, 0);
+    EXPECT_LT(failed, runs);
 }
 
 } // namespace

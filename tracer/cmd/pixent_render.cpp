@@ -3,6 +3,7 @@
 // the extra rays where the chosen contrast map says they matter.
 
 #include "sampler/core/cli.h"
+#include "sampler/core/output_file.h"
 #include "sampler/format/maps_file.h"
 #include "sampler/format/openexr_threads.h"
 #include "sampler/maps.h"
@@ -438,10 +439,14 @@ static int run_program(int argc, const char** argv) {
 
     const std::string report = summary_text(scene, **tracer, load_seconds, options,
                                             *result, seconds_since(t_total));
-    {
-        std::ofstream f((fs::path(c.out_dir) / "summary.txt").string());
-        f << report;
-    }
+    const std::string summary = (fs::path(c.out_dir) / "summary.txt").string();
+    if (pixent::Status s =
+            pixent::write_atomically(summary,
+                                     [&](const std::string& tmp) {
+                                         return pixent::write_whole_file(tmp, report);
+                                     });
+        !s)
+        return failed(pixent::cli::fail(kProgram, s.error()));
     if (!c.common.quiet) {
         std::printf("%s: %s\n%s", kProgram, c.out_dir.c_str(), report.c_str());
         pixent::cli::print_written(pixent::adaptive_outputs(c.out_dir));

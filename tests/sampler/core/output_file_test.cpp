@@ -70,3 +70,28 @@ TEST_F(CommitInOrder, NoSecondFile) {
 }
 
 } // namespace
+
+namespace {
+
+// /dev/full takes no byte: the write, not a later close, says why.
+TEST(CheckedFile, AFullDeviceIsAnErrorNamingTheCause) {
+    EXPECT_EQ(pixent::write_whole_file("/dev/full", "rays 8\n").error(),
+              "no space left on device");
+    pixent::CheckedFile file;
+    ASSERT_TRUE(file.open("/dev/full"));
+    EXPECT_FALSE(file.write("x", 1));
+    EXPECT_FALSE(file.write("y", 1)); // the first error stays
+    EXPECT_EQ(file.close().error(), "no space left on device");
+}
+
+TEST(CheckedFile, WritesEveryByte) {
+    const std::string path = pixent::test::scratch_path("whole.txt");
+    ASSERT_TRUE(pixent::write_whole_file(path, "rays 8\n"));
+    std::ifstream in(path);
+    std::string text((std::istreambuf_iterator<char>(in)), {});
+    EXPECT_EQ(text, "rays 8\n");
+    EXPECT_EQ(pixent::write_whole_file("/nonexistent-folder/x.txt", "x").error(),
+              "no such file or directory");
+}
+
+} // namespace
