@@ -12,7 +12,10 @@
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/mount.h>
+#include <unistd.h>
 
 namespace pixent::test {
 namespace {
@@ -199,6 +202,47 @@ TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
     EXPECT_EQ(r.err, "pixent-render: interrupted\n");
     // Stopped in pass 1, it removes the folder it made and left empty.
     EXPECT_FALSE(fs::exists(out)) << "left behind: " << listing(out).size() << " files";
+}
+
+// A run holding DIR's lock, as pixent-render takes it (docs/hardening.md): the file
+// DIR/.pixent.lock says "HOST PID", flock()ed while the run lasts.
+std::string this_host() {
+    char name[256] = {};
+    ::gethostname(name, sizeof name - 1);
+    return name;
+}
+
+TEST(OutputSafety, OneRunPerFolder) {
+    const fs::path out = scratch_dir() / "out";
+    fs::create_directories(out);
+    const std::string lock = (out / ".pixent.lock").string();
+    const int fd = ::open(lock.c_str(), O_RDWR | O_CREAT, 0644);
+    ASSERT_GE(fd, 0);
+    ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+    write_text(lock, this_host() + " " + std::to_string(::getpid()) + "\n");
+    const std::vector<std::string> render = {program("pixent-render"),
+                                             cornell_box().string(),
+                                             "-o",
+                                             out.string(),
+                                             "--width",
+                                             "8",
+                                             "--passes",
+                                             "2",
+                                             "--quiet"};
+    const auto held = run(render);
+    expect_one_line_error(held, "pixent-render");
+    EXPECT_EQ(held.err, "pixent-render: " + out.string() +
+                            ": in use by another run (pid " + std::to_string(::getpid()) +
+                            " on " + this_host() +
+                            "); wait for it or give another folder\n");
+    EXPECT_EQ(listing(out), std::vector<std::string>{".pixent.lock"});
+
+    // The holder ends without removing its file, as a crash would: the lock is stale.
+    ::close(fd);
+    const auto after = run(render);
+    EXPECT_EQ(after.status, 0) << after.err;
+    EXPECT_TRUE(fs::exists(out / "final.exr"));
+    EXPECT_FALSE(fs::exists(lock)); // removed at the end of the run
 }
 
 // A 1 MB tmpfs, mounted for the test (skipped where mounting is not permitted); a test

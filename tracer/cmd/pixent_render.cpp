@@ -3,6 +3,7 @@
 // the extra rays where the chosen contrast map says they matter.
 
 #include "sampler/core/cli.h"
+#include "sampler/core/folder_lock.h"
 #include "sampler/core/output_file.h"
 #include "sampler/format/maps_file.h"
 #include "sampler/format/openexr_threads.h"
@@ -211,8 +212,10 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
 struct OutputFolder {
     fs::path dir;
     bool made_dir = false, made_png = false;
+    std::unique_ptr<pixent::FolderLock> lock; // held for the whole run
 
-    void remove_if_empty() const {
+    void remove_if_empty() {
+        lock.reset();
         std::error_code ec;
         if (made_png)
             fs::remove(dir / "png", ec); // fails, and keeps it, unless empty
@@ -221,19 +224,14 @@ struct OutputFolder {
     }
 };
 
-// Refuses a DIR that is a file, holds the results of an earlier run (without --force)
-// or is the scene's own folder, and creates DIR/png; on failure returns the exit status.
+// Refuses a DIR that is a file, is the scene's own folder, is in use by another run or
+// holds the results of an earlier run (without --force); creates DIR/png and locks DIR
+// (docs/hardening.md#one-run-per-folder). On failure returns the exit status.
 std::optional<int> prepare_folder(const std::string& out_dir, const std::string& scene,
                                   bool force, OutputFolder& folder) {
     std::error_code ec;
     if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
         return pixent::cli::fail(kProgram, out_dir + ": not a folder");
-    if (const auto earlier = pixent::adaptive_outputs(out_dir);
-        !force && !earlier.empty())
-        return pixent::cli::fail(kProgram,
-                                 out_dir + ": holds the results of an earlier run (" +
-                                     fs::relative(earlier[0], out_dir, ec).string() +
-                                     "); give --force to replace them");
     if (fs::exists(out_dir, ec) &&
         fs::equivalent(out_dir, fs::path(scene).parent_path(), ec) && !ec)
         return pixent::cli::fail(kProgram, out_dir + ": is the scene's own folder");
@@ -244,6 +242,20 @@ std::optional<int> prepare_folder(const std::string& out_dir, const std::string&
     if (ec) {
         folder.remove_if_empty();
         return pixent::cli::fail(kProgram, out_dir + ": cannot create: " + ec.message());
+    }
+    auto lock = pixent::FolderLock::acquire(out_dir);
+    if (!lock) {
+        folder.remove_if_empty();
+        return pixent::cli::fail(kProgram, lock.error());
+    }
+    folder.lock = std::move(*lock);
+    if (const auto earlier = pixent::adaptive_outputs(out_dir);
+        !force && !earlier.empty()) {
+        const std::string name = fs::relative(earlier[0], out_dir, ec).string();
+        folder.remove_if_empty();
+        return pixent::cli::fail(kProgram,
+                                 out_dir + ": holds the results of an earlier " +
+                                     "run (" + name + "); give --force to replace them");
     }
     return std::nullopt;
 }
