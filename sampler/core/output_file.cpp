@@ -179,12 +179,12 @@ Status commit_temporary(const std::string& tmp, const std::string& path) {
     // The data reach the disk before the name does.
     const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0)
-        return fail(std::strerror(errno));
+        return fail(cause(errno));
     const bool synced = ::fsync(fd) == 0;
     const int sync_errno = errno;
     ::close(fd);
     if (!synced)
-        return fail(std::strerror(sync_errno));
+        return fail(cause(sync_errno));
     std::error_code ec;
     fs::rename(tmp, path, ec);
     if (ec)
