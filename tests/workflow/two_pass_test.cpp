@@ -434,6 +434,27 @@ TEST(Render, ForceReplacesTheWholeEarlierRun) {
     EXPECT_TRUE(fs::exists(out / "final.deep.exr"));
 }
 
+// --force sets the earlier run aside until the new one has succeeded: a new run that
+// fails (here pass 1 refused by a 4 KB limit: 64 pixels of 2 rays at 88 bytes a ray,
+// three blocks in flight, are 33792 bytes) leaves the earlier files as they were.
+TEST(Render, ForceKeepsTheEarlierRunUntilTheNewOneSucceeds) {
+    const fs::path out = pixent::test::scratch_dir() / "r";
+    ASSERT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --passes 3")), 0);
+    const std::vector<std::string> names = names_in(out), pngs = names_in(out / "png");
+    const std::string final_bytes = pixent::test::read_text(out / "final.exr");
+    const std::string summary = pixent::test::read_text(out / "summary.txt");
+    ASSERT_FALSE(final_bytes.empty());
+    EXPECT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --passes 2 --force "
+                              "--max-memory 4K 2>/dev/null")),
+              1);
+    EXPECT_EQ(names_in(out), names);
+    EXPECT_EQ(names_in(out / "png"), pngs);
+    EXPECT_EQ(pixent::test::read_text(out / "final.exr"), final_bytes);
+    EXPECT_EQ(pixent::test::read_text(out / "summary.txt"), summary);
+    EXPECT_TRUE(fs::exists(out / "pass2.deep.exr"));
+    EXPECT_FALSE(fs::exists(out / ".pixent-earlier"));
+}
+
 // --keep-deep pass1 and none keep the wanted deep files and the same final image.
 TEST(Render, KeepDeepKeepsTheWantedDeepFiles) {
     const fs::path dir = pixent::test::scratch_dir();

@@ -260,16 +260,65 @@ std::optional<int> prepare_folder(const std::string& out_dir, const std::string&
     return std::nullopt;
 }
 
-// --force: removes the earlier run's files (docs/file-formats.md section 1), once the
-// scene has loaded and before the new run writes any.
-std::optional<int> remove_earlier_run(const std::string& out_dir) {
-    for (const std::string& file : pixent::adaptive_outputs(out_dir)) {
+// --force: the earlier run's files are set aside in DIR/.pixent-earlier, once the scene
+// has loaded and before the new run writes any; dropped when the new run has
+// succeeded, put back in place of its files otherwise (docs/hardening.md#force).
+class EarlierRun {
+public:
+    static constexpr const char* kAside = ".pixent-earlier";
+
+    std::optional<int> set_aside(const std::string& out_dir) {
+        m_dir = out_dir;
+        m_aside = m_dir / kAside;
         std::error_code ec;
-        if (!fs::remove(file, ec) && ec)
-            return pixent::cli::fail(kProgram, file + ": cannot remove: " + ec.message());
+        if (fs::exists(m_aside, ec))
+            return pixent::cli::fail(
+                kProgram, m_aside.string() + ": left by a run that did not end; move its "
+                                             "files back or remove it");
+        for (const std::string& file : pixent::adaptive_outputs(out_dir)) {
+            const fs::path to = m_aside / fs::relative(file, m_dir, ec);
+            fs::create_directories(to.parent_path(), ec);
+            if (!ec)
+                fs::rename(file, to, ec);
+            if (ec) {
+                restore();
+                return pixent::cli::fail(kProgram,
+                                         file + ": cannot set aside: " + ec.message());
+            }
+            m_moved.push_back(to);
+        }
+        m_active = true;
+        return std::nullopt;
     }
-    return std::nullopt;
-}
+    // The new run succeeded.
+    void drop() {
+        if (!m_active)
+            return;
+        std::error_code ec;
+        fs::remove_all(m_aside, ec);
+        m_moved.clear();
+        m_active = false;
+    }
+    // The new run failed: its files go, the earlier ones come back.
+    void restore() {
+        if (m_moved.empty() && !m_active)
+            return;
+        std::error_code ec;
+        for (const std::string& file : pixent::adaptive_outputs(m_dir.string()))
+            fs::remove(file, ec);
+        for (const fs::path& from : m_moved)
+            fs::rename(from, m_dir / fs::relative(from, m_aside, ec), ec);
+        fs::remove_all(m_aside, ec);
+        m_moved.clear();
+        m_active = false;
+    }
+    ~EarlierRun() { restore(); }
+
+private:
+    fs::path m_dir, m_aside;
+    std::vector<fs::path> m_moved;
+    bool m_active = false;
+};
 
 // --slurm and its options, and the hidden ones of the jobs' own steps (docs/farm.md).
 struct FarmCommand {
@@ -415,7 +464,9 @@ static int run_program(int argc, const char** argv) {
     OutputFolder folder;
     if (auto status = prepare_folder(c.out_dir, scene, c.force, folder))
         return *status;
-    const auto failed = [&folder](int status) {
+    EarlierRun earlier; // restored, if set aside, before the folder's lock is dropped
+    const auto failed = [&folder, &earlier](int status) {
+        earlier.restore();
         folder.remove_if_empty();
         return status;
     };
@@ -434,7 +485,7 @@ static int run_program(int argc, const char** argv) {
     const double load_seconds = seconds_since(t_total);
     if (pixent::cli::interrupted())
         return failed(pixent::cli::interrupted_exit(kProgram));
-    if (auto status = c.force ? remove_earlier_run(c.out_dir) : std::nullopt)
+    if (auto status = c.force ? earlier.set_aside(c.out_dir) : std::nullopt)
         return failed(*status);
 
     const bool bars = !c.common.quiet;
@@ -459,6 +510,7 @@ static int run_program(int argc, const char** argv) {
                                      });
         !s)
         return failed(pixent::cli::fail(kProgram, s.error()));
+    earlier.drop();
     if (!c.common.quiet) {
         std::printf("%s: %s\n%s", kProgram, c.out_dir.c_str(), report.c_str());
         pixent::cli::print_written(pixent::adaptive_outputs(c.out_dir));
