@@ -103,6 +103,28 @@ TEST(LocalFarm, ARerunTracesOnlyTheRegionsWhoseFilesAreMissingOrTruncated) {
         << r.out;
 }
 
+// A file changed in place, at its size, no longer matches its marker's CRC-32: its step
+// is done again (only the size was compared before).
+TEST(LocalFarm, ARerunRedoesTheStepWhoseFileChangedAtTheSameSize) {
+    const fs::path dir = pixent::test::scratch_dir() / "out";
+    const fs::path one = one_machine(dir, "");
+    ASSERT_EQ(run_shell(farm(dir, "--regions 3x2")).status, 0);
+
+    // One byte of the last chunk's pixel data flipped
+    const fs::path changed = dir / "regions/r-0-1.pass2.exr";
+    std::string bytes = pixent::test::read_text(changed);
+    ASSERT_GT(bytes.size(), 16u);
+    bytes[bytes.size() - 5] = char(bytes[bytes.size() - 5] ^ 0x40);
+    pixent::test::write_text(changed, bytes);
+
+    fs::remove(dir / "final.exr");
+    const auto r = run_shell(farm(dir, "--regions 3x2"));
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("submitted pass2 "), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("pass1 "), std::string::npos) << r.out;
+    expect_same_files(one, dir);
+}
+
 // pixent-sample takes a region's deep file as any other: its maps are the region's
 // maps file of the farm, pixel for pixel, at the region's data window.
 TEST(LocalFarm, PixentSampleReadsARegionsDeepFile) {

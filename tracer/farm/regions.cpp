@@ -2,9 +2,13 @@
 
 #include "sampler/core/output_file.h"
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
+#include <vector>
+#include <zlib.h>
 
 namespace fs = std::filesystem;
 
@@ -105,6 +109,28 @@ std::string read_text_file(const std::string& path) {
     return in ? text.str() : std::string();
 }
 
+namespace {
+
+// zlib's CRC-32 of the whole file, read in 1 MiB pieces; nullopt if it cannot be read.
+std::optional<uint32_t> file_crc32(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in)
+        return std::nullopt;
+    std::vector<char> buffer(size_t(1) << 20);
+    uLong crc = ::crc32(0L, Z_NULL, 0);
+    while (in) {
+        in.read(buffer.data(), std::streamsize(buffer.size()));
+        const std::streamsize n = in.gcount();
+        if (n > 0)
+            crc = ::crc32(crc, reinterpret_cast<const Bytef*>(buffer.data()), uInt(n));
+    }
+    if (in.bad())
+        return std::nullopt;
+    return uint32_t(crc);
+}
+
+} // namespace
+
 Status write_marker(const std::string& marker, const std::vector<std::string>& files) {
     std::ostringstream text;
     for (const std::string& f : files) {
@@ -112,29 +138,51 @@ Status write_marker(const std::string& marker, const std::vector<std::string>& f
         const auto size = fs::file_size(f, ec);
         if (ec)
             return Error{f + ": missing after its step: " + ec.message()};
-        text << size << " " << f << "\n";
+        const auto crc = file_crc32(f);
+        if (!crc)
+            return Error{f + ": cannot read back after its step"};
+        char hex[16];
+        std::snprintf(hex, sizeof hex, "%08x", *crc);
+        text << size << " " << hex << " " << f << "\n";
     }
     return write_text_file(marker, text.str());
 }
 
-bool marker_valid(const std::string& marker) {
+Status check_marker(const std::string& marker) {
     std::ifstream in(marker);
     if (!in)
-        return false;
+        return Error{marker + ": missing: its step has not completed"};
     std::string line;
     int files = 0;
     while (std::getline(in, line)) {
         std::istringstream fields(line);
         uintmax_t size = 0;
-        std::string path;
-        if (!(fields >> size) || !std::getline(fields >> std::ws, path))
-            return false;
+        std::string hex, path;
+        if (!(fields >> size >> hex) || hex.size() != 8 ||
+            !std::getline(fields >> std::ws, path))
+            return Error{marker + ": not a completion marker (line " +
+                         std::to_string(files + 1) + ")"};
         std::error_code ec;
-        if (fs::file_size(path, ec) != size || ec)
-            return false;
+        const auto on_disk = fs::file_size(path, ec);
+        if (ec)
+            return Error{path + ": missing, though " + marker + " lists it"};
+        const auto crc = file_crc32(path);
+        char got[16] = "";
+        if (crc)
+            std::snprintf(got, sizeof got, "%08x", *crc);
+        if (on_disk != size || hex != got)
+            return Error{path + ": changed since its step (" + marker + " records " +
+                         std::to_string(size) + " bytes, CRC-32 " + hex + "; it has " +
+                         std::to_string(on_disk) + ", " + got + ")"};
         ++files;
     }
-    return files > 0;
+    if (files == 0)
+        return Error{marker + ": lists no file"};
+    return {};
+}
+
+bool marker_valid(const std::string& marker) {
+    return bool(check_marker(marker));
 }
 
 } // namespace pixent::farm

@@ -49,11 +49,12 @@ struct Layout {
     std::string jobs() const;                            // regions/jobs.txt
 };
 
-// A step's completion marker: each output's size, written after the outputs' atomic
-// renames and atomically itself.
+// A step's completion marker: each output's size and zlib CRC-32 ("SIZE CRC PATH" a
+// line), written after the outputs' atomic renames and atomically itself.
 Status write_marker(const std::string& marker, const std::vector<std::string>& files);
-// True when `marker` exists and every file it lists has the size it records: a file
-// missing, truncated or rewritten since is not taken as done.
+// Fails, naming the file, unless `marker` exists and every file it lists has the size
+// and the CRC-32 it records: a file missing, truncated or rewritten since is not done.
+Status check_marker(const std::string& marker);
 bool marker_valid(const std::string& marker);
 
 // Writes `text` to `path` atomically.

@@ -143,6 +143,12 @@ std::string deep_source(const FarmRun& run, int pass) {
 Status finish_region_pass(const FarmRun& run, int task, int pass) {
     const Region& r = run.regions[size_t(task)];
     const Layout layout = run.layout();
+    // The pass read the refinement's spp map and the region's rays so far
+    if (pass > 1)
+        for (const std::string& marker :
+             {layout.allocation_done(pass - 1), layout.pass_done(r, pass - 1)})
+            if (Status s = check_marker(marker); !s)
+                return s;
     std::vector<std::string> files{layout.image(r, pass), layout.deep(r, pass)};
     if (pass < run.options.passes) {
         // Measure the region's rays
@@ -231,6 +237,9 @@ Expected<FrameCriterion> frame_criterion(const FarmRun& run, int pass) {
 
 Status allocate_refinement(const FarmRun& run, int pass) {
     const Layout layout = run.layout();
+    for (const Region& r : run.regions)
+        if (Status s = check_marker(layout.pass_done(r, pass)); !s)
+            return s;
     const std::string criterion = run.options.criterion.name();
     auto frame = frame_criterion(run, pass);
     if (!frame)
@@ -452,6 +461,16 @@ Status merge_regions(const FarmRun& run) {
     const Layout layout = run.layout();
     const int K = run.options.passes;
     std::vector<std::string> files;
+
+    // What every step before vouched for
+    for (int p = 1; p <= K; ++p) {
+        for (const Region& r : run.regions)
+            if (Status s = check_marker(layout.pass_done(r, p)); !s)
+                return s;
+        if (p < K)
+            if (Status s = check_marker(layout.allocation_done(p)); !s)
+                return s;
+    }
 
     // The flat images of every pass
     for (int p = 1; p <= K; ++p) {
