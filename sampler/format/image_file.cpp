@@ -15,7 +15,11 @@ Status write_image_file(const OIIO::ImageBuf& image, const std::string& path,
     auto probe = OIIO::ImageOutput::create(format.empty() ? path : format);
     if (!probe)
         return Error{OIIO::geterror()};
-    const bool in_memory = probe->supports("ioproxy");
+    // The writers known to encode whole into an IOProxy: OIIO 2.4's TIFF writer, which
+    // says it takes one, writes a TIFF without its ImageLength field into memory.
+    const std::string name = probe->format_name();
+    const bool in_memory =
+        probe->supports("ioproxy") && (name == "png" || name == "openexr");
     probe.reset();
     // set_write_ioproxy is not const; the copy shares nothing the caller sees.
     OIIO::ImageBuf out = image;

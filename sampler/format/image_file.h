@@ -12,9 +12,9 @@
 namespace pixent {
 
 // Writes `image` in `dtype` to the new file `path`, in `format` (OIIO's name; "": by
-// the name's extension). Where the format's writer takes an IOProxy the file is
-// encoded in memory and written with CheckedFile; otherwise OIIO writes it and it is
-// read back whole. Fails with the cause alone, for write_error.
+// the name's extension). A PNG or an OpenEXR file is encoded in memory and written with
+// CheckedFile; any other format is written by OIIO and read back whole. Fails with the
+// cause alone, for write_error.
 Status write_image_file(const OIIO::ImageBuf& image, const std::string& path,
                         OIIO::TypeDesc dtype, const std::string& format = "");
 
