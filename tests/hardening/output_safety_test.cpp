@@ -4,7 +4,8 @@
 // line and no partial output.
 #include "tests/hardening/hardening_env.h"
 
-#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/deepdata.h>
+#include <OpenImageIO/imageio.h>
 
 #include <gtest/gtest.h>
 
@@ -344,8 +345,21 @@ void expect_every_file_whole(const fs::path& dir) {
         EXPECT_FALSE(is_temporary(name)) << e.path();
         const std::string ext = e.path().extension().string();
         if (ext == ".exr" || ext == ".png") {
-            OIIO::ImageBuf image(e.path().string());
-            EXPECT_TRUE(image.read(0, 0, true)) << e.path() << ": " << image.geterror();
+            // ImageInput, not ImageBuf: the image cache would keep the file open, and
+            // the disk could not be unmounted.
+            auto in = OIIO::ImageInput::open(e.path().string());
+            ASSERT_TRUE(in) << e.path() << ": " << OIIO::geterror();
+            bool read = false;
+            if (in->spec().deep) {
+                OIIO::DeepData deep;
+                read = in->read_native_deep_image(0, 0, deep);
+            } else {
+                std::vector<float> pixels(in->spec().image_pixels() *
+                                          size_t(in->spec().nchannels));
+                read = in->read_image(0, 0, 0, -1, OIIO::TypeDesc::FLOAT, pixels.data());
+            }
+            EXPECT_TRUE(read) << e.path() << ": " << in->geterror();
+            in->close();
         } else {
             const std::string text = read_text(e.path());
             EXPECT_TRUE(!text.empty() && text.back() == '\n') << e.path();
