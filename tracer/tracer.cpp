@@ -10,8 +10,10 @@
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
+#include <OpenImageIO/strutil.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -195,12 +197,17 @@ std::string region_text(const Imath::Box2i& w) {
 }
 
 Expected<Imath::Box2i> parse_region(const std::string& text) {
-    std::istringstream in(text);
+    // Four integers, each the whole of its text, as cli's numbers: no sign, no space.
+    const std::vector<std::string> parts = OIIO::Strutil::splits(text, ",");
     int v[4] = {-1, -1, -1, -1};
-    char c[3] = {0, 0, 0};
-    in >> v[0] >> c[0] >> v[1] >> c[1] >> v[2] >> c[2] >> v[3];
-    const bool read = !in.fail() && in.eof() && c[0] == ',' && c[1] == ',' && c[2] == ',';
-    if (!read || v[0] < 0 || v[1] < 0 || v[2] < v[0] || v[3] < v[1])
+    bool read = parts.size() == 4;
+    for (size_t k = 0; read && k < 4; ++k) {
+        const std::string& p = parts[k];
+        const auto [ptr, ec] = std::from_chars(p.data(), p.data() + p.size(), v[k]);
+        read =
+            !p.empty() && p[0] != '-' && ec == std::errc() && ptr == p.data() + p.size();
+    }
+    if (!read || v[2] < v[0] || v[3] < v[1])
         return Error{"a region is X0,Y0,X1,Y1 with 0 <= X0 <= X1 and 0 <= Y0 <= Y1 "
                      "(inclusive), not '" +
                      text + "'"};
@@ -349,6 +356,43 @@ Expected<RayRequest> pixel_requests(const Tracer::Pass& pass,
     });
 }
 
+// Refuses, before any file is opened, a pass whose largest block of rows holds more
+// rays than the memory limit allows for the blocks in flight at once. A ray costs its
+// traced sample, and with a resumed file its read and merged copies, with a deep file
+// the writer's channels (docs/hardening.md#memory-limit).
+Status check_block_memory(const Tracer::Pass& pass, const RenderOptions& options,
+                          const RayRequest& request, bool resumed, uint64_t max_memory,
+                          const std::string& scene) {
+    if (max_memory == 0)
+        return {};
+    constexpr uint64_t channels = kDeepChannelCount * sizeof(float);
+    const uint64_t ray_bytes = sizeof(RaySample) +
+                               (resumed ? sizeof(RaySample) + channels : 0) +
+                               (pass.deep.empty() && !pass.keep_rays ? 0 : channels);
+    const Imath::Box2i window = render_window(options);
+    const int width = window.max.x - window.min.x + 1;
+    const int height = window.max.y - window.min.y + 1;
+    const int rows = block_rows(options);
+    const uint64_t limit = max_memory / ray_bytes / uint64_t(blocks_in_flight());
+    for (int y0 = 0; y0 < height; y0 += rows) {
+        const int y1 = std::min(height, y0 + rows);
+        uint64_t rays = 0;
+        for (int y = y0; y < y1; ++y)
+            for (int x = 0; x < width; ++x) {
+                const PixelRays r = request(x, y);
+                rays += uint64_t(r.first) + r.count;
+            }
+        if (rays > limit)
+            return Error{(pass.targets ? std::string("sample-count map")
+                                       : scene + ": --spp " + std::to_string(pass.spp)) +
+                         " asks for " + std::to_string(rays) + " rays in rows " +
+                         std::to_string(window.min.y + y0) + " to " +
+                         std::to_string(window.min.y + y1 - 1) +
+                         ", more than the memory limit allows (--max-memory)"};
+    }
+    return {};
+}
+
 // Every kept ray of each pixel first (front to back, as the file holds them), then the
 // new ones, numbered after them so that ties in Z keep the sequence's order.
 void merge_rows(const RowBlock& kept, const RowBlock& traced, RowBlock& merged) {
@@ -495,6 +539,11 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
     if (!request)
         return Error{request.error()};
 
+    if (Status s = check_block_memory(pass, options, *request, kept != nullptr,
+                                      m_settings.max_memory, m_settings.scene);
+        !s)
+        return Error{s.error()};
+
     // Open the deep file
     auto deep = open_deep(pass);
     if (!deep)
@@ -544,7 +593,7 @@ Expected<Tracer::PassStats> run_trace(const TraceRun& run,
     Tracer::Pass pass = run.pass;
     SppMap map;
     if (!run.spp_map.empty()) {
-        auto read = read_spp_map(run.spp_map, settings.max_memory);
+        auto read = read_spp_map(run.spp_map, settings.max_memory, run.max_spp);
         if (!read)
             return Error{read.error()};
         map = std::move(*read);

@@ -317,9 +317,20 @@ TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
         {"--max-memory 3Q",
          "--max-memory: '3Q' is not a size such as 4096, 512K, 64M or 2G"},
         {"--keep-deep some", "--keep-deep: 'some' is not one of all, pass1, none"},
-        {"--target-error 0", "--target-error: '0' is not a number > 0"},
-        {"--target-error x", "--target-error: 'x' is not a non-negative number"},
-        {"--time-limit -3", "--time-limit: '-3' is not a non-negative number"},
+        {"--target-error 0", "--target-error: '0' is not a positive number"},
+        {"--target-error -1", "--target-error: '-1' is not a positive number"},
+        {"--target-error x", "--target-error: 'x' is not a positive number"},
+        {"--time-limit -3", "--time-limit: '-3' is not a positive number"},
+        {"--target-error 0.1 --min-spp 64 --max-spp 16",
+         "--min-spp 64 is more than --max-spp 16"},
+        {"--spp 64 --max-spp 16", "--spp 64 is more than --max-spp 16"},
+        {"--max-memory 0",
+         "--max-memory: '0' is not a size above 0 (the default is half of physical "
+         "memory)"},
+        {"--criterion ''", "--criterion: no map given"},
+        {"--criterion '1e308*CB+1e308*p'",
+         "--criterion: the weights of '1e308*CB+1e308*p' add up to more than a double "
+         "holds"},
         {"--target-error 0.1 --passes 3",
          "--target-error replaces --budget and --passes: give one or the other"},
         {"--min-spp 16", "--min-spp: only with --target-error (pass 1 is --spp)"},
@@ -421,6 +432,27 @@ TEST(Render, ForceReplacesTheWholeEarlierRun) {
     EXPECT_EQ(pixent::test::read_text(out / "notes.txt"), "mine");
     EXPECT_EQ(pixent::test::read_text(out / "png/notes.txt"), "mine too");
     EXPECT_TRUE(fs::exists(out / "final.deep.exr"));
+}
+
+// --force sets the earlier run aside until the new one has succeeded: a new run that
+// fails (here pass 1 refused by a 4 KB limit: 64 pixels of 2 rays at 88 bytes a ray,
+// three blocks in flight, are 33792 bytes) leaves the earlier files as they were.
+TEST(Render, ForceKeepsTheEarlierRunUntilTheNewOneSucceeds) {
+    const fs::path out = pixent::test::scratch_dir() / "r";
+    ASSERT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --passes 3")), 0);
+    const std::vector<std::string> names = names_in(out), pngs = names_in(out / "png");
+    const std::string final_bytes = pixent::test::read_text(out / "final.exr");
+    const std::string summary = pixent::test::read_text(out / "summary.txt");
+    ASSERT_FALSE(final_bytes.empty());
+    EXPECT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --passes 2 --force "
+                              "--max-memory 4K 2>/dev/null")),
+              1);
+    EXPECT_EQ(names_in(out), names);
+    EXPECT_EQ(names_in(out / "png"), pngs);
+    EXPECT_EQ(pixent::test::read_text(out / "final.exr"), final_bytes);
+    EXPECT_EQ(pixent::test::read_text(out / "summary.txt"), summary);
+    EXPECT_TRUE(fs::exists(out / "pass2.deep.exr"));
+    EXPECT_FALSE(fs::exists(out / ".pixent-earlier"));
 }
 
 // --keep-deep pass1 and none keep the wanted deep files and the same final image.

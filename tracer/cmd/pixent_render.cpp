@@ -3,6 +3,8 @@
 // the extra rays where the chosen contrast map says they matter.
 
 #include "sampler/core/cli.h"
+#include "sampler/core/folder_lock.h"
+#include "sampler/core/output_file.h"
 #include "sampler/format/maps_file.h"
 #include "sampler/format/openexr_threads.h"
 #include "sampler/maps.h"
@@ -53,9 +55,9 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // The command line as given.
 struct Command {
-    std::string out_dir, criterion_name, blend_text, keep_deep = "all";
-    pixent::cli::OptionText spp, budget, delta, passes, max_spp, target_error, min_spp,
-        time_limit;
+    std::string out_dir, blend_text, keep_deep = "all";
+    pixent::cli::OptionText criterion, spp, budget, delta, passes, max_spp, target_error,
+        min_spp, time_limit;
     pixent::cli::TraceOptionText trace; // docs/file-formats.md section 1
     bool force = false, paper = false;
     pixent::cli::CommonOptions common;
@@ -84,7 +86,7 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
         .help("Uniform rays per pixel of pass 1, a positive integer (8)");
     text_option(ap, "--budget %s:B", c.budget)
         .help("Average extra rays per pixel, a number >= 0 (24)");
-    ap.arg("--criterion %s:MAP", &c.criterion_name)
+    text_option(ap, "--criterion %s:MAP", c.criterion)
         .help(std::string("Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (") +
               pixent::AdaptiveOptions().criterion.name() + ")");
     text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
@@ -122,14 +124,6 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
         return parse_number(flag, text, 0, 1);
     };
     const auto passes = [](auto flag, auto text) { return parse_int(flag, text, 2); };
-    const auto positive = [](std::string_view flag,
-                             std::string_view text) -> pixent::Expected<double> {
-        auto v = parse_number(flag, text, 0);
-        if (v && !(*v > 0))
-            return pixent::Error{std::string(flag) + ": '" + std::string(text) +
-                                 "' is not a number > 0"};
-        return v;
-    };
     pixent::cli::TraceOptionValues values;
     pixent::Status s;
     if (!(s = read_option("--spp", c.spp, parse_positive_int, options.spp)) ||
@@ -137,12 +131,17 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
         !(s = read_option("--delta", c.delta, delta, options.maps.delta)) ||
         !(s = read_option("--passes", c.passes, passes, options.passes)) ||
         !(s = read_option("--max-spp", c.max_spp, parse_positive_int, options.max_spp)) ||
-        !(s = read_option("--target-error", c.target_error, positive,
+        !(s = read_option("--target-error", c.target_error, parse_positive_number,
                           options.target_error)) ||
         !(s = read_option("--min-spp", c.min_spp, parse_positive_int, options.spp)) ||
-        !(s = read_option("--time-limit", c.time_limit, positive, options.time_limit)) ||
+        !(s = read_option("--time-limit", c.time_limit, parse_positive_number,
+                          options.time_limit)) ||
         !(s = check_trace_options(c.trace, values)))
         return usage_error(s.error());
+    if (options.spp > options.max_spp)
+        return usage_error(std::string(c.min_spp ? "--min-spp " : "--spp ") +
+                           std::to_string(options.spp) + " is more than --max-spp " +
+                           std::to_string(options.max_spp));
     settings = values.settings;
     options.compression = values.compression;
     options.maps.max_memory = settings.max_memory;
@@ -151,8 +150,8 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
 
 // --paper and --target-error against the options they replace.
 std::optional<int> check_modes(const Command& c) {
-    if (c.paper && (!c.criterion_name.empty() || c.delta || !c.blend_text.empty() ||
-                    c.passes || c.budget || c.spp || c.target_error || c.min_spp))
+    if (c.paper && (c.criterion || c.delta || !c.blend_text.empty() || c.passes ||
+                    c.budget || c.spp || c.target_error || c.min_spp))
         return usage_error("--paper runs the paper's workflow as it is: give it without "
                            "--criterion, --delta, --blend, --spp, --budget, --passes, "
                            "--target-error and --min-spp");
@@ -189,8 +188,8 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         options.budget = 24;
         options.passes = 2;
     }
-    if (!c.criterion_name.empty()) {
-        auto criterion = pixent::parse_criterion("--criterion", c.criterion_name);
+    if (c.criterion) {
+        auto criterion = pixent::parse_criterion("--criterion", *c.criterion);
         if (!criterion)
             return usage_error(criterion.error());
         options.criterion = std::move(*criterion);
@@ -213,8 +212,10 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
 struct OutputFolder {
     fs::path dir;
     bool made_dir = false, made_png = false;
+    std::unique_ptr<pixent::FolderLock> lock; // held for the whole run
 
-    void remove_if_empty() const {
+    void remove_if_empty() {
+        lock.reset();
         std::error_code ec;
         if (made_png)
             fs::remove(dir / "png", ec); // fails, and keeps it, unless empty
@@ -223,19 +224,14 @@ struct OutputFolder {
     }
 };
 
-// Refuses a DIR that is a file, holds the results of an earlier run (without --force)
-// or is the scene's own folder, and creates DIR/png; on failure returns the exit status.
+// Refuses a DIR that is a file, is the scene's own folder, is in use by another run or
+// holds the results of an earlier run (without --force); creates DIR/png and locks DIR
+// (docs/hardening.md#one-run-per-folder). On failure returns the exit status.
 std::optional<int> prepare_folder(const std::string& out_dir, const std::string& scene,
                                   bool force, OutputFolder& folder) {
     std::error_code ec;
     if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
         return pixent::cli::fail(kProgram, out_dir + ": not a folder");
-    if (const auto earlier = pixent::adaptive_outputs(out_dir);
-        !force && !earlier.empty())
-        return pixent::cli::fail(kProgram,
-                                 out_dir + ": holds the results of an earlier run (" +
-                                     fs::relative(earlier[0], out_dir, ec).string() +
-                                     "); give --force to replace them");
     if (fs::exists(out_dir, ec) &&
         fs::equivalent(out_dir, fs::path(scene).parent_path(), ec) && !ec)
         return pixent::cli::fail(kProgram, out_dir + ": is the scene's own folder");
@@ -247,19 +243,82 @@ std::optional<int> prepare_folder(const std::string& out_dir, const std::string&
         folder.remove_if_empty();
         return pixent::cli::fail(kProgram, out_dir + ": cannot create: " + ec.message());
     }
-    return std::nullopt;
-}
-
-// --force: removes the earlier run's files (docs/file-formats.md section 1), once the
-// scene has loaded and before the new run writes any.
-std::optional<int> remove_earlier_run(const std::string& out_dir) {
-    for (const std::string& file : pixent::adaptive_outputs(out_dir)) {
-        std::error_code ec;
-        if (!fs::remove(file, ec) && ec)
-            return pixent::cli::fail(kProgram, file + ": cannot remove: " + ec.message());
+    auto lock = pixent::FolderLock::acquire(out_dir);
+    if (!lock) {
+        folder.remove_if_empty();
+        return pixent::cli::fail(kProgram, lock.error());
+    }
+    folder.lock = std::move(*lock);
+    if (const auto earlier = pixent::adaptive_outputs(out_dir);
+        !force && !earlier.empty()) {
+        const std::string name = fs::relative(earlier[0], out_dir, ec).string();
+        folder.remove_if_empty();
+        return pixent::cli::fail(kProgram,
+                                 out_dir + ": holds the results of an earlier " +
+                                     "run (" + name + "); give --force to replace them");
     }
     return std::nullopt;
 }
+
+// --force: the earlier run's files are set aside in DIR/.pixent-earlier, once the scene
+// has loaded and before the new run writes any; dropped when the new run has
+// succeeded, put back in place of its files otherwise (docs/hardening.md#force).
+class EarlierRun {
+public:
+    static constexpr const char* kAside = ".pixent-earlier";
+
+    std::optional<int> set_aside(const std::string& out_dir) {
+        m_dir = out_dir;
+        m_aside = m_dir / kAside;
+        std::error_code ec;
+        if (fs::exists(m_aside, ec))
+            return pixent::cli::fail(
+                kProgram, m_aside.string() + ": left by a run that did not end; move its "
+                                             "files back or remove it");
+        for (const std::string& file : pixent::adaptive_outputs(out_dir)) {
+            const fs::path to = m_aside / fs::relative(file, m_dir, ec);
+            fs::create_directories(to.parent_path(), ec);
+            if (!ec)
+                fs::rename(file, to, ec);
+            if (ec) {
+                restore();
+                return pixent::cli::fail(kProgram,
+                                         file + ": cannot set aside: " + ec.message());
+            }
+            m_moved.push_back(to);
+        }
+        m_active = true;
+        return std::nullopt;
+    }
+    // The new run succeeded.
+    void drop() {
+        if (!m_active)
+            return;
+        std::error_code ec;
+        fs::remove_all(m_aside, ec);
+        m_moved.clear();
+        m_active = false;
+    }
+    // The new run failed: its files go, the earlier ones come back.
+    void restore() {
+        if (m_moved.empty() && !m_active)
+            return;
+        std::error_code ec;
+        for (const std::string& file : pixent::adaptive_outputs(m_dir.string()))
+            fs::remove(file, ec);
+        for (const fs::path& from : m_moved)
+            fs::rename(from, m_dir / fs::relative(from, m_aside, ec), ec);
+        fs::remove_all(m_aside, ec);
+        m_moved.clear();
+        m_active = false;
+    }
+    ~EarlierRun() { restore(); }
+
+private:
+    fs::path m_dir, m_aside;
+    std::vector<fs::path> m_moved;
+    bool m_active = false;
+};
 
 // --slurm and its options, and the hidden ones of the jobs' own steps (docs/farm.md).
 struct FarmCommand {
@@ -376,7 +435,7 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
 
 } // namespace
 
-int main(int argc, const char** argv) {
+static int run_program(int argc, const char** argv) {
     Command c;
     FarmCommand farm;
     OIIO::ArgParse ap;
@@ -405,7 +464,9 @@ int main(int argc, const char** argv) {
     OutputFolder folder;
     if (auto status = prepare_folder(c.out_dir, scene, c.force, folder))
         return *status;
-    const auto failed = [&folder](int status) {
+    EarlierRun earlier; // restored, if set aside, before the folder's lock is dropped
+    const auto failed = [&folder, &earlier](int status) {
+        earlier.restore();
         folder.remove_if_empty();
         return status;
     };
@@ -424,7 +485,7 @@ int main(int argc, const char** argv) {
     const double load_seconds = seconds_since(t_total);
     if (pixent::cli::interrupted())
         return failed(pixent::cli::interrupted_exit(kProgram));
-    if (auto status = c.force ? remove_earlier_run(c.out_dir) : std::nullopt)
+    if (auto status = c.force ? earlier.set_aside(c.out_dir) : std::nullopt)
         return failed(*status);
 
     const bool bars = !c.common.quiet;
@@ -441,13 +502,22 @@ int main(int argc, const char** argv) {
 
     const std::string report = summary_text(scene, **tracer, load_seconds, options,
                                             *result, seconds_since(t_total));
-    {
-        std::ofstream f((fs::path(c.out_dir) / "summary.txt").string());
-        f << report;
-    }
+    const std::string summary = (fs::path(c.out_dir) / "summary.txt").string();
+    if (pixent::Status s =
+            pixent::write_atomically(summary,
+                                     [&](const std::string& tmp) {
+                                         return pixent::write_whole_file(tmp, report);
+                                     });
+        !s)
+        return failed(pixent::cli::fail(kProgram, s.error()));
+    earlier.drop();
     if (!c.common.quiet) {
         std::printf("%s: %s\n%s", kProgram, c.out_dir.c_str(), report.c_str());
         pixent::cli::print_written(pixent::adaptive_outputs(c.out_dir));
     }
     return 0;
+}
+
+int main(int argc, const char** argv) {
+    return pixent::cli::guard_main(kProgram, [&] { return run_program(argc, argv); });
 }
