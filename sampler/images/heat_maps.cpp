@@ -308,6 +308,19 @@ std::vector<Picture> pictures_of(const MapsSummary& summary) {
     return pictures;
 }
 
+// The criterion's maps alone, each drawn as pictures_of draws it.
+std::vector<Picture> criterion_pictures(const MapsSummary& summary) {
+    const std::vector<Picture> all = pictures_of(summary);
+    std::vector<Picture> pictures;
+    for (const Criterion::Term& term : summary.criterion.terms)
+        for (const Picture& p : all)
+            if (int(p.channel) == term.channel &&
+                std::none_of(pictures.begin(), pictures.end(),
+                             [&](const Picture& q) { return q.channel == p.channel; }))
+                pictures.push_back(p);
+    return pictures;
+}
+
 } // namespace
 
 uint32_t png_map_groups(const Criterion& criterion) {
@@ -378,9 +391,13 @@ OIIO::ImageBuf sample_count_picture(const MapsSummary& summary,
 
 } // namespace
 
-Status write_png_maps(const std::string& dir, const std::string& image_name,
+namespace {
+
+// write_png_maps of `pictures`.
+Status write_pictures(const std::string& dir, const std::string& image_name,
                       const MapsSummary& summary,
                       const std::function<Status(int, int, std::span<float>)>& rows,
+                      const std::vector<Picture>& pictures,
                       std::span<const uint32_t> target,
                       std::vector<std::string>* written) {
     std::error_code ec;
@@ -389,7 +406,6 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
         return Error{dir + ": cannot create the folder: " + ec.message()};
 
     // Gather the planes
-    const std::vector<Picture> pictures = pictures_of(summary);
     OIIO::ImageBuf image;
     std::vector<OIIO::ImageBuf> planes;
     if (Status s = gather_planes(summary, rows, pictures, image, planes); !s)
@@ -448,6 +464,26 @@ Status write_png_maps(const std::string& dir, const std::string& image_name,
             written->push_back(paths[j]);
     }
     return {};
+}
+
+} // namespace
+
+Status write_png_maps(const std::string& dir, const std::string& image,
+                      const MapsSummary& summary,
+                      const std::function<Status(int, int, std::span<float>)>& rows,
+                      std::span<const uint32_t> target,
+                      std::vector<std::string>* written) {
+    return write_pictures(dir, image, summary, rows, pictures_of(summary), target,
+                          written);
+}
+
+Status
+write_criterion_png_maps(const std::string& dir, const MapsSummary& summary,
+                         const std::function<Status(int, int, std::span<float>)>& rows,
+                         std::span<const uint32_t> target,
+                         std::vector<std::string>* written) {
+    return write_pictures(dir, "", summary, rows, criterion_pictures(summary), target,
+                          written);
 }
 
 } // namespace pixent

@@ -65,4 +65,12 @@ Status write_png_maps(const std::string& dir, const std::string& image,
                       std::span<const uint32_t> target,
                       std::vector<std::string>* written);
 
+// The same, drawing only the maps of the summary's criterion (each as write_png_maps
+// draws it) and spp.png: pixent-render's pictures by default.
+Status
+write_criterion_png_maps(const std::string& dir, const MapsSummary& summary,
+                         const std::function<Status(int, int, std::span<float>)>& rows,
+                         std::span<const uint32_t> target,
+                         std::vector<std::string>* written);
+
 } // namespace pixent
