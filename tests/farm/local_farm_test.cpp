@@ -43,8 +43,8 @@ fs::path one_machine(const fs::path& dir, const std::string& args) {
 }
 
 void expect_same_files(const fs::path& one, const fs::path& dir) {
-    for (const char* f :
-         {"final.exr", "pass1.exr", "maps.exr", "spp.exr", "png/spp.png"}) {
+    for (const char* f : {"final.exr", "pass1.exr", "maps.exr", "spp.exr", "png/spp.png",
+                          "png/sigma3.png", "png/final.png"}) {
         const std::string a = read_text(one / f), b = read_text(dir / f);
         EXPECT_FALSE(a.empty()) << f;
         EXPECT_TRUE(a == b) << f << " differs from one machine's";

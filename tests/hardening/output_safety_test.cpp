@@ -188,14 +188,15 @@ TEST(OutputSafety, SigintStopsARenderCleanly) {
 TEST(OutputSafety, SigintStopsTheWorkflowCleanly) {
     const fs::path dir = scratch_dir();
     const fs::path out = dir / "out";
-    const auto r =
-        run({program("pixent-render"), cornell_box().string(), "-o", out.string(),
-             "--width", "640", "--height", "480", "--spp", "64", "--quiet"},
-            signal_when(writing(out), 0.5, SIGINT));
+    const auto r = run({program("pixent-render"), cornell_box().string(), "-o",
+                        out.string(), "--width", "640", "--height", "480", "--spp", "64",
+                        "--keep-deep", "all", "--quiet"},
+                       signal_when(writing(out), 0.5, SIGINT));
     ASSERT_EQ(r.signal, 0) << r.err;
     EXPECT_EQ(r.status, 130);
     EXPECT_EQ(r.err, "pixent-render: interrupted\n");
-    // Stopped in pass 1, it removes the folder it made and left empty.
+    // Stopped in pass 1 (writing pass1.deep.exr, which --keep-deep all keeps), it
+    // removes the folder it made and left empty.
     EXPECT_FALSE(fs::exists(out)) << "left behind: " << listing(out).size() << " files";
 }
 

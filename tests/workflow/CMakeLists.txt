@@ -54,3 +54,8 @@ target_compile_definitions(docs_test PRIVATE
 add_dependencies(docs_test pixent-trace pixent-sample pixent-render pixent_imageio)
 gtest_discover_tests(docs_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
                      PROPERTIES TIMEOUT 300)
+
+# The passes of a time-limited run, planned on a fake clock
+add_executable(time_limit_test time_limit_test.cpp)
+target_link_libraries(time_limit_test PRIVATE pixent_workflow GTest::gtest_main)
+gtest_discover_tests(time_limit_test)

@@ -2,12 +2,14 @@
 // budget over the refinement passes (sampler/allocation.h).
 
 #include "sampler/allocation.h"
+#include "sampler/format/deep_reader.h"
 #include "tests/support/scratch.h"
 #include "tracer/workflow/adaptive.h"
 
 #include <OpenImageIO/imagebuf.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <filesystem>
@@ -30,13 +32,38 @@ fs::path out_dir(const std::string& name) {
     return dir;
 }
 
+// A small run that keeps every file: each pass's deep file, every map as PNG.
 AdaptiveOptions small_run(const fs::path& dir, int passes) {
     AdaptiveOptions options;
     options.out_dir = dir.string();
     options.spp = 4;
     options.budget = 5.3;
     options.passes = passes;
+    options.keep_deep = KeepDeep::All;
+    options.png_all = true;
     return options;
+}
+
+// The rays of a deep file.
+uint64_t rays_in(const fs::path& path) {
+    auto reader = DeepReader::open(path.string());
+    EXPECT_TRUE(reader) << reader.error();
+    uint64_t rays = 0;
+    DeepChunk chunk;
+    for (int i = 0; reader && i < (*reader)->chunk_count(); ++i) {
+        EXPECT_TRUE((*reader)->read_chunk_counts(i, chunk));
+        rays += chunk.sample_count();
+    }
+    return rays;
+}
+
+// The names in a folder, sorted.
+std::vector<std::string> names_in(const fs::path& dir) {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir))
+        names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
 }
 
 std::unique_ptr<Tracer> small_tracer(int width = 12, int height = 10, uint32_t seed = 0) {
@@ -201,22 +228,64 @@ TEST(RunAdaptive, TargetErrorIsReachedAgainstAReference) {
         EXPECT_TRUE(fs::exists(dir / f)) << f;
 }
 
-// A time limit too short for any refinement pass: pass 1 is the final image.
-TEST(RunAdaptive, ATimeLimitKeepsTheLastCompletePass) {
+// A time limit too short for any new ray: the final pass traces none and writes pass
+// 1's rays as the final image and the final deep file; no ray is given that is not
+// traced.
+TEST(RunAdaptive, ATimeLimitTooShortForAnyRayKeepsPassOne) {
     const auto tracer = small_tracer();
     ASSERT_TRUE(tracer);
     const fs::path dir = out_dir("time");
-    AdaptiveOptions options = small_run(dir, 3);
+    AdaptiveOptions options;
+    options.out_dir = dir.string();
+    options.spp = 4;
     options.time_limit = 1e-9;
     auto result = run_adaptive(*tracer, options, {}, nullptr);
     ASSERT_TRUE(result) << result.error();
     EXPECT_TRUE(result->time_limited);
-    ASSERT_EQ(result->passes.size(), 1u);
+    ASSERT_EQ(result->passes.size(), 2u);
+    EXPECT_EQ(result->passes[1].traced, 0u);
+    ASSERT_EQ(result->refinements.size(), 1u);
+    EXPECT_EQ(result->refinements[0].given, 0u);
     EXPECT_EQ(result->rays, 4u * 12 * 10);
-    EXPECT_EQ(rgb_of(dir / "final.exr"), rgb_of(dir / "pass1.exr"));
-    EXPECT_TRUE(fs::exists(dir / "final.deep.exr"));
-    EXPECT_TRUE(fs::exists(dir / "pass1.deep.exr"));
-    EXPECT_FALSE(fs::exists(dir / "pass2.exr"));
+    // The same rays, summed in the deep file's order: float rounding apart
+    const std::vector<float> final_rgb = rgb_of(dir / "final.exr");
+    const std::vector<float> first_rgb = rgb_of(dir / "pass1.exr");
+    ASSERT_EQ(final_rgb.size(), first_rgb.size());
+    for (size_t i = 0; i < final_rgb.size(); ++i)
+        EXPECT_NEAR(final_rgb[i], first_rgb[i], 1e-6f * std::max(1.0f, first_rgb[i]));
+    EXPECT_EQ(names_in(dir),
+              (std::vector<std::string>{"final.deep.exr", "final.exr", "maps.exr",
+                                        "pass1.exr", "png", "spp.exr"}));
+    EXPECT_EQ(rays_in(dir / "final.deep.exr"), 4u * 12 * 10);
+}
+
+// A time limit long enough for every ray the cap allows: each pass doubles the rays so
+// far, 4 to 8 to 16 a pixel, and a final pass of no new ray ends the run once all are
+// capped; the time limit did not end it.
+TEST(RunAdaptive, ATimedRunDoublesItsRaysUpToTheCap) {
+    const auto tracer = small_tracer();
+    ASSERT_TRUE(tracer);
+    const fs::path dir = out_dir("timed");
+    AdaptiveOptions options;
+    options.out_dir = dir.string();
+    options.spp = 4;
+    options.max_spp = 16;
+    options.time_limit = 1000;
+    auto result = run_adaptive(*tracer, options, {}, nullptr);
+    ASSERT_TRUE(result) << result.error();
+    const uint64_t P = 12 * 10;
+    ASSERT_EQ(result->passes.size(), 4u);
+    EXPECT_EQ(result->passes[1].traced, 4 * P);
+    EXPECT_EQ(result->passes[2].traced, 8 * P);
+    EXPECT_EQ(result->passes[3].traced, 0u);
+    EXPECT_EQ(result->rays, 16 * P);
+    EXPECT_EQ(rays_in(dir / "final.deep.exr"), 16 * P);
+    EXPECT_FALSE(result->time_limited);
+    EXPECT_EQ(names_in(dir), (std::vector<std::string>{
+                                 "final.deep.exr", "final.exr", "maps.exr", "pass1.exr",
+                                 "pass2.exr", "pass3.exr", "png", "spp.exr"}));
+    EXPECT_EQ(names_in(dir / "png"),
+              (std::vector<std::string>{"final.png", "sigma3.png", "spp.png"}));
 }
 
 // Every output file of the run in `dir`, by name, as bytes.

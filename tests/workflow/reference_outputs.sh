@@ -21,11 +21,12 @@ run() { "$@" --quiet > /dev/null; }
 
 cd "$scratch"
 # Two pixent-render runs: the paper's workflow (--paper, the defaults before the quality
-# study chose sigma3 over 3 passes), and three passes of another criterion
+# study chose sigma3 over 3 passes), and three passes of another criterion; each keeps
+# every deep file and every PNG map
 run "$bin/pixent-render" "$repo/data/cornell-box/cornell-box.gltf" -o render-cb \
-    --width 40 --seed 3 --paper
+    --width 40 --seed 3 --paper --keep-deep all --png all
 run "$bin/pixent-render" "$repo/data/critical/critical.gltf" -o render-critical \
-    --width 32 --passes 3 --criterion CB --budget 12
+    --width 32 --passes 3 --criterion CB --budget 12 --keep-deep all --png all
 # The three steps by hand, on a textured third-party scene
 scene="$repo/data/CornellBox-Vinc3r/cornellBox-2.80-Eevee-gltf.gltf"
 run "$bin/pixent-trace" "$scene" --width 32 --spp 4 --seed 7 -o step1.exr \

@@ -181,8 +181,10 @@ TEST(TraceOptions, RenderTakesTheSceneCameraLightAndFileOptions) {
     const std::string options = " --width 12 --height 10 --spp 2 --seed 4 --camera 0 "
                                 "--max-depth 2 --background 0.5,0.25,1 "
                                 "--no-specular --deep-compression rle --quiet";
-    ASSERT_EQ(run_shell(dir, render(quote(kBox) + " -o r --budget 2" + options)).status,
-              0);
+    ASSERT_EQ(
+        run_shell(dir, render(quote(kBox) + " -o r --budget 2 --keep-deep all" + options))
+            .status,
+        0);
     ASSERT_EQ(run_shell(dir, trace(quote(kBox) + " --deep t.deep.exr" + options)).status,
               0);
     EXPECT_EQ(pixent::test::read_text(dir / "r/pass1.deep.exr"),

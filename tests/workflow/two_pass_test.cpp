@@ -244,6 +244,15 @@ int run(const std::string& command) {
     return pixent::test::run_shell(command, options).status;
 }
 
+// The names in a folder, sorted.
+std::vector<std::string> names_in(const fs::path& dir) {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir))
+        names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+}
+
 uint64_t total(const std::vector<uint32_t>& v) {
     uint64_t t = 0;
     for (uint32_t x : v)
@@ -259,11 +268,12 @@ TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
     ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " + out.string() +
                   " --width 24 --quiet --threads 2"),
               0);
-    for (const char* f :
-         {"pass1.exr", "pass1.deep.exr", "maps.exr", "spp.exr", "final.exr",
-          "final.deep.exr", "summary.txt", "png/final.png", "png/pass1.png",
-          "png/blend.png", "png/CB.png", "png/CgB.png", "png/spp.png"})
-        EXPECT_TRUE(fs::exists(out / f)) << f;
+    // The lean record: one deep file, the final image, the criterion's map, spp.png
+    EXPECT_EQ(names_in(out), (std::vector<std::string>{
+                                 "final.deep.exr", "final.exr", "maps.exr", "pass1.exr",
+                                 "pass2.exr", "png", "spp.exr", "summary.txt"}));
+    EXPECT_EQ(names_in(out / "png"),
+              (std::vector<std::string>{"final.png", "sigma3.png", "spp.png"}));
     const DeepData d = read_deep((out / "final.deep.exr").string());
     EXPECT_EQ(total(d.counts), 32u * 24 * 24);
     // It refuses to write over an earlier run without --force.
@@ -287,7 +297,7 @@ TEST(Render, ThreePassesAreExactAndThreadIndependent) {
     const DeepData b = read_deep((dir / "2/final.deep.exr").string());
     // round(13 · 400) = 5200 extra rays over 8 · 400.
     EXPECT_EQ(total(a.counts), 8u * 400 + 5200);
-    EXPECT_TRUE(fs::exists(dir / "1/pass2.deep.exr"));
+    EXPECT_FALSE(fs::exists(dir / "1/pass2.deep.exr"));
     EXPECT_EQ(a.counts, b.counts);
     for (int c = 0; c < kDeepChannelCount; ++c)
         EXPECT_EQ(a.channels[c], b.channels[c]) << deep_channel_name(DeepChannel(c));
@@ -316,7 +326,8 @@ TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
         {"--threads -1", "--threads: '-1' is not a non-negative integer"},
         {"--max-memory 3Q",
          "--max-memory: '3Q' is not a size such as 4096, 512K, 64M or 2G"},
-        {"--keep-deep some", "--keep-deep: 'some' is not one of all, pass1, none"},
+        {"--keep-deep some", "--keep-deep: 'some' is not one of final, all, pass1, none"},
+        {"--png maps", "--png: 'maps' is not one of criterion, all"},
         {"--target-error 0", "--target-error: '0' is not a number > 0"},
         {"--target-error x", "--target-error: 'x' is not a non-negative number"},
         {"--time-limit -3", "--time-limit: '-3' is not a non-negative number"},
@@ -325,7 +336,10 @@ TEST(Render, BadNumbersExitTwoWithOneLineNamingFlagAndValue) {
         {"--min-spp 16", "--min-spp: only with --target-error (pass 1 is --spp)"},
         {"--paper --criterion p",
          "--paper runs the paper's workflow as it is: give it without --criterion, "
-         "--delta, --blend, --spp, --budget, --passes, --target-error and --min-spp"},
+         "--delta, --blend, --spp, --budget, --passes, --target-error, --min-spp and "
+         "--time-limit"},
+        {"--time-limit 5 --budget 8",
+         "--time-limit replaces --budget and --passes: give one or the other"},
         {"--criterion '2*sigma3+CBB'",
          "--criterion: unknown map 'CBB' (did you mean CB?); the maps: R, G, B, spp, "
          "H.R, "
@@ -364,15 +378,6 @@ TEST(Render, EqualsSignAndShortHelp) {
 
 namespace {
 
-// The names in a folder, sorted.
-std::vector<std::string> names_in(const fs::path& dir) {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir))
-        names.push_back(e.path().filename().string());
-    std::sort(names.begin(), names.end());
-    return names;
-}
-
 // The decoded pixels of a flat image.
 std::vector<float> pixels_of(const fs::path& image) {
     OIIO::ImageBuf buf(image.string());
@@ -410,7 +415,8 @@ TEST(Render, AFailedRunLeavesNoFolderItMade) {
 TEST(Render, ForceReplacesTheWholeEarlierRun) {
     const fs::path dir = pixent::test::scratch_dir();
     const fs::path out = dir / "r3";
-    ASSERT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --passes 3")), 0);
+    ASSERT_EQ(run(render(out, "--width 8 --spp 2 --budget 4 --passes 3 --keep-deep all")),
+              0);
     ASSERT_TRUE(fs::exists(out / "pass2.deep.exr"));
     pixent::test::write_text(out / "notes.txt", "mine");
     pixent::test::write_text(out / "png/notes.txt", "mine too");
@@ -423,11 +429,12 @@ TEST(Render, ForceReplacesTheWholeEarlierRun) {
     EXPECT_TRUE(fs::exists(out / "final.deep.exr"));
 }
 
-// --keep-deep pass1 and none keep the wanted deep files and the same final image.
+// --keep-deep final (the default), pass1 and none keep the wanted deep files and the
+// same final image.
 TEST(Render, KeepDeepKeepsTheWantedDeepFiles) {
     const fs::path dir = pixent::test::scratch_dir();
     const std::string args = "--width 12 --spp 2 --budget 6 --passes 3 --keep-deep ";
-    for (const char* keep : {"all", "pass1", "none"})
+    for (const char* keep : {"all", "final", "pass1", "none"})
         ASSERT_EQ(run(render(dir / keep, args + keep)), 0) << keep;
     const auto deep_files = [&](const char* keep) {
         std::vector<std::string> deep;
@@ -439,13 +446,36 @@ TEST(Render, KeepDeepKeepsTheWantedDeepFiles) {
     EXPECT_EQ(
         deep_files("all"),
         (std::vector<std::string>{"final.deep.exr", "pass1.deep.exr", "pass2.deep.exr"}));
+    EXPECT_EQ(deep_files("final"), (std::vector<std::string>{"final.deep.exr"}));
+    EXPECT_EQ(pixent::test::read_text(dir / "final/final.deep.exr"),
+              pixent::test::read_text(dir / "all/final.deep.exr"));
     EXPECT_EQ(deep_files("pass1"), (std::vector<std::string>{"pass1.deep.exr"}));
     EXPECT_TRUE(deep_files("none").empty());
     const std::vector<float> all = pixels_of(dir / "all/final.exr");
     EXPECT_FALSE(all.empty());
-    for (const char* keep : {"pass1", "none"}) {
+    for (const char* keep : {"final", "pass1", "none"}) {
         EXPECT_EQ(pixels_of(dir / keep / "final.exr"), all) << keep;
         EXPECT_EQ(pixels_of(dir / keep / "pass2.exr"), pixels_of(dir / "all/pass2.exr"))
             << keep;
     }
+}
+
+// A time limit too short for any new ray: the summary names the limit, and reports only
+// rays that were traced (pass 1's 2 × 144, none after them).
+TEST(Render, ATinyTimeLimitReportsNoRayItDidNotTrace) {
+    const fs::path out = pixent::test::scratch_dir() / "tiny";
+    ASSERT_EQ(run(render(out, "--width 12 --spp 2 --time-limit 0.001")), 0);
+    const std::string summary = pixent::test::read_text(out / "summary.txt");
+    for (const char* line : {"\npass 1       288 rays (2 per pixel) in ",
+                             "s (sigma3, 0 extra rays)\n", "\npass 2       0 rays in ",
+                             "\nrays         288 in all, 2.00 per pixel (2 + 0.00)\n",
+                             "\npasses       2 (the time limit of 0.001 s ended them)\n",
+                             "\nextra rays   none\n"})
+        EXPECT_NE(summary.find(line), std::string::npos) << line << " in\n" << summary;
+    // The same rays, summed in the deep file's order: float rounding apart
+    const std::vector<float> final_rgb = pixels_of(out / "final.exr");
+    const std::vector<float> first_rgb = pixels_of(out / "pass1.exr");
+    ASSERT_EQ(final_rgb.size(), first_rgb.size());
+    for (size_t i = 0; i < final_rgb.size(); ++i)
+        EXPECT_NEAR(final_rgb[i], first_rgb[i], 1e-6f * std::max(1.0f, first_rgb[i]));
 }

@@ -33,15 +33,15 @@ Example: the default scene, 8 uniform rays per pixel, then 24 more on average
 over two refinement passes, each shared out by σ̂ pooled over 3×3 pixels (the
 measured best):
   pixent-render -o out
-  ls out   # pass1.exr pass1.deep.exr pass2.exr ... maps.exr spp.exr final.exr
+  ls out   # pass1.exr pass2.exr final.exr final.deep.exr maps.exr spp.exr png/
   pixent-render -o paper --paper   # the paper's blend CB+CgB, 8 + 24, 2 passes
   pixent-render scene.gltf -o out2 --criterion '0.75*sigma3+0.25*CB' --width 256
   pixent-render -o clean --target-error 0.05 --max-spp 2048   # halt on noise
 
 With --passes K the budget is spread over K-1 refinement passes; each measures
-all the rays so far. Intermediate passes are kept as passJ.exr and
-passJ.deep.exr; --keep-deep pass1 keeps pass1.deep.exr alone, --keep-deep none
-no deep file.)";
+all the rays so far. Intermediate passes are kept as passJ.exr; --keep-deep all
+keeps every pass's deep file (passJ.deep.exr), pass1 pass1.deep.exr alone, none
+no deep file. --png all draws every map of pass 1, and pass1.png.)";
 
 int usage_error(const std::string& message) {
     return pixent::cli::usage_error(kProgram, message);
@@ -53,7 +53,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // The command line as given.
 struct Command {
-    std::string out_dir, criterion_name, blend_text, keep_deep = "all";
+    std::string out_dir, criterion_name, blend_text, keep_deep, png;
     pixent::cli::OptionText spp, budget, delta, passes, max_spp, target_error, min_spp,
         time_limit;
     pixent::cli::TraceOptionText trace; // docs/file-formats.md section 1
@@ -68,9 +68,9 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
              "              [--criterion MAP] [--target-error E [--min-spp 8] "
              "[--max-spp N]]\n"
              "              [--time-limit S] [--paper] [--delta D] [--blend CB+CgB]\n"
-             "              [--width W] [--height H] [--seed S] "
-             "[--keep-deep all|pass1|none]\n"
-             "              [--threads N] [--quiet] [--force]")
+             "              [--width W] [--height H] [--seed S] [--png criterion|all]\n"
+             "              [--keep-deep final|all|pass1|none] [--threads N] [--quiet]\n"
+             "              [--force]")
         .description(
             "Renders a glTF scene adaptively: a uniform pass, the contrast maps of "
             "Rigau,\nFeixas and Sbert, then the extra rays where the maps say.")
@@ -100,13 +100,15 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
     text_option(ap, "--min-spp %s:N", c.min_spp)
         .help("With --target-error: rays of pass 1 and of every pixel at least (8)");
     text_option(ap, "--time-limit %s:S", c.time_limit)
-        .help("Begin no pass that would end after S seconds; the last complete pass is "
-              "final.exr");
+        .help("Add passes until S seconds from the start, a number > 0 (replaces "
+              "--budget and --passes)");
     ap.arg("--paper", &c.paper)
         .help("The paper's workflow exactly: blend CB+CgB, δ 0.5, 8 + 24 rays in 2 "
               "passes");
     ap.arg("--keep-deep %s:WHICH", &c.keep_deep)
-        .help("Deep files kept: all, pass1 or none (all)");
+        .help("Deep files kept: final, all, pass1 or none (final)");
+    ap.arg("--png %s:WHICH", &c.png)
+        .help("PNG maps of pass 1: criterion (its maps and spp.png) or all (criterion)");
     ap.arg("--force", &c.force).help("Replace the results of an earlier run in DIR");
     pixent::cli::declare_trace_options(ap, c.trace);
     pixent::cli::add_common_options(ap, c.common);
@@ -151,13 +153,17 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
 
 // --paper and --target-error against the options they replace.
 std::optional<int> check_modes(const Command& c) {
-    if (c.paper && (!c.criterion_name.empty() || c.delta || !c.blend_text.empty() ||
-                    c.passes || c.budget || c.spp || c.target_error || c.min_spp))
+    if (c.paper &&
+        (!c.criterion_name.empty() || c.delta || !c.blend_text.empty() || c.passes ||
+         c.budget || c.spp || c.target_error || c.min_spp || c.time_limit))
         return usage_error("--paper runs the paper's workflow as it is: give it without "
                            "--criterion, --delta, --blend, --spp, --budget, --passes, "
-                           "--target-error and --min-spp");
+                           "--target-error, --min-spp and --time-limit");
     if (c.target_error && (c.budget || c.passes))
         return usage_error("--target-error replaces --budget and --passes: give one or "
+                           "the other");
+    if (c.time_limit && (c.budget || c.passes))
+        return usage_error("--time-limit replaces --budget and --passes: give one or "
                            "the other");
     if (c.min_spp && !c.target_error)
         return usage_error("--min-spp: only with --target-error (pass 1 is --spp)");
@@ -195,7 +201,9 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
             return usage_error(criterion.error());
         options.criterion = std::move(*criterion);
     }
-    if (c.keep_deep == "all")
+    if (c.keep_deep.empty() || c.keep_deep == "final")
+        options.keep_deep = pixent::KeepDeep::Final;
+    else if (c.keep_deep == "all")
         options.keep_deep = pixent::KeepDeep::All;
     else if (c.keep_deep == "pass1")
         options.keep_deep = pixent::KeepDeep::Pass1;
@@ -203,7 +211,11 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         options.keep_deep = pixent::KeepDeep::None;
     else
         return usage_error("--keep-deep: '" + c.keep_deep +
-                           "' is not one of all, pass1, none");
+                           "' is not one of final, all, pass1, none");
+    if (c.png == "all")
+        options.png_all = true;
+    else if (!c.png.empty() && c.png != "criterion")
+        return usage_error("--png: '" + c.png + "' is not one of criterion, all");
     options.out_dir = c.out_dir;
     return std::nullopt;
 }
@@ -296,7 +308,7 @@ std::optional<int> check_farm_options(const FarmCommand& f, const Command& c,
             return usage_error("--regions, --region-size, --wait need --slurm");
         return std::nullopt;
     }
-    if (c.keep_deep != "all")
+    if (!c.keep_deep.empty())
         return usage_error(
             "--keep-deep " + c.keep_deep +
             ": with --slurm the regions' deep files are kept, since a rerun "
@@ -345,21 +357,32 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
         options.target_error > 0 ? "relerr" : options.criterion.name();
     for (size_t j = 0; j < result.refinements.size(); ++j) {
         const pixent::RefinementReport& maps = result.refinements[j];
-        report << "maps " << j + 1 << "       " << maps.seconds << " s (" << criterion
-               << ", " << maps.given << " extra rays)\n";
+        report << "maps " << j + 1 << "       " << maps.seconds << " s (" << criterion;
+        if (maps.followed)
+            report << ", " << maps.given << " extra rays)\n";
+        else
+            report << "; the time limit left the next pass out)\n";
         if (j + 1 < result.passes.size())
             report << "pass " << j + 2 << "       " << result.passes[j + 1].traced
                    << " rays in " << result.passes[j + 1].seconds << " s\n";
     }
     report << "rays         " << result.rays << " in all, "
            << double(result.rays) / double(P) << " per pixel";
+    const uint64_t first = uint64_t(options.spp) * P;
     if (options.target_error > 0)
         report << " (" << options.spp << " to " << options.max_spp << ")\n";
+    else if (options.time_limit > 0)
+        report << " (" << options.spp << " + " << double(result.rays - first) / double(P)
+               << ")\n";
     else
         report << " (" << options.spp << " + " << options.budget << ")\n";
-    report << "passes       " << result.passes.size()
-           << (result.time_limited ? " (the time limit left the next one out)" : "")
-           << "\n";
+    report << "passes       " << result.passes.size();
+    if (result.time_limited) {
+        char limit[64];
+        std::snprintf(limit, sizeof limit, "%g", options.time_limit);
+        report << " (the time limit of " << limit << " s ended them)";
+    }
+    report << "\n";
     if (options.target_error > 0) {
         char converged[64];
         std::snprintf(converged, sizeof converged, "%.1f%%",
@@ -369,7 +392,10 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
     }
     char share[64];
     std::snprintf(share, sizeof share, "%.1f%%", 100 * result.top_share);
-    report << "extra rays   " << share << " of them in the top 10% of pixels\n";
+    if (result.rays > first)
+        report << "extra rays   " << share << " of them in the top 10% of pixels\n";
+    else
+        report << "extra rays   none\n";
     report << "total        " << total_seconds << " s\n";
     return report.str();
 }
@@ -377,6 +403,7 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
 } // namespace
 
 int main(int argc, const char** argv) {
+    const auto t_start = std::chrono::steady_clock::now(); // of --time-limit
     Command c;
     FarmCommand farm;
     OIIO::ArgParse ap;
@@ -432,6 +459,7 @@ int main(int argc, const char** argv) {
         auto bar = std::make_shared<pixent::cli::ProgressBar>(step, bars);
         return [bar](double f) { bar->update(f); };
     };
+    options.start = t_start;
     auto result =
         pixent::run_adaptive(**tracer, options, progress, &pixent::cli::interrupt_flag());
     if (!result && pixent::cli::interrupted())

@@ -161,6 +161,8 @@ std::vector<std::string> step_arguments(const FarmRun& run, const SlurmOptions& 
     else
         a.insert(a.end(), {"--region-size", std::to_string(slurm.region_width) + "," +
                                                 std::to_string(slurm.region_height)});
+    if (o.png_all)
+        a.insert(a.end(), {"--png", "all"});
     a.insert(a.end(), {"--farm-source-dir", run.out_dir_text, "--quiet"});
     return a;
 }

@@ -427,23 +427,27 @@ Status write_maps_and_spp(const FarmRun& run, const FrameMaps& f, int pass) {
     return write_spp_map(layout.path("spp.exr"), frame_window(run), f.target, info);
 }
 
-// The PNG pictures: the maps of refinement 1 with its sample-count map, final.png and
-// pass1.png.
+// The PNG pictures: the maps of refinement 1 (the criterion's, or every one) with its
+// sample-count map, final.png, and pass1.png with every map.
 Status write_pictures(const FarmRun& run, const FrameMaps& first) {
     const Layout layout = run.layout();
-    if (Status s = write_png_maps(
-            layout.path("png"), "", first.summary,
-            [&](int y0, int y1, std::span<float> out) { return first.rows(y0, y1, out); },
-            first.target, nullptr);
+    const auto rows = [&](int y0, int y1, std::span<float> out) {
+        return first.rows(y0, y1, out);
+    };
+    const bool all = run.options.png_all;
+    if (Status s = all ? write_png_maps(layout.path("png"), "", first.summary, rows,
+                                        first.target, nullptr)
+                       : write_criterion_png_maps(layout.path("png"), first.summary, rows,
+                                                  first.target, nullptr);
         !s)
         return s;
-    for (const char* name : {"final", "pass1"})
-        if (Status s =
-                write_png(layout.path(std::string("png/") + name + ".png"),
-                          OIIO::ImageBuf(layout.path(std::string(name) + ".exr")), true);
-            !s)
-            return s;
-    return {};
+    const auto flat = [&](const std::string& name) {
+        return write_png(layout.path("png/" + name + ".png"),
+                         OIIO::ImageBuf(layout.path(name + ".exr")), true);
+    };
+    if (Status s = flat("final"); !s || !all)
+        return s;
+    return flat("pass1");
 }
 
 } // namespace

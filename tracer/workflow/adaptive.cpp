@@ -7,6 +7,7 @@
 #include "sampler/format/spp_map.h"
 #include "sampler/images/heat_maps.h"
 #include "sampler/maps_spool.h"
+#include "tracer/workflow/time_limit.h"
 
 #include <OpenImageIO/imagebuf.h>
 
@@ -29,6 +30,9 @@ using MapsRows = std::function<Status(int, int, std::span<float>)>;
 
 // Halting on noise stops after this many refinements whatever the estimates say.
 constexpr int kMaxErrorRefinements = 32;
+// A ray's writing into a deep file, in the time a ray of pass 1 takes to trace
+// (docs/performance.md, "Time limit").
+constexpr double kDeepShare = 0.2;
 
 double seconds_since(Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -76,10 +80,13 @@ struct Run {
     const PassProgress& progress;
     const std::atomic<bool>* stop;
     Criterion criterion; // the criterion's, or relerr when halting on noise
-    Clock::time_point start = Clock::now();
+    Clock::time_point start;
     RecordWriter record; // maps.exr, spp.exr and the PNG maps, beside the passes
 
-    bool open_ended() const { return options.target_error > 0 || options.time_limit > 0; }
+    bool to_error() const { return options.target_error > 0; }
+    // Passes planned by the time left (plan_timed_pass)
+    bool timed() const { return options.time_limit > 0 && !to_error(); }
+    bool open_ended() const { return to_error() || options.time_limit > 0; }
     // Whether a pass of `rays` rays keeps them in memory for the next one: when twice
     // their bytes (the rays resumed and those of the pass after) fit the memory limit.
     bool in_memory(uint64_t rays) const {
@@ -87,10 +94,18 @@ struct Run {
         const uint64_t pixels = uint64_t(tracer.width()) * uint64_t(tracer.height());
         return limit == 0 || deep_image_bytes(rays, pixels) <= limit / 2;
     }
-    // Whether options.keep_deep keeps the deep file of pass `number`.
-    bool keeps_deep(int number) const {
+    // Whether options.keep_deep keeps the deep file of pass `number`, an intermediate
+    // one or (`last`) the final one.
+    bool keeps_deep(int number, bool last = false) const {
         return options.keep_deep == KeepDeep::All ||
-               (options.keep_deep == KeepDeep::Pass1 && number == 1);
+               (options.keep_deep == KeepDeep::Pass1 && number == 1) ||
+               (options.keep_deep == KeepDeep::Final && last);
+    }
+    // Whether pass `number` writes its deep file for options.keep_deep. Halting on
+    // noise, any pass may be the final one.
+    bool writes_deep(int number, bool last) const {
+        return keeps_deep(number, last) ||
+               (to_error() && options.keep_deep == KeepDeep::Final);
     }
     bool stopped() const { return stop && stop->load(); }
     std::string path(const std::string& name) const {
@@ -103,7 +118,12 @@ struct Refinement {
     std::vector<uint32_t> counts; // rays each pixel has so far
     Allocation shares;
     uint64_t converged = 0; // with a target error: the pixels below it
+    bool last = false;      // the pass after it is the final one
+    bool timed_out = false; // a timed run's: the time left made it the final one
 };
+
+// What a refinement gives the next pass, decided once its rays are measured.
+using PlanNext = std::function<TimedPass()>;
 
 // A pass and the name of its rays: its deep file, whether or not it is written (the
 // rays may be kept in memory alone, Tracer::Pass::keep_rays).
@@ -208,13 +228,14 @@ Status write_maps_and_counts(const Run& run, const RecordData& d, const MapsRows
 
 // Writes the record of refinement `j`: the maps (made first when `data` has no rows:
 // every map for the maps file, else those the PNG maps draw), the spp map when
-// `maps_file`, and after pass 1 the maps as PNG.
+// `maps_file`, and after pass 1 the maps as PNG (the criterion's, or every one).
 Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
     if (!data.spool) {
         data.spool =
             std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
-        const uint32_t groups =
-            maps_file ? uint32_t(kAllMaps) : png_map_groups(run.criterion);
+        const uint32_t groups = maps_file             ? uint32_t(kAllMaps)
+                                : run.options.png_all ? png_map_groups(run.criterion)
+                                                      : map_groups(run.criterion);
         auto summary = measure(run, 0, data.measured, groups, data.spool.get());
         if (!summary)
             return Error{summary.error()};
@@ -227,32 +248,39 @@ Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
     if (maps_file)
         if (Status s = write_maps_and_counts(run, data, rows); !s)
             return s;
-    if (j == 1)
+    if (j != 1)
+        return {};
+    if (run.options.png_all)
         return write_png_maps(run.path("png"), "", data.summary, rows, data.target,
                               nullptr);
-    return {};
+    return write_criterion_png_maps(run.path("png"), data.summary, rows, data.target,
+                                    nullptr);
 }
 
-// Refinement `j`: measures every ray of `previous` and gives out `extra` rays. Its
-// record is written on a thread while the next pass is traced: the maps and the spp map
-// when it is the last refinement (or may be, with a target error or a time limit), and
-// after pass 1 the maps as PNG. With the rays in memory, the refinement makes only the
-// criterion's maps and the record every map; from a deep file, the refinement makes
+// Refinement `j`: measures every ray of `previous` and gives out the rays `plan` says.
+// Its record is written on a thread while the next pass is traced: the maps and the spp
+// map when it is the last refinement (or may be, with a target error or a time limit),
+// and after pass 1 the maps as PNG. With the rays in memory, the refinement makes only
+// the criterion's maps and the record every map; from a deep file, the refinement makes
 // them all.
-Expected<Refinement> refine(Run& run, int j, const PassPlan& previous, uint64_t extra) {
-    const bool maps_file = run.open_ended() || j == run.options.passes - 1;
-    const bool record = maps_file || j == 1;
+Expected<Refinement> refine(Run& run, int j, const PassPlan& previous,
+                            const PlanNext& plan) {
+    const bool maybe_last = run.open_ended() || j == run.options.passes - 1;
     const bool in_memory = previous.pass.keep_rays != nullptr;
     auto data = std::make_shared<RecordData>();
-    if (record && !in_memory)
+    if ((maybe_last || j == 1) && !in_memory)
         data->spool =
             std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
-    const uint32_t groups =
-        record && !in_memory ? uint32_t(kAllMaps) : map_groups(run.criterion);
+    const uint32_t groups = data->spool ? uint32_t(kAllMaps) : map_groups(run.criterion);
     auto summary = measure(run, j, previous, groups, data->spool.get());
     if (!summary)
         return Error{summary.error()};
-    ErrorAllocation next = next_counts(run, *summary, extra);
+    const TimedPass planned = plan();
+    ErrorAllocation next = next_counts(run, *summary, planned.extra);
+    // A timed run whose rays are all capped ends with the next pass
+    const bool last = planned.last || (run.timed() && next.shares.given == 0);
+    const bool maps_file = run.timed() ? last : maybe_last;
+    const bool record = maps_file || j == 1;
 
     // Once the record (if any) and the next pass have read a chunk of the rays, it is
     // freed, and the next pass's rays take its memory
@@ -274,11 +302,12 @@ Expected<Refinement> refine(Run& run, int j, const PassPlan& previous, uint64_t 
             !s)
             return Error{s.error()};
     }
-    return Refinement{std::move(summary->spp), std::move(next.shares), next.converged};
+    return Refinement{std::move(summary->spp), std::move(next.shares), next.converged,
+                      last, run.timed() && planned.last};
 }
 
 // The deep file of pass `plan.number`, named `name`: written when options.keep_deep
-// keeps it, or when the next pass cannot take its rays from memory. Its rays are kept
+// wants it, or when the next pass cannot take its rays from memory. Its rays are kept
 // in memory when a next pass may resume them (`followed`) and they fit.
 void plan_rays(const Run& run, PassPlan& plan, const std::string& name, uint64_t rays,
                bool followed) {
@@ -286,7 +315,7 @@ void plan_rays(const Run& run, PassPlan& plan, const std::string& name, uint64_t
     const bool in_memory = followed && run.in_memory(rays);
     if (in_memory)
         plan.pass.keep_rays = std::make_shared<DeepImage>();
-    if (run.keeps_deep(plan.number) || (followed && !in_memory))
+    if (run.writes_deep(plan.number, !followed) || (followed && !in_memory))
         plan.pass.deep = plan.rays;
 }
 
@@ -303,9 +332,9 @@ PassPlan uniform_pass(const Run& run) {
     return plan;
 }
 
-// The pass after refinement `j`: passJ, or final after the last refinement.
+// The pass after refinement `j`: passJ, or final when it is the `last`.
 PassPlan next_pass(const Run& run, int j, const PassPlan& previous,
-                   const std::vector<uint32_t>& targets) {
+                   const std::vector<uint32_t>& targets, bool last) {
     PassPlan plan;
     plan.number = j + 1;
     Tracer::Pass& pass = plan.pass;
@@ -314,7 +343,6 @@ PassPlan next_pass(const Run& run, int j, const PassPlan& previous,
     pass.resume_rays = previous.pass.keep_rays;
     pass.compression = run.options.compression;
     pass.stop = run.stop;
-    const bool last = !run.open_ended() && j == run.options.passes - 1;
     const std::string name = last ? "final" : "pass" + std::to_string(j + 1);
     pass.image = run.path(name + ".exr");
     const uint64_t rays = std::accumulate(targets.begin(), targets.end(), uint64_t(0));
@@ -343,13 +371,31 @@ bool out_of_time(const Run& run, uint64_t rays, const PassReport& previous) {
     return seconds_since(run.start) + double(rays) * per_ray > run.options.time_limit;
 }
 
-// With a target error or a time limit: the last pass traced, `last` (its image and its
-// deep file), becomes final.exr and final.deep.exr. Pass 1 is copied, not moved, since
-// it keeps its name.
+// The time-limited run's state before the pass after a refinement whose measuring
+// took `measuring` seconds, the rays so far being `counts`.
+TimeLimitState time_state(const Run& run, const AdaptiveResult& result,
+                          const std::vector<uint32_t>& counts, double measuring) {
+    TimeLimitState s;
+    s.limit = run.options.time_limit;
+    s.elapsed = seconds_since(run.start);
+    s.rays = std::accumulate(counts.begin(), counts.end(), uint64_t(0));
+    for (const PassReport& p : result.passes)
+        if (p.traced > 0)
+            s.trace_per_ray = p.seconds / double(p.traced);
+    const PassReport& first = result.passes.front();
+    s.deep_per_ray = kDeepShare * first.seconds / double(first.traced);
+    s.finish = measuring;
+    return s;
+}
+
+// With a target error: the last pass traced, `last` (its image and its deep file),
+// becomes final.exr and final.deep.exr. A file kept under its own name (pass1.exr, or a
+// deep file options.keep_deep keeps) is copied, not moved.
 Status name_final(const Run& run, const PassPlan& last) {
     const auto move = [&](const std::string& from, const std::string& to) -> Status {
         std::error_code ec;
-        if (from == run.path("pass1.exr") || from == run.path("pass1.deep.exr")) {
+        if (from == run.path("pass1.exr") ||
+            (from == last.pass.deep && run.keeps_deep(last.number))) {
             const std::string tmp = temporary_path(to);
             fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
             if (!ec)
@@ -365,16 +411,17 @@ Status name_final(const Run& run, const PassPlan& last) {
         return s;
     if (last.pass.deep.empty())
         return {};
-    if (run.options.keep_deep == KeepDeep::All)
+    if (run.options.keep_deep == KeepDeep::All ||
+        run.options.keep_deep == KeepDeep::Final)
         return move(last.pass.deep, run.path("final.deep.exr"));
     return drop_consumed(run, last);
 }
 
-// png/final.png and png/pass1.png, from the flat images.
+// png/final.png, and png/pass1.png with every map, from the flat images.
 Status write_pngs(const Run& run) {
     if (auto s = write_png(run.path("png/final.png"),
                            OIIO::ImageBuf(run.path("final.exr")), true);
-        !s)
+        !s || !run.options.png_all)
         return s;
     return write_png(run.path("png/pass1.png"), OIIO::ImageBuf(run.path("pass1.exr")),
                      true);
@@ -390,9 +437,14 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
         return Error{options.out_dir + ": the adaptive workflow needs 2 passes or more"};
     if (options.criterion.empty())
         return Error{options.out_dir + ": no criterion"};
-    Run run{tracer, options, progress, stop,
+    Run run{tracer,
+            options,
+            progress,
+            stop,
             options.target_error > 0 ? Criterion::of(int(MapChannel::relerr))
-                                     : options.criterion};
+                                     : options.criterion,
+            options.start.value_or(Clock::now()),
+            {}};
     AdaptiveResult result;
 
     // Trace pass 1, uniform
@@ -403,17 +455,27 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
     result.passes.push_back(*first);
 
     // Refine: each pass measures every ray so far and traces its share of the budget,
-    // or what each pixel lacks for the target error
+    // what each pixel lacks for the target error, or what the time left holds
     const size_t pixels = size_t(tracer.width()) * size_t(tracer.height());
-    const bool to_error = options.target_error > 0;
-    const int refinements = to_error ? kMaxErrorRefinements : options.passes - 1;
+    const bool to_error = run.to_error();
+    const int refinements =
+        to_error || run.timed() ? kMaxErrorRefinements : options.passes - 1;
     const std::vector<uint64_t> extra =
-        to_error ? std::vector<uint64_t>()
-                 : refinement_shares(options.budget, pixels, options.passes - 1);
+        to_error || run.timed()
+            ? std::vector<uint64_t>()
+            : refinement_shares(options.budget, pixels, options.passes - 1);
     std::vector<uint32_t> first_counts, targets(pixels, options.spp);
     for (int j = 1; j <= refinements; ++j) {
         const auto t0 = Clock::now();
-        auto refinement = refine(run, j, last, extra.empty() ? 0 : extra[size_t(j - 1)]);
+        const PlanNext plan = [&]() -> TimedPass {
+            if (!run.timed())
+                return {extra.empty() ? 0 : extra[size_t(j - 1)],
+                        !to_error && j == refinements};
+            if (j == refinements)
+                return {0, true};
+            return plan_timed_pass(time_state(run, result, targets, seconds_since(t0)));
+        };
+        auto refinement = refine(run, j, last, plan);
         if (!refinement)
             return Error{refinement.error()};
         if (j == 1)
@@ -422,12 +484,14 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
         result.refinements.push_back({seconds_since(t0), refinement->shares.given});
         if (to_error && refinement->shares.given == 0)
             break; // every pixel converged or capped
-        if (out_of_time(run, refinement->shares.given, result.passes.back())) {
+        if (to_error &&
+            out_of_time(run, refinement->shares.given, result.passes.back())) {
             result.time_limited = true;
+            result.refinements.back().followed = false;
             break;
         }
         targets = std::move(refinement->shares.target);
-        PassPlan next = next_pass(run, j, last, targets);
+        PassPlan next = next_pass(run, j, last, targets, refinement->last);
         auto traced = trace_pass(run, next.pass, j + 1);
         if (!traced)
             return Error{traced.error()};
@@ -435,8 +499,12 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
         if (auto s = drop_consumed(run, last); !s)
             return Error{s.error()};
         last = std::move(next);
+        if (refinement->last) {
+            result.time_limited = refinement->timed_out;
+            break;
+        }
     }
-    if (run.open_ended())
+    if (to_error)
         if (auto s = name_final(run, last); !s)
             return Error{s.error()};
 

@@ -11,16 +11,19 @@
 #include "tracer/tracer.h"
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace pixent {
 
-// Which deep files a run keeps (docs/file-formats.md section 1): every pass's, pass 1's
-// alone, or none. A pass the next one resumes writes its deep file whatever this says.
-enum class KeepDeep { All, Pass1, None };
+// Which deep files a run keeps (docs/file-formats.md section 1): the final pass's,
+// every pass's, pass 1's alone, or none. A pass the next one resumes from disk writes
+// its deep file whatever this says.
+enum class KeepDeep { Final, All, Pass1, None };
 
 struct AdaptiveOptions {
     // The folder of every result (docs/file-formats.md section 1), existing and holding
@@ -34,14 +37,19 @@ struct AdaptiveOptions {
     // estimated relative error (`relerr`) is below it or the pixel has max_spp rays;
     // `budget` and `passes` are then unused.
     double target_error = 0;
-    // When > 0: no pass begins that would end after this many seconds from the start
-    // (its time foreseen from the previous pass's rays per second); the last complete
-    // pass is the final image.
+    // When > 0: passes follow one another until the next would end after this many
+    // seconds from `start`, the last sized to end then (plan_timed_pass, at the rays per
+    // second measured so far); `budget` and `passes` are then unused. With a target
+    // error, no pass begins that would end after it, and the last complete pass is the
+    // final image.
     double time_limit = 0;
+    // The start of the time limit; unset: the call of run_adaptive.
+    std::optional<std::chrono::steady_clock::time_point> start;
     // The map, or sum of maps, that shares the rays out (docs/file-formats.md section 5).
     Criterion criterion = Criterion::of(int(kDefaultCriterion));
     MapsOptions maps; // the measures' options and the memory limit
-    KeepDeep keep_deep = KeepDeep::All;
+    KeepDeep keep_deep = KeepDeep::Final;
+    bool png_all = false; // every map of pass 1 as PNG, and pass1.png
     DeepCompression compression = DeepCompression::Zips; // of every deep file
 };
 
@@ -56,7 +64,8 @@ struct PassReport {
 // the next pass is traced, and is not counted here.
 struct RefinementReport {
     double seconds = 0;
-    uint64_t given = 0; // extra rays given to the next pass
+    uint64_t given = 0;   // extra rays given to the next pass
+    bool followed = true; // false: the time limit left that pass out
 };
 
 // The figures of pixent-render's summary.
@@ -67,7 +76,7 @@ struct AdaptiveResult {
     double top_share = 0; // share of the extra rays in the 10% of pixels given most
     // With a target error: the pixels whose estimate is below it, after the last pass.
     uint64_t converged = 0, pixels = 0;
-    bool time_limited = false; // the time limit left a pass out
+    bool time_limited = false; // the time limit ended the passes
 };
 
 // Called on the calling thread as each step begins, with the step's name as the
@@ -76,18 +85,20 @@ struct AdaptiveResult {
 // (rays traced, chunks measured), from any thread, and is dropped when the step ends.
 using PassProgress = std::function<Progress(const std::string& step)>;
 
-// Runs the passes on `tracer`'s scene, writing into options.out_dir: pass1.exr and
-// pass1.deep.exr, passJ.exr and passJ.deep.exr for the intermediate passes, final.exr
-// and final.deep.exr, maps.exr and spp.exr of the last refinement, and in png/ the maps
-// of pass 1, final.png and pass1.png. With a target error or a time limit the last pass
-// is traced as passJ and renamed final once no other follows; maps.exr then holds the
-// maps of the final rays, and spp.exr the counts a next pass would trace. Once `stop`
-// is true it stops at the next step and fails with "interrupted".
+// Runs the passes on `tracer`'s scene, writing into options.out_dir: pass1.exr,
+// passJ.exr for the intermediate passes, final.exr, the deep files options.keep_deep
+// keeps (passJ.deep.exr, final.deep.exr), maps.exr and spp.exr of the last refinement,
+// and in png/ final.png, spp.png and the criterion's maps of pass 1 (with
+// options.png_all, every map of pass 1 and pass1.png). With a target error the last
+// pass is traced as passJ and renamed final once no other follows; maps.exr then holds
+// the maps of the final rays, and spp.exr the counts a next pass would trace. Once
+// `stop` is true it stops at the next step and fails with "interrupted".
 //
 // Each pass keeps its rays in memory for the next one when twice their bytes fit the
 // memory limit (options.maps.max_memory); its deep file is then written only if
 // options.keep_deep keeps it. Else the file is written, read back by the next steps and
-// removed once consumed unless kept.
+// removed once consumed unless kept. Halting on noise with KeepDeep::Final, every pass
+// writes its deep file, since which is the last is known only once it is traced.
 Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
                                       const AdaptiveOptions& options,
                                       const PassProgress& progress,
