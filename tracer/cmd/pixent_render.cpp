@@ -22,6 +22,9 @@
 #include <optional>
 #include <sstream>
 
+#include <time.h>
+#include <unistd.h>
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -49,6 +52,34 @@ int usage_error(const std::string& message) {
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The process's start on the steady clock, from its start time since boot
+// (/proc/self/stat, in clock ticks): --time-limit counts the libraries' loading before
+// main too. Now, where it cannot be read.
+std::chrono::steady_clock::time_point process_start() {
+    const auto now = std::chrono::steady_clock::now();
+    std::ifstream in("/proc/self/stat");
+    std::string stat;
+    std::getline(in, stat);
+    const size_t comm_end = stat.rfind(')');
+    timespec boot{};
+    const long ticks = sysconf(_SC_CLK_TCK);
+    if (comm_end == std::string::npos || ticks <= 0 ||
+        clock_gettime(CLOCK_BOOTTIME, &boot) != 0)
+        return now;
+    // starttime is field 22; the text after the command's ')' begins at field 3
+    std::istringstream fields(stat.substr(comm_end + 1));
+    std::string field;
+    for (int i = 3; i <= 22 && fields >> field; ++i) {
+    }
+    char* end = nullptr;
+    const double start = std::strtod(field.c_str(), &end) / double(ticks);
+    const double up = double(boot.tv_sec) + 1e-9 * double(boot.tv_nsec);
+    if (!fields || end == field.c_str() || !(up >= start) || up - start > 3600)
+        return now;
+    return now - std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                     std::chrono::duration<double>(up - start));
 }
 
 // The command line as given.
@@ -403,7 +434,7 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
 } // namespace
 
 int main(int argc, const char** argv) {
-    const auto t_start = std::chrono::steady_clock::now(); // of --time-limit
+    const auto t_start = process_start(); // of --time-limit
     Command c;
     FarmCommand farm;
     OIIO::ArgParse ap;

@@ -32,7 +32,7 @@ using MapsRows = std::function<Status(int, int, std::span<float>)>;
 constexpr int kMaxErrorRefinements = 32;
 // A ray's writing into a deep file, in the time a ray of pass 1 takes to trace
 // (docs/performance.md, "Time limit").
-constexpr double kDeepShare = 0.2;
+constexpr double kDeepShare = 0.35;
 
 double seconds_since(Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
