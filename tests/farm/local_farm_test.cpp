@@ -152,6 +152,15 @@ TEST(LocalFarm, OptionsThatNeedSlurmOrAGridAreUsageErrors) {
     r = run_shell(farm(dir, "--regions 3by2"));
     EXPECT_EQ(r.status, 2);
     EXPECT_NE(r.out.find("--regions: '3by2' is not NxM"), std::string::npos) << r.out;
+    // The farm keeps every region's deep files whatever --keep-deep would say
+    for (const char* keep : {"final", "all"}) {
+        r = run_shell(farm(dir, std::string("--regions 3x2 --keep-deep ") + keep));
+        EXPECT_EQ(r.status, 2) << keep;
+        EXPECT_NE(r.out.find(std::string("--keep-deep ") + keep +
+                             ": with --slurm the regions' deep files are kept"),
+                  std::string::npos)
+            << r.out;
+    }
     r = run_shell(farm(dir, "--regions 49x1"));
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.out.find("at most one pixel a region of the 48x32 frame"),
