@@ -9,6 +9,7 @@ add_library(pixent_sampler STATIC
     maps.cpp
     maps_spool.cpp
     measures.cpp
+    record.cpp
     vector_log2.cpp
 )
 target_include_directories(pixent_sampler PUBLIC ${PROJECT_SOURCE_DIR})

@@ -8,6 +8,7 @@
 #include "sampler/images/heat_maps.h"
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
+#include "sampler/record.h"
 #include "tracer/flat_image.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -417,14 +418,12 @@ Status merge_image(const FarmRun& run, int pass, const std::string& path) {
 // maps.exr and spp.exr of refinement `pass`, as one machine writes them.
 Status write_maps_and_spp(const FarmRun& run, const FrameMaps& f, int pass) {
     const Layout layout = run.layout();
-    if (Status s = write_maps(
-            layout.path("maps.exr"), f.summary,
-            [&](int y0, int y1, std::span<float> out) { return f.rows(y0, y1, out); });
-        !s)
-        return s;
     const SppMapInfo info{run.options.criterion.name(), deep_source(run, pass),
                           run.options.budget, run.options.max_spp, f.given};
-    return write_spp_map(layout.path("spp.exr"), frame_window(run), f.target, info);
+    return write_maps_and_spp_map(
+        layout.path("maps.exr"), f.summary,
+        [&](int y0, int y1, std::span<float> out) { return f.rows(y0, y1, out); },
+        layout.path("spp.exr"), f.target, info);
 }
 
 // The PNG pictures: the maps of refinement 1 (the criterion's, or every one) with its

@@ -7,6 +7,7 @@
 #include "sampler/format/spp_map.h"
 #include "sampler/images/heat_maps.h"
 #include "sampler/maps_spool.h"
+#include "sampler/record.h"
 #include "tracer/workflow/time_limit.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -178,12 +179,6 @@ Expected<MapsSummary> measure(const Run& run, int j, const PassPlan& previous,
     return summary;
 }
 
-// A float EXR left at its temporary name, for commit_in_order.
-PendingOutput pending(const std::string& path, std::unique_ptr<FloatExrStream> stream) {
-    auto file = std::make_shared<std::unique_ptr<FloatExrStream>>(std::move(stream));
-    return {path, [file] { return (*file)->commit(); }, [file] { file->reset(); }};
-}
-
 // The next pass's counts: the budget's share `extra`, or to the target error.
 ErrorAllocation next_counts(const Run& run, const MapsSummary& summary, uint64_t extra) {
     const AdaptiveOptions& o = run.options;
@@ -209,21 +204,10 @@ struct RecordData {
 
 // Writes maps.exr and spp.exr, both or neither.
 Status write_maps_and_counts(const Run& run, const RecordData& d, const MapsRows& rows) {
-    auto maps =
-        write_float_exr_uncommitted(run.path("maps.exr"), maps_spec(d.summary), rows);
-    if (!maps)
-        return Error{maps.error()};
-    return commit_in_order(
-        pending(run.path("maps.exr"), std::move(*maps)),
-        [&]() -> Expected<PendingOutput> {
-            const SppMapInfo info{run.criterion.name(), d.source, run.options.budget,
-                                  run.options.max_spp, d.given};
-            auto spp = write_spp_map_uncommitted(run.path("spp.exr"),
-                                                 d.summary.data_window, d.target, info);
-            if (!spp)
-                return Error{spp.error()};
-            return pending(run.path("spp.exr"), std::move(*spp));
-        });
+    const SppMapInfo info{run.criterion.name(), d.source, run.options.budget,
+                          run.options.max_spp, d.given};
+    return write_maps_and_spp_map(run.path("maps.exr"), d.summary, rows,
+                                  run.path("spp.exr"), d.target, info);
 }
 
 // Writes the record of refinement `j`: the maps (made first when `data` has no rows:
