@@ -43,8 +43,8 @@ fs::path one_machine(const fs::path& dir, const std::string& args) {
 }
 
 void expect_same_files(const fs::path& one, const fs::path& dir) {
-    for (const char* f :
-         {"final.exr", "pass1.exr", "maps.exr", "spp.exr", "png/spp.png"}) {
+    for (const char* f : {"final.exr", "pass1.exr", "maps.exr", "spp.exr", "png/spp.png",
+                          "png/sigma3.png", "png/final.png"}) {
         const std::string a = read_text(one / f), b = read_text(dir / f);
         EXPECT_FALSE(a.empty()) << f;
         EXPECT_TRUE(a == b) << f << " differs from one machine's";
@@ -174,6 +174,15 @@ TEST(LocalFarm, OptionsThatNeedSlurmOrAGridAreUsageErrors) {
     r = run_shell(farm(dir, "--regions 3by2"));
     EXPECT_EQ(r.status, 2);
     EXPECT_NE(r.out.find("--regions: '3by2' is not NxM"), std::string::npos) << r.out;
+    // The farm keeps every region's deep files whatever --keep-deep would say
+    for (const char* keep : {"final", "all"}) {
+        r = run_shell(farm(dir, std::string("--regions 3x2 --keep-deep ") + keep));
+        EXPECT_EQ(r.status, 2) << keep;
+        EXPECT_NE(r.out.find(std::string("--keep-deep ") + keep +
+                             ": with --slurm the regions' deep files are kept"),
+                  std::string::npos)
+            << r.out;
+    }
     r = run_shell(farm(dir, "--regions 49x1"));
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.out.find("at most one pixel a region of the 48x32 frame"),

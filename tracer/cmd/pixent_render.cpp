@@ -24,6 +24,9 @@
 #include <optional>
 #include <sstream>
 
+#include <time.h>
+#include <unistd.h>
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -35,15 +38,15 @@ Example: the default scene, 8 uniform rays per pixel, then 24 more on average
 over two refinement passes, each shared out by σ̂ pooled over 3×3 pixels (the
 measured best):
   pixent-render -o out
-  ls out   # pass1.exr pass1.deep.exr pass2.exr ... maps.exr spp.exr final.exr
+  ls out   # pass1.exr pass2.exr final.exr final.deep.exr maps.exr spp.exr png/
   pixent-render -o paper --paper   # the paper's blend CB+CgB, 8 + 24, 2 passes
   pixent-render scene.gltf -o out2 --criterion '0.75*sigma3+0.25*CB' --width 256
   pixent-render -o clean --target-error 0.05 --max-spp 2048   # halt on noise
 
 With --passes K the budget is spread over K-1 refinement passes; each measures
-all the rays so far. Intermediate passes are kept as passJ.exr and
-passJ.deep.exr; --keep-deep pass1 keeps pass1.deep.exr alone, --keep-deep none
-no deep file.)";
+all the rays so far. Intermediate passes are kept as passJ.exr; --keep-deep all
+keeps every pass's deep file (passJ.deep.exr), pass1 pass1.deep.exr alone, none
+no deep file. --png all draws every map of pass 1, and pass1.png.)";
 
 int usage_error(const std::string& message) {
     return pixent::cli::usage_error(kProgram, message);
@@ -53,9 +56,37 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// The process's start on the steady clock, from its start time since boot
+// (/proc/self/stat, in clock ticks): --time-limit counts the libraries' loading before
+// main too. Now, where it cannot be read.
+std::chrono::steady_clock::time_point process_start() {
+    const auto now = std::chrono::steady_clock::now();
+    std::ifstream in("/proc/self/stat");
+    std::string stat;
+    std::getline(in, stat);
+    const size_t comm_end = stat.rfind(')');
+    timespec boot{};
+    const long ticks = sysconf(_SC_CLK_TCK);
+    if (comm_end == std::string::npos || ticks <= 0 ||
+        clock_gettime(CLOCK_BOOTTIME, &boot) != 0)
+        return now;
+    // starttime is field 22; the text after the command's ')' begins at field 3
+    std::istringstream fields(stat.substr(comm_end + 1));
+    std::string field;
+    for (int i = 3; i <= 22 && fields >> field; ++i) {
+    }
+    char* end = nullptr;
+    const double start = std::strtod(field.c_str(), &end) / double(ticks);
+    const double up = double(boot.tv_sec) + 1e-9 * double(boot.tv_nsec);
+    if (!fields || end == field.c_str() || !(up >= start) || up - start > 3600)
+        return now;
+    return now - std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                     std::chrono::duration<double>(up - start));
+}
+
 // The command line as given.
 struct Command {
-    std::string out_dir, blend_text, keep_deep = "all";
+    std::string out_dir, blend_text, keep_deep, png;
     pixent::cli::OptionText criterion, spp, budget, delta, passes, max_spp, target_error,
         min_spp, time_limit;
     pixent::cli::TraceOptionText trace; // docs/file-formats.md section 1
@@ -70,9 +101,9 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
              "              [--criterion MAP] [--target-error E [--min-spp 8] "
              "[--max-spp N]]\n"
              "              [--time-limit S] [--paper] [--delta D] [--blend CB+CgB]\n"
-             "              [--width W] [--height H] [--seed S] "
-             "[--keep-deep all|pass1|none]\n"
-             "              [--threads N] [--quiet] [--force]")
+             "              [--width W] [--height H] [--seed S] [--png criterion|all]\n"
+             "              [--keep-deep final|all|pass1|none] [--threads N] [--quiet]\n"
+             "              [--force]")
         .description(
             "Renders a glTF scene adaptively: a uniform pass, the contrast maps of "
             "Rigau,\nFeixas and Sbert, then the extra rays where the maps say.")
@@ -102,13 +133,15 @@ void declare_options(OIIO::ArgParse& ap, Command& c) {
     text_option(ap, "--min-spp %s:N", c.min_spp)
         .help("With --target-error: rays of pass 1 and of every pixel at least (8)");
     text_option(ap, "--time-limit %s:S", c.time_limit)
-        .help("Begin no pass that would end after S seconds; the last complete pass is "
-              "final.exr");
+        .help("Add passes until S seconds from the start, a number > 0 (replaces "
+              "--budget and --passes)");
     ap.arg("--paper", &c.paper)
         .help("The paper's workflow exactly: blend CB+CgB, δ 0.5, 8 + 24 rays in 2 "
               "passes");
     ap.arg("--keep-deep %s:WHICH", &c.keep_deep)
-        .help("Deep files kept: all, pass1 or none (all)");
+        .help("Deep files kept: final, all, pass1 or none (final)");
+    ap.arg("--png %s:WHICH", &c.png)
+        .help("PNG maps of pass 1: criterion (its maps and spp.png) or all (criterion)");
     ap.arg("--force", &c.force).help("Replace the results of an earlier run in DIR");
     pixent::cli::declare_trace_options(ap, c.trace);
     pixent::cli::add_common_options(ap, c.common);
@@ -151,12 +184,15 @@ std::optional<int> check_numbers(const Command& c, pixent::AdaptiveOptions& opti
 // --paper and --target-error against the options they replace.
 std::optional<int> check_modes(const Command& c) {
     if (c.paper && (c.criterion || c.delta || !c.blend_text.empty() || c.passes ||
-                    c.budget || c.spp || c.target_error || c.min_spp))
+                    c.budget || c.spp || c.target_error || c.min_spp || c.time_limit))
         return usage_error("--paper runs the paper's workflow as it is: give it without "
                            "--criterion, --delta, --blend, --spp, --budget, --passes, "
-                           "--target-error and --min-spp");
+                           "--target-error, --min-spp and --time-limit");
     if (c.target_error && (c.budget || c.passes))
         return usage_error("--target-error replaces --budget and --passes: give one or "
+                           "the other");
+    if (c.time_limit && (c.budget || c.passes))
+        return usage_error("--time-limit replaces --budget and --passes: give one or "
                            "the other");
     if (c.min_spp && !c.target_error)
         return usage_error("--min-spp: only with --target-error (pass 1 is --spp)");
@@ -194,7 +230,9 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
             return usage_error(criterion.error());
         options.criterion = std::move(*criterion);
     }
-    if (c.keep_deep == "all")
+    if (c.keep_deep.empty() || c.keep_deep == "final")
+        options.keep_deep = pixent::KeepDeep::Final;
+    else if (c.keep_deep == "all")
         options.keep_deep = pixent::KeepDeep::All;
     else if (c.keep_deep == "pass1")
         options.keep_deep = pixent::KeepDeep::Pass1;
@@ -202,7 +240,11 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
         options.keep_deep = pixent::KeepDeep::None;
     else
         return usage_error("--keep-deep: '" + c.keep_deep +
-                           "' is not one of all, pass1, none");
+                           "' is not one of final, all, pass1, none");
+    if (c.png == "all")
+        options.png_all = true;
+    else if (!c.png.empty() && c.png != "criterion")
+        return usage_error("--png: '" + c.png + "' is not one of criterion, all");
     options.out_dir = c.out_dir;
     return std::nullopt;
 }
@@ -355,7 +397,7 @@ std::optional<int> check_farm_options(const FarmCommand& f, const Command& c,
             return usage_error("--regions, --region-size, --wait need --slurm");
         return std::nullopt;
     }
-    if (c.keep_deep != "all")
+    if (!c.keep_deep.empty())
         return usage_error(
             "--keep-deep " + c.keep_deep +
             ": with --slurm the regions' deep files are kept, since a rerun "
@@ -404,21 +446,32 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
         options.target_error > 0 ? "relerr" : options.criterion.name();
     for (size_t j = 0; j < result.refinements.size(); ++j) {
         const pixent::RefinementReport& maps = result.refinements[j];
-        report << "maps " << j + 1 << "       " << maps.seconds << " s (" << criterion
-               << ", " << maps.given << " extra rays)\n";
+        report << "maps " << j + 1 << "       " << maps.seconds << " s (" << criterion;
+        if (maps.followed)
+            report << ", " << maps.given << " extra rays)\n";
+        else
+            report << "; the time limit left the next pass out)\n";
         if (j + 1 < result.passes.size())
             report << "pass " << j + 2 << "       " << result.passes[j + 1].traced
                    << " rays in " << result.passes[j + 1].seconds << " s\n";
     }
     report << "rays         " << result.rays << " in all, "
            << double(result.rays) / double(P) << " per pixel";
+    const uint64_t first = uint64_t(options.spp) * P;
     if (options.target_error > 0)
         report << " (" << options.spp << " to " << options.max_spp << ")\n";
+    else if (options.time_limit > 0)
+        report << " (" << options.spp << " + " << double(result.rays - first) / double(P)
+               << ")\n";
     else
         report << " (" << options.spp << " + " << options.budget << ")\n";
-    report << "passes       " << result.passes.size()
-           << (result.time_limited ? " (the time limit left the next one out)" : "")
-           << "\n";
+    report << "passes       " << result.passes.size();
+    if (result.time_limited) {
+        char limit[64];
+        std::snprintf(limit, sizeof limit, "%g", options.time_limit);
+        report << " (the time limit of " << limit << " s ended them)";
+    }
+    report << "\n";
     if (options.target_error > 0) {
         char converged[64];
         std::snprintf(converged, sizeof converged, "%.1f%%",
@@ -428,7 +481,10 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
     }
     char share[64];
     std::snprintf(share, sizeof share, "%.1f%%", 100 * result.top_share);
-    report << "extra rays   " << share << " of them in the top 10% of pixels\n";
+    if (result.rays > first)
+        report << "extra rays   " << share << " of them in the top 10% of pixels\n";
+    else
+        report << "extra rays   none\n";
     report << "total        " << total_seconds << " s\n";
     return report.str();
 }
@@ -436,6 +492,7 @@ std::string summary_text(const std::string& scene, const pixent::Tracer& tracer,
 } // namespace
 
 static int run_program(int argc, const char** argv) {
+    const auto t_start = process_start(); // of --time-limit
     Command c;
     FarmCommand farm;
     OIIO::ArgParse ap;
@@ -493,6 +550,7 @@ static int run_program(int argc, const char** argv) {
         auto bar = std::make_shared<pixent::cli::ProgressBar>(step, bars);
         return [bar](double f) { bar->update(f); };
     };
+    options.start = t_start;
     auto result =
         pixent::run_adaptive(**tracer, options, progress, &pixent::cli::interrupt_flag());
     if (!result && pixent::cli::interrupted())
