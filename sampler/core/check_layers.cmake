@@ -21,6 +21,7 @@ set(processor_public
     sampler/maps.h
     sampler/maps_spool.h
     sampler/measures.h
+    sampler/record.h
     sampler/sample.h
     sampler/images/heat_maps.h)
 
