@@ -210,9 +210,9 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing) {
     reader_options.max_memory = m_options.max_memory;
     reader_options.part = m_part;
     // The maps take distances from Z only where there is no distance channel
-    for (DeepChannel c :
-         {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ, DeepChannel::Z})
+    for (DeepChannel c : kDeepAovChannels)
         reader_options.wanted[int(c)] = false;
+    reader_options.wanted[int(DeepChannel::Z)] = false;
     auto reader = DeepReader::open(m_deep_path, reader_options);
     if (reader && !(*reader)->has(DeepChannel::Distance) &&
         (*reader)->has(DeepChannel::Z)) {

@@ -889,7 +889,7 @@ Expected<Maps> compute_maps(const std::string& deep_path, const MapsOptions& opt
     DeepReaderOptions reader_options;
     reader_options.max_memory = options.max_memory;
     reader_options.part = part;
-    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+    for (DeepChannel c : kDeepAovChannels)
         reader_options.wanted[int(c)] = false;
     auto reader = DeepReader::open(deep_path, reader_options);
     if (!reader)

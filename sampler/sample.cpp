@@ -39,7 +39,7 @@ Expected<std::unique_ptr<DeepReader>> open_deep(const SampleOptions& o) {
     DeepReaderOptions reader_options;
     reader_options.max_memory = o.maps.max_memory;
     reader_options.part = o.part;
-    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+    for (DeepChannel c : kDeepAovChannels)
         reader_options.wanted[int(c)] = false;
     return DeepReader::open(o.deep_path, reader_options);
 }

@@ -76,6 +76,7 @@ target_compile_definitions(pixent-trace PRIVATE PIXENT_VERSION="${PROJECT_VERSIO
 install(TARGETS pixent-trace RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 target_compile_definitions(pixent_tracer PRIVATE
+    PIXENT_VERSION="${PROJECT_VERSION}"
     PIXENT_DATA_DIR="${PIXENT_DATA_DIR}"
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # The adaptive workflow: the tracer, the processor and its heat maps

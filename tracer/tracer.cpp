@@ -239,8 +239,8 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
         height = std::max(1, int(std::lround(float(width) / aspect)));
     t->m_settings.width = width;
     t->m_settings.height = height;
-    // Per pixel: the flat image's sums and count, the counts kept and asked for.
-    constexpr uint64_t pixel_bytes = 3 * sizeof(double) + 3 * sizeof(uint32_t);
+    // Per pixel: the flat image's sums and counts, the counts kept and asked for.
+    constexpr uint64_t pixel_bytes = 10 * sizeof(double) + 4 * sizeof(uint32_t);
     if (settings.max_memory &&
         uint64_t(width) * uint64_t(height) > settings.max_memory / pixel_bytes)
         return Error{settings.scene + ": an image of " + std::to_string(width) + "x" +
@@ -418,7 +418,8 @@ private:
 // rename over an old file of 130 MB frees its blocks for 0.1 s: the flat image is
 // encoded meanwhile, and committed after it. Both appear or neither.
 Status commit_outputs(DeepWriter* deep, const std::string& deep_path,
-                      const std::string& image_path, const FlatImage& flat) {
+                      const std::string& image_path, const FlatImage& flat,
+                      const FlatImageInfo& info) {
     PendingOutput first;
     if (deep) {
         if (Status s = deep->close(); !s)
@@ -431,7 +432,7 @@ Status commit_outputs(DeepWriter* deep, const std::string& deep_path,
     return commit_in_order(first, [&]() -> Expected<PendingOutput> {
         if (image_path.empty())
             return PendingOutput{};
-        return write_flat_image_uncommitted(image_path, flat);
+        return write_flat_image_uncommitted(image_path, flat, info);
     });
 }
 
@@ -520,7 +521,16 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
         return Error{m_settings.scene + ": interrupted"};
 
     // Commit the outputs
-    if (Status s = commit_outputs(deep->get(), pass.deep, pass.image, flat); !s)
+    const ViewCamera view(m_camera, m_options.width, m_options.height);
+    FlatImageInfo info;
+    info.scene = scene_identity(m_settings.scene);
+    info.camera = m_camera_name;
+    info.world_to_camera = view.world_to_camera();
+    info.world_to_ndc = view.world_to_ndc();
+    info.seconds = render_stats->seconds;
+    info.passes = pass.passes;
+    info.criterion = pass.criterion;
+    if (Status s = commit_outputs(deep->get(), pass.deep, pass.image, flat, info); !s)
         return Error{s.error()};
     return stats;
 }

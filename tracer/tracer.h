@@ -69,7 +69,10 @@ public:
         // When set, the kept rays are read from here instead, `resume` naming them.
         std::shared_ptr<const DeepImage> resume_rays;
         std::string image; // flat image ("" = none)
-        std::string deep;  // deep file ("" = none)
+        // What the flat image's header says of pixent-render's run (0, "": nothing)
+        int passes = 0;
+        std::string criterion;
+        std::string deep; // deep file ("" = none)
         // When set, every ray of the pass is also kept here, as the deep file holds it
         // (DeepWriter::keep_in), whether or not the file is written.
         std::shared_ptr<DeepImage> keep_rays;

@@ -56,7 +56,9 @@ Status DeepRayReader::read_rows(int index, RowBlock& rows) {
                 *b = channel(DeepChannel::B), *a = channel(DeepChannel::A),
                 *z = channel(DeepChannel::Z), *d = channel(DeepChannel::Distance),
                 *nx = channel(DeepChannel::NX), *ny = channel(DeepChannel::NY),
-                *nz = channel(DeepChannel::NZ), *cs = channel(DeepChannel::Cos);
+                *nz = channel(DeepChannel::NZ), *cs = channel(DeepChannel::Cos),
+                *ar = channel(DeepChannel::AlbedoR), *ag = channel(DeepChannel::AlbedoG),
+                *ab = channel(DeepChannel::AlbedoB);
     for (size_t p = 0; p < chunk.pixel_count(); ++p)
         for (uint64_t s = chunk.offsets[p]; s < chunk.offsets[p + 1]; ++s) {
             RaySample& ray = rows.samples[s];
@@ -67,6 +69,7 @@ Status DeepRayReader::read_rows(int index, RowBlock& rows) {
             ray.distance = d[s];
             ray.normal = Imath::V3f(nx[s], ny[s], nz[s]);
             ray.cos = cs[s];
+            ray.albedo = Imath::V3f(ar[s], ag[s], ab[s]);
             ray.index = uint32_t(s - chunk.offsets[p]);
         }
     if (held != &m_chunk)

@@ -64,8 +64,8 @@ inline uint64_t deep_image_bytes(uint64_t samples, uint64_t pixels) {
 
 struct DeepReaderOptions {
     // Channels to read; the others are skipped even when present.
-    std::array<bool, kDeepChannelCount> wanted{true, true, true, true, true,
-                                               true, true, true, true, true};
+    std::array<bool, kDeepChannelCount> wanted{true, true, true, true, true, true, true,
+                                               true, true, true, true, true, true};
     // Refuse a file whose data window, or a chunk whose sample table, needs more bytes
     // than this (0: no limit).
     uint64_t max_memory = 0;

@@ -18,15 +18,29 @@
 namespace pixent {
 
 // The deep channels pixent knows, in the order of kDeepChannels.
-enum class DeepChannel { R, G, B, A, Z, Distance, NX, NY, NZ, Cos };
-inline constexpr int kDeepChannelCount = 10;
+enum class DeepChannel {
+    R,
+    G,
+    B,
+    A,
+    Z,
+    Distance,
+    NX,
+    NY,
+    NZ,
+    Cos,
+    AlbedoR,
+    AlbedoG,
+    AlbedoB
+};
+inline constexpr int kDeepChannelCount = 13;
 
 struct DeepChannelSpec {
     const char* name;
     Imf::PixelType type; // as the tracer writes it; the reader takes any as FLOAT
 };
-// Normals and cosines are unit-range: half keeps 3 decimal digits and halves their share
-// of the file. The float channels come first.
+// Normals, cosines and albedos are unit-range: half keeps 3 decimal digits and halves
+// their share of the file. The float channels come first.
 inline constexpr std::array<DeepChannelSpec, kDeepChannelCount> kDeepChannels = {{
     {"R", Imf::FLOAT},
     {"G", Imf::FLOAT},
@@ -38,9 +52,17 @@ inline constexpr std::array<DeepChannelSpec, kDeepChannelCount> kDeepChannels = 
     {"N.Y", Imf::HALF},
     {"N.Z", Imf::HALF},
     {"cos", Imf::HALF},
+    {"albedo.R", Imf::HALF},
+    {"albedo.G", Imf::HALF},
+    {"albedo.B", Imf::HALF},
 }};
 inline constexpr int kDeepFloatChannelCount = 6; // R, G, B, A, Z, distance
 inline constexpr int kDeepHalfChannelCount = kDeepChannelCount - kDeepFloatChannelCount;
+
+// The channels the measures never read: the flat image's AOVs alone take them.
+inline constexpr std::array<DeepChannel, 6> kDeepAovChannels = {
+    DeepChannel::NX,      DeepChannel::NY,      DeepChannel::NZ,
+    DeepChannel::AlbedoR, DeepChannel::AlbedoG, DeepChannel::AlbedoB};
 
 inline const char* deep_channel_name(DeepChannel c) {
     return kDeepChannels[size_t(c)].name;
@@ -79,6 +101,8 @@ struct RaySample {
     float distance = 0;         // along the ray, +inf for a miss
     Imath::V3f normal{0, 0, 0}; // unit world-space shading normal, 0 for a miss
     float cos = 0;              // |cos| between that normal and the ray, 0 for a miss
+    Imath::V3f albedo{0, 0, 0}; // base colour at the hit (glTF's, with texture and
+                                // COLOR_0), 0 for a miss
     uint32_t index = 0;         // the ray's number in its pixel's sequence
 };
 

@@ -151,7 +151,8 @@ Status DeepWriter::write(const RowBlock& block) {
     float *r = m_float[0].data(), *g = m_float[1].data(), *b = m_float[2].data(),
           *a = m_float[3].data(), *z = m_float[4].data(), *d = m_float[5].data();
     half *nx = m_half[0].data(), *ny = m_half[1].data(), *nz = m_half[2].data(),
-         *cs = m_half[3].data();
+         *cs = m_half[3].data(), *ar = m_half[4].data(), *ag = m_half[5].data(),
+         *ab = m_half[6].data();
     unsigned* counts = m_counts.data();
     // Sort and premultiply each pixel's samples, pixels in parallel (each is
     // independent, so the result does not depend on the thread count)
@@ -183,6 +184,9 @@ Status DeepWriter::write(const RowBlock& block) {
                     ny[o] = half(v.normal.y);
                     nz[o] = half(v.normal.z);
                     cs[o] = half(v.cos);
+                    ar[o] = half(v.albedo.x);
+                    ag[o] = half(v.albedo.y);
+                    ab[o] = half(v.albedo.z);
                 }
             }
         });

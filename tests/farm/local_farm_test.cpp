@@ -42,9 +42,27 @@ fs::path one_machine(const fs::path& dir, const std::string& args) {
     return one;
 }
 
+// A flat image's pixels, every channel, and its header but for the time it was made
+// and the time its render took, which no two runs share.
+std::string flat_contents(const fs::path& path) {
+    OIIO::ImageBuf b(path.string());
+    if (!b.read(0, 0, true, OIIO::TypeFloat))
+        return "";
+    OIIO::ImageSpec spec = b.spec();
+    for (const char* when : {"DateTime", "pixent:render_time"})
+        spec.erase_attribute(when);
+    const auto* data = static_cast<const char*>(b.localpixels());
+    return spec.serialize(OIIO::ImageSpec::SerialText, OIIO::ImageSpec::SerialDetailed) +
+           std::string(data, b.spec().image_bytes());
+}
+
 void expect_same_files(const fs::path& one, const fs::path& dir) {
-    for (const char* f :
-         {"final.exr", "pass1.exr", "maps.exr", "spp.exr", "png/spp.png"}) {
+    for (const char* f : {"final.exr", "pass1.exr"}) {
+        const std::string a = flat_contents(one / f), b = flat_contents(dir / f);
+        EXPECT_FALSE(a.empty()) << f;
+        EXPECT_TRUE(a == b) << f << " differs from one machine's";
+    }
+    for (const char* f : {"maps.exr", "spp.exr", "png/spp.png"}) {
         const std::string a = read_text(one / f), b = read_text(dir / f);
         EXPECT_FALSE(a.empty()) << f;
         EXPECT_TRUE(a == b) << f << " differs from one machine's";

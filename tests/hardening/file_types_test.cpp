@@ -80,9 +80,9 @@ TEST(FileTypes, FlatImagesTakeTheFormatOfTheirName) {
     first_pass(dir);
     OIIO::ImageBuf linear((dir / "pass1.exr").string());
     ASSERT_TRUE(linear.read()) << linear.geterror();
-    // 8 bits clamp to [0, 1]
-    const OIIO::ImageBuf srgb = OIIO::ImageBufAlgo::clamp(
-        OIIO::ImageBufAlgo::colorconvert(linear, "linear", "sRGB"), 0.0f, 1.0f);
+    // PNG and TIFF keep the alpha: R G B A, the EXR's first four channels
+    const OIIO::ImageBuf srgb = OIIO::ImageBufAlgo::colorconvert(
+        OIIO::ImageBufAlgo::channels(linear, 4, {}), "linear", "sRGB");
     for (const auto& [name, format] : std::vector<std::pair<std::string, std::string>>{
              {"a.png", "png"}, {"a.tif", "tiff"}, {"a.jpg", "jpeg"}}) {
         SCOPED_TRACE(name);
@@ -97,10 +97,15 @@ TEST(FileTypes, FlatImagesTakeTheFormatOfTheirName) {
         EXPECT_EQ(in->spec().width, 16);
         if (format == "jpeg")
             continue; // lossy
-        OIIO::ImageBuf image((dir / name).string());
+        // The same file as oiiotool's --colorconvert linear sRGB -d uint8 writes it:
+        // PNG keeps its colour unassociated, so 8 bits round it after the division by A
+        const fs::path expected =
+            dir / ("expected" + fs::path(name).extension().string());
+        ASSERT_TRUE(srgb.write(expected.string(), OIIO::TypeDesc::UINT8));
+        OIIO::ImageBuf image((dir / name).string()), want(expected.string());
         ASSERT_TRUE(image.read(0, 0, true, OIIO::TypeDesc::FLOAT));
-        const auto diff =
-            OIIO::ImageBufAlgo::compare(image, srgb, 0.5f / 255, 0.5f / 255);
+        EXPECT_EQ(image.nchannels(), 4);
+        const auto diff = OIIO::ImageBufAlgo::compare(image, want, 0, 0);
         EXPECT_EQ(diff.nfail, 0u) << "max error " << diff.maxerror;
     }
 }

@@ -1,5 +1,6 @@
 # Tracer tests: one gtest executable per concept (<concept>_test.cpp), in folders
 # mirroring tracer/ (gltf, kernel).
+find_program(PIXENT_OIIOTOOL oiiotool REQUIRED)
 file(GLOB PIXENT_TRACER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/gltf/*_test.cpp ${CMAKE_CURRENT_SOURCE_DIR}/kernel/*_test.cpp)
 foreach(_src ${PIXENT_TRACER_TESTS})
@@ -9,6 +10,7 @@ foreach(_src ${PIXENT_TRACER_TESTS})
                                                GTest::gtest_main)
     target_compile_definitions(tracer_${_t} PRIVATE
         PIXENT_TRACE_EXE="$<TARGET_FILE:pixent-trace>"
+        PIXENT_TEST_OIIOTOOL="${PIXENT_OIIOTOOL}"
         PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
     add_dependencies(tracer_${_t} pixent-trace)
     if(_t STREQUAL "draco_test") # encodes its Draco fixtures with Google's encoder

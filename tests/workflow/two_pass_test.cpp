@@ -113,6 +113,20 @@ TEST(SecondPass, EightThenThirtyTwoEqualsThirtyTwo) {
     OIIO::ImageBuf fa(second.image), fb(once.image);
     const auto cmp = OIIO::ImageBufAlgo::compare(fa, fb, 1e-5f, 1e-5f);
     EXPECT_EQ(cmp.nfail, 0u) << "max error " << cmp.maxerror;
+    // The alpha and the AOV layers are sums of the deep file's own values: exact
+    for (const char* name :
+         {"A", "Z", "albedo.R", "albedo.G", "albedo.B", "N.X", "N.Y", "N.Z"}) {
+        const int ca = fa.spec().channelindex(name), cb = fb.spec().channelindex(name);
+        ASSERT_GE(ca, 0) << name;
+        ASSERT_GE(cb, 0) << name;
+        for (int y = 0; y < 16; ++y)
+            for (int x = 0; x < 16; ++x) {
+                const float u = fa.getchannel(x, y, 0, ca),
+                            v = fb.getchannel(x, y, 0, cb);
+                ASSERT_TRUE(u == v || (std::isinf(u) && std::isinf(v)))
+                    << name << " at " << x << "," << y << ": " << u << " vs " << v;
+            }
+    }
 }
 
 TEST(SecondPass, MapEqualToCountsTracesNothing) {

@@ -79,7 +79,7 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
     });
     ap.arg("-o %s:IMAGE", &c.output)
         .help("Flat image: the mean of each pixel's rays. .exr = linear float RGB, "
-              ".png/.jpg = sRGB 8 bit");
+              "alpha A and the layers Z, albedo, N; .png = sRGB RGBA 8 bit, .jpg = RGB");
     ap.arg("--deep %s:DEEP", &c.deep_path)
         .help("Deep OpenEXR file with one sample per ray (pixent docs/file-formats.md "
               "section 2)");

@@ -147,7 +147,7 @@ Status finish_region_pass(const FarmRun& run, int task, int pass) {
     if (pass < run.options.passes) {
         // Measure the region's rays
         DeepReaderOptions reader_options;
-        for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+        for (DeepChannel c : kDeepAovChannels)
             reader_options.wanted[int(c)] = false;
         reader_options.max_memory = run.options.maps.max_memory;
         auto reader = DeepReader::open(layout.deep(r, pass), reader_options);
@@ -397,18 +397,47 @@ Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
     return f;
 }
 
+// What the regions' headers say of a pass's rays, for the frame's: the scene and the
+// camera, the rays, the fewest and most of a pixel, the regions' times added up.
+void add_region_info(const OIIO::ImageSpec& spec, bool first, FlatImageInfo& info) {
+    using namespace flat_attribute;
+    const uint64_t rays = std::stoull(spec.get_string_attribute(kRays, "0"));
+    const uint32_t lo = uint32_t(spec.get_int_attribute(kSppMin));
+    const uint32_t hi = uint32_t(spec.get_int_attribute(kSppMax));
+    if (first) {
+        info.scene = spec.get_string_attribute(deep_attribute::kScene);
+        info.camera = spec.get_string_attribute(deep_attribute::kCamera);
+        spec.getattribute("worldToCamera", OIIO::TypeMatrix44, &info.world_to_camera);
+        spec.getattribute("worldToNDC", OIIO::TypeMatrix44, &info.world_to_ndc);
+        info.spp_min = lo;
+    }
+    info.rays += rays;
+    info.spp_min = std::min(info.spp_min, lo);
+    info.spp_max = std::max(info.spp_max, hi);
+    info.seconds += spec.get_float_attribute(kSeconds);
+}
+
 // A pass's flat image at full frame, from the regions' images.
 Status merge_image(const FarmRun& run, int pass, const std::string& path) {
     std::vector<float> frame(size_t(run.settings.width) * size_t(run.settings.height) *
-                             3);
+                             kFlatChannelCount);
+    const std::vector<std::string> names(kFlatChannelNames.begin(),
+                                         kFlatChannelNames.end());
+    FlatImageInfo info;
     for (const Region& r : run.regions) {
-        auto rgb = read_region(run.layout().image(r, pass), r, {"R", "G", "B"});
-        if (!rgb)
-            return Error{rgb.error()};
-        paste(run, r, *rgb, 3, frame);
+        OIIO::ImageSpec spec;
+        auto pixels = read_region(run.layout().image(r, pass), r, names, &spec);
+        if (!pixels)
+            return Error{pixels.error()};
+        paste(run, r, *pixels, kFlatChannelCount, frame);
+        add_region_info(spec, &r == &run.regions.front(), info);
     }
-    auto out = write_rgb_image_uncommitted(path, frame_window(run), run.settings.width,
-                                           run.settings.height, frame);
+    if (pass > 1) {
+        info.passes = pass;
+        info.criterion = run.options.criterion.name();
+    }
+    auto out = write_flat_pixels_uncommitted(path, frame_window(run), run.settings.width,
+                                             run.settings.height, frame, info);
     if (!out)
         return Error{out.error()};
     return out->commit();
@@ -440,7 +469,7 @@ Status write_pictures(const FarmRun& run, const FrameMaps& first) {
     for (const char* name : {"final", "pass1"})
         if (Status s =
                 write_png(layout.path(std::string("png/") + name + ".png"),
-                          OIIO::ImageBuf(layout.path(std::string(name) + ".exr")), true);
+                          flat_colour(layout.path(std::string(name) + ".exr")), true);
             !s)
             return s;
     return {};

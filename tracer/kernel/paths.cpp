@@ -336,11 +336,21 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
     const SurfaceHit hit =
         surface_hit(rscene, rh.hit.geomID[j], rh.hit.primID[j], rh.hit.u[j], rh.hit.v[j]);
     const Material& mat = rscene.material(scene.meshes[hit.mesh].material);
+
+    // Base colour factor times texture times COLOR_0, looked up only where used
+    auto base_colour = [&] {
+        const Imath::V4f base =
+            texture_rgba(scene, mat.base_colour_texture, hit.lookup(mat.base_colour_uv));
+        return Imath::V3f(mat.base_colour.x * base.x * hit.colour.x,
+                          mat.base_colour.y * base.y * hit.colour.y,
+                          mat.base_colour.z * base.z * hit.colour.z);
+    };
     if (depth == 0) {
         out.distance = t;
         out.z = t * dir.dot(camera.forward());
         out.normal = hit.ns;
         out.cos = std::min(1.0f, std::abs(hit.ns.dot(dir)));
+        out.albedo = base_colour();
     }
 
     // Emission seen by this ray; a single-sided emitter emits on its front only
@@ -366,14 +376,6 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
         }
         radiance += beta * le * w;
     }
-    // Base colour factor times texture times COLOR_0, looked up only where used
-    auto base_colour = [&] {
-        const Imath::V4f base =
-            texture_rgba(scene, mat.base_colour_texture, hit.lookup(mat.base_colour_uv));
-        return Imath::V3f(mat.base_colour.x * base.x * hit.colour.x,
-                          mat.base_colour.y * base.y * hit.colour.y,
-                          mat.base_colour.z * base.z * hit.colour.z);
-    };
     if (mat.unlit) {
         // KHR_materials_unlit: the surface shows its base colour, lit by nothing and
         // scattering nothing (baked lighting, as scans carry it)
@@ -402,7 +404,7 @@ bool shade_hit(const RenderScene& rscene, const ViewCamera& camera,
         v.roughness *= mr.y;
         v.metallic *= mr.z;
     }
-    v.base_colour = base_colour();
+    v.base_colour = depth == 0 ? out.albedo : base_colour();
     if (!mat.default_dielectric() || mat.transmission > 0 || mat.clearcoat > 0)
         layer_inputs(scene, mat, hit, v);
     return true;

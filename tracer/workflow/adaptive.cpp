@@ -7,6 +7,7 @@
 #include "sampler/format/spp_map.h"
 #include "sampler/images/heat_maps.h"
 #include "sampler/maps_spool.h"
+#include "tracer/flat_image.h"
 
 #include <OpenImageIO/imagebuf.h>
 
@@ -134,7 +135,7 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
 Expected<MapsSummary> measure(const Run& run, int j, const PassPlan& previous,
                               uint32_t groups, MapsSpool* spool) {
     DeepReaderOptions reader_options;
-    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+    for (DeepChannel c : kDeepAovChannels)
         reader_options.wanted[int(c)] = false;
     reader_options.max_memory = run.options.maps.max_memory;
     auto reader =
@@ -317,6 +318,8 @@ PassPlan next_pass(const Run& run, int j, const PassPlan& previous,
     const bool last = !run.open_ended() && j == run.options.passes - 1;
     const std::string name = last ? "final" : "pass" + std::to_string(j + 1);
     pass.image = run.path(name + ".exr");
+    pass.passes = plan.number;
+    pass.criterion = run.criterion.name();
     const uint64_t rays = std::accumulate(targets.begin(), targets.end(), uint64_t(0));
     plan_rays(run, plan, name, rays, !last);
     return plan;
@@ -372,12 +375,11 @@ Status name_final(const Run& run, const PassPlan& last) {
 
 // png/final.png and png/pass1.png, from the flat images.
 Status write_pngs(const Run& run) {
-    if (auto s = write_png(run.path("png/final.png"),
-                           OIIO::ImageBuf(run.path("final.exr")), true);
+    if (auto s = write_png(run.path("png/final.png"), flat_colour(run.path("final.exr")),
+                           true);
         !s)
         return s;
-    return write_png(run.path("png/pass1.png"), OIIO::ImageBuf(run.path("pass1.exr")),
-                     true);
+    return write_png(run.path("png/pass1.png"), flat_colour(run.path("pass1.exr")), true);
 }
 
 } // namespace
