@@ -24,10 +24,8 @@ namespace {
 
 constexpr uint32_t kDefaultSeed = 0;
 constexpr int kDefaultMaxDepth = 5;
-// A scene without lights is warned of when its emitters cover less of the view than
-// this and the light they give the view has a mean luminance below kDarkLuminance
-// (docs/renderer.md).
-constexpr double kSmallEmitterCoverage = 0.01;
+// A scene lit only by emitters is warned of when its first pass's mean luminance is
+// below this, about 25/255 once sRGB encoded (docs/renderer.md).
 constexpr double kDarkLuminance = 0.01;
 
 template <typename Attribute>
@@ -47,59 +45,6 @@ std::string camera_identity(const Scene& scene, const Camera& camera,
     if (!spec.empty())
         return spec;
     return scene.cameras.empty() ? "default" : "0";
-}
-
-// What a probe of the view sees: one ray through each pixel of a grid of up to
-// kProbeGrid x kProbeGrid over the image, traced as the pass would trace it
-// (docs/renderer.md, "Scenes lit by small emitters").
-constexpr int kProbeGrid = 64;
-
-struct ViewProbe {
-    double emitters = 0;  // share of the rays whose first hit emits
-    double reflected = 0; // the rays' mean luminance, less the emission seen directly
-};
-
-ViewProbe probe_view(const RenderScene& scene, const Camera& camera,
-                     const RenderOptions& options) {
-    const ViewCamera view(camera, options.width, options.height);
-    IntegratorOptions emitted = options.integrator;
-    emitted.max_depth = 0;
-    const int nx = std::min(options.width, kProbeGrid);
-    const int ny = std::min(options.height, kProbeGrid);
-    RayCounts counts;
-    ViewProbe probe;
-    for (int j = 0; j < ny; ++j)
-        for (int i = 0; i < nx; ++i) {
-            const int x = int((int64_t(2 * i + 1) * options.width) / (2 * nx));
-            const int y = int((int64_t(2 * j + 1) * options.height) / (2 * ny));
-            const RaySample seen = trace_ray(scene, view, emitted, x, y, 0, counts);
-            if (seen.radiance.x > 0 || seen.radiance.y > 0 || seen.radiance.z > 0)
-                probe.emitters += 1;
-            const RaySample ray =
-                trace_ray(scene, view, options.integrator, x, y, 0, counts);
-            probe.reflected +=
-                double(kLuminanceWeights.dot(ray.radiance - seen.radiance));
-        }
-    probe.emitters /= double(nx * ny);
-    probe.reflected /= double(nx * ny);
-    return probe;
-}
-
-// The warning of a scene without lights whose emitters cover less than
-// kSmallEmitterCoverage of the view and light it dark (docs/renderer.md), or none.
-std::optional<std::string> small_emitters_warning(const RenderScene& scene,
-                                                  const Camera& camera,
-                                                  const RenderOptions& options) {
-    if (!scene.scene().lights.empty() || scene.emissive_triangles() == 0)
-        return std::nullopt;
-    const ViewProbe probe = probe_view(scene, camera, options);
-    if (probe.emitters >= kSmallEmitterCoverage || probe.reflected >= kDarkLuminance)
-        return std::nullopt;
-    char share[32];
-    std::snprintf(share, sizeof share, "%.2g%%", 100 * probe.emitters);
-    return std::string("lit only by emitters that cover ") + share +
-           " of the view, and it renders dark; give --background R,G,B (e.g. 1,1,1) "
-           "to light it";
 }
 
 } // namespace
@@ -268,10 +213,9 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     t->m_settings.seed = o.integrator.seed;
     t->m_settings.background = o.integrator.background;
 
-    // Warn of a scene lit only by emitters that cover a tiny part of the view
-    if (!settings.background)
-        if (auto warning = small_emitters_warning(*t->m_render_scene, t->m_camera, o))
-            t->m_warnings.push_back(settings.scene + ": " + *warning);
+    t->m_emitters_only = !settings.background &&
+                         t->m_render_scene->scene().lights.empty() &&
+                         t->m_render_scene->emissive_triangles() > 0;
     return t;
 }
 
@@ -517,6 +461,7 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
                                  : m_settings.scene + ": " + render_stats.error()};
     stats.render = *render_stats;
     stats.traced = render_stats->rays.camera;
+    stats.mean_luminance = flat.mean_luminance();
     if (pass.stop && pass.stop->load())
         return Error{m_settings.scene + ": interrupted"};
 
@@ -533,6 +478,16 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
     if (Status s = commit_outputs(deep->get(), pass.deep, pass.image, flat, info); !s)
         return Error{s.error()};
     return stats;
+}
+
+std::optional<std::string> Tracer::dark_warning(double mean_luminance) const {
+    if (!m_emitters_only || mean_luminance >= kDarkLuminance)
+        return std::nullopt;
+    char figures[64];
+    std::snprintf(figures, sizeof figures, "mean luminance %.2g, below %g",
+                  mean_luminance, kDarkLuminance);
+    return m_settings.scene + ": lit only by emitters, and it renders dark (" + figures +
+           "); give --background R,G,B (e.g. 1,1,1) to light it";
 }
 
 Expected<Tracer::PassStats> run_trace(const TraceRun& run,
@@ -579,6 +534,10 @@ Expected<Tracer::PassStats> run_trace(const TraceRun& run,
     auto stats = (*tracer)->trace(pass, progress);
     if (!stats && stats.error().rfind("sample-count map", 0) == 0)
         return Error{run.spp_map + ": " + stats.error()};
+    // A resumed file's background is its own: it was warned of when first traced
+    if (stats && warn && run.pass.resume.empty())
+        if (auto w = (*tracer)->dark_warning(stats->mean_luminance))
+            warn(*w);
     return stats;
 }
 

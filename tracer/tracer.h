@@ -87,11 +87,15 @@ public:
     };
     struct PassStats {
         RenderStats render;
-        uint64_t kept = 0;   // rays read back from `resume`
-        uint64_t traced = 0; // camera rays traced in this pass
+        uint64_t kept = 0;         // rays read back from `resume`
+        uint64_t traced = 0;       // camera rays traced in this pass
+        double mean_luminance = 0; // of the flat image, over its pixels
     };
     // Runs one pass. Outputs appear whole or not at all.
     Expected<PassStats> trace(const Pass& pass, const Progress& progress) const;
+    // The warning of a scene lit only by emitters, without --background, whose first
+    // pass renders dark (docs/renderer.md, "Scenes lit by small emitters"), or none.
+    std::optional<std::string> dark_warning(double mean_luminance) const;
 
 private:
     Tracer() = default;
@@ -105,6 +109,7 @@ private:
     std::unique_ptr<RenderScene> m_render_scene;
     RenderOptions m_options;
     std::vector<std::string> m_warnings;
+    bool m_emitters_only = false; // no --background, no light, emissive triangles
 };
 
 // One run of pixent-trace: a pass of `settings` that reads its per-pixel totals from

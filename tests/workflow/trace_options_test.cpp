@@ -41,10 +41,11 @@ std::string floor_and_emitter(const fs::path& dir, float h) {
 }
 
 // DamagedHelmet's case: a grey quad filling most of the view, emissive through a
-// texture that is black but for a spot of `spot` x `spot` of its 64 x 64 texels (the
-// whole quad counts as an emitter, its emission is the spot's), and no light.
-std::string textured_emitter(const fs::path& dir, const std::string& name, int spot) {
-    std::vector<float> texels(64 * 64 * 3, 0.0f);
+// texture that is `rest` but for a spot of `spot` x `spot` of its 64 x 64 texels at 1
+// (the whole quad counts as an emitter), and no light.
+std::string textured_emitter(const fs::path& dir, const std::string& name, int spot,
+                             float rest = 0) {
+    std::vector<float> texels(64 * 64 * 3, rest);
     const int first = (64 - spot) / 2; // the spot in the middle
     for (int y = first; y < first + spot; ++y)
         for (int x = first; x < first + spot; ++x)
@@ -136,16 +137,21 @@ std::string render(const std::string& args) {
 
 } // namespace
 
-// A scene lit only by a tiny emitter in view gets one warning naming --background, from
-// both programs; a large emitter, the Cornell box and --background get none.
-TEST(TraceOptions, SmallEmittersAreWarnedOfByBothPrograms) {
+// A scene lit only by emitters whose first pass is dark gets one warning naming
+// --background, from both programs, however much of the view its emitters cover (the
+// dim texture: an emission of 2/255 in sRGB, 0.0006 linear, over the whole quad); a
+// large emitter, the Cornell box and --background get none.
+TEST(TraceOptions, DarkScenesLitByEmittersAreWarnedOfByBothPrograms) {
     const fs::path dir = pixent::test::scratch_dir();
-    const std::string small = floor_and_emitter(dir, 0.05f);
+    const std::string small = floor_and_emitter(dir, 0.02f);
     const std::string large = floor_and_emitter(dir, 3.0f);
     const std::string helmet = textured_emitter(dir, "helmet", 2);
+    const std::string dim = textured_emitter(dir, "dim", 0, 2.0f / 255);
     const std::string glowing = textured_emitter(dir, "glowing", 64);
     for (const std::string& command :
          {trace(quote(helmet) + " -o h.exr --width 32 --spp 1 --quiet"),
+          trace(quote(dim) + " -o m.exr --width 32 --spp 1 --quiet"),
+          render(quote(dim) + " -o rd --width 16 --spp 1 --budget 1 --quiet"),
           trace(quote(small) + " -o a.exr --width 32 --spp 1 --quiet"),
           render(quote(small) + " -o r --width 16 --spp 1 --budget 1 --quiet")}) {
         SCOPED_TRACE(command);
@@ -153,10 +159,14 @@ TEST(TraceOptions, SmallEmittersAreWarnedOfByBothPrograms) {
         ASSERT_EQ(r.status, 0) << r.err;
         const auto warnings = lines_with(r.err, "warning");
         ASSERT_EQ(warnings.size(), 1u) << r.err;
-        const std::string& scene =
-            command.find(helmet) != std::string::npos ? helmet : small;
-        EXPECT_NE(warnings[0].find(scene + ": lit only by emitters that cover"),
+        const std::string& scene = command.find(helmet) != std::string::npos ? helmet
+                                   : command.find(dim) != std::string::npos  ? dim
+                                                                             : small;
+        EXPECT_NE(warnings[0].find(scene + ": lit only by emitters, and it renders dark "
+                                           "(mean luminance "),
                   std::string::npos)
+            << warnings[0];
+        EXPECT_NE(warnings[0].find(", below 0.01); give --background"), std::string::npos)
             << warnings[0];
         EXPECT_NE(warnings[0].find("--background"), std::string::npos) << warnings[0];
     }

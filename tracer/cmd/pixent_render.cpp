@@ -438,6 +438,8 @@ int main(int argc, const char** argv) {
         return failed(pixent::cli::interrupted_exit(kProgram));
     if (!result)
         return failed(pixent::cli::fail(kProgram, result.error()));
+    if (auto w = (*tracer)->dark_warning(result->passes.front().mean_luminance))
+        std::fprintf(stderr, "%s: warning: %s\n", kProgram, w->c_str());
 
     const std::string report = summary_text(scene, **tracer, load_seconds, options,
                                             *result, seconds_since(t_total));

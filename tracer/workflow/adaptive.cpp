@@ -125,7 +125,7 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
         return Error{"interrupted"};
     if (!stats)
         return Error{stats.error()};
-    return PassReport{stats->traced, seconds_since(t0)};
+    return PassReport{stats->traced, seconds_since(t0), stats->mean_luminance};
 }
 
 // Reads the rays of the pass `previous` (without their normals), from memory when it

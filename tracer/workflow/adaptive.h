@@ -49,6 +49,7 @@ struct AdaptiveOptions {
 struct PassReport {
     uint64_t traced = 0; // camera rays traced in the pass
     double seconds = 0;
+    double mean_luminance = 0; // of its flat image
 };
 
 // One refinement's measuring: reading the rays so far, the criterion's maps and the
