@@ -50,9 +50,17 @@ Expected<Camera> select_camera(const Scene& scene, const std::string& spec,
     int index = -1;
     auto [end, ec] = std::from_chars(spec.data(), spec.data() + spec.size(), index);
     if (ec == std::errc() && end == spec.data() + spec.size()) {
-        if (index < 0 || size_t(index) >= scene.cameras.size())
-            return Error{"no camera " + spec + " (the scene has " +
-                         std::to_string(scene.cameras.size()) + ")"};
+        if (index < 0 || size_t(index) >= scene.cameras.size()) {
+            const size_t n = scene.cameras.size();
+            std::string has = "the scene has " + std::to_string(n) +
+                              " perspective camera" + (n == 1 ? "" : "s");
+            if (n > 0)
+                has += ", 0 to " + std::to_string(n - 1);
+            if (scene.skipped_cameras > 0)
+                has += ", and " + std::to_string(scene.skipped_cameras) +
+                       " orthographic, not supported";
+            return Error{"no camera " + spec + " (" + has + ")"};
+        }
         return scene.cameras[size_t(index)];
     }
     for (const Camera& c : scene.cameras)

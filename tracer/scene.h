@@ -146,6 +146,7 @@ struct Scene {
     std::vector<Texture> textures;
     std::vector<Light> lights;
     std::vector<Camera> cameras;       // in glTF scene traversal order
+    int skipped_cameras = 0;           // orthographic ones, which pixent cannot render
     Imath::Box3f bounds;               // world bounds of all meshes
     std::vector<std::string> warnings; // what the load skipped (orthographic cameras,
                                        // points, lines), one line each

@@ -10,6 +10,7 @@
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
+#include <OpenImageIO/strutil.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -167,6 +168,8 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     if (!scene)
         return Error{settings.scene + ": " + scene.error()};
     t->m_scene = std::move(*scene);
+    for (const std::string& w : t->m_scene.warnings)
+        t->m_warnings.push_back(settings.scene + ": " + w);
 
     int width = settings.width, height = settings.height;
     const float wanted = width > 0 && height > 0 ? float(width) / float(height) : 1.0f;
@@ -189,8 +192,11 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
     if (settings.max_memory &&
         uint64_t(width) * uint64_t(height) > settings.max_memory / pixel_bytes)
         return Error{settings.scene + ": an image of " + std::to_string(width) + "x" +
-                     std::to_string(height) +
-                     " pixels needs more memory than the limit allows"};
+                     std::to_string(height) + " pixels needs " +
+                     OIIO::Strutil::memformat(
+                         int64_t(uint64_t(width) * uint64_t(height) * pixel_bytes)) +
+                     ", more than --max-memory " +
+                     OIIO::Strutil::memformat(int64_t(settings.max_memory)) + " allows"};
 
     auto render_scene = RenderScene::create(t->m_scene);
     if (!render_scene)

@@ -95,7 +95,7 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
         .help("Write the metric maps (docs/file-formats.md section 4)");
     ap.arg("-o %s:SPP.exr", &c.spp_path).help("Write the sample-count map");
     ap.arg("--criterion %s:MAP", &c.criterion)
-        .help("Map that shares the rays out (blend)");
+        .help("Map that shares the rays out (" + c.criterion + ")");
     text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
     ap.arg("--blend %s:PAIR", &c.blend)
         .help("Blend terms: C or CB, + Cg, CgB or CgL (CB+CgB)");

@@ -9,6 +9,7 @@
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
+#include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
@@ -184,6 +185,41 @@ TEST(TraceOptions, DarkScenesLitByEmittersAreWarnedOfByBothPrograms) {
     }
 }
 
+// A scene of one perspective and one orthographic camera: pixent renders the first,
+// warns of the second, and `--camera 1` says why there is no camera 1.
+TEST(TraceOptions, AnOrthographicCameraIsWarnedOfAndCountedApart) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const std::string scene = floor_and_emitter(dir, 3.0f); // nodes: 2 meshes, camera
+    std::string gltf = pixent::test::read_text(scene);
+    auto insert = [&gltf](const std::string& after, const std::string& what) {
+        const size_t at = gltf.find(after);
+        ASSERT_NE(at, std::string::npos) << after;
+        gltf.insert(at + after.size(), what);
+    };
+    insert("\"scenes\":[{\"nodes\":[", "3,");
+    insert("\"znear\":0.01}}", ",{\"type\":\"orthographic\",\"orthographic\":{\"xmag\":1,"
+                               "\"ymag\":1,\"zfar\":100,\"znear\":0.01}}");
+    const size_t cameras = gltf.find("],\"cameras\"");
+    ASSERT_NE(cameras, std::string::npos);
+    gltf.insert(cameras, ",{\"camera\":1,\"translation\":[0,0,3]}");
+    pixent::test::write_text(scene, gltf);
+
+    const auto ok = run_shell(dir, trace(quote(scene) + " -o o.exr --width 8 --spp 1"));
+    ASSERT_EQ(ok.status, 0) << ok.err;
+    const auto warnings = lines_with(ok.err, "warning");
+    ASSERT_EQ(warnings.size(), 1u) << ok.err;
+    EXPECT_NE(warnings[0].find(scene + ": camera 1"), std::string::npos) << warnings[0];
+    EXPECT_NE(warnings[0].find("orthographic cameras are not supported, skipped"),
+              std::string::npos)
+        << warnings[0];
+
+    const auto one = run_shell(dir, trace(quote(scene) + " -o o.exr --camera 1"));
+    EXPECT_EQ(one.status, 1);
+    EXPECT_EQ(one.err, "pixent-trace: " + scene +
+                           ": no camera 1 (the scene has 1 perspective camera, 0 to 0, "
+                           "and 1 orthographic, not supported)\n");
+}
+
 // pixent-render takes the camera, lights, depth and file options of pixent-trace, with
 // the same meaning: its pass 1 is pixent-trace's pass with the same options.
 TEST(TraceOptions, RenderTakesTheSceneCameraLightAndFileOptions) {
@@ -210,7 +246,9 @@ TEST(TraceOptions, RenderTakesTheSceneCameraLightAndFileOptions) {
     // A wrong value is the same one-line usage error in both programs
     for (const std::string& program :
          {std::string(PIXENT_TRACE), std::string(PIXENT_RENDER)}) {
-        const auto r = run_shell(dir, quote(program) + " -o x.exr --background 1,2");
+        const std::string out = program == PIXENT_RENDER ? "x" : "x.exr";
+        const auto r =
+            run_shell(dir, quote(program) + " -o " + out + " --background 1,2");
         EXPECT_EQ(r.status, 2);
         EXPECT_EQ(pixent::test::lines(r.err).size(), 1u) << r.err;
         EXPECT_NE(r.err.find(": --background takes three non-negative numbers r,g,b, not "
@@ -232,6 +270,68 @@ TEST(TraceOptions, BothHelpsListTheSharedOptionsAlike) {
         ASSERT_EQ(in_trace.size(), 1u) << trace_help;
         EXPECT_EQ(in_trace, option_entries(render_help, flag));
     }
+}
+
+// The shared section of the helps lists only what both programs take: --region,
+// which pixent-render refuses, is listed by pixent-trace above it.
+TEST(TraceOptions, TheSharedSectionHoldsOnlyWhatBothProgramsTake) {
+    const std::string trace_help = run_shell(quote(PIXENT_TRACE) + " --help").out;
+    const std::string shared = "(pixent-trace and pixent-render):";
+    const size_t section = trace_help.find(shared), region = trace_help.find("--region");
+    ASSERT_NE(section, std::string::npos) << trace_help;
+    ASSERT_NE(region, std::string::npos) << trace_help;
+    EXPECT_LT(region, section);
+    const auto refused = run_shell(quote(PIXENT_RENDER) + " -o r --region 0,0,1,1");
+    EXPECT_EQ(refused.status, 2);
+    EXPECT_EQ(run_shell(quote(PIXENT_RENDER) + " --help").out.find("--region "),
+              std::string::npos);
+}
+
+// pixent-sample's --help names the criterion a run without --criterion records.
+TEST(TraceOptions, SampleHelpNamesTheCriterionItRuns) {
+    const fs::path dir = pixent::test::scratch_dir();
+    ASSERT_EQ(run_shell(dir, trace(quote(kBox) + " -o p.exr --deep p.deep.exr --width 8 "
+                                                 "--spp 2 --quiet"))
+                  .status,
+              0);
+    ASSERT_EQ(
+        run_shell(dir, quote(PIXENT_SAMPLE) + " p.deep.exr -o spp.exr --quiet").status,
+        0);
+    const std::string ran = OIIO::ImageBuf((dir / "spp.exr").string())
+                                .spec()
+                                .get_string_attribute("pixent:criterion");
+    ASSERT_FALSE(ran.empty());
+    const auto entry =
+        option_entries(run_shell(quote(PIXENT_SAMPLE) + " --help").out, "--criterion");
+    ASSERT_EQ(entry.size(), 1u);
+    EXPECT_NE(entry[0].find("(" + ran + ")"), std::string::npos) << entry[0];
+}
+
+// pixent-render -o takes a folder: an image's name is refused before anything is made.
+TEST(TraceOptions, RenderRefusesAnImageNameForItsFolder) {
+    const fs::path dir = pixent::test::scratch_dir();
+    for (const char* name : {"render.exr", "out.PNG", "a.tif"}) {
+        const auto r = run_shell(dir, render(quote(kBox) + " -o " + name + " --width 8"));
+        EXPECT_EQ(r.status, 2) << name;
+        EXPECT_EQ(r.err, std::string("pixent-render: -o ") + name +
+                             ": names an image file; -o is the folder of every result "
+                             "(e.g. -o " +
+                             fs::path(name).stem().string() + ") (see --help)\n");
+        EXPECT_FALSE(fs::exists(dir / name)) << name;
+    }
+}
+
+// An image too large for --max-memory says how much it needs and names the option:
+// 100000 x 100000 pixels of 96 bytes (ten double sums and four counts) are 894.1 GiB.
+TEST(TraceOptions, AnImageBeyondTheMemoryLimitSaysTheSizesAndTheOption) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const auto r =
+        run_shell(dir, trace(quote(kBox) + " -o big.exr --width 100000 --height 100000 "
+                                           "--max-memory 1G"));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.err, "pixent-trace: " + kBox +
+                         ": an image of 100000x100000 pixels needs 894.1 GB, more than "
+                         "--max-memory 1.0 GB allows\n");
 }
 
 // Off a terminal (stdin /dev/null, stdout a file) every --help is wrapped to 80 columns,

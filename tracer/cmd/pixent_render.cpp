@@ -12,6 +12,7 @@
 #include "tracer/workflow/adaptive.h"
 
 #include <OpenImageIO/argparse.h>
+#include <OpenImageIO/imageio.h>
 
 #include <chrono>
 #include <cstdio>
@@ -172,6 +173,14 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
                                  pixent::TraceSettings& settings) {
     if (c.out_dir.empty())
         return usage_error("no output folder: give -o DIR");
+    // A name OIIO would write as an image is a mistaken -o of pixent-trace's
+    std::error_code ec;
+    if (!fs::is_directory(c.out_dir, ec) && OIIO::ImageOutput::create(c.out_dir)) {
+        const fs::path stem = fs::path(c.out_dir).replace_extension();
+        return usage_error("-o " + c.out_dir +
+                           ": names an image file; -o is the folder " +
+                           "of every result (e.g. -o " + stem.string() + ")");
+    }
     if (c.positional.size() > 1)
         return usage_error("one scene at a time");
     if (auto failed = check_modes(c))

@@ -91,8 +91,8 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
         .help("Keep this deep file's rays and trace only the missing ones (needs "
               "--spp-map); "
               "resolution, seed and camera default to the file's");
+    declare_region_option(ap, c); // pixent-trace's alone
     pixent::cli::declare_trace_options(ap, c.trace);
-    declare_region_option(ap, c);
     pixent::cli::add_common_options(ap, c.common);
 }
 

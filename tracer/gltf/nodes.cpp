@@ -614,6 +614,7 @@ void NodeBuilder::camera(const tinygltf::Camera& c, int index, const Imath::M44f
     if (c.type != "perspective") {
         m_scene.warnings.push_back(who +
                                    ": orthographic cameras are not supported, skipped");
+        ++m_scene.skipped_cameras;
         return;
     }
     Camera cam;
