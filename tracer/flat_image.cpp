@@ -209,7 +209,9 @@ Expected<PendingOutput> write_flat_pixels_uncommitted(const std::string& path,
 }
 
 OIIO::ImageBuf flat_colour(const std::string& path) {
-    return OIIO::ImageBufAlgo::channels(OIIO::ImageBuf(path), 3, {});
+    OIIO::ImageBuf rgb = OIIO::ImageBufAlgo::channels(OIIO::ImageBuf(path), 3, {});
+    rgb.specmod().extra_attribs.clear(); // the picture carries no date: the same bytes
+    return rgb;
 }
 
 } // namespace pixent

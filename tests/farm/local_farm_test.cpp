@@ -2,6 +2,7 @@
 // in order, so that the job graph, the regions' steps and the merge are checked by the
 // ordinary suite. The real cluster's tests (tests/farm/run_farm_tests) add the
 // scheduler: --wait, a cancelled task, afterok.
+#include "tests/support/flat_contents.h"
 #include "tests/support/run.h"
 #include "tests/support/scratch.h"
 
@@ -42,23 +43,10 @@ fs::path one_machine(const fs::path& dir, const std::string& args) {
     return one;
 }
 
-// A flat image's pixels, every channel, and its header but for the time it was made
-// and the time its render took, which no two runs share.
-std::string flat_contents(const fs::path& path) {
-    OIIO::ImageBuf b(path.string());
-    if (!b.read(0, 0, true, OIIO::TypeFloat))
-        return "";
-    OIIO::ImageSpec spec = b.spec();
-    for (const char* when : {"DateTime", "pixent:render_time"})
-        spec.erase_attribute(when);
-    const auto* data = static_cast<const char*>(b.localpixels());
-    return spec.serialize(OIIO::ImageSpec::SerialText, OIIO::ImageSpec::SerialDetailed) +
-           std::string(data, b.spec().image_bytes());
-}
-
 void expect_same_files(const fs::path& one, const fs::path& dir) {
     for (const char* f : {"final.exr", "pass1.exr"}) {
-        const std::string a = flat_contents(one / f), b = flat_contents(dir / f);
+        const std::string a = pixent::test::flat_contents(one / f),
+                          b = pixent::test::flat_contents(dir / f);
         EXPECT_FALSE(a.empty()) << f;
         EXPECT_TRUE(a == b) << f << " differs from one machine's";
     }

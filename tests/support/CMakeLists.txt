@@ -1,6 +1,8 @@
 # What the tests share: deep ray-sample files written by the tests themselves
-# (docs/file-formats.md section 2), running a program, and a scratch folder per test.
-add_library(pixent_test_support STATIC deep_fixture.cpp run.cpp scratch.cpp)
+# (docs/file-formats.md section 2), running a program, a scratch folder per test, and
+# flat images compared but for their dates.
+add_library(pixent_test_support STATIC deep_fixture.cpp flat_contents.cpp run.cpp
+                                       scratch.cpp)
 target_include_directories(pixent_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(pixent_test_support PUBLIC pixent_images OpenEXR::OpenEXR Imath::Imath
                                                  GTest::gtest)

@@ -58,6 +58,11 @@ std::vector<FixtureChannel> file_channels(const FixtureOptions& o) {
     }
     if (o.cos)
         list.push_back({"cos", o.normal_type, &StoredRay::cos});
+    if (o.albedo) {
+        list.push_back({"albedo.R", o.normal_type, &StoredRay::ar});
+        list.push_back({"albedo.G", o.normal_type, &StoredRay::ag});
+        list.push_back({"albedo.B", o.normal_type, &StoredRay::ab});
+    }
     return list;
 }
 
@@ -172,6 +177,11 @@ StoredRay stored_ray(const FixtureRay& ray, int i, int n, const FixtureOptions& 
     }
     if (o.cos)
         s.cos = round_to(nt, ray.cos);
+    if (o.albedo) {
+        s.ar = round_to(nt, ray.ar);
+        s.ag = round_to(nt, ray.ag);
+        s.ab = round_to(nt, ray.ab);
+    }
     return s;
 }
 
@@ -301,6 +311,9 @@ FixtureImage random_image(const Imath::Box2i& window, uint32_t seed,
                 ray.ny = ny / len;
                 ray.nz = nz / len;
                 ray.cos = unit(rng);
+                ray.ar = ray.cos; // from the draws above, so as not to change the others
+                ray.ag = 1 - ray.cos;
+                ray.ab = 0.5f;
             }
             if (!black && unit(rng) >= 0.1f) {
                 // Now and then a ray far brighter than 1, as a light seen directly.

@@ -29,13 +29,14 @@ struct FixtureRay {
     float distance = kMiss; // from the eye along the ray
     float nx = 0, ny = 0, nz = 0;
     float cos = 0;
+    float ar = 0, ag = 0, ab = 0; // albedo
 };
 
 // What goes into the file and how.
 struct FixtureOptions {
     Imath::Box2i data_window{{0, 0}, {7, 5}};
     Imf::PixelType value_type = Imf::FLOAT; // R, G, B, A, Z, distance
-    Imf::PixelType normal_type = Imf::HALF; // N.X, N.Y, N.Z, cos
+    Imf::PixelType normal_type = Imf::HALF; // N.X, N.Y, N.Z, cos, albedo.*
     bool tiled = false;
     int tile_width = 4, tile_height = 4;
     Imf::Compression compression = Imf::ZIPS_COMPRESSION;
@@ -45,6 +46,7 @@ struct FixtureOptions {
     bool distance = true;                 // distance
     bool normals = true;                  // N.X, N.Y, N.Z
     bool cos = true;                      // cos
+    bool albedo = true;                   // albedo.R, albedo.G, albedo.B
     std::optional<int> spp_attribute = 0; // pixent:spp, none if empty
 };
 
@@ -85,6 +87,7 @@ void write_two_view_fixture(const std::string& path);
 struct StoredRay {
     float R = 0, G = 0, B = 0, A = 0, Z = 0, distance = 0;
     float nx = 0, ny = 0, nz = 0, cos = 0;
+    float ar = 0, ag = 0, ab = 0;
 };
 StoredRay stored_ray(const FixtureRay& ray, int i, int n, const FixtureOptions& options);
 

@@ -152,8 +152,9 @@ TEST_F(DeepFileTest, SortedAlphaAndMeanEqualsFlat) {
 TEST_F(DeepFileTest, OiiotoolFlattenEqualsFlat) {
     const auto r = run_shell(s_dir, "oiiotool pass.deep.exr --flatten -o flattened.exr");
     ASSERT_EQ(r.status, 0) << r.err;
-    OIIO::ImageBuf flattened(path("flattened.exr")), flat(path("flat.exr"));
-    ASSERT_TRUE(flattened.read() && flat.read());
+    OIIO::ImageBuf flattened(path("flattened.exr")), layers(path("flat.exr"));
+    ASSERT_TRUE(flattened.read() && layers.read());
+    const OIIO::ImageBuf flat = OIIO::ImageBufAlgo::channels(layers, 3, {});
     const int order[3] = {flattened.spec().channelindex("R"),
                           flattened.spec().channelindex("G"),
                           flattened.spec().channelindex("B")};

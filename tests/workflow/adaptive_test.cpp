@@ -2,6 +2,7 @@
 // budget over the refinement passes (sampler/allocation.h).
 
 #include "sampler/allocation.h"
+#include "tests/support/flat_contents.h"
 #include "tests/support/scratch.h"
 #include "tracer/workflow/adaptive.h"
 
@@ -223,9 +224,15 @@ TEST(RunAdaptive, ATimeLimitKeepsTheLastCompletePass) {
 std::map<std::string, std::string> outputs_of(const fs::path& dir) {
     std::map<std::string, std::string> files;
     for (const std::string& path : adaptive_outputs(dir.string())) {
+        const std::string name = fs::relative(path, dir).string();
+        // The flat images carry the date and their render's time
+        if (name == "final.exr" ||
+            (name.starts_with("pass") && !name.ends_with(".deep.exr"))) {
+            files[name] = pixent::test::flat_contents(path);
+            continue;
+        }
         std::ifstream in(path, std::ios::binary);
-        files[fs::relative(path, dir).string()] =
-            std::string(std::istreambuf_iterator<char>(in), {});
+        files[name] = std::string(std::istreambuf_iterator<char>(in), {});
     }
     return files;
 }

@@ -70,8 +70,9 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
           "in double;\nthe flattened file also holds oiiotool's composite of A, Z and "
           "the other\nchannels):\n"
           "    oiiotool pass1.deep.exr --flatten --ch R,G,B -o flat.exr\n"
+          "    oiiotool pass1.exr --ch R,G,B -o rgb.exr\n"
           "    idiff -fail 0 -failrelative 1e-6 -warn 0 -warnrelative 1e-6 \\\n"
-          "          flat.exr pass1.exr\n")
+          "          flat.exr rgb.exr\n")
         .exit_on_error(false)
         .add_help(false);
     ap.arg("filename").hidden().action([&](OIIO::cspan<const char*> args) {

@@ -51,6 +51,12 @@ float stored_value(const test::StoredRay& s, DeepChannel c) {
         return s.nz;
     case DeepChannel::Cos:
         return s.cos;
+    case DeepChannel::AlbedoR:
+        return s.ar;
+    case DeepChannel::AlbedoG:
+        return s.ag;
+    case DeepChannel::AlbedoB:
+        return s.ab;
     }
     return NAN;
 }
@@ -75,8 +81,8 @@ void expect_reads_back(const std::string& path, const FixtureImage& image,
         EXPECT_EQ(r.rows_per_chunk() % fo.tile_height, 0) << "chunks of whole tile rows";
     }
     const bool present[kDeepChannelCount] = {
-        fo.colour,   fo.colour,  fo.colour,  fo.alpha,   fo.z,
-        fo.distance, fo.normals, fo.normals, fo.normals, fo.cos};
+        fo.colour,  fo.colour,  fo.colour, fo.alpha,  fo.z,      fo.distance, fo.normals,
+        fo.normals, fo.normals, fo.cos,    fo.albedo, fo.albedo, fo.albedo};
     for (int c = 0; c < kDeepChannelCount; ++c)
         EXPECT_EQ(r.has(DeepChannel(c)), present[c]) << deep_channel_name(DeepChannel(c));
 
@@ -358,6 +364,7 @@ TEST(DeepRayReader, RaysReadBackAsStored) {
                     EXPECT_TRUE(same_value(got.distance, want.distance));
                     EXPECT_EQ(got.normal, Imath::V3f(want.nx, want.ny, want.nz));
                     EXPECT_EQ(got.cos, want.cos);
+                    EXPECT_EQ(got.albedo, Imath::V3f(want.ar, want.ag, want.ab));
                     EXPECT_EQ(got.index, uint32_t(i));
                 }
             }
