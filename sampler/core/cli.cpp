@@ -34,6 +34,17 @@ ProgressBar::~ProgressBar() {
     done();
 }
 
+std::string eta_text(double fraction, double elapsed) {
+    constexpr double kFirstFraction = 0.05, kFirstSeconds = 1.0;
+    char text[32];
+    if (fraction < kFirstFraction || elapsed < kFirstSeconds)
+        std::snprintf(text, sizeof text, "ETA    --");
+    else
+        std::snprintf(text, sizeof text, "ETA %4.0fs",
+                      elapsed * (1 - fraction) / fraction);
+    return text;
+}
+
 void ProgressBar::update(double fraction) {
     if (!m_enabled)
         return;
@@ -45,11 +56,10 @@ void ProgressBar::update(double fraction) {
     m_drawn = true;
     fraction = std::clamp(fraction, 0.0, 1.0);
     const double elapsed = std::chrono::duration<double>(now - m_start).count();
-    const double eta = fraction > 0 ? elapsed * (1 - fraction) / fraction : 0;
     const int width = 30, filled = int(fraction * width + 0.5);
-    std::fprintf(stderr, "\r%s [%.*s%*s] %3d%%  ETA %4.0fs ", m_label.c_str(), filled,
+    std::fprintf(stderr, "\r%s [%.*s%*s] %3d%%  %s ", m_label.c_str(), filled,
                  "##############################", width - filled, "",
-                 int(fraction * 100), eta);
+                 int(fraction * 100), eta_text(fraction, elapsed).c_str());
     std::fflush(stderr);
 }
 

@@ -24,6 +24,11 @@
 namespace pixent::cli {
 
 // A progress bar with an ETA on stderr, drawn only when stderr is a terminal.
+// The bar's estimate of the time left, "ETA   12s", from the fraction done and the
+// seconds so far; dashes until the step is 5% done and 1 s old, before which the rate
+// is mostly start-up (docs/file-formats.md section 1).
+std::string eta_text(double fraction, double elapsed);
+
 class ProgressBar {
 public:
     ProgressBar(std::string label, bool enabled);

@@ -53,6 +53,9 @@ set_tests_properties(Layers.CheckRefusesEachClimb PROPERTIES
 add_executable(cli_test core/cli_test.cpp)
 target_link_libraries(cli_test PRIVATE pixent_core GTest::gtest_main)
 gtest_discover_tests(cli_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+add_executable(progress_bar_test core/progress_bar_test.cpp)
+target_link_libraries(progress_bar_test PRIVATE pixent_core GTest::gtest_main)
+gtest_discover_tests(progress_bar_test)
 
 # The programs' heap settings and the huge-page advice.
 add_executable(memory_test core/memory_test.cpp)
