@@ -37,7 +37,8 @@ int usage_error(const std::string& message) {
 }
 
 // What the run found, on stdout.
-void print_summary(const pixent::SampleOptions& o, const pixent::SampleResult& r) {
+void print_summary(const pixent::SampleOptions& o, const pixent::SampleResult& r,
+                   const std::string& part) {
     const pixent::MapsSummary& summary = r.summary;
     const Imath::Box2i& w = summary.data_window;
     const int width = w.max.x - w.min.x + 1, height = w.max.y - w.min.y + 1;
@@ -45,6 +46,8 @@ void print_summary(const pixent::SampleOptions& o, const pixent::SampleResult& r
         std::fprintf(stderr, "%s: warning: %s: no criterion statistics\n", kProgram,
                      r.statistics_error.c_str());
     std::printf("%s: %s\n", kProgram, o.deep_path.c_str());
+    if (!part.empty())
+        std::printf("  part        %s\n", part.c_str());
     std::printf("  pixels      %zu (%dx%d), rays %llu (%.2f per pixel)\n",
                 summary.spp.size(), width, height, (unsigned long long)summary.rays,
                 double(summary.rays) / double(std::max<size_t>(summary.spp.size(), 1)));
@@ -178,8 +181,10 @@ std::optional<int> check_options(const CommandLine& c, pixent::SampleOptions& o)
 
 // The part of a multipart file to read: --part's, or part 0 with a line listing the
 // parts; an exit status when --part names none. A file whose parts cannot be listed is
-// left to the reader, whose message names what is wrong.
-std::optional<int> choose_part(const CommandLine& c, pixent::SampleOptions& o) {
+// left to the reader, whose message names what is wrong. `measured` gets the part as
+// the summary names it, where the file has several.
+std::optional<int> choose_part(const CommandLine& c, pixent::SampleOptions& o,
+                               std::string& measured) {
     const auto parts = pixent::list_exr_parts(o.deep_path);
     if (!parts)
         return std::nullopt;
@@ -194,6 +199,11 @@ std::optional<int> choose_part(const CommandLine& c, pixent::SampleOptions& o) {
                      "another)\n",
                      kProgram, o.deep_path.c_str(),
                      pixent::describe_exr_parts(*parts).c_str());
+    }
+    if (parts->size() > 1) {
+        const pixent::ExrPart& p = (*parts)[size_t(o.part)];
+        measured = std::to_string(p.index) + (p.name.empty() ? "" : " '" + p.name + "'") +
+                   (p.view.empty() ? "" : " (view " + p.view + ")");
     }
     return std::nullopt;
 }
@@ -210,7 +220,8 @@ int main(int argc, const char** argv) {
     pixent::SampleOptions options;
     if (auto failed = check_options(command_line, options))
         return *failed;
-    if (auto failed = choose_part(command_line, options))
+    std::string measured_part;
+    if (auto failed = choose_part(command_line, options, measured_part))
         return *failed;
 
     pixent::cli::keep_freed_memory();
@@ -238,7 +249,7 @@ int main(int argc, const char** argv) {
     if (!result)
         return pixent::cli::fail(kProgram, result.error());
     if (!command_line.common.quiet) {
-        print_summary(options, *result);
+        print_summary(options, *result, measured_part);
         pixent::cli::print_written(result->written);
     }
     return 0;

@@ -621,6 +621,19 @@ Expected<int> find_exr_part(const std::vector<ExrPart>& parts, const std::string
         if (index < int(parts.size()))
             return index;
     }
+    // A view's name, where one part alone holds that view
+    int viewed = -1, views = 0;
+    for (const ExrPart& part : parts)
+        if (part.view == spec) {
+            viewed = part.index;
+            ++views;
+        }
+    if (views == 1)
+        return viewed;
+    if (views > 1)
+        return file_error(path, "view '" + spec + "' is in " + std::to_string(views) +
+                                    " parts: give the part's number or name; " +
+                                    describe_exr_parts(parts));
     return file_error(path, "no part '" + spec + "'; " + describe_exr_parts(parts));
 }
 

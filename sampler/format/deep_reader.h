@@ -86,8 +86,9 @@ struct ExrPart {
 // The parts of the OpenEXR file at `path`, in the file's order, after the checks of
 // check_exr_headers.
 Expected<std::vector<ExrPart>> list_exr_parts(const std::string& path);
-// The part `spec` names in `parts`: its number or its name. A spec naming none fails
-// with a message that names `path` and lists the parts.
+// The part `spec` names in `parts`: its number, its name, or the view of the one part
+// that holds it. A spec naming none fails with a message that names `path` and lists
+// the parts.
 Expected<int> find_exr_part(const std::vector<ExrPart>& parts, const std::string& spec,
                             const std::string& path);
 // The parts on one line: "2 parts: 0 'left' (view left, deep), 1 'right' (...)".

@@ -651,5 +651,25 @@ TEST(PixentSample, MultipartFilesListTheirPartsAndReadTheOneAskedFor) {
     EXPECT_FALSE(fs::exists(dir / "c.exr"));
 }
 
+// A part is found by its view too, where its name is another (a stereo render's
+// "right.deep"), and the summary names the part it measured.
+TEST(PixentSample, PartIsFoundByItsViewAndNamedInTheSummary) {
+    const fs::path dir = test::scratch_dir();
+    FixtureOptions options;
+    const FixtureImage left = test::random_image(options.data_window, 11, 6);
+    const FixtureImage right = test::random_image(options.data_window, 12, 6);
+    test::write_multipart_deep_fixture(
+        (dir / "views.exr").string(), options,
+        {{"left.deep", "left", left.source()}, {"right.deep", "right", right.source()}});
+    const RunResult by_view = run(dir, "views.exr --part right --maps view.exr");
+    ASSERT_EQ(by_view.status, 0) << by_view.err;
+    EXPECT_NE(by_view.out.find("\n  part        1 'right.deep' (view right)\n"),
+              std::string::npos)
+        << by_view.out;
+    ASSERT_EQ(run(dir, "views.exr --part 1 --maps number.exr --quiet").status, 0);
+    EXPECT_FALSE(read_text(dir / "view.exr").empty());
+    EXPECT_EQ(read_text(dir / "view.exr"), read_text(dir / "number.exr"));
+}
+
 } // namespace
 } // namespace pixent
