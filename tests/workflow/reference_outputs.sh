@@ -45,8 +45,9 @@ oiiotool -iconfig pixent:delta 0.25 -iconfig pixent:blend CB+Cg \
 # Every image, by name: absolute paths of this run's folders made relative
 list() {
     find . -type f \( -name '*.exr' -o -name '*.png' \) | LC_ALL=C sort | while read -r f; do
-        # oiiotool stamps its outputs with the time of the run
-        iinfo -v --hash "$f" | grep -v "^ *DateTime: " |
+        # oiiotool and the flat images carry the time of the run, and these its length
+        iinfo -v --hash "$f" |
+            grep -v -e "^ *DateTime: " -e "^ *utcOffset: " -e "^ *pixent:render_time: " |
             sed -e "s|$repo|<repo>|g" -e "s|$scratch|<scratch>|g"
     done
 }
