@@ -311,6 +311,11 @@ TEST(RunAdaptive, KeepDeepNoneWritesNoDeepFile) {
     EXPECT_FALSE(any_deep);
     EXPECT_TRUE(fs::exists(dir / "final.exr"));
     EXPECT_TRUE(fs::exists(dir / "maps.exr"));
+    // spp.exr says the rays it measured are in no file
+    EXPECT_EQ(OIIO::ImageBuf((dir / "spp.exr").string())
+                  .spec()
+                  .get_string_attribute("pixent:source"),
+              (dir / "pass2.deep.exr").string() + " (not kept: --keep-deep none)");
 }
 
 // pixent-render's default is what the quality study's rule chose, as the study's last

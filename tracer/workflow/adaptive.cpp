@@ -269,6 +269,11 @@ Expected<Refinement> refine(Run& run, int j, const PassPlan& previous, uint64_t 
         data->target = next.shares.target;
         data->given = next.shares.given;
         data->source = previous.rays;
+        // A deep file the run does not keep is named as such, not as a file to open
+        if (!run.keeps_deep(previous.number))
+            data->source += run.options.keep_deep == KeepDeep::None
+                                ? " (not kept: --keep-deep none)"
+                                : " (not kept: --keep-deep pass1)";
         if (Status s = run.record.start([&run, data, j, maps_file] {
                 return write_record(run, *data, j, maps_file);
             });
