@@ -69,7 +69,10 @@ public:
         // When set, the kept rays are read from here instead, `resume` naming them.
         std::shared_ptr<const DeepImage> resume_rays;
         std::string image; // flat image ("" = none)
-        std::string deep;  // deep file ("" = none)
+        // What the flat image's header says of pixent-render's run (0, "": nothing)
+        int passes = 0;
+        std::string criterion;
+        std::string deep; // deep file ("" = none)
         // When set, every ray of the pass is also kept here, as the deep file holds it
         // (DeepWriter::keep_in), whether or not the file is written.
         std::shared_ptr<DeepImage> keep_rays;
@@ -84,11 +87,15 @@ public:
     };
     struct PassStats {
         RenderStats render;
-        uint64_t kept = 0;   // rays read back from `resume`
-        uint64_t traced = 0; // camera rays traced in this pass
+        uint64_t kept = 0;         // rays read back from `resume`
+        uint64_t traced = 0;       // camera rays traced in this pass
+        double mean_luminance = 0; // of the flat image, over its pixels
     };
     // Runs one pass. Outputs appear whole or not at all.
     Expected<PassStats> trace(const Pass& pass, const Progress& progress) const;
+    // The warning of a scene lit only by emitters, without --background, whose first
+    // pass renders dark (docs/renderer.md, "Scenes lit by small emitters"), or none.
+    std::optional<std::string> dark_warning(double mean_luminance) const;
 
 private:
     Tracer() = default;
@@ -102,6 +109,7 @@ private:
     std::unique_ptr<RenderScene> m_render_scene;
     RenderOptions m_options;
     std::vector<std::string> m_warnings;
+    bool m_emitters_only = false; // no --background, no light, emissive triangles
 };
 
 // One run of pixent-trace: a pass of `settings` that reads its per-pixel totals from

@@ -64,8 +64,8 @@ inline uint64_t deep_image_bytes(uint64_t samples, uint64_t pixels) {
 
 struct DeepReaderOptions {
     // Channels to read; the others are skipped even when present.
-    std::array<bool, kDeepChannelCount> wanted{true, true, true, true, true,
-                                               true, true, true, true, true};
+    std::array<bool, kDeepChannelCount> wanted{true, true, true, true, true, true, true,
+                                               true, true, true, true, true, true};
     // Refuse a file whose data window, or a chunk whose sample table, needs more bytes
     // than this (0: no limit).
     uint64_t max_memory = 0;
@@ -86,8 +86,9 @@ struct ExrPart {
 // The parts of the OpenEXR file at `path`, in the file's order, after the checks of
 // check_exr_headers.
 Expected<std::vector<ExrPart>> list_exr_parts(const std::string& path);
-// The part `spec` names in `parts`: its number or its name. A spec naming none fails
-// with a message that names `path` and lists the parts.
+// The part `spec` names in `parts`: its number, its name, or the view of the one part
+// that holds it. A spec naming none fails with a message that names `path` and lists
+// the parts.
 Expected<int> find_exr_part(const std::vector<ExrPart>& parts, const std::string& spec,
                             const std::string& path);
 // The parts on one line: "2 parts: 0 'left' (view left, deep), 1 'right' (...)".

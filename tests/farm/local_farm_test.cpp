@@ -2,6 +2,7 @@
 // in order, so that the job graph, the regions' steps and the merge are checked by the
 // ordinary suite. The real cluster's tests (tests/farm/run_farm_tests) add the
 // scheduler: --wait, a cancelled task, afterok.
+#include "tests/support/flat_contents.h"
 #include "tests/support/run.h"
 #include "tests/support/scratch.h"
 
@@ -43,8 +44,14 @@ fs::path one_machine(const fs::path& dir, const std::string& args) {
 }
 
 void expect_same_files(const fs::path& one, const fs::path& dir) {
-    for (const char* f : {"final.exr", "pass1.exr", "maps.exr", "spp.exr", "png/spp.png",
-                          "png/sigma3.png", "png/final.png"}) {
+    for (const char* f : {"final.exr", "pass1.exr"}) {
+        const std::string a = pixent::test::flat_contents(one / f),
+                          b = pixent::test::flat_contents(dir / f);
+        EXPECT_FALSE(a.empty()) << f;
+        EXPECT_TRUE(a == b) << f << " differs from one machine's";
+    }
+    for (const char* f :
+         {"maps.exr", "spp.exr", "png/spp.png", "png/sigma3.png", "png/final.png"}) {
         const std::string a = read_text(one / f), b = read_text(dir / f);
         EXPECT_FALSE(a.empty()) << f;
         EXPECT_TRUE(a == b) << f << " differs from one machine's";

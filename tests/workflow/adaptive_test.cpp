@@ -3,6 +3,7 @@
 
 #include "sampler/allocation.h"
 #include "sampler/format/deep_reader.h"
+#include "tests/support/flat_contents.h"
 #include "tests/support/scratch.h"
 #include "tracer/workflow/adaptive.h"
 
@@ -292,9 +293,15 @@ TEST(RunAdaptive, ATimedRunDoublesItsRaysUpToTheCap) {
 std::map<std::string, std::string> outputs_of(const fs::path& dir) {
     std::map<std::string, std::string> files;
     for (const std::string& path : adaptive_outputs(dir.string())) {
+        const std::string name = fs::relative(path, dir).string();
+        // The flat images carry the date and their render's time
+        if (name == "final.exr" ||
+            (name.starts_with("pass") && !name.ends_with(".deep.exr"))) {
+            files[name] = pixent::test::flat_contents(path);
+            continue;
+        }
         std::ifstream in(path, std::ios::binary);
-        files[fs::relative(path, dir).string()] =
-            std::string(std::istreambuf_iterator<char>(in), {});
+        files[name] = std::string(std::istreambuf_iterator<char>(in), {});
     }
     return files;
 }
@@ -373,6 +380,11 @@ TEST(RunAdaptive, KeepDeepNoneWritesNoDeepFile) {
     EXPECT_FALSE(any_deep);
     EXPECT_TRUE(fs::exists(dir / "final.exr"));
     EXPECT_TRUE(fs::exists(dir / "maps.exr"));
+    // spp.exr says the rays it measured are in no file
+    EXPECT_EQ(OIIO::ImageBuf((dir / "spp.exr").string())
+                  .spec()
+                  .get_string_attribute("pixent:source"),
+              (dir / "pass2.deep.exr").string() + " (not kept: --keep-deep none)");
 }
 
 // pixent-render's default is what the quality study's rule chose, as the study's last

@@ -9,6 +9,7 @@
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
+#include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
@@ -41,10 +42,11 @@ std::string floor_and_emitter(const fs::path& dir, float h) {
 }
 
 // DamagedHelmet's case: a grey quad filling most of the view, emissive through a
-// texture that is black but for a spot of `spot` x `spot` of its 64 x 64 texels (the
-// whole quad counts as an emitter, its emission is the spot's), and no light.
-std::string textured_emitter(const fs::path& dir, const std::string& name, int spot) {
-    std::vector<float> texels(64 * 64 * 3, 0.0f);
+// texture that is `rest` but for a spot of `spot` x `spot` of its 64 x 64 texels at 1
+// (the whole quad counts as an emitter), and no light.
+std::string textured_emitter(const fs::path& dir, const std::string& name, int spot,
+                             float rest = 0) {
+    std::vector<float> texels(64 * 64 * 3, rest);
     const int first = (64 - spot) / 2; // the spot in the middle
     for (int y = first; y < first + spot; ++y)
         for (int x = first; x < first + spot; ++x)
@@ -136,16 +138,21 @@ std::string render(const std::string& args) {
 
 } // namespace
 
-// A scene lit only by a tiny emitter in view gets one warning naming --background, from
-// both programs; a large emitter, the Cornell box and --background get none.
-TEST(TraceOptions, SmallEmittersAreWarnedOfByBothPrograms) {
+// A scene lit only by emitters whose first pass is dark gets one warning naming
+// --background, from both programs, however much of the view its emitters cover (the
+// dim texture: an emission of 2/255 in sRGB, 0.0006 linear, over the whole quad); a
+// large emitter, the Cornell box and --background get none.
+TEST(TraceOptions, DarkScenesLitByEmittersAreWarnedOfByBothPrograms) {
     const fs::path dir = pixent::test::scratch_dir();
-    const std::string small = floor_and_emitter(dir, 0.05f);
+    const std::string small = floor_and_emitter(dir, 0.02f);
     const std::string large = floor_and_emitter(dir, 3.0f);
     const std::string helmet = textured_emitter(dir, "helmet", 2);
+    const std::string dim = textured_emitter(dir, "dim", 0, 2.0f / 255);
     const std::string glowing = textured_emitter(dir, "glowing", 64);
     for (const std::string& command :
          {trace(quote(helmet) + " -o h.exr --width 32 --spp 1 --quiet"),
+          trace(quote(dim) + " -o m.exr --width 32 --spp 1 --quiet"),
+          render(quote(dim) + " -o rd --width 16 --spp 1 --budget 1 --quiet"),
           trace(quote(small) + " -o a.exr --width 32 --spp 1 --quiet"),
           render(quote(small) + " -o r --width 16 --spp 1 --budget 1 --quiet")}) {
         SCOPED_TRACE(command);
@@ -153,10 +160,14 @@ TEST(TraceOptions, SmallEmittersAreWarnedOfByBothPrograms) {
         ASSERT_EQ(r.status, 0) << r.err;
         const auto warnings = lines_with(r.err, "warning");
         ASSERT_EQ(warnings.size(), 1u) << r.err;
-        const std::string& scene =
-            command.find(helmet) != std::string::npos ? helmet : small;
-        EXPECT_NE(warnings[0].find(scene + ": lit only by emitters that cover"),
+        const std::string& scene = command.find(helmet) != std::string::npos ? helmet
+                                   : command.find(dim) != std::string::npos  ? dim
+                                                                             : small;
+        EXPECT_NE(warnings[0].find(scene + ": lit only by emitters, and it renders dark "
+                                           "(mean luminance "),
                   std::string::npos)
+            << warnings[0];
+        EXPECT_NE(warnings[0].find(", below 0.01); give --background"), std::string::npos)
             << warnings[0];
         EXPECT_NE(warnings[0].find("--background"), std::string::npos) << warnings[0];
     }
@@ -172,6 +183,41 @@ TEST(TraceOptions, SmallEmittersAreWarnedOfByBothPrograms) {
         ASSERT_EQ(r.status, 0) << r.err;
         EXPECT_TRUE(lines_with(r.err, "warning").empty()) << r.err;
     }
+}
+
+// A scene of one perspective and one orthographic camera: pixent renders the first,
+// warns of the second, and `--camera 1` says why there is no camera 1.
+TEST(TraceOptions, AnOrthographicCameraIsWarnedOfAndCountedApart) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const std::string scene = floor_and_emitter(dir, 3.0f); // nodes: 2 meshes, camera
+    std::string gltf = pixent::test::read_text(scene);
+    auto insert = [&gltf](const std::string& after, const std::string& what) {
+        const size_t at = gltf.find(after);
+        ASSERT_NE(at, std::string::npos) << after;
+        gltf.insert(at + after.size(), what);
+    };
+    insert("\"scenes\":[{\"nodes\":[", "3,");
+    insert("\"znear\":0.01}}", ",{\"type\":\"orthographic\",\"orthographic\":{\"xmag\":1,"
+                               "\"ymag\":1,\"zfar\":100,\"znear\":0.01}}");
+    const size_t cameras = gltf.find("],\"cameras\"");
+    ASSERT_NE(cameras, std::string::npos);
+    gltf.insert(cameras, ",{\"camera\":1,\"translation\":[0,0,3]}");
+    pixent::test::write_text(scene, gltf);
+
+    const auto ok = run_shell(dir, trace(quote(scene) + " -o o.exr --width 8 --spp 1"));
+    ASSERT_EQ(ok.status, 0) << ok.err;
+    const auto warnings = lines_with(ok.err, "warning");
+    ASSERT_EQ(warnings.size(), 1u) << ok.err;
+    EXPECT_NE(warnings[0].find(scene + ": camera 1"), std::string::npos) << warnings[0];
+    EXPECT_NE(warnings[0].find("orthographic cameras are not supported, skipped"),
+              std::string::npos)
+        << warnings[0];
+
+    const auto one = run_shell(dir, trace(quote(scene) + " -o o.exr --camera 1"));
+    EXPECT_EQ(one.status, 1);
+    EXPECT_EQ(one.err, "pixent-trace: " + scene +
+                           ": no camera 1 (the scene has 1 perspective camera, 0 to 0, "
+                           "and 1 orthographic, not supported)\n");
 }
 
 // pixent-render takes the camera, lights, depth and file options of pixent-trace, with
@@ -202,7 +248,9 @@ TEST(TraceOptions, RenderTakesTheSceneCameraLightAndFileOptions) {
     // A wrong value is the same one-line usage error in both programs
     for (const std::string& program :
          {std::string(PIXENT_TRACE), std::string(PIXENT_RENDER)}) {
-        const auto r = run_shell(dir, quote(program) + " -o x.exr --background 1,2");
+        const std::string out = program == PIXENT_RENDER ? "x" : "x.exr";
+        const auto r =
+            run_shell(dir, quote(program) + " -o " + out + " --background 1,2");
         EXPECT_EQ(r.status, 2);
         EXPECT_EQ(pixent::test::lines(r.err).size(), 1u) << r.err;
         EXPECT_NE(r.err.find(": --background takes three non-negative numbers r,g,b, not "
@@ -224,6 +272,68 @@ TEST(TraceOptions, BothHelpsListTheSharedOptionsAlike) {
         ASSERT_EQ(in_trace.size(), 1u) << trace_help;
         EXPECT_EQ(in_trace, option_entries(render_help, flag));
     }
+}
+
+// The shared section of the helps lists only what both programs take: --region,
+// which pixent-render refuses, is listed by pixent-trace above it.
+TEST(TraceOptions, TheSharedSectionHoldsOnlyWhatBothProgramsTake) {
+    const std::string trace_help = run_shell(quote(PIXENT_TRACE) + " --help").out;
+    const std::string shared = "(pixent-trace and pixent-render):";
+    const size_t section = trace_help.find(shared), region = trace_help.find("--region");
+    ASSERT_NE(section, std::string::npos) << trace_help;
+    ASSERT_NE(region, std::string::npos) << trace_help;
+    EXPECT_LT(region, section);
+    const auto refused = run_shell(quote(PIXENT_RENDER) + " -o r --region 0,0,1,1");
+    EXPECT_EQ(refused.status, 2);
+    EXPECT_EQ(run_shell(quote(PIXENT_RENDER) + " --help").out.find("--region "),
+              std::string::npos);
+}
+
+// pixent-sample's --help names the criterion a run without --criterion records.
+TEST(TraceOptions, SampleHelpNamesTheCriterionItRuns) {
+    const fs::path dir = pixent::test::scratch_dir();
+    ASSERT_EQ(run_shell(dir, trace(quote(kBox) + " -o p.exr --deep p.deep.exr --width 8 "
+                                                 "--spp 2 --quiet"))
+                  .status,
+              0);
+    ASSERT_EQ(
+        run_shell(dir, quote(PIXENT_SAMPLE) + " p.deep.exr -o spp.exr --quiet").status,
+        0);
+    const std::string ran = OIIO::ImageBuf((dir / "spp.exr").string())
+                                .spec()
+                                .get_string_attribute("pixent:criterion");
+    ASSERT_FALSE(ran.empty());
+    const auto entry =
+        option_entries(run_shell(quote(PIXENT_SAMPLE) + " --help").out, "--criterion");
+    ASSERT_EQ(entry.size(), 1u);
+    EXPECT_NE(entry[0].find("(" + ran + ")"), std::string::npos) << entry[0];
+}
+
+// pixent-render -o takes a folder: an image's name is refused before anything is made.
+TEST(TraceOptions, RenderRefusesAnImageNameForItsFolder) {
+    const fs::path dir = pixent::test::scratch_dir();
+    for (const char* name : {"render.exr", "out.PNG", "a.tif"}) {
+        const auto r = run_shell(dir, render(quote(kBox) + " -o " + name + " --width 8"));
+        EXPECT_EQ(r.status, 2) << name;
+        EXPECT_EQ(r.err, std::string("pixent-render: -o ") + name +
+                             ": names an image file; -o is the folder of every result "
+                             "(e.g. -o " +
+                             fs::path(name).stem().string() + ") (see --help)\n");
+        EXPECT_FALSE(fs::exists(dir / name)) << name;
+    }
+}
+
+// An image too large for --max-memory says how much it needs and names the option:
+// 100000 x 100000 pixels of 96 bytes (ten double sums and four counts) are 894.1 GiB.
+TEST(TraceOptions, AnImageBeyondTheMemoryLimitSaysTheSizesAndTheOption) {
+    const fs::path dir = pixent::test::scratch_dir();
+    const auto r =
+        run_shell(dir, trace(quote(kBox) + " -o big.exr --width 100000 --height 100000 "
+                                           "--max-memory 1G"));
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.err, "pixent-trace: " + kBox +
+                         ": an image of 100000x100000 pixels needs 894.1 GB, more than "
+                         "--max-memory 1.0 GB allows\n");
 }
 
 // Off a terminal (stdin /dev/null, stdout a file) every --help is wrapped to 80 columns,

@@ -14,6 +14,7 @@
 #include "tracer/workflow/adaptive.h"
 
 #include <OpenImageIO/argparse.h>
+#include <OpenImageIO/imageio.h>
 
 #include <chrono>
 #include <cstdio>
@@ -207,6 +208,14 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
                                  pixent::TraceSettings& settings) {
     if (c.out_dir.empty())
         return usage_error("no output folder: give -o DIR");
+    // A name OIIO would write as an image is a mistaken -o of pixent-trace's
+    std::error_code ec;
+    if (!fs::is_directory(c.out_dir, ec) && OIIO::ImageOutput::create(c.out_dir)) {
+        const fs::path stem = fs::path(c.out_dir).replace_extension();
+        return usage_error("-o " + c.out_dir +
+                           ": names an image file; -o is the folder " +
+                           "of every result (e.g. -o " + stem.string() + ")");
+    }
     if (c.positional.size() > 1)
         return usage_error("one scene at a time");
     if (auto failed = check_modes(c))
@@ -557,6 +566,8 @@ static int run_program(int argc, const char** argv) {
         return failed(pixent::cli::interrupted_exit(kProgram));
     if (!result)
         return failed(pixent::cli::fail(kProgram, result.error()));
+    if (auto w = (*tracer)->dark_warning(result->passes.front().mean_luminance))
+        std::fprintf(stderr, "%s: warning: %s\n", kProgram, w->c_str());
 
     const std::string report = summary_text(scene, **tracer, load_seconds, options,
                                             *result, seconds_since(t_total));

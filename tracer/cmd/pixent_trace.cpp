@@ -70,8 +70,9 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
           "in double;\nthe flattened file also holds oiiotool's composite of A, Z and "
           "the other\nchannels):\n"
           "    oiiotool pass1.deep.exr --flatten --ch R,G,B -o flat.exr\n"
+          "    oiiotool pass1.exr --ch R,G,B -o rgb.exr\n"
           "    idiff -fail 0 -failrelative 1e-6 -warn 0 -warnrelative 1e-6 \\\n"
-          "          flat.exr pass1.exr\n")
+          "          flat.exr rgb.exr\n")
         .exit_on_error(false)
         .add_help(false);
     ap.arg("filename").hidden().action([&](OIIO::cspan<const char*> args) {
@@ -79,7 +80,7 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
     });
     ap.arg("-o %s:IMAGE", &c.output)
         .help("Flat image: the mean of each pixel's rays. .exr = linear float RGB, "
-              ".png/.jpg = sRGB 8 bit");
+              "alpha A and the layers Z, albedo, N; .png = sRGB RGBA 8 bit, .jpg = RGB");
     ap.arg("--deep %s:DEEP", &c.deep_path)
         .help("Deep OpenEXR file with one sample per ray (pixent docs/file-formats.md "
               "section 2)");
@@ -94,8 +95,8 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
         .help("Keep this deep file's rays and trace only the missing ones (needs "
               "--spp-map); "
               "resolution, seed and camera default to the file's");
+    declare_region_option(ap, c); // pixent-trace's alone
     pixent::cli::declare_trace_options(ap, c.trace);
-    declare_region_option(ap, c);
     pixent::cli::add_common_options(ap, c.common);
 }
 

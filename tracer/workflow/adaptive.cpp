@@ -8,6 +8,7 @@
 #include "sampler/images/heat_maps.h"
 #include "sampler/maps_spool.h"
 #include "sampler/record.h"
+#include "tracer/flat_image.h"
 #include "tracer/workflow/time_limit.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -145,7 +146,7 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
         return Error{"interrupted"};
     if (!stats)
         return Error{stats.error()};
-    return PassReport{stats->traced, seconds_since(t0)};
+    return PassReport{stats->traced, seconds_since(t0), stats->mean_luminance};
 }
 
 // Reads the rays of the pass `previous` (without their normals), from memory when it
@@ -155,7 +156,7 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
 Expected<MapsSummary> measure(const Run& run, int j, const PassPlan& previous,
                               uint32_t groups, MapsSpool* spool) {
     DeepReaderOptions reader_options;
-    for (DeepChannel c : {DeepChannel::NX, DeepChannel::NY, DeepChannel::NZ})
+    for (DeepChannel c : kDeepAovChannels)
         reader_options.wanted[int(c)] = false;
     reader_options.max_memory = run.options.maps.max_memory;
     auto reader =
@@ -280,6 +281,11 @@ Expected<Refinement> refine(Run& run, int j, const PassPlan& previous,
         data->target = next.shares.target;
         data->given = next.shares.given;
         data->source = previous.rays;
+        // A deep file the run does not keep is named as such, not as a file to open
+        if (!run.keeps_deep(previous.number))
+            data->source += run.options.keep_deep == KeepDeep::None
+                                ? " (not kept: --keep-deep none)"
+                                : " (not kept: --keep-deep pass1)";
         if (Status s = run.record.start([&run, data, j, maps_file] {
                 return write_record(run, *data, j, maps_file);
             });
@@ -329,6 +335,8 @@ PassPlan next_pass(const Run& run, int j, const PassPlan& previous,
     pass.stop = run.stop;
     const std::string name = last ? "final" : "pass" + std::to_string(j + 1);
     pass.image = run.path(name + ".exr");
+    pass.passes = plan.number;
+    pass.criterion = run.criterion.name();
     const uint64_t rays = std::accumulate(targets.begin(), targets.end(), uint64_t(0));
     plan_rays(run, plan, name, rays, !last);
     return plan;
@@ -403,12 +411,11 @@ Status name_final(const Run& run, const PassPlan& last) {
 
 // png/final.png, and png/pass1.png with every map, from the flat images.
 Status write_pngs(const Run& run) {
-    if (auto s = write_png(run.path("png/final.png"),
-                           OIIO::ImageBuf(run.path("final.exr")), true);
+    if (auto s = write_png(run.path("png/final.png"), flat_colour(run.path("final.exr")),
+                           true);
         !s || !run.options.png_all)
         return s;
-    return write_png(run.path("png/pass1.png"), OIIO::ImageBuf(run.path("pass1.exr")),
-                     true);
+    return write_png(run.path("png/pass1.png"), flat_colour(run.path("pass1.exr")), true);
 }
 
 } // namespace
