@@ -126,8 +126,8 @@ TEST(Counts, SppAboveMaxSppIsRefused) {
 TEST(Counts, MaxMemoryOfZeroIsRefused) {
     const fs::path dir = scratch_dir();
     for (const std::string tool : {"pixent-trace", "pixent-sample", "pixent-render"}) {
-        const auto r = run(
-            {program(tool), "x", "-o", (dir / "y.exr").string(), "--max-memory", "0"});
+        const fs::path out = dir / (tool == "pixent-render" ? "y" : "y.exr");
+        const auto r = run({program(tool), "x", "-o", out.string(), "--max-memory", "0"});
         EXPECT_EQ(r.status, 2) << tool << ": " << r.err;
         EXPECT_NE(r.err.find("--max-memory: '0' is not a size above 0"),
                   std::string::npos)

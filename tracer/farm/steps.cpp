@@ -134,9 +134,13 @@ void paste(const FarmRun& run, const Region& r, const std::vector<float>& region
                                               channels));
 }
 
+// The farm keeps the regions' deep files, never a pass's whole frame: its spp maps name
+// the frame's file as one machine's run of the same options does.
 std::string deep_source(const FarmRun& run, int pass) {
-    return (fs::path(run.out_dir_text) / ("pass" + std::to_string(pass) + ".deep.exr"))
-        .string();
+    return unkept_deep_source(
+        (fs::path(run.out_dir_text) / ("pass" + std::to_string(pass) + ".deep.exr"))
+            .string(),
+        run.options.keep_deep);
 }
 
 } // namespace

@@ -283,9 +283,7 @@ Expected<Refinement> refine(Run& run, int j, const PassPlan& previous,
         data->source = previous.rays;
         // A deep file the run does not keep is named as such, not as a file to open
         if (!run.keeps_deep(previous.number))
-            data->source += run.options.keep_deep == KeepDeep::None
-                                ? " (not kept: --keep-deep none)"
-                                : " (not kept: --keep-deep pass1)";
+            data->source = unkept_deep_source(previous.rays, run.options.keep_deep);
         if (Status s = run.record.start([&run, data, j, maps_file] {
                 return write_record(run, *data, j, maps_file);
             });
@@ -419,6 +417,23 @@ Status write_pngs(const Run& run) {
 }
 
 } // namespace
+
+const char* keep_deep_name(KeepDeep keep) {
+    switch (keep) {
+    case KeepDeep::All:
+        return "all";
+    case KeepDeep::Pass1:
+        return "pass1";
+    case KeepDeep::None:
+        return "none";
+    default:
+        return "final";
+    }
+}
+
+std::string unkept_deep_source(const std::string& path, KeepDeep keep) {
+    return path + " (not kept: --keep-deep " + keep_deep_name(keep) + ")";
+}
 
 Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
                                       const AdaptiveOptions& options,

@@ -24,6 +24,11 @@ namespace pixent {
 // every pass's, pass 1's alone, or none. A pass the next one resumes from disk writes
 // its deep file whatever this says.
 enum class KeepDeep { Final, All, Pass1, None };
+// The --keep-deep word of `keep`: "final", "all", "pass1", "none".
+const char* keep_deep_name(KeepDeep keep);
+// How the sample-count map names the deep file `path` of the rays it was measured from
+// when the run does not keep that file: "PATH (not kept: --keep-deep WORD)".
+std::string unkept_deep_source(const std::string& path, KeepDeep keep);
 
 struct AdaptiveOptions {
     // The folder of every result (docs/file-formats.md section 1), existing and holding
@@ -31,7 +36,7 @@ struct AdaptiveOptions {
     std::string out_dir;
     uint32_t spp = 8;        // uniform rays per pixel of pass 1 (--spp, --min-spp)
     double budget = 24;      // B, average extra rays per pixel in all
-    int passes = 3;          // K >= 2; 3, the quality study's choice (docs/quality.md)
+    int passes = 2;          // K >= 2; 2, the quality study's choice (docs/quality.md)
     uint32_t max_spp = 1024; // no pixel above this
     // Halting on noise, when > 0: passes follow one another until every pixel's
     // estimated relative error (`relerr`) is below it or the pixel has max_spp rays;
@@ -46,7 +51,7 @@ struct AdaptiveOptions {
     // The start of the time limit; unset: the call of run_adaptive.
     std::optional<std::chrono::steady_clock::time_point> start;
     // The map, or sum of maps, that shares the rays out (docs/file-formats.md section 5).
-    Criterion criterion = Criterion::of(int(kDefaultCriterion));
+    Criterion criterion = default_criterion();
     MapsOptions maps; // the measures' options and the memory limit
     KeepDeep keep_deep = KeepDeep::Final;
     bool png_all = false; // every map of pass 1 as PNG, and pass1.png
