@@ -71,6 +71,11 @@ Expected<Criterion> parse_criterion(std::string_view option, std::string_view te
     return criterion;
 }
 
+const Criterion& default_criterion() {
+    static const Criterion criterion = *parse_criterion("--criterion", kDefaultCriterion);
+    return criterion;
+}
+
 std::vector<float> criterion_map(const Criterion& criterion,
                                  std::vector<std::vector<float>> term_maps) {
     if (term_maps.size() == 1)

@@ -25,6 +25,14 @@ struct Criterion {
     std::string name() const;
 };
 
+// The criterion when none is given: the quality study's choice (docs/quality.md), σ̂
+// pooled over 3×3 pixels, weighted for HDR error, relative error and the displayed
+// picture. pixent-render --paper runs the paper's `blend`.
+inline constexpr std::string_view kDefaultCriterion =
+    "0.1*sigma3+0.3*relsigma3+0.6*dispsigma3";
+// kDefaultCriterion, parsed.
+const Criterion& default_criterion();
+
 // "MAP", or a sum of "W*MAP" and "MAP" terms (a term without a weight weighs 1), e.g.
 // "sigma3+blend" or "0.75*sigma3+0.25*CB"; the weights are scaled to add up to 1. The
 // error names `option` and the term: an unknown map, a weight that is not a positive

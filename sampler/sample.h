@@ -25,7 +25,7 @@ struct SampleOptions {
     std::string png_dir;   // "": no PNG pictures
     // The map, or the sum of maps, that shares the rays out (docs/file-formats.md
     // section 5).
-    Criterion criterion = Criterion::of(int(kDefaultCriterion));
+    Criterion criterion = default_criterion();
     MapsOptions maps;
     AllocationOptions allocation;
     // The criterion's minimum, mean and maximum (SampleResult::statistics).

@@ -27,10 +27,10 @@ Example: two passes, 8 uniform rays then 24 more on average:
   pixent-sample pass1.deep.exr --maps maps.exr -o spp.exr --png png/
   pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr -o final.exr
 
-Criteria (--criterion): any channel of the maps file, e.g. sigma3 (default),
-sigma, relsigma3 (for relative error), dispsigma3 (for the displayed picture),
-blend, C, CB, Cg, CgB, CgL, Q, p, pd, mitchell, var, halfbuf, relerr, C.R, CB.G,
-or a mix such as '0.75*sigma3+0.25*CB'. Exit status: 0 on success,
+Criteria (--criterion): any channel of the maps file, e.g. sigma3 (for HDR
+error), relsigma3 (for relative error), dispsigma3 (for the displayed picture),
+sigma, blend, C, CB, Cg, CgB, CgL, Q, p, pd, mitchell, var, halfbuf, relerr,
+C.R, CB.G, or a mix such as '0.75*sigma3+0.25*CB'. Exit status: 0 on success,
 1 when a file cannot be read or written, 2 for bad command-line usage.)";
 
 int usage_error(const std::string& message) {
@@ -70,7 +70,7 @@ void print_summary(const pixent::SampleOptions& o, const pixent::SampleResult& r
 struct CommandLine {
     std::vector<std::string> positional;
     std::string maps_path, spp_path, png_dir;
-    std::string criterion{pixent::map_channel_name(pixent::kDefaultCriterion)};
+    std::string criterion{pixent::kDefaultCriterion};
     std::string blend, weights;
     pixent::cli::OptionText delta, budget, max_spp, max_memory, part;
     pixent::cli::CommonOptions common;
@@ -99,7 +99,8 @@ void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
         .help("Write the metric maps (docs/file-formats.md section 4)");
     ap.arg("-o %s:SPP.exr", &c.spp_path).help("Write the sample-count map");
     ap.arg("--criterion %s:MAP", &c.criterion)
-        .help("Map that shares the rays out (" + c.criterion + ")");
+        .help("Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (" + c.criterion +
+              ")");
     text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
     ap.arg("--blend %s:PAIR", &c.blend)
         .help("Blend terms: C or CB, + Cg, CgB or CgL (CB+CgB)");

@@ -91,10 +91,6 @@ int map_channel_index(std::string_view name);
 // B, spp, ...".
 std::string unknown_map_message(std::string_view option, std::string_view name);
 
-// The criterion when none is given: the quality study's choice (docs/quality.md), σ̂
-// pooled over 3×3 pixels. pixent-render --paper runs the paper's `blend`.
-inline constexpr MapChannel kDefaultCriterion = MapChannel::sigma3;
-
 // The prefix of every attribute pixent writes, and of the plugin's open options.
 inline constexpr std::string_view kAttributePrefix = "pixent:";
 

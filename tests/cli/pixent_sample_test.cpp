@@ -494,7 +494,9 @@ TEST(PixentSample, OutputDoesNotDependOnTheThreadCount) {
         EXPECT_TRUE(read_text(e.path()) == read_text(dir / "png2" / e.path().filename()))
             << e.path().filename();
     }
-    EXPECT_EQ(pngs, 14); // the 13 of the paper's maps and sigma3.png, the criterion's
+    // the 13 of the paper's maps and the default criterion's terms: sigma3.png,
+    // relsigma3.png and dispsigma3.png
+    EXPECT_EQ(pngs, 16);
 }
 
 TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
@@ -536,8 +538,9 @@ TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
         run(dir, quote(kDeepData + "/LowResLeftView_Balls.exr") + " --png png --quiet");
     ASSERT_EQ(r.status, 0) << r.err;
     const std::set<std::string> expected = {
-        "image.png", "spp.png",   "Q.png",   "C.png",  "CB.png",
-        "p.png",     "blend.png", "var.png", "pd.png", "sigma3.png"};
+        "image.png", "spp.png",    "Q.png",         "C.png",
+        "CB.png",    "p.png",      "blend.png",     "var.png",
+        "pd.png",    "sigma3.png", "relsigma3.png", "dispsigma3.png"};
     EXPECT_EQ(listing(dir / "png"), expected) << describe(listing(dir / "png"));
     const Image image = read_image(dir / "png" / "image.png");
     EXPECT_EQ(image.spec.nchannels, 3);

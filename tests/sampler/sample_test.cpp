@@ -78,13 +78,26 @@ TEST(RunSample, WritesTheMapsAndTheirAllocation) {
     EXPECT_FLOAT_EQ(spec.get_float_attribute(maps_attribute::kHTg, -1),
                     float(maps->summary.HTg));
 
-    // The sample-count map against allocate on the default criterion's map, sigma3
+    // The sample-count map against allocate on the default criterion's map: 0.1 sigma3
+    // + 0.3 relsigma3 + 0.6 dispsigma3, each over its mean (docs/file-formats.md
+    // section 5)
     auto spp = read_spp_map(o.spp_path);
     ASSERT_TRUE(spp) << spp.error();
-    std::vector<float> sigma3(maps->summary.spp.size());
-    for (size_t p = 0; p < sigma3.size(); ++p)
-        sigma3[p] = maps->pixels[p * kMapChannelCount + size_t(MapChannel::sigma3)];
-    const Allocation shares = allocate(sigma3, maps->summary.spp, o.allocation);
+    const size_t P = maps->summary.spp.size();
+    std::vector<double> sum(P, 0.0);
+    for (const auto& [channel, weight] :
+         {std::pair{MapChannel::sigma3, 0.1}, std::pair{MapChannel::relsigma3, 0.3},
+          std::pair{MapChannel::dispsigma3, 0.6}}) {
+        double total = 0;
+        for (size_t p = 0; p < P; ++p)
+            total += maps->pixels[p * kMapChannelCount + size_t(channel)];
+        ASSERT_GT(total, 0);
+        const double scale = weight / (total / double(P));
+        for (size_t p = 0; p < P; ++p)
+            sum[p] += scale * maps->pixels[p * kMapChannelCount + size_t(channel)];
+    }
+    const std::vector<float> criterion(sum.begin(), sum.end());
+    const Allocation shares = allocate(criterion, maps->summary.spp, o.allocation);
     EXPECT_EQ(spp->spp, shares.target);
     EXPECT_EQ(result->shares.target, shares.target);
     EXPECT_EQ(result->shares.given, shares.given);

@@ -1,5 +1,6 @@
 // The second pass (docs/file-formats.md section 6) and the pixent-render workflow.
 
+#include "sampler/criterion.h"
 #include "sampler/format/deep_reader.h"
 #include "tracer/tracer.h"
 
@@ -282,12 +283,14 @@ TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
     ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " + out.string() +
                   " --width 24 --quiet --threads 2"),
               0);
-    // The lean record: one deep file, the final image, the criterion's map, spp.png
-    EXPECT_EQ(names_in(out), (std::vector<std::string>{
-                                 "final.deep.exr", "final.exr", "maps.exr", "pass1.exr",
-                                 "pass2.exr", "png", "spp.exr", "summary.txt"}));
+    // The lean record: one deep file, the final image, the maps of the criterion's three
+    // terms, spp.png; 2 passes
+    EXPECT_EQ(names_in(out),
+              (std::vector<std::string>{"final.deep.exr", "final.exr", "maps.exr",
+                                        "pass1.exr", "png", "spp.exr", "summary.txt"}));
     EXPECT_EQ(names_in(out / "png"),
-              (std::vector<std::string>{"final.png", "sigma3.png", "spp.png"}));
+              (std::vector<std::string>{"dispsigma3.png", "final.png", "relsigma3.png",
+                                        "sigma3.png", "spp.png"}));
     const DeepData d = read_deep((out / "final.deep.exr").string());
     EXPECT_EQ(total(d.counts), 32u * 24 * 24);
     // It refuses to write over an earlier run without --force.
@@ -512,11 +515,14 @@ TEST(Render, ATinyTimeLimitReportsNoRayItDidNotTrace) {
     const fs::path out = pixent::test::scratch_dir() / "tiny";
     ASSERT_EQ(run(render(out, "--width 12 --spp 2 --time-limit 0.001")), 0);
     const std::string summary = pixent::test::read_text(out / "summary.txt");
-    for (const char* line : {"\npass 1       288 rays (2 per pixel) in ",
-                             "s (sigma3, 0 extra rays)\n", "\npass 2       0 rays in ",
-                             "\nrays         288 in all, 2.00 per pixel (2 + 0.00)\n",
-                             "\npasses       2 (the time limit of 0.001 s ended them)\n",
-                             "\nextra rays   none\n"})
+    const std::string maps_line =
+        "s (" + std::string(pixent::kDefaultCriterion) + ", 0 extra rays)\n";
+    for (const std::string& line :
+         {std::string("\npass 1       288 rays (2 per pixel) in "), maps_line,
+          std::string("\npass 2       0 rays in "),
+          std::string("\nrays         288 in all, 2.00 per pixel (2 + 0.00)\n"),
+          std::string("\npasses       2 (the time limit of 0.001 s ended them)\n"),
+          std::string("\nextra rays   none\n")})
         EXPECT_NE(summary.find(line), std::string::npos) << line << " in\n" << summary;
     // The same rays, summed in the deep file's order: float rounding apart
     const std::vector<float> final_rgb = pixels_of(out / "final.exr");
