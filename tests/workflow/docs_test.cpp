@@ -1,6 +1,6 @@
-// The docs tell the truth: the commands the README and docs/plugin.md show, and the
-// example of pixent-trace --help, run as a user runs them, and the outputs they show
-// are what the programs print. A block is tested when the line before it is
+// The docs tell the truth: the commands the README, docs/usage.md and docs/plugin.md
+// show, and the example of pixent-trace --help, run as a user runs them, and the outputs
+// they show are what the programs print. A block is tested when the line before it is
 // `<!-- tested: commands -->` (the block runs, in order with the file's other such
 // blocks, and must succeed) or `<!-- tested: output of COMMAND -->` (COMMAND runs, and
 // every line of the block but `...` is a line of its output, in that order, with times
@@ -101,12 +101,13 @@ size_t run_blocks(const fs::path& dir, const fs::path& markdown) {
 
 } // namespace
 
-// The README's three steps, heat map and outputs, then docs/plugin.md's, on the
-// README's files.
+// The README's blocks, docs/usage.md's three steps, heat map and outputs, then
+// docs/plugin.md's, on usage.md's files.
 TEST(Docs, TheReadmeAndPluginPagesShowWhatTheProgramsDo) {
     const fs::path dir = pixent::test::scratch_dir();
     fs::create_directory_symlink(fs::path(kRepo) / "data", dir / "data");
-    EXPECT_GE(run_blocks(dir, fs::path(kRepo) / "README.md"), 4u);
+    run_blocks(dir, fs::path(kRepo) / "README.md");
+    EXPECT_GE(run_blocks(dir, fs::path(kRepo) / "docs/usage.md"), 4u);
     EXPECT_GE(run_blocks(dir, fs::path(kRepo) / "docs/plugin.md"), 1u);
 }
 
