@@ -481,7 +481,7 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
             const bool mark =
                 x->criterion == choice.criterion && x->passes == choice.passes;
             md << "| " << (mark ? "**" + label(*x) + "**" : label(*x)) << " | "
-               << efficiency_text(x) << " | " << num(x->relmse_efficiency, 3) << " | "
+               << efficiency_text(x) << " | " << num(x->by_measure[kRelMse], 3) << " | "
                << num(x->by_measure[kDisplay], 3) << " | " << num(x->error.rmse[kAll])
                << " | " << num(x->error.rmse[kCritical]) << " | "
                << num(x->error.rmse[kRest]) << " | " << num(x->error.relmse[kAll])

@@ -999,7 +999,6 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
                 s.extrapolated = outside;
         }
         s.efficiency = s.by_measure[kMse];
-        s.relmse_efficiency = s.by_measure[kRelMse];
         s.time_gain = s.time_by_measure[kMse];
         s.oracle_fraction =
             (mean_curve.mse32 - squares[kMse]) / (mean_curve.mse32 - mean_curve.oracle);

@@ -174,7 +174,6 @@ struct Summary {
     // efficiencies (each seed against its own uniform curve) is robust to one seed's
     // rare bright paths, which a mean or a standard deviation of ratios is not.
     double efficiency = 0, efficiency_median = 0;
-    double relmse_efficiency = 0; // the same from the seed-averaged relMSE
     // The efficiency under each Measure (HDR MSE, relMSE, the display), each read off
     // the uniform curve of the same measure, and the same at equal time.
     std::array<double, kMeasureCount> by_measure{}, time_by_measure{NAN, NAN, NAN};
