@@ -35,12 +35,6 @@ bool parse_double(std::string_view text, double& value) {
     return ec == std::errc() && ptr == end && std::isfinite(value);
 }
 
-// Per-thread scratch for one pixel's values.
-struct PixelScratch {
-    std::array<std::vector<double>, 3> colour;
-    std::vector<double> geometry, distance;
-};
-
 } // namespace
 
 Status MapsOptions::validate() const {
@@ -129,16 +123,17 @@ struct ColourMeasures {
 };
 
 // R, G, B and their entropies, qualities and contrasts (eq. 1, 6, 8, 13, 14).
-ColourMeasures colour_measures(const PixelScratch& scratch, const Rgb& mean, size_t n,
-                               float* out, PixelEntropies* entropies) {
+ColourMeasures colour_measures(const PixelSums& sums, const Rgb& mean, float* out,
+                               PixelEntropies* entropies) {
     ColourMeasures m;
+    const size_t n = sums.n;
     for (int k = 0; k < 3; ++k) {
-        const std::span<const double> v = scratch.colour[k];
-        const double h = entropy(v);          // eq. 6
-        m.q[k] = quality(h, n);               // eq. 8
-        m.c[k] = 1 - m.q[k];                  // eq. 13
-        m.cb[k] = binary_contrast(v);         // eq. 14
-        m.mitchell[k] = mitchell_contrast(v); // eq. 1
+        const ValueSums& v = sums.colour[k];
+        const double h = v.entropy;              // eq. 6
+        m.q[k] = quality(h, n);                  // eq. 8
+        m.c[k] = 1 - m.q[k];                     // eq. 13
+        m.cb[k] = binary_contrast(v, n);         // eq. 14
+        m.mitchell[k] = mitchell_contrast(v, n); // eq. 1
         out[ch(MapChannel::R) + k] = float(mean[k]);
         out[ch(MapChannel::H_R) + k] = float(h);
         out[ch(MapChannel::Q_R) + k] = float(m.q[k]);
@@ -146,10 +141,7 @@ ColourMeasures colour_measures(const PixelScratch& scratch, const Rgb& mean, siz
         out[ch(MapChannel::CB_R) + k] = float(m.cb[k]);
         out[ch(MapChannel::mitchell_R) + k] = float(m.mitchell[k]);
         if (entropies) {
-            double sum = 0;
-            for (double x : v)
-                sum += x;
-            entropies->S[k] = sum;
+            entropies->S[k] = v.sum;
             entropies->H[k] = h;
         }
     }
@@ -162,23 +154,21 @@ struct GeometryMeasures {
 };
 
 // Hg, Qg, Cg, CgB and CgL (eq. 11, 12, 17, 18, 19); all 0 without geometry.
-GeometryMeasures geometry_measures(const PixelScratch& scratch, bool geometric, size_t n,
-                                   float* out, PixelEntropies* entropies) {
+GeometryMeasures geometry_measures(const PixelSums& sums, bool geometric, float* out,
+                                   PixelEntropies* entropies) {
     double hg = 0, qg = 0;
     GeometryMeasures m;
+    const ValueSums& g = sums.geometry;
+    const size_t n = sums.n;
     if (geometric) {
-        const std::span<const double> g = scratch.geometry;
-        hg = entropy(g);            // eq. 11
-        qg = quality(hg, n);        // eq. 12
-        m.cg = 1 - qg;              // eq. 17
-        m.cgb = binary_contrast(g); // eq. 18
-        m.cgl = log_contrast(g);    // eq. 19
+        hg = g.entropy;                // eq. 11
+        qg = quality(hg, n);           // eq. 12
+        m.cg = 1 - qg;                 // eq. 17
+        m.cgb = binary_contrast(g, n); // eq. 18
+        m.cgl = log_contrast(g, n);    // eq. 19
     }
     if (entropies) {
-        double s = 0;
-        for (double x : scratch.geometry)
-            s += x;
-        entropies->S[3] = geometric ? s : 0;
+        entropies->S[3] = geometric ? g.sum : 0;
         entropies->H[3] = hg;
     }
     out[ch(MapChannel::Hg)] = float(hg);
@@ -237,44 +227,23 @@ namespace {
 
 // The noise estimates beyond the paper, those of `groups`; sigma3, relsigma3 and
 // dispsigma3 are pooled once the neighbours are in.
-void noise_maps(std::span<const Ray> rays, uint32_t groups, float* out) {
+void noise_maps(const PixelSums& sums, uint32_t groups, float* out) {
     if (groups & kSigmaMaps) {
-        out[ch(MapChannel::var)] = float(variance_estimate(rays));
-        const double sigma = sigma_estimate(rays);
+        out[ch(MapChannel::var)] = float(variance_estimate(sums));
+        const double sigma = sigma_estimate(sums);
         out[ch(MapChannel::sigma)] = float(sigma);
         out[ch(MapChannel::sigma3)] = float(sigma);
-        const double relative = relative_sigma_estimate(rays);
+        const double relative = relative_sigma_estimate(sums);
         out[ch(MapChannel::relsigma)] = float(relative);
         out[ch(MapChannel::relsigma3)] = float(relative);
-        const double display = display_sigma_estimate(rays);
+        const double display = display_sigma_estimate(sums);
         out[ch(MapChannel::dispsigma)] = float(display);
         out[ch(MapChannel::dispsigma3)] = float(display);
     }
     if (groups & kHalfBufMaps)
-        out[ch(MapChannel::halfbuf)] = float(half_buffer_error(rays));
+        out[ch(MapChannel::halfbuf)] = float(half_buffer_error(sums));
     if (groups & kRelErrMaps)
-        out[ch(MapChannel::relerr)] = float(relative_error_estimate(rays));
-}
-
-// Copies what `groups` need of the rays' colours, geometric factors and distances into
-// the scratch.
-void gather_values(std::span<const Ray> rays, uint32_t groups, PixelScratch& scratch) {
-    const size_t n = rays.size();
-    const bool colour = groups & kColourMaps, geometry = groups & kGeometryMaps,
-               depth = groups & kDepthMaps;
-    for (int k = 0; k < 3; ++k)
-        scratch.colour[k].resize(colour ? n : 0);
-    scratch.geometry.resize(geometry ? n : 0);
-    scratch.distance.resize(depth ? n : 0);
-    for (size_t i = 0; i < n; ++i) {
-        if (colour)
-            for (int k = 0; k < 3; ++k)
-                scratch.colour[k][i] = rays[i].colour[k];
-        if (geometry)
-            scratch.geometry[i] = geometric_factor(rays[i].cos, rays[i].distance);
-        if (depth)
-            scratch.distance[i] = rays[i].distance;
-    }
+        out[ch(MapChannel::relerr)] = float(relative_error_estimate(sums));
 }
 
 // Q, C, CB, mitchell and p from the colour channels' measures (eq. 2, 9, 15, 16, 1).
@@ -295,18 +264,15 @@ void combine_colour(const ColourMeasures& colour, const Rgb& mean,
 
 // The channels of docs/file-formats.md section 4 for one pixel, those of
 // options.groups; the others are 0.
-void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
+void pixel_maps(const PixelSums& sums, const MapsOptions& options, bool geometric,
                 float out[kMapChannelCount], PixelEntropies* entropies) {
-    const size_t n = rays.size();
-    const uint32_t groups = options.groups;
-    const Rgb mean = mean_colour(rays);
+    const uint32_t groups = options.groups & sums.groups;
+    const Rgb mean = sums.mean();
     if (groups != kAllMaps)
         std::fill(out, out + kMapChannelCount, 0.f);
     for (int k = 0; k < 3; ++k)
         out[ch(MapChannel::R) + k] = float(mean[k]);
-    out[ch(MapChannel::spp)] = float(n);
-    thread_local PixelScratch scratch;
-    gather_values(rays, groups, scratch);
+    out[ch(MapChannel::spp)] = float(sums.n);
     // The image-plane entropies need the pixel's entropies of colour and geometry
     const bool both = (groups & kColourMaps) && (groups & kGeometryMaps);
     PixelEntropies* e = both ? entropies : nullptr;
@@ -314,16 +280,16 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
     // Measure each colour channel, then weigh them together
     double colour_c = 0, colour_cb = 0;
     if (groups & kColourMaps) {
-        const ColourMeasures colour = colour_measures(scratch, mean, n, out, e);
+        const ColourMeasures colour = colour_measures(sums, mean, out, e);
         combine_colour(colour, mean, options, out, colour_c, colour_cb);
     }
 
     // Measure the geometric factor, and the depth difference (eq. 3)
     GeometryMeasures geometry;
     if (groups & kGeometryMaps)
-        geometry = geometry_measures(scratch, geometric, n, out, e);
+        geometry = geometry_measures(sums, geometric, out, e);
     if (groups & kDepthMaps)
-        out[ch(MapChannel::pd)] = float(depth_difference(scratch.distance));
+        out[ch(MapChannel::pd)] = float(depth_difference(sums));
 
     // Blend colour and geometry
     if (both) {
@@ -336,7 +302,12 @@ void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geom
             options.delta, colour_term, geometry_term)); // eq. 20
     }
     if (groups & kNoiseMaps)
-        noise_maps(rays, groups, out);
+        noise_maps(sums, groups, out);
+}
+
+void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
+                float out[kMapChannelCount], PixelEntropies* entropies) {
+    pixel_maps(pixel_sums(rays, options.groups), options, geometric, out, entropies);
 }
 
 namespace {

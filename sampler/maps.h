@@ -23,18 +23,6 @@ namespace pixent {
 enum class ColourTerm { C, CB };
 enum class GeometryTerm { Cg, CgB, CgL }; // CgL enters as CgL / 10
 
-// The channels pixel_maps computes together (docs/file-formats.md section 4); R, G, B
-// and spp are always computed.
-enum MapGroup : uint32_t {
-    kColourMaps = 1,   // H, Q, C, CB and mitchell of R, G, B; Q, C, CB, mitchell, p
-    kGeometryMaps = 2, // Hg, Qg, Cg, CgB, CgL
-    kDepthMaps = 4,    // pd
-    kSigmaMaps = 8,    // var, sigma, sigma3
-    kHalfBufMaps = 16, // halfbuf
-    kRelErrMaps = 32,  // relerr
-    kNoiseMaps = kSigmaMaps | kHalfBufMaps | kRelErrMaps,
-    kAllMaps = 63, // and blend, which needs colour and geometry
-};
 // The groups that channel `channel` needs.
 uint32_t map_groups(int channel);
 // The groups that the terms of `criterion` need.
@@ -71,9 +59,13 @@ struct PixelEntropies {
     std::array<double, 4> S{}, H{};
 };
 
-// Every channel of one pixel's maps from its cleaned rays (eq. 1-20, docs/file-formats.md
-// section 4). Without geometry (no cos channel), Hg, Qg, Cg, CgB and CgL are 0. sigma3
-// needs the neighbours: here it is the pixel's own σ̂, until pool_sigma_row.
+// Every channel of one pixel's maps from its sums (eq. 1-20, docs/file-formats.md
+// section 4), those of the groups both options.groups and the sums have. Without
+// geometry (no cos channel), Hg, Qg, Cg, CgB and CgL are 0. sigma3 needs the
+// neighbours: here it is the pixel's own σ̂, until pool_sigma_row.
+void pixel_maps(const PixelSums& sums, const MapsOptions& options, bool geometric,
+                float out[kMapChannelCount], PixelEntropies* entropies = nullptr);
+// The same from its cleaned rays, through pixel_sums.
 void pixel_maps(std::span<const Ray> rays, const MapsOptions& options, bool geometric,
                 float out[kMapChannelCount], PixelEntropies* entropies = nullptr);
 

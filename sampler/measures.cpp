@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -101,30 +102,46 @@ double binary_entropy(double x) {
     return h;
 }
 
-double binary_contrast(std::span<const double> v) {
-    if (v.size() < 2 || !(sum(v) > 0))
+ValueSums value_sums(std::span<const double> v) {
+    ValueSums s;
+    s.sum = sum(v);
+    s.entropy = entropy(v);
+    if (!v.empty())
+        std::tie(s.min, s.max) = min_max(v);
+    return s;
+}
+
+double binary_contrast(const ValueSums& v, size_t n) {
+    if (n < 2 || !(v.sum > 0))
         return 0;
     // pmin / (pmin + pmax) is the same for the values as for their fractions of S.
-    auto [lo, hi] = min_max(v);
-    return 1 - binary_entropy(lo / (lo + hi));
+    return 1 - binary_entropy(v.min / (v.min + v.max));
+}
+
+double binary_contrast(std::span<const double> v) {
+    return binary_contrast(value_sums(v), v.size());
+}
+
+double log_contrast(const ValueSums& v, size_t n) {
+    if (n < 2 || !(v.sum > 0))
+        return 0;
+    if (!(v.min > 0))
+        return kLogContrastCap;
+    return std::min(std::log2(v.max / v.min), kLogContrastCap);
 }
 
 double log_contrast(std::span<const double> v) {
-    if (v.size() < 2 || !(sum(v) > 0))
+    return log_contrast(value_sums(v), v.size());
+}
+
+double mitchell_contrast(const ValueSums& v, size_t n) {
+    if (n == 0 || !(v.min + v.max > 0))
         return 0;
-    auto [lo, hi] = min_max(v);
-    if (!(lo > 0))
-        return kLogContrastCap;
-    return std::min(std::log2(hi / lo), kLogContrastCap);
+    return (v.max - v.min) / (v.max + v.min);
 }
 
 double mitchell_contrast(std::span<const double> v) {
-    if (v.empty())
-        return 0;
-    auto [lo, hi] = min_max(v);
-    if (!(lo + hi > 0))
-        return 0;
-    return (hi - lo) / (hi + lo);
+    return mitchell_contrast(value_sums(v), v.size());
 }
 
 bool mitchell_refine(const Rgb& contrast) {
@@ -141,23 +158,37 @@ double simmons_priority(const Rgb& mitchell, const Rgb& mean, const Rgb& alpha) 
     return p;
 }
 
-double depth_difference(std::span<const double> distances) {
-    if (distances.size() < 2)
-        return 0;
-    double dmin = INFINITY, dmax = 0;
-    size_t hits = 0;
+namespace {
+
+// The hits' least and greatest distance, and their count.
+void add_distances(std::span<const double> distances, PixelSums& s) {
+    s.dmin = INFINITY;
+    s.dmax = 0;
+    s.hits = 0;
     for (double d : distances) {
         if (is_miss(d))
             continue;
-        ++hits;
-        dmin = std::min(dmin, d);
-        dmax = std::max(dmax, d);
+        ++s.hits;
+        s.dmin = std::min(s.dmin, d);
+        s.dmax = std::max(s.dmax, d);
     }
-    if (hits == 0)
+}
+
+} // namespace
+
+double depth_difference(const PixelSums& s) {
+    if (s.n < 2 || s.hits == 0)
         return 0;
-    if (hits < distances.size())
+    if (s.hits < s.n)
         return 1;
-    return 1 - dmin / dmax;
+    return 1 - s.dmin / s.dmax;
+}
+
+double depth_difference(std::span<const double> distances) {
+    PixelSums s;
+    s.n = uint32_t(distances.size());
+    add_distances(distances, s);
+    return depth_difference(s);
 }
 
 double colour_quality(const Rgb& q) {
@@ -202,82 +233,6 @@ Rgb squared_deviations(std::span<const Ray> rays, const Rgb& m) {
     return ss;
 }
 
-} // namespace
-
-double variance_estimate(std::span<const Ray> rays) {
-    const size_t n = rays.size();
-    if (n < 2)
-        return 0;
-    const Rgb m = mean_colour(rays);
-    const Rgb ss = squared_deviations(rays, m);
-    double se_sum = 0;
-    for (int k = 0; k < 3; ++k)
-        se_sum += std::sqrt(ss[k] / (double(n) * double(n - 1)));
-    const double s = m[0] + m[1] + m[2];
-    return se_sum / (1e-4 + (s < 1 ? std::sqrt(s) : s));
-}
-
-double sigma_estimate(std::span<const Ray> rays) {
-    const size_t n = rays.size();
-    if (n < 2)
-        return 0;
-    const Rgb ss = squared_deviations(rays, mean_colour(rays));
-    double s2 = 0;
-    for (int k = 0; k < 3; ++k)
-        s2 += ss[k] / double(n - 1);
-    return std::sqrt(s2);
-}
-
-double relative_sigma_estimate(std::span<const Ray> rays) {
-    const size_t n = rays.size();
-    if (n < 2)
-        return 0;
-    const Rgb m = mean_colour(rays);
-    const Rgb ss = squared_deviations(rays, m);
-    double sum = 0;
-    for (int k = 0; k < 3; ++k)
-        sum += ss[k] / double(n - 1) / (m[k] * m[k] + kRelativeSigmaEpsilon);
-    return std::sqrt(sum);
-}
-
-double display_slope(double m) {
-    if (!(m >= 0) || m >= 1)
-        return 0;
-    if (m <= 0.0031308)
-        return 12.92;
-    return 1.055 / 2.4 * std::pow(m, 1 / 2.4 - 1);
-}
-
-double display_sigma_estimate(std::span<const Ray> rays) {
-    const size_t n = rays.size();
-    if (n < 2)
-        return 0;
-    const Rgb m = mean_colour(rays);
-    const Rgb ss = squared_deviations(rays, m);
-    double sum = 0;
-    for (int k = 0; k < 3; ++k) {
-        const double slope = display_slope(m[k]);
-        sum += slope * slope * ss[k] / double(n - 1);
-    }
-    return std::sqrt(sum);
-}
-
-double relative_error_estimate(std::span<const Ray> rays) {
-    const size_t n = rays.size();
-    if (n < 2)
-        return 0;
-    const Rgb m = mean_colour(rays);
-    const Rgb ss = squared_deviations(rays, m);
-    double sum = 0;
-    for (int k = 0; k < 3; ++k) {
-        const double scale = m[k] + kRelativeErrorEpsilon;
-        sum += ss[k] / double(n - 1) / (double(n) * scale * scale);
-    }
-    return std::sqrt(sum / 3);
-}
-
-namespace {
-
 // A ray's place in the order half_buffer_error splits by: a hash of its values, so that
 // the split does not depend on the order the rays are stored in.
 uint64_t ray_key(const Ray& r) {
@@ -296,12 +251,10 @@ uint64_t ray_key(const Ray& r) {
     return h;
 }
 
-} // namespace
-
-double half_buffer_error(std::span<const Ray> rays) {
+// I_k, the sum of the n rays' channel k in the order of their keys, and the half
+// buffer's A_k, twice the sum of the odd-placed half; as their sums over k.
+void add_half_buffers(std::span<const Ray> rays, PixelSums& s) {
     const size_t n = rays.size();
-    if (n < 2)
-        return 0;
     thread_local std::vector<std::pair<uint64_t, uint32_t>> order;
     order.resize(n);
     for (size_t i = 0; i < n; ++i)
@@ -318,12 +271,162 @@ double half_buffer_error(std::span<const Ray> rays) {
                 odd[k] += r.colour[k];
         }
     }
-    double difference = 0, intensity = 0;
+    s.half_difference = s.half_intensity = 0;
     for (int k = 0; k < 3; ++k) {
-        difference += std::abs(all[k] - 2 * odd[k]);
-        intensity += all[k];
+        s.half_difference += std::abs(all[k] - 2 * odd[k]);
+        s.half_intensity += all[k];
     }
-    return difference / double(n) / (1e-4 + std::sqrt(intensity / double(n)));
+}
+
+// The entropy, least and greatest value of the values `v`.
+void add_value_measures(std::span<const double> v, ValueSums& out) {
+    out.entropy = entropy(v);
+    if (!v.empty())
+        std::tie(out.min, out.max) = min_max(v);
+}
+
+} // namespace
+
+Rgb PixelSums::mean() const {
+    Rgb m{0, 0, 0};
+    if (n == 0)
+        return m;
+    for (int k = 0; k < 3; ++k)
+        m[k] = colour[k].sum / double(n);
+    return m;
+}
+
+PixelSums pixel_sums(std::span<const Ray> rays, uint32_t groups) {
+    const size_t n = rays.size();
+    PixelSums s;
+    s.n = uint32_t(n);
+    s.groups = groups;
+    for (const Ray& r : rays)
+        for (int k = 0; k < 3; ++k)
+            s.colour[k].sum += r.colour[k];
+
+    // The values of colour, geometry and depth, one channel at a time
+    thread_local std::vector<double> v;
+    v.resize(n);
+    if (groups & kColourMaps)
+        for (int k = 0; k < 3; ++k) {
+            for (size_t i = 0; i < n; ++i)
+                v[i] = rays[i].colour[k];
+            add_value_measures(v, s.colour[k]);
+        }
+    if (groups & kGeometryMaps) {
+        for (size_t i = 0; i < n; ++i)
+            v[i] = geometric_factor(rays[i].cos, rays[i].distance);
+        s.geometry.sum = sum(v);
+        add_value_measures(v, s.geometry);
+    }
+    if (groups & kDepthMaps) {
+        for (size_t i = 0; i < n; ++i)
+            v[i] = rays[i].distance;
+        add_distances(v, s);
+    }
+
+    // The spread of each colour about its mean, and the half buffers
+    if (groups & (kSigmaMaps | kRelErrMaps))
+        s.squares = squared_deviations(rays, s.mean());
+    if ((groups & kHalfBufMaps) && n >= 2)
+        add_half_buffers(rays, s);
+    return s;
+}
+
+double variance_estimate(const PixelSums& s) {
+    if (s.n < 2)
+        return 0;
+    const double n = s.n;
+    const Rgb m = s.mean();
+    double se_sum = 0;
+    for (int k = 0; k < 3; ++k)
+        se_sum += std::sqrt(s.squares[k] / (n * (n - 1)));
+    const double total = m[0] + m[1] + m[2];
+    return se_sum / (1e-4 + (total < 1 ? std::sqrt(total) : total));
+}
+
+double sigma_estimate(const PixelSums& s) {
+    if (s.n < 2)
+        return 0;
+    double s2 = 0;
+    for (int k = 0; k < 3; ++k)
+        s2 += s.squares[k] / double(s.n - 1);
+    return std::sqrt(s2);
+}
+
+double relative_sigma_estimate(const PixelSums& s) {
+    if (s.n < 2)
+        return 0;
+    const Rgb m = s.mean();
+    double sum = 0;
+    for (int k = 0; k < 3; ++k)
+        sum += s.squares[k] / double(s.n - 1) / (m[k] * m[k] + kRelativeSigmaEpsilon);
+    return std::sqrt(sum);
+}
+
+double display_slope(double m) {
+    if (!(m >= 0) || m >= 1)
+        return 0;
+    if (m <= 0.0031308)
+        return 12.92;
+    return 1.055 / 2.4 * std::pow(m, 1 / 2.4 - 1);
+}
+
+double display_sigma_estimate(const PixelSums& s) {
+    if (s.n < 2)
+        return 0;
+    const Rgb m = s.mean();
+    double sum = 0;
+    for (int k = 0; k < 3; ++k) {
+        const double slope = display_slope(m[k]);
+        sum += slope * slope * s.squares[k] / double(s.n - 1);
+    }
+    return std::sqrt(sum);
+}
+
+double relative_error_estimate(const PixelSums& s) {
+    if (s.n < 2)
+        return 0;
+    const double n = s.n;
+    const Rgb m = s.mean();
+    double sum = 0;
+    for (int k = 0; k < 3; ++k) {
+        const double scale = m[k] + kRelativeErrorEpsilon;
+        sum += s.squares[k] / (n - 1) / (n * scale * scale);
+    }
+    return std::sqrt(sum / 3);
+}
+
+double half_buffer_error(const PixelSums& s) {
+    if (s.n < 2)
+        return 0;
+    const double n = s.n;
+    return s.half_difference / n / (1e-4 + std::sqrt(s.half_intensity / n));
+}
+
+double variance_estimate(std::span<const Ray> rays) {
+    return variance_estimate(pixel_sums(rays, kSigmaMaps));
+}
+
+double sigma_estimate(std::span<const Ray> rays) {
+    return sigma_estimate(pixel_sums(rays, kSigmaMaps));
+}
+
+double relative_sigma_estimate(std::span<const Ray> rays) {
+    return relative_sigma_estimate(pixel_sums(rays, kSigmaMaps));
+}
+
+double display_sigma_estimate(std::span<const Ray> rays) {
+    return display_sigma_estimate(pixel_sums(rays, kSigmaMaps));
+}
+
+double relative_error_estimate(std::span<const Ray> rays) {
+    return relative_error_estimate(pixel_sums(rays, kRelErrMaps));
+}
+
+double half_buffer_error(std::span<const Ray> rays) {
+    return half_buffer_error(pixel_sums(rays, kHalfBufMaps));
 }
 
 void ImagePlaneEntropy::add_pixel(std::span<const double> v) {

@@ -36,6 +36,19 @@ struct CleaningCounts {
 Ray clean_ray(float r, float g, float b, float a, bool has_alpha, float distance,
               float cos, CleaningCounts& counts);
 
+// The groups of maps that are computed together (docs/file-formats.md section 4), and
+// so the parts of a pixel's sums (PixelSums) that are gathered; R, G, B and spp always.
+enum MapGroup : uint32_t {
+    kColourMaps = 1,   // H, Q, C, CB and mitchell of R, G, B; Q, C, CB, mitchell, p
+    kGeometryMaps = 2, // Hg, Qg, Cg, CgB, CgL
+    kDepthMaps = 4,    // pd
+    kSigmaMaps = 8,    // var, sigma, sigma3, relsigma(3), dispsigma(3)
+    kHalfBufMaps = 16, // halfbuf
+    kRelErrMaps = 32,  // relerr
+    kNoiseMaps = kSigmaMaps | kHalfBufMaps | kRelErrMaps,
+    kAllMaps = 63, // and blend, which needs colour and geometry
+};
+
 inline bool is_miss(double distance) {
     return !(distance > 0) || distance == INFINITY;
 }
@@ -119,6 +132,48 @@ double relative_error_estimate(std::span<const Ray> rays);
 
 // Mean ray colour per channel, not clamped (the flattened image).
 Rgb mean_colour(std::span<const Ray> rays);
+
+// What the measures of one value per ray need (section 3): its sum S in ray order, its
+// entropy H = -Σ p_i log2 p_i, p_i = v_i / S (eq. 4, 6, 11; `entropy` gives it for
+// n < 2 and S = 0), and its least and greatest value (pmin and pmax of eq. 14, 18, 19
+// as values; 0 where n = 0).
+struct ValueSums {
+    double sum = 0, entropy = 0, min = 0, max = 0;
+};
+ValueSums value_sums(std::span<const double> v);
+
+// Every channel of a pixel's maps is a function of these (docs/file-formats.md section
+// 4), gathered from its cleaned rays in one pass (pixel_sums): by the processor from the
+// rays it reads, and by the tracer from the rays it writes, so that the maps of a pass
+// are the same either way. Only the parts of the groups asked for are gathered.
+struct PixelSums {
+    uint32_t n = 0;
+    uint32_t groups = 0;             // the MapGroup bits gathered
+    std::array<ValueSums, 3> colour; // R, G, B: sums always, the rest with kColourMaps
+    Rgb squares{0, 0, 0};       // Σ (v - S/n)² per colour (kSigmaMaps, kRelErrMaps)
+    ValueSums geometry;         // of g (kGeometryMaps)
+    double dmin = 0, dmax = 0;  // over the hits (kDepthMaps)
+    uint32_t hits = 0;          // rays that hit (kDepthMaps)
+    double half_difference = 0; // Σ_k |I_k - A_k| of `halfbuf` (kHalfBufMaps)
+    double half_intensity = 0;  // Σ_k I_k, summed in the same order
+
+    Rgb mean() const; // S / n per colour, 0 where n = 0
+};
+PixelSums pixel_sums(std::span<const Ray> rays, uint32_t groups);
+
+// The measures of one value from its sums, n values (as those of the spans above).
+double binary_contrast(const ValueSums& v, size_t n);
+double log_contrast(const ValueSums& v, size_t n);
+double mitchell_contrast(const ValueSums& v, size_t n);
+// The noise estimates and the depth difference from a pixel's sums (as those of the
+// spans of rays above).
+double depth_difference(const PixelSums& sums);
+double variance_estimate(const PixelSums& sums);
+double sigma_estimate(const PixelSums& sums);
+double relative_sigma_estimate(const PixelSums& sums);
+double display_sigma_estimate(const PixelSums& sums);
+double half_buffer_error(const PixelSums& sums);
+double relative_error_estimate(const PixelSums& sums);
 
 // Accumulates the image-plane entropy HT (eq. 5, 10) and the importance entropy HI
 // (eq. 7) of one value per ray, a pixel at a time, without keeping the rays:

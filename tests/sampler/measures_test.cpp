@@ -284,7 +284,7 @@ TEST(Sigma, UnbiasedVarianceOfEachChannel) {
         {{1, 0, 0}, 1, 1}, {{2, 0, 0}, 1, 1}, {{6, 0, 0}, 1, 1}};
     EXPECT_NEAR(sigma_estimate(three), std::sqrt(7.0), 1e-12);
     EXPECT_EQ(sigma_estimate(std::vector<Ray>(rays.begin(), rays.begin() + 1)), 0.0);
-    EXPECT_EQ(sigma_estimate({}), 0.0);
+    EXPECT_EQ(sigma_estimate(std::span<const Ray>()), 0.0);
     // Misses and black rays count like any other value: all black, σ̂ = 0.
     EXPECT_EQ(sigma_estimate(std::vector<Ray>(4, Ray{{0, 0, 0}, INFINITY, 0})), 0.0);
 }
