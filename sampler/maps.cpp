@@ -454,6 +454,95 @@ struct ChunkWork {
     std::vector<PixelEntropies> entropies;
 };
 
+// What every pass over a frame's pixels does with each block of rows once measured, in
+// row order: keeps the per-pixel values the summary holds, merges the rows' entropies,
+// pools the neighbours and hands the complete rows to the sink.
+class MapsCollector {
+public:
+    MapsCollector(MapsSummary& summary, const MapsRowSink& sink,
+                  std::vector<PixelEntropies>* entropies)
+        : m_summary(summary), m_sink(sink), m_entropies(entropies),
+          m_width(summary.data_window.max.x - summary.data_window.min.x + 1) {
+        const size_t pixels = size_t(m_width) * size_t(summary.data_window.max.y -
+                                                       summary.data_window.min.y + 1);
+        summary.spp.resize(pixels);
+        term_maps.assign(summary.criterion.terms.size(), std::vector<float>(pixels));
+        if (entropies)
+            entropies->assign(pixels, PixelEntropies{});
+    }
+
+    // Rows y0 .. of the data window, measured into `work`.
+    Status add(int y0, ChunkWork& work) {
+        const int rows = int(work.rows.size());
+        if (m_entropies) {
+            const size_t first = size_t(y0 - m_summary.data_window.min.y) * m_width;
+            std::copy(work.entropies.begin(), work.entropies.end(),
+                      m_entropies->begin() + ptrdiff_t(first));
+        }
+        for (int row = 0; row < rows; ++row) {
+            for (int k = 0; k < 4; ++k)
+                image[k].merge(work.rows[row][k]);
+            bad_colour += work.bad_colour[row];
+        }
+        return m_pool.add(y0, rows, work.maps,
+                          [&](int a, int b, auto r) { return emit(a, b, r); });
+    }
+    // Hands on the last row, held back for the neighbours it has not got.
+    Status finish() {
+        return m_pool.finish([&](int a, int b, auto r) { return emit(a, b, r); });
+    }
+    bool keeps_entropies() const { return m_entropies != nullptr; }
+    // The criterion's map, the image-plane entropies and the cleaning's warning, into
+    // the summary, once every row is in.
+    void complete();
+
+    // The image-plane entropies' accumulators of R, G, B and g, and the colour values
+    // the cleaning counted as 0, over every row added.
+    std::array<ImagePlaneEntropy, 4> image;
+    uint64_t bad_colour = 0;
+    // The maps of the criterion's terms, one value per pixel each.
+    std::vector<std::vector<float>> term_maps;
+
+private:
+    // Keeps the ray counts and the criterion of rows [y0, y1), and hands them on.
+    Status emit(int y0, int y1, std::span<const float> rows) {
+        const size_t first = size_t(y0 - m_summary.data_window.min.y) * m_width;
+        const size_t count = size_t(y1 - y0) * m_width;
+        const std::vector<Criterion::Term>& terms = m_summary.criterion.terms;
+        for (size_t p = 0; p < count; ++p) {
+            const float* px = &rows[p * kMapChannelCount];
+            m_summary.spp[first + p] = uint32_t(px[ch(MapChannel::spp)]);
+            m_summary.rays += uint32_t(px[ch(MapChannel::spp)]);
+            for (size_t t = 0; t < terms.size(); ++t)
+                term_maps[t][first + p] = px[terms[t].channel];
+        }
+        return m_sink ? m_sink(y0, y1, rows) : Status();
+    }
+
+    MapsSummary& m_summary;
+    const MapsRowSink& m_sink;
+    std::vector<PixelEntropies>* m_entropies;
+    const size_t m_width;
+    NeighbourPool m_pool;
+};
+
+void MapsCollector::complete() {
+    MapsSummary& summary = m_summary;
+    if (!summary.criterion.empty())
+        summary.criterion_map = criterion_map(summary.criterion, std::move(term_maps));
+    // The image-plane entropies (eq. 5, 7, 10)
+    for (int k = 0; k < 3; ++k) {
+        summary.HT[k] = image[k].HT();
+        summary.HI[k] = image[k].HI();
+    }
+    summary.HTg = summary.geometric ? image[3].HT() : 0;
+    summary.HIg = summary.geometric ? image[3].HI() : 0;
+    if (bad_colour)
+        summary.warnings.push_back(
+            std::to_string(bad_colour) +
+            " NaN, infinite or negative colour values counted as 0");
+}
+
 // Chunk buffers handed back by the pipeline's last stage to its first, so that they
 // keep their pages. A plain mutex, so that race detectors see the hand-over.
 class SparePool {
@@ -652,46 +741,29 @@ Status open_readers(DeepReader& reader, int threads, ReaderPool& readers,
 class MapsPipeline {
 public:
     MapsPipeline(const DeepReader& reader, const ChannelPlan& plan,
-                 const MapsOptions& options, const MapsRowSink& sink,
-                 const Progress& progress, MapsSummary& summary,
-                 std::vector<PixelEntropies>* entropies)
-        : m_reader(reader), m_plan(plan), m_options(options), m_sink(sink),
-          m_progress(progress), m_summary(summary), m_entropies(entropies),
-          m_chunks(reader.chunk_count()) {}
+                 const MapsOptions& options, const Progress& progress,
+                 MapsSummary& summary, MapsCollector& collector)
+        : m_reader(reader), m_plan(plan), m_options(options), m_progress(progress),
+          m_summary(summary), m_collector(collector), m_chunks(reader.chunk_count()) {}
 
     Status run(ReaderPool& readers, size_t tokens);
-    // Hands on the last row, held back for the neighbours it has not got.
-    Status finish() {
-        return m_pool.finish(
-            [&](int y0, int y1, auto rows) { return emit(y0, y1, rows); });
-    }
-
-    // The image-plane entropies' accumulators of R, G, B and g, and the colour values
-    // the cleaning counted as 0, over every chunk delivered.
-    std::array<ImagePlaneEntropy, 4> image;
-    uint64_t bad_colour = 0;
-    // The maps of the criterion's terms, one value per pixel each.
-    std::vector<std::vector<float>> term_maps;
 
 private:
     std::shared_ptr<ChunkWork> next_chunk(tbb::flow_control& fc);
     void read_and_compute(ChunkWork& work, ReaderPool& readers);
     void deliver(std::shared_ptr<ChunkWork> work);
-    Status emit(int y0, int y1, std::span<const float> rows);
 
     const DeepReader& m_reader;
     const ChannelPlan& m_plan;
     const MapsOptions& m_options;
-    const MapsRowSink& m_sink;
     const Progress& m_progress;
     MapsSummary& m_summary;
-    std::vector<PixelEntropies>* m_entropies;
+    MapsCollector& m_collector;
     const int m_chunks;
     int m_next = 0;
     SparePool m_spare;
     FirstFailure m_failure;
     StageFence m_fence;
-    NeighbourPool m_pool;
 };
 
 Status MapsPipeline::run(ReaderPool& readers, size_t tokens) {
@@ -737,7 +809,8 @@ void MapsPipeline::read_and_compute(ChunkWork& work, ReaderPool& readers) {
     if (!s)
         m_failure.set(work.index, s);
     else
-        compute_chunk(work, m_plan, m_options, m_summary.geometric, m_entropies);
+        compute_chunk(work, m_plan, m_options, m_summary.geometric,
+                      m_collector.keeps_entropies());
     if (held)
         m_reader.release_held(work.index);
 }
@@ -746,44 +819,14 @@ void MapsPipeline::deliver(std::shared_ptr<ChunkWork> work) {
     const auto scope = m_fence.enter();
     if (m_failure.any())
         return;
-    // Keep each pixel's entropies, and merge the rows', in row order
     const int y0 = m_reader.data_window().min.y + work->index * m_reader.rows_per_chunk();
-    const int rows = int(work->rows.size());
-    if (m_entropies) {
-        const size_t first = size_t(y0 - m_reader.data_window().min.y) * m_reader.width();
-        std::copy(work->entropies.begin(), work->entropies.end(),
-                  m_entropies->begin() + ptrdiff_t(first));
-    }
-    for (int row = 0; row < rows; ++row) {
-        for (int k = 0; k < 4; ++k)
-            image[k].merge(work->rows[row][k]);
-        bad_colour += work->bad_colour[row];
-    }
-
-    // Pool the neighbours and hand the complete rows on
-    const auto to_emit = [&](int a, int b, auto r) { return emit(a, b, r); };
-    if (Status s = m_pool.add(y0, rows, work->maps, to_emit); !s) {
+    if (Status s = m_collector.add(y0, *work); !s) {
         m_failure.set(work->index, s);
         return;
     }
     if (m_progress)
         m_progress(double(work->index + 1) / m_chunks);
     m_spare.give(std::move(work));
-}
-
-// Keeps the ray counts and the criterion of rows [y0, y1), and hands them to the sink.
-Status MapsPipeline::emit(int y0, int y1, std::span<const float> rows) {
-    const size_t first = size_t(y0 - m_reader.data_window().min.y) * m_reader.width();
-    const size_t count = size_t(y1 - y0) * m_reader.width();
-    const std::vector<Criterion::Term>& terms = m_summary.criterion.terms;
-    for (size_t p = 0; p < count; ++p) {
-        const float* px = &rows[p * kMapChannelCount];
-        m_summary.spp[first + p] = uint32_t(px[ch(MapChannel::spp)]);
-        m_summary.rays += uint32_t(px[ch(MapChannel::spp)]);
-        for (size_t t = 0; t < terms.size(); ++t)
-            term_maps[t][first + p] = px[terms[t].channel];
-    }
-    return m_sink ? m_sink(y0, y1, rows) : Status();
 }
 
 } // namespace
@@ -810,10 +853,6 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     auto plan = plan_channels(reader, summary);
     if (!plan)
         return Error{plan.error()};
-    const size_t pixels = size_t(reader.width()) * size_t(reader.height());
-    summary.spp.resize(pixels);
-    if (entropies)
-        entropies->assign(pixels, PixelEntropies{});
 
     // Read and compute every chunk
     const int threads = tbb::this_task_arena::max_concurrency();
@@ -821,26 +860,13 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     ReaderPool readers;
     if (Status s = open_readers(reader, threads, readers, more_readers); !s)
         return Error{s.error()};
-    MapsPipeline pipeline(reader, *plan, options, sink, progress, summary, entropies);
-    pipeline.term_maps.assign(criterion.terms.size(), std::vector<float>(pixels));
+    MapsCollector collector(summary, sink, entropies);
+    MapsPipeline pipeline(reader, *plan, options, progress, summary, collector);
     if (Status s = pipeline.run(readers, size_t(2 * threads + 1)); !s)
         return Error{s.error()};
-    if (Status s = pipeline.finish(); !s)
+    if (Status s = collector.finish(); !s)
         return Error{s.error()};
-    if (!criterion.empty())
-        summary.criterion_map = criterion_map(criterion, std::move(pipeline.term_maps));
-
-    // The image-plane entropies (eq. 5, 7, 10)
-    for (int k = 0; k < 3; ++k) {
-        summary.HT[k] = pipeline.image[k].HT();
-        summary.HI[k] = pipeline.image[k].HI();
-    }
-    summary.HTg = summary.geometric ? pipeline.image[3].HT() : 0;
-    summary.HIg = summary.geometric ? pipeline.image[3].HI() : 0;
-    if (pipeline.bad_colour)
-        summary.warnings.push_back(
-            std::to_string(pipeline.bad_colour) +
-            " NaN, infinite or negative colour values counted as 0");
+    collector.complete();
     return summary;
 }
 
@@ -857,6 +883,93 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
                                    std::vector<PixelEntropies>& entropies,
                                    const Progress& progress) {
     return compute_maps(reader, options, criterion, sink, &entropies, progress);
+}
+
+void add_block_sums(const DeepBlockLayout& block, SumsImage& image) {
+    const Imath::Box2i& w = image.data_window;
+    const size_t width = size_t(w.max.x - w.min.x + 1);
+    const size_t pixels = width * size_t(w.max.y - w.min.y + 1);
+    if (image.pixels.size() != pixels)
+        image.pixels.assign(pixels, PixelSums{});
+    const std::vector<float>& R = block.floats[int(DeepChannel::R)];
+    const std::vector<float>& G = block.floats[int(DeepChannel::G)];
+    const std::vector<float>& B = block.floats[int(DeepChannel::B)];
+    const std::vector<float>& A = block.floats[int(DeepChannel::A)];
+    const std::vector<float>& D = block.floats[int(DeepChannel::Distance)];
+    const std::vector<half>& Cs =
+        block.halves[int(DeepChannel::Cos) - kDeepFloatChannelCount];
+    const size_t first = size_t(block.y_begin) * width;
+    const size_t npix = block.offsets.size() - 1;
+    std::atomic<uint64_t> bad{0};
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, npix, 64),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                          // The rays cleaned as compute_row cleans those it reads from
+                          // the file
+                          CleaningCounts counts;
+                          thread_local std::vector<Ray> rays;
+                          for (size_t p = r.begin(); p != r.end(); ++p) {
+                              const size_t s0 = block.offsets[p],
+                                           s1 = block.offsets[p + 1];
+                              rays.resize(s1 - s0);
+                              for (size_t i = s0; i < s1; ++i)
+                                  rays[i - s0] = clean_ray(R[i], G[i], B[i], A[i], true,
+                                                           D[i], float(Cs[i]), counts);
+                              image.pixels[first + p] = pixel_sums(rays, image.groups);
+                          }
+                          bad += counts.bad_colour;
+                      });
+    image.bad_colour += bad.load();
+}
+
+Expected<MapsSummary> compute_maps(const SumsImage& sums, const MapsOptions& options,
+                                   const Criterion& criterion, const MapsRowSink& sink,
+                                   const Progress& progress) {
+    if (Status s = options.validate(); !s)
+        return Error{sums.source + ": " + s.error()};
+    const Imath::Box2i& w = sums.data_window;
+    const int width = w.max.x - w.min.x + 1, height = w.max.y - w.min.y + 1;
+    if (sums.pixels.size() != size_t(width) * size_t(height))
+        return Error{sums.source + ": the sums do not cover the window"};
+    MapsSummary summary;
+    summary.path = sums.source;
+    summary.data_window = w;
+    summary.display_window = sums.display_window;
+    summary.options = options;
+    summary.criterion = criterion;
+    summary.geometric = summary.depth = true; // a ray file's: cos and distance
+    MapsCollector collector(summary, sink, nullptr);
+
+    // Blocks of rows, each measured in parallel, handed on in order
+    constexpr int kRows = 16;
+    ChunkWork work;
+    for (int y = 0; y < height; y += kRows) {
+        const int rows = std::min(kRows, height - y);
+        work.maps.resize(size_t(rows) * size_t(width) * kMapChannelCount);
+        work.rows.assign(size_t(rows), {});
+        work.bad_colour.assign(size_t(rows), 0);
+        tbb::parallel_for(
+            tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& r) {
+                for (int row = r.begin(); row != r.end(); ++row)
+                    for (int x = 0; x < width; ++x) {
+                        const size_t p = size_t(row) * size_t(width) + size_t(x);
+                        const PixelSums& px = sums.pixels[size_t(y) * size_t(width) + p];
+                        PixelEntropies e;
+                        pixel_maps(px, options, true, &work.maps[p * kMapChannelCount],
+                                   &e);
+                        for (int k = 0; k < 4; ++k)
+                            work.rows[size_t(row)][k].add_pixel(e.S[k], e.H[k], px.n);
+                    }
+            });
+        if (Status s = collector.add(w.min.y + y, work); !s)
+            return Error{s.error()};
+        if (progress)
+            progress(double(y + rows) / height);
+    }
+    if (Status s = collector.finish(); !s)
+        return Error{s.error()};
+    collector.bad_colour = sums.bad_colour;
+    collector.complete();
+    return summary;
 }
 
 void set_image_plane_entropies(

@@ -7,6 +7,7 @@
 #include "sampler/core/progress.h"
 #include "sampler/criterion.h"
 #include "sampler/format/deep_reader.h"
+#include "sampler/format/deep_writer.h"
 #include "sampler/format/exr_output.h"
 #include "sampler/format/maps_file.h"
 #include "sampler/measures.h"
@@ -119,6 +120,25 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
 Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& options,
                                    const Criterion& criterion, const MapsRowSink& sink,
                                    std::vector<PixelEntropies>& entropies,
+                                   const Progress& progress = {});
+
+// Every pixel's sums over a window, scanline order: what a pass of pixent-render gathers
+// from the rays it writes (add_block_sums), instead of reading them back.
+struct SumsImage {
+    std::string source; // the deep file the rays are in, or would be
+    Imath::Box2i data_window, display_window;
+    uint32_t groups = kAllMaps; // the MapGroup bits gathered
+    std::vector<PixelSums> pixels;
+    uint64_t bad_colour = 0; // colour values the cleaning counted as 0
+};
+// Gathers the sums of the pixels of `block`, a pixent ray file's (docs/file-formats.md
+// section 2), into `image`, cleaning its rays as compute_maps cleans those it reads.
+// Blocks come from one thread at a time.
+void add_block_sums(const DeepBlockLayout& block, SumsImage& image);
+// The maps of the rays `sums` were gathered from: the same summary and rows, bit for
+// bit, as compute_maps of the deep file they were written to.
+Expected<MapsSummary> compute_maps(const SumsImage& sums, const MapsOptions& options,
+                                   const Criterion& criterion, const MapsRowSink& sink,
                                    const Progress& progress = {});
 
 // Sets summary.HT, HI, HTg and HIg (eq. 5, 7, 10) from every pixel's entropies and ray

@@ -41,7 +41,7 @@ if(PIXENT_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
         COMMENT "Checking that the AVX2 path tracer is reached only through its dispatch"
         VERBATIM)
 endif()
-target_link_libraries(pixent_tracer PUBLIC pixent_format pixent_core
+target_link_libraries(pixent_tracer PUBLIC pixent_sampler pixent_format pixent_core
     TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath embree TBB::tbb)
 # KHR_draco_mesh_compression, decoded by Draco. Debian's libdraco bundles a tinygltf and
 # stb of its own (for its glTF tools), built differently from libtinygltf: linked

@@ -315,9 +315,9 @@ Status check_block_memory(const Tracer::Pass& pass, const RenderOptions& options
     if (max_memory == 0)
         return {};
     constexpr uint64_t channels = kDeepChannelCount * sizeof(float);
-    const uint64_t ray_bytes = sizeof(RaySample) +
-                               (resumed ? sizeof(RaySample) + channels : 0) +
-                               (pass.deep.empty() && !pass.keep_rays ? 0 : channels);
+    const uint64_t ray_bytes =
+        sizeof(RaySample) + (resumed ? sizeof(RaySample) + channels : 0) +
+        (pass.deep.empty() && !pass.keep_rays && !pass.sums ? 0 : channels);
     const Imath::Box2i window = render_window(options);
     const int width = window.max.x - window.min.x + 1;
     const int height = window.max.y - window.min.y + 1;
@@ -432,7 +432,7 @@ Status commit_outputs(DeepWriter* deep, const std::string& deep_path,
 } // namespace
 
 Expected<std::unique_ptr<DeepWriter>> Tracer::open_deep(const Pass& pass) const {
-    if (pass.deep.empty() && !pass.keep_rays)
+    if (pass.deep.empty() && !pass.keep_rays && !pass.sums)
         return std::unique_ptr<DeepWriter>();
     const ViewCamera view(m_camera, m_options.width, m_options.height);
     DeepFileInfo info;
@@ -449,13 +449,27 @@ Expected<std::unique_ptr<DeepWriter>> Tracer::open_deep(const Pass& pass) const 
             ? Imath::Box2i(Imath::V2i(0, 0),
                            Imath::V2i(m_options.width - 1, m_options.height - 1))
             : pass.region;
-    if (pass.deep.empty())
-        return DeepWriter::create_in_memory(m_options.width, m_options.height, window,
-                                            info, pass.keep_rays);
-    auto writer = DeepWriter::create(pass.deep, m_options.width, m_options.height, window,
-                                     info, pass.compression);
-    if (writer && pass.keep_rays)
+    auto writer =
+        pass.deep.empty()
+            ? Expected<std::unique_ptr<DeepWriter>>(DeepWriter::create_in_memory(
+                  m_options.width, m_options.height, window, info, pass.keep_rays))
+            : DeepWriter::create(pass.deep, m_options.width, m_options.height, window,
+                                 info, pass.compression);
+    if (!writer)
+        return writer;
+    if (!pass.deep.empty() && pass.keep_rays)
         (*writer)->keep_in(pass.keep_rays);
+    if (const std::shared_ptr<SumsImage> sums = pass.sums) {
+        sums->data_window = window;
+        sums->display_window = Imath::Box2i(
+            Imath::V2i(0, 0), Imath::V2i(m_options.width - 1, m_options.height - 1));
+        sums->pixels.assign(size_t(window.max.x - window.min.x + 1) *
+                                size_t(window.max.y - window.min.y + 1),
+                            PixelSums{});
+        sums->bad_colour = 0;
+        (*writer)->observe(
+            [sums](const DeepBlockLayout& block) { add_block_sums(block, *sums); });
+    }
     return writer;
 }
 

@@ -6,6 +6,7 @@
 #include "sampler/core/expected.h"
 #include "sampler/core/progress.h"
 #include "sampler/format/deep_writer.h"
+#include "sampler/maps.h"
 #include "tracer/kernel/integrator.h"
 #include "tracer/render.h"
 #include "tracer/render_scene.h"
@@ -76,6 +77,11 @@ public:
         // When set, every ray of the pass is also kept here, as the deep file holds it
         // (DeepWriter::keep_in), whether or not the file is written.
         std::shared_ptr<DeepImage> keep_rays;
+        // When set, each pixel's sums over its rays, the kept ones and the new as the
+        // deep file holds them, are gathered here (add_block_sums: the groups it
+        // names), whether or not the file is written: what the maps of the pass are
+        // made from without reading its rays back.
+        std::shared_ptr<SumsImage> sums;
         // The window traced, inclusive bounds (empty: the full frame): the image, the
         // deep file, `targets` and `resume` cover it alone, the data window inside the
         // full display window (docs/file-formats.md section 1).

@@ -123,7 +123,8 @@ DeepWriter::create_in_memory(int width, int height, const Imath::Box2i& data_win
     w->m_origin = data_window.min;
     w->m_header =
         ray_file_header(width, height, data_window, info, DeepCompression::None);
-    w->keep_in(std::move(image));
+    if (image)
+        w->keep_in(std::move(image));
     return w;
 }
 
@@ -151,7 +152,7 @@ DeepWriter::~DeepWriter() {
 }
 
 Status DeepWriter::write(const RowBlock& block) {
-    if (m_closed || (!m_file && !m_image) || block.y_begin != m_next_row ||
+    if (m_closed || (!m_file && !m_image && !m_observer) || block.y_begin != m_next_row ||
         block.width != m_width || block.y_end > m_height)
         return Error{m_path + ": deep rows out of order"};
     const size_t npix = size_t(block.y_end - block.y_begin) * size_t(m_width);
@@ -203,6 +204,10 @@ Status DeepWriter::write(const RowBlock& block) {
                 }
             }
         });
+    if (m_observer)
+        m_observer(DeepBlockLayout{
+            block.y_begin, block.y_end, block.width,
+            std::span<const size_t>(block.offsets.data(), npix + 1), m_float, m_half});
     if (m_image)
         if (Status s = keep_block(block); !s)
             return s;

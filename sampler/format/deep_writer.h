@@ -13,12 +13,24 @@
 #include <Imath/half.h>
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
 namespace pixent {
+
+// A block as the deep file holds it, once the writer has laid it out: rows
+// [y_begin, y_end) of the data window, each pixel's samples offsets[p] .. offsets[p + 1]
+// of the channel arrays, sorted front to back, R, G, B premultiplied by A.
+struct DeepBlockLayout {
+    int y_begin = 0, y_end = 0, width = 0;
+    std::span<const size_t> offsets;
+    const std::array<std::vector<float>, kDeepFloatChannelCount>& floats; // R .. distance
+    const std::array<std::vector<half>, kDeepHalfChannelCount>& halves;   // N.X ..
+};
 
 class DeepWriter {
 public:
@@ -37,8 +49,9 @@ public:
                                                         const Imath::Box2i& data_window,
                                                         const DeepFileInfo& info,
                                                         DeepCompression compression);
-    // A writer that writes no file and only keeps the rays in `image` (keep_in); close
-    // and commit do nothing.
+    // A writer that writes no file and only keeps the rays in `image` (keep_in), or,
+    // without one, only shows its blocks to the observer (observe); close and commit do
+    // nothing.
     static std::unique_ptr<DeepWriter> create_in_memory(int width, int height,
                                                         const Imath::Box2i& data_window,
                                                         const DeepFileInfo& info,
@@ -51,6 +64,12 @@ public:
     // file: its header is the file's, and its chunks the blocks. Call before the first
     // write; the blocks must then all have the first one's rows, but the last.
     void keep_in(std::shared_ptr<DeepImage> image);
+
+    // Shows every block, laid out, to `observer` before it is written, on the thread
+    // that writes it. Call before the first write.
+    void observe(std::function<void(const DeepBlockLayout&)> observer) {
+        m_observer = std::move(observer);
+    }
 
     // Writes the next rows; blocks must come top to bottom and cover the
     // image. Samples need not be sorted.
@@ -81,6 +100,7 @@ private:
     std::unique_ptr<Imf::DeepScanLineOutputFile> m_file; // none in memory alone
     Imf::Header m_header;
     std::shared_ptr<DeepImage> m_image; // see keep_in
+    std::function<void(const DeepBlockLayout&)> m_observer;
     // A block's channels and OpenEXR's per-pixel pointers into them, kept from
     // block to block so that their pages stay mapped.
     std::vector<unsigned> m_counts;

@@ -21,6 +21,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -623,4 +624,95 @@ TEST(MapStats, MinimumMeanAndMaximumOfAMap) {
 }
 
 } // namespace
+} // namespace pixent
+
+namespace pixent {
+namespace {
+
+// Rows [y0, y1) of a 7-pixel-wide window of random rays: 0 to 40 a pixel, misses, depth
+// ties, a few negative colours (which the cleaning counts), values over 1.
+RowBlock random_rows(int y0, int y1, std::mt19937& rng) {
+    std::uniform_real_distribution<float> u(0.f, 1.f);
+    RowBlock block;
+    block.y_begin = y0;
+    block.y_end = y1;
+    block.width = 7;
+    block.offsets.assign(1, 0);
+    for (int y = y0; y < y1; ++y)
+        for (int x = 0; x < 7; ++x) {
+            const int n = int(rng() % 41);
+            for (int i = 0; i < n; ++i) {
+                RaySample s;
+                const float scale = u(rng) < 0.1f ? 20.f : 1.f;
+                s.radiance = Imath::V3f(scale * u(rng), u(rng) < 0.02f ? -0.5f : u(rng),
+                                        scale * u(rng) * u(rng));
+                s.z = u(rng) < 0.2f ? INFINITY : float(int(u(rng) * 4)) + 0.5f;
+                s.distance = s.z == INFINITY ? INFINITY : s.z * 1.1f;
+                s.cos = s.z == INFINITY ? 0.f : u(rng);
+                s.index = uint32_t(i);
+                block.samples.push_back(s);
+            }
+            block.offsets.push_back(block.samples.size());
+        }
+    return block;
+}
+
+} // namespace
+
+// The maps made from the sums a writer gathers of the rays it writes are those of the
+// file it writes, read back: every channel of every pixel, the ray counts, the
+// image-plane entropies and the cleaning's count, bit for bit.
+TEST(SumsImage, MapsFromTheWritersSumsAreTheMapsOfTheFileItWrites) {
+    const Imath::Box2i window(Imath::V2i(1, 2), Imath::V2i(7, 11)); // 7 x 10 in 9 x 12
+    DeepFileInfo info;
+    info.camera = "cam";
+    const std::string path = scratch_path("sums.deep.exr");
+    auto file = DeepWriter::create(path, 9, 12, window, info, DeepCompression::Zips);
+    ASSERT_TRUE(file) << file.error();
+    SumsImage sums;
+    sums.source = path;
+    sums.data_window = window;
+    sums.display_window = Imath::Box2i(Imath::V2i(0, 0), Imath::V2i(8, 11));
+    (*file)->observe([&](const DeepBlockLayout& block) { add_block_sums(block, sums); });
+    std::mt19937 rng(7);
+    for (int y0 = 0; y0 < 10; y0 += 3)
+        ASSERT_TRUE((*file)->write(random_rows(y0, std::min(y0 + 3, 10), rng)));
+    ASSERT_TRUE((*file)->finish());
+
+    const Criterion criterion = Criterion::of(map_channel_index("sigma3"));
+    std::vector<float> from_sums, from_file;
+    const auto keep = [](std::vector<float>& out) {
+        return [&out](int, int, std::span<const float> rows) {
+            out.insert(out.end(), rows.begin(), rows.end());
+            return Status();
+        };
+    };
+    auto a = compute_maps(sums, MapsOptions{}, criterion, keep(from_sums));
+    ASSERT_TRUE(a) << a.error();
+    auto reader = DeepReader::open(path);
+    ASSERT_TRUE(reader) << reader.error();
+    auto b = compute_maps(**reader, MapsOptions{}, criterion, keep(from_file));
+    ASSERT_TRUE(b) << b.error();
+
+    ASSERT_EQ(from_sums.size(), size_t(7 * 10 * kMapChannelCount));
+    ASSERT_EQ(from_file.size(), from_sums.size());
+    for (size_t i = 0; i < from_sums.size(); ++i)
+        ASSERT_EQ(std::memcmp(&from_sums[i], &from_file[i], sizeof(float)), 0)
+            << map_channel_name(MapChannel(i % kMapChannelCount)) << " of pixel "
+            << i / kMapChannelCount << ": " << from_sums[i] << " vs " << from_file[i];
+    EXPECT_EQ(a->spp, b->spp);
+    EXPECT_EQ(a->rays, b->rays);
+    EXPECT_EQ(a->criterion_map, b->criterion_map);
+    for (int k = 0; k < 3; ++k) {
+        EXPECT_EQ(a->HT[k], b->HT[k]);
+        EXPECT_EQ(a->HI[k], b->HI[k]);
+    }
+    EXPECT_EQ(a->HTg, b->HTg);
+    EXPECT_EQ(a->HIg, b->HIg);
+    EXPECT_EQ(a->geometric, b->geometric);
+    // Negative greens were written: both count them
+    EXPECT_GT(sums.bad_colour, 0u);
+    EXPECT_EQ(a->warnings, b->warnings);
+}
+
 } // namespace pixent

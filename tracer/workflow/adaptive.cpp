@@ -149,26 +149,15 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
     return PassReport{stats->traced, seconds_since(t0), stats->mean_luminance};
 }
 
-// Reads the rays of the pass `previous` (without their normals), from memory when it
-// kept them, and computes the maps of `groups` (MapGroup), their rows into `spool` when
-// there is one. As refinement `j`'s measuring when `j` > 0, with its progress; 0 for a
-// record's.
-Expected<MapsSummary> measure(const Run& run, int j, const PassPlan& previous,
+// Computes the maps of `groups` (MapGroup) from the sums a pass gathered of its rays,
+// their rows into `spool` when there is one. As refinement `j`'s measuring when `j` > 0,
+// with its progress; 0 for a record's.
+Expected<MapsSummary> measure(const Run& run, int j, const SumsImage& sums,
                               uint32_t groups, MapsSpool* spool) {
-    DeepReaderOptions reader_options;
-    for (DeepChannel c : kDeepAovChannels)
-        reader_options.wanted[int(c)] = false;
-    reader_options.max_memory = run.options.maps.max_memory;
-    auto reader =
-        previous.pass.keep_rays
-            ? DeepReader::open(previous.pass.keep_rays, previous.rays, reader_options)
-            : DeepReader::open(previous.rays, reader_options);
-    if (!reader)
-        return Error{reader.error()};
     MapsOptions options = run.options.maps;
     options.groups = groups;
     auto summary = compute_maps(
-        **reader, options, run.criterion,
+        sums, options, run.criterion,
         [&](int, int, std::span<const float> rows) -> Status {
             if (run.stopped())
                 return Error{"interrupted"};
@@ -197,10 +186,10 @@ ErrorAllocation next_counts(const Run& run, const MapsSummary& summary, uint64_t
 struct RecordData {
     std::unique_ptr<MapsSpool> spool; // the maps rows
     MapsSummary summary;
-    std::vector<uint32_t> target; // the next pass's counts
-    uint64_t given = 0;           // its extra rays
-    std::string source;           // the deep file measured
-    PassPlan measured;            // its rays, when the maps are still to be made
+    std::vector<uint32_t> target;          // the next pass's counts
+    uint64_t given = 0;                    // its extra rays
+    std::string source;                    // the deep file measured
+    std::shared_ptr<const SumsImage> sums; // of its rays, until the maps are made
 };
 
 // Writes maps.exr and spp.exr, both or neither.
@@ -221,11 +210,11 @@ Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
         const uint32_t groups = maps_file             ? uint32_t(kAllMaps)
                                 : run.options.png_all ? png_map_groups(run.criterion)
                                                       : map_groups(run.criterion);
-        auto summary = measure(run, 0, data.measured, groups, data.spool.get());
+        auto summary = measure(run, 0, *data.sums, groups, data.spool.get());
         if (!summary)
             return Error{summary.error()};
         data.summary = std::move(*summary);
-        data.measured = PassPlan{}; // its rays may go
+        data.sums = nullptr; // they may go
     }
     const MapsRows rows = [&](int y0, int, std::span<float> out) {
         return data.spool->read(size_t(y0), out);
@@ -242,42 +231,36 @@ Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
                                     nullptr);
 }
 
-// Refinement `j`: measures every ray of `previous` and gives out the rays `plan` says.
-// Its record is written on a thread while the next pass is traced: the maps and the spp
-// map when it is the last refinement (or may be, with a target error or a time limit),
-// and after pass 1 the maps as PNG. With the rays in memory, the refinement makes only
-// the criterion's maps and the record every map; from a deep file, the refinement makes
-// them all.
+// Refinement `j`: measures every ray of `previous`, from the sums its pass gathered,
+// and gives out the rays `plan` says. Its record is written on a thread while the next
+// pass is traced: the maps and the spp map when it is the last refinement (or may be,
+// with a target error or a time limit), and after pass 1 the maps as PNG. The
+// refinement makes only the criterion's maps, the record every map it writes.
 Expected<Refinement> refine(Run& run, int j, const PassPlan& previous,
                             const PlanNext& plan) {
-    const bool maybe_last = run.open_ended() || j == run.options.passes - 1;
-    const bool in_memory = previous.pass.keep_rays != nullptr;
-    auto data = std::make_shared<RecordData>();
-    if ((maybe_last || j == 1) && !in_memory)
-        data->spool =
-            std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
-    const uint32_t groups = data->spool ? uint32_t(kAllMaps) : map_groups(run.criterion);
-    auto summary = measure(run, j, previous, groups, data->spool.get());
+    if (!previous.pass.sums)
+        return Error{previous.rays + ": no sums gathered of its rays"};
+    auto summary =
+        measure(run, j, *previous.pass.sums, map_groups(run.criterion), nullptr);
     if (!summary)
         return Error{summary.error()};
     const TimedPass planned = plan();
     ErrorAllocation next = next_counts(run, *summary, planned.extra);
     // A timed run whose rays are all capped ends with the next pass
     const bool last = planned.last || (run.timed() && next.shares.given == 0);
+    const bool maybe_last = run.open_ended() || j == run.options.passes - 1;
     const bool maps_file = run.timed() ? last : maybe_last;
     const bool record = maps_file || j == 1;
 
-    // Once the record (if any) and the next pass have read a chunk of the rays, it is
-    // freed, and the next pass's rays take its memory
-    if (in_memory)
-        previous.pass.keep_rays->share_out(record ? 2 : 1);
+    // Once the next pass has read a chunk of the rays, it is freed, and the next
+    // pass's rays take its memory
+    if (previous.pass.keep_rays)
+        previous.pass.keep_rays->share_out(1);
 
     // Write the record
     if (record) {
-        if (in_memory)
-            data->measured = previous;
-        else
-            data->summary = *summary;
+        auto data = std::make_shared<RecordData>();
+        data->sums = previous.pass.sums;
         data->target = next.shares.target;
         data->given = next.shares.given;
         data->source = previous.rays;
@@ -303,6 +286,15 @@ void plan_rays(const Run& run, PassPlan& plan, const std::string& name, uint64_t
     const bool in_memory = followed && run.in_memory(rays);
     if (in_memory)
         plan.pass.keep_rays = std::make_shared<DeepImage>();
+    // The sums of a pass that a refinement measures: every map where that refinement
+    // may write the record, else the criterion's
+    if (followed) {
+        plan.pass.sums = std::make_shared<SumsImage>();
+        plan.pass.sums->source = plan.rays;
+        const bool record =
+            run.open_ended() || plan.number == 1 || plan.number == run.options.passes - 1;
+        plan.pass.sums->groups = record ? uint32_t(kAllMaps) : map_groups(run.criterion);
+    }
     if (run.writes_deep(plan.number, !followed) || (followed && !in_memory))
         plan.pass.deep = plan.rays;
 }
