@@ -128,7 +128,7 @@ ColourMeasures colour_measures(const PixelSums& sums, const Rgb& mean, float* ou
     ColourMeasures m;
     const size_t n = sums.n;
     for (int k = 0; k < 3; ++k) {
-        const ValueSums& v = sums.colour[k];
+        const ValueSums v = sums.colour[k].value();
         const double h = v.entropy;              // eq. 6
         m.q[k] = quality(h, n);                  // eq. 8
         m.c[k] = 1 - m.q[k];                     // eq. 13
@@ -266,7 +266,7 @@ void combine_colour(const ColourMeasures& colour, const Rgb& mean,
 // options.groups; the others are 0.
 void pixel_maps(const PixelSums& sums, const MapsOptions& options, bool geometric,
                 float out[kMapChannelCount], PixelEntropies* entropies) {
-    const uint32_t groups = options.groups & sums.groups;
+    const uint32_t groups = options.groups;
     const Rgb mean = sums.mean();
     if (groups != kAllMaps)
         std::fill(out, out + kMapChannelCount, 0.f);
@@ -926,6 +926,8 @@ Expected<MapsSummary> compute_maps(const SumsImage& sums, const MapsOptions& opt
                                    const Progress& progress) {
     if (Status s = options.validate(); !s)
         return Error{sums.source + ": " + s.error()};
+    MapsOptions gathered = options; // the maps of the groups the sums hold
+    gathered.groups &= sums.groups;
     const Imath::Box2i& w = sums.data_window;
     const int width = w.max.x - w.min.x + 1, height = w.max.y - w.min.y + 1;
     if (sums.pixels.size() != size_t(width) * size_t(height))
@@ -954,7 +956,7 @@ Expected<MapsSummary> compute_maps(const SumsImage& sums, const MapsOptions& opt
                         const size_t p = size_t(row) * size_t(width) + size_t(x);
                         const PixelSums& px = sums.pixels[size_t(y) * size_t(width) + p];
                         PixelEntropies e;
-                        pixel_maps(px, options, true, &work.maps[p * kMapChannelCount],
+                        pixel_maps(px, gathered, true, &work.maps[p * kMapChannelCount],
                                    &e);
                         for (int k = 0; k < 4; ++k)
                             work.rows[size_t(row)][k].add_pixel(e.S[k], e.H[k], px.n);

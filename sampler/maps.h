@@ -61,7 +61,7 @@ struct PixelEntropies {
 };
 
 // Every channel of one pixel's maps from its sums (eq. 1-20, docs/file-formats.md
-// section 4), those of the groups both options.groups and the sums have. Without
+// section 4), those of options.groups, which the sums must hold. Without
 // geometry (no cos channel), Hg, Qg, Cg, CgB and CgL are 0. sigma3 needs the
 // neighbours: here it is the pixel's own σ̂, until pool_sigma_row.
 void pixel_maps(const PixelSums& sums, const MapsOptions& options, bool geometric,

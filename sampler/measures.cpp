@@ -300,7 +300,6 @@ PixelSums pixel_sums(std::span<const Ray> rays, uint32_t groups) {
     const size_t n = rays.size();
     PixelSums s;
     s.n = uint32_t(n);
-    s.groups = groups;
     for (const Ray& r : rays)
         for (int k = 0; k < 3; ++k)
             s.colour[k].sum += r.colour[k];
@@ -312,7 +311,11 @@ PixelSums pixel_sums(std::span<const Ray> rays, uint32_t groups) {
         for (int k = 0; k < 3; ++k) {
             for (size_t i = 0; i < n; ++i)
                 v[i] = rays[i].colour[k];
-            add_value_measures(v, s.colour[k]);
+            ValueSums measured;
+            add_value_measures(v, measured);
+            s.colour[k].entropy = measured.entropy;
+            s.colour[k].min = float(measured.min);
+            s.colour[k].max = float(measured.max);
         }
     if (groups & kGeometryMaps) {
         for (size_t i = 0; i < n; ++i)

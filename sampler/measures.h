@@ -142,18 +142,25 @@ struct ValueSums {
 };
 ValueSums value_sums(std::span<const double> v);
 
+// ValueSums of a colour channel, whose values are floats: its least and greatest are
+// kept as such.
+struct ColourSums {
+    double sum = 0, entropy = 0;
+    float min = 0, max = 0;
+    ValueSums value() const { return {sum, entropy, min, max}; }
+};
+
 // Every channel of a pixel's maps is a function of these (docs/file-formats.md section
 // 4), gathered from its cleaned rays in one pass (pixel_sums): by the processor from the
 // rays it reads, and by the tracer from the rays it writes, so that the maps of a pass
 // are the same either way. Only the parts of the groups asked for are gathered.
 struct PixelSums {
     uint32_t n = 0;
-    uint32_t groups = 0;             // the MapGroup bits gathered
-    std::array<ValueSums, 3> colour; // R, G, B: sums always, the rest with kColourMaps
+    uint32_t hits = 0;                // rays that hit (kDepthMaps)
+    std::array<ColourSums, 3> colour; // R, G, B: sums always, the rest with kColourMaps
     Rgb squares{0, 0, 0};       // Σ (v - S/n)² per colour (kSigmaMaps, kRelErrMaps)
     ValueSums geometry;         // of g (kGeometryMaps)
     double dmin = 0, dmax = 0;  // over the hits (kDepthMaps)
-    uint32_t hits = 0;          // rays that hit (kDepthMaps)
     double half_difference = 0; // Σ_k |I_k - A_k| of `halfbuf` (kHalfBufMaps)
     double half_intensity = 0;  // Σ_k I_k, summed in the same order
 

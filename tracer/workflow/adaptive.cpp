@@ -35,6 +35,11 @@ constexpr int kMaxErrorRefinements = 32;
 // A ray's writing into a deep file, in the time a ray of pass 1 takes to trace
 // (docs/performance.md, "Time limit").
 constexpr double kDeepShare = 0.35;
+// The most a pass's rays take in memory for the next pass; more go to a temporary deep
+// file (docs/performance.md, "Memory").
+constexpr uint64_t kHeldRaysBudget = uint64_t(256) << 20;
+// The most the record's maps rows take in memory; more go to an unlinked file.
+constexpr size_t kRecordRowsBudget = size_t(64) << 20;
 
 double seconds_since(Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -89,12 +94,14 @@ struct Run {
     // Passes planned by the time left (plan_timed_pass)
     bool timed() const { return options.time_limit > 0 && !to_error(); }
     bool open_ended() const { return to_error() || options.time_limit > 0; }
-    // Whether a pass of `rays` rays keeps them in memory for the next one: when twice
-    // their bytes (the rays resumed and those of the pass after) fit the memory limit.
+    // Whether a pass of `rays` rays keeps them in memory for the next one: when they
+    // fit kHeldRaysBudget, and twice their bytes (the rays resumed and those of the pass
+    // after) the memory limit.
     bool in_memory(uint64_t rays) const {
         const uint64_t limit = options.maps.max_memory;
         const uint64_t pixels = uint64_t(tracer.width()) * uint64_t(tracer.height());
-        return limit == 0 || deep_image_bytes(rays, pixels) <= limit / 2;
+        const uint64_t bytes = deep_image_bytes(rays, pixels);
+        return bytes <= kHeldRaysBudget && (limit == 0 || bytes <= limit / 2);
     }
     // Whether options.keep_deep keeps the deep file of pass `number`, an intermediate
     // one or (`last`) the final one.
@@ -205,8 +212,8 @@ Status write_maps_and_counts(const Run& run, const RecordData& d, const MapsRows
 // `maps_file`, and after pass 1 the maps as PNG (the criterion's, or every one).
 Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
     if (!data.spool) {
-        data.spool =
-            std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
+        data.spool = std::make_unique<MapsSpool>(
+            size_t(run.tracer.width()) * kMapChannelCount, kRecordRowsBudget);
         const uint32_t groups = maps_file             ? uint32_t(kAllMaps)
                                 : run.options.png_all ? png_map_groups(run.criterion)
                                                       : map_groups(run.criterion);
@@ -297,6 +304,9 @@ void plan_rays(const Run& run, PassPlan& plan, const std::string& name, uint64_t
     }
     if (run.writes_deep(plan.number, !followed) || (followed && !in_memory))
         plan.pass.deep = plan.rays;
+    // A file written for the next pass alone is read once and removed: not compressed
+    if (!plan.pass.deep.empty() && !run.writes_deep(plan.number, !followed))
+        plan.pass.compression = DeepCompression::None;
 }
 
 // Pass 1: options.spp rays in every pixel.
@@ -476,6 +486,7 @@ Expected<AdaptiveResult> run_adaptive(const Tracer& tracer,
         auto refinement = refine(run, j, last, plan);
         if (!refinement)
             return Error{refinement.error()};
+        last.pass.sums = nullptr; // measured: the record holds them while it needs them
         if (j == 1)
             first_counts = refinement->counts;
         result.converged = refinement->converged;
