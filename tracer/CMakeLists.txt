@@ -41,8 +41,16 @@ if(PIXENT_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
         COMMENT "Checking that the AVX2 path tracer is reached only through its dispatch"
         VERBATIM)
 endif()
-target_link_libraries(pixent_tracer PUBLIC pixent_format pixent_core
-    TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO OpenEXR::OpenEXR Imath::Imath embree TBB::tbb)
+# OIIO's utility library only: what needs its image library (pictures in formats other
+# than OpenEXR, textures stb_image cannot decode) is in the images module, loaded when
+# needed (docs/architecture.md)
+target_link_libraries(pixent_tracer PUBLIC pixent_format pixent_core pixent_images_loader
+    TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR Imath::Imath embree
+    TBB::tbb)
+# stb_image's header reader (gltf/images.cpp), from the libstb that libtinygltf links;
+# Debian 12 ships it without a development link
+find_library(PIXENT_STB_LIBRARY NAMES stb libstb.so.0 REQUIRED)
+target_link_libraries(pixent_tracer PRIVATE ${PIXENT_STB_LIBRARY})
 # KHR_draco_mesh_compression, decoded by Draco. Debian's libdraco bundles a tinygltf and
 # stb of its own (for its glTF tools), built differently from libtinygltf: linked
 # whole, or with its archive member that holds them pulled in to satisfy libtinygltf's

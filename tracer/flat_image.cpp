@@ -1,17 +1,22 @@
 #include "tracer/flat_image.h"
 
-#include "sampler/format/image_file.h"
+#include "sampler/format/exr_output.h"
+#include "sampler/images/images_loader.h"
 #include "tracer/scene.h"
 
 #include <Imath/half.h>
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
-#include <OpenImageIO/imageio.h>
+#include <OpenEXR/ImfFloatAttribute.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfMatrixAttribute.h>
+#include <OpenEXR/ImfStringAttribute.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <ctime>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <system_error>
 
 namespace pixent {
@@ -116,36 +121,104 @@ Expected<PendingOutput> write_flat_image_uncommitted(const std::string& path,
 
 namespace {
 
+// The names OpenImageIO's OpenEXR writer takes, which the flat image is written with
+// through OpenEXR itself
+bool is_exr_name(const std::string& path) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    for (char& c : ext)
+        c = char(std::tolower(static_cast<unsigned char>(c)));
+    return ext == ".exr" || ext == ".sxr" || ext == ".mxr";
+}
+
 // OpenEXR's capDate ("YYYY:MM:DD hh:mm:ss", local time) and utcOffset (seconds, UTC
 // minus local), of now
-void stamp_date(OIIO::ImageSpec& spec) {
+void stamp_date(Imf::Header& header) {
     const std::time_t now = std::time(nullptr);
     std::tm local{};
     localtime_r(&now, &local);
     char text[32];
     std::strftime(text, sizeof text, "%Y:%m:%d %H:%M:%S", &local);
-    spec.attribute("DateTime", text);
-    spec.attribute("utcOffset", float(-local.tm_gmtoff));
+    header.insert("capDate", Imf::StringAttribute(text));
+    header.insert("utcOffset", Imf::FloatAttribute(float(-local.tm_gmtoff)));
 }
 
-void describe(OIIO::ImageSpec& spec, const FlatImageInfo& info, size_t pixels) {
+void describe(Imf::Header& header, const FlatImageInfo& info, size_t pixels) {
     using namespace flat_attribute;
-    spec.attribute("Software", "pixent " PIXENT_VERSION);
-    spec.attribute(kVersion, PIXENT_VERSION);
-    stamp_date(spec);
-    spec.attribute(deep_attribute::kScene, info.scene);
-    spec.attribute(deep_attribute::kCamera, info.camera);
-    spec.attribute("worldToCamera", OIIO::TypeMatrix44, &info.world_to_camera);
-    spec.attribute("worldToNDC", OIIO::TypeMatrix44, &info.world_to_ndc);
-    spec.attribute(kRays, std::to_string(info.rays));
-    spec.attribute(kSppMean, pixels ? float(double(info.rays) / double(pixels)) : 0.0f);
-    spec.attribute(kSppMin, int(info.spp_min));
-    spec.attribute(kSppMax, int(info.spp_max));
-    spec.attribute(kSeconds, float(info.seconds));
+    using Imf::FloatAttribute, Imf::IntAttribute, Imf::StringAttribute;
+    header.insert("Software", StringAttribute("pixent " PIXENT_VERSION));
+    header.insert(kVersion, StringAttribute(PIXENT_VERSION));
+    stamp_date(header);
+    header.insert(deep_attribute::kScene, StringAttribute(info.scene));
+    header.insert(deep_attribute::kCamera, StringAttribute(info.camera));
+    header.insert("worldToCamera", Imf::M44fAttribute(info.world_to_camera));
+    header.insert("worldToNDC", Imf::M44fAttribute(info.world_to_ndc));
+    header.insert(kRays, StringAttribute(std::to_string(info.rays)));
+    header.insert(
+        kSppMean,
+        FloatAttribute(pixels ? float(double(info.rays) / double(pixels)) : 0.0f));
+    header.insert(kSppMin, IntAttribute(int(info.spp_min)));
+    header.insert(kSppMax, IntAttribute(int(info.spp_max)));
+    header.insert(kSeconds, FloatAttribute(float(info.seconds)));
     if (info.passes > 0)
-        spec.attribute(kPasses, info.passes);
+        header.insert(kPasses, IntAttribute(info.passes));
     if (!info.criterion.empty())
-        spec.attribute(kCriterion, info.criterion);
+        header.insert(kCriterion, StringAttribute(info.criterion));
+}
+
+// The flat image as OpenEXR: every channel in float, ZIP, `info` in the header
+Expected<PendingOutput> write_flat_exr(const std::string& path,
+                                       const Imath::Box2i& window, int full_width,
+                                       int full_height, const std::vector<float>& pixels,
+                                       const FlatImageInfo& info) {
+    const Imath::Box2i display(Imath::V2i(0, 0),
+                               Imath::V2i(full_width - 1, full_height - 1));
+    FloatExrSpec spec(
+        window, display,
+        std::vector<std::string>(kFlatChannelNames.begin(), kFlatChannelNames.end()),
+        Imf::ZIP_COMPRESSION);
+    describe(spec.header, info, size_t(spec.width()) * size_t(spec.height()));
+    const size_t row = size_t(spec.width()) * kFlatChannelCount;
+    const int y0 = window.min.y;
+    auto stream = write_float_exr_uncommitted(
+        path, spec, [&](int y, int y1, std::span<float> out) -> Status {
+            std::copy_n(pixels.begin() + ptrdiff_t(size_t(y - y0) * row),
+                        size_t(y1 - y) * row, out.begin());
+            return {};
+        });
+    if (!stream)
+        return Error{stream.error()};
+    std::shared_ptr<FloatExrStream> file(std::move(*stream));
+    return PendingOutput{path, [file] { return file->commit(); },
+                         [file]() mutable { file.reset(); }};
+}
+
+// The flat image as a picture, through the images module
+Expected<PendingOutput> write_flat_picture(const std::string& path,
+                                           const Imath::Box2i& window, int full_width,
+                                           int full_height,
+                                           const std::vector<float>& pixels) {
+    auto module = images_module();
+    if (!module)
+        return Error{path + ": cannot write it: " + module.error()};
+    FloatPicture picture;
+    picture.pixels = pixels;
+    picture.channels.assign(kFlatChannelNames.begin(), kFlatChannelNames.end());
+    picture.alpha = int(FlatChannel::A);
+    picture.z = int(FlatChannel::Z);
+    picture.window = window;
+    picture.full_width = full_width;
+    picture.full_height = full_height;
+    const std::string tmp = temporary_path(path);
+    auto remove_tmp = [tmp] {
+        std::error_code ec;
+        std::filesystem::remove(tmp, ec);
+    };
+    if (Status s = (*module)->write_picture(tmp, picture); !s) {
+        remove_tmp();
+        return write_error(path, tmp, s.error());
+    }
+    return PendingOutput{path, [tmp, path] { return commit_temporary(tmp, path); },
+                         remove_tmp};
 }
 
 } // namespace
@@ -155,64 +228,13 @@ Expected<PendingOutput> write_flat_pixels_uncommitted(const std::string& path,
                                                       int full_width, int full_height,
                                                       const std::vector<float>& pixels,
                                                       const FlatImageInfo& info) {
-    using namespace OIIO;
-    auto out = ImageOutput::create(path);
-    if (!out)
-        return Error{path + ": cannot write this image format (" + OIIO::geterror() +
-                     ")"};
-    const std::string format = out->format_name();
-    const bool alpha = out->supports("alpha");
-    out.reset();
-
-    const int width = window.max.x - window.min.x + 1;
-    const int height = window.max.y - window.min.y + 1;
-    ImageSpec spec(width, height, kFlatChannelCount, TypeDesc::FLOAT);
-    spec.x = window.min.x;
-    spec.y = window.min.y;
-    spec.full_x = 0;
-    spec.full_y = 0;
-    spec.full_width = full_width;
-    spec.full_height = full_height;
-    spec.channelnames.assign(kFlatChannelNames.begin(), kFlatChannelNames.end());
-    spec.alpha_channel = int(FlatChannel::A);
-    spec.z_channel = int(FlatChannel::Z);
-    spec.attribute("DateTime", ""); // set below for EXR alone
-    ImageBuf linear(spec, const_cast<float*>(pixels.data()));
-    ImageBuf result;
-    TypeDesc dtype = TypeDesc::FLOAT;
-    // Formats that hold linear float data keep every channel; the others get sRGB bytes
-    const bool hdr = format == "openexr" || format == "hdr";
-    if (format == "openexr") {
-        result.copy(linear);
-        result.specmod().attribute("oiio:ColorSpace", "linear");
-        describe(result.specmod(), info, size_t(width) * size_t(height));
-    } else {
-        const ImageBuf colour = ImageBufAlgo::channels(linear, hdr || !alpha ? 3 : 4, {});
-        if (hdr)
-            result.copy(colour);
-        else if (!ImageBufAlgo::colorconvert(result, colour, "linear", "sRGB"))
-            return Error{path +
-                         ": colour conversion to sRGB failed: " + result.geterror()};
-        if (!hdr)
-            dtype = TypeDesc::UINT8;
-    }
-    const std::string tmp = temporary_path(path);
-    auto remove_tmp = [tmp] {
-        std::error_code ec;
-        std::filesystem::remove(tmp, ec);
-    };
-    if (Status s = write_image_file(result, tmp, dtype); !s) {
-        remove_tmp();
-        return write_error(path, tmp, s.error());
-    }
-    return PendingOutput{path, [tmp, path] { return commit_temporary(tmp, path); },
-                         remove_tmp};
+    if (is_exr_name(path))
+        return write_flat_exr(path, window, full_width, full_height, pixels, info);
+    return write_flat_picture(path, window, full_width, full_height, pixels);
 }
 
-OIIO::ImageBuf flat_colour(const std::string& path) {
-    OIIO::ImageBuf rgb = OIIO::ImageBufAlgo::channels(OIIO::ImageBuf(path), 3, {});
-    rgb.specmod().extra_attribs.clear(); // the picture carries no date: the same bytes
-    return rgb;
+bool writes_picture(const std::string& path) {
+    return !is_exr_name(path);
 }
 
 } // namespace pixent

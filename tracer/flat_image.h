@@ -9,7 +9,6 @@
 #include <Imath/ImathBox.h>
 #include <Imath/ImathMatrix.h>
 #include <Imath/ImathVec.h>
-#include <OpenImageIO/imagebuf.h>
 
 #include <array>
 #include <cstdint>
@@ -68,11 +67,12 @@ private:
     std::vector<uint32_t> m_count, m_hits;
 };
 
-// Writes the flat image through OpenImageIO, the format chosen by the extension:
-// OpenEXR as every channel in float (linear) with `info` in its header; 8-bit formats
-// such as PNG and JPEG as sRGB, RGBA where the format holds alpha, else RGB. The image
-// is left whole at a temporary name beside `path`, for the caller to commit or discard.
-// Every message names `path`.
+// Writes the flat image, the format chosen by the extension: OpenEXR (.exr), through
+// OpenEXR, as every channel in float (linear) with `info` in its header; the other
+// formats through the images module (OIIO's writers): 8-bit formats such as PNG and
+// JPEG as sRGB, RGBA where the format holds alpha, else RGB. The image is left whole at
+// a temporary name beside `path`, for the caller to commit or discard. Every message
+// names `path`.
 Expected<PendingOutput> write_flat_image_uncommitted(const std::string& path,
                                                      const FlatImage& image,
                                                      const FlatImageInfo& info);
@@ -86,8 +86,9 @@ Expected<PendingOutput> write_flat_pixels_uncommitted(const std::string& path,
                                                       const std::vector<float>& pixels,
                                                       const FlatImageInfo& info);
 
-// The R, G, B channels of a flat image file, for its PNG picture.
-OIIO::ImageBuf flat_colour(const std::string& path);
+// Whether write_flat_image_uncommitted writes `path` through the images module (any
+// name but an OpenEXR one).
+bool writes_picture(const std::string& path);
 
 // The header attributes of the flat EXR file, as write_flat_pixels_uncommitted
 // names them.

@@ -23,7 +23,9 @@ set(processor_public
     sampler/measures.h
     sampler/record.h
     sampler/sample.h
-    sampler/images/heat_maps.h)
+    sampler/images/heat_maps.h
+    sampler/images/images_loader.h
+    sampler/images/images_module.h)
 
 # Which of pixent's headers `file` may include, as a list of allowed prefixes and files.
 function(allowed_for file out)

@@ -1,7 +1,7 @@
 #include "sampler/images/heat_maps.h"
 
 #include "sampler/core/output_file.h"
-#include "sampler/format/image_file.h"
+#include "sampler/images/image_file.h"
 #include "sampler/images/images_module.h"
 
 #include <OpenImageIO/filesystem.h>

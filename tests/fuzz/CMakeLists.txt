@@ -9,7 +9,7 @@ set(PIXENT_FUZZ_TARGETS deep_reader spp_map gltf plugin)
 
 add_library(pixent_fuzz_entry STATIC fuzz_entry.cpp)
 target_include_directories(pixent_fuzz_entry PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_fuzz_entry PUBLIC pixent_tracer pixent_sampler)
+target_link_libraries(pixent_fuzz_entry PUBLIC pixent_tracer pixent_sampler OpenImageIO::OpenImageIO)
 target_compile_definitions(pixent_fuzz_entry PRIVATE
     PIXENT_FUZZ_PLUGIN_DIR="${PIXENT_BUILD_PLUGIN_DIR}")
 if(TARGET pixent_imageio)

@@ -7,6 +7,7 @@
 #include "sampler/core/output_file.h"
 #include "sampler/format/maps_file.h"
 #include "sampler/format/openexr_threads.h"
+#include "sampler/images/images_loader.h"
 #include "sampler/maps.h"
 #include "tracer/cmd/trace_options.h"
 #include "tracer/farm/slurm.h"
@@ -14,7 +15,6 @@
 #include "tracer/workflow/adaptive.h"
 
 #include <OpenImageIO/argparse.h>
-#include <OpenImageIO/imageio.h>
 
 #include <chrono>
 #include <cstdio>
@@ -208,14 +208,17 @@ std::optional<int> check_options(const Command& c, pixent::AdaptiveOptions& opti
                                  pixent::TraceSettings& settings) {
     if (c.out_dir.empty())
         return usage_error("no output folder: give -o DIR");
-    // A name OIIO would write as an image is a mistaken -o of pixent-trace's
+    // A name OIIO would write as an image is a mistaken -o of pixent-trace's (asked of
+    // the images module, which the run loads anyway, only for a name with an extension)
     std::error_code ec;
-    if (!fs::is_directory(c.out_dir, ec) && OIIO::ImageOutput::create(c.out_dir)) {
-        const fs::path stem = fs::path(c.out_dir).replace_extension();
-        return usage_error("-o " + c.out_dir +
-                           ": names an image file; -o is the folder " +
-                           "of every result (e.g. -o " + stem.string() + ")");
-    }
+    if (!fs::is_directory(c.out_dir, ec) && fs::path(c.out_dir).has_extension())
+        if (auto images = pixent::images_module();
+            images && (*images)->writes_image(c.out_dir)) {
+            const fs::path stem = fs::path(c.out_dir).replace_extension();
+            return usage_error("-o " + c.out_dir +
+                               ": names an image file; -o is the folder " +
+                               "of every result (e.g. -o " + stem.string() + ")");
+        }
     if (c.positional.size() > 1)
         return usage_error("one scene at a time");
     if (auto failed = check_modes(c))
@@ -514,6 +517,10 @@ static int run_program(int argc, const char** argv) {
     pixent::TraceSettings settings;
     if (auto status = check_options(c, options, settings))
         return *status;
+    // The PNG pictures need the images module: a missing one stops the run before it
+    // starts
+    if (auto images = pixent::images_module_path(); !images)
+        return pixent::cli::fail(kProgram, images.error());
     settings.scene = c.positional.empty() ? pixent::default_scene() : c.positional[0];
     const std::string& scene = settings.scene;
     pixent::farm::SlurmOptions slurm;
@@ -548,6 +555,7 @@ static int run_program(int argc, const char** argv) {
         return failed(pixent::cli::fail(kProgram, tracer.error()));
     for (const std::string& w : (*tracer)->warnings())
         std::fprintf(stderr, "%s: warning: %s\n", kProgram, w.c_str());
+    pixent::start_images_module(); // for the pictures, loaded while pass 1 is traced
     const double load_seconds = seconds_since(t_total);
     if (pixent::cli::interrupted())
         return failed(pixent::cli::interrupted_exit(kProgram));

@@ -4,7 +4,9 @@
 #include "sampler/core/cli.h"
 #include "sampler/core/output_file.h"
 #include "sampler/format/openexr_threads.h"
+#include "sampler/images/images_loader.h"
 #include "tracer/cmd/trace_options.h"
+#include "tracer/flat_image.h"
 #include "tracer/tracer.h"
 
 #include <OpenImageIO/argparse.h>
@@ -191,6 +193,14 @@ static int run_program(int argc, const char** argv) {
     if (auto failed = check_region(c, run))
         return *failed;
 
+    // A picture format's writer is in the images module: found before anything is
+    // traced, and loaded while the image is
+    if (!c.output.empty() && pixent::writes_picture(c.output)) {
+        if (auto images = pixent::images_module_path(); !images)
+            return pixent::cli::fail(kProg,
+                                     c.output + ": cannot write it: " + images.error());
+        pixent::start_images_module();
+    }
     pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(c.common.threads);
     pixent::openexr_on_calling_threads();

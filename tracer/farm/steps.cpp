@@ -5,14 +5,21 @@
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/maps_file.h"
 #include "sampler/format/spp_map.h"
-#include "sampler/images/heat_maps.h"
+#include "sampler/images/images_loader.h"
 #include "sampler/maps.h"
 #include "sampler/maps_spool.h"
 #include "sampler/record.h"
 #include "tracer/flat_image.h"
 
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imageio.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFloatAttribute.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfInputFile.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfMatrixAttribute.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfThreading.h>
 
 #include <algorithm>
 #include <cstring>
@@ -87,37 +94,45 @@ private:
     std::unique_ptr<std::ifstream> m_in;
 };
 
-// The named channels of a region's file through OIIO, pixel-interleaved in the order
-// of `names`, after checking that the file holds that region.
+// The named channels of a region's file through OpenEXR, pixel-interleaved in the
+// order of `names`, after checking that the file holds that region.
 Expected<std::vector<float>> read_region(const std::string& path, const Region& r,
                                          const std::vector<std::string>& names,
-                                         OIIO::ImageSpec* spec_out = nullptr) {
-    auto in = OIIO::ImageInput::open(path);
-    if (!in)
-        return Error{path + ": " + OIIO::geterror()};
-    const OIIO::ImageSpec spec = in->spec();
-    if (spec.x != r.window.min.x || spec.y != r.window.min.y || spec.width != r.width() ||
-        spec.height != r.height())
-        return Error{path + ": does not hold the region " + region_text(r.window)};
-    std::vector<float> all(size_t(spec.width) * size_t(spec.height) *
-                           size_t(spec.nchannels));
-    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat, all.data()))
-        return Error{path + ": " + in->geterror()};
-    std::vector<int> index;
-    for (const std::string& n : names) {
-        index.push_back(spec.channelindex(n));
-        if (index.back() < 0)
-            return Error{path + ": no " + n + " channel"};
+                                         Imf::Header* header_out = nullptr) {
+    try {
+        Imf::InputFile in(path.c_str(), Imf::globalThreadCount());
+        const Imath::Box2i& dw = in.header().dataWindow();
+        if (dw.min != r.window.min || dw.max.x - dw.min.x + 1 != r.width() ||
+            dw.max.y - dw.min.y + 1 != r.height())
+            return Error{path + ": does not hold the region " + region_text(r.window)};
+        const size_t nc = names.size();
+        const size_t xs = nc * sizeof(float), ys = xs * size_t(r.width());
+        std::vector<float> out(size_t(r.width()) * size_t(r.height()) * nc);
+        // Pixel (x, y) at base + x * xs + y * ys
+        char* base = reinterpret_cast<char*>(out.data()) -
+                     ptrdiff_t(dw.min.x) * ptrdiff_t(xs) -
+                     ptrdiff_t(dw.min.y) * ptrdiff_t(ys);
+        Imf::FrameBuffer fb;
+        for (size_t c = 0; c < nc; ++c) {
+            if (!in.header().channels().findChannel(names[c]))
+                return Error{path + ": no " + names[c] + " channel"};
+            fb.insert(names[c], Imf::Slice(Imf::FLOAT, base + c * sizeof(float), xs, ys));
+        }
+        in.setFrameBuffer(fb);
+        in.readPixels(dw.min.y, dw.max.y);
+        if (header_out)
+            *header_out = in.header();
+        return out;
+    } catch (const std::exception& e) {
+        return Error{path + ": " + e.what()};
     }
-    const size_t pixels = size_t(spec.width) * size_t(spec.height);
-    std::vector<float> out(pixels * names.size());
-    for (size_t p = 0; p < pixels; ++p)
-        for (size_t c = 0; c < names.size(); ++c)
-            out[p * names.size() + c] =
-                all[p * size_t(spec.nchannels) + size_t(index[c])];
-    if (spec_out)
-        *spec_out = spec;
-    return out;
+}
+
+// A header attribute's value, `fallback` where the header has none of that type.
+template <typename Attribute, typename T>
+T attribute(const Imf::Header& header, const char* name, T fallback) {
+    const Attribute* a = header.findTypedAttribute<Attribute>(name);
+    return a ? T(a->value()) : fallback;
 }
 
 // Copies a region's pixels of `channels` floats into the full frame's.
@@ -316,22 +331,24 @@ Status add_region(const FarmRun& run, const Region& r, int pass, int band_y0,
                   std::vector<float>& band, std::vector<float>& target, FrameMaps& f,
                   std::vector<EntropyRows>& entropies) {
     const Layout layout = run.layout();
-    OIIO::ImageSpec spec;
-    auto maps = read_region(layout.maps(r, pass), r, map_channel_names(), &spec);
+    Imf::Header header;
+    auto maps = read_region(layout.maps(r, pass), r, map_channel_names(), &header);
     if (!maps)
         return Error{maps.error()};
     paste(run, r, *maps, kMapChannelCount, band, band_y0);
-    f.summary.geometric = spec.get_int_attribute(maps_attribute::kGeometric) != 0;
+    f.summary.geometric =
+        attribute<Imf::IntAttribute>(header, maps_attribute::kGeometric, 0) != 0;
     auto e = EntropyRows::open(layout.entropies(r, pass), r);
     if (!e)
         return Error{e.error()};
     entropies.push_back(std::move(*e));
-    OIIO::ImageSpec spp_spec;
-    auto spp = read_region(layout.spp(r, pass), r, {kSppMapChannel}, &spp_spec);
+    Imf::Header spp_header;
+    auto spp = read_region(layout.spp(r, pass), r, {kSppMapChannel}, &spp_header);
     if (!spp)
         return Error{spp.error()};
     paste(run, r, *spp, 1, target);
-    f.given = std::stoull(spp_spec.get_string_attribute(spp_map_attribute::kExtra, "0"));
+    f.given = std::stoull(attribute<Imf::StringAttribute>(
+        spp_header, spp_map_attribute::kExtra, std::string("0")));
     return {};
 }
 
@@ -421,22 +438,28 @@ Expected<FrameMaps> assemble_maps(const FarmRun& run, int pass) {
 
 // What the regions' headers say of a pass's rays, for the frame's: the scene and the
 // camera, the rays, the fewest and most of a pixel, the regions' times added up.
-void add_region_info(const OIIO::ImageSpec& spec, bool first, FlatImageInfo& info) {
+void add_region_info(const Imf::Header& header, bool first, FlatImageInfo& info) {
     using namespace flat_attribute;
-    const uint64_t rays = std::stoull(spec.get_string_attribute(kRays, "0"));
-    const uint32_t lo = uint32_t(spec.get_int_attribute(kSppMin));
-    const uint32_t hi = uint32_t(spec.get_int_attribute(kSppMax));
+    using Imf::IntAttribute, Imf::StringAttribute, Imf::M44fAttribute;
+    const uint64_t rays =
+        std::stoull(attribute<StringAttribute>(header, kRays, std::string("0")));
+    const uint32_t lo = uint32_t(attribute<IntAttribute>(header, kSppMin, 0));
+    const uint32_t hi = uint32_t(attribute<IntAttribute>(header, kSppMax, 0));
     if (first) {
-        info.scene = spec.get_string_attribute(deep_attribute::kScene);
-        info.camera = spec.get_string_attribute(deep_attribute::kCamera);
-        spec.getattribute("worldToCamera", OIIO::TypeMatrix44, &info.world_to_camera);
-        spec.getattribute("worldToNDC", OIIO::TypeMatrix44, &info.world_to_ndc);
+        info.scene =
+            attribute<StringAttribute>(header, deep_attribute::kScene, std::string());
+        info.camera =
+            attribute<StringAttribute>(header, deep_attribute::kCamera, std::string());
+        info.world_to_camera =
+            attribute<M44fAttribute>(header, "worldToCamera", info.world_to_camera);
+        info.world_to_ndc =
+            attribute<M44fAttribute>(header, "worldToNDC", info.world_to_ndc);
         info.spp_min = lo;
     }
     info.rays += rays;
     info.spp_min = std::min(info.spp_min, lo);
     info.spp_max = std::max(info.spp_max, hi);
-    info.seconds += spec.get_float_attribute(kSeconds);
+    info.seconds += attribute<Imf::FloatAttribute>(header, kSeconds, 0.0f);
 }
 
 // A pass's flat image at full frame, from the regions' images.
@@ -447,12 +470,12 @@ Status merge_image(const FarmRun& run, int pass, const std::string& path) {
                                          kFlatChannelNames.end());
     FlatImageInfo info;
     for (const Region& r : run.regions) {
-        OIIO::ImageSpec spec;
-        auto pixels = read_region(run.layout().image(r, pass), r, names, &spec);
+        Imf::Header header;
+        auto pixels = read_region(run.layout().image(r, pass), r, names, &header);
         if (!pixels)
             return Error{pixels.error()};
         paste(run, r, *pixels, kFlatChannelCount, frame);
-        add_region_info(spec, &r == &run.regions.front(), info);
+        add_region_info(header, &r == &run.regions.front(), info);
     }
     if (pass > 1) {
         info.passes = pass;
@@ -484,15 +507,19 @@ Status write_pictures(const FarmRun& run, const FrameMaps& first) {
         return first.rows(y0, y1, out);
     };
     const bool all = run.options.png_all;
-    if (Status s = all ? write_png_maps(layout.path("png"), "", first.summary, rows,
-                                        first.target, nullptr)
-                       : write_criterion_png_maps(layout.path("png"), first.summary, rows,
-                                                  first.target, nullptr);
+    auto images = images_module();
+    if (!images)
+        return Error{images.error()};
+    if (Status s =
+            all ? (*images)->write_png_maps(layout.path("png"), "", first.summary, rows,
+                                            first.target, nullptr)
+                : (*images)->write_criterion_png_maps(layout.path("png"), first.summary,
+                                                      rows, first.target, nullptr);
         !s)
         return s;
     const auto flat = [&](const std::string& name) {
-        return write_png(layout.path("png/" + name + ".png"),
-                         flat_colour(layout.path(name + ".exr")), true);
+        return (*images)->write_flat_png(layout.path("png/" + name + ".png"),
+                                         layout.path(name + ".exr"));
     };
     if (Status s = flat("final"); !s || !all)
         return s;

@@ -36,7 +36,7 @@ Status finish_region_pass(const FarmRun& run, int task, int pass);
 // maps (allocate_regions), one spp map per region, and its marker.
 Status allocate_refinement(const FarmRun& run, int pass);
 
-// The one machine's files at full frame from the regions' (through OIIO): pass1.exr,
+// The one machine's files at full frame from the regions' (through OpenEXR): pass1.exr,
 // the intermediate passJ.exr, final.exr, maps.exr and spp.exr of the last refinement,
 // the PNG pictures, and the merge's marker.
 Status merge_regions(const FarmRun& run);

@@ -37,12 +37,13 @@ bool read_whole_file(std::vector<unsigned char>* out, std::string* err,
 
 // tinygltf's image callback: checks the size against the budget from the header before
 // anything is decoded, decodes with tinygltf's stb_image, and falls back on OpenImageIO
+// (through the images module, loaded then) for the formats stb_image does not read
 bool load_image_data(tinygltf::Image* image, int index, std::string* err,
                      std::string* warn, int req_width, int req_height,
                      const unsigned char* bytes, int size, void* user);
 
-// An external image tinygltf could not read: one more try through OpenImageIO's own file
-// I/O
+// An external image tinygltf could not read: one more try, read here and decoded as
+// load_image_data decodes
 Status load_external_image(tinygltf::Image& image, int index, const std::string& dir,
                            LoadContext& ctx);
 

@@ -1,10 +1,9 @@
 // Texture images: tinygltf's file and image callbacks, which hold every read to the
-// memory budget, the decoders behind them (tinygltf's stb_image, then OpenImageIO), and
-// the float textures made of the decoded images.
+// memory budget, the decoders behind them (tinygltf's stb_image, then OpenImageIO
+// through the images module), and the float textures made of the decoded images.
 #include "tracer/gltf/build.h"
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
+#include "sampler/images/images_loader.h"
 
 #include <algorithm>
 #include <array>
@@ -15,6 +14,11 @@
 #include <fstream>
 #include <limits>
 #include <memory>
+
+// stb_image's header reader, from Debian's libstb, which libtinygltf decodes with (its
+// header is in libstb-dev, which the build does without)
+extern "C" int stbi_info_from_memory(const unsigned char* buffer, int len, int* x, int* y,
+                                     int* comp);
 
 namespace pixent::gltf {
 
@@ -64,48 +68,6 @@ std::string image_extension(const unsigned char* bytes, size_t size,
     return {};
 }
 
-// Decodes an opened image to 8- or 16-bit RGBA in `image`, the layout stb_image gives
-Status decode_with_oiio(OIIO::ImageInput& in, tinygltf::Image& image,
-                        const std::string& who) {
-    const OIIO::ImageSpec& spec = in.spec();
-    const int n = spec.nchannels;
-    const bool wide = spec.format.basesize() > 1;
-    const OIIO::TypeDesc type = wide ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
-    const size_t texels = size_t(spec.width) * size_t(spec.height);
-    std::vector<unsigned char> raw(texels * size_t(n) * type.size());
-    if (n < 1 || !in.read_image(0, 0, 0, n, type, raw.data()))
-        return Error{who + ": " + first_line(in.geterror())};
-    image.width = spec.width;
-    image.height = spec.height;
-    image.component = 4;
-    image.bits = wide ? 16 : 8;
-    image.pixel_type = wide ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
-                            : TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
-    image.image.assign(texels * 4 * type.size(), 0);
-    auto expand = [&](auto zero) {
-        using T = decltype(zero);
-        const T* src = reinterpret_cast<const T*>(raw.data());
-        T* dst = reinterpret_cast<T*>(image.image.data());
-        const T opaque = std::numeric_limits<T>::max();
-        for (size_t i = 0; i < texels; ++i, src += n, dst += 4) {
-            if (n <= 2) {
-                dst[0] = dst[1] = dst[2] = src[0];
-                dst[3] = n == 2 ? src[1] : opaque;
-            } else {
-                dst[0] = src[0];
-                dst[1] = src[1];
-                dst[2] = src[2];
-                dst[3] = n >= 4 ? src[3] : opaque;
-            }
-        }
-    };
-    if (wide)
-        expand(uint16_t(0));
-    else
-        expand(uint8_t(0));
-    return {};
-}
-
 std::string percent_decode(const std::string& uri) {
     std::string out;
     for (size_t i = 0; i < uri.size(); ++i) {
@@ -129,6 +91,78 @@ Status reserve_texels(LoadContext& ctx, int width, int height, const std::string
 // sRGB transfer function inverse (IEC 61966-2-1)
 float srgb_to_linear(float c) {
     return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+// stb_image's layout of an image the images module decoded
+void take_decoded(DecodedImage& decoded, tinygltf::Image& image) {
+    image.width = decoded.width;
+    image.height = decoded.height;
+    image.component = 4;
+    image.bits = decoded.bits;
+    image.pixel_type = decoded.bits == 16 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
+                                          : TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+    image.image = std::move(decoded.rgba);
+}
+
+// Decodes an image file's bytes into `image`, with stb_image, else with OpenImageIO
+// through the images module, the texels reserved from the header before anything is
+// decoded. Fails only where the budget refuses them; an image neither decoder reads
+// gets its reason in `undecodable`.
+Status decode_image_bytes(tinygltf::Image& image, int index, const unsigned char* bytes,
+                          int size, const std::string& extension, int req_width,
+                          int req_height, LoadContext& ctx, const std::string& who,
+                          std::string& undecodable) {
+    // Read the header with stb_image and reserve its texels
+    int width = 0, height = 0, channels = 0;
+    const bool stb_header =
+        size > 0 && stbi_info_from_memory(bytes, size, &width, &height, &channels) != 0;
+    if (stb_header) {
+        if (Status s = reserve_texels(ctx, width, height, who); !s)
+            return s;
+        ctx.source_channels[index] = channels;
+    }
+    // Decode it with stb_image
+    std::string stb_error, stb_warning;
+    if (tinygltf::LoadImageData(&image, index, &stb_error, &stb_warning, req_width,
+                                req_height, bytes, size, nullptr) &&
+        !image.image.empty())
+        return stb_header ? Status()
+                          : reserve_texels(ctx, image.width, image.height, who);
+    image.image.clear();
+    // Else with OpenImageIO, where the bytes name a format
+    const std::string neither = who +
+                                ": neither stb_image nor OpenImageIO can decode it (" +
+                                first_line(stb_error);
+    if (extension.empty()) {
+        undecodable = neither + ")";
+        return {};
+    }
+    auto module = images_module();
+    if (!module) {
+        undecodable = neither + "; " + module.error() + ")";
+        return {};
+    }
+    bool opened = false;
+    Status refused;
+    DecodedImage decoded;
+    const Status s = (*module)->decode_image(
+        std::span<const unsigned char>(bytes, size_t(std::max(size, 0))), extension,
+        [&](int w, int h, int n) -> Status {
+            opened = true;
+            if (!stb_header)
+                refused = reserve_texels(ctx, w, h, who);
+            ctx.source_channels[index] = n;
+            return refused;
+        },
+        decoded);
+    if (!refused)
+        return refused;
+    if (!s) {
+        undecodable = opened ? who + ": " + first_line(s.error()) : neither + ")";
+        return {};
+    }
+    take_decoded(decoded, image);
+    return {};
 }
 
 } // namespace
@@ -167,41 +201,18 @@ bool load_image_data(tinygltf::Image* image, const int index, std::string* err,
                      const unsigned char* bytes, int size, void* user) {
     LoadContext& ctx = *static_cast<LoadContext*>(user);
     const std::string who = label("image", index, image->name);
-    auto refuse = [&](const Status& s) {
+    const std::string extension =
+        image_extension(bytes, size_t(std::max(size, 0)), image->mimeType, image->uri);
+    std::string undecodable;
+    if (Status s = decode_image_bytes(*image, index, bytes, size, extension, req_width,
+                                      req_height, ctx, who, undecodable);
+        !s) {
         ctx.error = s.error();
         *err += ctx.error + "\n";
         return false;
-    };
-    // Open the image with OpenImageIO and reserve its texels
-    OIIO::Filesystem::IOMemReader reader(bytes, size_t(std::max(size, 0)));
-    const std::string ext =
-        image_extension(bytes, size_t(std::max(size, 0)), image->mimeType, image->uri);
-    std::unique_ptr<OIIO::ImageInput> in;
-    if (!ext.empty())
-        in = OIIO::ImageInput::open("image." + ext, nullptr, &reader);
-    if (in) {
-        if (Status s = reserve_texels(ctx, in->spec().width, in->spec().height, who); !s)
-            return refuse(s);
-        ctx.source_channels[index] = in->spec().nchannels;
-    } else {
-        (void)OIIO::geterror();
     }
-    // Decode it with stb_image, else with OpenImageIO
-    std::string stb_error, stb_warning;
-    if (tinygltf::LoadImageData(image, index, &stb_error, &stb_warning, req_width,
-                                req_height, bytes, size, nullptr) &&
-        !image->image.empty()) {
-        // Reserve its texels where OpenImageIO did not read its header
-        Status s = in ? Status() : reserve_texels(ctx, image->width, image->height, who);
-        return s ? true : refuse(s);
-    }
-    Status decoded = in ? decode_with_oiio(*in, *image, who)
-                        : Status(Error{who +
-                                       ": neither stb_image nor OpenImageIO can "
-                                       "decode it (" +
-                                       first_line(stb_error) + ")"});
-    if (!decoded) {
-        ctx.undecodable[index] = decoded.error();
+    if (!undecodable.empty()) {
+        ctx.undecodable[index] = undecodable;
         image->image.clear();
     }
     (void)warn;
@@ -215,14 +226,23 @@ Status load_external_image(tinygltf::Image& image, int index, const std::string&
         return Error{who + ": no image data"};
     const std::string file =
         (dir.empty() ? std::string() : dir + "/") + percent_decode(image.uri);
-    auto in = OIIO::ImageInput::open(file);
-    if (!in)
+    std::vector<unsigned char> bytes;
+    std::string read_error;
+    if (!read_whole_file(&bytes, &read_error, file, &ctx))
         return Error{who + ": cannot read '" + image.uri +
-                     "': " + first_line(OIIO::geterror())};
-    if (Status s = reserve_texels(ctx, in->spec().width, in->spec().height, who); !s)
+                     "': " + first_line(read_error)};
+    if (bytes.size() > size_t(std::numeric_limits<int>::max()))
+        return Error{who + ": cannot read '" + image.uri + "': larger than 2 GiB"};
+    std::string undecodable;
+    const std::string extension =
+        image_extension(bytes.data(), bytes.size(), image.mimeType, image.uri);
+    if (Status s = decode_image_bytes(image, index, bytes.data(), int(bytes.size()),
+                                      extension, 0, 0, ctx, who, undecodable);
+        !s)
         return s;
-    ctx.source_channels[index] = in->spec().nchannels;
-    return decode_with_oiio(*in, image, who);
+    if (!undecodable.empty())
+        return Error{undecodable};
+    return {};
 }
 
 Texture make_texture(const tinygltf::Image& image, int source_channels, bool srgb) {

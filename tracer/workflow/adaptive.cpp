@@ -5,13 +5,11 @@
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/exr_output.h"
 #include "sampler/format/spp_map.h"
-#include "sampler/images/heat_maps.h"
+#include "sampler/images/images_loader.h"
 #include "sampler/maps_spool.h"
 #include "sampler/record.h"
 #include "tracer/flat_image.h"
 #include "tracer/workflow/time_limit.h"
-
-#include <OpenImageIO/imagebuf.h>
 
 #include <algorithm>
 #include <chrono>
@@ -218,9 +216,13 @@ Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
     if (!data.spool) {
         data.spool =
             std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount);
-        const uint32_t groups = maps_file             ? uint32_t(kAllMaps)
-                                : run.options.png_all ? png_map_groups(run.criterion)
-                                                      : map_groups(run.criterion);
+        uint32_t groups = maps_file ? uint32_t(kAllMaps) : map_groups(run.criterion);
+        if (!maps_file && run.options.png_all) {
+            auto images = images_module();
+            if (!images)
+                return Error{images.error()};
+            groups = (*images)->png_map_groups(run.criterion);
+        }
         auto summary = measure(run, 0, data.measured, groups, data.spool.get());
         if (!summary)
             return Error{summary.error()};
@@ -235,11 +237,14 @@ Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
             return s;
     if (j != 1)
         return {};
+    auto images = images_module();
+    if (!images)
+        return Error{images.error()};
     if (run.options.png_all)
-        return write_png_maps(run.path("png"), "", data.summary, rows, data.target,
-                              nullptr);
-    return write_criterion_png_maps(run.path("png"), data.summary, rows, data.target,
-                                    nullptr);
+        return (*images)->write_png_maps(run.path("png"), "", data.summary, rows,
+                                         data.target, nullptr);
+    return (*images)->write_criterion_png_maps(run.path("png"), data.summary, rows,
+                                               data.target, nullptr);
 }
 
 // Refinement `j`: measures every ray of `previous` and gives out the rays `plan` says.
@@ -409,11 +414,14 @@ Status name_final(const Run& run, const PassPlan& last) {
 
 // png/final.png, and png/pass1.png with every map, from the flat images.
 Status write_pngs(const Run& run) {
-    if (auto s = write_png(run.path("png/final.png"), flat_colour(run.path("final.exr")),
-                           true);
+    auto images = images_module();
+    if (!images)
+        return Error{images.error()};
+    if (auto s =
+            (*images)->write_flat_png(run.path("png/final.png"), run.path("final.exr"));
         !s || !run.options.png_all)
         return s;
-    return write_png(run.path("png/pass1.png"), flat_colour(run.path("pass1.exr")), true);
+    return (*images)->write_flat_png(run.path("png/pass1.png"), run.path("pass1.exr"));
 }
 
 } // namespace

@@ -8,7 +8,7 @@ add_library(pixent_quality STATIC
     study.cpp
     study_scene.cpp)
 target_include_directories(pixent_quality PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_quality PUBLIC pixent_workflow)
+target_link_libraries(pixent_quality PUBLIC pixent_workflow pixent_images)
 
 add_executable(pixent-quality-study cmd/pixent_quality_study.cpp)
 # pixent_zlib: the zlib calls answered as the programs answer them, for the timed runs

@@ -8,6 +8,7 @@
 #include "tests/bench/quality/study.h"
 
 #include <OpenImageIO/argparse.h>
+#include <OpenImageIO/imageio.h>
 #include <OpenImageIO/strutil.h>
 
 #include <chrono>
@@ -104,6 +105,7 @@ int main(int argc, const char** argv) {
     pixent::cli::keep_freed_memory();
     pixent::cli::Threads thread_control(threads);
     pixent::openexr_on_calling_threads();
+    OIIO::attribute("exr_threads", -1); // the study reads its EXR files through OIIO
     pixent::study::StudyOptions options;
     options.width = width;
     options.height = height ? height : width;

@@ -1,4 +1,4 @@
-#include "sampler/format/image_file.h"
+#include "sampler/images/image_file.h"
 
 #include "sampler/core/output_file.h"
 
