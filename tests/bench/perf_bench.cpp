@@ -11,9 +11,12 @@
 // pixent-render's median run (docs/performance.md). Then `equal`: the default's
 // efficiency on the Cornell box at 128x128 at equal rays and at equal time, from the
 // quality study run on that scene alone (2 seeds, its references cached in the build
-// tree's bench-cache). Prints figures; asserts nothing.
+// tree's bench-cache). And `start`: the programs' start, `pixent-trace --help`,
+// `pixent-render --help` and a one-pixel render to OpenEXR and to PNG, 9 runs each
+// (docs/performance.md, "Program start"). Prints figures; asserts nothing.
 //
-//   bench-perf [128|512|1080|equal ...] [--runs N]  (all of them, 3 runs, by default)
+//   bench-perf [128|512|1080|equal|start ...] [--runs N]  (all of them, 3 runs, by
+//   default)
 #include "tests/support/run.h"
 
 #include <unistd.h>
@@ -295,14 +298,56 @@ void bench_equal_time(const fs::path& dir) {
     remove_folder(out);
 }
 
-// The sizes named on the command line (every size if none), `equal`, and --runs N.
-std::vector<Size> parse(int argc, char** argv, int& runs, bool& equal) {
+// The programs' start: wall time, CPU time and peak memory of runs that do next to
+// nothing but start, 9 of each, one after the other.
+void bench_start(const fs::path& dir) {
+    const std::string trace = PIXENT_BENCH_PIXENT_TRACE,
+                      render = PIXENT_BENCH_PIXENT_RENDER;
+    const std::vector<std::string> pixel = {"--width", "1",       "--height",
+                                            "1",       "--quiet", "-o"};
+    struct Start {
+        std::string label;
+        std::vector<std::string> argv;
+    };
+    auto with = [&](std::vector<std::string> argv, const std::string& out) {
+        argv.insert(argv.end(), pixel.begin(), pixel.end());
+        argv.push_back((dir / out).string());
+        return argv;
+    };
+    const std::vector<Start> starts = {
+        {"pixent-trace --help", {trace, "--help"}},
+        {"pixent-render --help", {render, "--help"}},
+        {"pixent-trace, 1 pixel, -o X.exr", with({trace, kScene}, "start.exr")},
+        {"pixent-trace, 1 pixel, -o X.png", with({trace, kScene}, "start.png")}};
+    std::printf("\nstart: 9 runs each                wall s, median (range) CPU s"
+                "                  peak MiB\n");
+    for (const Start& s : starts) {
+        std::vector<RunResult> runs;
+        for (int i = 0; i < 9; ++i) {
+            RunResult r = pixent::test::run(s.argv);
+            if (r.status != 0)
+                fail(s.label + " failed (status " + std::to_string(r.status) +
+                     "): " + r.err);
+            runs.push_back(std::move(r));
+        }
+        print_row(s.label, spread(wall(runs), "%.3f"), spread(cpu(runs), "%.3f"),
+                  spread(rss_mib(runs), "%.1f"), "");
+    }
+}
+
+// The sizes named on the command line (every size if none), `equal`, `start`, and
+// --runs N.
+std::vector<Size> parse(int argc, char** argv, int& runs, bool& equal, bool& start) {
     std::vector<Size> sizes;
     bool named = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "equal") {
             equal = named = true;
+            continue;
+        }
+        if (a == "start") {
+            start = named = true;
             continue;
         }
         if (a == "--runs" && i + 1 < argc) {
@@ -315,12 +360,13 @@ std::vector<Size> parse(int argc, char** argv, int& runs, bool& equal) {
         const auto s = std::find_if(kSizes.begin(), kSizes.end(),
                                     [&a](const Size& k) { return k.name == a; });
         if (s == kSizes.end())
-            fail("'" + a + "': usage: bench-perf [128|512|1080|equal ...] [--runs N]");
+            fail("'" + a +
+                 "': usage: bench-perf [128|512|1080|equal|start ...] [--runs N]");
         sizes.push_back(*s);
         named = true;
     }
     if (!named)
-        equal = true;
+        equal = start = true;
     return sizes.empty() && !named ? kSizes : sizes;
 }
 
@@ -328,8 +374,8 @@ std::vector<Size> parse(int argc, char** argv, int& runs, bool& equal) {
 
 int main(int argc, char** argv) {
     int runs = 3;
-    bool equal = false;
-    const std::vector<Size> sizes = parse(argc, argv, runs, equal);
+    bool equal = false, start = false;
+    const std::vector<Size> sizes = parse(argc, argv, runs, equal, start);
     scratch_dir =
         fs::temp_directory_path() / ("pixent-bench-perf-" + std::to_string(getpid()));
     fresh(scratch_dir);
@@ -342,6 +388,8 @@ int main(int argc, char** argv) {
         bench_size(size, runs, scratch_dir);
     if (equal)
         bench_equal_time(scratch_dir);
+    if (start)
+        bench_start(scratch_dir);
     remove_folder(scratch_dir);
     return 0;
 }
