@@ -209,6 +209,9 @@ Expected<PendingOutput> write_flat_picture(const std::string& path,
     picture.full_width = full_width;
     picture.full_height = full_height;
     const std::string tmp = temporary_path(path);
+    if (!(*module)->writes_image(tmp))
+        return Error{path + ": cannot write this image format (OpenImageIO has no writer "
+                            "for it)"};
     auto remove_tmp = [tmp] {
         std::error_code ec;
         std::filesystem::remove(tmp, ec);
