@@ -1,5 +1,7 @@
 #include "sampler/core/memory_limit.h"
 
+#include <malloc.h>
+
 #include <OpenImageIO/strutil.h>
 
 #include <cctype>
@@ -31,6 +33,10 @@ std::optional<uint64_t> parse_memory_size(std::string_view view) {
     if (!(v >= 0) || !std::isfinite(v) || v >= 18446744073709551615.0)
         return std::nullopt;
     return uint64_t(v);
+}
+
+void release_free_memory() {
+    malloc_trim(0);
 }
 
 } // namespace pixent

@@ -16,4 +16,8 @@ uint64_t default_max_memory();
 // 1024). nullopt for anything else, negative values included.
 std::optional<uint64_t> parse_memory_size(std::string_view text);
 
+// Hands the allocator's free pages back to the system (glibc's malloc_trim), once a
+// step's buffers are freed: the holes they leave in the heap stay resident otherwise.
+void release_free_memory();
+
 } // namespace pixent

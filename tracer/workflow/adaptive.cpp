@@ -1,6 +1,7 @@
 #include "tracer/workflow/adaptive.h"
 
 #include "sampler/allocation.h"
+#include "sampler/core/memory_limit.h"
 #include "sampler/core/output_file.h"
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/exr_output.h"
@@ -151,6 +152,7 @@ Expected<PassReport> trace_pass(const Run& run, const Tracer::Pass& pass, int nu
         return Error{"interrupted"};
     if (!stats)
         return Error{stats.error()};
+    release_free_memory(); // the pass's blocks and flat image
     return PassReport{stats->traced, seconds_since(t0), stats->mean_luminance};
 }
 
@@ -191,10 +193,9 @@ ErrorAllocation next_counts(const Run& run, const MapsSummary& summary, uint64_t
 struct RecordData {
     std::unique_ptr<MapsSpool> spool; // the maps rows
     MapsSummary summary;
-    std::vector<uint32_t> target;          // the next pass's counts
-    uint64_t given = 0;                    // its extra rays
-    std::string source;                    // the deep file measured
-    std::shared_ptr<const SumsImage> sums; // of its rays, until the maps are made
+    std::vector<uint32_t> target; // the next pass's counts
+    uint64_t given = 0;           // its extra rays
+    std::string source;           // the deep file measured
 };
 
 // Writes maps.exr and spp.exr, both or neither.
@@ -205,26 +206,9 @@ Status write_maps_and_counts(const Run& run, const RecordData& d, const MapsRows
                                   run.path("spp.exr"), d.target, info);
 }
 
-// Writes the record of refinement `j`: the maps (made first when `data` has no rows:
-// every map for the maps file, else those the PNG maps draw), the spp map when
-// `maps_file`, and after pass 1 the maps as PNG (the criterion's, or every one).
+// Writes the record of refinement `j` from its maps rows: the maps file and the spp map
+// when `maps_file`, and after pass 1 the maps as PNG (the criterion's, or every one).
 Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
-    if (!data.spool) {
-        data.spool = std::make_unique<MapsSpool>(
-            size_t(run.tracer.width()) * kMapChannelCount, kRecordRowsBudget);
-        uint32_t groups = maps_file ? uint32_t(kAllMaps) : map_groups(run.criterion);
-        if (!maps_file && run.options.png_all) {
-            auto images = images_module();
-            if (!images)
-                return Error{images.error()};
-            groups = (*images)->png_map_groups(run.criterion);
-        }
-        auto summary = measure(run, 0, *data.sums, groups, data.spool.get());
-        if (!summary)
-            return Error{summary.error()};
-        data.summary = std::move(*summary);
-        data.sums = nullptr; // they may go
-    }
     const MapsRows rows = [&](int y0, int, std::span<float> out) {
         return data.spool->read(size_t(y0), out);
     };
@@ -246,21 +230,29 @@ Status write_record(const Run& run, RecordData& data, int j, bool maps_file) {
 // Refinement `j`: measures every ray of `previous`, from the sums its pass gathered,
 // and gives out the rays `plan` says. Its record is written on a thread while the next
 // pass is traced: the maps and the spp map when it is the last refinement (or may be,
-// with a target error or a time limit), and after pass 1 the maps as PNG. The
-// refinement makes only the criterion's maps, the record every map it writes.
+// with a target error or a time limit), and after pass 1 the maps as PNG. Where it may
+// write the record, the refinement makes every map at once, its rows kept for the record,
+// so the pass's sums go before the next pass; else the criterion's maps alone.
 Expected<Refinement> refine(Run& run, int j, const PassPlan& previous,
                             const PlanNext& plan) {
     if (!previous.pass.sums)
         return Error{previous.rays + ": no sums gathered of its rays"};
+    // Every map, into the record's rows, where this refinement may write the record;
+    // the criterion's alone otherwise
+    const bool maybe_last = run.open_ended() || j == run.options.passes - 1;
+    std::unique_ptr<MapsSpool> rows;
+    if (maybe_last || j == 1)
+        rows = std::make_unique<MapsSpool>(size_t(run.tracer.width()) * kMapChannelCount,
+                                           kRecordRowsBudget);
     auto summary =
-        measure(run, j, *previous.pass.sums, map_groups(run.criterion), nullptr);
+        measure(run, j, *previous.pass.sums,
+                rows ? uint32_t(kAllMaps) : map_groups(run.criterion), rows.get());
     if (!summary)
         return Error{summary.error()};
     const TimedPass planned = plan();
     ErrorAllocation next = next_counts(run, *summary, planned.extra);
     // A timed run whose rays are all capped ends with the next pass
     const bool last = planned.last || (run.timed() && next.shares.given == 0);
-    const bool maybe_last = run.open_ended() || j == run.options.passes - 1;
     const bool maps_file = run.timed() ? last : maybe_last;
     const bool record = maps_file || j == 1;
 
@@ -272,15 +264,20 @@ Expected<Refinement> refine(Run& run, int j, const PassPlan& previous,
     // Write the record
     if (record) {
         auto data = std::make_shared<RecordData>();
-        data->sums = previous.pass.sums;
+        data->spool = std::move(rows);
+        data->summary = *summary;
         data->target = next.shares.target;
         data->given = next.shares.given;
         data->source = previous.rays;
         // A deep file the run does not keep is named as such, not as a file to open
         if (!run.keeps_deep(previous.number))
             data->source = unkept_deep_source(previous.rays, run.options.keep_deep);
-        if (Status s = run.record.start([&run, data, j, maps_file] {
-                return write_record(run, *data, j, maps_file);
+        // The record's rows and maps go once written, not when the run ends
+        if (Status s = run.record.start([&run, data, j, maps_file]() mutable {
+                Status written = write_record(run, *data, j, maps_file);
+                data.reset();
+                release_free_memory();
+                return written;
             });
             !s)
             return Error{s.error()};
