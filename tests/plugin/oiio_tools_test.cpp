@@ -326,6 +326,37 @@ TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
     }
 }
 
+// OIIO 2.4's oiiotool, given no -iconfig, reports a failed open of a name that is not
+// on disk as `File does not exist: "NAME"` and drops the plugin's reason (docs/plugin.md,
+// Errors). iinfo prints the reason, and so does oiiotool given any -iconfig, which makes
+// it open the file itself.
+TEST_F(OiioToolsTest, IinfoAndIconfigShowWhyAFlatFileFails) {
+    const std::string flat = out("flat.exr");
+    write_flat_exr(flat, 4, 2);
+    const std::string reason = flat + ": not a deep OpenEXR file (a flat image)";
+    const std::string result = out("cb.exr");
+
+    const RunResult hidden = run_shell(with_plugin(
+        kOiiotool + " " + quote(flat + ".pixent") + " --ch CB -o " + quote(result)));
+    EXPECT_NE(hidden.status, 0);
+    EXPECT_NE(hidden.err.find("File does not exist: \"" + flat + ".pixent\""),
+              std::string::npos)
+        << hidden.err;
+    EXPECT_EQ(hidden.err.find(reason), std::string::npos) << hidden.err;
+
+    const RunResult info = run_shell(with_plugin(kIinfo + " " + quote(flat + ".pixent")));
+    EXPECT_NE(info.status, 0);
+    EXPECT_NE((info.out + info.err).find(reason), std::string::npos)
+        << info.out << info.err;
+
+    const RunResult configured =
+        run_shell(with_plugin(kOiiotool + " -iconfig pixent:channels CB " +
+                              quote(flat + ".pixent") + " -o " + quote(result)));
+    EXPECT_NE(configured.status, 0);
+    EXPECT_NE(configured.err.find(reason), std::string::npos) << configured.err;
+    EXPECT_FALSE(fs::exists(result));
+}
+
 TEST_F(OiioToolsTest, PythonBindingsReadAChannel) {
     // CB of pixel (0,0) is 0.5 (deep_fixture.h); the script prints it.
     const std::string script = "import OpenImageIO as oiio\n"
