@@ -284,6 +284,25 @@ constexpr Picture kPaperPictures[] = {
     {MapChannel::CgL, Style::Grey, float(kLogContrastCap)},
     {MapChannel::pd, Style::Grey, 1}};
 
+} // namespace
+
+float picture_range(MapChannel channel, const OIIO::ImageBuf& plane) {
+    for (const Picture& p : kPaperPictures)
+        if (p.channel == channel && p.range > 0)
+            return p.range;
+    return quantile_of_nonzero(plane, 0.99);
+}
+
+float picture_range(MapChannel channel, std::span<const float> plane, int width,
+                    int height) {
+    if (width <= 0 || height <= 0 || plane.size() != size_t(width) * size_t(height))
+        return 1;
+    const OIIO::ImageSpec spec(width, height, 1, OIIO::TypeDesc::FLOAT);
+    return picture_range(channel, OIIO::ImageBuf(spec, const_cast<float*>(plane.data())));
+}
+
+namespace {
+
 // The maps drawn: the paper's figures, the geometric ones only where the maps were made,
 // and each map of the criterion unless it is drawn already or is the image's colour or
 // its ray count.
@@ -392,7 +411,30 @@ OIIO::ImageBuf sample_count_picture(const MapsSummary& summary,
 
 namespace {
 
-// write_png_maps of `pictures`.
+// A map's picture in `style`, `range` drawn red or white, with its legend named `name`.
+OIIO::ImageBuf draw_picture(const std::string& name, Style style,
+                            const OIIO::ImageBuf& plane, float range) {
+    auto colour = [style](OIIO::ImageBuf& dst, const OIIO::ImageBuf& in, float r,
+                          OIIO::ROI roi) {
+        return style == Style::Temperature
+                   ? temperature_map(dst, in, r, roi)
+                   : grey_map(dst, in, r, style == Style::GreyInverted, roi);
+    };
+    const Legend legend{name, 0, range / 2., range, [&](const OIIO::ImageBuf& ramp) {
+                            OIIO::ImageBuf bar;
+                            colour(bar, ramp, 1, {});
+                            return bar;
+                        }};
+    const OIIO::ImageSpec& spec = plane.spec();
+    return with_legend(
+        spec.width, spec.height,
+        [&](OIIO::ImageBuf& dst, OIIO::ROI roi) {
+            return colour(dst, plane, range, roi);
+        },
+        legend);
+}
+
+// write_png_maps of `pictures`, and criterion.png when the criterion mixes maps.
 Status write_pictures(const std::string& dir, const std::string& image_name,
                       const MapsSummary& summary,
                       const std::function<Status(int, int, std::span<float>)>& rows,
@@ -421,32 +463,24 @@ Status write_pictures(const std::string& dir, const std::string& image_name,
         jobs.push_back({image_name, [&image] { return image; }, true});
     for (size_t i = 0; i < pictures.size(); ++i) {
         const Picture& p = pictures[i];
-        const std::string name(map_channel_name(p.channel));
         jobs.push_back(
-            {name, [&p, &plane = planes[i], name] {
-                 const float range =
-                     p.range > 0 ? p.range : quantile_of_nonzero(plane, 0.99);
-                 auto colour = [&p](OIIO::ImageBuf& dst, const OIIO::ImageBuf& in,
-                                    float r, OIIO::ROI roi) {
-                     return p.style == Style::Temperature
-                                ? temperature_map(dst, in, r, roi)
-                                : grey_map(dst, in, r, p.style == Style::GreyInverted,
-                                           roi);
-                 };
-                 const Legend legend{name, 0, range / 2., range,
-                                     [&](const OIIO::ImageBuf& ramp) {
-                                         OIIO::ImageBuf bar;
-                                         colour(bar, ramp, 1, {});
-                                         return bar;
-                                     }};
-                 const OIIO::ImageSpec& spec = plane.spec();
-                 return with_legend(
-                     spec.width, spec.height,
-                     [&](OIIO::ImageBuf& dst, OIIO::ROI roi) {
-                         return colour(dst, plane, range, roi);
-                     },
-                     legend);
+            {std::string(map_channel_name(p.channel)), [&p, &plane = planes[i]] {
+                 return draw_picture(std::string(map_channel_name(p.channel)), p.style,
+                                     plane, picture_range(p.channel, plane));
              }});
+    }
+    // The weighted sum that shared the rays out, when the criterion mixes maps
+    OIIO::ImageBuf criterion;
+    if (summary.criterion.terms.size() > 1 &&
+        summary.criterion_map.size() == size_t(picture_spec(summary).image_pixels())) {
+        criterion.reset(picture_spec(summary), OIIO::InitializePixels::No);
+        criterion.set_pixels(criterion.roi(), OIIO::TypeDesc::FLOAT,
+                             summary.criterion_map.data());
+        jobs.push_back({"criterion", [&criterion, &summary] {
+                            return draw_picture(summary.criterion.name(),
+                                                Style::Temperature, criterion,
+                                                quantile_of_nonzero(criterion, 0.99));
+                        }});
     }
     if (!target.empty())
         jobs.push_back({"spp", [&] { return sample_count_picture(summary, target); }});

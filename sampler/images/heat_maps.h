@@ -45,6 +45,16 @@ using DrawMap = std::function<bool(OIIO::ImageBuf& dst, OIIO::ROI roi)>;
 OIIO::ImageBuf with_legend(int map_width, int map_height, const DrawMap& draw,
                            const Legend& legend);
 
+// The value that a map's picture draws red (or white), so the scale of the PNG maps and
+// of the plugin's pixent:normalize: 1 for Q, Qg, Cg, CgB and pd (on [0, 1]), the log
+// contrast's cap for CgL, and the 99th percentile of the plane's non-zero values for
+// every other map (a histogram of 1024 bins up to the maximum, the bin's upper edge), so
+// that thin critical areas show; 1 when no value is above 0. `plane` holds channel 0.
+float picture_range(MapChannel channel, const OIIO::ImageBuf& plane);
+// The same for a width x height plane of floats.
+float picture_range(MapChannel channel, std::span<const float> plane, int width,
+                    int height);
+
 // Writes an RGB float image (linear) as an sRGB PNG, atomically.
 Status write_png(const std::string& path, const OIIO::ImageBuf& image,
                  bool linear_to_srgb);

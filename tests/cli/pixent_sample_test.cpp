@@ -494,9 +494,9 @@ TEST(PixentSample, OutputDoesNotDependOnTheThreadCount) {
         EXPECT_TRUE(read_text(e.path()) == read_text(dir / "png2" / e.path().filename()))
             << e.path().filename();
     }
-    // the 13 of the paper's maps and the default criterion's terms: sigma3.png,
-    // relsigma3.png and dispsigma3.png
-    EXPECT_EQ(pngs, 16);
+    // the 13 of the paper's maps, the default criterion's terms (sigma3.png,
+    // relsigma3.png and dispsigma3.png) and their weighted sum, criterion.png
+    EXPECT_EQ(pngs, 17);
 }
 
 TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
@@ -532,15 +532,36 @@ TEST(PixentSample, PngFolderHoldsTheDocumentedPictures) {
     EXPECT_GT(bluest, 0.5f);
 }
 
+// A criterion that mixes maps gets a picture of the sum that shared the rays out,
+// criterion.png, beside its terms' maps; a criterion of one map is its map already.
+TEST(PixentSample, PngFolderHoldsTheMixedCriterionsPicture) {
+    const fs::path dir = test::scratch_dir();
+    write_fixture(dir, "in.exr");
+    RunResult r = run(dir, "in.exr --png mixed --quiet --criterion 0.25*CB.R+0.75*var");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_TRUE(listing(dir / "mixed").count("criterion.png"))
+        << describe(listing(dir / "mixed"));
+    EXPECT_TRUE(listing(dir / "mixed").count("CB.R.png"));
+    const Image png = read_image(dir / "mixed" / "criterion.png");
+    EXPECT_EQ(png.spec.nchannels, 3);
+    EXPECT_EQ(png.spec.height, 17 + 48); // the map and its legend
+    const fs::path single = test::scratch_dir();
+    write_fixture(single, "in.exr");
+    r = run(single, "in.exr --png single --quiet --criterion CB.R");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_FALSE(listing(single / "single").count("criterion.png"))
+        << describe(listing(single / "single"));
+}
+
 TEST(PixentSample, PngFolderOfAFileWithoutCosHasNoGeometricPictures) {
     const fs::path dir = test::scratch_dir();
     const RunResult r =
         run(dir, quote(kDeepData + "/LowResLeftView_Balls.exr") + " --png png --quiet");
     ASSERT_EQ(r.status, 0) << r.err;
     const std::set<std::string> expected = {
-        "image.png", "spp.png",    "Q.png",         "C.png",
-        "CB.png",    "p.png",      "blend.png",     "var.png",
-        "pd.png",    "sigma3.png", "relsigma3.png", "dispsigma3.png"};
+        "image.png",     "spp.png",        "Q.png",        "C.png",  "CB.png",
+        "p.png",         "blend.png",      "var.png",      "pd.png", "sigma3.png",
+        "relsigma3.png", "dispsigma3.png", "criterion.png"};
     EXPECT_EQ(listing(dir / "png"), expected) << describe(listing(dir / "png"));
     const Image image = read_image(dir / "png" / "image.png");
     EXPECT_EQ(image.spec.nchannels, 3);

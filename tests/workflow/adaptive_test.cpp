@@ -286,8 +286,8 @@ TEST(RunAdaptive, ATimedRunDoublesItsRaysUpToTheCap) {
                                  "final.deep.exr", "final.exr", "maps.exr", "pass1.exr",
                                  "pass2.exr", "pass3.exr", "png", "spp.exr"}));
     EXPECT_EQ(names_in(dir / "png"),
-              (std::vector<std::string>{"dispsigma3.png", "final.png", "relsigma3.png",
-                                        "sigma3.png", "spp.png"}));
+              (std::vector<std::string>{"criterion.png", "dispsigma3.png", "final.png",
+                                        "relsigma3.png", "sigma3.png", "spp.png"}));
 }
 
 // Every output file of the run in `dir`, by name, as bytes.

@@ -289,8 +289,8 @@ TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
               (std::vector<std::string>{"final.deep.exr", "final.exr", "maps.exr",
                                         "pass1.exr", "png", "spp.exr", "summary.txt"}));
     EXPECT_EQ(names_in(out / "png"),
-              (std::vector<std::string>{"dispsigma3.png", "final.png", "relsigma3.png",
-                                        "sigma3.png", "spp.png"}));
+              (std::vector<std::string>{"criterion.png", "dispsigma3.png", "final.png",
+                                        "relsigma3.png", "sigma3.png", "spp.png"}));
     const DeepData d = read_deep((out / "final.deep.exr").string());
     EXPECT_EQ(total(d.counts), 32u * 24 * 24);
     // It refuses to write over an earlier run without --force.
