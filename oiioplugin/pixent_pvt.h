@@ -30,16 +30,28 @@ inline constexpr const char* kPartOption = "pixent:part";
 // whole contract when absent; docs/plugin.md).
 inline constexpr const char* kChannelsOption = "pixent:channels";
 
+// The configuration name that scales each map to [0, 1] as its PNG picture is scaled
+// (picture_range, sampler/images/heat_maps.h): 1 on, 0 off (docs/plugin.md).
+inline constexpr const char* kNormalizeOption = "pixent:normalize";
+
 // Reads the `pixent:*` names of an open configuration into `options` (delta, weights,
-// blend, max_memory), `part` (pixent:part, as text) and `channels` (pixent:channels, as
-// the contract's channel numbers in its order); `part` and `channels` are left alone
-// when not given or when null. Other names belong to OIIO and are left alone. An
-// unknown `pixent:*` name or a bad value fails with a message naming it.
+// blend, max_memory), `part` (pixent:part, as text), `channels` (pixent:channels, as
+// the contract's channel numbers in its order) and `normalize` (pixent:normalize);
+// `part`, `channels` and `normalize` are left alone when not given or when null. Other
+// names belong to OIIO and are left alone. An unknown `pixent:*` name or a bad value
+// fails with a message naming it.
 Status read_config(const OIIO::ImageSpec& config, MapsOptions& options,
-                   std::string* part = nullptr, std::vector<int>* channels = nullptr);
+                   std::string* part = nullptr, std::vector<int>* channels = nullptr,
+                   bool* normalize = nullptr);
 
 // One channel of the maps: one float a pixel, scanline order of the data window.
 using MapPlane = HugePageVector<float>;
+
+// Channel `channel` of a map plane scaled as its PNG picture is (picture_range) and
+// clamped to [0, 1], NaN to 0; the image's colour (R, G, B) and its ray count (spp) are
+// not maps and stay as they are.
+std::shared_ptr<const MapPlane> normalized(int channel, const MapPlane& plane, int width,
+                                           int height);
 
 // The maps of one deep part under one set of options, shared by every open of it. It
 // grows: each call of ensure computes, in one pass over the deep file, the channels

@@ -8,6 +8,7 @@
 #include "sampler/core/memory_limit.h"
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/maps_file.h"
+#include "sampler/images/heat_maps.h"
 
 #include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfIntAttribute.h>
@@ -425,7 +426,7 @@ Status parse_channels(std::string_view text, std::vector<int>* channels) {
 } // namespace
 
 Status read_config(const OIIO::ImageSpec& config, MapsOptions& options, std::string* part,
-                   std::vector<int>* channels) {
+                   std::vector<int>* channels, bool* normalize) {
     for (const OIIO::ParamValue& p : config.extra_attribs) {
         const std::string name = p.name().string();
         if (!OIIO::Strutil::istarts_with(name, kAttributePrefix))
@@ -458,11 +459,16 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options, std::str
         } else if (OIIO::Strutil::iequals(name, kChannelsOption)) {
             status = is_string ? parse_channels(text, channels)
                                : Status(Error{"expected a string such as \"CB,CgB\""});
+        } else if (OIIO::Strutil::iequals(name, kNormalizeOption)) {
+            if (text != "0" && text != "1")
+                status = Error{"expected 1 (on) or 0 (off)"};
+            else if (normalize)
+                *normalize = text == "1";
         } else {
             return Error{"unknown option " + name + " (known: " + maps_option::kDelta +
                          ", " + maps_option::kWeights + ", " + maps_option::kBlend +
                          ", " + maps_option::kMaxMemory + ", " + kPartOption + ", " +
-                         kChannelsOption + ")"};
+                         kChannelsOption + ", " + kNormalizeOption + ")"};
         }
         if (!status)
             return Error{name + ": " + status.error()};
@@ -470,6 +476,25 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options, std::str
     if (Status status = options.validate(); !status)
         return Error{"bad options: " + status.error()};
     return {};
+}
+
+std::shared_ptr<const MapPlane> normalized(int channel, const MapPlane& plane, int width,
+                                           int height) {
+    auto scaled = std::make_shared<MapPlane>(plane.size());
+    const MapChannel c = MapChannel(channel);
+    const bool map = c != MapChannel::R && c != MapChannel::G && c != MapChannel::B &&
+                     c != MapChannel::spp;
+    const float range =
+        map ? picture_range(c, std::span<const float>(plane.data(), plane.size()), width,
+                            height)
+            : 1;
+    // Times 1 / range, as the pictures are drawn (heat_maps.cpp), to the same float
+    const float scale = 1.f / range;
+    for (size_t i = 0; i < plane.size(); ++i) {
+        const float v = plane[i];
+        (*scaled)[i] = !map ? v : v > 0 ? std::min(v * scale, 1.f) : 0.f;
+    }
+    return scaled;
 }
 
 Expected<std::shared_ptr<const CachedMaps>> cached_maps(const std::string& deep_path,
@@ -539,6 +564,8 @@ private:
     std::string m_parts_line;
     // The contract's channels shown (pixent:channels; empty: all), and their planes.
     std::vector<int> m_channels;
+    // pixent:normalize: the planes served are scaled copies of the cached ones.
+    bool m_normalize = false;
     std::vector<std::shared_ptr<const pixent::plugin::MapPlane>> m_planes;
     int m_subimage = -1;
     std::shared_ptr<const pixent::plugin::CachedMaps> m_maps;
@@ -632,8 +659,12 @@ bool PixentInput::load(int subimage) {
         for (int c = 0; c < pixent::kMapChannelCount; ++c)
             shown.push_back(c);
     m_planes.clear();
-    for (int c : shown)
-        m_planes.push_back(m_maps->plane(c));
+    for (int c : shown) {
+        auto plane = m_maps->plane(c);
+        if (m_normalize)
+            plane = pixent::plugin::normalized(c, *plane, m_spec.width, m_spec.height);
+        m_planes.push_back(std::move(plane));
+    }
     if (!m_channels.empty()) {
         // Only the channels asked for, named as in the maps file's pixent:channels
         std::vector<std::string> names;
@@ -668,8 +699,8 @@ bool PixentInput::open(const std::string& name, ImageSpec& newspec,
         close();
         m_options.max_memory = pixent::default_max_memory();
         std::string part;
-        if (pixent::Status status =
-                pixent::plugin::read_config(config, m_options, &part, &m_channels);
+        if (pixent::Status status = pixent::plugin::read_config(
+                config, m_options, &part, &m_channels, &m_normalize);
             !status) {
             errorfmt("{}: {}", name, status.error());
             return false;
@@ -699,6 +730,7 @@ bool PixentInput::close() {
     m_parts.clear();
     m_parts_line.clear();
     m_channels.clear();
+    m_normalize = false;
     m_planes.clear();
     m_subimage = -1;
     return true;

@@ -234,6 +234,78 @@ TEST_F(OiioToolsTest, StatsAndColormapRun) {
     EXPECT_NE(image.at(0, "R"), image.at(5, "R"));
 }
 
+// The 99th percentile of the non-zero values as docs/file-formats.md ("PNG pictures")
+// states it: a histogram of 1024 bins from 0 to the maximum, the upper edge of the bin
+// where the count reaches 99%; 1 when no value is above 0.
+float percentile_99_of_nonzero(const std::vector<float>& values) {
+    float hi = 0;
+    for (float v : values)
+        hi = std::max(hi, v);
+    if (!(hi > 0))
+        return 1;
+    std::vector<uint64_t> bins(1024);
+    uint64_t total = 0;
+    for (float v : values)
+        if (v != 0) {
+            bins[std::min(int(v * (1024.f / hi)), 1023)]++;
+            ++total;
+        }
+    uint64_t seen = 0;
+    for (int k = 0; k < 1024; ++k)
+        if (double(seen += bins[size_t(k)]) >= 0.99 * double(total))
+            return hi * float(k + 1) / 1024;
+    return hi;
+}
+
+// pixent:normalize divides each map by its PNG picture's scale and clamps to [0, 1]:
+// the contrasts and noise maps by the 99th percentile of their non-zero values, Q by 1;
+// the colour and the ray count stay as they are.
+TEST_F(OiioToolsTest, NormalizeScalesEachMapAsItsPicture) {
+    const std::string deep =
+        std::string(PIXENT_TEST_REPO_DIR) + "/data/deep/LowResLeftView_Balls.exr";
+    const Image raw = read_image(deep + ".pixent");
+    ASSERT_EQ(raw.spec.width, 764);
+    const std::string file = out("normalized.exr");
+    const RunResult r = run_shell(with_plugin(
+        kOiiotool + " -iconfig pixent:normalize 1 " + quote(deep + ".pixent") +
+        " --ch CB,Q,sigma3,R,spp -o " + quote(file)));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Image normal = read_image(file);
+    const int pixels = int(raw.spec.image_pixels());
+    ASSERT_EQ(int(normal.spec.image_pixels()), pixels);
+    for (const std::string name : {"CB", "sigma3", "Q", "R", "spp"}) {
+        SCOPED_TRACE(name);
+        std::vector<float> values(size_t(pixels), 0.f);
+        for (int i = 0; i < pixels; ++i)
+            values[size_t(i)] = raw.at(i, name);
+        const bool map = name == "CB" || name == "sigma3" || name == "Q";
+        const float range = name == "Q" ? 1.f
+                            : map       ? percentile_99_of_nonzero(values)
+                                        : 1.f;
+        float top = 0;
+        int at_one = 0;
+        for (int i = 0; i < pixels; ++i) {
+            const float v = normal.at(i, name);
+            const float expected =
+                map ? std::min(std::max(values[size_t(i)], 0.f) / range, 1.f)
+                    : values[size_t(i)];
+            ASSERT_NEAR(v, expected, 1e-6f * std::max(1.f, std::abs(expected))) << i;
+            if (map) {
+                EXPECT_GE(v, 0.f);
+                EXPECT_LE(v, 1.f);
+            }
+            top = std::max(top, v);
+            at_one += v == 1.f;
+        }
+        if (name == "CB" || name == "sigma3") {
+            // The brightest 1% (or less) of the non-zero values reach 1, and some do.
+            EXPECT_EQ(top, 1.f);
+            EXPECT_GT(at_one, 0);
+            EXPECT_LT(range, *std::max_element(values.begin(), values.end()));
+        }
+    }
+}
+
 TEST_F(OiioToolsTest, MapsAreComputedOncePerCommand) {
     const std::string file = out("cb.exr");
     const RunResult r =
