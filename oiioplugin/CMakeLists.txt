@@ -1,8 +1,8 @@
 # pixent.imageio: the OIIO plugin that shows a deep file's metric maps as an image.
 add_library(pixent_imageio MODULE pixentinput.cpp)
 target_include_directories(pixent_imageio PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_imageio PRIVATE pixent_sampler pixent_images OpenImageIO::OpenImageIO
-                                             OpenEXR::OpenEXR)
+target_link_libraries(pixent_imageio PRIVATE pixent_processor pixent_images
+                                             OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
 target_compile_definitions(pixent_imageio PRIVATE PIXENT_VERSION="${PROJECT_VERSION}")
 # OIIO finds the plugin by its file name; only the OIIO_EXPORT symbols are visible.
 set_target_properties(pixent_imageio PROPERTIES

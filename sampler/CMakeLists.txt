@@ -1,9 +1,9 @@
-# libpixent_sampler: the paper's measures, maps and allocation. OpenEXR, TBB and OIIO's
+# libpixent_processor: the paper's measures, maps and allocation. OpenEXR, TBB and OIIO's
 # utility library only, so that pixent-sample starts without OIIO's image library.
 add_subdirectory(core)
 add_subdirectory(format)
 
-add_library(pixent_sampler STATIC
+add_library(pixent_processor STATIC
     allocation.cpp
     criterion.cpp
     maps.cpp
@@ -12,9 +12,9 @@ add_library(pixent_sampler STATIC
     record.cpp
     vector_log2.cpp
 )
-target_include_directories(pixent_sampler PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(pixent_processor PUBLIC ${PROJECT_SOURCE_DIR})
 # libmvec: glibc's vector math library (vector_log2.h)
-target_link_libraries(pixent_sampler PUBLIC pixent_format pixent_core
+target_link_libraries(pixent_processor PUBLIC pixent_format pixent_core
     OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR Imath::Imath TBB::tbb mvec)
 
 add_subdirectory(images)
@@ -22,6 +22,6 @@ add_subdirectory(images)
 # pixent-sample's work (sample.h): the maps, the allocation and the outputs, with the
 # pictures through the images module loaded at run time.
 add_library(pixent_sample STATIC sample.cpp)
-target_link_libraries(pixent_sample PUBLIC pixent_sampler pixent_images_loader)
+target_link_libraries(pixent_sample PUBLIC pixent_processor pixent_images_loader)
 
 add_subdirectory(cmd)

@@ -1,6 +1,6 @@
 # The command-line programs as users run them, through the shell.
 add_executable(pixent_sample_test pixent_sample_test.cpp)
-target_link_libraries(pixent_sample_test PRIVATE pixent_test_support pixent_sampler
+target_link_libraries(pixent_sample_test PRIVATE pixent_test_support pixent_processor
                                                  GTest::gtest_main)
 target_compile_definitions(pixent_sample_test PRIVATE
     PIXENT_VERSION="${PROJECT_VERSION}"

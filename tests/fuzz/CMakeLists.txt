@@ -9,7 +9,7 @@ set(PIXENT_FUZZ_TARGETS deep_reader spp_map gltf plugin)
 
 add_library(pixent_fuzz_entry STATIC fuzz_entry.cpp)
 target_include_directories(pixent_fuzz_entry PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_fuzz_entry PUBLIC pixent_tracer pixent_sampler)
+target_link_libraries(pixent_fuzz_entry PUBLIC pixent_tracer pixent_processor)
 target_compile_definitions(pixent_fuzz_entry PRIVATE
     PIXENT_FUZZ_PLUGIN_DIR="${PIXENT_BUILD_PLUGIN_DIR}")
 if(TARGET pixent_imageio)
@@ -22,7 +22,7 @@ if(PIXENT_FUZZ)
     endif()
     set(_sanitize -fsanitize=address,undefined -fno-sanitize-recover=undefined
                   -fno-omit-frame-pointer -g)
-    foreach(_lib pixent_core pixent_format pixent_sampler pixent_tracer pixent_imageio
+    foreach(_lib pixent_core pixent_format pixent_processor pixent_tracer pixent_imageio
                  pixent_fuzz_entry)
         if(TARGET ${_lib})
             target_compile_options(${_lib} PRIVATE ${_sanitize} -fsanitize=fuzzer-no-link)

@@ -2,7 +2,7 @@
 foreach(_test measures allocation criterion maps_spool core/output_file)
     get_filename_component(_name ${_test} NAME)
     add_executable(${_name}_test ${_test}_test.cpp)
-    target_link_libraries(${_name}_test PRIVATE pixent_test_support pixent_sampler
+    target_link_libraries(${_name}_test PRIVATE pixent_test_support pixent_processor
                                                 GTest::gtest_main)
     gtest_discover_tests(${_name}_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endforeach()
@@ -16,7 +16,7 @@ foreach(_test maps reader)
     endif()
     set(_name ${_test})
     add_executable(${_name}_test ${_source})
-    target_link_libraries(${_name}_test PRIVATE pixent_test_support pixent_sampler
+    target_link_libraries(${_name}_test PRIVATE pixent_test_support pixent_processor
                                                 GTest::gtest_main)
     target_compile_definitions(${_name}_test PRIVATE
         PIXENT_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

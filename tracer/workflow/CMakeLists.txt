@@ -2,4 +2,4 @@
 # quality study
 add_library(pixent_workflow STATIC adaptive.cpp time_limit.cpp)
 target_include_directories(pixent_workflow PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_workflow PUBLIC pixent_tracer pixent_sampler pixent_images)
+target_link_libraries(pixent_workflow PUBLIC pixent_tracer pixent_processor pixent_images)
