@@ -76,9 +76,8 @@ Expected<MapsSummary> compute(const SampleOptions& o, DeepReader& reader,
         progress);
 }
 
-// The maps file's commit (fsync, rename, fsync of the folder) waits on the disk, for
-// about 0.2 s at 1080p: the allocation and the sample-count map's encoding run
-// meanwhile, and that map is committed after it, both or neither.
+// Commits the maps file on a thread of its own while the rays are shared out and the
+// sample-count map is encoded, then commits that map after it: both or neither.
 Status write_files(const SampleOptions& o, const MapsSummary& summary,
                    const Imf::Header& source, std::unique_ptr<FloatExrStream>& maps_file,
                    Allocation& shares, Outputs& outputs) {

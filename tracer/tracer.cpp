@@ -407,9 +407,8 @@ private:
     RowBlock m_kept_rows, m_merged;
 };
 
-// The deep file's commit (fsync, rename, fsync of the folder) waits on the disk, and a
-// rename over an old file of 130 MB frees its blocks for 0.1 s: the flat image is
-// encoded meanwhile, and committed after it. Both appear or neither.
+// Commits the deep file while the flat image is encoded, then the image after it: both
+// appear or neither.
 Status commit_outputs(DeepWriter* deep, const std::string& deep_path,
                       const std::string& image_path, const FlatImage& flat,
                       const FlatImageInfo& info) {

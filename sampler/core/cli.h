@@ -57,20 +57,10 @@ private:
     int m_count = 1;
 };
 
-// Tells glibc's allocator to keep freed memory for reuse instead of returning it to the
-// system. OpenEXR allocates and frees its line and chunk buffers, pixent its row blocks,
-// on every block: with glibc's defaults each such buffer of more than 128 KiB to 32 MiB
-// is a fresh mmap, or trimmed back, and every one of its pages faults again when
-// touched (about 8 us a fault on the virtual machines measured; a quarter of
-// pixent-sample's CPU time). Call it first thing in main. Freed blocks stay mapped
-// until exit, for the next chunk to reuse.
-//
-// The heap is also one arena for every thread, grown up front by 256 MiB of address
-// space on which the kernel is asked for huge pages (madvise), so that a new page of
-// it faults once per 2 MiB rather than per 4 KiB (pixent-sample's faults 48 000 to
-// 16 500 at 1080p, 10% of its time). Nothing is touched: the resident size grows
-// only as the heap is used. Where the address space is limited (ulimit -v) the
-// growth is skipped.
+// Tells glibc's allocator to keep freed memory mapped for reuse until exit, in one arena
+// for every thread, grown up front by 256 MiB of address space advised for huge pages
+// (nothing is touched; skipped where ulimit -v limits the address space). Call it first
+// thing in main. Why: docs/architecture.md, "Choices made for speed".
 void keep_freed_memory();
 
 // Prints the files a program wrote on stdout, one line each: "wrote PATH".

@@ -1,25 +1,12 @@
-// zlib's one-shot calls, compress, compress2 and uncompress, answered by faster
-// libraries for pixent's programs: ISA-L's igzip for level 1, libdeflate for the
-// other levels and for inflating.
-//
-// OpenEXR 3.1's ZIP and ZIPS codecs call these three functions, once per chunk.
-// libdeflate does the same work in about half of libz's time (README, Performance),
-// and OpenEXR 3.2 moved to it for that reason. zlib's level 1 is the caller asking
-// for speed above all, and there igzip's level 1 deflates the deep file's rows four
-// times as fast as libdeflate's, to a stream 2% longer. An executable that links
-// this file defines the three symbols itself, and the dynamic linker then binds
-// libOpenEXR's calls to them instead of to libz's, the way zlib-ng's compatibility
-// build replaces zlib. The streaming API (deflate, inflate) stays libz's, for every
-// library.
-//
-// The output is an ordinary zlib stream, which any zlib reads. A call that
-// igzip or libdeflate cannot complete (the output does not fit, the input is not
-// a valid stream) goes on to the next, and in the end to libz's own function,
-// found with dlsym(RTLD_NEXT), so every result and error code stays zlib's.
-//
-// PIXENT_ZLIB in the environment, for comparisons (bench-sampler and
-// bench-tracer time them): "system" sends every call to libz, "libdeflate"
-// deflates level 1 with libdeflate too.
+// zlib's one-shot calls, compress, compress2 and uncompress, answered for pixent's
+// programs by ISA-L's igzip (level 1) and libdeflate (the other levels, inflating). An
+// executable that links this file defines the three symbols, and the dynamic linker binds
+// libOpenEXR's calls to them instead of libz's; the streaming API stays libz's. The
+// output is an ordinary zlib stream. A call that igzip or libdeflate cannot complete goes
+// on to the next, and in the end to libz's own function (dlsym(RTLD_NEXT)), so every
+// result and error code stays zlib's. PIXENT_ZLIB: "system" sends every call to libz,
+// "libdeflate" deflates level 1 with libdeflate too. Why: docs/performance.md, "zlib
+// calls".
 #include <dlfcn.h>
 #include <isa-l/igzip_lib.h>
 #include <libdeflate.h>

@@ -1,4 +1,4 @@
-// pixent: loads the image module (sampler/images_module.h) on a thread of its own.
+// pixent: loads the image module (sampler/images/images_module.h) on a thread of its own.
 #pragma once
 
 #include "sampler/core/expected.h"

@@ -1,8 +1,6 @@
 // pixent: the part of pixent-sample that needs OIIO's image library (the PNG heat maps
 // and the statistics of a map), as a module that the program loads only when it needs
-// it. libOpenImageIO brings some 250 shared libraries, whose loading costs a third of a
-// second, as much as reading a quarter of a 1080p deep file; pixent-sample loads them on
-// a thread of its own while it finishes its files.
+// it, on a thread of its own (docs/architecture.md, "Choices made for speed").
 #pragma once
 
 #include "sampler/core/expected.h"

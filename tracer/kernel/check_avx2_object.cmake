@@ -61,7 +61,7 @@ foreach(name IN LISTS avx_functions)
     if(NOT global EQUAL -1 AND NOT name MATCHES "^_ZNK?6pixent(4wide|5paths)?4avx2")
         message(FATAL_ERROR "${OBJECT} defines ${name} with AVX code outside an avx2 "
             "namespace: an inline function or template a baseline object's copy of may "
-            "be replaced by this AVX2 one (see tracer/paths_avx2.cpp)")
+            "be replaced by this AVX2 one (see tracer/kernel/paths_avx2.cpp)")
     endif()
 endforeach()
 
