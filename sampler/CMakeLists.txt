@@ -21,7 +21,7 @@ add_subdirectory(images)
 
 # pixent-sample's work (sample.h): the maps, the allocation and the outputs, with the
 # pictures through the images module loaded at run time.
-add_library(pixent_sample STATIC sample.cpp)
+add_library(pixent_sample STATIC run/sample.cpp)
 target_link_libraries(pixent_sample PUBLIC pixent_processor pixent_images_loader)
 
 add_subdirectory(cmd)

@@ -5,7 +5,7 @@
 #include "sampler/core/output_file.h"
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/maps_file.h"
-#include "sampler/sample.h"
+#include "sampler/run/sample.h"
 
 #include <OpenEXR/ImfThreading.h>
 #include <OpenImageIO/argparse.h>

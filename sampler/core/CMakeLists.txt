@@ -23,10 +23,13 @@ target_link_options(pixent_zlib INTERFACE
 
 # The layer check (check_layers.cmake), run whenever a source file changes, before the
 # foundations build.
-file(GLOB_RECURSE PIXENT_LAYERED_SOURCES CONFIGURE_DEPENDS
-     ${PROJECT_SOURCE_DIR}/sampler/*.h ${PROJECT_SOURCE_DIR}/sampler/*.cpp
-     ${PROJECT_SOURCE_DIR}/tracer/*.h ${PROJECT_SOURCE_DIR}/tracer/*.cpp
-     ${PROJECT_SOURCE_DIR}/oiioplugin/*.h ${PROJECT_SOURCE_DIR}/oiioplugin/*.cpp)
+set(_layered "")
+foreach(_top sampler tracer oiioplugin)
+    foreach(_ext h hpp cpp cc inc)
+        list(APPEND _layered ${PROJECT_SOURCE_DIR}/${_top}/*.${_ext})
+    endforeach()
+endforeach()
+file(GLOB_RECURSE PIXENT_LAYERED_SOURCES CONFIGURE_DEPENDS ${_layered})
 set(_layers_checked ${CMAKE_CURRENT_BINARY_DIR}/layers.checked)
 add_custom_command(OUTPUT ${_layers_checked}
     COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}

@@ -34,20 +34,26 @@ target_link_libraries(zlib_oneshot_test PRIVATE pixent_zlib OpenEXR::OpenEXR GTe
                                         pixent_test_support)
 gtest_discover_tests(zlib_oneshot_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
-# The layer check itself, on a tree that breaks each of its rules once
-# (tests/data/bad-layers): every climb named, the allowed includes not.
+# The layer check itself, on a tree that breaks each of its rules once, one file a rule
+# (tests/data/bad-layers/README.md): every climb named, the allowed includes not.
 add_test(NAME Layers.CheckRefusesEachClimb
          COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}/tests/data/bad-layers
                  -P ${PROJECT_SOURCE_DIR}/sampler/core/check_layers.cmake)
 set_tests_properties(Layers.CheckRefusesEachClimb PROPERTIES
     PASS_REGULAR_EXPRESSION
     "oiioplugin/input.cpp: includes \"tracer/tracer.h\"[^\n]*
+ *sampler/allocation.h: includes \"sampler/images/heat_maps.h\"[^\n]*
  *sampler/core/status.h: includes \"sampler/maps.h\"[^\n]*
  *sampler/format/reader.cpp: includes \"tracer/scene.h\"[^\n]*
+ *sampler/images/heat_maps.cpp: includes \"sampler/run/sample.h\"[^\n]*
  *sampler/maps.cpp: includes \"sampler/cmd/options.h\"[^\n]*
- *tracer/camera.cpp: includes \"sampler/vector_log2.h\"[^\n]*
- *tracer/kernel/paths.cpp: includes \"tracer/workflow/adaptive.h\""
-    FAIL_REGULAR_EXPRESSION "render.cpp|expected.h")
+ *tracer/camera.cpp: includes \"sampler/vector_log2.h\" \\(a private header[^\n]*
+ *tracer/farm/steps.cpp: includes \"tracer/cmd/options.h\"[^\n]*
+ *tracer/gltf/reader.hpp: includes \"tracer/kernel/bsdf.h\"[^\n]*
+ *tracer/kernel/bsdf.inc: includes \"tracer/gltf/loader.h\"[^\n]*
+ *tracer/kernel/paths.cpp: includes \"tracer/workflow/adaptive.h\"[^\n]*
+ *tracer/workflow/adaptive.cc: includes \"tracer/farm/steps.h\""
+    FAIL_REGULAR_EXPRESSION "render.cpp|expected.h|criterion.h")
 
 # The programs' shared reading of option values.
 add_executable(cli_test core/cli_test.cpp)

@@ -1,7 +1,7 @@
-// run_sample (sampler/sample.h): the maps file holds compute_maps's maps and the
+// run_sample (sampler/run/sample.h): the maps file holds compute_maps's maps and the
 // sample-count map allocate's targets; a stop or a failing output leaves no file.
 #include "sampler/format/spp_map.h"
-#include "sampler/sample.h"
+#include "sampler/run/sample.h"
 #include "tests/support/deep_fixture.h"
 #include "tests/support/scratch.h"
 

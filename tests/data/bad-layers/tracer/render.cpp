@@ -1,5 +1,7 @@
-// Allowed: the format, the public processor, the tracer, system headers
+// Allowed: the format, the public processor (also by a relative path), the tracer,
+// system headers
 #include "sampler/format/deep_schema.h"
 #include "sampler/maps.h"
+#include "../sampler/criterion.h"
 #include "tracer/camera.h"
 #include <vector>

@@ -1,4 +1,4 @@
-#include "sampler/sample.h"
+#include "sampler/run/sample.h"
 
 #include "sampler/core/output_file.h"
 #include "sampler/format/exr_output.h"

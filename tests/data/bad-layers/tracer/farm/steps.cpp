@@ -1,0 +1,2 @@
+// The farm including a program
+#include "tracer/cmd/options.h"

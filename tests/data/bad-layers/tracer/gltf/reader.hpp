@@ -1,0 +1,2 @@
+// The loader including the kernel beside it
+#include "tracer/kernel/bsdf.h"

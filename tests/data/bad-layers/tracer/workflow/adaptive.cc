@@ -1,0 +1,2 @@
+// The workflow including the farm above it
+#include "tracer/farm/steps.h"
