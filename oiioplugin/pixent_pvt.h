@@ -30,19 +30,25 @@ inline constexpr const char* kPartOption = "pixent:part";
 // whole contract when absent; docs/plugin.md).
 inline constexpr const char* kChannelsOption = "pixent:channels";
 
+// The configuration name that adds a channel `criterion` after the others: the map of
+// the criterion given, as pixent-sample --criterion makes it (docs/plugin.md).
+inline constexpr const char* kCriterionOption = "pixent:criterion";
+// The added channel's name.
+inline constexpr const char* kCriterionChannel = "criterion";
+
 // The configuration name that scales each map to [0, 1] as its PNG picture is scaled
 // (picture_range, sampler/images/heat_maps.h): 1 on, 0 off (docs/plugin.md).
 inline constexpr const char* kNormalizeOption = "pixent:normalize";
 
 // Reads the `pixent:*` names of an open configuration into `options` (delta, weights,
 // blend, max_memory), `part` (pixent:part, as text), `channels` (pixent:channels, as
-// the contract's channel numbers in its order) and `normalize` (pixent:normalize);
-// `part`, `channels` and `normalize` are left alone when not given or when null. Other
+// the contract's channel numbers in its order), `normalize` (pixent:normalize) and
+// `criterion` (pixent:criterion); each is left alone when not given or when null. Other
 // names belong to OIIO and are left alone. An unknown `pixent:*` name or a bad value
 // fails with a message naming it.
 Status read_config(const OIIO::ImageSpec& config, MapsOptions& options,
                    std::string* part = nullptr, std::vector<int>* channels = nullptr,
-                   bool* normalize = nullptr);
+                   bool* normalize = nullptr, Criterion* criterion = nullptr);
 
 // One channel of the maps: one float a pixel, scanline order of the data window.
 using MapPlane = HugePageVector<float>;
@@ -52,6 +58,9 @@ using MapPlane = HugePageVector<float>;
 // not maps and stay as they are.
 std::shared_ptr<const MapPlane> normalized(int channel, const MapPlane& plane, int width,
                                            int height);
+// The criterion's plane scaled as criterion.png is (criterion_range), clamped likewise.
+std::shared_ptr<const MapPlane> normalized_criterion(const MapPlane& plane, int width,
+                                                     int height);
 
 // The maps of one deep part under one set of options, shared by every open of it. It
 // grows: each call of ensure computes, in one pass over the deep file, the channels
@@ -59,9 +68,11 @@ std::shared_ptr<const MapPlane> normalized(int channel, const MapPlane& plane, i
 // entropies need the colour and geometry maps), and keeps those channels alone.
 class CachedMaps {
 public:
-    CachedMaps(std::string deep_path, const MapsOptions& options, int part);
+    CachedMaps(std::string deep_path, const MapsOptions& options, int part,
+               Criterion criterion = {});
 
-    // Holds the spec and the planes of `channels` (contract numbers) on success.
+    // Holds the spec, the planes of `channels` (contract numbers) and, when the entry has
+    // a criterion, its plane on success.
     Status ensure(std::span<const int> channels);
     bool has_spec() const;
     // The spec of every channel, the contract's (maps_spec of the first pass's
@@ -69,27 +80,31 @@ public:
     const OIIO::ImageSpec& spec() const { return m_spec; }
     // Channel `channel`'s plane, or null when not held.
     std::shared_ptr<const MapPlane> plane(int channel) const;
+    // The criterion's plane, or null when the entry has no criterion or not yet.
+    std::shared_ptr<const MapPlane> criterion_plane() const;
     // The bytes of the planes held.
     uint64_t bytes() const { return m_bytes.load(); }
 
 private:
-    Status compute(uint32_t groups, const std::vector<int>& missing);
+    Status compute(uint32_t groups, const std::vector<int>& missing, bool criterion);
     Status set_spec(const MapsSummary& summary, const Imf::Header& source, size_t pixels);
 
     const std::string m_deep_path;
     const MapsOptions m_options;
     const int m_part;
+    const Criterion m_criterion;
     mutable std::mutex m_mutex;
     bool m_has_spec = false;
     OIIO::ImageSpec m_spec;
     std::array<std::shared_ptr<const MapPlane>, kMapChannelCount> m_planes;
+    std::shared_ptr<const MapPlane> m_criterion_plane;
     std::atomic<uint64_t> m_bytes{0};
 };
 
 // The maps of `deep_path` under `options`, one entry per (canonical path, size, mtime,
-// options, part), handed to every caller while those are unchanged, with the planes of
-// `channels` (every channel when empty) computed. Thread-safe: two threads asking for
-// the same channels of one uncached file wait for one computation. At most
+// options, part, criterion), handed to every caller while those are unchanged, with the
+// planes of `channels` (every channel when empty) computed. Thread-safe: two threads
+// asking for the same channels of one uncached file wait for one computation. At most
 // kCacheEntries entries (and kCacheBytes of planes, the newest always kept) stay cached;
 // an evicted entry lives on while an open ImageInput holds it.
 inline constexpr size_t kCacheEntries = 4;
@@ -99,7 +114,7 @@ inline constexpr uint64_t kCacheBytes = uint64_t(2) << 30;
 // OpenEXR reader names them: view, Copyright (owner), ImageDescription (comments).
 Expected<std::shared_ptr<const CachedMaps>>
 cached_maps(const std::string& deep_path, const MapsOptions& options, int part = 0,
-            std::span<const int> channels = {});
+            std::span<const int> channels = {}, const Criterion& criterion = {});
 
 // Passes over a deep file since the plugin was loaded, and the groups (MapGroup) the
 // last one computed (tests).

@@ -108,6 +108,7 @@ struct CacheKey {
     GeometryTerm geometry{};
     uint64_t max_memory = 0;
     int part = 0;
+    std::string criterion; // Criterion::name(), "" for none
     bool operator==(const CacheKey&) const = default;
 };
 
@@ -120,7 +121,8 @@ class MapsCache {
 public:
     Expected<std::shared_ptr<const CachedMaps>> get(const std::string& deep_path,
                                                     const MapsOptions& options, int part,
-                                                    std::span<const int> channels);
+                                                    std::span<const int> channels,
+                                                    const Criterion& criterion);
 
 private:
     void evict_locked();
@@ -135,7 +137,7 @@ MapsCache& maps_cache() {
 }
 
 Expected<CacheKey> make_key(const std::string& deep_path, const MapsOptions& options,
-                            int part) {
+                            int part, const Criterion& criterion) {
     namespace fs = std::filesystem;
     std::error_code ec;
     fs::path canonical = fs::canonical(deep_path, ec);
@@ -158,13 +160,16 @@ Expected<CacheKey> make_key(const std::string& deep_path, const MapsOptions& opt
     key.geometry = options.geometry;
     key.max_memory = options.max_memory;
     key.part = part;
+    key.criterion = criterion.empty() ? "" : criterion.name();
     return key;
 }
 
 } // namespace
 
-CachedMaps::CachedMaps(std::string deep_path, const MapsOptions& options, int part)
-    : m_deep_path(std::move(deep_path)), m_options(options), m_part(part) {}
+CachedMaps::CachedMaps(std::string deep_path, const MapsOptions& options, int part,
+                       Criterion criterion)
+    : m_deep_path(std::move(deep_path)), m_options(options), m_part(part),
+      m_criterion(std::move(criterion)) {}
 
 bool CachedMaps::has_spec() const {
     std::lock_guard<std::mutex> lock(m_mutex);
@@ -176,6 +181,11 @@ std::shared_ptr<const MapPlane> CachedMaps::plane(int channel) const {
     return m_planes[size_t(channel)];
 }
 
+std::shared_ptr<const MapPlane> CachedMaps::criterion_plane() const {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    return m_criterion_plane;
+}
+
 Status CachedMaps::ensure(std::span<const int> channels) {
     std::lock_guard<std::mutex> lock(m_mutex);
     std::vector<int> missing;
@@ -183,14 +193,17 @@ Status CachedMaps::ensure(std::span<const int> channels) {
         if (!m_planes[size_t(c)] &&
             std::find(missing.begin(), missing.end(), c) == missing.end())
             missing.push_back(c);
-    if (m_has_spec && missing.empty())
+    const bool criterion = !m_criterion.empty() && !m_criterion_plane;
+    if (m_has_spec && missing.empty() && !criterion)
         return {};
     // The spec's image-plane entropies need the colour and geometry maps
     uint32_t groups = m_has_spec ? 0u : uint32_t(kColourMaps | kGeometryMaps);
     for (int c : missing)
         groups |= map_groups(c);
+    if (criterion)
+        groups |= map_groups(m_criterion);
     try {
-        return compute(groups, missing);
+        return compute(groups, missing, criterion);
     } catch (const std::exception& e) {
         return Error{naming(e.what(), m_deep_path)};
     } catch (...) {
@@ -199,8 +212,10 @@ Status CachedMaps::ensure(std::span<const int> channels) {
 }
 
 // One pass over the deep file: the maps of `groups`, of which the planes of `missing`
-// are kept (and the spec, the first time). Called with m_mutex held.
-Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing) {
+// are kept (and the spec, the first time, and the criterion's map when `criterion`).
+// Called with m_mutex held.
+Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing,
+                           bool criterion) {
     ++g_computations;
     g_last_groups = groups;
     if (debug_enabled())
@@ -224,7 +239,7 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing) {
         return Error{naming(reader.error(), m_deep_path)};
     const int width = (*reader)->width();
     const size_t pixels = size_t(width) * size_t((*reader)->height());
-    size_t held = missing.size();
+    size_t held = missing.size() + (criterion || m_criterion_plane ? 1 : 0);
     for (const auto& p : m_planes)
         held += p ? 1 : 0;
     if (m_options.max_memory && held &&
@@ -239,27 +254,39 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing) {
     options.groups = groups;
     const int y_min = (*reader)->data_window().min.y;
     const Imf::Header source = (*reader)->header();
-    auto summary = compute_maps(
-        **reader, options, Criterion(), [&](int y0, int y1, std::span<const float> rows) {
-            // A row at a time, so that the row stays in cache across the planes
-            const size_t w = size_t(width);
-            for (int y = y0; y < y1; ++y) {
-                const size_t first = size_t(y - y_min) * w;
-                const float* row = rows.data() + size_t(y - y0) * w * kMapChannelCount;
-                for (size_t i = 0; i < missing.size(); ++i) {
-                    float* out = planes[i]->data() + first;
-                    const float* in = row + missing[i];
-                    for (size_t x = 0; x < w; ++x)
-                        out[x] = in[x * kMapChannelCount];
-                }
-            }
-            return Status();
-        });
+    auto summary =
+        compute_maps(**reader, options, criterion ? m_criterion : Criterion(),
+                     [&](int y0, int y1, std::span<const float> rows) {
+                         // A row at a time, so that the row stays in cache across the
+                         // planes
+                         const size_t w = size_t(width);
+                         for (int y = y0; y < y1; ++y) {
+                             const size_t first = size_t(y - y_min) * w;
+                             const float* row =
+                                 rows.data() + size_t(y - y0) * w * kMapChannelCount;
+                             for (size_t i = 0; i < missing.size(); ++i) {
+                                 float* out = planes[i]->data() + first;
+                                 const float* in = row + missing[i];
+                                 for (size_t x = 0; x < w; ++x)
+                                     out[x] = in[x * kMapChannelCount];
+                             }
+                         }
+                         return Status();
+                     });
     if (!summary)
         return Error{naming(summary.error(), m_deep_path)};
     if (!m_has_spec)
         if (Status s = set_spec(*summary, source, pixels); !s)
             return s;
+    if (criterion) {
+        if (summary->criterion_map.size() != pixels)
+            return Error{m_deep_path + ": the criterion's map does not match the image"};
+        auto plane = std::make_shared<MapPlane>(pixels);
+        std::copy(summary->criterion_map.begin(), summary->criterion_map.end(),
+                  plane->begin());
+        m_criterion_plane = std::move(plane);
+        m_bytes += pixels * sizeof(float);
+    }
     for (size_t i = 0; i < missing.size(); ++i)
         m_planes[size_t(missing[i])] = std::move(planes[i]);
     m_bytes += missing.size() * pixels * sizeof(float);
@@ -304,8 +331,8 @@ void MapsCache::evict_locked() {
 
 Expected<std::shared_ptr<const CachedMaps>>
 MapsCache::get(const std::string& deep_path, const MapsOptions& options, int part,
-               std::span<const int> channels) {
-    auto key = make_key(deep_path, options, part);
+               std::span<const int> channels, const Criterion& criterion) {
+    auto key = make_key(deep_path, options, part, criterion);
     if (!key)
         return Error{key.error()};
 
@@ -319,7 +346,7 @@ MapsCache::get(const std::string& deep_path, const MapsOptions& options, int par
             m_entries.splice(m_entries.begin(), m_entries, it);
             maps = it->maps;
         } else {
-            maps = std::make_shared<CachedMaps>(deep_path, options, part);
+            maps = std::make_shared<CachedMaps>(deep_path, options, part, criterion);
             m_entries.push_front({*key, maps});
             evict_locked();
         }
@@ -426,7 +453,7 @@ Status parse_channels(std::string_view text, std::vector<int>* channels) {
 } // namespace
 
 Status read_config(const OIIO::ImageSpec& config, MapsOptions& options, std::string* part,
-                   std::vector<int>* channels, bool* normalize) {
+                   std::vector<int>* channels, bool* normalize, Criterion* criterion) {
     for (const OIIO::ParamValue& p : config.extra_attribs) {
         const std::string name = p.name().string();
         if (!OIIO::Strutil::istarts_with(name, kAttributePrefix))
@@ -464,11 +491,22 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options, std::str
                 status = Error{"expected 1 (on) or 0 (off)"};
             else if (normalize)
                 *normalize = text == "1";
+        } else if (OIIO::Strutil::iequals(name, kCriterionOption)) {
+            if (!is_string) {
+                status = Error{"expected a string such as \"0.5*sigma3+0.5*CB\""};
+            } else {
+                auto parsed = parse_criterion(kCriterionOption, text);
+                if (!parsed)
+                    return Error{parsed.error()};
+                if (criterion)
+                    *criterion = std::move(*parsed);
+            }
         } else {
             return Error{"unknown option " + name + " (known: " + maps_option::kDelta +
                          ", " + maps_option::kWeights + ", " + maps_option::kBlend +
                          ", " + maps_option::kMaxMemory + ", " + kPartOption + ", " +
-                         kChannelsOption + ", " + kNormalizeOption + ")"};
+                         kChannelsOption + ", " + kNormalizeOption + ", " +
+                         kCriterionOption + ")"};
         }
         if (!status)
             return Error{name + ": " + status.error()};
@@ -478,30 +516,44 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options, std::str
     return {};
 }
 
-std::shared_ptr<const MapPlane> normalized(int channel, const MapPlane& plane, int width,
-                                           int height) {
-    auto scaled = std::make_shared<MapPlane>(plane.size());
-    const MapChannel c = MapChannel(channel);
-    const bool map = c != MapChannel::R && c != MapChannel::G && c != MapChannel::B &&
-                     c != MapChannel::spp;
-    const float range =
-        map ? picture_range(c, std::span<const float>(plane.data(), plane.size()), width,
-                            height)
-            : 1;
-    // Times 1 / range, as the pictures are drawn (heat_maps.cpp), to the same float
+namespace {
+
+// `plane` times 1 / range, as the pictures are drawn (heat_maps.cpp), to the same float,
+// clamped to [0, 1], NaN to 0.
+std::shared_ptr<const MapPlane> scaled(const MapPlane& plane, float range) {
+    auto out = std::make_shared<MapPlane>(plane.size());
     const float scale = 1.f / range;
     for (size_t i = 0; i < plane.size(); ++i) {
         const float v = plane[i];
-        (*scaled)[i] = !map ? v : v > 0 ? std::min(v * scale, 1.f) : 0.f;
+        (*out)[i] = v > 0 ? std::min(v * scale, 1.f) : 0.f;
     }
-    return scaled;
+    return out;
 }
 
-Expected<std::shared_ptr<const CachedMaps>> cached_maps(const std::string& deep_path,
-                                                        const MapsOptions& options,
-                                                        int part,
-                                                        std::span<const int> channels) {
-    return maps_cache().get(deep_path, options, part, channels);
+} // namespace
+
+std::shared_ptr<const MapPlane> normalized(int channel, const MapPlane& plane, int width,
+                                           int height) {
+    const MapChannel c = MapChannel(channel);
+    if (c == MapChannel::R || c == MapChannel::G || c == MapChannel::B ||
+        c == MapChannel::spp)
+        return std::make_shared<MapPlane>(plane);
+    return scaled(plane,
+                  picture_range(c, std::span<const float>(plane.data(), plane.size()),
+                                width, height));
+}
+
+std::shared_ptr<const MapPlane> normalized_criterion(const MapPlane& plane, int width,
+                                                     int height) {
+    return scaled(plane,
+                  criterion_range(std::span<const float>(plane.data(), plane.size()),
+                                  width, height));
+}
+
+Expected<std::shared_ptr<const CachedMaps>>
+cached_maps(const std::string& deep_path, const MapsOptions& options, int part,
+            std::span<const int> channels, const Criterion& criterion) {
+    return maps_cache().get(deep_path, options, part, channels, criterion);
 }
 
 int computations() {
@@ -566,6 +618,8 @@ private:
     std::vector<int> m_channels;
     // pixent:normalize: the planes served are scaled copies of the cached ones.
     bool m_normalize = false;
+    // pixent:criterion: the criterion whose map is shown as one more channel.
+    pixent::Criterion m_criterion;
     std::vector<std::shared_ptr<const pixent::plugin::MapPlane>> m_planes;
     int m_subimage = -1;
     std::shared_ptr<const pixent::plugin::CachedMaps> m_maps;
@@ -647,7 +701,7 @@ bool PixentInput::choose_parts(const std::string& part) {
 // Measures (or finds in the cache) the part shown as `subimage` and makes it current.
 bool PixentInput::load(int subimage) {
     auto maps = pixent::plugin::cached_maps(m_deep, m_options, m_parts[size_t(subimage)],
-                                            m_channels);
+                                            m_channels, m_criterion);
     if (!maps) {
         errorfmt("{}", maps.error());
         return false;
@@ -665,12 +719,23 @@ bool PixentInput::load(int subimage) {
             plane = pixent::plugin::normalized(c, *plane, m_spec.width, m_spec.height);
         m_planes.push_back(std::move(plane));
     }
-    if (!m_channels.empty()) {
-        // Only the channels asked for, named as in the maps file's pixent:channels
+    if (!m_criterion.empty()) {
+        auto plane = m_maps->criterion_plane();
+        if (m_normalize)
+            plane =
+                pixent::plugin::normalized_criterion(*plane, m_spec.width, m_spec.height);
+        m_planes.push_back(std::move(plane));
+        m_spec.attribute(pixent::plugin::kCriterionOption, m_criterion.name());
+    }
+    if (!m_channels.empty() || !m_criterion.empty()) {
+        // Only the channels asked for, named as in the maps file's pixent:channels, then
+        // the criterion's
         std::vector<std::string> names;
         for (int c : shown)
             names.emplace_back(pixent::map_channel_name(pixent::MapChannel(c)));
-        m_spec.nchannels = int(shown.size());
+        if (!m_criterion.empty())
+            names.emplace_back(pixent::plugin::kCriterionChannel);
+        m_spec.nchannels = int(names.size());
         m_spec.channelnames = names;
         m_spec.attribute(pixent::maps_attribute::kChannels, Strutil::join(names, ","));
     }
@@ -700,7 +765,7 @@ bool PixentInput::open(const std::string& name, ImageSpec& newspec,
         m_options.max_memory = pixent::default_max_memory();
         std::string part;
         if (pixent::Status status = pixent::plugin::read_config(
-                config, m_options, &part, &m_channels, &m_normalize);
+                config, m_options, &part, &m_channels, &m_normalize, &m_criterion);
             !status) {
             errorfmt("{}: {}", name, status.error());
             return false;
@@ -731,6 +796,7 @@ bool PixentInput::close() {
     m_parts_line.clear();
     m_channels.clear();
     m_normalize = false;
+    m_criterion = pixent::Criterion();
     m_planes.clear();
     m_subimage = -1;
     return true;

@@ -301,6 +301,17 @@ float picture_range(MapChannel channel, std::span<const float> plane, int width,
     return picture_range(channel, OIIO::ImageBuf(spec, const_cast<float*>(plane.data())));
 }
 
+float criterion_range(const OIIO::ImageBuf& plane) {
+    return quantile_of_nonzero(plane, 0.99);
+}
+
+float criterion_range(std::span<const float> plane, int width, int height) {
+    if (width <= 0 || height <= 0 || plane.size() != size_t(width) * size_t(height))
+        return 1;
+    const OIIO::ImageSpec spec(width, height, 1, OIIO::TypeDesc::FLOAT);
+    return criterion_range(OIIO::ImageBuf(spec, const_cast<float*>(plane.data())));
+}
+
 namespace {
 
 // The maps drawn: the paper's figures, the geometric ones only where the maps were made,
@@ -479,7 +490,7 @@ Status write_pictures(const std::string& dir, const std::string& image_name,
         jobs.push_back({"criterion", [&criterion, &summary] {
                             return draw_picture(summary.criterion.name(),
                                                 Style::Temperature, criterion,
-                                                quantile_of_nonzero(criterion, 0.99));
+                                                criterion_range(criterion));
                         }});
     }
     if (!target.empty())

@@ -55,6 +55,12 @@ float picture_range(MapChannel channel, const OIIO::ImageBuf& plane);
 float picture_range(MapChannel channel, std::span<const float> plane, int width,
                     int height);
 
+// The value that the criterion's picture (criterion.png) draws red, and the scale of the
+// plugin's criterion channel under pixent:normalize: the 99th percentile of the map's
+// non-zero values, as picture_range gives for a map of no fixed range.
+float criterion_range(const OIIO::ImageBuf& plane);
+float criterion_range(std::span<const float> plane, int width, int height);
+
 // Writes an RGB float image (linear) as an sRGB PNG, atomically.
 Status write_png(const std::string& path, const OIIO::ImageBuf& image,
                  bool linear_to_srgb);

@@ -306,6 +306,69 @@ TEST_F(OiioToolsTest, NormalizeScalesEachMapAsItsPicture) {
     }
 }
 
+// pixent:criterion adds a channel `criterion`, the map the criterion shares rays out by
+// (docs/file-formats.md section 5): Σ w m / mean(m) over its terms, here worked out from
+// the plain channels read through OIIO.
+TEST_F(OiioToolsTest, CriterionConfigAddsTheCriterionsMap) {
+    const std::string deep =
+        std::string(PIXENT_TEST_REPO_DIR) + "/data/deep/LowResLeftView_Balls.exr";
+    const Image raw = read_image(deep + ".pixent");
+    const int pixels = int(raw.spec.image_pixels());
+    ASSERT_GT(pixels, 0);
+    const std::string file = out("criterion.exr");
+    const RunResult r = run_shell(with_plugin(
+        kOiiotool + " -iconfig pixent:channels CB -iconfig pixent:criterion " +
+        quote("0.25*CB+0.75*var") + " " + quote(deep + ".pixent") + " -o " +
+        quote(file)));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Image shown = read_image(file);
+    ASSERT_EQ(shown.spec.nchannels, 2);
+    ASSERT_GE(shown.spec.channelindex("criterion"), 0);
+    double mean_cb = 0, mean_var = 0;
+    for (int i = 0; i < pixels; ++i) {
+        mean_cb += raw.at(i, "CB");
+        mean_var += raw.at(i, "var");
+    }
+    mean_cb /= pixels;
+    mean_var /= pixels;
+    ASSERT_GT(mean_cb, 0);
+    ASSERT_GT(mean_var, 0);
+    double top = 0;
+    for (int i = 0; i < pixels; ++i) {
+        const double expected =
+            0.25 * raw.at(i, "CB") / mean_cb + 0.75 * raw.at(i, "var") / mean_var;
+        ASSERT_NEAR(shown.at(i, "criterion"), expected, 1e-4 * std::max(1.0, expected))
+            << i;
+        EXPECT_EQ(shown.at(i, "CB"), raw.at(i, "CB")) << i;
+        top = std::max(top, expected);
+    }
+    EXPECT_GT(top, 1); // a sum of maps divided by their means, not a map in [0, 1]
+
+    // Normalized, it runs to 1 like its picture, criterion.png
+    const std::string normal = out("criterion-normal.exr");
+    const RunResult n = run_shell(with_plugin(
+        kOiiotool + " -iconfig pixent:normalize 1 -iconfig pixent:criterion " +
+        quote("0.25*CB+0.75*var") + " " + quote(deep + ".pixent") +
+        " --ch criterion -o " + quote(normal)));
+    ASSERT_EQ(n.status, 0) << n.err;
+    const Image scaled = read_image(normal);
+    float highest = 0;
+    for (int i = 0; i < pixels; ++i) {
+        const float v = scaled.at(i, "criterion");
+        ASSERT_GE(v, 0.f);
+        ASSERT_LE(v, 1.f);
+        highest = std::max(highest, v);
+    }
+    EXPECT_EQ(highest, 1.f);
+
+    // A bad criterion fails the open naming the option
+    const RunResult bad =
+        run_shell(with_plugin(kOiiotool + " -iconfig pixent:criterion Z " +
+                              quote(deep + ".pixent") + " -o " + quote(out("bad.exr"))));
+    EXPECT_NE(bad.status, 0);
+    EXPECT_NE(bad.err.find("pixent:criterion"), std::string::npos) << bad.err;
+}
+
 TEST_F(OiioToolsTest, MapsAreComputedOncePerCommand) {
     const std::string file = out("cb.exr");
     const RunResult r =
