@@ -44,7 +44,7 @@ endif()
 # OIIO's utility library only: what needs its image library (pictures in formats other
 # than OpenEXR, textures stb_image cannot decode) is in the images module, loaded when
 # needed (docs/architecture.md)
-target_link_libraries(pixent_tracer PUBLIC pixent_sampler pixent_format pixent_core
+target_link_libraries(pixent_tracer PUBLIC pixent_processor pixent_format pixent_core
     pixent_images_loader
     TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR Imath::Imath embree
     TBB::tbb)

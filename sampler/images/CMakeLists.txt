@@ -1,7 +1,7 @@
 # The heat maps, map statistics, pictures of flat images and texture decoding, through
 # OIIO's image library.
 add_library(pixent_images STATIC heat_maps.cpp image_file.cpp pictures.cpp)
-target_link_libraries(pixent_images PUBLIC pixent_sampler OpenImageIO::OpenImageIO)
+target_link_libraries(pixent_images PUBLIC pixent_processor OpenImageIO::OpenImageIO)
 
 # The same as a module that the programs load when they need it (images_module.h,
 # docs/architecture.md).

@@ -234,6 +234,141 @@ TEST_F(OiioToolsTest, StatsAndColormapRun) {
     EXPECT_NE(image.at(0, "R"), image.at(5, "R"));
 }
 
+// The 99th percentile of the non-zero values as docs/file-formats.md ("PNG pictures")
+// states it: a histogram of 1024 bins from 0 to the maximum, the upper edge of the bin
+// where the count reaches 99%; 1 when no value is above 0.
+float percentile_99_of_nonzero(const std::vector<float>& values) {
+    float hi = 0;
+    for (float v : values)
+        hi = std::max(hi, v);
+    if (!(hi > 0))
+        return 1;
+    std::vector<uint64_t> bins(1024);
+    uint64_t total = 0;
+    for (float v : values)
+        if (v != 0) {
+            bins[std::min(int(v * (1024.f / hi)), 1023)]++;
+            ++total;
+        }
+    uint64_t seen = 0;
+    for (int k = 0; k < 1024; ++k)
+        if (double(seen += bins[size_t(k)]) >= 0.99 * double(total))
+            return hi * float(k + 1) / 1024;
+    return hi;
+}
+
+// pixent:normalize divides each map by its PNG picture's scale and clamps to [0, 1]:
+// the contrasts and noise maps by the 99th percentile of their non-zero values, Q by 1;
+// the colour and the ray count stay as they are.
+TEST_F(OiioToolsTest, NormalizeScalesEachMapAsItsPicture) {
+    const std::string deep =
+        std::string(PIXENT_TEST_REPO_DIR) + "/data/deep/LowResLeftView_Balls.exr";
+    const Image raw = read_image(deep + ".pixent");
+    ASSERT_EQ(raw.spec.width, 764);
+    const std::string file = out("normalized.exr");
+    const RunResult r = run_shell(with_plugin(
+        kOiiotool + " -iconfig pixent:normalize 1 " + quote(deep + ".pixent") +
+        " --ch CB,Q,sigma3,R,spp -o " + quote(file)));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Image normal = read_image(file);
+    const int pixels = int(raw.spec.image_pixels());
+    ASSERT_EQ(int(normal.spec.image_pixels()), pixels);
+    for (const std::string name : {"CB", "sigma3", "Q", "R", "spp"}) {
+        SCOPED_TRACE(name);
+        std::vector<float> values(size_t(pixels), 0.f);
+        for (int i = 0; i < pixels; ++i)
+            values[size_t(i)] = raw.at(i, name);
+        const bool map = name == "CB" || name == "sigma3" || name == "Q";
+        const float range = name == "Q" ? 1.f
+                            : map       ? percentile_99_of_nonzero(values)
+                                        : 1.f;
+        float top = 0;
+        int at_one = 0;
+        for (int i = 0; i < pixels; ++i) {
+            const float v = normal.at(i, name);
+            const float expected =
+                map ? std::min(std::max(values[size_t(i)], 0.f) / range, 1.f)
+                    : values[size_t(i)];
+            ASSERT_NEAR(v, expected, 1e-6f * std::max(1.f, std::abs(expected))) << i;
+            if (map) {
+                EXPECT_GE(v, 0.f);
+                EXPECT_LE(v, 1.f);
+            }
+            top = std::max(top, v);
+            at_one += v == 1.f;
+        }
+        if (name == "CB" || name == "sigma3") {
+            // The brightest 1% (or less) of the non-zero values reach 1, and some do.
+            EXPECT_EQ(top, 1.f);
+            EXPECT_GT(at_one, 0);
+            EXPECT_LT(range, *std::max_element(values.begin(), values.end()));
+        }
+    }
+}
+
+// pixent:criterion adds a channel `criterion`, the map the criterion shares rays out by
+// (docs/file-formats.md section 5): Σ w m / mean(m) over its terms, here worked out from
+// the plain channels read through OIIO.
+TEST_F(OiioToolsTest, CriterionConfigAddsTheCriterionsMap) {
+    const std::string deep =
+        std::string(PIXENT_TEST_REPO_DIR) + "/data/deep/LowResLeftView_Balls.exr";
+    const Image raw = read_image(deep + ".pixent");
+    const int pixels = int(raw.spec.image_pixels());
+    ASSERT_GT(pixels, 0);
+    const std::string file = out("criterion.exr");
+    const RunResult r = run_shell(with_plugin(
+        kOiiotool + " -iconfig pixent:channels CB -iconfig pixent:criterion " +
+        quote("0.25*CB+0.75*var") + " " + quote(deep + ".pixent") + " -o " +
+        quote(file)));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const Image shown = read_image(file);
+    ASSERT_EQ(shown.spec.nchannels, 2);
+    ASSERT_GE(shown.spec.channelindex("criterion"), 0);
+    double mean_cb = 0, mean_var = 0;
+    for (int i = 0; i < pixels; ++i) {
+        mean_cb += raw.at(i, "CB");
+        mean_var += raw.at(i, "var");
+    }
+    mean_cb /= pixels;
+    mean_var /= pixels;
+    ASSERT_GT(mean_cb, 0);
+    ASSERT_GT(mean_var, 0);
+    double top = 0;
+    for (int i = 0; i < pixels; ++i) {
+        const double expected =
+            0.25 * raw.at(i, "CB") / mean_cb + 0.75 * raw.at(i, "var") / mean_var;
+        ASSERT_NEAR(shown.at(i, "criterion"), expected, 1e-4 * std::max(1.0, expected))
+            << i;
+        EXPECT_EQ(shown.at(i, "CB"), raw.at(i, "CB")) << i;
+        top = std::max(top, expected);
+    }
+    EXPECT_GT(top, 1); // a sum of maps divided by their means, not a map in [0, 1]
+
+    // Normalized, it runs to 1 like its picture, criterion.png
+    const std::string normal = out("criterion-normal.exr");
+    const RunResult n = run_shell(with_plugin(
+        kOiiotool + " -iconfig pixent:normalize 1 -iconfig pixent:criterion " +
+        quote("0.25*CB+0.75*var") + " " + quote(deep + ".pixent") +
+        " --ch criterion -o " + quote(normal)));
+    ASSERT_EQ(n.status, 0) << n.err;
+    const Image scaled = read_image(normal);
+    float highest = 0;
+    for (int i = 0; i < pixels; ++i) {
+        const float v = scaled.at(i, "criterion");
+        ASSERT_GE(v, 0.f);
+        ASSERT_LE(v, 1.f);
+        highest = std::max(highest, v);
+    }
+    EXPECT_EQ(highest, 1.f);
+
+    // A bad criterion fails the open naming the option
+    const RunResult bad =
+        run_shell(with_plugin(kOiiotool + " -iconfig pixent:criterion Z " +
+                              quote(deep + ".pixent") + " -o " + quote(out("bad.exr"))));
+    EXPECT_NE(bad.status, 0);
+    EXPECT_NE(bad.err.find("pixent:criterion"), std::string::npos) << bad.err;
+}
+
 TEST_F(OiioToolsTest, MapsAreComputedOncePerCommand) {
     const std::string file = out("cb.exr");
     const RunResult r =
@@ -324,6 +459,37 @@ TEST_F(OiioToolsTest, BadInputsFailNamingTheFileAndWriteNothing) {
                 << c.what << ": " << i.out << i.err;
         }
     }
+}
+
+// OIIO 2.4's oiiotool, given no -iconfig, reports a failed open of a name that is not
+// on disk as `File does not exist: "NAME"` and drops the plugin's reason (docs/plugin.md,
+// Errors). iinfo prints the reason, and so does oiiotool given any -iconfig, which makes
+// it open the file itself.
+TEST_F(OiioToolsTest, IinfoAndIconfigShowWhyAFlatFileFails) {
+    const std::string flat = out("flat.exr");
+    write_flat_exr(flat, 4, 2);
+    const std::string reason = flat + ": not a deep OpenEXR file (a flat image)";
+    const std::string result = out("cb.exr");
+
+    const RunResult hidden = run_shell(with_plugin(
+        kOiiotool + " " + quote(flat + ".pixent") + " --ch CB -o " + quote(result)));
+    EXPECT_NE(hidden.status, 0);
+    EXPECT_NE(hidden.err.find("File does not exist: \"" + flat + ".pixent\""),
+              std::string::npos)
+        << hidden.err;
+    EXPECT_EQ(hidden.err.find(reason), std::string::npos) << hidden.err;
+
+    const RunResult info = run_shell(with_plugin(kIinfo + " " + quote(flat + ".pixent")));
+    EXPECT_NE(info.status, 0);
+    EXPECT_NE((info.out + info.err).find(reason), std::string::npos)
+        << info.out << info.err;
+
+    const RunResult configured =
+        run_shell(with_plugin(kOiiotool + " -iconfig pixent:channels CB " +
+                              quote(flat + ".pixent") + " -o " + quote(result)));
+    EXPECT_NE(configured.status, 0);
+    EXPECT_NE(configured.err.find(reason), std::string::npos) << configured.err;
+    EXPECT_FALSE(fs::exists(result));
 }
 
 TEST_F(OiioToolsTest, PythonBindingsReadAChannel) {
