@@ -1,13 +1,14 @@
 // bench-perf: the whole pixent-render workflow against one uniform pass of pixent-trace
-// at the same total rays, on the Cornell box at 128x128, 512x512 and 1920x1080. Two pairs
-// per size: pixent-render's default (8 + 24 rays, default outputs) against
+// at the same total rays, on the Cornell box at 128x128, 512x512 and 1920x1080. Four
+// pairs per size: pixent-render's default (8 + 24 rays, default outputs) against
 // `pixent-trace --spp 32` with a deep file, and `pixent-render --keep-deep none`
-// against `pixent-trace --spp 32` without one; and the floor of their ratios, the
-// default's final counts traced by `pixent-trace --spp-map` in one pass against
-// `--spp 32`. Each pair runs alternately, render then
+// against `pixent-trace --spp 32` without one; the same two against their own floor,
+// `pixent-trace --spp-map` of the run's own spp.exr in one pass, with and without a deep
+// file; and the floor of the first ratios, the default's final counts traced in one pass
+// against `--spp 32`. Each pair runs alternately, render then
 // trace, N times in fresh folders; it prints the median and range of the wall time, CPU
 // time and peak memory of each program, the ratios render/trace taken within each pair of
-// runs, the target of issue 20 beside the median wall ratio, and the summary.txt of
+// runs, the target beside the median wall ratio, and the summary.txt of
 // pixent-render's median run (docs/performance.md). Then `equal`: the default's
 // efficiency on the Cornell box at 128x128 at equal rays and at equal time, from the
 // quality study run on that scene alone (2 seeds, its references cached in the build
@@ -40,19 +41,23 @@ struct Size {
     std::string name; // as given on the command line
     int width, height;
     double deep_target, flat_target; // render/trace, wall time, with and without deep
+    // render against its own floor (--spp-map of its spp.exr), with and without deep
+    double floor_deep_target, floor_flat_target;
 };
 
 const std::vector<Size> kSizes = {
-    {"128", 128, 128, 1.5, 1.5},
-    {"512", 512, 512, 1.15, 1.10},
-    {"1080", 1920, 1080, 1.15, 1.10},
+    {"128", 128, 128, 1.5, 1.5, 0, 0},
+    {"512", 512, 512, 1.15, 1.10, 1.10, 1.05},
+    {"1080", 1920, 1080, 1.15, 1.10, 1.10, 1.05},
 };
 
-// One comparison: pixent-render with `render_args` against pixent-trace --spp 32.
+// One comparison: pixent-render with `render_args` against pixent-trace --spp 32, or
+// (`own_counts`) against pixent-trace --spp-map of that render's own spp.exr.
 struct Pair {
     std::string render_label, trace_label;
     std::vector<std::string> render_args;
     bool trace_deep;
+    bool own_counts = false;
 };
 
 struct Runs {
@@ -130,7 +135,11 @@ Runs run_pair(const Size& size, const Pair& pair, int runs, const fs::path& dir)
         std::vector<std::string> trace = {PIXENT_BENCH_PIXENT_TRACE, kScene};
         for (const std::string& a : size_args(size))
             trace.push_back(a);
-        trace.insert(trace.end(), {"--spp", "32", "-o", (flat / "X.exr").string()});
+        if (pair.own_counts)
+            trace.insert(trace.end(), {"--spp-map", (dir / "final-counts.exr").string()});
+        else
+            trace.insert(trace.end(), {"--spp", "32"});
+        trace.insert(trace.end(), {"-o", (flat / "X.exr").string()});
         if (pair.trace_deep)
             trace.insert(trace.end(), {"--deep", (flat / "X.deep.exr").string()});
         result.trace.push_back(timed(pair.trace_label, trace));
@@ -257,6 +266,12 @@ void bench_size(const Size& size, int runs, const fs::path& dir) {
          "pixent-trace --spp 32",
          {"--keep-deep", "none"},
          false},
+        {"pixent-render (default)", "its floor, --spp-map (b) --deep", {}, true, true},
+        {"pixent-render --keep-deep none",
+         "its floor, --spp-map (b)",
+         {"--keep-deep", "none"},
+         false,
+         true},
     };
     std::vector<Runs> results;
     for (const Pair& pair : pairs)
@@ -270,9 +285,13 @@ void bench_size(const Size& size, int runs, const fs::path& dir) {
     print_row("", "wall s", "CPU s", "peak RSS MiB", "target (median wall)");
     print_pair(pairs[0], results[0], size.deep_target);
     print_pair(pairs[1], results[1], size.flat_target);
+    print_pair(pairs[2], results[2], size.floor_deep_target);
+    print_pair(pairs[3], results[3], size.floor_flat_target);
     print_pair(floor, counts);
     std::printf("  (a) the final counts of pixent-render's default in one pass, no deep "
-                "file:\n      the rays alone, the floor of render/trace\n");
+                "file:\n      the rays alone, the floor of render/trace\n"
+                "  (b) the spp.exr of the pixent-render run just before, traced in one "
+                "pass\n");
     for (size_t p = 0; p < pairs.size(); ++p)
         print_summary(pairs[p], results[p]);
     std::fflush(stdout);
