@@ -224,6 +224,7 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing,
     // Open the part, and check the planes fit the memory limit
     DeepReaderOptions reader_options;
     reader_options.max_memory = m_options.max_memory;
+    reader_options.limit_name = maps_option::kMaxMemory;
     reader_options.part = m_part;
     // The maps take distances from Z only where there is no distance channel
     for (DeepChannel c : kDeepAovChannels)
@@ -471,12 +472,14 @@ Status read_config(const OIIO::ImageSpec& config, MapsOptions& options, std::str
             status = is_string ? parse_blend(text, options)
                                : Status(Error{"expected a string such as \"CB+CgB\""});
         } else if (OIIO::Strutil::iequals(name, maps_option::kMaxMemory)) {
-            // Bytes, as an integer or a string with a K, M or G suffix.
+            // Bytes, as an integer or a string with a K, M or G suffix; 0 is refused, as
+            // --max-memory 0 is: it is no limit, not a small one.
             const auto bytes = parse_memory_size(text);
-            if (bytes)
+            if (bytes && *bytes > 0)
                 options.max_memory = *bytes;
             else
-                status = Error{"expected a size in bytes such as 1073741824 or \"1G\""};
+                status = Error{"expected a size in bytes above 0 such as 1073741824 or "
+                               "\"1G\""};
         } else if (OIIO::Strutil::iequals(name, kPartOption)) {
             // A number or a part's name
             if (text.empty())

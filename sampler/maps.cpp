@@ -35,6 +35,12 @@ bool parse_double(std::string_view text, double& value) {
     return ec == std::errc() && ptr == end && std::isfinite(value);
 }
 
+// The memory one ray of a pixel takes while the pixel is measured: the cleaned ray, its
+// value in pixel_sums' scratch (one channel at a time), and its key in
+// half_buffer_error's order.
+constexpr uint64_t kBytesPerCleanedRay =
+    sizeof(Ray) + sizeof(double) + sizeof(std::pair<uint64_t, uint32_t>);
+
 } // namespace
 
 Status MapsOptions::validate() const {
@@ -854,8 +860,10 @@ Expected<MapsSummary> compute_maps(DeepReader& reader, const MapsOptions& option
     if (!plan)
         return Error{plan.error()};
 
-    // Read and compute every chunk
+    // Read and compute every chunk, each read counted with the chunks beside it
     const int threads = tbb::this_task_arena::max_concurrency();
+    reader.count_reads(kBytesPerCleanedRay,
+                       reader.can_reopen() ? std::min(threads, reader.chunk_count()) : 1);
     std::vector<std::unique_ptr<DeepReader>> more_readers;
     ReaderPool readers;
     if (Status s = open_readers(reader, threads, readers, more_readers); !s)

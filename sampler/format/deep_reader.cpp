@@ -364,6 +364,8 @@ DeepReader::open(std::unique_ptr<Imf::IStream> stream, const std::string& path,
                 channels.findChannel(kDeepChannels[size_t(c)].name) != nullptr;
             reader->m_read[c] = reader->m_present[c] && options.wanted[c];
         }
+        for (auto c = channels.begin(); c != channels.end(); ++c)
+            reader->m_file_sample_bytes += c.channel().type == Imf::HALF ? 2 : 4;
 
         int block = 1;
         if (type == Imf::DEEPTILE) {
@@ -491,6 +493,59 @@ Status DeepReader::read_chunk_counts(int index, DeepChunk& chunk) {
     return read(index, chunk, false);
 }
 
+void DeepReader::count_reads(uint64_t bytes_per_ray, int chunks_at_once) {
+    m_options.bytes_per_ray = bytes_per_ray;
+    m_options.chunks_at_once = std::max(chunks_at_once, 1);
+}
+
+// Refuse a read that would not fit before allocating its buffers.
+Status DeepReader::check_read_memory(const DeepChunk& chunk, int read_channels) const {
+    if (!m_options.max_memory)
+        return {};
+    size_t largest = 0;
+    for (size_t p = 0; p < chunk.pixel_count(); ++p)
+        if (chunk.offsets[p + 1] - chunk.offsets[p] >
+            chunk.offsets[largest + 1] - chunk.offsets[largest])
+            largest = p;
+    const uint64_t most =
+        chunk.pixel_count() ? chunk.offsets[largest + 1] - chunk.offsets[largest] : 0;
+    // Saturated at 2^64 - 1: a sum that does not fit is over any limit
+    const auto mul = [](uint64_t a, uint64_t b) {
+        uint64_t r = 0;
+        return __builtin_mul_overflow(a, b, &r) ? UINT64_MAX : r;
+    };
+    const auto add = [](uint64_t a, uint64_t b) {
+        uint64_t r = 0;
+        return __builtin_add_overflow(a, b, &r) ? UINT64_MAX : r;
+    };
+    const uint64_t one =
+        add(mul(chunk.sample_count(),
+                uint64_t(read_channels) * sizeof(float) + m_file_sample_bytes),
+            mul(most, m_options.bytes_per_ray));
+    const int at_once = std::max(m_options.chunks_at_once, 1);
+    const uint64_t all = mul(one, uint64_t(at_once));
+    if (all <= m_options.max_memory)
+        return {};
+    const auto text = [](uint64_t v) {
+        return v == UINT64_MAX ? std::string("more than 2^64") : std::to_string(v);
+    };
+    const int x = chunk.x_min + int(largest % size_t(chunk.width));
+    const int y = chunk.y_begin + int(largest / size_t(chunk.width));
+    std::string rows = chunk.y_end - chunk.y_begin == 1
+                           ? "row " + std::to_string(chunk.y_begin)
+                           : "rows " + std::to_string(chunk.y_begin) + "-" +
+                                 std::to_string(chunk.y_end - 1);
+    std::string message = rows + " need " + text(one) + " bytes to read (pixel (" +
+                          std::to_string(x) + ", " + std::to_string(y) + ") holds " +
+                          std::to_string(most) + " samples)";
+    if (at_once > 1)
+        message += ", " + std::to_string(at_once) + " chunks read at once";
+    message += ": more than the memory limit of " + std::to_string(m_options.max_memory) +
+               " bytes; " + m_options.limit_name + " of at least " + text(all) +
+               " would read it";
+    return file_error(m_path, message);
+}
+
 Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
     Impl& impl = *m_impl;
     if (impl.image)
@@ -555,13 +610,8 @@ Status DeepReader::read(int index, DeepChunk& chunk, bool samples) {
                 channel.clear();
             return {};
         }
-        const uint64_t bytes_per_sample =
-            uint64_t(std::max(read_channels, 1)) * sizeof(float);
-        if (m_options.max_memory && total > m_options.max_memory / bytes_per_sample)
-            return file_error(m_path, "scanlines " + std::to_string(y0) + "-" +
-                                          std::to_string(y1 - 1) + " claim " +
-                                          std::to_string(total) +
-                                          " samples, more than the memory limit allows");
+        if (Status s = check_read_memory(chunk, read_channels); !s)
+            return s;
 
         for (int c = 0; c < kDeepChannelCount; ++c) {
             if (!m_read[c]) {

@@ -69,6 +69,14 @@ struct DeepReaderOptions {
     // Refuse a file whose data window, or a chunk whose sample table, needs more bytes
     // than this (0: no limit).
     uint64_t max_memory = 0;
+    // What the limit is called in messages: the option that sets it.
+    std::string limit_name = "--max-memory";
+    // A chunk's read is counted as its samples' buffers (4 bytes a sample per channel
+    // read, and OpenEXR's unpacked block, the file's bytes a sample), plus
+    // `bytes_per_ray` for each sample of its largest pixel (what the user of the chunk
+    // makes of one pixel's rays), times `chunks_at_once`, the chunks held side by side.
+    uint64_t bytes_per_ray = 0;
+    int chunks_at_once = 1;
     // Scanlines per chunk (0: chosen from the width and the file's block size).
     int rows_per_chunk = 0;
     // The part of a multipart file to read (its number in the file, 0 for the first).
@@ -154,6 +162,9 @@ public:
     void release_held(int index) const;
     // Reads only the sample counts of chunk `index` (chunk.offsets); no channel data.
     Status read_chunk_counts(int index, DeepChunk& chunk);
+    // Sets DeepReaderOptions::bytes_per_ray and chunks_at_once, for the reads to come
+    // and for the readers reopen() makes.
+    void count_reads(uint64_t bytes_per_ray, int chunks_at_once);
 
     // Whether reopen() can open the file again: the reader was opened by path or
     // reads an image in memory.
@@ -167,6 +178,7 @@ private:
     struct Impl;
     Status read(int index, DeepChunk& chunk, bool samples);
     Status read_image(int index, DeepChunk& chunk, bool samples);
+    Status check_read_memory(const DeepChunk& chunk, int read_channels) const;
     DeepReader() = default;
     std::unique_ptr<Impl> m_impl;
     std::string m_path;
@@ -174,6 +186,7 @@ private:
     bool m_tiled = false;
     std::array<bool, kDeepChannelCount> m_present{};
     std::array<bool, kDeepChannelCount> m_read{};
+    uint64_t m_file_sample_bytes = 0; // every channel of the file, one sample each
     int m_rows = 1;
     DeepReaderOptions m_options;
     bool m_can_reopen = false;

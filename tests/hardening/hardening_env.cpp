@@ -1,13 +1,17 @@
 #include "tests/hardening/hardening_env.h"
 
 #include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfDeepFrameBuffer.h>
+#include <OpenEXR/ImfDeepScanLineOutputFile.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfPartType.h>
 
 #include <algorithm>
 #include <cstring>
 #include <stdexcept>
+#include <sys/mman.h>
 
 namespace pixent::test {
 
@@ -121,6 +125,39 @@ void claim_sample_counts(const fs::path& path, int width, int height, uint32_t c
             put<int32_t>(bytes, counts + 4 * size_t(x), int32_t(count * uint32_t(x + 1)));
     }
     write_text(path, bytes);
+}
+
+void write_deep_pixel_of(const fs::path& path, uint32_t samples) {
+    const int width = 4, height = 4, heavy = 1 * width + 1;
+    Imf::Header header(width, height);
+    header.compression() = Imf::ZIPS_COMPRESSION;
+    header.channels().insert("R", Imf::Channel(Imf::HALF));
+    header.setType(Imf::DEEPSCANLINE);
+    std::vector<uint32_t> counts(size_t(width) * height, 1);
+    counts[heavy] = samples;
+    // The heavy pixel's zeros from untouched anonymous pages: no memory of their own.
+    const size_t bytes = size_t(samples) * 2;
+    void* zeros = ::mmap(nullptr, bytes, PROT_READ, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (zeros == MAP_FAILED)
+        throw std::runtime_error("cannot map " + std::to_string(bytes) + " bytes");
+    static const uint16_t zero = 0;
+    std::vector<const char*> pointers(counts.size(),
+                                      reinterpret_cast<const char*>(&zero));
+    pointers[heavy] = static_cast<const char*>(zeros);
+    try {
+        Imf::DeepScanLineOutputFile file(path.c_str(), header);
+        Imf::DeepFrameBuffer fb;
+        fb.insertSampleCountSlice(Imf::Slice(
+            Imf::UINT, reinterpret_cast<char*>(counts.data()), 4, 4 * size_t(width)));
+        fb.insert("R", Imf::DeepSlice(Imf::HALF, reinterpret_cast<char*>(pointers.data()),
+                                      sizeof(char*), sizeof(char*) * size_t(width), 2));
+        file.setFrameBuffer(fb);
+        file.writePixels(height);
+    } catch (...) {
+        ::munmap(zeros, bytes);
+        throw;
+    }
+    ::munmap(zeros, bytes);
 }
 
 namespace {

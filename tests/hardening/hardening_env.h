@@ -36,6 +36,10 @@ void claim_data_window(const fs::path& path, int xmax, int ymax);
 // Overwrites the cumulative sample-count table of every line chunk of an uncompressed
 // deep scanline file (one line per chunk) so that each pixel claims `count` samples.
 void claim_sample_counts(const fs::path& path, int width, int height, uint32_t count);
+// A 4x4 deep scanline file (ZIPS) of one HALF channel R, each pixel holding one zero
+// sample but (1, 1), which holds `samples`: a small file (about 2 KB a million samples)
+// that takes gigabytes to read.
+void write_deep_pixel_of(const fs::path& path, uint32_t samples);
 // A PNG whose header claims width x height RGBA pixels, with no image data to speak of.
 void write_png_header(const fs::path& path, uint32_t width, uint32_t height);
 

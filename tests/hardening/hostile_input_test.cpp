@@ -2,6 +2,8 @@
 // before allocating, with one line "program: file: problem" and exit status 1.
 #include "tests/hardening/hardening_env.h"
 
+#include "sampler/format/deep_reader.h"
+
 #include <OpenImageIO/imageio.h>
 
 #include <gtest/gtest.h>
@@ -78,6 +80,16 @@ TEST(HostileInput, PluginRefusesABadMemoryOption) {
     config.attribute("pixent:max_memory", "lots");
     EXPECT_FALSE(OIIO::ImageInput::open(deep.string() + ".pixent", &config));
     EXPECT_NE(OIIO::geterror().find("pixent:max_memory"), std::string::npos);
+    // 0 is no limit, which a production run never has: refused, as --max-memory 0 is.
+    for (const auto& zero : {OIIO::ParamValue("pixent:max_memory", "0"),
+                             OIIO::ParamValue("pixent:max_memory", 0)}) {
+        OIIO::ImageSpec none;
+        none.attribute(zero.name(), zero.type(), zero.data());
+        EXPECT_FALSE(OIIO::ImageInput::open(deep.string() + ".pixent", &none));
+        EXPECT_NE(
+            OIIO::geterror().find("pixent:max_memory: expected a size in bytes above 0"),
+            std::string::npos);
+    }
     OIIO::ImageSpec fine;
     fine.attribute("pixent:max_memory", "16M");
     auto in = OIIO::ImageInput::open(deep.string() + ".pixent", &fine);
@@ -96,6 +108,84 @@ TEST(HostileInput, SampleCountsSummingPast32BitsAreRefused) {
                         (dir / "spp.exr").string(), "--max-memory", "1G", "--quiet"});
     expect_refused(r, "pixent-sample", deep);
     EXPECT_FALSE(fs::exists(dir / "spp.exr"));
+}
+
+// One pixel of 10^7 samples in a 20 KB file. Reading its chunk (rows 0-3) is counted,
+// by docs/hardening.md, as 6 bytes a sample of the chunk (R read as FLOAT, 4, and the
+// HALF block OpenEXR unpacks, 2) and 44 a sample of the largest pixel (its cleaned
+// rays): (10^7 + 15) * 6 + 10^7 * 44 = 500000090 bytes, over a limit of 256M. Read
+// whole, it took 500 MB (peak RSS); the program runs with a data segment of 384M, so
+// a refusal that came only after allocating would show as "out of memory".
+constexpr uint32_t kHeavySamples = 10000000;
+const std::string kHeavyRead = "rows 0-3 need 500000090 bytes to read (pixel (1, 1) "
+                               "holds 10000000 samples)";
+
+TEST(HostileInput, OnePixelOfManySamplesIsRefusedWithinTheLimit) {
+    const fs::path dir = scratch_dir();
+    const fs::path deep = dir / "heavy.exr";
+    write_deep_pixel_of(deep, kHeavySamples);
+    EXPECT_LT(fs::file_size(deep), 100000u);
+    // The file is one chunk: two threads read no more of it at once than one
+    for (const char* threads : {"1", "2"}) {
+        const auto r = run_shell(
+            "ulimit -d 393216 && exec " + quote(program("pixent-sample")) + " " +
+            quote(deep.string()) + " -o " + quote((dir / "spp.exr").string()) +
+            " --max-memory 256M --quiet --threads " + threads);
+        expect_refused(r, "pixent-sample", deep,
+                       kHeavyRead + ": more than the memory limit of 268435456 bytes; "
+                                    "--max-memory of at least 500000090 would read it");
+        EXPECT_EQ(listing(dir), std::vector<std::string>{"heavy.exr"});
+    }
+}
+
+// The reader's count, chunk by chunk: rows 0-1 hold 7 + 1000 samples, so 1007 * 6 +
+// 1000 * 76 = 82042 bytes; two chunks read at once need twice that.
+TEST(HostileInput, ChunksReadAtOnceShareTheLimit) {
+    const fs::path dir = scratch_dir();
+    const fs::path deep = dir / "heavy.exr";
+    write_deep_pixel_of(deep, 1000);
+    for (const uint64_t limit : {164083u, 164084u}) {
+        DeepReaderOptions options;
+        options.max_memory = limit;
+        options.rows_per_chunk = 2;
+        options.bytes_per_ray = 76;
+        options.chunks_at_once = 2;
+        auto reader = DeepReader::open(deep.string(), options);
+        ASSERT_TRUE(reader) << reader.error();
+        DeepChunk chunk;
+        const Status s = (*reader)->read_chunk(0, chunk);
+        if (limit == 164084u) {
+            EXPECT_TRUE(s) << s.error();
+            EXPECT_EQ(chunk.sample_count(), 1007u);
+            continue;
+        }
+        ASSERT_FALSE(s);
+        EXPECT_EQ(s.error(),
+                  deep.string() +
+                      ": rows 0-1 need 82042 bytes to read (pixel (1, 1) holds "
+                      "1000 samples), 2 chunks read at once: more than the "
+                      "memory limit of 164083 bytes; --max-memory of at least "
+                      "164084 would read it");
+        EXPECT_TRUE(chunk.channel(DeepChannel::R).empty());
+    }
+}
+
+TEST(HostileInput, OnePixelOfManySamplesIsRefusedByThePlugin) {
+    const fs::path dir = scratch_dir();
+    const fs::path deep = dir / "heavy.exr";
+    write_deep_pixel_of(deep, kHeavySamples);
+    OIIO::attribute("plugin_searchpath", PIXENT_HARDENING_PLUGIN_DIR);
+    OIIO::ImageSpec config;
+    config.attribute("pixent:max_memory", "256M");
+    auto in = OIIO::ImageInput::open(deep.string() + ".pixent", &config);
+    const std::string error = in ? in->geterror() : OIIO::geterror();
+    EXPECT_FALSE(in);
+    EXPECT_EQ(lines(error).size(), 1u) << error;
+    EXPECT_EQ(error.rfind(deep.string() + ": " + kHeavyRead, 0), 0u) << error;
+    EXPECT_NE(error.find("more than the memory limit of 268435456 bytes; "
+                         "pixent:max_memory of at least "),
+              std::string::npos)
+        << error;
 }
 
 TEST(HostileInput, SppMapOf100000SquaredIsRefusedByTrace) {

@@ -337,20 +337,25 @@ TEST(RunAdaptive, RaysStayInMemoryBetweenPasses) {
         away.clear();
     };
 
-    // From disk: pass 1's 480 rays need 20 KB in memory, over half of 36 KB. The
-    // maps step reads the file: hidden, it is missed
-    AdaptiveOptions on_disk = small_run(dir, 3);
-    on_disk.maps.max_memory = 36 << 10;
+    // From disk: pass 1's 480 rays need 25920 bytes in memory, over half of 51800;
+    // pass 2's file (750 rays at a budget of 4.5), read back for its maps at 66 bytes a
+    // ray and 44 more a ray of its largest pixel (docs/hardening.md), fits in 51800.
+    // The maps step reads the file: hidden, it is missed
+    AdaptiveOptions run = small_run(dir, 3);
+    run.budget = 4.5;
+    AdaptiveOptions on_disk = run;
+    on_disk.maps.max_memory = 51800;
     const auto missed = run_adaptive(*tracer, on_disk, hide, nullptr);
     ASSERT_FALSE(missed);
     EXPECT_NE(missed.error().find("pass1.deep.exr"), std::string::npos) << missed.error();
     clear();
-    ASSERT_TRUE(run_adaptive(*tracer, on_disk, {}, nullptr));
+    const auto read_back = run_adaptive(*tracer, on_disk, {}, nullptr);
+    ASSERT_TRUE(read_back) << read_back.error();
     const auto from_disk = outputs_of(dir);
     clear();
 
     // In memory, with the deep files hidden
-    auto result = run_adaptive(*tracer, small_run(dir, 3), hide, nullptr);
+    auto result = run_adaptive(*tracer, run, hide, nullptr);
     ASSERT_TRUE(result) << result.error();
     ASSERT_EQ(away.size(), 2u);
     for (const std::string& deep : away)
