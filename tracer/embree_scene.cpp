@@ -2,6 +2,7 @@
 
 #include "tracer/hash.h"
 
+#include <algorithm>
 #include <cstring>
 
 namespace pixent {
@@ -38,6 +39,27 @@ void EmbreeDevice::on_error(void* user, RTCError code, const char* message) {
                         (message && *message ? std::string(": ") + message : "");
 }
 
+// Called before or after each allocation (bytes > 0) and release (bytes < 0), from
+// any of Embree's threads; false cancels the allocation, which then happens only if it
+// was reported after the fact (post).
+bool EmbreeDevice::on_memory(void* user, ssize_t bytes, bool post) {
+    auto* self = static_cast<EmbreeDevice*>(user);
+    const int64_t now = self->m_bytes.fetch_add(int64_t(bytes)) + int64_t(bytes);
+    if (bytes <= 0)
+        return true;
+    const uint64_t limit = self->m_limit.load();
+    if (limit && now > 0 && uint64_t(now) > limit) {
+        if (!post)
+            self->m_bytes.fetch_sub(int64_t(bytes));
+        self->m_refused.store(true);
+        return false;
+    }
+    for (int64_t peak = self->m_peak.load();
+         now > peak && !self->m_peak.compare_exchange_weak(peak, now);)
+        ;
+    return true;
+}
+
 Expected<std::unique_ptr<EmbreeDevice>> EmbreeDevice::create(const std::string& config) {
     std::unique_ptr<EmbreeDevice> device(new EmbreeDevice);
     device->m_device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
@@ -45,6 +67,8 @@ Expected<std::unique_ptr<EmbreeDevice>> EmbreeDevice::create(const std::string& 
         return Error{std::string("Embree: cannot create a device: ") +
                      error_name(rtcGetDeviceError(nullptr))};
     rtcSetDeviceErrorFunction(device->m_device, &EmbreeDevice::on_error, device.get());
+    rtcSetDeviceMemoryMonitorFunction(device->m_device, &EmbreeDevice::on_memory,
+                                      device.get());
     return device;
 }
 

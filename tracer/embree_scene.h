@@ -10,6 +10,9 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
+#include <atomic>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -29,13 +32,26 @@ public:
     // The first error Embree reported, "" if none.
     std::string error() const;
 
+    // Embree's memory monitor counts every byte the device allocates; an allocation that
+    // would take the count past `bytes` is refused (0: no limit), and the call that asked
+    // for it fails with Embree's out-of-memory error.
+    void limit_memory(uint64_t bytes) { m_limit.store(bytes); }
+    // The bytes the device holds, the most it held, and whether the limit refused one.
+    uint64_t memory() const { return uint64_t(std::max<int64_t>(m_bytes.load(), 0)); }
+    uint64_t peak_memory() const { return uint64_t(std::max<int64_t>(m_peak.load(), 0)); }
+    bool over_limit() const { return m_refused.load(); }
+
 private:
     EmbreeDevice() = default;
     static void on_error(void* user, RTCError code, const char* message);
+    static bool on_memory(void* user, ssize_t bytes, bool post);
 
     RTCDevice m_device = nullptr; // owned: released in the destructor
     mutable std::mutex m_mutex;
     std::string m_error;
+    std::atomic<uint64_t> m_limit{0};
+    std::atomic<int64_t> m_bytes{0}, m_peak{0};
+    std::atomic<bool> m_refused{false};
 };
 
 // One committed Embree scene holding one triangle geometry per mesh; the

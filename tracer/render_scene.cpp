@@ -1,18 +1,78 @@
 // The scene prepared for tracing: its Embree scene, emitter table and face normals.
 #include "tracer/render_scene.h"
 
+#include <OpenImageIO/strutil.h>
+
 #include <algorithm>
 
 namespace pixent {
 
-Expected<std::unique_ptr<RenderScene>> RenderScene::create(const Scene& scene) {
+namespace {
+
+template <typename T>
+uint64_t bytes_of(const std::vector<T>& v) {
+    return uint64_t(v.capacity()) * sizeof(T);
+}
+
+std::string bytes_text(uint64_t bytes) {
+    return std::to_string(bytes) + " bytes (" + OIIO::Strutil::memformat(int64_t(bytes)) +
+           ")";
+}
+
+} // namespace
+
+SceneMemory scene_memory(const Scene& scene) {
+    SceneMemory m;
+    for (const Mesh& mesh : scene.meshes) {
+        const uint64_t triangles = mesh.indices.size() / 3;
+        m.triangles += triangles;
+        m.loaded += bytes_of(mesh.positions) + bytes_of(mesh.normals) +
+                    bytes_of(mesh.uvs) + bytes_of(mesh.uvs1) + bytes_of(mesh.colours) +
+                    bytes_of(mesh.alphas) + bytes_of(mesh.tangents) +
+                    bytes_of(mesh.indices);
+        // A face normal a triangle; an emitter, its pmf, power and cdf where it emits
+        m.tables += triangles * sizeof(Imath::V3f);
+        const int material = mesh.material;
+        if (material >= 0 && size_t(material) < scene.materials.size() &&
+            scene.materials[size_t(material)].emits())
+            m.tables += triangles * (sizeof(RenderScene::Emitter) + 2 * sizeof(float) +
+                                     sizeof(double));
+    }
+    for (const Texture& t : scene.textures)
+        m.loaded += bytes_of(t.texels);
+    m.embree = m.triangles * kEmbreeBytesPerTriangle;
+    return m;
+}
+
+Expected<std::unique_ptr<RenderScene>> RenderScene::create(const Scene& scene,
+                                                           uint64_t max_memory) {
+    // Refuse a scene that would not fit before Embree builds it
+    const SceneMemory need = scene_memory(scene);
+    if (max_memory && need.total() > max_memory)
+        return Error{"its " + std::to_string(need.triangles) + " triangles need " +
+                     bytes_text(need.total()) + " to trace (meshes and textures " +
+                     std::to_string(need.loaded) + ", tables " +
+                     std::to_string(need.tables) + ", Embree " +
+                     std::to_string(need.embree) + "), more than --max-memory " +
+                     bytes_text(max_memory) + " allows"};
+
     std::unique_ptr<RenderScene> rs(new RenderScene);
     rs->m_scene = &scene;
     auto device = EmbreeDevice::create("");
     if (!device)
         return Error{device.error()};
     rs->m_device = std::move(*device);
+    // Embree's share: what the limit leaves once the meshes and tables are counted
+    if (max_memory)
+        rs->m_device->limit_memory(max_memory - need.loaded - need.tables);
     auto rtc = EmbreeScene::create(rs->m_device, scene);
+    if (!rtc && rs->m_device->over_limit())
+        return Error{"its " + std::to_string(need.triangles) +
+                     " triangles need more than --max-memory " + bytes_text(max_memory) +
+                     " allows: Embree's build stopped at " +
+                     std::to_string(rs->m_device->peak_memory()) + " bytes, over the " +
+                     std::to_string(max_memory - need.loaded - need.tables) +
+                     " the meshes and tables leave it"};
     if (!rtc)
         return Error{rtc.error()};
     rs->m_rtc = std::move(*rtc);

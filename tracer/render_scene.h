@@ -13,15 +13,36 @@
 
 namespace pixent {
 
+// The bytes a scene takes to trace, in three shares: what the loader holds (meshes,
+// textures), the RenderScene's own tables (face normals, emitters), and Embree's
+// geometry buffers and BVH, by kEmbreeBytesPerTriangle.
+struct SceneMemory {
+    uint64_t triangles = 0;
+    uint64_t loaded = 0, tables = 0, embree = 0;
+    uint64_t total() const { return loaded + tables + embree; }
+};
+SceneMemory scene_memory(const Scene& scene);
+
+// What Embree 3.13 allocates for a triangle at RTC_BUILD_QUALITY_HIGH, its geometry
+// buffers and the peak of the BVH build together, as its memory monitor counts them
+// (docs/hardening.md, measured by tracer_bench's embree_memory figure).
+inline constexpr uint64_t kEmbreeBytesPerTriangle = 160;
+
 // The scene prepared for tracing: the Embree scene and the emitter table.
 class RenderScene {
 public:
     // `scene` must outlive the RenderScene. Fails with Embree's message, which names
-    // no file: the caller names the scene.
-    static Expected<std::unique_ptr<RenderScene>> create(const Scene& scene);
+    // no file: the caller names the scene. With a `max_memory` (0: no limit), a scene
+    // whose meshes, tables and Embree scene (scene_memory) need more is refused before
+    // the build, and the build itself is stopped if Embree's allocations would take the
+    // total past the limit (EmbreeDevice::limit_memory).
+    static Expected<std::unique_ptr<RenderScene>> create(const Scene& scene,
+                                                         uint64_t max_memory = 0);
 
     const Scene& scene() const { return *m_scene; }
     RTCScene rtc() const { return m_rtc->handle(); }
+    // The most Embree's device held, by its memory monitor: the build's peak.
+    uint64_t embree_peak_memory() const { return m_device->peak_memory(); }
     bool has_lights() const { return !m_scene->lights.empty() || !m_emitters.empty(); }
     size_t emissive_triangles() const { return m_emitters.size(); }
 

@@ -204,7 +204,7 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
                      ", more than --max-memory " +
                      OIIO::Strutil::memformat(int64_t(settings.max_memory)) + " allows"};
 
-    auto render_scene = RenderScene::create(t->m_scene);
+    auto render_scene = RenderScene::create(t->m_scene, settings.max_memory);
     if (!render_scene)
         return Error{settings.scene + ": " + render_scene.error()};
     t->m_render_scene = std::move(*render_scene);

@@ -2,9 +2,10 @@
 // bare Embree rtcIntersect1 loop of primary rays over the same scene, on the
 // default scene and on a generated scene of about a million triangles; and
 // the cost of writing the deep file during an 8-ray pass, in-process and as pixent-trace
-// runs it (start-up, flat image and all).
+// runs it (start-up, flat image and all); and Embree's bytes a triangle.
 //
-//     bench-tracer [--threads N] [--width W] [--deep-width W] [--only throughput|deep]
+//     bench-tracer [--threads N] [--width W] [--deep-width W]
+//                  [--only throughput|deep|embree-memory]
 #include "sampler/core/cli.h"
 #include "sampler/format/deep_writer.h"
 #include "sampler/format/openexr_threads.h"
@@ -13,6 +14,7 @@
 #include "tracer/kernel/paths.h"
 #include "tracer/kernel/sequence.h"
 #include "tracer/render.h"
+#include "tracer/render_scene.h"
 #include "tracer/scene.h"
 
 #include <tbb/enumerable_thread_specific.h>
@@ -223,6 +225,28 @@ Scene generated_scene(int n) {
 
 } // namespace
 
+// What Embree's device allocates for a triangle, geometry buffers and the BVH build's
+// peak, as its memory monitor counts it: the figure behind kEmbreeBytesPerTriangle.
+void embree_memory() {
+    for (int n : {100, 300, 707, 1000, 1415}) {
+        const Scene scene = generated_scene(n);
+        const SceneMemory need = scene_memory(scene);
+        const auto t0 = Clock::now();
+        auto created = RenderScene::create(scene);
+        if (!created) {
+            std::fprintf(stderr, "bench-tracer: %s\n", created.error().c_str());
+            std::exit(1);
+        }
+        const uint64_t peak = (*created)->embree_peak_memory();
+        std::printf(
+            "embree memory: %9llu triangles: peak %6.1f MB, %.1f bytes a triangle "
+            "(kEmbreeBytesPerTriangle %llu), %.2f s\n",
+            (unsigned long long)need.triangles, double(peak) / 1e6,
+            double(peak) / double(need.triangles),
+            (unsigned long long)kEmbreeBytesPerTriangle, seconds_since(t0));
+    }
+}
+
 int main(int argc, char** argv) {
     // The heap as pixent-trace has it
     pixent::cli::keep_freed_memory();
@@ -257,6 +281,10 @@ int main(int argc, char** argv) {
         return 1;
     }
     Scene& cornell = *loaded;
+    if (only == "embree-memory" || only.empty())
+        embree_memory();
+    if (only == "embree-memory")
+        return 0;
     if (only != "deep") {
         throughput("cornell-box", cornell, width, 8);
         const Scene big = generated_scene(707);

@@ -160,6 +160,84 @@ void write_deep_pixel_of(const fs::path& path, uint32_t samples) {
     ::munmap(zeros, bytes);
 }
 
+void write_grid_glb(const fs::path& path, int n) {
+    const size_t vertices = size_t(n) * size_t(n);
+    const size_t triangles = 2 * size_t(n - 1) * size_t(n - 1);
+    std::string bin(vertices * 24 + triangles * 12, '\0');
+    char* p = bin.data();
+    const auto put_float = [&](float v) {
+        std::memcpy(p, &v, 4);
+        p += 4;
+    };
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            put_float(float(x) / float(n - 1) - 0.5f);
+            put_float(float(y) / float(n - 1) - 0.5f);
+            put_float(0.f);
+        }
+    for (size_t v = 0; v < vertices; ++v) {
+        put_float(0.f);
+        put_float(0.f);
+        put_float(1.f);
+    }
+    for (int y = 0; y + 1 < n; ++y)
+        for (int x = 0; x + 1 < n; ++x) {
+            const uint32_t a = uint32_t(y * n + x), b = a + 1, c = a + uint32_t(n),
+                           d = c + 1;
+            for (uint32_t i : {a, b, d, a, d, c}) {
+                std::memcpy(p, &i, 4);
+                p += 4;
+            }
+        }
+    const std::string nv = std::to_string(vertices), ni = std::to_string(3 * triangles),
+                      vb = std::to_string(vertices * 12),
+                      ib = std::to_string(triangles * 12);
+    std::string json =
+        R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0,1,2]}],)"
+        R"("nodes":[{"mesh":0},{"camera":0,"translation":[0,0,2]},)"
+        R"({"translation":[0,0,1],"extensions":{"KHR_lights_punctual":{"light":0}}}],)"
+        R"("extensionsUsed":["KHR_lights_punctual"],)"
+        R"("extensions":{"KHR_lights_punctual":{"lights":[{"type":"point","intensity":5}]}},)"
+        R"("cameras":[{"type":"perspective","perspective":{"yfov":0.8,"znear":0.01}}],)"
+        R"("meshes":[{"primitives":[{"attributes":{"POSITION":0,"NORMAL":1},"indices":2}]}],)"
+        R"("accessors":[)"
+        R"({"bufferView":0,"componentType":5126,"count":)" +
+        nv +
+        R"(,"type":"VEC3","min":[-0.5,-0.5,0],"max":[0.5,0.5,0]},)"
+        R"({"bufferView":1,"componentType":5126,"count":)" +
+        nv +
+        R"(,"type":"VEC3"},)"
+        R"({"bufferView":2,"componentType":5125,"count":)" +
+        ni +
+        R"(,"type":"SCALAR"}],)"
+        R"("bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":)" +
+        vb +
+        "},"
+        R"({"buffer":0,"byteOffset":)" +
+        vb + R"(,"byteLength":)" + vb +
+        "},"
+        R"({"buffer":0,"byteOffset":)" +
+        std::to_string(vertices * 24) + R"(,"byteLength":)" + ib +
+        "}],"
+        R"("buffers":[{"byteLength":)" +
+        std::to_string(bin.size()) + "}]}";
+    json.append((4 - json.size() % 4) % 4, ' ');
+    std::string glb;
+    const auto u32 = [&](size_t v) {
+        for (int b = 0; b < 4; ++b)
+            glb.push_back(char(uint32_t(v) >> (8 * b)));
+    };
+    glb += "glTF";
+    u32(2);
+    u32(12 + 8 + json.size() + 8 + bin.size());
+    u32(json.size());
+    glb += "JSON" + json;
+    u32(bin.size());
+    glb += std::string("BIN\0", 4);
+    glb += bin;
+    write_text(path, glb);
+}
+
 namespace {
 
 uint32_t crc32(const std::string& data) {

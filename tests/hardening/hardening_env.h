@@ -40,6 +40,10 @@ void claim_sample_counts(const fs::path& path, int width, int height, uint32_t c
 // sample but (1, 1), which holds `samples`: a small file (about 2 KB a million samples)
 // that takes gigabytes to read.
 void write_deep_pixel_of(const fs::path& path, uint32_t samples);
+// A GLB of one flat n x n grid of vertices facing +Z (2 (n - 1)^2 triangles, with
+// positions, normals and 32-bit indices), a camera looking at it and a point light:
+// a scene of any number of triangles at 28 bytes a vertex and 12 a triangle.
+void write_grid_glb(const fs::path& path, int n);
 // A PNG whose header claims width x height RGBA pixels, with no image data to speak of.
 void write_png_header(const fs::path& path, uint32_t width, uint32_t height);
 

@@ -188,6 +188,27 @@ TEST(HostileInput, OnePixelOfManySamplesIsRefusedByThePlugin) {
         << error;
 }
 
+// 2 * 1000^2 = 2000000 triangles in a 48 MB GLB: its meshes (1001^2 * 24 + 2000000 * 12
+// = 48048024 bytes) and tables (12 a triangle) fit in 256M, but not with Embree's 160
+// bytes a triangle. Built, it took 413 MB (peak RSS); the program runs with a data
+// segment of 400M, so a refusal that came only from the build would show as Embree's
+// "out of memory".
+TEST(HostileInput, SceneWhoseBvhIsOverTheLimitIsRefusedBeforeTheBuild) {
+    const fs::path dir = scratch_dir();
+    const fs::path scene = dir / "grid.glb";
+    write_grid_glb(scene, 1001);
+    fs::create_directory(dir / "o");
+    const auto r =
+        run_shell("ulimit -d 409600 && exec " + quote(program("pixent-trace")) + " " +
+                  quote(scene.string()) + " -o " + quote((dir / "o/x.exr").string()) +
+                  " --width 8 --height 8 --spp 1 --max-memory 256M --quiet");
+    expect_refused(r, "pixent-trace", scene,
+                   "its 2000000 triangles need 392048024 bytes (373.9 MB) to trace "
+                   "(meshes and textures 48048024, tables 24000000, Embree 320000000), "
+                   "more than --max-memory 268435456 bytes (256.0 MB) allows");
+    EXPECT_TRUE(listing(dir / "o").empty());
+}
+
 TEST(HostileInput, SppMapOf100000SquaredIsRefusedByTrace) {
     const fs::path dir = scratch_dir();
     const fs::path map = dir / "spp.exr";
