@@ -166,6 +166,28 @@ TEST(LocalFarm, PixentSampleReadsARegionsDeepFile) {
     EXPECT_EQ(map.spec().width, 16);
 }
 
+// A region's pass-1 deep file cut short between pass 1 and pass 2 (fake_sbatch runs the
+// cut just before the pass2 job): pass 2 of that region fails reading it, and the
+// message names pass 2's job and log, which hold the error, and the file that changed.
+TEST(LocalFarm, AFailedStepIsNamedWithItsOwnLog) {
+    const fs::path dir = pixent::test::scratch_dir() / "out";
+    const fs::path cut = dir / "regions/r-0-0.pass1.deep.exr";
+    const auto r = run_shell("FAKE_SBATCH_BEFORE_JOB=pixent-pass2 FAKE_SBATCH_BEFORE=" +
+                             quote("truncate -s 2000 " + quote(cut.string())) + " " +
+                             farm(dir, "--regions 3x2 --passes 2 --wait"));
+    EXPECT_EQ(r.status, 1) << r.out;
+    const std::string logs = (dir / "regions/logs").string();
+    EXPECT_NE(r.out.find("pass 2 of region r-0-0 did not complete (job "),
+              std::string::npos)
+        << r.out;
+    EXPECT_NE(r.out.find("log " + logs + "/pass2-0.log)"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("pass1-0.log"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(cut.string() + ": changed since its step"), std::string::npos)
+        << r.out;
+    const std::string log = read_text(logs + "/pass2-0.log");
+    EXPECT_NE(log.find(cut.string()), std::string::npos) << log;
+}
+
 TEST(LocalFarm, OptionsThatNeedSlurmOrAGridAreUsageErrors) {
     const fs::path dir = pixent::test::scratch_dir() / "out";
     auto r = run_shell(render(dir, "--regions 3x2"));

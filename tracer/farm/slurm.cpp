@@ -431,7 +431,10 @@ std::string summary_text(const FarmRun& run, const SlurmOptions& slurm,
     return s.str();
 }
 
-// The first step that did not complete, named with its job and log.
+// The first step that did not complete, named with its job and its own log. A step
+// whose marker is there but whose files changed since (a deep file cut short) had
+// completed: the step that failed is a later one, which read them, and the message
+// adds which file changed.
 std::string failure(const FarmRun& run, const std::vector<Job>& jobs) {
     const Layout layout = run.layout();
     const std::string logs = (fs::path(layout.regions_dir()) / "logs").string();
@@ -441,22 +444,30 @@ std::string failure(const FarmRun& run, const std::vector<Job>& jobs) {
                 return j.id;
         return std::string("?");
     };
+    std::string changed; // the first completed step's file that changed since
+    auto failed = [&](const std::string& marker) {
+        std::error_code ec;
+        const Status s = check_marker(marker);
+        if (!s && fs::exists(marker, ec) && changed.empty())
+            changed = "; " + s.error();
+        return !s && !fs::exists(marker, ec);
+    };
     for (int p = 1; p <= run.options.passes; ++p) {
         const std::string step = "pass" + std::to_string(p);
         for (size_t t = 0; t < run.regions.size(); ++t)
-            if (!marker_valid(layout.pass_done(run.regions[t], p)))
+            if (failed(layout.pass_done(run.regions[t], p)))
                 return "pass " + std::to_string(p) + " of region " + run.regions[t].name +
                        " did not complete (job " + job_of(step) + "_" +
                        std::to_string(t) + ", log " + logs + "/" + step + "-" +
-                       std::to_string(t) + ".log)";
+                       std::to_string(t) + ".log)" + changed;
         const std::string alloc = "alloc" + std::to_string(p);
-        if (p < run.options.passes && !marker_valid(layout.allocation_done(p)))
+        if (p < run.options.passes && failed(layout.allocation_done(p)))
             return "the allocation of refinement " + std::to_string(p) +
                    " did not complete (job " + job_of(alloc) + ", log " + logs + "/" +
-                   alloc + ".log)";
+                   alloc + ".log)" + changed;
     }
     return "the merge did not complete (job " + job_of("merge") + ", log " + logs +
-           "/merge.log)";
+           "/merge.log)" + changed;
 }
 
 // --wait: until squeue lists none of the jobs, then whether the merge completed.
