@@ -11,6 +11,7 @@
 
 #include <filesystem>
 #include <string>
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 
@@ -186,6 +187,70 @@ TEST(LocalFarm, AFailedStepIsNamedWithItsOwnLog) {
         << r.out;
     const std::string log = read_text(logs + "/pass2-0.log");
     EXPECT_NE(log.find(cut.string()), std::string::npos) << log;
+}
+
+// While the graph's jobs are queued (fake_sbatch holds them, its squeue lists them), a
+// one-machine run into the folder is refused, naming the jobs and who submitted them;
+// the jobs' own steps still run, and the merge, the last, frees the folder.
+TEST(LocalFarm, QueuedJobsHoldTheFolder) {
+    const fs::path dir = pixent::test::scratch_dir() / "out";
+    const std::string queue = (pixent::test::scratch_dir() / "queue").string();
+    const std::string held = "FAKE_SBATCH_QUEUE=" + quote(queue) + " ";
+    auto r = run_shell(held + farm(dir, "--regions 3x2"));
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("submitted pass1 101 (6 regions) alloc1 102 pass2 103 (6 "
+                         "regions) merge 104"),
+              std::string::npos)
+        << r.out;
+    // The record names the submitting process, by its pid (the only run of this test
+    // writing it) and this machine's name
+    const std::string record = read_text(dir / ".pixent.farm");
+    const auto at = record.find("\npid ");
+    ASSERT_NE(at, std::string::npos) << record;
+    const long submitter = std::stol(record.substr(at + 5));
+    EXPECT_GT(submitter, 0);
+    char name[256] = "";
+    ::gethostname(name, sizeof name - 1);
+    const std::string host = name;
+    EXPECT_NE(record.find("\nhost " + host + "\n"), std::string::npos) << record;
+    const std::string before = read_text(dir / "regions/settings.txt");
+
+    // A one-machine run, with or without --force, is refused in one line
+    for (const char* force : {"", "--force"}) {
+        r = run_shell(held + render(dir, force));
+        EXPECT_EQ(r.status, 1) << r.out;
+        EXPECT_EQ(r.out, "pixent-render: " + dir.string() +
+                             ": in use by the farm jobs 101,102,103,104 of pixent-render "
+                             "--slurm (pid " +
+                             std::to_string(submitter) + " on " + host +
+                             "); wait for them or scancel them\n");
+        EXPECT_FALSE(fs::exists(dir / "final.exr"));
+        EXPECT_EQ(read_text(dir / "regions/settings.txt"), before);
+    }
+
+    // The jobs run: the steps are not held, and the merge frees the folder
+    r = run_shell(held + quote(PIXENT_FAKE_SBATCH) + " --run-queue 2>&1");
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_TRUE(fs::exists(dir / "final.exr"));
+    EXPECT_FALSE(fs::exists(dir / ".pixent.farm"));
+    r = run_shell(held + render(dir, ""));
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("holds the results of an earlier run"), std::string::npos)
+        << r.out;
+}
+
+// Jobs that ended without the merge (cancelled, failed) hold nothing: squeue no longer
+// lists them, and a one-machine run takes the folder.
+TEST(LocalFarm, JobsThatEndedHoldNothing) {
+    const fs::path dir = pixent::test::scratch_dir() / "out";
+    const std::string queue = (pixent::test::scratch_dir() / "queue").string();
+    const std::string held = "FAKE_SBATCH_QUEUE=" + quote(queue) + " ";
+    ASSERT_EQ(run_shell(held + farm(dir, "--regions 3x2")).status, 0);
+    pixent::test::write_text(queue, ""); // scancel
+    EXPECT_TRUE(fs::exists(dir / ".pixent.farm"));
+    const auto r = run_shell(held + render(dir, "--quiet"));
+    EXPECT_EQ(r.status, 0) << r.out;
+    EXPECT_TRUE(fs::exists(dir / "final.exr"));
 }
 
 TEST(LocalFarm, OptionsThatNeedSlurmOrAGridAreUsageErrors) {

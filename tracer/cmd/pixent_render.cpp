@@ -279,7 +279,8 @@ struct OutputFolder {
 };
 
 // Refuses a DIR that is a file, is the scene's own folder, is in use by another run or
-// holds the results of an earlier run (without --force); creates DIR/png and locks DIR
+// by farm jobs still queued or running (docs/farm.md#the-folders-lock), or holds the
+// results of an earlier run (without --force); creates DIR/png and locks DIR
 // (docs/hardening.md#one-run-per-folder). On failure returns the exit status.
 std::optional<int> prepare_folder(const std::string& out_dir, const std::string& scene,
                                   bool force, OutputFolder& folder) {
@@ -303,6 +304,10 @@ std::optional<int> prepare_folder(const std::string& out_dir, const std::string&
         return pixent::cli::fail(kProgram, lock.error());
     }
     folder.lock = std::move(*lock);
+    if (pixent::Status held = pixent::farm::check_farm_jobs(out_dir); !held) {
+        folder.remove_if_empty();
+        return pixent::cli::fail(kProgram, held.error());
+    }
     if (const auto earlier = pixent::adaptive_outputs(out_dir);
         !force && !earlier.empty()) {
         const std::string name = fs::relative(earlier[0], out_dir, ec).string();

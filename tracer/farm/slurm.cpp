@@ -3,13 +3,17 @@
 #include "tracer/farm/regions.h"
 #include "tracer/farm/steps.h"
 
+#include "sampler/core/folder_lock.h"
+
 #include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <thread>
 
@@ -200,6 +204,23 @@ std::string task_list(const std::vector<int>& tasks) {
     return join(list, ",");
 }
 
+// DIR/.pixent.farm: the submitting process, the squeue of its --sbatch, the jobs so far.
+std::string farm_record(const std::string& dir) {
+    return (fs::path(dir) / kFarmRecordName).string();
+}
+
+Status write_farm_record(const Submission& sub) {
+    // An squeue beside --sbatch by its absolute path: a run elsewhere finds it too
+    std::string squeue = slurm_tool(sub.slurm, "squeue");
+    if (fs::path(squeue).has_parent_path())
+        squeue = fs::absolute(squeue).lexically_normal().string();
+    std::string text = "pixent-render --slurm\nhost " + host_name() + "\npid " +
+                       std::to_string(::getpid()) + "\nsqueue " + squeue + "\njobs";
+    for (const Job& j : sub.jobs)
+        text += " " + j.id;
+    return write_text_file(farm_record(sub.run.options.out_dir), text + "\n");
+}
+
 // Writes the job's script and submits it after every job submitted so far.
 Expected<Job> submit(Submission& sub, const std::string& step, const std::string& body,
                      const std::vector<int>& tasks) {
@@ -237,6 +258,10 @@ Expected<Job> submit(Submission& sub, const std::string& step, const std::string
         return Error{sub.slurm.sbatch + ": submitting " + step + " failed: " + out.text};
     Job job{step, id, tasks};
     sub.jobs.push_back(job);
+    // The folder's lock for its jobs; a merge that has ended already removed it
+    if (step != "merge" || !marker_valid(layout.merge_done()))
+        if (Status s = write_farm_record(sub); !s)
+            return Error{s.error()};
     return job;
 }
 
@@ -507,14 +532,57 @@ Status run_step(const FarmRun& run, const SlurmOptions& slurm) {
         std::vector<Job> jobs = read_jobs(read_text_file(run.layout().jobs()));
         if (const char* own = std::getenv("SLURM_JOB_ID"))
             jobs.push_back({"merge", own, {}});
-        return write_text_file(run.layout().path("summary.txt"),
-                               summary_text(run, slurm, jobs));
+        if (Status s = write_text_file(run.layout().path("summary.txt"),
+                                       summary_text(run, slurm, jobs));
+            !s)
+            return s;
+        // The graph has ended: its folder is free
+        std::error_code ec;
+        fs::remove(farm_record(run.options.out_dir), ec);
+        return {};
     }
     return Error{"--farm-step: '" + slurm.step +
                  "' is not one of finish, allocate, merge"};
 }
 
 } // namespace
+
+Status check_farm_jobs(const std::string& dir) {
+    std::ifstream in(farm_record(dir));
+    if (!in)
+        return {};
+    std::string line, host = "?", pid = "?", squeue = "squeue";
+    std::vector<std::string> ids;
+    while (std::getline(in, line)) {
+        const auto words = split(line);
+        if (words.size() == 2 && words[0] == "host")
+            host = words[1];
+        else if (words.size() == 2 && words[0] == "pid")
+            pid = words[1];
+        else if (line.rfind("squeue ", 0) == 0)
+            squeue = line.substr(7);
+        else if (!words.empty() && words[0] == "jobs")
+            ids.assign(words.begin() + 1, words.end());
+    }
+    if (ids.empty())
+        return {};
+    const Output q = run_program({squeue, "-h", "-o", "%F"});
+    const std::string holder = "pixent-render --slurm (pid " + pid + " on " + host + ")";
+    if (q.status != 0)
+        return Error{dir + ": the farm jobs " + join(ids, ",") + " of " + holder +
+                     " may still run, and " + squeue +
+                     " cannot say: " + q.text.substr(0, q.text.find('\n')) + "; remove " +
+                     farm_record(dir) + " once they have ended"};
+    const std::vector<std::string> listed = split(q.text);
+    std::vector<std::string> running;
+    for (const std::string& id : ids)
+        if (std::find(listed.begin(), listed.end(), id) != listed.end())
+            running.push_back(id);
+    if (running.empty())
+        return {};
+    return Error{dir + ": in use by the farm jobs " + join(running, ",") + " of " +
+                 holder + "; wait for them or scancel them"};
+}
 
 Status parse_region_grid(const std::string& text, SlurmOptions& slurm) {
     std::istringstream in(text);
@@ -550,11 +618,29 @@ Expected<std::string> run_farm(const AdaptiveOptions& options,
         return std::string();
     }
 
-    // Prepare the folder and submit what is missing
+    // Lock the folder while the graph is submitted: no one-machine run starts in it
+    // before the record of the jobs is there
     Submission sub{std::move(*run), slurm, {}, {}};
     sub.step_args = step_arguments(sub.run, slurm);
-    if (Status s = prepare(sub); !s)
+    const std::string& dir = sub.run.options.out_dir;
+    std::error_code ec;
+    const bool made = !fs::exists(dir, ec);
+    fs::create_directories(dir, ec);
+    if (ec)
+        return Error{dir + ": cannot create: " + ec.message()};
+    auto lock = FolderLock::acquire(dir);
+    if (!lock)
+        return Error{lock.error()};
+    const auto fail = [&](const Status& s) {
+        lock->reset();
+        if (made)
+            fs::remove(dir, ec); // only if still empty
         return Error{s.error()};
+    };
+
+    // Prepare the folder and submit what is missing
+    if (Status s = prepare(sub); !s)
+        return fail(s);
     if (Status s = submit_graph(sub); !s)
         return Error{s.error()};
     const Layout layout = sub.run.layout();

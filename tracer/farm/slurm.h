@@ -27,6 +27,17 @@ struct SlurmOptions {
     std::string source_dir; // -o as the user gave it (the spp map's pixent:source)
 };
 
+// The record a submission leaves in its folder while its jobs run: who submitted, the
+// squeue that follows its jobs, and their ids (docs/farm.md, "The folder's lock"). The
+// merge, the graph's last step, removes it.
+inline constexpr const char* kFarmRecordName = ".pixent.farm";
+
+// Fails, naming the holder, when `dir` holds the record of a submission whose jobs
+// squeue still lists: "DIR: in use by the farm jobs 101,102 of pixent-render --slurm
+// (pid P on HOST); wait for them or scancel them", or when that squeue cannot say. A
+// record whose jobs squeue no longer lists (they ended, or were cancelled) holds nothing.
+Status check_farm_jobs(const std::string& dir);
+
 // "NxM" into columns and rows, "W,H" into the region size.
 Status parse_region_grid(const std::string& text, SlurmOptions& slurm);
 Status parse_region_size(const std::string& text, SlurmOptions& slurm);
