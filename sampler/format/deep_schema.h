@@ -104,6 +104,7 @@ struct RaySample {
     Imath::V3f albedo{0, 0, 0}; // base colour at the hit (glTF's, with texture and
                                 // COLOR_0), 0 for a miss
     uint32_t index = 0;         // the ray's number in its pixel's sequence
+    uint32_t segments = 0;      // rays traced for it: camera, bounce and shadow rays
 };
 
 // The samples of rows [y_begin, y_end), each pixel's in ray-index order.

@@ -571,6 +571,38 @@ TEST_F(RenderTest, DiffusePlaneUnderPointLight) {
     }
 }
 
+// A ray's segments count what was traced for it. Over a Lambert plane that fills the
+// view, lit by a point light above it: with max depth 0 the camera ray alone; with max
+// depth 1 the camera ray, the shadow ray towards the light (always unoccluded, the
+// light above the plane) and the bounce ray, which leaves the plane upwards and meets
+// nothing. Their sum is the render's count of rays.
+TEST_F(RenderTest, SegmentsCountEachRaysCameraShadowAndBounceRays) {
+    Fixture fx;
+    test::FixtureMaterial m;
+    m.base = {0.5f, 0.5f, 0.5f};
+    fx.materials.push_back(m);
+    fx.meshes.push_back(test::quad_z(0, 1000, true, 0));
+    fx.camera.position = {0, 0, 2};
+    fx.camera.yfov = 0.02f;
+    fx.lights.push_back({{0.3f, 0.2f, 1.0f}, {1, 1, 1}, 10.0f});
+    load(fx);
+    for (int depth : {0, 1}) {
+        RenderOptions o;
+        o.width = o.height = 4;
+        o.integrator.max_depth = depth;
+        o.integrator.specular = false;
+        const Rendered r = run(o, uniform_rays(13));
+        uint64_t sum = 0;
+        for (const auto& p : r.pixels)
+            for (const RaySample& ray : p) {
+                EXPECT_EQ(ray.segments, depth == 0 ? 1u : 3u) << "ray " << ray.index;
+                sum += ray.segments;
+            }
+        EXPECT_EQ(sum, r.stats.rays.total());
+        EXPECT_EQ(sum, (depth == 0 ? 1u : 3u) * 16u * 13u);
+    }
+}
+
 // A clear-coated plane (KHR_materials_clearcoat, factor c, coat roughness r_c) over
 // glTF's default dielectric of base k and roughness r, at z = 0 under a point light of
 // I candela near the mirror direction of the camera above it, lit directly only: L =

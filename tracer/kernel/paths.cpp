@@ -165,6 +165,7 @@ struct Packet {
     V3<F8> p{}, ng{}, ns{}, s{}, tv{}, wo{}, origin{}, origin_through{};
     BsdfLobes<F8> bsdf;
     PixelSequence::VertexDraws u[kLanes];
+    uint32_t segments[kLanes] = {}; // rays traced for each lane (RaySample::segments)
 
     V3<F8> to_local(const V3<F8>& v) const { return {v.dot(s), v.dot(tv), v.dot(ns)}; }
     bool live_at(int j) const { return live[j] != 0; }
@@ -475,6 +476,7 @@ void sample_lights(const Scene& scene, RTCScene rtc, Packet& packet, RayCounts& 
             if (!lit[j] || (fj.x <= 0 && fj.y <= 0 && fj.z <= 0))
                 continue;
             ++counts.shadow;
+            ++packet.segments[j];
             const float tfar = std::isinf(dist[j]) ? kInf : dist[j] * (1.0f - 1e-4f);
             shadow.add(j, wide::lane(origin, j), wi[j], tfar,
                        wide::lane(weight, j) * li[j] * std::abs(wl.z[j]));
@@ -557,6 +559,7 @@ void sample_emitters(const RenderScene& rscene, Packet& packet, RayCounts& count
                                      std::abs(cos_l[j]));
         }
         ++counts.shadow;
+        ++packet.segments[j];
         shadow.add(j, wide::lane(origin, j), wide::lane(wi, j), tfar[j],
                    wide::lane(weight, j) * le * scale[j]);
     }
@@ -619,8 +622,10 @@ void trace_packet(const RenderScene& rscene, const ViewCamera& camera,
         alignas(32) RTCRayHit8 rh;
         intersect(rtc, packet, rh, depth == 0);
         int live = 0;
-        for (int j = 0; j < n; ++j)
+        for (int j = 0; j < n; ++j) {
             live += packet.live_at(j);
+            packet.segments[j] += packet.live_at(j);
+        }
         (depth == 0 ? counts.camera : counts.bounce) += uint64_t(live);
 
         // The hits, lane by lane
@@ -665,6 +670,7 @@ void trace_packet(const RenderScene& rscene, const ViewCamera& camera,
         // A degenerate path (zero-area geometry, a pdf underflow) must not poison
         // a pixel's mean: it counts as black.
         const Imath::V3f r = wide::lane(packet.radiance, j);
+        out[j].segments = packet.segments[j];
         out[j].radiance = std::isfinite(r.x) && std::isfinite(r.y) && std::isfinite(r.z)
                               ? r
                               : Imath::V3f(0.0f);
