@@ -53,6 +53,8 @@ public:
     std::vector<float> pixels() const;
     // The rays, and the fewest and most of a pixel, into `info`.
     void count_rays(FlatImageInfo& info) const;
+    // Each pixel's rays so far, row after row.
+    const std::vector<uint32_t>& counts() const { return m_count; }
     // Where the pixels lie in the full frame.
     const Imath::Box2i& window() const { return m_window; }
     int full_width() const { return m_full_width; }

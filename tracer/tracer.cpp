@@ -16,6 +16,7 @@
 #include <charconv>
 #include <cstdio>
 #include <filesystem>
+#include <numeric>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -497,6 +498,24 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
         options.rows_per_block = kept->rows_per_chunk();
     stats.kept = resumed->kept;
 
+    // Or go on from the earlier passes' flat image
+    std::shared_ptr<FlatImage> flat = pass.flat;
+    if (flat) {
+        if (kept || !pass.deep.empty() || pass.keep_rays || pass.sums)
+            return Error{m_settings.scene +
+                         ": a pass that goes on from a flat image resumes no rays and "
+                         "writes no deep file or sums"};
+        if (flat->window() != window)
+            return Error{m_settings.scene + ": the flat image of the window " +
+                         region_text(flat->window()) + " goes on in " +
+                         region_text(window)};
+        resumed->have = flat->counts();
+        stats.kept =
+            std::accumulate(resumed->have.begin(), resumed->have.end(), uint64_t(0));
+    } else {
+        flat = std::make_shared<FlatImage>(window, m_options.width, m_options.height);
+    }
+
     // Ask each pixel for its missing rays
     auto request = pixel_requests(pass, resumed->have, width);
     if (!request)
@@ -513,8 +532,7 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
         return Error{deep.error()};
 
     // Render into the flat image and the deep file
-    FlatImage flat(window, m_options.width, m_options.height);
-    PassSink pass_sink(pass, m_settings.scene, kept, flat, deep->get());
+    PassSink pass_sink(pass, m_settings.scene, kept, *flat, deep->get());
     bool sink_failed = false;
     const RowSink sink = [&](const RowBlock& block) {
         Status s = pass_sink(block);
@@ -528,7 +546,7 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
                                  : m_settings.scene + ": " + render_stats.error()};
     stats.render = *render_stats;
     stats.traced = render_stats->rays.camera;
-    stats.mean_luminance = flat.mean_luminance();
+    stats.mean_luminance = flat->mean_luminance();
     if (pass.stop && pass.stop->load())
         return Error{m_settings.scene + ": interrupted"};
 
@@ -542,8 +560,10 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
     info.seconds = render_stats->seconds;
     info.passes = pass.passes;
     info.criterion = pass.criterion;
-    if (Status s = commit_outputs(deep->get(), pass.deep, pass.image, flat, info); !s)
+    if (Status s = commit_outputs(deep->get(), pass.deep, pass.image, *flat, info); !s)
         return Error{s.error()};
+    if (pass.keep_flat)
+        *pass.keep_flat = std::move(*flat);
     return stats;
 }
 

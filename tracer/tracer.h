@@ -7,6 +7,7 @@
 #include "sampler/core/progress.h"
 #include "sampler/format/deep_writer.h"
 #include "sampler/maps.h"
+#include "tracer/flat_image.h"
 #include "tracer/kernel/integrator.h"
 #include "tracer/render.h"
 #include "tracer/render_scene.h"
@@ -82,6 +83,14 @@ public:
         // names), whether or not the file is written: what the maps of the pass are
         // made from without reading its rays back.
         std::shared_ptr<SumsImage> sums;
+        // When set, the pass's flat image, its sums over every ray of the pass, is moved
+        // here once written, for the next pass to go on from (`flat`).
+        std::shared_ptr<FlatImage> keep_flat;
+        // When set, the flat image of every ray of the earlier passes (their keep_flat):
+        // each pixel's rays are traced from its count there, and the pass's image is of
+        // them all, without the earlier rays. Not with `resume`, `deep`, `keep_rays` or
+        // `sums`, which would lack them.
+        std::shared_ptr<FlatImage> flat;
         // The window traced, inclusive bounds (empty: the full frame): the image, the
         // deep file, `targets` and `resume` cover it alone, the data window inside the
         // full display window (docs/file-formats.md section 1).

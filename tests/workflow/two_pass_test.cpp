@@ -479,7 +479,10 @@ TEST(Render, ForceKeepsTheEarlierRunUntilTheNewOneSucceeds) {
 }
 
 // --keep-deep final (the default), pass1 and none keep the wanted deep files and the
-// same final image.
+// same final image. A final pass that writes no deep file (pass1, none) goes on from
+// the flat image of the pass before, which summed each ray as traced; a pass that
+// resumes rays sums them as its deep file holds them, premultiplied by 1 / (n - i)
+// and divided back, which can move a value by an ulp (docs/file-formats.md section 1).
 TEST(Render, KeepDeepKeepsTheWantedDeepFiles) {
     const fs::path dir = pixent::test::scratch_dir();
     const std::string args = "--width 12 --spp 2 --budget 6 --passes 3 --keep-deep ";
@@ -502,11 +505,35 @@ TEST(Render, KeepDeepKeepsTheWantedDeepFiles) {
     EXPECT_TRUE(deep_files("none").empty());
     const std::vector<float> all = pixels_of(dir / "all/final.exr");
     EXPECT_FALSE(all.empty());
+    EXPECT_EQ(pixels_of(dir / "final/final.exr"), all);
+    EXPECT_EQ(pixels_of(dir / "pass1/final.exr"), pixels_of(dir / "none/final.exr"));
     for (const char* keep : {"final", "pass1", "none"}) {
-        EXPECT_EQ(pixels_of(dir / keep / "final.exr"), all) << keep;
+        const std::vector<float> final = pixels_of(dir / keep / "final.exr");
+        ASSERT_EQ(final.size(), all.size()) << keep;
+        for (size_t i = 0; i < all.size(); ++i)
+            if (std::isfinite(all[i]))
+                EXPECT_NEAR(final[i], all[i], 1e-6f * std::abs(all[i]))
+                    << keep << " " << i;
+            else
+                EXPECT_EQ(final[i], all[i]) << keep << " " << i;
         EXPECT_EQ(pixels_of(dir / keep / "pass2.exr"), pixels_of(dir / "all/pass2.exr"))
             << keep;
     }
+}
+
+// Two passes with no deep file kept: the final pass goes on from pass 1's flat image,
+// and final.exr is every value of one pixent-trace pass of the run's own spp.exr.
+TEST(Render, KeepDeepNoneGivesTheImageOfOnePassOfItsCounts) {
+    const fs::path dir = pixent::test::scratch_dir();
+    ASSERT_EQ(
+        run(render(dir / "none", "--width 24 --spp 4 --budget 12 --keep-deep none")), 0);
+    ASSERT_EQ(run(pixent::test::quote(PIXENT_TRACE) + " --quiet --threads 2 --width 24 " +
+                  "--spp-map " + pixent::test::quote((dir / "none/spp.exr").string()) +
+                  " -o " + pixent::test::quote((dir / "one.exr").string())),
+              0);
+    const std::vector<float> one = pixels_of(dir / "one.exr");
+    EXPECT_FALSE(one.empty());
+    EXPECT_EQ(pixels_of(dir / "none/final.exr"), one);
 }
 
 // A time limit too short for any new ray: the summary names the limit, and reports only

@@ -115,6 +115,12 @@ struct Run {
         return keeps_deep(number, last) ||
                (to_error() && options.keep_deep == KeepDeep::Final);
     }
+    // Whether the pass after pass `number` is the final one and writes no deep file: it
+    // goes on from pass `number`'s flat image, and no rays are held for it.
+    bool next_goes_on_flat(int number) const {
+        return !open_ended() && number == options.passes - 1 &&
+               !writes_deep(number + 1, true);
+    }
     bool stopped() const { return stop && stop->load(); }
     std::string path(const std::string& name) const {
         return (fs::path(options.out_dir) / name).string();
@@ -292,8 +298,11 @@ Expected<Refinement> refine(Run& run, int j, const PassPlan& previous,
 void plan_rays(const Run& run, PassPlan& plan, const std::string& name, uint64_t rays,
                bool followed) {
     plan.rays = run.path(name + ".deep.exr");
-    const bool in_memory = followed && run.in_memory(rays);
-    if (in_memory)
+    const bool on_flat = followed && run.next_goes_on_flat(plan.number);
+    const bool in_memory = followed && (on_flat || run.in_memory(rays));
+    if (on_flat)
+        plan.pass.keep_flat = std::make_shared<FlatImage>(0, 0);
+    else if (in_memory)
         plan.pass.keep_rays = std::make_shared<DeepImage>();
     // The sums of a pass that a refinement measures: every map where that refinement
     // may write the record, else the criterion's
@@ -331,8 +340,12 @@ PassPlan next_pass(const Run& run, int j, const PassPlan& previous,
     plan.number = j + 1;
     Tracer::Pass& pass = plan.pass;
     pass.targets = &targets;
-    pass.resume = previous.rays;
-    pass.resume_rays = previous.pass.keep_rays;
+    if (previous.pass.keep_flat) {
+        pass.flat = previous.pass.keep_flat;
+    } else {
+        pass.resume = previous.rays;
+        pass.resume_rays = previous.pass.keep_rays;
+    }
     pass.compression = run.options.compression;
     pass.stop = run.stop;
     const std::string name = last ? "final" : "pass" + std::to_string(j + 1);
