@@ -1,8 +1,7 @@
 #include "sampler/criterion.h"
 
+#include "sampler/core/text.h"
 #include "sampler/format/maps_file.h"
-
-#include <OpenImageIO/strutil.h>
 
 #include <charconv>
 #include <cmath>
@@ -27,16 +26,16 @@ namespace {
 
 Expected<Criterion::Term> parse_term(std::string_view option, std::string_view text) {
     Criterion::Term term;
-    std::string_view map = OIIO::Strutil::strip(text);
+    std::string_view map = trim(text);
     if (const size_t star = map.find('*'); star != std::string_view::npos) {
-        const std::string_view w = OIIO::Strutil::strip(map.substr(0, star));
+        const std::string_view w = trim(map.substr(0, star));
         const char* end = w.data() + w.size();
         auto [ptr, ec] = std::from_chars(w.data(), end, term.weight);
         if (ec != std::errc() || ptr != end || !(term.weight > 0) ||
             !std::isfinite(term.weight))
             return Error{std::string(option) + ": weight '" + std::string(w) +
                          "' is not a positive number"};
-        map = OIIO::Strutil::strip(map.substr(star + 1));
+        map = trim(map.substr(star + 1));
     }
     term.channel = map_channel_index(map);
     if (term.channel < 0)
@@ -49,7 +48,7 @@ Expected<Criterion::Term> parse_term(std::string_view option, std::string_view t
 Expected<Criterion> parse_criterion(std::string_view option, std::string_view text) {
     Criterion criterion;
     double total = 0;
-    for (std::string_view part : OIIO::Strutil::splitsv(text, "+")) {
+    for (std::string_view part : split(text, '+')) {
         auto term = parse_term(option, part);
         if (!term)
             return Error{term.error()};

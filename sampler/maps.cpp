@@ -1,9 +1,9 @@
 #include "sampler/maps.h"
 
 #include "sampler/core/output_file.h"
+#include "sampler/core/text.h"
 #include "sampler/format/exr_output.h"
 
-#include <OpenImageIO/strutil.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
@@ -27,7 +27,7 @@ constexpr int ch(MapChannel c) {
 }
 
 bool parse_double(std::string_view text, double& value) {
-    text = OIIO::Strutil::strip(text);
+    text = trim(text);
     if (text.empty())
         return false;
     const char* end = text.data() + text.size();
@@ -55,7 +55,7 @@ Status MapsOptions::validate() const {
 }
 
 Status parse_blend(std::string_view text, MapsOptions& options) {
-    const std::string t(OIIO::Strutil::strip(text));
+    const std::string t(trim(text));
     const auto plus = t.find('+');
     if (plus == std::string::npos)
         return Error{"blend '" + t + "' is not COLOUR+GEOMETRY, e.g. CB+CgB"};
@@ -86,8 +86,7 @@ std::string blend_name(const MapsOptions& options) {
 }
 
 Status parse_weights(std::string_view text, Rgb& weights) {
-    std::vector<std::string> parts;
-    OIIO::Strutil::split(text, parts, ",");
+    const std::vector<std::string_view> parts = split(text, ',');
     Rgb w{};
     if (parts.size() != 3)
         return Error{"weights '" + std::string(text) + "' must be three numbers r,g,b"};

@@ -1,7 +1,7 @@
 // The scene prepared for tracing: its Embree scene, emitter table and face normals.
 #include "tracer/render_scene.h"
 
-#include <OpenImageIO/strutil.h>
+#include "sampler/core/text.h"
 
 #include <algorithm>
 
@@ -15,8 +15,7 @@ uint64_t bytes_of(const std::vector<T>& v) {
 }
 
 std::string bytes_text(uint64_t bytes) {
-    return std::to_string(bytes) + " bytes (" + OIIO::Strutil::memformat(int64_t(bytes)) +
-           ")";
+    return std::to_string(bytes) + " bytes (" + memory_text(bytes) + ")";
 }
 
 } // namespace

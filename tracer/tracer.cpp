@@ -1,6 +1,7 @@
 #include "tracer/tracer.h"
 
 #include "sampler/core/output_file.h"
+#include "sampler/core/text.h"
 #include "sampler/format/deep_rays.h"
 #include "sampler/format/deep_reader.h"
 #include "sampler/format/spp_map.h"
@@ -10,7 +11,6 @@
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
-#include <OpenImageIO/strutil.h>
 
 #include <algorithm>
 #include <charconv>
@@ -143,11 +143,11 @@ std::string region_text(const Imath::Box2i& w) {
 
 Expected<Imath::Box2i> parse_region(const std::string& text) {
     // Four integers, each the whole of its text, as cli's numbers: no sign, no space.
-    const std::vector<std::string> parts = OIIO::Strutil::splits(text, ",");
+    const std::vector<std::string_view> parts = split(text, ',');
     int v[4] = {-1, -1, -1, -1};
     bool read = parts.size() == 4;
     for (size_t k = 0; read && k < 4; ++k) {
-        const std::string& p = parts[k];
+        const std::string_view p = parts[k];
         const auto [ptr, ec] = std::from_chars(p.data(), p.data() + p.size(), v[k]);
         read =
             !p.empty() && p[0] != '-' && ec == std::errc() && ptr == p.data() + p.size();
@@ -199,10 +199,9 @@ Expected<std::unique_ptr<Tracer>> Tracer::create(const TraceSettings& settings) 
         uint64_t(width) * uint64_t(height) > settings.max_memory / pixel_bytes)
         return Error{settings.scene + ": an image of " + std::to_string(width) + "x" +
                      std::to_string(height) + " pixels needs " +
-                     OIIO::Strutil::memformat(
-                         int64_t(uint64_t(width) * uint64_t(height) * pixel_bytes)) +
-                     ", more than --max-memory " +
-                     OIIO::Strutil::memformat(int64_t(settings.max_memory)) + " allows"};
+                     memory_text(uint64_t(width) * uint64_t(height) * pixel_bytes) +
+                     ", more than --max-memory " + memory_text(settings.max_memory) +
+                     " allows"};
 
     auto render_scene = RenderScene::create(t->m_scene, settings.max_memory);
     if (!render_scene)

@@ -1,7 +1,8 @@
 # pixent_core: the foundations below both libraries (status, atomic outputs, the memory
 # limit, the command line). They include no header of pixent's libraries
 # (check_layers.cmake).
-add_library(pixent_core STATIC cli.cpp folder_lock.cpp memory_limit.cpp output_file.cpp)
+add_library(pixent_core STATIC cli.cpp folder_lock.cpp memory_limit.cpp output_file.cpp
+    text.cpp)
 target_include_directories(pixent_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(pixent_core PUBLIC OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR TBB::tbb)
 

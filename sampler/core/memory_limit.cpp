@@ -2,9 +2,8 @@
 
 #include <malloc.h>
 
-#include <OpenImageIO/strutil.h>
-
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <string>
 #include <unistd.h>
@@ -26,10 +25,12 @@ std::optional<uint64_t> parse_memory_size(std::string_view view) {
             text.pop_back();
         }
     }
-    if (text.empty() ||
-        (!OIIO::Strutil::string_is_float(text) && !OIIO::Strutil::string_is_int(text)))
+    double number = 0;
+    const char* end = text.data() + text.size();
+    const auto [ptr, ec] = std::from_chars(text.data(), end, number);
+    if (text.empty() || ec != std::errc() || ptr != end)
         return std::nullopt;
-    const double v = OIIO::Strutil::stod(text) * double(scale);
+    const double v = number * double(scale);
     if (!(v >= 0) || !std::isfinite(v) || v >= 18446744073709551615.0)
         return std::nullopt;
     return uint64_t(v);

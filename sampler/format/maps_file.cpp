@@ -1,11 +1,12 @@
 #include "sampler/format/maps_file.h"
 
+#include "sampler/core/text.h"
+
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfVecAttribute.h>
-#include <OpenImageIO/strutil.h>
 
 #include <algorithm>
 #include <cctype>
@@ -67,7 +68,7 @@ std::string unknown_map_message(std::string_view option, std::string_view name) 
         std::string(option) + ": unknown map '" + std::string(name) + "'";
     if (!nearest.empty())
         message += " (did you mean " + std::string(nearest) + "?)";
-    return message + "; the maps: " + OIIO::Strutil::join(map_channel_names(), ", ");
+    return message + "; the maps: " + join(map_channel_names(), ", ");
 }
 
 bool is_maps_header(const Imf::Header& header) {
@@ -97,8 +98,7 @@ FloatExrSpec maps_file_spec(const MapsHeader& values) {
     h.insert(a::kHTg, Imf::FloatAttribute(float(values.HTg)));
     h.insert(a::kHIg, Imf::FloatAttribute(float(values.HIg)));
     h.insert(a::kGeometric, Imf::IntAttribute(int(values.geometric)));
-    h.insert(a::kChannels,
-             Imf::StringAttribute(OIIO::Strutil::join(map_channel_names(), ",")));
+    h.insert(a::kChannels, Imf::StringAttribute(join(map_channel_names(), ",")));
     return spec;
 }
 

@@ -59,6 +59,10 @@ set_tests_properties(Layers.CheckRefusesEachClimb PROPERTIES
 add_executable(cli_test core/cli_test.cpp)
 target_link_libraries(cli_test PRIVATE pixent_core GTest::gtest_main)
 gtest_discover_tests(cli_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+# The text helpers the libraries share.
+add_executable(text_test core/text_test.cpp)
+target_link_libraries(text_test PRIVATE pixent_core GTest::gtest_main)
+gtest_discover_tests(text_test)
 add_executable(progress_bar_test core/progress_bar_test.cpp)
 target_link_libraries(progress_bar_test PRIVATE pixent_core GTest::gtest_main)
 gtest_discover_tests(progress_bar_test)

@@ -4,6 +4,7 @@
 #include "tracer/farm/steps.h"
 
 #include "sampler/core/folder_lock.h"
+#include "sampler/core/text.h"
 
 #include <fcntl.h>
 #include <sys/wait.h>
@@ -73,16 +74,6 @@ std::string quote(const std::string& word) {
     return q + "'";
 }
 
-std::string join(const std::vector<std::string>& words, const std::string& separator) {
-    std::string text;
-    for (const std::string& w : words) {
-        if (!text.empty())
-            text.append(separator);
-        text.append(w);
-    }
-    return text;
-}
-
 std::string command_line(const std::vector<std::string>& argv) {
     std::vector<std::string> quoted;
     for (const std::string& a : argv)
@@ -96,7 +87,7 @@ std::string number(double v) {
     return text;
 }
 
-std::vector<std::string> split(const std::string& text) {
+std::vector<std::string> split_words(const std::string& text) {
     std::istringstream in(text);
     std::vector<std::string> words;
     for (std::string w; in >> w;)
@@ -248,7 +239,7 @@ Expected<Job> submit(Submission& sub, const std::string& step, const std::string
         argv.push_back(after);
         argv.push_back("--kill-on-invalid-dep=yes");
     }
-    for (const std::string& a : split(sub.slurm.sbatch_args))
+    for (const std::string& a : split_words(sub.slurm.sbatch_args))
         argv.push_back(a);
     argv.push_back(script);
     const Output out = run_program(argv);
@@ -289,10 +280,10 @@ std::vector<std::string> queued(const SlurmOptions& slurm, const std::string& te
     std::vector<std::string> found;
     if (q.status != 0)
         return found;
-    const std::vector<std::string> listed = split(q.text);
+    const std::vector<std::string> listed = split_words(q.text);
     std::istringstream in(text);
     for (std::string line; std::getline(in, line);) {
-        const auto words = split(line);
+        const auto words = split_words(line);
         if (words.size() >= 2 &&
             std::find(listed.begin(), listed.end(), words[1]) != listed.end())
             found.push_back(words[1]);
@@ -425,7 +416,7 @@ std::vector<Job> read_jobs(const std::string& text) {
     std::vector<Job> jobs;
     std::istringstream in(text);
     for (std::string line; std::getline(in, line);) {
-        const auto w = split(line);
+        const auto w = split_words(line);
         if (w.size() < 2)
             continue;
         Job job{w[0], w[1], {}};
@@ -554,7 +545,7 @@ Status check_farm_jobs(const std::string& dir) {
     std::string line, host = "?", pid = "?", squeue = "squeue";
     std::vector<std::string> ids;
     while (std::getline(in, line)) {
-        const auto words = split(line);
+        const auto words = split_words(line);
         if (words.size() == 2 && words[0] == "host")
             host = words[1];
         else if (words.size() == 2 && words[0] == "pid")
@@ -573,7 +564,7 @@ Status check_farm_jobs(const std::string& dir) {
                      " may still run, and " + squeue +
                      " cannot say: " + q.text.substr(0, q.text.find('\n')) + "; remove " +
                      farm_record(dir) + " once they have ended"};
-    const std::vector<std::string> listed = split(q.text);
+    const std::vector<std::string> listed = split_words(q.text);
     std::vector<std::string> running;
     for (const std::string& id : ids)
         if (std::find(listed.begin(), listed.end(), id) != listed.end())

@@ -4,8 +4,6 @@
 // in images.cpp, primitives.cpp, nodes.cpp, materials.cpp and glb.cpp (build.h).
 #include "tracer/gltf/build.h"
 
-#include <OpenImageIO/filesystem.h>
-
 #include <algorithm>
 #include <cctype>
 #include <cstring>
@@ -201,6 +199,7 @@ Expected<std::vector<unsigned char>> read_file(const std::string& path) {
 
 Expected<Scene> load_gltf(const std::string& path, const LoadOptions& options) {
     const bool binary = gltf::is_binary_gltf(path);
+    const std::string folder = std::filesystem::path(path).parent_path().string();
     if (binary)
         if (Status s = gltf::check_glb_file(path); !s)
             return Error{s.error()};
@@ -223,8 +222,7 @@ Expected<Scene> load_gltf(const std::string& path, const LoadOptions& options) {
         std::vector<unsigned char> rewritten = gltf::rewritten_for_tinygltf(bytes);
         if (!rewritten.empty()) {
             std::vector<unsigned char>().swap(bytes);
-            return load_bytes(rewritten, OIIO::Filesystem::parent_path(path), path,
-                              options);
+            return load_bytes(rewritten, folder, path, options);
         }
     }
     return load_model(
@@ -233,8 +231,7 @@ Expected<Scene> load_gltf(const std::string& path, const LoadOptions& options) {
             return binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
                           : loader.LoadASCIIFromFile(&model, &err, &warn, path);
         },
-        [&] { return gltf::document_json(path); }, path,
-        OIIO::Filesystem::parent_path(path), options);
+        [&] { return gltf::document_json(path); }, path, folder, options);
 }
 
 Expected<Scene> load_gltf_from_memory(const std::vector<unsigned char>& bytes,
