@@ -36,6 +36,7 @@ find_package(TinyGLTF CONFIG REQUIRED)
 find_package(draco CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(meshoptimizer CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
 
 # Debian's OpenImageIO config names /usr/include/opencv4, which does not exist
 # without OpenCV installed, and the generate step fails on it.

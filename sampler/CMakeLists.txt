@@ -1,5 +1,5 @@
-# libpixent_processor: the paper's measures, maps and allocation. OpenEXR, TBB and OIIO's
-# utility library only, so that pixent-sample starts without OIIO's image library.
+# libpixent_processor: the paper's measures, maps and allocation. OpenEXR and TBB only,
+# so that pixent-sample starts without OIIO's libraries.
 add_subdirectory(core)
 add_subdirectory(format)
 
@@ -15,7 +15,7 @@ add_library(pixent_processor STATIC
 target_include_directories(pixent_processor PUBLIC ${PROJECT_SOURCE_DIR})
 # libmvec: glibc's vector math library (vector_log2.h)
 target_link_libraries(pixent_processor PUBLIC pixent_format pixent_core
-    OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR Imath::Imath TBB::tbb mvec)
+    OpenEXR::OpenEXR Imath::Imath TBB::tbb mvec)
 
 add_subdirectory(images)
 

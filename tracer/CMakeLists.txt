@@ -41,12 +41,12 @@ if(PIXENT_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
         COMMENT "Checking that the AVX2 path tracer is reached only through its dispatch"
         VERBATIM)
 endif()
-# OIIO's utility library only: what needs its image library (pictures in formats other
-# than OpenEXR, textures stb_image cannot decode) is in the images module, loaded when
-# needed (docs/architecture.md)
+# No OIIO: what needs its image library (pictures in formats other than OpenEXR,
+# textures stb_image cannot decode) is in the images module, loaded when needed
+# (docs/architecture.md)
 target_link_libraries(pixent_tracer PUBLIC pixent_processor pixent_format pixent_core
     pixent_images_loader
-    TinyGLTF::TinyGLTF OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR Imath::Imath embree
+    TinyGLTF::TinyGLTF OpenEXR::OpenEXR Imath::Imath embree
     TBB::tbb)
 # stb_image's header reader (gltf/images.cpp), from the libstb that libtinygltf links;
 # Debian 12 ships it without a development link

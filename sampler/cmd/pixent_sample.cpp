@@ -8,8 +8,6 @@
 #include "sampler/run/sample.h"
 
 #include <OpenEXR/ImfThreading.h>
-#include <OpenImageIO/argparse.h>
-#include <OpenImageIO/strutil.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -77,44 +75,47 @@ struct CommandLine {
     pixent::cli::CommonOptions common;
 };
 
-void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
+void declare_options(CLI::App& app, CommandLine& c) {
     using pixent::cli::text_option;
-    ap.usage("pixent-sample DEEP.exr [--maps MAPS.exr] [-o SPP.exr] [--criterion MAP]\n"
-             "              [--delta D] [--blend CB+CgB] [--weights 0.4,0.3,0.6] "
-             "[--budget 24]\n"
-             "              [--max-spp 1024] [--png DIR] [--part N|NAME] [--threads N]\n"
-             "              [--quiet]")
-        .description(
-            "Computes every measure of Rigau, Feixas and Sbert, \"New contrast "
-            "measures for\npixel supersampling\", from the rays of a deep OpenEXR "
-            "file, and shares out the\nnext pass's rays by one of them.")
-        .epilog(kExample)
-        .add_help(false)
-        .exit_on_error(false);
-    ap.arg("DEEP.exr").hidden().action([&](OIIO::cspan<const char*> a) {
-        c.positional.emplace_back(a[0]);
-    });
-    text_option(ap, "--part %s:N|NAME", c.part)
-        .help("Part of a multipart deep file, by number or name (0)");
-    ap.arg("--maps %s:MAPS.exr", &c.maps_path)
-        .help("Write the metric maps (docs/file-formats.md section 4)");
-    ap.arg("-o %s:SPP.exr", &c.spp_path).help("Write the sample-count map");
-    ap.arg("--criterion %s:MAP", &c.criterion)
-        .help("Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (" + c.criterion +
-              ")");
-    text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
-    ap.arg("--blend %s:PAIR", &c.blend)
-        .help("Blend terms: C or CB, + Cg, CgB or CgL (CB+CgB)");
-    ap.arg("--weights %s:R,G,B", &c.weights).help("Colour weights α (0.4,0.3,0.6)");
-    text_option(ap, "--budget %s:B", c.budget)
-        .help("Average extra rays per pixel, a number >= 0 (24)");
-    text_option(ap, "--max-spp %s:N", c.max_spp)
-        .help("No pixel's target above N, a positive integer (1024)");
-    text_option(ap, "--max-memory %s:BYTES", c.max_memory)
-        .help(
+    pixent::cli::describe(
+        app,
+        "pixent-sample DEEP.exr [--maps MAPS.exr] [-o SPP.exr] [--criterion MAP]\n"
+        "              [--delta D] [--blend CB+CgB] [--weights 0.4,0.3,0.6] "
+        "[--budget 24]\n"
+        "              [--max-spp 1024] [--png DIR] [--part N|NAME] [--threads N]\n"
+        "              [--quiet]",
+        "Computes every measure of Rigau, Feixas and Sbert, \"New "
+        "contrast measures for\npixel supersampling\", from the rays of "
+        "a deep OpenEXR file, and shares out the\nnext pass's rays by "
+        "one of them.",
+        kExample);
+    pixent::cli::unlisted(app.add_option("DEEP.exr", c.positional));
+    text_option(app, "--part", "N|NAME", c.part)
+        ->description("Part of a multipart deep file, by number or name (0)");
+    app.add_option("--maps", c.maps_path,
+                   "Write the metric maps (docs/file-formats.md section 4)")
+        ->type_name("MAPS.exr");
+    app.add_option("-o", c.spp_path, "Write the sample-count map")->type_name("SPP.exr");
+    app.add_option("--criterion", c.criterion,
+                   "Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (" + c.criterion +
+                       ")")
+        ->type_name("MAP");
+    text_option(app, "--delta", "D", c.delta)
+        ->description("δ of eq. 20's blend, in [0, 1] (0.5)");
+    app.add_option("--blend", c.blend, "Blend terms: C or CB, + Cg, CgB or CgL (CB+CgB)")
+        ->type_name("PAIR");
+    app.add_option("--weights", c.weights, "Colour weights α (0.4,0.3,0.6)")
+        ->type_name("R,G,B");
+    text_option(app, "--budget", "B", c.budget)
+        ->description("Average extra rays per pixel, a number >= 0 (24)");
+    text_option(app, "--max-spp", "N", c.max_spp)
+        ->description("No pixel's target above N, a positive integer (1024)");
+    text_option(app, "--max-memory", "BYTES", c.max_memory)
+        ->description(
             "Refuse inputs needing more (K/M/G suffix; default half of physical memory)");
-    ap.arg("--png %s:DIR", &c.png_dir).help("Write the paper's pictures as PNG into DIR");
-    pixent::cli::add_common_options(ap, c.common);
+    app.add_option("--png", c.png_dir, "Write the paper's pictures as PNG into DIR")
+        ->type_name("DIR");
+    pixent::cli::add_common_options(app, c.common);
 }
 
 // --delta, --budget, --max-spp and --max-memory; an exit status when one is bad.
@@ -215,9 +216,9 @@ std::optional<int> choose_part(const CommandLine& c, pixent::SampleOptions& o,
 
 static int run_program(int argc, const char** argv) {
     CommandLine command_line;
-    OIIO::ArgParse ap;
-    declare_options(ap, command_line);
-    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram,
+    CLI::App app;
+    declare_options(app, command_line);
+    if (auto done = pixent::cli::parse_command_line(app, argc, argv, kProgram,
                                                     PIXENT_VERSION, command_line.common))
         return *done;
     pixent::SampleOptions options;

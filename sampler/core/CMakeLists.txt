@@ -1,10 +1,10 @@
 # pixent_core: the foundations below both libraries (status, atomic outputs, the memory
-# limit, the command line). They include no header of pixent's libraries
-# (check_layers.cmake).
+# limit, the command line, text helpers). They include no header of pixent's libraries
+# (check_layers.cmake). No OIIO: the programs start without its libraries.
 add_library(pixent_core STATIC cli.cpp folder_lock.cpp memory_limit.cpp output_file.cpp
     text.cpp)
 target_include_directories(pixent_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pixent_core PUBLIC OpenImageIO::OpenImageIO_Util OpenEXR::OpenEXR TBB::tbb)
+target_link_libraries(pixent_core PUBLIC CLI11::CLI11 OpenEXR::OpenEXR TBB::tbb)
 
 # zlib's one-shot calls through ISA-L's igzip and libdeflate, for executables to
 # link: OpenEXR's ZIP codecs then inflate in about half the time and deflate at

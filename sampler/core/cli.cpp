@@ -7,8 +7,6 @@
 #include <tbb/global_control.h>
 #include <tbb/info.h>
 
-#include <OpenImageIO/strutil.h>
-
 #include <algorithm>
 #include <charconv>
 #include <climits>
@@ -16,7 +14,6 @@
 #include <csignal>
 #include <cstdint>
 #include <cstdlib>
-#include <fcntl.h>
 #include <iostream>
 #include <malloc.h>
 #include <new>
@@ -124,8 +121,116 @@ int usage_error(const char* program, const std::string& message) {
     return 2;
 }
 
-OIIO::ArgParse::Arg& text_option(OIIO::ArgParse& ap, const char* spec, OptionText& text) {
-    return ap.arg(spec).action([&text](OIIO::cspan<const char*> a) { text = a[1]; });
+namespace {
+
+// The section of the options before the first section(): CLI11's default group,
+// listed without a title.
+const std::string kUntitled = "Options";
+// The section of unlisted(): never listed.
+const std::string kUnlisted = "(unlisted)";
+
+// describe()'s formatter: the usage line for help_text, and CLI11's app.help() as
+// help_text at 80 columns.
+class HelpLayout : public CLI::Formatter {
+public:
+    explicit HelpLayout(std::string usage) : m_usage(std::move(usage)) {}
+    const std::string& usage() const { return m_usage; }
+    std::string make_help(const CLI::App* app, std::string,
+                          CLI::AppFormatMode) const override {
+        return help_text(*app, 80);
+    }
+
+private:
+    std::string m_usage;
+};
+
+// Columns of UTF-8 text: the bytes that do not continue a character.
+size_t columns(std::string_view text) {
+    return size_t(std::count_if(text.begin(), text.end(), [](char c) {
+        return (static_cast<unsigned char>(c) & 0xC0) != 0x80;
+    }));
+}
+
+// `text` as lines of at most `width` columns, broken at spaces: the first goes on from
+// column `column`, the others start with `indent` spaces. A word wider than a line has
+// one of its own.
+std::string wrapped(std::string_view text, size_t width, size_t column, size_t indent) {
+    std::string out;
+    size_t at = column;
+    bool line_empty = true;
+    for (size_t begin = 0; begin < text.size();) {
+        const size_t end = std::min(text.find(' ', begin), text.size());
+        const std::string_view word = text.substr(begin, end - begin);
+        begin = end + 1;
+        if (word.empty())
+            continue;
+        if (!line_empty && at + 1 + columns(word) > width) {
+            out += "\n" + std::string(indent, ' ');
+            at = indent;
+            line_empty = true;
+        }
+        if (!line_empty) {
+            out += ' ';
+            ++at;
+        }
+        out += word;
+        at += columns(word);
+        line_empty = false;
+    }
+    return out;
+}
+
+// Each line of `text` as it is, or wrapped with its own indent where it is too wide.
+std::string paragraphs(std::string_view text, size_t width) {
+    std::string out;
+    for (size_t begin = 0; begin <= text.size();) {
+        const size_t end = std::min(text.find('\n', begin), text.size());
+        const std::string_view line = text.substr(begin, end - begin);
+        const size_t indent = std::min(line.find_first_not_of(' '), line.size());
+        out += columns(line) <= width
+                   ? std::string(line)
+                   : std::string(indent, ' ') +
+                         wrapped(line.substr(indent), width, indent, indent);
+        out += '\n';
+        begin = end + 1;
+    }
+    return out;
+}
+
+// An option as --help names it: "--width W", "--quiet".
+std::string option_name(const CLI::Option& option) {
+    const std::string type = option.get_type_name();
+    return option.get_name() +
+           (type.empty() || option.get_items_expected_max() == 0 ? "" : " " + type);
+}
+
+} // namespace
+
+void describe(CLI::App& app, const std::string& usage, const std::string& description,
+              const std::string& epilog) {
+    app.set_help_flag();
+    app.description(description);
+    app.footer(epilog);
+    app.formatter(std::make_shared<HelpLayout>(usage));
+    app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    app.option_defaults()->group(kUntitled);
+    app.option_defaults()->disable_flag_override();
+}
+
+void section(CLI::App& app, const std::string& title) {
+    app.option_defaults()->group(title);
+}
+
+CLI::Option* unlisted(CLI::Option* option) {
+    return option->group(kUnlisted);
+}
+
+CLI::Option* text_option(CLI::App& app, const std::string& name,
+                         const std::string& value_name, OptionText& text) {
+    return app
+        .add_option_function<std::string>(
+            name, [&text](const std::string& value) { text = value; })
+        ->type_name(value_name);
 }
 
 namespace {
@@ -144,10 +249,14 @@ std::string integer_range(int min, int max) {
 }
 
 std::string number_range(double min, double max) {
+    char text[80];
+    if (std::isinf(max) && min == 0)
+        return "a non-negative number";
     if (std::isinf(max))
-        return min == 0 ? "a non-negative number"
-                        : OIIO::Strutil::sprintf("a number >= %g", min);
-    return OIIO::Strutil::sprintf("a number in [%g, %g]", min, max);
+        std::snprintf(text, sizeof text, "a number >= %g", min);
+    else
+        std::snprintf(text, sizeof text, "a number in [%g, %g]", min, max);
+    return text;
 }
 
 } // namespace
@@ -207,98 +316,67 @@ int guard_main(const char* program, const std::function<int()>& body) {
     }
 }
 
-void add_common_options(OIIO::ArgParse& ap, CommonOptions& o) {
-    text_option(ap, "--threads %s:N", o.threads_text).help("Threads (0: all cores)");
-    ap.arg("--quiet", &o.quiet).help("No progress bar, no summary");
-    ap.arg("--help", &o.help).help("Print this help and exit (also -h)");
-    ap.arg("-h", &o.help).hidden();
-    ap.arg("--version", &o.version).help("Print the version and exit");
+void add_common_options(CLI::App& app, CommonOptions& o) {
+    text_option(app, "--threads", "N", o.threads_text)
+        ->description("Threads (0: all cores)");
+    app.add_flag("--quiet", o.quiet, "No progress bar, no summary");
+    app.add_flag("--help", o.help, "Print this help and exit (also -h)");
+    unlisted(app.add_flag("-h", o.help));
+    app.add_flag("--version", o.version, "Print the version and exit");
 }
 
-namespace {
+std::string help_text(const CLI::App& app, int width) {
+    const size_t w = size_t(std::max(width, 40));
+    const auto* layout = dynamic_cast<const HelpLayout*>(app.get_formatter().get());
+    std::string help = paragraphs("Usage: " + (layout ? layout->usage() : ""), w);
+    std::string description = app.get_description();
+    while (!description.empty() && description.back() == '\n')
+        description.pop_back();
+    if (!description.empty())
+        help += "\n" + paragraphs(description, w);
+    help += "\n";
 
-// A pseudo-terminal `columns` wide, while it lives.
-class SizedTerminal {
-public:
-    explicit SizedTerminal(int columns) {
-        m_master = ::posix_openpt(O_RDWR | O_NOCTTY);
-        if (m_master < 0 || ::grantpt(m_master) != 0 || ::unlockpt(m_master) != 0)
-            return;
-        struct winsize size {};
-        size.ws_row = 24;
-        size.ws_col = static_cast<unsigned short>(columns);
-        if (::ioctl(m_master, TIOCSWINSZ, &size) != 0)
-            return;
-        if (const char* name = ::ptsname(m_master))
-            m_terminal = ::open(name, O_RDWR | O_NOCTTY);
-    }
-    ~SizedTerminal() {
-        if (m_terminal >= 0)
-            ::close(m_terminal);
-        if (m_master >= 0)
-            ::close(m_master);
-    }
-    int fd() const { return m_terminal; } // -1 if none could be opened
-
-private:
-    int m_master = -1, m_terminal = -1;
-};
-
-} // namespace
-
-void print_help(const OIIO::ArgParse& ap) {
-    // OIIO 2.4 wraps at the width ioctl(0, TIOCGWINSZ) reports, without checking that
-    // the call worked: with stdin not a terminal, the width is whatever the stack held.
-    // Lend it stdout when that is a terminal, else a terminal of 80 columns.
-    if (::isatty(STDIN_FILENO)) {
-        ap.print_help();
-        return;
-    }
-    const SizedTerminal eighty(::isatty(STDOUT_FILENO) ? 0 : 80);
-    const int lent = ::isatty(STDOUT_FILENO) ? STDOUT_FILENO : eighty.fd();
-    const int saved = lent >= 0 ? ::dup(STDIN_FILENO) : -1;
-    if (saved >= 0)
-        ::dup2(lent, STDIN_FILENO);
-    ap.print_help();
-    std::cout.flush();
-    if (saved >= 0) {
-        ::dup2(saved, STDIN_FILENO);
-        ::close(saved);
-    }
-}
-
-namespace {
-
-// The arguments with each "--name=value" split in two, as ArgParse takes them.
-std::vector<std::string> split_assignments(int argc, const char** argv) {
-    std::vector<std::string> args;
-    for (int i = 0; i < argc; ++i) {
-        const std::string_view a(argv[i]);
-        const size_t equals = a.find('=');
-        if (i > 0 && a.size() > 2 && a.substr(0, 2) == "--" && equals != a.npos &&
-            equals > 2) {
-            args.emplace_back(a.substr(0, equals));
-            args.emplace_back(a.substr(equals + 1));
-        } else {
-            args.emplace_back(a);
+    // The options: names in one column, as wide as the widest, the help beside them
+    const auto shown = app.get_options([](const CLI::Option* o) {
+        return o->get_group() != kUnlisted && o->nonpositional();
+    });
+    size_t names = 0;
+    for (const CLI::Option* o : shown)
+        names = std::max(names, columns(option_name(*o)));
+    const size_t column = 4 + names + 2;
+    std::string group = kUntitled;
+    for (const CLI::Option* o : shown) {
+        if (o->get_group() != group) {
+            group = o->get_group();
+            help += paragraphs(group, w);
         }
+        const std::string name = option_name(*o);
+        help += "    " + name + std::string(column - 4 - columns(name), ' ') +
+                wrapped(o->get_description(), w, column, column + 2) + "\n";
     }
-    return args;
+    if (!app.get_footer().empty())
+        help += paragraphs(app.get_footer(), w);
+    return help;
 }
 
-} // namespace
+void print_help(const CLI::App& app) {
+    struct winsize size {};
+    const bool terminal = ::isatty(STDOUT_FILENO) &&
+                          ::ioctl(STDOUT_FILENO, TIOCGWINSZ, &size) == 0 &&
+                          size.ws_col > 0;
+    std::fputs(help_text(app, terminal ? int(size.ws_col) : 80).c_str(), stdout);
+}
 
-std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char** argv,
+std::optional<int> parse_command_line(CLI::App& app, int argc, const char** argv,
                                       const char* program, const char* version,
                                       CommonOptions& o) {
-    const std::vector<std::string> args = split_assignments(argc, argv);
-    std::vector<const char*> pointers;
-    for (const std::string& a : args)
-        pointers.push_back(a.c_str());
-    if (ap.parse_args(int(pointers.size()), pointers.data()) < 0)
-        return usage_error(program, ap.geterror());
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return usage_error(program, e.what());
+    }
     if (o.help) {
-        print_help(ap);
+        print_help(app);
         return 0;
     }
     if (o.version) {

@@ -1,6 +1,6 @@
 // pixent: what every pixent program's main shares: the progress bar, thread setup, the
-// strict reading of option values and the one-line error convention of
-// docs/file-formats.md section 1.
+// command line (CLI11's parser, pixent's --help), the strict reading of option values
+// and the one-line error convention of docs/file-formats.md section 1.
 #pragma once
 
 #include "sampler/core/expected.h"
@@ -18,7 +18,7 @@
 #include <string_view>
 #include <vector>
 
-#include <OpenImageIO/argparse.h>
+#include <CLI/CLI.hpp>
 
 #include <tbb/global_control.h>
 
@@ -71,11 +71,25 @@ int fail(const char* program, const std::string& message);
 // Prints "program: message (see --help)" on stderr and returns 2.
 int usage_error(const char* program, const std::string& message);
 
+// Sets `app` up as a pixent program's command line: strict (an unknown option, a
+// missing value or a value CLI11 cannot take is a usage error), the last of a repeated
+// option's values kept, no help flag of CLI11's own (add_common_options declares it),
+// and the help print_help prints: "Usage: " and `usage`, `description`, the options in
+// the order declared under their sections' titles, then `epilog`.
+void describe(CLI::App& app, const std::string& usage, const std::string& description,
+              const std::string& epilog = "");
+// The options declared next are listed in --help under `title`.
+void section(CLI::App& app, const std::string& title);
+// Leaves `option` out of --help. (CLI11's hidden group would leave its name out of the
+// usage errors as well.)
+CLI::Option* unlisted(CLI::Option* option);
+
 // An option's value as given, unchecked; empty when the option is not given.
 using OptionText = std::optional<std::string>;
-// Declares an option with one value, e.g. `"--width %s:W"`, kept as text for the
-// parse_* helpers below.
-OIIO::ArgParse::Arg& text_option(OIIO::ArgParse& ap, const char* spec, OptionText& text);
+// Declares an option with one value, e.g. text_option(app, "--width", "W", text), kept
+// as text for the parse_* helpers below.
+CLI::Option* text_option(CLI::App& app, const std::string& name,
+                         const std::string& value_name, OptionText& text);
 
 // Option values, read strictly: the whole text is the value, in its range. Each error
 // names the flag, the text and what it takes, e.g. "--width: 'abc' is not a positive
@@ -114,15 +128,17 @@ struct CommonOptions {
     OptionText threads_text;
 };
 // Declares --threads, --quiet, --help (and -h) and --version.
-void add_common_options(OIIO::ArgParse& ap, CommonOptions& options);
-// ArgParse's full help on stdout, wrapped to stdout's width when it is a terminal and
-// to 80 columns otherwise.
-void print_help(const OIIO::ArgParse& ap);
+void add_common_options(CLI::App& app, CommonOptions& options);
+// The help of a command line set up by describe(), wrapped to `width` columns.
+std::string help_text(const CLI::App& app, int width);
+// The help on stdout, wrapped to stdout's width when it is a terminal and to 80
+// columns otherwise.
+void print_help(const CLI::App& app);
 
 // Parses the command line, "--name=value" as "--name value". Returns the exit status
 // when the program is done: 0 after printing --help or --version, 2 after a usage
 // error; nullopt to go on.
-std::optional<int> parse_command_line(OIIO::ArgParse& ap, int argc, const char** argv,
+std::optional<int> parse_command_line(CLI::App& app, int argc, const char** argv,
                                       const char* program, const char* version,
                                       CommonOptions& options);
 

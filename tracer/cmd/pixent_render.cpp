@@ -14,8 +14,6 @@
 #include "tracer/tracer.h"
 #include "tracer/workflow/adaptive.h"
 
-#include <OpenImageIO/argparse.h>
-
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -96,56 +94,63 @@ struct Command {
     std::vector<std::string> positional;
 };
 
-void declare_options(OIIO::ArgParse& ap, Command& c) {
+void declare_options(CLI::App& app, Command& c) {
     using pixent::cli::text_option;
-    ap.usage("pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--passes K]\n"
-             "              [--criterion MAP] [--target-error E [--min-spp 8] "
-             "[--max-spp N]]\n"
-             "              [--time-limit S] [--paper] [--delta D] [--blend CB+CgB]\n"
-             "              [--width W] [--height H] [--seed S] [--png criterion|all]\n"
-             "              [--keep-deep final|all|pass1|none] [--threads N] [--quiet]\n"
-             "              [--force]")
-        .description(
-            "Renders a glTF scene adaptively: a uniform pass, the contrast maps of "
-            "Rigau,\nFeixas and Sbert, then the extra rays where the maps say.")
-        .epilog(kExample)
-        .add_help(false)
-        .exit_on_error(false);
-    ap.arg("SCENE").hidden().action(
-        [&c](OIIO::cspan<const char*> a) { c.positional.emplace_back(a[0]); });
-    ap.arg("-o %s:DIR", &c.out_dir).help("Folder for every result (required)");
-    text_option(ap, "--spp %s:N", c.spp)
-        .help("Uniform rays per pixel of pass 1, a positive integer (8)");
-    text_option(ap, "--budget %s:B", c.budget)
-        .help("Average extra rays per pixel, a number >= 0 (24)");
-    text_option(ap, "--criterion %s:MAP", c.criterion)
-        .help(std::string("Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (") +
-              pixent::AdaptiveOptions().criterion.name() + ")");
-    text_option(ap, "--delta %s:D", c.delta).help("δ of eq. 20's blend, in [0, 1] (0.5)");
-    ap.arg("--blend %s:PAIR", &c.blend_text).help("Blend terms (CB+CgB)");
-    text_option(ap, "--passes %s:K", c.passes)
-        .help("Passes in all, an integer K >= 2 (" +
-              std::to_string(pixent::AdaptiveOptions().passes) + ")");
-    text_option(ap, "--max-spp %s:N", c.max_spp)
-        .help("No pixel above N rays, a positive integer (1024)");
-    text_option(ap, "--target-error %s:E", c.target_error)
-        .help("Add passes until each pixel's estimated relative error is below E, a "
-              "number > 0 (replaces --budget and --passes)");
-    text_option(ap, "--min-spp %s:N", c.min_spp)
-        .help("With --target-error: rays of pass 1 and of every pixel at least (8)");
-    text_option(ap, "--time-limit %s:S", c.time_limit)
-        .help("Add passes until S seconds from the start, a number > 0 (replaces "
-              "--budget and --passes)");
-    ap.arg("--paper", &c.paper)
-        .help("The paper's workflow exactly: blend CB+CgB, δ 0.5, 8 + 24 rays in 2 "
-              "passes");
-    ap.arg("--keep-deep %s:WHICH", &c.keep_deep)
-        .help("Deep files kept: final, all, pass1 or none (final)");
-    ap.arg("--png %s:WHICH", &c.png)
-        .help("PNG maps of pass 1: criterion (its maps and spp.png) or all (criterion)");
-    ap.arg("--force", &c.force).help("Replace the results of an earlier run in DIR");
-    pixent::cli::declare_trace_options(ap, c.trace);
-    pixent::cli::add_common_options(ap, c.common);
+    pixent::cli::describe(
+        app,
+        "pixent-render [SCENE] -o DIR [--spp 8] [--budget 24] [--passes K]\n"
+        "              [--criterion MAP] [--target-error E [--min-spp 8] "
+        "[--max-spp N]]\n"
+        "              [--time-limit S] [--paper] [--delta D] [--blend CB+CgB]\n"
+        "              [--width W] [--height H] [--seed S] [--png criterion|all]\n"
+        "              [--keep-deep final|all|pass1|none] [--threads N] [--quiet]\n"
+        "              [--force]",
+        "Renders a glTF scene adaptively: a uniform pass, the contrast "
+        "maps of Rigau,\nFeixas and Sbert, then the extra rays where "
+        "the maps say.",
+        kExample);
+    pixent::cli::unlisted(app.add_option("SCENE", c.positional));
+    app.add_option("-o", c.out_dir, "Folder for every result (required)")
+        ->type_name("DIR");
+    text_option(app, "--spp", "N", c.spp)
+        ->description("Uniform rays per pixel of pass 1, a positive integer (8)");
+    text_option(app, "--budget", "B", c.budget)
+        ->description("Average extra rays per pixel, a number >= 0 (24)");
+    text_option(app, "--criterion", "MAP", c.criterion)
+        ->description(
+            std::string("Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (") +
+            pixent::AdaptiveOptions().criterion.name() + ")");
+    text_option(app, "--delta", "D", c.delta)
+        ->description("δ of eq. 20's blend, in [0, 1] (0.5)");
+    app.add_option("--blend", c.blend_text, "Blend terms (CB+CgB)")->type_name("PAIR");
+    text_option(app, "--passes", "K", c.passes)
+        ->description("Passes in all, an integer K >= 2 (" +
+                      std::to_string(pixent::AdaptiveOptions().passes) + ")");
+    text_option(app, "--max-spp", "N", c.max_spp)
+        ->description("No pixel above N rays, a positive integer (1024)");
+    text_option(app, "--target-error", "E", c.target_error)
+        ->description(
+            "Add passes until each pixel's estimated relative error is below E, "
+            "a number > 0 (replaces --budget and --passes)");
+    text_option(app, "--min-spp", "N", c.min_spp)
+        ->description(
+            "With --target-error: rays of pass 1 and of every pixel at least (8)");
+    text_option(app, "--time-limit", "S", c.time_limit)
+        ->description("Add passes until S seconds from the start, a number > 0 (replaces "
+                      "--budget and --passes)");
+    app.add_flag("--paper", c.paper,
+                 "The paper's workflow exactly: blend CB+CgB, δ 0.5, 8 + 24 rays in 2 "
+                 "passes");
+    app.add_option("--keep-deep", c.keep_deep,
+                   "Deep files kept: final, all, pass1 or none (final)")
+        ->type_name("WHICH");
+    app.add_option("--png", c.png,
+                   "PNG maps of pass 1: criterion (its maps and spp.png) or all "
+                   "(criterion)")
+        ->type_name("WHICH");
+    app.add_flag("--force", c.force, "Replace the results of an earlier run in DIR");
+    pixent::cli::declare_trace_options(app, c.trace);
+    pixent::cli::add_common_options(app, c.common);
 }
 
 // The numbers of the command line into `options` and `settings`; an exit status when
@@ -386,24 +391,28 @@ struct FarmCommand {
     pixent::cli::OptionText pass, task;
 };
 
-void declare_farm_options(OIIO::ArgParse& ap, FarmCommand& f) {
-    ap.separator("Farm (docs/farm.md):");
-    ap.arg("--slurm", &f.slurm)
-        .help("Run the passes as Slurm jobs over regions of the frame, with the same "
-              "files as one machine");
-    ap.arg("--regions %s:NxM", &f.regions)
-        .help("With --slurm: N columns, M rows of regions");
-    ap.arg("--region-size %s:W,H", &f.region_size)
-        .help("With --slurm: regions of W x H pixels");
-    ap.arg("--sbatch %s:PATH", &f.sbatch).help("The program that submits a job (sbatch)");
-    ap.arg("--sbatch-args %s:ARGS", &f.sbatch_args)
-        .help("Added to every sbatch call: partition, account, time, ...");
-    ap.arg("--wait", &f.wait)
-        .help("With --slurm: wait for the jobs and return their status");
-    ap.arg("--farm-step %s", &f.step).hidden();
-    pixent::cli::text_option(ap, "--farm-pass %s", f.pass).hidden();
-    pixent::cli::text_option(ap, "--farm-task %s", f.task).hidden();
-    ap.arg("--farm-source-dir %s", &f.source_dir).hidden();
+void declare_farm_options(CLI::App& app, FarmCommand& f) {
+    pixent::cli::section(app, "Farm (docs/farm.md):");
+    app.add_flag("--slurm", f.slurm,
+                 "Run the passes as Slurm jobs over regions of the frame, with the same "
+                 "files as one machine");
+    app.add_option("--regions", f.regions, "With --slurm: N columns, M rows of regions")
+        ->type_name("NxM");
+    app.add_option("--region-size", f.region_size,
+                   "With --slurm: regions of W x H pixels")
+        ->type_name("W,H");
+    app.add_option("--sbatch", f.sbatch, "The program that submits a job (sbatch)")
+        ->type_name("PATH");
+    app.add_option("--sbatch-args", f.sbatch_args,
+                   "Added to every sbatch call: partition, account, time, ...")
+        ->type_name("ARGS");
+    app.add_flag("--wait", f.wait,
+                 "With --slurm: wait for the jobs and return their status");
+    // The jobs' own steps
+    pixent::cli::unlisted(app.add_option("--farm-step", f.step));
+    pixent::cli::unlisted(pixent::cli::text_option(app, "--farm-pass", "N", f.pass));
+    pixent::cli::unlisted(pixent::cli::text_option(app, "--farm-task", "N", f.task));
+    pixent::cli::unlisted(app.add_option("--farm-source-dir", f.source_dir));
 }
 
 // The farm's options; an exit status where one is wrong.
@@ -512,10 +521,10 @@ static int run_program(int argc, const char** argv) {
     const auto t_start = process_start(); // of --time-limit
     Command c;
     FarmCommand farm;
-    OIIO::ArgParse ap;
-    declare_options(ap, c);
-    declare_farm_options(ap, farm);
-    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProgram,
+    CLI::App app;
+    declare_options(app, c);
+    declare_farm_options(app, farm);
+    if (auto done = pixent::cli::parse_command_line(app, argc, argv, kProgram,
                                                     PIXENT_VERSION, c.common))
         return *done;
     pixent::AdaptiveOptions options;

@@ -9,8 +9,6 @@
 #include "tracer/flat_image.h"
 #include "tracer/tracer.h"
 
-#include <OpenImageIO/argparse.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -36,11 +34,12 @@ struct CommandLine {
 };
 
 // --region: the window of the full frame traced (docs/file-formats.md section 1).
-void declare_region_option(OIIO::ArgParse& ap, CommandLine& c) {
-    pixent::cli::text_option(ap, "--region %s:X0,Y0,X1,Y1", c.region)
-        .help("Trace only this window of the full frame, bounds inclusive: the image and "
-              "the deep file get it as their data window, --spp-map and --resume cover "
-              "it");
+void declare_region_option(CLI::App& app, CommandLine& c) {
+    pixent::cli::text_option(app, "--region", "X0,Y0,X1,Y1", c.region)
+        ->description(
+            "Trace only this window of the full frame, bounds inclusive: the image and "
+            "the deep file get it as their data window, --spp-map and --resume cover "
+            "it");
 }
 
 // The region from the command line; an exit status where it is wrong.
@@ -54,52 +53,53 @@ std::optional<int> check_region(const CommandLine& c, pixent::TraceRun& run) {
     return std::nullopt;
 }
 
-void declare_options(OIIO::ArgParse& ap, CommandLine& c) {
-    ap.intro(
-          "Usage: pixent-trace [SCENE] -o IMAGE [--deep DEEP.exr] [options]\n"
-          "       pixent-trace [SCENE] --spp-map SPP.exr [--resume PASS1.deep.exr]\n"
-          "                    -o IMAGE [--deep DEEP.exr]\n\n"
-          "Renders a glTF 2.0 scene (.gltf or .glb) with a unidirectional path tracer.\n"
-          "Without SCENE it renders the Cornell box installed in share/pixent.\n\n"
-          "Example: the two-pass workflow, 8 uniform rays then 24 more on average:\n"
-          "    pixent-trace scene.gltf -o pass1.exr --deep pass1.deep.exr --spp 8 --seed "
-          "1\n"
-          "    pixent-sample pass1.deep.exr -o spp.exr\n"
-          "    pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr \\\n"
-          "                 -o final.exr\n\n"
-          "The deep file flattened by oiiotool is pass1.exr in R, G and B to float "
-          "rounding\n(oiiotool composites the rays in float, pixent-trace averages them "
-          "in double;\nthe flattened file also holds oiiotool's composite of A, Z and "
-          "the other\nchannels):\n"
-          "    oiiotool pass1.deep.exr --flatten --ch R,G,B -o flat.exr\n"
-          "    oiiotool pass1.exr --ch R,G,B -o rgb.exr\n"
-          "    idiff -fail 0 -failrelative 1e-6 -warn 0 -warnrelative 1e-6 \\\n"
-          "          flat.exr rgb.exr\n")
-        .exit_on_error(false)
-        .add_help(false);
-    ap.arg("filename").hidden().action([&](OIIO::cspan<const char*> args) {
-        c.positional.emplace_back(args[0]);
-    });
-    ap.arg("-o %s:IMAGE", &c.output)
-        .help("Flat image: the mean of each pixel's rays. .exr = linear float RGB, "
-              "alpha A and the layers Z, albedo, N; .png = sRGB RGBA 8 bit, .jpg = RGB");
-    ap.arg("--deep %s:DEEP", &c.deep_path)
-        .help("Deep OpenEXR file with one sample per ray (pixent docs/file-formats.md "
-              "section 2)");
-    pixent::cli::text_option(ap, "--spp %s:N", c.spp)
-        .help("Rays per pixel, a positive integer (default 8)");
-    pixent::cli::text_option(ap, "--max-spp %s:N", c.max_spp)
-        .help("Refuse a pixel of more rays than this, in --spp or --spp-map (default "
-              "1024, as pixent-sample's)");
-    ap.arg("--spp-map %s:SPP.exr", &c.spp_map_path)
-        .help("Sample-count map: each pixel gets its 'spp' count of rays in all");
-    ap.arg("--resume %s:PASS1.deep.exr", &c.resume_path)
-        .help("Keep this deep file's rays and trace only the missing ones (needs "
-              "--spp-map); "
-              "resolution, seed and camera default to the file's");
-    declare_region_option(ap, c); // pixent-trace's alone
-    pixent::cli::declare_trace_options(ap, c.trace);
-    pixent::cli::add_common_options(ap, c.common);
+void declare_options(CLI::App& app, CommandLine& c) {
+    pixent::cli::describe(
+        app,
+        "pixent-trace [SCENE] -o IMAGE [--deep DEEP.exr] [options]\n"
+        "       pixent-trace [SCENE] --spp-map SPP.exr [--resume PASS1.deep.exr]\n"
+        "                    -o IMAGE [--deep DEEP.exr]",
+        "Renders a glTF 2.0 scene (.gltf or .glb) with a unidirectional path tracer.\n"
+        "Without SCENE it renders the Cornell box installed in share/pixent.\n\n"
+        "Example: the two-pass workflow, 8 uniform rays then 24 more on average:\n"
+        "    pixent-trace scene.gltf -o pass1.exr --deep pass1.deep.exr --spp 8 --seed "
+        "1\n"
+        "    pixent-sample pass1.deep.exr -o spp.exr\n"
+        "    pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr \\\n"
+        "                 -o final.exr\n\n"
+        "The deep file flattened by oiiotool is pass1.exr in R, G and B to float "
+        "rounding\n(oiiotool composites the rays in float, pixent-trace averages them "
+        "in double;\nthe flattened file also holds oiiotool's composite of A, Z and "
+        "the other\nchannels):\n"
+        "    oiiotool pass1.deep.exr --flatten --ch R,G,B -o flat.exr\n"
+        "    oiiotool pass1.exr --ch R,G,B -o rgb.exr\n"
+        "    idiff -fail 0 -failrelative 1e-6 -warn 0 -warnrelative 1e-6 \\\n"
+        "          flat.exr rgb.exr");
+    pixent::cli::unlisted(app.add_option("SCENE", c.positional));
+    app.add_option("-o", c.output,
+                   "Flat image: the mean of each pixel's rays. .exr = linear float RGB, "
+                   "alpha A and the layers Z, albedo, N; .png = sRGB RGBA 8 bit, .jpg = "
+                   "RGB")
+        ->type_name("IMAGE");
+    app.add_option("--deep", c.deep_path,
+                   "Deep OpenEXR file with one sample per ray (pixent "
+                   "docs/file-formats.md section 2)")
+        ->type_name("DEEP");
+    pixent::cli::text_option(app, "--spp", "N", c.spp)
+        ->description("Rays per pixel, a positive integer (default 8)");
+    pixent::cli::text_option(app, "--max-spp", "N", c.max_spp)
+        ->description("Refuse a pixel of more rays than this, in --spp or --spp-map "
+                      "(default 1024, as pixent-sample's)");
+    app.add_option("--spp-map", c.spp_map_path,
+                   "Sample-count map: each pixel gets its 'spp' count of rays in all")
+        ->type_name("SPP.exr");
+    app.add_option("--resume", c.resume_path,
+                   "Keep this deep file's rays and trace only the missing ones (needs "
+                   "--spp-map); resolution, seed and camera default to the file's")
+        ->type_name("PASS1.deep.exr");
+    declare_region_option(app, c); // pixent-trace's alone
+    pixent::cli::declare_trace_options(app, c.trace);
+    pixent::cli::add_common_options(app, c.common);
 }
 
 // The numbers and the shared options of the command line; an exit status where one is
@@ -182,10 +182,10 @@ void print_stats(const pixent::Tracer::PassStats& stats, const std::string& resu
 
 static int run_program(int argc, const char** argv) {
     CommandLine c;
-    OIIO::ArgParse ap;
-    declare_options(ap, c);
-    if (auto done = pixent::cli::parse_command_line(ap, argc, argv, kProg, PIXENT_VERSION,
-                                                    c.common))
+    CLI::App app;
+    declare_options(app, c);
+    if (auto done = pixent::cli::parse_command_line(app, argc, argv, kProg,
+                                                    PIXENT_VERSION, c.common))
         return *done;
     pixent::TraceRun run;
     if (auto failed = check_options(c, run))

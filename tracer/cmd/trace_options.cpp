@@ -21,30 +21,34 @@ bool parse_rgb(const std::string& text, Imath::V3f& rgb) {
 
 } // namespace
 
-void declare_trace_options(OIIO::ArgParse& ap, TraceOptionText& c) {
-    ap.separator("Scene, camera, lights and files (pixent-trace and pixent-render):");
-    text_option(ap, "--width %s:W", c.width)
-        .help("Image width (default 512, or from --height and the aspect ratio)");
-    text_option(ap, "--height %s:H", c.height)
-        .help(
+void declare_trace_options(CLI::App& app, TraceOptionText& c) {
+    section(app, "Scene, camera, lights and files (pixent-trace and pixent-render):");
+    text_option(app, "--width", "W", c.width)
+        ->description("Image width (default 512, or from --height and the aspect ratio)");
+    text_option(app, "--height", "H", c.height)
+        ->description(
             "Image height (default from the width and the camera's aspect ratio, 1 when "
             "the camera gives none)");
-    text_option(ap, "--seed %s:S", c.seed)
-        .help("Seed of the sample sequence, a non-negative integer (default 0)");
-    ap.arg("--camera %s:N|NAME", &c.camera)
-        .help(
-            "glTF camera by index or name (default the first; a framing camera if none)");
-    text_option(ap, "--max-depth %s:D", c.max_depth)
-        .help("Bounces: 0 = emitted light only, 1 = direct lighting (default 5)");
-    ap.arg("--background %s:R,G,B", &c.background)
-        .help("Radiance of escaping rays (default 0,0,0, or 1,1,1 when the scene has no "
-              "lights or emitters)");
-    ap.arg("--no-specular", &c.no_specular)
-        .help("Leave out the GGX lobes, reflection and transmission (Lambert only)");
-    ap.arg("--deep-compression %s:C", &c.compression)
-        .help("Deep files' compression: none, rle or zips (default zips)");
-    text_option(ap, "--max-memory %s:BYTES", c.max_memory)
-        .help(
+    text_option(app, "--seed", "S", c.seed)
+        ->description("Seed of the sample sequence, a non-negative integer (default 0)");
+    app.add_option("--camera", c.camera,
+                   "glTF camera by index or name (default the first; a framing camera if "
+                   "none)")
+        ->type_name("N|NAME");
+    text_option(app, "--max-depth", "D", c.max_depth)
+        ->description("Bounces: 0 = emitted light only, 1 = direct lighting (default 5)");
+    app.add_option(
+           "--background", c.background,
+           "Radiance of escaping rays (default 0,0,0, or 1,1,1 when the scene has "
+           "no lights or emitters)")
+        ->type_name("R,G,B");
+    app.add_flag("--no-specular", c.no_specular,
+                 "Leave out the GGX lobes, reflection and transmission (Lambert only)");
+    app.add_option("--deep-compression", c.compression,
+                   "Deep files' compression: none, rle or zips (default zips)")
+        ->type_name("C");
+    text_option(app, "--max-memory", "BYTES", c.max_memory)
+        ->description(
             "Refuse a scene, image or deep file needing more (K/M/G suffix; default half "
             "of physical memory)");
 }

@@ -7,8 +7,6 @@
 #include "sampler/format/deep_writer.h"
 #include "tracer/tracer.h"
 
-#include <OpenImageIO/argparse.h>
-
 #include <string>
 
 namespace pixent::cli {
@@ -28,7 +26,7 @@ struct TraceOptionValues {
 
 // Declares --width, --height, --seed, --camera, --max-depth, --background,
 // --no-specular, --deep-compression and --max-memory.
-void declare_trace_options(OIIO::ArgParse& ap, TraceOptionText& text);
+void declare_trace_options(CLI::App& app, TraceOptionText& text);
 
 // Reads the shared options strictly into `values` (the memory limit defaults to half of
 // physical memory); the error names the flag, the value and what it takes, for

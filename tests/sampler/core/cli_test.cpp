@@ -96,7 +96,7 @@ TEST(CliParse, ReadOptionLeavesTheDefaultWhenNotGiven) {
     EXPECT_FALSE(read_option("--spp", OptionText{""}, parse_positive_int, value));
 }
 
-// The command line through ArgParse as a program declares it.
+// The command line through CLI11 as a program declares it.
 struct Parsed {
     std::optional<int> done;
     OptionText width;
@@ -106,13 +106,13 @@ struct Parsed {
 
 Parsed parse(std::vector<const char*> args) {
     Parsed p;
-    OIIO::ArgParse ap;
-    ap.add_help(false).exit_on_error(false);
-    text_option(ap, "--width %s:W", p.width);
-    ap.arg("-o %s:FILE", &p.output);
-    add_common_options(ap, p.common);
+    CLI::App app;
+    describe(app, "pixent-test [options]", "Tests the command line.");
+    text_option(app, "--width", "W", p.width)->description("Image width");
+    app.add_option("-o", p.output, "Output")->type_name("FILE");
+    add_common_options(app, p.common);
     args.insert(args.begin(), "pixent-test");
-    p.done = parse_command_line(ap, int(args.size()), args.data(), "pixent-test", "1",
+    p.done = parse_command_line(app, int(args.size()), args.data(), "pixent-test", "1",
                                 p.common);
     return p;
 }
@@ -126,9 +126,9 @@ TEST(CliParse, EqualsSignsSplitLongOptions) {
     const Parsed same = parse({"--width", "64", "--threads", "3"});
     EXPECT_EQ(same.width, p.width);
     EXPECT_EQ(same.common.threads, 3);
-    // A value may itself hold '='.
+    // A value may itself hold '='; "--width=" is a width of nothing.
     EXPECT_EQ(parse({"--width=a=b"}).width, OptionText{"a=b"});
-    EXPECT_EQ(parse({"--width="}).width, OptionText{""});
+    EXPECT_EQ(parse({"--width="}).done, 2);
 }
 
 TEST(CliParse, ThreadsAreCheckedAndHelpHasAShortForm) {
@@ -136,8 +136,49 @@ TEST(CliParse, ThreadsAreCheckedAndHelpHasAShortForm) {
     EXPECT_EQ(parse({"--threads", "two"}).done, 2);
     EXPECT_EQ(parse({"--threads", "0"}).common.threads, 0);
     EXPECT_EQ(parse({"--frobnicate"}).done, 2);
+    EXPECT_EQ(parse({"--width"}).done, 2);
+    EXPECT_EQ(parse({"loose"}).done, 2);
     EXPECT_TRUE(parse({"-h"}).common.help);
     EXPECT_TRUE(parse({"--help"}).common.help);
+}
+
+// A repeated option keeps its last value, and a value may start with '-'.
+TEST(CliParse, TheLastValueOfARepeatedOptionIsKept) {
+    const Parsed p = parse({"--width", "8", "--width", "16", "-o", "-x.exr"});
+    EXPECT_FALSE(p.done);
+    EXPECT_EQ(p.width, OptionText{"16"});
+    EXPECT_EQ(p.output, "-x.exr");
+    EXPECT_EQ(parse({"--width", "-5"}).width, OptionText{"-5"});
+}
+
+// --help: the usage, the description, then each option's names and its help wrapped
+// beside them, continued two columns in.
+TEST(CliParse, HelpIsWrappedToTheWidth) {
+    CLI::App app;
+    OptionText width;
+    CommonOptions common;
+    describe(app, "pixent-test [options]", "Tests the command line.", "\nThe end.");
+    text_option(app, "--width", "W", width)
+        ->description("Image width, in pixels, of the image that is written");
+    section(app, "More:");
+    add_common_options(app, common);
+    EXPECT_EQ(help_text(app, 40), "Usage: pixent-test [options]\n"
+                                  "\n"
+                                  "Tests the command line.\n"
+                                  "\n"
+                                  "    --width W    Image width, in pixels,\n"
+                                  "                   of the image that is\n"
+                                  "                   written\n"
+                                  "More:\n"
+                                  "    --threads N  Threads (0: all cores)\n"
+                                  "    --quiet      No progress bar, no\n"
+                                  "                   summary\n"
+                                  "    --help       Print this help and\n"
+                                  "                   exit (also -h)\n"
+                                  "    --version    Print the version and\n"
+                                  "                   exit\n"
+                                  "\n"
+                                  "The end.\n");
 }
 
 } // namespace

@@ -7,7 +7,6 @@
 #include "tests/bench/quality/report.h"
 #include "tests/bench/quality/study.h"
 
-#include <OpenImageIO/argparse.h>
 #include <OpenImageIO/imageio.h>
 #include <OpenImageIO/strutil.h>
 
@@ -43,44 +42,52 @@ int main(int argc, const char** argv) {
     bool quiet = false, help = false, version = false, references_only = false;
     bool builtin = false;
 
-    OIIO::ArgParse ap;
-    ap.usage("pixent-quality-study SCENE... --cache DIR --out DIR [--report FILE] "
-             "[--figures DIR]\n              [--readme FILE] [--width 256] [--height H] "
-             "[--reference-spp 4096] [--seeds 3]\n              [--threads N] [--quiet]")
-        .description("Measures every criterion of the adaptive workflow against uniform "
-                     "sampling at equal rays and equal time, and against the oracle.")
-        .epilog(kExample)
-        .add_help(false)
-        .exit_on_error(false);
-    ap.arg("SCENE").hidden().action(
-        [&](OIIO::cspan<const char*> a) { scenes.emplace_back(a[0]); });
-    ap.arg("--cache %s:DIR", &cache).help("Folder of the cached references (required)");
-    ap.arg("--out %s:DIR", &out)
-        .help("Folder of the data, full-size figures and report (required)");
-    ap.arg("--report %s:FILE", &report)
-        .help("RESULTS.md to write (default OUT/RESULTS.md)");
-    ap.arg("--figures %s:DIR", &figures)
-        .help("Folder of the report's PNGs (default OUT/figures)");
-    ap.arg("--readme %s:FILE", &readme)
-        .help("README's Results section (default OUT/results_readme.md)");
-    ap.arg("--width %d:W", &width).help("Image width (256)");
-    ap.arg("--height %d:H", &height).help("Image height (the width)");
-    ap.arg("--reference-spp %d:N", &reference_spp)
-        .help("Rays per pixel of the reference (4096)");
-    ap.arg("--seeds %d:N", &seeds).help("Seeds 1..N of the runs (3)");
-    ap.arg("--threads %d:N", &threads).help("Threads (0: all cores)");
-    ap.arg("--builtin-default", &builtin)
-        .help("Time pixent-render's built-in default instead of the rule's choice (for a "
-              "study of fewer scenes)");
-    ap.arg("--references-only", &references_only)
-        .help("Trace and cache the references, and stop");
-    ap.arg("--quiet", &quiet).help("No progress on stderr");
-    ap.arg("--help", &help).help("Print this help and exit");
-    ap.arg("--version", &version).help("Print the version and exit");
-    if (ap.parse_args(argc, argv) < 0)
-        return usage_error(ap.geterror());
+    CLI::App app;
+    pixent::cli::describe(
+        app,
+        "pixent-quality-study SCENE... --cache DIR --out DIR [--report FILE] "
+        "[--figures DIR]\n              [--readme FILE] [--width 256] [--height H] "
+        "[--reference-spp 4096] [--seeds 3]\n              [--threads N] [--quiet]",
+        "Measures every criterion of the adaptive workflow against uniform sampling at "
+        "equal rays and equal time, and against the oracle.",
+        kExample);
+    pixent::cli::unlisted(app.add_option("SCENE", scenes));
+    app.add_option("--cache", cache, "Folder of the cached references (required)")
+        ->type_name("DIR");
+    app.add_option("--out", out,
+                   "Folder of the data, full-size figures and report (required)")
+        ->type_name("DIR");
+    app.add_option("--report", report, "RESULTS.md to write (default OUT/RESULTS.md)")
+        ->type_name("FILE");
+    app.add_option("--figures", figures,
+                   "Folder of the report's PNGs (default OUT/figures)")
+        ->type_name("DIR");
+    app.add_option("--readme", readme,
+                   "README's Results section (default OUT/results_readme.md)")
+        ->type_name("FILE");
+    app.add_option("--width", width, "Image width (256)")->type_name("W");
+    app.add_option("--height", height, "Image height (the width)")->type_name("H");
+    app.add_option("--reference-spp", reference_spp,
+                   "Rays per pixel of the reference (4096)")
+        ->type_name("N");
+    app.add_option("--seeds", seeds, "Seeds 1..N of the runs (3)")->type_name("N");
+    app.add_option("--threads", threads, "Threads (0: all cores)")->type_name("N");
+    app.add_flag(
+        "--builtin-default", builtin,
+        "Time pixent-render's built-in default instead of the rule's choice (for "
+        "a study of fewer scenes)");
+    app.add_flag("--references-only", references_only,
+                 "Trace and cache the references, and stop");
+    app.add_flag("--quiet", quiet, "No progress on stderr");
+    app.add_flag("--help", help, "Print this help and exit");
+    app.add_flag("--version", version, "Print the version and exit");
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return usage_error(e.what());
+    }
     if (help) {
-        pixent::cli::print_help(ap);
+        pixent::cli::print_help(app);
         return 0;
     }
     if (version) {
