@@ -11,9 +11,10 @@ foreach(_src ${PIXENT_TRACER_TESTS})
     target_compile_definitions(tracer_${_t} PRIVATE
         PIXENT_TRACE_EXE="$<TARGET_FILE:pixent-trace>"
         PIXENT_RENDER_EXE="$<TARGET_FILE:pixent-render>"
+        PIXENT_SAMPLE_EXE="$<TARGET_FILE:pixent-sample>"
         PIXENT_TEST_OIIOTOOL="${PIXENT_OIIOTOOL}"
         PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-    add_dependencies(tracer_${_t} pixent-trace pixent-render)
+    add_dependencies(tracer_${_t} pixent-trace pixent-render pixent-sample)
     if(_t STREQUAL "draco_test") # encodes its Draco fixtures with Google's encoder
         target_link_libraries(tracer_${_t} PRIVATE pixent_draco)
     endif()

@@ -1,6 +1,6 @@
-// The programs start without OIIO's image library: it is no dependency of pixent-trace or
-// pixent-render, a render to OpenEXR never loads it, and a picture format loads it
-// through the images module, whose absence is one line and no file
+// The programs start without OIIO's libraries: neither is a dependency of pixent-trace,
+// pixent-render or pixent-sample, a render to OpenEXR never loads them, and a picture
+// format loads OIIO through the images module, whose absence is one line and no file
 // (docs/architecture.md, "The images module").
 #include "tests/support/run.h"
 #include "tests/support/scratch.h"
@@ -49,6 +49,19 @@ TEST(ProgramStart, NeitherProgramNeedsTheImageLibrary) {
     }
 }
 
+// OIIO's utility library builds its string table before main: the programs' command
+// lines, text and paths are CLI11's and the standard library's.
+TEST(ProgramStart, NoProgramNeedsTheUtilityLibrary) {
+    for (const std::string program :
+         {PIXENT_TRACE_EXE, PIXENT_RENDER_EXE, PIXENT_SAMPLE_EXE}) {
+        const std::vector<std::string> libs = needed(program);
+        ASSERT_FALSE(libs.empty()) << program;
+        for (const std::string& lib : libs)
+            EXPECT_NE(lib.rfind("libOpenImageIO_Util.so", 0), 0u)
+                << program << ": " << lib;
+    }
+}
+
 TEST(ProgramStart, AnOpenExrRenderLoadsNoImageLibrary) {
     const fs::path dir = pixent::test::scratch_dir();
     const auto r =
@@ -59,6 +72,7 @@ TEST(ProgramStart, AnOpenExrRenderLoadsNoImageLibrary) {
     // The log does show the libraries that are loaded
     EXPECT_NE(r.err.find("file=libOpenEXR"), std::string::npos) << r.err;
     EXPECT_FALSE(loads_image_library(r.err));
+    EXPECT_EQ(r.err.find("file=libOpenImageIO_Util.so"), std::string::npos);
 }
 
 // A PNG goes through the images module: OIIO's image library is loaded then, and the
