@@ -95,12 +95,20 @@ const char* met(bool yes) {
     return yes ? "**met**" : "**not met**";
 }
 
+// What an efficiency is taken at equal to uniform sampling's.
+enum class Equal { Rays, Time, Cost };
+
 // The text of a criterion's efficiency under every measure: "1.9 / 0.93 / 0.81".
-std::string measures_text(const Summary* s, bool at_equal_time = false) {
+std::string measures_text(const Summary* s, Equal at) {
     if (!s)
         return "– / – / –";
-    const auto& v = at_equal_time ? s->time_by_measure : s->by_measure;
+    const auto& v = at == Equal::Time   ? s->time_by_measure
+                    : at == Equal::Cost ? s->cost_by_measure
+                                        : s->by_measure;
     return num(v[kMse], 3) + " / " + num(v[kRelMse], 3) + " / " + num(v[kDisplay], 3);
+}
+std::string measures_text(const Summary* s, bool at_equal_time = false) {
+    return measures_text(s, at_equal_time ? Equal::Time : Equal::Rays);
 }
 
 // The default under the three measures against each measure's oracle, and the three
@@ -153,6 +161,84 @@ void write_measures(std::ostringstream& md, const std::vector<SceneStudy>& studi
         }
     if (!disagreements)
         md << "- None.\n";
+    md << "\n";
+}
+
+// The runs from a first pass of fewer rays (StudyCriterion::first_spp) beside the
+// default and the oracles of the full first pass, every scene.
+void write_small_first(std::ostringstream& md, const std::vector<SceneStudy>& studies,
+                       const std::vector<std::vector<Summary>>& summaries,
+                       const DefaultChoice& choice, const StudyOptions& o) {
+    const int rays = int(o.first_spp + o.budget);
+    md << "### A first pass of " << kSmallFirstSpp << " rays\n\n"
+       << "The same " << rays << " rays a pixel from a first pass of " << kSmallFirstSpp
+       << " rays, which leaves " << rays - int(kSmallFirstSpp)
+       << " to give out, against the default and the oracles after " << o.first_spp
+       << ". Each cell is *HDR MSE / relMSE / display* efficiency at equal rays.\n\n"
+       << "| run | passes |";
+    for (const SceneStudy& st : studies)
+        md << " " << st.name << " |";
+    md << "\n|---|---|";
+    for (size_t i = 0; i < studies.size(); ++i)
+        md << "---|";
+    md << "\n";
+    auto row = [&](int c, int passes) {
+        md << "| " << study_criteria()[size_t(c)].label << " | " << passes << " |";
+        for (const auto& sum : summaries)
+            md << " " << measures_text(find_summary(sum, c, passes)) << " |";
+        md << "\n";
+    };
+    row(choice.criterion, choice.passes);
+    for (int k = 0; k < kMeasureCount; ++k)
+        row(oracle_criterion(k), 2);
+    const auto& criteria = study_criteria();
+    for (size_t c = 0; c < criteria.size(); ++c) {
+        if (criteria[c].first_spp != kSmallFirstSpp)
+            continue;
+        for (int passes : kStudyPasses)
+            if (passes == 2 || criteria[c].multipass())
+                row(int(c), passes);
+    }
+    md << "\n";
+}
+
+// Equal cost beside equal rays: each run's error against uniform sampling's of the same
+// segments traced, for the default, its anchors and the criteria that count cost.
+void write_cost(std::ostringstream& md, const std::vector<SceneStudy>& studies,
+                const std::vector<std::vector<Summary>>& summaries,
+                const DefaultChoice& choice) {
+    md << "### At equal cost\n\n"
+       << "A ray's cost is the segments the tracer traced for it: its camera ray, its "
+          "bounces and its shadow rays (`RaySample::segments`), a number that does not "
+          "depend on the machine. Each cell is *HDR MSE / relMSE / display* efficiency "
+          "at equal rays, then at equal segments (uniform sampling's segments to the "
+          "same error over the run's, both seed-averaged). The criteria marked "
+          "*/ √(segments per ray)* are Neyman allocation with costs, n ∝ σ/√c.\n\n"
+       << "| run | passes |";
+    for (const SceneStudy& st : studies)
+        md << " " << st.name << " |";
+    md << "\n|---|---|";
+    for (size_t i = 0; i < studies.size(); ++i)
+        md << "---|";
+    md << "\n";
+    auto row = [&](int c, int passes) {
+        md << "| " << study_criteria()[size_t(c)].label << " | " << passes << " |";
+        for (const auto& sum : summaries) {
+            const Summary* x = find_summary(sum, c, passes);
+            md << " " << measures_text(x, Equal::Rays) << "; "
+               << measures_text(x, Equal::Cost) << " |";
+        }
+        md << "\n";
+    };
+    row(choice.criterion, choice.passes);
+    row(find_criterion("sigma3"), 2);
+    const auto& criteria = study_criteria();
+    for (size_t c = 0; c < criteria.size(); ++c)
+        if (criteria[c].per_cost)
+            for (int passes : kStudyPasses)
+                row(int(c), passes);
+    row(peer_criterion(), 2);
+    row(oracle_criterion(kMse), 2);
     md << "\n";
 }
 
@@ -401,6 +487,8 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
     }
     md << "\n";
     write_measures(md, studies, summaries, choice);
+    write_small_first(md, studies, summaries, choice, o);
+    write_cost(md, studies, summaries, choice);
     write_targets(md, studies, summaries, choice);
     write_equal_time(md, studies, summaries, choice);
     write_halting(md, studies);

@@ -21,6 +21,7 @@
 #include <map>
 #include <numeric>
 #include <optional>
+#include <set>
 
 namespace fs = std::filesystem;
 
@@ -180,8 +181,9 @@ Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> fir
                                     const FirstMaps& first,
                                     const std::vector<std::vector<float>>& oracle_maps,
                                     double first_seconds, const StudyOptions& options) {
+    const double budget = extra_rays(criterion, options);
     const std::vector<uint64_t> extra =
-        refinement_shares(options.budget, bank.pixels(), passes - 1);
+        refinement_shares(budget, bank.pixels(), passes - 1);
     std::vector<uint32_t> counts(first_counts.begin(), first_counts.end());
     RunImage run;
     run.result.passes = passes;
@@ -203,9 +205,14 @@ Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> fir
                 criterion.map);
             run.result.process_seconds += seconds_since(t0);
         }
+        if (criterion.per_cost) {
+            const std::vector<float> cost = bank.segments_per_ray(counts);
+            for (size_t p = 0; p < map.size(); ++p)
+                map[p] /= std::sqrt(std::max(cost[p], 1.0f));
+        }
         const auto t0 = Clock::now();
         AllocationOptions allocation;
-        allocation.budget = options.budget;
+        allocation.budget = budget;
         allocation.max_spp = criterion.max_spp ? criterion.max_spp : options.max_spp;
         allocation.extra = extra[size_t(j - 1)];
         const Allocation shares = allocate(map, counts, allocation);
@@ -218,6 +225,7 @@ Expected<RunImage> refine_in_memory(RayBank& bank, std::span<const uint32_t> fir
     }
     run.result.top_share = top_decile_share(first_counts, counts);
     run.result.rays = std::accumulate(counts.begin(), counts.end(), uint64_t(0));
+    run.result.segments = bank.segments(counts);
     run.image = bank.image(counts);
     run.counts = std::move(counts);
     return run;
@@ -305,8 +313,8 @@ run_default_workflow(const std::string& scene_path, const StudyOptions& options,
         const fs::path dir = fresh_folder(options, "workflow");
         AdaptiveOptions adaptive;
         adaptive.out_dir = dir.string();
-        adaptive.spp = options.first_spp;
-        adaptive.budget = options.budget;
+        adaptive.spp = first_rays(c, options);
+        adaptive.budget = extra_rays(c, options);
         adaptive.max_spp = c.max_spp ? c.max_spp : options.max_spp;
         adaptive.criterion = c.map;
         adaptive.passes = choice.passes;
@@ -442,14 +450,53 @@ const std::vector<StudyCriterion>& study_criteria() {
         for (const char* name : {"sigma3", "sigma3+relsigma3+dispsigma3"})
             c.push_back({std::string(name) + ", at most 8× the mean", 0, of(name),
                          K::Candidate, 0, kCappedSpp});
+        // The same from a first pass of fewer rays, which leaves more to give out
+        const std::string small = std::to_string(kSmallFirstSpp) + " first rays: ";
+        for (const char* name : {"sigma3", "sigma3+relsigma3+dispsigma3",
+                                 "0.1*sigma3+0.3*relsigma3+0.6*dispsigma3"})
+            c.push_back({small + name, 0, of(name), K::Candidate, 0, 0, kSmallFirstSpp});
+        c.push_back({small + "sigma3+relsigma3+dispsigma3, at most 8× the mean", 0,
+                     of("sigma3+relsigma3+dispsigma3"), K::Candidate, 0, kCappedSpp,
+                     kSmallFirstSpp});
+        // Neyman allocation with costs: rays cheaper where paths end early
+        for (const char* name : {"sigma3", "0.1*sigma3+0.3*relsigma3+0.6*dispsigma3"}) {
+            StudyCriterion x{std::string(name) + " / √(segments per ray)", 0, of(name),
+                             K::Candidate};
+            x.per_cost = true;
+            c.push_back(x);
+        }
         c.push_back({"halfbuf (Cycles' criterion)", 0, of("halfbuf"), K::Peer});
         c.push_back({"oracle (Neyman)", 0, {}, K::Oracle, kOracleMse});
         c.push_back({"oracle, σ² box-filtered 3×3", 0, {}, K::Oracle, kOracleMseBox});
         c.push_back({"oracle for relMSE", 0, {}, K::Oracle, kOracleRelMse});
         c.push_back({"oracle for the display", 0, {}, K::Oracle, kOracleDisplay});
+        c.push_back(
+            {small + "oracle (Neyman)", 0, {}, K::Oracle, kOracleMse, 0, kSmallFirstSpp});
+        c.push_back({small + "oracle for relMSE",
+                     0,
+                     {},
+                     K::Oracle,
+                     kOracleRelMse,
+                     0,
+                     kSmallFirstSpp});
+        c.push_back({small + "oracle for the display",
+                     0,
+                     {},
+                     K::Oracle,
+                     kOracleDisplay,
+                     0,
+                     kSmallFirstSpp});
         return c;
     }();
     return list;
+}
+
+uint32_t first_rays(const StudyCriterion& c, const StudyOptions& options) {
+    return c.first_spp ? c.first_spp : options.first_spp;
+}
+
+double extra_rays(const StudyCriterion& c, const StudyOptions& options) {
+    return options.budget + double(options.first_spp) - double(first_rays(c, options));
 }
 
 int paper_criterion() {
@@ -474,7 +521,8 @@ int oracle_criterion(int measure) {
                                              : kOracleMse;
     const auto& c = study_criteria();
     for (size_t i = 0; i < c.size(); ++i)
-        if (c[i].kind == StudyCriterion::Oracle && c[i].oracle == oracle)
+        if (c[i].kind == StudyCriterion::Oracle && c[i].oracle == oracle &&
+            c[i].first_spp == 0)
             return int(i);
     return -1;
 }
@@ -583,35 +631,50 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
         oracle_maps.push_back(std::move(map));
     }
 
-    // Where the oracle puts the extra rays (the same for every seed: its map and pass 1's
-    // counts are), and how much of that a run's allocation shares.
-    const std::vector<uint32_t> uniform_first(P, options.first_spp);
-    std::vector<uint32_t> oracle_targets;
-    {
+    // The first passes the criteria start from
+    const auto& criteria = study_criteria();
+    std::set<uint32_t> firsts;
+    for (const StudyCriterion& c : criteria)
+        firsts.insert(first_rays(c, options));
+    for (uint32_t f : firsts)
+        if (std::find(options.uniform_spp.begin(), options.uniform_spp.end(), f) ==
+            options.uniform_spp.end())
+            return Error{scene_path + ": the uniform counts lack a first pass's " +
+                         std::to_string(f)};
+
+    // Where the oracle puts the extra rays after each first pass (the same for every
+    // seed: its map and pass 1's counts are), and how much of that a run's allocation
+    // shares.
+    std::map<uint32_t, std::vector<uint32_t>> oracle_targets;
+    for (uint32_t f : firsts) {
         AllocationOptions allocation;
-        allocation.budget = options.budget;
+        allocation.budget = options.budget + double(options.first_spp) - double(f);
         allocation.max_spp = options.max_spp;
-        oracle_targets = allocate(oracle_maps[0], uniform_first, allocation).target;
+        oracle_targets[f] =
+            allocate(oracle_maps[0], std::vector<uint32_t>(P, f), allocation).target;
     }
-    auto oracle_overlap = [&](const std::vector<uint32_t>& counts) {
+    auto oracle_overlap = [&](const std::vector<uint32_t>& counts, uint32_t first) {
+        const std::vector<uint32_t>& oracle = oracle_targets.at(first);
         uint64_t shared = 0, given = 0;
         for (size_t p = 0; p < P; ++p) {
-            const uint32_t e = counts[p] - options.first_spp;
-            const uint32_t o = oracle_targets[p] - options.first_spp;
+            const uint32_t e = counts[p] - first;
+            const uint32_t o = oracle[p] - first;
             shared += std::min(e, o);
             given += o;
         }
         return given ? double(shared) / double(given) : 0.0;
     };
 
-    const auto& criteria = study_criteria();
     std::map<int, std::vector<double>> mse; // criterion -> MSE per seed (2 passes)
     for (size_t si = 0; si < options.seeds.size(); ++si) {
         const uint32_t seed = options.seeds[si];
         log(scene.name + ": seed " + std::to_string(seed) + ", uniform curve");
         RayBank shared(scene, seed);
-        std::unique_ptr<RayBank> first;
-        double cumulative = 0, first_seconds = 0;
+        // Pass 1 of each first count: its rays (for the timed runs), its time, and the
+        // processor's maps of it, every option set
+        std::map<uint32_t, std::unique_ptr<RayBank>> first;
+        std::map<uint32_t, double> first_seconds;
+        double cumulative = 0;
         for (uint32_t spp : options.uniform_spp) {
             auto dt = shared.extend(spp);
             if (!dt)
@@ -622,29 +685,27 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
             r.seed = seed;
             r.spp = spp;
             r.rays = uint64_t(spp) * P;
+            r.segments = shared.segments(counts);
             r.trace_seconds = cumulative;
             const std::vector<float> image = shared.image(counts);
             r.error = metrics(image);
             study.uniform.push_back(r);
-            if (spp == options.first_spp) {
-                first = std::make_unique<RayBank>(shared);
-                first_seconds = cumulative;
+            if (firsts.count(spp)) {
+                first[spp] = std::make_unique<RayBank>(shared);
+                first_seconds[spp] = cumulative;
             }
             if (si == 0 && spp == uint32_t(options.first_spp + options.budget))
                 study.uniform32 = image;
         }
-        if (!first)
-            return Error{scene_path + ": the uniform counts lack the first pass's " +
-                         std::to_string(options.first_spp)};
-
-        // The processor's maps of pass 1, every option set.
+        std::map<uint32_t, FirstMaps> first_maps;
+        for (uint32_t f : firsts)
+            for (const MapsOptions& o : maps_option_sets()) {
+                const auto t0 = Clock::now();
+                first_maps[f].maps.push_back(
+                    all_maps(*first.at(f), std::vector<uint32_t>(P, f), o));
+                first_maps[f].seconds.push_back(seconds_since(t0));
+            }
         const std::vector<uint32_t> first_counts(P, options.first_spp);
-        FirstMaps first_maps;
-        for (const MapsOptions& o : maps_option_sets()) {
-            const auto t0 = Clock::now();
-            first_maps.maps.push_back(all_maps(*first, first_counts, o));
-            first_maps.seconds.push_back(seconds_since(t0));
-        }
 
         for (double target : options.target_errors) {
             std::vector<uint32_t> counts;
@@ -665,19 +726,20 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
             for (int passes : kStudyPasses) {
                 if (passes != 2 && !criteria[c].multipass())
                     continue;
+                const uint32_t f = first_rays(criteria[c], options);
                 std::unique_ptr<RayBank> own;
                 if (timed)
-                    own = std::make_unique<RayBank>(*first);
+                    own = std::make_unique<RayBank>(*first.at(f));
                 RayBank& bank = timed ? *own : shared;
-                auto run =
-                    refine_in_memory(bank, first_counts, criteria[c], passes, first_maps,
-                                     oracle_maps, first_seconds, options);
+                auto run = refine_in_memory(bank, std::vector<uint32_t>(P, f),
+                                            criteria[c], passes, first_maps.at(f),
+                                            oracle_maps, first_seconds.at(f), options);
                 if (!run)
                     return Error{run.error()};
                 run->result.criterion = int(c);
                 run->result.seed = seed;
                 run->result.error = metrics(run->image);
-                run->result.oracle_overlap = oracle_overlap(run->counts);
+                run->result.oracle_overlap = oracle_overlap(run->counts, f);
                 if (!timed)
                     run->result.trace_seconds = run->result.process_seconds = NAN;
                 if (passes == 2)
@@ -835,6 +897,7 @@ DefaultChoice builtin_default(const std::vector<SceneStudy>& studies,
     for (size_t c = 0; c < criteria.size(); ++c)
         if (criteria[c].kind == StudyCriterion::Candidate &&
             criteria[c].map.name() == defaults.criterion.name() &&
+            first_rays(criteria[c], StudyOptions{}) == defaults.spp &&
             (criteria[c].max_spp ? criteria[c].max_spp : StudyOptions{}.max_spp) ==
                 defaults.max_spp)
             if (auto x = scored_choice(studies, summaries, int(c), defaults.passes))
@@ -896,7 +959,7 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
     // Per seed: the uniform curve in rays and in time under each measure (as a root:
     // root_error), and the two anchors of the oracle's fraction.
     struct Curve {
-        std::vector<double> spp, seconds;
+        std::vector<double> spp, seconds, segments;
         std::array<std::vector<double>, kMeasureCount> err;
         double mse32 = NAN, oracle = NAN;
     };
@@ -905,6 +968,7 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         Curve& c = curves[r.seed];
         c.spp.push_back(r.spp);
         c.seconds.push_back(r.trace_seconds);
+        c.segments.push_back(double(r.segments));
         for (int k = 0; k < kMeasureCount; ++k)
             c.err[size_t(k)].push_back(root_error(r.error, k));
         if (double(r.spp) == equal_rays)
@@ -925,10 +989,12 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
                 if (mean_curve.spp.size() <= i) {
                     mean_curve.spp.push_back(c.spp[i]);
                     mean_curve.seconds.push_back(0);
+                    mean_curve.segments.push_back(0);
                     for (auto& q : squares)
                         q.push_back(0);
                 }
                 mean_curve.seconds[i] += c.seconds[i] / n;
+                mean_curve.segments[i] += c.segments[i] / n;
                 for (size_t k = 0; k < squares.size(); ++k)
                     squares[k][i] += c.err[k][i] * c.err[k][i] / n;
             }
@@ -958,7 +1024,9 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
         std::vector<double> eff, rmse;
         std::array<double, kMeasureCount> squares{};
         const double n = double(runs.size());
+        double segments = 0;
         for (const RunResult* r : runs) {
+            segments += double(r->segments) / n;
             const Curve& c = curves[r->seed];
             eff.push_back(inverse_log_log(c.spp, c.err[kMse], r->error.rmse[kAll]) /
                           equal_rays);
@@ -995,6 +1063,11 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
                 s.time_by_measure[size_t(k)] =
                     inverse_log_log(mean_curve.seconds, mean_curve.err[size_t(k)], root) /
                     s.seconds;
+            if (segments > 0)
+                s.cost_by_measure[size_t(k)] =
+                    inverse_log_log(mean_curve.segments, mean_curve.err[size_t(k)],
+                                    root) /
+                    segments;
             if (k == kMse)
                 s.extrapolated = outside;
         }

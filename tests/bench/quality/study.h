@@ -25,7 +25,8 @@ struct StudyOptions {
     std::vector<uint32_t> seeds{1, 2, 3};
     // Up to 16 times the adaptive runs' 32, so that their efficiency is read off the
     // curve rather than extrapolated beyond it.
-    std::vector<uint32_t> uniform_spp{8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512};
+    std::vector<uint32_t> uniform_spp{4,  8,   16,  24,  32,  48, 64,
+                                      96, 128, 192, 256, 384, 512};
     uint32_t first_spp = 8;
     double budget = 24;
     uint32_t max_spp = 1024;
@@ -57,11 +58,23 @@ struct StudyCriterion {
     } kind = Measure;
     int oracle = 0;       // the oracle's map: kOracleMse, ...
     uint32_t max_spp = 0; // a pixel's rays at most; 0: StudyOptions::max_spp
+    // Rays of pass 1 in every pixel; 0: StudyOptions::first_spp. The runs' rays stay
+    // first_spp + budget of StudyOptions: the extra rays make up the difference.
+    uint32_t first_spp = 0;
+    // Neyman allocation with costs: the map divided by √ of the pixel's segments per ray
+    // so far (RaySample::segments), n ∝ σ/√c, the least variance for a fixed cost.
+    bool per_cost = false;
     bool multipass() const { return kind == Candidate || kind == Peer || kind == Paper; }
 };
+// A criterion's rays of pass 1, and the extra rays a pixel it gives out on average.
+uint32_t first_rays(const StudyCriterion& c, const StudyOptions& options);
+double extra_rays(const StudyCriterion& c, const StudyOptions& options);
 // The oracles' maps: Neyman allocation from the reference's σ under HDR MSE, the same
 // with σ² box-filtered over 3×3 pixels, and under relMSE's and the display's weights.
 enum Oracle { kOracleMse = 0, kOracleMseBox = 1, kOracleRelMse = 2, kOracleDisplay = 3 };
+// The smaller first pass some candidates and oracles start from (first_spp), one of
+// StudyOptions::uniform_spp.
+inline constexpr uint32_t kSmallFirstSpp = 4;
 // The capped candidates' bound: 8 times the runs' 32 rays a pixel.
 inline constexpr uint32_t kCappedSpp = 256;
 const std::vector<MapsOptions>& maps_option_sets();
@@ -83,6 +96,7 @@ struct RunResult {
     uint32_t seed = 0;
     uint32_t spp = 0; // uniform runs
     uint64_t rays = 0;
+    uint64_t segments = 0; // of every ray (RaySample::segments): what the rays cost
     double trace_seconds = NAN, process_seconds = NAN; // NaN: not timed (shared rays)
     double seconds() const {
         return trace_seconds + (std::isnan(process_seconds) ? 0 : process_seconds);
@@ -177,6 +191,9 @@ struct Summary {
     // The efficiency under each Measure (HDR MSE, relMSE, the display), each read off
     // the uniform curve of the same measure, and the same at equal time.
     std::array<double, kMeasureCount> by_measure{}, time_by_measure{NAN, NAN, NAN};
+    // The same at equal cost: the uniform segments of the same error over the run's
+    // segments, both seed-averaged.
+    std::array<double, kMeasureCount> cost_by_measure{NAN, NAN, NAN};
     bool extrapolated = false; // beyond the uniform curve
     ErrorMetrics error;        // means over seeds
     double rmse_sd = 0;

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <numeric>
 
 namespace fs = std::filesystem;
 
@@ -138,7 +139,7 @@ Expected<PixelStatistics> trace_statistics(const StudyScene& scene, uint32_t see
 }
 
 RayBank::RayBank(const StudyScene& scene, uint32_t seed)
-    : m_scene(&scene), m_seed(seed), m_rays(scene.pixels()) {}
+    : m_scene(&scene), m_seed(seed), m_rays(scene.pixels()), m_segments(scene.pixels()) {}
 
 std::vector<uint32_t> RayBank::counts() const {
     std::vector<uint32_t> c(m_rays.size());
@@ -169,9 +170,11 @@ Expected<double> RayBank::extend(std::span<const uint32_t> targets) {
     const RowSink sink = [&](const RowBlock& block) {
         for (int y = block.y_begin; y < block.y_end; ++y)
             for (int x = 0; x < W; ++x) {
-                auto& rays = m_rays[size_t(y) * size_t(W) + size_t(x)];
-                for (const RaySample* r = block.begin(x, y); r != block.end(x, y); ++r)
-                    rays.push_back(cleaned(*r, cleaning));
+                const size_t p = size_t(y) * size_t(W) + size_t(x);
+                for (const RaySample* r = block.begin(x, y); r != block.end(x, y); ++r) {
+                    m_rays[p].push_back(cleaned(*r, cleaning));
+                    m_segments[p].push_back(r->segments);
+                }
                 m_traced += uint64_t(block.end(x, y) - block.begin(x, y));
             }
         return Status();
@@ -182,6 +185,27 @@ Expected<double> RayBank::extend(std::span<const uint32_t> targets) {
         !rendered)
         return Error{m_scene->path + ": " + rendered.error()};
     return seconds_since(t0);
+}
+
+uint64_t RayBank::segments(std::span<const uint32_t> counts) const {
+    uint64_t total = 0;
+    for (size_t p = 0; p < m_segments.size(); ++p) {
+        const auto n = std::ptrdiff_t(std::min<uint32_t>(counts[p], count(p)));
+        total = std::accumulate(m_segments[p].begin(), m_segments[p].begin() + n, total);
+    }
+    return total;
+}
+
+std::vector<float> RayBank::segments_per_ray(std::span<const uint32_t> counts) const {
+    std::vector<float> out(m_segments.size(), 0.0f);
+    for (size_t p = 0; p < m_segments.size(); ++p) {
+        const uint32_t n = std::min<uint32_t>(counts[p], count(p));
+        if (n)
+            out[p] = float(std::accumulate(m_segments[p].begin(),
+                                           m_segments[p].begin() + n, uint64_t(0))) /
+                     float(n);
+    }
+    return out;
 }
 
 std::vector<float> RayBank::image(std::span<const uint32_t> counts) const {

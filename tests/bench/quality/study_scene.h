@@ -74,11 +74,16 @@ public:
     // RGB mean of the first counts[p] rays of every pixel (0 where counts[p] = 0).
     std::vector<float> image(std::span<const uint32_t> counts) const;
     uint64_t traced() const { return m_traced; }
+    // The segments (RaySample::segments) of the first counts[p] rays of every pixel: in
+    // all, and each pixel's per ray (0 where counts[p] = 0).
+    uint64_t segments(std::span<const uint32_t> counts) const;
+    std::vector<float> segments_per_ray(std::span<const uint32_t> counts) const;
 
 private:
     const StudyScene* m_scene;
     uint32_t m_seed;
     std::vector<std::vector<Ray>> m_rays;
+    std::vector<std::vector<uint32_t>> m_segments; // beside m_rays
     uint64_t m_traced = 0;
 };
 
