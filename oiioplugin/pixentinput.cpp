@@ -119,10 +119,11 @@ struct CacheEntry {
 
 class MapsCache {
 public:
-    Expected<std::shared_ptr<const CachedMaps>> get(const std::string& deep_path,
-                                                    const MapsOptions& options, int part,
-                                                    std::span<const int> channels,
-                                                    const Criterion& criterion);
+    Expected<std::shared_ptr<CachedMaps>> get(const std::string& deep_path,
+                                              const MapsOptions& options, int part,
+                                              std::span<const int> channels,
+                                              const Criterion& criterion);
+    uint64_t bytes();
 
 private:
     void evict_locked();
@@ -186,7 +187,7 @@ std::shared_ptr<const MapPlane> CachedMaps::criterion_plane() const {
     return m_criterion_plane;
 }
 
-Status CachedMaps::ensure(std::span<const int> channels) {
+Status CachedMaps::ensure(std::span<const int> channels, bool spares) {
     std::lock_guard<std::mutex> lock(m_mutex);
     std::vector<int> missing;
     for (int c : channels)
@@ -194,16 +195,18 @@ Status CachedMaps::ensure(std::span<const int> channels) {
             std::find(missing.begin(), missing.end(), c) == missing.end())
             missing.push_back(c);
     const bool criterion = !m_criterion.empty() && !m_criterion_plane;
-    if (m_has_spec && missing.empty() && !criterion)
-        return {};
-    // The spec's image-plane entropies need the colour and geometry maps
-    uint32_t groups = m_has_spec ? 0u : uint32_t(kColourMaps | kGeometryMaps);
-    for (int c : missing)
-        groups |= map_groups(c);
-    if (criterion)
-        groups |= map_groups(m_criterion);
     try {
-        return compute(groups, missing, criterion);
+        if (Status s = take_spares(missing); !s)
+            return s;
+        if (m_has_spec && missing.empty() && !criterion)
+            return {};
+        // The spec's image-plane entropies need the colour and geometry maps
+        uint32_t groups = m_has_spec ? 0u : uint32_t(kColourMaps | kGeometryMaps);
+        for (int c : missing)
+            groups |= map_groups(c);
+        if (criterion)
+            groups |= map_groups(m_criterion);
+        return compute(groups, missing, criterion, spares && !m_has_spec);
     } catch (const std::exception& e) {
         return Error{naming(e.what(), m_deep_path)};
     } catch (...) {
@@ -211,11 +214,51 @@ Status CachedMaps::ensure(std::span<const int> channels) {
     }
 }
 
+// The planes of the channels of `missing` that the spares hold, out of them; those
+// channels leave `missing`. Called with m_mutex held.
+Status CachedMaps::take_spares(std::vector<int>& missing) {
+    if (!m_spares)
+        return {};
+    std::vector<std::pair<size_t, int>> taken; // (place in a spare pixel, channel)
+    for (int c : missing) {
+        auto it = std::find(m_spare_channels.begin(), m_spare_channels.end(), c);
+        if (it != m_spare_channels.end())
+            taken.emplace_back(size_t(it - m_spare_channels.begin()), c);
+    }
+    if (taken.empty())
+        return {};
+    const size_t width = size_t(m_spec.width), height = size_t(m_spec.height);
+    const size_t stride = m_spare_channels.size();
+    std::vector<std::shared_ptr<MapPlane>> planes(taken.size());
+    for (auto& p : planes)
+        p = std::make_shared<MapPlane>(width * height);
+    // A band of rows at a time
+    const size_t band = std::max<size_t>(1, (size_t(1) << 20) / (width * stride));
+    std::vector<float> rows(band * width * stride);
+    for (size_t y0 = 0; y0 < height; y0 += band) {
+        const size_t n = std::min(band, height - y0);
+        std::span<float> in(rows.data(), n * width * stride);
+        if (Status s = m_spares->read(y0, in); !s)
+            return Error{m_deep_path + ": the maps kept aside: " + s.error()};
+        for (size_t i = 0; i < taken.size(); ++i) {
+            float* out = planes[i]->data() + y0 * width;
+            for (size_t p = 0; p < n * width; ++p)
+                out[p] = in[p * stride + taken[i].first];
+        }
+    }
+    for (size_t i = 0; i < taken.size(); ++i) {
+        m_planes[size_t(taken[i].second)] = std::move(planes[i]);
+        std::erase(missing, taken[i].second);
+    }
+    m_bytes += taken.size() * width * height * sizeof(float);
+    return {};
+}
+
 // One pass over the deep file: the maps of `groups`, of which the planes of `missing`
-// are kept (and the spec, the first time, and the criterion's map when `criterion`).
-// Called with m_mutex held.
+// are kept (and the spec, the first time, the criterion's map when `criterion`, and the
+// other channels of `groups` as the spares when `spares`). Called with m_mutex held.
 Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing,
-                           bool criterion) {
+                           bool criterion, bool spares) {
     ++g_computations;
     g_last_groups = groups;
     if (debug_enabled())
@@ -240,7 +283,13 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing,
         return Error{naming(reader.error(), m_deep_path)};
     const int width = (*reader)->width();
     const size_t pixels = size_t(width) * size_t((*reader)->height());
-    size_t held = missing.size() + (criterion || m_criterion_plane ? 1 : 0);
+    std::vector<int> spared;
+    for (int c = 0; spares && c < kMapChannelCount; ++c)
+        if (!m_planes[size_t(c)] && (map_groups(c) & ~groups) == 0 &&
+            std::find(missing.begin(), missing.end(), c) == missing.end())
+            spared.push_back(c);
+    size_t held =
+        missing.size() + spared.size() + (criterion || m_criterion_plane ? 1 : 0);
     for (const auto& p : m_planes)
         held += p ? 1 : 0;
     if (m_options.max_memory && held &&
@@ -251,6 +300,10 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing,
     std::vector<std::shared_ptr<MapPlane>> planes(missing.size());
     for (auto& p : planes)
         p = std::make_shared<MapPlane>(pixels);
+    std::unique_ptr<MapsSpool> spool;
+    std::vector<float> spare_rows;
+    if (!spared.empty())
+        spool = std::make_unique<MapsSpool>(size_t(width) * spared.size(), kSparesBudget);
     MapsOptions options = m_options;
     options.groups = groups;
     const int y_min = (*reader)->data_window().min.y;
@@ -272,7 +325,16 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing,
                                      out[x] = in[x * kMapChannelCount];
                              }
                          }
-                         return Status();
+                         if (!spool)
+                             return Status();
+                         // The spares' rows, their channels a pixel
+                         const size_t n = spared.size();
+                         spare_rows.resize(size_t(y1 - y0) * w * n);
+                         for (size_t p = 0; p < size_t(y1 - y0) * w; ++p)
+                             for (size_t i = 0; i < n; ++i)
+                                 spare_rows[p * n + i] =
+                                     rows[p * kMapChannelCount + size_t(spared[i])];
+                         return spool->append(spare_rows);
                      });
     if (!summary)
         return Error{naming(summary.error(), m_deep_path)};
@@ -291,6 +353,12 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing,
     for (size_t i = 0; i < missing.size(); ++i)
         m_planes[size_t(missing[i])] = std::move(planes[i]);
     m_bytes += missing.size() * pixels * sizeof(float);
+    if (spool) {
+        if (!spool->spilled())
+            m_bytes += spared.size() * pixels * sizeof(float);
+        m_spares = std::move(spool);
+        m_spare_channels = std::move(spared);
+    }
     return {};
 }
 
@@ -330,9 +398,18 @@ void MapsCache::evict_locked() {
     }
 }
 
-Expected<std::shared_ptr<const CachedMaps>>
-MapsCache::get(const std::string& deep_path, const MapsOptions& options, int part,
-               std::span<const int> channels, const Criterion& criterion) {
+uint64_t MapsCache::bytes() {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    uint64_t bytes = 0;
+    for (const auto& entry : m_entries)
+        bytes += entry.maps->bytes();
+    return bytes;
+}
+
+Expected<std::shared_ptr<CachedMaps>> MapsCache::get(const std::string& deep_path,
+                                                     const MapsOptions& options, int part,
+                                                     std::span<const int> channels,
+                                                     const Criterion& criterion) {
     auto key = make_key(deep_path, options, part, criterion);
     if (!key)
         return Error{key.error()};
@@ -354,13 +431,7 @@ MapsCache::get(const std::string& deep_path, const MapsOptions& options, int par
     }
 
     // Compute what it lacks, outside the cache's lock: another thread may be at it
-    std::vector<int> every;
-    if (channels.empty()) {
-        for (int c = 0; c < kMapChannelCount; ++c)
-            every.push_back(c);
-        channels = every;
-    }
-    const Status status = maps->ensure(channels);
+    const Status status = maps->ensure(channels, channels.empty());
     std::lock_guard<std::mutex> lock(m_mutex);
     if (!status) {
         // A failure is not kept: the file may be repaired before the next open.
@@ -369,7 +440,7 @@ MapsCache::get(const std::string& deep_path, const MapsOptions& options, int par
         return Error{status.error()};
     }
     evict_locked();
-    return std::shared_ptr<const CachedMaps>(std::move(maps));
+    return maps;
 }
 
 } // namespace
@@ -553,9 +624,10 @@ std::shared_ptr<const MapPlane> normalized_criterion(const MapPlane& plane, int 
                                   width, height));
 }
 
-Expected<std::shared_ptr<const CachedMaps>>
-cached_maps(const std::string& deep_path, const MapsOptions& options, int part,
-            std::span<const int> channels, const Criterion& criterion) {
+Expected<std::shared_ptr<CachedMaps>> cached_maps(const std::string& deep_path,
+                                                  const MapsOptions& options, int part,
+                                                  std::span<const int> channels,
+                                                  const Criterion& criterion) {
     return maps_cache().get(deep_path, options, part, channels, criterion);
 }
 
@@ -565,6 +637,10 @@ int computations() {
 
 uint32_t last_groups() {
     return g_last_groups.load();
+}
+
+uint64_t cached_bytes() {
+    return maps_cache().bytes();
 }
 
 } // namespace pixent::plugin
@@ -606,6 +682,8 @@ private:
     bool load(int subimage);
     bool check_rows(int subimage, int miplevel, int ybegin, int yend, int z);
     bool check_channels(int chbegin, int chend);
+    // Fetches the planes of channels [chbegin, chend), computing those the maps lack.
+    bool ensure_planes(int chbegin, int chend);
     // Channels [chbegin, chend) of rows [ybegin, yend) into `data`, `xstride` bytes a
     // pixel and `ystride` a row.
     void copy_rows(int ybegin, int yend, int chbegin, int chend, char* data,
@@ -617,15 +695,16 @@ private:
     // that lists every part of a multipart file ("" for a single part).
     std::vector<int> m_parts;
     std::string m_parts_line;
-    // The contract's channels shown (pixent:channels; empty: all), and their planes.
-    std::vector<int> m_channels;
+    // The contract's channels named by pixent:channels (empty: none), those shown (all
+    // when none are named), and their planes, fetched by the reads (null until then).
+    std::vector<int> m_channels, m_shown;
     // pixent:normalize: the planes served are scaled copies of the cached ones.
     bool m_normalize = false;
     // pixent:criterion: the criterion whose map is shown as one more channel.
     pixent::Criterion m_criterion;
     std::vector<std::shared_ptr<const pixent::plugin::MapPlane>> m_planes;
     int m_subimage = -1;
-    std::shared_ptr<const pixent::plugin::CachedMaps> m_maps;
+    std::shared_ptr<pixent::plugin::CachedMaps> m_maps;
 };
 
 OIIO_PLUGIN_EXPORTS_BEGIN
@@ -650,6 +729,11 @@ OIIO_EXPORT int pixent_debug_computations() {
 // The groups of maps (pixent::MapGroup) the last computation made.
 OIIO_EXPORT unsigned pixent_debug_last_groups() {
     return pixent::plugin::last_groups();
+}
+
+// The bytes the plugin's cache holds: the planes, and the spares kept in memory.
+OIIO_EXPORT unsigned long long pixent_debug_cached_bytes() {
+    return pixent::plugin::cached_bytes();
 }
 
 OIIO_PLUGIN_EXPORTS_END
@@ -711,17 +795,12 @@ bool PixentInput::load(int subimage) {
     }
     m_maps = std::move(*maps);
     m_spec = m_maps->spec();
-    std::vector<int> shown = m_channels;
-    if (shown.empty())
+    m_shown = m_channels;
+    if (m_shown.empty())
         for (int c = 0; c < pixent::kMapChannelCount; ++c)
-            shown.push_back(c);
-    m_planes.clear();
-    for (int c : shown) {
-        auto plane = m_maps->plane(c);
-        if (m_normalize)
-            plane = pixent::plugin::normalized(c, *plane, m_spec.width, m_spec.height);
-        m_planes.push_back(std::move(plane));
-    }
+            m_shown.push_back(c);
+    // The planes are fetched by the reads, which say which channels they need
+    m_planes.assign(m_shown.size(), nullptr);
     if (!m_criterion.empty()) {
         auto plane = m_maps->criterion_plane();
         if (m_normalize)
@@ -734,7 +813,7 @@ bool PixentInput::load(int subimage) {
         // Only the channels asked for, named as in the maps file's pixent:channels, then
         // the criterion's
         std::vector<std::string> names;
-        for (int c : shown)
+        for (int c : m_shown)
             names.emplace_back(pixent::map_channel_name(pixent::MapChannel(c)));
         if (!m_criterion.empty())
             names.emplace_back(pixent::plugin::kCriterionChannel);
@@ -798,6 +877,7 @@ bool PixentInput::close() {
     m_parts.clear();
     m_parts_line.clear();
     m_channels.clear();
+    m_shown.clear();
     m_normalize = false;
     m_criterion = pixent::Criterion();
     m_planes.clear();
@@ -825,6 +905,29 @@ bool PixentInput::check_channels(int chbegin, int chend) {
     if (chbegin < 0 || chend > m_spec.nchannels || chbegin >= chend) {
         errorfmt("{}: no channels [{}, {})", m_name, chbegin, chend);
         return false;
+    }
+    return true;
+}
+
+bool PixentInput::ensure_planes(int chbegin, int chend) {
+    std::vector<int> missing;
+    for (int i = chbegin; i < chend && i < int(m_shown.size()); ++i)
+        if (!m_planes[size_t(i)])
+            missing.push_back(m_shown[size_t(i)]);
+    if (missing.empty())
+        return true;
+    if (pixent::Status status = m_maps->ensure(missing); !status) {
+        errorfmt("{}", status.error());
+        return false;
+    }
+    for (int i = chbegin; i < chend && i < int(m_shown.size()); ++i) {
+        if (m_planes[size_t(i)])
+            continue;
+        const int c = m_shown[size_t(i)];
+        auto plane = m_maps->plane(c);
+        if (m_normalize)
+            plane = pixent::plugin::normalized(c, *plane, m_spec.width, m_spec.height);
+        m_planes[size_t(i)] = std::move(plane);
     }
     return true;
 }
@@ -859,7 +962,7 @@ bool PixentInput::read_native_scanlines(int subimage, int miplevel, int ybegin, 
 bool PixentInput::read_native_scanlines(int subimage, int miplevel, int ybegin, int yend,
                                         int z, int chbegin, int chend, void* data) {
     if (!check_rows(subimage, miplevel, ybegin, yend, z) ||
-        !check_channels(chbegin, chend))
+        !check_channels(chbegin, chend) || !ensure_planes(chbegin, chend))
         return false;
     const stride_t pixel = stride_t(chend - chbegin) * stride_t(sizeof(float));
     copy_rows(ybegin, yend, chbegin, chend, static_cast<char*>(data), pixel,
@@ -877,7 +980,7 @@ bool PixentInput::read_scanlines(int subimage, int miplevel, int ybegin, int yen
     if (!check_rows(subimage, miplevel, ybegin, yend, z))
         return false;
     chend = std::min(chend, m_spec.nchannels);
-    if (!check_channels(chbegin, chend))
+    if (!check_channels(chbegin, chend) || !ensure_planes(chbegin, chend))
         return false;
     stride_t zstride = AutoStride;
     ImageSpec::auto_stride(xstride, ystride, zstride, sizeof(float), chend - chbegin,

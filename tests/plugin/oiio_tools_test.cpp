@@ -369,23 +369,60 @@ TEST_F(OiioToolsTest, CriterionConfigAddsTheCriterionsMap) {
     EXPECT_NE(bad.err.find("pixent:criterion"), std::string::npos) << bad.err;
 }
 
-TEST_F(OiioToolsTest, MapsAreComputedOncePerCommand) {
+// One command, however many opens: the open's pass (the spec's colour and geometry
+// maps), and one more for the maps of the other groups that the reads of every channel
+// need (docs/plugin.md, "Reading one channel").
+TEST_F(OiioToolsTest, MapsAreComputedOncePerGroupPerCommand) {
     const std::string file = out("cb.exr");
     const RunResult r =
         run_shell(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " --info -v " +
                               quote(m_name) + " --stats --ch CB -o " + quote(file)));
     ASSERT_EQ(r.status, 0) << r.err;
     const auto lines = lines_starting_with(r.err, "pixent: computing maps of ");
-    ASSERT_EQ(lines.size(), 1u) << r.err;
+    ASSERT_EQ(lines.size(), 2u) << r.err;
     EXPECT_EQ(lines[0], "pixent: computing maps of " + m_deep);
-    // Two option sets in one command: two computations.
+    // Two option sets in one command: twice that.
     const RunResult two =
         run_shell(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " " + quote(m_name) +
                               " -iconfig pixent:delta 0.2 " + quote(m_name) +
                               " --sub -o " + quote(out("diff.exr"))));
     ASSERT_EQ(two.status, 0) << two.err;
-    EXPECT_EQ(lines_starting_with(two.err, "pixent: computing maps of ").size(), 2u)
+    EXPECT_EQ(lines_starting_with(two.err, "pixent: computing maps of ").size(), 4u)
         << two.err;
+}
+
+// `-i:ch=` of adjacent channels in the file's order reads those alone (oiiotool 2.4:
+// read_scanlines of [15, 19) here): the open's pass makes them, and no other pass
+// follows; the bits are those of `--ch`.
+TEST_F(OiioToolsTest, InputChannelsReadOnlyTheOpensPass) {
+    const std::string narrowed = out("narrowed.exr"), selected = out("selected.exr");
+    const std::vector<std::string> names = {"CB.R", "CB.G", "CB.B", "CB"};
+    const std::string list = "CB.R,CB.G,CB.B,CB";
+    const RunResult n =
+        run_shell(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " -i:ch=" + list + " " +
+                              quote(m_name) + " -o " + quote(narrowed)));
+    ASSERT_EQ(n.status, 0) << n.err;
+    EXPECT_EQ(lines_starting_with(n.err, "pixent: computing maps of ").size(), 1u)
+        << n.err;
+    const RunResult s = run_shell(with_plugin(kOiiotool + " " + quote(m_name) + " --ch " +
+                                              list + " -o " + quote(selected)));
+    ASSERT_EQ(s.status, 0) << s.err;
+    const Image a = read_image(narrowed), b = read_image(selected);
+    ASSERT_EQ(a.spec.nchannels, 4);
+    ASSERT_EQ(b.spec.nchannels, 4);
+    for (const std::string& name : names)
+        for (int pixel = 0; pixel < 8; ++pixel) {
+            const float x = a.at(pixel, name), y = b.at(pixel, name);
+            EXPECT_EQ(std::memcmp(&x, &y, sizeof x), 0) << name << " at pixel " << pixel;
+        }
+    EXPECT_GT(a.at(0, "CB"), 0.f);
+    // A channel of another group: one pass of that group more
+    const RunResult pd =
+        run_shell(with_plugin("PIXENT_DEBUG=1 " + kOiiotool + " -i:ch=pd,blend " +
+                              quote(m_name) + " -o " + quote(out("pd.exr"))));
+    ASSERT_EQ(pd.status, 0) << pd.err;
+    EXPECT_EQ(lines_starting_with(pd.err, "pixent: computing maps of ").size(), 2u)
+        << pd.err;
 }
 
 // `-iconfig pixent:channels` computes the channels named (and the spec) in one pass,

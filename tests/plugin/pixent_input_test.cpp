@@ -5,6 +5,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imagecache.h>
 #include <OpenImageIO/imageio.h>
+#include <OpenImageIO/strutil.h>
 
 #include <gtest/gtest.h>
 
@@ -66,6 +67,10 @@ protected:
     static unsigned last_groups() {
         return debug_value<unsigned>("pixent_debug_last_groups");
     }
+    // The bytes the plugin's cache holds.
+    static uint64_t cached_bytes() {
+        return debug_value<unsigned long long>("pixent_debug_cached_bytes");
+    }
 
     static std::vector<float> read_all(const std::string& name,
                                        const OIIO::ImageSpec* config = nullptr) {
@@ -83,6 +88,10 @@ protected:
 
     std::string m_dir, m_deep;
 };
+
+// A whole read of an uncached file passes over the deep file twice: the open computes
+// the spec's groups (colour and geometry), the read the others.
+constexpr int kWholeReadPasses = 2;
 
 int channel(const std::string& name) {
     const auto& names = contract_channels();
@@ -217,7 +226,7 @@ TEST_F(PixentInputTest, ImageCacheServesTheSameValues) {
         EXPECT_EQ(cb[p], all[p * 40 + c]) << "pixel " << p;
 }
 
-TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
+TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeEachGroupOnce) {
     // A bigger file than the reference, so that the two opens overlap in time.
     DeepFixture big = varied_fixture({{0, 0}, {255, 127}});
     const std::string name = m_dir + "/big.deep.exr";
@@ -241,7 +250,7 @@ TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
     });
     a.join();
     b.join();
-    EXPECT_EQ(computations(), before + 1);
+    EXPECT_EQ(computations(), before + kWholeReadPasses);
     ASSERT_EQ(first.size(), values);
     ASSERT_EQ(second.size(), values);
     EXPECT_EQ(std::memcmp(first.data(), second.data(), values * sizeof(float)), 0);
@@ -261,7 +270,8 @@ TEST_F(PixentInputTest, TwoThreadsOpeningOneFileComputeOnce) {
     d.join();
     OIIO::ImageCache::destroy(cache);
     ASSERT_TRUE(ok_cb && ok_cgb);
-    EXPECT_EQ(computations(), before + 1) << "the cache already held these maps";
+    EXPECT_EQ(computations(), before + kWholeReadPasses)
+        << "the cache already held these maps";
     for (size_t p = 0; p < cb.size(); ++p) {
         ASSERT_EQ(cb[p], first[p * 40 + channel("CB")]) << "pixel " << p;
         ASSERT_EQ(cgb[p], first[p * 40 + channel("CgB")]) << "pixel " << p;
@@ -273,14 +283,15 @@ TEST_F(PixentInputTest, CacheFollowsTheFileAndTheOptions) {
     const int start = computations();
     read_all(name);
     read_all(name);
-    EXPECT_EQ(computations(), start + 1) << "a second open must reuse the maps";
+    const int one = kWholeReadPasses;
+    EXPECT_EQ(computations(), start + one) << "a second open must reuse the maps";
 
     OIIO::ImageSpec config;
     config.attribute("pixent:delta", 0.2f);
     const std::vector<float> delta = read_all(name, &config);
-    EXPECT_EQ(computations(), start + 2) << "other options, other maps";
+    EXPECT_EQ(computations(), start + 2 * one) << "other options, other maps";
     read_all(name, &config);
-    EXPECT_EQ(computations(), start + 2);
+    EXPECT_EQ(computations(), start + 2 * one);
 
     // A different file under the same name (another size, a later mtime).
     DeepFixture changed = reference_fixture();
@@ -289,7 +300,7 @@ TEST_F(PixentInputTest, CacheFollowsTheFileAndTheOptions) {
     std::filesystem::remove(m_deep);
     write_deep_fixture(m_deep, changed);
     const std::vector<float> after = read_all(name);
-    EXPECT_EQ(computations(), start + 3) << "a changed file must be read again";
+    EXPECT_EQ(computations(), start + 3 * one) << "a changed file must be read again";
     ASSERT_EQ(after.size(), size_t(8 * 40));
     EXPECT_EQ(after[4 * 40 + channel("spp")], 3.0f);
 }
@@ -306,12 +317,13 @@ TEST_F(PixentInputTest, CacheKeepsTheLastFourFiles) {
     const int start = computations();
     for (const std::string& name : names)
         read_all(name);
-    EXPECT_EQ(computations(), start + 5);
+    const int one = kWholeReadPasses;
+    EXPECT_EQ(computations(), start + 5 * one);
     for (int i = 4; i >= 1; --i)
         read_all(names[i]);
-    EXPECT_EQ(computations(), start + 5) << "the last four are cached";
+    EXPECT_EQ(computations(), start + 5 * one) << "the last four are cached";
     read_all(names[0]);
-    EXPECT_EQ(computations(), start + 6) << "the oldest was evicted";
+    EXPECT_EQ(computations(), start + 6 * one) << "the oldest was evicted";
 }
 
 // pixent:channels: the image shows those channels alone, with the spec's attributes
@@ -378,6 +390,105 @@ TEST_F(PixentInputTest, ChannelsOptionComputesOnlyTheirGroups) {
     EXPECT_EQ(computations(), start + 3);
     ASSERT_EQ(grown.size(), every.size());
     EXPECT_EQ(std::memcmp(grown.data(), every.data(), every.size() * sizeof(float)), 0);
+}
+
+// Without pixent:channels, the open's pass makes the spec's groups (colour and
+// geometry) and keeps their channels aside (in memory for this small file); a read of
+// channels [c0, c1) takes them from there, or computes the groups it lacks alone, and
+// the cache then holds the planes read and the spares. Each channel has the bits of
+// every map computed at once.
+TEST_F(PixentInputTest, ChannelRangesComputeOnlyTheirGroups) {
+    DeepFixture big = varied_fixture({{0, 0}, {63, 31}});
+    const std::string name = m_dir + "/ranges.deep.exr";
+    const std::string whole = m_dir + "/ranges-whole.deep.exr";
+    write_deep_fixture(name, big);
+    write_deep_fixture(whole, big);
+    const size_t pixels = size_t(big.image.width()) * big.image.height();
+    const uint64_t plane = pixels * sizeof(float);
+    OIIO::ImageSpec all_config;
+    all_config.attribute("pixent:channels",
+                         OIIO::Strutil::join(contract_channels(), ","));
+    const std::vector<float> every = read_all(whole + ".pixent", &all_config);
+    ASSERT_EQ(every.size(), pixels * 40);
+
+    // The open: the spec's groups, 30 spares (all but pd and the noise estimates)
+    const int start = computations();
+    const uint64_t bytes = cached_bytes();
+    auto in = OIIO::ImageInput::open(name + ".pixent");
+    ASSERT_TRUE(in) << OIIO::geterror();
+    EXPECT_EQ(computations(), start + 1);
+    EXPECT_EQ(last_groups(), 1u | 2u) << "colour and geometry";
+    EXPECT_EQ(cached_bytes(), bytes + 30 * plane);
+    auto slice_equal = [&](const std::vector<float>& got, int c0, int c1) {
+        const int n = c1 - c0;
+        for (size_t p = 0; p < pixels; ++p)
+            for (int c = c0; c < c1; ++c)
+                if (std::memcmp(&got[p * n + (c - c0)], &every[p * 40 + c], 4) != 0)
+                    return ::testing::AssertionFailure()
+                           << contract_channels()[c] << " at pixel " << p;
+        return ::testing::AssertionSuccess();
+    };
+
+    // CB .. CgB: from the spares, no pass; their planes alone are added
+    const int cb = channel("CB"), cgb = channel("CgB");
+    std::vector<float> colour(pixels * 5);
+    ASSERT_TRUE(in->read_image(0, 0, cb, cgb + 1, OIIO::TypeFloat, colour.data()))
+        << in->geterror();
+    EXPECT_EQ(computations(), start + 1);
+    EXPECT_TRUE(slice_equal(colour, cb, cgb + 1));
+    EXPECT_EQ(cached_bytes(), bytes + 35 * plane);
+
+    // pd and blend, by scanlines: the depth group alone
+    const int pd = channel("pd");
+    std::vector<float> depth(pixels * 2);
+    ASSERT_TRUE(in->read_scanlines(0, 0, 0, big.image.height(), 0, pd, pd + 2,
+                                   OIIO::TypeFloat, depth.data()))
+        << in->geterror();
+    EXPECT_EQ(computations(), start + 2);
+    EXPECT_EQ(last_groups(), 4u) << "depth";
+    EXPECT_TRUE(slice_equal(depth, pd, pd + 2));
+    EXPECT_EQ(cached_bytes(), bytes + 37 * plane);
+
+    // A native read of every channel: the noise groups alone, then nothing more
+    std::vector<float> native(pixels * 40);
+    ASSERT_TRUE(in->read_native_scanlines(0, 0, 0, big.image.height(), 0, native.data()))
+        << in->geterror();
+    EXPECT_EQ(computations(), start + 3);
+    EXPECT_EQ(last_groups(), 8u | 16u | 32u) << "the noise estimates";
+    EXPECT_TRUE(slice_equal(native, 0, 40));
+    EXPECT_EQ(read_all(name + ".pixent"), native);
+    EXPECT_EQ(computations(), start + 3);
+}
+
+// A frame whose spares pass kSparesBudget (64 MiB): they go to a temporary file, and
+// the cache holds the planes read alone.
+TEST_F(PixentInputTest, SparesPastTheBudgetGoToAFile) {
+    DeepFixture big = deep_fixture({{0, 0}, {1023, 599}});
+    for (size_t p = 0; p < big.image.pixels.size(); ++p)
+        big.image.pixels[p] = {fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1, 1),
+                               fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f)};
+    const std::string name = m_dir + "/spilled.deep.exr", other = m_dir + "/cb.deep.exr";
+    write_deep_fixture(name, big);
+    write_deep_fixture(other, big);
+    const size_t pixels = size_t(big.image.width()) * big.image.height();
+    ASSERT_GT(30 * pixels * sizeof(float), size_t(64) << 20);
+
+    OIIO::ImageSpec cb_config;
+    cb_config.attribute("pixent:channels", "CB");
+    const std::vector<float> expected = read_all(other + ".pixent", &cb_config);
+    ASSERT_EQ(expected.size(), pixels);
+    const int start = computations();
+    const uint64_t bytes = cached_bytes();
+    auto in = OIIO::ImageInput::open(name + ".pixent");
+    ASSERT_TRUE(in) << OIIO::geterror();
+    EXPECT_EQ(cached_bytes(), bytes) << "the spares went to a file";
+    const int cb = channel("CB");
+    std::vector<float> got(pixels);
+    ASSERT_TRUE(in->read_image(0, 0, cb, cb + 1, OIIO::TypeFloat, got.data()))
+        << in->geterror();
+    EXPECT_EQ(computations(), start + 1);
+    EXPECT_EQ(cached_bytes(), bytes + pixels * sizeof(float));
+    EXPECT_EQ(std::memcmp(got.data(), expected.data(), pixels * sizeof(float)), 0);
 }
 
 // Two threads opening one uncached file for different channels: one computes the spec
