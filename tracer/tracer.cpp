@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -540,6 +541,10 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
     info.world_to_camera = view.world_to_camera();
     info.world_to_ndc = view.world_to_ndc();
     info.seconds = render_stats->seconds;
+    if (pass.run_start)
+        info.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                                     *pass.run_start)
+                           .count();
     info.passes = pass.passes;
     info.criterion = pass.criterion;
     if (Status s = commit_outputs(deep->get(), pass.deep, pass.image, flat, info); !s)

@@ -13,6 +13,7 @@
 #include "tracer/scene.h"
 
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -73,6 +74,9 @@ public:
         // What the flat image's header says of pixent-render's run (0, "": nothing)
         int passes = 0;
         std::string criterion;
+        // When set, the flat image's pixent:render_time is the seconds from here (the
+        // run's start) to the image, not the pass's tracing alone.
+        std::optional<std::chrono::steady_clock::time_point> run_start;
         std::string deep; // deep file ("" = none)
         // When set, every ray of the pass is also kept here, as the deep file holds it
         // (DeepWriter::keep_in), whether or not the file is written.

@@ -2,8 +2,9 @@ add_executable(two_pass_test two_pass_test.cpp)
 target_link_libraries(two_pass_test PRIVATE pixent_test_support pixent_tracer GTest::gtest_main)
 target_compile_definitions(two_pass_test PRIVATE
     PIXENT_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
-    PIXENT_RENDER="$<TARGET_FILE:pixent-render>")
-add_dependencies(two_pass_test pixent-render)
+    PIXENT_RENDER="$<TARGET_FILE:pixent-render>"
+    PIXENT_TRACE="$<TARGET_FILE:pixent-trace>")
+add_dependencies(two_pass_test pixent-render pixent-trace)
 gtest_discover_tests(two_pass_test WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 add_executable(adaptive_test adaptive_test.cpp)

@@ -9,6 +9,7 @@
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
+#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -17,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <regex>
 
 namespace fs = std::filesystem;
 using namespace pixent;
@@ -530,4 +532,47 @@ TEST(Render, ATinyTimeLimitReportsNoRayItDidNotTrace) {
     ASSERT_EQ(final_rgb.size(), first_rgb.size());
     for (size_t i = 0; i < final_rgb.size(); ++i)
         EXPECT_NEAR(final_rgb[i], first_rgb[i], 1e-6f * std::max(1.0f, first_rgb[i]));
+}
+
+namespace {
+
+float render_time_of(const fs::path& image) {
+    auto in = OIIO::ImageInput::open(image.string());
+    EXPECT_TRUE(in) << OIIO::geterror();
+    return in ? in->spec().get_float_attribute("pixent:render_time", -1) : -1;
+}
+
+} // namespace
+
+// final.exr's pixent:render_time is the whole run's, from the program's start: at least
+// the load, every pass and every measuring of summary.txt (two decimals each), at most
+// the process's own wall time. pixent-trace's is its trace time, as it prints it.
+TEST(Render, FinalRenderTimeIsTheWholeRuns) {
+    const fs::path out = pixent::test::scratch_dir() / "timed";
+    const pixent::test::RunResult r =
+        pixent::test::run_shell(render(out, "--width 64 --spp 4 --passes 3"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::string summary = pixent::test::read_text(out / "summary.txt");
+    const std::regex step(R"(\n(load|pass \d+|maps \d+) +[^\n]*?([0-9]+\.[0-9]+) s)");
+    double steps = 0;
+    int count = 0;
+    for (std::sregex_iterator it(summary.begin(), summary.end(), step), end; it != end;
+         ++it, ++count)
+        steps += std::stod((*it)[2].str());
+    ASSERT_EQ(count, 6) << summary; // load, 3 passes, 2 measurings
+    ASSERT_GT(steps, 0.05) << "a run too short to tell the times apart:\n" << summary;
+    const float seconds = render_time_of(out / "final.exr");
+    EXPECT_GE(seconds, steps - 0.005 * count) << summary;
+    EXPECT_LE(seconds, r.seconds);
+
+    const fs::path flat = pixent::test::scratch_dir() / "trace.exr";
+    const pixent::test::RunResult t = pixent::test::run_shell(
+        pixent::test::quote(PIXENT_TRACE) + " " + pixent::test::quote(kScene) +
+        " --width 64 --spp 4 -o " + pixent::test::quote(flat.string()));
+    ASSERT_EQ(t.status, 0) << t.err;
+    std::smatch m;
+    const std::string printed = t.out + t.err;
+    const std::regex traced(R"( in ([0-9]+\.[0-9]+) s: )");
+    ASSERT_TRUE(std::regex_search(printed, m, traced)) << printed;
+    EXPECT_NEAR(render_time_of(flat), std::stod(m[1].str()), 0.0051);
 }

@@ -317,6 +317,7 @@ PassPlan uniform_pass(const Run& run) {
     Tracer::Pass& pass = plan.pass;
     pass.spp = run.options.spp;
     pass.image = run.path("pass1.exr");
+    pass.run_start = run.start;
     pass.compression = run.options.compression;
     pass.stop = run.stop;
     const uint64_t pixels = uint64_t(run.tracer.width()) * uint64_t(run.tracer.height());
@@ -339,6 +340,7 @@ PassPlan next_pass(const Run& run, int j, const PassPlan& previous,
     pass.image = run.path(name + ".exr");
     pass.passes = plan.number;
     pass.criterion = run.criterion.name();
+    pass.run_start = run.start;
     const uint64_t rays = std::accumulate(targets.begin(), targets.end(), uint64_t(0));
     plan_rays(run, plan, name, rays, !last);
     return plan;
