@@ -18,13 +18,23 @@ import time
 
 
 def run(cmd, env=None):
+    """The command's output, its wall seconds and its peak RSS in MiB."""
     t0 = time.monotonic()
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         env=env)
+    out = p.stdout.read()
+    _, status, usage = os.wait4(p.pid, 0)
     seconds = time.monotonic() - t0
+    p.returncode = os.waitstatus_to_exitcode(status)
     if p.returncode != 0:
-        sys.stderr.write(p.stdout)
+        sys.stderr.write(out)
         raise SystemExit(f"bench-tables: {cmd[0]}: exit status {p.returncode}")
-    return p.stdout, seconds
+    return out, seconds, usage.ru_maxrss / 1024
+
+
+def median(values):
+    v = sorted(values)
+    return v[len(v) // 2] if len(v) % 2 else (v[len(v) // 2 - 1] + v[len(v) // 2]) / 2
 
 
 def figures_of(text, bench):
@@ -72,35 +82,50 @@ def main():
     os.makedirs(a.work, exist_ok=True)
 
     rows = []
-    out, _ = run([a.bench_tracer, "--threads", str(a.threads)] + a.tracer_args.split())
+    out = run([a.bench_tracer, "--threads", str(a.threads)] + a.tracer_args.split())[0]
     rows += figures_of(out, "bench-tracer")
-    out, _ = run([a.bench_sampler] + a.sampler_args.split())
+    out = run([a.bench_sampler] + a.sampler_args.split())[0]
     rows += figures_of(out, "bench-sampler")
 
-    # The plugin: the maps of an 8-ray deep file through oiiotool, best of three.
+    # The plugin: the maps of an 8-ray deep file through oiiotool, each read in turn with
+    # pixent-sample and the ratio taken in each round; medians of five rounds.
     deep = os.path.join(a.work, "pass1.deep.exr")
     run([a.pixent_trace, a.scene, "-o", os.path.join(a.work, "pass1.exr"), "--deep", deep,
          "--spp", "8", "--width", str(a.width), "--seed", "1", "--quiet",
          "--threads", str(a.threads)])
     env = dict(os.environ, OIIO_LIBRARY_PATH=a.plugin_dir)
-    plugin = min(run(["oiiotool", "--threads", str(a.threads), deep + ".pixent", "--ch", "CB",
-                      "-o", os.path.join(a.work, "cb.exr")], env)[1] for _ in range(3))
-    one = min(run(["oiiotool", "--threads", str(a.threads), "-iconfig", "pixent:channels", "CB",
-                   deep + ".pixent", "-o", os.path.join(a.work, "cb1.exr")], env)[1]
-              for _ in range(3))
-    sample = min(run([a.pixent_sample, deep, "--maps", os.path.join(a.work, "maps.exr"),
-                      "-o", os.path.join(a.work, "spp.exr"), "--quiet",
-                      "--threads", str(a.threads)])[1] for _ in range(3))
+    oiiotool = ["oiiotool", "--threads", str(a.threads)]
+    reads = [
+        ("oiiotool FILE.pixent --ch CB -o cb.exr (every channel read)",
+         [deep + ".pixent", "--ch", "CB"]),
+        ("oiiotool -i:ch=CB FILE.pixent -o cb.exr (channel CB read)",
+         ["-i:ch=CB", deep + ".pixent"]),
+        ("oiiotool -iconfig pixent:channels CB FILE.pixent -o cb.exr (CB named at the open)",
+         ["-iconfig", "pixent:channels", "CB", deep + ".pixent"]),
+    ]
+    sample_cmd = [a.pixent_sample, deep, "--maps", os.path.join(a.work, "maps.exr"),
+                  "--quiet", "--threads", str(a.threads)]
+    figures = {what: [] for what, _ in reads}
+    samples = []
+    run(sample_cmd)
+    for _ in range(5):
+        for what, args in reads:
+            _, seconds, peak = run(oiiotool + args + ["-o", os.path.join(a.work, "cb.exr")],
+                                   env)
+            _, s_seconds, s_peak = run(sample_cmd)
+            figures[what].append((seconds, peak, seconds / s_seconds, peak / s_peak))
+            samples.append((s_seconds, s_peak))
     size = os.path.getsize(deep) / 2**20
     rows.append(("plugin", f"deep file: {a.width} wide, 8 rays a pixel", f"{size:.1f} MiB"))
-    rows.append(("plugin", "oiiotool FILE.pixent --ch CB -o cb.exr (all maps computed)",
-                 f"{plugin:.2f} s"))
-    rows.append(("plugin", "oiiotool -iconfig pixent:channels CB FILE.pixent -o cb.exr "
-                 "(CB and the spec's maps)", f"{one:.2f} s"))
-    rows.append(("plugin", "pixent-sample FILE --maps M.exr -o S.exr", f"{sample:.2f} s"))
-    rows.append(("plugin", "ratio plugin / pixent-sample", f"{plugin / sample:.2f}"))
-    rows.append(("plugin", "ratio plugin, pixent:channels CB / pixent-sample",
-                 f"{one / sample:.2f}"))
+    rows.append(("plugin", "pixent-sample FILE --maps M.exr",
+                 f"{median([t for t, _ in samples]):.2f} s, "
+                 f"{median([m for _, m in samples]):.0f} MiB"))
+    for what, _ in reads:
+        f = figures[what]
+        rows.append(("plugin", what,
+                     f"{median([x[0] for x in f]):.2f} s, {median([x[1] for x in f]):.0f} MiB; "
+                     f"against pixent-sample {median([x[2] for x in f]):.2f}x the time, "
+                     f"{median([x[3] for x in f]):.2f}x the peak"))
 
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
