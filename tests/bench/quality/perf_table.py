@@ -4,6 +4,7 @@ prints their figures as one table.
 
     perf_table.py --bench-tracer B --bench-sampler S --pixent-trace T --pixent-sample P
                   --plugin-dir D --scene SCENE --work DIR [--threads N]
+                  [--width W] [--height H]
 
 bench-tracer and bench-sampler print their own figures; this script reads them off their
 output. The plugin has no benchmark executable of its own: here oiiotool reads the maps of
@@ -76,6 +77,7 @@ def main():
     ap.add_argument("--work", required=True)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--width", type=int, default=512)
+    ap.add_argument("--height", type=int, default=0, help="of the deep file (0: the scene's)")
     ap.add_argument("--tracer-args", default="", help="more arguments of bench-tracer")
     ap.add_argument("--sampler-args", default="", help="more arguments of bench-sampler")
     a = ap.parse_args()
@@ -92,7 +94,7 @@ def main():
     deep = os.path.join(a.work, "pass1.deep.exr")
     run([a.pixent_trace, a.scene, "-o", os.path.join(a.work, "pass1.exr"), "--deep", deep,
          "--spp", "8", "--width", str(a.width), "--seed", "1", "--quiet",
-         "--threads", str(a.threads)])
+         "--threads", str(a.threads)] + (["--height", str(a.height)] if a.height else []))
     env = dict(os.environ, OIIO_LIBRARY_PATH=a.plugin_dir)
     oiiotool = ["oiiotool", "--threads", str(a.threads)]
     reads = [
@@ -116,7 +118,8 @@ def main():
             figures[what].append((seconds, peak, seconds / s_seconds, peak / s_peak))
             samples.append((s_seconds, s_peak))
     size = os.path.getsize(deep) / 2**20
-    rows.append(("plugin", f"deep file: {a.width} wide, 8 rays a pixel", f"{size:.1f} MiB"))
+    shape = f"{a.width}x{a.height}" if a.height else f"{a.width} wide"
+    rows.append(("plugin", f"deep file: {shape}, 8 rays a pixel", f"{size:.1f} MiB"))
     rows.append(("plugin", "pixent-sample FILE --maps M.exr",
                  f"{median([t for t, _ in samples]):.2f} s, "
                  f"{median([m for _, m in samples]):.0f} MiB"))
