@@ -334,7 +334,11 @@ Status CachedMaps::compute(uint32_t groups, const std::vector<int>& missing,
                              for (size_t i = 0; i < n; ++i)
                                  spare_rows[p * n + i] =
                                      rows[p * kMapChannelCount + size_t(spared[i])];
-                         return spool->append(spare_rows);
+                         // A temporary file that cannot be written leaves the spares
+                         // out: the reads compute their channels instead
+                         if (!spool->append(spare_rows))
+                             spool.reset();
+                         return Status();
                      });
     if (!summary)
         return Error{naming(summary.error(), m_deep_path)};

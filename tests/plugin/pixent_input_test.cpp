@@ -10,8 +10,10 @@
 #include <gtest/gtest.h>
 
 #include <dlfcn.h>
+#include <sys/resource.h>
 
 #include <algorithm>
+#include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <latch>
@@ -488,6 +490,43 @@ TEST_F(PixentInputTest, SparesPastTheBudgetGoToAFile) {
         << in->geterror();
     EXPECT_EQ(computations(), start + 1);
     EXPECT_EQ(cached_bytes(), bytes + pixels * sizeof(float));
+    EXPECT_EQ(std::memcmp(got.data(), expected.data(), pixels * sizeof(float)), 0);
+}
+
+// Spares that cannot be written (a file size limit, as a full disk would) are left out:
+// the open succeeds, and the read computes its channel.
+TEST_F(PixentInputTest, SparesThatCannotBeWrittenAreComputedByTheReads) {
+    DeepFixture big = deep_fixture({{0, 0}, {1023, 599}});
+    for (size_t p = 0; p < big.image.pixels.size(); ++p)
+        big.image.pixels[p] = {fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1, 1),
+                               fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f)};
+    const std::string name = m_dir + "/unwritten.deep.exr",
+                      other = m_dir + "/cb.deep.exr";
+    write_deep_fixture(name, big);
+    write_deep_fixture(other, big);
+    const size_t pixels = size_t(big.image.width()) * big.image.height();
+    OIIO::ImageSpec cb_config;
+    cb_config.attribute("pixent:channels", "CB");
+    const std::vector<float> expected = read_all(other + ".pixent", &cb_config);
+    ASSERT_EQ(expected.size(), pixels);
+
+    const int start = computations();
+    rlimit saved{};
+    ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+    std::signal(SIGXFSZ, SIG_IGN);
+    rlimit small = saved;
+    small.rlim_cur = 1 << 20;
+    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+    auto in = OIIO::ImageInput::open(name + ".pixent");
+    setrlimit(RLIMIT_FSIZE, &saved);
+    ASSERT_TRUE(in) << OIIO::geterror();
+    EXPECT_EQ(computations(), start + 1);
+    const int cb = channel("CB");
+    std::vector<float> got(pixels);
+    ASSERT_TRUE(in->read_image(0, 0, cb, cb + 1, OIIO::TypeFloat, got.data()))
+        << in->geterror();
+    EXPECT_EQ(computations(), start + 2) << "no spares to take CB from";
+    EXPECT_EQ(last_groups(), 1u) << "the colour maps";
     EXPECT_EQ(std::memcmp(got.data(), expected.data(), pixels * sizeof(float)), 0);
 }
 
