@@ -244,7 +244,7 @@ struct Resumed {
 
 Expected<Resumed> read_resumed(const Tracer::Pass& pass, uint64_t max_memory,
                                const std::string& camera_name, const Imath::Box2i& window,
-                               int full_width, int full_height) {
+                               int full_width, int full_height, int rows) {
     const int width = window.max.x - window.min.x + 1;
     const int height = window.max.y - window.min.y + 1;
     Resumed resumed;
@@ -253,7 +253,7 @@ Expected<Resumed> read_resumed(const Tracer::Pass& pass, uint64_t max_memory,
     if (path.empty() && !pass.resume_rays)
         return resumed;
     auto reader = pass.resume_rays ? DeepRayReader::open(pass.resume_rays, path)
-                                   : DeepRayReader::open(path, max_memory);
+                                   : DeepRayReader::open(path, max_memory, rows);
     if (!reader)
         return Error{reader.error()};
     const auto* camera =
@@ -488,9 +488,9 @@ Expected<Tracer::PassStats> Tracer::trace(const Pass& pass,
                      std::to_string(m_options.height) + " frame"};
     PassStats stats;
 
-    // Read the resumed rays
+    // Read the resumed rays, in chunks of the render's own blocks of rows
     auto resumed = read_resumed(pass, m_settings.max_memory, m_camera_name, window,
-                                m_options.width, m_options.height);
+                                m_options.width, m_options.height, block_rows(options));
     if (!resumed)
         return Error{resumed.error()};
     DeepRayReader* kept = resumed->reader ? &*resumed->reader : nullptr;

@@ -2,10 +2,11 @@
 
 namespace pixent {
 
-Expected<DeepRayReader> DeepRayReader::open(const std::string& path,
-                                            uint64_t max_memory) {
+Expected<DeepRayReader> DeepRayReader::open(const std::string& path, uint64_t max_memory,
+                                            int rows) {
     DeepReaderOptions options;
     options.max_memory = max_memory;
+    options.rows_per_chunk = rows;
     return of(DeepReader::open(path, options));
 }
 

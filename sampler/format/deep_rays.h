@@ -16,8 +16,10 @@ namespace pixent {
 class DeepRayReader {
 public:
     // Opens the ray file at `path`, refusing one that needs more than `max_memory`
-    // bytes (0: no limit). Every message names the file.
-    static Expected<DeepRayReader> open(const std::string& path, uint64_t max_memory);
+    // bytes (0: no limit), read in chunks of about `rows` scanlines (0: the reader's
+    // choice; rounded up to the file's compression blocks). Every message names the file.
+    static Expected<DeepRayReader> open(const std::string& path, uint64_t max_memory,
+                                        int rows = 0);
     // Reads the rays of `image` as those of the file it was written to; `name` names it.
     static Expected<DeepRayReader> open(std::shared_ptr<const DeepImage> image,
                                         const std::string& name);
