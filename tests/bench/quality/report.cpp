@@ -164,6 +164,34 @@ void write_measures(std::ostringstream& md, const std::vector<SceneStudy>& studi
     md << "\n";
 }
 
+// A table's head: `first`, passes, then a column a scene.
+void scene_table_head(std::ostringstream& md, const std::vector<SceneStudy>& studies,
+                      const std::string& first) {
+    md << "| " << first << " | passes |";
+    for (const SceneStudy& st : studies)
+        md << " " << st.name << " |";
+    md << "\n|---|---|";
+    for (size_t i = 0; i < studies.size(); ++i)
+        md << "---|";
+    md << "\n";
+}
+
+// A row of such a table: criterion `c` over `passes` under the three measures at
+// equal rays, and with `cost` at equal segments after them.
+void criterion_row(std::ostringstream& md,
+                   const std::vector<std::vector<Summary>>& summaries,
+                   const std::string& name, int c, int passes, bool cost = false) {
+    md << "| " << name << " | " << passes << " |";
+    for (const auto& sum : summaries) {
+        const Summary* x = find_summary(sum, c, passes);
+        md << " " << measures_text(x, Equal::Rays);
+        if (cost)
+            md << "; " << measures_text(x, Equal::Cost);
+        md << " |";
+    }
+    md << "\n";
+}
+
 // The runs from a first pass of fewer rays (StudyCriterion::first_spp) beside the
 // default and the oracles of the full first pass, every scene.
 void write_small_first(std::ostringstream& md, const std::vector<SceneStudy>& studies,
@@ -174,19 +202,10 @@ void write_small_first(std::ostringstream& md, const std::vector<SceneStudy>& st
        << "The same " << rays << " rays a pixel from a first pass of " << kSmallFirstSpp
        << " rays, which leaves " << rays - int(kSmallFirstSpp)
        << " to give out, against the default and the oracles after " << o.first_spp
-       << ". Each cell is *HDR MSE / relMSE / display* efficiency at equal rays.\n\n"
-       << "| run | passes |";
-    for (const SceneStudy& st : studies)
-        md << " " << st.name << " |";
-    md << "\n|---|---|";
-    for (size_t i = 0; i < studies.size(); ++i)
-        md << "---|";
-    md << "\n";
+       << ". Each cell is *HDR MSE / relMSE / display* efficiency at equal rays.\n\n";
+    scene_table_head(md, studies, "run");
     auto row = [&](int c, int passes) {
-        md << "| " << study_criteria()[size_t(c)].label << " | " << passes << " |";
-        for (const auto& sum : summaries)
-            md << " " << measures_text(find_summary(sum, c, passes)) << " |";
-        md << "\n";
+        criterion_row(md, summaries, study_criteria()[size_t(c)].label, c, passes);
     };
     row(choice.criterion, choice.passes);
     for (int k = 0; k < kMeasureCount; ++k)
@@ -213,22 +232,10 @@ void write_cost(std::ostringstream& md, const std::vector<SceneStudy>& studies,
           "depend on the machine. Each cell is *HDR MSE / relMSE / display* efficiency "
           "at equal rays, then at equal segments (uniform sampling's segments to the "
           "same error over the run's, both seed-averaged). The criteria marked "
-          "*/ √(segments per ray)* are Neyman allocation with costs, n ∝ σ/√c.\n\n"
-       << "| run | passes |";
-    for (const SceneStudy& st : studies)
-        md << " " << st.name << " |";
-    md << "\n|---|---|";
-    for (size_t i = 0; i < studies.size(); ++i)
-        md << "---|";
-    md << "\n";
+          "*/ √(segments per ray)* are Neyman allocation with costs, n ∝ σ/√c.\n\n";
+    scene_table_head(md, studies, "run");
     auto row = [&](int c, int passes) {
-        md << "| " << study_criteria()[size_t(c)].label << " | " << passes << " |";
-        for (const auto& sum : summaries) {
-            const Summary* x = find_summary(sum, c, passes);
-            md << " " << measures_text(x, Equal::Rays) << "; "
-               << measures_text(x, Equal::Cost) << " |";
-        }
-        md << "\n";
+        criterion_row(md, summaries, study_criteria()[size_t(c)].label, c, passes, true);
     };
     row(choice.criterion, choice.passes);
     row(find_criterion("sigma3"), 2);
@@ -602,18 +609,9 @@ Status write_readme_section(const std::string& path,
                             const DefaultChoice& choice) {
     std::ostringstream md;
     const int rays = int(o.first_spp + o.budget);
-    md << "| criterion | passes |";
-    for (const SceneStudy& st : studies)
-        md << " " << st.name << " |";
-    md << "\n|---|---|";
-    for (size_t i = 0; i < studies.size(); ++i)
-        md << "---|";
-    md << "\n";
+    scene_table_head(md, studies, "criterion");
     auto row = [&](const std::string& name, int c, int passes) {
-        md << "| " << name << " | " << passes << " |";
-        for (const auto& sum : summaries)
-            md << " " << measures_text(find_summary(sum, c, passes)) << " |";
-        md << "\n";
+        criterion_row(md, summaries, name, c, passes);
     };
     row("**default**: `" + study_criteria()[size_t(choice.criterion)].label + "`",
         choice.criterion, choice.passes);
