@@ -420,7 +420,11 @@ TEST_F(PixentInputTest, ChannelRangesComputeOnlyTheirGroups) {
     ASSERT_TRUE(in) << OIIO::geterror();
     EXPECT_EQ(computations(), start + 1);
     EXPECT_EQ(last_groups(), 1u | 2u) << "colour and geometry";
-    EXPECT_EQ(cached_bytes(), bytes + 30 * plane);
+    // The open may evict an earlier test's entry (kCacheEntries) when the tests share a
+    // process: the reads' own bytes are counted from here
+    const uint64_t opened = cached_bytes();
+    EXPECT_LE(opened, bytes + 30 * plane);
+    EXPECT_GE(opened, 30 * plane);
     auto slice_equal = [&](const std::vector<float>& got, int c0, int c1) {
         const int n = c1 - c0;
         for (size_t p = 0; p < pixels; ++p)
@@ -438,7 +442,7 @@ TEST_F(PixentInputTest, ChannelRangesComputeOnlyTheirGroups) {
         << in->geterror();
     EXPECT_EQ(computations(), start + 1);
     EXPECT_TRUE(slice_equal(colour, cb, cgb + 1));
-    EXPECT_EQ(cached_bytes(), bytes + 35 * plane);
+    EXPECT_EQ(cached_bytes(), opened + 5 * plane);
 
     // pd and blend, by scanlines: the depth group alone
     const int pd = channel("pd");
@@ -449,7 +453,7 @@ TEST_F(PixentInputTest, ChannelRangesComputeOnlyTheirGroups) {
     EXPECT_EQ(computations(), start + 2);
     EXPECT_EQ(last_groups(), 4u) << "depth";
     EXPECT_TRUE(slice_equal(depth, pd, pd + 2));
-    EXPECT_EQ(cached_bytes(), bytes + 37 * plane);
+    EXPECT_EQ(cached_bytes(), opened + 7 * plane);
 
     // A native read of every channel: the noise groups alone, then nothing more
     std::vector<float> native(pixels * 40);
@@ -483,13 +487,15 @@ TEST_F(PixentInputTest, SparesPastTheBudgetGoToAFile) {
     const uint64_t bytes = cached_bytes();
     auto in = OIIO::ImageInput::open(name + ".pixent");
     ASSERT_TRUE(in) << OIIO::geterror();
-    EXPECT_EQ(cached_bytes(), bytes) << "the spares went to a file";
+    // Not more: the spares went to a file (an earlier test's entry may be evicted)
+    const uint64_t opened = cached_bytes();
+    EXPECT_LE(opened, bytes) << "the spares went to a file";
     const int cb = channel("CB");
     std::vector<float> got(pixels);
     ASSERT_TRUE(in->read_image(0, 0, cb, cb + 1, OIIO::TypeFloat, got.data()))
         << in->geterror();
     EXPECT_EQ(computations(), start + 1);
-    EXPECT_EQ(cached_bytes(), bytes + pixels * sizeof(float));
+    EXPECT_EQ(cached_bytes(), opened + pixels * sizeof(float));
     EXPECT_EQ(std::memcmp(got.data(), expected.data(), pixels * sizeof(float)), 0);
 }
 
