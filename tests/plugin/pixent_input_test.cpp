@@ -38,6 +38,15 @@ DeepFixture varied_fixture(const Imath::Box2i& window) {
     return f;
 }
 
+// Two hits a pixel over `window`, their colours varying from pixel to pixel.
+DeepFixture two_ray_fixture(const Imath::Box2i& window) {
+    DeepFixture f = deep_fixture(window);
+    for (size_t p = 0; p < f.image.pixels.size(); ++p)
+        f.image.pixels[p] = {fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1, 1),
+                             fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f)};
+    return f;
+}
+
 class PixentInputTest : public ::testing::Test {
 protected:
     void SetUp() override {
@@ -469,10 +478,7 @@ TEST_F(PixentInputTest, ChannelRangesComputeOnlyTheirGroups) {
 // A frame whose spares pass kSparesBudget (64 MiB): they go to a temporary file, and
 // the cache holds the planes read alone.
 TEST_F(PixentInputTest, SparesPastTheBudgetGoToAFile) {
-    DeepFixture big = deep_fixture({{0, 0}, {1023, 599}});
-    for (size_t p = 0; p < big.image.pixels.size(); ++p)
-        big.image.pixels[p] = {fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1, 1),
-                               fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f)};
+    DeepFixture big = two_ray_fixture({{0, 0}, {1023, 599}});
     const std::string name = m_dir + "/spilled.deep.exr", other = m_dir + "/cb.deep.exr";
     write_deep_fixture(name, big);
     write_deep_fixture(other, big);
@@ -502,10 +508,7 @@ TEST_F(PixentInputTest, SparesPastTheBudgetGoToAFile) {
 // Spares that cannot be written (a file size limit, as a full disk would) are left out:
 // the open succeeds, and the read computes its channel.
 TEST_F(PixentInputTest, SparesThatCannotBeWrittenAreComputedByTheReads) {
-    DeepFixture big = deep_fixture({{0, 0}, {1023, 599}});
-    for (size_t p = 0; p < big.image.pixels.size(); ++p)
-        big.image.pixels[p] = {fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1, 1),
-                               fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f)};
+    DeepFixture big = two_ray_fixture({{0, 0}, {1023, 599}});
     const std::string name = m_dir + "/unwritten.deep.exr",
                       other = m_dir + "/cb.deep.exr";
     write_deep_fixture(name, big);
@@ -540,10 +543,7 @@ TEST_F(PixentInputTest, SparesThatCannotBeWrittenAreComputedByTheReads) {
 // and its channel, the other waits for it and computes only its own; both get the bits
 // of every map.
 TEST_F(PixentInputTest, TwoThreadsGrowingOneEntryComputeEachChannelOnce) {
-    DeepFixture big = deep_fixture({{0, 0}, {127, 63}});
-    for (size_t p = 0; p < big.image.pixels.size(); ++p)
-        big.image.pixels[p] = {fixture_ray(float(p % 7) / 7, 0.5f, 0.25f, 1, 1),
-                               fixture_ray(0.1f, float(p % 5) / 5, 0.75f, 2, 0.5f)};
+    DeepFixture big = two_ray_fixture({{0, 0}, {127, 63}});
     const std::string name = m_dir + "/grown.deep.exr", whole = m_dir + "/one.deep.exr";
     write_deep_fixture(name, big);
     write_deep_fixture(whole, big);
