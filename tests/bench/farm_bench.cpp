@@ -3,6 +3,7 @@
 // 8 + 24 rays, in 2x2 regions, and the peak memory of a task of a 4K frame in 4x4
 // regions (1 + 1 rays, to keep it cheap) against one machine's run of that frame.
 // Prints figures (docs/farm.md); asserts nothing.
+#include "tests/support/flat_contents.h"
 #include "tests/support/run.h"
 
 #include <unistd.h>
@@ -17,6 +18,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using pixent::test::quote;
+using pixent::test::flat_contents;
 using pixent::test::read_text;
 using pixent::test::run_shell;
 
@@ -71,16 +73,21 @@ int main(int argc, char** argv) {
     // The overhead: 512x512, 8 + 24 rays, 2x2 regions
     if (only != "memory") {
         const std::string rays = "--width 512 --height 512 --spp 8 --budget 24";
-        const auto one = timed("one machine", render(dir / "one", rays));
+        // one folder for both, as the spp map's pixent:source names it
+        const auto one = timed("one machine", render(dir / "out", rays));
+        fs::rename(dir / "out", dir / "one");
         const auto farm =
-            timed("the farm", render(dir / "farm", rays + " --slurm --regions 2x2 "
-                                                          "--wait"));
-        const bool same =
-            read_text(dir / "one/final.exr") == read_text(dir / "farm/final.exr") &&
-            read_text(dir / "one/maps.exr") == read_text(dir / "farm/maps.exr");
+            timed("the farm", render(dir / "out", rays + " --slurm --regions 2x2 "
+                                                         "--wait"));
+        // the same pixels and header but for the times (docs/file-formats.md, "Flat image")
+        bool same = true;
+        for (const char* f : {"final.exr", "maps.exr", "spp.exr"}) {
+            const std::string a = flat_contents(dir / "one" / f);
+            same = same && !a.empty() && a == flat_contents(dir / "out" / f);
+        }
         std::printf(
             "512x512, 8 + 24 rays: one machine %.2f s, --slurm --regions 2x2 %.2f s: "
-            "ratio %.2f (%s final.exr and maps.exr)\n",
+            "ratio %.2f (%s final.exr, maps.exr and spp.exr)\n",
             one.seconds, farm.seconds, farm.seconds / one.seconds,
             same ? "the same" : "DIFFERENT");
     }
