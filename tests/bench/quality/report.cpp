@@ -249,6 +249,92 @@ void write_cost(std::ostringstream& md, const std::vector<SceneStudy>& studies,
     md << "\n";
 }
 
+// The joint oracles against the three measures' oracles, every scene: how much of the
+// three bounds one fixed allocation reaches at once, and whether one meets the Cornell
+// box's three targets together.
+void write_joint(std::ostringstream& md, const std::vector<SceneStudy>& studies,
+                 const std::vector<std::vector<Summary>>& summaries,
+                 const DefaultChoice& choice) {
+    md << "### One fixed allocation for the three measures\n\n"
+       << "Each measure's oracle is the best fixed allocation under that measure alone. "
+          "The *joint oracles* are Neyman allocation for a weighted sum of the three "
+          "errors, each over uniform sampling's, λ_HDR·E_HDR/U_HDR + λ_rel·E_rel/U_rel "
+          "+ λ_disp·E_disp/U_disp: with v_k a pixel's variance under measure k's "
+          "weights (from the reference), n ∝ √(Σ_k λ_k v_k / Σ_pixels v_k). Over λ "
+          "they trace the front of what one fixed allocation after the same first pass "
+          "gives under the three at once. Each cell is *HDR MSE / relMSE / display* "
+          "efficiency at equal rays.\n\n";
+    scene_table_head(md, studies, "oracle");
+    const auto& criteria = study_criteria();
+    std::vector<int> oracles;
+    for (int k = 0; k < kMeasureCount; ++k)
+        oracles.push_back(oracle_criterion(k));
+    for (size_t c = 0; c < criteria.size(); ++c)
+        if (criteria[c].kind == StudyCriterion::Oracle && criteria[c].first_spp == 0 &&
+            criteria[c].oracle >= kOracleJoint)
+            oracles.push_back(int(c));
+    for (int c : oracles)
+        criterion_row(md, summaries, criteria[size_t(c)].label, c, 2);
+    md << "\nThe share of the three oracles' efficiencies that one allocation reaches "
+          "under all three at once, min over the measures of efficiency / that "
+          "measure's oracle's, at its best over these oracles, and the default's:\n\n"
+          "| scene | best oracle | its efficiencies | its share | the default's share "
+          "|\n|---|---|---|---|---|\n";
+    for (size_t i = 0; i < studies.size(); ++i) {
+        std::array<double, kMeasureCount> bound{};
+        for (int k = 0; k < kMeasureCount; ++k) {
+            const Summary* o = find_summary(summaries[i], oracle_criterion(k), 2);
+            bound[size_t(k)] = o ? o->by_measure[size_t(k)] : NAN;
+        }
+        auto share = [&](const Summary* x) {
+            double least = INFINITY;
+            for (int k = 0; k < kMeasureCount; ++k)
+                least = std::min(least, x->by_measure[size_t(k)] / bound[size_t(k)]);
+            return least;
+        };
+        const Summary* best = nullptr;
+        for (int c : oracles)
+            if (const Summary* x = find_summary(summaries[i], c, 2))
+                if (!best || share(x) > share(best))
+                    best = x;
+        const Summary* d = find_summary(summaries[i], choice.criterion, choice.passes);
+        if (!best)
+            continue;
+        md << "| " << studies[i].name << " | " << criteria[size_t(best->criterion)].label
+           << " | " << measures_text(best) << " | " << num(100 * share(best), 3)
+           << "% | " << (d ? num(100 * share(d), 3) + "%" : "–") << " |\n";
+    }
+    // The Cornell box's targets, HDR MSE 2.0, relMSE 1.2, display 1.15
+    const std::array<double, kMeasureCount> targets{2.0, 1.2, 1.15};
+    for (size_t i = 0; i < studies.size(); ++i) {
+        if (studies[i].name != "cornell-box")
+            continue;
+        std::string meeting;
+        double nearest = 0;
+        std::string nearest_label;
+        for (int c : oracles) {
+            const Summary* x = find_summary(summaries[i], c, 2);
+            if (!x)
+                continue;
+            double least = INFINITY;
+            for (int k = 0; k < kMeasureCount; ++k)
+                least = std::min(least, x->by_measure[size_t(k)] / targets[size_t(k)]);
+            if (least >= 1)
+                meeting += (meeting.empty() ? "" : ", ") + criteria[size_t(c)].label;
+            if (least > nearest) {
+                nearest = least;
+                nearest_label = criteria[size_t(c)].label + " (" + measures_text(x) + ")";
+            }
+        }
+        md << "\nThe Cornell box's targets together (HDR MSE 2.0, relMSE 1.2, display "
+              "1.15): met by "
+           << (meeting.empty() ? std::string("no fixed allocation here") : meeting)
+           << "; the nearest, " << nearest_label << ", reaches "
+           << num(100 * nearest, 3) << "% of the target that it misses most.\n";
+    }
+    md << "\n";
+}
+
 // The targets of the default under each measure against that measure's oracle and
 // against uniform sampling, and against the peer, over the scenes.
 void write_targets(std::ostringstream& md, const std::vector<SceneStudy>& studies,
@@ -497,6 +583,7 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
     write_small_first(md, studies, summaries, choice, o);
     write_cost(md, studies, summaries, choice);
     write_targets(md, studies, summaries, choice);
+    write_joint(md, studies, summaries, choice);
     write_equal_time(md, studies, summaries, choice);
     write_halting(md, studies);
 

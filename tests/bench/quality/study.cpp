@@ -423,6 +423,28 @@ const std::vector<MapsOptions>& maps_option_sets() {
     return sets;
 }
 
+const std::vector<std::array<double, kMeasureCount>>& joint_oracle_weights() {
+    static const std::vector<std::array<double, kMeasureCount>> weights = [] {
+        std::vector<std::array<double, kMeasureCount>> w;
+        for (int a = 0; a <= 4; ++a)
+            for (int b = 0; a + b <= 4; ++b) {
+                const int c = 4 - a - b;
+                if (a == 4 || b == 4 || c == 4)
+                    continue;
+                w.push_back({a / 4.0, b / 4.0, c / 4.0});
+            }
+        return w;
+    }();
+    return weights;
+}
+
+std::string joint_label(const std::array<double, kMeasureCount>& lambda) {
+    char text[64];
+    std::snprintf(text, sizeof text, "λ %.2f / %.2f / %.2f", lambda[0], lambda[1],
+                  lambda[2]);
+    return text;
+}
+
 const std::vector<StudyCriterion>& study_criteria() {
     static const std::vector<StudyCriterion> list = [] {
         using K = StudyCriterion;
@@ -470,6 +492,10 @@ const std::vector<StudyCriterion>& study_criteria() {
         c.push_back({"oracle, σ² box-filtered 3×3", 0, {}, K::Oracle, kOracleMseBox});
         c.push_back({"oracle for relMSE", 0, {}, K::Oracle, kOracleRelMse});
         c.push_back({"oracle for the display", 0, {}, K::Oracle, kOracleDisplay});
+        const auto& joint = joint_oracle_weights();
+        for (size_t j = 0; j < joint.size(); ++j)
+            c.push_back({"joint oracle " + joint_label(joint[j]), 0, {}, K::Oracle,
+                         kOracleJoint + int(j)});
         c.push_back(
             {small + "oracle (Neyman)", 0, {}, K::Oracle, kOracleMse, 0, kSmallFirstSpp});
         c.push_back({small + "oracle for relMSE",
@@ -629,6 +655,27 @@ Expected<SceneStudy> run_scene_study(const std::string& scene_path,
             map[p] = float(std::sqrt(v));
         }
         oracle_maps.push_back(std::move(map));
+    }
+    // The joint oracles, from the three measures' variances v_k = map_k²
+    {
+        const int single[kMeasureCount] = {kOracleMse, kOracleRelMse, kOracleDisplay};
+        std::array<double, kMeasureCount> total{};
+        for (int k = 0; k < kMeasureCount; ++k)
+            for (float sigma : oracle_maps[size_t(single[k])])
+                total[size_t(k)] += double(sigma) * sigma;
+        for (const auto& lambda : joint_oracle_weights()) {
+            std::vector<float> map(P);
+            for (size_t p = 0; p < P; ++p) {
+                double v = 0;
+                for (int k = 0; k < kMeasureCount; ++k) {
+                    const double sigma = oracle_maps[size_t(single[k])][p];
+                    if (total[size_t(k)] > 0)
+                        v += lambda[size_t(k)] * sigma * sigma / total[size_t(k)];
+                }
+                map[p] = float(std::sqrt(v));
+            }
+            oracle_maps.push_back(std::move(map));
+        }
     }
 
     // The first passes the criteria start from

@@ -72,6 +72,14 @@ double extra_rays(const StudyCriterion& c, const StudyOptions& options);
 // The oracles' maps: Neyman allocation from the reference's σ under HDR MSE, the same
 // with σ² box-filtered over 3×3 pixels, and under relMSE's and the display's weights.
 enum Oracle { kOracleMse = 0, kOracleMseBox = 1, kOracleRelMse = 2, kOracleDisplay = 3 };
+// The joint oracles, maps kOracleJoint + j: Neyman allocation for the weighted sum of
+// the three measures' errors, each over uniform sampling's, Σ_k λ_k E_k / U_k. With v_k
+// a pixel's variance under measure k's weights, n ∝ √(Σ_k λ_k v_k / Σ_pixels v_k).
+// Their weights λ (HDR MSE, relMSE, display) are the quarters of the simplex but its
+// corners, which are the three oracles above.
+inline constexpr int kOracleJoint = 4;
+const std::vector<std::array<double, kMeasureCount>>& joint_oracle_weights();
+std::string joint_label(const std::array<double, kMeasureCount>& lambda); // "λ 0.50 / ..."
 // The smaller first pass some candidates and oracles start from (first_spp), one of
 // StudyOptions::uniform_spp.
 inline constexpr uint32_t kSmallFirstSpp = 4;
