@@ -1,7 +1,7 @@
 // bench-farm: pixent-render --slurm on the cluster SLURM_CONF names (tests/farm/
-// start_cluster), against one machine: the wall time of the whole workflow at 512x512,
-// 8 + 24 rays, in 2x2 regions, and the peak memory of a task of a 4K frame in 4x4
-// regions (1 + 1 rays, to keep it cheap) against one machine's run of that frame.
+// start_cluster), against one machine: the wall time of the whole workflow at 512x512
+// and 1024x1024, 8 + 24 rays, in 2x2 regions, and the peak memory of a task of a 4K frame
+// in 4x4 regions (1 + 1 rays, to keep it cheap) against one machine's run of that frame.
 // Prints figures (docs/farm.md); asserts nothing.
 #include "tests/support/flat_contents.h"
 #include "tests/support/run.h"
@@ -17,8 +17,8 @@
 namespace {
 
 namespace fs = std::filesystem;
-using pixent::test::quote;
 using pixent::test::flat_contents;
+using pixent::test::quote;
 using pixent::test::read_text;
 using pixent::test::run_shell;
 
@@ -70,27 +70,33 @@ int main(int argc, char** argv) {
         fs::temp_directory_path() / ("pixent-bench-farm-" + std::to_string(getpid()));
     fs::create_directories(dir);
 
-    // The overhead: 512x512, 8 + 24 rays, 2x2 regions
-    if (only != "memory") {
-        const std::string rays = "--width 512 --height 512 --spp 8 --budget 24";
-        // one folder for both, as the spp map's pixent:source names it
-        const auto one = timed("one machine", render(dir / "out", rays));
-        fs::rename(dir / "out", dir / "one");
-        const auto farm =
-            timed("the farm", render(dir / "out", rays + " --slurm --regions 2x2 "
-                                                         "--wait"));
-        // the same pixels and header but for the times (docs/file-formats.md, "Flat image")
-        bool same = true;
-        for (const char* f : {"final.exr", "maps.exr", "spp.exr"}) {
-            const std::string a = flat_contents(dir / "one" / f);
-            same = same && !a.empty() && a == flat_contents(dir / "out" / f);
+    // The overhead: 512x512 and 1024x1024, 8 + 24 rays, 2x2 regions
+    if (only != "memory")
+        for (int size : {512, 1024}) {
+            const std::string n = std::to_string(size);
+            const std::string rays =
+                "--width " + n + " --height " + n + " --spp 8 --budget 24";
+            // one folder for both, as the spp map's pixent:source names it
+            std::error_code ec;
+            fs::remove_all(dir / "out", ec);
+            fs::remove_all(dir / "one", ec);
+            const auto one = timed("one machine", render(dir / "out", rays));
+            fs::rename(dir / "out", dir / "one");
+            const auto farm = timed(
+                "the farm", render(dir / "out", rays + " --slurm --regions 2x2 --wait"));
+            // the same pixels and header but for the times (docs/file-formats.md, "Flat
+            // image")
+            bool same = true;
+            for (const char* f : {"final.exr", "maps.exr", "spp.exr"}) {
+                const std::string a = flat_contents(dir / "one" / f);
+                same = same && !a.empty() && a == flat_contents(dir / "out" / f);
+            }
+            std::printf("%dx%d, 8 + 24 rays: one machine %.2f s, --slurm --regions 2x2 "
+                        "%.2f s: ratio %.2f (%s final.exr, maps.exr and spp.exr)\n",
+                        size, size, one.seconds, farm.seconds, farm.seconds / one.seconds,
+                        same ? "the same" : "DIFFERENT");
+            std::fflush(stdout);
         }
-        std::printf(
-            "512x512, 8 + 24 rays: one machine %.2f s, --slurm --regions 2x2 %.2f s: "
-            "ratio %.2f (%s final.exr, maps.exr and spp.exr)\n",
-            one.seconds, farm.seconds, farm.seconds / one.seconds,
-            same ? "the same" : "DIFFERENT");
-    }
     if (only == "overhead") {
         std::error_code ec;
         fs::remove_all(dir, ec);
