@@ -10,16 +10,17 @@
 namespace pixent {
 
 std::string Criterion::name() const {
-    if (terms.size() == 1)
-        return map_channel_names()[size_t(terms[0].channel)];
     std::string name;
-    for (const Term& t : terms) {
-        char weight[32];
-        std::snprintf(weight, sizeof weight, "%.6g*", t.weight);
-        name += (name.empty() ? "" : "+") + std::string(weight) +
-                map_channel_names()[size_t(t.channel)];
-    }
-    return name;
+    if (terms.size() == 1)
+        name = map_channel_names()[size_t(terms[0].channel)];
+    else
+        for (const Term& t : terms) {
+            char weight[32];
+            std::snprintf(weight, sizeof weight, "%.6g*", t.weight);
+            name += (name.empty() ? "" : "+") + std::string(weight) +
+                    map_channel_names()[size_t(t.channel)];
+        }
+    return quadrature ? "rss(" + name + ")" : name;
 }
 
 namespace {
@@ -47,6 +48,13 @@ Expected<Criterion::Term> parse_term(std::string_view option, std::string_view t
 
 Expected<Criterion> parse_criterion(std::string_view option, std::string_view text) {
     Criterion criterion;
+    if (const std::string_view t = trim(text); t.starts_with("rss(")) {
+        if (!t.ends_with(")"))
+            return Error{std::string(option) + ": '" + std::string(t) +
+                         "' opens rss( without closing it"};
+        criterion.quadrature = true;
+        text = t.substr(4, t.size() - 5);
+    }
     double total = 0;
     for (std::string_view part : split(text, '+')) {
         auto term = parse_term(option, part);
@@ -80,19 +88,24 @@ std::vector<float> criterion_map(const Criterion& criterion,
     if (term_maps.size() == 1)
         return std::move(term_maps[0]);
     const size_t pixels = term_maps.empty() ? 0 : term_maps[0].size();
+    const int power = criterion.quadrature ? 2 : 1;
+    auto raised = [power](double v) { return power == 2 ? v * v : v; };
     std::vector<double> sum(pixels, 0.0);
     for (size_t t = 0; t < term_maps.size(); ++t) {
         double mean = 0;
         for (float v : term_maps[t])
-            mean += v;
+            mean += raised(v);
         mean /= double(pixels);
         if (!(mean > 0))
             continue;
         const double scale = criterion.terms[t].weight / mean;
         for (size_t p = 0; p < pixels; ++p)
-            sum[p] += scale * term_maps[t][p];
+            sum[p] += scale * raised(term_maps[t][p]);
     }
-    return std::vector<float>(sum.begin(), sum.end());
+    std::vector<float> map(pixels);
+    for (size_t p = 0; p < pixels; ++p)
+        map[p] = float(power == 2 ? std::sqrt(sum[p]) : sum[p]);
+    return map;
 }
 
 } // namespace pixent

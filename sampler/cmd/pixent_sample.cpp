@@ -21,7 +21,7 @@ constexpr const char* kProgram = "pixent-sample";
 
 constexpr const char* kExample = R"(
 Example: two passes, 8 uniform rays then 24 more on average, shared out by the
-default criterion, 0.1*sigma3+0.3*relsigma3+0.6*dispsigma3 (docs/quality.md):
+default criterion, rss(0.1*sigma3+0.3*relsigma3+0.6*dispsigma3) (docs/quality.md):
   pixent-trace scene.gltf --spp 8 -o pass1.exr --deep pass1.deep.exr
   pixent-sample pass1.deep.exr --maps maps.exr -o spp.exr --png png/
   pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr -o final.exr
@@ -96,9 +96,11 @@ void declare_options(CLI::App& app, CommandLine& c) {
                    "Write the metric maps (docs/file-formats.md section 4)")
         ->type_name("MAPS.exr");
     app.add_option("-o", c.spp_path, "Write the sample-count map")->type_name("SPP.exr");
-    app.add_option("--criterion", c.criterion,
-                   "Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (" + c.criterion +
-                       ")")
+    app.add_option(
+           "--criterion", c.criterion,
+           "Map, 'W1*MAP1+W2*MAP2', or 'rss(W1*MAP1+W2*MAP2)' in quadrature, that "
+           "shares the rays out (" +
+               c.criterion + ")")
         ->type_name("MAP");
     text_option(app, "--delta", "D", c.delta)
         ->description("δ of eq. 20's blend, in [0, 1] (0.5)");

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <vector>
 
 using namespace pixent;
@@ -78,4 +79,28 @@ TEST(Criterion, SumOfTermsEachOverItsMean) {
     // One term: the map itself, unscaled.
     EXPECT_EQ(criterion_map(Criterion::of(channel("CB")), {{4, 0}}),
               (std::vector<float>{4, 0}));
+}
+
+TEST(Criterion, RssAddsTheTermsInQuadratureEachOverItsMeanSquare) {
+    auto c = parse_criterion("--criterion", " rss(3*sigma3+dispsigma3) ");
+    ASSERT_TRUE(c) << c.error();
+    EXPECT_TRUE(c->quadrature);
+    ASSERT_EQ(c->terms.size(), 2u);
+    EXPECT_EQ(c->terms[0].weight, 0.75);
+    EXPECT_EQ(c->name(), "rss(0.75*sigma3+0.25*dispsigma3)");
+    EXPECT_EQ(parse_criterion("--criterion", c->name())->name(), c->name());
+    EXPECT_EQ(parse_criterion("--criterion", "rss(sigma3)")->name(), "rss(sigma3)");
+    // sigma3: 1, 3 (mean square 5); dispsigma3: 4, 0 (mean square 8).
+    // √(0.75·(1/5, 9/5) + 0.25·(16/8, 0)) = √(0.65, 1.35).
+    const auto map = criterion_map(*c, {{1, 3}, {4, 0}});
+    ASSERT_EQ(map.size(), 2u);
+    EXPECT_FLOAT_EQ(map[0], std::sqrt(0.65f));
+    EXPECT_FLOAT_EQ(map[1], std::sqrt(1.35f));
+    // A term that is 0 everywhere is left out: √(0.75·(1/5, 9/5)).
+    const auto zero = criterion_map(*c, {{1, 3}, {0, 0}});
+    EXPECT_FLOAT_EQ(zero[0], std::sqrt(0.75f / 5));
+    EXPECT_FLOAT_EQ(zero[1], std::sqrt(0.75f * 9 / 5));
+    EXPECT_FALSE(parse_criterion("--criterion", "rss(sigma3+dispsigma3"));
+    EXPECT_FALSE(parse_criterion("--criterion", "rss()"));
+    EXPECT_FALSE(parse_criterion("--criterion", "rss(nosuchmap)"));
 }

@@ -34,8 +34,8 @@ constexpr const char* kProgram = "pixent-render";
 
 constexpr const char* kExample = R"(
 Example: the default scene, 8 uniform rays per pixel, then 24 more on average in
-one refinement pass, shared out by 0.1*sigma3+0.3*relsigma3+0.6*dispsigma3 (the
-quality study's choice, docs/quality.md):
+one refinement pass, shared out by rss(0.1*sigma3+0.3*relsigma3+0.6*dispsigma3)
+(the quality study's choice, docs/quality.md):
   pixent-render -o out
   ls out  # final.deep.exr final.exr maps.exr pass1.exr png/ spp.exr summary.txt
   pixent-render -o paper --paper   # the paper's blend CB+CgB, 8 + 24, 2 passes
@@ -118,7 +118,9 @@ void declare_options(CLI::App& app, Command& c) {
         ->description("Average extra rays per pixel, a number >= 0 (24)");
     text_option(app, "--criterion", "MAP", c.criterion)
         ->description(
-            std::string("Map, or 'W1*MAP1+W2*MAP2', that shares the rays out (") +
+            std::string(
+                "Map, 'W1*MAP1+W2*MAP2', or 'rss(W1*MAP1+W2*MAP2)' in quadrature, "
+                "that shares the rays out (") +
             pixent::AdaptiveOptions().criterion.name() + ")");
     text_option(app, "--delta", "D", c.delta)
         ->description("δ of eq. 20's blend, in [0, 1] (0.5)");

@@ -467,6 +467,14 @@ const std::vector<StudyCriterion>& study_criteria() {
               "0.1*sigma3+0.3*relsigma3+0.6*dispsigma3",
               "0.1*sigma3+0.2*relsigma3+0.7*dispsigma3"})
             c.push_back({name, 0, of(name), K::Candidate});
+        // The same maps added in quadrature, as the joint oracles add the measures'
+        // variances: the quarters of the simplex inside it, the thirds, the default's
+        for (const char* name : {"rss(0.5*sigma3+0.25*relsigma3+0.25*dispsigma3)",
+                                 "rss(0.25*sigma3+0.5*relsigma3+0.25*dispsigma3)",
+                                 "rss(0.25*sigma3+0.25*relsigma3+0.5*dispsigma3)",
+                                 "rss(sigma3+relsigma3+dispsigma3)",
+                                 "rss(0.1*sigma3+0.3*relsigma3+0.6*dispsigma3)"})
+            c.push_back({name, 0, of(name), K::Candidate});
         // A pixel's rays capped at a multiple of the mean, as production renderers bound
         // a pixel's samples: 8× the 32 rays a pixel of the study's runs.
         for (const char* name : {"sigma3", "sigma3+relsigma3+dispsigma3"})
@@ -494,7 +502,10 @@ const std::vector<StudyCriterion>& study_criteria() {
         c.push_back({"oracle for the display", 0, {}, K::Oracle, kOracleDisplay});
         const auto& joint = joint_oracle_weights();
         for (size_t j = 0; j < joint.size(); ++j)
-            c.push_back({"joint oracle " + joint_label(joint[j]), 0, {}, K::Oracle,
+            c.push_back({"joint oracle " + joint_label(joint[j]),
+                         0,
+                         {},
+                         K::Oracle,
                          kOracleJoint + int(j)});
         c.push_back(
             {small + "oracle (Neyman)", 0, {}, K::Oracle, kOracleMse, 0, kSmallFirstSpp});
