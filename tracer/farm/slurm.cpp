@@ -487,15 +487,15 @@ std::string failure(const FarmRun& run, const std::vector<Job>& jobs) {
 }
 
 // --wait: until squeue lists none of the jobs, then whether the merge completed. It
-// asks every tenth of the time waited so far, between 0.1 s and 2 s: a short graph is
-// seen to end soon after it does, a long one costs slurmctld one call every 2 s.
+// asks every hundredth of the time waited so far, between 0.1 s and 2 s: a short graph
+// is seen to end soon after it does, a long one costs slurmctld one call every 2 s.
 Expected<std::string> wait_for(const Submission& sub) {
     using namespace std::chrono;
     const std::string text = jobs_text(sub.jobs);
     const auto start = steady_clock::now();
     while (!queued(sub.slurm, text).empty())
         std::this_thread::sleep_for(
-            std::clamp(duration_cast<milliseconds>(steady_clock::now() - start) / 10,
+            std::clamp(duration_cast<milliseconds>(steady_clock::now() - start) / 100,
                        milliseconds(100), milliseconds(2000)));
     const Layout layout = sub.run.layout();
     const std::string summary = summary_text(sub.run, sub.slurm, sub.jobs);

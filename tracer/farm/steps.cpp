@@ -21,6 +21,8 @@
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfThreading.h>
 
+#include <tbb/task_group.h>
+
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
@@ -499,31 +501,66 @@ Status write_maps_and_spp(const FarmRun& run, const FrameMaps& f, int pass) {
         layout.path("spp.exr"), f.target, info);
 }
 
-// The PNG pictures: the maps of refinement 1 (the criterion's, or every one) with its
-// sample-count map, final.png, and pass1.png with every map.
-Status write_pictures(const FarmRun& run, const FrameMaps& first) {
+// The PNG pictures of the maps of refinement 1 (the criterion's, or every one) with its
+// sample-count map.
+Status write_map_pictures(const FarmRun& run, const FrameMaps& first) {
     const Layout layout = run.layout();
     const auto rows = [&](int y0, int y1, std::span<float> out) {
         return first.rows(y0, y1, out);
     };
-    const bool all = run.options.png_all;
     auto images = images_module();
     if (!images)
         return Error{images.error()};
-    if (Status s =
-            all ? (*images)->write_png_maps(layout.path("png"), "", first.summary, rows,
-                                            first.target, nullptr)
-                : (*images)->write_criterion_png_maps(layout.path("png"), first.summary,
-                                                      rows, first.target, nullptr);
-        !s)
-        return s;
+    return run.options.png_all
+               ? (*images)->write_png_maps(layout.path("png"), "", first.summary, rows,
+                                           first.target, nullptr)
+               : (*images)->write_criterion_png_maps(layout.path("png"), first.summary,
+                                                     rows, first.target, nullptr);
+}
+
+// final.png, and with --png all pass1.png, from the merged flat images.
+Status write_flat_pictures(const FarmRun& run) {
+    const Layout layout = run.layout();
+    auto images = images_module();
+    if (!images)
+        return Error{images.error()};
     const auto flat = [&](const std::string& name) {
         return (*images)->write_flat_png(layout.path("png/" + name + ".png"),
                                          layout.path(name + ".exr"));
     };
-    if (Status s = flat("final"); !s || !all)
+    if (Status s = flat("final"); !s || !run.options.png_all)
         return s;
     return flat("pass1");
+}
+
+// The flat images of every pass at full frame, then their pictures.
+Status merge_images(const FarmRun& run) {
+    const Layout layout = run.layout();
+    const int K = run.options.passes;
+    for (int p = 1; p <= K; ++p) {
+        const std::string name =
+            p == K ? "final.exr" : "pass" + std::to_string(p) + ".exr";
+        if (Status s = merge_image(run, p, layout.path(name)); !s)
+            return s;
+    }
+    return write_flat_pictures(run);
+}
+
+// maps.exr and spp.exr of the last refinement, then the pictures of refinement 1's.
+// A channel pooled over neighbouring pixels is computed here, on the assembled frame.
+Status merge_maps(const FarmRun& run) {
+    const int K = run.options.passes;
+    auto last = assemble_maps(run, K - 1);
+    if (!last)
+        return Error{last.error()};
+    if (Status s = write_maps_and_spp(run, *last, K - 1); !s)
+        return s;
+    if (K == 2)
+        return write_map_pictures(run, *last);
+    auto first = assemble_maps(run, 1);
+    if (!first)
+        return Error{first.error()};
+    return write_map_pictures(run, *first);
 }
 
 } // namespace
@@ -543,35 +580,22 @@ Status merge_regions(const FarmRun& run) {
                 return s;
     }
 
-    // The flat images of every pass
-    for (int p = 1; p <= K; ++p) {
-        const std::string name =
-            p == K ? "final.exr" : "pass" + std::to_string(p) + ".exr";
-        if (Status s = merge_image(run, p, layout.path(name)); !s)
-            return s;
-        files.push_back(layout.path(name));
-    }
-
-    // The maps and the spp map of the last refinement; a channel pooled over
-    // neighbouring pixels would be computed here, on the assembled frame's rows
-    auto last = assemble_maps(run, K - 1);
-    if (!last)
-        return Error{last.error()};
-    if (Status s = write_maps_and_spp(run, *last, K - 1); !s)
-        return s;
+    // The flat images and the maps, side by side: neither reads what the other writes
+    start_images_module();
+    Status images, maps;
+    tbb::task_group both;
+    both.run([&] { images = merge_images(run); });
+    both.run([&] { maps = merge_maps(run); });
+    both.wait();
+    if (!images)
+        return images;
+    if (!maps)
+        return maps;
+    for (int p = 1; p <= K; ++p)
+        files.push_back(
+            layout.path(p == K ? "final.exr" : "pass" + std::to_string(p) + ".exr"));
     files.push_back(layout.path("maps.exr"));
     files.push_back(layout.path("spp.exr"));
-
-    // The pictures, from refinement 1
-    std::optional<FrameMaps> first;
-    if (K > 2) {
-        auto read = assemble_maps(run, 1);
-        if (!read)
-            return Error{read.error()};
-        first = std::move(*read);
-    }
-    if (Status s = write_pictures(run, first ? *first : *last); !s)
-        return s;
     for (const std::string& f : adaptive_outputs(run.options.out_dir))
         if (f.ends_with(".png"))
             files.push_back(f);
