@@ -301,8 +301,8 @@ void write_joint(std::ostringstream& md, const std::vector<SceneStudy>& studies,
         if (!best)
             continue;
         md << "| " << studies[i].name << " | " << criteria[size_t(best->criterion)].label
-           << " | " << measures_text(best) << " | " << num(100 * share(best), 3)
-           << "% | " << (d ? num(100 * share(d), 3) + "%" : "–") << " |\n";
+           << " | " << measures_text(best) << " | " << num(100 * share(best), 3) << "% | "
+           << (d ? num(100 * share(d), 3) + "%" : "–") << " |\n";
     }
     // The Cornell box's targets, HDR MSE 2.0, relMSE 1.2, display 1.15
     const std::array<double, kMeasureCount> targets{2.0, 1.2, 1.15};
@@ -329,8 +329,8 @@ void write_joint(std::ostringstream& md, const std::vector<SceneStudy>& studies,
         md << "\nThe Cornell box's targets together (HDR MSE 2.0, relMSE 1.2, display "
               "1.15): met by "
            << (meeting.empty() ? std::string("no fixed allocation here") : meeting)
-           << "; the nearest, " << nearest_label << ", reaches "
-           << num(100 * nearest, 3) << "% of the target that it misses most.\n";
+           << "; the nearest, " << nearest_label << ", reaches " << num(100 * nearest, 3)
+           << "% of the target that it misses most.\n";
     }
     md << "\n";
 }
@@ -630,8 +630,10 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
         const SceneStudy::Workflow& w = s.workflow;
         md << "Workflow check: pixent-render's default (`" << w.criterion << "`, "
            << w.passes
-           << " passes) run by `run_adaptive`, every file written, the rays kept in "
-              "memory between passes, first seed: RMSE "
+           << " passes) run by `run_adaptive`, writing what pixent-render writes by "
+              "default (the deep file of every ray, the maps and the PNGs), pass 1's "
+              "rays "
+              "kept in memory, first seed: RMSE "
            << num(w.rmse) << " against " << num(w.rmse_in_memory) << " in memory; "
            << num(w.total, 3) << " s in all (pass 1 " << num(w.first_pass, 3)
            << " s, processor " << num(w.refinements, 3) << " s, later passes "

@@ -831,8 +831,8 @@ Status run_workflow_check(SceneStudy& study, const StudyOptions& options,
     };
     auto rmse_of = [&](const std::vector<float>& i) { return metrics(i).rmse[kAll]; };
     const uint32_t seed = options.seeds.front();
-    auto workflow =
-        run_default_workflow(study.path, options, seed, choice, KeepDeep::All, rmse_of);
+    auto workflow = run_default_workflow(study.path, options, seed, choice,
+                                         AdaptiveOptions().keep_deep, rmse_of);
     if (!workflow)
         return Error{workflow.error()};
     study.workflow = *workflow;
