@@ -79,7 +79,8 @@ enum Oracle { kOracleMse = 0, kOracleMseBox = 1, kOracleRelMse = 2, kOracleDispl
 // corners, which are the three oracles above.
 inline constexpr int kOracleJoint = 4;
 const std::vector<std::array<double, kMeasureCount>>& joint_oracle_weights();
-std::string joint_label(const std::array<double, kMeasureCount>& lambda); // "λ 0.50 / ..."
+// A joint oracle's weights as its label says them, "λ 0.50 / 0.25 / 0.25".
+std::string joint_label(const std::array<double, kMeasureCount>& lambda);
 // The smaller first pass some candidates and oracles start from (first_spp), one of
 // StudyOptions::uniform_spp.
 inline constexpr uint32_t kSmallFirstSpp = 4;
