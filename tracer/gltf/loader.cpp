@@ -4,6 +4,8 @@
 // in images.cpp, primitives.cpp, nodes.cpp, materials.cpp and glb.cpp (build.h).
 #include "tracer/gltf/build.h"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cctype>
 #include <cstring>
@@ -107,6 +109,25 @@ Error parse_error(const gltf::LoadContext& images, const std::string& err,
     return Error{error};
 }
 
+// tinygltf's parse threw `e`: why, in one line. tinygltf 2.7 indexes past the data of
+// a GLB's buffer whose byteLength is 0 (glTF 2.0 requires at least 1), so that case is
+// named; any other exception keeps its message.
+Error thrown_error(const std::exception& e, std::string_view json) {
+    const nlohmann::json j =
+        nlohmann::json::parse(json.begin(), json.end(), nullptr, false);
+    if (!j.is_discarded() && j.is_object() && j.contains("buffers") &&
+        j["buffers"].is_array())
+        for (size_t i = 0; i < j["buffers"].size(); ++i) {
+            const nlohmann::json& buffer = j["buffers"][i];
+            if (buffer.is_object() && buffer.contains("byteLength") &&
+                buffer["byteLength"].is_number() && buffer["byteLength"] < 1)
+                return Error{"buffer " + std::to_string(i) +
+                             ": byteLength is below 1 (glTF 2.0 requires at least 1)"};
+        }
+    return Error{std::string("document: tinygltf could not parse it (") +
+                 gltf::first_line(e.what()) + ")"};
+}
+
 // The load once tinygltf has parsed: checks, external images, materials, meshes.
 // `parse(loader, model, err, warn)` runs tinygltf's parse; `json()` gives the document's
 // text, to explain a parse that failed.
@@ -123,8 +144,14 @@ Expected<Scene> load_model(const Parse& parse, const Json& json, const std::stri
                            &gltf::read_whole_file, &tinygltf::WriteWholeFile, &images});
     tinygltf::Model model;
     std::string err, warn;
-    if (!parse(loader, model, err, warn))
-        return parse_error(images, err, json());
+    try {
+        if (!parse(loader, model, err, warn))
+            return parse_error(images, err, json());
+    } catch (const std::bad_alloc&) {
+        return Error{"document: not enough memory to parse it"};
+    } catch (const std::exception& e) {
+        return thrown_error(e, json());
+    }
     // Decode the compressed buffers and check the document
     if (Status s = gltf::decode_meshopt(model, budget); !s)
         return Error{s.error()};

@@ -116,6 +116,30 @@ bool write_png_texel(const fs::path& path, std::array<unsigned char, 3> rgb) {
            out->write_image(OIIO::TypeDesc::UINT8, rgb.data()) && out->close();
 }
 
+// A GLB of `json` and a BIN chunk of `bin` (a multiple of 4 bytes)
+void write_glb(const fs::path& path, const std::string& json,
+               const std::vector<unsigned char>& bin) {
+    std::vector<unsigned char> glb;
+    auto u32 = [&](uint32_t v) {
+        for (int k = 0; k < 4; ++k)
+            glb.push_back(static_cast<unsigned char>(v >> (8 * k)));
+    };
+    std::string padded = json;
+    while (padded.size() % 4)
+        padded += ' ';
+    glb.insert(glb.end(), {'g', 'l', 'T', 'F'});
+    u32(2);
+    u32(uint32_t(12 + 8 + padded.size() + 8 + bin.size()));
+    u32(uint32_t(padded.size()));
+    u32(0x4e4f534a); // JSON
+    glb.insert(glb.end(), padded.begin(), padded.end());
+    u32(uint32_t(bin.size()));
+    u32(0x004e4942); // BIN
+    glb.insert(glb.end(), bin.begin(), bin.end());
+    std::ofstream(path, std::ios::binary)
+        .write(reinterpret_cast<const char*>(glb.data()), std::streamsize(glb.size()));
+}
+
 // A hand-written document in a fresh temporary folder
 class TinyGltf : public ::testing::Test {
 protected:
@@ -1557,26 +1581,8 @@ TEST_F(TinyGltf, RequiredExtensionExplainsTinygltfsRefusal) {
             "buffers": [{"byteLength": 4},
                         {"byteLength": 4000, "extensions": {"EXT_vendor_compression": {
                             "fallback": true}}}]})";
-    std::vector<unsigned char> glb;
-    auto u32 = [&](uint32_t v) {
-        for (int k = 0; k < 4; ++k)
-            glb.push_back(static_cast<unsigned char>(v >> (8 * k)));
-    };
-    std::string padded = json;
-    while (padded.size() % 4)
-        padded += ' ';
-    glb.insert(glb.end(), {'g', 'l', 'T', 'F'});
-    u32(2);
-    u32(uint32_t(12 + 8 + padded.size() + 8 + 4));
-    u32(uint32_t(padded.size()));
-    u32(0x4e4f534a); // JSON
-    glb.insert(glb.end(), padded.begin(), padded.end());
-    u32(4);
-    u32(0x004e4942); // BIN
-    u32(0);
     const fs::path binary = m_dir / "meshopt.glb";
-    std::ofstream(binary, std::ios::binary)
-        .write(reinterpret_cast<const char*>(glb.data()), std::streamsize(glb.size()));
+    write_glb(binary, json, {0, 0, 0, 0});
     const fs::path text = m_dir / "meshopt.gltf";
     std::ofstream(text) << json;
     for (const fs::path& path : {binary, text}) {
@@ -1588,6 +1594,27 @@ TEST_F(TinyGltf, RequiredExtensionExplainsTinygltfsRefusal) {
                               0),
                   0u)
             << error;
+        EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+    }
+}
+
+// tinygltf 2.7 throws on a GLB buffer of byteLength 0 (found by the gltf fuzz target):
+// the load fails with one line that names the buffer, whichever buffer it is
+TEST_F(TinyGltf, GlbBufferOfByteLengthZeroIsRefused) {
+    const std::pair<const char*, const char*> cases[] = {
+        {R"([{"byteLength": 0}])", "buffer 0: byteLength is below 1"},
+        {R"([{"byteLength": 4}, {"byteLength": 0}])", "buffer 1: byteLength is below 1"},
+    };
+    for (const auto& [buffers, message] : cases) {
+        const fs::path path = m_dir / "empty-buffer.glb";
+        write_glb(path,
+                  std::string(R"({"asset": {"version": "2.0"}, "buffers": )") + buffers +
+                      "}",
+                  {0, 0, 0, 0});
+        pixent::Scene scene;
+        std::string error;
+        EXPECT_FALSE(load(path.string(), scene, error)) << buffers;
+        EXPECT_NE(error.find(message), std::string::npos) << error;
         EXPECT_EQ(error.find('\n'), std::string::npos) << error;
     }
 }
