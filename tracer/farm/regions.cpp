@@ -60,6 +60,9 @@ std::string Layout::regions_dir() const {
 std::string Layout::file(const Region& r, const std::string& what) const {
     return (fs::path(regions_dir()) / (r.name + "." + what)).string();
 }
+std::string Layout::merged_image(int p, int K) const {
+    return path(p == K ? "final.exr" : "pass" + std::to_string(p) + ".exr");
+}
 std::string Layout::image(const Region& r, int p) const {
     return file(r, "pass" + std::to_string(p) + ".exr");
 }

@@ -36,6 +36,8 @@ struct Layout {
 
     std::string path(const std::string& name) const; // out_dir/name
     std::string regions_dir() const;                 // out_dir/regions
+    // The merged flat image of pass p of K: out_dir/passP.exr, the last out_dir/final.exr
+    std::string merged_image(int p, int K) const;
     std::string file(const Region& r, const std::string& what) const;
     std::string image(const Region& r, int p) const;     // r.passP.exr
     std::string deep(const Region& r, int p) const;      // r.passP.deep.exr

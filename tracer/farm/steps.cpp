@@ -537,12 +537,9 @@ Status write_flat_pictures(const FarmRun& run) {
 Status merge_images(const FarmRun& run) {
     const Layout layout = run.layout();
     const int K = run.options.passes;
-    for (int p = 1; p <= K; ++p) {
-        const std::string name =
-            p == K ? "final.exr" : "pass" + std::to_string(p) + ".exr";
-        if (Status s = merge_image(run, p, layout.path(name)); !s)
+    for (int p = 1; p <= K; ++p)
+        if (Status s = merge_image(run, p, layout.merged_image(p, K)); !s)
             return s;
-    }
     return write_flat_pictures(run);
 }
 
@@ -592,8 +589,7 @@ Status merge_regions(const FarmRun& run) {
     if (!maps)
         return maps;
     for (int p = 1; p <= K; ++p)
-        files.push_back(
-            layout.path(p == K ? "final.exr" : "pass" + std::to_string(p) + ".exr"));
+        files.push_back(layout.merged_image(p, K));
     files.push_back(layout.path("maps.exr"));
     files.push_back(layout.path("spp.exr"));
     for (const std::string& f : adaptive_outputs(run.options.out_dir))
