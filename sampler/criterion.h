@@ -31,9 +31,9 @@ struct Criterion {
 
 // The criterion when none is given: the quality study's choice (docs/quality.md), σ̂
 // pooled over 3×3 pixels, weighted for HDR error, relative error and the displayed
-// picture, added in quadrature. pixent-render --paper runs the paper's `blend`.
+// picture. pixent-render --paper runs the paper's `blend`.
 inline constexpr std::string_view kDefaultCriterion =
-    "rss(0.1*sigma3+0.3*relsigma3+0.6*dispsigma3)";
+    "0.1*sigma3+0.3*relsigma3+0.6*dispsigma3";
 // kDefaultCriterion, parsed.
 const Criterion& default_criterion();
 

@@ -21,7 +21,7 @@ constexpr const char* kProgram = "pixent-sample";
 
 constexpr const char* kExample = R"(
 Example: two passes, 8 uniform rays then 24 more on average, shared out by the
-default criterion, rss(0.1*sigma3+0.3*relsigma3+0.6*dispsigma3) (docs/quality.md):
+default criterion, 0.1*sigma3+0.3*relsigma3+0.6*dispsigma3 (docs/quality.md):
   pixent-trace scene.gltf --spp 8 -o pass1.exr --deep pass1.deep.exr
   pixent-sample pass1.deep.exr --maps maps.exr -o spp.exr --png png/
   pixent-trace scene.gltf --spp-map spp.exr --resume pass1.deep.exr -o final.exr

@@ -78,9 +78,9 @@ TEST(RunSample, WritesTheMapsAndTheirAllocation) {
     EXPECT_FLOAT_EQ(spec.get_float_attribute(maps_attribute::kHTg, -1),
                     float(maps->summary.HTg));
 
-    // The sample-count map against allocate on the default criterion's map: 0.1 sigma3²
-    // + 0.3 relsigma3² + 0.6 dispsigma3², each over its mean square, under a root
-    // (docs/file-formats.md section 5)
+    // The sample-count map against allocate on the default criterion's map: 0.1 sigma3
+    // + 0.3 relsigma3 + 0.6 dispsigma3, each over its mean (docs/file-formats.md
+    // section 5)
     auto spp = read_spp_map(o.spp_path);
     ASSERT_TRUE(spp) << spp.error();
     const size_t P = maps->summary.spp.size();
@@ -88,20 +88,14 @@ TEST(RunSample, WritesTheMapsAndTheirAllocation) {
     for (const auto& [channel, weight] :
          {std::pair{MapChannel::sigma3, 0.1}, std::pair{MapChannel::relsigma3, 0.3},
           std::pair{MapChannel::dispsigma3, 0.6}}) {
-        auto square = [&](size_t p) {
-            const double m = maps->pixels[p * kMapChannelCount + size_t(channel)];
-            return m * m;
-        };
         double total = 0;
         for (size_t p = 0; p < P; ++p)
-            total += square(p);
+            total += maps->pixels[p * kMapChannelCount + size_t(channel)];
         ASSERT_GT(total, 0);
         const double scale = weight / (total / double(P));
         for (size_t p = 0; p < P; ++p)
-            sum[p] += scale * square(p);
+            sum[p] += scale * maps->pixels[p * kMapChannelCount + size_t(channel)];
     }
-    for (double& v : sum)
-        v = std::sqrt(v);
     const std::vector<float> criterion(sum.begin(), sum.end());
     const Allocation shares = allocate(criterion, maps->summary.spp, o.allocation);
     EXPECT_EQ(spp->spp, shares.target);

@@ -34,8 +34,8 @@ constexpr const char* kProgram = "pixent-render";
 
 constexpr const char* kExample = R"(
 Example: the default scene, 8 uniform rays per pixel, then 24 more on average in
-one refinement pass, shared out by rss(0.1*sigma3+0.3*relsigma3+0.6*dispsigma3)
-(the quality study's choice, docs/quality.md):
+one refinement pass, shared out by 0.1*sigma3+0.3*relsigma3+0.6*dispsigma3 (the
+quality study's choice, docs/quality.md):
   pixent-render -o out
   ls out  # final.deep.exr final.exr maps.exr pass1.exr png/ spp.exr summary.txt
   pixent-render -o paper --paper   # the paper's blend CB+CgB, 8 + 24, 2 passes

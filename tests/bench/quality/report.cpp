@@ -549,9 +549,10 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
        << "**The rule** (`choose_default` in tests/bench/quality/study.cpp): of the "
           "candidate criteria and the paper's blend, each over 2, 3 and 5 passes, the "
           "one whose *worst* efficiency over the scenes and the three measures (HDR "
-          "MSE, relMSE, the display) is highest; worst cases within 2% are a tie, won "
-          "by the fewer passes (each pass costs a measuring step and a deep file), then "
-          "by the higher mean.\n\n"
+          "MSE, relMSE, the display) is highest. Each pass costs a measuring step and a "
+          "deep file, so the pass count is the fewest whose highest worst case is within "
+          "2% of the highest over every pass count; at that pass count, worst cases "
+          "within 2% of its highest are a tie, won by the higher mean.\n\n"
        << "**The choice:** `" << study_criteria()[size_t(choice.criterion)].map.name()
        << "` over " << choice.passes << " passes, at most "
        << (study_criteria()[size_t(choice.criterion)].max_spp

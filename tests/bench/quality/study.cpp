@@ -976,20 +976,27 @@ DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
             if (auto x = scored_choice(studies, summaries, int(c), passes))
                 all.push_back(*x);
     }
-    // The highest worst case; within 2% of it, a tie: each pass costs a measuring step
-    // and a deep file, so the fewer passes win it, then the higher mean
+    // Each pass costs a measuring step and a deep file: the fewest passes whose highest
+    // worst case is within 2% of the highest over every pass count. At that pass count,
+    // worst cases within 2% of its highest are a tie, won by the higher mean.
     constexpr double kTie = 1.02;
+    std::map<int, double> best_at; // passes -> the highest worst case
     double best = 0;
-    for (const DefaultChoice& x : all)
-        best = std::max(best, x.worst);
-    DefaultChoice choice;
     for (const DefaultChoice& x : all) {
-        if (x.worst * kTie < best)
-            continue;
-        if (choice.criterion < 0 || x.passes < choice.passes ||
-            (x.passes == choice.passes && x.mean > choice.mean))
-            choice = x;
+        best_at[x.passes] = std::max(best_at[x.passes], x.worst);
+        best = std::max(best, x.worst);
     }
+    int passes = 0;
+    for (const auto& [p, worst] : best_at) // ascending pass counts
+        if (worst * kTie >= best) {
+            passes = p;
+            break;
+        }
+    DefaultChoice choice;
+    for (const DefaultChoice& x : all)
+        if (x.passes == passes && x.worst * kTie >= best_at[passes] &&
+            (choice.criterion < 0 || x.mean > choice.mean))
+            choice = x;
     return choice;
 }
 
