@@ -21,6 +21,7 @@ target_compile_definitions(pixent-quality-study PRIVATE
 set(PIXENT_QUALITY_WIDTH 128 CACHE STRING "bench-quality: image width and height")
 set(PIXENT_QUALITY_REFERENCE_SPP 4096 CACHE STRING "bench-quality: rays per pixel of the reference")
 set(PIXENT_QUALITY_SEEDS 8 CACHE STRING "bench-quality: seeds of the runs")
+set(PIXENT_QUALITY_ALSO_WIDTH 96 CACHE STRING "bench-quality: a second width the rule covers")
 set(_scenes
     ${PROJECT_SOURCE_DIR}/data/cornell-box/cornell-box.gltf              # indirect light
     ${PROJECT_SOURCE_DIR}/data/critical/critical.gltf                    # direct, hard edges
@@ -45,6 +46,7 @@ endif()
 add_custom_target(bench-quality
     COMMAND pixent-quality-study ${_scenes}
         --width ${PIXENT_QUALITY_WIDTH}
+        --also-width ${PIXENT_QUALITY_ALSO_WIDTH}
         --reference-spp ${PIXENT_QUALITY_REFERENCE_SPP}
         --seeds ${PIXENT_QUALITY_SEEDS}
         --cache ${CMAKE_BINARY_DIR}/bench-cache

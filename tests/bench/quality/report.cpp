@@ -339,11 +339,11 @@ void write_joint(std::ostringstream& md, const std::vector<SceneStudy>& studies,
 // against uniform sampling, and against the peer, over the scenes.
 void write_targets(std::ostringstream& md, const std::vector<SceneStudy>& studies,
                    const std::vector<std::vector<Summary>>& summaries,
-                   const DefaultChoice& choice) {
+                   const DefaultChoice& choice, const std::string& title = "Targets") {
     const int peer = peer_criterion();
     int beats_peer = 0, allowed = 0, reached = 0, cells = 0, near = 0, above_one = 0;
-    double worst_vs_peer = INFINITY, worst_fraction = INFINITY;
-    std::string worst_fraction_at;
+    double worst_vs_peer = INFINITY, worst_fraction = INFINITY, worst = INFINITY;
+    std::string worst_fraction_at, worst_at;
     std::array<double, kMeasureCount> cornell{NAN, NAN, NAN};
     for (size_t i = 0; i < studies.size(); ++i) {
         const Summary* d = find_summary(summaries[i], choice.criterion, choice.passes);
@@ -356,6 +356,11 @@ void write_targets(std::ostringstream& md, const std::vector<SceneStudy>& studie
             const double oracle = o ? o->by_measure[size_t(k)] : NAN;
             ++cells;
             above_one += e >= 1.0;
+            if (e < worst) {
+                worst = e;
+                worst_at =
+                    "`" + studies[i].name + "` under " + std::string(kMeasureNames[k]);
+            }
             if (oracle >= 1.5) {
                 ++allowed;
                 reached += e >= 1.5;
@@ -367,7 +372,8 @@ void write_targets(std::ostringstream& md, const std::vector<SceneStudy>& studie
                 worst_fraction_at =
                     "`" + studies[i].name + "`, " + std::string(kMeasureNames[k]);
             }
-            if (studies[i].name == "cornell-box")
+            if (studies[i].name == "cornell-box" ||
+                studies[i].name.starts_with("cornell-box "))
                 cornell[size_t(k)] = e;
         }
         if (p) {
@@ -375,11 +381,10 @@ void write_targets(std::ostringstream& md, const std::vector<SceneStudy>& studie
             worst_vs_peer = std::min(worst_vs_peer, d->efficiency / p->efficiency);
         }
     }
-    md << "### Targets\n\n"
+    md << "### " << title << "\n\n"
        << "- Never below 1.0 under any measure on any scene: " << above_one << " of "
-       << cells << ", " << met(above_one == cells) << " (worst " << num(choice.worst, 3)
-       << ", `" << choice.worst_scene << "` under " << kMeasureNames[choice.worst_measure]
-       << ").\n"
+       << cells << ", " << met(above_one == cells) << " (worst " << num(worst, 3) << ", "
+       << worst_at << ").\n"
        << "- At least 1.5 under each measure wherever that measure's oracle reaches 1.5: "
        << reached << " of " << allowed << ", " << met(reached == allowed) << ".\n"
        << "- At least 90% of each measure's oracle: " << near << " of " << cells << ", "
@@ -396,6 +401,35 @@ void write_targets(std::ostringstream& md, const std::vector<SceneStudy>& studie
        << studies.size() << " scenes: " << beats_peer << ", " << met(beats_peer >= 4)
        << "; never below 0.9× of it: worst ratio " << num(worst_vs_peer, 3) << ", "
        << met(worst_vs_peer >= 0.9) << ".\n\n";
+}
+
+// The default and the oracles at the study's other size, and the targets there.
+void write_other_size(std::ostringstream& md, const ReportContext& context,
+                      const DefaultChoice& choice) {
+    const auto& studies = context.other_size;
+    const auto& summaries = context.other_size_summaries;
+    if (studies.empty())
+        return;
+    md << "### At " << studies.front().width << "×" << studies.front().height << "\n\n"
+       << "The same scenes, seeds and rays a pixel at the study's other size "
+          "(`--also-width`)"
+          "; the rule's worst case covers both sizes. Each cell is *HDR MSE / relMSE / "
+          "display* efficiency at equal rays.\n\n"
+       << "| scene | default | oracle for MSE | oracle for relMSE | oracle for the "
+          "display "
+          "|\n|---|---|---|---|---|\n";
+    for (size_t i = 0; i < studies.size(); ++i) {
+        const auto& sum = summaries[i];
+        md << "| " << studies[i].name << " | "
+           << measures_text(find_summary(sum, choice.criterion, choice.passes)) << " | "
+           << measures_text(find_summary(sum, oracle_criterion(kMse), 2)) << " | "
+           << measures_text(find_summary(sum, oracle_criterion(kRelMse), 2)) << " | "
+           << measures_text(find_summary(sum, oracle_criterion(kDisplay), 2)) << " |\n";
+    }
+    md << "\n";
+    write_targets(md, studies, summaries, choice,
+                  "Targets at " + std::to_string(studies.front().width) + "×" +
+                      std::to_string(studies.front().height));
 }
 
 // Halting on noise against uniform sampling, every scene.
@@ -548,9 +582,11 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
        << "## pixent-render's default\n\n"
        << "**The rule** (`choose_default` in tests/bench/quality/study.cpp): of the "
           "candidate criteria and the paper's blend, each over 2, 3 and 5 passes, the "
-          "one whose *worst* efficiency over the scenes and the three measures (HDR "
-          "MSE, relMSE, the display) is highest. Each pass costs a measuring step and a "
-          "deep file, so the pass count is the fewest whose highest worst case is within "
+          "one whose *worst* efficiency over the scenes, their sizes (the study's and "
+          "`--also-width`'s) and the three measures (HDR MSE, relMSE, the display) is "
+          "highest. pixent-render counts no cost, so the criteria over √(segments per "
+          "ray) are not among them. Each pass costs a measuring step, so the pass count "
+          "is the fewest whose highest worst case is within "
           "2% of the highest over every pass count; at that pass count, worst cases "
           "within 2% of its highest are a tie, won by the higher mean.\n\n"
        << "**The choice:** `" << study_criteria()[size_t(choice.criterion)].map.name()
@@ -561,6 +597,31 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
        << " rays a pixel: worst " << num(choice.worst, 3) << " (on `"
        << choice.worst_scene << "` under " << kMeasureNames[choice.worst_measure]
        << "), mean " << num(choice.mean, 3) << ".\n\n";
+    // The seeds' noise in the worst cases, and what tied the rule's choice
+    std::vector<SceneStudy> both;
+    std::vector<std::vector<Summary>> both_summaries = summaries;
+    for (const auto* set : {&studies, &ctx.other_size})
+        for (const SceneStudy& st : *set)
+            both.emplace_back().name = st.name;
+    both_summaries.insert(both_summaries.end(), ctx.other_size_summaries.begin(),
+                          ctx.other_size_summaries.end());
+    const std::vector<DefaultChoice> tie = default_tie(both, both_summaries);
+    md << "The worst case's standard error over the seeds (jackknife, each seed left out "
+          "in turn): "
+       << num(jackknife_se(choice.worst_without_seed), 2) << ".";
+    if (tie.size() > 1) {
+        md << " The rest of the rule's tie, at " << tie.front().passes
+           << " passes, with the paired jackknife standard error of its worst case less "
+              "the first's:";
+        for (size_t i = 1; i < tie.size(); ++i)
+            md << (i == 1 ? " " : "; ") << "`"
+               << study_criteria()[size_t(tie[i].criterion)].map.name() << "`, worst "
+               << num(tie[i].worst, 3) << " (" << num(tie[i].worst - tie.front().worst, 2)
+               << " ± " << num(worst_difference_se(tie[i], tie.front()), 2) << "), mean "
+               << num(tie[i].mean, 3);
+        md << ".";
+    }
+    md << "\n\n";
     md << "pixent-render's built-in default (`AdaptiveOptions`) must be this choice: the "
           "test `Quality.TheDefaultIsTheStudysChoice` reads it here.\n\n";
     // The summary table: the default, the paper, the peer and the oracle
@@ -584,6 +645,7 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
     write_small_first(md, studies, summaries, choice, o);
     write_cost(md, studies, summaries, choice);
     write_targets(md, studies, summaries, choice);
+    write_other_size(md, ctx, choice);
     write_joint(md, studies, summaries, choice);
     write_equal_time(md, studies, summaries, choice);
     write_halting(md, studies);

@@ -17,6 +17,10 @@ struct ReportContext {
     std::string readme_figures_link; // figures/ as the README sees it
     double seconds = 0;              // the whole study
     int threads = 0;
+    // The same scenes at another size (--also-width), which the rule's worst case covers
+    // too; empty when the study ran one size
+    std::vector<SceneStudy> other_size;
+    std::vector<std::vector<Summary>> other_size_summaries;
 };
 
 std::string machine_description();

@@ -927,13 +927,20 @@ namespace {
 std::optional<DefaultChoice>
 scored_choice(const std::vector<SceneStudy>& studies,
               const std::vector<std::vector<Summary>>& summaries, int c, int passes) {
-    DefaultChoice x{c, passes, INFINITY, 0, "", kMse};
+    DefaultChoice x{c, passes, INFINITY, 0, "", kMse, {}};
     const double n = double(summaries.size() * kMeasureCount);
+    bool replicates = true;
     for (size_t i = 0; i < summaries.size(); ++i) {
         const Summary* s = find_summary(summaries[i], c, passes);
         if (!s)
             return std::nullopt;
         for (int k = 0; k < kMeasureCount; ++k) {
+            const std::vector<double>& without = s->by_measure_without_seed[size_t(k)];
+            if (x.worst_without_seed.empty())
+                x.worst_without_seed.assign(without.size(), INFINITY);
+            replicates = replicates && without.size() == x.worst_without_seed.size();
+            for (size_t j = 0; replicates && j < without.size(); ++j)
+                x.worst_without_seed[j] = std::min(x.worst_without_seed[j], without[j]);
             const double e = s->by_measure[size_t(k)];
             x.mean += e / n;
             if (e < x.worst) {
@@ -943,17 +950,41 @@ scored_choice(const std::vector<SceneStudy>& studies,
             }
         }
     }
+    if (!replicates)
+        x.worst_without_seed.clear();
     return x;
 }
 
 } // namespace
+
+double jackknife_se(const std::vector<double>& replicates) {
+    const size_t n = replicates.size();
+    if (n < 2)
+        return NAN;
+    const double mean =
+        std::accumulate(replicates.begin(), replicates.end(), 0.0) / double(n);
+    double q = 0;
+    for (double r : replicates)
+        q += (r - mean) * (r - mean);
+    return std::sqrt(double(n - 1) / double(n) * q);
+}
+
+double worst_difference_se(const DefaultChoice& a, const DefaultChoice& b) {
+    const size_t n = a.worst_without_seed.size();
+    if (b.worst_without_seed.size() != n)
+        return NAN;
+    std::vector<double> d(n);
+    for (size_t j = 0; j < n; ++j)
+        d[j] = a.worst_without_seed[j] - b.worst_without_seed[j];
+    return jackknife_se(d);
+}
 
 DefaultChoice builtin_default(const std::vector<SceneStudy>& studies,
                               const std::vector<std::vector<Summary>>& summaries) {
     const AdaptiveOptions defaults;
     const auto& criteria = study_criteria();
     for (size_t c = 0; c < criteria.size(); ++c)
-        if (criteria[c].kind == StudyCriterion::Candidate &&
+        if (criteria[c].kind == StudyCriterion::Candidate && !criteria[c].per_cost &&
             criteria[c].map.name() == defaults.criterion.name() &&
             first_rays(criteria[c], StudyOptions{}) == defaults.spp &&
             (criteria[c].max_spp ? criteria[c].max_spp : StudyOptions{}.max_spp) ==
@@ -963,41 +994,79 @@ DefaultChoice builtin_default(const std::vector<SceneStudy>& studies,
     return {};
 }
 
-DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
-                             const std::vector<std::vector<Summary>>& summaries) {
-    // Every candidate run on every scene, with its worst case and its mean
+namespace {
+
+// Every candidate criterion and the paper's blend over every pass count, scored over the
+// scenes; the pass count choose_default takes, and that pass count's highest worst case.
+struct Scored {
     std::vector<DefaultChoice> all;
+    int passes = 0;
+    double best_at_passes = 0;
+    // Within the rule's tie: at the pass count taken, within 2% of its highest worst case
+    bool tied(const DefaultChoice& x) const;
+};
+
+// Each pass costs a measuring step: the fewest passes whose highest worst case is within
+// 2% of the highest over every pass count. At that pass count, worst cases within 2% of
+// its highest are a tie, won by the higher mean.
+constexpr double kTie = 1.02;
+
+bool Scored::tied(const DefaultChoice& x) const {
+    return x.passes == passes && x.worst * kTie >= best_at_passes;
+}
+
+Scored score_candidates(const std::vector<SceneStudy>& studies,
+                        const std::vector<std::vector<Summary>>& summaries) {
+    Scored out;
     const auto& criteria = study_criteria();
     for (size_t c = 0; c < criteria.size(); ++c) {
-        if (criteria[c].kind != StudyCriterion::Candidate &&
-            criteria[c].kind != StudyCriterion::Paper)
+        // pixent-render counts no cost: a criterion over √(segments per ray) is the
+        // study's question, not a default it could run
+        if ((criteria[c].kind != StudyCriterion::Candidate &&
+             criteria[c].kind != StudyCriterion::Paper) ||
+            criteria[c].per_cost)
             continue;
         for (int passes : kStudyPasses)
             if (auto x = scored_choice(studies, summaries, int(c), passes))
-                all.push_back(*x);
+                out.all.push_back(*x);
     }
-    // Each pass costs a measuring step and a deep file: the fewest passes whose highest
-    // worst case is within 2% of the highest over every pass count. At that pass count,
-    // worst cases within 2% of its highest are a tie, won by the higher mean.
-    constexpr double kTie = 1.02;
     std::map<int, double> best_at; // passes -> the highest worst case
     double best = 0;
-    for (const DefaultChoice& x : all) {
+    for (const DefaultChoice& x : out.all) {
         best_at[x.passes] = std::max(best_at[x.passes], x.worst);
         best = std::max(best, x.worst);
     }
-    int passes = 0;
     for (const auto& [p, worst] : best_at) // ascending pass counts
         if (worst * kTie >= best) {
-            passes = p;
+            out.passes = p;
+            out.best_at_passes = worst;
             break;
         }
+    return out;
+}
+
+} // namespace
+
+DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
+                             const std::vector<std::vector<Summary>>& summaries) {
+    const Scored scored = score_candidates(studies, summaries);
     DefaultChoice choice;
-    for (const DefaultChoice& x : all)
-        if (x.passes == passes && x.worst * kTie >= best_at[passes] &&
-            (choice.criterion < 0 || x.mean > choice.mean))
+    for (const DefaultChoice& x : scored.all)
+        if (scored.tied(x) && (choice.criterion < 0 || x.mean > choice.mean))
             choice = x;
     return choice;
+}
+
+std::vector<DefaultChoice>
+default_tie(const std::vector<SceneStudy>& studies,
+            const std::vector<std::vector<Summary>>& summaries) {
+    const Scored scored = score_candidates(studies, summaries);
+    const DefaultChoice choice = choose_default(studies, summaries);
+    std::vector<DefaultChoice> out{choice};
+    for (const DefaultChoice& x : scored.all)
+        if (scored.tied(x) && x.criterion != choice.criterion)
+            out.push_back(x);
+    return out;
 }
 
 void set_figure_runs(SceneStudy& study, const DefaultChoice& choice) {
@@ -1136,6 +1205,28 @@ std::vector<Summary> summarise(const SceneStudy& study, const StudyOptions& opti
             if (k == kMse)
                 s.extrapolated = outside;
         }
+        // The jackknife replicates: seed j left out of the runs and of the uniform curve
+        if (runs.size() == curves.size() && runs.size() > 1)
+            for (const auto& [left_out, unused] : curves) {
+                (void)unused;
+                for (int k = 0; k < kMeasureCount; ++k) {
+                    std::vector<double> err(mean_curve.spp.size(), 0);
+                    for (const auto& [seed, c] : curves)
+                        if (seed != left_out)
+                            for (size_t i = 0; i < err.size(); ++i)
+                                err[i] += c.err[size_t(k)][i] * c.err[size_t(k)][i];
+                    double square = 0;
+                    for (const RunResult* r : runs)
+                        if (r->seed != left_out)
+                            square += std::pow(root_error(r->error, k), 2);
+                    for (double& e : err)
+                        e = std::sqrt(e / (n - 1));
+                    s.by_measure_without_seed[size_t(k)].push_back(
+                        inverse_log_log(mean_curve.spp, err,
+                                        std::sqrt(square / (n - 1))) /
+                        equal_rays);
+                }
+            }
         s.efficiency = s.by_measure[kMse];
         s.time_gain = s.time_by_measure[kMse];
         s.oracle_fraction =

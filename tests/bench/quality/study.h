@@ -200,6 +200,9 @@ struct Summary {
     // The efficiency under each Measure (HDR MSE, relMSE, the display), each read off
     // the uniform curve of the same measure, and the same at equal time.
     std::array<double, kMeasureCount> by_measure{}, time_by_measure{NAN, NAN, NAN};
+    // by_measure's jackknife replicates: with each seed left out in turn (the seeds in
+    // ascending order), the runs' and the uniform curve's errors over the other seeds
+    std::array<std::vector<double>, kMeasureCount> by_measure_without_seed;
     // The same at equal cost: the uniform segments of the same error over the run's
     // segments, both seed-averaged.
     std::array<double, kMeasureCount> cost_by_measure{NAN, NAN, NAN};
@@ -238,7 +241,19 @@ struct DefaultChoice {
     double worst = 0, mean = 0;
     std::string worst_scene;
     int worst_measure = kMse;
+    // The worst case with each seed left out in turn (Summary::by_measure_without_seed)
+    std::vector<double> worst_without_seed;
 };
+// The jackknife standard error of a statistic from its leave-one-out replicates; NAN
+// for fewer than two.
+double jackknife_se(const std::vector<double>& replicates);
+// The jackknife standard error of a.worst − b.worst over the seeds, paired: both runs
+// share each seed's first pass. NAN when either lacks the replicates.
+double worst_difference_se(const DefaultChoice& a, const DefaultChoice& b);
+// The criteria that tied the choice under choose_default's rule, the choice first.
+std::vector<DefaultChoice>
+default_tie(const std::vector<SceneStudy>& studies,
+            const std::vector<std::vector<Summary>>& summaries);
 DefaultChoice choose_default(const std::vector<SceneStudy>& studies,
                              const std::vector<std::vector<Summary>>& summaries);
 // pixent-render's built-in default (AdaptiveOptions) as a choice, scored over the

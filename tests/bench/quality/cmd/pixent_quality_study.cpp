@@ -38,7 +38,8 @@ int usage_error(const std::string& message) {
 int main(int argc, const char** argv) {
     std::vector<std::string> scenes;
     std::string cache, out, report, figures, readme;
-    int width = 256, height = 0, reference_spp = 4096, seeds = 3, threads = 0;
+    int width = 256, height = 0, also_width = 0, reference_spp = 4096, seeds = 3,
+        threads = 0;
     bool quiet = false, help = false, version = false, references_only = false;
     bool builtin = false;
 
@@ -67,6 +68,11 @@ int main(int argc, const char** argv) {
         ->type_name("FILE");
     app.add_option("--width", width, "Image width (256)")->type_name("W");
     app.add_option("--height", height, "Image height (the width)")->type_name("H");
+    app.add_option("--also-width", also_width,
+                   "Run the scenes at this width too (the height in proportion): the "
+                   "rule's worst case covers both sizes, the report gives the default's "
+                   "figures at it")
+        ->type_name("W");
     app.add_option("--reference-spp", reference_spp,
                    "Rays per pixel of the reference (4096)")
         ->type_name("N");
@@ -98,9 +104,10 @@ int main(int argc, const char** argv) {
         return usage_error("no scene");
     if (cache.empty() || out.empty())
         return usage_error("--cache and --out are required");
-    if (width < 8 || height < 0 || reference_spp < 2 || seeds < 1 || threads < 0)
-        return usage_error(
-            "--width >= 8, --height >= 0, --reference-spp >= 2, --seeds >= 1");
+    if (width < 8 || height < 0 || (also_width && also_width < 8) || reference_spp < 2 ||
+        seeds < 1 || threads < 0)
+        return usage_error("--width >= 8, --height >= 0, --also-width >= 8, "
+                           "--reference-spp >= 2, --seeds >= 1");
     if (report.empty())
         report = out + "/RESULTS.md";
     if (figures.empty())
@@ -151,14 +158,43 @@ int main(int argc, const char** argv) {
         summaries.push_back(pixent::study::summarise(*study, options));
         studies.push_back(std::move(*study));
     }
+    // The same scenes at the other size, for the rule's worst case and the report
+    std::vector<pixent::study::SceneStudy> other;
+    std::vector<std::vector<pixent::study::Summary>> other_summaries;
+    if (also_width) {
+        pixent::study::StudyOptions other_options = options;
+        other_options.width = also_width;
+        other_options.height = std::max(
+            1, int(std::lround(double(also_width) * options.height / options.width)));
+        const std::string size = " " + std::to_string(other_options.width) + "×" +
+                                 std::to_string(other_options.height);
+        for (const std::string& scene : scenes) {
+            auto study = pixent::study::run_scene_study(scene, other_options);
+            if (!study)
+                return pixent::cli::fail(kProgram, study.error());
+            if (references_only)
+                continue;
+            other_summaries.push_back(pixent::study::summarise(*study, other_options));
+            study->name += size;
+            other.push_back(std::move(*study));
+        }
+    }
     if (references_only)
         return 0;
 
     // The default by the study's rule, then pixent-render's own default timed, and the
     // figures: small ones for the report, full-size ones beside the data
+    // The rule reads the scenes' names and their summaries, over both sizes
+    std::vector<pixent::study::SceneStudy> both;
+    std::vector<std::vector<pixent::study::Summary>> both_summaries = summaries;
+    for (const auto* set : {&studies, &other})
+        for (const auto& s : *set)
+            both.emplace_back().name = s.name;
+    both_summaries.insert(both_summaries.end(), other_summaries.begin(),
+                          other_summaries.end());
     const pixent::study::DefaultChoice choice =
-        builtin ? pixent::study::builtin_default(studies, summaries)
-                : pixent::study::choose_default(studies, summaries);
+        builtin ? pixent::study::builtin_default(both, both_summaries)
+                : pixent::study::choose_default(both, both_summaries);
     if (choice.criterion < 0)
         return pixent::cli::fail(kProgram,
                                  "no default to time: the study did not run it");
@@ -194,6 +230,8 @@ int main(int argc, const char** argv) {
     context.figures_link =
         fs::relative(fs::absolute(figures), report_dir, rel_ec).string();
     context.readme_figures_link = "tests/bench/figures";
+    context.other_size = std::move(other);
+    context.other_size_summaries = std::move(other_summaries);
     if (auto s = pixent::study::write_data(out, studies, summaries, options); !s)
         return pixent::cli::fail(kProgram, s.error());
     if (auto s = pixent::study::write_results(report, studies, summaries, options,
