@@ -199,7 +199,7 @@ TEST(LocalFarm, QueuedJobsHoldTheFolder) {
     auto r = run_shell(held + farm(dir, "--regions 3x2"));
     ASSERT_EQ(r.status, 0) << r.out;
     EXPECT_NE(r.out.find("submitted pass1 101 (6 regions) alloc1 102 pass2 103 (6 "
-                         "regions) merge 104"),
+                         "regions) alloc2 104 pass3 105 (6 regions) merge 106"),
               std::string::npos)
         << r.out;
     // The record names the submitting process, by its pid (the only run of this test
@@ -219,11 +219,13 @@ TEST(LocalFarm, QueuedJobsHoldTheFolder) {
     for (const char* force : {"", "--force"}) {
         r = run_shell(held + render(dir, force));
         EXPECT_EQ(r.status, 1) << r.out;
-        EXPECT_EQ(r.out, "pixent-render: " + dir.string() +
-                             ": in use by the farm jobs 101,102,103,104 of pixent-render "
-                             "--slurm (pid " +
-                             std::to_string(submitter) + " on " + host +
-                             "); wait for them or scancel them\n");
+        EXPECT_EQ(
+            r.out,
+            "pixent-render: " + dir.string() +
+                ": in use by the farm jobs 101,102,103,104,105,106 of pixent-render "
+                "--slurm (pid " +
+                std::to_string(submitter) + " on " + host +
+                "); wait for them or scancel them\n");
         EXPECT_FALSE(fs::exists(dir / "final.exr"));
         EXPECT_EQ(read_text(dir / "regions/settings.txt"), before);
     }

@@ -285,11 +285,11 @@ TEST(Render, DefaultRunWritesEverythingAtThirtyTwoRaysAPixel) {
     ASSERT_EQ(run(std::string(PIXENT_RENDER) + " -o " + out.string() +
                   " --width 24 --quiet --threads 2"),
               0);
-    // The lean record: one deep file, the final image, the maps of the criterion's three
-    // terms, spp.png; 2 passes
-    EXPECT_EQ(names_in(out),
-              (std::vector<std::string>{"final.deep.exr", "final.exr", "maps.exr",
-                                        "pass1.exr", "png", "spp.exr", "summary.txt"}));
+    // The lean record: one deep file, the final image and pass 2's, the maps of the
+    // criterion's three terms, spp.png; 3 passes
+    EXPECT_EQ(names_in(out), (std::vector<std::string>{
+                                 "final.deep.exr", "final.exr", "maps.exr", "pass1.exr",
+                                 "pass2.exr", "png", "spp.exr", "summary.txt"}));
     EXPECT_EQ(names_in(out / "png"),
               (std::vector<std::string>{"criterion.png", "dispsigma3.png", "final.png",
                                         "relsigma3.png", "sigma3.png", "spp.png"}));
@@ -527,8 +527,9 @@ TEST(Render, KeepDeepKeepsTheWantedDeepFiles) {
 // and final.exr is every value of one pixent-trace pass of the run's own spp.exr.
 TEST(Render, KeepDeepNoneGivesTheImageOfOnePassOfItsCounts) {
     const fs::path dir = pixent::test::scratch_dir();
-    ASSERT_EQ(
-        run(render(dir / "none", "--width 24 --spp 4 --budget 12 --keep-deep none")), 0);
+    ASSERT_EQ(run(render(dir / "none",
+                         "--width 24 --spp 4 --budget 12 --passes 2 --keep-deep none")),
+              0);
     ASSERT_EQ(run(pixent::test::quote(PIXENT_TRACE) + " --quiet --threads 2 --width 24 " +
                   "--spp-map " + pixent::test::quote((dir / "none/spp.exr").string()) +
                   " -o " + pixent::test::quote((dir / "one.exr").string())),

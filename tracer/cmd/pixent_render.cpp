@@ -34,10 +34,10 @@ constexpr const char* kProgram = "pixent-render";
 
 constexpr const char* kExample = R"(
 Example: the default scene, 8 uniform rays per pixel, then 24 more on average in
-one refinement pass, shared out by 0.1*sigma3+0.3*relsigma3+0.6*dispsigma3 (the
+two refinement passes, shared out by 0.1*sigma3+0.3*relsigma3+0.6*dispsigma3 (the
 quality study's choice, docs/quality.md):
   pixent-render -o out
-  ls out  # final.deep.exr final.exr maps.exr pass1.exr png/ spp.exr summary.txt
+  ls out  # final.deep.exr final.exr maps.exr pass1.exr pass2.exr png/ spp.exr summary.txt
   pixent-render -o paper --paper   # the paper's blend CB+CgB, 8 + 24, 2 passes
   pixent-render scene.gltf -o out2 --criterion '0.75*sigma3+0.25*CB' --width 256
   pixent-render -o clean --target-error 0.05 --max-spp 2048   # halt on noise

@@ -36,7 +36,7 @@ struct AdaptiveOptions {
     std::string out_dir;
     uint32_t spp = 8;        // uniform rays per pixel of pass 1 (--spp, --min-spp)
     double budget = 24;      // B, average extra rays per pixel in all
-    int passes = 2;          // K >= 2; 2, the quality study's choice (docs/quality.md)
+    int passes = 3;          // K >= 2; 3, the quality study's choice (docs/quality.md)
     uint32_t max_spp = 1024; // no pixel above this
     // Halting on noise, when > 0: passes follow one another until every pixel's
     // estimated relative error (`relerr`) is below it or the pixel has max_spp rays;
