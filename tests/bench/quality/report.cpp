@@ -412,12 +412,10 @@ void write_other_size(std::ostringstream& md, const ReportContext& context,
         return;
     md << "### At " << studies.front().width << "×" << studies.front().height << "\n\n"
        << "The same scenes, seeds and rays a pixel at the study's other size "
-          "(`--also-width`)"
-          "; the rule's worst case covers both sizes. Each cell is *HDR MSE / relMSE / "
-          "display* efficiency at equal rays.\n\n"
+          "(`--also-width`); the rule's worst case covers both sizes. Each cell is "
+          "*HDR MSE / relMSE / display* efficiency at equal rays.\n\n"
        << "| scene | default | oracle for MSE | oracle for relMSE | oracle for the "
-          "display "
-          "|\n|---|---|---|---|---|\n";
+          "display |\n|---|---|---|---|---|\n";
     for (size_t i = 0; i < studies.size(); ++i) {
         const auto& sum = summaries[i];
         md << "| " << studies[i].name << " | "
