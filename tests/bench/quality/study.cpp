@@ -938,7 +938,8 @@ scored_choice(const std::vector<SceneStudy>& studies,
             const std::vector<double>& without = s->by_measure_without_seed[size_t(k)];
             if (x.worst_without_seed.empty())
                 x.worst_without_seed.assign(without.size(), INFINITY);
-            replicates = replicates && without.size() == x.worst_without_seed.size();
+            replicates = replicates && !without.empty() &&
+                         without.size() == x.worst_without_seed.size();
             for (size_t j = 0; replicates && j < without.size(); ++j)
                 x.worst_without_seed[j] = std::min(x.worst_without_seed[j], without[j]);
             const double e = s->by_measure[size_t(k)];
