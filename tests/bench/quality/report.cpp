@@ -596,14 +596,9 @@ Status write_results(const std::string& path, const std::vector<SceneStudy>& stu
        << choice.worst_scene << "` under " << kMeasureNames[choice.worst_measure]
        << "), mean " << num(choice.mean, 3) << ".\n\n";
     // The seeds' noise in the worst cases, and what tied the rule's choice
-    std::vector<SceneStudy> both;
-    std::vector<std::vector<Summary>> both_summaries = summaries;
-    for (const auto* set : {&studies, &ctx.other_size})
-        for (const SceneStudy& st : *set)
-            both.emplace_back().name = st.name;
-    both_summaries.insert(both_summaries.end(), ctx.other_size_summaries.begin(),
-                          ctx.other_size_summaries.end());
-    const std::vector<DefaultChoice> tie = default_tie(both, both_summaries);
+    const RuleScenes both =
+        rule_scenes(studies, summaries, ctx.other_size, ctx.other_size_summaries);
+    const std::vector<DefaultChoice> tie = default_tie(both.scenes, both.summaries);
     md << "The worst case's standard error over the seeds (jackknife, each seed left out "
           "in turn): "
        << num(jackknife_se(choice.worst_without_seed), 2) << ".";

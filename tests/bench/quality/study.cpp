@@ -958,6 +958,20 @@ scored_choice(const std::vector<SceneStudy>& studies,
 
 } // namespace
 
+RuleScenes rule_scenes(const std::vector<SceneStudy>& studies,
+                       const std::vector<std::vector<Summary>>& summaries,
+                       const std::vector<SceneStudy>& other,
+                       const std::vector<std::vector<Summary>>& other_summaries) {
+    RuleScenes out;
+    for (const auto* set : {&studies, &other})
+        for (const SceneStudy& s : *set)
+            out.scenes.emplace_back().name = s.name;
+    out.summaries = summaries;
+    out.summaries.insert(out.summaries.end(), other_summaries.begin(),
+                         other_summaries.end());
+    return out;
+}
+
 double jackknife_se(const std::vector<double>& replicates) {
     const size_t n = replicates.size();
     if (n < 2)

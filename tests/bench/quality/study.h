@@ -244,6 +244,16 @@ struct DefaultChoice {
     // The worst case with each seed left out in turn (Summary::by_measure_without_seed)
     std::vector<double> worst_without_seed;
 };
+// What the rule reads of two sets of scenes (the study's size and --also-width's): the
+// scenes' names, and their summaries, one set after the other.
+struct RuleScenes {
+    std::vector<SceneStudy> scenes; // names only
+    std::vector<std::vector<Summary>> summaries;
+};
+RuleScenes rule_scenes(const std::vector<SceneStudy>& studies,
+                       const std::vector<std::vector<Summary>>& summaries,
+                       const std::vector<SceneStudy>& other,
+                       const std::vector<std::vector<Summary>>& other_summaries);
 // The jackknife standard error of a statistic from its leave-one-out replicates; NAN
 // for fewer than two.
 double jackknife_se(const std::vector<double>& replicates);

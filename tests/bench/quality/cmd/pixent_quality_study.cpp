@@ -184,17 +184,11 @@ int main(int argc, const char** argv) {
 
     // The default by the study's rule, then pixent-render's own default timed, and the
     // figures: small ones for the report, full-size ones beside the data
-    // The rule reads the scenes' names and their summaries, over both sizes
-    std::vector<pixent::study::SceneStudy> both;
-    std::vector<std::vector<pixent::study::Summary>> both_summaries = summaries;
-    for (const auto* set : {&studies, &other})
-        for (const auto& s : *set)
-            both.emplace_back().name = s.name;
-    both_summaries.insert(both_summaries.end(), other_summaries.begin(),
-                          other_summaries.end());
+    const auto both =
+        pixent::study::rule_scenes(studies, summaries, other, other_summaries);
     const pixent::study::DefaultChoice choice =
-        builtin ? pixent::study::builtin_default(both, both_summaries)
-                : pixent::study::choose_default(both, both_summaries);
+        builtin ? pixent::study::builtin_default(both.scenes, both.summaries)
+                : pixent::study::choose_default(both.scenes, both.summaries);
     if (choice.criterion < 0)
         return pixent::cli::fail(kProgram,
                                  "no default to time: the study did not run it");
